@@ -1,0 +1,153 @@
+#include <fmt/format.h>
+
+#include <cmath>
+#include <iostream>
+#include <nlohmann/json.hpp>
+
+#include "apps/command.h"
+#include "sim/core/error.h"
+#include "sim/core/units.h"
+#include "sim/sim_records.h"
+
+namespace photongate::app {
+namespace {
+
+struct InfoArgs {
+    std::string file;
+    bool json = false;
+    int64_t max_pulses = 20;
+};
+
+// Count-weighted arrival statistics of one pulse (bin centres, relative to emission).
+struct ArrivalStats {
+    double total = 0, mean_s = 0, std_s = 0;
+};
+
+ArrivalStats arrival_stats(const sim::PulseSpans& s, double gate_start_s, double delta_s) {
+    // Two passes with a shifted origin keep the variance exact for a narrow return far out.
+    double sw = 0, swt = 0;
+    for (size_t i = 0; i < s.row.size(); ++i)
+        for (uint32_t b = 0; b < s.length[i]; ++b) {
+            const double v = s.values[s.offset[i] + b];
+            sw += v;
+            swt += v * (s.first_bin[i] + b + 0.5);
+        }
+    ArrivalStats a;
+    a.total = sw;
+    if (sw <= 0) return a;
+    const double mean_bin = swt / sw;
+    double sv = 0;
+    for (size_t i = 0; i < s.row.size(); ++i)
+        for (uint32_t b = 0; b < s.length[i]; ++b) {
+            const double d = s.first_bin[i] + b + 0.5 - mean_bin;
+            sv += s.values[s.offset[i] + b] * d * d;
+        }
+    a.mean_s = gate_start_s + mean_bin * delta_s;
+    a.std_s = std::sqrt(sv / sw) * delta_s;
+    return a;
+}
+
+int info_cube(const InfoArgs& a) {
+    sim::CubeReader cube(a.file);
+    const sim::CubeHeader& h = cube.header();
+    nlohmann::json j;
+    j["file"] = a.file;
+    j["format"] = sim::kCubeFormat;
+    j["format_version"] = h.format_version;
+    j["rows"] = h.rows, j["cols"] = h.cols, j["n_bins"] = h.n_bins, j["n_pulses"] = h.n_pulses;
+    j["gate"] = {{"start_s", h.gate_start_s}, {"stop_s", h.gate_stop_s}, {"delta_s", h.gate_delta_s}};
+    j["wavelength_m"] = h.wavelength_m;
+    j["pulse"] = {{"shape", h.pulse_shape}, {"fwhm_s", h.pulse_fwhm_s}, {"sigma_s", h.pulse_sigma_s},
+                  {"energy_j", h.pulse_energy_j}, {"photons_emitted", h.photons_per_pulse_emitted}};
+    j["beam"] = {{"profile", h.beam_profile}, {"divergence_rad", h.divergence_rad}};
+    j["focal_plane"] = {{"ifov_x_rad", h.ifov_x_rad}, {"ifov_y_rad", h.ifov_y_rad}};
+    j["receiver"] = {{"aperture_diameter_m", h.aperture_diameter_m}, {"optics_transmission", h.optics_transmission}};
+    j["origin"] = {{"lat_deg", h.origin_lat_deg}, {"lon_deg", h.origin_lon_deg}, {"h_m", h.origin_h_m}};
+    j["seed"] = h.seed;
+    j["photons_per_pulse_modeled"] = h.photons_per_pulse_modeled;
+    j["software_version"] = h.software_version;
+
+    sim::PulseSpans spans;
+    nlohmann::json pulses = nlohmann::json::array();
+    double all_w = 0, all_wt = 0, all_wtt = 0;
+    uint64_t n_spans = 0, n_values = 0;
+    for (const sim::PulseRecord& r : cube.pulses()) {
+        cube.read_pulse(r.index, spans);
+        const ArrivalStats s = arrival_stats(spans, r.gate_start_s, h.gate_delta_s);
+        n_spans += spans.row.size();
+        n_values += spans.values.size();
+        all_w += s.total;
+        all_wt += s.total * s.mean_s;
+        all_wtt += s.total * (s.std_s * s.std_s + s.mean_s * s.mean_s);
+        pulses.push_back({{"index", r.index}, {"emission_time_s", r.emission_time_s}, {"total_counts", s.total},
+                          {"mean_arrival_s", s.total > 0 ? nlohmann::json(s.mean_s) : nlohmann::json()},
+                          {"arrival_std_s", s.total > 0 ? nlohmann::json(s.std_s) : nlohmann::json()},
+                          {"spans", spans.row.size()}});
+    }
+    const double mean = all_w > 0 ? all_wt / all_w : 0.0;
+    const double sd = all_w > 0 ? std::sqrt(std::max(0.0, all_wtt / all_w - mean * mean)) : 0.0;
+    j["n_spans"] = n_spans;
+    j["n_values"] = n_values;
+    j["total_counts"] = all_w;
+    j["mean_counts_per_pulse"] = h.n_pulses ? all_w / h.n_pulses : 0.0;
+    j["mean_arrival_s"] = all_w > 0 ? nlohmann::json(mean) : nlohmann::json();
+    j["arrival_std_s"] = all_w > 0 ? nlohmann::json(sd) : nlohmann::json();
+    j["pulses"] = pulses;
+    if (a.json) {
+        std::cout << j.dump(2) << "\n";
+        return 0;
+    }
+    std::cout << fmt::format("{}: photongate cube v{} ({})\n", a.file, h.format_version, h.software_version);
+    std::cout << fmt::format("  shape          {} pulses x {} x {} pixels x {} bins ({} spans, {} values stored)\n",
+                             h.n_pulses, h.rows, h.cols, h.n_bins, n_spans, n_values);
+    std::cout << fmt::format("  gate           {:.3f} .. {:.3f} ns after emission, {:.4g} ns bins\n", h.gate_start_s * 1e9,
+                             h.gate_stop_s * 1e9, h.gate_delta_s * 1e9);
+    std::cout << fmt::format("  source         {:.1f} nm, {:.4g} uJ ({:.4g} photons), {} pulse FWHM {:.4g} ns, {} beam {:.4g} mrad\n",
+                             h.wavelength_m * 1e9, h.pulse_energy_j * 1e6, h.photons_per_pulse_emitted, h.pulse_shape,
+                             h.pulse_fwhm_s * 1e9, h.beam_profile, h.divergence_rad * 1e3);
+    std::cout << fmt::format("  receiver       aperture {:.4g} m, optics {:.3g}, IFOV {:.4g} x {:.4g} urad\n",
+                             h.aperture_diameter_m, h.optics_transmission, h.ifov_x_rad * 1e6, h.ifov_y_rad * 1e6);
+    std::cout << fmt::format("  origin         {:.7f} deg, {:.7f} deg, {:.3f} m; seed {}; {} photons/pulse modeled\n",
+                             h.origin_lat_deg, h.origin_lon_deg, h.origin_h_m, h.seed, h.photons_per_pulse_modeled);
+    std::cout << fmt::format("  counts         {:.6g} photons in all, {:.6g} per pulse\n", all_w,
+                             h.n_pulses ? all_w / h.n_pulses : 0.0);
+    if (all_w > 0)
+        std::cout << fmt::format("  arrival        mean {:.4f} ns (range {:.4f} m), spread {:.4f} ns\n", mean * 1e9,
+                                 0.5 * kSpeedOfLight_mps * mean, sd * 1e9);
+    std::cout << "  pulse  emission_s      counts        mean_ns      std_ns\n";
+    for (size_t i = 0; i < pulses.size() && int64_t(i) < a.max_pulses; ++i) {
+        const auto& p = pulses[i];
+        std::cout << fmt::format("  {:5d}  {:<14.6f}  {:<12.6g}  {:<11s} {}\n", p["index"].get<uint64_t>(),
+                                 p["emission_time_s"].get<double>(), p["total_counts"].get<double>(),
+                                 p["mean_arrival_s"].is_null() ? "-" : fmt::format("{:.4f}", p["mean_arrival_s"].get<double>() * 1e9),
+                                 p["arrival_std_s"].is_null() ? "-" : fmt::format("{:.4f}", p["arrival_std_s"].get<double>() * 1e9));
+    }
+    if (int64_t(pulses.size()) > a.max_pulses)
+        std::cout << fmt::format("  ... {} more pulses (--max-pulses, or --json for all)\n", pulses.size() - a.max_pulses);
+    return 0;
+}
+
+int run_info(const InfoArgs& a) {
+    const std::string ext = std::filesystem::path(a.file).extension().string();
+    if (ext == ".las" || ext == ".laz" || ext == ".LAS" || ext == ".LAZ")
+        throw InputError(a.file, "LAS files are not supported by this build yet (the products stage adds them)");
+    return info_cube(a);
+}
+
+}  // namespace
+
+CommandSpec info_command(GlobalOptions&) {
+    static InfoArgs a;
+    CommandSpec c;
+    c.name = "info";
+    c.summary = "describe a photongate file (cube): shape, gate, counts per pulse, arrival times";
+    c.options = {
+        {"file", "file to describe", &a.file, true},
+        {"--json", "machine-readable output", &a.json, false},
+        {"--max-pulses", "pulses listed in the human-readable table", &a.max_pulses, false},
+    };
+    c.run = [] { return run_info(a); };
+    return c;
+}
+
+}  // namespace photongate::app

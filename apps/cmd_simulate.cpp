@@ -1,0 +1,64 @@
+#include <fmt/format.h>
+
+#include "apps/command.h"
+#include "apps/scene_file.h"
+#include "sim/core/error.h"
+#include "sim/core/log.h"
+#include "sim/core/progress.h"
+#include "sim/sim_stage.h"
+
+namespace photongate::app {
+namespace {
+
+struct SimulateArgs {
+    std::string scene, output;
+    std::optional<int64_t> photons;
+};
+
+int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
+    check_output_path(a.output, g.overwrite);
+    std::vector<std::string> extra;
+    if (a.photons) {
+        if (*a.photons < 1) throw UsageError(fmt::format("--photons {}: must be at least 1", *a.photons));
+        extra.push_back("simulation.photons_per_pulse=" + std::to_string(*a.photons));
+    }
+    LoadedScene s = load_scene_file(a.scene, g, extra);
+    const sim::SimConfig& cfg = s.config;
+    Progress progress("simulate", "pulses", cfg.total_pulses(), !g.quiet);
+    sim::SimulateOptions opt;
+    opt.output = a.output;
+    opt.threads = int(g.threads);
+    const sim::SimulateStats st = sim::run_simulate(cfg, s.doc.dump(), opt, progress);
+    progress.finish();
+    log::info("simulate", "{} pulses, {} photons/pulse, {} triangles, {} spans, {} values -> {}", st.pulses,
+              cfg.simulation.photons_per_pulse, st.triangles, st.spans, st.values, a.output);
+    log::info("simulate", "photons: {} stored of {} launched ({} escaped, {} absorbed, {} dropped after the gate)",
+              st.forward.stored, st.forward.launched, st.forward.escaped, st.forward.absorbed, st.forward.dropped_late);
+    log::info("simulate", "total expected counts {:.6g} photons ({:.6g} per pulse)", st.total_counts,
+              st.total_counts / std::max<uint64_t>(1, st.pulses));
+    const double run_s = std::max(1e-9, st.wall_s - st.setup_s);
+    log::info("simulate",
+              "wall {:.2f} s (setup {:.2f} s); {:.3g} photons/s, {:.3g} pulses/s, {:.3g} pixel samples/s; "
+              "thread-seconds: shoot {:.2f}, build {:.2f}, gather {:.2f}, binning {:.2f}; peak memory {:.0f} MiB",
+              st.wall_s, st.setup_s, st.forward.launched / run_s, st.pulses / run_s, st.capture.samples / run_s,
+              st.shoot_s, st.build_s, st.capture.gather_s, st.capture.binning_s, peak_memory_bytes() / 1048576.0);
+    return 0;
+}
+
+}  // namespace
+
+CommandSpec simulate_command(GlobalOptions& g) {
+    static SimulateArgs a;
+    CommandSpec c;
+    c.name = "simulate";
+    c.summary = "simulate a scene file pulse by pulse into a cube file (expected counts per pixel and bin)";
+    c.options = {
+        {"scene", "scene file (JSON with comments)", &a.scene, true},
+        {"-o,--output", "cube file to write (HDF5)", &a.output, true},
+        {"--photons", "photons traced per pulse (overrides simulation.photons_per_pulse)", &a.photons, false},
+    };
+    c.run = [&g] { return run_simulate_command(a, g); };
+    return c;
+}
+
+}  // namespace photongate::app

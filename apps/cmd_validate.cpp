@@ -1,0 +1,50 @@
+#include <fmt/format.h>
+
+#include <iostream>
+
+#include "apps/command.h"
+#include "apps/scene_file.h"
+
+namespace photongate::app {
+namespace {
+
+struct ValidateArgs {
+    std::string scene;
+    bool keys = false;
+};
+
+int run_validate(const ValidateArgs& a, const GlobalOptions& g) {
+    LoadedScene s = load_scene_file(a.scene, g);
+    if (a.keys) {
+        std::cout << "| key | type | unit | default | valid | meaning |\n|---|---|---|---|---|---|\n";
+        for (const KeyDoc& k : s.doc.declared_keys()) {
+            if (k.type == "any") continue;
+            std::cout << fmt::format("| `{}` | {} | {} | {} | {} | {} |\n", k.path, k.type, k.unit,
+                                     k.default_value.empty() ? "required" : "`" + k.default_value + "`", k.range, k.help);
+        }
+        return 0;
+    }
+    const auto& c = s.config;
+    std::cout << fmt::format("{}: ok ({} geometries, {} materials, {} tasks, {} pulses, {}x{} pixels, {} bins)\n",
+                             a.scene, c.scene.geometry.size(), c.scene.materials.size(), c.tasks.size(),
+                             c.total_pulses(), c.instrument.receiver.focal_plane.rows,
+                             c.instrument.receiver.focal_plane.cols, c.instrument.gate.n_bins);
+    return 0;
+}
+
+}  // namespace
+
+CommandSpec validate_command(GlobalOptions& g) {
+    static ValidateArgs a;
+    CommandSpec c;
+    c.name = "validate";
+    c.summary = "check a scene file (keys, types, ranges, files) and run nothing";
+    c.options = {
+        {"scene", "scene file (JSON with comments)", &a.scene, true},
+        {"--keys", "print every key the file's readers declare, as a Markdown table", &a.keys, false},
+    };
+    c.run = [&g] { return run_validate(a, g); };
+    return c;
+}
+
+}  // namespace photongate::app

@@ -1,0 +1,49 @@
+// Commands of the photongate binary. Each command lives in cmd_<name>.cpp and describes itself
+// with a CommandSpec: name, one-line summary, options, and the function that runs it. main.cpp
+// turns the specs into the command-line parser (CLI11 is compiled only there) and the help.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+#include <variant>
+#include <vector>
+
+namespace photongate::app {
+
+// Options every command takes.
+struct GlobalOptions {
+    std::vector<std::string> sets;  // --set key.path=value
+    std::optional<int64_t> seed;
+    int64_t threads = 0;
+    std::string log_level = "info";
+    std::string log_file;
+    bool quiet = false;
+    bool overwrite = false;
+};
+
+struct OptionSpec {
+    std::string flags;  // "-o,--output" or "scene" (positional)
+    std::string help;
+    std::variant<std::string*, std::vector<std::string>*, int64_t*, double*, bool*, std::optional<int64_t>*> target;
+    bool required = false;
+};
+
+struct CommandSpec {
+    std::string name;
+    std::string summary;
+    std::vector<OptionSpec> options;
+    std::function<int()> run;
+};
+
+CommandSpec simulate_command(GlobalOptions& g);
+CommandSpec validate_command(GlobalOptions& g);
+CommandSpec info_command(GlobalOptions& g);
+
+// Shared by commands: refuses to replace an existing output unless --overwrite was given.
+void check_output_path(const std::string& path, bool overwrite);
+// Peak resident memory of this process, bytes.
+uint64_t peak_memory_bytes();
+
+}  // namespace photongate::app

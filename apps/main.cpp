@@ -1,0 +1,110 @@
+// photongate: one binary, one command per stage. Exit codes: 0 ok, 1 usage or config error,
+// 2 input or external error, 3 internal error.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <iostream>
+#include <sys/resource.h>
+
+#include "apps/command.h"
+#include "sim/core/error.h"
+#include "sim/core/log.h"
+
+namespace photongate::app {
+
+uint64_t peak_memory_bytes() {
+    rusage ru{};
+    getrusage(RUSAGE_SELF, &ru);
+    return uint64_t(ru.ru_maxrss) * 1024;
+}
+
+void check_output_path(const std::string& path, bool overwrite) {
+    std::error_code ec;
+    if (std::filesystem::exists(path, ec) && !overwrite)
+        throw UsageError(path + " exists; pass --overwrite to replace it");
+}
+
+namespace {
+
+void add_option(CLI::App& cmd, const OptionSpec& o) {
+    std::visit(
+        [&](auto* target) {
+            using T = std::remove_pointer_t<decltype(target)>;
+            CLI::Option* opt;
+            if constexpr (std::is_same_v<T, bool>) {
+                opt = cmd.add_flag(o.flags, *target, o.help);
+            } else {
+                opt = cmd.add_option(o.flags, *target, o.help);
+            }
+            if (o.required) opt->required();
+        },
+        o.target);
+}
+
+void add_globals(CLI::App& cmd, GlobalOptions& g) {
+    cmd.add_option("--set", g.sets, "override a config key: key.path=value (repeatable)");
+    cmd.add_option("--seed", g.seed, "random seed (overrides simulation.seed / the detector seed)");
+    cmd.add_option("--threads", g.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 4096));
+    cmd.add_option("--log-level", g.log_level, "trace, debug, info, warn, error, off");
+    cmd.add_option("--log-file", g.log_file, "also write the log to this file");
+    cmd.add_flag("-q,--quiet", g.quiet, "no progress bar, warnings and errors only");
+    cmd.add_flag("--overwrite", g.overwrite, "replace existing outputs");
+}
+
+}  // namespace
+}  // namespace photongate::app
+
+int main(int argc, char** argv) {
+    using namespace photongate;
+    using namespace photongate::app;
+    GlobalOptions g;
+    std::vector<CommandSpec> commands{simulate_command(g), validate_command(g), info_command(g)};
+
+    CLI::App app{"photongate: laser-radar simulation and point-cloud products"};
+    app.require_subcommand(1);
+    app.set_version_flag("--version", std::string(PHOTONGATE_VERSION));
+    const CommandSpec* chosen = nullptr;
+    for (const CommandSpec& c : commands) {
+        CLI::App* cmd = app.add_subcommand(c.name, c.summary);
+        for (const OptionSpec& o : c.options) add_option(*cmd, o);
+        add_globals(*cmd, g);
+        cmd->callback([&chosen, &c] { chosen = &c; });
+    }
+    std::string help_topic;
+    CLI::App* help = app.add_subcommand("help", "show help for a command");
+    help->add_option("command", help_topic, "command name");
+    help->callback([&] {
+        for (const CommandSpec& c : commands)
+            if (c.name == help_topic) {
+                std::cout << app.get_subcommand(c.name)->help();
+                return;
+            }
+        std::cout << app.help();
+    });
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        std::fprintf(stderr, "usage error: %s\n", e.what());
+        std::fprintf(stderr, "run 'photongate --help' or 'photongate help COMMAND'\n");
+        return 1;
+    }
+    if (!chosen) return 0;  // help
+    try {
+        log::configure(g.quiet ? log::Level::kWarn : log::parse_level(g.log_level), g.log_file);
+        return chosen->run();
+    } catch (const Error& e) {
+        std::fprintf(stderr, "%s\n", e.what());
+        return e.exit_code();
+    } catch (const std::bad_alloc&) {
+        std::fprintf(stderr, "internal error: out of memory\n");
+        return 3;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "internal error: %s\n", e.what());
+        return 3;
+    }
+}

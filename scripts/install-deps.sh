@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages photongate needs to build, test and run. Idempotent; run as root.
+#   scripts/install-deps.sh          build + test dependencies
+# Packages already present are skipped by apt, so a second run takes seconds.
+set -euo pipefail
+if [ "$(id -u)" -ne 0 ]; then
+  echo "install-deps: run as root (apt-get install needs it)" >&2
+  exit 1
+fi
+pkgs=(
+  build-essential cmake ninja-build ccache pkg-config git
+  libembree-dev            # ray tracing (sim/trace)
+  libgdal-dev gdal-bin     # rasters, CRS (DEM loading, products)
+  libgeographiclib-dev     # geodesy (sim/core/geodesy)
+  libglm-dev libeigen3-dev
+  libtbb-dev               # threads
+  libhdf5-dev              # cube and detection files
+  libnanoflann-dev         # photon-map kd-tree
+  libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  python3-numpy python3-h5py python3-matplotlib python3-gdal
+)
+missing=()
+for p in "${pkgs[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "install-deps: all ${#pkgs[@]} packages present"
+  exit 0
+fi
+echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+apt-get update -q
+apt-get install -y -q --no-install-recommends "${missing[@]}"

@@ -1,0 +1,22 @@
+# sim/core: units, frames, geodesy, RNG, config, errors, logging, progress, HDF5 — shared by all stages.
+add_library(photongate_core STATIC
+  core/config.cpp core/geodesy.cpp core/h5.cpp core/log.cpp core/progress.cpp)
+target_include_directories(photongate_core PUBLIC ${PHOTONGATE_INCLUDE_ROOT})
+target_link_libraries(photongate_core
+  PUBLIC glm::glm fmt::fmt nlohmann_json::nlohmann_json
+  PRIVATE photongate::geographiclib spdlog::spdlog HDF5::HDF5)
+
+# sim: scene, tracing, photon mapping, capture, platform, cube writer.
+add_library(photongate_sim STATIC
+  capture/capture.cpp capture/focal_plane.cpp capture/gate.cpp capture/photon_map_solver.cpp
+  capture/time_binning.cpp
+  photon/atmosphere.cpp photon/photon_map.cpp photon/scatter.cpp
+  platform/platform.cpp
+  scanner/beam.cpp scanner/pulse.cpp scanner/scan_pattern.cpp
+  scene/crs.cpp scene/dem_loader.cpp scene/material.cpp scene/obj_loader.cpp scene/scene.cpp
+  trace/embree_scene.cpp
+  cube_writer.cpp sim_config.cpp sim_records.cpp sim_stage.cpp)
+target_link_libraries(photongate_sim
+  PUBLIC photongate_core
+  PRIVATE embree GDAL::GDAL TBB::tbb nanoflann::nanoflann)
+target_compile_definitions(photongate_sim PRIVATE PHOTONGATE_VERSION="${PROJECT_VERSION}+${PHOTONGATE_GIT_COMMIT}")

@@ -1,0 +1,72 @@
+#include "sim/capture/time_binning.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace photongate::sim {
+
+BinKernel::BinKernel(const PulseProfile& pulse, const GateConfig& gate) : n_bins_(gate.n_bins) {
+    // Node spacing at most a quarter of the bin and of the pulse's standard deviation.
+    const double sigma = std::max(pulse.stddev_s(), 1e-15);
+    s_ = int(std::clamp(std::ceil(4.0 * gate.delta_s / sigma), 4.0, 64.0));
+    node_s_ = gate.delta_s / s_;
+    const double lo = pulse.support_lo_s(), hi = pulse.support_hi_s();
+    m_lo_ = int(std::floor(lo / node_s_)) - s_ - 1;
+    m_hi_ = int(std::ceil(hi / node_s_)) + 1;
+    k_.resize(size_t(m_hi_ - m_lo_ + 1));
+    for (int m = m_lo_; m <= m_hi_; ++m)
+        k_[size_t(m - m_lo_)] = pulse.cdf((m + s_) * node_s_) - pulse.cdf(m * node_s_);
+    // Nodes whose pulse can overlap [0, n_bins·Δ): τ + hi > 0 and τ + lo < n_bins·Δ.
+    j_min_ = int64_t(std::floor(-hi / node_s_)) - 1;
+    j_max_ = int64_t(std::ceil((gate.n_bins * gate.delta_s - lo) / node_s_)) + 1;
+}
+
+ImpulseHistogram::ImpulseHistogram(const BinKernel* kernel) { reset(kernel); }
+
+void ImpulseHistogram::reset(const BinKernel* kernel) {
+    kernel_ = kernel;
+    if (!kernel) return;
+    node_s_ = kernel->node_spacing_s();
+    j_min_ = kernel->j_min();
+    nodes_.assign(size_t(kernel->j_max() - kernel->j_min() + 2), 0.0);
+    bins_.assign(kernel->n_bins(), 0.0);
+    lo_ = SIZE_MAX, hi_ = 0;
+}
+
+bool ImpulseHistogram::bin_and_clear(uint32_t& first, std::vector<float>& values) {
+    values.clear();
+    if (empty()) return false;
+    const BinKernel& K = *kernel_;
+    const int S = K.oversample();
+    const int64_t n_bins = K.n_bins();
+    int64_t k_first = n_bins, k_last = -1;
+    for (size_t j = lo_; j <= hi_; ++j) {
+        const double h = nodes_[j];
+        if (h == 0.0) continue;
+        nodes_[j] = 0.0;
+        const int64_t jg = int64_t(j) + j_min_;
+        // Bins k with m = k·S − jg in [m_lo, m_hi].
+        int64_t k0 = int64_t(std::ceil(double(jg + K.m_lo()) / S));
+        int64_t k1 = int64_t(std::floor(double(jg + K.m_hi()) / S));
+        k0 = std::max<int64_t>(k0, 0);
+        k1 = std::min<int64_t>(k1, n_bins - 1);
+        for (int64_t k = k0; k <= k1; ++k) bins_[size_t(k)] += h * K(int(k * S - jg));
+        if (k0 <= k1) k_first = std::min(k_first, k0), k_last = std::max(k_last, k1);
+    }
+    lo_ = SIZE_MAX, hi_ = 0;
+    if (k_last < 0) return false;
+    // Trim to the bins that are non-zero in float.
+    int64_t a = k_first, b = k_last;
+    while (a <= b && float(bins_[size_t(a)]) <= 0.0f) bins_[size_t(a++)] = 0.0;
+    while (b >= a && float(bins_[size_t(b)]) <= 0.0f) bins_[size_t(b--)] = 0.0;
+    for (int64_t k = a; k <= b; ++k) {
+        values.push_back(float(bins_[size_t(k)]));
+        bins_[size_t(k)] = 0.0;
+    }
+    for (int64_t k = k_first; k < a; ++k) bins_[size_t(k)] = 0.0;
+    for (int64_t k = b + 1; k <= k_last; ++k) bins_[size_t(k)] = 0.0;
+    first = uint32_t(a);
+    return !values.empty();
+}
+
+}  // namespace photongate::sim

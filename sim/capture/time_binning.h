@@ -1,0 +1,73 @@
+// From photon arrival times to fractional counts per gate bin. Each gathered photon deposits
+// its expected count at its arrival time τ (relative to the gate start) onto a fine grid of
+// nodes (spacing δ = Δ/S, linear split between the two neighbours: the count-weighted mean
+// time is kept exactly). The pulse profile is then integrated over every bin for every node:
+//   counts[k] = Σ_j h_j · (F((k+1)Δ − τ_j) − F(kΔ − τ_j)),
+// F the pulse CDF, which depends only on m = k·S − j, so the kernel is one table per run.
+// The added variance of the split (≤ δ²/4) is below 1/16 of the pulse's own for the S chosen.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "sim/capture/gate.h"
+#include "sim/scanner/pulse.h"
+
+namespace photongate::sim {
+
+class BinKernel {
+public:
+    BinKernel() = default;
+    BinKernel(const PulseProfile& pulse, const GateConfig& gate);
+    int oversample() const { return s_; }
+    double node_spacing_s() const { return node_s_; }
+    // K[m] for m in [m_lo, m_hi].
+    int m_lo() const { return m_lo_; }
+    int m_hi() const { return m_hi_; }
+    double operator()(int m) const { return k_[size_t(m - m_lo_)]; }
+    uint32_t n_bins() const { return n_bins_; }
+    // Node index range that can reach the gate: [j_min, j_max].
+    int64_t j_min() const { return j_min_; }
+    int64_t j_max() const { return j_max_; }
+
+private:
+    int s_ = 4;
+    double node_s_ = 0;
+    int m_lo_ = 0, m_hi_ = 0;
+    std::vector<double> k_;
+    uint32_t n_bins_ = 0;
+    int64_t j_min_ = 0, j_max_ = 0;
+};
+
+// One pixel's arrivals on the node grid, then its binned counts. Reused pixel after pixel
+// (clear() touches only what was deposited). Not thread-safe: one per worker.
+class ImpulseHistogram {
+public:
+    explicit ImpulseHistogram(const BinKernel* kernel = nullptr);
+    void reset(const BinKernel* kernel);
+    // An expected count n arriving at tau_s after the gate start.
+    void deposit(double tau_s, double n) {
+        const double x = tau_s / node_s_ - double(j_min_);
+        if (!(x >= 0.0) || x >= double(nodes_.size() - 1)) return;  // cannot reach the gate
+        const size_t j = size_t(x);
+        const double f = x - double(j);
+        nodes_[j] += (1.0 - f) * n;
+        nodes_[j + 1] += f * n;
+        lo_ = std::min(lo_, j);
+        hi_ = std::max(hi_, j + 1);
+    }
+    bool empty() const { return lo_ > hi_; }
+    // Integrates the pulse over the bins. Writes the bins [first, first + values.size()) that
+    // hold non-zero counts to (first, values) and returns false if none does. Then clears.
+    bool bin_and_clear(uint32_t& first, std::vector<float>& values);
+
+private:
+    const BinKernel* kernel_ = nullptr;
+    double node_s_ = 1.0;
+    int64_t j_min_ = 0;
+    std::vector<double> nodes_;
+    std::vector<double> bins_;
+    size_t lo_ = SIZE_MAX, hi_ = 0;
+};
+
+}  // namespace photongate::sim

@@ -1,0 +1,346 @@
+#include "sim/core/h5.h"
+
+#include <fmt/format.h>
+#include <hdf5.h>
+
+#include <mutex>
+
+#include "sim/core/error.h"
+
+namespace photongate::h5 {
+namespace {
+
+void silence_hdf5() {
+    static std::once_flag once;
+    std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
+}
+
+// The innermost message of HDF5's error stack, for our messages.
+std::string hdf5_message() {
+    std::string msg;
+    H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD,
+             [](unsigned n, const H5E_error2_t* e, void* data) -> herr_t {
+                 auto* m = static_cast<std::string*>(data);
+                 if (e->desc && *e->desc) *m = e->desc;
+                 return 0;
+             },
+             &msg);
+    H5Eclear2(H5E_DEFAULT);
+    return msg.empty() ? "unknown HDF5 error" : msg;
+}
+
+hid_t native(Type t) {
+    switch (t) {
+        case Type::kU8: return H5T_NATIVE_UINT8;
+        case Type::kU16: return H5T_NATIVE_UINT16;
+        case Type::kU32: return H5T_NATIVE_UINT32;
+        case Type::kU64: return H5T_NATIVE_UINT64;
+        case Type::kI32: return H5T_NATIVE_INT32;
+        case Type::kI64: return H5T_NATIVE_INT64;
+        case Type::kF32: return H5T_NATIVE_FLOAT;
+        case Type::kF64: return H5T_NATIVE_DOUBLE;
+    }
+    return H5T_NATIVE_FLOAT;
+}
+
+// Files are little-endian on disk whatever the host.
+hid_t stored(Type t) {
+    switch (t) {
+        case Type::kU8: return H5T_STD_U8LE;
+        case Type::kU16: return H5T_STD_U16LE;
+        case Type::kU32: return H5T_STD_U32LE;
+        case Type::kU64: return H5T_STD_U64LE;
+        case Type::kI32: return H5T_STD_I32LE;
+        case Type::kI64: return H5T_STD_I64LE;
+        case Type::kF32: return H5T_IEEE_F32LE;
+        case Type::kF64: return H5T_IEEE_F64LE;
+    }
+    return H5T_IEEE_F32LE;
+}
+
+[[noreturn]] void fail_write(const std::string& file, const std::string& call, const std::string& what) {
+    throw ExternalError("hdf5", call, fmt::format("{}: {}: {}", file, what, hdf5_message()));
+}
+[[noreturn]] void fail_read(const std::string& file, const std::string& what) {
+    throw InputError(file, fmt::format("{} ({})", what, hdf5_message()));
+}
+
+}  // namespace
+
+Handle& Handle::operator=(Handle&& o) noexcept {
+    if (this != &o) {
+        this->~Handle();
+        id_ = o.id_;
+        o.id_ = -1;
+    }
+    return *this;
+}
+
+Handle::~Handle() {
+    if (id_ < 0) return;
+    switch (H5Iget_type(id_)) {
+        case H5I_FILE: H5Fclose(id_); break;
+        case H5I_GROUP: H5Gclose(id_); break;
+        case H5I_DATASET: H5Dclose(id_); break;
+        case H5I_DATASPACE: H5Sclose(id_); break;
+        case H5I_ATTR: H5Aclose(id_); break;
+        case H5I_DATATYPE: H5Tclose(id_); break;
+        case H5I_GENPROP_LST: H5Pclose(id_); break;
+        default: break;
+    }
+    id_ = -1;
+}
+
+File File::create(const std::filesystem::path& path) {
+    silence_hdf5();
+    auto name = std::make_shared<const std::string>(path.string());
+    const hid_t f = H5Fcreate(name->c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    if (f < 0) fail_write(*name, "H5Fcreate", "cannot create file");
+    return File(Handle(f), name);
+}
+
+File File::open(const std::filesystem::path& path) {
+    silence_hdf5();
+    auto name = std::make_shared<const std::string>(path.string());
+    std::error_code ec;
+    if (!std::filesystem::is_regular_file(path, ec)) throw InputError(*name, "no such file");
+    if (H5Fis_hdf5(name->c_str()) <= 0) {
+        H5Eclear2(H5E_DEFAULT);
+        throw InputError(*name, "not an HDF5 file (or truncated)");
+    }
+    const hid_t f = H5Fopen(name->c_str(), H5F_ACC_RDONLY, H5P_DEFAULT);
+    if (f < 0) fail_read(*name, "cannot open HDF5 file");
+    return File(Handle(f), name);
+}
+
+void File::flush() {
+    if (H5Fflush(h_.id(), H5F_SCOPE_GLOBAL) < 0) fail_write(*file_, "H5Fflush", "flush failed");
+}
+
+void File::close() {
+    h_ = Handle();
+}
+
+Location Location::create_group(const std::string& name) {
+    const hid_t g = H5Gcreate2(h_.id(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    if (g < 0) fail_write(*file_, "H5Gcreate2", "group " + name);
+    return Location(Handle(g), file_);
+}
+
+Location Location::open_group(const std::string& name) const {
+    if (!exists(name)) throw InputError(*file_, "missing group /" + name);
+    const hid_t g = H5Gopen2(h_.id(), name.c_str(), H5P_DEFAULT);
+    if (g < 0) fail_read(*file_, "cannot open group " + name);
+    return Location(Handle(g), file_);
+}
+
+bool Location::exists(const std::string& name) const {
+    const htri_t r = H5Lexists(h_.id(), name.c_str(), H5P_DEFAULT);
+    H5Eclear2(H5E_DEFAULT);
+    return r > 0;
+}
+
+bool Location::has_attr(const std::string& name) const { return H5Aexists(h_.id(), name.c_str()) > 0; }
+
+namespace {
+// Attributes are replaced when written again (n_pulses, complete at the end of a cube).
+void drop_attr(hid_t loc, const std::string& name) {
+    if (H5Aexists(loc, name.c_str()) > 0) H5Adelete(loc, name.c_str());
+}
+}  // namespace
+
+void Location::write_attr(const std::string& name, const std::string& value) {
+    drop_attr(h_.id(), name);
+    Handle type(H5Tcopy(H5T_C_S1));
+    H5Tset_size(type.id(), std::max<size_t>(1, value.size()));
+    H5Tset_cset(type.id(), H5T_CSET_UTF8);
+    Handle space(H5Screate(H5S_SCALAR));
+    Handle a(H5Acreate2(h_.id(), name.c_str(), type.id(), space.id(), H5P_DEFAULT, H5P_DEFAULT));
+    if (!a.valid()) fail_write(*file_, "H5Acreate2", "attribute " + name);
+    const std::string padded = value.empty() ? std::string(1, '\0') : value;
+    if (H5Awrite(a.id(), type.id(), padded.data()) < 0) fail_write(*file_, "H5Awrite", "attribute " + name);
+}
+
+void Location::write_attr(const std::string& name, int64_t value) {
+    drop_attr(h_.id(), name);
+    Handle space(H5Screate(H5S_SCALAR));
+    Handle a(H5Acreate2(h_.id(), name.c_str(), H5T_STD_I64LE, space.id(), H5P_DEFAULT, H5P_DEFAULT));
+    if (!a.valid() || H5Awrite(a.id(), H5T_NATIVE_INT64, &value) < 0)
+        fail_write(*file_, "H5Awrite", "attribute " + name);
+}
+
+void Location::write_attr(const std::string& name, double value) {
+    drop_attr(h_.id(), name);
+    Handle space(H5Screate(H5S_SCALAR));
+    Handle a(H5Acreate2(h_.id(), name.c_str(), H5T_IEEE_F64LE, space.id(), H5P_DEFAULT, H5P_DEFAULT));
+    if (!a.valid() || H5Awrite(a.id(), H5T_NATIVE_DOUBLE, &value) < 0)
+        fail_write(*file_, "H5Awrite", "attribute " + name);
+}
+
+void Location::write_attr(const std::string& name, const std::vector<double>& values) {
+    drop_attr(h_.id(), name);
+    const hsize_t n = values.size();
+    Handle space(H5Screate_simple(1, &n, nullptr));
+    Handle a(H5Acreate2(h_.id(), name.c_str(), H5T_IEEE_F64LE, space.id(), H5P_DEFAULT, H5P_DEFAULT));
+    if (!a.valid() || H5Awrite(a.id(), H5T_NATIVE_DOUBLE, values.data()) < 0)
+        fail_write(*file_, "H5Awrite", "attribute " + name);
+}
+
+namespace {
+Handle open_attr(hid_t loc, const std::string& name, const std::string& file) {
+    if (H5Aexists(loc, name.c_str()) <= 0) throw InputError(file, "missing attribute '" + name + "'");
+    Handle a(H5Aopen(loc, name.c_str(), H5P_DEFAULT));
+    if (!a.valid()) throw InputError(file, "cannot open attribute '" + name + "'");
+    return a;
+}
+}  // namespace
+
+std::string Location::attr_string(const std::string& name) const {
+    Handle a = open_attr(h_.id(), name, *file_);
+    Handle type(H5Aget_type(a.id()));
+    if (H5Tget_class(type.id()) != H5T_STRING)
+        throw InputError(*file_, "attribute '" + name + "' is not a string");
+    if (H5Tis_variable_str(type.id()) > 0) {
+        Handle mem(H5Tcopy(H5T_C_S1));
+        H5Tset_size(mem.id(), H5T_VARIABLE);
+        H5Tset_cset(mem.id(), H5Tget_cset(type.id()));
+        char* s = nullptr;
+        if (H5Aread(a.id(), mem.id(), &s) < 0) fail_read(*file_, "cannot read attribute " + name);
+        std::string out = s ? s : "";
+        H5free_memory(s);
+        return out;
+    }
+    const size_t size = H5Tget_size(type.id());
+    std::string out(size, '\0');
+    Handle mem(H5Tcopy(H5T_C_S1));
+    H5Tset_size(mem.id(), size);
+    H5Tset_cset(mem.id(), H5Tget_cset(type.id()));
+    if (H5Aread(a.id(), mem.id(), out.data()) < 0) fail_read(*file_, "cannot read attribute " + name);
+    while (!out.empty() && out.back() == '\0') out.pop_back();
+    return out;
+}
+
+int64_t Location::attr_int(const std::string& name) const {
+    Handle a = open_attr(h_.id(), name, *file_);
+    int64_t v = 0;
+    if (H5Aread(a.id(), H5T_NATIVE_INT64, &v) < 0) fail_read(*file_, "attribute '" + name + "' is not an integer");
+    return v;
+}
+
+double Location::attr_double(const std::string& name) const {
+    Handle a = open_attr(h_.id(), name, *file_);
+    double v = 0;
+    if (H5Aread(a.id(), H5T_NATIVE_DOUBLE, &v) < 0) fail_read(*file_, "attribute '" + name + "' is not a number");
+    return v;
+}
+
+std::vector<double> Location::attr_doubles(const std::string& name) const {
+    Handle a = open_attr(h_.id(), name, *file_);
+    Handle space(H5Aget_space(a.id()));
+    const hssize_t n = H5Sget_simple_extent_npoints(space.id());
+    std::vector<double> v(std::max<hssize_t>(n, 0));
+    if (H5Aread(a.id(), H5T_NATIVE_DOUBLE, v.data()) < 0) fail_read(*file_, "cannot read attribute " + name);
+    return v;
+}
+
+void Location::write_raw(const std::string& name, const void* data, size_t n, Type type,
+                         const std::vector<uint64_t>& dims, bool compress) {
+    std::vector<hsize_t> d(dims.begin(), dims.end());
+    uint64_t total = 1;
+    for (auto x : d) total *= x;
+    if (total != n) throw Error(fmt::format("internal error: dataset {} has {} values for {} cells", name, n, total));
+    Handle space(H5Screate_simple(int(d.size()), d.data(), nullptr));
+    Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
+    if (compress && total > 0 && total * 4 > 4096) {
+        std::vector<hsize_t> chunk = d;
+        // Chunk along the first dimension, ~64k values per chunk.
+        uint64_t row = total / std::max<hsize_t>(1, d[0]);
+        chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(d[0], 65536 / std::max<uint64_t>(1, row)));
+        H5Pset_chunk(dcpl.id(), int(chunk.size()), chunk.data());
+        H5Pset_shuffle(dcpl.id());
+        H5Pset_deflate(dcpl.id(), 4);
+    }
+    Handle ds(H5Dcreate2(h_.id(), name.c_str(), stored(type), space.id(), H5P_DEFAULT, dcpl.id(), H5P_DEFAULT));
+    if (!ds.valid()) fail_write(*file_, "H5Dcreate2", "dataset " + name);
+    if (total > 0 && H5Dwrite(ds.id(), native(type), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
+        fail_write(*file_, "H5Dwrite", "dataset " + name);
+}
+
+AppendableDataset Location::create_appendable_raw(const std::string& name, Type type,
+                                                  const std::vector<uint64_t>& row_dims,
+                                                  uint64_t chunk_rows) {
+    std::vector<hsize_t> d{0}, maxd{H5S_UNLIMITED}, chunk{std::max<uint64_t>(1, chunk_rows)};
+    uint64_t row_size = 1;
+    for (auto x : row_dims) d.push_back(x), maxd.push_back(x), chunk.push_back(x), row_size *= x;
+    Handle space(H5Screate_simple(int(d.size()), d.data(), maxd.data()));
+    Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
+    H5Pset_chunk(dcpl.id(), int(chunk.size()), chunk.data());
+    H5Pset_shuffle(dcpl.id());
+    H5Pset_deflate(dcpl.id(), 4);
+    Handle ds(H5Dcreate2(h_.id(), name.c_str(), stored(type), space.id(), H5P_DEFAULT, dcpl.id(), H5P_DEFAULT));
+    if (!ds.valid()) fail_write(*file_, "H5Dcreate2", "dataset " + name);
+    AppendableDataset a;
+    a.ds_ = std::move(ds);
+    a.type_ = type;
+    a.row_dims_ = row_dims;
+    a.row_size_ = row_size;
+    a.name_ = name;
+    a.file_ = file_;
+    return a;
+}
+
+void AppendableDataset::append_raw(const void* data, size_t n_values, Type type) {
+    if (type != type_ || n_values % row_size_ != 0)
+        throw Error(fmt::format("internal error: append to {} with {} values (row size {})", name_, n_values, row_size_));
+    const uint64_t n_rows = n_values / row_size_;
+    if (n_rows == 0) return;
+    std::vector<hsize_t> newdims{rows_ + n_rows}, start{rows_}, count{n_rows};
+    for (auto x : row_dims_) newdims.push_back(x), start.push_back(0), count.push_back(x);
+    if (H5Dset_extent(ds_.id(), newdims.data()) < 0) fail_write(*file_, "H5Dset_extent", "dataset " + name_);
+    Handle fspace(H5Dget_space(ds_.id()));
+    H5Sselect_hyperslab(fspace.id(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr);
+    Handle mspace(H5Screate_simple(int(count.size()), count.data(), nullptr));
+    if (H5Dwrite(ds_.id(), native(type_), mspace.id(), fspace.id(), H5P_DEFAULT, data) < 0)
+        fail_write(*file_, "H5Dwrite", "dataset " + name_);
+    rows_ += n_rows;
+}
+
+std::vector<uint64_t> Location::dims(const std::string& name) const {
+    if (!exists(name)) throw InputError(*file_, "missing dataset " + name);
+    Handle ds(H5Dopen2(h_.id(), name.c_str(), H5P_DEFAULT));
+    if (!ds.valid()) fail_read(*file_, "cannot open dataset " + name);
+    Handle space(H5Dget_space(ds.id()));
+    const int rank = H5Sget_simple_extent_ndims(space.id());
+    std::vector<hsize_t> d(std::max(rank, 0));
+    H5Sget_simple_extent_dims(space.id(), d.data(), nullptr);
+    return {d.begin(), d.end()};
+}
+
+void Location::read_raw(const std::string& name, Type type, void* ctx, void* (*alloc)(void*, size_t)) const {
+    const auto d = dims(name);
+    uint64_t total = 1;
+    for (auto x : d) total *= x;
+    Handle ds(H5Dopen2(h_.id(), name.c_str(), H5P_DEFAULT));
+    void* buf = alloc(ctx, total);
+    if (total > 0 && H5Dread(ds.id(), native(type), H5S_ALL, H5S_ALL, H5P_DEFAULT, buf) < 0)
+        fail_read(*file_, "cannot read dataset " + name);
+}
+
+void Location::read_rows_raw(const std::string& name, Type type, uint64_t first, uint64_t count, void* out) const {
+    const auto d = dims(name);
+    if (d.empty() || first + count > d[0])
+        throw InputError(*file_, fmt::format("dataset {}: rows [{}, {}) outside its {} rows", name, first,
+                                             first + count, d.empty() ? 0 : d[0]));
+    if (count == 0) return;
+    Handle ds(H5Dopen2(h_.id(), name.c_str(), H5P_DEFAULT));
+    std::vector<hsize_t> start(d.size(), 0), cnt(d.begin(), d.end());
+    start[0] = first;
+    cnt[0] = count;
+    Handle fspace(H5Dget_space(ds.id()));
+    H5Sselect_hyperslab(fspace.id(), H5S_SELECT_SET, start.data(), nullptr, cnt.data(), nullptr);
+    Handle mspace(H5Screate_simple(int(cnt.size()), cnt.data(), nullptr));
+    if (H5Dread(ds.id(), native(type), mspace.id(), fspace.id(), H5P_DEFAULT, out) < 0)
+        fail_read(*file_, "cannot read dataset " + name);
+}
+
+}  // namespace photongate::h5

@@ -1,0 +1,94 @@
+#include "sim/photon/scatter.h"
+
+#include <glm/geometric.hpp>
+#include <algorithm>
+#include <vector>
+
+namespace photongate::sim {
+
+void ForwardStats::merge(const ForwardStats& o) {
+    launched += o.launched, rays += o.rays, stored += o.stored, escaped += o.escaped;
+    absorbed += o.absorbed, dropped_late += o.dropped_late;
+    launched_weight += o.launched_weight, stored_first_weight += o.stored_first_weight;
+}
+
+namespace {
+
+// State of the photons still alive in a batch.
+struct PathBatch {
+    std::vector<Ray> rays;
+    std::vector<Hit> hits;
+    std::vector<double> weight, time_s;
+    std::vector<Rng> rng;
+    void clear() {
+        rays.clear(), weight.clear(), time_s.clear(), rng.clear();
+    }
+};
+
+// Offset along the normal that clears float self-intersection at this distance from the origin.
+double surface_epsilon(const glm::dvec3& p) {
+    const double m = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)});
+    return 1e-4 + 4e-7 * m;
+}
+
+}  // namespace
+
+void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t count, PhotonStore& out,
+                        ForwardStats& stats) {
+    thread_local PathBatch cur, next;
+    cur.clear();
+    for (uint32_t i = 0; i < count; ++i) {
+        Rng launch(p.seed, p.pulse, RngStream::kEmitter, first + i);
+        glm::dvec3 o, d;
+        p.emitter.launch(launch, o, d);
+        cur.rays.push_back({o, d, 1e30});
+        cur.weight.push_back(p.weight_per_photon);
+        cur.time_s.push_back(0.0);
+        cur.rng.emplace_back(p.seed, p.pulse, RngStream::kScatter, first + i);
+    }
+    stats.launched += count;
+    stats.launched_weight += p.weight_per_photon * count;
+    const double alpha = p.scene->atmosphere.extinction_per_m;
+    for (uint32_t bounce = 0; bounce < p.max_bounces && !cur.rays.empty(); ++bounce) {
+        cur.hits.resize(cur.rays.size());
+        p.tracer->intersect(cur.rays, cur.hits, /*coherent=*/bounce == 0);
+        stats.rays += cur.rays.size();
+        next.clear();
+        for (size_t k = 0; k < cur.rays.size(); ++k) {
+            const Hit& h = cur.hits[k];
+            if (!h.valid) {
+                ++stats.escaped;
+                continue;
+            }
+            const Ray& r = cur.rays[k];
+            const double t = cur.time_s[k] + h.t_m / kSpeedOfLight_mps;
+            const double w = alpha > 0.0 ? cur.weight[k] * std::exp(-alpha * h.t_m) : cur.weight[k];
+            // Earliest possible arrival: straight back to the receiver from here.
+            if (t + glm::length(p.receiver_enu - h.p_enu) / kSpeedOfLight_mps > p.drop_after_s) {
+                ++stats.dropped_late;
+                continue;
+            }
+            out.push(h.p_enu, r.dir_enu, h.n_enu, w, t, h.material, uint8_t(bounce));
+            ++stats.stored;
+            if (bounce == 0) stats.stored_first_weight += w;
+            if (bounce + 1 >= p.max_bounces) continue;
+            const Material& m = p.scene->materials[h.material];
+            Rng& rng = cur.rng[k];
+            const double a = albedo(m, -r.dir_enu, h.n_enu);
+            if (!(rng.uniform() < a)) {
+                ++stats.absorbed;
+                continue;
+            }
+            const double u1 = rng.uniform(), u2 = rng.uniform();
+            const glm::dvec3 wo = sample_direction(m, h.n_enu, u1, u2);
+            // For the Lambertian family f·cos/pdf = albedo, so the survivor's weight is unchanged.
+            next.rays.push_back({h.p_enu + surface_epsilon(h.p_enu) * h.n_enu, wo, 1e30});
+            next.weight.push_back(w);
+            next.time_s.push_back(t);
+            next.rng.push_back(rng);
+        }
+        std::swap(cur, next);
+    }
+}
+
+}  // namespace photongate::sim

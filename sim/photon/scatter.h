@@ -1,0 +1,40 @@
+// The forward pass (photon shooting): photons leave the emitter, are traced through the scene
+// and stored at every surface interaction; they continue by importance-sampling the BRDF
+// (weight ×= f·cos/pdf / P_survive) with Russian roulette on the albedo, up to max_bounces.
+// Atmospheric extinction multiplies the weight by exp(−α·d) on every segment. A photon is
+// dropped as soon as even its direct return to the receiver would arrive after the gate closes.
+#pragma once
+
+#include <cstdint>
+
+#include "sim/photon/emitter.h"
+#include "sim/photon/photon_map.h"
+#include "sim/scene/scene.h"
+#include "sim/trace/embree_scene.h"
+
+namespace photongate::sim {
+
+struct ForwardPassParams {
+    const EmbreeScene* tracer = nullptr;
+    const Scene* scene = nullptr;
+    Emitter emitter;
+    glm::dvec3 receiver_enu{0.0};
+    double weight_per_photon = 0.0;  // N₀ / N_model
+    double drop_after_s = 1e30;      // arrival time after which nothing reaches the gate
+    uint32_t max_bounces = 4;
+    uint64_t seed = 0, pulse = 0;
+};
+
+// Counters; merged across batches by summation.
+struct ForwardStats {
+    uint64_t launched = 0, rays = 0, stored = 0, escaped = 0, absorbed = 0, dropped_late = 0;
+    double launched_weight = 0, stored_first_weight = 0;
+    void merge(const ForwardStats& o);
+};
+
+// Traces photons [first, first + count) of the pulse; appends the stored photons to `out` in a
+// deterministic order (by bounce, then photon index).
+void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t count, PhotonStore& out,
+                        ForwardStats& stats);
+
+}  // namespace photongate::sim

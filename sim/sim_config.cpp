@@ -1,0 +1,89 @@
+#include "sim/sim_config.h"
+
+#include <fmt/format.h>
+
+namespace photongate::sim {
+namespace {
+
+SimulationConfig read_simulation(std::optional<ConfigReader> r) {
+    SimulationConfig s;
+    if (!r) return s;
+    s.photons_per_pulse = uint64_t(r->integer("photons_per_pulse", 200000, Range::closed(1, 1e10),
+                                              "photons traced per pulse (N_model)"));
+    s.seed = uint64_t(r->integer("seed", 1, Range::closed(0, 9.0e18), "random seed"));
+    s.max_bounces = uint32_t(r->integer("max_bounces", 4, Range::closed(1, 64),
+                                        "surface interactions per photon path"));
+    s.samples_per_pixel_side = uint32_t(r->integer("samples_per_pixel_side", 2, Range::closed(1, 64),
+                                                   "n: n×n stratified sample rays per pixel"));
+    s.jitter_samples = r->boolean("jitter_samples", true, "jitter each stratified sample inside its stratum");
+    s.terrain_min_m = r->meters("terrain_min_m", -500.0, Range::closed(-1e4, 1e4),
+                                "lowest terrain height (ENU z) for the DEM view region").value();
+    s.terrain_max_m = r->meters("terrain_max_m", 500.0, Range::closed(-1e4, 1e4),
+                                "highest terrain height (ENU z) for the DEM view region").value();
+    if (s.terrain_max_m < s.terrain_min_m) r->fail("terrain_max_m", "must be at least terrain_min_m");
+    s.view_margin_m = r->meters("view_margin_m", 50.0, Range::closed(0, 1e5),
+                                "margin around the DEM view region").value();
+    if (auto g = r->optional_child("gather", "photon-map radiance estimate")) {
+        const int modes = g->has("radius_pixels") + g->has("radius_m") + g->has("k_nearest");
+        if (modes > 1) g->fail("radius_pixels", "give one of radius_pixels, radius_m, k_nearest");
+        if (g->has("radius_m")) {
+            s.gather.mode = GatherConfig::Mode::kRadius;
+            s.gather.radius_m = g->meters("radius_m", std::nullopt, Range::open_closed(0, 1e3), "fixed gather radius").value();
+        } else if (g->has("k_nearest")) {
+            s.gather.mode = GatherConfig::Mode::kNearest;
+            s.gather.k_nearest = uint32_t(g->integer("k_nearest", std::nullopt, Range::closed(1, 4096), "photons per estimate"));
+            s.gather.max_radius_m = g->meters("max_radius_m", 10.0, Range::open_closed(0, 1e3), "largest k-nearest radius").value();
+        } else {
+            s.gather.radius_pixels = g->number("radius_pixels", 0.5, Range::open_closed(0, 100),
+                                               "gather radius in pixel footprints (√(ifov_x·ifov_y)·range)");
+        }
+        for (const char* k : {"radius_pixels", "radius_m", "k_nearest", "max_radius_m"}) g->declare_consumed(k);
+        s.gather.normal_cos_min = g->number("normal_cos_min", 0.5, Range::closed(-1, 1),
+                                            "least cosine between photon and sample surface normals");
+    }
+    return s;
+}
+
+std::vector<TaskConfig> read_tasks(ConfigReader& root, double prf_hz) {
+    std::vector<TaskConfig> tasks;
+    for (ConfigReader t : root.objects("tasks", 1, "time windows to simulate")) {
+        TaskConfig task;
+        task.start_s = t.seconds("start_s", 0.0, Range::closed(-1e9, 1e9), "first emission time").value();
+        if (t.has("pulses") == t.has("stop_s")) t.fail("pulses", "give exactly one of pulses, stop_s");
+        if (t.has("pulses")) {
+            task.pulses = uint64_t(t.integer("pulses", std::nullopt, Range::closed(1, 1e9), "pulses in the window"));
+            t.declare_consumed("stop_s");
+        } else {
+            const double stop = t.seconds("stop_s", std::nullopt, Range::closed(-1e9, 1e9), "end of the window").value();
+            if (!(stop > task.start_s)) t.fail("stop_s", fmt::format("must be after start_s = {:g} s", task.start_s));
+            task.pulses = uint64_t(std::floor((stop - task.start_s) * prf_hz + 1e-9));
+            if (task.pulses == 0) t.fail("stop_s", "the window holds no pulse at the source's prf_hz");
+            t.declare_consumed("pulses");
+        }
+        tasks.push_back(task);
+    }
+    return tasks;
+}
+
+}  // namespace
+
+uint64_t SimConfig::total_pulses() const {
+    uint64_t n = 0;
+    for (const auto& t : tasks) n += t.pulses;
+    return n;
+}
+
+SimConfig read_sim_config(ConfigReader root) {
+    SimConfig c;
+    c.scene = read_scene_config(root.child("scene", "scene geometry, materials, atmosphere"));
+    ConfigReader instr = root.child("instrument", "source, receiver and gate");
+    c.instrument.source = read_source(instr.child("source", "laser source"));
+    c.instrument.receiver = read_receiver(instr.child("receiver", "receiver optics and focal plane"));
+    c.instrument.gate = read_gate(instr.child("gate", "time gate"));
+    c.platform = read_platform(root.child("platform", "platform pose, mount"));
+    c.tasks = read_tasks(root, c.instrument.source.prf_hz);
+    c.simulation = read_simulation(root.optional_child("simulation", "Monte Carlo settings"));
+    return c;
+}
+
+}  // namespace photongate::sim

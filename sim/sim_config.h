@@ -1,0 +1,63 @@
+// The whole simulate-stage configuration, read from a scene file (DESIGN §4) by one reader per
+// concept. read_sim_config() consumes every key or throws ConfigError.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "sim/capture/focal_plane.h"
+#include "sim/capture/gate.h"
+#include "sim/core/config.h"
+#include "sim/platform/platform.h"
+#include "sim/scanner/beam.h"
+#include "sim/scene/scene.h"
+
+namespace photongate::sim {
+
+// How the photon-map radiance estimate picks its photons. Radius modes are unbiased on flat
+// surfaces (the estimate is the irradiance blurred by a disk of radius r); k-nearest adapts to
+// the photon density and caps the radius.
+struct GatherConfig {
+    enum class Mode { kRadiusPixels, kRadius, kNearest } mode = Mode::kRadiusPixels;
+    double radius_pixels = 0.5;  // r = radius_pixels · √(ifov_x·ifov_y) · range
+    double radius_m = 0.0;
+    uint32_t k_nearest = 0;
+    double max_radius_m = 0.0;
+    double normal_cos_min = 0.5;  // photons whose surface normal differs more are not gathered
+};
+
+struct SimulationConfig {
+    uint64_t photons_per_pulse = 200000;
+    uint64_t seed = 1;
+    uint32_t max_bounces = 4;
+    uint32_t samples_per_pixel_side = 2;  // n: n×n stratified rays per pixel
+    bool jitter_samples = true;
+    GatherConfig gather;
+    // DEMs are read only where the beam and field of view can reach terrain between these
+    // heights (ENU z), plus a margin for multiple bounces.
+    double terrain_min_m = -500.0, terrain_max_m = 500.0, view_margin_m = 50.0;
+};
+
+struct TaskConfig {
+    double start_s = 0.0;
+    uint64_t pulses = 1;
+};
+
+struct InstrumentConfig {
+    SourceConfig source;
+    ReceiverConfig receiver;
+    GateConfig gate;
+};
+
+struct SimConfig {
+    SceneConfig scene;
+    InstrumentConfig instrument;
+    PlatformConfig platform;
+    std::vector<TaskConfig> tasks;
+    SimulationConfig simulation;
+    uint64_t total_pulses() const;
+};
+
+SimConfig read_sim_config(ConfigReader root);
+
+}  // namespace photongate::sim

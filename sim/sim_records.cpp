@@ -1,0 +1,200 @@
+#include "sim/sim_records.h"
+
+#include <fmt/format.h>
+
+#include "sim/core/error.h"
+#include "sim/core/h5.h"
+
+namespace photongate::sim {
+
+const std::vector<CubeField>& cube_schema() {
+    static const std::vector<CubeField> schema = {
+        {"@format", "string", "", "\"photongate-cube\""},
+        {"@format_version", "int64", "", "layout version (1)"},
+        {"@complete", "int64", "", "1 once every pulse was written (a partial file never has it)"},
+        {"@rows, @cols", "int64", "", "focal-plane shape"},
+        {"@n_bins, @n_pulses", "int64", "", "bins per gate, pulses in the file"},
+        {"@gate_start_s, @gate_stop_s, @gate_delta_s", "float64", "s",
+         "bin k covers [start + k·delta, start + (k+1)·delta) after emission (nominal; per pulse in /pulses/gate_start_s)"},
+        {"@wavelength_m", "float64", "m", "source wavelength"},
+        {"@pulse_shape, @pulse_fwhm_s, @pulse_sigma_s", "string, float64", "s", "temporal profile"},
+        {"@beam_profile, @divergence_rad", "string, float64", "rad", "angular profile and its half-angle"},
+        {"@pulse_energy_j, @photons_per_pulse_emitted", "float64", "J, photons", "E and N0 = E·λ/(h·c)"},
+        {"@photons_per_pulse_modeled, @seed", "int64", "", "Monte Carlo photons per pulse, seed"},
+        {"@ifov_x_rad, @ifov_y_rad", "float64", "rad", "pixel IFOV along rows (rx +x) and columns (rx +y)"},
+        {"@receiver_aperture_diameter_m, @optics_transmission", "float64", "m, 1", "receiver"},
+        {"@origin_lat_deg, @origin_lon_deg, @origin_h_m", "float64", "deg, deg, m", "scene origin (WGS84) of the ENU frame"},
+        {"@crs_wkt", "string", "", "CRS of the products (scene DEM's, else UTM zone of the origin)"},
+        {"@config_json, @software_version", "string", "", "resolved config (defaults and --set applied), version"},
+        {"/focal_plane/los_rx", "float64 [rows][cols][3]", "unit", "pixel-centre line of sight, receiver frame"},
+        {"/cube/span_pulse, /cube/span_row, /cube/span_col", "uint32 [n_spans]", "", "the (pulse, pixel) of each span"},
+        {"/cube/span_first_bin, /cube/span_length", "uint32 [n_spans]", "bins", "the span's first bin and length"},
+        {"/cube/span_offset", "uint64 [n_spans]", "", "index of the span's first value in /cube/values"},
+        {"/cube/values", "float32 [n_values]", "photons", "expected counts at the detector (after optics), fractional"},
+        {"/pulses/emission_time_s", "float64 [n_pulses]", "s", "trajectory time of emission (peak of the pulse)"},
+        {"/pulses/gate_start_s", "float64 [n_pulses]", "s", "gate start after emission"},
+        {"/pulses/task", "uint32 [n_pulses]", "", "task window index"},
+        {"/pulses/background_rate_hz", "float32 [n_pulses][rows][cols]", "photons/s", "passive background rate (zeros if none)"},
+        {"/pulses/platform_position_enu_m", "float64 [n_pulses][3]", "m, ENU", "true body origin"},
+        {"/pulses/platform_q_enu_from_body", "float64 [n_pulses][4]", "w, x, y, z", "true attitude"},
+        {"/pulses/mount_angles_rad", "float64 [n_pulses][3]", "rad", "mount rotation about body x, y, z"},
+        {"/pulses/source_position_enu_m", "float64 [n_pulses][3]", "m, ENU", "laser exit position"},
+        {"/pulses/source_q_enu_from_src", "float64 [n_pulses][4]", "w, x, y, z", "beam axis is src +z"},
+        {"/pulses/receiver_position_enu_m", "float64 [n_pulses][3]", "m, ENU", "receiver entrance pupil"},
+        {"/pulses/receiver_q_enu_from_rx", "float64 [n_pulses][4]", "w, x, y, z", "optical axis is rx +z"},
+        {"/pulses/total_counts", "float64 [n_pulses]", "photons", "Σ of the pulse's values"},
+        {"/pulses/span_start, /pulses/span_count", "uint64 [n_pulses]", "", "the pulse's rows of /cube/span_*"},
+    };
+    return schema;
+}
+
+struct CubeReader::Impl {
+    h5::File file;
+};
+
+namespace {
+
+glm::dvec3 vec3_at(const std::vector<double>& v, size_t i) { return {v[3 * i], v[3 * i + 1], v[3 * i + 2]}; }
+glm::dquat quat_at(const std::vector<double>& v, size_t i) {
+    return glm::dquat(v[4 * i], v[4 * i + 1], v[4 * i + 2], v[4 * i + 3]);
+}
+
+}  // namespace
+
+CubeReader::CubeReader(const std::filesystem::path& path)
+    : impl_(std::make_unique<Impl>(Impl{h5::File::open(path)})), path_(path.string()) {
+    h5::File& f = impl_->file;
+    if (!f.has_attr("format") || f.attr_string("format") != kCubeFormat)
+        throw InputError(path_, "not a photongate cube (attribute format != \"photongate-cube\")");
+    CubeHeader& h = header_;
+    h.format_version = f.attr_int("format_version");
+    if (h.format_version != kCubeFormatVersion)
+        throw InputError(path_, fmt::format("cube format_version {} is not supported (this build reads {})",
+                                            h.format_version, kCubeFormatVersion));
+    if (!f.has_attr("complete") || f.attr_int("complete") != 1)
+        throw InputError(path_, "the cube is incomplete (its simulation did not finish)");
+    h.rows = uint32_t(f.attr_int("rows"));
+    h.cols = uint32_t(f.attr_int("cols"));
+    h.n_bins = uint32_t(f.attr_int("n_bins"));
+    h.n_pulses = uint64_t(f.attr_int("n_pulses"));
+    h.gate_start_s = f.attr_double("gate_start_s");
+    h.gate_stop_s = f.attr_double("gate_stop_s");
+    h.gate_delta_s = f.attr_double("gate_delta_s");
+    h.wavelength_m = f.attr_double("wavelength_m");
+    h.pulse_shape = f.attr_string("pulse_shape");
+    h.pulse_fwhm_s = f.attr_double("pulse_fwhm_s");
+    h.pulse_sigma_s = f.attr_double("pulse_sigma_s");
+    h.beam_profile = f.attr_string("beam_profile");
+    h.divergence_rad = f.attr_double("divergence_rad");
+    h.pulse_energy_j = f.attr_double("pulse_energy_j");
+    h.photons_per_pulse_emitted = f.attr_double("photons_per_pulse_emitted");
+    h.photons_per_pulse_modeled = uint64_t(f.attr_int("photons_per_pulse_modeled"));
+    h.ifov_x_rad = f.attr_double("ifov_x_rad");
+    h.ifov_y_rad = f.attr_double("ifov_y_rad");
+    h.aperture_diameter_m = f.attr_double("receiver_aperture_diameter_m");
+    h.optics_transmission = f.attr_double("optics_transmission");
+    h.origin_lat_deg = f.attr_double("origin_lat_deg");
+    h.origin_lon_deg = f.attr_double("origin_lon_deg");
+    h.origin_h_m = f.attr_double("origin_h_m");
+    h.crs_wkt = f.attr_string("crs_wkt");
+    h.seed = uint64_t(f.attr_int("seed"));
+    h.config_json = f.attr_string("config_json");
+    h.software_version = f.attr_string("software_version");
+
+    const uint64_t n = h.n_pulses;
+    auto check_len = [&](const std::string& name, uint64_t expect) {
+        const auto d = f.dims(name);
+        if (d.empty() || d[0] != expect)
+            throw InputError(path_, fmt::format("{} has {} rows, expected {}", name, d.empty() ? 0 : d[0], expect));
+    };
+    for (const char* name : {"pulses/emission_time_s", "pulses/gate_start_s", "pulses/task", "pulses/total_counts",
+                             "pulses/span_start", "pulses/span_count", "pulses/platform_position_enu_m",
+                             "pulses/platform_q_enu_from_body", "pulses/mount_angles_rad",
+                             "pulses/source_position_enu_m", "pulses/source_q_enu_from_src",
+                             "pulses/receiver_position_enu_m", "pulses/receiver_q_enu_from_rx",
+                             "pulses/background_rate_hz"})
+        check_len(name, n);
+    const auto t = f.read<double>("pulses/emission_time_s");
+    const auto g = f.read<double>("pulses/gate_start_s");
+    const auto task = f.read<uint32_t>("pulses/task");
+    const auto tot = f.read<double>("pulses/total_counts");
+    const auto ss = f.read<uint64_t>("pulses/span_start");
+    const auto sc = f.read<uint64_t>("pulses/span_count");
+    const auto pp = f.read<double>("pulses/platform_position_enu_m");
+    const auto pq = f.read<double>("pulses/platform_q_enu_from_body");
+    const auto ma = f.read<double>("pulses/mount_angles_rad");
+    const auto sp = f.read<double>("pulses/source_position_enu_m");
+    const auto sq = f.read<double>("pulses/source_q_enu_from_src");
+    const auto rp = f.read<double>("pulses/receiver_position_enu_m");
+    const auto rq = f.read<double>("pulses/receiver_q_enu_from_rx");
+    const uint64_t n_spans = f.dims("cube/span_row").at(0);
+    for (const char* name : {"cube/span_pulse", "cube/span_col", "cube/span_first_bin", "cube/span_length", "cube/span_offset"})
+        check_len(name, n_spans);
+    const uint64_t n_values = f.dims("cube/values").at(0);
+    pulses_.resize(n);
+    for (uint64_t i = 0; i < n; ++i) {
+        PulseRecord& r = pulses_[i];
+        r.index = i;
+        r.task = task[i];
+        r.emission_time_s = t[i];
+        r.gate_start_s = g[i];
+        r.total_counts = tot[i];
+        r.span_start = ss[i];
+        r.span_count = sc[i];
+        if (r.span_start + r.span_count > n_spans)
+            throw InputError(path_, fmt::format("pulse {}: spans [{}, {}) beyond the {} spans stored", i, r.span_start,
+                                                r.span_start + r.span_count, n_spans));
+        r.platform_position_enu = vec3_at(pp, i);
+        r.q_enu_from_body = quat_at(pq, i);
+        r.mount_angles_rad = vec3_at(ma, i);
+        r.source_position_enu = vec3_at(sp, i);
+        r.q_enu_from_src = quat_at(sq, i);
+        r.receiver_position_enu = vec3_at(rp, i);
+        r.q_enu_from_rx = quat_at(rq, i);
+    }
+    (void)n_values;
+    const auto los = f.read<double>("focal_plane/los_rx");
+    if (los.size() != size_t(h.rows) * h.cols * 3)
+        throw InputError(path_, "focal_plane/los_rx does not match rows × cols");
+    los_rx_.resize(size_t(h.rows) * h.cols);
+    for (size_t i = 0; i < los_rx_.size(); ++i) los_rx_[i] = vec3_at(los, i);
+}
+
+CubeReader::~CubeReader() = default;
+CubeReader::CubeReader(CubeReader&&) noexcept = default;
+
+std::vector<float> CubeReader::background_rate_hz(uint64_t pulse) const {
+    std::vector<float> out(size_t(header_.rows) * header_.cols);
+    impl_->file.read_rows("pulses/background_rate_hz", pulse, 1, out.data());
+    return out;
+}
+
+void CubeReader::read_pulse(uint64_t pulse, PulseSpans& out) const {
+    if (pulse >= pulses_.size()) throw InputError(path_, fmt::format("no pulse {} (the cube has {})", pulse, pulses_.size()));
+    const PulseRecord& r = pulses_[pulse];
+    const h5::File& f = impl_->file;
+    const uint64_t n = r.span_count;
+    out.row.resize(n), out.col.resize(n), out.first_bin.resize(n), out.length.resize(n), out.offset.resize(n);
+    out.values.clear();
+    if (n == 0) return;
+    f.read_rows("cube/span_row", r.span_start, n, out.row.data());
+    f.read_rows("cube/span_col", r.span_start, n, out.col.data());
+    f.read_rows("cube/span_first_bin", r.span_start, n, out.first_bin.data());
+    f.read_rows("cube/span_length", r.span_start, n, out.length.data());
+    f.read_rows("cube/span_offset", r.span_start, n, out.offset.data());
+    const uint64_t v0 = out.offset[0];
+    uint64_t total = 0;
+    for (uint64_t i = 0; i < n; ++i) {
+        if (out.offset[i] != v0 + total || out.row[i] >= header_.rows || out.col[i] >= header_.cols ||
+            uint64_t(out.first_bin[i]) + out.length[i] > header_.n_bins)
+            throw InputError(path_, fmt::format("pulse {}: span {} is inconsistent (pixel {},{} bins {}+{} offset {})", pulse,
+                                                r.span_start + i, out.row[i], out.col[i], out.first_bin[i], out.length[i],
+                                                out.offset[i]));
+        out.offset[i] -= v0;
+        total += out.length[i];
+    }
+    out.values.resize(total);
+    f.read_rows("cube/values", v0, total, out.values.data());
+}
+
+}  // namespace photongate::sim

@@ -1,0 +1,100 @@
+// What the simulate stage hands to later stages: the per-pulse record and the cube file
+// (DESIGN §5). The cube schema table below is the single description of the file: the writer,
+// the reader, `photongate info` and docs/cube.md follow it. detect/ and products/ may include
+// this header (and sim/core) but nothing else of sim/.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <glm/gtc/quaternion.hpp>
+#include <glm/vec3.hpp>
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace photongate::sim {
+
+inline constexpr const char* kCubeFormat = "photongate-cube";
+inline constexpr int64_t kCubeFormatVersion = 1;
+
+// One emitted pulse: when, and where everything was (true poses, ENU).
+struct PulseRecord {
+    uint64_t index = 0;                   // 0-based over the whole run
+    uint32_t task = 0;                    // which task window
+    double emission_time_s = 0.0;         // trajectory time axis (e.g. GPS seconds of week)
+    double gate_start_s = 0.0;            // after emission
+    glm::dvec3 platform_position_enu{0};  // body origin, m
+    glm::dquat q_enu_from_body{1, 0, 0, 0};
+    glm::dvec3 mount_angles_rad{0};       // about body x, y, z (scan_pattern.h)
+    glm::dvec3 source_position_enu{0};    // m
+    glm::dquat q_enu_from_src{1, 0, 0, 0};
+    glm::dvec3 receiver_position_enu{0};  // m
+    glm::dquat q_enu_from_rx{1, 0, 0, 0};
+    double total_counts = 0.0;            // Σ of the pulse's cube values (photons)
+    uint64_t span_start = 0, span_count = 0;  // the pulse's rows of /cube/span_*
+};
+
+// One row of the cube schema: a dataset or attribute, its type, unit, frame and meaning.
+struct CubeField {
+    const char* path;
+    const char* type;
+    const char* unit;
+    const char* meaning;
+};
+// The cube schema (DESIGN §5 names plus photongate's additions).
+const std::vector<CubeField>& cube_schema();
+
+// Root attributes of a cube.
+struct CubeHeader {
+    int64_t format_version = kCubeFormatVersion;
+    uint32_t rows = 0, cols = 0, n_bins = 0;
+    uint64_t n_pulses = 0;
+    double gate_start_s = 0, gate_stop_s = 0, gate_delta_s = 0;
+    double wavelength_m = 0;
+    std::string pulse_shape;
+    double pulse_fwhm_s = 0, pulse_sigma_s = 0;
+    double ifov_x_rad = 0, ifov_y_rad = 0;
+    double aperture_diameter_m = 0, optics_transmission = 0;
+    double pulse_energy_j = 0, photons_per_pulse_emitted = 0;
+    double divergence_rad = 0;
+    std::string beam_profile;
+    double origin_lat_deg = 0, origin_lon_deg = 0, origin_h_m = 0;
+    std::string crs_wkt;
+    uint64_t seed = 0, photons_per_pulse_modeled = 0;
+    std::string config_json;
+    std::string software_version;
+};
+
+// The sparse spans of one pulse, with values contiguous.
+struct PulseSpans {
+    std::vector<uint32_t> row, col, first_bin, length;
+    std::vector<uint64_t> offset;  // into values (local to this pulse)
+    std::vector<float> values;
+};
+
+// Reads a cube file. Opening checks the format and every fixed dataset; an inconsistent or
+// truncated file is an InputError. Not thread-safe (one reader per thread).
+class CubeReader {
+public:
+    explicit CubeReader(const std::filesystem::path& path);
+    ~CubeReader();
+    CubeReader(CubeReader&&) noexcept;
+    const CubeHeader& header() const { return header_; }
+    const std::vector<PulseRecord>& pulses() const { return pulses_; }
+    // /pulses/background_rate_hz for one pulse: rows·cols photons/s.
+    std::vector<float> background_rate_hz(uint64_t pulse) const;
+    void read_pulse(uint64_t pulse, PulseSpans& out) const;
+    // Pixel line of sight in the receiver frame (rows·cols unit vectors).
+    const std::vector<glm::dvec3>& los_rx() const { return los_rx_; }
+    const std::string& path() const { return path_; }
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+    CubeHeader header_;
+    std::vector<PulseRecord> pulses_;
+    std::vector<glm::dvec3> los_rx_;
+    std::string path_;
+};
+
+}  // namespace photongate::sim

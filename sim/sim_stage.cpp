@@ -1,0 +1,352 @@
+#include "sim/sim_stage.h"
+
+#include <oneapi/tbb/global_control.h>
+#include <oneapi/tbb/parallel_for.h>
+#include <oneapi/tbb/parallel_pipeline.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include <chrono>
+#include <glm/geometric.hpp>
+#include <mutex>
+
+#include "sim/capture/time_binning.h"
+#include "sim/core/check.h"
+#include "sim/core/error.h"
+#include "sim/core/log.h"
+#include "sim/cube_writer.h"
+#include "sim/scene/crs.h"
+#include "sim/trace/embree_scene.h"
+
+#ifndef PHOTONGATE_VERSION
+#define PHOTONGATE_VERSION "0.0.0"
+#endif
+
+namespace photongate::sim {
+namespace {
+
+using clock_type = std::chrono::steady_clock;
+double seconds_since(clock_type::time_point t0) {
+    return std::chrono::duration<double>(clock_type::now() - t0).count();
+}
+
+// Fixed work-unit sizes: batch boundaries never depend on the thread count.
+constexpr uint32_t kPhotonBatch = 4096;
+constexpr uint32_t kPixelChunk = 16;
+
+}  // namespace
+
+// Everything one in-flight pulse needs, reused pulse after pulse.
+struct PulseWorkspace {
+    PhotonMap map;
+    std::vector<PhotonStore> batch_store;
+    std::vector<ForwardStats> batch_stats;
+    std::vector<SpanBuffer> chunk_spans;
+    std::vector<CaptureStats> chunk_stats;
+};
+
+struct Simulator::Impl {
+    explicit Impl(Scene s) : scene(std::move(s)) {}
+    Scene scene;
+    std::unique_ptr<EmbreeScene> tracer;
+    BinKernel kernel;
+    double weight_per_photon = 0;
+    double drop_after_s = 0;
+    std::string crs_wkt;
+};
+
+std::optional<EnuRect> view_region(const SimConfig& cfg) {
+    // Sample the emission times of every task, take the beam's and the focal plane's extreme
+    // rays, and intersect them with horizontal planes bracketing the terrain.
+    const auto& src = cfg.instrument.source;
+    const auto& rx = cfg.instrument.receiver;
+    const FocalPlane& fp = rx.focal_plane;
+    const double beam_half = src.beam == BeamProfile::kGaussian ? 1.5 * src.divergence.value() : src.divergence.value();
+    std::vector<std::pair<glm::dvec3, glm::dvec3>> probes;  // (origin, dir) in instr frame
+    for (double sx : {-1.0, 0.0, 1.0})
+        for (double sy : {-1.0, 0.0, 1.0}) {
+            probes.push_back({src.position_instr, src.q_instr_from_src * glm::normalize(glm::dvec3(
+                                                       std::tan(sx * beam_half), std::tan(sy * beam_half), 1.0))});
+            probes.push_back({rx.position_instr,
+                              rx.q_instr_from_rx * fp.los_rx(sx < 0 ? 0 : (sx > 0 ? fp.rows : 0.5 * fp.rows),
+                                                             sy < 0 ? 0 : (sy > 0 ? fp.cols : 0.5 * fp.cols))});
+        }
+    EnuRect r{1e30, 1e30, -1e30, -1e30};
+    const double margin = cfg.simulation.view_margin_m;
+    for (const auto& task : cfg.tasks) {
+        const uint64_t steps = std::min<uint64_t>(task.pulses, 4096);
+        for (uint64_t k = 0; k < steps; ++k) {
+            const double t = task.start_s + (steps > 1 ? double(k) * (task.pulses - 1) / (steps - 1) : 0.0) / cfg.instrument.source.prf_hz;
+            const PlatformState st = platform_state(cfg.platform, t);
+            for (const auto& [o, d] : probes) {
+                const glm::dvec3 o_enu = st.enu_from_instr.apply_point(o), d_enu = st.enu_from_instr.apply_dir(d);
+                for (double z : {cfg.simulation.terrain_min_m, cfg.simulation.terrain_max_m}) {
+                    if (o_enu.z <= z) {
+                        r.min_e = std::min(r.min_e, o_enu.x), r.max_e = std::max(r.max_e, o_enu.x);
+                        r.min_n = std::min(r.min_n, o_enu.y), r.max_n = std::max(r.max_n, o_enu.y);
+                        continue;
+                    }
+                    if (d_enu.z > -1e-3) return std::nullopt;  // can reach the horizon
+                    const double s = (z - o_enu.z) / d_enu.z;
+                    const glm::dvec3 p = o_enu + s * d_enu;
+                    r.min_e = std::min(r.min_e, p.x), r.max_e = std::max(r.max_e, p.x);
+                    r.min_n = std::min(r.min_n, p.y), r.max_n = std::max(r.max_n, p.y);
+                }
+            }
+        }
+    }
+    r.min_e -= margin, r.min_n -= margin, r.max_e += margin, r.max_n += margin;
+    return r;
+}
+
+namespace {
+bool has_dem(const SceneConfig& s) {
+    return std::any_of(s.geometry.begin(), s.geometry.end(),
+                       [](const auto& g) { return std::holds_alternative<DemGeometry>(g); });
+}
+}  // namespace
+
+Simulator::Simulator(const SimConfig& cfg)
+    : cfg_(cfg),
+      impl_(std::make_unique<Impl>(build_scene(cfg.scene, has_dem(cfg.scene) ? view_region(cfg) : std::nullopt))) {
+    if (impl_->scene.triangle_count == 0) throw InputError("scene", "the scene has no triangles in view");
+    impl_->tracer = std::make_unique<EmbreeScene>(impl_->scene);
+    impl_->kernel = BinKernel(cfg.instrument.source.pulse, cfg.instrument.gate);
+    impl_->weight_per_photon = cfg.instrument.source.photons_per_pulse() / double(cfg.simulation.photons_per_pulse);
+    // A photon whose earliest arrival is later than this cannot put anything into the gate.
+    impl_->drop_after_s = cfg.instrument.gate.stop_s - cfg.instrument.source.pulse.support_lo_s();
+    impl_->crs_wkt = products_crs_wkt(cfg.scene);
+}
+
+Simulator::~Simulator() = default;
+
+const Scene& Simulator::scene() const { return impl_->scene; }
+uint64_t Simulator::triangle_count() const { return impl_->scene.triangle_count; }
+
+std::unique_ptr<PulseWorkspace> Simulator::make_workspace() const {
+    auto ws = std::make_unique<PulseWorkspace>();
+    const uint64_t n_batches = (cfg_.simulation.photons_per_pulse + kPhotonBatch - 1) / kPhotonBatch;
+    ws->batch_store.resize(n_batches);
+    ws->batch_stats.resize(n_batches);
+    const uint32_t pixels = cfg_.instrument.receiver.focal_plane.pixels();
+    const uint32_t n_chunks = (pixels + kPixelChunk - 1) / kPixelChunk;
+    ws->chunk_spans.resize(n_chunks);
+    ws->chunk_stats.resize(n_chunks);
+    return ws;
+}
+
+void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseWorkspace& ws, PulseOutput& out) const {
+    const SimConfig& c = cfg_;
+    const auto& src = c.instrument.source;
+    const auto& rx = c.instrument.receiver;
+    const PlatformState st = platform_state(c.platform, t_s);
+    const RigidTransform enu_from_src = st.enu_from_instr * RigidTransform{src.q_instr_from_src, src.position_instr};
+    const RigidTransform enu_from_rx = st.enu_from_instr * RigidTransform{rx.q_instr_from_rx, rx.position_instr};
+
+    PulseRecord& rec = out.record;
+    rec = PulseRecord{};
+    rec.index = index;
+    rec.task = task;
+    rec.emission_time_s = t_s;
+    rec.gate_start_s = c.instrument.gate.start_s;
+    rec.platform_position_enu = st.enu_from_body.translation;
+    rec.q_enu_from_body = st.enu_from_body.rotation;
+    rec.mount_angles_rad = st.mount_angles_rad;
+    rec.source_position_enu = enu_from_src.translation;
+    rec.q_enu_from_src = enu_from_src.rotation;
+    rec.receiver_position_enu = enu_from_rx.translation;
+    rec.q_enu_from_rx = enu_from_rx.rotation;
+
+    // Forward pass: photon batches in parallel, concatenated in batch order.
+    auto t0 = clock_type::now();
+    ForwardPassParams fp;
+    fp.tracer = impl_->tracer.get();
+    fp.scene = &impl_->scene;
+    fp.emitter = Emitter(src, enu_from_src.translation, enu_from_src.rotation);
+    fp.receiver_enu = enu_from_rx.translation;
+    fp.weight_per_photon = impl_->weight_per_photon;
+    fp.drop_after_s = impl_->drop_after_s;
+    fp.max_bounces = c.simulation.max_bounces;
+    fp.seed = c.simulation.seed;
+    fp.pulse = index;
+    const uint64_t n_photons = c.simulation.photons_per_pulse;
+    const size_t n_batches = ws.batch_store.size();
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, n_batches, 1), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t b = r.begin(); b != r.end(); ++b) {
+            ws.batch_store[b].clear();
+            ws.batch_stats[b] = ForwardStats{};
+            const uint64_t first = b * kPhotonBatch;
+            const uint32_t count = uint32_t(std::min<uint64_t>(kPhotonBatch, n_photons - first));
+            trace_photon_batch(fp, first, count, ws.batch_store[b], ws.batch_stats[b]);
+        }
+    }, tbb::simple_partitioner());
+    PhotonStore& store = ws.map.store();
+    store.clear();
+    out.forward = ForwardStats{};
+    for (size_t b = 0; b < n_batches; ++b) {
+        store.append(ws.batch_store[b]);
+        out.forward.merge(ws.batch_stats[b]);
+    }
+    out.shoot_s = seconds_since(t0);
+
+    t0 = clock_type::now();
+    ws.map.build();
+    out.build_s = seconds_since(t0);
+
+    // Backward pass: pixel chunks in parallel, concatenated in pixel order.
+    const std::vector<RadiometrySolver> solvers{PhotonMapSolver(c.simulation.gather, impl_->scene, ws.map)};
+    CaptureParams cp;
+    cp.tracer = impl_->tracer.get();
+    cp.solvers = &solvers;
+    cp.receiver = &rx;
+    cp.simulation = &c.simulation;
+    cp.kernel = &impl_->kernel;
+    cp.enu_from_rx = enu_from_rx;
+    cp.gate_start_s = rec.gate_start_s;
+    cp.gate_delta_s = c.instrument.gate.delta_s;
+    cp.seed = c.simulation.seed;
+    cp.pulse = index;
+    const uint32_t pixels = rx.focal_plane.pixels();
+    const size_t n_chunks = ws.chunk_spans.size();
+    if (store.size() > 0) {
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, n_chunks, 1), [&](const tbb::blocked_range<size_t>& r) {
+            thread_local CaptureWorkspace cws;
+            for (size_t k = r.begin(); k != r.end(); ++k) {
+                cws.histogram.reset(&impl_->kernel);
+                ws.chunk_spans[k].clear();
+                ws.chunk_stats[k] = CaptureStats{};
+                const uint32_t first = uint32_t(k) * kPixelChunk;
+                capture_pixels(cp, first, std::min(kPixelChunk, pixels - first), cws, ws.chunk_spans[k], ws.chunk_stats[k]);
+            }
+        }, tbb::simple_partitioner());
+    } else {
+        for (auto& s : ws.chunk_spans) s.clear();
+        for (auto& s : ws.chunk_stats) s = CaptureStats{};
+    }
+    out.spans.clear();
+    out.capture = CaptureStats{};
+    for (size_t k = 0; k < n_chunks; ++k) {
+        out.spans.append(ws.chunk_spans[k]);
+        out.capture.merge(ws.chunk_stats[k]);
+    }
+    rec.total_counts = out.spans.total_counts;
+    out.background_rate_hz.assign(pixels, 0.0f);  // no passive solver yet
+}
+
+CubeHeader Simulator::cube_header(const std::string& resolved) const {
+    const SimConfig& c = cfg_;
+    CubeHeader h;
+    const auto& fp = c.instrument.receiver.focal_plane;
+    h.rows = fp.rows, h.cols = fp.cols, h.n_bins = c.instrument.gate.n_bins;
+    h.n_pulses = c.total_pulses();
+    h.gate_start_s = c.instrument.gate.start_s;
+    h.gate_stop_s = c.instrument.gate.stop_s;
+    h.gate_delta_s = c.instrument.gate.delta_s;
+    h.wavelength_m = c.instrument.source.wavelength.value();
+    h.pulse_shape = c.instrument.source.pulse.name();
+    h.pulse_fwhm_s = c.instrument.source.pulse.fwhm_s();
+    h.pulse_sigma_s = c.instrument.source.pulse.stddev_s();
+    h.beam_profile = c.instrument.source.beam == BeamProfile::kGaussian ? "gaussian" : "top_hat";
+    h.divergence_rad = c.instrument.source.divergence.value();
+    h.pulse_energy_j = c.instrument.source.pulse_energy.value();
+    h.photons_per_pulse_emitted = c.instrument.source.photons_per_pulse();
+    h.photons_per_pulse_modeled = c.simulation.photons_per_pulse;
+    h.ifov_x_rad = fp.ifov_x_rad, h.ifov_y_rad = fp.ifov_y_rad;
+    h.aperture_diameter_m = c.instrument.receiver.aperture_diameter_m;
+    h.optics_transmission = c.instrument.receiver.optics_transmission;
+    h.origin_lat_deg = c.scene.origin.lat_rad / kDegToRad;
+    h.origin_lon_deg = c.scene.origin.lon_rad / kDegToRad;
+    h.origin_h_m = c.scene.origin.h_m;
+    h.crs_wkt = impl_->crs_wkt;
+    h.seed = c.simulation.seed;
+    h.config_json = resolved;
+    h.software_version = PHOTONGATE_VERSION;
+    return h;
+}
+
+std::vector<glm::dvec3> Simulator::pixel_los_rx() const {
+    const auto& fp = cfg_.instrument.receiver.focal_plane;
+    std::vector<glm::dvec3> los;
+    for (uint32_t r = 0; r < fp.rows; ++r)
+        for (uint32_t c = 0; c < fp.cols; ++c) los.push_back(fp.los_rx(r + 0.5, c + 0.5));
+    return los;
+}
+
+SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved, const SimulateOptions& opt,
+                           Progress& progress) {
+    const auto t_start = clock_type::now();
+    const int threads = opt.threads > 0 ? opt.threads : int(tbb::info::default_concurrency());
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
+
+    Simulator sim(cfg);
+    SimulateStats stats;
+    stats.triangles = sim.triangle_count();
+    CubeWriter writer(opt.output, sim.cube_header(resolved), sim.pixel_los_rx());
+    stats.setup_s = seconds_since(t_start);
+
+    // Work list: (task, pulse-in-task) → global index.
+    struct Job {
+        uint64_t index;
+        uint32_t task;
+        double t_s;
+    };
+    const uint64_t total = cfg.total_pulses();
+    uint32_t task = 0;
+    uint64_t in_task = 0, next = 0;
+
+    // A pool of workspaces and outputs: one per token in flight, never reallocated.
+    const size_t tokens = size_t(threads) + 1;
+    struct Slot {
+        std::unique_ptr<PulseWorkspace> ws;
+        PulseOutput out;
+    };
+    std::vector<Slot> slots(tokens);
+    for (auto& s : slots) s.ws = sim.make_workspace();
+    std::vector<Slot*> free_slots;
+    for (auto& s : slots) free_slots.push_back(&s);
+    std::mutex free_mutex;
+
+    tbb::parallel_pipeline(
+        tokens,
+        tbb::make_filter<void, std::pair<Job, Slot*>>(
+            tbb::filter_mode::serial_in_order,
+            [&](tbb::flow_control& fc) -> std::pair<Job, Slot*> {
+                if (next >= total) {
+                    fc.stop();
+                    return {};
+                }
+                while (in_task >= cfg.tasks[task].pulses) ++task, in_task = 0;
+                Job j{next, task, cfg.tasks[task].start_s + double(in_task) / cfg.instrument.source.prf_hz};
+                ++next, ++in_task;
+                std::lock_guard lock(free_mutex);
+                PG_CHECK(!free_slots.empty());
+                Slot* s = free_slots.back();
+                free_slots.pop_back();
+                return {j, s};
+            }) &
+            tbb::make_filter<std::pair<Job, Slot*>, Slot*>(
+                tbb::filter_mode::parallel,
+                [&](std::pair<Job, Slot*> in) {
+                    sim.simulate_pulse(in.first.index, in.first.task, in.first.t_s, *in.second->ws, in.second->out);
+                    return in.second;
+                }) &
+            tbb::make_filter<Slot*, void>(tbb::filter_mode::serial_in_order, [&](Slot* s) {
+                const PulseOutput& o = s->out;
+                writer.write_pulse(o.record, o.spans, o.background_rate_hz);
+                stats.forward.merge(o.forward);
+                stats.capture.merge(o.capture);
+                stats.shoot_s += o.shoot_s;
+                stats.build_s += o.build_s;
+                stats.total_counts += o.spans.total_counts;
+                stats.spans += o.spans.row.size();
+                ++stats.pulses;
+                progress.advance();
+                std::lock_guard lock(free_mutex);
+                free_slots.push_back(s);
+            }));
+    writer.finish();
+    stats.values = writer.values_written();
+    stats.wall_s = seconds_since(t_start);
+    return stats;
+}
+
+}  // namespace photongate::sim

@@ -1,0 +1,77 @@
+// The simulate stage: scene file → cube file. For each pulse of each task: platform pose →
+// fire (forward pass, photon map) → capture (backward pass, radiometry solvers, time binning)
+// → write, pulses in parallel and the photons and pixels of a pulse in parallel. Output is
+// byte-identical for any thread count (counter-based RNG, fixed batch boundaries, in-order
+// writing).
+#pragma once
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "sim/capture/capture.h"
+#include "sim/core/progress.h"
+#include "sim/photon/scatter.h"
+#include "sim/sim_config.h"
+#include "sim/sim_records.h"
+
+namespace photongate::sim {
+
+struct SimulateStats {
+    uint64_t pulses = 0, triangles = 0, values = 0, spans = 0;
+    ForwardStats forward;
+    CaptureStats capture;
+    double total_counts = 0;
+    double wall_s = 0, setup_s = 0;
+    double shoot_s = 0, build_s = 0;  // summed over pulses (thread-seconds when pulses overlap)
+};
+
+// One pulse's output.
+struct PulseOutput {
+    PulseRecord record;
+    SpanBuffer spans;
+    std::vector<float> background_rate_hz;  // rows·cols
+    ForwardStats forward;
+    CaptureStats capture;
+    double shoot_s = 0, build_s = 0;
+};
+
+struct PulseWorkspace;
+
+// A built scene and instrument, ready to simulate any pulse. Thread-safe: simulate_pulse may be
+// called concurrently with different workspaces.
+class Simulator {
+public:
+    explicit Simulator(const SimConfig& cfg);
+    ~Simulator();
+    std::unique_ptr<PulseWorkspace> make_workspace() const;
+    // Simulates pulse `index` (emitted at t_s, in task `task`) into `out`.
+    void simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseWorkspace& ws, PulseOutput& out) const;
+    const Scene& scene() const;
+    const SimConfig& config() const { return cfg_; }
+    CubeHeader cube_header(const std::string& resolved_config_json) const;
+    std::vector<glm::dvec3> pixel_los_rx() const;
+    uint64_t triangle_count() const;
+
+private:
+    struct Impl;
+    const SimConfig& cfg_;
+    std::unique_ptr<Impl> impl_;
+};
+
+struct SimulateOptions {
+    std::filesystem::path output;
+    int threads = 0;  // 0 = all cores
+};
+
+// Runs every pulse of every task and writes the cube. Throws on any error; the output then
+// does not exist (no partial file is left behind).
+SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved_config_json,
+                           const SimulateOptions& opt, Progress& progress);
+
+// The ENU area the run can see (beam and field of view down to the terrain, plus a margin):
+// DEMs are read only there. nullopt when a ray can reach the horizon.
+std::optional<EnuRect> view_region(const SimConfig& cfg);
+
+}  // namespace photongate::sim

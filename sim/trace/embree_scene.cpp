@@ -1,0 +1,210 @@
+#include "sim/trace/embree_scene.h"
+
+#include <embree3/rtcore.h>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <glm/geometric.hpp>
+#include <mutex>
+#include <string>
+
+#include "sim/core/check.h"
+#include "sim/core/error.h"
+
+namespace photongate::sim {
+namespace {
+
+const char* embree_error_name(RTCError e) {
+    switch (e) {
+        case RTC_ERROR_NONE: return "RTC_ERROR_NONE";
+        case RTC_ERROR_UNKNOWN: return "RTC_ERROR_UNKNOWN";
+        case RTC_ERROR_INVALID_ARGUMENT: return "RTC_ERROR_INVALID_ARGUMENT";
+        case RTC_ERROR_INVALID_OPERATION: return "RTC_ERROR_INVALID_OPERATION";
+        case RTC_ERROR_OUT_OF_MEMORY: return "RTC_ERROR_OUT_OF_MEMORY";
+        case RTC_ERROR_UNSUPPORTED_CPU: return "RTC_ERROR_UNSUPPORTED_CPU";
+        case RTC_ERROR_CANCELLED: return "RTC_ERROR_CANCELLED";
+    }
+    return "RTC_ERROR_?";
+}
+
+// The device error callback records the first error; callers check it after each build step.
+struct ErrorSink {
+    std::mutex m;
+    std::string first;
+};
+
+void on_embree_error(void* user, RTCError code, const char* str) {
+    auto* sink = static_cast<ErrorSink*>(user);
+    std::lock_guard lock(sink->m);
+    if (sink->first.empty()) sink->first = fmt::format("{}: {}", embree_error_name(code), str ? str : "");
+}
+
+// Möller–Trumbore in double: the distance along the ray to the triangle's plane-and-interior,
+// or a negative value when the double test misses (grazing edge hits).
+double intersect_triangle_double(const glm::dvec3& o, const glm::dvec3& d, const glm::dvec3& v0,
+                                 const glm::dvec3& v1, const glm::dvec3& v2) {
+    const glm::dvec3 e1 = v1 - v0, e2 = v2 - v0;
+    const glm::dvec3 p = glm::cross(d, e2);
+    const double det = glm::dot(e1, p);
+    if (std::abs(det) < 1e-300) return -1.0;
+    const double inv = 1.0 / det;
+    const glm::dvec3 s = o - v0;
+    const glm::dvec3 q = glm::cross(s, e1);
+    return glm::dot(e2, q) * inv;  // plane distance; Embree already decided which triangle
+}
+
+}  // namespace
+
+struct EmbreeScene::Impl {
+    RTCDevice device = nullptr;
+    RTCScene scene = nullptr;
+    ErrorSink errors;
+    const Scene* source = nullptr;
+
+    void check(const char* call) {
+        std::lock_guard lock(errors.m);
+        if (!errors.first.empty()) throw ExternalError("embree", call, errors.first);
+    }
+    ~Impl() {
+        if (scene) rtcReleaseScene(scene);
+        if (device) rtcReleaseDevice(device);
+    }
+};
+
+EmbreeScene::EmbreeScene(const Scene& scene) : impl_(std::make_unique<Impl>()) {
+    impl_->source = &scene;
+    impl_->device = rtcNewDevice("verbose=0");
+    if (!impl_->device) throw ExternalError("embree", "rtcNewDevice", embree_error_name(rtcGetDeviceError(nullptr)));
+    rtcSetDeviceErrorFunction(impl_->device, on_embree_error, &impl_->errors);
+    impl_->scene = rtcNewScene(impl_->device);
+    rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
+    rtcSetSceneFlags(impl_->scene, RTC_SCENE_FLAG_ROBUST);
+    impl_->check("rtcNewScene");
+    for (size_t m = 0; m < scene.meshes.size(); ++m) {
+        const TriangleMesh& mesh = scene.meshes[m];
+        RTCGeometry g = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
+        auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                                              3 * sizeof(float), mesh.vertices_enu.size()));
+        auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                                                   3 * sizeof(uint32_t), mesh.triangles.size()));
+        impl_->check("rtcSetNewGeometryBuffer");
+        // _scene frame: ENU relative to the scene origin, which is the ENU origin itself.
+        for (size_t i = 0; i < mesh.vertices_enu.size(); ++i) {
+            v[3 * i] = float(mesh.vertices_enu[i].x);
+            v[3 * i + 1] = float(mesh.vertices_enu[i].y);
+            v[3 * i + 2] = float(mesh.vertices_enu[i].z);
+        }
+        for (size_t i = 0; i < mesh.triangles.size(); ++i) {
+            idx[3 * i] = mesh.triangles[i].x;
+            idx[3 * i + 1] = mesh.triangles[i].y;
+            idx[3 * i + 2] = mesh.triangles[i].z;
+        }
+        rtcCommitGeometry(g);
+        const unsigned id = rtcAttachGeometry(impl_->scene, g);
+        rtcReleaseGeometry(g);
+        PG_CHECK_OP(id, ==, unsigned(m));
+        impl_->check("rtcCommitGeometry");
+        triangles_ += mesh.triangles.size();
+    }
+    rtcCommitScene(impl_->scene);
+    impl_->check("rtcCommitScene");
+}
+
+EmbreeScene::~EmbreeScene() = default;
+
+namespace {
+
+void fill_packet(RTCRayHit16& rh, int valid[16], std::span<const Ray> rays, size_t base, size_t n) {
+    for (size_t k = 0; k < 16; ++k) {
+        if (k < n) {
+            const Ray& r = rays[base + k];
+            rh.ray.org_x[k] = float(r.origin_enu.x);
+            rh.ray.org_y[k] = float(r.origin_enu.y);
+            rh.ray.org_z[k] = float(r.origin_enu.z);
+            rh.ray.dir_x[k] = float(r.dir_enu.x);
+            rh.ray.dir_y[k] = float(r.dir_enu.y);
+            rh.ray.dir_z[k] = float(r.dir_enu.z);
+            rh.ray.tnear[k] = 0.0f;
+            rh.ray.tfar[k] = float(std::min(r.tmax_m, 1e30));
+            valid[k] = -1;
+        } else {
+            rh.ray.org_x[k] = rh.ray.org_y[k] = rh.ray.org_z[k] = 0.0f;
+            rh.ray.dir_x[k] = rh.ray.dir_y[k] = 0.0f;
+            rh.ray.dir_z[k] = 1.0f;
+            rh.ray.tnear[k] = 0.0f;
+            rh.ray.tfar[k] = -1.0f;
+            valid[k] = 0;
+        }
+        rh.ray.time[k] = 0.0f;
+        rh.ray.mask[k] = 0xFFFFFFFFu;
+        rh.ray.id[k] = unsigned(k);
+        rh.ray.flags[k] = 0;
+        rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+        rh.hit.primID[k] = RTC_INVALID_GEOMETRY_ID;
+        rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
+    }
+}
+
+}  // namespace
+
+void EmbreeScene::intersect(std::span<const Ray> rays, std::span<Hit> hits, bool coherent) const {
+    PG_CHECK_OP(hits.size(), >=, rays.size());
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    alignas(64) RTCRayHit16 rh;
+    alignas(64) int valid[16];
+    const Scene& scene = *impl_->source;
+    for (size_t base = 0; base < rays.size(); base += 16) {
+        const size_t n = std::min<size_t>(16, rays.size() - base);
+        fill_packet(rh, valid, rays, base, n);
+        rtcIntersect16(valid, impl_->scene, &ctx, &rh);
+        for (size_t k = 0; k < n; ++k) {
+            Hit& h = hits[base + k];
+            const Ray& r = rays[base + k];
+            if (rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) {
+                h.valid = false;
+                continue;
+            }
+            const TriangleMesh& mesh = scene.meshes[rh.hit.geomID[k]];
+            const glm::u32vec3 tri = mesh.triangles[rh.hit.primID[k]];
+            const glm::dvec3& v0 = mesh.vertices_enu[tri.x];
+            const glm::dvec3& v1 = mesh.vertices_enu[tri.y];
+            const glm::dvec3& v2 = mesh.vertices_enu[tri.z];
+            double t = intersect_triangle_double(r.origin_enu, r.dir_enu, v0, v1, v2);
+            // The float test decided the triangle; the double distance refines it unless the two
+            // disagree grossly (a degenerate or nearly parallel triangle).
+            const double t_float = rh.ray.tfar[k];
+            if (!(t > 0.0) || std::abs(t - t_float) > 1e-3 * std::max(1.0, t_float)) t = t_float;
+            glm::dvec3 n_geo = glm::cross(v1 - v0, v2 - v0);
+            const double len = glm::length(n_geo);
+            n_geo = len > 0 ? n_geo / len : glm::dvec3(0, 0, 1);
+            if (glm::dot(n_geo, r.dir_enu) > 0.0) n_geo = -n_geo;
+            h.valid = true;
+            h.t_m = t;
+            h.p_enu = r.origin_enu + t * r.dir_enu;
+            h.n_enu = n_geo;
+            h.mesh = rh.hit.geomID[k];
+            h.triangle = rh.hit.primID[k];
+            h.material = mesh.material[rh.hit.primID[k]];
+        }
+    }
+}
+
+uint64_t EmbreeScene::intersect_raw_count(std::span<const Ray> rays, bool coherent) const {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    alignas(64) RTCRayHit16 rh;
+    alignas(64) int valid[16];
+    uint64_t hits = 0;
+    for (size_t base = 0; base < rays.size(); base += 16) {
+        const size_t n = std::min<size_t>(16, rays.size() - base);
+        fill_packet(rh, valid, rays, base, n);
+        rtcIntersect16(valid, impl_->scene, &ctx, &rh);
+        for (size_t k = 0; k < n; ++k) hits += rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+    }
+    return hits;
+}
+
+}  // namespace photongate::sim

@@ -1,0 +1,56 @@
+// The ray-tracing boundary: the only place that sees Embree. Geometry is handed to Embree in
+// float relative to the scene origin (_scene frame); rays come in and hits go out in ENU double.
+// Each hit distance is refined in double against the hit triangle's double vertices, so timing
+// keeps sub-millimetre precision far from the origin. Thread-safe for concurrent intersect().
+#pragma once
+
+#include <cstdint>
+#include <glm/vec3.hpp>
+#include <memory>
+#include <span>
+
+#include "sim/scene/scene.h"
+
+namespace photongate::sim {
+
+// A ray in ENU: origin, unit direction, and the largest distance of interest.
+struct Ray {
+    glm::dvec3 origin_enu;
+    glm::dvec3 dir_enu;
+    double tmax_m = 1e30;
+};
+
+// A hit: `valid` false when the ray escapes. The normal is the unit geometric normal, oriented
+// against the ray (toward the side the ray came from).
+struct Hit {
+    glm::dvec3 p_enu{0.0};
+    glm::dvec3 n_enu{0.0};
+    double t_m = 0.0;
+    uint32_t mesh = 0, triangle = 0;
+    uint16_t material = 0;
+    bool valid = false;
+};
+
+class EmbreeScene {
+public:
+    // Builds the BVH over all meshes of `scene` (which must outlive this object).
+    explicit EmbreeScene(const Scene& scene);
+    ~EmbreeScene();
+    EmbreeScene(const EmbreeScene&) = delete;
+    EmbreeScene& operator=(const EmbreeScene&) = delete;
+
+    // Intersects rays[i] → hits[i], in packets of 16. `coherent` tells Embree the rays are
+    // scan-ordered (pixel samples) rather than scattered photons.
+    void intersect(std::span<const Ray> rays, std::span<Hit> hits, bool coherent) const;
+    // Raw Embree throughput reference for benchmarks: same packets, no refinement, no output.
+    uint64_t intersect_raw_count(std::span<const Ray> rays, bool coherent) const;
+
+    uint64_t triangle_count() const { return triangles_; }
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+    uint64_t triangles_ = 0;
+};
+
+}  // namespace photongate::sim

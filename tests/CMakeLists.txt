@@ -1,0 +1,35 @@
+include(GoogleTest)
+
+# Unit tests: one executable per source folder, each test < 1 s.
+function(photongate_test name)
+  cmake_parse_arguments(T "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${T_SOURCES})
+  target_link_libraries(${name} PRIVATE ${T_LIBS} GTest::gtest_main GTest::gmock)
+  target_include_directories(${name} PRIVATE ${PHOTONGATE_INCLUDE_ROOT})
+  target_compile_definitions(${name} PRIVATE
+    PHOTONGATE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    PHOTONGATE_BINARY="$<TARGET_FILE:photongate>")
+  add_dependencies(${name} photongate)
+  gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 60)
+endfunction()
+
+photongate_test(unit_core_tests
+  SOURCES unit/sim/core/config_test.cpp unit/sim/core/rng_test.cpp unit/sim/core/frames_test.cpp
+  LIBS photongate_core LABELS unit)
+photongate_test(unit_scene_tests
+  SOURCES unit/sim/scene/obj_loader_test.cpp unit/sim/scene/dem_loader_test.cpp
+  LIBS photongate_sim GDAL::GDAL LABELS unit)
+photongate_test(unit_sim_tests
+  SOURCES unit/sim/scanner/pulse_test.cpp unit/sim/capture/time_binning_test.cpp
+          unit/sim/scene/material_test.cpp
+  LIBS photongate_sim LABELS unit)
+photongate_test(physics_tests
+  SOURCES physics/range_equation_test.cpp physics/support.cpp
+  LIBS photongate_sim TBB::tbb LABELS physics)
+photongate_test(integration_tests
+  SOURCES integration/cli_test.cpp
+  LIBS photongate_sim LABELS integration)
+
+if(PHOTONGATE_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
