@@ -66,3 +66,7 @@ if(PHOTONGATE_BUILD_TESTS)
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
 endif()
+# tests/CMakeLists.txt adds tests/bench itself; without the test suite, add the benchmarks here.
+if(PHOTONGATE_BUILD_BENCH AND NOT PHOTONGATE_BUILD_TESTS)
+  add_subdirectory(tests/bench)
+endif()

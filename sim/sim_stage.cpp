@@ -122,8 +122,10 @@ Simulator::~Simulator() = default;
 const Scene& Simulator::scene() const { return impl_->scene; }
 uint64_t Simulator::triangle_count() const { return impl_->scene.triangle_count; }
 
-std::unique_ptr<PulseWorkspace> Simulator::make_workspace() const {
-    auto ws = std::make_unique<PulseWorkspace>();
+void PulseWorkspaceDeleter::operator()(PulseWorkspace* ws) const { delete ws; }
+
+PulseWorkspacePtr Simulator::make_workspace() const {
+    PulseWorkspacePtr ws(new PulseWorkspace);
     const uint64_t n_batches = (cfg_.simulation.photons_per_pulse + kPhotonBatch - 1) / kPhotonBatch;
     ws->batch_store.resize(n_batches);
     ws->batch_stats.resize(n_batches);
@@ -296,7 +298,7 @@ SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved, co
     // A pool of workspaces and outputs: one per token in flight, never reallocated.
     const size_t tokens = size_t(threads) + 1;
     struct Slot {
-        std::unique_ptr<PulseWorkspace> ws;
+        PulseWorkspacePtr ws;
         PulseOutput out;
     };
     std::vector<Slot> slots(tokens);

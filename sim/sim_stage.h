@@ -38,6 +38,11 @@ struct PulseOutput {
 };
 
 struct PulseWorkspace;
+struct PulseWorkspaceDeleter {
+    void operator()(PulseWorkspace* ws) const;
+};
+// Scratch memory of one in-flight pulse (photon map, batch buffers); reused pulse after pulse.
+using PulseWorkspacePtr = std::unique_ptr<PulseWorkspace, PulseWorkspaceDeleter>;
 
 // A built scene and instrument, ready to simulate any pulse. Thread-safe: simulate_pulse may be
 // called concurrently with different workspaces.
@@ -45,7 +50,7 @@ class Simulator {
 public:
     explicit Simulator(const SimConfig& cfg);
     ~Simulator();
-    std::unique_ptr<PulseWorkspace> make_workspace() const;
+    PulseWorkspacePtr make_workspace() const;
     // Simulates pulse `index` (emitted at t_s, in task `task`) into `out`.
     void simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseWorkspace& ws, PulseOutput& out) const;
     const Scene& scene() const;

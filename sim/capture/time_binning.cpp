@@ -27,8 +27,9 @@ void ImpulseHistogram::reset(const BinKernel* kernel) {
     kernel_ = kernel;
     if (!kernel) return;
     node_s_ = kernel->node_spacing_s();
-    j_min_ = kernel->j_min();
-    nodes_.assign(size_t(kernel->j_max() - kernel->j_min() + 2), 0.0);
+    // One spare node on each side for the quadratic split.
+    j_min_ = kernel->j_min() - 1;
+    nodes_.assign(size_t(kernel->j_max() - kernel->j_min() + 4), 0.0);
     bins_.assign(kernel->n_bins(), 0.0);
     lo_ = SIZE_MAX, hi_ = 0;
 }
@@ -60,7 +61,7 @@ bool ImpulseHistogram::bin_and_clear(uint32_t& first, std::vector<float>& values
     while (a <= b && float(bins_[size_t(a)]) <= 0.0f) bins_[size_t(a++)] = 0.0;
     while (b >= a && float(bins_[size_t(b)]) <= 0.0f) bins_[size_t(b--)] = 0.0;
     for (int64_t k = a; k <= b; ++k) {
-        values.push_back(float(bins_[size_t(k)]));
+        values.push_back(float(std::max(0.0, bins_[size_t(k)])));
         bins_[size_t(k)] = 0.0;
     }
     for (int64_t k = k_first; k < a; ++k) bins_[size_t(k)] = 0.0;

@@ -1,12 +1,19 @@
 // From photon arrival times to fractional counts per gate bin. Each gathered photon deposits
 // its expected count at its arrival time τ (relative to the gate start) onto a fine grid of
-// nodes (spacing δ = Δ/S, linear split between the two neighbours: the count-weighted mean
-// time is kept exactly). The pulse profile is then integrated over every bin for every node:
+// nodes (spacing δ = Δ/S, S chosen so that δ ≤ Δ/4 and δ ≤ σ_pulse/4). The deposit is split
+// over the three nearest nodes with the quadratic (Lagrange) weights
+//   w₋ = f(f−1)/2, w₀ = 1 − f², w₊ = f(f+1)/2,  f ∈ [−½, ½) the offset from the nearest node,
+// which keep the count, the mean and the variance of the arrival time exactly (a linear split
+// would add f(1−f)·δ² of variance, a phase-dependent bias). The pulse profile is then
+// integrated over every bin for every node:
 //   counts[k] = Σ_j h_j · (F((k+1)Δ − τ_j) − F(kΔ − τ_j)),
 // F the pulse CDF, which depends only on m = k·S − j, so the kernel is one table per run.
-// The added variance of the split (≤ δ²/4) is below 1/16 of the pulse's own for the S chosen.
+// Negative outer weights can leave a bin below zero by ~1e-12 of the peak in the far tails;
+// such bins are stored as 0.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -48,12 +55,14 @@ public:
     // An expected count n arriving at tau_s after the gate start.
     void deposit(double tau_s, double n) {
         const double x = tau_s / node_s_ - double(j_min_);
-        if (!(x >= 0.0) || x >= double(nodes_.size() - 1)) return;  // cannot reach the gate
-        const size_t j = size_t(x);
-        const double f = x - double(j);
-        nodes_[j] += (1.0 - f) * n;
-        nodes_[j + 1] += f * n;
-        lo_ = std::min(lo_, j);
+        if (!(x >= 1.0) || x >= double(nodes_.size() - 2)) return;  // cannot reach the gate
+        const double jr = std::floor(x + 0.5);
+        const size_t j = size_t(jr);
+        const double f = x - jr;
+        nodes_[j - 1] += 0.5 * f * (f - 1.0) * n;
+        nodes_[j] += (1.0 - f * f) * n;
+        nodes_[j + 1] += 0.5 * f * (f + 1.0) * n;
+        lo_ = std::min(lo_, j - 1);
         hi_ = std::max(hi_, j + 1);
     }
     bool empty() const { return lo_ > hi_; }

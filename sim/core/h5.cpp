@@ -94,7 +94,9 @@ Handle::~Handle() {
 File File::create(const std::filesystem::path& path) {
     silence_hdf5();
     auto name = std::make_shared<const std::string>(path.string());
-    const hid_t f = H5Fcreate(name->c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT);
+    Handle fcpl(H5Pcreate(H5P_FILE_CREATE));
+    H5Pset_obj_track_times(fcpl.id(), false);
+    const hid_t f = H5Fcreate(name->c_str(), H5F_ACC_TRUNC, fcpl.id(), H5P_DEFAULT);
     if (f < 0) fail_write(*name, "H5Fcreate", "cannot create file");
     return File(Handle(f), name);
 }
@@ -122,7 +124,9 @@ void File::close() {
 }
 
 Location Location::create_group(const std::string& name) {
-    const hid_t g = H5Gcreate2(h_.id(), name.c_str(), H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT);
+    Handle gcpl(H5Pcreate(H5P_GROUP_CREATE));
+    H5Pset_obj_track_times(gcpl.id(), false);
+    const hid_t g = H5Gcreate2(h_.id(), name.c_str(), H5P_DEFAULT, gcpl.id(), H5P_DEFAULT);
     if (g < 0) fail_write(*file_, "H5Gcreate2", "group " + name);
     return Location(Handle(g), file_);
 }
@@ -251,6 +255,7 @@ void Location::write_raw(const std::string& name, const void* data, size_t n, Ty
     if (total != n) throw Error(fmt::format("internal error: dataset {} has {} values for {} cells", name, n, total));
     Handle space(H5Screate_simple(int(d.size()), d.data(), nullptr));
     Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
+    H5Pset_obj_track_times(dcpl.id(), false);
     if (compress && total > 0 && total * 4 > 4096) {
         std::vector<hsize_t> chunk = d;
         // Chunk along the first dimension, ~64k values per chunk.
@@ -274,6 +279,7 @@ AppendableDataset Location::create_appendable_raw(const std::string& name, Type 
     for (auto x : row_dims) d.push_back(x), maxd.push_back(x), chunk.push_back(x), row_size *= x;
     Handle space(H5Screate_simple(int(d.size()), d.data(), maxd.data()));
     Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
+    H5Pset_obj_track_times(dcpl.id(), false);
     H5Pset_chunk(dcpl.id(), int(chunk.size()), chunk.data());
     H5Pset_shuffle(dcpl.id());
     H5Pset_deflate(dcpl.id(), 4);

@@ -16,12 +16,12 @@ PulseProfile::PulseProfile(PulseShape shape) : shape_(std::move(shape)) {
         [&](const auto& p) {
             using T = std::decay_t<decltype(p)>;
             if constexpr (std::is_same_v<T, GaussianPulse>) {
-                // Φ(−6.4) ≈ 8e-11
-                lo_ = -6.4 * p.sigma_s, hi_ = 6.4 * p.sigma_s;
+                // Φ(−8.1) ≈ 3e-16: truncation changes neither the count nor the moments visibly
+                lo_ = -8.1 * p.sigma_s, hi_ = 8.1 * p.sigma_s;
                 mean_ = 0.0, stddev_ = p.sigma_s, fwhm_ = kFwhmPerSigma * p.sigma_s;
             } else if constexpr (std::is_same_v<T, Sech2Pulse>) {
-                // tail (1 − tanh x)/2 ≈ e^{−2x} < 1e-10 for x > 11.5
-                lo_ = -11.6 * p.tau_s, hi_ = 11.6 * p.tau_s;
+                // tail (1 − tanh x)/2 ≈ e^{−2x} < 1e-15 for x > 17.3
+                lo_ = -17.5 * p.tau_s, hi_ = 17.5 * p.tau_s;
                 mean_ = 0.0, stddev_ = p.tau_s * kPi / std::sqrt(12.0), fwhm_ = kFwhmPerTau * p.tau_s;
             } else {
                 lo_ = p.t_s.front(), hi_ = p.t_s.back();

@@ -33,7 +33,7 @@ public:
     explicit PulseProfile(PulseShape shape);
     // Fraction of the pulse energy emitted before dt (relative to the peak).
     double cdf(double dt_s) const;
-    // An interval outside which the profile holds less than 1e-10 of its energy on each side.
+    // An interval outside which the profile holds less than 1e-15 of its energy on each side.
     double support_lo_s() const { return lo_; }
     double support_hi_s() const { return hi_; }
     double mean_s() const { return mean_; }

@@ -1,0 +1,126 @@
+// Multiple scattering: Russian roulette keeps the expected energy at every bounce (white-furnace
+// box), and a wall standing on a floor returns later second-bounce light without ever returning
+// more than the albedo allows.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fmt/format.h>
+
+#include "sim/core/config.h"
+#include "sim/photon/scatter.h"
+#include "sim/sim_stage.h"
+#include "sim/sim_config.h"
+#include "sim/trace/embree_scene.h"
+#include "tests/physics/support.h"
+
+namespace photongate::test {
+namespace {
+
+// Six overlapping planes: a closed box of side 20 m around the source.
+std::string box_scene(double rho, int max_bounces) {
+    return fmt::format(R"({{
+  "scene": {{
+    "origin": {{"lat_deg": 10.0, "lon_deg": 20.0, "h_m": 0.0}},
+    "geometry": [
+      {{"type": "plane", "point_enu_m": [0, 0, 0], "normal_enu": [0, 0, 1], "half_size_m": 10.5, "material": "w"}},
+      {{"type": "plane", "point_enu_m": [0, 0, 20], "normal_enu": [0, 0, -1], "half_size_m": 10.5, "material": "w"}},
+      {{"type": "plane", "point_enu_m": [10, 0, 10], "normal_enu": [-1, 0, 0], "half_size_m": 10.5, "material": "w"}},
+      {{"type": "plane", "point_enu_m": [-10, 0, 10], "normal_enu": [1, 0, 0], "half_size_m": 10.5, "material": "w"}},
+      {{"type": "plane", "point_enu_m": [0, 10, 10], "normal_enu": [0, -1, 0], "half_size_m": 10.5, "material": "w"}},
+      {{"type": "plane", "point_enu_m": [0, -10, 10], "normal_enu": [0, 1, 0], "half_size_m": 10.5, "material": "w"}}],
+    "materials": {{"w": {{"brdf": "lambertian", "reflectance": {}}}}}
+  }},
+  "instrument": {{
+    "source": {{"pulse_energy_uj": 1, "pulse_fwhm_ns": 1, "divergence_mrad": 1}},
+    "receiver": {{"aperture_diameter_m": 0.1, "focal_plane": {{"rows": 1, "cols": 1, "ifov_urad": 100}}}},
+    "gate": {{"start_ns": 0, "stop_ns": 100000, "delta_ns": 10}}
+  }},
+  "platform": {{"static": {{"position_enu_m": [0, 0, 10]}}}},
+  "tasks": [{{"pulses": 1}}],
+  "simulation": {{"photons_per_pulse": 100000, "max_bounces": {}}}
+}})", rho, max_bounces);
+}
+
+TEST(RussianRoulette, WhiteFurnaceBoxKeepsRhoToTheKEnergyAtEveryBounce) {
+    const double rho = 0.7;
+    const int bounces = 8;
+    ConfigDocument doc = ConfigDocument::from_text(box_scene(rho, bounces), "box.json", ".");
+    const sim::SimConfig cfg = sim::read_sim_config(doc.root());
+    doc.finish();
+    const sim::Scene scene = sim::build_scene(cfg.scene, std::nullopt);
+    const sim::EmbreeScene tracer(scene);
+    sim::ForwardPassParams p;
+    p.tracer = &tracer;
+    p.scene = &scene;
+    p.emitter = sim::Emitter(cfg.instrument.source, {0, 0, 10}, glm::angleAxis(3.14159265358979, glm::dvec3(1, 0, 0)));
+    p.receiver_enu = {0, 0, 10};
+    const double n = 100000, n0 = cfg.instrument.source.photons_per_pulse();
+    p.weight_per_photon = n0 / n;
+    p.max_bounces = bounces;
+    p.seed = 3;
+    sim::PhotonStore store;
+    sim::ForwardStats stats;
+    p.pulse = 0;
+    sim::trace_photon_batch(p, 0, uint32_t(n), store, stats);
+    EXPECT_EQ(stats.escaped, 0u) << "the box leaks";
+    std::vector<double> w(bounces, 0.0);
+    for (size_t i = 0; i < store.size(); ++i) w[store.bounce[i]] += store.weight[i];
+    for (int k = 0; k < bounces; ++k) {
+        // Survivors to bounce k are Binomial(n, ρ^k), each carrying N0/n: SE = (N0/n)·√(n·q(1−q)).
+        const double q = std::pow(rho, k);
+        const double se = n0 / n * std::sqrt(n * q * (1 - q));
+        EXPECT_NEAR(w[k], n0 * q, 5 * se + 1e-9 * n0) << "bounce " << k;
+    }
+}
+
+TEST(WallOnFloor, SecondBounceArrivesLaterAndNeverExceedsTheAlbedoBound) {
+    const double rho = 0.9, h = 100.0;
+    const std::string json = fmt::format(R"({{
+  "scene": {{
+    "origin": {{"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0}},
+    "geometry": [
+      {{"type": "plane", "point_enu_m": [0, 0, 0], "normal_enu": [0, 0, 1], "half_size_m": 50, "material": "m"}},
+      {{"type": "plane", "point_enu_m": [1.0, 0, 50], "normal_enu": [-1, 0, 0], "half_size_m": 50, "material": "m"}}],
+    "materials": {{"m": {{"brdf": "lambertian", "reflectance": {}}}}}
+  }},
+  "instrument": {{
+    "source": {{"pulse_energy_uj": 10, "pulse_fwhm_ns": 1, "divergence_mrad": 2}},
+    "receiver": {{"aperture_diameter_m": 0.1, "focal_plane": {{"rows": 16, "cols": 16, "ifov_urad": 2000}}}},
+    "gate": {{"start_ns": 600, "stop_ns": 760, "delta_ns": 0.2}}
+  }},
+  "platform": {{"static": {{"position_enu_m": [0, 0, {}]}}}},
+  "tasks": [{{"pulses": 4}}],
+  "simulation": {{"photons_per_pulse": 100000, "seed": 11, "max_bounces": 6,
+                 "gather": {{"radius_m": 0.1}}}}
+}})", rho, h);
+    ConfigDocument doc = ConfigDocument::from_text(json, "wall.json", ".");
+    const sim::SimConfig cfg = sim::read_sim_config(doc.root());
+    doc.finish();
+    sim::Simulator simulator(cfg);
+    auto ws = simulator.make_workspace();
+    sim::PulseOutput out;
+    const double n0 = cfg.instrument.source.photons_per_pulse();
+    const double area = 0.25 * kPi * 0.01;
+    const double direct_s = 2 * h / kSpeedOfLight_mps;
+    const double sigma = 1e-9 / 2.3548200450309493;
+    for (uint64_t pulse = 0; pulse < 4; ++pulse) {
+        simulator.simulate_pulse(pulse, 0, 0.0, *ws, out);
+        double late = 0, total = 0;
+        size_t v = 0;
+        for (size_t i = 0; i < out.spans.row.size(); ++i)
+            for (uint32_t b = 0; b < out.spans.length[i]; ++b, ++v) {
+                const double t = 600e-9 + (out.spans.first_bin[i] + b) * 0.2e-9;
+                total += out.spans.values[v];
+                // Direct light is over by 8σ of the pulse plus the footprint's 0.2 m of range spread.
+                if (t > direct_s + 8 * sigma + 2 * 0.5 / kSpeedOfLight_mps) late += out.spans.values[v];
+            }
+        EXPECT_GT(late, 1e-4 * total) << "no second-bounce returns";
+        // Every interaction sends at most ρ^k of N0 toward the receiver, Lambertian, from no
+        // closer than the floor (range h − 50 m at most: the wall top). Sum over k of ρ^k.
+        const double bound = n0 * (rho / kPi) * area / ((h - 50) * (h - 50)) * (1.0 / (1.0 - rho));
+        EXPECT_LT(total, bound);
+    }
+}
+
+}  // namespace
+}  // namespace photongate::test

@@ -1,0 +1,163 @@
+#include "tests/physics/support.h"
+
+#include <fmt/format.h>
+#include <oneapi/tbb/global_control.h>
+
+#include <cmath>
+#include <glm/geometric.hpp>
+#include <memory>
+
+#include "sim/core/config.h"
+#include "sim/core/units.h"
+#include "sim/sim_stage.h"
+
+namespace photongate::test {
+
+std::string plane_scene_json(const PlaneScenario& s) {
+    const double t = s.tilt_deg * kDegToRad;
+    // Gate: ±(60 ns + 8 pulse widths) around the nadir round trip, generous for tilt and offset.
+    const double t0_ns = 2.0 * s.range_m / kSpeedOfLight_mps * 1e9;
+    const double half_ns = 60.0 + 8.0 * s.pulse_fwhm_ns;
+    const double start_ns = std::max(0.0, std::floor(t0_ns - half_ns));
+    const double stop_ns = std::ceil(t0_ns + half_ns);
+    return fmt::format(R"({{
+  "scene": {{
+    "origin": {{"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0}},
+    "geometry": [{{"type": "plane", "point_enu_m": [0, 0, 0], "normal_enu": [{}, 0, {}],
+                   "half_size_m": {}, "material": "m"}}],
+    "materials": {{"m": {{"brdf": "lambertian", "reflectance": {}}}}},
+    "atmosphere": {{"extinction_per_m": {}, "backscatter_per_m_sr": 0.0}}
+  }},
+  "instrument": {{
+    "source": {{"wavelength_nm": 1064, "pulse_energy_uj": {}, "pulse_shape": "{}",
+               "pulse_fwhm_ns": {}, "beam_profile": "{}", "divergence_mrad": {},
+               "prf_hz": 20000, "position_instr_m": [{}, {}, {}]}},
+    "receiver": {{"aperture_diameter_m": {}, "optics_transmission": {},
+                 "position_instr_m": [0, 0, 0],
+                 "focal_plane": {{"rows": {}, "cols": {}, "ifov_urad": {}}}}},
+    "gate": {{"start_ns": {}, "stop_ns": {}, "delta_ns": {}}}
+  }},
+  "platform": {{"static": {{"position_enu_m": [0, 0, {}], "roll_deg": 0, "pitch_deg": 0, "heading_deg": 0}}}},
+  "tasks": [{{"start_s": 0.0, "pulses": {}}}],
+  "simulation": {{"photons_per_pulse": {}, "seed": {}}}
+}})",
+                       std::sin(t), std::cos(t), std::max(50.0, 0.05 * s.range_m), s.reflectance,
+                       s.extinction_per_m, s.energy_uj, s.pulse_shape, s.pulse_fwhm_ns, s.beam, s.divergence_mrad,
+                       s.source_offset_instr_m.x, s.source_offset_instr_m.y, s.source_offset_instr_m.z,
+                       s.aperture_m, s.optics, s.rows, s.cols, s.ifov_urad, start_ns, stop_ns, s.delta_ns,
+                       s.range_m, s.pulses, s.photons, s.seed);
+}
+
+std::vector<PulseTally> run_pulses(const std::string& json, int threads) {
+    ConfigDocument doc = ConfigDocument::from_text(json, "test-scene.json", ".");
+    const sim::SimConfig cfg = sim::read_sim_config(doc.root());
+    doc.finish();
+    std::unique_ptr<tbb::global_control> limit;
+    if (threads > 0) limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads);
+    sim::Simulator simulator(cfg);
+    auto ws = simulator.make_workspace();
+    sim::PulseOutput out;
+    const auto& fp = cfg.instrument.receiver.focal_plane;
+    const double delta = cfg.instrument.gate.delta_s;
+    std::vector<PulseTally> tallies;
+    for (uint64_t p = 0; p < cfg.total_pulses(); ++p) {
+        simulator.simulate_pulse(p, 0, p / cfg.instrument.source.prf_hz, *ws, out);
+        PulseTally t;
+        t.pixel.assign(fp.pixels(), 0.0);
+        double sw = 0, swt = 0, swtt = 0;
+        size_t v = 0;
+        const double t_ref = cfg.instrument.gate.start_s;
+        for (size_t i = 0; i < out.spans.row.size(); ++i)
+            for (uint32_t b = 0; b < out.spans.length[i]; ++b, ++v) {
+                const double c = out.spans.values[v];
+                const double tb = (out.spans.first_bin[i] + b + 0.5) * delta;  // after the gate start
+                sw += c, swt += c * tb, swtt += c * tb * tb;
+                t.pixel[out.spans.row[i] * fp.cols + out.spans.col[i]] += c;
+            }
+        t.total = sw;
+        if (sw > 0) {
+            const double m = swt / sw;
+            t.mean_s = t_ref + m;
+            t.var_s = swtt / sw - m * m;
+        }
+        tallies.push_back(std::move(t));
+    }
+    return tallies;
+}
+
+Expected expected_plane_return(const PlaneScenario& s) {
+    const double t = s.tilt_deg * kDegToRad;
+    const glm::dvec3 n(std::sin(t), 0.0, std::cos(t));
+    const glm::dvec3 rx(0.0, 0.0, s.range_m);
+    // Level platform, heading 0: instrument x = north, y = east, z = down.
+    auto enu_of_instr = [](const glm::dvec3& v) { return glm::dvec3(v.y, v.x, -v.z); };
+    const glm::dvec3 src = rx + enu_of_instr(s.source_offset_instr_m);
+    const double ifov = s.ifov_urad * 1e-6;
+    const double umax = 0.5 * s.rows * ifov, vmax = 0.5 * s.cols * ifov;
+    // Times relative to the nadir round trip: the geometric variance is ~1e-24 s², far below
+    // the rounding of squared absolute times.
+    const double t_ref = 2.0 * s.range_m / kSpeedOfLight_mps;
+    double sw = 0, swt = 0, swtt = 0, swr = 0, swc = 0;
+    auto add = [&](const glm::dvec3& d_instr, double p) {
+        const glm::dvec3 d = enu_of_instr(d_instr);
+        const double denom = glm::dot(n, d);
+        if (denom >= 0) return;
+        const double dist = -glm::dot(n, src) / denom;
+        const glm::dvec3 x = src + dist * d;
+        const glm::dvec3 to_rx = rx - x;
+        const double l2 = glm::length(to_rx);
+        // Field of view in receiver (= instrument) tangent coordinates.
+        const glm::dvec3 los(-to_rx.y, -to_rx.x, to_rx.z);  // instr components of x − rx
+        const double u = los.x / los.z, v = los.y / los.z;
+        if (std::abs(u) > umax || std::abs(v) > vmax) return;
+        const double cos_g = std::abs(glm::dot(n, to_rx)) / l2;
+        const double w = p * std::exp(-s.extinction_per_m * (dist + l2)) * cos_g / (l2 * l2);
+        const double tt = (dist + l2) / kSpeedOfLight_mps - t_ref;
+        sw += w, swt += w * tt, swtt += w * tt * tt;
+        swr += w * (u / ifov + 0.5 * s.rows), swc += w * (v / ifov + 0.5 * s.cols);
+    };
+    const double div = s.divergence_mrad * 1e-3;
+    if (s.beam == "gaussian") {
+        const int m = 801;
+        const double sig = 0.5 * div, lim = 7.0 * sig, h = 2 * lim / m;
+        for (int i = 0; i < m; ++i)
+            for (int j = 0; j < m; ++j) {
+                const double ax = -lim + (i + 0.5) * h, ay = -lim + (j + 0.5) * h;
+                const double p = std::exp(-0.5 * (ax * ax + ay * ay) / (sig * sig)) / (2 * kPi * sig * sig) * h * h;
+                add(glm::normalize(glm::dvec3(std::tan(ax), std::tan(ay), 1.0)), p);
+            }
+    } else {
+        const int nt = 600, np = 720;
+        const double omega = 2 * kPi * (1 - std::cos(div));
+        for (int i = 0; i < nt; ++i) {
+            const double th0 = div * i / nt, th1 = div * (i + 1) / nt, th = 0.5 * (th0 + th1);
+            const double ring = 2 * kPi * (std::cos(th0) - std::cos(th1)) / omega / np;
+            for (int j = 0; j < np; ++j) {
+                const double ph = 2 * kPi * (j + 0.5) / np;
+                add({std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th)}, ring);
+            }
+        }
+    }
+    const double n0 = s.energy_uj * 1e-6 * 1064e-9 / (kPlanck_js * kSpeedOfLight_mps);
+    const double area = 0.25 * kPi * s.aperture_m * s.aperture_m;
+    Expected e;
+    e.total = n0 * s.optics * (s.reflectance / kPi) * area * sw;
+    e.mean_s = swt / sw;
+    e.var_s = swtt / sw - e.mean_s * e.mean_s;
+    e.mean_s += t_ref;
+    e.centroid_row = swr / sw;
+    e.centroid_col = swc / sw;
+    return e;
+}
+
+MeanSe mean_se(const std::vector<double>& x) {
+    double m = 0;
+    for (double v : x) m += v;
+    m /= x.size();
+    double s2 = 0;
+    for (double v : x) s2 += (v - m) * (v - m);
+    s2 /= (x.size() - 1);
+    return {m, std::sqrt(s2 / x.size())};
+}
+
+}  // namespace photongate::test

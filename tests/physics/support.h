@@ -1,0 +1,58 @@
+// Synthetic plane scenes for the physics tests, an in-process runner, and the exact
+// radiometric integral of a Lambertian plane's return (numerical quadrature over the beam),
+// which covers nadir, tilted and bi-static geometry with one formula:
+//   counts = N0 · T_opt · ∫ p(ω) · e^{−α(|x−s|+|x−rx|)} · (ρ/π) · A_rx · cos γ_rx / |x − rx|² dω
+// over beam directions ω whose surface point x is inside the focal plane's field of view;
+// arrival (|x − s| + |x − rx|)/c.
+#pragma once
+
+#include <glm/vec3.hpp>
+#include <string>
+#include <vector>
+
+namespace photongate::test {
+
+struct PlaneScenario {
+    double reflectance = 0.3;
+    double range_m = 1000.0;          // platform height above the plane's centre
+    double extinction_per_m = 0.0;
+    double divergence_mrad = 0.5;
+    std::string beam = "gaussian";    // or "top_hat"
+    std::string pulse_shape = "gaussian";
+    double pulse_fwhm_ns = 1.0;
+    double tilt_deg = 0.0;            // plane normal tilted about the north axis, toward east
+    glm::dvec3 source_offset_instr_m{0.0};
+    int rows = 32, cols = 32;
+    double ifov_urad = 50.0;
+    double delta_ns = 0.1;
+    double energy_uj = 10.0;
+    double aperture_m = 0.1;
+    double optics = 0.8;
+    long photons = 200000;
+    int pulses = 12;
+    uint64_t seed = 7;
+};
+
+std::string plane_scene_json(const PlaneScenario& s);
+
+struct PulseTally {
+    double total = 0.0, mean_s = 0.0, var_s = 0.0;  // arrival after emission, bin centres
+    std::vector<double> pixel;                       // rows·cols counts
+};
+
+// Runs the scene in-process (no file) and tallies every pulse.
+std::vector<PulseTally> run_pulses(const std::string& scene_json, int threads = 0);
+
+struct Expected {
+    double total = 0.0, mean_s = 0.0, var_s = 0.0;
+    double centroid_row = 0.0, centroid_col = 0.0;  // fractional pixel coordinates
+};
+Expected expected_plane_return(const PlaneScenario& s);
+
+// Mean and standard error of x over independent pulses.
+struct MeanSe {
+    double mean = 0.0, se = 0.0;
+};
+MeanSe mean_se(const std::vector<double>& x);
+
+}  // namespace photongate::test
