@@ -77,18 +77,28 @@ TEST(Frames, XyzAnglesApplyXFirst) {
     expect_vec_near(q * glm::dvec3(0, 1, 0), glm::dvec3(0, 0, 1), kRotTol);
 }
 
-RigidTransform random_transform(Rng& r) {
+RigidTransform random_transform(Rng& r, double scale_m) {
     const glm::dvec3 axis = glm::normalize(glm::dvec3(r.uniform() - 0.5, r.uniform() - 0.5, r.uniform() - 0.5));
     return {glm::angleAxis(2 * kPi * r.uniform(), axis),
-            glm::dvec3(r.uniform() - 0.5, r.uniform() - 0.5, r.uniform() - 0.5) * 2000.0};
+            glm::dvec3(r.uniform() - 0.5, r.uniform() - 0.5, r.uniform() - 0.5) * 2.0 * scale_m};
 }
 
-TEST(RigidTransform, InverseUndoesTheTransform) {
+glm::dvec3 random_point(Rng& r, double scale_m) {
+    return glm::dvec3(r.uniform() - 0.5, r.uniform() - 0.5, r.uniform() - 0.5) * 2.0 * scale_m;
+}
+
+// Rounding bound for a rotate-translate round trip: glm's q·v = v + 2w(u×v) + 2u×(u×v) adds at
+// most ~16 roundings of |v| per rotation, two rotations plus two translations: 64·ε·(|p| + |t|).
+double round_trip_tol(const glm::dvec3& p, const RigidTransform& t) {
+    return 64.0 * 0x1.0p-53 * (glm::length(p) + glm::length(t.translation));
+}
+
+TEST(RigidTransform, InverseUndoesTheTransformToOnePicometre) {
+    // Lever arms and mount offsets: metres. At that scale the bound above is far below 1e-12 m.
     Rng r(7, 0, RngStream::kPlatform, 0);
     for (int i = 0; i < 1000; ++i) {
-        const RigidTransform t = random_transform(r);
-        const glm::dvec3 p = glm::dvec3(r.uniform() - 0.5, r.uniform() - 0.5, r.uniform() - 0.5) * 2000.0;
-        // Points and translations up to ~1.7e3 m: ulp 2.3e-13 m, a few roundings stay below 1e-12 m.
+        const RigidTransform t = random_transform(r, 10.0);
+        const glm::dvec3 p = random_point(r, 10.0);
         expect_vec_near(t.inverse().apply_point(t.apply_point(p)), p, 1e-12);
         expect_vec_near(t.apply_point(t.inverse().apply_point(p)), p, 1e-12);
         const RigidTransform id = t.inverse() * t;
@@ -97,11 +107,22 @@ TEST(RigidTransform, InverseUndoesTheTransform) {
     }
 }
 
+TEST(RigidTransform, InverseRoundTripAtKilometreScaleIsWithinRounding) {
+    Rng r(9, 0, RngStream::kPlatform, 0);
+    for (int i = 0; i < 1000; ++i) {
+        const RigidTransform t = random_transform(r, 1000.0);
+        const glm::dvec3 p = random_point(r, 1000.0);
+        const double tol = round_trip_tol(p, t);
+        expect_vec_near(t.inverse().apply_point(t.apply_point(p)), p, tol);
+        expect_vec_near(t.apply_point(t.inverse().apply_point(p)), p, tol);
+    }
+}
+
 TEST(RigidTransform, CompositionAppliesRightOperandFirst) {
     Rng r(8, 0, RngStream::kPlatform, 0);
     for (int i = 0; i < 1000; ++i) {
-        const RigidTransform a = random_transform(r), b = random_transform(r);
-        const glm::dvec3 p = glm::dvec3(r.uniform() - 0.5, r.uniform() - 0.5, r.uniform() - 0.5) * 2000.0;
+        const RigidTransform a = random_transform(r, 10.0), b = random_transform(r, 10.0);
+        const glm::dvec3 p = random_point(r, 10.0);
         expect_vec_near((a * b).apply_point(p), a.apply_point(b.apply_point(p)), 1e-12);
         // Directions ignore the translation.
         expect_vec_near(a.apply_dir(glm::dvec3(1, 0, 0)), a.rotation * glm::dvec3(1, 0, 0), 0.0);
