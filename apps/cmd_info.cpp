@@ -15,6 +15,7 @@ namespace {
 struct InfoArgs {
     std::string file;
     bool json = false;
+    bool schema = false;
     int64_t max_pulses = 20;
 };
 
@@ -128,6 +129,13 @@ int info_cube(const InfoArgs& a) {
 }
 
 int run_info(const InfoArgs& a) {
+    if (a.schema) {
+        std::cout << "| path (@ = root attribute) | type | unit | meaning |\n|---|---|---|---|\n";
+        for (const auto& f : sim::cube_schema())
+            std::cout << fmt::format("| `{}` | {} | {} | {} |\n", f.path, f.type, f.unit, f.meaning);
+        return 0;
+    }
+    if (a.file.empty()) throw UsageError("info: a FILE is required (or --schema)");
     const std::string ext = std::filesystem::path(a.file).extension().string();
     if (ext == ".las" || ext == ".laz" || ext == ".LAS" || ext == ".LAZ")
         throw InputError(a.file, "LAS files are not supported by this build yet (the products stage adds them)");
@@ -142,7 +150,8 @@ CommandSpec info_command(GlobalOptions&) {
     c.name = "info";
     c.summary = "describe a photongate file (cube): shape, gate, counts per pulse, arrival times";
     c.options = {
-        {"file", "file to describe", &a.file, true},
+        {"file", "file to describe", &a.file, false},
+        {"--schema", "print the cube file schema as a Markdown table", &a.schema, false},
         {"--json", "machine-readable output", &a.json, false},
         {"--max-pulses", "pulses listed in the human-readable table", &a.max_pulses, false},
     };

@@ -361,13 +361,14 @@ std::filesystem::path ConfigReader::path(std::string_view key, std::string_view 
 }
 
 ConfigReader ConfigReader::child(std::string_view key, std::string_view help) {
+    note(key, "object", "", "", "", help);
     auto c = optional_child(key, help);
     if (!c) fail(key, "required section is missing");
     return *c;
 }
 
 std::optional<ConfigReader> ConfigReader::optional_child(std::string_view key, std::string_view help) {
-    note(key, "object", "", "", "", help);
+    note(key, "object", "", "(optional)", "", help);
     json& obj = *ctx_->nodes[node_].obj;
     auto it = obj.find(std::string(key));
     if (it == obj.end() || it->is_null()) return std::nullopt;
