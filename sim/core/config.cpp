@@ -348,8 +348,8 @@ glm::dvec3 ConfigReader::vec3(std::string_view key, std::optional<glm::dvec3> de
     if (def) d = std::vector<double>{(*def).x / f, (*def).y / f, (*def).z / f};
     if (const json* v = get(key); v && (!v->is_array() || v->size() != 3))
         fail(key, fmt::format("must be a list of 3 numbers in {} {}", range.describe(), u.name));
+    note(key, "vec3", u.name, "", range.describe(), help);  // first declaration wins the doc row
     const auto xs = numbers(key, d, range, 3, help);
-    ctx_->docs.back().type = "vec3";
     return {xs[0], xs[1], xs[2]};
 }
 
@@ -436,6 +436,8 @@ ConfigDocument ConfigDocument::from_text(const std::string& text, const std::str
         std::string what = e.what();
         if (auto p = what.find("syntax error"); p != std::string::npos) what = what.substr(p);
         throw ConfigError(fmt::format("{}:{}:{}: malformed JSON: {}", display_name, line, col, what));
+    } catch (const json::exception& e) {  // e.g. a number beyond the range of a double
+        throw ConfigError(fmt::format("{}: malformed JSON: {}", display_name, e.what()));
     }
     if (!doc.ctx_->root.is_object())
         throw ConfigError(display_name + ": the top level must be a JSON object ({...})");
@@ -468,7 +470,7 @@ void ConfigDocument::apply_override(const std::string& assignment) {
     json value;
     try {
         value = json::parse(text);
-    } catch (const json::parse_error&) {
+    } catch (const json::exception&) {
         value = text;  // a bare string such as gaussian
     }
     json* cur = &ctx_->root;

@@ -44,8 +44,10 @@ PulseProfile::PulseProfile(PulseShape shape) : shape_(std::move(shape)) {
                 mean_ = m1, stddev_ = std::sqrt(std::max(0.0, m2 - m1 * m1));
                 // FWHM: the span where the linear interpolant is above half the peak.
                 const double half = *std::max_element(p.power.begin(), p.power.end()) / 2;
+                // An end sample at or above half maximum bounds the span itself.
                 double first = 0, last = 0;
                 bool seen = false;
+                if (p.power.front() >= half) first = p.t_s.front(), seen = true;
                 for (size_t i = 0; i + 1 < p.t_s.size(); ++i) {
                     const double pa = p.power[i], pb = p.power[i + 1];
                     if ((pa - half) * (pb - half) <= 0 && pa != pb) {
@@ -54,6 +56,7 @@ PulseProfile::PulseProfile(PulseShape shape) : shape_(std::move(shape)) {
                         last = t;
                     }
                 }
+                if (p.power.back() >= half) last = p.t_s.back();
                 fwhm_ = last - first;
             }
         },

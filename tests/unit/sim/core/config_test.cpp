@@ -748,9 +748,9 @@ TEST(ConfigDocument, DeclaredKeysOfArrayEntriesUseEmptyBrackets) {
     EXPECT_EQ(count, 1);
 }
 
-// Known bug (reported, not fixed here): vec3() relabels docs.back(), which is another key's doc
-// when the vec3 key's pattern was already declared by an earlier array entry.
-TEST(ConfigDocument, DISABLED_Vec3InSecondArrayEntryKeepsOtherKeysTypes) {
+// vec3() once relabelled docs.back(), another key's doc row when the vec3 key's pattern had been
+// declared by an earlier array entry.
+TEST(ConfigDocument, Vec3InSecondArrayEntryKeepsOtherKeysTypes) {
     ConfigDocument doc = doc_from(R"({"l": [{"p_m": [1, 2, 3], "q": 1}, {"p_m": [1, 2, 3], "q": 2}]})");
     for (ConfigReader o : doc.root().objects("l", 1, "")) {
         o.vec3("p_m", std::nullopt, Range::any(), "");
@@ -762,9 +762,9 @@ TEST(ConfigDocument, DISABLED_Vec3InSecondArrayEntryKeepsOtherKeysTypes) {
         }
 }
 
-// Known bug (reported, not fixed here): a number too large for a double escapes from_text() as
+// A number too large for a double escapes from_text() as
 // nlohmann::json::out_of_range instead of a ConfigError naming the file, line and column.
-TEST(ConfigDocument, DISABLED_NumberOverflowIsAConfigError) {
+TEST(ConfigDocument, NumberOverflowIsAConfigError) {
     EXPECT_THROW(doc_from(R"({"a_ns": 1e999})"), ConfigError);
     ConfigDocument doc = doc_from("{}");
     try {

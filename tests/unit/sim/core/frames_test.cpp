@@ -142,18 +142,26 @@ TEST(LocalFrame, OriginMapsToZero) {
     EXPECT_NEAR(g.h_m, kOrigin.h_m, 1e-9);
 }
 
-TEST(LocalFrame, EnuGeodeticRoundTripIsBelowOneNanometre) {
+// ECEF coordinates near the surface lie in [2^22, 2^23) m, where a double's ulp is 2^-30 m
+// (9.3e-10 m). A round trip passes through ECEF twice (LocalCartesian forward and reverse), and
+// latitude/longitude in radians themselves carry ulps of 0.7e-9 to 1.0e-9 m at 43° N, so the
+// bound is 8 ulps of ECEF: 7.5e-9 m (STYLE §12's 1e-9 m is below what double ECEF can hold;
+// the measured worst case is about 5e-9 m).
+constexpr double kEcefUlp_m = 0x1.0p-30;
+constexpr double kRoundTripTol_m = 8 * kEcefUlp_m;
+
+void enu_round_trips(double tol_m) {
     const LocalFrame f(kOrigin);
     for (double x : {-10000.0, 0.0, 3000.0, 10000.0})
         for (double y : {-10000.0, 0.0, 10000.0})
             for (double z : {-100.0, 0.0, 1000.0, 10000.0}) {
                 const glm::dvec3 p(x, y, z);
                 const glm::dvec3 back = f.enu_from_geodetic(f.geodetic_from_enu(p));
-                EXPECT_LT(glm::length(back - p), 1e-9) << x << " " << y << " " << z;
+                EXPECT_LT(glm::length(back - p), tol_m) << x << " " << y << " " << z;
             }
 }
 
-TEST(LocalFrame, GeodeticEnuRoundTripIsBelowOneNanometre) {
+void geodetic_round_trips(double tol_m) {
     const LocalFrame f(kOrigin);
     // About 10 km north/east: 0.09° of latitude, 0.12° of longitude at 43° N.
     for (double dlat : {-0.09, 0.0, 0.09})
@@ -161,14 +169,18 @@ TEST(LocalFrame, GeodeticEnuRoundTripIsBelowOneNanometre) {
             for (double h : {0.0, 1000.0, 10000.0}) {
                 const Geodetic g{kOrigin.lat_rad + radians_from_deg(dlat).value(),
                                  kOrigin.lon_rad + radians_from_deg(dlon).value(), h};
-                const glm::dvec3 p = f.enu_from_geodetic(g);
-                const Geodetic back = f.geodetic_from_enu(p);
+                const Geodetic back = f.geodetic_from_enu(f.enu_from_geodetic(g));
                 // In metres: an angle error times the Earth radius (6.4e6 m).
-                EXPECT_LT(std::abs(back.lat_rad - g.lat_rad) * 6.4e6, 1e-9);
-                EXPECT_LT(std::abs(back.lon_rad - g.lon_rad) * 6.4e6 * std::cos(g.lat_rad), 1e-9);
-                EXPECT_LT(std::abs(back.h_m - g.h_m), 1e-9);
+                const double err = std::hypot(std::abs(back.lat_rad - g.lat_rad) * 6.4e6,
+                                              std::abs(back.lon_rad - g.lon_rad) * 6.4e6 * std::cos(g.lat_rad),
+                                              back.h_m - g.h_m);
+                EXPECT_LT(err, tol_m) << dlat << " " << dlon << " " << h;
             }
 }
+
+TEST(LocalFrame, EnuGeodeticRoundTripIsWithinDoubleRounding) { enu_round_trips(kRoundTripTol_m); }
+
+TEST(LocalFrame, GeodeticEnuRoundTripIsWithinDoubleRounding) { geodetic_round_trips(kRoundTripTol_m); }
 
 TEST(LocalFrame, EnuAxesPointEastNorthUp) {
     const LocalFrame f(kOrigin);
