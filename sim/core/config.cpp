@@ -100,8 +100,9 @@ bool Range::contains(double v) const {
 }
 
 std::string Range::describe() const {
-    return fmt::format("{}{}, {}{}", lo_open ? "(" : "[", lo <= -1e308 ? "-inf" : fmt_num(lo),
-                       hi >= 1e308 ? "inf" : fmt_num(hi), hi_open ? ")" : "]");
+    const bool lo_inf = lo <= -1e308, hi_inf = hi >= 1e308;
+    return fmt::format("{}{}, {}{}", lo_open || lo_inf ? "(" : "[", lo_inf ? "-inf" : fmt_num(lo),
+                       hi_inf ? "inf" : fmt_num(hi), hi_open || hi_inf ? ")" : "]");
 }
 
 UnitSuffix unit_of_key(std::string_view key) {
@@ -167,7 +168,16 @@ std::string ConfigReader::value_text(std::string_view key) const {
 }
 
 void ConfigReader::fail(std::string_view key, const std::string& problem) const {
-    throw ConfigError(ctx_->file, path_of(key), value_text(key), problem);
+    std::string p = problem;
+    // A missing required key is often a misspelt one that is present: name it.
+    if (p.rfind("required", 0) == 0 && !key.empty()) {
+        for (auto& [k, v] : ctx_->nodes[node_].obj->items())
+            if (k != key && !nearest_name(k, {std::string(key)}).empty()) {
+                p += " (is '" + k + "' a misspelling of it?)";
+                break;
+            }
+    }
+    throw ConfigError(ctx_->file, path_of(key), value_text(key), p);
 }
 
 std::string ConfigReader::dump() const { return ctx_->nodes[node_].obj->dump(); }
@@ -467,6 +477,8 @@ void ConfigDocument::apply_override(const std::string& assignment) {
     std::stringstream ks(key);
     for (std::string p; std::getline(ks, p, '.');)
         if (!p.empty()) parts.push_back(p);
+    if (parts.empty())
+        throw UsageError(fmt::format("--set '{}': expected key.path=value", assignment));
     json value;
     try {
         value = json::parse(text);

@@ -18,9 +18,11 @@ constexpr uint32_t kBins = 1500;
 const GateConfig kGate{0.0, kBins * kDelta, kDelta, kBins};
 
 // Bins come out as float: each is rounded to within 2^-24 of itself, so any count-weighted sum
-// is within 2^-24 (relative) of the exact one. The kernel's support drops < 1e-10 on each side.
+// is within 2^-24 (relative) of the exact one. The pulse support drops < 1e-15 on each side
+// (pulse.h), and the quadratic split's negative outer weights can leave far-tail bins ~1e-12 of
+// the peak below zero, which are stored as 0 (time_binning.h): 1e-11 covers both.
 constexpr double kFloatRel = 0x1.0p-24;
-constexpr double kTails = 2e-10;
+constexpr double kTails = 1e-11;
 
 struct Binned {
     bool any = false;
@@ -64,18 +66,18 @@ struct Binner {
 
 // Mean of a Gaussian binned at Δ: no polynomial (Sheppard) correction; the periodic aliasing
 // term has amplitude ≤ (Δ/π)·exp(−2π²σ²/Δ²). Float bins add ≤ 2^-24 of the farthest bin-centre
-// offset (support 6.4 σ plus a bin), the support's tails ≤ 1e-10 of 6.4 σ.
+// offset (the support, 8.1 σ, plus two bins), the tails and clipped bins ≤ 1e-11 of it.
+double far_offset(double sigma) { return 8.1 * sigma + 2 * kDelta; }
 double mean_tol(double sigma) {
     return kDelta / kPi * std::exp(-2 * kPi * kPi * sigma * sigma / (kDelta * kDelta)) +
-           kFloatRel * (6.4 * sigma + 2 * kDelta) + 1e-9 * sigma;
+           (kFloatRel + kTails) * far_offset(sigma);
 }
-// Same for the variance: aliasing ≤ (Δ²/π²)·exp(−2π²σ²/Δ²)·(1 + 4π²σ²/Δ²), float ≤ 2^-24 of the
-// largest squared offset.
+// Same for the variance: aliasing ≤ (Δ²/π²)·exp(−2π²σ²/Δ²)·(1 + 2·2π²σ²/Δ²), float ≤ 2·2^-24 of
+// the largest squared offset (the weights and the normalisation).
 double var_tol(double sigma) {
     const double a = 2 * kPi * kPi * sigma * sigma / (kDelta * kDelta);
-    const double far = 6.4 * sigma + 2 * kDelta;
-    return kDelta * kDelta / (kPi * kPi) * std::exp(-a) * (1 + 2 * a) + 2 * kFloatRel * far * far +
-           1e-9 * sigma * sigma;
+    const double far = far_offset(sigma);
+    return kDelta * kDelta / (kPi * kPi) * std::exp(-a) * (1 + 2 * a) + 2 * (kFloatRel + kTails) * far * far;
 }
 
 TEST(BinKernel, NodeSpacingIsAtMostAQuarterOfBinAndSigma) {
@@ -86,14 +88,16 @@ TEST(BinKernel, NodeSpacingIsAtMostAQuarterOfBinAndSigma) {
         EXPECT_LE(s, 64);
         EXPECT_DOUBLE_EQ(b.kernel.node_spacing_s(), kDelta / s);
         EXPECT_LE(b.kernel.node_spacing_s(), kDelta / 4 * (1 + 1e-15));
-        if (s < 64) EXPECT_LE(b.kernel.node_spacing_s(), sigma / 4 * (1 + 1e-12)) << sigma;
+        if (s < 64) {
+            EXPECT_LE(b.kernel.node_spacing_s(), sigma / 4 * (1 + 1e-12)) << sigma;
+        }
         EXPECT_EQ(b.kernel.n_bins(), kBins);
     }
 }
 
 TEST(BinKernel, EachNodeResidueTelescopesToTheWholePulse) {
     // Σ_k K[k·S − j] = F(upper) − F(lower) over a node's reachable bins: all of the pulse but
-    // its two tails (each < 1e-10), in double.
+    // its two tails (each < 1e-15), in double; summing ~100 terms adds ~1e-14. Tolerance 1e-12.
     for (double sigma : {0.3e-10, 1e-10, 2.5e-10}) {
         const Binner b(sigma);
         const BinKernel& k = b.kernel;
@@ -102,7 +106,7 @@ TEST(BinKernel, EachNodeResidueTelescopesToTheWholePulse) {
             double sum = 0;
             for (int m = k.m_lo(); m <= k.m_hi(); ++m)
                 if (((m % s) + s) % s == r) sum += k(m);
-            EXPECT_NEAR(sum, 1.0, 1e-9) << "sigma " << sigma << " residue " << r;
+            EXPECT_NEAR(sum, 1.0, 1e-12) << "sigma " << sigma << " residue " << r;
         }
     }
 }
@@ -123,9 +127,9 @@ TEST(ImpulseHistogram, MeanBinCentreTimeIsTheArrivalTime) {
     for (double sigma : {1e-10, 1.7e-10, 2.5e-10}) {
         Binner b(sigma);
         const double node = b.kernel.node_spacing_s();
-        // On a node, a quarter, half and 0.9 of the way to the next one.
+        // On a node, and a quarter, half and 0.9 of the way to the next one.
         for (double frac : {0.0, 0.25, 0.5, 0.9}) {
-            const double tau = 4000 * node + frac * node + 0.37 * kDelta;
+            const double tau = (4000 + frac) * node;
             b.hist.deposit(tau, 1.0);
             const Binned out = b.bin();
             EXPECT_NEAR(out.mean(), tau, mean_tol(sigma)) << sigma << " " << frac;
@@ -145,15 +149,15 @@ TEST(ImpulseHistogram, VarianceIsSigmaSquaredPlusSheppard) {
     }
 }
 
-TEST(ImpulseHistogram, SplitBetweenNodesAddsItsBernoulliVariance) {
-    // A deposit a fraction f past node j goes (1 − f) to j and f to j + 1: the mixture adds
-    // f(1 − f)·δ² to the variance (≤ δ²/4) and keeps the mean.
+TEST(ImpulseHistogram, QuadraticSplitKeepsTheVarianceAtAnyPhase) {
+    // The three-node weights f(f−1)/2, 1 − f², f(f+1)/2 have mean f and second moment f²: the
+    // split adds no variance (a linear split would add f(1 − f)·δ², 1.7% of σ² at σ = Δ, f = ½).
     for (double sigma : {1e-10, 2.5e-10}) {
         Binner b(sigma);
         const double node = b.kernel.node_spacing_s();
-        for (double f : {0.25, 0.5}) {
-            b.hist.deposit(4000 * node + f * node, 1.0);
-            const double expected = sigma * sigma + kDelta * kDelta / 12 + f * (1 - f) * node * node;
+        for (double f : {0.25, 0.5, 0.75, 0.1}) {
+            b.hist.deposit((4000 + f) * node, 1.0);
+            const double expected = sigma * sigma + kDelta * kDelta / 12;
             EXPECT_NEAR(b.bin().variance(), expected, var_tol(sigma)) << sigma << " " << f;
         }
     }
@@ -199,14 +203,16 @@ TEST(ImpulseHistogram, DepositAtGateEdgeLosesThePartOutside) {
 }
 
 TEST(ImpulseHistogram, OffNodeEdgeDepositLosesEachNodesOutsidePart) {
-    // Between nodes, the deposit is the (1 − f, f) mix of the two nodes' pulses.
+    // Between nodes, the deposit is the quadratic mix of the pulses of the nearest node j and its
+    // neighbours, f = τ/δ − j: weights f(f−1)/2, 1 − f², f(f+1)/2 at j − 1, j, j + 1.
     const double sigma = 1e-10;
     Binner b(sigma);
     const double node = b.kernel.node_spacing_s(), f = 0.3;
-    const double tau = 2 * node + f * node;
+    const double tau = (2 + f) * node;
     b.hist.deposit(tau, 1.0);
     auto inside = [&](double t) { return b.pulse.cdf(kBins * kDelta - t) - b.pulse.cdf(-t); };
-    const double expected = (1 - f) * inside(2 * node) + f * inside(3 * node);
+    const double expected = 0.5 * f * (f - 1) * inside(1 * node) + (1 - f * f) * inside(2 * node) +
+                            0.5 * f * (f + 1) * inside(3 * node);
     EXPECT_NEAR(b.bin().sum(), expected, kFloatRel + kTails);
 }
 
@@ -247,7 +253,7 @@ TEST(ImpulseHistogram, UnreachableDepositsAreIgnored) {
     Binner b(1e-10);
     const double hi = b.pulse.support_hi_s(), lo = b.pulse.support_lo_s();
     const double node = b.kernel.node_spacing_s();
-    for (double tau : {-1.0, -hi - 3 * node, kBins * kDelta - lo + 3 * node, 1.0,
+    for (double tau : {-1.0, -hi - 5 * node, kBins * kDelta - lo + 5 * node, 1.0,
                        std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
                        -std::numeric_limits<double>::infinity()}) {
         b.hist.deposit(tau, 1.0);

@@ -107,8 +107,10 @@ TEST(Range, DescribesOpenAndClosedEnds) {
     EXPECT_EQ(Range::open(0, 1).describe(), "(0, 1)");
     EXPECT_EQ(Range::open_closed(0, 1e9).describe(), "(0, 1e+09]");
     EXPECT_EQ(Range::closed_open(-1, 2.5).describe(), "[-1, 2.5)");
-    EXPECT_EQ(Range::any().describe().substr(0, 6), "[-inf,");
-    EXPECT_EQ(Range::at_least(0).describe().substr(0, 7), "[0, inf");
+    // Infinite ends are always written open.
+    EXPECT_EQ(Range::any().describe(), "(-inf, inf)");
+    EXPECT_EQ(Range::at_least(0).describe(), "[0, inf)");
+    EXPECT_EQ(Range::positive().describe(), "(0, inf)");
 }
 
 TEST(Range, ContainsRespectsEachEnd) {
@@ -295,7 +297,7 @@ TEST(ConfigReader, NeverReturnsNan) {
     ConfigDocument d2 = doc_from("{}");
     d2.apply_override("a_ns=NaN");
     const std::string msg = config_error_of([&] { d2.root().seconds("a_ns", std::nullopt, Range::any(), ""); });
-    expect_names_all(msg, {kFile, "a_ns = \"NaN\"", "[-inf, inf", "must be a number"});
+    expect_names_all(msg, {kFile, "a_ns = \"NaN\"", "(-inf, inf)", "must be a number"});
 }
 
 // ---- integers ----
@@ -762,10 +764,11 @@ TEST(ConfigDocument, Vec3InSecondArrayEntryKeepsOtherKeysTypes) {
         }
 }
 
-// A number too large for a double escapes from_text() as
-// nlohmann::json::out_of_range instead of a ConfigError naming the file, line and column.
+// A number too large for a double once escaped from_text() as nlohmann::json::out_of_range
+// instead of a ConfigError naming the file.
 TEST(ConfigDocument, NumberOverflowIsAConfigError) {
-    EXPECT_THROW(doc_from(R"({"a_ns": 1e999})"), ConfigError);
+    const std::string msg = config_error_of([] { doc_from(R"({"a_ns": 1e999})"); });
+    expect_names_all(msg, {kFile, "malformed JSON", "1e999"});
     ConfigDocument doc = doc_from("{}");
     try {
         doc.apply_override("a_ns=1e999");  // taken as a string or rejected: both are fine

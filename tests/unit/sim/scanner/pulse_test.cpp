@@ -116,10 +116,10 @@ TEST(GaussianPulse, MomentsAreZeroAndSigma) {
     EXPECT_NEAR(m.var, sigma * sigma, 1e-9 * sigma * sigma);
 }
 
-TEST(GaussianPulse, SupportLeavesBelow1e10OnEachSide) {
+TEST(GaussianPulse, SupportLeavesBelow1e15OnEachSide) {
     const PulseProfile p(GaussianPulse{0.7e-9});
-    EXPECT_LT(p.cdf(p.support_lo_s()), 1e-10);
-    EXPECT_LT(1.0 - p.cdf(p.support_hi_s()), 1e-10);
+    EXPECT_LT(p.cdf(p.support_lo_s()), 1e-15);
+    EXPECT_LT(1.0 - p.cdf(p.support_hi_s()), 1e-15);
     EXPECT_GT(p.cdf(p.support_hi_s()) - p.cdf(p.support_lo_s()), 1.0 - 1e-9);
     EXPECT_LT(p.support_lo_s(), 0.0);
     EXPECT_GT(p.support_hi_s(), 0.0);
@@ -153,10 +153,10 @@ TEST(Sech2Pulse, StddevIsTauPiOverRootTwelve) {
     EXPECT_NEAR(m.var, sd * sd, 1e-8 * sd * sd);
 }
 
-TEST(Sech2Pulse, SupportLeavesBelow1e10OnEachSide) {
+TEST(Sech2Pulse, SupportLeavesBelow1e15OnEachSide) {
     const PulseProfile p(Sech2Pulse{0.3e-9});
-    EXPECT_LT(p.cdf(p.support_lo_s()), 1e-10);
-    EXPECT_LT(1.0 - p.cdf(p.support_hi_s()), 1e-10);
+    EXPECT_LT(p.cdf(p.support_lo_s()), 1e-15);
+    EXPECT_LT(1.0 - p.cdf(p.support_hi_s()), 1e-15);
     EXPECT_GT(p.cdf(p.support_hi_s()) - p.cdf(p.support_lo_s()), 1.0 - 1e-9);
 }
 
@@ -215,8 +215,11 @@ TEST(TablePulse, PeakSampleIsShiftedToTimeZero) {
     // The CDF-derived density is largest at t = 0.
     const double h = 1e-13;
     const double peak = density(p, 0.0, h);
-    for (double s = -0.99e-9; s < 1.99e-9; s += 0.01e-9)
-        if (std::abs(s) > 2 * h) EXPECT_LT(density(p, s, h), peak) << s;
+    for (double s = -0.99e-9; s < 1.99e-9; s += 0.01e-9) {
+        if (std::abs(s) > 2 * h) {
+            EXPECT_LT(density(p, s, h), peak) << s;
+        }
+    }
     EXPECT_STREQ(p.name(), "table");
 }
 
