@@ -11,7 +11,7 @@ add_library(photongate_sim STATIC
   capture/capture.cpp capture/focal_plane.cpp capture/gate.cpp capture/photon_map_solver.cpp
   capture/time_binning.cpp
   photon/atmosphere.cpp photon/photon_map.cpp photon/scatter.cpp
-  platform/platform.cpp
+  platform/attitude.cpp platform/noise.cpp platform/platform.cpp platform/trajectory.cpp
   scanner/beam.cpp scanner/pulse.cpp scanner/scan_pattern.cpp
   scene/crs.cpp scene/dem_loader.cpp scene/material.cpp scene/obj_loader.cpp scene/scene.cpp
   trace/embree_scene.cpp

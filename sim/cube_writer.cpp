@@ -12,12 +12,13 @@ struct CubeWriter::Impl {
     h5::Location cube_group, pulse_group;
     h5::AppendableDataset span_pulse, span_row, span_col, span_first, span_len, span_off, values;
     h5::AppendableDataset emission, gate_start, task, background, plat_pos, plat_q, mount, src_pos, src_q, rx_pos,
-        rx_q, total, span_start, span_count;
+        rx_q, total, span_start, span_count, rep_pos, rep_q, line;
     // Buffered rows, flushed every few thousand pulses or million values.
     std::vector<uint32_t> b_pulse, b_row, b_col, b_first, b_len;
     std::vector<uint64_t> b_off;
     std::vector<float> b_values, b_background;
-    std::vector<double> b_emission, b_gate, b_total, b_pp, b_pq, b_ma, b_sp, b_sq, b_rp, b_rq;
+    std::vector<double> b_emission, b_gate, b_total, b_pp, b_pq, b_ma, b_sp, b_sq, b_rp, b_rq, b_rep_p, b_rep_q;
+    std::vector<int32_t> b_line;
     std::vector<uint32_t> b_task;
     std::vector<uint64_t> b_ss, b_sc;
 };
@@ -61,6 +62,17 @@ CubeWriter::CubeWriter(const std::filesystem::path& path, const CubeHeader& h, c
     f.write_attr("origin_lon_deg", h.origin_lon_deg);
     f.write_attr("origin_h_m", h.origin_h_m);
     f.write_attr("crs_wkt", h.crs_wkt);
+    f.write_attr("gate_mode", h.gate_mode);
+    f.write_attr("motion", h.motion);
+    f.write_attr("mount", h.mount);
+    auto v3 = [](const glm::dvec3& v) { return std::vector<double>{v.x, v.y, v.z}; };
+    auto v4 = [](const glm::dquat& q) { return std::vector<double>{q.w, q.x, q.y, q.z}; };
+    f.write_attr("lever_arm_body_m", v3(h.lever_arm_body_m));
+    f.write_attr("q_body_from_boresight", v4(h.q_body_from_boresight));
+    f.write_attr("source_position_instr_m", v3(h.source_position_instr_m));
+    f.write_attr("q_instr_from_src", v4(h.q_instr_from_src));
+    f.write_attr("receiver_position_instr_m", v3(h.receiver_position_instr_m));
+    f.write_attr("q_instr_from_rx", v4(h.q_instr_from_rx));
     f.write_attr("seed", int64_t(h.seed));
     f.write_attr("config_json", h.config_json);
     f.write_attr("software_version", h.software_version);
@@ -94,6 +106,9 @@ CubeWriter::CubeWriter(const std::filesystem::path& path, const CubeHeader& h, c
     impl_->src_q = p.create_appendable<double>("source_q_enu_from_src", {4}, 1024);
     impl_->rx_pos = p.create_appendable<double>("receiver_position_enu_m", {3}, 1024);
     impl_->rx_q = p.create_appendable<double>("receiver_q_enu_from_rx", {4}, 1024);
+    impl_->rep_pos = p.create_appendable<double>("reported_platform_position_enu_m", {3}, 1024);
+    impl_->rep_q = p.create_appendable<double>("reported_platform_q_enu_from_body", {4}, 1024);
+    impl_->line = p.create_appendable<int32_t>("flight_line", {}, 4096);
     const uint64_t chunk_pulses = std::max<uint64_t>(1, 65536 / (uint64_t(h.rows) * h.cols));
     impl_->background = p.create_appendable<float>("background_rate_hz", {h.rows, h.cols}, chunk_pulses);
 }
@@ -135,6 +150,9 @@ void CubeWriter::write_pulse(PulseRecord r, const SpanBuffer& s, std::span<const
     push4(m.b_sq, r.q_enu_from_src);
     push3(m.b_rp, r.receiver_position_enu);
     push4(m.b_rq, r.q_enu_from_rx);
+    push3(m.b_rep_p, r.reported_position_enu);
+    push4(m.b_rep_q, r.reported_q_enu_from_body);
+    m.b_line.push_back(r.flight_line);
     spans_ += n;
     ++pulses_;
     if (m.b_values.size() > (1u << 20) || m.b_emission.size() >= 4096 || m.b_background.size() > (1u << 22)) flush_buffers();
@@ -153,6 +171,7 @@ void CubeWriter::flush_buffers() {
     put(m.span_start, m.b_ss), put(m.span_count, m.b_sc);
     put(m.plat_pos, m.b_pp), put(m.plat_q, m.b_pq), put(m.mount, m.b_ma), put(m.src_pos, m.b_sp);
     put(m.src_q, m.b_sq), put(m.rx_pos, m.b_rp), put(m.rx_q, m.b_rq);
+    put(m.rep_pos, m.b_rep_p), put(m.rep_q, m.b_rep_q), put(m.line, m.b_line);
 }
 
 void CubeWriter::finish() {

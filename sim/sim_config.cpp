@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <cmath>
+
 namespace photongate::sim {
 namespace {
 
@@ -44,8 +46,19 @@ SimulationConfig read_simulation(std::optional<ConfigReader> r) {
     return s;
 }
 
-std::vector<TaskConfig> read_tasks(ConfigReader& root, double prf_hz) {
+std::vector<TaskConfig> read_tasks(ConfigReader& root, double prf_hz, const PlatformConfig& platform) {
     std::vector<TaskConfig> tasks;
+    const auto spans = platform_time_spans(platform);
+    const bool lines = std::holds_alternative<FlightPlan>(platform.motion);
+    if (lines && !root.has("tasks")) {
+        // Default: every flight line from start to end.
+        root.declare_consumed("tasks");
+        for (const auto& [a, b] : spans) {
+            const uint64_t n = uint64_t(std::floor((b - a) * prf_hz + 1e-9)) + 1;
+            tasks.push_back({a, n});
+        }
+        return tasks;
+    }
     for (ConfigReader t : root.objects("tasks", 1, "time windows to simulate")) {
         TaskConfig task;
         task.start_s = t.seconds("start_s", 0.0, Range::closed(-1e9, 1e9), "first emission time").value();
@@ -59,6 +72,18 @@ std::vector<TaskConfig> read_tasks(ConfigReader& root, double prf_hz) {
             task.pulses = uint64_t(std::floor((stop - task.start_s) * prf_hz + 1e-9));
             if (task.pulses == 0) t.fail("stop_s", "the window holds no pulse at the source's prf_hz");
             t.declare_consumed("pulses");
+        }
+        // Every pulse of the window must lie on the trajectory (inside one flight line).
+        const double last = task.start_s + double(task.pulses - 1) / prf_hz;
+        if (!spans.empty()) {
+            bool inside = false;
+            for (const auto& [a, b] : spans) inside = inside || (task.start_s >= a - 1e-9 && last <= b + 1e-9);
+            if (!inside) {
+                std::string list;
+                for (const auto& [a, b] : spans) list += fmt::format("{}[{:g}, {:g}]", list.empty() ? "" : ", ", a, b);
+                t.fail("start_s", fmt::format("pulses from {:g} s to {:g} s are not all inside one span of the "
+                                              "platform's motion ({} s)", task.start_s, last, list));
+            }
         }
         tasks.push_back(task);
     }
@@ -80,9 +105,10 @@ SimConfig read_sim_config(ConfigReader root) {
     c.instrument.source = read_source(instr.child("source", "laser source"));
     c.instrument.receiver = read_receiver(instr.child("receiver", "receiver optics and focal plane"));
     c.instrument.gate = read_gate(instr.child("gate", "time gate"));
-    c.platform = read_platform(root.child("platform", "platform pose, mount"));
-    c.tasks = read_tasks(root, c.instrument.source.prf_hz);
     c.simulation = read_simulation(root.optional_child("simulation", "Monte Carlo settings"));
+    c.platform = read_platform(root.child("platform", "platform motion, mount, jitter, navigation errors"),
+                               LocalFrame(c.scene.origin), c.simulation.seed);
+    c.tasks = read_tasks(root, c.instrument.source.prf_hz, c.platform);
     return c;
 }
 

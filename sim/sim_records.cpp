@@ -25,6 +25,11 @@ const std::vector<CubeField>& cube_schema() {
         {"@receiver_aperture_diameter_m, @optics_transmission", "float64", "m, 1", "receiver"},
         {"@origin_lat_deg, @origin_lon_deg, @origin_h_m", "float64", "deg, deg, m", "scene origin (WGS84) of the ENU frame"},
         {"@crs_wkt", "string", "", "CRS of the products (scene DEM's, else UTM zone of the origin)"},
+        {"@gate_mode", "string", "", "\"fixed\" or \"range_tracking\""},
+        {"@motion, @mount", "string", "", "platform motion (static, flight_lines, trajectory) and scan pattern"},
+        {"@lever_arm_body_m, @q_body_from_boresight", "float64 [3], [4]", "m; w, x, y, z", "instrument mounting in the body frame"},
+        {"@source_position_instr_m, @q_instr_from_src", "float64 [3], [4]", "m; w, x, y, z", "source pose in the instrument frame"},
+        {"@receiver_position_instr_m, @q_instr_from_rx", "float64 [3], [4]", "m; w, x, y, z", "receiver pose in the instrument frame"},
         {"@config_json, @software_version", "string", "", "resolved config (defaults and --set applied), version"},
         {"/focal_plane/los_rx", "float64 [rows][cols][3]", "unit", "pixel-centre line of sight, receiver frame"},
         {"/cube/span_pulse, /cube/span_row, /cube/span_col", "uint32 [n_spans]", "", "the (pulse, pixel) of each span"},
@@ -37,6 +42,9 @@ const std::vector<CubeField>& cube_schema() {
         {"/pulses/background_rate_hz", "float32 [n_pulses][rows][cols]", "photons/s", "passive background rate (zeros if none)"},
         {"/pulses/platform_position_enu_m", "float64 [n_pulses][3]", "m, ENU", "true body origin"},
         {"/pulses/platform_q_enu_from_body", "float64 [n_pulses][4]", "w, x, y, z", "true attitude"},
+        {"/pulses/reported_platform_position_enu_m", "float64 [n_pulses][3]", "m, ENU", "body origin as the GNSS/INS reports it"},
+        {"/pulses/reported_platform_q_enu_from_body", "float64 [n_pulses][4]", "w, x, y, z", "attitude as reported"},
+        {"/pulses/flight_line", "int32 [n_pulses]", "", "generated flight line id (-1 if none)"},
         {"/pulses/mount_angles_rad", "float64 [n_pulses][3]", "rad", "mount rotation about body x, y, z"},
         {"/pulses/source_position_enu_m", "float64 [n_pulses][3]", "m, ENU", "laser exit position"},
         {"/pulses/source_q_enu_from_src", "float64 [n_pulses][4]", "w, x, y, z", "beam axis is src +z"},
@@ -97,6 +105,25 @@ CubeReader::CubeReader(const std::filesystem::path& path)
     h.origin_lon_deg = f.attr_double("origin_lon_deg");
     h.origin_h_m = f.attr_double("origin_h_m");
     h.crs_wkt = f.attr_string("crs_wkt");
+    h.gate_mode = f.attr_string("gate_mode");
+    h.motion = f.attr_string("motion");
+    h.mount = f.attr_string("mount");
+    auto v3 = [&](const char* n) {
+        const auto v = f.attr_doubles(n);
+        if (v.size() != 3) throw InputError(path_, std::string("attribute ") + n + " must hold 3 numbers");
+        return glm::dvec3(v[0], v[1], v[2]);
+    };
+    auto v4 = [&](const char* n) {
+        const auto v = f.attr_doubles(n);
+        if (v.size() != 4) throw InputError(path_, std::string("attribute ") + n + " must hold 4 numbers");
+        return glm::dquat(v[0], v[1], v[2], v[3]);
+    };
+    h.lever_arm_body_m = v3("lever_arm_body_m");
+    h.q_body_from_boresight = v4("q_body_from_boresight");
+    h.source_position_instr_m = v3("source_position_instr_m");
+    h.q_instr_from_src = v4("q_instr_from_src");
+    h.receiver_position_instr_m = v3("receiver_position_instr_m");
+    h.q_instr_from_rx = v4("q_instr_from_rx");
     h.seed = uint64_t(f.attr_int("seed"));
     h.config_json = f.attr_string("config_json");
     h.software_version = f.attr_string("software_version");
@@ -112,6 +139,8 @@ CubeReader::CubeReader(const std::filesystem::path& path)
                              "pulses/platform_q_enu_from_body", "pulses/mount_angles_rad",
                              "pulses/source_position_enu_m", "pulses/source_q_enu_from_src",
                              "pulses/receiver_position_enu_m", "pulses/receiver_q_enu_from_rx",
+                             "pulses/reported_platform_position_enu_m", "pulses/reported_platform_q_enu_from_body",
+                             "pulses/flight_line",
                              "pulses/background_rate_hz"})
         check_len(name, n);
     const auto t = f.read<double>("pulses/emission_time_s");
@@ -127,6 +156,9 @@ CubeReader::CubeReader(const std::filesystem::path& path)
     const auto sq = f.read<double>("pulses/source_q_enu_from_src");
     const auto rp = f.read<double>("pulses/receiver_position_enu_m");
     const auto rq = f.read<double>("pulses/receiver_q_enu_from_rx");
+    const auto ep = f.read<double>("pulses/reported_platform_position_enu_m");
+    const auto eq = f.read<double>("pulses/reported_platform_q_enu_from_body");
+    const auto fl = f.read<int32_t>("pulses/flight_line");
     const uint64_t n_spans = f.dims("cube/span_row").at(0);
     for (const char* name : {"cube/span_pulse", "cube/span_col", "cube/span_first_bin", "cube/span_length", "cube/span_offset"})
         check_len(name, n_spans);
@@ -151,6 +183,9 @@ CubeReader::CubeReader(const std::filesystem::path& path)
         r.q_enu_from_src = quat_at(sq, i);
         r.receiver_position_enu = vec3_at(rp, i);
         r.q_enu_from_rx = quat_at(rq, i);
+        r.reported_position_enu = vec3_at(ep, i);
+        r.reported_q_enu_from_body = quat_at(eq, i);
+        r.flight_line = fl[i];
     }
     (void)n_values;
     const auto los = f.read<double>("focal_plane/los_rx");

@@ -23,8 +23,11 @@ struct PulseRecord {
     uint32_t task = 0;                    // which task window
     double emission_time_s = 0.0;         // trajectory time axis (e.g. GPS seconds of week)
     double gate_start_s = 0.0;            // after emission
-    glm::dvec3 platform_position_enu{0};  // body origin, m
-    glm::dquat q_enu_from_body{1, 0, 0, 0};
+    glm::dvec3 platform_position_enu{0};  // body origin, m (true)
+    glm::dquat q_enu_from_body{1, 0, 0, 0};  // true attitude
+    glm::dvec3 reported_position_enu{0};  // what the GNSS/INS reports (georeferencing uses it)
+    glm::dquat reported_q_enu_from_body{1, 0, 0, 0};
+    int32_t flight_line = -1;             // generated flight line, −1 if none
     glm::dvec3 mount_angles_rad{0};       // about body x, y, z (scan_pattern.h)
     glm::dvec3 source_position_enu{0};    // m
     glm::dquat q_enu_from_src{1, 0, 0, 0};
@@ -60,6 +63,13 @@ struct CubeHeader {
     std::string beam_profile;
     double origin_lat_deg = 0, origin_lon_deg = 0, origin_h_m = 0;
     std::string crs_wkt;
+    std::string gate_mode;      // "fixed" or "range_tracking"
+    std::string motion;         // "static", "flight_lines" or "trajectory"
+    std::string mount;          // "static", "sinusoidal", "triangle", "conical"
+    glm::dvec3 lever_arm_body_m{0};
+    glm::dquat q_body_from_boresight{1, 0, 0, 0};
+    glm::dvec3 source_position_instr_m{0}, receiver_position_instr_m{0};
+    glm::dquat q_instr_from_src{1, 0, 0, 0}, q_instr_from_rx{1, 0, 0, 0};
     uint64_t seed = 0, photons_per_pulse_modeled = 0;
     std::string config_json;
     std::string software_version;

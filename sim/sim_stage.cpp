@@ -50,7 +50,6 @@ struct Simulator::Impl {
     std::unique_ptr<EmbreeScene> tracer;
     BinKernel kernel;
     double weight_per_photon = 0;
-    double drop_after_s = 0;
     std::string crs_wkt;
 };
 
@@ -112,8 +111,6 @@ Simulator::Simulator(const SimConfig& cfg)
     impl_->tracer = std::make_unique<EmbreeScene>(impl_->scene);
     impl_->kernel = BinKernel(cfg.instrument.source.pulse, cfg.instrument.gate);
     impl_->weight_per_photon = cfg.instrument.source.photons_per_pulse() / double(cfg.simulation.photons_per_pulse);
-    // A photon whose earliest arrival is later than this cannot put anything into the gate.
-    impl_->drop_after_s = cfg.instrument.gate.stop_s - cfg.instrument.source.pulse.support_lo_s();
     impl_->crs_wkt = products_crs_wkt(cfg.scene);
 }
 
@@ -136,11 +133,26 @@ PulseWorkspacePtr Simulator::make_workspace() const {
     return ws;
 }
 
+double Simulator::gate_start(const glm::dvec3& source_enu, const RigidTransform& enu_from_rx) const {
+    const GateConfig& g = cfg_.instrument.gate;
+    if (g.mode == GateConfig::Mode::kFixed) return g.start_s;
+    // Range tracking: trace the receiver's optical axis to the scene.
+    const Ray ray{enu_from_rx.translation, enu_from_rx.apply_dir(glm::dvec3(0, 0, 1)), 1e30};
+    Hit hit;
+    impl_->tracer->intersect(std::span<const Ray>(&ray, 1), std::span<Hit>(&hit, 1), false);
+    if (!hit.valid) {
+        if (g.fallback_start_s) return *g.fallback_start_s;
+        return std::max(0.0, 2.0 * enu_from_rx.translation.z / kSpeedOfLight_mps - 0.5 * g.window_s);
+    }
+    const double path = glm::length(hit.p_enu - source_enu) + hit.t_m;
+    return std::max(0.0, path / kSpeedOfLight_mps + g.offset_s - 0.5 * g.window_s);
+}
+
 void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseWorkspace& ws, PulseOutput& out) const {
     const SimConfig& c = cfg_;
     const auto& src = c.instrument.source;
     const auto& rx = c.instrument.receiver;
-    const PlatformState st = platform_state(c.platform, t_s);
+    const PlatformState st = platform_state(c.platform, t_s, index);
     const RigidTransform enu_from_src = st.enu_from_instr * RigidTransform{src.q_instr_from_src, src.position_instr};
     const RigidTransform enu_from_rx = st.enu_from_instr * RigidTransform{rx.q_instr_from_rx, rx.position_instr};
 
@@ -149,9 +161,12 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     rec.index = index;
     rec.task = task;
     rec.emission_time_s = t_s;
-    rec.gate_start_s = c.instrument.gate.start_s;
+    rec.gate_start_s = gate_start(enu_from_src.translation, enu_from_rx);
     rec.platform_position_enu = st.enu_from_body.translation;
     rec.q_enu_from_body = st.enu_from_body.rotation;
+    rec.reported_position_enu = st.reported_enu_from_body.translation;
+    rec.reported_q_enu_from_body = st.reported_enu_from_body.rotation;
+    rec.flight_line = st.flight_line;
     rec.mount_angles_rad = st.mount_angles_rad;
     rec.source_position_enu = enu_from_src.translation;
     rec.q_enu_from_src = enu_from_src.rotation;
@@ -166,7 +181,8 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     fp.emitter = Emitter(src, enu_from_src.translation, enu_from_src.rotation);
     fp.receiver_enu = enu_from_rx.translation;
     fp.weight_per_photon = impl_->weight_per_photon;
-    fp.drop_after_s = impl_->drop_after_s;
+    // A photon whose earliest arrival is later than this cannot put anything into the gate.
+    fp.drop_after_s = rec.gate_start_s + c.instrument.gate.duration_s() - src.pulse.support_lo_s();
     fp.max_bounces = c.simulation.max_bounces;
     fp.seed = c.simulation.seed;
     fp.pulse = index;
@@ -242,6 +258,17 @@ CubeHeader Simulator::cube_header(const std::string& resolved) const {
     h.n_pulses = c.total_pulses();
     h.gate_start_s = c.instrument.gate.start_s;
     h.gate_stop_s = c.instrument.gate.stop_s;
+    h.gate_mode = c.instrument.gate.mode == GateConfig::Mode::kFixed ? "fixed" : "range_tracking";
+    const char* motions[] = {"static", "trajectory", "flight_lines"};
+    h.motion = motions[c.platform.motion.index()];
+    const char* mounts[] = {"static", "sinusoidal", "triangle", "conical"};
+    h.mount = mounts[c.platform.mount.index()];
+    h.lever_arm_body_m = c.platform.lever_arm_body;
+    h.q_body_from_boresight = c.platform.q_body_from_boresight;
+    h.source_position_instr_m = c.instrument.source.position_instr;
+    h.q_instr_from_src = c.instrument.source.q_instr_from_src;
+    h.receiver_position_instr_m = c.instrument.receiver.position_instr;
+    h.q_instr_from_rx = c.instrument.receiver.q_instr_from_rx;
     h.gate_delta_s = c.instrument.gate.delta_s;
     h.wavelength_m = c.instrument.source.wavelength.value();
     h.pulse_shape = c.instrument.source.pulse.name();

@@ -58,6 +58,8 @@ public:
     CubeHeader cube_header(const std::string& resolved_config_json) const;
     std::vector<glm::dvec3> pixel_los_rx() const;
     uint64_t triangle_count() const;
+    // This pulse's gate start after emission (fixed, or range-tracked along the optical axis).
+    double gate_start(const glm::dvec3& source_enu, const RigidTransform& enu_from_rx) const;
 
 private:
     struct Impl;

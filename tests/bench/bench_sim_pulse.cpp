@@ -558,6 +558,7 @@ int main(int argc, char** argv) {
         j["cpu"] = cpu;
         j["nproc"] = ncpu;
         j["commit"] = commit;
+        j["build_commit"] = PHOTONGATE_GIT_COMMIT;  // HEAD when CMake last configured the build
         j["time"] = stamp;
         const std::string line = j.dump();
         fmt::print("{}\n", line);

@@ -15,7 +15,7 @@ namespace {
 // The example scene's gate: 150 ns of 0.1 ns bins.
 constexpr double kDelta = 1e-10;
 constexpr uint32_t kBins = 1500;
-const GateConfig kGate{0.0, kBins * kDelta, kDelta, kBins};
+const GateConfig kGate{GateConfig::Mode::kFixed, 0.0, kBins * kDelta, kDelta, kBins};
 
 // Bins come out as float: each is rounded to within 2^-24 of itself, so any count-weighted sum
 // is within 2^-24 (relative) of the exact one. The pulse support drops < 1e-15 on each side
