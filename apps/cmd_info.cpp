@@ -1,11 +1,13 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <glm/common.hpp>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
 #include "apps/command.h"
 #include "sim/core/error.h"
+#include "sim/core/geodesy.h"
 #include "sim/core/units.h"
 #include "sim/sim_records.h"
 
@@ -71,6 +73,11 @@ int info_cube(const InfoArgs& a) {
     sim::PulseSpans spans;
     nlohmann::json pulses = nlohmann::json::array();
     double all_w = 0, all_wt = 0, all_wtt = 0;
+    // Ground footprint: each pulse's count-weighted return, placed along the receiver's optical
+    // axis at range c·t/2 (co-axial approximation).
+    glm::dvec3 fmin(1e300), fmax(-1e300), pmin(1e300), pmax(-1e300);
+    double gmin = 1e300, gmax = -1e300;
+    int32_t max_line = -1;
     uint64_t n_spans = 0, n_values = 0;
     for (const sim::PulseRecord& r : cube.pulses()) {
         cube.read_pulse(r.index, spans);
@@ -78,6 +85,13 @@ int info_cube(const InfoArgs& a) {
         n_spans += spans.row.size();
         n_values += spans.values.size();
         all_w += s.total;
+        pmin = glm::min(pmin, r.platform_position_enu), pmax = glm::max(pmax, r.platform_position_enu);
+        gmin = std::min(gmin, r.gate_start_s), gmax = std::max(gmax, r.gate_start_s);
+        max_line = std::max(max_line, r.flight_line);
+        if (s.total > 0) {
+            const glm::dvec3 p = r.receiver_position_enu + 0.5 * kSpeedOfLight_mps * s.mean_s * (r.q_enu_from_rx * glm::dvec3(0, 0, 1));
+            fmin = glm::min(fmin, p), fmax = glm::max(fmax, p);
+        }
         all_wt += s.total * s.mean_s;
         all_wtt += s.total * (s.std_s * s.std_s + s.mean_s * s.mean_s);
         pulses.push_back({{"index", r.index}, {"emission_time_s", r.emission_time_s}, {"total_counts", s.total},
@@ -87,6 +101,24 @@ int info_cube(const InfoArgs& a) {
     }
     const double mean = all_w > 0 ? all_wt / all_w : 0.0;
     const double sd = all_w > 0 ? std::sqrt(std::max(0.0, all_wtt / all_w - mean * mean)) : 0.0;
+    const auto& ps = cube.pulses();
+    if (!ps.empty()) {
+        j["trajectory"] = {{"motion", h.motion}, {"mount", h.mount}, {"t_begin_s", ps.front().emission_time_s},
+                           {"t_end_s", ps.back().emission_time_s}, {"flight_lines", max_line + 1},
+                           {"platform_enu_min_m", {pmin.x, pmin.y, pmin.z}}, {"platform_enu_max_m", {pmax.x, pmax.y, pmax.z}}};
+        j["gate"]["mode"] = h.gate_mode;
+        j["gate"]["pulse_start_min_s"] = gmin;
+        j["gate"]["pulse_start_max_s"] = gmax;
+    }
+    const bool has_fp = fmin.x <= fmax.x;
+    const LocalFrame frame(Geodetic{h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
+    Geodetic g0, g1;
+    if (has_fp) {
+        g0 = frame.geodetic_from_enu(fmin), g1 = frame.geodetic_from_enu(fmax);
+        j["footprint"] = {{"enu_min_m", {fmin.x, fmin.y, fmin.z}}, {"enu_max_m", {fmax.x, fmax.y, fmax.z}},
+                          {"lat_deg", {g0.lat_rad / kDegToRad, g1.lat_rad / kDegToRad}},
+                          {"lon_deg", {g0.lon_rad / kDegToRad, g1.lon_rad / kDegToRad}}};
+    }
     j["n_spans"] = n_spans;
     j["n_values"] = n_values;
     j["total_counts"] = all_w;
@@ -101,8 +133,22 @@ int info_cube(const InfoArgs& a) {
     std::cout << fmt::format("{}: photongate cube v{} ({})\n", a.file, h.format_version, h.software_version);
     std::cout << fmt::format("  shape          {} pulses x {} x {} pixels x {} bins ({} spans, {} values stored)\n",
                              h.n_pulses, h.rows, h.cols, h.n_bins, n_spans, n_values);
-    std::cout << fmt::format("  gate           {:.3f} .. {:.3f} ns after emission, {:.4g} ns bins\n", h.gate_start_s * 1e9,
-                             h.gate_stop_s * 1e9, h.gate_delta_s * 1e9);
+    if (h.gate_mode == "range_tracking")
+        std::cout << fmt::format("  gate           range tracking, {:.4g} ns window of {:.4g} ns bins, starts {:.3f} .. {:.3f} ns\n",
+                                 h.n_bins * h.gate_delta_s * 1e9, h.gate_delta_s * 1e9, gmin * 1e9, gmax * 1e9);
+    else
+        std::cout << fmt::format("  gate           {:.3f} .. {:.3f} ns after emission, {:.4g} ns bins\n", h.gate_start_s * 1e9,
+                                 h.gate_stop_s * 1e9, h.gate_delta_s * 1e9);
+    if (!ps.empty())
+        std::cout << fmt::format("  platform       {} ({} flight lines), mount {}; pulses {:.6f} .. {:.6f} s; "
+                                 "track E {:.1f}..{:.1f} N {:.1f}..{:.1f} U {:.1f}..{:.1f} m\n",
+                                 h.motion, max_line + 1, h.mount, ps.front().emission_time_s, ps.back().emission_time_s,
+                                 pmin.x, pmax.x, pmin.y, pmax.y, pmin.z, pmax.z);
+    if (has_fp)
+        std::cout << fmt::format("  footprint      E {:.1f}..{:.1f} N {:.1f}..{:.1f} U {:.1f}..{:.1f} m ENU; "
+                                 "lat {:.6f}..{:.6f}, lon {:.6f}..{:.6f} deg\n",
+                                 fmin.x, fmax.x, fmin.y, fmax.y, fmin.z, fmax.z, g0.lat_rad / kDegToRad,
+                                 g1.lat_rad / kDegToRad, g0.lon_rad / kDegToRad, g1.lon_rad / kDegToRad);
     std::cout << fmt::format("  source         {:.1f} nm, {:.4g} uJ ({:.4g} photons), {} pulse FWHM {:.4g} ns, {} beam {:.4g} mrad\n",
                              h.wavelength_m * 1e9, h.pulse_energy_j * 1e6, h.photons_per_pulse_emitted, h.pulse_shape,
                              h.pulse_fwhm_s * 1e9, h.beam_profile, h.divergence_rad * 1e3);
