@@ -22,9 +22,10 @@ photongate_test(unit_scene_tests
 photongate_test(unit_sim_tests
   SOURCES unit/sim/scanner/pulse_test.cpp unit/sim/capture/time_binning_test.cpp
           unit/sim/scene/material_test.cpp unit/sim/sim_config_test.cpp
+          unit/sim/platform/trajectory_test.cpp unit/sim/platform/platform_test.cpp
   LIBS photongate_sim LABELS unit)
 photongate_test(physics_tests
-  SOURCES physics/range_equation_test.cpp physics/multibounce_test.cpp physics/support.cpp
+  SOURCES physics/range_equation_test.cpp physics/multibounce_test.cpp physics/geometry_test.cpp physics/support.cpp
   LIBS photongate_sim TBB::tbb LABELS physics)
 photongate_test(integration_tests
   SOURCES integration/cli_test.cpp

@@ -26,8 +26,10 @@ double SpectralNoise::operator()(double t) const {
 double white_noise(double sigma, uint64_t seed, uint64_t pulse, uint32_t channel) {
     if (sigma == 0.0) return 0.0;
     Rng rng(seed, pulse, RngStream::kPlatform, channel);
-    // Box–Muller, one of the pair.
-    return sigma * std::sqrt(-2.0 * std::log(rng.uniform_open0())) * std::cos(2.0 * kPi * rng.uniform());
+    // Box–Muller, one of the pair (draws in a fixed order: the same value on every compiler).
+    const double u1 = rng.uniform_open0();
+    const double u2 = rng.uniform();
+    return sigma * std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
 }
 
 }  // namespace photongate::sim

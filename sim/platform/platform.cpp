@@ -112,8 +112,8 @@ PlatformConfig read_platform(ConfigReader r, const LocalFrame& frame, uint64_t s
     const int kinds = r.has("static") + r.has("flight_lines") + r.has("trajectory");
     if (kinds != 1) {
         r.declare_consumed("static");
-        r.fail(kinds == 0 ? "static" : "trajectory",
-               "give exactly one of platform.static, platform.flight_lines, platform.trajectory");
+        const char* key = kinds == 0 ? "static" : (r.has("trajectory") ? "trajectory" : "flight_lines");
+        r.fail(key, "give exactly one of platform.static, platform.flight_lines, platform.trajectory");
     }
     if (auto s = r.optional_child("static", "a platform held at one pose")) {
         StaticPose pose;

@@ -16,6 +16,7 @@ namespace photongate::sim {
 
 SampledTrajectory::SampledTrajectory(std::vector<PoseSample> samples, bool cubic, std::string source)
     : samples_(std::move(samples)), cubic_(cubic), source_(std::move(source)) {
+    if (samples_.size() < 2) throw InputError(source_, "a trajectory needs at least 2 samples");
     // Keep neighbouring quaternions in one hemisphere so slerp takes the short way.
     for (size_t i = 1; i < samples_.size(); ++i)
         if (glm::dot(samples_[i - 1].pose.q_enu_from_body, samples_[i].pose.q_enu_from_body) < 0)
