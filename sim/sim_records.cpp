@@ -56,10 +56,6 @@ const std::vector<CubeField>& cube_schema() {
     return schema;
 }
 
-struct CubeReader::Impl {
-    h5::File file;
-};
-
 namespace {
 
 glm::dvec3 vec3_at(const std::vector<double>& v, size_t i) { return {v[3 * i], v[3 * i + 1], v[3 * i + 2]}; }
@@ -68,6 +64,143 @@ glm::dquat quat_at(const std::vector<double>& v, size_t i) {
 }
 
 }  // namespace
+
+std::vector<PulseRecord> read_pulse_table(const h5::Location& f, uint64_t n) {
+    const std::string& path = f.file_name();
+    for (const char* name : {"pulses/emission_time_s", "pulses/gate_start_s", "pulses/task", "pulses/total_counts",
+                             "pulses/span_start", "pulses/span_count", "pulses/platform_position_enu_m",
+                             "pulses/platform_q_enu_from_body", "pulses/mount_angles_rad",
+                             "pulses/source_position_enu_m", "pulses/source_q_enu_from_src",
+                             "pulses/receiver_position_enu_m", "pulses/receiver_q_enu_from_rx",
+                             "pulses/reported_platform_position_enu_m", "pulses/reported_platform_q_enu_from_body",
+                             "pulses/flight_line", "pulses/background_rate_hz"}) {
+        const auto d = f.dims(name);
+        if (d.empty() || d[0] != n)
+            throw InputError(path, fmt::format("{} has {} rows, expected {}", name, d.empty() ? 0 : d[0], n));
+    }
+    const auto t = f.read<double>("pulses/emission_time_s");
+    const auto g = f.read<double>("pulses/gate_start_s");
+    const auto task = f.read<uint32_t>("pulses/task");
+    const auto tot = f.read<double>("pulses/total_counts");
+    const auto ss = f.read<uint64_t>("pulses/span_start");
+    const auto sc = f.read<uint64_t>("pulses/span_count");
+    const auto pp = f.read<double>("pulses/platform_position_enu_m");
+    const auto pq = f.read<double>("pulses/platform_q_enu_from_body");
+    const auto ma = f.read<double>("pulses/mount_angles_rad");
+    const auto sp = f.read<double>("pulses/source_position_enu_m");
+    const auto sq = f.read<double>("pulses/source_q_enu_from_src");
+    const auto rp = f.read<double>("pulses/receiver_position_enu_m");
+    const auto rq = f.read<double>("pulses/receiver_q_enu_from_rx");
+    const auto ep = f.read<double>("pulses/reported_platform_position_enu_m");
+    const auto eq = f.read<double>("pulses/reported_platform_q_enu_from_body");
+    const auto fl = f.read<int32_t>("pulses/flight_line");
+    std::vector<PulseRecord> pulses(n);
+    for (uint64_t i = 0; i < n; ++i) {
+        PulseRecord& r = pulses[i];
+        r.index = i;
+        r.task = task[i];
+        r.emission_time_s = t[i];
+        r.gate_start_s = g[i];
+        r.total_counts = tot[i];
+        r.span_start = ss[i];
+        r.span_count = sc[i];
+        r.platform_position_enu = vec3_at(pp, i);
+        r.q_enu_from_body = quat_at(pq, i);
+        r.mount_angles_rad = vec3_at(ma, i);
+        r.source_position_enu = vec3_at(sp, i);
+        r.q_enu_from_src = quat_at(sq, i);
+        r.receiver_position_enu = vec3_at(rp, i);
+        r.q_enu_from_rx = quat_at(rq, i);
+        r.reported_position_enu = vec3_at(ep, i);
+        r.reported_q_enu_from_body = quat_at(eq, i);
+        r.flight_line = fl[i];
+    }
+    return pulses;
+}
+
+struct PulseTableWriter::Impl {
+    h5::AppendableDataset emission, gate_start, task, background, plat_pos, plat_q, mount, src_pos, src_q, rx_pos, rx_q,
+        total, span_start, span_count, rep_pos, rep_q, line;
+    std::vector<double> b_emission, b_gate, b_total, b_pp, b_pq, b_ma, b_sp, b_sq, b_rp, b_rq, b_rep_p, b_rep_q;
+    std::vector<float> b_background;
+    std::vector<uint32_t> b_task;
+    std::vector<uint64_t> b_ss, b_sc;
+    std::vector<int32_t> b_line;
+};
+
+namespace {
+void push3(std::vector<double>& v, const glm::dvec3& x) { v.insert(v.end(), {x.x, x.y, x.z}); }
+void push4(std::vector<double>& v, const glm::dquat& q) { v.insert(v.end(), {q.w, q.x, q.y, q.z}); }
+}  // namespace
+
+PulseTableWriter::PulseTableWriter(h5::Location p, uint32_t rows, uint32_t cols) : impl_(std::make_unique<Impl>()) {
+    Impl& m = *impl_;
+    m.emission = p.create_appendable<double>("emission_time_s", {}, 4096);
+    m.gate_start = p.create_appendable<double>("gate_start_s", {}, 4096);
+    m.task = p.create_appendable<uint32_t>("task", {}, 4096);
+    m.total = p.create_appendable<double>("total_counts", {}, 4096);
+    m.span_start = p.create_appendable<uint64_t>("span_start", {}, 4096);
+    m.span_count = p.create_appendable<uint64_t>("span_count", {}, 4096);
+    m.plat_pos = p.create_appendable<double>("platform_position_enu_m", {3}, 1024);
+    m.plat_q = p.create_appendable<double>("platform_q_enu_from_body", {4}, 1024);
+    m.mount = p.create_appendable<double>("mount_angles_rad", {3}, 1024);
+    m.src_pos = p.create_appendable<double>("source_position_enu_m", {3}, 1024);
+    m.src_q = p.create_appendable<double>("source_q_enu_from_src", {4}, 1024);
+    m.rx_pos = p.create_appendable<double>("receiver_position_enu_m", {3}, 1024);
+    m.rx_q = p.create_appendable<double>("receiver_q_enu_from_rx", {4}, 1024);
+    m.rep_pos = p.create_appendable<double>("reported_platform_position_enu_m", {3}, 1024);
+    m.rep_q = p.create_appendable<double>("reported_platform_q_enu_from_body", {4}, 1024);
+    m.line = p.create_appendable<int32_t>("flight_line", {}, 4096);
+    const uint64_t chunk_pulses = std::max<uint64_t>(1, 65536 / (uint64_t(rows) * cols));
+    m.background = p.create_appendable<float>("background_rate_hz", {rows, cols}, chunk_pulses);
+}
+
+PulseTableWriter::PulseTableWriter() = default;
+PulseTableWriter::~PulseTableWriter() = default;
+PulseTableWriter::PulseTableWriter(PulseTableWriter&&) noexcept = default;
+PulseTableWriter& PulseTableWriter::operator=(PulseTableWriter&&) noexcept = default;
+
+void PulseTableWriter::append(const PulseRecord& r, std::span<const float> background) {
+    Impl& m = *impl_;
+    m.b_background.insert(m.b_background.end(), background.begin(), background.end());
+    m.b_emission.push_back(r.emission_time_s);
+    m.b_gate.push_back(r.gate_start_s);
+    m.b_task.push_back(r.task);
+    m.b_total.push_back(r.total_counts);
+    m.b_ss.push_back(r.span_start);
+    m.b_sc.push_back(r.span_count);
+    push3(m.b_pp, r.platform_position_enu);
+    push4(m.b_pq, r.q_enu_from_body);
+    push3(m.b_ma, r.mount_angles_rad);
+    push3(m.b_sp, r.source_position_enu);
+    push4(m.b_sq, r.q_enu_from_src);
+    push3(m.b_rp, r.receiver_position_enu);
+    push4(m.b_rq, r.q_enu_from_rx);
+    push3(m.b_rep_p, r.reported_position_enu);
+    push4(m.b_rep_q, r.reported_q_enu_from_body);
+    m.b_line.push_back(r.flight_line);
+}
+
+size_t PulseTableWriter::buffered() const { return impl_->b_emission.size() + impl_->b_background.size() / 64; }
+
+void PulseTableWriter::flush() {
+    Impl& m = *impl_;
+    auto put = [](h5::AppendableDataset& d, auto& v) {
+        d.append(std::span<const typename std::decay_t<decltype(v)>::value_type>(v));
+        v.clear();
+    };
+    put(m.background, m.b_background);
+    put(m.emission, m.b_emission), put(m.gate_start, m.b_gate), put(m.task, m.b_task), put(m.total, m.b_total);
+    put(m.span_start, m.b_ss), put(m.span_count, m.b_sc);
+    put(m.plat_pos, m.b_pp), put(m.plat_q, m.b_pq), put(m.mount, m.b_ma), put(m.src_pos, m.b_sp);
+    put(m.src_q, m.b_sq), put(m.rx_pos, m.b_rp), put(m.rx_q, m.b_rq);
+    put(m.rep_pos, m.b_rep_p), put(m.rep_q, m.b_rep_q), put(m.line, m.b_line);
+}
+
+struct CubeReader::Impl {
+    h5::File file;
+};
+
 
 CubeReader::CubeReader(const std::filesystem::path& path)
     : impl_(std::make_unique<Impl>(Impl{h5::File::open(path)})), path_(path.string()) {
@@ -134,59 +267,15 @@ CubeReader::CubeReader(const std::filesystem::path& path)
         if (d.empty() || d[0] != expect)
             throw InputError(path_, fmt::format("{} has {} rows, expected {}", name, d.empty() ? 0 : d[0], expect));
     };
-    for (const char* name : {"pulses/emission_time_s", "pulses/gate_start_s", "pulses/task", "pulses/total_counts",
-                             "pulses/span_start", "pulses/span_count", "pulses/platform_position_enu_m",
-                             "pulses/platform_q_enu_from_body", "pulses/mount_angles_rad",
-                             "pulses/source_position_enu_m", "pulses/source_q_enu_from_src",
-                             "pulses/receiver_position_enu_m", "pulses/receiver_q_enu_from_rx",
-                             "pulses/reported_platform_position_enu_m", "pulses/reported_platform_q_enu_from_body",
-                             "pulses/flight_line",
-                             "pulses/background_rate_hz"})
-        check_len(name, n);
-    const auto t = f.read<double>("pulses/emission_time_s");
-    const auto g = f.read<double>("pulses/gate_start_s");
-    const auto task = f.read<uint32_t>("pulses/task");
-    const auto tot = f.read<double>("pulses/total_counts");
-    const auto ss = f.read<uint64_t>("pulses/span_start");
-    const auto sc = f.read<uint64_t>("pulses/span_count");
-    const auto pp = f.read<double>("pulses/platform_position_enu_m");
-    const auto pq = f.read<double>("pulses/platform_q_enu_from_body");
-    const auto ma = f.read<double>("pulses/mount_angles_rad");
-    const auto sp = f.read<double>("pulses/source_position_enu_m");
-    const auto sq = f.read<double>("pulses/source_q_enu_from_src");
-    const auto rp = f.read<double>("pulses/receiver_position_enu_m");
-    const auto rq = f.read<double>("pulses/receiver_q_enu_from_rx");
-    const auto ep = f.read<double>("pulses/reported_platform_position_enu_m");
-    const auto eq = f.read<double>("pulses/reported_platform_q_enu_from_body");
-    const auto fl = f.read<int32_t>("pulses/flight_line");
+    pulses_ = read_pulse_table(f, n);
     const uint64_t n_spans = f.dims("cube/span_row").at(0);
     for (const char* name : {"cube/span_pulse", "cube/span_col", "cube/span_first_bin", "cube/span_length", "cube/span_offset"})
         check_len(name, n_spans);
     const uint64_t n_values = f.dims("cube/values").at(0);
-    pulses_.resize(n);
-    for (uint64_t i = 0; i < n; ++i) {
-        PulseRecord& r = pulses_[i];
-        r.index = i;
-        r.task = task[i];
-        r.emission_time_s = t[i];
-        r.gate_start_s = g[i];
-        r.total_counts = tot[i];
-        r.span_start = ss[i];
-        r.span_count = sc[i];
+    for (const PulseRecord& r : pulses_)
         if (r.span_start + r.span_count > n_spans)
-            throw InputError(path_, fmt::format("pulse {}: spans [{}, {}) beyond the {} spans stored", i, r.span_start,
+            throw InputError(path_, fmt::format("pulse {}: spans [{}, {}) beyond the {} spans stored", r.index, r.span_start,
                                                 r.span_start + r.span_count, n_spans));
-        r.platform_position_enu = vec3_at(pp, i);
-        r.q_enu_from_body = quat_at(pq, i);
-        r.mount_angles_rad = vec3_at(ma, i);
-        r.source_position_enu = vec3_at(sp, i);
-        r.q_enu_from_src = quat_at(sq, i);
-        r.receiver_position_enu = vec3_at(rp, i);
-        r.q_enu_from_rx = quat_at(rq, i);
-        r.reported_position_enu = vec3_at(ep, i);
-        r.reported_q_enu_from_body = quat_at(eq, i);
-        r.flight_line = fl[i];
-    }
     (void)n_values;
     const auto los = f.read<double>("focal_plane/los_rx");
     if (los.size() != size_t(h.rows) * h.cols * 3)

@@ -9,8 +9,11 @@
 #include <glm/gtc/quaternion.hpp>
 #include <glm/vec3.hpp>
 #include <memory>
+#include <span>
 #include <string>
 #include <vector>
+
+#include "sim/core/h5.h"
 
 namespace photongate::sim {
 
@@ -34,8 +37,31 @@ struct PulseRecord {
     glm::dvec3 receiver_position_enu{0};  // m
     glm::dquat q_enu_from_rx{1, 0, 0, 0};
     double total_counts = 0.0;            // Σ of the pulse's cube values (photons)
-    uint64_t span_start = 0, span_count = 0;  // the pulse's rows of /cube/span_*
+    // The pulse's rows of the file's record table: spans in a cube, detections in a
+    // detections file.
+    uint64_t span_start = 0, span_count = 0;
 };
+
+// Writes the per-pulse table (/pulses/*, names in cube_schema()) of a cube or a detections
+// file, buffered and appended in pulse order. Not thread-safe.
+class PulseTableWriter {
+public:
+    PulseTableWriter();
+    PulseTableWriter(h5::Location group, uint32_t rows, uint32_t cols);
+    ~PulseTableWriter();
+    PulseTableWriter(PulseTableWriter&&) noexcept;
+    PulseTableWriter& operator=(PulseTableWriter&&) noexcept;
+    void append(const PulseRecord& r, std::span<const float> background_rate_hz);
+    void flush();
+    size_t buffered() const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+// Reads /pulses/* of a file with n_pulses pulses, checking every dataset's length.
+std::vector<PulseRecord> read_pulse_table(const h5::Location& file, uint64_t n_pulses);
 
 // One row of the cube schema: a dataset or attribute, its type, unit, frame and meaning.
 struct CubeField {
