@@ -197,23 +197,9 @@ void PulseTableWriter::flush() {
     put(m.rep_pos, m.b_rep_p), put(m.rep_q, m.b_rep_q), put(m.line, m.b_line);
 }
 
-struct CubeReader::Impl {
-    h5::File file;
-};
-
-
-CubeReader::CubeReader(const std::filesystem::path& path)
-    : impl_(std::make_unique<Impl>(Impl{h5::File::open(path)})), path_(path.string()) {
-    h5::File& f = impl_->file;
-    if (!f.has_attr("format") || f.attr_string("format") != kCubeFormat)
-        throw InputError(path_, "not a photongate cube (attribute format != \"photongate-cube\")");
-    CubeHeader& h = header_;
+CubeHeader read_common_attributes(const h5::Location& f) {
+    CubeHeader h;
     h.format_version = f.attr_int("format_version");
-    if (h.format_version != kCubeFormatVersion)
-        throw InputError(path_, fmt::format("cube format_version {} is not supported (this build reads {})",
-                                            h.format_version, kCubeFormatVersion));
-    if (!f.has_attr("complete") || f.attr_int("complete") != 1)
-        throw InputError(path_, "the cube is incomplete (its simulation did not finish)");
     h.rows = uint32_t(f.attr_int("rows"));
     h.cols = uint32_t(f.attr_int("cols"));
     h.n_bins = uint32_t(f.attr_int("n_bins"));
@@ -243,12 +229,12 @@ CubeReader::CubeReader(const std::filesystem::path& path)
     h.mount = f.attr_string("mount");
     auto v3 = [&](const char* n) {
         const auto v = f.attr_doubles(n);
-        if (v.size() != 3) throw InputError(path_, std::string("attribute ") + n + " must hold 3 numbers");
+        if (v.size() != 3) throw InputError(f.file_name(), std::string("attribute ") + n + " must hold 3 numbers");
         return glm::dvec3(v[0], v[1], v[2]);
     };
     auto v4 = [&](const char* n) {
         const auto v = f.attr_doubles(n);
-        if (v.size() != 4) throw InputError(path_, std::string("attribute ") + n + " must hold 4 numbers");
+        if (v.size() != 4) throw InputError(f.file_name(), std::string("attribute ") + n + " must hold 4 numbers");
         return glm::dquat(v[0], v[1], v[2], v[3]);
     };
     h.lever_arm_body_m = v3("lever_arm_body_m");
@@ -261,6 +247,27 @@ CubeReader::CubeReader(const std::filesystem::path& path)
     h.config_json = f.attr_string("config_json");
     h.software_version = f.attr_string("software_version");
 
+    return h;
+}
+
+struct CubeReader::Impl {
+    h5::File file;
+};
+
+
+CubeReader::CubeReader(const std::filesystem::path& path)
+    : impl_(std::make_unique<Impl>(Impl{h5::File::open(path)})), path_(path.string()) {
+    h5::File& f = impl_->file;
+    if (!f.has_attr("format") || f.attr_string("format") != kCubeFormat)
+        throw InputError(path_, "not a photongate cube (attribute format != \"photongate-cube\")");
+    header_ = read_common_attributes(f);
+    CubeHeader& h = header_;
+    h.format_version = f.attr_int("format_version");
+    if (h.format_version != kCubeFormatVersion)
+        throw InputError(path_, fmt::format("cube format_version {} is not supported (this build reads {})",
+                                            h.format_version, kCubeFormatVersion));
+    if (!f.has_attr("complete") || f.attr_int("complete") != 1)
+        throw InputError(path_, "the cube is incomplete (its simulation did not finish)");
     const uint64_t n = h.n_pulses;
     auto check_len = [&](const std::string& name, uint64_t expect) {
         const auto d = f.dims(name);

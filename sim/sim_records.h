@@ -101,6 +101,10 @@ struct CubeHeader {
     std::string software_version;
 };
 
+// Reads the root attributes shared by cube and detections files (the format name and
+// version are the caller's to check).
+CubeHeader read_common_attributes(const h5::Location& file);
+
 // The sparse spans of one pulse, with values contiguous.
 struct PulseSpans {
     std::vector<uint32_t> row, col, first_bin, length;

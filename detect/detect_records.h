@@ -1,0 +1,89 @@
+// What the detect stage writes: one record per detection, and the detections file (HDF5,
+// DESIGN §6): /detections/* per record, /pulses/* copied from the cube, root attributes of the
+// cube plus the detector's. products/ may include this header.
+#pragma once
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "sim/sim_records.h"
+
+namespace photongate::detect {
+
+inline constexpr const char* kDetectionsFormat = "photongate-detections";
+inline constexpr int64_t kDetectionsFormatVersion = 1;
+
+// What caused a detection (the truth label). Values are fixed by DESIGN §6; kThermal is
+// photongate's addition for linear-mode threshold crossings caused by amplifier noise alone.
+enum class Label : uint8_t { kSignal = 0, kBackground = 1, kDark = 2, kCrosstalk = 3, kAfterpulse = 4, kThermal = 5 };
+inline constexpr int kLabelCount = 6;
+const char* label_name(Label l);
+
+// One detection. Aggregate; times relative to the pulse's emission.
+struct Detection {
+    uint32_t pulse = 0, row = 0, col = 0;
+    double time_s = 0.0;        // after emission (pulse peak), s
+    float amplitude = 0.0f;     // Geiger: 1 (an avalanche); linear: peak height above baseline, electrons
+    uint8_t return_number = 1;  // 1-based, in time order within its pixel and pulse
+    uint8_t return_count = 1;   // detections of its pixel in this pulse
+    Label label = Label::kSignal;
+};
+
+// Writes a detections file pulse by pulse (PATH.partial, renamed by finish(); deleted if the
+// writer is destroyed unfinished). Not thread-safe.
+class DetectionsWriter {
+public:
+    DetectionsWriter(const std::filesystem::path& path, const sim::CubeHeader& cube, const std::string& mode,
+                     const std::string& detector_json, uint64_t seed);
+    ~DetectionsWriter();
+    DetectionsWriter(const DetectionsWriter&) = delete;
+    DetectionsWriter& operator=(const DetectionsWriter&) = delete;
+    // `record.index` must be the next pulse.
+    void write_pulse(sim::PulseRecord record, std::span<const Detection> detections,
+                     std::span<const float> background_rate_hz);
+    // Multi-pulse accumulation: one histogram [rows][cols][n_bins] of fire counts per group.
+    void write_histogram(uint64_t first_pulse, uint64_t pulses, std::span<const uint32_t> histogram);
+    // Optional full waveforms (linear mode): one row of samples per (pulse, pixel).
+    void write_waveform(uint32_t pulse, uint32_t row, uint32_t col, double start_s, double period_s,
+                        std::span<const float> samples);
+    void finish();
+    uint64_t detections_written() const { return detections_; }
+
+private:
+    void flush();
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+    std::filesystem::path final_path_, partial_path_;
+    sim::CubeHeader cube_;
+    uint64_t pulses_ = 0, detections_ = 0, groups_ = 0;
+    bool finished_ = false;
+};
+
+// Reads a detections file (all records at once; they are small). Not thread-safe.
+class DetectionsReader {
+public:
+    explicit DetectionsReader(const std::filesystem::path& path);
+    ~DetectionsReader();
+    const sim::CubeHeader& cube_header() const { return cube_; }
+    const std::string& mode() const { return mode_; }
+    const std::string& detector_json() const { return detector_json_; }
+    const std::vector<sim::PulseRecord>& pulses() const { return pulses_; }
+    const std::vector<Detection>& detections() const { return detections_; }
+    // Expected signal photons per (pulse, pixel) had any signal: how many pixel-pulses could
+    // detect signal (for the detection probability), stored by the writer.
+    uint64_t pixel_pulses_with_signal() const { return with_signal_; }
+    uint64_t pixel_pulses_with_signal_detected() const { return with_signal_detected_; }
+
+private:
+    sim::CubeHeader cube_;
+    std::string mode_, detector_json_;
+    std::vector<sim::PulseRecord> pulses_;
+    std::vector<Detection> detections_;
+    uint64_t with_signal_ = 0, with_signal_detected_ = 0;
+};
+
+}  // namespace photongate::detect
