@@ -6,7 +6,9 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/command.h"
+#include "detect/detect_records.h"
 #include "sim/core/error.h"
+#include "sim/core/h5.h"
 #include "sim/core/geodesy.h"
 #include "sim/core/units.h"
 #include "sim/sim_records.h"
@@ -174,6 +176,53 @@ int info_cube(const InfoArgs& a) {
     return 0;
 }
 
+int info_detections(const InfoArgs& a) {
+    detect::DetectionsReader r(a.file);
+    const sim::CubeHeader& h = r.cube_header();
+    const auto& det = r.detections();
+    uint64_t by_label[detect::kLabelCount] = {};
+    uint64_t max_returns = 0;
+    for (const auto& d : det) ++by_label[int(d.label)], max_returns = std::max<uint64_t>(max_returns, d.return_count);
+    const uint64_t noise = det.size() - by_label[int(detect::Label::kSignal)];
+    const double gate_s = h.n_bins * h.gate_delta_s;
+    const double pixel_pulses = double(h.n_pulses) * h.rows * h.cols;
+    const double far_hz = pixel_pulses > 0 ? noise / (pixel_pulses * gate_s) : 0.0;
+    const double pd = r.pixel_pulses_with_signal() ? double(r.pixel_pulses_with_signal_detected()) / r.pixel_pulses_with_signal()
+                                                   : 0.0;
+    nlohmann::json j;
+    j["file"] = a.file;
+    j["format"] = detect::kDetectionsFormat;
+    j["mode"] = r.mode();
+    j["rows"] = h.rows, j["cols"] = h.cols, j["n_bins"] = h.n_bins, j["n_pulses"] = h.n_pulses;
+    j["gate"] = {{"delta_s", h.gate_delta_s}, {"duration_s", gate_s}, {"mode", h.gate_mode}};
+    j["n_detections"] = det.size();
+    nlohmann::json labels;
+    for (int i = 0; i < detect::kLabelCount; ++i) labels[detect::label_name(detect::Label(i))] = by_label[i];
+    j["counts_by_label"] = labels;
+    j["pixel_pulses_with_signal"] = r.pixel_pulses_with_signal();
+    j["detection_probability"] = pd;
+    j["false_alarm_rate_hz"] = far_hz;
+    j["max_returns_per_pixel"] = max_returns;
+    j["detector"] = nlohmann::json::parse(r.detector_json());
+    if (a.json) {
+        std::cout << j.dump(2) << "\n";
+        return 0;
+    }
+    std::cout << fmt::format("{}: photongate detections ({} mode)\n", a.file, r.mode());
+    std::cout << fmt::format("  shape          {} pulses x {} x {} pixels, gate {:.4g} ns ({})\n", h.n_pulses, h.rows,
+                             h.cols, gate_s * 1e9, h.gate_mode);
+    std::cout << fmt::format("  detections     {} ({:.4g} per pulse, up to {} per pixel and pulse)\n", det.size(),
+                             h.n_pulses ? double(det.size()) / h.n_pulses : 0.0, max_returns);
+    std::cout << "  by label      ";
+    for (int i = 0; i < detect::kLabelCount; ++i)
+        if (by_label[i]) std::cout << fmt::format(" {} {}", detect::label_name(detect::Label(i)), by_label[i]);
+    std::cout << "\n";
+    std::cout << fmt::format("  detection p    {:.4f} over {} pixel-pulses with expected signal\n", pd,
+                             r.pixel_pulses_with_signal());
+    std::cout << fmt::format("  false alarms   {:.4g} per pixel per second of gate ({} non-signal detections)\n", far_hz, noise);
+    return 0;
+}
+
 int run_info(const InfoArgs& a) {
     if (a.schema) {
         std::cout << "| path (@ = root attribute) | type | unit | meaning |\n|---|---|---|---|\n";
@@ -185,6 +234,13 @@ int run_info(const InfoArgs& a) {
     const std::string ext = std::filesystem::path(a.file).extension().string();
     if (ext == ".las" || ext == ".laz" || ext == ".LAS" || ext == ".LAZ")
         throw InputError(a.file, "LAS files are not supported by this build yet (the products stage adds them)");
+    std::string format;
+    {
+        const h5::File f = h5::File::open(a.file);
+        if (!f.has_attr("format")) throw InputError(a.file, "HDF5 file without a photongate 'format' attribute");
+        format = f.attr_string("format");
+    }
+    if (format == detect::kDetectionsFormat) return info_detections(a);
     return info_cube(a);
 }
 
@@ -194,7 +250,7 @@ CommandSpec info_command(GlobalOptions&) {
     static InfoArgs a;
     CommandSpec c;
     c.name = "info";
-    c.summary = "describe a photongate file (cube): shape, gate, counts per pulse, arrival times";
+    c.summary = "describe a photongate file: a cube (shape, gate, counts, arrival times) or detections (labels, Pd, false alarms)";
     c.options = {
         {"file", "file to describe", &a.file, false},
         {"--schema", "print the cube file schema as a Markdown table", &a.schema, false},

@@ -50,6 +50,9 @@ public:
     // Optional full waveforms (linear mode): one row of samples per (pulse, pixel).
     void write_waveform(uint32_t pulse, uint32_t row, uint32_t col, double start_s, double period_s,
                         std::span<const float> samples);
+    // How many pixel-pulses had expected signal, and how many of those got a signal detection
+    // (for the detection probability in `photongate info`). Accumulated; written by finish().
+    void add_signal_counts(uint64_t with_signal, uint64_t detected) { with_signal_ += with_signal, detected_ += detected; }
     void finish();
     uint64_t detections_written() const { return detections_; }
 
@@ -59,7 +62,7 @@ private:
     std::unique_ptr<Impl> impl_;
     std::filesystem::path final_path_, partial_path_;
     sim::CubeHeader cube_;
-    uint64_t pulses_ = 0, detections_ = 0, groups_ = 0;
+    uint64_t pulses_ = 0, detections_ = 0, groups_ = 0, with_signal_ = 0, detected_ = 0;
     bool finished_ = false;
 };
 

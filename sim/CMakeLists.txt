@@ -6,6 +6,10 @@ target_link_libraries(photongate_core
   PUBLIC glm::glm fmt::fmt nlohmann_json::nlohmann_json
   PRIVATE photongate::geographiclib spdlog::spdlog HDF5::HDF5)
 
+# The records other stages may read: the per-pulse table, cube schema and reader.
+add_library(photongate_records STATIC sim_records.cpp)
+target_link_libraries(photongate_records PUBLIC photongate_core PRIVATE HDF5::HDF5)
+
 # sim: scene, tracing, photon mapping, capture, platform, cube writer.
 add_library(photongate_sim STATIC
   capture/capture.cpp capture/focal_plane.cpp capture/gate.cpp capture/photon_map_solver.cpp
@@ -15,8 +19,8 @@ add_library(photongate_sim STATIC
   scanner/beam.cpp scanner/pulse.cpp scanner/scan_pattern.cpp
   scene/crs.cpp scene/dem_loader.cpp scene/material.cpp scene/obj_loader.cpp scene/scene.cpp
   trace/embree_scene.cpp
-  cube_writer.cpp sim_config.cpp sim_records.cpp sim_stage.cpp)
+  cube_writer.cpp sim_config.cpp sim_stage.cpp)
 target_link_libraries(photongate_sim
-  PUBLIC photongate_core
+  PUBLIC photongate_records photongate_core
   PRIVATE embree GDAL::GDAL TBB::tbb nanoflann::nanoflann)
 target_compile_definitions(photongate_sim PRIVATE PHOTONGATE_VERSION="${PROJECT_VERSION}+${PHOTONGATE_GIT_COMMIT}")

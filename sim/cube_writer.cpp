@@ -18,47 +18,6 @@ struct CubeWriter::Impl {
     size_t buffered_pulses = 0;
 };
 
-void write_common_attributes(h5::Location& f, const CubeHeader& h) {
-    f.write_attr("rows", int64_t(h.rows));
-    f.write_attr("cols", int64_t(h.cols));
-    f.write_attr("n_bins", int64_t(h.n_bins));
-    f.write_attr("n_pulses", int64_t(0));
-    f.write_attr("gate_start_s", h.gate_start_s);
-    f.write_attr("gate_stop_s", h.gate_stop_s);
-    f.write_attr("gate_delta_s", h.gate_delta_s);
-    f.write_attr("wavelength_m", h.wavelength_m);
-    f.write_attr("pulse_shape", h.pulse_shape);
-    f.write_attr("pulse_fwhm_s", h.pulse_fwhm_s);
-    f.write_attr("pulse_sigma_s", h.pulse_sigma_s);
-    f.write_attr("beam_profile", h.beam_profile);
-    f.write_attr("divergence_rad", h.divergence_rad);
-    f.write_attr("pulse_energy_j", h.pulse_energy_j);
-    f.write_attr("photons_per_pulse_emitted", h.photons_per_pulse_emitted);
-    f.write_attr("photons_per_pulse_modeled", int64_t(h.photons_per_pulse_modeled));
-    f.write_attr("ifov_x_rad", h.ifov_x_rad);
-    f.write_attr("ifov_y_rad", h.ifov_y_rad);
-    f.write_attr("receiver_aperture_diameter_m", h.aperture_diameter_m);
-    f.write_attr("optics_transmission", h.optics_transmission);
-    f.write_attr("origin_lat_deg", h.origin_lat_deg);
-    f.write_attr("origin_lon_deg", h.origin_lon_deg);
-    f.write_attr("origin_h_m", h.origin_h_m);
-    f.write_attr("crs_wkt", h.crs_wkt);
-    f.write_attr("gate_mode", h.gate_mode);
-    f.write_attr("motion", h.motion);
-    f.write_attr("mount", h.mount);
-    auto v3 = [](const glm::dvec3& v) { return std::vector<double>{v.x, v.y, v.z}; };
-    auto v4 = [](const glm::dquat& q) { return std::vector<double>{q.w, q.x, q.y, q.z}; };
-    f.write_attr("lever_arm_body_m", v3(h.lever_arm_body_m));
-    f.write_attr("q_body_from_boresight", v4(h.q_body_from_boresight));
-    f.write_attr("source_position_instr_m", v3(h.source_position_instr_m));
-    f.write_attr("q_instr_from_src", v4(h.q_instr_from_src));
-    f.write_attr("receiver_position_instr_m", v3(h.receiver_position_instr_m));
-    f.write_attr("q_instr_from_rx", v4(h.q_instr_from_rx));
-    f.write_attr("seed", int64_t(h.seed));
-    f.write_attr("config_json", h.config_json);
-    f.write_attr("software_version", h.software_version);
-}
-
 CubeWriter::CubeWriter(const std::filesystem::path& path, const CubeHeader& h, const std::vector<glm::dvec3>& los_rx)
     : final_path_(path), partial_path_(path.string() + ".partial"), header_(h) {
     std::error_code ec;

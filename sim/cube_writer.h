@@ -13,10 +13,6 @@
 
 namespace photongate::sim {
 
-// The root attributes shared by cube and detections files (shape, gate, source, receiver,
-// mounting, origin, CRS, seed, resolved config).
-void write_common_attributes(h5::Location& file, const CubeHeader& header);
-
 class CubeWriter {
 public:
     CubeWriter(const std::filesystem::path& path, const CubeHeader& header, const std::vector<glm::dvec3>& los_rx);

@@ -101,6 +101,9 @@ struct CubeHeader {
     std::string software_version;
 };
 
+// Writes the root attributes shared by cube and detections files (shape, gate, source,
+// receiver, mounting, origin, CRS, seed, resolved config); n_pulses is written as 0.
+void write_common_attributes(h5::Location& file, const CubeHeader& header);
 // Reads the root attributes shared by cube and detections files (the format name and
 // version are the caller's to check).
 CubeHeader read_common_attributes(const h5::Location& file);

@@ -1,0 +1,358 @@
+#include "detect/apd_linear.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <random>
+
+#include "sim/core/check.h"
+#include "sim/core/error.h"
+
+namespace photongate::detect {
+namespace {
+
+constexpr double kFwhmPerSigma = 2.3548200450309493;  // 2√(2 ln 2)
+constexpr double kKernelHalfWidthSigmas = 6.5;        // Φ(−6.5) = 4e-11 of the charge outside
+constexpr int kMaxKernelPhases = 256;
+constexpr int kMinKernelPhases = 16;
+constexpr int kKernelTableEntries = 65536;            // caps the phase count of wide kernels
+constexpr double kThermalLabelElectrons = 0.1;
+constexpr double kSampleCountTolerance = 1e-9;
+
+double std_normal_cdf(double x) { return 0.5 * std::erfc(-x * 0.70710678118654752440); }
+
+// UniformRandomBitGenerator over Rng for the <random> distributions.
+struct RngBits {
+    Rng& rng;
+    using result_type = uint32_t;
+    static constexpr result_type min() { return 0; }
+    static constexpr result_type max() { return std::numeric_limits<uint32_t>::max(); }
+    result_type operator()() { return rng.next_u32(); }
+};
+
+// N(0, 1) by the ziggurat method (Marsaglia & Tsang, J. Stat. Softw. 5(8), 2000) with 128
+// layers and Doornik's independent layer and value bits (2005): one 32-bit draw (7 layer bits, 25
+// value bits) for 98.8% of the samples, an exact rejection test or the tail algorithm otherwise.
+// Immutable after static initialisation, so shared by all threads.
+class StdNormalZiggurat {
+public:
+    StdNormalZiggurat() {
+        constexpr double r = 3.442619855899, v = 9.91256303526217e-3;  // 128-layer constants
+        x_[0] = v / density(r);  // base layer: rectangle [0, r] × [0, f(r)] plus the tail, area v
+        x_[1] = r;
+        for (int i = 1; i < kLayers - 1; ++i) x_[i + 1] = std::sqrt(-2 * std::log(v / x_[i] + density(x_[i])));
+        x_[kLayers] = 0;
+        for (int i = 0; i <= kLayers; ++i) f_[i] = density(x_[i]);
+        f_[0] = 0;
+        for (int i = 0; i < kLayers; ++i) inner_[i] = x_[i + 1] / x_[i];
+    }
+    double operator()(Rng& rng) const {
+        for (;;) {
+            const uint32_t w = rng.next_u32();
+            const int i = int(w & (kLayers - 1));
+            const double u = (double(w >> 7) + 0.5) * 0x1.0p-24 - 1.0;  // (−1, 1), symmetric
+            const double x = u * x_[i];
+            if (std::abs(u) < inner_[i]) return x;
+            if (i == 0) return u < 0 ? -tail(rng) : tail(rng);
+            if (f_[i] + rng.uniform() * (f_[i + 1] - f_[i]) < density(x)) return x;
+        }
+    }
+
+private:
+    static constexpr int kLayers = 128;
+    static double density(double x) { return std::exp(-0.5 * x * x); }
+    // Beyond r (Marsaglia, Ann. Math. Stat. 35, 1964).
+    double tail(Rng& rng) const {
+        const double r = x_[1];
+        for (;;) {
+            const double a = -std::log(rng.uniform_open0()) / r;
+            const double b = -std::log(rng.uniform_open0());
+            if (2 * b >= a * a) return r + a;
+        }
+    }
+    double x_[kLayers + 1], f_[kLayers + 1], inner_[kLayers];
+};
+const StdNormalZiggurat kStdNormal;
+
+}  // namespace
+
+void LinearStats::merge(const LinearStats& o) {
+    waveforms += o.waveforms;
+    returns += o.returns;
+    for (int i = 0; i < kLabelCount; ++i) by_label[i] += o.by_label[i];
+}
+
+LinearApd::LinearApd(const LinearConfig& c) : cfg_(c) {
+    PG_CHECK_OP(cfg_.sample_period_s, >, 0.0);
+    PG_CHECK_OP(cfg_.gain, >=, 1.0);
+    PG_CHECK_OP(cfg_.impulse_response_fwhm_s, >=, 0.0);
+    PG_CHECK_OP(cfg_.max_returns, >=, 1u);
+    PG_CHECK_OP(cfg_.max_returns, <=, 255u);  // return_number is a uint8
+    if (cfg_.discriminator == "threshold") {
+        timing_ = Timing::kThreshold;
+    } else if (cfg_.discriminator == "constant_fraction") {
+        timing_ = Timing::kConstantFraction;
+    } else if (cfg_.discriminator == "peak") {
+        timing_ = Timing::kPeak;
+    } else {
+        throw ConfigError("detector.discriminator = \"" + cfg_.discriminator +
+                          "\": must be one of threshold, constant_fraction, peak");
+    }
+    excess_noise_ = std::max(1.0, cfg_.excess_noise_factor());
+    if (cfg_.adc_bits > 0) {
+        lsb_e_ = cfg_.adc_lsb_electrons > 0          ? cfg_.adc_lsb_electrons
+                 : cfg_.thermal_noise_electrons > 0 ? cfg_.thermal_noise_electrons / 4
+                                                    : cfg_.gain / 16;
+    }
+
+    const double period_s = cfg_.sample_period_s;
+    const double sigma_s = cfg_.impulse_response_fwhm_s / kFwhmPerSigma;
+    if (sigma_s > 0) {
+        // Kernel rows: phase φ = p/P of the charge inside sample j0; weight of sample j0 + m is
+        // Φ((m + 1 − φ)/s) − Φ((m − φ)/s), s = σ_h / T, m = −H..H.
+        const double s = sigma_s / period_s;
+        kernel_half_ = int(std::ceil(kKernelHalfWidthSigmas * s)) + 1;
+        const int width = 2 * kernel_half_ + 1;
+        kernel_phases_ = std::clamp(kKernelTableEntries / width, kMinKernelPhases, kMaxKernelPhases);
+        kernel_.assign(size_t(kernel_phases_ + 1) * width, 0.0);
+        for (int p = 0; p <= kernel_phases_; ++p) {
+            const double phase = double(p) / kernel_phases_;
+            double* row = &kernel_[size_t(p) * width];
+            double sum = 0;
+            for (int m = -kernel_half_; m <= kernel_half_; ++m) {
+                const double w = std_normal_cdf((m + 1 - phase) / s) - std_normal_cdf((m - phase) / s);
+                row[m + kernel_half_] = w;
+                sum += w;
+            }
+            for (int i = 0; i < width; ++i) row[i] /= sum;
+        }
+        // CFD delay: the sampled pulse shape is g(x) = Φ((x + T/2)/σ) − Φ((x − T/2)/σ) (a
+        // sample centred x from the charge); find x > 0 with g(x) = f·g(0) by bisection.
+        auto g = [&](double x) {
+            return std_normal_cdf((x + period_s / 2) / sigma_s) -
+                   std_normal_cdf((x - period_s / 2) / sigma_s);
+        };
+        const double level = cfg_.cfd_fraction * g(0);
+        double lo = 0, hi = period_s / 2 + 10 * sigma_s;
+        for (int i = 0; i < 100; ++i) {
+            const double mid = 0.5 * (lo + hi);
+            (g(mid) > level ? lo : hi) = mid;
+        }
+        cfd_delay_s_ = 0.5 * (lo + hi);
+    } else {
+        // A one-sample spike: linear interpolation from the zero before it crosses f·A at
+        // (1 − f)T before the sample centre.
+        cfd_delay_s_ = (1 - cfg_.cfd_fraction) * period_s;
+    }
+}
+
+double LinearApd::baseline_electrons(double background_hz) const {
+    return cfg_.gain * (cfg_.quantum_efficiency * background_hz + cfg_.dark_count_rate_hz) *
+           cfg_.sample_period_s;
+}
+
+double LinearApd::noise_sigma_electrons(double background_hz) const {
+    const double th = cfg_.thermal_noise_electrons;
+    double var = th * th + cfg_.gain * excess_noise_ * baseline_electrons(background_hz);
+    if (cfg_.adc_bits > 0) var += lsb_e_ * lsb_e_ / 12;
+    return std::sqrt(var);
+}
+
+uint32_t LinearApd::samples(const PixelInput& in) const {
+    const double x = double(in.n_bins) * in.bin_s / cfg_.sample_period_s;
+    return uint32_t(std::ceil(x * (1 - kSampleCountTolerance)));
+}
+
+// Adds charge_e at pos_samples (sample units from the gate start) with the impulse response.
+void LinearApd::spread(double charge_e, double pos_samples, std::vector<double>& wave) const {
+    const int64_t n = int64_t(wave.size());
+    const double floor_pos = std::floor(pos_samples);
+    const int64_t j0 = int64_t(floor_pos);
+    if (kernel_half_ == 0) {
+        if (j0 >= 0 && j0 < n) wave[size_t(j0)] += charge_e;
+        return;
+    }
+    const double p = (pos_samples - floor_pos) * kernel_phases_;
+    const int row = std::min(int(p), kernel_phases_ - 1);
+    const double a = p - row;
+    const int width = 2 * kernel_half_ + 1;
+    const double* k0 = &kernel_[size_t(row) * width];
+    const double* k1 = k0 + width;
+    const double c0 = charge_e * (1 - a), c1 = charge_e * a;
+    const int64_t first = j0 - kernel_half_;
+    const int64_t m_begin = std::max<int64_t>(0, -first);
+    const int64_t m_end = std::min<int64_t>(width, n - first);
+    for (int64_t m = m_begin; m < m_end; ++m) wave[size_t(first + m)] += c0 * k0[m] + c1 * k1[m];
+}
+
+void LinearApd::digitise(Rng& rng, double baseline_e, std::vector<double>& wave) const {
+    const size_t n = wave.size();
+    const double th = cfg_.thermal_noise_electrons;
+    if (th > 0)
+        for (size_t j = 0; j < n; ++j) wave[j] += th * kStdNormal(rng);
+    if (cfg_.adc_bits <= 0) return;
+    const double max_code = std::ldexp(1.0, cfg_.adc_bits) - 1;
+    const double offset_e = max_code * lsb_e_ / 16 - baseline_e;
+    for (size_t j = 0; j < n; ++j) {
+        const double code = std::clamp(std::floor((wave[j] + offset_e) / lsb_e_ + 0.5), 0.0, max_code);
+        wave[j] = code * lsb_e_ - offset_e;
+    }
+}
+
+Label LinearApd::label_of(const PixelInput& in, double t_begin_s, double t_end_s) const {
+    const double gate_end_s = in.gate_start_s + in.n_bins * in.bin_s;
+    const double a_s = std::max(t_begin_s, in.gate_start_s), b_s = std::min(t_end_s, gate_end_s);
+    if (b_s <= a_s) return Label::kThermal;
+    const double len_s = b_s - a_s;
+    const double eta = cfg_.quantum_efficiency;
+    const double background_e = eta * in.background_hz * len_s;
+    const double dark_e = cfg_.dark_count_rate_hz * len_s;
+    double signal_e = 0;
+    if (!in.signal_photons.empty() && in.bin_s > 0) {
+        const int64_t span_begin = in.first_bin;
+        const int64_t span_end = span_begin + int64_t(in.signal_photons.size());
+        const int64_t k_begin = std::max<int64_t>(span_begin, int64_t(std::floor((a_s - in.gate_start_s) / in.bin_s)));
+        const int64_t k_end = std::min<int64_t>(span_end, int64_t(std::ceil((b_s - in.gate_start_s) / in.bin_s)));
+        for (int64_t k = k_begin; k < k_end; ++k) {
+            const double lo_s = in.gate_start_s + k * in.bin_s;
+            const double overlap_s = std::min(b_s, lo_s + in.bin_s) - std::max(a_s, lo_s);
+            if (overlap_s > 0)
+                signal_e += eta * in.signal_photons[size_t(k - span_begin)] * (overlap_s / in.bin_s);
+        }
+    }
+    if (signal_e + background_e + dark_e < kThermalLabelElectrons) return Label::kThermal;
+    if (signal_e >= background_e && signal_e >= dark_e) return Label::kSignal;
+    return background_e >= dark_e ? Label::kBackground : Label::kDark;
+}
+
+void LinearApd::detect(const PixelInput& in, std::vector<Detection>& out, LinearStats& stats,
+                       std::vector<float>* waveform) const {
+    LinearScratch scratch;
+    detect(in, out, stats, waveform, scratch);
+}
+
+void LinearApd::detect(const PixelInput& in, std::vector<Detection>& out, LinearStats& stats,
+                       std::vector<float>* waveform, LinearScratch& scratch) const {
+    PG_DCHECK_OP(uint64_t(in.first_bin) + in.signal_photons.size(), <=, uint64_t(in.n_bins));
+    ++stats.waveforms;
+    const uint32_t n = samples(in);
+    std::vector<double>& wave = scratch.wave_electrons;
+    wave.assign(n, 0.0);
+
+    Rng rng(cfg_.seed, in.pulse, RngStream::kDetector, uint64_t(in.row) * 65536 + in.col);
+    RngBits bits{rng};
+    const double eta = cfg_.quantum_efficiency, gain = cfg_.gain;
+    const double lambda_bg = (eta * in.background_hz + cfg_.dark_count_rate_hz) * in.bin_s;
+    const double bin_in_samples = in.bin_s / cfg_.sample_period_s;
+    const uint32_t span_begin = in.first_bin;
+    const uint32_t span_end = in.first_bin + uint32_t(in.signal_photons.size());
+
+    // Primary electrons and gain, bin by bin (only the signal span when there is no background).
+    using Poisson = std::poisson_distribution<int64_t>;
+    using Gamma = std::gamma_distribution<double>;
+    Poisson poisson;
+    Gamma gamma;
+    const Poisson::param_type poisson_bg(lambda_bg > 0 ? lambda_bg : 1.0);
+    const double f_minus_1 = excess_noise_ - 1;
+    const bool gain_noise = f_minus_1 > 1e-12;
+    const uint32_t k_begin = lambda_bg > 0 ? 0 : span_begin;
+    const uint32_t k_end = lambda_bg > 0 ? in.n_bins : span_end;
+    for (uint32_t k = k_begin; k < k_end; ++k) {
+        const bool in_span = k >= span_begin && k < span_end;
+        const double signal_photons = in_span ? double(in.signal_photons[k - span_begin]) : 0.0;
+        PG_DCHECK(signal_photons >= 0);
+        const double lambda = lambda_bg + eta * signal_photons;
+        if (!(lambda > 0)) continue;
+        double charge_e;
+        if (cfg_.expected_value) {
+            charge_e = gain * lambda;
+        } else {
+            const int64_t electrons = in_span ? poisson(bits, Poisson::param_type(lambda))
+                                              : poisson(bits, poisson_bg);
+            if (electrons == 0) continue;
+            charge_e = gain_noise ? gamma(bits, Gamma::param_type(double(electrons) / f_minus_1,
+                                                                  gain * f_minus_1))
+                                  : gain * double(electrons);
+        }
+        spread(charge_e, (k + 0.5) * bin_in_samples, wave);
+    }
+
+    const double baseline_e = baseline_electrons(in.background_hz);
+    if (!cfg_.expected_value) digitise(rng, baseline_e, wave);
+    if (waveform) {
+        waveform->resize(n);
+        for (uint32_t j = 0; j < n; ++j) (*waveform)[j] = float(wave[j]);
+    }
+
+    // Discriminator: runs of v_j = x_j − baseline above θ.
+    const double theta_e = cfg_.threshold_sigma * noise_sigma_electrons(in.background_hz);
+    const double period_s = cfg_.sample_period_s;
+    const double fwhm_s = cfg_.impulse_response_fwhm_s;
+    auto v = [&](int64_t j) { return wave[size_t(j)] - baseline_e; };
+    auto centre_s = [&](double j) { return in.gate_start_s + (j + 0.5) * period_s; };
+    const size_t first_out = out.size();
+    uint32_t kept = 0;
+    int64_t prev_end = -1;  // last sample of the previous return
+    for (int64_t j = 0; j < int64_t(n) && kept < cfg_.max_returns;) {
+        if (!(v(j) > theta_e)) {
+            ++j;
+            continue;
+        }
+        const int64_t run_begin = j;
+        int64_t peak = j;
+        for (; j < int64_t(n) && v(j) > theta_e; ++j)
+            if (v(j) > v(peak)) peak = j;
+        const int64_t run_end = j - 1;
+        const double amplitude_e = v(peak);
+
+        double time_s = centre_s(double(peak));
+        switch (timing_) {
+            case Timing::kThreshold:
+                if (run_begin > 0) {
+                    const double lo = v(run_begin - 1), hi = v(run_begin);
+                    time_s = centre_s(double(run_begin - 1) + (theta_e - lo) / (hi - lo));
+                } else {
+                    time_s = centre_s(0.0);
+                }
+                break;
+            case Timing::kConstantFraction: {
+                const double level_e = cfg_.cfd_fraction * amplitude_e;
+                int64_t i = peak - 1;
+                while (i > prev_end && v(i) > level_e) --i;
+                if (i > prev_end) {
+                    time_s = centre_s(double(i) + (level_e - v(i)) / (v(i + 1) - v(i)));
+                } else {
+                    time_s = centre_s(double(prev_end + 1));
+                }
+                time_s += cfd_delay_s_;
+                break;
+            }
+            case Timing::kPeak:
+                if (peak > 0 && peak + 1 < int64_t(n)) {
+                    const double l = v(peak - 1), c = v(peak), r = v(peak + 1);
+                    const double curvature = l - 2 * c + r;
+                    if (curvature < 0)
+                        time_s = centre_s(double(peak) + std::clamp(0.5 * (l - r) / curvature, -0.5, 0.5));
+                }
+                break;
+        }
+
+        Detection d;
+        d.pulse = in.pulse;
+        d.row = in.row;
+        d.col = in.col;
+        d.time_s = time_s;
+        d.amplitude = float(amplitude_e);
+        d.return_number = uint8_t(kept + 1);
+        d.label = label_of(in, in.gate_start_s + double(run_begin) * period_s - fwhm_s,
+                           in.gate_start_s + double(run_end + 1) * period_s + fwhm_s);
+        out.push_back(d);
+        ++stats.by_label[int(d.label)];
+        ++kept;
+        prev_end = run_end;
+    }
+    for (size_t i = first_out; i < out.size(); ++i) out[i].return_count = uint8_t(kept);
+    stats.returns += kept;
+}
+
+}  // namespace photongate::detect

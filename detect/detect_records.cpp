@@ -1,0 +1,193 @@
+#include "detect/detect_records.h"
+
+#include <fmt/format.h>
+
+#include "sim/core/error.h"
+#include "sim/core/h5.h"
+
+namespace photongate::detect {
+
+const char* label_name(Label l) {
+    switch (l) {
+        case Label::kSignal: return "signal";
+        case Label::kBackground: return "background";
+        case Label::kDark: return "dark";
+        case Label::kCrosstalk: return "crosstalk";
+        case Label::kAfterpulse: return "afterpulse";
+        case Label::kThermal: return "thermal";
+    }
+    return "?";
+}
+
+struct DetectionsWriter::Impl {
+    h5::File file;
+    h5::AppendableDataset pulse, row, col, time, amplitude, ret_num, ret_count, label;
+    sim::PulseTableWriter pulses;
+    h5::AppendableDataset hist, hist_first, hist_count;
+    bool hist_ready = false;
+    h5::AppendableDataset wf_samples, wf_pulse, wf_row, wf_col, wf_start;
+    uint64_t wf_len = 0;
+    double wf_period = 0;
+    std::vector<uint32_t> b_pulse, b_row, b_col;
+    std::vector<double> b_time;
+    std::vector<float> b_amp;
+    std::vector<uint8_t> b_num, b_count, b_label;
+    size_t buffered_pulses = 0;
+};
+
+DetectionsWriter::DetectionsWriter(const std::filesystem::path& path, const sim::CubeHeader& cube,
+                                   const std::string& mode, const std::string& detector_json, uint64_t seed)
+    : final_path_(path), partial_path_(path.string() + ".partial"), cube_(cube) {
+    std::error_code ec;
+    if (path.has_parent_path() && !std::filesystem::is_directory(path.parent_path(), ec))
+        throw InputError(path.string(), "output directory does not exist");
+    impl_ = std::make_unique<Impl>();
+    auto& f = impl_->file = h5::File::create(partial_path_);
+    f.write_attr("format", std::string(kDetectionsFormat));
+    f.write_attr("format_version", kDetectionsFormatVersion);
+    f.write_attr("complete", int64_t(0));
+    sim::write_common_attributes(f, cube);
+    f.write_attr("detector_mode", mode);
+    f.write_attr("detector_json", detector_json);
+    f.write_attr("detector_seed", int64_t(seed));
+    h5::Location d = f.create_group("detections");
+    impl_->pulse = d.create_appendable<uint32_t>("pulse", {}, 16384);
+    impl_->row = d.create_appendable<uint32_t>("row", {}, 16384);
+    impl_->col = d.create_appendable<uint32_t>("col", {}, 16384);
+    impl_->time = d.create_appendable<double>("time_s", {}, 16384);
+    impl_->amplitude = d.create_appendable<float>("amplitude", {}, 16384);
+    impl_->ret_num = d.create_appendable<uint8_t>("return_number", {}, 16384);
+    impl_->ret_count = d.create_appendable<uint8_t>("return_count", {}, 16384);
+    impl_->label = d.create_appendable<uint8_t>("label", {}, 16384);
+    impl_->pulses = sim::PulseTableWriter(f.create_group("pulses"), cube.rows, cube.cols);
+}
+
+DetectionsWriter::~DetectionsWriter() {
+    if (finished_) return;
+    impl_.reset();
+    std::error_code ec;
+    std::filesystem::remove(partial_path_, ec);
+}
+
+void DetectionsWriter::write_pulse(sim::PulseRecord r, std::span<const Detection> det, std::span<const float> background) {
+    if (r.index != pulses_) throw Error(fmt::format("internal error: detections pulse {} written as {}", r.index, pulses_));
+    Impl& m = *impl_;
+    r.span_start = detections_;
+    r.span_count = det.size();
+    for (const Detection& d : det) {
+        m.b_pulse.push_back(d.pulse), m.b_row.push_back(d.row), m.b_col.push_back(d.col);
+        m.b_time.push_back(d.time_s), m.b_amp.push_back(d.amplitude);
+        m.b_num.push_back(d.return_number), m.b_count.push_back(d.return_count), m.b_label.push_back(uint8_t(d.label));
+    }
+    m.pulses.append(r, background);
+    detections_ += det.size();
+    ++pulses_;
+    if (++m.buffered_pulses >= 4096 || m.b_time.size() > (1u << 20) || m.pulses.buffered() > (1u << 16)) flush();
+}
+
+void DetectionsWriter::flush() {
+    Impl& m = *impl_;
+    auto put = [](h5::AppendableDataset& d, auto& v) {
+        d.append(std::span<const typename std::decay_t<decltype(v)>::value_type>(v));
+        v.clear();
+    };
+    put(m.pulse, m.b_pulse), put(m.row, m.b_row), put(m.col, m.b_col), put(m.time, m.b_time);
+    put(m.amplitude, m.b_amp), put(m.ret_num, m.b_num), put(m.ret_count, m.b_count), put(m.label, m.b_label);
+    m.pulses.flush();
+    m.buffered_pulses = 0;
+}
+
+void DetectionsWriter::write_histogram(uint64_t first_pulse, uint64_t pulses, std::span<const uint32_t> h) {
+    Impl& m = *impl_;
+    if (!m.hist_ready) {
+        h5::Location a = m.file.create_group("accumulation");
+        m.hist = a.create_appendable<uint32_t>("histogram", {cube_.rows, cube_.cols, cube_.n_bins}, 1);
+        m.hist_first = a.create_appendable<uint64_t>("first_pulse", {}, 1024);
+        m.hist_count = a.create_appendable<uint64_t>("pulses", {}, 1024);
+        m.hist_ready = true;
+    }
+    m.hist.append(h);
+    m.hist_first.append(std::span<const uint64_t>(&first_pulse, 1));
+    m.hist_count.append(std::span<const uint64_t>(&pulses, 1));
+    ++groups_;
+}
+
+void DetectionsWriter::write_waveform(uint32_t pulse, uint32_t row, uint32_t col, double start_s, double period_s,
+                                      std::span<const float> samples) {
+    Impl& m = *impl_;
+    if (m.wf_len == 0) {
+        h5::Location w = m.file.create_group("waveforms");
+        m.wf_len = samples.size();
+        m.wf_period = period_s;
+        m.wf_samples = w.create_appendable<float>("samples", {m.wf_len}, 64);
+        m.wf_pulse = w.create_appendable<uint32_t>("pulse", {}, 4096);
+        m.wf_row = w.create_appendable<uint32_t>("row", {}, 4096);
+        m.wf_col = w.create_appendable<uint32_t>("col", {}, 4096);
+        m.wf_start = w.create_appendable<double>("start_s", {}, 4096);
+        w.write_attr("sample_period_s", period_s);
+    }
+    if (samples.size() != m.wf_len) throw Error("internal error: waveforms of different lengths");
+    m.wf_samples.append(samples);
+    m.wf_pulse.append(std::span<const uint32_t>(&pulse, 1));
+    m.wf_row.append(std::span<const uint32_t>(&row, 1));
+    m.wf_col.append(std::span<const uint32_t>(&col, 1));
+    m.wf_start.append(std::span<const double>(&start_s, 1));
+}
+
+void DetectionsWriter::finish() {
+    flush();
+    auto& f = impl_->file;
+    f.write_attr("n_pulses", int64_t(pulses_));
+    f.write_attr("n_detections", int64_t(detections_));
+    f.write_attr("pixel_pulses_with_signal", int64_t(with_signal_));
+    f.write_attr("pixel_pulses_with_signal_detected", int64_t(detected_));
+    f.write_attr("complete", int64_t(1));
+    f.flush();
+    impl_.reset();
+    std::error_code ec;
+    std::filesystem::rename(partial_path_, final_path_, ec);
+    if (ec) throw InputError(final_path_.string(), "cannot rename the finished file into place: " + ec.message());
+    finished_ = true;
+}
+
+DetectionsReader::DetectionsReader(const std::filesystem::path& path) {
+    const std::string name = path.string();
+    h5::File f = h5::File::open(path);
+    if (!f.has_attr("format") || f.attr_string("format") != kDetectionsFormat)
+        throw InputError(name, "not a photongate detections file (attribute format != \"photongate-detections\")");
+    if (f.attr_int("format_version") != kDetectionsFormatVersion)
+        throw InputError(name, fmt::format("detections format_version {} is not supported", f.attr_int("format_version")));
+    if (!f.has_attr("complete") || f.attr_int("complete") != 1)
+        throw InputError(name, "the detections file is incomplete (its detect run did not finish)");
+    cube_ = sim::read_common_attributes(f);
+    mode_ = f.attr_string("detector_mode");
+    detector_json_ = f.attr_string("detector_json");
+    if (f.has_attr("pixel_pulses_with_signal")) with_signal_ = uint64_t(f.attr_int("pixel_pulses_with_signal"));
+    if (f.has_attr("pixel_pulses_with_signal_detected"))
+        with_signal_detected_ = uint64_t(f.attr_int("pixel_pulses_with_signal_detected"));
+    pulses_ = sim::read_pulse_table(f, cube_.n_pulses);
+    const auto pulse = f.read<uint32_t>("detections/pulse");
+    const auto row = f.read<uint32_t>("detections/row");
+    const auto col = f.read<uint32_t>("detections/col");
+    const auto time = f.read<double>("detections/time_s");
+    const auto amp = f.read<float>("detections/amplitude");
+    const auto num = f.read<uint8_t>("detections/return_number");
+    const auto cnt = f.read<uint8_t>("detections/return_count");
+    const auto lab = f.read<uint8_t>("detections/label");
+    const size_t n = pulse.size();
+    for (const auto* v : {&row, &col})
+        if (v->size() != n) throw InputError(name, "detection datasets have different lengths");
+    if (time.size() != n || amp.size() != n || num.size() != n || cnt.size() != n || lab.size() != n)
+        throw InputError(name, "detection datasets have different lengths");
+    detections_.resize(n);
+    for (size_t i = 0; i < n; ++i) {
+        if (lab[i] >= kLabelCount || row[i] >= cube_.rows || col[i] >= cube_.cols || pulse[i] >= cube_.n_pulses)
+            throw InputError(name, fmt::format("detection {} is out of range (pulse {}, pixel {},{}, label {})", i,
+                                               pulse[i], row[i], col[i], int(lab[i])));
+        detections_[i] = {pulse[i], row[i], col[i], time[i], amp[i], num[i], cnt[i], Label(lab[i])};
+    }
+}
+
+DetectionsReader::~DetectionsReader() = default;
+
+}  // namespace photongate::detect

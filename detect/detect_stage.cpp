@@ -1,0 +1,167 @@
+#include "detect/detect_stage.h"
+
+#include <oneapi/tbb/global_control.h>
+#include <oneapi/tbb/info.h>
+#include <oneapi/tbb/parallel_pipeline.h>
+
+#include <chrono>
+#include <mutex>
+
+#include "detect/apd_geiger.h"
+#include "detect/apd_linear.h"
+#include "sim/core/check.h"
+
+namespace photongate::detect {
+namespace {
+
+// One pulse in flight: its cube content, inputs and outputs; reused pulse after pulse.
+struct Slot {
+    sim::PulseRecord record;
+    sim::PulseSpans spans;
+    std::vector<float> background;
+    std::vector<PixelInput> pixels;
+    std::vector<Detection> detections;
+    std::vector<std::vector<float>> waveforms;  // linear mode with waveform_output
+    uint64_t with_signal = 0, detected = 0;
+};
+
+void build_inputs(const sim::CubeHeader& h, Slot& s) {
+    const uint32_t n = h.rows * h.cols;
+    s.pixels.assign(n, PixelInput{});
+    for (uint32_t p = 0; p < n; ++p) {
+        PixelInput& in = s.pixels[p];
+        in.pulse = uint32_t(s.record.index);
+        in.row = p / h.cols, in.col = p % h.cols;
+        in.gate_start_s = s.record.gate_start_s;
+        in.bin_s = h.gate_delta_s;
+        in.n_bins = h.n_bins;
+        in.background_hz = s.background[p];
+    }
+    s.with_signal = 0;
+    for (size_t i = 0; i < s.spans.row.size(); ++i) {
+        PixelInput& in = s.pixels[s.spans.row[i] * h.cols + s.spans.col[i]];
+        in.first_bin = s.spans.first_bin[i];
+        in.signal_photons = std::span<const float>(s.spans.values.data() + s.spans.offset[i], s.spans.length[i]);
+        double sum = 0;
+        for (float v : in.signal_photons) sum += v;
+        s.with_signal += sum > 0;
+    }
+}
+
+}  // namespace
+
+DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_json, const DetectOptions& opt,
+                       Progress& progress) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const int threads = opt.threads > 0 ? opt.threads : int(tbb::info::default_concurrency());
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
+    sim::CubeReader cube(opt.cube);
+    const sim::CubeHeader& h = cube.header();
+    const uint64_t seed = std::visit([](const auto& c) { return c.seed; }, cfg);
+    DetectionsWriter writer(opt.output, h, mode_name(cfg), detector_json, seed);
+
+    const GeigerConfig* geiger = std::get_if<GeigerConfig>(&cfg);
+    const LinearConfig* linear = std::get_if<LinearConfig>(&cfg);
+    std::optional<GeigerApd> g_model;
+    std::optional<LinearApd> l_model;
+    if (geiger) g_model.emplace(*geiger, h.rows, h.cols);
+    if (linear) l_model.emplace(*linear);
+    const uint32_t accumulate = geiger ? geiger->accumulate_pulses : 0;
+    std::vector<uint32_t> histogram(accumulate ? size_t(h.rows) * h.cols * h.n_bins : 0, 0);
+    uint64_t hist_first = 0, hist_pulses = 0;
+
+    DetectStats st;
+    st.gate_s = h.n_bins * h.gate_delta_s;
+    const size_t tokens = size_t(threads) + 1;
+    std::vector<Slot> slots(tokens);
+    std::vector<Slot*> free_slots;
+    for (auto& s : slots) free_slots.push_back(&s);
+    std::mutex free_mutex;
+    uint64_t next = 0;
+    const uint64_t total = cube.pulses().size();
+
+    tbb::parallel_pipeline(
+        tokens,
+        tbb::make_filter<void, Slot*>(tbb::filter_mode::serial_in_order,
+                                      [&](tbb::flow_control& fc) -> Slot* {
+                                          if (next >= total) {
+                                              fc.stop();
+                                              return nullptr;
+                                          }
+                                          Slot* s;
+                                          {
+                                              std::lock_guard lock(free_mutex);
+                                              PG_CHECK(!free_slots.empty());
+                                              s = free_slots.back();
+                                              free_slots.pop_back();
+                                          }
+                                          s->record = cube.pulses()[next];
+                                          cube.read_pulse(next, s->spans);
+                                          s->background = cube.background_rate_hz(next);
+                                          ++next;
+                                          return s;
+                                      }) &
+            tbb::make_filter<Slot*, Slot*>(tbb::filter_mode::parallel,
+                                           [&](Slot* s) {
+                                               build_inputs(h, *s);
+                                               s->detections.clear();
+                                               if (g_model) {
+                                                   GeigerStats gs;
+                                                   g_model->detect_pulse(s->pixels, s->detections, gs, nullptr);
+                                               } else {
+                                                   LinearStats ls;
+                                                   const bool wf = linear->waveform_output;
+                                                   s->waveforms.resize(wf ? s->pixels.size() : 0);
+                                                   for (size_t p = 0; p < s->pixels.size(); ++p)
+                                                       l_model->detect(s->pixels[p], s->detections, ls,
+                                                                       wf ? &s->waveforms[p] : nullptr);
+                                               }
+                                               // Pixels with signal that got a signal detection.
+                                               s->detected = 0;
+                                               std::vector<uint8_t> hit(s->pixels.size(), 0);
+                                               for (const Detection& d : s->detections)
+                                                   if (d.label == Label::kSignal) hit[d.row * h.cols + d.col] = 1;
+                                               for (size_t p = 0; p < s->pixels.size(); ++p)
+                                                   if (hit[p]) {
+                                                       double sum = 0;
+                                                       for (float v : s->pixels[p].signal_photons) sum += v;
+                                                       s->detected += sum > 0;
+                                                   }
+                                               return s;
+                                           }) &
+            tbb::make_filter<Slot*, void>(tbb::filter_mode::serial_in_order, [&](Slot* s) {
+                writer.write_pulse(s->record, s->detections, s->background);
+                writer.add_signal_counts(s->with_signal, s->detected);
+                for (size_t p = 0; p < s->waveforms.size(); ++p)
+                    writer.write_waveform(uint32_t(s->record.index), uint32_t(p / h.cols), uint32_t(p % h.cols),
+                                          s->record.gate_start_s, linear->sample_period_s, s->waveforms[p]);
+                st.waveforms += s->waveforms.size();
+                if (accumulate) {
+                    for (const Detection& d : s->detections) {
+                        const double k = std::floor((d.time_s - s->record.gate_start_s) / h.gate_delta_s);
+                        if (k >= 0 && k < h.n_bins)
+                            ++histogram[(size_t(d.row) * h.cols + d.col) * h.n_bins + size_t(k)];
+                    }
+                    if (++hist_pulses == accumulate || s->record.index + 1 == total) {
+                        writer.write_histogram(hist_first, hist_pulses, histogram);
+                        std::fill(histogram.begin(), histogram.end(), 0u);
+                        hist_first = s->record.index + 1, hist_pulses = 0;
+                        ++st.histograms;
+                    }
+                }
+                for (const Detection& d : s->detections) ++st.by_label[int(d.label)];
+                st.detections += s->detections.size();
+                st.pixel_pulses_with_signal += s->with_signal;
+                st.pixel_pulses_with_signal_detected += s->detected;
+                st.pixels += s->pixels.size();
+                ++st.pulses;
+                progress.advance();
+                std::lock_guard lock(free_mutex);
+                free_slots.push_back(s);
+            }));
+    writer.finish();
+    st.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return st;
+}
+
+}  // namespace photongate::detect
