@@ -43,7 +43,6 @@ public:
         for (int i = 1; i < kLayers - 1; ++i) x_[i + 1] = std::sqrt(-2 * std::log(v / x_[i] + density(x_[i])));
         x_[kLayers] = 0;
         for (int i = 0; i <= kLayers; ++i) f_[i] = density(x_[i]);
-        f_[0] = 0;
         for (int i = 0; i < kLayers; ++i) inner_[i] = x_[i + 1] / x_[i];
     }
     double operator()(Rng& rng) const {
