@@ -18,6 +18,7 @@ constexpr int kMinKernelPhases = 16;
 constexpr int kKernelTableEntries = 65536;            // caps the phase count of wide kernels
 constexpr double kThermalLabelElectrons = 0.1;
 constexpr double kSampleCountTolerance = 1e-9;
+constexpr double kSparseBackgroundMean = 0.5;  // below: skip to the next occupied bin
 
 double std_normal_cdf(double x) { return 0.5 * std::erfc(-x * 0.70710678118654752440); }
 
@@ -230,6 +231,77 @@ void LinearApd::detect(const PixelInput& in, std::vector<Detection>& out, Linear
     detect(in, out, stats, waveform, scratch);
 }
 
+void LinearApd::deposit_expected(const PixelInput& in, std::vector<double>& wave) const {
+    const double eta = cfg_.quantum_efficiency;
+    const double lambda_bg = (eta * in.background_hz + cfg_.dark_count_rate_hz) * in.bin_s;
+    const double bin_in_samples = in.bin_s / cfg_.sample_period_s;
+    const uint32_t span_begin = in.first_bin;
+    const uint32_t span_end = in.first_bin + uint32_t(in.signal_photons.size());
+    const uint32_t k_begin = lambda_bg > 0 ? 0 : span_begin;
+    const uint32_t k_end = lambda_bg > 0 ? in.n_bins : span_end;
+    for (uint32_t k = k_begin; k < k_end; ++k) {
+        const bool in_span = k >= span_begin && k < span_end;
+        const double lambda = lambda_bg + (in_span ? eta * double(in.signal_photons[k - span_begin]) : 0.0);
+        if (lambda > 0) spread(cfg_.gain * lambda, (k + 0.5) * bin_in_samples, wave);
+    }
+}
+
+void LinearApd::deposit_sampled(const PixelInput& in, Rng& rng, std::vector<double>& wave) const {
+    const double eta = cfg_.quantum_efficiency, gain = cfg_.gain;
+    const double lambda_bg = (eta * in.background_hz + cfg_.dark_count_rate_hz) * in.bin_s;
+    const double bin_in_samples = in.bin_s / cfg_.sample_period_s;
+    const uint32_t span_begin = in.first_bin;
+    const uint32_t span_end = in.first_bin + uint32_t(in.signal_photons.size());
+    RngBits bits{rng};
+    using Poisson = std::poisson_distribution<int64_t>;
+    using Gamma = std::gamma_distribution<double>;
+    Poisson poisson;
+    Gamma gamma;
+    const double f_minus_1 = excess_noise_ - 1;
+    const bool gain_noise = f_minus_1 > 1e-12;
+    auto deposit = [&](uint32_t k, int64_t electrons) {
+        const double charge_e =
+            gain_noise ? gamma(bits, Gamma::param_type(double(electrons) / f_minus_1, gain * f_minus_1))
+                       : gain * double(electrons);
+        spread(charge_e, (k + 0.5) * bin_in_samples, wave);
+    };
+
+    // Bins with background and dark only. A small mean per bin would make most per-bin draws
+    // zero, so jump straight to the next bin holding ≥ 1 electron (the gap is geometric,
+    // floor(Exp(λ)) bins) and draw its count from the zero-truncated Poisson by inversion: exact
+    // in distribution, and the process is memoryless, so it restarts freely after the span.
+    const Poisson::param_type poisson_bg(lambda_bg > 0 ? lambda_bg : 1.0);
+    const double p_occupied = -std::expm1(-lambda_bg);
+    const double p_one = lambda_bg * std::exp(-lambda_bg);
+    auto background_only = [&](uint32_t k_begin, uint32_t k_end) {
+        if (!(lambda_bg > 0)) return;
+        if (lambda_bg >= kSparseBackgroundMean) {
+            for (uint32_t k = k_begin; k < k_end; ++k)
+                if (const int64_t n = poisson(bits, poisson_bg); n > 0) deposit(k, n);
+            return;
+        }
+        for (double pos = k_begin;;) {
+            pos += std::floor(-std::log(rng.uniform_open0()) / lambda_bg);
+            if (pos >= k_end) return;
+            const double u = rng.uniform() * p_occupied;
+            int64_t n = 1;
+            for (double term = p_one, cum = p_one; u >= cum && term > 0; cum += term) term *= lambda_bg / double(++n);
+            deposit(uint32_t(pos), n);
+            pos += 1;
+        }
+    };
+
+    background_only(0, span_begin);
+    for (uint32_t k = span_begin; k < span_end; ++k) {
+        const double signal_photons = double(in.signal_photons[k - span_begin]);
+        PG_DCHECK(signal_photons >= 0);
+        const double lambda = lambda_bg + eta * signal_photons;
+        if (!(lambda > 0)) continue;
+        if (const int64_t n = poisson(bits, Poisson::param_type(lambda)); n > 0) deposit(k, n);
+    }
+    background_only(span_end, in.n_bins);
+}
+
 void LinearApd::detect(const PixelInput& in, std::vector<Detection>& out, LinearStats& stats,
                        std::vector<float>* waveform, LinearScratch& scratch) const {
     PG_DCHECK_OP(uint64_t(in.first_bin) + in.signal_photons.size(), <=, uint64_t(in.n_bins));
@@ -237,52 +309,25 @@ void LinearApd::detect(const PixelInput& in, std::vector<Detection>& out, Linear
     const uint32_t n = samples(in);
     std::vector<double>& wave = scratch.wave_electrons;
     wave.assign(n, 0.0);
-
-    Rng rng(cfg_.seed, in.pulse, RngStream::kDetector, uint64_t(in.row) * 65536 + in.col);
-    RngBits bits{rng};
-    const double eta = cfg_.quantum_efficiency, gain = cfg_.gain;
-    const double lambda_bg = (eta * in.background_hz + cfg_.dark_count_rate_hz) * in.bin_s;
-    const double bin_in_samples = in.bin_s / cfg_.sample_period_s;
-    const uint32_t span_begin = in.first_bin;
-    const uint32_t span_end = in.first_bin + uint32_t(in.signal_photons.size());
-
-    // Primary electrons and gain, bin by bin (only the signal span when there is no background).
-    using Poisson = std::poisson_distribution<int64_t>;
-    using Gamma = std::gamma_distribution<double>;
-    Poisson poisson;
-    Gamma gamma;
-    const Poisson::param_type poisson_bg(lambda_bg > 0 ? lambda_bg : 1.0);
-    const double f_minus_1 = excess_noise_ - 1;
-    const bool gain_noise = f_minus_1 > 1e-12;
-    const uint32_t k_begin = lambda_bg > 0 ? 0 : span_begin;
-    const uint32_t k_end = lambda_bg > 0 ? in.n_bins : span_end;
-    for (uint32_t k = k_begin; k < k_end; ++k) {
-        const bool in_span = k >= span_begin && k < span_end;
-        const double signal_photons = in_span ? double(in.signal_photons[k - span_begin]) : 0.0;
-        PG_DCHECK(signal_photons >= 0);
-        const double lambda = lambda_bg + eta * signal_photons;
-        if (!(lambda > 0)) continue;
-        double charge_e;
-        if (cfg_.expected_value) {
-            charge_e = gain * lambda;
-        } else {
-            const int64_t electrons = in_span ? poisson(bits, Poisson::param_type(lambda))
-                                              : poisson(bits, poisson_bg);
-            if (electrons == 0) continue;
-            charge_e = gain_noise ? gamma(bits, Gamma::param_type(double(electrons) / f_minus_1,
-                                                                  gain * f_minus_1))
-                                  : gain * double(electrons);
-        }
-        spread(charge_e, (k + 0.5) * bin_in_samples, wave);
-    }
-
     const double baseline_e = baseline_electrons(in.background_hz);
-    if (!cfg_.expected_value) digitise(rng, baseline_e, wave);
+    if (cfg_.expected_value) {
+        deposit_expected(in, wave);
+    } else {
+        Rng rng(cfg_.seed, in.pulse, RngStream::kDetector, uint64_t(in.row) * 65536 + in.col);
+        deposit_sampled(in, rng, wave);
+        digitise(rng, baseline_e, wave);
+    }
     if (waveform) {
         waveform->resize(n);
         for (uint32_t j = 0; j < n; ++j) (*waveform)[j] = float(wave[j]);
     }
+    discriminate(in, wave, out, stats);
+}
 
+void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wave,
+                             std::vector<Detection>& out, LinearStats& stats) const {
+    const int64_t n = int64_t(wave.size());
+    const double baseline_e = baseline_electrons(in.background_hz);
     // Discriminator: runs of v_j = x_j − baseline above θ.
     const double theta_e = cfg_.threshold_sigma * noise_sigma_electrons(in.background_hz);
     const double period_s = cfg_.sample_period_s;
@@ -292,14 +337,14 @@ void LinearApd::detect(const PixelInput& in, std::vector<Detection>& out, Linear
     const size_t first_out = out.size();
     uint32_t kept = 0;
     int64_t prev_end = -1;  // last sample of the previous return
-    for (int64_t j = 0; j < int64_t(n) && kept < cfg_.max_returns;) {
+    for (int64_t j = 0; j < n && kept < cfg_.max_returns;) {
         if (!(v(j) > theta_e)) {
             ++j;
             continue;
         }
         const int64_t run_begin = j;
         int64_t peak = j;
-        for (; j < int64_t(n) && v(j) > theta_e; ++j)
+        for (; j < n && v(j) > theta_e; ++j)
             if (v(j) > v(peak)) peak = j;
         const int64_t run_end = j - 1;
         const double amplitude_e = v(peak);
@@ -327,7 +372,7 @@ void LinearApd::detect(const PixelInput& in, std::vector<Detection>& out, Linear
                 break;
             }
             case Timing::kPeak:
-                if (peak > 0 && peak + 1 < int64_t(n)) {
+                if (peak > 0 && peak + 1 < n) {
                     const double l = v(peak - 1), c = v(peak), r = v(peak + 1);
                     const double curvature = l - 2 * c + r;
                     if (curvature < 0)

@@ -105,6 +105,10 @@ public:
 private:
     enum class Timing { kThreshold, kConstantFraction, kPeak };
     void spread(double charge_e, double pos_samples, std::vector<double>& wave) const;
+    void deposit_expected(const PixelInput& in, std::vector<double>& wave) const;
+    void deposit_sampled(const PixelInput& in, Rng& rng, std::vector<double>& wave) const;
+    void discriminate(const PixelInput& in, const std::vector<double>& wave,
+                      std::vector<Detection>& out, LinearStats& stats) const;
     void digitise(Rng& rng, double baseline_e, std::vector<double>& wave) const;
     Label label_of(const PixelInput& in, double t_begin_s, double t_end_s) const;
 
