@@ -15,12 +15,14 @@ constexpr double kFwhmPerSigma = 2.3548200450309493;  // 2√(2 ln 2)
 constexpr double kKernelHalfWidthSigmas = 6.5;        // Φ(−6.5) = 4e-11 of the charge outside
 constexpr int kMaxKernelPhases = 256;
 constexpr int kMinKernelPhases = 16;
-constexpr int kKernelTableEntries = 65536;            // caps the phase count of wide kernels
+constexpr int kKernelTableEntries = 65536;  // caps the phase count of wide kernels
 constexpr double kThermalLabelElectrons = 0.1;
 constexpr double kSampleCountTolerance = 1e-9;
 constexpr double kSparseBackgroundMean = 0.5;  // below: skip to the next occupied bin
 
-double std_normal_cdf(double x) { return 0.5 * std::erfc(-x * 0.70710678118654752440); }
+double std_normal_cdf(double x) {
+    return 0.5 * std::erfc(-x * 0.70710678118654752440);
+}
 
 // UniformRandomBitGenerator over Rng for the <random> distributions.
 struct RngBits {
@@ -36,12 +38,13 @@ struct RngBits {
 // value bits) for 98.8% of the samples, an exact rejection test or the tail algorithm otherwise.
 // Immutable after static initialisation, so shared by all threads.
 class StdNormalZiggurat {
-public:
+  public:
     StdNormalZiggurat() {
         constexpr double r = 3.442619855899, v = 9.91256303526217e-3;  // 128-layer constants
         x_[0] = v / density(r);  // base layer: rectangle [0, r] × [0, f(r)] plus the tail, area v
         x_[1] = r;
-        for (int i = 1; i < kLayers - 1; ++i) x_[i + 1] = std::sqrt(-2 * std::log(v / x_[i] + density(x_[i])));
+        for (int i = 1; i < kLayers - 1; ++i)
+            x_[i + 1] = std::sqrt(-2 * std::log(v / x_[i] + density(x_[i])));
         x_[kLayers] = 0;
         for (int i = 0; i <= kLayers; ++i) f_[i] = density(x_[i]);
         for (int i = 0; i < kLayers; ++i) inner_[i] = x_[i + 1] / x_[i];
@@ -58,7 +61,7 @@ public:
         }
     }
 
-private:
+  private:
     static constexpr int kLayers = 128;
     static double density(double x) { return std::exp(-0.5 * x * x); }
     // Beyond r (Marsaglia, Ann. Math. Stat. 35, 1964).
@@ -100,7 +103,7 @@ LinearApd::LinearApd(const LinearConfig& c) : cfg_(c) {
     }
     excess_noise_ = std::max(1.0, cfg_.excess_noise_factor());
     if (cfg_.adc_bits > 0) {
-        lsb_e_ = cfg_.adc_lsb_electrons > 0          ? cfg_.adc_lsb_electrons
+        lsb_e_ = cfg_.adc_lsb_electrons > 0         ? cfg_.adc_lsb_electrons
                  : cfg_.thermal_noise_electrons > 0 ? cfg_.thermal_noise_electrons / 4
                                                     : cfg_.gain / 16;
     }
@@ -113,14 +116,16 @@ LinearApd::LinearApd(const LinearConfig& c) : cfg_(c) {
         const double s = sigma_s / period_s;
         kernel_half_ = int(std::ceil(kKernelHalfWidthSigmas * s)) + 1;
         const int width = 2 * kernel_half_ + 1;
-        kernel_phases_ = std::clamp(kKernelTableEntries / width, kMinKernelPhases, kMaxKernelPhases);
+        kernel_phases_ =
+            std::clamp(kKernelTableEntries / width, kMinKernelPhases, kMaxKernelPhases);
         kernel_.assign(size_t(kernel_phases_ + 1) * width, 0.0);
         for (int p = 0; p <= kernel_phases_; ++p) {
             const double phase = double(p) / kernel_phases_;
             double* row = &kernel_[size_t(p) * width];
             double sum = 0;
             for (int m = -kernel_half_; m <= kernel_half_; ++m) {
-                const double w = std_normal_cdf((m + 1 - phase) / s) - std_normal_cdf((m - phase) / s);
+                const double w =
+                    std_normal_cdf((m + 1 - phase) / s) - std_normal_cdf((m - phase) / s);
                 row[m + kernel_half_] = w;
                 sum += w;
             }
@@ -194,7 +199,8 @@ void LinearApd::digitise(Rng& rng, double baseline_e, std::vector<double>& wave)
     const double max_code = std::ldexp(1.0, cfg_.adc_bits) - 1;
     const double offset_e = max_code * lsb_e_ / 16 - baseline_e;
     for (size_t j = 0; j < n; ++j) {
-        const double code = std::clamp(std::floor((wave[j] + offset_e) / lsb_e_ + 0.5), 0.0, max_code);
+        const double code =
+            std::clamp(std::floor((wave[j] + offset_e) / lsb_e_ + 0.5), 0.0, max_code);
         wave[j] = code * lsb_e_ - offset_e;
     }
 }
@@ -211,13 +217,16 @@ Label LinearApd::label_of(const PixelInput& in, double t_begin_s, double t_end_s
     if (!in.signal_photons.empty() && in.bin_s > 0) {
         const int64_t span_begin = in.first_bin;
         const int64_t span_end = span_begin + int64_t(in.signal_photons.size());
-        const int64_t k_begin = std::max<int64_t>(span_begin, int64_t(std::floor((a_s - in.gate_start_s) / in.bin_s)));
-        const int64_t k_end = std::min<int64_t>(span_end, int64_t(std::ceil((b_s - in.gate_start_s) / in.bin_s)));
+        const int64_t k_begin =
+            std::max<int64_t>(span_begin, int64_t(std::floor((a_s - in.gate_start_s) / in.bin_s)));
+        const int64_t k_end =
+            std::min<int64_t>(span_end, int64_t(std::ceil((b_s - in.gate_start_s) / in.bin_s)));
         for (int64_t k = k_begin; k < k_end; ++k) {
             const double lo_s = in.gate_start_s + k * in.bin_s;
             const double overlap_s = std::min(b_s, lo_s + in.bin_s) - std::max(a_s, lo_s);
             if (overlap_s > 0)
-                signal_e += eta * in.signal_photons[size_t(k - span_begin)] * (overlap_s / in.bin_s);
+                signal_e +=
+                    eta * in.signal_photons[size_t(k - span_begin)] * (overlap_s / in.bin_s);
         }
     }
     if (signal_e + background_e + dark_e < kThermalLabelElectrons) return Label::kThermal;
@@ -241,7 +250,8 @@ void LinearApd::deposit_expected(const PixelInput& in, std::vector<double>& wave
     const uint32_t k_end = lambda_bg > 0 ? in.n_bins : span_end;
     for (uint32_t k = k_begin; k < k_end; ++k) {
         const bool in_span = k >= span_begin && k < span_end;
-        const double lambda = lambda_bg + (in_span ? eta * double(in.signal_photons[k - span_begin]) : 0.0);
+        const double lambda =
+            lambda_bg + (in_span ? eta * double(in.signal_photons[k - span_begin]) : 0.0);
         if (lambda > 0) spread(cfg_.gain * lambda, (k + 0.5) * bin_in_samples, wave);
     }
 }
@@ -261,8 +271,9 @@ void LinearApd::deposit_sampled(const PixelInput& in, Rng& rng, std::vector<doub
     const bool gain_noise = f_minus_1 > 1e-12;
     auto deposit = [&](uint32_t k, int64_t electrons) {
         const double charge_e =
-            gain_noise ? gamma(bits, Gamma::param_type(double(electrons) / f_minus_1, gain * f_minus_1))
-                       : gain * double(electrons);
+            gain_noise
+                ? gamma(bits, Gamma::param_type(double(electrons) / f_minus_1, gain * f_minus_1))
+                : gain * double(electrons);
         spread(charge_e, (k + 0.5) * bin_in_samples, wave);
     };
 
@@ -285,7 +296,8 @@ void LinearApd::deposit_sampled(const PixelInput& in, Rng& rng, std::vector<doub
             if (pos >= k_end) return;
             const double u = rng.uniform() * p_occupied;
             int64_t n = 1;
-            for (double term = p_one, cum = p_one; u >= cum && term > 0; cum += term) term *= lambda_bg / double(++n);
+            for (double term = p_one, cum = p_one; u >= cum && term > 0; cum += term)
+                term *= lambda_bg / double(++n);
             deposit(uint32_t(pos), n);
             pos += 1;
         }
@@ -376,7 +388,8 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
                     const double l = v(peak - 1), c = v(peak), r = v(peak + 1);
                     const double curvature = l - 2 * c + r;
                     if (curvature < 0)
-                        time_s = centre_s(double(peak) + std::clamp(0.5 * (l - r) / curvature, -0.5, 0.5));
+                        time_s = centre_s(double(peak) +
+                                          std::clamp(0.5 * (l - r) / curvature, -0.5, 0.5));
                 }
                 break;
         }

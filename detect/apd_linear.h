@@ -3,16 +3,19 @@
 //
 // Notation: gate bins k = 0..n_bins−1 of width Δ with centres t_k = t0 + (k + ½)Δ (t0 = gate
 // start after emission); digitizer samples j = 0..n−1 of period T, sample j covering
-// [t0 + jT, t0 + (j+1)T), n = ceil(n_bins·Δ / T) (1e-9 relative tolerance, so 1000 bins of 0.5 ns at
-// 0.5 ns are 1000 samples despite rounding). η quantum efficiency, s_k the cube's expected photons
-// of bin k (zero outside the span), b the pixel's background photon rate (Hz), d the dark electron
-// rate (Hz), M the mean gain, σ_th the amplifier noise per sample (electrons).
+// [t0 + jT, t0 + (j+1)T), n = ceil(n_bins·Δ / T) (1e-9 relative tolerance, so 1000 bins of 0.5 ns
+// at 0.5 ns are 1000 samples despite rounding). η quantum efficiency, s_k the cube's expected
+// photons of bin k (zero outside the span), b the pixel's background photon rate (Hz), d the dark
+// electron rate (Hz), M the mean gain, σ_th the amplifier noise per sample (electrons).
 //
 //  1. Primary electrons: n_k ~ Poisson(λ_k), λ_k = η(s_k + bΔ) + dΔ. λ_k is used as given (any
 //     scale, 1e-6 to 1e6 and beyond; never rounded or truncated), drawn with
 //     std::poisson_distribution<int64_t> over a URBG adapter on Rng: exact inversion-by-products
 //     for λ < 12, Devroye's rejection method above (libstdc++), so draws are exact in
-//     distribution at both ends but depend on the standard library implementation.
+//     distribution at both ends but depend on the standard library implementation. Outside the
+//     span, a background + dark mean below 0.5 per bin is not drawn bin by bin: the gap to the
+//     next bin holding ≥ 1 electron is floor(Exp(λ)) bins and its count is zero-truncated Poisson
+//     (the same process, with draws only where there is charge).
 //  2. Avalanche gain with McIntyre excess noise F = kM + (1 − k)(2 − 1/M) (McIntyre, IEEE Trans.
 //     Electron Devices 13, 1966): the charge of n > 0 primaries is
 //     Q ~ Gamma(shape n/(F − 1), scale M(F − 1)), so E[Q|n] = nM, var(Q|n) = nM²(F − 1) and, with
@@ -43,7 +46,7 @@
 //         before the run if cfd_fraction·A < θ, never into the previous return), plus the constant
 //         delay from that crossing to the peak of the sampled impulse response (what a CFD is
 //         calibrated with), so its times refer to the pulse peak like the others.
-//     "peak": vertex of the parabola through the highest sample and its neighbours.
+//     "peak": vertex of the parabola through the highest sample and its neighbours (within ±T/2).
 //     Amplitude = A (electrons above baseline). The earliest max_returns runs are kept.
 //  6. Label: the expected primary electrons from signal (Σ η s_k), background (ηb·len) and dark
 //     (d·len) over the run's time span widened by one FWHM each side (bins weighted by overlap);
@@ -81,7 +84,7 @@ struct LinearScratch {
 // The linear-mode detector model. Read-only after construction: detect() is thread-safe as long
 // as each thread passes its own outputs, stats and scratch.
 class LinearApd {
-public:
+  public:
     explicit LinearApd(const LinearConfig& c);
 
     // Digitises one pixel's pulse and appends up to max_returns detections, earliest first, with
@@ -102,7 +105,7 @@ public:
     // Delay added to the constant-fraction crossing (s).
     double cfd_delay_s() const { return cfd_delay_s_; }
 
-private:
+  private:
     enum class Timing { kThreshold, kConstantFraction, kPeak };
     void spread(double charge_e, double pos_samples, std::vector<double>& wave) const;
     void deposit_expected(const PixelInput& in, std::vector<double>& wave) const;
@@ -114,12 +117,12 @@ private:
 
     LinearConfig cfg_;
     Timing timing_ = Timing::kConstantFraction;
-    double excess_noise_ = 1.0;    // F
-    double lsb_e_ = 0.0;           // ADC step (electrons), 0 without ADC
+    double excess_noise_ = 1.0;  // F
+    double lsb_e_ = 0.0;         // ADC step (electrons), 0 without ADC
     double cfd_delay_s_ = 0.0;
-    int kernel_half_ = 0;          // H: a kernel covers samples j0 − H .. j0 + H
-    int kernel_phases_ = 1;        // P: rows at phases p/P, p = 0..P
-    std::vector<double> kernel_;   // (P + 1) × (2H + 1) weights
+    int kernel_half_ = 0;         // H: a kernel covers samples j0 − H .. j0 + H
+    int kernel_phases_ = 1;       // P: rows at phases p/P, p = 0..P
+    std::vector<double> kernel_;  // (P + 1) × (2H + 1) weights
 };
 
 }  // namespace photongate::detect

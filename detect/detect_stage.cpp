@@ -22,6 +22,7 @@ struct Slot {
     std::vector<PixelInput> pixels;
     std::vector<Detection> detections;
     std::vector<std::vector<float>> waveforms;  // linear mode with waveform_output
+    LinearScratch scratch;                      // linear mode working memory
     uint64_t with_signal = 0, detected = 0;
 };
 
@@ -114,7 +115,7 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
                                                    s->waveforms.resize(wf ? s->pixels.size() : 0);
                                                    for (size_t p = 0; p < s->pixels.size(); ++p)
                                                        l_model->detect(s->pixels[p], s->detections, ls,
-                                                                       wf ? &s->waveforms[p] : nullptr);
+                                                                       wf ? &s->waveforms[p] : nullptr, s->scratch);
                                                }
                                                // Pixels with signal that got a signal detection.
                                                s->detected = 0;

@@ -24,8 +24,8 @@ photongate_test(unit_sim_tests
           unit/sim/scene/material_test.cpp unit/sim/sim_config_test.cpp
           unit/sim/platform/trajectory_test.cpp unit/sim/platform/platform_test.cpp
   LIBS photongate_sim LABELS unit)
-photongate_test(unit_geiger_tests
-  SOURCES unit/detect/apd_geiger_test.cpp
+photongate_test(unit_detect_tests
+  SOURCES unit/detect/apd_geiger_test.cpp unit/detect/apd_linear_test.cpp
   LIBS photongate_detect LABELS unit)
 photongate_test(physics_tests
   SOURCES physics/range_equation_test.cpp physics/multibounce_test.cpp physics/geometry_test.cpp physics/support.cpp

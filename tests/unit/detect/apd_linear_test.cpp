@@ -2,9 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <numeric>
+#include <span>
+#include <string>
 #include <vector>
 
 namespace photongate::detect {
@@ -12,7 +15,9 @@ namespace {
 
 constexpr double kNs = 1e-9;
 
-double std_normal_cdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
+double std_normal_cdf(double x) {
+    return 0.5 * std::erfc(-x / std::sqrt(2.0));
+}
 
 // Base detector for the tests: no ADC, 0.5 ns samples, 1 ns FWHM.
 LinearConfig base_config() {
@@ -32,14 +37,16 @@ LinearConfig base_config() {
     return c;
 }
 
-// One pixel: a gate of n_bins bins of bin_s starting at 100 ns, signal photons per bin.
+// One pixel: a gate of n_bins bins of bin_s starting at 100 ns, signal photons per bin; the
+// span passed as PixelInput::signal_photons is [span_begin, span_end) (the whole gate unless set).
 struct Pixel {
-    std::vector<float> signal;  // whole gate (span = all bins)
+    std::vector<float> signal;
     double bin_s = 0.5 * kNs;
     double background_hz = 0.0;
     uint32_t row = 3, col = 5;
+    uint32_t span_begin = 0, span_end = 0;
 
-    Pixel(uint32_t n_bins, double bin) : signal(n_bins, 0.0f), bin_s(bin) {}
+    Pixel(uint32_t n_bins, double bin) : signal(n_bins, 0.0f), bin_s(bin), span_end(n_bins) {}
     PixelInput input(uint32_t pulse) const {
         PixelInput in;
         in.pulse = pulse;
@@ -48,8 +55,9 @@ struct Pixel {
         in.gate_start_s = 100 * kNs;
         in.bin_s = bin_s;
         in.n_bins = uint32_t(signal.size());
-        in.first_bin = 0;
-        in.signal_photons = signal;
+        in.first_bin = span_begin;
+        in.signal_photons =
+            std::span<const float>(signal).subspan(span_begin, span_end - span_begin);
         in.background_hz = background_hz;
         return in;
     }
@@ -113,10 +121,12 @@ TEST(LinearApd, ChargeMeanVarianceAndSnrMatchShotExcessAndThermalNoise) {
         // SNR = μ/σ; delta method for Gaussian data: var(SNR^) ≈ (1 + SNR²/2)/N.
         const double snr = m.mean / std::sqrt(m.var());
         const double snr_expected = mean_expected / std::sqrt(var_expected);
-        EXPECT_NEAR(snr, snr_expected, 5 * std::sqrt((1 + snr_expected * snr_expected / 2) / trials));
-        std::printf("M=%g k=%g F=%.4f: mean %.1f (%.1f), var %.4g (%.4g), SNR %.3f (analytic %.3f)\n",
-                    c.gain, c.excess_noise_k, f, m.mean, mean_expected, m.var(), var_expected, snr,
-                    snr_expected);
+        EXPECT_NEAR(snr, snr_expected,
+                    5 * std::sqrt((1 + snr_expected * snr_expected / 2) / trials));
+        std::printf(
+            "M=%g k=%g F=%.4f: mean %.1f (%.1f), var %.4g (%.4g), SNR %.3f (analytic %.3f)\n",
+            c.gain, c.excess_noise_k, f, m.mean, mean_expected, m.var(), var_expected, snr,
+            snr_expected);
         EXPECT_EQ(stats.waveforms, uint64_t(trials));
     }
 }
@@ -142,7 +152,8 @@ TEST(LinearApd, FalseAlarmsMatchUpcrossingsOfGaussianNoise) {
         LinearStats stats;
         LinearScratch scratch;
         std::vector<Detection> out;
-        for (int i = 0; i < cs.waveforms; ++i) apd.detect(px.input(uint32_t(i)), out, stats, nullptr, scratch);
+        for (int i = 0; i < cs.waveforms; ++i)
+            apd.detect(px.input(uint32_t(i)), out, stats, nullptr, scratch);
         const double q = 1 - std_normal_cdf(cs.t_sigma);
         const double per_waveform = q + (n - 1) * (1 - q) * q;
         const double expected = per_waveform * cs.waveforms;
@@ -155,6 +166,58 @@ TEST(LinearApd, FalseAlarmsMatchUpcrossingsOfGaussianNoise) {
     }
 }
 
+TEST(LinearApd, BackgroundChargeMatchesCompoundPoisson) {
+    // Background only, no impulse response or amplifier noise: the total charge of a gate of
+    // n_bins bins is compound Poisson with λ = n_bins·ηbΔ, mean λM, variance λM²F, P(0) = e^−λ.
+    // Sparse (0.004 electrons per bin: the skip-to-next-electron path) and dense (2 per bin), with
+    // an empty signal span in the middle so the background restarts after it.
+    struct Case {
+        double lambda_bin;
+        int trials;
+    };
+    const Case cases[] = {{0.004, 20000}, {2.0, 2000}};
+    for (const auto [lambda_bin, trials] : cases) {
+        LinearConfig c = base_config();
+        c.impulse_response_fwhm_s = 0;
+        c.thermal_noise_electrons = 0;
+        const LinearApd apd(c);
+        Pixel px(500, 0.5 * kNs);
+        px.span_begin = 200;
+        px.span_end = 210;
+        px.background_hz = lambda_bin / (c.quantum_efficiency * px.bin_s);
+        const double lambda = lambda_bin * 500;
+        const double mean_expected = lambda * c.gain;
+        const double var_expected = lambda * c.gain * c.gain * c.excess_noise_factor();
+        std::vector<double> q(trials);
+        int empty = 0;
+        LinearStats stats;
+        LinearScratch scratch;
+        std::vector<Detection> out;
+        for (int i = 0; i < trials; ++i) {
+            out.clear();
+            apd.detect(px.input(uint32_t(i)), out, stats, nullptr, scratch);
+            q[i] =
+                std::accumulate(scratch.wave_electrons.begin(), scratch.wave_electrons.end(), 0.0);
+            empty += q[i] == 0.0;
+        }
+        Moments m;
+        for (double x : q) m.add(x);
+        double m4 = 0;
+        for (double x : q) m4 += std::pow(x - m.mean, 4) / trials;
+        // 5 SE; SE(s²) ≈ √((m₄ − s⁴)/N) from the measured fourth moment (the sparse case is far
+        // from Gaussian).
+        EXPECT_NEAR(m.mean, mean_expected, 5 * std::sqrt(var_expected / trials)) << lambda_bin;
+        EXPECT_NEAR(m.var(), var_expected, 5 * std::sqrt((m4 - m.var() * m.var()) / trials))
+            << lambda_bin;
+        const double p0 = std::exp(-lambda);
+        EXPECT_NEAR(double(empty) / trials, p0, 5 * std::sqrt(p0 * (1 - p0) / trials) + 1e-12)
+            << lambda_bin;
+        std::printf("background %.3g e/bin: mean %.5g (%.5g), var %.5g (%.5g), P(0) %.4f (%.4f)\n",
+                    lambda_bin, m.mean, mean_expected, m.var(), var_expected,
+                    double(empty) / trials, p0);
+    }
+}
+
 TEST(LinearApd, FractionalMeansAreNeitherTruncatedNorRounded) {
     LinearConfig c = base_config();
     Pixel px(40, 0.5 * kNs);
@@ -163,8 +226,9 @@ TEST(LinearApd, FractionalMeansAreNeitherTruncatedNorRounded) {
         const LinearApd apd(c);
         px.signal[20] = 1e6f;
         const double mean_expected = c.gain * c.quantum_efficiency * 1e6;
-        const double var_expected = c.gain * c.gain * c.excess_noise_factor() * c.quantum_efficiency * 1e6 +
-                                    40 * c.thermal_noise_electrons * c.thermal_noise_electrons;
+        const double var_expected =
+            c.gain * c.gain * c.excess_noise_factor() * c.quantum_efficiency * 1e6 +
+            40 * c.thermal_noise_electrons * c.thermal_noise_electrons;
         Moments m;
         LinearStats stats;
         std::vector<Detection> out;
@@ -212,7 +276,8 @@ TEST(LinearApd, FractionalMeansAreNeitherTruncatedNorRounded) {
         std::vector<float> wave;
         LinearScratch scratch;
         apd.detect(px.input(0), out, stats, &wave, scratch);
-        const double integral = std::accumulate(scratch.wave_electrons.begin(), scratch.wave_electrons.end(), 0.0);
+        const double integral =
+            std::accumulate(scratch.wave_electrons.begin(), scratch.wave_electrons.end(), 0.0);
         const double expected = e.gain * e.quantum_efficiency * double(1e-6f);
         EXPECT_NEAR(integral, expected, 1e-9 * expected);
         EXPECT_TRUE(out.empty());
@@ -233,7 +298,8 @@ TEST(LinearApd, FractionalMeansAreNeitherTruncatedNorRounded) {
             empty += total_charge(wave, 0.0) == 0.0;
         }
         const double p = std::exp(-0.5);
-        EXPECT_NEAR(double(empty) / trials, p, 5 * std::sqrt(p * (1 - p) / trials));  // 5 SE, binomial
+        EXPECT_NEAR(double(empty) / trials, p,
+                    5 * std::sqrt(p * (1 - p) / trials));  // 5 SE, binomial
     }
 }
 
@@ -247,6 +313,7 @@ TEST(LinearApd, DiscriminatorTimesMatchBinCentreAndLeadingEdgeWalk) {
     c.expected_value = true;
     const double period = c.sample_period_s;
     const double sigma_h = c.impulse_response_fwhm_s / (2 * std::sqrt(2 * std::log(2.0)));
+    double worst_peak = 0, worst_cfd = 0, worst_walk = 0;
     for (uint32_t bin = 400; bin < 404; ++bin) {
         Pixel px(800, period / 4);
         px.signal[bin] = 1e4f;
@@ -262,18 +329,20 @@ TEST(LinearApd, DiscriminatorTimesMatchBinCentreAndLeadingEdgeWalk) {
             const std::string d = disc;
             if (d == "peak") {
                 EXPECT_LT(std::abs(err), 0.1 * period) << "bin " << bin;
+                worst_peak = std::max(worst_peak, std::abs(err));
             } else if (d == "constant_fraction") {
                 EXPECT_LT(std::abs(err), 0.2 * period) << "bin " << bin;
+                worst_cfd = std::max(worst_cfd, std::abs(err));
             } else {
                 const double theta = c.threshold_sigma * apd.noise_sigma_electrons(0);
                 const double walk = sigma_h * std::sqrt(2 * std::log(out[0].amplitude / theta));
                 EXPECT_NEAR(err, -walk, period) << "bin " << bin;
-                if (bin == 400)
-                    std::printf("leading edge: %.4f ns early, analytic walk %.4f ns\n", -err / kNs, walk / kNs);
+                worst_walk = std::max(worst_walk, std::abs(err + walk));
             }
-            if (bin == 400 && d != "threshold") std::printf("%s: error %.4f T\n", disc, err / period);
         }
     }
+    std::printf("worst over phases: peak %.3f T, cfd %.3f T, leading edge vs walk %.3f T\n",
+                worst_peak / period, worst_cfd / period, worst_walk / period);
 }
 
 TEST(LinearApd, SeparatedReturnsAreOrderedNumberedAndCapped) {
@@ -321,6 +390,8 @@ TEST(LinearApd, LabelsNameTheDominantExpectedCharge) {
         const LinearApd apd(base_config());
         Pixel px(100, 0.5 * kNs);
         px.signal[50] = 500;
+        px.span_begin = 48;
+        px.span_end = 53;
         px.background_hz = 1e8;
         LinearStats stats;
         const auto det = run(apd, px, 20, stats);
@@ -371,7 +442,9 @@ TEST(LinearApd, SameInputGivesSameDetectionsAndOtherPulsesOtherNoise) {
     Pixel px(400, 0.5 * kNs);
     px.signal[100] = 300;
     px.signal[101] = 0.3f;
-    px.background_hz = 5e8;
+    px.span_begin = 100;
+    px.span_end = 102;
+    px.background_hz = 2e8;
     LinearStats stats;
     std::vector<Detection> a, b, other;
     std::vector<float> wa, wb, wo;
@@ -411,7 +484,8 @@ TEST(LinearApd, SampleCountBaselineAndNoiseFollowTheConfig) {
     const double b = 3e8, lambda = (0.8 * b + 1e6) * 0.5 * kNs;
     EXPECT_DOUBLE_EQ(apd.baseline_electrons(b), 50 * lambda);
     const double lsb = 150.0 / 4;
-    const double var = 150.0 * 150.0 + 50.0 * 50.0 * c.excess_noise_factor() * lambda + lsb * lsb / 12;
+    const double var =
+        150.0 * 150.0 + 50.0 * 50.0 * c.excess_noise_factor() * lambda + lsb * lsb / 12;
     EXPECT_NEAR(apd.noise_sigma_electrons(b), std::sqrt(var), 1e-9 * std::sqrt(var));
 
     LinearConfig quiet = base_config();
