@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/support/test_support.h"
+
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -56,19 +58,9 @@ SimConfig read_all(ConfigDocument& doc) {
     return c;
 }
 
-std::string config_error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const ConfigError& e) {
-        return e.what();
-    }
-    ADD_FAILURE() << "expected a ConfigError";
-    return "";
-}
+using photongate::test::config_error_of;
 
-void expect_names_all(const std::string& msg, const std::vector<std::string>& parts) {
-    for (const auto& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
-}
+using photongate::test::expect_names_all;
 
 // The example scene with one key's text replaced.
 std::string scene_with(const std::string& from, const std::string& to) {

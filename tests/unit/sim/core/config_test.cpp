@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/support/test_support.h"
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -27,45 +29,11 @@ ConfigDocument doc_from(const std::string& text) {
     return ConfigDocument::from_text(text, kFile, "/base/dir");
 }
 
-// The what() of the ConfigError that `f` throws, or a test failure if it throws nothing.
-std::string config_error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const ConfigError& e) {
-        return e.what();
-    }
-    ADD_FAILURE() << "expected a ConfigError";
-    return "";
-}
+using photongate::test::config_error_of;
 
-// A config rule's message names the file, the key path, the offending value and the range.
-void expect_names_all(const std::string& msg, const std::vector<std::string>& parts) {
-    for (const auto& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
-}
+using photongate::test::expect_names_all;
 
-// A fresh directory under the system temp dir, removed with everything in it.
-class TempDir {
-  public:
-    TempDir() {
-        std::random_device rd;
-        path_ = fs::temp_directory_path() /
-                ("photongate_config_test_" + std::to_string(rd()) + std::to_string(rd()));
-        fs::create_directories(path_);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path_, ec);
-    }
-    fs::path write(const std::string& name, const std::string& text) const {
-        const fs::path p = path_ / name;
-        std::ofstream(p, std::ios::binary) << text;
-        return p;
-    }
-    const fs::path& path() const { return path_; }
-
-  private:
-    fs::path path_;
-};
+using photongate::test::TempDir;
 
 // ---- unit_of_key ----
 

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/support/test_support.h"
+
 #include <cmath>
 #include <functional>
 #include <string>
@@ -25,19 +27,9 @@ PulseProfile read_source_text(const std::string& source_json) {
     return p;
 }
 
-std::string config_error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const ConfigError& e) {
-        return e.what();
-    }
-    ADD_FAILURE() << "expected a ConfigError";
-    return "";
-}
+using photongate::test::config_error_of;
 
-void expect_names_all(const std::string& msg, const std::vector<std::string>& parts) {
-    for (const auto& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
-}
+using photongate::test::expect_names_all;
 
 // Power density from the CDF by central differences. Truncation error h²/6·|p'''|: with h a
 // 1e-4 fraction of the width, about 1e-9 of the peak; round-off ε/h ≈ 1e-12 of the peak.

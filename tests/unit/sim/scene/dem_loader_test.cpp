@@ -2,6 +2,8 @@
 
 #include <gdal_priv.h>
 #include <gtest/gtest.h>
+
+#include "tests/support/test_support.h"
 #include <ogr_spatialref.h>
 
 #include <cmath>
@@ -33,23 +35,7 @@ LocalFrame test_frame() {
         Geodetic{kOriginLatDeg * kDegToRad, kOriginLonDeg * kDegToRad, kOriginHeightM});
 }
 
-class TempDir {
-  public:
-    TempDir() {
-        std::random_device rd;
-        path_ = fs::temp_directory_path() /
-                ("photongate_dem_test_" + std::to_string(rd()) + std::to_string(rd()));
-        fs::create_directories(path_);
-    }
-    ~TempDir() {
-        std::error_code ec;
-        fs::remove_all(path_, ec);
-    }
-    fs::path operator/(const std::string& name) const { return path_ / name; }
-
-  private:
-    fs::path path_;
-};
+using photongate::test::TempDir;
 
 OGRSpatialReference srs_from(const char* user_input) {
     OGRSpatialReference srs;

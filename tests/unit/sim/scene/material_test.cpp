@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/support/test_support.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -141,19 +143,9 @@ TEST(LambertianMaterial, SampleWeightEqualsReflectance) {
 
 // ---- materials from config ----
 
-std::string config_error_of(const std::function<void()>& f) {
-    try {
-        f();
-    } catch (const ConfigError& e) {
-        return e.what();
-    }
-    ADD_FAILURE() << "expected a ConfigError";
-    return "";
-}
+using photongate::test::config_error_of;
 
-void expect_names_all(const std::string& msg, const std::vector<std::string>& parts) {
-    for (const auto& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
-}
+using photongate::test::expect_names_all;
 
 MaterialTable read_text(const std::string& materials_json) {
     ConfigDocument doc = ConfigDocument::from_text(R"({"scene": {"materials": )" + materials_json + "}}", kFile, "/");

@@ -1,0 +1,60 @@
+// Small helpers shared by the unit tests: a self-removing temp directory and checks on the
+// messages of config errors.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "sim/core/error.h"
+
+namespace photongate::test {
+
+// A fresh directory under the system temp dir, removed with everything in it.
+class TempDir {
+public:
+    explicit TempDir(const std::string& prefix = "photongate_test") {
+        std::random_device rd;
+        path_ = std::filesystem::temp_directory_path() / (prefix + "_" + std::to_string(rd()) + std::to_string(rd()));
+        std::filesystem::create_directories(path_);
+    }
+    ~TempDir() {
+        std::error_code ec;
+        std::filesystem::remove_all(path_, ec);
+    }
+    TempDir(const TempDir&) = delete;
+    TempDir& operator=(const TempDir&) = delete;
+    std::filesystem::path write(const std::string& name, const std::string& text) const {
+        const std::filesystem::path p = path_ / name;
+        std::ofstream(p, std::ios::binary) << text;
+        return p;
+    }
+    std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
+    const std::filesystem::path& path() const { return path_; }
+
+private:
+    std::filesystem::path path_;
+};
+
+// The what() of the ConfigError that `f` throws, or a test failure if it throws nothing.
+inline std::string config_error_of(const std::function<void()>& f) {
+    try {
+        f();
+    } catch (const ConfigError& e) {
+        return e.what();
+    }
+    ADD_FAILURE() << "expected a ConfigError";
+    return "";
+}
+
+// A config rule's message names the file, the key path, the offending value and the range.
+inline void expect_names_all(const std::string& msg, const std::vector<std::string>& parts) {
+    for (const auto& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
+}
+
+}  // namespace photongate::test
