@@ -229,7 +229,7 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
         tbb::parallel_for(tbb::blocked_range<size_t>(0, n_chunks, 1), [&](const tbb::blocked_range<size_t>& r) {
             thread_local CaptureWorkspace cws;
             for (size_t k = r.begin(); k != r.end(); ++k) {
-                cws.histogram.reset(&impl_->kernel);
+                cws.histogram.use(&impl_->kernel);
                 ws.chunk_spans[k].clear();
                 ws.chunk_stats[k] = CaptureStats{};
                 const uint32_t first = uint32_t(k) * kPixelChunk;

@@ -27,6 +27,12 @@ photongate_test(unit_sim_tests
 photongate_test(unit_detect_tests
   SOURCES unit/detect/apd_geiger_test.cpp unit/detect/apd_linear_test.cpp
   LIBS photongate_detect LABELS unit)
+photongate_test(unit_products_tests
+  SOURCES unit/products/las_io_test.cpp
+  LIBS photongate_products LABELS unit)
+# Real public LAS files (read in place, never copied); the tests skip if the directory is absent.
+get_filename_component(_pg_shared_data "${PROJECT_SOURCE_DIR}/../shared/data/real" ABSOLUTE)
+target_compile_definitions(unit_products_tests PRIVATE PHOTONGATE_SHARED_DATA="${_pg_shared_data}")
 photongate_test(physics_tests
   SOURCES physics/range_equation_test.cpp physics/multibounce_test.cpp physics/geometry_test.cpp physics/support.cpp
   LIBS photongate_sim TBB::tbb LABELS physics)
