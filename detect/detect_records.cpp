@@ -36,7 +36,8 @@ struct DetectionsWriter::Impl {
 };
 
 DetectionsWriter::DetectionsWriter(const std::filesystem::path& path, const sim::CubeHeader& cube,
-                                   const std::string& mode, const std::string& detector_json, uint64_t seed)
+                                   const std::vector<glm::dvec3>& los_rx, const std::string& mode,
+                                   const std::string& detector_json, uint64_t seed)
     : final_path_(path), partial_path_(path.string() + ".partial"), cube_(cube) {
     std::error_code ec;
     if (path.has_parent_path() && !std::filesystem::is_directory(path.parent_path(), ec))
@@ -50,6 +51,9 @@ DetectionsWriter::DetectionsWriter(const std::filesystem::path& path, const sim:
     f.write_attr("detector_mode", mode);
     f.write_attr("detector_json", detector_json);
     f.write_attr("detector_seed", int64_t(seed));
+    std::vector<double> los;
+    for (const auto& d : los_rx) los.insert(los.end(), {d.x, d.y, d.z});
+    f.create_group("focal_plane").write<double>("los_rx", los, {cube.rows, cube.cols, 3});
     h5::Location d = f.create_group("detections");
     impl_->pulse = d.create_appendable<uint32_t>("pulse", {}, 16384);
     impl_->row = d.create_appendable<uint32_t>("row", {}, 16384);
@@ -166,6 +170,9 @@ DetectionsReader::DetectionsReader(const std::filesystem::path& path) {
     if (f.has_attr("pixel_pulses_with_signal_detected"))
         with_signal_detected_ = uint64_t(f.attr_int("pixel_pulses_with_signal_detected"));
     pulses_ = sim::read_pulse_table(f, cube_.n_pulses);
+    const auto los = f.read<double>("focal_plane/los_rx");
+    if (los.size() != size_t(cube_.rows) * cube_.cols * 3) throw InputError(name, "focal_plane/los_rx does not match rows × cols");
+    for (size_t i = 0; i + 2 < los.size(); i += 3) los_rx_.push_back({los[i], los[i + 1], los[i + 2]});
     const auto pulse = f.read<uint32_t>("detections/pulse");
     const auto row = f.read<uint32_t>("detections/row");
     const auto col = f.read<uint32_t>("detections/col");

@@ -37,8 +37,9 @@ struct Detection {
 // writer is destroyed unfinished). Not thread-safe.
 class DetectionsWriter {
 public:
-    DetectionsWriter(const std::filesystem::path& path, const sim::CubeHeader& cube, const std::string& mode,
-                     const std::string& detector_json, uint64_t seed);
+    // `los_rx` is the cube's pixel line-of-sight table (copied for georeferencing).
+    DetectionsWriter(const std::filesystem::path& path, const sim::CubeHeader& cube, const std::vector<glm::dvec3>& los_rx,
+                     const std::string& mode, const std::string& detector_json, uint64_t seed);
     ~DetectionsWriter();
     DetectionsWriter(const DetectionsWriter&) = delete;
     DetectionsWriter& operator=(const DetectionsWriter&) = delete;
@@ -76,6 +77,8 @@ public:
     const std::string& detector_json() const { return detector_json_; }
     const std::vector<sim::PulseRecord>& pulses() const { return pulses_; }
     const std::vector<Detection>& detections() const { return detections_; }
+    // Pixel line of sight in the receiver frame (rows·cols unit vectors, row-major).
+    const std::vector<glm::dvec3>& los_rx() const { return los_rx_; }
     // Expected signal photons per (pulse, pixel) had any signal: how many pixel-pulses could
     // detect signal (for the detection probability), stored by the writer.
     uint64_t pixel_pulses_with_signal() const { return with_signal_; }
@@ -86,6 +89,7 @@ private:
     std::string mode_, detector_json_;
     std::vector<sim::PulseRecord> pulses_;
     std::vector<Detection> detections_;
+    std::vector<glm::dvec3> los_rx_;
     uint64_t with_signal_ = 0, with_signal_detected_ = 0;
 };
 

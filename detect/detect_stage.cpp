@@ -59,7 +59,7 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
     sim::CubeReader cube(opt.cube);
     const sim::CubeHeader& h = cube.header();
     const uint64_t seed = std::visit([](const auto& c) { return c.seed; }, cfg);
-    DetectionsWriter writer(opt.output, h, mode_name(cfg), detector_json, seed);
+    DetectionsWriter writer(opt.output, h, cube.los_rx(), mode_name(cfg), detector_json, seed);
 
     const GeigerConfig* geiger = std::get_if<GeigerConfig>(&cfg);
     const LinearConfig* linear = std::get_if<LinearConfig>(&cfg);
