@@ -1,12 +1,14 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <map>
 #include <glm/common.hpp>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
 #include "apps/command.h"
 #include "detect/detect_records.h"
+#include "products/las_io.h"
 #include "sim/core/error.h"
 #include "sim/core/h5.h"
 #include "sim/core/geodesy.h"
@@ -223,6 +225,59 @@ int info_detections(const InfoArgs& a) {
     return 0;
 }
 
+int info_las(const InfoArgs& a) {
+    products::LasReader las(a.file);
+    const products::LasHeader& h = las.header();
+    std::map<int, uint64_t> classes, returns;
+    products::LasPoint p;
+    glm::dvec3 lo(1e300), hi(-1e300);
+    uint64_t n = 0;
+    while (las.read(p)) {
+        ++classes[p.classification], ++returns[p.return_number], ++n;
+        lo = glm::min(lo, glm::dvec3(p.x, p.y, p.z)), hi = glm::max(hi, glm::dvec3(p.x, p.y, p.z));
+    }
+    if (n == 0) lo = hi = glm::dvec3(0.0);
+    nlohmann::json j;
+    j["file"] = a.file;
+    j["point_count"] = h.point_count;
+    j["las_version"] = fmt::format("{}.{}", h.version_major, h.version_minor);
+    j["point_format"] = h.point_format;
+    j["crs_epsg"] = h.crs.epsg ? nlohmann::json(*h.crs.epsg) : nlohmann::json();
+    j["crs_wkt"] = h.crs.wkt;
+    j["horizontal_unit"] = products::crs_unit_name(h.crs.horizontal_unit);
+    j["vertical_unit"] = products::crs_unit_name(h.crs.vertical_unit);
+    j["vertical_unit_assumed"] = h.crs.vertical_unit_assumed;
+    j["bounds"] = {{"min", {lo.x, lo.y, lo.z}}, {"max", {hi.x, hi.y, hi.z}}};
+    j["header_bounds"] = {{"min", {h.min.x, h.min.y, h.min.z}}, {"max", {h.max.x, h.max.y, h.max.z}}};
+    nlohmann::json cc = nlohmann::json::object(), rc = nlohmann::json::object();
+    for (auto [k, v] : classes) cc[std::to_string(k)] = v;
+    for (auto [k, v] : returns) rc[std::to_string(k)] = v;
+    j["class_counts"] = cc;
+    j["return_counts"] = rc;
+    j["extra_bytes"] = nlohmann::json::array();
+    for (const auto& f : h.extra_fields) j["extra_bytes"].push_back(f.name);
+    j["system_identifier"] = h.system_identifier;
+    j["generating_software"] = h.generating_software;
+    if (a.json) {
+        std::cout << j.dump(2) << "\n";
+        return 0;
+    }
+    std::cout << fmt::format("{}: LAS {}.{}, point format {}, {} points ({} bytes each)\n", a.file, h.version_major,
+                             h.version_minor, int(h.point_format), h.point_count, h.point_record_length);
+    std::cout << fmt::format("  crs            {} ({}), units {} / {}{}\n",
+                             h.crs.epsg ? fmt::format("EPSG:{}", *h.crs.epsg) : (h.crs.empty() ? "none" : "custom"),
+                             h.crs_source.empty() ? "-" : h.crs_source, products::crs_unit_name(h.crs.horizontal_unit),
+                             products::crs_unit_name(h.crs.vertical_unit), h.crs.vertical_unit_assumed ? " (vertical assumed)" : "");
+    std::cout << fmt::format("  bounds         x {:.3f}..{:.3f}  y {:.3f}..{:.3f}  z {:.3f}..{:.3f} (file units)\n", lo.x, hi.x,
+                             lo.y, hi.y, lo.z, hi.z);
+    std::cout << "  classes       ";
+    for (auto [k, v] : classes) std::cout << fmt::format(" {}:{}", k, v);
+    std::cout << "\n  returns       ";
+    for (auto [k, v] : returns) std::cout << fmt::format(" {}:{}", k, v);
+    std::cout << "\n";
+    return 0;
+}
+
 int run_info(const InfoArgs& a) {
     if (a.schema) {
         std::cout << "| path (@ = root attribute) | type | unit | meaning |\n|---|---|---|---|\n";
@@ -232,8 +287,7 @@ int run_info(const InfoArgs& a) {
     }
     if (a.file.empty()) throw UsageError("info: a FILE is required (or --schema)");
     const std::string ext = std::filesystem::path(a.file).extension().string();
-    if (ext == ".las" || ext == ".laz" || ext == ".LAS" || ext == ".LAZ")
-        throw InputError(a.file, "LAS files are not supported by this build yet (the products stage adds them)");
+    if (ext == ".las" || ext == ".laz" || ext == ".LAS" || ext == ".LAZ") return info_las(a);
     std::string format;
     {
         const h5::File f = h5::File::open(a.file);
@@ -250,7 +304,7 @@ CommandSpec info_command(GlobalOptions&) {
     static InfoArgs a;
     CommandSpec c;
     c.name = "info";
-    c.summary = "describe a photongate file: a cube (shape, gate, counts, arrival times) or detections (labels, Pd, false alarms)";
+    c.summary = "describe a file: a cube (shape, gate, counts, arrival times), detections (labels, Pd, false alarms) or LAS (header, CRS, units, classes)";
     c.options = {
         {"file", "file to describe", &a.file, false},
         {"--schema", "print the cube file schema as a Markdown table", &a.schema, false},

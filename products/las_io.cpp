@@ -16,7 +16,8 @@
 
 namespace photongate::products {
 
-static_assert(std::endian::native == std::endian::little, "the LAS codec assumes a little-endian host");
+static_assert(std::endian::native == std::endian::little,
+              "the LAS codec assumes a little-endian host");
 
 namespace {
 
@@ -37,7 +38,8 @@ constexpr std::string_view kProjectionUserId = "LASF_Projection";
 constexpr std::string_view kSpecUserId = "LASF_Spec";
 constexpr double kScanAngleStepDeg = 0.006;  // formats 6-10
 constexpr int kLegacyScanAngleMaxDeg = 90;
-constexpr int kScanAngleMaxSteps = 30000;
+constexpr int kScanAngleMaxSteps = 30000;  // ±180 deg
+constexpr int kScanAngleMaxDeg = 180;
 constexpr size_t kIoBufferBytes = 1 << 20;
 
 const std::string kLazMessage =
@@ -75,16 +77,21 @@ bool read_at(std::FILE* f, uint64_t pos, void* out, size_t n) {
 int base_type_size(ExtraBytesType t) {
     switch (t) {
         case ExtraBytesType::kUint8:
-        case ExtraBytesType::kInt8: return 1;
+        case ExtraBytesType::kInt8:
+            return 1;
         case ExtraBytesType::kUint16:
-        case ExtraBytesType::kInt16: return 2;
+        case ExtraBytesType::kInt16:
+            return 2;
         case ExtraBytesType::kUint32:
         case ExtraBytesType::kInt32:
-        case ExtraBytesType::kFloat: return 4;
+        case ExtraBytesType::kFloat:
+            return 4;
         case ExtraBytesType::kUint64:
         case ExtraBytesType::kInt64:
-        case ExtraBytesType::kDouble: return 8;
-        case ExtraBytesType::kUndocumented: return 0;
+        case ExtraBytesType::kDouble:
+            return 8;
+        case ExtraBytesType::kUndocumented:
+            return 0;
     }
     return 0;
 }
@@ -92,7 +99,9 @@ bool is_signed(ExtraBytesType t) {
     return t == ExtraBytesType::kInt8 || t == ExtraBytesType::kInt16 ||
            t == ExtraBytesType::kInt32 || t == ExtraBytesType::kInt64;
 }
-bool is_float(ExtraBytesType t) { return t == ExtraBytesType::kFloat || t == ExtraBytesType::kDouble; }
+bool is_float(ExtraBytesType t) {
+    return t == ExtraBytesType::kFloat || t == ExtraBytesType::kDouble;
+}
 
 // The "anytype" slots of the descriptor hold uint64, int64 or double by the field's type.
 double load_anytype(const uint8_t* p, ExtraBytesType t) {
@@ -101,17 +110,19 @@ double load_anytype(const uint8_t* p, ExtraBytesType t) {
     return double(load<uint64_t>(p));
 }
 void store_anytype(uint8_t* p, ExtraBytesType t, double v) {
-    if (is_float(t)) store<double>(p, v);
-    else if (is_signed(t)) store<int64_t>(p, int64_t(v));
-    else store<uint64_t>(p, uint64_t(v));
+    if (is_float(t))
+        store<double>(p, v);
+    else if (is_signed(t))
+        store<int64_t>(p, int64_t(v));
+    else
+        store<uint64_t>(p, uint64_t(v));
 }
 
 // Extra-bytes descriptors (R15 Table 23): reserved[2], data_type, options, name[32], unused[4],
 // no_data, min, max, scale, offset (each 8 bytes + 16 deprecated), description[32].
 std::vector<ExtraBytesField> parse_extra_bytes(const LasVlr& vlr, uint16_t extra_bytes_size,
                                                const std::string& name) {
-    const std::string where =
-        fmt::format("LASF_Spec {} (extra bytes) record", kExtraBytesRecordId);
+    const std::string where = fmt::format("LASF_Spec {} (extra bytes) record", kExtraBytesRecordId);
     if (vlr.data.size() % kExtraBytesDescriptorSize != 0)
         throw InputError(name, fmt::format("{}: record_length_after_header = {} bytes is not a "
                                            "multiple of the {}-byte descriptor",
@@ -144,9 +155,10 @@ std::vector<ExtraBytesField> parse_extra_bytes(const LasVlr& vlr, uint16_t extra
         f.byte_offset = uint16_t(offset);
         offset += f.size_bytes();
         if (offset > extra_bytes_size)
-            throw InputError(name, fmt::format("{}: the fields describe {} bytes per point, but "
-                                               "point_data_record_length leaves only {} extra bytes",
-                                               where, offset, extra_bytes_size));
+            throw InputError(name,
+                             fmt::format("{}: the fields describe {} bytes per point, but "
+                                         "point_data_record_length leaves only {} extra bytes",
+                                         where, offset, extra_bytes_size));
         fields.push_back(std::move(f));
     }
     return fields;
@@ -241,9 +253,13 @@ void decode_point(const uint8_t* r, int format, const glm::dvec3& scale, const g
     if (las_format_has_wave_packet(format)) decode_wave_packet(r + at, p.wave);
 }
 
-const char* axis_name(int axis) { return axis == 0 ? "x" : axis == 1 ? "y" : "z"; }
+const char* axis_name(int axis) {
+    return axis == 0 ? "x" : axis == 1 ? "y" : "z";
+}
 
-std::string header_name(int version_minor) { return fmt::format("LAS 1.{}", version_minor); }
+std::string header_name(int version_minor) {
+    return fmt::format("LAS 1.{}", version_minor);
+}
 
 uint16_t min_header_size(int version_minor) {
     return version_minor <= 2 ? kHeaderSize12 : version_minor == 3 ? kHeaderSize13 : kHeaderSize14;
@@ -251,7 +267,8 @@ uint16_t min_header_size(int version_minor) {
 
 bool ends_with_laz(const std::filesystem::path& path) {
     std::string ext = path.extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(), [](char c) { return char(std::tolower(uint8_t(c))); });
+    std::transform(ext.begin(), ext.end(), ext.begin(),
+                   [](char c) { return char(std::tolower(uint8_t(c))); });
     return ext == ".laz";
 }
 
@@ -325,43 +342,48 @@ LasHeader parse_header(std::FILE* f, uint64_t file_size, const std::string& name
         throw InputError(name, fmt::format("offset_to_point_data = {} bytes lies inside the header "
                                            "(header_size = {} bytes)",
                                            h.offset_to_point_data, h.header_size));
-    if (format_byte & 0xC0u) throw InputError(name, fmt::format("point_data_format = {}: {}", format_byte, kLazMessage));
+    if (format_byte & 0xC0u)
+        throw InputError(name, fmt::format("point_data_format = {}: {}", format_byte, kLazMessage));
     h.point_format = format_byte;
     if (h.point_format > kLasMaxPointFormat)
-        throw InputError(name, fmt::format("point_data_format = {} is unknown (LAS 1.4 defines 0-{})",
-                                           h.point_format, kLasMaxPointFormat));
+        throw InputError(name,
+                         fmt::format("point_data_format = {} is unknown (LAS 1.4 defines 0-{})",
+                                     h.point_format, kLasMaxPointFormat));
     const uint16_t format_size = las_point_format_size(h.point_format);
     if (h.point_record_length < format_size)
-        throw InputError(name, fmt::format("point_data_record_length = {} bytes is smaller than the "
-                                           "{} bytes point format {} needs",
-                                           h.point_record_length, format_size, h.point_format));
+        throw InputError(name,
+                         fmt::format("point_data_record_length = {} bytes is smaller than the "
+                                     "{} bytes point format {} needs",
+                                     h.point_record_length, format_size, h.point_format));
     h.extra_bytes_size = uint16_t(h.point_record_length - format_size);
     for (int a = 0; a < 3; ++a)
         if (!std::isfinite(h.scale[a]) || h.scale[a] == 0.0 || !std::isfinite(h.offset[a]))
-            throw InputError(name, fmt::format("{0}_scale_factor = {1}, {0}_offset = {2}: the scale "
-                                               "must be finite and non-zero, the offset finite",
-                                               axis_name(a), h.scale[a], h.offset[a]));
+            throw InputError(name,
+                             fmt::format("{0}_scale_factor = {1}, {0}_offset = {2}: the scale "
+                                         "must be finite and non-zero, the offset finite",
+                                         axis_name(a), h.scale[a], h.offset[a]));
     const uint64_t available = file_size - h.offset_to_point_data;
     if (h.point_count > available / h.point_record_length)
-        throw InputError(name, fmt::format("number_of_point_records = {} × point_data_record_length "
-                                           "= {} bytes needs {} bytes after offset_to_point_data = "
-                                           "{}, the file has only {} (truncated points or a wrong "
-                                           "point count)",
-                                           h.point_count, h.point_record_length,
-                                           double(h.point_count) * h.point_record_length,
-                                           h.offset_to_point_data, available));
+        throw InputError(
+            name, fmt::format("number_of_point_records = {} × point_data_record_length "
+                              "= {} bytes needs {} bytes after offset_to_point_data = "
+                              "{}, the file has only {} (truncated points or a wrong "
+                              "point count)",
+                              h.point_count, h.point_record_length,
+                              double(h.point_count) * h.point_record_length, h.offset_to_point_data,
+                              available));
     return h;
 }
 
 void parse_vlrs(std::FILE* f, LasHeader& h, const std::string& name) {
     const uint64_t room = h.offset_to_point_data - h.header_size;
     if (uint64_t(h.number_of_vlrs) * kVlrHeaderSize > room)
-        throw InputError(name, fmt::format("number_of_variable_length_records = {} needs at least "
-                                           "{} bytes between header_size = {} and "
-                                           "offset_to_point_data = {}, there are {}",
-                                           h.number_of_vlrs,
-                                           uint64_t(h.number_of_vlrs) * kVlrHeaderSize,
-                                           h.header_size, h.offset_to_point_data, room));
+        throw InputError(name,
+                         fmt::format("number_of_variable_length_records = {} needs at least "
+                                     "{} bytes between header_size = {} and "
+                                     "offset_to_point_data = {}, there are {}",
+                                     h.number_of_vlrs, uint64_t(h.number_of_vlrs) * kVlrHeaderSize,
+                                     h.header_size, h.offset_to_point_data, room));
     h.vlrs.reserve(h.number_of_vlrs);
     uint64_t pos = h.header_size;
     for (uint32_t i = 0; i < h.number_of_vlrs; ++i) {
@@ -377,10 +399,10 @@ void parse_vlrs(std::FILE* f, LasHeader& h, const std::string& name) {
         r.description = load_string(v + 22, 32);
         r.data_offset = pos + kVlrHeaderSize;
         if (r.data_offset + r.data_size > h.offset_to_point_data)
-            throw InputError(name, fmt::format("VLR {} ({} {}): record_length_after_header = {} "
-                                               "bytes runs past offset_to_point_data = {}",
-                                               i, r.user_id, r.record_id, r.data_size,
-                                               h.offset_to_point_data));
+            throw InputError(
+                name, fmt::format("VLR {} ({} {}): record_length_after_header = {} "
+                                  "bytes runs past offset_to_point_data = {}",
+                                  i, r.user_id, r.record_id, r.data_size, h.offset_to_point_data));
         r.data.resize(r.data_size);
         if (r.data_size && !read_at(f, r.data_offset, r.data.data(), r.data.size()))
             throw InputError(name, fmt::format("VLR {} ({} {}): cannot read its {} bytes", i,
@@ -400,18 +422,19 @@ void parse_evlrs(std::FILE* f, uint64_t file_size, LasHeader& h, const std::stri
                                            "file)",
                                            h.first_evlr_offset, points_end, file_size));
     if (uint64_t(h.number_of_evlrs) * kEvlrHeaderSize > file_size - h.first_evlr_offset)
-        throw InputError(name, fmt::format("number_of_extended_variable_length_records = {} needs "
-                                           "at least {} bytes after byte {}, the file has {}",
-                                           h.number_of_evlrs,
-                                           uint64_t(h.number_of_evlrs) * kEvlrHeaderSize,
-                                           h.first_evlr_offset, file_size - h.first_evlr_offset));
+        throw InputError(
+            name, fmt::format("number_of_extended_variable_length_records = {} needs "
+                              "at least {} bytes after byte {}, the file has {}",
+                              h.number_of_evlrs, uint64_t(h.number_of_evlrs) * kEvlrHeaderSize,
+                              h.first_evlr_offset, file_size - h.first_evlr_offset));
     uint64_t pos = h.first_evlr_offset;
     for (uint32_t i = 0; i < h.number_of_evlrs; ++i) {
         uint8_t v[kEvlrHeaderSize];
         if (pos + kEvlrHeaderSize > file_size || !read_at(f, pos, v, sizeof v))
-            throw InputError(name, fmt::format("EVLR {}: its header at byte {} runs past the end of "
-                                               "the file ({} bytes)",
-                                               i, pos, file_size));
+            throw InputError(name,
+                             fmt::format("EVLR {}: its header at byte {} runs past the end of "
+                                         "the file ({} bytes)",
+                                         i, pos, file_size));
         LasVlr r;
         r.extended = true;
         r.user_id = load_string(v + 2, 16);
@@ -454,7 +477,8 @@ void interpret_crs(LasHeader& h, const std::string& name) {
             std::memcpy(doubles.data(), d->data.data(), doubles.size() * 8);
         }
         std::string_view ascii;
-        if (const LasVlr* a = h.find_vlr(kProjectionUserId, kGeoAsciiParamsRecordId)) ascii = as_text(*a);
+        if (const LasVlr* a = h.find_vlr(kProjectionUserId, kGeoAsciiParamsRecordId))
+            ascii = as_text(*a);
         h.crs_source = fmt::format("{} GeoTIFF keys", kProjectionUserId);
         h.crs = crs_from_geotiff_keys(directory, doubles, ascii, name);
         return;
@@ -471,15 +495,19 @@ std::vector<uint16_t> geotiff_keys_for(const CrsInfo& crs) {
     if (!crs.horizontal_epsg || *crs.horizontal_epsg > kMaxCode) return {};
     auto unit_code = [](CrsUnit u) -> uint16_t {
         switch (u) {
-            case CrsUnit::kMetre: return 9001;
-            case CrsUnit::kFoot: return 9002;
-            case CrsUnit::kUsSurveyFoot: return 9003;
-            default: return 0;
+            case CrsUnit::kMetre:
+                return 9001;
+            case CrsUnit::kFoot:
+                return 9002;
+            case CrsUnit::kUsSurveyFoot:
+                return 9003;
+            default:
+                return 0;
         }
     };
     std::vector<std::array<uint16_t, 4>> keys;
     keys.push_back({1024, 0, 1, uint16_t(crs.projected ? 1 : 2)});  // GTModelTypeGeoKey
-    keys.push_back({1025, 0, 1, 1});                                  // RasterPixelIsArea
+    keys.push_back({1025, 0, 1, 1});                                // RasterPixelIsArea
     if (crs.projected) {
         keys.push_back({3072, 0, 1, uint16_t(*crs.horizontal_epsg)});  // ProjectedCSTypeGeoKey
         if (uint16_t u = unit_code(crs.horizontal_unit)) keys.push_back({3076, 0, 1, u});
@@ -549,10 +577,18 @@ std::vector<uint8_t> encode_header(const LasHeader& h) {
 uint16_t las_point_format_size(int format) {
     return format >= 0 && format <= kLasMaxPointFormat ? kFormatSize[size_t(format)] : 0;
 }
-bool las_format_has_gps_time(int f) { return f == 1 || f >= 3; }
-bool las_format_has_rgb(int f) { return f == 2 || f == 3 || f == 5 || f == 7 || f == 8 || f == 10; }
-bool las_format_has_nir(int f) { return f == 8 || f == 10; }
-bool las_format_has_wave_packet(int f) { return f == 4 || f == 5 || f == 9 || f == 10; }
+bool las_format_has_gps_time(int f) {
+    return f == 1 || f >= 3;
+}
+bool las_format_has_rgb(int f) {
+    return f == 2 || f == 3 || f == 5 || f == 7 || f == 8 || f == 10;
+}
+bool las_format_has_nir(int f) {
+    return f == 8 || f == 10;
+}
+bool las_format_has_wave_packet(int f) {
+    return f == 4 || f == 5 || f == 9 || f == 10;
+}
 
 uint16_t ExtraBytesField::size_bytes() const {
     if (type == ExtraBytesType::kUndocumented) return undocumented_size;
@@ -567,17 +603,38 @@ double extra_bytes_value(const ExtraBytesField& f, std::span<const uint8_t> extr
     const uint8_t* p = extra.data() + at;
     double raw = 0.0;
     switch (f.type) {
-        case ExtraBytesType::kUint8: raw = p[0]; break;
-        case ExtraBytesType::kInt8: raw = int8_t(p[0]); break;
-        case ExtraBytesType::kUint16: raw = load<uint16_t>(p); break;
-        case ExtraBytesType::kInt16: raw = load<int16_t>(p); break;
-        case ExtraBytesType::kUint32: raw = load<uint32_t>(p); break;
-        case ExtraBytesType::kInt32: raw = load<int32_t>(p); break;
-        case ExtraBytesType::kUint64: raw = double(load<uint64_t>(p)); break;
-        case ExtraBytesType::kInt64: raw = double(load<int64_t>(p)); break;
-        case ExtraBytesType::kFloat: raw = load<float>(p); break;
-        case ExtraBytesType::kDouble: raw = load<double>(p); break;
-        case ExtraBytesType::kUndocumented: break;
+        case ExtraBytesType::kUint8:
+            raw = p[0];
+            break;
+        case ExtraBytesType::kInt8:
+            raw = int8_t(p[0]);
+            break;
+        case ExtraBytesType::kUint16:
+            raw = load<uint16_t>(p);
+            break;
+        case ExtraBytesType::kInt16:
+            raw = load<int16_t>(p);
+            break;
+        case ExtraBytesType::kUint32:
+            raw = load<uint32_t>(p);
+            break;
+        case ExtraBytesType::kInt32:
+            raw = load<int32_t>(p);
+            break;
+        case ExtraBytesType::kUint64:
+            raw = double(load<uint64_t>(p));
+            break;
+        case ExtraBytesType::kInt64:
+            raw = double(load<int64_t>(p));
+            break;
+        case ExtraBytesType::kFloat:
+            raw = load<float>(p);
+            break;
+        case ExtraBytesType::kDouble:
+            raw = load<double>(p);
+            break;
+        case ExtraBytesType::kUndocumented:
+            break;
     }
     return raw * f.scale.value_or(1.0) + f.offset.value_or(0.0);
 }
@@ -591,8 +648,10 @@ bool set_extra_bytes_value(const ExtraBytesField& f, double value, std::span<uin
     uint8_t* p = extra.data() + at;
     double raw = (value - f.offset.value_or(0.0)) / f.scale.value_or(1.0);
     if (is_float(f.type)) {
-        if (f.type == ExtraBytesType::kFloat) store<float>(p, float(raw));
-        else store<double>(p, raw);
+        if (f.type == ExtraBytesType::kFloat)
+            store<float>(p, float(raw));
+        else
+            store<double>(p, raw);
         return true;
     }
     raw = std::round(raw);
@@ -631,7 +690,8 @@ bool set_extra_bytes_value(const ExtraBytesField& f, double value, std::span<uin
             if (!(raw >= -9223372036854775808.0 && raw < 9223372036854775808.0)) return false;
             store<int64_t>(p, int64_t(raw));
             return true;
-        default: return false;
+        default:
+            return false;
     }
 }
 
@@ -662,7 +722,8 @@ LasReader::LasReader(const std::filesystem::path& path)
     parse_vlrs(file_.get(), header_, name_);
     parse_evlrs(file_.get(), file_size, header_, name_);
     if (header_.find_vlr("laszip encoded", kLaszipRecordId))
-        throw InputError(name_, "VLR 'laszip encoded' " + std::to_string(kLaszipRecordId) + ": " + kLazMessage);
+        throw InputError(
+            name_, "VLR 'laszip encoded' " + std::to_string(kLaszipRecordId) + ": " + kLazMessage);
     if (const LasVlr* eb = header_.find_vlr(kSpecUserId, kExtraBytesRecordId))
         header_.extra_fields = parse_extra_bytes(*eb, header_.extra_bytes_size, name_);
     interpret_crs(header_, name_);
@@ -691,12 +752,13 @@ void LasReader::fill_buffer() {
 
 bool LasReader::read(LasPoint& p, std::span<uint8_t> extra) {
     if (points_read_ >= header_.point_count) return false;
-    PG_CHECK(extra.empty() || extra.size() == header_.extra_bytes_size);
+    PG_DCHECK(extra.empty() || extra.size() == header_.extra_bytes_size);
     if (buffer_pos_ == buffer_end_) fill_buffer();
     const uint8_t* r = buffer_.data() + buffer_pos_;
     decode_point(r, header_.point_format, header_.scale, header_.offset, p);
     if (!extra.empty())
-        std::memcpy(extra.data(), r + las_point_format_size(header_.point_format), extra.size());
+        std::memcpy(extra.data(), r + las_point_format_size(header_.point_format),
+                    std::min<size_t>(extra.size(), header_.extra_bytes_size));
     buffer_pos_ += header_.point_record_length;
     ++points_read_;
     return true;
@@ -704,12 +766,12 @@ bool LasReader::read(LasPoint& p, std::span<uint8_t> extra) {
 
 std::vector<LasPoint> LasReader::read_all(std::vector<uint8_t>* extra) {
     const uint64_t left = header_.point_count - points_read_;
-    std::vector<LasPoint> points(size_t(left));
+    std::vector<LasPoint> points(static_cast<size_t>(left));
     const size_t eb = header_.extra_bytes_size;
     if (extra) extra->assign(size_t(left) * eb, 0);
     for (size_t i = 0; i < points.size(); ++i) {
-        std::span<uint8_t> e = extra && eb ? std::span<uint8_t>(extra->data() + i * eb, eb)
-                                           : std::span<uint8_t>();
+        std::span<uint8_t> e =
+            extra && eb ? std::span<uint8_t>(extra->data() + i * eb, eb) : std::span<uint8_t>();
         read(points[i], e);
     }
     return points;
@@ -726,8 +788,9 @@ LasWriter::LasWriter(const std::filesystem::path& path, const LasWriteOptions& o
     const bool v14 = o.version_minor == 4;
     const bool format_ok = v14 ? (o.point_format >= 6 && o.point_format <= 8) : o.point_format <= 3;
     if (!format_ok)
-        throw InputError(name_, fmt::format("point_format = {}: LAS 1.{} output supports formats {}",
-                                            o.point_format, o.version_minor, v14 ? "6-8" : "0-3"));
+        throw InputError(name_,
+                         fmt::format("point_format = {}: LAS 1.{} output supports formats {}",
+                                     o.point_format, o.version_minor, v14 ? "6-8" : "0-3"));
     for (int a = 0; a < 3; ++a)
         if (!(std::isfinite(o.scale[a]) && o.scale[a] > 0.0 && std::isfinite(o.offset[a])))
             throw InputError(name_, fmt::format("{0}_scale_factor = {1}, {0}_offset = {2}: the "
@@ -756,20 +819,23 @@ LasWriter::LasWriter(const std::filesystem::path& path, const LasWriteOptions& o
                                  : uint8_t(f.type) <= uint8_t(ExtraBytesType::kDouble) &&
                                        f.elements >= 1 && f.elements <= 3;
         if (f.name.empty() || f.name.size() > 32 || f.description.size() > 32 || !type_ok)
-            throw InputError(name_, fmt::format("extra_fields '{}': needs a name of 1-32 characters, "
-                                                "a description of at most 32 and a valid type",
-                                                f.name));
+            throw InputError(name_,
+                             fmt::format("extra_fields '{}': needs a name of 1-32 characters, "
+                                         "a description of at most 32 and a valid type",
+                                         f.name));
         if (header_.extra_field(f.name))
-            throw InputError(name_, fmt::format("extra_fields '{}': the name is used twice", f.name));
+            throw InputError(name_,
+                             fmt::format("extra_fields '{}': the name is used twice", f.name));
         f.byte_offset = uint16_t(extra_size);
         extra_size += f.size_bytes();
         h.extra_fields.push_back(std::move(f));
     }
     const uint32_t record_length = las_point_format_size(h.point_format) + extra_size;
     if (record_length > std::numeric_limits<uint16_t>::max())
-        throw InputError(name_, fmt::format("extra_fields: {} extra bytes make a point record longer "
-                                            "than 65535 bytes",
-                                            extra_size));
+        throw InputError(name_,
+                         fmt::format("extra_fields: {} extra bytes make a point record longer "
+                                     "than 65535 bytes",
+                                     extra_size));
     h.point_record_length = uint16_t(record_length);
     h.extra_bytes_size = uint16_t(extra_size);
 
@@ -779,10 +845,10 @@ LasWriter::LasWriter(const std::filesystem::path& path, const LasWriteOptions& o
         std::vector<uint8_t> wkt(h.crs.wkt.begin(), h.crs.wkt.end());
         wkt.push_back(0);
         if (wkt.size() > std::numeric_limits<uint16_t>::max())
-            throw InputError(name_, fmt::format("crs: the WKT is {} bytes, more than a VLR holds",
-                                                wkt.size()));
-        h.vlrs.push_back(make_vlr(kProjectionUserId, kWktRecordId, "OGC coordinate system WKT",
-                                  std::move(wkt)));
+            throw InputError(
+                name_, fmt::format("crs: the WKT is {} bytes, more than a VLR holds", wkt.size()));
+        h.vlrs.push_back(
+            make_vlr(kProjectionUserId, kWktRecordId, "OGC coordinate system WKT", std::move(wkt)));
         if (!v14) {
             const std::vector<uint16_t> keys = geotiff_keys_for(h.crs);
             if (!keys.empty()) {
@@ -796,8 +862,10 @@ LasWriter::LasWriter(const std::filesystem::path& path, const LasWriteOptions& o
     if (!h.extra_fields.empty()) {
         std::vector<uint8_t> data(h.extra_fields.size() * kExtraBytesDescriptorSize);
         for (size_t i = 0; i < h.extra_fields.size(); ++i)
-            encode_extra_bytes_descriptor(h.extra_fields[i], data.data() + i * kExtraBytesDescriptorSize);
-        h.vlrs.push_back(make_vlr(kSpecUserId, kExtraBytesRecordId, "Extra bytes", std::move(data)));
+            encode_extra_bytes_descriptor(h.extra_fields[i],
+                                          data.data() + i * kExtraBytesDescriptorSize);
+        h.vlrs.push_back(
+            make_vlr(kSpecUserId, kExtraBytesRecordId, "Extra bytes", std::move(data)));
     }
     uint64_t offset = h.header_size;
     for (LasVlr& v : h.vlrs) {
@@ -812,7 +880,8 @@ LasWriter::LasWriter(const std::filesystem::path& path, const LasWriteOptions& o
         throw InputError(name_, "output directory does not exist");
     file_.reset(std::fopen(partial_path_.c_str(), "wb"));
     if (!file_)
-        throw InputError(partial_path_.string(), fmt::format("cannot create: {}", std::strerror(errno)));
+        throw InputError(partial_path_.string(),
+                         fmt::format("cannot create: {}", std::strerror(errno)));
     buffer_ = encode_header(h);
     for (const LasVlr& v : h.vlrs) {
         uint8_t r[kVlrHeaderSize] = {};
@@ -838,74 +907,75 @@ void LasWriter::fail_point(std::string_view field, const std::string& problem) c
 }
 
 void LasWriter::write(const LasPoint& p, std::span<const uint8_t> extra) {
-    PG_CHECK(!finished_);
-    PG_CHECK(extra.empty() || extra.size() == header_.extra_bytes_size);
+    PG_DCHECK(!finished_);
+    PG_DCHECK(extra.empty() || extra.size() == header_.extra_bytes_size);
     LasHeader& h = header_;
     const int format = h.point_format;
     const bool legacy = format <= 5;
     if (legacy && h.point_count >= std::numeric_limits<uint32_t>::max())
         fail_point("number_of_point_records", "would exceed the 32-bit count of LAS 1.2");
 
-    const size_t start = buffer_.size();
-    buffer_.resize(start + h.point_record_length, 0);
-    uint8_t* r = buffer_.data() + start;
+    // Everything is checked before the buffer or the header changes; messages are formatted
+    // only on failure.
     const double v[3] = {p.x, p.y, p.z};
+    int32_t q[3];
     for (int a = 0; a < 3; ++a) {
-        const double q = std::round((v[a] - h.offset[a]) / h.scale[a]);
-        if (!(q >= double(std::numeric_limits<int32_t>::min()) &&
-              q <= double(std::numeric_limits<int32_t>::max()))) {
-            buffer_.resize(start);
+        const double steps = std::round((v[a] - h.offset[a]) / h.scale[a]);
+        if (!(steps >= double(std::numeric_limits<int32_t>::min()) &&
+              steps <= double(std::numeric_limits<int32_t>::max())))
             fail_point(axis_name(a), fmt::format("= {} is outside what scale {} and offset {} can "
                                                  "store in int32",
                                                  v[a], h.scale[a], h.offset[a]));
-        }
-        store<int32_t>(r + 4 * a, int32_t(q));
-        const double stored = q * h.scale[a] + h.offset[a];
+        q[a] = int32_t(steps);
+    }
+    const int max_return = legacy ? 7 : 15;
+    if (p.return_number > max_return)
+        fail_point("return_number", fmt::format("= {} does not fit point format {} (0-{})",
+                                                p.return_number, format, max_return));
+    if (p.number_of_returns > max_return)
+        fail_point("number_of_returns", fmt::format("= {} does not fit point format {} (0-{})",
+                                                    p.number_of_returns, format, max_return));
+    if (legacy && p.classification > 31)
+        fail_point("classification", fmt::format("= {} does not fit point format {} (0-31)",
+                                                 p.classification, format));
+    if (!legacy && p.scanner_channel > 3)
+        fail_point("scanner_channel", fmt::format("= {} is outside 0-3", p.scanner_channel));
+    const double scan_deg = p.scan_angle_rad / kDegToRad;
+    const double scan_stored = std::round(legacy ? scan_deg : scan_deg / kScanAngleStepDeg);
+    const int scan_max_deg = legacy ? kLegacyScanAngleMaxDeg : kScanAngleMaxDeg;
+    if (!(std::abs(scan_stored) <= (legacy ? kLegacyScanAngleMaxDeg : kScanAngleMaxSteps)))
+        fail_point("scan_angle",
+                   fmt::format("= {} deg is outside ±{} deg", scan_deg, scan_max_deg));
+
+    const size_t start = buffer_.size();
+    buffer_.resize(start + h.point_record_length, 0);  // within the reserved capacity
+    uint8_t* r = buffer_.data() + start;
+    for (int a = 0; a < 3; ++a) {
+        store<int32_t>(r + 4 * a, q[a]);
+        const double stored = double(q[a]) * h.scale[a] + h.offset[a];  // as a reader sees it
         h.min[a] = any_point_ ? std::min(h.min[a], stored) : stored;
         h.max[a] = any_point_ ? std::max(h.max[a], stored) : stored;
     }
     store<uint16_t>(r + 12, p.intensity);
-    const int max_return = legacy ? 7 : 15;
-    auto check = [&](bool ok, std::string_view field, std::string problem) {
-        if (ok) return;
-        buffer_.resize(start);
-        fail_point(field, problem);
-    };
-    check(p.return_number <= max_return, "return_number",
-          fmt::format("= {} does not fit point format {} (0-{})", p.return_number, format, max_return));
-    check(p.number_of_returns <= max_return, "number_of_returns",
-          fmt::format("= {} does not fit point format {} (0-{})", p.number_of_returns, format,
-                      max_return));
-    const double scan_deg = p.scan_angle_rad / kDegToRad;
     size_t at = 0;
     if (legacy) {
-        check(p.classification <= 31, "classification",
-              fmt::format("= {} does not fit point format {} (0-31)", p.classification, format));
-        const double rank = std::round(scan_deg);
-        check(std::abs(rank) <= kLegacyScanAngleMaxDeg, "scan_angle",
-              fmt::format("= {} deg is outside ±{} deg", scan_deg, kLegacyScanAngleMaxDeg));
         r[14] = uint8_t(p.return_number | (p.number_of_returns << 3) | (p.scan_direction << 6) |
                         (p.edge_of_flight_line << 7));
-        r[15] = uint8_t(p.classification | (p.synthetic << 5) | (p.key_point << 6) |
-                        (p.withheld << 7));
-        r[16] = uint8_t(int8_t(rank));
+        r[15] =
+            uint8_t(p.classification | (p.synthetic << 5) | (p.key_point << 6) | (p.withheld << 7));
+        r[16] = uint8_t(int8_t(scan_stored));
         r[17] = p.user_data;
         store<uint16_t>(r + 18, p.point_source_id);
         at = 20;
         if (las_format_has_gps_time(format)) store<double>(r + at, p.gps_time_s), at += 8;
     } else {
-        check(p.scanner_channel <= 3, "scanner_channel",
-              fmt::format("= {} is outside 0-3", p.scanner_channel));
-        const double steps = std::round(scan_deg / kScanAngleStepDeg);
-        check(std::abs(steps) <= kScanAngleMaxSteps, "scan_angle",
-              fmt::format("= {} deg is outside ±{} deg", scan_deg, kScanAngleMaxSteps * kScanAngleStepDeg));
         r[14] = uint8_t(p.return_number | (p.number_of_returns << 4));
         r[15] = uint8_t(p.synthetic | (p.key_point << 1) | (p.withheld << 2) | (p.overlap << 3) |
                         (p.scanner_channel << 4) | (p.scan_direction << 6) |
                         (p.edge_of_flight_line << 7));
         r[16] = p.classification;
         r[17] = p.user_data;
-        store<int16_t>(r + 18, int16_t(steps));
+        store<int16_t>(r + 18, int16_t(scan_stored));
         store<uint16_t>(r + 20, p.point_source_id);
         store<double>(r + 22, p.gps_time_s);
         at = 30;
@@ -918,7 +988,9 @@ void LasWriter::write(const LasPoint& p, std::span<const uint8_t> extra) {
     }
     if (las_format_has_nir(format)) store<uint16_t>(r + at, p.nir), at += 2;
     if (las_format_has_wave_packet(format)) encode_wave_packet(p.wave, r + at);
-    if (!extra.empty()) std::memcpy(r + las_point_format_size(format), extra.data(), extra.size());
+    if (!extra.empty())
+        std::memcpy(r + las_point_format_size(format), extra.data(),
+                    std::min<size_t>(extra.size(), h.extra_bytes_size));
 
     if (p.return_number >= 1 && p.return_number <= (legacy ? 5 : 15))
         ++h.points_by_return[p.return_number - 1];
@@ -930,7 +1002,8 @@ void LasWriter::write(const LasPoint& p, std::span<const uint8_t> extra) {
 void LasWriter::flush() {
     if (buffer_.empty()) return;
     if (std::fwrite(buffer_.data(), 1, buffer_.size(), file_.get()) != buffer_.size())
-        throw InputError(partial_path_.string(), fmt::format("cannot write: {}", std::strerror(errno)));
+        throw InputError(partial_path_.string(),
+                         fmt::format("cannot write: {}", std::strerror(errno)));
     buffer_.clear();
 }
 
@@ -943,7 +1016,8 @@ void LasWriter::finish() {
         throw InputError(partial_path_.string(),
                          fmt::format("cannot write the header: {}", std::strerror(errno)));
     if (std::fclose(file_.release()) != 0)
-        throw InputError(partial_path_.string(), fmt::format("cannot close: {}", std::strerror(errno)));
+        throw InputError(partial_path_.string(),
+                         fmt::format("cannot close: {}", std::strerror(errno)));
     std::error_code ec;
     std::filesystem::rename(partial_path_, final_path_, ec);
     if (ec) throw InputError(name_, "cannot rename the finished file into place: " + ec.message());

@@ -43,7 +43,7 @@ struct LasWavePacket {
     uint8_t descriptor_index = 0;
     uint64_t data_offset_bytes = 0;  // into the waveform data (header or external file)
     uint32_t data_size_bytes = 0;
-    float return_location_ps = 0.0f;  // from the first digitised sample, ps
+    float return_location_ps = 0.0f;        // from the first digitised sample, ps
     float dx = 0.0f, dy = 0.0f, dz = 0.0f;  // parametric line direction, file units per ps
 };
 
@@ -51,14 +51,14 @@ struct LasWavePacket {
 // are zero. The extra bytes of a record travel separately (LasReader::read, LasWriter::write).
 struct LasPoint {
     double x = 0.0, y = 0.0, z = 0.0;  // X·scale + offset: CRS coordinates in the file's units
-    double gps_time_s = 0.0;            // kind given by LasHeader::gps_time_type()
+    double gps_time_s = 0.0;           // kind given by LasHeader::gps_time_type()
     // From nadir, positive to the right of the flight direction (LAS convention). Formats 0-5
     // store whole degrees (-90..90), formats 6-10 steps of 0.006 deg (-30000..30000); both
     // convert back to the stored integer exactly.
     double scan_angle_rad = 0.0;
     uint16_t intensity = 0;
     uint16_t red = 0, green = 0, blue = 0, nir = 0;
-    uint16_t point_source_id = 0;  // flight line
+    uint16_t point_source_id = 0;   // flight line
     uint8_t return_number = 0;      // 1-based; at most 7 (formats 0-5) or 15 (formats 6-10)
     uint8_t number_of_returns = 0;  // same ranges
     uint8_t classification = 0;     // ASPRS class; 0-31 in formats 0-5
@@ -75,7 +75,16 @@ struct LasPoint {
 // their base type with `elements` = 2 or 3.
 enum class ExtraBytesType : uint8_t {
     kUndocumented = 0,
-    kUint8, kInt8, kUint16, kInt16, kUint32, kInt32, kUint64, kInt64, kFloat, kDouble,
+    kUint8,
+    kInt8,
+    kUint16,
+    kInt16,
+    kUint32,
+    kInt32,
+    kUint64,
+    kInt64,
+    kFloat,
+    kDouble,
 };
 
 // One field of the per-point extra bytes, as described by the LASF_Spec record 4 VLR.
@@ -83,12 +92,12 @@ struct ExtraBytesField {
     std::string name;         // at most 32 characters, e.g. "truth_label"
     std::string description;  // at most 32 characters
     ExtraBytesType type = ExtraBytesType::kUint8;
-    uint8_t elements = 1;              // 1; 2 or 3 for deprecated array types
-    uint16_t undocumented_size = 0;    // bytes, for kUndocumented only
-    std::optional<double> scale;       // value = raw · scale + offset (all elements)
+    uint8_t elements = 1;            // 1; 2 or 3 for deprecated array types
+    uint16_t undocumented_size = 0;  // bytes, for kUndocumented only
+    std::optional<double> scale;     // value = raw · scale + offset (all elements)
     std::optional<double> offset;
-    std::optional<double> no_data;     // raw value meaning "no data"
-    uint16_t byte_offset = 0;          // within a point's extra bytes; set by reader and writer
+    std::optional<double> no_data;  // raw value meaning "no data"
+    uint16_t byte_offset = 0;       // within a point's extra bytes; set by reader and writer
 
     uint16_t size_bytes() const;
 };
@@ -157,7 +166,7 @@ struct LasHeader {
 // and CRS against the file size before anything is allocated; any inconsistency is an InputError
 // naming the file and the field. Not thread-safe; one reader per thread.
 class LasReader {
-public:
+  public:
     explicit LasReader(const std::filesystem::path& path);
     ~LasReader();
     LasReader(const LasReader&) = delete;
@@ -172,7 +181,7 @@ public:
     std::vector<LasPoint> read_all(std::vector<uint8_t>* extra = nullptr);
     uint64_t points_read() const { return points_read_; }
 
-private:
+  private:
     void fill_buffer();
 
     std::string name_;
@@ -208,7 +217,7 @@ struct LasWriteOptions {
 // counts, returns histogram and bounds and renames it to PATH. A writer destroyed without
 // finish() deletes the partial file. Not thread-safe.
 class LasWriter {
-public:
+  public:
     LasWriter(const std::filesystem::path& path, const LasWriteOptions& options);
     ~LasWriter();
     LasWriter(const LasWriter&) = delete;
@@ -223,7 +232,7 @@ public:
     void finish();
     uint64_t points_written() const { return header_.point_count; }
 
-private:
+  private:
     void flush();
     [[noreturn]] void fail_point(std::string_view field, const std::string& problem) const;
 

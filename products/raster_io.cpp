@@ -34,7 +34,7 @@ constexpr double kFoot_m = 0.3048;
 
 // Silences GDAL's default stderr handler for one call and keeps its last message.
 class QuietGdal {
-public:
+  public:
     QuietGdal() {
         CPLPushErrorHandler(CPLQuietErrorHandler);
         CPLErrorReset();
@@ -84,10 +84,14 @@ std::optional<int> identify_epsg(const OGRSpatialReference& srs) {
 
 std::optional<double> vertical_unit_size_from_code(uint16_t epsg_unit) {
     switch (epsg_unit) {
-        case 9001: return 1.0;
-        case 9002: return kFoot_m;
-        case 9003: return kUsSurveyFoot_m;
-        default: return std::nullopt;
+        case 9001:
+            return 1.0;
+        case 9002:
+            return kFoot_m;
+        case 9003:
+            return kUsSurveyFoot_m;
+        default:
+            return std::nullopt;
     }
 }
 
@@ -159,18 +163,23 @@ std::vector<uint8_t> geokeys_tiff(std::span<const uint16_t> directory,
     };
     auto short_entry = [&](uint16_t tag, uint16_t v) { return Entry{tag, 3, 1, bytes_of(&v, 2)}; };
     auto long_entry = [&](uint16_t tag, uint32_t v) { return Entry{tag, 4, 1, bytes_of(&v, 4)}; };
-    std::vector<Entry> entries = {
-        short_entry(256, 1), short_entry(257, 1), short_entry(258, 8), short_entry(259, 1),
-        short_entry(262, 1), long_entry(273, 0),  short_entry(277, 1), short_entry(278, 1),
-        long_entry(279, 1),
-        Entry{kGeoKeyDirectoryTag, 3, uint32_t(directory.size()),
-              bytes_of(directory.data(), directory.size_bytes())}};
+    std::vector<Entry> entries = {short_entry(256, 1),
+                                  short_entry(257, 1),
+                                  short_entry(258, 8),
+                                  short_entry(259, 1),
+                                  short_entry(262, 1),
+                                  long_entry(273, 0),
+                                  short_entry(277, 1),
+                                  short_entry(278, 1),
+                                  long_entry(279, 1),
+                                  Entry{kGeoKeyDirectoryTag, 3, uint32_t(directory.size()),
+                                        bytes_of(directory.data(), directory.size_bytes())}};
     if (!doubles.empty())
         entries.push_back(Entry{kGeoDoubleParamsTag, 12, uint32_t(doubles.size()),
                                 bytes_of(doubles.data(), doubles.size_bytes())});
     if (!ascii.empty())
-        entries.push_back(
-            Entry{kGeoAsciiParamsTag, 2, uint32_t(ascii.size()), bytes_of(ascii.data(), ascii.size())});
+        entries.push_back(Entry{kGeoAsciiParamsTag, 2, uint32_t(ascii.size()),
+                                bytes_of(ascii.data(), ascii.size())});
 
     const uint32_t ifd_offset = 8;
     const uint32_t ifd_size = 2 + 12 * uint32_t(entries.size()) + 4;
@@ -206,12 +215,18 @@ std::vector<uint8_t> geokeys_tiff(std::span<const uint16_t> directory,
 
 const char* crs_unit_name(CrsUnit unit) {
     switch (unit) {
-        case CrsUnit::kMetre: return "metre";
-        case CrsUnit::kFoot: return "foot";
-        case CrsUnit::kUsSurveyFoot: return "us_survey_foot";
-        case CrsUnit::kDegree: return "degree";
-        case CrsUnit::kOther: return "other";
-        case CrsUnit::kUnknown: break;
+        case CrsUnit::kMetre:
+            return "metre";
+        case CrsUnit::kFoot:
+            return "foot";
+        case CrsUnit::kUsSurveyFoot:
+            return "us_survey_foot";
+        case CrsUnit::kDegree:
+            return "degree";
+        case CrsUnit::kOther:
+            return "other";
+        case CrsUnit::kUnknown:
+            break;
     }
     return "unknown";
 }
@@ -255,14 +270,16 @@ CrsInfo crs_from_geotiff_keys(std::span<const uint16_t> dir, std::span<const dou
                               std::string_view ascii, const std::string& file) {
     const std::string where = "GeoKeyDirectoryTag (LASF_Projection 34735)";
     if (dir.size() < 4)
-        throw InputError(file, fmt::format("{}: {} values, shorter than its 4-value header", where,
-                                           dir.size()));
+        throw InputError(
+            file, fmt::format("{}: {} values, shorter than its 4-value header", where, dir.size()));
     if (dir[0] != 1)
-        throw InputError(file, fmt::format("{}: KeyDirectoryVersion = {}, expected 1", where, dir[0]));
+        throw InputError(file,
+                         fmt::format("{}: KeyDirectoryVersion = {}, expected 1", where, dir[0]));
     const size_t n_keys = dir[3];
     if (dir.size() < 4 + 4 * n_keys)
-        throw InputError(file, fmt::format("{}: NumberOfKeys = {} needs {} values, the record has {}",
-                                           where, n_keys, 4 + 4 * n_keys, dir.size()));
+        throw InputError(
+            file, fmt::format("{}: NumberOfKeys = {} needs {} values, the record has {}", where,
+                              n_keys, 4 + 4 * n_keys, dir.size()));
     std::optional<uint16_t> vertical_units;
     for (size_t k = 0; k < n_keys; ++k) {
         const uint16_t id = dir[4 + 4 * k], location = dir[5 + 4 * k], count = dir[6 + 4 * k],
@@ -299,7 +316,7 @@ CrsInfo crs_from_geotiff_keys(std::span<const uint16_t> dir, std::span<const dou
     VSIFCloseL(mem);
     struct RemoveMemFile {
         const std::string& name;
-        ~Unlink() { VSIUnlink(name.c_str()); }
+        ~RemoveMemFile() { VSIUnlink(name.c_str()); }
     } remove_mem_file{name};
     CPLSetThreadLocalConfigOption("GTIFF_REPORT_COMPD_CS", "YES");
     const char* drivers[] = {"GTiff", nullptr};
@@ -309,7 +326,8 @@ CrsInfo crs_from_geotiff_keys(std::span<const uint16_t> dir, std::span<const dou
     if (!ds)
         throw InputError(file, fmt::format("{}: GDAL cannot read the GeoTIFF keys ({})", where,
                                            QuietGdal::last_message()));
-    std::unique_ptr<GDALDataset, void (*)(GDALDataset*)> dataset(ds, [](GDALDataset* d) { GDALClose(d); });
+    std::unique_ptr<GDALDataset, void (*)(GDALDataset*)> dataset(
+        ds, [](GDALDataset* d) { GDALClose(d); });
     const OGRSpatialReference* srs = ds->GetSpatialRef();
     if (!srs) return {};
     return describe(*srs, vertical_units, file, where);

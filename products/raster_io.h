@@ -23,15 +23,15 @@ CrsUnit linear_unit_from_size(double metres_per_unit);
 
 // What photongate needs to know about a CRS. Plain data; copyable; no GDAL types.
 struct CrsInfo {
-    std::string wkt;                          // OGC WKT1 as exported by OSR; "" = no CRS
-    std::optional<int> epsg;                  // EPSG code of the whole CRS, if OSR identifies one
-    std::optional<int> horizontal_epsg;       // of the projected or geographic part
-    std::optional<int> vertical_epsg;         // of the vertical part of a compound CRS
-    bool projected = false;                   // the horizontal part is a projected CRS
+    std::string wkt;                     // OGC WKT1 as exported by OSR; "" = no CRS
+    std::optional<int> epsg;             // EPSG code of the whole CRS, if OSR identifies one
+    std::optional<int> horizontal_epsg;  // of the projected or geographic part
+    std::optional<int> vertical_epsg;    // of the vertical part of a compound CRS
+    bool projected = false;              // the horizontal part is a projected CRS
     CrsUnit horizontal_unit = CrsUnit::kUnknown;
-    double horizontal_unit_m = 0.0;           // metres per horizontal unit; 0 if not linear
+    double horizontal_unit_m = 0.0;  // metres per horizontal unit; 0 if not linear
     CrsUnit vertical_unit = CrsUnit::kUnknown;
-    double vertical_unit_m = 0.0;             // metres per vertical unit; 0 if unknown
+    double vertical_unit_m = 0.0;  // metres per vertical unit; 0 if unknown
     // True when the CRS has no vertical part (nor a GeoTIFF VerticalUnitsGeoKey), so the
     // vertical unit was taken to be the horizontal linear unit (metre for a geographic CRS).
     // LAS files such as autzen_trim.las store Z in the horizontal unit without saying so.

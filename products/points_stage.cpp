@@ -1,0 +1,110 @@
+#include "products/points_stage.h"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
+
+#include "detect/detect_records.h"
+#include "products/georef.h"
+#include "products/las_io.h"
+#include "products/raster_io.h"
+#include "products/raster_io_transform.h"
+#include "sim/core/error.h"
+#include "sim/core/geodesy.h"
+#include "sim/core/units.h"
+
+namespace photongate::products {
+
+PointsStats run_points(const PointsOptions& opt, Progress& progress) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const std::string name = opt.detections.string();
+    detect::DetectionsReader det(opt.detections);
+    const sim::CubeHeader& h = det.cube_header();
+    const CrsInfo crs = opt.crs.empty() ? crs_from_wkt(h.crs_wkt, name, "@crs_wkt")
+                                        : crs_from_definition(opt.crs, "--crs", "--crs");
+    if (crs.empty()) throw InputError(name, "no output CRS: the detections file has none; give --crs EPSG:n");
+    const GeodeticToCrs to_crs(crs, opt.crs.empty() ? name + " @crs_wkt" : "--crs " + opt.crs);
+    const LocalFrame frame(Geodetic{h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
+
+    // Geometry per pulse from the reported trajectory.
+    std::vector<PulseGeometry> geo;
+    geo.reserve(det.pulses().size());
+    for (const auto& r : det.pulses()) geo.push_back(pulse_geometry(h, r, PoseSource::kReported));
+
+    // Intensity: amplitude scaled so the largest maps to 65535 (Geiger amplitudes are all 1).
+    double max_amp = 0;
+    for (const auto& d : det.detections()) max_amp = std::max(max_amp, double(d.amplitude));
+    const double amp_scale = max_amp > 0 ? 65535.0 / max_amp : 0.0;
+
+    LasWriteOptions w;
+    w.version_minor = uint8_t(opt.las_minor);
+    w.point_format = uint8_t(opt.point_format);
+    w.crs = crs.wkt;
+    w.gps_time_type = GpsTimeType::kWeekSeconds;
+    ExtraBytesField label;
+    label.name = "truth_label";
+    label.description = "0 sig 1 bg 2 dark 3 xt 4 ap 5 th";
+    label.type = ExtraBytesType::kUint8;
+    w.extra_fields = {label};
+    // Offsets near the data keep 1 mm steps inside int32: use the first point's position.
+    std::vector<glm::dvec3> xyz;
+    xyz.reserve(det.detections().size());
+    for (const auto& d : det.detections()) {
+        if (opt.signal_only && d.label != detect::Label::kSignal) continue;
+        const glm::dvec3 p_enu = georeference(geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], d.time_s);
+        xyz.push_back(to_crs(frame.geodetic_from_enu(p_enu)));
+    }
+    if (!xyz.empty()) w.offset = glm::round(xyz.front() / 1000.0) * 1000.0;
+    w.scale = glm::dvec3(crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001, crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001, 0.001);
+    LasWriter writer(opt.output, w);
+    const uint8_t max_ret = opt.las_minor >= 4 ? 15 : 7;
+    size_t k = 0;
+    std::vector<uint8_t> extra(1);
+    for (const auto& d : det.detections()) {
+        if (opt.signal_only && d.label != detect::Label::kSignal) continue;
+        const sim::PulseRecord& r = det.pulses()[d.pulse];
+        LasPoint p;
+        p.x = xyz[k].x, p.y = xyz[k].y, p.z = xyz[k].z;
+        ++k;
+        p.intensity = uint16_t(std::lround(std::min(65535.0, d.amplitude * amp_scale)));
+        p.return_number = std::min(d.return_number, max_ret);
+        p.number_of_returns = std::min(d.return_count, max_ret);
+        p.gps_time_s = r.emission_time_s + d.time_s;
+        // Scan angle: the beam axis in the body frame, from nadir, positive to the right.
+        const glm::dvec3 axis = h.q_body_from_boresight * quat_from_xyz_angles(r.mount_angles_rad) * glm::dvec3(0, 0, 1);
+        const double limit = opt.las_minor >= 4 ? 179.99 * kDegToRad : 90.0 * kDegToRad;  // what the formats hold
+        p.scan_angle_rad = std::clamp(std::atan2(axis.y, axis.z), -limit, limit);
+        p.point_source_id = uint16_t(std::max(0, r.flight_line));
+        p.classification = 1;  // unclassified: no ground filter yet
+        extra[0] = uint8_t(d.label);
+        writer.write(p, extra);
+    }
+    writer.finish();
+    progress.advance(det.detections().size());
+
+    // Sidecar: what was done.
+    nlohmann::json side;
+    side["input"] = name;
+    side["crs_wkt"] = crs.wkt;
+    side["crs_epsg"] = crs.epsg ? nlohmann::json(*crs.epsg) : nlohmann::json();
+    side["trajectory"] = "reported";
+    side["signal_only"] = opt.signal_only;
+    side["filters"] = nlohmann::json::array();
+    side["points"] = k;
+    side["intensity_scale_per_amplitude"] = amp_scale;
+    side["z"] = "WGS84 ellipsoidal height in the CRS's vertical unit";
+    std::ofstream(opt.output.string() + ".json") << side.dump(2) << "\n";
+
+    PointsStats st;
+    st.detections = det.detections().size();
+    st.points = k;
+    st.crs_name = crs.epsg ? fmt::format("EPSG:{}", *crs.epsg) : std::string("custom CRS");
+    st.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return st;
+}
+
+}  // namespace photongate::products

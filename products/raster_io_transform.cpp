@@ -1,0 +1,42 @@
+#include "products/raster_io_transform.h"
+
+#include <fmt/format.h>
+#include <ogr_spatialref.h>
+
+#include "sim/core/error.h"
+#include "sim/core/units.h"
+
+namespace photongate::products {
+
+struct GeodeticToCrs::Impl {
+    OGRSpatialReference geo, target;
+    std::unique_ptr<OGRCoordinateTransformation> ct;
+    double vertical_unit_m = 1.0;
+    std::string what;
+};
+
+GeodeticToCrs::GeodeticToCrs(const CrsInfo& crs, const std::string& what) : impl_(std::make_unique<Impl>()) {
+    Impl& m = *impl_;
+    m.what = what;
+    if (crs.empty()) throw InputError(what, "no CRS to transform to");
+    m.geo.SetWellKnownGeogCS("WGS84");
+    m.geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+    if (m.target.importFromWkt(crs.wkt.c_str()) != OGRERR_NONE)
+        throw ExternalError("gdal", "OGRSpatialReference::importFromWkt", what + ": cannot parse the CRS");
+    m.target.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+    m.ct.reset(OGRCreateCoordinateTransformation(&m.geo, &m.target));
+    if (!m.ct) throw ExternalError("gdal", "OGRCreateCoordinateTransformation", what + ": no transformation from WGS84");
+    m.vertical_unit_m = crs.vertical_unit_m > 0 ? crs.vertical_unit_m : 1.0;
+}
+
+GeodeticToCrs::~GeodeticToCrs() = default;
+
+glm::dvec3 GeodeticToCrs::operator()(const Geodetic& g) const {
+    double x = g.lon_rad / kDegToRad, y = g.lat_rad / kDegToRad, z = 0.0;
+    if (!impl_->ct->Transform(1, &x, &y, &z))
+        throw ExternalError("gdal", "OGRCoordinateTransformation::Transform",
+                            fmt::format("{}: lat {:.9f}, lon {:.9f}", impl_->what, g.lat_rad / kDegToRad, g.lon_rad / kDegToRad));
+    return {x, y, g.h_m / impl_->vertical_unit_m};
+}
+
+}  // namespace photongate::products

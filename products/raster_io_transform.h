@@ -1,0 +1,31 @@
+// Geodetic (WGS84) → a target CRS, through GDAL/OSR (part of the products stage's GDAL
+// wrapper, STYLE §1). Heights stay ellipsoidal; they are converted to the CRS's vertical unit.
+// Not thread-safe (OGRCoordinateTransformation is not): one per thread.
+#pragma once
+
+#include <glm/vec3.hpp>
+#include <memory>
+#include <string>
+
+#include "products/raster_io.h"
+#include "sim/core/geodesy.h"
+
+namespace photongate::products {
+
+class GeodeticToCrs {
+public:
+    // `crs` must be a non-empty CrsInfo; `what` names the CRS in messages.
+    GeodeticToCrs(const CrsInfo& crs, const std::string& what);
+    ~GeodeticToCrs();
+    GeodeticToCrs(const GeodeticToCrs&) = delete;
+    GeodeticToCrs& operator=(const GeodeticToCrs&) = delete;
+    // x, y in the CRS's axis units (easting, northing or lon, lat in degrees), z = ellipsoidal
+    // height in the vertical unit. Throws ExternalError if OSR cannot transform the point.
+    glm::dvec3 operator()(const Geodetic& g) const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace photongate::products

@@ -1,0 +1,135 @@
+// Georeferencing: the bi-static range equation, and the round trip simulated pulse → detection
+// time → point → the surface the pulse hit, with a perfect and with an erroneous trajectory.
+#include "products/georef.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fmt/format.h>
+#include <glm/geometric.hpp>
+
+#include "sim/core/config.h"
+#include "sim/core/rng.h"
+#include "sim/core/units.h"
+#include "sim/sim_stage.h"
+
+namespace photongate::products {
+namespace {
+
+TEST(Georef, BiStaticRangeSolvesThePathEquation) {
+    Rng rng(1, 0, RngStream::kDetector, 0);
+    for (int i = 0; i < 1000; ++i) {
+        const glm::dvec3 rx(rng.uniform() * 100, rng.uniform() * 100, 1000 + rng.uniform() * 100);
+        const glm::dvec3 s = rx + glm::dvec3(rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5) * 4.0;
+        const glm::dvec3 u = glm::normalize(glm::dvec3(rng.uniform() - 0.5, rng.uniform() - 0.5, -2.0));
+        const double r = 200 + 5000 * rng.uniform();
+        const glm::dvec3 x = rx + r * u;
+        const double t = (glm::length(x - s) + r) / kSpeedOfLight_mps;
+        EXPECT_NEAR(range_from_time(t, rx, s, u), r, 1e-9 * r);
+    }
+    // Co-axial: R = c·t/2.
+    EXPECT_DOUBLE_EQ(range_from_time(2e-6, {0, 0, 0}, {0, 0, 0}, {0, 0, -1}), 0.5 * kSpeedOfLight_mps * 2e-6);
+}
+
+// A flying, scanning, bi-static instrument with a lever arm and boresight over a tilted plane.
+// The pixels (6 cm at 1200 m) sit inside a top-hat beam, so each is lit evenly and its
+// count-weighted return comes from its centre: a pixel's return is the centroid of its lit
+// area, which under a steep Gaussian beam would sit centimetres off the pixel-centre ray. 16×16
+// samples per pixel make the estimate cover the pixel evenly (with 2×2 jittered samples the
+// gathered area's centroid wanders by ~0.07 pixel: millimetres on sloping ground).
+std::string scene(const std::string& nav_error) {
+    return fmt::format(R"({{
+  "scene": {{
+    "origin": {{"lat_deg": 45.0, "lon_deg": 7.0, "h_m": 400.0}},
+    "geometry": [{{"type": "plane", "point_enu_m": [0, 0, 0], "normal_enu": [0.1, -0.05, 1], "half_size_m": 3000, "material": "m"}}],
+    "materials": {{"m": {{"reflectance": 0.5}}}}
+  }},
+  "instrument": {{
+    "source": {{"pulse_energy_uj": 10, "pulse_fwhm_ns": 1.0, "beam_profile": "top_hat", "divergence_mrad": 0.3,
+               "prf_hz": 10, "position_instr_m": [0.05, 0.12, 0.0]}},
+    "receiver": {{"aperture_diameter_m": 0.1, "focal_plane": {{"rows": 3, "cols": 3, "ifov_urad": 50}}}},
+    "gate": {{"mode": "range_tracking", "window_ns": 200, "delta_ns": 0.2}}
+  }},
+  "platform": {{
+    "flight_lines": [{{"start_enu_m": [-100, 30, 1200], "heading_deg": 75, "speed_mps": 60, "length_m": 60}}],
+    "mount": {{"type": "conical", "off_nadir_deg": 12, "rotation_rate_hz": 1.7}},
+    "lever_arm_body_m": [0.8, -0.3, 0.5], "boresight_deg": [0.3, -0.2, 0.5]{}
+  }},
+  "simulation": {{"photons_per_pulse": 80000, "seed": 3, "samples_per_pixel_side": 16,
+                 "gather": {{"radius_pixels": 0.1}}}}
+}})", nav_error);
+}
+
+struct Point {
+    glm::dvec3 from_reported, truth;  // georeferenced with the reported pose; the surface point
+    glm::dvec3 error_free;            // georeferenced with the true pose
+    glm::dvec3 body_enu;              // true body origin
+};
+
+std::vector<Point> simulate_and_georeference(const std::string& json) {
+    ConfigDocument doc = ConfigDocument::from_text(json, "georef.json", ".");
+    const sim::SimConfig cfg = sim::read_sim_config(doc.root());
+    doc.finish();
+    sim::Simulator simulator(cfg);
+    const sim::CubeHeader h = simulator.cube_header("{}");
+    const auto los = simulator.pixel_los_rx();
+    auto ws = simulator.make_workspace();
+    sim::PulseOutput out;
+    const glm::dvec3 n = glm::normalize(glm::dvec3(0.1, -0.05, 1));
+    std::vector<Point> points;
+    for (uint64_t k = 0; k < cfg.total_pulses(); ++k) {
+        simulator.simulate_pulse(k, 0, cfg.tasks[0].start_s + k / cfg.instrument.source.prf_hz, *ws, out);
+        const PulseGeometry rep = pulse_geometry(h, out.record, PoseSource::kReported);
+        const PulseGeometry tru = pulse_geometry(h, out.record, PoseSource::kTrue);
+        // The true geometry must be what the simulator used.
+        EXPECT_LT(glm::length(tru.receiver_enu - out.record.receiver_position_enu), 1e-9);
+        EXPECT_LT(glm::length(tru.source_enu - out.record.source_position_enu), 1e-9);
+        size_t v = 0;
+        for (size_t i = 0; i < out.spans.row.size(); ++i) {
+            double sw = 0, swt = 0;
+            for (uint32_t b = 0; b < out.spans.length[i]; ++b, ++v) {
+                sw += out.spans.values[v];
+                swt += out.spans.values[v] * (out.spans.first_bin[i] + b + 0.5) * h.gate_delta_s;
+            }
+            const double t = out.record.gate_start_s + swt / sw;  // the pixel's count-weighted arrival
+            const glm::dvec3& l = los[out.spans.row[i] * h.cols + out.spans.col[i]];
+            // Where the pixel-centre line of sight meets the plane.
+            const glm::dvec3 u = tru.q_enu_from_rx * l;
+            const glm::dvec3 truth = tru.receiver_enu - glm::dot(n, tru.receiver_enu) / glm::dot(n, u) * u;
+            points.push_back({georeference(rep, l, t), truth, georeference(tru, l, t), out.record.platform_position_enu});
+        }
+    }
+    return points;
+}
+
+TEST(Georef, PerfectTrajectoryRoundTripIsBelowOneMillimetre) {
+    const auto pts = simulate_and_georeference(scene(""));
+    ASSERT_GT(pts.size(), 60u);
+    double worst = 0;
+    for (const auto& p : pts) worst = std::max(worst, glm::length(p.from_reported - p.truth));
+    // Left: the second-order difference between the lit pixel's centroid and its centre ray.
+    EXPECT_LT(worst, 1e-3) << "worst " << worst << " m";
+}
+
+TEST(Georef, PointErrorFollowsTheNavigationError) {
+    const glm::dvec3 bias(0.12, -0.2, 0.3);
+    const auto pts = simulate_and_georeference(
+        scene(R"(, "navigation_error": {"position_bias_m": [0.12, -0.2, 0.3]})"));
+    for (const auto& p : pts) EXPECT_LT(glm::length(p.from_reported - p.error_free - bias), 1e-6);
+    // A heading bias δ turns the whole instrument rigidly about the vertical through the body
+    // origin (clockwise from above), and the range is unchanged: the point moves to
+    // body + Rz(−δ)·(p − body) exactly.
+    const double d = 0.05 * kDegToRad;
+    const auto rot = simulate_and_georeference(scene(R"(, "navigation_error": {"attitude_bias_deg": [0, 0, 0.05]})"));
+    double max_err = 0;
+    for (const auto& p : rot) {
+        const glm::dvec3 r = p.error_free - p.body_enu;
+        const glm::dvec3 turned(std::cos(-d) * r.x - std::sin(-d) * r.y, std::sin(-d) * r.x + std::cos(-d) * r.y, r.z);
+        EXPECT_LT(glm::length(p.from_reported - (p.body_enu + turned)), 1e-6);
+        max_err = std::max(max_err, glm::length(p.from_reported - p.error_free));
+    }
+    EXPECT_GT(max_err, 1200 * std::tan(11 * kDegToRad) * d);  // ~0.2 m: the error does grow
+}
+
+}  // namespace
+}  // namespace photongate::products
