@@ -28,8 +28,8 @@ photongate_test(unit_detect_tests
   SOURCES unit/detect/apd_geiger_test.cpp unit/detect/apd_linear_test.cpp
   LIBS photongate_detect LABELS unit)
 photongate_test(unit_products_tests
-  SOURCES unit/products/las_io_test.cpp unit/products/georef_test.cpp
-  LIBS photongate_products photongate_sim LABELS unit)
+  SOURCES unit/products/las_io_test.cpp unit/products/georef_test.cpp unit/products/dem_test.cpp
+  LIBS photongate_products photongate_sim GDAL::GDAL LABELS unit)
 # Real public LAS files (read in place, never copied); the tests skip if the directory is absent.
 get_filename_component(_pg_shared_data "${PROJECT_SOURCE_DIR}/../shared/data/real" ABSOLUTE)
 target_compile_definitions(unit_products_tests PRIVATE PHOTONGATE_SHARED_DATA="${_pg_shared_data}")

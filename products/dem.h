@@ -1,0 +1,43 @@
+// DEMs from point clouds (DESIGN §7): ground points (class 2 when the file is classified, else
+// every point; --all-points forces every point) or, for a DSM, first returns, gridded at a
+// resolution in the LAS file's CRS and units:
+//   tin   Delaunay triangulation, linear inside triangles (GDAL grid "linear"); no
+//         extrapolation outside the hull
+//   mean  mean of the points in each cell;  min  their minimum
+//   idw   inverse distance to the power 2 of the nearest 12 points within 2 cells (GDAL grid)
+// Cells are centred on multiples of the resolution (as most DTM products are); rows run north
+// to south.
+// Empty cells are nodata (-9999) unless gap filling interpolates them (GDALFillNodata, up to
+// max_fill_cells away). Output: GeoTIFF float32, CRS of the LAS file, written as PATH.partial
+// and renamed when complete.
+#pragma once
+
+#include <filesystem>
+#include <string>
+
+namespace photongate::products {
+
+enum class DemMethod { kTin, kMean, kMin, kIdw };
+
+struct DemOptions {
+    std::filesystem::path input, output;
+    double resolution = 1.0;     // in the LAS file's horizontal unit
+    DemMethod method = DemMethod::kTin;
+    bool all_points = false;     // ignore the classification
+    bool dsm = false;            // first returns of every class but noise (7, 18)
+    int max_fill_cells = 0;      // 0 = no gap filling
+};
+
+struct DemStats {
+    uint64_t points_read = 0, points_used = 0;
+    uint32_t cols = 0, rows = 0;
+    uint64_t nodata_cells = 0;
+    std::string selection;       // "class 2", "all points", "first returns"
+    std::string crs;
+};
+
+inline constexpr double kDemNoData = -9999.0;
+
+DemStats run_dem(const DemOptions& opt);
+
+}  // namespace photongate::products

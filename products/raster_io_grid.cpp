@@ -1,0 +1,138 @@
+// GDAL part of the DEM stage (gridding, gap filling, GeoTIFF output): products/dem.h.
+#include <cpl_conv.h>
+#include <gdal_alg.h>
+#include <gdalgrid.h>  // ParseAlgorithmAndOptions: the same parser gdal_grid uses
+#include <gdal_priv.h>
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <mutex>
+#include <vector>
+
+#include "products/dem.h"
+#include "products/las_io.h"
+#include "sim/core/error.h"
+
+namespace photongate::products {
+namespace {
+
+void register_gdal() {
+    static std::once_flag once;
+    std::call_once(once, [] { GDALAllRegister(); });
+}
+
+// GDAL grid with an algorithm string ("linear:radius=0:nodata=-9999"); `z` receives rows
+// north to south.
+void gdal_grid(const std::string& algorithm, const std::vector<double>& x, const std::vector<double>& y,
+               const std::vector<double>& zv, double x0, double y0, double res, uint32_t cols, uint32_t rows,
+               std::vector<float>& z, const std::string& name) {
+    GDALGridAlgorithm alg;
+    void* options = nullptr;
+    if (ParseAlgorithmAndOptions(algorithm.c_str(), &alg, &options) != CE_None)
+        throw ExternalError("gdal", "ParseAlgorithmAndOptions", algorithm);
+    std::vector<float> south_up(size_t(cols) * rows);
+    // GDAL puts node (i, j) at (xmin + (i + ½)·dx, ymin + (j + ½)·dy): row 0 is the south edge.
+    const CPLErr err = GDALGridCreate(alg, options, GUInt32(x.size()), x.data(), y.data(), zv.data(), x0,
+                                      x0 + cols * res, y0, y0 + rows * res, cols, rows, GDT_Float32,
+                                      south_up.data(), nullptr, nullptr);
+    CPLFree(options);
+    if (err != CE_None) throw ExternalError("gdal", "GDALGridCreate", name + ": " + CPLGetLastErrorMsg());
+    z.resize(south_up.size());
+    for (uint32_t r = 0; r < rows; ++r)
+        std::copy_n(south_up.begin() + size_t(rows - 1 - r) * cols, cols, z.begin() + size_t(r) * cols);
+}
+
+}  // namespace
+
+DemStats run_dem(const DemOptions& opt) {
+    register_gdal();
+    const std::string name = opt.input.string();
+    LasReader las(opt.input);
+    const LasHeader& h = las.header();
+    std::vector<LasPoint> pts = las.read_all();
+    DemStats st;
+    st.points_read = pts.size();
+    const bool classified = std::any_of(pts.begin(), pts.end(), [](const LasPoint& p) { return p.classification == 2; });
+    auto keep = [&](const LasPoint& p) {
+        if (opt.dsm) return p.return_number <= 1 && p.classification != 7 && p.classification != 18;
+        if (opt.all_points || !classified) return p.classification != 7 && p.classification != 18;
+        return p.classification == 2;
+    };
+    st.selection = opt.dsm ? "first returns" : (opt.all_points || !classified ? "all points" : "class 2 (ground)");
+    std::vector<double> x, y, z;
+    for (const auto& p : pts)
+        if (keep(p)) x.push_back(p.x), y.push_back(p.y), z.push_back(p.z);
+    st.points_used = x.size();
+    if (x.size() < 3) throw InputError(name, fmt::format("only {} points selected ({}); a DEM needs at least 3", x.size(), st.selection));
+    const double res = opt.resolution;
+    const auto [xmin_it, xmax_it] = std::minmax_element(x.begin(), x.end());
+    const auto [ymin_it, ymax_it] = std::minmax_element(y.begin(), y.end());
+    // Cell centres on multiples of the resolution (edges half a cell off them).
+    const double x0 = (std::floor(*xmin_it / res + 0.5) - 0.5) * res, y0 = (std::floor(*ymin_it / res + 0.5) - 0.5) * res;
+    const double x1 = (std::floor(*xmax_it / res + 0.5) + 0.5) * res, y1 = (std::floor(*ymax_it / res + 0.5) + 0.5) * res;
+    const double ncols = std::round((x1 - x0) / res), nrows = std::round((y1 - y0) / res);
+    if (ncols * nrows > 4e8)
+        throw InputError(name, fmt::format("{:.0f} x {:.0f} cells at {} per cell is too large; use a coarser --resolution-m",
+                                           ncols, nrows, res));
+    st.cols = uint32_t(ncols), st.rows = uint32_t(nrows);
+    std::vector<float> grid(size_t(st.cols) * st.rows, float(kDemNoData));
+    if (opt.method == DemMethod::kMean || opt.method == DemMethod::kMin) {
+        std::vector<double> acc(grid.size(), 0.0);
+        std::vector<uint32_t> n(grid.size(), 0);
+        for (size_t i = 0; i < x.size(); ++i) {
+            const int64_t c = std::clamp<int64_t>(int64_t(std::floor((x[i] - x0) / res)), 0, st.cols - 1);
+            const int64_t r = std::clamp<int64_t>(int64_t(std::floor((y1 - y[i]) / res)), 0, st.rows - 1);
+            const size_t k = size_t(r) * st.cols + size_t(c);
+            if (opt.method == DemMethod::kMean) acc[k] += z[i];
+            else acc[k] = n[k] ? std::min(acc[k], z[i]) : z[i];
+            ++n[k];
+        }
+        for (size_t k = 0; k < grid.size(); ++k)
+            if (n[k]) grid[k] = float(opt.method == DemMethod::kMean ? acc[k] / n[k] : acc[k]);
+    } else if (opt.method == DemMethod::kTin) {
+        gdal_grid(fmt::format("linear:radius=0:nodata={}", kDemNoData), x, y, z, x0, y0, res, st.cols, st.rows, grid, name);
+    } else {
+        gdal_grid(fmt::format("invdistnn:power=2:radius={}:max_points=12:min_points=1:nodata={}", 2 * res, kDemNoData), x,
+                  y, z, x0, y0, res, st.cols, st.rows, grid, name);
+    }
+
+    // Write through a MEM dataset (gap filling works on a band), then GTiff.
+    GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
+    GDALDriver* gtiff = GetGDALDriverManager()->GetDriverByName("GTiff");
+    if (!mem || !gtiff) throw ExternalError("gdal", "GetDriverByName", "MEM or GTiff driver missing");
+    std::unique_ptr<GDALDataset> ds(mem->Create("", int(st.cols), int(st.rows), 1, GDT_Float32, nullptr));
+    if (!ds) throw ExternalError("gdal", "MEM Create", name);
+    double gt[6] = {x0, res, 0.0, y1, 0.0, -res};
+    ds->SetGeoTransform(gt);
+    if (!h.crs.empty()) ds->SetProjection(h.crs.wkt.c_str());
+    GDALRasterBand* band = ds->GetRasterBand(1);
+    band->SetNoDataValue(kDemNoData);
+    if (band->RasterIO(GF_Write, 0, 0, int(st.cols), int(st.rows), grid.data(), int(st.cols), int(st.rows), GDT_Float32, 0,
+                       0, nullptr) != CE_None)
+        throw ExternalError("gdal", "RasterIO", name);
+    if (opt.max_fill_cells > 0 &&
+        GDALFillNodata(band, nullptr, double(opt.max_fill_cells), 0, 0, nullptr, nullptr, nullptr) != CE_None)
+        throw ExternalError("gdal", "GDALFillNodata", name + ": " + CPLGetLastErrorMsg());
+    if (band->RasterIO(GF_Read, 0, 0, int(st.cols), int(st.rows), grid.data(), int(st.cols), int(st.rows), GDT_Float32, 0,
+                       0, nullptr) != CE_None)
+        throw ExternalError("gdal", "RasterIO", name);
+    st.nodata_cells = uint64_t(std::count(grid.begin(), grid.end(), float(kDemNoData)));
+    const std::string partial = opt.output.string() + ".partial";
+    const char* co[] = {"COMPRESS=DEFLATE", "PREDICTOR=3", "TILED=YES", nullptr};
+    {
+        std::unique_ptr<GDALDataset> out(gtiff->CreateCopy(partial.c_str(), ds.get(), TRUE, const_cast<char**>(co), nullptr, nullptr));
+        if (!out) throw ExternalError("gdal", "GTiff CreateCopy", partial + ": " + CPLGetLastErrorMsg());
+    }
+    std::error_code ec;
+    std::filesystem::rename(partial, opt.output, ec);
+    if (ec) {
+        std::filesystem::remove(partial, ec);
+        throw InputError(opt.output.string(), "cannot rename the finished DEM into place");
+    }
+    st.crs = h.crs.epsg ? fmt::format("EPSG:{}", *h.crs.epsg) : (h.crs.empty() ? "none" : "custom CRS");
+    return st;
+}
+
+}  // namespace photongate::products

@@ -1,0 +1,272 @@
+#include "products/raster_io_raster.h"
+
+#include <cpl_conv.h>
+#include <cpl_error.h>
+#include <cpl_string.h>
+#include <fmt/format.h>
+#include <gdal_priv.h>
+#include <gdalwarper.h>
+#include <ogr_spatialref.h>
+
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <mutex>
+#include <numbers>
+
+#include "sim/core/error.h"
+
+namespace photongate::products {
+namespace {
+
+constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
+constexpr double kGeoTiffNodata = -9999.0;
+constexpr double kWgs84A_m = 6378137.0;
+constexpr double kWgs84F = 1.0 / 298.257223563;
+
+void ensure_gdal() {
+    static std::once_flag once;
+    std::call_once(once, [] { GDALAllRegister(); });
+}
+
+// Silences GDAL's stderr handler for a scope and keeps its last message.
+class QuietGdal {
+  public:
+    QuietGdal() {
+        CPLPushErrorHandler(CPLQuietErrorHandler);
+        CPLErrorReset();
+    }
+    ~QuietGdal() { CPLPopErrorHandler(); }
+    QuietGdal(const QuietGdal&) = delete;
+    QuietGdal& operator=(const QuietGdal&) = delete;
+    static std::string last() {
+        const char* m = CPLGetLastErrorMsg();
+        return m && *m ? std::string(m) : std::string("no message");
+    }
+};
+
+struct CloseDataset {
+    void operator()(GDALDataset* d) const {
+        if (d) GDALClose(d);
+    }
+};
+using DatasetPtr = std::unique_ptr<GDALDataset, CloseDataset>;
+
+GDALDriver* driver(const char* name) {
+    ensure_gdal();
+    GDALDriver* d = GetGDALDriverManager()->GetDriverByName(name);
+    if (!d) throw ExternalError("gdal", "GetDriverByName", fmt::format("no {} driver", name));
+    return d;
+}
+
+// A MEM Float64 copy of `r` (NaN no-data).
+DatasetPtr to_mem(const Raster& r) {
+    DatasetPtr ds(driver("MEM")->Create("", r.width, r.height, 1, GDT_Float64, nullptr));
+    if (!ds) throw ExternalError("gdal", "MEM Create", QuietGdal::last());
+    std::array<double, 6> gt = r.geotransform;
+    ds->SetGeoTransform(gt.data());
+    if (!r.crs.empty()) ds->SetProjection(r.crs.wkt.c_str());
+    GDALRasterBand* band = ds->GetRasterBand(1);
+    band->SetNoDataValue(kNan);
+    if (!r.values.empty() &&
+        band->RasterIO(GF_Write, 0, 0, r.width, r.height, const_cast<double*>(r.values.data()),
+                       r.width, r.height, GDT_Float64, 0, 0, nullptr) != CE_None)
+        throw ExternalError("gdal", "RasterIO", QuietGdal::last());
+    return ds;
+}
+
+bool same_crs(const CrsInfo& a, const CrsInfo& b) {
+    if (a.empty() || b.empty()) return a.empty() && b.empty();
+    OGRSpatialReference sa, sb;
+    if (sa.importFromWkt(a.wkt.c_str()) != OGRERR_NONE ||
+        sb.importFromWkt(b.wkt.c_str()) != OGRERR_NONE)
+        return false;
+    return sa.IsSame(&sb);
+}
+
+void rename_into_place(const std::string& partial, const std::string& path) {
+    std::error_code ec;
+    std::filesystem::rename(partial, path, ec);
+    if (ec) throw InputError(path, "cannot rename " + partial + " into place: " + ec.message());
+}
+
+}  // namespace
+
+Raster read_raster(const std::string& path) {
+    ensure_gdal();
+    QuietGdal quiet;
+    DatasetPtr ds(GDALDataset::FromHandle(
+        GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr, nullptr)));
+    if (!ds) throw InputError(path, "cannot open as a raster: " + QuietGdal::last());
+    if (ds->GetRasterCount() < 1) throw InputError(path, "raster has no band");
+    Raster r;
+    r.source = path;
+    r.width = ds->GetRasterXSize();
+    r.height = ds->GetRasterYSize();
+    if (ds->GetGeoTransform(r.geotransform.data()) != CE_None)
+        throw InputError(path, "raster has no geotransform");
+    const char* wkt = ds->GetProjectionRef();
+    if (wkt && *wkt) r.crs = crs_from_wkt(wkt, path, "CRS");
+    GDALRasterBand* band = ds->GetRasterBand(1);
+    int has_nodata = 0;
+    const double nodata = band->GetNoDataValue(&has_nodata);
+    r.values.resize(size_t(r.width) * size_t(r.height));
+    if (band->RasterIO(GF_Read, 0, 0, r.width, r.height, r.values.data(), r.width, r.height,
+                       GDT_Float64, 0, 0, nullptr) != CE_None)
+        throw InputError(path, "cannot read band 1: " + QuietGdal::last());
+    if (has_nodata && !std::isnan(nodata))
+        for (double& v : r.values)
+            if (v == nodata) v = kNan;
+    for (double& v : r.values)
+        if (!std::isfinite(v)) v = kNan;
+    return r;
+}
+
+double vertical_scale_to_m(const Raster& r) {
+    return r.crs.vertical_unit_m > 0 ? r.crs.vertical_unit_m : 1.0;
+}
+
+std::array<double, 2> cell_size_m(const Raster& r) {
+    const auto& gt = r.geotransform;
+    const double px = std::hypot(gt[1], gt[4]), py = std::hypot(gt[2], gt[5]);
+    if (r.crs.empty()) return {px, py};
+    if (r.crs.projected || r.crs.horizontal_unit_m > 0) {
+        const double u = r.crs.horizontal_unit_m > 0 ? r.crs.horizontal_unit_m : 1.0;
+        return {px * u, py * u};
+    }
+    // Geographic, degrees: meridian (M) and prime-vertical (N) radii at the centre latitude.
+    const double lat_rad = (gt[3] + 0.5 * r.width * gt[4] + 0.5 * r.height * gt[5]) *
+                           std::numbers::pi / 180.0;
+    const double e2 = kWgs84F * (2 - kWgs84F);
+    const double w = 1 - e2 * std::sin(lat_rad) * std::sin(lat_rad);
+    const double n_m = kWgs84A_m / std::sqrt(w), m_m = kWgs84A_m * (1 - e2) / (w * std::sqrt(w));
+    const double deg = std::numbers::pi / 180.0;
+    return {px * deg * n_m * std::cos(lat_rad), py * deg * m_m};
+}
+
+bool same_grid(const Raster& a, const Raster& b) {
+    if (a.width != b.width || a.height != b.height) return false;
+    const double tol = 1e-9 * std::max(std::hypot(a.geotransform[1], a.geotransform[4]),
+                                       std::hypot(a.geotransform[2], a.geotransform[5]));
+    for (int i = 0; i < 6; ++i) {
+        const double t = (i == 0 || i == 3) ? tol : 1e-12 * std::max(1.0, std::abs(a.geotransform[i]));
+        if (std::abs(a.geotransform[i] - b.geotransform[i]) > t) return false;
+    }
+    return same_crs(a.crs, b.crs);
+}
+
+Raster warp_to_grid(const Raster& src, const Raster& grid) {
+    if (src.crs.empty() != grid.crs.empty()) {
+        const Raster& missing = src.crs.empty() ? src : grid;
+        const Raster& has = src.crs.empty() ? grid : src;
+        throw InputError(missing.source.empty() ? "raster" : missing.source,
+                         fmt::format("has no CRS but {} has one; cannot align them (assign the "
+                                     "CRS, e.g. gdal_edit.py -a_srs, or give both without one "
+                                     "on the same local grid)",
+                                     has.source.empty() ? "the other raster" : has.source));
+    }
+    Raster out;
+    out.width = grid.width;
+    out.height = grid.height;
+    out.geotransform = grid.geotransform;
+    out.crs = grid.crs;
+    out.source = src.source;
+    if (same_grid(src, grid)) {
+        out.values = src.values;
+        return out;
+    }
+    QuietGdal quiet;
+    DatasetPtr s = to_mem(src);
+    Raster blank = out;
+    blank.values.assign(size_t(out.width) * size_t(out.height), kNan);
+    DatasetPtr d = to_mem(blank);
+
+    GDALWarpOptions* wo = GDALCreateWarpOptions();
+    struct Free {
+        GDALWarpOptions* wo;
+        ~Free() {
+            if (wo->pTransformerArg) GDALDestroyGenImgProjTransformer(wo->pTransformerArg);
+            GDALDestroyWarpOptions(wo);
+        }
+    } free_wo{wo};
+    wo->hSrcDS = GDALDataset::ToHandle(s.get());
+    wo->hDstDS = GDALDataset::ToHandle(d.get());
+    wo->nBandCount = 1;
+    wo->panSrcBands = static_cast<int*>(CPLMalloc(sizeof(int)));
+    wo->panDstBands = static_cast<int*>(CPLMalloc(sizeof(int)));
+    wo->panSrcBands[0] = wo->panDstBands[0] = 1;
+    wo->padfSrcNoDataReal = static_cast<double*>(CPLMalloc(sizeof(double)));
+    wo->padfDstNoDataReal = static_cast<double*>(CPLMalloc(sizeof(double)));
+    wo->padfSrcNoDataReal[0] = wo->padfDstNoDataReal[0] = kNan;
+    wo->eResampleAlg = GRA_Bilinear;
+    wo->eWorkingDataType = GDT_Float64;
+    wo->papszWarpOptions = CSLSetNameValue(wo->papszWarpOptions, "INIT_DEST", "NO_DATA");
+    wo->pTransformerArg = GDALCreateGenImgProjTransformer2(wo->hSrcDS, wo->hDstDS, nullptr);
+    if (!wo->pTransformerArg)
+        throw ExternalError("gdal", "GDALCreateGenImgProjTransformer2",
+                            fmt::format("{} onto {}: {}", src.source, grid.source,
+                                        QuietGdal::last()));
+    wo->pfnTransformer = GDALGenImgProjTransform;  // exact: no approximating transformer
+    GDALWarpOperation op;
+    if (op.Initialize(wo) != CE_None ||
+        op.ChunkAndWarpImage(0, 0, out.width, out.height) != CE_None)
+        throw ExternalError("gdal", "GDALWarpOperation", QuietGdal::last());
+    out.values.resize(size_t(out.width) * size_t(out.height));
+    if (d->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, out.width, out.height, out.values.data(),
+                                      out.width, out.height, GDT_Float64, 0, 0,
+                                      nullptr) != CE_None)
+        throw ExternalError("gdal", "RasterIO", QuietGdal::last());
+    for (double& v : out.values)
+        if (!std::isfinite(v)) v = kNan;
+    return out;
+}
+
+void write_geotiff_f32(const Raster& r, const std::string& path) {
+    QuietGdal quiet;
+    const std::string partial = path + ".partial";
+    std::vector<float> v(r.values.size());
+    for (size_t i = 0; i < v.size(); ++i)
+        v[i] = std::isfinite(r.values[i]) ? float(r.values[i]) : float(kGeoTiffNodata);
+    char** opts = CSLSetNameValue(nullptr, "COMPRESS", "DEFLATE");
+    {
+        DatasetPtr ds(driver("GTiff")->Create(partial.c_str(), r.width, r.height, 1, GDT_Float32,
+                                              opts));
+        CSLDestroy(opts);
+        if (!ds) throw ExternalError("gdal", "GTiff Create " + partial, QuietGdal::last());
+        std::array<double, 6> gt = r.geotransform;
+        ds->SetGeoTransform(gt.data());
+        if (!r.crs.empty()) ds->SetProjection(r.crs.wkt.c_str());
+        GDALRasterBand* band = ds->GetRasterBand(1);
+        band->SetNoDataValue(kGeoTiffNodata);
+        if (band->RasterIO(GF_Write, 0, 0, r.width, r.height, v.data(), r.width, r.height,
+                           GDT_Float32, 0, 0, nullptr) != CE_None)
+            throw ExternalError("gdal", "RasterIO " + partial, QuietGdal::last());
+    }  // closed (flushed) here
+    if (CPLGetLastErrorType() >= CE_Failure)
+        throw ExternalError("gdal", "GTiff write " + partial, QuietGdal::last());
+    rename_into_place(partial, path);
+}
+
+void write_png(const RgbaImage& image, const std::string& path) {
+    QuietGdal quiet;
+    const std::string partial = path + ".partial";
+    DatasetPtr mem(driver("MEM")->Create("", image.width, image.height, 4, GDT_Byte, nullptr));
+    if (!mem) throw ExternalError("gdal", "MEM Create", QuietGdal::last());
+    int bands[] = {1, 2, 3, 4};
+    if (mem->RasterIO(GF_Write, 0, 0, image.width, image.height,
+                      const_cast<uint8_t*>(image.rgba.data()), image.width, image.height, GDT_Byte,
+                      4, bands, 4, GSpacing(4) * image.width, 1, nullptr) != CE_None)
+        throw ExternalError("gdal", "RasterIO", QuietGdal::last());
+    mem->GetRasterBand(4)->SetColorInterpretation(GCI_AlphaBand);
+    {
+        DatasetPtr png(driver("PNG")->CreateCopy(partial.c_str(), mem.get(), FALSE, nullptr,
+                                                 nullptr, nullptr));
+        if (!png) throw ExternalError("gdal", "PNG CreateCopy " + partial, QuietGdal::last());
+    }
+    std::error_code ec;
+    std::filesystem::remove(partial + ".aux.xml", ec);
+    rename_into_place(partial, path);
+}
+
+}  // namespace photongate::products

@@ -1,0 +1,216 @@
+// DEM gridding: TIN reproduces an analytic surface within its interpolation bound, the binning
+// methods do what they say, and the DEM of the real Topography_lidR2016 ground points matches
+// the DTM shipped with it.
+#include "products/dem.h"
+
+#include <gdal_priv.h>
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "products/las_io.h"
+#include "sim/core/error.h"
+#include "sim/core/rng.h"
+#include "tests/support/test_support.h"
+
+namespace photongate::products {
+namespace {
+
+using photongate::test::TempDir;
+
+struct Grid {
+    std::vector<float> z;
+    int cols = 0, rows = 0;
+    double gt[6] = {};
+    double x(int c) const { return gt[0] + (c + 0.5) * gt[1]; }
+    double y(int r) const { return gt[3] + (r + 0.5) * gt[5]; }
+    float at(int r, int c) const { return z[size_t(r) * cols + c]; }
+};
+
+Grid read_grid(const std::filesystem::path& p) {
+    GDALAllRegister();
+    std::unique_ptr<GDALDataset> ds(static_cast<GDALDataset*>(GDALOpen(p.string().c_str(), GA_ReadOnly)));
+    EXPECT_TRUE(ds) << p;
+    Grid g;
+    g.cols = ds->GetRasterXSize(), g.rows = ds->GetRasterYSize();
+    ds->GetGeoTransform(g.gt);
+    g.z.resize(size_t(g.cols) * g.rows);
+    EXPECT_EQ(ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, g.cols, g.rows, g.z.data(), g.cols, g.rows, GDT_Float32, 0, 0,
+                                             nullptr),
+              CE_None);
+    return g;
+}
+
+// Random ground points (class 2) on z = f(x, y), plus some class-1 points 5 m above.
+template <class F>
+std::filesystem::path write_points(const TempDir& dir, F f, int n, double size) {
+    LasWriteOptions o;
+    o.crs = "EPSG:32617";
+    o.offset = {500000, 4700000, 0};
+    const auto path = dir / "pts.las";
+    LasWriter w(path, o);
+    Rng rng(5, 0, RngStream::kDetector, 1);
+    for (int i = 0; i < n; ++i) {
+        LasPoint p;
+        p.x = 500000 + size * rng.uniform(), p.y = 4700000 + size * rng.uniform();
+        p.z = f(p.x - 500000, p.y - 4700000);
+        p.classification = 2, p.return_number = p.number_of_returns = 1;
+        if (i % 10 == 0) p.classification = 1, p.z += 5;
+        w.write(p);
+    }
+    w.finish();
+    return path;
+}
+
+TEST(Dem, TinReproducesAPlaneExactly) {
+    TempDir dir("photongate_dem");
+    auto plane = [](double x, double y) { return 100.0 + 0.3 * x - 0.15 * y; };
+    DemOptions opt;
+    opt.input = write_points(dir, plane, 4000, 100.0);
+    opt.output = dir / "dem.tif";
+    opt.resolution = 1.0;
+    const DemStats st = run_dem(opt);
+    EXPECT_EQ(st.selection, "class 2 (ground)");
+    EXPECT_EQ(st.points_used, 3600u);
+    const Grid g = read_grid(opt.output);
+    int checked = 0;
+    for (int r = 0; r < g.rows; ++r)
+        for (int c = 0; c < g.cols; ++c) {
+            if (g.at(r, c) == float(kDemNoData)) continue;
+            // Linear interpolation of a plane is exact: what is left is the 1 mm LAS quantisation
+            // of the points (±0.5 mm in z, and in x, y times the slopes 0.3 and 0.15) and
+            // float32 storage of ~100 m values (≤ 4e-6 m).
+            EXPECT_NEAR(g.at(r, c), plane(g.x(c) - 500000, g.y(r) - 4700000), 0.5e-3 * (1 + 0.3 + 0.15) + 1e-5);
+            ++checked;
+        }
+    EXPECT_GT(checked, 9000);
+    // Cell centres on multiples of the resolution.
+    EXPECT_DOUBLE_EQ(std::fmod(g.x(0), 1.0), 0.0);
+}
+
+TEST(Dem, TinErrorOnACurvedSurfaceStaysWithinTheInterpolationBound) {
+    TempDir dir("photongate_dem");
+    // f = 5 sin(x/15) cos(y/20): |f''| ≤ 5/15² = 0.022 /m. Linear interpolation over a triangle
+    // of longest edge h errs by at most h²·max|f''|/8·(1 + cross terms) ≤ h²·max|∇²f|/4 (a
+    // loose, safe form); with 5.4 ground points/m² the Delaunay triangles inside the hull have h < 1.5 m
+    // but the hull's sliver edges can be longer, so interior cells (5 m in) are checked.
+    auto f = [](double x, double y) { return 5.0 * std::sin(x / 15.0) * std::cos(y / 20.0); };
+    DemOptions opt;
+    opt.input = write_points(dir, f, 60000, 100.0);
+    opt.output = dir / "dem.tif";
+    opt.resolution = 0.5;
+    run_dem(opt);
+    const Grid g = read_grid(opt.output);
+    const double bound = 1.5 * 1.5 * (5.0 / 225.0 + 5.0 / 400.0) / 4 + 0.5e-3 * (1 + 5.0 / 15 + 5.0 / 20) + 1e-5;
+    double worst = 0;
+    for (int r = 0; r < g.rows; ++r)
+        for (int c = 0; c < g.cols; ++c) {
+            const double x = g.x(c) - 500000, y = g.y(r) - 4700000;
+            if (x < 5 || x > 95 || y < 5 || y > 95) continue;
+            ASSERT_NE(g.at(r, c), float(kDemNoData));
+            worst = std::max(worst, std::abs(g.at(r, c) - f(x, y)));
+        }
+    EXPECT_LT(worst, bound) << "worst " << worst << " bound " << bound;
+    EXPECT_GT(worst, 1e-3) << "a curved surface must show interpolation error";
+}
+
+TEST(Dem, MeanAndMinBinning) {
+    TempDir dir("photongate_dem");
+    LasWriteOptions o;
+    o.crs = "EPSG:32617";
+    const auto path = dir / "few.las";
+    {
+        LasWriter w(path, o);
+        // Cell centred on (10, 20) at 1 m: three points; one point in the cell east of it.
+        for (auto [x, y, z] : {std::tuple{9.7, 19.8, 1.0}, {10.2, 20.4, 2.0}, {10.4, 19.6, 6.0}, {11.1, 20.0, 4.0}}) {
+            LasPoint p;
+            p.x = x, p.y = y, p.z = z, p.classification = 2, p.return_number = p.number_of_returns = 1;
+            w.write(p);
+        }
+        w.finish();
+    }
+    for (auto [method, expect] : {std::pair{DemMethod::kMean, 3.0}, std::pair{DemMethod::kMin, 1.0}}) {
+        DemOptions opt;
+        opt.input = path;
+        opt.output = dir / "bin.tif";
+        opt.method = method;
+        std::filesystem::remove(opt.output);
+        const DemStats st = run_dem(opt);
+        EXPECT_EQ(st.cols, 2u);
+        EXPECT_EQ(st.rows, 1u);
+        const Grid g = read_grid(opt.output);
+        EXPECT_DOUBLE_EQ(g.x(0), 10.0);
+        EXPECT_DOUBLE_EQ(g.y(0), 20.0);
+        EXPECT_FLOAT_EQ(g.at(0, 0), float(expect));
+        EXPECT_FLOAT_EQ(g.at(0, 1), 4.0f);
+    }
+}
+
+TEST(Dem, TooFewPointsIsAnInputError) {
+    TempDir dir("photongate_dem");
+    LasWriteOptions o;
+    const auto path = dir / "two.las";
+    {
+        LasWriter w(path, o);
+        LasPoint p;
+        p.classification = 2, p.return_number = p.number_of_returns = 1;
+        w.write(p);
+        w.write(p);
+        w.finish();
+    }
+    DemOptions opt;
+    opt.input = path;
+    opt.output = dir / "x.tif";
+    try {
+        run_dem(opt);
+        ADD_FAILURE() << "expected an InputError";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("two.las"), std::string::npos) << e.what();
+    }
+    EXPECT_FALSE(std::filesystem::exists(opt.output));
+}
+
+TEST(Dem, TopographyGroundPointsMatchTheirDtm) {
+    const std::filesystem::path data = PHOTONGATE_SHARED_DATA;
+    if (!std::filesystem::exists(data / "Topography_lidR2016.las")) GTEST_SKIP() << "no shared real data at " << data;
+    TempDir dir("photongate_dem");
+    DemOptions opt;
+    opt.input = data / "Topography_lidR2016.las";
+    opt.output = dir / "dem.tif";
+    const DemStats st = run_dem(opt);
+    EXPECT_EQ(st.points_used, 5252u);  // class 2, data README
+    const Grid ours = read_grid(opt.output), dtm = read_grid(data / "Topography_lidR2016_dtm.tif");
+    // Same 1 m grid, cell centres on whole metres (both).
+    ASSERT_DOUBLE_EQ(ours.gt[0], dtm.gt[0]);
+    ASSERT_DOUBLE_EQ(ours.gt[3], dtm.gt[3]);
+    // Compare where the DEM is supported by a ground point in the cell: there the data README's
+    // spread applies (class-2 points vs the DTM: 5–95 % within ±0.07 m, so p90 of |e| ≈ 0.07 m);
+    // our cell value sits ≤ 0.71 m from its point on slopes of a few percent (≤ 0.01 m more).
+    LasReader las(opt.input);
+    std::vector<uint8_t> has_point(ours.z.size(), 0);
+    LasPoint p;
+    while (las.read(p)) {
+        if (p.classification != 2) continue;
+        const int c = int(std::floor((p.x - ours.gt[0]) / ours.gt[1])), r = int(std::floor((p.y - ours.gt[3]) / ours.gt[5]));
+        if (c >= 0 && c < ours.cols && r >= 0 && r < ours.rows) has_point[size_t(r) * ours.cols + c] = 1;
+    }
+    std::vector<double> err;
+    for (int r = 0; r < std::min(ours.rows, dtm.rows); ++r)
+        for (int c = 0; c < std::min(ours.cols, dtm.cols); ++c) {
+            const float a = ours.at(r, c), b = dtm.at(r, c);
+            if (!has_point[size_t(r) * ours.cols + c] || a == float(kDemNoData) || !(b > -1e30f)) continue;
+            err.push_back(double(a) - b);
+        }
+    ASSERT_GT(err.size(), 5000u);
+    std::vector<double> abs_err;
+    for (double e : err) abs_err.push_back(std::abs(e));
+    std::sort(abs_err.begin(), abs_err.end());
+    std::sort(err.begin(), err.end());
+    EXPECT_LT(std::abs(err[err.size() / 2]), 0.01);            // median
+    EXPECT_LT(abs_err[size_t(0.9 * abs_err.size())], 0.08);     // p90 |e|
+}
+
+}  // namespace
+}  // namespace photongate::products
