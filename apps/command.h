@@ -42,6 +42,7 @@ CommandSpec validate_command(GlobalOptions& g);
 CommandSpec info_command(GlobalOptions& g);
 CommandSpec detect_command(GlobalOptions& g);
 CommandSpec points_command(GlobalOptions& g);
+CommandSpec compare_command(GlobalOptions& g);
 CommandSpec dem_command(GlobalOptions& g);
 
 // Shared by commands: refuses to replace an existing output unless --overwrite was given.

@@ -58,7 +58,7 @@ int main(int argc, char** argv) {
     using namespace photongate;
     using namespace photongate::app;
     GlobalOptions g;
-    std::vector<CommandSpec> commands{simulate_command(g), detect_command(g), points_command(g), dem_command(g), validate_command(g),
+    std::vector<CommandSpec> commands{simulate_command(g), detect_command(g), points_command(g), dem_command(g), compare_command(g), validate_command(g),
                                       info_command(g)};
 
     CLI::App app{"photongate: laser-radar simulation and point-cloud products"};

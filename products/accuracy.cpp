@@ -27,7 +27,9 @@ constexpr LevelBound kLevels[] = {{QualityLevel::kQL0, 0.05, 8.0},
                                   {QualityLevel::kQL2, 0.10, 2.0},
                                   {QualityLevel::kQL3, 0.20, 0.5}};
 
-nlohmann::json number(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); }
+nlohmann::json number(double v) {
+    return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json();
+}
 
 void put_stats(nlohmann::ordered_json& j, const ErrorStats& s) {
     j["bias_m"] = number(s.bias_m);
@@ -43,11 +45,16 @@ void put_stats(nlohmann::ordered_json& j, const ErrorStats& s) {
 
 const char* quality_level_name(QualityLevel level) {
     switch (level) {
-        case QualityLevel::kQL0: return "QL0";
-        case QualityLevel::kQL1: return "QL1";
-        case QualityLevel::kQL2: return "QL2";
-        case QualityLevel::kQL3: return "QL3";
-        case QualityLevel::kNone: break;
+        case QualityLevel::kQL0:
+            return "QL0";
+        case QualityLevel::kQL1:
+            return "QL1";
+        case QualityLevel::kQL2:
+            return "QL2";
+        case QualityLevel::kQL3:
+            return "QL3";
+        case QualityLevel::kNone:
+            break;
     }
     return "none";
 }
@@ -63,21 +70,24 @@ QualityJudgement judge_quality_level(double rmse_m, std::optional<double> densit
         if (density_pts_m2 && *density_pts_m2 < b.density_pts_m2) continue;
         out.level = b.level;
         out.basis = density_pts_m2
-                        ? fmt::format("RMSEz {:.4f} m <= {:.2f} m and density {:g} pts/m2 >= {:g} "
-                                      "pts/m2 (USGS Lidar Base Specification)",
-                                      rmse_m, b.rmse_m, *density_pts_m2, b.density_pts_m2)
-                        : fmt::format("RMSEz only: {:.4f} m <= {:.2f} m; point density unknown, "
-                                      "not checked against {:g} pts/m2 (USGS Lidar Base "
-                                      "Specification)",
-                                      rmse_m, b.rmse_m, b.density_pts_m2);
+                        ? fmt::format(
+                              "RMSEz {:.4f} m <= {:.2f} m and density {:g} pts/m2 >= {:g} "
+                              "pts/m2 (USGS Lidar Base Specification)",
+                              rmse_m, b.rmse_m, *density_pts_m2, b.density_pts_m2)
+                        : fmt::format(
+                              "RMSEz only: {:.4f} m <= {:.2f} m; point density unknown, "
+                              "not checked against {:g} pts/m2 (USGS Lidar Base "
+                              "Specification)",
+                              rmse_m, b.rmse_m, b.density_pts_m2);
         return out;
     }
-    out.basis = density_pts_m2
-                    ? fmt::format("RMSEz {:.4f} m and density {:g} pts/m2 meet no level (QL3 needs "
-                                  "<= 0.20 m and >= 0.5 pts/m2)",
-                                  rmse_m, *density_pts_m2)
-                    : fmt::format("RMSEz only: {:.4f} m > 0.20 m (QL3); point density unknown",
-                                  rmse_m);
+    out.basis =
+        density_pts_m2
+            ? fmt::format(
+                  "RMSEz {:.4f} m and density {:g} pts/m2 meet no level (QL3 needs "
+                  "<= 0.20 m and >= 0.5 pts/m2)",
+                  rmse_m, *density_pts_m2)
+            : fmt::format("RMSEz only: {:.4f} m > 0.20 m (QL3); point density unknown", rmse_m);
     return out;
 }
 
@@ -143,13 +153,13 @@ std::vector<double> horn_slope_rad(std::span<const double> z, int width, int hei
     return slope;
 }
 
-AccuracyReport compare_grids(std::span<const double> dem, std::span<const double> truth,
-                             int width, int height, const AccuracyOptions& opt) {
+AccuracyReport compare_grids(std::span<const double> dem, std::span<const double> truth, int width,
+                             int height, const AccuracyOptions& opt) {
     const size_t n = size_t(std::max(width, 0)) * size_t(std::max(height, 0));
     if (width <= 0 || height <= 0 || dem.size() != n || truth.size() != n)
-        throw std::invalid_argument(fmt::format(
-            "compare_grids: grids of {} and {} cells for {} x {}", dem.size(), truth.size(), width,
-            height));
+        throw std::invalid_argument(
+            fmt::format("compare_grids: grids of {} and {} cells for {} x {}", dem.size(),
+                        truth.size(), width, height));
     if (!(opt.cell_dx_m > 0) || !(opt.cell_dy_m > 0))
         throw std::invalid_argument("compare_grids: cell size must be positive");
     std::vector<double> edges = opt.slope_edges_rad;
@@ -187,7 +197,8 @@ AccuracyReport compare_grids(std::span<const double> dem, std::span<const double
         if (both) class_e[size_t(cls)].push_back(e);
     }
     rep.overall = error_stats(std::move(all_e));
-    rep.coverage = rep.n_truth_cells ? double(rep.overall.n_cells) / double(rep.n_truth_cells) : kNan;
+    rep.coverage =
+        rep.n_truth_cells ? double(rep.overall.n_cells) / double(rep.n_truth_cells) : kNan;
     for (size_t c = 0; c < n_classes; ++c) {
         SlopeClassStats sc;
         sc.min_rad = edges[c];
@@ -211,8 +222,8 @@ std::string AccuracyReport::to_json() const {
                              ? nlohmann::ordered_json()
                              : nlohmann::ordered_json(quality_level_name(quality.level));
     j["quality_level_basis"] = quality.basis;
-    j["density_pts_m2"] = density_pts_m2 ? nlohmann::ordered_json(*density_pts_m2)
-                                         : nlohmann::ordered_json();
+    j["density_pts_m2"] =
+        density_pts_m2 ? nlohmann::ordered_json(*density_pts_m2) : nlohmann::ordered_json();
     j["median_m"] = number(overall.median_m);
     j["min_m"] = number(overall.min_m);
     j["max_m"] = number(overall.max_m);

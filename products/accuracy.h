@@ -79,8 +79,8 @@ double percentile_sorted(std::span<const double> sorted, double p);
 // Statistics of a set of errors (any order; no NaN).
 ErrorStats error_stats(std::vector<double> errors_m);
 // Horn slope (radians) of each cell of a width × height grid; NaN where undefined.
-std::vector<double> horn_slope_rad(std::span<const double> z_m, int width, int height,
-                                   double dx_m, double dy_m);
+std::vector<double> horn_slope_rad(std::span<const double> z_m, int width, int height, double dx_m,
+                                   double dy_m);
 // Compares `dem` with `truth` (same width × height, same grid). Throws std::invalid_argument if
 // the sizes disagree or the options are invalid.
 AccuracyReport compare_grids(std::span<const double> dem_m, std::span<const double> truth_m,

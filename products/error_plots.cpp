@@ -64,8 +64,8 @@ constexpr Glyph kFont[] = {
     {'u', {"00000", "00000", "10001", "10001", "10001", "10011", "01101"}},
     {'y', {"00000", "00000", "10001", "10001", "01111", "00001", "01110"}},
 };
-constexpr int kScale = 2;                 // font pixels per glyph dot
-constexpr int kAdvance = 6 * kScale;      // glyph width + 1 dot spacing
+constexpr int kScale = 2;             // font pixels per glyph dot
+constexpr int kAdvance = 6 * kScale;  // glyph width + 1 dot spacing
 constexpr int kTextHeight = 7 * kScale;
 
 class Canvas {
@@ -111,7 +111,7 @@ class Canvas {
 
 // Reversed ColorBrewer RdBu (11 classes): blue for negative, red for positive errors.
 Rgb diverging(double t) {
-    static constexpr Rgb kStops[] = {{5, 48, 97},    {33, 102, 172}, {67, 147, 195},
+    static constexpr Rgb kStops[] = {{5, 48, 97},     {33, 102, 172},  {67, 147, 195},
                                      {146, 197, 222}, {209, 229, 240}, {247, 247, 247},
                                      {253, 219, 199}, {244, 165, 130}, {214, 96, 77},
                                      {178, 24, 43},   {103, 0, 31}};
@@ -163,14 +163,17 @@ RgbaImage render_error_map(std::span<const double> e, int width, int height, dou
     for (int y = 0; y < mh; ++y) {
         const int row = std::min(height - 1, int(y / s));
         for (int x = 0; x < mw; ++x) {
-            const double v = e[size_t(row) * size_t(width) + size_t(std::min(width - 1, int(x / s)))];
-            cv.set(left + x, top + y, std::isfinite(v) ? diverging(0.5 + 0.5 * v / limit_m) : kNoData);
+            const double v =
+                e[size_t(row) * size_t(width) + size_t(std::min(width - 1, int(x / s)))];
+            cv.set(left + x, top + y,
+                   std::isfinite(v) ? diverging(0.5 + 0.5 * v / limit_m) : kNoData);
         }
     }
     cv.rect(left - 1, top - 1, left + mw + 1, top + mh + 1, kBlack);
     // Colour bar: +limit at the top.
     for (int y = 0; y < bar_h; ++y)
-        cv.fill(bar_x, top + y, bar_x + bar_w, top + y + 1, diverging(1.0 - double(y) / (bar_h - 1)));
+        cv.fill(bar_x, top + y, bar_x + bar_w, top + y + 1,
+                diverging(1.0 - double(y) / (bar_h - 1)));
     cv.rect(bar_x - 1, top - 1, bar_x + bar_w + 1, top + bar_h + 1, kBlack);
     double step = 0;
     for (double t : ticks(-limit_m, limit_m, 4, &step)) {
@@ -180,14 +183,15 @@ RgbaImage render_error_map(std::span<const double> e, int width, int height, dou
     }
     cv.text(bar_x + bar_w / 2, top - 24, "(m)", 1);
     cv.text(left, top + std::max(mh, bar_h) + 16,
-            fmt::format("grey: no data   colour limits: p95 |e| = {:.3f} m", limit_m));
+            fmt::format("grey: no data   colour limits: +-{:.3f} m (p95 |e|, at least 0.001 m)",
+                        limit_m));
     return cv.take();
 }
 
 RgbaImage render_error_histogram(std::span<const double> e, double limit_m,
                                  const std::string& title) {
-    constexpr int kBins = 60, kW = 680, kH = 460;
-    constexpr int x0 = 90, x1 = 650, y0 = 50, y1 = 380;  // plot area
+    constexpr int kBins = 60, kW = 720, kH = 474;
+    constexpr int x0 = 90, x1 = 650, y0 = 64, y1 = 394;  // plot area
     std::vector<int64_t> count(kBins, 0);
     int64_t outside = 0;
     for (double v : e) {
@@ -204,7 +208,7 @@ RgbaImage render_error_histogram(std::span<const double> e, double limit_m,
     ystep = std::max(ystep, 1.0);
     const double ymax = std::max(double(max_count), yt.empty() ? 1.0 : yt.back());
     Canvas cv(kW, kH);
-    cv.text(x0, 16, title);
+    cv.text(20, 12, title);
     for (int b = 0; b < kBins; ++b) {
         const int bx0 = x0 + (x1 - x0) * b / kBins, bx1 = x0 + (x1 - x0) * (b + 1) / kBins;
         const int by = y1 - int(std::lround(double(count[size_t(b)]) / ymax * (y1 - y0)));
@@ -226,7 +230,8 @@ RgbaImage render_error_histogram(std::span<const double> e, double limit_m,
     cv.text((x0 + x1) / 2, y1 + 34, "error DEM - truth (m)", 1);
     cv.text(x0 - 10, y0 - 22, "cells", 2);
     if (outside > 0)
-        cv.text((x0 + x1) / 2, y1 + 56, fmt::format("{} cells beyond +-{:.3f} m", outside, limit_m), 1);
+        cv.text((x0 + x1) / 2, y1 + 56, fmt::format("{} cells beyond +-{:.3f} m", outside, limit_m),
+                1);
     return cv.take();
 }
 

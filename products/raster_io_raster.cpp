@@ -136,8 +136,8 @@ std::array<double, 2> cell_size_m(const Raster& r) {
         return {px * u, py * u};
     }
     // Geographic, degrees: meridian (M) and prime-vertical (N) radii at the centre latitude.
-    const double lat_rad = (gt[3] + 0.5 * r.width * gt[4] + 0.5 * r.height * gt[5]) *
-                           std::numbers::pi / 180.0;
+    const double lat_rad =
+        (gt[3] + 0.5 * r.width * gt[4] + 0.5 * r.height * gt[5]) * std::numbers::pi / 180.0;
     const double e2 = kWgs84F * (2 - kWgs84F);
     const double w = 1 - e2 * std::sin(lat_rad) * std::sin(lat_rad);
     const double n_m = kWgs84A_m / std::sqrt(w), m_m = kWgs84A_m * (1 - e2) / (w * std::sqrt(w));
@@ -150,7 +150,8 @@ bool same_grid(const Raster& a, const Raster& b) {
     const double tol = 1e-9 * std::max(std::hypot(a.geotransform[1], a.geotransform[4]),
                                        std::hypot(a.geotransform[2], a.geotransform[5]));
     for (int i = 0; i < 6; ++i) {
-        const double t = (i == 0 || i == 3) ? tol : 1e-12 * std::max(1.0, std::abs(a.geotransform[i]));
+        const double t =
+            (i == 0 || i == 3) ? tol : 1e-12 * std::max(1.0, std::abs(a.geotransform[i]));
         if (std::abs(a.geotransform[i] - b.geotransform[i]) > t) return false;
     }
     return same_crs(a.crs, b.crs);
@@ -202,11 +203,16 @@ Raster warp_to_grid(const Raster& src, const Raster& grid) {
     wo->eResampleAlg = GRA_Bilinear;
     wo->eWorkingDataType = GDT_Float64;
     wo->papszWarpOptions = CSLSetNameValue(wo->papszWarpOptions, "INIT_DEST", "NO_DATA");
+    // Plain bilinear from the 4 surrounding source cells even when the source is finer than the
+    // destination (GDAL otherwise widens the kernel by the scale ratio, which averages and no
+    // longer reproduces a plane exactly).
+    wo->papszWarpOptions = CSLSetNameValue(wo->papszWarpOptions, "XSCALE", "1");
+    wo->papszWarpOptions = CSLSetNameValue(wo->papszWarpOptions, "YSCALE", "1");
     wo->pTransformerArg = GDALCreateGenImgProjTransformer2(wo->hSrcDS, wo->hDstDS, nullptr);
     if (!wo->pTransformerArg)
-        throw ExternalError("gdal", "GDALCreateGenImgProjTransformer2",
-                            fmt::format("{} onto {}: {}", src.source, grid.source,
-                                        QuietGdal::last()));
+        throw ExternalError(
+            "gdal", "GDALCreateGenImgProjTransformer2",
+            fmt::format("{} onto {}: {}", src.source, grid.source, QuietGdal::last()));
     wo->pfnTransformer = GDALGenImgProjTransform;  // exact: no approximating transformer
     GDALWarpOperation op;
     if (op.Initialize(wo) != CE_None ||
@@ -214,8 +220,7 @@ Raster warp_to_grid(const Raster& src, const Raster& grid) {
         throw ExternalError("gdal", "GDALWarpOperation", QuietGdal::last());
     out.values.resize(size_t(out.width) * size_t(out.height));
     if (d->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, out.width, out.height, out.values.data(),
-                                      out.width, out.height, GDT_Float64, 0, 0,
-                                      nullptr) != CE_None)
+                                      out.width, out.height, GDT_Float64, 0, 0, nullptr) != CE_None)
         throw ExternalError("gdal", "RasterIO", QuietGdal::last());
     for (double& v : out.values)
         if (!std::isfinite(v)) v = kNan;
@@ -230,8 +235,8 @@ void write_geotiff_f32(const Raster& r, const std::string& path) {
         v[i] = std::isfinite(r.values[i]) ? float(r.values[i]) : float(kGeoTiffNodata);
     char** opts = CSLSetNameValue(nullptr, "COMPRESS", "DEFLATE");
     {
-        DatasetPtr ds(driver("GTiff")->Create(partial.c_str(), r.width, r.height, 1, GDT_Float32,
-                                              opts));
+        DatasetPtr ds(
+            driver("GTiff")->Create(partial.c_str(), r.width, r.height, 1, GDT_Float32, opts));
         CSLDestroy(opts);
         if (!ds) throw ExternalError("gdal", "GTiff Create " + partial, QuietGdal::last());
         std::array<double, 6> gt = r.geotransform;

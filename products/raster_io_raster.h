@@ -19,7 +19,7 @@ struct Raster {
     // GDAL geotransform: x = gt[0] + col·gt[1] + row·gt[2], y = gt[3] + col·gt[4] + row·gt[5]
     // at a cell's top-left corner, in the CRS's axis units.
     std::array<double, 6> geotransform{0, 1, 0, 0, 0, -1};
-    CrsInfo crs;  // empty: the file carries no CRS
+    CrsInfo crs;                 // empty: the file carries no CRS
     std::vector<double> values;  // row-major, row 0 at the top
     std::string source;          // file it came from (for messages)
 
@@ -43,11 +43,13 @@ std::array<double, 2> cell_size_m(const Raster& r);
 // (both empty, or OSR-equivalent).
 bool same_grid(const Raster& a, const Raster& b);
 
-// `src` resampled onto `grid`'s cells and CRS with GDAL's warper (bilinear, exact per-pixel
-// transform, Float64 working type, no-data respected: cells whose source footprint holds no
-// valid value stay NaN). When the grids are the same (same_grid) the values are copied unchanged.
-// CRS policy: both rasters with a CRS → reprojected; neither → both are taken to be in the same
-// local CRS and only the geotransforms are used; exactly one → InputError (cannot be aligned).
+// `src` resampled onto `grid`'s cells and CRS with GDAL's warper (bilinear from the 4 source
+// cells around each destination cell centre, also when the source is finer: XSCALE = YSCALE =
+// 1, no kernel widening; exact per-pixel transform, Float64 working type, no-data respected: cells
+// whose source footprint holds no valid value stay NaN). When the grids are the same (same_grid)
+// the values are copied unchanged. CRS policy: both rasters with a CRS → reprojected; neither →
+// both are taken to be in the same local CRS and only the geotransforms are used; exactly one →
+// InputError (cannot be aligned).
 Raster warp_to_grid(const Raster& src, const Raster& grid);
 
 // Writes `r` as a float32 GeoTIFF (DEFLATE) with its geotransform, CRS and no-data -9999

@@ -7,7 +7,9 @@
 // model (pulse width, bin quantisation) enter the closed forms, never the tolerance.
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <cmath>
+#include <fmt/format.h>
 
 #include "sim/capture/time_binning.h"
 #include "sim/core/units.h"
@@ -93,7 +95,14 @@ INSTANTIATE_TEST_SUITE_P(
     RangeEquation, FlatPlane,
     ::testing::Values(scenario(0.3, 1000, 0.0, 0.5, "gaussian"), scenario(0.8, 2500, 5e-5, 0.3, "top_hat"),
                       scenario(0.05, 500, 2e-4, 1.0, "gaussian"), scenario(0.5, 1500, 0.0, 0.4, "top_hat"),
-                      scenario(1.0, 3000, 1e-5, 0.2, "gaussian")));
+                      scenario(1.0, 3000, 1e-5, 0.2, "gaussian")),
+    [](const ::testing::TestParamInfo<PlaneScenario>& i) {
+        std::string n = fmt::format("rho{}_R{}m_alpha{}_div{}mrad_{}", i.param.reflectance, i.param.range_m,
+                                    i.param.extinction_per_m, i.param.divergence_mrad, i.param.beam);
+        for (char& c : n)
+            if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+        return n;
+    });
 
 TEST(FlatPlane, Sech2PulseKeepsItsWidth) {
     PlaneScenario s;
@@ -164,7 +173,8 @@ TEST_P(TiltedPlane, CountScalesByCosineAndReturnBroadens) {
     EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se);
 }
 
-INSTANTIATE_TEST_SUITE_P(Angles, TiltedPlane, ::testing::Values(20.0, 45.0, 60.0));
+INSTANTIATE_TEST_SUITE_P(Angles, TiltedPlane, ::testing::Values(20.0, 45.0, 60.0),
+                         [](const ::testing::TestParamInfo<double>& i) { return fmt::format("tilt{}deg", int(i.param)); });
 
 // Bi-static: a source offset b across track moves the image centroid by (b/R)/IFOV pixels and
 // the arrival to (|x − s| + |x − rx|)/c.

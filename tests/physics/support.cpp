@@ -48,6 +48,11 @@ std::string plane_scene_json(const PlaneScenario& s) {
                        s.range_m, s.pulses, s.photons, s.seed);
 }
 
+void PrintTo(const PlaneScenario& s, std::ostream* os) {
+    *os << fmt::format("rho {} R {} m alpha {}/m div {} mrad {} tilt {} deg", s.reflectance, s.range_m, s.extinction_per_m,
+                       s.divergence_mrad, s.beam, s.tilt_deg);
+}
+
 std::vector<PulseTally> run_pulses(const std::string& json, int threads) {
     ConfigDocument doc = ConfigDocument::from_text(json, "test-scene.json", ".");
     const sim::SimConfig cfg = sim::read_sim_config(doc.root());

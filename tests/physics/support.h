@@ -7,6 +7,7 @@
 #pragma once
 
 #include <glm/vec3.hpp>
+#include <ostream>
 #include <string>
 #include <vector>
 
@@ -34,6 +35,8 @@ struct PlaneScenario {
 };
 
 std::string plane_scene_json(const PlaneScenario& s);
+// Short form for test output (GoogleTest calls it).
+void PrintTo(const PlaneScenario& s, std::ostream* os);
 
 struct PulseTally {
     double total = 0.0, mean_s = 0.0, var_s = 0.0;  // arrival after emission, bin centres
