@@ -461,26 +461,44 @@ std::string_view as_text(const LasVlr& v) {
     return std::string_view(reinterpret_cast<const char*>(v.data.data()), v.data.size());
 }
 
+CrsInfo crs_from_key_vlrs(const LasHeader& h, const LasVlr& keys, const std::string& name) {
+    std::vector<uint16_t> directory(keys.data.size() / 2);
+    std::memcpy(directory.data(), keys.data.data(), directory.size() * 2);
+    std::vector<double> doubles;
+    if (const LasVlr* d = h.find_vlr(kProjectionUserId, kGeoDoubleParamsRecordId)) {
+        doubles.resize(d->data.size() / 8);
+        std::memcpy(doubles.data(), d->data.data(), doubles.size() * 8);
+    }
+    std::string_view ascii;
+    if (const LasVlr* a = h.find_vlr(kProjectionUserId, kGeoAsciiParamsRecordId)) ascii = as_text(*a);
+    return crs_from_geotiff_keys(directory, doubles, ascii, name);
+}
+
 void interpret_crs(LasHeader& h, const std::string& name) {
+    const LasVlr* keys = h.find_vlr(kProjectionUserId, kGeoKeyDirectoryRecordId);
     if (const LasVlr* wkt = h.find_vlr(kProjectionUserId, kWktRecordId)) {
         h.crs_source = fmt::format("{} {} WKT {}", kProjectionUserId, kWktRecordId,
                                    wkt->extended ? "EVLR" : "VLR");
         h.crs = crs_from_wkt(as_text(*wkt), name, h.crs_source);
+        // An ESRI-flavoured WKT often carries no authority code that OSR can match; GeoTIFF keys
+        // of the same file may (autzen_trim.las: EPSG:2994). Take their code when they describe
+        // a CRS with the same linear unit; never let broken keys spoil a readable WKT.
+        if (!h.crs.epsg && keys) {
+            try {
+                const CrsInfo k = crs_from_key_vlrs(h, *keys, name);
+                if (k.epsg && k.horizontal_unit == h.crs.horizontal_unit) {
+                    h.crs.epsg = k.epsg;
+                    if (!h.crs.horizontal_epsg) h.crs.horizontal_epsg = k.horizontal_epsg;
+                    h.crs_source += " (EPSG code from the GeoTIFF keys)";
+                }
+            } catch (const InputError&) {
+            }
+        }
         return;
     }
-    if (const LasVlr* keys = h.find_vlr(kProjectionUserId, kGeoKeyDirectoryRecordId)) {
-        std::vector<uint16_t> directory(keys->data.size() / 2);
-        std::memcpy(directory.data(), keys->data.data(), directory.size() * 2);
-        std::vector<double> doubles;
-        if (const LasVlr* d = h.find_vlr(kProjectionUserId, kGeoDoubleParamsRecordId)) {
-            doubles.resize(d->data.size() / 8);
-            std::memcpy(doubles.data(), d->data.data(), doubles.size() * 8);
-        }
-        std::string_view ascii;
-        if (const LasVlr* a = h.find_vlr(kProjectionUserId, kGeoAsciiParamsRecordId))
-            ascii = as_text(*a);
+    if (keys) {
         h.crs_source = fmt::format("{} GeoTIFF keys", kProjectionUserId);
-        h.crs = crs_from_geotiff_keys(directory, doubles, ascii, name);
+        h.crs = crs_from_key_vlrs(h, *keys, name);
         return;
     }
     if (const LasVlr* wkt = h.find_vlr("liblas", kWktRecordId)) {

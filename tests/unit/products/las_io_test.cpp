@@ -424,8 +424,15 @@ TEST(LasReader, AutzenIsOregonLambertInFeetWithReadmeCounts) {
         EXPECT_EQ(h.scale, glm::dvec3(0.01));
         expect_bounds(h, {636001.76, 848935.20, 406.26}, {637179.22, 849497.90, 520.51}, 0.005);
         EXPECT_NE(h.crs.wkt.find("Lambert_Conformal_Conic_2SP"), std::string::npos);
-        EXPECT_EQ(h.crs_source, "LASF_Projection 2112 WKT VLR");
-        EXPECT_TRUE(!h.crs.epsg || *h.crs.epsg == 2994);
+        // The 1.2 file also has GeoTIFF keys, which name EPSG:2994; the 1.4 file has only the
+        // ESRI-style WKT, which OSR cannot match to a code.
+        if (std::string(name) == "autzen_trim.las") {
+            EXPECT_EQ(h.crs_source, "LASF_Projection 2112 WKT VLR (EPSG code from the GeoTIFF keys)");
+            EXPECT_EQ(h.crs.epsg, 2994);
+        } else {
+            EXPECT_EQ(h.crs_source, "LASF_Projection 2112 WKT VLR");
+            EXPECT_TRUE(!h.crs.epsg || *h.crs.epsg == 2994);
+        }
         EXPECT_TRUE(h.crs.projected);
         EXPECT_EQ(h.crs.horizontal_unit, CrsUnit::kFoot);
         EXPECT_STREQ(crs_unit_name(h.crs.horizontal_unit), "foot");
