@@ -1,4 +1,5 @@
 #include "products/raster_io.h"
+#include "products/raster_io_gdal.h"
 
 #include <cpl_conv.h>
 #include <cpl_error.h>
@@ -32,21 +33,7 @@ constexpr uint16_t kUserDefined = 32767;
 constexpr double kUsSurveyFoot_m = 1200.0 / 3937.0;
 constexpr double kFoot_m = 0.3048;
 
-// Silences GDAL's default stderr handler for one call and keeps its last message.
-class QuietGdal {
-  public:
-    QuietGdal() {
-        CPLPushErrorHandler(CPLQuietErrorHandler);
-        CPLErrorReset();
-    }
-    ~QuietGdal() { CPLPopErrorHandler(); }
-    QuietGdal(const QuietGdal&) = delete;
-    QuietGdal& operator=(const QuietGdal&) = delete;
-    static std::string last_message() {
-        const char* m = CPLGetLastErrorMsg();
-        return m && *m ? std::string(m) : std::string("no message");
-    }
-};
+using gdal::QuietGdal;
 
 std::optional<int> epsg_authority_of(const OGRSpatialReference& srs, const char* node) {
     const char* name = srs.GetAuthorityName(node);

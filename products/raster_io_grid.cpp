@@ -13,15 +13,13 @@
 
 #include "products/dem.h"
 #include "products/las_io.h"
+#include "products/raster_io_gdal.h"
 #include "sim/core/error.h"
 
 namespace photongate::products {
 namespace {
 
-void register_gdal() {
-    static std::once_flag once;
-    std::call_once(once, [] { GDALAllRegister(); });
-}
+void register_gdal() { gdal::ensure_registered(); }
 
 // GDAL grid with an algorithm string ("linear:radius=0:nodata=-9999"); `z` receives rows
 // north to south.

@@ -1,4 +1,5 @@
 #include "products/raster_io_raster.h"
+#include "products/raster_io_gdal.h"
 
 #include <cpl_conv.h>
 #include <cpl_error.h>
@@ -25,26 +26,9 @@ constexpr double kGeoTiffNodata = -9999.0;
 constexpr double kWgs84A_m = 6378137.0;
 constexpr double kWgs84F = 1.0 / 298.257223563;
 
-void ensure_gdal() {
-    static std::once_flag once;
-    std::call_once(once, [] { GDALAllRegister(); });
-}
+void ensure_gdal() { gdal::ensure_registered(); }
 
-// Silences GDAL's stderr handler for a scope and keeps its last message.
-class QuietGdal {
-  public:
-    QuietGdal() {
-        CPLPushErrorHandler(CPLQuietErrorHandler);
-        CPLErrorReset();
-    }
-    ~QuietGdal() { CPLPopErrorHandler(); }
-    QuietGdal(const QuietGdal&) = delete;
-    QuietGdal& operator=(const QuietGdal&) = delete;
-    static std::string last() {
-        const char* m = CPLGetLastErrorMsg();
-        return m && *m ? std::string(m) : std::string("no message");
-    }
-};
+using gdal::QuietGdal;
 
 struct CloseDataset {
     void operator()(GDALDataset* d) const {
@@ -63,7 +47,7 @@ GDALDriver* driver(const char* name) {
 // A MEM Float64 copy of `r` (NaN no-data).
 DatasetPtr to_mem(const Raster& r) {
     DatasetPtr ds(driver("MEM")->Create("", r.width, r.height, 1, GDT_Float64, nullptr));
-    if (!ds) throw ExternalError("gdal", "MEM Create", QuietGdal::last());
+    if (!ds) throw ExternalError("gdal", "MEM Create", QuietGdal::last_message());
     std::array<double, 6> gt = r.geotransform;
     ds->SetGeoTransform(gt.data());
     if (!r.crs.empty()) ds->SetProjection(r.crs.wkt.c_str());
@@ -72,7 +56,7 @@ DatasetPtr to_mem(const Raster& r) {
     if (!r.values.empty() &&
         band->RasterIO(GF_Write, 0, 0, r.width, r.height, const_cast<double*>(r.values.data()),
                        r.width, r.height, GDT_Float64, 0, 0, nullptr) != CE_None)
-        throw ExternalError("gdal", "RasterIO", QuietGdal::last());
+        throw ExternalError("gdal", "RasterIO", QuietGdal::last_message());
     return ds;
 }
 
@@ -98,7 +82,7 @@ Raster read_raster(const std::string& path) {
     QuietGdal quiet;
     DatasetPtr ds(GDALDataset::FromHandle(
         GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr, nullptr)));
-    if (!ds) throw InputError(path, "cannot open as a raster: " + QuietGdal::last());
+    if (!ds) throw InputError(path, "cannot open as a raster: " + QuietGdal::last_message());
     if (ds->GetRasterCount() < 1) throw InputError(path, "raster has no band");
     Raster r;
     r.source = path;
@@ -114,7 +98,7 @@ Raster read_raster(const std::string& path) {
     r.values.resize(size_t(r.width) * size_t(r.height));
     if (band->RasterIO(GF_Read, 0, 0, r.width, r.height, r.values.data(), r.width, r.height,
                        GDT_Float64, 0, 0, nullptr) != CE_None)
-        throw InputError(path, "cannot read band 1: " + QuietGdal::last());
+        throw InputError(path, "cannot read band 1: " + QuietGdal::last_message());
     if (has_nodata && !std::isnan(nodata))
         for (double& v : r.values)
             if (v == nodata) v = kNan;
@@ -212,16 +196,16 @@ Raster warp_to_grid(const Raster& src, const Raster& grid) {
     if (!wo->pTransformerArg)
         throw ExternalError(
             "gdal", "GDALCreateGenImgProjTransformer2",
-            fmt::format("{} onto {}: {}", src.source, grid.source, QuietGdal::last()));
+            fmt::format("{} onto {}: {}", src.source, grid.source, QuietGdal::last_message()));
     wo->pfnTransformer = GDALGenImgProjTransform;  // exact: no approximating transformer
     GDALWarpOperation op;
     if (op.Initialize(wo) != CE_None ||
         op.ChunkAndWarpImage(0, 0, out.width, out.height) != CE_None)
-        throw ExternalError("gdal", "GDALWarpOperation", QuietGdal::last());
+        throw ExternalError("gdal", "GDALWarpOperation", QuietGdal::last_message());
     out.values.resize(size_t(out.width) * size_t(out.height));
     if (d->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, out.width, out.height, out.values.data(),
                                       out.width, out.height, GDT_Float64, 0, 0, nullptr) != CE_None)
-        throw ExternalError("gdal", "RasterIO", QuietGdal::last());
+        throw ExternalError("gdal", "RasterIO", QuietGdal::last_message());
     for (double& v : out.values)
         if (!std::isfinite(v)) v = kNan;
     return out;
@@ -238,7 +222,7 @@ void write_geotiff_f32(const Raster& r, const std::string& path) {
         DatasetPtr ds(
             driver("GTiff")->Create(partial.c_str(), r.width, r.height, 1, GDT_Float32, opts));
         CSLDestroy(opts);
-        if (!ds) throw ExternalError("gdal", "GTiff Create " + partial, QuietGdal::last());
+        if (!ds) throw ExternalError("gdal", "GTiff Create " + partial, QuietGdal::last_message());
         std::array<double, 6> gt = r.geotransform;
         ds->SetGeoTransform(gt.data());
         if (!r.crs.empty()) ds->SetProjection(r.crs.wkt.c_str());
@@ -246,10 +230,10 @@ void write_geotiff_f32(const Raster& r, const std::string& path) {
         band->SetNoDataValue(kGeoTiffNodata);
         if (band->RasterIO(GF_Write, 0, 0, r.width, r.height, v.data(), r.width, r.height,
                            GDT_Float32, 0, 0, nullptr) != CE_None)
-            throw ExternalError("gdal", "RasterIO " + partial, QuietGdal::last());
+            throw ExternalError("gdal", "RasterIO " + partial, QuietGdal::last_message());
     }  // closed (flushed) here
     if (CPLGetLastErrorType() >= CE_Failure)
-        throw ExternalError("gdal", "GTiff write " + partial, QuietGdal::last());
+        throw ExternalError("gdal", "GTiff write " + partial, QuietGdal::last_message());
     rename_into_place(partial, path);
 }
 
@@ -257,17 +241,17 @@ void write_png(const RgbaImage& image, const std::string& path) {
     QuietGdal quiet;
     const std::string partial = path + ".partial";
     DatasetPtr mem(driver("MEM")->Create("", image.width, image.height, 4, GDT_Byte, nullptr));
-    if (!mem) throw ExternalError("gdal", "MEM Create", QuietGdal::last());
+    if (!mem) throw ExternalError("gdal", "MEM Create", QuietGdal::last_message());
     int bands[] = {1, 2, 3, 4};
     if (mem->RasterIO(GF_Write, 0, 0, image.width, image.height,
                       const_cast<uint8_t*>(image.rgba.data()), image.width, image.height, GDT_Byte,
                       4, bands, 4, GSpacing(4) * image.width, 1, nullptr) != CE_None)
-        throw ExternalError("gdal", "RasterIO", QuietGdal::last());
+        throw ExternalError("gdal", "RasterIO", QuietGdal::last_message());
     mem->GetRasterBand(4)->SetColorInterpretation(GCI_AlphaBand);
     {
         DatasetPtr png(driver("PNG")->CreateCopy(partial.c_str(), mem.get(), FALSE, nullptr,
                                                  nullptr, nullptr));
-        if (!png) throw ExternalError("gdal", "PNG CreateCopy " + partial, QuietGdal::last());
+        if (!png) throw ExternalError("gdal", "PNG CreateCopy " + partial, QuietGdal::last_message());
     }
     std::error_code ec;
     std::filesystem::remove(partial + ".aux.xml", ec);
