@@ -13,6 +13,10 @@ struct PointsArgs {
     std::string detections, output, crs, las_version = "1.4";
     int64_t point_format = -1;
     bool signal_only = false;
+    double denoise_radius = 0.0;
+    int64_t denoise_min_neighbors = 2;
+    bool ground = false;
+    double ground_cell = 1.0, ground_window = 20.0, ground_slope = 1.0, ground_initial = 0.5, ground_max = 3.0;
 };
 
 int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
@@ -35,10 +39,30 @@ int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
     } else {
         throw UsageError("--las-version " + a.las_version + ": must be 1.4 or 1.2");
     }
+    if (a.denoise_radius < 0 || a.denoise_radius > 1e4)
+        throw UsageError(fmt::format("--denoise-radius {}: must be in [0, 1e4] (0 = no noise filter)", a.denoise_radius));
+    if (a.denoise_radius > 0) {
+        if (a.denoise_min_neighbors < 1 || a.denoise_min_neighbors > 1000)
+            throw UsageError(fmt::format("--denoise-min-neighbors {}: must be in [1, 1000]", a.denoise_min_neighbors));
+        opt.denoise_radius = a.denoise_radius;
+        opt.denoise_min_neighbors = int(a.denoise_min_neighbors);
+    }
+    if (a.ground) {
+        for (auto [v, name] : {std::pair{a.ground_cell, "--ground-cell"}, {a.ground_window, "--ground-max-window"},
+                               {a.ground_initial, "--ground-initial-distance"}, {a.ground_max, "--ground-max-distance"}})
+            if (!(v > 0) || v > 1e4) throw UsageError(fmt::format("{} {}: must be in (0, 1e4]", name, v));
+        if (!(a.ground_slope > 0) || a.ground_slope > 100)
+            throw UsageError(fmt::format("--ground-slope {}: must be in (0, 100]", a.ground_slope));
+        opt.ground = products::GroundParams{a.ground_cell, a.ground_window, a.ground_slope, a.ground_initial, a.ground_max, false};
+    }
     Progress progress("points", "detections", 0, false);
     const products::PointsStats st = products::run_points(opt, progress);
     log::info("points", "{} points of {} detections -> {} ({}, LAS {}, format {}); sidecar {}.json; wall {:.2f} s",
               st.points, st.detections, a.output, st.crs_name, a.las_version, opt.point_format, a.output, st.wall_s);
+    if (opt.denoise_radius)
+        log::info("points", "noise filter: {} points to class 7, precision {:.4f}, recall {:.4f} (against the truth labels)",
+                  st.noise_removed, st.noise_precision, st.noise_recall);
+    if (opt.ground) log::info("points", "ground filter: {} points to class 2", st.ground);
     return 0;
 }
 
@@ -56,6 +80,14 @@ CommandSpec points_command(GlobalOptions& g) {
         {"--las-version", "1.4 (formats 6-8) or 1.2 (formats 1, 3)", &a.las_version, false},
         {"--point-format", "LAS point format (default 6 for 1.4, 1 for 1.2)", &a.point_format, false},
         {"--signal-only", "keep only detections whose truth label is signal", &a.signal_only, false},
+        {"--denoise-radius", "density noise filter radius in CRS units (0 = off); removed points get class 7", &a.denoise_radius, false},
+        {"--denoise-min-neighbors", "neighbours within the radius a point needs to be kept", &a.denoise_min_neighbors, false},
+        {"--ground", "classify ground (class 2) with the approximate progressive morphological filter", &a.ground, false},
+        {"--ground-cell", "ground filter grid cell, CRS units", &a.ground_cell, false},
+        {"--ground-max-window", "largest object the ground filter removes, CRS units", &a.ground_window, false},
+        {"--ground-slope", "terrain slope the ground filter tolerates (rise/run)", &a.ground_slope, false},
+        {"--ground-initial-distance", "height above the opened surface still ground, CRS units", &a.ground_initial, false},
+        {"--ground-max-distance", "largest such height, CRS units", &a.ground_max, false},
     };
     c.run = [&g] { return run_points_command(a, g); };
     return c;

@@ -1,10 +1,14 @@
 # photongate_products: georeferencing, LAS I/O, PCL filters, GDAL DEMs, accuracy (issue 5).
-# So far: LAS reading/writing (las_io), the GDAL/OSR wrapper for CRSs (raster_io*),
-# georeferencing (georef) and the points stage. products/ may use only sim/core and the record
-# headers (STYLE §1); GDAL stays private.
+# LAS reading/writing (las_io), the GDAL/OSR wrapper (raster_io*), georeferencing (georef), the
+# points stage, PCL filters (point_cloud, ground), DEMs and accuracy. products/ may use only
+# sim/core and the record headers (STYLE §1); GDAL and PCL stay private.
+find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree filters segmentation)
 add_library(photongate_products STATIC
-  georef.cpp las_io.cpp points_stage.cpp raster_io.cpp raster_io_grid.cpp raster_io_transform.cpp
-  accuracy.cpp error_plots.cpp raster_io_raster.cpp)
+  accuracy.cpp error_plots.cpp georef.cpp ground.cpp las_io.cpp point_cloud.cpp points_stage.cpp
+  raster_io.cpp raster_io_grid.cpp raster_io_raster.cpp raster_io_transform.cpp)
 target_link_libraries(photongate_products
   PUBLIC photongate_detect_records photongate_records photongate_core
-  PRIVATE GDAL::GDAL nlohmann_json::nlohmann_json)
+  PRIVATE GDAL::GDAL nlohmann_json::nlohmann_json pcl_common pcl_kdtree pcl_filters pcl_segmentation)
+# PCL headers are included only by point_cloud.cpp and ground.cpp (STYLE §1).
+target_include_directories(photongate_products SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+target_compile_definitions(photongate_products PRIVATE ${PCL_DEFINITIONS})

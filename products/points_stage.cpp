@@ -11,6 +11,7 @@
 #include "detect/detect_records.h"
 #include "products/georef.h"
 #include "products/las_io.h"
+#include "products/point_cloud.h"
 #include "products/raster_io.h"
 #include "products/raster_io_transform.h"
 #include "sim/core/error.h"
@@ -52,11 +53,35 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     w.extra_fields = {label};
     // Offsets near the data keep 1 mm steps inside int32: use the first point's position.
     std::vector<glm::dvec3> xyz;
+    std::vector<uint8_t> is_noise_truth;
     xyz.reserve(det.detections().size());
     for (const auto& d : det.detections()) {
         if (opt.signal_only && d.label != detect::Label::kSignal) continue;
         const glm::dvec3 p_enu = georeference(geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], d.time_s);
         xyz.push_back(to_crs(frame.geodetic_from_enu(p_enu)));
+        is_noise_truth.push_back(d.label != detect::Label::kSignal);
+    }
+    // Classes: 7 noise (density filter), 2 ground, 1 the rest.
+    std::vector<uint8_t> cls(xyz.size(), 1);
+    PointsStats st;
+    if (opt.denoise_radius) {
+        const auto keep = density_filter_keep(xyz, *opt.denoise_radius, opt.denoise_min_neighbors);
+        uint64_t tp = 0, noise = 0;
+        for (size_t i = 0; i < xyz.size(); ++i) {
+            noise += is_noise_truth[i];
+            if (!keep[i]) cls[i] = 7, ++st.noise_removed, tp += is_noise_truth[i];
+        }
+        st.noise_precision = st.noise_removed ? double(tp) / st.noise_removed : 1.0;
+        st.noise_recall = noise ? double(tp) / noise : 1.0;
+    }
+    if (opt.ground) {
+        std::vector<glm::dvec3> kept;
+        std::vector<size_t> index;
+        for (size_t i = 0; i < xyz.size(); ++i)
+            if (cls[i] != 7) kept.push_back(xyz[i]), index.push_back(i);
+        const auto g = classify_ground(kept, *opt.ground);
+        for (size_t k = 0; k < kept.size(); ++k)
+            if (g[k]) cls[index[k]] = 2, ++st.ground;
     }
     if (!xyz.empty()) w.offset = glm::round(xyz.front() / 1000.0) * 1000.0;
     w.scale = glm::dvec3(crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001, crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001, 0.001);
@@ -79,7 +104,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
         const double limit = opt.las_minor >= 4 ? 179.99 * kDegToRad : 90.0 * kDegToRad;  // what the formats hold
         p.scan_angle_rad = std::clamp(std::atan2(axis.y, axis.z), -limit, limit);
         p.point_source_id = uint16_t(std::max(0, r.flight_line));
-        p.classification = 1;  // unclassified: no ground filter yet
+        p.classification = cls[k - 1];
         extra[0] = uint8_t(d.label);
         writer.write(p, extra);
     }
@@ -94,12 +119,21 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     side["trajectory"] = "reported";
     side["signal_only"] = opt.signal_only;
     side["filters"] = nlohmann::json::array();
+    if (opt.denoise_radius)
+        side["filters"].push_back({{"type", "density_noise"}, {"radius", *opt.denoise_radius},
+                                   {"min_neighbors", opt.denoise_min_neighbors}, {"removed", st.noise_removed},
+                                   {"precision_vs_truth", st.noise_precision}, {"recall_vs_truth", st.noise_recall},
+                                   {"class", 7}});
+    if (opt.ground)
+        side["filters"].push_back({{"type", opt.ground->exact ? "progressive_morphological" : "approximate_progressive_morphological"},
+                                   {"cell_size", opt.ground->cell_size}, {"max_window_size", opt.ground->max_window_size},
+                                   {"slope", opt.ground->slope}, {"initial_distance", opt.ground->initial_distance},
+                                   {"max_distance", opt.ground->max_distance}, {"ground_points", st.ground}, {"class", 2}});
     side["points"] = k;
     side["intensity_scale_per_amplitude"] = amp_scale;
     side["z"] = "WGS84 ellipsoidal height in the CRS's vertical unit";
     std::ofstream(opt.output.string() + ".json") << side.dump(2) << "\n";
 
-    PointsStats st;
     st.detections = det.detections().size();
     st.points = k;
     st.crs_name = crs.epsg ? fmt::format("EPSG:{}", *crs.epsg) : std::string("custom CRS");

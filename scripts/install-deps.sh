@@ -11,6 +11,7 @@ pkgs=(
   build-essential cmake ninja-build ccache pkg-config git
   libembree-dev            # ray tracing (sim/trace)
   libgdal-dev gdal-bin     # rasters, CRS (DEM loading, products)
+  libpcl-dev               # point-cloud filters (products/point_cloud, ground); pulls VTK, Qt, Boost
   libgeographiclib-dev     # geodesy (sim/core/geodesy)
   libglm-dev libeigen3-dev
   libtbb-dev               # threads

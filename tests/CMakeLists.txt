@@ -28,7 +28,7 @@ photongate_test(unit_detect_tests
   SOURCES unit/detect/apd_geiger_test.cpp unit/detect/apd_linear_test.cpp
   LIBS photongate_detect LABELS unit)
 photongate_test(unit_products_tests
-  SOURCES unit/products/las_io_test.cpp unit/products/georef_test.cpp unit/products/dem_test.cpp
+  SOURCES unit/products/las_io_test.cpp unit/products/georef_test.cpp unit/products/dem_test.cpp unit/products/filters_test.cpp
           unit/products/accuracy_test.cpp
   LIBS photongate_products photongate_sim GDAL::GDAL LABELS unit)
 # Real public LAS files (read in place, never copied); the tests skip if the directory is absent.

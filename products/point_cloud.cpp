@@ -1,0 +1,29 @@
+#include "products/point_cloud.h"
+
+#include <pcl/filters/radius_outlier_removal.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include "sim/core/error.h"
+
+namespace photongate::products {
+
+std::vector<uint8_t> density_filter_keep(const std::vector<glm::dvec3>& points, double radius, int min_neighbors) {
+    if (points.empty()) return {};
+    // PCL works in float: shift to the first point so centimetres survive in UTM coordinates.
+    const glm::dvec3 o = points.front();
+    pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+    cloud->reserve(points.size());
+    for (const auto& p : points) cloud->push_back(pcl::PointXYZ(float(p.x - o.x), float(p.y - o.y), float(p.z - o.z)));
+    pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror(/*extract_removed_indices=*/true);
+    ror.setInputCloud(cloud);
+    ror.setRadiusSearch(radius);
+    ror.setMinNeighborsInRadius(min_neighbors);
+    pcl::Indices kept;
+    ror.filter(kept);
+    std::vector<uint8_t> keep(points.size(), 0);
+    for (auto i : kept) keep[size_t(i)] = 1;
+    return keep;
+}
+
+}  // namespace photongate::products

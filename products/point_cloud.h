@@ -1,0 +1,17 @@
+// Point-cloud filters backed by PCL (STYLE §1: PCL stays in products/point_cloud* and ground*;
+// no PCL type in these headers). Coordinates are in the LAS file's CRS units.
+#pragma once
+
+#include <cstdint>
+#include <glm/vec3.hpp>
+#include <vector>
+
+namespace photongate::products {
+
+// Density (coincidence) noise filter for Geiger-mode clouds: a point is kept when at least
+// `min_neighbors` other points lie within `radius` (PCL RadiusOutlierRemoval over a kd-tree).
+// Uniform noise of density λ (points per unit volume) survives with probability
+// P(Poisson(λ·4/3·π·r³) ≥ min_neighbors); choose r and the count from the expected noise rate.
+std::vector<uint8_t> density_filter_keep(const std::vector<glm::dvec3>& points, double radius, int min_neighbors);
+
+}  // namespace photongate::products
