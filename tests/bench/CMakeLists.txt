@@ -8,3 +8,7 @@ target_include_directories(bench_sim_pulse PRIVATE ${PHOTONGATE_INCLUDE_ROOT})
 target_compile_definitions(bench_sim_pulse PRIVATE
   PHOTONGATE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
   PHOTONGATE_GIT_COMMIT="${PHOTONGATE_GIT_COMMIT}")
+
+add_executable(bench_products_filters bench_products_filters.cpp)
+target_link_libraries(bench_products_filters PRIVATE photongate_products benchmark::benchmark)
+target_include_directories(bench_products_filters PRIVATE ${PHOTONGATE_INCLUDE_ROOT})
