@@ -885,6 +885,12 @@ LasWriter::LasWriter(const std::filesystem::path& path, const LasWriteOptions& o
         h.vlrs.push_back(
             make_vlr(kSpecUserId, kExtraBytesRecordId, "Extra bytes", std::move(data)));
     }
+    for (const LasVlr& v : o.extra_vlrs) {
+        if (v.user_id.size() > 16 || v.description.size() > 32 || v.data.size() > std::numeric_limits<uint16_t>::max())
+            throw InputError(name_, fmt::format("VLR {} {}: user id over 16, description over 32 characters or data over "
+                                                "65535 bytes ({} bytes)", v.user_id, v.record_id, v.data.size()));
+        h.vlrs.push_back(make_vlr(v.user_id, v.record_id, v.description, v.data));
+    }
     uint64_t offset = h.header_size;
     for (LasVlr& v : h.vlrs) {
         v.data_offset = offset + kVlrHeaderSize;

@@ -211,6 +211,9 @@ struct LasWriteOptions {
     // Per-point extra fields, laid out in this order (byte_offset is assigned by the writer) and
     // described by a LASF_Spec record 4 VLR.
     std::vector<ExtraBytesField> extra_fields;
+    // Further VLRs written as given (user_id ≤ 16 characters, description ≤ 32, data ≤ 65535
+    // bytes), after the CRS and extra-bytes records; e.g. photongate's processing record.
+    std::vector<LasVlr> extra_vlrs;
 };
 
 // Writes a LAS file point by point. The file is written as PATH.partial; finish() fills in the

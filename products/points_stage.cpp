@@ -85,6 +85,29 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     }
     if (!xyz.empty()) w.offset = glm::round(xyz.front() / 1000.0) * 1000.0;
     w.scale = glm::dvec3(crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001, crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001, 0.001);
+    // The processing record in the file itself (the sidecar JSON repeats it with the results).
+    nlohmann::json history;
+    history["software"] = "photongate points";
+    history["input"] = opt.detections.filename().string();
+    history["trajectory"] = "reported";
+    history["signal_only"] = opt.signal_only;
+    history["filters"] = nlohmann::json::array();
+    if (opt.denoise_radius)
+        history["filters"].push_back({{"type", "density_noise"}, {"radius", *opt.denoise_radius},
+                                      {"min_neighbors", opt.denoise_min_neighbors}, {"class", 7},
+                                      {"removed", st.noise_removed}, {"precision_vs_truth", st.noise_precision},
+                                      {"recall_vs_truth", st.noise_recall}});
+    if (opt.ground)
+        history["filters"].push_back({{"type", opt.ground->exact ? "progressive_morphological" : "approximate_progressive_morphological"},
+                                      {"cell_size", opt.ground->cell_size}, {"max_window_size", opt.ground->max_window_size},
+                                      {"slope", opt.ground->slope}, {"class", 2}, {"ground_points", st.ground}});
+    const std::string history_text = history.dump();
+    LasVlr vlr;
+    vlr.user_id = "photongate";
+    vlr.record_id = 1;
+    vlr.description = "processing history (JSON)";
+    vlr.data.assign(history_text.begin(), history_text.end());
+    if (vlr.data.size() <= 65535) w.extra_vlrs.push_back(vlr);
     LasWriter writer(opt.output, w);
     const uint8_t max_ret = opt.las_minor >= 4 ? 15 : 7;
     size_t k = 0;

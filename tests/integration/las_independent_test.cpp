@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <map>
 #include <sstream>
 
 #include "products/las_io.h"
@@ -105,5 +106,28 @@ TEST(LasIndependent, Las14Format6ReadsTheSameInCopc) { check_against_node("1.4",
 TEST(LasIndependent, Las14Format7ReadsTheSameInCopc) { check_against_node("1.4", 7); }
 TEST(LasIndependent, Las12Format1ReadsTheSameInCopcAndLoadersGl) { check_against_node("1.2", 1); }
 TEST(LasIndependent, Las12Format3ReadsTheSameInCopcAndLoadersGl) { check_against_node("1.2", 3); }
+
+}  // namespace
+
+namespace {
+
+TEST(PointsCli, FiltersClassifyAndAreRecordedInTheFile) {
+    const fs::path las = dir() / "filtered.las";
+    run(std::string(PHOTONGATE_BINARY) + " points " + detections().string() +
+        " --denoise-radius 1.5 --denoise-min-neighbors 3 --ground -q --overwrite -o " + las.string());
+    photongate::products::LasReader r(las);
+    const auto* v = r.header().find_vlr("photongate", 1);
+    ASSERT_NE(v, nullptr);
+    const auto history = nlohmann::json::parse(std::string(v->data.begin(), v->data.end()));
+    ASSERT_EQ(history["filters"].size(), 2u);
+    EXPECT_EQ(history["filters"][0]["type"], "density_noise");
+    EXPECT_EQ(history["filters"][1]["type"], "approximate_progressive_morphological");
+    std::map<int, uint64_t> classes;
+    for (const auto& p : r.read_all()) ++classes[p.classification];
+    EXPECT_GT(classes[2], 0u);
+    EXPECT_EQ(classes[7], history["filters"][0]["removed"].get<uint64_t>());
+    const auto side = nlohmann::json::parse(std::ifstream(las.string() + ".json"));
+    EXPECT_EQ(side["filters"][0]["removed"], history["filters"][0]["removed"]);
+}
 
 }  // namespace
