@@ -38,7 +38,7 @@ photongate_test(physics_tests
   SOURCES physics/range_equation_test.cpp physics/multibounce_test.cpp physics/geometry_test.cpp physics/support.cpp
   LIBS photongate_sim TBB::tbb LABELS physics)
 photongate_test(integration_tests
-  SOURCES integration/cli_test.cpp integration/detect_cli_test.cpp integration/las_independent_test.cpp
+  SOURCES integration/cli_test.cpp integration/detect_cli_test.cpp integration/las_independent_test.cpp integration/real_las_test.cpp
   LIBS photongate_sim photongate_detect photongate_products LABELS integration)
 
 if(PHOTONGATE_BUILD_BENCH)
