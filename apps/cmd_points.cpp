@@ -16,6 +16,7 @@ struct PointsArgs {
     double denoise_radius = 0.0;
     int64_t denoise_min_neighbors = 2;
     bool ground = false;
+    double thin_voxel = 0.0;
     double ground_cell = 1.0, ground_window = 20.0, ground_slope = 1.0, ground_initial = 0.5, ground_max = 3.0;
 };
 
@@ -55,6 +56,8 @@ int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
             throw UsageError(fmt::format("--ground-slope {}: must be in (0, 100]", a.ground_slope));
         opt.ground = products::GroundParams{a.ground_cell, a.ground_window, a.ground_slope, a.ground_initial, a.ground_max, false};
     }
+    if (a.thin_voxel < 0 || a.thin_voxel > 1e4) throw UsageError(fmt::format("--thin-voxel {}: must be in [0, 1e4] (0 = off)", a.thin_voxel));
+    if (a.thin_voxel > 0) opt.thin_voxel = a.thin_voxel;
     Progress progress("points", "detections", 0, false);
     const products::PointsStats st = products::run_points(opt, progress);
     log::info("points", "{} points of {} detections -> {} ({}, LAS {}, format {}); sidecar {}.json; wall {:.2f} s",
@@ -88,6 +91,7 @@ CommandSpec points_command(GlobalOptions& g) {
         {"--ground-slope", "terrain slope the ground filter tolerates (rise/run)", &a.ground_slope, false},
         {"--ground-initial-distance", "height above the opened surface still ground, CRS units", &a.ground_initial, false},
         {"--ground-max-distance", "largest such height, CRS units", &a.ground_max, false},
+        {"--thin-voxel", "keep one point per voxel of this side (CRS units; 0 = off)", &a.thin_voxel, false},
     };
     c.run = [&g] { return run_points_command(a, g); };
     return c;

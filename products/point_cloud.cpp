@@ -1,6 +1,7 @@
 #include "products/point_cloud.h"
 
 #include <pcl/filters/radius_outlier_removal.h>
+#include <pcl/filters/uniform_sampling.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 
@@ -8,13 +9,35 @@
 
 namespace photongate::products {
 
-std::vector<uint8_t> density_filter_keep(const std::vector<glm::dvec3>& points, double radius, int min_neighbors) {
-    if (points.empty()) return {};
-    // PCL works in float: shift to the first point so centimetres survive in UTM coordinates.
+namespace {
+
+// PCL works in float: shift to the first point so centimetres survive in UTM coordinates.
+pcl::PointCloud<pcl::PointXYZ>::Ptr to_cloud(const std::vector<glm::dvec3>& points) {
     const glm::dvec3 o = points.front();
     pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
     cloud->reserve(points.size());
     for (const auto& p : points) cloud->push_back(pcl::PointXYZ(float(p.x - o.x), float(p.y - o.y), float(p.z - o.z)));
+    return cloud;
+}
+
+}  // namespace
+
+std::vector<uint8_t> voxel_thin_keep(const std::vector<glm::dvec3>& points, double voxel) {
+    if (points.empty()) return {};
+    const auto cloud = to_cloud(points);
+    pcl::UniformSampling<pcl::PointXYZ> us(/*extract_removed_indices=*/true);
+    us.setInputCloud(cloud);
+    us.setRadiusSearch(voxel);
+    pcl::PointCloud<pcl::PointXYZ> out;
+    us.filter(out);
+    std::vector<uint8_t> keep(points.size(), 1);
+    for (auto i : *us.getRemovedIndices()) keep[size_t(i)] = 0;
+    return keep;
+}
+
+std::vector<uint8_t> density_filter_keep(const std::vector<glm::dvec3>& points, double radius, int min_neighbors) {
+    if (points.empty()) return {};
+    const auto cloud = to_cloud(points);
     pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror(/*extract_removed_indices=*/true);
     ror.setInputCloud(cloud);
     ror.setRadiusSearch(radius);

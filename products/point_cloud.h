@@ -14,4 +14,8 @@ namespace photongate::products {
 // P(Poisson(λ·4/3·π·r³) ≥ min_neighbors); choose r and the count from the expected noise rate.
 std::vector<uint8_t> density_filter_keep(const std::vector<glm::dvec3>& points, double radius, int min_neighbors);
 
+// Voxel thinning: keeps, in each cube of side `voxel`, the one point nearest the cube's centre
+// (PCL UniformSampling), so kept points are original points with all their attributes.
+std::vector<uint8_t> voxel_thin_keep(const std::vector<glm::dvec3>& points, double voxel);
+
 }  // namespace photongate::products

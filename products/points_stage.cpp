@@ -85,6 +85,10 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     }
     if (!xyz.empty()) w.offset = glm::round(xyz.front() / 1000.0) * 1000.0;
     w.scale = glm::dvec3(crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001, crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001, 0.001);
+    // Voxel thinning last: it drops points (the kept ones keep their classes and attributes).
+    std::vector<uint8_t> thin_keep;
+    if (opt.thin_voxel) thin_keep = voxel_thin_keep(xyz, *opt.thin_voxel);
+    uint64_t written = 0;
     // The processing record in the file itself (the sidecar JSON repeats it with the results).
     nlohmann::json history;
     history["software"] = "photongate points";
@@ -101,6 +105,11 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
         history["filters"].push_back({{"type", opt.ground->exact ? "progressive_morphological" : "approximate_progressive_morphological"},
                                       {"cell_size", opt.ground->cell_size}, {"max_window_size", opt.ground->max_window_size},
                                       {"slope", opt.ground->slope}, {"class", 2}, {"ground_points", st.ground}});
+    if (opt.thin_voxel) {
+        uint64_t kept = 0;
+        for (auto v : thin_keep) kept += v;
+        history["filters"].push_back({{"type", "voxel_thinning"}, {"voxel", *opt.thin_voxel}, {"kept", kept}});
+    }
     const std::string history_text = history.dump();
     LasVlr vlr;
     vlr.user_id = "photongate";
@@ -114,10 +123,15 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     std::vector<uint8_t> extra(1);
     for (const auto& d : det.detections()) {
         if (opt.signal_only && d.label != detect::Label::kSignal) continue;
+        if (!thin_keep.empty() && !thin_keep[k]) {
+            ++k;
+            continue;
+        }
         const sim::PulseRecord& r = det.pulses()[d.pulse];
         LasPoint p;
         p.x = xyz[k].x, p.y = xyz[k].y, p.z = xyz[k].z;
         ++k;
+        ++written;
         p.intensity = uint16_t(std::lround(std::min(65535.0, d.amplitude * amp_scale)));
         p.return_number = std::min(d.return_number, max_ret);
         p.number_of_returns = std::min(d.return_count, max_ret);
@@ -141,24 +155,14 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     side["crs_epsg"] = crs.epsg ? nlohmann::json(*crs.epsg) : nlohmann::json();
     side["trajectory"] = "reported";
     side["signal_only"] = opt.signal_only;
-    side["filters"] = nlohmann::json::array();
-    if (opt.denoise_radius)
-        side["filters"].push_back({{"type", "density_noise"}, {"radius", *opt.denoise_radius},
-                                   {"min_neighbors", opt.denoise_min_neighbors}, {"removed", st.noise_removed},
-                                   {"precision_vs_truth", st.noise_precision}, {"recall_vs_truth", st.noise_recall},
-                                   {"class", 7}});
-    if (opt.ground)
-        side["filters"].push_back({{"type", opt.ground->exact ? "progressive_morphological" : "approximate_progressive_morphological"},
-                                   {"cell_size", opt.ground->cell_size}, {"max_window_size", opt.ground->max_window_size},
-                                   {"slope", opt.ground->slope}, {"initial_distance", opt.ground->initial_distance},
-                                   {"max_distance", opt.ground->max_distance}, {"ground_points", st.ground}, {"class", 2}});
-    side["points"] = k;
+    side["filters"] = history["filters"];
+    side["points"] = written;
     side["intensity_scale_per_amplitude"] = amp_scale;
     side["z"] = "WGS84 ellipsoidal height in the CRS's vertical unit";
     std::ofstream(opt.output.string() + ".json") << side.dump(2) << "\n";
 
     st.detections = det.detections().size();
-    st.points = k;
+    st.points = written;
     st.crs_name = crs.epsg ? fmt::format("EPSG:{}", *crs.epsg) : std::string("custom CRS");
     st.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return st;

@@ -27,6 +27,8 @@ struct PointsOptions {
     int denoise_min_neighbors = 2;
     // Ground classification (class 2) of the points the noise filter kept.
     std::optional<GroundParams> ground;
+    // Voxel thinning (after classification): one point per cube of this side, CRS units.
+    std::optional<double> thin_voxel;
 };
 
 struct PointsStats {

@@ -3,6 +3,9 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <glm/common.hpp>
+#include <set>
+#include <tuple>
 #include <vector>
 
 #include "products/ground.h"
@@ -51,6 +54,26 @@ TEST(DensityFilter, KeepsADenseSurface) {
     size_t kept = 0;
     for (auto v : keep) kept += v;
     EXPECT_EQ(kept, pts.size());
+}
+
+TEST(VoxelThinning, KeepsOnePointPerOccupiedVoxel) {
+    Rng rng(9, 0, RngStream::kDetector, 6);
+    std::vector<glm::dvec3> pts;
+    for (int i = 0; i < 20000; ++i) pts.push_back({20 * rng.uniform(), 20 * rng.uniform(), 3 * rng.uniform()});
+    const auto keep = voxel_thin_keep(pts, 1.0);
+    // PCL's voxels are floor(x / side) of its float coordinates, which voxel_thin_keep makes
+    // relative to the first point.
+    const glm::dvec3 o = pts.front();
+    auto cell = [](double v) { return int(std::floor(float(v) * 1.0f)); };
+    std::set<std::tuple<int, int, int>> occupied, kept_voxels;
+    size_t kept = 0;
+    for (size_t i = 0; i < pts.size(); ++i) {
+        const auto v = std::tuple{cell(pts[i].x - o.x), cell(pts[i].y - o.y), cell(pts[i].z - o.z)};
+        occupied.insert(v);
+        if (keep[i]) ++kept, kept_voxels.insert(v);
+    }
+    EXPECT_EQ(kept, occupied.size());        // one per occupied voxel
+    EXPECT_EQ(kept_voxels.size(), kept);     // never two in one voxel
 }
 
 // Terrain z = 3 sin(x/40) cos(y/50) at 2 points/m², with three 12 m × 12 m buildings 8 m tall
