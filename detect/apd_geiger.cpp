@@ -99,8 +99,8 @@ void GeigerStats::merge(const GeigerStats& o) {
     for (int i = 0; i < kLabelCount; ++i) by_label[i] += o.by_label[i];
 }
 
-void GeigerApd::detect_pulse(std::span<const PixelInput> pixels, std::vector<Detection>& out, GeigerStats& stats,
-                             uint32_t* histogram) const {
+void GeigerApd::detect_pulse(std::span<const PixelInput> pixels, std::vector<Detection>& out,
+                             GeigerStats& stats) const {
     const size_t first_out = out.size();
     const double eta = c_.pde * c_.fill_factor;
     if (c_.expected_value) {
@@ -165,10 +165,6 @@ void GeigerApd::detect_pulse(std::span<const PixelInput> pixels, std::vector<Det
         out.push_back({in.pulse, in.row, in.col, t_report, 1.0f, 1, 1, label});
         ++stats.fires;
         ++stats.by_label[int(label)];
-        if (histogram) {
-            const double k = std::floor((t_report - in.gate_start_s) / in.bin_s);
-            if (k >= 0 && k < in.n_bins) ++histogram[size_t(p) * in.n_bins + size_t(k)];
-        }
         ready[p] = ev.t + c_.dead_time_s;
         if (ev.kind == EventKind::kPrimary) {
             const double t = r.next_event(ready[p], g);

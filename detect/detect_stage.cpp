@@ -108,7 +108,7 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
                                                s->detections.clear();
                                                if (g_model) {
                                                    GeigerStats gs;
-                                                   g_model->detect_pulse(s->pixels, s->detections, gs, nullptr);
+                                                   g_model->detect_pulse(s->pixels, s->detections, gs);
                                                } else {
                                                    LinearStats ls;
                                                    const bool wf = linear->waveform_output;

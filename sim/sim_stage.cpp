@@ -217,7 +217,6 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     cp.solvers = &solvers;
     cp.receiver = &rx;
     cp.simulation = &c.simulation;
-    cp.kernel = &impl_->kernel;
     cp.enu_from_rx = enu_from_rx;
     cp.gate_start_s = rec.gate_start_s;
     cp.gate_delta_s = c.instrument.gate.delta_s;

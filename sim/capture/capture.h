@@ -27,7 +27,6 @@ struct CaptureParams {
     const std::vector<RadiometrySolver>* solvers = nullptr;
     const ReceiverConfig* receiver = nullptr;
     const SimulationConfig* simulation = nullptr;
-    const BinKernel* kernel = nullptr;
     RigidTransform enu_from_rx;
     double gate_start_s = 0.0;
     double gate_delta_s = 0.0;

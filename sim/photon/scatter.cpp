@@ -9,7 +9,6 @@ namespace photongate::sim {
 void ForwardStats::merge(const ForwardStats& o) {
     launched += o.launched, rays += o.rays, stored += o.stored, escaped += o.escaped;
     absorbed += o.absorbed, dropped_late += o.dropped_late;
-    launched_weight += o.launched_weight, stored_first_weight += o.stored_first_weight;
 }
 
 namespace {
@@ -47,7 +46,6 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
         cur.rng.emplace_back(p.seed, p.pulse, RngStream::kScatter, first + i);
     }
     stats.launched += count;
-    stats.launched_weight += p.weight_per_photon * count;
     const double alpha = p.scene->atmosphere.extinction_per_m;
     for (uint32_t bounce = 0; bounce < p.max_bounces && !cur.rays.empty(); ++bounce) {
         cur.hits.resize(cur.rays.size());
@@ -70,7 +68,6 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
             }
             out.push(h.p_enu, r.dir_enu, h.n_enu, w, t, h.material, uint8_t(bounce));
             ++stats.stored;
-            if (bounce == 0) stats.stored_first_weight += w;
             if (bounce + 1 >= p.max_bounces) continue;
             const Material& m = p.scene->materials[h.material];
             Rng& rng = cur.rng[k];

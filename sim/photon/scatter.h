@@ -28,7 +28,6 @@ struct ForwardPassParams {
 // Counters; merged across batches by summation.
 struct ForwardStats {
     uint64_t launched = 0, rays = 0, stored = 0, escaped = 0, absorbed = 0, dropped_late = 0;
-    double launched_weight = 0, stored_first_weight = 0;
     void merge(const ForwardStats& o);
 };
 

@@ -75,7 +75,7 @@ TEST(GeigerApd, FirstFireHistogramMatchesPoissonFirstArrival) {
     for (int t = 0; t < trials; ++t) {
         out.clear();
         const PixelInput in = px.input(uint32_t(t));
-        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st, nullptr);
+        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
         ASSERT_LE(out.size(), 1u);
         if (out.empty()) ++counts[px.n_bins];
         else ++counts[size_t((out[0].time_s - px.gate_start_s) / px.bin_s)];
@@ -112,7 +112,7 @@ TEST(GeigerApd, SignalDetectionProbabilityMatchesFouche) {
         for (int t = 0; t < trials; ++t) {
             out.clear();
             const PixelInput in = px.input(uint32_t(t));
-            apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st, nullptr);
+            apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
             hits += !out.empty() && out[0].label == Label::kSignal;
         }
         const double se = std::sqrt(expect * (1 - expect) / trials);
@@ -134,7 +134,7 @@ TEST(GeigerApd, DarkCountRateIsRecoveredWithoutDeadTime) {
     for (int t = 0; t < trials; ++t) {
         out.clear();
         const PixelInput in = px.input(uint32_t(t));
-        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st, nullptr);
+        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
         n += out.size();
         for (const auto& d : out) EXPECT_EQ(d.label, Label::kDark);
     }
@@ -177,7 +177,7 @@ TEST(GeigerApd, DeadTimeCountRateMatchesNonParalyzableModel) {
     for (int t = 0; t < trials; ++t) {
         out.clear();
         const PixelInput in = px.input(uint32_t(t));
-        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st, nullptr);
+        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
         n.push_back(double(out.size()));
         for (size_t i = 1; i < out.size(); ++i) EXPECT_GE(out[i].time_s - out[i - 1].time_s, c.dead_time_s - 1e-15);
     }
@@ -203,7 +203,7 @@ TEST(GeigerApd, CrosstalkFractionIsRecovered) {
             pixels[p] = OnePixel{}.input(uint32_t(t));
             pixels[p].row = p / cols, pixels[p].col = p % cols;
         }
-        apd.detect_pulse(pixels, out, st, nullptr);
+        apd.detect_pulse(pixels, out, st);
     }
     // Each fire triggers each armed 4-neighbour with probability p; a crosstalk fire's own
     // neighbours exclude its (dead) parent: expected crosstalk per primary n̄·p/(1 − 3p), n̄ the
@@ -235,7 +235,7 @@ TEST(GeigerApd, AfterpulsesFollowTheirParentAfterReArming) {
     for (int t = 0; t < 4000; ++t) {
         out.clear();
         const PixelInput in = px.input(uint32_t(t));
-        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st, nullptr);
+        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
         // Parents late in the gate would lose their long-delay afterpulses past its end: keep
         // those with 10 mean delays to spare (truncation e^-10).
         const double t_end = px.gate_start_s + px.n_bins * px.bin_s;
@@ -262,7 +262,7 @@ TEST(GeigerApd, FractionalInputsAreNeitherTruncatedNorOverflowing) {
     for (int t = 0; t < 200; ++t) {
         out.clear();
         const PixelInput in = px.input(uint32_t(t));
-        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st, nullptr);
+        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
         ASSERT_EQ(out.size(), 1u);
         const double k = (out[0].time_s - px.gate_start_s) / px.bin_s;
         // 4e5 expected events in the bin: the first comes within its first 1e-4 of a bin.
@@ -275,7 +275,7 @@ TEST(GeigerApd, FractionalInputsAreNeitherTruncatedNorOverflowing) {
     const GeigerApd ev(c, 1, 1);
     out.clear();
     const PixelInput in = px.input(0);
-    ev.detect_pulse(std::span<const PixelInput>(&in, 1), out, st, nullptr);
+    ev.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
     ASSERT_EQ(out.size(), 1u);
     EXPECT_NEAR(out[0].amplitude, c.pde * 1e-6, 1e-12);
 }
@@ -292,9 +292,9 @@ TEST(GeigerApd, SameSeedSameDetections) {
     std::vector<Detection> a, b, d;
     GeigerStats st;
     const PixelInput in = px.input(7), other = px.input(8);
-    apd.detect_pulse(std::span<const PixelInput>(&in, 1), a, st, nullptr);
-    apd.detect_pulse(std::span<const PixelInput>(&in, 1), b, st, nullptr);
-    apd.detect_pulse(std::span<const PixelInput>(&other, 1), d, st, nullptr);
+    apd.detect_pulse(std::span<const PixelInput>(&in, 1), a, st);
+    apd.detect_pulse(std::span<const PixelInput>(&in, 1), b, st);
+    apd.detect_pulse(std::span<const PixelInput>(&other, 1), d, st);
     ASSERT_EQ(a.size(), b.size());
     for (size_t i = 0; i < a.size(); ++i) EXPECT_EQ(a[i].time_s, b[i].time_s);
     bool differs = a.size() != d.size();
