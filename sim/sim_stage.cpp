@@ -1,5 +1,6 @@
 #include "sim/sim_stage.h"
 
+#include <oneapi/tbb/enumerable_thread_specific.h>
 #include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/parallel_pipeline.h>
@@ -51,6 +52,9 @@ struct Simulator::Impl {
     BinKernel kernel;
     double weight_per_photon = 0;
     std::string crs_wkt;
+    // Each worker thread's capture scratch, owned here so it lives exactly as long as the
+    // kernel its histogram refers to.
+    mutable tbb::enumerable_thread_specific<CaptureWorkspace> capture_ws;
 };
 
 std::optional<EnuRect> view_region(const SimConfig& cfg) {
@@ -226,7 +230,7 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     const size_t n_chunks = ws.chunk_spans.size();
     if (store.size() > 0) {
         tbb::parallel_for(tbb::blocked_range<size_t>(0, n_chunks, 1), [&](const tbb::blocked_range<size_t>& r) {
-            thread_local CaptureWorkspace cws;
+            CaptureWorkspace& cws = impl_->capture_ws.local();
             for (size_t k = r.begin(); k != r.end(); ++k) {
                 cws.histogram.use(&impl_->kernel);
                 ws.chunk_spans[k].clear();

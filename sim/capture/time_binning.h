@@ -54,11 +54,8 @@ public:
     void reset(const BinKernel* kernel);
     // reset() only when the kernel changes: a histogram is left cleared by bin_and_clear(), so
     // reusing it costs nothing (a long gate's node array is megabytes).
-    // The geometry is compared too: a later kernel may reuse a freed one's address.
     void use(const BinKernel* kernel) {
-        if (kernel != kernel_ || nodes_.size() != size_t(kernel->j_max() - kernel->j_min() + 4) ||
-            bins_.size() != kernel->n_bins() || j_min_ != kernel->j_min() - 1 || node_s_ != kernel->node_spacing_s())
-            reset(kernel);
+        if (kernel != kernel_) reset(kernel);
     }
     // An expected count n arriving at tau_s after the gate start.
     void deposit(double tau_s, double n) {
