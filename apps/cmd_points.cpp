@@ -15,6 +15,9 @@ struct PointsArgs {
     bool signal_only = false;
     double denoise_radius = 0.0;
     int64_t denoise_min_neighbors = 2;
+    bool denoise_auto = false;
+    double denoise_target_survival = products::PointsOptions{}.denoise_target_survival;
+    double denoise_signal_keep = products::PointsOptions{}.denoise_signal_keep;
     bool ground = false;
     double thin_voxel = 0.0;
     double ground_cell = 1.0, ground_window = 20.0, ground_slope = 1.0, ground_initial = 0.5, ground_max = 3.0;
@@ -48,6 +51,17 @@ int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
         opt.denoise_radius = a.denoise_radius;
         opt.denoise_min_neighbors = int(a.denoise_min_neighbors);
     }
+    if (a.denoise_auto) {
+        if (a.denoise_radius > 0) throw UsageError("--denoise-auto derives the radius: give it or --denoise-radius, not both");
+        if (a.signal_only) throw UsageError("--denoise-auto models the noise in the cloud: it cannot be combined with --signal-only");
+        if (!(a.denoise_target_survival > 0) || a.denoise_target_survival > 0.5)
+            throw UsageError(fmt::format("--denoise-target-survival {}: must be in (0, 0.5]", a.denoise_target_survival));
+        if (!(a.denoise_signal_keep > 0) || !(a.denoise_signal_keep < 1))
+            throw UsageError(fmt::format("--denoise-signal-keep {}: must be in (0, 1)", a.denoise_signal_keep));
+        opt.denoise_auto = true;
+        opt.denoise_target_survival = a.denoise_target_survival;
+        opt.denoise_signal_keep = a.denoise_signal_keep;
+    }
     if (a.ground) {
         for (auto [v, name] : {std::pair{a.ground_cell, "--ground-cell"}, {a.ground_window, "--ground-max-window"},
                                {a.ground_initial, "--ground-initial-distance"}, {a.ground_max, "--ground-max-distance"}})
@@ -62,6 +76,12 @@ int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
     const products::PointsStats st = products::run_points(opt, progress);
     log::info("points", "{} points of {} detections -> {} ({}, LAS {}, format {}); sidecar {}.json; wall {:.2f} s",
               st.points, st.detections, a.output, st.crs_name, a.las_version, opt.point_format, a.output, st.wall_s);
+    if (opt.denoise_auto)
+        log::info("points",
+                  "auto noise filter: radius {:.3g} m, {} points to class 7, precision {:.4f}, recall {:.4f} (dark + background "
+                  "{:.4f}); isolated noise survival {:.4f} measured vs {:.4f} predicted ({} points)",
+                  st.noise_radius_m, st.noise_removed, st.noise_precision, st.noise_recall, st.noise_recall_uncorrelated,
+                  st.noise_survival_measured, st.noise_survival_predicted, st.noise_isolated);
     if (opt.denoise_radius)
         log::info("points", "noise filter: {} points to class 7, precision {:.4f}, recall {:.4f} (against the truth labels)",
                   st.noise_removed, st.noise_precision, st.noise_recall);
@@ -85,6 +105,9 @@ CommandSpec points_command(GlobalOptions& g) {
         {"--signal-only", "keep only detections whose truth label is signal", &a.signal_only, false},
         {"--denoise-radius", "density noise filter radius in CRS units (0 = off); removed points get class 7", &a.denoise_radius, false},
         {"--denoise-min-neighbors", "neighbours within the radius a point needs to be kept", &a.denoise_min_neighbors, false},
+        {"--denoise-auto", "Geiger noise filter with radius and neighbour counts derived from the detector's noise rate and the pixel rays", &a.denoise_auto, false},
+        {"--denoise-target-survival", "with --denoise-auto: allowed survival probability of a noise point away from the surface", &a.denoise_target_survival, false},
+        {"--denoise-signal-keep", "with --denoise-auto: predicted keep of surface points the radius must reach", &a.denoise_signal_keep, false},
         {"--ground", "classify ground (class 2) with the approximate progressive morphological filter", &a.ground, false},
         {"--ground-cell", "ground filter grid cell, CRS units", &a.ground_cell, false},
         {"--ground-max-window", "largest object the ground filter removes, CRS units", &a.ground_window, false},

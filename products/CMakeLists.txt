@@ -4,11 +4,15 @@
 # sim/core and the record headers (STYLE §1); GDAL and PCL stay private.
 find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree filters segmentation)
 add_library(photongate_products STATIC
-  accuracy.cpp error_plots.cpp georef.cpp ground.cpp las_io.cpp point_cloud.cpp points_stage.cpp
-  raster_io.cpp raster_io_grid.cpp raster_io_raster.cpp raster_io_transform.cpp)
+  accuracy.cpp denoise_auto.cpp error_plots.cpp georef.cpp ground.cpp las_io.cpp laz_io.cpp noise_model.cpp point_cloud.cpp points_stage.cpp
+  plot.cpp raster_io.cpp raster_io_grid.cpp raster_io_raster.cpp raster_io_transform.cpp)
 target_link_libraries(photongate_products
   PUBLIC photongate_detect_records photongate_records photongate_core
   PRIVATE GDAL::GDAL nlohmann_json::nlohmann_json pcl_common pcl_kdtree pcl_filters pcl_segmentation)
 # PCL headers are included only by point_cloud.cpp and ground.cpp (STYLE §1).
 target_include_directories(photongate_products SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
 target_compile_definitions(photongate_products PRIVATE ${PCL_DEFINITIONS})
+# LAZ input: the converter script and its laz-perf are found at run time in the source tree
+# (scripts/install-deps.sh installs products/laz/node_modules); environment variables override.
+set_source_files_properties(laz_io.cpp PROPERTIES COMPILE_DEFINITIONS
+  "PHOTONGATE_LAZ_CONVERTER_SCRIPT=\"${CMAKE_CURRENT_SOURCE_DIR}/laz/laz_to_las.mjs\";PHOTONGATE_LAZ_NODE_MODULES_DIR=\"${CMAKE_CURRENT_SOURCE_DIR}/laz/node_modules\"")

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <limits>
 
+#include "products/laz_io.h"
 #include "sim/core/check.h"
 #include "sim/core/error.h"
 #include "sim/core/units.h"
@@ -42,9 +43,9 @@ constexpr int kScanAngleMaxSteps = 30000;  // ±180 deg
 constexpr int kScanAngleMaxDeg = 180;
 constexpr size_t kIoBufferBytes = 1 << 20;
 
-const std::string kLazMessage =
-    "LAZ (compressed LAS) is not supported yet; decompress it to LAS first (e.g. with laszip or "
-    "pdal translate)";
+// LAZ is decompressed (products/laz_io) before this reader sees it; compression marks in what
+// it parses mean the decompression left them in place.
+const std::string kLazMessage = "LAZ compression marks remain after decompression";
 
 constexpr std::array<uint16_t, kLasMaxPointFormat + 1> kFormatSize = {20, 28, 26, 34, 57, 63,
                                                                       30, 36, 38, 59, 67};
@@ -263,13 +264,6 @@ std::string header_name(int version_minor) {
 
 uint16_t min_header_size(int version_minor) {
     return version_minor <= 2 ? kHeaderSize12 : version_minor == 3 ? kHeaderSize13 : kHeaderSize14;
-}
-
-bool ends_with_laz(const std::filesystem::path& path) {
-    std::string ext = path.extension().string();
-    std::transform(ext.begin(), ext.end(), ext.begin(),
-                   [](char c) { return char(std::tolower(uint8_t(c))); });
-    return ext == ".laz";
 }
 
 // Reads the header block; checks every size and offset against the file size.
@@ -728,13 +722,18 @@ const LasVlr* LasHeader::find_vlr(std::string_view user_id, uint16_t record_id) 
 
 LasReader::LasReader(const std::filesystem::path& path)
     : name_(path.string()), file_(nullptr, &std::fclose) {
-    if (ends_with_laz(path)) throw InputError(name_, kLazMessage);
     std::error_code ec;
     if (!std::filesystem::is_regular_file(path, ec)) throw InputError(name_, "no such file");
-    const uint64_t file_size = std::filesystem::file_size(path, ec);
+    // LAZ: read a plain LAS copy, which is deleted as soon as it is open (the open FILE keeps
+    // its data); messages still name the LAZ file.
+    std::optional<DecompressedLaz> laz;
+    if (is_laz_file(path)) laz.emplace(path, laz_converter());
+    const std::filesystem::path& source = laz ? laz->las_path() : path;
+    const uint64_t file_size = std::filesystem::file_size(source, ec);
     if (ec) throw InputError(name_, "cannot get the file size: " + ec.message());
-    file_.reset(std::fopen(name_.c_str(), "rb"));
+    file_.reset(std::fopen(source.c_str(), "rb"));
     if (!file_) throw InputError(name_, fmt::format("cannot open: {}", std::strerror(errno)));
+    laz.reset();
 
     header_ = parse_header(file_.get(), file_size, name_);
     parse_vlrs(file_.get(), header_, name_);

@@ -2,8 +2,13 @@
 
 #include <pcl/filters/radius_outlier_removal.h>
 #include <pcl/filters/uniform_sampling.h>
+#include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
 
 #include "sim/core/error.h"
 
@@ -20,7 +25,40 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr to_cloud(const std::vector<glm::dvec3>& poin
     return cloud;
 }
 
+pcl::PointXYZ shifted(const glm::dvec3& p, const glm::dvec3& o) {
+    return pcl::PointXYZ(float(p.x - o.x), float(p.y - o.y), float(p.z - o.z));
+}
+
 }  // namespace
+
+std::vector<uint32_t> count_within(const std::vector<glm::dvec3>& points, const std::vector<glm::dvec3>& queries,
+                                   double radius) {
+    std::vector<uint32_t> out(queries.size(), 0);
+    if (points.empty() || queries.empty()) return out;
+    const auto cloud = to_cloud(points);
+    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+    tree.setInputCloud(cloud);
+    pcl::Indices idx;
+    std::vector<float> d2;
+    for (size_t i = 0; i < queries.size(); ++i)
+        out[i] = uint32_t(std::max(0, tree.radiusSearch(shifted(queries[i], points.front()), radius, idx, d2)));
+    return out;
+}
+
+std::vector<double> kth_nearest_distance(const std::vector<glm::dvec3>& points, const std::vector<glm::dvec3>& queries,
+                                         int k) {
+    std::vector<double> out(queries.size(), std::numeric_limits<double>::infinity());
+    if (k < 1) throw Error("internal error: kth_nearest_distance needs k >= 1");
+    if (points.size() < size_t(k) || queries.empty()) return out;
+    const auto cloud = to_cloud(points);
+    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
+    tree.setInputCloud(cloud);
+    pcl::Indices idx;
+    std::vector<float> d2;
+    for (size_t i = 0; i < queries.size(); ++i)
+        if (tree.nearestKSearch(shifted(queries[i], points.front()), k, idx, d2) == k) out[i] = std::sqrt(double(*std::max_element(d2.begin(), d2.end())));
+    return out;
+}
 
 std::vector<uint8_t> voxel_thin_keep(const std::vector<glm::dvec3>& points, double voxel) {
     if (points.empty()) return {};

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "detect/detect_records.h"
+#include "products/denoise_auto.h"
 #include "products/georef.h"
 #include "products/las_io.h"
 #include "products/point_cloud.h"
@@ -16,13 +17,128 @@
 #include "products/raster_io_transform.h"
 #include "sim/core/error.h"
 #include "sim/core/geodesy.h"
+#include "sim/core/h5.h"
 #include "sim/core/units.h"
 
 namespace photongate::products {
+namespace {
+
+bool uncorrelated(uint8_t label) {
+    return label == uint8_t(detect::Label::kBackground) || label == uint8_t(detect::Label::kDark);
+}
+
+// The automatic Geiger noise filter (denoise_auto.h): classes removed points 7, fills the stats
+// and returns the filter's processing record with the derived parameters, the predicted and
+// measured noise survival and precision / recall against the truth labels.
+nlohmann::json run_auto_denoise(const PointsOptions& opt, const detect::DetectionsReader& det,
+                                const std::vector<glm::dvec3>& enu, const std::vector<NoiseOrigin>& origins,
+                                const std::vector<uint8_t>& labels, std::vector<uint8_t>& cls, PointsStats& st) {
+    const std::string name = opt.detections.string();
+    if (det.mode() != "geiger")
+        throw InputError(name, fmt::format("--denoise-auto models Geiger-mode noise; the detections are {} mode", det.mode()));
+    const sim::CubeHeader& h = det.cube_header();
+    std::vector<float> background;
+    {
+        const h5::File f = h5::File::open(opt.detections);
+        if (f.exists("pulses/background_rate_hz")) background = f.read<float>("pulses/background_rate_hz");
+        if (background.size() != det.pulses().size() * h.rows * h.cols)
+            throw InputError(name, "/pulses/background_rate_hz does not match n_pulses × rows × cols");
+    }
+    const GeigerNoiseParams rates = geiger_noise_params(det.detector_json(), name);
+    const NoiseModelInputs in{h, det.pulses(), det.los_rx(), det.detections(), background, rates, PoseSource::kReported, 1.0};
+    AutoDenoiseParams par;
+    par.target_survival = opt.denoise_target_survival;
+    par.signal_keep = opt.denoise_signal_keep;
+    const AutoDenoiseResult res = auto_denoise(enu, origins, in, par);
+    const double r = res.radius_m;
+
+    // Against the truth labels: all noise, and uncorrelated noise (dark + background); survival
+    // measured on uncorrelated noise with no signal point within r (the model's assumption).
+    std::vector<glm::dvec3> signal, unc;
+    std::vector<size_t> unc_index;
+    for (size_t i = 0; i < enu.size(); ++i) {
+        if (labels[i] == uint8_t(detect::Label::kSignal)) signal.push_back(enu[i]);
+        if (uncorrelated(labels[i])) unc.push_back(enu[i]), unc_index.push_back(i);
+    }
+    const std::vector<uint32_t> signal_near = count_within(signal, unc, r);
+    uint64_t removed = 0, removed_noise = 0, removed_unc = 0, noise = 0, unc_kept = 0, iso = 0, iso_kept = 0;
+    double iso_pred = 0, iso_var = 0;
+    for (size_t i = 0; i < enu.size(); ++i) {
+        const bool is_noise = labels[i] != uint8_t(detect::Label::kSignal);
+        noise += is_noise;
+        if (!res.keep[i]) cls[i] = 7, ++removed, removed_noise += is_noise, removed_unc += uncorrelated(labels[i]);
+    }
+    for (size_t k = 0; k < unc_index.size(); ++k) {
+        const size_t i = unc_index[k];
+        unc_kept += res.keep[i];
+        if (signal_near[k]) continue;
+        ++iso, iso_kept += res.keep[i];
+        iso_pred += res.noise_survival[i], iso_var += res.noise_survival[i] * (1 - res.noise_survival[i]);
+    }
+    st.noise_removed = removed;
+    st.noise_precision = removed ? double(removed_noise) / removed : 1.0;
+    st.noise_recall = noise ? double(removed_noise) / noise : 1.0;
+    st.noise_recall_uncorrelated = unc.empty() ? 1.0 : double(removed_unc) / unc.size();
+    st.noise_radius_m = r;
+    st.noise_isolated = iso;
+    st.noise_survival_predicted = iso ? iso_pred / iso : 0.0;
+    st.noise_survival_measured = iso ? double(iso_kept) / iso : 0.0;
+
+    std::vector<int> ks = res.min_neighbors;
+    std::sort(ks.begin(), ks.end());
+    std::vector<double> mus = res.expected_noise;
+    std::sort(mus.begin(), mus.end());
+    double bg_mean = 0;
+    for (float b : background) bg_mean += b;
+    bg_mean = background.empty() ? 0.0 : bg_mean / background.size();
+    nlohmann::json scan = nlohmann::json::array();
+    for (const auto& [rr, keep] : res.radius_scan) scan.push_back({rr, keep});
+    nlohmann::json j;
+    j["type"] = "density_noise_auto";
+    j["radius_m"] = r;
+    j["radius_frame"] = "ENU metres";
+    j["target_survival"] = par.target_survival;
+    j["signal_keep_target"] = par.signal_keep;
+    j["min_neighbors"] = ks.empty() ? nlohmann::json() : nlohmann::json{{"min", ks.front()}, {"median", ks[ks.size() / 2]}, {"max", ks.back()}};
+    j["expected_noise_neighbors"] = mus.empty() ? nlohmann::json() : nlohmann::json{{"min", mus.front()}, {"median", mus[mus.size() / 2]}, {"max", mus.back()}};
+    j["noise_model"] = {{"dark_count_rate_hz", rates.dark_count_rate_hz}, {"background_rate_hz_mean", bg_mean},
+                        {"pde", rates.pde}, {"fill_factor", rates.fill_factor}, {"dead_time_s", rates.dead_time_s},
+                        {"arming_delay_s", rates.arming_delay_s}, {"crosstalk_probability", rates.crosstalk_probability},
+                        {"afterpulse_probability", rates.afterpulse_probability}};
+    j["surface_density_per_m2"] = res.surface_density_per_m2;
+    j["surface_sample"] = res.surface_sample;
+    j["predicted_signal_keep"] = res.predicted_signal_keep;
+    j["radius_scan"] = scan;
+    j["predicted_noise_detections"] = res.expected_noise_points;
+    j["predicted_noise_survival"] = res.predicted_noise_survival;
+    j["predicted_noise_survival_sample"] = res.noise_sample;
+    j["class"] = 7;
+    j["removed"] = removed;
+    j["signal_removed"] = removed - removed_noise;
+    j["signal_points"] = enu.size() - noise;
+    j["precision_vs_truth"] = st.noise_precision;
+    j["recall_vs_truth"] = st.noise_recall;
+    j["uncorrelated_noise"] = {
+        {"labels", "background, dark"},
+        {"count", unc.size()},
+        {"removed", removed_unc},
+        {"precision_vs_truth", removed ? double(removed_unc) / removed : 1.0},
+        {"recall_vs_truth", st.noise_recall_uncorrelated},
+        {"survival", unc.empty() ? 0.0 : double(unc_kept) / unc.size()},
+        {"isolated_count", iso},
+        {"isolated_survival_measured", st.noise_survival_measured},
+        {"isolated_survival_predicted", st.noise_survival_predicted},
+        {"isolated_survivors_predicted_sigma_binomial", std::sqrt(iso_var)}};
+    return j;
+}
+
+}  // namespace
 
 PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     const auto t0 = std::chrono::steady_clock::now();
     const std::string name = opt.detections.string();
+    if (opt.denoise_auto && (opt.signal_only || opt.denoise_radius))
+        throw Error("the automatic noise filter excludes --signal-only and a manual --denoise-radius");
     detect::DetectionsReader det(opt.detections);
     const sim::CubeHeader& h = det.cube_header();
     const CrsInfo crs = opt.crs.empty() ? crs_from_wkt(h.crs_wkt, name, "@crs_wkt")
@@ -52,18 +168,26 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     label.type = ExtraBytesType::kUint8;
     w.extra_fields = {label};
     // Offsets near the data keep 1 mm steps inside int32: use the first point's position.
-    std::vector<glm::dvec3> xyz;
-    std::vector<uint8_t> is_noise_truth;
+    std::vector<glm::dvec3> xyz, enu;
+    std::vector<uint8_t> is_noise_truth, labels;
+    std::vector<NoiseOrigin> origins;
     xyz.reserve(det.detections().size());
     for (const auto& d : det.detections()) {
         if (opt.signal_only && d.label != detect::Label::kSignal) continue;
         const glm::dvec3 p_enu = georeference(geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], d.time_s);
         xyz.push_back(to_crs(frame.geodetic_from_enu(p_enu)));
         is_noise_truth.push_back(d.label != detect::Label::kSignal);
+        if (opt.denoise_auto) {
+            enu.push_back(p_enu);
+            labels.push_back(uint8_t(d.label));
+            origins.push_back({d.pulse, d.row, d.col, d.time_s});
+        }
     }
     // Classes: 7 noise (density filter), 2 ground, 1 the rest.
     std::vector<uint8_t> cls(xyz.size(), 1);
     PointsStats st;
+    nlohmann::json auto_record;
+    if (opt.denoise_auto) auto_record = run_auto_denoise(opt, det, enu, origins, labels, cls, st);
     if (opt.denoise_radius) {
         const auto keep = density_filter_keep(xyz, *opt.denoise_radius, opt.denoise_min_neighbors);
         uint64_t tp = 0, noise = 0;
@@ -96,6 +220,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     history["trajectory"] = "reported";
     history["signal_only"] = opt.signal_only;
     history["filters"] = nlohmann::json::array();
+    if (opt.denoise_auto) history["filters"].push_back(auto_record);
     if (opt.denoise_radius)
         history["filters"].push_back({{"type", "density_noise"}, {"radius", *opt.denoise_radius},
                                       {"min_neighbors", opt.denoise_min_neighbors}, {"class", 7},

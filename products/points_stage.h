@@ -25,6 +25,13 @@ struct PointsOptions {
     // Density noise filter (class 7 for removed points): radius and neighbour count.
     std::optional<double> denoise_radius;
     int denoise_min_neighbors = 2;
+    // Automatic density noise filter for Geiger data (denoise_auto.h): the radius (ENU metres)
+    // and each point's neighbour count follow from the detector's noise rate and every pulse's
+    // pixel rays, so that a noise point away from the surface survives with at most
+    // denoise_target_survival. Exclusive with denoise_radius and signal_only.
+    bool denoise_auto = false;
+    double denoise_target_survival = 0.01;  // in (0, 0.5]
+    double denoise_signal_keep = 0.99;      // predicted surface-point keep the radius must reach, (0, 1)
     // Ground classification (class 2) of the points the noise filter kept.
     std::optional<GroundParams> ground;
     // Voxel thinning (after classification): one point per cube of this side, CRS units.
@@ -35,6 +42,11 @@ struct PointsStats {
     uint64_t detections = 0, points = 0;
     uint64_t noise_removed = 0, ground = 0;
     double noise_precision = 0, noise_recall = 0;  // of the density filter, from the truth labels
+    // Automatic filter: derived radius, recall over dark + background only, and noise survival
+    // (uncorrelated noise with no signal point within the radius) predicted vs measured.
+    double noise_radius_m = 0, noise_recall_uncorrelated = 0;
+    double noise_survival_predicted = 0, noise_survival_measured = 0;
+    uint64_t noise_isolated = 0;
     std::string crs_name;
     double wall_s = 0.0;
 };

@@ -28,17 +28,24 @@ photongate_test(unit_detect_tests
   SOURCES unit/detect/apd_geiger_test.cpp unit/detect/apd_linear_test.cpp
   LIBS photongate_detect LABELS unit)
 photongate_test(unit_products_tests
-  SOURCES unit/products/las_io_test.cpp unit/products/georef_test.cpp unit/products/dem_test.cpp unit/products/filters_test.cpp
-          unit/products/accuracy_test.cpp
+  SOURCES unit/products/las_io_test.cpp unit/products/laz_io_test.cpp unit/products/georef_test.cpp unit/products/dem_test.cpp unit/products/filters_test.cpp
+          unit/products/accuracy_test.cpp unit/products/plot_test.cpp
   LIBS photongate_products photongate_sim GDAL::GDAL LABELS unit)
 # Real public LAS files (read in place, never copied); the tests skip if the directory is absent.
 get_filename_component(_pg_shared_data "${PROJECT_SOURCE_DIR}/../shared/data/real" ABSOLUTE)
 target_compile_definitions(unit_products_tests PRIVATE PHOTONGATE_SHARED_DATA="${_pg_shared_data}")
+# The Geiger noise model and the automatic density filter (issue 5).
+photongate_test(unit_products_noise_tests
+  SOURCES unit/products/noise_model_test.cpp unit/products/denoise_auto_test.cpp
+  LIBS photongate_products LABELS unit)
+photongate_test(integration_points_denoise_tests
+  SOURCES integration/points_denoise_geiger_test.cpp
+  LIBS photongate_core nlohmann_json::nlohmann_json LABELS integration)
 photongate_test(physics_tests
   SOURCES physics/range_equation_test.cpp physics/multibounce_test.cpp physics/geometry_test.cpp physics/support.cpp
   LIBS photongate_sim TBB::tbb LABELS physics)
 photongate_test(integration_tests
-  SOURCES integration/cli_test.cpp integration/detect_cli_test.cpp integration/las_independent_test.cpp integration/real_las_test.cpp
+  SOURCES integration/cli_test.cpp integration/detect_cli_test.cpp integration/las_independent_test.cpp integration/laz_input_test.cpp integration/real_las_test.cpp
   LIBS photongate_sim photongate_detect photongate_products LABELS integration)
 
 if(PHOTONGATE_BUILD_BENCH)

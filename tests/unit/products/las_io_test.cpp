@@ -690,12 +690,15 @@ TEST(LasReader, UnparsableWktIsAnInputError) {
     s.expect_error(b, {"LASF_Projection 2112 WKT VLR", "cannot parse"});
 }
 
-TEST(LasReader, LazIsRejectedClearly) {
+// LAZ goes through laz-perf (tests/unit/products/laz_io_test.cpp); a LAZ mark on plain points
+// is an error, and a plain LAS named .laz is read as LAS.
+TEST(LasReader, LazMarkWithoutLaszipDataIsAnInputError) {
     Sample s;
     auto b = s.bytes;
     b[kFormatAt] = uint8_t(b[kFormatAt] | 0x80);
-    s.expect_error(b, {"LAZ", "not supported yet"});
-    s.expect_error(s.bytes, {"LAZ", "not supported yet"}, "points.laz");
+    s.expect_error(b, {"LAZ", "not a LASzip-compressed file"});
+    write_bytes(s.dir / "points.laz", s.bytes);
+    EXPECT_EQ(LasReader(s.dir / "points.laz").read_all().size(), 20u);
 }
 
 }  // namespace

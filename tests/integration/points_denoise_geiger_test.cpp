@@ -1,0 +1,158 @@
+// photongate points --denoise-auto end to end on a small Geiger simulation: the flat plane at
+// 1000 m seen by the 32×32 GmAPD preset for 40 static pulses, with the dark count rate raised
+// so that thousands of noise points fill the 150 ns gate. The model's expected noise count and
+// its predicted survival of isolated uncorrelated noise are checked against the truth labels.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+fs::path dir() {
+    static const fs::path d = [] {
+        fs::path p =
+            fs::temp_directory_path() / ("photongate_denoise_" + std::to_string(::getpid()));
+        fs::create_directories(p);
+        return p;
+    }();
+    return d;
+}
+
+std::string slurp(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+struct Result {
+    int code;
+    std::string err;
+};
+
+Result run(const std::string& args) {
+    static int n = 0;
+    const fs::path e = dir() / ("e" + std::to_string(n++));
+    const int s = std::system(
+        (std::string(PHOTONGATE_BINARY) + " " + args + " >/dev/null 2>" + e.string()).c_str());
+    return {WEXITSTATUS(s), slurp(e)};
+}
+
+const std::string kSrc = PHOTONGATE_SOURCE_DIR;
+
+const fs::path& cube() {
+    static const fs::path c = [] {
+        const fs::path p = dir() / "cube.h5";
+        const Result r = run("simulate " + kSrc +
+                             "/examples/flat_plane/scene.json --photons 30000 --set "
+                             "tasks[0].pulses=40 -q --overwrite -o " +
+                             p.string());
+        EXPECT_EQ(r.code, 0) << r.err;
+        return p;
+    }();
+    return c;
+}
+
+struct Case {
+    double dark_hz, crosstalk, target;
+};
+
+class PointsDenoiseGeiger : public ::testing::TestWithParam<Case> {};
+
+TEST_P(PointsDenoiseGeiger, MeasuredNoiseSurvivalAgreesWithThePrediction) {
+    const Case c = GetParam();
+    const std::string tag =
+        std::to_string(int(c.dark_hz / 1e5)) + "_" + std::to_string(int(c.crosstalk * 100));
+    const fs::path det = dir() / ("det_" + tag + ".h5"), las = dir() / ("p_" + tag + ".las");
+    ASSERT_EQ(run("detect " + cube().string() + " --detector " + kSrc +
+                  "/examples/detectors/gmapd_32x32.json --set dark_count_rate_hz=" +
+                  std::to_string(c.dark_hz) + " --set crosstalk_probability=" +
+                  std::to_string(c.crosstalk) + " -q --overwrite -o " + det.string())
+                  .code,
+              0);
+    const Result r = run("points " + det.string() + " --denoise-auto --denoise-target-survival " +
+                         std::to_string(c.target) + " -q --overwrite -o " + las.string());
+    ASSERT_EQ(r.code, 0) << r.err;
+    const nlohmann::json side = nlohmann::json::parse(slurp(las.string() + ".json"));
+    ASSERT_EQ(side["filters"].size(), 1u);
+    const nlohmann::json& f = side["filters"][0];
+    EXPECT_EQ(f["type"], "density_noise_auto");
+    const nlohmann::json& u = f["uncorrelated_noise"];
+    // 1. Expected uncorrelated noise detections (Σ ν · armed time) vs the dark + background
+    //    labels: the difference is a martingale of variance ≈ the expectation (Poisson).
+    const double expected = f["predicted_noise_detections"], counted = u["count"];
+    ASSERT_GT(counted, 3000);
+    EXPECT_NEAR(counted, expected, 4 * std::sqrt(expected));
+    // 2. Isolated uncorrelated noise (no signal point within r): survivors vs Σ S_i. A survivor
+    //    has ≥ K noise neighbours that then survive with it, so survivors come in groups of up to
+    //    K_max + 1: σ² = (K_max + 1) · Σ S_i(1 − S_i).
+    const double n_iso = u["isolated_count"], measured = u["isolated_survival_measured"],
+                 predicted = u["isolated_survival_predicted"];
+    const double sigma_bin = u["isolated_survivors_predicted_sigma_binomial"];
+    const int k_max = f["min_neighbors"]["max"];
+    const double sigma = std::sqrt(k_max + 1.0) * sigma_bin;
+    ASSERT_GT(predicted * n_iso, 20);
+    EXPECT_NEAR(measured * n_iso, predicted * n_iso, 4 * sigma)
+        << "measured " << measured << " predicted " << predicted << " of " << n_iso << ", K max "
+        << k_max;
+    // The design target holds per point, so the predicted survival is at most the target.
+    EXPECT_LE(predicted, c.target);
+    // 3. The label-free prediction (noise drawn from the model) describes the same points.
+    const double free_space = f["predicted_noise_survival"];
+    const double n_sample = f["predicted_noise_survival_sample"];
+    EXPECT_NEAR(free_space, predicted,
+                4 * std::sqrt(k_max + 1.0) * std::sqrt(predicted * (1 - predicted) / n_sample) +
+                    4 * sigma / n_iso);
+    // 4. Precision and recall are reported for all noise and for dark + background; the file's
+    //    own processing record carries the same filter.
+    for (const char* key : {"precision_vs_truth", "recall_vs_truth"}) {
+        EXPECT_GE(double(f[key]), 0.0);
+        EXPECT_LE(double(f[key]), 1.0);
+        EXPECT_GE(double(u[key]), 0.0);
+        EXPECT_LE(double(u[key]), 1.0);
+    }
+    EXPECT_GT(double(u["recall_vs_truth"]),
+              1 - c.target - 0.05);  // a few % lie next to the surface
+    EXPECT_NE(slurp(las).find("density_noise_auto"), std::string::npos);
+}
+
+INSTANTIATE_TEST_SUITE_P(Rates, PointsDenoiseGeiger,
+                         ::testing::Values(Case{5e6, 0.01, 0.05}, Case{2e6, 0.05, 0.01}),
+                         [](const ::testing::TestParamInfo<Case>& i) {
+                             return "dark" + std::to_string(int(i.param.dark_hz / 1e6)) +
+                                    "MHz_crosstalk" + std::to_string(int(i.param.crosstalk * 100)) +
+                                    "pct";
+                         });
+
+TEST(PointsDenoiseCli, AutoExcludesAManualRadiusAndNeedsGeigerData) {
+    const fs::path det = dir() / "det_cli.h5", lin = dir() / "lin.h5", las = dir() / "cli.las";
+    ASSERT_EQ(run("detect " + cube().string() + " --detector " + kSrc +
+                  "/examples/detectors/gmapd_32x32.json -q --overwrite -o " + det.string())
+                  .code,
+              0);
+    Result r = run("points " + det.string() +
+                   " --denoise-auto --denoise-radius 1 -q --overwrite -o " + las.string());
+    EXPECT_EQ(r.code, 1);
+    EXPECT_NE(r.err.find("--denoise-radius"), std::string::npos) << r.err;
+    r = run("points " + det.string() +
+            " --denoise-auto --denoise-target-survival 0.7 -q --overwrite -o " + las.string());
+    EXPECT_EQ(r.code, 1);
+    EXPECT_NE(r.err.find("(0, 0.5]"), std::string::npos) << r.err;
+    ASSERT_EQ(run("detect " + cube().string() + " --detector " + kSrc +
+                  "/examples/detectors/linear_waveform.json -q --overwrite -o " + lin.string())
+                  .code,
+              0);
+    r = run("points " + lin.string() + " --denoise-auto -q --overwrite -o " + las.string());
+    EXPECT_EQ(r.code, 2);
+    EXPECT_NE(r.err.find("Geiger"), std::string::npos) << r.err;
+}
+
+}  // namespace
