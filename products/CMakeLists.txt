@@ -4,8 +4,8 @@
 # sim/core and the record headers (STYLE §1); GDAL and PCL stay private.
 find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree filters segmentation)
 add_library(photongate_products STATIC
-  accuracy.cpp error_plots.cpp georef.cpp ground.cpp las_io.cpp point_cloud.cpp points_stage.cpp
-  raster_io.cpp raster_io_grid.cpp raster_io_raster.cpp raster_io_transform.cpp)
+  accuracy.cpp compare_stage.cpp error_plots.cpp georef.cpp ground.cpp las_io.cpp point_cloud.cpp points_stage.cpp
+  plot.cpp raster_io.cpp raster_io_grid.cpp raster_io_raster.cpp raster_io_transform.cpp)
 target_link_libraries(photongate_products
   PUBLIC photongate_detect_records photongate_records photongate_core
   PRIVATE GDAL::GDAL nlohmann_json::nlohmann_json pcl_common pcl_kdtree pcl_filters pcl_segmentation)

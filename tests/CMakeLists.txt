@@ -29,7 +29,7 @@ photongate_test(unit_detect_tests
   LIBS photongate_detect LABELS unit)
 photongate_test(unit_products_tests
   SOURCES unit/products/las_io_test.cpp unit/products/georef_test.cpp unit/products/dem_test.cpp unit/products/filters_test.cpp
-          unit/products/accuracy_test.cpp
+          unit/products/accuracy_test.cpp unit/products/plot_test.cpp
   LIBS photongate_products photongate_sim GDAL::GDAL LABELS unit)
 # Real public LAS files (read in place, never copied); the tests skip if the directory is absent.
 get_filename_component(_pg_shared_data "${PROJECT_SOURCE_DIR}/../shared/data/real" ABSOLUTE)
