@@ -133,6 +133,7 @@ struct ConfigContext {
     std::vector<Node> nodes;
     std::vector<KeyDoc> docs;
     std::set<std::string> doc_paths;
+    std::vector<std::filesystem::path> paths_read;  // every ConfigReader::path() result, in order
 
     size_t add_node(json* obj, std::string path) {
         nodes.push_back({obj, std::move(path), {}});
@@ -194,6 +195,12 @@ void ConfigReader::note(std::string_view key, std::string type, std::string unit
 }
 
 void ConfigReader::declare_consumed(std::string_view key) { note(key, "any", "", "", "", ""); }
+
+std::string ConfigReader::raw(std::string_view key) {
+    declare_consumed(key);
+    const json* v = get(key);
+    return v ? v->dump() : std::string();
+}
 
 double ConfigReader::si(std::string_view key, std::optional<double> def, Range range,
                         std::string_view help) {
@@ -367,7 +374,9 @@ std::filesystem::path ConfigReader::path(std::string_view key, std::string_view 
     std::filesystem::path p = string(key, std::nullopt, help);
     if (p.empty()) fail(key, "must be a non-empty path");
     if (p.is_relative()) p = ctx_->base_dir / p;
-    return p.lexically_normal();
+    p = p.lexically_normal();
+    ctx_->paths_read.push_back(p);
+    return p;
 }
 
 ConfigReader ConfigReader::child(std::string_view key, std::string_view help) {
@@ -464,6 +473,8 @@ ConfigDocument ConfigDocument::load(const std::filesystem::path& file) {
     ss << in.rdbuf();
     return from_text(ss.str(), file.string(), file.parent_path());
 }
+
+std::vector<std::filesystem::path> ConfigDocument::paths_read() const { return ctx_->paths_read; }
 
 void ConfigDocument::apply_override(const std::string& assignment) {
     const auto eq = assignment.find('=');

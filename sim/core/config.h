@@ -91,6 +91,8 @@ public:
     ConfigReader member(const std::string& name);
     // A key that some reader will take later (e.g. passed through raw): counts as read.
     void declare_consumed(std::string_view key);
+    // The value of `key` as JSON text (whole, not abbreviated), "" if absent; counts as read.
+    std::string raw(std::string_view key);
 
     // "instrument.source.pulse_energy_uj"
     std::string path_of(std::string_view key) const;
@@ -132,6 +134,9 @@ public:
     // The whole tree after overrides, as compact JSON: this is the "resolved config".
     std::string dump() const;
     const std::string& file() const;
+    // Every path a reader resolved with ConfigReader::path(), in reading order (the files a
+    // config depends on: DEMs, meshes, trajectories; hashed for stage re-use).
+    std::vector<std::filesystem::path> paths_read() const;
 
 private:
     ConfigDocument();
