@@ -21,6 +21,7 @@ struct GlobalOptions {
     std::string log_file;
     bool quiet = false;
     bool overwrite = false;
+    std::string command_line;  // as typed, for manifests
 };
 
 struct OptionSpec {
@@ -44,6 +45,8 @@ CommandSpec detect_command(GlobalOptions& g);
 CommandSpec points_command(GlobalOptions& g);
 CommandSpec compare_command(GlobalOptions& g);
 CommandSpec dem_command(GlobalOptions& g);
+CommandSpec run_command(GlobalOptions& g);
+CommandSpec study_command(GlobalOptions& g);
 
 // Shared by commands: refuses to replace an existing output unless --overwrite was given.
 void check_output_path(const std::string& path, bool overwrite);

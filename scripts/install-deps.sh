@@ -18,6 +18,7 @@ pkgs=(
   libhdf5-dev              # cube and detection files
   libnanoflann-dev         # photon-map kd-tree
   libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev
+  libssl-dev               # SHA-256 stage keys of photongate run (libcrypto)
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-numpy python3-h5py python3-matplotlib python3-gdal
 )

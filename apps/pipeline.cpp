@@ -1,0 +1,530 @@
+#include "apps/pipeline.h"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <sys/resource.h>
+
+#include "apps/hash.h"
+#include "apps/pipeline_inputs.h"
+#include "detect/detect_stage.h"
+#include "products/compare_stage.h"
+#include "products/las_io.h"
+#include "products/raster_io_raster.h"
+#include "sim/core/error.h"
+#include "sim/core/log.h"
+#include "sim/core/progress.h"
+#include "sim/sim_stage.h"
+
+namespace photongate::app {
+
+namespace fs = std::filesystem;
+using json = nlohmann::ordered_json;
+
+const char* stage_name(StageId s) {
+    static constexpr const char* kNames[] = {"simulate", "detect", "points", "dem", "compare"};
+    return kNames[int(s)];
+}
+
+namespace {
+
+// ---- reading the pipeline file ----
+
+// "scene": "file.json" or an inline object → its document (paths relative to the pipeline).
+ConfigDocument sub_document(ConfigReader& root, const std::string& key, const fs::path& pipeline_file,
+                            std::vector<InputFile>& files) {
+    const std::string text = root.raw(key);
+    if (text.empty()) root.fail(key, "is required: a file name or an inline object");
+    const json v = json::parse(text);
+    if (v.is_string()) {
+        fs::path p = v.get<std::string>();
+        if (p.empty()) root.fail(key, "must be a non-empty path");
+        if (p.is_relative()) p = pipeline_file.parent_path() / p;
+        p = p.lexically_normal();
+        std::error_code ec;
+        if (!fs::is_regular_file(p, ec))
+            throw ConfigError(pipeline_file.string(), key, v.dump(), "no such file: " + p.string());
+        files.push_back({key, p, sha256_file(p)});
+        return ConfigDocument::load(p);
+    }
+    if (!v.is_object()) root.fail(key, "must be a file name or an object ({...})");
+    return ConfigDocument::from_text(text, pipeline_file.string() + " (" + key + ")", pipeline_file.parent_path());
+}
+
+products::PointsOptions read_points_section(std::optional<ConfigReader> r) {
+    products::PointsOptions o;
+    if (!r) return o;
+    o.crs = r->string("crs", "", "output CRS (EPSG:xxxx, WKT, PROJ); default the scene DEM's CRS, else UTM of the origin");
+    const std::string version = r->choice("las_version", "1.4", {"1.4", "1.2"}, "LAS version written");
+    o.las_minor = version == "1.4" ? 4 : 2;
+    const int64_t fmt_default = o.las_minor == 4 ? 6 : 1;
+    o.point_format = int(r->integer("point_format", fmt_default, Range::closed(0, 10),
+                                    "LAS point format: 6, 7 or 8 for LAS 1.4; 1 or 3 for LAS 1.2"));
+    const bool ok = o.las_minor == 4 ? (o.point_format >= 6 && o.point_format <= 8)
+                                     : (o.point_format == 1 || o.point_format == 3);
+    if (!ok) r->fail("point_format", o.las_minor == 4 ? "LAS 1.4 output takes formats 6, 7 or 8" : "LAS 1.2 output takes formats 1 or 3");
+    o.signal_only = r->boolean("signal_only", false, "keep only detections whose truth label is signal");
+    if (auto d = r->optional_child("denoise", "density noise filter (class 7)")) {
+        o.denoise_radius = d->meters("radius_m", std::nullopt, Range::open_closed(0, 1e4), "neighbour search radius, CRS units").value();
+        o.denoise_min_neighbors = int(d->integer("min_neighbors", 2, Range::closed(1, 1000), "neighbours within the radius a point needs to be kept"));
+    }
+    if (auto g = r->optional_child("ground", "ground classification (class 2), approximate progressive morphological filter")) {
+        products::GroundParams p;
+        p.cell_size = g->meters("cell_m", 1.0, Range::open_closed(0, 1e4), "grid cell of the morphological opening, CRS units").value();
+        p.max_window_size = g->meters("max_window_m", 20.0, Range::open_closed(0, 1e4), "largest object removed, CRS units").value();
+        p.slope = g->number("slope", 1.0, Range::open_closed(0, 100), "terrain slope tolerated (rise/run)");
+        p.initial_distance = g->meters("initial_distance_m", 0.5, Range::open_closed(0, 1e4), "height above the opened surface still ground").value();
+        p.max_distance = g->meters("max_distance_m", 3.0, Range::open_closed(0, 1e4), "largest such height").value();
+        p.exact = g->boolean("exact", false, "PCL's exact filter (slow; a reference)");
+        o.ground = p;
+    }
+    const double thin = r->meters("thin_voxel_m", 0.0, Range::closed(0, 1e4), "voxel thinning cube side, CRS units (0 = off)").value();
+    if (thin > 0) o.thin_voxel = thin;
+    return o;
+}
+
+void read_dem_section(std::optional<ConfigReader> r, products::DemOptions& o, bool& dsm) {
+    dsm = false;
+    if (!r) return;
+    o.resolution = r->meters("resolution_m", 1.0, Range::open_closed(0, 1e5), "DEM cell size, CRS units").value();
+    const std::string m = r->choice("method", "tin", {"tin", "mean", "min", "idw"}, "gridding method");
+    o.method = m == "tin" ? products::DemMethod::kTin : m == "mean" ? products::DemMethod::kMean
+             : m == "min" ? products::DemMethod::kMin : products::DemMethod::kIdw;
+    o.all_points = r->boolean("all_points", false, "grid every point, not only class 2");
+    o.max_fill_cells = int(r->integer("fill_cells", 0, Range::closed(0, 10000), "fill nodata gaps up to this many cells wide"));
+    dsm = r->boolean("dsm", false, "also write dsm.tif from first returns");
+}
+
+// The scene's only DEM, which is then the natural truth for the DEM.
+std::optional<fs::path> scene_truth_dem(const sim::SimConfig& cfg) {
+    std::optional<fs::path> found;
+    int dems = 0;
+    for (const auto& g : cfg.scene.geometry)
+        if (const auto* d = std::get_if<sim::DemGeometry>(&g)) {
+            ++dems;
+            if (d->height_offset_m == 0.0) found = d->path;
+        }
+    return dems == 1 ? found : std::nullopt;
+}
+
+const std::string& binary_fingerprint() {
+    static const std::string fp = [] {
+        try {
+            return sha256_file("/proc/self/exe");
+        } catch (const Error&) {
+            return std::string(PHOTONGATE_VERSION);
+        }
+    }();
+    return fp;
+}
+
+std::string hash_files(Sha256& h, const std::vector<InputFile>& files) {
+    for (const auto& f : files) h.field(f.role).field(f.sha256);
+    return h.hex();
+}
+
+// ---- memory and time ----
+
+// Peak resident set since the last reset (VmHWM), MiB; Linux resets it on "5" > clear_refs.
+void reset_peak_rss() {
+    std::ofstream f("/proc/self/clear_refs");
+    f << "5";
+}
+double peak_rss_mib() {
+    std::ifstream f("/proc/self/status");
+    std::string line;
+    while (std::getline(f, line))
+        if (line.rfind("VmHWM:", 0) == 0) return std::stod(line.substr(6)) / 1024.0;
+    rusage ru{};
+    getrusage(RUSAGE_SELF, &ru);
+    return double(ru.ru_maxrss) / 1024.0;
+}
+
+// ---- files ----
+
+void write_text_atomic(const fs::path& path, const std::string& text) {
+    const fs::path partial = path.string() + ".partial";
+    {
+        std::ofstream f(partial, std::ios::binary | std::ios::trunc);
+        f << text;
+        if (!f.flush()) throw InputError(partial.string(), "cannot write");
+    }
+    std::error_code ec;
+    fs::rename(partial, path, ec);
+    if (ec) throw InputError(path.string(), "cannot rename " + partial.string() + " into place: " + ec.message());
+}
+
+std::optional<json> read_json_file(const fs::path& path) {
+    std::ifstream f(path);
+    if (!f) return std::nullopt;
+    try {
+        return json::parse(f);
+    } catch (const json::exception&) {
+        return std::nullopt;
+    }
+}
+
+json file_stamp(const fs::path& p) {
+    std::error_code ec;
+    const auto size = fs::file_size(p, ec);
+    if (ec) return json();
+    const auto t = fs::last_write_time(p, ec).time_since_epoch().count();
+    return json{{"bytes", size}, {"mtime", int64_t(t)}};
+}
+
+std::vector<std::string> stage_outputs(StageId s, const PipelineInputs& in) {
+    switch (s) {
+        case StageId::kSimulate: return {"cube.h5"};
+        case StageId::kDetect: return {"detections.h5"};
+        case StageId::kPoints: return {"points.las", "points.las.json"};
+        case StageId::kDem: return in.dsm ? std::vector<std::string>{"dem.tif", "dsm.tif"} : std::vector<std::string>{"dem.tif"};
+        case StageId::kCompare:
+            return {"report/error_map.tif", "report/error_map.png", "report/error_histogram.png", "report/report.json"};
+    }
+    return {};
+}
+
+void remove_outputs(const fs::path& dir, const std::vector<std::string>& outs) {
+    std::error_code ec;
+    for (const auto& o : outs) fs::remove(dir / o, ec);
+}
+
+// Hard link (same file system) or copy.
+void link_or_copy(const fs::path& from, const fs::path& to) {
+    std::error_code ec;
+    fs::create_directories(to.parent_path(), ec);
+    fs::remove(to, ec);
+    fs::create_hard_link(from, to, ec);
+    if (!ec) return;
+    fs::copy_file(from, to, fs::copy_options::overwrite_existing, ec);
+    if (ec) throw InputError(to.string(), "cannot link or copy from " + from.string() + ": " + ec.message());
+}
+
+class Manifest {
+  public:
+    Manifest(fs::path dir) : path_(dir / "manifest.json") {
+        if (auto j = read_json_file(path_); j && j->contains("stages")) old_ = (*j)["stages"];
+    }
+    // The old entry of a stage when it has this key and its outputs are unchanged.
+    std::optional<json> reusable(StageId s, const std::string& key, const fs::path& dir) const {
+        const char* name = stage_name(s);
+        if (!old_.contains(name)) return std::nullopt;
+        const json& e = old_[name];
+        if (e.value("key", "") != key || e.value("status", "") == "skipped") return std::nullopt;
+        for (const auto& [file, stamp] : e["outputs"].items())
+            if (file_stamp(dir / file) != stamp) return std::nullopt;
+        return e;
+    }
+    json doc;  // what is written
+
+    void write() const { write_text_atomic(path_, doc.dump(2) + "\n"); }
+
+  private:
+    fs::path path_;
+    json old_ = json::object();
+};
+
+// ---- the stages ----
+
+struct StageResult {
+    std::string throughput;
+    std::optional<std::string> report_json;
+};
+
+int threads_of(const RunOptions& o) { return o.threads; }
+
+StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt, const fs::path& dir,
+                      RunSummary& summary) {
+    StageResult r;
+    const bool bars = opt.progress;
+    switch (s) {
+        case StageId::kSimulate: {
+            Progress progress("simulate", "pulses", in.sim.total_pulses(), bars);
+            sim::SimulateOptions so{dir / "cube.h5", threads_of(opt)};
+            const sim::SimulateStats st = sim::run_simulate(in.sim, in.scene_doc->dump(), so, progress);
+            progress.finish();
+            const double t = std::max(1e-9, st.wall_s - st.setup_s);
+            r.throughput = fmt::format("{:.3g} photons/s, {:.3g} pulses/s", st.forward.launched / t, st.pulses / t);
+            log::info("run", "simulate: {} pulses, {:.6g} expected counts/pulse", st.pulses,
+                      st.total_counts / std::max<uint64_t>(1, st.pulses));
+            break;
+        }
+        case StageId::kDetect: {
+            Progress progress("detect", "pulses", in.sim.total_pulses(), bars);
+            detect::DetectOptions dop{dir / "cube.h5", dir / "detections.h5", threads_of(opt)};
+            const detect::DetectStats st = detect::run_detect(in.detector, in.detector_doc->dump(), dop, progress);
+            progress.finish();
+            r.throughput = fmt::format("{:.3g} pulses/s", st.pulses / std::max(1e-9, st.wall_s));
+            log::info("run", "detect ({}): {} detections", detect::mode_name(in.detector), st.detections);
+            break;
+        }
+        case StageId::kPoints: {
+            products::PointsOptions po = in.points;
+            po.detections = dir / "detections.h5";
+            po.output = dir / "points.las";
+            Progress progress("points", "detections", 0, false);
+            const products::PointsStats st = products::run_points(po, progress);
+            r.throughput = fmt::format("{:.3g} points/s", st.points / std::max(1e-9, st.wall_s));
+            log::info("run", "points: {} points ({}), {} noise, {} ground", st.points, st.crs_name, st.noise_removed,
+                      st.ground);
+            break;
+        }
+        case StageId::kDem: {
+            products::DemOptions d = in.dem;
+            d.input = dir / "points.las";
+            d.output = dir / "dem.tif";
+            const auto t0 = std::chrono::steady_clock::now();
+            const products::DemStats st = products::run_dem(d);
+            if (in.dsm) {
+                d.output = dir / "dsm.tif";
+                d.dsm = true;
+                products::run_dem(d);
+            }
+            const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            r.throughput = fmt::format("{:.3g} points/s", st.points_read / std::max(1e-9, t));
+            log::info("run", "dem: {} of {} points ({}) -> {} x {} cells", st.points_used, st.points_read, st.selection,
+                      st.cols, st.rows);
+            break;
+        }
+        case StageId::kCompare: {
+            products::CompareOptions c{dir / "dem.tif", *in.truth, dir / "report", in.density_pts_m2};
+            if (!c.density_pts_m2) c.density_pts_m2 = summary.density_pts_m2;
+            const products::CompareResult res = products::run_compare(c);
+            r.report_json = res.report_json;
+            r.throughput = fmt::format("{} cells", res.report.overall.n_cells);
+            break;
+        }
+    }
+    return r;
+}
+
+// First returns (not noise) per m² of the DEM's valid area: the nominal pulse density the USGS
+// quality levels are judged by.
+double measured_density(const fs::path& las, const fs::path& dem) {
+    products::LasReader reader(las);
+    uint64_t first = 0;
+    products::LasPoint p;
+    while (reader.read(p))
+        if (p.return_number <= 1 && p.classification != 7 && p.classification != 18) ++first;
+    const products::Raster r = products::read_raster(dem);
+    uint64_t valid = 0;
+    for (double v : r.values) valid += std::isfinite(v);
+    const auto cell = products::cell_size_m(r);
+    const double area = double(valid) * cell[0] * cell[1];
+    return area > 0 ? double(first) / area : 0.0;
+}
+
+}  // namespace
+
+// ---- Pipeline ----
+
+Pipeline::Pipeline() : in_(std::make_unique<PipelineInputs>()) {}
+Pipeline::Pipeline(Pipeline&&) noexcept = default;
+Pipeline& Pipeline::operator=(Pipeline&&) noexcept = default;
+Pipeline::~Pipeline() = default;
+
+const std::string& Pipeline::key(StageId s) const { return in_->keys[size_t(s)]; }
+bool Pipeline::has_compare() const { return in_->truth.has_value(); }
+uint64_t Pipeline::photons_per_pulse() const { return in_->sim.simulation.photons_per_pulse; }
+uint64_t Pipeline::pulses() const { return in_->sim.total_pulses(); }
+
+Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& sets, std::optional<int64_t> seed) {
+    Pipeline p;
+    PipelineInputs& in = *p.in_;
+    in.file = file;
+    std::error_code ec;
+    if (!fs::is_regular_file(file, ec)) throw InputError(file.string(), "no such pipeline file");
+    in.pipeline_doc = std::make_unique<ConfigDocument>(ConfigDocument::load(file));
+    std::vector<std::string> scene_sets, detector_sets;
+    for (const auto& s : sets) {
+        if (s.rfind("scene.", 0) == 0) scene_sets.push_back(s.substr(6));
+        else if (s.rfind("detector.", 0) == 0) detector_sets.push_back(s.substr(9));
+        else in.pipeline_doc->apply_override(s);
+    }
+    ConfigReader root = in.pipeline_doc->root();
+    in.scene_doc = std::make_unique<ConfigDocument>(sub_document(root, "scene", file, in.files));
+    in.detector_doc = std::make_unique<ConfigDocument>(sub_document(root, "detector", file, in.files));
+    std::optional<int64_t> pipeline_seed;
+    if (root.has("seed")) pipeline_seed = root.integer("seed", std::nullopt, Range::closed(0, 9.007199254740992e15), "seed of the simulation and the detector (overrides theirs)");
+    else root.declare_consumed("seed");
+    if (seed) pipeline_seed = seed;
+    if (pipeline_seed) {
+        in.scene_doc->apply_override("simulation.seed=" + std::to_string(*pipeline_seed));
+        in.detector_doc->apply_override("seed=" + std::to_string(*pipeline_seed));
+    }
+    for (const auto& s : scene_sets) in.scene_doc->apply_override(s);
+    for (const auto& s : detector_sets) in.detector_doc->apply_override(s);
+
+    in.points = read_points_section(root.optional_child("points", "points stage options"));
+    read_dem_section(root.optional_child("dem", "dem stage options"), in.dem, in.dsm);
+    std::optional<fs::path> truth;
+    if (auto c = root.optional_child("compare", "compare stage options")) {
+        if (c->has("truth")) truth = c->path("truth", "truth DEM GeoTIFF (default: the scene's DEM)");
+        else c->declare_consumed("truth");
+        if (c->has("density_pts_m2"))
+            in.density_pts_m2 = c->number("density_pts_m2", std::nullopt, Range::closed(0, 1e6), "point density for the quality level (default: measured)");
+        else c->declare_consumed("density_pts_m2");
+    }
+    in.pipeline_doc->finish();
+
+    in.sim = sim::read_sim_config(in.scene_doc->root());
+    in.scene_doc->finish();
+    in.detector = detect::read_detector(in.detector_doc->root());
+    in.detector_doc->finish();
+    if (!truth) truth = scene_truth_dem(in.sim);
+    if (truth) {
+        if (!fs::is_regular_file(*truth, ec)) throw InputError(truth->string(), "truth DEM not found (compare.truth)");
+        in.truth = *truth;
+    }
+
+    // Files the configs read, fingerprinted.
+    std::vector<InputFile> scene_files, truth_files;
+    for (const auto& f : in.scene_doc->paths_read())
+        if (fs::is_regular_file(f, ec)) scene_files.push_back({"scene:" + f.string(), f, sha256_file(f)});
+    if (in.truth) truth_files.push_back({"truth", *in.truth, sha256_file(*in.truth)});
+    in.files.insert(in.files.end(), scene_files.begin(), scene_files.end());
+    in.files.insert(in.files.end(), truth_files.begin(), truth_files.end());
+
+    auto key_of = [&](StageId s, const std::string& config, const std::vector<InputFile>& files,
+                      const std::string& previous) {
+        Sha256 h;
+        h.field(binary_fingerprint()).field(stage_name(s)).field(config).field(previous);
+        return hash_files(h, files);
+    };
+    json points_cfg = root.has("points") ? json::parse(root.raw("points")) : json::object();
+    json dem_cfg = root.has("dem") ? json::parse(root.raw("dem")) : json::object();
+    json compare_cfg = {{"truth", in.truth ? in.truth->string() : ""},
+                        {"density_pts_m2", in.density_pts_m2 ? json(*in.density_pts_m2) : json()}};
+    in.keys[0] = key_of(StageId::kSimulate, in.scene_doc->dump(), scene_files, "");
+    in.keys[1] = key_of(StageId::kDetect, in.detector_doc->dump(), {}, in.keys[0]);
+    in.keys[2] = key_of(StageId::kPoints, points_cfg.dump(), {}, in.keys[1]);
+    in.keys[3] = key_of(StageId::kDem, dem_cfg.dump(), {}, in.keys[2]);
+    in.keys[4] = key_of(StageId::kCompare, compare_cfg.dump(), truth_files, in.keys[3]);
+    in.resolved = {{"scene", json::parse(in.scene_doc->dump())},
+                   {"detector", json::parse(in.detector_doc->dump())},
+                   {"points", points_cfg},
+                   {"dem", dem_cfg},
+                   {"compare", compare_cfg}};
+    return p;
+}
+
+std::string Pipeline::describe_json() const {
+    const PipelineInputs& in = *in_;
+    json j;
+    j["pipeline"] = in.file.string();
+    j["seeds"] = {{"simulation", in.sim.simulation.seed},
+                  {"detector", std::visit([](const auto& d) { return d.seed; }, in.detector)}};
+    j["resolved_config"] = in.resolved;
+    json files = json::array();
+    for (const auto& f : in.files) files.push_back({{"role", f.role}, {"path", f.path.string()}, {"sha256", f.sha256}});
+    j["inputs"] = files;
+    return j.dump();
+}
+
+RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
+    const PipelineInputs& in = p.inputs();
+    const fs::path& dir = opt.output_dir;
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) throw InputError(dir.string(), "cannot create the output directory: " + ec.message());
+    Manifest manifest(dir);
+    json& m = manifest.doc;
+    m["photongate_version"] = PHOTONGATE_VERSION;
+    m["binary_sha256"] = binary_fingerprint();
+    m["command_line"] = opt.command_line;
+    const json described = json::parse(p.describe_json());
+    for (const auto& [k, v] : described.items()) m[k] = v;
+    m["threads"] = opt.threads;
+    m["stages"] = json::object();
+    m["complete"] = false;
+
+    RunSummary summary;
+    bool upstream_ran = false;  // a recomputed stage invalidates the manifest entries after it
+    for (int i = 0; i < kStageCount; ++i) {
+        const StageId s = StageId(i);
+        const std::string& key = in.keys[size_t(i)];
+        StageRecord rec{s, key, "", 0.0, 0.0, "", stage_outputs(s, in)};
+        if (s == StageId::kCompare && !in.truth) {
+            rec.status = "skipped";
+            log::warn("run", "compare skipped: no truth DEM (set compare.truth, or use a scene with one DEM)");
+            remove_outputs(dir, rec.outputs);
+            m["stages"][stage_name(s)] = {{"key", key}, {"status", "skipped"}, {"outputs", json::object()}};
+            summary.stages.push_back(rec);
+            continue;
+        }
+        const fs::path cache_entry = opt.cache_dir ? *opt.cache_dir / stage_name(s) / key : fs::path();
+        std::optional<json> old = (opt.force || upstream_ran) ? std::nullopt : manifest.reusable(s, key, dir);
+        std::optional<json> cached;
+        if (!old && !opt.force && opt.cache_dir) cached = read_json_file(cache_entry / "entry.json");
+        const auto t0 = std::chrono::steady_clock::now();
+        if (old) {
+            rec.status = "reused";
+            rec.wall_s = (*old).value("wall_s", 0.0);
+            rec.peak_memory_mib = (*old).value("peak_memory_mib", 0.0);
+            rec.throughput = (*old).value("throughput", "");
+        } else if (cached) {
+            for (const auto& o : rec.outputs) link_or_copy(cache_entry / o, dir / o);
+            rec.status = "cached";
+            rec.wall_s = (*cached).value("wall_s", 0.0);
+            rec.peak_memory_mib = (*cached).value("peak_memory_mib", 0.0);
+            rec.throughput = (*cached).value("throughput", "");
+        } else {
+            // This stage and every later one are recomputed: remove their outputs first.
+            for (int j = i; j < kStageCount; ++j) {
+                remove_outputs(dir, stage_outputs(StageId(j), in));
+                m["stages"].erase(stage_name(StageId(j)));
+            }
+            manifest.write();
+            log::info("run", "[{}/{}] {}", i + 1, kStageCount, stage_name(s));
+            reset_peak_rss();
+            const StageResult r = run_stage(s, in, opt, dir, summary);
+            rec.status = "computed";
+            rec.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            rec.peak_memory_mib = peak_rss_mib();
+            rec.throughput = r.throughput;
+            upstream_ran = true;
+            if (opt.cache_dir) {
+                // Publish into the cache: a temporary directory renamed into place, so an
+                // entry is either complete or absent.
+                const fs::path tmp = cache_entry.string() + fmt::format(".tmp{}", ::getpid());
+                fs::remove_all(tmp, ec);
+                for (const auto& o : rec.outputs) link_or_copy(dir / o, tmp / o);
+                write_text_atomic(tmp / "entry.json", json{{"key", key}, {"wall_s", rec.wall_s},
+                                                           {"peak_memory_mib", rec.peak_memory_mib},
+                                                           {"throughput", rec.throughput}}.dump(2));
+                fs::create_directories(cache_entry.parent_path(), ec);
+                fs::rename(tmp, cache_entry, ec);
+                if (ec) fs::remove_all(tmp, ec);  // another run published it first: same bytes
+            }
+        }
+        if (rec.status != "computed")
+            log::info("run", "[{}/{}] {}: {} (key {})", i + 1, kStageCount, stage_name(s),
+                      rec.status == "reused" ? "up to date, re-used" : "linked from the cache", key.substr(0, 12));
+        json outs = json::object();
+        for (const auto& o : rec.outputs) outs[o] = file_stamp(dir / o);
+        m["stages"][stage_name(s)] = {{"key", key},           {"status", rec.status},
+                                      {"wall_s", rec.wall_s}, {"peak_memory_mib", rec.peak_memory_mib},
+                                      {"throughput", rec.throughput}, {"outputs", outs}};
+        if (s == StageId::kDem) {
+            summary.density_pts_m2 = measured_density(dir / "points.las", dir / "dem.tif");
+            m["density_pts_m2"] = summary.density_pts_m2;
+        }
+        if (s == StageId::kCompare) {
+            std::ifstream f(dir / "report" / "report.json");
+            std::stringstream ss;
+            ss << f.rdbuf();
+            summary.report_json = ss.str();
+        }
+        manifest.write();
+        summary.stages.push_back(rec);
+    }
+    m["complete"] = true;
+    manifest.write();
+    return summary;
+}
+
+}  // namespace photongate::app
