@@ -42,6 +42,7 @@ int run_run_command(const RunArgs& a, const GlobalOptions& g) {
     fmt::print("{}: {} pulses, {} photons/pulse; stages:", a.output, p.pulses(), p.photons_per_pulse());
     for (const auto& r : s.stages) fmt::print(" {} {}{}", stage_name(r.stage), r.status, r.status == "computed" ? fmt::format(" {:.1f} s", r.wall_s) : "");
     fmt::print("\n");
+    if (s.budget) fmt::print("{}", s.budget->to_text());
     if (s.report_json) {
         const auto j = nlohmann::json::parse(*s.report_json);
         fmt::print("DEM vs truth: RMSEz {} m, NMAD {} m, bias {} m, coverage {}, density {:.2f} pts/m2, quality level {}\n",

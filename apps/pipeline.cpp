@@ -512,6 +512,8 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
         if (s == StageId::kDem) {
             summary.density_pts_m2 = measured_density(dir / "points.las", dir / "dem.tif");
             m["density_pts_m2"] = summary.density_pts_m2;
+            summary.budget = compute_error_budget(dir / "cube.h5", in.sim, in.detector, in.dem, summary.density_pts_m2);
+            m["error_budget"] = json::parse(summary.budget->to_json());
         }
         if (s == StageId::kCompare) {
             std::ifstream f(dir / "report" / "report.json");

@@ -24,6 +24,8 @@
 #include <string>
 #include <vector>
 
+#include "apps/error_budget.h"
+
 namespace photongate::app {
 
 enum class StageId { kSimulate, kDetect, kPoints, kDem, kCompare };
@@ -79,6 +81,7 @@ struct RunSummary {
     std::vector<StageRecord> stages;
     std::optional<std::string> report_json;  // compare's report.json, when compare ran
     double density_pts_m2 = 0.0;             // first returns (not noise) per m² of DEM coverage
+    std::optional<ErrorBudget> budget;       // flat-terrain error budget (after the dem stage)
 };
 
 // Runs (or re-uses) every stage into opt.output_dir and writes OUTDIR/manifest.json after each

@@ -14,6 +14,7 @@
 
 #include <filesystem>
 #include <string>
+#include <vector>
 
 namespace photongate::products {
 
@@ -39,5 +40,13 @@ struct DemStats {
 inline constexpr double kDemNoData = -9999.0;
 
 DemStats run_dem(const DemOptions& opt);
+
+// Grids scattered values (x, y in metres of any planar frame) with a DEM method at a resolution
+// (cells centred on multiples of it, as run_dem does) and returns the mean of the gridded cells
+// (NaN if none): the average each cell of the DEM gives the values, i.e. how the method weights
+// the points (a TIN weights a point by the area of the triangles it is a vertex of). The error
+// budget uses it to weight per-point biases as the DEM will.
+double gridded_mean(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& values,
+                    double resolution, DemMethod method);
 
 }  // namespace photongate::products

@@ -44,6 +44,42 @@ void gdal_grid(const std::string& algorithm, const std::vector<double>& x, const
 
 }  // namespace
 
+double gridded_mean(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& v,
+                    double res, DemMethod method) {
+    register_gdal();
+    if (x.size() < 3 || x.size() != y.size() || x.size() != v.size() || !(res > 0)) return std::nan("");
+    const auto [xmin_it, xmax_it] = std::minmax_element(x.begin(), x.end());
+    const auto [ymin_it, ymax_it] = std::minmax_element(y.begin(), y.end());
+    const double x0 = (std::floor(*xmin_it / res + 0.5) - 0.5) * res, y0 = (std::floor(*ymin_it / res + 0.5) - 0.5) * res;
+    const double x1 = (std::floor(*xmax_it / res + 0.5) + 0.5) * res, y1 = (std::floor(*ymax_it / res + 0.5) + 0.5) * res;
+    const auto cols = uint32_t(std::round((x1 - x0) / res)), rows = uint32_t(std::round((y1 - y0) / res));
+    if (double(cols) * rows > 1e8) return std::nan("");
+    std::vector<float> grid(size_t(cols) * rows, float(kDemNoData));
+    if (method == DemMethod::kTin) {
+        gdal_grid(fmt::format("linear:radius=0:nodata={}", kDemNoData), x, y, v, x0, y0, res, cols, rows, grid, "gridded_mean");
+    } else if (method == DemMethod::kIdw) {
+        gdal_grid(fmt::format("invdistnn:power=2:radius={}:max_points=12:min_points=1:nodata={}", 2 * res, kDemNoData), x, y,
+                  v, x0, y0, res, cols, rows, grid, "gridded_mean");
+    } else {
+        std::vector<double> acc(grid.size(), 0.0);
+        std::vector<uint32_t> n(grid.size(), 0);
+        for (size_t i = 0; i < x.size(); ++i) {
+            const int64_t c = std::clamp<int64_t>(int64_t(std::floor((x[i] - x0) / res)), 0, cols - 1);
+            const int64_t r = std::clamp<int64_t>(int64_t(std::floor((y1 - y[i]) / res)), 0, rows - 1);
+            const size_t k = size_t(r) * cols + size_t(c);
+            acc[k] = method == DemMethod::kMean ? acc[k] + v[i] : (n[k] ? std::min(acc[k], v[i]) : v[i]);
+            ++n[k];
+        }
+        for (size_t k = 0; k < grid.size(); ++k)
+            if (n[k]) grid[k] = float(method == DemMethod::kMean ? acc[k] / n[k] : acc[k]);
+    }
+    double sum = 0;
+    size_t n = 0;
+    for (float g : grid)
+        if (g != float(kDemNoData)) sum += g, ++n;
+    return n ? sum / double(n) : std::nan("");
+}
+
 DemStats run_dem(const DemOptions& opt) {
     register_gdal();
     const std::string name = opt.input.string();

@@ -1,0 +1,33 @@
+// photongate study STUDY.json -o OUTDIR: a parameter sweep, each point a pipeline run in its own
+// process, with a shared stage cache, results.csv and the plots (apps/study.h).
+#include "apps/command.h"
+#include "apps/study.h"
+
+namespace photongate::app {
+namespace {
+
+struct StudyArgs {
+    std::string study, output;
+    bool force = false;
+};
+
+}  // namespace
+
+CommandSpec study_command(GlobalOptions& g) {
+    static StudyArgs a;
+    CommandSpec c;
+    c.name = "study";
+    c.summary = "sweep config keys: one pipeline run per point, results.csv, RMSEz and run-time plots";
+    c.options = {
+        {"study", "study file (JSON: pipeline, parameters or runs)", &a.study, true},
+        {"-o,--output", "output directory (runs/, cache/, results.csv, PNG plots)", &a.output, true},
+        {"--force", "recompute every stage of every run", &a.force, false},
+    };
+    c.run = [&g] {
+        StudyOptions o{a.study, a.output, int(g.threads), a.force, g.quiet, g.overwrite};
+        return run_study(o) == 0 ? 0 : 2;
+    };
+    return c;
+}
+
+}  // namespace photongate::app

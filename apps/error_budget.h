@@ -1,0 +1,68 @@
+// The error budget of a DEM over flat terrain: the RMSEz predicted from the bin width, pulse
+// width, timing jitter, detector statistics, navigation errors and scan geometry, to print
+// beside the measured one (docs/pipeline.md, "Error budget").
+//
+// It is evaluated on the cube, pixel-pulse by pixel-pulse (a stride of pulses for big cubes):
+// - The cube's expected counts m_k of a pixel give its true mean arrival t̄ = Σ m_k t_k / Σ m_k
+//   (the surface's 2R/c; docs/physics.md) and the spread s² of its return (pulse width, bin
+//   width and the range spread over the pixel footprint that the scan angle causes).
+// - Geiger mode: the first fire falls in bin k with P_k = exp(−Σ_{j<k} μ_j)(1 − exp(−μ_k)),
+//   μ = pde · fill · m, and inside the bin with density ∝ exp(−μ_k τ/Δ); the fire's mean and
+//   variance (conditional on a fire) follow exactly, plus the jitter². Its mean minus t̄ is the
+//   first-photon bias. Pixel-pulses are weighted by their fire probability 1 − exp(−Σμ).
+// - Linear mode: the timing error of a centroid-like estimate, s_w² F / N + σ_th² n_w s_w² /
+//   (N G)², with N photoelectrons, excess noise factor F, gain G, thermal noise σ_th per sample
+//   and n_w = 4 s_w / T_s samples across the pulse, s_w² = s² + σ_ir² (impulse response); pixels
+//   whose peak is below the threshold are left out. The constant-fraction discriminator differs
+//   from a centroid by a factor of order one: this term is approximate. Its systematic offset is
+//   exact: the detector's own discriminator run on the noiseless waveform (expected_value mode)
+//   of each pixel-pulse, minus t̄ (the CFD delay is calibrated on the impulse response alone, so
+//   a return widened by the pulse, the bins and the footprint crosses the fraction early).
+// - Range errors map to height by dz = −cos θ dR (flat ground, θ the look angle from nadir).
+// - Navigation: up-position σ (white + drift) directly; attitude σ_k (roll, pitch, heading,
+//   white + drift) through dz = R ((q e_k) × u)_z; biases as fixed errors.
+// - The DEM: TIN interpolation at a cell centre from three vertices with barycentric weights w
+//   has E[Σ w²] = 1/2 for independent vertex errors; the mean of n points, 1/n. Errors shared by
+//   neighbouring points (navigation) are not reduced. The band runs from "navigation
+//   independent between vertices" (low) to "navigation shared by them" (high).
+// It does not include terrain slope, interpolation of curved terrain, multipath, residual noise
+// points or misclassification: it is a budget for flat terrain.
+#pragma once
+
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include "detect/detector.h"
+#include "products/dem.h"
+#include "sim/sim_config.h"
+
+namespace photongate::app {
+
+struct BudgetTerm {
+    std::string name;
+    double sigma_z_m = 0.0;  // per point, at the survey's mean look angle
+};
+
+struct ErrorBudget {
+    std::vector<BudgetTerm> terms;      // what each source contributes per point (1σ)
+    double point_bias_m = 0.0;          // mean height error of a point (Geiger first photon, biases)
+    double area_weighted_bias_m = 0.0;  // the same, weighted by ground area as a TIN weights
+    double point_sigma_m = 0.0;         // random height error of a point (all terms)
+    double ranging_sigma_m = 0.0;       // of it, the part independent point to point
+    double navigation_sigma_m = 0.0;    // of it, the navigation part
+    double dem_factor = 0.5;            // variance factor of the gridding for independent errors
+    double predicted_rmse_m = 0.0;      // centre of the band
+    double band_low_m = 0.0, band_high_m = 0.0;
+    double mean_look_angle_deg = 0.0, mean_range_m = 0.0;
+    uint64_t pixel_pulses = 0, pulses_used = 0;
+    std::string to_json() const;
+    std::string to_text() const;
+};
+
+// density_pts_m2: points per m² of the cloud gridded (for the mean method's 1/n).
+ErrorBudget compute_error_budget(const std::filesystem::path& cube, const sim::SimConfig& sim,
+                                 const detect::DetectorConfig& detector, const products::DemOptions& dem,
+                                 double density_pts_m2);
+
+}  // namespace photongate::app

@@ -1,0 +1,426 @@
+#include "apps/study.h"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <fcntl.h>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <thread>
+#include <unistd.h>
+
+#include "apps/pipeline.h"
+#include "products/plot.h"
+#include "sim/core/config.h"
+#include "sim/core/error.h"
+#include "sim/core/log.h"
+
+extern char** environ;
+
+namespace photongate::app {
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::ordered_json;
+
+struct Point {
+    std::vector<std::pair<std::string, json>> params;  // key path → value
+    std::vector<std::string> sets;                    // "key=value" for --set
+    std::array<std::string, kStageCount> keys;
+    uint64_t photons_per_pulse = 0, pulses = 0;
+    fs::path dir;
+    int status = -1;  // exit code of its run
+    double wall_s = 0;
+};
+
+std::string set_value(const json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
+
+std::string value_label(const json& v) {
+    if (v.is_string()) return v.get<std::string>();
+    if (v.is_number_float()) return fmt::format("{:g}", v.get<double>());
+    return v.dump();
+}
+
+struct StudySpec {
+    fs::path pipeline;
+    std::vector<std::string> param_names;  // in file order
+    std::vector<Point> points;
+    int parallel_runs = 0, threads_per_run = 0;
+};
+
+StudySpec read_study(const fs::path& file) {
+    ConfigDocument doc = ConfigDocument::load(file);
+    ConfigReader r = doc.root();
+    StudySpec s;
+    s.pipeline = r.path("pipeline", "pipeline file each run starts from");
+    const std::string mode = r.choice("mode", "product", {"product", "zip"}, "how parameter lists combine");
+    s.parallel_runs = int(r.integer("parallel_runs", 0, Range::closed(0, 256), "runs at once (0 = from the core count)"));
+    s.threads_per_run = int(r.integer("threads_per_run", 0, Range::closed(0, 4096), "threads of each run (0 = cores / parallel runs)"));
+    const std::string params_text = r.raw("parameters");
+    const std::string runs_text = r.raw("runs");
+    doc.finish();
+    if (params_text.empty() == runs_text.empty())
+        throw ConfigError(file.string(), params_text.empty() ? "parameters" : "runs", "",
+                          "give exactly one of \"parameters\" (lists to sweep) and \"runs\" (a list of points)");
+    auto fail = [&](const std::string& key, const std::string& value, const std::string& problem) {
+        throw ConfigError(file.string(), key, value, problem);
+    };
+    if (!params_text.empty()) {
+        const json p = json::parse(params_text);
+        if (!p.is_object() || p.empty()) fail("parameters", p.dump(), "must be an object of key path → list of values");
+        std::vector<std::vector<json>> lists;
+        for (const auto& [k, v] : p.items()) {
+            if (!v.is_array() || v.empty()) fail("parameters." + k, v.dump(), "must be a non-empty list of values");
+            s.param_names.push_back(k);
+            lists.push_back(std::vector<json>(v.begin(), v.end()));
+        }
+        if (mode == "zip") {
+            for (size_t i = 1; i < lists.size(); ++i)
+                if (lists[i].size() != lists[0].size())
+                    fail("parameters." + s.param_names[i], fmt::format("{} values", lists[i].size()),
+                         fmt::format("mode \"zip\" needs lists of equal length ({})", lists[0].size()));
+            for (size_t j = 0; j < lists[0].size(); ++j) {
+                Point pt;
+                for (size_t i = 0; i < lists.size(); ++i) pt.params.push_back({s.param_names[i], lists[i][j]});
+                s.points.push_back(std::move(pt));
+            }
+        } else {
+            size_t total = 1;
+            for (const auto& l : lists) total *= l.size();
+            if (total > 100000) fail("parameters", fmt::format("{} points", total), "the product must have at most 100000 points");
+            for (size_t n = 0; n < total; ++n) {
+                Point pt;
+                size_t rest = n;
+                for (size_t i = lists.size(); i-- > 0;) {  // the last parameter varies fastest
+                    pt.params.insert(pt.params.begin(), {s.param_names[i], lists[i][rest % lists[i].size()]});
+                    rest /= lists[i].size();
+                }
+                s.points.push_back(std::move(pt));
+            }
+        }
+    } else {
+        const json runs = json::parse(runs_text);
+        if (!runs.is_array() || runs.empty()) fail("runs", runs.dump(), "must be a non-empty list of {key path: value} objects");
+        for (size_t i = 0; i < runs.size(); ++i) {
+            if (!runs[i].is_object()) fail(fmt::format("runs[{}]", i), runs[i].dump(), "must be an object {key path: value}");
+            Point pt;
+            for (const auto& [k, v] : runs[i].items()) {
+                pt.params.push_back({k, v});
+                if (std::find(s.param_names.begin(), s.param_names.end(), k) == s.param_names.end()) s.param_names.push_back(k);
+            }
+            s.points.push_back(std::move(pt));
+        }
+    }
+    for (auto& pt : s.points)
+        for (const auto& [k, v] : pt.params) pt.sets.push_back(k + "=" + set_value(v));
+    return s;
+}
+
+// ---- child processes ----
+
+pid_t spawn_run(const Point& pt, const StudySpec& s, const StudyOptions& opt, int threads) {
+    std::vector<std::string> args = {"/proc/self/exe", "run", s.pipeline.string(), "-o", pt.dir.string(),
+                                     "--cache", (opt.output_dir / "cache").string(), "--threads",
+                                     std::to_string(threads), "-q", "--overwrite"};
+    if (opt.force) args.push_back("--force");
+    for (const auto& set : pt.sets) args.insert(args.end(), {"--set", set});
+    std::vector<char*> argv;
+    for (auto& a : args) argv.push_back(a.data());
+    argv.push_back(nullptr);
+    const std::string log = (pt.dir / "log.txt").string();
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
+    posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+    pid_t pid = -1;
+    const int rc = posix_spawn(&pid, "/proc/self/exe", &fa, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    if (rc != 0) throw InputError("/proc/self/exe", fmt::format("cannot start a run: {}", std::strerror(rc)));
+    return pid;
+}
+
+// ---- results ----
+
+std::optional<json> read_json(const fs::path& p) {
+    std::ifstream f(p);
+    if (!f) return std::nullopt;
+    try {
+        return json::parse(f);
+    } catch (const json::exception&) {
+        return std::nullopt;
+    }
+}
+
+std::string csv_cell(const std::string& s) {
+    if (s.find_first_of(",\"\n") == std::string::npos) return s;
+    std::string q = "\"";
+    for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+    return q + "\"";
+}
+
+std::string num(const json& j, const char* key) {
+    if (!j.contains(key) || j[key].is_null()) return "";
+    if (j[key].is_number()) return fmt::format("{:.6g}", j[key].get<double>());
+    return j[key].is_string() ? j[key].get<std::string>() : j[key].dump();
+}
+
+double num_or_nan(const json& j, const char* key) {
+    return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
+}
+
+struct Row {
+    double rmse = std::nan(""), predicted = std::nan(""), total_s = std::nan("");
+};
+
+void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::path& dir) {
+    using products::PlotSeries;
+    using products::PlotSpec;
+    // RMSEz against each swept parameter; one line per combination of the other parameters.
+    for (size_t pi = 0; pi < s.param_names.size(); ++pi) {
+        const std::string& name = s.param_names[pi];
+        bool numeric = true;
+        std::vector<std::string> categories;
+        for (const auto& pt : s.points)
+            for (const auto& [k, v] : pt.params)
+                if (k == name) {
+                    numeric = numeric && v.is_number();
+                    if (std::find(categories.begin(), categories.end(), value_label(v)) == categories.end())
+                        categories.push_back(value_label(v));
+                }
+        std::map<std::string, PlotSeries> groups, predicted;
+        std::vector<std::string> order;
+        for (size_t i = 0; i < s.points.size(); ++i) {
+            std::string others;
+            double x = std::nan("");
+            for (const auto& [k, v] : s.points[i].params) {
+                if (k == name) {
+                    x = numeric ? v.get<double>()
+                                : double(std::find(categories.begin(), categories.end(), value_label(v)) - categories.begin());
+                } else {
+                    others += (others.empty() ? "" : ", ") + k.substr(k.rfind('.') + 1) + " " + value_label(v);
+                }
+            }
+            if (!groups.count(others)) order.push_back(others);
+            PlotSeries& g = groups[others];
+            g.label = others.empty() ? "measured" : others;
+            g.x.push_back(x), g.y.push_back(rows[i].rmse);
+            if (!numeric) g.point_labels.push_back(categories[size_t(x)]);
+            PlotSeries& q = predicted[others];
+            q.label = others.empty() ? "predicted (error budget)" : "";
+            q.x.push_back(x), q.y.push_back(rows[i].predicted);
+            q.markers = true, q.line = false;
+        }
+        PlotSpec spec;
+        spec.title = "DEM RMSEz vs " + name;
+        spec.x_label = numeric ? name : name + " (categories)";
+        spec.y_label = "RMSEz (m)";
+        int colour = 0;
+        for (const auto& o : order) {
+            PlotSeries g = groups[o];
+            // Sort by x so the line runs left to right.
+            std::vector<size_t> idx(g.x.size());
+            for (size_t k = 0; k < idx.size(); ++k) idx[k] = k;
+            std::sort(idx.begin(), idx.end(), [&](size_t a, size_t b) { return g.x[a] < g.x[b]; });
+            PlotSeries sorted = g;
+            for (size_t k = 0; k < idx.size(); ++k) {
+                sorted.x[k] = g.x[idx[k]], sorted.y[k] = g.y[idx[k]];
+                if (!g.point_labels.empty()) sorted.point_labels[k] = g.point_labels[idx[k]];
+            }
+            sorted.colour = colour;
+            spec.series.push_back(sorted);
+            PlotSeries q = predicted[o];
+            q.colour = colour;
+            if (std::any_of(q.y.begin(), q.y.end(), [](double v) { return std::isfinite(v); })) spec.series.push_back(q);
+            colour = (colour + 1) % 10;
+        }
+        std::string file = name;
+        for (char& c : file)
+            if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+        products::write_png(products::render_plot(spec), (dir / ("rmse_vs_" + file + ".png")).string());
+    }
+    // Cost against error, and the Pareto front (runs no other run beats on both).
+    PlotSpec spec;
+    spec.title = "run time vs DEM RMSEz (Pareto front: no run is both faster and better)";
+    spec.x_label = "run time, all stages (s)";
+    spec.y_label = "RMSEz (m)";
+    PlotSeries all;
+    all.label = "runs";
+    all.line = false;
+    std::vector<double> xs, ys;
+    for (size_t i = 0; i < rows.size(); ++i) {
+        xs.push_back(rows[i].total_s), ys.push_back(rows[i].rmse);
+        all.x.push_back(rows[i].total_s), all.y.push_back(rows[i].rmse);
+        all.point_labels.push_back(fmt::format("{}", i));
+    }
+    spec.series.push_back(all);
+    PlotSeries front;
+    front.label = "Pareto front";
+    for (size_t i : products::pareto_front(xs, ys)) front.x.push_back(xs[i]), front.y.push_back(ys[i]);
+    front.markers = false;
+    spec.series.push_back(front);
+    products::write_png(products::render_plot(spec), (dir / "time_vs_rmse.png").string());
+}
+
+}  // namespace
+
+int run_study(const StudyOptions& opt) {
+    StudySpec s = read_study(opt.study_file);
+    const fs::path& out = opt.output_dir;
+    std::error_code ec;
+    if (fs::exists(out, ec) && !fs::is_empty(out, ec) && !fs::exists(out / "study.json", ec) && !opt.overwrite)
+        throw UsageError(out.string() + " exists and is not a photongate study directory (no study.json); pass --overwrite to use it");
+    fs::create_directories(out / "runs", ec);
+    if (ec) throw InputError(out.string(), "cannot create the output directory: " + ec.message());
+
+    // Load and check every point first: a bad key in point 17 fails now, not after an hour.
+    const int width = int(std::max<size_t>(3, std::to_string(s.points.size() - 1).size()));
+    for (size_t i = 0; i < s.points.size(); ++i) {
+        Point& pt = s.points[i];
+        try {
+            const Pipeline p = Pipeline::load(s.pipeline, pt.sets, std::nullopt);
+            for (int k = 0; k < kStageCount; ++k) pt.keys[size_t(k)] = p.key(StageId(k));
+            pt.photons_per_pulse = p.photons_per_pulse();
+            pt.pulses = p.pulses();
+        } catch (const Error& e) {
+            std::string where;
+            for (const auto& set : pt.sets) where += " --set " + set;
+            throw UsageError(fmt::format("study point {} ({}): {}", i, where.empty() ? "no overrides" : where.substr(1), e.what()));
+        }
+        pt.dir = out / "runs" / fmt::format("{:0{}}", i, width);
+        fs::create_directories(pt.dir, ec);
+    }
+    const int cores = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    int parallel = s.parallel_runs > 0 ? s.parallel_runs : std::min<int>(cores, int(s.points.size()));
+    parallel = std::max(1, parallel);
+    const int threads = s.threads_per_run > 0 ? s.threads_per_run : std::max(1, cores / parallel);
+    {
+        json j;
+        j["study"] = opt.study_file.string();
+        j["pipeline"] = s.pipeline.string();
+        j["parameters"] = s.param_names;
+        json pts = json::array();
+        for (const auto& pt : s.points) {
+            json p;
+            for (const auto& [k, v] : pt.params) p[k] = v;
+            pts.push_back({{"dir", fs::relative(pt.dir, out).string()}, {"parameters", p}, {"simulate_key", pt.keys[0]}});
+        }
+        j["points"] = pts;
+        std::ofstream(out / "study.json") << j.dump(2) << "\n";
+    }
+    log::info("study", "{} runs of {} ({} at a time, {} threads each); cache {}", s.points.size(), s.pipeline.string(),
+              parallel, threads, (out / "cache").string());
+
+    // Schedule: start a point when no running point is computing one of its stage keys.
+    std::set<std::string> busy;
+    std::map<pid_t, size_t> running;
+    std::vector<std::chrono::steady_clock::time_point> started(s.points.size());
+    size_t next_done = 0, finished = 0;
+    std::vector<bool> launched(s.points.size(), false);
+    while (finished < s.points.size()) {
+        bool started_one = false;
+        for (size_t i = 0; i < s.points.size() && int(running.size()) < parallel; ++i) {
+            if (launched[i]) continue;
+            const auto& keys = s.points[i].keys;
+            if (std::any_of(keys.begin(), keys.end(), [&](const std::string& k) { return busy.count(k); })) continue;
+            for (const auto& k : keys) busy.insert(k);
+            started[i] = std::chrono::steady_clock::now();
+            running[spawn_run(s.points[i], s, opt, threads)] = i;
+            launched[i] = true;
+            started_one = true;
+        }
+        (void)started_one;
+        int status = 0;
+        const pid_t pid = ::waitpid(-1, &status, 0);
+        if (pid < 0) {
+            if (errno == EINTR) continue;
+            throw InputError("study", "lost track of its runs: " + std::string(std::strerror(errno)));
+        }
+        auto it = running.find(pid);
+        if (it == running.end()) continue;
+        Point& pt = s.points[it->second];
+        pt.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+        pt.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started[it->second]).count();
+        for (const auto& k : pt.keys) busy.erase(k);
+        ++finished;
+        if (pt.status == 0)
+            log::info("study", "[{}/{}] {} done in {:.1f} s", finished, s.points.size(), pt.dir.filename().string(), pt.wall_s);
+        else
+            log::error("study", "[{}/{}] {} failed (exit {}); see {}", finished, s.points.size(), pt.dir.filename().string(),
+                       pt.status, (pt.dir / "log.txt").string());
+        running.erase(it);
+        (void)next_done;
+    }
+
+    // results.csv
+    std::vector<Row> rows(s.points.size());
+    std::string csv = "run";
+    for (const auto& n : s.param_names) csv += "," + csv_cell(n);
+    csv += ",status,rmse_m,nmad_m,bias_m,std_m,mae_m,p95_abs_m,coverage,n_cells,quality_level,density_pts_m2,"
+           "predicted_rmse_m,predicted_low_m,predicted_high_m,photons_per_pulse,pulses,simulate_s,detect_s,points_s,"
+           "dem_s,compare_s,total_s,reused_stages\n";
+    int failed = 0;
+    for (size_t i = 0; i < s.points.size(); ++i) {
+        const Point& pt = s.points[i];
+        csv += fs::relative(pt.dir, out).string();
+        for (const auto& n : s.param_names) {
+            std::string v;
+            for (const auto& [k, val] : pt.params)
+                if (k == n) v = value_label(val);
+            csv += "," + csv_cell(v);
+        }
+        const auto manifest = read_json(pt.dir / "manifest.json");
+        const auto report = read_json(pt.dir / "report" / "report.json");
+        const bool ok = pt.status == 0 && manifest && manifest->value("complete", false);
+        failed += !ok;
+        csv += ok ? ",ok" : fmt::format(",failed (exit {})", pt.status);
+        const json r = report && ok ? *report : json::object();
+        for (const char* k : {"rmse_m", "nmad_m", "bias_m", "std_m", "mae_m", "p95_abs_m", "coverage", "n_cells", "quality_level"})
+            csv += "," + csv_cell(num(r, k));
+        const json m = manifest && ok ? *manifest : json::object();
+        csv += "," + num(m, "density_pts_m2");
+        const json b = m.contains("error_budget") ? m["error_budget"] : json::object();
+        csv += "," + num(b, "predicted_rmse_m");
+        if (b.contains("band_m")) csv += fmt::format(",{:.6g},{:.6g}", b["band_m"][0].get<double>(), b["band_m"][1].get<double>());
+        else csv += ",,";
+        csv += fmt::format(",{},{}", pt.photons_per_pulse, pt.pulses);
+        double total = 0;
+        std::string reused;
+        for (int k = 0; k < kStageCount; ++k) {
+            const char* name = stage_name(StageId(k));
+            const json st = m.contains("stages") && m["stages"].contains(name) ? m["stages"][name] : json::object();
+            const double w = num_or_nan(st, "wall_s");
+            csv += std::isfinite(w) ? fmt::format(",{:.3f}", w) : ",";
+            if (std::isfinite(w)) total += w;
+            if (st.value("status", "") == "reused" || st.value("status", "") == "cached") reused += (reused.empty() ? "" : " ") + std::string(name);
+        }
+        csv += ok ? fmt::format(",{:.3f}", total) : ",";
+        csv += "," + csv_cell(reused) + "\n";
+        rows[i].rmse = num_or_nan(r, "rmse_m");
+        rows[i].predicted = num_or_nan(b, "predicted_rmse_m");
+        rows[i].total_s = ok ? total : std::nan("");
+    }
+    {
+        const fs::path partial = out / "results.csv.partial";
+        std::ofstream(partial) << csv;
+        fs::rename(partial, out / "results.csv", ec);
+    }
+    write_plots(s, rows, out);
+    fmt::print("{}: {} runs, {} failed; results.csv, time_vs_rmse.png and rmse_vs_*.png\n", out.string(), s.points.size(), failed);
+    for (size_t i = 0; i < s.points.size(); ++i) {
+        std::string p;
+        for (const auto& [k, v] : s.points[i].params) p += fmt::format("{}{}={}", p.empty() ? "" : " ", k, value_label(v));
+        fmt::print("  {}  {}  RMSEz {}  predicted {}  {:.1f} s\n", s.points[i].dir.filename().string(), p,
+                   std::isfinite(rows[i].rmse) ? fmt::format("{:.4f} m", rows[i].rmse) : "n/a",
+                   std::isfinite(rows[i].predicted) ? fmt::format("{:.4f} m", rows[i].predicted) : "n/a", rows[i].total_s);
+    }
+    return failed;
+}
+
+}  // namespace photongate::app
