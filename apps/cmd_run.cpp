@@ -47,7 +47,8 @@ int run_run_command(const RunArgs& a, const GlobalOptions& g) {
         const auto j = nlohmann::json::parse(*s.report_json);
         fmt::print("DEM vs truth: RMSEz {} m, NMAD {} m, bias {} m, coverage {}, density {:.2f} pts/m2, quality level {}\n",
                    fmt_or_null(j, "rmse_m", "{:.4f}"), fmt_or_null(j, "nmad_m", "{:.4f}"), fmt_or_null(j, "bias_m", "{:+.4f}"),
-                   fmt_or_null(j, "coverage", "{:.4f}"), s.density_pts_m2, j.value("quality_level", "none"));
+                   fmt_or_null(j, "coverage", "{:.4f}"), s.density_pts_m2,
+                   j.contains("quality_level") && j["quality_level"].is_string() ? j["quality_level"].get<std::string>() : "none");
         fmt::print("report: {0}/report/report.json, {0}/report/error_map.png, {0}/report/error_histogram.png\n", a.output);
     }
     log::info("run", "computed stages took {:.1f} s; manifest {}/manifest.json", total, a.output);

@@ -6,12 +6,17 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <random>
 #include <optional>
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 
 #include "detect/apd_linear.h"
 #include "products/georef.h"
+#include "products/raster_io.h"
+#include "products/raster_io_raster.h"
+#include "products/raster_io_transform.h"
+#include "sim/core/geodesy.h"
 #include "sim/core/units.h"
 #include "sim/sim_records.h"
 
@@ -47,11 +52,71 @@ struct Accum {
 
 double total_sigma(const sim::SpectralNoise& n, double white) { return std::sqrt(white * white + n.sigma() * n.sigma()); }
 
+
+// The error fields on the truth grid (or on the DEM's own grid without a truth).
+struct DemErrorFields {
+    double fixed_mean = 0, fixed_ms = 0;  // mean and mean square of the gridded fixed errors
+    double range_ms = 0, white_ms = 0;    // mean squares of the gridded random fields
+    uint64_t cells = 0;
+};
+
+struct ErrorPoint {
+    glm::dvec3 enu;
+    double bias, sigma_range, sigma_white;
+    uint64_t pulse;
+};
+
+std::optional<DemErrorFields> grid_error_fields(const sim::CubeHeader& h, const std::vector<ErrorPoint>& pts,
+                                                const products::DemOptions& dem,
+                                                const std::optional<std::filesystem::path>& truth_path) {
+    if (pts.size() < 3) return std::nullopt;
+    std::optional<products::Raster> truth;
+    if (truth_path) truth = products::read_raster(truth_path->string());
+    products::CrsInfo crs;
+    if (truth && !truth->crs.empty()) crs = truth->crs;
+    else if (!h.crs_wkt.empty()) crs = products::crs_from_wkt(h.crs_wkt, "cube", "crs_wkt");
+    if (crs.empty()) return std::nullopt;
+    const LocalFrame frame({h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
+    const products::GeodeticToCrs to_crs(crs, "error budget");
+    std::vector<double> x, y, fixed, range, white;
+    std::mt19937_64 rng(0x5eed);
+    std::normal_distribution<double> normal;
+    std::map<uint64_t, double> pulse_draw;
+    for (const auto& p : pts) {
+        const glm::dvec3 q = to_crs(frame.geodetic_from_enu(p.enu));
+        x.push_back(q.x), y.push_back(q.y);
+        fixed.push_back(p.bias);
+        range.push_back(p.sigma_range * normal(rng));
+        auto [it, fresh] = pulse_draw.try_emplace(p.pulse, 0.0);
+        if (fresh) it->second = normal(rng);
+        white.push_back(p.sigma_white * it->second);
+    }
+    DemErrorFields f;
+    std::vector<const std::vector<double>*> fields = {&fixed, &range, &white};
+    double* ms[3] = {&f.fixed_ms, &f.range_ms, &f.white_ms};
+    for (int k = 0; k < 3; ++k) {
+        products::Raster g = products::grid_values(x, y, *fields[k], dem.resolution, dem.method, crs);
+        if (truth) g = products::warp_to_grid(g, *truth);
+        double s1 = 0, s2 = 0;
+        uint64_t n = 0;
+        for (size_t i = 0; i < g.values.size(); ++i) {
+            const double v = g.values[i];
+            if (!std::isfinite(v) || (truth && !std::isfinite(truth->values[i]))) continue;
+            s1 += v, s2 += v * v, ++n;
+        }
+        if (n == 0) return std::nullopt;
+        *ms[k] = s2 / double(n);
+        if (k == 0) f.fixed_mean = s1 / double(n), f.cells = n;
+    }
+    return f;
+}
+
 }  // namespace
 
 ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const sim::SimConfig& simcfg,
                                  const detect::DetectorConfig& detector, const products::DemOptions& dem,
-                                 double density_pts_m2) {
+                                 double density_pts_m2, const std::optional<std::filesystem::path>& truth) {
+    (void)density_pts_m2;
     const sim::CubeReader cube(cube_path);
     const sim::CubeHeader& h = cube.header();
     const double delta = h.gate_delta_s;
@@ -83,9 +148,15 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     sim::PulseSpans spans;
     Accum acc;
     struct Where {
-        double x, y, w, bias;
+        glm::dvec3 at;         // expected ground position, ENU
+        double w;
+        double bias;           // fixed height error: ranging bias + navigation biases
+        double sigma_range;    // random ranging error, independent point to point
+        double sigma_white;    // white navigation error, shared by the pulse's pixels
+        double sigma_drift;    // navigation drift, shared by the whole run (to first order)
+        uint64_t pulse;
     };
-    std::vector<Where> where;  // ground position, weight and ranging bias of each pixel-pulse
+    std::vector<Where> where;  // one per pixel-pulse with an expected detection
     for (uint64_t p = 0; p < n_pulses; p += stride) {
         ++b.pulses_used;
         cube.read_pulse(p, spans);
@@ -166,17 +237,20 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
             const double cos_t = std::max(1e-6, -u.z);
             const double R = kHalfC * (rec.gate_start_s + tbar);
             double vn = pos_up_sigma * pos_up_sigma, nb = nav.position_bias_m.z;
+            double vn_white = nav.position_sigma_m.z * nav.position_sigma_m.z;
             const double bias_att[3] = {nav.attitude_bias_rad.x, nav.attitude_bias_rad.y, nav.attitude_bias_rad.z};
             for (int k = 0; k < 3; ++k) {
                 const double dz = R * glm::cross(axes[k], u).z;  // per radian
                 vn += dz * dz * att_sigma[k] * att_sigma[k];
+                vn_white += dz * dz * nav.attitude_sigma_rad[k] * nav.attitude_sigma_rad[k];
                 nb += dz * bias_att[k];
             }
             const double zc = kHalfC * cos_t;
             acc.add(weight, -zc * t_bias, zc * zc * t_var, vn, nb, cos_t, std::acos(std::min(1.0, cos_t)), R,
                     zc * zc * s2, zc * zc * det_var);
             const glm::dvec3 at = g.receiver_enu + R * u;
-            where.push_back({at.x, at.y, weight, -zc * t_bias});
+            where.push_back({at, weight, -zc * t_bias + nb, zc * std::sqrt(t_var), std::sqrt(vn_white),
+                             std::sqrt(std::max(0.0, vn - vn_white)), p});
             ++b.pixel_pulses;
         }
     }
@@ -189,26 +263,12 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     const double nav_bias_var = std::max(0.0, acc.nav_bias2 / W - nav_bias_mean * nav_bias_mean);
     b.point_bias_m = acc.bias / W + nav_bias_mean;
     // Per-point ranging biases differ (the first-photon bias and the CFD walk depend on the
-    // pixel's signal): their spread is part of the point-to-point error, and gridding weights
-    // them by area, not by count. TIN weights a point by about its Voronoi area: approximate it
-    // by giving each occupied cell of half the DEM resolution equal weight (its points' mean).
+    // pixel's signal): their spread is part of the point-to-point error.
     double bias_spread2 = 0;
-    for (const auto& w : where) bias_spread2 += w.w * (w.bias - acc.bias / W) * (w.bias - acc.bias / W);
+    for (const auto& w : where) bias_spread2 += w.w * (w.bias - b.point_bias_m) * (w.bias - b.point_bias_m);
     bias_spread2 /= W;
-    // The biases gridded as the DEM grids points (exact TIN weights; the expected ground
-    // positions of the pixel-pulses in ENU); a pixel-pulse enters with its fire probability
-    // rounded to whole points by keeping those with P ≥ 0.5 (Geiger: almost all or none).
-    double area_bias = acc.bias / W;
-    if (stride == 1) {
-        std::vector<double> xs, ys, vs;
-        for (const auto& w : where)
-            if (w.w >= 0.5) xs.push_back(w.x), ys.push_back(w.y), vs.push_back(w.bias);
-        const double gm = products::gridded_mean(xs, ys, vs, dem.resolution, dem.method);
-        if (std::isfinite(gm)) area_bias = gm;
-    }
-    b.area_weighted_bias_m = area_bias + nav_bias_mean;
     b.ranging_sigma_m = std::sqrt(acc.var_range / W);  // the spread of biases is added below
-    b.navigation_sigma_m = std::sqrt(acc.var_nav / W + nav_bias_var);
+    b.navigation_sigma_m = std::sqrt(acc.var_nav / W);  // the spread of the fixed errors is in bias_spread2
     b.point_sigma_m = std::sqrt(b.ranging_sigma_m * b.ranging_sigma_m + bias_spread2 + b.navigation_sigma_m * b.navigation_sigma_m);
 
     // The terms, each as a height σ at the mean look angle.
@@ -232,17 +292,48 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     b.terms.push_back({"fixed errors spread (attitude biases)", std::sqrt(nav_bias_var)});
     b.terms.push_back({"spread of per-pixel ranging biases", std::sqrt(bias_spread2)});
 
-    // Gridding.
-    const double per_cell = density_pts_m2 * dem.resolution * dem.resolution;
-    b.dem_factor = dem.method == products::DemMethod::kMean ? (per_cell > 1 ? 1.0 / per_cell : 1.0)
-                 : dem.method == products::DemMethod::kIdw   ? (per_cell > 1 ? std::max(1.0 / 12.0, 1.0 / per_cell) : 0.5)
-                                                             : 0.5;
-    const double r2 = b.ranging_sigma_m * b.ranging_sigma_m + bias_spread2, n2 = b.navigation_sigma_m * b.navigation_sigma_m;
-    const double bias_lo = std::min(std::abs(b.point_bias_m), std::abs(b.area_weighted_bias_m));
-    const double bias_hi = std::max(std::abs(b.point_bias_m), std::abs(b.area_weighted_bias_m));
-    b.band_low_m = std::sqrt(bias_lo * bias_lo + b.dem_factor * (r2 + n2));
-    b.band_high_m = std::sqrt(bias_hi * bias_hi + b.dem_factor * r2 + n2);
-    b.predicted_rmse_m = 0.5 * (b.band_low_m + b.band_high_m);
+    // The DEM: the error fields gridded exactly as the DEM and compare stages grid and resample
+    // points (DEM method and cell alignment, then GDAL's bilinear warp onto the truth grid),
+    // evaluated by Monte Carlo on the expected point positions: the fixed errors as they are,
+    // the independent ranging errors and the per-pulse navigation errors as N(0, σ²) fields.
+    // The drift is one offset over the run: its variance adds in full.
+    double drift2 = 0;
+    for (const auto& w : where) drift2 += w.w * w.sigma_drift * w.sigma_drift;
+    drift2 /= W;
+    std::optional<DemErrorFields> f;
+    if (stride == 1) {
+        // Which pixel-pulses give a point: drawn with their detection probability (Geiger: the
+        // fire probability), as one realisation of the survey would.
+        std::vector<ErrorPoint> pts;
+        std::mt19937_64 pick(0x9e3779b97f4a7c15ull);
+        std::uniform_real_distribution<double> u01;
+        for (const auto& w : where)
+            if (u01(pick) < w.w) pts.push_back({w.at, w.bias, w.sigma_range, w.sigma_white, w.pulse});
+        f = grid_error_fields(h, pts, dem, truth);
+    }
+    const double r2 = b.ranging_sigma_m * b.ranging_sigma_m + bias_spread2;
+    const double nw2 = std::max(0.0, b.navigation_sigma_m * b.navigation_sigma_m - drift2);
+    double fixed2, rand2, white2;
+    if (f) {
+        fixed2 = f->fixed_ms, rand2 = f->range_ms, white2 = f->white_ms;
+        b.area_weighted_bias_m = f->fixed_mean;
+        b.dem_factor = r2 > 0 ? f->range_ms / (b.ranging_sigma_m * b.ranging_sigma_m) : 0.0;
+        b.gridded_cells = f->cells;
+    } else {  // a big cube is sampled by stride: fall back to TIN's mean barycentric E[Σw²] = 1/2
+        fixed2 = b.point_bias_m * b.point_bias_m + 0.5 * bias_spread2;
+        rand2 = 0.5 * b.ranging_sigma_m * b.ranging_sigma_m;
+        white2 = nw2;
+        b.area_weighted_bias_m = b.point_bias_m;
+        b.dem_factor = 0.5;
+    }
+    // Band: the drift offset of one run is N(0, drift²), so RMSE² = rest + χ²₁·drift² (95 %:
+    // χ²₁ in [0.00098, 5.02]); the linear discriminator's offset is taken from the noiseless
+    // waveform, which the noisy one reaches within about a quarter (fixed errors × [0.75², 1]).
+    const double fixed_lo = linear ? 0.5625 * fixed2 : fixed2;
+    const double rest = rand2 + white2;
+    b.predicted_rmse_m = std::sqrt(fixed2 + rest + drift2);
+    b.band_low_m = std::sqrt(fixed_lo + rest + 0.00098 * drift2);
+    b.band_high_m = std::sqrt(fixed2 + rest + 5.02 * drift2);
     return b;
 }
 

@@ -30,6 +30,7 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -51,7 +52,8 @@ struct ErrorBudget {
     double point_sigma_m = 0.0;         // random height error of a point (all terms)
     double ranging_sigma_m = 0.0;       // of it, the part independent point to point
     double navigation_sigma_m = 0.0;    // of it, the navigation part
-    double dem_factor = 0.5;            // variance factor of the gridding for independent errors
+    double dem_factor = 0.5;            // variance factor of gridding + resampling for independent errors
+    uint64_t gridded_cells = 0;         // cells the Monte Carlo gridding was evaluated on
     double predicted_rmse_m = 0.0;      // centre of the band
     double band_low_m = 0.0, band_high_m = 0.0;
     double mean_look_angle_deg = 0.0, mean_range_m = 0.0;
@@ -61,8 +63,10 @@ struct ErrorBudget {
 };
 
 // density_pts_m2: points per m² of the cloud gridded (for the mean method's 1/n).
+// truth: the grid the DEM is compared on (compare warps the DEM onto it bilinearly, which
+// smooths independent errors); without it the DEM's own grid.
 ErrorBudget compute_error_budget(const std::filesystem::path& cube, const sim::SimConfig& sim,
                                  const detect::DetectorConfig& detector, const products::DemOptions& dem,
-                                 double density_pts_m2);
+                                 double density_pts_m2, const std::optional<std::filesystem::path>& truth);
 
 }  // namespace photongate::app

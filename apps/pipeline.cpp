@@ -68,9 +68,21 @@ products::PointsOptions read_points_section(std::optional<ConfigReader> r) {
                                      : (o.point_format == 1 || o.point_format == 3);
     if (!ok) r->fail("point_format", o.las_minor == 4 ? "LAS 1.4 output takes formats 6, 7 or 8" : "LAS 1.2 output takes formats 1 or 3");
     o.signal_only = r->boolean("signal_only", false, "keep only detections whose truth label is signal");
-    if (auto d = r->optional_child("denoise", "density noise filter (class 7)")) {
-        o.denoise_radius = d->meters("radius_m", std::nullopt, Range::open_closed(0, 1e4), "neighbour search radius, CRS units").value();
-        o.denoise_min_neighbors = int(d->integer("min_neighbors", 2, Range::closed(1, 1000), "neighbours within the radius a point needs to be kept"));
+    if (auto d = r->optional_child("denoise", "density noise filter (class 7): {\"auto\": true} or radius_m + min_neighbors")) {
+        o.denoise_auto = d->boolean("auto", false, "derive radius and neighbour count from the detector's noise rate (Geiger mode)");
+        if (o.denoise_auto) {
+            if (d->has("radius_m")) d->fail("radius_m", "is not used with \"auto\": true (the radius is derived)");
+            d->declare_consumed("radius_m");
+            d->declare_consumed("min_neighbors");
+            o.denoise_target_survival = d->number("target_survival", 0.01, Range::open_closed(0, 0.5), "noise survival the neighbour count is chosen for");
+            o.denoise_signal_keep = d->number("signal_keep", 0.99, Range::open(0, 1), "predicted surface-point keep the radius must reach");
+            if (o.signal_only) r->fail("signal_only", "cannot be combined with denoise.auto");
+        } else {
+            d->declare_consumed("target_survival");
+            d->declare_consumed("signal_keep");
+            o.denoise_radius = d->meters("radius_m", std::nullopt, Range::open_closed(0, 1e4), "neighbour search radius, CRS units").value();
+            o.denoise_min_neighbors = int(d->integer("min_neighbors", 2, Range::closed(1, 1000), "neighbours within the radius a point needs to be kept"));
+        }
     }
     if (auto g = r->optional_child("ground", "ground classification (class 2), approximate progressive morphological filter")) {
         products::GroundParams p;
@@ -512,7 +524,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
         if (s == StageId::kDem) {
             summary.density_pts_m2 = measured_density(dir / "points.las", dir / "dem.tif");
             m["density_pts_m2"] = summary.density_pts_m2;
-            summary.budget = compute_error_budget(dir / "cube.h5", in.sim, in.detector, in.dem, summary.density_pts_m2);
+            summary.budget = compute_error_budget(dir / "cube.h5", in.sim, in.detector, in.dem, summary.density_pts_m2, in.truth);
             m["error_budget"] = json::parse(summary.budget->to_json());
         }
         if (s == StageId::kCompare) {

@@ -213,9 +213,9 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
             g.x.push_back(x), g.y.push_back(rows[i].rmse);
             if (!numeric) g.point_labels.push_back(categories[size_t(x)]);
             PlotSeries& q = predicted[others];
-            q.label = others.empty() ? "predicted (error budget)" : "";
+            q.label = (others.empty() ? std::string("") : others + ", ") + "predicted (error budget)";
             q.x.push_back(x), q.y.push_back(rows[i].predicted);
-            q.markers = true, q.line = false;
+            q.markers = false, q.line = true, q.dashed = true;
         }
         PlotSpec spec;
         spec.title = "DEM RMSEz vs " + name;
@@ -236,6 +236,12 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
             sorted.colour = colour;
             spec.series.push_back(sorted);
             PlotSeries q = predicted[o];
+            std::vector<size_t> qi(q.x.size());
+            for (size_t k = 0; k < qi.size(); ++k) qi[k] = k;
+            std::sort(qi.begin(), qi.end(), [&](size_t a, size_t b) { return q.x[a] < q.x[b]; });
+            PlotSeries qs = q;
+            for (size_t k = 0; k < qi.size(); ++k) qs.x[k] = q.x[qi[k]], qs.y[k] = q.y[qi[k]];
+            q = qs;
             q.colour = colour;
             if (std::any_of(q.y.begin(), q.y.end(), [](double v) { return std::isfinite(v); })) spec.series.push_back(q);
             colour = (colour + 1) % 10;

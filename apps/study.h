@@ -7,7 +7,8 @@
 //    "mode": "product",                        // "product" (cartesian) or "zip" (i-th values together)
 //    "runs": [{"detector": "geiger.json"}, ...],   // instead of "parameters": an explicit list
 //    "parallel_runs": 0, "threads_per_run": 0}     // 0 = from the core count
-// Keys are --set paths of `photongate run` (scene.*, detector.*, points.*, dem.*, compare.*, seed).
+// Keys are --set paths of `photongate run` (scene.*, detector.*, points.*, dem.*, compare.*, seed);
+// the product varies the alphabetically last key fastest (config objects keep keys sorted).
 //
 // Each point is `photongate run` in a child process (OUTDIR/runs/NNN/, its log in log.txt) with
 // a stage cache shared by all of them (OUTDIR/cache/): the unit of work is a pure function of

@@ -16,6 +16,8 @@
 #include <string>
 #include <vector>
 
+#include "products/raster_io_raster.h"
+
 namespace photongate::products {
 
 enum class DemMethod { kTin, kMean, kMin, kIdw };
@@ -41,12 +43,11 @@ inline constexpr double kDemNoData = -9999.0;
 
 DemStats run_dem(const DemOptions& opt);
 
-// Grids scattered values (x, y in metres of any planar frame) with a DEM method at a resolution
-// (cells centred on multiples of it, as run_dem does) and returns the mean of the gridded cells
-// (NaN if none): the average each cell of the DEM gives the values, i.e. how the method weights
-// the points (a TIN weights a point by the area of the triangles it is a vertex of). The error
-// budget uses it to weight per-point biases as the DEM will.
-double gridded_mean(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& values,
-                    double resolution, DemMethod method);
+// Grids scattered values (x, y in the units of `crs`) with a DEM method at a resolution, with
+// the cells laid out as run_dem lays them out (centred on multiples of the resolution, over the
+// points' bounds); empty cells are NaN. The error budget grids error fields with it to weight
+// them as the DEM will (a TIN weights a point by the triangles it is a vertex of).
+Raster grid_values(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& values,
+                   double resolution, DemMethod method, const CrsInfo& crs);
 
 }  // namespace photongate::products

@@ -608,7 +608,8 @@ void draw_legend(Canvas& cv, const PlotSpec& spec, const PlotFrame& f,
         if (s.label.empty()) continue;
         const int cy = b.y0 + kPad / 2 + row * kRow + kRow / 2;
         const double sx0 = b.x0 + kPad, sx1 = sx0 + kSample;
-        if (s.line) cv.line(sx0, cy + 0.5, sx1, cy + 0.5, colours[i], kLineWidth);
+        if (s.line && s.dashed) cv.dashed_line(sx0, cy + 0.5, sx1, cy + 0.5, colours[i], kLineWidth, 7, 5);
+        else if (s.line) cv.line(sx0, cy + 0.5, sx1, cy + 0.5, colours[i], kLineWidth);
         if (s.markers || !s.line) {
             cv.disc(0.5 * (sx0 + sx1), cy + 0.5, kMarkerRadius + 1, kWhite);
             cv.disc(0.5 * (sx0 + sx1), cy + 0.5, kMarkerRadius, colours[i]);
@@ -639,8 +640,10 @@ RgbaImage render_plot(const PlotSpec& spec) {
         double px = kNan, py = kNan;
         for (size_t i = 0; i < s.x.size(); ++i) {
             const double qx = f.pixel_x(s.x[i]), qy = f.pixel_y(s.y[i]);
-            if (!std::isnan(px) && !std::isnan(qx) && !std::isnan(qy))
-                cv.line(px, py, qx, qy, colours[k], kLineWidth);
+            if (!std::isnan(px) && !std::isnan(qx) && !std::isnan(qy)) {
+                if (s.dashed) cv.dashed_line(px, py, qx, qy, colours[k], kLineWidth, 7, 5);
+                else cv.line(px, py, qx, qy, colours[k], kLineWidth);
+            }
             px = std::isnan(qy) ? kNan : qx, py = qy;  // a skipped point breaks the line
         }
     }

@@ -44,22 +44,23 @@ void gdal_grid(const std::string& algorithm, const std::vector<double>& x, const
 
 }  // namespace
 
-double gridded_mean(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& v,
-                    double res, DemMethod method) {
+Raster grid_values(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& v,
+                   double res, DemMethod method, const CrsInfo& crs) {
     register_gdal();
-    if (x.size() < 3 || x.size() != y.size() || x.size() != v.size() || !(res > 0)) return std::nan("");
+    if (x.size() < 3 || x.size() != y.size() || x.size() != v.size() || !(res > 0))
+        throw InputError("grid_values", fmt::format("{} points: need at least 3 with values and a positive resolution", x.size()));
     const auto [xmin_it, xmax_it] = std::minmax_element(x.begin(), x.end());
     const auto [ymin_it, ymax_it] = std::minmax_element(y.begin(), y.end());
     const double x0 = (std::floor(*xmin_it / res + 0.5) - 0.5) * res, y0 = (std::floor(*ymin_it / res + 0.5) - 0.5) * res;
     const double x1 = (std::floor(*xmax_it / res + 0.5) + 0.5) * res, y1 = (std::floor(*ymax_it / res + 0.5) + 0.5) * res;
     const auto cols = uint32_t(std::round((x1 - x0) / res)), rows = uint32_t(std::round((y1 - y0) / res));
-    if (double(cols) * rows > 1e8) return std::nan("");
+    if (double(cols) * rows > 1e8) throw InputError("grid_values", fmt::format("{} x {} cells is too large", cols, rows));
     std::vector<float> grid(size_t(cols) * rows, float(kDemNoData));
     if (method == DemMethod::kTin) {
-        gdal_grid(fmt::format("linear:radius=0:nodata={}", kDemNoData), x, y, v, x0, y0, res, cols, rows, grid, "gridded_mean");
+        gdal_grid(fmt::format("linear:radius=0:nodata={}", kDemNoData), x, y, v, x0, y0, res, cols, rows, grid, "grid_values");
     } else if (method == DemMethod::kIdw) {
         gdal_grid(fmt::format("invdistnn:power=2:radius={}:max_points=12:min_points=1:nodata={}", 2 * res, kDemNoData), x, y,
-                  v, x0, y0, res, cols, rows, grid, "gridded_mean");
+                  v, x0, y0, res, cols, rows, grid, "grid_values");
     } else {
         std::vector<double> acc(grid.size(), 0.0);
         std::vector<uint32_t> n(grid.size(), 0);
@@ -73,11 +74,14 @@ double gridded_mean(const std::vector<double>& x, const std::vector<double>& y, 
         for (size_t k = 0; k < grid.size(); ++k)
             if (n[k]) grid[k] = float(method == DemMethod::kMean ? acc[k] / n[k] : acc[k]);
     }
-    double sum = 0;
-    size_t n = 0;
-    for (float g : grid)
-        if (g != float(kDemNoData)) sum += g, ++n;
-    return n ? sum / double(n) : std::nan("");
+    Raster r;
+    r.width = int(cols), r.height = int(rows);
+    r.geotransform = {x0, res, 0.0, y1, 0.0, -res};
+    r.crs = crs;
+    r.source = "grid_values";
+    r.values.resize(grid.size());
+    for (size_t k = 0; k < grid.size(); ++k) r.values[k] = grid[k] == float(kDemNoData) ? std::nan("") : double(grid[k]);
+    return r;
 }
 
 DemStats run_dem(const DemOptions& opt) {

@@ -39,4 +39,34 @@ glm::dvec3 GeodeticToCrs::operator()(const Geodetic& g) const {
     return {x, y, g.h_m / impl_->vertical_unit_m};
 }
 
+struct CrsToGeodetic::Impl {
+    OGRSpatialReference geo, source;
+    std::unique_ptr<OGRCoordinateTransformation> ct;
+    double vertical_unit_m = 1.0;
+    std::string what;
+};
+
+CrsToGeodetic::CrsToGeodetic(const CrsInfo& crs, const std::string& what) : impl_(std::make_unique<Impl>()) {
+    Impl& m = *impl_;
+    m.what = what;
+    if (crs.empty()) throw InputError(what, "no CRS to transform from");
+    m.geo.SetWellKnownGeogCS("WGS84");
+    m.geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+    if (m.source.importFromWkt(crs.wkt.c_str()) != OGRERR_NONE)
+        throw ExternalError("gdal", "OGRSpatialReference::importFromWkt", what + ": cannot parse the CRS");
+    m.source.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+    m.ct.reset(OGRCreateCoordinateTransformation(&m.source, &m.geo));
+    if (!m.ct) throw ExternalError("gdal", "OGRCreateCoordinateTransformation", what + ": no transformation to WGS84");
+    m.vertical_unit_m = crs.vertical_unit_m > 0 ? crs.vertical_unit_m : 1.0;
+}
+
+CrsToGeodetic::~CrsToGeodetic() = default;
+
+Geodetic CrsToGeodetic::operator()(const glm::dvec3& p) const {
+    double x = p.x, y = p.y, z = 0.0;
+    if (!impl_->ct->Transform(1, &x, &y, &z))
+        throw ExternalError("gdal", "OGRCoordinateTransformation::Transform", fmt::format("{}: x {:.3f}, y {:.3f}", impl_->what, p.x, p.y));
+    return Geodetic{y * kDegToRad, x * kDegToRad, p.z * impl_->vertical_unit_m};
+}
+
 }  // namespace photongate::products

@@ -28,4 +28,19 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
+// The inverse: CRS coordinates (axis units; z in the CRS's vertical unit) → geodetic WGS84,
+// h = z converted to metres (the datum's heights are kept as they are: a geoid height stays one).
+class CrsToGeodetic {
+public:
+    CrsToGeodetic(const CrsInfo& crs, const std::string& what);
+    ~CrsToGeodetic();
+    CrsToGeodetic(const CrsToGeodetic&) = delete;
+    CrsToGeodetic& operator=(const CrsToGeodetic&) = delete;
+    Geodetic operator()(const glm::dvec3& p) const;
+
+private:
+    struct Impl;
+    std::unique_ptr<Impl> impl_;
+};
+
 }  // namespace photongate::products

@@ -47,6 +47,13 @@ photongate_test(physics_tests
 photongate_test(integration_tests
   SOURCES integration/cli_test.cpp integration/detect_cli_test.cpp integration/las_independent_test.cpp integration/laz_input_test.cpp integration/real_las_test.cpp
   LIBS photongate_sim photongate_detect photongate_products LABELS integration)
+photongate_test(integration_pipeline_tests
+  SOURCES integration/pipeline_test.cpp
+  LIBS nlohmann_json::nlohmann_json LABELS integration)
+photongate_test(integration_budget_tests
+  SOURCES integration/budget_replicate_test.cpp
+  LIBS nlohmann_json::nlohmann_json LABELS integration)
+target_compile_definitions(integration_budget_tests PRIVATE PHOTONGATE_SHARED_DATA="${_pg_shared_data}")
 
 if(PHOTONGATE_BUILD_BENCH)
   add_subdirectory(bench)

@@ -510,6 +510,7 @@ void ConfigDocument::apply_override(const std::string& assignment) {
                                   fmt::format("--set: index must be in [0, {})", cur->size()));
             cur = &(*cur)[idx];
         } else {
+            if (cur->is_null()) *cur = json::object();  // a section the file leaves out
             if (!cur->is_object())
                 throw ConfigError(ctx_->file, walked, "", "--set: parent is not an object");
             cur = &(*cur)[p];

@@ -674,6 +674,13 @@ TEST(ConfigOverride, DescendingIntoAScalarIsRejected) {
     expect_names_all(msg, {kFile, "a.b", "parent is not an object"});
 }
 
+TEST(ConfigOverride, MissingSectionIsCreated) {
+    ConfigDocument doc = doc_from(R"({"a": {"x": 1}})");
+    doc.apply_override("b.c.d=2");
+    doc.apply_override("a.y=3");
+    EXPECT_EQ(json::parse(doc.dump()), json::parse(R"({"a": {"x": 1, "y": 3}, "b": {"c": {"d": 2}}})"));
+}
+
 TEST(ConfigOverride, AssignmentWithoutEqualsIsAUsageError) {
     ConfigDocument doc = doc_from("{}");
     EXPECT_THROW(doc.apply_override("a.b"), UsageError);

@@ -1,0 +1,54 @@
+// `photongate replicate REAL.las -o OUTDIR`: simulate a survey comparable to a real one and
+// compare the two clouds (DESIGN §7, "Real LAS comparison"; docs/replicate.md).
+//
+//  1. The real cloud in a metric working CRS: the file's own when it is projected in metres,
+//     else the WGS 84 UTM zone of its centre (feet → metres, heights × the vertical unit):
+//     OUTDIR/real.las.
+//  2. Truth surfaces from it with the DEM stage's code: real_dtm.tif (ground, TIN) and
+//     real_dsm.tif (first returns, TIN, small gaps filled).
+//  3. A scene: the DTM as terrain, and a canopy layer (DSM cells more than 2 m above the DTM,
+//     with random gaps at the gap fraction the real points show: the share of ground points
+//     over such cells), origin at the tile centre.
+//     Heights are taken as they are (orthometric heights stand in for ellipsoidal ones: truth
+//     and simulation share the convention).
+//  4. The flight geometry it can infer: first-return density, the scan half-angle (99th
+//     percentile of |scan angle| when the file has scan angles, else 15°), flight lines (point
+//     source ids holding ≥ 5 % of the points), heading and speed from GPS time along the
+//     largest line (else the tile's long axis and 60 m/s). The simulated survey: that many lines
+//     across the tile with 20 % side overlap, the altitude that gives that swath at that
+//     half-angle, a triangle (zig-zag) scanner, and a single-pixel linear-mode waveform receiver
+//     (up to 4 returns) whose pulse rate gives the real density (× --density-scale).
+//  5. photongate run of that pipeline into OUTDIR/sim/ (ground filter, TIN DEM on the real DTM's
+//     resolution, compare against real_dtm.tif).
+//  6. The comparison, OUTDIR/replicate_report.json: densities over the real DSM's area, the
+//     return-number distributions, cloud-to-cloud distances (real → simulated and back, 3D
+//     nearest neighbour), the simulated DTM against the real one (the compare stage's report)
+//     and, with --truth-dtm, the real DTM against a supplied one; plots return_numbers.png and
+//     c2c_distance_cdf.png.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+namespace photongate::app {
+
+struct ReplicateOptions {
+    std::filesystem::path las, output_dir;
+    std::string assume_crs;                    // CRS for a LAS (and --truth-dtm) that has none
+    std::optional<std::filesystem::path> truth_dtm;
+    std::optional<std::filesystem::path> detector;  // default: built-in linear waveform receiver
+    double resolution_m = 1.0;
+    double density_scale = 1.0;                // simulated density = real × this
+    int64_t photons_per_pulse = 400;
+    int64_t max_pulses = 400000;
+    uint64_t seed = 1;
+    int threads = 0;
+    bool progress = true;
+    bool force = false;
+};
+
+// Returns the report (JSON text), also written to OUTDIR/replicate_report.json.
+std::string run_replicate(const ReplicateOptions& opt);
+
+}  // namespace photongate::app

@@ -1,0 +1,151 @@
+// The error budget against a measured flat-terrain RMSEz, and photongate replicate on the shared
+// real LAS files (skipped when ../shared/data/real is absent).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+struct RunResult {
+    int exit_code = -1;
+    std::string out, err;
+};
+
+fs::path temp_dir() {
+    static const fs::path dir = [] {
+        fs::path d = fs::temp_directory_path() / ("photongate_budget_" + std::to_string(::getpid()));
+        fs::remove_all(d);
+        fs::create_directories(d);
+        return d;
+    }();
+    return dir;
+}
+
+std::string slurp(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+RunResult run(const std::string& args) {
+    static int counter = 0;
+    const fs::path out = temp_dir() / ("out" + std::to_string(counter) + ".txt");
+    const fs::path err = temp_dir() / ("err" + std::to_string(counter++) + ".txt");
+    const std::string cmd = std::string(PHOTONGATE_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
+    const int status = std::system(cmd.c_str());
+    return {WEXITSTATUS(status), slurp(out), slurp(err)};
+}
+
+json read_json(const fs::path& p) { return json::parse(slurp(p)); }
+
+const std::string kSource = PHOTONGATE_SOURCE_DIR;
+const fs::path kReal = PHOTONGATE_SHARED_DATA;
+
+// Flat terrain, white navigation errors: the measured RMSEz must fall in the budget's band,
+// widened by 3 standard errors of an RMSE estimated from N independent errors (N = pulses, the
+// smallest independent unit: navigation errors are shared by a pulse's pixels):
+// se(RMSE) ≈ RMSE / √(2N).
+void expect_in_band(const std::string& detector, const std::string& sets) {
+    const std::string out = (temp_dir() / ("flat_" + std::to_string(std::hash<std::string>()(detector + sets)))).string();
+    const RunResult r = run("run " + kSource + "/examples/study/pipeline.json -o " + out + " -q " + sets +
+                            " --set detector=" + kSource + "/examples/detectors/" + detector);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json m = read_json(fs::path(out) / "manifest.json");
+    const json rep = read_json(fs::path(out) / "report" / "report.json");
+    const json& b = m["error_budget"];
+    const double rmse = rep["rmse_m"].get<double>();
+    const double lo = b["band_m"][0].get<double>(), hi = b["band_m"][1].get<double>();
+    const double n = b["pulses_used"].get<double>();
+    const double se = rmse / std::sqrt(2 * n);
+    EXPECT_GE(rmse, lo - 3 * se) << r.out;
+    EXPECT_LE(rmse, hi + 3 * se) << r.out;
+    std::printf("%s: measured RMSEz %.4f m, budget band [%.4f, %.4f] m, 3 se %.4f m\n", detector.c_str(), rmse, lo, hi, 3 * se);
+}
+
+TEST(ErrorBudget, LinearModeFlatTerrainRmseIsInTheBand) {
+    expect_in_band("linear_waveform.json", "--set scene.simulation.photons_per_pulse=2000");
+}
+
+TEST(ErrorBudget, GeigerModeFlatTerrainRmseIsInTheBand) {
+    // A weak return (m ~ 1 photoelectron per pixel): first-photon bias and narrowing both matter,
+    // and which pixels fire decides how the TIN weights them. The budget leaves out noise points
+    // and what a noise filter does to the signal's error distribution, so this run has no dark
+    // counts, no crosstalk and no filter.
+    expect_in_band("gmapd_32x32.json",
+                   "--set scene.simulation.photons_per_pulse=2000 --set scene.instrument.source.pulse_energy_uj=0.02 "
+                   "--set points.denoise=null --set detector.dark_count_rate_hz=0 --set detector.crosstalk_probability=0");
+}
+
+// replicate on a real file, then compare run separately on its outputs: the same numbers.
+void replicate_and_check(const std::string& file, const std::string& extra) {
+    if (!fs::exists(kReal / file)) GTEST_SKIP() << "no " << (kReal / file);
+    const fs::path out = temp_dir() / ("rep_" + file);
+    const RunResult r = run("replicate " + (kReal / file).string() + " -o " + out.string() +
+                            " --density-scale 0.04 --photons 200 -q " + extra);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json rep = read_json(out / "replicate_report.json");
+    const double real_d = rep["density_pts_m2"]["real"].get<double>();
+    const double sim_d = rep["density_pts_m2"]["simulated"].get<double>();
+    EXPECT_GT(real_d, 0.0);
+    // The pulse rate is set for 0.04 × the real density and a pulse has one first return, so the
+    // simulated first-return density cannot exceed it by more than the side overlap of
+    // neighbouring lines (20 % of each strip on both sides).
+    EXPECT_LE(sim_d, 0.04 * real_d * 1.4 + 1e-9);
+    EXPECT_GT(sim_d, 0.0);
+    double sr = 0, ss = 0;
+    for (const auto& f : rep["return_number_fractions"]) sr += f["real"].get<double>(), ss += f["simulated"].get<double>();
+    EXPECT_NEAR(sr, 1.0, 1e-9);
+    EXPECT_NEAR(ss, 1.0, 1e-9);
+    EXPECT_GT(rep["cloud_to_cloud"]["real_to_simulated"]["n"].get<int>(), 100);
+    // photongate compare on the replicate's own files gives the report's DEM difference.
+    const RunResult c = run("compare " + (out / "sim" / "dem.tif").string() + " --truth " + (out / "real_dtm.tif").string() +
+                            " -o " + (out / "compare_again").string() + " -q");
+    ASSERT_EQ(c.exit_code, 0) << c.err;
+    const json again = read_json(out / "compare_again" / "report.json");
+    for (const char* k : {"rmse_m", "bias_m", "nmad_m", "std_m", "mae_m", "p95_abs_m", "coverage", "n_cells"})
+        EXPECT_EQ(rep["dem_difference"][k], again[k]) << k;
+    for (const char* png : {"return_numbers.png", "c2c_distance_cdf.png"}) EXPECT_TRUE(fs::exists(out / png)) << png;
+}
+
+TEST(Replicate, TopographyWithItsDtm) {
+    replicate_and_check("Topography_lidR2016.las",
+                        "--assume-crs EPSG:26917 --truth-dtm " + (kReal / "Topography_lidR2016_dtm.tif").string());
+    const fs::path out = temp_dir() / "rep_Topography_lidR2016.las";
+    if (!fs::exists(out / "replicate_report.json")) return;
+    const json rep = read_json(out / "replicate_report.json");
+    ASSERT_TRUE(rep.contains("real_dtm_vs_given_dtm"));
+    // The DTM we build from the 5 252 ground points against the DTM that came with them: the
+    // data README's fit of class-2 points to that DTM is RMSE 0.072 m; between the points a TIN
+    // over gaps of tens of metres under forest adds interpolation error, so only a loose bound
+    // (a metre) is meaningful here; the bias must be small.
+    EXPECT_LT(rep["real_dtm_vs_given_dtm"]["rmse_m"].get<double>(), 1.0);
+    EXPECT_LT(std::abs(rep["real_dtm_vs_given_dtm"]["bias_m"].get<double>()), 0.1);
+}
+
+TEST(Replicate, AutzenInFeet) {
+    replicate_and_check("autzen_trim.las", "");
+    const fs::path out = temp_dir() / "rep_autzen_trim.las";
+    if (!fs::exists(out / "replicate_report.json")) return;
+    const json rep = read_json(out / "replicate_report.json");
+    EXPECT_EQ(rep["real"]["working_crs"].get<std::string>().rfind("EPSG:326", 0), 0u) << rep["real"]["working_crs"];
+}
+
+TEST(Replicate, NoCrsWithoutAssumeCrsIsAUsageError) {
+    if (!fs::exists(kReal / "Topography_lidR2016.las")) GTEST_SKIP();
+    const RunResult r = run("replicate " + (kReal / "Topography_lidR2016.las").string() + " -o " +
+                            (temp_dir() / "nocrs").string() + " -q");
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("--assume-crs"), std::string::npos) << r.err;
+}
+
+}  // namespace

@@ -1,0 +1,217 @@
+// photongate run, study and replicate end to end: the pipeline gives the same files as the
+// stages run by hand; stage re-use is correct (a detector key reruns detect and later stages
+// only); a small study writes its CSV and plots and computes a shared simulation once; on flat
+// terrain the measured RMSEz lies in the error budget's band; replicate runs on a real LAS and
+// its numbers match photongate compare run separately.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+namespace {
+
+namespace fs = std::filesystem;
+using json = nlohmann::json;
+
+struct RunResult {
+    int exit_code = -1;
+    std::string out, err;
+};
+
+fs::path temp_dir() {
+    static const fs::path dir = [] {
+        fs::path d = fs::temp_directory_path() / ("photongate_pipeline_" + std::to_string(::getpid()));
+        fs::remove_all(d);
+        fs::create_directories(d);
+        return d;
+    }();
+    return dir;
+}
+
+std::string slurp(const fs::path& p) {
+    std::ifstream in(p, std::ios::binary);
+    std::stringstream ss;
+    ss << in.rdbuf();
+    return ss.str();
+}
+
+RunResult run(const std::string& args) {
+    static int counter = 0;
+    const fs::path out = temp_dir() / ("out" + std::to_string(counter) + ".txt");
+    const fs::path err = temp_dir() / ("err" + std::to_string(counter++) + ".txt");
+    const std::string cmd = std::string(PHOTONGATE_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
+    const int status = std::system(cmd.c_str());
+    return {WEXITSTATUS(status), slurp(out), slurp(err)};
+}
+
+json read_json(const fs::path& p) { return json::parse(slurp(p)); }
+
+const std::string kSource = PHOTONGATE_SOURCE_DIR;
+
+// A small flat-terrain survey (the study example's DEM), a few hundred pulses.
+fs::path write_small_pipeline(const fs::path& dir, const std::string& extra_pipeline = "") {
+    fs::create_directories(dir);
+    std::ofstream(dir / "scene.json") << R"({
+  "scene": {"origin": {"lat_deg": 43.0, "lon_deg": -81.0, "h_m": 300.0},
+            "geometry": [{"type": "dem", "path": ")" << kSource << R"(/examples/study/flat_dem.tif", "material": "grass"}],
+            "materials": {"grass": {"reflectance": 0.45}}},
+  "instrument": {"source": {"pulse_energy_uj": 4, "pulse_fwhm_ns": 1.5, "divergence_mrad": 0.5, "prf_hz": 100},
+                 "receiver": {"aperture_diameter_m": 0.08, "optics_transmission": 0.7,
+                              "focal_plane": {"rows": 4, "cols": 4, "ifov_urad": 150}},
+                 "gate": {"mode": "range_tracking", "window_ns": 100, "delta_ns": 0.5}},
+  "platform": {"flight_lines": [{"start_enu_m": [-40, 10, 300], "heading_deg": 90, "speed_mps": 40,
+                                 "length_m": 80, "count": 2, "spacing_m": 20, "turn_s": 2}],
+               "mount": {"type": "sinusoidal", "amplitude_deg": 10, "scan_rate_hz": 2},
+               "navigation_error": {"position_sigma_m": [0.02, 0.02, 0.03]}},
+  "simulation": {"photons_per_pulse": 1500, "seed": 3, "max_bounces": 1}
+})";
+    std::ofstream(dir / "pipeline.json") << R"({
+  "scene": "scene.json",
+  "detector": ")" << kSource << R"(/examples/detectors/linear_waveform.json",
+  "dem": {"resolution_m": 2.0, "method": "tin", "all_points": true})"
+                                         << extra_pipeline << "}\n";
+    return dir / "pipeline.json";
+}
+
+std::string stage_status(const fs::path& run_dir, const std::string& stage) {
+    return read_json(run_dir / "manifest.json")["stages"][stage]["status"].get<std::string>();
+}
+
+TEST(Pipeline, RunMatchesTheStagesRunByHand) {
+    const fs::path d = temp_dir() / "byhand";
+    const fs::path p = write_small_pipeline(d);
+    const RunResult r = run("run " + p.string() + " -o " + (d / "run").string() + " -q");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::string det = kSource + "/examples/detectors/linear_waveform.json";
+    const fs::path h = d / "hand";
+    fs::create_directories(h);
+    ASSERT_EQ(run("simulate " + (d / "scene.json").string() + " -o " + (h / "cube.h5").string() + " -q").exit_code, 0);
+    ASSERT_EQ(run("detect " + (h / "cube.h5").string() + " --detector " + det + " -o " + (h / "detections.h5").string() + " -q").exit_code, 0);
+    ASSERT_EQ(run("points " + (h / "detections.h5").string() + " -o " + (h / "points.las").string() + " -q").exit_code, 0);
+    ASSERT_EQ(run("dem " + (h / "points.las").string() + " -o " + (h / "dem.tif").string() +
+                  " --resolution-m 2 --method tin --all-points -q").exit_code, 0);
+    const std::string truth = kSource + "/examples/study/flat_dem.tif";
+    ASSERT_EQ(run("compare " + (h / "dem.tif").string() + " --truth " + truth + " -o " + (h / "report").string() + " -q").exit_code, 0);
+    // Cube and detections carry no paths or times: byte-identical.
+    EXPECT_EQ(slurp(d / "run" / "cube.h5"), slurp(h / "cube.h5"));
+    EXPECT_EQ(slurp(d / "run" / "detections.h5"), slurp(h / "detections.h5"));
+    EXPECT_EQ(slurp(d / "run" / "dem.tif"), slurp(h / "dem.tif"));
+    const json a = read_json(d / "run" / "report" / "report.json"), b = read_json(h / "report" / "report.json");
+    for (const char* k : {"rmse_m", "bias_m", "nmad_m", "std_m", "p95_abs_m", "coverage", "n_cells"}) EXPECT_EQ(a[k], b[k]) << k;
+    const json m = read_json(d / "run" / "manifest.json");
+    EXPECT_TRUE(m["complete"].get<bool>());
+    EXPECT_EQ(m["seeds"]["simulation"].get<int>(), 3);
+    for (const char* s : {"simulate", "detect", "points", "dem", "compare"}) {
+        EXPECT_EQ(m["stages"][s]["status"], "computed") << s;
+        EXPECT_GT(m["stages"][s]["wall_s"].get<double>(), 0.0) << s;
+        EXPECT_GT(m["stages"][s]["peak_memory_mib"].get<double>(), 1.0) << s;
+        EXPECT_EQ(m["stages"][s]["key"].get<std::string>().size(), 64u) << s;
+    }
+    bool dem_input = false;
+    for (const auto& f : m["inputs"]) dem_input |= f["path"].get<std::string>().find("flat_dem.tif") != std::string::npos;
+    EXPECT_TRUE(dem_input) << "the scene's DEM is fingerprinted";
+    EXPECT_NE(r.out.find("RMSEz"), std::string::npos) << r.out;
+    EXPECT_NE(r.out.find("error budget"), std::string::npos) << r.out;
+}
+
+TEST(Pipeline, ReuseRerunsOnlyTheStagesAfterAChangedKey) {
+    const fs::path d = temp_dir() / "reuse";
+    const fs::path p = write_small_pipeline(d);
+    const std::string out = (d / "run").string();
+    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
+    const auto cube_time = fs::last_write_time(d / "run" / "cube.h5");
+    const std::string first_report = slurp(d / "run" / "report" / "report.json");
+
+    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
+    for (const char* s : {"simulate", "detect", "points", "dem", "compare"}) EXPECT_EQ(stage_status(out, s), "reused") << s;
+    EXPECT_EQ(slurp(d / "run" / "report" / "report.json"), first_report);
+
+    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q --set detector.threshold_sigma=7").exit_code, 0);
+    EXPECT_EQ(stage_status(out, "simulate"), "reused");
+    for (const char* s : {"detect", "points", "dem", "compare"}) EXPECT_EQ(stage_status(out, s), "computed") << s;
+    EXPECT_EQ(fs::last_write_time(d / "run" / "cube.h5"), cube_time) << "the cube was not rewritten";
+
+    // A changed points key reruns points, dem and compare only.
+    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q --set detector.threshold_sigma=7 --set points.point_format=7").exit_code, 0);
+    EXPECT_EQ(stage_status(out, "simulate"), "reused");
+    EXPECT_EQ(stage_status(out, "detect"), "reused");
+    for (const char* s : {"points", "dem", "compare"}) EXPECT_EQ(stage_status(out, s), "computed") << s;
+
+    // Back to the first config: the detector reruns and the report is the first one again.
+    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
+    EXPECT_EQ(slurp(d / "run" / "report" / "report.json"), first_report);
+
+    // A deleted output is recomputed, with everything after it.
+    fs::remove(d / "run" / "points.las");
+    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
+    EXPECT_EQ(stage_status(out, "detect"), "reused");
+    EXPECT_EQ(stage_status(out, "points"), "computed");
+    EXPECT_EQ(stage_status(out, "dem"), "computed");
+}
+
+TEST(Pipeline, BadPipelineKeyIsAConfigErrorBeforeAnythingRuns) {
+    const fs::path d = temp_dir() / "bad";
+    const fs::path p = write_small_pipeline(d, R"(, "dem_typo": {})");
+    const RunResult r = run("run " + p.string() + " -o " + (d / "run").string() + " -q");
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("dem_typo"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(d / "run" / "cube.h5"));
+    const RunResult r2 = run("run " + write_small_pipeline(d / "b2").string() + " -o " + (d / "run2").string() +
+                             " -q --set dem.method=cubic");
+    EXPECT_EQ(r2.exit_code, 1);
+    EXPECT_NE(r2.err.find("dem.method"), std::string::npos) << r2.err;
+    EXPECT_NE(r2.err.find("cubic"), std::string::npos) << r2.err;
+}
+
+TEST(Study, SmallSweepWritesCsvAndPlotsAndSimulatesOnce) {
+    const fs::path d = temp_dir() / "study";
+    write_small_pipeline(d);
+    std::ofstream(d / "study.json") << R"({"pipeline": "pipeline.json",
+      "parameters": {"detector.threshold_sigma": [5, 7]}})";
+    const RunResult r = run("study " + (d / "study.json").string() + " -o " + (d / "out").string() + " -q");
+    ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+    const std::string csv = slurp(d / "out" / "results.csv");
+    std::istringstream lines(csv);
+    std::string header, row;
+    std::getline(lines, header);
+    EXPECT_NE(header.find("detector.threshold_sigma"), std::string::npos);
+    EXPECT_NE(header.find("rmse_m"), std::string::npos);
+    EXPECT_NE(header.find("predicted_rmse_m"), std::string::npos);
+    EXPECT_NE(header.find("simulate_s"), std::string::npos);
+    int rows = 0;
+    while (std::getline(lines, row)) {
+        ++rows;
+        EXPECT_NE(row.find(",ok,"), std::string::npos) << row;
+    }
+    EXPECT_EQ(rows, 2);
+    for (const char* png : {"time_vs_rmse.png", "rmse_vs_detector_threshold_sigma.png"}) {
+        ASSERT_TRUE(fs::exists(d / "out" / png)) << png;
+        EXPECT_EQ(slurp(d / "out" / png).substr(1, 3), "PNG") << png;
+    }
+    // The simulation is shared: computed by one run, linked from the cache by the other.
+    const std::string s0 = stage_status(d / "out" / "runs" / "000", "simulate");
+    const std::string s1 = stage_status(d / "out" / "runs" / "001", "simulate");
+    EXPECT_TRUE((s0 == "computed" && s1 == "cached") || (s0 == "cached" && s1 == "computed")) << s0 << " " << s1;
+    EXPECT_EQ(stage_status(d / "out" / "runs" / "000", "detect"), "computed");
+    EXPECT_EQ(stage_status(d / "out" / "runs" / "001", "detect"), "computed");
+    EXPECT_EQ(slurp(d / "out" / "runs" / "000" / "cube.h5"), slurp(d / "out" / "runs" / "001" / "cube.h5"));
+}
+
+TEST(Study, BadPointFailsBeforeAnyRunStarts) {
+    const fs::path d = temp_dir() / "study_bad";
+    write_small_pipeline(d);
+    std::ofstream(d / "study.json") << R"({"pipeline": "pipeline.json",
+      "parameters": {"detector.threshold_sigma": [5, -3]}})";
+    const RunResult r = run("study " + (d / "study.json").string() + " -o " + (d / "out").string() + " -q");
+    EXPECT_EQ(r.exit_code, 1) << r.err;
+    EXPECT_NE(r.err.find("study point 1"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("threshold_sigma"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(d / "out" / "runs" / "000" / "manifest.json"));
+}
+
+}  // namespace
