@@ -142,7 +142,7 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
 
     ErrorBudget b;
     const uint64_t n_pulses = h.n_pulses;
-    const uint64_t stride = std::max<uint64_t>(1, n_pulses / 2000);
+    const uint64_t stride = std::max<uint64_t>(1, n_pulses / 20000);  // every pulse up to 20 000
     const uint32_t n_px = h.rows * h.cols;
     std::vector<std::vector<double>> m(n_px);  // per pixel, per bin (photons at the detector)
     sim::PulseSpans spans;

@@ -3,10 +3,12 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <sys/resource.h>
 
 #include "apps/command.h"
+#include "products/laz_io.h"
 #include "sim/core/error.h"
 #include "sim/core/log.h"
 
@@ -97,6 +99,17 @@ int main(int argc, char** argv) {
     }
     if (!chosen) return 0;  // help
     try {
+        // The LAZ converter (products/laz_io.h) from the environment: products/ reads none.
+        products::LazConverter laz = products::default_laz_converter();
+        auto env = [](const char* name) -> const char* {
+            const char* v = std::getenv(name);
+            return v && *v ? v : nullptr;
+        };
+        if (const char* v = env("PHOTONGATE_NODE")) laz.node = v;
+        if (const char* v = env("PHOTONGATE_LAZ_CONVERTER")) laz.script = v;
+        if (const char* v = env("PHOTONGATE_LAZ_NODE_MODULES")) laz.node_modules = v;
+        if (const char* v = std::getenv("PATH")) laz.search_path = v;
+        products::set_laz_converter(laz);
         log::configure(g.quiet ? log::Level::kWarn : log::parse_level(g.log_level), g.log_file);
         return chosen->run();
     } catch (const Error& e) {

@@ -253,7 +253,7 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
     }
     // Cost against error, and the Pareto front (runs no other run beats on both).
     PlotSpec spec;
-    spec.title = "run time vs DEM RMSEz (Pareto front: no run is both faster and better)";
+    spec.title = "run time vs DEM RMSEz, and the Pareto front";
     spec.x_label = "run time, all stages (s)";
     spec.y_label = "RMSEz (m)";
     PlotSeries all;

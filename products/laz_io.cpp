@@ -38,15 +38,9 @@ constexpr int kExitInput = 2;             // laz_to_las.mjs: the input is not re
 std::mutex converter_mutex;
 std::optional<LazConverter> converter_override;
 
-std::string env_or(const char* name, const std::string& fallback) {
-    const char* v = std::getenv(name);
-    return v && *v ? std::string(v) : fallback;
-}
-
-// The executable `program` names: itself if it contains '/', else the first match in PATH.
-std::optional<std::filesystem::path> find_program(const std::filesystem::path& program) {
+// The executable `program` names: itself if it contains '/', else the first match in `path`.
+std::optional<std::filesystem::path> find_program(const std::filesystem::path& program, const std::string& path) {
     if (program.string().find('/') != std::string::npos) return program;
-    const std::string path = env_or("PATH", "");
     size_t start = 0;
     while (start <= path.size()) {
         const size_t end = std::min(path.find(':', start), path.size());
@@ -155,9 +149,8 @@ std::string reason(std::string text) {
 
 LazConverter default_laz_converter() {
     LazConverter c;
-    c.node = env_or("PHOTONGATE_NODE", "node");
-    c.script = env_or("PHOTONGATE_LAZ_CONVERTER", PHOTONGATE_LAZ_CONVERTER_SCRIPT);
-    c.node_modules = env_or("PHOTONGATE_LAZ_NODE_MODULES", PHOTONGATE_LAZ_NODE_MODULES_DIR);
+    c.script = PHOTONGATE_LAZ_CONVERTER_SCRIPT;
+    c.node_modules = PHOTONGATE_LAZ_NODE_MODULES_DIR;
     return c;
 }
 
@@ -199,7 +192,7 @@ bool is_laz_file(const std::filesystem::path& path) {
 
 DecompressedLaz::DecompressedLaz(const std::filesystem::path& laz, const LazConverter& c) {
     const std::string name = laz.string();
-    const std::optional<std::filesystem::path> node = find_program(c.node);
+    const std::optional<std::filesystem::path> node = find_program(c.node, c.search_path);
     if (!node)
         throw InputError(name, fmt::format("LAZ input needs Node.js, but '{}' is not in PATH "
                                            "(install it with scripts/install-deps.sh or set "

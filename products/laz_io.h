@@ -14,7 +14,8 @@ namespace photongate::products {
 
 // How LAZ is decompressed. Plain data.
 struct LazConverter {
-    std::filesystem::path node = "node";  // Node.js; a name without '/' is looked up in PATH
+    std::filesystem::path node = "node";  // Node.js; a name without '/' is looked up in search_path
+    std::string search_path = "/usr/local/bin:/usr/bin:/bin";  // ':'-separated (apps pass $PATH)
     std::filesystem::path script;         // laz_to_las.mjs
     std::filesystem::path node_modules;   // the node_modules directory holding laz-perf
     // The converter is ended after max(min_timeout, timeout_per_mib · input size in MiB):
@@ -23,10 +24,10 @@ struct LazConverter {
     Seconds timeout_per_mib{5.0};
 };
 
-// The source tree's converter (products/laz, installed by scripts/install-deps.sh) and "node",
-// each overridden by an environment variable when it is set: PHOTONGATE_NODE,
-// PHOTONGATE_LAZ_CONVERTER, PHOTONGATE_LAZ_NODE_MODULES. (The only environment read under
-// products/, so the installed binary can be pointed at another Node.js or converter.)
+// The source tree's converter (products/laz, installed by scripts/install-deps.sh) and "node".
+// products/ reads no environment (STYLE §1): the photongate binary overrides these from
+// PHOTONGATE_NODE, PHOTONGATE_LAZ_CONVERTER, PHOTONGATE_LAZ_NODE_MODULES and PATH with
+// set_laz_converter() before any command runs.
 LazConverter default_laz_converter();
 // The converter LasReader uses: default_laz_converter() until set_laz_converter() is called.
 // Thread-safe.

@@ -1,20 +1,20 @@
 #!/usr/bin/env bash
-# The README's main job: install the Debian packages, build, and run the example survey through
-# every stage that exists so far: simulate (two flight lines over the synthetic hills) → detect
-# (linear-mode waveform digitizer) → points (LAS, noise filter, ground classification) → dem →
-# compare against the true DEM.
+# The README's main job, the default demo: install the Debian packages, build, then run the whole
+# pipeline (photongate run) on examples/demo - two overlapping flight lines over synthetic hills
+# with box buildings - once with the linear-mode waveform receiver and once with the Geiger-mode
+# array. Both runs share one stage cache, so the second one re-uses the first one's simulation.
+# Ends with the accuracy summary of each and the report pictures in out/demo/*/report/.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
 scripts/build.sh
 pg=build/release/apps/photongate
-mkdir -p out
-$pg simulate examples/survey/scene.json -o out/survey_cube.h5 --photons 5000 --overwrite
-$pg info out/survey_cube.h5 --max-pulses 3
-$pg detect out/survey_cube.h5 --detector examples/detectors/linear_waveform.json -o out/survey_detections.h5 --overwrite
-$pg info out/survey_detections.h5
-$pg points out/survey_detections.h5 -o out/survey_points.las --overwrite \
-    --denoise-radius 1.5 --denoise-min-neighbors 3 --ground
-$pg dem out/survey_points.las -o out/survey_dem.tif --resolution-m 2 --overwrite
-$pg compare out/survey_dem.tif --truth examples/hills/hills_dem.tif -o out/survey_report --overwrite
-echo "outputs in out/: cube, detections, LAS, DEM and out/survey_report/ (report.json, error map and histogram PNGs)"
+mkdir -p out/demo
+$pg run examples/demo/pipeline_linear.json -o out/demo/linear --cache out/demo/cache | tee out/demo/linear.txt
+$pg run examples/demo/pipeline_geiger.json -o out/demo/geiger --cache out/demo/cache | tee out/demo/geiger.txt
+echo
+echo "== demo summary =="
+for d in linear geiger; do
+  echo "$d: $(grep '^DEM vs truth' out/demo/$d.txt)"
+  echo "   pictures: out/demo/$d/report/error_map.png, out/demo/$d/report/error_histogram.png; manifest out/demo/$d/manifest.json"
+done
