@@ -24,7 +24,7 @@ CommandSpec study_command(GlobalOptions& g) {
         {"--force", "recompute every stage of every run", &a.force, false},
     };
     c.run = [&g] {
-        StudyOptions o{a.study, a.output, int(g.threads), a.force, g.quiet, g.overwrite};
+        StudyOptions o{a.study, a.output, int(g.threads), a.force, g.quiet, g.overwrite, g.sets, g.seed};
         return run_study(o) == 0 ? 0 : 2;
     };
     return c;

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <map>
@@ -56,67 +57,79 @@ double total_sigma(const sim::SpectralNoise& n, double white) { return std::sqrt
 // The error fields on the truth grid (or on the DEM's own grid without a truth).
 struct DemErrorFields {
     double fixed_mean = 0, fixed_ms = 0;  // mean and mean square of the gridded fixed errors
+    double fixed_lo_ms = 0;               // the same with the ranging bias × 0.75
     double range_ms = 0, white_ms = 0;    // mean squares of the gridded random fields
     uint64_t cells = 0;
 };
 
 struct ErrorPoint {
     glm::dvec3 enu;
-    double bias, sigma_range, sigma_white;
+    double bias_range, bias_nav, sigma_range;
+    std::array<double, 3> att_coef;  // dz per radian of roll, pitch, heading error
     uint64_t pulse;
 };
 
+// Mean squares of the fixed and random error fields after gridding (DEM method and layout, in
+// the DEM's CRS) and the compare stage's warp onto the truth grid. The white navigation error is
+// drawn once per pulse as (δup, δroll, δpitch, δheading) and projected on each pixel, so pixels
+// either side of nadir move in opposite directions under a roll error, as they do in a run.
 std::optional<DemErrorFields> grid_error_fields(const sim::CubeHeader& h, const std::vector<ErrorPoint>& pts,
-                                                const products::DemOptions& dem,
-                                                const std::optional<std::filesystem::path>& truth_path) {
+                                                const products::DemOptions& dem, const std::filesystem::path& dem_tif,
+                                                const std::optional<std::filesystem::path>& truth_path,
+                                                double sigma_up, const glm::dvec3& sigma_att) {
     if (pts.size() < 3) return std::nullopt;
+    const products::Raster dem_raster = products::read_raster(dem_tif.string());
     std::optional<products::Raster> truth;
     if (truth_path) truth = products::read_raster(truth_path->string());
-    products::CrsInfo crs;
-    if (truth && !truth->crs.empty()) crs = truth->crs;
-    else if (!h.crs_wkt.empty()) crs = products::crs_from_wkt(h.crs_wkt, "cube", "crs_wkt");
+    const products::CrsInfo& crs = dem_raster.crs;
     if (crs.empty()) return std::nullopt;
     const LocalFrame frame({h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
     const products::GeodeticToCrs to_crs(crs, "error budget");
-    std::vector<double> x, y, fixed, range, white;
+    std::vector<double> x, y, fixed_r, fixed_n, range, white;
     std::mt19937_64 rng(0x5eed);
     std::normal_distribution<double> normal;
-    std::map<uint64_t, double> pulse_draw;
+    std::map<uint64_t, std::array<double, 4>> pulse_draw;
     for (const auto& p : pts) {
         const glm::dvec3 q = to_crs(frame.geodetic_from_enu(p.enu));
         x.push_back(q.x), y.push_back(q.y);
-        fixed.push_back(p.bias);
+        fixed_r.push_back(p.bias_range);
+        fixed_n.push_back(p.bias_nav);
         range.push_back(p.sigma_range * normal(rng));
-        auto [it, fresh] = pulse_draw.try_emplace(p.pulse, 0.0);
-        if (fresh) it->second = normal(rng);
-        white.push_back(p.sigma_white * it->second);
+        auto [it, fresh] = pulse_draw.try_emplace(p.pulse);
+        if (fresh)
+            it->second = {sigma_up * normal(rng), sigma_att.x * normal(rng), sigma_att.y * normal(rng), sigma_att.z * normal(rng)};
+        const auto& d = it->second;
+        white.push_back(d[0] + p.att_coef[0] * d[1] + p.att_coef[1] * d[2] + p.att_coef[2] * d[3]);
+    }
+    std::vector<products::Raster> g;
+    for (const auto* field : {&fixed_r, &fixed_n, &range, &white}) {
+        products::Raster r = products::grid_values(x, y, *field, dem.resolution, dem.method, crs);
+        if (truth) r = products::warp_to_grid(r, *truth);
+        g.push_back(std::move(r));
     }
     DemErrorFields f;
-    std::vector<const std::vector<double>*> fields = {&fixed, &range, &white};
-    double* ms[3] = {&f.fixed_ms, &f.range_ms, &f.white_ms};
-    for (int k = 0; k < 3; ++k) {
-        products::Raster g = products::grid_values(x, y, *fields[k], dem.resolution, dem.method, crs);
-        if (truth) g = products::warp_to_grid(g, *truth);
-        double s1 = 0, s2 = 0;
-        uint64_t n = 0;
-        for (size_t i = 0; i < g.values.size(); ++i) {
-            const double v = g.values[i];
-            if (!std::isfinite(v) || (truth && !std::isfinite(truth->values[i]))) continue;
-            s1 += v, s2 += v * v, ++n;
-        }
-        if (n == 0) return std::nullopt;
-        *ms[k] = s2 / double(n);
-        if (k == 0) f.fixed_mean = s1 / double(n), f.cells = n;
+    double s1 = 0;
+    for (size_t i = 0; i < g[0].values.size(); ++i) {
+        const double a = g[0].values[i], b = g[1].values[i], c = g[2].values[i], w = g[3].values[i];
+        if (!std::isfinite(a) || !std::isfinite(b) || !std::isfinite(c) || !std::isfinite(w)) continue;
+        if (truth && !std::isfinite(truth->values[i])) continue;
+        s1 += a + b;
+        f.fixed_ms += (a + b) * (a + b);
+        f.fixed_lo_ms += (0.75 * a + b) * (0.75 * a + b);
+        f.range_ms += c * c, f.white_ms += w * w;
+        ++f.cells;
     }
+    if (f.cells == 0) return std::nullopt;
+    const double n = double(f.cells);
+    f.fixed_mean = s1 / n, f.fixed_ms /= n, f.fixed_lo_ms /= n, f.range_ms /= n, f.white_ms /= n;
     return f;
 }
 
 }  // namespace
 
-ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const sim::SimConfig& simcfg,
-                                 const detect::DetectorConfig& detector, const products::DemOptions& dem,
-                                 double density_pts_m2, const std::optional<std::filesystem::path>& truth) {
-    (void)density_pts_m2;
+ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const std::filesystem::path& dem_tif,
+                                 const sim::SimConfig& simcfg, const detect::DetectorConfig& detector,
+                                 const products::DemOptions& dem, const std::optional<std::filesystem::path>& truth) {
     const sim::CubeReader cube(cube_path);
     const sim::CubeHeader& h = cube.header();
     const double delta = h.gate_delta_s;
@@ -141,6 +154,15 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     detect::LinearStats lstats;
 
     ErrorBudget b;
+    const double gate_s = double(h.n_bins) * delta;
+    if (geiger && geiger->accumulate_pulses > 0) {
+        b.model = "not modelled: Geiger accumulation histograms (accumulate_pulses > 0)";
+        return b;
+    }
+    if (geiger && geiger->dead_time_s < gate_s) {
+        b.model = "not modelled: a Geiger dead time shorter than the gate (several fires per pulse)";
+        return b;
+    }
     const uint64_t n_pulses = h.n_pulses;
     const uint64_t stride = std::max<uint64_t>(1, n_pulses / 20000);  // every pulse up to 20 000
     const uint32_t n_px = h.rows * h.cols;
@@ -150,10 +172,11 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     struct Where {
         glm::dvec3 at;         // expected ground position, ENU
         double w;
-        double bias;           // fixed height error: ranging bias + navigation biases
+        double bias_range;     // fixed height error from ranging (first photon, CFD offset)
+        double bias_nav;       // fixed height error from the navigation biases
         double sigma_range;    // random ranging error, independent point to point
-        double sigma_white;    // white navigation error, shared by the pulse's pixels
         double sigma_drift;    // navigation drift, shared by the whole run (to first order)
+        std::array<double, 3> att_coef;  // dz per radian of roll, pitch, heading error
         uint64_t pulse;
     };
     std::vector<Where> where;  // one per pixel-pulse with an expected detection
@@ -239,8 +262,10 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
             double vn = pos_up_sigma * pos_up_sigma, nb = nav.position_bias_m.z;
             double vn_white = nav.position_sigma_m.z * nav.position_sigma_m.z;
             const double bias_att[3] = {nav.attitude_bias_rad.x, nav.attitude_bias_rad.y, nav.attitude_bias_rad.z};
+            std::array<double, 3> coef{};
             for (int k = 0; k < 3; ++k) {
                 const double dz = R * glm::cross(axes[k], u).z;  // per radian
+                coef[size_t(k)] = dz;
                 vn += dz * dz * att_sigma[k] * att_sigma[k];
                 vn_white += dz * dz * nav.attitude_sigma_rad[k] * nav.attitude_sigma_rad[k];
                 nb += dz * bias_att[k];
@@ -249,12 +274,15 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
             acc.add(weight, -zc * t_bias, zc * zc * t_var, vn, nb, cos_t, std::acos(std::min(1.0, cos_t)), R,
                     zc * zc * s2, zc * zc * det_var);
             const glm::dvec3 at = g.receiver_enu + R * u;
-            where.push_back({at, weight, -zc * t_bias + nb, zc * std::sqrt(t_var), std::sqrt(vn_white),
-                             std::sqrt(std::max(0.0, vn - vn_white)), p});
+            where.push_back({at, weight, -zc * t_bias, nb, zc * std::sqrt(t_var), std::sqrt(std::max(0.0, vn - vn_white)),
+                             coef, p});
             ++b.pixel_pulses;
         }
     }
-    if (acc.w <= 0) return b;
+    if (acc.w <= 0) {
+        b.model = "not modelled: no pixel-pulse is expected to give a detection";
+        return b;
+    }
     const double W = acc.w;
     const double ct = acc.cos_theta / W;
     b.mean_look_angle_deg = acc.theta / W * 180 / kPi;
@@ -265,7 +293,10 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     // Per-point ranging biases differ (the first-photon bias and the CFD walk depend on the
     // pixel's signal): their spread is part of the point-to-point error.
     double bias_spread2 = 0;
-    for (const auto& w : where) bias_spread2 += w.w * (w.bias - b.point_bias_m) * (w.bias - b.point_bias_m);
+    for (const auto& w : where) {
+        const double d = w.bias_range + w.bias_nav - b.point_bias_m;
+        bias_spread2 += w.w * d * d;
+    }
     bias_spread2 /= W;
     b.ranging_sigma_m = std::sqrt(acc.var_range / W);  // the spread of biases is added below
     b.navigation_sigma_m = std::sqrt(acc.var_nav / W);  // the spread of the fixed errors is in bias_spread2
@@ -301,26 +332,31 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     for (const auto& w : where) drift2 += w.w * w.sigma_drift * w.sigma_drift;
     drift2 /= W;
     std::optional<DemErrorFields> f;
-    if (stride == 1) {
+    const bool additive = dem.method != products::DemMethod::kMin;  // min(a + b) ≠ min a + min b
+    if (stride == 1 && additive) {
         // Which pixel-pulses give a point: drawn with their detection probability (Geiger: the
         // fire probability), as one realisation of the survey would.
         std::vector<ErrorPoint> pts;
         std::mt19937_64 pick(0x9e3779b97f4a7c15ull);
         std::uniform_real_distribution<double> u01;
         for (const auto& w : where)
-            if (u01(pick) < w.w) pts.push_back({w.at, w.bias, w.sigma_range, w.sigma_white, w.pulse});
-        f = grid_error_fields(h, pts, dem, truth);
+            if (u01(pick) < w.w) pts.push_back({w.at, w.bias_range, w.bias_nav, w.sigma_range, w.att_coef, w.pulse});
+        f = grid_error_fields(h, pts, dem, dem_tif, truth, nav.position_sigma_m.z, nav.attitude_sigma_rad);
     }
     const double r2 = b.ranging_sigma_m * b.ranging_sigma_m + bias_spread2;
     const double nw2 = std::max(0.0, b.navigation_sigma_m * b.navigation_sigma_m - drift2);
-    double fixed2, rand2, white2;
+    double fixed2, fixed_lo2, rand2, white2;
     if (f) {
-        fixed2 = f->fixed_ms, rand2 = f->range_ms, white2 = f->white_ms;
+        fixed2 = f->fixed_ms, fixed_lo2 = f->fixed_lo_ms, rand2 = f->range_ms, white2 = f->white_ms;
+        b.model = "Monte Carlo gridding on the expected point positions (DEM method, compare's warp)";
         b.area_weighted_bias_m = f->fixed_mean;
         b.dem_factor = r2 > 0 ? f->range_ms / (b.ranging_sigma_m * b.ranging_sigma_m) : 0.0;
         b.gridded_cells = f->cells;
     } else {  // a big cube is sampled by stride: fall back to TIN's mean barycentric E[Σw²] = 1/2
+        b.model = stride > 1 ? fmt::format("approximate: every {}th pulse, E[sum w^2] = 1/2, count-weighted biases", stride)
+                             : "approximate: E[sum w^2] = 1/2, count-weighted biases (method min, or no CRS)";
         fixed2 = b.point_bias_m * b.point_bias_m + 0.5 * bias_spread2;
+        fixed_lo2 = fixed2;
         rand2 = 0.5 * b.ranging_sigma_m * b.ranging_sigma_m;
         white2 = nw2;
         b.area_weighted_bias_m = b.point_bias_m;
@@ -329,7 +365,7 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     // Band: the drift offset of one run is N(0, drift²), so RMSE² = rest + χ²₁·drift² (95 %:
     // χ²₁ in [0.00098, 5.02]); the linear discriminator's offset is taken from the noiseless
     // waveform, which the noisy one reaches within about a quarter (fixed errors × [0.75², 1]).
-    const double fixed_lo = linear ? 0.5625 * fixed2 : fixed2;
+    const double fixed_lo = linear ? fixed_lo2 : fixed2;
     const double rest = rand2 + white2;
     b.predicted_rmse_m = std::sqrt(fixed2 + rest + drift2);
     b.band_low_m = std::sqrt(fixed_lo + rest + 0.00098 * drift2);
@@ -339,6 +375,12 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
 
 std::string ErrorBudget::to_json() const {
     nlohmann::ordered_json j;
+    if (!modelled()) {
+        j["model"] = model;
+        j["predicted_rmse_m"] = nullptr;
+        j["band_m"] = nullptr;
+        return j.dump();
+    }
     nlohmann::ordered_json t = nlohmann::ordered_json::array();
     for (const auto& x : terms) t.push_back({{"name", x.name}, {"sigma_z_m", x.sigma_z_m}});
     j["terms"] = t;
@@ -354,11 +396,14 @@ std::string ErrorBudget::to_json() const {
     j["mean_range_m"] = mean_range_m;
     j["pixel_pulses"] = pixel_pulses;
     j["pulses_used"] = pulses_used;
+    j["gridded_cells"] = gridded_cells;
+    j["model"] = model;
     j["assumes"] = "flat terrain; no slope, interpolation, noise-point or classification error";
     return j.dump();
 }
 
 std::string ErrorBudget::to_text() const {
+    if (!modelled()) return "error budget: " + model + "\n";
     std::string s = fmt::format("error budget (flat terrain; range {:.0f} m, mean look angle {:.1f} deg):\n",
                                 mean_range_m, mean_look_angle_deg);
     for (const auto& t : terms) s += fmt::format("  {:<58} {:8.4f} m\n", t.name, t.sigma_z_m);

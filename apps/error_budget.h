@@ -21,10 +21,15 @@
 // - Range errors map to height by dz = −cos θ dR (flat ground, θ the look angle from nadir).
 // - Navigation: up-position σ (white + drift) directly; attitude σ_k (roll, pitch, heading,
 //   white + drift) through dz = R ((q e_k) × u)_z; biases as fixed errors.
-// - The DEM: TIN interpolation at a cell centre from three vertices with barycentric weights w
-//   has E[Σ w²] = 1/2 for independent vertex errors; the mean of n points, 1/n. Errors shared by
-//   neighbouring points (navigation) are not reduced. The band runs from "navigation
-//   independent between vertices" (low) to "navigation shared by them" (high).
+// - The DEM: the fixed errors, N(0, σ²) ranging errors per point and the white navigation error
+//   drawn per pulse as (δup, δroll, δpitch, δheading) are laid on the expected point positions
+//   (each pixel-pulse drawn with its detection probability), gridded with the DEM's method and
+//   layout in the DEM's CRS, warped onto the truth grid as compare does; the drift's variance
+//   adds in full. Band: the drift is one draw per run (χ²₁ 95 % range), and the linear
+//   discriminator's noisy offset lies within about a quarter of the noiseless one. Cubes over
+//   20 000 pulses and the min method fall back to E[Σw²] = 1/2 with count-weighted biases
+//   (`model` says which ran). Geiger accumulation and re-arming (several fires per pulse) are
+//   not modelled.
 // It does not include terrain slope, interpolation of curved terrain, multipath, residual noise
 // points or misclassification: it is a budget for flat terrain.
 #pragma once
@@ -58,15 +63,16 @@ struct ErrorBudget {
     double band_low_m = 0.0, band_high_m = 0.0;
     double mean_look_angle_deg = 0.0, mean_range_m = 0.0;
     uint64_t pixel_pulses = 0, pulses_used = 0;
+    std::string model;                  // how the DEM figure was computed, or why it was not
+    bool modelled() const { return model.rfind("not modelled", 0) != 0; }
     std::string to_json() const;
     std::string to_text() const;
 };
 
-// density_pts_m2: points per m² of the cloud gridded (for the mean method's 1/n).
-// truth: the grid the DEM is compared on (compare warps the DEM onto it bilinearly, which
-// smooths independent errors); without it the DEM's own grid.
-ErrorBudget compute_error_budget(const std::filesystem::path& cube, const sim::SimConfig& sim,
-                                 const detect::DetectorConfig& detector, const products::DemOptions& dem,
-                                 double density_pts_m2, const std::optional<std::filesystem::path>& truth);
+// dem_tif: the DEM the run made (its CRS is the gridding's); truth: the grid the DEM is compared
+// on (compare warps the DEM onto it bilinearly, which smooths independent errors), or none.
+ErrorBudget compute_error_budget(const std::filesystem::path& cube, const std::filesystem::path& dem_tif,
+                                 const sim::SimConfig& sim, const detect::DetectorConfig& detector,
+                                 const products::DemOptions& dem, const std::optional<std::filesystem::path>& truth);
 
 }  // namespace photongate::app

@@ -7,7 +7,11 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <sys/file.h>
 #include <sys/resource.h>
+#include <fcntl.h>
+#include <unistd.h>
+#include <cstring>
 
 #include "apps/hash.h"
 #include "apps/pipeline_inputs.h"
@@ -205,6 +209,45 @@ void remove_outputs(const fs::path& dir, const std::vector<std::string>& outs) {
     for (const auto& o : outs) fs::remove(dir / o, ec);
 }
 
+// Every file a stage can write, whatever its options (so a dsm.tif from an earlier config
+// does not survive next to a new dem.tif).
+std::vector<std::string> all_stage_outputs(StageId s) {
+    switch (s) {
+        case StageId::kSimulate: return {"cube.h5", "cube.h5.partial"};
+        case StageId::kDetect: return {"detections.h5", "detections.h5.partial"};
+        case StageId::kPoints: return {"points.las", "points.las.json", "points.las.partial"};
+        case StageId::kDem: return {"dem.tif", "dsm.tif", "dem.tif.partial", "dsm.tif.partial"};
+        case StageId::kCompare:
+            return {"report/error_map.tif", "report/error_map.png", "report/error_histogram.png", "report/report.json"};
+    }
+    return {};
+}
+
+// An exclusive lock on OUTDIR/.lock for the life of a run: two runs into one directory would
+// overwrite each other's partial files.
+class DirLock {
+  public:
+    explicit DirLock(const fs::path& dir) : path_(dir / ".lock") {
+        fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+        if (fd_ < 0) throw InputError(path_.string(), std::string("cannot open the run lock: ") + std::strerror(errno));
+        if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+            ::close(fd_);
+            throw InputError(dir.string(), "another photongate run is writing into this directory (" + path_.string() +
+                                               " is locked); wait for it or use another -o");
+        }
+    }
+    ~DirLock() {
+        ::flock(fd_, LOCK_UN);
+        ::close(fd_);
+    }
+    DirLock(const DirLock&) = delete;
+    DirLock& operator=(const DirLock&) = delete;
+
+  private:
+    fs::path path_;
+    int fd_ = -1;
+};
+
 // Hard link (same file system) or copy.
 void link_or_copy(const fs::path& from, const fs::path& to) {
     std::error_code ec;
@@ -219,19 +262,21 @@ void link_or_copy(const fs::path& from, const fs::path& to) {
 class Manifest {
   public:
     Manifest(fs::path dir) : path_(dir / "manifest.json") {
-        if (auto j = read_json_file(path_); j && j->contains("stages")) old_ = (*j)["stages"];
+        if (auto j = read_json_file(path_); j && j->contains("stages") && (*j)["stages"].is_object()) old_ = (*j)["stages"];
     }
     // The old entry of a stage when it has this key and its outputs are unchanged.
     std::optional<json> reusable(StageId s, const std::string& key, const fs::path& dir) const {
         const char* name = stage_name(s);
         if (!old_.contains(name)) return std::nullopt;
         const json& e = old_[name];
-        if (e.value("key", "") != key || e.value("status", "") == "skipped") return std::nullopt;
+        if (!e.is_object() || !e.contains("key") || !e["key"].is_string() || e["key"] != key) return std::nullopt;
+        if (!e.contains("outputs") || !e["outputs"].is_object() || e.value("status", "") == "skipped") return std::nullopt;
         for (const auto& [file, stamp] : e["outputs"].items())
             if (file_stamp(dir / file) != stamp) return std::nullopt;
         return e;
     }
     json doc;  // what is written
+    json old_stages() const { return old_; }
 
     void write() const { write_text_atomic(path_, doc.dump(2) + "\n"); }
 
@@ -389,7 +434,8 @@ Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& se
     in.detector_doc->finish();
     if (!truth) truth = scene_truth_dem(in.sim);
     if (truth) {
-        if (!fs::is_regular_file(*truth, ec)) throw InputError(truth->string(), "truth DEM not found (compare.truth)");
+        if (!fs::is_regular_file(*truth, ec))
+            throw ConfigError(file.string(), "compare.truth", truth->string(), "no such file");
         in.truth = *truth;
     }
 
@@ -443,6 +489,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
     std::error_code ec;
     fs::create_directories(dir, ec);
     if (ec) throw InputError(dir.string(), "cannot create the output directory: " + ec.message());
+    const DirLock lock(dir);
     Manifest manifest(dir);
     json& m = manifest.doc;
     m["photongate_version"] = PHOTONGATE_VERSION;
@@ -451,8 +498,11 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
     const json described = json::parse(p.describe_json());
     for (const auto& [k, v] : described.items()) m[k] = v;
     m["threads"] = opt.threads;
-    m["stages"] = json::object();
+    // Until every stage is done the manifest says complete: false (written before any output
+    // is touched); entries of stages not yet reached stay as they were (their keys decide).
+    m["stages"] = manifest.old_stages();
     m["complete"] = false;
+    manifest.write();
 
     RunSummary summary;
     bool upstream_ran = false;  // a recomputed stage invalidates the manifest entries after it
@@ -463,7 +513,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
         if (s == StageId::kCompare && !in.truth) {
             rec.status = "skipped";
             log::warn("run", "compare skipped: no truth DEM (set compare.truth, or use a scene with one DEM)");
-            remove_outputs(dir, rec.outputs);
+            remove_outputs(dir, all_stage_outputs(s));
             m["stages"][stage_name(s)] = {{"key", key}, {"status", "skipped"}, {"outputs", json::object()}};
             summary.stages.push_back(rec);
             continue;
@@ -471,7 +521,19 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
         const fs::path cache_entry = opt.cache_dir ? *opt.cache_dir / stage_name(s) / key : fs::path();
         std::optional<json> old = (opt.force || upstream_ran) ? std::nullopt : manifest.reusable(s, key, dir);
         std::optional<json> cached;
-        if (!old && !opt.force && opt.cache_dir) cached = read_json_file(cache_entry / "entry.json");
+        if (!old && !opt.force && opt.cache_dir) {
+            cached = read_json_file(cache_entry / "entry.json");
+            // An entry whose files changed size since it was published is not trusted.
+            if (cached && cached->contains("bytes") && (*cached)["bytes"].is_object())
+                for (const auto& [file, bytes] : (*cached)["bytes"].items()) {
+                    std::error_code fe;
+                    if (!bytes.is_number() || fs::file_size(cache_entry / file, fe) != bytes.get<uint64_t>() || fe) {
+                        log::warn("run", "cache entry {} changed since it was published: recomputing", cache_entry.string());
+                        cached.reset();
+                        break;
+                    }
+                }
+        }
         const auto t0 = std::chrono::steady_clock::now();
         if (old) {
             rec.status = "reused";
@@ -479,6 +541,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
             rec.peak_memory_mib = (*old).value("peak_memory_mib", 0.0);
             rec.throughput = (*old).value("throughput", "");
         } else if (cached) {
+            remove_outputs(dir, all_stage_outputs(s));
             for (const auto& o : rec.outputs) link_or_copy(cache_entry / o, dir / o);
             rec.status = "cached";
             rec.wall_s = (*cached).value("wall_s", 0.0);
@@ -487,7 +550,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
         } else {
             // This stage and every later one are recomputed: remove their outputs first.
             for (int j = i; j < kStageCount; ++j) {
-                remove_outputs(dir, stage_outputs(StageId(j), in));
+                remove_outputs(dir, all_stage_outputs(StageId(j)));
                 m["stages"].erase(stage_name(StageId(j)));
             }
             manifest.write();
@@ -502,15 +565,33 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
             if (opt.cache_dir) {
                 // Publish into the cache: a temporary directory renamed into place, so an
                 // entry is either complete or absent.
+                // Published files are made read-only: they are hard links shared with run
+                // directories, and an edit in one place must not change the others.
                 const fs::path tmp = cache_entry.string() + fmt::format(".tmp{}", ::getpid());
                 fs::remove_all(tmp, ec);
-                for (const auto& o : rec.outputs) link_or_copy(dir / o, tmp / o);
+                json bytes = json::object();
+                for (const auto& o : rec.outputs) {
+                    link_or_copy(dir / o, tmp / o);
+                    fs::permissions(tmp / o, fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read, ec);
+                    bytes[o] = fs::file_size(tmp / o, ec);
+                }
                 write_text_atomic(tmp / "entry.json", json{{"key", key}, {"wall_s", rec.wall_s},
                                                            {"peak_memory_mib", rec.peak_memory_mib},
-                                                           {"throughput", rec.throughput}}.dump(2));
+                                                           {"throughput", rec.throughput}, {"bytes", bytes}}.dump(2));
                 fs::create_directories(cache_entry.parent_path(), ec);
                 fs::rename(tmp, cache_entry, ec);
-                if (ec) fs::remove_all(tmp, ec);  // another run published it first: same bytes
+                if (ec) {
+                    // An entry exists: another run published the same bytes, or --force replaces
+                    // one that is no longer trusted.
+                    if (opt.force) {
+                        const fs::path old_entry = cache_entry.string() + fmt::format(".old{}", ::getpid());
+                        std::error_code e2;
+                        fs::rename(cache_entry, old_entry, e2);
+                        fs::rename(tmp, cache_entry, e2);
+                        fs::remove_all(old_entry, e2);
+                    }
+                    fs::remove_all(tmp, ec);
+                }
             }
         }
         if (rec.status != "computed")
@@ -524,8 +605,14 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
         if (s == StageId::kDem) {
             summary.density_pts_m2 = measured_density(dir / "points.las", dir / "dem.tif");
             m["density_pts_m2"] = summary.density_pts_m2;
-            summary.budget = compute_error_budget(dir / "cube.h5", in.sim, in.detector, in.dem, summary.density_pts_m2, in.truth);
-            m["error_budget"] = json::parse(summary.budget->to_json());
+            manifest.write();  // the dem entry first: a failing budget must not cost the stage
+            try {
+                summary.budget = compute_error_budget(dir / "cube.h5", dir / "dem.tif", in.sim, in.detector, in.dem, in.truth);
+                m["error_budget"] = json::parse(summary.budget->to_json());
+            } catch (const std::exception& e) {
+                log::warn("run", "error budget not computed: {}", e.what());
+                m["error_budget"] = nullptr;
+            }
         }
         if (s == StageId::kCompare) {
             std::ifstream f(dir / "report" / "report.json");

@@ -129,14 +129,19 @@ std::string run_replicate(const ReplicateOptions& opt) {
     double canopy_gap_fraction = 0.0;
     real.points = reader.read_all();
     if (real.points.size() < 100) throw InputError(name, fmt::format("{} points: too few to replicate", real.points.size()));
-    const bool metric = crs.projected && crs.horizontal_unit == products::CrsUnit::kMetre;
     const double zscale = crs.vertical_unit_m > 0 ? crs.vertical_unit_m : 1.0;
+    // Metric horizontally: keep the file's CRS, but drop a vertical part in other units once the
+    // heights are converted to metres (else the files would say feet).
+    const bool metric = crs.projected && crs.horizontal_unit == products::CrsUnit::kMetre &&
+                        (zscale == 1.0 || crs.horizontal_epsg.has_value());
     glm::dvec3 lo(1e300), hi(-1e300);
     for (const auto& p : real.points) lo = glm::min(lo, glm::dvec3(p.x, p.y, p.z)), hi = glm::max(hi, glm::dvec3(p.x, p.y, p.z));
     const products::CrsToGeodetic to_geo(crs, name);
     const Geodetic centre = to_geo(0.5 * (lo + hi));
     if (metric) {
-        real.crs = crs;
+        real.crs = zscale == 1.0 ? crs
+                                 : products::crs_from_definition(fmt::format("EPSG:{}", *crs.horizontal_epsg), "replicate",
+                                                                 "working CRS");
         if (zscale != 1.0)
             for (auto& p : real.points) p.z *= zscale;
     } else {
@@ -153,7 +158,9 @@ std::string run_replicate(const ReplicateOptions& opt) {
         w.version_minor = 4;
         w.point_format = 6;
         w.crs = real.crs.wkt;
-        w.offset = glm::floor(glm::dvec3(real.points[0].x, real.points[0].y, real.points[0].z) / 1000.0) * 1000.0;
+        glm::dvec3 rlo(1e300), rhi(-1e300);
+        for (const auto& p : real.points) rlo = glm::min(rlo, glm::dvec3(p.x, p.y, p.z)), rhi = glm::max(rhi, glm::dvec3(p.x, p.y, p.z));
+        w.offset = glm::floor(0.5 * (rlo + rhi));  // ±2147 km at 1 mm steps either side
         w.gps_time_type = h.gps_time_type();
         products::LasWriter writer(out / "real.las", w);
         for (const auto& p : real.points) {

@@ -14,6 +14,8 @@
 #include <sys/wait.h>
 #include <thread>
 #include <unistd.h>
+#include <csignal>
+#include <cstring>
 
 #include "apps/pipeline.h"
 #include "products/plot.h"
@@ -128,7 +130,8 @@ pid_t spawn_run(const Point& pt, const StudySpec& s, const StudyOptions& opt, in
     std::vector<std::string> args = {"/proc/self/exe", "run", s.pipeline.string(), "-o", pt.dir.string(),
                                      "--cache", (opt.output_dir / "cache").string(), "--threads",
                                      std::to_string(threads), "-q", "--overwrite"};
-    if (opt.force) args.push_back("--force");
+    if (opt.seed) args.insert(args.end(), {"--seed", std::to_string(*opt.seed)});
+    for (const auto& set : opt.sets) args.insert(args.end(), {"--set", set});
     for (const auto& set : pt.sets) args.insert(args.end(), {"--set", set});
     std::vector<char*> argv;
     for (auto& a : args) argv.push_back(a.data());
@@ -199,7 +202,9 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
         for (size_t i = 0; i < s.points.size(); ++i) {
             std::string others;
             double x = std::nan("");
+            bool has = false;
             for (const auto& [k, v] : s.points[i].params) {
+                if (k == name) has = true;
                 if (k == name) {
                     x = numeric ? v.get<double>()
                                 : double(std::find(categories.begin(), categories.end(), value_label(v)) - categories.begin());
@@ -207,11 +212,12 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
                     others += (others.empty() ? "" : ", ") + k.substr(k.rfind('.') + 1) + " " + value_label(v);
                 }
             }
+            if (!has) continue;  // a "runs" point that leaves this parameter out
             if (!groups.count(others)) order.push_back(others);
             PlotSeries& g = groups[others];
             g.label = others.empty() ? "measured" : others;
             g.x.push_back(x), g.y.push_back(rows[i].rmse);
-            if (!numeric) g.point_labels.push_back(categories[size_t(x)]);
+            if (!numeric) g.point_labels.push_back(std::isfinite(x) ? categories[size_t(x)] : std::string("(unset)"));
             PlotSeries& q = predicted[others];
             q.label = (others.empty() ? std::string("") : others + ", ") + "predicted (error budget)";
             q.x.push_back(x), q.y.push_back(rows[i].predicted);
@@ -227,7 +233,7 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
             // Sort by x so the line runs left to right.
             std::vector<size_t> idx(g.x.size());
             for (size_t k = 0; k < idx.size(); ++k) idx[k] = k;
-            std::sort(idx.begin(), idx.end(), [&](size_t a, size_t b) { return g.x[a] < g.x[b]; });
+            std::stable_sort(idx.begin(), idx.end(), [&](size_t a, size_t b) { return g.x[a] < g.x[b]; });
             PlotSeries sorted = g;
             for (size_t k = 0; k < idx.size(); ++k) {
                 sorted.x[k] = g.x[idx[k]], sorted.y[k] = g.y[idx[k]];
@@ -238,7 +244,7 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
             PlotSeries q = predicted[o];
             std::vector<size_t> qi(q.x.size());
             for (size_t k = 0; k < qi.size(); ++k) qi[k] = k;
-            std::sort(qi.begin(), qi.end(), [&](size_t a, size_t b) { return q.x[a] < q.x[b]; });
+            std::stable_sort(qi.begin(), qi.end(), [&](size_t a, size_t b) { return q.x[a] < q.x[b]; });
             PlotSeries qs = q;
             for (size_t k = 0; k < qi.size(); ++k) qs.x[k] = q.x[qi[k]], qs.y[k] = q.y[qi[k]];
             q = qs;
@@ -282,6 +288,10 @@ int run_study(const StudyOptions& opt) {
     std::error_code ec;
     if (fs::exists(out, ec) && !fs::is_empty(out, ec) && !fs::exists(out / "study.json", ec) && !opt.overwrite)
         throw UsageError(out.string() + " exists and is not a photongate study directory (no study.json); pass --overwrite to use it");
+    if (opt.force) {  // recompute everything: drop the cache and the runs once, not per child
+        fs::remove_all(out / "cache", ec);
+        fs::remove_all(out / "runs", ec);
+    }
     fs::create_directories(out / "runs", ec);
     if (ec) throw InputError(out.string(), "cannot create the output directory: " + ec.message());
 
@@ -290,7 +300,9 @@ int run_study(const StudyOptions& opt) {
     for (size_t i = 0; i < s.points.size(); ++i) {
         Point& pt = s.points[i];
         try {
-            const Pipeline p = Pipeline::load(s.pipeline, pt.sets, std::nullopt);
+            std::vector<std::string> sets = opt.sets;
+            sets.insert(sets.end(), pt.sets.begin(), pt.sets.end());
+            const Pipeline p = Pipeline::load(s.pipeline, sets, opt.seed);
             for (int k = 0; k < kStageCount; ++k) pt.keys[size_t(k)] = p.key(StageId(k));
             pt.photons_per_pulse = p.photons_per_pulse();
             pt.pulses = p.pulses();
@@ -303,7 +315,7 @@ int run_study(const StudyOptions& opt) {
         fs::create_directories(pt.dir, ec);
     }
     const int cores = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
-    int parallel = s.parallel_runs > 0 ? s.parallel_runs : std::min<int>(cores, int(s.points.size()));
+    int parallel = std::min<int>(s.parallel_runs > 0 ? s.parallel_runs : cores, int(s.points.size()));
     parallel = std::max(1, parallel);
     const int threads = s.threads_per_run > 0 ? s.threads_per_run : std::max(1, cores / parallel);
     {
@@ -324,36 +336,63 @@ int run_study(const StudyOptions& opt) {
               parallel, threads, (out / "cache").string());
 
     // Schedule: start a point when no running point is computing one of its stage keys.
-    std::set<std::string> busy;
+    // Schedule. A point may start when no running point is computing one of its stage keys. On
+    // start it claims the keys that have no cache entry yet; a claim ends when the entry appears
+    // (the owner published the stage) or the owner exits, so a sweep over detector keys runs its
+    // detect stages in parallel once the shared simulation is in the cache.
+    const fs::path cache = out / "cache";
+    auto cached = [&](int stage, const std::string& key) {
+        return fs::exists(cache / stage_name(StageId(stage)) / key / "entry.json");
+    };
+    std::map<std::string, std::pair<int, pid_t>> busy;  // key → (stage, owner)
     std::map<pid_t, size_t> running;
     std::vector<std::chrono::steady_clock::time_point> started(s.points.size());
-    size_t next_done = 0, finished = 0;
+    size_t finished = 0;
     std::vector<bool> launched(s.points.size(), false);
+    auto stop_all = [&] {
+        for (const auto& [pid, i] : running) ::kill(pid, SIGTERM);
+        for (const auto& [pid, i] : running) {
+            int st = 0;
+            ::waitpid(pid, &st, 0);
+        }
+        running.clear();
+    };
     while (finished < s.points.size()) {
-        bool started_one = false;
         for (size_t i = 0; i < s.points.size() && int(running.size()) < parallel; ++i) {
             if (launched[i]) continue;
             const auto& keys = s.points[i].keys;
             if (std::any_of(keys.begin(), keys.end(), [&](const std::string& k) { return busy.count(k); })) continue;
-            for (const auto& k : keys) busy.insert(k);
             started[i] = std::chrono::steady_clock::now();
-            running[spawn_run(s.points[i], s, opt, threads)] = i;
+            pid_t pid;
+            try {
+                pid = spawn_run(s.points[i], s, opt, threads);
+            } catch (...) {
+                stop_all();
+                throw;
+            }
+            for (int k = 0; k < kStageCount; ++k)
+                if (!cached(k, keys[size_t(k)])) busy[keys[size_t(k)]] = {k, pid};
+            running[pid] = i;
             launched[i] = true;
-            started_one = true;
         }
-        (void)started_one;
         int status = 0;
-        const pid_t pid = ::waitpid(-1, &status, 0);
-        if (pid < 0) {
-            if (errno == EINTR) continue;
+        const pid_t pid = ::waitpid(-1, &status, WNOHANG);
+        if (pid < 0 && errno != EINTR) {
+            stop_all();
             throw InputError("study", "lost track of its runs: " + std::string(std::strerror(errno)));
+        }
+        if (pid <= 0) {
+            for (auto it = busy.begin(); it != busy.end();)
+                it = cached(it->second.first, it->first) ? busy.erase(it) : std::next(it);
+            std::this_thread::sleep_for(std::chrono::milliseconds(100));
+            continue;
         }
         auto it = running.find(pid);
         if (it == running.end()) continue;
         Point& pt = s.points[it->second];
         pt.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
         pt.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started[it->second]).count();
-        for (const auto& k : pt.keys) busy.erase(k);
+        for (auto b = busy.begin(); b != busy.end();) b = b->second.second == pid ? busy.erase(b) : std::next(b);
         ++finished;
         if (pt.status == 0)
             log::info("study", "[{}/{}] {} done in {:.1f} s", finished, s.points.size(), pt.dir.filename().string(), pt.wall_s);
@@ -361,7 +400,6 @@ int run_study(const StudyOptions& opt) {
             log::error("study", "[{}/{}] {} failed (exit {}); see {}", finished, s.points.size(), pt.dir.filename().string(),
                        pt.status, (pt.dir / "log.txt").string());
         running.erase(it);
-        (void)next_done;
     }
 
     // results.csv
@@ -391,9 +429,9 @@ int run_study(const StudyOptions& opt) {
             csv += "," + csv_cell(num(r, k));
         const json m = manifest && ok ? *manifest : json::object();
         csv += "," + num(m, "density_pts_m2");
-        const json b = m.contains("error_budget") ? m["error_budget"] : json::object();
+        const json b = m.contains("error_budget") && m["error_budget"].is_object() ? m["error_budget"] : json::object();
         csv += "," + num(b, "predicted_rmse_m");
-        if (b.contains("band_m")) csv += fmt::format(",{:.6g},{:.6g}", b["band_m"][0].get<double>(), b["band_m"][1].get<double>());
+        if (b.contains("band_m") && b["band_m"].is_array()) csv += fmt::format(",{:.6g},{:.6g}", b["band_m"][0].get<double>(), b["band_m"][1].get<double>());
         else csv += ",,";
         csv += fmt::format(",{},{}", pt.photons_per_pulse, pt.pulses);
         double total = 0;

@@ -22,7 +22,9 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
 #include <string>
+#include <vector>
 
 namespace photongate::app {
 
@@ -32,6 +34,8 @@ struct StudyOptions {
     bool force = false;     // recompute every stage of every run
     bool quiet = false;
     bool overwrite = false;
+    std::vector<std::string> sets;  // --set for every point (the point's own come after)
+    std::optional<int64_t> seed;    // --seed for every point
 };
 
 // Returns the number of failed runs (0 = all succeeded).

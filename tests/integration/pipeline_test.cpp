@@ -154,6 +154,41 @@ TEST(Pipeline, ReuseRerunsOnlyTheStagesAfterAChangedKey) {
     EXPECT_EQ(stage_status(out, "dem"), "computed");
 }
 
+TEST(Pipeline, TwoRunsIntoOneDirectoryCannotMixTheirFiles) {
+    const fs::path d = temp_dir() / "lock";
+    const fs::path p = write_small_pipeline(d);
+    const std::string bin = PHOTONGATE_BINARY, out = (d / "run").string();
+    const std::string cmd = "(" + bin + " run " + p.string() + " -o " + out + " -q >/dev/null 2>" + (d / "a.err").string() +
+                            "; echo $? >" + (d / "a.rc").string() + ") & (" + bin + " run " + p.string() + " -o " + out +
+                            " -q >/dev/null 2>" + (d / "b.err").string() + "; echo $? >" + (d / "b.rc").string() + ") & wait";
+    ASSERT_EQ(std::system(cmd.c_str()), 0);
+    const int a = std::stoi(slurp(d / "a.rc")), b = std::stoi(slurp(d / "b.rc"));
+    // Either one waited for nothing and the other was refused, or they ran one after the other
+    // (the second re-using the first's stages): never both writing at once.
+    EXPECT_TRUE((a == 0 && b == 2) || (a == 2 && b == 0) || (a == 0 && b == 0)) << a << " " << b;
+    if (a == 2) EXPECT_NE(slurp(d / "a.err").find("another photongate run"), std::string::npos);
+    if (b == 2) EXPECT_NE(slurp(d / "b.err").find("another photongate run"), std::string::npos);
+    const json m = read_json(d / "run" / "manifest.json");
+    EXPECT_TRUE(m["complete"].get<bool>());
+    // The surviving outputs are those of a clean run.
+    const fs::path solo = d / "solo";
+    ASSERT_EQ(run("run " + p.string() + " -o " + solo.string() + " -q").exit_code, 0);
+    EXPECT_EQ(slurp(d / "run" / "dem.tif"), slurp(solo / "dem.tif"));
+    EXPECT_EQ(slurp(d / "run" / "cube.h5"), slurp(solo / "cube.h5"));
+}
+
+TEST(Pipeline, OutputsOfAnEarlierConfigDoNotSurvive) {
+    const fs::path d = temp_dir() / "stale";
+    const fs::path p = write_small_pipeline(d);
+    const std::string out = (d / "run").string();
+    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q --set dem.dsm=true").exit_code, 0);
+    EXPECT_TRUE(fs::exists(d / "run" / "dsm.tif"));
+    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
+    EXPECT_FALSE(fs::exists(d / "run" / "dsm.tif"));
+    EXPECT_EQ(stage_status(out, "points"), "reused");
+    EXPECT_EQ(stage_status(out, "dem"), "computed");
+}
+
 TEST(Pipeline, BadPipelineKeyIsAConfigErrorBeforeAnythingRuns) {
     const fs::path d = temp_dir() / "bad";
     const fs::path p = write_small_pipeline(d, R"(, "dem_typo": {})");
@@ -200,6 +235,22 @@ TEST(Study, SmallSweepWritesCsvAndPlotsAndSimulatesOnce) {
     EXPECT_EQ(stage_status(d / "out" / "runs" / "000", "detect"), "computed");
     EXPECT_EQ(stage_status(d / "out" / "runs" / "001", "detect"), "computed");
     EXPECT_EQ(slurp(d / "out" / "runs" / "000" / "cube.h5"), slurp(d / "out" / "runs" / "001" / "cube.h5"));
+}
+
+TEST(Study, GlobalSetAndSeedReachEveryRun) {
+    const fs::path d = temp_dir() / "study_set";
+    write_small_pipeline(d);
+    std::ofstream(d / "study.json") << R"({"pipeline": "pipeline.json",
+      "runs": [{"dem.method": "tin"}, {"dem.method": "mean"}]})";
+    const RunResult r = run("study " + (d / "study.json").string() + " -o " + (d / "out").string() +
+                            " -q --seed 11 --set dem.resolution_m=4");
+    ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
+    for (const char* run_dir : {"000", "001"}) {
+        const json m = read_json(d / "out" / "runs" / run_dir / "manifest.json");
+        EXPECT_EQ(m["seeds"]["simulation"].get<int>(), 11) << run_dir;
+        EXPECT_EQ(m["resolved_config"]["dem"]["resolution_m"].get<double>(), 4.0) << run_dir;
+    }
+    EXPECT_EQ(read_json(d / "out" / "runs" / "001" / "manifest.json")["resolved_config"]["dem"]["method"], "mean");
 }
 
 TEST(Study, BadPointFailsBeforeAnyRunStarts) {
