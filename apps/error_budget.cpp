@@ -251,9 +251,24 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                 for (const auto& d : found)
                     if (std::abs(d.time_s - tbar) < std::abs(best)) best = d.time_s - tbar;
                 if (std::isfinite(best)) t_bias = best;
-                const double nw = 4.0 * sw / linear->sample_period_s;
-                t_var = sw2 * F / n_pe + linear->thermal_noise_electrons * linear->thermal_noise_electrons * nw * sw2 /
-                                             ((n_pe * G) * (n_pe * G));
+                const double th2 = linear->thermal_noise_electrons * linear->thermal_noise_electrons;
+                // Shot and excess noise: the primaries' arrival times and gains scale and jitter
+                // the whole return (a constant-fraction or centroid estimate cancels the common
+                // scale), so their timing variance is the centroid's s_w² F / N. Amplifier noise is
+                // independent sample to sample: for the constant fraction f it moves the crossing,
+                // x = s_w √(2 ln(1/f)) before the peak, by (noise at the crossing − f · noise of the
+                // peak sample) / slope; for threshold and peak, the centroid's σ_th² n_w s_w²/(NG)².
+                double thermal_var;
+                if (linear->discriminator == "constant_fraction") {
+                    const double f = linear->cfd_fraction;
+                    const double x = sw * std::sqrt(2 * std::log(1 / f));
+                    const double slope = f * peak * x / sw2;  // electrons per second on the rising edge
+                    thermal_var = th2 * (1 + f * f) / (slope * slope);
+                } else {
+                    const double nw = 4.0 * sw / linear->sample_period_s;
+                    thermal_var = th2 * nw * sw2 / ((n_pe * G) * (n_pe * G));
+                }
+                t_var = sw2 * F / n_pe + thermal_var;
                 det_var = t_var;
             }
             const glm::dvec3 u = g.q_enu_from_rx * cube.los_rx()[i];

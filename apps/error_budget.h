@@ -10,14 +10,17 @@
 //   μ = pde · fill · m, and inside the bin with density ∝ exp(−μ_k τ/Δ); the fire's mean and
 //   variance (conditional on a fire) follow exactly, plus the jitter². Its mean minus t̄ is the
 //   first-photon bias. Pixel-pulses are weighted by their fire probability 1 − exp(−Σμ).
-// - Linear mode: the timing error of a centroid-like estimate, s_w² F / N + σ_th² n_w s_w² /
-//   (N G)², with N photoelectrons, excess noise factor F, gain G, thermal noise σ_th per sample
-//   and n_w = 4 s_w / T_s samples across the pulse, s_w² = s² + σ_ir² (impulse response); pixels
-//   whose peak is below the threshold are left out. The constant-fraction discriminator differs
-//   from a centroid by a factor of order one: this term is approximate. Its systematic offset is
-//   exact: the detector's own discriminator run on the noiseless waveform (expected_value mode)
-//   of each pixel-pulse, minus t̄ (the CFD delay is calibrated on the impulse response alone, so
-//   a return widened by the pulse, the bins and the footprint crosses the fraction early).
+// - Linear mode: shot and excess noise scale and jitter the whole return, which a constant
+//   fraction (or centroid) cancels in part: their timing variance is taken as the centroid's
+//   s_w² F / N (N photoelectrons, F excess noise factor, s_w² = s² + σ_ir², σ_ir the impulse
+//   response); amplifier noise is independent sample to sample and moves the constant-fraction
+//   crossing (x = s_w √(2 ln(1/f)) before the peak A) by σ_th² (1 + f²) / slope², slope =
+//   f A x / s_w² (threshold and peak discriminators: the centroid's σ_th² n_w s_w² / (N G)²).
+//   Pixels whose peak is below the threshold are left out. These are approximations. The
+//   systematic offset is exact: the detector's own discriminator run on the noiseless waveform
+//   (expected_value mode) of each pixel-pulse, minus t̄ (the CFD delay is calibrated on the
+//   impulse response alone, so a return widened by the pulse, the bins and the footprint
+//   crosses the fraction early).
 // - Range errors map to height by dz = −cos θ dR (flat ground, θ the look angle from nadir).
 // - Navigation: up-position σ (white + drift) directly; attitude σ_k (roll, pitch, heading,
 //   white + drift) through dz = R ((q e_k) × u)_z; biases as fixed errors.
