@@ -23,6 +23,10 @@ endif()
 if(PHOTONGATE_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # Eigen turns off its "malloc is 16-byte aligned" assumption under ASan, so our instrumented
+  # code would hand offset pointers to the uninstrumented PCL, which frees them with free().
+  # Keep the release build's allocation path (glibc malloc is 16-byte aligned on x86-64).
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)

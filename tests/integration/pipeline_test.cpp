@@ -166,8 +166,12 @@ TEST(Pipeline, TwoRunsIntoOneDirectoryCannotMixTheirFiles) {
     // Either one waited for nothing and the other was refused, or they ran one after the other
     // (the second re-using the first's stages): never both writing at once.
     EXPECT_TRUE((a == 0 && b == 2) || (a == 2 && b == 0) || (a == 0 && b == 0)) << a << " " << b;
-    if (a == 2) EXPECT_NE(slurp(d / "a.err").find("another photongate run"), std::string::npos);
-    if (b == 2) EXPECT_NE(slurp(d / "b.err").find("another photongate run"), std::string::npos);
+    if (a == 2) {
+        EXPECT_NE(slurp(d / "a.err").find("another photongate run"), std::string::npos);
+    }
+    if (b == 2) {
+        EXPECT_NE(slurp(d / "b.err").find("another photongate run"), std::string::npos);
+    }
     const json m = read_json(d / "run" / "manifest.json");
     EXPECT_TRUE(m["complete"].get<bool>());
     // The surviving outputs are those of a clean run.
