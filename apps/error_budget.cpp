@@ -232,7 +232,10 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
             } else {
                 const double n_pe = linear->quantum_efficiency * sum;
                 const double sir = linear->impulse_response_fwhm_s / 2.354820045;
-                const double sw2 = s2 + sir * sir;
+                // The digitizer places each bin's charge at the bin centre (detect/apd_linear.h),
+                // so the waveform's width is the bin-centre spread with the impulse response:
+                // no Δ²/12 for positions inside a bin (that is Geiger's exact in-bin arrival).
+                const double sw2 = std::max(0.0, s2 - delta * delta / 12.0) + sir * sir;
                 const double sw = std::sqrt(sw2);
                 const double G = linear->gain, F = linear->excess_noise_factor();
                 // Peak height per sample over the thermal noise: the threshold decides detection.
@@ -257,13 +260,17 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                 // scale), so their timing variance is the centroid's s_w² F / N. Amplifier noise is
                 // independent sample to sample: for the constant fraction f it moves the crossing,
                 // x = s_w √(2 ln(1/f)) before the peak, by (noise at the crossing − f · noise of the
-                // peak sample) / slope; for threshold and peak, the centroid's σ_th² n_w s_w²/(NG)².
+                // peak sample) / slope (interpolated between two samples); for threshold and
+                // peak, the centroid's σ_th² n_w s_w²/(NG)².
                 double thermal_var;
                 if (linear->discriminator == "constant_fraction") {
                     const double f = linear->cfd_fraction;
                     const double x = sw * std::sqrt(2 * std::log(1 / f));
                     const double slope = f * peak * x / sw2;  // electrons per second on the rising edge
-                    thermal_var = th2 * (1 + f * f) / (slope * slope);
+                    // The crossing is interpolated linearly between the samples either side of it,
+                    // at a uniform fraction α of the period: E[(1 − α)² + α²] = 2/3 of one sample's
+                    // noise; the level f·A carries f² of the peak sample's.
+                    thermal_var = th2 * (2.0 / 3.0 + f * f) / (slope * slope);
                 } else {
                     const double nw = 4.0 * sw / linear->sample_period_s;
                     thermal_var = th2 * nw * sw2 / ((n_pe * G) * (n_pe * G));

@@ -13,8 +13,10 @@
 // - Linear mode: shot and excess noise scale and jitter the whole return, which a constant
 //   fraction (or centroid) cancels in part: their timing variance is taken as the centroid's
 //   s_w² F / N (N photoelectrons, F excess noise factor, s_w² = s² + σ_ir², σ_ir the impulse
-//   response); amplifier noise is independent sample to sample and moves the constant-fraction
-//   crossing (x = s_w √(2 ln(1/f)) before the peak A) by σ_th² (1 + f²) / slope², slope =
+//   response; s² without the in-bin Δ²/12, as the digitizer puts a bin's charge at its centre);
+//   amplifier noise is independent sample to sample and moves the constant-fraction
+//   crossing (x = s_w √(2 ln(1/f)) before the peak A) by σ_th² (2/3 + f²) / slope² (2/3 from
+//   interpolating between two samples), slope =
 //   f A x / s_w² (threshold and peak discriminators: the centroid's σ_th² n_w s_w² / (N G)²).
 //   Pixels whose peak is below the threshold are left out. These are approximations. The
 //   systematic offset is exact: the detector's own discriminator run on the noiseless waveform
