@@ -293,6 +293,11 @@ CubeHeader read_common_attributes(const h5::Location& f) {
 
 struct CubeReader::Impl {
     h5::File file;
+    // Open for the reader's life: HDF5 keeps their decompressed chunks between pulses.
+    h5::RowReader row, col, first_bin, length, offset, values;
+    bool values_open = false;  // opened on the first read_pulse (read_pulse is const)
+    h5::RowReader background;
+    bool background_open = false;
 };
 
 
@@ -337,23 +342,38 @@ CubeReader::CubeReader(CubeReader&&) noexcept = default;
 
 std::vector<float> CubeReader::background_rate_hz(uint64_t pulse) const {
     std::vector<float> out(size_t(header_.rows) * header_.cols);
-    impl_->file.read_rows("pulses/background_rate_hz", pulse, 1, out.data());
+    Impl& m = *impl_;
+    if (!m.background_open) {
+        m.background = h5::RowReader(m.file, "pulses/background_rate_hz");
+        m.background_open = true;
+    }
+    m.background.read(pulse, 1, out.data());
     return out;
 }
 
 void CubeReader::read_pulse(uint64_t pulse, PulseSpans& out) const {
     if (pulse >= pulses_.size()) throw InputError(path_, fmt::format("no pulse {} (the cube has {})", pulse, pulses_.size()));
     const PulseRecord& r = pulses_[pulse];
-    const h5::File& f = impl_->file;
+    Impl& m = *impl_;
     const uint64_t n = r.span_count;
     out.row.resize(n), out.col.resize(n), out.first_bin.resize(n), out.length.resize(n), out.offset.resize(n);
     out.values.clear();
     if (n == 0) return;
-    f.read_rows("cube/span_row", r.span_start, n, out.row.data());
-    f.read_rows("cube/span_col", r.span_start, n, out.col.data());
-    f.read_rows("cube/span_first_bin", r.span_start, n, out.first_bin.data());
-    f.read_rows("cube/span_length", r.span_start, n, out.length.data());
-    f.read_rows("cube/span_offset", r.span_start, n, out.offset.data());
+    if (!m.values_open) {
+        const h5::File& f = m.file;
+        m.row = h5::RowReader(f, "cube/span_row");
+        m.col = h5::RowReader(f, "cube/span_col");
+        m.first_bin = h5::RowReader(f, "cube/span_first_bin");
+        m.length = h5::RowReader(f, "cube/span_length");
+        m.offset = h5::RowReader(f, "cube/span_offset");
+        m.values = h5::RowReader(f, "cube/values");
+        m.values_open = true;
+    }
+    m.row.read(r.span_start, n, out.row.data());
+    m.col.read(r.span_start, n, out.col.data());
+    m.first_bin.read(r.span_start, n, out.first_bin.data());
+    m.length.read(r.span_start, n, out.length.data());
+    m.offset.read(r.span_start, n, out.offset.data());
     const uint64_t v0 = out.offset[0];
     uint64_t total = 0;
     for (uint64_t i = 0; i < n; ++i) {
@@ -366,7 +386,7 @@ void CubeReader::read_pulse(uint64_t pulse, PulseSpans& out) const {
         total += out.length[i];
     }
     out.values.resize(total);
-    f.read_rows("cube/values", v0, total, out.values.data());
+    m.values.read(v0, total, out.values.data());
 }
 
 }  // namespace photongate::sim

@@ -349,4 +349,29 @@ void Location::read_rows_raw(const std::string& name, Type type, uint64_t first,
         fail_read(*file_, "cannot read dataset " + name);
 }
 
+RowReader::RowReader(const Location& where, const std::string& name)
+    : dims_(where.dims(name)), name_(name), file_(where.file_) {
+    // A chunk cache of 16 MiB per dataset (HDF5's default is 1 MiB) holds several chunks of the
+    // biggest datasets; 12421 slots (a prime) keep the hash sparse.
+    Handle dapl(H5Pcreate(H5P_DATASET_ACCESS));
+    H5Pset_chunk_cache(dapl.id(), 12421, 16u << 20, 1.0);
+    ds_ = Handle(H5Dopen2(where.h_.id(), name.c_str(), dapl.id()));
+    if (!ds_.valid()) fail_read(*file_, "cannot open dataset " + name);
+    space_ = Handle(H5Dget_space(ds_.id()));
+}
+
+void RowReader::read_raw(Type type, uint64_t first, uint64_t count, void* out) const {
+    if (dims_.empty() || first + count > dims_[0])
+        throw InputError(*file_, fmt::format("dataset {}: rows [{}, {}) outside its {} rows", name_, first, first + count,
+                                             dims_.empty() ? 0 : dims_[0]));
+    if (count == 0) return;
+    std::vector<hsize_t> start(dims_.size(), 0), cnt(dims_.begin(), dims_.end());
+    start[0] = first;
+    cnt[0] = count;
+    H5Sselect_hyperslab(space_.id(), H5S_SELECT_SET, start.data(), nullptr, cnt.data(), nullptr);
+    Handle mspace(H5Screate_simple(int(cnt.size()), cnt.data(), nullptr));
+    if (H5Dread(ds_.id(), native(type), mspace.id(), space_.id(), H5P_DEFAULT, out) < 0)
+        fail_read(*file_, "cannot read dataset " + name_);
+}
+
 }  // namespace photongate::h5

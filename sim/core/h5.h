@@ -61,6 +61,27 @@ private:
     std::shared_ptr<const std::string> file_;
 };
 
+class Location;
+
+// Reads row ranges of one dataset, keeping it open between reads so HDF5's chunk cache holds the
+// decompressed chunks: reading pulse after pulse through Location::read_rows reopens the dataset
+// and inflates a whole chunk for every call.
+class RowReader {
+public:
+    RowReader() = default;
+    RowReader(const Location& where, const std::string& name);
+    template <class T>
+    void read(uint64_t first, uint64_t count, T* out) const { read_raw(type_of<T>(), first, count, out); }
+    uint64_t rows() const { return dims_.empty() ? 0 : dims_[0]; }
+
+private:
+    void read_raw(Type type, uint64_t first, uint64_t count, void* out) const;
+    Handle ds_, space_;
+    std::vector<uint64_t> dims_;
+    std::string name_;
+    std::shared_ptr<const std::string> file_;
+};
+
 // A file or group.
 class Location {
 public:
@@ -108,6 +129,7 @@ public:
     const std::string& file_name() const { return *file_; }
 
 protected:
+    friend class RowReader;
     Location(Handle h, std::shared_ptr<const std::string> file) : h_(std::move(h)), file_(std::move(file)) {}
     void write_raw(const std::string& name, const void* data, size_t n, Type type,
                    const std::vector<uint64_t>& dims, bool compress);
