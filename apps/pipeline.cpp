@@ -22,6 +22,7 @@
 #include "sim/core/error.h"
 #include "sim/core/log.h"
 #include "sim/core/progress.h"
+#include "sim/core/text_file.h"
 #include "sim/sim_stage.h"
 
 namespace photongate::app {
@@ -162,27 +163,19 @@ double peak_rss_mib() {
 
 // ---- files ----
 
-void write_text_atomic(const fs::path& path, const std::string& text) {
-    const fs::path partial = path.string() + ".partial";
-    {
-        std::ofstream f(partial, std::ios::binary | std::ios::trunc);
-        f << text;
-        if (!f.flush()) throw InputError(partial.string(), "cannot write");
-    }
-    std::error_code ec;
-    fs::rename(partial, path, ec);
-    if (ec) throw InputError(path.string(), "cannot rename " + partial.string() + " into place: " + ec.message());
-}
+}  // namespace
 
 std::optional<json> read_json_file(const fs::path& path) {
-    std::ifstream f(path);
-    if (!f) return std::nullopt;
+    const auto text = read_text(path);
+    if (!text) return std::nullopt;
     try {
-        return json::parse(f);
+        return json::parse(*text);
     } catch (const json::exception&) {
         return std::nullopt;
     }
 }
+
+namespace {
 
 json file_stamp(const fs::path& p) {
     std::error_code ec;
@@ -192,35 +185,31 @@ json file_stamp(const fs::path& p) {
     return json{{"bytes", size}, {"mtime", int64_t(t)}};
 }
 
-std::vector<std::string> stage_outputs(StageId s, const PipelineInputs& in) {
+// Every file a stage can write, whatever its options.
+std::vector<std::string> all_stage_outputs(StageId s) {
     switch (s) {
         case StageId::kSimulate: return {"cube.h5"};
         case StageId::kDetect: return {"detections.h5"};
         case StageId::kPoints: return {"points.las", "points.las.json"};
-        case StageId::kDem: return in.dsm ? std::vector<std::string>{"dem.tif", "dsm.tif"} : std::vector<std::string>{"dem.tif"};
+        case StageId::kDem: return {"dem.tif", "dsm.tif"};
         case StageId::kCompare:
             return {"report/error_map.tif", "report/error_map.png", "report/error_histogram.png", "report/report.json"};
     }
     return {};
 }
 
+// The files a stage writes with these options.
+std::vector<std::string> stage_outputs(StageId s, const PipelineInputs& in) {
+    std::vector<std::string> out = all_stage_outputs(s);
+    if (!in.dsm) std::erase(out, std::string("dsm.tif"));
+    return out;
+}
+
+// Removes the files and any .partial a writer left of them (a dsm.tif of an earlier config does
+// not survive next to a new dem.tif).
 void remove_outputs(const fs::path& dir, const std::vector<std::string>& outs) {
     std::error_code ec;
-    for (const auto& o : outs) fs::remove(dir / o, ec);
-}
-
-// Every file a stage can write, whatever its options (so a dsm.tif from an earlier config
-// does not survive next to a new dem.tif).
-std::vector<std::string> all_stage_outputs(StageId s) {
-    switch (s) {
-        case StageId::kSimulate: return {"cube.h5", "cube.h5.partial"};
-        case StageId::kDetect: return {"detections.h5", "detections.h5.partial"};
-        case StageId::kPoints: return {"points.las", "points.las.json", "points.las.partial"};
-        case StageId::kDem: return {"dem.tif", "dsm.tif", "dem.tif.partial", "dsm.tif.partial"};
-        case StageId::kCompare:
-            return {"report/error_map.tif", "report/error_map.png", "report/error_histogram.png", "report/report.json"};
-    }
-    return {};
+    for (const auto& o : outs) fs::remove(dir / o, ec), fs::remove(dir / (o + ".partial"), ec);
 }
 
 // An exclusive lock on OUTDIR/.lock for the life of a run: two runs into one directory would
@@ -292,8 +281,6 @@ struct StageResult {
     std::optional<std::string> report_json;
 };
 
-int threads_of(const RunOptions& o) { return o.threads; }
-
 StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt, const fs::path& dir,
                       RunSummary& summary) {
     StageResult r;
@@ -301,7 +288,7 @@ StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt
     switch (s) {
         case StageId::kSimulate: {
             Progress progress("simulate", "pulses", in.sim.total_pulses(), bars);
-            sim::SimulateOptions so{dir / "cube.h5", threads_of(opt)};
+            sim::SimulateOptions so{dir / "cube.h5", opt.threads};
             const sim::SimulateStats st = sim::run_simulate(in.sim, in.scene_doc->dump(), so, progress);
             progress.finish();
             const double t = std::max(1e-9, st.wall_s - st.setup_s);
@@ -312,7 +299,7 @@ StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt
         }
         case StageId::kDetect: {
             Progress progress("detect", "pulses", in.sim.total_pulses(), bars);
-            detect::DetectOptions dop{dir / "cube.h5", dir / "detections.h5", threads_of(opt)};
+            detect::DetectOptions dop{dir / "cube.h5", dir / "detections.h5", opt.threads};
             const detect::DetectStats st = detect::run_detect(in.detector, in.detector_doc->dump(), dop, progress);
             progress.finish();
             r.throughput = fmt::format("{:.3g} pulses/s", st.pulses / std::max(1e-9, st.wall_s));
@@ -359,20 +346,9 @@ StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt
     return r;
 }
 
-// First returns (not noise) per m² of the DEM's valid area: the nominal pulse density the USGS
-// quality levels are judged by.
 double measured_density(const fs::path& las, const fs::path& dem) {
     products::LasReader reader(las);
-    uint64_t first = 0;
-    products::LasPoint p;
-    while (reader.read(p))
-        if (p.return_number <= 1 && p.classification != 7 && p.classification != 18) ++first;
-    const products::Raster r = products::read_raster(dem);
-    uint64_t valid = 0;
-    for (double v : r.values) valid += std::isfinite(v);
-    const auto cell = products::cell_size_m(r);
-    const double area = double(valid) * cell[0] * cell[1];
-    return area > 0 ? double(first) / area : 0.0;
+    return products::first_return_density(reader.read_all(), products::read_raster(dem.string()));
 }
 
 }  // namespace
@@ -615,10 +591,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
             }
         }
         if (s == StageId::kCompare) {
-            std::ifstream f(dir / "report" / "report.json");
-            std::stringstream ss;
-            ss << f.rdbuf();
-            summary.report_json = ss.str();
+            summary.report_json = read_text(dir / "report" / "report.json");
         }
         manifest.write();
         summary.stages.push_back(rec);

@@ -24,6 +24,8 @@
 #include <string>
 #include <vector>
 
+#include <nlohmann/json.hpp>
+
 #include "apps/error_budget.h"
 
 namespace photongate::app {
@@ -87,5 +89,8 @@ struct RunSummary {
 // Runs (or re-uses) every stage into opt.output_dir and writes OUTDIR/manifest.json after each
 // stage. Throws on the first failing stage; the manifest then lists only finished stages.
 RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt);
+
+// A JSON file (manifest, report, cache entry), or nullopt if it is missing or not JSON.
+std::optional<nlohmann::ordered_json> read_json_file(const std::filesystem::path& path);
 
 }  // namespace photongate::app

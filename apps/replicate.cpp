@@ -21,6 +21,7 @@
 #include "sim/core/error.h"
 #include "sim/core/geodesy.h"
 #include "sim/core/log.h"
+#include "sim/core/text_file.h"
 #include "sim/core/units.h"
 #include "sim/scene/crs.h"
 
@@ -38,18 +39,6 @@ constexpr const char* kDefaultDetector = R"({
   "sample_period_ns": 1.0, "adc_bits": 12, "threshold_sigma": 5,
   "discriminator": "constant_fraction", "cfd_fraction": 0.5, "max_returns": 4, "seed": 1
 })";
-
-void write_text(const fs::path& p, const std::string& text) {
-    const fs::path partial = p.string() + ".partial";
-    {
-        std::ofstream f(partial, std::ios::trunc);
-        f << text;
-        if (!f.flush()) throw InputError(partial.string(), "cannot write");
-    }
-    std::error_code ec;
-    fs::rename(partial, p, ec);
-    if (ec) throw InputError(p.string(), "cannot rename into place: " + ec.message());
-}
 
 bool is_noise(const products::LasPoint& p) { return p.classification == 7 || p.classification == 18; }
 
@@ -91,20 +80,6 @@ std::vector<double> return_fractions(const std::vector<products::LasPoint>& pts)
     return f;
 }
 
-// First returns (not noise) per m² over the valid cells of a raster on the same CRS.
-double density_over(const std::vector<products::LasPoint>& pts, const products::Raster& area) {
-    const auto& gt = area.geotransform;
-    uint64_t inside = 0, valid = 0;
-    for (double v : area.values) valid += std::isfinite(v);
-    for (const auto& p : pts) {
-        if (p.return_number > 1 || is_noise(p)) continue;
-        const int c = int(std::floor((p.x - gt[0]) / gt[1])), r = int(std::floor((p.y - gt[3]) / gt[5]));
-        if (c < 0 || r < 0 || c >= area.width || r >= area.height) continue;
-        inside += std::isfinite(area.values[size_t(r) * area.width + c]);
-    }
-    const double cell = std::abs(gt[1] * gt[5]);
-    return valid ? double(inside) / (double(valid) * cell) : 0.0;
-}
 
 }  // namespace
 
@@ -238,7 +213,7 @@ std::string run_replicate(const ReplicateOptions& opt) {
         enu.push_back(frame.enu_from_geodetic(work_to_geo({p.x, p.y, p.z})));
         sample.push_back(&p);
     }
-    const double density = density_over(real.points, dsm);
+    const double density = products::first_return_density(real.points, dsm);
     // Scan half-angle.
     std::vector<double> scan;
     for (const auto* p : sample) scan.push_back(std::abs(p->scan_angle_rad));
@@ -338,12 +313,12 @@ std::string run_replicate(const ReplicateOptions& opt) {
                          {"turn_s", 5}}})},
           {"mount", {{"type", "triangle"}, {"amplitude_deg", half_angle / kDegToRad}, {"scan_rate_hz", scan_rate}}}}},
         {"simulation", {{"photons_per_pulse", opt.photons_per_pulse}, {"seed", opt.seed}, {"max_bounces", 1}}}};
-    write_text(out / "scene.json", "// Written by photongate replicate from " + name + "\n" + scene.dump(2) + "\n");
+    write_text_atomic(out / "scene.json", "// Written by photongate replicate from " + name + "\n" + scene.dump(2) + "\n");
     if (opt.detector) {
         fs::copy_file(*opt.detector, out / "detector.json", fs::copy_options::overwrite_existing, ec);
         if (ec) throw InputError(opt.detector->string(), "cannot copy: " + ec.message());
     } else {
-        write_text(out / "detector.json", std::string(kDefaultDetector) + "\n");
+        write_text_atomic(out / "detector.json", std::string(kDefaultDetector) + "\n");
     }
     const json pipeline = {
         {"scene", "scene.json"},
@@ -352,7 +327,7 @@ std::string run_replicate(const ReplicateOptions& opt) {
                     {"ground", {{"cell_m", 1.0}, {"max_window_m", 20}, {"slope", 1.0}}}}},
         {"dem", {{"resolution_m", opt.resolution_m}, {"method", "tin"}}},
         {"compare", {{"truth", "real_dtm.tif"}}}};
-    write_text(out / "pipeline.json", pipeline.dump(2) + "\n");
+    write_text_atomic(out / "pipeline.json", pipeline.dump(2) + "\n");
     log::info("replicate",
               "survey: {} line(s) {:.0f} m long, heading {:.1f} deg, {:.1f} m/s, altitude {:.0f} m, scan +-{:.1f} deg at {:.1f} Hz, "
               "PRF {:.0f} Hz ({:.0f} pulses) for {:.2f} pts/m2",
@@ -375,7 +350,7 @@ std::string run_replicate(const ReplicateOptions& opt) {
         products::LasReader r(out / "sim" / "points.las");
         simc.points = r.read_all();
     }
-    const double sim_density = density_over(simc.points, dsm);
+    const double sim_density = products::first_return_density(simc.points, dsm);
     auto xyz = [](const std::vector<products::LasPoint>& v, size_t stride) {
         std::vector<glm::dvec3> o;
         for (size_t i = 0; i < v.size(); i += stride)
@@ -471,7 +446,7 @@ std::string run_replicate(const ReplicateOptions& opt) {
         products::write_png(products::render_plot(s), (out / "c2c_distance_cdf.png").string());
     }
     const std::string text = rep.dump(2) + "\n";
-    write_text(out / "replicate_report.json", text);
+    write_text_atomic(out / "replicate_report.json", text);
     return text;
 }
 

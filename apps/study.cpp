@@ -22,6 +22,7 @@
 #include "sim/core/config.h"
 #include "sim/core/error.h"
 #include "sim/core/log.h"
+#include "sim/core/text_file.h"
 
 extern char** environ;
 
@@ -150,16 +151,6 @@ pid_t spawn_run(const Point& pt, const StudySpec& s, const StudyOptions& opt, in
 }
 
 // ---- results ----
-
-std::optional<json> read_json(const fs::path& p) {
-    std::ifstream f(p);
-    if (!f) return std::nullopt;
-    try {
-        return json::parse(f);
-    } catch (const json::exception&) {
-        return std::nullopt;
-    }
-}
 
 std::string csv_cell(const std::string& s) {
     if (s.find_first_of(",\"\n") == std::string::npos) return s;
@@ -330,7 +321,7 @@ int run_study(const StudyOptions& opt) {
             pts.push_back({{"dir", fs::relative(pt.dir, out).string()}, {"parameters", p}, {"simulate_key", pt.keys[0]}});
         }
         j["points"] = pts;
-        std::ofstream(out / "study.json") << j.dump(2) << "\n";
+        write_text_atomic(out / "study.json", j.dump(2) + "\n");
     }
     log::info("study", "{} runs of {} ({} at a time, {} threads each); cache {}", s.points.size(), s.pipeline.string(),
               parallel, threads, (out / "cache").string());
@@ -419,8 +410,8 @@ int run_study(const StudyOptions& opt) {
                 if (k == n) v = value_label(val);
             csv += "," + csv_cell(v);
         }
-        const auto manifest = read_json(pt.dir / "manifest.json");
-        const auto report = read_json(pt.dir / "report" / "report.json");
+        const auto manifest = read_json_file(pt.dir / "manifest.json");
+        const auto report = read_json_file(pt.dir / "report" / "report.json");
         const bool ok = pt.status == 0 && manifest && manifest->value("complete", false);
         failed += !ok;
         csv += ok ? ",ok" : fmt::format(",failed (exit {})", pt.status);
@@ -450,11 +441,7 @@ int run_study(const StudyOptions& opt) {
         rows[i].predicted = num_or_nan(b, "predicted_rmse_m");
         rows[i].total_s = ok ? total : std::nan("");
     }
-    {
-        const fs::path partial = out / "results.csv.partial";
-        std::ofstream(partial) << csv;
-        fs::rename(partial, out / "results.csv", ec);
-    }
+    write_text_atomic(out / "results.csv", csv);
     write_plots(s, rows, out);
     fmt::print("{}: {} runs, {} failed; results.csv, time_vs_rmse.png and rmse_vs_*.png\n", out.string(), s.points.size(), failed);
     for (size_t i = 0; i < s.points.size(); ++i) {

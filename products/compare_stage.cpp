@@ -3,29 +3,14 @@
 #include <fmt/format.h>
 
 #include <cmath>
-#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "products/error_plots.h"
 #include "products/raster_io_raster.h"
 #include "sim/core/error.h"
+#include "sim/core/text_file.h"
 
 namespace photongate::products {
-namespace {
-
-void write_text_file(const std::filesystem::path& path, const std::string& text) {
-    const std::string partial = path.string() + ".partial";
-    {
-        std::ofstream f(partial, std::ios::binary | std::ios::trunc);
-        f << text;
-        if (!f.flush()) throw InputError(partial, "cannot write");
-    }
-    std::error_code ec;
-    std::filesystem::rename(partial, path, ec);
-    if (ec) throw InputError(path.string(), "cannot rename " + partial + " into place: " + ec.message());
-}
-
-}  // namespace
 
 CompareResult run_compare(const CompareOptions& opt) {
     namespace fs = std::filesystem;
@@ -87,7 +72,7 @@ CompareResult run_compare(const CompareOptions& opt) {
                  {"crs_policy", truth.crs.empty() ? "neither raster has a CRS: same local CRS assumed"
                                                   : "DEM reprojected to the truth CRS"}};
     out.report_json = j.dump(2) + "\n";
-    write_text_file(dir / "report.json", out.report_json);
+    write_text_atomic(dir / "report.json", out.report_json);
     return out;
 }
 

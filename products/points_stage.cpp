@@ -16,6 +16,7 @@
 #include "products/raster_io.h"
 #include "products/raster_io_transform.h"
 #include "sim/core/error.h"
+#include "sim/core/text_file.h"
 #include "sim/core/geodesy.h"
 #include "sim/core/h5.h"
 #include "sim/core/units.h"
@@ -284,7 +285,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     side["points"] = written;
     side["intensity_scale_per_amplitude"] = amp_scale;
     side["z"] = "WGS84 ellipsoidal height in the CRS's vertical unit";
-    std::ofstream(opt.output.string() + ".json") << side.dump(2) << "\n";
+    write_text_atomic(opt.output.string() + ".json", side.dump(2) + "\n");
 
     st.detections = det.detections().size();
     st.points = written;

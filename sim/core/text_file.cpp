@@ -1,0 +1,30 @@
+#include "sim/core/text_file.h"
+
+#include <fstream>
+#include <sstream>
+
+#include "sim/core/error.h"
+
+namespace photongate {
+
+void write_text_atomic(const std::filesystem::path& path, const std::string& text) {
+    const std::filesystem::path partial = path.string() + ".partial";
+    {
+        std::ofstream f(partial, std::ios::binary | std::ios::trunc);
+        f << text;
+        if (!f.flush()) throw InputError(partial.string(), "cannot write");
+    }
+    std::error_code ec;
+    std::filesystem::rename(partial, path, ec);
+    if (ec) throw InputError(path.string(), "cannot rename " + partial.string() + " into place: " + ec.message());
+}
+
+std::optional<std::string> read_text(const std::filesystem::path& path) {
+    std::ifstream f(path, std::ios::binary);
+    if (!f) return std::nullopt;
+    std::stringstream ss;
+    ss << f.rdbuf();
+    return ss.str();
+}
+
+}  // namespace photongate
