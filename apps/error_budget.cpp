@@ -42,11 +42,11 @@ void in_bin_moments(double mu, double& mean, double& var) {
 
 struct Accum {
     double w = 0;  // Σ weights (expected detections)
-    double bias = 0, var_range = 0, var_nav = 0, nav_bias = 0, nav_bias2 = 0;
+    double bias = 0, var_range = 0, var_nav = 0, nav_bias = 0;
     double cos_theta = 0, theta = 0, range = 0;
     double var_spread = 0, var_detector = 0;  // s² (return spread) and the detector's timing part
     void add(double wt, double b, double vr, double vn, double nb, double ct, double th, double r, double vs, double vd) {
-        w += wt, bias += wt * b, var_range += wt * vr, var_nav += wt * vn, nav_bias += wt * nb, nav_bias2 += wt * nb * nb;
+        w += wt, bias += wt * b, var_range += wt * vr, var_nav += wt * vn, nav_bias += wt * nb;
         cos_theta += wt * ct, theta += wt * th, range += wt * r, var_spread += wt * vs, var_detector += wt * vd;
     }
 };
@@ -152,6 +152,7 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     std::vector<float> wave_in;
     std::vector<detect::Detection> found;
     detect::LinearStats lstats;
+    detect::LinearScratch scratch;
 
     ErrorBudget b;
     const double gate_s = double(h.n_bins) * delta;
@@ -249,7 +250,7 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                 pin.n_bins = h.n_bins;
                 pin.signal_photons = wave_in;
                 found.clear();
-                noiseless->detect(pin, found, lstats, nullptr);
+                noiseless->detect(pin, found, lstats, nullptr, scratch);
                 double best = std::numeric_limits<double>::infinity();
                 for (const auto& d : found)
                     if (std::abs(d.time_s - tbar) < std::abs(best)) best = d.time_s - tbar;
@@ -310,10 +311,10 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     b.mean_look_angle_deg = acc.theta / W * 180 / kPi;
     b.mean_range_m = acc.range / W;
     const double nav_bias_mean = acc.nav_bias / W;
-    const double nav_bias_var = std::max(0.0, acc.nav_bias2 / W - nav_bias_mean * nav_bias_mean);
     b.point_bias_m = acc.bias / W + nav_bias_mean;
-    // Per-point ranging biases differ (the first-photon bias and the CFD walk depend on the
-    // pixel's signal): their spread is part of the point-to-point error.
+    // Per-point fixed errors differ (the first-photon bias and the CFD walk depend on the
+    // pixel's signal, attitude biases on the look angle): their spread is part of the
+    // point-to-point error.
     double bias_spread2 = 0;
     for (const auto& w : where) {
         const double d = w.bias_range + w.bias_nav - b.point_bias_m;
@@ -342,8 +343,7 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     }
     b.terms.push_back({"navigation: up position", pos_up_sigma});
     b.terms.push_back({"navigation: attitude at the scan angles", std::sqrt(std::max(0.0, acc.var_nav / W - pos_up_sigma * pos_up_sigma))});
-    b.terms.push_back({"fixed errors spread (attitude biases)", std::sqrt(nav_bias_var)});
-    b.terms.push_back({"spread of per-pixel ranging biases", std::sqrt(bias_spread2)});
+    b.terms.push_back({"spread of per-pixel fixed errors (ranging and attitude biases)", std::sqrt(bias_spread2)});
 
     // The DEM: the error fields gridded exactly as the DEM and compare stages grid and resample
     // points (DEM method and cell alignment, then GDAL's bilinear warp onto the truth grid),

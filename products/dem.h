@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include "products/las_io.h"
 #include "products/raster_io_raster.h"
 
 namespace photongate::products {
@@ -49,5 +50,10 @@ DemStats run_dem(const DemOptions& opt);
 // them as the DEM will (a TIN weights a point by the triangles it is a vertex of).
 Raster grid_values(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& values,
                    double resolution, DemMethod method, const CrsInfo& crs);
+
+// First returns that are not noise (classes 7, 18) per m² of the raster's valid cells, counting
+// the points that fall in those cells (points and raster in the same CRS): the nominal pulse
+// density the USGS quality levels are judged by.
+double first_return_density(const std::vector<LasPoint>& points, const Raster& area);
 
 }  // namespace photongate::products

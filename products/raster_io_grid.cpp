@@ -42,6 +42,51 @@ void gdal_grid(const std::string& algorithm, const std::vector<double>& x, const
         std::copy_n(south_up.begin() + size_t(rows - 1 - r) * cols, cols, z.begin() + size_t(r) * cols);
 }
 
+// Cells centred on multiples of the resolution (edges half a cell off them) over the points'
+// bounds; rows run north to south.
+struct GridLayout {
+    double x0 = 0, y1 = 0, res = 1;  // west edge, north edge, cell size
+    uint32_t cols = 0, rows = 0;
+};
+
+GridLayout layout_for(const std::vector<double>& x, const std::vector<double>& y, double res, const std::string& name) {
+    const auto [xmin_it, xmax_it] = std::minmax_element(x.begin(), x.end());
+    const auto [ymin_it, ymax_it] = std::minmax_element(y.begin(), y.end());
+    const double x0 = (std::floor(*xmin_it / res + 0.5) - 0.5) * res, y0 = (std::floor(*ymin_it / res + 0.5) - 0.5) * res;
+    const double x1 = (std::floor(*xmax_it / res + 0.5) + 0.5) * res, y1 = (std::floor(*ymax_it / res + 0.5) + 0.5) * res;
+    const double ncols = std::round((x1 - x0) / res), nrows = std::round((y1 - y0) / res);
+    if (ncols * nrows > 4e8)
+        throw InputError(name, fmt::format("{:.0f} x {:.0f} cells at {} per cell is too large; use a coarser resolution",
+                                           ncols, nrows, res));
+    return {x0, y1, res, uint32_t(ncols), uint32_t(nrows)};
+}
+
+// The values gridded with a DEM method; empty cells kDemNoData.
+std::vector<float> grid_points(DemMethod method, const std::vector<double>& x, const std::vector<double>& y,
+                               const std::vector<double>& v, const GridLayout& g, const std::string& name) {
+    std::vector<float> grid(size_t(g.cols) * g.rows, float(kDemNoData));
+    const double y0 = g.y1 - g.rows * g.res;
+    if (method == DemMethod::kMean || method == DemMethod::kMin) {
+        std::vector<double> acc(grid.size(), 0.0);
+        std::vector<uint32_t> n(grid.size(), 0);
+        for (size_t i = 0; i < x.size(); ++i) {
+            const int64_t c = std::clamp<int64_t>(int64_t(std::floor((x[i] - g.x0) / g.res)), 0, g.cols - 1);
+            const int64_t r = std::clamp<int64_t>(int64_t(std::floor((g.y1 - y[i]) / g.res)), 0, g.rows - 1);
+            const size_t k = size_t(r) * g.cols + size_t(c);
+            acc[k] = method == DemMethod::kMean ? acc[k] + v[i] : (n[k] ? std::min(acc[k], v[i]) : v[i]);
+            ++n[k];
+        }
+        for (size_t k = 0; k < grid.size(); ++k)
+            if (n[k]) grid[k] = float(method == DemMethod::kMean ? acc[k] / n[k] : acc[k]);
+    } else if (method == DemMethod::kTin) {
+        gdal_grid(fmt::format("linear:radius=0:nodata={}", kDemNoData), x, y, v, g.x0, y0, g.res, g.cols, g.rows, grid, name);
+    } else {
+        gdal_grid(fmt::format("invdistnn:power=2:radius={}:max_points=12:min_points=1:nodata={}", 2 * g.res, kDemNoData), x,
+                  y, v, g.x0, y0, g.res, g.cols, g.rows, grid, name);
+    }
+    return grid;
+}
+
 }  // namespace
 
 Raster grid_values(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& v,
@@ -49,39 +94,30 @@ Raster grid_values(const std::vector<double>& x, const std::vector<double>& y, c
     register_gdal();
     if (x.size() < 3 || x.size() != y.size() || x.size() != v.size() || !(res > 0))
         throw InputError("grid_values", fmt::format("{} points: need at least 3 with values and a positive resolution", x.size()));
-    const auto [xmin_it, xmax_it] = std::minmax_element(x.begin(), x.end());
-    const auto [ymin_it, ymax_it] = std::minmax_element(y.begin(), y.end());
-    const double x0 = (std::floor(*xmin_it / res + 0.5) - 0.5) * res, y0 = (std::floor(*ymin_it / res + 0.5) - 0.5) * res;
-    const double x1 = (std::floor(*xmax_it / res + 0.5) + 0.5) * res, y1 = (std::floor(*ymax_it / res + 0.5) + 0.5) * res;
-    const auto cols = uint32_t(std::round((x1 - x0) / res)), rows = uint32_t(std::round((y1 - y0) / res));
-    if (double(cols) * rows > 1e8) throw InputError("grid_values", fmt::format("{} x {} cells is too large", cols, rows));
-    std::vector<float> grid(size_t(cols) * rows, float(kDemNoData));
-    if (method == DemMethod::kTin) {
-        gdal_grid(fmt::format("linear:radius=0:nodata={}", kDemNoData), x, y, v, x0, y0, res, cols, rows, grid, "grid_values");
-    } else if (method == DemMethod::kIdw) {
-        gdal_grid(fmt::format("invdistnn:power=2:radius={}:max_points=12:min_points=1:nodata={}", 2 * res, kDemNoData), x, y,
-                  v, x0, y0, res, cols, rows, grid, "grid_values");
-    } else {
-        std::vector<double> acc(grid.size(), 0.0);
-        std::vector<uint32_t> n(grid.size(), 0);
-        for (size_t i = 0; i < x.size(); ++i) {
-            const int64_t c = std::clamp<int64_t>(int64_t(std::floor((x[i] - x0) / res)), 0, cols - 1);
-            const int64_t r = std::clamp<int64_t>(int64_t(std::floor((y1 - y[i]) / res)), 0, rows - 1);
-            const size_t k = size_t(r) * cols + size_t(c);
-            acc[k] = method == DemMethod::kMean ? acc[k] + v[i] : (n[k] ? std::min(acc[k], v[i]) : v[i]);
-            ++n[k];
-        }
-        for (size_t k = 0; k < grid.size(); ++k)
-            if (n[k]) grid[k] = float(method == DemMethod::kMean ? acc[k] / n[k] : acc[k]);
-    }
+    const GridLayout g = layout_for(x, y, res, "grid_values");
+    const std::vector<float> grid = grid_points(method, x, y, v, g, "grid_values");
     Raster r;
-    r.width = int(cols), r.height = int(rows);
-    r.geotransform = {x0, res, 0.0, y1, 0.0, -res};
+    r.width = int(g.cols), r.height = int(g.rows);
+    r.geotransform = {g.x0, res, 0.0, g.y1, 0.0, -res};
     r.crs = crs;
     r.source = "grid_values";
     r.values.resize(grid.size());
     for (size_t k = 0; k < grid.size(); ++k) r.values[k] = grid[k] == float(kDemNoData) ? std::nan("") : double(grid[k]);
     return r;
+}
+
+double first_return_density(const std::vector<LasPoint>& points, const Raster& area) {
+    const auto& gt = area.geotransform;
+    uint64_t inside = 0, valid = 0;
+    for (double v : area.values) valid += std::isfinite(v);
+    for (const auto& p : points) {
+        if (p.return_number > 1 || p.classification == 7 || p.classification == 18) continue;
+        const double c = std::floor((p.x - gt[0]) / gt[1]), r = std::floor((p.y - gt[3]) / gt[5]);
+        if (c < 0 || r < 0 || c >= area.width || r >= area.height) continue;
+        inside += std::isfinite(area.values[size_t(r) * size_t(area.width) + size_t(c)]);
+    }
+    const auto cell = cell_size_m(area);
+    return valid ? double(inside) / (double(valid) * cell[0] * cell[1]) : 0.0;
 }
 
 DemStats run_dem(const DemOptions& opt) {
@@ -105,36 +141,9 @@ DemStats run_dem(const DemOptions& opt) {
     st.points_used = x.size();
     if (x.size() < 3) throw InputError(name, fmt::format("only {} points selected ({}); a DEM needs at least 3", x.size(), st.selection));
     const double res = opt.resolution;
-    const auto [xmin_it, xmax_it] = std::minmax_element(x.begin(), x.end());
-    const auto [ymin_it, ymax_it] = std::minmax_element(y.begin(), y.end());
-    // Cell centres on multiples of the resolution (edges half a cell off them).
-    const double x0 = (std::floor(*xmin_it / res + 0.5) - 0.5) * res, y0 = (std::floor(*ymin_it / res + 0.5) - 0.5) * res;
-    const double x1 = (std::floor(*xmax_it / res + 0.5) + 0.5) * res, y1 = (std::floor(*ymax_it / res + 0.5) + 0.5) * res;
-    const double ncols = std::round((x1 - x0) / res), nrows = std::round((y1 - y0) / res);
-    if (ncols * nrows > 4e8)
-        throw InputError(name, fmt::format("{:.0f} x {:.0f} cells at {} per cell is too large; use a coarser --resolution-m",
-                                           ncols, nrows, res));
-    st.cols = uint32_t(ncols), st.rows = uint32_t(nrows);
-    std::vector<float> grid(size_t(st.cols) * st.rows, float(kDemNoData));
-    if (opt.method == DemMethod::kMean || opt.method == DemMethod::kMin) {
-        std::vector<double> acc(grid.size(), 0.0);
-        std::vector<uint32_t> n(grid.size(), 0);
-        for (size_t i = 0; i < x.size(); ++i) {
-            const int64_t c = std::clamp<int64_t>(int64_t(std::floor((x[i] - x0) / res)), 0, st.cols - 1);
-            const int64_t r = std::clamp<int64_t>(int64_t(std::floor((y1 - y[i]) / res)), 0, st.rows - 1);
-            const size_t k = size_t(r) * st.cols + size_t(c);
-            if (opt.method == DemMethod::kMean) acc[k] += z[i];
-            else acc[k] = n[k] ? std::min(acc[k], z[i]) : z[i];
-            ++n[k];
-        }
-        for (size_t k = 0; k < grid.size(); ++k)
-            if (n[k]) grid[k] = float(opt.method == DemMethod::kMean ? acc[k] / n[k] : acc[k]);
-    } else if (opt.method == DemMethod::kTin) {
-        gdal_grid(fmt::format("linear:radius=0:nodata={}", kDemNoData), x, y, z, x0, y0, res, st.cols, st.rows, grid, name);
-    } else {
-        gdal_grid(fmt::format("invdistnn:power=2:radius={}:max_points=12:min_points=1:nodata={}", 2 * res, kDemNoData), x,
-                  y, z, x0, y0, res, st.cols, st.rows, grid, name);
-    }
+    const GridLayout g = layout_for(x, y, res, name);
+    st.cols = g.cols, st.rows = g.rows;
+    std::vector<float> grid = grid_points(opt.method, x, y, z, g, name);
 
     // Write through a MEM dataset (gap filling works on a band), then GTiff.
     GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
@@ -142,7 +151,7 @@ DemStats run_dem(const DemOptions& opt) {
     if (!mem || !gtiff) throw ExternalError("gdal", "GetDriverByName", "MEM or GTiff driver missing");
     std::unique_ptr<GDALDataset> ds(mem->Create("", int(st.cols), int(st.rows), 1, GDT_Float32, nullptr));
     if (!ds) throw ExternalError("gdal", "MEM Create", name);
-    double gt[6] = {x0, res, 0.0, y1, 0.0, -res};
+    double gt[6] = {g.x0, res, 0.0, g.y1, 0.0, -res};
     ds->SetGeoTransform(gt);
     if (!h.crs.empty()) ds->SetProjection(h.crs.wkt.c_str());
     GDALRasterBand* band = ds->GetRasterBand(1);
