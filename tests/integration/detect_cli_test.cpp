@@ -12,38 +12,17 @@
 
 #include "detect/detect_records.h"
 #include "sim/core/h5.h"
+#include "tests/support/cli_support.h"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path dir() {
-    static const fs::path d = [] {
-        fs::path p = fs::temp_directory_path() / ("photongate_detect_" + std::to_string(::getpid()));
-        fs::create_directories(p);
-        return p;
-    }();
-    return d;
-}
+using photongate::test::slurp;
+using Result = photongate::test::CliResult;
 
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
-struct Result {
-    int code;
-    std::string out, err;
-};
-
-Result run(const std::string& args) {
-    static int n = 0;
-    const fs::path o = dir() / ("o" + std::to_string(n)), e = dir() / ("e" + std::to_string(n++));
-    const int s = std::system((std::string(PHOTONGATE_BINARY) + " " + args + " >" + o.string() + " 2>" + e.string()).c_str());
-    return {WEXITSTATUS(s), slurp(o), slurp(e)};
-}
+fs::path dir() { return photongate::test::cli_scratch_dir("detect"); }
+Result run(const std::string& args) { return photongate::test::run_cli(args, dir()); }
 
 const std::string kSrc = PHOTONGATE_SOURCE_DIR;
 
@@ -51,7 +30,7 @@ const fs::path& cube() {
     static const fs::path c = [] {
         const fs::path p = dir() / "cube.h5";
         const Result r = run("simulate " + kSrc + "/examples/flat_plane/scene.json --photons 30000 --set tasks[0].pulses=6 -q --overwrite -o " + p.string());
-        EXPECT_EQ(r.code, 0) << r.err;
+        EXPECT_EQ(r.exit_code, 0) << r.err;
         return p;
     }();
     return c;
@@ -60,8 +39,8 @@ const fs::path& cube() {
 TEST(DetectCli, GeigerPresetIsDeterministicAcrossThreads) {
     const fs::path a = dir() / "g1.h5", b = dir() / "g2.h5";
     const std::string det = " --detector " + kSrc + "/examples/detectors/gmapd_32x32.json -q --overwrite";
-    ASSERT_EQ(run("detect " + cube().string() + det + " --threads 1 -o " + a.string()).code, 0);
-    ASSERT_EQ(run("detect " + cube().string() + det + " --threads 2 -o " + b.string()).code, 0);
+    ASSERT_EQ(run("detect " + cube().string() + det + " --threads 1 -o " + a.string()).exit_code, 0);
+    ASSERT_EQ(run("detect " + cube().string() + det + " --threads 2 -o " + b.string()).exit_code, 0);
     EXPECT_TRUE(slurp(a) == slurp(b));
     photongate::detect::DetectionsReader r(a);
     EXPECT_EQ(r.mode(), "geiger");
@@ -84,7 +63,7 @@ TEST(DetectCli, GeigerPresetIsDeterministicAcrossThreads) {
         }
     EXPECT_LT(sum / n, t0);
     const Result info = run("info --json " + a.string());
-    ASSERT_EQ(info.code, 0) << info.err;
+    ASSERT_EQ(info.exit_code, 0) << info.err;
     const auto j = nlohmann::json::parse(info.out);
     EXPECT_EQ(j["mode"], "geiger");
     EXPECT_GT(j["detection_probability"].get<double>(), 0.0);
@@ -95,7 +74,7 @@ TEST(DetectCli, LinearPresetRunsAndLabelsSignal) {
     const fs::path a = dir() / "l1.h5";
     const Result r = run("detect " + cube().string() + " --detector " + kSrc +
                          "/examples/detectors/linear_waveform.json -q --overwrite -o " + a.string());
-    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     photongate::detect::DetectionsReader d(a);
     EXPECT_EQ(d.mode(), "linear");
     int signal = 0;
@@ -108,7 +87,7 @@ TEST(DetectCli, AccumulationHistogramsHoldEveryFire) {
     const Result r = run("detect " + cube().string() + " --detector " + kSrc +
                          "/examples/detectors/gmapd_32x32.json --set accumulate_pulses=4 --set dead_time_ns=5 -q --overwrite -o " +
                          a.string());
-    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     photongate::detect::DetectionsReader d(a);
     const photongate::h5::File f = photongate::h5::File::open(a);
     const auto dims = f.dims("accumulation/histogram");
@@ -131,23 +110,23 @@ TEST(DetectCli, BadDetectorFilesAreClearErrors) {
     const fs::path bad = dir() / "bad.json";
     std::ofstream(bad) << R"({"mode": "geiger", "pde": 1.5})";
     Result r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
-    EXPECT_EQ(r.code, 1);
+    EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("pde = 1.5"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("[0, 1]"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir() / "x.h5"));
     std::ofstream(bad) << R"({"mode": "gieger"})";
     r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
-    EXPECT_EQ(r.code, 1);
+    EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("did you mean \"geiger\""), std::string::npos) << r.err;
     std::ofstream(bad) << R"({"mode": "linear", "gian": 50})";
     r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
-    EXPECT_EQ(r.code, 1);
+    EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("did you mean 'gain'"), std::string::npos) << r.err;
     // A detections file is not a cube.
     const fs::path g = dir() / "g1.h5";
     if (fs::exists(g)) {
         r = run("detect " + g.string() + " --detector " + kSrc + "/examples/detectors/gmapd_32x32.json -o " + (dir() / "y.h5").string());
-        EXPECT_EQ(r.code, 2);
+        EXPECT_EQ(r.exit_code, 2);
         EXPECT_NE(r.err.find("not a photongate cube"), std::string::npos) << r.err;
     }
 }

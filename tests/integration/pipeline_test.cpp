@@ -13,41 +13,18 @@
 #include <sstream>
 #include <string>
 
+#include "tests/support/cli_support.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 using json = nlohmann::json;
 
-struct RunResult {
-    int exit_code = -1;
-    std::string out, err;
-};
+using photongate::test::slurp;
+using RunResult = photongate::test::CliResult;
 
-fs::path temp_dir() {
-    static const fs::path dir = [] {
-        fs::path d = fs::temp_directory_path() / ("photongate_pipeline_" + std::to_string(::getpid()));
-        fs::remove_all(d);
-        fs::create_directories(d);
-        return d;
-    }();
-    return dir;
-}
-
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
-RunResult run(const std::string& args) {
-    static int counter = 0;
-    const fs::path out = temp_dir() / ("out" + std::to_string(counter) + ".txt");
-    const fs::path err = temp_dir() / ("err" + std::to_string(counter++) + ".txt");
-    const std::string cmd = std::string(PHOTONGATE_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
-    const int status = std::system(cmd.c_str());
-    return {WEXITSTATUS(status), slurp(out), slurp(err)};
-}
+fs::path temp_dir() { return photongate::test::cli_scratch_dir("pipeline"); }
+RunResult run(const std::string& args) { return photongate::test::run_cli(args, temp_dir()); }
 
 json read_json(const fs::path& p) { return json::parse(slurp(p)); }
 

@@ -12,39 +12,17 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "tests/support/cli_support.h"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-fs::path dir() {
-    static const fs::path d = [] {
-        fs::path p =
-            fs::temp_directory_path() / ("photongate_denoise_" + std::to_string(::getpid()));
-        fs::create_directories(p);
-        return p;
-    }();
-    return d;
-}
+using photongate::test::slurp;
+using Result = photongate::test::CliResult;
 
-std::string slurp(const fs::path& p) {
-    std::ifstream in(p, std::ios::binary);
-    std::stringstream ss;
-    ss << in.rdbuf();
-    return ss.str();
-}
-
-struct Result {
-    int code;
-    std::string err;
-};
-
-Result run(const std::string& args) {
-    static int n = 0;
-    const fs::path e = dir() / ("e" + std::to_string(n++));
-    const int s = std::system(
-        (std::string(PHOTONGATE_BINARY) + " " + args + " >/dev/null 2>" + e.string()).c_str());
-    return {WEXITSTATUS(s), slurp(e)};
-}
+fs::path dir() { return photongate::test::cli_scratch_dir("denoise"); }
+Result run(const std::string& args) { return photongate::test::run_cli(args, dir()); }
 
 const std::string kSrc = PHOTONGATE_SOURCE_DIR;
 
@@ -55,7 +33,7 @@ const fs::path& cube() {
                              "/examples/flat_plane/scene.json --photons 30000 --set "
                              "tasks[0].pulses=40 -q --overwrite -o " +
                              p.string());
-        EXPECT_EQ(r.code, 0) << r.err;
+        EXPECT_EQ(r.exit_code, 0) << r.err;
         return p;
     }();
     return c;
@@ -76,11 +54,11 @@ TEST_P(PointsDenoiseGeiger, MeasuredNoiseSurvivalAgreesWithThePrediction) {
                   "/examples/detectors/gmapd_32x32.json --set dark_count_rate_hz=" +
                   std::to_string(c.dark_hz) + " --set crosstalk_probability=" +
                   std::to_string(c.crosstalk) + " -q --overwrite -o " + det.string())
-                  .code,
+                  .exit_code,
               0);
     const Result r = run("points " + det.string() + " --denoise-auto --denoise-target-survival " +
                          std::to_string(c.target) + " -q --overwrite -o " + las.string());
-    ASSERT_EQ(r.code, 0) << r.err;
+    ASSERT_EQ(r.exit_code, 0) << r.err;
     const nlohmann::json side = nlohmann::json::parse(slurp(las.string() + ".json"));
     ASSERT_EQ(side["filters"].size(), 1u);
     const nlohmann::json& f = side["filters"][0];
@@ -136,22 +114,22 @@ TEST(PointsDenoiseCli, AutoExcludesAManualRadiusAndNeedsGeigerData) {
     const fs::path det = dir() / "det_cli.h5", lin = dir() / "lin.h5", las = dir() / "cli.las";
     ASSERT_EQ(run("detect " + cube().string() + " --detector " + kSrc +
                   "/examples/detectors/gmapd_32x32.json -q --overwrite -o " + det.string())
-                  .code,
+                  .exit_code,
               0);
     Result r = run("points " + det.string() +
                    " --denoise-auto --denoise-radius 1 -q --overwrite -o " + las.string());
-    EXPECT_EQ(r.code, 1);
+    EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("--denoise-radius"), std::string::npos) << r.err;
     r = run("points " + det.string() +
             " --denoise-auto --denoise-target-survival 0.7 -q --overwrite -o " + las.string());
-    EXPECT_EQ(r.code, 1);
+    EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("(0, 0.5]"), std::string::npos) << r.err;
     ASSERT_EQ(run("detect " + cube().string() + " --detector " + kSrc +
                   "/examples/detectors/linear_waveform.json -q --overwrite -o " + lin.string())
-                  .code,
+                  .exit_code,
               0);
     r = run("points " + lin.string() + " --denoise-auto -q --overwrite -o " + las.string());
-    EXPECT_EQ(r.code, 2);
+    EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("Geiger"), std::string::npos) << r.err;
 }
 
