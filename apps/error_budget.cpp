@@ -343,7 +343,7 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     }
     b.terms.push_back({"navigation: up position", pos_up_sigma});
     b.terms.push_back({"navigation: attitude at the scan angles", std::sqrt(std::max(0.0, acc.var_nav / W - pos_up_sigma * pos_up_sigma))});
-    b.terms.push_back({"spread of per-pixel fixed errors (ranging and attitude biases)", std::sqrt(bias_spread2)});
+    b.terms.push_back({"spread of per-pixel fixed errors", std::sqrt(bias_spread2)});
 
     // The DEM: the error fields gridded exactly as the DEM and compare stages grid and resample
     // points (DEM method and cell alignment, then GDAL's bilinear warp onto the truth grid),
