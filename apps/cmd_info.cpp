@@ -206,6 +206,8 @@ int info_detections(const InfoArgs& a) {
     j["false_alarm_rate_hz"] = far_hz;
     j["max_returns_per_pixel"] = max_returns;
     j["detector"] = nlohmann::json::parse(r.detector_json());
+    const detect::RangeCalibration& cal = r.calibration();
+    j["range_calibration"] = nlohmann::json::parse(cal.to_json());
     if (a.json) {
         std::cout << j.dump(2) << "\n";
         return 0;
@@ -222,6 +224,21 @@ int info_detections(const InfoArgs& a) {
     std::cout << fmt::format("  detection p    {:.4f} over {} pixel-pulses with expected signal\n", pd,
                              r.pixel_pulses_with_signal());
     std::cout << fmt::format("  false alarms   {:.4g} per pixel per second of gate ({} non-signal detections)\n", far_hz, noise);
+    if (cal.empty()) {
+        std::cout << "  calibration    none (raw discriminator times)\n";
+    } else {
+        std::cout << fmt::format("  calibration    {}: T0 {:.4f} ns (+/- {:.2g} ns over sampling phases)", cal.method,
+                                 cal.t0_s * 1e9, cal.t0_phase_sigma_s * 1e9);
+        if (!cal.walk_amplitude.empty()) {
+            double lo = cal.walk_s.front(), hi = lo;
+            for (double w : cal.walk_s) lo = std::min(lo, w), hi = std::max(hi, w);
+            std::cout << fmt::format("; walk {:.4f}..{:.4f} ns over {} entries ({:.4g}..{:.4g}), residual mean {:.2g} ns, "
+                                     "rms {:.2g} ns",
+                                     lo * 1e9, hi * 1e9, cal.walk_amplitude.size(), cal.walk_amplitude.front(),
+                                     cal.walk_amplitude.back(), cal.residual_mean_s * 1e9, cal.residual_rms_s * 1e9);
+        }
+        std::cout << "\n";
+    }
     return 0;
 }
 

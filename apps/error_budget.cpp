@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "detect/apd_linear.h"
+#include "detect/receiver_calibration.h"
 #include "products/georef.h"
 #include "products/raster_io.h"
 #include "products/raster_io_raster.h"
@@ -149,6 +150,9 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
         c.expected_value = true;
         noiseless.emplace(c);
     }
+    // The receiver calibration the detect stage writes and points applies (the same table: it is
+    // deterministic for the detector's seed), so the offsets here are the calibrated ones.
+    const detect::RangeCalibration calibration = detect::calibrate(detector, h);
     std::vector<float> wave_in;
     std::vector<detect::Detection> found;
     detect::LinearStats lstats;
@@ -226,13 +230,13 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                 if (pf < 1e-12) continue;
                 weight = pf;
                 const double mean_t = e1 / pf;
-                t_bias = mean_t - tbar;
+                t_bias = mean_t - calibration.t0_s - tbar;
                 const double fire_var = std::max(0.0, e2 / pf - mean_t * mean_t);
                 t_var = fire_var + geiger->jitter_s * geiger->jitter_s;
                 det_var = fire_var - s2;  // what the first-photon statistics change (can be < 0)
             } else {
                 const double n_pe = linear->quantum_efficiency * sum;
-                const double sir = linear->impulse_response_fwhm_s / 2.354820045;
+                const double sir = linear->impulse_response_fwhm_s / kFwhmPerSigma;
                 // The digitizer places each bin's charge at the bin centre (detect/apd_linear.h),
                 // so the waveform's width is the bin-centre spread with the impulse response:
                 // no Δ²/12 for positions inside a bin (that is Geiger's exact in-bin arrival).
@@ -252,8 +256,10 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                 found.clear();
                 noiseless->detect(pin, found, lstats, nullptr, scratch);
                 double best = std::numeric_limits<double>::infinity();
-                for (const auto& d : found)
-                    if (std::abs(d.time_s - tbar) < std::abs(best)) best = d.time_s - tbar;
+                for (const auto& d : found) {
+                    const double e = d.time_s - calibration.correction_s(d.amplitude) - tbar;
+                    if (std::abs(e) < std::abs(best)) best = e;
+                }
                 if (std::isfinite(best)) t_bias = best;
                 const double th2 = linear->thermal_noise_electrons * linear->thermal_noise_electrons;
                 // Shot and excess noise: the primaries' arrival times and gains scale and jitter

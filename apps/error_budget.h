@@ -20,9 +20,10 @@
 //   f A x / s_w² (threshold and peak discriminators: the centroid's σ_th² n_w s_w² / (N G)²).
 //   Pixels whose peak is below the threshold are left out. These are approximations. The
 //   systematic offset is exact: the detector's own discriminator run on the noiseless waveform
-//   (expected_value mode) of each pixel-pulse, minus t̄ (the CFD delay is calibrated on the
-//   impulse response alone, so a return widened by the pulse, the bins and the footprint
-//   crosses the fraction early).
+//   (expected_value mode) of each pixel-pulse, less the receiver calibration's correction at
+//   its amplitude (detect/range_calibration.h; none with "calibration": "none"), minus t̄: what
+//   is left is the walk of a return wider than the calibration target's (footprint range
+//   spread) and, in Geiger mode, the first-photon bias beyond the T0 centroid.
 // - Range errors map to height by dz = −cos θ dR (flat ground, θ the look angle from nadir).
 // - Navigation: up-position σ (white + drift) directly; attitude σ_k (roll, pitch, heading,
 //   white + drift) through dz = R ((q e_k) × u)_z; biases as fixed errors.

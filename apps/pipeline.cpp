@@ -16,6 +16,11 @@
 #include "apps/hash.h"
 #include "apps/pipeline_inputs.h"
 #include "detect/detect_stage.h"
+#include "detect/range_calibration.h"
+#include "sim/core/h5.h"
+#include "sim/sim_records.h"
+#include <glm/common.hpp>
+#include <glm/exponential.hpp>
 #include "products/compare_stage.h"
 #include "products/las_io.h"
 #include "products/raster_io_raster.h"
@@ -280,6 +285,26 @@ struct StageResult {
     std::string throughput;
     std::optional<std::string> report_json;
 };
+
+// What the manifest says of a detections file beyond its stage entry: the receiver calibration
+// the points are corrected with, and the navigation error this run realised (reported − true
+// body position over the pulses; its mean up component is the DEM bias it causes).
+void record_detections(const fs::path& path, json& m) {
+    const h5::File f = h5::File::open(path);
+    m["range_calibration"] = json::parse(detect::read_calibration(f).to_json());
+    const std::vector<sim::PulseRecord> pulses = sim::read_pulse_table(f, uint64_t(f.attr_int("n_pulses")));
+    glm::dvec3 sum(0), sum2(0);
+    for (const auto& r : pulses) {
+        const glm::dvec3 e = r.reported_position_enu - r.platform_position_enu;
+        sum += e, sum2 += e * e;
+    }
+    const double n = double(std::max<size_t>(1, pulses.size()));
+    const glm::dvec3 mean = sum / n, sd = glm::sqrt(glm::max(glm::dvec3(0), sum2 / n - mean * mean));
+    m["navigation_error_realised"] = {{"pulses", pulses.size()},
+                                      {"mean_enu_m", {mean.x, mean.y, mean.z}},
+                                      {"std_enu_m", {sd.x, sd.y, sd.z}},
+                                      {"meaning", "reported minus true body position over the run's pulses"}};
+}
 
 StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt, const fs::path& dir,
                       RunSummary& summary) {
@@ -578,6 +603,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
         m["stages"][stage_name(s)] = {{"key", key},           {"status", rec.status},
                                       {"wall_s", rec.wall_s}, {"peak_memory_mib", rec.peak_memory_mib},
                                       {"throughput", rec.throughput}, {"outputs", outs}};
+        if (s == StageId::kDetect) record_detections(dir / "detections.h5", m);
         if (s == StageId::kDem) {
             summary.density_pts_m2 = measured_density(dir / "points.las", dir / "dem.tif");
             m["density_pts_m2"] = summary.density_pts_m2;

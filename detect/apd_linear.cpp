@@ -7,11 +7,11 @@
 
 #include "sim/core/check.h"
 #include "sim/core/error.h"
+#include "sim/core/units.h"
 
 namespace photongate::detect {
 namespace {
 
-constexpr double kFwhmPerSigma = 2.3548200450309493;  // 2√(2 ln 2)
 constexpr double kKernelHalfWidthSigmas = 6.5;        // Φ(−6.5) = 4e-11 of the charge outside
 constexpr int kMaxKernelPhases = 256;
 constexpr int kMinKernelPhases = 16;

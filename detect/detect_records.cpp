@@ -138,6 +138,8 @@ void DetectionsWriter::write_waveform(uint32_t pulse, uint32_t row, uint32_t col
     m.wf_start.append(std::span<const double>(&start_s, 1));
 }
 
+void DetectionsWriter::write_calibration(const RangeCalibration& c) { detect::write_calibration(impl_->file, c); }
+
 void DetectionsWriter::finish() {
     flush();
     auto& f = impl_->file;
@@ -170,6 +172,7 @@ DetectionsReader::DetectionsReader(const std::filesystem::path& path) {
     if (f.has_attr("pixel_pulses_with_signal_detected"))
         with_signal_detected_ = uint64_t(f.attr_int("pixel_pulses_with_signal_detected"));
     pulses_ = sim::read_pulse_table(f, cube_.n_pulses);
+    calibration_ = read_calibration(f);
     const auto los = f.read<double>("focal_plane/los_rx");
     if (los.size() != size_t(cube_.rows) * cube_.cols * 3) throw InputError(name, "focal_plane/los_rx does not match rows × cols");
     for (size_t i = 0; i + 2 < los.size(); i += 3) los_rx_.push_back({los[i], los[i + 1], los[i + 2]});

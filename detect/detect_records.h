@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "detect/range_calibration.h"
 #include "sim/sim_records.h"
 
 namespace photongate::detect {
@@ -54,6 +55,8 @@ public:
     // How many pixel-pulses had expected signal, and how many of those got a signal detection
     // (for the detection probability in `photongate info`). Accumulated; written by finish().
     void add_signal_counts(uint64_t with_signal, uint64_t detected) { with_signal_ += with_signal, detected_ += detected; }
+    // The receiver's range calibration (/calibration), once.
+    void write_calibration(const RangeCalibration& c);
     void finish();
     uint64_t detections_written() const { return detections_; }
 
@@ -83,6 +86,8 @@ public:
     // detect signal (for the detection probability), stored by the writer.
     uint64_t pixel_pulses_with_signal() const { return with_signal_; }
     uint64_t pixel_pulses_with_signal_detected() const { return with_signal_detected_; }
+    // The receiver's range calibration; "none" for files written before it existed.
+    const RangeCalibration& calibration() const { return calibration_; }
 
 private:
     sim::CubeHeader cube_;
@@ -91,6 +96,7 @@ private:
     std::vector<Detection> detections_;
     std::vector<glm::dvec3> los_rx_;
     uint64_t with_signal_ = 0, with_signal_detected_ = 0;
+    RangeCalibration calibration_;
 };
 
 }  // namespace photongate::detect

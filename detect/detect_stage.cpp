@@ -9,6 +9,7 @@
 
 #include "detect/apd_geiger.h"
 #include "detect/apd_linear.h"
+#include "detect/receiver_calibration.h"
 #include "sim/core/check.h"
 
 namespace photongate::detect {
@@ -60,6 +61,8 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
     const sim::CubeHeader& h = cube.header();
     const uint64_t seed = std::visit([](const auto& c) { return c.seed; }, cfg);
     DetectionsWriter writer(opt.output, h, cube.los_rx(), mode_name(cfg), detector_json, seed);
+    const RangeCalibration calibration = calibrate(cfg, h);
+    writer.write_calibration(calibration);
 
     const GeigerConfig* geiger = std::get_if<GeigerConfig>(&cfg);
     const LinearConfig* linear = std::get_if<LinearConfig>(&cfg);

@@ -173,9 +173,12 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     std::vector<uint8_t> is_noise_truth, labels;
     std::vector<NoiseOrigin> origins;
     xyz.reserve(det.detections().size());
+    // Times of flight: the discriminator's times less the receiver calibration (T0 and walk).
+    const detect::RangeCalibration& cal = det.calibration();
+    auto time_of_flight_s = [&](const detect::Detection& d) { return d.time_s - cal.correction_s(d.amplitude); };
     for (const auto& d : det.detections()) {
         if (opt.signal_only && d.label != detect::Label::kSignal) continue;
-        const glm::dvec3 p_enu = georeference(geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], d.time_s);
+        const glm::dvec3 p_enu = georeference(geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], time_of_flight_s(d));
         xyz.push_back(to_crs(frame.geodetic_from_enu(p_enu)));
         is_noise_truth.push_back(d.label != detect::Label::kSignal);
         if (opt.denoise_auto) {
@@ -219,6 +222,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     history["software"] = "photongate points";
     history["input"] = opt.detections.filename().string();
     history["trajectory"] = "reported";
+    history["range_calibration"] = {{"method", cal.method}, {"t0_s", cal.t0_s}, {"walk_entries", cal.walk_amplitude.size()}};
     history["signal_only"] = opt.signal_only;
     history["filters"] = nlohmann::json::array();
     if (opt.denoise_auto) history["filters"].push_back(auto_record);
@@ -261,7 +265,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
         p.intensity = uint16_t(std::lround(std::min(65535.0, d.amplitude * amp_scale)));
         p.return_number = std::min(d.return_number, max_ret);
         p.number_of_returns = std::min(d.return_count, max_ret);
-        p.gps_time_s = r.emission_time_s + d.time_s;
+        p.gps_time_s = r.emission_time_s + time_of_flight_s(d);
         // Scan angle: the beam axis in the body frame, from nadir, positive to the right.
         const glm::dvec3 axis = h.q_body_from_boresight * quat_from_xyz_angles(r.mount_angles_rad) * glm::dvec3(0, 0, 1);
         const double limit = opt.las_minor >= 4 ? 179.99 * kDegToRad : 90.0 * kDegToRad;  // what the formats hold
@@ -280,6 +284,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     side["crs_wkt"] = crs.wkt;
     side["crs_epsg"] = crs.epsg ? nlohmann::json(*crs.epsg) : nlohmann::json();
     side["trajectory"] = "reported";
+    side["range_calibration"] = nlohmann::json::parse(cal.to_json());
     side["signal_only"] = opt.signal_only;
     side["filters"] = history["filters"];
     side["points"] = written;

@@ -18,6 +18,8 @@ const std::vector<CubeField>& cube_schema() {
          "bin k covers [start + k·delta, start + (k+1)·delta) after emission (nominal; per pulse in /pulses/gate_start_s)"},
         {"@wavelength_m", "float64", "m", "source wavelength"},
         {"@pulse_shape, @pulse_fwhm_s, @pulse_sigma_s", "string, float64", "s", "temporal profile"},
+        {"@pulse_cdf_t_s, @pulse_cdf", "float64 [n]", "s, 1",
+         "emitted pulse: cumulative energy fraction at times after its peak (linear between; the receiver's T0 reference)"},
         {"@beam_profile, @divergence_rad", "string, float64", "rad", "angular profile and its half-angle"},
         {"@pulse_energy_j, @photons_per_pulse_emitted", "float64", "J, photons", "E and N0 = E·λ/(h·c)"},
         {"@photons_per_pulse_modeled, @seed", "int64", "", "Monte Carlo photons per pulse, seed"},
@@ -209,6 +211,10 @@ void write_common_attributes(h5::Location& f, const CubeHeader& h) {
     f.write_attr("pulse_shape", h.pulse_shape);
     f.write_attr("pulse_fwhm_s", h.pulse_fwhm_s);
     f.write_attr("pulse_sigma_s", h.pulse_sigma_s);
+    if (!h.pulse_cdf_t_s.empty()) {
+        f.write_attr("pulse_cdf_t_s", h.pulse_cdf_t_s);
+        f.write_attr("pulse_cdf", h.pulse_cdf);
+    }
     f.write_attr("beam_profile", h.beam_profile);
     f.write_attr("divergence_rad", h.divergence_rad);
     f.write_attr("pulse_energy_j", h.pulse_energy_j);
@@ -252,6 +258,15 @@ CubeHeader read_common_attributes(const h5::Location& f) {
     h.pulse_shape = f.attr_string("pulse_shape");
     h.pulse_fwhm_s = f.attr_double("pulse_fwhm_s");
     h.pulse_sigma_s = f.attr_double("pulse_sigma_s");
+    if (f.has_attr("pulse_cdf_t_s")) {
+        h.pulse_cdf_t_s = f.attr_doubles("pulse_cdf_t_s");
+        h.pulse_cdf = f.attr_doubles("pulse_cdf");
+        bool ok = h.pulse_cdf_t_s.size() >= 2 && h.pulse_cdf.size() == h.pulse_cdf_t_s.size();
+        for (size_t i = 1; ok && i < h.pulse_cdf_t_s.size(); ++i)
+            ok = h.pulse_cdf_t_s[i] > h.pulse_cdf_t_s[i - 1] && h.pulse_cdf[i] >= h.pulse_cdf[i - 1];
+        if (!ok)
+            throw InputError(f.file_name(), "attributes pulse_cdf_t_s and pulse_cdf must be equally long (>= 2), with increasing times and a non-decreasing cdf");
+    }
     h.beam_profile = f.attr_string("beam_profile");
     h.divergence_rad = f.attr_double("divergence_rad");
     h.pulse_energy_j = f.attr_double("pulse_energy_j");

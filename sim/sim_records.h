@@ -82,6 +82,10 @@ struct CubeHeader {
     double wavelength_m = 0;
     std::string pulse_shape;
     double pulse_fwhm_s = 0, pulse_sigma_s = 0;
+    // The emitted pulse's normalised cumulative energy at pulse_cdf_t_s (after its peak, s;
+    // increasing), linear in between, 0 before and 1 after: the T0 reference of the receiver
+    // calibration (detect/range_calibration.h). Empty in cubes written before it existed.
+    std::vector<double> pulse_cdf_t_s, pulse_cdf;
     double ifov_x_rad = 0, ifov_y_rad = 0;
     double aperture_diameter_m = 0, optics_transmission = 0;
     double pulse_energy_j = 0, photons_per_pulse_emitted = 0;

@@ -277,6 +277,7 @@ CubeHeader Simulator::cube_header(const std::string& resolved) const {
     h.pulse_shape = c.instrument.source.pulse.name();
     h.pulse_fwhm_s = c.instrument.source.pulse.fwhm_s();
     h.pulse_sigma_s = c.instrument.source.pulse.stddev_s();
+    tabulate_pulse_cdf(c.instrument.source.pulse, h.pulse_cdf_t_s, h.pulse_cdf);
     h.beam_profile = c.instrument.source.beam == BeamProfile::kGaussian ? "gaussian" : "top_hat";
     h.divergence_rad = c.instrument.source.divergence.value();
     h.pulse_energy_j = c.instrument.source.pulse_energy.value();

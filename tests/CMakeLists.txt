@@ -25,7 +25,7 @@ photongate_test(unit_sim_tests
           unit/sim/platform/trajectory_test.cpp unit/sim/platform/platform_test.cpp
   LIBS photongate_sim LABELS unit)
 photongate_test(unit_detect_tests
-  SOURCES unit/detect/apd_geiger_test.cpp unit/detect/apd_linear_test.cpp
+  SOURCES unit/detect/apd_geiger_test.cpp unit/detect/apd_linear_test.cpp unit/detect/range_calibration_test.cpp
   LIBS photongate_detect LABELS unit)
 photongate_test(unit_products_tests
   SOURCES unit/products/las_io_test.cpp unit/products/laz_io_test.cpp unit/products/georef_test.cpp unit/products/dem_test.cpp unit/products/filters_test.cpp
@@ -47,6 +47,9 @@ photongate_test(physics_tests
 photongate_test(integration_tests
   SOURCES integration/cli_test.cpp integration/detect_cli_test.cpp integration/las_independent_test.cpp integration/laz_input_test.cpp integration/real_las_test.cpp
   LIBS photongate_sim photongate_detect photongate_products LABELS integration)
+photongate_test(integration_calibration_tests
+  SOURCES integration/calibration_planes_test.cpp
+  LIBS photongate_products LABELS integration)
 photongate_test(integration_pipeline_tests
   SOURCES integration/pipeline_test.cpp
   LIBS nlohmann_json::nlohmann_json LABELS integration)

@@ -17,6 +17,7 @@ enum class RngStream : uint32_t {
     kPlatform = 4,       // platform jitter, navigation errors
     kDetector = 5,       // detector noise
     kMedium = 6,         // free-path sampling in media
+    kCalibration = 7,    // receiver calibration shots (detect/range_calibration.h)
 };
 
 // Philox4x32-10 block function.

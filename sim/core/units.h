@@ -11,6 +11,8 @@ namespace photongate {
 inline constexpr double kSpeedOfLight_mps = 299792458.0;
 inline constexpr double kPlanck_js = 6.62607015e-34;
 inline constexpr double kPi = 3.14159265358979323846;
+// FWHM of a Gaussian per standard deviation, 2√(2 ln 2).
+inline constexpr double kFwhmPerSigma = 2.3548200450309493;
 
 // A double tagged with its unit. Explicit construction, same-unit arithmetic, scaling by a
 // plain number, and .value() to read the SI number back. Thread-safe (a value type).

@@ -6,7 +6,6 @@
 namespace photongate::sim {
 namespace {
 
-constexpr double kFwhmPerSigma = 2.3548200450309493;  // 2√(2 ln 2)
 constexpr double kFwhmPerTau = 1.7627471740390861;    // 2 ln(1 + √2)
 
 }  // namespace
@@ -61,6 +60,27 @@ PulseProfile::PulseProfile(PulseShape shape) : shape_(std::move(shape)) {
             }
         },
         shape_);
+}
+
+void tabulate_pulse_cdf(const PulseProfile& pulse, std::vector<double>& t_s, std::vector<double>& cdf) {
+    constexpr double kTail = 1e-12;
+    // The first time the cdf reaches `level`, by bisection over the support (the cdf is monotone).
+    auto time_at = [&](double level) {
+        double lo = pulse.support_lo_s(), hi = pulse.support_hi_s();
+        for (int i = 0; i < 200 && hi - lo > 1e-18; ++i) {
+            const double mid = 0.5 * (lo + hi);
+            (pulse.cdf(mid) < level ? lo : hi) = mid;
+        }
+        return 0.5 * (lo + hi);
+    };
+    const double a = time_at(kTail), b = time_at(1 - kTail);
+    t_s.resize(kPulseCdfSamples);
+    cdf.resize(kPulseCdfSamples);
+    for (int i = 0; i < kPulseCdfSamples; ++i) {
+        t_s[size_t(i)] = a + (b - a) * double(i) / (kPulseCdfSamples - 1);
+        cdf[size_t(i)] = pulse.cdf(t_s[size_t(i)]);
+    }
+    cdf.front() = 0.0, cdf.back() = 1.0;
 }
 
 double PulseProfile::cdf(double t) const {

@@ -47,6 +47,11 @@ private:
     double lo_ = 0, hi_ = 0, mean_ = 0, stddev_ = 0, fwhm_ = 0;
 };
 
+// The profile's cumulative energy at kPulseCdfSamples equally spaced times spanning the part
+// where it rises from 1e-12 to 1 − 1e-12 (for the cube's @pulse_cdf_t_s, @pulse_cdf).
+inline constexpr int kPulseCdfSamples = 2049;
+void tabulate_pulse_cdf(const PulseProfile& pulse, std::vector<double>& t_s, std::vector<double>& cdf);
+
 // Reads pulse_shape, pulse_fwhm_ns and pulse_table from the source section.
 PulseProfile read_pulse_profile(ConfigReader& source);
 

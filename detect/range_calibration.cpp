@@ -1,0 +1,90 @@
+#include "detect/range_calibration.h"
+
+#include <fmt/format.h>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+
+#include "sim/core/error.h"
+
+namespace photongate::detect {
+
+double RangeCalibration::correction_s(double amplitude) const {
+    if (walk_amplitude.empty()) return t0_s;
+    const size_t n = walk_amplitude.size();
+    if (n == 1 || !(amplitude > walk_amplitude.front())) return t0_s + walk_s.front();
+    if (amplitude >= walk_amplitude.back()) return t0_s + walk_s.back();
+    const size_t i = size_t(std::upper_bound(walk_amplitude.begin(), walk_amplitude.end(), amplitude) -
+                            walk_amplitude.begin()) - 1;
+    const double a = std::log(amplitude / walk_amplitude[i]) / std::log(walk_amplitude[i + 1] / walk_amplitude[i]);
+    return t0_s + walk_s[i] + a * (walk_s[i + 1] - walk_s[i]);
+}
+
+std::string RangeCalibration::to_json() const {
+    nlohmann::json j;
+    j["method"] = method;
+    j["t0_s"] = t0_s;
+    j["t0_phase_sigma_s"] = t0_phase_sigma_s;
+    nlohmann::json walk = nlohmann::json::array();
+    for (size_t i = 0; i < walk_amplitude.size(); ++i)
+        walk.push_back({{"amplitude", walk_amplitude[i]}, {"walk_s", walk_s[i]}, {"sigma_s", walk_sigma_s[i]}, {"shots", walk_shots[i]}});
+    j["walk_table"] = walk;
+    j["shots"] = shots;
+    j["shots_detected"] = shots_detected;
+    j["residual_mean_s"] = residual_mean_s;
+    j["residual_rms_s"] = residual_rms_s;
+    j["basis"] = basis;
+    return j.dump();
+}
+
+void write_calibration(h5::Location& file, const RangeCalibration& c) {
+    h5::Location g = file.create_group("calibration");
+    g.write_attr("method", c.method);
+    g.write_attr("t0_s", c.t0_s);
+    g.write_attr("t0_phase_sigma_s", c.t0_phase_sigma_s);
+    g.write_attr("shots", int64_t(c.shots));
+    g.write_attr("shots_detected", int64_t(c.shots_detected));
+    g.write_attr("residual_mean_s", c.residual_mean_s);
+    g.write_attr("residual_rms_s", c.residual_rms_s);
+    g.write_attr("basis", c.basis);
+    const uint64_t n = c.walk_amplitude.size();
+    if (n == 0) return;
+    g.write<double>("walk_amplitude", c.walk_amplitude, {n}, false);
+    g.write<double>("walk_s", c.walk_s, {n}, false);
+    g.write<double>("walk_sigma_s", c.walk_sigma_s, {n}, false);
+    g.write<uint32_t>("walk_shots", c.walk_shots, {n}, false);
+}
+
+RangeCalibration read_calibration(const h5::Location& file) {
+    RangeCalibration c;
+    if (!file.exists("calibration")) return c;
+    const h5::Location g = file.open_group("calibration");
+    c.method = g.attr_string("method");
+    if (c.method != "none" && c.method != "t0" && c.method != "t0_walk")
+        throw InputError(file.file_name(), fmt::format("/calibration @method = \"{}\": must be none, t0 or t0_walk", c.method));
+    c.t0_s = g.attr_double("t0_s");
+    c.t0_phase_sigma_s = g.attr_double("t0_phase_sigma_s");
+    c.shots = uint64_t(g.attr_int("shots"));
+    c.shots_detected = uint64_t(g.attr_int("shots_detected"));
+    c.residual_mean_s = g.attr_double("residual_mean_s");
+    c.residual_rms_s = g.attr_double("residual_rms_s");
+    c.basis = g.attr_string("basis");
+    if (g.exists("walk_amplitude")) {
+        c.walk_amplitude = g.read<double>("walk_amplitude");
+        c.walk_s = g.read<double>("walk_s");
+        c.walk_sigma_s = g.read<double>("walk_sigma_s");
+        c.walk_shots = g.read<uint32_t>("walk_shots");
+    }
+    const size_t n = c.walk_amplitude.size();
+    bool ok = c.walk_s.size() == n && c.walk_sigma_s.size() == n && c.walk_shots.size() == n && std::isfinite(c.t0_s);
+    for (size_t i = 0; ok && i < n; ++i)
+        ok = std::isfinite(c.walk_s[i]) && c.walk_amplitude[i] > 0 && (i == 0 || c.walk_amplitude[i] > c.walk_amplitude[i - 1]);
+    if (!ok)
+        throw InputError(file.file_name(), "/calibration: the walk table's datasets differ in length, are not finite, or "
+                                           "its amplitudes do not increase");
+    return c;
+}
+
+}  // namespace photongate::detect

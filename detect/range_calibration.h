@@ -1,0 +1,66 @@
+// Receiver range calibration: what a lidar maker measures once so that ranges refer to the
+// surface and not to the receiver chain. A detection's time of flight is
+//
+//   τ = time_s − correction(amplitude),   correction(A) = t0 + walk(A),
+//
+// applied by the products stage (the detections keep the discriminator's raw times).
+//
+// - T0 (timing reference, every mode): the emitted pulse, as the cube records it
+//   (@pulse_cdf_t_s/@pulse_cdf), passed through the same receiver chain and discriminator; in
+//   linear mode the noiseless waveform of a pick-off at a fixed amplitude (half the ADC's range
+//   above the baseline, or 1000 thresholds without an ADC), averaged over 64 sub-sample phases
+//   of the digitizer clock; in Geiger mode the low-flux limit of the first-fire time, the
+//   pulse's energy centroid (0 for symmetric pulses). Ranges from T0 to the return's timing
+//   point make the pulse shape cancel for every discriminator.
+// - Walk table (linear mode, "t0_walk"): the mean timing error left after T0 as a function of
+//   the measured amplitude, as instrument makers build it: returns from a flat target at normal
+//   incidence and known range, shot by shot through the configured detector (Poisson
+//   photoelectrons, gain and excess noise, dark current, amplifier noise, ADC; no background:
+//   a calibration range is dark), at amplitudes from below the threshold to past the ADC's full
+//   scale, arrival phases uniform over the bins and samples. Shots are sorted by measured
+//   amplitude and cut into equal-count groups; each group's mean amplitude and mean
+//   (t − τ_true − t0) is one table entry, linear in log amplitude between entries and constant
+//   beyond the ends. This removes the threshold discriminator's amplitude walk and the
+//   constant-fraction and peak discriminators' sampling and noise walk.
+// - What it cannot remove: a return wider than the calibration target's (a tilted or rough
+//   surface, several surfaces in one footprint) crosses a threshold or a fraction earlier at
+//   the same amplitude (σ√(2 ln(A/θ)) and σ√(2 ln(1/f)) before the peak for a Gaussian return
+//   of width σ); the Geiger first-photon bias, which is physics and has its own optional
+//   correction in the products stage (products/first_photon.h).
+// "none" keeps today's raw times (correction 0) for studying the uncalibrated instrument.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "sim/core/h5.h"
+
+namespace photongate::detect {
+
+// A range calibration as the detections file carries it (/calibration). Plain value.
+struct RangeCalibration {
+    std::string method = "none";   // "none", "t0" or "t0_walk" (detector.h)
+    double t0_s = 0.0;             // discriminator time of the emitted pulse after its peak
+    double t0_phase_sigma_s = 0.0; // spread of that time over the digitizer's sampling phase
+    std::vector<double> walk_amplitude;  // table abscissae: measured amplitude (as Detection), increasing
+    std::vector<double> walk_s;          // mean timing error after T0 at that amplitude
+    std::vector<double> walk_sigma_s;    // single-shot timing standard deviation there
+    std::vector<uint32_t> walk_shots;    // calibration shots behind each entry
+    uint64_t shots = 0, shots_detected = 0;
+    double residual_mean_s = 0.0;  // calibration shots after correction: mean timing error
+    double residual_rms_s = 0.0;   // and RMS of the entries' mean errors after correction
+    std::string basis;             // how it was made, in words
+
+    // Time to subtract from a detection's time_s to get its time of flight.
+    double correction_s(double amplitude) const;
+    bool empty() const { return method == "none"; }
+    // Every field, for `photongate info`, the points sidecar and the run manifest.
+    std::string to_json() const;
+};
+
+void write_calibration(h5::Location& file, const RangeCalibration& c);
+// Reads /calibration; a file without it (written before calibration existed) is "none".
+RangeCalibration read_calibration(const h5::Location& file);
+
+}  // namespace photongate::detect

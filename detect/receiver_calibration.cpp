@@ -1,0 +1,270 @@
+#include "detect/receiver_calibration.h"
+
+#include <fmt/format.h>
+#include <oneapi/tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "detect/apd_linear.h"
+#include "sim/core/error.h"
+#include "sim/core/rng.h"
+#include "sim/core/units.h"
+
+namespace photongate::detect {
+namespace {
+
+constexpr int kT0Phases = 256;             // sub-sample phases the T0 pick-off is averaged over
+constexpr int kWalkEntries = 64;           // at most this many table entries
+constexpr uint32_t kMinShotsPerEntry = 64;
+constexpr double kPickoffThresholds = 1000;  // T0 amplitude without an ADC, in thresholds
+constexpr double kBrightestOverFullScale = 2;  // walk shots reach twice the ADC's full scale
+constexpr uint64_t kCalibrationSeedSalt = 0xCA1B4A7E5EEDull;
+
+struct Shot {
+    double amplitude = 0.0, dt_s = 0.0;  // measured amplitude; time − true arrival
+};
+
+// A flat calibration target at normal incidence: the emitted pulse, scaled to `photons`, arriving
+// tau_s after the gate opens, integrated over the gate's bins (as the simulator bins a return).
+void target_return(const EmittedPulse& pulse, double photons, double tau_s, double bin_s, uint32_t n_bins,
+                   std::vector<float>& bins) {
+    bins.assign(n_bins, 0.0f);
+    const int64_t k_begin = std::max<int64_t>(0, int64_t(std::floor((tau_s + pulse.lo_s()) / bin_s)));
+    const int64_t k_end = std::min<int64_t>(n_bins, int64_t(std::ceil((tau_s + pulse.hi_s()) / bin_s)) + 1);
+    for (int64_t k = k_begin; k < k_end; ++k) {
+        const double a = double(k) * bin_s - tau_s;
+        bins[size_t(k)] = float(photons * (pulse.cdf(a + bin_s) - pulse.cdf(a)));
+    }
+}
+
+// The calibration gate and where returns land in it.
+struct CalibrationGate {
+    double bin_s = 0.0;
+    uint32_t n_bins = 0;
+    double arrival_s = 0.0;   // earliest true arrival after the gate opens
+    double phase_span_s = 0.0;  // arrivals are uniform over [arrival_s, arrival_s + phase_span_s)
+};
+
+CalibrationGate calibration_gate(const LinearConfig& c, const EmittedPulse& pulse, double bin_s) {
+    const double sigma_h = c.impulse_response_fwhm_s / kFwhmPerSigma;
+    const double margin = 8 * sigma_h + 4 * c.sample_period_s + 2 * bin_s;
+    CalibrationGate g;
+    g.bin_s = bin_s;
+    g.arrival_s = margin - pulse.lo_s();
+    g.phase_span_s = 8 * std::max(c.sample_period_s, bin_s);
+    const double length_s = g.arrival_s + g.phase_span_s + pulse.hi_s() + margin;
+    g.n_bins = uint32_t(std::ceil(length_s / bin_s));
+    return g;
+}
+
+PixelInput pixel_input(const CalibrationGate& g, uint32_t shot, std::span<const float> bins) {
+    PixelInput in;
+    in.pulse = shot;
+    in.gate_start_s = 0.0;
+    in.bin_s = g.bin_s;
+    in.n_bins = g.n_bins;
+    in.first_bin = 0;
+    in.signal_photons = bins;
+    return in;
+}
+
+// The detection nearest to `expected_s`, or none.
+const Detection* nearest(const std::vector<Detection>& found, double expected_s) {
+    const Detection* best = nullptr;
+    for (const Detection& d : found)
+        if (!best || std::abs(d.time_s - expected_s) < std::abs(best->time_s - expected_s)) best = &d;
+    return best;
+}
+
+RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader& h) {
+    RangeCalibration cal;
+    cal.method = cfg.calibration;
+    const EmittedPulse pulse(h);
+    const CalibrationGate gate = calibration_gate(cfg, pulse, h.gate_delta_s);
+
+    LinearConfig noiseless = cfg;
+    noiseless.expected_value = true;
+    noiseless.max_returns = 1;
+    const LinearApd ideal(noiseless);
+    // Amplitude per photon at the detector: the noiseless peak of a bright return, over phases.
+    std::vector<float> bins;
+    std::vector<Detection> found;
+    LinearStats stats;
+    LinearScratch scratch;
+    constexpr double kProbePhotons = 1e6;
+    double amp_per_photon = 0;
+    for (int j = 0; j < 16; ++j) {
+        const double tau = gate.arrival_s + gate.phase_span_s * (j + 0.5) / 16;
+        target_return(pulse, kProbePhotons, tau, gate.bin_s, gate.n_bins, bins);
+        found.clear();
+        ideal.detect(pixel_input(gate, 0, bins), found, stats, nullptr, scratch);
+        if (!found.empty()) amp_per_photon += double(found.front().amplitude) / kProbePhotons / 16;
+    }
+    if (!(amp_per_photon > 0))
+        throw ConfigError("detector: the receiver gives no signal (quantum_efficiency 0?): it cannot be calibrated; "
+                          "set \"calibration\": \"none\"");
+
+    const LinearApd model(cfg);
+    const double threshold_e = cfg.threshold_sigma * model.noise_sigma_electrons(0.0);
+    const double full_scale_e =
+        cfg.adc_bits > 0 ? (std::ldexp(1.0, cfg.adc_bits) - 1) * model.adc_lsb_electrons() * 15.0 / 16.0 : 0.0;
+    const double floor_e = std::max(threshold_e, amp_per_photon);
+    const double pickoff_e = full_scale_e > 0 ? full_scale_e / 2 : kPickoffThresholds * floor_e;
+
+    // T0: the emitted pulse through the chain at the pick-off amplitude, over sampling phases.
+    double t0_sum = 0, t0_sum2 = 0;
+    int t0_n = 0;
+    for (int j = 0; j < kT0Phases; ++j) {
+        const double tau = gate.arrival_s + gate.phase_span_s * (j + 0.5) / kT0Phases;
+        target_return(pulse, pickoff_e / amp_per_photon, tau, gate.bin_s, gate.n_bins, bins);
+        found.clear();
+        ideal.detect(pixel_input(gate, 0, bins), found, stats, nullptr, scratch);
+        if (const Detection* d = nearest(found, tau)) {
+            const double dt = d->time_s - tau;
+            t0_sum += dt, t0_sum2 += dt * dt, ++t0_n;
+        }
+    }
+    if (t0_n == 0) throw Error("internal error: the T0 pick-off gave no detection");
+    cal.t0_s = t0_sum / t0_n;
+    cal.t0_phase_sigma_s = std::sqrt(std::max(0.0, t0_sum2 / t0_n - cal.t0_s * cal.t0_s));
+    if (cfg.calibration == "t0") {
+        cal.basis = fmt::format(
+            "T0: the emitted pulse ({}, FWHM {:.4g} ns) through the impulse response, digitizer and {} discriminator, "
+            "noiseless, at {:.4g} electrons above baseline, averaged over {} sampling phases",
+            h.pulse_shape, h.pulse_fwhm_s * 1e9, cfg.discriminator, pickoff_e, kT0Phases);
+        return cal;
+    }
+
+    // Walk table: calibration-target shots through the configured (noisy) detector.
+    LinearConfig shot_cfg = cfg;
+    shot_cfg.seed = cfg.seed ^ kCalibrationSeedSalt;
+    shot_cfg.waveform_output = false;
+    const LinearApd shooter(shot_cfg);
+    const double lo_e = 0.5 * floor_e;
+    const double hi_e = full_scale_e > 0 ? kBrightestOverFullScale * full_scale_e : kPickoffThresholds * floor_e * 10;
+    const uint32_t n_shots = cfg.calibration_shots;
+    std::vector<Shot> shots(n_shots);
+    std::vector<uint8_t> detected(n_shots, 0);
+    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n_shots, 256), [&](const tbb::blocked_range<uint32_t>& r) {
+        std::vector<float> b;
+        std::vector<Detection> f;
+        LinearStats s;
+        LinearScratch sc;
+        for (uint32_t i = r.begin(); i != r.end(); ++i) {
+            Rng rng(cfg.seed, i, RngStream::kCalibration, 0);
+            const double amp_e = lo_e * std::pow(hi_e / lo_e, rng.uniform());
+            const double tau = gate.arrival_s + gate.phase_span_s * rng.uniform();
+            target_return(pulse, amp_e / amp_per_photon, tau, gate.bin_s, gate.n_bins, b);
+            f.clear();
+            shooter.detect(pixel_input(gate, i, b), f, s, nullptr, sc);
+            const Detection* d = nearest(f, tau + cal.t0_s);
+            if (!d || d->label != Label::kSignal) continue;
+            shots[i] = {double(d->amplitude), d->time_s - tau};
+            detected[i] = 1;
+        }
+    });
+    std::vector<Shot> used;
+    for (uint32_t i = 0; i < n_shots; ++i)
+        if (detected[i]) used.push_back(shots[i]);
+    cal.shots = n_shots;
+    cal.shots_detected = used.size();
+    if (used.size() < 2 * kMinShotsPerEntry)
+        throw ConfigError(fmt::format("detector: only {} of {} calibration shots were detected; raise calibration_shots "
+                                      "or set \"calibration\": \"t0\"",
+                                      used.size(), n_shots));
+    std::sort(used.begin(), used.end(), [](const Shot& a, const Shot& b) { return a.amplitude < b.amplitude; });
+    const size_t per_entry = std::max<size_t>(kMinShotsPerEntry, (used.size() + kWalkEntries - 1) / kWalkEntries);
+    for (size_t first = 0; first < used.size();) {
+        size_t last = std::min(used.size(), first + per_entry);
+        if (used.size() - last < per_entry / 2) last = used.size();  // no runt entry at the end
+        double sa = 0, st = 0, st2 = 0;
+        for (size_t i = first; i < last; ++i) sa += used[i].amplitude, st += used[i].dt_s, st2 += used[i].dt_s * used[i].dt_s;
+        const double n = double(last - first);
+        const double mean = st / n;
+        const double amp = sa / n;
+        // Saturated shots share one amplitude: merge entries that would not increase.
+        if (!cal.walk_amplitude.empty() && !(amp > cal.walk_amplitude.back())) {
+            const double n_prev = cal.walk_shots.back();
+            const double tot = n_prev + n;
+            const double prev_mean = cal.walk_s.back() + cal.t0_s;
+            const double prev_m2 = cal.walk_sigma_s.back() * cal.walk_sigma_s.back() + prev_mean * prev_mean;
+            const double new_mean = (prev_mean * n_prev + st) / tot;
+            const double new_m2 = (prev_m2 * n_prev + st2) / tot;
+            cal.walk_s.back() = new_mean - cal.t0_s;
+            cal.walk_sigma_s.back() = std::sqrt(std::max(0.0, new_m2 - new_mean * new_mean));
+            cal.walk_shots.back() = uint32_t(tot);
+        } else {
+            cal.walk_amplitude.push_back(amp);
+            cal.walk_s.push_back(mean - cal.t0_s);
+            cal.walk_sigma_s.push_back(std::sqrt(std::max(0.0, st2 / n - mean * mean)));
+            cal.walk_shots.push_back(uint32_t(last - first));
+        }
+        first = last;
+    }
+    // Residual after correction, over the calibration shots and over the entries.
+    double e_sum = 0;
+    for (const Shot& s : used) e_sum += s.dt_s - cal.correction_s(s.amplitude);
+    cal.residual_mean_s = e_sum / double(used.size());
+    double r2 = 0, wsum = 0;
+    for (size_t k = 0, i = 0; k < cal.walk_amplitude.size(); ++k) {
+        double e = 0;
+        const size_t n = cal.walk_shots[k];
+        for (size_t j = 0; j < n; ++j, ++i) e += used[i].dt_s - cal.correction_s(used[i].amplitude);
+        e /= double(n);
+        r2 += double(n) * e * e, wsum += double(n);
+    }
+    cal.residual_rms_s = std::sqrt(r2 / wsum);
+    cal.basis = fmt::format(
+        "T0: the emitted pulse ({}, FWHM {:.4g} ns) through the impulse response, digitizer and {} discriminator, "
+        "noiseless, at {:.4g} electrons above baseline, averaged over {} sampling phases; walk: {} of {} shots on a "
+        "flat dark target at normal incidence through the configured detector, amplitudes {:.4g}..{:.4g} electrons "
+        "(log-uniform), arrival phases uniform, {} entries of equal shot count by measured amplitude",
+        h.pulse_shape, h.pulse_fwhm_s * 1e9, cfg.discriminator, pickoff_e, kT0Phases, used.size(), n_shots, lo_e,
+        hi_e, cal.walk_amplitude.size());
+    return cal;
+}
+
+}  // namespace
+
+EmittedPulse::EmittedPulse(const sim::CubeHeader& h) : t_(h.pulse_cdf_t_s), f_(h.pulse_cdf) {
+    if (t_.size() >= 2) {
+        lo_ = t_.front(), hi_ = t_.back();
+        // Centroid of the piecewise-constant density between the table's samples.
+        for (size_t i = 0; i + 1 < t_.size(); ++i) mean_ += (f_[i + 1] - f_[i]) * 0.5 * (t_[i] + t_[i + 1]);
+        return;
+    }
+    sigma_ = h.pulse_sigma_s;
+    if (!(sigma_ > 0)) throw InputError("cube", "the pulse has no width and no @pulse_cdf table: it cannot be calibrated");
+    lo_ = -7.5 * sigma_, hi_ = 7.5 * sigma_;
+}
+
+double EmittedPulse::cdf(double dt_s) const {
+    if (t_.empty()) return 0.5 * std::erfc(-dt_s / (sigma_ * std::sqrt(2.0)));
+    if (dt_s <= t_.front()) return 0.0;
+    if (dt_s >= t_.back()) return 1.0;
+    const size_t i = size_t(std::upper_bound(t_.begin(), t_.end(), dt_s) - t_.begin()) - 1;
+    const double a = (dt_s - t_[i]) / (t_[i + 1] - t_[i]);
+    return f_[i] + a * (f_[i + 1] - f_[i]);
+}
+
+RangeCalibration calibrate(const DetectorConfig& cfg, const sim::CubeHeader& cube) {
+    if (const auto* g = std::get_if<GeigerConfig>(&cfg)) {
+        RangeCalibration cal;
+        if (g->calibration == "none") return cal;
+        cal.method = "t0";
+        cal.t0_s = EmittedPulse(cube).mean_s();
+        cal.basis = fmt::format(
+            "T0: the energy centroid of the emitted pulse ({}, FWHM {:.4g} ns), the low-flux limit of the first-fire "
+            "time; the first-photon bias at higher flux is not removed here",
+            cube.pulse_shape, cube.pulse_fwhm_s * 1e9);
+        return cal;
+    }
+    const auto& l = std::get<LinearConfig>(cfg);
+    if (l.calibration == "none") return RangeCalibration{};
+    return calibrate_linear(l, cube);
+}
+
+}  // namespace photongate::detect

@@ -1,0 +1,225 @@
+// The receiver calibration (detect/range_calibration.h, receiver_calibration.h) against closed
+// forms: T0 of a Gaussian pulse through a Gaussian impulse response for each discriminator, and
+// the walk table against fresh calibration-target shots.
+#include "detect/receiver_calibration.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "detect/apd_geiger.h"
+#include "detect/apd_linear.h"
+#include "sim/core/rng.h"
+#include "sim/core/units.h"
+
+namespace photongate::detect {
+namespace {
+
+constexpr double kNs = 1e-9;
+
+double std_normal_cdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
+
+// A cube header with a Gaussian pulse of this FWHM, tabulated as the simulator tabulates it.
+sim::CubeHeader gaussian_cube(double pulse_fwhm_s, double bin_s) {
+    sim::CubeHeader h;
+    h.gate_delta_s = bin_s;
+    h.pulse_shape = "gaussian";
+    h.pulse_fwhm_s = pulse_fwhm_s;
+    h.pulse_sigma_s = pulse_fwhm_s / kFwhmPerSigma;
+    const int n = 2049;
+    for (int i = 0; i < n; ++i) {
+        const double t = h.pulse_sigma_s * (-7.0 + 14.0 * i / (n - 1));
+        h.pulse_cdf_t_s.push_back(t);
+        h.pulse_cdf.push_back(i == 0 ? 0.0 : i == n - 1 ? 1.0 : std_normal_cdf(t / h.pulse_sigma_s));
+    }
+    return h;
+}
+
+LinearConfig fine_receiver(const std::string& discriminator) {
+    LinearConfig c;
+    c.quantum_efficiency = 0.8;
+    c.gain = 100;
+    c.excess_noise_k = 0.02;
+    c.impulse_response_fwhm_s = 2.0 * kNs;
+    c.thermal_noise_electrons = 100;
+    c.sample_period_s = 0.04 * kNs;  // fine sampling: the continuous-time closed forms apply
+    c.adc_bits = 0;
+    c.threshold_sigma = 5;
+    c.discriminator = discriminator;
+    c.calibration = "t0";
+    c.seed = 7;
+    return c;
+}
+
+// The waveform is the pulse ⊗ impulse response, a Gaussian of σ_w² = σ_p² + σ_h², widened by
+// the sample's box (T²/12) and the bins' centre placement (Δ²/12). What the closed form leaves
+// out is the linear interpolation between samples: |error| ≤ (T²/8)·|v''/v'| at the crossing
+// (x before the peak: |v''/v'| = |x²/σ_w² − 1| / x), which bounds the tolerance (×2).
+struct Waveform {
+    double sigma_w, interp_bound_s;
+    Waveform(const LinearConfig& c, const sim::CubeHeader& h, double x_over_sigma) {
+        const double sp = h.pulse_sigma_s, sh = c.impulse_response_fwhm_s / kFwhmPerSigma, T = c.sample_period_s;
+        sigma_w = std::sqrt(sp * sp + sh * sh + T * T / 12 + h.gate_delta_s * h.gate_delta_s / 12);
+        const double x = x_over_sigma * sigma_w;
+        interp_bound_s = T * T / 8 * std::abs(x * x / (sigma_w * sigma_w) - 1) / x;
+    }
+};
+
+TEST(RangeCalibration, T0OfAGaussianPulseAtTheConstantFractionCrossing) {
+    for (double fwhm_ns : {1.0, 3.2, 6.0}) {
+        const sim::CubeHeader h = gaussian_cube(fwhm_ns * kNs, 0.01 * kNs);
+        LinearConfig c = fine_receiver("constant_fraction");
+        c.cfd_fraction = 0.3;
+        const RangeCalibration cal = calibrate(c, h);
+        // Raw CFD time = crossing of f·A, σ_w √(2 ln 1/f) before the peak, plus the detector's
+        // constant delay (calibrated on the impulse response alone).
+        const double k = std::sqrt(2 * std::log(1 / c.cfd_fraction));
+        const Waveform w(c, h, k);
+        const double expected = LinearApd(c).cfd_delay_s() - w.sigma_w * k;
+        EXPECT_EQ(cal.method, "t0");
+        EXPECT_NEAR(cal.t0_s, expected, 2 * w.interp_bound_s) << "pulse FWHM " << fwhm_ns << " ns";
+        EXPECT_LT(cal.t0_s, -0.05 * kNs);  // the pulse makes the CFD fire early: the raw offset
+    }
+}
+
+TEST(RangeCalibration, T0OfAGaussianPulseAtTheLeadingEdgeThreshold) {
+    for (double fwhm_ns : {1.0, 4.0}) {
+        const sim::CubeHeader h = gaussian_cube(fwhm_ns * kNs, 0.01 * kNs);
+        const LinearConfig c = fine_receiver("threshold");
+        const RangeCalibration cal = calibrate(c, h);
+        // Without an ADC the pick-off peaks at 1000 thresholds: the leading edge crosses θ at
+        // σ_w √(2 ln 1000) before the peak.
+        const double k = std::sqrt(2 * std::log(1000.0));
+        const Waveform w(c, h, k);
+        EXPECT_NEAR(cal.t0_s, -w.sigma_w * k, 2 * w.interp_bound_s + 1e-4 * w.sigma_w) << "pulse FWHM " << fwhm_ns;
+    }
+}
+
+TEST(RangeCalibration, T0OfAGaussianPulseAtThePeakIsZero) {
+    const sim::CubeHeader h = gaussian_cube(3.0 * kNs, 0.1 * kNs);
+    LinearConfig c = fine_receiver("peak");
+    c.sample_period_s = 1.0 * kNs;  // coarse: the parabola is biased per phase, not on average
+    const RangeCalibration cal = calibrate(c, h);
+    EXPECT_NEAR(cal.t0_s, 0.0, 1e-4 * kNs);
+    EXPECT_GT(cal.t0_phase_sigma_s, 0.0);
+}
+
+TEST(RangeCalibration, GeigerT0IsThePulseCentroidAndNoneIsZero) {
+    const sim::CubeHeader h = gaussian_cube(2.0 * kNs, 0.1 * kNs);
+    GeigerConfig g;
+    const RangeCalibration t0 = calibrate(g, h);
+    EXPECT_EQ(t0.method, "t0");
+    EXPECT_NEAR(t0.t0_s, 0.0, 1e-15);
+    EXPECT_EQ(t0.correction_s(1.0), t0.t0_s);
+    g.calibration = "none";
+    EXPECT_EQ(calibrate(g, h).correction_s(1.0), 0.0);
+    LinearConfig l = fine_receiver("threshold");
+    l.calibration = "none";
+    const RangeCalibration none = calibrate(l, h);
+    EXPECT_TRUE(none.empty());
+    EXPECT_EQ(none.correction_s(1234.0), 0.0);
+}
+
+// Fresh flat-target shots (another seed, fixed amplitudes) through the noisy detector: after
+// the walk table the mean timing error is zero within 4σ of the shots' and the table's
+// statistical errors, for the threshold discriminator whose raw walk is nanoseconds.
+TEST(RangeCalibration, WalkTableRemovesTheWalkOfFreshShots) {
+    for (const char* disc : {"threshold", "constant_fraction", "peak"}) {
+        const sim::CubeHeader h = gaussian_cube(3.0 * kNs, 0.1 * kNs);
+        LinearConfig c;
+        c.impulse_response_fwhm_s = 2.6 * kNs;
+        c.sample_period_s = 0.5 * kNs;
+        c.adc_bits = 12;
+        c.discriminator = disc;
+        c.calibration = "t0_walk";
+        c.calibration_shots = 16384;
+        const RangeCalibration cal = calibrate(c, h);
+        ASSERT_EQ(cal.method, "t0_walk");
+        ASSERT_GE(cal.walk_amplitude.size(), 32u);
+        ASSERT_GT(cal.shots_detected, cal.shots / 2);
+
+        LinearConfig fresh = c;
+        fresh.seed = 991;
+        const LinearApd apd(fresh);
+        const EmittedPulse pulse(h);
+        const double theta = c.threshold_sigma * apd.noise_sigma_electrons(0);
+        const uint32_t n_bins = 800;
+        std::vector<float> bins(n_bins);
+        std::vector<Detection> found;
+        LinearStats st;
+        LinearScratch scratch;
+        auto fill = [&](double photons, double tau) {
+            for (uint32_t k = 0; k < n_bins; ++k) {
+                const double a = k * h.gate_delta_s - tau;
+                bins[k] = float(photons * (pulse.cdf(a + h.gate_delta_s) - pulse.cdf(a)));
+            }
+        };
+        // Electrons of peak amplitude per photon, from the noiseless detector.
+        LinearConfig ideal_cfg = fresh;
+        ideal_cfg.expected_value = true;
+        PixelInput probe;
+        probe.bin_s = h.gate_delta_s, probe.n_bins = n_bins, probe.signal_photons = bins;
+        fill(1e6, 30.25 * kNs);
+        found.clear();
+        LinearApd(ideal_cfg).detect(probe, found, st, nullptr, scratch);
+        ASSERT_FALSE(found.empty());
+        const double amp_per_photon = found.front().amplitude / 1e6;
+        double raw_spread = 0;  // how far apart the raw mean offsets of the levels are
+        double raw_first = 0;
+        // Levels below the ADC's full scale (~205 thresholds here): a clipped return's amplitude no
+        // longer tells its walk (docs/calibration.md).
+        for (double level : {4.0, 20.0, 100.0}) {
+            const int n = 1500;
+            double sum = 0, sum2 = 0, raw = 0, table_var = 0;
+            int used = 0;
+            for (int i = 0; i < n; ++i) {
+                Rng rng(5, uint64_t(i), RngStream::kCalibration, 1);
+                const double tau = 30 * kNs + rng.uniform() * 4 * kNs;
+                fill(level * theta / amp_per_photon, tau);  // a noiseless peak of `level` thresholds
+                PixelInput in;
+                in.pulse = uint32_t(i), in.bin_s = h.gate_delta_s, in.n_bins = n_bins, in.signal_photons = bins;
+                found.clear();
+                apd.detect(in, found, st, nullptr, scratch);
+                const Detection* best = nullptr;
+                for (const auto& d : found)
+                    if (d.label == Label::kSignal && (!best || std::abs(d.time_s - tau) < std::abs(best->time_s - tau)))
+                        best = &d;
+                if (!best) continue;
+                const double e = best->time_s - tau - cal.correction_s(best->amplitude);
+                sum += e, sum2 += e * e, raw += best->time_s - tau, ++used;
+                // The table entry's own standard error at this amplitude.
+                size_t j = 0;
+                while (j + 1 < cal.walk_amplitude.size() && cal.walk_amplitude[j + 1] < best->amplitude) ++j;
+                table_var += cal.walk_sigma_s[j] * cal.walk_sigma_s[j] / cal.walk_shots[j];
+            }
+            ASSERT_GT(used, n / 2) << disc << " level " << level;
+            const double mean = sum / used;
+            const double sd = std::sqrt(std::max(0.0, sum2 / used - mean * mean));
+            const double se = std::sqrt(sd * sd / used + table_var / used);
+            EXPECT_NEAR(mean, 0.0, 4 * se) << disc << " at " << level << " thresholds (raw mean " << raw / used / kNs
+                                           << " ns, sd " << sd / kNs << " ns)";
+            if (level == 4.0) raw_first = raw / used;
+            raw_spread = std::max(raw_spread, std::abs(raw / used - raw_first));
+        }
+        // The test can fail: for the threshold the raw walk across the levels is far above 4σ.
+        if (std::string(disc) == "threshold") EXPECT_GT(raw_spread, 0.5 * kNs);
+    }
+}
+
+TEST(RangeCalibration, CorrectionInterpolatesInLogAmplitudeAndClampsAtTheEnds) {
+    RangeCalibration c;
+    c.method = "t0_walk";
+    c.t0_s = 1.0;
+    c.walk_amplitude = {10, 100, 1000};
+    c.walk_s = {0.0, 2.0, 4.0};
+    c.walk_sigma_s = {1, 1, 1};
+    c.walk_shots = {1, 1, 1};
+    EXPECT_DOUBLE_EQ(c.correction_s(1.0), 1.0);
+    EXPECT_DOUBLE_EQ(c.correction_s(std::sqrt(10.0 * 100.0)), 2.0);
+    EXPECT_DOUBLE_EQ(c.correction_s(100.0), 3.0);
+    EXPECT_DOUBLE_EQ(c.correction_s(1e6), 5.0);
+}
+
+}  // namespace
+}  // namespace photongate::detect
