@@ -16,6 +16,8 @@ struct PointsArgs {
     double denoise_radius = 0.0;
     int64_t denoise_min_neighbors = 2;
     bool denoise_auto = false;
+    bool first_photon = false;
+    int64_t first_photon_window = 64;
     double denoise_target_survival = products::PointsOptions{}.denoise_target_survival;
     double denoise_signal_keep = products::PointsOptions{}.denoise_signal_keep;
     bool ground = false;
@@ -70,6 +72,10 @@ int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
             throw UsageError(fmt::format("--ground-slope {}: must be in (0, 100]", a.ground_slope));
         opt.ground = products::GroundParams{a.ground_cell, a.ground_window, a.ground_slope, a.ground_initial, a.ground_max, false};
     }
+    if (a.first_photon_window < 1 || a.first_photon_window > 1000000)
+        throw UsageError(fmt::format("--first-photon-window {}: must be in [1, 1e6] pulses", a.first_photon_window));
+    opt.first_photon_correction = a.first_photon;
+    opt.first_photon_window_pulses = uint32_t(a.first_photon_window);
     if (a.thin_voxel < 0 || a.thin_voxel > 1e4) throw UsageError(fmt::format("--thin-voxel {}: must be in [0, 1e4] (0 = off)", a.thin_voxel));
     if (a.thin_voxel > 0) opt.thin_voxel = a.thin_voxel;
     Progress progress("points", "detections", 0, false);
@@ -86,6 +92,11 @@ int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
         log::info("points", "noise filter: {} points to class 7, precision {:.4f}, recall {:.4f} (against the truth labels)",
                   st.noise_removed, st.noise_precision, st.noise_recall);
     if (opt.ground) log::info("points", "ground filter: {} points to class 2", st.ground);
+    if (opt.first_photon_correction)
+        log::info("points", "first-photon correction: {} fires, mean mu {:.3g}, mean correction {:.4g} ns (+/- {:.2g} ns); "
+                  "{} of {} pixel windows saturated (under-corrected)",
+                  st.first_photon_corrected, st.first_photon_mean_mu, st.first_photon_mean_correction_s * 1e9,
+                  st.first_photon_uncertainty_s * 1e9, st.first_photon_saturated_windows, st.first_photon_windows);
     return 0;
 }
 
@@ -114,6 +125,8 @@ CommandSpec points_command(GlobalOptions& g) {
         {"--ground-slope", "terrain slope the ground filter tolerates (rise/run)", &a.ground_slope, false},
         {"--ground-initial-distance", "height above the opened surface still ground, CRS units", &a.ground_initial, false},
         {"--ground-max-distance", "largest such height, CRS units", &a.ground_max, false},
+        {"--first-photon-correction", "Geiger mode: correct each pixel's first fires for the first-photon bias from its fire statistics", &a.first_photon, false},
+        {"--first-photon-window", "with --first-photon-correction: consecutive pulses per pixel statistics window", &a.first_photon_window, false},
         {"--thin-voxel", "keep one point per voxel of this side (CRS units; 0 = off)", &a.thin_voxel, false},
     };
     c.run = [&g] { return run_points_command(a, g); };

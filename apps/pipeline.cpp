@@ -78,6 +78,10 @@ products::PointsOptions read_points_section(std::optional<ConfigReader> r) {
                                      : (o.point_format == 1 || o.point_format == 3);
     if (!ok) r->fail("point_format", o.las_minor == 4 ? "LAS 1.4 output takes formats 6, 7 or 8" : "LAS 1.2 output takes formats 1 or 3");
     o.signal_only = r->boolean("signal_only", false, "keep only detections whose truth label is signal");
+    o.first_photon_correction = r->boolean("first_photon_correction", false,
+                                           "Geiger mode: correct first fires for the first-photon bias from each pixel's fire statistics");
+    o.first_photon_window_pulses = uint32_t(r->integer("first_photon_window_pulses", 64, Range::closed(1, 1e6),
+                                                       "consecutive pulses per pixel statistics window of the first-photon correction"));
     if (auto d = r->optional_child("denoise", "density noise filter (class 7): {\"auto\": true} or radius_m + min_neighbors")) {
         o.denoise_auto = d->boolean("auto", false, "derive radius and neighbour count from the detector's noise rate (Geiger mode)");
         if (o.denoise_auto) {

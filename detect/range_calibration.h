@@ -35,6 +35,7 @@
 #include <vector>
 
 #include "sim/core/h5.h"
+#include "sim/sim_records.h"
 
 namespace photongate::detect {
 
@@ -57,6 +58,21 @@ struct RangeCalibration {
     bool empty() const { return method == "none"; }
     // Every field, for `photongate info`, the points sidecar and the run manifest.
     std::string to_json() const;
+};
+
+// The emitted pulse's cumulative energy at dt after its peak, from the cube's table (a Gaussian
+// of the header's σ for cubes without one).
+class EmittedPulse {
+  public:
+    explicit EmittedPulse(const sim::CubeHeader& h);
+    double cdf(double dt_s) const;
+    double mean_s() const { return mean_; }
+    double lo_s() const { return lo_; }
+    double hi_s() const { return hi_; }
+
+  private:
+    std::vector<double> t_, f_;
+    double sigma_ = 0.0, mean_ = 0.0, lo_ = 0.0, hi_ = 0.0;
 };
 
 void write_calibration(h5::Location& file, const RangeCalibration& c);

@@ -229,27 +229,6 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
 
 }  // namespace
 
-EmittedPulse::EmittedPulse(const sim::CubeHeader& h) : t_(h.pulse_cdf_t_s), f_(h.pulse_cdf) {
-    if (t_.size() >= 2) {
-        lo_ = t_.front(), hi_ = t_.back();
-        // Centroid of the piecewise-constant density between the table's samples.
-        for (size_t i = 0; i + 1 < t_.size(); ++i) mean_ += (f_[i + 1] - f_[i]) * 0.5 * (t_[i] + t_[i + 1]);
-        return;
-    }
-    sigma_ = h.pulse_sigma_s;
-    if (!(sigma_ > 0)) throw InputError("cube", "the pulse has no width and no @pulse_cdf table: it cannot be calibrated");
-    lo_ = -7.5 * sigma_, hi_ = 7.5 * sigma_;
-}
-
-double EmittedPulse::cdf(double dt_s) const {
-    if (t_.empty()) return 0.5 * std::erfc(-dt_s / (sigma_ * std::sqrt(2.0)));
-    if (dt_s <= t_.front()) return 0.0;
-    if (dt_s >= t_.back()) return 1.0;
-    const size_t i = size_t(std::upper_bound(t_.begin(), t_.end(), dt_s) - t_.begin()) - 1;
-    const double a = (dt_s - t_[i]) / (t_[i + 1] - t_[i]);
-    return f_[i] + a * (f_[i + 1] - f_[i]);
-}
-
 RangeCalibration calibrate(const DetectorConfig& cfg, const sim::CubeHeader& cube) {
     if (const auto* g = std::get_if<GeigerConfig>(&cfg)) {
         RangeCalibration cal;

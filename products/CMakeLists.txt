@@ -4,7 +4,7 @@
 # sim/core and the record headers (STYLE §1); GDAL and PCL stay private.
 find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree filters segmentation)
 add_library(photongate_products STATIC
-  accuracy.cpp compare_stage.cpp denoise_auto.cpp error_plots.cpp georef.cpp ground.cpp las_io.cpp laz_io.cpp noise_model.cpp
+  accuracy.cpp compare_stage.cpp denoise_auto.cpp error_plots.cpp first_photon.cpp georef.cpp ground.cpp las_io.cpp laz_io.cpp noise_model.cpp
   point_cloud.cpp points_stage.cpp
   plot.cpp raster_io.cpp raster_io_grid.cpp raster_io_raster.cpp raster_io_transform.cpp)
 target_link_libraries(photongate_products

@@ -10,6 +10,7 @@
 
 #include "detect/detect_records.h"
 #include "products/denoise_auto.h"
+#include "products/first_photon.h"
 #include "products/georef.h"
 #include "products/las_io.h"
 #include "products/point_cloud.h"
@@ -28,6 +29,17 @@ bool uncorrelated(uint8_t label) {
     return label == uint8_t(detect::Label::kBackground) || label == uint8_t(detect::Label::kDark);
 }
 
+// The per-pulse, per-pixel passive background rates of a detections file.
+std::vector<float> read_background(const PointsOptions& opt, const detect::DetectionsReader& det) {
+    const sim::CubeHeader& h = det.cube_header();
+    std::vector<float> background;
+    const h5::File f = h5::File::open(opt.detections);
+    if (f.exists("pulses/background_rate_hz")) background = f.read<float>("pulses/background_rate_hz");
+    if (background.size() != det.pulses().size() * h.rows * h.cols)
+        throw InputError(opt.detections.string(), "/pulses/background_rate_hz does not match n_pulses × rows × cols");
+    return background;
+}
+
 // The automatic Geiger noise filter (denoise_auto.h): classes removed points 7, fills the stats
 // and returns the filter's processing record with the derived parameters, the predicted and
 // measured noise survival and precision / recall against the truth labels.
@@ -38,13 +50,7 @@ nlohmann::json run_auto_denoise(const PointsOptions& opt, const detect::Detectio
     if (det.mode() != "geiger")
         throw InputError(name, fmt::format("--denoise-auto models Geiger-mode noise; the detections are {} mode", det.mode()));
     const sim::CubeHeader& h = det.cube_header();
-    std::vector<float> background;
-    {
-        const h5::File f = h5::File::open(opt.detections);
-        if (f.exists("pulses/background_rate_hz")) background = f.read<float>("pulses/background_rate_hz");
-        if (background.size() != det.pulses().size() * h.rows * h.cols)
-            throw InputError(name, "/pulses/background_rate_hz does not match n_pulses × rows × cols");
-    }
+    const std::vector<float> background = read_background(opt, det);
     const GeigerNoiseParams rates = geiger_noise_params(det.detector_json(), name);
     const NoiseModelInputs in{h, det.pulses(), det.los_rx(), det.detections(), background, rates, PoseSource::kReported, 1.0};
     AutoDenoiseParams par;
@@ -173,9 +179,34 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     std::vector<uint8_t> is_noise_truth, labels;
     std::vector<NoiseOrigin> origins;
     xyz.reserve(det.detections().size());
-    // Times of flight: the discriminator's times less the receiver calibration (T0 and walk).
+    // Times of flight: the discriminator's times less the receiver calibration (T0 and walk) and,
+    // if asked, the Geiger first-photon bias.
     const detect::RangeCalibration& cal = det.calibration();
-    auto time_of_flight_s = [&](const detect::Detection& d) { return d.time_s - cal.correction_s(d.amplitude); };
+    PointsStats st;
+    nlohmann::json first_photon_record;
+    std::vector<double> first_photon;
+    if (opt.first_photon_correction) {
+        if (det.mode() != "geiger")
+            throw InputError(name, fmt::format("the first-photon correction is for Geiger-mode data; the detections are {} mode", det.mode()));
+        const FirstPhotonResult fp =
+            first_photon_correction(det, geiger_noise_params(det.detector_json(), name), read_background(opt, det), opt.first_photon_window_pulses);
+        first_photon = fp.correction_s;
+        st.first_photon_corrected = fp.corrected, st.first_photon_windows = fp.windows;
+        st.first_photon_saturated_windows = fp.saturated_windows, st.first_photon_mean_mu = fp.mean_mu;
+        st.first_photon_mean_correction_s = fp.mean_correction_s, st.first_photon_uncertainty_s = fp.mean_uncertainty_s;
+        first_photon_record = {{"type", "first_photon_bias_correction"},
+                               {"method", "per-pixel detection probability over windows of consecutive pulses, Poisson inversion (first_photon.h)"},
+                               {"window_pulses", fp.window_pulses}, {"corrected", fp.corrected},
+                               {"windows", fp.windows}, {"saturated_windows", fp.saturated_windows},
+                               {"mean_mu", fp.mean_mu}, {"mean_correction_s", fp.mean_correction_s},
+                               {"mean_uncertainty_s", fp.mean_uncertainty_s},
+                               {"residual", "saturated windows (every pulse fired) are under-corrected: their mu is a lower bound"}};
+    }
+    const detect::Detection* first_detection = det.detections().data();
+    auto time_of_flight_s = [&](const detect::Detection& d) {
+        const double fp = first_photon.empty() ? 0.0 : first_photon[size_t(&d - first_detection)];
+        return d.time_s - cal.correction_s(d.amplitude) - fp;
+    };
     for (const auto& d : det.detections()) {
         if (opt.signal_only && d.label != detect::Label::kSignal) continue;
         const glm::dvec3 p_enu = georeference(geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], time_of_flight_s(d));
@@ -189,7 +220,6 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     }
     // Classes: 7 noise (density filter), 2 ground, 1 the rest.
     std::vector<uint8_t> cls(xyz.size(), 1);
-    PointsStats st;
     nlohmann::json auto_record;
     if (opt.denoise_auto) auto_record = run_auto_denoise(opt, det, enu, origins, labels, cls, st);
     if (opt.denoise_radius) {
@@ -225,6 +255,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     history["range_calibration"] = {{"method", cal.method}, {"t0_s", cal.t0_s}, {"walk_entries", cal.walk_amplitude.size()}};
     history["signal_only"] = opt.signal_only;
     history["filters"] = nlohmann::json::array();
+    if (opt.first_photon_correction) history["filters"].push_back(first_photon_record);
     if (opt.denoise_auto) history["filters"].push_back(auto_record);
     if (opt.denoise_radius)
         history["filters"].push_back({{"type", "density_noise"}, {"radius", *opt.denoise_radius},

@@ -32,6 +32,10 @@ struct PointsOptions {
     bool denoise_auto = false;
     double denoise_target_survival = 0.01;  // in (0, 0.5]
     double denoise_signal_keep = 0.99;      // predicted surface-point keep the radius must reach, (0, 1)
+    // Geiger first-photon bias correction (first_photon.h) from each pixel's fire statistics
+    // over windows of this many consecutive pulses; off by default.
+    bool first_photon_correction = false;
+    uint32_t first_photon_window_pulses = 64;
     // Ground classification (class 2) of the points the noise filter kept.
     std::optional<GroundParams> ground;
     // Voxel thinning (after classification): one point per cube of this side, CRS units.
@@ -47,6 +51,9 @@ struct PointsStats {
     double noise_radius_m = 0, noise_recall_uncorrelated = 0;
     double noise_survival_predicted = 0, noise_survival_measured = 0;
     uint64_t noise_isolated = 0;
+    // First-photon correction: detections corrected, mean μ, mean correction, saturated windows.
+    uint64_t first_photon_corrected = 0, first_photon_saturated_windows = 0, first_photon_windows = 0;
+    double first_photon_mean_mu = 0, first_photon_mean_correction_s = 0, first_photon_uncertainty_s = 0;
     std::string crs_name;
     double wall_s = 0.0;
 };

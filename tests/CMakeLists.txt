@@ -36,7 +36,7 @@ get_filename_component(_pg_shared_data "${PROJECT_SOURCE_DIR}/../shared/data/rea
 target_compile_definitions(unit_products_tests PRIVATE PHOTONGATE_SHARED_DATA="${_pg_shared_data}")
 # The Geiger noise model and the automatic density filter (issue 5).
 photongate_test(unit_products_noise_tests
-  SOURCES unit/products/noise_model_test.cpp unit/products/denoise_auto_test.cpp
+  SOURCES unit/products/noise_model_test.cpp unit/products/denoise_auto_test.cpp unit/products/first_photon_test.cpp
   LIBS photongate_products LABELS unit)
 photongate_test(integration_points_denoise_tests
   SOURCES integration/points_denoise_geiger_test.cpp
