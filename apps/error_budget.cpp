@@ -13,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "detect/apd_linear.h"
+#include "detect/first_fire.h"
 #include "detect/receiver_calibration.h"
 #include "products/georef.h"
 #include "products/raster_io.h"
@@ -26,20 +27,6 @@ namespace photongate::app {
 namespace {
 
 constexpr double kHalfC = 0.5 * kSpeedOfLight_mps;
-
-// Mean and variance of τ ∈ [0, Δ] with density ∝ exp(−μ τ/Δ) (a constant rate inside a bin,
-// conditional on the fire falling in it), in units of Δ.
-void in_bin_moments(double mu, double& mean, double& var) {
-    if (mu < 1e-4) {
-        mean = 0.5 - mu / 12.0;
-        var = 1.0 / 12.0;
-        return;
-    }
-    const double em1 = std::expm1(mu);
-    mean = 1.0 / mu - 1.0 / em1;
-    var = 1.0 / (mu * mu) - (em1 + 1.0) / (em1 * em1);
-    var = std::max(var, 0.0);
-}
 
 struct Accum {
     double w = 0;  // Σ weights (expected detections)
@@ -154,6 +141,7 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     // deterministic for the detector's seed), so the offsets here are the calibrated ones.
     const detect::RangeCalibration calibration = detect::calibrate(detector, h);
     std::vector<float> wave_in;
+    std::vector<double> events;  // Geiger: primary events per bin of one pixel
     std::vector<detect::Detection> found;
     detect::LinearStats lstats;
     detect::LinearScratch scratch;
@@ -216,22 +204,13 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
             double weight = 0, t_bias = 0, t_var = 0, det_var = 0;
             if (geiger) {
                 const double eff = geiger->pde * geiger->fill_factor;
-                double survive = 1.0, pf = 0, e1 = 0, e2 = 0;
-                for (size_t k = 0; k < px.size(); ++k) {
-                    const double mu = eff * px[k];
-                    if (mu <= 0) continue;
-                    const double q = survive * -std::expm1(-mu);
-                    double mean, var;
-                    in_bin_moments(mu, mean, var);
-                    const double tk = (double(k) + mean) * delta;
-                    pf += q, e1 += q * tk, e2 += q * (tk * tk + var * delta * delta);
-                    survive *= std::exp(-mu);
-                }
-                if (pf < 1e-12) continue;
-                weight = pf;
-                const double mean_t = e1 / pf;
-                t_bias = mean_t - calibration.t0_s - tbar;
-                const double fire_var = std::max(0.0, e2 / pf - mean_t * mean_t);
+                events.assign(px.size(), 0.0);
+                for (size_t k = 0; k < px.size(); ++k) events[k] = eff * px[k];
+                const detect::FirstFireMoments ff = detect::first_fire_moments(events, delta);
+                if (ff.p_fire < 1e-12) continue;
+                weight = ff.p_fire;
+                t_bias = ff.mean_s - calibration.t0_s - tbar;
+                const double fire_var = ff.var_s2;
                 t_var = fire_var + geiger->jitter_s * geiger->jitter_s;
                 det_var = fire_var - s2;  // what the first-photon statistics change (can be < 0)
             } else {

@@ -1,16 +1,27 @@
-// Geiger-mode first-photon (pile-up) bias correction, optional (off by default): the first fire
-// of a pixel comes early when several photoelectrons arrive per pulse, by
-//   b(μ) = E[t_first | a fire] − t̄ = ∫ t μ p(t) e^{−μ F(t)} dt / (1 − e^{−μ}) − t̄
-// for a return of shape p (the emitted pulse as the cube records it, CDF F, centroid t̄) carrying
-// μ primary events per pulse. μ comes from each pixel's detection statistics over a window of
-// consecutive pulses by Poisson inversion of its fire probability, μ = −ln(1 − n/N) − μ_noise
-// (n of N pulses fired, μ_noise = (η f b + d) times the armed gate), the detection-probability
-// method of photon-counting altimetry (Fouché, Appl. Opt. 42, 5388, 2003, for the statistics;
-// the ICESat-2 ATL03 ATBD, Neumann et al. 2019, §7, for the first-photon bias correction built
-// on them). The pixel's first fire of each pulse is moved later by −b(μ).
-// Limits, reported: a window where every pulse fired (n = N) only bounds μ from below (μ ≥
-// ln 2N is used), so the bias there is under-corrected; μ varies within a window over changing
-// terrain; a return wider than the emitted pulse (slopes, footprint spread) has a larger bias.
+// Geiger-mode first-photon (pile-up) bias correction, optional (off by default). With μ primary
+// events per pulse the first fire of a pixel comes early by
+//   b(μ) = E[t_first − τ | a fire] − t̄,
+// τ the return's true arrival, t̄ the emitted pulse's centroid (the T0 the calibration already
+// removed). The model is the detector's own: the emitted pulse (the cube's table) scaled to μ,
+// binned on the gate's bins, first-fire moments exact for a rate constant inside each bin
+// (detect/first_fire.h), averaged over 16 arrival phases within a bin; its standard deviation
+// s(μ) adds the timing jitter.
+//
+// μ per pixel comes from its detection statistics:
+// - Detection probability (the standard method of photon-counting altimetry: Fouché, Appl.
+//   Opt. 42, 5388, 2003, for the statistics; the ICESat-2 ATL03 ATBD, Neumann et al. 2019, §7,
+//   for a first-photon bias correction built on them): over windows of consecutive pulses,
+//   n of N pulses fired, μ = −ln(1 − n/N) − μ_noise, μ_noise = (η f b + d) × the armed gate.
+// - Where every pulse of a window fired (n = N, saturation), n/N only bounds μ from below
+//   (μ ≥ ln 2N). There μ comes from the spread of the pixel's fire times instead: in each pulse
+//   the pixel's time less the mean of its fired 4-neighbours (which removes the terrain's
+//   slope) has variance s(μ)²(1 + 1/k) for k neighbours of similar strength; over all of the
+//   pixel's pulses (outliers beyond 5 robust σ — edges, walls, noise fires — dropped) that
+//   gives s, and s(μ) = s is solved for μ (s decreases with μ). Where the spread says less than
+//   the bound, the bound is kept.
+// Limits, reported: μ varies within a window over changing terrain; the spread estimate is one
+// per pixel over the whole file; a return wider than the emitted pulse (slopes, footprint
+// spread) has a larger bias and spread; crosstalk fires share their source's time.
 #pragma once
 
 #include <cstdint>
@@ -21,17 +32,29 @@
 
 namespace photongate::products {
 
+// b(μ) and s(μ) of a Geiger pixel, tabulated over μ ∈ [1e-3, 1e4]. Thread-safe (const).
+class FirstFireModel {
+  public:
+    FirstFireModel(const detect::EmittedPulse& pulse, double bin_s, double jitter_s);
+    double bias_s(double mu) const;   // E[t_first − τ | fire] − t̄
+    double sigma_s(double mu) const;  // its standard deviation, jitter included
+    // The μ whose s(μ) equals sigma (clamped to the table's range).
+    double mu_from_sigma(double sigma_s) const;
+
+  private:
+    double interpolate(const std::vector<double>& v, double mu) const;
+    std::vector<double> log_mu_, bias_, sigma_;
+};
+
 struct FirstPhotonResult {
     std::vector<double> correction_s;  // per detection: time to subtract (≤ 0: fires are early)
     uint64_t windows = 0, saturated_windows = 0, corrected = 0;
-    double mean_mu = 0.0;               // over corrected detections
-    double mean_correction_s = 0.0;     // over corrected detections
-    double mean_uncertainty_s = 0.0;    // binomial error of n/N propagated through b(μ), unsaturated windows
+    uint64_t saturated_from_spread = 0;  // saturated windows whose μ came from the fire-time spread
+    double mean_mu = 0.0;                // over corrected detections
+    double mean_correction_s = 0.0;      // over corrected detections
+    double mean_uncertainty_s = 0.0;     // binomial error of n/N through b(μ), unsaturated windows
     uint32_t window_pulses = 0;
 };
-
-// b(μ) of the file's emitted pulse (s), for tests and the error budget.
-double first_photon_bias_s(const detect::EmittedPulse& pulse, double mu);
 
 FirstPhotonResult first_photon_correction(const detect::DetectionsReader& det, const GeigerNoiseParams& rates,
                                           const std::vector<float>& background_rate_hz, uint32_t window_pulses);

@@ -195,12 +195,13 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
         st.first_photon_saturated_windows = fp.saturated_windows, st.first_photon_mean_mu = fp.mean_mu;
         st.first_photon_mean_correction_s = fp.mean_correction_s, st.first_photon_uncertainty_s = fp.mean_uncertainty_s;
         first_photon_record = {{"type", "first_photon_bias_correction"},
-                               {"method", "per-pixel detection probability over windows of consecutive pulses, Poisson inversion (first_photon.h)"},
+                               {"method", "per-pixel detection probability over windows of consecutive pulses (Poisson inversion); fire-time spread where saturated (first_photon.h)"},
                                {"window_pulses", fp.window_pulses}, {"corrected", fp.corrected},
                                {"windows", fp.windows}, {"saturated_windows", fp.saturated_windows},
+                               {"saturated_windows_mu_from_spread", fp.saturated_from_spread},
                                {"mean_mu", fp.mean_mu}, {"mean_correction_s", fp.mean_correction_s},
                                {"mean_uncertainty_s", fp.mean_uncertainty_s},
-                               {"residual", "saturated windows (every pulse fired) are under-corrected: their mu is a lower bound"}};
+                               {"residual", "saturated windows (every pulse fired) take mu from the pixel's fire-time spread, else the lower bound ln 2N (under-corrected)"}};
     }
     const detect::Detection* first_detection = det.detections().data();
     auto time_of_flight_s = [&](const detect::Detection& d) {

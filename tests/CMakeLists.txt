@@ -37,7 +37,7 @@ target_compile_definitions(unit_products_tests PRIVATE PHOTONGATE_SHARED_DATA="$
 # The Geiger noise model and the automatic density filter (issue 5).
 photongate_test(unit_products_noise_tests
   SOURCES unit/products/noise_model_test.cpp unit/products/denoise_auto_test.cpp unit/products/first_photon_test.cpp
-  LIBS photongate_products LABELS unit)
+  LIBS photongate_products photongate_detect LABELS unit)
 photongate_test(integration_points_denoise_tests
   SOURCES integration/points_denoise_geiger_test.cpp
   LIBS photongate_core nlohmann_json::nlohmann_json LABELS integration)

@@ -1,9 +1,13 @@
-// The first-photon bias b(μ) (products/first_photon.h) against closed forms.
+// The first-photon model (products/first_photon.h) against closed forms and against the Geiger
+// detector's own Monte Carlo.
 #include "products/first_photon.h"
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <vector>
+
+#include "detect/apd_geiger.h"
 
 namespace photongate::products {
 namespace {
@@ -18,43 +22,70 @@ sim::CubeHeader top_hat(double length_s) {
     return h;
 }
 
-TEST(FirstPhotonBias, TopHatPulseMatchesTheClosedForm) {
+TEST(FirstFireModel, TopHatPulseMatchesTheClosedForm) {
     // First event of a Poisson process of mean μ spread uniformly over L, given one occurs:
-    // E[t] = L (1/μ − 1/(e^μ − 1)) from the start, against the centroid L/2. The integral is
-    // taken over 1024 segments at their centres: its error is below (L/1024)² μ/12 relative.
-    const double L = 4e-9;
-    const detect::EmittedPulse pulse(top_hat(L));
+    // E[t] = L (1/μ − 1/(e^μ − 1)) from the start, against the centroid L/2; its variance
+    // L² (1/μ² − e^μ/(e^μ − 1)²). A rate constant inside bins is exact for a top-hat but for the
+    // two edge bins, which hold at most Δ of the pulse: the error is below μΔ·L.
+    const double L = 4e-9, bin = 1e-12;
+    const FirstFireModel model(detect::EmittedPulse(top_hat(L)), bin, 0.0);
     for (double mu : {0.01, 0.5, 2.0, 10.0, 74.0}) {
-        const double expected = L * (1 / mu - 1 / std::expm1(mu)) - L / 2;
-        EXPECT_NEAR(first_photon_bias_s(pulse, mu), expected, L * (1.0 / 1024) * (1.0 / 1024) * mu + 1e-6 * L) << mu;
+        const double em1 = std::expm1(mu);
+        const double bias = L * (1 / mu - 1 / em1) - L / 2;
+        const double sigma = L * std::sqrt(1 / (mu * mu) - (em1 + 1) / (em1 * em1));
+        const double tol = 2 * mu * bin + 1e-4 * L;  // + the μ grid's interpolation (0.025 decades)
+        EXPECT_NEAR(model.bias_s(mu), bias, tol + 2e-3 * std::abs(bias)) << mu;
+        EXPECT_NEAR(model.sigma_s(mu), sigma, tol + 2e-3 * sigma) << mu;
     }
 }
 
-TEST(FirstPhotonBias, GaussianPulseBiasGrowsWithTheSignalAndVanishesAtLowFlux) {
+TEST(FirstFireModel, SpreadInvertsToTheSignalStrength) {
     sim::CubeHeader h;
-    h.pulse_sigma_s = 1e-9;
-    const detect::EmittedPulse pulse(h);  // no table: the header's Gaussian
-    EXPECT_NEAR(first_photon_bias_s(pulse, 1e-4), 0.0, 1e-13);
-    // Against the defining integral ∫ t μ φ(t) e^{−μΦ(t)} dt / (1 − e^{−μ}) by the trapezoid rule
-    // on 200 000 steps over ±8σ (an independent evaluation; its own error is ~1e-9 σ).
-    auto reference = [](double mu) {
-        const int n = 200000;
-        const double a = -8e-9, h = 16e-9 / n;
-        double num = 0, den = 0;
-        for (int i = 0; i <= n; ++i) {
-            const double t = a + i * h, x = t / 1e-9;
-            const double f = mu * std::exp(-0.5 * x * x) / (std::sqrt(2 * M_PI) * 1e-9) *
-                             std::exp(-mu * 0.5 * std::erfc(-x / std::sqrt(2.0)));
-            const double w = (i == 0 || i == n) ? 0.5 : 1.0;
-            num += w * f * t * h, den += w * f * h;
+    h.pulse_sigma_s = 0.64e-9;
+    const FirstFireModel model(detect::EmittedPulse(h), 0.5e-9, 0.35e-9);
+    for (double mu : {3.0, 20.0, 74.0, 500.0}) EXPECT_NEAR(model.mu_from_sigma(model.sigma_s(mu)) / mu, 1.0, 1e-3) << mu;
+    EXPECT_LT(model.bias_s(100.0), model.bias_s(10.0));
+    EXPECT_NEAR(model.bias_s(1e-4), 0.0, 1e-13);
+}
+
+// The model against the detector: fires of GeigerApd on the same binned pulse, at random
+// arrival phases, have the model's mean and spread within 4 standard errors.
+TEST(FirstFireModel, MatchesTheGeigerDetectorsFires) {
+    sim::CubeHeader h;
+    h.pulse_sigma_s = 0.64e-9;
+    const double bin = 0.5e-9, jitter = 0.35e-9;
+    const detect::EmittedPulse pulse(h);
+    const FirstFireModel model(pulse, bin, jitter);
+    detect::GeigerConfig g;
+    g.pde = 1.0;
+    g.dark_count_rate_hz = 0.0;
+    g.dead_time_s = 1e-3;
+    g.jitter_s = jitter;
+    g.seed = 4;
+    const detect::GeigerApd apd(g, 1, 1);
+    const uint32_t n_bins = 64;
+    std::vector<float> bins(n_bins);
+    for (double mu : {0.5, 5.0, 74.0}) {
+        const int n = 20000;
+        double s1 = 0, s2 = 0;
+        int fires = 0;
+        for (int i = 0; i < n; ++i) {
+            const double tau = 10e-9 + bin * ((i % 97) + 0.5) / 97;  // phases spread over a bin
+            for (uint32_t k = 0; k < n_bins; ++k)
+                bins[k] = float(mu * (pulse.cdf(k * bin + bin - tau) - pulse.cdf(k * bin - tau)));
+            detect::PixelInput in;
+            in.pulse = uint32_t(i), in.bin_s = bin, in.n_bins = n_bins, in.signal_photons = bins;
+            std::vector<detect::Detection> out;
+            detect::GeigerStats st;
+            apd.detect_pulse(std::span<const detect::PixelInput>(&in, 1), out, st);
+            if (out.empty()) continue;
+            const double e = out.front().time_s - tau;
+            s1 += e, s2 += e * e, ++fires;
         }
-        return num / den;
-    };
-    for (double mu : {0.3, 3.0, 30.0, 100.0}) {
-        // 1024 segments over the fallback's ±7.5σ: midpoint error ≤ (15σ/1024)² |b''| ~ 2e-4 σ.
-        EXPECT_NEAR(first_photon_bias_s(pulse, mu), reference(mu), 2e-4 * 1e-9) << mu;
+        const double mean = s1 / fires, sd = std::sqrt(s2 / fires - mean * mean);
+        EXPECT_NEAR(mean, model.bias_s(mu), 4 * sd / std::sqrt(fires)) << mu;
+        EXPECT_NEAR(sd, model.sigma_s(mu), 4 * sd / std::sqrt(2.0 * fires)) << mu;
     }
-    EXPECT_LT(first_photon_bias_s(pulse, 10.0), first_photon_bias_s(pulse, 1.0));
 }
 
 }  // namespace
