@@ -15,6 +15,7 @@
 #include "detect/apd_linear.h"
 #include "detect/first_fire.h"
 #include "detect/receiver_calibration.h"
+#include "products/first_photon.h"
 #include "products/georef.h"
 #include "products/raster_io.h"
 #include "products/raster_io_raster.h"
@@ -113,11 +114,85 @@ std::optional<DemErrorFields> grid_error_fields(const sim::CubeHeader& h, const 
     return f;
 }
 
+// A point as this run would place it: the true surface point, the point with the realised
+// navigation errors, the reported line of sight and the ranging error along it.
+struct RealisedPoint {
+    glm::dvec3 at_true, at_placed, u;
+    double range_bias_m, range_sigma_m;
+};
+
+struct RealisedDemError {
+    double rmse = 0, bias = 0;
+    uint64_t cells = 0, ground_points = 0, non_ground_points = 0;
+};
+
+constexpr double kNonGroundAboveTruthM = 0.5;  // a return this far above the truth DEM is not ground
+
+// The DEM this run's points would give, without noise points and with a perfect ground filter:
+// the true surface heights under each point moved by its navigation and ranging errors (the
+// ranging bias × bias_scale, the random part drawn once), gridded with the DEM's method and
+// layout, warped onto the truth grid as compare does, minus the truth. Returns that error's
+// RMSE, mean and cells. Points more than kNonGroundAboveTruthM above the truth (roofs, walls,
+// canopy) are left out, as a perfect ground filter would.
+std::optional<RealisedDemError> realised_dem_error(const sim::CubeHeader& h, const std::vector<RealisedPoint>& pts,
+                                                   const products::DemOptions& dem, const std::filesystem::path& dem_tif,
+                                                   const std::filesystem::path& truth_path, double bias_scale) {
+    if (pts.size() < 3) return std::nullopt;
+    const products::Raster dem_raster = products::read_raster(dem_tif.string());
+    const products::Raster truth = products::read_raster(truth_path.string());
+    const products::CrsInfo& crs = dem_raster.crs;
+    if (crs.empty() || truth.crs.empty()) return std::nullopt;
+    const auto& gt = truth.geotransform;
+    if (gt[2] != 0 || gt[4] != 0) return std::nullopt;  // rotated truth grid: not sampled here
+    const LocalFrame frame({h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
+    const products::GeodeticToCrs to_crs(crs, "error budget");
+    const products::GeodeticToCrs to_truth(truth.crs, "error budget truth");
+    const double truth_m = products::vertical_scale_to_m(truth);
+    auto truth_at = [&](double x, double y) {  // bilinear between cell centres, NaN outside
+        const double c = (x - gt[0]) / gt[1] - 0.5, r = (y - gt[3]) / gt[5] - 0.5;
+        const int c0 = int(std::floor(c)), r0 = int(std::floor(r));
+        if (c0 < 0 || r0 < 0 || c0 + 1 >= truth.width || r0 + 1 >= truth.height) return std::nan("");
+        const double a = c - c0, b = r - r0;
+        auto v = [&](int cc, int rr) { return truth.values[size_t(rr) * size_t(truth.width) + size_t(cc)]; };
+        return (1 - b) * ((1 - a) * v(c0, r0) + a * v(c0 + 1, r0)) + b * ((1 - a) * v(c0, r0 + 1) + a * v(c0 + 1, r0 + 1));
+    };
+    std::mt19937_64 rng(0x5eed5);
+    std::normal_distribution<double> normal;
+    std::vector<double> x, y, z;
+    RealisedDemError res;
+    for (const auto& p : pts) {
+        const glm::dvec3 t = to_truth(frame.geodetic_from_enu(p.at_true));
+        const double ground = truth_at(t.x, t.y);
+        if (std::isfinite(ground) && (t.z - ground) * truth_m > kNonGroundAboveTruthM) {
+            ++res.non_ground_points;
+            continue;
+        }
+        ++res.ground_points;
+        const glm::dvec3 placed = p.at_placed + (bias_scale * p.range_bias_m + p.range_sigma_m * normal(rng)) * p.u;
+        const glm::dvec3 q = to_crs(frame.geodetic_from_enu(placed));
+        x.push_back(q.x), y.push_back(q.y), z.push_back(q.z);
+    }
+    if (x.size() < 3) return std::nullopt;
+    const products::Raster g = products::warp_to_grid(products::grid_values(x, y, z, dem.resolution, dem.method, crs), truth);
+    const double dem_m = products::vertical_scale_to_m(g);
+    double s1 = 0, s2 = 0;
+    for (size_t i = 0; i < g.values.size(); ++i) {
+        if (!std::isfinite(g.values[i]) || !std::isfinite(truth.values[i])) continue;
+        const double e = g.values[i] * dem_m - truth.values[i] * truth_m;
+        s1 += e, s2 += e * e, ++res.cells;
+    }
+    if (res.cells == 0) return std::nullopt;
+    res.bias = s1 / double(res.cells);
+    res.rmse = std::sqrt(s2 / double(res.cells));
+    return res;
+}
+
 }  // namespace
 
 ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const std::filesystem::path& dem_tif,
                                  const sim::SimConfig& simcfg, const detect::DetectorConfig& detector,
-                                 const products::DemOptions& dem, const std::optional<std::filesystem::path>& truth) {
+                                 const products::DemOptions& dem, const std::optional<std::filesystem::path>& truth,
+                                 bool first_photon_corrected) {
     const sim::CubeReader cube(cube_path);
     const sim::CubeHeader& h = cube.header();
     const double delta = h.gate_delta_s;
@@ -142,6 +217,9 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     const detect::RangeCalibration calibration = detect::calibrate(detector, h);
     std::vector<float> wave_in;
     std::vector<double> events;  // Geiger: primary events per bin of one pixel
+    std::optional<products::FirstFireModel> first_photon_model;
+    if (geiger && first_photon_corrected)
+        first_photon_model.emplace(detect::EmittedPulse(h), h.gate_delta_s, geiger->jitter_s);
     std::vector<detect::Detection> found;
     detect::LinearStats lstats;
     detect::LinearScratch scratch;
@@ -171,6 +249,10 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
         double sigma_drift;    // navigation drift, shared by the whole run (to first order)
         std::array<double, 3> att_coef;  // dz per radian of roll, pitch, heading error
         uint64_t pulse;
+        glm::dvec3 at_true;    // where the return comes from (true pose), ENU
+        glm::dvec3 at_placed;  // where points puts it with this run's navigation errors (no ranging error)
+        glm::dvec3 u_placed;   // the reported line of sight, ENU
+        double range_bias_m, range_sigma_m;  // ranging error along it: fixed and random (1σ)
     };
     std::vector<Where> where;  // one per pixel-pulse with an expected detection
     for (uint64_t p = 0; p < n_pulses; p += stride) {
@@ -185,6 +267,7 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
         }
         const sim::PulseRecord& rec = cube.pulses()[p];
         const products::PulseGeometry g = products::pulse_geometry(h, rec, products::PoseSource::kReported);
+        const products::PulseGeometry g_true = products::pulse_geometry(h, rec, products::PoseSource::kTrue);
         const glm::dvec3 roll_axis = rec.reported_q_enu_from_body * glm::dvec3(1, 0, 0);
         glm::dvec3 pitch_axis = glm::cross(glm::dvec3(0, 0, 1), roll_axis);
         pitch_axis = glm::length(pitch_axis) > 1e-9 ? glm::normalize(pitch_axis) : glm::dvec3(0, 1, 0);
@@ -210,6 +293,11 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                 if (ff.p_fire < 1e-12) continue;
                 weight = ff.p_fire;
                 t_bias = ff.mean_s - calibration.t0_s - tbar;
+                if (first_photon_model) {
+                    double mu = 0;
+                    for (double e : events) mu += e;
+                    t_bias -= first_photon_model->bias_s(mu);
+                }
                 const double fire_var = ff.var_s2;
                 t_var = fire_var + geiger->jitter_s * geiger->jitter_s;
                 det_var = fire_var - s2;  // what the first-photon statistics change (can be < 0)
@@ -282,8 +370,9 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
             acc.add(weight, -zc * t_bias, zc * zc * t_var, vn, nb, cos_t, std::acos(std::min(1.0, cos_t)), R,
                     zc * zc * s2, zc * zc * det_var);
             const glm::dvec3 at = g.receiver_enu + R * u;
+            const glm::dvec3 u_true = g_true.q_enu_from_rx * cube.los_rx()[i];
             where.push_back({at, weight, -zc * t_bias, nb, zc * std::sqrt(t_var), std::sqrt(std::max(0.0, vn - vn_white)),
-                             coef, p});
+                             coef, p, g_true.receiver_enu + R * u_true, at, u, kHalfC * t_bias, kHalfC * std::sqrt(t_var)});
             ++b.pixel_pulses;
         }
     }
@@ -369,6 +458,23 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
         b.area_weighted_bias_m = b.point_bias_m;
         b.dem_factor = 0.5;
     }
+    // This run: its own navigation errors (reported − true poses, from the cube), the ranging
+    // errors along the reported line of sight, the real terrain under the points.
+    if (stride == 1 && additive && truth) {
+        std::vector<RealisedPoint> pts;
+        std::mt19937_64 pick(0x9e3779b97f4a7c15ull);
+        std::uniform_real_distribution<double> u01;
+        for (const auto& w : where)
+            if (u01(pick) < w.w) pts.push_back({w.at_true, w.at_placed, w.u_placed, w.range_bias_m, w.range_sigma_m});
+        const double lo_scale = linear ? 0.75 : 1.0;
+        if (const auto r = realised_dem_error(h, pts, dem, dem_tif, *truth, 1.0)) {
+            b.run_rmse_m = r->rmse, b.run_bias_m = r->bias, b.run_cells = r->cells, b.run_ground_points = r->ground_points;
+            b.run_non_ground_points = r->non_ground_points;
+            const auto lo = lo_scale == 1.0 ? r : realised_dem_error(h, pts, dem, dem_tif, *truth, lo_scale);
+            b.run_band_low_m = std::min(r->rmse, lo ? lo->rmse : r->rmse);
+            b.run_band_high_m = std::max(r->rmse, lo ? lo->rmse : r->rmse);
+        }
+    }
     // Band: the drift offset of one run is N(0, drift²), so RMSE² = rest + χ²₁·drift² (95 %:
     // χ²₁ in [0.00098, 5.02]); the linear discriminator's offset is taken from the noiseless
     // waveform, which the noisy one reaches within about a quarter (fixed errors × [0.75², 1]).
@@ -406,6 +512,18 @@ std::string ErrorBudget::to_json() const {
     j["gridded_cells"] = gridded_cells;
     j["model"] = model;
     j["assumes"] = "flat terrain; no slope, interpolation, noise-point or classification error";
+    if (run_cells > 0) {
+        j["this_run"] = {{"predicted_rmse_m", run_rmse_m},
+                         {"band_m", {run_band_low_m, run_band_high_m}},
+                         {"predicted_bias_m", run_bias_m},
+                         {"cells", run_cells},
+                         {"ground_points", run_ground_points},
+                         {"non_ground_points_left_out", run_non_ground_points},
+                         {"model", "this run's navigation errors (reported - true poses), the ranging errors, the truth "
+                                   "terrain under the points, gridded and warped as dem and compare do"},
+                         {"assumes", "a perfect ground filter (returns > 0.5 m above the truth left out) and no noise "
+                                     "points; not modelled: misclassification, noise points, multipath"}};
+    }
     return j.dump();
 }
 
@@ -418,6 +536,10 @@ std::string ErrorBudget::to_text() const {
                      point_bias_m, area_weighted_bias_m, point_sigma_m, ranging_sigma_m, navigation_sigma_m);
     s += fmt::format("  DEM RMSEz predicted {:.4f} m, band [{:.4f}, {:.4f}] m (gridding variance factor {:.3g})\n",
                      predicted_rmse_m, band_low_m, band_high_m, dem_factor);
+    if (run_cells > 0)
+        s += fmt::format("  this run on its terrain (realised navigation, truth surface, perfect ground filter): "
+                         "RMSEz {:.4f} m, band [{:.4f}, {:.4f}] m, bias {:+.4f} m\n",
+                         run_rmse_m, run_band_low_m, run_band_high_m, run_bias_m);
     return s;
 }
 

@@ -70,15 +70,24 @@ struct ErrorBudget {
     double mean_look_angle_deg = 0.0, mean_range_m = 0.0;
     uint64_t pixel_pulses = 0, pulses_used = 0;
     std::string model;                  // how the DEM figure was computed, or why it was not
+    // This run, on its own terrain (with a truth DEM): the navigation errors it realised, the
+    // ranging errors and the truth surface under the points, gridded as the DEM stage does; the
+    // band spans the linear discriminator's noiseless-vs-noisy offset (× [0.75, 1]).
+    double run_rmse_m = 0.0, run_bias_m = 0.0, run_band_low_m = 0.0, run_band_high_m = 0.0;
+    uint64_t run_cells = 0, run_ground_points = 0, run_non_ground_points = 0;
     bool modelled() const { return model.rfind("not modelled", 0) != 0; }
     std::string to_json() const;
     std::string to_text() const;
 };
 
+// first_photon_corrected: the points stage removed the Geiger first-photon bias
+// (products/first_photon.h); the budget then takes the correction as exact at each pixel-pulse's
+// true μ (what the correction estimates; docs/calibration.md gives its measured error).
 // dem_tif: the DEM the run made (its CRS is the gridding's); truth: the grid the DEM is compared
 // on (compare warps the DEM onto it bilinearly, which smooths independent errors), or none.
 ErrorBudget compute_error_budget(const std::filesystem::path& cube, const std::filesystem::path& dem_tif,
                                  const sim::SimConfig& sim, const detect::DetectorConfig& detector,
-                                 const products::DemOptions& dem, const std::optional<std::filesystem::path>& truth);
+                                 const products::DemOptions& dem, const std::optional<std::filesystem::path>& truth,
+                                 bool first_photon_corrected = false);
 
 }  // namespace photongate::app

@@ -613,7 +613,8 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
             m["density_pts_m2"] = summary.density_pts_m2;
             manifest.write();  // the dem entry first: a failing budget must not cost the stage
             try {
-                summary.budget = compute_error_budget(dir / "cube.h5", dir / "dem.tif", in.sim, in.detector, in.dem, in.truth);
+                summary.budget = compute_error_budget(dir / "cube.h5", dir / "dem.tif", in.sim, in.detector, in.dem, in.truth,
+                                                      in.points.first_photon_correction);
                 m["error_budget"] = json::parse(summary.budget->to_json());
             } catch (const std::exception& e) {
                 log::warn("run", "error budget not computed: {}", e.what());

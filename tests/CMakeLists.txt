@@ -48,8 +48,8 @@ photongate_test(integration_tests
   SOURCES integration/cli_test.cpp integration/detect_cli_test.cpp integration/las_independent_test.cpp integration/laz_input_test.cpp integration/real_las_test.cpp
   LIBS photongate_sim photongate_detect photongate_products LABELS integration)
 photongate_test(integration_calibration_tests
-  SOURCES integration/calibration_planes_test.cpp
-  LIBS photongate_products LABELS integration)
+  SOURCES integration/calibration_planes_test.cpp integration/demo_calibration_test.cpp
+  LIBS photongate_products nlohmann_json::nlohmann_json LABELS integration)
 photongate_test(integration_pipeline_tests
   SOURCES integration/pipeline_test.cpp
   LIBS nlohmann_json::nlohmann_json LABELS integration)
