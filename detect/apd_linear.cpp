@@ -106,6 +106,7 @@ LinearApd::LinearApd(const LinearConfig& c) : cfg_(c) {
         lsb_e_ = cfg_.adc_lsb_electrons > 0         ? cfg_.adc_lsb_electrons
                  : cfg_.thermal_noise_electrons > 0 ? cfg_.thermal_noise_electrons / 4
                                                     : cfg_.gain / 16;
+        if (!cfg_.expected_value) clip_e_ = (std::ldexp(1.0, cfg_.adc_bits) - 1) * lsb_e_ * 15.0 / 16.0;
     }
 
     const double period_s = cfg_.sample_period_s;
@@ -359,7 +360,22 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
         for (; j < n && v(j) > theta_e; ++j)
             if (v(j) > v(peak)) peak = j;
         const int64_t run_end = j - 1;
-        const double amplitude_e = v(peak);
+        double amplitude_e = v(peak);
+        // A return clipped at the ADC's full scale: its samples at the top code tell nothing of
+        // its height, its clipped width does. The amplitude becomes A_clip·(1 + L), L the clipped
+        // width in samples with the neighbours' fractions of A_clip (monotone in the true height,
+        // so the walk table resolves saturated returns too), and the peak is the plateau's middle.
+        bool clipped = false;
+        if (clip_e_ > 0 && amplitude_e >= clip_e_ - 0.5 * lsb_e_) {
+            int64_t a = peak, b = peak;
+            while (a > run_begin && v(a - 1) >= clip_e_ - 0.5 * lsb_e_) --a;
+            while (b < run_end && v(b + 1) >= clip_e_ - 0.5 * lsb_e_) ++b;
+            const double left = a > 0 ? std::max(0.0, v(a - 1)) / clip_e_ : 0.0;
+            const double right = b + 1 < n ? std::max(0.0, v(b + 1)) / clip_e_ : 0.0;
+            amplitude_e = clip_e_ * (1.0 + double(b - a) + left + right);
+            peak = (a + b) / 2;
+            clipped = true;
+        }
 
         double time_s = centre_s(double(peak));
         switch (timing_) {
@@ -372,7 +388,7 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
                 }
                 break;
             case Timing::kConstantFraction: {
-                const double level_e = cfg_.cfd_fraction * amplitude_e;
+                const double level_e = cfg_.cfd_fraction * (clipped ? clip_e_ : amplitude_e);
                 int64_t i = peak - 1;
                 while (i > prev_end && v(i) > level_e) --i;
                 if (i > prev_end) {
@@ -384,7 +400,13 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
                 break;
             }
             case Timing::kPeak:
-                if (peak > 0 && peak + 1 < n) {
+                if (clipped) {
+                    // The plateau's middle: samples a..b clipped, found again from the peak.
+                    int64_t a = peak, b = peak;
+                    while (a > run_begin && v(a - 1) >= clip_e_ - 0.5 * lsb_e_) --a;
+                    while (b < run_end && v(b + 1) >= clip_e_ - 0.5 * lsb_e_) ++b;
+                    time_s = centre_s(0.5 * double(a + b));
+                } else if (peak > 0 && peak + 1 < n) {
                     const double l = v(peak - 1), c = v(peak), r = v(peak + 1);
                     const double curvature = l - 2 * c + r;
                     if (curvature < 0)

@@ -47,7 +47,11 @@
 //         delay from that crossing to the peak of the sampled impulse response (what a CFD is
 //         calibrated with), so its times refer to the pulse peak like the others.
 //     "peak": vertex of the parabola through the highest sample and its neighbours (within ±T/2).
-//     Amplitude = A (electrons above baseline). The earliest max_returns runs are kept.
+//     Amplitude = A (electrons above baseline). A return clipped at the top ADC code (A_clip =
+//     15/16 of full scale above the baseline) reports A_clip·(1 + L) instead, L its clipped
+//     width in samples plus its two neighbours' fractions of A_clip (monotone in the true
+//     height, for the walk table), "peak" takes the plateau's middle and "constant_fraction"
+//     the fraction of A_clip. The earliest max_returns runs are kept.
 //  6. Label: the expected primary electrons from signal (Σ η s_k), background (ηb·len) and dark
 //     (d·len) over the run's time span widened by one FWHM each side (bins weighted by overlap);
 //     the largest wins, and if their sum is below 0.1 electron the return is Label::kThermal.
@@ -119,6 +123,7 @@ class LinearApd {
     Timing timing_ = Timing::kConstantFraction;
     double excess_noise_ = 1.0;  // F
     double lsb_e_ = 0.0;         // ADC step (electrons), 0 without ADC
+    double clip_e_ = 0.0;        // a sample at the top code, above baseline (15/16 of full scale); 0: no clipping
     double cfd_delay_s_ = 0.0;
     int kernel_half_ = 0;         // H: a kernel covers samples j0 − H .. j0 + H
     int kernel_phases_ = 1;       // P: rows at phases p/P, p = 0..P

@@ -20,7 +20,7 @@ constexpr int kT0Phases = 256;             // sub-sample phases the T0 pick-off 
 constexpr int kWalkEntries = 64;           // at most this many table entries
 constexpr uint32_t kMinShotsPerEntry = 64;
 constexpr double kPickoffThresholds = 1000;  // T0 amplitude without an ADC, in thresholds
-constexpr double kBrightestOverFullScale = 2;  // walk shots reach twice the ADC's full scale
+constexpr double kBrightestOverFullScale = 16;  // walk shots reach 16× the ADC's full scale (clipped)
 constexpr uint64_t kCalibrationSeedSalt = 0xCA1B4A7E5EEDull;
 
 struct Shot {

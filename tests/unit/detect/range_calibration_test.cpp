@@ -167,9 +167,9 @@ TEST(RangeCalibration, WalkTableRemovesTheWalkOfFreshShots) {
         const double amp_per_photon = found.front().amplitude / 1e6;
         double raw_spread = 0;  // how far apart the raw mean offsets of the levels are
         double raw_first = 0;
-        // Levels below the ADC's full scale (~205 thresholds here): a clipped return's amplitude no
-        // longer tells its walk (docs/calibration.md).
-        for (double level : {4.0, 20.0, 100.0}) {
+        // The ADC's full scale is ~205 thresholds here: 400 and 2000 are clipped returns, whose
+        // amplitude is their clipped width (apd_linear.h).
+        for (double level : {4.0, 20.0, 100.0, 400.0, 2000.0}) {
             const int n = 1500;
             double sum = 0, sum2 = 0, raw = 0, table_var = 0;
             int used = 0;
