@@ -74,11 +74,28 @@ void replicate_and_check(const std::string& file, const std::string& extra) {
     const double real_d = rep["density_pts_m2"]["real"].get<double>();
     const double sim_d = rep["density_pts_m2"]["simulated"].get<double>();
     EXPECT_GT(real_d, 0.0);
-    // The pulse rate is set for 0.04 × the real density and a pulse has one first return, so the
-    // simulated first-return density cannot exceed it by more than the side overlap of
-    // neighbouring lines (20 % of each strip on both sides).
-    EXPECT_LE(sim_d, 0.04 * real_d * 1.4 + 1e-9);
-    EXPECT_GT(sim_d, 0.0);
+    // The pulse rate is rescaled from a pilot run to give 0.04 x the real first-return density
+    // over the tile. At that density the tile holds a few thousand first returns (Topography
+    // ~5 200, Autzen ~3 700) and the pilot measured at least 4 000 (or its whole run), so the
+    // counting error of pilot and survey together is below 3 %; the target band 0.9-1.1
+    // is more than 3 of those standard errors wide on either side.
+    const double target = rep["density_pts_m2"]["target"].get<double>();
+    EXPECT_NEAR(target, 0.04 * real_d, 1e-9 * real_d);
+    EXPECT_GT(sim_d, 0.9 * target) << "simulated " << sim_d << " for " << target;
+    EXPECT_LT(sim_d, 1.1 * target) << "simulated " << sim_d << " for " << target;
+    // The pilot's rate was the stated fraction of the first guess, and the final one its rescale.
+    const json& pilot = rep["inferred_survey"]["pilot"];
+    EXPECT_NEAR(rep["inferred_survey"]["prf_hz"].get<double>(),
+                pilot["prf_hz"].get<double>() * target / pilot["first_return_density_pts_m2"].get<double>(), 1e-6);
+    // Per class, per cover and multiple returns are reported, and the point counts add up.
+    ASSERT_EQ(rep["per_class"].size(), 4u);
+    size_t n_real = 0;
+    for (const auto& c : rep["per_class"]) n_real += c["real"]["points"].get<size_t>();
+    size_t n_tile = 0;
+    for (const auto& c : rep["per_cover"]) n_tile += c["real"]["points"].get<size_t>();
+    EXPECT_EQ(n_real, n_tile);
+    EXPECT_TRUE(rep["multiple_returns"].contains("share_of_difference_over_tall_cells"));
+    EXPECT_GT(rep["dem_difference_open_ground"]["open_cells"].get<int>(), 100);
     double sr = 0, ss = 0;
     for (const auto& f : rep["return_number_fractions"]) sr += f["real"].get<double>(), ss += f["simulated"].get<double>();
     EXPECT_NEAR(sr, 1.0, 1e-9);
@@ -115,6 +132,28 @@ TEST(Replicate, AutzenInFeet) {
     if (!fs::exists(out / "replicate_report.json")) return;
     const json rep = read_json(out / "replicate_report.json");
     EXPECT_EQ(rep["real"]["working_crs"].get<std::string>().rfind("EPSG:326", 0), 0u) << rep["real"]["working_crs"];
+}
+
+TEST(Replicate, SmallTileSeenFromTheSide) {
+    // wontcompress3.las: a 56 m x 34 m tile (1 000 points) seen at 31-32 deg from one line. The
+    // simulated line must fly where the scan angles put it (far off the tile), not over it.
+    if (!fs::exists(kReal / "wontcompress3.las")) GTEST_SKIP();
+    const fs::path out = temp_dir() / "rep_wontcompress3";
+    const RunResult r = run("replicate " + (kReal / "wontcompress3.las").string() + " -o " + out.string() + " --max-pulses 600000 -q");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const json rep = read_json(out / "replicate_report.json");
+    const json& line = rep["inferred_survey"]["lines"][0];
+    ASSERT_TRUE(line.contains("nadir_across_track_m")) << rep["inferred_survey"]["geometry_basis"];
+    // The tile's centre seen from the fitted nadir track: the file's angles are whole degrees
+    // (31 and 32), so within a degree of 31.9 (their mean).
+    const double seen_deg = std::atan2(std::abs(line["nadir_across_track_m"].get<double>()),
+                                       line["altitude_above_points_m"].get<double>()) * 180 / M_PI;
+    EXPECT_NEAR(seen_deg, 31.9, 1.0);
+    // ~1 000 first returns in the pilot (its whole run) and as many in the survey: the ratio's
+    // counting error is about 4.5 %, so 4 of those either side.
+    const double ratio = rep["density_pts_m2"]["simulated_over_real"].get<double>();
+    EXPECT_GT(ratio, 0.82);
+    EXPECT_LT(ratio, 1.18);
 }
 
 TEST(Replicate, NoCrsWithoutAssumeCrsIsAUsageError) {
