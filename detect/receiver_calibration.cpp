@@ -21,6 +21,7 @@ constexpr int kWalkEntries = 64;           // at most this many table entries
 constexpr uint32_t kMinShotsPerEntry = 64;
 constexpr double kPickoffThresholds = 1000;  // T0 amplitude without an ADC, in thresholds
 constexpr double kBrightestOverFullScale = 16;  // walk shots reach 16× the ADC's full scale (clipped)
+constexpr double kNearThreshold = 20;        // half the walk shots lie below this many thresholds
 constexpr uint64_t kCalibrationSeedSalt = 0xCA1B4A7E5EEDull;
 
 struct Shot {
@@ -155,7 +156,10 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
         LinearScratch sc;
         for (uint32_t i = r.begin(); i != r.end(); ++i) {
             Rng rng(cfg.seed, i, RngStream::kCalibration, 0);
-            const double amp_e = lo_e * std::pow(hi_e / lo_e, rng.uniform());
+            // Half the shots near the threshold (up to 20 × its level), where the walk changes
+            // fastest and single shots scatter most; half over the whole range.
+            const double top_e = (i % 2 == 0) ? std::min(hi_e, kNearThreshold * floor_e) : hi_e;
+            const double amp_e = lo_e * std::pow(top_e / lo_e, rng.uniform());
             const double tau = gate.arrival_s + gate.phase_span_s * rng.uniform();
             target_return(pulse, amp_e / amp_per_photon, tau, gate.bin_s, gate.n_bins, b);
             f.clear();
@@ -221,9 +225,9 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
         "T0: the emitted pulse ({}, FWHM {:.4g} ns) through the impulse response, digitizer and {} discriminator, "
         "noiseless, at {:.4g} electrons above baseline, averaged over {} sampling phases; walk: {} of {} shots on a "
         "flat dark target at normal incidence through the configured detector, amplitudes {:.4g}..{:.4g} electrons "
-        "(log-uniform), arrival phases uniform, {} entries of equal shot count by measured amplitude",
+        "(log-uniform, half of them below {:.4g}), arrival phases uniform, {} entries of equal shot count by measured amplitude",
         h.pulse_shape, h.pulse_fwhm_s * 1e9, cfg.discriminator, pickoff_e, kT0Phases, used.size(), n_shots, lo_e,
-        hi_e, cal.walk_amplitude.size());
+        hi_e, std::min(hi_e, kNearThreshold * floor_e), cal.walk_amplitude.size());
     return cal;
 }
 
