@@ -55,6 +55,10 @@ int run_replicate_command(const ReplicateArgs& a, const GlobalOptions& g) {
     if (e.is_object() && e["rmse_m"].is_number())
         fmt::print("simulated DTM vs real DTM: RMSEz {:.3f} m, bias {:+.3f} m, NMAD {:.3f} m, coverage {:.3f}\n",
                    e["rmse_m"].get<double>(), e["bias_m"].get<double>(), e["nmad_m"].get<double>(), e["coverage"].get<double>());
+    const auto& og = j["dem_difference_open_ground"];
+    if (og.is_object() && og.contains("rmse_m"))
+        fmt::print("  on open ground ({} cells): RMSEz {:.3f} m, bias {:+.3f} m\n", og["n_cells"].get<int64_t>(),
+                   og["rmse_m"].get<double>(), og["bias_m"].get<double>());
     if (j.contains("real_dtm_vs_given_dtm") && j["real_dtm_vs_given_dtm"]["rmse_m"].is_number())
         fmt::print("real DTM (ours) vs the supplied DTM: RMSEz {:.3f} m, bias {:+.3f} m\n",
                    j["real_dtm_vs_given_dtm"]["rmse_m"].get<double>(), j["real_dtm_vs_given_dtm"]["bias_m"].get<double>());

@@ -11,20 +11,21 @@
 //     over such cells), origin at the tile centre.
 //     Heights are taken as they are (orthometric heights stand in for ellipsoidal ones: truth
 //     and simulation share the convention).
-//  4. The flight geometry it can infer: first-return density, the scan half-angle (99th
-//     percentile of |scan angle| when the file has scan angles, else 15°), flight lines (point
-//     source ids holding ≥ 5 % of the points), heading and speed from GPS time along the
-//     largest line (else the tile's long axis and 60 m/s). The simulated survey: that many lines
-//     across the tile with 20 % side overlap, the altitude that gives that swath at that
-//     half-angle, a triangle (zig-zag) scanner, and a single-pixel linear-mode waveform receiver
-//     (up to 4 returns) whose pulse rate gives the real density (× --density-scale).
-//  5. photongate run of that pipeline into OUTDIR/sim/ (ground filter, TIN DEM on the real DTM's
-//     resolution, compare against real_dtm.tif).
-//  6. The comparison, OUTDIR/replicate_report.json: densities over the real DSM's area, the
-//     return-number distributions, cloud-to-cloud distances (real → simulated and back, 3D
-//     nearest neighbour), the simulated DTM against the real one (the compare stage's report)
-//     and, with --truth-dtm, the real DTM against a supplied one; plots return_numbers.png and
-//     c2c_distance_cdf.png.
+//  4. The flight geometry over the tile (the real DSM's valid cells): flight lines are the point
+//     source ids holding >= 5 % of the points; heading and speed from GPS time. When the file has
+//     scan angles, each line's nadir track and altitude are fitted to across-track position
+//     against tan(scan angle), and the triangle scanner's amplitude is the widest angle at which
+//     a line sees the tile; else strips tile the extent across the heading (swath = strip, 15 deg
+//     or the 99th percentile of |scan angle|). A pilot run at a fraction of a first-guess pulse
+//     rate measures the first-return density reached over the tile; the survey's rate is
+//     rescaled by target / reached. Single-pixel linear-mode waveform receiver (4 returns); a
+//     radius noise filter removes false alarms.
+//  5. photongate run of that pipeline into OUTDIR/sim/ (the pilot into OUTDIR/pilot/).
+//  6. The comparison over the tile, OUTDIR/replicate_report.json: densities, return numbers,
+//     per class (2, 6, 3-5, other) and per cover (open, low, tall), multiple returns split by
+//     tall (canopy) cells, cloud-to-cloud distances, the simulated DTM against the real one on
+//     the whole tile and on open ground, and, with --truth-dtm, the real DTM against a supplied
+//     one; plots return_numbers.png and c2c_distance_cdf.png.
 #pragma once
 
 #include <filesystem>
