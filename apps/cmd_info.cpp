@@ -227,7 +227,7 @@ int info_detections(const InfoArgs& a) {
     if (cal.empty()) {
         std::cout << "  calibration    none (raw discriminator times)\n";
     } else {
-        std::cout << fmt::format("  calibration    {}: T0 {:.4f} ns (+/- {:.2g} ns over sampling phases)", cal.method,
+        std::cout << fmt::format("  calibration    {}: T0 {:.4f} ns (+/- {:.2g} ns over sampling phases)", detect::calibration_method_name(cal.method),
                                  cal.t0_s * 1e9, cal.t0_phase_sigma_s * 1e9);
         if (!cal.walk_amplitude.empty()) {
             double lo = cal.walk_s.front(), hi = lo;

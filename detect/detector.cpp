@@ -20,8 +20,9 @@ DetectorConfig read_detector(ConfigReader r) {
         c.arming_delay_s = r.seconds("arming_delay_ns", 0.0, Range::closed(0, 1e9), "armed this long after the gate opens").value();
         c.accumulate_pulses = uint32_t(r.integer("accumulate_pulses", 0, Range::closed(0, 1e7),
                                                  "pulses per fire histogram for coincidence processing (0 = none)"));
-        c.calibration = r.choice("calibration", "t0", {"t0", "none"},
-                                 "range calibration: t0 (times from the emitted pulse's centroid) or none (raw)");
+        parse_calibration_method(r.choice("calibration", "t0", {"t0", "none"},
+                                          "range calibration: t0 (times from the emitted pulse's centroid) or none (raw)"),
+                                 c.calibration);
         c.seed = uint64_t(r.integer("seed", 1, Range::closed(0, 9e18), "random seed"));
         c.expected_value = r.boolean("expected_value", false, "noiseless: write the expected fire probabilities");
         return c;
@@ -45,8 +46,9 @@ DetectorConfig read_detector(ConfigReader r) {
     c.cfd_fraction = r.number("cfd_fraction", 0.5, Range::open(0, 1), "constant-fraction level");
     c.max_returns = uint32_t(r.integer("max_returns", 4, Range::closed(1, 255), "returns per pixel per pulse"));
     c.waveform_output = r.boolean("waveform_output", false, "write every digitised waveform");
-    c.calibration = r.choice("calibration", "t0_walk", {"t0_walk", "t0", "none"},
-                             "range calibration: T0 reference and amplitude walk table, T0 only, or none (raw times)");
+    parse_calibration_method(r.choice("calibration", "t0_walk", {"t0_walk", "t0", "none"},
+                                      "range calibration: T0 reference and amplitude walk table, T0 only, or none (raw times)"),
+                             c.calibration);
     c.calibration_shots = uint32_t(r.integer("calibration_shots", 16384, Range::closed(1024, 1e7),
                                              "calibration-target shots behind the walk table"));
     c.seed = uint64_t(r.integer("seed", 1, Range::closed(0, 9e18), "random seed"));

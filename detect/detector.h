@@ -7,6 +7,7 @@
 #include <string>
 #include <variant>
 
+#include "detect/range_calibration.h"
 #include "sim/core/config.h"
 
 namespace photongate::detect {
@@ -23,7 +24,7 @@ struct GeigerConfig {
     double afterpulse_delay_s = 100e-9;  // mean of the exponential delay after re-arming
     double arming_delay_s = 0.0;         // armed this long after the gate opens
     uint32_t accumulate_pulses = 0;      // > 0: per-pixel fire histograms over groups of N pulses
-    std::string calibration = "t0";      // "t0" or "none" (range_calibration.h)
+    CalibrationMethod calibration = CalibrationMethod::kT0;  // kT0 or kNone (range_calibration.h)
     uint64_t seed = 1;
     bool expected_value = false;         // noiseless: pass the means through (debugging)
 };
@@ -44,7 +45,7 @@ struct LinearConfig {
     double cfd_fraction = 0.5;
     uint32_t max_returns = 4;
     bool waveform_output = false;
-    std::string calibration = "t0_walk";  // "t0_walk", "t0" or "none" (range_calibration.h)
+    CalibrationMethod calibration = CalibrationMethod::kT0Walk;  // range_calibration.h
     uint32_t calibration_shots = 16384;   // walk-table shots
     uint64_t seed = 1;
     bool expected_value = false;

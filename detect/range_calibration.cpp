@@ -11,6 +11,24 @@
 
 namespace photongate::detect {
 
+const char* calibration_method_name(CalibrationMethod m) {
+    switch (m) {
+        case CalibrationMethod::kNone: return "none";
+        case CalibrationMethod::kT0: return "t0";
+        case CalibrationMethod::kT0Walk: return "t0_walk";
+    }
+    return "?";
+}
+
+bool parse_calibration_method(std::string_view name, CalibrationMethod& out) {
+    for (CalibrationMethod m : {CalibrationMethod::kNone, CalibrationMethod::kT0, CalibrationMethod::kT0Walk})
+        if (name == calibration_method_name(m)) {
+            out = m;
+            return true;
+        }
+    return false;
+}
+
 EmittedPulse::EmittedPulse(const sim::CubeHeader& h) : t_(h.pulse_cdf_t_s), f_(h.pulse_cdf) {
     if (t_.size() >= 2) {
         lo_ = t_.front(), hi_ = t_.back();
@@ -45,7 +63,7 @@ double RangeCalibration::correction_s(double amplitude) const {
 
 std::string RangeCalibration::to_json() const {
     nlohmann::json j;
-    j["method"] = method;
+    j["method"] = calibration_method_name(method);
     j["t0_s"] = t0_s;
     j["t0_phase_sigma_s"] = t0_phase_sigma_s;
     nlohmann::json walk = nlohmann::json::array();
@@ -62,7 +80,7 @@ std::string RangeCalibration::to_json() const {
 
 void write_calibration(h5::Location& file, const RangeCalibration& c) {
     h5::Location g = file.create_group("calibration");
-    g.write_attr("method", c.method);
+    g.write_attr("method", std::string(calibration_method_name(c.method)));
     g.write_attr("t0_s", c.t0_s);
     g.write_attr("t0_phase_sigma_s", c.t0_phase_sigma_s);
     g.write_attr("shots", int64_t(c.shots));
@@ -82,9 +100,9 @@ RangeCalibration read_calibration(const h5::Location& file) {
     RangeCalibration c;
     if (!file.exists("calibration")) return c;
     const h5::Location g = file.open_group("calibration");
-    c.method = g.attr_string("method");
-    if (c.method != "none" && c.method != "t0" && c.method != "t0_walk")
-        throw InputError(file.file_name(), fmt::format("/calibration @method = \"{}\": must be none, t0 or t0_walk", c.method));
+    const std::string method = g.attr_string("method");
+    if (!parse_calibration_method(method, c.method))
+        throw InputError(file.file_name(), fmt::format("/calibration @method = \"{}\": must be none, t0 or t0_walk", method));
     c.t0_s = g.attr_double("t0_s");
     c.t0_phase_sigma_s = g.attr_double("t0_phase_sigma_s");
     c.shots = uint64_t(g.attr_int("shots"));

@@ -32,6 +32,7 @@
 
 #include <cstdint>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "sim/core/h5.h"
@@ -39,9 +40,16 @@
 
 namespace photongate::detect {
 
+// What the receiver calibration removes: nothing (the raw instrument), the T0 reference, or T0
+// and the amplitude walk table. A closed family; the detector file names it once.
+enum class CalibrationMethod : uint8_t { kNone, kT0, kT0Walk };
+const char* calibration_method_name(CalibrationMethod m);  // "none", "t0", "t0_walk"
+// Parses a name; false if it is none of them.
+bool parse_calibration_method(std::string_view name, CalibrationMethod& out);
+
 // A range calibration as the detections file carries it (/calibration). Plain value.
 struct RangeCalibration {
-    std::string method = "none";   // "none", "t0" or "t0_walk" (detector.h)
+    CalibrationMethod method = CalibrationMethod::kNone;
     double t0_s = 0.0;             // discriminator time of the emitted pulse after its peak
     double t0_phase_sigma_s = 0.0; // spread of that time over the digitizer's sampling phase
     std::vector<double> walk_amplitude;  // table abscissae: measured amplitude (as Detection), increasing
@@ -55,7 +63,7 @@ struct RangeCalibration {
 
     // Time to subtract from a detection's time_s to get its time of flight.
     double correction_s(double amplitude) const;
-    bool empty() const { return method == "none"; }
+    bool empty() const { return method == CalibrationMethod::kNone; }
     // Every field, for `photongate info`, the points sidecar and the run manifest.
     std::string to_json() const;
 };

@@ -131,7 +131,7 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
     if (t0_n == 0) throw Error("internal error: the T0 pick-off gave no detection");
     cal.t0_s = t0_sum / t0_n;
     cal.t0_phase_sigma_s = std::sqrt(std::max(0.0, t0_sum2 / t0_n - cal.t0_s * cal.t0_s));
-    if (cfg.calibration == "t0") {
+    if (cfg.calibration == CalibrationMethod::kT0) {
         cal.basis = fmt::format(
             "T0: the emitted pulse ({}, FWHM {:.4g} ns) through the impulse response, digitizer and {} discriminator, "
             "noiseless, at {:.4g} electrons above baseline, averaged over {} sampling phases",
@@ -236,8 +236,8 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
 RangeCalibration calibrate(const DetectorConfig& cfg, const sim::CubeHeader& cube) {
     if (const auto* g = std::get_if<GeigerConfig>(&cfg)) {
         RangeCalibration cal;
-        if (g->calibration == "none") return cal;
-        cal.method = "t0";
+        if (g->calibration == CalibrationMethod::kNone) return cal;
+        cal.method = CalibrationMethod::kT0;
         cal.t0_s = EmittedPulse(cube).mean_s();
         cal.basis = fmt::format(
             "T0: the energy centroid of the emitted pulse ({}, FWHM {:.4g} ns), the low-flux limit of the first-fire "
@@ -246,7 +246,7 @@ RangeCalibration calibrate(const DetectorConfig& cfg, const sim::CubeHeader& cub
         return cal;
     }
     const auto& l = std::get<LinearConfig>(cfg);
-    if (l.calibration == "none") return RangeCalibration{};
+    if (l.calibration == CalibrationMethod::kNone) return RangeCalibration{};
     return calibrate_linear(l, cube);
 }
 

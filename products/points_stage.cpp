@@ -253,7 +253,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     history["software"] = "photongate points";
     history["input"] = opt.detections.filename().string();
     history["trajectory"] = "reported";
-    history["range_calibration"] = {{"method", cal.method}, {"t0_s", cal.t0_s}, {"walk_entries", cal.walk_amplitude.size()}};
+    history["range_calibration"] = {{"method", detect::calibration_method_name(cal.method)}, {"t0_s", cal.t0_s}, {"walk_entries", cal.walk_amplitude.size()}};
     history["signal_only"] = opt.signal_only;
     history["filters"] = nlohmann::json::array();
     if (opt.first_photon_correction) history["filters"].push_back(first_photon_record);

@@ -47,7 +47,7 @@ LinearConfig fine_receiver(const std::string& discriminator) {
     c.adc_bits = 0;
     c.threshold_sigma = 5;
     c.discriminator = discriminator;
-    c.calibration = "t0";
+    c.calibration = CalibrationMethod::kT0;
     c.seed = 7;
     return c;
 }
@@ -77,7 +77,7 @@ TEST(RangeCalibration, T0OfAGaussianPulseAtTheConstantFractionCrossing) {
         const double k = std::sqrt(2 * std::log(1 / c.cfd_fraction));
         const Waveform w(c, h, k);
         const double expected = LinearApd(c).cfd_delay_s() - w.sigma_w * k;
-        EXPECT_EQ(cal.method, "t0");
+        EXPECT_EQ(cal.method, CalibrationMethod::kT0);
         EXPECT_NEAR(cal.t0_s, expected, 2 * w.interp_bound_s) << "pulse FWHM " << fwhm_ns << " ns";
         EXPECT_LT(cal.t0_s, -0.05 * kNs);  // the pulse makes the CFD fire early: the raw offset
     }
@@ -109,13 +109,13 @@ TEST(RangeCalibration, GeigerT0IsThePulseCentroidAndNoneIsZero) {
     const sim::CubeHeader h = gaussian_cube(2.0 * kNs, 0.1 * kNs);
     GeigerConfig g;
     const RangeCalibration t0 = calibrate(g, h);
-    EXPECT_EQ(t0.method, "t0");
+    EXPECT_EQ(t0.method, CalibrationMethod::kT0);
     EXPECT_NEAR(t0.t0_s, 0.0, 1e-15);
     EXPECT_EQ(t0.correction_s(1.0), t0.t0_s);
-    g.calibration = "none";
+    g.calibration = CalibrationMethod::kNone;
     EXPECT_EQ(calibrate(g, h).correction_s(1.0), 0.0);
     LinearConfig l = fine_receiver("threshold");
-    l.calibration = "none";
+    l.calibration = CalibrationMethod::kNone;
     const RangeCalibration none = calibrate(l, h);
     EXPECT_TRUE(none.empty());
     EXPECT_EQ(none.correction_s(1234.0), 0.0);
@@ -132,10 +132,10 @@ TEST(RangeCalibration, WalkTableRemovesTheWalkOfFreshShots) {
         c.sample_period_s = 0.5 * kNs;
         c.adc_bits = 12;
         c.discriminator = disc;
-        c.calibration = "t0_walk";
+        c.calibration = CalibrationMethod::kT0Walk;
         c.calibration_shots = 16384;
         const RangeCalibration cal = calibrate(c, h);
-        ASSERT_EQ(cal.method, "t0_walk");
+        ASSERT_EQ(cal.method, CalibrationMethod::kT0Walk);
         ASSERT_GE(cal.walk_amplitude.size(), 32u);
         ASSERT_GT(cal.shots_detected, cal.shots / 2);
 
@@ -209,7 +209,7 @@ TEST(RangeCalibration, WalkTableRemovesTheWalkOfFreshShots) {
 
 TEST(RangeCalibration, CorrectionInterpolatesInLogAmplitudeAndClampsAtTheEnds) {
     RangeCalibration c;
-    c.method = "t0_walk";
+    c.method = CalibrationMethod::kT0Walk;
     c.t0_s = 1.0;
     c.walk_amplitude = {10, 100, 1000};
     c.walk_s = {0.0, 2.0, 4.0};
