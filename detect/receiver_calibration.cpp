@@ -20,6 +20,7 @@ constexpr int kT0Phases = 256;             // sub-sample phases the T0 pick-off 
 constexpr int kWalkEntries = 64;           // at most this many table entries
 constexpr uint32_t kMinShotsPerEntry = 64;
 constexpr double kPickoffThresholds = 1000;  // T0 amplitude without an ADC, in thresholds
+constexpr double kBrightestWithoutAdc = 1e7;    // without an ADC: up to 1e7 thresholds
 constexpr double kBrightestOverFullScale = 16;  // walk shots reach 16× the ADC's full scale (clipped)
 constexpr double kNearThreshold = 20;        // half the walk shots lie below this many thresholds
 constexpr uint64_t kCalibrationSeedSalt = 0xCA1B4A7E5EEDull;
@@ -145,7 +146,7 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
     shot_cfg.waveform_output = false;
     const LinearApd shooter(shot_cfg);
     const double lo_e = 0.5 * floor_e;
-    const double hi_e = full_scale_e > 0 ? kBrightestOverFullScale * full_scale_e : kPickoffThresholds * floor_e * 10;
+    const double hi_e = full_scale_e > 0 ? kBrightestOverFullScale * full_scale_e : kBrightestWithoutAdc * floor_e;
     const uint32_t n_shots = cfg.calibration_shots;
     std::vector<Shot> shots(n_shots);
     std::vector<uint8_t> detected(n_shots, 0);

@@ -1,0 +1,117 @@
+#!/usr/bin/python3
+"""The peer survey of issue 11, item 6(f): single-pixel linear mode, 500 m above a flat plane and
+a plane tilted 20 degrees across track (rho = 0.5), oscillating mirror +-20 deg at 50 Hz, 100 kHz
+PRF at 50 m/s, 0.3 mrad divergence, 4 ns pulse, 1064 nm, 0.15 m aperture, noise-free detector.
+
+Runs simulate -> detect -> points with the calibrated receiver (the default) for each plane and
+prints one JSON line per plane: wall time per stage, file sizes, and the range and height error
+of every pulse's strongest return against the known plane (mean, std, RMSE, and by incidence).
+
+  /usr/bin/python3 tests/bench/peer_survey.py [--seconds 10] [--threads 2] [--discriminator peak]
+
+Not part of the test run (a benchmark: it reports, it does not judge).
+"""
+import argparse, json, math, os, subprocess, sys, tempfile, time
+
+import h5py
+import numpy as np
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+PG = os.path.join(ROOT, "build", "release", "apps", "photongate")
+C = 299792458.0
+
+
+def scene(tilt_deg, seconds):
+    t = math.radians(tilt_deg)
+    return {
+        "scene": {"origin": {"lat_deg": 43.0, "lon_deg": -81.0, "h_m": 300.0},
+                  "geometry": [{"type": "plane", "point_enu_m": [0, 0, 0], "normal_enu": [0, math.sin(t), math.cos(t)],
+                                "half_size_m": 1200, "material": "ground"}],
+                  "materials": {"ground": {"brdf": "lambertian", "reflectance": 0.5}}},
+        "instrument": {"source": {"wavelength_nm": 1064, "pulse_energy_uj": 10, "pulse_shape": "gaussian",
+                                  "pulse_fwhm_ns": 4.0, "beam_profile": "gaussian", "divergence_mrad": 0.3,
+                                  "prf_hz": 100000},
+                       "receiver": {"aperture_diameter_m": 0.15, "optics_transmission": 0.8,
+                                    "focal_plane": {"rows": 1, "cols": 1, "ifov_urad": 600}},
+                       "gate": {"mode": "range_tracking", "window_ns": 400, "delta_ns": 0.25}},
+        "platform": {"flight_lines": [{"start_enu_m": [-250, 0, 500], "heading_deg": 90, "speed_mps": 50,
+                                       "length_m": 50 * seconds + 1}],
+                     "mount": {"type": "triangle", "amplitude_deg": 20, "scan_rate_hz": 50, "phase_deg": 0}},
+        "tasks": [{"start_s": 0.0, "stop_s": seconds}],
+        "simulation": {"photons_per_pulse": 100, "seed": 1},
+    }
+
+
+def detector(discriminator):
+    return {"mode": "linear", "quantum_efficiency": 0.38, "dark_count_rate_hz": 0, "gain": 100, "excess_noise_k": 0.02,
+            "impulse_response_fwhm_ns": 2.0, "thermal_noise_electrons": 10, "sample_period_ns": 1.0, "adc_bits": 0,
+            "threshold_sigma": 8, "discriminator": discriminator, "max_returns": 1, "seed": 1}
+
+
+def run(args, cwd):
+    t0 = time.monotonic()
+    subprocess.run([PG] + args, cwd=cwd, check=True, stdout=subprocess.DEVNULL)
+    return time.monotonic() - t0
+
+
+def range_errors(det_path, tilt_deg):
+    f = h5py.File(det_path, "r")
+    d, p = f["detections"], f["pulses"]
+    t, amp, pulse = d["time_s"][:], d["amplitude"][:].astype(float), d["pulse"][:]
+    cal = f["calibration"]
+    corr = np.full_like(t, cal.attrs["t0_s"])
+    if "walk_amplitude" in cal:
+        wa, ws = cal["walk_amplitude"][:], cal["walk_s"][:]
+        corr += np.interp(np.log(np.clip(amp, wa[0], wa[-1])), np.log(wa), ws)
+    tof = t - corr
+    los = f["focal_plane/los_rx"][:].reshape(-1, 3)[0]
+    rx = p["receiver_position_enu_m"][:][pulse]
+    q = p["receiver_q_enu_from_rx"][:][pulse]
+    w, u = q[:, 0], q[:, 1:4]
+    tt = 2 * np.cross(u, np.broadcast_to(los, u.shape))
+    ray = los + w[:, None] * tt + np.cross(u, tt)
+    n = np.array([0.0, math.sin(math.radians(tilt_deg)), math.cos(math.radians(tilt_deg))])
+    r_true = -(rx @ n) / (ray @ n)
+    r_meas = 0.5 * C * tof
+    e_range = r_meas - r_true
+    e_height = -(e_range * (ray @ n))  # along the plane normal: a long range puts the point below
+    incidence = np.degrees(np.arccos(np.abs(ray @ n)))
+    return e_range, e_height, incidence
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seconds", type=float, default=10.0)
+    ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--discriminator", default="peak")
+    a = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        json.dump(detector(a.discriminator), open(os.path.join(tmp, "det.json"), "w"))
+        for tilt in (0.0, 20.0):
+            json.dump(scene(tilt, a.seconds), open(os.path.join(tmp, "scene.json"), "w"))
+            ts = run(["simulate", "scene.json", "-o", "cube.h5", "--threads", str(a.threads), "--quiet", "--overwrite"], tmp)
+            td = run(["detect", "cube.h5", "--detector", "det.json", "-o", "det.h5", "--threads", str(a.threads),
+                      "--quiet", "--overwrite"], tmp)
+            tp = run(["points", "det.h5", "-o", "points.las", "--quiet", "--overwrite"], tmp)
+            er, eh, inc = range_errors(os.path.join(tmp, "det.h5"), tilt)
+            sizes = {k: os.path.getsize(os.path.join(tmp, k)) for k in ("cube.h5", "det.h5", "points.las")}
+            by_inc = []
+            for lo in range(0, 45, 5):
+                m = (inc >= lo) & (inc < lo + 5)
+                if m.sum() > 10:
+                    by_inc.append({"incidence_deg": [lo, lo + 5], "n": int(m.sum()), "mean_range_error_m": float(er[m].mean()),
+                                   "std_range_error_m": float(er[m].std())})
+            print(json.dumps({"bench": "peer_survey", "tilt_deg": tilt, "discriminator": a.discriminator,
+                              "pulses": int(a.seconds * 100000), "points": int(len(er)), "threads": a.threads,
+                              "wall_s": {"simulate": ts, "detect": td, "points": tp, "total": ts + td + tp},
+                              "bytes": sizes, "bytes_total": sum(sizes.values()),
+                              "range_error_m": {"mean": float(er.mean()), "std": float(er.std()),
+                                                "rmse": float(np.sqrt((er ** 2).mean()))},
+                              "height_error_m": {"mean": float(eh.mean()), "std": float(eh.std()),
+                                                 "rmse": float(np.sqrt((eh ** 2).mean()))},
+                              "by_incidence": by_inc}))
+            sys.stdout.flush()
+
+
+if __name__ == "__main__":
+    main()
