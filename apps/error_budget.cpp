@@ -14,7 +14,6 @@
 
 #include "detect/apd_linear.h"
 #include "detect/first_fire.h"
-#include "detect/receiver_calibration.h"
 #include "products/first_photon.h"
 #include "products/georef.h"
 #include "products/raster_io.h"
@@ -192,7 +191,7 @@ std::optional<RealisedDemError> realised_dem_error(const sim::CubeHeader& h, con
 ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const std::filesystem::path& dem_tif,
                                  const sim::SimConfig& simcfg, const detect::DetectorConfig& detector,
                                  const products::DemOptions& dem, const std::optional<std::filesystem::path>& truth,
-                                 bool first_photon_corrected) {
+                                 const detect::RangeCalibration& calibration, bool first_photon_corrected) {
     const sim::CubeReader cube(cube_path);
     const sim::CubeHeader& h = cube.header();
     const double delta = h.gate_delta_s;
@@ -212,9 +211,7 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
         c.expected_value = true;
         noiseless.emplace(c);
     }
-    // The receiver calibration the detect stage writes and points applies (the same table: it is
-    // deterministic for the detector's seed), so the offsets here are the calibrated ones.
-    const detect::RangeCalibration calibration = detect::calibrate(detector, h);
+    const double pulse_centroid_s = detect::EmittedPulse(h).mean_s();
     std::vector<float> wave_in;
     std::vector<double> events;  // Geiger: primary events per bin of one pixel
     std::optional<products::FirstFireModel> first_photon_model;
@@ -281,6 +278,10 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
             }
             if (sum < 1e-9) continue;
             const double tbar = st / sum;
+            // The surface's round-trip time: the cube's times are after the pulse's peak, so a
+            // return's centroid lies the emitted pulse's own centroid later (0 for symmetric
+            // pulses); T0 removes that in the points stage.
+            const double t_surface = tbar - pulse_centroid_s;
             // Spread of the return inside the bins: bin-centre variance + Δ²/12 for the
             // position inside each bin.
             const double s2 = std::max(0.0, st2 / sum - tbar * tbar) + delta * delta / 12.0;
@@ -292,7 +293,7 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                 const detect::FirstFireMoments ff = detect::first_fire_moments(events, delta);
                 if (ff.p_fire < 1e-12) continue;
                 weight = ff.p_fire;
-                t_bias = ff.mean_s - calibration.t0_s - tbar;
+                t_bias = ff.mean_s - calibration.t0_s - t_surface;
                 if (first_photon_model) {
                     double mu = 0;
                     for (double e : events) mu += e;
@@ -324,7 +325,7 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                 noiseless->detect(pin, found, lstats, nullptr, scratch);
                 double best = std::numeric_limits<double>::infinity();
                 for (const auto& d : found) {
-                    const double e = d.time_s - calibration.correction_s(d.amplitude) - tbar;
+                    const double e = d.time_s - calibration.correction_s(d.amplitude) - t_surface;
                     if (std::abs(e) < std::abs(best)) best = e;
                 }
                 if (std::isfinite(best)) t_bias = best;
@@ -354,7 +355,7 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
             }
             const glm::dvec3 u = g.q_enu_from_rx * cube.los_rx()[i];
             const double cos_t = std::max(1e-6, -u.z);
-            const double R = kHalfC * (rec.gate_start_s + tbar);
+            const double R = kHalfC * (rec.gate_start_s + t_surface);
             double vn = pos_up_sigma * pos_up_sigma, nb = nav.position_bias_m.z;
             double vn_white = nav.position_sigma_m.z * nav.position_sigma_m.z;
             const double bias_att[3] = {nav.attitude_bias_rad.x, nav.attitude_bias_rad.y, nav.attitude_bias_rad.z};

@@ -46,6 +46,7 @@
 #include <vector>
 
 #include "detect/detector.h"
+#include "detect/range_calibration.h"
 #include "products/dem.h"
 #include "sim/sim_config.h"
 
@@ -71,7 +72,8 @@ struct ErrorBudget {
     uint64_t pixel_pulses = 0, pulses_used = 0;
     std::string model;                  // how the DEM figure was computed, or why it was not
     // This run, on its own terrain (with a truth DEM): the navigation errors it realised, the
-    // ranging errors and the truth surface under the points, gridded as the DEM stage does; the
+    // ranging errors and the truth surface under the points, gridded with the DEM's method and
+    // resolution; the
     // band spans the linear discriminator's noiseless-vs-noisy offset (× [0.75, 1]).
     double run_rmse_m = 0.0, run_bias_m = 0.0, run_band_low_m = 0.0, run_band_high_m = 0.0;
     uint64_t run_cells = 0, run_ground_points = 0, run_non_ground_points = 0;
@@ -80,6 +82,8 @@ struct ErrorBudget {
     std::string to_text() const;
 };
 
+// calibration: the receiver calibration the points were corrected with (the detections file's
+// /calibration), so the budget's offsets are the calibrated ones by construction.
 // first_photon_corrected: the points stage removed the Geiger first-photon bias
 // (products/first_photon.h); the budget then takes the correction as exact at each pixel-pulse's
 // true μ (what the correction estimates; docs/calibration.md gives its measured error).
@@ -88,6 +92,6 @@ struct ErrorBudget {
 ErrorBudget compute_error_budget(const std::filesystem::path& cube, const std::filesystem::path& dem_tif,
                                  const sim::SimConfig& sim, const detect::DetectorConfig& detector,
                                  const products::DemOptions& dem, const std::optional<std::filesystem::path>& truth,
-                                 bool first_photon_corrected = false);
+                                 const detect::RangeCalibration& calibration, bool first_photon_corrected = false);
 
 }  // namespace photongate::app

@@ -5,6 +5,8 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <glm/common.hpp>
+#include <glm/exponential.hpp>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <sys/file.h>
@@ -19,8 +21,6 @@
 #include "detect/range_calibration.h"
 #include "sim/core/h5.h"
 #include "sim/sim_records.h"
-#include <glm/common.hpp>
-#include <glm/exponential.hpp>
 #include "products/compare_stage.h"
 #include "products/las_io.h"
 #include "products/raster_io_raster.h"
@@ -80,7 +80,8 @@ products::PointsOptions read_points_section(std::optional<ConfigReader> r) {
     o.signal_only = r->boolean("signal_only", false, "keep only detections whose truth label is signal");
     o.first_photon_correction = r->boolean("first_photon_correction", false,
                                            "Geiger mode: correct first fires for the first-photon bias from each pixel's fire statistics");
-    o.first_photon_window_pulses = uint32_t(r->integer("first_photon_window_pulses", 64, Range::closed(1, 1e6),
+    o.first_photon_window_pulses = uint32_t(r->integer("first_photon_window_pulses", int64_t(o.first_photon_window_pulses),
+                                                       Range::closed(1, products::kMaxFirstPhotonWindowPulses),
                                                        "consecutive pulses per pixel statistics window of the first-photon correction"));
     if (auto d = r->optional_child("denoise", "density noise filter (class 7): {\"auto\": true} or radius_m + min_neighbors")) {
         o.denoise_auto = d->boolean("auto", false, "derive radius and neighbour count from the detector's noise rate (Geiger mode)");
@@ -437,6 +438,9 @@ Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& se
     in.scene_doc->finish();
     in.detector = detect::read_detector(in.detector_doc->root());
     in.detector_doc->finish();
+    if (in.points.first_photon_correction && !std::holds_alternative<detect::GeigerConfig>(in.detector))
+        throw ConfigError(file.string(), "points.first_photon_correction", "true",
+                          std::string("is for Geiger-mode detectors; the detector is ") + detect::mode_name(in.detector));
     if (!truth) truth = scene_truth_dem(in.sim);
     if (truth) {
         if (!fs::is_regular_file(*truth, ec))
@@ -614,6 +618,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
             manifest.write();  // the dem entry first: a failing budget must not cost the stage
             try {
                 summary.budget = compute_error_budget(dir / "cube.h5", dir / "dem.tif", in.sim, in.detector, in.dem, in.truth,
+                                                      detect::read_calibration(h5::File::open(dir / "detections.h5")),
                                                       in.points.first_photon_correction);
                 m["error_budget"] = json::parse(summary.budget->to_json());
             } catch (const std::exception& e) {

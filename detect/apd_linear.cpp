@@ -106,7 +106,7 @@ LinearApd::LinearApd(const LinearConfig& c) : cfg_(c) {
         lsb_e_ = cfg_.adc_lsb_electrons > 0         ? cfg_.adc_lsb_electrons
                  : cfg_.thermal_noise_electrons > 0 ? cfg_.thermal_noise_electrons / 4
                                                     : cfg_.gain / 16;
-        if (!cfg_.expected_value) clip_e_ = (std::ldexp(1.0, cfg_.adc_bits) - 1) * lsb_e_ * 15.0 / 16.0;
+        clip_e_ = (std::ldexp(1.0, cfg_.adc_bits) - 1) * lsb_e_ * 15.0 / 16.0;
     }
 
     const double period_s = cfg_.sample_period_s;
@@ -325,6 +325,9 @@ void LinearApd::detect(const PixelInput& in, std::vector<Detection>& out, Linear
     const double baseline_e = baseline_electrons(in.background_hz);
     if (cfg_.expected_value) {
         deposit_expected(in, wave);
+        // The ADC's range without its noise and steps, so a noiseless return clips as a real one.
+        if (clip_e_ > 0)
+            for (double& x : wave) x = std::clamp(x, baseline_e - clip_e_ / 15, baseline_e + clip_e_);
     } else {
         Rng rng(cfg_.seed, in.pulse, RngStream::kDetector, uint64_t(in.row) * 65536 + in.col);
         deposit_sampled(in, rng, wave);
@@ -366,14 +369,14 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
         // width in samples with the neighbours' fractions of A_clip (monotone in the true height,
         // so the walk table resolves saturated returns too), and the peak is the plateau's middle.
         bool clipped = false;
+        int64_t clip_first = peak, clip_last = peak;  // the clipped plateau
         if (clip_e_ > 0 && amplitude_e >= clip_e_ - 0.5 * lsb_e_) {
-            int64_t a = peak, b = peak;
-            while (a > run_begin && v(a - 1) >= clip_e_ - 0.5 * lsb_e_) --a;
-            while (b < run_end && v(b + 1) >= clip_e_ - 0.5 * lsb_e_) ++b;
-            const double left = a > 0 ? std::max(0.0, v(a - 1)) / clip_e_ : 0.0;
-            const double right = b + 1 < n ? std::max(0.0, v(b + 1)) / clip_e_ : 0.0;
-            amplitude_e = clip_e_ * (1.0 + double(b - a) + left + right);
-            peak = (a + b) / 2;
+            while (clip_first > run_begin && v(clip_first - 1) >= clip_e_ - 0.5 * lsb_e_) --clip_first;
+            while (clip_last < run_end && v(clip_last + 1) >= clip_e_ - 0.5 * lsb_e_) ++clip_last;
+            const double left = clip_first > 0 ? std::max(0.0, v(clip_first - 1)) / clip_e_ : 0.0;
+            const double right = clip_last + 1 < n ? std::max(0.0, v(clip_last + 1)) / clip_e_ : 0.0;
+            amplitude_e = clip_e_ * (double(clip_last - clip_first + 1) + left + right);
+            peak = (clip_first + clip_last) / 2;
             clipped = true;
         }
 
@@ -401,11 +404,7 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
             }
             case Timing::kPeak:
                 if (clipped) {
-                    // The plateau's middle: samples a..b clipped, found again from the peak.
-                    int64_t a = peak, b = peak;
-                    while (a > run_begin && v(a - 1) >= clip_e_ - 0.5 * lsb_e_) --a;
-                    while (b < run_end && v(b + 1) >= clip_e_ - 0.5 * lsb_e_) ++b;
-                    time_s = centre_s(0.5 * double(a + b));
+                    time_s = centre_s(0.5 * double(clip_first + clip_last));  // the plateau's middle
                 } else if (peak > 0 && peak + 1 < n) {
                     const double l = v(peak - 1), c = v(peak), r = v(peak + 1);
                     const double curvature = l - 2 * c + r;

@@ -48,15 +48,15 @@
 //         calibrated with), so its times refer to the pulse peak like the others.
 //     "peak": vertex of the parabola through the highest sample and its neighbours (within ±T/2).
 //     Amplitude = A (electrons above baseline). A return clipped at the top ADC code (A_clip =
-//     15/16 of full scale above the baseline) reports A_clip·(1 + L) instead, L its clipped
-//     width in samples plus its two neighbours' fractions of A_clip (monotone in the true
-//     height, for the walk table), "peak" takes the plateau's middle and "constant_fraction"
+//     15/16 of full scale above the baseline) reports A_clip·(n + f₋ + f₊) instead, n its
+//     clipped samples and f₋, f₊ its two neighbours' fractions of A_clip (monotone in the true
+//     height, for the walk table); "peak" takes the plateau's middle and "constant_fraction"
 //     the fraction of A_clip. The earliest max_returns runs are kept.
 //  6. Label: the expected primary electrons from signal (Σ η s_k), background (ηb·len) and dark
 //     (d·len) over the run's time span widened by one FWHM each side (bins weighted by overlap);
 //     the largest wins, and if their sum is below 0.1 electron the return is Label::kThermal.
 //  7. expected_value: x_j is the mean (λ_k M spread by h): no Poisson, gain, amplifier noise or
-//     ADC; thresholded with the same σ_n.
+//     ADC steps, but clipped to the ADC's range as step 4 would; thresholded with the same σ_n.
 //
 // All randomness of one pixel and pulse comes from Rng(seed, pulse, RngStream::kDetector,
 // row·65536 + col), drawn in a fixed order (bins, then samples): results do not depend on threads.
@@ -106,6 +106,8 @@ class LinearApd {
     uint32_t samples(const PixelInput& in) const;
     const LinearConfig& config() const { return cfg_; }
     double adc_lsb_electrons() const { return lsb_e_; }
+    // A sample at the top ADC code, above the baseline (15/16 of full scale); 0 without an ADC.
+    double clip_electrons() const { return clip_e_; }
     // Delay added to the constant-fraction crossing (s).
     double cfd_delay_s() const { return cfd_delay_s_; }
 

@@ -91,7 +91,11 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
     noiseless.expected_value = true;
     noiseless.max_returns = 1;
     const LinearApd ideal(noiseless);
-    // Amplitude per photon at the detector: the noiseless peak of a bright return, over phases.
+    // Amplitude per photon at the detector: the noiseless peak of a bright return, over phases
+    // (without the ADC's range, which the probe would overrun).
+    LinearConfig unclipped = noiseless;
+    unclipped.adc_bits = 0;
+    const LinearApd probe(unclipped);
     std::vector<float> bins;
     std::vector<Detection> found;
     LinearStats stats;
@@ -102,19 +106,19 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
         const double tau = gate.arrival_s + gate.phase_span_s * (j + 0.5) / 16;
         target_return(pulse, kProbePhotons, tau, gate.bin_s, gate.n_bins, bins);
         found.clear();
-        ideal.detect(pixel_input(gate, 0, bins), found, stats, nullptr, scratch);
+        probe.detect(pixel_input(gate, 0, bins), found, stats, nullptr, scratch);
         if (!found.empty()) amp_per_photon += double(found.front().amplitude) / kProbePhotons / 16;
     }
     if (!(amp_per_photon > 0))
-        throw ConfigError("detector: the receiver gives no signal (quantum_efficiency 0?): it cannot be calibrated; "
-                          "set \"calibration\": \"none\"");
+        throw ConfigError(fmt::format("detector.calibration = \"{}\": the receiver gives no signal (quantum_efficiency = {}): "
+                                      "it cannot be calibrated; use \"none\"",
+                                      calibration_method_name(cfg.calibration), cfg.quantum_efficiency));
 
     const LinearApd model(cfg);
     const double threshold_e = cfg.threshold_sigma * model.noise_sigma_electrons(0.0);
-    const double full_scale_e =
-        cfg.adc_bits > 0 ? (std::ldexp(1.0, cfg.adc_bits) - 1) * model.adc_lsb_electrons() * 15.0 / 16.0 : 0.0;
+    const double clip_e = model.clip_electrons();  // 0 without an ADC
     const double floor_e = std::max(threshold_e, amp_per_photon);
-    const double pickoff_e = full_scale_e > 0 ? full_scale_e / 2 : kPickoffThresholds * floor_e;
+    const double pickoff_e = clip_e > 0 ? clip_e / 2 : kPickoffThresholds * floor_e;
 
     // T0: the emitted pulse through the chain at the pick-off amplitude, over sampling phases.
     double t0_sum = 0, t0_sum2 = 0;
@@ -146,7 +150,7 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
     shot_cfg.waveform_output = false;
     const LinearApd shooter(shot_cfg);
     const double lo_e = 0.5 * floor_e;
-    const double hi_e = full_scale_e > 0 ? kBrightestOverFullScale * full_scale_e : kBrightestWithoutAdc * floor_e;
+    const double hi_e = clip_e > 0 ? kBrightestOverFullScale * clip_e : kBrightestWithoutAdc * floor_e;
     const uint32_t n_shots = cfg.calibration_shots;
     std::vector<Shot> shots(n_shots);
     std::vector<uint8_t> detected(n_shots, 0);
@@ -177,9 +181,9 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
     cal.shots = n_shots;
     cal.shots_detected = used.size();
     if (used.size() < 2 * kMinShotsPerEntry)
-        throw ConfigError(fmt::format("detector: only {} of {} calibration shots were detected; raise calibration_shots "
-                                      "or set \"calibration\": \"t0\"",
-                                      used.size(), n_shots));
+        throw ConfigError(fmt::format("detector.calibration_shots = {}: only {} calibration shots were detected, at least {} "
+                                      "are needed; raise it or set detector.calibration to \"t0\"",
+                                      n_shots, used.size(), 2 * kMinShotsPerEntry));
     std::sort(used.begin(), used.end(), [](const Shot& a, const Shot& b) { return a.amplitude < b.amplitude; });
     const size_t per_entry = std::max<size_t>(kMinShotsPerEntry, (used.size() + kWalkEntries - 1) / kWalkEntries);
     for (size_t first = 0; first < used.size();) {
@@ -190,7 +194,7 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
         const double n = double(last - first);
         const double mean = st / n;
         const double amp = sa / n;
-        // Saturated shots share one amplitude: merge entries that would not increase.
+        // Entries whose mean amplitude would not increase (equal measured amplitudes): merged.
         if (!cal.walk_amplitude.empty() && !(amp > cal.walk_amplitude.back())) {
             const double n_prev = cal.walk_shots.back();
             const double tot = n_prev + n;
