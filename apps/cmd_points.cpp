@@ -17,7 +17,7 @@ struct PointsArgs {
     int64_t denoise_min_neighbors = 2;
     bool denoise_auto = false;
     bool first_photon = false;
-    int64_t first_photon_window = 64;
+    int64_t first_photon_window = products::PointsOptions{}.first_photon_window_pulses;
     double denoise_target_survival = products::PointsOptions{}.denoise_target_survival;
     double denoise_signal_keep = products::PointsOptions{}.denoise_signal_keep;
     bool ground = false;
@@ -72,8 +72,9 @@ int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
             throw UsageError(fmt::format("--ground-slope {}: must be in (0, 100]", a.ground_slope));
         opt.ground = products::GroundParams{a.ground_cell, a.ground_window, a.ground_slope, a.ground_initial, a.ground_max, false};
     }
-    if (a.first_photon_window < 1 || a.first_photon_window > 1000000)
-        throw UsageError(fmt::format("--first-photon-window {}: must be in [1, 1e6] pulses", a.first_photon_window));
+    if (a.first_photon_window < 1 || a.first_photon_window > products::kMaxFirstPhotonWindowPulses)
+        throw UsageError(fmt::format("--first-photon-window {}: must be in [1, {}] pulses", a.first_photon_window,
+                                     products::kMaxFirstPhotonWindowPulses));
     opt.first_photon_correction = a.first_photon;
     opt.first_photon_window_pulses = uint32_t(a.first_photon_window);
     if (a.thin_voxel < 0 || a.thin_voxel > 1e4) throw UsageError(fmt::format("--thin-voxel {}: must be in [0, 1e4] (0 = off)", a.thin_voxel));

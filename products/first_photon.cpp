@@ -5,6 +5,7 @@
 #include <limits>
 
 #include "detect/first_fire.h"
+#include "sim/core/check.h"
 
 namespace photongate::products {
 namespace {
@@ -13,7 +14,7 @@ constexpr int kMuGrid = 281;            // log-spaced μ from 1e-3 to 1e4
 constexpr double kLogMuLo = -3.0, kLogMuHi = 4.0;
 constexpr int kPhases = 16;             // arrival phases within a bin
 constexpr double kOutlierSigmas = 5.0;  // spread estimate: robust clip
-constexpr size_t kMaxSpreadSamples = 50000;  // per pixel
+constexpr uint64_t kMaxSpreadSamples = 4096;  // pulses sampled for each pixel's spread
 constexpr double kMinSpreadSamples = 30;
 
 double median(std::vector<double>& v) {
@@ -69,8 +70,55 @@ double FirstFireModel::mu_from_sigma(double s) const {
     return std::pow(10.0, kLogMuHi);
 }
 
+namespace {
+
+// Each pixel's spread stencil: its fire time less a slope-cancelling combination Σ w_j t_j of
+// neighbours, fixed by its place in the array: the mean of its four neighbours inside, the mean
+// of the two along the edge on an edge, the mean of its two neighbours at a corner.
+// var(d) = s_p² + Σ w_j² s_j².
+struct Stencil {
+    std::vector<std::pair<uint32_t, double>> terms;  // (pixel, weight)
+};
+
+std::vector<Stencil> spread_stencils(uint32_t rows, uint32_t cols) {
+    std::vector<Stencil> st(size_t(rows) * cols);
+    auto idx = [&](uint32_t r, uint32_t c) { return r * cols + c; };
+    for (uint32_t r = 0; r < rows; ++r)
+        for (uint32_t c = 0; c < cols; ++c) {
+            auto& t = st[idx(r, c)].terms;
+            const bool inner_r = r > 0 && r + 1 < rows, inner_c = c > 0 && c + 1 < cols;
+            if (inner_r && inner_c) {
+                t = {{idx(r - 1, c), 0.25}, {idx(r + 1, c), 0.25}, {idx(r, c - 1), 0.25}, {idx(r, c + 1), 0.25}};
+            } else if (inner_c) {
+                t = {{idx(r, c - 1), 0.5}, {idx(r, c + 1), 0.5}};
+            } else if (inner_r) {
+                t = {{idx(r - 1, c), 0.5}, {idx(r + 1, c), 0.5}};
+            } else if (rows >= 2 && cols >= 2) {
+                // A corner: the mean of its two neighbours. It leaves half of the terrain's slope
+                // along the diagonal in d (a second difference would cancel it but weights the
+                // neighbours' own spread by 4 + 1); over a pixel's spacing that is small against
+                // the first-fire spread (docs/calibration.md).
+                t = {{idx(r == 0 ? 1 : r - 1, c), 0.5}, {idx(r, c == 0 ? 1 : c - 1), 0.5}};
+            }
+        }
+    return st;
+}
+
+// The pixel's first fire of each pulse (NaN where it did not fire), from the pulse's detections.
+void first_fires(const detect::DetectionsReader& det, uint64_t pulse, std::vector<double>& t) {
+    const sim::CubeHeader& h = det.cube_header();
+    const auto& all = det.detections();
+    const sim::PulseRecord& r = det.pulses()[pulse];
+    std::fill(t.begin(), t.end(), std::nan(""));
+    for (uint64_t j = r.span_start; j < r.span_start + r.span_count && j < all.size(); ++j)
+        if (all[j].return_number == 1 && all[j].pulse == pulse) t[size_t(all[j].row) * h.cols + all[j].col] = all[j].time_s;
+}
+
+}  // namespace
+
 FirstPhotonResult first_photon_correction(const detect::DetectionsReader& det, const GeigerNoiseParams& rates,
                                           const std::vector<float>& background, uint32_t window_pulses) {
+    PG_CHECK_OP(window_pulses, >, 0u);
     const sim::CubeHeader& h = det.cube_header();
     const FirstFireModel model(detect::EmittedPulse(h), h.gate_delta_s, rates.jitter_s);
     const uint32_t n_px = h.rows * h.cols;
@@ -81,99 +129,107 @@ FirstPhotonResult first_photon_correction(const detect::DetectionsReader& det, c
     FirstPhotonResult res;
     res.window_pulses = window_pulses;
     res.correction_s.assign(all.size(), 0.0);
+    std::vector<double> t(n_px);
 
-    // Fires per (window, pixel) and the expected noise events there.
-    const uint64_t n_windows = (n_pulses + window_pulses - 1) / window_pulses;
-    std::vector<uint32_t> fired(n_windows * n_px, 0);
-    std::vector<double> noise_mu(n_windows * n_px, 0.0);
-    for (const auto& d : all)
-        if (d.return_number == 1) ++fired[(d.pulse / window_pulses) * n_px + d.row * h.cols + d.col];
-    for (uint64_t p = 0; p < n_pulses; ++p)
+    // Pass 1: each pixel's fire-time spread, from up to kMaxSpreadSamples pulses spread over the
+    // file; then s_p² = var(d_p) − Σ w_j² s_j², solved by fixed-point iteration (neighbours of
+    // different strength, e.g. towards the beam's centre, have different s).
+    const std::vector<Stencil> stencils = spread_stencils(h.rows, h.cols);
+    const uint64_t stride = std::max<uint64_t>(1, n_pulses / kMaxSpreadSamples);
+    std::vector<std::vector<float>> spread(n_px);
+    for (uint64_t p = 0; p < n_pulses; p += stride) {
+        first_fires(det, p, t);
         for (uint32_t i = 0; i < n_px; ++i) {
-            const double b = background.empty() ? 0.0 : background[p * n_px + i];
-            noise_mu[(p / window_pulses) * n_px + i] += (eff * b + rates.dark_count_rate_hz) * armed_s;
+            if (std::isnan(t[i]) || stencils[i].terms.empty()) continue;
+            double d = t[i];
+            for (const auto& [j, w] : stencils[i].terms) d -= w * t[j];
+            if (!std::isnan(d)) spread[i].push_back(float(d));
         }
-
-    // The fire-time spread per pixel: its time less the mean of its fired 4-neighbours.
-    std::vector<std::vector<double>> spread(n_px);
-    std::vector<std::vector<double>> inv_k(n_px);
-    std::vector<double> t_first(n_px);
-    const double nan = std::numeric_limits<double>::quiet_NaN();
-    for (uint64_t p = 0; p < n_pulses; ++p) {
-        std::fill(t_first.begin(), t_first.end(), nan);
-        const sim::PulseRecord& r = det.pulses()[p];
-        for (uint64_t j = r.span_start; j < r.span_start + r.span_count && j < all.size(); ++j)
-            if (all[j].return_number == 1) t_first[all[j].row * h.cols + all[j].col] = all[j].time_s;
-        for (uint32_t row = 0; row < h.rows; ++row)
-            for (uint32_t col = 0; col < h.cols; ++col) {
-                const uint32_t i = row * h.cols + col;
-                if (std::isnan(t_first[i]) || spread[i].size() >= kMaxSpreadSamples) continue;
-                double sum = 0;
-                int k = 0;
-                auto add = [&](uint32_t rr, uint32_t cc) {
-                    const double t = t_first[rr * h.cols + cc];
-                    if (!std::isnan(t)) sum += t, ++k;
-                };
-                if (row > 0) add(row - 1, col);
-                if (row + 1 < h.rows) add(row + 1, col);
-                if (col > 0) add(row, col - 1);
-                if (col + 1 < h.cols) add(row, col + 1);
-                if (k < 2) continue;
-                spread[i].push_back(t_first[i] - sum / k);
-                inv_k[i].push_back(1.0 / k);
-            }
     }
-    std::vector<double> mu_spread(n_px, 0.0);
+    std::vector<double> var_d(n_px, -1.0), tmp;
     for (uint32_t i = 0; i < n_px; ++i) {
-        std::vector<double>& d = spread[i];
+        const std::vector<float>& d = spread[i];
         if (d.size() < kMinSpreadSamples) continue;
-        std::vector<double> tmp = d;
+        tmp.assign(d.begin(), d.end());
         const double med = median(tmp);
         for (double& x : tmp) x = std::abs(x - med);
         const double robust = 1.4826 * median(tmp);
-        double s1 = 0, s2 = 0, f = 0;
+        double s1 = 0, s2 = 0;
         size_t n = 0;
-        for (size_t j = 0; j < d.size(); ++j)
-            if (std::abs(d[j] - med) <= kOutlierSigmas * robust) s1 += d[j], s2 += d[j] * d[j], f += 1 + inv_k[i][j], ++n;
-        if (n < kMinSpreadSamples) continue;
-        const double var = std::max(0.0, s2 / n - (s1 / n) * (s1 / n));
-        mu_spread[i] = model.mu_from_sigma(std::sqrt(var / (f / n)));
+        for (float x : d)
+            if (std::abs(x - med) <= kOutlierSigmas * robust) s1 += x, s2 += double(x) * x, ++n;
+        if (n >= kMinSpreadSamples) var_d[i] = std::max(0.0, s2 / n - (s1 / n) * (s1 / n));
     }
-
-    // μ per (window, pixel).
-    std::vector<double> mu_of(n_windows * n_px, 0.0), sigma_of(n_windows * n_px, 0.0);
-    std::vector<uint8_t> saturated(n_windows * n_px, 0);
-    for (uint64_t w = 0; w < n_windows; ++w) {
-        const double N = double(std::min<uint64_t>(window_pulses, n_pulses - w * window_pulses));
+    spread.clear();
+    std::vector<double> s2(n_px, 0.0);
+    for (uint32_t i = 0; i < n_px; ++i) {
+        double w2 = 1;
+        for (const auto& [j, w] : stencils[i].terms) w2 += w * w;
+        s2[i] = var_d[i] > 0 ? var_d[i] / w2 : 0.0;
+    }
+    for (int iter = 0; iter < 20; ++iter) {
+        std::vector<double> next = s2;
         for (uint32_t i = 0; i < n_px; ++i) {
-            const size_t k = w * n_px + i;
-            if (fired[k] == 0) continue;
-            ++res.windows;
-            const double mu_noise = noise_mu[k] / N;
-            if (fired[k] >= N) {
-                saturated[k] = 1, ++res.saturated_windows;
-                const double bound = std::log(2 * N) - mu_noise;
-                if (mu_spread[i] > bound) ++res.saturated_from_spread;
-                mu_of[k] = std::max(bound, mu_spread[i]);
-                continue;
-            }
-            const double P = fired[k] / N;
-            const double mu = std::max(0.0, -std::log1p(-P) - mu_noise);
-            const double sigma_mu = std::sqrt(P / (N * (1 - P)));
-            sigma_of[k] = std::abs(model.bias_s(mu + sigma_mu) - model.bias_s(std::max(0.0, mu - sigma_mu))) / 2;
-            mu_of[k] = mu;
+            if (!(var_d[i] > 0)) continue;
+            double others = 0;
+            for (const auto& [j, w] : stencils[i].terms) others += w * w * s2[j];
+            next[i] = std::max(0.05 * var_d[i], var_d[i] - others);
         }
+        s2.swap(next);
     }
+    std::vector<double> mu_spread(n_px, 0.0);
+    for (uint32_t i = 0; i < n_px; ++i)
+        if (var_d[i] > 0) mu_spread[i] = model.mu_from_sigma(std::sqrt(s2[i]));
+
+    // Pass 2, window by window: μ per pixel from its fire fraction (or its spread where every
+    // pulse fired), applied to the window's first fires.
+    std::vector<uint32_t> fired(n_px);
+    std::vector<double> noise_mu(n_px), mu(n_px), sigma(n_px);
+    std::vector<uint8_t> saturated(n_px);
     double sum_mu = 0, sum_c = 0, sum_u = 0;
     uint64_t n_u = 0;
-    for (size_t j = 0; j < all.size(); ++j) {
-        const auto& d = all[j];
-        if (d.return_number != 1) continue;
-        const size_t k = (d.pulse / window_pulses) * n_px + d.row * h.cols + d.col;
-        if (!(mu_of[k] > 0)) continue;
-        res.correction_s[j] = model.bias_s(mu_of[k]);
-        ++res.corrected, sum_mu += mu_of[k], sum_c += res.correction_s[j];
-        if (!saturated[k]) sum_u += sigma_of[k], ++n_u;
+    for (uint64_t first = 0; first < n_pulses; first += window_pulses) {
+        const uint64_t last = std::min<uint64_t>(n_pulses, first + window_pulses);
+        const double N = double(last - first);
+        std::fill(fired.begin(), fired.end(), 0u);
+        std::fill(noise_mu.begin(), noise_mu.end(), 0.0);
+        for (uint64_t p = first; p < last; ++p) {
+            const sim::PulseRecord& r = det.pulses()[p];
+            for (uint64_t j = r.span_start; j < r.span_start + r.span_count && j < all.size(); ++j)
+                if (all[j].return_number == 1) ++fired[size_t(all[j].row) * h.cols + all[j].col];
+            for (uint32_t i = 0; i < n_px; ++i) {
+                const double b = background.empty() ? 0.0 : background[size_t(p) * n_px + i];
+                noise_mu[i] += (eff * b + rates.dark_count_rate_hz) * armed_s;
+            }
+        }
+        for (uint32_t i = 0; i < n_px; ++i) {
+            mu[i] = 0, sigma[i] = 0, saturated[i] = 0;
+            if (fired[i] == 0) continue;
+            ++res.windows;
+            const double mu_noise = noise_mu[i] / N;
+            if (fired[i] >= N) {
+                saturated[i] = 1, ++res.saturated_windows;
+                const double floor_mu = std::log(2 * N) - mu_noise;
+                if (mu_spread[i] > floor_mu) ++res.saturated_from_spread;
+                mu[i] = std::max(floor_mu, mu_spread[i]);
+                continue;
+            }
+            const double P = fired[i] / N;
+            mu[i] = std::max(0.0, -std::log1p(-P) - mu_noise);
+            const double sigma_mu = std::sqrt(P / (N * (1 - P)));
+            sigma[i] = std::abs(model.bias_s(mu[i] + sigma_mu) - model.bias_s(std::max(0.0, mu[i] - sigma_mu))) / 2;
+        }
+        for (uint64_t p = first; p < last; ++p) {
+            const sim::PulseRecord& r = det.pulses()[p];
+            for (uint64_t j = r.span_start; j < r.span_start + r.span_count && j < all.size(); ++j) {
+                if (all[j].return_number != 1) continue;
+                const size_t i = size_t(all[j].row) * h.cols + all[j].col;
+                if (!(mu[i] > 0)) continue;
+                res.correction_s[j] = model.bias_s(mu[i]);
+                ++res.corrected, sum_mu += mu[i], sum_c += res.correction_s[j];
+                if (!saturated[i]) sum_u += sigma[i], ++n_u;
+            }
+        }
     }
     if (res.corrected) res.mean_mu = sum_mu / res.corrected, res.mean_correction_s = sum_c / res.corrected;
     if (n_u) res.mean_uncertainty_s = sum_u / n_u;

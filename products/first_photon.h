@@ -12,13 +12,17 @@
 //   Opt. 42, 5388, 2003, for the statistics; the ICESat-2 ATL03 ATBD, Neumann et al. 2019, §7,
 //   for a first-photon bias correction built on them): over windows of consecutive pulses,
 //   n of N pulses fired, μ = −ln(1 − n/N) − μ_noise, μ_noise = (η f b + d) × the armed gate.
-// - Where every pulse of a window fired (n = N, saturation), n/N only bounds μ from below
-//   (μ ≥ ln 2N). There μ comes from the spread of the pixel's fire times instead: in each pulse
-//   the pixel's time less the mean of its fired 4-neighbours (which removes the terrain's
-//   slope) has variance s(μ)²(1 + 1/k) for k neighbours of similar strength; over all of the
-//   pixel's pulses (outliers beyond 5 robust σ — edges, walls, noise fires — dropped) that
-//   gives s, and s(μ) = s is solved for μ (s decreases with μ). Where the spread says less than
-//   the bound, the bound is kept.
+// - Where every pulse of a window fired (n = N, saturation), n/N says only that μ is large;
+//   ln 2N is used as a floor. There μ comes from the spread of the pixel's fire times instead:
+//   in each pulse the pixel's time less a slope-cancelling combination Σ w_j t_j of neighbours
+//   fixed by its place in the array (inside: the mean of its four neighbours; on an edge: the
+//   two along the edge, which cancel the slope exactly; at a corner: its two neighbours, which
+//   leave half the slope along the diagonal) has variance
+//   s_p² + Σ w_j² s_j²; over up to 4096 of the pixel's pulses spread over the file (outliers
+//   beyond 5 robust σ — building edges, walls, noise fires — dropped) these variances give every
+//   pixel's s by fixed-point iteration (neighbours of different strength have different s), and
+//   s(μ) = s is solved for μ (s decreases with μ). Where the spread says less than the floor, the
+//   floor is kept. Memory: O(pixels × 4096); windows are streamed.
 // Limits, reported: μ varies within a window over changing terrain; the spread estimate is one
 // per pixel over the whole file; a return wider than the emitted pulse (slopes, footprint
 // spread) has a larger bias and spread; crosstalk fires share their source's time.

@@ -16,6 +16,8 @@
 
 namespace photongate::products {
 
+inline constexpr uint32_t kMaxFirstPhotonWindowPulses = 1000000;
+
 struct PointsOptions {
     std::filesystem::path detections, output;
     std::string crs;            // "" = the cube's products CRS (scene DEM's, else UTM of the origin)
@@ -35,7 +37,7 @@ struct PointsOptions {
     // Geiger first-photon bias correction (first_photon.h) from each pixel's fire statistics
     // over windows of this many consecutive pulses; off by default.
     bool first_photon_correction = false;
-    uint32_t first_photon_window_pulses = 64;
+    uint32_t first_photon_window_pulses = 64;  // in [1, kMaxFirstPhotonWindowPulses]
     // Ground classification (class 2) of the points the noise filter kept.
     std::optional<GroundParams> ground;
     // Voxel thinning (after classification): one point per cube of this side, CRS units.
