@@ -36,6 +36,10 @@ EmittedPulse::EmittedPulse(const sim::CubeHeader& h) : t_(h.pulse_cdf_t_s), f_(h
         for (size_t i = 0; i + 1 < t_.size(); ++i) mean_ += (f_[i + 1] - f_[i]) * 0.5 * (t_[i] + t_[i + 1]);
         return;
     }
+    // A cube written before the table existed: only a Gaussian can be rebuilt from its σ.
+    if (h.pulse_shape != "gaussian")
+        throw InputError("cube", "@pulse_shape = \"" + h.pulse_shape +
+                                     "\" and no @pulse_cdf table (a cube from before the table existed): simulate it again");
     sigma_ = h.pulse_sigma_s;
     if (!(sigma_ > 0)) throw InputError("cube", "the pulse has no width and no @pulse_cdf table: it cannot be calibrated");
     lo_ = -7.5 * sigma_, hi_ = 7.5 * sigma_;
@@ -51,7 +55,8 @@ double EmittedPulse::cdf(double dt_s) const {
 }
 
 double RangeCalibration::correction_s(double amplitude) const {
-    if (walk_amplitude.empty()) return t0_s;
+    if (method == CalibrationMethod::kNone) return 0.0;
+    if (method == CalibrationMethod::kT0 || walk_amplitude.empty()) return t0_s;
     const size_t n = walk_amplitude.size();
     if (n == 1 || !(amplitude > walk_amplitude.front())) return t0_s + walk_s.front();
     if (amplitude >= walk_amplitude.back()) return t0_s + walk_s.back();
@@ -110,7 +115,13 @@ RangeCalibration read_calibration(const h5::Location& file) {
     c.residual_mean_s = g.attr_double("residual_mean_s");
     c.residual_rms_s = g.attr_double("residual_rms_s");
     c.basis = g.attr_string("basis");
-    if (g.exists("walk_amplitude")) {
+    const bool table = g.exists("walk_amplitude");
+    if (table != (c.method == CalibrationMethod::kT0Walk))
+        throw InputError(file.file_name(), fmt::format("/calibration: @method {} {} a walk table", method,
+                                                       table ? "must not have" : "needs"));
+    if (table) {
+        for (const char* name : {"walk_s", "walk_sigma_s", "walk_shots"})
+            if (!g.exists(name)) throw InputError(file.file_name(), fmt::format("/calibration/{} is missing", name));
         c.walk_amplitude = g.read<double>("walk_amplitude");
         c.walk_s = g.read<double>("walk_s");
         c.walk_sigma_s = g.read<double>("walk_sigma_s");
@@ -119,10 +130,11 @@ RangeCalibration read_calibration(const h5::Location& file) {
     const size_t n = c.walk_amplitude.size();
     bool ok = c.walk_s.size() == n && c.walk_sigma_s.size() == n && c.walk_shots.size() == n && std::isfinite(c.t0_s);
     for (size_t i = 0; ok && i < n; ++i)
-        ok = std::isfinite(c.walk_s[i]) && c.walk_amplitude[i] > 0 && (i == 0 || c.walk_amplitude[i] > c.walk_amplitude[i - 1]);
+        ok = std::isfinite(c.walk_s[i]) && std::isfinite(c.walk_sigma_s[i]) && c.walk_sigma_s[i] >= 0 &&
+             c.walk_shots[i] > 0 && c.walk_amplitude[i] > 0 && (i == 0 || c.walk_amplitude[i] > c.walk_amplitude[i - 1]);
     if (!ok)
-        throw InputError(file.file_name(), "/calibration: the walk table's datasets differ in length, are not finite, or "
-                                           "its amplitudes do not increase");
+        throw InputError(file.file_name(), "/calibration: the walk table's datasets differ in length, hold a non-finite "
+                                           "or negative value or an empty entry, or its amplitudes do not increase");
     return c;
 }
 

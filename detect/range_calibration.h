@@ -8,7 +8,7 @@
 // - T0 (timing reference, every mode): the emitted pulse, as the cube records it
 //   (@pulse_cdf_t_s/@pulse_cdf), passed through the same receiver chain and discriminator; in
 //   linear mode the noiseless waveform of a pick-off at a fixed amplitude (half the ADC's range
-//   above the baseline, or 1000 thresholds without an ADC), averaged over 64 sub-sample phases
+//   above the baseline, or 1000 thresholds without an ADC), averaged over 256 sub-sample phases
 //   of the digitizer clock; in Geiger mode the low-flux limit of the first-fire time, the
 //   pulse's energy centroid (0 for symmetric pulses). Ranges from T0 to the return's timing
 //   point make the pulse shape cancel for every discriminator.
@@ -16,8 +16,9 @@
 //   the measured amplitude, as instrument makers build it: returns from a flat target at normal
 //   incidence and known range, shot by shot through the configured detector (Poisson
 //   photoelectrons, gain and excess noise, dark current, amplifier noise, ADC; no background:
-//   a calibration range is dark), at amplitudes from below the threshold to past the ADC's full
-//   scale, arrival phases uniform over the bins and samples. Shots are sorted by measured
+//   a calibration range is dark), at amplitudes from half the threshold to 16× the ADC's clip
+//   level (1e7 thresholds without an ADC), half of them below 20 thresholds, arrival phases
+//   uniform over the bins and samples. Shots are sorted by measured
 //   amplitude and cut into equal-count groups; each group's mean amplitude and mean
 //   (t − τ_true − t0) is one table entry, linear in log amplitude between entries and constant
 //   beyond the ends. This removes the threshold discriminator's amplitude walk and the

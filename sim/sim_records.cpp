@@ -264,8 +264,10 @@ CubeHeader read_common_attributes(const h5::Location& f) {
         bool ok = h.pulse_cdf_t_s.size() >= 2 && h.pulse_cdf.size() == h.pulse_cdf_t_s.size();
         for (size_t i = 1; ok && i < h.pulse_cdf_t_s.size(); ++i)
             ok = h.pulse_cdf_t_s[i] > h.pulse_cdf_t_s[i - 1] && h.pulse_cdf[i] >= h.pulse_cdf[i - 1];
+        ok = ok && h.pulse_cdf.front() == 0.0 && h.pulse_cdf.back() == 1.0;
         if (!ok)
-            throw InputError(f.file_name(), "attributes pulse_cdf_t_s and pulse_cdf must be equally long (>= 2), with increasing times and a non-decreasing cdf");
+            throw InputError(f.file_name(), "attributes pulse_cdf_t_s and pulse_cdf must be equally long (>= 2), with increasing "
+                                            "times and a cdf rising from 0 to 1");
     }
     h.beam_profile = f.attr_string("beam_profile");
     h.divergence_rad = f.attr_double("divergence_rad");

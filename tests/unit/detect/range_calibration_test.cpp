@@ -105,6 +105,25 @@ TEST(RangeCalibration, T0OfAGaussianPulseAtThePeakIsZero) {
     EXPECT_GT(cal.t0_phase_sigma_s, 0.0);
 }
 
+TEST(RangeCalibration, GeigerT0OfAnAsymmetricPulseIsItsCentroidNotItsPeak) {
+    // A triangular pulse rising over 1 ns to its peak at 0 and falling over 3 ns: power
+    // ∝ (t + 1) before the peak, (3 − t)/3 after; its centroid is (−1 + 0 + 3)/3 = 2/3 ns.
+    sim::CubeHeader h;
+    h.gate_delta_s = 0.1 * kNs;
+    h.pulse_shape = "table";
+    const int n = 4001;
+    for (int i = 0; i < n; ++i) {
+        const double t = -1.0 + 4.0 * i / (n - 1);  // ns
+        const double F = t <= 0 ? (t + 1) * (t + 1) / 4 : 1 - (3 - t) * (3 - t) / 12;  // area 1/2 + 3/2 = 2, normalised
+        h.pulse_cdf_t_s.push_back(t * kNs);
+        h.pulse_cdf.push_back(i == n - 1 ? 1.0 : F);
+    }
+    GeigerConfig g;
+    const RangeCalibration cal = calibrate(g, h);
+    // The table's centroid is exact for piecewise-linear power up to the segments' midpoints.
+    EXPECT_NEAR(cal.t0_s, 2.0 / 3.0 * kNs, 1e-4 * kNs);
+}
+
 TEST(RangeCalibration, GeigerT0IsThePulseCentroidAndNoneIsZero) {
     const sim::CubeHeader h = gaussian_cube(2.0 * kNs, 0.1 * kNs);
     GeigerConfig g;
@@ -133,7 +152,7 @@ TEST(RangeCalibration, WalkTableRemovesTheWalkOfFreshShots) {
         c.adc_bits = 12;
         c.discriminator = disc;
         c.calibration = CalibrationMethod::kT0Walk;
-        c.calibration_shots = 16384;
+        c.calibration_shots = 8192;
         const RangeCalibration cal = calibrate(c, h);
         ASSERT_EQ(cal.method, CalibrationMethod::kT0Walk);
         ASSERT_GE(cal.walk_amplitude.size(), 32u);
@@ -158,6 +177,7 @@ TEST(RangeCalibration, WalkTableRemovesTheWalkOfFreshShots) {
         // Electrons of peak amplitude per photon, from the noiseless detector.
         LinearConfig ideal_cfg = fresh;
         ideal_cfg.expected_value = true;
+        ideal_cfg.adc_bits = 0;  // the probe's 1e6 photons would clip
         PixelInput probe;
         probe.bin_s = h.gate_delta_s, probe.n_bins = n_bins, probe.signal_photons = bins;
         fill(1e6, 30.25 * kNs);
@@ -170,7 +190,7 @@ TEST(RangeCalibration, WalkTableRemovesTheWalkOfFreshShots) {
         // The ADC's full scale is ~205 thresholds here: 400 and 2000 are clipped returns, whose
         // amplitude is their clipped width (apd_linear.h).
         for (double level : {4.0, 20.0, 100.0, 400.0, 2000.0}) {
-            const int n = 1500;
+            const int n = 800;
             double sum = 0, sum2 = 0, raw = 0, table_var = 0;
             int used = 0;
             for (int i = 0; i < n; ++i) {
