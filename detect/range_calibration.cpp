@@ -2,10 +2,9 @@
 
 #include <fmt/format.h>
 
-#include <nlohmann/json.hpp>
-
 #include <algorithm>
 #include <cmath>
+#include <nlohmann/json.hpp>
 
 #include "sim/core/error.h"
 
@@ -13,15 +12,19 @@ namespace photongate::detect {
 
 const char* calibration_method_name(CalibrationMethod m) {
     switch (m) {
-        case CalibrationMethod::kNone: return "none";
-        case CalibrationMethod::kT0: return "t0";
-        case CalibrationMethod::kT0Walk: return "t0_walk";
+        case CalibrationMethod::kNone:
+            return "none";
+        case CalibrationMethod::kT0:
+            return "t0";
+        case CalibrationMethod::kT0Walk:
+            return "t0_walk";
     }
     return "?";
 }
 
 bool parse_calibration_method(std::string_view name, CalibrationMethod& out) {
-    for (CalibrationMethod m : {CalibrationMethod::kNone, CalibrationMethod::kT0, CalibrationMethod::kT0Walk})
+    for (CalibrationMethod m :
+         {CalibrationMethod::kNone, CalibrationMethod::kT0, CalibrationMethod::kT0Walk})
         if (name == calibration_method_name(m)) {
             out = m;
             return true;
@@ -33,15 +36,19 @@ EmittedPulse::EmittedPulse(const sim::CubeHeader& h) : t_(h.pulse_cdf_t_s), f_(h
     if (t_.size() >= 2) {
         lo_ = t_.front(), hi_ = t_.back();
         // Centroid of the piecewise-constant density between the table's samples.
-        for (size_t i = 0; i + 1 < t_.size(); ++i) mean_ += (f_[i + 1] - f_[i]) * 0.5 * (t_[i] + t_[i + 1]);
+        for (size_t i = 0; i + 1 < t_.size(); ++i)
+            mean_ += (f_[i + 1] - f_[i]) * 0.5 * (t_[i] + t_[i + 1]);
         return;
     }
     // A cube written before the table existed: only a Gaussian can be rebuilt from its σ.
     if (h.pulse_shape != "gaussian")
         throw InputError("cube", "@pulse_shape = \"" + h.pulse_shape +
-                                     "\" and no @pulse_cdf table (a cube from before the table existed): simulate it again");
+                                     "\" and no @pulse_cdf table (a cube from before the table "
+                                     "existed): simulate it again");
     sigma_ = h.pulse_sigma_s;
-    if (!(sigma_ > 0)) throw InputError("cube", "the pulse has no width and no @pulse_cdf table: it cannot be calibrated");
+    if (!(sigma_ > 0))
+        throw InputError("cube",
+                         "the pulse has no width and no @pulse_cdf table: it cannot be calibrated");
     lo_ = -7.5 * sigma_, hi_ = 7.5 * sigma_;
 }
 
@@ -60,9 +67,12 @@ double RangeCalibration::correction_s(double amplitude) const {
     const size_t n = walk_amplitude.size();
     if (n == 1 || !(amplitude > walk_amplitude.front())) return t0_s + walk_s.front();
     if (amplitude >= walk_amplitude.back()) return t0_s + walk_s.back();
-    const size_t i = size_t(std::upper_bound(walk_amplitude.begin(), walk_amplitude.end(), amplitude) -
-                            walk_amplitude.begin()) - 1;
-    const double a = std::log(amplitude / walk_amplitude[i]) / std::log(walk_amplitude[i + 1] / walk_amplitude[i]);
+    const size_t i =
+        size_t(std::upper_bound(walk_amplitude.begin(), walk_amplitude.end(), amplitude) -
+               walk_amplitude.begin()) -
+        1;
+    const double a = std::log(amplitude / walk_amplitude[i]) /
+                     std::log(walk_amplitude[i + 1] / walk_amplitude[i]);
     return t0_s + walk_s[i] + a * (walk_s[i + 1] - walk_s[i]);
 }
 
@@ -73,7 +83,10 @@ std::string RangeCalibration::to_json() const {
     j["t0_phase_sigma_s"] = t0_phase_sigma_s;
     nlohmann::json walk = nlohmann::json::array();
     for (size_t i = 0; i < walk_amplitude.size(); ++i)
-        walk.push_back({{"amplitude", walk_amplitude[i]}, {"walk_s", walk_s[i]}, {"sigma_s", walk_sigma_s[i]}, {"shots", walk_shots[i]}});
+        walk.push_back({{"amplitude", walk_amplitude[i]},
+                        {"walk_s", walk_s[i]},
+                        {"sigma_s", walk_sigma_s[i]},
+                        {"shots", walk_shots[i]}});
     j["walk_table"] = walk;
     j["shots"] = shots;
     j["shots_detected"] = shots_detected;
@@ -107,7 +120,9 @@ RangeCalibration read_calibration(const h5::Location& file) {
     const h5::Location g = file.open_group("calibration");
     const std::string method = g.attr_string("method");
     if (!parse_calibration_method(method, c.method))
-        throw InputError(file.file_name(), fmt::format("/calibration @method = \"{}\": must be none, t0 or t0_walk", method));
+        throw InputError(
+            file.file_name(),
+            fmt::format("/calibration @method = \"{}\": must be none, t0 or t0_walk", method));
     c.t0_s = g.attr_double("t0_s");
     c.t0_phase_sigma_s = g.attr_double("t0_phase_sigma_s");
     c.shots = uint64_t(g.attr_int("shots"));
@@ -117,24 +132,29 @@ RangeCalibration read_calibration(const h5::Location& file) {
     c.basis = g.attr_string("basis");
     const bool table = g.exists("walk_amplitude");
     if (table != (c.method == CalibrationMethod::kT0Walk))
-        throw InputError(file.file_name(), fmt::format("/calibration: @method {} {} a walk table", method,
-                                                       table ? "must not have" : "needs"));
+        throw InputError(file.file_name(), fmt::format("/calibration: @method {} {} a walk table",
+                                                       method, table ? "must not have" : "needs"));
     if (table) {
         for (const char* name : {"walk_s", "walk_sigma_s", "walk_shots"})
-            if (!g.exists(name)) throw InputError(file.file_name(), fmt::format("/calibration/{} is missing", name));
+            if (!g.exists(name))
+                throw InputError(file.file_name(), fmt::format("/calibration/{} is missing", name));
         c.walk_amplitude = g.read<double>("walk_amplitude");
         c.walk_s = g.read<double>("walk_s");
         c.walk_sigma_s = g.read<double>("walk_sigma_s");
         c.walk_shots = g.read<uint32_t>("walk_shots");
     }
     const size_t n = c.walk_amplitude.size();
-    bool ok = c.walk_s.size() == n && c.walk_sigma_s.size() == n && c.walk_shots.size() == n && std::isfinite(c.t0_s);
+    bool ok = c.walk_s.size() == n && c.walk_sigma_s.size() == n && c.walk_shots.size() == n &&
+              std::isfinite(c.t0_s);
     for (size_t i = 0; ok && i < n; ++i)
-        ok = std::isfinite(c.walk_s[i]) && std::isfinite(c.walk_sigma_s[i]) && c.walk_sigma_s[i] >= 0 &&
-             c.walk_shots[i] > 0 && c.walk_amplitude[i] > 0 && (i == 0 || c.walk_amplitude[i] > c.walk_amplitude[i - 1]);
+        ok = std::isfinite(c.walk_s[i]) && std::isfinite(c.walk_sigma_s[i]) &&
+             c.walk_sigma_s[i] >= 0 && c.walk_shots[i] > 0 && c.walk_amplitude[i] > 0 &&
+             (i == 0 || c.walk_amplitude[i] > c.walk_amplitude[i - 1]);
     if (!ok)
-        throw InputError(file.file_name(), "/calibration: the walk table's datasets differ in length, hold a non-finite "
-                                           "or negative value or an empty entry, or its amplitudes do not increase");
+        throw InputError(
+            file.file_name(),
+            "/calibration: the walk table's datasets differ in length, hold a non-finite "
+            "or negative value or an empty entry, or its amplitudes do not increase");
     return c;
 }
 

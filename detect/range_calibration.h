@@ -51,12 +51,13 @@ bool parse_calibration_method(std::string_view name, CalibrationMethod& out);
 // A range calibration as the detections file carries it (/calibration). Plain value.
 struct RangeCalibration {
     CalibrationMethod method = CalibrationMethod::kNone;
-    double t0_s = 0.0;             // discriminator time of the emitted pulse after its peak
-    double t0_phase_sigma_s = 0.0; // spread of that time over the digitizer's sampling phase
-    std::vector<double> walk_amplitude;  // table abscissae: measured amplitude (as Detection), increasing
-    std::vector<double> walk_s;          // mean timing error after T0 at that amplitude
-    std::vector<double> walk_sigma_s;    // single-shot timing standard deviation there
-    std::vector<uint32_t> walk_shots;    // calibration shots behind each entry
+    double t0_s = 0.0;              // discriminator time of the emitted pulse after its peak
+    double t0_phase_sigma_s = 0.0;  // spread of that time over the digitizer's sampling phase
+    std::vector<double>
+        walk_amplitude;          // table abscissae: measured amplitude (as Detection), increasing
+    std::vector<double> walk_s;  // mean timing error after T0 at that amplitude
+    std::vector<double> walk_sigma_s;  // single-shot timing standard deviation there
+    std::vector<uint32_t> walk_shots;  // calibration shots behind each entry
     uint64_t shots = 0, shots_detected = 0;
     double residual_mean_s = 0.0;  // calibration shots after correction: mean timing error
     double residual_rms_s = 0.0;   // and RMS of the entries' mean errors after correction

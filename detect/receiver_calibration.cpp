@@ -16,13 +16,14 @@
 namespace photongate::detect {
 namespace {
 
-constexpr int kT0Phases = 256;             // sub-sample phases the T0 pick-off is averaged over
-constexpr int kWalkEntries = 64;           // at most this many table entries
+constexpr int kT0Phases = 256;    // sub-sample phases the T0 pick-off is averaged over
+constexpr int kWalkEntries = 64;  // at most this many table entries
 constexpr uint32_t kMinShotsPerEntry = 64;
-constexpr double kPickoffThresholds = 1000;  // T0 amplitude without an ADC, in thresholds
-constexpr double kBrightestWithoutAdc = 1e7;    // without an ADC: up to 1e7 thresholds
-constexpr double kBrightestOverFullScale = 16;  // walk shots reach 16× the ADC's full scale (clipped)
-constexpr double kNearThreshold = 20;        // half the walk shots lie below this many thresholds
+constexpr double kPickoffThresholds = 1000;   // T0 amplitude without an ADC, in thresholds
+constexpr double kBrightestWithoutAdc = 1e7;  // without an ADC: up to 1e7 thresholds
+constexpr double kBrightestOverFullScale =
+    16;                                // walk shots reach 16× the ADC's full scale (clipped)
+constexpr double kNearThreshold = 20;  // half the walk shots lie below this many thresholds
 constexpr uint64_t kCalibrationSeedSalt = 0xCA1B4A7E5EEDull;
 
 struct Shot {
@@ -31,11 +32,13 @@ struct Shot {
 
 // A flat calibration target at normal incidence: the emitted pulse, scaled to `photons`, arriving
 // tau_s after the gate opens, integrated over the gate's bins (as the simulator bins a return).
-void target_return(const EmittedPulse& pulse, double photons, double tau_s, double bin_s, uint32_t n_bins,
-                   std::vector<float>& bins) {
+void target_return(const EmittedPulse& pulse, double photons, double tau_s, double bin_s,
+                   uint32_t n_bins, std::vector<float>& bins) {
     bins.assign(n_bins, 0.0f);
-    const int64_t k_begin = std::max<int64_t>(0, int64_t(std::floor((tau_s + pulse.lo_s()) / bin_s)));
-    const int64_t k_end = std::min<int64_t>(n_bins, int64_t(std::ceil((tau_s + pulse.hi_s()) / bin_s)) + 1);
+    const int64_t k_begin =
+        std::max<int64_t>(0, int64_t(std::floor((tau_s + pulse.lo_s()) / bin_s)));
+    const int64_t k_end =
+        std::min<int64_t>(n_bins, int64_t(std::ceil((tau_s + pulse.hi_s()) / bin_s)) + 1);
     for (int64_t k = k_begin; k < k_end; ++k) {
         const double a = double(k) * bin_s - tau_s;
         bins[size_t(k)] = float(photons * (pulse.cdf(a + bin_s) - pulse.cdf(a)));
@@ -46,7 +49,7 @@ void target_return(const EmittedPulse& pulse, double photons, double tau_s, doub
 struct CalibrationGate {
     double bin_s = 0.0;
     uint32_t n_bins = 0;
-    double arrival_s = 0.0;   // earliest true arrival after the gate opens
+    double arrival_s = 0.0;     // earliest true arrival after the gate opens
     double phase_span_s = 0.0;  // arrivals are uniform over [arrival_s, arrival_s + phase_span_s)
 };
 
@@ -77,7 +80,8 @@ PixelInput pixel_input(const CalibrationGate& g, uint32_t shot, std::span<const 
 const Detection* nearest(const std::vector<Detection>& found, double expected_s) {
     const Detection* best = nullptr;
     for (const Detection& d : found)
-        if (!best || std::abs(d.time_s - expected_s) < std::abs(best->time_s - expected_s)) best = &d;
+        if (!best || std::abs(d.time_s - expected_s) < std::abs(best->time_s - expected_s))
+            best = &d;
     return best;
 }
 
@@ -110,9 +114,11 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
         if (!found.empty()) amp_per_photon += double(found.front().amplitude) / kProbePhotons / 16;
     }
     if (!(amp_per_photon > 0))
-        throw ConfigError(fmt::format("detector.calibration = \"{}\": the receiver gives no signal (quantum_efficiency = {}): "
-                                      "it cannot be calibrated; use \"none\"",
-                                      calibration_method_name(cfg.calibration), cfg.quantum_efficiency));
+        throw ConfigError(
+            fmt::format("detector.calibration = \"{}\": the receiver gives no signal "
+                        "(quantum_efficiency = {}): "
+                        "it cannot be calibrated; use \"none\"",
+                        calibration_method_name(cfg.calibration), cfg.quantum_efficiency));
 
     const LinearApd model(cfg);
     const double threshold_e = cfg.threshold_sigma * model.noise_sigma_electrons(0.0);
@@ -138,7 +144,8 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
     cal.t0_phase_sigma_s = std::sqrt(std::max(0.0, t0_sum2 / t0_n - cal.t0_s * cal.t0_s));
     if (cfg.calibration == CalibrationMethod::kT0) {
         cal.basis = fmt::format(
-            "T0: the emitted pulse ({}, FWHM {:.4g} ns) through the impulse response, digitizer and {} discriminator, "
+            "T0: the emitted pulse ({}, FWHM {:.4g} ns) through the impulse response, digitizer "
+            "and {} discriminator, "
             "noiseless, at {:.4g} electrons above baseline, averaged over {} sampling phases",
             h.pulse_shape, h.pulse_fwhm_s * 1e9, cfg.discriminator, pickoff_e, kT0Phases);
         return cal;
@@ -150,47 +157,53 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
     shot_cfg.waveform_output = false;
     const LinearApd shooter(shot_cfg);
     const double lo_e = 0.5 * floor_e;
-    const double hi_e = clip_e > 0 ? kBrightestOverFullScale * clip_e : kBrightestWithoutAdc * floor_e;
+    const double hi_e =
+        clip_e > 0 ? kBrightestOverFullScale * clip_e : kBrightestWithoutAdc * floor_e;
     const uint32_t n_shots = cfg.calibration_shots;
     std::vector<Shot> shots(n_shots);
     std::vector<uint8_t> detected(n_shots, 0);
-    tbb::parallel_for(tbb::blocked_range<uint32_t>(0, n_shots, 256), [&](const tbb::blocked_range<uint32_t>& r) {
-        std::vector<float> b;
-        std::vector<Detection> f;
-        LinearStats s;
-        LinearScratch sc;
-        for (uint32_t i = r.begin(); i != r.end(); ++i) {
-            Rng rng(cfg.seed, i, RngStream::kCalibration, 0);
-            // Half the shots near the threshold (up to 20 × its level), where the walk changes
-            // fastest and single shots scatter most; half over the whole range.
-            const double top_e = (i % 2 == 0) ? std::min(hi_e, kNearThreshold * floor_e) : hi_e;
-            const double amp_e = lo_e * std::pow(top_e / lo_e, rng.uniform());
-            const double tau = gate.arrival_s + gate.phase_span_s * rng.uniform();
-            target_return(pulse, amp_e / amp_per_photon, tau, gate.bin_s, gate.n_bins, b);
-            f.clear();
-            shooter.detect(pixel_input(gate, i, b), f, s, nullptr, sc);
-            const Detection* d = nearest(f, tau + cal.t0_s);
-            if (!d || d->label != Label::kSignal) continue;
-            shots[i] = {double(d->amplitude), d->time_s - tau};
-            detected[i] = 1;
-        }
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<uint32_t>(0, n_shots, 256), [&](const tbb::blocked_range<uint32_t>& r) {
+            std::vector<float> b;
+            std::vector<Detection> f;
+            LinearStats s;
+            LinearScratch sc;
+            for (uint32_t i = r.begin(); i != r.end(); ++i) {
+                Rng rng(cfg.seed, i, RngStream::kCalibration, 0);
+                // Half the shots near the threshold (up to 20 × its level), where the walk changes
+                // fastest and single shots scatter most; half over the whole range.
+                const double top_e = (i % 2 == 0) ? std::min(hi_e, kNearThreshold * floor_e) : hi_e;
+                const double amp_e = lo_e * std::pow(top_e / lo_e, rng.uniform());
+                const double tau = gate.arrival_s + gate.phase_span_s * rng.uniform();
+                target_return(pulse, amp_e / amp_per_photon, tau, gate.bin_s, gate.n_bins, b);
+                f.clear();
+                shooter.detect(pixel_input(gate, i, b), f, s, nullptr, sc);
+                const Detection* d = nearest(f, tau + cal.t0_s);
+                if (!d || d->label != Label::kSignal) continue;
+                shots[i] = {double(d->amplitude), d->time_s - tau};
+                detected[i] = 1;
+            }
+        });
     std::vector<Shot> used;
     for (uint32_t i = 0; i < n_shots; ++i)
         if (detected[i]) used.push_back(shots[i]);
     cal.shots = n_shots;
     cal.shots_detected = used.size();
     if (used.size() < 2 * kMinShotsPerEntry)
-        throw ConfigError(fmt::format("detector.calibration_shots = {}: only {} calibration shots were detected, at least {} "
-                                      "are needed; raise it or set detector.calibration to \"t0\"",
-                                      n_shots, used.size(), 2 * kMinShotsPerEntry));
-    std::sort(used.begin(), used.end(), [](const Shot& a, const Shot& b) { return a.amplitude < b.amplitude; });
-    const size_t per_entry = std::max<size_t>(kMinShotsPerEntry, (used.size() + kWalkEntries - 1) / kWalkEntries);
+        throw ConfigError(fmt::format(
+            "detector.calibration_shots = {}: only {} calibration shots were detected, at least {} "
+            "are needed; raise it or set detector.calibration to \"t0\"",
+            n_shots, used.size(), 2 * kMinShotsPerEntry));
+    std::sort(used.begin(), used.end(),
+              [](const Shot& a, const Shot& b) { return a.amplitude < b.amplitude; });
+    const size_t per_entry =
+        std::max<size_t>(kMinShotsPerEntry, (used.size() + kWalkEntries - 1) / kWalkEntries);
     for (size_t first = 0; first < used.size();) {
         size_t last = std::min(used.size(), first + per_entry);
         if (used.size() - last < per_entry / 2) last = used.size();  // no runt entry at the end
         double sa = 0, st = 0, st2 = 0;
-        for (size_t i = first; i < last; ++i) sa += used[i].amplitude, st += used[i].dt_s, st2 += used[i].dt_s * used[i].dt_s;
+        for (size_t i = first; i < last; ++i)
+            sa += used[i].amplitude, st += used[i].dt_s, st2 += used[i].dt_s * used[i].dt_s;
         const double n = double(last - first);
         const double mean = st / n;
         const double amp = sa / n;
@@ -199,7 +212,8 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
             const double n_prev = cal.walk_shots.back();
             const double tot = n_prev + n;
             const double prev_mean = cal.walk_s.back() + cal.t0_s;
-            const double prev_m2 = cal.walk_sigma_s.back() * cal.walk_sigma_s.back() + prev_mean * prev_mean;
+            const double prev_m2 =
+                cal.walk_sigma_s.back() * cal.walk_sigma_s.back() + prev_mean * prev_mean;
             const double new_mean = (prev_mean * n_prev + st) / tot;
             const double new_m2 = (prev_m2 * n_prev + st2) / tot;
             cal.walk_s.back() = new_mean - cal.t0_s;
@@ -227,12 +241,16 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
     }
     cal.residual_rms_s = std::sqrt(r2 / wsum);
     cal.basis = fmt::format(
-        "T0: the emitted pulse ({}, FWHM {:.4g} ns) through the impulse response, digitizer and {} discriminator, "
-        "noiseless, at {:.4g} electrons above baseline, averaged over {} sampling phases; walk: {} of {} shots on a "
-        "flat dark target at normal incidence through the configured detector, amplitudes {:.4g}..{:.4g} electrons "
-        "(log-uniform, half of them below {:.4g}), arrival phases uniform, {} entries of equal shot count by measured amplitude",
-        h.pulse_shape, h.pulse_fwhm_s * 1e9, cfg.discriminator, pickoff_e, kT0Phases, used.size(), n_shots, lo_e,
-        hi_e, std::min(hi_e, kNearThreshold * floor_e), cal.walk_amplitude.size());
+        "T0: the emitted pulse ({}, FWHM {:.4g} ns) through the impulse response, digitizer and {} "
+        "discriminator, "
+        "noiseless, at {:.4g} electrons above baseline, averaged over {} sampling phases; walk: {} "
+        "of {} shots on a "
+        "flat dark target at normal incidence through the configured detector, amplitudes "
+        "{:.4g}..{:.4g} electrons "
+        "(log-uniform, half of them below {:.4g}), arrival phases uniform, {} entries of equal "
+        "shot count by measured amplitude",
+        h.pulse_shape, h.pulse_fwhm_s * 1e9, cfg.discriminator, pickoff_e, kT0Phases, used.size(),
+        n_shots, lo_e, hi_e, std::min(hi_e, kNearThreshold * floor_e), cal.walk_amplitude.size());
     return cal;
 }
 
@@ -245,7 +263,8 @@ RangeCalibration calibrate(const DetectorConfig& cfg, const sim::CubeHeader& cub
         cal.method = CalibrationMethod::kT0;
         cal.t0_s = EmittedPulse(cube).mean_s();
         cal.basis = fmt::format(
-            "T0: the energy centroid of the emitted pulse ({}, FWHM {:.4g} ns), the low-flux limit of the first-fire "
+            "T0: the energy centroid of the emitted pulse ({}, FWHM {:.4g} ns), the low-flux limit "
+            "of the first-fire "
             "time; the first-photon bias at higher flux is not removed here",
             cube.pulse_shape, cube.pulse_fwhm_s * 1e9);
         return cal;

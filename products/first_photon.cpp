@@ -10,10 +10,10 @@
 namespace photongate::products {
 namespace {
 
-constexpr int kMuGrid = 281;            // log-spaced μ from 1e-3 to 1e4
+constexpr int kMuGrid = 281;  // log-spaced μ from 1e-3 to 1e4
 constexpr double kLogMuLo = -3.0, kLogMuHi = 4.0;
-constexpr int kPhases = 16;             // arrival phases within a bin
-constexpr double kOutlierSigmas = 5.0;  // spread estimate: robust clip
+constexpr int kPhases = 16;                   // arrival phases within a bin
+constexpr double kOutlierSigmas = 5.0;        // spread estimate: robust clip
 constexpr uint64_t kMaxSpreadSamples = 4096;  // pulses sampled for each pixel's spread
 constexpr double kMinSpreadSamples = 30;
 
@@ -36,7 +36,9 @@ FirstFireModel::FirstFireModel(const detect::EmittedPulse& pulse, double bin_s, 
             const double tau = -pulse.lo_s() + bin_s * (j + 0.5) / kPhases;
             const int n = int(std::ceil((tau + pulse.hi_s()) / bin_s)) + 1;
             m.assign(size_t(n), 0.0);
-            for (int k = 0; k < n; ++k) m[size_t(k)] = mu * (pulse.cdf(k * bin_s + bin_s - tau) - pulse.cdf(k * bin_s - tau));
+            for (int k = 0; k < n; ++k)
+                m[size_t(k)] =
+                    mu * (pulse.cdf(k * bin_s + bin_s - tau) - pulse.cdf(k * bin_s - tau));
             const detect::FirstFireMoments ff = detect::first_fire_moments(m, bin_s);
             const double e = ff.mean_s - tau;
             s1 += e, s2 += e * e, var += ff.var_s2;
@@ -44,19 +46,25 @@ FirstFireModel::FirstFireModel(const detect::EmittedPulse& pulse, double bin_s, 
         const double mean_e = s1 / kPhases;
         log_mu_.push_back(log_mu);
         bias_.push_back(mean_e - pulse.mean_s());
-        sigma_.push_back(std::sqrt(var / kPhases + std::max(0.0, s2 / kPhases - mean_e * mean_e) + jitter_s * jitter_s));
+        sigma_.push_back(std::sqrt(var / kPhases + std::max(0.0, s2 / kPhases - mean_e * mean_e) +
+                                   jitter_s * jitter_s));
     }
 }
 
 double FirstFireModel::interpolate(const std::vector<double>& v, double mu) const {
-    const double x = std::clamp((std::log10(std::max(mu, 1e-300)) - kLogMuLo) / (kLogMuHi - kLogMuLo) * (kMuGrid - 1), 0.0,
-                                double(kMuGrid - 1));
+    const double x = std::clamp(
+        (std::log10(std::max(mu, 1e-300)) - kLogMuLo) / (kLogMuHi - kLogMuLo) * (kMuGrid - 1), 0.0,
+        double(kMuGrid - 1));
     const int k = std::min(int(x), kMuGrid - 2);
     return v[size_t(k)] + (x - k) * (v[size_t(k) + 1] - v[size_t(k)]);
 }
 
-double FirstFireModel::bias_s(double mu) const { return mu < 1e-3 ? bias_.front() * mu / 1e-3 : interpolate(bias_, mu); }
-double FirstFireModel::sigma_s(double mu) const { return interpolate(sigma_, mu); }
+double FirstFireModel::bias_s(double mu) const {
+    return mu < 1e-3 ? bias_.front() * mu / 1e-3 : interpolate(bias_, mu);
+}
+double FirstFireModel::sigma_s(double mu) const {
+    return interpolate(sigma_, mu);
+}
 
 double FirstFireModel::mu_from_sigma(double s) const {
     // s(μ) is flat at low μ and decreases above μ ≈ 1: search the decreasing part.
@@ -65,7 +73,8 @@ double FirstFireModel::mu_from_sigma(double s) const {
     for (int k = first; k + 1 < kMuGrid; ++k)
         if (sigma_[size_t(k + 1)] <= s) {
             const double a = (sigma_[size_t(k)] - s) / (sigma_[size_t(k)] - sigma_[size_t(k + 1)]);
-            return std::pow(10.0, log_mu_[size_t(k)] + a * (log_mu_[size_t(k + 1)] - log_mu_[size_t(k)]));
+            return std::pow(10.0,
+                            log_mu_[size_t(k)] + a * (log_mu_[size_t(k + 1)] - log_mu_[size_t(k)]));
         }
     return std::pow(10.0, kLogMuHi);
 }
@@ -88,7 +97,10 @@ std::vector<Stencil> spread_stencils(uint32_t rows, uint32_t cols) {
             auto& t = st[idx(r, c)].terms;
             const bool inner_r = r > 0 && r + 1 < rows, inner_c = c > 0 && c + 1 < cols;
             if (inner_r && inner_c) {
-                t = {{idx(r - 1, c), 0.25}, {idx(r + 1, c), 0.25}, {idx(r, c - 1), 0.25}, {idx(r, c + 1), 0.25}};
+                t = {{idx(r - 1, c), 0.25},
+                     {idx(r + 1, c), 0.25},
+                     {idx(r, c - 1), 0.25},
+                     {idx(r, c + 1), 0.25}};
             } else if (inner_c) {
                 t = {{idx(r, c - 1), 0.5}, {idx(r, c + 1), 0.5}};
             } else if (inner_r) {
@@ -111,13 +123,16 @@ void first_fires(const detect::DetectionsReader& det, uint64_t pulse, std::vecto
     const sim::PulseRecord& r = det.pulses()[pulse];
     std::fill(t.begin(), t.end(), std::nan(""));
     for (uint64_t j = r.span_start; j < r.span_start + r.span_count && j < all.size(); ++j)
-        if (all[j].return_number == 1 && all[j].pulse == pulse) t[size_t(all[j].row) * h.cols + all[j].col] = all[j].time_s;
+        if (all[j].return_number == 1 && all[j].pulse == pulse)
+            t[size_t(all[j].row) * h.cols + all[j].col] = all[j].time_s;
 }
 
 }  // namespace
 
-FirstPhotonResult first_photon_correction(const detect::DetectionsReader& det, const GeigerNoiseParams& rates,
-                                          const std::vector<float>& background, uint32_t window_pulses) {
+FirstPhotonResult first_photon_correction(const detect::DetectionsReader& det,
+                                          const GeigerNoiseParams& rates,
+                                          const std::vector<float>& background,
+                                          uint32_t window_pulses) {
     PG_CHECK_OP(window_pulses, >, 0u);
     const sim::CubeHeader& h = det.cube_header();
     const FirstFireModel model(detect::EmittedPulse(h), h.gate_delta_s, rates.jitter_s);
@@ -217,11 +232,14 @@ FirstPhotonResult first_photon_correction(const detect::DetectionsReader& det, c
             const double P = fired[i] / N;
             mu[i] = std::max(0.0, -std::log1p(-P) - mu_noise);
             const double sigma_mu = std::sqrt(P / (N * (1 - P)));
-            sigma[i] = std::abs(model.bias_s(mu[i] + sigma_mu) - model.bias_s(std::max(0.0, mu[i] - sigma_mu))) / 2;
+            sigma[i] = std::abs(model.bias_s(mu[i] + sigma_mu) -
+                                model.bias_s(std::max(0.0, mu[i] - sigma_mu))) /
+                       2;
         }
         for (uint64_t p = first; p < last; ++p) {
             const sim::PulseRecord& r = det.pulses()[p];
-            for (uint64_t j = r.span_start; j < r.span_start + r.span_count && j < all.size(); ++j) {
+            for (uint64_t j = r.span_start; j < r.span_start + r.span_count && j < all.size();
+                 ++j) {
                 if (all[j].return_number != 1) continue;
                 const size_t i = size_t(all[j].row) * h.cols + all[j].col;
                 if (!(mu[i] > 0)) continue;
@@ -231,7 +249,8 @@ FirstPhotonResult first_photon_correction(const detect::DetectionsReader& det, c
             }
         }
     }
-    if (res.corrected) res.mean_mu = sum_mu / res.corrected, res.mean_correction_s = sum_c / res.corrected;
+    if (res.corrected)
+        res.mean_mu = sum_mu / res.corrected, res.mean_correction_s = sum_c / res.corrected;
     if (n_u) res.mean_uncertainty_s = sum_u / n_u;
     return res;
 }

@@ -60,7 +60,9 @@ struct FirstPhotonResult {
     uint32_t window_pulses = 0;
 };
 
-FirstPhotonResult first_photon_correction(const detect::DetectionsReader& det, const GeigerNoiseParams& rates,
-                                          const std::vector<float>& background_rate_hz, uint32_t window_pulses);
+FirstPhotonResult first_photon_correction(const detect::DetectionsReader& det,
+                                          const GeigerNoiseParams& rates,
+                                          const std::vector<float>& background_rate_hz,
+                                          uint32_t window_pulses);
 
 }  // namespace photongate::products

@@ -8,11 +8,10 @@
 // can fail.
 #include <gtest/gtest.h>
 
-#include <glm/geometric.hpp>
-
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <glm/geometric.hpp>
 #include <map>
 #include <string>
 #include <vector>
@@ -69,10 +68,13 @@ std::string detector_json(const std::string& discriminator, const std::string& c
     return R"({"mode": "linear", "quantum_efficiency": 0.38, "dark_count_rate_hz": 0, "gain": 100,
       "excess_noise_k": 0.02, "impulse_response_fwhm_ns": 2.6, "thermal_noise_electrons": 100,
       "sample_period_ns": 0.5, "adc_bits": 16, "threshold_sigma": 5, "discriminator": ")" +
-           discriminator + R"(", "calibration": ")" + calibration + R"(", "max_returns": 4, "seed": 5})";
+           discriminator + R"(", "calibration": ")" + calibration +
+           R"(", "max_returns": 4, "seed": 5})";
 }
 
-void write(const std::filesystem::path& p, const std::string& s) { std::ofstream(p) << s; }
+void write(const std::filesystem::path& p, const std::string& s) {
+    std::ofstream(p) << s;
+}
 
 struct PlaneError {
     double mean_m = 0, std_m = 0;
@@ -106,23 +108,25 @@ PlaneError plane_error(const std::filesystem::path& las, double tilt_deg) {
 class CalibratedPlanes : public ::testing::Test {
   protected:
     // simulate once per (tilt, pulse width); detect and points for each discriminator.
-    PlaneError run(double tilt_deg, double fwhm_ns, const std::string& disc, const std::string& calibration) {
+    PlaneError run(double tilt_deg, double fwhm_ns, const std::string& disc,
+                   const std::string& calibration) {
         const auto dir = test::cli_scratch_dir("calplanes");
         const std::string tag = "t" + num(tilt_deg) + "_w" + num(fwhm_ns);
         const auto cube = dir / (tag + ".h5");
         if (!std::filesystem::exists(cube)) {
             write(dir / (tag + ".json"), scene_json(tilt_deg, fwhm_ns, 300));
-            const auto r = run_cli("simulate " + (dir / (tag + ".json")).string() + " -o " + cube.string() +
-                                       " --threads 2 --quiet",
+            const auto r = run_cli("simulate " + (dir / (tag + ".json")).string() + " -o " +
+                                       cube.string() + " --threads 2 --quiet",
                                    dir);
             EXPECT_EQ(r.exit_code, 0) << r.err;
         }
         const std::string dtag = tag + "_" + disc + "_" + calibration;
         write(dir / (dtag + ".json"), detector_json(disc, calibration));
         const auto det = dir / (dtag + ".det.h5"), las = dir / (dtag + ".las");
-        auto r = run_cli("detect " + cube.string() + " --detector " + (dir / (dtag + ".json")).string() + " -o " +
-                             det.string() + " --overwrite --quiet",
-                         dir);
+        auto r =
+            run_cli("detect " + cube.string() + " --detector " + (dir / (dtag + ".json")).string() +
+                        " -o " + det.string() + " --overwrite --quiet",
+                    dir);
         EXPECT_EQ(r.exit_code, 0) << r.err;
         r = run_cli("points " + det.string() + " -o " + las.string() + " --overwrite --quiet", dir);
         EXPECT_EQ(r.exit_code, 0) << r.err;
@@ -135,8 +139,9 @@ TEST_F(CalibratedPlanes, PointsLieOnFlatAndTiltedPlanesForEveryDiscriminatorAndP
         for (double fwhm : {1.0, 3.2, 6.0})
             for (const char* disc : {"threshold", "constant_fraction", "peak"}) {
                 const PlaneError e = run(tilt, fwhm, disc, "t0_walk");
-                std::printf("tilt %4.1f deg  pulse %.1f ns  %-17s  n %zu  mean %+.4f m  std %.4f m\n", tilt, fwhm,
-                            disc, e.n, e.mean_m, e.std_m);
+                std::printf(
+                    "tilt %4.1f deg  pulse %.1f ns  %-17s  n %zu  mean %+.4f m  std %.4f m\n", tilt,
+                    fwhm, disc, e.n, e.mean_m, e.std_m);
                 ASSERT_GE(e.n, 280u);
                 EXPECT_LE(std::abs(e.mean_m), 0.01) << tilt << " deg, " << fwhm << " ns, " << disc;
                 // The leading edge's own timing noise, σ_w / (5 √(2 ln(A/θ))) at a 5σ threshold,

@@ -31,9 +31,10 @@ struct DemoRun {
 DemoRun run_demo(const std::string& pipeline, const std::string& tag, const std::string& sets) {
     const fs::path dir = photongate::test::cli_scratch_dir("demo_calibration");
     const fs::path out = dir / tag;
-    const auto r = photongate::test::run_cli("run " + kSource + "/examples/demo/" + pipeline + " -o " + out.string() +
-                                                 " --cache " + (dir / "cache").string() + " -q --threads 2 " + sets,
-                                             dir);
+    const auto r = photongate::test::run_cli(
+        "run " + kSource + "/examples/demo/" + pipeline + " -o " + out.string() + " --cache " +
+            (dir / "cache").string() + " -q --threads 2 " + sets,
+        dir);
     EXPECT_EQ(r.exit_code, 0) << r.err;
     const json m = json::parse(photongate::test::slurp(out / "manifest.json"));
     const json rep = json::parse(photongate::test::slurp(out / "report" / "report.json"));
@@ -43,10 +44,13 @@ DemoRun run_demo(const std::string& pipeline, const std::string& tag, const std:
     d.nav_up_m = m["navigation_error_realised"]["mean_enu_m"][2].get<double>();
     d.budget_area_bias_m = m["error_budget"]["area_weighted_bias_m"].get<double>();
     d.this_run_rmse_m = m["error_budget"]["this_run"]["predicted_rmse_m"].get<double>();
-    EXPECT_EQ(m["range_calibration"]["method"], pipeline == "pipeline_linear.json" ? "t0_walk" : "t0");
-    std::printf("%s: DEM bias %+.4f m, navigation up %+.4f m, budget area-weighted ranging bias %+.4f m; RMSEz %.4f m "
-                "measured, %.4f m predicted for this run\n",
-                tag.c_str(), d.bias_m, d.nav_up_m, d.budget_area_bias_m, d.rmse_m, d.this_run_rmse_m);
+    EXPECT_EQ(m["range_calibration"]["method"],
+              pipeline == "pipeline_linear.json" ? "t0_walk" : "t0");
+    std::printf(
+        "%s: DEM bias %+.4f m, navigation up %+.4f m, budget area-weighted ranging bias %+.4f m; "
+        "RMSEz %.4f m "
+        "measured, %.4f m predicted for this run\n",
+        tag.c_str(), d.bias_m, d.nav_up_m, d.budget_area_bias_m, d.rmse_m, d.this_run_rmse_m);
     return d;
 }
 
@@ -64,8 +68,11 @@ double ground_point_bias_m(const fs::path& las, const fs::path& truth_tif) {
         const int c0 = int(std::floor(c)), r0 = int(std::floor(rr));
         if (c0 < 0 || r0 < 0 || c0 + 1 >= t.width || r0 + 1 >= t.height) continue;
         const double a = c - c0, b = rr - r0;
-        auto v = [&](int cc, int rw) { return t.values[size_t(rw) * size_t(t.width) + size_t(cc)]; };
-        const double z = (1 - b) * ((1 - a) * v(c0, r0) + a * v(c0 + 1, r0)) + b * ((1 - a) * v(c0, r0 + 1) + a * v(c0 + 1, r0 + 1));
+        auto v = [&](int cc, int rw) {
+            return t.values[size_t(rw) * size_t(t.width) + size_t(cc)];
+        };
+        const double z = (1 - b) * ((1 - a) * v(c0, r0) + a * v(c0 + 1, r0)) +
+                         b * ((1 - a) * v(c0, r0 + 1) + a * v(c0 + 1, r0 + 1));
         if (!std::isfinite(z)) continue;
         sum += p.z - z, ++n;
     }
@@ -77,7 +84,8 @@ TEST(DemoCalibration, LinearBiasIsTheNavigationErrorAndTheBudgetPredictsTheRun) 
     // The calibrated points: their mean height error is the navigation error (the budget puts
     // the footprint-widening walk at +0.5 cm here).
     const fs::path out = photongate::test::cli_scratch_dir("demo_calibration") / "linear";
-    const double points = ground_point_bias_m(out / "points.las", kSource + "/examples/hills/hills_dem.tif");
+    const double points =
+        ground_point_bias_m(out / "points.las", kSource + "/examples/hills/hills_dem.tif");
     std::printf("linear: ground points' mean error %+.4f m\n", points);
     EXPECT_NEAR(points, d.nav_up_m, 0.01);
     // The DEM: issue 10's target is |bias − navigation| ≤ 2 cm; it is −2.0 cm here and not held
@@ -94,7 +102,8 @@ TEST(DemoCalibration, GeigerBiasIsNavigationPlusFirstPhotonAndTheCorrectionRemov
     EXPECT_GT(raw.budget_area_bias_m, 0.1);
     EXPECT_NEAR(raw.bias_m, raw.nav_up_m + raw.budget_area_bias_m, 0.01);
     EXPECT_NEAR(raw.this_run_rmse_m, raw.rmse_m, 0.15 * raw.rmse_m);
-    const DemoRun fixed = run_demo("pipeline_geiger.json", "geiger_corrected", "--set points.first_photon_correction=true");
+    const DemoRun fixed = run_demo("pipeline_geiger.json", "geiger_corrected",
+                                   "--set points.first_photon_correction=true");
     EXPECT_NEAR(fixed.bias_m, fixed.nav_up_m, 0.02);
     EXPECT_NEAR(fixed.this_run_rmse_m, fixed.rmse_m, 0.15 * fixed.rmse_m);
 }

@@ -1,8 +1,6 @@
 // The receiver calibration (detect/range_calibration.h, receiver_calibration.h) against closed
 // forms: T0 of a Gaussian pulse through a Gaussian impulse response for each discriminator, and
 // the walk table against fresh calibration-target shots.
-#include "detect/receiver_calibration.h"
-
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -10,6 +8,7 @@
 
 #include "detect/apd_geiger.h"
 #include "detect/apd_linear.h"
+#include "detect/receiver_calibration.h"
 #include "sim/core/rng.h"
 #include "sim/core/units.h"
 
@@ -18,7 +17,9 @@ namespace {
 
 constexpr double kNs = 1e-9;
 
-double std_normal_cdf(double x) { return 0.5 * std::erfc(-x / std::sqrt(2.0)); }
+double std_normal_cdf(double x) {
+    return 0.5 * std::erfc(-x / std::sqrt(2.0));
+}
 
 // A cube header with a Gaussian pulse of this FWHM, tabulated as the simulator tabulates it.
 sim::CubeHeader gaussian_cube(double pulse_fwhm_s, double bin_s) {
@@ -31,7 +32,9 @@ sim::CubeHeader gaussian_cube(double pulse_fwhm_s, double bin_s) {
     for (int i = 0; i < n; ++i) {
         const double t = h.pulse_sigma_s * (-7.0 + 14.0 * i / (n - 1));
         h.pulse_cdf_t_s.push_back(t);
-        h.pulse_cdf.push_back(i == 0 ? 0.0 : i == n - 1 ? 1.0 : std_normal_cdf(t / h.pulse_sigma_s));
+        h.pulse_cdf.push_back(i == 0       ? 0.0
+                              : i == n - 1 ? 1.0
+                                           : std_normal_cdf(t / h.pulse_sigma_s));
     }
     return h;
 }
@@ -59,7 +62,8 @@ LinearConfig fine_receiver(const std::string& discriminator) {
 struct Waveform {
     double sigma_w, interp_bound_s;
     Waveform(const LinearConfig& c, const sim::CubeHeader& h, double x_over_sigma) {
-        const double sp = h.pulse_sigma_s, sh = c.impulse_response_fwhm_s / kFwhmPerSigma, T = c.sample_period_s;
+        const double sp = h.pulse_sigma_s, sh = c.impulse_response_fwhm_s / kFwhmPerSigma,
+                     T = c.sample_period_s;
         sigma_w = std::sqrt(sp * sp + sh * sh + T * T / 12 + h.gate_delta_s * h.gate_delta_s / 12);
         const double x = x_over_sigma * sigma_w;
         interp_bound_s = T * T / 8 * std::abs(x * x / (sigma_w * sigma_w) - 1) / x;
@@ -92,7 +96,8 @@ TEST(RangeCalibration, T0OfAGaussianPulseAtTheLeadingEdgeThreshold) {
         // σ_w √(2 ln 1000) before the peak.
         const double k = std::sqrt(2 * std::log(1000.0));
         const Waveform w(c, h, k);
-        EXPECT_NEAR(cal.t0_s, -w.sigma_w * k, 2 * w.interp_bound_s + 1e-4 * w.sigma_w) << "pulse FWHM " << fwhm_ns;
+        EXPECT_NEAR(cal.t0_s, -w.sigma_w * k, 2 * w.interp_bound_s + 1e-4 * w.sigma_w)
+            << "pulse FWHM " << fwhm_ns;
     }
 }
 
@@ -114,7 +119,8 @@ TEST(RangeCalibration, GeigerT0OfAnAsymmetricPulseIsItsCentroidNotItsPeak) {
     const int n = 4001;
     for (int i = 0; i < n; ++i) {
         const double t = -1.0 + 4.0 * i / (n - 1);  // ns
-        const double F = t <= 0 ? (t + 1) * (t + 1) / 4 : 1 - (3 - t) * (3 - t) / 12;  // area 1/2 + 3/2 = 2, normalised
+        const double F = t <= 0 ? (t + 1) * (t + 1) / 4
+                                : 1 - (3 - t) * (3 - t) / 12;  // area 1/2 + 3/2 = 2, normalised
         h.pulse_cdf_t_s.push_back(t * kNs);
         h.pulse_cdf.push_back(i == n - 1 ? 1.0 : F);
     }
@@ -196,29 +202,34 @@ TEST(RangeCalibration, WalkTableRemovesTheWalkOfFreshShots) {
             for (int i = 0; i < n; ++i) {
                 Rng rng(5, uint64_t(i), RngStream::kCalibration, 1);
                 const double tau = 30 * kNs + rng.uniform() * 4 * kNs;
-                fill(level * theta / amp_per_photon, tau);  // a noiseless peak of `level` thresholds
+                fill(level * theta / amp_per_photon,
+                     tau);  // a noiseless peak of `level` thresholds
                 PixelInput in;
-                in.pulse = uint32_t(i), in.bin_s = h.gate_delta_s, in.n_bins = n_bins, in.signal_photons = bins;
+                in.pulse = uint32_t(i), in.bin_s = h.gate_delta_s, in.n_bins = n_bins,
+                in.signal_photons = bins;
                 found.clear();
                 apd.detect(in, found, st, nullptr, scratch);
                 const Detection* best = nullptr;
                 for (const auto& d : found)
-                    if (d.label == Label::kSignal && (!best || std::abs(d.time_s - tau) < std::abs(best->time_s - tau)))
+                    if (d.label == Label::kSignal &&
+                        (!best || std::abs(d.time_s - tau) < std::abs(best->time_s - tau)))
                         best = &d;
                 if (!best) continue;
                 const double e = best->time_s - tau - cal.correction_s(best->amplitude);
                 sum += e, sum2 += e * e, raw += best->time_s - tau, ++used;
                 // The table entry's own standard error at this amplitude.
                 size_t j = 0;
-                while (j + 1 < cal.walk_amplitude.size() && cal.walk_amplitude[j + 1] < best->amplitude) ++j;
+                while (j + 1 < cal.walk_amplitude.size() &&
+                       cal.walk_amplitude[j + 1] < best->amplitude)
+                    ++j;
                 table_var += cal.walk_sigma_s[j] * cal.walk_sigma_s[j] / cal.walk_shots[j];
             }
             ASSERT_GT(used, n / 2) << disc << " level " << level;
             const double mean = sum / used;
             const double sd = std::sqrt(std::max(0.0, sum2 / used - mean * mean));
             const double se = std::sqrt(sd * sd / used + table_var / used);
-            EXPECT_NEAR(mean, 0.0, 4 * se) << disc << " at " << level << " thresholds (raw mean " << raw / used / kNs
-                                           << " ns, sd " << sd / kNs << " ns)";
+            EXPECT_NEAR(mean, 0.0, 4 * se) << disc << " at " << level << " thresholds (raw mean "
+                                           << raw / used / kNs << " ns, sd " << sd / kNs << " ns)";
             if (level == 4.0) raw_first = raw / used;
             raw_spread = std::max(raw_spread, std::abs(raw / used - raw_first));
         }

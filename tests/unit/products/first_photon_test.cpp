@@ -3,7 +3,6 @@
 #include "products/first_photon.h"
 
 #include <gtest/gtest.h>
-
 #include <unistd.h>
 
 #include <cmath>
@@ -46,7 +45,8 @@ TEST(FirstFireModel, SpreadInvertsToTheSignalStrength) {
     sim::CubeHeader h;
     h.pulse_shape = "gaussian", h.pulse_sigma_s = 0.64e-9;
     const FirstFireModel model(detect::EmittedPulse(h), 0.5e-9, 0.35e-9);
-    for (double mu : {3.0, 20.0, 74.0, 500.0}) EXPECT_NEAR(model.mu_from_sigma(model.sigma_s(mu)) / mu, 1.0, 1e-3) << mu;
+    for (double mu : {3.0, 20.0, 74.0, 500.0})
+        EXPECT_NEAR(model.mu_from_sigma(model.sigma_s(mu)) / mu, 1.0, 1e-3) << mu;
     EXPECT_LT(model.bias_s(100.0), model.bias_s(10.0));
 }
 
@@ -85,10 +85,14 @@ TEST(FirstFireModel, MatchesTheGeigerDetectorsFires) {
             s1 += e, s2 += e * e, s3 += e * e * e, s4 += e * e * e * e, ++fires;
         }
         const double mean = s1 / fires, var = s2 / fires - mean * mean, sd = std::sqrt(var);
-        // se of the sample σ for a skewed distribution: √((m4 − σ⁴)/(4σ²n)), m4 the 4th central moment.
-        const double m4 = s4 / fires - 4 * mean * s3 / fires + 6 * mean * mean * s2 / fires - 3 * std::pow(mean, 4);
+        // se of the sample σ for a skewed distribution: √((m4 − σ⁴)/(4σ²n)), m4 the 4th central
+        // moment.
+        const double m4 = s4 / fires - 4 * mean * s3 / fires + 6 * mean * mean * s2 / fires -
+                          3 * std::pow(mean, 4);
         EXPECT_NEAR(mean, model.bias_s(mu), 4 * sd / std::sqrt(fires)) << mu;
-        EXPECT_NEAR(sd, model.sigma_s(mu), 4 * std::sqrt(std::max(0.0, m4 - var * var) / (4 * var * fires))) << mu;
+        EXPECT_NEAR(sd, model.sigma_s(mu),
+                    4 * std::sqrt(std::max(0.0, m4 - var * var) / (4 * var * fires)))
+            << mu;
     }
 }
 
@@ -99,23 +103,29 @@ TEST(FirstFireModel, MatchesTheGeigerDetectorsFires) {
 // ±2σ uncertainty (the binomial error of n/N, or the spread's σ/√(2n)).
 TEST(FirstPhotonCorrection, RemovesTheBiasOfCountedAndOfSaturatedPixels) {
     const uint32_t rows = 5, cols = 5, n_pulses = 2048, n_bins = 200;
-    const double bin = 0.5e-9, jitter = 0.35e-9, gate_start = 3.3e-6, tau = 3.34e-6;  // τ after emission
+    const double bin = 0.5e-9, jitter = 0.35e-9, gate_start = 3.3e-6,
+                 tau = 3.34e-6;  // τ after emission
     sim::CubeHeader h;
-    h.rows = rows, h.cols = cols, h.n_bins = n_bins, h.gate_start_s = gate_start, h.gate_delta_s = bin;
+    h.rows = rows, h.cols = cols, h.n_bins = n_bins, h.gate_start_s = gate_start,
+    h.gate_delta_s = bin;
     h.gate_stop_s = gate_start + n_bins * bin;
-    h.pulse_shape = "gaussian", h.pulse_sigma_s = 0.64e-9, h.pulse_fwhm_s = 0.64e-9 * 2.3548200450309493;
+    h.pulse_shape = "gaussian", h.pulse_sigma_s = 0.64e-9,
+    h.pulse_fwhm_s = 0.64e-9 * 2.3548200450309493;
     h.origin_lat_deg = 43, h.origin_lon_deg = -81;
     const detect::EmittedPulse pulse(h);
     detect::GeigerConfig g;
     g.pde = 1.0, g.dark_count_rate_hz = 0, g.dead_time_s = 1e-3, g.jitter_s = jitter, g.seed = 11;
     const detect::GeigerApd apd(g, rows, cols);
     std::vector<double> mu_true(rows * cols);
-    for (uint32_t i = 0; i < rows * cols; ++i) mu_true[i] = 0.3 * std::pow(500.0, i / double(rows * cols - 1));
+    for (uint32_t i = 0; i < rows * cols; ++i)
+        mu_true[i] = 0.3 * std::pow(500.0, i / double(rows * cols - 1));
     std::vector<std::vector<float>> signal(rows * cols, std::vector<float>(n_bins));
-    const auto path = std::filesystem::temp_directory_path() / ("photongate_fp_" + std::to_string(::getpid()) + ".h5");
+    const auto path = std::filesystem::temp_directory_path() /
+                      ("photongate_fp_" + std::to_string(::getpid()) + ".h5");
     std::vector<detect::Detection> fires;
     {
-        detect::DetectionsWriter w(path, h, std::vector<glm::dvec3>(rows * cols, glm::dvec3(0, 0, 1)), "geiger", "{}", 11);
+        detect::DetectionsWriter w(
+            path, h, std::vector<glm::dvec3>(rows * cols, glm::dvec3(0, 0, 1)), "geiger", "{}", 11);
         std::vector<detect::PixelInput> px(rows * cols);
         std::vector<float> background(rows * cols, 0.0f);
         for (uint32_t p = 0; p < n_pulses; ++p) {
@@ -125,7 +135,8 @@ TEST(FirstPhotonCorrection, RemovesTheBiasOfCountedAndOfSaturatedPixels) {
                     signal[i][k] = float(mu_true[i] * (pulse.cdf(a + bin) - pulse.cdf(a)));
                 }
                 px[i] = {};
-                px[i].pulse = p, px[i].row = i / cols, px[i].col = i % cols, px[i].gate_start_s = gate_start;
+                px[i].pulse = p, px[i].row = i / cols, px[i].col = i % cols,
+                px[i].gate_start_s = gate_start;
                 px[i].bin_s = bin, px[i].n_bins = n_bins, px[i].signal_photons = signal[i];
             }
             fires.clear();
@@ -161,10 +172,12 @@ TEST(FirstPhotonCorrection, RemovesTheBiasOfCountedAndOfSaturatedPixels) {
             lo = std::max(1e-6, mu - 2 * sigma_mu), hi = mu + 2 * sigma_mu;
         } else {  // saturated windows: the spread's σ from about n pulses, σ/√(2n)
             const double rel = 2 / std::sqrt(2.0 * n[i]);
-            lo = model.mu_from_sigma(model.sigma_s(mu) * (1 + rel)), hi = model.mu_from_sigma(model.sigma_s(mu) * (1 - rel));
+            lo = model.mu_from_sigma(model.sigma_s(mu) * (1 + rel)),
+            hi = model.mu_from_sigma(model.sigma_s(mu) * (1 - rel));
         }
         const double tol = 4 * sd / std::sqrt(n[i]) + std::abs(model.bias_s(lo) - model.bias_s(hi));
-        EXPECT_NEAR(mean, 0.0, tol) << "pixel " << i << ", mu " << mu << ", bias removed " << model.bias_s(mu) * 1e9 << " ns";
+        EXPECT_NEAR(mean, 0.0, tol) << "pixel " << i << ", mu " << mu << ", bias removed "
+                                    << model.bias_s(mu) * 1e9 << " ns";
     }
 }
 
