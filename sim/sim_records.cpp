@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
+
 #include "sim/core/error.h"
 #include "sim/core/h5.h"
 
@@ -308,6 +310,13 @@ CubeHeader read_common_attributes(const h5::Location& f) {
     return h;
 }
 
+// Pulses are read in blocks of consecutive pulses: an HDF5 read call costs microseconds of its
+// own, which per pulse and dataset (seven a pulse) dominated the detect stage.
+constexpr uint64_t kBlockPulses = 4096;
+constexpr uint64_t kBlockSpans = uint64_t(1) << 18;
+constexpr uint64_t kBlockValues = uint64_t(1) << 22;
+constexpr uint64_t kBlockBackground = uint64_t(1) << 22;
+
 struct CubeReader::Impl {
     h5::File file;
     // Open for the reader's life: HDF5 keeps their decompressed chunks between pulses.
@@ -315,6 +324,14 @@ struct CubeReader::Impl {
     bool values_open = false;  // opened on the first read_pulse (read_pulse is const)
     h5::RowReader background;
     bool background_open = false;
+    // The block of pulses [block_first, block_end): their spans from span block_span0 on, their
+    // values from value block_value0 on.
+    uint64_t block_first = 0, block_end = 0, block_span0 = 0, block_value0 = 0;
+    std::vector<uint32_t> b_row, b_col, b_first_bin, b_length;
+    std::vector<uint64_t> b_offset;
+    std::vector<float> b_values;
+    uint64_t bg_first = 0, bg_end = 0;
+    std::vector<float> b_background;
 };
 
 
@@ -358,14 +375,52 @@ CubeReader::~CubeReader() = default;
 CubeReader::CubeReader(CubeReader&&) noexcept = default;
 
 std::vector<float> CubeReader::background_rate_hz(uint64_t pulse) const {
-    std::vector<float> out(size_t(header_.rows) * header_.cols);
+    const size_t n_px = size_t(header_.rows) * header_.cols;
     Impl& m = *impl_;
     if (!m.background_open) {
         m.background = h5::RowReader(m.file, "pulses/background_rate_hz");
         m.background_open = true;
     }
-    m.background.read(pulse, 1, out.data());
-    return out;
+    if (pulse < m.bg_first || pulse >= m.bg_end) {
+        if (pulse >= pulses_.size()) throw InputError(path_, fmt::format("no pulse {} (the cube has {})", pulse, pulses_.size()));
+        const uint64_t count = std::min<uint64_t>({kBlockPulses, std::max<uint64_t>(1, kBlockBackground / std::max<size_t>(1, n_px)),
+                                                   pulses_.size() - pulse});
+        m.b_background.resize(count * n_px);
+        m.background.read(pulse, count, m.b_background.data());
+        m.bg_first = pulse, m.bg_end = pulse + count;
+    }
+    const float* row = m.b_background.data() + (pulse - m.bg_first) * n_px;
+    return std::vector<float>(row, row + n_px);
+}
+
+void CubeReader::load_block(uint64_t pulse) const {
+    Impl& m = *impl_;
+    // Consecutive pulses whose spans follow each other, up to the block's limits.
+    const uint64_t s0 = pulses_[pulse].span_start;
+    uint64_t end = pulse + 1, s1 = s0 + pulses_[pulse].span_count;
+    while (end < pulses_.size() && end - pulse < kBlockPulses && pulses_[end].span_start == s1 &&
+           s1 + pulses_[end].span_count - s0 <= kBlockSpans)
+        s1 += pulses_[end++].span_count;
+    const uint64_t n = s1 - s0;
+    m.b_row.resize(n), m.b_col.resize(n), m.b_first_bin.resize(n), m.b_length.resize(n), m.b_offset.resize(n);
+    m.row.read(s0, n, m.b_row.data());
+    m.col.read(s0, n, m.b_col.data());
+    m.first_bin.read(s0, n, m.b_first_bin.data());
+    m.length.read(s0, n, m.b_length.data());
+    m.offset.read(s0, n, m.b_offset.data());
+    // The values of the pulses that fit (at least the first pulse's).
+    uint64_t v0 = n ? m.b_offset[0] : 0, v1 = v0;
+    uint64_t last = pulse, spans = 0;
+    for (; last < end; ++last) {
+        const uint64_t c = pulses_[last].span_count;
+        uint64_t hi = v1;
+        for (uint64_t i = spans; i < spans + c; ++i) hi = std::max(hi, m.b_offset[i] + m.b_length[i]);
+        if (last > pulse && hi - v0 > kBlockValues) break;
+        v1 = hi, spans += c;
+    }
+    m.b_values.resize(v1 - v0);
+    if (v1 > v0) m.values.read(v0, v1 - v0, m.b_values.data());
+    m.block_first = pulse, m.block_end = last, m.block_span0 = s0, m.block_value0 = v0;
 }
 
 void CubeReader::read_pulse(uint64_t pulse, PulseSpans& out) const {
@@ -386,11 +441,13 @@ void CubeReader::read_pulse(uint64_t pulse, PulseSpans& out) const {
         m.values = h5::RowReader(f, "cube/values");
         m.values_open = true;
     }
-    m.row.read(r.span_start, n, out.row.data());
-    m.col.read(r.span_start, n, out.col.data());
-    m.first_bin.read(r.span_start, n, out.first_bin.data());
-    m.length.read(r.span_start, n, out.length.data());
-    m.offset.read(r.span_start, n, out.offset.data());
+    if (pulse < m.block_first || pulse >= m.block_end) load_block(pulse);
+    const uint64_t k = r.span_start - m.block_span0;
+    std::copy_n(m.b_row.begin() + long(k), n, out.row.begin());
+    std::copy_n(m.b_col.begin() + long(k), n, out.col.begin());
+    std::copy_n(m.b_first_bin.begin() + long(k), n, out.first_bin.begin());
+    std::copy_n(m.b_length.begin() + long(k), n, out.length.begin());
+    std::copy_n(m.b_offset.begin() + long(k), n, out.offset.begin());
     const uint64_t v0 = out.offset[0];
     uint64_t total = 0;
     for (uint64_t i = 0; i < n; ++i) {
@@ -402,8 +459,9 @@ void CubeReader::read_pulse(uint64_t pulse, PulseSpans& out) const {
         out.offset[i] -= v0;
         total += out.length[i];
     }
-    out.values.resize(total);
-    m.values.read(v0, total, out.values.data());
+    if (v0 < m.block_value0 || v0 + total > m.block_value0 + m.b_values.size())
+        throw InputError(path_, fmt::format("pulse {}: its values [{}, {}) lie outside the spans' run", pulse, v0, v0 + total));
+    out.values.assign(m.b_values.begin() + long(v0 - m.block_value0), m.b_values.begin() + long(v0 - m.block_value0 + total));
 }
 
 }  // namespace photongate::sim

@@ -136,6 +136,7 @@ public:
     const std::string& path() const { return path_; }
 
 private:
+    void load_block(uint64_t pulse) const;  // the block of consecutive pulses from `pulse`
     struct Impl;
     std::unique_ptr<Impl> impl_;
     CubeHeader header_;
