@@ -122,6 +122,18 @@ TEST(DetectCli, BadDetectorFilesAreClearErrors) {
     r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("did you mean 'gain'"), std::string::npos) << r.err;
+    // The calibration keys: a Geiger detector has no walk table; shots within their range.
+    std::ofstream(bad) << R"({"mode": "geiger", "calibration": "t0_walk"})";
+    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("calibration"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("t0_walk"), std::string::npos) << r.err;
+    std::ofstream(bad) << R"({"mode": "linear", "calibration_shots": 10})";
+    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("calibration_shots = 10"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("[1024, 1e+07]"), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir() / "x.h5"));
     // A detections file is not a cube.
     const fs::path g = dir() / "g1.h5";
     if (fs::exists(g)) {

@@ -2,13 +2,17 @@
 // forms: T0 of a Gaussian pulse through a Gaussian impulse response for each discriminator, and
 // the walk table against fresh calibration-target shots.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
+#include <filesystem>
 #include <vector>
 
 #include "detect/apd_geiger.h"
 #include "detect/apd_linear.h"
 #include "detect/receiver_calibration.h"
+#include "sim/core/error.h"
+#include "sim/core/h5.h"
 #include "sim/core/rng.h"
 #include "sim/core/units.h"
 
@@ -236,6 +240,57 @@ TEST(RangeCalibration, WalkTableRemovesTheWalkOfFreshShots) {
         // The test can fail: for the threshold the raw walk across the levels is far above 4σ.
         if (std::string(disc) == "threshold") EXPECT_GT(raw_spread, 0.5 * kNs);
     }
+}
+
+// The detections file's /calibration: written and read back exactly; a damaged one is an input
+// error naming the file and what is wrong, never a silent correction.
+TEST(RangeCalibration, FileRoundTripAndDamagedRecordsAreInputErrors) {
+    RangeCalibration c;
+    c.method = CalibrationMethod::kT0Walk;
+    c.t0_s = -3e-10, c.t0_phase_sigma_s = 5e-12, c.shots = 100, c.shots_detected = 90;
+    c.walk_amplitude = {10, 100}, c.walk_s = {1e-10, 2e-10}, c.walk_sigma_s = {3e-10, 1e-10},
+    c.walk_shots = {45, 45};
+    c.basis = "test";
+    const auto path = std::filesystem::temp_directory_path() /
+                      ("photongate_cal_" + std::to_string(::getpid()) + ".h5");
+    {
+        h5::File f = h5::File::create(path);
+        write_calibration(f, c);
+    }
+    const RangeCalibration back = read_calibration(h5::File::open(path));
+    EXPECT_EQ(back.method, c.method);
+    EXPECT_EQ(back.t0_s, c.t0_s);
+    EXPECT_EQ(back.walk_s, c.walk_s);
+    EXPECT_EQ(back.walk_shots, c.walk_shots);
+    EXPECT_DOUBLE_EQ(back.correction_s(100.0), c.t0_s + 2e-10);
+    auto expect_input_error = [&](const RangeCalibration& bad, const std::string& what) {
+        {
+            h5::File f = h5::File::create(path);
+            write_calibration(f, bad);
+        }
+        try {
+            read_calibration(h5::File::open(path));
+            ADD_FAILURE() << "no error for " << what;
+        } catch (const InputError& e) {
+            EXPECT_NE(std::string(e.what()).find(path.string()), std::string::npos) << e.what();
+            EXPECT_NE(std::string(e.what()).find("/calibration"), std::string::npos) << e.what();
+        }
+    };
+    RangeCalibration decreasing = c;
+    decreasing.walk_amplitude = {100, 10};
+    expect_input_error(decreasing, "decreasing amplitudes");
+    RangeCalibration no_table = c;
+    no_table.walk_amplitude.clear(), no_table.walk_s.clear(), no_table.walk_sigma_s.clear(),
+        no_table.walk_shots.clear();
+    expect_input_error(no_table, "t0_walk without a table");
+    RangeCalibration nan_entry = c;
+    nan_entry.walk_s[1] = std::nan("");
+    expect_input_error(nan_entry, "a non-finite walk");
+    std::filesystem::remove(path);
+    // A method none applies nothing, whatever else the record holds.
+    RangeCalibration none = c;
+    none.method = CalibrationMethod::kNone;
+    EXPECT_EQ(none.correction_s(100.0), 0.0);
 }
 
 TEST(RangeCalibration, CorrectionInterpolatesInLogAmplitudeAndClampsAtTheEnds) {
