@@ -313,8 +313,11 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                 const double G = linear->gain, F = linear->excess_noise_factor();
                 // Peak height per sample over the thermal noise: the threshold decides detection.
                 const double peak = n_pe * G * linear->sample_period_s / (std::sqrt(2 * kPi) * sw);
-                if (peak < linear->threshold_sigma * linear->thermal_noise_electrons) continue;
-                weight = 1.0;
+                // With the calibration's by-true-amplitude table, a return is detected with its
+                // probability there and keeps its low-SNR walk; without it (calibration t0 or
+                // none), the threshold on the noiseless peak decides.
+                const bool by_true = !calibration.true_amplitude.empty();
+                if (!by_true && peak < linear->threshold_sigma * linear->thermal_noise_electrons) continue;
                 wave_in.assign(px.begin(), px.end());
                 detect::PixelInput pin;
                 pin.gate_start_s = 0.0;
@@ -323,12 +326,15 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                 pin.signal_photons = wave_in;
                 found.clear();
                 noiseless->detect(pin, found, lstats, nullptr, scratch);
-                double best = std::numeric_limits<double>::infinity();
+                double best = std::numeric_limits<double>::infinity(), best_amplitude = peak;
                 for (const auto& d : found) {
                     const double e = d.time_s - calibration.correction_s(d.amplitude) - t_surface;
-                    if (std::abs(e) < std::abs(best)) best = e;
+                    if (std::abs(e) < std::abs(best)) best = e, best_amplitude = d.amplitude;
                 }
+                weight = by_true ? calibration.detection_probability(best_amplitude) : 1.0;
+                if (weight < 1e-3) continue;
                 if (std::isfinite(best)) t_bias = best;
+                if (by_true) t_bias += calibration.residual_after_correction_s(best_amplitude);
                 const double th2 = linear->thermal_noise_electrons * linear->thermal_noise_electrons;
                 // Shot and excess noise: the primaries' arrival times and gains scale and jitter
                 // the whole return (a constant-fraction or centroid estimate cancels the common
@@ -351,6 +357,10 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                     thermal_var = th2 * nw * sw2 / ((n_pe * G) * (n_pe * G));
                 }
                 t_var = sw2 * F / n_pe + thermal_var;
+                // The calibration shots' own single-shot spread at this true amplitude is exact for
+                // a flat target (shot, excess and amplifier noise, sampling): it replaces the
+                // approximate formulas, which overstate it near the threshold.
+                if (by_true) t_var = std::pow(calibration.timing_sigma_s(best_amplitude), 2);
                 det_var = t_var;
             }
             const glm::dvec3 u = g.q_enu_from_rx * cube.los_rx()[i];

@@ -18,7 +18,10 @@
 //   crossing (x = s_w √(2 ln(1/f)) before the peak A) by σ_th² (2/3 + f²) / slope² (2/3 from
 //   interpolating between two samples), slope =
 //   f A x / s_w² (threshold and peak discriminators: the centroid's σ_th² n_w s_w² / (N G)²).
-//   Pixels whose peak is below the threshold are left out. These are approximations. The
+//   With the calibration's by-true-amplitude table (t0_walk) each pixel-pulse counts with the
+//   detection probability of its noiseless peak and adds the mean error the calibration shots
+//   of that true amplitude keep after correction (the low-SNR walk of noise-lifted returns);
+//   otherwise pixels whose peak is below the threshold are left out. These are approximations. The
 //   systematic offset is exact: the detector's own discriminator run on the noiseless waveform
 //   (expected_value mode) of each pixel-pulse, less the receiver calibration's correction at
 //   its amplitude (detect/range_calibration.h; none with "calibration": "none"), minus t̄: what

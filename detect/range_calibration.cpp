@@ -76,6 +76,28 @@ double RangeCalibration::correction_s(double amplitude) const {
     return t0_s + walk_s[i] + a * (walk_s[i + 1] - walk_s[i]);
 }
 
+namespace {
+
+// Linear interpolation of y over increasing x in log x, clamped at the ends.
+double log_interp(const std::vector<double>& x, const std::vector<double>& y, double at, double fallback) {
+    if (x.empty()) return fallback;
+    if (!(at > x.front())) return y.front();
+    if (at >= x.back()) return y.back();
+    const size_t i = size_t(std::upper_bound(x.begin(), x.end(), at) - x.begin()) - 1;
+    const double a = std::log(at / x[i]) / std::log(x[i + 1] / x[i]);
+    return y[i] + a * (y[i + 1] - y[i]);
+}
+
+}  // namespace
+
+double RangeCalibration::detection_probability(double a) const { return log_interp(true_amplitude, detected_fraction, a, 1.0); }
+
+double RangeCalibration::residual_after_correction_s(double a) const {
+    return log_interp(true_amplitude, residual_by_true_s, a, 0.0);
+}
+
+double RangeCalibration::timing_sigma_s(double a) const { return log_interp(true_amplitude, sigma_by_true_s, a, 0.0); }
+
 std::string RangeCalibration::to_json() const {
     nlohmann::json j;
     j["method"] = calibration_method_name(method);
@@ -88,6 +110,13 @@ std::string RangeCalibration::to_json() const {
                         {"sigma_s", walk_sigma_s[i]},
                         {"shots", walk_shots[i]}});
     j["walk_table"] = walk;
+    nlohmann::json by_true = nlohmann::json::array();
+    for (size_t i = 0; i < true_amplitude.size(); ++i)
+        by_true.push_back({{"true_amplitude", true_amplitude[i]},
+                           {"detected_fraction", detected_fraction[i]},
+                           {"residual_s", residual_by_true_s[i]},
+                           {"sigma_s", sigma_by_true_s[i]}});
+    j["by_true_amplitude"] = by_true;
     j["shots"] = shots;
     j["shots_detected"] = shots_detected;
     j["residual_mean_s"] = residual_mean_s;
@@ -112,6 +141,12 @@ void write_calibration(h5::Location& file, const RangeCalibration& c) {
     g.write<double>("walk_s", c.walk_s, {n}, false);
     g.write<double>("walk_sigma_s", c.walk_sigma_s, {n}, false);
     g.write<uint32_t>("walk_shots", c.walk_shots, {n}, false);
+    const uint64_t m = c.true_amplitude.size();
+    if (m == 0) return;
+    g.write<double>("true_amplitude", c.true_amplitude, {m}, false);
+    g.write<double>("detected_fraction", c.detected_fraction, {m}, false);
+    g.write<double>("residual_by_true_s", c.residual_by_true_s, {m}, false);
+    g.write<double>("sigma_by_true_s", c.sigma_by_true_s, {m}, false);
 }
 
 RangeCalibration read_calibration(const h5::Location& file) {
@@ -142,6 +177,23 @@ RangeCalibration read_calibration(const h5::Location& file) {
         c.walk_s = g.read<double>("walk_s");
         c.walk_sigma_s = g.read<double>("walk_sigma_s");
         c.walk_shots = g.read<uint32_t>("walk_shots");
+    }
+    if (g.exists("true_amplitude")) {
+        for (const char* name : {"detected_fraction", "residual_by_true_s", "sigma_by_true_s"})
+            if (!g.exists(name)) throw InputError(file.file_name(), fmt::format("/calibration/{} is missing", name));
+        c.true_amplitude = g.read<double>("true_amplitude");
+        c.detected_fraction = g.read<double>("detected_fraction");
+        c.residual_by_true_s = g.read<double>("residual_by_true_s");
+        c.sigma_by_true_s = g.read<double>("sigma_by_true_s");
+        bool good = c.detected_fraction.size() == c.true_amplitude.size() &&
+                    c.residual_by_true_s.size() == c.true_amplitude.size() && c.sigma_by_true_s.size() == c.true_amplitude.size();
+        for (size_t i = 0; good && i < c.true_amplitude.size(); ++i)
+            good = c.true_amplitude[i] > 0 && (i == 0 || c.true_amplitude[i] > c.true_amplitude[i - 1]) &&
+                   c.detected_fraction[i] >= 0 && c.detected_fraction[i] <= 1 && std::isfinite(c.residual_by_true_s[i]) &&
+                   std::isfinite(c.sigma_by_true_s[i]) && c.sigma_by_true_s[i] >= 0;
+        if (!good)
+            throw InputError(file.file_name(), "/calibration: the by-true-amplitude table's datasets differ in length, or "
+                                               "hold amplitudes that do not increase, fractions outside [0, 1] or a non-finite residual");
     }
     const size_t n = c.walk_amplitude.size();
     bool ok = c.walk_s.size() == n && c.walk_sigma_s.size() == n && c.walk_shots.size() == n &&

@@ -61,10 +61,21 @@ struct RangeCalibration {
     uint64_t shots = 0, shots_detected = 0;
     double residual_mean_s = 0.0;  // calibration shots after correction: mean timing error
     double residual_rms_s = 0.0;   // and RMS of the entries' mean errors after correction
+    // The same shots by their true (noiseless) peak amplitude, increasing: the fraction detected
+    // and the mean and standard deviation of the timing error left after correction (the low-SNR
+    // walk of returns that noise lifts over the threshold, which an index by measured amplitude
+    // cannot remove). For the error budget; t0_walk only.
+    std::vector<double> true_amplitude, detected_fraction, residual_by_true_s, sigma_by_true_s;
     std::string basis;             // how it was made, in words
 
     // Time to subtract from a detection's time_s to get its time of flight.
     double correction_s(double amplitude) const;
+    // At a true peak amplitude (electrons): the detection probability and the mean timing error
+    // left after correction, linear in log amplitude, clamped at the ends (1 and 0 without a
+    // table).
+    double detection_probability(double true_amplitude_e) const;
+    double residual_after_correction_s(double true_amplitude_e) const;
+    double timing_sigma_s(double true_amplitude_e) const;  // 0 without a table
     bool empty() const { return method == CalibrationMethod::kNone; }
     // Every field, for `photongate info`, the points sidecar and the run manifest.
     std::string to_json() const;

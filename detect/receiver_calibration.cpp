@@ -29,6 +29,8 @@ constexpr uint64_t kCalibrationSeedSalt = 0xCA1B4A7E5EEDull;
 struct Shot {
     double amplitude = 0.0, dt_s = 0.0;  // measured amplitude; time − true arrival
 };
+constexpr int kTrueAmplitudeBins = 48;   // the by-true-amplitude table
+constexpr double kMinDetectedForResidual = 16;
 
 // A flat calibration target at normal incidence: the emitted pulse, scaled to `photons`, arriving
 // tau_s after the gate opens, integrated over the gate's bins (as the simulator bins a return).
@@ -162,6 +164,7 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
     const uint32_t n_shots = cfg.calibration_shots;
     std::vector<Shot> shots(n_shots);
     std::vector<uint8_t> detected(n_shots, 0);
+    std::vector<double> true_amp(n_shots, 0.0);
     tbb::parallel_for(
         tbb::blocked_range<uint32_t>(0, n_shots, 256), [&](const tbb::blocked_range<uint32_t>& r) {
             std::vector<float> b;
@@ -174,6 +177,7 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
                 // fastest and single shots scatter most; half over the whole range.
                 const double top_e = (i % 2 == 0) ? std::min(hi_e, kNearThreshold * floor_e) : hi_e;
                 const double amp_e = lo_e * std::pow(top_e / lo_e, rng.uniform());
+                true_amp[i] = amp_e;
                 const double tau = gate.arrival_s + gate.phase_span_s * rng.uniform();
                 target_return(pulse, amp_e / amp_per_photon, tau, gate.bin_s, gate.n_bins, b);
                 f.clear();
@@ -240,6 +244,38 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
         r2 += double(n) * e * e, wsum += double(n);
     }
     cal.residual_rms_s = std::sqrt(r2 / wsum);
+    // The same shots by true amplitude (log bins over [lo, hi]): detected fraction and mean
+    // residual after correction; a bin with too few detections takes its neighbour's residual.
+    std::vector<double> n_all(kTrueAmplitudeBins, 0), n_det(kTrueAmplitudeBins, 0), e_sum_b(kTrueAmplitudeBins, 0),
+        e2_sum_b(kTrueAmplitudeBins, 0);
+    const double log_lo = std::log(lo_e), log_span = std::log(hi_e / lo_e);
+    for (uint32_t i = 0; i < n_shots; ++i) {
+        const int b = std::clamp(int((std::log(true_amp[i]) - log_lo) / log_span * kTrueAmplitudeBins), 0, kTrueAmplitudeBins - 1);
+        n_all[size_t(b)] += 1;
+        if (!detected[i]) continue;
+        const double e = shots[i].dt_s - cal.correction_s(shots[i].amplitude);
+        n_det[size_t(b)] += 1, e_sum_b[size_t(b)] += e, e2_sum_b[size_t(b)] += e * e;
+    }
+    for (int b = 0; b < kTrueAmplitudeBins; ++b) {
+        if (n_all[size_t(b)] < 1) continue;
+        cal.true_amplitude.push_back(std::exp(log_lo + log_span * (b + 0.5) / kTrueAmplitudeBins));
+        cal.detected_fraction.push_back(n_det[size_t(b)] / n_all[size_t(b)]);
+        const double nd = n_det[size_t(b)];
+        const bool enough = nd >= kMinDetectedForResidual;
+        const double mean = enough ? e_sum_b[size_t(b)] / nd : std::nan("");
+        cal.residual_by_true_s.push_back(mean);
+        cal.sigma_by_true_s.push_back(enough ? std::sqrt(std::max(0.0, e2_sum_b[size_t(b)] / nd - mean * mean)) : std::nan(""));
+    }
+    for (size_t k = 0; k < cal.residual_by_true_s.size(); ++k)  // fill from the nearest detected bin above
+        if (std::isnan(cal.residual_by_true_s[k]))
+            for (size_t j = k + 1; j < cal.residual_by_true_s.size(); ++j)
+                if (!std::isnan(cal.residual_by_true_s[j])) {
+                    cal.residual_by_true_s[k] = cal.residual_by_true_s[j];
+                    cal.sigma_by_true_s[k] = cal.sigma_by_true_s[j];
+                    break;
+                }
+    for (size_t k = 0; k < cal.residual_by_true_s.size(); ++k)
+        if (std::isnan(cal.residual_by_true_s[k])) cal.residual_by_true_s[k] = 0.0, cal.sigma_by_true_s[k] = 0.0;
     cal.basis = fmt::format(
         "T0: the emitted pulse ({}, FWHM {:.4g} ns) through the impulse response, digitizer and {} "
         "discriminator, "
