@@ -79,7 +79,8 @@ double RangeCalibration::correction_s(double amplitude) const {
 namespace {
 
 // Linear interpolation of y over increasing x in log x, clamped at the ends.
-double log_interp(const std::vector<double>& x, const std::vector<double>& y, double at, double fallback) {
+double log_interp(const std::vector<double>& x, const std::vector<double>& y, double at,
+                  double fallback) {
     if (x.empty()) return fallback;
     if (!(at > x.front())) return y.front();
     if (at >= x.back()) return y.back();
@@ -90,13 +91,17 @@ double log_interp(const std::vector<double>& x, const std::vector<double>& y, do
 
 }  // namespace
 
-double RangeCalibration::detection_probability(double a) const { return log_interp(true_amplitude, detected_fraction, a, 1.0); }
+double RangeCalibration::detection_probability(double a) const {
+    return log_interp(true_amplitude, detected_fraction, a, 1.0);
+}
 
 double RangeCalibration::residual_after_correction_s(double a) const {
     return log_interp(true_amplitude, residual_by_true_s, a, 0.0);
 }
 
-double RangeCalibration::timing_sigma_s(double a) const { return log_interp(true_amplitude, sigma_by_true_s, a, 0.0); }
+double RangeCalibration::timing_sigma_s(double a) const {
+    return log_interp(true_amplitude, sigma_by_true_s, a, 0.0);
+}
 
 std::string RangeCalibration::to_json() const {
     nlohmann::json j;
@@ -180,20 +185,27 @@ RangeCalibration read_calibration(const h5::Location& file) {
     }
     if (g.exists("true_amplitude")) {
         for (const char* name : {"detected_fraction", "residual_by_true_s", "sigma_by_true_s"})
-            if (!g.exists(name)) throw InputError(file.file_name(), fmt::format("/calibration/{} is missing", name));
+            if (!g.exists(name))
+                throw InputError(file.file_name(), fmt::format("/calibration/{} is missing", name));
         c.true_amplitude = g.read<double>("true_amplitude");
         c.detected_fraction = g.read<double>("detected_fraction");
         c.residual_by_true_s = g.read<double>("residual_by_true_s");
         c.sigma_by_true_s = g.read<double>("sigma_by_true_s");
         bool good = c.detected_fraction.size() == c.true_amplitude.size() &&
-                    c.residual_by_true_s.size() == c.true_amplitude.size() && c.sigma_by_true_s.size() == c.true_amplitude.size();
+                    c.residual_by_true_s.size() == c.true_amplitude.size() &&
+                    c.sigma_by_true_s.size() == c.true_amplitude.size();
         for (size_t i = 0; good && i < c.true_amplitude.size(); ++i)
-            good = c.true_amplitude[i] > 0 && (i == 0 || c.true_amplitude[i] > c.true_amplitude[i - 1]) &&
-                   c.detected_fraction[i] >= 0 && c.detected_fraction[i] <= 1 && std::isfinite(c.residual_by_true_s[i]) &&
-                   std::isfinite(c.sigma_by_true_s[i]) && c.sigma_by_true_s[i] >= 0;
+            good = c.true_amplitude[i] > 0 &&
+                   (i == 0 || c.true_amplitude[i] > c.true_amplitude[i - 1]) &&
+                   c.detected_fraction[i] >= 0 && c.detected_fraction[i] <= 1 &&
+                   std::isfinite(c.residual_by_true_s[i]) && std::isfinite(c.sigma_by_true_s[i]) &&
+                   c.sigma_by_true_s[i] >= 0;
         if (!good)
-            throw InputError(file.file_name(), "/calibration: the by-true-amplitude table's datasets differ in length, or "
-                                               "hold amplitudes that do not increase, fractions outside [0, 1] or a non-finite residual");
+            throw InputError(
+                file.file_name(),
+                "/calibration: the by-true-amplitude table's datasets differ in length, or "
+                "hold amplitudes that do not increase, fractions outside [0, 1] or a non-finite "
+                "residual");
     }
     const size_t n = c.walk_amplitude.size();
     bool ok = c.walk_s.size() == n && c.walk_sigma_s.size() == n && c.walk_shots.size() == n &&

@@ -66,7 +66,7 @@ struct RangeCalibration {
     // walk of returns that noise lifts over the threshold, which an index by measured amplitude
     // cannot remove). For the error budget; t0_walk only.
     std::vector<double> true_amplitude, detected_fraction, residual_by_true_s, sigma_by_true_s;
-    std::string basis;             // how it was made, in words
+    std::string basis;  // how it was made, in words
 
     // Time to subtract from a detection's time_s to get its time of flight.
     double correction_s(double amplitude) const;

@@ -29,7 +29,7 @@ constexpr uint64_t kCalibrationSeedSalt = 0xCA1B4A7E5EEDull;
 struct Shot {
     double amplitude = 0.0, dt_s = 0.0;  // measured amplitude; time − true arrival
 };
-constexpr int kTrueAmplitudeBins = 48;   // the by-true-amplitude table
+constexpr int kTrueAmplitudeBins = 48;  // the by-true-amplitude table
 constexpr double kMinDetectedForResidual = 16;
 
 // A flat calibration target at normal incidence: the emitted pulse, scaled to `photons`, arriving
@@ -246,11 +246,13 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
     cal.residual_rms_s = std::sqrt(r2 / wsum);
     // The same shots by true amplitude (log bins over [lo, hi]): detected fraction and mean
     // residual after correction; a bin with too few detections takes its neighbour's residual.
-    std::vector<double> n_all(kTrueAmplitudeBins, 0), n_det(kTrueAmplitudeBins, 0), e_sum_b(kTrueAmplitudeBins, 0),
-        e2_sum_b(kTrueAmplitudeBins, 0);
+    std::vector<double> n_all(kTrueAmplitudeBins, 0), n_det(kTrueAmplitudeBins, 0),
+        e_sum_b(kTrueAmplitudeBins, 0), e2_sum_b(kTrueAmplitudeBins, 0);
     const double log_lo = std::log(lo_e), log_span = std::log(hi_e / lo_e);
     for (uint32_t i = 0; i < n_shots; ++i) {
-        const int b = std::clamp(int((std::log(true_amp[i]) - log_lo) / log_span * kTrueAmplitudeBins), 0, kTrueAmplitudeBins - 1);
+        const int b =
+            std::clamp(int((std::log(true_amp[i]) - log_lo) / log_span * kTrueAmplitudeBins), 0,
+                       kTrueAmplitudeBins - 1);
         n_all[size_t(b)] += 1;
         if (!detected[i]) continue;
         const double e = shots[i].dt_s - cal.correction_s(shots[i].amplitude);
@@ -264,9 +266,12 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
         const bool enough = nd >= kMinDetectedForResidual;
         const double mean = enough ? e_sum_b[size_t(b)] / nd : std::nan("");
         cal.residual_by_true_s.push_back(mean);
-        cal.sigma_by_true_s.push_back(enough ? std::sqrt(std::max(0.0, e2_sum_b[size_t(b)] / nd - mean * mean)) : std::nan(""));
+        cal.sigma_by_true_s.push_back(
+            enough ? std::sqrt(std::max(0.0, e2_sum_b[size_t(b)] / nd - mean * mean))
+                   : std::nan(""));
     }
-    for (size_t k = 0; k < cal.residual_by_true_s.size(); ++k)  // fill from the nearest detected bin above
+    for (size_t k = 0; k < cal.residual_by_true_s.size();
+         ++k)  // fill from the nearest detected bin above
         if (std::isnan(cal.residual_by_true_s[k]))
             for (size_t j = k + 1; j < cal.residual_by_true_s.size(); ++j)
                 if (!std::isnan(cal.residual_by_true_s[j])) {
@@ -275,7 +280,8 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
                     break;
                 }
     for (size_t k = 0; k < cal.residual_by_true_s.size(); ++k)
-        if (std::isnan(cal.residual_by_true_s[k])) cal.residual_by_true_s[k] = 0.0, cal.sigma_by_true_s[k] = 0.0;
+        if (std::isnan(cal.residual_by_true_s[k]))
+            cal.residual_by_true_s[k] = 0.0, cal.sigma_by_true_s[k] = 0.0;
     cal.basis = fmt::format(
         "T0: the emitted pulse ({}, FWHM {:.4g} ns) through the impulse response, digitizer and {} "
         "discriminator, "
