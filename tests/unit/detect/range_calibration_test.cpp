@@ -242,6 +242,32 @@ TEST(RangeCalibration, WalkTableRemovesTheWalkOfFreshShots) {
     }
 }
 
+// The by-true-amplitude table: the detected fraction rises from near 0 half a threshold up to
+// 1, and well above the threshold the residual after correction is zero within 4 standard
+// errors of its bin (σ/√n, n ≥ 16 detected shots; bins hold ~170 shots here).
+TEST(RangeCalibration, ByTrueAmplitudeTableGivesDetectionAndResidual) {
+    const sim::CubeHeader h = gaussian_cube(3.0 * kNs, 0.1 * kNs);
+    LinearConfig c;
+    c.impulse_response_fwhm_s = 2.6 * kNs;
+    c.sample_period_s = 0.5 * kNs;
+    c.discriminator = "constant_fraction";
+    c.calibration = CalibrationMethod::kT0Walk;
+    c.calibration_shots = 8192;
+    const RangeCalibration cal = calibrate(c, h);
+    ASSERT_GE(cal.true_amplitude.size(), 40u);
+    const double theta = c.threshold_sigma * LinearApd(c).noise_sigma_electrons(0);
+    EXPECT_LT(cal.detection_probability(0.6 * theta), 0.5);
+    EXPECT_GT(cal.detection_probability(3 * theta), 0.99);
+    for (size_t i = 0; i < cal.true_amplitude.size(); ++i) {
+        if (cal.true_amplitude[i] < 5 * theta || cal.true_amplitude[i] > 100 * theta) continue;
+        const double n = 8192.0 / 2 / 48 * 0.5;  // a conservative floor on the bin's detected shots
+        // + 1 ps: the walk table's own interpolation between its entries.
+        EXPECT_NEAR(cal.residual_by_true_s[i], 0.0,
+                    4 * cal.sigma_by_true_s[i] / std::sqrt(n) + 1e-3 * kNs)
+            << "at " << cal.true_amplitude[i] / theta << " thresholds";
+    }
+}
+
 // The detections file's /calibration: written and read back exactly; a damaged one is an input
 // error naming the file and what is wrong, never a silent correction.
 TEST(RangeCalibration, FileRoundTripAndDamagedRecordsAreInputErrors) {
