@@ -133,14 +133,11 @@ constexpr double kNonGroundAboveTruthM = 0.5;  // a return this far above the tr
 // layout, warped onto the truth grid as compare does, minus the truth. Returns that error's
 // RMSE, mean and cells. Points more than kNonGroundAboveTruthM above the truth (roofs, walls,
 // canopy) are left out, as a perfect ground filter would.
+// `crs` is the DEM's (the gridding's), `truth` the grid compare warps onto.
 std::optional<RealisedDemError> realised_dem_error(const sim::CubeHeader& h, const std::vector<RealisedPoint>& pts,
-                                                   const products::DemOptions& dem, const std::filesystem::path& dem_tif,
-                                                   const std::filesystem::path& truth_path, double bias_scale) {
-    if (pts.size() < 3) return std::nullopt;
-    const products::Raster dem_raster = products::read_raster(dem_tif.string());
-    const products::Raster truth = products::read_raster(truth_path.string());
-    const products::CrsInfo& crs = dem_raster.crs;
-    if (crs.empty() || truth.crs.empty()) return std::nullopt;
+                                                   const products::DemOptions& dem, const products::CrsInfo& crs,
+                                                   const products::Raster& truth, double bias_scale) {
+    if (pts.size() < 3 || crs.empty() || truth.crs.empty()) return std::nullopt;
     const auto& gt = truth.geotransform;
     if (gt[2] != 0 || gt[4] != 0) return std::nullopt;  // rotated truth grid: not sampled here
     const LocalFrame frame({h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
@@ -478,10 +475,12 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
         for (const auto& w : where)
             if (u01(pick) < w.w) pts.push_back({w.at_true, w.at_placed, w.u_placed, w.range_bias_m, w.range_sigma_m});
         const double lo_scale = linear ? 0.75 : 1.0;
-        if (const auto r = realised_dem_error(h, pts, dem, dem_tif, *truth, 1.0)) {
+        const products::CrsInfo dem_crs = products::read_raster(dem_tif.string()).crs;
+        const products::Raster truth_raster = products::read_raster(truth->string());
+        if (const auto r = realised_dem_error(h, pts, dem, dem_crs, truth_raster, 1.0)) {
             b.run_rmse_m = r->rmse, b.run_bias_m = r->bias, b.run_cells = r->cells, b.run_ground_points = r->ground_points;
             b.run_non_ground_points = r->non_ground_points;
-            const auto lo = lo_scale == 1.0 ? r : realised_dem_error(h, pts, dem, dem_tif, *truth, lo_scale);
+            const auto lo = lo_scale == 1.0 ? r : realised_dem_error(h, pts, dem, dem_crs, truth_raster, lo_scale);
             b.run_band_low_m = std::min(r->rmse, lo ? lo->rmse : r->rmse);
             b.run_band_high_m = std::max(r->rmse, lo ? lo->rmse : r->rmse);
         }
