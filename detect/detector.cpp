@@ -51,6 +51,8 @@ DetectorConfig read_detector(ConfigReader r) {
                              c.calibration);
     c.calibration_shots = uint32_t(r.integer("calibration_shots", 16384, Range::closed(1024, 1e7),
                                              "calibration-target shots behind the walk table"));
+    if (c.calibration != CalibrationMethod::kT0Walk && r.has("calibration_shots"))
+        r.fail("calibration_shots", "is used only with \"calibration\": \"t0_walk\" (the walk table's shots)");
     c.seed = uint64_t(r.integer("seed", 1, Range::closed(0, 9e18), "random seed"));
     c.expected_value = r.boolean("expected_value", false, "noiseless: no Poisson, gain or amplifier noise");
     return c;

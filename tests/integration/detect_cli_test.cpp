@@ -134,6 +134,11 @@ TEST(DetectCli, BadDetectorFilesAreClearErrors) {
     EXPECT_NE(r.err.find("calibration_shots = 10"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("[1024, 1e+07]"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir() / "x.h5"));
+    std::ofstream(bad) << R"({"mode": "linear", "calibration": "t0", "calibration_shots": 4096})";
+    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("calibration_shots"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("t0_walk"), std::string::npos) << r.err;
     // A detections file is not a cube.
     const fs::path g = dir() / "g1.h5";
     if (fs::exists(g)) {
