@@ -80,10 +80,11 @@ products::PointsOptions read_points_section(std::optional<ConfigReader> r) {
     o.signal_only = r->boolean("signal_only", false, "keep only detections whose truth label is signal");
     o.first_photon_correction = r->boolean("first_photon_correction", false,
                                            "Geiger mode: correct first fires for the first-photon bias from each pixel's fire statistics");
+    const bool window_given = r->has("first_photon_window_pulses");  // before reading records the default
     o.first_photon_window_pulses = uint32_t(r->integer("first_photon_window_pulses", int64_t(o.first_photon_window_pulses),
                                                        Range::closed(1, products::kMaxFirstPhotonWindowPulses),
                                                        "consecutive pulses per pixel statistics window of the first-photon correction"));
-    if (!o.first_photon_correction && r->has("first_photon_window_pulses"))
+    if (!o.first_photon_correction && window_given)
         r->fail("first_photon_window_pulses", "is used only with first_photon_correction: true");
     if (auto d = r->optional_child("denoise", "density noise filter (class 7): {\"auto\": true} or radius_m + min_neighbors")) {
         o.denoise_auto = d->boolean("auto", false, "derive radius and neighbour count from the detector's noise rate (Geiger mode)");

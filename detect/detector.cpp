@@ -49,9 +49,11 @@ DetectorConfig read_detector(ConfigReader r) {
     parse_calibration_method(r.choice("calibration", "t0_walk", {"t0_walk", "t0", "none"},
                                       "range calibration: T0 reference and amplitude walk table, T0 only, or none (raw times)"),
                              c.calibration);
+    // Asked before the key is read (reading it records its default).
+    const bool shots_given = r.has("calibration_shots");
     c.calibration_shots = uint32_t(r.integer("calibration_shots", 16384, Range::closed(1024, 1e7),
                                              "calibration-target shots behind the walk table"));
-    if (c.calibration != CalibrationMethod::kT0Walk && r.has("calibration_shots"))
+    if (c.calibration != CalibrationMethod::kT0Walk && shots_given)
         r.fail("calibration_shots", "is used only with \"calibration\": \"t0_walk\" (the walk table's shots)");
     c.seed = uint64_t(r.integer("seed", 1, Range::closed(0, 9e18), "random seed"));
     c.expected_value = r.boolean("expected_value", false, "noiseless: no Poisson, gain or amplifier noise");
