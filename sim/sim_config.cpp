@@ -10,6 +10,18 @@ namespace {
 SimulationConfig read_simulation(std::optional<ConfigReader> r) {
     SimulationConfig s;
     if (!r) return s;
+    const std::string estimator =
+        r->choice("estimator", "direct_indirect", {"direct_indirect", "photon_map"},
+                  "direct_indirect: first bounce analytic, photon map for the rest; photon_map: all from the photon map");
+    s.estimator = estimator == "photon_map" ? Estimator::kPhotonMap : Estimator::kDirectIndirect;
+    if (auto d = r->optional_child("direct", "sampling of the first-bounce return (estimator direct_indirect)")) {
+        if (s.estimator != Estimator::kDirectIndirect)
+            r->fail("direct", "is used only with estimator \"direct_indirect\" (estimator is \"photon_map\")");
+        s.direct.samples_per_pixel_side = uint32_t(d->integer("samples_per_pixel_side", 4, Range::closed(1, 64),
+                                                              "n: n×n direct sample rays per pixel"));
+        s.direct.beam_importance = d->boolean("beam_importance", true,
+                                              "place each pixel's direct samples by the beam's angular profile");
+    }
     s.photons_per_pulse = uint64_t(r->integer("photons_per_pulse", 200000, Range::closed(1, 1e10),
                                               "photons traced per pulse (N_model)"));
     s.seed = uint64_t(r->integer("seed", 1, Range::closed(0, 9.0e18), "random seed"));

@@ -26,7 +26,22 @@ struct GatherConfig {
     double normal_cos_min = 0.5;  // photons whose surface normal differs more are not gathered
 };
 
+// How the first-bounce (direct) return is sampled when the estimator is direct + indirect.
+struct DirectConfig {
+    uint32_t samples_per_pixel_side = 4;  // n: n×n sample rays (and shadow rays) per pixel
+    bool beam_importance = true;          // samples follow the beam inside each pixel
+};
+
+// Which light each estimator covers. kPhotonMap: every order of scattering from the photon
+// map (classic one-pass density estimation). kDirectIndirect: the first bounce from the beam's
+// analytic intensity with a shadow ray per sample (DirectSolver), the photon map only for light
+// that has bounced at least once, and no photon shooting at all where nothing can bounce twice
+// (max_bounces 1, or a planar scene).
+enum class Estimator { kPhotonMap, kDirectIndirect };
+
 struct SimulationConfig {
+    Estimator estimator = Estimator::kDirectIndirect;
+    DirectConfig direct;
     uint64_t photons_per_pulse = 200000;
     uint64_t seed = 1;
     uint32_t max_bounces = 4;

@@ -43,6 +43,7 @@ struct PulseWorkspace {
     std::vector<ForwardStats> batch_stats;
     std::vector<SpanBuffer> chunk_spans;
     std::vector<CaptureStats> chunk_stats;
+    std::vector<SampleSet> sets;  // this pulse's capture sample sets
 };
 
 struct Simulator::Impl {
@@ -177,6 +178,11 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     rec.receiver_position_enu = enu_from_rx.translation;
     rec.q_enu_from_rx = enu_from_rx.rotation;
 
+    const bool direct = c.simulation.estimator == Estimator::kDirectIndirect;
+    // Beside the direct solver, photons carry only light that has bounced at least once: none
+    // when paths end at the first surface or the scene is one plane (it cannot light itself).
+    const bool shoot = !direct || (c.simulation.max_bounces > 1 && !impl_->scene.planar);
+
     // Forward pass: photon batches in parallel, concatenated in batch order.
     auto t0 = clock_type::now();
     ForwardPassParams fp;
@@ -188,37 +194,66 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     // A photon whose earliest arrival is later than this cannot put anything into the gate.
     fp.drop_after_s = rec.gate_start_s + c.instrument.gate.duration_s() - src.pulse.support_lo_s();
     fp.max_bounces = c.simulation.max_bounces;
+    fp.min_stored_bounce = direct ? 1 : 0;
     fp.seed = c.simulation.seed;
     fp.pulse = index;
-    const uint64_t n_photons = c.simulation.photons_per_pulse;
-    const size_t n_batches = ws.batch_store.size();
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, n_batches, 1), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t b = r.begin(); b != r.end(); ++b) {
-            ws.batch_store[b].clear();
-            ws.batch_stats[b] = ForwardStats{};
-            const uint64_t first = b * kPhotonBatch;
-            const uint32_t count = uint32_t(std::min<uint64_t>(kPhotonBatch, n_photons - first));
-            trace_photon_batch(fp, first, count, ws.batch_store[b], ws.batch_stats[b]);
-        }
-    }, tbb::simple_partitioner());
     PhotonStore& store = ws.map.store();
     store.clear();
     out.forward = ForwardStats{};
-    for (size_t b = 0; b < n_batches; ++b) {
-        store.append(ws.batch_store[b]);
-        out.forward.merge(ws.batch_stats[b]);
+    if (shoot) {
+        const uint64_t n_photons = c.simulation.photons_per_pulse;
+        const size_t n_batches = ws.batch_store.size();
+        tbb::parallel_for(tbb::blocked_range<size_t>(0, n_batches, 1), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t b = r.begin(); b != r.end(); ++b) {
+                ws.batch_store[b].clear();
+                ws.batch_stats[b] = ForwardStats{};
+                const uint64_t first = b * kPhotonBatch;
+                const uint32_t count = uint32_t(std::min<uint64_t>(kPhotonBatch, n_photons - first));
+                trace_photon_batch(fp, first, count, ws.batch_store[b], ws.batch_stats[b]);
+            }
+        }, tbb::simple_partitioner());
+        for (size_t b = 0; b < n_batches; ++b) {
+            store.append(ws.batch_store[b]);
+            out.forward.merge(ws.batch_stats[b]);
+        }
     }
     out.shoot_s = seconds_since(t0);
 
     t0 = clock_type::now();
-    ws.map.build();
+    if (store.size() > 0) ws.map.build();
     out.build_s = seconds_since(t0);
 
     // Backward pass: pixel chunks in parallel, concatenated in pixel order.
-    const std::vector<RadiometrySolver> solvers{PhotonMapSolver(c.simulation.gather, impl_->scene, ws.map)};
+    ws.sets.clear();
+    if (store.size() > 0) {
+        SampleSet& set = ws.sets.emplace_back();
+        set.sampling.n = c.simulation.samples_per_pixel_side;
+        set.sampling.jitter = c.simulation.jitter_samples;
+        set.stream = 0;
+        set.solvers.emplace_back(PhotonMapSolver(c.simulation.gather, impl_->scene, ws.map, direct ? 1 : 0));
+    }
+    if (direct) {
+        SampleSet& set = ws.sets.emplace_back();
+        set.sampling.n = c.simulation.direct.samples_per_pixel_side;
+        set.sampling.jitter = c.simulation.jitter_samples;
+        if (c.simulation.direct.beam_importance) {
+            // The beam axis as the receiver sees it (far field: parallax ignored, which only
+            // costs efficiency, never correctness).
+            const glm::dvec3 axis = glm::conjugate(enu_from_rx.rotation) * (enu_from_src.rotation * glm::dvec3(0, 0, 1));
+            if (axis.z > 0.1) {
+                const double sigma = 1.5 * 0.5 * src.divergence.value();
+                set.sampling.u = {true, axis.x / axis.z, sigma};
+                set.sampling.v = {true, axis.y / axis.z, sigma};
+            }
+        }
+        set.stream = 1;
+        set.solvers.emplace_back(DirectSolver(impl_->scene, fp.emitter, src.photons_per_pulse()));
+        set.source = &fp.emitter;
+        set.shadow_rays = !impl_->scene.planar;
+    }
     CaptureParams cp;
     cp.tracer = impl_->tracer.get();
-    cp.solvers = &solvers;
+    cp.sets = &ws.sets;
     cp.receiver = &rx;
     cp.simulation = &c.simulation;
     cp.enu_from_rx = enu_from_rx;
@@ -228,7 +263,7 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     cp.pulse = index;
     const uint32_t pixels = rx.focal_plane.pixels();
     const size_t n_chunks = ws.chunk_spans.size();
-    if (store.size() > 0) {
+    if (!ws.sets.empty()) {
         tbb::parallel_for(tbb::blocked_range<size_t>(0, n_chunks, 1), [&](const tbb::blocked_range<size_t>& r) {
             CaptureWorkspace& cws = impl_->capture_ws.local();
             for (size_t k = r.begin(); k != r.end(); ++k) {

@@ -17,10 +17,10 @@ photongate_test(unit_core_tests
   SOURCES unit/sim/core/config_test.cpp unit/sim/core/rng_test.cpp unit/sim/core/frames_test.cpp
   LIBS photongate_core LABELS unit)
 photongate_test(unit_scene_tests
-  SOURCES unit/sim/scene/obj_loader_test.cpp unit/sim/scene/dem_loader_test.cpp
+  SOURCES unit/sim/scene/obj_loader_test.cpp unit/sim/scene/dem_loader_test.cpp unit/sim/scene/occlusion_test.cpp
   LIBS photongate_sim GDAL::GDAL LABELS unit)
 photongate_test(unit_sim_tests
-  SOURCES unit/sim/scanner/pulse_test.cpp unit/sim/capture/time_binning_test.cpp
+  SOURCES unit/sim/scanner/pulse_test.cpp unit/sim/capture/time_binning_test.cpp unit/sim/capture/pixel_sampling_test.cpp
           unit/sim/scene/material_test.cpp unit/sim/sim_config_test.cpp
           unit/sim/platform/trajectory_test.cpp unit/sim/platform/platform_test.cpp
   LIBS photongate_sim LABELS unit)

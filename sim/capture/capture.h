@@ -1,12 +1,16 @@
 // The backward pass: for each pixel, n×n stratified sample rays leave the receiver along the
 // pixel's line of sight; every radiometry solver adds its share at each sample's first hit; the
-// pixel's arrivals are then integrated over the gate bins. Pixels are processed in chunks of
-// consecutive pixel indices (row-major), each chunk's rays traced together.
+// pixel's arrivals are then integrated over the gate bins. A pass may use several sample sets,
+// each with its own density over the pixel (pixel_sampling.h) and its own solvers: the direct
+// return follows the beam, the photon-map gather covers the pixel uniformly. Pixels are
+// processed in chunks of consecutive pixel indices (row-major), each chunk's rays traced
+// together, shadow rays too.
 #pragma once
 
 #include <vector>
 
 #include "sim/capture/focal_plane.h"
+#include "sim/capture/pixel_sampling.h"
 #include "sim/capture/radiometry_solver.h"
 #include "sim/core/frames.h"
 
@@ -22,9 +26,21 @@ struct SpanBuffer {
     void append(const SpanBuffer& o);
 };
 
+// One set of sample rays per pixel and the solvers that use them.
+struct SampleSet {
+    PixelSampling sampling;
+    uint32_t stream = 0;  // jitter stream of this set (0: the photon-map gather's historical one)
+    std::vector<RadiometrySolver> solvers;
+    // Non-null: the solvers connect to this source, so every hit gets an emission point (a
+    // point of the exit aperture, drawn per sample, when it has a radius) and, unless
+    // shadow_rays is false (a scene that cannot shadow itself), a shadow ray to it.
+    const Emitter* source = nullptr;
+    bool shadow_rays = true;
+};
+
 struct CaptureParams {
     const EmbreeScene* tracer = nullptr;
-    const std::vector<RadiometrySolver>* solvers = nullptr;
+    const std::vector<SampleSet>* sets = nullptr;
     const ReceiverConfig* receiver = nullptr;
     const SimulationConfig* simulation = nullptr;
     RigidTransform enu_from_rx;
@@ -33,11 +49,20 @@ struct CaptureParams {
     uint64_t seed = 0, pulse = 0;
 };
 
-// Per-worker state, reused chunk after chunk.
-struct CaptureWorkspace {
-    std::vector<Ray> rays;
+// One sample set's rays of a chunk.
+struct SampleSetScratch {
+    std::vector<Ray> rays, shadow;
     std::vector<Hit> hits;
     std::vector<double> solid_angle;
+    std::vector<glm::dvec3> source_enu;
+    std::vector<uint8_t> blocked;          // per sample: 1 when the source is hidden
+    std::vector<uint8_t> shadow_blocked;   // per shadow ray
+    std::vector<uint32_t> shadow_of;       // sample index of each shadow ray
+};
+
+// Per-worker state, reused chunk after chunk.
+struct CaptureWorkspace {
+    std::vector<SampleSetScratch> sets;
     ImpulseHistogram histogram;
     GatherScratch scratch;
     std::vector<float> values;

@@ -36,6 +36,7 @@ void PhotonMapSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Ga
     uint64_t used = 0;
     for (size_t q = 0; q < n; ++q) {
         const uint32_t i = scratch.idx[q];
+        if (ps.bounce[i] < min_bounce_) continue;
         const double cos_n = ps.nx[i] * nx.x + ps.ny[i] * nx.y + ps.nz[i] * nx.z;
         if (cos_n < cfg_.normal_cos_min) continue;
         const glm::dvec3 xp(ps.x[i], ps.y[i], ps.z[i]);

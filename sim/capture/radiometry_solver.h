@@ -1,14 +1,16 @@
 // Radiometry solvers: each adds its share of expected counts to one pixel sample's time
 // histogram (or, for passive light, to the pixel's background rate). The family is closed
-// (std::variant) and dispatched once per sample. Today: the photon-map active solver. Direct
-// (next-event) illumination, volume (media), atmospheric (Measures equation) and passive (solar)
-// solvers join this variant; capture.cpp needs no change beyond the visit.
+// (std::variant) and dispatched once per sample. Today: the photon-map solver (all light, or
+// only light that has bounced at least once) and the direct solver (the first bounce, from the
+// beam's analytic intensity and a shadow ray). Volume (media), atmospheric (Measures equation)
+// and passive (solar) solvers join this variant; capture.cpp needs no change beyond the visit.
 #pragma once
 
 #include <variant>
 #include <vector>
 
 #include "sim/capture/time_binning.h"
+#include "sim/photon/emitter.h"
 #include "sim/photon/photon_map.h"
 #include "sim/scene/scene.h"
 #include "sim/sim_config.h"
@@ -25,6 +27,10 @@ struct SampleContext {
     double optics_transmission = 1.0;
     double pixel_ifov_rad = 0.0;     // √(ifov_x·ifov_y)
     double gate_start_s = 0.0;       // this pulse's gate start after emission
+    // For solvers that connect to the source: the emission point used for this sample (the
+    // source position, or a point of its exit aperture) and whether the hit sees it.
+    glm::dvec3 source_enu{0.0};
+    bool source_visible = true;
 };
 
 // Per-worker scratch, reused sample after sample.
@@ -35,9 +41,11 @@ struct GatherScratch {
 
 struct CaptureStats {
     uint64_t samples = 0, sample_hits = 0, photon_contributions = 0;
+    uint64_t shadow_rays = 0, direct_contributions = 0;
     double gather_s = 0, binning_s = 0;
     void merge(const CaptureStats& o) {
         samples += o.samples, sample_hits += o.sample_hits, photon_contributions += o.photon_contributions;
+        shadow_rays += o.shadow_rays, direct_contributions += o.direct_contributions;
         gather_s += o.gather_s, binning_s += o.binning_s;
     }
 };
@@ -49,8 +57,10 @@ struct CaptureStats {
 // acos(normal_cos_min) of the sample's are gathered (no leaks through thin walls or corners).
 class PhotonMapSolver {
 public:
-    PhotonMapSolver(const GatherConfig& cfg, const Scene& scene, const PhotonMap& map)
-        : cfg_(cfg), scene_(&scene), map_(&map) {}
+    // min_bounce 1 gathers only photons that have already been scattered once (the indirect
+    // part beside a DirectSolver); 0 gathers all.
+    PhotonMapSolver(const GatherConfig& cfg, const Scene& scene, const PhotonMap& map, uint8_t min_bounce = 0)
+        : cfg_(cfg), scene_(&scene), map_(&map), min_bounce_(min_bounce) {}
     void add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch& scratch,
                     CaptureStats& stats) const;
 
@@ -58,9 +68,33 @@ private:
     GatherConfig cfg_;
     const Scene* scene_;
     const PhotonMap* map_;
+    uint8_t min_bounce_ = 0;
 };
 
-using RadiometrySolver = std::variant<PhotonMapSolver>;
+// The first-bounce (direct) return, exact up to the pixel quadrature: at the sample's hit x,
+// seen at range R, with the emission point s at distance d and direction ω = (x − s)/d,
+//   E(x) = N₀ · p_beam(ω) · cos θ_i / d² · e^{−α d}     [photons/m²]
+//   n    = f_r(x, −ω, ω_rx) · E(x) · A_rx · Ω_sample · T_opt · e^{−α R},
+// arriving at (d + R)/c; nothing when the hit does not see s (shadow ray) or faces away.
+// p_beam is the beam's angular density (beam_pdf_solid_angle_src), the same law the photon
+// shooter samples, so the sum over a pixel's samples is the photon map's bounce-0 estimate
+// without its density-estimation noise and blur.
+class DirectSolver {
+public:
+    DirectSolver(const Scene& scene, const Emitter& emitter, double photons_per_pulse)
+        : scene_(&scene), emitter_(emitter), n0_(photons_per_pulse),
+          q_src_from_enu_(glm::conjugate(emitter.q_enu_from_src)) {}
+    void add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch& scratch,
+                    CaptureStats& stats) const;
+
+private:
+    const Scene* scene_;
+    Emitter emitter_;
+    double n0_;
+    glm::dquat q_src_from_enu_;
+};
+
+using RadiometrySolver = std::variant<PhotonMapSolver, DirectSolver>;
 
 inline void add_sample(const RadiometrySolver& solver, const SampleContext& s, ImpulseHistogram& h,
                        GatherScratch& scratch, CaptureStats& stats) {

@@ -18,6 +18,7 @@ enum class RngStream : uint32_t {
     kDetector = 5,       // detector noise
     kMedium = 6,         // free-path sampling in media
     kCalibration = 7,    // receiver calibration shots (detect/range_calibration.h)
+    kDirectSource = 8,   // emission points on the exit aperture for direct-return samples
 };
 
 // Philox4x32-10 block function.

@@ -66,8 +66,10 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
                 ++stats.dropped_late;
                 continue;
             }
-            out.push(h.p_enu, r.dir_enu, h.n_enu, w, t, h.material, uint8_t(bounce));
-            ++stats.stored;
+            if (bounce >= p.min_stored_bounce) {
+                out.push(h.p_enu, r.dir_enu, h.n_enu, w, t, h.material, uint8_t(bounce));
+                ++stats.stored;
+            }
             if (bounce + 1 >= p.max_bounces) continue;
             const Material& m = p.scene->materials[h.material];
             Rng& rng = cur.rng[k];

@@ -22,6 +22,9 @@ struct ForwardPassParams {
     double weight_per_photon = 0.0;  // N₀ / N_model
     double drop_after_s = 1e30;      // arrival time after which nothing reaches the gate
     uint32_t max_bounces = 4;
+    // Interactions before this one are traced but not stored (1 beside a direct solver, which
+    // covers the first bounce itself).
+    uint32_t min_stored_bounce = 0;
     uint64_t seed = 0, pulse = 0;
 };
 

@@ -39,6 +39,22 @@ glm::dvec3 sample_beam_direction_src(BeamProfile profile, double div, double u1,
     return {sin_t * std::cos(phi), sin_t * std::sin(phi), cos_t};
 }
 
+double beam_pdf_solid_angle_src(BeamProfile profile, double div, const glm::dvec3& d) {
+    if (!(d.z > 0.0)) return 0.0;
+    if (profile == BeamProfile::kGaussian) {
+        const double a = d.x / d.z, b = d.y / d.z;
+        const double tx = std::atan(a), ty = std::atan(b);
+        const double r2 = tx * tx + ty * ty;
+        if (r2 > 16.0 * div * div) return 0.0;
+        const double sigma = 0.5 * div;
+        const double p_angles = std::exp(-0.5 * r2 / (sigma * sigma)) / (2.0 * kPi * sigma * sigma);
+        const double q = 1.0 + a * a + b * b;
+        return p_angles * q * std::sqrt(q) / ((1.0 + a * a) * (1.0 + b * b));
+    }
+    if (d.z < std::cos(div)) return 0.0;
+    return 1.0 / (2.0 * kPi * (1.0 - std::cos(div)));
+}
+
 double beam_fraction_in_rect(BeamProfile profile, double div, double x0, double x1, double y0, double y1) {
     if (profile == BeamProfile::kGaussian) {
         // Axis angles θ ~ N(0, θ_d/2); the tangent coordinate is tan θ.

@@ -136,7 +136,30 @@ Scene build_scene(const SceneConfig& cfg, const std::optional<EnuRect>& view_reg
         s.triangle_count += mesh.triangles.size();
         if (!mesh.triangles.empty()) s.meshes.push_back(std::move(mesh));
     }
+    s.planar = meshes_are_planar(s.meshes);
     return s;
+}
+
+bool meshes_are_planar(const std::vector<TriangleMesh>& meshes, double tolerance_m) {
+    // The plane of the first non-degenerate triangle; then every vertex against it.
+    glm::dvec3 p0{0.0}, n{0.0};
+    for (const TriangleMesh& m : meshes) {
+        for (const auto& t : m.triangles) {
+            const glm::dvec3 a = m.vertices_enu[t.x];
+            const glm::dvec3 c = glm::cross(m.vertices_enu[t.y] - a, m.vertices_enu[t.z] - a);
+            const double len = glm::length(c);
+            if (len > 0.0) {
+                p0 = a, n = c / len;
+                break;
+            }
+        }
+        if (n != glm::dvec3(0.0)) break;
+    }
+    if (n == glm::dvec3(0.0)) return false;
+    for (const TriangleMesh& m : meshes)
+        for (const glm::dvec3& v : m.vertices_enu)
+            if (std::abs(glm::dot(v - p0, n)) > tolerance_m) return false;
+    return true;
 }
 
 }  // namespace photongate::sim

@@ -61,7 +61,13 @@ struct Scene {
     Atmosphere atmosphere;
     std::vector<TriangleMesh> meshes;
     uint64_t triangle_count = 0;
+    // Every vertex lies on one plane (within 1 µm): no surface can shadow or illuminate another,
+    // so the direct return needs no shadow ray and there is no indirect light.
+    bool planar = false;
 };
+
+// Whether all vertices of `meshes` lie within `tolerance_m` of one plane.
+bool meshes_are_planar(const std::vector<TriangleMesh>& meshes, double tolerance_m = 1e-6);
 
 // Builds the meshes. DEMs are read only over `view_region` (ENU) when it is given.
 Scene build_scene(const SceneConfig& cfg, const std::optional<EnuRect>& view_region);

@@ -191,6 +191,22 @@ void EmbreeScene::intersect(std::span<const Ray> rays, std::span<Hit> hits, bool
     }
 }
 
+void EmbreeScene::occluded(std::span<const Ray> rays, std::span<uint8_t> blocked, bool coherent) const {
+    PG_CHECK_OP(blocked.size(), >=, rays.size());
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    alignas(64) RTCRayHit16 rh;
+    alignas(64) int valid[16];
+    for (size_t base = 0; base < rays.size(); base += 16) {
+        const size_t n = std::min<size_t>(16, rays.size() - base);
+        fill_packet(rh, valid, rays, base, n);
+        rtcOccluded16(valid, impl_->scene, &ctx, &rh.ray);
+        // Embree sets tfar to −∞ for every occluded ray.
+        for (size_t k = 0; k < n; ++k) blocked[base + k] = rh.ray.tfar[k] < 0.0f ? 1 : 0;
+    }
+}
+
 uint64_t EmbreeScene::intersect_raw_count(std::span<const Ray> rays, bool coherent) const {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);

@@ -42,6 +42,9 @@ public:
     // Intersects rays[i] → hits[i], in packets of 16. `coherent` tells Embree the rays are
     // scan-ordered (pixel samples) rather than scattered photons.
     void intersect(std::span<const Ray> rays, std::span<Hit> hits, bool coherent) const;
+    // Shadow rays: blocked[i] = 1 when anything lies on rays[i] within (0, tmax_m), else 0. In
+    // packets of 16 (rtcOccluded16), no hit refinement.
+    void occluded(std::span<const Ray> rays, std::span<uint8_t> blocked, bool coherent) const;
     // Raw Embree throughput reference for benchmarks: same packets, no refinement, no output.
     uint64_t intersect_raw_count(std::span<const Ray> rays, bool coherent) const;
 

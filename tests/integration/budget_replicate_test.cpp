@@ -29,9 +29,11 @@ const std::string kSource = PHOTONGATE_SOURCE_DIR;
 const fs::path kReal = PHOTONGATE_SHARED_DATA;
 
 // Flat terrain, white navigation errors: the measured RMSEz must fall in the budget's band,
-// widened by 3 standard errors of an RMSE estimated from N independent errors (N = pulses, the
-// smallest independent unit: navigation errors are shared by a pulse's pixels):
-// se(RMSE) ≈ RMSE / √(2N).
+// widened by 3 standard errors of the difference of two RMSEs each estimated from N
+// independent errors (N = pulses, the smallest independent unit: navigation errors are shared
+// by a pulse's pixels), se(RMSE) ≈ RMSE / √(2N): the measured one, and the prediction, which
+// grids its error fields on one random realisation of which pixel-pulses give a point (drawn
+// with their detection probabilities), so it carries a sampling error of the same size.
 void expect_in_band(const std::string& detector, const std::string& sets) {
     const std::string out = (temp_dir() / ("flat_" + std::to_string(std::hash<std::string>()(detector + sets)))).string();
     const RunResult r = run("run " + kSource + "/examples/study/pipeline.json -o " + out + " -q " + sets +
@@ -43,7 +45,7 @@ void expect_in_band(const std::string& detector, const std::string& sets) {
     const double rmse = rep["rmse_m"].get<double>();
     const double lo = b["band_m"][0].get<double>(), hi = b["band_m"][1].get<double>();
     const double n = b["pulses_used"].get<double>();
-    const double se = rmse / std::sqrt(2 * n);
+    const double se = std::sqrt(2.0) * rmse / std::sqrt(2 * n);  // of measured − predicted
     EXPECT_GE(rmse, lo - 3 * se) << r.out;
     EXPECT_LE(rmse, hi + 3 * se) << r.out;
     std::printf("%s: measured RMSEz %.4f m, budget band [%.4f, %.4f] m, 3 se %.4f m\n", detector.c_str(), rmse, lo, hi, 3 * se);

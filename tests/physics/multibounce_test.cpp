@@ -73,9 +73,11 @@ TEST(RussianRoulette, WhiteFurnaceBoxKeepsRhoToTheKEnergyAtEveryBounce) {
     }
 }
 
-TEST(WallOnFloor, SecondBounceArrivesLaterAndNeverExceedsTheAlbedoBound) {
-    const double rho = 0.9, h = 100.0;
-    const std::string json = fmt::format(R"({{
+// A 100 m wall standing on a floor, 1 m east of nadir, seen from h above: a 16×16 array whose
+// field of view covers both, so second-bounce light (floor → wall → receiver and back) arrives
+// after the direct return.
+std::string wall_scene(double rho, double h, const char* estimator, int pulses, long photons) {
+    return fmt::format(R"({{
   "scene": {{
     "origin": {{"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0}},
     "geometry": [
@@ -89,10 +91,15 @@ TEST(WallOnFloor, SecondBounceArrivesLaterAndNeverExceedsTheAlbedoBound) {
     "gate": {{"start_ns": 600, "stop_ns": 760, "delta_ns": 0.2}}
   }},
   "platform": {{"static": {{"position_enu_m": [0, 0, {}]}}}},
-  "tasks": [{{"pulses": 4}}],
-  "simulation": {{"photons_per_pulse": 100000, "seed": 11, "max_bounces": 6,
+  "tasks": [{{"pulses": {}}}],
+  "simulation": {{"photons_per_pulse": {}, "seed": 11, "max_bounces": 6, "estimator": "{}",
                  "gather": {{"radius_m": 0.1}}}}
-}})", rho, h);
+}})", rho, h, pulses, photons, estimator);
+}
+
+TEST(WallOnFloor, SecondBounceArrivesLaterAndNeverExceedsTheAlbedoBound) {
+    const double rho = 0.9, h = 100.0;
+    const std::string json = wall_scene(rho, h, "photon_map", 4, 100000);
     ConfigDocument doc = ConfigDocument::from_text(json, "wall.json", ".");
     const sim::SimConfig cfg = sim::read_sim_config(doc.root());
     doc.finish();
@@ -120,6 +127,92 @@ TEST(WallOnFloor, SecondBounceArrivesLaterAndNeverExceedsTheAlbedoBound) {
         const double bound = n0 * (rho / kPi) * area / ((h - 50) * (h - 50)) * (1.0 / (1.0 - rho));
         EXPECT_LT(total, bound);
     }
+}
+
+// The direct + indirect estimator against the pure photon map where light bounces: the total,
+// the direct part (before the end of the first-bounce return) and the late (second-bounce and
+// later) part agree within 5 standard errors of the difference (each from the pulse-to-pulse
+// scatter of its own run; the two runs share their photon paths, which only makes the check
+// conservative).
+TEST(WallOnFloor, DirectPlusIndirectAgreesWithThePhotonMap) {
+    const double rho = 0.9, h = 100.0;
+    const int pulses = 10;
+    const double direct_end_s = 2 * h / kSpeedOfLight_mps + 8 * 1e-9 / 2.3548200450309493 + 2 * 0.5 / kSpeedOfLight_mps;
+    struct Parts {
+        std::vector<double> total, early, late;
+    };
+    auto run = [&](const char* estimator) {
+        ConfigDocument doc = ConfigDocument::from_text(wall_scene(rho, h, estimator, pulses, 100000), "wall.json", ".");
+        const sim::SimConfig cfg = sim::read_sim_config(doc.root());
+        doc.finish();
+        sim::Simulator simulator(cfg);
+        auto ws = simulator.make_workspace();
+        sim::PulseOutput out;
+        Parts p;
+        for (int pulse = 0; pulse < pulses; ++pulse) {
+            simulator.simulate_pulse(uint64_t(pulse), 0, 0.0, *ws, out);
+            double early = 0, late = 0;
+            size_t v = 0;
+            for (size_t i = 0; i < out.spans.row.size(); ++i)
+                for (uint32_t b = 0; b < out.spans.length[i]; ++b, ++v) {
+                    const double t = 600e-9 + (out.spans.first_bin[i] + b + 0.5) * 0.2e-9;
+                    (t > direct_end_s ? late : early) += out.spans.values[v];
+                }
+            p.total.push_back(early + late), p.early.push_back(early), p.late.push_back(late);
+        }
+        return p;
+    };
+    const Parts di = run("direct_indirect"), pm = run("photon_map");
+    auto agree = [&](const std::vector<double>& a, const std::vector<double>& b, const char* what) {
+        const MeanSe ma = mean_se(a), mb = mean_se(b);
+        const double se = std::hypot(ma.se, mb.se);
+        EXPECT_NEAR(ma.mean, mb.mean, 5 * se) << what;
+        EXPECT_LT(se, 0.05 * mb.mean) << what << ": too noisy to mean anything";
+        return se / mb.mean;
+    };
+    agree(di.total, pm.total, "total");
+    agree(di.early, pm.early, "first-bounce window");
+    agree(di.late, pm.late, "second-bounce window");
+    // The direct estimator removes the density-estimation noise of the first bounce.
+    EXPECT_LT(mean_se(di.early).se, 0.2 * mean_se(pm.early).se);
+}
+
+// Shadows: a bi-static source 20 m east of the receiver, tilted to light the receiver's view,
+// and a 10 × 10 m roof 10 m above the floor. The receiver sees a strip of floor west of the
+// roof that the roof hides from the source (x from −7.8 to −5.6 m, ~10 % of the view): with a
+// shadow ray per sample the direct solver leaves it dark, as the photon map does (photons
+// never land there). Single bounce, so both estimators hold the same light; the totals agree
+// within 5 SE, and the shadowed strip's share is far outside that.
+TEST(Shadows, DirectSolverShadowRaysMatchThePhotonMap) {
+    auto scene = [](const char* estimator) {
+        return fmt::format(R"({{
+  "scene": {{
+    "origin": {{"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0}},
+    "geometry": [
+      {{"type": "plane", "point_enu_m": [0, 0, 0], "normal_enu": [0, 0, 1], "half_size_m": 60, "material": "m"}},
+      {{"type": "plane", "point_enu_m": [0, 0, 10], "normal_enu": [0, 0, 1], "half_size_m": 5, "material": "m"}}],
+    "materials": {{"m": {{"brdf": "lambertian", "reflectance": 0.5}}}}
+  }},
+  "instrument": {{
+    "source": {{"pulse_energy_uj": 10, "pulse_fwhm_ns": 2, "beam_profile": "top_hat", "divergence_mrad": 150,
+               "position_instr_m": [0, 20, 0], "pointing_instr_deg": [11.31, 0, 0]}},
+    "receiver": {{"aperture_diameter_m": 0.1, "focal_plane": {{"rows": 16, "cols": 16, "ifov_urad": 10000}}}},
+    "gate": {{"start_ns": 560, "stop_ns": 760, "delta_ns": 1}}
+  }},
+  "platform": {{"static": {{"position_enu_m": [0, 0, 100]}}}},
+  "tasks": [{{"pulses": 8}}],
+  "simulation": {{"photons_per_pulse": 400000, "seed": 5, "max_bounces": 1, "estimator": "{}",
+                 "gather": {{"radius_m": 0.1}}}}
+}})", estimator);
+    };
+    const auto di = run_pulses(scene("direct_indirect")), pm = run_pulses(scene("photon_map"));
+    std::vector<double> a, b;
+    for (const auto& t : di) a.push_back(t.total);
+    for (const auto& t : pm) b.push_back(t.total);
+    const MeanSe ma = mean_se(a), mb = mean_se(b);
+    const double se = std::hypot(ma.se, mb.se);
+    EXPECT_NEAR(ma.mean, mb.mean, 5 * se);
+    EXPECT_LT(5 * se, 0.03 * mb.mean) << "the check could not see the ~10 % shadowed strip";
 }
 
 }  // namespace

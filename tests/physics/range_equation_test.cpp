@@ -9,6 +9,7 @@
 
 #include <cctype>
 #include <cmath>
+#include <tuple>
 #include <fmt/format.h>
 
 #include "sim/capture/time_binning.h"
@@ -20,6 +21,14 @@ namespace photongate::test {
 namespace {
 
 constexpr double kSigmas = 5.0;
+
+// The direct estimator is nearly deterministic from pulse to pulse (its only randomness is the
+// sub-pixel jitter), so its SE (~3e-17 s) falls below the precision of the reference itself:
+// the radiometric integral's 801² direction grid, cut by the field of view's hard edge, puts
+// the mean arrival within ~3e-16 s (0.1 µm of path; measured the same for 2×2, 4×4 and 8×8
+// direct samples, and for any bin width and pulse width, so it is the reference's). Time checks
+// add a floor of 1e-15 s (0.3 µm) to k·SE.
+double time_floor(double) { return 1e-15; }
 
 double n0_of(const PlaneScenario& s) {
     return s.energy_uj * 1e-6 * 1064e-9 / (kPlanck_js * kSpeedOfLight_mps);
@@ -80,52 +89,74 @@ TEST_P(FlatPlane, MeanArrivalIsRoundTripAndSpreadIsPulseWidth) {
     const double sig = pulse_sigma(s);
     // Round trip 2R/c plus the footprint's small extra path (sub-picosecond).
     EXPECT_NEAR(e.mean_s, 2 * s.range_m / kSpeedOfLight_mps, 1e-11);
-    EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se);
     const double sd_expect = std::sqrt(sig * sig + e.var_s + binning_variance(s, sig));
-    EXPECT_NEAR(m.sd_t.mean, sd_expect, kSigmas * m.sd_t.se);
+    EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se + time_floor(sd_expect));
+    EXPECT_NEAR(m.sd_t.mean, sd_expect, kSigmas * m.sd_t.se + time_floor(sd_expect));
 }
 
-PlaneScenario scenario(double rho, double range, double alpha, double div, const char* beam) {
-    PlaneScenario s;
-    s.reflectance = rho, s.range_m = range, s.extinction_per_m = alpha, s.divergence_mrad = div, s.beam = beam;
-    return s;
+// Both estimators face every closed form: the direct + indirect estimator (the default) and the
+// pure photon map; agreeing with the same closed form within each one's Monte Carlo error is the
+// agreement of the two.
+const char* const kEstimators[] = {"direct_indirect", "photon_map"};
+
+std::vector<PlaneScenario> scenarios() {
+    auto scenario = [](double rho, double range, double alpha, double div, const char* beam) {
+        PlaneScenario s;
+        s.reflectance = rho, s.range_m = range, s.extinction_per_m = alpha, s.divergence_mrad = div, s.beam = beam;
+        return s;
+    };
+    std::vector<PlaneScenario> out;
+    for (const char* e : kEstimators)
+        for (PlaneScenario s : {scenario(0.3, 1000, 0.0, 0.5, "gaussian"), scenario(0.8, 2500, 5e-5, 0.3, "top_hat"),
+                                scenario(0.05, 500, 2e-4, 1.0, "gaussian"), scenario(0.5, 1500, 0.0, 0.4, "top_hat"),
+                                scenario(1.0, 3000, 1e-5, 0.2, "gaussian")}) {
+            s.estimator = e;
+            out.push_back(s);
+        }
+    return out;
 }
 
 INSTANTIATE_TEST_SUITE_P(
-    RangeEquation, FlatPlane,
-    ::testing::Values(scenario(0.3, 1000, 0.0, 0.5, "gaussian"), scenario(0.8, 2500, 5e-5, 0.3, "top_hat"),
-                      scenario(0.05, 500, 2e-4, 1.0, "gaussian"), scenario(0.5, 1500, 0.0, 0.4, "top_hat"),
-                      scenario(1.0, 3000, 1e-5, 0.2, "gaussian")),
+    RangeEquation, FlatPlane, ::testing::ValuesIn(scenarios()),
     [](const ::testing::TestParamInfo<PlaneScenario>& i) {
-        std::string n = fmt::format("rho{}_R{}m_alpha{}_div{}mrad_{}", i.param.reflectance, i.param.range_m,
-                                    i.param.extinction_per_m, i.param.divergence_mrad, i.param.beam);
+        std::string n = fmt::format("rho{}_R{}m_alpha{}_div{}mrad_{}_{}", i.param.reflectance, i.param.range_m,
+                                    i.param.extinction_per_m, i.param.divergence_mrad, i.param.beam,
+                                    i.param.estimator);
         for (char& c : n)
             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
         return n;
     });
 
 TEST(FlatPlane, Sech2PulseKeepsItsWidth) {
-    PlaneScenario s;
-    s.pulse_shape = "sech2";
-    s.pulse_fwhm_ns = 2.0;
-    const Summary m = summarise(run_pulses(plane_scene_json(s)));
-    const Expected e = expected_plane_return(s);
-    const double sig = pulse_sigma(s);
-    EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se);
-    const double sd_expect = std::sqrt(sig * sig + e.var_s + binning_variance(s, sig));
-    EXPECT_NEAR(m.sd_t.mean, sd_expect, kSigmas * m.sd_t.se);
+    for (const char* estimator : kEstimators) {
+        PlaneScenario s;
+        s.pulse_shape = "sech2";
+        s.pulse_fwhm_ns = 2.0;
+        s.estimator = estimator;
+        const Summary m = summarise(run_pulses(plane_scene_json(s)));
+        const Expected e = expected_plane_return(s);
+        const double sig = pulse_sigma(s);
+        const double sd_expect = std::sqrt(sig * sig + e.var_s + binning_variance(s, sig));
+        EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se + time_floor(sd_expect)) << estimator;
+        EXPECT_NEAR(m.sd_t.mean, sd_expect, kSigmas * m.sd_t.se + time_floor(sd_expect)) << estimator;
+    }
 }
 
-// Per-pixel shares follow the footprint: the Gaussian beam seen through each pixel, blurred by
-// the estimator's gather disk (radius r = 0.5 pixel footprints: per-axis variance r²/4, which
-// adds (0.25·IFOV)² to the angular variance; exact to O(r⁴/σ⁴) ≈ 1e-5 here).
-TEST(FootprintProfile, PixelSharesFollowTheGaussianBeam) {
+// Per-pixel shares follow the footprint: the Gaussian beam seen through each pixel. The photon
+// map blurs it by its gather disk (radius r = 0.5 pixel footprints: per-axis variance r²/4,
+// which adds (0.25·IFOV)² to the angular variance; exact to O(r⁴/σ⁴) ≈ 1e-5 here); the direct
+// estimator does not blur.
+class FootprintProfile : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(FootprintProfile, PixelSharesFollowTheGaussianBeam) {
     PlaneScenario s;
     s.divergence_mrad = 0.6;
     s.pulses = 12;
+    s.estimator = GetParam();
     const auto tallies = run_pulses(plane_scene_json(s));
     const double ifov = s.ifov_urad * 1e-6;
-    const double sig = std::sqrt(std::pow(0.5 * s.divergence_mrad * 1e-3, 2) + std::pow(0.25 * ifov, 2));
+    const double blur = s.estimator == "photon_map" ? 0.25 * ifov : 0.0;
+    const double sig = std::sqrt(std::pow(0.5 * s.divergence_mrad * 1e-3, 2) + blur * blur);
     const double expect_total = range_equation(s);
     int checked = 0;
     double chi2 = 0;
@@ -151,13 +182,17 @@ TEST(FootprintProfile, PixelSharesFollowTheGaussianBeam) {
     EXPECT_LT(chi2 / checked, 2.0 * 11.0 / 9.0);
 }
 
+INSTANTIATE_TEST_SUITE_P(Estimators, FootprintProfile, ::testing::ValuesIn(kEstimators),
+                         [](const ::testing::TestParamInfo<const char*>& i) { return std::string(i.param); });
+
 // A plane tilted by θ: the count scales by cos θ and the return broadens by the footprint's
 // range spread (2·tan θ·σ_x/c for a Gaussian beam); both from the exact radiometric integral.
-class TiltedPlane : public ::testing::TestWithParam<double> {};
+class TiltedPlane : public ::testing::TestWithParam<std::tuple<double, const char*>> {};
 
 TEST_P(TiltedPlane, CountScalesByCosineAndReturnBroadens) {
     PlaneScenario s;
-    s.tilt_deg = GetParam();
+    s.tilt_deg = std::get<0>(GetParam());
+    s.estimator = std::get<1>(GetParam());
     const Summary m = summarise(run_pulses(plane_scene_json(s)));
     const Expected e = expected_plane_return(s);
     PlaneScenario flat = s;
@@ -169,17 +204,23 @@ TEST_P(TiltedPlane, CountScalesByCosineAndReturnBroadens) {
     const double geo_sd = 2 * std::tan(s.tilt_deg * kDegToRad) * s.range_m * 0.5 * s.divergence_mrad * 1e-3 / kSpeedOfLight_mps;
     EXPECT_NEAR(std::sqrt(e.var_s), geo_sd, 0.02 * geo_sd + 1e-13);  // first-order formula
     const double sd_expect = std::sqrt(sig * sig + e.var_s + binning_variance(s, sig));
-    EXPECT_NEAR(m.sd_t.mean, sd_expect, kSigmas * m.sd_t.se);
-    EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se);
+    EXPECT_NEAR(m.sd_t.mean, sd_expect, kSigmas * m.sd_t.se + time_floor(sd_expect));
+    EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se + time_floor(sd_expect));
 }
 
-INSTANTIATE_TEST_SUITE_P(Angles, TiltedPlane, ::testing::Values(20.0, 45.0, 60.0),
-                         [](const ::testing::TestParamInfo<double>& i) { return fmt::format("tilt{}deg", int(i.param)); });
+INSTANTIATE_TEST_SUITE_P(Angles, TiltedPlane,
+                         ::testing::Combine(::testing::Values(20.0, 45.0, 60.0), ::testing::ValuesIn(kEstimators)),
+                         [](const ::testing::TestParamInfo<std::tuple<double, const char*>>& i) {
+                             return fmt::format("tilt{}deg_{}", int(std::get<0>(i.param)), std::get<1>(i.param));
+                         });
 
 // Bi-static: a source offset b across track moves the image centroid by (b/R)/IFOV pixels and
 // the arrival to (|x − s| + |x − rx|)/c.
-TEST(BiStatic, ImageCentroidMovesByParallax) {
+class BiStatic : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(BiStatic, ImageCentroidMovesByParallax) {
     PlaneScenario s;
+    s.estimator = GetParam();
     s.source_offset_instr_m = {0.0, 0.25, 0.0};
     s.divergence_mrad = 0.3;
     const auto tallies = run_pulses(plane_scene_json(s));
@@ -201,6 +242,9 @@ TEST(BiStatic, ImageCentroidMovesByParallax) {
     EXPECT_NEAR(mr.mean, e.centroid_row, kSigmas * mr.se + 0.01);
     EXPECT_NEAR(mt.mean, e.total, kSigmas * mt.se);
 }
+
+INSTANTIATE_TEST_SUITE_P(Estimators, BiStatic, ::testing::ValuesIn(kEstimators),
+                         [](const ::testing::TestParamInfo<const char*>& i) { return std::string(i.param); });
 
 }  // namespace
 }  // namespace photongate::test

@@ -39,18 +39,18 @@ std::string plane_scene_json(const PlaneScenario& s) {
   }},
   "platform": {{"static": {{"position_enu_m": [0, 0, {}], "roll_deg": 0, "pitch_deg": 0, "heading_deg": 0}}}},
   "tasks": [{{"start_s": 0.0, "pulses": {}}}],
-  "simulation": {{"photons_per_pulse": {}, "seed": {}}}
+  "simulation": {{"photons_per_pulse": {}, "seed": {}, "estimator": "{}"}}
 }})",
                        std::sin(t), std::cos(t), std::max(50.0, 0.05 * s.range_m), s.reflectance,
                        s.extinction_per_m, s.energy_uj, s.pulse_shape, s.pulse_fwhm_ns, s.beam, s.divergence_mrad,
                        s.source_offset_instr_m.x, s.source_offset_instr_m.y, s.source_offset_instr_m.z,
                        s.aperture_m, s.optics, s.rows, s.cols, s.ifov_urad, start_ns, stop_ns, s.delta_ns,
-                       s.range_m, s.pulses, s.photons, s.seed);
+                       s.range_m, s.pulses, s.photons, s.seed, s.estimator);
 }
 
 void PrintTo(const PlaneScenario& s, std::ostream* os) {
-    *os << fmt::format("rho {} R {} m alpha {}/m div {} mrad {} tilt {} deg", s.reflectance, s.range_m, s.extinction_per_m,
-                       s.divergence_mrad, s.beam, s.tilt_deg);
+    *os << fmt::format("rho {} R {} m alpha {}/m div {} mrad {} tilt {} deg {}", s.reflectance, s.range_m,
+                       s.extinction_per_m, s.divergence_mrad, s.beam, s.tilt_deg, s.estimator);
 }
 
 std::vector<PulseTally> run_pulses(const std::string& json, int threads) {

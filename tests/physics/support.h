@@ -30,6 +30,7 @@ struct PlaneScenario {
     double aperture_m = 0.1;
     double optics = 0.8;
     long photons = 200000;
+    std::string estimator = "direct_indirect";  // or "photon_map"
     int pulses = 12;
     uint64_t seed = 7;
 };

@@ -1,0 +1,30 @@
+#include <cmath>
+#include <glm/geometric.hpp>
+
+#include "sim/capture/radiometry_solver.h"
+#include "sim/core/units.h"
+
+namespace photongate::sim {
+
+void DirectSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch&,
+                              CaptureStats& stats) const {
+    if (!s.source_visible) return;
+    const Hit& hit = *s.hit;
+    glm::dvec3 to_src = s.source_enu - hit.p_enu;
+    const double d = glm::length(to_src);
+    if (!(d > 0.0)) return;
+    to_src /= d;
+    const double cos_i = glm::dot(hit.n_enu, to_src);
+    if (!(cos_i > 0.0)) return;  // lit from behind, as the receiver sees it
+    const double p = beam_pdf_solid_angle_src(emitter_.beam, emitter_.divergence_rad, q_src_from_enu_ * -to_src);
+    if (!(p > 0.0)) return;
+    const glm::dvec3 to_rx = (s.rx_enu - hit.p_enu) / hit.t_m;
+    const double f = brdf(scene_->materials[hit.material], to_src, to_rx, hit.n_enu);
+    double count = n0_ * p * cos_i / (d * d) * f * s.aperture_m2 * s.solid_angle_sr * s.optics_transmission;
+    const double alpha = scene_->atmosphere.extinction_per_m;
+    if (alpha > 0.0) count *= std::exp(-alpha * (d + hit.t_m));
+    h.deposit((d + hit.t_m) / kSpeedOfLight_mps - s.gate_start_s, count);
+    ++stats.direct_contributions;
+}
+
+}  // namespace photongate::sim
