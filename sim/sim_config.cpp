@@ -7,8 +7,21 @@
 namespace photongate::sim {
 namespace {
 
-SimulationConfig read_simulation(std::optional<ConfigReader> r) {
+// The direct samples' default: enough for ~16 samples across a beam that one pixel holds whole
+// (its 1/e² diameter 2θ_d at most one IFOV: the peer survey's 0.3 mrad beam in a 0.6 mrad
+// pixel), 2×2 when a Gaussian beam spans several pixels, whose integrands are then smooth; 4×4
+// for a top-hat, whose hard edge cuts its edge pixels (their error falls as n^-3/2).
+uint32_t default_direct_samples(const InstrumentConfig& instrument) {
+    if (instrument.source.beam == BeamProfile::kTopHat) return 4;
+    const FocalPlane& fp = instrument.receiver.focal_plane;
+    const double ifov = std::sqrt(fp.ifov_x_rad * fp.ifov_y_rad);
+    const double beam_pixels = 2.0 * instrument.source.divergence.value() / ifov;
+    return beam_pixels <= 1.0 ? 4u : (beam_pixels <= 2.0 ? 3u : 2u);
+}
+
+SimulationConfig read_simulation(std::optional<ConfigReader> r, const InstrumentConfig& instrument) {
     SimulationConfig s;
+    s.direct.samples_per_pixel_side = default_direct_samples(instrument);
     if (!r) return s;
     const std::string estimator =
         r->choice("estimator", "direct_indirect", {"direct_indirect", "photon_map"},
@@ -17,8 +30,10 @@ SimulationConfig read_simulation(std::optional<ConfigReader> r) {
     if (auto d = r->optional_child("direct", "sampling of the first-bounce return (estimator direct_indirect)")) {
         if (s.estimator != Estimator::kDirectIndirect)
             r->fail("direct", "is used only with estimator \"direct_indirect\" (estimator is \"photon_map\")");
-        s.direct.samples_per_pixel_side = uint32_t(d->integer("samples_per_pixel_side", 4, Range::closed(1, 64),
-                                                              "n: n×n direct sample rays per pixel"));
+        s.direct.samples_per_pixel_side =
+            uint32_t(d->integer("samples_per_pixel_side", s.direct.samples_per_pixel_side, Range::closed(1, 64),
+                                "n: n×n direct sample rays per pixel (default: top-hat 4; Gaussian 4, 3 or 2 as "
+                                "the beam's 1/e² diameter spans ≤ 1, ≤ 2 or more pixels)"));
         s.direct.beam_importance = d->boolean("beam_importance", true,
                                               "place each pixel's direct samples by the beam's angular profile");
     }
@@ -117,7 +132,7 @@ SimConfig read_sim_config(ConfigReader root) {
     c.instrument.source = read_source(instr.child("source", "laser source"));
     c.instrument.receiver = read_receiver(instr.child("receiver", "receiver optics and focal plane"));
     c.instrument.gate = read_gate(instr.child("gate", "time gate"));
-    c.simulation = read_simulation(root.optional_child("simulation", "Monte Carlo settings"));
+    c.simulation = read_simulation(root.optional_child("simulation", "Monte Carlo settings"), c.instrument);
     c.platform = read_platform(root.child("platform", "platform motion, mount, jitter, navigation errors"),
                                LocalFrame(c.scene.origin), c.simulation.seed);
     c.tasks = read_tasks(root, c.instrument.source.prf_hz, c.platform);

@@ -28,7 +28,9 @@ struct GatherConfig {
 
 // How the first-bounce (direct) return is sampled when the estimator is direct + indirect.
 struct DirectConfig {
-    uint32_t samples_per_pixel_side = 4;  // n: n×n sample rays (and shadow rays) per pixel
+    // n: n×n sample rays (and shadow rays) per pixel; by default 4, 3 or 2 as the beam's 1/e²
+    // diameter spans at most 1, at most 2 or more pixels.
+    uint32_t samples_per_pixel_side = 4;
     bool beam_importance = true;          // samples follow the beam inside each pixel
 };
 

@@ -53,6 +53,9 @@ struct Simulator::Impl {
     BinKernel kernel;
     double weight_per_photon = 0;
     std::string crs_wkt;
+    // The direct samples' beam densities along rows and columns (the beam axis is fixed in the
+    // receiver frame: both are rigid in the instrument frame). Empty: uniform.
+    std::optional<AxisDensity> direct_u, direct_v;
     // Each worker thread's capture scratch, owned here so it lives exactly as long as the
     // kernel its histogram refers to.
     mutable tbb::enumerable_thread_specific<CaptureWorkspace> capture_ws;
@@ -117,6 +120,21 @@ Simulator::Simulator(const SimConfig& cfg)
     impl_->kernel = BinKernel(cfg.instrument.source.pulse, cfg.instrument.gate);
     impl_->weight_per_photon = cfg.instrument.source.photons_per_pulse() / double(cfg.simulation.photons_per_pulse);
     impl_->crs_wkt = products_crs_wkt(cfg.scene);
+    if (cfg.simulation.estimator == Estimator::kDirectIndirect && cfg.simulation.direct.beam_importance &&
+        cfg.instrument.source.beam == BeamProfile::kGaussian) {
+        // The beam axis as the receiver sees it (far field: bi-static parallax is ignored, which
+        // costs efficiency, never correctness), and a density 1.5× wider than the beam. A top-hat
+        // beam is flat inside its cone: uniform samples suit it better.
+        const auto& src = cfg.instrument.source;
+        const auto& rx = cfg.instrument.receiver;
+        const glm::dvec3 axis = glm::conjugate(rx.q_instr_from_rx) * (src.q_instr_from_src * glm::dvec3(0, 0, 1));
+        if (axis.z > 0.1) {
+            const FocalPlane& fp = rx.focal_plane;
+            const double sigma = 1.5 * 0.5 * src.divergence.value();
+            impl_->direct_u.emplace(fp.rows, fp.u_of(0), fp.ifov_x_rad, axis.x / axis.z, sigma);
+            impl_->direct_v.emplace(fp.cols, fp.v_of(0), fp.ifov_y_rad, axis.y / axis.z, sigma);
+        }
+    }
 }
 
 Simulator::~Simulator() = default;
@@ -223,37 +241,37 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     if (store.size() > 0) ws.map.build();
     out.build_s = seconds_since(t0);
 
-    // Backward pass: pixel chunks in parallel, concatenated in pixel order.
-    ws.sets.clear();
+    // Backward pass: pixel chunks in parallel, concatenated in pixel order. The sample sets are
+    // rebuilt in place (their solver lists keep their capacity).
+    size_t n_sets = 0;
+    auto next_set = [&]() -> SampleSet& {
+        if (ws.sets.size() <= n_sets) ws.sets.emplace_back();
+        SampleSet& set = ws.sets[n_sets++];
+        set.solvers.clear();
+        set.source = nullptr;
+        set.shadow_rays = true;
+        return set;
+    };
     if (store.size() > 0) {
-        SampleSet& set = ws.sets.emplace_back();
-        set.sampling.n = c.simulation.samples_per_pixel_side;
-        set.sampling.jitter = c.simulation.jitter_samples;
+        SampleSet& set = next_set();
+        set.sampling = PixelSampling{c.simulation.samples_per_pixel_side, c.simulation.jitter_samples, nullptr, nullptr};
         set.stream = 0;
         set.solvers.emplace_back(PhotonMapSolver(c.simulation.gather, impl_->scene, ws.map, direct ? 1 : 0));
     }
     if (direct) {
-        SampleSet& set = ws.sets.emplace_back();
-        set.sampling.n = c.simulation.direct.samples_per_pixel_side;
-        set.sampling.jitter = c.simulation.jitter_samples;
-        if (c.simulation.direct.beam_importance) {
-            // The beam axis as the receiver sees it (far field: parallax ignored, which only
-            // costs efficiency, never correctness).
-            const glm::dvec3 axis = glm::conjugate(enu_from_rx.rotation) * (enu_from_src.rotation * glm::dvec3(0, 0, 1));
-            if (axis.z > 0.1) {
-                const double sigma = 1.5 * 0.5 * src.divergence.value();
-                set.sampling.u = {true, axis.x / axis.z, sigma};
-                set.sampling.v = {true, axis.y / axis.z, sigma};
-            }
-        }
+        SampleSet& set = next_set();
+        set.sampling = PixelSampling{c.simulation.direct.samples_per_pixel_side, c.simulation.jitter_samples,
+                                     impl_->direct_u ? &*impl_->direct_u : nullptr,
+                                     impl_->direct_v ? &*impl_->direct_v : nullptr};
         set.stream = 1;
         set.solvers.emplace_back(DirectSolver(impl_->scene, fp.emitter, src.photons_per_pulse()));
         set.source = &fp.emitter;
         set.shadow_rays = !impl_->scene.planar;
     }
+    const std::span<const SampleSet> sets(ws.sets.data(), n_sets);
     CaptureParams cp;
     cp.tracer = impl_->tracer.get();
-    cp.sets = &ws.sets;
+    cp.sets = sets;
     cp.receiver = &rx;
     cp.simulation = &c.simulation;
     cp.enu_from_rx = enu_from_rx;
@@ -263,8 +281,8 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     cp.pulse = index;
     const uint32_t pixels = rx.focal_plane.pixels();
     const size_t n_chunks = ws.chunk_spans.size();
-    if (!ws.sets.empty()) {
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, n_chunks, 1), [&](const tbb::blocked_range<size_t>& r) {
+    if (n_sets > 0) {
+        auto capture_chunks = [&](const tbb::blocked_range<size_t>& r) {
             CaptureWorkspace& cws = impl_->capture_ws.local();
             for (size_t k = r.begin(); k != r.end(); ++k) {
                 cws.histogram.use(&impl_->kernel);
@@ -273,7 +291,12 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
                 const uint32_t first = uint32_t(k) * kPixelChunk;
                 capture_pixels(cp, first, std::min(kPixelChunk, pixels - first), cws, ws.chunk_spans[k], ws.chunk_stats[k]);
             }
-        }, tbb::simple_partitioner());
+        };
+        // A single chunk (a small focal plane) runs here: a parallel_for would cost more than it.
+        if (n_chunks == 1)
+            capture_chunks(tbb::blocked_range<size_t>(0, 1, 1));
+        else
+            tbb::parallel_for(tbb::blocked_range<size_t>(0, n_chunks, 1), capture_chunks, tbb::simple_partitioner());
     } else {
         for (auto& s : ws.chunk_spans) s.clear();
         for (auto& s : ws.chunk_stats) s = CaptureStats{};

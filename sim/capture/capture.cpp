@@ -53,13 +53,17 @@ void trace_set(const CaptureParams& p, const SampleSet& set, uint32_t first, uin
                 const double ju = ps.jitter ? rng.uniform() : 0.5;
                 const double jv = ps.jitter ? rng.uniform() : 0.5;
                 double u, v, wu, wv;
-                if (ps.u.beam || ps.v.beam) {
-                    PixelSampling::axis_sample(ps.u, fp.u_of(row), fp.u_of(row + 1), i, n, ju, u, wu);
-                    PixelSampling::axis_sample(ps.v, fp.v_of(col), fp.v_of(col + 1), j, n, jv, v, wv);
-                    wu /= n, wv /= n;
+                if (ps.u) {
+                    ps.u->sample(row, (i + ju) / n, u, wu);
+                    wu /= n;
                 } else {
-                    u = fp.u_of(row + (i + ju) / n), v = fp.v_of(col + (j + jv) / n);
-                    wu = du, wv = dv;
+                    u = fp.u_of(row + (i + ju) / n), wu = du;
+                }
+                if (ps.v) {
+                    ps.v->sample(col, (j + jv) / n, v, wv);
+                    wv /= n;
+                } else {
+                    v = fp.v_of(col + (j + jv) / n), wv = dv;
                 }
                 const double q = 1.0 + u * u + v * v;
                 // dΩ = du·dv·cos³θ on a flat focal plane, divided by the sampling density.
@@ -112,7 +116,7 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
     using clock = std::chrono::steady_clock;
     const auto t0 = clock::now();
     const FocalPlane& fp = p.receiver->focal_plane;
-    const std::vector<SampleSet>& sets = *p.sets;
+    const std::span<const SampleSet> sets = p.sets;
     ws.sets.resize(sets.size());
     for (uint32_t k = 0; k < sets.size(); ++k) trace_set(p, sets[k], first, count, ws.sets[k], stats);
 

@@ -7,6 +7,7 @@
 // together, shadow rays too.
 #pragma once
 
+#include <span>
 #include <vector>
 
 #include "sim/capture/focal_plane.h"
@@ -40,7 +41,7 @@ struct SampleSet {
 
 struct CaptureParams {
     const EmbreeScene* tracer = nullptr;
-    const std::vector<SampleSet>* sets = nullptr;
+    std::span<const SampleSet> sets;
     const ReceiverConfig* receiver = nullptr;
     const SimulationConfig* simulation = nullptr;
     RigidTransform enu_from_rx;

@@ -71,20 +71,34 @@ TEST(TruncatedNormal, QuantilesAreMonotoneSoStrataStayDisjoint) {
     }
 }
 
-TEST(AxisSample, UniformDensityReproducesTheClassicStratum) {
-    AxisDensity d;
-    double c, w;
-    PixelSampling::axis_sample(d, -1.0, 3.0, 1, 4, 0.5, c, w);
-    EXPECT_DOUBLE_EQ(c, 0.5);
-    EXPECT_DOUBLE_EQ(w, 4.0);
+TEST(AxisDensity, TablesAreValidDensitiesOnEveryPixelIncludingFarTails) {
+    // 40 pixels of 50 µrad, a 0.225 mrad density centred off the array's middle: pixels from the
+    // core to ~8σ out. Every table's 1/q integrates exactly to the pixel width (the piecewise-
+    // constant density is exact), and its coordinates stay inside the pixel, monotone.
+    const double lo = -1.0e-3, step = 50e-6;
+    const AxisDensity d(40, lo, step, 0.2e-3, 0.225e-3);
+    for (uint32_t k = 0; k < 40; ++k) {
+        double prev = -1e300, integral = 0;
+        const int m = 4096;
+        for (int i = 0; i < m; ++i) {
+            double c, w;
+            d.sample(k, (i + 0.5) / m, c, w);
+            EXPECT_GE(c, lo + k * step - 1e-18);
+            EXPECT_LE(c, lo + (k + 1) * step + 1e-18);
+            EXPECT_GE(c, prev);
+            prev = c;
+            integral += w / m;
+        }
+        EXPECT_NEAR(integral, step, 1e-12 * step) << "pixel " << k;
+    }
 }
 
-TEST(AxisSample, BeamDensityIsUnbiasedForAnOffCentreBeam) {
+TEST(AxisDensity, BeamSamplesAreUnbiasedForAnOffCentreBeam) {
     // The integral of a Gaussian 0.6× the density's width, centred off the density's centre,
-    // over a pixel: jittered strata give the exact integral in expectation; check the mean of
+    // over one pixel: jittered strata give the exact integral in expectation; check the mean of
     // many independent estimates against the closed form within 5 standard errors.
-    AxisDensity d{true, 0.1e-3, 0.225e-3};
     const double lo = -0.3e-3, hi = 0.3e-3, s = 0.15e-3, mu = 0.05e-3;
+    const AxisDensity d(1, lo, hi - lo, 0.1e-3, 0.225e-3);
     auto g = [&](double x) { return std::exp(-0.5 * (x - mu) * (x - mu) / (s * s)); };
     const double exact = s * std::sqrt(2 * kPi) * (normal_cdf((hi - mu) / s) - normal_cdf((lo - mu) / s));
     const int n = 4, reps = 4000;
@@ -94,7 +108,7 @@ TEST(AxisSample, BeamDensityIsUnbiasedForAnOffCentreBeam) {
         double est = 0;
         for (int k = 0; k < n; ++k) {
             double c, w;
-            PixelSampling::axis_sample(d, lo, hi, k, n, rng.uniform(), c, w);
+            d.sample(0, (k + rng.uniform()) / n, c, w);
             est += g(c) * w / n;
         }
         sum += est, sum2 += est * est;
