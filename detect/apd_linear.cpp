@@ -407,10 +407,17 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
                     time_s = centre_s(0.5 * double(clip_first + clip_last));  // the plateau's middle
                 } else if (peak > 0 && peak + 1 < n) {
                     const double l = v(peak - 1), c = v(peak), r = v(peak + 1);
-                    const double curvature = l - 2 * c + r;
-                    if (curvature < 0)
-                        time_s = centre_s(double(peak) +
-                                          std::clamp(0.5 * (l - r) / curvature, -0.5, 0.5));
+                    if (cfg_.peak_gaussian && l > 0 && r > 0) {
+                        // Exact for a Gaussian waveform: the parabola through the log samples.
+                        const double ll = std::log(l), lc = std::log(c), lr = std::log(r);
+                        const double curvature = ll - 2 * lc + lr;
+                        if (curvature < 0)
+                            time_s = centre_s(double(peak) + std::clamp(0.5 * (ll - lr) / curvature, -0.5, 0.5));
+                    } else {
+                        const double curvature = l - 2 * c + r;
+                        if (curvature < 0)
+                            time_s = centre_s(double(peak) + std::clamp(0.5 * (l - r) / curvature, -0.5, 0.5));
+                    }
                 }
                 break;
         }

@@ -46,7 +46,11 @@
 //         before the run if cfd_fraction·A < θ, never into the previous return), plus the constant
 //         delay from that crossing to the peak of the sampled impulse response (what a CFD is
 //         calibrated with), so its times refer to the pulse peak like the others.
-//     "peak": vertex of the parabola through the highest sample and its neighbours (within ±T/2).
+//     "peak": vertex of the parabola through the highest sample and its neighbours (within ±T/2),
+//         in log amplitude by default (peak_interpolation "gaussian": exact for a Gaussian
+//         waveform, so no sampling-phase error; falls back to the linear parabola when a
+//         neighbour is ≤ 0) or in amplitude ("parabolic": its error swings with the phase of the
+//         peak between samples, ±0.05 T for a waveform σ ≈ 2 T).
 //     Amplitude = A (electrons above baseline). A return clipped at the top ADC code (A_clip =
 //     15/16 of full scale above the baseline) reports A_clip·(n + f₋ + f₊) instead, n its
 //     clipped samples and f₋, f₊ its two neighbours' fractions of A_clip (monotone in the true

@@ -44,6 +44,12 @@ DetectorConfig read_detector(ConfigReader r) {
     c.discriminator = r.choice("discriminator", "constant_fraction", {"threshold", "constant_fraction", "peak"},
                                "timing discriminator");
     c.cfd_fraction = r.number("cfd_fraction", 0.5, Range::open(0, 1), "constant-fraction level");
+    const bool interpolation_given = r.has("peak_interpolation");
+    c.peak_gaussian = r.choice("peak_interpolation", "gaussian", {"gaussian", "parabolic"},
+                               "peak: vertex through the top sample and its neighbours of the parabola "
+                               "in log amplitude (gaussian) or in amplitude (parabolic)") == "gaussian";
+    if (interpolation_given && c.discriminator != "peak")
+        r.fail("peak_interpolation", "is used only with \"discriminator\": \"peak\"");
     c.max_returns = uint32_t(r.integer("max_returns", 4, Range::closed(1, 255), "returns per pixel per pulse"));
     c.waveform_output = r.boolean("waveform_output", false, "write every digitised waveform");
     parse_calibration_method(r.choice("calibration", "t0_walk", {"t0_walk", "t0", "none"},

@@ -43,6 +43,7 @@ struct LinearConfig {
     double threshold_sigma = 5.0;        // threshold = baseline + this × noise σ
     std::string discriminator = "constant_fraction";  // "threshold" (leading edge), "constant_fraction", "peak"
     double cfd_fraction = 0.5;
+    bool peak_gaussian = true;  // peak: three-point Gaussian (log-parabola) vertex, else parabola
     uint32_t max_returns = 4;
     bool waveform_output = false;
     CalibrationMethod calibration = CalibrationMethod::kT0Walk;  // range_calibration.h

@@ -139,6 +139,13 @@ TEST(DetectCli, BadDetectorFilesAreClearErrors) {
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("calibration_shots"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("t0_walk"), std::string::npos) << r.err;
+    // The peak interpolation does nothing for another discriminator.
+    std::ofstream(bad) << R"({"mode": "linear", "discriminator": "threshold", "peak_interpolation": "parabolic"})";
+    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("peak_interpolation"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("\"discriminator\": \"peak\""), std::string::npos) << r.err;
+    EXPECT_FALSE(fs::exists(dir() / "x.h5"));
     // A detections file is not a cube.
     const fs::path g = dir() / "g1.h5";
     if (fs::exists(g)) {

@@ -306,7 +306,8 @@ TEST(LinearApd, FractionalMeansAreNeitherTruncatedNorRounded) {
 TEST(LinearApd, DiscriminatorTimesMatchBinCentreAndLeadingEdgeWalk) {
     // Expected value, 1 ns FWHM (σ_h = 0.425 ns = 0.85 T), bins of T/4 so the return sits at four
     // sub-sample phases. Bounds, from evaluating the sampled pulse (Gaussian ⊗ T-box) over all
-    // phases: the parabola's vertex is within 0.058 T of the centre (bound 0.1 T), the linearly
+    // phases: the peak (log-parabola) vertex is within 0.001 T of the centre (the linear parabola's
+    // within 0.058 T; bound 0.1 T), the linearly
     // interpolated half-maximum crossing plus the CFD delay within 0.145 T (bound 0.2 T); the
     // leading edge is σ_h·√(2 ln(A/θ)) early up to the box and interpolation terms (bound 1 T).
     LinearConfig c = base_config();
@@ -343,6 +344,34 @@ TEST(LinearApd, DiscriminatorTimesMatchBinCentreAndLeadingEdgeWalk) {
     }
     std::printf("worst over phases: peak %.3f T, cfd %.3f T, leading edge vs walk %.3f T\n",
                 worst_peak / period, worst_cfd / period, worst_walk / period);
+}
+
+TEST(LinearApd, GaussianPeakInterpolationRemovesMostOfTheSamplingPhaseError) {
+    // Expected value, σ_h = 0.85 T, the return stepped over 16 sub-sample phases. The parabola
+    // through the top three samples swings with the phase; the parabola through their logarithms
+    // is exact for a Gaussian and leaves only the sample box's small departure from one
+    // (deterministic; evaluated worst over the phases: parabolic 0.058 T, log-parabola 0.0003 T).
+    LinearConfig c = base_config();
+    c.expected_value = true;
+    c.discriminator = "peak";
+    const double period = c.sample_period_s;
+    double worst[2] = {0, 0};
+    for (int gaussian = 0; gaussian < 2; ++gaussian) {
+        c.peak_gaussian = gaussian == 1;
+        const LinearApd apd(c);
+        for (uint32_t bin = 800; bin < 816; ++bin) {
+            Pixel px(1600, period / 16);
+            px.signal[bin] = 1e4f;
+            LinearStats stats;
+            std::vector<Detection> out;
+            apd.detect(px.input(0), out, stats, nullptr);
+            ASSERT_EQ(out.size(), 1u);
+            worst[gaussian] = std::max(worst[gaussian], std::abs(out[0].time_s - px.bin_centre_s(bin)));
+        }
+    }
+    std::printf("worst over 16 phases: parabolic %.4f T, gaussian %.4f T\n", worst[0] / period, worst[1] / period);
+    EXPECT_GT(worst[0], 0.03 * period);
+    EXPECT_LT(worst[1], 0.002 * period);
 }
 
 TEST(LinearApd, SeparatedReturnsAreOrderedNumberedAndCapped) {
