@@ -37,11 +37,25 @@ int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
     log::info("simulate", "total expected counts {:.6g} photons ({:.6g} per pulse)", st.total_counts,
               st.total_counts / std::max<uint64_t>(1, st.pulses));
     const double run_s = std::max(1e-9, st.wall_s - st.setup_s);
+    const char* estimator = cfg.simulation.estimator == sim::Estimator::kPhotonMap ? "photon_map" : "direct_indirect";
+    log::info("simulate", "estimator {}: {} photon passes{}", estimator, st.photon_passes,
+              st.photon_passes == 0 && cfg.simulation.estimator == sim::Estimator::kDirectIndirect
+                  ? " (nothing can bounce twice: planar scene or max_bounces 1)"
+                  : "");
+    // Cost model: rays of every kind, per second of the run, and the thread-seconds per phase.
+    const uint64_t rays = st.forward.rays + st.capture.samples + st.capture.shadow_rays;
     log::info("simulate",
-              "wall {:.2f} s (setup {:.2f} s); {:.3g} photons/s, {:.3g} pulses/s, {:.3g} pixel samples/s; "
-              "thread-seconds: shoot {:.2f}, build {:.2f}, gather {:.2f}, binning {:.2f}; peak memory {:.0f} MiB",
-              st.wall_s, st.setup_s, st.forward.launched / run_s, st.pulses / run_s, st.capture.samples / run_s,
-              st.shoot_s, st.build_s, st.capture.gather_s, st.capture.binning_s, peak_memory_bytes() / 1048576.0);
+              "wall {:.2f} s (setup {:.2f} s, write {:.2f} s); {:.3g} pulses/s, {:.3g} photons/s, {:.3g} rays/s "
+              "({} photon, {} pixel-sample, {} shadow), {:.3g} gathers/s, {:.3g} direct samples/s",
+              st.wall_s, st.setup_s, st.write_s, st.pulses / run_s, st.forward.launched / run_s, rays / run_s,
+              st.forward.rays, st.capture.samples, st.capture.shadow_rays,
+              double(st.capture.sample_hits - st.capture.direct_contributions) / run_s,
+              st.capture.direct_contributions / run_s);
+    log::info("simulate",
+              "thread-seconds: shoot {:.2f}, build {:.2f}, capture {:.2f} (of which binning {:.2f}), write {:.2f}; "
+              "per pulse {:.2f} us; peak memory {:.0f} MiB",
+              st.shoot_s, st.build_s, st.capture.gather_s, st.capture.binning_s, st.write_s,
+              1e6 * run_s / std::max<uint64_t>(1, st.pulses), peak_memory_bytes() / 1048576.0);
     return 0;
 }
 

@@ -422,7 +422,10 @@ SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved, co
                 }) &
             tbb::make_filter<Slot*, void>(tbb::filter_mode::serial_in_order, [&](Slot* s) {
                 const PulseOutput& o = s->out;
+                const auto w0 = clock_type::now();
                 writer.write_pulse(o.record, o.spans, o.background_rate_hz);
+                stats.write_s += seconds_since(w0);
+                stats.photon_passes += o.forward.launched > 0;
                 stats.forward.merge(o.forward);
                 stats.capture.merge(o.capture);
                 stats.shoot_s += o.shoot_s;
@@ -434,7 +437,9 @@ SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved, co
                 std::lock_guard lock(free_mutex);
                 free_slots.push_back(s);
             }));
+    const auto w0 = clock_type::now();
     writer.finish();
+    stats.write_s += seconds_since(w0);
     stats.values = writer.values_written();
     stats.wall_s = seconds_since(t_start);
     return stats;

@@ -25,6 +25,8 @@ struct SimulateStats {
     double total_counts = 0;
     double wall_s = 0, setup_s = 0;
     double shoot_s = 0, build_s = 0;  // summed over pulses (thread-seconds when pulses overlap)
+    double write_s = 0;               // the serial cube writer's time
+    uint64_t photon_passes = 0;       // pulses that shot photons
 };
 
 // One pulse's output.
