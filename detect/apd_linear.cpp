@@ -2,9 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
-#include <random>
 
+#include "detect/sampling.h"
 #include "sim/core/check.h"
 #include "sim/core/error.h"
 #include "sim/core/units.h"
@@ -23,59 +22,6 @@ constexpr double kSparseBackgroundMean = 0.5;  // below: skip to the next occupi
 double std_normal_cdf(double x) {
     return 0.5 * std::erfc(-x * 0.70710678118654752440);
 }
-
-// UniformRandomBitGenerator over Rng for the <random> distributions.
-struct RngBits {
-    Rng& rng;
-    using result_type = uint32_t;
-    static constexpr result_type min() { return 0; }
-    static constexpr result_type max() { return std::numeric_limits<uint32_t>::max(); }
-    result_type operator()() { return rng.next_u32(); }
-};
-
-// N(0, 1) by the ziggurat method (Marsaglia & Tsang, J. Stat. Softw. 5(8), 2000) with 128
-// layers and Doornik's independent layer and value bits (2005): one 32-bit draw (7 layer bits, 25
-// value bits) for 98.8% of the samples, an exact rejection test or the tail algorithm otherwise.
-// Immutable after static initialisation, so shared by all threads.
-class StdNormalZiggurat {
-  public:
-    StdNormalZiggurat() {
-        constexpr double r = 3.442619855899, v = 9.91256303526217e-3;  // 128-layer constants
-        x_[0] = v / density(r);  // base layer: rectangle [0, r] × [0, f(r)] plus the tail, area v
-        x_[1] = r;
-        for (int i = 1; i < kLayers - 1; ++i)
-            x_[i + 1] = std::sqrt(-2 * std::log(v / x_[i] + density(x_[i])));
-        x_[kLayers] = 0;
-        for (int i = 0; i <= kLayers; ++i) f_[i] = density(x_[i]);
-        for (int i = 0; i < kLayers; ++i) inner_[i] = x_[i + 1] / x_[i];
-    }
-    double operator()(Rng& rng) const {
-        for (;;) {
-            const uint32_t w = rng.next_u32();
-            const int i = int(w & (kLayers - 1));
-            const double u = (double(w >> 7) + 0.5) * 0x1.0p-24 - 1.0;  // (−1, 1), symmetric
-            const double x = u * x_[i];
-            if (std::abs(u) < inner_[i]) return x;
-            if (i == 0) return u < 0 ? -tail(rng) : tail(rng);
-            if (f_[i] + rng.uniform() * (f_[i + 1] - f_[i]) < density(x)) return x;
-        }
-    }
-
-  private:
-    static constexpr int kLayers = 128;
-    static double density(double x) { return std::exp(-0.5 * x * x); }
-    // Beyond r (Marsaglia, Ann. Math. Stat. 35, 1964).
-    double tail(Rng& rng) const {
-        const double r = x_[1];
-        for (;;) {
-            const double a = -std::log(rng.uniform_open0()) / r;
-            const double b = -std::log(rng.uniform_open0());
-            if (2 * b >= a * a) return r + a;
-        }
-    }
-    double x_[kLayers + 1], f_[kLayers + 1], inner_[kLayers];
-};
-const StdNormalZiggurat kStdNormal;
 
 }  // namespace
 
@@ -194,8 +140,7 @@ void LinearApd::spread(double charge_e, double pos_samples, std::vector<double>&
 void LinearApd::digitise(Rng& rng, double baseline_e, std::vector<double>& wave) const {
     const size_t n = wave.size();
     const double th = cfg_.thermal_noise_electrons;
-    if (th > 0)
-        for (size_t j = 0; j < n; ++j) wave[j] += th * kStdNormal(rng);
+    if (th > 0) add_normal_noise(rng, th, wave);
     if (cfg_.adc_bits <= 0) return;
     const double max_code = std::ldexp(1.0, cfg_.adc_bits) - 1;
     const double offset_e = max_code * lsb_e_ / 16 - baseline_e;
@@ -263,54 +208,58 @@ void LinearApd::deposit_sampled(const PixelInput& in, Rng& rng, std::vector<doub
     const double bin_in_samples = in.bin_s / cfg_.sample_period_s;
     const uint32_t span_begin = in.first_bin;
     const uint32_t span_end = in.first_bin + uint32_t(in.signal_photons.size());
-    RngBits bits{rng};
-    using Poisson = std::poisson_distribution<int64_t>;
-    using Gamma = std::gamma_distribution<double>;
-    Poisson poisson;
-    Gamma gamma;
     const double f_minus_1 = excess_noise_ - 1;
     const bool gain_noise = f_minus_1 > 1e-12;
     auto deposit = [&](uint32_t k, int64_t electrons) {
-        const double charge_e =
-            gain_noise
-                ? gamma(bits, Gamma::param_type(double(electrons) / f_minus_1, gain * f_minus_1))
-                : gain * double(electrons);
+        const double charge_e = gain_noise
+                                    ? gain * f_minus_1 * gamma(rng, double(electrons) / f_minus_1)
+                                    : gain * double(electrons);
         spread(charge_e, (k + 0.5) * bin_in_samples, wave);
     };
 
     // Bins with background and dark only. A small mean per bin would make most per-bin draws
     // zero, so jump straight to the next bin holding ≥ 1 electron (the gap is geometric,
-    // floor(Exp(λ)) bins) and draw its count from the zero-truncated Poisson by inversion: exact
-    // in distribution, and the process is memoryless, so it restarts freely after the span.
-    const Poisson::param_type poisson_bg(lambda_bg > 0 ? lambda_bg : 1.0);
-    const double p_occupied = -std::expm1(-lambda_bg);
-    const double p_one = lambda_bg * std::exp(-lambda_bg);
+    // floor(Exp(λ)) bins) and draw its count from the zero-truncated Poisson: exact in
+    // distribution, and the process is memoryless, so it restarts freely after the span.
     auto background_only = [&](uint32_t k_begin, uint32_t k_end) {
         if (!(lambda_bg > 0)) return;
         if (lambda_bg >= kSparseBackgroundMean) {
             for (uint32_t k = k_begin; k < k_end; ++k)
-                if (const int64_t n = poisson(bits, poisson_bg); n > 0) deposit(k, n);
+                if (const int64_t n = poisson(rng, lambda_bg); n > 0) deposit(k, n);
             return;
         }
         for (double pos = k_begin;;) {
             pos += std::floor(-std::log(rng.uniform_open0()) / lambda_bg);
             if (pos >= k_end) return;
-            const double u = rng.uniform() * p_occupied;
-            int64_t n = 1;
-            for (double term = p_one, cum = p_one; u >= cum && term > 0; cum += term)
-                term *= lambda_bg / double(++n);
-            deposit(uint32_t(pos), n);
+            deposit(uint32_t(pos), zero_truncated_poisson(rng, lambda_bg));
             pos += 1;
         }
     };
 
+    // The span: bins of mean ≥ kSparseBackgroundMean get one Poisson draw each; the others, taken
+    // together in order, are one Poisson process over their summed means, walked from electron to
+    // electron: an Exp(1) budget is spent bin by bin, and the bin where it runs out holds
+    // zero-truncated Poisson(λ_k) electrons (no electron in the bins before it, ≥ 1 in it), after
+    // which a fresh budget starts. Exact in distribution, independent of the dense bins' draws,
+    // and one draw per electron-holding bin instead of one per bin.
     background_only(0, span_begin);
+    double budget = -1;  // < 0: none drawn
     for (uint32_t k = span_begin; k < span_end; ++k) {
         const double signal_photons = double(in.signal_photons[k - span_begin]);
         PG_DCHECK(signal_photons >= 0);
         const double lambda = lambda_bg + eta * signal_photons;
         if (!(lambda > 0)) continue;
-        if (const int64_t n = poisson(bits, Poisson::param_type(lambda)); n > 0) deposit(k, n);
+        if (lambda >= kSparseBackgroundMean) {
+            if (const int64_t n = poisson(rng, lambda); n > 0) deposit(k, n);
+            continue;
+        }
+        if (budget < 0) budget = -std::log(rng.uniform_open0());
+        if (budget >= lambda) {
+            budget -= lambda;
+            continue;
+        }
+        deposit(k, zero_truncated_poisson(rng, lambda));
+        budget = -1;
     }
     background_only(span_end, in.n_bins);
 }

@@ -26,6 +26,7 @@ photongate_test(unit_sim_tests
   LIBS photongate_sim LABELS unit)
 photongate_test(unit_detect_tests
   SOURCES unit/detect/apd_geiger_test.cpp unit/detect/apd_linear_test.cpp unit/detect/range_calibration_test.cpp
+          unit/detect/sampling_test.cpp
   LIBS photongate_detect LABELS unit)
 photongate_test(unit_products_tests
   SOURCES unit/products/las_io_test.cpp unit/products/laz_io_test.cpp unit/products/georef_test.cpp unit/products/dem_test.cpp unit/products/filters_test.cpp

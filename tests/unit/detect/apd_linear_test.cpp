@@ -218,6 +218,56 @@ TEST(LinearApd, BackgroundChargeMatchesCompoundPoisson) {
     }
 }
 
+TEST(LinearApd, SpanBinsOfSmallAndLargeMeanAreEachPoissonOccupied) {
+    // A span mixing bins below the 0.5-electron mean (walked from electron to electron) with
+    // bins drawn one by one, plus background around it: without impulse response or amplifier
+    // noise and with one sample per bin, sample k holds charge iff bin k has ≥ 1 electron, which
+    // happens with probability 1 − e^−λ_k, independently of the other bins; the total charge is
+    // compound Poisson (mean ΛM, variance ΛM²F). Binomial and moment 5 SE.
+    LinearConfig c = base_config();
+    c.impulse_response_fwhm_s = 0;
+    c.thermal_noise_electrons = 0;
+    const LinearApd apd(c);
+    Pixel px(64, 0.5 * kNs);
+    px.background_hz = 0.01 / (c.quantum_efficiency * px.bin_s);  // 0.01 electrons per bin
+    px.span_begin = 8;
+    px.span_end = 40;
+    const double photons[] = {0.001, 0.05, 0.3, 0.6, 0.61, 20.0, 0.2, 0.0, 0.1, 3.0, 0.45, 0.7};
+    for (uint32_t k = px.span_begin; k < px.span_end; ++k)
+        px.signal[k] = float(photons[(k - px.span_begin) % std::size(photons)]);
+    std::vector<double> lambda(64);
+    double total_lambda = 0;
+    for (uint32_t k = 0; k < 64; ++k) {
+        lambda[k] = 0.01 + c.quantum_efficiency * double(px.signal[k]);
+        total_lambda += lambda[k];
+    }
+    const int trials = 20000;
+    std::vector<int> occupied(64, 0);
+    Moments m;
+    LinearStats stats;
+    LinearScratch scratch;
+    std::vector<Detection> out;
+    for (int i = 0; i < trials; ++i) {
+        out.clear();
+        apd.detect(px.input(uint32_t(i)), out, stats, nullptr, scratch);
+        ASSERT_EQ(scratch.wave_electrons.size(), 64u);
+        double q = 0;
+        for (uint32_t k = 0; k < 64; ++k) {
+            occupied[k] += scratch.wave_electrons[k] > 0;
+            q += scratch.wave_electrons[k];
+        }
+        m.add(q);
+    }
+    for (uint32_t k = 0; k < 64; ++k) {
+        const double p = -std::expm1(-lambda[k]);
+        EXPECT_NEAR(double(occupied[k]) / trials, p, 5 * std::sqrt(p * (1 - p) / trials) + 1e-12)
+            << "bin " << k << " λ " << lambda[k];
+    }
+    const double mean = total_lambda * c.gain;
+    const double var = total_lambda * c.gain * c.gain * c.excess_noise_factor();
+    EXPECT_NEAR(m.mean, mean, 5 * std::sqrt(var / trials));
+}
+
 TEST(LinearApd, FractionalMeansAreNeitherTruncatedNorRounded) {
     LinearConfig c = base_config();
     Pixel px(40, 0.5 * kNs);
