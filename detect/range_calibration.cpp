@@ -61,6 +61,18 @@ double EmittedPulse::cdf(double dt_s) const {
     return f_[i] + a * (f_[i + 1] - f_[i]);
 }
 
+double EmittedPulse::cdf(double dt_s, size_t& hint) const {
+    if (t_.empty()) return cdf(dt_s);
+    if (dt_s <= t_.front()) return 0.0;
+    if (dt_s >= t_.back()) return 1.0;
+    // The largest i with t_[i] ≤ dt_s, as upper_bound − 1 finds it.
+    size_t i = hint < t_.size() - 1 && t_[hint] <= dt_s ? hint : 0;
+    while (t_[i + 1] <= dt_s) ++i;
+    hint = i;
+    const double a = (dt_s - t_[i]) / (t_[i + 1] - t_[i]);
+    return f_[i] + a * (f_[i + 1] - f_[i]);
+}
+
 double RangeCalibration::correction_s(double amplitude) const {
     if (method == CalibrationMethod::kNone) return 0.0;
     if (method == CalibrationMethod::kT0 || walk_amplitude.empty()) return t0_s;

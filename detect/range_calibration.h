@@ -87,6 +87,9 @@ class EmittedPulse {
   public:
     explicit EmittedPulse(const sim::CubeHeader& h);
     double cdf(double dt_s) const;
+    // The same value for a non-decreasing sequence of dt_s: `hint` (0 before the first call)
+    // carries the table position from call to call, so a sweep costs O(1) per call.
+    double cdf(double dt_s, size_t& hint) const;
     double mean_s() const { return mean_; }
     double lo_s() const { return lo_; }
     double hi_s() const { return hi_; }

@@ -39,9 +39,10 @@ void target_return(const EmittedPulse& pulse, double photons, double tau_s, doub
         std::max<int64_t>(0, int64_t(std::floor((tau_s + pulse.lo_s()) / bin_s)));
     const int64_t k_end =
         std::min<int64_t>(n_bins, int64_t(std::ceil((tau_s + pulse.hi_s()) / bin_s)) + 1);
+    size_t hint_hi = 0, hint_lo = 0;  // both arguments increase with k: table sweeps
     for (int64_t k = k_begin; k < k_end; ++k) {
         const double a = double(k) * bin_s - tau_s;
-        bins[size_t(k)] = float(photons * (pulse.cdf(a + bin_s) - pulse.cdf(a)));
+        bins[size_t(k)] = float(photons * (pulse.cdf(a + bin_s, hint_hi) - pulse.cdf(a, hint_lo)));
     }
 }
 
