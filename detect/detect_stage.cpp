@@ -24,6 +24,7 @@ struct Slot {
     std::vector<Detection> detections;
     std::vector<std::vector<float>> waveforms;  // linear mode with waveform_output
     LinearScratch scratch;                      // linear mode working memory
+    std::vector<uint8_t> hit;                   // pixels with a signal detection
     uint64_t with_signal = 0, detected = 0;
 };
 
@@ -122,7 +123,8 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
                                                }
                                                // Pixels with signal that got a signal detection.
                                                s->detected = 0;
-                                               std::vector<uint8_t> hit(s->pixels.size(), 0);
+                                               std::vector<uint8_t>& hit = s->hit;
+                                               hit.assign(s->pixels.size(), 0);
                                                for (const Detection& d : s->detections)
                                                    if (d.label == Label::kSignal) hit[d.row * h.cols + d.col] = 1;
                                                for (size_t p = 0; p < s->pixels.size(); ++p)
