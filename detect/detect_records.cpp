@@ -156,7 +156,45 @@ void DetectionsWriter::finish() {
     finished_ = true;
 }
 
-DetectionsReader::DetectionsReader(const std::filesystem::path& path) {
+namespace {
+
+// /pulses/* columns of PulseColumns::kGeoreferencing, with the same length checks as
+// sim::read_pulse_table.
+std::vector<sim::PulseRecord> read_georeferencing_pulses(const h5::Location& f, uint64_t n) {
+    for (const char* name : {"pulses/emission_time_s", "pulses/span_start", "pulses/span_count", "pulses/mount_angles_rad",
+                             "pulses/reported_platform_position_enu_m", "pulses/reported_platform_q_enu_from_body",
+                             "pulses/flight_line"}) {
+        const auto d = f.dims(name);
+        if (d.empty() || d[0] != n)
+            throw InputError(f.file_name(), fmt::format("{} has {} rows, expected {}", name, d.empty() ? 0 : d[0], n));
+    }
+    const auto t = f.read<double>("pulses/emission_time_s");
+    const auto ss = f.read<uint64_t>("pulses/span_start");
+    const auto sc = f.read<uint64_t>("pulses/span_count");
+    const auto ma = f.read<double>("pulses/mount_angles_rad");
+    const auto ep = f.read<double>("pulses/reported_platform_position_enu_m");
+    const auto eq = f.read<double>("pulses/reported_platform_q_enu_from_body");
+    const auto fl = f.read<int32_t>("pulses/flight_line");
+    if (t.size() != n || ss.size() != n || sc.size() != n || ma.size() != 3 * n || ep.size() != 3 * n ||
+        eq.size() != 4 * n || fl.size() != n)
+        throw InputError(f.file_name(), "/pulses/* columns do not match n_pulses");
+    std::vector<sim::PulseRecord> pulses(n);
+    for (uint64_t i = 0; i < n; ++i) {
+        sim::PulseRecord& r = pulses[i];
+        r.index = i;
+        r.emission_time_s = t[i];
+        r.span_start = ss[i], r.span_count = sc[i];
+        r.mount_angles_rad = {ma[3 * i], ma[3 * i + 1], ma[3 * i + 2]};
+        r.reported_position_enu = {ep[3 * i], ep[3 * i + 1], ep[3 * i + 2]};
+        r.reported_q_enu_from_body = glm::dquat(eq[4 * i], eq[4 * i + 1], eq[4 * i + 2], eq[4 * i + 3]);
+        r.flight_line = fl[i];
+    }
+    return pulses;
+}
+
+}  // namespace
+
+DetectionsReader::DetectionsReader(const std::filesystem::path& path, PulseColumns columns) {
     const std::string name = path.string();
     h5::File f = h5::File::open(path);
     if (!f.has_attr("format") || f.attr_string("format") != kDetectionsFormat)
@@ -171,7 +209,8 @@ DetectionsReader::DetectionsReader(const std::filesystem::path& path) {
     if (f.has_attr("pixel_pulses_with_signal")) with_signal_ = uint64_t(f.attr_int("pixel_pulses_with_signal"));
     if (f.has_attr("pixel_pulses_with_signal_detected"))
         with_signal_detected_ = uint64_t(f.attr_int("pixel_pulses_with_signal_detected"));
-    pulses_ = sim::read_pulse_table(f, cube_.n_pulses);
+    pulses_ = columns == PulseColumns::kAll ? sim::read_pulse_table(f, cube_.n_pulses)
+                                            : read_georeferencing_pulses(f, cube_.n_pulses);
     calibration_ = read_calibration(f);
     const auto los = f.read<double>("focal_plane/los_rx");
     if (los.size() != size_t(cube_.rows) * cube_.cols * 3) throw InputError(name, "focal_plane/los_rx does not match rows × cols");

@@ -70,10 +70,20 @@ private:
     bool finished_ = false;
 };
 
+// Which /pulses/* columns DetectionsReader loads into pulses().
+enum class PulseColumns {
+    kAll,
+    // emission_time_s, mount_angles_rad, reported_position_enu, reported_q_enu_from_body,
+    // flight_line, span_start, span_count: what georeferencing with the reported trajectory and
+    // a LAS point need. The other PulseRecord fields keep their defaults (a third of the
+    // table's bytes to inflate).
+    kGeoreferencing,
+};
+
 // Reads a detections file (all records at once; they are small). Not thread-safe.
 class DetectionsReader {
 public:
-    explicit DetectionsReader(const std::filesystem::path& path);
+    explicit DetectionsReader(const std::filesystem::path& path, PulseColumns columns = PulseColumns::kAll);
     ~DetectionsReader();
     const sim::CubeHeader& cube_header() const { return cube_; }
     const std::string& mode() const { return mode_; }

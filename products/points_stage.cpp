@@ -146,7 +146,11 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     const std::string name = opt.detections.string();
     if (opt.denoise_auto && (opt.signal_only || opt.denoise_radius))
         throw Error("the automatic noise filter excludes --signal-only and a manual --denoise-radius");
-    detect::DetectionsReader det(opt.detections);
+    // Georeferencing needs only the reported trajectory's columns of the pulse table; the
+    // Geiger filters read the rest.
+    const bool all_columns = opt.denoise_auto || opt.first_photon_correction;
+    detect::DetectionsReader det(opt.detections, all_columns ? detect::PulseColumns::kAll
+                                                             : detect::PulseColumns::kGeoreferencing);
     const sim::CubeHeader& h = det.cube_header();
     const CrsInfo crs = opt.crs.empty() ? crs_from_wkt(h.crs_wkt, name, "@crs_wkt")
                                         : crs_from_definition(opt.crs, "--crs", "--crs");
@@ -208,10 +212,21 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
         const double fp = first_photon.empty() ? 0.0 : first_photon[size_t(&d - first_detection)];
         return d.time_s - cal.correction_s(d.amplitude) - fp;
     };
+    // Geodetic → CRS in batches: one OSR call per batch instead of one per point.
+    constexpr size_t kCrsBatch = 8192;
+    std::vector<Geodetic> geodetic;
+    geodetic.reserve(kCrsBatch);
+    auto to_crs_batch = [&] {
+        const size_t first = xyz.size();
+        xyz.resize(first + geodetic.size());
+        to_crs.transform(geodetic, std::span<glm::dvec3>(xyz).subspan(first));
+        geodetic.clear();
+    };
     for (const auto& d : det.detections()) {
         if (opt.signal_only && d.label != detect::Label::kSignal) continue;
         const glm::dvec3 p_enu = georeference(geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], time_of_flight_s(d));
-        xyz.push_back(to_crs(frame.geodetic_from_enu(p_enu)));
+        geodetic.push_back(frame.geodetic_from_enu(p_enu));
+        if (geodetic.size() == kCrsBatch) to_crs_batch();
         is_noise_truth.push_back(d.label != detect::Label::kSignal);
         if (opt.denoise_auto) {
             enu.push_back(p_enu);
@@ -219,6 +234,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
             origins.push_back({d.pulse, d.row, d.col, d.time_s});
         }
     }
+    to_crs_batch();
     // Classes: 7 noise (density filter), 2 ground, 1 the rest.
     std::vector<uint8_t> cls(xyz.size(), 1);
     nlohmann::json auto_record;

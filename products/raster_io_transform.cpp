@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <ogr_spatialref.h>
 
+#include "sim/core/check.h"
 #include "sim/core/error.h"
 #include "sim/core/units.h"
 
@@ -37,6 +38,23 @@ glm::dvec3 GeodeticToCrs::operator()(const Geodetic& g) const {
         throw ExternalError("gdal", "OGRCoordinateTransformation::Transform",
                             fmt::format("{}: lat {:.9f}, lon {:.9f}", impl_->what, g.lat_rad / kDegToRad, g.lon_rad / kDegToRad));
     return {x, y, g.h_m / impl_->vertical_unit_m};
+}
+
+void GeodeticToCrs::transform(std::span<const Geodetic> in, std::span<glm::dvec3> out) const {
+    PG_CHECK_OP(in.size(), ==, out.size());
+    const size_t n = in.size();
+    if (n == 0) return;
+    std::vector<double> x(n), y(n), z(n, 0.0);
+    std::vector<int> ok(n, 0);
+    for (size_t i = 0; i < n; ++i) x[i] = in[i].lon_rad / kDegToRad, y[i] = in[i].lat_rad / kDegToRad;
+    impl_->ct->Transform(int(n), x.data(), y.data(), z.data(), ok.data());  // ok[i] per point
+    for (size_t i = 0; i < n; ++i) {
+        if (!ok[i])
+            throw ExternalError("gdal", "OGRCoordinateTransformation::Transform",
+                                fmt::format("{}: lat {:.9f}, lon {:.9f}", impl_->what, in[i].lat_rad / kDegToRad,
+                                            in[i].lon_rad / kDegToRad));
+        out[i] = {x[i], y[i], in[i].h_m / impl_->vertical_unit_m};
+    }
 }
 
 struct CrsToGeodetic::Impl {

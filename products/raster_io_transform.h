@@ -5,6 +5,7 @@
 
 #include <glm/vec3.hpp>
 #include <memory>
+#include <span>
 #include <string>
 
 #include "products/raster_io.h"
@@ -22,6 +23,9 @@ public:
     // x, y in the CRS's axis units (easting, northing or lon, lat in degrees), z = ellipsoidal
     // height in the vertical unit. Throws ExternalError if OSR cannot transform the point.
     glm::dvec3 operator()(const Geodetic& g) const;
+    // The same for many points with one OSR call (its per-call set-up paid once, not per point):
+    // out[i] = (*this)(in[i]); out.size() must equal in.size().
+    void transform(std::span<const Geodetic> in, std::span<glm::dvec3> out) const;
 
 private:
     struct Impl;

@@ -45,6 +45,21 @@ TEST(DetectCli, GeigerPresetIsDeterministicAcrossThreads) {
     photongate::detect::DetectionsReader r(a);
     EXPECT_EQ(r.mode(), "geiger");
     EXPECT_EQ(r.pulses().size(), 6u);
+    // The georeferencing columns alone (what `points` reads) equal the full table's.
+    const photongate::detect::DetectionsReader g(a, photongate::detect::PulseColumns::kGeoreferencing);
+    ASSERT_EQ(g.pulses().size(), r.pulses().size());
+    EXPECT_EQ(g.detections().size(), r.detections().size());
+    for (size_t i = 0; i < r.pulses().size(); ++i) {
+        const auto &x = r.pulses()[i], &y = g.pulses()[i];
+        EXPECT_EQ(y.index, x.index);
+        EXPECT_EQ(y.emission_time_s, x.emission_time_s);
+        EXPECT_EQ(y.mount_angles_rad, x.mount_angles_rad);
+        EXPECT_EQ(y.reported_position_enu, x.reported_position_enu);
+        EXPECT_EQ(y.reported_q_enu_from_body, x.reported_q_enu_from_body);
+        EXPECT_EQ(y.flight_line, x.flight_line);
+        EXPECT_EQ(y.span_start, x.span_start);
+        EXPECT_EQ(y.span_count, x.span_count);
+    }
     ASSERT_FALSE(r.detections().empty());
     // Framed readout: at most one fire per pixel and pulse; pulses in order.
     for (const auto& d : r.detections()) {

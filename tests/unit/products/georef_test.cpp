@@ -8,6 +8,7 @@
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
 
+#include "products/raster_io_transform.h"
 #include "sim/core/config.h"
 #include "sim/core/rng.h"
 #include "sim/core/units.h"
@@ -29,6 +30,28 @@ TEST(Georef, BiStaticRangeSolvesThePathEquation) {
     }
     // Co-axial: R = c·t/2.
     EXPECT_DOUBLE_EQ(range_from_time(2e-6, {0, 0, 0}, {0, 0, 0}, {0, 0, -1}), 0.5 * kSpeedOfLight_mps * 2e-6);
+}
+
+TEST(Georef, BatchCrsTransformGivesThePointByPointValues) {
+    // The points stage converts geodetic → CRS in batches; each value must be the one the
+    // single-point call gives, bit for bit, in a projected CRS and in a geographic one.
+    for (const char* def : {"EPSG:32617", "EPSG:4326"}) {
+        const CrsInfo crs = crs_from_definition(def, "test", "crs");
+        const GeodeticToCrs to_crs(crs, def);
+        Rng rng(3, 0, RngStream::kDetector, 0);
+        std::vector<Geodetic> g(1000);
+        for (auto& p : g)
+            p = Geodetic{(43 + rng.uniform()) * kDegToRad, (-81 + rng.uniform()) * kDegToRad, 300 * rng.uniform()};
+        std::vector<glm::dvec3> batch(g.size());
+        to_crs.transform(g, batch);
+        for (size_t i = 0; i < g.size(); ++i) {
+            const glm::dvec3 one = to_crs(g[i]);
+            ASSERT_EQ(batch[i].x, one.x) << def << " " << i;
+            ASSERT_EQ(batch[i].y, one.y) << def << " " << i;
+            ASSERT_EQ(batch[i].z, one.z) << def << " " << i;
+        }
+        to_crs.transform({}, {});
+    }
 }
 
 // A flying, scanning, bi-static instrument with a lever arm and boresight over a tilted plane.
