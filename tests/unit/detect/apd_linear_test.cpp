@@ -258,11 +258,18 @@ TEST(LinearApd, SpanBinsOfSmallAndLargeMeanAreEachPoissonOccupied) {
         }
         m.add(q);
     }
+    // Per bin, and summed over the bins below the switch (a tight check of the walk: its
+    // relative SE is 0.4%, where a single small-mean bin's is 30%).
+    double small_seen = 0, small_p = 0, small_var = 0;
     for (uint32_t k = 0; k < 64; ++k) {
         const double p = -std::expm1(-lambda[k]);
         EXPECT_NEAR(double(occupied[k]) / trials, p, 5 * std::sqrt(p * (1 - p) / trials) + 1e-12)
             << "bin " << k << " λ " << lambda[k];
+        if (lambda[k] < 0.5) small_seen += occupied[k], small_p += p, small_var += p * (1 - p);
     }
+    EXPECT_NEAR(small_seen, small_p * trials, 5 * std::sqrt(small_var * trials));
+    std::printf("bins below 0.5 e-: %.0f occupied, expected %.1f ± %.1f\n", small_seen,
+                small_p * trials, std::sqrt(small_var * trials));
     const double mean = total_lambda * c.gain;
     const double var = total_lambda * c.gain * c.gain * c.excess_noise_factor();
     EXPECT_NEAR(m.mean, mean, 5 * std::sqrt(var / trials));
