@@ -15,6 +15,8 @@
 namespace photongate::detect {
 namespace {
 
+constexpr size_t kSlotsPerThread = 32;
+
 // One pulse in flight: its cube content, inputs and outputs; reused pulse after pulse.
 struct Slot {
     sim::PulseRecord record;
@@ -77,7 +79,11 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
 
     DetectStats st;
     st.gate_s = h.n_bins * h.gate_delta_s;
-    const size_t tokens = size_t(threads) + 1;
+    // Pulses in flight. The two serial filters stop the line now and then for a long while: the
+    // reader inflating its next block of 4096 pulses, the writer deflating its buffered pulse
+    // table. With only threads + 1 tokens the parallel filter then starves (the peer survey ran at
+    // 1.2-1.3 cores of 2); kSlotsPerThread per thread let it run on through those pauses.
+    const size_t tokens = size_t(threads) * kSlotsPerThread + 1;
     std::vector<Slot> slots(tokens);
     std::vector<Slot*> free_slots;
     for (auto& s : slots) free_slots.push_back(&s);
