@@ -15,6 +15,8 @@
 namespace photongate::detect {
 namespace {
 
+constexpr size_t kSlotsPerThread = 32;
+
 // One pulse in flight: its cube content, inputs and outputs; reused pulse after pulse.
 struct Slot {
     sim::PulseRecord record;
@@ -24,6 +26,7 @@ struct Slot {
     std::vector<Detection> detections;
     std::vector<std::vector<float>> waveforms;  // linear mode with waveform_output
     LinearScratch scratch;                      // linear mode working memory
+    std::vector<uint8_t> hit;                   // pixels with a signal detection
     uint64_t with_signal = 0, detected = 0;
 };
 
@@ -76,7 +79,11 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
 
     DetectStats st;
     st.gate_s = h.n_bins * h.gate_delta_s;
-    const size_t tokens = size_t(threads) + 1;
+    // Pulses in flight. The two serial filters stop the line now and then for a long while: the
+    // reader inflating its next block of 4096 pulses, the writer deflating its buffered pulse
+    // table. With only threads + 1 tokens the parallel filter then starves (the peer survey ran at
+    // 1.2-1.3 cores of 2); kSlotsPerThread per thread let it run on through those pauses.
+    const size_t tokens = size_t(threads) * kSlotsPerThread + 1;
     std::vector<Slot> slots(tokens);
     std::vector<Slot*> free_slots;
     for (auto& s : slots) free_slots.push_back(&s);
@@ -122,7 +129,8 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
                                                }
                                                // Pixels with signal that got a signal detection.
                                                s->detected = 0;
-                                               std::vector<uint8_t> hit(s->pixels.size(), 0);
+                                               std::vector<uint8_t>& hit = s->hit;
+                                               hit.assign(s->pixels.size(), 0);
                                                for (const Detection& d : s->detections)
                                                    if (d.label == Label::kSignal) hit[d.row * h.cols + d.col] = 1;
                                                for (size_t p = 0; p < s->pixels.size(); ++p)
