@@ -42,6 +42,13 @@ int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
               st.photon_passes == 0 && cfg.simulation.estimator == sim::Estimator::kDirectIndirect
                   ? " (nothing can bounce twice: planar scene or max_bounces 1)"
                   : "");
+    if (cfg.simulation.estimator == sim::Estimator::kDirectIndirect && st.photon_passes > 0)
+        log::info("simulate",
+                  "indirect pass skipped on {} of {} pulses (pilot upper bound on the indirect share: largest {:.3g}, "
+                  "mean {:.3g}; min_share {:g})",
+                  st.indirect_skipped, st.pulses, st.indirect_skipped_bound_max,
+                  st.indirect_skipped ? st.indirect_skipped_bound_sum / st.indirect_skipped : 0.0,
+                  cfg.simulation.indirect.min_share);
     // Cost model: rays of every kind, per second of the run, and the thread-seconds per phase.
     const uint64_t rays = st.forward.rays + st.capture.samples + st.capture.shadow_rays;
     log::info("simulate",

@@ -37,6 +37,15 @@ SimulationConfig read_simulation(std::optional<ConfigReader> r, const Instrument
         s.direct.beam_importance = d->boolean("beam_importance", true,
                                               "place each pixel's direct samples by the beam's angular profile");
     }
+    if (auto d = r->optional_child("indirect", "skipping the indirect pass where it is negligible (estimator direct_indirect)")) {
+        if (s.estimator != Estimator::kDirectIndirect)
+            r->fail("indirect", "is used only with estimator \"direct_indirect\" (estimator is \"photon_map\")");
+        s.indirect.min_share = d->number("min_share", 0.01, Range::closed(0, 1),
+                                         "skip a pulse's indirect pass when the pilot's upper bound on its share of "
+                                         "the energy at surfaces is below this (0: never)");
+        s.indirect.pilot_photons = uint32_t(d->integer("pilot_photons", 1024, Range::closed(64, 1e6),
+                                                       "photons of the pilot that decides"));
+    }
     s.photons_per_pulse = uint64_t(r->integer("photons_per_pulse", 200000, Range::closed(1, 1e10),
                                               "photons traced per pulse (N_model)"));
     s.seed = uint64_t(r->integer("seed", 1, Range::closed(0, 9.0e18), "random seed"));

@@ -34,6 +34,15 @@ struct DirectConfig {
     bool beam_importance = true;          // samples follow the beam inside each pixel
 };
 
+// When the estimator is direct + indirect: a pilot of the pulse's first photons weighs the
+// light that reaches a second surface against the light at the first; where even its upper
+// bound is below min_share, the rest of the photons are not shot and the pulse has no
+// indirect part (its bound is reported as the error left). min_share 0 never skips.
+struct IndirectConfig {
+    double min_share = 0.01;
+    uint32_t pilot_photons = 1024;
+};
+
 // Which light each estimator covers. kPhotonMap: every order of scattering from the photon
 // map (classic one-pass density estimation). kDirectIndirect: the first bounce from the beam's
 // analytic intensity with a shadow ray per sample (DirectSolver), the photon map only for light
@@ -44,6 +53,7 @@ enum class Estimator { kPhotonMap, kDirectIndirect };
 struct SimulationConfig {
     Estimator estimator = Estimator::kDirectIndirect;
     DirectConfig direct;
+    IndirectConfig indirect;
     uint64_t photons_per_pulse = 200000;
     uint64_t seed = 1;
     uint32_t max_bounces = 4;

@@ -44,6 +44,7 @@ struct PulseWorkspace {
     std::vector<SpanBuffer> chunk_spans;
     std::vector<CaptureStats> chunk_stats;
     std::vector<SampleSet> sets;  // this pulse's capture sample sets
+    PhotonStore pilot_store;      // the indirect pilot's photons
 };
 
 struct Simulator::Impl {
@@ -218,21 +219,45 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     PhotonStore& store = ws.map.store();
     store.clear();
     out.forward = ForwardStats{};
+    out.indirect_skipped = false;
+    out.indirect_share_bound = 0.0;
     if (shoot) {
         const uint64_t n_photons = c.simulation.photons_per_pulse;
-        const size_t n_batches = ws.batch_store.size();
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, n_batches, 1), [&](const tbb::blocked_range<size_t>& r) {
-            for (size_t b = r.begin(); b != r.end(); ++b) {
-                ws.batch_store[b].clear();
-                ws.batch_stats[b] = ForwardStats{};
-                const uint64_t first = b * kPhotonBatch;
-                const uint32_t count = uint32_t(std::min<uint64_t>(kPhotonBatch, n_photons - first));
-                trace_photon_batch(fp, first, count, ws.batch_store[b], ws.batch_stats[b]);
+        uint64_t first_rest = 0;
+        if (direct && c.simulation.indirect.min_share > 0.0) {
+            // The pilot: the pulse's first photons. Upper bound on the energy reaching later
+            // surfaces, relative to the first: its weight plus 3 Poisson sigmas of its count
+            // (the rule of three when there is none).
+            const uint32_t pilot = uint32_t(std::min<uint64_t>(c.simulation.indirect.pilot_photons, n_photons));
+            ws.pilot_store.clear();
+            ForwardStats ps;
+            trace_photon_batch(fp, 0, pilot, ws.pilot_store, ps);
+            out.forward.merge(ps);
+            const double later_ub = ps.later_hit_weight + 3.0 * fp.weight_per_photon *
+                                                              std::max(1.0, std::sqrt(double(ps.later_hits)));
+            out.indirect_share_bound = ps.first_hit_weight > 0.0 ? later_ub / ps.first_hit_weight : 0.0;
+            if (out.indirect_share_bound < c.simulation.indirect.min_share) {
+                out.indirect_skipped = true;
+            } else {
+                store.append(ws.pilot_store);
+                first_rest = pilot;
             }
-        }, tbb::simple_partitioner());
-        for (size_t b = 0; b < n_batches; ++b) {
-            store.append(ws.batch_store[b]);
-            out.forward.merge(ws.batch_stats[b]);
+        }
+        if (!out.indirect_skipped && first_rest < n_photons) {
+            const size_t n_batches = size_t((n_photons - first_rest + kPhotonBatch - 1) / kPhotonBatch);
+            tbb::parallel_for(tbb::blocked_range<size_t>(0, n_batches, 1), [&](const tbb::blocked_range<size_t>& r) {
+                for (size_t b = r.begin(); b != r.end(); ++b) {
+                    ws.batch_store[b].clear();
+                    ws.batch_stats[b] = ForwardStats{};
+                    const uint64_t first = first_rest + b * kPhotonBatch;
+                    const uint32_t count = uint32_t(std::min<uint64_t>(kPhotonBatch, n_photons - first));
+                    trace_photon_batch(fp, first, count, ws.batch_store[b], ws.batch_stats[b]);
+                }
+            }, tbb::simple_partitioner());
+            for (size_t b = 0; b < n_batches; ++b) {
+                store.append(ws.batch_store[b]);
+                out.forward.merge(ws.batch_stats[b]);
+            }
         }
     }
     out.shoot_s = seconds_since(t0);
@@ -426,6 +451,11 @@ SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved, co
                 writer.write_pulse(o.record, o.spans, o.background_rate_hz);
                 stats.write_s += seconds_since(w0);
                 stats.photon_passes += o.forward.launched > 0;
+                if (o.indirect_skipped) {
+                    ++stats.indirect_skipped;
+                    stats.indirect_skipped_bound_max = std::max(stats.indirect_skipped_bound_max, o.indirect_share_bound);
+                    stats.indirect_skipped_bound_sum += o.indirect_share_bound;
+                }
                 stats.forward.merge(o.forward);
                 stats.capture.merge(o.capture);
                 stats.shoot_s += o.shoot_s;

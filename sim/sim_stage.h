@@ -27,6 +27,10 @@ struct SimulateStats {
     double shoot_s = 0, build_s = 0;  // summed over pulses (thread-seconds when pulses overlap)
     double write_s = 0;               // the serial cube writer's time
     uint64_t photon_passes = 0;       // pulses that shot photons
+    // Pulses whose indirect pass the pilot skipped, and its upper bounds on their indirect share
+    // (the error left): largest and sum.
+    uint64_t indirect_skipped = 0;
+    double indirect_skipped_bound_max = 0, indirect_skipped_bound_sum = 0;
 };
 
 // One pulse's output.
@@ -37,6 +41,8 @@ struct PulseOutput {
     ForwardStats forward;
     CaptureStats capture;
     double shoot_s = 0, build_s = 0;
+    bool indirect_skipped = false;      // the pilot found the indirect share negligible
+    double indirect_share_bound = 0.0;  // its upper bound on that share (0: no pilot)
 };
 
 struct PulseWorkspace;

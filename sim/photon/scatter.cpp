@@ -9,6 +9,7 @@ namespace photongate::sim {
 void ForwardStats::merge(const ForwardStats& o) {
     launched += o.launched, rays += o.rays, stored += o.stored, escaped += o.escaped;
     absorbed += o.absorbed, dropped_late += o.dropped_late;
+    first_hit_weight += o.first_hit_weight, later_hit_weight += o.later_hit_weight, later_hits += o.later_hits;
 }
 
 namespace {
@@ -65,6 +66,12 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
             if (t + glm::length(p.receiver_enu - h.p_enu) / kSpeedOfLight_mps > p.drop_after_s) {
                 ++stats.dropped_late;
                 continue;
+            }
+            if (bounce == 0) {
+                stats.first_hit_weight += w;
+            } else {
+                stats.later_hit_weight += w;
+                ++stats.later_hits;
             }
             if (bounce >= p.min_stored_bounce) {
                 out.push(h.p_enu, r.dir_enu, h.n_enu, w, t, h.material, uint8_t(bounce));

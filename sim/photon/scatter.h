@@ -31,6 +31,10 @@ struct ForwardPassParams {
 // Counters; merged across batches by summation.
 struct ForwardStats {
     uint64_t launched = 0, rays = 0, stored = 0, escaped = 0, absorbed = 0, dropped_late = 0;
+    // Energy (real photons) arriving at first and at later surface interactions that can still
+    // reach the gate, and the number of later interactions: what the indirect pilot weighs.
+    double first_hit_weight = 0, later_hit_weight = 0;
+    uint64_t later_hits = 0;
     void merge(const ForwardStats& o);
 };
 

@@ -1,13 +1,17 @@
 #!/usr/bin/python3
 """The peer survey of issue 11, item 6(f): single-pixel linear mode, 500 m above a flat plane and
 a plane tilted 20 degrees across track (rho = 0.5), oscillating mirror +-20 deg at 50 Hz, 100 kHz
-PRF at 50 m/s, 0.3 mrad divergence, 4 ns pulse, 1064 nm, 0.15 m aperture, noise-free detector.
+PRF at 50 m/s, 0.3 mrad divergence, 4 ns pulse, 1064 nm, 0.15 m aperture, noise-free detector
+(--detector-noise none: the detector's expected-value mode, no Poisson, gain or amplifier noise,
+as the ray-casting peer has none; --detector-noise shot: Poisson photoelectrons, APD gain with
+excess noise and 10 e- of amplifier noise, single-photoelectron sensitive at 8 sigma).
 
 Runs simulate -> detect -> points with the calibrated receiver (the default) for each plane and
 prints one JSON line per plane: wall time per stage, file sizes, and the range and height error
 of every pulse's strongest return against the known plane (mean, std, RMSE, and by incidence).
 
   /usr/bin/python3 tests/bench/peer_survey.py [--seconds 10] [--threads 2] [--discriminator peak]
+                                              [--detector-noise none|shot]
 
 Not part of the test run (a benchmark: it reports, it does not judge).
 """
@@ -42,10 +46,13 @@ def scene(tilt_deg, seconds):
     }
 
 
-def detector(discriminator):
-    return {"mode": "linear", "quantum_efficiency": 0.38, "dark_count_rate_hz": 0, "gain": 100, "excess_noise_k": 0.02,
+def detector(discriminator, noise="none"):
+    d = {"mode": "linear", "quantum_efficiency": 0.38, "dark_count_rate_hz": 0, "gain": 100, "excess_noise_k": 0.02,
             "impulse_response_fwhm_ns": 2.0, "thermal_noise_electrons": 10, "sample_period_ns": 1.0, "adc_bits": 0,
             "threshold_sigma": 8, "discriminator": discriminator, "max_returns": 1, "seed": 1}
+    if noise == "none":
+        d["expected_value"] = True
+    return d
 
 
 def run(args, cwd):
@@ -84,9 +91,10 @@ def main():
     ap.add_argument("--seconds", type=float, default=10.0)
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--discriminator", default="peak")
+    ap.add_argument("--detector-noise", choices=("none", "shot"), default="none")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        json.dump(detector(a.discriminator), open(os.path.join(tmp, "det.json"), "w"))
+        json.dump(detector(a.discriminator, a.detector_noise), open(os.path.join(tmp, "det.json"), "w"))
         for tilt in (0.0, 20.0):
             json.dump(scene(tilt, a.seconds), open(os.path.join(tmp, "scene.json"), "w"))
             ts = run(["simulate", "scene.json", "-o", "cube.h5", "--threads", str(a.threads), "--quiet", "--overwrite"], tmp)
@@ -101,7 +109,7 @@ def main():
                 if m.sum() > 10:
                     by_inc.append({"incidence_deg": [lo, lo + 5], "n": int(m.sum()), "mean_range_error_m": float(er[m].mean()),
                                    "std_range_error_m": float(er[m].std())})
-            print(json.dumps({"bench": "peer_survey", "tilt_deg": tilt, "discriminator": a.discriminator,
+            print(json.dumps({"bench": "peer_survey", "tilt_deg": tilt, "discriminator": a.discriminator, "detector_noise": a.detector_noise,
                               "pulses": int(a.seconds * 100000), "points": int(len(er)), "threads": a.threads,
                               "wall_s": {"simulate": ts, "detect": td, "points": tp, "total": ts + td + tp},
                               "bytes": sizes, "bytes_total": sum(sizes.values()),

@@ -42,7 +42,7 @@ def main():
     a = ap.parse_args()
     pg = os.path.abspath(a.photongate)
     os.makedirs(a.work, exist_ok=True)
-    det = ps.detector(a.discriminator)
+    det = ps.detector(a.discriminator, "shot")  # the figures in docs/performance.md were measured with it
     det["seed"] = a.seed
     tag = f"{os.path.basename(pg)}_s{a.seed}"
     det_json = os.path.join(a.work, f"det_{tag}.json")

@@ -218,5 +218,70 @@ TEST(Shadows, DirectSolverShadowRaysMatchThePhotonMap) {
     EXPECT_LT(5 * se, 0.03 * mb.mean) << "the check could not see the ~10 % shadowed strip";
 }
 
+// The indirect pilot: a shallow valley (two planes 2° off level) bounces almost nothing onto
+// itself, so the pilot's upper bound is under the default 1 % and every pulse skips its
+// photon pass; the counts it leaves out (the same scene with min_share 0) are within that bound
+// plus 5 SE. The wall on its floor bounces plenty: no pulse skips.
+TEST(IndirectPilot, SkipsOnlyNegligibleIndirectLightAndLeavesLessThanItsBound) {
+    auto valley = [](double min_share) {
+        const double t = 2.0 * kDegToRad;
+        return fmt::format(R"({{
+  "scene": {{
+    "origin": {{"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0}},
+    "geometry": [
+      {{"type": "plane", "point_enu_m": [-25, 0, 0.873], "normal_enu": [{}, 0, {}], "half_size_m": 25, "material": "m"}},
+      {{"type": "plane", "point_enu_m": [25, 0, 0.873], "normal_enu": [{}, 0, {}], "half_size_m": 25, "material": "m"}}],
+    "materials": {{"m": {{"brdf": "lambertian", "reflectance": 0.9}}}}
+  }},
+  "instrument": {{
+    "source": {{"pulse_energy_uj": 10, "pulse_fwhm_ns": 1, "divergence_mrad": 20}},
+    "receiver": {{"aperture_diameter_m": 0.1, "focal_plane": {{"rows": 8, "cols": 8, "ifov_urad": 10000}}}},
+    "gate": {{"start_ns": 600, "stop_ns": 760, "delta_ns": 0.5}}
+  }},
+  "platform": {{"static": {{"position_enu_m": [0, 0, 100]}}}},
+  "tasks": [{{"pulses": 8}}],
+  "simulation": {{"photons_per_pulse": 200000, "seed": 3, "max_bounces": 3,
+                 "indirect": {{"min_share": {}, "pilot_photons": 2048}}}}
+}})", std::sin(t), std::cos(t), -std::sin(t), std::cos(t), min_share);
+    };
+    auto run = [](const std::string& json, std::vector<double>& totals, std::vector<double>& bounds) {
+        ConfigDocument doc = ConfigDocument::from_text(json, "pilot.json", ".");
+        const sim::SimConfig cfg = sim::read_sim_config(doc.root());
+        doc.finish();
+        sim::Simulator simulator(cfg);
+        auto ws = simulator.make_workspace();
+        sim::PulseOutput out;
+        int skipped = 0;
+        for (uint64_t p = 0; p < cfg.total_pulses(); ++p) {
+            simulator.simulate_pulse(p, 0, 0.0, *ws, out);
+            totals.push_back(out.spans.total_counts);
+            bounds.push_back(out.indirect_share_bound);
+            skipped += out.indirect_skipped;
+        }
+        return skipped;
+    };
+    std::vector<double> skip_tot, skip_bound, full_tot, full_bound;
+    EXPECT_EQ(run(valley(0.01), skip_tot, skip_bound), 8);
+    EXPECT_EQ(run(valley(0.0), full_tot, full_bound), 0);
+    double worst_bound = 0;
+    for (double b : skip_bound) {
+        EXPECT_GT(b, 0.0);
+        worst_bound = std::max(worst_bound, b);
+    }
+    // Both runs share every pulse's direct part exactly (same streams), so the per-pulse
+    // difference is that pulse's indirect part: paired, its SE is the indirect estimate's own.
+    std::vector<double> left;
+    for (size_t p = 0; p < skip_tot.size(); ++p) left.push_back(full_tot[p] - skip_tot[p]);
+    const MeanSe ml = mean_se(left), ms = mean_se(skip_tot);
+    EXPECT_GE(ml.mean, -5 * ml.se);  // the skipped light is light
+    EXPECT_LE(ml.mean, worst_bound * ms.mean + 5 * ml.se);
+    EXPECT_LT(5 * ml.se, worst_bound * ms.mean) << "the check must be able to see a share at the bound";
+    std::printf("valley: pilot bound up to %.4f; indirect left out %.5f ± %.5f of the total\n", worst_bound,
+                ml.mean / ms.mean, ml.se / ms.mean);
+    std::vector<double> wall_tot, wall_bound;
+    EXPECT_EQ(run(wall_scene(0.9, 100.0, "direct_indirect", 4, 20000), wall_tot, wall_bound), 0);
+    for (double b : wall_bound) EXPECT_GT(b, 0.01);
+}
+
 }  // namespace
 }  // namespace photongate::test
