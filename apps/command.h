@@ -48,6 +48,7 @@ CommandSpec dem_command(GlobalOptions& g);
 CommandSpec run_command(GlobalOptions& g);
 CommandSpec study_command(GlobalOptions& g);
 CommandSpec replicate_command(GlobalOptions& g);
+CommandSpec survey_command(GlobalOptions& g);
 
 // Shared by commands: refuses to replace an existing output unless --overwrite was given.
 void check_output_path(const std::string& path, bool overwrite);

@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
     using namespace photongate::app;
     GlobalOptions g;
     for (int i = 0; i < argc; ++i) g.command_line += (i ? " " : "") + std::string(argv[i]);
-    std::vector<CommandSpec> commands{simulate_command(g), detect_command(g), points_command(g), dem_command(g), compare_command(g), run_command(g), study_command(g), replicate_command(g), validate_command(g),
+    std::vector<CommandSpec> commands{simulate_command(g), detect_command(g), points_command(g), dem_command(g), compare_command(g), run_command(g), survey_command(g), study_command(g), replicate_command(g), validate_command(g),
                                       info_command(g)};
 
     CLI::App app{"photongate: laser-radar simulation and point-cloud products"};

@@ -65,57 +65,6 @@ ConfigDocument sub_document(ConfigReader& root, const std::string& key, const fs
     return ConfigDocument::from_text(text, pipeline_file.string() + " (" + key + ")", pipeline_file.parent_path());
 }
 
-products::PointsOptions read_points_section(std::optional<ConfigReader> r) {
-    products::PointsOptions o;
-    if (!r) return o;
-    o.crs = r->string("crs", "", "output CRS (EPSG:xxxx, WKT, PROJ); default the scene DEM's CRS, else UTM of the origin");
-    const std::string version = r->choice("las_version", "1.4", {"1.4", "1.2"}, "LAS version written");
-    o.las_minor = version == "1.4" ? 4 : 2;
-    const int64_t fmt_default = o.las_minor == 4 ? 6 : 1;
-    o.point_format = int(r->integer("point_format", fmt_default, Range::closed(0, 10),
-                                    "LAS point format: 6, 7 or 8 for LAS 1.4; 1 or 3 for LAS 1.2"));
-    const bool ok = o.las_minor == 4 ? (o.point_format >= 6 && o.point_format <= 8)
-                                     : (o.point_format == 1 || o.point_format == 3);
-    if (!ok) r->fail("point_format", o.las_minor == 4 ? "LAS 1.4 output takes formats 6, 7 or 8" : "LAS 1.2 output takes formats 1 or 3");
-    o.signal_only = r->boolean("signal_only", false, "keep only detections whose truth label is signal");
-    o.first_photon_correction = r->boolean("first_photon_correction", false,
-                                           "Geiger mode: correct first fires for the first-photon bias from each pixel's fire statistics");
-    const bool window_given = r->has("first_photon_window_pulses");  // before reading records the default
-    o.first_photon_window_pulses = uint32_t(r->integer("first_photon_window_pulses", int64_t(o.first_photon_window_pulses),
-                                                       Range::closed(1, products::kMaxFirstPhotonWindowPulses),
-                                                       "consecutive pulses per pixel statistics window of the first-photon correction"));
-    if (!o.first_photon_correction && window_given)
-        r->fail("first_photon_window_pulses", "is used only with first_photon_correction: true");
-    if (auto d = r->optional_child("denoise", "density noise filter (class 7): {\"auto\": true} or radius_m + min_neighbors")) {
-        o.denoise_auto = d->boolean("auto", false, "derive radius and neighbour count from the detector's noise rate (Geiger mode)");
-        if (o.denoise_auto) {
-            if (d->has("radius_m")) d->fail("radius_m", "is not used with \"auto\": true (the radius is derived)");
-            d->declare_consumed("radius_m");
-            d->declare_consumed("min_neighbors");
-            o.denoise_target_survival = d->number("target_survival", 0.01, Range::open_closed(0, 0.5), "noise survival the neighbour count is chosen for");
-            o.denoise_signal_keep = d->number("signal_keep", 0.99, Range::open(0, 1), "predicted surface-point keep the radius must reach");
-            if (o.signal_only) r->fail("signal_only", "cannot be combined with denoise.auto");
-        } else {
-            d->declare_consumed("target_survival");
-            d->declare_consumed("signal_keep");
-            o.denoise_radius = d->meters("radius_m", std::nullopt, Range::open_closed(0, 1e4), "neighbour search radius, CRS units").value();
-            o.denoise_min_neighbors = int(d->integer("min_neighbors", 2, Range::closed(1, 1000), "neighbours within the radius a point needs to be kept"));
-        }
-    }
-    if (auto g = r->optional_child("ground", "ground classification (class 2), approximate progressive morphological filter")) {
-        products::GroundParams p;
-        p.cell_size = g->meters("cell_m", 1.0, Range::open_closed(0, 1e4), "grid cell of the morphological opening, CRS units").value();
-        p.max_window_size = g->meters("max_window_m", 20.0, Range::open_closed(0, 1e4), "largest object removed, CRS units").value();
-        p.slope = g->number("slope", 1.0, Range::open_closed(0, 100), "terrain slope tolerated (rise/run)");
-        p.initial_distance = g->meters("initial_distance_m", 0.5, Range::open_closed(0, 1e4), "height above the opened surface still ground").value();
-        p.max_distance = g->meters("max_distance_m", 3.0, Range::open_closed(0, 1e4), "largest such height").value();
-        p.exact = g->boolean("exact", false, "PCL's exact filter (slow; a reference)");
-        o.ground = p;
-    }
-    const double thin = r->meters("thin_voxel_m", 0.0, Range::closed(0, 1e4), "voxel thinning cube side, CRS units (0 = off)").value();
-    if (thin > 0) o.thin_voxel = thin;
-    return o;
-}
 
 void read_dem_section(std::optional<ConfigReader> r, products::DemOptions& o, bool& dsm) {
     dsm = false;
@@ -638,6 +587,59 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
     m["complete"] = true;
     manifest.write();
     return summary;
+}
+
+// The "points" section of a pipeline file, or of photongate survey's --points file.
+products::PointsOptions read_points_section(std::optional<ConfigReader> r) {
+    products::PointsOptions o;
+    if (!r) return o;
+    o.crs = r->string("crs", "", "output CRS (EPSG:xxxx, WKT, PROJ); default the scene DEM's CRS, else UTM of the origin");
+    const std::string version = r->choice("las_version", "1.4", {"1.4", "1.2"}, "LAS version written");
+    o.las_minor = version == "1.4" ? 4 : 2;
+    const int64_t fmt_default = o.las_minor == 4 ? 6 : 1;
+    o.point_format = int(r->integer("point_format", fmt_default, Range::closed(0, 10),
+                                    "LAS point format: 6, 7 or 8 for LAS 1.4; 1 or 3 for LAS 1.2"));
+    const bool ok = o.las_minor == 4 ? (o.point_format >= 6 && o.point_format <= 8)
+                                     : (o.point_format == 1 || o.point_format == 3);
+    if (!ok) r->fail("point_format", o.las_minor == 4 ? "LAS 1.4 output takes formats 6, 7 or 8" : "LAS 1.2 output takes formats 1 or 3");
+    o.signal_only = r->boolean("signal_only", false, "keep only detections whose truth label is signal");
+    o.first_photon_correction = r->boolean("first_photon_correction", false,
+                                           "Geiger mode: correct first fires for the first-photon bias from each pixel's fire statistics");
+    const bool window_given = r->has("first_photon_window_pulses");  // before reading records the default
+    o.first_photon_window_pulses = uint32_t(r->integer("first_photon_window_pulses", int64_t(o.first_photon_window_pulses),
+                                                       Range::closed(1, products::kMaxFirstPhotonWindowPulses),
+                                                       "consecutive pulses per pixel statistics window of the first-photon correction"));
+    if (!o.first_photon_correction && window_given)
+        r->fail("first_photon_window_pulses", "is used only with first_photon_correction: true");
+    if (auto d = r->optional_child("denoise", "density noise filter (class 7): {\"auto\": true} or radius_m + min_neighbors")) {
+        o.denoise_auto = d->boolean("auto", false, "derive radius and neighbour count from the detector's noise rate (Geiger mode)");
+        if (o.denoise_auto) {
+            if (d->has("radius_m")) d->fail("radius_m", "is not used with \"auto\": true (the radius is derived)");
+            d->declare_consumed("radius_m");
+            d->declare_consumed("min_neighbors");
+            o.denoise_target_survival = d->number("target_survival", 0.01, Range::open_closed(0, 0.5), "noise survival the neighbour count is chosen for");
+            o.denoise_signal_keep = d->number("signal_keep", 0.99, Range::open(0, 1), "predicted surface-point keep the radius must reach");
+            if (o.signal_only) r->fail("signal_only", "cannot be combined with denoise.auto");
+        } else {
+            d->declare_consumed("target_survival");
+            d->declare_consumed("signal_keep");
+            o.denoise_radius = d->meters("radius_m", std::nullopt, Range::open_closed(0, 1e4), "neighbour search radius, CRS units").value();
+            o.denoise_min_neighbors = int(d->integer("min_neighbors", 2, Range::closed(1, 1000), "neighbours within the radius a point needs to be kept"));
+        }
+    }
+    if (auto g = r->optional_child("ground", "ground classification (class 2), approximate progressive morphological filter")) {
+        products::GroundParams p;
+        p.cell_size = g->meters("cell_m", 1.0, Range::open_closed(0, 1e4), "grid cell of the morphological opening, CRS units").value();
+        p.max_window_size = g->meters("max_window_m", 20.0, Range::open_closed(0, 1e4), "largest object removed, CRS units").value();
+        p.slope = g->number("slope", 1.0, Range::open_closed(0, 100), "terrain slope tolerated (rise/run)");
+        p.initial_distance = g->meters("initial_distance_m", 0.5, Range::open_closed(0, 1e4), "height above the opened surface still ground").value();
+        p.max_distance = g->meters("max_distance_m", 3.0, Range::open_closed(0, 1e4), "largest such height").value();
+        p.exact = g->boolean("exact", false, "PCL's exact filter (slow; a reference)");
+        o.ground = p;
+    }
+    const double thin = r->meters("thin_voxel_m", 0.0, Range::closed(0, 1e4), "voxel thinning cube side, CRS units (0 = off)").value();
+    if (thin > 0) o.thin_voxel = thin;
+    return o;
 }
 
 }  // namespace photongate::app

@@ -27,8 +27,14 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/error_budget.h"
+#include "products/points_stage.h"
+#include "sim/core/config.h"
 
 namespace photongate::app {
+
+// Reads a "points" section (pipeline file, or photongate survey --points): every key of
+// docs/pipeline.md's points table; paths are left empty.
+products::PointsOptions read_points_section(std::optional<ConfigReader> r);
 
 enum class StageId { kSimulate, kDetect, kPoints, kDem, kCompare };
 inline constexpr int kStageCount = 5;

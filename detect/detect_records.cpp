@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include "sim/core/check.h"
 #include "sim/core/error.h"
 #include "sim/core/h5.h"
 
@@ -193,6 +194,27 @@ std::vector<sim::PulseRecord> read_georeferencing_pulses(const h5::Location& f, 
 }
 
 }  // namespace
+
+DetectionsReader::DetectionsReader(sim::CubeHeader cube, std::string mode, std::string detector_json,
+                                   std::vector<glm::dvec3> los_rx, RangeCalibration calibration)
+    : cube_(std::move(cube)), mode_(std::move(mode)), detector_json_(std::move(detector_json)),
+      los_rx_(std::move(los_rx)), calibration_(std::move(calibration)), in_memory_(true) {
+    cube_.n_pulses = 0;
+}
+
+void DetectionsReader::append(sim::PulseRecord r, std::span<const Detection> detections,
+                              std::span<const float> background, uint64_t with_signal, uint64_t with_signal_detected) {
+    PG_CHECK(in_memory_);
+    if (r.index != pulses_.size())
+        throw Error(fmt::format("internal error: in-memory detections pulse {} appended as {}", r.index, pulses_.size()));
+    r.span_start = detections_.size();
+    r.span_count = detections.size();
+    pulses_.push_back(r);
+    detections_.insert(detections_.end(), detections.begin(), detections.end());
+    background_.insert(background_.end(), background.begin(), background.end());
+    with_signal_ += with_signal, with_signal_detected_ += with_signal_detected;
+    cube_.n_pulses = pulses_.size();
+}
 
 DetectionsReader::DetectionsReader(const std::filesystem::path& path, PulseColumns columns) {
     const std::string name = path.string();

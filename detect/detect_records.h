@@ -80,11 +80,22 @@ enum class PulseColumns {
     kGeoreferencing,
 };
 
-// Reads a detections file (all records at once; they are small). Not thread-safe.
+// Reads a detections file (all records at once; they are small). Not thread-safe. Or holds
+// detections made in memory (the survey, which writes no file): the same content, appended
+// pulse by pulse in order, with the pulses' background rates.
 class DetectionsReader {
 public:
     explicit DetectionsReader(const std::filesystem::path& path, PulseColumns columns = PulseColumns::kAll);
+    DetectionsReader(sim::CubeHeader cube, std::string mode, std::string detector_json, std::vector<glm::dvec3> los_rx,
+                     RangeCalibration calibration);
     ~DetectionsReader();
+    // In memory: pulse r (r.index must be the next one) and its detections, as the writer would
+    // store them (span_start / span_count point into detections()).
+    void append(sim::PulseRecord r, std::span<const Detection> detections, std::span<const float> background,
+                uint64_t with_signal, uint64_t with_signal_detected);
+    bool in_memory() const { return in_memory_; }
+    // In memory: rows·cols passive background rates per pulse, pulse-major (empty for files).
+    const std::vector<float>& background_rate_hz() const { return background_; }
     const sim::CubeHeader& cube_header() const { return cube_; }
     const std::string& mode() const { return mode_; }
     const std::string& detector_json() const { return detector_json_; }
@@ -107,6 +118,8 @@ private:
     std::vector<glm::dvec3> los_rx_;
     uint64_t with_signal_ = 0, with_signal_detected_ = 0;
     RangeCalibration calibration_;
+    bool in_memory_ = false;
+    std::vector<float> background_;
 };
 
 }  // namespace photongate::detect

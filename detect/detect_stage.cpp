@@ -16,21 +16,20 @@ namespace photongate::detect {
 namespace {
 
 constexpr size_t kSlotsPerThread = 32;
+using Slot = PulseDetector::Pulse;
 
-// One pulse in flight: its cube content, inputs and outputs; reused pulse after pulse.
-struct Slot {
-    sim::PulseRecord record;
-    sim::PulseSpans spans;
-    std::vector<float> background;
-    std::vector<PixelInput> pixels;
-    std::vector<Detection> detections;
-    std::vector<std::vector<float>> waveforms;  // linear mode with waveform_output
-    LinearScratch scratch;                      // linear mode working memory
-    std::vector<uint8_t> hit;                   // pixels with a signal detection
-    uint64_t with_signal = 0, detected = 0;
-};
+}  // namespace
 
-void build_inputs(const sim::CubeHeader& h, Slot& s) {
+PulseDetector::PulseDetector(const DetectorConfig& cfg, const sim::CubeHeader& h)
+    : cfg_(cfg), header_(h), calibration_(calibrate(cfg, h)) {
+    if (const auto* g = std::get_if<GeigerConfig>(&cfg_)) geiger_.emplace(*g, h.rows, h.cols);
+    if (const auto* l = std::get_if<LinearConfig>(&cfg_)) linear_.emplace(*l);
+}
+
+PulseDetector::~PulseDetector() = default;
+
+void PulseDetector::build_inputs(Pulse& s) const {
+    const sim::CubeHeader& h = header_;
     const uint32_t n = h.rows * h.cols;
     s.pixels.assign(n, PixelInput{});
     for (uint32_t p = 0; p < n; ++p) {
@@ -53,7 +52,32 @@ void build_inputs(const sim::CubeHeader& h, Slot& s) {
     }
 }
 
-}  // namespace
+void PulseDetector::detect(Pulse& s) const {
+    build_inputs(s);
+    s.detections.clear();
+    if (geiger_) {
+        GeigerStats gs;
+        geiger_->detect_pulse(s.pixels, s.detections, gs);
+    } else {
+        LinearStats ls;
+        const bool wf = std::get<LinearConfig>(cfg_).waveform_output;
+        s.waveforms.resize(wf ? s.pixels.size() : 0);
+        for (size_t p = 0; p < s.pixels.size(); ++p)
+            linear_->detect(s.pixels[p], s.detections, ls, wf ? &s.waveforms[p] : nullptr, s.scratch);
+    }
+    // Pixels with signal that got a signal detection.
+    s.detected = 0;
+    std::vector<uint8_t>& hit = s.hit;
+    hit.assign(s.pixels.size(), 0);
+    for (const Detection& d : s.detections)
+        if (d.label == Label::kSignal) hit[d.row * header_.cols + d.col] = 1;
+    for (size_t p = 0; p < s.pixels.size(); ++p)
+        if (hit[p]) {
+            double sum = 0;
+            for (float v : s.pixels[p].signal_photons) sum += v;
+            s.detected += sum > 0;
+        }
+}
 
 DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_json, const DetectOptions& opt,
                        Progress& progress) {
@@ -64,15 +88,11 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
     const sim::CubeHeader& h = cube.header();
     const uint64_t seed = std::visit([](const auto& c) { return c.seed; }, cfg);
     DetectionsWriter writer(opt.output, h, cube.los_rx(), mode_name(cfg), detector_json, seed);
-    const RangeCalibration calibration = calibrate(cfg, h);
-    writer.write_calibration(calibration);
+    const PulseDetector detector(cfg, h);
+    writer.write_calibration(detector.calibration());
 
     const GeigerConfig* geiger = std::get_if<GeigerConfig>(&cfg);
     const LinearConfig* linear = std::get_if<LinearConfig>(&cfg);
-    std::optional<GeigerApd> g_model;
-    std::optional<LinearApd> l_model;
-    if (geiger) g_model.emplace(*geiger, h.rows, h.cols);
-    if (linear) l_model.emplace(*linear);
     const uint32_t accumulate = geiger ? geiger->accumulate_pulses : 0;
     std::vector<uint32_t> histogram(accumulate ? size_t(h.rows) * h.cols * h.n_bins : 0, 0);
     uint64_t hist_first = 0, hist_pulses = 0;
@@ -114,31 +134,7 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
                                       }) &
             tbb::make_filter<Slot*, Slot*>(tbb::filter_mode::parallel,
                                            [&](Slot* s) {
-                                               build_inputs(h, *s);
-                                               s->detections.clear();
-                                               if (g_model) {
-                                                   GeigerStats gs;
-                                                   g_model->detect_pulse(s->pixels, s->detections, gs);
-                                               } else {
-                                                   LinearStats ls;
-                                                   const bool wf = linear->waveform_output;
-                                                   s->waveforms.resize(wf ? s->pixels.size() : 0);
-                                                   for (size_t p = 0; p < s->pixels.size(); ++p)
-                                                       l_model->detect(s->pixels[p], s->detections, ls,
-                                                                       wf ? &s->waveforms[p] : nullptr, s->scratch);
-                                               }
-                                               // Pixels with signal that got a signal detection.
-                                               s->detected = 0;
-                                               std::vector<uint8_t>& hit = s->hit;
-                                               hit.assign(s->pixels.size(), 0);
-                                               for (const Detection& d : s->detections)
-                                                   if (d.label == Label::kSignal) hit[d.row * h.cols + d.col] = 1;
-                                               for (size_t p = 0; p < s->pixels.size(); ++p)
-                                                   if (hit[p]) {
-                                                       double sum = 0;
-                                                       for (float v : s->pixels[p].signal_photons) sum += v;
-                                                       s->detected += sum > 0;
-                                                   }
+                                               detector.detect(*s);
                                                return s;
                                            }) &
             tbb::make_filter<Slot*, void>(tbb::filter_mode::serial_in_order, [&](Slot* s) {

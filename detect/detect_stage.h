@@ -3,10 +3,15 @@
 #pragma once
 
 #include <filesystem>
+#include <optional>
+#include <vector>
 #include <string>
 
+#include "detect/apd_geiger.h"
+#include "detect/apd_linear.h"
 #include "detect/detect_records.h"
 #include "detect/detector.h"
+#include "detect/range_calibration.h"
 #include "sim/core/progress.h"
 
 namespace photongate::detect {
@@ -23,6 +28,41 @@ struct DetectStats {
     uint64_t histograms = 0, waveforms = 0;
     double gate_s = 0.0;  // gate duration per pulse
     double wall_s = 0.0;
+};
+
+// Detects one pulse at a time: the detector model and its range calibration, built once for a
+// cube's header. run_detect (cube file → detections file) and the in-memory survey (cube never
+// written) both use it. detect() is const and thread-safe for distinct Pulse objects.
+class PulseDetector {
+public:
+    // One pulse's inputs (record, spans, background) and outputs, reused pulse after pulse.
+    struct Pulse {
+        sim::PulseRecord record;
+        sim::PulseSpans spans;
+        std::vector<float> background;
+        std::vector<PixelInput> pixels;
+        std::vector<Detection> detections;
+        std::vector<std::vector<float>> waveforms;  // linear mode with waveform_output
+        LinearScratch scratch;                      // linear mode working memory
+        std::vector<uint8_t> hit;                   // pixels with a signal detection
+        uint64_t with_signal = 0, detected = 0;     // pixels with signal; of those, detected
+    };
+
+    PulseDetector(const DetectorConfig& cfg, const sim::CubeHeader& header);
+    ~PulseDetector();
+    PulseDetector(const PulseDetector&) = delete;
+    PulseDetector& operator=(const PulseDetector&) = delete;
+
+    const RangeCalibration& calibration() const { return calibration_; }
+    void detect(Pulse& pulse) const;
+
+private:
+    void build_inputs(Pulse& pulse) const;
+    DetectorConfig cfg_;
+    sim::CubeHeader header_;
+    RangeCalibration calibration_;
+    std::optional<GeigerApd> geiger_;
+    std::optional<LinearApd> linear_;
 };
 
 DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_json, const DetectOptions& opt,

@@ -32,6 +32,7 @@ bool uncorrelated(uint8_t label) {
 // The per-pulse, per-pixel passive background rates of a detections file.
 std::vector<float> read_background(const PointsOptions& opt, const detect::DetectionsReader& det) {
     const sim::CubeHeader& h = det.cube_header();
+    if (det.in_memory()) return det.background_rate_hz();
     std::vector<float> background;
     const h5::File f = h5::File::open(opt.detections);
     if (f.exists("pulses/background_rate_hz")) background = f.read<float>("pulses/background_rate_hz");
@@ -143,14 +144,17 @@ nlohmann::json run_auto_denoise(const PointsOptions& opt, const detect::Detectio
 
 PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     const auto t0 = std::chrono::steady_clock::now();
-    const std::string name = opt.detections.string();
+    const std::string name = opt.in_memory ? std::string("the survey's detections") : opt.detections.string();
     if (opt.denoise_auto && (opt.signal_only || opt.denoise_radius))
         throw Error("the automatic noise filter excludes --signal-only and a manual --denoise-radius");
     // Georeferencing needs only the reported trajectory's columns of the pulse table; the
     // Geiger filters read the rest.
     const bool all_columns = opt.denoise_auto || opt.first_photon_correction;
-    detect::DetectionsReader det(opt.detections, all_columns ? detect::PulseColumns::kAll
-                                                             : detect::PulseColumns::kGeoreferencing);
+    std::optional<detect::DetectionsReader> from_file;
+    const detect::DetectionsReader& det =
+        opt.in_memory ? *opt.in_memory
+                      : from_file.emplace(opt.detections, all_columns ? detect::PulseColumns::kAll
+                                                                      : detect::PulseColumns::kGeoreferencing);
     const sim::CubeHeader& h = det.cube_header();
     const CrsInfo crs = opt.crs.empty() ? crs_from_wkt(h.crs_wkt, name, "@crs_wkt")
                                         : crs_from_definition(opt.crs, "--crs", "--crs");
@@ -267,7 +271,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     // The processing record in the file itself (the sidecar JSON repeats it with the results).
     nlohmann::json history;
     history["software"] = "photongate points";
-    history["input"] = opt.detections.filename().string();
+    history["input"] = opt.in_memory ? std::string("(in memory: photongate survey)") : opt.detections.filename().string();
     history["trajectory"] = "reported";
     history["range_calibration"] = {{"method", detect::calibration_method_name(cal.method)}, {"t0_s", cal.t0_s}, {"walk_entries", cal.walk_amplitude.size()}};
     history["signal_only"] = opt.signal_only;

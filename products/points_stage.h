@@ -14,12 +14,18 @@
 
 #include "sim/core/progress.h"
 
+namespace photongate::detect {
+class DetectionsReader;
+}
+
 namespace photongate::products {
 
 inline constexpr uint32_t kMaxFirstPhotonWindowPulses = 1000000;
 
 struct PointsOptions {
     std::filesystem::path detections, output;
+    // Detections made in memory (photongate survey): used instead of reading `detections`.
+    const detect::DetectionsReader* in_memory = nullptr;
     std::string crs;            // "" = the cube's products CRS (scene DEM's, else UTM of the origin)
     int las_minor = 4;          // 4 → LAS 1.4 (formats 6, 7, 8); 2 → LAS 1.2 (formats 1, 3)
     int point_format = 6;

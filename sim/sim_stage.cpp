@@ -387,16 +387,48 @@ std::vector<glm::dvec3> Simulator::pixel_los_rx() const {
     return los;
 }
 
+namespace {
+
+// The cube file as a sink.
+class CubeSink final : public PulseSink {
+public:
+    explicit CubeSink(std::filesystem::path path) : path_(std::move(path)) {}
+    void begin(const CubeHeader& h, const std::vector<glm::dvec3>& los_rx, size_t) override {
+        writer_.emplace(path_, h, los_rx);
+    }
+    void consume(size_t, const PulseOutput& o) override {
+        writer_->write_pulse(o.record, o.spans, o.background_rate_hz);
+    }
+    void finish() override { writer_->finish(); }
+    uint64_t values() const { return writer_ ? writer_->values_written() : 0; }
+
+private:
+    std::filesystem::path path_;
+    std::optional<CubeWriter> writer_;
+};
+
+}  // namespace
+
 SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved, const SimulateOptions& opt,
                            Progress& progress) {
+    CubeSink sink(opt.output);
+    SimulateStats stats = simulate_into(cfg, resolved, opt.threads, progress, sink);
+    stats.values = sink.values();
+    return stats;
+}
+
+SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved, int threads_opt, Progress& progress,
+                            PulseSink& sink) {
     const auto t_start = clock_type::now();
-    const int threads = opt.threads > 0 ? opt.threads : int(tbb::info::default_concurrency());
+    const int threads = threads_opt > 0 ? threads_opt : int(tbb::info::default_concurrency());
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
 
     Simulator sim(cfg);
     SimulateStats stats;
     stats.triangles = sim.triangle_count();
-    CubeWriter writer(opt.output, sim.cube_header(resolved), sim.pixel_los_rx());
+    // A pool of workspaces and outputs: one per token in flight, never reallocated.
+    const size_t tokens = size_t(threads) + 1;
+    sink.begin(sim.cube_header(resolved), sim.pixel_los_rx(), tokens);
     stats.setup_s = seconds_since(t_start);
 
     // Work list: (task, pulse-in-task) → global index.
@@ -409,14 +441,13 @@ SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved, co
     uint32_t task = 0;
     uint64_t in_task = 0, next = 0;
 
-    // A pool of workspaces and outputs: one per token in flight, never reallocated.
-    const size_t tokens = size_t(threads) + 1;
     struct Slot {
         PulseWorkspacePtr ws;
         PulseOutput out;
+        size_t id = 0;
     };
     std::vector<Slot> slots(tokens);
-    for (auto& s : slots) s.ws = sim.make_workspace();
+    for (size_t i = 0; i < tokens; ++i) slots[i].ws = sim.make_workspace(), slots[i].id = i;
     std::vector<Slot*> free_slots;
     for (auto& s : slots) free_slots.push_back(&s);
     std::mutex free_mutex;
@@ -443,12 +474,13 @@ SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved, co
                 tbb::filter_mode::parallel,
                 [&](std::pair<Job, Slot*> in) {
                     sim.simulate_pulse(in.first.index, in.first.task, in.first.t_s, *in.second->ws, in.second->out);
+                    sink.process(in.second->id, in.second->out);
                     return in.second;
                 }) &
             tbb::make_filter<Slot*, void>(tbb::filter_mode::serial_in_order, [&](Slot* s) {
                 const PulseOutput& o = s->out;
                 const auto w0 = clock_type::now();
-                writer.write_pulse(o.record, o.spans, o.background_rate_hz);
+                sink.consume(s->id, o);
                 stats.write_s += seconds_since(w0);
                 stats.photon_passes += o.forward.launched > 0;
                 if (o.indirect_skipped) {
@@ -468,9 +500,8 @@ SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved, co
                 free_slots.push_back(s);
             }));
     const auto w0 = clock_type::now();
-    writer.finish();
+    sink.finish();
     stats.write_s += seconds_since(w0);
-    stats.values = writer.values_written();
     stats.wall_s = seconds_since(t_start);
     return stats;
 }

@@ -80,6 +80,23 @@ struct SimulateOptions {
     int threads = 0;  // 0 = all cores
 };
 
+// Where simulated pulses go. begin() gets the run's header before the first pulse; process()
+// runs in parallel right after each pulse is simulated (slot: which of the `slots` in-flight
+// outputs holds it, so a sink can keep per-slot state); consume() runs serially, in pulse
+// order; finish() after the last. The cube file is one sink; the in-memory survey another.
+class PulseSink {
+public:
+    virtual ~PulseSink() = default;
+    virtual void begin(const CubeHeader& header, const std::vector<glm::dvec3>& los_rx, size_t slots) = 0;
+    virtual void process(size_t /*slot*/, const PulseOutput& /*out*/) {}
+    virtual void consume(size_t slot, const PulseOutput& out) = 0;
+    virtual void finish() = 0;
+};
+
+// Runs every pulse of every task into `sink` (threads 0 = all cores).
+SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved_config_json, int threads,
+                            Progress& progress, PulseSink& sink);
+
 // Runs every pulse of every task and writes the cube. Throws on any error; the output then
 // does not exist (no partial file is left behind).
 SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved_config_json,

@@ -52,7 +52,7 @@ photongate_test(integration_calibration_tests
   SOURCES integration/calibration_planes_test.cpp integration/demo_calibration_test.cpp
   LIBS photongate_products nlohmann_json::nlohmann_json LABELS integration)
 photongate_test(integration_pipeline_tests
-  SOURCES integration/pipeline_test.cpp
+  SOURCES integration/pipeline_test.cpp integration/survey_test.cpp
   LIBS nlohmann_json::nlohmann_json LABELS integration)
 photongate_test(integration_budget_tests
   SOURCES integration/budget_replicate_test.cpp

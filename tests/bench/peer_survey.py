@@ -11,7 +11,12 @@ prints one JSON line per plane: wall time per stage, file sizes, and the range a
 of every pulse's strongest return against the known plane (mean, std, RMSE, and by incidence).
 
   /usr/bin/python3 tests/bench/peer_survey.py [--seconds 10] [--threads 2] [--discriminator peak]
-                                              [--detector-noise none|shot]
+                                              [--detector-noise none|shot] [--chain survey|stages]
+
+--chain survey (default) runs `photongate survey` (one pass, no cube and no detections file:
+the LAS file and its sidecar are the only files) and takes the errors from the LAS points;
+--chain stages runs simulate -> detect -> points through their files and takes the errors from
+the detections file.
 
 Not part of the test run (a benchmark: it reports, it does not judge).
 """
@@ -61,6 +66,59 @@ def run(args, cwd):
     return time.monotonic() - t0
 
 
+def las_points(path):
+    """x, y, z (CRS units) and scan angle (rad) of a LAS 1.4 file of point format 6-8."""
+    b = open(path, "rb").read()
+    off = int.from_bytes(b[96:100], "little")
+    rec = int.from_bytes(b[105:107], "little")
+    n = int.from_bytes(b[247:255], "little")
+    scale = np.frombuffer(b[131:155], "<f8")
+    offset = np.frombuffer(b[155:179], "<f8")
+    raw = np.frombuffer(b[off:off + n * rec], np.uint8).reshape(n, rec)
+    xyz = raw[:, 0:12].copy().view("<i4").reshape(n, 3) * scale + offset
+    scan = raw[:, 18:20].copy().view("<i2").reshape(n) * 0.006 * math.pi / 180
+    return xyz, scan
+
+
+def enu_of_utm(xyz, epsg, lat0, lon0, h0):
+    """ENU (m) at the scene origin of UTM points with ellipsoidal heights (WGS84)."""
+    from osgeo import osr
+    src, dst = osr.SpatialReference(), osr.SpatialReference()
+    src.ImportFromEPSG(epsg)
+    dst.ImportFromEPSG(4979)
+    for r in (src, dst):
+        r.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)
+    tr = osr.CoordinateTransformation(src, dst)
+    g = np.array(tr.TransformPoints(xyz))
+    a, f = 6378137.0, 1 / 298.257223563
+    e2 = f * (2 - f)
+    def ecef(lon, lat, h):
+        lon, lat = np.radians(lon), np.radians(lat)
+        nn = a / np.sqrt(1 - e2 * np.sin(lat) ** 2)
+        return np.stack([(nn + h) * np.cos(lat) * np.cos(lon), (nn + h) * np.cos(lat) * np.sin(lon),
+                         (nn * (1 - e2) + h) * np.sin(lat)], axis=-1)
+    p = ecef(g[:, 0], g[:, 1], g[:, 2]) - ecef(np.array([lon0]), np.array([lat0]), np.array([h0]))
+    la, lo = math.radians(lat0), math.radians(lon0)
+    e = np.array([-math.sin(lo), math.cos(lo), 0])
+    nv = np.array([-math.sin(la) * math.cos(lo), -math.sin(la) * math.sin(lo), math.cos(la)])
+    u = np.array([math.cos(la) * math.cos(lo), math.cos(la) * math.sin(lo), math.sin(la)])
+    return np.stack([p @ e, p @ nv, p @ u], axis=-1)
+
+
+def las_errors(las_path, tilt_deg):
+    """Height error along the plane normal and range error of every LAS point. Level flight
+    heading east: a scan angle phi (positive right, i.e. south) looks along (0, -sin phi,
+    -cos phi), so the incidence on the plane of normal (0, sin t, cos t) is |phi - t|."""
+    xyz, scan = las_points(las_path)
+    enu = enu_of_utm(xyz, 32617, 43.0, -81.0, 300.0)
+    t = math.radians(tilt_deg)
+    n = np.array([0.0, math.sin(t), math.cos(t)])
+    e_height = enu @ n
+    cos_inc = np.cos(scan - t)
+    e_range = -e_height / cos_inc
+    return e_range, e_height, np.degrees(np.abs(scan - t))
+
+
 def range_errors(det_path, tilt_deg):
     f = h5py.File(det_path, "r")
     d, p = f["detections"], f["pulses"]
@@ -81,7 +139,7 @@ def range_errors(det_path, tilt_deg):
     r_true = -(rx @ n) / (ray @ n)
     r_meas = 0.5 * C * tof
     e_range = r_meas - r_true
-    e_height = -(e_range * (ray @ n))  # along the plane normal: a long range puts the point below
+    e_height = e_range * (ray @ n)  # along the plane normal (ray . n < 0): a long range puts the point below
     incidence = np.degrees(np.arccos(np.abs(ray @ n)))
     return e_range, e_height, incidence
 
@@ -92,17 +150,28 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--discriminator", default="peak")
     ap.add_argument("--detector-noise", choices=("none", "shot"), default="none")
+    ap.add_argument("--chain", choices=("survey", "stages"), default="survey")
     a = ap.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         json.dump(detector(a.discriminator, a.detector_noise), open(os.path.join(tmp, "det.json"), "w"))
         for tilt in (0.0, 20.0):
             json.dump(scene(tilt, a.seconds), open(os.path.join(tmp, "scene.json"), "w"))
-            ts = run(["simulate", "scene.json", "-o", "cube.h5", "--threads", str(a.threads), "--quiet", "--overwrite"], tmp)
-            td = run(["detect", "cube.h5", "--detector", "det.json", "-o", "det.h5", "--threads", str(a.threads),
-                      "--quiet", "--overwrite"], tmp)
-            tp = run(["points", "det.h5", "-o", "points.las", "--quiet", "--overwrite"], tmp)
-            er, eh, inc = range_errors(os.path.join(tmp, "det.h5"), tilt)
-            sizes = {k: os.path.getsize(os.path.join(tmp, k)) for k in ("cube.h5", "det.h5", "points.las")}
+            if a.chain == "survey":
+                tw = run(["survey", "scene.json", "--detector", "det.json", "-o", "points.las", "--threads",
+                          str(a.threads), "--quiet", "--overwrite"], tmp)
+                er, eh, inc = las_errors(os.path.join(tmp, "points.las"), tilt)
+                files = ("points.las", "points.las.json")
+                wall = {"survey": tw, "total": tw}
+            else:
+                ts = run(["simulate", "scene.json", "-o", "cube.h5", "--threads", str(a.threads), "--quiet",
+                          "--overwrite"], tmp)
+                td = run(["detect", "cube.h5", "--detector", "det.json", "-o", "det.h5", "--threads",
+                          str(a.threads), "--quiet", "--overwrite"], tmp)
+                tp = run(["points", "det.h5", "-o", "points.las", "--quiet", "--overwrite"], tmp)
+                er, eh, inc = range_errors(os.path.join(tmp, "det.h5"), tilt)
+                files = ("cube.h5", "det.h5", "points.las", "points.las.json")
+                wall = {"simulate": ts, "detect": td, "points": tp, "total": ts + td + tp}
+            sizes = {k: os.path.getsize(os.path.join(tmp, k)) for k in files}
             by_inc = []
             for lo in range(0, 45, 5):
                 m = (inc >= lo) & (inc < lo + 5)
@@ -111,7 +180,7 @@ def main():
                                    "std_range_error_m": float(er[m].std())})
             print(json.dumps({"bench": "peer_survey", "tilt_deg": tilt, "discriminator": a.discriminator, "detector_noise": a.detector_noise,
                               "pulses": int(a.seconds * 100000), "points": int(len(er)), "threads": a.threads,
-                              "wall_s": {"simulate": ts, "detect": td, "points": tp, "total": ts + td + tp},
+                              "chain": a.chain, "wall_s": wall,
                               "bytes": sizes, "bytes_total": sum(sizes.values()),
                               "range_error_m": {"mean": float(er.mean()), "std": float(er.std()),
                                                 "rmse": float(np.sqrt((er ** 2).mean()))},
