@@ -134,6 +134,11 @@ void LinearApd::spread(double charge_e, double pos_samples, std::vector<double>&
     const int64_t first = j0 - kernel_half_;
     const int64_t m_begin = std::max<int64_t>(0, -first);
     const int64_t m_end = std::min<int64_t>(width, n - first);
+    if (a == 0.0) {
+        // On a tabulated phase (bin centres usually are: bins divide the sample period): one row.
+        for (int64_t m = m_begin; m < m_end; ++m) wave[size_t(first + m)] += c0 * k0[m];
+        return;
+    }
     for (int64_t m = m_begin; m < m_end; ++m) wave[size_t(first + m)] += c0 * k0[m] + c1 * k1[m];
 }
 
