@@ -124,14 +124,20 @@ Simulator::Simulator(const SimConfig& cfg)
     if (cfg.simulation.estimator == Estimator::kDirectIndirect && cfg.simulation.direct.beam_importance &&
         cfg.instrument.source.beam == BeamProfile::kGaussian) {
         // The beam axis as the receiver sees it (far field: bi-static parallax is ignored, which
-        // costs efficiency, never correctness), and a density 1.5× wider than the beam. A top-hat
-        // beam is flat inside its cone: uniform samples suit it better.
+        // costs efficiency, never correctness). Where the beam spans several pixels the density
+        // is the beam's own law: the weights are then constant up to the geometry's slow terms
+        // and a pixel's count nearly exact (flat plane, 32×32: 0.06 % rms per bright pixel with
+        // 2×2 samples, against 1.0 % at 1.5× the width). Where one or two pixels hold the beam,
+        // 1.2× its width: the samples then also spread the footprint's range (peer survey:
+        // range std 0.87 mm at 1.2×, 1.18 mm at 1×, 0.92 mm at 1.5×). A top-hat beam is flat
+        // inside its cone: uniform samples suit it better.
         const auto& src = cfg.instrument.source;
         const auto& rx = cfg.instrument.receiver;
         const glm::dvec3 axis = glm::conjugate(rx.q_instr_from_rx) * (src.q_instr_from_src * glm::dvec3(0, 0, 1));
         if (axis.z > 0.1) {
             const FocalPlane& fp = rx.focal_plane;
-            const double sigma = 1.5 * 0.5 * src.divergence.value();
+            const double beam_pixels = 2.0 * src.divergence.value() / std::sqrt(fp.ifov_x_rad * fp.ifov_y_rad);
+            const double sigma = (beam_pixels > 2.0 ? 1.0 : 1.2) * 0.5 * src.divergence.value();
             impl_->direct_u.emplace(fp.rows, fp.u_of(0), fp.ifov_x_rad, axis.x / axis.z, sigma);
             impl_->direct_v.emplace(fp.cols, fp.v_of(0), fp.ifov_y_rad, axis.y / axis.z, sigma);
         }

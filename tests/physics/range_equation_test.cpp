@@ -29,6 +29,10 @@ constexpr double kSigmas = 5.0;
 // direct samples, and for any bin width and pulse width, so it is the reference's). Time checks
 // add a floor of 1e-15 s (0.3 µm) to k·SE.
 double time_floor(double) { return 1e-15; }
+// The same reference's total is within ~7e-5 of exact (measured on the flat plane, where the
+// closed form is exact: +6.9e-5, the direct estimator −8e-6 there); checks of a total against
+// it add 1e-4 of it to k·SE.
+double total_floor(double reference_total) { return 1e-4 * reference_total; }
 
 double n0_of(const PlaneScenario& s) {
     return s.energy_uj * 1e-6 * 1064e-9 / (kPlanck_js * kSpeedOfLight_mps);
@@ -199,7 +203,7 @@ TEST_P(TiltedPlane, CountScalesByCosineAndReturnBroadens) {
     flat.tilt_deg = 0;
     const double cos_t = std::cos(s.tilt_deg * kDegToRad);
     EXPECT_NEAR(e.total / range_equation(flat), cos_t, 2e-3 * cos_t);  // quadrature vs closed form
-    EXPECT_NEAR(m.total.mean, e.total, kSigmas * m.total.se);
+    EXPECT_NEAR(m.total.mean, e.total, kSigmas * m.total.se + total_floor(e.total));
     const double sig = pulse_sigma(s);
     const double geo_sd = 2 * std::tan(s.tilt_deg * kDegToRad) * s.range_m * 0.5 * s.divergence_mrad * 1e-3 / kSpeedOfLight_mps;
     EXPECT_NEAR(std::sqrt(e.var_s), geo_sd, 0.02 * geo_sd + 1e-13);  // first-order formula
@@ -240,7 +244,7 @@ TEST_P(BiStatic, ImageCentroidMovesByParallax) {
     EXPECT_NEAR(e.centroid_col - 0.5 * s.cols, parallax_px, 0.01 * parallax_px);  // closed form vs quadrature
     EXPECT_NEAR(mc.mean, e.centroid_col, kSigmas * mc.se + 0.01);  // 0.01 px: sample-grid quantisation
     EXPECT_NEAR(mr.mean, e.centroid_row, kSigmas * mr.se + 0.01);
-    EXPECT_NEAR(mt.mean, e.total, kSigmas * mt.se);
+    EXPECT_NEAR(mt.mean, e.total, kSigmas * mt.se + total_floor(e.total));
 }
 
 INSTANTIATE_TEST_SUITE_P(Estimators, BiStatic, ::testing::ValuesIn(kEstimators),
