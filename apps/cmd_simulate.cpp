@@ -8,6 +8,43 @@
 #include "sim/sim_stage.h"
 
 namespace photongate::app {
+
+void log_simulate_cost(const char* stage, const sim::SimConfig& cfg, const sim::SimulateStats& st) {
+    log::info(stage, "{} pulses, {} photons/pulse, {} triangles, {} spans, {} values", st.pulses,
+              cfg.simulation.photons_per_pulse, st.triangles, st.spans, st.values);
+    log::info(stage, "photons: {} stored of {} launched ({} escaped, {} absorbed, {} dropped after the gate)",
+              st.forward.stored, st.forward.launched, st.forward.escaped, st.forward.absorbed, st.forward.dropped_late);
+    log::info(stage, "total expected counts {:.6g} photons ({:.6g} per pulse)", st.total_counts,
+              st.total_counts / std::max<uint64_t>(1, st.pulses));
+    const double run_s = std::max(1e-9, st.wall_s - st.setup_s);
+    const char* estimator = cfg.simulation.estimator == sim::Estimator::kPhotonMap ? "photon_map" : "direct_indirect";
+    log::info(stage, "estimator {}: {} photon passes{}", estimator, st.photon_passes,
+              st.photon_passes == 0 && cfg.simulation.estimator == sim::Estimator::kDirectIndirect
+                  ? " (nothing can bounce twice: planar scene or max_bounces 1)"
+                  : "");
+    if (cfg.simulation.estimator == sim::Estimator::kDirectIndirect && st.photon_passes > 0)
+        log::info(stage,
+                  "indirect pass skipped on {} of {} pulses (pilot upper bound on the indirect share: largest {:.3g}, "
+                  "mean {:.3g}; min_share {:g})",
+                  st.indirect_skipped, st.pulses, st.indirect_skipped_bound_max,
+                  st.indirect_skipped ? st.indirect_skipped_bound_sum / st.indirect_skipped : 0.0,
+                  cfg.simulation.indirect.min_share);
+    // Cost model: rays of every kind, per second of the run, and the thread-seconds per phase.
+    const uint64_t rays = st.forward.rays + st.capture.samples + st.capture.shadow_rays;
+    log::info(stage,
+              "wall {:.2f} s (setup {:.2f} s, write {:.2f} s); {:.3g} pulses/s, {:.3g} photons/s, {:.3g} rays/s "
+              "({} photon, {} pixel-sample, {} shadow), {:.3g} gathers/s, {:.3g} direct samples/s",
+              st.wall_s, st.setup_s, st.write_s, st.pulses / run_s, st.forward.launched / run_s, rays / run_s,
+              st.forward.rays, st.capture.samples, st.capture.shadow_rays,
+              double(st.capture.gathers) / run_s,
+              st.capture.direct_contributions / run_s);
+    log::info(stage,
+              "thread-seconds: shoot {:.2f}, build {:.2f}, capture {:.2f} (of which binning {:.2f}), write {:.2f}; "
+              "per pulse {:.2f} us; peak memory {:.0f} MiB",
+              st.shoot_s, st.build_s, st.capture.gather_s, st.capture.binning_s, st.write_s,
+              1e6 * run_s / std::max<uint64_t>(1, st.pulses), peak_memory_bytes() / 1048576.0);
+}
+
 namespace {
 
 struct SimulateArgs {
@@ -30,39 +67,8 @@ int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
     opt.threads = int(g.threads);
     const sim::SimulateStats st = sim::run_simulate(cfg, s.doc.dump(), opt, progress);
     progress.finish();
-    log::info("simulate", "{} pulses, {} photons/pulse, {} triangles, {} spans, {} values -> {}", st.pulses,
-              cfg.simulation.photons_per_pulse, st.triangles, st.spans, st.values, a.output);
-    log::info("simulate", "photons: {} stored of {} launched ({} escaped, {} absorbed, {} dropped after the gate)",
-              st.forward.stored, st.forward.launched, st.forward.escaped, st.forward.absorbed, st.forward.dropped_late);
-    log::info("simulate", "total expected counts {:.6g} photons ({:.6g} per pulse)", st.total_counts,
-              st.total_counts / std::max<uint64_t>(1, st.pulses));
-    const double run_s = std::max(1e-9, st.wall_s - st.setup_s);
-    const char* estimator = cfg.simulation.estimator == sim::Estimator::kPhotonMap ? "photon_map" : "direct_indirect";
-    log::info("simulate", "estimator {}: {} photon passes{}", estimator, st.photon_passes,
-              st.photon_passes == 0 && cfg.simulation.estimator == sim::Estimator::kDirectIndirect
-                  ? " (nothing can bounce twice: planar scene or max_bounces 1)"
-                  : "");
-    if (cfg.simulation.estimator == sim::Estimator::kDirectIndirect && st.photon_passes > 0)
-        log::info("simulate",
-                  "indirect pass skipped on {} of {} pulses (pilot upper bound on the indirect share: largest {:.3g}, "
-                  "mean {:.3g}; min_share {:g})",
-                  st.indirect_skipped, st.pulses, st.indirect_skipped_bound_max,
-                  st.indirect_skipped ? st.indirect_skipped_bound_sum / st.indirect_skipped : 0.0,
-                  cfg.simulation.indirect.min_share);
-    // Cost model: rays of every kind, per second of the run, and the thread-seconds per phase.
-    const uint64_t rays = st.forward.rays + st.capture.samples + st.capture.shadow_rays;
-    log::info("simulate",
-              "wall {:.2f} s (setup {:.2f} s, write {:.2f} s); {:.3g} pulses/s, {:.3g} photons/s, {:.3g} rays/s "
-              "({} photon, {} pixel-sample, {} shadow), {:.3g} gathers/s, {:.3g} direct samples/s",
-              st.wall_s, st.setup_s, st.write_s, st.pulses / run_s, st.forward.launched / run_s, rays / run_s,
-              st.forward.rays, st.capture.samples, st.capture.shadow_rays,
-              double(st.capture.sample_hits - st.capture.direct_contributions) / run_s,
-              st.capture.direct_contributions / run_s);
-    log::info("simulate",
-              "thread-seconds: shoot {:.2f}, build {:.2f}, capture {:.2f} (of which binning {:.2f}), write {:.2f}; "
-              "per pulse {:.2f} us; peak memory {:.0f} MiB",
-              st.shoot_s, st.build_s, st.capture.gather_s, st.capture.binning_s, st.write_s,
-              1e6 * run_s / std::max<uint64_t>(1, st.pulses), peak_memory_bytes() / 1048576.0);
+    log::info("simulate", "-> {}", a.output);
+    log_simulate_cost("simulate", cfg, st);
     return 0;
 }
 

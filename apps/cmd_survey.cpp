@@ -67,6 +67,7 @@ int run_survey_command(const SurveyArgs& a, const GlobalOptions& g) {
     const SurveyStats st = run_survey(s.config, s.doc.dump(), det_cfg, det_doc.dump(), po, int(g.threads), progress);
     progress.finish();
     const sim::SimulateStats& ss = st.simulate;
+    log_simulate_cost("survey", s.config, ss);
     const double per_pulse = 1e6 / std::max<uint64_t>(1, ss.pulses);
     log::info("survey", "{} pulses, {} detections, {} points -> {} (no cube, no detections file)", ss.pulses,
               st.detections, st.points.points, a.output);

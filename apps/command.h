@@ -3,6 +3,9 @@
 // turns the specs into the command-line parser (CLI11 is compiled only there) and the help.
 #pragma once
 
+#include "sim/sim_config.h"
+#include "sim/sim_stage.h"
+
 #include <cstdint>
 #include <functional>
 #include <optional>
@@ -49,6 +52,10 @@ CommandSpec run_command(GlobalOptions& g);
 CommandSpec study_command(GlobalOptions& g);
 CommandSpec replicate_command(GlobalOptions& g);
 CommandSpec survey_command(GlobalOptions& g);
+
+// The simulate stage's cost model (estimator, photons, rays by kind, thread-seconds, the
+// indirect pilot), logged under `stage` by photongate simulate and photongate survey.
+void log_simulate_cost(const char* stage, const sim::SimConfig& cfg, const sim::SimulateStats& st);
 
 // Shared by commands: refuses to replace an existing output unless --overwrite was given.
 void check_output_path(const std::string& path, bool overwrite);

@@ -8,6 +8,7 @@ void PhotonMapSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Ga
                                  CaptureStats& stats) const {
     const Hit& hit = *s.hit;
     const PhotonStore& ps = map_->store();
+    ++stats.gathers;
     double r2 = 0.0;
     size_t n = 0;
     switch (cfg_.mode) {

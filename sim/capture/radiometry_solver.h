@@ -41,11 +41,11 @@ struct GatherScratch {
 
 struct CaptureStats {
     uint64_t samples = 0, sample_hits = 0, photon_contributions = 0;
-    uint64_t shadow_rays = 0, direct_contributions = 0;
+    uint64_t shadow_rays = 0, direct_contributions = 0, gathers = 0;
     double gather_s = 0, binning_s = 0;
     void merge(const CaptureStats& o) {
         samples += o.samples, sample_hits += o.sample_hits, photon_contributions += o.photon_contributions;
-        shadow_rays += o.shadow_rays, direct_contributions += o.direct_contributions;
+        shadow_rays += o.shadow_rays, direct_contributions += o.direct_contributions, gathers += o.gathers;
         gather_s += o.gather_s, binning_s += o.binning_s;
     }
 };
