@@ -297,7 +297,12 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
         set.stream = 1;
         set.solvers.emplace_back(DirectSolver(impl_->scene, fp.emitter, src.photons_per_pulse()));
         set.source = &fp.emitter;
-        set.shadow_rays = !impl_->scene.planar;
+        // No shadow ray where it cannot be blocked: a planar scene, or a co-axial point source
+        // (emission point = receiver), whose shadow ray would retrace the sample ray that found
+        // the hit as its first surface.
+        const bool coaxial = glm::length(enu_from_src.translation - enu_from_rx.translation) < 1e-6 &&
+                             src.exit_aperture_radius_m == 0.0;
+        set.shadow_rays = !impl_->scene.planar && !coaxial;
     }
     const std::span<const SampleSet> sets(ws.sets.data(), n_sets);
     CaptureParams cp;

@@ -7,7 +7,7 @@ with a +-10 deg sinusoidal scan, through `photongate survey` with the default di
 estimator (its pilot decides per pulse whether to shoot the indirect photons).
 
 Prints one JSON line: pulses/s of the whole chain (simulate + detect + points, wall, 2
-threads), the simulate log's cost figures (rays by kind, pulses whose indirect pass the pilot
+threads), also without the set-up (reading the DEM, building the BVH over it), the simulate log's cost figures (rays by kind, pulses whose indirect pass the pilot
 skipped and its bound on the share left out) and the files written.
 
   /usr/bin/python3 tests/bench/gmapd_survey.py [--pulses 2000] [--threads 2] [--cells 710]
@@ -79,13 +79,16 @@ def main():
         wall = time.monotonic() - t0
         log = out.stdout + out.stderr
         tri = re.search(r"(\d+) triangles", log)
+        sim_wall = re.search(r"wall ([0-9.]+) s \(setup ([0-9.]+) s", log)
+        setup = float(sim_wall.group(2)) if sim_wall else 0.0
         skip = re.search(r"indirect pass skipped on (\d+) of (\d+) pulses \(pilot upper bound on the indirect "
                          r"share: largest ([0-9.e+-]+), mean ([0-9.e+-]+)", log)
         rays = re.search(r"([0-9.e+]+) rays/s \((\d+) photon, (\d+) pixel-sample, (\d+) shadow\)", log)
         sizes = {f: os.path.getsize(os.path.join(tmp, f)) for f in ("points.las", "points.las.json")}
         print(json.dumps({"bench": "gmapd_survey", "pulses": a.pulses, "threads": a.threads,
                           "triangles_loaded": int(tri.group(1)) if tri else None,
-                          "wall_s": wall, "pulses_per_s": a.pulses / wall,
+                          "wall_s": wall, "pulses_per_s": a.pulses / wall, "setup_s": setup,
+                          "pulses_per_s_after_setup": a.pulses / max(1e-9, wall - setup),
                           "indirect_skipped": [int(skip.group(1)), int(skip.group(2))] if skip else None,
                           "indirect_bound_max": float(skip.group(3)) if skip else None,
                           "indirect_bound_mean": float(skip.group(4)) if skip else None,
