@@ -274,7 +274,13 @@ StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt
             const sim::SimulateStats st = sim::run_simulate(in.sim, in.scene_doc->dump(), so, progress);
             progress.finish();
             const double t = std::max(1e-9, st.wall_s - st.setup_s);
-            r.throughput = fmt::format("{:.3g} photons/s, {:.3g} pulses/s", st.forward.launched / t, st.pulses / t);
+            // The cost model in one line (photongate simulate logs it in full).
+            const uint64_t rays = st.forward.rays + st.capture.samples + st.capture.shadow_rays;
+            r.throughput = fmt::format("{:.3g} pulses/s, {:.3g} photons/s, {:.3g} rays/s ({} photon, {} pixel-sample, "
+                                       "{} shadow), {:.3g} us/pulse, writer {:.2f} s, indirect skipped on {} pulses",
+                                       st.pulses / t, st.forward.launched / t, rays / t, st.forward.rays,
+                                       st.capture.samples, st.capture.shadow_rays,
+                                       1e6 * t / std::max<uint64_t>(1, st.pulses), st.write_s, st.indirect_skipped);
             log::info("run", "simulate: {} pulses, {:.6g} expected counts/pulse", st.pulses,
                       st.total_counts / std::max<uint64_t>(1, st.pulses));
             break;
