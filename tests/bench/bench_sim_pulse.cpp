@@ -7,7 +7,10 @@
 //     no output) and EmbreeScene::intersect (double refinement, Hit output);
 //   - gathers/s: pixel samples/s and photon contributions/s of the capture phase.
 // The ratio simulator photons/s ÷ raw Embree rays/s says how close the simulator is to the
-// ray-tracing limit. Scenes: the flat plane of examples/flat_plane, and a synthetic hilly DEM
+// ray-tracing limit. The scenes pin the pure photon-map estimator (the default direct + indirect
+// one shoots no photon on the plane): this benchmark measures the photon pass; the direct
+// estimator's cost against its error is tests/bench/error_vs_time.py's and gmapd_survey.py's.
+// Scenes: the flat plane of examples/flat_plane, and a synthetic hilly DEM
 // (1000×1000 cells of 1 m, z = 20·sin(x/50)·cos(y/70), EPSG:32617) written to a temp dir at
 // start-up, both loaded whole (~2 M triangles, "dem") and through the simulator's default view
 // window ("dem_window"). Platform static at 1000 m, 32×32 focal plane, 200k photons/pulse,
@@ -144,7 +147,7 @@ std::string plane_json() {
     "materials": {"soil": {"brdf": "lambertian", "reflectance": 0.3}},
     "atmosphere": {"extinction_per_m": 0.0, "backscatter_per_m_sr": 0.0}
   },)") + kInstrumentJson + R"(
-  "simulation": {"photons_per_pulse": 200000, "seed": 1}
+  "simulation": {"photons_per_pulse": 200000, "seed": 1, "estimator": "photon_map"}
 })";
 }
 
@@ -157,7 +160,7 @@ std::string dem_json(const fs::path& tif, double view_margin_m) {
     "materials": {{"soil": {{"brdf": "lambertian", "reflectance": 0.3}}}},
     "atmosphere": {{"extinction_per_m": 0.0, "backscatter_per_m_sr": 0.0}}
   }},{}
-  "simulation": {{"photons_per_pulse": 200000, "seed": 1, "view_margin_m": {}}}
+  "simulation": {{"photons_per_pulse": 200000, "seed": 1, "estimator": "photon_map", "view_margin_m": {}}}
 }})",
                        kDemOriginLatDeg, kDemOriginLonDeg, tif.string(), kInstrumentJson, view_margin_m);
 }
