@@ -199,6 +199,39 @@ void LinearApd::deposit_expected(const PixelInput& in, std::vector<double>& wave
     const uint32_t span_end = in.first_bin + uint32_t(in.signal_photons.size());
     const uint32_t k_begin = lambda_bg > 0 ? 0 : span_begin;
     const uint32_t k_end = lambda_bg > 0 ? in.n_bins : span_end;
+    // Bins dividing the sample period into B equal parts, their centres on tabulated kernel
+    // phases (the usual case): each bin's weights are one kernel row, the same B rows
+    // throughout, so the loop below runs without spread()'s per-call set-up. Same sums in the
+    // same order as spread() would make.
+    const double inv = 1.0 / bin_in_samples;
+    const int B = int(std::lround(inv));
+    if (kernel_half_ > 0 && B >= 1 && B <= 64 && std::abs(inv - B) < 1e-12 * inv) {
+        const int width = 2 * kernel_half_ + 1;
+        int rows[64];
+        bool on_grid = true;
+        for (int r = 0; r < B && on_grid; ++r) {
+            const double p = ((r + 0.5) / B) * kernel_phases_;
+            rows[r] = int(p);
+            on_grid = p == double(rows[r]) && rows[r] < kernel_phases_;
+        }
+        if (on_grid) {
+            const int64_t n = int64_t(wave.size());
+            double* __restrict w = wave.data();
+            const double* __restrict kern = kernel_.data();
+            for (uint32_t k = k_begin; k < k_end; ++k) {
+                const bool in_span = k >= span_begin && k < span_end;
+                const double lambda = lambda_bg + (in_span ? eta * double(in.signal_photons[k - span_begin]) : 0.0);
+                if (!(lambda > 0)) continue;
+                const double c0 = cfg_.gain * lambda;
+                const int64_t first = int64_t(k / uint32_t(B)) - kernel_half_;
+                const double* k0 = kern + size_t(rows[k % uint32_t(B)]) * width;
+                const int64_t m_begin = std::max<int64_t>(0, -first);
+                const int64_t m_end = std::min<int64_t>(width, n - first);
+                for (int64_t m = m_begin; m < m_end; ++m) w[first + m] += c0 * k0[m];
+            }
+            return;
+        }
+    }
     for (uint32_t k = k_begin; k < k_end; ++k) {
         const bool in_span = k >= span_begin && k < span_end;
         const double lambda =
