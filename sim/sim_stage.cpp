@@ -437,12 +437,16 @@ SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved, i
     Simulator sim(cfg);
     SimulateStats stats;
     stats.triangles = sim.triangle_count();
-    // A pool of workspaces and outputs: one per token in flight, never reallocated.
+    // Tokens in flight, each carrying up to `group` consecutive pulses: a small focal plane with
+    // few photons makes a pulse cost microseconds, less than a pipeline hand-off, so such pulses
+    // travel in groups (the pipeline's order and every pulse's RNG streams are unchanged, so
+    // the output is the same for any grouping).
     const size_t tokens = size_t(threads) + 1;
-    sink.begin(sim.cube_header(resolved), sim.pixel_los_rx(), tokens);
+    const bool cheap = cfg.instrument.receiver.focal_plane.pixels() <= 16 && cfg.simulation.photons_per_pulse <= 4096;
+    const size_t group = cheap ? 32 : 1;
+    sink.begin(sim.cube_header(resolved), sim.pixel_los_rx(), tokens * group);
     stats.setup_s = seconds_since(t_start);
 
-    // Work list: (task, pulse-in-task) → global index.
     struct Job {
         uint64_t index;
         uint32_t task;
@@ -453,60 +457,76 @@ SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved, i
     uint64_t in_task = 0, next = 0;
 
     struct Slot {
-        PulseWorkspacePtr ws;
-        PulseOutput out;
-        size_t id = 0;
+        std::vector<PulseWorkspacePtr> ws;
+        std::vector<PulseOutput> out;
+        std::vector<Job> jobs;
+        size_t id = 0;  // slot ids id·group + i address the sink's per-pulse state
     };
     std::vector<Slot> slots(tokens);
-    for (size_t i = 0; i < tokens; ++i) slots[i].ws = sim.make_workspace(), slots[i].id = i;
+    for (size_t i = 0; i < tokens; ++i) {
+        slots[i].id = i;
+        slots[i].out.resize(group);
+        for (size_t k = 0; k < group; ++k) slots[i].ws.push_back(sim.make_workspace());
+    }
     std::vector<Slot*> free_slots;
     for (auto& s : slots) free_slots.push_back(&s);
     std::mutex free_mutex;
 
     tbb::parallel_pipeline(
         tokens,
-        tbb::make_filter<void, std::pair<Job, Slot*>>(
+        tbb::make_filter<void, Slot*>(
             tbb::filter_mode::serial_in_order,
-            [&](tbb::flow_control& fc) -> std::pair<Job, Slot*> {
+            [&](tbb::flow_control& fc) -> Slot* {
                 if (next >= total) {
                     fc.stop();
-                    return {};
+                    return nullptr;
                 }
-                while (in_task >= cfg.tasks[task].pulses) ++task, in_task = 0;
-                Job j{next, task, cfg.tasks[task].start_s + double(in_task) / cfg.instrument.source.prf_hz};
-                ++next, ++in_task;
-                std::lock_guard lock(free_mutex);
-                PG_CHECK(!free_slots.empty());
-                Slot* s = free_slots.back();
-                free_slots.pop_back();
-                return {j, s};
+                Slot* s;
+                {
+                    std::lock_guard lock(free_mutex);
+                    PG_CHECK(!free_slots.empty());
+                    s = free_slots.back();
+                    free_slots.pop_back();
+                }
+                s->jobs.clear();
+                while (next < total && s->jobs.size() < group) {
+                    while (in_task >= cfg.tasks[task].pulses) ++task, in_task = 0;
+                    s->jobs.push_back({next, task, cfg.tasks[task].start_s + double(in_task) / cfg.instrument.source.prf_hz});
+                    ++next, ++in_task;
+                }
+                return s;
             }) &
-            tbb::make_filter<std::pair<Job, Slot*>, Slot*>(
+            tbb::make_filter<Slot*, Slot*>(
                 tbb::filter_mode::parallel,
-                [&](std::pair<Job, Slot*> in) {
-                    sim.simulate_pulse(in.first.index, in.first.task, in.first.t_s, *in.second->ws, in.second->out);
-                    sink.process(in.second->id, in.second->out);
-                    return in.second;
+                [&](Slot* s) {
+                    for (size_t k = 0; k < s->jobs.size(); ++k) {
+                        const Job& j = s->jobs[k];
+                        sim.simulate_pulse(j.index, j.task, j.t_s, *s->ws[k], s->out[k]);
+                        sink.process(s->id * group + k, s->out[k]);
+                    }
+                    return s;
                 }) &
             tbb::make_filter<Slot*, void>(tbb::filter_mode::serial_in_order, [&](Slot* s) {
-                const PulseOutput& o = s->out;
-                const auto w0 = clock_type::now();
-                sink.consume(s->id, o);
-                stats.write_s += seconds_since(w0);
-                stats.photon_passes += o.forward.launched > 0;
-                if (o.indirect_skipped) {
-                    ++stats.indirect_skipped;
-                    stats.indirect_skipped_bound_max = std::max(stats.indirect_skipped_bound_max, o.indirect_share_bound);
-                    stats.indirect_skipped_bound_sum += o.indirect_share_bound;
+                for (size_t k = 0; k < s->jobs.size(); ++k) {
+                    const PulseOutput& o = s->out[k];
+                    const auto w0 = clock_type::now();
+                    sink.consume(s->id * group + k, o);
+                    stats.write_s += seconds_since(w0);
+                    stats.photon_passes += o.forward.launched > 0;
+                    if (o.indirect_skipped) {
+                        ++stats.indirect_skipped;
+                        stats.indirect_skipped_bound_max = std::max(stats.indirect_skipped_bound_max, o.indirect_share_bound);
+                        stats.indirect_skipped_bound_sum += o.indirect_share_bound;
+                    }
+                    stats.forward.merge(o.forward);
+                    stats.capture.merge(o.capture);
+                    stats.shoot_s += o.shoot_s;
+                    stats.build_s += o.build_s;
+                    stats.total_counts += o.spans.total_counts;
+                    stats.spans += o.spans.row.size();
+                    ++stats.pulses;
+                    progress.advance();
                 }
-                stats.forward.merge(o.forward);
-                stats.capture.merge(o.capture);
-                stats.shoot_s += o.shoot_s;
-                stats.build_s += o.build_s;
-                stats.total_counts += o.spans.total_counts;
-                stats.spans += o.spans.row.size();
-                ++stats.pulses;
-                progress.advance();
                 std::lock_guard lock(free_mutex);
                 free_slots.push_back(s);
             }));

@@ -155,11 +155,16 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
             out.col.push_back(pix % fp.cols);
             out.first_bin.push_back(first_bin);
             out.length.push_back(uint32_t(ws.values.size()));
+            out.values.insert(out.values.end(), ws.values.begin(), ws.values.end());
+            // Sums in locals: accumulating into `out` through the push_back loop kept them in
+            // memory (the vector could alias them), a store-load chain per bin.
+            double total = 0.0, weighted = 0.0;
             for (size_t b = 0; b < ws.values.size(); ++b) {
-                out.values.push_back(ws.values[b]);
-                out.total_counts += ws.values[b];
-                out.weighted_time_s += ws.values[b] * (double(first_bin + b) + 0.5) * p.gate_delta_s;
+                total += ws.values[b];
+                weighted += ws.values[b] * ((double(first_bin + b) + 0.5) * p.gate_delta_s);
             }
+            out.total_counts += total;
+            out.weighted_time_s += weighted;
         }
         binning_s += std::chrono::duration<double>(clock::now() - b0).count();
     }
