@@ -24,6 +24,7 @@ public:
         pulses_.resize(slots);
         thread_s_.assign(slots, 0.0);
         detections_.emplace(h, detect::mode_name(cfg_), detector_json_, los_rx, detector_->calibration());
+        detections_->reserve(h.n_pulses);
     }
     void process(size_t slot, const sim::PulseOutput& o) override {
         const auto t0 = clock_type::now();

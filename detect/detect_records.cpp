@@ -202,6 +202,12 @@ DetectionsReader::DetectionsReader(sim::CubeHeader cube, std::string mode, std::
     cube_.n_pulses = 0;
 }
 
+void DetectionsReader::reserve(uint64_t pulses) {
+    pulses_.reserve(pulses);
+    detections_.reserve(pulses);
+    background_.reserve(pulses * uint64_t(cube_.rows) * cube_.cols);
+}
+
 void DetectionsReader::append(sim::PulseRecord r, std::span<const Detection> detections,
                               std::span<const float> background, uint64_t with_signal, uint64_t with_signal_detected) {
     PG_CHECK(in_memory_);

@@ -93,6 +93,9 @@ public:
     // store them (span_start / span_count point into detections()).
     void append(sim::PulseRecord r, std::span<const Detection> detections, std::span<const float> background,
                 uint64_t with_signal, uint64_t with_signal_detected);
+    // In memory: room for this many pulses (their records, backgrounds and about one
+    // detection each), so appending does not move what is already held.
+    void reserve(uint64_t pulses);
     bool in_memory() const { return in_memory_; }
     // In memory: rows·cols passive background rates per pulse, pulse-major (empty for files).
     const std::vector<float>& background_rate_hz() const { return background_; }
