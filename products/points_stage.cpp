@@ -1,5 +1,8 @@
 #include "products/points_stage.h"
 
+#include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/parallel_for.h>
+
 #include <fmt/format.h>
 
 #include <chrono>
@@ -163,9 +166,10 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     const LocalFrame frame(Geodetic{h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
 
     // Geometry per pulse from the reported trajectory.
-    std::vector<PulseGeometry> geo;
-    geo.reserve(det.pulses().size());
-    for (const auto& r : det.pulses()) geo.push_back(pulse_geometry(h, r, PoseSource::kReported));
+    std::vector<PulseGeometry> geo(det.pulses().size());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, geo.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i != r.end(); ++i) geo[i] = pulse_geometry(h, det.pulses()[i], PoseSource::kReported);
+    });
 
     // Intensity: amplitude scaled so the largest maps to 65535 (Geiger amplitudes are all 1).
     double max_amp = 0;
@@ -216,29 +220,39 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
         const double fp = first_photon.empty() ? 0.0 : first_photon[size_t(&d - first_detection)];
         return d.time_s - cal.correction_s(d.amplitude) - fp;
     };
-    // Geodetic → CRS in batches: one OSR call per batch instead of one per point.
+    // The detections kept, in order; each one's ENU and geodetic position in parallel (pure
+    // functions of the detection), then geodetic → CRS in batches: one OSR call per batch
+    // instead of one per point (OSR transforms are not shared across threads).
+    std::vector<uint32_t> kept;
+    kept.reserve(det.detections().size());
+    for (size_t i = 0; i < det.detections().size(); ++i)
+        if (!opt.signal_only || det.detections()[i].label == detect::Label::kSignal) kept.push_back(uint32_t(i));
+    std::vector<glm::dvec3> kept_enu(opt.denoise_auto ? kept.size() : 0);  // the noise model's input
+    std::vector<Geodetic> geodetic(kept.size());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, kept.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i != r.end(); ++i) {
+            const detect::Detection& d = det.detections()[kept[i]];
+            const glm::dvec3 p_enu = georeference(geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], time_of_flight_s(d));
+            geodetic[i] = frame.geodetic_from_enu(p_enu);
+            if (opt.denoise_auto) kept_enu[i] = p_enu;
+        }
+    });
     constexpr size_t kCrsBatch = 8192;
-    std::vector<Geodetic> geodetic;
-    geodetic.reserve(kCrsBatch);
-    auto to_crs_batch = [&] {
-        const size_t first = xyz.size();
-        xyz.resize(first + geodetic.size());
-        to_crs.transform(geodetic, std::span<glm::dvec3>(xyz).subspan(first));
-        geodetic.clear();
-    };
-    for (const auto& d : det.detections()) {
-        if (opt.signal_only && d.label != detect::Label::kSignal) continue;
-        const glm::dvec3 p_enu = georeference(geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], time_of_flight_s(d));
-        geodetic.push_back(frame.geodetic_from_enu(p_enu));
-        if (geodetic.size() == kCrsBatch) to_crs_batch();
+    xyz.resize(kept.size());
+    for (size_t first = 0; first < kept.size(); first += kCrsBatch) {
+        const size_t n = std::min(kCrsBatch, kept.size() - first);
+        to_crs.transform(std::span<const Geodetic>(geodetic).subspan(first, n),
+                         std::span<glm::dvec3>(xyz).subspan(first, n));
+    }
+    for (size_t i = 0; i < kept.size(); ++i) {
+        const detect::Detection& d = det.detections()[kept[i]];
         is_noise_truth.push_back(d.label != detect::Label::kSignal);
         if (opt.denoise_auto) {
-            enu.push_back(p_enu);
+            enu.push_back(kept_enu[i]);
             labels.push_back(uint8_t(d.label));
             origins.push_back({d.pulse, d.row, d.col, d.time_s});
         }
     }
-    to_crs_batch();
     // Classes: 7 noise (density filter), 2 ground, 1 the rest.
     std::vector<uint8_t> cls(xyz.size(), 1);
     nlohmann::json auto_record;
