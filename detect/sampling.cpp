@@ -72,16 +72,19 @@ double log_poisson_pmf(int64_t k, double lambda, double log_lambda) {
     return d - kd * std::log1p(d / lambda) - 0.5 * std::log(2 * kPi * kd) - c;
 }
 
-int64_t poisson_inversion(Rng& rng, double mean) {
-    const double u = rng.uniform();
-    double term = std::exp(-mean), cum = term;
-    int64_t k = 0;
+// Sequential inversion from count k0 (term0 = its unnormalised probability): the first k whose
+// cumulative sum of Poisson terms exceeds u.
+int64_t invert_poisson_terms(double u, double mean, int64_t k0, double term0) {
+    double term = term0, cum = term;
+    int64_t k = k0;
     while (u >= cum && term > 0) {
         term *= mean / double(++k);
         cum += term;
     }
     return k;
 }
+
+int64_t poisson_inversion(Rng& rng, double mean) { return invert_poisson_terms(rng.uniform(), mean, 0, std::exp(-mean)); }
 
 // PTRS (Hörmann 1993), as in NumPy's random_poisson_ptrs; mean ≥ 10.
 int64_t poisson_ptrs(Rng& rng, double mean) {
@@ -133,14 +136,7 @@ int64_t zero_truncated_poisson(Rng& rng, double mean) {
             if (const int64_t n = poisson(rng, mean); n > 0) return n;
     }
     // P(N = n | N ≥ 1) = e^−λ λⁿ / (n! (1 − e^−λ)): invert u·(1 − e^−λ) on the unnormalised terms.
-    const double u = rng.uniform() * -std::expm1(-mean);
-    double term = mean * std::exp(-mean), cum = term;
-    int64_t n = 1;
-    while (u >= cum && term > 0) {
-        term *= mean / double(++n);
-        cum += term;
-    }
-    return n;
+    return invert_poisson_terms(rng.uniform() * -std::expm1(-mean), mean, 1, mean * std::exp(-mean));
 }
 
 double gamma(Rng& rng, double shape) {

@@ -13,9 +13,7 @@ namespace {
 // for a top-hat, whose hard edge cuts its edge pixels (their error falls as n^-3/2).
 uint32_t default_direct_samples(const InstrumentConfig& instrument) {
     if (instrument.source.beam == BeamProfile::kTopHat) return 4;
-    const FocalPlane& fp = instrument.receiver.focal_plane;
-    const double ifov = std::sqrt(fp.ifov_x_rad * fp.ifov_y_rad);
-    const double beam_pixels = 2.0 * instrument.source.divergence.value() / ifov;
+    const double beam_pixels = beam_span_pixels(instrument);
     return beam_pixels <= 1.0 ? 4u : (beam_pixels <= 2.0 ? 3u : 2u);
 }
 
@@ -127,6 +125,11 @@ std::vector<TaskConfig> read_tasks(ConfigReader& root, double prf_hz, const Plat
 }
 
 }  // namespace
+
+double beam_span_pixels(const InstrumentConfig& instrument) {
+    const FocalPlane& fp = instrument.receiver.focal_plane;
+    return 2.0 * instrument.source.divergence.value() / std::sqrt(fp.ifov_x_rad * fp.ifov_y_rad);
+}
 
 uint64_t SimConfig::total_pulses() const {
     uint64_t n = 0;

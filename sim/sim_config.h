@@ -76,6 +76,10 @@ struct InstrumentConfig {
     GateConfig gate;
 };
 
+// The beam's 1/e² diameter 2θ_d in pixels (√(IFOV_x·IFOV_y)): decides the direct samples'
+// default count and the width of their density.
+double beam_span_pixels(const InstrumentConfig& instrument);
+
 struct SimConfig {
     SceneConfig scene;
     InstrumentConfig instrument;

@@ -136,8 +136,7 @@ Simulator::Simulator(const SimConfig& cfg)
         const glm::dvec3 axis = glm::conjugate(rx.q_instr_from_rx) * (src.q_instr_from_src * glm::dvec3(0, 0, 1));
         if (axis.z > 0.1) {
             const FocalPlane& fp = rx.focal_plane;
-            const double beam_pixels = 2.0 * src.divergence.value() / std::sqrt(fp.ifov_x_rad * fp.ifov_y_rad);
-            const double sigma = (beam_pixels > 2.0 ? 1.0 : 1.2) * 0.5 * src.divergence.value();
+            const double sigma = (beam_span_pixels(cfg.instrument) > 2.0 ? 1.0 : 1.2) * 0.5 * src.divergence.value();
             impl_->direct_u.emplace(fp.rows, fp.u_of(0), fp.ifov_x_rad, axis.x / axis.z, sigma);
             impl_->direct_v.emplace(fp.cols, fp.v_of(0), fp.ifov_y_rad, axis.y / axis.z, sigma);
         }

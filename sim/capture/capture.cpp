@@ -24,13 +24,6 @@ void SpanBuffer::append(const SpanBuffer& o) {
 
 namespace {
 
-// Offset along the normal that clears float self-intersection at this distance from the origin
-// (as the photon shooter's).
-double surface_epsilon(const glm::dvec3& p) {
-    const double m = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)});
-    return 1e-4 + 4e-7 * m;
-}
-
 // Sample rays of pixels [first, first + count) for one set; their hits, and for a set that
 // connects to the source, the emission points and shadow-ray verdicts.
 void trace_set(const CaptureParams& p, const SampleSet& set, uint32_t first, uint32_t count,
@@ -99,7 +92,7 @@ void trace_set(const CaptureParams& p, const SampleSet& set, uint32_t first, uin
         const glm::dvec3 to_src = ws.source_enu[s] - h.p_enu;
         const double d = glm::length(to_src);
         if (!(d > 0.0) || glm::dot(to_src, h.n_enu) <= 0.0) continue;  // the solver ignores these
-        const double eps = surface_epsilon(h.p_enu);
+        const double eps = surface_offset_m(h.p_enu);
         ws.shadow.push_back({h.p_enu + eps * h.n_enu, to_src / d, d * (1.0 - 1e-9) - eps});
         ws.shadow_of.push_back(s);
     }

@@ -25,12 +25,6 @@ struct PathBatch {
     }
 };
 
-// Offset along the normal that clears float self-intersection at this distance from the origin.
-double surface_epsilon(const glm::dvec3& p) {
-    const double m = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)});
-    return 1e-4 + 4e-7 * m;
-}
-
 }  // namespace
 
 void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t count, PhotonStore& out,
@@ -88,7 +82,7 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
             const double u1 = rng.uniform(), u2 = rng.uniform();
             const glm::dvec3 wo = sample_direction(m, h.n_enu, u1, u2);
             // For the Lambertian family f·cos/pdf = albedo, so the survivor's weight is unchanged.
-            next.rays.push_back({h.p_enu + surface_epsilon(h.p_enu) * h.n_enu, wo, 1e30});
+            next.rays.push_back({h.p_enu + surface_offset_m(h.p_enu) * h.n_enu, wo, 1e30});
             next.weight.push_back(w);
             next.time_s.push_back(t);
             next.rng.push_back(rng);

@@ -114,6 +114,13 @@ EmbreeScene::~EmbreeScene() = default;
 
 namespace {
 
+RTCIntersectContext intersect_context(bool coherent) {
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    return ctx;
+}
+
 void fill_packet(RTCRayHit16& rh, int valid[16], std::span<const Ray> rays, size_t base, size_t n) {
     for (size_t k = 0; k < 16; ++k) {
         if (k < n) {
@@ -149,9 +156,7 @@ void fill_packet(RTCRayHit16& rh, int valid[16], std::span<const Ray> rays, size
 
 void EmbreeScene::intersect(std::span<const Ray> rays, std::span<Hit> hits, bool coherent) const {
     PG_CHECK_OP(hits.size(), >=, rays.size());
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    ctx.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    RTCIntersectContext ctx = intersect_context(coherent);
     alignas(64) RTCRayHit16 rh;
     alignas(64) int valid[16];
     const Scene& scene = *impl_->source;
@@ -193,9 +198,7 @@ void EmbreeScene::intersect(std::span<const Ray> rays, std::span<Hit> hits, bool
 
 void EmbreeScene::occluded(std::span<const Ray> rays, std::span<uint8_t> blocked, bool coherent) const {
     PG_CHECK_OP(blocked.size(), >=, rays.size());
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    ctx.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    RTCIntersectContext ctx = intersect_context(coherent);
     alignas(64) RTCRayHit16 rh;
     alignas(64) int valid[16];
     for (size_t base = 0; base < rays.size(); base += 16) {
@@ -208,9 +211,7 @@ void EmbreeScene::occluded(std::span<const Ray> rays, std::span<uint8_t> blocked
 }
 
 uint64_t EmbreeScene::intersect_raw_count(std::span<const Ray> rays, bool coherent) const {
-    RTCIntersectContext ctx;
-    rtcInitIntersectContext(&ctx);
-    ctx.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    RTCIntersectContext ctx = intersect_context(coherent);
     alignas(64) RTCRayHit16 rh;
     alignas(64) int valid[16];
     uint64_t hits = 0;

@@ -4,6 +4,8 @@
 // keeps sub-millimetre precision far from the origin. Thread-safe for concurrent intersect().
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <glm/vec3.hpp>
 #include <memory>
@@ -30,6 +32,13 @@ struct Hit {
     uint16_t material = 0;
     bool valid = false;
 };
+
+// Offset along the normal that clears float self-intersection at a hit this far from the origin
+// (geometry is float in Embree): where a new ray leaves a surface (photon bounce, shadow ray).
+inline double surface_offset_m(const glm::dvec3& p) {
+    const double m = std::max({std::abs(p.x), std::abs(p.y), std::abs(p.z)});
+    return 1e-4 + 4e-7 * m;
+}
 
 class EmbreeScene {
 public:

@@ -28,7 +28,7 @@ constexpr double kSigmas = 5.0;
 // the mean arrival within ~3e-16 s (0.1 µm of path; measured the same for 2×2, 4×4 and 8×8
 // direct samples, and for any bin width and pulse width, so it is the reference's). Time checks
 // add a floor of 1e-15 s (0.3 µm) to k·SE.
-double time_floor(double) { return 1e-15; }
+constexpr double kTimeFloorS = 1e-15;
 // The same reference's total is within ~7e-5 of exact (measured on the flat plane, where the
 // closed form is exact: +6.9e-5, the direct estimator −8e-6 there); checks of a total against
 // it add 1e-4 of it to k·SE.
@@ -94,8 +94,8 @@ TEST_P(FlatPlane, MeanArrivalIsRoundTripAndSpreadIsPulseWidth) {
     // Round trip 2R/c plus the footprint's small extra path (sub-picosecond).
     EXPECT_NEAR(e.mean_s, 2 * s.range_m / kSpeedOfLight_mps, 1e-11);
     const double sd_expect = std::sqrt(sig * sig + e.var_s + binning_variance(s, sig));
-    EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se + time_floor(sd_expect));
-    EXPECT_NEAR(m.sd_t.mean, sd_expect, kSigmas * m.sd_t.se + time_floor(sd_expect));
+    EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se + kTimeFloorS);
+    EXPECT_NEAR(m.sd_t.mean, sd_expect, kSigmas * m.sd_t.se + kTimeFloorS);
 }
 
 // Both estimators face every closed form: the direct + indirect estimator (the default) and the
@@ -141,8 +141,8 @@ TEST(FlatPlane, Sech2PulseKeepsItsWidth) {
         const Expected e = expected_plane_return(s);
         const double sig = pulse_sigma(s);
         const double sd_expect = std::sqrt(sig * sig + e.var_s + binning_variance(s, sig));
-        EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se + time_floor(sd_expect)) << estimator;
-        EXPECT_NEAR(m.sd_t.mean, sd_expect, kSigmas * m.sd_t.se + time_floor(sd_expect)) << estimator;
+        EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se + kTimeFloorS) << estimator;
+        EXPECT_NEAR(m.sd_t.mean, sd_expect, kSigmas * m.sd_t.se + kTimeFloorS) << estimator;
     }
 }
 
@@ -208,8 +208,8 @@ TEST_P(TiltedPlane, CountScalesByCosineAndReturnBroadens) {
     const double geo_sd = 2 * std::tan(s.tilt_deg * kDegToRad) * s.range_m * 0.5 * s.divergence_mrad * 1e-3 / kSpeedOfLight_mps;
     EXPECT_NEAR(std::sqrt(e.var_s), geo_sd, 0.02 * geo_sd + 1e-13);  // first-order formula
     const double sd_expect = std::sqrt(sig * sig + e.var_s + binning_variance(s, sig));
-    EXPECT_NEAR(m.sd_t.mean, sd_expect, kSigmas * m.sd_t.se + time_floor(sd_expect));
-    EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se + time_floor(sd_expect));
+    EXPECT_NEAR(m.sd_t.mean, sd_expect, kSigmas * m.sd_t.se + kTimeFloorS);
+    EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se + kTimeFloorS);
 }
 
 INSTANTIATE_TEST_SUITE_P(Angles, TiltedPlane,

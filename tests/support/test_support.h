@@ -15,6 +15,18 @@
 
 namespace photongate::test {
 
+// Running mean and variance (Welford).
+struct Moments {
+    double n = 0, mean = 0, m2 = 0;
+    void add(double x) {
+        n += 1;
+        const double d = x - mean;
+        mean += d / n;
+        m2 += d * (x - mean);
+    }
+    double var() const { return m2 / (n - 1); }
+};
+
 // A fresh directory under the system temp dir, removed with everything in it.
 class TempDir {
 public:

@@ -1,3 +1,4 @@
+#include "tests/support/test_support.h"
 #include "detect/apd_linear.h"
 
 #include <gtest/gtest.h>
@@ -64,17 +65,7 @@ struct Pixel {
     double bin_centre_s(uint32_t k) const { return 100 * kNs + (k + 0.5) * bin_s; }
 };
 
-// Running mean and variance (Welford).
-struct Moments {
-    double n = 0, mean = 0, m2 = 0;
-    void add(double x) {
-        n += 1;
-        const double d = x - mean;
-        mean += d / n;
-        m2 += d * (x - mean);
-    }
-    double var() const { return m2 / (n - 1); }
-};
+using test::Moments;
 
 double total_charge(const std::vector<float>& w, double baseline_e) {
     double s = 0;

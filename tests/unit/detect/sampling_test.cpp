@@ -1,3 +1,4 @@
+#include "tests/support/test_support.h"
 #include "detect/sampling.h"
 
 #include <gtest/gtest.h>
@@ -9,17 +10,7 @@
 namespace photongate::detect {
 namespace {
 
-// Running mean and variance (Welford).
-struct Moments {
-    double n = 0, mean = 0, m2 = 0;
-    void add(double x) {
-        n += 1;
-        const double d = x - mean;
-        mean += d / n;
-        m2 += d * (x - mean);
-    }
-    double var() const { return m2 / (n - 1); }
-};
+using test::Moments;
 
 double poisson_pmf(int64_t k, double lambda) {
     return std::exp(-lambda + double(k) * std::log(lambda) - std::lgamma(double(k) + 1));
