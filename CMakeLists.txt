@@ -41,6 +41,8 @@ find_package(nanoflann REQUIRED)
 find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
+# Open MPI, C API only (apps/mpi_world.cpp): ranks split simulate's pulses and study's points.
+find_package(MPI REQUIRED COMPONENTS C)
 list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
 find_package(GeographicLib REQUIRED)
 if(NOT TARGET photongate::geographiclib)

@@ -23,6 +23,7 @@ CommandSpec study_command(GlobalOptions& g) {
         {"-o,--output", "output directory (runs/, cache/, results.csv, PNG plots)", &a.output, true},
         {"--force", "recompute every stage of every run", &a.force, false},
     };
+    c.splits_over_mpi_ranks = true;
     c.run = [&g] {
         StudyOptions o{a.study, a.output, int(g.threads), a.force, g.quiet, g.overwrite, g.sets, g.seed};
         return run_study(o) == 0 ? 0 : 2;

@@ -39,6 +39,9 @@ struct CommandSpec {
     std::string summary;
     std::vector<OptionSpec> options;
     std::function<int()> run;
+    // Started by mpirun/srun on several ranks, the command splits its work over them; the
+    // others refuse (each rank would redo the whole job and write the same files).
+    bool splits_over_mpi_ranks = false;
 };
 
 CommandSpec simulate_command(GlobalOptions& g);

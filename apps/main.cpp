@@ -1,6 +1,7 @@
 // photongate: one binary, one command per stage. Exit codes: 0 ok, 1 usage or config error,
 // 2 input or external error, 3 internal error.
 #include <CLI/CLI.hpp>
+#include <fmt/format.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -8,6 +9,7 @@
 #include <sys/resource.h>
 
 #include "apps/command.h"
+#include "apps/mpi_world.h"
 #include "products/laz_io.h"
 #include "sim/core/error.h"
 #include "sim/core/log.h"
@@ -59,6 +61,11 @@ void add_globals(CLI::App& cmd, GlobalOptions& g) {
 int main(int argc, char** argv) {
     using namespace photongate;
     using namespace photongate::app;
+    // Under mpirun/srun this process is one MPI rank; finalised however main returns.
+    mpi::World::init(argc, argv);
+    struct Finalize {
+        ~Finalize() { mpi::World::finalize(); }
+    } finalize;
     GlobalOptions g;
     for (int i = 0; i < argc; ++i) g.command_line += (i ? " " : "") + std::string(argv[i]);
     std::vector<CommandSpec> commands{simulate_command(g), detect_command(g), points_command(g), dem_command(g), compare_command(g), run_command(g), survey_command(g), study_command(g), replicate_command(g), validate_command(g),
@@ -98,7 +105,13 @@ int main(int argc, char** argv) {
         return 1;
     }
     if (!chosen) return 0;  // help
+    // Messages of ranks other than 0 say whose they are; their info lines are left to rank 0.
+    const std::string who = mpi::World::rank() > 0 ? fmt::format("rank {} of {}: ", mpi::World::rank(), mpi::World::size()) : "";
     try {
+        if (mpi::World::distributed() && !chosen->splits_over_mpi_ranks)
+            throw UsageError(fmt::format("photongate {} runs on one process, not on {} MPI ranks (under mpirun/srun only "
+                                         "simulate and study split their work); start it without mpirun",
+                                         chosen->name, mpi::World::size()));
         // The LAZ converter (products/laz_io.h) from the environment: products/ reads none.
         products::LazConverter laz = products::default_laz_converter();
         auto env = [](const char* name) -> const char* {
@@ -110,16 +123,19 @@ int main(int argc, char** argv) {
         if (const char* v = env("PHOTONGATE_LAZ_NODE_MODULES")) laz.node_modules = v;
         if (const char* v = std::getenv("PATH")) laz.search_path = v;
         products::set_laz_converter(laz);
-        log::configure(g.quiet ? log::Level::kWarn : log::parse_level(g.log_level), g.log_file);
+        const std::string log_file = g.log_file.empty() || mpi::World::rank() == 0
+                                         ? g.log_file
+                                         : fmt::format("{}.rank{}", g.log_file, mpi::World::rank());
+        log::configure(g.quiet || mpi::World::rank() > 0 ? log::Level::kWarn : log::parse_level(g.log_level), log_file);
         return chosen->run();
     } catch (const Error& e) {
-        std::fprintf(stderr, "%s\n", e.what());
+        std::fprintf(stderr, "%s%s\n", who.c_str(), e.what());
         return e.exit_code();
     } catch (const std::bad_alloc&) {
-        std::fprintf(stderr, "internal error: out of memory\n");
+        std::fprintf(stderr, "%sinternal error: out of memory\n", who.c_str());
         return 3;
     } catch (const std::exception& e) {
-        std::fprintf(stderr, "internal error: %s\n", e.what());
+        std::fprintf(stderr, "%sinternal error: %s\n", who.c_str(), e.what());
         return 3;
     }
 }

@@ -17,6 +17,7 @@
 #include <csignal>
 #include <cstring>
 
+#include "apps/mpi_world.h"
 #include "apps/pipeline.h"
 #include "products/plot.h"
 #include "sim/core/config.h"
@@ -127,6 +128,23 @@ StudySpec read_study(const fs::path& file) {
 
 // ---- child processes ----
 
+// The environment of a run: this one's, less the MPI launcher's variables, so that a run
+// started by a study that is itself an MPI rank is a plain process, not a new rank.
+std::vector<char*> child_environment() {
+    static std::vector<std::string> kept;
+    if (kept.empty())
+        for (char** e = environ; *e; ++e) {
+            const std::string v = *e;
+            if (v.rfind("OMPI_", 0) == 0 || v.rfind("PMIX_", 0) == 0 || v.rfind("PMI_", 0) == 0 || v.rfind("PRTE_", 0) == 0)
+                continue;
+            kept.push_back(v);
+        }
+    std::vector<char*> env;
+    for (auto& v : kept) env.push_back(v.data());
+    env.push_back(nullptr);
+    return env;
+}
+
 pid_t spawn_run(const Point& pt, const StudySpec& s, const StudyOptions& opt, int threads) {
     std::vector<std::string> args = {"/proc/self/exe", "run", s.pipeline.string(), "-o", pt.dir.string(),
                                      "--cache", (opt.output_dir / "cache").string(), "--threads",
@@ -144,7 +162,8 @@ pid_t spawn_run(const Point& pt, const StudySpec& s, const StudyOptions& opt, in
     posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
     posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
     pid_t pid = -1;
-    const int rc = posix_spawn(&pid, "/proc/self/exe", &fa, nullptr, argv.data(), environ);
+    std::vector<char*> env = child_environment();
+    const int rc = posix_spawn(&pid, "/proc/self/exe", &fa, nullptr, argv.data(), env.data());
     posix_spawn_file_actions_destroy(&fa);
     if (rc != 0) throw InputError("/proc/self/exe", fmt::format("cannot start a run: {}", std::strerror(rc)));
     return pid;
@@ -274,42 +293,52 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
 }  // namespace
 
 int run_study(const StudyOptions& opt) {
-    StudySpec s = read_study(opt.study_file);
+    using mpi::World;
+    const bool lead = World::rank() == 0;  // prepares the directory, writes the results
+    StudySpec s;
     const fs::path& out = opt.output_dir;
     std::error_code ec;
-    if (fs::exists(out, ec) && !fs::is_empty(out, ec) && !fs::exists(out / "study.json", ec) && !opt.overwrite)
-        throw UsageError(out.string() + " exists and is not a photongate study directory (no study.json); pass --overwrite to use it");
-    if (opt.force) {  // recompute everything: drop the cache and the runs once, not per child
-        fs::remove_all(out / "cache", ec);
-        fs::remove_all(out / "runs", ec);
-    }
-    fs::create_directories(out / "runs", ec);
-    if (ec) throw InputError(out.string(), "cannot create the output directory: " + ec.message());
+    World::collectively("study (setup)", [&] {
+        s = read_study(opt.study_file);
+        if (!lead) return;
+        if (fs::exists(out, ec) && !fs::is_empty(out, ec) && !fs::exists(out / "study.json", ec) && !opt.overwrite)
+            throw UsageError(out.string() + " exists and is not a photongate study directory (no study.json); pass --overwrite to use it");
+        if (opt.force) {  // recompute everything: drop the cache and the runs once, not per child
+            fs::remove_all(out / "cache", ec);
+            fs::remove_all(out / "runs", ec);
+        }
+        fs::create_directories(out / "runs", ec);
+        if (ec) throw InputError(out.string(), "cannot create the output directory: " + ec.message());
+    });
 
     // Load and check every point first: a bad key in point 17 fails now, not after an hour.
     const int width = int(std::max<size_t>(3, std::to_string(s.points.size() - 1).size()));
-    for (size_t i = 0; i < s.points.size(); ++i) {
-        Point& pt = s.points[i];
-        try {
-            std::vector<std::string> sets = opt.sets;
-            sets.insert(sets.end(), pt.sets.begin(), pt.sets.end());
-            const Pipeline p = Pipeline::load(s.pipeline, sets, opt.seed);
-            for (int k = 0; k < kStageCount; ++k) pt.keys[size_t(k)] = p.key(StageId(k));
-            pt.photons_per_pulse = p.photons_per_pulse();
-            pt.pulses = p.pulses();
-        } catch (const Error& e) {
-            std::string where;
-            for (const auto& set : pt.sets) where += " --set " + set;
-            throw UsageError(fmt::format("study point {} ({}): {}", i, where.empty() ? "no overrides" : where.substr(1), e.what()));
+    World::collectively("study (points)", [&] {
+        for (size_t i = 0; i < s.points.size(); ++i) {
+            Point& pt = s.points[i];
+            try {
+                std::vector<std::string> sets = opt.sets;
+                sets.insert(sets.end(), pt.sets.begin(), pt.sets.end());
+                const Pipeline p = Pipeline::load(s.pipeline, sets, opt.seed);
+                for (int k = 0; k < kStageCount; ++k) pt.keys[size_t(k)] = p.key(StageId(k));
+                pt.photons_per_pulse = p.photons_per_pulse();
+                pt.pulses = p.pulses();
+            } catch (const Error& e) {
+                std::string where;
+                for (const auto& set : pt.sets) where += " --set " + set;
+                throw UsageError(fmt::format("study point {} ({}): {}", i, where.empty() ? "no overrides" : where.substr(1), e.what()));
+            }
+            pt.dir = out / "runs" / fmt::format("{:0{}}", i, width);
+            if (lead) fs::create_directories(pt.dir, ec);
         }
-        pt.dir = out / "runs" / fmt::format("{:0{}}", i, width);
-        fs::create_directories(pt.dir, ec);
-    }
-    const int cores = opt.threads > 0 ? opt.threads : int(std::max(1u, std::thread::hardware_concurrency()));
+    });
+    // Cores of this rank: all of the machine's, shared with the other ranks on it.
+    const int cores = opt.threads > 0 ? opt.threads
+                                      : std::max(1, int(std::max(1u, std::thread::hardware_concurrency())) / World::local_size());
     int parallel = std::min<int>(s.parallel_runs > 0 ? s.parallel_runs : cores, int(s.points.size()));
     parallel = std::max(1, parallel);
     const int threads = s.threads_per_run > 0 ? s.threads_per_run : std::max(1, cores / parallel);
-    {
+    if (lead) {
         json j;
         j["study"] = opt.study_file.string();
         j["pipeline"] = s.pipeline.string();
@@ -323,10 +352,11 @@ int run_study(const StudyOptions& opt) {
         j["points"] = pts;
         write_text_atomic(out / "study.json", j.dump(2) + "\n");
     }
-    log::info("study", "{} runs of {} ({} at a time, {} threads each); cache {}", s.points.size(), s.pipeline.string(),
-              parallel, threads, (out / "cache").string());
+    log::info("study", "{} runs of {} ({} at a time, {} threads each{}); cache {}", s.points.size(), s.pipeline.string(),
+              parallel, threads, World::distributed() ? fmt::format(", on each of {} MPI ranks", World::size()) : "",
+              (out / "cache").string());
 
-    // Schedule: start a point when no running point is computing one of its stage keys.
+    // Runs the points `mine` (indices), `parallel` at a time.
     // Schedule. A point may start when no running point is computing one of its stage keys. On
     // start it claims the keys that have no cache entry yet; a claim ends when the entry appears
     // (the owner published the stage) or the owner exits, so a sweep over detector keys runs its
@@ -335,62 +365,91 @@ int run_study(const StudyOptions& opt) {
     auto cached = [&](int stage, const std::string& key) {
         return fs::exists(cache / stage_name(StageId(stage)) / key / "entry.json");
     };
-    std::map<std::string, std::pair<int, pid_t>> busy;  // key → (stage, owner)
-    std::map<pid_t, size_t> running;
-    std::vector<std::chrono::steady_clock::time_point> started(s.points.size());
-    size_t finished = 0;
-    std::vector<bool> launched(s.points.size(), false);
-    auto stop_all = [&] {
-        for (const auto& [pid, i] : running) ::kill(pid, SIGTERM);
-        for (const auto& [pid, i] : running) {
-            int st = 0;
-            ::waitpid(pid, &st, 0);
-        }
-        running.clear();
-    };
-    while (finished < s.points.size()) {
-        for (size_t i = 0; i < s.points.size() && int(running.size()) < parallel; ++i) {
-            if (launched[i]) continue;
-            const auto& keys = s.points[i].keys;
-            if (std::any_of(keys.begin(), keys.end(), [&](const std::string& k) { return busy.count(k); })) continue;
-            started[i] = std::chrono::steady_clock::now();
-            pid_t pid;
-            try {
-                pid = spawn_run(s.points[i], s, opt, threads);
-            } catch (...) {
-                stop_all();
-                throw;
+    auto run_points = [&](const std::vector<size_t>& mine) {
+        std::map<std::string, std::pair<int, pid_t>> busy;  // key → (stage, owner)
+        std::map<pid_t, size_t> running;
+        std::vector<std::chrono::steady_clock::time_point> started(s.points.size());
+        size_t finished = 0;
+        std::vector<bool> launched(s.points.size(), false);
+        auto stop_all = [&] {
+            for (const auto& [pid, i] : running) ::kill(pid, SIGTERM);
+            for (const auto& [pid, i] : running) {
+                int st = 0;
+                ::waitpid(pid, &st, 0);
             }
-            for (int k = 0; k < kStageCount; ++k)
-                if (!cached(k, keys[size_t(k)])) busy[keys[size_t(k)]] = {k, pid};
-            running[pid] = i;
-            launched[i] = true;
+            running.clear();
+        };
+        while (finished < mine.size()) {
+            for (size_t i : mine) {
+                if (int(running.size()) >= parallel) break;
+                if (launched[i]) continue;
+                const auto& keys = s.points[i].keys;
+                if (std::any_of(keys.begin(), keys.end(), [&](const std::string& k) { return busy.count(k); })) continue;
+                started[i] = std::chrono::steady_clock::now();
+                pid_t pid;
+                try {
+                    pid = spawn_run(s.points[i], s, opt, threads);
+                } catch (...) {
+                    stop_all();
+                    throw;
+                }
+                for (int k = 0; k < kStageCount; ++k)
+                    if (!cached(k, keys[size_t(k)])) busy[keys[size_t(k)]] = {k, pid};
+                running[pid] = i;
+                launched[i] = true;
+            }
+            int status = 0;
+            const pid_t pid = ::waitpid(-1, &status, WNOHANG);
+            if (pid < 0 && errno != EINTR) {
+                stop_all();
+                throw InputError("study", "lost track of its runs: " + std::string(std::strerror(errno)));
+            }
+            if (pid <= 0) {
+                for (auto it = busy.begin(); it != busy.end();)
+                    it = cached(it->second.first, it->first) ? busy.erase(it) : std::next(it);
+                std::this_thread::sleep_for(std::chrono::milliseconds(100));
+                continue;
+            }
+            auto it = running.find(pid);
+            if (it == running.end()) continue;
+            Point& pt = s.points[it->second];
+            pt.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+            pt.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started[it->second]).count();
+            for (auto b = busy.begin(); b != busy.end();) b = b->second.second == pid ? busy.erase(b) : std::next(b);
+            ++finished;
+            if (pt.status == 0)
+                log::info("study", "[{}/{}] {} done in {:.1f} s", finished, mine.size(), pt.dir.filename().string(), pt.wall_s);
+            else
+                log::error("study", "[{}/{}] {} failed (exit {}); see {}", finished, mine.size(), pt.dir.filename().string(),
+                           pt.status, (pt.dir / "log.txt").string());
+            running.erase(it);
         }
-        int status = 0;
-        const pid_t pid = ::waitpid(-1, &status, WNOHANG);
-        if (pid < 0 && errno != EINTR) {
-            stop_all();
-            throw InputError("study", "lost track of its runs: " + std::string(std::strerror(errno)));
+    };
+    std::vector<size_t> all(s.points.size());
+    for (size_t i = 0; i < all.size(); ++i) all[i] = i;
+    if (!World::distributed()) {
+        run_points(all);
+    } else {
+        // Over MPI ranks, in two rounds split by index: first one point per distinct simulation
+        // (each simulation is computed once, on one rank), then every other point, which finds
+        // its simulation in the cache. The cache is on the file system the ranks share.
+        std::vector<size_t> leaders, rest;
+        std::set<std::string> seen;
+        for (size_t i : all) (seen.insert(s.points[i].keys[0]).second ? leaders : rest).push_back(i);
+        for (const auto* round : {&leaders, &rest}) {
+            std::vector<size_t> mine;
+            for (size_t j = World::rank(); j < round->size(); j += size_t(World::size())) mine.push_back((*round)[j]);
+            World::collectively("study (runs)", [&] { run_points(mine); });
         }
-        if (pid <= 0) {
-            for (auto it = busy.begin(); it != busy.end();)
-                it = cached(it->second.first, it->first) ? busy.erase(it) : std::next(it);
-            std::this_thread::sleep_for(std::chrono::milliseconds(100));
-            continue;
-        }
-        auto it = running.find(pid);
-        if (it == running.end()) continue;
-        Point& pt = s.points[it->second];
-        pt.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-        pt.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started[it->second]).count();
-        for (auto b = busy.begin(); b != busy.end();) b = b->second.second == pid ? busy.erase(b) : std::next(b);
-        ++finished;
-        if (pt.status == 0)
-            log::info("study", "[{}/{}] {} done in {:.1f} s", finished, s.points.size(), pt.dir.filename().string(), pt.wall_s);
-        else
-            log::error("study", "[{}/{}] {} failed (exit {}); see {}", finished, s.points.size(), pt.dir.filename().string(),
-                       pt.status, (pt.dir / "log.txt").string());
-        running.erase(it);
+        // Each point ran on one rank: the sums are its exit status (+1, 0 = not here) and time.
+        std::vector<int64_t> status(s.points.size(), 0);
+        std::vector<double> wall(s.points.size(), 0.0);
+        for (size_t i : all)
+            if (s.points[i].status >= 0) status[i] = s.points[i].status + 1, wall[i] = s.points[i].wall_s;
+        World::sum(status);
+        World::sum(wall);
+        for (size_t i : all) s.points[i].status = int(status[i]) - 1, s.points[i].wall_s = wall[i];
+        if (!lead) return int(std::count_if(s.points.begin(), s.points.end(), [](const Point& p) { return p.status != 0; }));
     }
 
     // results.csv

@@ -16,6 +16,7 @@ pkgs=(
   libglm-dev libeigen3-dev
   libtbb-dev               # threads
   libhdf5-dev              # cube and detection files
+  libopenmpi-dev openmpi-bin  # MPI ranks (apps/mpi_world): mpirun -np N photongate simulate/study
   libnanoflann-dev         # photon-map kd-tree
   libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev
   libssl-dev               # SHA-256 stage keys of photongate run (libcrypto)

@@ -20,7 +20,7 @@ add_library(photongate_sim STATIC
   scanner/beam.cpp scanner/pulse.cpp scanner/scan_pattern.cpp
   scene/crs.cpp scene/dem_loader.cpp scene/material.cpp scene/obj_loader.cpp scene/scene.cpp
   trace/embree_scene.cpp
-  cube_writer.cpp sim_config.cpp sim_stage.cpp)
+  cube_writer.cpp pulse_spool.cpp sim_config.cpp sim_stage.cpp)
 target_link_libraries(photongate_sim
   PUBLIC photongate_records photongate_core
   PRIVATE embree GDAL::GDAL TBB::tbb nanoflann::nanoflann)

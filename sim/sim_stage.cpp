@@ -15,6 +15,7 @@
 #include "sim/core/error.h"
 #include "sim/core/log.h"
 #include "sim/cube_writer.h"
+#include "sim/pulse_spool.h"
 #include "sim/scene/crs.h"
 #include "sim/trace/embree_scene.h"
 
@@ -397,27 +398,54 @@ std::vector<glm::dvec3> Simulator::pixel_los_rx() const {
     return los;
 }
 
-namespace {
+CubeSink::CubeSink(std::filesystem::path path) : path_(std::move(path)) {}
+CubeSink::~CubeSink() = default;
 
-// The cube file as a sink.
-class CubeSink final : public PulseSink {
-public:
-    explicit CubeSink(std::filesystem::path path) : path_(std::move(path)) {}
-    void begin(const CubeHeader& h, const std::vector<glm::dvec3>& los_rx, size_t) override {
-        writer_.emplace(path_, h, los_rx);
-    }
-    void consume(size_t, const PulseOutput& o) override {
+void CubeSink::begin(const CubeHeader& h, const std::vector<glm::dvec3>& los_rx, size_t) {
+    writer_ = std::make_unique<CubeWriter>(path_, h, los_rx);
+}
+
+void CubeSink::consume(size_t, const PulseOutput& o) { writer_->write_pulse(o.record, o.spans, o.background_rate_hz); }
+
+void CubeSink::finish() { writer_->finish(); }
+
+uint64_t CubeSink::append_spool(const std::filesystem::path& spool) {
+    PG_CHECK(writer_ != nullptr);
+    SpoolReader in(spool);
+    PulseOutput o;
+    uint64_t n = 0;
+    while (in.next(o)) {
+        if (o.record.index != writer_->pulses_written())
+            throw InputError(spool.string(), fmt::format("holds pulse {} where the cube continues at pulse {}",
+                                                         o.record.index, writer_->pulses_written()));
         writer_->write_pulse(o.record, o.spans, o.background_rate_hz);
+        ++n;
     }
-    void finish() override { writer_->finish(); }
-    uint64_t values() const { return writer_ ? writer_->values_written() : 0; }
+    return n;
+}
 
-private:
-    std::filesystem::path path_;
-    std::optional<CubeWriter> writer_;
-};
+uint64_t CubeSink::pulses() const { return writer_ ? writer_->pulses_written() : 0; }
+uint64_t CubeSink::values() const { return writer_ ? writer_->values_written() : 0; }
 
-}  // namespace
+PulseRange PulseRange::share(uint64_t total, int rank, int ranks) {
+    PG_CHECK(ranks > 0 && rank >= 0 && rank < ranks);
+    const uint64_t base = total / uint64_t(ranks), extra = total % uint64_t(ranks), r = uint64_t(rank);
+    return {r * base + std::min(r, extra), base + (r < extra)};
+}
+
+void SimulateStats::merge(const SimulateStats& o) {
+    pulses += o.pulses, values += o.values, spans += o.spans;
+    triangles = std::max(triangles, o.triangles);
+    forward.merge(o.forward);
+    capture.merge(o.capture);
+    total_counts += o.total_counts;
+    wall_s = std::max(wall_s, o.wall_s), setup_s = std::max(setup_s, o.setup_s);
+    shoot_s += o.shoot_s, build_s += o.build_s, write_s += o.write_s;
+    photon_passes += o.photon_passes;
+    indirect_skipped += o.indirect_skipped;
+    indirect_skipped_bound_max = std::max(indirect_skipped_bound_max, o.indirect_skipped_bound_max);
+    indirect_skipped_bound_sum += o.indirect_skipped_bound_sum;
+}
 
 SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved, const SimulateOptions& opt,
                            Progress& progress) {
@@ -428,7 +456,7 @@ SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved, co
 }
 
 SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved, int threads_opt, Progress& progress,
-                            PulseSink& sink) {
+                            PulseSink& sink, PulseRange range) {
     const auto t_start = clock_type::now();
     const int threads = threads_opt > 0 ? threads_opt : int(tbb::info::default_concurrency());
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
@@ -451,9 +479,11 @@ SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved, i
         uint32_t task;
         double t_s;
     };
-    const uint64_t total = cfg.total_pulses();
+    const uint64_t run_pulses = cfg.total_pulses();
+    const uint64_t first = std::min(range.first, run_pulses);
+    const uint64_t total = first + std::min(range.count, run_pulses - first);  // one past the last pulse
     uint32_t task = 0;
-    uint64_t in_task = 0, next = 0;
+    uint64_t in_task = first, next = first;  // in_task: pulses before `next` not yet assigned a task
 
     struct Slot {
         std::vector<PulseWorkspacePtr> ws;
@@ -489,7 +519,7 @@ SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved, i
                 }
                 s->jobs.clear();
                 while (next < total && s->jobs.size() < group) {
-                    while (in_task >= cfg.tasks[task].pulses) ++task, in_task = 0;
+                    while (in_task >= cfg.tasks[task].pulses) in_task -= cfg.tasks[task].pulses, ++task;
                     s->jobs.push_back({next, task, cfg.tasks[task].start_s + double(in_task) / cfg.instrument.source.prf_hz});
                     ++next, ++in_task;
                 }

@@ -18,6 +18,8 @@
 
 namespace photongate::sim {
 
+class CubeWriter;
+
 struct SimulateStats {
     uint64_t pulses = 0, triangles = 0, values = 0, spans = 0;
     ForwardStats forward;
@@ -31,6 +33,9 @@ struct SimulateStats {
     // (the error left): largest and sum.
     uint64_t indirect_skipped = 0;
     double indirect_skipped_bound_max = 0, indirect_skipped_bound_sum = 0;
+    // Adds another share's counts and thread-seconds (an MPI rank's); wall and setup times
+    // are the longest.
+    void merge(const SimulateStats& o);
 };
 
 // One pulse's output.
@@ -75,6 +80,14 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
+// Which pulses of the run to simulate: [first, first + count), indices over all tasks.
+struct PulseRange {
+    uint64_t first = 0;
+    uint64_t count = UINT64_MAX;  // to the end of the run
+    // Share `rank` of `ranks` contiguous shares, sizes differing by at most one pulse.
+    static PulseRange share(uint64_t total, int rank, int ranks);
+};
+
 struct SimulateOptions {
     std::filesystem::path output;
     int threads = 0;  // 0 = all cores
@@ -93,9 +106,32 @@ public:
     virtual void finish() = 0;
 };
 
-// Runs every pulse of every task into `sink` (threads 0 = all cores).
+// Runs the pulses of `range` (default: every pulse of every task) into `sink` (threads 0 =
+// all cores). A pulse's output depends only on the seed and its index, so any split of the run
+// into ranges gives the same pulses.
 SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved_config_json, int threads,
-                            Progress& progress, PulseSink& sink);
+                            Progress& progress, PulseSink& sink, PulseRange range = {});
+
+// The cube file as a sink: written as PATH.partial, renamed to PATH by finish(). Between the
+// last simulated pulse and finish(), append_spool() adds the pulses of spool files (in pulse
+// order, each continuing where the cube stops): the cube is then the same bytes as one written
+// straight through, which is how MPI ranks' shares are merged.
+class CubeSink final : public PulseSink {
+public:
+    explicit CubeSink(std::filesystem::path path);
+    ~CubeSink() override;
+    void begin(const CubeHeader& header, const std::vector<glm::dvec3>& los_rx, size_t slots) override;
+    void consume(size_t slot, const PulseOutput& out) override;
+    void finish() override;
+    // Appends every pulse of a spool file (pulse_spool.h); returns how many.
+    uint64_t append_spool(const std::filesystem::path& spool);
+    uint64_t pulses() const;
+    uint64_t values() const;
+
+private:
+    std::filesystem::path path_;
+    std::unique_ptr<CubeWriter> writer_;
+};
 
 // Runs every pulse of every task and writes the cube. Throws on any error; the output then
 // does not exist (no partial file is left behind).

@@ -59,6 +59,12 @@ photongate_test(integration_budget_tests
   LIBS nlohmann_json::nlohmann_json LABELS integration)
 target_compile_definitions(integration_budget_tests PRIVATE PHOTONGATE_SHARED_DATA="${_pg_shared_data}")
 
+# photongate under mpirun (2 and 3 ranks, oversubscribed on small machines).
+photongate_test(integration_mpi_tests
+  SOURCES integration/mpi_test.cpp
+  LIBS nlohmann_json::nlohmann_json LABELS integration)
+target_compile_definitions(integration_mpi_tests PRIVATE PHOTONGATE_MPIEXEC="${MPIEXEC_EXECUTABLE}")
+
 if(PHOTONGATE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
