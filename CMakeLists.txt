@@ -41,6 +41,8 @@ find_package(nanoflann REQUIRED)
 find_package(fmt REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(HDF5 REQUIRED COMPONENTS C)
+# zlib: the cube writer deflates chunks itself, in parallel (sim/core/h5.h compress_chunk).
+find_package(ZLIB REQUIRED)
 # Open MPI, C API only (apps/mpi_world.cpp): ranks split simulate's pulses and study's points.
 find_package(MPI REQUIRED COMPONENTS C)
 list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)

@@ -15,7 +15,7 @@ pkgs=(
   libgeographiclib-dev     # geodesy (sim/core/geodesy)
   libglm-dev libeigen3-dev
   libtbb-dev               # threads
-  libhdf5-dev              # cube and detection files
+  libhdf5-dev zlib1g-dev   # cube and detection files (the cube writer deflates chunks itself)
   libopenmpi-dev openmpi-bin  # MPI ranks (apps/mpi_world): mpirun -np N photongate simulate/study
   libnanoflann-dev         # photon-map kd-tree
   libcli11-dev nlohmann-json3-dev libspdlog-dev libfmt-dev

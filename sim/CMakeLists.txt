@@ -4,7 +4,7 @@ add_library(photongate_core STATIC
 target_include_directories(photongate_core PUBLIC ${PHOTONGATE_INCLUDE_ROOT})
 target_link_libraries(photongate_core
   PUBLIC glm::glm fmt::fmt nlohmann_json::nlohmann_json
-  PRIVATE photongate::geographiclib spdlog::spdlog HDF5::HDF5)
+  PRIVATE photongate::geographiclib spdlog::spdlog HDF5::HDF5 ZLIB::ZLIB)
 
 # The records other stages may read: the per-pulse table, cube schema and reader.
 add_library(photongate_records STATIC sim_records.cpp)

@@ -1,21 +1,128 @@
 #include "sim/cube_writer.h"
 
 #include <fmt/format.h>
+#include <oneapi/tbb/task_group.h>
+
+#include <atomic>
+#include <deque>
+#include <exception>
+#include <thread>
 
 #include "sim/core/error.h"
 #include "sim/core/h5.h"
 
 namespace photongate::sim {
+namespace {
+
+// One chunk of a column on its way to the file: filled by the writer, compressed by whichever
+// thread claims it first (a worker, or the writer itself when it needs the chunk written),
+// written by the writer in chunk order.
+struct ChunkJob {
+    std::vector<uint8_t> raw, compressed;
+    size_t value_size = 0;
+    uint64_t index = 0, rows_after = 0;
+    std::atomic<int> state{0};  // 0 waiting, 1 compressing, 2 done
+    std::exception_ptr error;
+
+    void run_if_unclaimed() {
+        int expected = 0;
+        if (!state.compare_exchange_strong(expected, 1)) return;
+        try {
+            compressed = h5::compress_chunk(raw.data(), raw.size(), value_size);
+        } catch (...) {
+            error = std::current_exception();
+        }
+        raw = {};
+        state.store(2, std::memory_order_release);
+    }
+};
+
+// A 1-D column of the cube written chunk by chunk with direct chunk writes, its chunks
+// compressed in parallel on the TBB workers. The bytes are what HDF5's own filters would
+// write, and the same whatever thread compressed a chunk.
+template <class T>
+class ChunkedColumn {
+public:
+    ChunkedColumn() = default;
+    ChunkedColumn(h5::AppendableDataset ds, tbb::task_group* tasks) : ds_(std::move(ds)), tasks_(tasks) {}
+
+    template <class Range>
+    void append(const Range& values) {
+        pending_.insert(pending_.end(), values.begin(), values.end());
+        const size_t c = ds_.chunk_rows();
+        size_t taken = 0;
+        while (pending_.size() - taken >= c) {
+            submit(pending_.data() + taken, c);
+            taken += c;
+        }
+        if (taken) pending_.erase(pending_.begin(), pending_.begin() + ptrdiff_t(taken));
+        write_ready(false);
+    }
+    void push_back(T v) { append(std::span<const T>(&v, 1)); }
+
+    // Submits the last, partial chunk and writes everything.
+    void finish() {
+        if (!pending_.empty()) submit(pending_.data(), pending_.size());
+        pending_.clear();
+        write_ready(true);
+    }
+
+    uint64_t rows() const { return rows_; }
+
+private:
+    void submit(const T* data, size_t n) {
+        // Shared with the task: it may run after the writer has compressed and written the
+        // chunk itself, and then finds it claimed.
+        auto job = std::make_shared<ChunkJob>();
+        const size_t c = ds_.chunk_rows();
+        job->raw.assign(c * sizeof(T), 0);  // a short last chunk is zero-padded, as HDF5 pads it
+        std::memcpy(job->raw.data(), data, n * sizeof(T));
+        job->value_size = sizeof(T);
+        job->index = next_index_++;
+        rows_ += n;
+        job->rows_after = rows_;
+        jobs_.push_back(job);
+        tasks_->run([job] { job->run_if_unclaimed(); });
+    }
+
+    // Writes the front chunks (compressing one here if no worker has claimed it) until at most
+    // kInFlight are left, or none with `all`. Which chunks are written at which pulse depends
+    // only on the data, never on which thread was quicker, so the file's bytes (the order of
+    // its HDF5 calls) are the same for any thread count and any machine.
+    void write_ready(bool all) {
+        while (!jobs_.empty() && (all || jobs_.size() > kInFlight)) {
+            ChunkJob& j = *jobs_.front();
+            j.run_if_unclaimed();
+            // A worker is compressing it: compress a later chunk meanwhile rather than idle.
+            for (size_t k = 1; j.state.load(std::memory_order_acquire) != 2;) {
+                if (k < jobs_.size()) jobs_[k++]->run_if_unclaimed();
+                else std::this_thread::yield();
+            }
+            if (j.error) std::rethrow_exception(j.error);
+            ds_.write_compressed_chunk(j.index, j.compressed, j.rows_after);
+            jobs_.pop_front();
+        }
+    }
+
+    static constexpr size_t kInFlight = 16;  // chunks per column being compressed (values: 4 MiB)
+
+    h5::AppendableDataset ds_;
+    tbb::task_group* tasks_ = nullptr;
+    std::vector<T> pending_;
+    std::deque<std::shared_ptr<ChunkJob>> jobs_;
+    uint64_t next_index_ = 0, rows_ = 0;
+};
+
+}  // namespace
 
 struct CubeWriter::Impl {
+    tbb::task_group tasks;  // first member: destroyed last, after every column is done with it
     h5::File file;
-    h5::AppendableDataset span_pulse, span_row, span_col, span_first, span_len, span_off, values;
+    ChunkedColumn<uint32_t> span_pulse, span_row, span_col, span_first, span_len;
+    ChunkedColumn<uint64_t> span_off;
+    ChunkedColumn<float> values;
     PulseTableWriter pulses;
-    // Buffered rows, flushed every few thousand pulses or million values.
-    std::vector<uint32_t> b_pulse, b_row, b_col, b_first, b_len;
-    std::vector<uint64_t> b_off;
-    std::vector<float> b_values;
-    size_t buffered_pulses = 0;
+    ~Impl() { tasks.wait(); }  // no worker may still hold a chunk of a column being destroyed
 };
 
 CubeWriter::CubeWriter(const std::filesystem::path& path, const CubeHeader& h, const std::vector<glm::dvec3>& los_rx)
@@ -37,13 +144,14 @@ CubeWriter::CubeWriter(const std::filesystem::path& path, const CubeHeader& h, c
     fp.write<double>("los_rx", los, {h.rows, h.cols, 3});
 
     h5::Location c = f.create_group("cube");
-    impl_->span_pulse = c.create_appendable<uint32_t>("span_pulse", {}, 16384);
-    impl_->span_row = c.create_appendable<uint32_t>("span_row", {}, 16384);
-    impl_->span_col = c.create_appendable<uint32_t>("span_col", {}, 16384);
-    impl_->span_first = c.create_appendable<uint32_t>("span_first_bin", {}, 16384);
-    impl_->span_len = c.create_appendable<uint32_t>("span_length", {}, 16384);
-    impl_->span_off = c.create_appendable<uint64_t>("span_offset", {}, 16384);
-    impl_->values = c.create_appendable<float>("values", {}, 65536);
+    tbb::task_group* t = &impl_->tasks;
+    impl_->span_pulse = {c.create_appendable<uint32_t>("span_pulse", {}, 16384), t};
+    impl_->span_row = {c.create_appendable<uint32_t>("span_row", {}, 16384), t};
+    impl_->span_col = {c.create_appendable<uint32_t>("span_col", {}, 16384), t};
+    impl_->span_first = {c.create_appendable<uint32_t>("span_first_bin", {}, 16384), t};
+    impl_->span_len = {c.create_appendable<uint32_t>("span_length", {}, 16384), t};
+    impl_->span_off = {c.create_appendable<uint64_t>("span_offset", {}, 16384), t};
+    impl_->values = {c.create_appendable<float>("values", {}, 65536), t};
     impl_->pulses = PulseTableWriter(f.create_group("pulses"), h.rows, h.cols);
 }
 
@@ -62,40 +170,29 @@ void CubeWriter::write_pulse(PulseRecord r, const SpanBuffer& s, std::span<const
     r.span_count = n;
     r.total_counts = s.total_counts;
     for (size_t i = 0; i < n; ++i) {
-        m.b_pulse.push_back(uint32_t(r.index));
-        m.b_off.push_back(values_);
+        m.span_pulse.push_back(uint32_t(r.index));
+        m.span_off.push_back(values_);
         values_ += s.length[i];
     }
-    m.b_row.insert(m.b_row.end(), s.row.begin(), s.row.end());
-    m.b_col.insert(m.b_col.end(), s.col.begin(), s.col.end());
-    m.b_first.insert(m.b_first.end(), s.first_bin.begin(), s.first_bin.end());
-    m.b_len.insert(m.b_len.end(), s.length.begin(), s.length.end());
-    m.b_values.insert(m.b_values.end(), s.values.begin(), s.values.end());
+    m.span_row.append(s.row), m.span_col.append(s.col);
+    m.span_first.append(s.first_bin), m.span_len.append(s.length);
+    m.values.append(s.values);
     m.pulses.append(r, background);
     spans_ += n;
     ++pulses_;
-    if (++m.buffered_pulses >= 4096 || m.b_values.size() > (1u << 20) || m.pulses.buffered() > (1u << 16))
-        flush_buffers();
-}
-
-void CubeWriter::flush_buffers() {
-    Impl& m = *impl_;
-    auto put = [](h5::AppendableDataset& d, auto& v) {
-        d.append(std::span<const typename std::decay_t<decltype(v)>::value_type>(v));
-        v.clear();
-    };
-    put(m.span_pulse, m.b_pulse), put(m.span_row, m.b_row), put(m.span_col, m.b_col);
-    put(m.span_first, m.b_first), put(m.span_len, m.b_len), put(m.span_off, m.b_off);
-    put(m.values, m.b_values);
-    m.pulses.flush();
-    m.buffered_pulses = 0;
+    if (m.pulses.buffered() > (1u << 16)) m.pulses.flush();
 }
 
 void CubeWriter::finish() {
-    flush_buffers();
-    impl_->file.write_attr("n_pulses", int64_t(pulses_));
-    impl_->file.write_attr("complete", int64_t(1));
-    impl_->file.flush();
+    Impl& m = *impl_;
+    m.span_pulse.finish(), m.span_row.finish(), m.span_col.finish(), m.span_first.finish(), m.span_len.finish();
+    m.span_off.finish();
+    m.values.finish();
+    m.pulses.flush();
+    m.tasks.wait();
+    m.file.write_attr("n_pulses", int64_t(pulses_));
+    m.file.write_attr("complete", int64_t(1));
+    m.file.flush();
     impl_.reset();  // closes every handle, then the file
     std::error_code ec;
     std::filesystem::rename(partial_path_, final_path_, ec);

@@ -27,7 +27,6 @@ public:
     uint64_t values_written() const { return values_; }
 
 private:
-    void flush_buffers();
     struct Impl;
     std::unique_ptr<Impl> impl_;
     std::filesystem::path final_path_, partial_path_;

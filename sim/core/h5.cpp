@@ -1,5 +1,7 @@
 #include "sim/core/h5.h"
 
+#include <zlib.h>
+
 #include <fmt/format.h>
 #include <hdf5.h>
 
@@ -290,9 +292,40 @@ AppendableDataset Location::create_appendable_raw(const std::string& name, Type 
     a.type_ = type;
     a.row_dims_ = row_dims;
     a.row_size_ = row_size;
+    a.chunk_rows_ = chunk[0];
     a.name_ = name;
     a.file_ = file_;
     return a;
+}
+
+std::vector<uint8_t> compress_chunk(const void* data, size_t bytes, size_t value_size) {
+    // H5Z shuffle: byte j of every value together, then byte j + 1; a tail shorter than one
+    // value stays in place at the end.
+    const auto* in = static_cast<const uint8_t*>(data);
+    std::vector<uint8_t> shuffled(bytes);
+    const size_t n = value_size > 1 ? bytes / value_size : 0;
+    for (size_t j = 0; j < value_size && n; ++j)
+        for (size_t i = 0; i < n; ++i) shuffled[j * n + i] = in[i * value_size + j];
+    std::copy(in + n * value_size, in + bytes, shuffled.begin() + ptrdiff_t(n * value_size));
+    if (value_size <= 1) std::copy(in, in + bytes, shuffled.begin());
+    uLongf size = compressBound(uLong(bytes));
+    std::vector<uint8_t> out(size);
+    // H5Z deflate: compress2 at the dataset's level.
+    if (compress2(out.data(), &size, shuffled.data(), uLong(bytes), 4) != Z_OK)
+        throw Error("internal error: deflate of a chunk failed");
+    out.resize(size);
+    return out;
+}
+
+void AppendableDataset::write_compressed_chunk(uint64_t index, std::span<const uint8_t> bytes, uint64_t rows_after) {
+    if (!row_dims_.empty()) throw Error("internal error: compressed chunks are written to 1-D datasets only");
+    std::vector<hsize_t> newdims{rows_after};
+    if (rows_after > rows_ && H5Dset_extent(ds_.id(), newdims.data()) < 0)
+        fail_write(*file_, "H5Dset_extent", "dataset " + name_);
+    rows_ = std::max(rows_, rows_after);
+    const hsize_t offset[1] = {index * chunk_rows_};
+    if (H5Dwrite_chunk(ds_.id(), H5P_DEFAULT, 0, offset, bytes.size(), bytes.data()) < 0)
+        fail_write(*file_, "H5Dwrite_chunk", "dataset " + name_);
 }
 
 void AppendableDataset::append_raw(const void* data, size_t n_values, Type type) {

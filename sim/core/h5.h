@@ -49,6 +49,13 @@ public:
     template <class T>
     void append(std::span<const T> values) { append_raw(values.data(), values.size(), type_of<T>()); }
     uint64_t rows() const { return rows_; }
+    uint64_t chunk_rows() const { return chunk_rows_; }
+    // Writes chunk `index` (rows [index·chunk_rows, (index + 1)·chunk_rows)) as bytes that
+    // compress_chunk() made from the whole chunk, zero-padded past the last row, and grows the
+    // dataset to `rows_after` rows. Chunks are compressed anywhere (in parallel) and written
+    // here, serially, in index order; reading them back is plain HDF5 (the filters are the
+    // dataset's own).
+    void write_compressed_chunk(uint64_t index, std::span<const uint8_t> bytes, uint64_t rows_after);
 
 private:
     friend class Location;
@@ -56,12 +63,17 @@ private:
     Handle ds_;
     Type type_ = Type::kF32;
     std::vector<uint64_t> row_dims_;  // dims after the first
-    uint64_t row_size_ = 1, rows_ = 0;
+    uint64_t row_size_ = 1, rows_ = 0, chunk_rows_ = 1;
     std::string name_;
     std::shared_ptr<const std::string> file_;
 };
 
 class Location;
+
+// The filters of every chunked dataset written here (byte shuffle by value size, then deflate
+// level 4), applied to `bytes` bytes of values of `value_size` bytes. Pure and thread-safe: no
+// HDF5 call, so chunks can be compressed on worker threads.
+std::vector<uint8_t> compress_chunk(const void* data, size_t bytes, size_t value_size);
 
 // Reads row ranges of one dataset, keeping it open between reads so HDF5's chunk cache holds the
 // decompressed chunks: reading pulse after pulse through Location::read_rows reopens the dataset
