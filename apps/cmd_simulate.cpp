@@ -1,5 +1,7 @@
 #include <fmt/format.h>
 
+#include <oneapi/tbb/global_control.h>
+
 #include <chrono>
 #include <cstring>
 #include <thread>
@@ -11,6 +13,7 @@
 #include "sim/core/error.h"
 #include "sim/core/log.h"
 #include "sim/core/progress.h"
+#include "sim/cube_writer.h"
 #include "sim/pulse_spool.h"
 #include "sim/sim_stage.h"
 
@@ -59,62 +62,73 @@ struct SimulateArgs {
     std::optional<int64_t> photons;
 };
 
-// A CubeSink whose finish() waits: under MPI, rank 0 appends the other ranks' spools first.
-class DeferredCube final : public sim::PulseSink {
-public:
-    explicit DeferredCube(sim::CubeSink& cube) : cube_(cube) {}
-    void begin(const sim::CubeHeader& h, const std::vector<glm::dvec3>& los, size_t slots) override {
-        cube_.begin(h, los, slots);
-    }
-    void consume(size_t slot, const sim::PulseOutput& o) override { cube_.consume(slot, o); }
-    void finish() override {}
+std::filesystem::path part_path(const std::string& output, int rank, int ranks, const char* what) {
+    return fmt::format("{}.rank{}of{}.{}", output, rank, ranks, what);
+}
 
-private:
-    sim::CubeSink& cube_;
-};
-
-std::filesystem::path spool_path(const std::string& output, int rank, int ranks) {
-    return fmt::format("{}.rank{}of{}.spool", output, rank, ranks);
+double seconds_since(std::chrono::steady_clock::time_point t0) {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
 // `mpirun -np N photongate simulate`: rank r simulates share r of the pulses (contiguous, by
-// index); rank 0 writes its share straight into the cube and the others into spool files next
-// to it (the output's directory must be shared by the ranks, as on any cluster file system),
-// then rank 0 appends the spools in rank order. The cube is the bytes a one-rank run writes.
+// index) into a spool file next to the output (the directory must be shared by the ranks, as
+// on any cluster file system); once every rank knows where its spans and values start in the
+// cube, each compresses the cube chunks that lie inside its share; rank 0 then writes the cube
+// from the spools, taking those chunks instead of compressing them again (only the chunks
+// across share edges are compressed there). The cube is the bytes a one-process run writes.
 sim::SimulateStats simulate_distributed(const LoadedScene& s, const SimulateArgs& a, const GlobalOptions& g) {
     using mpi::World;
+    const auto t_start = std::chrono::steady_clock::now();
     const int rank = World::rank(), ranks = World::size();
     const sim::SimConfig& cfg = s.config;
     const sim::PulseRange share = sim::PulseRange::share(cfg.total_pulses(), rank, ranks);
     const int threads = g.threads > 0 ? int(g.threads) : std::max(1, int(std::thread::hardware_concurrency()) / World::local_size());
-    std::unique_ptr<sim::CubeSink> cube;
+    const std::filesystem::path spool = part_path(a.output, rank, ranks, "spool");
+    const std::filesystem::path chunks = part_path(a.output, rank, ranks, "chunks");
+    // Every rank's scratch goes when the command ends, after rank 0 has merged (or failed).
+    struct Scratch {
+        std::filesystem::path spool, chunks;
+        ~Scratch() {
+            std::error_code ec;
+            std::filesystem::remove(spool, ec), std::filesystem::remove(chunks, ec);
+        }
+    } scratch{spool, chunks};
+    std::optional<sim::SpoolSink> sink;
     sim::SimulateStats st;
     World::collectively("simulate", [&] {
         Progress progress("simulate", "pulses", share.count, !g.quiet && rank == 0);
-        if (rank == 0) {
-            cube = std::make_unique<sim::CubeSink>(a.output);
-            DeferredCube sink(*cube);
-            st = sim::simulate_into(cfg, s.doc.dump(), threads, progress, sink, share);
-        } else {
-            sim::SpoolSink sink(spool_path(a.output, rank, ranks));
-            st = sim::simulate_into(cfg, s.doc.dump(), threads, progress, sink, share);
-        }
+        sink.emplace(spool);
+        st = sim::simulate_into(cfg, s.doc.dump(), threads, progress, *sink, share);
         progress.finish();
+    });
+    // Where each rank's rows start in the cube: after every earlier rank's spans and values.
+    std::vector<int64_t> counts(size_t(2 * ranks), 0);
+    counts[size_t(2 * rank)] = int64_t(sink->spans()), counts[size_t(2 * rank + 1)] = int64_t(sink->values());
+    World::sum(counts);
+    uint64_t spans_before = 0, values_before = 0;
+    for (int r = 0; r < rank; ++r) spans_before += uint64_t(counts[size_t(2 * r)]), values_before += uint64_t(counts[size_t(2 * r + 1)]);
+    World::collectively("simulate (compress)", [&] {
+        const auto t0 = std::chrono::steady_clock::now();
+        tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
+        sim::compress_spool_chunks(spool, sink->header(), spans_before, values_before, chunks);
+        st.write_s += seconds_since(t0);
     });
     World::collectively("simulate (merge)", [&] {
         if (rank != 0) return;
         const auto t0 = std::chrono::steady_clock::now();
-        for (int r = 1; r < ranks; ++r) {
-            const std::filesystem::path part = spool_path(a.output, r, ranks);
-            cube->append_spool(part);
-            std::filesystem::remove(part);
-        }
-        cube->finish();
-        const double merge_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        log::info("simulate", "merged {} ranks' pulses into the cube in {:.2f} s", ranks, merge_s);
+        sim::PrecompressedChunks pre;
+        for (int r = 0; r < ranks; ++r) pre.add_file(part_path(a.output, r, ranks, "chunks"));
+        sim::CubeSink cube(a.output, &pre);
+        cube.begin(sink->header(), sink->los_rx(), 1);
+        for (int r = 0; r < ranks; ++r) cube.append_spool(part_path(a.output, r, ranks, "spool"));
+        cube.finish();
+        const double merge_s = seconds_since(t0);
+        log::info("simulate", "merged {} ranks' shares into the cube in {:.2f} s ({} chunks compressed by the ranks, {} "
+                  "across their edges here)", ranks, merge_s, cube.writer()->chunks_reused(), cube.writer()->chunks_compressed());
         st.write_s += merge_s;
+        st.values = cube.values();
+        st.wall_s = seconds_since(t_start);  // the run's, to the merged cube
     });
-    st.values = rank == 0 ? cube->values() : 0;
     // Every rank's figures to rank 0, which logs the run's.
     static_assert(std::is_trivially_copyable_v<sim::SimulateStats>);
     const std::vector<std::string> all = World::gather(std::string(reinterpret_cast<const char*>(&st), sizeof st));

@@ -5,7 +5,9 @@
 #define MPICH_SKIP_MPICXX 1
 #include <mpi.h>
 
+#include <chrono>
 #include <cstdlib>
+#include <thread>
 #include <cstring>
 #include <exception>
 
@@ -63,8 +65,13 @@ void World::barrier() {
 
 bool World::all_ok(bool ok) {
     if (!g_active) return ok;
-    int mine = ok ? 1 : 0, all = 0;
-    MPI_Allreduce(&mine, &all, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD);
+    // Non-blocking, polled with short sleeps: a rank that has finished its part (while rank 0
+    // merges, say) leaves its core to the ranks still working instead of spinning in MPI.
+    int mine = ok ? 1 : 0, all = 0, done = 0;
+    MPI_Request request;
+    MPI_Iallreduce(&mine, &all, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD, &request);
+    for (MPI_Test(&request, &done, MPI_STATUS_IGNORE); !done; MPI_Test(&request, &done, MPI_STATUS_IGNORE))
+        std::this_thread::sleep_for(std::chrono::milliseconds(1));
     return all == 1;
 }
 

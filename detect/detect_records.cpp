@@ -87,7 +87,7 @@ void DetectionsWriter::write_pulse(sim::PulseRecord r, std::span<const Detection
     m.pulses.append(r, background);
     detections_ += det.size();
     ++pulses_;
-    if (++m.buffered_pulses >= 4096 || m.b_time.size() > (1u << 20) || m.pulses.buffered() > (1u << 16)) flush();
+    if (++m.buffered_pulses >= 4096 || m.b_time.size() > (1u << 20)) flush();
 }
 
 void DetectionsWriter::flush() {
@@ -98,7 +98,6 @@ void DetectionsWriter::flush() {
     };
     put(m.pulse, m.b_pulse), put(m.row, m.b_row), put(m.col, m.b_col), put(m.time, m.b_time);
     put(m.amplitude, m.b_amp), put(m.ret_num, m.b_num), put(m.ret_count, m.b_count), put(m.label, m.b_label);
-    m.pulses.flush();
     m.buffered_pulses = 0;
 }
 
@@ -143,6 +142,7 @@ void DetectionsWriter::write_calibration(const RangeCalibration& c) { detect::wr
 
 void DetectionsWriter::finish() {
     flush();
+    impl_->pulses.finish();
     auto& f = impl_->file;
     f.write_attr("n_pulses", int64_t(pulses_));
     f.write_attr("n_detections", int64_t(detections_));

@@ -7,8 +7,8 @@ target_link_libraries(photongate_core
   PRIVATE photongate::geographiclib spdlog::spdlog HDF5::HDF5 ZLIB::ZLIB)
 
 # The records other stages may read: the per-pulse table, cube schema and reader.
-add_library(photongate_records STATIC sim_records.cpp)
-target_link_libraries(photongate_records PUBLIC photongate_core PRIVATE HDF5::HDF5)
+add_library(photongate_records STATIC sim_records.cpp chunked_column.cpp)
+target_link_libraries(photongate_records PUBLIC photongate_core TBB::tbb PRIVATE HDF5::HDF5)
 
 # sim: scene, tracing, photon mapping, capture, platform, cube writer.
 add_library(photongate_sim STATIC

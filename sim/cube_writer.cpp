@@ -2,130 +2,120 @@
 
 #include <fmt/format.h>
 #include <oneapi/tbb/task_group.h>
+#include <unistd.h>
 
 #include <atomic>
+#include <cstring>
 #include <deque>
 #include <exception>
+#include <functional>
 #include <thread>
 
 #include "sim/core/error.h"
+#include "sim/chunked_column.h"
 #include "sim/core/h5.h"
+#include "sim/pulse_spool.h"
 
 namespace photongate::sim {
 namespace {
 
-// One chunk of a column on its way to the file: filled by the writer, compressed by whichever
-// thread claims it first (a worker, or the writer itself when it needs the chunk written),
-// written by the writer in chunk order.
-struct ChunkJob {
-    std::vector<uint8_t> raw, compressed;
-    size_t value_size = 0;
-    uint64_t index = 0, rows_after = 0;
-    std::atomic<int> state{0};  // 0 waiting, 1 compressing, 2 done
-    std::exception_ptr error;
+// The cube's chunked columns, in this order (the column ids of PrecompressedChunks), with
+// their chunk sizes in rows.
+enum Column { kSpanPulse, kSpanRow, kSpanCol, kSpanFirstBin, kSpanLength, kSpanOffset, kValues, kColumns };
+constexpr const char* kColumnNames[kColumns] = {"span_pulse",  "span_row",    "span_col", "span_first_bin",
+                                                "span_length", "span_offset", "values"};
+constexpr uint64_t kSpanChunkRows = 16384, kValueChunkRows = 65536;
 
-    void run_if_unclaimed() {
-        int expected = 0;
-        if (!state.compare_exchange_strong(expected, 1)) return;
-        try {
-            compressed = h5::compress_chunk(raw.data(), raw.size(), value_size);
-        } catch (...) {
-            error = std::current_exception();
-        }
-        raw = {};
-        state.store(2, std::memory_order_release);
+// The span and value columns of a cube, filled pulse by pulse exactly as the cube holds them.
+struct CubeColumns {
+    ChunkedColumn<uint32_t> pulse, row, col, first_bin, length;
+    ChunkedColumn<uint64_t> offset;
+    ChunkedColumn<float> values;
+    uint64_t next_value;  // the cube's value offset of the next span
+
+    // out(column) gives each column's output; first rows are the spans and values before.
+    CubeColumns(const std::function<ChunkOutput(int)>& out, uint64_t spans_before, uint64_t values_before,
+                bool whole_chunks_only, const PrecompressedChunks* pre, tbb::task_group* t)
+        : pulse(opt(kSpanPulse, spans_before, whole_chunks_only, pre), out(kSpanPulse), t),
+          row(opt(kSpanRow, spans_before, whole_chunks_only, pre), out(kSpanRow), t),
+          col(opt(kSpanCol, spans_before, whole_chunks_only, pre), out(kSpanCol), t),
+          first_bin(opt(kSpanFirstBin, spans_before, whole_chunks_only, pre), out(kSpanFirstBin), t),
+          length(opt(kSpanLength, spans_before, whole_chunks_only, pre), out(kSpanLength), t),
+          offset(opt(kSpanOffset, spans_before, whole_chunks_only, pre), out(kSpanOffset), t),
+          values(opt(kValues, values_before, whole_chunks_only, pre), out(kValues), t),
+          next_value(values_before) {}
+
+    static ChunkedColumnOptions opt(int column, uint64_t first_row, bool whole, const PrecompressedChunks* pre) {
+        return {column, column == kValues ? kValueChunkRows : kSpanChunkRows, 1, first_row, whole, pre};
     }
-};
 
-// A 1-D column of the cube written chunk by chunk with direct chunk writes, its chunks
-// compressed in parallel on the TBB workers. The bytes are what HDF5's own filters would
-// write, and the same whatever thread compressed a chunk.
-template <class T>
-class ChunkedColumn {
-public:
-    ChunkedColumn() = default;
-    ChunkedColumn(h5::AppendableDataset ds, tbb::task_group* tasks) : ds_(std::move(ds)), tasks_(tasks) {}
-
-    template <class Range>
-    void append(const Range& values) {
-        pending_.insert(pending_.end(), values.begin(), values.end());
-        const size_t c = ds_.chunk_rows();
-        size_t taken = 0;
-        while (pending_.size() - taken >= c) {
-            submit(pending_.data() + taken, c);
-            taken += c;
+    void add(uint64_t pulse_index, const SpanBuffer& s) {
+        for (size_t i = 0; i < s.row.size(); ++i) {
+            pulse.push_back(uint32_t(pulse_index));
+            offset.push_back(next_value);
+            next_value += s.length[i];
         }
-        if (taken) pending_.erase(pending_.begin(), pending_.begin() + ptrdiff_t(taken));
-        write_ready(false);
+        row.append(s.row), col.append(s.col), first_bin.append(s.first_bin), length.append(s.length);
+        values.append(s.values);
     }
-    void push_back(T v) { append(std::span<const T>(&v, 1)); }
-
-    // Submits the last, partial chunk and writes everything.
     void finish() {
-        if (!pending_.empty()) submit(pending_.data(), pending_.size());
-        pending_.clear();
-        write_ready(true);
+        pulse.finish(), row.finish(), col.finish(), first_bin.finish(), length.finish(), offset.finish();
+        values.finish();
     }
-
-    uint64_t rows() const { return rows_; }
-
-private:
-    void submit(const T* data, size_t n) {
-        // Shared with the task: it may run after the writer has compressed and written the
-        // chunk itself, and then finds it claimed.
-        auto job = std::make_shared<ChunkJob>();
-        const size_t c = ds_.chunk_rows();
-        job->raw.assign(c * sizeof(T), 0);  // a short last chunk is zero-padded, as HDF5 pads it
-        std::memcpy(job->raw.data(), data, n * sizeof(T));
-        job->value_size = sizeof(T);
-        job->index = next_index_++;
-        rows_ += n;
-        job->rows_after = rows_;
-        jobs_.push_back(job);
-        tasks_->run([job] { job->run_if_unclaimed(); });
+    uint64_t reused() const {
+        return pulse.reused() + row.reused() + col.reused() + first_bin.reused() + length.reused() + offset.reused() +
+               values.reused();
     }
-
-    // Writes the front chunks (compressing one here if no worker has claimed it) until at most
-    // kInFlight are left, or none with `all`. Which chunks are written at which pulse depends
-    // only on the data, never on which thread was quicker, so the file's bytes (the order of
-    // its HDF5 calls) are the same for any thread count and any machine.
-    void write_ready(bool all) {
-        while (!jobs_.empty() && (all || jobs_.size() > kInFlight)) {
-            ChunkJob& j = *jobs_.front();
-            j.run_if_unclaimed();
-            // A worker is compressing it: compress a later chunk meanwhile rather than idle.
-            for (size_t k = 1; j.state.load(std::memory_order_acquire) != 2;) {
-                if (k < jobs_.size()) jobs_[k++]->run_if_unclaimed();
-                else std::this_thread::yield();
-            }
-            if (j.error) std::rethrow_exception(j.error);
-            ds_.write_compressed_chunk(j.index, j.compressed, j.rows_after);
-            jobs_.pop_front();
-        }
+    uint64_t compressed() const {
+        return pulse.compressed() + row.compressed() + col.compressed() + first_bin.compressed() + length.compressed() +
+               offset.compressed() + values.compressed();
     }
-
-    static constexpr size_t kInFlight = 16;  // chunks per column being compressed (values: 4 MiB)
-
-    h5::AppendableDataset ds_;
-    tbb::task_group* tasks_ = nullptr;
-    std::vector<T> pending_;
-    std::deque<std::shared_ptr<ChunkJob>> jobs_;
-    uint64_t next_index_ = 0, rows_ = 0;
 };
 
 }  // namespace
 
+uint64_t compress_spool_chunks(const std::filesystem::path& spool, const CubeHeader& header, uint64_t spans_before,
+                               uint64_t values_before, const std::filesystem::path& chunks) {
+    ChunkFileWriter file(chunks);
+    tbb::task_group tasks;
+    try {
+        CubeColumns cols([&file](int c) { return file.output(c); }, spans_before, values_before, true, nullptr, &tasks);
+        std::optional<PulseTableWriter> table;
+        SpoolReader in(spool);
+        PulseOutput o;
+        uint64_t spans = spans_before;
+        while (in.next(o)) {
+            if (!table) table.emplace(file, header.rows, header.cols, o.record.index, kColumns);
+            // The record as the merging writer completes it.
+            o.record.span_start = spans, o.record.span_count = o.spans.row.size(), o.record.total_counts = o.spans.total_counts;
+            spans += o.spans.row.size();
+            cols.add(o.record.index, o.spans);
+            table->append(o.record, o.background_rate_hz);
+        }
+        cols.finish();
+        if (table) table->finish();
+    } catch (...) {
+        tasks.wait();
+        throw;
+    }
+    tasks.wait();
+    file.finish();
+    return file.records();
+}
+
+// ---- the writer ----
+
 struct CubeWriter::Impl {
     tbb::task_group tasks;  // first member: destroyed last, after every column is done with it
     h5::File file;
-    ChunkedColumn<uint32_t> span_pulse, span_row, span_col, span_first, span_len;
-    ChunkedColumn<uint64_t> span_off;
-    ChunkedColumn<float> values;
+    std::vector<h5::AppendableDataset> datasets;  // by Column
+    std::optional<CubeColumns> columns;
     PulseTableWriter pulses;
     ~Impl() { tasks.wait(); }  // no worker may still hold a chunk of a column being destroyed
 };
 
-CubeWriter::CubeWriter(const std::filesystem::path& path, const CubeHeader& h, const std::vector<glm::dvec3>& los_rx)
+CubeWriter::CubeWriter(const std::filesystem::path& path, const CubeHeader& h, const std::vector<glm::dvec3>& los_rx,
+                       const PrecompressedChunks* pre)
     : final_path_(path), partial_path_(path.string() + ".partial"), header_(h) {
     std::error_code ec;
     if (path.has_parent_path() && !std::filesystem::is_directory(path.parent_path(), ec))
@@ -144,15 +134,17 @@ CubeWriter::CubeWriter(const std::filesystem::path& path, const CubeHeader& h, c
     fp.write<double>("los_rx", los, {h.rows, h.cols, 3});
 
     h5::Location c = f.create_group("cube");
-    tbb::task_group* t = &impl_->tasks;
-    impl_->span_pulse = {c.create_appendable<uint32_t>("span_pulse", {}, 16384), t};
-    impl_->span_row = {c.create_appendable<uint32_t>("span_row", {}, 16384), t};
-    impl_->span_col = {c.create_appendable<uint32_t>("span_col", {}, 16384), t};
-    impl_->span_first = {c.create_appendable<uint32_t>("span_first_bin", {}, 16384), t};
-    impl_->span_len = {c.create_appendable<uint32_t>("span_length", {}, 16384), t};
-    impl_->span_off = {c.create_appendable<uint64_t>("span_offset", {}, 16384), t};
-    impl_->values = {c.create_appendable<float>("values", {}, 65536), t};
-    impl_->pulses = PulseTableWriter(f.create_group("pulses"), h.rows, h.cols);
+    auto& ds = impl_->datasets;
+    for (int k = kSpanPulse; k <= kSpanLength; ++k) ds.push_back(c.create_appendable<uint32_t>(kColumnNames[k], {}, kSpanChunkRows));
+    ds.push_back(c.create_appendable<uint64_t>(kColumnNames[kSpanOffset], {}, kSpanChunkRows));
+    ds.push_back(c.create_appendable<float>(kColumnNames[kValues], {}, kValueChunkRows));
+    auto out = [this](int column) -> ChunkOutput {
+        return [this, column](uint64_t index, std::span<const uint8_t> bytes, uint64_t rows_after) {
+            impl_->datasets[size_t(column)].write_compressed_chunk(index, bytes, rows_after);
+        };
+    };
+    impl_->columns.emplace(out, 0, 0, false, pre, &impl_->tasks);
+    impl_->pulses = PulseTableWriter(f.create_group("pulses"), h.rows, h.cols, pre, kColumns);
 }
 
 CubeWriter::~CubeWriter() {
@@ -165,30 +157,21 @@ CubeWriter::~CubeWriter() {
 void CubeWriter::write_pulse(PulseRecord r, const SpanBuffer& s, std::span<const float> background) {
     if (r.index != pulses_) throw Error(fmt::format("internal error: cube pulse {} written as {}", r.index, pulses_));
     Impl& m = *impl_;
-    const size_t n = s.row.size();
     r.span_start = spans_;
-    r.span_count = n;
+    r.span_count = s.row.size();
     r.total_counts = s.total_counts;
-    for (size_t i = 0; i < n; ++i) {
-        m.span_pulse.push_back(uint32_t(r.index));
-        m.span_off.push_back(values_);
-        values_ += s.length[i];
-    }
-    m.span_row.append(s.row), m.span_col.append(s.col);
-    m.span_first.append(s.first_bin), m.span_len.append(s.length);
-    m.values.append(s.values);
+    m.columns->add(r.index, s);
+    values_ = m.columns->next_value;
     m.pulses.append(r, background);
-    spans_ += n;
+    spans_ += s.row.size();
     ++pulses_;
-    if (m.pulses.buffered() > (1u << 16)) m.pulses.flush();
 }
 
 void CubeWriter::finish() {
     Impl& m = *impl_;
-    m.span_pulse.finish(), m.span_row.finish(), m.span_col.finish(), m.span_first.finish(), m.span_len.finish();
-    m.span_off.finish();
-    m.values.finish();
-    m.pulses.flush();
+    m.columns->finish();
+    chunks_reused_ = m.columns->reused(), chunks_compressed_ = m.columns->compressed();
+    m.pulses.finish();
     m.tasks.wait();
     m.file.write_attr("n_pulses", int64_t(pulses_));
     m.file.write_attr("complete", int64_t(1));

@@ -29,7 +29,9 @@ SpoolSink::~SpoolSink() {
     std::filesystem::remove(partial_, ec);
 }
 
-void SpoolSink::begin(const CubeHeader&, const std::vector<glm::dvec3>&, size_t) {
+void SpoolSink::begin(const CubeHeader& header, const std::vector<glm::dvec3>& los_rx, size_t) {
+    header_ = header;
+    los_rx_ = los_rx;
     file_ = std::fopen(partial_.c_str(), "wb");
     if (!file_) throw InputError(partial_.string(), std::string("cannot create the spool file: ") + std::strerror(errno));
     std::setvbuf(file_, nullptr, _IOFBF, size_t(1) << 20);
@@ -56,6 +58,8 @@ void SpoolSink::consume(size_t, const PulseOutput& o) {
     put(s.values.data(), s.values.size() * sizeof(float));
     put(o.background_rate_hz.data(), o.background_rate_hz.size() * sizeof(float));
     ++pulses_;
+    spans_ += s.row.size();
+    values_ += s.values.size();
 }
 
 void SpoolSink::finish() {

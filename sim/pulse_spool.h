@@ -23,12 +23,20 @@ public:
     void begin(const CubeHeader& header, const std::vector<glm::dvec3>& los_rx, size_t slots) override;
     void consume(size_t slot, const PulseOutput& out) override;
     void finish() override;
+    // The run's header and pixel directions (from begin()), for the writer that merges.
+    const CubeHeader& header() const { return header_; }
+    const std::vector<glm::dvec3>& los_rx() const { return los_rx_; }
+    uint64_t pulses() const { return pulses_; }
+    uint64_t spans() const { return spans_; }
+    uint64_t values() const { return values_; }
 
 private:
     void put(const void* data, size_t bytes);
     std::filesystem::path path_, partial_;
     std::FILE* file_ = nullptr;
-    uint64_t pulses_ = 0;
+    CubeHeader header_;
+    std::vector<glm::dvec3> los_rx_;
+    uint64_t pulses_ = 0, spans_ = 0, values_ = 0;
 };
 
 // Reads a spool pulse by pulse; every inconsistency is an InputError naming the file.

@@ -5,7 +5,11 @@
 #include <algorithm>
 
 #include "sim/core/error.h"
+#include "sim/chunked_column.h"
 #include "sim/core/h5.h"
+
+#include <functional>
+#include <optional>
 
 namespace photongate::sim {
 
@@ -122,41 +126,85 @@ std::vector<PulseRecord> read_pulse_table(const h5::Location& f, uint64_t n) {
     return pulses;
 }
 
+// The pulse table's columns (names and shapes in cube_schema()), in the order of their column
+// ids (after the writer's own: `column_base` + k).
 struct PulseTableWriter::Impl {
-    h5::AppendableDataset emission, gate_start, task, background, plat_pos, plat_q, mount, src_pos, src_q, rx_pos, rx_q,
-        total, span_start, span_count, rep_pos, rep_q, line;
-    std::vector<double> b_emission, b_gate, b_total, b_pp, b_pq, b_ma, b_sp, b_sq, b_rp, b_rq, b_rep_p, b_rep_q;
-    std::vector<float> b_background;
-    std::vector<uint32_t> b_task;
-    std::vector<uint64_t> b_ss, b_sc;
-    std::vector<int32_t> b_line;
+    tbb::task_group tasks;  // first member: destroyed last, after every column is done with it
+    std::vector<h5::AppendableDataset> datasets;
+    std::optional<ChunkedColumn<double>> emission, gate_start, total, plat_pos, plat_q, mount, src_pos, src_q, rx_pos,
+        rx_q, rep_pos, rep_q;
+    std::optional<ChunkedColumn<uint32_t>> task;
+    std::optional<ChunkedColumn<uint64_t>> span_start, span_count;
+    std::optional<ChunkedColumn<int32_t>> line;
+    std::optional<ChunkedColumn<float>> background;
+    ~Impl() { tasks.wait(); }
+
+    // out(k) gives column k's output.
+    void make_columns(uint32_t rows, uint32_t cols, uint64_t first_pulse, bool whole_chunks_only,
+                      const PrecompressedChunks* pre, int column_base, const std::function<ChunkOutput(int)>& out) {
+        int k = 0;
+        auto make = [&](auto& column, uint64_t chunk_rows, uint64_t row_size) {
+            ChunkedColumnOptions o;
+            o.column = column_base + k, o.chunk_rows = chunk_rows, o.row_size = row_size, o.first_row = first_pulse;
+            o.whole_chunks_only = whole_chunks_only, o.pre = pre;
+            column.emplace(o, out(k), &tasks);
+            ++k;
+        };
+        make(emission, 4096, 1), make(gate_start, 4096, 1), make(task, 4096, 1), make(total, 4096, 1);
+        make(span_start, 4096, 1), make(span_count, 4096, 1);
+        make(plat_pos, 1024, 3), make(plat_q, 1024, 4), make(mount, 1024, 3), make(src_pos, 1024, 3);
+        make(src_q, 1024, 4), make(rx_pos, 1024, 3), make(rx_q, 1024, 4), make(rep_pos, 1024, 3), make(rep_q, 1024, 4);
+        make(line, 4096, 1);
+        make(background, std::max<uint64_t>(1, 65536 / (uint64_t(rows) * cols)), uint64_t(rows) * cols);
+    }
 };
 
 namespace {
-void push3(std::vector<double>& v, const glm::dvec3& x) { v.insert(v.end(), {x.x, x.y, x.z}); }
-void push4(std::vector<double>& v, const glm::dquat& q) { v.insert(v.end(), {q.w, q.x, q.y, q.z}); }
+void put3(ChunkedColumn<double>& c, const glm::dvec3& x) {
+    const double v[3] = {x.x, x.y, x.z};
+    c.append(std::span<const double>(v, 3));
+}
+void put4(ChunkedColumn<double>& c, const glm::dquat& q) {
+    const double v[4] = {q.w, q.x, q.y, q.z};
+    c.append(std::span<const double>(v, 4));
+}
 }  // namespace
 
-PulseTableWriter::PulseTableWriter(h5::Location p, uint32_t rows, uint32_t cols) : impl_(std::make_unique<Impl>()) {
+PulseTableWriter::PulseTableWriter(h5::Location p, uint32_t rows, uint32_t cols, const PrecompressedChunks* pre,
+                                   int column_base)
+    : impl_(std::make_unique<Impl>()) {
     Impl& m = *impl_;
-    m.emission = p.create_appendable<double>("emission_time_s", {}, 4096);
-    m.gate_start = p.create_appendable<double>("gate_start_s", {}, 4096);
-    m.task = p.create_appendable<uint32_t>("task", {}, 4096);
-    m.total = p.create_appendable<double>("total_counts", {}, 4096);
-    m.span_start = p.create_appendable<uint64_t>("span_start", {}, 4096);
-    m.span_count = p.create_appendable<uint64_t>("span_count", {}, 4096);
-    m.plat_pos = p.create_appendable<double>("platform_position_enu_m", {3}, 1024);
-    m.plat_q = p.create_appendable<double>("platform_q_enu_from_body", {4}, 1024);
-    m.mount = p.create_appendable<double>("mount_angles_rad", {3}, 1024);
-    m.src_pos = p.create_appendable<double>("source_position_enu_m", {3}, 1024);
-    m.src_q = p.create_appendable<double>("source_q_enu_from_src", {4}, 1024);
-    m.rx_pos = p.create_appendable<double>("receiver_position_enu_m", {3}, 1024);
-    m.rx_q = p.create_appendable<double>("receiver_q_enu_from_rx", {4}, 1024);
-    m.rep_pos = p.create_appendable<double>("reported_platform_position_enu_m", {3}, 1024);
-    m.rep_q = p.create_appendable<double>("reported_platform_q_enu_from_body", {4}, 1024);
-    m.line = p.create_appendable<int32_t>("flight_line", {}, 4096);
+    auto& d = m.datasets;
+    d.push_back(p.create_appendable<double>("emission_time_s", {}, 4096));
+    d.push_back(p.create_appendable<double>("gate_start_s", {}, 4096));
+    d.push_back(p.create_appendable<uint32_t>("task", {}, 4096));
+    d.push_back(p.create_appendable<double>("total_counts", {}, 4096));
+    d.push_back(p.create_appendable<uint64_t>("span_start", {}, 4096));
+    d.push_back(p.create_appendable<uint64_t>("span_count", {}, 4096));
+    d.push_back(p.create_appendable<double>("platform_position_enu_m", {3}, 1024));
+    d.push_back(p.create_appendable<double>("platform_q_enu_from_body", {4}, 1024));
+    d.push_back(p.create_appendable<double>("mount_angles_rad", {3}, 1024));
+    d.push_back(p.create_appendable<double>("source_position_enu_m", {3}, 1024));
+    d.push_back(p.create_appendable<double>("source_q_enu_from_src", {4}, 1024));
+    d.push_back(p.create_appendable<double>("receiver_position_enu_m", {3}, 1024));
+    d.push_back(p.create_appendable<double>("receiver_q_enu_from_rx", {4}, 1024));
+    d.push_back(p.create_appendable<double>("reported_platform_position_enu_m", {3}, 1024));
+    d.push_back(p.create_appendable<double>("reported_platform_q_enu_from_body", {4}, 1024));
+    d.push_back(p.create_appendable<int32_t>("flight_line", {}, 4096));
     const uint64_t chunk_pulses = std::max<uint64_t>(1, 65536 / (uint64_t(rows) * cols));
-    m.background = p.create_appendable<float>("background_rate_hz", {rows, cols}, chunk_pulses);
+    d.push_back(p.create_appendable<float>("background_rate_hz", {rows, cols}, chunk_pulses));
+    m.make_columns(rows, cols, 0, false, pre, column_base, [&m](int k) -> ChunkOutput {
+        return [&m, k](uint64_t index, std::span<const uint8_t> bytes, uint64_t rows_after) {
+            m.datasets[size_t(k)].write_compressed_chunk(index, bytes, rows_after);
+        };
+    });
+}
+
+PulseTableWriter::PulseTableWriter(ChunkFileWriter& chunks, uint32_t rows, uint32_t cols, uint64_t first_pulse,
+                                   int column_base)
+    : impl_(std::make_unique<Impl>()) {
+    impl_->make_columns(rows, cols, first_pulse, true, nullptr, column_base,
+                        [&chunks, column_base](int k) { return chunks.output(column_base + k); });
 }
 
 PulseTableWriter::PulseTableWriter() = default;
@@ -166,39 +214,34 @@ PulseTableWriter& PulseTableWriter::operator=(PulseTableWriter&&) noexcept = def
 
 void PulseTableWriter::append(const PulseRecord& r, std::span<const float> background) {
     Impl& m = *impl_;
-    m.b_background.insert(m.b_background.end(), background.begin(), background.end());
-    m.b_emission.push_back(r.emission_time_s);
-    m.b_gate.push_back(r.gate_start_s);
-    m.b_task.push_back(r.task);
-    m.b_total.push_back(r.total_counts);
-    m.b_ss.push_back(r.span_start);
-    m.b_sc.push_back(r.span_count);
-    push3(m.b_pp, r.platform_position_enu);
-    push4(m.b_pq, r.q_enu_from_body);
-    push3(m.b_ma, r.mount_angles_rad);
-    push3(m.b_sp, r.source_position_enu);
-    push4(m.b_sq, r.q_enu_from_src);
-    push3(m.b_rp, r.receiver_position_enu);
-    push4(m.b_rq, r.q_enu_from_rx);
-    push3(m.b_rep_p, r.reported_position_enu);
-    push4(m.b_rep_q, r.reported_q_enu_from_body);
-    m.b_line.push_back(r.flight_line);
+    m.background->append(background);
+    m.emission->push_back(r.emission_time_s);
+    m.gate_start->push_back(r.gate_start_s);
+    m.task->push_back(r.task);
+    m.total->push_back(r.total_counts);
+    m.span_start->push_back(r.span_start);
+    m.span_count->push_back(r.span_count);
+    put3(*m.plat_pos, r.platform_position_enu);
+    put4(*m.plat_q, r.q_enu_from_body);
+    put3(*m.mount, r.mount_angles_rad);
+    put3(*m.src_pos, r.source_position_enu);
+    put4(*m.src_q, r.q_enu_from_src);
+    put3(*m.rx_pos, r.receiver_position_enu);
+    put4(*m.rx_q, r.q_enu_from_rx);
+    put3(*m.rep_pos, r.reported_position_enu);
+    put4(*m.rep_q, r.reported_q_enu_from_body);
+    m.line->push_back(r.flight_line);
 }
 
-size_t PulseTableWriter::buffered() const { return impl_->b_emission.size() + impl_->b_background.size() / 64; }
-
-void PulseTableWriter::flush() {
+void PulseTableWriter::finish() {
     Impl& m = *impl_;
-    auto put = [](h5::AppendableDataset& d, auto& v) {
-        d.append(std::span<const typename std::decay_t<decltype(v)>::value_type>(v));
-        v.clear();
-    };
-    put(m.background, m.b_background);
-    put(m.emission, m.b_emission), put(m.gate_start, m.b_gate), put(m.task, m.b_task), put(m.total, m.b_total);
-    put(m.span_start, m.b_ss), put(m.span_count, m.b_sc);
-    put(m.plat_pos, m.b_pp), put(m.plat_q, m.b_pq), put(m.mount, m.b_ma), put(m.src_pos, m.b_sp);
-    put(m.src_q, m.b_sq), put(m.rx_pos, m.b_rp), put(m.rx_q, m.b_rq);
-    put(m.rep_pos, m.b_rep_p), put(m.rep_q, m.b_rep_q), put(m.line, m.b_line);
+    m.background->finish();
+    m.emission->finish(), m.gate_start->finish(), m.task->finish(), m.total->finish();
+    m.span_start->finish(), m.span_count->finish();
+    m.plat_pos->finish(), m.plat_q->finish(), m.mount->finish(), m.src_pos->finish();
+    m.src_q->finish(), m.rx_pos->finish(), m.rx_q->finish(), m.rep_pos->finish(), m.rep_q->finish();
+    m.line->finish();
+    m.tasks.wait();
 }
 
 void write_common_attributes(h5::Location& f, const CubeHeader& h) {

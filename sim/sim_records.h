@@ -17,6 +17,9 @@
 
 namespace photongate::sim {
 
+class PrecompressedChunks;
+class ChunkFileWriter;
+
 inline constexpr const char* kCubeFormat = "photongate-cube";
 inline constexpr int64_t kCubeFormatVersion = 1;
 
@@ -43,17 +46,23 @@ struct PulseRecord {
 };
 
 // Writes the per-pulse table (/pulses/*, names in cube_schema()) of a cube or a detections
-// file, buffered and appended in pulse order. Not thread-safe.
+// file in pulse order, chunk by chunk (chunked_column.h: compressed on the TBB workers, the
+// same bytes for any thread count). Not thread-safe. Its columns are numbered from
+// `column_base` for PrecompressedChunks.
 class PulseTableWriter {
 public:
     PulseTableWriter();
-    PulseTableWriter(h5::Location group, uint32_t rows, uint32_t cols);
+    PulseTableWriter(h5::Location group, uint32_t rows, uint32_t cols, const PrecompressedChunks* pre = nullptr,
+                     int column_base = 0);
+    // An MPI rank's share starting at pulse `first_pulse`: compresses the chunks that lie
+    // wholly inside it into `chunks` (for the merging writer's PrecompressedChunks).
+    PulseTableWriter(ChunkFileWriter& chunks, uint32_t rows, uint32_t cols, uint64_t first_pulse, int column_base);
     ~PulseTableWriter();
     PulseTableWriter(PulseTableWriter&&) noexcept;
     PulseTableWriter& operator=(PulseTableWriter&&) noexcept;
     void append(const PulseRecord& r, std::span<const float> background_rate_hz);
-    void flush();
-    size_t buffered() const;
+    // Writes the last chunks; once, after the last pulse.
+    void finish();
 
 private:
     struct Impl;

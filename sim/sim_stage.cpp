@@ -398,11 +398,11 @@ std::vector<glm::dvec3> Simulator::pixel_los_rx() const {
     return los;
 }
 
-CubeSink::CubeSink(std::filesystem::path path) : path_(std::move(path)) {}
+CubeSink::CubeSink(std::filesystem::path path, const PrecompressedChunks* pre) : path_(std::move(path)), pre_(pre) {}
 CubeSink::~CubeSink() = default;
 
 void CubeSink::begin(const CubeHeader& h, const std::vector<glm::dvec3>& los_rx, size_t) {
-    writer_ = std::make_unique<CubeWriter>(path_, h, los_rx);
+    writer_ = std::make_unique<CubeWriter>(path_, h, los_rx, pre_);
 }
 
 void CubeSink::consume(size_t, const PulseOutput& o) { writer_->write_pulse(o.record, o.spans, o.background_rate_hz); }

@@ -19,6 +19,7 @@
 namespace photongate::sim {
 
 class CubeWriter;
+class PrecompressedChunks;
 
 struct SimulateStats {
     uint64_t pulses = 0, triangles = 0, values = 0, spans = 0;
@@ -118,7 +119,8 @@ SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved_co
 // straight through, which is how MPI ranks' shares are merged.
 class CubeSink final : public PulseSink {
 public:
-    explicit CubeSink(std::filesystem::path path);
+    // `pre` (optional, outliving the sink): chunks the ranks compressed (cube_writer.h).
+    explicit CubeSink(std::filesystem::path path, const PrecompressedChunks* pre = nullptr);
     ~CubeSink() override;
     void begin(const CubeHeader& header, const std::vector<glm::dvec3>& los_rx, size_t slots) override;
     void consume(size_t slot, const PulseOutput& out) override;
@@ -127,9 +129,11 @@ public:
     uint64_t append_spool(const std::filesystem::path& spool);
     uint64_t pulses() const;
     uint64_t values() const;
+    const CubeWriter* writer() const { return writer_.get(); }
 
 private:
     std::filesystem::path path_;
+    const PrecompressedChunks* pre_ = nullptr;
     std::unique_ptr<CubeWriter> writer_;
 };
 

@@ -318,13 +318,12 @@ std::vector<uint8_t> compress_chunk(const void* data, size_t bytes, size_t value
 }
 
 void AppendableDataset::write_compressed_chunk(uint64_t index, std::span<const uint8_t> bytes, uint64_t rows_after) {
-    if (!row_dims_.empty()) throw Error("internal error: compressed chunks are written to 1-D datasets only");
-    std::vector<hsize_t> newdims{rows_after};
+    std::vector<hsize_t> newdims{rows_after}, offset{index * chunk_rows_};
+    for (auto x : row_dims_) newdims.push_back(x), offset.push_back(0);
     if (rows_after > rows_ && H5Dset_extent(ds_.id(), newdims.data()) < 0)
         fail_write(*file_, "H5Dset_extent", "dataset " + name_);
     rows_ = std::max(rows_, rows_after);
-    const hsize_t offset[1] = {index * chunk_rows_};
-    if (H5Dwrite_chunk(ds_.id(), H5P_DEFAULT, 0, offset, bytes.size(), bytes.data()) < 0)
+    if (H5Dwrite_chunk(ds_.id(), H5P_DEFAULT, 0, offset.data(), bytes.size(), bytes.data()) < 0)
         fail_write(*file_, "H5Dwrite_chunk", "dataset " + name_);
 }
 

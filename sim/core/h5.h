@@ -50,6 +50,7 @@ public:
     void append(std::span<const T> values) { append_raw(values.data(), values.size(), type_of<T>()); }
     uint64_t rows() const { return rows_; }
     uint64_t chunk_rows() const { return chunk_rows_; }
+    uint64_t row_size() const { return row_size_; }
     // Writes chunk `index` (rows [index·chunk_rows, (index + 1)·chunk_rows)) as bytes that
     // compress_chunk() made from the whole chunk, zero-padded past the last row, and grows the
     // dataset to `rows_after` rows. Chunks are compressed anywhere (in parallel) and written
