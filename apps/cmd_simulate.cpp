@@ -95,11 +95,14 @@ sim::SimulateStats simulate_distributed(const LoadedScene& s, const SimulateArgs
     } scratch{spool, chunks};
     std::optional<sim::SpoolSink> sink;
     sim::SimulateStats st;
+    // Each rank's time in each phase (simulate its share, compress its chunks), for the log.
+    std::vector<double> phase_s(size_t(2 * ranks), 0.0);
     World::collectively("simulate", [&] {
         Progress progress("simulate", "pulses", share.count, !g.quiet && rank == 0);
         sink.emplace(spool);
         st = sim::simulate_into(cfg, s.doc.dump(), threads, progress, *sink, share);
         progress.finish();
+        phase_s[size_t(2 * rank)] = seconds_since(t_start);
     });
     // Where each rank's rows start in the cube: after every earlier rank's spans and values.
     std::vector<int64_t> counts(size_t(2 * ranks), 0);
@@ -112,7 +115,18 @@ sim::SimulateStats simulate_distributed(const LoadedScene& s, const SimulateArgs
         tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
         sim::compress_spool_chunks(spool, sink->header(), spans_before, values_before, chunks);
         st.write_s += seconds_since(t0);
+        phase_s[size_t(2 * rank + 1)] = seconds_since(t0);
     });
+    World::sum(phase_s);
+    if (rank == 0) {
+        double sim_max = 0, sim_min = 1e300, zip_max = 0;
+        for (int r = 0; r < ranks; ++r) {
+            sim_max = std::max(sim_max, phase_s[size_t(2 * r)]), sim_min = std::min(sim_min, phase_s[size_t(2 * r)]);
+            zip_max = std::max(zip_max, phase_s[size_t(2 * r + 1)]);
+        }
+        log::info("simulate", "{} ranks of {} threads: shares simulated in {:.2f}-{:.2f} s (with set-up), their chunks "
+                  "compressed in up to {:.2f} s", ranks, threads, sim_min, sim_max, zip_max);
+    }
     World::collectively("simulate (merge)", [&] {
         if (rank != 0) return;
         const auto t0 = std::chrono::steady_clock::now();
