@@ -59,6 +59,9 @@ SimulationConfig read_simulation(std::optional<ConfigReader> r, const Instrument
     if (s.terrain_max_m < s.terrain_min_m) r->fail("terrain_max_m", "must be at least terrain_min_m");
     s.view_margin_m = r->meters("view_margin_m", 50.0, Range::closed(0, 1e5),
                                 "margin around the DEM view region").value();
+    s.span_trim_photons = r->number("span_trim_photons", 1e-9, Range::closed(0, 1e-3),
+                                    "expected photons each end of a pixel's span may drop (the pulse's far tails; "
+                                    "0 keeps every non-zero bin)");
     if (auto g = r->optional_child("gather", "photon-map radiance estimate")) {
         const int modes = g->has("radius_pixels") + g->has("radius_m") + g->has("k_nearest");
         if (modes > 1) g->fail("radius_pixels", "give one of radius_pixels, radius_m, k_nearest");

@@ -63,6 +63,9 @@ struct SimulationConfig {
     // DEMs are read only where the beam and field of view can reach terrain between these
     // heights (ENU z), plus a margin for multiple bounces.
     double terrain_min_m = -500.0, terrain_max_m = 500.0, view_margin_m = 50.0;
+    // Each end of a pixel's span of bins is trimmed while the trimmed expected counts stay at
+    // most this (photons): any detection probability then changes by at most this per end.
+    double span_trim_photons = 1e-9;
 };
 
 struct TaskConfig {

@@ -143,7 +143,7 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
         if (ws.histogram.empty()) continue;
         const auto b0 = clock::now();
         uint32_t first_bin = 0;
-        if (ws.histogram.bin_and_clear(first_bin, ws.values)) {
+        if (ws.histogram.bin_and_clear(first_bin, ws.values, p.simulation->span_trim_photons)) {
             out.row.push_back(pix / fp.cols);
             out.col.push_back(pix % fp.cols);
             out.first_bin.push_back(first_bin);

@@ -34,7 +34,7 @@ void ImpulseHistogram::reset(const BinKernel* kernel) {
     lo_ = SIZE_MAX, hi_ = 0;
 }
 
-bool ImpulseHistogram::bin_and_clear(uint32_t& first, std::vector<float>& values) {
+bool ImpulseHistogram::bin_and_clear(uint32_t& first, std::vector<float>& values, double trim) {
     values.clear();
     if (empty()) return false;
     const BinKernel& K = *kernel_;
@@ -60,6 +60,17 @@ bool ImpulseHistogram::bin_and_clear(uint32_t& first, std::vector<float>& values
     int64_t a = k_first, b = k_last;
     while (a <= b && float(bins_[size_t(a)]) <= 0.0f) bins_[size_t(a++)] = 0.0;
     while (b >= a && float(bins_[size_t(b)]) <= 0.0f) bins_[size_t(b--)] = 0.0;
+    // The tails: at most `trim` expected counts dropped at each end, and at most 1e-6 of the
+    // span's sum (a dim pixel keeps its relative accuracy).
+    if (trim > 0.0) {
+        double sum = 0.0;
+        for (int64_t k = a; k <= b; ++k) sum += std::max(0.0, bins_[size_t(k)]);
+        trim = std::min(trim, 1e-6 * sum);
+    }
+    for (double dropped = 0.0; a <= b && dropped + std::max(0.0, bins_[size_t(a)]) <= trim;)
+        dropped += std::max(0.0, bins_[size_t(a)]), bins_[size_t(a++)] = 0.0;
+    for (double dropped = 0.0; b >= a && dropped + std::max(0.0, bins_[size_t(b)]) <= trim;)
+        dropped += std::max(0.0, bins_[size_t(b)]), bins_[size_t(b--)] = 0.0;
     for (int64_t k = a; k <= b; ++k) {
         values.push_back(float(std::max(0.0, bins_[size_t(k)])));
         bins_[size_t(k)] = 0.0;

@@ -73,7 +73,10 @@ public:
     bool empty() const { return lo_ > hi_; }
     // Integrates the pulse over the bins. Writes the bins [first, first + values.size()) that
     // hold non-zero counts to (first, values) and returns false if none does. Then clears.
-    bool bin_and_clear(uint32_t& first, std::vector<float>& values);
+    // `trim`: each end of the span is shortened while the bins dropped there sum to at most
+    // `trim` expected counts and 1e-6 of the span's sum (the pulse's far tails; a Poisson
+    // detector's probabilities move by at most that much).
+    bool bin_and_clear(uint32_t& first, std::vector<float>& values, double trim = 0.0);
 
 private:
     const BinKernel* kernel_ = nullptr;

@@ -309,3 +309,40 @@ TEST(ImpulseHistogram, ResetToAnotherKernelStartsClean) {
 
 }  // namespace
 }  // namespace photongate::sim
+
+namespace photongate::sim {
+namespace {
+
+// The tail trim (simulation.span_trim_photons): each end drops bins while they sum to at most
+// the trim and 1e-6 of the span's sum; the kept bins are the untrimmed ones, bit for bit.
+void check_trim(double count, double trim) {
+    Binner full(0.425e-9), cut(0.425e-9);
+    full.hist.deposit(40e-9, count);
+    cut.hist.deposit(40e-9, count);
+    Binned a, b;
+    a.any = full.hist.bin_and_clear(a.first, a.values);
+    b.any = cut.hist.bin_and_clear(b.first, b.values, trim);
+    ASSERT_TRUE(a.any && b.any);
+    ASSERT_GE(b.first, a.first);
+    ASSERT_LE(b.first + b.values.size(), a.first + a.values.size());
+    double head = 0, tail = 0;
+    for (uint32_t k = a.first; k < b.first; ++k) head += a.at(k);
+    for (uint32_t k = b.first + uint32_t(b.values.size()); k < a.first + a.values.size(); ++k) tail += a.at(k);
+    const double bound = std::min(trim, 1e-6 * a.sum());
+    EXPECT_LE(head, bound);
+    EXPECT_LE(tail, bound);
+    for (uint32_t k = b.first; k < b.first + b.values.size(); ++k) EXPECT_EQ(b.at(k), a.at(k)) << k;
+    // The trim is not idle: a bright span loses bins at both ends (the next bin in would
+    // exceed the bound, so the ends are as short as the bound allows).
+    EXPECT_GT(b.first, a.first);
+    EXPECT_LT(b.first + b.values.size(), a.first + a.values.size());
+    EXPECT_GT(head + b.values.front(), bound);
+    EXPECT_GT(tail + b.values.back(), bound);
+}
+
+TEST(TimeBinning, TailTrimDropsAtMostTheTrimAtEachEnd) { check_trim(30.0, 1e-9); }
+
+TEST(TimeBinning, TailTrimOfADimSpanIsRelative) { check_trim(1e-5, 1e-9); }
+
+}  // namespace
+}  // namespace photongate::sim
