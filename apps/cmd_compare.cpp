@@ -20,6 +20,7 @@ struct CompareArgs {
 
 int run_compare_command(const CompareArgs& a, const GlobalOptions& g) {
     check_output_path((std::filesystem::path(a.output) / "report.json").string(), g.overwrite);
+    check_output_path(a.output, true, {a.dem, a.truth});
     products::CompareOptions opt{a.dem, a.truth, a.output, std::nullopt};
     if (a.density_pts_m2 >= 0) opt.density_pts_m2 = a.density_pts_m2;
     const products::AccuracyReport rep = products::run_compare(opt).report;

@@ -16,7 +16,7 @@ struct DemArgs {
 };
 
 int run_dem_command(const DemArgs& a, const GlobalOptions& g) {
-    check_output_path(a.output, g.overwrite);
+    check_output_path(a.output, g.overwrite, {a.input});
     products::DemOptions opt;
     opt.input = a.input;
     opt.output = a.output;

@@ -15,7 +15,7 @@ struct DetectArgs {
 };
 
 int run_detect_command(const DetectArgs& a, const GlobalOptions& g) {
-    check_output_path(a.output, g.overwrite);
+    check_output_path(a.output, g.overwrite, {a.cube, a.detector});
     ConfigDocument doc = ConfigDocument::load(a.detector);
     if (g.seed) doc.apply_override("seed=" + std::to_string(*g.seed));
     for (const auto& s : g.sets) doc.apply_override(s);

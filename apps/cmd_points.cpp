@@ -1,6 +1,7 @@
 #include <fmt/format.h>
 
 #include "apps/command.h"
+#include "products/las_io.h"
 #include "products/points_stage.h"
 #include "sim/core/error.h"
 #include "sim/core/log.h"
@@ -26,7 +27,8 @@ struct PointsArgs {
 };
 
 int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
-    check_output_path(a.output, g.overwrite);
+    check_output_path(a.output, g.overwrite, {a.detections});
+    products::check_las_output_name(a.output);
     products::PointsOptions opt;
     opt.detections = a.detections;
     opt.output = a.output;

@@ -159,7 +159,7 @@ sim::SimulateStats simulate_distributed(const LoadedScene& s, const SimulateArgs
 int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
     std::optional<LoadedScene> s;
     mpi::World::collectively("simulate (setup)", [&] {
-        check_output_path(a.output, g.overwrite);
+        check_output_path(a.output, g.overwrite, {a.scene});
         std::vector<std::string> extra;
         if (a.photons) {
             if (*a.photons < 1) throw UsageError(fmt::format("--photons {}: must be at least 1", *a.photons));

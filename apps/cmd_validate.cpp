@@ -4,6 +4,7 @@
 
 #include "apps/command.h"
 #include "apps/scene_file.h"
+#include "sim/sim_stage.h"
 
 namespace photongate::app {
 namespace {
@@ -25,9 +26,12 @@ int run_validate(const ValidateArgs& a, const GlobalOptions& g) {
         return 0;
     }
     const auto& c = s.config;
-    std::cout << fmt::format("{}: ok ({} geometries, {} materials, {} tasks, {} pulses, {}x{} pixels, {} bins)\n",
-                             a.scene, c.scene.geometry.size(), c.scene.materials.size(), c.tasks.size(),
-                             c.total_pulses(), c.instrument.receiver.focal_plane.rows,
+    // Load the geometry as simulate would (the DEMs' view windows, OBJ files, the BVH): a file
+    // that is not what its key says (a text file named as a DEM) fails here, not after set-up.
+    const sim::Simulator simulator(c);
+    std::cout << fmt::format("{}: ok ({} geometries, {} triangles, {} materials, {} tasks, {} pulses, {}x{} pixels, {} bins)\n",
+                             a.scene, c.scene.geometry.size(), simulator.triangle_count(), c.scene.materials.size(),
+                             c.tasks.size(), c.total_pulses(), c.instrument.receiver.focal_plane.rows,
                              c.instrument.receiver.focal_plane.cols, c.instrument.gate.n_bins);
     return 0;
 }
@@ -38,7 +42,7 @@ CommandSpec validate_command(GlobalOptions& g) {
     static ValidateArgs a;
     CommandSpec c;
     c.name = "validate";
-    c.summary = "check a scene file (keys, types, ranges, files) and run nothing";
+    c.summary = "check a scene file (keys, types, ranges; loads its geometry files) and simulate nothing";
     c.options = {
         {"scene", "scene file (JSON with comments)", &a.scene, true},
         {"--keys", "print every key the file's readers declare, as a Markdown table", &a.keys, false},

@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <initializer_list>
 #include <optional>
 #include <string>
 #include <variant>
@@ -60,8 +61,9 @@ CommandSpec survey_command(GlobalOptions& g);
 // indirect pilot), logged under `stage` by photongate simulate and photongate survey.
 void log_simulate_cost(const char* stage, const sim::SimConfig& cfg, const sim::SimulateStats& st);
 
-// Shared by commands: refuses to replace an existing output unless --overwrite was given.
-void check_output_path(const std::string& path, bool overwrite);
+// Shared by commands: refuses to replace an existing output unless --overwrite was given, and
+// an output that is one of `inputs` always.
+void check_output_path(const std::string& path, bool overwrite, std::initializer_list<std::string> inputs = {});
 // Peak resident memory of this process, bytes.
 uint64_t peak_memory_bytes();
 

@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -22,8 +23,16 @@ uint64_t peak_memory_bytes() {
     return uint64_t(ru.ru_maxrss) * 1024;
 }
 
-void check_output_path(const std::string& path, bool overwrite) {
+void check_output_path(const std::string& path, bool overwrite, std::initializer_list<std::string> inputs) {
     std::error_code ec;
+    // An output that is one of the inputs would replace what is being read (--overwrite or not).
+    for (const std::string& in : inputs) {
+        std::error_code e1;
+        const bool same = std::filesystem::exists(path, e1) && std::filesystem::exists(in, e1)
+                              ? std::filesystem::equivalent(path, in, e1)
+                              : std::filesystem::weakly_canonical(path, e1) == std::filesystem::weakly_canonical(in, e1);
+        if (same) throw UsageError(fmt::format("{}: the output is also an input ({}); write it elsewhere", path, in));
+    }
     if (std::filesystem::exists(path, ec) && !overwrite)
         throw UsageError(path + " exists; pass --overwrite to replace it");
 }
@@ -40,6 +49,14 @@ void add_option(CLI::App& cmd, const OptionSpec& o) {
             } else {
                 opt = cmd.add_option(o.flags, *target, o.help);
             }
+            if constexpr (std::is_same_v<T, double>)  // nan or inf would silently switch a filter off
+                opt->check(CLI::Validator(
+                    [](std::string& v) {
+                        char* end = nullptr;
+                        const double x = std::strtod(v.c_str(), &end);
+                        return std::isfinite(x) ? std::string() : "must be a finite number, got " + v;
+                    },
+                    "FINITE"));
             if (o.required) opt->required();
         },
         o.target);

@@ -41,6 +41,10 @@ CompareResult run_compare(const CompareOptions& opt) {
     CompareResult out;
     out.report = compare_grids(warped.values, truth_m, truth.width, truth.height, aopt);
     const AccuracyReport& rep = out.report;
+    if (rep.overall.n_cells == 0)
+        throw InputError(opt.dem.string(), fmt::format("no cell has a value in both this DEM and the truth {} (no overlap, "
+                                                       "or every cell is nodata): nothing to compare",
+                                                       opt.truth.string()));
 
     Raster error = warped;  // on the truth grid, in the truth CRS
     error.crs = truth.crs;

@@ -794,11 +794,20 @@ std::vector<LasPoint> LasReader::read_all(std::vector<uint8_t>* extra) {
     return points;
 }
 
+void check_las_output_name(const std::filesystem::path& path) {
+    std::string ext = path.extension().string();
+    for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
+    if (ext == ".laz")
+        throw InputError(path.string(), "photongate writes LAS, not LAZ (laz-perf is used for reading only); write "
+                                        "a .las file and compress it with a LAZ tool (e.g. pdal translate or laszip)");
+}
+
 LasWriter::LasWriter(const std::filesystem::path& path, const LasWriteOptions& o)
     : final_path_(path),
       partial_path_(path.string() + ".partial"),
       name_(path.string()),
       file_(nullptr, &std::fclose) {
+    check_las_output_name(path);
     if (o.version_minor != 2 && o.version_minor != 4)
         throw InputError(name_, fmt::format("version_minor = {}: photongate writes LAS 1.2 or 1.4",
                                             o.version_minor));

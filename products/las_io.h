@@ -219,6 +219,10 @@ struct LasWriteOptions {
 // Writes a LAS file point by point. The file is written as PATH.partial; finish() fills in the
 // counts, returns histogram and bounds and renames it to PATH. A writer destroyed without
 // finish() deletes the partial file. Not thread-safe.
+// photongate writes LAS only: a name ending in .laz (any case) is refused, so a plain LAS file
+// never sits under a LAZ name. Throws InputError.
+void check_las_output_name(const std::filesystem::path& path);
+
 class LasWriter {
   public:
     LasWriter(const std::filesystem::path& path, const LasWriteOptions& options);

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cmath>
 
 #include "sim/core/error.h"
 #include "sim/chunked_column.h"
@@ -299,6 +300,18 @@ CubeHeader read_common_attributes(const h5::Location& f) {
     h.gate_start_s = f.attr_double("gate_start_s");
     h.gate_stop_s = f.attr_double("gate_stop_s");
     h.gate_delta_s = f.attr_double("gate_delta_s");
+    // The shape and the gate every reader relies on: out of range is a damaged file.
+    auto check = [&](const char* name, double v, double lo, double hi) {
+        if (!(v >= lo && v <= hi))
+            throw InputError(f.file_name(), fmt::format("attribute {} = {}: must be in [{:g}, {:g}]", name, v, lo, hi));
+    };
+    check("rows", double(f.attr_int("rows")), 1, 65536);
+    check("cols", double(f.attr_int("cols")), 1, 65536);
+    check("n_bins", double(f.attr_int("n_bins")), 1, 1e9);
+    check("n_pulses", double(f.attr_int("n_pulses")), 0, 1e15);
+    check("gate_delta_s", h.gate_delta_s, 1e-15, 1.0);
+    check("gate_start_s", h.gate_start_s, -1.0, 1.0);
+    check("gate_stop_s", h.gate_stop_s, h.gate_start_s, 10.0);
     h.wavelength_m = f.attr_double("wavelength_m");
     h.pulse_shape = f.attr_string("pulse_shape");
     h.pulse_fwhm_s = f.attr_double("pulse_fwhm_s");
@@ -505,6 +518,11 @@ void CubeReader::read_pulse(uint64_t pulse, PulseSpans& out) const {
     if (v0 < m.block_value0 || v0 + total > m.block_value0 + m.b_values.size())
         throw InputError(path_, fmt::format("pulse {}: its values [{}, {}) lie outside the spans' run", pulse, v0, v0 + total));
     out.values.assign(m.b_values.begin() + long(v0 - m.block_value0), m.b_values.begin() + long(v0 - m.block_value0 + total));
+    // Expected counts are finite and not negative; anything else is a damaged or foreign file.
+    for (size_t i = 0; i < out.values.size(); ++i)
+        if (!(out.values[i] >= 0.0f) || !std::isfinite(out.values[i]))
+            throw InputError(path_, fmt::format("pulse {}: value {} of its spans is {} (expected counts are finite and >= 0)",
+                                                pulse, i, out.values[i]));
 }
 
 }  // namespace photongate::sim

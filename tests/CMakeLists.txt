@@ -59,6 +59,11 @@ photongate_test(integration_budget_tests
   LIBS nlohmann_json::nlohmann_json LABELS integration)
 target_compile_definitions(integration_budget_tests PRIVATE PHOTONGATE_SHARED_DATA="${_pg_shared_data}")
 
+# The bad-input catalogue (issue 13): every case a non-zero exit with a message naming the problem.
+photongate_test(bad_inputs_tests
+  SOURCES bad_inputs/bad_inputs_test.cpp
+  LIBS nlohmann_json::nlohmann_json LABELS integration)
+
 # photongate under mpirun (2 and 3 ranks, oversubscribed on small machines).
 photongate_test(integration_mpi_tests
   SOURCES integration/mpi_test.cpp

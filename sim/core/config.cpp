@@ -1,6 +1,7 @@
 #include "sim/core/config.h"
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <algorithm>
 #include <cmath>
@@ -154,8 +155,15 @@ const std::string& ConfigReader::file() const { return ctx_->file; }
 const json* ConfigReader::get(std::string_view key) const {
     const json& obj = *ctx_->nodes[node_].obj;
     auto it = obj.find(std::string(key));
-    if (it == obj.end() || it->is_null()) return nullptr;
+    if (it == obj.end()) return nullptr;
+    if (it->is_null()) null_value(key);
     return &*it;
+}
+
+void ConfigReader::null_value(std::string_view key) const {
+    // Not through fail(): it quotes the value, which would read the key again.
+    throw ConfigError(ctx_->file, path_of(key), "null",
+                      "is null: give a value, or leave the key out for its default (--set KEY=null removes a key)");
 }
 
 bool ConfigReader::has(std::string_view key) const { return get(key) != nullptr; }
@@ -390,7 +398,8 @@ std::optional<ConfigReader> ConfigReader::optional_child(std::string_view key, s
     note(key, "object", "", "(optional)", "", help);
     json& obj = *ctx_->nodes[node_].obj;
     auto it = obj.find(std::string(key));
-    if (it == obj.end() || it->is_null()) return std::nullopt;
+    if (it == obj.end()) return std::nullopt;
+    if (it->is_null()) null_value(key);
     if (!it->is_object()) fail(key, "must be an object ({...})");
     return ConfigReader(ctx_, ctx_->add_node(&*it, path_of(key)));
 }
@@ -401,7 +410,8 @@ std::vector<ConfigReader> ConfigReader::objects(std::string_view key, size_t min
     json& obj = *ctx_->nodes[node_].obj;
     auto it = obj.find(std::string(key));
     std::vector<ConfigReader> out;
-    if (it == obj.end() || it->is_null()) {
+    if (it != obj.end() && it->is_null()) null_value(key);
+    if (it == obj.end()) {
         if (min_count > 0) fail(key, fmt::format("required list is missing, expected at least {} entries", min_count));
         return out;
     }
@@ -444,7 +454,38 @@ ConfigDocument ConfigDocument::from_text(const std::string& text, const std::str
     doc.ctx_->file = display_name;
     doc.ctx_->base_dir = base_dir;
     try {
-        doc.ctx_->root = json::parse(text, nullptr, /*allow_exceptions=*/true, /*ignore_comments=*/true);
+        // While parsing: refuse nesting deeper than any config needs (a 100 000-deep array
+        // would exhaust the stack later) and a key given twice in one object (JSON keeps the
+        // last silently; a config means one of them).
+        constexpr int kMaxDepth = 64;
+        std::vector<std::vector<std::string>> keys;  // per open object: keys seen so far
+        std::vector<std::string> path;               // key path of the value being parsed
+        auto check = [&](int depth, json::parse_event_t event, json& parsed) {
+            if (depth > kMaxDepth)
+                throw ConfigError(fmt::format("{}: JSON nested deeper than {} levels (at {})", display_name, kMaxDepth,
+                                              path.empty() ? std::string("the top level") : fmt::format("{}", fmt::join(path, "."))));
+            switch (event) {
+                case json::parse_event_t::object_start: keys.emplace_back(); break;
+                case json::parse_event_t::object_end:
+                    keys.pop_back();
+                    path.resize(keys.size());
+                    break;
+                case json::parse_event_t::key: {
+                    const std::string k = parsed.get<std::string>();
+                    auto& seen = keys.back();
+                    path.resize(keys.size());
+                    path.back() = k;
+                    if (std::find(seen.begin(), seen.end(), k) != seen.end())
+                        throw ConfigError(display_name, fmt::format("{}", fmt::join(path, ".")), "",
+                                          "key given twice in the same object");
+                    seen.push_back(k);
+                    break;
+                }
+                default: break;
+            }
+            return true;
+        };
+        doc.ctx_->root = json::parse(text, check, /*allow_exceptions=*/true, /*ignore_comments=*/true);
     } catch (const json::parse_error& e) {
         // Turn the byte offset into line:column.
         size_t line = 1, col = 1;
@@ -513,6 +554,10 @@ void ConfigDocument::apply_override(const std::string& assignment) {
             if (cur->is_null()) *cur = json::object();  // a section the file leaves out
             if (!cur->is_object())
                 throw ConfigError(ctx_->file, walked, "", "--set: parent is not an object");
+            if (last && value.is_null()) {  // --set KEY=null: back to the default
+                cur->erase(p);
+                return;
+            }
             cur = &(*cur)[p];
         }
         if (last) *cur = value;

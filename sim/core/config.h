@@ -99,6 +99,7 @@ public:
     const std::string& file() const;
     std::string value_text(std::string_view key) const;
     [[noreturn]] void fail(std::string_view key, const std::string& problem) const;
+    [[noreturn]] void null_value(std::string_view key) const;
     // A JSON dump of this object.
     std::string dump() const;
 

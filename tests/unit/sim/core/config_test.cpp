@@ -184,9 +184,23 @@ TEST(ConfigReader, GivenValueIsNotOverwrittenByDefault) {
     EXPECT_DOUBLE_EQ(json::parse(doc.dump()).at("delta_ns").get<double>(), 0.25);
 }
 
-TEST(ConfigReader, NullCountsAsMissing) {
+TEST(ConfigReader, NullInAFileIsAnErrorAndSetNullRestoresTheDefault) {
     ConfigDocument doc = doc_from(R"({"delta_ns": null})");
+    const std::string msg = config_error_of([&] { doc.root().seconds("delta_ns", 0.1, Range::positive(), ""); });
+    expect_names_all(msg, {kFile, "delta_ns", "is null"});
+    doc.apply_override("delta_ns=null");
     EXPECT_DOUBLE_EQ(doc.root().seconds("delta_ns", 0.1, Range::positive(), "").value(), 1e-10);
+}
+
+TEST(ConfigDocument, KeyGivenTwiceIsAnError) {
+    const std::string msg = config_error_of([] { doc_from(R"({"a": {"b": 1, "c": 2, "b": 3}})"); });
+    expect_names_all(msg, {kFile, "a.b", "key given twice"});
+}
+
+TEST(ConfigDocument, DeepNestingIsRefusedNotACrash) {
+    const std::string deep = "{\"a\": " + std::string(100000, '[') + std::string(100000, ']') + "}";
+    const std::string msg = config_error_of([&] { doc_from(deep); });
+    expect_names_all(msg, {kFile, "nested deeper than 64"});
 }
 
 TEST(ConfigReader, MissingRequiredNumberNamesKeyAndRange) {

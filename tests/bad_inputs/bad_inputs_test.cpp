@@ -1,0 +1,160 @@
+// The bad-input catalogue (issue 13, item 2), part one: malformed configs, option values, files
+// and output paths. Each case expects a non-zero exit and a message naming the file, key or
+// record and the problem, and no output left that looks complete. Damaged HDF5 files and
+// rasters are made with /usr/bin/python3 (h5py, GDAL) from a good one.
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "tests/support/cli_support.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using photongate::test::CliResult;
+using photongate::test::slurp;
+
+fs::path temp_dir() { return photongate::test::cli_scratch_dir("bad_inputs"); }
+CliResult run(const std::string& args) { return photongate::test::run_cli(args, temp_dir()); }
+
+const std::string kSource = PHOTONGATE_SOURCE_DIR;
+const std::string kExample = kSource + "/examples/flat_plane/scene.json";
+const std::string kGeiger = kSource + "/examples/detectors/gmapd_32x32.json";
+
+fs::path write(const std::string& name, const std::string& text) {
+    const fs::path p = temp_dir() / name;
+    std::ofstream(p) << text;
+    return p;
+}
+
+void python(const std::string& code) {
+    const fs::path script = write("script.py", code);
+    ASSERT_EQ(std::system(("/usr/bin/python3 " + script.string()).c_str()), 0) << code;
+}
+
+// A small good cube and detections file, made once.
+const fs::path& good_cube() {
+    static const fs::path p = [] {
+        const fs::path c = temp_dir() / "good_cube.h5";
+        const CliResult r = run("simulate " + kExample + " --photons 5000 --set tasks[0].pulses=2 -q --overwrite -o " + c.string());
+        EXPECT_EQ(r.exit_code, 0) << r.err;
+        return c;
+    }();
+    return p;
+}
+
+void expect_error(const CliResult& r, int code, std::initializer_list<std::string> names) {
+    EXPECT_EQ(r.exit_code, code) << r.err;
+    for (const auto& n : names) EXPECT_NE(r.err.find(n), std::string::npos) << "missing '" << n << "' in: " << r.err;
+    EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
+}
+
+// ---- configs ----
+
+TEST(BadInputs, DeeplyNestedJsonIsRefusedNotACrash) {
+    const fs::path p = write("deep.json", "{\"scene\": " + std::string(100000, '[') + std::string(100000, ']') + "}");
+    expect_error(run("validate " + p.string()), 1, {p.string(), "nested deeper than 64"});
+}
+
+TEST(BadInputs, KeyGivenTwiceIsNamed) {
+    std::string s = slurp(kExample);
+    s.insert(s.find('{') + 1, "\"tasks\": [], ");
+    const fs::path p = write("twice.json", s);
+    expect_error(run("validate " + p.string()), 1, {p.string(), "tasks", "key given twice"});
+}
+
+TEST(BadInputs, NullValueIsNamedAndSetNullRestoresTheDefault) {
+    std::string s = slurp(kExample);
+    const fs::path p = write("null.json", s.insert(s.find("\"simulation\": {") + 15, "\"view_margin_m\": null, "));
+    expect_error(run("validate " + p.string()), 1, {p.string(), "simulation.view_margin_m", "is null"});
+    EXPECT_EQ(run("validate " + p.string() + " --set simulation.view_margin_m=null").exit_code, 0);
+}
+
+// ---- option values ----
+
+TEST(BadInputs, NanAndInfOptionValuesAreRefused) {
+    for (const char* opt : {"--denoise-radius nan", "--thin-voxel inf", "--denoise-radius -nan"})
+        expect_error(run(std::string("points x.h5 -o y.las ") + opt), 1, {"finite"});
+}
+
+// ---- outputs ----
+
+TEST(BadInputs, OutputThatIsAnInputIsRefusedEvenWithOverwrite) {
+    const fs::path cube = temp_dir() / "in_place.h5";
+    fs::copy_file(good_cube(), cube, fs::copy_options::overwrite_existing);
+    const std::string before = slurp(cube);
+    expect_error(run("detect " + cube.string() + " --detector " + kGeiger + " -o " + cube.string() + " --overwrite -q"), 1,
+                 {cube.string(), "the output is also an input"});
+    EXPECT_TRUE(slurp(cube) == before) << "the input was changed";
+}
+
+TEST(BadInputs, LazOutputNameIsRefusedBeforeAnyWork) {
+    const fs::path det = temp_dir() / "det_for_laz.h5";
+    ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " + det.string() + " --overwrite -q").exit_code, 0);
+    const fs::path laz = temp_dir() / "points.LAZ";
+    expect_error(run("points " + det.string() + " -o " + laz.string() + " -q"), 2, {laz.string(), "writes LAS, not LAZ"});
+    EXPECT_FALSE(fs::exists(laz));
+    const fs::path laz2 = temp_dir() / "survey.laz";
+    expect_error(run("survey " + kExample + " --detector " + kGeiger + " -o " + laz2.string() + " -q"), 2,
+                 {laz2.string(), "writes LAS, not LAZ"});
+    EXPECT_FALSE(fs::exists(laz2));
+}
+
+// ---- damaged cubes ----
+
+TEST(BadInputs, CubeWithNanCountsIsAnInputError) {
+    const fs::path cube = temp_dir() / "nan_cube.h5";
+    fs::copy_file(good_cube(), cube, fs::copy_options::overwrite_existing);
+    python("import h5py, numpy as np\nf = h5py.File('" + cube.string() + "', 'r+')\nv = f['cube/values']\nv[3] = np.nan\n");
+    const fs::path out = temp_dir() / "nan_det.h5";
+    expect_error(run("detect " + cube.string() + " --detector " + kGeiger + " -o " + out.string() + " -q"), 2,
+                 {cube.string(), "pulse 0", "finite"});
+    EXPECT_FALSE(fs::exists(out));
+}
+
+TEST(BadInputs, CubeWithZeroBinWidthIsAnInputError) {
+    const fs::path cube = temp_dir() / "zero_delta.h5";
+    fs::copy_file(good_cube(), cube, fs::copy_options::overwrite_existing);
+    python("import h5py\nf = h5py.File('" + cube.string() + "', 'r+')\nf.attrs['gate_delta_s'] = 0.0\n");
+    expect_error(run("info " + cube.string()), 2, {cube.string(), "gate_delta_s = 0"});
+    const fs::path out = temp_dir() / "zero_det.h5";
+    expect_error(run("detect " + cube.string() + " --detector " + kGeiger + " -o " + out.string() + " -q"), 2,
+                 {"gate_delta_s = 0"});
+    EXPECT_FALSE(fs::exists(out));
+}
+
+// ---- rasters ----
+
+TEST(BadInputs, TextFileNamedAsADemFailsValidate) {
+    const fs::path fake = write("fake_dem.tif", "this is not a raster\n");
+    const fs::path scene = write("fake_dem_scene.json", R"({
+  "scene": {"origin": {"lat_deg": 43.0, "lon_deg": -81.0, "h_m": 300.0},
+            "geometry": [{"type": "dem", "path": ")" + fake.string() + R"(", "material": "grass"}],
+            "materials": {"grass": {"reflectance": 0.45}}},
+  "instrument": {"source": {"pulse_energy_uj": 4, "pulse_fwhm_ns": 1.5, "divergence_mrad": 0.5, "prf_hz": 100},
+                 "receiver": {"aperture_diameter_m": 0.08, "focal_plane": {"rows": 1, "cols": 1, "ifov_urad": 150}},
+                 "gate": {"mode": "range_tracking", "window_ns": 100, "delta_ns": 0.5}},
+  "platform": {"static": {"position_enu_m": [0, 0, 300]}},
+  "tasks": [{"start_s": 0, "pulses": 1}]
+})");
+    expect_error(run("validate " + scene.string()), 2, {fake.string(), "cannot open as a raster"});
+}
+
+TEST(BadInputs, CompareWithoutOverlapIsAnError) {
+    // Two 10 m rasters 100 km apart.
+    const fs::path a = temp_dir() / "dem_a.tif", b = temp_dir() / "dem_b.tif";
+    python("from osgeo import gdal, osr\nimport numpy as np\nsrs = osr.SpatialReference(); srs.ImportFromEPSG(32617)\n"
+           "for path, x0 in (('" + a.string() + "', 500000.0), ('" + b.string() + "', 600000.0)):\n"
+           "    ds = gdal.GetDriverByName('GTiff').Create(path, 20, 20, 1, gdal.GDT_Float32)\n"
+           "    ds.SetGeoTransform((x0, 10, 0, 4760000, 0, -10)); ds.SetProjection(srs.ExportToWkt())\n"
+           "    ds.GetRasterBand(1).WriteArray(np.full((20, 20), 300, np.float32)); ds = None\n");
+    const fs::path out = temp_dir() / "no_overlap_report";
+    expect_error(run("compare " + a.string() + " --truth " + b.string() + " -o " + out.string() + " -q"), 2,
+                 {a.string(), "no cell has a value in both"});
+    EXPECT_FALSE(fs::exists(out / "report.json"));
+}
+
+}  // namespace
