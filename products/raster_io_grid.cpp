@@ -168,11 +168,24 @@ DemStats run_dem(const DemOptions& opt) {
     st.nodata_cells = uint64_t(std::count(grid.begin(), grid.end(), float(kDemNoData)));
     const std::string partial = opt.output.string() + ".partial";
     const char* co[] = {"COMPRESS=DEFLATE", "PREDICTOR=3", "TILED=YES", nullptr};
-    {
-        std::unique_ptr<GDALDataset> out(gtiff->CreateCopy(partial.c_str(), ds.get(), TRUE, const_cast<char**>(co), nullptr, nullptr));
-        if (!out) throw ExternalError("gdal", "GTiff CreateCopy", partial + ": " + CPLGetLastErrorMsg());
-    }
     std::error_code ec;
+    {
+        // A failed write (a full disk) is an error GDAL reports only through its handler, and
+        // the closing flush can fail too: any failure up to the close means no DEM.
+        gdal::QuietGdal quiet;
+        {
+            std::unique_ptr<GDALDataset> out(gtiff->CreateCopy(partial.c_str(), ds.get(), TRUE, const_cast<char**>(co), nullptr, nullptr));
+            if (!out) {
+                std::filesystem::remove(partial, ec);
+                throw ExternalError("gdal", "GTiff CreateCopy", partial + ": " + gdal::QuietGdal::last_message());
+            }
+        }
+        if (CPLGetLastErrorType() >= CE_Failure) {
+            const std::string why = gdal::QuietGdal::last_message();
+            std::filesystem::remove(partial, ec);
+            throw ExternalError("gdal", "GTiff write", partial + ": " + why);
+        }
+    }
     std::filesystem::rename(partial, opt.output, ec);
     if (ec) {
         std::filesystem::remove(partial, ec);

@@ -14,7 +14,13 @@ namespace {
 
 void silence_hdf5() {
     static std::once_flag once;
-    std::call_once(once, [] { H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr); });
+    std::call_once(once, [] {
+        // No HDF5 clean-up at exit: after a failed write (a full disk) the file's close fails
+        // and stays pending, and HDF5's exit handler retrying it crashes (1.10.8). Our handles
+        // are closed (or their file given up) before exit; the OS reclaims the rest.
+        H5dont_atexit();
+        H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+    });
 }
 
 // The innermost message of HDF5's error stack, for our messages.
@@ -61,7 +67,14 @@ hid_t stored(Type t) {
 }
 
 [[noreturn]] void fail_write(const std::string& file, const std::string& call, const std::string& what) {
-    throw ExternalError("hdf5", call, fmt::format("{}: {}: {}", file, what, hdf5_message()));
+    std::string msg = hdf5_message();
+    // HDF5's low-level message is a multi-line dump (time, descriptor, buffer address); the
+    // system's reason is what the user needs.
+    if (const auto at = msg.find("error message = '"); at != std::string::npos) {
+        const auto from = at + 17, to = msg.find('\'', from);
+        msg = "write failed: " + msg.substr(from, to == std::string::npos ? std::string::npos : to - from);
+    }
+    throw ExternalError("hdf5", call, fmt::format("{}: {}: {}", file, what, msg));
 }
 [[noreturn]] void fail_read(const std::string& file, const std::string& what) {
     throw InputError(file, fmt::format("{} ({})", what, hdf5_message()));

@@ -157,4 +157,37 @@ TEST(BadInputs, CompareWithoutOverlapIsAnError) {
     EXPECT_FALSE(fs::exists(out / "report.json"));
 }
 
+// ---- faults ----
+
+// A full disk in the middle of a write: a clear error, exit 2, no file at the output path and no
+// crash at exit (HDF5 used to segfault closing the failed file). Needs a 1 MiB tmpfs, so root
+// and mount permission: skipped without.
+TEST(BadInputs, FullDiskIsAnErrorWithNoOutputAndNoCrash) {
+    const fs::path small = temp_dir() / "small_disk";
+    fs::create_directories(small);
+    if (std::system(("mount -t tmpfs -o size=1M tmpfs " + small.string() + " 2>/dev/null").c_str()) != 0)
+        GTEST_SKIP() << "cannot mount a tmpfs here (not root, or no permission)";
+    struct Unmount {
+        fs::path dir;
+        ~Unmount() { (void)std::system(("umount " + dir.string()).c_str()); }
+    } unmount{small};
+    const CliResult sim = run("simulate " + kExample + " --photons 20000 --set tasks[0].pulses=40 -q -o " + (small / "c.h5").string());
+    expect_error(sim, 2, {(small / "c.h5").string(), "No space left on device"});
+    const CliResult det = run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " + (small / "d.h5").string() +
+                              " -q --set detector.dark_count_rate_hz=1e7");
+    // A 2-pulse detections file may fit in 1 MiB: fill the disk first if it did.
+    if (det.exit_code == 0) GTEST_LOG_(INFO) << "detections fitted; the DEM case below still fills the disk";
+    // Fill the disk, free 8 KiB (a TIFF header fits, its data does not), then write a DEM.
+    fs::remove(small / "d.h5");
+    (void)std::system(("dd if=/dev/zero of=" + (small / "fill").string() + " bs=4k 2>/dev/null").c_str());
+    fs::resize_file(small / "fill", fs::file_size(small / "fill") - 8192);
+    const fs::path las = temp_dir() / "for_dem.las";
+    ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " + (temp_dir() / "for_dem.h5").string() +
+                  " --overwrite -q").exit_code, 0);
+    ASSERT_EQ(run("points " + (temp_dir() / "for_dem.h5").string() + " -o " + las.string() + " --overwrite -q").exit_code, 0);
+    const CliResult dem = run("dem " + las.string() + " -o " + (small / "x.tif").string() + " --resolution-m 0.002 --all-points -q");
+    expect_error(dem, 2, {(small / "x.tif").string()});
+    for (const char* f : {"c.h5", "c.h5.partial", "x.tif", "x.tif.partial"}) EXPECT_FALSE(fs::exists(small / f)) << f;
+}
+
 }  // namespace
