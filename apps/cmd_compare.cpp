@@ -7,6 +7,7 @@
 #include <filesystem>
 
 #include "apps/command.h"
+#include "sim/core/file_lock.h"
 #include "products/compare_stage.h"
 #include "sim/core/log.h"
 
@@ -21,6 +22,7 @@ struct CompareArgs {
 int run_compare_command(const CompareArgs& a, const GlobalOptions& g) {
     check_output_path((std::filesystem::path(a.output) / "report.json").string(), g.overwrite);
     check_output_path(a.output, true, {a.dem, a.truth});
+    const FileLock lock = FileLock::for_output(a.output);  // one writer per output
     products::CompareOptions opt{a.dem, a.truth, a.output, std::nullopt};
     if (a.density_pts_m2 >= 0) opt.density_pts_m2 = a.density_pts_m2;
     const products::AccuracyReport rep = products::run_compare(opt).report;

@@ -1,6 +1,7 @@
 #include <fmt/format.h>
 
 #include "apps/command.h"
+#include "sim/core/file_lock.h"
 #include "products/dem.h"
 #include "sim/core/error.h"
 #include "sim/core/log.h"
@@ -17,6 +18,7 @@ struct DemArgs {
 
 int run_dem_command(const DemArgs& a, const GlobalOptions& g) {
     check_output_path(a.output, g.overwrite, {a.input});
+    const FileLock lock = FileLock::for_output(a.output);  // one writer per output
     products::DemOptions opt;
     opt.input = a.input;
     opt.output = a.output;

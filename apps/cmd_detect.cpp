@@ -1,6 +1,7 @@
 #include <fmt/format.h>
 
 #include "apps/command.h"
+#include "sim/core/file_lock.h"
 #include "detect/detect_stage.h"
 #include "sim/core/config.h"
 #include "sim/core/log.h"
@@ -16,6 +17,7 @@ struct DetectArgs {
 
 int run_detect_command(const DetectArgs& a, const GlobalOptions& g) {
     check_output_path(a.output, g.overwrite, {a.cube, a.detector});
+    const FileLock lock = FileLock::for_output(a.output);  // one writer per output
     ConfigDocument doc = ConfigDocument::load(a.detector);
     if (g.seed) doc.apply_override("seed=" + std::to_string(*g.seed));
     for (const auto& s : g.sets) doc.apply_override(s);

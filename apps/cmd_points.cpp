@@ -1,6 +1,7 @@
 #include <fmt/format.h>
 
 #include "apps/command.h"
+#include "sim/core/file_lock.h"
 #include "products/las_io.h"
 #include "products/points_stage.h"
 #include "sim/core/error.h"
@@ -28,6 +29,7 @@ struct PointsArgs {
 
 int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
     check_output_path(a.output, g.overwrite, {a.detections});
+    const FileLock lock = FileLock::for_output(a.output);  // one writer per output
     products::check_las_output_name(a.output);
     products::PointsOptions opt;
     opt.detections = a.detections;

@@ -9,6 +9,7 @@
 
 #include "apps/command.h"
 #include "apps/mpi_world.h"
+#include "sim/core/file_lock.h"
 #include "apps/scene_file.h"
 #include "sim/core/error.h"
 #include "sim/core/log.h"
@@ -158,8 +159,10 @@ sim::SimulateStats simulate_distributed(const LoadedScene& s, const SimulateArgs
 
 int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
     std::optional<LoadedScene> s;
+    std::optional<FileLock> lock;  // one writer per output (under MPI, rank 0 writes it)
     mpi::World::collectively("simulate (setup)", [&] {
         check_output_path(a.output, g.overwrite, {a.scene});
+        if (mpi::World::rank() == 0) lock.emplace(a.output + ".lock", a.output, true);
         std::vector<std::string> extra;
         if (a.photons) {
             if (*a.photons < 1) throw UsageError(fmt::format("--photons {}: must be at least 1", *a.photons));

@@ -1,6 +1,7 @@
 #include <fmt/format.h>
 
 #include "apps/command.h"
+#include "sim/core/file_lock.h"
 #include "products/las_io.h"
 #include "apps/pipeline.h"
 #include "apps/scene_file.h"
@@ -34,6 +35,7 @@ void split_sets(const std::vector<std::string>& sets, std::vector<std::string>& 
 
 int run_survey_command(const SurveyArgs& a, const GlobalOptions& g) {
     check_output_path(a.output, g.overwrite, {a.scene, a.detector, a.points});
+    const FileLock lock = FileLock::for_output(a.output);  // one writer per output
     products::check_las_output_name(a.output);
     std::vector<std::string> scene_sets, det_sets, points_sets;
     split_sets(g.sets, scene_sets, det_sets, points_sets);

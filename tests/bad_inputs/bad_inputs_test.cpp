@@ -159,6 +159,22 @@ TEST(BadInputs, CompareWithoutOverlapIsAnError) {
 
 // ---- faults ----
 
+// Two standalone runs writing one output: the second is refused at once, the first finishes a
+// good cube, and no lock file is left.
+TEST(BadInputs, SecondWriterOfAnOutputIsRefused) {
+    const fs::path out = temp_dir() / "contended.h5";
+    const std::string sim = std::string(PHOTONGATE_BINARY) + " simulate " + kExample +
+                            " --photons 200000 --set tasks[0].pulses=40 -q --threads 1 -o " + out.string();
+    const fs::path rc2 = temp_dir() / "contended_rc2.txt", err2 = temp_dir() / "contended_err2.txt";
+    const std::string script = sim + " & i=0; while [ ! -e " + out.string() + ".lock ] && [ $i -lt 400 ]; do sleep 0.05; i=$((i+1)); done; " +
+                               sim + " --overwrite 2>" + err2.string() + "; echo $? >" + rc2.string() + "; wait";
+    ASSERT_EQ(std::system(("sh -c '" + script + "'").c_str()), 0);
+    EXPECT_EQ(slurp(rc2), "2\n");
+    EXPECT_NE(slurp(err2).find("another photongate process is writing it"), std::string::npos) << slurp(err2);
+    EXPECT_EQ(run("info " + out.string()).exit_code, 0);
+    EXPECT_FALSE(fs::exists(out.string() + ".lock"));
+}
+
 // A full disk in the middle of a write: a clear error, exit 2, no file at the output path and no
 // crash at exit (HDF5 used to segfault closing the failed file). Needs a 1 MiB tmpfs, so root
 // and mount permission: skipped without.

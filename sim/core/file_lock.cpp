@@ -1,0 +1,45 @@
+#include "sim/core/file_lock.h"
+
+#include <fcntl.h>
+#include <sys/file.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include "sim/core/error.h"
+
+namespace photongate {
+
+FileLock::FileLock(const std::filesystem::path& lock_file, const std::string& output, bool remove_when_done)
+    : path_(lock_file), remove_(remove_when_done) {
+    for (int attempt = 0; attempt < 16; ++attempt) {
+        fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+        if (fd_ < 0) throw InputError(path_.string(), std::string("cannot open the lock file: ") + std::strerror(errno));
+        if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+            ::close(fd_);
+            fd_ = -1;
+            throw InputError(output, "another photongate process is writing it (" + path_.string() +
+                                         " is locked); wait for it or write elsewhere");
+        }
+        // The lock holds only if the name still refers to the file locked: a holder that was
+        // finishing may have removed it in between (then lock the new one).
+        struct stat by_fd{}, by_name{};
+        if (::fstat(fd_, &by_fd) == 0 && ::stat(path_.c_str(), &by_name) == 0 && by_fd.st_ino == by_name.st_ino &&
+            by_fd.st_dev == by_name.st_dev)
+            return;
+        ::close(fd_);
+        fd_ = -1;
+    }
+    throw InputError(path_.string(), "cannot take the lock (the lock file keeps being replaced)");
+}
+
+FileLock::~FileLock() {
+    if (fd_ < 0) return;
+    if (remove_) ::unlink(path_.c_str());  // while still holding it (see the constructor)
+    ::flock(fd_, LOCK_UN);
+    ::close(fd_);
+}
+
+}  // namespace photongate
