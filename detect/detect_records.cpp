@@ -1,5 +1,7 @@
 #include "detect/detect_records.h"
 
+#include <cmath>
+
 #include <fmt/format.h>
 
 #include "sim/core/check.h"
@@ -189,6 +191,7 @@ std::vector<sim::PulseRecord> read_georeferencing_pulses(const h5::Location& f, 
         r.reported_position_enu = {ep[3 * i], ep[3 * i + 1], ep[3 * i + 2]};
         r.reported_q_enu_from_body = glm::dquat(eq[4 * i], eq[4 * i + 1], eq[4 * i + 2], eq[4 * i + 3]);
         r.flight_line = fl[i];
+        sim::check_pulse_geometry(f.file_name(), r);  // the columns not read stay at their valid defaults
     }
     return pulses;
 }
@@ -242,7 +245,10 @@ DetectionsReader::DetectionsReader(const std::filesystem::path& path, PulseColum
     calibration_ = read_calibration(f);
     const auto los = f.read<double>("focal_plane/los_rx");
     if (los.size() != size_t(cube_.rows) * cube_.cols * 3) throw InputError(name, "focal_plane/los_rx does not match rows × cols");
-    for (size_t i = 0; i + 2 < los.size(); i += 3) los_rx_.push_back({los[i], los[i + 1], los[i + 2]});
+    for (size_t i = 0; i + 2 < los.size(); i += 3) {
+        los_rx_.push_back({los[i], los[i + 1], los[i + 2]});
+        sim::check_line_of_sight(name, i / 3, los_rx_.back());
+    }
     const auto pulse = f.read<uint32_t>("detections/pulse");
     const auto row = f.read<uint32_t>("detections/row");
     const auto col = f.read<uint32_t>("detections/col");
@@ -261,6 +267,9 @@ DetectionsReader::DetectionsReader(const std::filesystem::path& path, PulseColum
         if (lab[i] >= kLabelCount || row[i] >= cube_.rows || col[i] >= cube_.cols || pulse[i] >= cube_.n_pulses)
             throw InputError(name, fmt::format("detection {} is out of range (pulse {}, pixel {},{}, label {})", i,
                                                pulse[i], row[i], col[i], int(lab[i])));
+        if (!(time[i] >= 0.0) || !std::isfinite(time[i]))
+            throw InputError(name, fmt::format("detection {} (pulse {}): time_s = {} (a time after emission is finite "
+                                               "and >= 0)", i, pulse[i], time[i]));
         detections_[i] = {pulse[i], row[i], col[i], time[i], amp[i], num[i], cnt[i], Label(lab[i])};
     }
 }

@@ -74,6 +74,36 @@ glm::dquat quat_at(const std::vector<double>& v, size_t i) {
 
 }  // namespace
 
+void check_pulse_geometry(const std::string& file, const PulseRecord& r) {
+    auto bad = [&](const char* what, const std::string& why) {
+        throw InputError(file, fmt::format("pulse {}: {} {}", r.index, what, why));
+    };
+    auto quat = [&](const char* what, const glm::dquat& q) {
+        const double n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+        if (!(std::abs(n - 1.0) <= 1e-3)) bad(what, fmt::format("has norm {} (a rotation quaternion has norm 1)", n));
+    };
+    auto vec = [&](const char* what, const glm::dvec3& v) {
+        if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) bad(what, "is not finite");
+    };
+    if (!std::isfinite(r.emission_time_s)) bad("emission_time_s", "is not finite");
+    vec("platform_position_enu_m", r.platform_position_enu);
+    vec("reported_platform_position_enu_m", r.reported_position_enu);
+    vec("source_position_enu_m", r.source_position_enu);
+    vec("receiver_position_enu_m", r.receiver_position_enu);
+    vec("mount_angles_rad", r.mount_angles_rad);
+    quat("platform_q_enu_from_body", r.q_enu_from_body);
+    quat("reported_platform_q_enu_from_body", r.reported_q_enu_from_body);
+    quat("source_q_enu_from_src", r.q_enu_from_src);
+    quat("receiver_q_enu_from_rx", r.q_enu_from_rx);
+}
+
+void check_line_of_sight(const std::string& file, size_t pixel, const glm::dvec3& d) {
+    const double n = std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
+    if (!(std::abs(n - 1.0) <= 1e-3))
+        throw InputError(file, fmt::format("focal_plane/los_rx of pixel {} has norm {} (a line of sight is a unit vector)",
+                                           pixel, n));
+}
+
 std::vector<PulseRecord> read_pulse_table(const h5::Location& f, uint64_t n) {
     const std::string& path = f.file_name();
     for (const char* name : {"pulses/emission_time_s", "pulses/gate_start_s", "pulses/task", "pulses/total_counts",
@@ -123,6 +153,7 @@ std::vector<PulseRecord> read_pulse_table(const h5::Location& f, uint64_t n) {
         r.reported_position_enu = vec3_at(ep, i);
         r.reported_q_enu_from_body = quat_at(eq, i);
         r.flight_line = fl[i];
+        check_pulse_geometry(path, r);
     }
     return pulses;
 }
@@ -424,7 +455,7 @@ CubeReader::CubeReader(const std::filesystem::path& path)
     if (los.size() != size_t(h.rows) * h.cols * 3)
         throw InputError(path_, "focal_plane/los_rx does not match rows × cols");
     los_rx_.resize(size_t(h.rows) * h.cols);
-    for (size_t i = 0; i < los_rx_.size(); ++i) los_rx_[i] = vec3_at(los, i);
+    for (size_t i = 0; i < los_rx_.size(); ++i) los_rx_[i] = vec3_at(los, i), check_line_of_sight(path_, i, los_rx_[i]);
 }
 
 CubeReader::~CubeReader() = default;

@@ -69,6 +69,12 @@ private:
     std::unique_ptr<Impl> impl_;
 };
 
+// Checks a record's geometry as read from a file (positions finite, rotation quaternions of
+// norm 1 within 1e-3) and a pixel line of sight (finite, norm 1 within 1e-3): garbage there
+// would georeference every point to nowhere. Throws InputError naming the file and record.
+void check_pulse_geometry(const std::string& file, const PulseRecord& r);
+void check_line_of_sight(const std::string& file, size_t pixel, const glm::dvec3& los);
+
 // Reads /pulses/* of a file with n_pulses pulses, checking every dataset's length.
 std::vector<PulseRecord> read_pulse_table(const h5::Location& file, uint64_t n_pulses);
 

@@ -126,6 +126,34 @@ TEST(BadInputs, CubeWithZeroBinWidthIsAnInputError) {
     EXPECT_FALSE(fs::exists(out));
 }
 
+// ---- damaged detections files ----
+
+TEST(BadInputs, DetectionsWithImpossibleGeometryAreInputErrors) {
+    const fs::path good = temp_dir() / "good_det.h5";
+    ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " + good.string() + " --overwrite -q").exit_code, 0);
+    struct Case {
+        const char* name;
+        std::string edit;
+        std::initializer_list<std::string> names;
+    };
+    const Case cases[] = {
+        {"zero_q", "f['pulses/reported_platform_q_enu_from_body'][0] = [0, 0, 0, 0]",
+         {"pulse 0", "reported_platform_q_enu_from_body", "norm 0"}},
+        {"zero_los", "f['focal_plane/los_rx'][0, 0] = [0, 0, 0]", {"los_rx of pixel 0", "norm 0"}},
+        {"negative_time", "f['detections/time_s'][0] = -1e-6", {"detection 0", "time_s = -1e-06"}},
+        {"nan_position", "f['pulses/reported_platform_position_enu_m'][1] = [float('nan'), 0, 0]",
+         {"pulse 1", "reported_platform_position_enu_m", "not finite"}},
+    };
+    for (const Case& c : cases) {
+        const fs::path det = temp_dir() / (std::string(c.name) + ".h5");
+        fs::copy_file(good, det, fs::copy_options::overwrite_existing);
+        python("import h5py\nf = h5py.File('" + det.string() + "', 'r+')\n" + c.edit + "\n");
+        const fs::path las = temp_dir() / (std::string(c.name) + ".las");
+        expect_error(run("points " + det.string() + " -o " + las.string() + " -q"), 2, c.names);
+        EXPECT_FALSE(fs::exists(las)) << c.name;
+    }
+}
+
 // ---- rasters ----
 
 TEST(BadInputs, TextFileNamedAsADemFailsValidate) {
