@@ -162,6 +162,10 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     const CrsInfo crs = opt.crs.empty() ? crs_from_wkt(h.crs_wkt, name, "@crs_wkt")
                                         : crs_from_definition(opt.crs, "--crs", "--crs");
     if (crs.empty()) throw InputError(name, "no output CRS: the detections file has none; give --crs EPSG:n");
+    if (crs.geocentric)
+        throw InputError(opt.crs.empty() ? name : "--crs " + opt.crs,
+                         "a geocentric CRS (Earth-centred X, Y, Z) is not an output CRS here: points are written as "
+                         "easting/northing or longitude/latitude with a height; give a projected or geographic CRS");
     const GeodeticToCrs to_crs(crs, opt.crs.empty() ? name + " @crs_wkt" : "--crs " + opt.crs);
     const LocalFrame frame(Geodetic{h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
 
@@ -276,7 +280,13 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
         for (size_t k = 0; k < kept.size(); ++k)
             if (g[k]) cls[index[k]] = 2, ++st.ground;
     }
-    if (!xyz.empty()) w.offset = glm::round(xyz.front() / 1000.0) * 1000.0;
+    // Offsets near the data, so the int32 coordinates (scale 0.001 m, or 1e-8 degree: ±21.47°
+    // of range) reach every point: whole kilometres, or whole degrees.
+    if (!xyz.empty()) {
+        const double step = crs.horizontal_unit == CrsUnit::kDegree ? 1.0 : 1000.0;
+        w.offset = glm::dvec3(std::round(xyz.front().x / step) * step, std::round(xyz.front().y / step) * step,
+                              std::round(xyz.front().z / 1000.0) * 1000.0);
+    }
     w.scale = glm::dvec3(crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001, crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001, 0.001);
     // Voxel thinning last: it drops points (the kept ones keep their classes and attributes).
     std::vector<uint8_t> thin_keep;

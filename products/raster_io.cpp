@@ -101,6 +101,7 @@ CrsInfo describe(const OGRSpatialReference& srs, std::optional<uint16_t> vertica
     const bool has_horizontal = horizontal.IsProjected() || horizontal.IsGeographic() ||
                                 horizontal.IsGeocentric() || horizontal.IsLocal();
     out.projected = horizontal.IsProjected();
+    out.geocentric = horizontal.IsGeocentric();
     if (has_horizontal) out.horizontal_epsg = identify_epsg(horizontal);
     out.epsg = srs.IsCompound() ? identify_epsg(srs) : out.horizontal_epsg;
 

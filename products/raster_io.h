@@ -28,6 +28,7 @@ struct CrsInfo {
     std::optional<int> horizontal_epsg;  // of the projected or geographic part
     std::optional<int> vertical_epsg;    // of the vertical part of a compound CRS
     bool projected = false;              // the horizontal part is a projected CRS
+    bool geocentric = false;             // an Earth-centred X, Y, Z CRS (EPSG:4978)
     CrsUnit horizontal_unit = CrsUnit::kUnknown;
     double horizontal_unit_m = 0.0;  // metres per horizontal unit; 0 if not linear
     CrsUnit vertical_unit = CrsUnit::kUnknown;

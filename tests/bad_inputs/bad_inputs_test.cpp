@@ -154,6 +154,31 @@ TEST(BadInputs, DetectionsWithImpossibleGeometryAreInputErrors) {
     }
 }
 
+// ---- output CRSs ----
+
+TEST(BadInputs, GeocentricOutputCrsIsRefusedAndGeographicWorksFarFromZero) {
+    const fs::path det = temp_dir() / "crs_det.h5";
+    ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " + det.string() + " --overwrite -q").exit_code, 0);
+    const fs::path ecef = temp_dir() / "ecef.las";
+    expect_error(run("points " + det.string() + " -o " + ecef.string() + " --crs EPSG:4978 -q"), 2,
+                 {"--crs EPSG:4978", "geocentric"});
+    EXPECT_FALSE(fs::exists(ecef));
+    // The example scene is at 77.6 deg W: beyond the +-21.47 deg an offset of 0 allows at 1e-8 deg.
+    const fs::path geo = temp_dir() / "geo.las", utm = temp_dir() / "utm.las";
+    ASSERT_EQ(run("points " + det.string() + " -o " + geo.string() + " --crs EPSG:4326 --overwrite -q").exit_code, 0);
+    ASSERT_EQ(run("points " + det.string() + " -o " + utm.string() + " --overwrite -q").exit_code, 0);
+    // Header bounds of both, the UTM ones taken to lon/lat: within 1e-6 deg (0.1 m; the
+    // footprint is 1.6 m across, so bounds of the rotated box differ by millimetres).
+    python("import struct\nfrom osgeo import osr\n"
+           "def bounds(p):\n    h = open(p, 'rb').read(227)\n    return struct.unpack('<6d', h[179:227])\n"
+           "g = bounds('" + geo.string() + "'); u = bounds('" + utm.string() + "')\n"
+           "a = osr.SpatialReference(); a.ImportFromEPSG(32618); b = osr.SpatialReference(); b.ImportFromEPSG(4326)\n"
+           "b.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)\nt = osr.CoordinateTransformation(a, b)\n"
+           "lo = t.TransformPoint(u[1], u[3]); hi = t.TransformPoint(u[0], u[2])\n"
+           "err = max(abs(lo[0] - g[1]), abs(lo[1] - g[3]), abs(hi[0] - g[0]), abs(hi[1] - g[2]))\n"
+           "assert -78 < g[1] < -77 and err < 1e-6, (g, lo, hi, err)\n");
+}
+
 // ---- rasters ----
 
 TEST(BadInputs, TextFileNamedAsADemFailsValidate) {
