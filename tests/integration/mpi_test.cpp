@@ -92,19 +92,7 @@ TEST(Mpi, CommandsThatDoNotSplitRefuseSeveralRanks) {
 // The pipeline test's small flat survey, two seeds by two detector thresholds.
 fs::path write_study(const fs::path& dir) {
     fs::create_directories(dir);
-    std::ofstream(dir / "scene.json") << R"({
-  "scene": {"origin": {"lat_deg": 43.0, "lon_deg": -81.0, "h_m": 300.0},
-            "geometry": [{"type": "dem", "path": ")" << kSource << R"(/examples/study/flat_dem.tif", "material": "grass"}],
-            "materials": {"grass": {"reflectance": 0.45}}},
-  "instrument": {"source": {"pulse_energy_uj": 4, "pulse_fwhm_ns": 1.5, "divergence_mrad": 0.5, "prf_hz": 100},
-                 "receiver": {"aperture_diameter_m": 0.08, "optics_transmission": 0.7,
-                              "focal_plane": {"rows": 4, "cols": 4, "ifov_urad": 150}},
-                 "gate": {"mode": "range_tracking", "window_ns": 100, "delta_ns": 0.5}},
-  "platform": {"flight_lines": [{"start_enu_m": [-40, 10, 300], "heading_deg": 90, "speed_mps": 40,
-                                 "length_m": 80, "count": 2, "spacing_m": 20, "turn_s": 2}],
-               "mount": {"type": "sinusoidal", "amplitude_deg": 10, "scan_rate_hz": 2}},
-  "simulation": {"photons_per_pulse": 1500, "seed": 3, "max_bounces": 1}
-})";
+    std::ofstream(dir / "scene.json") << photongate::test::small_flat_survey_scene(kSource);
     std::ofstream(dir / "pipeline.json") << R"({"scene": "scene.json",
   "detector": ")" << kSource << R"(/examples/detectors/linear_waveform.json",
   "dem": {"resolution_m": 2.0, "method": "tin", "all_points": true}})";

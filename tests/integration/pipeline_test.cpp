@@ -33,20 +33,9 @@ const std::string kSource = PHOTONGATE_SOURCE_DIR;
 // A small flat-terrain survey (the study example's DEM), a few hundred pulses.
 fs::path write_small_pipeline(const fs::path& dir, const std::string& extra_pipeline = "") {
     fs::create_directories(dir);
-    std::ofstream(dir / "scene.json") << R"({
-  "scene": {"origin": {"lat_deg": 43.0, "lon_deg": -81.0, "h_m": 300.0},
-            "geometry": [{"type": "dem", "path": ")" << kSource << R"(/examples/study/flat_dem.tif", "material": "grass"}],
-            "materials": {"grass": {"reflectance": 0.45}}},
-  "instrument": {"source": {"pulse_energy_uj": 4, "pulse_fwhm_ns": 1.5, "divergence_mrad": 0.5, "prf_hz": 100},
-                 "receiver": {"aperture_diameter_m": 0.08, "optics_transmission": 0.7,
-                              "focal_plane": {"rows": 4, "cols": 4, "ifov_urad": 150}},
-                 "gate": {"mode": "range_tracking", "window_ns": 100, "delta_ns": 0.5}},
-  "platform": {"flight_lines": [{"start_enu_m": [-40, 10, 300], "heading_deg": 90, "speed_mps": 40,
-                                 "length_m": 80, "count": 2, "spacing_m": 20, "turn_s": 2}],
-               "mount": {"type": "sinusoidal", "amplitude_deg": 10, "scan_rate_hz": 2},
-               "navigation_error": {"position_sigma_m": [0.02, 0.02, 0.03]}},
-  "simulation": {"photons_per_pulse": 1500, "seed": 3, "max_bounces": 1}
-})";
+    std::ofstream(dir / "scene.json") << photongate::test::small_flat_survey_scene(
+        kSource, R"(,
+               "navigation_error": {"position_sigma_m": [0.02, 0.02, 0.03]})");
     std::ofstream(dir / "pipeline.json") << R"({
   "scene": "scene.json",
   "detector": ")" << kSource << R"(/examples/detectors/linear_waveform.json",

@@ -47,4 +47,23 @@ inline CliResult run_cli(const std::string& args, const std::filesystem::path& s
     return {WEXITSTATUS(status), slurp(out), slurp(err)};
 }
 
+// A small flat-terrain survey (examples/study/flat_dem.tif, 4×4 pixels, two flight lines of a
+// few hundred pulses) as scene-file text; `platform_extra` is added to the platform object
+// (e.g. `, "navigation_error": {...}`).
+inline std::string small_flat_survey_scene(const std::string& source_dir, const std::string& platform_extra = "") {
+    return R"({
+  "scene": {"origin": {"lat_deg": 43.0, "lon_deg": -81.0, "h_m": 300.0},
+            "geometry": [{"type": "dem", "path": ")" + source_dir + R"(/examples/study/flat_dem.tif", "material": "grass"}],
+            "materials": {"grass": {"reflectance": 0.45}}},
+  "instrument": {"source": {"pulse_energy_uj": 4, "pulse_fwhm_ns": 1.5, "divergence_mrad": 0.5, "prf_hz": 100},
+                 "receiver": {"aperture_diameter_m": 0.08, "optics_transmission": 0.7,
+                              "focal_plane": {"rows": 4, "cols": 4, "ifov_urad": 150}},
+                 "gate": {"mode": "range_tracking", "window_ns": 100, "delta_ns": 0.5}},
+  "platform": {"flight_lines": [{"start_enu_m": [-40, 10, 300], "heading_deg": 90, "speed_mps": 40,
+                                 "length_m": 80, "count": 2, "spacing_m": 20, "turn_s": 2}],
+               "mount": {"type": "sinusoidal", "amplitude_deg": 10, "scan_rate_hz": 2})" + platform_extra + R"(},
+  "simulation": {"photons_per_pulse": 1500, "seed": 3, "max_bounces": 1}
+})";
+}
+
 }  // namespace photongate::test
