@@ -4,6 +4,10 @@
 // rasters are made with /usr/bin/python3 (h5py, GDAL) from a good one.
 #include <gtest/gtest.h>
 
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -212,20 +216,24 @@ TEST(BadInputs, CompareWithoutOverlapIsAnError) {
 
 // ---- faults ----
 
-// Two standalone runs writing one output: the second is refused at once, the first finishes a
-// good cube, and no lock file is left.
+// Two writers of one output: while another process holds OUTPUT.lock (here the test itself),
+// simulate is refused at once; once it is released, simulate runs and leaves no lock file.
 TEST(BadInputs, SecondWriterOfAnOutputIsRefused) {
     const fs::path out = temp_dir() / "contended.h5";
-    const std::string sim = std::string(PHOTONGATE_BINARY) + " simulate " + kExample +
-                            " --photons 200000 --set tasks[0].pulses=40 -q --threads 1 -o " + out.string();
-    const fs::path rc2 = temp_dir() / "contended_rc2.txt", err2 = temp_dir() / "contended_err2.txt";
-    const std::string script = sim + " & i=0; while [ ! -e " + out.string() + ".lock ] && [ $i -lt 400 ]; do sleep 0.05; i=$((i+1)); done; " +
-                               sim + " --overwrite 2>" + err2.string() + "; echo $? >" + rc2.string() + "; wait";
-    ASSERT_EQ(std::system(("sh -c '" + script + "'").c_str()), 0);
-    EXPECT_EQ(slurp(rc2), "2\n");
-    EXPECT_NE(slurp(err2).find("another photongate process is writing it"), std::string::npos) << slurp(err2);
+    const std::string lock_path = out.string() + ".lock";
+    const std::string sim = "simulate " + kExample + " --photons 2000 --set tasks[0].pulses=2 -q -o " + out.string();
+    {
+        const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT, 0644);
+        ASSERT_GE(fd, 0);
+        ASSERT_EQ(::flock(fd, LOCK_EX | LOCK_NB), 0);
+        expect_error(run(sim), 2, {out.string(), "another photongate process is writing it"});
+        EXPECT_FALSE(fs::exists(out));
+        ::flock(fd, LOCK_UN);
+        ::close(fd);
+    }
+    ASSERT_EQ(run(sim).exit_code, 0);
     EXPECT_EQ(run("info " + out.string()).exit_code, 0);
-    EXPECT_FALSE(fs::exists(out.string() + ".lock"));
+    EXPECT_FALSE(fs::exists(lock_path));
 }
 
 // A full disk in the middle of a write: a clear error, exit 2, no file at the output path and no
