@@ -20,8 +20,8 @@ struct CompareArgs {
 };
 
 int run_compare_command(const CompareArgs& a, const GlobalOptions& g) {
+    // The output is a directory: one of the input rasters given as -o fails to become one.
     check_output_path((std::filesystem::path(a.output) / "report.json").string(), g.overwrite);
-    check_output_path(a.output, true, {a.dem, a.truth});
     const FileLock lock = FileLock::for_output(a.output);  // one writer per output
     products::CompareOptions opt{a.dem, a.truth, a.output, std::nullopt};
     if (a.density_pts_m2 >= 0) opt.density_pts_m2 = a.density_pts_m2;

@@ -11,6 +11,7 @@
 #include "detect/apd_linear.h"
 #include "detect/receiver_calibration.h"
 #include "sim/core/check.h"
+#include "sim/core/slot_pool.h"
 
 namespace photongate::detect {
 namespace {
@@ -105,9 +106,7 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
     // 1.2-1.3 cores of 2); kSlotsPerThread per thread let it run on through those pauses.
     const size_t tokens = size_t(threads) * kSlotsPerThread + 1;
     std::vector<Slot> slots(tokens);
-    std::vector<Slot*> free_slots;
-    for (auto& s : slots) free_slots.push_back(&s);
-    std::mutex free_mutex;
+    SlotPool<Slot> pool(slots);
     uint64_t next = 0;
     const uint64_t total = cube.pulses().size();
 
@@ -119,13 +118,7 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
                                               fc.stop();
                                               return nullptr;
                                           }
-                                          Slot* s;
-                                          {
-                                              std::lock_guard lock(free_mutex);
-                                              PG_CHECK(!free_slots.empty());
-                                              s = free_slots.back();
-                                              free_slots.pop_back();
-                                          }
+                                          Slot* s = pool.take();
                                           s->record = cube.pulses()[next];
                                           cube.read_pulse(next, s->spans);
                                           s->background = cube.background_rate_hz(next);
@@ -164,8 +157,7 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
                 st.pixels += s->pixels.size();
                 ++st.pulses;
                 progress.advance();
-                std::lock_guard lock(free_mutex);
-                free_slots.push_back(s);
+                pool.give(s);
             }));
     writer.finish();
     st.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();

@@ -32,6 +32,8 @@ struct CubeColumns {
     ChunkedColumn<uint64_t> offset;
     ChunkedColumn<float> values;
     uint64_t next_value;  // the cube's value offset of the next span
+    std::vector<uint32_t> pulse_of_span;  // scratch of add()
+    std::vector<uint64_t> offset_of_span;
 
     // out(column) gives each column's output; first rows are the spans and values before.
     CubeColumns(const std::function<ChunkOutput(int)>& out, uint64_t spans_before, uint64_t values_before,
@@ -50,11 +52,11 @@ struct CubeColumns {
     }
 
     void add(uint64_t pulse_index, const SpanBuffer& s) {
-        for (size_t i = 0; i < s.row.size(); ++i) {
-            pulse.push_back(uint32_t(pulse_index));
-            offset.push_back(next_value);
-            next_value += s.length[i];
-        }
+        // The two derived columns of the pulse's spans, appended once like the others.
+        pulse_of_span.assign(s.row.size(), uint32_t(pulse_index));
+        offset_of_span.resize(s.row.size());
+        for (size_t i = 0; i < s.row.size(); ++i) offset_of_span[i] = next_value, next_value += s.length[i];
+        pulse.append(pulse_of_span), offset.append(offset_of_span);
         row.append(s.row), col.append(s.col), first_bin.append(s.first_bin), length.append(s.length);
         values.append(s.values);
     }

@@ -12,6 +12,7 @@
 
 #include "sim/capture/time_binning.h"
 #include "sim/core/check.h"
+#include "sim/core/slot_pool.h"
 #include "sim/core/error.h"
 #include "sim/core/log.h"
 #include "sim/cube_writer.h"
@@ -497,9 +498,7 @@ SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved, i
         slots[i].out.resize(group);
         for (size_t k = 0; k < group; ++k) slots[i].ws.push_back(sim.make_workspace());
     }
-    std::vector<Slot*> free_slots;
-    for (auto& s : slots) free_slots.push_back(&s);
-    std::mutex free_mutex;
+    SlotPool<Slot> pool(slots);
 
     tbb::parallel_pipeline(
         tokens,
@@ -510,13 +509,7 @@ SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved, i
                     fc.stop();
                     return nullptr;
                 }
-                Slot* s;
-                {
-                    std::lock_guard lock(free_mutex);
-                    PG_CHECK(!free_slots.empty());
-                    s = free_slots.back();
-                    free_slots.pop_back();
-                }
+                Slot* s = pool.take();
                 s->jobs.clear();
                 while (next < total && s->jobs.size() < group) {
                     while (in_task >= cfg.tasks[task].pulses) in_task -= cfg.tasks[task].pulses, ++task;
@@ -556,8 +549,7 @@ SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved, i
                     ++stats.pulses;
                     progress.advance();
                 }
-                std::lock_guard lock(free_mutex);
-                free_slots.push_back(s);
+                pool.give(s);
             }));
     const auto w0 = clock_type::now();
     sink.finish();
