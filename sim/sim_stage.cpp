@@ -284,11 +284,15 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
         set.shadow_rays = true;
         return set;
     };
-    if (store.size() > 0) {
+    const bool mirrors = impl_->scene.materials.any_delta();
+    // Without the direct solver, a scene with mirrors keeps its sample rays even when no photon
+    // was stored: they find the mirrors whose source images the pixels add.
+    if (store.size() > 0 || (mirrors && !direct)) {
         SampleSet& set = next_set();
         set.sampling = PixelSampling{c.simulation.samples_per_pixel_side, c.simulation.jitter_samples, nullptr, nullptr};
         set.stream = 0;
-        set.solvers.emplace_back(PhotonMapSolver(c.simulation.gather, impl_->scene, ws.map, direct ? 1 : 0));
+        if (store.size() > 0)
+            set.solvers.emplace_back(PhotonMapSolver(c.simulation.gather, impl_->scene, ws.map, direct ? 1 : 0));
     }
     if (direct) {
         SampleSet& set = next_set();
@@ -316,6 +320,10 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     cp.gate_delta_s = c.instrument.gate.delta_s;
     cp.seed = c.simulation.seed;
     cp.pulse = index;
+    if (mirrors) {
+        cp.mirror_scene = &impl_->scene;
+        cp.mirror_images = MirrorImageSource{&fp.emitter, src.photons_per_pulse()};
+    }
     const uint32_t pixels = rx.focal_plane.pixels();
     const size_t n_chunks = ws.chunk_spans.size();
     if (n_sets > 0) {

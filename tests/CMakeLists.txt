@@ -22,7 +22,7 @@ photongate_test(unit_scene_tests
   LIBS photongate_sim GDAL::GDAL LABELS unit)
 photongate_test(unit_sim_tests
   SOURCES unit/sim/scanner/pulse_test.cpp unit/sim/capture/time_binning_test.cpp unit/sim/capture/pixel_sampling_test.cpp
-          unit/sim/scene/material_test.cpp unit/sim/sim_config_test.cpp
+          unit/sim/scene/material_test.cpp unit/sim/scene/brdf_test.cpp unit/sim/sim_config_test.cpp
           unit/sim/platform/trajectory_test.cpp unit/sim/platform/platform_test.cpp
   LIBS photongate_sim LABELS unit)
 photongate_test(unit_detect_tests

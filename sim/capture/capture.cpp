@@ -24,6 +24,117 @@ void SpanBuffer::append(const SpanBuffer& o) {
 
 namespace {
 
+// Continues the sample rays whose first surface is a mirror, up to kMaxMirrorBounces
+// reflections, all such rays of the chunk traced together at each bounce. Afterwards each such
+// sample's hit is the first non-mirror surface with t_m the unfolded path length (or invalid:
+// escaped, or still on a mirror), and rx_image the receiver's image as that surface sees it:
+// the point at that distance back along the last ray, so (rx_image − x)/t_m is the direction
+// the light leaves x toward the receiver, and t_m/c its travel time.
+void follow_mirrors(const CaptureParams& p, SampleSetScratch& ws) {
+    const MaterialTable& materials = p.mirror_scene->materials;
+    const size_t n = ws.hits.size();
+    ws.mirrored.assign(n, 0);
+    ws.path_weight.assign(n, 1.0);
+    ws.rx_image.resize(n);
+    ws.first_mirror.clear();
+    ws.active.clear();
+    for (uint32_t s = 0; s < n; ++s) {
+        const Hit& h = ws.hits[s];
+        if (h.valid && is_delta(materials[h.material])) {
+            ws.mirrored[s] = 1;
+            ws.first_mirror.emplace_back(s, h);
+            ws.active.push_back(s);
+        }
+    }
+    for (uint32_t bounce = 0; bounce < kMaxMirrorBounces && !ws.active.empty(); ++bounce) {
+        ws.bounce_rays.clear();
+        for (uint32_t s : ws.active) {
+            const Hit& h = ws.hits[s];
+            const glm::dvec3 wi = -ws.rays[s].dir_enu;
+            const BrdfSample r = sample_brdf(materials[h.material], wi, h.n_enu, 0.5, 0.5);
+            ws.path_weight[s] *= r.weight;
+            ws.bounce_rays.push_back({h.p_enu + surface_offset_m(h.p_enu) * h.n_enu, r.wo, 1e30});
+        }
+        ws.bounce_hits.resize(ws.bounce_rays.size());
+        p.tracer->intersect(ws.bounce_rays, ws.bounce_hits, /*coherent=*/false);
+        size_t still = 0;
+        for (size_t k = 0; k < ws.active.size(); ++k) {
+            const uint32_t s = ws.active[k];
+            const double travelled = ws.hits[s].t_m;
+            ws.rays[s] = ws.bounce_rays[k];
+            Hit& h = ws.hits[s];
+            h = ws.bounce_hits[k];
+            if (!h.valid) continue;
+            h.t_m += travelled;
+            if (is_delta(materials[h.material])) ws.active[still++] = s;
+        }
+        ws.active.resize(still);
+    }
+    for (uint32_t s : ws.active) ws.hits[s].valid = false;  // still on a mirror: nothing more to see
+    for (uint32_t s = 0; s < n; ++s)
+        if (ws.mirrored[s] && ws.hits[s].valid) ws.rx_image[s] = ws.hits[s].p_enu - ws.hits[s].t_m * ws.rays[s].dir_enu;
+}
+
+// Adds the source's images in the mirrors that pixel `pix`'s samples found first (all sets),
+// each once (MirrorImageSource).
+void add_mirror_images(const CaptureParams& p, uint32_t pix, uint32_t k, std::span<const SampleSet> sets,
+                       CaptureWorkspace& ws, CaptureStats& stats) {
+    const Emitter& e = *p.mirror_images.emitter;
+    const FocalPlane& fp = p.receiver->focal_plane;
+    const uint32_t row = pix / fp.cols, col = pix % fp.cols;
+    const glm::dvec3 rx = p.enu_from_rx.translation, src = e.origin_enu;
+    const glm::dquat rx_from_enu = glm::conjugate(p.enu_from_rx.rotation);
+    const glm::dquat src_from_enu = glm::conjugate(e.q_enu_from_src);
+    ws.images.clear();
+    for (size_t set_index = 0; set_index < sets.size(); ++set_index) {
+        const uint32_t per_pixel = sets[set_index].sampling.n * sets[set_index].sampling.n;
+        for (const auto& [s, h] : ws.sets[set_index].first_mirror) {
+            if (s / per_pixel != k) continue;
+            // The source's side of the mirror plane, and the receiver's (the sample came from it).
+            const double ds = glm::dot(src - h.p_enu, h.n_enu), dr = glm::dot(rx - h.p_enu, h.n_enu);
+            if (!(ds > 0.0) || !(dr > 0.0)) continue;
+            // The path s → m → rx is the straight line from s to the receiver's image.
+            const glm::dvec3 rx_img = rx - 2.0 * dr * h.n_enu;
+            const glm::dvec3 m = src + (rx_img - src) * (ds / (ds + dr));
+            const glm::dvec3 d_rx = rx_from_enu * (m - rx);
+            if (!(d_rx.z > 0.0)) continue;
+            const double u = d_rx.x / d_rx.z, v = d_rx.y / d_rx.z;
+            if (u < fp.u_of(row) || u >= fp.u_of(row + 1.0) || v < fp.v_of(col) || v >= fp.v_of(col + 1.0)) continue;
+            bool seen = false;
+            for (const glm::dvec3& q : ws.images) seen = seen || glm::length(q - m) < 1e-6 * (1.0 + glm::length(m - rx));
+            if (seen) continue;
+            ws.images.push_back(m);
+            // The receiver must see m on a mirror of this plane, and m must see the source.
+            const double to_m = glm::length(m - rx);
+            Ray look{rx, (m - rx) / to_m, 1e30};
+            Hit got;
+            p.tracer->intersect(std::span<const Ray>(&look, 1), std::span<Hit>(&got, 1), false);
+            const double tol = 1e-6 * to_m + 4.0 * surface_offset_m(m);
+            if (!got.valid || std::abs(got.t_m - to_m) > tol || glm::dot(got.n_enu, h.n_enu) < 1.0 - 1e-9) continue;
+            const Material& mat = p.mirror_scene->materials[got.material];
+            if (!is_delta(mat)) continue;
+            const double to_s = glm::length(src - m);
+            const glm::dvec3 ws_dir = (src - m) / to_s;
+            const double eps = surface_offset_m(m);
+            Ray shadow{m + eps * h.n_enu, ws_dir, to_s * (1.0 - 1e-9) - eps};
+            uint8_t blocked = 0;
+            p.tracer->occluded(std::span<const Ray>(&shadow, 1), std::span<uint8_t>(&blocked, 1), false);
+            ++stats.shadow_rays;
+            if (blocked) continue;
+            const double reflect = albedo(mat, ws_dir, h.n_enu);
+            const double pb = beam_pdf_solid_angle_src(e.beam, e.divergence_rad, src_from_enu * -ws_dir);
+            const double len = to_s + to_m;
+            double count = p.mirror_images.photons_per_pulse * pb * reflect * p.receiver->aperture_area_m2() *
+                           p.receiver->optics_transmission / (len * len);
+            const double alpha = p.mirror_scene->atmosphere.extinction_per_m;
+            if (alpha > 0.0) count *= std::exp(-alpha * len);
+            if (!(count > 0.0)) continue;
+            ws.histogram.deposit(len / kSpeedOfLight_mps - p.gate_start_s, count);
+            ++stats.direct_contributions;
+        }
+    }
+}
+
 // Sample rays of pixels [first, first + count) for one set; their hits, and for a set that
 // connects to the source, the emission points and shadow-ray verdicts.
 void trace_set(const CaptureParams& p, const SampleSet& set, uint32_t first, uint32_t count,
@@ -68,6 +179,8 @@ void trace_set(const CaptureParams& p, const SampleSet& set, uint32_t first, uin
     ws.hits.resize(ws.rays.size());
     p.tracer->intersect(ws.rays, ws.hits, /*coherent=*/true);
     stats.samples += ws.rays.size();
+    const bool mirrors = p.mirror_scene != nullptr;
+    if (mirrors) follow_mirrors(p, ws);
     if (!set.source) return;
 
     const Emitter& e = *set.source;
@@ -83,12 +196,13 @@ void trace_set(const CaptureParams& p, const SampleSet& set, uint32_t first, uin
         }
     }
     ws.blocked.assign(ws.rays.size(), 0);
-    if (!set.shadow_rays) return;
+    // A path through a mirror needs its shadow ray even where a direct one could not be blocked.
+    if (!set.shadow_rays && (!mirrors || ws.first_mirror.empty())) return;
     ws.shadow.clear();
     ws.shadow_of.clear();
     for (uint32_t s = 0; s < ws.hits.size(); ++s) {
         const Hit& h = ws.hits[s];
-        if (!h.valid) continue;
+        if (!h.valid || (!set.shadow_rays && !ws.mirrored[s])) continue;
         const glm::dvec3 to_src = ws.source_enu[s] - h.p_enu;
         const double d = glm::length(to_src);
         if (!(d > 0.0) || glm::dot(to_src, h.n_enu) <= 0.0) continue;  // the solver ignores these
@@ -133,6 +247,11 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
                 ++stats.sample_hits;
                 sc.hit = &h;
                 sc.solid_angle_sr = ss.solid_angle[i];
+                if (p.mirror_scene) {
+                    const bool m = ss.mirrored[i] != 0;
+                    sc.rx_enu = m ? ss.rx_image[i] : p.enu_from_rx.translation;
+                    sc.optics_transmission = p.receiver->optics_transmission * (m ? ss.path_weight[i] : 1.0);
+                }
                 if (set.source) {
                     sc.source_enu = ss.source_enu[i];
                     sc.source_visible = ss.blocked[i] == 0;
@@ -140,6 +259,7 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
                 for (const RadiometrySolver& solver : set.solvers) add_sample(solver, sc, ws.histogram, ws.scratch, stats);
             }
         }
+        if (p.mirror_scene && p.mirror_images.emitter) add_mirror_images(p, pix, k, sets, ws, stats);
         if (ws.histogram.empty()) continue;
         const auto b0 = clock::now();
         uint32_t first_bin = 0;

@@ -39,8 +39,26 @@ struct SampleSet {
     bool shadow_rays = true;
 };
 
+// The source seen in a mirror (source → mirror → receiver). Its image is a point, which no
+// sample ray can find; each pixel adds it when the image of the source in a mirror its samples
+// hit lies inside its field of view (one reflection; mirrors are taken as planes through the hit
+// triangle):
+//   n = N₀ · p_beam(ω_s) · R(θ) · A_rx · T_opt · e^{−α L} / L²,  arriving at L/c,
+// L = |s − m| + |m − rx| the unfolded path through the mirror point m, ω_s the direction from
+// the source s to m, R the mirror's reflectance at the incidence θ there: the irradiance of the
+// source's mirror image at the aperture, all of it in the one pixel that sees m.
+struct MirrorImageSource {
+    const Emitter* emitter = nullptr;
+    double photons_per_pulse = 0.0;  // N₀
+};
+
 struct CaptureParams {
     const EmbreeScene* tracer = nullptr;
+    // Non-null when the scene has mirrors: sample rays continue through them (up to
+    // kMaxMirrorBounces), each solver then seeing the surface beyond, at the unfolded range,
+    // from the receiver's mirror image, weighted by the mirrors' reflectances.
+    const Scene* mirror_scene = nullptr;
+    MirrorImageSource mirror_images;  // used with mirror_scene when emitter is set
     std::span<const SampleSet> sets;
     const ReceiverConfig* receiver = nullptr;
     const SimulationConfig* simulation = nullptr;
@@ -59,7 +77,19 @@ struct SampleSetScratch {
     std::vector<uint8_t> blocked;          // per sample: 1 when the source is hidden
     std::vector<uint8_t> shadow_blocked;   // per shadow ray
     std::vector<uint32_t> shadow_of;       // sample index of each shadow ray
+    // With mirrors: per sample, whether its path went through one, the product of the mirrors'
+    // reflectances and the receiver's image as the last surface sees it; the first mirror hit
+    // of each such sample (for the source's mirror images).
+    std::vector<uint8_t> mirrored;
+    std::vector<double> path_weight;
+    std::vector<glm::dvec3> rx_image;
+    std::vector<std::pair<uint32_t, Hit>> first_mirror;
+    std::vector<uint32_t> active;
+    std::vector<Ray> bounce_rays;
+    std::vector<Hit> bounce_hits;
 };
+
+inline constexpr uint32_t kMaxMirrorBounces = 4;
 
 // Per-worker state, reused chunk after chunk.
 struct CaptureWorkspace {
@@ -67,6 +97,7 @@ struct CaptureWorkspace {
     ImpulseHistogram histogram;
     GatherScratch scratch;
     std::vector<float> values;
+    std::vector<glm::dvec3> images;  // mirror points of the pixel's source images so far
 };
 
 // Captures pixels [first, first + count) (row-major index) and appends their spans to `out`.

@@ -67,23 +67,30 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
                 stats.later_hit_weight += w;
                 ++stats.later_hits;
             }
-            if (bounce >= p.min_stored_bounce) {
+            const Material& m = p.scene->materials[h.material];
+            // A mirror reflects nothing toward any particular direction (f = 0): no gather can
+            // use a photon stored there.
+            if (bounce >= p.min_stored_bounce && !is_delta(m)) {
                 out.push(h.p_enu, r.dir_enu, h.n_enu, w, t, h.material, uint8_t(bounce));
                 ++stats.stored;
             }
             if (bounce + 1 >= p.max_bounces) continue;
-            const Material& m = p.scene->materials[h.material];
             Rng& rng = cur.rng[k];
+            // Russian roulette on the directional albedo a, then the BRDF's own sample: the
+            // survivor's weight is multiplied by (f·cos/pdf)/a, which is 1 for the Lambertian.
             const double a = albedo(m, -r.dir_enu, h.n_enu);
             if (!(rng.uniform() < a)) {
                 ++stats.absorbed;
                 continue;
             }
             const double u1 = rng.uniform(), u2 = rng.uniform();
-            const glm::dvec3 wo = sample_direction(m, h.n_enu, u1, u2);
-            // For the Lambertian family f·cos/pdf = albedo, so the survivor's weight is unchanged.
-            next.rays.push_back({h.p_enu + surface_offset_m(h.p_enu) * h.n_enu, wo, 1e30});
-            next.weight.push_back(w);
+            const BrdfSample s = sample_brdf(m, -r.dir_enu, h.n_enu, u1, u2);
+            if (!(s.weight > 0.0)) {
+                ++stats.absorbed;
+                continue;
+            }
+            next.rays.push_back({h.p_enu + surface_offset_m(h.p_enu) * h.n_enu, s.wo, 1e30});
+            next.weight.push_back(s.weight == a ? w : w * (s.weight / a));
             next.time_s.push_back(t);
             next.rng.push_back(rng);
         }

@@ -1,25 +1,18 @@
 #include "sim/scene/material.h"
 
+#include <algorithm>
 #include <cmath>
 
 namespace photongate::sim {
-
-glm::dvec3 LambertianMaterial::sample_direction(const glm::dvec3& n, double u1, double u2) const {
-    // Malley's method: uniform disk → hemisphere; pdf = cos θ / π.
-    const double r = std::sqrt(u1), phi = 2.0 * kPi * u2;
-    const double x = r * std::cos(phi), y = r * std::sin(phi), z = std::sqrt(std::max(0.0, 1.0 - u1));
-    // Orthonormal basis about n (Duff et al. 2017, "Building an orthonormal basis, revisited").
-    const double s = std::copysign(1.0, n.z);
-    const double a = -1.0 / (s + n.z), b = n.x * n.y * a;
-    const glm::dvec3 t(1.0 + s * n.x * n.x * a, s * b, -s * n.x);
-    const glm::dvec3 bt(b, s + n.y * n.y * a, -n.y);
-    return x * t + y * bt + z * n;
-}
 
 uint16_t MaterialTable::add(std::string name, Material m) {
     names_.push_back(std::move(name));
     materials_.push_back(m);
     return uint16_t(materials_.size() - 1);
+}
+
+bool MaterialTable::any_delta() const {
+    return std::any_of(materials_.begin(), materials_.end(), [](const Material& m) { return is_delta(m); });
 }
 
 int MaterialTable::find(const std::string& name) const {
@@ -32,12 +25,39 @@ MaterialTable read_materials(ConfigReader r) {
     MaterialTable table;
     for (const std::string& name : r.member_names()) {
         ConfigReader m = r.member(name);
-        const std::string kind = m.choice("brdf", "lambertian", {"lambertian"}, "BRDF model of the material");
+        const std::string kind = m.choice("brdf", "lambertian", {"lambertian", "oren_nayar", "glossy", "specular"},
+                                          "BRDF model of the material (docs/scene-keys.md)");
         if (kind == "lambertian") {
             LambertianMaterial l;
             l.reflectance = m.number("reflectance", std::nullopt, Range::closed(0.0, 1.0),
                                      "hemispherical reflectance (albedo) at the source wavelength");
             table.add(name, l);
+        } else if (kind == "oren_nayar") {
+            const double rho = m.number("reflectance", std::nullopt, Range::closed(0.0, 1.0),
+                                        "directional albedo at the source wavelength (the same at every incidence)");
+            const double sigma = m.number("roughness", std::nullopt, Range::closed(0.0, 1.0),
+                                          "Fujii's roughness σ (0: Lambertian; 1: strongly backscattering)");
+            table.add(name, OrenNayarMaterial(rho, sigma));
+        } else if (kind == "glossy") {
+            const double f0 = m.number("specular_reflectance", std::nullopt, Range::closed(0.0, 1.0),
+                                       "specular (Fresnel) reflectance at normal incidence, F0");
+            const double alpha = m.number("roughness", std::nullopt, Range::closed(1e-3, 1.0),
+                                          "GGX width α (the RMS microfacet slope / √2; α = perceptual roughness²)");
+            const double rho_d = m.number("diffuse_reflectance", 0.0, Range::closed(0.0, 1.0),
+                                          "reflectance of the diffuse base under the specular layer");
+            table.add(name, GlossyMaterial(f0, alpha, rho_d));
+        } else {
+            SpecularMaterial s;
+            if (m.has("ior") == m.has("reflectance"))
+                m.fail("", "a specular material takes exactly one of \"reflectance\" (constant) and \"ior\" "
+                           "(Fresnel reflectance of a dielectric)");
+            if (m.has("ior"))
+                s.ior = m.number("ior", std::nullopt, Range::open_closed(1.0, 4.0),
+                                 "refractive index of the dielectric (water 1.33): Fresnel reflectance");
+            else
+                s.reflectance = m.number("reflectance", std::nullopt, Range::closed(0.0, 1.0),
+                                         "mirror reflectance, the same at every incidence");
+            table.add(name, s);
         }
         if (table.size() > 65535) r.fail(name, "too many materials (at most 65535)");
     }

@@ -110,19 +110,19 @@ TEST(LambertianMaterial, MeanDirectionIsTwoThirdsOfTheNormal) {
 TEST(LambertianMaterial, WhiteFurnaceReflectsEverything) {
     const LambertianMaterial white{1.0};
     const glm::dvec3 n(0, 0, 1), wi = glm::normalize(glm::dvec3(0.2, 0.1, 1)), wo(0, 0.6, 0.8);
-    EXPECT_DOUBLE_EQ(white.brdf(wi, wo, n) * kPi, 1.0);
+    EXPECT_DOUBLE_EQ(white.f(wi, wo, n) * kPi, 1.0);
     EXPECT_DOUBLE_EQ(white.albedo(wi, n), 1.0);
     const Material m = white;
     EXPECT_DOUBLE_EQ(brdf(m, wi, wo, n) * kPi, 1.0);
     EXPECT_DOUBLE_EQ(albedo(m, wi, n), 1.0);
-    EXPECT_TRUE(is_lambertian(m));
+    EXPECT_FALSE(is_delta(m));
     // ∫ f_r cos θ dω over the hemisphere = ρ: midpoint rule in θ, error O(h²) ≈ 1e-7.
     const int steps = 1000;
     const double h = kPi / 2 / steps;
     double integral = 0;
     for (int i = 0; i < steps; ++i) {
         const double t = (i + 0.5) * h;
-        integral += white.brdf(wi, wo, n) * std::cos(t) * std::sin(t) * h * 2 * kPi;
+        integral += white.f(wi, wo, n) * std::cos(t) * std::sin(t) * h * 2 * kPi;
     }
     EXPECT_NEAR(integral, 1.0, 1e-6);
 }
@@ -133,11 +133,13 @@ TEST(LambertianMaterial, SampleWeightEqualsReflectance) {
     const glm::dvec3 n = glm::normalize(glm::dvec3(1, -1, 2));
     Rng r(15, 0, RngStream::kScatter, 0);
     for (int i = 0; i < 1000; ++i) {
-        const glm::dvec3 d = sample_direction(Material{m}, n, r.uniform(), r.uniform());
+        const BrdfSample bs = sample_brdf(Material{m}, n, n, r.uniform(), r.uniform());
+        EXPECT_EQ(bs.weight, 0.42);
+        const glm::dvec3 d = bs.wo;
         const double c = glm::dot(d, n);
         if (c < 1e-6) continue;
         const double pdf = c / kPi;
-        EXPECT_NEAR(m.brdf(n, d, n) * c / pdf, 0.42, 1e-12);
+        EXPECT_NEAR(m.f(n, d, n) * c / pdf, 0.42, 1e-12);
     }
 }
 
