@@ -26,25 +26,25 @@ MaterialTable read_materials(ConfigReader r) {
     for (const std::string& name : r.member_names()) {
         ConfigReader m = r.member(name);
         const std::string kind = m.choice("brdf", "lambertian", {"lambertian", "oren_nayar", "glossy", "specular"},
-                                          "BRDF model of the material (docs/scene-keys.md)");
+                                          "BRDF model of the material (docs/physics.md, surface reflection); the keys below name the models they belong to");
         if (kind == "lambertian") {
             LambertianMaterial l;
             l.reflectance = m.number("reflectance", std::nullopt, Range::closed(0.0, 1.0),
-                                     "hemispherical reflectance (albedo) at the source wavelength");
+                                     "lambertian: hemispherical reflectance (albedo) at the source wavelength");
             table.add(name, l);
         } else if (kind == "oren_nayar") {
             const double rho = m.number("reflectance", std::nullopt, Range::closed(0.0, 1.0),
-                                        "directional albedo at the source wavelength (the same at every incidence)");
+                                        "oren_nayar: directional albedo at the source wavelength (the same at every incidence)");
             const double sigma = m.number("roughness", std::nullopt, Range::closed(0.0, 1.0),
-                                          "Fujii's roughness σ (0: Lambertian; 1: strongly backscattering)");
+                                          "oren_nayar: Fujii's roughness σ (0: Lambertian; 1: strongly backscattering)");
             table.add(name, OrenNayarMaterial(rho, sigma));
         } else if (kind == "glossy") {
             const double f0 = m.number("specular_reflectance", std::nullopt, Range::closed(0.0, 1.0),
-                                       "specular (Fresnel) reflectance at normal incidence, F0");
+                                       "glossy: specular (Schlick Fresnel) reflectance at normal incidence, F0");
             const double alpha = m.number("roughness", std::nullopt, Range::closed(1e-3, 1.0),
-                                          "GGX width α (the RMS microfacet slope / √2; α = perceptual roughness²)");
+                                          "glossy: GGX width α (RMS microfacet slope / √2; α = perceptual roughness²)");
             const double rho_d = m.number("diffuse_reflectance", 0.0, Range::closed(0.0, 1.0),
-                                          "reflectance of the diffuse base under the specular layer");
+                                          "glossy: reflectance of the diffuse base under the specular layer");
             table.add(name, GlossyMaterial(f0, alpha, rho_d));
         } else {
             SpecularMaterial s;
@@ -53,10 +53,10 @@ MaterialTable read_materials(ConfigReader r) {
                            "(Fresnel reflectance of a dielectric)");
             if (m.has("ior"))
                 s.ior = m.number("ior", std::nullopt, Range::open_closed(1.0, 4.0),
-                                 "refractive index of the dielectric (water 1.33): Fresnel reflectance");
+                                 "specular: refractive index of a dielectric (water 1.33), for its Fresnel reflectance (or reflectance, not both)");
             else
                 s.reflectance = m.number("reflectance", std::nullopt, Range::closed(0.0, 1.0),
-                                         "mirror reflectance, the same at every incidence");
+                                         "specular: mirror reflectance, the same at every incidence (or ior, not both)");
             table.add(name, s);
         }
         if (table.size() > 65535) r.fail(name, "too many materials (at most 65535)");

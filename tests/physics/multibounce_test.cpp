@@ -17,7 +17,7 @@ namespace photongate::test {
 namespace {
 
 // Six overlapping planes: a closed box of side 20 m around the source.
-std::string box_scene(double rho, int max_bounces) {
+std::string box_scene(const std::string& material, int max_bounces) {
     return fmt::format(R"({{
   "scene": {{
     "origin": {{"lat_deg": 10.0, "lon_deg": 20.0, "h_m": 0.0}},
@@ -28,7 +28,7 @@ std::string box_scene(double rho, int max_bounces) {
       {{"type": "plane", "point_enu_m": [-10, 0, 10], "normal_enu": [1, 0, 0], "half_size_m": 10.5, "material": "w"}},
       {{"type": "plane", "point_enu_m": [0, 10, 10], "normal_enu": [0, -1, 0], "half_size_m": 10.5, "material": "w"}},
       {{"type": "plane", "point_enu_m": [0, -10, 10], "normal_enu": [0, 1, 0], "half_size_m": 10.5, "material": "w"}}],
-    "materials": {{"w": {{"brdf": "lambertian", "reflectance": {}}}}}
+    "materials": {{"w": {}}}
   }},
   "instrument": {{
     "source": {{"pulse_energy_uj": 1, "pulse_fwhm_ns": 1, "divergence_mrad": 1}},
@@ -38,13 +38,16 @@ std::string box_scene(double rho, int max_bounces) {
   "platform": {{"static": {{"position_enu_m": [0, 0, 10]}}}},
   "tasks": [{{"pulses": 1}}],
   "simulation": {{"photons_per_pulse": 100000, "max_bounces": {}}}
-}})", rho, max_bounces);
+}})", material, max_bounces);
 }
 
-TEST(RussianRoulette, WhiteFurnaceBoxKeepsRhoToTheKEnergyAtEveryBounce) {
-    const double rho = 0.7;
-    const int bounces = 8;
-    ConfigDocument doc = ConfigDocument::from_text(box_scene(rho, bounces), "box.json", ".");
+// The forward pass's energy per bounce in the closed box, N0·a^k for materials whose albedo a is
+// the same at every incidence (the Lambertian; the Oren–Nayar, whose albedo is its reflectance;
+// glossy with F0 = 1 or a white base, whose albedo is 1). Roulette on the albedo, weight
+// (f·cos/pdf)/a: the expectation holds whatever the BRDF's shape. SE from 20 batches of photons.
+// (Mirrors store no photons; the periscope in brdf_return_test.cpp checks their R.)
+void expect_box_energy(const std::string& material, double a, int bounces) {
+    ConfigDocument doc = ConfigDocument::from_text(box_scene(material, bounces), "box.json", ".");
     const sim::SimConfig cfg = sim::read_sim_config(doc.root());
     doc.finish();
     const sim::Scene scene = sim::build_scene(cfg.scene, std::nullopt);
@@ -54,23 +57,38 @@ TEST(RussianRoulette, WhiteFurnaceBoxKeepsRhoToTheKEnergyAtEveryBounce) {
     p.scene = &scene;
     p.emitter = sim::Emitter(cfg.instrument.source, {0, 0, 10}, glm::angleAxis(3.14159265358979, glm::dvec3(1, 0, 0)));
     p.receiver_enu = {0, 0, 10};
-    const double n = 100000, n0 = cfg.instrument.source.photons_per_pulse();
+    constexpr int kBatches = 20, kPerBatch = 5000;
+    const double n = double(kBatches) * kPerBatch, n0 = cfg.instrument.source.photons_per_pulse();
     p.weight_per_photon = n0 / n;
-    p.max_bounces = bounces;
+    p.max_bounces = uint32_t(bounces);
     p.seed = 3;
-    sim::PhotonStore store;
-    sim::ForwardStats stats;
     p.pulse = 0;
-    sim::trace_photon_batch(p, 0, uint32_t(n), store, stats);
-    EXPECT_EQ(stats.escaped, 0u) << "the box leaks";
-    std::vector<double> w(bounces, 0.0);
-    for (size_t i = 0; i < store.size(); ++i) w[store.bounce[i]] += store.weight[i];
-    for (int k = 0; k < bounces; ++k) {
-        // Survivors to bounce k are Binomial(n, ρ^k), each carrying N0/n: SE = (N0/n)·√(n·q(1−q)).
-        const double q = std::pow(rho, k);
-        const double se = n0 / n * std::sqrt(n * q * (1 - q));
-        EXPECT_NEAR(w[k], n0 * q, 5 * se + 1e-9 * n0) << "bounce " << k;
+    std::vector<std::vector<double>> w(size_t(bounces), std::vector<double>(kBatches, 0.0));
+    for (int b = 0; b < kBatches; ++b) {
+        sim::PhotonStore store;
+        sim::ForwardStats stats;
+        sim::trace_photon_batch(p, uint64_t(b) * kPerBatch, kPerBatch, store, stats);
+        EXPECT_EQ(stats.escaped, 0u) << "the box leaks";
+        for (size_t i = 0; i < store.size(); ++i) w[store.bounce[i]][size_t(b)] += store.weight[i];
     }
+    for (int k = 0; k < bounces; ++k) {
+        double s = 0, s2 = 0;
+        for (double x : w[size_t(k)]) s += x, s2 += x * x;
+        const double mean = s / kBatches, sd = std::sqrt(std::max(0.0, s2 / kBatches - mean * mean) * kBatches / (kBatches - 1));
+        const double total = s, se = sd * std::sqrt(double(kBatches));  // SE of the sum over batches
+        // k = 5 with a Student t on 19 degrees of freedom: false failure ~1e-4 per check.
+        EXPECT_NEAR(total, n0 * std::pow(a, k), 5 * se + 1e-9 * n0) << material << " bounce " << k;
+    }
+}
+
+TEST(RussianRoulette, WhiteFurnaceBoxKeepsRhoToTheKEnergyAtEveryBounce) {
+    expect_box_energy(R"({"brdf": "lambertian", "reflectance": 0.7})", 0.7, 8);
+}
+
+TEST(RussianRoulette, EveryBrdfKeepsItsAlbedoToTheKEnergyInTheBox) {
+    expect_box_energy(R"({"brdf": "oren_nayar", "reflectance": 0.75, "roughness": 0.8})", 0.75, 6);
+    expect_box_energy(R"({"brdf": "glossy", "specular_reflectance": 1.0, "roughness": 0.3})", 1.0, 6);
+    expect_box_energy(R"({"brdf": "glossy", "specular_reflectance": 0.04, "roughness": 0.5, "diffuse_reflectance": 1.0})", 1.0, 6);
 }
 
 // A 100 m wall standing on a floor, 1 m east of nadir, seen from h above: a 16×16 array whose

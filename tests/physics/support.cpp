@@ -25,7 +25,7 @@ std::string plane_scene_json(const PlaneScenario& s) {
     "origin": {{"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0}},
     "geometry": [{{"type": "plane", "point_enu_m": [0, 0, 0], "normal_enu": [{}, 0, {}],
                    "half_size_m": {}, "material": "m"}}],
-    "materials": {{"m": {{"brdf": "lambertian", "reflectance": {}}}}},
+    "materials": {{"m": {}}},
     "atmosphere": {{"extinction_per_m": {}, "backscatter_per_m_sr": 0.0}}
   }},
   "instrument": {{
@@ -41,7 +41,9 @@ std::string plane_scene_json(const PlaneScenario& s) {
   "tasks": [{{"start_s": 0.0, "pulses": {}}}],
   "simulation": {{"photons_per_pulse": {}, "seed": {}, "estimator": "{}"}}
 }})",
-                       std::sin(t), std::cos(t), std::max(50.0, 0.05 * s.range_m), s.reflectance,
+                       std::sin(t), std::cos(t), std::max(50.0, 0.05 * s.range_m),
+                       s.material_json.empty() ? fmt::format(R"({{"brdf": "lambertian", "reflectance": {}}})", s.reflectance)
+                                               : s.material_json,
                        s.extinction_per_m, s.energy_uj, s.pulse_shape, s.pulse_fwhm_ns, s.beam, s.divergence_mrad,
                        s.source_offset_instr_m.x, s.source_offset_instr_m.y, s.source_offset_instr_m.z,
                        s.aperture_m, s.optics, s.rows, s.cols, s.ifov_urad, start_ns, stop_ns, s.delta_ns,
@@ -116,7 +118,8 @@ Expected expected_plane_return(const PlaneScenario& s) {
         const double u = los.x / los.z, v = los.y / los.z;
         if (std::abs(u) > umax || std::abs(v) > vmax) return;
         const double cos_g = std::abs(glm::dot(n, to_rx)) / l2;
-        const double w = p * std::exp(-s.extinction_per_m * (dist + l2)) * cos_g / (l2 * l2);
+        const double f = s.brdf ? s.brdf(-d, to_rx / l2, n) : s.reflectance / kPi;
+        const double w = p * std::exp(-s.extinction_per_m * (dist + l2)) * f * cos_g / (l2 * l2);
         const double tt = (dist + l2) / kSpeedOfLight_mps - t_ref;
         sw += w, swt += w * tt, swtt += w * tt * tt;
         swr += w * (u / ifov + 0.5 * s.rows), swc += w * (v / ifov + 0.5 * s.cols);
@@ -146,7 +149,7 @@ Expected expected_plane_return(const PlaneScenario& s) {
     const double n0 = s.energy_uj * 1e-6 * 1064e-9 / (kPlanck_js * kSpeedOfLight_mps);
     const double area = 0.25 * kPi * s.aperture_m * s.aperture_m;
     Expected e;
-    e.total = n0 * s.optics * (s.reflectance / kPi) * area * sw;
+    e.total = n0 * s.optics * area * sw;
     e.mean_s = swt / sw;
     e.var_s = swtt / sw - e.mean_s * e.mean_s;
     e.mean_s += t_ref;

@@ -1,11 +1,13 @@
 // Synthetic plane scenes for the physics tests, an in-process runner, and the exact
-// radiometric integral of a Lambertian plane's return (numerical quadrature over the beam),
+// radiometric integral of a plane's return (numerical quadrature over the beam),
 // which covers nadir, tilted and bi-static geometry with one formula:
-//   counts = N0 · T_opt · ∫ p(ω) · e^{−α(|x−s|+|x−rx|)} · (ρ/π) · A_rx · cos γ_rx / |x − rx|² dω
+//   counts = N0 · T_opt · ∫ p(ω) · e^{−α(|x−s|+|x−rx|)} · f_r(x) · A_rx · cos γ_rx / |x − rx|² dω
+// (f_r = ρ/π for the Lambertian)
 // over beam directions ω whose surface point x is inside the focal plane's field of view;
 // arrival (|x − s| + |x − rx|)/c.
 #pragma once
 
+#include <functional>
 #include <glm/vec3.hpp>
 #include <ostream>
 #include <string>
@@ -15,6 +17,10 @@ namespace photongate::test {
 
 struct PlaneScenario {
     double reflectance = 0.3;
+    // Another BRDF: the material's JSON object (replaces the Lambertian of `reflectance`) and its
+    // f_r(ωi, ωo, n) for the closed form (ωi toward the source, ωo toward the receiver).
+    std::string material_json;
+    std::function<double(const glm::dvec3&, const glm::dvec3&, const glm::dvec3&)> brdf;
     double range_m = 1000.0;          // platform height above the plane's centre
     double extinction_per_m = 0.0;
     double divergence_mrad = 0.5;

@@ -205,5 +205,43 @@ TEST(MaterialConfig, UnknownKeyInAMaterialSuggestsTheNearest) {
     expect_names_all(msg, {kFile, "scene.materials.soil.reflectence = 0.4", "did you mean 'reflectance'?"});
 }
 
+TEST(MaterialConfig, ReadsEveryBrdfWithItsParameters) {
+    const MaterialTable t = read_text(R"({"sand": {"brdf": "oren_nayar", "reflectance": 0.4, "roughness": 0.6},
+        "paint": {"brdf": "glossy", "specular_reflectance": 0.05, "roughness": 0.2, "diffuse_reflectance": 0.3},
+        "steel": {"brdf": "glossy", "specular_reflectance": 0.6, "roughness": 0.35},
+        "lake": {"brdf": "specular", "ior": 1.33}, "foil": {"brdf": "specular", "reflectance": 0.95}})");
+    ASSERT_EQ(t.size(), 5u);
+    const auto& sand = std::get<OrenNayarMaterial>(t[uint16_t(t.find("sand"))]);
+    EXPECT_EQ(sand.reflectance(), 0.4);
+    EXPECT_EQ(sand.roughness(), 0.6);
+    const auto& paint = std::get<GlossyMaterial>(t[uint16_t(t.find("paint"))]);
+    EXPECT_EQ(paint.specular_reflectance(), 0.05);
+    EXPECT_EQ(paint.roughness(), 0.2);
+    EXPECT_EQ(paint.diffuse_reflectance(), 0.3);
+    EXPECT_EQ(std::get<GlossyMaterial>(t[uint16_t(t.find("steel"))]).diffuse_reflectance(), 0.0);  // default
+    EXPECT_EQ(std::get<SpecularMaterial>(t[uint16_t(t.find("lake"))]).ior, 1.33);
+    EXPECT_EQ(std::get<SpecularMaterial>(t[uint16_t(t.find("foil"))]).reflectance, 0.95);
+    EXPECT_TRUE(t.any_delta());
+    EXPECT_FALSE(read_text(R"({"soil": {"reflectance": 0.3}})").any_delta());
+}
+
+TEST(MaterialConfig, SpecularTakesExactlyOneOfReflectanceAndIor) {
+    for (const char* json : {R"({"lake": {"brdf": "specular"}})", R"({"lake": {"brdf": "specular", "ior": 1.33, "reflectance": 0.5}})"}) {
+        const std::string msg = config_error_of([&] { read_text(json); });
+        expect_names_all(msg, {kFile, "scene.materials.lake", "exactly one of \"reflectance\"", "\"ior\""});
+    }
+    const std::string msg = config_error_of([] { read_text(R"({"lake": {"brdf": "specular", "ior": 0.9}})"); });
+    expect_names_all(msg, {kFile, "scene.materials.lake.ior = 0.9", "(1, 4]"});
+}
+
+TEST(MaterialConfig, GlossyRoughnessAndOrenNayarRoughnessHaveTheirRanges) {
+    std::string msg = config_error_of([] { read_text(R"({"p": {"brdf": "glossy", "specular_reflectance": 0.04, "roughness": 0}})"); });
+    expect_names_all(msg, {kFile, "scene.materials.p.roughness = 0", "[0.001, 1]"});
+    msg = config_error_of([] { read_text(R"({"s": {"brdf": "oren_nayar", "reflectance": 0.3, "roughness": 1.5}})"); });
+    expect_names_all(msg, {kFile, "scene.materials.s.roughness = 1.5", "[0, 1]"});
+    msg = config_error_of([] { read_text(R"({"p": {"brdf": "glossy", "roughness": 0.3}})"); });
+    expect_names_all(msg, {kFile, "scene.materials.p.specular_reflectance", "required key is missing"});
+}
+
 }  // namespace
 }  // namespace photongate::sim
