@@ -83,8 +83,14 @@ int info_cube(const InfoArgs& a) {
     double gmin = 1e300, gmax = -1e300;
     int32_t max_line = -1;
     uint64_t n_spans = 0, n_values = 0;
+    // Passive (solar) background per pixel-pulse.
+    double bg_sum = 0, bg_max = 0;
+    uint64_t bg_lit = 0, bg_n = 0;
     for (const sim::PulseRecord& r : cube.pulses()) {
         cube.read_pulse(r.index, spans);
+        for (float b : cube.background_rate_hz(r.index)) {
+            bg_sum += b, bg_max = std::max(bg_max, double(b)), bg_lit += b > 0.0f, ++bg_n;
+        }
         const ArrivalStats s = arrival_stats(spans, r.gate_start_s, h.gate_delta_s);
         n_spans += spans.row.size();
         n_values += spans.values.size();
@@ -129,6 +135,11 @@ int info_cube(const InfoArgs& a) {
     j["mean_counts_per_pulse"] = h.n_pulses ? all_w / h.n_pulses : 0.0;
     j["mean_arrival_s"] = all_w > 0 ? nlohmann::json(mean) : nlohmann::json();
     j["arrival_std_s"] = all_w > 0 ? nlohmann::json(sd) : nlohmann::json();
+    const double bg_mean = bg_n ? bg_sum / double(bg_n) : 0.0;
+    const double gate_s = h.n_bins * h.gate_delta_s;
+    j["background_rate_hz"] = {{"mean", bg_mean}, {"max", bg_max},
+                               {"lit_fraction", bg_n ? double(bg_lit) / double(bg_n) : 0.0},
+                               {"mean_photons_per_gate", bg_mean * gate_s}};
     j["pulses"] = pulses;
     if (a.json) {
         std::cout << j.dump(2) << "\n";
@@ -165,6 +176,12 @@ int info_cube(const InfoArgs& a) {
     if (all_w > 0)
         std::cout << fmt::format("  arrival        mean {:.4f} ns (range {:.4f} m), spread {:.4f} ns\n", mean * 1e9,
                                  0.5 * kSpeedOfLight_mps * mean, sd * 1e9);
+    if (bg_lit > 0)
+        std::cout << fmt::format("  background     passive (solar) {:.4g} photons/s per pixel on average, {:.4g} at most, "
+                                 "{:.1f} % of pixel-pulses lit; {:.4g} photons per pixel in the {:.4g} ns gate\n",
+                                 bg_mean, bg_max, 100.0 * double(bg_lit) / double(bg_n), bg_mean * gate_s, gate_s * 1e9);
+    else
+        std::cout << "  background     none (no sun, or night)\n";
     std::cout << "  pulse  emission_s      counts        mean_ns      std_ns\n";
     for (size_t i = 0; i < pulses.size() && int64_t(i) < a.max_pulses; ++i) {
         const auto& p = pulses[i];

@@ -147,6 +147,10 @@ SimConfig read_sim_config(ConfigReader root) {
     c.instrument.source = read_source(instr.child("source", "laser source"));
     c.instrument.receiver = read_receiver(instr.child("receiver", "receiver optics and focal plane"));
     c.instrument.gate = read_gate(instr.child("gate", "time gate"));
+    if (c.scene.sun && c.scene.sun->up() && c.instrument.receiver.filter_bandwidth_m == 0.0)
+        instr.child("receiver", "").fail("filter_bandwidth_nm",
+                                         "is required when the sun is up (scene.sun): the solar background "
+                                         "scales with the optical filter's bandwidth; expected (0, 1000] nm");
     c.simulation = read_simulation(root.optional_child("simulation", "Monte Carlo settings"), c.instrument);
     c.platform = read_platform(root.child("platform", "platform motion, mount, jitter, navigation errors"),
                                LocalFrame(c.scene.origin), c.simulation.seed);

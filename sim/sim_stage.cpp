@@ -59,6 +59,8 @@ struct Simulator::Impl {
     // The direct samples' beam densities along rows and columns (the beam axis is fixed in the
     // receiver frame: both are rigid in the instrument frame). Empty: uniform.
     std::optional<AxisDensity> direct_u, direct_v;
+    // The sun as the capture sees it, when it is up.
+    std::optional<PassiveSource> passive;
     // Each worker thread's capture scratch, owned here so it lives exactly as long as the
     // kernel its histogram refers to.
     mutable tbb::enumerable_thread_specific<CaptureWorkspace> capture_ws;
@@ -123,6 +125,16 @@ Simulator::Simulator(const SimConfig& cfg)
     impl_->kernel = BinKernel(cfg.instrument.source.pulse, cfg.instrument.gate);
     impl_->weight_per_photon = cfg.instrument.source.photons_per_pulse() / double(cfg.simulation.photons_per_pulse);
     impl_->crs_wkt = products_crs_wkt(cfg.scene);
+    if (cfg.scene.sun && cfg.scene.sun->up()) {
+        const Sun& sun = *cfg.scene.sun;
+        PassiveSource ps;
+        ps.to_sun_enu = sun.direction_enu();
+        ps.irradiance_w_m2 = sun.irradiance_w_m3 * cfg.instrument.receiver.filter_bandwidth_m * sun.transmission;
+        ps.photon_energy_j = photon_energy(cfg.instrument.source.wavelength).value();
+        ps.cos_disk_radius = std::cos(Sun::kAngularRadiusRad);
+        ps.disk_solid_angle_sr = Sun::solid_angle_sr();
+        if (ps.irradiance_w_m2 > 0.0) impl_->passive = ps;
+    }
     if (cfg.simulation.estimator == Estimator::kDirectIndirect && cfg.simulation.direct.beam_importance &&
         cfg.instrument.source.beam == BeamProfile::kGaussian) {
         // The beam axis as the receiver sees it (far field: bi-static parallax is ignored, which
@@ -282,9 +294,11 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
         set.solvers.clear();
         set.source = nullptr;
         set.shadow_rays = true;
+        set.passive = false;
         return set;
     };
     const bool mirrors = impl_->scene.materials.any_delta();
+    const bool sun_up = impl_->passive.has_value();
     // Without the direct solver, a scene with mirrors keeps its sample rays even when no photon
     // was stored: they find the mirrors whose source images the pixels add.
     if (store.size() > 0 || (mirrors && !direct)) {
@@ -309,6 +323,20 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
                              src.exit_aperture_radius_m == 0.0;
         set.shadow_rays = !impl_->scene.planar && !coaxial;
     }
+    // The passive background from uniform samples over each pixel: the photon map's when it has
+    // a set, else a set of its own (the beam-following direct samples would be unbiased too,
+    // but their weights vary across a pixel the sunlit scene fills evenly).
+    if (sun_up) {
+        const bool uniform_first = n_sets > 0 && ws.sets[0].sampling.u == nullptr && ws.sets[0].stream == 0;
+        if (uniform_first) {
+            ws.sets[0].passive = true;
+        } else {
+            SampleSet& set = next_set();
+            set.sampling = PixelSampling{c.simulation.samples_per_pixel_side, c.simulation.jitter_samples, nullptr, nullptr};
+            set.stream = 2;
+            set.passive = true;
+        }
+    }
     const std::span<const SampleSet> sets(ws.sets.data(), n_sets);
     CaptureParams cp;
     cp.tracer = impl_->tracer.get();
@@ -320,9 +348,15 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     cp.gate_delta_s = c.instrument.gate.delta_s;
     cp.seed = c.simulation.seed;
     cp.pulse = index;
+    cp.scene = &impl_->scene;
     if (mirrors) {
-        cp.mirror_scene = &impl_->scene;
+        cp.mirrors = true;
         cp.mirror_images = MirrorImageSource{&fp.emitter, src.photons_per_pulse()};
+    }
+    out.background_rate_hz.assign(rx.focal_plane.pixels(), 0.0f);
+    if (sun_up) {
+        cp.passive = &*impl_->passive;
+        cp.background_hz = out.background_rate_hz.data();
     }
     const uint32_t pixels = rx.focal_plane.pixels();
     const size_t n_chunks = ws.chunk_spans.size();
@@ -353,7 +387,6 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
         out.capture.merge(ws.chunk_stats[k]);
     }
     rec.total_counts = out.spans.total_counts;
-    out.background_rate_hz.assign(pixels, 0.0f);  // no passive solver yet
 }
 
 CubeHeader Simulator::cube_header(const std::string& resolved) const {

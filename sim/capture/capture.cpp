@@ -31,7 +31,7 @@ namespace {
 // the point at that distance back along the last ray, so (rx_image − x)/t_m is the direction
 // the light leaves x toward the receiver, and t_m/c its travel time.
 void follow_mirrors(const CaptureParams& p, SampleSetScratch& ws) {
-    const MaterialTable& materials = p.mirror_scene->materials;
+    const MaterialTable& materials = p.scene->materials;
     const size_t n = ws.hits.size();
     ws.mirrored.assign(n, 0);
     ws.path_weight.assign(n, 1.0);
@@ -70,7 +70,10 @@ void follow_mirrors(const CaptureParams& p, SampleSetScratch& ws) {
         }
         ws.active.resize(still);
     }
-    for (uint32_t s : ws.active) ws.hits[s].valid = false;  // still on a mirror: nothing more to see
+    for (uint32_t s : ws.active) {  // still on a mirror: nothing more to see, not even the sky
+        ws.hits[s].valid = false;
+        ws.path_weight[s] = 0.0;
+    }
     for (uint32_t s = 0; s < n; ++s)
         if (ws.mirrored[s] && ws.hits[s].valid) ws.rx_image[s] = ws.hits[s].p_enu - ws.hits[s].t_m * ws.rays[s].dir_enu;
 }
@@ -111,7 +114,7 @@ void add_mirror_images(const CaptureParams& p, uint32_t pix, uint32_t k, std::sp
             p.tracer->intersect(std::span<const Ray>(&look, 1), std::span<Hit>(&got, 1), false);
             const double tol = 1e-6 * to_m + 4.0 * surface_offset_m(m);
             if (!got.valid || std::abs(got.t_m - to_m) > tol || glm::dot(got.n_enu, h.n_enu) < 1.0 - 1e-9) continue;
-            const Material& mat = p.mirror_scene->materials[got.material];
+            const Material& mat = p.scene->materials[got.material];
             if (!is_delta(mat)) continue;
             const double to_s = glm::length(src - m);
             const glm::dvec3 ws_dir = (src - m) / to_s;
@@ -126,13 +129,55 @@ void add_mirror_images(const CaptureParams& p, uint32_t pix, uint32_t k, std::sp
             const double len = to_s + to_m;
             double count = p.mirror_images.photons_per_pulse * pb * reflect * p.receiver->aperture_area_m2() *
                            p.receiver->optics_transmission / (len * len);
-            const double alpha = p.mirror_scene->atmosphere.extinction_per_m;
+            const double alpha = p.scene->atmosphere.extinction_per_m;
             if (alpha > 0.0) count *= std::exp(-alpha * len);
             if (!(count > 0.0)) continue;
             ws.histogram.deposit(len / kSpeedOfLight_mps - p.gate_start_s, count);
             ++stats.direct_contributions;
         }
     }
+}
+
+// Whether each sample's hit sees the sun (rays toward it, all parallel).
+void trace_sun_rays(const CaptureParams& p, SampleSetScratch& ws, CaptureStats& stats) {
+    const glm::dvec3 to_sun = p.passive->to_sun_enu;
+    ws.sun_visible.assign(ws.hits.size(), 0);
+    ws.sun_rays.clear();
+    ws.sun_of.clear();
+    for (uint32_t s = 0; s < ws.hits.size(); ++s) {
+        const Hit& h = ws.hits[s];
+        if (!h.valid || glm::dot(h.n_enu, to_sun) <= 0.0) continue;
+        ws.sun_rays.push_back({h.p_enu + surface_offset_m(h.p_enu) * h.n_enu, to_sun, 1e30});
+        ws.sun_of.push_back(s);
+    }
+    ws.sun_blocked.resize(ws.sun_rays.size());
+    p.tracer->occluded(ws.sun_rays, ws.sun_blocked, /*coherent=*/true);
+    for (size_t k = 0; k < ws.sun_rays.size(); ++k) ws.sun_visible[ws.sun_of[k]] = ws.sun_blocked[k] ? 0 : 1;
+    stats.shadow_rays += ws.sun_rays.size();
+}
+
+// The passive background rate of pixel k from its samples in the passive set (PassiveSource).
+double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t k, uint32_t per_pixel) {
+    const PassiveSource& sun = *p.passive;
+    double sum = 0.0;  // Σ (f·cos θ_i·e^{−αR}·E⊥ or L_sun)·dΩ·W, W/m² per (A_rx·T_opt)
+    for (uint32_t s = 0; s < per_pixel; ++s) {
+        const uint32_t i = k * per_pixel + s;
+        const Hit& h = ss.hits[i];
+        const double w = p.mirrors ? ss.path_weight[i] : 1.0;
+        if (!(w > 0.0)) continue;
+        if (!h.valid) {
+            if (glm::dot(ss.rays[i].dir_enu, sun.to_sun_enu) >= sun.cos_disk_radius)
+                sum += sun.irradiance_w_m2 / sun.disk_solid_angle_sr * ss.solid_angle[i] * w;
+            continue;
+        }
+        if (!ss.sun_visible[i]) continue;
+        const glm::dvec3 rx = p.mirrors && ss.mirrored[i] ? ss.rx_image[i] : p.enu_from_rx.translation;
+        const glm::dvec3 to_rx = (rx - h.p_enu) / h.t_m;
+        sum += brdf(p.scene->materials[h.material], sun.to_sun_enu, to_rx, h.n_enu) *
+               glm::dot(h.n_enu, sun.to_sun_enu) * p.scene->atmosphere.transmission(h.t_m) * sun.irradiance_w_m2 *
+               ss.solid_angle[i] * w;
+    }
+    return sum * p.receiver->aperture_area_m2() * p.receiver->optics_transmission / sun.photon_energy_j;
 }
 
 // Sample rays of pixels [first, first + count) for one set; their hits, and for a set that
@@ -179,8 +224,9 @@ void trace_set(const CaptureParams& p, const SampleSet& set, uint32_t first, uin
     ws.hits.resize(ws.rays.size());
     p.tracer->intersect(ws.rays, ws.hits, /*coherent=*/true);
     stats.samples += ws.rays.size();
-    const bool mirrors = p.mirror_scene != nullptr;
+    const bool mirrors = p.mirrors;
     if (mirrors) follow_mirrors(p, ws);
+    if (set.passive && p.passive) trace_sun_rays(p, ws, stats);
     if (!set.source) return;
 
     const Emitter& e = *set.source;
@@ -247,7 +293,7 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
                 ++stats.sample_hits;
                 sc.hit = &h;
                 sc.solid_angle_sr = ss.solid_angle[i];
-                if (p.mirror_scene) {
+                if (p.mirrors) {
                     const bool m = ss.mirrored[i] != 0;
                     sc.rx_enu = m ? ss.rx_image[i] : p.enu_from_rx.translation;
                     sc.optics_transmission = p.receiver->optics_transmission * (m ? ss.path_weight[i] : 1.0);
@@ -259,7 +305,11 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
                 for (const RadiometrySolver& solver : set.solvers) add_sample(solver, sc, ws.histogram, ws.scratch, stats);
             }
         }
-        if (p.mirror_scene && p.mirror_images.emitter) add_mirror_images(p, pix, k, sets, ws, stats);
+        if (p.mirrors && p.mirror_images.emitter) add_mirror_images(p, pix, k, sets, ws, stats);
+        if (p.passive)
+            for (size_t set_index = 0; set_index < sets.size(); ++set_index)
+                if (sets[set_index].passive)
+                    p.background_hz[pix] = float(passive_rate(p, ws.sets[set_index], k, sets[set_index].sampling.n * sets[set_index].sampling.n));
         if (ws.histogram.empty()) continue;
         const auto b0 = clock::now();
         uint32_t first_bin = 0;

@@ -37,6 +37,24 @@ struct SampleSet {
     // shadow_rays is false (a scene that cannot shadow itself), a shadow ray to it.
     const Emitter* source = nullptr;
     bool shadow_rays = true;
+    // This set's samples also estimate the pixel's passive (solar) background rate.
+    bool passive = false;
+};
+
+// The sun as seen by the capture (sim/scene/sun.h). A pixel's background rate is
+//   b = Σ_samples [f_r(x, ω_sun, ω_rx) · E⊥ · cos θ_i · V(x) · e^{−α R} + L_sun · [ω ∈ disk]] ·
+//       A_rx · dΩ_sample · T_opt · W / (h c/λ)    [photons/s],
+// E⊥ = E_λ · Δλ · T_sun the irradiance on a plane facing the sun, V the visibility of the sun
+// from x (a shadow ray toward it), R the (unfolded) range, W the mirrors' reflectances on the
+// sample's path, L_sun = E⊥ / Ω_sun the radiance of the solar disk, seen where a sample ray
+// leaves the scene within the disk's angular radius (glint off a mirror; the sun in view).
+// The sky's diffuse light is not modelled.
+struct PassiveSource {
+    glm::dvec3 to_sun_enu{0, 0, 1};
+    double irradiance_w_m2 = 0.0;  // E⊥
+    double photon_energy_j = 0.0;  // h c / λ
+    double cos_disk_radius = 1.0;  // cos of the disk's angular radius
+    double disk_solid_angle_sr = 0.0;
 };
 
 // The source seen in a mirror (source → mirror → receiver). Its image is a point, which no
@@ -54,11 +72,16 @@ struct MirrorImageSource {
 
 struct CaptureParams {
     const EmbreeScene* tracer = nullptr;
-    // Non-null when the scene has mirrors: sample rays continue through them (up to
-    // kMaxMirrorBounces), each solver then seeing the surface beyond, at the unfolded range,
-    // from the receiver's mirror image, weighted by the mirrors' reflectances.
-    const Scene* mirror_scene = nullptr;
-    MirrorImageSource mirror_images;  // used with mirror_scene when emitter is set
+    const Scene* scene = nullptr;
+    // The scene has mirrors: sample rays continue through them (up to kMaxMirrorBounces), each
+    // solver then seeing the surface beyond, at the unfolded range, from the receiver's mirror
+    // image, weighted by the mirrors' reflectances.
+    bool mirrors = false;
+    MirrorImageSource mirror_images;  // used with mirrors when emitter is set
+    // Non-null when the sun is up: the passive set's samples add each pixel's background rate
+    // to background_hz[pixel] (the pulse's rows·cols array; chunks write disjoint pixels).
+    const PassiveSource* passive = nullptr;
+    float* background_hz = nullptr;
     std::span<const SampleSet> sets;
     const ReceiverConfig* receiver = nullptr;
     const SimulationConfig* simulation = nullptr;
@@ -87,6 +110,10 @@ struct SampleSetScratch {
     std::vector<uint32_t> active;
     std::vector<Ray> bounce_rays;
     std::vector<Hit> bounce_hits;
+    // Passive set: per sample, 1 when the hit sees the sun.
+    std::vector<Ray> sun_rays;
+    std::vector<uint32_t> sun_of;
+    std::vector<uint8_t> sun_blocked, sun_visible;
 };
 
 inline constexpr uint32_t kMaxMirrorBounces = 4;

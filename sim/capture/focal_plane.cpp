@@ -16,6 +16,8 @@ ReceiverConfig read_receiver(ConfigReader r) {
                                      "receiver aperture diameter").value();
     c.optics_transmission = r.number("optics_transmission", 1.0, Range::closed(0, 1),
                                      "receiver optics transmission (filter excluded)");
+    c.filter_bandwidth_m = r.si("filter_bandwidth_nm", 0.0, Range::closed(0, 1000),
+                                "optical filter bandwidth, passing the solar background (required with the sun up)");
     c.position_instr = r.vec3("position_instr_m", glm::dvec3(0.0), Range::closed(-100, 100),
                               "receiver position in the instrument frame");
     c.q_instr_from_rx = quat_from_xyz_angles(r.vec3("pointing_instr_deg", glm::dvec3(0.0), Range::closed(-180, 180),

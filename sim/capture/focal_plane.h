@@ -27,6 +27,7 @@ struct FocalPlane {
 struct ReceiverConfig {
     double aperture_diameter_m = 0.1;
     double optics_transmission = 1.0;
+    double filter_bandwidth_m = 0.0;  // optical filter's bandwidth; 0: not given (no sun allowed)
     glm::dvec3 position_instr{0.0};
     glm::dquat q_instr_from_rx{1, 0, 0, 0};
     FocalPlane focal_plane;

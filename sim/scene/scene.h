@@ -13,6 +13,7 @@
 #include "sim/photon/atmosphere.h"
 #include "sim/scene/material.h"
 #include "sim/scene/mesh.h"
+#include "sim/scene/sun.h"
 
 namespace photongate::sim {
 
@@ -49,6 +50,7 @@ struct SceneConfig {
     std::vector<std::string> geometry_labels;  // "scene.geometry[1] (obj house.obj)"
     MaterialTable materials;
     Atmosphere atmosphere;
+    std::optional<Sun> sun;
 };
 
 // Reads the "scene" section (DESIGN §4). Files are checked for existence here; their content
@@ -59,6 +61,7 @@ struct Scene {
     LocalFrame frame;
     MaterialTable materials;
     Atmosphere atmosphere;
+    std::optional<Sun> sun;
     std::vector<TriangleMesh> meshes;
     uint64_t triangle_count = 0;
     // Every vertex lies on one plane (within 1 µm): no surface can shadow or illuminate another,

@@ -12,6 +12,7 @@
 
 #include "detect/detect_records.h"
 #include "sim/core/h5.h"
+#include "sim/sim_records.h"
 #include "tests/support/cli_support.h"
 
 namespace {
@@ -119,6 +120,69 @@ TEST(DetectCli, AccumulationHistogramsHoldEveryFire) {
     }
     EXPECT_EQ(total, in_gate);
     EXPECT_EQ(f.read<uint64_t>("accumulation/pulses"), (std::vector<uint64_t>{4, 2}));
+}
+
+// The solar background end to end (issue 12, item 4): a sunlit Lambertian plane, a gate that
+// closes before the ground return (so every fire is noise), the cube's per-pixel background
+// rates b, and a framed Geiger array (one fire per pixel per pulse, no crosstalk). Each
+// pixel-pulse fires with p = 1 − exp(−(η b + d) T) and a fire is labelled background with
+// probability η b / (η b + d): both counts are sums of independent Bernoullis, checked to 5σ.
+// The rates themselves are the closed form's (tests/physics/sun_test.cpp).
+TEST(DetectCli, SunlitGroundFiresAGeigerArrayAtTheCubesBackgroundRate) {
+    const fs::path scene = dir() / "sunlit.json", c = dir() / "sunlit.h5", d = dir() / "sunlit_det.h5";
+    {
+        std::ofstream f(scene);
+        f << R"({
+  "scene": {"origin": {"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0},
+            "geometry": [{"type": "plane", "point_enu_m": [0, 0, 0], "normal_enu": [0, 0, 1], "half_size_m": 200, "material": "soil"}],
+            "materials": {"soil": {"brdf": "lambertian", "reflectance": 0.4}},
+            "sun": {"zenith_deg": 30, "azimuth_deg": 150, "irradiance_w_m2_nm": 0.64, "transmission": 0.7}},
+  "instrument": {
+    "source": {"wavelength_nm": 1064, "pulse_energy_uj": 10, "pulse_fwhm_ns": 1.0, "divergence_mrad": 0.5, "prf_hz": 20000},
+    "receiver": {"aperture_diameter_m": 0.1, "optics_transmission": 0.8, "filter_bandwidth_nm": 1.0,
+                 "focal_plane": {"rows": 32, "cols": 32, "ifov_urad": 50}},
+    "gate": {"start_ns": 2800, "stop_ns": 3300, "delta_ns": 0.5}},
+  "platform": {"static": {"position_enu_m": [0, 0, 500], "roll_deg": 0, "pitch_deg": 0, "heading_deg": 0}},
+  "tasks": [{"start_s": 0.0, "pulses": 20}],
+  "simulation": {"photons_per_pulse": 1000, "seed": 3}
+})";
+    }
+    ASSERT_EQ(run("simulate " + scene.string() + " -q --overwrite -o " + c.string()).exit_code, 0);
+    const double dark_hz = 2e5, pde = 0.3;
+    const Result r = run("detect " + c.string() + " --detector " + kSrc + "/examples/detectors/gmapd_32x32.json --set crosstalk_probability=0 --set dark_count_rate_hz=" +
+                         std::to_string(dark_hz) + " -q --overwrite -o " + d.string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const photongate::sim::CubeReader cube(c);
+    const auto& h = cube.header();
+    const double armed_s = h.n_bins * h.gate_delta_s;
+    double fires_mean = 0, fires_var = 0, bg_mean = 0, bg_var = 0, b_sum = 0;
+    for (uint64_t p = 0; p < cube.pulses().size(); ++p)
+        for (const float b : cube.background_rate_hz(p)) {
+            b_sum += b;
+            const double q = 1.0 - std::exp(-(pde * b + dark_hz) * armed_s);
+            const double qb = q * pde * b / (pde * b + dark_hz);
+            fires_mean += q;
+            fires_var += q * (1 - q);
+            bg_mean += qb;
+            bg_var += qb * (1 - qb);
+        }
+    // Sunlit soil at 500 m fills every pixel: ~4e6 photons/s each (the sun test's closed form).
+    EXPECT_GT(b_sum / (cube.pulses().size() * h.rows * h.cols), 1e6);
+    const photongate::detect::DetectionsReader det(d);
+    double fires = 0, background = 0;
+    for (const auto& x : det.detections()) {
+        fires += 1;
+        background += x.label == photongate::detect::Label::kBackground;
+        EXPECT_NE(x.label, photongate::detect::Label::kSignal);
+    }
+    EXPECT_NEAR(fires, fires_mean, 5 * std::sqrt(fires_var));
+    EXPECT_NEAR(background, bg_mean, 5 * std::sqrt(bg_var));
+    // `photongate info` reports the background.
+    const Result info = run("info " + c.string() + " --json");
+    ASSERT_EQ(info.exit_code, 0) << info.err;
+    const nlohmann::json j = nlohmann::json::parse(info.out);
+    EXPECT_NEAR(j["background_rate_hz"]["mean"].get<double>(), b_sum / (cube.pulses().size() * h.rows * h.cols), 1e-3 * b_sum / (cube.pulses().size() * h.rows * h.cols));
+    EXPECT_DOUBLE_EQ(j["background_rate_hz"]["lit_fraction"].get<double>(), 1.0);
 }
 
 TEST(DetectCli, BadDetectorFilesAreClearErrors) {
