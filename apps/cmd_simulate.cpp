@@ -49,6 +49,9 @@ void log_simulate_cost(const char* stage, const sim::SimConfig& cfg, const sim::
               st.forward.rays, st.capture.samples, st.capture.shadow_rays,
               double(st.capture.gathers) / run_s,
               st.capture.direct_contributions / run_s);
+    if (st.capture.atmosphere_steps > 0)
+        log::info(stage, "atmosphere (Measures equation): {} range steps, {:.3g} per pulse", st.capture.atmosphere_steps,
+                  double(st.capture.atmosphere_steps) / std::max<uint64_t>(1, st.pulses));
     log::info(stage,
               "thread-seconds: shoot {:.2f}, build {:.2f}, capture {:.2f} (of which binning {:.2f}), write {:.2f}; "
               "per pulse {:.2f} us; peak memory {:.0f} MiB",

@@ -12,7 +12,7 @@ target_link_libraries(photongate_records PUBLIC photongate_core TBB::tbb PRIVATE
 
 # sim: scene, tracing, photon mapping, capture, platform, cube writer.
 add_library(photongate_sim STATIC
-  capture/capture.cpp capture/direct_solver.cpp capture/focal_plane.cpp capture/gate.cpp
+  capture/atmosphere_solver.cpp capture/capture.cpp capture/direct_solver.cpp capture/focal_plane.cpp capture/gate.cpp
   capture/photon_map_solver.cpp capture/pixel_sampling.cpp
   capture/time_binning.cpp
   photon/atmosphere.cpp photon/photon_map.cpp photon/scatter.cpp

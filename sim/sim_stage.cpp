@@ -295,6 +295,7 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
         set.source = nullptr;
         set.shadow_rays = true;
         set.passive = false;
+        set.atmosphere = false;
         return set;
     };
     const bool mirrors = impl_->scene.materials.any_delta();
@@ -336,6 +337,22 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
             set.stream = 2;
             set.passive = true;
         }
+    }
+    // The atmosphere's return (Measures equation) on the direct set, whose samples follow the
+    // beam as its integrand does far out; else on the uniform set, or one of its own.
+    if (impl_->scene.atmosphere.backscatters()) {
+        SampleSet* host = nullptr;
+        for (size_t k = 0; k < n_sets; ++k)
+            if (ws.sets[k].source) host = &ws.sets[k];
+        if (!host && n_sets > 0 && ws.sets[0].stream == 0) host = &ws.sets[0];
+        if (!host) {
+            host = &next_set();
+            host->sampling = PixelSampling{c.simulation.samples_per_pixel_side, c.simulation.jitter_samples, nullptr, nullptr};
+            host->stream = 3;
+        }
+        host->atmosphere = true;
+        host->solvers.emplace_back(AtmosphereSolver(impl_->scene, fp.emitter, src.photons_per_pulse(), rx.optics_transmission,
+                                                    impl_->kernel, c.instrument.gate.delta_s, src.pulse.stddev_s()));
     }
     const std::span<const SampleSet> sets(ws.sets.data(), n_sets);
     CaptureParams cp;

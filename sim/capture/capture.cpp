@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <glm/geometric.hpp>
 
 #include "sim/core/rng.h"
@@ -129,8 +130,8 @@ void add_mirror_images(const CaptureParams& p, uint32_t pix, uint32_t k, std::sp
             const double len = to_s + to_m;
             double count = p.mirror_images.photons_per_pulse * pb * reflect * p.receiver->aperture_area_m2() *
                            p.receiver->optics_transmission / (len * len);
-            const double alpha = p.scene->atmosphere.extinction_per_m;
-            if (alpha > 0.0) count *= std::exp(-alpha * len);
+            const Atmosphere& atm = p.scene->atmosphere;
+            if (atm.attenuates()) count *= atm.transmission(src, m, to_s) * atm.transmission(m, rx, to_m);
             if (!(count > 0.0)) continue;
             ws.histogram.deposit(len / kSpeedOfLight_mps - p.gate_start_s, count);
             ++stats.direct_contributions;
@@ -174,7 +175,7 @@ double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t
         const glm::dvec3 rx = p.mirrors && ss.mirrored[i] ? ss.rx_image[i] : p.enu_from_rx.translation;
         const glm::dvec3 to_rx = (rx - h.p_enu) / h.t_m;
         sum += brdf(p.scene->materials[h.material], sun.to_sun_enu, to_rx, h.n_enu) *
-               glm::dot(h.n_enu, sun.to_sun_enu) * p.scene->atmosphere.transmission(h.t_m) * sun.irradiance_w_m2 *
+               glm::dot(h.n_enu, sun.to_sun_enu) * p.scene->atmosphere.transmission(h.p_enu, rx, h.t_m) * sun.irradiance_w_m2 *
                ss.solid_angle[i] * w;
     }
     return sum * p.receiver->aperture_area_m2() * p.receiver->optics_transmission / sun.photon_energy_j;
@@ -225,6 +226,15 @@ void trace_set(const CaptureParams& p, const SampleSet& set, uint32_t first, uin
     p.tracer->intersect(ws.rays, ws.hits, /*coherent=*/true);
     stats.samples += ws.rays.size();
     const bool mirrors = p.mirrors;
+    if (set.atmosphere) {
+        ws.free_path.resize(ws.hits.size());
+        for (size_t s = 0; s < ws.hits.size(); ++s)
+            ws.free_path[s] = ws.hits[s].valid ? ws.hits[s].t_m : std::numeric_limits<double>::infinity();
+        if (mirrors) {
+            ws.first_dir.resize(ws.rays.size());
+            for (size_t s = 0; s < ws.rays.size(); ++s) ws.first_dir[s] = ws.rays[s].dir_enu;
+        }
+    }
     if (mirrors) follow_mirrors(p, ws);
     if (set.passive && p.passive) trace_sun_rays(p, ws, stats);
     if (!set.source) return;
@@ -275,6 +285,7 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
 
     SampleContext sc;
     sc.rx_enu = p.enu_from_rx.translation;
+    sc.receiver_enu = p.enu_from_rx.translation;
     sc.aperture_m2 = p.receiver->aperture_area_m2();
     sc.optics_transmission = p.receiver->optics_transmission;
     sc.pixel_ifov_rad = std::sqrt(fp.ifov_x_rad * fp.ifov_y_rad);
@@ -289,9 +300,9 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
             for (uint32_t s = 0; s < per_pixel; ++s) {
                 const uint32_t i = k * per_pixel + s;
                 const Hit& h = ss.hits[i];
-                if (!h.valid) continue;
-                ++stats.sample_hits;
-                sc.hit = &h;
+                if (!h.valid && !set.atmosphere) continue;
+                stats.sample_hits += h.valid;
+                sc.hit = h.valid ? &h : nullptr;
                 sc.solid_angle_sr = ss.solid_angle[i];
                 if (p.mirrors) {
                     const bool m = ss.mirrored[i] != 0;
@@ -302,8 +313,15 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
                     sc.source_enu = ss.source_enu[i];
                     sc.source_visible = ss.blocked[i] == 0;
                 }
+                sc.source_sampled = set.source != nullptr;
+                if (set.atmosphere) {
+                    sc.ray_dir_enu = p.mirrors ? ss.first_dir[i] : ss.rays[i].dir_enu;
+                    sc.free_path_m = ss.free_path[i];
+                }
                 for (const RadiometrySolver& solver : set.solvers) add_sample(solver, sc, ws.histogram, ws.scratch, stats);
             }
+            if (set.atmosphere)
+                for (const RadiometrySolver& solver : set.solvers) finish_pixel(solver, ws.histogram, ws.scratch);
         }
         if (p.mirrors && p.mirror_images.emitter) add_mirror_images(p, pix, k, sets, ws, stats);
         if (p.passive)

@@ -39,6 +39,9 @@ struct SampleSet {
     bool shadow_rays = true;
     // This set's samples also estimate the pixel's passive (solar) background rate.
     bool passive = false;
+    // This set holds an AtmosphereSolver: its solvers also see samples whose rays leave the
+    // scene (hit null), and every sample carries its first leg (SampleContext).
+    bool atmosphere = false;
 };
 
 // The sun as seen by the capture (sim/scene/sun.h). A pixel's background rate is
@@ -110,6 +113,10 @@ struct SampleSetScratch {
     std::vector<uint32_t> active;
     std::vector<Ray> bounce_rays;
     std::vector<Hit> bounce_hits;
+    // Atmosphere set: per sample, the first leg's length to a surface (infinity if none) and,
+    // with mirrors, its direction (the rays are then the last legs).
+    std::vector<double> free_path;
+    std::vector<glm::dvec3> first_dir;
     // Passive set: per sample, 1 when the hit sees the sun.
     std::vector<Ray> sun_rays;
     std::vector<uint32_t> sun_of;

@@ -8,7 +8,7 @@ namespace photongate::sim {
 
 void DirectSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch&,
                               CaptureStats& stats) const {
-    if (!s.source_visible) return;
+    if (!s.hit || !s.source_visible) return;
     const Hit& hit = *s.hit;
     glm::dvec3 to_src = s.source_enu - hit.p_enu;
     const double d = glm::length(to_src);
@@ -21,8 +21,13 @@ void DirectSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Gathe
     const glm::dvec3 to_rx = (s.rx_enu - hit.p_enu) / hit.t_m;
     const double f = brdf(scene_->materials[hit.material], to_src, to_rx, hit.n_enu);
     double count = n0_ * p * cos_i / (d * d) * f * s.aperture_m2 * s.solid_angle_sr * s.optics_transmission;
-    const double alpha = scene_->atmosphere.extinction_per_m;
-    if (alpha > 0.0) count *= std::exp(-alpha * (d + hit.t_m));
+    const Atmosphere& atm = scene_->atmosphere;
+    if (atm.attenuates()) {
+        if (atm.layered())
+            count *= atm.transmission(s.source_enu, hit.p_enu, d) * atm.transmission(hit.p_enu, s.rx_enu, hit.t_m);
+        else
+            count *= std::exp(-atm.extinction_per_m() * (d + hit.t_m));
+    }
     h.deposit((d + hit.t_m) / kSpeedOfLight_mps - s.gate_start_s, count);
     ++stats.direct_contributions;
 }

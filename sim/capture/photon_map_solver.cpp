@@ -6,6 +6,7 @@ namespace photongate::sim {
 
 void PhotonMapSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch& scratch,
                                  CaptureStats& stats) const {
+    if (!s.hit) return;  // a ray that left the scene (seen only by sets with an atmosphere)
     const Hit& hit = *s.hit;
     const PhotonStore& ps = map_->store();
     ++stats.gathers;
@@ -31,7 +32,7 @@ void PhotonMapSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Ga
         }
     }
     if (n == 0 || r2 <= 0.0) return;
-    const double alpha = scene_->atmosphere.extinction_per_m;
+    const Atmosphere& atm = scene_->atmosphere;
     const double scale = s.aperture_m2 * s.solid_angle_sr * s.optics_transmission / (kPi * r2);
     const glm::dvec3 nx = hit.n_enu;
     uint64_t used = 0;
@@ -47,7 +48,7 @@ void PhotonMapSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Ga
         const glm::dvec3 np(ps.nx[i], ps.ny[i], ps.nz[i]);
         const double f = brdf(scene_->materials[ps.material[i]], wi, to_rx / d, np);
         double count = scale * f * ps.weight[i];
-        if (alpha > 0.0) count *= std::exp(-alpha * d);
+        if (atm.attenuates()) count *= atm.transmission(xp, s.rx_enu, d);
         h.deposit(ps.time_s[i] + d / kSpeedOfLight_mps - s.gate_start_s, count);
         ++used;
     }

@@ -1,9 +1,10 @@
 // Radiometry solvers: each adds its share of expected counts to one pixel sample's time
-// histogram (or, for passive light, to the pixel's background rate). The family is closed
-// (std::variant) and dispatched once per sample. Today: the photon-map solver (all light, or
-// only light that has bounced at least once) and the direct solver (the first bounce, from the
-// beam's analytic intensity and a shadow ray). Volume (media), atmospheric (Measures equation)
-// and passive (solar) solvers join this variant; capture.cpp needs no change beyond the visit.
+// histogram. The family is closed (std::variant) and dispatched once per sample. Today: the
+// photon-map solver (all light, or only light that has bounced at least once), the direct
+// solver (the first bounce, from the beam's analytic intensity and a shadow ray) and the
+// atmosphere's single-scattering return (the Measures equation). A volume (media) solver joins
+// this variant. The passive (solar) rate is not a time histogram and is summed by the capture
+// itself (capture.h, PassiveSource).
 #pragma once
 
 #include <variant>
@@ -20,7 +21,9 @@ namespace photongate::sim {
 
 // What every solver knows about one pixel sample.
 struct SampleContext {
-    const Hit* hit = nullptr;        // first surface along the sample ray (valid)
+    // First surface along the sample ray (valid), after any mirrors; null for a ray that leaves
+    // the scene, which only a set with an AtmosphereSolver passes on.
+    const Hit* hit = nullptr;
     glm::dvec3 rx_enu{0.0};          // receiver (entrance pupil) position
     double solid_angle_sr = 0.0;     // of this sample's share of the pixel
     double aperture_m2 = 0.0;        // A_rx
@@ -31,21 +34,31 @@ struct SampleContext {
     // source position, or a point of its exit aperture) and whether the hit sees it.
     glm::dvec3 source_enu{0.0};
     bool source_visible = true;
+    bool source_sampled = false;  // source_enu holds this sample's emission point
+    // Sets with an AtmosphereSolver: the sample ray's first leg (from the receiver, before any
+    // mirror) and its length to the first surface (infinity when it leaves the scene).
+    glm::dvec3 receiver_enu{0.0};  // the receiver itself (rx_enu is its image behind mirrors)
+    glm::dvec3 ray_dir_enu{0.0, 0.0, 1.0};
+    double free_path_m = 0.0;
 };
 
 // Per-worker scratch, reused sample after sample.
 struct GatherScratch {
     std::vector<uint32_t> idx;
     std::vector<double> d2;
+    // AtmosphereSolver: the pixel's samples summed on its path-length grid, [lo, hi) touched.
+    std::vector<double> atmosphere;
+    size_t atmosphere_lo = SIZE_MAX, atmosphere_hi = 0;
 };
 
 struct CaptureStats {
     uint64_t samples = 0, sample_hits = 0, photon_contributions = 0;
-    uint64_t shadow_rays = 0, direct_contributions = 0, gathers = 0;
+    uint64_t shadow_rays = 0, direct_contributions = 0, gathers = 0, atmosphere_steps = 0;
     double gather_s = 0, binning_s = 0;
     void merge(const CaptureStats& o) {
         samples += o.samples, sample_hits += o.sample_hits, photon_contributions += o.photon_contributions;
         shadow_rays += o.shadow_rays, direct_contributions += o.direct_contributions, gathers += o.gathers;
+        atmosphere_steps += o.atmosphere_steps;
         gather_s += o.gather_s, binning_s += o.binning_s;
     }
 };
@@ -94,11 +107,50 @@ private:
     glm::dquat q_src_from_enu_;
 };
 
-using RadiometrySolver = std::variant<PhotonMapSolver, DirectSolver>;
+// The atmosphere's single-scattering return along one pixel sample: the Measures equation
+// resolved per solid angle. The volume element at range R along the sample ray (direction ω,
+// from the receiver rx), x = rx + R·ω, at distance d = |x − s| from the emission point s, sends
+//   dn = N₀ · p_beam((x − s)/d) · β_π(x) · e^{−τ(s→x) − τ(x→rx)} / d² · A_rx · T_opt · dΩ · dR
+// photons back, arriving at L/c, L = d + R. Summed over a pixel's samples, p_beam · dΩ / d²
+// · R² is the overlap form factor ξ_pix(R) of the pixel and the beam, so bi-static blind zones
+// and the full-overlap range come out of the geometry. The path length L is stepped on a grid
+// aligned with the gate's bins (h = Δ/⌈Δ/σ_pulse⌉: each bin gets the same number of steps, the
+// pulse smooths what lies between them), R(L) = (L² − |a|²)/(2(L + a·ω)), a = rx − s, exactly;
+// each step's dR is R(L_b) − R(L_a) and its integrand is taken at the step's middle. The ray
+// stops at its first surface (the surface's own return is the other solvers'); a ray that
+// leaves the scene runs to the end of the gate. Light scattered more than once is not modelled.
+class AtmosphereSolver {
+public:
+    AtmosphereSolver(const Scene& scene, const Emitter& emitter, double photons_per_pulse, double optics_transmission,
+                     const BinKernel& kernel, double gate_delta_s, double pulse_stddev_s);
+    // Sums the sample on the grid in `scratch`; finish_pixel deposits the pixel's sum (one
+    // deposit per step instead of one per sample and step).
+    void add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch& scratch, CaptureStats& stats) const;
+    void finish_pixel(ImpulseHistogram& h, GatherScratch& scratch) const;
+
+private:
+    const Atmosphere* atm_;
+    Emitter emitter_;
+    double n0_, optics_;
+    glm::dquat q_src_from_enu_;
+    double step_s_ = 0.0, tau_lo_s_ = 0.0, tau_hi_s_ = 0.0;  // grid step; arrivals that can reach the gate
+    int64_t k_first_ = 0;                                     // grid steps [k_first_, k_first_ + n_steps_)
+    size_t n_steps_ = 0;
+    double beam_scale_rad_ = 0.0;
+};
+
+using RadiometrySolver = std::variant<PhotonMapSolver, DirectSolver, AtmosphereSolver>;
 
 inline void add_sample(const RadiometrySolver& solver, const SampleContext& s, ImpulseHistogram& h,
                        GatherScratch& scratch, CaptureStats& stats) {
     std::visit([&](const auto& x) { x.add_sample(s, h, scratch, stats); }, solver);
+}
+
+// After a pixel's samples: solvers that sum over them deposit the sum.
+inline void finish_pixel(const RadiometrySolver& solver, ImpulseHistogram& h, GatherScratch& scratch) {
+    std::visit([&](const auto& x) {
+        if constexpr (requires { x.finish_pixel(h, scratch); }) x.finish_pixel(h, scratch);
+    }, solver);
 }
 
 }  // namespace photongate::sim

@@ -41,7 +41,7 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
         cur.rng.emplace_back(p.seed, p.pulse, RngStream::kScatter, first + i);
     }
     stats.launched += count;
-    const double alpha = p.scene->atmosphere.extinction_per_m;
+    const Atmosphere& atm = p.scene->atmosphere;
     for (uint32_t bounce = 0; bounce < p.max_bounces && !cur.rays.empty(); ++bounce) {
         cur.hits.resize(cur.rays.size());
         p.tracer->intersect(cur.rays, cur.hits, /*coherent=*/bounce == 0);
@@ -55,7 +55,7 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
             }
             const Ray& r = cur.rays[k];
             const double t = cur.time_s[k] + h.t_m / kSpeedOfLight_mps;
-            const double w = alpha > 0.0 ? cur.weight[k] * std::exp(-alpha * h.t_m) : cur.weight[k];
+            const double w = atm.attenuates() ? cur.weight[k] * atm.transmission(r.origin_enu, h.p_enu, h.t_m) : cur.weight[k];
             // Earliest possible arrival: straight back to the receiver from here.
             if (t + glm::length(p.receiver_enu - h.p_enu) / kSpeedOfLight_mps > p.drop_after_s) {
                 ++stats.dropped_late;

@@ -41,7 +41,7 @@ SceneConfig read_scene_config(ConfigReader r) {
     cfg.origin.h_m = o.meters("h_m", 0.0, Range::closed(-1e4, 1e5), "ellipsoidal height").value();
 
     cfg.materials = read_materials(r.child("materials", "named surface materials"));
-    cfg.atmosphere = read_atmosphere(r.optional_child("atmosphere", "homogeneous atmosphere"));
+    cfg.atmosphere = read_atmosphere(r.optional_child("atmosphere", "the clear atmosphere: homogeneous, or a table by height (layers)"));
     cfg.sun = read_sun(r.optional_child("sun", "the sun: passive background light (docs/physics.md)"));
 
     for (ConfigReader g : r.objects("geometry", 1, "list of scene geometries")) {

@@ -1,6 +1,6 @@
 #!/usr/bin/python3
 """What a scene that uses none of a feature pays for it (issue 12, item 6): runs `photongate
-simulate` on scenes without mirrors, non-Lambertian materials or the sun, with two builds in
+simulate` on scenes without mirrors, non-Lambertian materials, the sun or atmospheric backscatter, with two builds in
 turn (this one, and a baseline build given by --baseline, e.g. a worktree of the commit before
 the feature), --repeats times each, interleaved so machine load hits both alike, and prints one
 JSON line per scene: the median wall time of each build and their ratio (this / baseline), and
