@@ -342,9 +342,10 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     // beam as its integrand does far out; else on the uniform set, or one of its own.
     if (impl_->scene.atmosphere.backscatters()) {
         SampleSet* host = nullptr;
-        for (size_t k = 0; k < n_sets; ++k)
+        for (size_t k = 0; k < n_sets && !host; ++k)
             if (ws.sets[k].source) host = &ws.sets[k];
-        if (!host && n_sets > 0 && ws.sets[0].stream == 0) host = &ws.sets[0];
+        for (size_t k = 0; k < n_sets && !host; ++k)
+            if (ws.sets[k].sampling.u == nullptr && ws.sets[k].sampling.v == nullptr) host = &ws.sets[k];
         if (!host) {
             host = &next_set();
             host->sampling = PixelSampling{c.simulation.samples_per_pixel_side, c.simulation.jitter_samples, nullptr, nullptr};
@@ -352,7 +353,7 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
         }
         host->atmosphere = true;
         host->solvers.emplace_back(AtmosphereSolver(impl_->scene, fp.emitter, src.photons_per_pulse(), rx.optics_transmission,
-                                                    impl_->kernel, c.instrument.gate.delta_s, src.pulse.stddev_s()));
+                                                    10.0 * rx.aperture_diameter_m, impl_->kernel, c.instrument.gate.delta_s, src.pulse.stddev_s()));
     }
     const std::span<const SampleSet> sets(ws.sets.data(), n_sets);
     CaptureParams cp;

@@ -8,10 +8,10 @@
 namespace photongate::sim {
 
 AtmosphereSolver::AtmosphereSolver(const Scene& scene, const Emitter& emitter, double photons_per_pulse,
-                                   double optics_transmission, const BinKernel& kernel, double gate_delta_s,
-                                   double pulse_stddev_s)
+                                   double optics_transmission, double near_range_m, const BinKernel& kernel,
+                                   double gate_delta_s, double pulse_stddev_s)
     : atm_(&scene.atmosphere), emitter_(emitter), n0_(photons_per_pulse), optics_(optics_transmission),
-      q_src_from_enu_(glm::conjugate(emitter.q_enu_from_src)) {
+      near_range_m_(near_range_m), q_src_from_enu_(glm::conjugate(emitter.q_enu_from_src)) {
     const double per_bin = std::clamp(std::ceil(gate_delta_s / std::max(pulse_stddev_s, 1e-15)), 1.0, 64.0);
     step_s_ = gate_delta_s / per_bin;
     tau_lo_s_ = double(kernel.j_min()) * kernel.node_spacing_s();
@@ -37,7 +37,10 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
     };
     double L_end = c * (s.gate_start_s + tau_hi_s_);
     if (std::isfinite(s.free_path_m)) L_end = std::min(L_end, s.free_path_m + glm::length(a + s.free_path_m * w));
-    const double L_begin = std::max(c * (s.gate_start_s + tau_lo_s_), std::sqrt(aa));
+    // From the near range on (the point-receiver overlap does not hold within a few aperture
+    // diameters), i.e. L ≥ R_near + |a + R_near·ω|.
+    const double L_near = near_range_m_ + glm::length(a + near_range_m_ * w);
+    const double L_begin = std::max({c * (s.gate_start_s + tau_lo_s_), std::sqrt(aa), L_near});
     if (!(L_end > L_begin)) return;
     const double tau_b = L_begin / c - s.gate_start_s, tau_e = L_end / c - s.gate_start_s;
     const int64_t k0 = std::max(int64_t(std::floor(tau_b / step_s_)), k_first_);
@@ -52,7 +55,14 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
     const bool layered = atm_->layered();
     const double alpha = atm_->extinction_per_m(), beta0 = atm_->backscatter_at(0.0);
     // p_beam along the ray: exact at knots, linear in between. Its argument moves by
-    // a_perp·dR/R² a step (parallax; zero for a co-axial point source).
+    // a_perp·dR/R² a step (parallax; zero for a co-axial point source). A top-hat's edge is a
+    // step, not interpolated: it is evaluated at every step (a cheap test).
+    const bool top_hat = emitter_.beam != BeamProfile::kGaussian;
+    const glm::dvec3 axis = emitter_.q_enu_from_src * glm::dvec3(0.0, 0.0, 1.0);
+    const double cos_div = std::cos(emitter_.divergence_rad), p_top = 1.0 / (2.0 * kPi * (1.0 - cos_div));
+    // Layered: the column at both ends of the two legs, looked up once.
+    Atmosphere::Column col_src, col_rx;
+    if (layered) col_src = atm_->column(src.z), col_rx = atm_->column(o.z);
     double knot_R = -1.0, knot_p = 0.0, next_R = -1.0, next_p = 0.0;
     double La = c * (s.gate_start_s + std::max(double(k0) * step_s_, tau_b)), Ra = range_at(La);
     uint64_t steps = 0;
@@ -62,7 +72,10 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
         const double Lm = 0.5 * (La + Lb), Rm = range_at(Lm), dR = Rb - Ra, d = Lm - Rm;
         La = Lb, Ra = Rb;
         if (!(d > 0.0) || !(dR > 0.0)) continue;
-        if (!(Rm <= next_R)) {  // a new knot interval [knot_R, next_R] holding Rm
+        if (top_hat) {
+            knot_R = next_R = Rm;
+            knot_p = glm::dot(o + Rm * w - src, axis) >= cos_div * d ? p_top : 0.0;
+        } else if (!(Rm <= next_R)) {  // a new knot interval [knot_R, next_R] holding Rm
             knot_R = Rm;
             knot_p = beam_at(Rm, d);
             // Parallax of 1 % of the beam's scale, and at most a kilometre.
@@ -79,8 +92,8 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
         if (!(p > 0.0)) continue;
         double n = scale * p * dR / (d * d);
         if (layered) {
-            const glm::dvec3 x = o + Rm * w;
-            n *= atm_->backscatter_at(x.z) * atm_->transmission(src, x, d) * atm_->transmission(x, o, Rm);
+            const Atmosphere::Column col_x = atm_->column(o.z + Rm * w.z);
+            n *= col_x.backscatter_per_m_sr * std::exp(-Atmosphere::depth(col_src, col_x, d) - Atmosphere::depth(col_x, col_rx, Rm));
         } else {
             n *= beta0;
             if (alpha > 0.0) n *= std::exp(-alpha * Lm);

@@ -47,10 +47,25 @@ void follow_mirrors(const CaptureParams& p, SampleSetScratch& ws) {
             ws.active.push_back(s);
         }
     }
+    // A layered atmosphere: the optical depth of the real legs up to the last mirror (the
+    // unfolded line through the receiver's image runs at mirrored heights).
+    const Atmosphere& atm = p.scene->atmosphere;
+    const bool layered = atm.layered() && atm.attenuates();
+    if (layered) {
+        ws.mirror_tau.assign(n, 0.0);
+        ws.last_mirror.resize(n);
+    } else {
+        ws.mirror_tau.clear();
+    }
     for (uint32_t bounce = 0; bounce < kMaxMirrorBounces && !ws.active.empty(); ++bounce) {
         ws.bounce_rays.clear();
         for (uint32_t s : ws.active) {
             const Hit& h = ws.hits[s];
+            if (layered) {
+                const glm::dvec3 from = ws.rays[s].origin_enu;
+                ws.mirror_tau[s] += atm.optical_depth(from, h.p_enu, glm::length(h.p_enu - from));
+                ws.last_mirror[s] = h.p_enu;
+            }
             const glm::dvec3 wi = -ws.rays[s].dir_enu;
             const BrdfSample r = sample_brdf(materials[h.material], wi, h.n_enu, 0.5, 0.5);
             ws.path_weight[s] *= r.weight;
@@ -148,6 +163,10 @@ void trace_sun_rays(const CaptureParams& p, SampleSetScratch& ws, CaptureStats& 
     for (uint32_t s = 0; s < ws.hits.size(); ++s) {
         const Hit& h = ws.hits[s];
         if (!h.valid || glm::dot(h.n_enu, to_sun) <= 0.0) continue;
+        if (p.scene->planar) {  // nothing can stand between a plane and the sun
+            ws.sun_visible[s] = 1;
+            continue;
+        }
         ws.sun_rays.push_back({h.p_enu + surface_offset_m(h.p_enu) * h.n_enu, to_sun, 1e30});
         ws.sun_of.push_back(s);
     }
@@ -172,11 +191,15 @@ double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t
             continue;
         }
         if (!ss.sun_visible[i]) continue;
-        const glm::dvec3 rx = p.mirrors && ss.mirrored[i] ? ss.rx_image[i] : p.enu_from_rx.translation;
+        const bool mirrored = p.mirrors && ss.mirrored[i];
+        const glm::dvec3 rx = mirrored ? ss.rx_image[i] : p.enu_from_rx.translation;
         const glm::dvec3 to_rx = (rx - h.p_enu) / h.t_m;
-        sum += brdf(p.scene->materials[h.material], sun.to_sun_enu, to_rx, h.n_enu) *
-               glm::dot(h.n_enu, sun.to_sun_enu) * p.scene->atmosphere.transmission(h.p_enu, rx, h.t_m) * sun.irradiance_w_m2 *
-               ss.solid_angle[i] * w;
+        const Atmosphere& atm = p.scene->atmosphere;
+        const double t_atm = mirrored && !ss.mirror_tau.empty()
+                                 ? std::exp(-ss.mirror_tau[i] - atm.optical_depth(h.p_enu, ss.last_mirror[i], glm::length(h.p_enu - ss.last_mirror[i])))
+                                 : atm.transmission(h.p_enu, rx, h.t_m);
+        sum += brdf(p.scene->materials[h.material], sun.to_sun_enu, to_rx, h.n_enu) * glm::dot(h.n_enu, sun.to_sun_enu) * t_atm *
+               sun.irradiance_w_m2 * ss.solid_angle[i] * w;
     }
     return sum * p.receiver->aperture_area_m2() * p.receiver->optics_transmission / sun.photon_energy_j;
 }
@@ -308,6 +331,8 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
                     const bool m = ss.mirrored[i] != 0;
                     sc.rx_enu = m ? ss.rx_image[i] : p.enu_from_rx.translation;
                     sc.optics_transmission = p.receiver->optics_transmission * (m ? ss.path_weight[i] : 1.0);
+                    sc.layered_mirror_path = m && !ss.mirror_tau.empty();
+                    if (sc.layered_mirror_path) sc.last_mirror_enu = ss.last_mirror[i], sc.mirror_legs_tau = ss.mirror_tau[i];
                 }
                 if (set.source) {
                     sc.source_enu = ss.source_enu[i];

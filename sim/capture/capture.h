@@ -111,6 +111,10 @@ struct SampleSetScratch {
     std::vector<glm::dvec3> rx_image;
     std::vector<std::pair<uint32_t, Hit>> first_mirror;
     std::vector<uint32_t> active;
+    // Mirrored samples in a layered atmosphere: the optical depth of the legs from the
+    // receiver to the last mirror, and that mirror's point.
+    std::vector<double> mirror_tau;
+    std::vector<glm::dvec3> last_mirror;
     std::vector<Ray> bounce_rays;
     std::vector<Hit> bounce_hits;
     // Atmosphere set: per sample, the first leg's length to a surface (infinity if none) and,

@@ -24,7 +24,7 @@ void DirectSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Gathe
     const Atmosphere& atm = scene_->atmosphere;
     if (atm.attenuates()) {
         if (atm.layered())
-            count *= atm.transmission(s.source_enu, hit.p_enu, d) * atm.transmission(hit.p_enu, s.rx_enu, hit.t_m);
+            count *= atm.transmission(s.source_enu, hit.p_enu, d) * receiver_transmission(atm, s, hit.p_enu, hit.t_m);
         else
             count *= std::exp(-atm.extinction_per_m() * (d + hit.t_m));
     }

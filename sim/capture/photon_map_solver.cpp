@@ -48,7 +48,7 @@ void PhotonMapSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Ga
         const glm::dvec3 np(ps.nx[i], ps.ny[i], ps.nz[i]);
         const double f = brdf(scene_->materials[ps.material[i]], wi, to_rx / d, np);
         double count = scale * f * ps.weight[i];
-        if (atm.attenuates()) count *= atm.transmission(xp, s.rx_enu, d);
+        if (atm.attenuates()) count *= receiver_transmission(atm, s, xp, d);
         h.deposit(ps.time_s[i] + d / kSpeedOfLight_mps - s.gate_start_s, count);
         ++used;
     }

@@ -38,9 +38,23 @@ struct SampleContext {
     // Sets with an AtmosphereSolver: the sample ray's first leg (from the receiver, before any
     // mirror) and its length to the first surface (infinity when it leaves the scene).
     glm::dvec3 receiver_enu{0.0};  // the receiver itself (rx_enu is its image behind mirrors)
+    // A sample through mirrors in a layered atmosphere: the real legs' optical depth up to the
+    // last mirror, and its point (receiver_transmission uses them).
+    bool layered_mirror_path = false;
+    glm::dvec3 last_mirror_enu{0.0};
+    double mirror_legs_tau = 0.0;
     glm::dvec3 ray_dir_enu{0.0, 0.0, 1.0};
     double free_path_m = 0.0;
 };
+
+// Transmission from x to the receiver along the sample's real path, d = |x − rx_enu| (the
+// unfolded distance): the straight line in a homogeneous atmosphere, the legs through the
+// mirrors in a layered one.
+inline double receiver_transmission(const Atmosphere& atm, const SampleContext& s, const glm::dvec3& x, double d) {
+    if (!atm.attenuates()) return 1.0;
+    if (!s.layered_mirror_path) return atm.transmission(x, s.rx_enu, d);
+    return std::exp(-s.mirror_legs_tau - atm.optical_depth(x, s.last_mirror_enu, glm::length(x - s.last_mirror_enu)));
+}
 
 // Per-worker scratch, reused sample after sample.
 struct GatherScratch {
@@ -118,11 +132,16 @@ private:
 // pulse smooths what lies between them), R(L) = (L² − |a|²)/(2(L + a·ω)), a = rx − s, exactly;
 // each step's dR is R(L_b) − R(L_a) and its integrand is taken at the step's middle. The ray
 // stops at its first surface (the surface's own return is the other solvers'); a ray that
-// leaves the scene runs to the end of the gate. Light scattered more than once is not modelled.
+// leaves the scene runs to the end of the gate. It starts at a near range of ten receiver
+// aperture diameters: closer, a point receiver's 1/R² overstates what a finite aperture
+// focused at infinity collects (and diverges at R → 0). The beam is taken as unobstructed
+// between the source and the air the sample sees (exact co-axially). Light scattered more
+// than once is not modelled.
 class AtmosphereSolver {
 public:
+    // near_range_m: where the integration starts (the point-receiver model's limit).
     AtmosphereSolver(const Scene& scene, const Emitter& emitter, double photons_per_pulse, double optics_transmission,
-                     const BinKernel& kernel, double gate_delta_s, double pulse_stddev_s);
+                     double near_range_m, const BinKernel& kernel, double gate_delta_s, double pulse_stddev_s);
     // Sums the sample on the grid in `scratch`; finish_pixel deposits the pixel's sum (one
     // deposit per step instead of one per sample and step).
     void add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch& scratch, CaptureStats& stats) const;
@@ -131,7 +150,7 @@ public:
 private:
     const Atmosphere* atm_;
     Emitter emitter_;
-    double n0_, optics_;
+    double n0_, optics_, near_range_m_;
     glm::dquat q_src_from_enu_;
     double step_s_ = 0.0, tau_lo_s_ = 0.0, tau_hi_s_ = 0.0;  // grid step; arrivals that can reach the gate
     int64_t k_first_ = 0;                                     // grid steps [k_first_, k_first_ + n_steps_)

@@ -47,6 +47,32 @@ double Atmosphere::cumulative(double z) const {
     return a_node_[k] + dz * (lo.extinction_per_m + 0.5 * slope * dz);
 }
 
+Atmosphere::Column Atmosphere::column(double z) const {
+    Column col;
+    col.z = z;
+    if (nodes_.empty()) return col;
+    const Node& first = nodes_.front();
+    const Node& last = nodes_.back();
+    if (nodes_.size() == 1 || z <= first.height_m) {
+        col.extinction_per_m = first.extinction_per_m, col.backscatter_per_m_sr = first.backscatter_per_m_sr;
+        col.cumulative = first.extinction_per_m * (z - first.height_m);
+        return col;
+    }
+    if (z >= last.height_m) {
+        col.extinction_per_m = last.extinction_per_m, col.backscatter_per_m_sr = last.backscatter_per_m_sr;
+        col.cumulative = a_node_.back() + last.extinction_per_m * (z - last.height_m);
+        return col;
+    }
+    const size_t k = size_t(std::upper_bound(nodes_.begin(), nodes_.end(), z, [](double v, const Node& n) { return v < n.height_m; }) -
+                            nodes_.begin()) - 1;
+    const Node &lo = nodes_[k], &hi = nodes_[k + 1];
+    const double dz = z - lo.height_m, f = dz / (hi.height_m - lo.height_m);
+    col.extinction_per_m = lo.extinction_per_m + f * (hi.extinction_per_m - lo.extinction_per_m);
+    col.backscatter_per_m_sr = lo.backscatter_per_m_sr + f * (hi.backscatter_per_m_sr - lo.backscatter_per_m_sr);
+    col.cumulative = a_node_[k] + dz * 0.5 * (lo.extinction_per_m + col.extinction_per_m);
+    return col;
+}
+
 double Atmosphere::layered_depth(double za, double zb, double d) const {
     const double dz = zb - za;
     // A level segment (|dz| below a millimetre, or 1e-9 of its length): α at its middle height

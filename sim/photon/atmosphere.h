@@ -47,6 +47,18 @@ public:
     }
     const std::vector<Node>& nodes() const { return nodes_; }
 
+    // Everything at one height in one lookup, for callers that step along a path: α, β_π and
+    // A(z) = ∫ α dz; depth() is optical_depth() from two of them.
+    struct Column {
+        double z = 0.0, extinction_per_m = 0.0, backscatter_per_m_sr = 0.0, cumulative = 0.0;
+    };
+    Column column(double z) const;
+    static double depth(const Column& a, const Column& b, double d) {
+        const double dz = b.z - a.z;
+        if (std::abs(dz) <= std::max(1e-3, 1e-9 * d)) return 0.5 * (a.extinction_per_m + b.extinction_per_m) * d;
+        return std::abs(b.cumulative - a.cumulative) * d / std::abs(dz);
+    }
+
 private:
     double interpolate(double z, double Node::*field) const;
     double cumulative(double z) const;  // A(z) = ∫_{z_0}^{z} α dz (negative below the first node)

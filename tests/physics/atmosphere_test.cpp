@@ -267,6 +267,68 @@ TEST(Measures, BiStaticOverlapIsZeroInTheBlindZoneAndOneFarOut) {
     EXPECT_LT(r_blind, r_full);
 }
 
+// The same geometry with a Gaussian beam (the direct samples follow the far-field beam, which
+// the parallax moves off them at short range): ξ(R) is the beam's energy inside the field of
+// view shifted by the parallax 0.2/R, from the blind side to full overlap.
+TEST(Measures, BiStaticGaussianOverlapFollowsTheParallax) {
+    AirScene s;
+    s.divergence_mrad = 0.25;
+    s.source_offset_m = {0.2, 0.0, 0.0};
+    s.gate_from_m = 100;
+    s.gate_to_m = 700;
+    const Profiles p = run(air_json(s));
+    const double c = kSpeedOfLight_mps, phi = 0.5 * s.rows * s.ifov_urad * 1e-6;
+    for (const auto& [r0, r1] : {std::pair{150.0, 200.0}, {200.0, 300.0}, {300.0, 450.0}, {450.0, 690.0}}) {
+        const auto [t0, t1] = p.edges(2 * r0 / c, 2 * r1 / c);
+        const double expected =
+            receiver_factor() * 1e-5 *
+            integrate(
+                [&](double R) {
+                    const double shift = 0.2 / R;
+                    return sim::beam_fraction_in_rect(sim::BeamProfile::kGaussian, 0.25e-3, -phi - shift, phi - shift, -phi, phi) / (R * R);
+                },
+                0.5 * c * t0, 0.5 * c * t1, 2000);
+        const MeanSe m = mean_se(p.window(2 * r0 / c, 2 * r1 / c));
+        // The shifted-rectangle form of ξ is a small-angle one: ~(b/R)·φ ≤ 1e-6 relative.
+        EXPECT_NEAR(m.mean, expected, 5 * m.se + 1e-5 * expected)
+            << r0 << "–" << r1 << " m: relative " << m.mean / expected - 1 << " SE " << m.se / expected;
+    }
+}
+
+// A layered profile of both coefficients: the return per window is ∫ β(z) e^{−2τ(z)} / R² dR
+// with τ(z) = ∫_z^H α dz' along the column (computed here by quadrature, independently of the
+// solver's closed form for the piecewise-linear profile).
+TEST(Measures, LayeredReturnIsTheIntegralOverTheProfile) {
+    AirScene s;
+    s.atmosphere = R"({"layers": [{"height_m": 0, "extinction_per_m": 1e-3, "backscatter_per_m_sr": 2e-5},
+                                  {"height_m": 400, "extinction_per_m": 2e-4, "backscatter_per_m_sr": 5e-6},
+                                  {"height_m": 1200, "extinction_per_m": 0, "backscatter_per_m_sr": 0}]})";
+    const Profiles p = run(air_json(s));
+    auto lin = [](double z, double a0, double a1, double a2) {
+        if (z <= 0) return a0;
+        if (z <= 400) return a0 + (a1 - a0) * z / 400;
+        if (z <= 1200) return a1 + (a2 - a1) * (z - 400) / 800;
+        return a2;
+    };
+    auto alpha = [&](double z) { return lin(z, 1e-3, 2e-4, 0); };
+    auto beta = [&](double z) { return lin(z, 2e-5, 5e-6, 0); };
+    const double H = s.height_m, c = kSpeedOfLight_mps;
+    const double half_fov = 0.5 * s.rows * s.ifov_urad * 1e-6;
+    const double xi = sim::beam_fraction_in_rect(sim::BeamProfile::kGaussian, 0.5e-3, -half_fov, half_fov, -half_fov, half_fov);
+    for (const auto& [r0, r1] : {std::pair{350.0, 700.0}, {550.0, 650.0}}) {
+        const auto [t0, t1] = p.edges(2 * r0 / c, 2 * r1 / c);
+        const double expected =
+            receiver_factor() * xi *
+            integrate(
+                [&](double R) {
+                    const double tau = integrate(alpha, H - R, H, 800);
+                    return beta(H - R) * std::exp(-2 * tau) / (R * R);
+                },
+                0.5 * c * t0, 0.5 * c * t1, 2000);
+        expect_window(p.window(2 * r0 / c, 2 * r1 / c), expected, fmt::format("{}–{} m", r0, r1));
+    }
+}
+
 // Layered extinction: a plane's return under α(z) falling linearly from 2e-4/m at the ground to
 // 0 at 1500 m is the clear-air return times e^{−2τ}, τ = ∫₀^H α dz, for both estimators (the
 // forward pass's photon weights and the capture's paths); same seed, same samples.

@@ -69,6 +69,11 @@ TEST(Atmosphere, OpticalDepthOfAnySegmentIsTheIntegralOfAlpha) {
         EXPECT_NEAR(a.optical_depth(p, q, d), ref, 2e-6 * ref + 1e-15) << i;
         EXPECT_DOUBLE_EQ(a.optical_depth(p, q, d), a.optical_depth(q, p, d));
         EXPECT_NEAR(a.transmission(p, q, d), std::exp(-ref), 2e-6 * ref);
+        // The stepping form (one lookup per height) agrees with the direct one.
+        const Atmosphere::Column cp = a.column(p.z), cq = a.column(q.z);
+        EXPECT_NEAR(Atmosphere::depth(cp, cq, d), a.optical_depth(p, q, d), 1e-12 * ref + 1e-18) << i;
+        EXPECT_DOUBLE_EQ(cp.extinction_per_m, a.extinction_at(p.z));
+        EXPECT_DOUBLE_EQ(cp.backscatter_per_m_sr, a.backscatter_at(p.z));
     }
 }
 
