@@ -353,7 +353,7 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
         }
         host->atmosphere = true;
         host->solvers.emplace_back(AtmosphereSolver(impl_->scene, fp.emitter, src.photons_per_pulse(), rx.optics_transmission,
-                                                    10.0 * rx.aperture_diameter_m, impl_->kernel, c.instrument.gate.delta_s, src.pulse.stddev_s()));
+                                                    10.0 * rx.aperture_diameter_m, impl_->kernel, c.instrument.gate.delta_s, src.pulse));
     }
     const std::span<const SampleSet> sets(ws.sets.data(), n_sets);
     CaptureParams cp;

@@ -9,11 +9,13 @@ namespace photongate::sim {
 
 AtmosphereSolver::AtmosphereSolver(const Scene& scene, const Emitter& emitter, double photons_per_pulse,
                                    double optics_transmission, double near_range_m, const BinKernel& kernel,
-                                   double gate_delta_s, double pulse_stddev_s)
+                                   double gate_delta_s, const PulseProfile& pulse)
     : atm_(&scene.atmosphere), emitter_(emitter), n0_(photons_per_pulse), optics_(optics_transmission),
       near_range_m_(near_range_m), q_src_from_enu_(glm::conjugate(emitter.q_enu_from_src)) {
-    const double per_bin = std::clamp(std::ceil(gate_delta_s / std::max(pulse_stddev_s, 1e-15)), 1.0, 64.0);
+    const double per_bin = std::clamp(std::ceil(gate_delta_s / std::max(pulse.stddev_s(), 1e-15)), 1.0, 64.0);
+    steps_per_bin_ = int(per_bin);
     step_s_ = gate_delta_s / per_bin;
+    n_bins_ = kernel.n_bins();
     tau_lo_s_ = double(kernel.j_min()) * kernel.node_spacing_s();
     tau_hi_s_ = double(kernel.j_max()) * kernel.node_spacing_s();
     k_first_ = int64_t(std::floor(tau_lo_s_ / step_s_));
@@ -21,6 +23,18 @@ AtmosphereSolver::AtmosphereSolver(const Scene& scene, const Emitter& emitter, d
     // The beam's angular scale: how far the direction to x may move between exact evaluations
     // of p_beam (linear in between; 1 % of it bounds the interpolation error near 1e-5).
     beam_scale_rad_ = emitter.beam == BeamProfile::kGaussian ? 0.5 * emitter.divergence_rad : emitter.divergence_rad;
+    // The pulse integrated over the bins around a step at each of its phases in its bin:
+    // weight of bin base + j for a step at (phase + ½)·h into bin `base`.
+    bin_j_lo_ = int(std::floor(pulse.support_lo_s() / gate_delta_s)) - 1;
+    bin_width_ = int(std::ceil(pulse.support_hi_s() / gate_delta_s)) + 2 - bin_j_lo_;
+    bin_weights_.assign(size_t(steps_per_bin_ * bin_width_), 0.0);
+    for (int ph = 0; ph < steps_per_bin_; ++ph) {
+        const double tau = (ph + 0.5) * step_s_;
+        for (int j = 0; j < bin_width_; ++j) {
+            const double b0 = double(bin_j_lo_ + j) * gate_delta_s - tau;
+            bin_weights_[size_t(ph * bin_width_ + j)] = pulse.cdf(b0 + gate_delta_s) - pulse.cdf(b0);
+        }
+    }
 }
 
 void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, GatherScratch& scratch, CaptureStats& stats) const {
@@ -63,13 +77,43 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
     // Layered: the column at both ends of the two legs, looked up once.
     Atmosphere::Column col_src, col_rx;
     if (layered) col_src = atm_->column(src.z), col_rx = atm_->column(o.z);
-    double knot_R = -1.0, knot_p = 0.0, next_R = -1.0, next_p = 0.0;
     double La = c * (s.gate_start_s + std::max(double(k0) * step_s_, tau_b)), Ra = range_at(La);
     uint64_t steps = 0;
+    if (aa == 0.0 && !layered && !top_hat) {
+        // A co-axial point source in a homogeneous atmosphere: R = d = L/2 and p_beam is the same
+        // all along the ray (one evaluation); a full step's transmission is the last one's times
+        // e^{−α c h}.
+        const double p = beam_at(1.0, 1.0);
+        if (!(p > 0.0)) return;
+        const double f = scale * p * beta0;
+        const double step_t = alpha > 0.0 ? std::exp(-alpha * c * step_s_) : 1.0;
+        double t_full = -1.0;  // e^{−α L_m} of the last full step, −1 until one is computed
+        for (int64_t k = k0; k < k1; ++k) {
+            const double ta = std::max(double(k) * step_s_, tau_b), tb = std::min(double(k + 1) * step_s_, tau_e);
+            const double Lb = c * (s.gate_start_s + tb), Lm = 0.5 * (La + Lb), dL = Lb - La;
+            La = Lb;
+            const bool full = ta == double(k) * step_s_ && tb == double(k + 1) * step_s_;
+            double t = 1.0;
+            if (alpha > 0.0) {
+                if (full && t_full > 0.0) {
+                    t = t_full *= step_t;
+                } else {
+                    t = std::exp(-alpha * Lm);
+                    if (full) t_full = t;
+                }
+            }
+            const double R = 0.5 * Lm;
+            acc[size_t(k - k_first_)] += f * 0.5 * dL * t / (R * R);
+        }
+        stats.atmosphere_steps += uint64_t(k1 - k0);
+        return;
+    }
+    double knot_R = -1.0, knot_p = 0.0, next_R = -1.0, slope = 0.0;
     for (int64_t k = k0; k < k1; ++k) {
         const double tb = std::min(double(k + 1) * step_s_, tau_e);
         const double Lb = c * (s.gate_start_s + tb), Rb = range_at(Lb);
-        const double Lm = 0.5 * (La + Lb), Rm = range_at(Lm), dR = Rb - Ra, d = Lm - Rm;
+        // R(L) is smooth on the scale of a step: the middle of R stands for R at the middle of L.
+        const double Lm = 0.5 * (La + Lb), Rm = 0.5 * (Ra + Rb), dR = Rb - Ra, d = Lm - Rm;
         La = Lb, Ra = Rb;
         if (!(d > 0.0) || !(dR > 0.0)) continue;
         if (top_hat) {
@@ -81,14 +125,13 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
             // Parallax of 1 % of the beam's scale, and at most a kilometre.
             const double span = a_perp > 0.0 ? std::min(1e3, 0.01 * beam_scale_rad_ * Rm * Rm / a_perp) : 1e300;
             next_R = Rm + span;
+            slope = 0.0;
             if (a_perp > 0.0) {
                 const double Ln = next_R + std::sqrt(aa + 2.0 * next_R * aw + next_R * next_R);
-                next_p = beam_at(next_R, Ln - next_R);
-            } else {
-                next_p = knot_p;
+                slope = (beam_at(next_R, Ln - next_R) - knot_p) / span;
             }
         }
-        const double p = knot_R == next_R ? knot_p : knot_p + (next_p - knot_p) * (Rm - knot_R) / (next_R - knot_R);
+        const double p = top_hat ? knot_p : knot_p + slope * (Rm - knot_R);
         if (!(p > 0.0)) continue;
         double n = scale * p * dR / (d * d);
         if (layered) {
@@ -105,10 +148,32 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
 }
 
 void AtmosphereSolver::finish_pixel(ImpulseHistogram& h, GatherScratch& scratch) const {
+    // Straight into the bins through the tabulated pulse (the grid is regular and aligned with
+    // the bins, so the node grid's split and kernel are not needed): exact for a step's count
+    // at its middle.
     std::vector<double>& acc = scratch.atmosphere;
-    for (size_t i = scratch.atmosphere_lo; i < scratch.atmosphere_hi; ++i) {
-        if (acc[i] > 0.0) h.deposit((double(k_first_ + int64_t(i)) + 0.5) * step_s_, acc[i]);
-        acc[i] = 0.0;
+    if (scratch.atmosphere_lo >= scratch.atmosphere_hi) return;
+    const int64_t m = steps_per_bin_;
+    auto base_of = [&](int64_t k) { return k >= 0 ? k / m : -((-k + m - 1) / m); };
+    // The bins the touched steps reach, marked once.
+    const int64_t lo = std::max<int64_t>(0, base_of(k_first_ + int64_t(scratch.atmosphere_lo)) + bin_j_lo_);
+    const int64_t hi = std::min<int64_t>(n_bins_, base_of(k_first_ + int64_t(scratch.atmosphere_hi) - 1) + bin_j_lo_ + bin_width_);
+    if (lo >= hi) {
+        std::fill(acc.begin() + scratch.atmosphere_lo, acc.begin() + scratch.atmosphere_hi, 0.0);
+    } else {
+        double* bins = h.bins_to_add(size_t(lo), size_t(hi));
+        for (size_t i = scratch.atmosphere_lo; i < scratch.atmosphere_hi; ++i) {
+            const double n = acc[i];
+            acc[i] = 0.0;
+            if (!(n > 0.0)) continue;
+            const int64_t k = k_first_ + int64_t(i);
+            const int64_t base = base_of(k);
+            const double* w = &bin_weights_[size_t((k - base * m) * bin_width_)];
+            const int64_t b0 = base + bin_j_lo_;
+            const int j0 = int(std::max<int64_t>(0, -b0)), j1 = int(std::min<int64_t>(bin_width_, int64_t(n_bins_) - b0));
+            double* out = bins + b0;
+            for (int j = j0; j < j1; ++j) out[j] += n * w[j];
+        }
     }
     scratch.atmosphere_lo = SIZE_MAX;
     scratch.atmosphere_hi = 0;

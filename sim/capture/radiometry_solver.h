@@ -141,7 +141,7 @@ class AtmosphereSolver {
 public:
     // near_range_m: where the integration starts (the point-receiver model's limit).
     AtmosphereSolver(const Scene& scene, const Emitter& emitter, double photons_per_pulse, double optics_transmission,
-                     double near_range_m, const BinKernel& kernel, double gate_delta_s, double pulse_stddev_s);
+                     double near_range_m, const BinKernel& kernel, double gate_delta_s, const PulseProfile& pulse);
     // Sums the sample on the grid in `scratch`; finish_pixel deposits the pixel's sum (one
     // deposit per step instead of one per sample and step).
     void add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch& scratch, CaptureStats& stats) const;
@@ -156,6 +156,10 @@ private:
     int64_t k_first_ = 0;                                     // grid steps [k_first_, k_first_ + n_steps_)
     size_t n_steps_ = 0;
     double beam_scale_rad_ = 0.0;
+    // The pulse over the bins: steps_per_bin_ phases × bin_width_ bins from bin_j_lo_.
+    int steps_per_bin_ = 1, bin_j_lo_ = 0, bin_width_ = 0;
+    uint32_t n_bins_ = 0;
+    std::vector<double> bin_weights_;
 };
 
 using RadiometrySolver = std::variant<PhotonMapSolver, DirectSolver, AtmosphereSolver>;

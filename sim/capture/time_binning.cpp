@@ -32,6 +32,7 @@ void ImpulseHistogram::reset(const BinKernel* kernel) {
     nodes_.assign(size_t(kernel->j_max() - kernel->j_min() + 4), 0.0);
     bins_.assign(kernel->n_bins(), 0.0);
     lo_ = SIZE_MAX, hi_ = 0;
+    bin_lo_ = SIZE_MAX, bin_hi_ = 0;
 }
 
 bool ImpulseHistogram::bin_and_clear(uint32_t& first, std::vector<float>& values, double trim) {
@@ -41,6 +42,8 @@ bool ImpulseHistogram::bin_and_clear(uint32_t& first, std::vector<float>& values
     const int S = K.oversample();
     const int64_t n_bins = K.n_bins();
     int64_t k_first = n_bins, k_last = -1;
+    if (bin_lo_ <= bin_hi_) k_first = int64_t(bin_lo_), k_last = int64_t(bin_hi_);
+    bin_lo_ = SIZE_MAX, bin_hi_ = 0;
     for (size_t j = lo_; j <= hi_; ++j) {
         const double h = nodes_[j];
         if (h == 0.0) continue;

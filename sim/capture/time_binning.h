@@ -70,7 +70,14 @@ public:
         lo_ = std::min(lo_, j - 1);
         hi_ = std::max(hi_, j + 1);
     }
-    bool empty() const { return lo_ > hi_; }
+    // Gate bins [lo, hi) to add expected counts to directly, for a caller that has integrated
+    // the pulse over the bins itself (the atmosphere's regular grid: AtmosphereSolver).
+    double* bins_to_add(size_t lo, size_t hi) {
+        bin_lo_ = std::min(bin_lo_, lo);
+        bin_hi_ = std::max(bin_hi_, hi - 1);
+        return bins_.data();
+    }
+    bool empty() const { return lo_ > hi_ && bin_lo_ > bin_hi_; }
     // Integrates the pulse over the bins. Writes the bins [first, first + values.size()) that
     // hold non-zero counts to (first, values) and returns false if none does. Then clears.
     // `trim`: each end of the span is shortened while the bins dropped there sum to at most
@@ -85,6 +92,7 @@ private:
     std::vector<double> nodes_;
     std::vector<double> bins_;
     size_t lo_ = SIZE_MAX, hi_ = 0;
+    size_t bin_lo_ = SIZE_MAX, bin_hi_ = 0;  // bins add_to_bin touched
 };
 
 }  // namespace photongate::sim
