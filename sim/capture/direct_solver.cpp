@@ -18,8 +18,11 @@ void DirectSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Gathe
     if (!(cos_i > 0.0)) return;  // lit from behind, as the receiver sees it
     const double p = beam_pdf_solid_angle_src(emitter_.beam, emitter_.divergence_rad, q_src_from_enu_ * -to_src);
     if (!(p > 0.0)) return;
-    const glm::dvec3 to_rx = (s.rx_enu - hit.p_enu) / hit.t_m;
-    const double f = brdf(scene_->materials[hit.material], to_src, to_rx, hit.n_enu);
+    // The hit's normal faces the (last) sample ray, so the direction toward the receiver is on
+    // its side: a Lambertian's f is ρ/π without looking at it.
+    const Material& mat = scene_->materials[hit.material];
+    const auto* lambertian = std::get_if<LambertianMaterial>(&mat);
+    const double f = lambertian ? lambertian->reflectance / kPi : brdf(mat, to_src, (s.rx_enu - hit.p_enu) / hit.t_m, hit.n_enu);
     double count = n0_ * p * cos_i / (d * d) * f * s.aperture_m2 * s.solid_angle_sr * s.optics_transmission;
     const Atmosphere& atm = scene_->atmosphere;
     if (atm.attenuates()) {

@@ -77,7 +77,20 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
             if (bounce + 1 >= p.max_bounces) continue;
             Rng& rng = cur.rng[k];
             // Russian roulette on the directional albedo a, then the BRDF's own sample: the
-            // survivor's weight is multiplied by (f·cos/pdf)/a, which is 1 for the Lambertian.
+            // survivor's weight is multiplied by (f·cos/pdf)/a, which is 1 for the Lambertian
+            // (its own path below: the same draws, without the general sample's bookkeeping).
+            if (const auto* lambertian = std::get_if<LambertianMaterial>(&m)) {
+                if (!(rng.uniform() < lambertian->reflectance)) {
+                    ++stats.absorbed;
+                    continue;
+                }
+                const double u1 = rng.uniform(), u2 = rng.uniform();
+                next.rays.push_back({h.p_enu + surface_offset_m(h.p_enu) * h.n_enu, lambertian->sample_direction(h.n_enu, u1, u2), 1e30});
+                next.weight.push_back(w);
+                next.time_s.push_back(t);
+                next.rng.push_back(rng);
+                continue;
+            }
             const double a = albedo(m, -r.dir_enu, h.n_enu);
             if (!(rng.uniform() < a)) {
                 ++stats.absorbed;
