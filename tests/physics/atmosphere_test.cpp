@@ -88,23 +88,16 @@ struct Profiles {
 };
 
 Profiles run(const std::string& json) {
-    ConfigDocument doc = ConfigDocument::from_text(json, "air-scene.json", ".");
-    const sim::SimConfig cfg = sim::read_sim_config(doc.root());
-    doc.finish();
-    sim::Simulator simulator(cfg);
-    auto ws = simulator.make_workspace();
-    sim::PulseOutput out;
     Profiles p;
-    p.gate_start_s = cfg.instrument.gate.start_s;
-    p.delta_s = cfg.instrument.gate.delta_s;
-    for (uint64_t i = 0; i < cfg.total_pulses(); ++i) {
-        simulator.simulate_pulse(i, 0, i / cfg.instrument.source.prf_hz, *ws, out);
+    for_each_pulse(json, [&](const sim::SimConfig& cfg, const sim::PulseOutput& out) {
+        p.gate_start_s = cfg.instrument.gate.start_s;
+        p.delta_s = cfg.instrument.gate.delta_s;
         std::vector<double> b(cfg.instrument.gate.n_bins, 0.0);
         size_t v = 0;
         for (size_t s = 0; s < out.spans.row.size(); ++s)
             for (uint32_t k = 0; k < out.spans.length[s]; ++k) b[out.spans.first_bin[s] + k] += out.spans.values[v++];
         p.bins.push_back(std::move(b));
-    }
+    });
     return p;
 }
 

@@ -19,6 +19,7 @@
 #include "sim/core/units.h"
 #include "sim/scene/material.h"
 #include "sim/sim_stage.h"
+#include "tests/physics/support.h"
 
 namespace photongate::test {
 namespace {
@@ -59,17 +60,8 @@ std::string scene_json(const SunScene& s) {
 
 // Background rates of every pulse, rows·cols each.
 std::vector<std::vector<float>> backgrounds(const std::string& json) {
-    ConfigDocument doc = ConfigDocument::from_text(json, "sun-scene.json", ".");
-    const sim::SimConfig cfg = sim::read_sim_config(doc.root());
-    doc.finish();
-    sim::Simulator simulator(cfg);
-    auto ws = simulator.make_workspace();
-    sim::PulseOutput out;
     std::vector<std::vector<float>> b;
-    for (uint64_t p = 0; p < cfg.total_pulses(); ++p) {
-        simulator.simulate_pulse(p, 0, p / cfg.instrument.source.prf_hz, *ws, out);
-        b.push_back(out.background_rate_hz);
-    }
+    for_each_pulse(json, [&](const sim::SimConfig&, const sim::PulseOutput& out) { b.push_back(out.background_rate_hz); });
     return b;
 }
 

@@ -55,7 +55,8 @@ void PrintTo(const PlaneScenario& s, std::ostream* os) {
                        s.extinction_per_m, s.divergence_mrad, s.beam, s.tilt_deg, s.estimator);
 }
 
-std::vector<PulseTally> run_pulses(const std::string& json, int threads) {
+void for_each_pulse(const std::string& json, const std::function<void(const sim::SimConfig&, const sim::PulseOutput&)>& each,
+                    int threads) {
     ConfigDocument doc = ConfigDocument::from_text(json, "test-scene.json", ".");
     const sim::SimConfig cfg = sim::read_sim_config(doc.root());
     doc.finish();
@@ -64,11 +65,17 @@ std::vector<PulseTally> run_pulses(const std::string& json, int threads) {
     sim::Simulator simulator(cfg);
     auto ws = simulator.make_workspace();
     sim::PulseOutput out;
-    const auto& fp = cfg.instrument.receiver.focal_plane;
-    const double delta = cfg.instrument.gate.delta_s;
-    std::vector<PulseTally> tallies;
     for (uint64_t p = 0; p < cfg.total_pulses(); ++p) {
         simulator.simulate_pulse(p, 0, p / cfg.instrument.source.prf_hz, *ws, out);
+        each(cfg, out);
+    }
+}
+
+std::vector<PulseTally> run_pulses(const std::string& json, int threads) {
+    std::vector<PulseTally> tallies;
+    for_each_pulse(json, [&](const sim::SimConfig& cfg, const sim::PulseOutput& out) {
+        const auto& fp = cfg.instrument.receiver.focal_plane;
+        const double delta = cfg.instrument.gate.delta_s;
         PulseTally t;
         t.pixel.assign(fp.pixels(), 0.0);
         double sw = 0, swt = 0, swtt = 0;
@@ -88,7 +95,7 @@ std::vector<PulseTally> run_pulses(const std::string& json, int threads) {
             t.var_s = swtt / sw - m * m;
         }
         tallies.push_back(std::move(t));
-    }
+    }, threads);
     return tallies;
 }
 

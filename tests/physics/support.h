@@ -13,6 +13,8 @@
 #include <string>
 #include <vector>
 
+#include "sim/sim_stage.h"
+
 namespace photongate::test {
 
 struct PlaneScenario {
@@ -52,6 +54,10 @@ struct PulseTally {
 
 // Runs the scene in-process (no file) and tallies every pulse.
 std::vector<PulseTally> run_pulses(const std::string& scene_json, int threads = 0);
+// Runs the scene in-process and hands each pulse's output to `each`, in pulse order (the
+// emission time of pulse p is p / prf).
+void for_each_pulse(const std::string& scene_json, const std::function<void(const sim::SimConfig&, const sim::PulseOutput&)>& each,
+                    int threads = 0);
 
 struct Expected {
     double total = 0.0, mean_s = 0.0, var_s = 0.0;
