@@ -29,6 +29,7 @@ struct SunScene {
     std::string materials = R"({"m": {"brdf": "lambertian", "reflectance": 0.4}})";
     double zenith_deg = 40, azimuth_deg = 120, irradiance = 0.64, transmission = 0.7;
     double filter_nm = 1.0, extinction = 0.0;
+    std::string atmosphere;  // replaces {"extinction_per_m": extinction} when set
     double height_m = 500.0;
     int rows = 8;
     double ifov_urad = 50;
@@ -40,7 +41,7 @@ std::string scene_json(const SunScene& s) {
     const double t0_ns = 2 * s.height_m / kSpeedOfLight_mps * 1e9;
     return fmt::format(R"({{
   "scene": {{"origin": {{"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0}}, "geometry": [{}], "materials": {},
-            "atmosphere": {{"extinction_per_m": {}}}{}}},
+            "atmosphere": {}{}}},
   "instrument": {{
     "source": {{"wavelength_nm": 1064, "pulse_energy_uj": 10, "pulse_fwhm_ns": 1.0, "divergence_mrad": 0.2, "prf_hz": 20000}},
     "receiver": {{"aperture_diameter_m": 0.1, "optics_transmission": 0.8, "filter_bandwidth_nm": {},
@@ -50,7 +51,8 @@ std::string scene_json(const SunScene& s) {
   "tasks": [{{"start_s": 0.0, "pulses": 3}}],
   "simulation": {{"photons_per_pulse": 20000, "seed": 5, "estimator": "{}"}}
 }})",
-                       s.geometry, s.materials, s.extinction,
+                       s.geometry, s.materials,
+                       s.atmosphere.empty() ? fmt::format(R"({{"extinction_per_m": {}}})", s.extinction) : s.atmosphere,
                        s.with_sun ? fmt::format(R"(, "sun": {{"zenith_deg": {}, "azimuth_deg": {}, "irradiance_w_m2_nm": {}, "transmission": {}}})",
                                                 s.zenith_deg, s.azimuth_deg, s.irradiance, s.transmission)
                                   : std::string(),
@@ -222,6 +224,47 @@ TEST(SolarBackground, CalmWaterGlintsWhenTheSunsImageIsInView) {
     s.zenith_deg = 0.5;
     for (const auto& b : backgrounds(scene_json(s)))
         for (float v : b) EXPECT_EQ(v, 0.0f);
+}
+
+// A sunlit wall seen through a 45° mirror in a layered atmosphere: the receiver looks down 300 m
+// onto the mirror, which turns the view 50 m west onto a wall facing east, lit by a sun in the
+// east. The rate is the clear-air one times e^{−τ} of the real path (down the column, then level
+// at the mirror's height), not of the straight line to the receiver's image (level at z = 0 all
+// 350 m: τ 0.28 against 0.19 here). Ratio against the same scene in clear air (same samples),
+// pixel by pixel, against τ of the pixel's central ray: the within-pixel change of τ is
+// ~|α'|·(s + D)·H·IFOV/2 ≈ 8e-7, plus float storage.
+TEST(SolarBackground, LayeredAtmosphereThroughAMirrorTakesTheRealPath) {
+    const double H = 300.0, D = 50.0;
+    SunScene s;
+    s.geometry = fmt::format(R"({{"type": "plane", "point_enu_m": [0, 0, 0], "normal_enu": [-1, 0, 1], "half_size_m": 3, "material": "mirror"}},
+                                {{"type": "plane", "point_enu_m": [{}, 0, 0], "normal_enu": [1, 0, 0], "half_size_m": 60, "material": "wall"}})",
+                             -D);
+    s.materials = R"({"mirror": {"brdf": "specular", "reflectance": 0.9}, "wall": {"brdf": "lambertian", "reflectance": 0.6}})";
+    s.zenith_deg = 60, s.azimuth_deg = 90;  // from the east, 30° above the horizon
+    s.height_m = H;
+    s.atmosphere = R"({"layers": [{"height_m": -100, "extinction_per_m": 1e-3}, {"height_m": 400, "extinction_per_m": 0}]})";
+    const auto hazy = backgrounds(scene_json(s));
+    s.atmosphere = "{}";
+    const auto clear = backgrounds(scene_json(s));
+    auto alpha = [](double z) { return 1e-3 * (400.0 - z) / 500.0; };  // linear between the nodes
+    const double ifov = s.ifov_urad * 1e-6;
+    const glm::dvec3 rx(0, 0, H), n = glm::normalize(glm::dvec3(-1, 0, 1));
+    for (size_t p = 0; p < hazy.size(); ++p)
+        for (int r = 0; r < s.rows; ++r)
+            for (int c = 0; c < s.rows; ++c) {
+                // Central ray: rows along north (instrument x), columns along east, looking down.
+                const double u = (r + 0.5 - 0.5 * s.rows) * ifov, v = (c + 0.5 - 0.5 * s.rows) * ifov;
+                const glm::dvec3 d = glm::normalize(glm::dvec3(v, u, -1.0));
+                const double t1 = glm::dot(glm::dvec3(0.0) - rx, n) / glm::dot(d, n);
+                const glm::dvec3 m = rx + t1 * d, d2 = d - 2.0 * glm::dot(d, n) * n;
+                const double t2 = (-D - m.x) / d2.x;
+                const glm::dvec3 w = m + t2 * d2;
+                // Exact for α linear in z along each straight leg: α at the leg's middle height.
+                const double tau = alpha(0.5 * (rx.z + m.z)) * t1 + alpha(0.5 * (m.z + w.z)) * t2;
+                const size_t k = size_t(r * s.rows + c);
+                ASSERT_GT(clear[p][k], 0.0f) << r << "," << c;
+                EXPECT_NEAR(hazy[p][k] / clear[p][k], std::exp(-tau), 3e-6) << "pixel " << r << "," << c << " τ " << tau;
+            }
 }
 
 }  // namespace
