@@ -61,6 +61,8 @@ struct Simulator::Impl {
     std::optional<AxisDensity> direct_u, direct_v;
     // The sun as the capture sees it, when it is up.
     std::optional<PassiveSource> passive;
+    // The atmosphere's step grid and binned pulse, when it backscatters.
+    std::optional<AtmosphereGrid> atmosphere_grid;
     // Each worker thread's capture scratch, owned here so it lives exactly as long as the
     // kernel its histogram refers to.
     mutable tbb::enumerable_thread_specific<CaptureWorkspace> capture_ws;
@@ -135,6 +137,8 @@ Simulator::Simulator(const SimConfig& cfg)
         ps.disk_solid_angle_sr = Sun::solid_angle_sr();
         if (ps.irradiance_w_m2 > 0.0) impl_->passive = ps;
     }
+    if (cfg.scene.atmosphere.backscatters())
+        impl_->atmosphere_grid.emplace(impl_->kernel, cfg.instrument.gate.delta_s, cfg.instrument.source.pulse);
     if (cfg.simulation.estimator == Estimator::kDirectIndirect && cfg.simulation.direct.beam_importance &&
         cfg.instrument.source.beam == BeamProfile::kGaussian) {
         // The beam axis as the receiver sees it (far field: bi-static parallax is ignored, which
@@ -298,14 +302,22 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
         set.atmosphere = false;
         return set;
     };
+    // A set sampling its pixels uniformly: an existing one, or a new one on `stream`.
+    auto uniform_set = [&](uint32_t stream) -> SampleSet& {
+        for (size_t k = 0; k < n_sets; ++k)
+            if (ws.sets[k].sampling.u == nullptr && ws.sets[k].sampling.v == nullptr) return ws.sets[k];
+        SampleSet& set = next_set();
+        set.sampling = PixelSampling{c.simulation.samples_per_pixel_side, c.simulation.jitter_samples, nullptr, nullptr};
+        set.stream = stream;
+        return set;
+    };
     const bool mirrors = impl_->scene.materials.any_delta();
     const bool sun_up = impl_->passive.has_value();
     // Without the direct solver, a scene with mirrors keeps its sample rays even when no photon
-    // was stored: they find the mirrors whose source images the pixels add.
+    // was stored: they find the mirrors whose source images the pixels add. Stream 0 (the first
+    // set) keeps the photon-map cubes as they were.
     if (store.size() > 0 || (mirrors && !direct)) {
-        SampleSet& set = next_set();
-        set.sampling = PixelSampling{c.simulation.samples_per_pixel_side, c.simulation.jitter_samples, nullptr, nullptr};
-        set.stream = 0;
+        SampleSet& set = uniform_set(0);
         if (store.size() > 0)
             set.solvers.emplace_back(PhotonMapSolver(c.simulation.gather, impl_->scene, ws.map, direct ? 1 : 0));
     }
@@ -324,36 +336,20 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
                              src.exit_aperture_radius_m == 0.0;
         set.shadow_rays = !impl_->scene.planar && !coaxial;
     }
-    // The passive background from uniform samples over each pixel: the photon map's when it has
-    // a set, else a set of its own (the beam-following direct samples would be unbiased too,
-    // but their weights vary across a pixel the sunlit scene fills evenly).
-    if (sun_up) {
-        const bool uniform_first = n_sets > 0 && ws.sets[0].sampling.u == nullptr && ws.sets[0].stream == 0;
-        if (uniform_first) {
-            ws.sets[0].passive = true;
-        } else {
-            SampleSet& set = next_set();
-            set.sampling = PixelSampling{c.simulation.samples_per_pixel_side, c.simulation.jitter_samples, nullptr, nullptr};
-            set.stream = 2;
-            set.passive = true;
-        }
-    }
+    // The passive background from uniform samples over each pixel (the beam-following direct
+    // samples would be unbiased too, but their weights vary across a pixel the sunlit scene
+    // fills evenly).
+    if (sun_up) uniform_set(2).passive = true;
     // The atmosphere's return (Measures equation) on the direct set, whose samples follow the
-    // beam as its integrand does far out; else on the uniform set, or one of its own.
-    if (impl_->scene.atmosphere.backscatters()) {
+    // beam as its integrand does far out; else on a uniform set.
+    if (impl_->atmosphere_grid) {
         SampleSet* host = nullptr;
         for (size_t k = 0; k < n_sets && !host; ++k)
             if (ws.sets[k].source) host = &ws.sets[k];
-        for (size_t k = 0; k < n_sets && !host; ++k)
-            if (ws.sets[k].sampling.u == nullptr && ws.sets[k].sampling.v == nullptr) host = &ws.sets[k];
-        if (!host) {
-            host = &next_set();
-            host->sampling = PixelSampling{c.simulation.samples_per_pixel_side, c.simulation.jitter_samples, nullptr, nullptr};
-            host->stream = 3;
-        }
+        if (!host) host = &uniform_set(3);
         host->atmosphere = true;
         host->solvers.emplace_back(AtmosphereSolver(impl_->scene, fp.emitter, src.photons_per_pulse(), rx.optics_transmission,
-                                                    10.0 * rx.aperture_diameter_m, impl_->kernel, c.instrument.gate.delta_s, src.pulse));
+                                                    10.0 * rx.aperture_diameter_m, *impl_->atmosphere_grid));
     }
     const std::span<const SampleSet> sets(ws.sets.data(), n_sets);
     CaptureParams cp;

@@ -7,38 +7,40 @@
 
 namespace photongate::sim {
 
-AtmosphereSolver::AtmosphereSolver(const Scene& scene, const Emitter& emitter, double photons_per_pulse,
-                                   double optics_transmission, double near_range_m, const BinKernel& kernel,
-                                   double gate_delta_s, const PulseProfile& pulse)
-    : atm_(&scene.atmosphere), emitter_(emitter), n0_(photons_per_pulse), optics_(optics_transmission),
-      near_range_m_(near_range_m), q_src_from_enu_(glm::conjugate(emitter.q_enu_from_src)) {
+AtmosphereGrid::AtmosphereGrid(const BinKernel& kernel, double gate_delta_s, const PulseProfile& pulse) {
     const double per_bin = std::clamp(std::ceil(gate_delta_s / std::max(pulse.stddev_s(), 1e-15)), 1.0, 64.0);
-    steps_per_bin_ = int(per_bin);
-    step_s_ = gate_delta_s / per_bin;
-    n_bins_ = kernel.n_bins();
-    tau_lo_s_ = double(kernel.j_min()) * kernel.node_spacing_s();
-    tau_hi_s_ = double(kernel.j_max()) * kernel.node_spacing_s();
-    k_first_ = int64_t(std::floor(tau_lo_s_ / step_s_));
-    n_steps_ = size_t(int64_t(std::ceil(tau_hi_s_ / step_s_)) - k_first_);
-    // The beam's angular scale: how far the direction to x may move between exact evaluations
-    // of p_beam (linear in between; 1 % of it bounds the interpolation error near 1e-5).
-    beam_scale_rad_ = emitter.beam == BeamProfile::kGaussian ? 0.5 * emitter.divergence_rad : emitter.divergence_rad;
+    steps_per_bin = int(per_bin);
+    step_s = gate_delta_s / per_bin;
+    n_bins = kernel.n_bins();
+    tau_lo_s = double(kernel.j_min()) * kernel.node_spacing_s();
+    tau_hi_s = double(kernel.j_max()) * kernel.node_spacing_s();
+    k_first = int64_t(std::floor(tau_lo_s / step_s));
+    n_steps = size_t(int64_t(std::ceil(tau_hi_s / step_s)) - k_first);
     // The pulse integrated over the bins around a step at each of its phases in its bin:
     // weight of bin base + j for a step at (phase + ½)·h into bin `base`.
-    bin_j_lo_ = int(std::floor(pulse.support_lo_s() / gate_delta_s)) - 1;
-    bin_width_ = int(std::ceil(pulse.support_hi_s() / gate_delta_s)) + 2 - bin_j_lo_;
-    bin_weights_.assign(size_t(steps_per_bin_ * bin_width_), 0.0);
-    for (int ph = 0; ph < steps_per_bin_; ++ph) {
-        const double tau = (ph + 0.5) * step_s_;
-        for (int j = 0; j < bin_width_; ++j) {
-            const double b0 = double(bin_j_lo_ + j) * gate_delta_s - tau;
-            bin_weights_[size_t(ph * bin_width_ + j)] = pulse.cdf(b0 + gate_delta_s) - pulse.cdf(b0);
+    bin_j_lo = int(std::floor(pulse.support_lo_s() / gate_delta_s)) - 1;
+    bin_width = int(std::ceil(pulse.support_hi_s() / gate_delta_s)) + 2 - bin_j_lo;
+    bin_weights.assign(size_t(steps_per_bin * bin_width), 0.0);
+    for (int ph = 0; ph < steps_per_bin; ++ph) {
+        const double tau = (ph + 0.5) * step_s;
+        for (int j = 0; j < bin_width; ++j) {
+            const double b0 = double(bin_j_lo + j) * gate_delta_s - tau;
+            bin_weights[size_t(ph * bin_width + j)] = pulse.cdf(b0 + gate_delta_s) - pulse.cdf(b0);
         }
     }
 }
 
+AtmosphereSolver::AtmosphereSolver(const Scene& scene, const Emitter& emitter, double photons_per_pulse,
+                                   double optics_transmission, double near_range_m, const AtmosphereGrid& grid)
+    : atm_(&scene.atmosphere), grid_(&grid), emitter_(emitter), n0_(photons_per_pulse), optics_(optics_transmission),
+      near_range_m_(near_range_m), q_src_from_enu_(glm::conjugate(emitter.q_enu_from_src)),
+      // The beam's angular scale: how far the direction to x may move between exact
+      // evaluations of p_beam (linear in between; 1 % of it bounds the interpolation error near 1e-5).
+      beam_scale_rad_(emitter.beam == BeamProfile::kGaussian ? 0.5 * emitter.divergence_rad : emitter.divergence_rad) {}
+
 void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, GatherScratch& scratch, CaptureStats& stats) const {
     constexpr double c = kSpeedOfLight_mps;
+    const AtmosphereGrid& g = *grid_;
     const glm::dvec3 o = s.receiver_enu, w = s.ray_dir_enu;
     const glm::dvec3 src = s.source_sampled ? s.source_enu : emitter_.origin_enu;
     const glm::dvec3 a = o - src;
@@ -49,21 +51,21 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
     auto beam_at = [&](double R, double d) {
         return beam_pdf_solid_angle_src(emitter_.beam, emitter_.divergence_rad, q_src_from_enu_ * ((o + R * w - src) / d));
     };
-    double L_end = c * (s.gate_start_s + tau_hi_s_);
+    double L_end = c * (s.gate_start_s + g.tau_hi_s);
     if (std::isfinite(s.free_path_m)) L_end = std::min(L_end, s.free_path_m + glm::length(a + s.free_path_m * w));
     // From the near range on (the point-receiver overlap does not hold within a few aperture
     // diameters), i.e. L ≥ R_near + |a + R_near·ω|.
     const double L_near = near_range_m_ + glm::length(a + near_range_m_ * w);
-    const double L_begin = std::max({c * (s.gate_start_s + tau_lo_s_), std::sqrt(aa), L_near});
+    const double L_begin = std::max({c * (s.gate_start_s + g.tau_lo_s), std::sqrt(aa), L_near});
     if (!(L_end > L_begin)) return;
     const double tau_b = L_begin / c - s.gate_start_s, tau_e = L_end / c - s.gate_start_s;
-    const int64_t k0 = std::max(int64_t(std::floor(tau_b / step_s_)), k_first_);
-    const int64_t k1 = std::min(int64_t(std::ceil(tau_e / step_s_)), k_first_ + int64_t(n_steps_));
+    const int64_t k0 = std::max(int64_t(std::floor(tau_b / g.step_s)), g.k_first);
+    const int64_t k1 = std::min(int64_t(std::ceil(tau_e / g.step_s)), g.k_first + int64_t(g.n_steps));
     if (k1 <= k0) return;
     std::vector<double>& acc = scratch.atmosphere;
-    if (acc.size() != n_steps_) acc.assign(n_steps_, 0.0);
-    scratch.atmosphere_lo = std::min(scratch.atmosphere_lo, size_t(k0 - k_first_));
-    scratch.atmosphere_hi = std::max(scratch.atmosphere_hi, size_t(k1 - k_first_));
+    if (acc.size() != g.n_steps) acc.assign(g.n_steps, 0.0);
+    scratch.atmosphere_lo = std::min(scratch.atmosphere_lo, size_t(k0 - g.k_first));
+    scratch.atmosphere_hi = std::max(scratch.atmosphere_hi, size_t(k1 - g.k_first));
 
     const double scale = n0_ * s.aperture_m2 * s.solid_angle_sr * optics_;
     const bool layered = atm_->layered();
@@ -77,7 +79,7 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
     // Layered: the column at both ends of the two legs, looked up once.
     Atmosphere::Column col_src, col_rx;
     if (layered) col_src = atm_->column(src.z), col_rx = atm_->column(o.z);
-    double La = c * (s.gate_start_s + std::max(double(k0) * step_s_, tau_b)), Ra = range_at(La);
+    double La = c * (s.gate_start_s + std::max(double(k0) * g.step_s, tau_b)), Ra = range_at(La);
     uint64_t steps = 0;
     if (aa == 0.0 && !layered && !top_hat) {
         // A co-axial point source in a homogeneous atmosphere: R = d = L/2 and p_beam is the same
@@ -86,13 +88,13 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
         const double p = beam_at(1.0, 1.0);
         if (!(p > 0.0)) return;
         const double f = scale * p * beta0;
-        const double step_t = alpha > 0.0 ? std::exp(-alpha * c * step_s_) : 1.0;
+        const double step_t = alpha > 0.0 ? std::exp(-alpha * c * g.step_s) : 1.0;
         double t_full = -1.0;  // e^{−α L_m} of the last full step, −1 until one is computed
         for (int64_t k = k0; k < k1; ++k) {
-            const double ta = std::max(double(k) * step_s_, tau_b), tb = std::min(double(k + 1) * step_s_, tau_e);
+            const double ta = std::max(double(k) * g.step_s, tau_b), tb = std::min(double(k + 1) * g.step_s, tau_e);
             const double Lb = c * (s.gate_start_s + tb), Lm = 0.5 * (La + Lb), dL = Lb - La;
             La = Lb;
-            const bool full = ta == double(k) * step_s_ && tb == double(k + 1) * step_s_;
+            const bool full = ta == double(k) * g.step_s && tb == double(k + 1) * g.step_s;
             double t = 1.0;
             if (alpha > 0.0) {
                 if (full && t_full > 0.0) {
@@ -103,14 +105,14 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
                 }
             }
             const double R = 0.5 * Lm;
-            acc[size_t(k - k_first_)] += f * 0.5 * dL * t / (R * R);
+            acc[size_t(k - g.k_first)] += f * 0.5 * dL * t / (R * R);
         }
         stats.atmosphere_steps += uint64_t(k1 - k0);
         return;
     }
     double knot_R = -1.0, knot_p = 0.0, next_R = -1.0, slope = 0.0;
     for (int64_t k = k0; k < k1; ++k) {
-        const double tb = std::min(double(k + 1) * step_s_, tau_e);
+        const double tb = std::min(double(k + 1) * g.step_s, tau_e);
         const double Lb = c * (s.gate_start_s + tb), Rb = range_at(Lb);
         // R(L) is smooth on the scale of a step: the middle of R stands for R at the middle of L.
         const double Lm = 0.5 * (La + Lb), Rm = 0.5 * (Ra + Rb), dR = Rb - Ra, d = Lm - Rm;
@@ -141,23 +143,24 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
             n *= beta0;
             if (alpha > 0.0) n *= std::exp(-alpha * Lm);
         }
-        acc[size_t(k - k_first_)] += n;
+        acc[size_t(k - g.k_first)] += n;
         ++steps;
     }
     stats.atmosphere_steps += steps;
 }
 
 void AtmosphereSolver::finish_pixel(ImpulseHistogram& h, GatherScratch& scratch) const {
+    const AtmosphereGrid& g = *grid_;
     // Straight into the bins through the tabulated pulse (the grid is regular and aligned with
     // the bins, so the node grid's split and kernel are not needed): exact for a step's count
     // at its middle.
     std::vector<double>& acc = scratch.atmosphere;
     if (scratch.atmosphere_lo >= scratch.atmosphere_hi) return;
-    const int64_t m = steps_per_bin_;
+    const int64_t m = g.steps_per_bin;
     auto base_of = [&](int64_t k) { return k >= 0 ? k / m : -((-k + m - 1) / m); };
     // The bins the touched steps reach, marked once.
-    const int64_t lo = std::max<int64_t>(0, base_of(k_first_ + int64_t(scratch.atmosphere_lo)) + bin_j_lo_);
-    const int64_t hi = std::min<int64_t>(n_bins_, base_of(k_first_ + int64_t(scratch.atmosphere_hi) - 1) + bin_j_lo_ + bin_width_);
+    const int64_t lo = std::max<int64_t>(0, base_of(g.k_first + int64_t(scratch.atmosphere_lo)) + g.bin_j_lo);
+    const int64_t hi = std::min<int64_t>(g.n_bins, base_of(g.k_first + int64_t(scratch.atmosphere_hi) - 1) + g.bin_j_lo + g.bin_width);
     if (lo >= hi) {
         std::fill(acc.begin() + scratch.atmosphere_lo, acc.begin() + scratch.atmosphere_hi, 0.0);
     } else {
@@ -166,11 +169,11 @@ void AtmosphereSolver::finish_pixel(ImpulseHistogram& h, GatherScratch& scratch)
             const double n = acc[i];
             acc[i] = 0.0;
             if (!(n > 0.0)) continue;
-            const int64_t k = k_first_ + int64_t(i);
+            const int64_t k = g.k_first + int64_t(i);
             const int64_t base = base_of(k);
-            const double* w = &bin_weights_[size_t((k - base * m) * bin_width_)];
-            const int64_t b0 = base + bin_j_lo_;
-            const int j0 = int(std::max<int64_t>(0, -b0)), j1 = int(std::min<int64_t>(bin_width_, int64_t(n_bins_) - b0));
+            const double* w = &g.bin_weights[size_t((k - base * m) * g.bin_width)];
+            const int64_t b0 = base + g.bin_j_lo;
+            const int j0 = int(std::max<int64_t>(0, -b0)), j1 = int(std::min<int64_t>(g.bin_width, int64_t(g.n_bins) - b0));
             double* out = bins + b0;
             for (int j = j0; j < j1; ++j) out[j] += n * w[j];
         }

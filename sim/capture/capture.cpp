@@ -194,10 +194,9 @@ double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t
         const bool mirrored = p.mirrors && ss.mirrored[i];
         const glm::dvec3 rx = mirrored ? ss.rx_image[i] : p.enu_from_rx.translation;
         const glm::dvec3 to_rx = (rx - h.p_enu) / h.t_m;
-        const Atmosphere& atm = p.scene->atmosphere;
-        const double t_atm = mirrored && !ss.mirror_tau.empty()
-                                 ? std::exp(-ss.mirror_tau[i] - atm.optical_depth(h.p_enu, ss.last_mirror[i], glm::length(h.p_enu - ss.last_mirror[i])))
-                                 : atm.transmission(h.p_enu, rx, h.t_m);
+        const bool legs = mirrored && !ss.mirror_tau.empty();
+        const double t_atm = path_transmission(p.scene->atmosphere, h.p_enu, rx, h.t_m, legs ? &ss.mirror_tau[i] : nullptr,
+                                               legs ? &ss.last_mirror[i] : nullptr);
         sum += brdf(p.scene->materials[h.material], sun.to_sun_enu, to_rx, h.n_enu) * glm::dot(h.n_enu, sun.to_sun_enu) * t_atm *
                sun.irradiance_w_m2 * ss.solid_angle[i] * w;
     }
@@ -320,6 +319,7 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
             const SampleSet& set = sets[set_index];
             const SampleSetScratch& ss = ws.sets[set_index];
             const uint32_t per_pixel = set.sampling.n * set.sampling.n;
+            sc.source_sampled = set.source != nullptr;
             for (uint32_t s = 0; s < per_pixel; ++s) {
                 const uint32_t i = k * per_pixel + s;
                 const Hit& h = ss.hits[i];
@@ -338,7 +338,6 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
                     sc.source_enu = ss.source_enu[i];
                     sc.source_visible = ss.blocked[i] == 0;
                 }
-                sc.source_sampled = set.source != nullptr;
                 if (set.atmosphere) {
                     sc.ray_dir_enu = p.mirrors ? ss.first_dir[i] : ss.rays[i].dir_enu;
                     sc.free_path_m = ss.free_path[i];

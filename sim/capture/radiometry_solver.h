@@ -35,14 +35,14 @@ struct SampleContext {
     glm::dvec3 source_enu{0.0};
     bool source_visible = true;
     bool source_sampled = false;  // source_enu holds this sample's emission point
-    // Sets with an AtmosphereSolver: the sample ray's first leg (from the receiver, before any
-    // mirror) and its length to the first surface (infinity when it leaves the scene).
     glm::dvec3 receiver_enu{0.0};  // the receiver itself (rx_enu is its image behind mirrors)
     // A sample through mirrors in a layered atmosphere: the real legs' optical depth up to the
     // last mirror, and its point (receiver_transmission uses them).
     bool layered_mirror_path = false;
     glm::dvec3 last_mirror_enu{0.0};
     double mirror_legs_tau = 0.0;
+    // Sets with an AtmosphereSolver: the sample ray's first leg (from the receiver, before any
+    // mirror) and its length to the first surface (infinity when it leaves the scene).
     glm::dvec3 ray_dir_enu{0.0, 0.0, 1.0};
     double free_path_m = 0.0;
 };
@@ -50,10 +50,16 @@ struct SampleContext {
 // Transmission from x to the receiver along the sample's real path, d = |x − rx_enu| (the
 // unfolded distance): the straight line in a homogeneous atmosphere, the legs through the
 // mirrors in a layered one.
-inline double receiver_transmission(const Atmosphere& atm, const SampleContext& s, const glm::dvec3& x, double d) {
+// `legs_tau` and `last_mirror`: the layered case's legs (null otherwise).
+inline double path_transmission(const Atmosphere& atm, const glm::dvec3& x, const glm::dvec3& rx_seen, double d,
+                                const double* legs_tau, const glm::dvec3* last_mirror) {
     if (!atm.attenuates()) return 1.0;
-    if (!s.layered_mirror_path) return atm.transmission(x, s.rx_enu, d);
-    return std::exp(-s.mirror_legs_tau - atm.optical_depth(x, s.last_mirror_enu, glm::length(x - s.last_mirror_enu)));
+    if (!legs_tau) return atm.transmission(x, rx_seen, d);
+    return std::exp(-*legs_tau - atm.optical_depth(x, *last_mirror, glm::length(x - *last_mirror)));
+}
+inline double receiver_transmission(const Atmosphere& atm, const SampleContext& s, const glm::dvec3& x, double d) {
+    return s.layered_mirror_path ? path_transmission(atm, x, s.rx_enu, d, &s.mirror_legs_tau, &s.last_mirror_enu)
+                                 : path_transmission(atm, x, s.rx_enu, d, nullptr, nullptr);
 }
 
 // Per-worker scratch, reused sample after sample.
@@ -137,11 +143,24 @@ private:
 // focused at infinity collects (and diverges at R → 0). The beam is taken as unobstructed
 // between the source and the air the sample sees (exact co-axially). Light scattered more
 // than once is not modelled.
+// The atmosphere's path-length grid and the pulse integrated over the bins at each step's
+// phase in its bin: they depend on the gate's bins and the pulse only, so one per run.
+struct AtmosphereGrid {
+    AtmosphereGrid(const BinKernel& kernel, double gate_delta_s, const PulseProfile& pulse);
+    double step_s = 0.0;                     // h
+    double tau_lo_s = 0.0, tau_hi_s = 0.0;   // arrivals (after the gate start) that can reach the gate
+    int64_t k_first = 0;                     // steps [k_first, k_first + n_steps)
+    size_t n_steps = 0;
+    int steps_per_bin = 1, bin_j_lo = 0, bin_width = 0;  // steps_per_bin phases × bin_width bins from bin_j_lo
+    uint32_t n_bins = 0;
+    std::vector<double> bin_weights;
+};
+
 class AtmosphereSolver {
 public:
     // near_range_m: where the integration starts (the point-receiver model's limit).
     AtmosphereSolver(const Scene& scene, const Emitter& emitter, double photons_per_pulse, double optics_transmission,
-                     double near_range_m, const BinKernel& kernel, double gate_delta_s, const PulseProfile& pulse);
+                     double near_range_m, const AtmosphereGrid& grid);
     // Sums the sample on the grid in `scratch`; finish_pixel deposits the pixel's sum (one
     // deposit per step instead of one per sample and step).
     void add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch& scratch, CaptureStats& stats) const;
@@ -149,17 +168,11 @@ public:
 
 private:
     const Atmosphere* atm_;
+    const AtmosphereGrid* grid_;
     Emitter emitter_;
     double n0_, optics_, near_range_m_;
     glm::dquat q_src_from_enu_;
-    double step_s_ = 0.0, tau_lo_s_ = 0.0, tau_hi_s_ = 0.0;  // grid step; arrivals that can reach the gate
-    int64_t k_first_ = 0;                                     // grid steps [k_first_, k_first_ + n_steps_)
-    size_t n_steps_ = 0;
-    double beam_scale_rad_ = 0.0;
-    // The pulse over the bins: steps_per_bin_ phases × bin_width_ bins from bin_j_lo_.
-    int steps_per_bin_ = 1, bin_j_lo_ = 0, bin_width_ = 0;
-    uint32_t n_bins_ = 0;
-    std::vector<double> bin_weights_;
+    double beam_scale_rad_;
 };
 
 using RadiometrySolver = std::variant<PhotonMapSolver, DirectSolver, AtmosphereSolver>;
