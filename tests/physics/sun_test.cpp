@@ -20,6 +20,7 @@
 #include "sim/scene/material.h"
 #include "sim/sim_stage.h"
 #include "tests/physics/support.h"
+#include "tests/support/test_support.h"
 
 namespace photongate::test {
 namespace {
@@ -191,14 +192,8 @@ TEST(SolarBackground, NightAndNoSunGiveNothingAndNeedNoFilter) {
 TEST(SolarBackground, SunUpWithoutAFilterBandwidthIsAConfigError) {
     SunScene s;
     s.filter_nm = 0;
-    try {
-        backgrounds(scene_json(s));
-        FAIL() << "no error";
-    } catch (const ConfigError& e) {
-        const std::string m = e.what();
-        EXPECT_NE(m.find("instrument.receiver.filter_bandwidth_nm"), std::string::npos) << m;
-        EXPECT_NE(m.find("scene.sun"), std::string::npos) << m;
-    }
+    const std::string m = config_error_of([&] { backgrounds(scene_json(s)); });
+    expect_names_all(m, {"instrument.receiver.filter_bandwidth_nm", "scene.sun"});
 }
 
 TEST(SolarBackground, CalmWaterGlintsWhenTheSunsImageIsInView) {
