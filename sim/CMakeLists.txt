@@ -13,12 +13,12 @@ target_link_libraries(photongate_records PUBLIC photongate_core TBB::tbb PRIVATE
 # sim: scene, tracing, photon mapping, capture, platform, cube writer.
 add_library(photongate_sim STATIC
   capture/atmosphere_solver.cpp capture/capture.cpp capture/direct_solver.cpp capture/focal_plane.cpp capture/gate.cpp
-  capture/photon_map_solver.cpp capture/pixel_sampling.cpp
+  capture/media_solver.cpp capture/photon_map_solver.cpp capture/pixel_sampling.cpp
   capture/time_binning.cpp
   photon/atmosphere.cpp photon/photon_map.cpp photon/scatter.cpp
   platform/attitude.cpp platform/noise.cpp platform/platform.cpp platform/trajectory.cpp
   scanner/beam.cpp scanner/pulse.cpp scanner/scan_pattern.cpp
-  scene/brdf.cpp scene/crs.cpp scene/dem_loader.cpp scene/material.cpp scene/obj_loader.cpp scene/scene.cpp scene/sun.cpp
+  scene/brdf.cpp scene/crs.cpp scene/dem_loader.cpp scene/material.cpp scene/medium.cpp scene/obj_loader.cpp scene/scene.cpp scene/sun.cpp
   trace/embree_scene.cpp
   cube_writer.cpp pulse_spool.cpp sim_config.cpp sim_stage.cpp)
 target_link_libraries(photongate_sim

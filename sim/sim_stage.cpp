@@ -41,12 +41,13 @@ constexpr uint32_t kPixelChunk = 16;
 // Everything one in-flight pulse needs, reused pulse after pulse.
 struct PulseWorkspace {
     PhotonMap map;
-    std::vector<PhotonStore> batch_store;
+    PhotonMap volume_map;  // interactions in media (scenes with media)
+    std::vector<PhotonStore> batch_store, batch_volume;
     std::vector<ForwardStats> batch_stats;
     std::vector<SpanBuffer> chunk_spans;
     std::vector<CaptureStats> chunk_stats;
     std::vector<SampleSet> sets;  // this pulse's capture sample sets
-    PhotonStore pilot_store;      // the indirect pilot's photons
+    PhotonStore pilot_store, pilot_volume;  // the indirect pilot's photons
 };
 
 struct Simulator::Impl {
@@ -172,6 +173,7 @@ PulseWorkspacePtr Simulator::make_workspace() const {
     PulseWorkspacePtr ws(new PulseWorkspace);
     const uint64_t n_batches = (cfg_.simulation.photons_per_pulse + kPhotonBatch - 1) / kPhotonBatch;
     ws->batch_store.resize(n_batches);
+    ws->batch_volume.resize(cfg_.scene.media.empty() ? 0 : n_batches);
     ws->batch_stats.resize(n_batches);
     const uint32_t pixels = cfg_.instrument.receiver.focal_plane.pixels();
     const uint32_t n_chunks = (pixels + kPixelChunk - 1) / kPixelChunk;
@@ -222,8 +224,10 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
 
     const bool direct = c.simulation.estimator == Estimator::kDirectIndirect;
     // Beside the direct solver, photons carry only light that has bounced at least once: none
-    // when paths end at the first surface or the scene is one plane (it cannot light itself).
-    const bool shoot = !direct || (c.simulation.max_bounces > 1 && !impl_->scene.planar);
+    // when paths end at the first surface or the scene is one plane without media (it cannot
+    // light itself).
+    const Media& media = impl_->scene.media;
+    const bool shoot = !direct || (c.simulation.max_bounces > 1 && (!impl_->scene.planar || !media.empty()));
 
     // Forward pass: photon batches in parallel, concatenated in batch order.
     auto t0 = clock_type::now();
@@ -241,6 +245,9 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     fp.pulse = index;
     PhotonStore& store = ws.map.store();
     store.clear();
+    PhotonStore& volume = ws.volume_map.store();
+    volume.clear();
+    PhotonStore* const volume_out = media.empty() ? nullptr : &volume;
     out.forward = ForwardStats{};
     out.indirect_skipped = false;
     out.indirect_share_bound = 0.0;
@@ -253,8 +260,9 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
             // (the rule of three when there is none).
             const uint32_t pilot = uint32_t(std::min<uint64_t>(c.simulation.indirect.pilot_photons, n_photons));
             ws.pilot_store.clear();
+            ws.pilot_volume.clear();
             ForwardStats ps;
-            trace_photon_batch(fp, 0, pilot, ws.pilot_store, ps);
+            trace_photon_batch(fp, 0, pilot, ws.pilot_store, ps, volume_out ? &ws.pilot_volume : nullptr);
             out.forward.merge(ps);
             const double later_ub = ps.later_hit_weight + 3.0 * fp.weight_per_photon *
                                                               std::max(1.0, std::sqrt(double(ps.later_hits)));
@@ -263,6 +271,7 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
                 out.indirect_skipped = true;
             } else {
                 store.append(ws.pilot_store);
+                if (volume_out) volume.append(ws.pilot_volume);
                 first_rest = pilot;
             }
         }
@@ -272,13 +281,16 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
                 for (size_t b = r.begin(); b != r.end(); ++b) {
                     ws.batch_store[b].clear();
                     ws.batch_stats[b] = ForwardStats{};
+                    if (volume_out) ws.batch_volume[b].clear();
                     const uint64_t first = first_rest + b * kPhotonBatch;
                     const uint32_t count = uint32_t(std::min<uint64_t>(kPhotonBatch, n_photons - first));
-                    trace_photon_batch(fp, first, count, ws.batch_store[b], ws.batch_stats[b]);
+                    trace_photon_batch(fp, first, count, ws.batch_store[b], ws.batch_stats[b],
+                                       volume_out ? &ws.batch_volume[b] : nullptr);
                 }
             }, tbb::simple_partitioner());
             for (size_t b = 0; b < n_batches; ++b) {
                 store.append(ws.batch_store[b]);
+                if (volume_out) volume.append(ws.batch_volume[b]);
                 out.forward.merge(ws.batch_stats[b]);
             }
         }
@@ -287,6 +299,7 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
 
     t0 = clock_type::now();
     if (store.size() > 0) ws.map.build();
+    if (volume.size() > 0) ws.volume_map.build();
     out.build_s = seconds_since(t0);
 
     // Backward pass: pixel chunks in parallel, concatenated in pixel order. The sample sets are
@@ -299,7 +312,7 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
         set.source = nullptr;
         set.shadow_rays = true;
         set.passive = false;
-        set.atmosphere = false;
+        set.volume = false;
         return set;
     };
     // A set sampling its pixels uniformly: an existing one, or a new one on `stream`.
@@ -316,10 +329,14 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
     // Without the direct solver, a scene with mirrors keeps its sample rays even when no photon
     // was stored: they find the mirrors whose source images the pixels add. Stream 0 (the first
     // set) keeps the photon-map cubes as they were.
-    if (store.size() > 0 || (mirrors && !direct)) {
+    if (store.size() > 0 || volume.size() > 0 || (mirrors && !direct)) {
         SampleSet& set = uniform_set(0);
         if (store.size() > 0)
             set.solvers.emplace_back(PhotonMapSolver(c.simulation.gather, impl_->scene, ws.map, direct ? 1 : 0));
+        if (volume.size() > 0) {
+            set.solvers.emplace_back(VolumePhotonSolver(c.simulation.gather, impl_->scene, ws.volume_map, direct ? 1 : 0));
+            set.volume = true;
+        }
     }
     if (direct) {
         SampleSet& set = next_set();
@@ -328,6 +345,12 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
                                      impl_->direct_v ? &*impl_->direct_v : nullptr};
         set.stream = 1;
         set.solvers.emplace_back(DirectSolver(impl_->scene, fp.emitter, src.photons_per_pulse()));
+        if (!media.empty()) {
+            // Steps of a quarter of a gate bin and of the pulse's σ in range.
+            const double step_m = 0.25 * kSpeedOfLight_mps * std::min(c.instrument.gate.delta_s, src.pulse.stddev_s());
+            set.solvers.emplace_back(MediaSolver(impl_->scene, fp.emitter, src.photons_per_pulse(), std::max(step_m, 1e-3)));
+            set.volume = true;
+        }
         set.source = &fp.emitter;
         // No shadow ray where it cannot be blocked: a planar scene, or a co-axial point source
         // (emission point = receiver), whose shadow ray would retrace the sample ray that found
@@ -347,7 +370,7 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
         for (size_t k = 0; k < n_sets && !host; ++k)
             if (ws.sets[k].source) host = &ws.sets[k];
         if (!host) host = &uniform_set(3);
-        host->atmosphere = true;
+        host->volume = true;
         host->solvers.emplace_back(AtmosphereSolver(impl_->scene, fp.emitter, src.photons_per_pulse(), rx.optics_transmission,
                                                     10.0 * rx.aperture_diameter_m, *impl_->atmosphere_grid));
     }

@@ -22,7 +22,7 @@ photongate_test(unit_scene_tests
   LIBS photongate_sim GDAL::GDAL LABELS unit)
 photongate_test(unit_sim_tests
   SOURCES unit/sim/scanner/pulse_test.cpp unit/sim/capture/time_binning_test.cpp unit/sim/capture/pixel_sampling_test.cpp
-          unit/sim/scene/material_test.cpp unit/sim/scene/brdf_test.cpp unit/sim/photon/atmosphere_test.cpp unit/sim/sim_config_test.cpp
+          unit/sim/scene/material_test.cpp unit/sim/scene/brdf_test.cpp unit/sim/scene/medium_test.cpp unit/sim/photon/atmosphere_test.cpp unit/sim/sim_config_test.cpp
           unit/sim/platform/trajectory_test.cpp unit/sim/platform/platform_test.cpp
   LIBS photongate_sim LABELS unit)
 photongate_test(unit_detect_tests
@@ -44,7 +44,7 @@ photongate_test(integration_points_denoise_tests
   SOURCES integration/points_denoise_geiger_test.cpp
   LIBS photongate_core nlohmann_json::nlohmann_json LABELS integration)
 photongate_test(physics_tests
-  SOURCES physics/range_equation_test.cpp physics/brdf_return_test.cpp physics/sun_test.cpp physics/atmosphere_test.cpp physics/multibounce_test.cpp physics/geometry_test.cpp physics/support.cpp
+  SOURCES physics/range_equation_test.cpp physics/brdf_return_test.cpp physics/sun_test.cpp physics/atmosphere_test.cpp physics/multibounce_test.cpp physics/geometry_test.cpp physics/media_test.cpp physics/support.cpp
   LIBS photongate_sim TBB::tbb LABELS physics)
 photongate_test(integration_tests
   SOURCES integration/cli_test.cpp integration/detect_cli_test.cpp integration/las_independent_test.cpp integration/laz_input_test.cpp integration/real_las_test.cpp

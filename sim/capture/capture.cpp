@@ -147,6 +147,7 @@ void add_mirror_images(const CaptureParams& p, uint32_t pix, uint32_t k, std::sp
                            p.receiver->optics_transmission / (len * len);
             const Atmosphere& atm = p.scene->atmosphere;
             if (atm.attenuates()) count *= atm.transmission(src, m, to_s) * atm.transmission(m, rx, to_m);
+            if (!p.scene->media.empty()) count *= p.scene->media.transmission(src, m) * p.scene->media.transmission(m, rx);
             if (!(count > 0.0)) continue;
             ws.histogram.deposit(len / kSpeedOfLight_mps - p.gate_start_s, count);
             ++stats.direct_contributions;
@@ -197,8 +198,13 @@ double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t
         const bool legs = mirrored && !ss.mirror_tau.empty();
         const double t_atm = path_transmission(p.scene->atmosphere, h.p_enu, rx, h.t_m, legs ? &ss.mirror_tau[i] : nullptr,
                                                legs ? &ss.last_mirror[i] : nullptr);
+        // The media on the sun's leg and (a path without mirrors) on the receiver's.
+        const Media& media = p.scene->media;
+        const double t_media = media.empty() ? 1.0
+                                             : std::exp(-media.optical_depth_ray(h.p_enu, sun.to_sun_enu, std::numeric_limits<double>::infinity())) *
+                                                   (mirrored ? 1.0 : media.transmission(h.p_enu, rx));
         sum += brdf(p.scene->materials[h.material], sun.to_sun_enu, to_rx, h.n_enu) * glm::dot(h.n_enu, sun.to_sun_enu) * t_atm *
-               sun.irradiance_w_m2 * ss.solid_angle[i] * w;
+               t_media * sun.irradiance_w_m2 * ss.solid_angle[i] * w;
     }
     return sum * p.receiver->aperture_area_m2() * p.receiver->optics_transmission / sun.photon_energy_j;
 }
@@ -248,7 +254,7 @@ void trace_set(const CaptureParams& p, const SampleSet& set, uint32_t first, uin
     p.tracer->intersect(ws.rays, ws.hits, /*coherent=*/true);
     stats.samples += ws.rays.size();
     const bool mirrors = p.mirrors;
-    if (set.atmosphere) {
+    if (set.volume) {
         ws.free_path.resize(ws.hits.size());
         for (size_t s = 0; s < ws.hits.size(); ++s)
             ws.free_path[s] = ws.hits[s].valid ? ws.hits[s].t_m : std::numeric_limits<double>::infinity();
@@ -323,13 +329,14 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
             for (uint32_t s = 0; s < per_pixel; ++s) {
                 const uint32_t i = k * per_pixel + s;
                 const Hit& h = ss.hits[i];
-                if (!h.valid && !set.atmosphere) continue;
+                if (!h.valid && !set.volume) continue;
                 stats.sample_hits += h.valid;
                 sc.hit = h.valid ? &h : nullptr;
                 sc.solid_angle_sr = ss.solid_angle[i];
                 if (p.mirrors) {
                     const bool m = ss.mirrored[i] != 0;
                     sc.rx_enu = m ? ss.rx_image[i] : p.enu_from_rx.translation;
+                    sc.mirrored = m;
                     sc.optics_transmission = p.receiver->optics_transmission * (m ? ss.path_weight[i] : 1.0);
                     sc.layered_mirror_path = m && !ss.mirror_tau.empty();
                     if (sc.layered_mirror_path) sc.last_mirror_enu = ss.last_mirror[i], sc.mirror_legs_tau = ss.mirror_tau[i];
@@ -338,13 +345,13 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
                     sc.source_enu = ss.source_enu[i];
                     sc.source_visible = ss.blocked[i] == 0;
                 }
-                if (set.atmosphere) {
+                if (set.volume) {
                     sc.ray_dir_enu = p.mirrors ? ss.first_dir[i] : ss.rays[i].dir_enu;
                     sc.free_path_m = ss.free_path[i];
                 }
                 for (const RadiometrySolver& solver : set.solvers) add_sample(solver, sc, ws.histogram, ws.scratch, stats);
             }
-            if (set.atmosphere)
+            if (set.volume)
                 for (const RadiometrySolver& solver : set.solvers) finish_pixel(solver, ws.histogram, ws.scratch);
         }
         if (p.mirrors && p.mirror_images.emitter) add_mirror_images(p, pix, k, sets, ws, stats);

@@ -39,9 +39,10 @@ struct SampleSet {
     bool shadow_rays = true;
     // This set's samples also estimate the pixel's passive (solar) background rate.
     bool passive = false;
-    // This set holds an AtmosphereSolver: its solvers also see samples whose rays leave the
-    // scene (hit null), and every sample carries its first leg (SampleContext).
-    bool atmosphere = false;
+    // This set holds a solver that integrates along the ray (the atmosphere's, the media's):
+    // its solvers also see samples whose rays leave the scene (hit null), and every sample
+    // carries its first leg (SampleContext).
+    bool volume = false;
 };
 
 // The sun as seen by the capture (sim/scene/sun.h). A pixel's background rate is

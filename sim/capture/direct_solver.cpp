@@ -31,6 +31,8 @@ void DirectSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Gathe
         else
             count *= std::exp(-atm.extinction_per_m() * (d + hit.t_m));
     }
+    const Media& media = scene_->media;
+    if (!media.empty()) count *= media.transmission(s.source_enu, hit.p_enu) * media_receiver_transmission(media, s, hit.p_enu);
     h.deposit((d + hit.t_m) / kSpeedOfLight_mps - s.gate_start_s, count);
     ++stats.direct_contributions;
 }

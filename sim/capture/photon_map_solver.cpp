@@ -49,6 +49,7 @@ void PhotonMapSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Ga
         const double f = brdf(scene_->materials[ps.material[i]], wi, to_rx / d, np);
         double count = scale * f * ps.weight[i];
         if (atm.attenuates()) count *= receiver_transmission(atm, s, xp, d);
+        if (!scene_->media.empty()) count *= media_receiver_transmission(scene_->media, s, xp);
         h.deposit(ps.time_s[i] + d / kSpeedOfLight_mps - s.gate_start_s, count);
         ++used;
     }

@@ -36,6 +36,7 @@ struct SampleContext {
     bool source_visible = true;
     bool source_sampled = false;  // source_enu holds this sample's emission point
     glm::dvec3 receiver_enu{0.0};  // the receiver itself (rx_enu is its image behind mirrors)
+    bool mirrored = false;         // the sample's path went through a mirror
     // A sample through mirrors in a layered atmosphere: the real legs' optical depth up to the
     // last mirror, and its point (receiver_transmission uses them).
     bool layered_mirror_path = false;
@@ -62,6 +63,13 @@ inline double receiver_transmission(const Atmosphere& atm, const SampleContext& 
                                  : path_transmission(atm, x, s.rx_enu, d, nullptr, nullptr);
 }
 
+// Transmission of the media from x straight to the receiver. A path through mirrors is taken
+// as free of media (docs/physics.md, Media: limits).
+inline double media_receiver_transmission(const Media& media, const SampleContext& s, const glm::dvec3& x) {
+    if (media.empty() || s.mirrored) return 1.0;
+    return media.transmission(x, s.receiver_enu);
+}
+
 // Per-worker scratch, reused sample after sample.
 struct GatherScratch {
     std::vector<uint32_t> idx;
@@ -69,16 +77,20 @@ struct GatherScratch {
     // AtmosphereSolver: the pixel's samples summed on its path-length grid, [lo, hi) touched.
     std::vector<double> atmosphere;
     size_t atmosphere_lo = SIZE_MAX, atmosphere_hi = 0;
+    // Media solvers: the sample ray's stretches through the media.
+    std::vector<MediumInterval> media;
 };
 
 struct CaptureStats {
     uint64_t samples = 0, sample_hits = 0, photon_contributions = 0;
     uint64_t shadow_rays = 0, direct_contributions = 0, gathers = 0, atmosphere_steps = 0;
+    uint64_t media_steps = 0, volume_gathers = 0;
     double gather_s = 0, binning_s = 0;
     void merge(const CaptureStats& o) {
         samples += o.samples, sample_hits += o.sample_hits, photon_contributions += o.photon_contributions;
         shadow_rays += o.shadow_rays, direct_contributions += o.direct_contributions, gathers += o.gathers;
         atmosphere_steps += o.atmosphere_steps;
+        media_steps += o.media_steps, volume_gathers += o.volume_gathers;
         gather_s += o.gather_s, binning_s += o.binning_s;
     }
 };
@@ -175,7 +187,52 @@ private:
     double beam_scale_rad_;
 };
 
-using RadiometrySolver = std::variant<PhotonMapSolver, DirectSolver, AtmosphereSolver>;
+// The media's single-scattering return along one pixel sample, exact up to the step
+// quadrature. The sample ray's stretch through each medium before its first surface is cut into
+// steps of at most a quarter of a gate bin and of the pulse's σ in range; a step at range R
+// (x = rx + R·ω_ray, at d from the emission point s, ω = (x − s)/d) sends
+//   n = N₀ · p_beam(ω) · σ(ω → −ω_ray) · A_rx · Ω_sample · T_opt / d² · ∫_step e^{−τ(s→x) − τ(x→rx)} dR
+// photons back, arriving at (d + R)/c; τ holds the atmosphere and every medium on both legs.
+// The integral is exact for τ linear along the step (it is, inside one medium, for a co-axial
+// source); p_beam, σ and 1/d² are taken at the step's middle. As for the atmosphere, the beam
+// is taken as unobstructed between the source and the medium the sample sees (exact
+// co-axially), and a sample through a mirror sees no media beyond it.
+class MediaSolver {
+public:
+    MediaSolver(const Scene& scene, const Emitter& emitter, double photons_per_pulse, double step_m)
+        : scene_(&scene), emitter_(emitter), n0_(photons_per_pulse), step_m_(step_m),
+          q_src_from_enu_(glm::conjugate(emitter.q_enu_from_src)) {}
+    void add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch& scratch, CaptureStats& stats) const;
+
+private:
+    const Scene* scene_;
+    Emitter emitter_;
+    double n0_, step_m_;
+    glm::dquat q_src_from_enu_;
+};
+
+// The volume photon map's estimate along one pixel sample (DESIGN §3): the sample ray's
+// stretch through each medium before its first surface is marched in steps of the gather
+// radius r, and at each step point the photons within r add
+//   n_p = σ(ω_p → −ω_ray)/σ_t(ω_p) · w_p / ((4/3)π r³) · Δs · A_rx · Ω_sample · T_opt · T(x_p → rx),
+// arriving at t_p + |x_p − rx|/c. Photons are stored at every interaction in a medium (before
+// its albedo), where their density is σ_t times the fluence: σ/σ_t turns it into the radiance
+// scattered toward the receiver. r follows the surface gather's rule at the step's range
+// (radius_m; radius_pixels · IFOV · R; max_radius_m for nearest-neighbour gathers).
+class VolumePhotonSolver {
+public:
+    VolumePhotonSolver(const GatherConfig& cfg, const Scene& scene, const PhotonMap& map, uint8_t min_bounce)
+        : cfg_(cfg), scene_(&scene), map_(&map), min_bounce_(min_bounce) {}
+    void add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch& scratch, CaptureStats& stats) const;
+
+private:
+    GatherConfig cfg_;
+    const Scene* scene_;
+    const PhotonMap* map_;
+    uint8_t min_bounce_ = 0;
+};
+
+using RadiometrySolver = std::variant<PhotonMapSolver, DirectSolver, AtmosphereSolver, MediaSolver, VolumePhotonSolver>;
 
 inline void add_sample(const RadiometrySolver& solver, const SampleContext& s, ImpulseHistogram& h,
                        GatherScratch& scratch, CaptureStats& stats) {

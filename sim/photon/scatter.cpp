@@ -1,5 +1,7 @@
 #include "sim/photon/scatter.h"
 
+#include "sim/core/check.h"
+
 #include <glm/geometric.hpp>
 #include <algorithm>
 #include <vector>
@@ -8,7 +10,7 @@ namespace photongate::sim {
 
 void ForwardStats::merge(const ForwardStats& o) {
     launched += o.launched, rays += o.rays, stored += o.stored, escaped += o.escaped;
-    absorbed += o.absorbed, dropped_late += o.dropped_late;
+    absorbed += o.absorbed, dropped_late += o.dropped_late, volume_stored += o.volume_stored;
     first_hit_weight += o.first_hit_weight, later_hit_weight += o.later_hit_weight, later_hits += o.later_hits;
 }
 
@@ -28,7 +30,7 @@ struct PathBatch {
 }  // namespace
 
 void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t count, PhotonStore& out,
-                        ForwardStats& stats) {
+                        ForwardStats& stats, PhotonStore* volume_out) {
     thread_local PathBatch cur, next;
     cur.clear();
     for (uint32_t i = 0; i < count; ++i) {
@@ -42,6 +44,8 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
     }
     stats.launched += count;
     const Atmosphere& atm = p.scene->atmosphere;
+    const Media& media = p.scene->media;
+    PG_CHECK(media.empty() || volume_out != nullptr);
     for (uint32_t bounce = 0; bounce < p.max_bounces && !cur.rays.empty(); ++bounce) {
         cur.hits.resize(cur.rays.size());
         p.tracer->intersect(cur.rays, cur.hits, /*coherent=*/bounce == 0);
@@ -49,6 +53,41 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
         next.clear();
         for (size_t k = 0; k < cur.rays.size(); ++k) {
             const Hit& h = cur.hits[k];
+            if (!media.empty()) {
+                const Ray& r = cur.rays[k];
+                Rng& rng = cur.rng[k];
+                const auto event = media.sample_interaction(r.origin_enu, r.dir_enu, h.valid ? h.t_m : 1e30, rng.uniform_open0());
+                if (event) {
+                    const glm::dvec3 x = r.origin_enu + event->t * r.dir_enu;
+                    const double t = cur.time_s[k] + event->t / kSpeedOfLight_mps;
+                    const double w = atm.attenuates() ? cur.weight[k] * atm.transmission(r.origin_enu, x, event->t) : cur.weight[k];
+                    if (t + glm::length(p.receiver_enu - x) / kSpeedOfLight_mps > p.drop_after_s) {
+                        ++stats.dropped_late;
+                        continue;
+                    }
+                    if (bounce == 0) {
+                        stats.first_hit_weight += w;
+                    } else {
+                        stats.later_hit_weight += w;
+                        ++stats.later_hits;
+                    }
+                    if (bounce >= p.min_stored_bounce) {
+                        volume_out->push(x, r.dir_enu, glm::dvec3(0.0), w, t, uint16_t(event->medium), uint8_t(bounce));
+                        ++stats.volume_stored;
+                    }
+                    if (bounce + 1 >= p.max_bounces) continue;
+                    const Medium& m = media[event->medium];
+                    if (!(rng.uniform() < m.albedo())) {
+                        ++stats.absorbed;
+                        continue;
+                    }
+                    next.rays.push_back({x, m.sample_direction(r.dir_enu, rng), 1e30});
+                    next.weight.push_back(w);
+                    next.time_s.push_back(t);
+                    next.rng.push_back(rng);
+                    continue;
+                }
+            }
             if (!h.valid) {
                 ++stats.escaped;
                 continue;

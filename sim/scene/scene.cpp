@@ -43,6 +43,7 @@ SceneConfig read_scene_config(ConfigReader r) {
     cfg.materials = read_materials(r.child("materials", "named surface materials"));
     cfg.atmosphere = read_atmosphere(r.optional_child("atmosphere", "the clear atmosphere: homogeneous, or a table by height (layers)"));
     cfg.sun = read_sun(r.optional_child("sun", "the sun: passive background light (docs/physics.md)"));
+    cfg.media = read_media(r);
 
     for (ConfigReader g : r.objects("geometry", 1, "list of scene geometries")) {
         const std::string type = g.choice("type", std::nullopt, {"plane", "obj", "dem"}, "geometry type");
@@ -96,7 +97,7 @@ TriangleMesh plane_mesh(const PlaneGeometry& p) {
 }
 
 Scene build_scene(const SceneConfig& cfg, const std::optional<EnuRect>& view_region) {
-    Scene s{LocalFrame(cfg.origin), cfg.materials, cfg.atmosphere, cfg.sun, {}, 0};
+    Scene s{LocalFrame(cfg.origin), cfg.materials, cfg.atmosphere, cfg.sun, cfg.media, {}, 0};
     for (size_t i = 0; i < cfg.geometry.size(); ++i) {
         const std::string& label = cfg.geometry_labels[i];
         TriangleMesh mesh = std::visit(

@@ -12,6 +12,7 @@
 #include "sim/core/geodesy.h"
 #include "sim/photon/atmosphere.h"
 #include "sim/scene/material.h"
+#include "sim/scene/medium.h"
 #include "sim/scene/mesh.h"
 #include "sim/scene/sun.h"
 
@@ -51,6 +52,7 @@ struct SceneConfig {
     MaterialTable materials;
     Atmosphere atmosphere;
     std::optional<Sun> sun;
+    Media media;
 };
 
 // Reads the "scene" section (DESIGN §4). Files are checked for existence here; their content
@@ -62,6 +64,7 @@ struct Scene {
     MaterialTable materials;
     Atmosphere atmosphere;
     std::optional<Sun> sun;
+    Media media;
     std::vector<TriangleMesh> meshes;
     uint64_t triangle_count = 0;
     // Every vertex lies on one plane (within 1 µm): no surface can shadow or illuminate another,

@@ -29,7 +29,7 @@ TEST(PlanarScene, OnePlaneOrCoplanarPiecesArePlanarAnythingElseIsNot) {
 }
 
 TEST(ShadowRays, ReportBlockersWithinTheirLengthOnly) {
-    Scene scene{LocalFrame(Geodetic{0.7, 0.2, 0.0}), {}, {}, std::nullopt, {}, 0, false};
+    Scene scene{LocalFrame(Geodetic{0.7, 0.2, 0.0}), {}, {}, std::nullopt, {}, {}, 0, false};
     scene.meshes = {square({0, 0, 0}, {0, 0, 1}, 50), square({0, 0, 10}, {0, 0, 1}, 5)};
     scene.triangle_count = 4;
     const EmbreeScene tracer(scene);

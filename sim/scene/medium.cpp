@@ -1,0 +1,367 @@
+#include "sim/scene/medium.h"
+
+#include <fmt/format.h>
+#include <oneapi/tbb/parallel_for.h>
+
+#include <algorithm>
+#include <cmath>
+#include <glm/geometric.hpp>
+#include <limits>
+
+#include "sim/core/units.h"
+#include "sim/scene/brdf.h"
+
+namespace photongate::sim {
+
+// ---- phase functions ----
+
+double PhaseFunction::eval(double c) const {
+    switch (kind) {
+        case PhaseKind::kIsotropic: return 1.0 / (4.0 * kPi);
+        case PhaseKind::kHenyeyGreenstein: {
+            const double q = 1.0 + g * g - 2.0 * g * c;
+            return (1.0 - g * g) / (4.0 * kPi * q * std::sqrt(q));
+        }
+        case PhaseKind::kRayleigh: return 3.0 / (16.0 * kPi) * (1.0 + c * c);
+    }
+    return 0.0;
+}
+
+double PhaseFunction::mean_cosine() const { return kind == PhaseKind::kHenyeyGreenstein ? g : 0.0; }
+
+glm::dvec3 PhaseFunction::sample(const glm::dvec3& dir, double u1, double u2) const {
+    double c = 0.0;
+    switch (kind) {
+        case PhaseKind::kIsotropic: c = 1.0 - 2.0 * u1; break;
+        case PhaseKind::kHenyeyGreenstein:
+            if (std::abs(g) < 1e-4) {
+                c = 1.0 - 2.0 * u1;
+            } else {  // inverse of the CDF in cos θ
+                const double s = (1.0 - g * g) / (1.0 - g + 2.0 * g * u1);
+                c = (1.0 + g * g - s * s) / (2.0 * g);
+            }
+            break;
+        case PhaseKind::kRayleigh: {
+            // CDF (μ³ + 3μ + 4)/8 = u: Cardano's root μ = a − 1/a, a³ = q + √(q² + 1), q = 4u − 2.
+            const double q = 4.0 * u1 - 2.0;
+            const double a = std::cbrt(q + std::sqrt(q * q + 1.0));
+            c = a - 1.0 / a;
+            break;
+        }
+    }
+    c = std::clamp(c, -1.0, 1.0);
+    const double s = std::sqrt(std::max(0.0, 1.0 - c * c)), phi = 2.0 * kPi * u2;
+    const ShadingFrame f(dir);
+    return glm::normalize(f.to_world({s * std::cos(phi), s * std::sin(phi), c}));
+}
+
+// ---- leaves ----
+
+namespace {
+
+constexpr int kProjectionNodes = 257;
+// Γ/π grid of the non-spherical laws: the zenith angles θ' and θ over [0, π] (not their cosines:
+// Γ varies as sin θ near the poles) and Δφ over [0, π].
+constexpr int kMuNodes = 49, kPhiNodes = 25;
+constexpr int kTableTheta = 32, kTablePhi = 64;  // quadrature per grid node
+
+// ψ(μ, θ_L) = (1/2π) ∫ |n·ω| dφ_L: the projection of leaves of one inclination.
+double psi(double mu, double theta_l) {
+    const double a = std::abs(mu) * std::cos(theta_l);
+    const double b = std::sqrt(std::max(0.0, 1.0 - mu * mu)) * std::sin(theta_l);
+    if (a >= b) return a;
+    const double phi0 = std::acos(-a / b);
+    return (a * (2.0 * phi0 - kPi) + 2.0 * b * std::sin(phi0)) / kPi;
+}
+
+glm::dvec3 direction_of(double mu, double phi) {
+    const double s = std::sqrt(std::max(0.0, 1.0 - mu * mu));
+    return {s * std::cos(phi), s * std::sin(phi), mu};
+}
+
+}  // namespace
+
+LeafOptics::LeafOptics(LeafAngleDistribution law, double reflectance, double transmittance)
+    : law_(law), rho_(reflectance), tau_(transmittance) {
+    projection_.resize(kProjectionNodes);
+    constexpr int kTheta = 4096;
+    for (int i = 0; i < kProjectionNodes; ++i) {
+        const double mu = double(i) / (kProjectionNodes - 1);
+        if (law_ == LeafAngleDistribution::kSpherical) {
+            projection_[i] = 0.5;
+            continue;
+        }
+        double g = 0.0, wsum = 0.0;
+        for (int k = 0; k < kTheta; ++k) {
+            const double th = (k + 0.5) * (0.5 * kPi / kTheta), w = inclination_density(th);
+            g += w * psi(mu, th), wsum += w;
+        }
+        projection_[i] = g / wsum;
+    }
+    if (law_ == LeafAngleDistribution::kSpherical) return;
+    // The leaf normals of the quadrature and their weights, once; the grid's nodes in parallel.
+    std::vector<glm::dvec3> normals;
+    std::vector<double> weights;
+    double wsum = 0.0;
+    for (int k = 0; k < kTableTheta; ++k) {
+        const double th = (k + 0.5) * (0.5 * kPi / kTableTheta), w = inclination_density(th);
+        wsum += w * kTablePhi;
+        for (int l = 0; l < kTablePhi; ++l) {
+            normals.push_back(direction_of(std::cos(th), (l + 0.5) * (2.0 * kPi / kTablePhi)));
+            weights.push_back(w);
+        }
+    }
+    gamma_.resize(size_t(kMuNodes) * kMuNodes * kPhiNodes);
+    tbb::parallel_for(0, kMuNodes, [&](int i) {
+        const glm::dvec3 wi = direction_of(std::cos(kPi * i / (kMuNodes - 1)), 0.0);
+        for (int j = 0; j < kMuNodes; ++j)
+            for (int k = 0; k < kPhiNodes; ++k) {
+                const glm::dvec3 wo = direction_of(std::cos(kPi * j / (kMuNodes - 1)), kPi * k / (kPhiNodes - 1));
+                double sum = 0.0;
+                for (size_t q = 0; q < normals.size(); ++q) {
+                    const double a = glm::dot(normals[q], wi), b = glm::dot(normals[q], wo);
+                    sum += weights[q] * std::abs(a * b) * (a * b < 0.0 ? rho_ : tau_);
+                }
+                gamma_[(size_t(i) * kMuNodes + j) * kPhiNodes + k] = float(sum / wsum / kPi);
+            }
+    });
+}
+
+double LeafOptics::inclination_density(double th) const {
+    switch (law_) {
+        case LeafAngleDistribution::kSpherical: return std::sin(th);
+        case LeafAngleDistribution::kUniform: return 2.0 / kPi;
+        case LeafAngleDistribution::kPlanophile: return 2.0 / kPi * (1.0 + std::cos(2.0 * th));
+        case LeafAngleDistribution::kErectophile: return 2.0 / kPi * (1.0 - std::cos(2.0 * th));
+    }
+    return 0.0;
+}
+
+double LeafOptics::projection(double mu) const {
+    const double x = std::min(1.0, std::abs(mu)) * (kProjectionNodes - 1);
+    const int i = std::min(int(x), kProjectionNodes - 2);
+    const double f = x - i;
+    return projection_[i] + f * (projection_[i + 1] - projection_[i]);
+}
+
+double LeafOptics::scattering_quadrature(const glm::dvec3& wi, const glm::dvec3& wo, int n_theta, int n_phi) const {
+    double sum = 0.0, wsum = 0.0;
+    for (int k = 0; k < n_theta; ++k) {
+        const double th = (k + 0.5) * (0.5 * kPi / n_theta), w = inclination_density(th);
+        wsum += w;
+        double ring = 0.0;
+        for (int l = 0; l < n_phi; ++l) {
+            const glm::dvec3 n = direction_of(std::cos(th), (l + 0.5) * (2.0 * kPi / n_phi));
+            const double a = glm::dot(n, wi), b = glm::dot(n, wo);
+            ring += std::abs(a * b) * (a * b < 0.0 ? rho_ : tau_);
+        }
+        sum += w * ring / n_phi;
+    }
+    return sum / wsum / kPi;
+}
+
+double LeafOptics::scattering(const glm::dvec3& wi, const glm::dvec3& wo) const {
+    if (law_ == LeafAngleDistribution::kSpherical) {
+        const double c = std::clamp(glm::dot(wi, wo), -1.0, 1.0), beta = std::acos(c), s = std::sqrt(1.0 - c * c);
+        return (rho_ * (s - beta * c) + tau_ * (s + (kPi - beta) * c)) / (3.0 * kPi * kPi);
+    }
+    // Trilinear on (θ', θ, |Δφ|).
+    const double th_i = std::acos(std::clamp(wi.z, -1.0, 1.0)), th_o = std::acos(std::clamp(wo.z, -1.0, 1.0));
+    const double hi = std::hypot(wi.x, wi.y), ho = std::hypot(wo.x, wo.y);
+    double cphi = hi > 1e-12 && ho > 1e-12 ? (wi.x * wo.x + wi.y * wo.y) / (hi * ho) : 1.0;
+    const double dphi = std::acos(std::clamp(cphi, -1.0, 1.0));
+    auto split = [](double x, int n, int& i, double& f) {
+        i = std::min(int(x), n - 2);
+        f = x - i;
+    };
+    int a, b, c;
+    double fa, fb, fc;
+    split(th_i / kPi * (kMuNodes - 1), kMuNodes, a, fa);
+    split(th_o / kPi * (kMuNodes - 1), kMuNodes, b, fb);
+    split(dphi / kPi * (kPhiNodes - 1), kPhiNodes, c, fc);
+    auto at = [&](int i, int j, int k) { return double(gamma_[(size_t(i) * kMuNodes + j) * kPhiNodes + k]); };
+    double v = 0.0;
+    for (int di = 0; di < 2; ++di)
+        for (int dj = 0; dj < 2; ++dj)
+            for (int dk = 0; dk < 2; ++dk)
+                v += (di ? fa : 1.0 - fa) * (dj ? fb : 1.0 - fb) * (dk ? fc : 1.0 - fc) * at(a + di, b + dj, c + dk);
+    return v;
+}
+
+double LeafOptics::sample_inclination(Rng& rng) const {
+    switch (law_) {
+        case LeafAngleDistribution::kSpherical: return std::acos(rng.uniform_open0());
+        case LeafAngleDistribution::kUniform: return 0.5 * kPi * rng.uniform();
+        default:
+            for (;;) {  // rejection under the envelope 4/π
+                const double th = 0.5 * kPi * rng.uniform();
+                if (rng.uniform() * (4.0 / kPi) < inclination_density(th)) return th;
+            }
+    }
+}
+
+glm::dvec3 LeafOptics::sample(const glm::dvec3& wi, Rng& rng) const {
+    glm::dvec3 n;
+    double c = 0.0;
+    for (;;) {  // a leaf met by the light: density ∝ f · |n·ω'|
+        const double th = sample_inclination(rng), phi = 2.0 * kPi * rng.uniform();
+        n = direction_of(std::cos(th), phi);
+        c = glm::dot(n, wi);
+        if (rng.uniform() < std::abs(c)) break;
+    }
+    const glm::dvec3 lit = c < 0.0 ? n : -n;  // the side the light comes from
+    const bool reflect = rng.uniform() * (rho_ + tau_) < rho_;
+    const double u1 = rng.uniform(), u2 = rng.uniform();
+    return ShadingFrame(reflect ? lit : -lit).to_world(sample_cosine_local(u1, u2));
+}
+
+// ---- boxes and media ----
+
+bool MediumBox::clip(const glm::dvec3& o, const glm::dvec3& d, double t0, double t1, double& t_in, double& t_out) const {
+    for (int a = 0; a < 3; ++a) {
+        if (std::abs(d[a]) < 1e-300) {
+            if (o[a] < lo[a] || o[a] > hi[a]) return false;
+            continue;
+        }
+        const double inv = 1.0 / d[a];
+        double ta = (lo[a] - o[a]) * inv, tb = (hi[a] - o[a]) * inv;
+        if (ta > tb) std::swap(ta, tb);
+        t0 = std::max(t0, ta), t1 = std::min(t1, tb);
+        if (!(t0 < t1)) return false;
+    }
+    t_in = t0, t_out = t1;
+    return true;
+}
+
+bool MediumBox::contains(const glm::dvec3& p) const {
+    return p.x >= lo.x && p.x <= hi.x && p.y >= lo.y && p.y <= hi.y && p.z >= lo.z && p.z <= hi.z;
+}
+
+double Medium::extinction(const glm::dvec3& dir) const {
+    return canopy() ? leaf_area_density * leaves->projection(dir.z) : scattering_per_m + absorption_per_m;
+}
+
+double Medium::albedo() const {
+    if (canopy()) return leaves->albedo();
+    const double t = scattering_per_m + absorption_per_m;
+    return t > 0.0 ? scattering_per_m / t : 0.0;
+}
+
+double Medium::scattering(const glm::dvec3& wi, const glm::dvec3& wo) const {
+    return canopy() ? leaf_area_density * leaves->scattering(wi, wo) : scattering_per_m * phase.eval(glm::dot(wi, wo));
+}
+
+glm::dvec3 Medium::sample_direction(const glm::dvec3& wi, Rng& rng) const {
+    if (canopy()) return leaves->sample(wi, rng);
+    const double u1 = rng.uniform(), u2 = rng.uniform();
+    return phase.sample(wi, u1, u2);
+}
+
+Media::Media(std::vector<Medium> media) : media_(std::move(media)) {}
+
+void Media::intervals(const glm::dvec3& o, const glm::dvec3& d, double t_max, std::vector<MediumInterval>& out) const {
+    out.clear();
+    for (uint32_t i = 0; i < media_.size(); ++i) {
+        double a, b;
+        if (media_[i].box.clip(o, d, 0.0, t_max, a, b)) out.push_back({a, b, i});
+    }
+    if (out.size() > 1) std::sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.t0 < y.t0; });
+}
+
+double Media::optical_depth_ray(const glm::dvec3& o, const glm::dvec3& d, double t_max) const {
+    double tau = 0.0;
+    for (const Medium& m : media_) {
+        double a, b;
+        if (m.box.clip(o, d, 0.0, t_max, a, b)) tau += (b - a) * m.extinction(d);
+    }
+    return tau;
+}
+
+double Media::optical_depth(const glm::dvec3& a, const glm::dvec3& b) const {
+    if (media_.empty()) return 0.0;
+    const glm::dvec3 v = b - a;
+    const double len = glm::length(v);
+    if (!(len > 0.0)) return 0.0;
+    return optical_depth_ray(a, v / len, len);
+}
+
+double Media::transmission(const glm::dvec3& a, const glm::dvec3& b) const {
+    return media_.empty() ? 1.0 : std::exp(-optical_depth(a, b));
+}
+
+std::optional<Media::Interaction> Media::sample_interaction(const glm::dvec3& o, const glm::dvec3& d, double t_max,
+                                                            double u) const {
+    double budget = -std::log(u);
+    thread_local std::vector<MediumInterval> pieces;
+    intervals(o, d, t_max, pieces);
+    for (const MediumInterval& p : pieces) {
+        const double sigma = media_[p.medium].extinction(d);
+        const double tau = sigma * (p.t1 - p.t0);
+        if (budget < tau) return Interaction{p.t0 + budget / sigma, p.medium};
+        budget -= tau;
+    }
+    return std::nullopt;
+}
+
+Media read_media(ConfigReader& scene) {
+    std::vector<Medium> media;
+    for (ConfigReader m : scene.objects("media", 0, "participating media and vegetation (docs/physics.md, Media)")) {
+        const std::string type = m.choice("type", std::nullopt, {"box", "obj", "voxels"}, "shape of the medium");
+        if (type != "box")
+            m.fail("type", "'" + type + "' media are not implemented yet; this version takes boxes (\"type\": \"box\")");
+        Medium md;
+        md.label = m.path_of("") + " (box)";
+        md.box.lo = m.vec3("min_enu_m", std::nullopt, Range::closed(-5e4, 5e4), "lowest corner of the box (ENU)");
+        md.box.hi = m.vec3("max_enu_m", std::nullopt, Range::closed(-5e4, 5e4), "highest corner of the box (ENU)");
+        for (int a = 0; a < 3; ++a)
+            if (!(md.box.hi[a] > md.box.lo[a]))
+                m.fail("max_enu_m", fmt::format("must exceed min_enu_m on every axis (axis {}: {} <= {})", "ENU"[a],
+                                                md.box.hi[a], md.box.lo[a]));
+        const bool leaves = m.has("leaf_area_density_m2_m3");
+        const bool matter = m.has("scattering_per_m") || m.has("absorption_per_m") || m.has("phase");
+        if (leaves && matter)
+            m.fail("leaf_area_density_m2_m3",
+                   "a medium is either leaves (leaf_* keys) or matter (scattering_per_m, absorption_per_m, phase), not both");
+        if (leaves) {
+            md.leaf_area_density = m.number("leaf_area_density_m2_m3", std::nullopt, Range::open_closed(0, 100),
+                                            "one-sided leaf area per volume (m²/m³)");
+            const std::string law = m.choice("leaf_angle_distribution", std::string("spherical"),
+                                             {"spherical", "uniform", "planophile", "erectophile"},
+                                             "leaf inclination law (de Wit 1965)");
+            const double rho = m.number("leaf_reflectance", std::nullopt, Range::closed(0, 1), "bi-Lambertian leaf reflectance");
+            const double tau = m.number("leaf_transmittance", std::nullopt, Range::closed(0, 1), "bi-Lambertian leaf transmittance");
+            if (rho + tau > 1.0)
+                m.fail("leaf_transmittance", fmt::format("leaf_reflectance + leaf_transmittance = {} exceeds 1", rho + tau));
+            const LeafAngleDistribution d = law == "spherical"  ? LeafAngleDistribution::kSpherical
+                                            : law == "uniform"  ? LeafAngleDistribution::kUniform
+                                            : law == "planophile" ? LeafAngleDistribution::kPlanophile
+                                                                  : LeafAngleDistribution::kErectophile;
+            md.leaves = std::make_shared<LeafOptics>(d, rho, tau);
+        } else {
+            md.scattering_per_m = m.number("scattering_per_m", 0.0, Range::closed(0, 1e3), "scattering coefficient σ_s (1/m)");
+            md.absorption_per_m = m.number("absorption_per_m", 0.0, Range::closed(0, 1e3), "absorption coefficient σ_a (1/m)");
+            if (!(md.scattering_per_m + md.absorption_per_m > 0.0))
+                m.fail("scattering_per_m", "a medium needs scattering_per_m or absorption_per_m above 0 (or leaf_area_density_m2_m3)");
+            if (auto p = m.optional_child("phase", "phase function (default isotropic)")) {
+                const std::string k = p->choice("type", std::nullopt, {"isotropic", "henyey_greenstein", "rayleigh"},
+                                                "phase function");
+                if (k == "henyey_greenstein") {
+                    md.phase.kind = PhaseKind::kHenyeyGreenstein;
+                    md.phase.g = p->number("g", std::nullopt, Range::open(-1, 1), "asymmetry parameter (mean cosine)");
+                } else {
+                    md.phase.kind = k == "rayleigh" ? PhaseKind::kRayleigh : PhaseKind::kIsotropic;
+                }
+            }
+        }
+        for (const Medium& other : media) {
+            bool apart = false;
+            for (int a = 0; a < 3; ++a) apart = apart || other.box.hi[a] <= md.box.lo[a] || md.box.hi[a] <= other.box.lo[a];
+            if (!apart)
+                m.fail("min_enu_m", "overlaps " + other.label + "; media boxes may touch but not overlap");
+        }
+        media.push_back(std::move(md));
+    }
+    return Media(std::move(media));
+}
+
+}  // namespace photongate::sim
