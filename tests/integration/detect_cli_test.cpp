@@ -185,6 +185,69 @@ TEST(DetectCli, SunlitGroundFiresAGeigerArrayAtTheCubesBackgroundRate) {
     EXPECT_DOUBLE_EQ(j["background_rate_hz"]["lit_fraction"].get<double>(), 1.0);
 }
 
+// Multiple returns through a canopy (issue 12, item 5): a single-pixel linear-mode waveform
+// through a 10 m turbid canopy (LAI 1) standing 10 m above the ground shows the canopy and the
+// ground as separate returns: every pulse's first return lies in the canopy's range interval
+// and its last at the ground's range, with the empty 10 m between them below the threshold.
+TEST(DetectCli, LinearWaveformThroughACanopyShowsCanopyAndGroundAsSeparateReturns) {
+    const fs::path scene = dir() / "canopy.json", c = dir() / "canopy.h5", d = dir() / "canopy_det.h5";
+    {
+        std::ofstream f(scene);
+        f << R"({
+  "scene": {"origin": {"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0},
+            "geometry": [{"type": "plane", "point_enu_m": [0, 0, 0], "normal_enu": [0, 0, 1], "half_size_m": 200, "material": "soil"}],
+            "materials": {"soil": {"brdf": "lambertian", "reflectance": 0.3}},
+            "media": [{"type": "box", "min_enu_m": [-100, -100, 10], "max_enu_m": [100, 100, 20], "leaf_area_density_m2_m3": 0.1,
+                       "leaf_angle_distribution": "spherical", "leaf_reflectance": 0.45, "leaf_transmittance": 0.4}]},
+  "instrument": {
+    "source": {"wavelength_nm": 1064, "pulse_energy_uj": 20, "pulse_fwhm_ns": 3.0, "divergence_mrad": 0.3, "prf_hz": 2000},
+    "receiver": {"aperture_diameter_m": 0.1, "optics_transmission": 0.8, "focal_plane": {"rows": 1, "cols": 1, "ifov_urad": 600}},
+    "gate": {"start_ns": 3150, "stop_ns": 3380, "delta_ns": 0.25}},
+  "platform": {"static": {"position_enu_m": [0, 0, 500], "roll_deg": 0, "pitch_deg": 0, "heading_deg": 0}},
+  "tasks": [{"start_s": 0.0, "pulses": 40}],
+  "simulation": {"photons_per_pulse": 4000, "seed": 3}
+})";
+    }
+    ASSERT_EQ(run("simulate " + scene.string() + " -q --overwrite -o " + c.string()).exit_code, 0);
+    const Result r = run("detect " + c.string() + " --detector " + kSrc + "/examples/detectors/linear_waveform.json -q --overwrite -o " + d.string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const photongate::detect::DetectionsReader det(d);
+    std::vector<std::vector<double>> ranges(det.pulses().size());
+    for (const auto& x : det.detections()) ranges[x.pulse].push_back(0.5 * 299792458.0 * x.time_s);
+    for (size_t p = 0; p < ranges.size(); ++p) {
+        ASSERT_GE(ranges[p].size(), 2u) << "pulse " << p;
+        EXPECT_GT(ranges[p].front(), 479.0) << "pulse " << p;  // the canopy: 480–490 m
+        EXPECT_LT(ranges[p].front(), 490.0) << "pulse " << p;
+        EXPECT_NEAR(ranges[p].back(), 500.0, 0.5) << "pulse " << p;  // the ground
+        for (size_t k = 1; k + 1 < ranges[p].size(); ++k) EXPECT_LT(ranges[p][k], 491.0) << "pulse " << p;
+    }
+}
+
+// The forest example (examples/forest: turbid crowns over the hills, the sun up), one second of
+// the first flight line over the stand: the cube is the same bytes for one and two threads
+// (free paths and leaf sampling draw from each photon's own stream), the sun sets a background
+// in every pixel, and the linear receiver finds later returns under the crowns.
+TEST(DetectCli, ForestExampleIsThreadDeterministicAndGivesLaterReturns) {
+    const std::string scene = kSrc + "/examples/forest/scene.json";
+    const std::string common = " -q --overwrite --set 'tasks=[{\"start_s\": 0.5, \"pulses\": 150}]'";
+    const fs::path a = dir() / "forest1.h5", b = dir() / "forest2.h5", d = dir() / "forest_det.h5";
+    ASSERT_EQ(run("simulate " + scene + common + " --threads 1 -o " + a.string()).exit_code, 0);
+    ASSERT_EQ(run("simulate " + scene + common + " --threads 2 -o " + b.string()).exit_code, 0);
+    EXPECT_TRUE(slurp(a) == slurp(b)) << "forest cubes differ between 1 and 2 threads";
+    const photongate::sim::CubeReader cube(a);
+    double lit = 0, n = 0;
+    for (uint64_t p = 0; p < cube.pulses().size(); ++p)
+        for (const float bg : cube.background_rate_hz(p)) lit += bg > 0, n += 1;
+    EXPECT_GT(lit / n, 0.5);
+    const Result r = run("detect " + a.string() + " --detector " + kSrc + "/examples/detectors/linear_waveform.json -q --overwrite -o " + d.string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const photongate::detect::DetectionsReader det(d);
+    double later = 0;
+    for (const auto& x : det.detections()) later += x.return_number > 1;
+    // Measured 3 % on the first 400 pulses over the stand; bare hills and roofs give none.
+    EXPECT_GT(later / det.detections().size(), 0.01);
+}
+
 TEST(DetectCli, BadDetectorFilesAreClearErrors) {
     const fs::path bad = dir() / "bad.json";
     std::ofstream(bad) << R"({"mode": "geiger", "pde": 1.5})";
