@@ -52,6 +52,10 @@ void log_simulate_cost(const char* stage, const sim::SimConfig& cfg, const sim::
     if (st.capture.atmosphere_steps > 0)
         log::info(stage, "atmosphere (Measures equation): {} range steps, {:.3g} per pulse", st.capture.atmosphere_steps,
                   double(st.capture.atmosphere_steps) / std::max<uint64_t>(1, st.pulses));
+    if (st.capture.media_steps > 0 || st.capture.volume_gathers > 0 || st.forward.volume_stored > 0)
+        log::info(stage, "media: {} single-scattering steps ({:.3g} per pulse), {} volume photons stored, {} volume gathers",
+                  st.capture.media_steps, double(st.capture.media_steps) / std::max<uint64_t>(1, st.pulses),
+                  st.forward.volume_stored, st.capture.volume_gathers);
     log::info(stage,
               "thread-seconds: shoot {:.2f}, build {:.2f}, capture {:.2f} (of which binning {:.2f}), write {:.2f}; "
               "per pulse {:.2f} us; peak memory {:.0f} MiB",

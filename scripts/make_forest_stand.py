@@ -1,14 +1,20 @@
 #!/usr/bin/python3
-"""Writes examples/forest/scene.json: the demo (examples/demo/scene.json: hills, buildings, two
-flight lines) with a forest stand and the sun up. The stand is 35 tree crowns in a 5 x 7 grid
-(12 m spacing) west of the buildings, each crown an 8 m x 8 m box of leaves (a turbid medium:
-leaf area density 0.3 m2/m3, spherical leaf angles, near-infrared leaf reflectance 0.45 and
-transmittance 0.40) whose base stands 4 m above the highest ground under it and whose depth
-runs from 5 to 9 m (a fixed pattern). Trunks are not modelled. Heights come from the hills DEM
-(examples/hills/hills_dem.tif) as in scripts/make_demo_buildings.py. Run with Debian's
-/usr/bin/python3 (python3-gdal)."""
+"""Writes examples/forest/scene.json and examples/forest/crowns_lad.tif: the demo
+(examples/demo/scene.json: hills, buildings, two flight lines) with a forest stand and the sun
+up. The stand is one voxel canopy (a turbid medium of leaves: spherical leaf angles,
+near-infrared leaf reflectance 0.45 and transmittance 0.40) of 35 tree crowns in a 5 x 7 grid
+(12 m spacing) west of the buildings, each crown an ellipsoid of 5 m radius holding a leaf area
+density of 0.4 m2/m3, whose base stands 4 m above the highest ground under it and whose depth
+runs from 5 to 9 m (a fixed pattern). The grid is a GeoTIFF in the hills DEM's CRS, 1 m cells,
+one band per 1 m layer (band 1 at the bottom), DEFLATE-compressed. Trunks are not modelled.
+Heights come from the hills DEM (examples/hills/hills_dem.tif) as in
+scripts/make_demo_buildings.py. Run with Debian's /usr/bin/python3 (python3-gdal, numpy)."""
 import json
+import math
+import os
 import sys
+
+import numpy as np
 from osgeo import gdal
 
 dem_path = sys.argv[1] if len(sys.argv) > 1 else "examples/hills/hills_dem.tif"
@@ -28,17 +34,41 @@ def dem_max(x0, x1, y0, y1):
     return z[max(r0, 0):r1, max(c0, 0):c1].max()
 
 
-media = []
+crowns = []
 depths = [5.0, 7.0, 9.0, 6.0, 8.0]
+radius, lad = 5.0, 0.4
 for i in range(5):
     for j in range(7):
         cx, cy = -140.0 + 12.0 * i, 52.0 + 12.0 * j
-        x0, x1, y0, y1 = cx - 4.0, cx + 4.0, cy - 4.0, cy + 4.0
-        base = round(dem_max(x0, x1, y0, y1) - h0 + 4.0, 2)
-        media.append({"type": "box", "min_enu_m": [x0, y0, base],
-                      "max_enu_m": [x1, y1, round(base + depths[(i + 2 * j) % 5], 2)],
-                      "leaf_area_density_m2_m3": 0.3, "leaf_angle_distribution": "spherical",
-                      "leaf_reflectance": 0.45, "leaf_transmittance": 0.40})
+        base = dem_max(cx - radius, cx + radius, cy - radius, cy + radius) - h0 + 4.0
+        crowns.append((cx, cy, base, base + depths[(i + 2 * j) % 5]))
+
+# The grid: 1 m cells over the stand, 1 m layers from below the lowest base to above the highest top.
+x_lo, x_hi = min(c[0] for c in crowns) - radius - 1, max(c[0] for c in crowns) + radius + 1
+y_lo, y_hi = min(c[1] for c in crowns) - radius - 1, max(c[1] for c in crowns) + radius + 1
+z_lo, z_hi = math.floor(min(c[2] for c in crowns)), math.ceil(max(c[3] for c in crowns))
+nx, ny, nz = int(x_hi - x_lo), int(y_hi - y_lo), int(z_hi - z_lo)
+xs = x_lo + np.arange(nx) + 0.5              # ENU east of column centres
+ys = y_hi - np.arange(ny) - 0.5              # ENU north of row centres (row 0 north)
+zs = z_lo + np.arange(nz) + 0.5              # ENU up of layer centres
+X, Y = np.meshgrid(xs, ys)
+bands = np.zeros((nz, ny, nx), dtype=np.float32)
+for cx, cy, b, t in crowns:
+    zc, a = 0.5 * (b + t), 0.5 * (t - b)
+    for k, z in enumerate(zs):
+        inside = ((X - cx) ** 2 + (Y - cy) ** 2) / radius ** 2 + ((z - zc) / a) ** 2 <= 1.0
+        bands[k][inside] = lad
+tif = os.path.join(os.path.dirname(out), "crowns_lad.tif")
+drv = gdal.GetDriverByName("GTiff")
+g = drv.Create(tif, nx, ny, nz, gdal.GDT_Float32, ["COMPRESS=DEFLATE", "PREDICTOR=3", "INTERLEAVE=BAND"])
+# CRS coordinates of the ENU grid (the DEM's centre is the ENU origin, scale k0 at the central meridian).
+g.SetGeoTransform((e0 + k0 * x_lo, k0, 0.0, n0 + k0 * y_hi, 0.0, -k0))
+g.SetProjection(ds.GetProjection())
+for k in range(nz):
+    g.GetRasterBand(k + 1).WriteArray(bands[k])
+g = None
+media = [{"type": "voxels", "leaf_area_density_m2_m3": "crowns_lad.tif", "voxel_m": 1.0, "bottom_m": z_lo + h0,
+          "leaf_angle_distribution": "spherical", "leaf_reflectance": 0.45, "leaf_transmittance": 0.40}]
 
 scene = {
     "scene": {
@@ -72,11 +102,9 @@ scene = {
 }
 with open(out, "w") as f:
     f.write("// The demo with a forest stand and the sun up (scripts/make_forest_stand.py writes this file):\n"
-            "// 35 tree crowns as boxes of leaves (turbid medium) west of the buildings, 40 deg solar zenith,\n"
+            "// 35 tree crowns as a voxel canopy (crowns_lad.tif: leaf area density, one band per 1 m layer)\n"
+            "// west of the buildings, 40 deg solar zenith,\n"
             "// a 1 nm receiver filter. photongate run examples/forest/pipeline_linear.json -o out/forest/linear\n")
-    text = json.dumps(scene, indent=2)
-    # One crown per line.
-    text = text.replace(json.dumps(media, indent=2).replace("\n", "\n    "),
-                        "[\n      " + ",\n      ".join(json.dumps(m) for m in media) + "\n    ]")
-    f.write(text + "\n")
-print(f"wrote {out}: {len(media)} crowns")
+    f.write(json.dumps(scene, indent=2) + "\n")
+print(f"wrote {out} and {tif}: {len(crowns)} crowns, {nx} x {ny} x {nz} voxels, "
+      f"leaf area {float(bands.sum()):.0f} m2")

@@ -18,7 +18,7 @@ add_library(photongate_sim STATIC
   photon/atmosphere.cpp photon/photon_map.cpp photon/scatter.cpp
   platform/attitude.cpp platform/noise.cpp platform/platform.cpp platform/trajectory.cpp
   scanner/beam.cpp scanner/pulse.cpp scanner/scan_pattern.cpp
-  scene/brdf.cpp scene/crs.cpp scene/dem_loader.cpp scene/material.cpp scene/medium.cpp scene/obj_loader.cpp scene/scene.cpp scene/sun.cpp
+  scene/brdf.cpp scene/crs.cpp scene/dem_loader.cpp scene/gdal_support.cpp scene/voxel_grid.cpp scene/material.cpp scene/medium.cpp scene/obj_loader.cpp scene/scene.cpp scene/sun.cpp
   trace/embree_scene.cpp
   cube_writer.cpp pulse_spool.cpp sim_config.cpp sim_stage.cpp)
 target_link_libraries(photongate_sim

@@ -80,6 +80,9 @@ SimulationConfig read_simulation(std::optional<ConfigReader> r, const Instrument
         s.gather.normal_cos_min = g->number("normal_cos_min", 0.5, Range::closed(-1, 1),
                                             "least cosine between photon and sample surface normals");
     }
+    if (auto g = r->optional_child("volume_gather", "volume photon-map radiance estimate in media (docs/physics.md, Media)"))
+        s.volume_gather_radius_m = g->meters("radius_m", 0.5, Range::open_closed(0, 1e3),
+                                             "gather sphere radius and march step along each sample ray").value();
     return s;
 }
 

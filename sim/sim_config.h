@@ -60,6 +60,8 @@ struct SimulationConfig {
     uint32_t samples_per_pixel_side = 2;  // n: n×n stratified rays per pixel
     bool jitter_samples = true;
     GatherConfig gather;
+    // The volume gather (media): the sphere's radius and the march step along a sample ray.
+    double volume_gather_radius_m = 0.5;
     // DEMs are read only where the beam and field of view can reach terrain between these
     // heights (ENU z), plus a margin for multiple bounces.
     double terrain_min_m = -500.0, terrain_max_m = 500.0, view_margin_m = 50.0;

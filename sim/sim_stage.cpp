@@ -334,7 +334,7 @@ void Simulator::simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseW
         if (store.size() > 0)
             set.solvers.emplace_back(PhotonMapSolver(c.simulation.gather, impl_->scene, ws.map, direct ? 1 : 0));
         if (volume.size() > 0) {
-            set.solvers.emplace_back(VolumePhotonSolver(c.simulation.gather, impl_->scene, ws.volume_map, direct ? 1 : 0));
+            set.solvers.emplace_back(VolumePhotonSolver(c.simulation.volume_gather_radius_m, impl_->scene, ws.volume_map, direct ? 1 : 0));
             set.volume = true;
         }
     }

@@ -18,7 +18,7 @@ photongate_test(unit_core_tests
   LIBS photongate_core LABELS unit)
 photongate_test(unit_scene_tests
   SOURCES unit/sim/scene/obj_loader_test.cpp unit/sim/scene/dem_loader_test.cpp unit/sim/scene/occlusion_test.cpp
-          unit/sim/scene/crs_test.cpp
+          unit/sim/scene/crs_test.cpp unit/sim/scene/voxel_grid_test.cpp
   LIBS photongate_sim GDAL::GDAL LABELS unit)
 photongate_test(unit_sim_tests
   SOURCES unit/sim/scanner/pulse_test.cpp unit/sim/capture/time_binning_test.cpp unit/sim/capture/pixel_sampling_test.cpp

@@ -30,7 +30,7 @@ void MediaSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Gather
     uint64_t steps = 0;
     for (const MediumInterval& iv : scratch.media) {
         const Medium& m = media[iv.medium];
-        const double sigma = m.extinction(w);  // the receiver leg runs along −ω_ray: the same σ_t
+        const double sigma = m.extinction(w) * iv.density;  // the receiver leg runs along −ω_ray: the same σ_t
         const double len = iv.t1 - iv.t0;
         const int n = std::max(1, int(std::ceil(len / step_m_)));
         const double dR = len / n;
@@ -48,7 +48,7 @@ void MediaSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Gather
                     // ∫ e^{−τ} dR over the step, τ linear from tau_a to tau_b.
                     const double transmitted = std::abs(dt) > 1e-9 ? dR * (std::exp(-tau_a) - std::exp(-tau_b)) / dt
                                                                    : dR * std::exp(-0.5 * (tau_a + tau_b));
-                    const double count = scale * p * m.scattering(to_x, -w) * transmitted / (d * d);
+                    const double count = scale * p * iv.density * m.scattering(to_x, -w) * transmitted / (d * d);
                     if (count > 0.0) h.deposit((d + Rm) / kSpeedOfLight_mps - s.gate_start_s, count);
                 }
             }
@@ -69,24 +69,22 @@ void VolumePhotonSolver::add_sample(const SampleContext& s, ImpulseHistogram& h,
     const glm::dvec3 o = s.receiver_enu, w = s.ray_dir_enu;
     media.intervals(o, w, s.free_path_m, scratch.media);
     if (scratch.media.empty()) return;
-    auto radius_at = [&](double R) {
-        switch (cfg_.mode) {
-            case GatherConfig::Mode::kRadius: return cfg_.radius_m;
-            case GatherConfig::Mode::kNearest: return cfg_.max_radius_m;
-            case GatherConfig::Mode::kRadiusPixels: break;
-        }
-        return cfg_.radius_pixels * s.pixel_ifov_rad * R;
-    };
     const double base = s.aperture_m2 * s.solid_angle_sr * s.optics_transmission;
     uint64_t used = 0;
-    for (const MediumInterval& iv : scratch.media) {
-        double R = iv.t0;
-        while (R < iv.t1) {
-            const double r_step = radius_at(std::max(R, 1e-3));
-            if (!(r_step > 0.0)) break;
-            const double ds = std::min(r_step, iv.t1 - R), Rm = R + 0.5 * ds;
-            R += ds;
-            const double r = radius_at(Rm);
+    // March over the stretches where the ray is in some medium: neighbouring intervals (voxel
+    // runs of different density, touching media) are one stretch, so a gather sphere is not
+    // spent per voxel; the photons themselves carry where the interactions were.
+    for (size_t a = 0; a < scratch.media.size();) {
+        const double t0 = scratch.media[a].t0;
+        double t1 = scratch.media[a].t1;
+        size_t b = a + 1;
+        while (b < scratch.media.size() && scratch.media[b].t0 <= t1 + 1e-9) t1 = std::max(t1, scratch.media[b++].t1);
+        a = b;
+        const double r = radius_m_;
+        const int n = std::max(1, int(std::ceil((t1 - t0) / r)));
+        const double ds = (t1 - t0) / n;
+        for (int step = 0; step < n; ++step) {
+            const double Rm = t0 + (step + 0.5) * ds;
             map_->within(o + Rm * w, r, scratch.idx);
             ++stats.volume_gathers;
             const double norm = base * ds / (4.0 / 3.0 * kPi * r * r * r);
@@ -97,6 +95,7 @@ void VolumePhotonSolver::add_sample(const SampleContext& s, ImpulseHistogram& h,
                 const glm::dvec3 to_rx = o - xp;
                 const double dist = glm::length(to_rx);
                 const Medium& pm = media[ps.material[i]];
+                // σ(ω'→ω)/σ_t(ω'): the density cancels (the photons were stored in proportion to σ_t).
                 double count = norm * pm.scattering(wi, to_rx / dist) / pm.extinction(wi) * ps.weight[i];
                 if (atm.attenuates()) count *= atm.transmission(xp, o, dist);
                 count *= media.transmission(xp, o);

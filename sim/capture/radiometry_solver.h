@@ -221,12 +221,12 @@ private:
 // (radius_m; radius_pixels · IFOV · R; max_radius_m for nearest-neighbour gathers).
 class VolumePhotonSolver {
 public:
-    VolumePhotonSolver(const GatherConfig& cfg, const Scene& scene, const PhotonMap& map, uint8_t min_bounce)
-        : cfg_(cfg), scene_(&scene), map_(&map), min_bounce_(min_bounce) {}
+    VolumePhotonSolver(double radius_m, const Scene& scene, const PhotonMap& map, uint8_t min_bounce)
+        : radius_m_(radius_m), scene_(&scene), map_(&map), min_bounce_(min_bounce) {}
     void add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch& scratch, CaptureStats& stats) const;
 
 private:
-    GatherConfig cfg_;
+    double radius_m_;
     const Scene* scene_;
     const PhotonMap* map_;
     uint8_t min_bounce_ = 0;

@@ -27,6 +27,51 @@ struct PathBatch {
     }
 };
 
+
+// The media branch of trace_photon_batch for photon k of `cur`: samples its free path up to its
+// surface hit; on an interaction stores the volume photon, plays the albedo's roulette and puts
+// the scattered photon in `next`, and returns true (the surface is not reached). Out of line on
+// purpose: inlined into the loop it made GCC stop inlining Rng::uniform there, and a scene
+// without media paid 3.6 % more instructions (callgrind, examples/house).
+[[gnu::noinline]] bool interacts_in_media(const ForwardPassParams& p, PathBatch& cur, size_t k, uint32_t bounce,
+                                          PathBatch& next, PhotonStore& volume_out, ForwardStats& stats) {
+    const Media& media = p.scene->media;
+    const Atmosphere& atm = p.scene->atmosphere;
+    const Ray& r = cur.rays[k];
+    const Hit& h = cur.hits[k];
+    Rng& rng = cur.rng[k];
+    const auto event = media.sample_interaction(r.origin_enu, r.dir_enu, h.valid ? h.t_m : 1e30, rng.uniform_open0());
+    if (!event) return false;
+    const glm::dvec3 x = r.origin_enu + event->t * r.dir_enu;
+    const double t = cur.time_s[k] + event->t / kSpeedOfLight_mps;
+    const double w = atm.attenuates() ? cur.weight[k] * atm.transmission(r.origin_enu, x, event->t) : cur.weight[k];
+    if (t + glm::length(p.receiver_enu - x) / kSpeedOfLight_mps > p.drop_after_s) {
+        ++stats.dropped_late;
+        return true;
+    }
+    if (bounce == 0) {
+        stats.first_hit_weight += w;
+    } else {
+        stats.later_hit_weight += w;
+        ++stats.later_hits;
+    }
+    if (bounce >= p.min_stored_bounce) {
+        volume_out.push(x, r.dir_enu, glm::dvec3(0.0), w, t, uint16_t(event->medium), uint8_t(bounce));
+        ++stats.volume_stored;
+    }
+    if (bounce + 1 >= p.max_bounces) return true;
+    const Medium& m = media[event->medium];
+    if (!(rng.uniform() < m.albedo())) {
+        ++stats.absorbed;
+        return true;
+    }
+    next.rays.push_back({x, m.sample_direction(r.dir_enu, rng), 1e30});
+    next.weight.push_back(w);
+    next.time_s.push_back(t);
+    next.rng.push_back(rng);
+    return true;
+}
+
 }  // namespace
 
 void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t count, PhotonStore& out,
@@ -53,41 +98,7 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
         next.clear();
         for (size_t k = 0; k < cur.rays.size(); ++k) {
             const Hit& h = cur.hits[k];
-            if (!media.empty()) {
-                const Ray& r = cur.rays[k];
-                Rng& rng = cur.rng[k];
-                const auto event = media.sample_interaction(r.origin_enu, r.dir_enu, h.valid ? h.t_m : 1e30, rng.uniform_open0());
-                if (event) {
-                    const glm::dvec3 x = r.origin_enu + event->t * r.dir_enu;
-                    const double t = cur.time_s[k] + event->t / kSpeedOfLight_mps;
-                    const double w = atm.attenuates() ? cur.weight[k] * atm.transmission(r.origin_enu, x, event->t) : cur.weight[k];
-                    if (t + glm::length(p.receiver_enu - x) / kSpeedOfLight_mps > p.drop_after_s) {
-                        ++stats.dropped_late;
-                        continue;
-                    }
-                    if (bounce == 0) {
-                        stats.first_hit_weight += w;
-                    } else {
-                        stats.later_hit_weight += w;
-                        ++stats.later_hits;
-                    }
-                    if (bounce >= p.min_stored_bounce) {
-                        volume_out->push(x, r.dir_enu, glm::dvec3(0.0), w, t, uint16_t(event->medium), uint8_t(bounce));
-                        ++stats.volume_stored;
-                    }
-                    if (bounce + 1 >= p.max_bounces) continue;
-                    const Medium& m = media[event->medium];
-                    if (!(rng.uniform() < m.albedo())) {
-                        ++stats.absorbed;
-                        continue;
-                    }
-                    next.rays.push_back({x, m.sample_direction(r.dir_enu, rng), 1e30});
-                    next.weight.push_back(w);
-                    next.time_s.push_back(t);
-                    next.rng.push_back(rng);
-                    continue;
-                }
-            }
+            if (!media.empty() && interacts_in_media(p, cur, k, bounce, next, *volume_out, stats)) continue;
             if (!h.valid) {
                 ++stats.escaped;
                 continue;

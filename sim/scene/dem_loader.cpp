@@ -1,75 +1,32 @@
 #include "sim/scene/dem_loader.h"
 
-#include <cpl_error.h>
 #include <fmt/format.h>
 #include <fmt/ranges.h>
-#include <gdal_priv.h>
-#include <ogr_spatialref.h>
 
 #include <algorithm>
 #include <cctype>
 #include <cmath>
 #include <limits>
 #include <memory>
-#include <mutex>
 #include <vector>
 
 #include "sim/core/error.h"
 #include "sim/core/units.h"
+#include "sim/scene/gdal_support.h"
 
 namespace photongate::sim {
 namespace {
 
+using gdal::DatasetPtr;
+using gdal::NodataTest;
+using gdal::TransformPtr;
+using gdal::make_transform;
+using gdal::wgs84_geographic;
+using gdal::wkt_of;
+
 constexpr uint32_t kNoVertex = std::numeric_limits<uint32_t>::max();
 constexpr int kRegionSamplesPerEdge = 16;
 constexpr size_t kStripCells = size_t{1} << 20;  // cells per RasterIO call (8 MiB of doubles)
-
-void gdal_init() {
-    static std::once_flag once;
-    std::call_once(once, [] { GDALAllRegister(); });
-}
-
-// Routes GDAL/OSR messages on this thread to the last-error slot instead of stderr, so they end
-// up in our exceptions. CPL error handlers are per thread.
-class GdalErrorScope {
-  public:
-    GdalErrorScope() {
-        CPLPushErrorHandler(CPLQuietErrorHandler);
-        CPLErrorReset();
-    }
-    ~GdalErrorScope() { CPLPopErrorHandler(); }
-    GdalErrorScope(const GdalErrorScope&) = delete;
-    GdalErrorScope& operator=(const GdalErrorScope&) = delete;
-};
-
-std::string gdal_message() {
-    const char* msg = CPLGetLastErrorMsg();
-    std::string s = (msg && *msg) ? msg : "no details from GDAL";
-    CPLErrorReset();
-    return s;
-}
-
-struct DatasetCloser {
-    void operator()(GDALDataset* ds) const { GDALClose(GDALDataset::ToHandle(ds)); }
-};
-using DatasetPtr = std::unique_ptr<GDALDataset, DatasetCloser>;
-
-struct TransformDeleter {
-    void operator()(OGRCoordinateTransformation* ct) const {
-        OGRCoordinateTransformation::DestroyCT(ct);
-    }
-};
-using TransformPtr = std::unique_ptr<OGRCoordinateTransformation, TransformDeleter>;
-
-TransformPtr make_transform(const OGRSpatialReference& from, const OGRSpatialReference& to,
-                            const std::string& file, const char* what) {
-    CPLErrorReset();
-    TransformPtr ct(OGRCreateCoordinateTransformation(&from, &to));
-    if (!ct)
-        throw ExternalError("gdal", "OGRCreateCoordinateTransformation",
-                            fmt::format("{}: {}: {}", file, what, gdal_message()));
-    return ct;
-}
 
 // Metres per unit of the band values, from GDAL's unit string (empty = metres).
 double metres_per_elevation_unit(const std::string& unit, const std::string& file) {
@@ -87,39 +44,6 @@ double metres_per_elevation_unit(const std::string& unit, const std::string& fil
                                        "(fix with gdal_edit.py -units m)",
                                        unit));
 }
-
-// Nodata test as GDAL does it: Float32 bands compare in float, so a nodata value written with
-// fewer digits (e.g. -3.40282346638529e+38) still matches.
-class NodataTest {
-  public:
-    explicit NodataTest(GDALRasterBand& band) {
-        int has = FALSE;
-        const double v = band.GetNoDataValue(&has);
-        has_ = has && !std::isnan(v);
-        value_ = v;
-        as_float_ = band.GetRasterDataType() == GDT_Float32;
-        if (has_ && as_float_) {
-            constexpr double kMax = std::numeric_limits<float>::max();
-            const double clamped = std::abs(v) > kMax && std::abs(v) < kMax * (1.0 + 1e-6)
-                                       ? std::copysign(kMax, v)
-                                       : v;
-            has_ = std::abs(clamped) <= kMax || std::isinf(clamped);
-            value_f_ = static_cast<float>(clamped);
-        }
-    }
-    // True for nodata and for non-finite values (NaN, inf), which cannot become vertices.
-    bool operator()(double v) const {
-        if (!std::isfinite(v)) return true;
-        if (!has_) return false;
-        return as_float_ ? static_cast<float>(v) == value_f_ : v == value_;
-    }
-
-  private:
-    bool has_ = false;
-    bool as_float_ = false;
-    double value_ = 0.0;
-    float value_f_ = 0.0f;
-};
 
 // A pixel window of the raster, inclusive bounds.
 struct Window {
@@ -187,7 +111,7 @@ Window window_for_region(const EnuRect& region, const LocalFrame& frame,
                                                 region.max_e, region.min_n, region.max_n);
     if (!std::isfinite(min_px) || !std::isfinite(min_py))
         throw InputError(file, fmt::format("cannot transform the region {} to the DEM CRS: {}",
-                                           region_text, gdal_message()));
+                                           region_text, gdal::message()));
 
     // Clip in double first: a far-away region can map to pixel numbers beyond int.
     const double x0 = std::max(std::floor(min_px) - 1.0, 0.0);
@@ -201,25 +125,6 @@ Window window_for_region(const EnuRect& region, const LocalFrame& frame,
                                            region_text, min_px, max_px, min_py, max_py,
                                            raster_bounds(gt, width, height)));
     return {int(x0), int(y0), int(x1), int(y1)};
-}
-
-// Geodetic WGS84 with longitude, latitude order: 3D (EPSG:4979) so heights pass through.
-OGRSpatialReference wgs84_geographic() {
-    OGRSpatialReference geo;
-    CPLErrorReset();
-    if (geo.importFromEPSG(4979) != OGRERR_NONE && geo.importFromEPSG(4326) != OGRERR_NONE)
-        throw ExternalError("gdal", "OGRSpatialReference::importFromEPSG(4326)", gdal_message());
-    geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
-    return geo;
-}
-
-std::string wkt_of(const OGRSpatialReference& srs) {
-    char* wkt = nullptr;
-    const char* const options[] = {"FORMAT=WKT2_2019", nullptr};
-    std::string out;
-    if (srs.exportToWkt(&wkt, options) == OGRERR_NONE && wkt) out = wkt;
-    CPLFree(wkt);
-    return out;
 }
 
 // Drops vertices no triangle uses and renumbers the triangles.
@@ -241,18 +146,10 @@ void compact_vertices(TriangleMesh& mesh) {
 
 TriangleMesh load_dem(const DemLoadOptions& opt, const LocalFrame& frame, DemLoadStats* stats) {
     const std::string file = opt.path.string();
-    gdal_init();
-    GdalErrorScope error_scope;
+    gdal::init();
+    gdal::ErrorScope error_scope;
 
-    DatasetPtr ds(GDALDataset::FromHandle(
-        GDALOpenEx(file.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr, nullptr)));
-    if (!ds) {
-        std::error_code ec;
-        if (!file.starts_with("/vsi") && !std::filesystem::exists(opt.path, ec))
-            throw InputError(file, "file not found");
-        throw InputError(file,
-                         fmt::format("GDALOpenEx: cannot open as a raster: {}", gdal_message()));
-    }
+    const DatasetPtr ds = gdal::open_raster(file);
     if (ds->GetRasterCount() < 1) throw InputError(file, "DEM has no raster bands");
     GDALRasterBand* band = ds->GetRasterBand(1);
     if (!band) throw ExternalError("gdal", "GDALDataset::GetRasterBand(1)", file);
@@ -283,7 +180,7 @@ TriangleMesh load_dem(const DemLoadOptions& opt, const LocalFrame& frame, DemLoa
             metres_per_unit = vertical_unit_m;
         if (raster_srs.StripVertical() != OGRERR_NONE)
             throw ExternalError("gdal", "OGRSpatialReference::StripVertical",
-                                fmt::format("{}: {}", file, gdal_message()));
+                                fmt::format("{}: {}", file, gdal::message()));
     }
     raster_srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
     const OGRSpatialReference geo_srs = wgs84_geographic();
@@ -330,7 +227,7 @@ TriangleMesh load_dem(const DemLoadOptions& opt, const LocalFrame& frame, DemLoa
                            int(cols), int(n_rows), GDT_Float64, 0, 0, nullptr) != CE_None)
             throw InputError(file, fmt::format("GDALRasterBand::RasterIO failed reading rows "
                                                "{}..{}: {}",
-                                               y_first, y_first + int(n_rows) - 1, gdal_message()));
+                                               y_first, y_first + int(n_rows) - 1, gdal::message()));
 
         for (size_t r = 0; r < n_rows; ++r) {
             const size_t j = strip_j0 + r;
@@ -361,7 +258,7 @@ TriangleMesh load_dem(const DemLoadOptions& opt, const LocalFrame& frame, DemLoa
                         throw InputError(file, fmt::format("cell (column {}, row {}) cannot be "
                                                            "transformed to WGS84: {}",
                                                            win.x0 + valid_col[k], win.y0 + int(j),
-                                                           gdal_message()));
+                                                           gdal::message()));
                     cur_row[valid_col[k]] = uint32_t(mesh.vertices_enu.size());
                     mesh.vertices_enu.push_back(
                         frame.enu_from_geodetic({ys[k] * kDegToRad, xs[k] * kDegToRad, zs[k]}));

@@ -8,6 +8,7 @@
 #include <glm/geometric.hpp>
 #include <limits>
 
+#include "sim/core/error.h"
 #include "sim/core/units.h"
 #include "sim/scene/brdf.h"
 
@@ -261,18 +262,31 @@ Media::Media(std::vector<Medium> media) : media_(std::move(media)) {}
 
 void Media::intervals(const glm::dvec3& o, const glm::dvec3& d, double t_max, std::vector<MediumInterval>& out) const {
     out.clear();
+    bool sorted = true;
     for (uint32_t i = 0; i < media_.size(); ++i) {
         double a, b;
-        if (media_[i].box.clip(o, d, 0.0, t_max, a, b)) out.push_back({a, b, i});
+        if (!media_[i].box.clip(o, d, 0.0, t_max, a, b)) continue;
+        sorted = sorted && (out.empty() || out.back().t1 <= a);
+        if (!media_[i].grid)
+            out.push_back({a, b, i, 1.0});
+        else
+            media_[i].grid->traverse(o, d, a, b, [&](double ta, double tb, double v) { out.push_back({ta, tb, i, v}); });
     }
-    if (out.size() > 1) std::sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.t0 < y.t0; });
+    if (!sorted) std::stable_sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.t0 < y.t0; });
 }
 
 double Media::optical_depth_ray(const glm::dvec3& o, const glm::dvec3& d, double t_max) const {
     double tau = 0.0;
     for (const Medium& m : media_) {
         double a, b;
-        if (m.box.clip(o, d, 0.0, t_max, a, b)) tau += (b - a) * m.extinction(d);
+        if (!m.box.clip(o, d, 0.0, t_max, a, b)) continue;
+        if (!m.grid) {
+            tau += (b - a) * m.extinction(d);
+        } else {
+            double column = 0.0;  // ∫ density dt
+            m.grid->traverse(o, d, a, b, [&](double ta, double tb, double v) { column += (tb - ta) * v; });
+            tau += column * m.extinction(d);
+        }
     }
     return tau;
 }
@@ -295,7 +309,7 @@ std::optional<Media::Interaction> Media::sample_interaction(const glm::dvec3& o,
     thread_local std::vector<MediumInterval> pieces;
     intervals(o, d, t_max, pieces);
     for (const MediumInterval& p : pieces) {
-        const double sigma = media_[p.medium].extinction(d);
+        const double sigma = media_[p.medium].extinction(d) * p.density;
         const double tau = sigma * (p.t1 - p.t0);
         if (budget < tau) return Interaction{p.t0 + budget / sigma, p.medium};
         budget -= tau;
@@ -303,27 +317,77 @@ std::optional<Media::Interaction> Media::sample_interaction(const glm::dvec3& o,
     return std::nullopt;
 }
 
-Media read_media(ConfigReader& scene) {
+namespace {
+
+bool is_text(ConfigReader& m, std::string_view key) {
+    const std::string v = m.value_text(key);
+    return !v.empty() && v.front() == '"';
+}
+
+// A `voxels` medium's grid: `key` names the file of values.
+void read_voxel_grid(ConfigReader& m, std::string_view key, std::string what, double max_value, const LocalFrame& frame,
+                     Medium& md) {
+    if (!is_text(m, key))
+        m.fail(key, "a voxels medium takes a file here: a GeoTIFF (one band per layer) or an HDF5 file (a 3D dataset)");
+    VoxelSource src;
+    src.path = m.path(key, "file of the values: GeoTIFF (one band per layer, bottom up) or HDF5 (.h5: a 3D dataset [layer][north][east])");
+    {
+        std::error_code ec;
+        if (!std::filesystem::is_regular_file(src.path, ec)) m.fail(key, "no such file: " + src.path.string());
+    }
+    src.what = std::move(what);
+    src.max_value = max_value;
+    src.voxel_m = m.meters("voxel_m", std::nullopt, Range::open_closed(0, 1e3), "layer thickness").value();
+    const std::string ext = src.path.extension().string();
+    if (ext == ".h5" || ext == ".hdf5") {
+        src.cell_m = m.meters("cell_m", src.voxel_m, Range::open_closed(0, 1e4), "horizontal cell size (default voxel_m)").value();
+        src.min_enu = m.vec3("min_enu_m", std::nullopt, Range::closed(-5e4, 5e4), "the grid's lowest (west, south, bottom) corner (ENU)");
+        src.dataset = m.string("dataset", std::string(key == "density" ? "density" : "leaf_area_density"),
+                               "the HDF5 dataset of values, [layer][north][east] (bottom layer first, southmost row first)");
+    } else {
+        src.bottom_m = m.meters("bottom_m", std::nullopt, Range::closed(-1e4, 1e5),
+                                "height of the bottom of band 1 (the DEMs' height convention)").value();
+    }
+    try {
+        md.grid = std::make_shared<const VoxelGrid>(load_voxel_grid(src, frame));
+    } catch (const InputError& e) {
+        m.fail(key, e.what());
+    }
+    md.box.lo = md.grid->lo_enu(), md.box.hi = md.grid->hi_enu();
+    md.label = m.path_of("") + " (voxels " + src.path.filename().string() + ")";
+}
+
+}  // namespace
+
+Media read_media(ConfigReader& scene, const LocalFrame& frame) {
     std::vector<Medium> media;
     for (ConfigReader m : scene.objects("media", 0, "participating media and vegetation (docs/physics.md, Media)")) {
         const std::string type = m.choice("type", std::nullopt, {"box", "obj", "voxels"}, "shape of the medium");
-        if (type != "box")
-            m.fail("type", "'" + type + "' media are not implemented yet; this version takes boxes (\"type\": \"box\")");
+        if (type == "obj")
+            m.fail("type", "'obj' media are not implemented yet; this version takes boxes and voxel grids (\"box\", \"voxels\")");
+        const bool voxels = type == "voxels";
         Medium md;
-        md.label = m.path_of("") + " (box)";
-        md.box.lo = m.vec3("min_enu_m", std::nullopt, Range::closed(-5e4, 5e4), "lowest corner of the box (ENU)");
-        md.box.hi = m.vec3("max_enu_m", std::nullopt, Range::closed(-5e4, 5e4), "highest corner of the box (ENU)");
-        for (int a = 0; a < 3; ++a)
-            if (!(md.box.hi[a] > md.box.lo[a]))
-                m.fail("max_enu_m", fmt::format("must exceed min_enu_m on every axis (axis {}: {} <= {})", "ENU"[a],
-                                                md.box.hi[a], md.box.lo[a]));
         const bool leaves = m.has("leaf_area_density_m2_m3");
-        const bool matter = m.has("scattering_per_m") || m.has("absorption_per_m") || m.has("phase");
+        const bool matter = m.has("scattering_per_m") || m.has("absorption_per_m") || m.has("phase") || m.has("density");
         if (leaves && matter)
             m.fail("leaf_area_density_m2_m3",
                    "a medium is either leaves (leaf_* keys) or matter (scattering_per_m, absorption_per_m, phase), not both");
+        if (voxels) {
+            if (leaves)
+                read_voxel_grid(m, "leaf_area_density_m2_m3", "leaf area density (m²/m³)", 100.0, frame, md);
+            else
+                read_voxel_grid(m, "density", "density (times scattering_per_m and absorption_per_m)", 1e3, frame, md);
+        } else {
+            md.label = m.path_of("") + " (box)";
+            md.box.lo = m.vec3("min_enu_m", std::nullopt, Range::closed(-5e4, 5e4), "lowest corner of the box (ENU)");
+            md.box.hi = m.vec3("max_enu_m", std::nullopt, Range::closed(-5e4, 5e4), "highest corner of the box (ENU)");
+            for (int a = 0; a < 3; ++a)
+                if (!(md.box.hi[a] > md.box.lo[a]))
+                    m.fail("max_enu_m", fmt::format("must exceed min_enu_m on every axis (axis {}: {} <= {})", "ENU"[a],
+                                                    md.box.hi[a], md.box.lo[a]));
+        }
         if (leaves) {
-            md.leaf_area_density = m.number("leaf_area_density_m2_m3", std::nullopt, Range::open_closed(0, 100),
+            md.leaf_area_density = voxels ? 1.0 : m.number("leaf_area_density_m2_m3", std::nullopt, Range::open_closed(0, 100),
                                             "one-sided leaf area per volume (m²/m³)");
             const std::string law = m.choice("leaf_angle_distribution", std::string("spherical"),
                                              {"spherical", "uniform", "planophile", "erectophile"},
@@ -357,7 +421,8 @@ Media read_media(ConfigReader& scene) {
             bool apart = false;
             for (int a = 0; a < 3; ++a) apart = apart || other.box.hi[a] <= md.box.lo[a] || md.box.hi[a] <= other.box.lo[a];
             if (!apart)
-                m.fail("min_enu_m", "overlaps " + other.label + "; media boxes may touch but not overlap");
+                m.fail(voxels ? (leaves ? "leaf_area_density_m2_m3" : "density") : "min_enu_m",
+                       "overlaps " + other.label + "; media (a voxel grid: its bounding box) may touch but not overlap");
         }
         media.push_back(std::move(md));
     }

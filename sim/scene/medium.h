@@ -15,8 +15,10 @@
 //     Γ/π = [ρ_L (sin β − β cos β) + τ_L (sin β + (π − β) cos β)] / (3π²)
 //   (backscatter β = π: ρ_L/(3π)); for the others Γ/π is tabulated at load by quadrature over
 //   the leaf normals on a (θ', θ, Δφ) grid of zenith angles and interpolated.
-// Media are boxes and may not overlap (a voxel grid, later, holds varying coefficients), so
-// along a ray they form disjoint intervals, each of one medium.
+// A medium is a box of one density or a voxel grid of densities (sim/scene/voxel_grid.h): the
+// coefficients above times the cell's value (for leaves the value is the leaf area density).
+// Media may not overlap (their bounding boxes), so along a ray they form disjoint intervals,
+// each of one medium and one density.
 // Read-only after construction: thread-safe to share.
 #pragma once
 
@@ -28,7 +30,9 @@
 #include <vector>
 
 #include "sim/core/config.h"
+#include "sim/core/geodesy.h"
 #include "sim/core/rng.h"
+#include "sim/scene/voxel_grid.h"
 
 namespace photongate::sim {
 
@@ -86,16 +90,19 @@ struct MediumBox {
 };
 
 struct Medium {
-    MediumBox box;
+    MediumBox box;      // a voxel grid's: its ENU bounds
     std::string label;  // "scene.media[0] (box)"
-    // Homogeneous matter.
+    // Matter (coefficients at density 1).
     double scattering_per_m = 0.0, absorption_per_m = 0.0;
     PhaseFunction phase;
-    // Leaves (a canopy when set).
+    // Leaves (a canopy when set); 1 for a voxel grid, whose values are the leaf area density.
     double leaf_area_density = 0.0;
     std::shared_ptr<const LeafOptics> leaves;
+    // The densities, cell by cell (nullptr: the box has density 1 throughout).
+    std::shared_ptr<const VoxelGrid> grid;
 
     bool canopy() const { return leaves != nullptr; }
+    // The coefficients below are at density 1; a stretch of density ρ has ρ times them.
     // σ_t(ω) (1/m).
     double extinction(const glm::dvec3& dir) const;
     // Fraction of an interaction that is scattered: σ_s/σ_t, or ρ_L + τ_L.
@@ -106,10 +113,11 @@ struct Medium {
     glm::dvec3 sample_direction(const glm::dvec3& w_in, Rng& rng) const;
 };
 
-// One medium's stretch of a ray: o + t·d for t in [t0, t1].
+// One medium's stretch of a ray at one density: o + t·d for t in [t0, t1].
 struct MediumInterval {
     double t0 = 0.0, t1 = 0.0;
     uint32_t medium = 0;
+    double density = 1.0;  // multiplies the medium's coefficients
 };
 
 class Media {
@@ -122,8 +130,8 @@ public:
     const Medium& operator[](size_t i) const { return media_[i]; }
     const std::vector<Medium>& items() const { return media_; }
 
-    // The media along o + t·d (d unit), t in [0, t_max), in order of t; appended to `out`
-    // after clearing it.
+    // The media along o + t·d (d unit), t in [0, t_max), in order of t, one interval per run
+    // of equal density (empty voxels give none); `out` is cleared first.
     void intervals(const glm::dvec3& o, const glm::dvec3& d, double t_max, std::vector<MediumInterval>& out) const;
     // Optical depth of the segment a → b.
     double optical_depth(const glm::dvec3& a, const glm::dvec3& b) const;
@@ -144,7 +152,8 @@ private:
     std::vector<Medium> media_;
 };
 
-// Reads "scene.media" (optional; absent = none).
-Media read_media(ConfigReader& scene);
+// Reads "scene.media" (optional; absent = none). Voxel grids are loaded here (georeferenced
+// ones placed in `frame`).
+Media read_media(ConfigReader& scene, const LocalFrame& frame);
 
 }  // namespace photongate::sim

@@ -43,7 +43,7 @@ SceneConfig read_scene_config(ConfigReader r) {
     cfg.materials = read_materials(r.child("materials", "named surface materials"));
     cfg.atmosphere = read_atmosphere(r.optional_child("atmosphere", "the clear atmosphere: homogeneous, or a table by height (layers)"));
     cfg.sun = read_sun(r.optional_child("sun", "the sun: passive background light (docs/physics.md)"));
-    cfg.media = read_media(r);
+    cfg.media = read_media(r, LocalFrame(cfg.origin));
 
     for (ConfigReader g : r.objects("geometry", 1, "list of scene geometries")) {
         const std::string type = g.choice("type", std::nullopt, {"plane", "obj", "dem"}, "geometry type");

@@ -248,6 +248,32 @@ TEST(DetectCli, ForestExampleIsThreadDeterministicAndGivesLaterReturns) {
     EXPECT_GT(later / det.detections().size(), 0.01);
 }
 
+// The fog-bank example (examples/fog_bank: a fog box, a smoke plume as a voxel grid, a tree, the
+// sun up): `photongate info` shows the fog's return and the background. Four pulses looking into
+// the fog (0.060 s into the scan, 7° south of nadir) with and without the media: the fog spreads each pulse's
+// arrival times (its volume return before the ground's) and dims the ground; the sun lights
+// every pixel either way.
+TEST(DetectCli, FogBankExampleShowsTheFogReturnAndTheBackgroundInInfo) {
+    const std::string scene = kSrc + "/examples/fog_bank/scene.json";
+    const std::string common = " -q --overwrite --set 'tasks=[{\"start_s\": 0.06, \"pulses\": 4}]' --set simulation.photons_per_pulse=2000";
+    const fs::path fog = dir() / "fog.h5", clear = dir() / "clear.h5";
+    ASSERT_EQ(run("simulate " + scene + common + " -o " + fog.string()).exit_code, 0);
+    ASSERT_EQ(run("simulate " + scene + common + " --set 'scene.media=[]' -o " + clear.string()).exit_code, 0);
+    const Result a = run("info " + fog.string() + " --json"), b = run("info " + clear.string() + " --json");
+    ASSERT_EQ(a.exit_code, 0) << a.err;
+    ASSERT_EQ(b.exit_code, 0) << b.err;
+    const nlohmann::json ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
+    ASSERT_EQ(ja["pulses"].size(), 4u);
+    for (size_t p = 0; p < 4; ++p) {
+        const auto &x = ja["pulses"][p], &y = jb["pulses"][p];
+        // Measured: 8.7-9.0 ns against 0.90-0.91 ns, and 0.70 of the clear pulse's counts.
+        EXPECT_GT(x["arrival_std_s"].get<double>(), 5.0 * y["arrival_std_s"].get<double>()) << "pulse " << p;
+        EXPECT_LT(x["total_counts"].get<double>(), 0.9 * y["total_counts"].get<double>()) << "pulse " << p;
+    }
+    EXPECT_DOUBLE_EQ(ja["background_rate_hz"]["lit_fraction"].get<double>(), 1.0);
+    EXPECT_GT(ja["background_rate_hz"]["mean"].get<double>(), 1e6);
+}
+
 TEST(DetectCli, BadDetectorFilesAreClearErrors) {
     const fs::path bad = dir() / "bad.json";
     std::ofstream(bad) << R"({"mode": "geiger", "pde": 1.5})";

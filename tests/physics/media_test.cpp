@@ -13,10 +13,12 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fmt/format.h>
 #include <functional>
 #include <vector>
 
+#include "sim/core/h5.h"
 #include "sim/core/units.h"
 #include "sim/sim_stage.h"
 #include "tests/physics/support.h"
@@ -26,6 +28,7 @@ namespace {
 
 struct SlabScene {
     std::string medium;  // the slab's medium keys (JSON members), "" = no slab
+    std::string media;   // the whole scene.media array instead (e.g. a voxel grid), "" = from medium
     double z_lo = 10.0, z_hi = 20.0;
     double height_m = 500.0;
     double roll_deg = 0.0;  // off-nadir view
@@ -36,6 +39,7 @@ struct SlabScene {
     int max_bounces = 1;
     long photons = 20000;
     std::string gather = R"({"radius_pixels": 0.5})";
+    std::string volume_gather = R"({"radius_m": 0.5})";
     int samples_side = 2;
     int pulses = 6;
 };
@@ -44,7 +48,8 @@ std::string slab_json(const SlabScene& s) {
     const double c = kSpeedOfLight_mps, cos_t = std::cos(s.roll_deg * kDegToRad);
     const double r0 = (s.height_m - s.z_hi - 6.0) / cos_t, r1 = (s.height_m + 6.0) / cos_t;
     const std::string media =
-        s.medium.empty() ? "[]"
+        !s.media.empty() ? s.media
+        : s.medium.empty() ? "[]"
                          : fmt::format(R"([{{"type": "box", "min_enu_m": [-1500, -1500, {}], "max_enu_m": [1500, 1500, {}], {}}}])",
                                        s.z_lo, s.z_hi, s.medium);
     return fmt::format(R"({{
@@ -59,11 +64,11 @@ std::string slab_json(const SlabScene& s) {
   "platform": {{"static": {{"position_enu_m": [0, 0, {}], "roll_deg": {}, "pitch_deg": 0, "heading_deg": 0}}}},
   "tasks": [{{"start_s": 0.0, "pulses": {}}}],
   "simulation": {{"photons_per_pulse": {}, "seed": 5, "estimator": "{}", "max_bounces": {}, "samples_per_pixel_side": {},
-                  "gather": {}}}
+                  "gather": {}, "volume_gather": {}}}
 }})",
                        s.ground_reflectance, media, s.divergence_mrad, s.ifov_urad, std::floor(2 * r0 / c * 1e9),
                        std::ceil(2 * r1 / c * 1e9), s.height_m, s.roll_deg, s.pulses, s.photons, s.estimator, s.max_bounces,
-                       s.samples_side, s.gather);
+                       s.samples_side, s.gather, s.volume_gather);
 }
 
 // Per pulse: counts in the slab's window and in the ground's (range windows along the line of
@@ -146,6 +151,24 @@ std::string leaves(const std::string& law, double lad = 0.2) {
                        lad, law);
 }
 
+// A spherical canopy of LAD 0.2 as a voxel grid whose cells alternate between 0.2 and the next
+// float32 above it (a 3-D checkerboard): the physics of the homogeneous slab to 1e-7, but every
+// cell its own run, so the estimators step across voxel boundaries everywhere.
+std::string striped_voxel_canopy() {
+    const std::filesystem::path p = std::filesystem::temp_directory_path() / fmt::format("pg_media_striped_{}.h5", ::getpid());
+    std::vector<float> v;
+    for (int k = 0; k < 10; ++k)
+        for (int j = 0; j < 5; ++j)
+            for (int i = 0; i < 5; ++i) v.push_back((i + j + k) % 2 ? std::nextafter(0.2f, 1.0f) : 0.2f);
+    h5::File f = h5::File::create(p);
+    f.write<float>("leaf_area_density", std::span<const float>(v), {10, 5, 5});
+    f.close();
+    return fmt::format(R"([{{"type": "voxels", "leaf_area_density_m2_m3": "{}", "voxel_m": 1, "cell_m": 462,
+                             "min_enu_m": [-1155, -1155, 10], "leaf_angle_distribution": "spherical",
+                             "leaf_reflectance": 0.45, "leaf_transmittance": 0.4}}])",
+                       p.string());
+}
+
 // The canopy's single-scattering return against the ground's, at nadir, per leaf angle law:
 // the ratio of the closed forms. ξ, the pixel quadrature and N₀ cancel; what is left is the
 // slab's 1/R² integral and the leaves' G and backscatter. The spherical law's Γ is in closed
@@ -208,14 +231,18 @@ class SlabPhotonMap : public ::testing::TestWithParam<PhotonMapCase> {};
 TEST_P(SlabPhotonMap, UncollidedGroundAndSingleScatteringMatchTheClosedForms) {
     const PhotonMapCase pc = GetParam();
     SlabScene s;
-    s.medium = pc.medium;
+    if (pc.medium == "voxels")
+        s.media = striped_voxel_canopy();
+    else
+        s.medium = pc.medium;
     s.estimator = "photon_map";
     s.photons = 100000;
     s.samples_side = 24;
     s.gather = R"({"radius_m": 0.05})";
+    s.volume_gather = R"({"radius_m": 0.05})";
     s.pulses = 8;
     const Windows with = run(s);
-    s.medium.clear();
+    s.medium.clear(), s.media.clear();
     const Windows without = run(s);
     const double depth = s.z_hi - s.z_lo;
     const double t2 = std::exp(-2 * pc.kappa * depth);
@@ -240,7 +267,8 @@ INSTANTIATE_TEST_SUITE_P(
         PhotonMapCase{"thin isotropic fog", R"("scattering_per_m": 0.004, "absorption_per_m": 0.001)", 0.005, 0.004 / (4 * kPi)},
         PhotonMapCase{"thick HG fog", R"("scattering_per_m": 0.06, "absorption_per_m": 0.01, "phase": {"type": "henyey_greenstein", "g": 0.7})",
                       0.07, 0.06 * (1 - 0.49) / (4 * kPi * std::pow(1.7, 3))},
-        PhotonMapCase{"spherical canopy", leaves("spherical"), 0.1, 0.2 * 0.45 / (3 * kPi)}),
+        PhotonMapCase{"spherical canopy", leaves("spherical"), 0.1, 0.2 * 0.45 / (3 * kPi)},
+        PhotonMapCase{"spherical canopy in voxels", "voxels", 0.1, 0.2 * 0.45 / (3 * kPi)}),
     [](const auto& info) {
         std::string n = info.param.name;
         for (char& ch : n)
@@ -269,6 +297,112 @@ TEST(Fog, DirectSingleScatteringIsTheClosedForm) {
         std::printf("direct fog slab/ground %+.2e (SE %.1e)\n", m.mean / (slab / ground) - 1, m.se / m.mean);
         EXPECT_NEAR(m.mean, slab / ground, 5 * m.se + 1e-6 * slab / ground) << medium << ": relative error " << m.mean / (slab / ground) - 1;
     }
+}
+
+// A voxel canopy of ten 1 m layers of different leaf area density (one empty) over 5 × 5 columns
+// of 462 m, so that the 55° line of sight crosses a column boundary inside the canopy. Along the
+// line of sight the one-way depth τ(R) is piecewise linear, and single scattering gives
+//   canopy/ground = Σ_k σ_b,k ∫_layer k e^{−2τ(R)}/R² dR  /  (ρ_g/π · e^{−2τ_total} / H²)
+// at nadir, σ_b,k = u_k·ρ_L/(3π) for spherical leaves; and the gap probability is
+// e^{−G(θ)·Σ u_k·Δz / cos θ}. The same tolerances as the box slab's.
+const std::vector<double>& layer_lad() {
+    static const std::vector<double> u = {0.1, 0.4, 0.0, 0.25, 0.6, 0.05, 0.3, 0.0, 0.2, 0.5};  // bottom up
+    return u;
+}
+
+std::string voxel_canopy(const std::string& law) {
+    const std::filesystem::path p = std::filesystem::temp_directory_path() / fmt::format("pg_media_test_{}.h5", ::getpid());
+    std::vector<float> v;
+    for (double u : layer_lad()) v.insert(v.end(), 25, float(u));
+    {
+        h5::File f = h5::File::create(p);
+        f.write<float>("leaf_area_density", std::span<const float>(v), {10, 5, 5});
+        f.close();
+    }
+    return fmt::format(R"([{{"type": "voxels", "leaf_area_density_m2_m3": "{}", "voxel_m": 1, "cell_m": 462,
+                             "min_enu_m": [-1155, -1155, 10], "leaf_angle_distribution": "{}",
+                             "leaf_reflectance": 0.45, "leaf_transmittance": 0.4}}])",
+                       p.string(), law);
+}
+
+TEST(VoxelCanopy, LayeredGridGivesTheClosedFormsOfItsLayers) {
+    SlabScene s;
+    s.media = voxel_canopy("spherical");
+    const Windows w = run(s);
+    const std::vector<double>& u = layer_lad();
+    const double rt = s.height_m - s.z_hi;
+    auto tau = [&](double R) {  // one-way depth from the canopy top down to range R (nadir)
+        double t = 0.0;
+        for (int k = 9; k >= 0; --k) {
+            const double top = rt + (9 - k), depth = std::clamp(R - top, 0.0, 1.0);
+            t += 0.5 * u[k] * depth;
+        }
+        return t;
+    };
+    double canopy = 0.0;
+    for (int k = 0; k < 10; ++k) {
+        const double top = rt + (9 - k);
+        canopy += u[k] * 0.45 / (3 * kPi) * integrate([&](double R) { return std::exp(-2 * tau(R)) / (R * R); }, top, top + 1.0, 2000);
+    }
+    const double ground = 0.3 / kPi * std::exp(-2 * tau(rt + 10.0)) / (s.height_m * s.height_m);
+    const MeanSe m = mean_se(ratio(w.slab, w.ground));
+    std::printf("voxel canopy/ground %.6f vs %.6f: %+.2e (SE %.1e)\n", m.mean, canopy / ground, m.mean / (canopy / ground) - 1,
+                m.se / m.mean);
+    EXPECT_NEAR(m.mean, canopy / ground, 5 * m.se + 1e-6 * canopy / ground) << "relative error " << m.mean / (canopy / ground) - 1;
+
+    double lai = 0.0;
+    for (double x : u) lai += x;
+    for (const Law& law : {laws()[0], laws()[3]})
+        for (double theta_deg : {0.0, 30.0, 55.0}) {
+            SlabScene g;
+            g.roll_deg = theta_deg;
+            g.media = voxel_canopy(law.name);
+            const Windows with = run(g);
+            g.media.clear();
+            const Windows without = run(g);
+            const double theta = theta_deg * kDegToRad;
+            const double p = std::exp(-projection(law, theta) * lai / std::cos(theta));
+            const MeanSe r = mean_se(ratio(with.ground, without.ground));
+            std::printf("voxel gap %-11s %4.0f deg: P^2 %.6f vs %.6f: %+.2e\n", law.name.c_str(), theta_deg, r.mean, p * p,
+                        r.mean / (p * p) - 1);
+            EXPECT_NEAR(r.mean, p * p, 5 * r.se + 5e-5 * p * p) << law.name << " at " << theta_deg << " deg";
+        }
+}
+
+// Matter in voxels: a smoke column whose density doubles layer by layer (1, 2, 4, 8 over four
+// 2.5 m layers) times σ_s 0.004, σ_a 0.001 (isotropic). The direct estimator's return against
+// the layered closed form, as for the homogeneous fog slab.
+TEST(VoxelFog, DirectSingleScatteringThroughDensityLayersIsTheClosedForm) {
+    const std::filesystem::path p = std::filesystem::temp_directory_path() / fmt::format("pg_media_smoke_{}.h5", ::getpid());
+    const std::vector<double> rho = {1, 2, 4, 8};  // bottom up
+    {
+        std::vector<float> v;
+        for (double x : rho) v.push_back(float(x));
+        h5::File f = h5::File::create(p);
+        f.write<float>("density", std::span<const float>(v), {4, 1, 1});
+        f.close();
+    }
+    SlabScene s;
+    s.samples_side = 8;
+    s.media = fmt::format(R"([{{"type": "voxels", "density": "{}", "voxel_m": 2.5, "cell_m": 3000, "min_enu_m": [-1500, -1500, 10],
+                               "scattering_per_m": 0.004, "absorption_per_m": 0.001}}])",
+                          p.string());
+    const Windows w = run(s);
+    const double rt = s.height_m - s.z_hi;
+    auto tau = [&](double R) {
+        double t = 0.0;
+        for (int k = 3; k >= 0; --k) t += 0.005 * rho[k] * std::clamp(R - (rt + 2.5 * (3 - k)), 0.0, 2.5);
+        return t;
+    };
+    double slab = 0.0;
+    for (int k = 0; k < 4; ++k) {
+        const double top = rt + 2.5 * (3 - k);
+        slab += rho[k] * 0.004 / (4 * kPi) * integrate([&](double R) { return std::exp(-2 * tau(R)) / (R * R); }, top, top + 2.5, 4000);
+    }
+    const double ground = 0.3 / kPi * std::exp(-2 * tau(rt + 10.0)) / (s.height_m * s.height_m);
+    const MeanSe m = mean_se(ratio(w.slab, w.ground));
+    std::printf("voxel smoke slab/ground %+.2e (SE %.1e)\n", m.mean / (slab / ground) - 1, m.se / m.mean);
+    EXPECT_NEAR(m.mean, slab / ground, 5 * m.se + 1e-6 * slab / ground) << "relative error " << m.mean / (slab / ground) - 1;
 }
 
 }  // namespace

@@ -267,7 +267,7 @@ TEST(MediaConfig, OverlapsBothFormsAndOtherShapesAreRefused) {
     auto read = [](const std::string& media) {
         ConfigDocument doc = ConfigDocument::from_text(R"({"media": )" + media + "}", "scene.json", ".");
         ConfigReader r = doc.root();
-        const Media m = read_media(r);
+        const Media m = read_media(r, LocalFrame(Geodetic{0.7, -1.3, 0.0}));
         doc.finish();
         return m.size();
     };
@@ -281,7 +281,8 @@ TEST(MediaConfig, OverlapsBothFormsAndOtherShapesAreRefused) {
             read(R"([{"type": "box", "min_enu_m": [0, 0, 0], "max_enu_m": [1, 1, 1], "scattering_per_m": 0.1, "leaf_area_density_m2_m3": 1}])");
         }),
         {"leaf_area_density_m2_m3", "not both"});
-    test::expect_names_all(test::config_error_of([&] { read(R"([{"type": "voxels"}])"); }), {"media[0].type", "not implemented"});
+    test::expect_names_all(test::config_error_of([&] { read(R"([{"type": "obj"}])"); }), {"media[0].type", "not implemented"});
+    test::expect_names_all(test::config_error_of([&] { read(R"([{"type": "voxels"}])"); }), {"media[0].density", "takes a file"});
     test::expect_names_all(
         test::config_error_of([&] {
             read(R"([{"type": "box", "min_enu_m": [0, 0, 5], "max_enu_m": [1, 1, 1], "scattering_per_m": 0.1}])");

@@ -1,0 +1,159 @@
+#include "sim/scene/voxel_grid.h"
+
+#include <fmt/format.h>
+
+#include <glm/geometric.hpp>
+#include <glm/matrix.hpp>
+
+#include "sim/core/check.h"
+#include "sim/core/error.h"
+#include "sim/core/h5.h"
+#include "sim/core/units.h"
+#include "sim/scene/gdal_support.h"
+
+namespace photongate::sim {
+
+VoxelGrid::VoxelGrid(int nx, int ny, int nz, const glm::dvec3& origin_enu, const glm::dmat3& enu_from_grid,
+                     std::vector<float> values)
+    : n_{nx, ny, nz}, origin_(origin_enu), enu_from_grid_(enu_from_grid), values_(std::move(values)) {
+    PG_CHECK(nx > 0 && ny > 0 && nz > 0 && values_.size() == size_t(nx) * size_t(ny) * size_t(nz));
+    cell_volume_ = std::abs(glm::determinant(enu_from_grid_));
+    PG_CHECK(cell_volume_ > 0.0);
+    grid_from_enu_ = glm::inverse(enu_from_grid_);
+    lo_ = glm::dvec3(std::numeric_limits<double>::infinity()), hi_ = -lo_;
+    for (int c = 0; c < 8; ++c) {
+        const glm::dvec3 g((c & 1) ? nx : 0, (c & 2) ? ny : 0, (c & 4) ? nz : 0);
+        const glm::dvec3 p = origin_ + enu_from_grid_ * g;
+        lo_ = glm::min(lo_, p), hi_ = glm::max(hi_, p);
+    }
+    double sum = 0.0;
+    for (const float v : values_) {
+        PG_CHECK(v >= 0.0f && std::isfinite(v));
+        sum += v;
+        max_ = std::max(max_, double(v));
+        nonzero_ += v > 0.0f;
+    }
+    integral_ = sum * cell_volume_;
+}
+
+double VoxelGrid::at(const glm::dvec3& p_enu) const {
+    const glm::dvec3 g = grid_from_enu_ * (p_enu - origin_);
+    int c[3];
+    for (int a = 0; a < 3; ++a) {
+        if (!(g[a] >= 0.0 && g[a] < n_[a])) return 0.0;
+        c[a] = std::min(int(g[a]), n_[a] - 1);
+    }
+    return value(c[0], c[1], c[2]);
+}
+
+namespace {
+
+constexpr uint64_t kMaxCells = uint64_t{1} << 30;  // 4 GiB of float32
+
+// One checked value: nodata → 0; negative, infinite or above the limit → an error.
+float checked(double v, bool nodata, const VoxelSource& src, const std::string& where) {
+    if (nodata) return 0.0f;
+    if (!(v >= 0.0) || v > src.max_value)
+        throw InputError(src.path.string(), fmt::format("{}: {} = {} is outside [0, {}]", where, src.what, v, src.max_value));
+    return float(v);
+}
+
+VoxelGrid load_hdf5(const VoxelSource& src) {
+    const std::string file = src.path.string();
+    const h5::File f = h5::File::open(src.path);
+    if (!f.exists(src.dataset))
+        throw InputError(file, fmt::format("no dataset '{}' (expected a 3D float dataset [layer][north][east])", src.dataset));
+    const std::vector<uint64_t> dims = f.dims(src.dataset);
+    if (dims.size() != 3 || dims[0] == 0 || dims[1] == 0 || dims[2] == 0)
+        throw InputError(file, fmt::format("dataset '{}' has {} dimensions; expected 3 ([layer][north][east]), none empty",
+                                           src.dataset, dims.size()));
+    if (dims[0] * dims[1] * dims[2] > kMaxCells || dims[0] > INT32_MAX || dims[1] > INT32_MAX || dims[2] > INT32_MAX)
+        throw InputError(file, fmt::format("dataset '{}' of {} x {} x {} cells is too large (limit {} cells)", src.dataset,
+                                           dims[0], dims[1], dims[2], kMaxCells));
+    std::vector<float> v = f.read<float>(src.dataset);
+    const int nz = int(dims[0]), ny = int(dims[1]), nx = int(dims[2]);
+    for (size_t c = 0; c < v.size(); ++c)
+        v[c] = checked(v[c], std::isnan(v[c]), src,
+                       fmt::format("{}[{}][{}][{}]", src.dataset, c / (size_t(nx) * ny), (c / nx) % ny, c % nx));
+    const double h = src.cell_m, s = src.voxel_m;
+    return VoxelGrid(nx, ny, nz, src.min_enu, glm::dmat3(h, 0, 0, 0, h, 0, 0, 0, s), std::move(v));
+}
+
+VoxelGrid load_raster(const VoxelSource& src, const LocalFrame& frame) {
+    const std::string file = src.path.string();
+    gdal::init();
+    gdal::ErrorScope error_scope;
+    const gdal::DatasetPtr ds = gdal::open_raster(file);
+    const int nx = ds->GetRasterXSize(), ny = ds->GetRasterYSize(), nz = ds->GetRasterCount();
+    if (nz < 1) throw InputError(file, "raster has no bands (one band per layer expected)");
+    if (uint64_t(nx) * uint64_t(ny) * uint64_t(nz) > kMaxCells)
+        throw InputError(file, fmt::format("{} x {} x {} cells is too large (limit {} cells)", nx, ny, nz, kMaxCells));
+    double gt[6];
+    if (ds->GetGeoTransform(gt) != CE_None) throw InputError(file, "raster has no geotransform");
+    const OGRSpatialReference* file_srs = ds->GetSpatialRef();
+    if (!file_srs || file_srs->IsEmpty())
+        throw InputError(file, fmt::format("raster has no CRS; assign one with e.g. gdal_edit.py -a_srs EPSG:32617 {}",
+                                           src.path.filename().string()));
+    OGRSpatialReference raster_srs(*file_srs);
+    if (raster_srs.IsCompound() && raster_srs.StripVertical() != OGRERR_NONE)
+        throw ExternalError("gdal", "OGRSpatialReference::StripVertical", fmt::format("{}: {}", file, gdal::message()));
+    raster_srs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+    const gdal::TransformPtr to_geo =
+        gdal::make_transform(raster_srs, gdal::wgs84_geographic(), file, "from the raster CRS to WGS84 geographic");
+    // Grid coordinates (column, row, layer) → ENU through the CRS, point by point.
+    auto enu_of = [&](const glm::dvec3& g) {
+        double x = gt[0] + g.x * gt[1] + g.y * gt[2], y = gt[3] + g.x * gt[4] + g.y * gt[5];
+        double z = src.bottom_m + g.z * src.voxel_m;
+        if (!to_geo->Transform(1, &x, &y, &z) || !std::isfinite(x) || !std::isfinite(y))
+            throw InputError(file, fmt::format("grid point (column {}, row {}) cannot be transformed to WGS84: {}", g.x,
+                                               g.y, gdal::message()));
+        return frame.enu_from_geodetic({y * kDegToRad, x * kDegToRad, z});
+    };
+    // The secant across the grid through its centre, then the fit checked on its outline.
+    const glm::dvec3 n(nx, ny, nz), c = 0.5 * n;
+    glm::dmat3 m;
+    for (int a = 0; a < 3; ++a) {
+        glm::dvec3 g0 = c, g1 = c;
+        g0[a] = 0.0, g1[a] = n[a];
+        m[a] = (enu_of(g1) - enu_of(g0)) / n[a];
+    }
+    const glm::dvec3 origin = enu_of(c) - m * c;
+    const double cell = std::min({glm::length(m[0]), glm::length(m[1]), glm::length(m[2])});
+    double worst = 0.0;
+    for (int k = 0; k <= 2; ++k)
+        for (int j = 0; j <= 4; ++j)
+            for (int i = 0; i <= 4; ++i) {
+                const glm::dvec3 g(0.25 * i * nx, 0.25 * j * ny, 0.5 * k * nz);
+                worst = std::max(worst, glm::length(enu_of(g) - (origin + m * g)));
+            }
+    if (worst > 0.1 * cell)
+        throw InputError(file, fmt::format("the grid ({} x {} cells of {:.3g} m) is too large to be one affine grid in the "
+                                           "scene's ENU frame: {:.3g} m off at its outline, more than a tenth of a voxel; "
+                                           "split it into smaller tiles",
+                                           nx, ny, cell, worst));
+    std::vector<float> v(size_t(nx) * ny * nz);
+    std::vector<double> row(size_t(nx) * ny);
+    for (int k = 0; k < nz; ++k) {
+        GDALRasterBand* band = ds->GetRasterBand(k + 1);
+        if (!band) throw ExternalError("gdal", fmt::format("GDALDataset::GetRasterBand({})", k + 1), file);
+        const gdal::NodataTest nodata(*band);
+        CPLErrorReset();
+        if (band->RasterIO(GF_Read, 0, 0, nx, ny, row.data(), nx, ny, GDT_Float64, 0, 0, nullptr) != CE_None)
+            throw InputError(file, fmt::format("band {}: GDALRasterBand::RasterIO failed: {}", k + 1, gdal::message()));
+        for (size_t q = 0; q < row.size(); ++q)
+            v[size_t(k) * row.size() + q] =
+                checked(row[q], std::isnan(row[q]) || (std::isfinite(row[q]) && nodata(row[q])), src,
+                        fmt::format("band {}, row {}, column {}", k + 1, q / nx, q % nx));
+    }
+    return VoxelGrid(nx, ny, nz, origin, m, std::move(v));
+}
+
+}  // namespace
+
+VoxelGrid load_voxel_grid(const VoxelSource& src, const LocalFrame& frame) {
+    const std::string ext = src.path.extension().string();
+    if (ext == ".h5" || ext == ".hdf5") return load_hdf5(src);
+    return load_raster(src, frame);
+}
+
+}  // namespace photongate::sim
