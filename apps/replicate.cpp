@@ -39,11 +39,210 @@ constexpr const char* kDefaultDetector = R"({
   "mode": "linear", "quantum_efficiency": 0.38, "dark_count_rate_hz": 1e6, "gain": 100,
   "excess_noise_k": 0.02, "impulse_response_fwhm_ns": 2.0, "thermal_noise_electrons": 600,
   "sample_period_ns": 1.0, "adc_bits": 12, "threshold_sigma": 5,
-  "discriminator": "constant_fraction", "cfd_fraction": 0.5, "max_returns": 4, "seed": 1
+  "discriminator": "constant_fraction", "cfd_fraction": 0.5, "max_returns": 4,
+  "min_return_separation_ns": 20, "seed": 1
 })";
 
 bool is_noise(const products::LasPoint& p) {
     return p.classification == 7 || p.classification == 18;
+}
+
+constexpr double kLeafReflectance = 0.45, kLeafTransmittance = 0.40;  // broadleaf at 1064 nm
+
+// The scene's canopy from the real cloud, the way voxel-based leaf area density estimation does
+// it (MacArthur & Horn 1969 per column; Béland et al. 2014 for voxels): columns wide enough to
+// hold ~30 returns at the tile's point density (at least 2 DSM cells), profiles in 1 m layers of
+// height above each cell's ground; voxels on the DSM's grid in 1 m layers of absolute height,
+// leaves only in tall cells (DSM > 2 m above the DTM), from 1 m above their ground up to their DSM. In a column,
+// each return in a tall cell weighs 1/(its pulse's number of returns) (the pulse's energy shared
+// among them); returns less than 1 m above the DTM are the ground's. From the top down, the
+// energy entering layer k over the A_k tall cells that reach it is E_in·A_k/A_tall, the share of
+// it that passes is P_k = (E_in·A_k/A_tall − E_k + ½)/(E_in·A_k/A_tall + ½) (half a return's
+// energy added below: one return in the last layer a column's returns reach does not make it
+// opaque), and LAD_k = −ln P_k · cos θ̄ / (G·Δz) on those cells, G = ½ (spherical leaves), θ̄ the
+// mean scan angle, P_k at least 0.05. A column that
+// stops nearly all its energy (ground share < 5 %) on a flat top (its tall cells' DSM within
+// 0.25 m rms of a plane: a roof, not a crown) is solid: the DSM on its tall cells, a height field.
+struct VoxelCanopy {
+    products::Raster grid;   // the columns' grid in the working CRS (values unused)
+    int layers = 0;
+    double layer_m = 1.0, bottom_m = 0.0, column_m = 0.0, mean_cos_scan = 1.0;
+    std::vector<float> lad;  // [layer][row][col], layer 0 at bottom_m
+    products::Raster solid;  // the DSM over the solid columns' cells, NaN elsewhere
+    uint64_t tall_columns = 0, voxel_columns = 0, solid_columns = 0, solid_cells = 0, nonzero_voxels = 0;
+    double leaf_area_m2 = 0.0;
+
+    double grid_cell_m2() const { return std::abs(grid.geotransform[1] * grid.geotransform[5]); }
+    json report() const {
+        return {{"column_m", column_m},
+                {"layer_m", layer_m},
+                {"layers", layers},
+                {"bottom_m", bottom_m},
+                {"tall_cells", tall_columns},
+                {"voxel_columns", voxel_columns},
+                {"nonzero_voxels", nonzero_voxels},
+                {"solid_columns", solid_columns},
+                {"leaf_area_m2", leaf_area_m2},
+                {"mean_lai_over_tall_cells", tall_columns ? json(leaf_area_m2 / (grid_cell_m2() * double(tall_columns))) : json()},
+                {"mean_cos_scan_angle", mean_cos_scan},
+                {"leaves", {{"angle_distribution", "spherical"}, {"reflectance", kLeafReflectance}, {"transmittance", kLeafTransmittance}}},
+                {"basis",
+                 "cells > 2 m tall (DSM over DTM), statistics per column: leaf area density per 1 m layer from the "
+                 "returns' energy (1/number of returns each) passing each layer, P = (E_in - E_k + 1/2) / (E_in + 1/2), "
+                 "LAD = -ln(P) cos(scan) / (G dz), G = 0.5, on the tall cells up to their DSM; "
+                 "columns with < 5 % ground energy and a flat top (DSM within 0.25 m rms of a plane) are solid (the DSM as a height field)"}};
+    }
+};
+
+VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, const products::Raster& dsm,
+                               const products::Raster& dtm) {
+    constexpr double kReturnsPerColumn = 30, kTall_m = 2.0, kAboveGround_m = 1.0, kMinPass = 0.05, kG = 0.5;
+    constexpr double kRoofRms_m = 0.25;
+    VoxelCanopy vc;
+    const auto& gt = dsm.geotransform;
+    const double res = std::abs(gt[1]);
+    const int w = dsm.width, h = dsm.height;
+    uint64_t valid = 0;
+    for (double v : dsm.values) valid += std::isfinite(v);
+    uint64_t n_points = 0;
+    double cos_sum = 0.0;
+    for (const auto& p : points)
+        if (!is_noise(p)) ++n_points, cos_sum += std::cos(p.scan_angle_rad);
+    vc.mean_cos_scan = n_points ? std::clamp(cos_sum / double(n_points), 0.2, 1.0) : 1.0;
+    const double density = double(n_points) / std::max(1.0, double(valid) * res * res);
+    const int f = std::max(2, int(std::ceil(std::sqrt(kReturnsPerColumn / std::max(density, 1e-6)) / res)));
+    vc.column_m = f * res;
+    // Voxels on the DSM's grid; the statistics per column of f × f cells.
+    vc.grid.width = w, vc.grid.height = h, vc.grid.crs = dsm.crs, vc.grid.geotransform = gt;
+    vc.solid = dsm;
+    std::fill(vc.solid.values.begin(), vc.solid.values.end(), std::nan(""));
+    const int cx = (w + f - 1) / f, cy = (h + f - 1) / f;
+    const size_t n_col = size_t(cx) * cy, n_cell = size_t(w) * h;
+    auto column_of = [&](size_t cell) { return size_t(int(cell / w) / f) * cx + int(cell % w) / f; };
+    std::vector<char> tall(n_cell, 0);
+    double z_lo = 1e300, z_hi = -1e300;
+    for (size_t k = 0; k < n_cell; ++k)
+        if (std::isfinite(dsm.values[k]) && std::isfinite(dtm.values[k]) && dsm.values[k] - dtm.values[k] > kTall_m) {
+            tall[k] = 1, ++vc.tall_columns;
+            z_lo = std::min(z_lo, dtm.values[k] + kAboveGround_m), z_hi = std::max(z_hi, dsm.values[k]);
+        }
+    if (!vc.tall_columns) return vc;
+    vc.bottom_m = std::floor(z_lo);
+    vc.layers = std::clamp(int(std::ceil(z_hi + 1.0 - vc.bottom_m)), 1, 300);
+    // The columns' profiles are in height above each cell's ground (on a slope a column's cells
+    // stand at different heights), layer j covering [j, j + 1)·Δz above the DTM.
+    double hag_max = 0.0;
+    for (size_t k = 0; k < n_cell; ++k)
+        if (tall[k]) hag_max = std::max(hag_max, dsm.values[k] - dtm.values[k]);
+    const int nz = std::clamp(int(std::ceil(hag_max + 1.0)), 1, 300);
+    auto layer_of = [&](double above_ground) { return std::clamp(int(std::floor(above_ground / vc.layer_m)), 0, nz - 1); };
+    // Per column and layer: returns' energy in tall cells, and how many tall cells reach the layer.
+    std::vector<double> energy(size_t(nz) * n_col, 0.0), ground_energy(n_col, 0.0);
+    std::vector<uint32_t> reach(size_t(nz) * n_col, 0), tall_cells(n_col, 0), returns(n_col, 0);
+    for (size_t k = 0; k < n_cell; ++k) {
+        if (!tall[k]) continue;
+        const size_t col = column_of(k);
+        ++tall_cells[col];
+        for (int z = 0; z <= layer_of(dsm.values[k] - dtm.values[k] + 0.5); ++z) ++reach[size_t(z) * n_col + col];
+    }
+    for (const auto& p : points) {
+        if (is_noise(p)) continue;
+        const int c = int(std::floor((p.x - gt[0]) / gt[1])), r = int(std::floor((p.y - gt[3]) / gt[5]));
+        if (c < 0 || r < 0 || c >= w || r >= h) continue;
+        const size_t cell = size_t(r) * w + c;
+        if (!tall[cell]) continue;
+        const size_t col = column_of(cell);
+        const int n_ret = std::max({1, int(p.number_of_returns), int(p.return_number)});
+        ++returns[col];
+        if (p.z - dtm.values[cell] < kAboveGround_m)
+            ground_energy[col] += 1.0 / n_ret;
+        else
+            energy[size_t(layer_of(p.z - dtm.values[cell])) * n_col + col] += 1.0 / n_ret;
+    }
+    // How flat each column's tall cells are: the rms residual of their DSM about a least-squares
+    // plane (a roof: centimetres; a crown's top: a metre and more).
+    std::vector<double> plane_rms(n_col, 1e300);
+    {
+        std::vector<std::array<double, 10>> m(n_col, std::array<double, 10>{});  // Σ1 x y z xx xy yy xz yz zz
+        for (size_t k = 0; k < n_cell; ++k) {
+            if (!tall[k]) continue;
+            const double x = double(k % w), y = double(k / w), z = dsm.values[k];
+            auto& a = m[column_of(k)];
+            a[0] += 1, a[1] += x, a[2] += y, a[3] += z, a[4] += x * x, a[5] += x * y, a[6] += y * y, a[7] += x * z,
+                a[8] += y * z, a[9] += z * z;
+        }
+        for (size_t col = 0; col < n_col; ++col) {
+            const auto& a = m[col];
+            if (a[0] < 4) continue;
+            const glm::dmat3 n(a[0], a[1], a[2], a[1], a[4], a[5], a[2], a[5], a[6]);
+            if (std::abs(glm::determinant(n)) < 1e-9) continue;
+            const glm::dvec3 c = glm::inverse(n) * glm::dvec3(a[3], a[7], a[8]);  // z = c0 + c1 x + c2 y
+            const double sse = a[9] - glm::dot(c, glm::dvec3(a[3], a[7], a[8]));
+            plane_rms[col] = std::sqrt(std::max(0.0, sse) / a[0]);
+        }
+    }
+    // Columns: solid, or a leaf area density profile from the top down, each layer's on the tall
+    // cells that reach it (the energy entering them is their share of the column's).
+    std::vector<char> solid_col(n_col, 0);
+    std::vector<float> col_lad(size_t(nz) * n_col, 0.0f);
+    for (size_t col = 0; col < n_col; ++col) {
+        if (!tall_cells[col] || returns[col] < 3) continue;
+        double e_in = ground_energy[col];
+        for (int z = 0; z < nz; ++z) e_in += energy[size_t(z) * n_col + col];
+        if (ground_energy[col] < 0.05 * e_in && plane_rms[col] < kRoofRms_m) {
+            solid_col[col] = 1, ++vc.solid_columns;
+            continue;
+        }
+        bool any = false;
+        for (int z = nz - 1; z >= 0 && e_in > 0.0; --z) {
+            const double e = energy[size_t(z) * n_col + col];
+            const uint32_t a = reach[size_t(z) * n_col + col];
+            if (e <= 0.0 || a == 0) continue;
+            // Half a return's energy added below the layer (a continuity correction): the last
+            // layer a column's returns reach does not read as opaque from one return.
+            const double entering = e_in * double(a) / double(tall_cells[col]);
+            const double pass = std::max(kMinPass, (entering - e + 0.5) / (entering + 0.5));
+            col_lad[size_t(z) * n_col + col] = float(-std::log(pass) * vc.mean_cos_scan / (kG * vc.layer_m));
+            e_in -= e;
+            any = true;
+        }
+        vc.voxel_columns += any;
+    }
+    const int n_layers = vc.layers;
+    vc.lad.assign(size_t(n_layers) * n_cell, 0.0f);
+    for (size_t k = 0; k < n_cell; ++k) {
+        if (!tall[k]) continue;
+        const size_t col = column_of(k);
+        if (solid_col[col]) {
+            vc.solid.values[k] = dsm.values[k], ++vc.solid_cells;
+            continue;
+        }
+        // The grid's absolute layers: each takes the profile at its middle's height above this
+        // cell's ground, from 1 m above it up to the cell's DSM.
+        for (int z = 0; z < n_layers; ++z) {
+            const double mid = vc.bottom_m + (z + 0.5) * vc.layer_m;
+            const double above = mid - dtm.values[k];
+            if (above < kAboveGround_m || mid > dsm.values[k] + 0.5) continue;
+            const float u = col_lad[size_t(layer_of(above)) * n_col + col];
+            if (u <= 0.0f) continue;
+            vc.lad[size_t(z) * n_cell + k] = u;
+            vc.leaf_area_m2 += u * vc.layer_m * res * res;
+            ++vc.nonzero_voxels;
+        }
+    }
+    // The DEM geometry makes triangles from 2 x 2 blocks of cells with at least 3 valid: solid
+    // cells that form none give no surface.
+    bool any_block = false;
+    for (int r = 0; r + 1 < h && !any_block; ++r)
+        for (int c = 0; c + 1 < w && !any_block; ++c) {
+            const size_t k = size_t(r) * w + c;
+            any_block = int(std::isfinite(vc.solid.values[k])) + int(std::isfinite(vc.solid.values[k + 1])) +
+                            int(std::isfinite(vc.solid.values[k + w])) + int(std::isfinite(vc.solid.values[k + w + 1])) >=
+                        3;
+        }
+    if (!any_block) vc.solid_cells = 0;
+    if (!vc.nonzero_voxels) vc.voxel_columns = 0;
+    return vc;
 }
 
 struct Cloud {
@@ -267,7 +466,6 @@ std::string run_replicate(const ReplicateOptions& opt) {
         crs = products::crs_from_definition(opt.assume_crs, "--assume-crs", "value");
     }
     Cloud real;
-    double canopy_gap_fraction = 0.0;
     real.points = reader.read_all();
     if (real.points.size() < 100)
         throw InputError(name, fmt::format("{} points: too few to replicate", real.points.size()));
@@ -335,59 +533,14 @@ std::string run_replicate(const ReplicateOptions& opt) {
     d.max_fill_cells = 10;
     products::run_dem(d);
     const products::Raster dsm = products::read_raster((out / "real_dsm.tif").string());
-    // Canopy: DSM cells standing more than 2 m above the DTM, with gaps. The gap fraction is the
-    // share of ground points among the points over such cells; a cell is a gap with that
-    // probability (a fixed hash of the cell and the seed), so light reaches the terrain below.
+    // Canopy: a voxel grid of leaf area density where the cloud shows vegetation, and a height
+    // field where it shows solid objects (see VoxelCanopy).
     const products::Raster dtm_on_dsm =
         products::warp_to_grid(products::read_raster((out / "real_dtm.tif").string()), dsm);
-    products::Raster canopy = dsm;
-    uint64_t over_canopy = 0, ground_over_canopy = 0, canopy_cells = 0;
-    {
-        const auto& gt = dsm.geotransform;
-        auto tall = [&](size_t k) {
-            return std::isfinite(dsm.values[k]) && std::isfinite(dtm_on_dsm.values[k]) &&
-                   dsm.values[k] - dtm_on_dsm.values[k] > 2.0;
-        };
-        for (const auto& p : real.points) {
-            const int c = int(std::floor((p.x - gt[0]) / gt[1])),
-                      r = int(std::floor((p.y - gt[3]) / gt[5]));
-            if (c < 0 || r < 0 || c >= dsm.width || r >= dsm.height || is_noise(p)) continue;
-            if (tall(size_t(r) * dsm.width + c))
-                ++over_canopy, ground_over_canopy += p.classification == 2;
-        }
-        const double gap =
-            over_canopy ? std::clamp(double(ground_over_canopy) / double(over_canopy), 0.02, 0.9)
-                        : 0.0;
-        for (size_t k = 0; k < canopy.values.size(); ++k) {
-            uint64_t z =
-                (uint64_t(k) + 1) * 0x9E3779B97F4A7C15ull ^ (opt.seed * 0xBF58476D1CE4E5B9ull);
-            z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-            z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-            z ^= z >> 31;
-            const double u = double(z >> 11) * 0x1.0p-53;
-            if (!tall(k) || u < gap)
-                canopy.values[k] = std::nan("");
-            else
-                ++canopy_cells;
-        }
-        canopy_gap_fraction = gap;
-    }
-    // The DEM geometry makes triangles from 2 x 2 blocks of cells with at least 3 valid: scattered
-    // single tall cells give none, and then there is no canopy layer to simulate.
-    {
-        bool any_block = false;
-        for (int r = 0; r + 1 < canopy.height && !any_block; ++r)
-            for (int c = 0; c + 1 < canopy.width && !any_block; ++c) {
-                const size_t k = size_t(r) * canopy.width + c;
-                any_block = int(std::isfinite(canopy.values[k])) +
-                                int(std::isfinite(canopy.values[k + 1])) +
-                                int(std::isfinite(canopy.values[k + canopy.width])) +
-                                int(std::isfinite(canopy.values[k + canopy.width + 1])) >=
-                            3;
-            }
-        if (!any_block) canopy_cells = 0;
-    }
-    if (canopy_cells) products::write_geotiff_f32(canopy, (out / "real_canopy.tif").string());
+    const VoxelCanopy canopy = build_voxel_canopy(real.points, dsm, dtm_on_dsm);
+    if (canopy.voxel_columns)
+        products::write_geotiff_layers_f32(canopy.grid, canopy.layers, canopy.lad, (out / "real_canopy_lad.tif").string());
+    if (canopy.solid_cells) products::write_geotiff_f32(canopy.solid, (out / "real_canopy.tif").string());
 
     // 3-4. Scene origin and flight geometry, in the scene's ENU frame.
     double hsum = 0;
@@ -574,8 +727,17 @@ std::string run_replicate(const ReplicateOptions& opt) {
 
     json geometry =
         json::array({{{"type", "dem"}, {"path", "real_dtm.tif"}, {"material", "terrain"}}});
-    if (canopy_cells)
+    if (canopy.solid_cells)
         geometry.push_back({{"type", "dem"}, {"path", "real_canopy.tif"}, {"material", "canopy"}});
+    json media = json::array();
+    if (canopy.voxel_columns)
+        media.push_back({{"type", "voxels"},
+                         {"leaf_area_density_m2_m3", "real_canopy_lad.tif"},
+                         {"voxel_m", canopy.layer_m},
+                         {"bottom_m", canopy.bottom_m},
+                         {"leaf_angle_distribution", "spherical"},
+                         {"leaf_reflectance", kLeafReflectance},
+                         {"leaf_transmittance", kLeafTransmittance}});
     json flight_lines = json::array();
     for (const auto& l : sim_lines)
         flight_lines.push_back({{"start_enu_m", {l.start.x, l.start.y, l.altitude_m}},
@@ -594,7 +756,8 @@ std::string run_replicate(const ReplicateOptions& opt) {
               {"materials",
                {{"terrain", {{"brdf", "lambertian"}, {"reflectance", 0.3}}},
                 {"canopy", {{"brdf", "lambertian"}, {"reflectance", 0.4}}}}},
-              {"atmosphere", {{"extinction_per_m", 5e-5}}}}},
+              {"atmosphere", {{"extinction_per_m", 5e-5}}},
+              {"media", media}}},
             {"instrument",
              {{"source",
                {{"wavelength_nm", 1064},
@@ -772,9 +935,7 @@ std::string run_replicate(const ReplicateOptions& opt) {
                              {"simulated", group_stats(s, a, real_dtm)}});
     }
     // Multiple returns (return number >= 2) per m²: over the tall cells, where the scene has its
-    // height-field canopy, and elsewhere. The canopy's share of the difference is the part a
-    // height field cannot give: one surface per cell, so a pulse returns more than once only where
-    // its footprint straddles a gap or an edge, never from inside the foliage.
+    // voxel canopy (and solid height field), and elsewhere.
     double m_real[2] = {0, 0}, m_sim[2] = {0, 0};
     for (const auto* p : real_tile)
         if (p->return_number >= 2) m_real[cover_of(p) == Cover::kTall] += 1;
@@ -795,11 +956,9 @@ std::string run_replicate(const ReplicateOptions& opt) {
         {"share_of_difference_over_tall_cells",
          std::abs(d_total) > 0 ? json(d_tall / d_total) : json()},
         {"note",
-         "second and later returns per m2 of the tile; the scene's canopy is a height field with "
-         "gaps (no participating "
-         "media yet), so the difference over tall cells is what it cannot give (volume returns "
-         "from foliage), and the "
-         "rest comes from low objects, building edges and the real file's own return numbering"}};
+         "second and later returns per m2 of the tile; over tall cells the scene has a voxel canopy "
+         "of leaf area density estimated from the real returns (inferred_survey.canopy), elsewhere "
+         "the difference comes from low objects, building edges and the real file's own return numbering"}};
 
     // The simulated DTM against the real one where the real ground is open: no real DSM cell
     // within 2 m stands 0.5 m or more above the real DTM (so neither TIN interpolates under or
@@ -897,10 +1056,7 @@ std::string run_replicate(const ReplicateOptions& opt) {
         {"flight_lines", sim_lines.size()},
         {"geometry_basis", geometry_basis},
         {"lines", lines_j},
-        {"canopy_cells", canopy_cells},
-        {"canopy_gap_fraction", canopy_gap_fraction},
-        {"canopy_basis",
-         "DSM cells > 2 m above the DTM; gap fraction = ground share of the points over them"},
+        {"canopy", canopy.report()},
         {"heading_deg", heading / kDegToRad},
         {"speed_mps", speed},
         {"heading_basis", heading_basis},

@@ -6,9 +6,10 @@
 //     OUTDIR/real.las.
 //  2. Truth surfaces from it with the DEM stage's code: real_dtm.tif (ground, TIN) and
 //     real_dsm.tif (first returns, TIN, small gaps filled).
-//  3. A scene: the DTM as terrain, and a canopy layer (DSM cells more than 2 m above the DTM,
-//     with random gaps at the gap fraction the real points show: the share of ground points
-//     over such cells), origin at the tile centre.
+//  3. A scene: the DTM as terrain, and a voxel canopy of leaf area density estimated from the
+//     returns over cells whose DSM stands more than 2 m above the DTM (MacArthur–Horn per
+//     column, real_canopy_lad.tif), flat-topped opaque columns (roofs) as a DSM height field
+//     (real_canopy.tif); origin at the tile centre.
 //     Heights are taken as they are (orthometric heights stand in for ellipsoidal ones: truth
 //     and simulation share the convention).
 //  4. The flight geometry over the tile (the real DSM's valid cells): flight lines are the point

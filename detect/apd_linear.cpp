@@ -422,6 +422,13 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
         ++stats.by_label[int(d.label)];
         ++kept;
         prev_end = run_end;
+        // Re-armed min_return_separation after this return's time, and then only by a fresh
+        // crossing: a run still above θ at re-arming is part of this return.
+        if (cfg_.min_return_separation_s > 0.0) {
+            const double rearm = (time_s + cfg_.min_return_separation_s - in.gate_start_s) / period_s - 0.5;
+            j = std::max(j, int64_t(std::ceil(rearm)));
+            while (j < n && v(j) > theta_e) ++j;
+        }
     }
     for (size_t i = first_out; i < out.size(); ++i) out[i].return_count = uint8_t(kept);
     stats.returns += kept;

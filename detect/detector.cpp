@@ -51,6 +51,8 @@ DetectorConfig read_detector(ConfigReader r) {
     if (interpolation_given && c.discriminator != "peak")
         r.fail("peak_interpolation", "is used only with \"discriminator\": \"peak\"");
     c.max_returns = uint32_t(r.integer("max_returns", 4, Range::closed(1, 255), "returns per pixel per pulse"));
+    c.min_return_separation_s = r.seconds("min_return_separation_ns", 0.0, Range::closed(0, 1e6),
+                                          "dead zone after each return: no return starts sooner after it").value();
     c.waveform_output = r.boolean("waveform_output", false, "write every digitised waveform");
     parse_calibration_method(r.choice("calibration", "t0_walk", {"t0_walk", "t0", "none"},
                                       "range calibration: T0 reference and amplitude walk table, T0 only, or none (raw times)"),

@@ -45,6 +45,9 @@ struct LinearConfig {
     double cfd_fraction = 0.5;
     bool peak_gaussian = true;  // peak: three-point Gaussian (log-parabola) vertex, else parabola
     uint32_t max_returns = 4;
+    // A discrete-return receiver's dead zone: no new return starts sooner than this after the
+    // previous one's time (0: every run above the threshold is a return).
+    double min_return_separation_s = 0.0;
     bool waveform_output = false;
     CalibrationMethod calibration = CalibrationMethod::kT0Walk;  // range_calibration.h
     uint32_t calibration_shots = 16384;   // walk-table shots

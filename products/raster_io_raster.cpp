@@ -15,7 +15,9 @@
 #include <memory>
 #include <mutex>
 #include <numbers>
+#include <optional>
 
+#include "sim/core/check.h"
 #include "sim/core/error.h"
 
 namespace photongate::products {
@@ -211,30 +213,49 @@ Raster warp_to_grid(const Raster& src, const Raster& grid) {
     return out;
 }
 
-void write_geotiff_f32(const Raster& r, const std::string& path) {
+namespace {
+
+// A float32 GeoTIFF (DEFLATE) of `bands` bands of r's grid, geotransform and CRS, written to a
+// partial file and renamed into place; `v` holds the bands one after another.
+void write_geotiff_bands(const Raster& r, int bands, const std::vector<float>& v, std::optional<double> nodata,
+                         const std::string& path) {
     QuietGdal quiet;
     const std::string partial = path + ".partial";
-    std::vector<float> v(r.values.size());
-    for (size_t i = 0; i < v.size(); ++i)
-        v[i] = std::isfinite(r.values[i]) ? float(r.values[i]) : float(kGeoTiffNodata);
     char** opts = CSLSetNameValue(nullptr, "COMPRESS", "DEFLATE");
+    if (bands > 1) opts = CSLSetNameValue(opts, "INTERLEAVE", "BAND");
     {
-        DatasetPtr ds(
-            driver("GTiff")->Create(partial.c_str(), r.width, r.height, 1, GDT_Float32, opts));
+        DatasetPtr ds(driver("GTiff")->Create(partial.c_str(), r.width, r.height, bands, GDT_Float32, opts));
         CSLDestroy(opts);
         if (!ds) throw ExternalError("gdal", "GTiff Create " + partial, QuietGdal::last_message());
         std::array<double, 6> gt = r.geotransform;
         ds->SetGeoTransform(gt.data());
         if (!r.crs.empty()) ds->SetProjection(r.crs.wkt.c_str());
-        GDALRasterBand* band = ds->GetRasterBand(1);
-        band->SetNoDataValue(kGeoTiffNodata);
-        if (band->RasterIO(GF_Write, 0, 0, r.width, r.height, v.data(), r.width, r.height,
-                           GDT_Float32, 0, 0, nullptr) != CE_None)
-            throw ExternalError("gdal", "RasterIO " + partial, QuietGdal::last_message());
+        const size_t cells = size_t(r.width) * size_t(r.height);
+        for (int b = 0; b < bands; ++b) {
+            GDALRasterBand* band = ds->GetRasterBand(b + 1);
+            if (nodata) band->SetNoDataValue(*nodata);
+            if (band->RasterIO(GF_Write, 0, 0, r.width, r.height, const_cast<float*>(v.data() + size_t(b) * cells), r.width,
+                               r.height, GDT_Float32, 0, 0, nullptr) != CE_None)
+                throw ExternalError("gdal", "RasterIO " + partial, QuietGdal::last_message());
+        }
     }  // closed (flushed) here
     if (CPLGetLastErrorType() >= CE_Failure)
         throw ExternalError("gdal", "GTiff write " + partial, QuietGdal::last_message());
     rename_into_place(partial, path);
+}
+
+}  // namespace
+
+void write_geotiff_f32(const Raster& r, const std::string& path) {
+    std::vector<float> v(r.values.size());
+    for (size_t i = 0; i < v.size(); ++i)
+        v[i] = std::isfinite(r.values[i]) ? float(r.values[i]) : float(kGeoTiffNodata);
+    write_geotiff_bands(r, 1, v, kGeoTiffNodata, path);
+}
+
+void write_geotiff_layers_f32(const Raster& grid, int layers, const std::vector<float>& values, const std::string& path) {
+    PG_CHECK(layers > 0 && values.size() == size_t(layers) * size_t(grid.width) * size_t(grid.height));
+    write_geotiff_bands(grid, layers, values, std::nullopt, path);
 }
 
 void write_png(const RgbaImage& image, const std::string& path) {

@@ -455,6 +455,34 @@ TEST(LinearApd, SeparatedReturnsAreOrderedNumberedAndCapped) {
     }
 }
 
+// A discrete-return receiver's dead zone: returns 10 ns apart (pulses of 1 ns FWHM) are two with an
+// 8 ns separation and one with 12 ns (the second is inside the dead zone, and re-arming 2 ns
+// after its peak finds no fresh crossing); a third 20 ns after the first is back.
+TEST(LinearApd, MinReturnSeparationDropsReturnsInsideTheDeadZone) {
+    LinearConfig c = base_config();
+    Pixel px(120, 0.5 * kNs);
+    px.signal[40] = 500;   // 120.25 ns
+    px.signal[60] = 500;   // 130.25 ns
+    px.signal[80] = 500;   // 140.25 ns
+    c.min_return_separation_s = 8 * kNs;
+    const LinearApd short_zone(c);
+    c.min_return_separation_s = 12 * kNs;
+    const LinearApd long_zone(c);
+    for (uint32_t pulse = 0; pulse < 20; ++pulse) {
+        LinearStats stats;
+        std::vector<Detection> a, b;
+        short_zone.detect(px.input(pulse), a, stats, nullptr);
+        long_zone.detect(px.input(pulse), b, stats, nullptr);
+        ASSERT_EQ(a.size(), 3u) << "pulse " << pulse;
+        ASSERT_EQ(b.size(), 2u) << "pulse " << pulse;
+        EXPECT_NEAR(b[0].time_s, px.bin_centre_s(40), 0.5 * kNs);
+        EXPECT_NEAR(b[1].time_s, px.bin_centre_s(80), 0.5 * kNs);
+        EXPECT_EQ(b[1].return_number, 2);
+        EXPECT_EQ(b[1].return_count, 2);
+        EXPECT_NEAR(a[1].time_s, px.bin_centre_s(60), 0.5 * kNs);
+    }
+}
+
 // Runs `pulses` pulses of px and returns every detection.
 std::vector<Detection> run(const LinearApd& apd, const Pixel& px, int pulses, LinearStats& stats) {
     std::vector<Detection> out;
