@@ -13,10 +13,14 @@ sun, seen by a static scanning lidar (the haze example's instrument, examples/ha
   s = 2 + 0.12 (y - 12) m and the centre line rising 0.1 m per m, zero south of the source and
   below 1e-3.
 - Lone tree: a 6 m x 6 m x 6 m box of leaves (LAD 0.5, erectophile) standing 3 m above the
-  highest ground under it, east of the fog.
+  highest ground under it, at the scan's northern end.
+- A second tree: its crown a closed OBJ (crown.obj, an ellipsoid 8 m wide and 6 m deep as a
+  UV sphere of 12 x 24 facets) of leaves (LAD 0.4, spherical), taken at 0.5 m voxels, at the
+  scan's southern end.
 Heights come from examples/hills/hills_dem.tif (as scripts/make_forest_stand.py does). Run with
 Debian's /usr/bin/python3 (python3-gdal, python3-h5py, numpy)."""
 import json
+import math
 import os
 import sys
 
@@ -65,11 +69,38 @@ with h5py.File(plume_path, "w") as f:
 plume = {"type": "voxels", "density": "plume.h5", "voxel_m": cell, "cell_m": cell, "min_enu_m": [x0, y0, z0],
          "scattering_per_m": 0.02, "absorption_per_m": 0.01, "phase": {"type": "isotropic"}}
 
-_, tree_top_ground = dem_range(70, 76, -40, -34)
+_, tree_top_ground = dem_range(-3, 3, 94, 100)
 tree_base = round(tree_top_ground + 3.0, 2)
-tree = {"type": "box", "min_enu_m": [70, -40, tree_base], "max_enu_m": [76, -34, tree_base + 6.0],
+tree = {"type": "box", "min_enu_m": [-3, 94, tree_base], "max_enu_m": [3, 100, tree_base + 6.0],
         "leaf_area_density_m2_m3": 0.5, "leaf_angle_distribution": "erectophile",
         "leaf_reflectance": 0.45, "leaf_transmittance": 0.4}
+
+# The second tree's crown: a closed UV-sphere ellipsoid, written as an OBJ in ENU metres.
+crown_c = (0.0, -101.0)
+_, crown_ground = dem_range(crown_c[0] - 4, crown_c[0] + 4, crown_c[1] - 4, crown_c[1] + 4)
+crown_z = round(crown_ground + 2.5 + 3.0, 2)
+n_lat, n_lon = 12, 24
+lines = [f"v 0 0 3"]
+for i in range(1, n_lat):
+    for j in range(n_lon):
+        th, ph = math.pi * i / n_lat, 2 * math.pi * j / n_lon
+        lines.append(f"v {4 * math.sin(th) * math.cos(ph):.4f} {4 * math.sin(th) * math.sin(ph):.4f} {3 * math.cos(th):.4f}")
+lines.append("v 0 0 -3")
+ring = lambda i, j: 2 + (i - 1) * n_lon + (j % n_lon)
+for j in range(n_lon):
+    lines.append(f"f 1 {ring(1, j)} {ring(1, j + 1)}")
+for i in range(1, n_lat - 1):
+    for j in range(n_lon):
+        lines.append(f"f {ring(i, j)} {ring(i + 1, j)} {ring(i + 1, j + 1)} {ring(i, j + 1)}")
+south = 2 + (n_lat - 1) * n_lon
+for j in range(n_lon):
+    lines.append(f"f {south} {ring(n_lat - 1, j + 1)} {ring(n_lat - 1, j)}")
+crown_path = os.path.join(os.path.dirname(out), "crown.obj")
+with open(crown_path, "w") as f:
+    f.write("# A tree crown: an ellipsoid 8 m wide, 6 m deep (scripts/make_fog_bank.py)\n" + "\n".join(lines) + "\n")
+crown = {"type": "obj", "path": "crown.obj", "offset_enu_m": [crown_c[0], crown_c[1], crown_z], "voxel_m": 0.5,
+         "leaf_area_density_m2_m3": 0.4, "leaf_angle_distribution": "spherical",
+         "leaf_reflectance": 0.45, "leaf_transmittance": 0.4}
 
 scene = {
     "scene": {
@@ -78,7 +109,7 @@ scene = {
         "materials": {"grass": {"brdf": "oren_nayar", "reflectance": 0.45, "roughness": 0.5}},
         "atmosphere": {"extinction_per_m": 3e-5},
         "sun": {"zenith_deg": 55, "azimuth_deg": 120, "irradiance_w_m2_nm": 0.64, "transmission": 0.6},
-        "media": [fog, plume, tree],
+        "media": [fog, plume, tree, crown],
     },
     "instrument": {
         "source": {"wavelength_nm": 1064, "pulse_energy_uj": 5, "pulse_shape": "gaussian", "pulse_fwhm_ns": 2.0,
@@ -95,8 +126,9 @@ scene = {
     "simulation": {"photons_per_pulse": 10000, "seed": 1, "max_bounces": 3},
 }
 with open(out, "w") as f:
-    f.write("// A fog bank (a box of matter), a smoke plume (a voxel grid of density, plume.h5) and a lone tree\n"
-            "// (a box of leaves) over the hills under a morning sun; scripts/make_fog_bank.py writes this file.\n"
+    f.write("// A fog bank (a box of matter), a smoke plume (a voxel grid of density, plume.h5), a lone tree\n"
+            "// (a box of leaves) and a crown (a closed OBJ of leaves, crown.obj) over the hills under a morning\n"
+            "// sun; scripts/make_fog_bank.py writes this file.\n"
             "// photongate simulate examples/fog_bank/scene.json -o fog.h5 && photongate info fog.h5\n")
     f.write(json.dumps(scene, indent=2) + "\n")
 print(f"wrote {out} and {plume_path}: plume {nx} x {ny} x {nz} cells, {int((density > 0).sum())} non-empty")

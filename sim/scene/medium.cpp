@@ -6,11 +6,13 @@
 #include <algorithm>
 #include <cmath>
 #include <glm/geometric.hpp>
+#include <filesystem>
 #include <limits>
 
 #include "sim/core/error.h"
 #include "sim/core/units.h"
 #include "sim/scene/brdf.h"
+#include "sim/scene/obj_loader.h"
 
 namespace photongate::sim {
 
@@ -363,8 +365,6 @@ Media read_media(ConfigReader& scene, const LocalFrame& frame) {
     std::vector<Medium> media;
     for (ConfigReader m : scene.objects("media", 0, "participating media and vegetation (docs/physics.md, Media)")) {
         const std::string type = m.choice("type", std::nullopt, {"box", "obj", "voxels"}, "shape of the medium");
-        if (type == "obj")
-            m.fail("type", "'obj' media are not implemented yet; this version takes boxes and voxel grids (\"box\", \"voxels\")");
         const bool voxels = type == "voxels";
         Medium md;
         const bool leaves = m.has("leaf_area_density_m2_m3");
@@ -377,6 +377,24 @@ Media read_media(ConfigReader& scene, const LocalFrame& frame) {
                 read_voxel_grid(m, "leaf_area_density_m2_m3", "leaf area density (m²/m³)", 100.0, frame, md);
             else
                 read_voxel_grid(m, "density", "density (times scattering_per_m and absorption_per_m)", 1e3, frame, md);
+        } else if (type == "obj") {
+            const std::filesystem::path path = m.path("path", "closed OBJ mesh whose inside is the medium (ENU metres, as geometry OBJs)");
+            {
+                std::error_code ec;
+                if (!std::filesystem::is_regular_file(path, ec)) m.fail("path", "no such file: " + path.string());
+            }
+            const glm::dvec3 offset = m.vec3("offset_enu_m", glm::dvec3(0.0), Range::closed(-5e4, 5e4), "added to every vertex (ENU)");
+            const double scale = m.number("scale", 1.0, Range::open_closed(0, 1e6), "multiplies every vertex before the offset");
+            const double voxel = m.meters("voxel_m", std::nullopt, Range::open_closed(0, 1e3),
+                                          "voxel size at which the mesh's inside is taken (docs/scene.md, OBJ media)").value();
+            md.label = m.path_of("") + " (obj " + path.filename().string() + ")";
+            try {
+                const TriangleMesh mesh = load_obj(path, offset, scale, [](const std::string&) { return uint16_t(0); });
+                md.grid = std::make_shared<const VoxelGrid>(voxelize_closed_mesh(mesh, voxel, path.string()));
+            } catch (const InputError& e) {
+                m.fail("path", e.what());
+            }
+            md.box.lo = md.grid->lo_enu(), md.box.hi = md.grid->hi_enu();
         } else {
             md.label = m.path_of("") + " (box)";
             md.box.lo = m.vec3("min_enu_m", std::nullopt, Range::closed(-5e4, 5e4), "lowest corner of the box (ENU)");
@@ -421,7 +439,7 @@ Media read_media(ConfigReader& scene, const LocalFrame& frame) {
             bool apart = false;
             for (int a = 0; a < 3; ++a) apart = apart || other.box.hi[a] <= md.box.lo[a] || md.box.hi[a] <= other.box.lo[a];
             if (!apart)
-                m.fail(voxels ? (leaves ? "leaf_area_density_m2_m3" : "density") : "min_enu_m",
+                m.fail(voxels ? (leaves ? "leaf_area_density_m2_m3" : "density") : type == "obj" ? "path" : "min_enu_m",
                        "overlaps " + other.label + "; media (a voxel grid: its bounding box) may touch but not overlap");
         }
         media.push_back(std::move(md));

@@ -156,4 +156,58 @@ VoxelGrid load_voxel_grid(const VoxelSource& src, const LocalFrame& frame) {
     return load_raster(src, frame);
 }
 
+VoxelGrid voxelize_closed_mesh(const TriangleMesh& mesh, double voxel_m, const std::string& what) {
+    PG_CHECK(voxel_m > 0.0);
+    glm::dvec3 lo(std::numeric_limits<double>::infinity()), hi = -lo;
+    for (const glm::dvec3& v : mesh.vertices_enu) lo = glm::min(lo, v), hi = glm::max(hi, v);
+    if (!(hi.x > lo.x && hi.y > lo.y && hi.z > lo.z))
+        throw InputError(what, "the mesh encloses no volume (flat or empty)");
+    const glm::dvec3 n_f = glm::ceil((hi - lo) / voxel_m);
+    if (n_f.x * n_f.y * n_f.z > double(kMaxCells))
+        throw InputError(what, fmt::format("{} x {} x {} voxels of {} m is too large (limit {} cells); raise voxel_m", n_f.x,
+                                           n_f.y, n_f.z, voxel_m, kMaxCells));
+    const int nx = int(n_f.x), ny = int(n_f.y), nz = int(n_f.z);
+    constexpr double kNudge = 1e-6;
+    auto column_x = [&](int i) { return lo.x + (i + 0.5 + kNudge) * voxel_m; };
+    auto column_y = [&](int j) { return lo.y + (j + 0.5 + 1.7 * kNudge) * voxel_m; };
+    // Each triangle's crossings of the vertical lines through the column centres it covers.
+    std::vector<std::vector<double>> crossings(size_t(nx) * ny);
+    for (const glm::u32vec3& t : mesh.triangles) {
+        const glm::dvec3 &a = mesh.vertices_enu[t.x], &b = mesh.vertices_enu[t.y], &c = mesh.vertices_enu[t.z];
+        const double area = (b.x - a.x) * (c.y - a.y) - (c.x - a.x) * (b.y - a.y);  // twice the signed xy area
+        if (area == 0.0) continue;                                                   // vertical: no crossing
+        const int i0 = std::max(0, int(std::floor((std::min({a.x, b.x, c.x}) - lo.x) / voxel_m - 0.5)));
+        const int i1 = std::min(nx - 1, int(std::ceil((std::max({a.x, b.x, c.x}) - lo.x) / voxel_m - 0.5)));
+        const int j0 = std::max(0, int(std::floor((std::min({a.y, b.y, c.y}) - lo.y) / voxel_m - 0.5)));
+        const int j1 = std::min(ny - 1, int(std::ceil((std::max({a.y, b.y, c.y}) - lo.y) / voxel_m - 0.5)));
+        for (int j = j0; j <= j1; ++j)
+            for (int i = i0; i <= i1; ++i) {
+                const double x = column_x(i), y = column_y(j);
+                const double w0 = ((b.x - x) * (c.y - y) - (c.x - x) * (b.y - y)) / area;
+                const double w1 = ((c.x - x) * (a.y - y) - (a.x - x) * (c.y - y)) / area;
+                const double w2 = 1.0 - w0 - w1;
+                if (w0 < 0.0 || w1 < 0.0 || w2 < 0.0) continue;
+                crossings[size_t(j) * nx + i].push_back(w0 * a.z + w1 * b.z + w2 * c.z);
+            }
+    }
+    std::vector<float> v(size_t(nx) * ny * nz, 0.0f);
+    uint64_t inside = 0;
+    for (int j = 0; j < ny; ++j)
+        for (int i = 0; i < nx; ++i) {
+            std::vector<double>& z = crossings[size_t(j) * nx + i];
+            if (z.size() % 2)
+                throw InputError(what, fmt::format("the mesh is not closed: the vertical line at ({:.3f}, {:.3f}) m ENU crosses "
+                                                   "it {} times (an odd number)",
+                                                   column_x(i), column_y(j), z.size()));
+            std::sort(z.begin(), z.end());
+            for (size_t m = 0; m + 1 < z.size(); m += 2)
+                for (int k = 0; k < nz; ++k) {
+                    const double zc = lo.z + (k + 0.5) * voxel_m;
+                    if (zc > z[m] && zc < z[m + 1]) v[(size_t(k) * ny + j) * nx + i] = 1.0f, ++inside;
+                }
+        }
+    if (!inside) throw InputError(what, fmt::format("no voxel of {} m has its centre inside the mesh; lower voxel_m", voxel_m));
+    return VoxelGrid(nx, ny, nz, lo, glm::dmat3(voxel_m, 0, 0, 0, voxel_m, 0, 0, 0, voxel_m), std::move(v));
+}
+
 }  // namespace photongate::sim

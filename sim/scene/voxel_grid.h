@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "sim/core/geodesy.h"
+#include "sim/scene/mesh.h"
 
 namespace photongate::sim {
 
@@ -76,6 +77,13 @@ struct VoxelSource {
 // infinite or too-large values, a missing file or dataset, a raster without CRS or
 // geotransform, are InputErrors naming the file (and band or cell).
 VoxelGrid load_voxel_grid(const VoxelSource& src, const LocalFrame& frame);
+
+// The inside of a closed triangle mesh (ENU) as a grid of value 1 on cubes of voxel_m: a voxel
+// is inside when its centre is, by the parity of the mesh's crossings of the vertical line
+// through it (column centres nudged by 1e-6 of a voxel off the grid, so no line runs exactly
+// along an edge of a mesh built on the same grid). A column with an odd number of crossings is
+// an InputError naming `what` (the mesh is not closed), as is a mesh with nothing inside.
+VoxelGrid voxelize_closed_mesh(const TriangleMesh& mesh, double voxel_m, const std::string& what);
 
 // ---- inline ----
 

@@ -281,7 +281,8 @@ TEST(MediaConfig, OverlapsBothFormsAndOtherShapesAreRefused) {
             read(R"([{"type": "box", "min_enu_m": [0, 0, 0], "max_enu_m": [1, 1, 1], "scattering_per_m": 0.1, "leaf_area_density_m2_m3": 1}])");
         }),
         {"leaf_area_density_m2_m3", "not both"});
-    test::expect_names_all(test::config_error_of([&] { read(R"([{"type": "obj"}])"); }), {"media[0].type", "not implemented"});
+    test::expect_names_all(test::config_error_of([&] { read(R"([{"type": "obj", "voxel_m": 1, "scattering_per_m": 0.1}])"); }),
+                           {"media[0].path"});
     test::expect_names_all(test::config_error_of([&] { read(R"([{"type": "voxels"}])"); }), {"media[0].density", "takes a file"});
     test::expect_names_all(
         test::config_error_of([&] {

@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <fmt/format.h>
 #include <glm/geometric.hpp>
 #include <glm/gtc/matrix_transform.hpp>
@@ -213,6 +214,86 @@ TEST(VoxelMedia, AGeoTiffGridLandsWhereItsCrsSays) {
     OGRCoordinateTransformation::DestroyCT(to_geo);
 }
 
+// A closed OBJ as a medium: a cube of 4 m on a 1 m grid is the box exactly; a UV sphere's voxel
+// volume is the polyhedron's (divergence theorem) within half a voxel times its surface; an open
+// mesh (a face missing) is refused.
+std::string uv_sphere_obj(double r, int n_lat, int n_lon) {
+    std::string s;
+    s += fmt::format("v 0 0 {}\n", r);
+    for (int i = 1; i < n_lat; ++i)
+        for (int j = 0; j < n_lon; ++j) {
+            const double th = kPi * i / n_lat, ph = 2 * kPi * j / n_lon;
+            s += fmt::format("v {} {} {}\n", r * std::sin(th) * std::cos(ph), r * std::sin(th) * std::sin(ph), r * std::cos(th));
+        }
+    s += fmt::format("v 0 0 {}\n", -r);
+    auto ring = [&](int i, int j) { return 2 + (i - 1) * n_lon + (j % n_lon); };
+    for (int j = 0; j < n_lon; ++j) s += fmt::format("f 1 {} {}\n", ring(1, j), ring(1, j + 1));
+    for (int i = 1; i + 1 < n_lat; ++i)
+        for (int j = 0; j < n_lon; ++j) s += fmt::format("f {} {} {} {}\n", ring(i, j), ring(i + 1, j), ring(i + 1, j + 1), ring(i, j + 1));
+    const int south = 2 + (n_lat - 1) * n_lon;
+    for (int j = 0; j < n_lon; ++j) s += fmt::format("f {} {} {}\n", south, ring(n_lat - 1, j + 1), ring(n_lat - 1, j));
+    return s;
+}
+
+TEST(VoxelMedia, AClosedObjIsVoxelisedByItsInside) {
+    const std::string cube = "v 0 0 0\nv 4 0 0\nv 4 4 0\nv 0 4 0\nv 0 0 4\nv 4 0 4\nv 4 4 4\nv 0 4 4\n"
+                             "f 1 4 3 2\nf 5 6 7 8\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+    std::ofstream(dir() / "cube.obj") << cube;
+    const std::string fog = R"("scattering_per_m": 0.02, "absorption_per_m": 0.01})";
+    const Media obj = read(R"([{"type": "obj", "path": "cube.obj", "offset_enu_m": [10, 20, 5], "voxel_m": 1, )" + fog + "]");
+    const Media box = read(R"([{"type": "box", "min_enu_m": [10, 20, 5], "max_enu_m": [14, 24, 9], )" + fog + "]");
+    ASSERT_EQ(obj[0].grid->nonzero_cells(), 64u);
+    EXPECT_EQ(obj[0].box.lo, box[0].box.lo);
+    EXPECT_EQ(obj[0].box.hi, box[0].box.hi);
+    std::mt19937_64 gen(5);
+    std::uniform_real_distribution<double> u(0.0, 1.0);
+    for (int r = 0; r < 100; ++r) {
+        const glm::dvec3 o(12 + 20 * (u(gen) - 0.5), 22 + 20 * (u(gen) - 0.5), 30);
+        const glm::dvec3 d = glm::normalize(glm::dvec3(12, 22, 7) + glm::dvec3(3 * u(gen), 3 * u(gen), 3 * u(gen)) - o);
+        EXPECT_NEAR(obj.optical_depth_ray(o, d, 100.0), box.optical_depth_ray(o, d, 100.0), 1e-12);
+    }
+
+    const double r = 5.0;
+    const int n_lat = 24, n_lon = 48;
+    std::ofstream(dir() / "sphere.obj") << uv_sphere_obj(r, n_lat, n_lon);
+    const Media sphere = read(R"([{"type": "obj", "path": "sphere.obj", "voxel_m": 0.25, "leaf_area_density_m2_m3": 0.5,
+                                   "leaf_reflectance": 0.4, "leaf_transmittance": 0.4}])");
+    // The polyhedron's volume and area from its triangles (the OBJ's quads fan-split as the loader does).
+    double volume = 0.0, area = 0.0;
+    {
+        std::vector<glm::dvec3> v = {{0, 0, r}};
+        for (int i = 1; i < n_lat; ++i)
+            for (int j = 0; j < n_lon; ++j) {
+                const double th = kPi * i / n_lat, ph = 2 * kPi * j / n_lon;
+                v.push_back({r * std::sin(th) * std::cos(ph), r * std::sin(th) * std::sin(ph), r * std::cos(th)});
+            }
+        v.push_back({0, 0, -r});
+        auto ring = [&](int i, int j) { return size_t(1 + (i - 1) * n_lon + (j % n_lon)); };
+        auto tri = [&](size_t a, size_t b, size_t c) {
+            volume += glm::dot(v[a], glm::cross(v[b], v[c])) / 6.0;
+            area += 0.5 * glm::length(glm::cross(v[b] - v[a], v[c] - v[a]));
+        };
+        for (int j = 0; j < n_lon; ++j) tri(0, ring(1, j), ring(1, j + 1));
+        for (int i = 1; i + 1 < n_lat; ++i)
+            for (int j = 0; j < n_lon; ++j) tri(ring(i, j), ring(i + 1, j), ring(i + 1, j + 1)), tri(ring(i, j), ring(i + 1, j + 1), ring(i, j + 1));
+        for (int j = 0; j < n_lon; ++j) tri(v.size() - 1, ring(n_lat - 1, j + 1), ring(n_lat - 1, j));
+    }
+    const VoxelGrid& g = *sphere[0].grid;
+    const double voxel_volume = double(g.nonzero_cells()) * g.cell_volume_m3();
+    EXPECT_NEAR(voxel_volume, volume, 0.5 * 0.25 * area) << "polyhedron " << volume;
+    EXPECT_NEAR(g.integral(), voxel_volume, 1e-9);
+    EXPECT_DOUBLE_EQ(sphere[0].leaf_area_density, 0.5);
+    // Through the centre along a nudged axis: 2r of LAD 0.5 within a voxel at each end.
+    const double column = sphere.optical_depth_ray({0.01, 0.02, 20}, {0, 0, -1}, 100.0) / sphere[0].extinction({0, 0, -1});
+    EXPECT_NEAR(column, 2 * r, 0.25);
+
+    // Open: the top face missing.
+    std::ofstream(dir() / "open.obj") << "v 0 0 0\nv 4 0 0\nv 4 4 0\nv 0 4 0\nv 0 0 4\nv 4 0 4\nv 4 4 4\nv 0 4 4\n"
+                                         "f 1 4 3 2\nf 1 2 6 5\nf 2 3 7 6\nf 3 4 8 7\nf 4 1 5 8\n";
+    test::expect_names_all(test::config_error_of([&] { read(R"([{"type": "obj", "path": "open.obj", "voxel_m": 1, )" + fog + "]"); }),
+                           {"media[0].path", "open.obj", "not closed"});
+}
+
 TEST(VoxelMedia, BadGridsAndKeysAreClearErrors) {
     const std::string tail = R"(, "voxel_m": 1, "min_enu_m": [0, 0, 0], "leaf_reflectance": 0.4, "leaf_transmittance": 0.4}])";
     auto voxels = [&](const std::string& file) {
@@ -229,7 +310,6 @@ TEST(VoxelMedia, BadGridsAndKeysAreClearErrors) {
                            {"media[0].leaf_area_density_m2_m3", "no such file"});
     test::expect_names_all(test::config_error_of([&] { read(R"([{"type": "voxels", "leaf_area_density_m2_m3": 0.3)" + tail); }),
                            {"media[0].leaf_area_density_m2_m3", "takes a file"});
-    test::expect_names_all(test::config_error_of([&] { read(R"([{"type": "obj"}])"); }), {"media[0].type", "not implemented"});
     // Two grids whose bounds overlap.
     write_h5(dir() / "one.h5", "leaf_area_density", {0.1f}, {1, 1, 1});
     test::expect_names_all(test::config_error_of([&] {
