@@ -177,8 +177,47 @@ void trace_sun_rays(const CaptureParams& p, SampleSetScratch& ws, CaptureStats& 
     stats.shadow_rays += ws.sun_rays.size();
 }
 
+// Sunlight scattered once by the media toward the receiver along one sample ray, up to t_end:
+// Σ over steps of ≤ 1 m of ρσ(−ω_sun → −ω_ray)·e^{−τ_sun(x)}·T_atm(x → rx)·∫_step e^{−τ(rx→x)} dR
+// (1/sr: times E⊥ and dΩ it is the surface term's f·cos θ_i). τ_sun is the media's depth toward
+// the sun from the step's middle; a surface between it and the sun (non-planar scenes: one
+// shadow ray a step, batched per pixel through `shadow`) leaves the step dark.
+struct SunlitStep {
+    double value = 0.0;
+    glm::dvec3 x{0.0};
+};
+
+void sunlit_media_steps(const CaptureParams& p, const Ray& ray, double t_end, std::vector<MediumInterval>& pieces,
+                        std::vector<SunlitStep>& steps, CaptureStats& stats) {
+    constexpr double kStep_m = 1.0;
+    const Media& media = p.scene->media;
+    const Atmosphere& atm = p.scene->atmosphere;
+    const glm::dvec3 to_sun = p.passive->to_sun_enu, o = ray.origin_enu, w = ray.dir_enu;
+    media.intervals(o, w, t_end, pieces);
+    double tau_before = 0.0;
+    for (const MediumInterval& iv : pieces) {
+        const Medium& m = media[iv.medium];
+        const double sigma = m.extinction(w) * iv.density;
+        const double scatter = m.scattering(-to_sun, -w) * iv.density;
+        const double len = iv.t1 - iv.t0;
+        const int n = std::max(1, int(std::ceil(len / kStep_m)));
+        const double dR = len / n;
+        for (int j = 0; j < n; ++j) {
+            const double Ra = iv.t0 + j * dR, Rm = Ra + 0.5 * dR;
+            const glm::dvec3 x = o + Rm * w;
+            const double tau_a = tau_before + sigma * (Ra - iv.t0);
+            const double path = sigma * dR > 1e-9 ? std::exp(-tau_a) * -std::expm1(-sigma * dR) / sigma : std::exp(-tau_a) * dR;
+            double v = scatter * path * std::exp(-media.optical_depth_ray(x, to_sun, std::numeric_limits<double>::infinity()));
+            if (atm.attenuates()) v *= atm.transmission(x, o, Rm);
+            if (v > 0.0) steps.push_back({v, x});
+        }
+        tau_before += sigma * len;
+        stats.media_steps += uint64_t(n);
+    }
+}
+
 // The passive background rate of pixel k from its samples in the passive set (PassiveSource).
-double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t k, uint32_t per_pixel) {
+double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t k, uint32_t per_pixel, CaptureStats& stats) {
     const PassiveSource& sun = *p.passive;
     double sum = 0.0;  // Σ (f·cos θ_i·e^{−αR}·E⊥ or L_sun)·dΩ·W, W/m² per (A_rx·T_opt)
     for (uint32_t s = 0; s < per_pixel; ++s) {
@@ -205,6 +244,35 @@ double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t
                                                    (mirrored ? 1.0 : media.transmission(h.p_enu, rx));
         sum += brdf(p.scene->materials[h.material], sun.to_sun_enu, to_rx, h.n_enu) * glm::dot(h.n_enu, sun.to_sun_enu) * t_atm *
                t_media * sun.irradiance_w_m2 * ss.solid_angle[i] * w;
+    }
+    // The media's own sunlit radiance (not beyond a mirror: a mirrored sample's media are those
+    // before its first mirror, which are left out with the rest of the media past mirrors).
+    if (!p.scene->media.empty()) {
+        thread_local std::vector<MediumInterval> pieces;
+        thread_local std::vector<SunlitStep> steps;
+        thread_local std::vector<Ray> shadow;
+        thread_local std::vector<uint8_t> blocked;
+        double volume = 0.0;
+        for (uint32_t s = 0; s < per_pixel; ++s) {
+            const uint32_t i = k * per_pixel + s;
+            if (p.mirrors && ss.mirrored[i]) continue;
+            const Hit& h = ss.hits[i];
+            steps.clear();
+            sunlit_media_steps(p, ss.rays[i], h.valid ? h.t_m : std::numeric_limits<double>::infinity(), pieces, steps, stats);
+            if (steps.empty()) continue;
+            if (!p.scene->planar) {
+                shadow.clear();
+                for (const SunlitStep& st : steps) shadow.push_back({st.x, sun.to_sun_enu, 1e30});
+                blocked.resize(shadow.size());
+                p.tracer->occluded(shadow, blocked, /*coherent=*/false);
+                stats.shadow_rays += shadow.size();
+            }
+            double sample = 0.0;
+            for (size_t j = 0; j < steps.size(); ++j)
+                if (p.scene->planar || !blocked[j]) sample += steps[j].value;
+            volume += sample * ss.solid_angle[i] * (p.mirrors ? ss.path_weight[i] : 1.0);
+        }
+        sum += volume * sun.irradiance_w_m2;
     }
     return sum * p.receiver->aperture_area_m2() * p.receiver->optics_transmission / sun.photon_energy_j;
 }
@@ -358,7 +426,7 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
         if (p.passive)
             for (size_t set_index = 0; set_index < sets.size(); ++set_index)
                 if (sets[set_index].passive)
-                    p.background_hz[pix] = float(passive_rate(p, ws.sets[set_index], k, sets[set_index].sampling.n * sets[set_index].sampling.n));
+                    p.background_hz[pix] = float(passive_rate(p, ws.sets[set_index], k, sets[set_index].sampling.n * sets[set_index].sampling.n, stats));
         if (ws.histogram.empty()) continue;
         const auto b0 = clock::now();
         uint32_t first_bin = 0;
