@@ -276,6 +276,40 @@ INSTANTIATE_TEST_SUITE_P(
         return n;
     });
 
+// Multiple scattering in a canopy, two ways: the direct + indirect estimator (first interaction
+// from the beam by MediaSolver, the rest from the photon maps) against the photon map for
+// everything, max_bounces 4, the same spherical canopy slab (LAI 2, albedo 0.85). Their slab
+// returns must agree within 5 SE of the difference plus the volume gather's face blur on the
+// photon map's share (r/(8·depth) = 3.1e-3 at r = 0.25 m), and both must exceed the single
+// scattering of the closed form by more than 3 SE (the multiple scattering adds a few per cent).
+TEST(Canopy, DirectIndirectAndPhotonMapAgreeOnMultipleScattering) {
+    SlabScene s;
+    s.medium = leaves("spherical");
+    s.max_bounces = 4;
+    s.photons = 100000;
+    s.samples_side = 8;
+    s.pulses = 12;
+    // A wide beam in a wider field: the beam spans many sample rays, and no gather sphere lies
+    // near the field's edge (1 mrad σ against a 3 mrad half-field: 0.96 m to spare at 480 m).
+    s.divergence_mrad = 2.0;
+    s.ifov_urad = 6000;
+    s.volume_gather = R"({"radius_m": 0.25})";
+    s.gather = R"({"radius_m": 0.25})";
+    const Windows di = run(s);
+    s.estimator = "photon_map";
+    const Windows pm = run(s);
+    const MeanSe a = mean_se(di.slab), b = mean_se(pm.slab);
+    const double xi = std::pow(std::erf(3.0 / (1.0 * std::sqrt(2.0))), 2);
+    const double rt = s.height_m - s.z_hi, rb = s.height_m - s.z_lo;
+    const double single = receiver_factor() * xi * 0.2 * 0.45 / (3 * kPi) *
+                          integrate([&](double R) { return std::exp(-2 * 0.1 * (R - rt)) / (R * R); }, rt, rb);
+    std::printf("canopy multiple scattering: d+i %.6g (SE %.2g), photon map %.6g (SE %.2g), single %.6g: d+i/single %.4f, pm/single %.4f\n",
+                a.mean, a.se, b.mean, b.se, single, a.mean / single, b.mean / single);
+    EXPECT_NEAR(a.mean, b.mean, 5 * std::hypot(a.se, b.se) + 3.1e-3 * b.mean);
+    EXPECT_GT(a.mean - single, 3 * a.se);
+    EXPECT_GT(b.mean - single, 3 * b.se);
+}
+
 // The direct estimator's media return (MediaSolver) for the same fog slabs, against the closed
 // form with ξ: exact but for the beam's angular spread inside the pixel (below 1e-6).
 TEST(Fog, DirectSingleScatteringIsTheClosedForm) {
