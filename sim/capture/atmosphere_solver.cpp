@@ -32,7 +32,7 @@ AtmosphereGrid::AtmosphereGrid(const BinKernel& kernel, double gate_delta_s, con
 
 AtmosphereSolver::AtmosphereSolver(const Scene& scene, const Emitter& emitter, double photons_per_pulse,
                                    double optics_transmission, double near_range_m, const AtmosphereGrid& grid)
-    : atm_(&scene.atmosphere), grid_(&grid), emitter_(emitter), n0_(photons_per_pulse), optics_(optics_transmission),
+    : atm_(&scene.atmosphere), media_(&scene.media), grid_(&grid), emitter_(emitter), n0_(photons_per_pulse), optics_(optics_transmission),
       near_range_m_(near_range_m), q_src_from_enu_(glm::conjugate(emitter.q_enu_from_src)),
       // The beam's angular scale: how far the direction to x may move between exact
       // evaluations of p_beam (linear in between; 1 % of it bounds the interpolation error near 1e-5).
@@ -81,6 +81,29 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
     if (layered) col_src = atm_->column(src.z), col_rx = atm_->column(o.z);
     double La = c * (s.gate_start_s + std::max(double(k0) * g.step_s, tau_b)), Ra = range_at(La);
     uint64_t steps = 0;
+    // Media on the way: the receiver leg's depth τ_m(R) along the ray, walked forward with the
+    // steps (R grows), and the source leg's (the same co-axially, else the segment's own).
+    const bool media = !media_->empty() && !s.mirrored;
+    if (media) media_->intervals(o, w, std::isfinite(s.free_path_m) ? s.free_path_m : 1e30, scratch.media);
+    size_t media_i = 0;
+    double media_tau_done = 0.0;  // depth of the intervals wholly before media_i
+    auto media_depth_rx = [&](double R) {
+        while (media_i < scratch.media.size() && scratch.media[media_i].t1 <= R) {
+            const MediumInterval& iv = scratch.media[media_i++];
+            media_tau_done += (iv.t1 - iv.t0) * (*media_)[iv.medium].extinction(w) * iv.density;
+        }
+        double tau = media_tau_done;
+        if (media_i < scratch.media.size() && scratch.media[media_i].t0 < R) {
+            const MediumInterval& iv = scratch.media[media_i];
+            tau += (R - iv.t0) * (*media_)[iv.medium].extinction(w) * iv.density;
+        }
+        return tau;
+    };
+    auto media_transmission = [&](double R) {
+        if (!media) return 1.0;
+        const double rx_leg = media_depth_rx(R);
+        return std::exp(-(aa == 0.0 ? 2.0 * rx_leg : rx_leg + media_->optical_depth(src, o + R * w)));
+    };
     if (aa == 0.0 && !layered && !top_hat) {
         // A co-axial point source in a homogeneous atmosphere: R = d = L/2 and p_beam is the same
         // all along the ray (one evaluation); a full step's transmission is the last one's times
@@ -105,7 +128,7 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
                 }
             }
             const double R = 0.5 * Lm;
-            acc[size_t(k - g.k_first)] += f * 0.5 * dL * t / (R * R);
+            acc[size_t(k - g.k_first)] += f * 0.5 * dL * t * media_transmission(R) / (R * R);
         }
         stats.atmosphere_steps += uint64_t(k1 - k0);
         return;
@@ -143,6 +166,7 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
             n *= beta0;
             if (alpha > 0.0) n *= std::exp(-alpha * Lm);
         }
+        if (media) n *= media_transmission(Rm);
         acc[size_t(k - g.k_first)] += n;
         ++steps;
     }

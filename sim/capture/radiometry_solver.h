@@ -180,6 +180,7 @@ public:
 
 private:
     const Atmosphere* atm_;
+    const Media* media_;  // attenuate the air's return behind and inside them
     const AtmosphereGrid* grid_;
     Emitter emitter_;
     double n0_, optics_, near_range_m_;

@@ -40,6 +40,7 @@ struct AirScene {
     double delta_ns = 1.0;
     std::string estimator = "direct_indirect";
     int pulses = 12;
+    std::string media = "[]";
 };
 
 std::string air_json(const AirScene& s) {
@@ -47,7 +48,7 @@ std::string air_json(const AirScene& s) {
     return fmt::format(R"({{
   "scene": {{"origin": {{"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0}},
             "geometry": [{{"type": "plane", "point_enu_m": [0, 0, {}], "normal_enu": [0, 0, 1], "half_size_m": 300, "material": "m"}}],
-            "materials": {{"m": {}}}, "atmosphere": {}}},
+            "materials": {{"m": {}}}, "atmosphere": {}, "media": {}}},
   "instrument": {{
     "source": {{"wavelength_nm": 1064, "pulse_energy_uj": 10, "pulse_fwhm_ns": 1.0, "beam_profile": "{}", "divergence_mrad": {},
                 "prf_hz": 20000, "position_instr_m": [{}, {}, {}]}},
@@ -57,7 +58,7 @@ std::string air_json(const AirScene& s) {
   "tasks": [{{"start_s": 0.0, "pulses": {}}}],
   "simulation": {{"photons_per_pulse": 20000, "seed": 11, "estimator": "{}"}}
 }})",
-                       s.ground_z, s.ground_material, s.atmosphere, s.beam, s.divergence_mrad, s.source_offset_m.x,
+                       s.ground_z, s.ground_material, s.atmosphere, s.media, s.beam, s.divergence_mrad, s.source_offset_m.x,
                        s.source_offset_m.y, s.source_offset_m.z, s.rows, s.rows, s.ifov_urad,
                        std::floor(2 * s.gate_from_m / c * 1e9), std::ceil(2 * s.gate_to_m / c * 1e9), s.delta_ns, s.height_m,
                        s.pulses, s.estimator);
@@ -186,6 +187,33 @@ TEST(Measures, StopsAtTheFirstSurface) {
 
 // Hard-target limit: a layer 2 m thick holding B = ∫β dz (triangle profile) returns what a
 // Lambertian plane with ρ/π = B at the layer's middle returns, up to the exact ∫β/R² dz.
+// The air's return behind and inside a medium: an absorbing box (σ_a 0.01 /m, no scattering, so
+// no return of its own) across ranges 450–550 m. Against the same scene without it (the same
+// samples): the window before the box is unchanged, the one behind it is e^{−2σ_a·100 m} (both
+// within 2e-6: off-axis pixels cross the box along 100 m/cos θ, θ up to the field's 1.1 mrad
+// corner: 2σ_a·100 m·(1/cos θ − 1) = 1.3e-6), and inside the box the return follows ∫ e^{−2αR − 2σ_a(R − 450)}/R² dR over
+// ∫ e^{−2αR}/R² dR, within 1e-5: the pulse (σ_R = 6.4 cm) carries returns across the window's
+// ends, where the box's factor differs from the window's mean by up to e^{±0.8} (measured 1.7e-6).
+TEST(Measures, AirBehindAndInsideAMediumIsAttenuatedByIt) {
+    AirScene s;
+    s.atmosphere = R"({"extinction_per_m": 1e-4, "backscatter_per_m_sr": 1e-5})";
+    const Profiles clear = run(air_json(s));
+    s.media = R"([{"type": "box", "min_enu_m": [-300, -300, 450], "max_enu_m": [300, 300, 550], "absorption_per_m": 0.01}])";
+    const Profiles boxed = run(air_json(s));
+    const double c = kSpeedOfLight_mps, alpha = 1e-4, k = 0.01;
+    for (const auto& [r0, r1, what] : {std::tuple{350.0, 440.0, "before"}, {560.0, 700.0, "behind"}, {460.0, 540.0, "inside"}}) {
+        const auto [t0, t1] = clear.edges(2 * r0 / c, 2 * r1 / c);
+        const double ra = 0.5 * c * t0, rb = 0.5 * c * t1;
+        auto tau_box = [&](double R) { return k * std::clamp(R - 450.0, 0.0, 100.0); };
+        const double expected =
+            integrate([&](double R) { return std::exp(-2 * alpha * R - 2 * tau_box(R)) / (R * R); }, ra, rb) /
+            integrate([&](double R) { return std::exp(-2 * alpha * R) / (R * R); }, ra, rb);
+        const std::vector<double> a = boxed.window(2 * r0 / c, 2 * r1 / c), b = clear.window(2 * r0 / c, 2 * r1 / c);
+        for (size_t p = 0; p < a.size(); ++p)
+            EXPECT_NEAR(a[p] / b[p], expected, (std::string(what) == "inside" ? 1e-5 : 2e-6) * expected) << what << " pulse " << p << ": " << a[p] / b[p] << " vs " << expected;
+    }
+}
+
 TEST(Measures, ThinLayerReturnsWhatAPlaneOfRhoEqualsPiTimesItsIntegralReturns) {
     const double beta0 = 1e-4, z_mid = 400.0, H = 1000.0;  // ranges 599–601 m
     const double B = beta0 * 1.0;                          // triangle of base 2 m
