@@ -69,7 +69,7 @@ struct VoxelCanopy {
     double layer_m = 1.0, bottom_m = 0.0, column_m = 0.0, mean_cos_scan = 1.0;
     std::vector<float> lad;  // [layer][row][col], layer 0 at bottom_m
     products::Raster solid;  // the DSM over the solid columns' cells, NaN elsewhere
-    uint64_t tall_columns = 0, voxel_columns = 0, solid_columns = 0, solid_cells = 0, nonzero_voxels = 0;
+    uint64_t tall_cells = 0, voxel_columns = 0, solid_columns = 0, solid_cells = 0, nonzero_voxels = 0;
     double leaf_area_m2 = 0.0;
 
     double grid_cell_m2() const { return std::abs(grid.geotransform[1] * grid.geotransform[5]); }
@@ -78,12 +78,12 @@ struct VoxelCanopy {
                 {"layer_m", layer_m},
                 {"layers", layers},
                 {"bottom_m", bottom_m},
-                {"tall_cells", tall_columns},
+                {"tall_cells", tall_cells},
                 {"voxel_columns", voxel_columns},
                 {"nonzero_voxels", nonzero_voxels},
                 {"solid_columns", solid_columns},
                 {"leaf_area_m2", leaf_area_m2},
-                {"mean_lai_over_tall_cells", tall_columns ? json(leaf_area_m2 / (grid_cell_m2() * double(tall_columns))) : json()},
+                {"mean_lai_over_tall_cells", tall_cells ? json(leaf_area_m2 / (grid_cell_m2() * double(tall_cells))) : json()},
                 {"mean_cos_scan_angle", mean_cos_scan},
                 {"leaves", {{"angle_distribution", "spherical"}, {"reflectance", kLeafReflectance}, {"transmittance", kLeafTransmittance}}},
                 {"basis",
@@ -123,12 +123,17 @@ VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, co
     double z_lo = 1e300, z_hi = -1e300;
     for (size_t k = 0; k < n_cell; ++k)
         if (std::isfinite(dsm.values[k]) && std::isfinite(dtm.values[k]) && dsm.values[k] - dtm.values[k] > kTall_m) {
-            tall[k] = 1, ++vc.tall_columns;
+            tall[k] = 1, ++vc.tall_cells;
             z_lo = std::min(z_lo, dtm.values[k] + kAboveGround_m), z_hi = std::max(z_hi, dsm.values[k]);
         }
-    if (!vc.tall_columns) return vc;
+    if (!vc.tall_cells) return vc;
     vc.bottom_m = std::floor(z_lo);
-    vc.layers = std::clamp(int(std::ceil(z_hi + 1.0 - vc.bottom_m)), 1, 300);
+    // The grid spans the tile's relief plus its canopy in 1 m layers; beyond 300 (4 bytes a cell
+    // each) the top is cut, and said.
+    const int wanted = std::max(1, int(std::ceil(z_hi + 1.0 - vc.bottom_m)));
+    vc.layers = std::min(wanted, 300);
+    if (wanted > vc.layers)
+        log::warn("replicate", "the canopy grid needs {} layers of 1 m (relief and canopy); only the lowest 300 are kept", wanted);
     // The columns' profiles are in height above each cell's ground (on a slope a column's cells
     // stand at different heights), layer j covering [j, j + 1)·Δz above the DTM.
     double hag_max = 0.0;
@@ -163,11 +168,16 @@ VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, co
     // plane (a roof: centimetres; a crown's top: a metre and more).
     std::vector<double> plane_rms(n_col, 1e300);
     {
+        // Sums in each column's own coordinates (cells from its corner, heights from its first
+        // tall cell), so the normal equations stay well conditioned on any raster.
         std::vector<std::array<double, 10>> m(n_col, std::array<double, 10>{});  // Σ1 x y z xx xy yy xz yz zz
+        std::vector<double> z0(n_col, std::nan(""));
         for (size_t k = 0; k < n_cell; ++k) {
             if (!tall[k]) continue;
-            const double x = double(k % w), y = double(k / w), z = dsm.values[k];
-            auto& a = m[column_of(k)];
+            const size_t col = column_of(k);
+            if (std::isnan(z0[col])) z0[col] = dsm.values[k];
+            const double x = double(int(k % w) % f), y = double(int(k / w) % f), z = dsm.values[k] - z0[col];
+            auto& a = m[col];
             a[0] += 1, a[1] += x, a[2] += y, a[3] += z, a[4] += x * x, a[5] += x * y, a[6] += y * y, a[7] += x * z,
                 a[8] += y * z, a[9] += z * z;
         }
@@ -175,7 +185,8 @@ VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, co
             const auto& a = m[col];
             if (a[0] < 4) continue;
             const glm::dmat3 n(a[0], a[1], a[2], a[1], a[4], a[5], a[2], a[5], a[6]);
-            if (std::abs(glm::determinant(n)) < 1e-9) continue;
+            // A line of cells (or fewer than three off a line) fits no plane: not a roof.
+            if (std::abs(glm::determinant(n)) < 1e-6 * a[0] * a[0] * a[0]) continue;
             const glm::dvec3 c = glm::inverse(n) * glm::dvec3(a[3], a[7], a[8]);  // z = c0 + c1 x + c2 y
             const double sse = a[9] - glm::dot(c, glm::dvec3(a[3], a[7], a[8]));
             plane_rms[col] = std::sqrt(std::max(0.0, sse) / a[0]);
@@ -197,7 +208,11 @@ VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, co
         for (int z = nz - 1; z >= 0 && e_in > 0.0; --z) {
             const double e = energy[size_t(z) * n_col + col];
             const uint32_t a = reach[size_t(z) * n_col + col];
-            if (e <= 0.0 || a == 0) continue;
+            if (e <= 0.0) continue;
+            if (a == 0) {  // returns above every cell's DSM (the TIN under a crown's top points)
+                e_in -= e;
+                continue;
+            }
             // Half a return's energy added below the layer (a continuity correction): the last
             // layer a column's returns reach does not read as opaque from one return.
             const double entering = e_in * double(a) / double(tall_cells[col]);

@@ -428,6 +428,7 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
             const double rearm = (time_s + cfg_.min_return_separation_s - in.gate_start_s) / period_s - 0.5;
             j = std::max(j, int64_t(std::ceil(rearm)));
             while (j < n && v(j) > theta_e) ++j;
+            prev_end = j - 1;  // the next return's constant-fraction search stops here
         }
     }
     for (size_t i = first_out; i < out.size(); ++i) out[i].return_count = uint8_t(kept);

@@ -178,21 +178,22 @@ void trace_sun_rays(const CaptureParams& p, SampleSetScratch& ws, CaptureStats& 
 }
 
 // Sunlight scattered once by the media toward the receiver along one sample ray, up to t_end:
-// Σ over steps of ≤ 1 m of ρσ(−ω_sun → −ω_ray)·e^{−τ_sun(x)}·T_atm(x → rx)·∫_step e^{−τ(rx→x)} dR
-// (1/sr: times E⊥ and dΩ it is the surface term's f·cos θ_i). τ_sun is the media's depth toward
-// the sun from the step's middle; a surface between it and the sun (non-planar scenes: one
-// shadow ray a step, batched per pixel through `shadow`) leaves the step dark.
+// Σ over steps of ρσ(−ω_sun → −ω_ray)·T_atm(x → rx)·∫_step e^{−τ(rx→x) − τ_sun(x)} dR (1/sr:
+// times E⊥ and dΩ it is the surface term's f·cos θ_i), τ_sun the media's depth from x toward the
+// sun; a surface between a step's middle and the sun (non-planar scenes: one shadow ray a step,
+// batched per pixel) leaves the step dark.
 struct SunlitStep {
     double value = 0.0;
     glm::dvec3 x{0.0};
 };
 
 void sunlit_media_steps(const CaptureParams& p, const Ray& ray, double t_end, std::vector<MediumInterval>& pieces,
-                        std::vector<SunlitStep>& steps, CaptureStats& stats) {
+                        std::vector<SunlitStep>& steps) {
     constexpr double kStep_m = 1.0;
     const Media& media = p.scene->media;
     const Atmosphere& atm = p.scene->atmosphere;
     const glm::dvec3 to_sun = p.passive->to_sun_enu, o = ray.origin_enu, w = ray.dir_enu;
+    constexpr double kInf = std::numeric_limits<double>::infinity();
     media.intervals(o, w, t_end, pieces);
     double tau_before = 0.0;
     for (const MediumInterval& iv : pieces) {
@@ -200,19 +201,23 @@ void sunlit_media_steps(const CaptureParams& p, const Ray& ray, double t_end, st
         const double sigma = m.extinction(w) * iv.density;
         const double scatter = m.scattering(-to_sun, -w) * iv.density;
         const double len = iv.t1 - iv.t0;
-        const int n = std::max(1, int(std::ceil(len / kStep_m)));
+        // Steps of at most 1 m and of a tenth of a free path; the total depth (receiver leg plus
+        // sun leg) is taken linear across a step, its integral exact for that.
+        const int n = std::max(1, int(std::ceil(len / std::min(kStep_m, sigma > 0.0 ? 0.1 / sigma : kStep_m))));
         const double dR = len / n;
+        double tau_a = tau_before + media.optical_depth_ray(o + iv.t0 * w, to_sun, kInf);
         for (int j = 0; j < n; ++j) {
-            const double Ra = iv.t0 + j * dR, Rm = Ra + 0.5 * dR;
+            const double Rb = iv.t0 + (j + 1) * dR, Rm = Rb - 0.5 * dR;
             const glm::dvec3 x = o + Rm * w;
-            const double tau_a = tau_before + sigma * (Ra - iv.t0);
-            const double path = sigma * dR > 1e-9 ? std::exp(-tau_a) * -std::expm1(-sigma * dR) / sigma : std::exp(-tau_a) * dR;
-            double v = scatter * path * std::exp(-media.optical_depth_ray(x, to_sun, std::numeric_limits<double>::infinity()));
+            const double tau_b = tau_before + sigma * (Rb - iv.t0) + media.optical_depth_ray(o + Rb * w, to_sun, kInf);
+            const double dt = tau_b - tau_a;
+            const double path = std::abs(dt) > 1e-9 ? dR * (std::exp(-tau_a) - std::exp(-tau_b)) / dt : dR * std::exp(-0.5 * (tau_a + tau_b));
+            double v = scatter * path;
             if (atm.attenuates()) v *= atm.transmission(x, o, Rm);
             if (v > 0.0) steps.push_back({v, x});
+            tau_a = tau_b;
         }
         tau_before += sigma * len;
-        stats.media_steps += uint64_t(n);
     }
 }
 
@@ -258,7 +263,7 @@ double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t
             if (p.mirrors && ss.mirrored[i]) continue;
             const Hit& h = ss.hits[i];
             steps.clear();
-            sunlit_media_steps(p, ss.rays[i], h.valid ? h.t_m : std::numeric_limits<double>::infinity(), pieces, steps, stats);
+            sunlit_media_steps(p, ss.rays[i], h.valid ? h.t_m : std::numeric_limits<double>::infinity(), pieces, steps);
             if (steps.empty()) continue;
             if (!p.scene->planar) {
                 shadow.clear();

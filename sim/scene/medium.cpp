@@ -274,7 +274,7 @@ void Media::intervals(const glm::dvec3& o, const glm::dvec3& d, double t_max, st
         else
             media_[i].grid->traverse(o, d, a, b, [&](double ta, double tb, double v) { out.push_back({ta, tb, i, v}); });
     }
-    if (!sorted) std::stable_sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.t0 < y.t0; });
+    if (!sorted) std::sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.t0 < y.t0; });
 }
 
 double Media::optical_depth_ray(const glm::dvec3& o, const glm::dvec3& d, double t_max) const {
@@ -361,6 +361,53 @@ void read_voxel_grid(ConfigReader& m, std::string_view key, std::string what, do
 
 }  // namespace
 
+namespace {
+
+// A medium's region as a parallelepiped o + A·u, u in [0, 1]³ (a box: A diagonal; a grid: its
+// cells' steps times its dimensions).
+struct Region {
+    glm::dvec3 o{0.0};
+    glm::dmat3 a{1.0};
+    double slack_m = 0.0;  // how far it may reach into a neighbour: a georeferenced grid's fit
+};
+
+Region region_of(const Medium& m) {
+    if (!m.grid) return {m.box.lo, glm::dmat3(m.box.hi.x - m.box.lo.x, 0, 0, 0, m.box.hi.y - m.box.lo.y, 0, 0, 0, m.box.hi.z - m.box.lo.z)};
+    const VoxelGrid& g = *m.grid;
+    const glm::dmat3& m_cell = g.enu_from_grid();
+    glm::dmat3 a = m_cell;
+    a[0] *= double(g.nx()), a[1] *= double(g.ny()), a[2] *= double(g.nz());
+    // Each tile of a raster is its own affine fit, within a tenth of a voxel (the loader's check):
+    // neighbours may meet that far off.
+    const double cell = std::min({glm::length(m_cell[0]), glm::length(m_cell[1]), glm::length(m_cell[2])});
+    return {g.origin_enu(), a, 0.1 * cell};
+}
+
+// Whether two parallelepipeds share interior deeper than their slack (separating-axis test over
+// their face normals and the cross products of their edges; touching faces do not overlap).
+// Adjacent tiles of one georeferenced raster are rotated against ENU, so their bounding boxes
+// overlap while they do not.
+bool regions_overlap(const Region& p, const Region& q) {
+    std::vector<glm::dvec3> axes;
+    for (const Region* r : {&p, &q})
+        for (int i = 0; i < 3; ++i) axes.push_back(glm::cross(r->a[i], r->a[(i + 1) % 3]));
+    for (int i = 0; i < 3; ++i)
+        for (int j = 0; j < 3; ++j) axes.push_back(glm::cross(p.a[i], q.a[j]));
+    const glm::dvec3 d = (q.o + q.a * glm::dvec3(0.5)) - (p.o + p.a * glm::dvec3(0.5));
+    for (glm::dvec3 l : axes) {
+        const double len = glm::length(l);
+        if (!(len > 1e-12 * (glm::length(p.a[0]) + glm::length(q.a[0])) * (glm::length(p.a[1]) + glm::length(q.a[1]))))
+            continue;
+        l /= len;
+        double rp = 0.0, rq = 0.0;
+        for (int i = 0; i < 3; ++i) rp += 0.5 * std::abs(glm::dot(p.a[i], l)), rq += 0.5 * std::abs(glm::dot(q.a[i], l));
+        if (std::abs(glm::dot(d, l)) >= (rp + rq) * (1.0 - 1e-12) - std::max(p.slack_m, q.slack_m)) return false;
+    }
+    return true;
+}
+
+}  // namespace
+
 Media read_media(ConfigReader& scene, const LocalFrame& frame) {
     std::vector<Medium> media;
     for (ConfigReader m : scene.objects("media", 0, "participating media and vegetation (docs/physics.md, Media)")) {
@@ -436,11 +483,9 @@ Media read_media(ConfigReader& scene, const LocalFrame& frame) {
             }
         }
         for (const Medium& other : media) {
-            bool apart = false;
-            for (int a = 0; a < 3; ++a) apart = apart || other.box.hi[a] <= md.box.lo[a] || md.box.hi[a] <= other.box.lo[a];
-            if (!apart)
+            if (regions_overlap(region_of(other), region_of(md)))
                 m.fail(voxels ? (leaves ? "leaf_area_density_m2_m3" : "density") : type == "obj" ? "path" : "min_enu_m",
-                       "overlaps " + other.label + "; media (a voxel grid: its bounding box) may touch but not overlap");
+                       "overlaps " + other.label + "; media may touch but not overlap");
         }
         media.push_back(std::move(md));
     }

@@ -51,10 +51,11 @@ namespace {
 constexpr uint64_t kMaxCells = uint64_t{1} << 30;  // 4 GiB of float32
 
 // One checked value: nodata → 0; negative, infinite or above the limit → an error.
-float checked(double v, bool nodata, const VoxelSource& src, const std::string& where) {
+template <class Where>
+float checked(double v, bool nodata, const VoxelSource& src, Where&& where) {
     if (nodata) return 0.0f;
     if (!(v >= 0.0) || v > src.max_value)
-        throw InputError(src.path.string(), fmt::format("{}: {} = {} is outside [0, {}]", where, src.what, v, src.max_value));
+        throw InputError(src.path.string(), fmt::format("{}: {} = {} is outside [0, {}]", where(), src.what, v, src.max_value));
     return float(v);
 }
 
@@ -67,14 +68,15 @@ VoxelGrid load_hdf5(const VoxelSource& src) {
     if (dims.size() != 3 || dims[0] == 0 || dims[1] == 0 || dims[2] == 0)
         throw InputError(file, fmt::format("dataset '{}' has {} dimensions; expected 3 ([layer][north][east]), none empty",
                                            src.dataset, dims.size()));
-    if (dims[0] * dims[1] * dims[2] > kMaxCells || dims[0] > INT32_MAX || dims[1] > INT32_MAX || dims[2] > INT32_MAX)
+    if (dims[0] > kMaxCells || dims[1] > kMaxCells || dims[2] > kMaxCells || dims[0] * dims[1] > kMaxCells ||
+        dims[0] * dims[1] * dims[2] > kMaxCells)
         throw InputError(file, fmt::format("dataset '{}' of {} x {} x {} cells is too large (limit {} cells)", src.dataset,
                                            dims[0], dims[1], dims[2], kMaxCells));
     std::vector<float> v = f.read<float>(src.dataset);
     const int nz = int(dims[0]), ny = int(dims[1]), nx = int(dims[2]);
     for (size_t c = 0; c < v.size(); ++c)
         v[c] = checked(v[c], std::isnan(v[c]), src,
-                       fmt::format("{}[{}][{}][{}]", src.dataset, c / (size_t(nx) * ny), (c / nx) % ny, c % nx));
+                       [&] { return fmt::format("{}[{}][{}][{}]", src.dataset, c / (size_t(nx) * ny), (c / nx) % ny, c % nx); });
     const double h = src.cell_m, s = src.voxel_m;
     return VoxelGrid(nx, ny, nz, src.min_enu, glm::dmat3(h, 0, 0, 0, h, 0, 0, 0, s), std::move(v));
 }
@@ -90,6 +92,8 @@ VoxelGrid load_raster(const VoxelSource& src, const LocalFrame& frame) {
         throw InputError(file, fmt::format("{} x {} x {} cells is too large (limit {} cells)", nx, ny, nz, kMaxCells));
     double gt[6];
     if (ds->GetGeoTransform(gt) != CE_None) throw InputError(file, "raster has no geotransform");
+    if (!(std::isfinite(gt[1] * gt[5] - gt[2] * gt[4]) && gt[1] * gt[5] - gt[2] * gt[4] != 0.0))
+        throw InputError(file, fmt::format("geotransform [{}, {}, {}, {}, {}, {}] is singular", gt[0], gt[1], gt[2], gt[3], gt[4], gt[5]));
     const OGRSpatialReference* file_srs = ds->GetSpatialRef();
     if (!file_srs || file_srs->IsEmpty())
         throw InputError(file, fmt::format("raster has no CRS; assign one with e.g. gdal_edit.py -a_srs EPSG:32617 {}",
@@ -117,15 +121,22 @@ VoxelGrid load_raster(const VoxelSource& src, const LocalFrame& frame) {
         g0[a] = 0.0, g1[a] = n[a];
         m[a] = (enu_of(g1) - enu_of(g0)) / n[a];
     }
-    const glm::dvec3 origin = enu_of(c) - m * c;
+    glm::dvec3 origin = enu_of(c) - m * c;
     const double cell = std::min({glm::length(m[0]), glm::length(m[1]), glm::length(m[2])});
-    double worst = 0.0;
+    // The residual (the earth's curvature, the projection's scale change) is zero at the centre
+    // and largest at the corners: the origin moves by the middle of its range, halving the worst.
+    std::vector<glm::dvec3> probes, residual;
     for (int k = 0; k <= 2; ++k)
         for (int j = 0; j <= 4; ++j)
             for (int i = 0; i <= 4; ++i) {
-                const glm::dvec3 g(0.25 * i * nx, 0.25 * j * ny, 0.5 * k * nz);
-                worst = std::max(worst, glm::length(enu_of(g) - (origin + m * g)));
+                probes.emplace_back(0.25 * i * nx, 0.25 * j * ny, 0.5 * k * nz);
+                residual.push_back(enu_of(probes.back()) - (origin + m * probes.back()));
             }
+    glm::dvec3 r_lo(std::numeric_limits<double>::infinity()), r_hi = -r_lo;
+    for (const glm::dvec3& r : residual) r_lo = glm::min(r_lo, r), r_hi = glm::max(r_hi, r);
+    origin += 0.5 * (r_lo + r_hi);
+    double worst = 0.0;
+    for (const glm::dvec3& r : residual) worst = std::max(worst, glm::length(r - 0.5 * (r_lo + r_hi)));
     if (worst > 0.1 * cell)
         throw InputError(file, fmt::format("the grid ({} x {} cells of {:.3g} m) is too large to be one affine grid in the "
                                            "scene's ENU frame: {:.3g} m off at its outline, more than a tenth of a voxel; "
@@ -137,13 +148,17 @@ VoxelGrid load_raster(const VoxelSource& src, const LocalFrame& frame) {
         GDALRasterBand* band = ds->GetRasterBand(k + 1);
         if (!band) throw ExternalError("gdal", fmt::format("GDALDataset::GetRasterBand({})", k + 1), file);
         const gdal::NodataTest nodata(*band);
+        int has_scale = FALSE, has_offset = FALSE;
+        const double scale = band->GetScale(&has_scale), offset = band->GetOffset(&has_offset);
         CPLErrorReset();
         if (band->RasterIO(GF_Read, 0, 0, nx, ny, row.data(), nx, ny, GDT_Float64, 0, 0, nullptr) != CE_None)
             throw InputError(file, fmt::format("band {}: GDALRasterBand::RasterIO failed: {}", k + 1, gdal::message()));
-        for (size_t q = 0; q < row.size(); ++q)
+        for (size_t q = 0; q < row.size(); ++q) {
+            const bool none = std::isnan(row[q]) || (std::isfinite(row[q]) && nodata(row[q]));
+            const double value = row[q] * (has_scale ? scale : 1.0) + (has_offset ? offset : 0.0);
             v[size_t(k) * row.size() + q] =
-                checked(row[q], std::isnan(row[q]) || (std::isfinite(row[q]) && nodata(row[q])), src,
-                        fmt::format("band {}, row {}, column {}", k + 1, q / nx, q % nx));
+                checked(value, none, src, [&] { return fmt::format("band {}, row {}, column {}", k + 1, q / nx, q % nx); });
+        }
     }
     return VoxelGrid(nx, ny, nz, origin, m, std::move(v));
 }
@@ -166,6 +181,8 @@ VoxelGrid voxelize_closed_mesh(const TriangleMesh& mesh, double voxel_m, const s
     if (n_f.x * n_f.y * n_f.z > double(kMaxCells))
         throw InputError(what, fmt::format("{} x {} x {} voxels of {} m is too large (limit {} cells); raise voxel_m", n_f.x,
                                            n_f.y, n_f.z, voxel_m, kMaxCells));
+    if (n_f.x * n_f.y > 1e8)
+        throw InputError(what, fmt::format("{} x {} columns of {} m is too many (limit 1e8); raise voxel_m", n_f.x, n_f.y, voxel_m));
     const int nx = int(n_f.x), ny = int(n_f.y), nz = int(n_f.z);
     constexpr double kNudge = 1e-6;
     auto column_x = [&](int i) { return lo.x + (i + 0.5 + kNudge) * voxel_m; };
@@ -183,11 +200,20 @@ VoxelGrid voxelize_closed_mesh(const TriangleMesh& mesh, double voxel_m, const s
         for (int j = j0; j <= j1; ++j)
             for (int i = i0; i <= i1; ++i) {
                 const double x = column_x(i), y = column_y(j);
+                // Edge functions, each computed the same way from its own edge in every triangle
+                // that shares it, and a point on an edge counted by one side only (top-left rule
+                // on the counter-clockwise orientation): a line through a shared edge crosses once.
+                const double s = area > 0.0 ? 1.0 : -1.0;
+                auto edge = [&](const glm::dvec3& p, const glm::dvec3& q) {
+                    const double e = s * ((q.x - p.x) * (y - p.y) - (q.y - p.y) * (x - p.x));
+                    if (e != 0.0) return e > 0.0;
+                    const double dx = s * (q.x - p.x), dy = s * (q.y - p.y);
+                    return dy < 0.0 || (dy == 0.0 && dx > 0.0);  // top or left edge
+                };
+                if (!edge(b, c) || !edge(c, a) || !edge(a, b)) continue;
                 const double w0 = ((b.x - x) * (c.y - y) - (c.x - x) * (b.y - y)) / area;
                 const double w1 = ((c.x - x) * (a.y - y) - (a.x - x) * (c.y - y)) / area;
-                const double w2 = 1.0 - w0 - w1;
-                if (w0 < 0.0 || w1 < 0.0 || w2 < 0.0) continue;
-                crossings[size_t(j) * nx + i].push_back(w0 * a.z + w1 * b.z + w2 * c.z);
+                crossings[size_t(j) * nx + i].push_back(w0 * a.z + w1 * b.z + (1.0 - w0 - w1) * c.z);
             }
     }
     std::vector<float> v(size_t(nx) * ny * nz, 0.0f);

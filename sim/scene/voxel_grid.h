@@ -42,6 +42,9 @@ public:
     const glm::dvec3& lo_enu() const { return lo_; }
     const glm::dvec3& hi_enu() const { return hi_; }
     double cell_volume_m3() const { return cell_volume_; }
+    // The grid's parallelepiped: origin_enu() + enu_from_grid()·g, g in [0, nx] × [0, ny] × [0, nz].
+    const glm::dvec3& origin_enu() const { return origin_; }
+    const glm::dmat3& enu_from_grid() const { return enu_from_grid_; }
     double max_value() const { return max_; }
     // Σ value · cell volume (for leaf area density: the one-sided leaf area, m²).
     double integral() const { return integral_; }

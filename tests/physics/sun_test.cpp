@@ -180,28 +180,31 @@ TEST(SolarBackground, ShadowedGroundIsDarkAndLitGroundIsNot) {
 // The media's own sunlit radiance: a fog slab 10 m deep (its top 20 m up) over a black plane,
 // seen from 500 m at nadir, the sun at 40°. Single scattering gives, per unit pixel solid angle,
 //   L = E⊥ · σ_s p(cos β) ∫₀^D e^{−σ_t s/μ_s} e^{−σ_t s} ds = E⊥ σ_s p(cos β)(1 − e^{−σ_t D(1 + 1/μ_s)})/(σ_t(1 + 1/μ_s)),
-// cos β = −cos θ_s (sunlight travelling down, scattered up). Isotropic and Henyey–Greenstein.
-// Allowed: the 1 m steps' midpoint rule in the sun's depth, (σ_t/μ_s)²/24 ≈ 1e-5, the pixel
-// quadrature, and (HG) the phase function's change over the field (β off nadir by up to the
+// cos β = −cos θ_s (sunlight travelling down, scattered up). Isotropic and Henyey–Greenstein, thin
+// and dense. The steps take the total depth linear across each, exact in a slab; allowed: the
+// pixel quadrature, and (HG) the phase function's change over the field (β off nadir by up to the
 // corner angle, 2.8e-4 rad: 1.4e-4 of p at g = 0.6; measured within ±5.5e-5).
 TEST(SolarBackground, SunlitFogSlabGivesItsSingleScatteringRadiance) {
-    for (const auto& [phase, g] : {std::pair{std::string(R"({"type": "isotropic"})"), 0.0},
-                                   std::pair{std::string(R"({"type": "henyey_greenstein", "g": 0.6})"), 0.6}}) {
+    for (const auto& [phase, g, sigma_s] : {std::tuple{std::string(R"({"type": "isotropic"})"), 0.0, 0.01},
+                                            std::tuple{std::string(R"({"type": "henyey_greenstein", "g": 0.6})"), 0.6, 0.01},
+                                            std::tuple{std::string(R"({"type": "isotropic"})"), 0.0, 2.0}}) {
+        // (the last: a dense slab, 24 free paths deep, where a step's depth changes by far more than 1)
         SunScene s;
         s.materials = R"({"m": {"brdf": "lambertian", "reflectance": 0.0}})";
+        const double sigma_t = 1.2 * sigma_s;
         s.media = fmt::format(R"([{{"type": "box", "min_enu_m": [-300, -300, 10], "max_enu_m": [300, 300, 20],
-                                    "scattering_per_m": 0.01, "absorption_per_m": 0.002, "phase": {}}}])",
-                              phase);
-        const double mu_s = std::cos(40 * kDegToRad), sigma_t = 0.012, depth = 10.0, cb = -mu_s;
+                                    "scattering_per_m": {}, "absorption_per_m": {}, "phase": {}}}])",
+                              sigma_s, sigma_t - sigma_s, phase);
+        const double mu_s = std::cos(40 * kDegToRad), depth = 10.0, cb = -mu_s;
         auto phase_of = [&](double c) { return g == 0.0 ? 1.0 / (4 * kPi) : (1 - g * g) / (4 * kPi * std::pow(1 + g * g - 2 * g * c, 1.5)); };
         const double p = phase_of(cb);
         const double k = sigma_t * (1 + 1 / mu_s);
-        const double radiance = 0.01 * p * -std::expm1(-k * depth) / k;
+        const double radiance = sigma_s * p * -std::expm1(-k * depth) / k;
         // Off nadir the scattering angle differs by up to the field's corner angle: p's change there.
         const double corner = 0.5 * s.rows * s.ifov_urad * 1e-6 * std::sqrt(2.0), beta = std::acos(cb);
         const double phase_spread =
             std::max(std::abs(phase_of(std::cos(beta + corner)) - p), std::abs(phase_of(std::cos(beta - corner)) - p)) / p;
-        const double tol = std::pow(sigma_t / mu_s, 2) / 24 * 2 + quadrature_tolerance(s) + phase_spread;
+        const double tol = 1e-6 + quadrature_tolerance(s) + phase_spread;
         for (const auto& b : backgrounds(scene_json(s)))
             for (int r = 0; r < s.rows; ++r)
                 for (int c = 0; c < s.rows; ++c) {

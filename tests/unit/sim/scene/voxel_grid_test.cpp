@@ -294,6 +294,55 @@ TEST(VoxelMedia, AClosedObjIsVoxelisedByItsInside) {
                            {"media[0].path", "open.obj", "not closed"});
 }
 
+// Two adjacent tiles of one UTM raster 2.6° west of the zone's central meridian: grid convergence
+// (1.8° here) turns both against ENU, so their bounding boxes overlap by metres while the tiles
+// only touch; they load, and a tile shifted 10 m into its neighbour is refused.
+TEST(VoxelMedia, AdjacentTilesOfOneRasterTouchWithoutOverlapping) {
+    GDALAllRegister();
+    OGRSpatialReference utm;
+    ASSERT_EQ(utm.importFromEPSG(32618), OGRERR_NONE);
+    utm.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+    OGRSpatialReference geo;
+    ASSERT_EQ(geo.importFromEPSG(4979), OGRERR_NONE);
+    geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+    OGRCoordinateTransformation* to_utm = OGRCreateCoordinateTransformation(&geo, &utm);
+    double x = -77.6, y = 43.0, z = 100.0;
+    ASSERT_TRUE(to_utm->Transform(1, &x, &y, &z));
+    OGRCoordinateTransformation::DestroyCT(to_utm);
+    auto tile = [&](const std::string& name, double x0) {
+        GDALDataset* ds = GetGDALDriverManager()->GetDriverByName("GTiff")->Create((dir() / name).c_str(), 100, 100, 2, GDT_Float32, nullptr);
+        double gt[6] = {x0, 2.0, 0.0, std::floor(y) + 100.0, 0.0, -2.0};
+        ds->SetGeoTransform(gt);
+        ds->SetSpatialRef(&utm);
+        std::vector<float> band(100 * 100, 0.2f);
+        for (int k = 1; k <= 2; ++k)
+            (void)ds->GetRasterBand(k)->RasterIO(GF_Write, 0, 0, 100, 100, band.data(), 100, 100, GDT_Float32, 0, 0, nullptr);
+        GDALClose(ds);
+    };
+    const double x0 = std::floor(x) - 200.0;
+    tile("west.tif", x0);
+    tile("east.tif", x0 + 200.0);
+    tile("east_shifted.tif", x0 + 190.0);
+    auto media = [](const std::string& a, const std::string& b) {
+        const std::string leaves = R"(, "voxel_m": 1, "bottom_m": 100, "leaf_reflectance": 0.4, "leaf_transmittance": 0.4})";
+        return R"([{"type": "voxels", "leaf_area_density_m2_m3": ")" + a + "\"" + leaves + R"(, {"type": "voxels", "leaf_area_density_m2_m3": ")" +
+               b + "\"" + leaves + "]";
+    };
+    ConfigDocument doc = ConfigDocument::from_text(R"({"media": )" + media("west.tif", "east.tif") + "}", dir() / "scene.json", dir().string());
+    ConfigReader r = doc.root();
+    const Media m = read_media(r, LocalFrame(Geodetic{43.0 * kDegToRad, -77.6 * kDegToRad, 100.0}));
+    ASSERT_EQ(m.size(), 2u);
+    double overlap_x = m[0].box.hi.x - m[1].box.lo.x;
+    EXPECT_GT(overlap_x, 0.5) << "the bounding boxes overlap (the case this test is for)";
+    test::expect_names_all(test::config_error_of([&] {
+                               ConfigDocument d2 = ConfigDocument::from_text(R"({"media": )" + media("west.tif", "east_shifted.tif") + "}",
+                                                                             dir() / "scene.json", dir().string());
+                               ConfigReader r2 = d2.root();
+                               read_media(r2, LocalFrame(Geodetic{43.0 * kDegToRad, -77.6 * kDegToRad, 100.0}));
+                           }),
+                           {"media[1].leaf_area_density_m2_m3", "overlaps"});
+}
+
 TEST(VoxelMedia, BadGridsAndKeysAreClearErrors) {
     const std::string tail = R"(, "voxel_m": 1, "min_enu_m": [0, 0, 0], "leaf_reflectance": 0.4, "leaf_transmittance": 0.4}])";
     auto voxels = [&](const std::string& file) {
