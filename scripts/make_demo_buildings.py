@@ -8,22 +8,17 @@ Earth's curvature moves ENU up from the ellipsoidal height by under 3 mm. Run wi
 /usr/bin/python3 (python3-gdal)."""
 import sys
 import numpy as np
-from osgeo import gdal
+from hills_dem import HillsDem
 
 dem_path = sys.argv[1] if len(sys.argv) > 1 else "examples/hills/hills_dem.tif"
 out = sys.argv[2] if len(sys.argv) > 2 else "examples/demo/buildings.obj"
-h0, k0 = 300.0, 0.9996
-ds = gdal.Open(dem_path)
-gt = ds.GetGeoTransform()
-z = ds.GetRasterBand(1).ReadAsArray().astype(float)
-e0 = gt[0] + gt[1] * ds.RasterXSize / 2
-n0 = gt[3] + gt[5] * ds.RasterYSize / 2
+dem = HillsDem(dem_path)
+h0 = dem.h0
+
 
 def dem_min(x0, x1, y0, y1):
     """Lowest DEM height (m) over an ENU rectangle."""
-    c0, c1 = int((e0 + k0 * x0 - gt[0]) / gt[1]), int((e0 + k0 * x1 - gt[0]) / gt[1]) + 1
-    r0, r1 = int((n0 + k0 * y1 - gt[3]) / gt[5]), int((n0 + k0 * y0 - gt[3]) / gt[5]) + 1
-    return z[max(r0, 0):r1, max(c0, 0):c1].min()
+    return dem.window(x0, x1, y0, y1).min()
 
 # (east, north) of the centre, size east, size north, height above the lowest ground (m)
 buildings = [(-60, 20, 16, 10, 8.0), (30, 40, 12, 12, 6.0), (90, -20, 20, 9, 10.0),

@@ -26,24 +26,18 @@ import sys
 
 import h5py
 import numpy as np
-from osgeo import gdal
+
+from hills_dem import HillsDem
 
 dem_path = sys.argv[1] if len(sys.argv) > 1 else "examples/hills/hills_dem.tif"
 out = sys.argv[2] if len(sys.argv) > 2 else "examples/fog_bank/scene.json"
-h0, k0 = 300.0, 0.9996
-ds = gdal.Open(dem_path)
-gt = ds.GetGeoTransform()
-z = ds.GetRasterBand(1).ReadAsArray().astype(float)
-e0 = gt[0] + gt[1] * ds.RasterXSize / 2
-n0 = gt[3] + gt[5] * ds.RasterYSize / 2
+dem = HillsDem(dem_path)
 
 
 def dem_range(x0, x1, y0, y1):
     """Lowest and highest DEM height (m, ENU up) over an ENU rectangle."""
-    c0, c1 = int((e0 + k0 * x0 - gt[0]) / gt[1]), int((e0 + k0 * x1 - gt[0]) / gt[1]) + 1
-    r0, r1 = int((n0 + k0 * y1 - gt[3]) / gt[5]), int((n0 + k0 * y0 - gt[3]) / gt[5]) + 1
-    w = z[max(r0, 0):r1, max(c0, 0):c1]
-    return w.min() - h0, w.max() - h0
+    w = dem.window(x0, x1, y0, y1)
+    return w.min() - dem.h0, w.max() - dem.h0
 
 
 fog_lo, _ = dem_range(-60, 60, -95, -5)

@@ -17,21 +17,17 @@ import sys
 import numpy as np
 from osgeo import gdal
 
+from hills_dem import HillsDem
+
 dem_path = sys.argv[1] if len(sys.argv) > 1 else "examples/hills/hills_dem.tif"
 out = sys.argv[2] if len(sys.argv) > 2 else "examples/forest/scene.json"
-h0, k0 = 300.0, 0.9996
-ds = gdal.Open(dem_path)
-gt = ds.GetGeoTransform()
-z = ds.GetRasterBand(1).ReadAsArray().astype(float)
-e0 = gt[0] + gt[1] * ds.RasterXSize / 2
-n0 = gt[3] + gt[5] * ds.RasterYSize / 2
+dem = HillsDem(dem_path)
+h0, k0, e0, n0 = dem.h0, dem.k0, dem.e0, dem.n0
 
 
 def dem_max(x0, x1, y0, y1):
     """Highest DEM height (m) over an ENU rectangle."""
-    c0, c1 = int((e0 + k0 * x0 - gt[0]) / gt[1]), int((e0 + k0 * x1 - gt[0]) / gt[1]) + 1
-    r0, r1 = int((n0 + k0 * y1 - gt[3]) / gt[5]), int((n0 + k0 * y0 - gt[3]) / gt[5]) + 1
-    return z[max(r0, 0):r1, max(c0, 0):c1].max()
+    return dem.window(x0, x1, y0, y1).max()
 
 
 crowns = []
@@ -63,7 +59,7 @@ drv = gdal.GetDriverByName("GTiff")
 g = drv.Create(tif, nx, ny, nz, gdal.GDT_Float32, ["COMPRESS=DEFLATE", "PREDICTOR=3", "INTERLEAVE=BAND"])
 # CRS coordinates of the ENU grid (the DEM's centre is the ENU origin, scale k0 at the central meridian).
 g.SetGeoTransform((e0 + k0 * x_lo, k0, 0.0, n0 + k0 * y_hi, 0.0, -k0))
-g.SetProjection(ds.GetProjection())
+g.SetProjection(dem.projection)
 for k in range(nz):
     g.GetRasterBand(k + 1).WriteArray(bands[k])
 g = None

@@ -166,16 +166,19 @@ TEST(VoxelMedia, DensityScalesTheMattersCoefficientsCellByCell) {
     EXPECT_NEAR(iv[1].t1, 3.0, 1e-12);
 }
 
+// A CRS from its EPSG code, in longitude/easting-first order.
+OGRSpatialReference srs(int epsg) {
+    OGRSpatialReference r;
+    EXPECT_EQ(r.importFromEPSG(epsg), OGRERR_NONE) << "EPSG:" << epsg;
+    r.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+    return r;
+}
+
 // A GeoTIFF in UTM 18N around the scene origin: a point at a cell's centre, taken CRS →
 // geodetic by OSR here and to ENU by the scene's frame, holds that cell's value.
 TEST(VoxelMedia, AGeoTiffGridLandsWhereItsCrsSays) {
     GDALAllRegister();
-    OGRSpatialReference utm;
-    ASSERT_EQ(utm.importFromEPSG(32618), OGRERR_NONE);
-    utm.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
-    OGRSpatialReference geo;
-    ASSERT_EQ(geo.importFromEPSG(4979), OGRERR_NONE);
-    geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+    const OGRSpatialReference utm = srs(32618), geo = srs(4979);
     OGRCoordinateTransformation* to_utm = OGRCreateCoordinateTransformation(&geo, &utm);
     OGRCoordinateTransformation* to_geo = OGRCreateCoordinateTransformation(&utm, &geo);
     double x = -75.0, y = 43.0, z = 100.0;
@@ -299,12 +302,7 @@ TEST(VoxelMedia, AClosedObjIsVoxelisedByItsInside) {
 // only touch; they load, and a tile shifted 10 m into its neighbour is refused.
 TEST(VoxelMedia, AdjacentTilesOfOneRasterTouchWithoutOverlapping) {
     GDALAllRegister();
-    OGRSpatialReference utm;
-    ASSERT_EQ(utm.importFromEPSG(32618), OGRERR_NONE);
-    utm.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
-    OGRSpatialReference geo;
-    ASSERT_EQ(geo.importFromEPSG(4979), OGRERR_NONE);
-    geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+    const OGRSpatialReference utm = srs(32618), geo = srs(4979);
     OGRCoordinateTransformation* to_utm = OGRCreateCoordinateTransformation(&geo, &utm);
     double x = -77.6, y = 43.0, z = 100.0;
     ASSERT_TRUE(to_utm->Transform(1, &x, &y, &z));
