@@ -33,9 +33,7 @@ photongate_test(unit_products_tests
   SOURCES unit/products/las_io_test.cpp unit/products/laz_io_test.cpp unit/products/georef_test.cpp unit/products/dem_test.cpp unit/products/filters_test.cpp
           unit/products/accuracy_test.cpp unit/products/plot_test.cpp
   LIBS photongate_products photongate_sim GDAL::GDAL LABELS unit)
-# Real public LAS files (read in place, never copied); the tests skip if the directory is absent.
-get_filename_component(_pg_shared_data "${PROJECT_SOURCE_DIR}/../shared/data/real" ABSOLUTE)
-target_compile_definitions(unit_products_tests PRIVATE PHOTONGATE_SHARED_DATA="${_pg_shared_data}")
+# Real public LAS files: tests/support/test_support.h, real_data() (tests/data/real/README.md).
 # The Geiger noise model and the automatic density filter (issue 5).
 photongate_test(unit_products_noise_tests
   SOURCES unit/products/noise_model_test.cpp unit/products/denoise_auto_test.cpp unit/products/first_photon_test.cpp
@@ -58,7 +56,6 @@ photongate_test(integration_pipeline_tests
 photongate_test(integration_budget_tests
   SOURCES integration/budget_replicate_test.cpp
   LIBS nlohmann_json::nlohmann_json LABELS integration)
-target_compile_definitions(integration_budget_tests PRIVATE PHOTONGATE_SHARED_DATA="${_pg_shared_data}")
 
 # The bad-input catalogue (issue 13): every case a non-zero exit with a message naming the problem.
 photongate_test(bad_inputs_tests

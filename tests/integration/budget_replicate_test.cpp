@@ -1,5 +1,6 @@
 // The error budget against a measured flat-terrain RMSEz, and photongate replicate on the shared
-// real LAS files (skipped when ../shared/data/real is absent).
+// real LAS files (tests/data/real, and ../shared/data/real for the files the project cannot carry;
+// skipped, saying which, when absent).
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -11,6 +12,7 @@
 #include <string>
 
 #include "tests/support/cli_support.h"
+#include "tests/support/test_support.h"
 
 namespace {
 
@@ -26,7 +28,6 @@ RunResult run(const std::string& args) { return photongate::test::run_cli(args, 
 json read_json(const fs::path& p) { return json::parse(slurp(p)); }
 
 const std::string kSource = PHOTONGATE_SOURCE_DIR;
-const fs::path kReal = PHOTONGATE_SHARED_DATA;
 
 // Flat terrain, white navigation errors: the measured RMSEz must fall in the budget's band,
 // widened by 3 standard errors of the difference of two RMSEs each estimated from N
@@ -67,9 +68,9 @@ TEST(ErrorBudget, GeigerModeFlatTerrainRmseIsInTheBand) {
 
 // replicate on a real file, then compare run separately on its outputs: the same numbers.
 void replicate_and_check(const std::string& file, const std::string& extra) {
-    if (!fs::exists(kReal / file)) GTEST_SKIP() << "no " << (kReal / file);
+    PG_REQUIRE_REAL_DATA(file.c_str());
     const fs::path out = temp_dir() / ("rep_" + file);
-    const RunResult r = run("replicate " + (kReal / file).string() + " -o " + out.string() +
+    const RunResult r = run("replicate " + photongate::test::real_data(file).string() + " -o " + out.string() +
                             " --density-scale 0.04 --photons 200 -q " + extra);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const json rep = read_json(out / "replicate_report.json");
@@ -115,7 +116,7 @@ void replicate_and_check(const std::string& file, const std::string& extra) {
 
 TEST(Replicate, TopographyWithItsDtm) {
     replicate_and_check("Topography_lidR2016.las",
-                        "--assume-crs EPSG:26917 --truth-dtm " + (kReal / "Topography_lidR2016_dtm.tif").string());
+                        "--assume-crs EPSG:26917 --truth-dtm " + photongate::test::real_data("Topography_lidR2016_dtm.tif").string());
     const fs::path out = temp_dir() / "rep_Topography_lidR2016.las";
     if (!fs::exists(out / "replicate_report.json")) return;
     const json rep = read_json(out / "replicate_report.json");
@@ -146,9 +147,9 @@ TEST(Replicate, AutzenInFeet) {
 TEST(Replicate, SmallTileSeenFromTheSide) {
     // wontcompress3.las: a 56 m x 34 m tile (1 000 points) seen at 31-32 deg from one line. The
     // simulated line must fly where the scan angles put it (far off the tile), not over it.
-    if (!fs::exists(kReal / "wontcompress3.las")) GTEST_SKIP();
+    PG_REQUIRE_REAL_DATA("wontcompress3.las");
     const fs::path out = temp_dir() / "rep_wontcompress3";
-    const RunResult r = run("replicate " + (kReal / "wontcompress3.las").string() + " -o " + out.string() + " --max-pulses 600000 -q");
+    const RunResult r = run("replicate " + photongate::test::real_data("wontcompress3.las").string() + " -o " + out.string() + " --max-pulses 600000 -q");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const json rep = read_json(out / "replicate_report.json");
     const json& line = rep["inferred_survey"]["lines"][0];
@@ -166,8 +167,8 @@ TEST(Replicate, SmallTileSeenFromTheSide) {
 }
 
 TEST(Replicate, NoCrsWithoutAssumeCrsIsAUsageError) {
-    if (!fs::exists(kReal / "Topography_lidR2016.las")) GTEST_SKIP();
-    const RunResult r = run("replicate " + (kReal / "Topography_lidR2016.las").string() + " -o " +
+    PG_REQUIRE_REAL_DATA("Topography_lidR2016.las");
+    const RunResult r = run("replicate " + photongate::test::real_data("Topography_lidR2016.las").string() + " -o " +
                             (temp_dir() / "nocrs").string() + " -q");
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("--assume-crs"), std::string::npos) << r.err;

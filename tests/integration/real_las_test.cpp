@@ -8,10 +8,11 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
+#include "tests/support/test_support.h"
+
 namespace {
 
 namespace fs = std::filesystem;
-const fs::path kData = fs::path(PHOTONGATE_SOURCE_DIR) / ".." / "shared" / "data" / "real";
 
 fs::path dir() {
     static const fs::path d = [] {
@@ -32,16 +33,14 @@ std::string run(const std::string& cmd, int expect = 0) {
     return ss.str();
 }
 
-#define REQUIRE_REAL_DATA() \
-    if (!fs::exists(kData / "autzen_trim.las")) GTEST_SKIP() << "no shared real data at " << kData
 
 TEST(RealLas, DemInFeetAndInMetresOpensInGdalinfoWithCrsAndNodata) {
-    REQUIRE_REAL_DATA();
+    PG_REQUIRE_REAL_DATA("autzen_trim.las", "point10.las", "wontcompress3.las");
     const std::string pg = PHOTONGATE_BINARY;
     for (auto [file, res, unit] : {std::tuple{"autzen_trim.las", "6", "foot"}, {"point10.las", "2", "metre"},
                                    {"wontcompress3.las", "2", "metre"}}) {
         const fs::path tif = dir() / (std::string(file) + ".tif");
-        run(pg + " dem " + (kData / file).string() + " --resolution-m " + res + " -q --overwrite -o " + tif.string());
+        run(pg + " dem " + photongate::test::real_data(file).string() + " --resolution-m " + res + " -q --overwrite -o " + tif.string());
         const std::string info = run("gdalinfo " + tif.string());
         EXPECT_NE(info.find("NoData Value=-9999"), std::string::npos) << file << "\n" << info;
         EXPECT_NE(info.find("Coordinate System is"), std::string::npos) << file;
@@ -51,11 +50,11 @@ TEST(RealLas, DemInFeetAndInMetresOpensInGdalinfoWithCrsAndNodata) {
 }
 
 TEST(RealLas, TopographyDemComparedWithItsDtm) {
-    REQUIRE_REAL_DATA();
+    PG_REQUIRE_REAL_DATA("Topography_lidR2016.las", "Topography_lidR2016_dtm.tif");
     const std::string pg = PHOTONGATE_BINARY;
     const fs::path tif = dir() / "topo.tif", report = dir() / "topo_report";
-    run(pg + " dem " + (kData / "Topography_lidR2016.las").string() + " --resolution-m 1 -q --overwrite -o " + tif.string());
-    run(pg + " compare " + tif.string() + " --truth " + (kData / "Topography_lidR2016_dtm.tif").string() +
+    run(pg + " dem " + photongate::test::real_data("Topography_lidR2016.las").string() + " --resolution-m 1 -q --overwrite -o " + tif.string());
+    run(pg + " compare " + tif.string() + " --truth " + photongate::test::real_data("Topography_lidR2016_dtm.tif").string() +
         " --overwrite -o " + report.string());
     const auto j = nlohmann::json::parse(std::ifstream(report / "report.json"));
     for (const char* k : {"bias_m", "std_m", "rmse_m", "mae_m", "nmad_m", "p90_abs_m", "p95_abs_m", "coverage", "n_cells",
@@ -74,9 +73,9 @@ TEST(RealLas, TopographyDemComparedWithItsDtm) {
 }
 
 TEST(RealLas, InfoJsonNamesForEveryFile) {
-    REQUIRE_REAL_DATA();
+    PG_REQUIRE_REAL_DATA("autzen_trim.las", "autzen_trim_7.las", "point10.las", "wontcompress3.las", "Topography_lidR2016.las");
     for (const char* f : {"autzen_trim.las", "autzen_trim_7.las", "point10.las", "wontcompress3.las", "Topography_lidR2016.las"}) {
-        const auto j = nlohmann::json::parse(run(std::string(PHOTONGATE_BINARY) + " info --json " + (kData / f).string()));
+        const auto j = nlohmann::json::parse(run(std::string(PHOTONGATE_BINARY) + " info --json " + photongate::test::real_data(f).string()));
         for (const char* k : {"point_count", "las_version", "point_format", "crs_epsg", "crs_wkt", "horizontal_unit",
                               "vertical_unit", "bounds", "class_counts"})
             EXPECT_TRUE(j.contains(k)) << f << " " << k;

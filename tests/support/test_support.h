@@ -15,6 +15,25 @@
 
 namespace photongate::test {
 
+// A real lidar file: the project's copy (tests/data/real/README.md: the BSD-licensed PDAL
+// samples) if it has one, else ../shared/data/real/ next to the checkout (files the project
+// cannot carry). Tests skip, naming the path, when neither exists.
+inline std::filesystem::path real_data(const std::string& name) {
+    const std::filesystem::path source(PHOTONGATE_SOURCE_DIR);
+    const std::filesystem::path own = source / "tests" / "data" / "real" / name;
+    if (std::filesystem::exists(own)) return own;
+    return (source / ".." / "shared" / "data" / "real" / name).lexically_normal();
+}
+
+// Skips the test, naming the file, unless every named real file is there (real_data above).
+#define PG_REQUIRE_REAL_DATA(...)                                                                              \
+    do {                                                                                                   \
+        for (const char* pg_name_ : {__VA_ARGS__})                                                         \
+            if (!std::filesystem::exists(::photongate::test::real_data(pg_name_)))                          \
+                GTEST_SKIP() << "no " << ::photongate::test::real_data(pg_name_)                             \
+                             << " (outside the project: tests/data/real/README.md says which files it carries)"; \
+    } while (0)
+
 // Running mean and variance (Welford).
 struct Moments {
     double n = 0, mean = 0, m2 = 0;

@@ -17,6 +17,7 @@
 #include "products/error_plots.h"
 #include "products/raster_io_raster.h"
 #include "products/raster_io_transform.h"
+#include "tests/support/test_support.h"
 
 namespace photongate::products {
 namespace {
@@ -280,7 +281,7 @@ TEST(Accuracy, PicturesHaveTheExpectedShape) {
 
 // The real DTM (no CRS) compared with itself through the binary: all metrics zero, coverage 1.
 TEST(Accuracy, RealDtmComparedWithItselfThroughTheCli) {
-    const std::string dtm = std::string(PHOTONGATE_SHARED_DATA) + "/Topography_lidR2016_dtm.tif";
+    const std::string dtm = test::real_data("Topography_lidR2016_dtm.tif").string();
     if (!std::filesystem::exists(dtm)) GTEST_SKIP() << dtm << " absent";
     const auto dir = temp_dir("real");
     const std::string out = (dir / "report").string();

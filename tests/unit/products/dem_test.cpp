@@ -173,15 +173,15 @@ TEST(Dem, TooFewPointsIsAnInputError) {
 }
 
 TEST(Dem, TopographyGroundPointsMatchTheirDtm) {
-    const std::filesystem::path data = PHOTONGATE_SHARED_DATA;
-    if (!std::filesystem::exists(data / "Topography_lidR2016.las")) GTEST_SKIP() << "no shared real data at " << data;
+    const std::filesystem::path las_path = test::real_data("Topography_lidR2016.las");
+    if (!std::filesystem::exists(las_path)) GTEST_SKIP() << "no " << las_path << " (not carried by the project: tests/data/real/README.md)";
     TempDir dir("photongate_dem");
     DemOptions opt;
-    opt.input = data / "Topography_lidR2016.las";
+    opt.input = las_path;
     opt.output = dir / "dem.tif";
     const DemStats st = run_dem(opt);
     EXPECT_EQ(st.points_used, 5252u);  // class 2, data README
-    const Grid ours = read_grid(opt.output), dtm = read_grid(data / "Topography_lidR2016_dtm.tif");
+    const Grid ours = read_grid(opt.output), dtm = read_grid(test::real_data("Topography_lidR2016_dtm.tif"));
     // Same 1 m grid, cell centres on whole metres (both).
     ASSERT_DOUBLE_EQ(ours.gt[0], dtm.gt[0]);
     ASSERT_DOUBLE_EQ(ours.gt[3], dtm.gt[3]);

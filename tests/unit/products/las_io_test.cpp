@@ -27,15 +27,6 @@ namespace fs = std::filesystem;
 
 using test::TempDir;
 
-fs::path shared_data() {
-    return fs::path(PHOTONGATE_SHARED_DATA);
-}
-
-#define REQUIRE_SHARED_DATA()                                                        \
-    do {                                                                             \
-        if (!fs::is_directory(shared_data()))                                        \
-            GTEST_SKIP() << "real LAS data not found at " << shared_data().string(); \
-    } while (0)
 
 std::vector<uint8_t> read_bytes(const fs::path& p) {
     std::ifstream in(p, std::ios::binary);
@@ -395,8 +386,8 @@ void expect_bounds(const LasHeader& h, glm::dvec3 lo, glm::dvec3 hi, double tol)
 }
 
 TEST(LasReader, AutzenLas12AndLas14HoldTheSamePoints) {
-    REQUIRE_SHARED_DATA();
-    LasReader a(shared_data() / "autzen_trim.las"), b(shared_data() / "autzen_trim_7.las");
+    PG_REQUIRE_REAL_DATA("autzen_trim.las", "autzen_trim_7.las");
+    LasReader a(test::real_data("autzen_trim.las")), b(test::real_data("autzen_trim_7.las"));
     EXPECT_EQ(a.header().point_format, 3);
     EXPECT_EQ(b.header().point_format, 7);
     const std::vector<LasPoint> pa = a.read_all(), pb = b.read_all();
@@ -415,10 +406,10 @@ TEST(LasReader, AutzenLas12AndLas14HoldTheSamePoints) {
 }
 
 TEST(LasReader, AutzenIsOregonLambertInFeetWithReadmeCounts) {
-    REQUIRE_SHARED_DATA();
+    PG_REQUIRE_REAL_DATA("autzen_trim.las", "autzen_trim_7.las");
     for (const char* name : {"autzen_trim.las", "autzen_trim_7.las"}) {
         SCOPED_TRACE(name);
-        LasReader r(shared_data() / name);
+        LasReader r(test::real_data(name));
         const LasHeader& h = r.header();
         EXPECT_EQ(h.point_count, 110000u);
         EXPECT_EQ(h.scale, glm::dvec3(0.01));
@@ -445,7 +436,7 @@ TEST(LasReader, AutzenIsOregonLambertInFeetWithReadmeCounts) {
         EXPECT_EQ(hist.nret,
                   (std::map<int, uint64_t>{{1, 90221}, {2, 14786}, {3, 4591}, {4, 402}}));
     }
-    LasReader r7(shared_data() / "autzen_trim_7.las");
+    LasReader r7(test::real_data("autzen_trim_7.las"));
     EXPECT_EQ(r7.header().header_size, 375);
     EXPECT_EQ(r7.header().global_encoding, 16);
     EXPECT_EQ(r7.header().legacy_point_count, 110000u);
@@ -453,8 +444,8 @@ TEST(LasReader, AutzenIsOregonLambertInFeetWithReadmeCounts) {
 }
 
 TEST(LasReader, AutzenGeoTiffKeysGiveTheSameCrsAsEpsg2994) {
-    REQUIRE_SHARED_DATA();
-    const fs::path path = shared_data() / "autzen_trim.las";
+    PG_REQUIRE_REAL_DATA("autzen_trim.las", "point10.las");
+    const fs::path path = test::real_data("autzen_trim.las");
     LasReader r(path);
     const LasHeader& h = r.header();
     const LasVlr* keys = h.find_vlr("LASF_Projection", 34735);
@@ -474,8 +465,8 @@ TEST(LasReader, AutzenGeoTiffKeysGiveTheSameCrsAsEpsg2994) {
 }
 
 TEST(LasReader, Point10IsUtm10nInMetresFromGeoTiffKeys) {
-    REQUIRE_SHARED_DATA();
-    LasReader r(shared_data() / "point10.las");
+    PG_REQUIRE_REAL_DATA("point10.las", "wontcompress3.las");
+    LasReader r(test::real_data("point10.las"));
     const LasHeader& h = r.header();
     EXPECT_EQ(h.version_minor, 2);
     EXPECT_EQ(h.point_format, 0);
@@ -493,8 +484,8 @@ TEST(LasReader, Point10IsUtm10nInMetresFromGeoTiffKeys) {
 }
 
 TEST(LasReader, Wontcompress3IsUtm19nInMetresWithFineZScale) {
-    REQUIRE_SHARED_DATA();
-    LasReader r(shared_data() / "wontcompress3.las");
+    PG_REQUIRE_REAL_DATA("wontcompress3.las");
+    LasReader r(test::real_data("wontcompress3.las"));
     const LasHeader& h = r.header();
     EXPECT_EQ(h.version_minor, 4);
     EXPECT_EQ(h.point_format, 6);
@@ -526,8 +517,8 @@ TEST(LasReader, Wontcompress3IsUtm19nInMetresWithFineZScale) {
 }
 
 TEST(LasReader, TopographyHasNoCrsAndItsWriterQuirks) {
-    REQUIRE_SHARED_DATA();
-    LasReader r(shared_data() / "Topography_lidR2016.las");
+    PG_REQUIRE_REAL_DATA("Topography_lidR2016.las");
+    LasReader r(test::real_data("Topography_lidR2016.las"));
     const LasHeader& h = r.header();
     EXPECT_EQ(h.point_format, 1);
     EXPECT_EQ(h.point_count, 133764u);
