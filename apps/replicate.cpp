@@ -553,8 +553,37 @@ std::string run_replicate(const ReplicateOptions& opt) {
     const products::Raster dtm_on_dsm =
         products::warp_to_grid(products::read_raster((out / "real_dtm.tif").string()), dsm);
     const VoxelCanopy canopy = build_voxel_canopy(real.points, dsm, dtm_on_dsm);
-    if (canopy.voxel_columns)
-        products::write_geotiff_layers_f32(canopy.grid, canopy.layers, canopy.lad, (out / "real_canopy_lad.tif").string());
+    // The leaf area density in tiles of at most 1 km (each tile is placed in the scene's ENU frame
+    // as one affine grid, which the earth's curvature limits to about 2 km at 1 m voxels:
+    // docs/scene.md); tiles without leaves are left out.
+    std::vector<std::string> lad_tiles;
+    if (canopy.voxel_columns) {
+        const auto& g = canopy.grid;
+        const int t = std::max(1, int(1000.0 / std::abs(g.geotransform[1])));
+        const size_t plane = size_t(g.width) * g.height;
+        for (int ty = 0; ty * t < g.height; ++ty)
+            for (int tx = 0; tx * t < g.width; ++tx) {
+                products::Raster tile;
+                tile.width = std::min(t, g.width - tx * t), tile.height = std::min(t, g.height - ty * t);
+                tile.crs = g.crs;
+                tile.geotransform = g.geotransform;
+                tile.geotransform[0] += tx * t * g.geotransform[1] + ty * t * g.geotransform[2];
+                tile.geotransform[3] += tx * t * g.geotransform[4] + ty * t * g.geotransform[5];
+                std::vector<float> v(size_t(canopy.layers) * tile.width * tile.height);
+                bool any = false;
+                for (int k = 0; k < canopy.layers; ++k)
+                    for (int r = 0; r < tile.height; ++r)
+                        for (int c = 0; c < tile.width; ++c) {
+                            const float x = canopy.lad[size_t(k) * plane + size_t(ty * t + r) * g.width + (tx * t + c)];
+                            v[(size_t(k) * tile.height + r) * tile.width + c] = x;
+                            any = any || x > 0.0f;
+                        }
+                if (!any) continue;
+                const std::string name = fmt::format("real_canopy_lad_{}_{}.tif", tx, ty);
+                products::write_geotiff_layers_f32(tile, canopy.layers, v, (out / name).string());
+                lad_tiles.push_back(name);
+            }
+    }
     if (canopy.solid_cells) products::write_geotiff_f32(canopy.solid, (out / "real_canopy.tif").string());
 
     // 3-4. Scene origin and flight geometry, in the scene's ENU frame.
@@ -745,9 +774,9 @@ std::string run_replicate(const ReplicateOptions& opt) {
     if (canopy.solid_cells)
         geometry.push_back({{"type", "dem"}, {"path", "real_canopy.tif"}, {"material", "canopy"}});
     json media = json::array();
-    if (canopy.voxel_columns)
+    for (const std::string& tile : lad_tiles)
         media.push_back({{"type", "voxels"},
-                         {"leaf_area_density_m2_m3", "real_canopy_lad.tif"},
+                         {"leaf_area_density_m2_m3", tile},
                          {"voxel_m", canopy.layer_m},
                          {"bottom_m", canopy.bottom_m},
                          {"leaf_angle_distribution", "spherical"},

@@ -8,7 +8,7 @@
 //     real_dsm.tif (first returns, TIN, small gaps filled).
 //  3. A scene: the DTM as terrain, and a voxel canopy of leaf area density estimated from the
 //     returns over cells whose DSM stands more than 2 m above the DTM (MacArthur–Horn per
-//     column, real_canopy_lad.tif), flat-topped opaque columns (roofs) as a DSM height field
+//     column; real_canopy_lad_I_J.tif, tiles of 1 km), flat-topped opaque columns (roofs) as a DSM height field
 //     (real_canopy.tif); origin at the tile centre.
 //     Heights are taken as they are (orthometric heights stand in for ellipsoidal ones: truth
 //     and simulation share the convention).

@@ -55,7 +55,7 @@ photongate_test(integration_pipeline_tests
   LIBS nlohmann_json::nlohmann_json LABELS integration)
 photongate_test(integration_budget_tests
   SOURCES integration/budget_replicate_test.cpp
-  LIBS nlohmann_json::nlohmann_json LABELS integration)
+  LIBS photongate_products nlohmann_json::nlohmann_json LABELS integration)
 
 # The bad-input catalogue (issue 13): every case a non-zero exit with a message naming the problem.
 photongate_test(bad_inputs_tests

@@ -8,9 +8,11 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <random>
 #include <sstream>
 #include <string>
 
+#include "products/las_io.h"
 #include "tests/support/cli_support.h"
 #include "tests/support/test_support.h"
 
@@ -164,6 +166,50 @@ TEST(Replicate, SmallTileSeenFromTheSide) {
     const double ratio = rep["density_pts_m2"]["simulated_over_real"].get<double>();
     EXPECT_GT(ratio, 0.82);
     EXPECT_LT(ratio, 1.18);
+}
+
+// A tile longer than one affine grid allows (2.6 km at 1 m voxels; docs/scene.md): a synthetic
+// strip, ground at 1 point/m² sloping 1 %, a row of crowns every 15 m (first returns 8–16 m up,
+// 30 % of them with a second return from the ground). replicate writes the leaf area density in
+// tiles of 1 km, the simulation loads the three side by side, and the canopy gives multiple
+// returns over the crowns.
+TEST(Replicate, AStripLongerThanOneGridIsCanopiedInTiles) {
+    const fs::path las = temp_dir() / "strip.las", out = temp_dir() / "rep_strip";
+    {
+        photongate::products::LasWriteOptions w;
+        w.version_minor = 4, w.point_format = 6, w.crs = "EPSG:32617", w.offset = {500000, 4760000, 0};
+        w.scale = glm::dvec3(0.01);
+        photongate::products::LasWriter writer(las, w);
+        std::mt19937_64 gen(3);
+        std::uniform_real_distribution<double> u(0.0, 1.0);
+        const double length = 2600.0, width = 30.0;
+        for (int i = 0; i < int(length * width); ++i) {
+            const double x = length * u(gen), y = width * u(gen), ground = 100.0 + 0.01 * x;
+            const double cx = 7.5 + 15.0 * std::floor(x / 15.0), d2 = (x - cx) * (x - cx) + (y - 15.0) * (y - 15.0);
+            photongate::products::LasPoint p;
+            p.x = 500000 + x, p.y = 4760000 + y, p.gps_time_s = i * 1e-4;
+            if (d2 < 36.0) {
+                const bool through = u(gen) < 0.3;
+                p.z = ground + 8.0 + 8.0 * u(gen), p.return_number = 1, p.number_of_returns = through ? 2 : 1, p.classification = 1;
+                writer.write(p);
+                if (!through) continue;
+                p.z = ground, p.return_number = 2, p.classification = 2;
+            } else {
+                p.z = ground, p.return_number = 1, p.number_of_returns = 1, p.classification = 2;
+            }
+            writer.write(p);
+        }
+        writer.finish();
+    }
+    const RunResult r = run("replicate " + las.string() + " -o " + out.string() + " --density-scale 0.1 --photons 100 -q");
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    for (const char* tile : {"real_canopy_lad_0_0.tif", "real_canopy_lad_1_0.tif", "real_canopy_lad_2_0.tif"})
+        EXPECT_TRUE(fs::exists(out / tile)) << tile;
+    EXPECT_FALSE(fs::exists(out / "real_canopy_lad_3_0.tif"));
+    const json scene = json::parse(slurp(out / "sim_scene.json"), nullptr, true, /*ignore_comments=*/true);
+    EXPECT_EQ(scene["scene"]["media"].size(), 3u);
+    const json rep = read_json(out / "replicate_report.json");
+    EXPECT_GT(rep["multiple_returns"]["over_tall_cells"]["simulated_points"].get<double>(), 0.0);
 }
 
 TEST(Replicate, NoCrsWithoutAssumeCrsIsAUsageError) {
