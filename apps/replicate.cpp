@@ -53,9 +53,11 @@ constexpr double kLeafReflectance = 0.45, kLeafTransmittance = 0.40;  // broadle
 // it (MacArthur & Horn 1969 per column; Béland et al. 2014 for voxels): columns wide enough to
 // hold ~30 returns at the tile's point density (at least 2 DSM cells), profiles in 1 m layers of
 // height above each cell's ground; voxels on the DSM's grid in 1 m layers of absolute height,
-// leaves only in tall cells (DSM > 2 m above the DTM), from 1 m above their ground up to their DSM. In a column,
+// leaves only in tall cells (DSM > 2 m above the DTM), from 2 m above their ground up to their DSM. In a column,
 // each return in a tall cell weighs 1/(its pulse's number of returns) (the pulse's energy shared
-// among them); returns less than 1 m above the DTM are the ground's. From the top down, the
+// among them); returns less than 2 m above the DTM count as the ground's (the canopy-height-model
+// convention: below that, ground and low vegetation are not told apart, and leaves there made the
+// simulated ground filter take their volume returns for ground). From the top down, the
 // energy entering layer k over the A_k tall cells that reach it is E_in·A_k/A_tall, the share of
 // it that passes is P_k = (E_in·A_k/A_tall − E_k + ½)/(E_in·A_k/A_tall + ½) (half a return's
 // energy added below: one return in the last layer a column's returns reach does not make it
@@ -96,7 +98,7 @@ struct VoxelCanopy {
 
 VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, const products::Raster& dsm,
                                const products::Raster& dtm) {
-    constexpr double kReturnsPerColumn = 30, kTall_m = 2.0, kAboveGround_m = 1.0, kMinPass = 0.05, kG = 0.5;
+    constexpr double kReturnsPerColumn = 30, kTall_m = 2.0, kAboveGround_m = 2.0, kMinPass = 0.05, kG = 0.5;
     constexpr double kRoofRms_m = 0.25;
     VoxelCanopy vc;
     const auto& gt = dsm.geotransform;
@@ -233,7 +235,7 @@ VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, co
             continue;
         }
         // The grid's absolute layers: each takes the profile at its middle's height above this
-        // cell's ground, from 1 m above it up to the cell's DSM.
+        // cell's ground, from 2 m above it up to the cell's DSM.
         for (int z = 0; z < n_layers; ++z) {
             const double mid = vc.bottom_m + (z + 0.5) * vc.layer_m;
             const double above = mid - dtm.values[k];

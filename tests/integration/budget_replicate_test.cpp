@@ -139,7 +139,7 @@ TEST(Replicate, AutzenInFeet) {
     EXPECT_EQ(rep["real"]["working_crs"].get<std::string>().rfind("EPSG:326", 0), 0u) << rep["real"]["working_crs"];
     // Issue 12, item 5: with the voxel canopy the simulated return-number fractions are within 5
     // percentage points of the real ones for every return number (measured at full density:
-    // 90.2/91.3, 8.2/5.7, 1.5/2.2, 0.09/0.82 %). At 0.04 of the density the survey holds ~3 700
+    // 90.2/90.5, 8.2/6.2, 1.5/2.4, 0.09/0.91 %). At 0.04 of the density the survey holds ~3 700
     // first returns, so each fraction's counting error is below 0.5 point.
     ASSERT_TRUE(rep["inferred_survey"]["canopy"]["voxel_columns"].get<int>() > 0);
     for (const auto& f : rep["return_number_fractions"])
