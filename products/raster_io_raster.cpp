@@ -250,7 +250,33 @@ void write_geotiff_f32(const Raster& r, const std::string& path) {
     std::vector<float> v(r.values.size());
     for (size_t i = 0; i < v.size(); ++i)
         v[i] = std::isfinite(r.values[i]) ? float(r.values[i]) : float(kGeoTiffNodata);
-    write_geotiff_bands(r, 1, v, kGeoTiffNodata, path);
+    // A map (DEM, error map): a Cloud-Optimized GeoTIFF through a MEM copy, as the DEM stage's.
+    QuietGdal quiet;
+    const std::string partial = path + ".partial";
+    DatasetPtr mem(driver("MEM")->Create("", r.width, r.height, 1, GDT_Float32, nullptr));
+    if (!mem) throw ExternalError("gdal", "MEM Create", QuietGdal::last_message());
+    std::array<double, 6> gt = r.geotransform;
+    mem->SetGeoTransform(gt.data());
+    if (!r.crs.empty()) mem->SetProjection(r.crs.wkt.c_str());
+    GDALRasterBand* band = mem->GetRasterBand(1);
+    band->SetNoDataValue(kGeoTiffNodata);
+    if (band->RasterIO(GF_Write, 0, 0, r.width, r.height, v.data(), r.width, r.height, GDT_Float32, 0, 0, nullptr) != CE_None)
+        throw ExternalError("gdal", "RasterIO", QuietGdal::last_message());
+    const char* co[] = {"COMPRESS=DEFLATE", "PREDICTOR=FLOATING_POINT", "BLOCKSIZE=512", "RESAMPLING=AVERAGE", nullptr};
+    {
+        DatasetPtr out(driver("COG")->CreateCopy(partial.c_str(), mem.get(), TRUE, const_cast<char**>(co), nullptr, nullptr));
+        if (!out) {
+            std::error_code ec;
+            std::filesystem::remove(partial, ec);
+            throw ExternalError("gdal", "COG CreateCopy " + partial, QuietGdal::last_message());
+        }
+    }  // closed (flushed) here
+    if (CPLGetLastErrorType() >= CE_Failure) {
+        std::error_code ec;
+        std::filesystem::remove(partial, ec);
+        throw ExternalError("gdal", "COG write " + partial, QuietGdal::last_message());
+    }
+    rename_into_place(partial, path);
 }
 
 void write_geotiff_layers_f32(const Raster& grid, int layers, const std::vector<float>& values, const std::string& path) {

@@ -52,8 +52,9 @@ bool same_grid(const Raster& a, const Raster& b);
 // InputError (cannot be aligned).
 Raster warp_to_grid(const Raster& src, const Raster& grid);
 
-// Writes `r` as a float32 GeoTIFF (DEFLATE) with its geotransform, CRS and no-data -9999
-// (NaN cells). Throws ExternalError if GDAL fails.
+// Writes `r` as a float32 Cloud-Optimized GeoTIFF (GDAL's COG driver: 512 × 512 tiles, DEFLATE
+// with the floating-point predictor, averaged overviews) with its geotransform, CRS and no-data
+// -9999 (NaN cells). Throws ExternalError if GDAL fails.
 void write_geotiff_f32(const Raster& r, const std::string& path);
 // Writes `layers` float32 bands on `grid`'s grid, geotransform and CRS (its values unused):
 // values[(band·height + row)·width + col], no no-data value (a voxel grid: docs/scene.md).

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "products/las_io.h"
+#include "products/raster_io_raster.h"
 #include "sim/core/error.h"
 #include "sim/core/rng.h"
 #include "tests/support/test_support.h"
@@ -88,6 +89,42 @@ TEST(Dem, TinReproducesAPlaneExactly) {
     EXPECT_GT(checked, 9000);
     // Cell centres on multiples of the resolution.
     EXPECT_DOUBLE_EQ(std::fmod(g.x(0), 1.0), 0.0);
+}
+
+// DEMs and error maps are Cloud-Optimized GeoTIFFs (GIS conventions, issue 14 item 5): GDAL reads
+// LAYOUT=COG back, with DEFLATE, 512 × 512 tiles and overviews once the grid exceeds a tile, and
+// the nodata value; the full-resolution band is the grid (the plane test above reads it).
+TEST(Dem, DemsAndMapsAreCloudOptimizedGeoTiffs) {
+    TempDir dir("photongate_dem_cog");
+    DemOptions opt;
+    opt.input = write_points(dir, [](double x, double y) { return 100.0 + 0.01 * x; }, 30000, 700.0);
+    opt.output = dir / "dem.tif";
+    opt.resolution = 1.0;
+    run_dem(opt);
+    Raster r;
+    r.width = 600, r.height = 520;
+    r.geotransform = {500000, 1, 0, 4700000, 0, -1};
+    r.values.assign(size_t(r.width) * r.height, 1.5);
+    r.values[7] = std::nan("");
+    write_geotiff_f32(r, (dir / "map.tif").string());
+    GDALAllRegister();
+    for (const auto& p : {opt.output, dir / "map.tif"}) {
+        std::unique_ptr<GDALDataset> ds(static_cast<GDALDataset*>(GDALOpen(p.string().c_str(), GA_ReadOnly)));
+        ASSERT_TRUE(ds) << p;
+        const char* layout = ds->GetMetadataItem("LAYOUT", "IMAGE_STRUCTURE");
+        EXPECT_STREQ(layout ? layout : "", "COG") << p;
+        const char* compression = ds->GetMetadataItem("COMPRESSION", "IMAGE_STRUCTURE");
+        EXPECT_STREQ(compression ? compression : "", "DEFLATE") << p;
+        int bx = 0, by = 0;
+        ds->GetRasterBand(1)->GetBlockSize(&bx, &by);
+        EXPECT_EQ(bx, 512) << p;
+        EXPECT_EQ(by, 512) << p;
+        EXPECT_GE(ds->GetRasterBand(1)->GetOverviewCount(), 1) << p;
+        int has = 0;
+        ds->GetRasterBand(1)->GetNoDataValue(&has);
+        EXPECT_TRUE(has) << p;
+    }
+    EXPECT_TRUE(std::isnan(read_raster((dir / "map.tif").string()).values[7]));
 }
 
 TEST(Dem, TinErrorOnACurvedSurfaceStaysWithinTheInterpolationBound) {
