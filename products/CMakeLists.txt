@@ -8,7 +8,7 @@ add_library(photongate_products STATIC
   point_cloud.cpp points_stage.cpp
   plot.cpp raster_io.cpp raster_io_grid.cpp raster_io_raster.cpp raster_io_transform.cpp)
 target_link_libraries(photongate_products
-  PUBLIC photongate_detect_records photongate_records photongate_core
+  PUBLIC photongate_detect_records photongate_records photongate_core photongate_gdal
   PRIVATE GDAL::GDAL TBB::tbb nlohmann_json::nlohmann_json pcl_common pcl_kdtree pcl_filters pcl_segmentation)
 # PCL headers are included only by point_cloud.cpp and ground.cpp (STYLE §1).
 target_include_directories(photongate_products SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})

@@ -147,8 +147,7 @@ DemStats run_dem(const DemOptions& opt) {
 
     // Write through a MEM dataset (gap filling works on a band), then a Cloud-Optimized GeoTIFF.
     GDALDriver* mem = GetGDALDriverManager()->GetDriverByName("MEM");
-    GDALDriver* cog = GetGDALDriverManager()->GetDriverByName("COG");
-    if (!mem || !cog) throw ExternalError("gdal", "GetDriverByName", "MEM or COG driver missing");
+    if (!mem) throw ExternalError("gdal", "GetDriverByName", "MEM driver missing");
     std::unique_ptr<GDALDataset> ds(mem->Create("", int(st.cols), int(st.rows), 1, GDT_Float32, nullptr));
     if (!ds) throw ExternalError("gdal", "MEM Create", name);
     double gt[6] = {g.x0, res, 0.0, g.y1, 0.0, -res};
@@ -166,33 +165,7 @@ DemStats run_dem(const DemOptions& opt) {
                        0, nullptr) != CE_None)
         throw ExternalError("gdal", "RasterIO", name);
     st.nodata_cells = uint64_t(std::count(grid.begin(), grid.end(), float(kDemNoData)));
-    const std::string partial = opt.output.string() + ".partial";
-    // COG: 512 × 512 tiles, DEFLATE with the floating-point predictor, overviews by averaging
-    // (nodata excluded) for viewers; the full-resolution band is the grid as computed.
-    const char* co[] = {"COMPRESS=DEFLATE", "PREDICTOR=FLOATING_POINT", "BLOCKSIZE=512", "RESAMPLING=AVERAGE", nullptr};
-    std::error_code ec;
-    {
-        // A failed write (a full disk) is an error GDAL reports only through its handler, and
-        // the closing flush can fail too: any failure up to the close means no DEM.
-        gdal::QuietGdal quiet;
-        {
-            std::unique_ptr<GDALDataset> out(cog->CreateCopy(partial.c_str(), ds.get(), TRUE, const_cast<char**>(co), nullptr, nullptr));
-            if (!out) {
-                std::filesystem::remove(partial, ec);
-                throw ExternalError("gdal", "COG CreateCopy", partial + ": " + gdal::QuietGdal::last_message());
-            }
-        }
-        if (CPLGetLastErrorType() >= CE_Failure) {
-            const std::string why = gdal::QuietGdal::last_message();
-            std::filesystem::remove(partial, ec);
-            throw ExternalError("gdal", "COG write", partial + ": " + why);
-        }
-    }
-    std::filesystem::rename(partial, opt.output, ec);
-    if (ec) {
-        std::filesystem::remove(partial, ec);
-        throw InputError(opt.output.string(), "cannot rename the finished DEM into place");
-    }
+    gdal::write_cog(*ds, opt.output.string());
     st.crs = h.crs.epsg ? fmt::format("EPSG:{}", *h.crs.epsg) : (h.crs.empty() ? "none" : "custom CRS");
     return st;
 }

@@ -15,7 +15,6 @@
 #include <memory>
 #include <mutex>
 #include <numbers>
-#include <optional>
 
 #include "sim/core/check.h"
 #include "sim/core/error.h"
@@ -30,14 +29,8 @@ constexpr double kWgs84F = 1.0 / 298.257223563;
 
 void ensure_gdal() { gdal::ensure_registered(); }
 
+using gdal::DatasetPtr;
 using gdal::QuietGdal;
-
-struct CloseDataset {
-    void operator()(GDALDataset* d) const {
-        if (d) GDALClose(d);
-    }
-};
-using DatasetPtr = std::unique_ptr<GDALDataset, CloseDataset>;
 
 GDALDriver* driver(const char* name) {
     ensure_gdal();
@@ -46,15 +39,16 @@ GDALDriver* driver(const char* name) {
     return d;
 }
 
-// A MEM Float64 copy of `r` (NaN no-data).
-DatasetPtr to_mem(const Raster& r) {
-    DatasetPtr ds(driver("MEM")->Create("", r.width, r.height, 1, GDT_Float64, nullptr));
+// A MEM copy of `r` in `type` with `nodata` as its no-data value (the values as they are: NaN
+// cells must already be `nodata`).
+DatasetPtr to_mem(const Raster& r, GDALDataType type = GDT_Float64, double nodata = kNan) {
+    DatasetPtr ds(driver("MEM")->Create("", r.width, r.height, 1, type, nullptr));
     if (!ds) throw ExternalError("gdal", "MEM Create", QuietGdal::last_message());
     std::array<double, 6> gt = r.geotransform;
     ds->SetGeoTransform(gt.data());
     if (!r.crs.empty()) ds->SetProjection(r.crs.wkt.c_str());
     GDALRasterBand* band = ds->GetRasterBand(1);
-    band->SetNoDataValue(kNan);
+    band->SetNoDataValue(nodata);
     if (!r.values.empty() &&
         band->RasterIO(GF_Write, 0, 0, r.width, r.height, const_cast<double*>(r.values.data()),
                        r.width, r.height, GDT_Float64, 0, 0, nullptr) != CE_None)
@@ -217,8 +211,7 @@ namespace {
 
 // A float32 GeoTIFF (DEFLATE) of `bands` bands of r's grid, geotransform and CRS, written to a
 // partial file and renamed into place; `v` holds the bands one after another.
-void write_geotiff_bands(const Raster& r, int bands, const std::vector<float>& v, std::optional<double> nodata,
-                         const std::string& path) {
+void write_geotiff_bands(const Raster& r, int bands, const std::vector<float>& v, const std::string& path) {
     QuietGdal quiet;
     const std::string partial = path + ".partial";
     char** opts = CSLSetNameValue(nullptr, "COMPRESS", "DEFLATE");
@@ -231,13 +224,10 @@ void write_geotiff_bands(const Raster& r, int bands, const std::vector<float>& v
         ds->SetGeoTransform(gt.data());
         if (!r.crs.empty()) ds->SetProjection(r.crs.wkt.c_str());
         const size_t cells = size_t(r.width) * size_t(r.height);
-        for (int b = 0; b < bands; ++b) {
-            GDALRasterBand* band = ds->GetRasterBand(b + 1);
-            if (nodata) band->SetNoDataValue(*nodata);
-            if (band->RasterIO(GF_Write, 0, 0, r.width, r.height, const_cast<float*>(v.data() + size_t(b) * cells), r.width,
-                               r.height, GDT_Float32, 0, 0, nullptr) != CE_None)
+        for (int b = 0; b < bands; ++b)
+            if (ds->GetRasterBand(b + 1)->RasterIO(GF_Write, 0, 0, r.width, r.height, const_cast<float*>(v.data() + size_t(b) * cells),
+                                                   r.width, r.height, GDT_Float32, 0, 0, nullptr) != CE_None)
                 throw ExternalError("gdal", "RasterIO " + partial, QuietGdal::last_message());
-        }
     }  // closed (flushed) here
     if (CPLGetLastErrorType() >= CE_Failure)
         throw ExternalError("gdal", "GTiff write " + partial, QuietGdal::last_message());
@@ -246,42 +236,37 @@ void write_geotiff_bands(const Raster& r, int bands, const std::vector<float>& v
 
 }  // namespace
 
-void write_geotiff_f32(const Raster& r, const std::string& path) {
-    std::vector<float> v(r.values.size());
-    for (size_t i = 0; i < v.size(); ++i)
-        v[i] = std::isfinite(r.values[i]) ? float(r.values[i]) : float(kGeoTiffNodata);
-    // A map (DEM, error map): a Cloud-Optimized GeoTIFF through a MEM copy, as the DEM stage's.
+void gdal::write_cog(GDALDataset& src, const std::string& path) {
     QuietGdal quiet;
     const std::string partial = path + ".partial";
-    DatasetPtr mem(driver("MEM")->Create("", r.width, r.height, 1, GDT_Float32, nullptr));
-    if (!mem) throw ExternalError("gdal", "MEM Create", QuietGdal::last_message());
-    std::array<double, 6> gt = r.geotransform;
-    mem->SetGeoTransform(gt.data());
-    if (!r.crs.empty()) mem->SetProjection(r.crs.wkt.c_str());
-    GDALRasterBand* band = mem->GetRasterBand(1);
-    band->SetNoDataValue(kGeoTiffNodata);
-    if (band->RasterIO(GF_Write, 0, 0, r.width, r.height, v.data(), r.width, r.height, GDT_Float32, 0, 0, nullptr) != CE_None)
-        throw ExternalError("gdal", "RasterIO", QuietGdal::last_message());
     const char* co[] = {"COMPRESS=DEFLATE", "PREDICTOR=FLOATING_POINT", "BLOCKSIZE=512", "RESAMPLING=AVERAGE", nullptr};
+    std::error_code ec;
     {
-        DatasetPtr out(driver("COG")->CreateCopy(partial.c_str(), mem.get(), TRUE, const_cast<char**>(co), nullptr, nullptr));
+        DatasetPtr out(driver("COG")->CreateCopy(partial.c_str(), &src, TRUE, const_cast<char**>(co), nullptr, nullptr));
         if (!out) {
-            std::error_code ec;
             std::filesystem::remove(partial, ec);
-            throw ExternalError("gdal", "COG CreateCopy " + partial, QuietGdal::last_message());
+            throw ExternalError("gdal", "COG CreateCopy", partial + ": " + QuietGdal::last_message());
         }
-    }  // closed (flushed) here
+    }  // closed (flushed) here: a full disk may fail only now
     if (CPLGetLastErrorType() >= CE_Failure) {
-        std::error_code ec;
+        const std::string why = QuietGdal::last_message();
         std::filesystem::remove(partial, ec);
-        throw ExternalError("gdal", "COG write " + partial, QuietGdal::last_message());
+        throw ExternalError("gdal", "COG write", partial + ": " + why);
     }
     rename_into_place(partial, path);
 }
 
+void write_geotiff_f32(const Raster& r, const std::string& path) {
+    Raster stored = r;
+    for (double& v : stored.values)
+        if (!std::isfinite(v)) v = kGeoTiffNodata;
+    const DatasetPtr mem = to_mem(stored, GDT_Float32, kGeoTiffNodata);
+    gdal::write_cog(*mem, path);
+}
+
 void write_geotiff_layers_f32(const Raster& grid, int layers, const std::vector<float>& values, const std::string& path) {
     PG_CHECK(layers > 0 && values.size() == size_t(layers) * size_t(grid.width) * size_t(grid.height));
-    write_geotiff_bands(grid, layers, values, std::nullopt, path);
+    write_geotiff_bands(grid, layers, values, path);
 }
 
 void write_png(const RgbaImage& image, const std::string& path) {

@@ -10,6 +10,10 @@ target_link_libraries(photongate_core
 add_library(photongate_records STATIC sim_records.cpp chunked_column.cpp)
 target_link_libraries(photongate_records PUBLIC photongate_core TBB::tbb PRIVATE HDF5::HDF5)
 
+# GDAL/OSR helpers shared by the scene's raster readers and the products stage.
+add_library(photongate_gdal STATIC scene/gdal_support.cpp)
+target_link_libraries(photongate_gdal PUBLIC photongate_core GDAL::GDAL)
+
 # sim: scene, tracing, photon mapping, capture, platform, cube writer.
 add_library(photongate_sim STATIC
   capture/atmosphere_solver.cpp capture/capture.cpp capture/direct_solver.cpp capture/focal_plane.cpp capture/gate.cpp
@@ -18,10 +22,10 @@ add_library(photongate_sim STATIC
   photon/atmosphere.cpp photon/photon_map.cpp photon/scatter.cpp
   platform/attitude.cpp platform/noise.cpp platform/platform.cpp platform/trajectory.cpp
   scanner/beam.cpp scanner/pulse.cpp scanner/scan_pattern.cpp
-  scene/brdf.cpp scene/crs.cpp scene/dem_loader.cpp scene/gdal_support.cpp scene/voxel_grid.cpp scene/material.cpp scene/medium.cpp scene/obj_loader.cpp scene/scene.cpp scene/sun.cpp
+  scene/brdf.cpp scene/crs.cpp scene/dem_loader.cpp scene/voxel_grid.cpp scene/material.cpp scene/medium.cpp scene/obj_loader.cpp scene/scene.cpp scene/sun.cpp
   trace/embree_scene.cpp
   cube_writer.cpp pulse_spool.cpp sim_config.cpp sim_stage.cpp)
 target_link_libraries(photongate_sim
-  PUBLIC photongate_records photongate_core
+  PUBLIC photongate_records photongate_core photongate_gdal
   PRIVATE embree GDAL::GDAL TBB::tbb nanoflann::nanoflann)
 target_compile_definitions(photongate_sim PRIVATE PHOTONGATE_VERSION="${PROJECT_VERSION}+${PHOTONGATE_GIT_COMMIT}")

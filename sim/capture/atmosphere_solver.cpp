@@ -99,8 +99,7 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
         }
         return tau;
     };
-    auto media_transmission = [&](double R) {
-        if (!media) return 1.0;
+    auto media_transmission = [&](double R) {  // only when `media`
         const double rx_leg = media_depth_rx(R);
         return std::exp(-(aa == 0.0 ? 2.0 * rx_leg : rx_leg + media_->optical_depth(src, o + R * w)));
     };
@@ -128,7 +127,9 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
                 }
             }
             const double R = 0.5 * Lm;
-            acc[size_t(k - g.k_first)] += f * 0.5 * dL * t * media_transmission(R) / (R * R);
+            double n = f * 0.5 * dL * t / (R * R);
+            if (media) n *= media_transmission(R);
+            acc[size_t(k - g.k_first)] += n;
         }
         stats.atmosphere_steps += uint64_t(k1 - k0);
         return;

@@ -151,18 +151,25 @@ std::string leaves(const std::string& law, double lad = 0.2) {
                        lad, law);
 }
 
+// Writes `values` ([layer][north][east], `dims`) as the HDF5 dataset `name` of a voxel medium file.
+std::filesystem::path write_grid(const std::string& file, const std::string& name, const std::vector<float>& values,
+                                 const std::vector<uint64_t>& dims) {
+    const std::filesystem::path p = std::filesystem::temp_directory_path() / fmt::format("pg_media_{}_{}.h5", file, ::getpid());
+    h5::File f = h5::File::create(p);
+    f.write<float>(name, std::span<const float>(values), dims);
+    f.close();
+    return p;
+}
+
 // A spherical canopy of LAD 0.2 as a voxel grid whose cells alternate between 0.2 and the next
 // float32 above it (a 3-D checkerboard): the physics of the homogeneous slab to 1e-7, but every
 // cell its own run, so the estimators step across voxel boundaries everywhere.
 std::string striped_voxel_canopy() {
-    const std::filesystem::path p = std::filesystem::temp_directory_path() / fmt::format("pg_media_striped_{}.h5", ::getpid());
     std::vector<float> v;
     for (int k = 0; k < 10; ++k)
         for (int j = 0; j < 5; ++j)
             for (int i = 0; i < 5; ++i) v.push_back((i + j + k) % 2 ? std::nextafter(0.2f, 1.0f) : 0.2f);
-    h5::File f = h5::File::create(p);
-    f.write<float>("leaf_area_density", std::span<const float>(v), {10, 5, 5});
-    f.close();
+    const std::filesystem::path p = write_grid("striped", "leaf_area_density", v, {10, 5, 5});
     return fmt::format(R"([{{"type": "voxels", "leaf_area_density_m2_m3": "{}", "voxel_m": 1, "cell_m": 462,
                              "min_enu_m": [-1155, -1155, 10], "leaf_angle_distribution": "spherical",
                              "leaf_reflectance": 0.45, "leaf_transmittance": 0.4}}])",
@@ -345,14 +352,9 @@ const std::vector<double>& layer_lad() {
 }
 
 std::string voxel_canopy(const std::string& law) {
-    const std::filesystem::path p = std::filesystem::temp_directory_path() / fmt::format("pg_media_test_{}.h5", ::getpid());
     std::vector<float> v;
     for (double u : layer_lad()) v.insert(v.end(), 25, float(u));
-    {
-        h5::File f = h5::File::create(p);
-        f.write<float>("leaf_area_density", std::span<const float>(v), {10, 5, 5});
-        f.close();
-    }
+    const std::filesystem::path p = write_grid("layered", "leaf_area_density", v, {10, 5, 5});
     return fmt::format(R"([{{"type": "voxels", "leaf_area_density_m2_m3": "{}", "voxel_m": 1, "cell_m": 462,
                              "min_enu_m": [-1155, -1155, 10], "leaf_angle_distribution": "{}",
                              "leaf_reflectance": 0.45, "leaf_transmittance": 0.4}}])",
@@ -407,15 +409,8 @@ TEST(VoxelCanopy, LayeredGridGivesTheClosedFormsOfItsLayers) {
 // 2.5 m layers) times σ_s 0.004, σ_a 0.001 (isotropic). The direct estimator's return against
 // the layered closed form, as for the homogeneous fog slab.
 TEST(VoxelFog, DirectSingleScatteringThroughDensityLayersIsTheClosedForm) {
-    const std::filesystem::path p = std::filesystem::temp_directory_path() / fmt::format("pg_media_smoke_{}.h5", ::getpid());
     const std::vector<double> rho = {1, 2, 4, 8};  // bottom up
-    {
-        std::vector<float> v;
-        for (double x : rho) v.push_back(float(x));
-        h5::File f = h5::File::create(p);
-        f.write<float>("density", std::span<const float>(v), {4, 1, 1});
-        f.close();
-    }
+    const std::filesystem::path p = write_grid("smoke", "density", std::vector<float>(rho.begin(), rho.end()), {4, 1, 1});
     SlabScene s;
     s.samples_side = 8;
     s.media = fmt::format(R"([{{"type": "voxels", "density": "{}", "voxel_m": 2.5, "cell_m": 3000, "min_enu_m": [-1500, -1500, 10],
