@@ -16,6 +16,16 @@ BinKernel::BinKernel(const PulseProfile& pulse, const GateConfig& gate) : n_bins
     k_.resize(size_t(m_hi_ - m_lo_ + 1));
     for (int m = m_lo_; m <= m_hi_; ++m)
         k_[size_t(m - m_lo_)] = pulse.cdf((m + s_) * node_s_) - pulse.cdf(m * node_s_);
+    // Polyphase copy: for each residue r, the n with m = n·S + r in [m_lo, m_hi].
+    auto floor_div = [](int a, int b) { return a >= 0 ? a / b : -((-a + b - 1) / b); };
+    phase_start_.resize(size_t(s_)), phase_lo_.resize(size_t(s_)), phase_size_.resize(size_t(s_));
+    for (int r = 0; r < s_; ++r) {
+        const int n_lo = floor_div(m_lo_ - r + s_ - 1, s_), n_hi = floor_div(m_hi_ - r, s_);
+        phase_start_[size_t(r)] = phase_.size();
+        phase_lo_[size_t(r)] = n_lo;
+        phase_size_[size_t(r)] = std::max(0, n_hi - n_lo + 1);
+        for (int n = n_lo; n <= n_hi; ++n) phase_.push_back(k_[size_t(n * s_ + r - m_lo_)]);
+    }
     // Nodes whose pulse can overlap [0, n_bins·Δ): τ + hi > 0 and τ + lo < n_bins·Δ.
     j_min_ = int64_t(std::floor(-hi / node_s_)) - 1;
     j_max_ = int64_t(std::ceil((gate.n_bins * gate.delta_s - lo) / node_s_)) + 1;
@@ -49,12 +59,16 @@ bool ImpulseHistogram::bin_and_clear(uint32_t& first, std::vector<float>& values
         if (h == 0.0) continue;
         nodes_[j] = 0.0;
         const int64_t jg = int64_t(j) + j_min_;
-        // Bins k with m = k·S − jg in [m_lo, m_hi].
-        int64_t k0 = int64_t(std::ceil(double(jg + K.m_lo()) / S));
-        int64_t k1 = int64_t(std::floor(double(jg + K.m_hi()) / S));
+        // Bins k = base + n with m = k·S − jg = n·S + r in [m_lo, m_hi], r = −jg mod S.
+        const int r = int(((-jg) % S + S) % S);
+        const int64_t base = (jg + r) / S;
+        const int64_t n_lo = K.phase_lo(r);
+        int64_t k0 = base + n_lo, k1 = base + n_lo + K.phase_size(r) - 1;
         k0 = std::max<int64_t>(k0, 0);
         k1 = std::min<int64_t>(k1, n_bins - 1);
-        for (int64_t k = k0; k <= k1; ++k) bins_[size_t(k)] += h * K(int(k * S - jg));
+        const double* __restrict kernel = K.phase(r) + (k0 - base - n_lo);
+        double* __restrict bins = bins_.data() + k0;
+        for (int64_t i = 0; i <= k1 - k0; ++i) bins[i] += h * kernel[i];
         if (k0 <= k1) k_first = std::min(k_first, k0), k_last = std::max(k_last, k1);
     }
     lo_ = SIZE_MAX, hi_ = 0;

@@ -32,6 +32,12 @@ public:
     int m_lo() const { return m_lo_; }
     int m_hi() const { return m_hi_; }
     double operator()(int m) const { return k_[size_t(m - m_lo_)]; }
+    // The same values by residue r = m mod S, contiguous in n = (m − r)/S for n in
+    // [phase_lo(r), phase_lo(r) + phase_size(r)): a node's contributions to consecutive bins are
+    // one phase read in order (the binning loop; bins k = (jg + r)/S + n for r = −jg mod S).
+    const double* phase(int r) const { return phase_.data() + phase_start_[size_t(r)]; }
+    int phase_lo(int r) const { return phase_lo_[size_t(r)]; }
+    int phase_size(int r) const { return phase_size_[size_t(r)]; }
     uint32_t n_bins() const { return n_bins_; }
     // Node index range that can reach the gate: [j_min, j_max].
     int64_t j_min() const { return j_min_; }
@@ -42,6 +48,9 @@ private:
     double node_s_ = 0;
     int m_lo_ = 0, m_hi_ = 0;
     std::vector<double> k_;
+    std::vector<double> phase_;
+    std::vector<size_t> phase_start_;
+    std::vector<int> phase_lo_, phase_size_;
     uint32_t n_bins_ = 0;
     int64_t j_min_ = 0, j_max_ = 0;
 };
