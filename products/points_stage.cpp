@@ -1,6 +1,7 @@
 #include "products/points_stage.h"
 
 #include <oneapi/tbb/blocked_range.h>
+#include <oneapi/tbb/enumerable_thread_specific.h>
 #include <oneapi/tbb/parallel_for.h>
 
 #include <fmt/format.h>
@@ -166,13 +167,27 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
         throw InputError(opt.crs.empty() ? name : "--crs " + opt.crs,
                          "a geocentric CRS (Earth-centred X, Y, Z) is not an output CRS here: points are written as "
                          "easting/northing or longitude/latitude with a height; give a projected or geographic CRS");
-    const GeodeticToCrs to_crs(crs, opt.crs.empty() ? name + " @crs_wkt" : "--crs " + opt.crs);
+    // One transformation per worker thread: OSR transformations are not shared across threads
+    // (each holds its thread's PROJ context). This thread's is made here, so that a CRS PROJ
+    // cannot reach fails before any work.
+    const std::string crs_what = opt.crs.empty() ? name + " @crs_wkt" : "--crs " + opt.crs;
+    tbb::enumerable_thread_specific<std::unique_ptr<GeodeticToCrs>> to_crs;
+    to_crs.local() = std::make_unique<GeodeticToCrs>(crs, crs_what);
     const LocalFrame frame(Geodetic{h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
 
     // Geometry per pulse from the reported trajectory.
+    // Scan angle: the beam axis in the body frame, from nadir, positive to the right, clamped to
+    // what the LAS format holds.
     std::vector<PulseGeometry> geo(det.pulses().size());
+    std::vector<double> scan_angle_rad(det.pulses().size());
+    const double scan_limit = opt.las_minor >= 4 ? 179.99 * kDegToRad : 90.0 * kDegToRad;
     tbb::parallel_for(tbb::blocked_range<size_t>(0, geo.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t i = r.begin(); i != r.end(); ++i) geo[i] = pulse_geometry(h, det.pulses()[i], PoseSource::kReported);
+        for (size_t i = r.begin(); i != r.end(); ++i) {
+            const sim::PulseRecord& rec = det.pulses()[i];
+            geo[i] = pulse_geometry(h, rec, PoseSource::kReported);
+            const glm::dvec3 axis = h.q_body_from_boresight * quat_from_xyz_angles(rec.mount_angles_rad) * glm::dvec3(0, 0, 1);
+            scan_angle_rad[i] = std::clamp(std::atan2(axis.y, axis.z), -scan_limit, scan_limit);
+        }
     });
 
     // Intensity: amplitude scaled so the largest maps to 65535 (Geiger amplitudes are all 1).
@@ -224,30 +239,28 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
         const double fp = first_photon.empty() ? 0.0 : first_photon[size_t(&d - first_detection)];
         return d.time_s - cal.correction_s(d.amplitude) - fp;
     };
-    // The detections kept, in order; each one's ENU and geodetic position in parallel (pure
-    // functions of the detection), then geodetic → CRS in batches: one OSR call per batch
-    // instead of one per point (OSR transforms are not shared across threads).
+    // The detections kept, in order; each one's ENU, geodetic and CRS position in parallel (pure
+    // functions of the detection), geodetic → CRS in blocks: one OSR call per block instead of
+    // one per point.
     std::vector<uint32_t> kept;
     kept.reserve(det.detections().size());
     for (size_t i = 0; i < det.detections().size(); ++i)
         if (!opt.signal_only || det.detections()[i].label == detect::Label::kSignal) kept.push_back(uint32_t(i));
     std::vector<glm::dvec3> kept_enu(opt.denoise_auto ? kept.size() : 0);  // the noise model's input
-    std::vector<Geodetic> geodetic(kept.size());
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, kept.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
+    xyz.resize(kept.size());
+    constexpr size_t kCrsBlock = 4096;
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, kept.size(), kCrsBlock), [&](const tbb::blocked_range<size_t>& r) {
+        std::unique_ptr<GeodeticToCrs>& crs_here = to_crs.local();
+        if (!crs_here) crs_here = std::make_unique<GeodeticToCrs>(crs, crs_what);
+        std::vector<Geodetic> geodetic(r.size());
         for (size_t i = r.begin(); i != r.end(); ++i) {
             const detect::Detection& d = det.detections()[kept[i]];
             const glm::dvec3 p_enu = georeference(geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], time_of_flight_s(d));
-            geodetic[i] = frame.geodetic_from_enu(p_enu);
+            geodetic[i - r.begin()] = frame.geodetic_from_enu(p_enu);
             if (opt.denoise_auto) kept_enu[i] = p_enu;
         }
+        crs_here->transform(geodetic, std::span<glm::dvec3>(xyz).subspan(r.begin(), r.size()));
     });
-    constexpr size_t kCrsBatch = 8192;
-    xyz.resize(kept.size());
-    for (size_t first = 0; first < kept.size(); first += kCrsBatch) {
-        const size_t n = std::min(kCrsBatch, kept.size() - first);
-        to_crs.transform(std::span<const Geodetic>(geodetic).subspan(first, n),
-                         std::span<glm::dvec3>(xyz).subspan(first, n));
-    }
     for (size_t i = 0; i < kept.size(); ++i) {
         const detect::Detection& d = det.detections()[kept[i]];
         is_noise_truth.push_back(d.label != detect::Label::kSignal);
@@ -342,10 +355,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
         p.return_number = std::min(d.return_number, max_ret);
         p.number_of_returns = std::min(d.return_count, max_ret);
         p.gps_time_s = r.emission_time_s + time_of_flight_s(d);
-        // Scan angle: the beam axis in the body frame, from nadir, positive to the right.
-        const glm::dvec3 axis = h.q_body_from_boresight * quat_from_xyz_angles(r.mount_angles_rad) * glm::dvec3(0, 0, 1);
-        const double limit = opt.las_minor >= 4 ? 179.99 * kDegToRad : 90.0 * kDegToRad;  // what the formats hold
-        p.scan_angle_rad = std::clamp(std::atan2(axis.y, axis.z), -limit, limit);
+        p.scan_angle_rad = scan_angle_rad[d.pulse];
         p.point_source_id = uint16_t(std::max(0, r.flight_line));
         p.classification = cls[k - 1];
         extra[0] = uint8_t(d.label);
