@@ -206,6 +206,7 @@ DetectionsReader::DetectionsReader(sim::CubeHeader cube, std::string mode, std::
 }
 
 void DetectionsReader::reserve(uint64_t pulses) {
+    reserved_pulses_ = pulses;
     pulses_.reserve(pulses);
     detections_.reserve(pulses);
     background_.reserve(pulses * uint64_t(cube_.rows) * cube_.cols);
@@ -219,6 +220,11 @@ void DetectionsReader::append(sim::PulseRecord r, std::span<const Detection> det
     r.span_start = detections_.size();
     r.span_count = detections.size();
     pulses_.push_back(r);
+    const size_t needed = detections_.size() + detections.size();
+    if (needed > detections_.capacity() && reserved_pulses_ > pulses_.size()) {
+        const double per_pulse = double(needed) / double(pulses_.size());
+        detections_.reserve(std::max(2 * detections_.capacity(), size_t(per_pulse * 1.125 * double(reserved_pulses_)) + 1));
+    }
     detections_.insert(detections_.end(), detections.begin(), detections.end());
     background_.insert(background_.end(), background.begin(), background.end());
     with_signal_ += with_signal, with_signal_detected_ += with_signal_detected;

@@ -94,7 +94,9 @@ public:
     void append(sim::PulseRecord r, std::span<const Detection> detections, std::span<const float> background,
                 uint64_t with_signal, uint64_t with_signal_detected);
     // In memory: room for this many pulses (their records, backgrounds and about one
-    // detection each), so appending does not move what is already held.
+    // detection each), so appending does not move what is already held. When the detections
+    // outgrow that, room is made for all the pulses at the mean count so far (plus 1/8), not
+    // by doubling: each move copies everything held, and a Geiger array gives hundreds a pulse.
     void reserve(uint64_t pulses);
     bool in_memory() const { return in_memory_; }
     // In memory: rows·cols passive background rates per pulse, pulse-major (empty for files).
@@ -122,6 +124,7 @@ private:
     uint64_t with_signal_ = 0, with_signal_detected_ = 0;
     RangeCalibration calibration_;
     bool in_memory_ = false;
+    uint64_t reserved_pulses_ = 0;
     std::vector<float> background_;
 };
 
