@@ -17,7 +17,7 @@ namespace photongate::products {
 namespace {
 
 // PCL works in float: shift to the first point so centimetres survive in UTM coordinates.
-pcl::PointCloud<pcl::PointXYZ>::Ptr to_cloud(const std::vector<glm::dvec3>& points) {
+pcl::PointCloud<pcl::PointXYZ>::Ptr to_cloud(std::span<const glm::dvec3> points) {
     const glm::dvec3 o = points.front();
     pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
     cloud->reserve(points.size());
@@ -60,7 +60,7 @@ std::vector<double> kth_nearest_distance(const std::vector<glm::dvec3>& points, 
     return out;
 }
 
-std::vector<uint8_t> voxel_thin_keep(const std::vector<glm::dvec3>& points, double voxel) {
+std::vector<uint8_t> voxel_thin_keep(std::span<const glm::dvec3> points, double voxel) {
     if (points.empty()) return {};
     const auto cloud = to_cloud(points);
     pcl::UniformSampling<pcl::PointXYZ> us(/*extract_removed_indices=*/true);
@@ -73,7 +73,7 @@ std::vector<uint8_t> voxel_thin_keep(const std::vector<glm::dvec3>& points, doub
     return keep;
 }
 
-std::vector<uint8_t> density_filter_keep(const std::vector<glm::dvec3>& points, double radius, int min_neighbors) {
+std::vector<uint8_t> density_filter_keep(std::span<const glm::dvec3> points, double radius, int min_neighbors) {
     if (points.empty()) return {};
     const auto cloud = to_cloud(points);
     pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror(/*extract_removed_indices=*/true);

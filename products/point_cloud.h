@@ -4,6 +4,7 @@
 
 #include <cstdint>
 #include <glm/vec3.hpp>
+#include <span>
 #include <vector>
 
 namespace photongate::products {
@@ -12,7 +13,7 @@ namespace photongate::products {
 // `min_neighbors` other points lie within `radius` (PCL RadiusOutlierRemoval over a kd-tree).
 // Uniform noise of density λ (points per unit volume) survives with probability
 // P(Poisson(λ·4/3·π·r³) ≥ min_neighbors); choose r and the count from the expected noise rate.
-std::vector<uint8_t> density_filter_keep(const std::vector<glm::dvec3>& points, double radius, int min_neighbors);
+std::vector<uint8_t> density_filter_keep(std::span<const glm::dvec3> points, double radius, int min_neighbors);
 
 // For each query, how many of `points` lie within `radius` of it (inclusive; a query that is one
 // of the points counts itself). PCL kd-tree radius search.
@@ -26,6 +27,6 @@ std::vector<double> kth_nearest_distance(const std::vector<glm::dvec3>& points, 
 
 // Voxel thinning: keeps, in each cube of side `voxel`, the one point nearest the cube's centre
 // (PCL UniformSampling), so kept points are original points with all their attributes.
-std::vector<uint8_t> voxel_thin_keep(const std::vector<glm::dvec3>& points, double voxel);
+std::vector<uint8_t> voxel_thin_keep(std::span<const glm::dvec3> points, double voxel);
 
 }  // namespace photongate::products

@@ -20,6 +20,7 @@
 #include "products/point_cloud.h"
 #include "products/raster_io.h"
 #include "products/raster_io_transform.h"
+#include "sim/core/default_init_allocator.h"
 #include "sim/core/error.h"
 #include "sim/core/text_file.h"
 #include "sim/core/geodesy.h"
@@ -206,7 +207,9 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     label.type = ExtraBytesType::kUint8;
     w.extra_fields = {label};
     // Offsets near the data keep 1 mm steps inside int32: use the first point's position.
-    std::vector<glm::dvec3> xyz, enu;
+    // Left uninitialised by resize(): the parallel georeferencing loop is its first touch.
+    std::vector<glm::dvec3, DefaultInitAllocator<glm::dvec3>> xyz;
+    std::vector<glm::dvec3> enu;
     std::vector<uint8_t> is_noise_truth, labels;
     std::vector<NoiseOrigin> origins;
     xyz.reserve(det.detections().size());
