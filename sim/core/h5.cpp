@@ -1,5 +1,8 @@
 #include "sim/core/h5.h"
 
+#include <array>
+#include <cmath>
+
 #include <zlib.h>
 
 #include <fmt/format.h>
@@ -311,6 +314,21 @@ AppendableDataset Location::create_appendable_raw(const std::string& name, Type 
     return a;
 }
 
+namespace {
+
+// Order-0 entropy of a byte run, bits per byte.
+double byte_entropy_bits(const uint8_t* p, size_t n) {
+    if (n == 0) return 0.0;
+    std::array<uint32_t, 256> count{};
+    for (size_t i = 0; i < n; ++i) ++count[p[i]];
+    double sum = 0.0;
+    for (uint32_t c : count)
+        if (c) sum += double(c) * std::log2(double(c));
+    return std::log2(double(n)) - sum / double(n);
+}
+
+}  // namespace
+
 std::vector<uint8_t> compress_chunk(const void* data, size_t bytes, size_t value_size) {
     // H5Z shuffle: byte j of every value together, then byte j + 1; a tail shorter than one
     // value stays in place at the end.
@@ -321,11 +339,36 @@ std::vector<uint8_t> compress_chunk(const void* data, size_t bytes, size_t value
         for (size_t i = 0; i < n; ++i) shuffled[j * n + i] = in[i * value_size + j];
     std::copy(in + n * value_size, in + bytes, shuffled.begin() + ptrdiff_t(n * value_size));
     if (value_size <= 1) std::copy(in, in + bytes, shuffled.begin());
-    uLongf size = compressBound(uLong(bytes));
-    std::vector<uint8_t> out(size);
-    // H5Z deflate: compress2 at the dataset's level.
-    if (compress2(out.data(), &size, shuffled.data(), uLong(bytes), 4) != Z_OK)
-        throw Error("internal error: deflate of a chunk failed");
+    // H5Z deflate: one zlib stream, which the dataset's deflate filter inflates, but each byte
+    // plane at its own level. A plane of near-random bytes (order-0 entropy above 7.75 bits a
+    // byte: the low mantissa bytes of noisy float counts, where deflate gains under 3 % for
+    // most of its time) goes in stored blocks; the others at level 4. The choice is a pure
+    // function of the chunk, so any rank or thread makes the same bytes.
+    const size_t planes = value_size > 1 && n ? value_size : 1;
+    const size_t plane_bytes = planes > 1 ? n : bytes;
+    z_stream zs{};
+    if (deflateInit(&zs, 4) != Z_OK) throw Error("internal error: deflateInit failed");
+    // Stored blocks add 5 bytes per 64 KiB and each level change a block boundary.
+    std::vector<uint8_t> out(compressBound(uLong(bytes)) + 64 * (planes + 1) + bytes / 8192);
+    zs.next_out = out.data();
+    zs.avail_out = uInt(out.size());
+    int level = 4;
+    bool ok = true;
+    for (size_t j = 0; j < planes && ok; ++j) {
+        const uint8_t* p = shuffled.data() + j * plane_bytes;
+        // The last plane carries the tail.
+        const size_t len = j + 1 == planes ? bytes - j * plane_bytes : plane_bytes;
+        const int want = byte_entropy_bits(p, len) > 7.75 ? 0 : 4;
+        if (want != level) ok = deflateParams(&zs, want, Z_DEFAULT_STRATEGY) == Z_OK, level = want;
+        zs.next_in = const_cast<uint8_t*>(p);
+        zs.avail_in = uInt(len);
+        const int flush = j + 1 == planes ? Z_FINISH : Z_NO_FLUSH;
+        const int rc = deflate(&zs, flush);
+        ok = ok && (flush == Z_FINISH ? rc == Z_STREAM_END : rc == Z_OK) && zs.avail_in == 0;
+    }
+    const size_t size = out.size() - zs.avail_out;
+    deflateEnd(&zs);
+    if (!ok) throw Error("internal error: deflate of a chunk failed");
     out.resize(size);
     return out;
 }

@@ -71,9 +71,10 @@ private:
 
 class Location;
 
-// The filters of every chunked dataset written here (byte shuffle by value size, then deflate
-// level 4), applied to `bytes` bytes of values of `value_size` bytes. Pure and thread-safe: no
-// HDF5 call, so chunks can be compressed on worker threads.
+// The filters of every chunked dataset written here (byte shuffle by value size, then deflate),
+// applied to `bytes` bytes of values of `value_size` bytes: a standard deflate stream in which
+// near-random byte planes are stored and the others compressed at level 4 (h5.cpp). Pure and
+// thread-safe: no HDF5 call, so chunks can be compressed on worker threads.
 std::vector<uint8_t> compress_chunk(const void* data, size_t bytes, size_t value_size);
 
 // Reads row ranges of one dataset, keeping it open between reads so HDF5's chunk cache holds the
