@@ -5,10 +5,14 @@
 
 namespace photongate::sim {
 
-BinKernel::BinKernel(const PulseProfile& pulse, const GateConfig& gate) : n_bins_(gate.n_bins) {
-    // Node spacing at most a quarter of the bin and of the pulse's standard deviation.
+BinKernel::BinKernel(const PulseProfile& pulse, const GateConfig& gate)
+    : bin_s_(gate.delta_s), pulse_(pulse), n_bins_(gate.n_bins) {
+    // Node spacing at most a quarter of the bin and of the pulse's standard deviation; past 64
+    // nodes a bin, exact binning without nodes.
     const double sigma = std::max(pulse.stddev_s(), 1e-15);
-    s_ = int(std::clamp(std::ceil(4.0 * gate.delta_s / sigma), 4.0, 64.0));
+    const double nodes_per_bin = std::ceil(4.0 * gate.delta_s / sigma);
+    exact_ = nodes_per_bin > 64.0;
+    s_ = int(std::clamp(nodes_per_bin, 4.0, 64.0));
     node_s_ = gate.delta_s / s_;
     const double lo = pulse.support_lo_s(), hi = pulse.support_hi_s();
     m_lo_ = int(std::floor(lo / node_s_)) - s_ - 1;
@@ -36,13 +40,32 @@ ImpulseHistogram::ImpulseHistogram(const BinKernel* kernel) { reset(kernel); }
 void ImpulseHistogram::reset(const BinKernel* kernel) {
     kernel_ = kernel;
     if (!kernel) return;
+    exact_ = kernel->exact();
     node_s_ = kernel->node_spacing_s();
     // One spare node on each side for the quadratic split.
     j_min_ = kernel->j_min() - 1;
-    nodes_.assign(size_t(kernel->j_max() - kernel->j_min() + 4), 0.0);
+    // Exact binning deposits straight into the bins: no node array.
+    nodes_.assign(exact_ ? 4 : size_t(kernel->j_max() - kernel->j_min() + 4), 0.0);
     bins_.assign(kernel->n_bins(), 0.0);
     lo_ = SIZE_MAX, hi_ = 0;
     bin_lo_ = SIZE_MAX, bin_hi_ = 0;
+}
+
+void ImpulseHistogram::deposit_exact(double tau_s, double n) {
+    const BinKernel& K = *kernel_;
+    const double d = K.bin_s();
+    const PulseProfile& pulse = K.pulse();
+    const int64_t k0 = std::max<int64_t>(0, int64_t(std::floor((tau_s + pulse.support_lo_s()) / d)));
+    const int64_t k1 = std::min<int64_t>(int64_t(K.n_bins()) - 1, int64_t(std::floor((tau_s + pulse.support_hi_s()) / d)));
+    if (k0 > k1) return;
+    double below = pulse.cdf(double(k0) * d - tau_s);
+    for (int64_t k = k0; k <= k1; ++k) {
+        const double upto = pulse.cdf(double(k + 1) * d - tau_s);
+        bins_[size_t(k)] += n * (upto - below);
+        below = upto;
+    }
+    bin_lo_ = std::min(bin_lo_, size_t(k0));
+    bin_hi_ = std::max(bin_hi_, size_t(k1));
 }
 
 bool ImpulseHistogram::bin_and_clear(uint32_t& first, std::vector<float>& values, double trim) {

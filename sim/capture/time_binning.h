@@ -10,6 +10,11 @@
 // F the pulse CDF, which depends only on m = k·S − j, so the kernel is one table per run.
 // Negative outer weights can leave a bin below zero by ~1e-12 of the peak in the far tails;
 // such bins are stored as 0.
+// Bins wider than 16 pulse standard deviations would need more than 64 nodes a bin (the node
+// array spans the whole gate: a 3 ms gate would hold 10⁷–10⁸ of them). There each deposit is
+// integrated over the one to three bins its pulse reaches, exactly:
+//   counts[k] += n · (F((k+1)Δ − τ) − F(kΔ − τ)),
+// with no node grid (BinKernel::exact()).
 #pragma once
 
 #include <algorithm>
@@ -27,6 +32,10 @@ public:
     BinKernel() = default;
     BinKernel(const PulseProfile& pulse, const GateConfig& gate);
     int oversample() const { return s_; }
+    // Bins at least 16 pulse standard deviations wide: deposits are binned exactly, no nodes.
+    bool exact() const { return exact_; }
+    double bin_s() const { return bin_s_; }
+    const PulseProfile& pulse() const { return pulse_; }
     double node_spacing_s() const { return node_s_; }
     // K[m] for m in [m_lo, m_hi].
     int m_lo() const { return m_lo_; }
@@ -45,6 +54,9 @@ public:
 
 private:
     int s_ = 4;
+    bool exact_ = false;
+    double bin_s_ = 0;
+    PulseProfile pulse_;
     double node_s_ = 0;
     int m_lo_ = 0, m_hi_ = 0;
     std::vector<double> k_;
@@ -68,6 +80,10 @@ public:
     }
     // An expected count n arriving at tau_s after the gate start.
     void deposit(double tau_s, double n) {
+        if (exact_) [[unlikely]] {
+            deposit_exact(tau_s, n);
+            return;
+        }
         const double x = tau_s / node_s_ - double(j_min_);
         if (!(x >= 1.0) || x >= double(nodes_.size() - 2)) return;  // cannot reach the gate
         const double jr = std::floor(x + 0.5);
@@ -95,7 +111,10 @@ public:
     bool bin_and_clear(uint32_t& first, std::vector<float>& values, double trim = 0.0);
 
 private:
+    void deposit_exact(double tau_s, double n);
+
     const BinKernel* kernel_ = nullptr;
+    bool exact_ = false;
     double node_s_ = 1.0;
     int64_t j_min_ = 0;
     std::vector<double> nodes_;

@@ -344,5 +344,31 @@ TEST(TimeBinning, TailTrimDropsAtMostTheTrimAtEachEnd) { check_trim(30.0, 1e-9);
 
 TEST(TimeBinning, TailTrimOfADimSpanIsRelative) { check_trim(1e-5, 1e-9); }
 
+// Bins wider than 16 pulse standard deviations are binned exactly (no node grid): each bin
+// holds the deposit times the pulse's energy inside it, the closed form Φ((b − τ)/σ)
+// differences, to float rounding; a deposit that straddles a bin edge splits across it.
+TEST(ImpulseHistogram, BinsMuchWiderThanThePulseAreTheExactIntegral) {
+    const double sigma = 0.05e-9;  // bins of 0.1 ns are 2 σ: nodes; the gate below is 20 σ
+    const GateConfig wide{GateConfig::Mode::kFixed, 0.0, 200 * 1e-9, 1e-9, 200};
+    Binner b(sigma, wide);
+    ASSERT_TRUE(b.kernel.exact());
+    EXPECT_FALSE(Binner(sigma).kernel.exact());
+    auto phi = [&](double x) { return 0.5 * std::erfc(-x / (sigma * std::sqrt(2.0))); };
+    const double taus[] = {37.3e-9, 80.0e-9 - 0.02e-9, 120.0e-9 + 0.5e-9};
+    const double counts[] = {2.5, 1e-3, 7.0};
+    for (int i = 0; i < 3; ++i) b.hist.deposit(taus[i], counts[i]);
+    const Binned out = b.bin();
+    ASSERT_TRUE(out.any);
+    for (uint32_t k = 0; k < 200; ++k) {
+        double expect = 0.0;
+        for (int i = 0; i < 3; ++i) expect += counts[i] * (phi((k + 1) * 1e-9 - taus[i]) - phi(k * 1e-9 - taus[i]));
+        EXPECT_NEAR(out.at(k), expect, kFloatRel * expect + 1e-15) << "bin " << k;
+    }
+    // The straddling deposit really is split: 66 % below the edge at 80 ns (0.02 ns = 0.4 σ).
+    EXPECT_NEAR(out.at(79) / 1e-3, phi(0.02e-9), 1e-6);
+    // Cleared for the next pixel.
+    EXPECT_FALSE(b.bin().any);
+}
+
 }  // namespace
 }  // namespace photongate::sim
