@@ -59,14 +59,26 @@ NavigationError read_navigation(std::optional<ConfigReader> r, uint64_t seed) {
     return e;
 }
 
+// A platform position in ENU: east and north within 50 km of the scene origin, up to 1000 km
+// high (airborne to spaceborne: the tracer brings far ray origins to the scene in double,
+// sim/trace/embree_scene.h).
+glm::dvec3 read_platform_position(ConfigReader& r, std::string_view key, std::string_view help) {
+    const glm::dvec3 p = r.vec3(key, std::nullopt, Range::closed(-1e6, 1e6),
+                                std::string(help) + "; east and north within ±50 km, up within ±1000 km");
+    if (std::abs(p.x) > 5e4 || std::abs(p.y) > 5e4)
+        r.fail(key, fmt::format("east {:g} m, north {:g} m: must be within ±50 km of the scene origin (up may be up to 1000 km)",
+                                p.x, p.y));
+    return p;
+}
+
 std::vector<FlightLine> read_flight_lines(ConfigReader& r) {
     std::vector<FlightLine> lines;
     double next_start = 0.0;
     for (ConfigReader l : r.objects("flight_lines", 1, "straight, level flight lines")) {
         FlightLine base;
-        base.start_enu = l.vec3("start_enu_m", std::nullopt, Range::closed(-5e4, 5e4), "where the line starts (z = altitude)");
+        base.start_enu = read_platform_position(l, "start_enu_m", "where the line starts (z = altitude)");
         base.heading_rad = l.radians("heading_deg", std::nullopt, Range::closed(-360, 360), "track, clockwise from north").value();
-        base.speed_mps = l.si("speed_mps", std::nullopt, Range::open_closed(0, 1000), "ground speed");
+        base.speed_mps = l.si("speed_mps", std::nullopt, Range::open_closed(0, 1e4), "ground speed (to orbital speeds)");
         base.length_m = l.meters("length_m", std::nullopt, Range::open_closed(0, 1e5), "line length").value();
         const bool has_start = l.has("start_s");
         const double start = l.seconds("start_s", next_start, Range::closed(-1e9, 1e9), "time at the line's start").value();
@@ -117,7 +129,7 @@ PlatformConfig read_platform(ConfigReader r, const LocalFrame& frame, uint64_t s
     }
     if (auto s = r.optional_child("static", "a platform held at one pose")) {
         StaticPose pose;
-        pose.position_enu = s->vec3("position_enu_m", std::nullopt, Range::closed(-5e4, 5e4), "platform position");
+        pose.position_enu = read_platform_position(*s, "position_enu_m", "platform position");
         pose.roll_rad = s->radians("roll_deg", 0.0, Range::closed(-180, 180), "roll (right wing down positive)").value();
         pose.pitch_rad = s->radians("pitch_deg", 0.0, Range::closed(-90, 90), "pitch (nose up positive)").value();
         pose.heading_rad = s->radians("heading_deg", 0.0, Range::closed(-360, 360), "heading, clockwise from north").value();

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <glm/common.hpp>
 #include <glm/geometric.hpp>
 #include <mutex>
 #include <string>
@@ -90,6 +91,10 @@ EmbreeScene::EmbreeScene(const Scene& scene) : impl_(std::make_unique<Impl>()) {
         impl_->check("rtcSetNewGeometryBuffer");
         // _scene frame: ENU relative to the scene origin, which is the ENU origin itself.
         for (size_t i = 0; i < mesh.vertices_enu.size(); ++i) {
+            const glm::dvec3& p = mesh.vertices_enu[i];
+            bounds_.lo = bounds_.empty ? p : glm::min(bounds_.lo, p);
+            bounds_.hi = bounds_.empty ? p : glm::max(bounds_.hi, p);
+            bounds_.empty = false;
             v[3 * i] = float(mesh.vertices_enu[i].x);
             v[3 * i + 1] = float(mesh.vertices_enu[i].y);
             v[3 * i + 2] = float(mesh.vertices_enu[i].z);
@@ -121,18 +126,48 @@ RTCIntersectContext intersect_context(bool coherent) {
     return ctx;
 }
 
-void fill_packet(RTCRayHit16& rh, int valid[16], std::span<const Ray> rays, size_t base, size_t n) {
+// Rays that start farther than this from the geometry's bounds are moved, in double, to 1 m
+// before the bounds before they are rounded to float. A float origin and direction put a ray
+// off its true line by ~6e-8 of the distance it travels in float (0.24 mm at 4 km; 3 cm from a
+// 500 km orbit): moved, it travels only across the scene. Nearer rays are traced as given.
+constexpr double kFarOriginM = 4000.0;
+
+// Distance along r to 1 m before the box [lo, hi] when that is more than kFarOriginM, else 0
+// (also when r misses the box: Embree then reports the miss).
+double far_origin_advance(const Ray& r, const glm::dvec3& lo, const glm::dvec3& hi) {
+    double t_in = 0.0, t_out = std::min(r.tmax_m, 1e30);
+    for (int a = 0; a < 3; ++a) {
+        const double o = r.origin_enu[a], d = r.dir_enu[a];
+        if (d == 0.0) {
+            if (o < lo[a] || o > hi[a]) return 0.0;
+            continue;
+        }
+        double t0 = (lo[a] - o) / d, t1 = (hi[a] - o) / d;
+        if (t0 > t1) std::swap(t0, t1);
+        t_in = std::max(t_in, t0), t_out = std::min(t_out, t1);
+    }
+    if (!(t_in <= t_out) || t_in <= kFarOriginM) return 0.0;
+    return t_in - 1.0;
+}
+
+// `advance[k]`: how far lane k's origin was moved along its ray (0 for most rays).
+void fill_packet(RTCRayHit16& rh, int valid[16], double advance[16], std::span<const Ray> rays, size_t base, size_t n,
+                 const EmbreeScene::Bounds& b) {
     for (size_t k = 0; k < 16; ++k) {
+        advance[k] = 0.0;
         if (k < n) {
             const Ray& r = rays[base + k];
-            rh.ray.org_x[k] = float(r.origin_enu.x);
-            rh.ray.org_y[k] = float(r.origin_enu.y);
-            rh.ray.org_z[k] = float(r.origin_enu.z);
+            const double a = b.empty ? 0.0 : far_origin_advance(r, b.lo, b.hi);
+            advance[k] = a;
+            const glm::dvec3 o = a > 0.0 ? r.origin_enu + a * r.dir_enu : r.origin_enu;
+            rh.ray.org_x[k] = float(o.x);
+            rh.ray.org_y[k] = float(o.y);
+            rh.ray.org_z[k] = float(o.z);
             rh.ray.dir_x[k] = float(r.dir_enu.x);
             rh.ray.dir_y[k] = float(r.dir_enu.y);
             rh.ray.dir_z[k] = float(r.dir_enu.z);
             rh.ray.tnear[k] = 0.0f;
-            rh.ray.tfar[k] = float(std::min(r.tmax_m, 1e30));
+            rh.ray.tfar[k] = float(std::min(r.tmax_m, 1e30) - a);
             valid[k] = -1;
         } else {
             rh.ray.org_x[k] = rh.ray.org_y[k] = rh.ray.org_z[k] = 0.0f;
@@ -159,10 +194,11 @@ void EmbreeScene::intersect(std::span<const Ray> rays, std::span<Hit> hits, bool
     RTCIntersectContext ctx = intersect_context(coherent);
     alignas(64) RTCRayHit16 rh;
     alignas(64) int valid[16];
+    double advance[16];
     const Scene& scene = *impl_->source;
     for (size_t base = 0; base < rays.size(); base += 16) {
         const size_t n = std::min<size_t>(16, rays.size() - base);
-        fill_packet(rh, valid, rays, base, n);
+        fill_packet(rh, valid, advance, rays, base, n, bounds());
         rtcIntersect16(valid, impl_->scene, &ctx, &rh);
         for (size_t k = 0; k < n; ++k) {
             Hit& h = hits[base + k];
@@ -179,7 +215,7 @@ void EmbreeScene::intersect(std::span<const Ray> rays, std::span<Hit> hits, bool
             double t = intersect_triangle_double(r.origin_enu, r.dir_enu, v0, v1, v2);
             // The float test decided the triangle; the double distance refines it unless the two
             // disagree grossly (a degenerate or nearly parallel triangle).
-            const double t_float = rh.ray.tfar[k];
+            const double t_float = advance[k] + double(rh.ray.tfar[k]);
             if (!(t > 0.0) || std::abs(t - t_float) > 1e-3 * std::max(1.0, t_float)) t = t_float;
             glm::dvec3 n_geo = glm::cross(v1 - v0, v2 - v0);
             const double len = glm::length(n_geo);
@@ -201,9 +237,10 @@ void EmbreeScene::occluded(std::span<const Ray> rays, std::span<uint8_t> blocked
     RTCIntersectContext ctx = intersect_context(coherent);
     alignas(64) RTCRayHit16 rh;
     alignas(64) int valid[16];
+    double advance[16];
     for (size_t base = 0; base < rays.size(); base += 16) {
         const size_t n = std::min<size_t>(16, rays.size() - base);
-        fill_packet(rh, valid, rays, base, n);
+        fill_packet(rh, valid, advance, rays, base, n, bounds());
         rtcOccluded16(valid, impl_->scene, &ctx, &rh.ray);
         // Embree sets tfar to −∞ for every occluded ray.
         for (size_t k = 0; k < n; ++k) blocked[base + k] = rh.ray.tfar[k] < 0.0f ? 1 : 0;
@@ -214,10 +251,11 @@ uint64_t EmbreeScene::intersect_raw_count(std::span<const Ray> rays, bool cohere
     RTCIntersectContext ctx = intersect_context(coherent);
     alignas(64) RTCRayHit16 rh;
     alignas(64) int valid[16];
+    double advance[16];
     uint64_t hits = 0;
     for (size_t base = 0; base < rays.size(); base += 16) {
         const size_t n = std::min<size_t>(16, rays.size() - base);
-        fill_packet(rh, valid, rays, base, n);
+        fill_packet(rh, valid, advance, rays, base, n, bounds());
         rtcIntersect16(valid, impl_->scene, &ctx, &rh);
         for (size_t k = 0; k < n; ++k) hits += rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
     }

@@ -58,11 +58,20 @@ public:
     uint64_t intersect_raw_count(std::span<const Ray> rays, bool coherent) const;
 
     uint64_t triangle_count() const { return triangles_; }
+    // The geometry's bounds in ENU double. Rays that start more than 4 km outside them are
+    // moved along themselves, in double, to 1 m before them before Embree sees them in float
+    // (a spaceborne platform's rays), so a hit keeps the precision of an airborne one.
+    struct Bounds {
+        glm::dvec3 lo{0.0}, hi{0.0};
+        bool empty = true;
+    };
+    const Bounds& bounds() const { return bounds_; }
 
 private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
     uint64_t triangles_ = 0;
+    Bounds bounds_;
 };
 
 }  // namespace photongate::sim
