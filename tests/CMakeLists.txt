@@ -57,6 +57,12 @@ photongate_test(integration_budget_tests
   SOURCES integration/budget_replicate_test.cpp
   LIBS photongate_products nlohmann_json::nlohmann_json LABELS integration)
 
+# The numerical stress suite (issue 13): the simulator at the edges of its range against closed
+# forms. Label `stress`; every case is fast enough for the default run.
+photongate_test(stress_tests
+  SOURCES stress/numerical_stress_test.cpp physics/support.cpp
+  LIBS photongate_sim TBB::tbb LABELS stress)
+
 # The bad-input catalogue (issue 13): every case a non-zero exit with a message naming the problem.
 photongate_test(bad_inputs_tests
   SOURCES bad_inputs/bad_inputs_test.cpp

@@ -34,34 +34,6 @@ constexpr double kTimeFloorS = 1e-15;
 // it add 1e-4 of it to k·SE.
 double total_floor(double reference_total) { return 1e-4 * reference_total; }
 
-double n0_of(const PlaneScenario& s) {
-    return s.energy_uj * 1e-6 * 1064e-9 / (kPlanck_js * kSpeedOfLight_mps);
-}
-
-// The textbook range equation for a flat Lambertian plane at nadir, co-axial:
-//   N = N0 · T_opt · exp(−2αR) · (ρ/π) · A_rx / R² · (beam energy inside the field of view).
-double range_equation(const PlaneScenario& s) {
-    const double ifov = s.ifov_urad * 1e-6;
-    const auto profile = s.beam == "gaussian" ? sim::BeamProfile::kGaussian : sim::BeamProfile::kTopHat;
-    const double frac = sim::beam_fraction_in_rect(profile, s.divergence_mrad * 1e-3, -0.5 * s.rows * ifov,
-                                                   0.5 * s.rows * ifov, -0.5 * s.cols * ifov, 0.5 * s.cols * ifov);
-    const double area = 0.25 * kPi * s.aperture_m * s.aperture_m;
-    return n0_of(s) * s.optics * std::exp(-2 * s.extinction_per_m * s.range_m) * (s.reflectance / kPi) * area /
-           (s.range_m * s.range_m) * frac;
-}
-
-// Exact variance the capture adds to any return: bin quantisation (Sheppard, Δ²/12; the
-// periodic remainder is ~exp(−2π²σ²/Δ²), nil for σ ≥ Δ). The node split adds none.
-double binning_variance(const PlaneScenario& s, double) {
-    const double d = s.delta_ns * 1e-9;
-    return d * d / 12.0;
-}
-
-double pulse_sigma(const PlaneScenario& s) {
-    const double fwhm = s.pulse_fwhm_ns * 1e-9;
-    return s.pulse_shape == "gaussian" ? fwhm / 2.3548200450309493 : fwhm / 1.7627471740390861 * kPi / std::sqrt(12.0);
-}
-
 struct Summary {
     MeanSe total, mean_t, sd_t;
 };

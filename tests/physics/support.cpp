@@ -6,24 +6,37 @@
 #include <cmath>
 #include <glm/geometric.hpp>
 #include <memory>
+#include <utility>
 
 #include "sim/core/config.h"
 #include "sim/core/units.h"
+#include "sim/scanner/beam.h"
 #include "sim/sim_stage.h"
 
 namespace photongate::test {
 
+namespace {
+
+// Gate: ±(60 ns + 8 pulse widths) around the nadir round trip, generous for tilt and offset,
+// or ±gate_half_ns.
+std::pair<double, double> gate_ns(const PlaneScenario& s) {
+    const double t0_ns = 2.0 * s.range_m / kSpeedOfLight_mps * 1e9;
+    const double half_ns = s.gate_half_ns > 0 ? s.gate_half_ns : 60.0 + 8.0 * s.pulse_fwhm_ns;
+    return {std::max(0.0, std::floor(t0_ns - half_ns)), std::ceil(t0_ns + half_ns)};
+}
+
+}  // namespace
+
+double plane_gate_start_s(const PlaneScenario& s) { return gate_ns(s).first * 1e-9; }
+
 std::string plane_scene_json(const PlaneScenario& s) {
     const double t = s.tilt_deg * kDegToRad;
-    // Gate: ±(60 ns + 8 pulse widths) around the nadir round trip, generous for tilt and offset.
-    const double t0_ns = 2.0 * s.range_m / kSpeedOfLight_mps * 1e9;
-    const double half_ns = 60.0 + 8.0 * s.pulse_fwhm_ns;
-    const double start_ns = std::max(0.0, std::floor(t0_ns - half_ns));
-    const double stop_ns = std::ceil(t0_ns + half_ns);
+    const auto [start_ns, stop_ns] = gate_ns(s);
+    const glm::dvec3 c = s.center_enu_m;
     return fmt::format(R"({{
   "scene": {{
     "origin": {{"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0}},
-    "geometry": [{{"type": "plane", "point_enu_m": [0, 0, 0], "normal_enu": [{}, 0, {}],
+    "geometry": [{{"type": "plane", "point_enu_m": [{}, {}, {}], "normal_enu": [{}, 0, {}],
                    "half_size_m": {}, "material": "m"}}],
     "materials": {{"m": {}}},
     "atmosphere": {{"extinction_per_m": {}, "backscatter_per_m_sr": 0.0}}
@@ -37,17 +50,17 @@ std::string plane_scene_json(const PlaneScenario& s) {
                  "focal_plane": {{"rows": {}, "cols": {}, "ifov_urad": {}}}}},
     "gate": {{"start_ns": {}, "stop_ns": {}, "delta_ns": {}}}
   }},
-  "platform": {{"static": {{"position_enu_m": [0, 0, {}], "roll_deg": 0, "pitch_deg": 0, "heading_deg": 0}}}},
+  "platform": {{"static": {{"position_enu_m": [{}, {}, {}], "roll_deg": 0, "pitch_deg": 0, "heading_deg": 0}}}},
   "tasks": [{{"start_s": 0.0, "pulses": {}}}],
   "simulation": {{"photons_per_pulse": {}, "seed": {}, "estimator": "{}"}}
 }})",
-                       std::sin(t), std::cos(t), std::max(50.0, 0.05 * s.range_m),
+                       c.x, c.y, c.z, std::sin(t), std::cos(t), std::max(50.0, 0.05 * s.range_m),
                        s.material_json.empty() ? fmt::format(R"({{"brdf": "lambertian", "reflectance": {}}})", s.reflectance)
                                                : s.material_json,
                        s.extinction_per_m, s.energy_uj, s.pulse_shape, s.pulse_fwhm_ns, s.beam, s.divergence_mrad,
                        s.source_offset_instr_m.x, s.source_offset_instr_m.y, s.source_offset_instr_m.z,
                        s.aperture_m, s.optics, s.rows, s.cols, s.ifov_urad, start_ns, stop_ns, s.delta_ns,
-                       s.range_m, s.pulses, s.photons, s.seed, s.estimator);
+                       c.x, c.y, c.z + s.range_m, s.pulses, s.photons, s.seed, s.estimator);
 }
 
 void PrintTo(const PlaneScenario& s, std::ostream* os) {
@@ -99,6 +112,28 @@ std::vector<PulseTally> run_pulses(const std::string& json, int threads) {
     return tallies;
 }
 
+double n0_of(const PlaneScenario& s) { return s.energy_uj * 1e-6 * 1064e-9 / (kPlanck_js * kSpeedOfLight_mps); }
+
+double range_equation(const PlaneScenario& s) {
+    const double ifov = s.ifov_urad * 1e-6;
+    const auto profile = s.beam == "gaussian" ? sim::BeamProfile::kGaussian : sim::BeamProfile::kTopHat;
+    const double frac = sim::beam_fraction_in_rect(profile, s.divergence_mrad * 1e-3, -0.5 * s.rows * ifov,
+                                                   0.5 * s.rows * ifov, -0.5 * s.cols * ifov, 0.5 * s.cols * ifov);
+    const double area = 0.25 * kPi * s.aperture_m * s.aperture_m;
+    return n0_of(s) * s.optics * std::exp(-2 * s.extinction_per_m * s.range_m) * (s.reflectance / kPi) * area /
+           (s.range_m * s.range_m) * frac;
+}
+
+double binning_variance(const PlaneScenario& s, double) {
+    const double d = s.delta_ns * 1e-9;
+    return d * d / 12.0;
+}
+
+double pulse_sigma(const PlaneScenario& s) {
+    const double fwhm = s.pulse_fwhm_ns * 1e-9;
+    return s.pulse_shape == "gaussian" ? fwhm / 2.3548200450309493 : fwhm / 1.7627471740390861 * kPi / std::sqrt(12.0);
+}
+
 Expected expected_plane_return(const PlaneScenario& s) {
     const double t = s.tilt_deg * kDegToRad;
     const glm::dvec3 n(std::sin(t), 0.0, std::cos(t));
@@ -134,7 +169,13 @@ Expected expected_plane_return(const PlaneScenario& s) {
     const double div = s.divergence_mrad * 1e-3;
     if (s.beam == "gaussian") {
         const int m = 801;
-        const double sig = 0.5 * div, lim = 7.0 * sig, h = 2 * lim / m;
+        // Over ±7 σ of the beam, or only over the field of view when it is narrower and the
+        // source is co-axial (the directions that reach the receiver's pixels are then the
+        // field's own): a 10 mrad beam seen by a 1.6 mrad field keeps the grid's resolution.
+        const double sig = 0.5 * div;
+        const bool coaxial = s.source_offset_instr_m == glm::dvec3(0.0);
+        const double lim = coaxial ? std::min(7.0 * sig, 1.05 * std::atan(std::max(umax, vmax))) : 7.0 * sig;
+        const double h = 2 * lim / m;
         for (int i = 0; i < m; ++i)
             for (int j = 0; j < m; ++j) {
                 const double ax = -lim + (i + 0.5) * h, ay = -lim + (j + 0.5) * h;

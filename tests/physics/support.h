@@ -41,7 +41,14 @@ struct PlaneScenario {
     std::string estimator = "direct_indirect";  // or "photon_map"
     int pulses = 12;
     uint64_t seed = 7;
+    // The plane's centre and the platform's ground point, ENU (the geometry is the same
+    // anywhere in the local frame, so the closed forms do not change).
+    glm::dvec3 center_enu_m{0.0};
+    // Half the gate, ns; 0 = 60 ns + 8 pulse widths around the nadir round trip.
+    double gate_half_ns = 0.0;
 };
+// The gate start the scene of plane_scene_json(s) uses, s after emission.
+double plane_gate_start_s(const PlaneScenario& s);
 
 std::string plane_scene_json(const PlaneScenario& s);
 // Short form for test output (GoogleTest calls it).
@@ -64,6 +71,17 @@ struct Expected {
     double centroid_row = 0.0, centroid_col = 0.0;  // fractional pixel coordinates
 };
 Expected expected_plane_return(const PlaneScenario& s);
+
+// Photons in one pulse of s (1064 nm).
+double n0_of(const PlaneScenario& s);
+// The textbook range equation for a flat Lambertian plane at nadir, co-axial:
+//   N = N0 · T_opt · exp(−2αR) · (ρ/π) · A_rx / R² · (beam energy inside the field of view).
+double range_equation(const PlaneScenario& s);
+// Exact variance the capture adds to any return: bin quantisation (Sheppard, Δ²/12; the
+// periodic remainder is ~exp(−2π²σ²/Δ²), nil for σ ≥ Δ). The node split adds none.
+double binning_variance(const PlaneScenario& s, double pulse_sigma_s);
+// The emitted pulse's standard deviation, s (Gaussian or sech²).
+double pulse_sigma(const PlaneScenario& s);
 
 // Mean and standard error of x over independent pulses.
 struct MeanSe {
