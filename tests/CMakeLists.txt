@@ -65,7 +65,7 @@ photongate_test(stress_tests
 
 # The bad-input catalogue (issue 13): every case a non-zero exit with a message naming the problem.
 photongate_test(bad_inputs_tests
-  SOURCES bad_inputs/bad_inputs_test.cpp
+  SOURCES bad_inputs/bad_inputs_test.cpp bad_inputs/catalogue_test.cpp
   LIBS nlohmann_json::nlohmann_json LABELS integration)
 
 # photongate under mpirun (2 and 3 ranks, oversubscribed on small machines).

@@ -16,7 +16,16 @@ FileLock::FileLock(const std::filesystem::path& lock_file, const std::string& ou
     : path_(lock_file), remove_(remove_when_done) {
     for (int attempt = 0; attempt < 16; ++attempt) {
         fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-        if (fd_ < 0) throw InputError(path_.string(), std::string("cannot open the lock file: ") + std::strerror(errno));
+        if (fd_ < 0) {
+            const int err = errno;
+            // Say what the user can act on: the output's directory, not our lock file.
+            const std::filesystem::path parent = path_.parent_path().empty() ? "." : path_.parent_path();
+            std::error_code ec;
+            if (err == ENOENT && !std::filesystem::is_directory(parent, ec))
+                throw InputError(output, "cannot write it: the output directory " + parent.string() + " does not exist");
+            throw InputError(output, "cannot write it: cannot create " + path_.string() + " in " + parent.string() + ": " +
+                                         std::strerror(err));
+        }
         if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
             ::close(fd_);
             fd_ = -1;
