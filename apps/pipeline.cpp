@@ -139,12 +139,20 @@ std::optional<json> read_json_file(const fs::path& path) {
 
 namespace {
 
+// An output as the manifest records it: size, time and content (SHA-256). Re-use compares all
+// three, so a file damaged in place, even with its size and time kept, is recomputed.
 json file_stamp(const fs::path& p) {
     std::error_code ec;
     const auto size = fs::file_size(p, ec);
     if (ec) return json();
     const auto t = fs::last_write_time(p, ec).time_since_epoch().count();
-    return json{{"bytes", size}, {"mtime", int64_t(t)}};
+    std::string sha;
+    try {
+        sha = sha256_file(p);
+    } catch (const Error&) {
+        return json();  // unreadable: not re-usable
+    }
+    return json{{"bytes", size}, {"mtime", int64_t(t)}, {"sha256", sha}};
 }
 
 // Every file a stage can write, whatever its options.
@@ -222,8 +230,17 @@ class Manifest {
         const json& e = old_[name];
         if (!e.is_object() || !e.contains("key") || !e["key"].is_string() || e["key"] != key) return std::nullopt;
         if (!e.contains("outputs") || !e["outputs"].is_object() || e.value("status", "") == "skipped") return std::nullopt;
-        for (const auto& [file, stamp] : e["outputs"].items())
-            if (file_stamp(dir / file) != stamp) return std::nullopt;
+        for (const auto& [file, stamp] : e["outputs"].items()) {
+            // Size and time first: a changed one needs no hashing to be refused.
+            std::error_code ec;
+            if (!stamp.is_object() || !stamp.contains("sha256") || !stamp.contains("bytes") ||
+                fs::file_size(dir / file, ec) != stamp["bytes"].get<uint64_t>() || ec)
+                return std::nullopt;
+            if (file_stamp(dir / file) != stamp) {
+                log::warn("run", "{}: its content changed since {} wrote it (SHA-256 differs): recomputing", (dir / file).string(), name);
+                return std::nullopt;
+            }
+        }
         return e;
     }
     json doc;  // what is written
@@ -488,18 +505,26 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
         const fs::path cache_entry = opt.cache_dir ? *opt.cache_dir / stage_name(s) / key : fs::path();
         std::optional<json> old = (opt.force || upstream_ran) ? std::nullopt : manifest.reusable(s, key, dir);
         std::optional<json> cached;
+        bool replace_entry = false;  // the cache holds a damaged entry under this key
         if (!old && !opt.force && opt.cache_dir) {
             cached = read_json_file(cache_entry / "entry.json");
-            // An entry whose files changed size since it was published is not trusted.
-            if (cached && cached->contains("bytes") && (*cached)["bytes"].is_object())
-                for (const auto& [file, bytes] : (*cached)["bytes"].items()) {
-                    std::error_code fe;
-                    if (!bytes.is_number() || fs::file_size(cache_entry / file, fe) != bytes.get<uint64_t>() || fe) {
-                        log::warn("run", "cache entry {} changed since it was published: recomputing", cache_entry.string());
-                        cached.reset();
-                        break;
+            // An entry is trusted only if every file has the content (SHA-256) it was published
+            // with; one that does not (or that predates the hashes) is recomputed and replaced.
+            if (cached) {
+                const json& sha = cached->contains("sha256") ? (*cached)["sha256"] : json();
+                bool ok = sha.is_object() && !sha.empty();
+                for (const auto& o : rec.outputs) {
+                    if (!ok) break;
+                    std::string got;
+                    try {
+                        got = sha256_file(cache_entry / o);
+                    } catch (const Error&) {
                     }
+                    ok = sha.contains(o) && sha[o].is_string() && sha[o].get<std::string>() == got;
+                    if (!ok) log::warn("run", "cache entry {}: {} is not what was published (SHA-256 differs): recomputing and replacing the entry", cache_entry.string(), o);
                 }
+                if (!ok) cached.reset(), replace_entry = true;
+            }
         }
         const auto t0 = std::chrono::steady_clock::now();
         if (old) {
@@ -536,21 +561,23 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
                 // directories, and an edit in one place must not change the others.
                 const fs::path tmp = cache_entry.string() + fmt::format(".tmp{}", ::getpid());
                 fs::remove_all(tmp, ec);
-                json bytes = json::object();
+                json bytes = json::object(), sha = json::object();
                 for (const auto& o : rec.outputs) {
                     link_or_copy(dir / o, tmp / o);
                     fs::permissions(tmp / o, fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read, ec);
                     bytes[o] = fs::file_size(tmp / o, ec);
+                    sha[o] = sha256_file(tmp / o);
                 }
                 write_text_atomic(tmp / "entry.json", json{{"key", key}, {"wall_s", rec.wall_s},
                                                            {"peak_memory_mib", rec.peak_memory_mib},
-                                                           {"throughput", rec.throughput}, {"bytes", bytes}}.dump(2));
+                                                           {"throughput", rec.throughput}, {"bytes", bytes},
+                                                           {"sha256", sha}}.dump(2));
                 fs::create_directories(cache_entry.parent_path(), ec);
                 fs::rename(tmp, cache_entry, ec);
                 if (ec) {
                     // An entry exists: another run published the same bytes, or --force replaces
                     // one that is no longer trusted.
-                    if (opt.force) {
+                    if (opt.force || replace_entry) {
                         const fs::path old_entry = cache_entry.string() + fmt::format(".old{}", ::getpid());
                         std::error_code e2;
                         fs::rename(cache_entry, old_entry, e2);
@@ -565,7 +592,10 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
             log::info("run", "[{}/{}] {}: {} (key {})", i + 1, kStageCount, stage_name(s),
                       rec.status == "reused" ? "up to date, re-used" : "linked from the cache", key.substr(0, 12));
         json outs = json::object();
-        for (const auto& o : rec.outputs) outs[o] = file_stamp(dir / o);
+        // A re-used stage's stamps were just verified; the others are taken now.
+        if (old && (*old).contains("outputs")) outs = (*old)["outputs"];
+        else
+            for (const auto& o : rec.outputs) outs[o] = file_stamp(dir / o);
         m["stages"][stage_name(s)] = {{"key", key},           {"status", rec.status},
                                       {"wall_s", rec.wall_s}, {"peak_memory_mib", rec.peak_memory_mib},
                                       {"throughput", rec.throughput}, {"outputs", outs}};

@@ -6,7 +6,7 @@
 // meshes, trajectories, the truth DEM) and the key of the stage before it. The stages are
 // deterministic for a config and seed, whatever the thread count, so equal keys mean equal
 // outputs: a stage whose key matches the manifest in OUTDIR (and whose outputs are still there,
-// same size and time) is re-used; with a cache directory (a study's), a stage computed by any
+// same size, time and SHA-256) is re-used; with a cache directory (a study's), a stage computed by any
 // run with the same key is linked in from there. A stage that has to run first deletes its own
 // and every later stage's outputs, so OUTDIR never mixes outputs of different configs.
 //

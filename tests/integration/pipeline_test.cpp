@@ -120,6 +120,62 @@ TEST(Pipeline, ReuseRerunsOnlyTheStagesAfterAChangedKey) {
     EXPECT_EQ(stage_status(out, "dem"), "computed");
 }
 
+// Overwrites the middle byte of `p` with its complement, keeping its size and time.
+void damage_in_place(const fs::path& p) {
+    const auto t = fs::last_write_time(p);
+    fs::permissions(p, fs::perms::owner_write, fs::perm_options::add);
+    std::fstream f(p, std::ios::in | std::ios::out | std::ios::binary);
+    const auto mid = std::streamoff(fs::file_size(p) / 2);
+    f.seekg(mid);
+    const char c = char(f.get());
+    f.seekp(mid);
+    f.put(char(~c));
+    f.close();
+    fs::last_write_time(p, t);
+}
+
+TEST(Pipeline, AnOutputDamagedInPlaceIsRecomputedNotReused) {
+    const fs::path d = temp_dir() / "damaged";
+    const fs::path p = write_small_pipeline(d);
+    const std::string out = (d / "run").string();
+    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
+    const std::string first_report = slurp(d / "run" / "report" / "report.json");
+    const auto size = fs::file_size(d / "run" / "points.las");
+    damage_in_place(d / "run" / "points.las");
+    ASSERT_EQ(fs::file_size(d / "run" / "points.las"), size);
+    const RunResult r = run("run " + p.string() + " -o " + out);
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find("SHA-256 differs"), std::string::npos) << r.err;
+    EXPECT_EQ(stage_status(out, "detect"), "reused");
+    for (const char* s : {"points", "dem", "compare"}) EXPECT_EQ(stage_status(out, s), "computed") << s;
+    EXPECT_EQ(slurp(d / "run" / "report" / "report.json"), first_report) << "the same bytes as before the damage";
+}
+
+TEST(Pipeline, ADamagedCacheEntryIsRecomputedAndReplaced) {
+    const fs::path d = temp_dir() / "damaged_cache";
+    const fs::path p = write_small_pipeline(d);
+    const fs::path cache = d / "cache";
+    ASSERT_EQ(run("run " + p.string() + " -o " + (d / "a").string() + " --cache " + cache.string() + " -q").exit_code, 0);
+    const std::string key = read_json(d / "a" / "manifest.json")["stages"]["points"]["key"].get<std::string>();
+    const fs::path entry = cache / "points" / key;
+    ASSERT_TRUE(fs::exists(entry / "points.las"));
+    const std::string good = slurp(entry / "points.las");
+    // The run directory holds hard links to the entry's files: break the link first so that
+    // only the cache is damaged, as a disk fault or a careless edit of the cache would.
+    fs::remove(d / "a" / "points.las");
+    damage_in_place(entry / "points.las");
+    const RunResult r = run("run " + p.string() + " -o " + (d / "b").string() + " --cache " + cache.string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_NE(r.err.find("not what was published"), std::string::npos) << r.err;
+    EXPECT_EQ(stage_status(d / "b", "simulate"), "cached");
+    EXPECT_EQ(stage_status(d / "b", "points"), "computed");
+    EXPECT_EQ(slurp(d / "b" / "points.las"), good);
+    EXPECT_EQ(slurp(entry / "points.las"), good) << "the entry was replaced by the recomputed file";
+    // And the next run takes the mended entry.
+    ASSERT_EQ(run("run " + p.string() + " -o " + (d / "c").string() + " --cache " + cache.string() + " -q").exit_code, 0);
+    EXPECT_EQ(stage_status(d / "c", "points"), "cached");
+}
+
 TEST(Pipeline, TwoRunsIntoOneDirectoryCannotMixTheirFiles) {
     const fs::path d = temp_dir() / "lock";
     const fs::path p = write_small_pipeline(d);
