@@ -132,9 +132,14 @@ RTCIntersectContext intersect_context(bool coherent) {
 // 500 km orbit): moved, it travels only across the scene. Nearer rays are traced as given.
 constexpr double kFarOriginM = 4000.0;
 
-// Distance along r to 1 m before the box [lo, hi] when that is more than kFarOriginM, else 0
-// (also when r misses the box: Embree then reports the miss).
+// For a ray that starts more than kFarOriginM from the box [lo, hi]: the distance along it to
+// 1 m before the box; else 0 (also when r misses the box: Embree then reports the miss).
 double far_origin_advance(const Ray& r, const glm::dvec3& lo, const glm::dvec3& hi) {
+    // Most rays start within 4 km of the bounds (airborne): three comparisons, no division.
+    const glm::dvec3& o = r.origin_enu;
+    const double ox = std::max({lo.x - o.x, o.x - hi.x, 0.0}), oy = std::max({lo.y - o.y, o.y - hi.y, 0.0}),
+                 oz = std::max({lo.z - o.z, o.z - hi.z, 0.0});
+    if (ox * ox + oy * oy + oz * oz <= kFarOriginM * kFarOriginM) return 0.0;
     double t_in = 0.0, t_out = std::min(r.tmax_m, 1e30);
     for (int a = 0; a < 3; ++a) {
         const double o = r.origin_enu[a], d = r.dir_enu[a];
@@ -146,7 +151,7 @@ double far_origin_advance(const Ray& r, const glm::dvec3& lo, const glm::dvec3& 
         if (t0 > t1) std::swap(t0, t1);
         t_in = std::max(t_in, t0), t_out = std::min(t_out, t1);
     }
-    if (!(t_in <= t_out) || t_in <= kFarOriginM) return 0.0;
+    if (!(t_in <= t_out) || t_in <= 1.0) return 0.0;
     return t_in - 1.0;
 }
 
