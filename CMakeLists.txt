@@ -13,6 +13,7 @@ endif()
 option(PHOTONGATE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PHOTONGATE_BUILD_BENCH "Build the Google Benchmark programs in tests/bench" OFF)
 option(PHOTONGATE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(PHOTONGATE_BUILD_PYTHON "Build the Python module (pybind11)" ON)
 
 find_program(CCACHE_PROGRAM ccache)
 if(CCACHE_PROGRAM)
@@ -30,6 +31,14 @@ if(PHOTONGATE_SANITIZE)
 endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
+# Every library is position independent, so the Python module (apps/python, a shared object)
+# links the same static libraries the binary does. -fno-semantic-interposition keeps GCC
+# inlining and binding our own functions as it does without -fPIC (nothing interposes them).
+option(PHOTONGATE_PIC "position-independent code (needed by the Python module)" ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ${PHOTONGATE_PIC})
+if(PHOTONGATE_PIC)
+  add_compile_options(-fno-semantic-interposition)
+endif()
 
 find_package(embree 3 REQUIRED)
 find_package(GDAL CONFIG REQUIRED)

@@ -5,7 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/command.h"
-#include "apps/replicate.h"
+#include "apps/pipeline/replicate.h"
 #include "sim/core/error.h"
 
 namespace photongate::app {

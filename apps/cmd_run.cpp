@@ -5,7 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "apps/command.h"
-#include "apps/pipeline.h"
+#include "apps/pipeline/pipeline.h"
 #include "sim/core/error.h"
 #include "sim/core/log.h"
 

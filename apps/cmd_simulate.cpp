@@ -8,7 +8,7 @@
 #include <type_traits>
 
 #include "apps/command.h"
-#include "apps/mpi_world.h"
+#include "apps/pipeline/mpi_world.h"
 #include "sim/core/file_lock.h"
 #include "apps/scene_file.h"
 #include "sim/core/error.h"

@@ -1,7 +1,7 @@
 // photongate study STUDY.json -o OUTDIR: a parameter sweep, each point a pipeline run in its own
 // process, with a shared stage cache, results.csv and the plots (apps/study.h).
 #include "apps/command.h"
-#include "apps/study.h"
+#include "apps/pipeline/study.h"
 
 namespace photongate::app {
 namespace {

@@ -1,6 +1,7 @@
 // Commands of the photongate binary. Each command lives in cmd_<name>.cpp and describes itself
-// with a CommandSpec: name, one-line summary, options, and the function that runs it. main.cpp
-// turns the specs into the command-line parser (CLI11 is compiled only there) and the help.
+// with a CommandSpec: name, one-line summary, options, and the function that runs it. cli.cpp
+// turns the specs into the command-line parser (CLI11 is compiled only there) and the help; the
+// binary (main.cpp) and the Python module (apps/python) run it.
 #pragma once
 
 #include "sim/sim_config.h"

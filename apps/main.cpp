@@ -1,150 +1,29 @@
 // photongate: one binary, one command per stage. Exit codes: 0 ok, 1 usage or config error,
 // 2 input or external error, 3 internal error.
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
 
-#include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <iostream>
-#include <sys/resource.h>
+#include <new>
+#include <string>
+#include <vector>
 
-#include "apps/command.h"
-#include "apps/mpi_world.h"
-#include "products/laz_io.h"
+#include "apps/cli.h"
+#include "apps/pipeline/mpi_world.h"
 #include "sim/core/error.h"
-#include "sim/core/log.h"
-
-namespace photongate::app {
-
-uint64_t peak_memory_bytes() {
-    rusage ru{};
-    getrusage(RUSAGE_SELF, &ru);
-    return uint64_t(ru.ru_maxrss) * 1024;
-}
-
-void check_output_path(const std::string& path, bool overwrite, std::initializer_list<std::string> inputs) {
-    std::error_code ec;
-    // An output that is one of the inputs would replace what is being read (--overwrite or not).
-    for (const std::string& in : inputs) {
-        std::error_code e1;
-        const bool same = std::filesystem::exists(path, e1) && std::filesystem::exists(in, e1)
-                              ? std::filesystem::equivalent(path, in, e1)
-                              : std::filesystem::weakly_canonical(path, e1) == std::filesystem::weakly_canonical(in, e1);
-        if (same) throw UsageError(fmt::format("{}: the output is also an input ({}); write it elsewhere", path, in));
-    }
-    if (std::filesystem::exists(path, ec) && !overwrite)
-        throw UsageError(path + " exists; pass --overwrite to replace it");
-}
-
-namespace {
-
-void add_option(CLI::App& cmd, const OptionSpec& o) {
-    std::visit(
-        [&](auto* target) {
-            using T = std::remove_pointer_t<decltype(target)>;
-            CLI::Option* opt;
-            if constexpr (std::is_same_v<T, bool>) {
-                opt = cmd.add_flag(o.flags, *target, o.help);
-            } else {
-                opt = cmd.add_option(o.flags, *target, o.help);
-            }
-            if constexpr (std::is_same_v<T, double>)  // nan or inf would silently switch a filter off
-                opt->check(CLI::Validator(
-                    [](std::string& v) {
-                        char* end = nullptr;
-                        const double x = std::strtod(v.c_str(), &end);
-                        return std::isfinite(x) ? std::string() : "must be a finite number, got " + v;
-                    },
-                    "FINITE"));
-            if (o.required) opt->required();
-        },
-        o.target);
-}
-
-void add_globals(CLI::App& cmd, GlobalOptions& g) {
-    cmd.add_option("--set", g.sets, "override a config key: key.path=value (repeatable)");
-    cmd.add_option("--seed", g.seed, "random seed (overrides simulation.seed / the detector seed)");
-    cmd.add_option("--threads", g.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 4096));
-    cmd.add_option("--log-level", g.log_level, "trace, debug, info, warn, error, off");
-    cmd.add_option("--log-file", g.log_file, "also write the log to this file");
-    cmd.add_flag("-q,--quiet", g.quiet, "no progress bar, warnings and errors only");
-    cmd.add_flag("--overwrite", g.overwrite, "replace existing outputs");
-}
-
-}  // namespace
-}  // namespace photongate::app
 
 int main(int argc, char** argv) {
     using namespace photongate;
-    using namespace photongate::app;
     // Under mpirun/srun this process is one MPI rank; finalised however main returns.
-    mpi::World::init(argc, argv);
+    app::mpi::World::init(argc, argv);
     struct Finalize {
-        ~Finalize() { mpi::World::finalize(); }
+        ~Finalize() { app::mpi::World::finalize(); }
     } finalize;
-    GlobalOptions g;
-    for (int i = 0; i < argc; ++i) g.command_line += (i ? " " : "") + std::string(argv[i]);
-    std::vector<CommandSpec> commands{simulate_command(g), detect_command(g), points_command(g), dem_command(g), compare_command(g), run_command(g), survey_command(g), study_command(g), replicate_command(g), validate_command(g),
-                                      info_command(g)};
-
-    CLI::App app{"photongate: laser-radar simulation and point-cloud products"};
-    app.require_subcommand(1);
-    app.set_version_flag("--version", std::string(PHOTONGATE_VERSION));
-    const CommandSpec* chosen = nullptr;
-    for (const CommandSpec& c : commands) {
-        CLI::App* cmd = app.add_subcommand(c.name, c.summary);
-        for (const OptionSpec& o : c.options) add_option(*cmd, o);
-        add_globals(*cmd, g);
-        cmd->callback([&chosen, &c] { chosen = &c; });
-    }
-    std::string help_topic;
-    CLI::App* help = app.add_subcommand("help", "show help for a command");
-    help->add_option("command", help_topic, "command name");
-    help->callback([&] {
-        for (const CommandSpec& c : commands)
-            if (c.name == help_topic) {
-                std::cout << app.get_subcommand(c.name)->help();
-                return;
-            }
-        std::cout << app.help();
-    });
-
-    try {
-        app.parse(argc, argv);
-    } catch (const CLI::CallForHelp& e) {
-        return app.exit(e);
-    } catch (const CLI::CallForVersion& e) {
-        return app.exit(e);
-    } catch (const CLI::ParseError& e) {
-        std::fprintf(stderr, "usage error: %s\n", e.what());
-        std::fprintf(stderr, "run 'photongate --help' or 'photongate help COMMAND'\n");
-        return 1;
-    }
-    if (!chosen) return 0;  // help
     // Messages of ranks other than 0 say whose they are; their info lines are left to rank 0.
-    const std::string who = mpi::World::rank() > 0 ? fmt::format("rank {} of {}: ", mpi::World::rank(), mpi::World::size()) : "";
+    const std::string who = app::mpi::World::rank() > 0
+                                ? fmt::format("rank {} of {}: ", app::mpi::World::rank(), app::mpi::World::size())
+                                : "";
     try {
-        if (mpi::World::distributed() && !chosen->splits_over_mpi_ranks)
-            throw UsageError(fmt::format("photongate {} runs on one process, not on {} MPI ranks (under mpirun/srun only "
-                                         "simulate and study split their work); start it without mpirun",
-                                         chosen->name, mpi::World::size()));
-        // The LAZ converter (products/laz_io.h) from the environment: products/ reads none.
-        products::LazConverter laz = products::default_laz_converter();
-        auto env = [](const char* name) -> const char* {
-            const char* v = std::getenv(name);
-            return v && *v ? v : nullptr;
-        };
-        if (const char* v = env("PHOTONGATE_NODE")) laz.node = v;
-        if (const char* v = env("PHOTONGATE_LAZ_CONVERTER")) laz.script = v;
-        if (const char* v = env("PHOTONGATE_LAZ_NODE_MODULES")) laz.node_modules = v;
-        if (const char* v = std::getenv("PATH")) laz.search_path = v;
-        products::set_laz_converter(laz);
-        const std::string log_file = g.log_file.empty() || mpi::World::rank() == 0
-                                         ? g.log_file
-                                         : fmt::format("{}.rank{}", g.log_file, mpi::World::rank());
-        log::configure(g.quiet || mpi::World::rank() > 0 ? log::Level::kWarn : log::parse_level(g.log_level), log_file);
-        return chosen->run();
+        return app::run_command_line(std::vector<std::string>(argv + 1, argv + argc));
     } catch (const Error& e) {
         std::fprintf(stderr, "%s%s\n", who.c_str(), e.what());
         return e.exit_code();

@@ -22,6 +22,7 @@ pkgs=(
   libssl-dev               # SHA-256 stage keys of photongate run (libcrypto)
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-numpy python3-h5py python3-matplotlib python3-gdal
+  pybind11-dev python3-dev # the Python module (apps/python; docs/python.md)
 )
 # Node.js runs LAZ decompression (laz-perf, products/laz) and the independent LAS readers of the
 # test suite (tests/support/npm); the machine image usually has it, Debian's packages are the

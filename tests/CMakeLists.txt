@@ -77,3 +77,11 @@ target_compile_definitions(integration_mpi_tests PRIVATE PHOTONGATE_MPIEXEC="${M
 if(PHOTONGATE_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+
+# The Python module (apps/python): its tests run with the module the build just made.
+if(PHOTONGATE_BUILD_PYTHON)
+  add_test(NAME Python.Module COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_module.py -v)
+  set_tests_properties(Python.Module PROPERTIES LABELS "integration;python"
+    ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;PHOTONGATE_BINARY=$<TARGET_FILE:photongate>"
+    WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
+endif()

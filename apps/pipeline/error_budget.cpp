@@ -1,4 +1,4 @@
-#include "apps/error_budget.h"
+#include "apps/pipeline/error_budget.h"
 
 #include <fmt/format.h>
 

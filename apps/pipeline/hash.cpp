@@ -1,4 +1,4 @@
-#include "apps/hash.h"
+#include "apps/pipeline/hash.h"
 
 #include <openssl/evp.h>
 

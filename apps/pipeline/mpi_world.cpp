@@ -1,4 +1,4 @@
-#include "apps/mpi_world.h"
+#include "apps/pipeline/mpi_world.h"
 
 // The C API only: Open MPI's deprecated C++ bindings would need libmpi_cxx.
 #define OMPI_SKIP_MPICXX 1

@@ -1,4 +1,4 @@
-#include "apps/pipeline.h"
+#include "apps/pipeline/pipeline.h"
 
 #include <fmt/format.h>
 
@@ -15,8 +15,8 @@
 #include <unistd.h>
 #include <cstring>
 
-#include "apps/hash.h"
-#include "apps/pipeline_inputs.h"
+#include "apps/pipeline/hash.h"
+#include "apps/pipeline/pipeline_inputs.h"
 #include "detect/detect_stage.h"
 #include "detect/range_calibration.h"
 #include "sim/core/h5.h"

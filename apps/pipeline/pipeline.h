@@ -26,7 +26,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "apps/error_budget.h"
+#include "apps/pipeline/error_budget.h"
 #include "products/points_stage.h"
 #include "sim/core/config.h"
 

@@ -1,4 +1,4 @@
-#include "apps/replicate.h"
+#include "apps/pipeline/replicate.h"
 
 #include <fmt/format.h>
 
@@ -11,7 +11,7 @@
 #include <nlohmann/json.hpp>
 #include <numeric>
 
-#include "apps/pipeline.h"
+#include "apps/pipeline/pipeline.h"
 #include "products/accuracy.h"
 #include "products/compare_stage.h"
 #include "products/dem.h"

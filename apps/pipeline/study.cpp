@@ -1,4 +1,4 @@
-#include "apps/study.h"
+#include "apps/pipeline/study.h"
 
 #include <fmt/format.h>
 
@@ -17,8 +17,8 @@
 #include <csignal>
 #include <cstring>
 
-#include "apps/mpi_world.h"
-#include "apps/pipeline.h"
+#include "apps/pipeline/mpi_world.h"
+#include "apps/pipeline/pipeline.h"
 #include "products/plot.h"
 #include "sim/core/config.h"
 #include "sim/core/error.h"

@@ -1,4 +1,4 @@
-#include "apps/survey.h"
+#include "apps/pipeline/survey.h"
 
 #include <chrono>
 #include <optional>

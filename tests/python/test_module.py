@@ -1,0 +1,132 @@
+"""The Python module (apps/python; docs/python.md): the stages and a pipeline run from dicts,
+their files read back into numpy arrays, and errors raised with the CLI's own messages.
+
+Run by ctest (label python) with PYTHONPATH at build/release/python:
+  PYTHONPATH=build/release/python /usr/bin/python3 tests/python/test_module.py -v
+"""
+import json
+import os
+import subprocess
+import tempfile
+import unittest
+
+import numpy as np
+
+import photongate as pg
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+BINARY = os.environ.get("PHOTONGATE_BINARY", os.path.join(ROOT, "build", "release", "apps", "photongate"))
+LINEAR = os.path.join(ROOT, "examples", "detectors", "linear_waveform.json")
+
+
+def small_scene():
+    """The tests' small flat survey (tests/support/cli_support.h): 4x4 pixels, two lines."""
+    return {
+        "scene": {"origin": {"lat_deg": 43.0, "lon_deg": -81.0, "h_m": 300.0},
+                  "geometry": [{"type": "dem", "path": os.path.join(ROOT, "examples", "study", "flat_dem.tif"),
+                                "material": "grass"}],
+                  "materials": {"grass": {"reflectance": 0.45}}},
+        "instrument": {"source": {"pulse_energy_uj": 4, "pulse_fwhm_ns": 1.5, "divergence_mrad": 0.5, "prf_hz": 100},
+                       "receiver": {"aperture_diameter_m": 0.08, "optics_transmission": 0.7,
+                                    "focal_plane": {"rows": 4, "cols": 4, "ifov_urad": 150}},
+                       "gate": {"mode": "range_tracking", "window_ns": 100, "delta_ns": 0.5}},
+        "platform": {"flight_lines": [{"start_enu_m": [-40, 10, 300], "heading_deg": 90, "speed_mps": 40,
+                                       "length_m": 80, "count": 2, "spacing_m": 20, "turn_s": 2}],
+                     "mount": {"type": "sinusoidal", "amplitude_deg": 10, "scan_rate_hz": 2}},
+        "simulation": {"photons_per_pulse": 1500, "seed": 3, "max_bounces": 1},
+    }
+
+
+class Module(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory(prefix="photongate_python_")
+        cls.dir = cls.tmp.name
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def path(self, name):
+        return os.path.join(self.dir, name)
+
+    def test_stages_from_dicts_and_their_files_as_arrays(self):
+        cube_path = pg.simulate(small_scene(), self.path("cube.h5"))
+        cube = pg.read_cube(cube_path)
+        h = cube["header"]
+        self.assertEqual((h["rows"], h["cols"]), (4, 4))
+        n = h["n_pulses"]
+        self.assertGreater(n, 100)
+        self.assertEqual(cube["pulses"]["emission_time_s"].shape, (n,))
+        self.assertEqual(cube["pulses"]["platform_position_enu_m"].shape, (n, 3))
+        spans, values = cube["spans"], cube["values"]
+        self.assertEqual(values.dtype, np.float32)
+        self.assertEqual(int(spans["length"].sum()), values.size)
+        # Each pulse's total is the sum of its values (the file's own record of it).
+        per_pulse = np.zeros(n)
+        for p, off, length in zip(spans["pulse"], spans["offset"], spans["length"]):
+            per_pulse[p] += values[off:off + length].sum(dtype=np.float64)
+        np.testing.assert_allclose(per_pulse, cube["pulses"]["total_counts"], rtol=1e-6)
+        # The config as it was resolved, with the dict's values.
+        self.assertEqual(h["config"]["instrument"]["source"]["prf_hz"], 100)
+
+        det_path = pg.detect(cube_path, LINEAR, self.path("det.h5"))
+        det = pg.read_detections(det_path)
+        self.assertEqual(det["mode"], "linear")
+        t = det["detections"]
+        self.assertGreater(t["time_s"].size, n // 2)
+        for k in ("pulse", "row", "col", "amplitude", "return_number", "label"):
+            self.assertEqual(t[k].size, t["time_s"].size, k)
+        # Times are the round trip from 300 m (2 µs), calibrated or not within a few ns.
+        self.assertTrue(np.all(np.abs(t["time_s"] - 2 * 300 / 299792458.0) < 1e-7))
+        self.assertIn("method", det["calibration"])
+
+        side = pg.points(det_path, self.path("points.las"))
+        self.assertEqual(side["points"], t["time_s"].size)
+        self.assertTrue(os.path.exists(self.path("points.las")))
+        # The dict given is kept beside the output as the record of the run.
+        self.assertTrue(os.path.exists(self.path("cube.h5.scene.json")))
+
+    def test_a_pipeline_from_a_dict_returns_its_report(self):
+        out = self.path("run")
+        result = pg.run({"scene": small_scene(), "detector": LINEAR,
+                         "dem": {"resolution_m": 2.0, "method": "tin", "all_points": True}}, out)
+        report, manifest = result["report"], result["manifest"]
+        self.assertEqual(report, pg.read_report(out))
+        self.assertEqual(manifest, pg.read_json(os.path.join(out, "manifest.json")))
+        self.assertTrue(manifest["complete"])
+        self.assertGreater(report["rmse_m"], 0.0)
+        self.assertLess(report["rmse_m"], 0.2)
+        self.assertGreater(manifest["error_budget"]["predicted_rmse_m"], 0.0)
+        # A second call re-uses every stage, as photongate run does.
+        pg.run(pg.read_json(out + ".pipeline.json"), out)
+        stages = pg.read_json(os.path.join(out, "manifest.json"))["stages"]
+        self.assertEqual({s["status"] for s in stages.values()}, {"reused"})
+
+    def test_errors_are_the_clis_own(self):
+        scene = small_scene()
+        scene["instrument"]["source"]["divergence_mrad"] = -1
+        with self.assertRaises(pg.ConfigError) as caught:
+            pg.validate(scene)
+        message = str(caught.exception)
+        self.assertIn("instrument.source.divergence_mrad = -1", message)
+        cli = subprocess.run([BINARY, "validate", os.path.abspath("validate.scene.json"), "-q"],
+                             capture_output=True, text=True)
+        self.assertEqual(cli.returncode, 1)
+        self.assertEqual(cli.stderr.strip(), message)
+        os.remove("validate.scene.json")
+
+        with open(self.path("text.h5"), "w") as f:
+            f.write("not hdf5")
+        with self.assertRaises(pg.InputError) as caught:
+            pg.read_cube(self.path("text.h5"))
+        self.assertIn(self.path("text.h5"), str(caught.exception))
+        with self.assertRaises(pg.InputError):
+            pg.read_detections(self.path("missing.h5"))
+        with self.assertRaises(pg.UsageError):
+            pg.command("simulate")
+        self.assertTrue(issubclass(pg.ConfigError, pg.PhotongateError))
+
+
+if __name__ == "__main__":
+    unittest.main()
