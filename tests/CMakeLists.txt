@@ -46,6 +46,7 @@ photongate_test(physics_tests
   LIBS photongate_sim TBB::tbb LABELS physics)
 photongate_test(integration_tests
   SOURCES integration/cli_test.cpp integration/detect_cli_test.cpp integration/las_independent_test.cpp integration/laz_input_test.cpp integration/real_las_test.cpp
+          integration/spaceborne_test.cpp
   LIBS photongate_sim photongate_detect photongate_products LABELS integration)
 photongate_test(integration_calibration_tests
   SOURCES integration/calibration_planes_test.cpp integration/demo_calibration_test.cpp
