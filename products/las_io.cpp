@@ -563,8 +563,10 @@ std::vector<uint8_t> encode_header(const LasHeader& h) {
     store<uint32_t>(&b[100], h.number_of_vlrs);
     b[104] = h.point_format;
     store<uint16_t>(&b[105], h.point_record_length);
-    // Legacy counts: filled whenever they fit in 32 bits (as PDAL does for LAS 1.4 too).
-    const bool legacy_fits = h.point_count <= std::numeric_limits<uint32_t>::max();
+    // Legacy counts: filled when a legacy reader could use them (point formats 0-5, a count that
+    // fits in 32 bits); for formats 6-10 the specification requires zeros (LAS 1.4 R15, Public
+    // Header Block), whatever other writers do.
+    const bool legacy_fits = h.point_format < 6 && h.point_count <= std::numeric_limits<uint32_t>::max();
     store<uint32_t>(&b[107], legacy_fits ? uint32_t(h.point_count) : 0u);
     for (int i = 0; i < 5; ++i)
         store<uint32_t>(&b[111 + 4 * i], legacy_fits ? uint32_t(h.points_by_return[i]) : 0u);

@@ -86,3 +86,8 @@ if(PHOTONGATE_BUILD_PYTHON)
     ENVIRONMENT "PYTHONPATH=${CMAKE_BINARY_DIR}/python;PHOTONGATE_BINARY=$<TARGET_FILE:photongate>"
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endif()
+
+# photongate's LAS files against an independent check of the specification's header rules.
+add_test(NAME LasSpec.PhotongateFilesFollowTheSpecification COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_las_spec.py -v)
+set_tests_properties(LasSpec.PhotongateFilesFollowTheSpecification PROPERTIES LABELS "integration"
+  ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>")

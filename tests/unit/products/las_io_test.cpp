@@ -223,7 +223,9 @@ TEST(LasWriter, HeaderCountsReturnsAndBoundsMatchThePoints) {
     const LasHeader& h = r.header();
     EXPECT_EQ(h.header_size, 375);
     EXPECT_EQ(h.global_encoding & 16u, 16u);  // WKT bit
-    EXPECT_EQ(h.legacy_point_count, 300u);
+    // Point formats 6-10 keep the legacy counts at zero (LAS 1.4 R15); the 64-bit count holds them.
+    EXPECT_EQ(h.legacy_point_count, 0u);
+    EXPECT_EQ(h.point_count, 300u);
     std::array<uint64_t, 15> by_return{};
     glm::dvec3 lo(1e300), hi(-1e300);
     for (const LasPoint& p : r.read_all()) {
@@ -620,6 +622,7 @@ TEST(LasReader, TruncatedPointsAreAnInputError) {
 TEST(LasReader, WrongPointCountsAreAnInputError) {
     Sample s;
     auto b = s.bytes;
+    poke<uint32_t>(b, kLegacyCountAt, 20);  // as writers that fill it for formats 6-10 do
     poke<uint64_t>(b, kCount64At, 4'000'000'000'000ull);  // 4e12 points would be 124 TB
     s.expect_error(
         b, {"legacy_number_of_point_records = 20", "number_of_point_records = 4000000000000"});
