@@ -38,6 +38,7 @@ int run_compare_command(const CompareArgs& a, const GlobalOptions& g) {
 
 CommandSpec compare_command(GlobalOptions& g) {
     static CompareArgs a;
+    a = CompareArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
     CommandSpec c;
     c.name = "compare";
     c.summary = "DEM accuracy against a truth DEM: statistics, slope classes, USGS quality level, maps";

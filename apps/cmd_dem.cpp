@@ -44,6 +44,7 @@ int run_dem_command(const DemArgs& a, const GlobalOptions& g) {
 
 CommandSpec dem_command(GlobalOptions& g) {
     static DemArgs a;
+    a = DemArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
     CommandSpec c;
     c.name = "dem";
     c.summary = "grid a LAS point cloud into a DEM (ground) or DSM (first returns) GeoTIFF";

@@ -46,6 +46,7 @@ int run_detect_command(const DetectArgs& a, const GlobalOptions& g) {
 
 CommandSpec detect_command(GlobalOptions& g) {
     static DetectArgs a;
+    a = DetectArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
     CommandSpec c;
     c.name = "detect";
     c.summary = "turn a cube's expected counts into detections (Geiger-mode or linear-mode focal plane)";

@@ -336,6 +336,7 @@ int run_info(const InfoArgs& a) {
 
 CommandSpec info_command(GlobalOptions&) {
     static InfoArgs a;
+    a = InfoArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
     CommandSpec c;
     c.name = "info";
     c.summary = "describe a file: a cube (shape, gate, counts, arrival times), detections (labels, Pd, false alarms) or LAS (header, CRS, units, classes)";

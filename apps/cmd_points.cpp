@@ -109,6 +109,7 @@ int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
 
 CommandSpec points_command(GlobalOptions& g) {
     static PointsArgs a;
+    a = PointsArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
     CommandSpec c;
     c.name = "points";
     c.summary = "georeference detections with the reported trajectory into a LAS point cloud";

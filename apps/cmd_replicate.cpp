@@ -70,6 +70,7 @@ int run_replicate_command(const ReplicateArgs& a, const GlobalOptions& g) {
 
 CommandSpec replicate_command(GlobalOptions& g) {
     static ReplicateArgs a;
+    a = ReplicateArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
     CommandSpec c;
     c.name = "replicate";
     c.summary = "simulate a survey comparable to a real LAS file and compare the clouds and DTMs";

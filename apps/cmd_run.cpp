@@ -59,6 +59,7 @@ int run_run_command(const RunArgs& a, const GlobalOptions& g) {
 
 CommandSpec run_command(GlobalOptions& g) {
     static RunArgs a;
+    a = RunArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
     CommandSpec c;
     c.name = "run";
     c.summary = "run the whole pipeline (simulate, detect, points, dem, compare), re-using up-to-date stages";

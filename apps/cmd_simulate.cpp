@@ -200,6 +200,7 @@ int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
 
 CommandSpec simulate_command(GlobalOptions& g) {
     static SimulateArgs a;
+    a = SimulateArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
     CommandSpec c;
     c.name = "simulate";
     c.summary = "simulate a scene file pulse by pulse into a cube file (expected counts per pixel and bin)";

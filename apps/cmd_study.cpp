@@ -15,6 +15,7 @@ struct StudyArgs {
 
 CommandSpec study_command(GlobalOptions& g) {
     static StudyArgs a;
+    a = StudyArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
     CommandSpec c;
     c.name = "study";
     c.summary = "sweep config keys: one pipeline run per point, results.csv, RMSEz and run-time plots";

@@ -88,6 +88,7 @@ int run_survey_command(const SurveyArgs& a, const GlobalOptions& g) {
 
 CommandSpec survey_command(GlobalOptions& g) {
     static SurveyArgs a;
+    a = SurveyArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
     CommandSpec c;
     c.name = "survey";
     c.summary = "simulate, detect and georeference in one pass straight to a LAS file (no cube, no detections file)";

@@ -40,6 +40,7 @@ int run_validate(const ValidateArgs& a, const GlobalOptions& g) {
 
 CommandSpec validate_command(GlobalOptions& g) {
     static ValidateArgs a;
+    a = ValidateArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
     CommandSpec c;
     c.name = "validate";
     c.summary = "check a scene file (keys, types, ranges; loads its geometry files) and simulate nothing";

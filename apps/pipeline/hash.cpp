@@ -3,6 +3,7 @@
 #include <openssl/evp.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <memory>
 #include <stdexcept>
 #include <vector>
@@ -46,6 +47,11 @@ std::string sha256_file(const std::filesystem::path& path) {
     while ((n = std::fread(buf.data(), 1, buf.size(), f.get())) > 0) h.update(buf.data(), n);
     if (std::ferror(f.get())) throw InputError(path.string(), "read error while fingerprinting");
     return h.hex();
+}
+
+std::filesystem::path photongate_binary() {
+    if (const char* v = std::getenv("PHOTONGATE_BINARY"); v && *v) return v;
+    return "/proc/self/exe";
 }
 
 }  // namespace photongate::app

@@ -26,4 +26,9 @@ class Sha256 {
 // Hex SHA-256 of a file's bytes; InputError if it cannot be read.
 std::string sha256_file(const std::filesystem::path& path);
 
+// The photongate binary: $PHOTONGATE_BINARY when set (the Python module sets it to the binary
+// built with it, since this process is then the interpreter), else this process's own
+// executable. Stage keys hash it; study starts its runs with it.
+std::filesystem::path photongate_binary();
+
 }  // namespace photongate::app

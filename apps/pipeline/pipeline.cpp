@@ -93,7 +93,7 @@ std::optional<fs::path> scene_truth_dem(const sim::SimConfig& cfg) {
 const std::string& binary_fingerprint() {
     static const std::string fp = [] {
         try {
-            return sha256_file("/proc/self/exe");
+            return sha256_file(photongate_binary());
         } catch (const Error&) {
             return std::string(PHOTONGATE_VERSION);
         }
@@ -233,8 +233,10 @@ class Manifest {
         for (const auto& [file, stamp] : e["outputs"].items()) {
             // Size and time first: a changed one needs no hashing to be refused.
             std::error_code ec;
-            if (!stamp.is_object() || !stamp.contains("sha256") || !stamp.contains("bytes") ||
-                fs::file_size(dir / file, ec) != stamp["bytes"].get<uint64_t>() || ec)
+            if (!stamp.is_object() || !stamp.contains("sha256") || !stamp.contains("bytes") || !stamp["bytes"].is_number_unsigned() ||
+                !stamp.contains("mtime") || !stamp["mtime"].is_number_integer() ||
+                fs::file_size(dir / file, ec) != stamp["bytes"].get<uint64_t>() || ec ||
+                int64_t(fs::last_write_time(dir / file, ec).time_since_epoch().count()) != stamp["mtime"].get<int64_t>() || ec)
                 return std::nullopt;
             if (file_stamp(dir / file) != stamp) {
                 log::warn("run", "{}: its content changed since {} wrote it (SHA-256 differs): recomputing", (dir / file).string(), name);

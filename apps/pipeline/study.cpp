@@ -17,6 +17,7 @@
 #include <csignal>
 #include <cstring>
 
+#include "apps/pipeline/hash.h"
 #include "apps/pipeline/mpi_world.h"
 #include "apps/pipeline/pipeline.h"
 #include "products/plot.h"
@@ -146,7 +147,8 @@ std::vector<char*> child_environment() {
 }
 
 pid_t spawn_run(const Point& pt, const StudySpec& s, const StudyOptions& opt, int threads) {
-    std::vector<std::string> args = {"/proc/self/exe", "run", s.pipeline.string(), "-o", pt.dir.string(),
+    const std::string binary = photongate_binary().string();
+    std::vector<std::string> args = {binary, "run", s.pipeline.string(), "-o", pt.dir.string(),
                                      "--cache", (opt.output_dir / "cache").string(), "--threads",
                                      std::to_string(threads), "-q", "--overwrite"};
     if (opt.seed) args.insert(args.end(), {"--seed", std::to_string(*opt.seed)});
@@ -163,9 +165,9 @@ pid_t spawn_run(const Point& pt, const StudySpec& s, const StudyOptions& opt, in
     posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
     pid_t pid = -1;
     std::vector<char*> env = child_environment();
-    const int rc = posix_spawn(&pid, "/proc/self/exe", &fa, nullptr, argv.data(), env.data());
+    const int rc = posix_spawn(&pid, binary.c_str(), &fa, nullptr, argv.data(), env.data());
     posix_spawn_file_actions_destroy(&fa);
-    if (rc != 0) throw InputError("/proc/self/exe", fmt::format("cannot start a run: {}", std::strerror(rc)));
+    if (rc != 0) throw InputError(binary, fmt::format("cannot start a run: {}", std::strerror(rc)));
     return pid;
 }
 
@@ -398,8 +400,16 @@ int run_study(const StudyOptions& opt) {
                 running[pid] = i;
                 launched[i] = true;
             }
+            // Our runs only: the process may have other children (a Python host's).
             int status = 0;
-            const pid_t pid = ::waitpid(-1, &status, WNOHANG);
+            pid_t pid = 0;
+            for (const auto& [child, index] : running) {
+                const pid_t got = ::waitpid(child, &status, WNOHANG);
+                if (got != 0) {
+                    pid = got;
+                    break;
+                }
+            }
             if (pid < 0 && errno != EINTR) {
                 stop_all();
                 throw InputError("study", "lost track of its runs: " + std::string(std::strerror(errno)));

@@ -9,6 +9,7 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -157,6 +158,7 @@ PYBIND11_MODULE(_native, m) {
     using namespace photongate;
     m.doc() = "photongate's command runner and file readers (use the photongate package)";
     m.attr("__version__") = PHOTONGATE_VERSION;
+    m.attr("binary_path") = PHOTONGATE_BINARY_PATH;  // the photongate binary built with the module
     static py::exception<Error> base(m, "PhotongateError", PyExc_RuntimeError);
     static py::exception<UsageError> usage(m, "UsageError", base.ptr());
     static py::exception<ConfigError> config(m, "ConfigError", base.ptr());
@@ -181,6 +183,10 @@ PYBIND11_MODULE(_native, m) {
         "run_command_line",
         [](const std::vector<std::string>& args) {
             py::gil_scoped_release release;  // the command runs on its own threads
+            // One command at a time: commands configure the process (the log, the LAZ
+            // converter) as the CLI does once per process.
+            static std::mutex one_at_a_time;
+            const std::lock_guard lock(one_at_a_time);
             return app::run_command_line(args);
         },
         py::arg("args"), "Runs `photongate ARGS...` in this process; returns its exit status, raises its errors.");

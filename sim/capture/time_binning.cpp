@@ -55,6 +55,8 @@ void ImpulseHistogram::deposit_exact(double tau_s, double n) {
     const BinKernel& K = *kernel_;
     const double d = K.bin_s();
     const PulseProfile& pulse = K.pulse();
+    // Outside the gate (or not a number): nothing to add, as on the node path.
+    if (!(tau_s + pulse.support_hi_s() > 0.0) || !(tau_s + pulse.support_lo_s() < double(K.n_bins()) * d)) return;
     const int64_t k0 = std::max<int64_t>(0, int64_t(std::floor((tau_s + pulse.support_lo_s()) / d)));
     const int64_t k1 = std::min<int64_t>(int64_t(K.n_bins()) - 1, int64_t(std::floor((tau_s + pulse.support_hi_s()) / d)));
     if (k0 > k1) return;

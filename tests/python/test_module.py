@@ -103,6 +103,25 @@ class Module(unittest.TestCase):
         stages = pg.read_json(os.path.join(out, "manifest.json"))["stages"]
         self.assertEqual({s["status"] for s in stages.values()}, {"reused"})
 
+    def test_each_call_starts_from_the_defaults(self):
+        cube = pg.simulate(small_scene(), self.path("d_cube.h5"))
+        det = pg.detect(cube, LINEAR, self.path("d_det.h5"))
+        first = pg.points(det, self.path("d1.las"), signal_only=True)
+        second = pg.points(det, self.path("d2.las"))
+        self.assertTrue(first["signal_only"])
+        self.assertFalse(second["signal_only"], "an option left out must not be the previous call's")
+
+    def test_a_study_from_a_dict_runs_its_points_with_the_binary(self):
+        pipeline = {"scene": small_scene(), "detector": LINEAR, "dem": {"resolution_m": 2.0, "method": "tin", "all_points": True}}
+        pipeline_path = self.path("study_pipeline.json")
+        with open(pipeline_path, "w") as f:
+            json.dump(pipeline, f)
+        rows = pg.study({"pipeline": os.path.relpath(pipeline_path), "parameters": {"detector.threshold_sigma": [6, 8]}},
+                        self.path("study"))
+        self.assertEqual(len(rows), 2)
+        self.assertEqual({r["status"] for r in rows}, {"ok"}, rows)
+        self.assertTrue(all(r["rmse_m"] > 0 for r in rows))
+
     def test_errors_are_the_clis_own(self):
         scene = small_scene()
         scene["instrument"]["source"]["divergence_mrad"] = -1

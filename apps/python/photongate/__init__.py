@@ -23,12 +23,15 @@ from ._native import (PhotongateError, UsageError, ConfigError, InputError, Exte
                       read_cube, read_detections)
 
 __version__ = _native.__version__
+# The runs a study starts, and the stage keys' hash of the program, need the photongate binary:
+# in this process /proc/self/exe is the Python interpreter (apps/pipeline/hash.h).
+os.environ.setdefault("PHOTONGATE_BINARY", _native.binary_path)
 __all__ = ["run", "simulate", "detect", "points", "dem", "compare", "survey", "study", "replicate", "validate",
            "info", "command", "read_cube", "read_detections", "read_report", "read_json",
            "PhotongateError", "UsageError", "ConfigError", "InputError", "ExternalError"]
 
 # Keys whose string values are files: made absolute when a dict config is written out.
-_PATH_KEYS = {"path", "scene", "detector", "truth", "truth_dtm", "dtm"}
+_PATH_KEYS = {"path", "scene", "detector", "pipeline", "truth", "truth_dtm", "dtm"}
 
 
 def _absolute_paths(node):
