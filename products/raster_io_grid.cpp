@@ -9,6 +9,7 @@
 #include <cmath>
 #include <limits>
 #include <mutex>
+#include <string>
 #include <vector>
 
 #include "products/dem.h"
@@ -120,6 +121,20 @@ double first_return_density(const std::vector<LasPoint>& points, const Raster& a
     return valid ? double(inside) / (double(valid) * cell[0] * cell[1]) : 0.0;
 }
 
+namespace {
+
+// photongate's own LAS files (their processing-history VLR says "photongate points") hold WGS84
+// ellipsoidal heights under a 2-D CRS. GeoTIFF keys cannot say so (GDAL 3.6 would keep a 3-D
+// CRS with an ellipsoidal-height axis only in a .aux.xml sidecar), so the DEM says it in its
+// own metadata: the band's unit and VERTICAL_CRS, which gdalinfo and QGIS show. A compound CRS
+// in a LAS file from elsewhere goes into the keys with the rest of its CRS.
+bool heights_are_wgs84_ellipsoidal(const LasHeader& h) {
+    const LasVlr* history = h.find_vlr("photongate", 1);
+    return history && std::string(history->data.begin(), history->data.end()).find("\"photongate points\"") != std::string::npos;
+}
+
+}  // namespace
+
 DemStats run_dem(const DemOptions& opt) {
     register_gdal();
     const std::string name = opt.input.string();
@@ -155,6 +170,12 @@ DemStats run_dem(const DemOptions& opt) {
     if (!h.crs.empty()) ds->SetProjection(h.crs.wkt.c_str());
     GDALRasterBand* band = ds->GetRasterBand(1);
     band->SetNoDataValue(kDemNoData);
+    if (heights_are_wgs84_ellipsoidal(h)) {
+        const double unit_m = h.crs.vertical_unit_m > 0 ? h.crs.vertical_unit_m : 1.0;
+        band->SetUnitType(unit_m == 1.0 ? "metre" : fmt::format("{} m", unit_m).c_str());
+        ds->SetMetadataItem("VERTICAL_CRS", "WGS 84 ellipsoidal height (EPSG:4979 height axis)");
+        band->SetDescription("elevation, WGS 84 ellipsoidal height");
+    }
     if (band->RasterIO(GF_Write, 0, 0, int(st.cols), int(st.rows), grid.data(), int(st.cols), int(st.rows), GDT_Float32, 0,
                        0, nullptr) != CE_None)
         throw ExternalError("gdal", "RasterIO", name);

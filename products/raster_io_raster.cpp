@@ -69,6 +69,15 @@ void rename_into_place(const std::string& partial, const std::string& path) {
     std::error_code ec;
     std::filesystem::rename(partial, path, ec);
     if (ec) throw InputError(path, "cannot rename " + partial + " into place: " + ec.message());
+    // What GDAL could not put in the file itself (a CRS GeoTIFF keys cannot hold) it keeps in a
+    // .aux.xml sidecar: it goes with the file, or the file would lose it.
+    const std::string aux = partial + ".aux.xml";
+    if (std::filesystem::exists(aux, ec)) {
+        std::filesystem::rename(aux, path + ".aux.xml", ec);
+        if (ec) throw InputError(path, "cannot rename " + aux + " into place: " + ec.message());
+    } else {
+        std::filesystem::remove(path + ".aux.xml", ec);  // an older output's, no longer true
+    }
 }
 
 }  // namespace
@@ -241,6 +250,7 @@ void gdal::write_cog(GDALDataset& src, const std::string& path) {
     const std::string partial = path + ".partial";
     const char* co[] = {"COMPRESS=DEFLATE", "PREDICTOR=FLOATING_POINT", "BLOCKSIZE=512", "RESAMPLING=AVERAGE", nullptr};
     std::error_code ec;
+    std::filesystem::remove(partial + ".aux.xml", ec);  // a failed run's, not this file's
     {
         DatasetPtr out(driver("COG")->CreateCopy(partial.c_str(), &src, TRUE, const_cast<char**>(co), nullptr, nullptr));
         if (!out) {

@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "products/las_io.h"
@@ -46,9 +47,15 @@ Grid read_grid(const std::filesystem::path& p) {
 
 // Random ground points (class 2) on z = f(x, y), plus some class-1 points 5 m above.
 template <class F>
-std::filesystem::path write_points(const TempDir& dir, F f, int n, double size) {
+std::filesystem::path write_points(const TempDir& dir, F f, int n, double size, const std::string& history_json = "") {
     LasWriteOptions o;
     o.crs = "EPSG:32617";
+    if (!history_json.empty()) {  // the processing-history VLR photongate points writes
+        LasVlr vlr;
+        vlr.user_id = "photongate", vlr.record_id = 1, vlr.description = "processing history (JSON)";
+        vlr.data.assign(history_json.begin(), history_json.end());
+        o.extra_vlrs.push_back(vlr);
+    }
     o.offset = {500000, 4700000, 0};
     const auto path = dir / "pts.las";
     LasWriter w(path, o);
@@ -125,6 +132,34 @@ TEST(Dem, DemsAndMapsAreCloudOptimizedGeoTiffs) {
         EXPECT_TRUE(has) << p;
     }
     EXPECT_TRUE(std::isnan(read_raster((dir / "map.tif").string()).values[7]));
+}
+
+// A DEM from photongate's own points says its heights are WGS 84 ellipsoidal, in the file (the
+// band's unit and VERTICAL_CRS), not in a .aux.xml sidecar; one from a LAS file from elsewhere
+// with a 2-D CRS claims nothing about its heights.
+TEST(Dem, OwnPointsGiveADemThatNamesItsHeightReference) {
+    for (const bool own : {true, false}) {
+        TempDir dir("photongate_dem_vertical");
+        DemOptions opt;
+        opt.input = write_points(dir, [](double, double) { return 100.0; }, 2000, 50.0,
+                                 own ? R"({"software":"photongate points","input":"det.h5"})" : "");
+        opt.output = dir / "dem.tif";
+        opt.resolution = 1.0;
+        run_dem(opt);
+        EXPECT_FALSE(std::filesystem::exists(dir / "dem.tif.aux.xml"));
+        EXPECT_FALSE(std::filesystem::exists(dir / "dem.tif.partial.aux.xml"));
+        GDALAllRegister();
+        std::unique_ptr<GDALDataset> ds(static_cast<GDALDataset*>(GDALOpen(opt.output.string().c_str(), GA_ReadOnly)));
+        ASSERT_TRUE(ds);
+        const char* vertical = ds->GetMetadataItem("VERTICAL_CRS");
+        ASSERT_TRUE(ds->GetSpatialRef()) << "the horizontal CRS is in the GeoTIFF keys";
+        if (own) {
+            EXPECT_STREQ(vertical ? vertical : "", "WGS 84 ellipsoidal height (EPSG:4979 height axis)");
+            EXPECT_STREQ(ds->GetRasterBand(1)->GetUnitType(), "metre");
+        } else {
+            EXPECT_EQ(vertical, nullptr);
+        }
+    }
 }
 
 TEST(Dem, TinErrorOnACurvedSurfaceStaysWithinTheInterpolationBound) {
