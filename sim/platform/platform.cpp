@@ -64,10 +64,11 @@ NavigationError read_navigation(std::optional<ConfigReader> r, uint64_t seed) {
 // sim/trace/embree_scene.h).
 glm::dvec3 read_platform_position(ConfigReader& r, std::string_view key, std::string_view help) {
     const glm::dvec3 p = r.vec3(key, std::nullopt, Range::closed(-1e6, 1e6),
-                                std::string(help) + "; east and north within ±50 km, up within ±1000 km");
+                                std::string(help) + "; east and north within ±50 km, up from -50 km to 1000 km");
     if (std::abs(p.x) > 5e4 || std::abs(p.y) > 5e4)
         r.fail(key, fmt::format("east {:g} m, north {:g} m: must be within ±50 km of the scene origin (up may be up to 1000 km)",
                                 p.x, p.y));
+    if (p.z < -5e4) r.fail(key, fmt::format("up {:g} m: must be at least -50 km (the platform flies above the scene)", p.z));
     return p;
 }
 

@@ -312,6 +312,13 @@ TEST(StressLimits, PlatformBeyondOneThousandKilometresIsRefusedByName) {
         EXPECT_NE(what.find("platform.static.position_enu_m"), std::string::npos) << what;
         EXPECT_NE(what.find("[-1e+06, 1e+06] m"), std::string::npos) << what;
     }
+    doc["platform"]["static"]["position_enu_m"] = {0.0, 0.0, -6e5};
+    try {
+        run_pulses(doc.dump());
+        ADD_FAILURE() << "a platform 600 km below the origin was accepted";
+    } catch (const std::exception& e) {
+        EXPECT_NE(std::string(e.what()).find("at least -50 km"), std::string::npos) << e.what();
+    }
     // East and north stay within 50 km of the origin (the local frame's tangent plane).
     doc["platform"]["static"]["position_enu_m"] = {60e3, 0.0, 1000.0};
     try {
