@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <unistd.h>
 
 namespace photongate::sim {
 namespace {
@@ -49,6 +50,24 @@ SimulationConfig read_simulation(std::optional<ConfigReader> r, const Instrument
     s.seed = uint64_t(r->integer("seed", 1, Range::closed(0, 9.0e18), "random seed"));
     s.max_bounces = uint32_t(r->integer("max_bounces", 4, Range::closed(1, 64),
                                         "surface interactions per photon path"));
+    // Memory guard: a pulse that can shoot photons stores up to one record (67 bytes: position,
+    // direction, normal, weight, time, material, bounce) plus its kd-tree index (~16 bytes) per
+    // surface hit, at least one per photon that reaches a surface. One pulse's store larger than
+    // 80 % of this machine's memory would end in an out-of-memory kill, not a result: refused
+    // now. (A planar scene under the direct + indirect estimator shoots none; the guard does not
+    // know the scene yet and refuses there too: a budget that large is unused there anyway.)
+    if (s.estimator == Estimator::kPhotonMap || s.max_bounces > 1) {
+        constexpr double kBytesPerStoredPhoton = 83.0;
+        const double need = double(s.photons_per_pulse) * kBytesPerStoredPhoton;
+        const double ram = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGE_SIZE));
+        if (ram > 0 && need > 0.8 * ram)
+            r->fail("photons_per_pulse",
+                    fmt::format("one pulse's photon map would take at least {:.1f} GiB ({:.0f} bytes a stored "
+                                "photon), more than 80 % of this machine's {:.1f} GiB; at most {:.3g} photons per pulse "
+                                "here (the direct + indirect estimator needs far fewer: docs/physics.md)",
+                                need / 1073741824.0, kBytesPerStoredPhoton, ram / 1073741824.0,
+                                std::floor(0.8 * ram / kBytesPerStoredPhoton)));
+    }
     s.samples_per_pixel_side = uint32_t(r->integer("samples_per_pixel_side", 2, Range::closed(1, 64),
                                                    "n: n×n stratified sample rays per pixel"));
     s.jitter_samples = r->boolean("jitter_samples", true, "jitter each stratified sample inside its stratum");

@@ -143,6 +143,8 @@ std::vector<BadCase> catalogue() {
     scene("UnknownGeometryType", [](json& d) { d["scene"]["geometry"][0]["type"] = "sphere"; },
           {"scene.geometry[0].type", "\"sphere\""});
     scene("PlatformTwoKinds", [](json& d) { d["platform"]["flight_lines"] = json::array(); }, {"platform", "exactly one of"});
+    scene("PhotonsBeyondMemory", [](json& d) { d["simulation"]["photons_per_pulse"] = 1e10; },
+          {"simulation.photons_per_pulse", "GiB", "at most"});
     scene("PlatformTooHigh", [](json& d) { d["platform"]["static"]["position_enu_m"] = {0, 0, 2e6}; },
           {"platform.static.position_enu_m", "[-1e+06, 1e+06] m"});
     c.push_back({"NotJson", [] { return "validate " + write("not.json", "hello").string(); }, 1, {"not.json:1:1", "malformed JSON"}});
