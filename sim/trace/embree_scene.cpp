@@ -221,7 +221,9 @@ void EmbreeScene::intersect(std::span<const Ray> rays, std::span<Hit> hits, bool
             // The float test decided the triangle; the double distance refines it unless the two
             // disagree grossly (a degenerate or nearly parallel triangle).
             const double t_float = advance[k] + double(rh.ray.tfar[k]);
-            if (!(t > 0.0) || std::abs(t - t_float) > 1e-3 * std::max(1.0, t_float)) t = t_float;
+            // (The tolerance scales with the part traced in float: a far ray moved to the scene
+            // travels only a few km there, whatever its whole length.)
+            if (!(t > 0.0) || std::abs(t - t_float) > 1e-3 * std::max(1.0, double(rh.ray.tfar[k]))) t = t_float;
             glm::dvec3 n_geo = glm::cross(v1 - v0, v2 - v0);
             const double len = glm::length(n_geo);
             n_geo = len > 0 ? n_geo / len : glm::dvec3(0, 0, 1);
