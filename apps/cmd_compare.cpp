@@ -5,6 +5,7 @@
 #include <fmt/format.h>
 
 #include <filesystem>
+#include <memory>
 
 #include "apps/command.h"
 #include "sim/core/file_lock.h"
@@ -37,21 +38,22 @@ int run_compare_command(const CompareArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec compare_command(GlobalOptions& g) {
-    static CompareArgs a;
-    a = CompareArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
+    // Owned by the spec (its option targets point into it, its run holds it): each command line
+    // parses into fresh defaults, however many run in one process (the Python module).
+    const auto a = std::make_shared<CompareArgs>();
     CommandSpec c;
     c.name = "compare";
     c.summary = "DEM accuracy against a truth DEM: statistics, slope classes, USGS quality level, maps";
     c.options = {
-        {"dem", "DEM GeoTIFF to assess (warped onto the truth grid)", &a.dem, true},
-        {"--truth", "truth DEM GeoTIFF (defines the grid and CRS)", &a.truth, true},
-        {"-o,--output", "output directory (report.json, error_map.tif/.png, error_histogram.png)", &a.output, true},
+        {"dem", "DEM GeoTIFF to assess (warped onto the truth grid)", &a->dem, true},
+        {"--truth", "truth DEM GeoTIFF (defines the grid and CRS)", &a->truth, true},
+        {"-o,--output", "output directory (report.json, error_map.tif/.png, error_histogram.png)", &a->output, true},
         {"--density-pts-m2",
          "point density of the DEM's source cloud, for the quality level "
          "(default: unknown, judged by RMSEz only)",
-         &a.density_pts_m2, false},
+         &a->density_pts_m2, false},
     };
-    c.run = [&g] { return run_compare_command(a, g); };
+    c.run = [a, &g] { return run_compare_command(*a, g); };
     return c;
 }
 

@@ -1,5 +1,7 @@
 #include <fmt/format.h>
 
+#include <memory>
+
 #include "apps/command.h"
 #include "sim/core/file_lock.h"
 #include "products/dem.h"
@@ -43,21 +45,22 @@ int run_dem_command(const DemArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec dem_command(GlobalOptions& g) {
-    static DemArgs a;
-    a = DemArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
+    // Owned by the spec (its option targets point into it, its run holds it): each command line
+    // parses into fresh defaults, however many run in one process (the Python module).
+    const auto a = std::make_shared<DemArgs>();
     CommandSpec c;
     c.name = "dem";
     c.summary = "grid a LAS point cloud into a DEM (ground) or DSM (first returns) GeoTIFF";
     c.options = {
-        {"points", "LAS file", &a.input, true},
-        {"-o,--output", "GeoTIFF to write (float32, CRS of the LAS file, nodata -9999)", &a.output, true},
-        {"--resolution-m", "cell size, in the LAS file's horizontal unit", &a.resolution, false},
-        {"--method", "tin, mean, min or idw", &a.method, false},
-        {"--all-points", "use every point, not only class 2", &a.all_points, false},
-        {"--dsm", "surface model from first returns", &a.dsm, false},
-        {"--fill-cells", "fill nodata gaps up to this many cells wide (0 = none)", &a.fill_cells, false},
+        {"points", "LAS file", &a->input, true},
+        {"-o,--output", "GeoTIFF to write (float32, CRS of the LAS file, nodata -9999)", &a->output, true},
+        {"--resolution-m", "cell size, in the LAS file's horizontal unit", &a->resolution, false},
+        {"--method", "tin, mean, min or idw", &a->method, false},
+        {"--all-points", "use every point, not only class 2", &a->all_points, false},
+        {"--dsm", "surface model from first returns", &a->dsm, false},
+        {"--fill-cells", "fill nodata gaps up to this many cells wide (0 = none)", &a->fill_cells, false},
     };
-    c.run = [&g] { return run_dem_command(a, g); };
+    c.run = [a, &g] { return run_dem_command(*a, g); };
     return c;
 }
 

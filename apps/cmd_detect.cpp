@@ -1,5 +1,7 @@
 #include <fmt/format.h>
 
+#include <memory>
+
 #include "apps/command.h"
 #include "sim/core/file_lock.h"
 #include "detect/detect_stage.h"
@@ -45,17 +47,18 @@ int run_detect_command(const DetectArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec detect_command(GlobalOptions& g) {
-    static DetectArgs a;
-    a = DetectArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
+    // Owned by the spec (its option targets point into it, its run holds it): each command line
+    // parses into fresh defaults, however many run in one process (the Python module).
+    const auto a = std::make_shared<DetectArgs>();
     CommandSpec c;
     c.name = "detect";
     c.summary = "turn a cube's expected counts into detections (Geiger-mode or linear-mode focal plane)";
     c.options = {
-        {"cube", "cube file from photongate simulate", &a.cube, true},
-        {"--detector", "detector file (JSON: \"mode\": \"geiger\" or \"linear\")", &a.detector, true},
-        {"-o,--output", "detections file to write (HDF5)", &a.output, true},
+        {"cube", "cube file from photongate simulate", &a->cube, true},
+        {"--detector", "detector file (JSON: \"mode\": \"geiger\" or \"linear\")", &a->detector, true},
+        {"-o,--output", "detections file to write (HDF5)", &a->output, true},
     };
-    c.run = [&g] { return run_detect_command(a, g); };
+    c.run = [a, &g] { return run_detect_command(*a, g); };
     return c;
 }
 

@@ -4,6 +4,7 @@
 #include <map>
 #include <glm/common.hpp>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "apps/command.h"
@@ -335,18 +336,19 @@ int run_info(const InfoArgs& a) {
 }  // namespace
 
 CommandSpec info_command(GlobalOptions&) {
-    static InfoArgs a;
-    a = InfoArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
+    // Owned by the spec (its option targets point into it, its run holds it): each command line
+    // parses into fresh defaults, however many run in one process (the Python module).
+    const auto a = std::make_shared<InfoArgs>();
     CommandSpec c;
     c.name = "info";
     c.summary = "describe a file: a cube (shape, gate, counts, arrival times), detections (labels, Pd, false alarms) or LAS (header, CRS, units, classes)";
     c.options = {
-        {"file", "file to describe", &a.file, false},
-        {"--schema", "print the cube file schema as a Markdown table", &a.schema, false},
-        {"--json", "machine-readable output", &a.json, false},
-        {"--max-pulses", "pulses listed in the human-readable table", &a.max_pulses, false},
+        {"file", "file to describe", &a->file, false},
+        {"--schema", "print the cube file schema as a Markdown table", &a->schema, false},
+        {"--json", "machine-readable output", &a->json, false},
+        {"--max-pulses", "pulses listed in the human-readable table", &a->max_pulses, false},
     };
-    c.run = [] { return run_info(a); };
+    c.run = [a] { return run_info(*a); };
     return c;
 }
 

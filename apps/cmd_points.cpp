@@ -1,5 +1,7 @@
 #include <fmt/format.h>
 
+#include <memory>
+
 #include "apps/command.h"
 #include "sim/core/file_lock.h"
 #include "products/las_io.h"
@@ -108,34 +110,35 @@ int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec points_command(GlobalOptions& g) {
-    static PointsArgs a;
-    a = PointsArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
+    // Owned by the spec (its option targets point into it, its run holds it): each command line
+    // parses into fresh defaults, however many run in one process (the Python module).
+    const auto a = std::make_shared<PointsArgs>();
     CommandSpec c;
     c.name = "points";
     c.summary = "georeference detections with the reported trajectory into a LAS point cloud";
     c.options = {
-        {"detections", "detections file from photongate detect", &a.detections, true},
-        {"-o,--output", "LAS file to write", &a.output, true},
-        {"--crs", "output CRS, e.g. EPSG:32617 (default: the scene DEM's CRS, else the UTM zone of the origin)", &a.crs, false},
-        {"--las-version", "1.4 (formats 6-8) or 1.2 (formats 1, 3)", &a.las_version, false},
-        {"--point-format", "LAS point format (default 6 for 1.4, 1 for 1.2)", &a.point_format, false},
-        {"--signal-only", "keep only detections whose truth label is signal", &a.signal_only, false},
-        {"--denoise-radius", "density noise filter radius in CRS units (0 = off); removed points get class 7", &a.denoise_radius, false},
-        {"--denoise-min-neighbors", "neighbours within the radius a point needs to be kept", &a.denoise_min_neighbors, false},
-        {"--denoise-auto", "Geiger noise filter with radius and neighbour counts derived from the detector's noise rate and the pixel rays", &a.denoise_auto, false},
-        {"--denoise-target-survival", "with --denoise-auto: allowed survival probability of a noise point away from the surface", &a.denoise_target_survival, false},
-        {"--denoise-signal-keep", "with --denoise-auto: predicted keep of surface points the radius must reach", &a.denoise_signal_keep, false},
-        {"--ground", "classify ground (class 2) with the approximate progressive morphological filter", &a.ground, false},
-        {"--ground-cell", "ground filter grid cell, CRS units", &a.ground_cell, false},
-        {"--ground-max-window", "largest object the ground filter removes, CRS units", &a.ground_window, false},
-        {"--ground-slope", "terrain slope the ground filter tolerates (rise/run)", &a.ground_slope, false},
-        {"--ground-initial-distance", "height above the opened surface still ground, CRS units", &a.ground_initial, false},
-        {"--ground-max-distance", "largest such height, CRS units", &a.ground_max, false},
-        {"--first-photon-correction", "Geiger mode: correct each pixel's first fires for the first-photon bias from its fire statistics", &a.first_photon, false},
-        {"--first-photon-window", "with --first-photon-correction: consecutive pulses per pixel statistics window", &a.first_photon_window, false},
-        {"--thin-voxel", "keep one point per voxel of this side (CRS units; 0 = off)", &a.thin_voxel, false},
+        {"detections", "detections file from photongate detect", &a->detections, true},
+        {"-o,--output", "LAS file to write", &a->output, true},
+        {"--crs", "output CRS, e.g. EPSG:32617 (default: the scene DEM's CRS, else the UTM zone of the origin)", &a->crs, false},
+        {"--las-version", "1.4 (formats 6-8) or 1.2 (formats 1, 3)", &a->las_version, false},
+        {"--point-format", "LAS point format (default 6 for 1.4, 1 for 1.2)", &a->point_format, false},
+        {"--signal-only", "keep only detections whose truth label is signal", &a->signal_only, false},
+        {"--denoise-radius", "density noise filter radius in CRS units (0 = off); removed points get class 7", &a->denoise_radius, false},
+        {"--denoise-min-neighbors", "neighbours within the radius a point needs to be kept", &a->denoise_min_neighbors, false},
+        {"--denoise-auto", "Geiger noise filter with radius and neighbour counts derived from the detector's noise rate and the pixel rays", &a->denoise_auto, false},
+        {"--denoise-target-survival", "with --denoise-auto: allowed survival probability of a noise point away from the surface", &a->denoise_target_survival, false},
+        {"--denoise-signal-keep", "with --denoise-auto: predicted keep of surface points the radius must reach", &a->denoise_signal_keep, false},
+        {"--ground", "classify ground (class 2) with the approximate progressive morphological filter", &a->ground, false},
+        {"--ground-cell", "ground filter grid cell, CRS units", &a->ground_cell, false},
+        {"--ground-max-window", "largest object the ground filter removes, CRS units", &a->ground_window, false},
+        {"--ground-slope", "terrain slope the ground filter tolerates (rise/run)", &a->ground_slope, false},
+        {"--ground-initial-distance", "height above the opened surface still ground, CRS units", &a->ground_initial, false},
+        {"--ground-max-distance", "largest such height, CRS units", &a->ground_max, false},
+        {"--first-photon-correction", "Geiger mode: correct each pixel's first fires for the first-photon bias from its fire statistics", &a->first_photon, false},
+        {"--first-photon-window", "with --first-photon-correction: consecutive pulses per pixel statistics window", &a->first_photon_window, false},
+        {"--thin-voxel", "keep one point per voxel of this side (CRS units; 0 = off)", &a->thin_voxel, false},
     };
-    c.run = [&g] { return run_points_command(a, g); };
+    c.run = [a, &g] { return run_points_command(*a, g); };
     return c;
 }
 

@@ -2,6 +2,8 @@
 // comparison of the two (apps/replicate.h).
 #include <fmt/format.h>
 
+#include <memory>
+
 #include <nlohmann/json.hpp>
 
 #include "apps/command.h"
@@ -69,24 +71,25 @@ int run_replicate_command(const ReplicateArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec replicate_command(GlobalOptions& g) {
-    static ReplicateArgs a;
-    a = ReplicateArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
+    // Owned by the spec (its option targets point into it, its run holds it): each command line
+    // parses into fresh defaults, however many run in one process (the Python module).
+    const auto a = std::make_shared<ReplicateArgs>();
     CommandSpec c;
     c.name = "replicate";
     c.summary = "simulate a survey comparable to a real LAS file and compare the clouds and DTMs";
     c.options = {
-        {"las", "real LAS (or LAZ) file", &a.las, true},
-        {"-o,--output", "output directory (real.las, real_dtm/dsm.tif, scene.json, sim/, replicate_report.json)", &a.output, true},
-        {"--assume-crs", "CRS of a file that has none (e.g. EPSG:26917); also applied to --truth-dtm", &a.assume_crs, false},
-        {"--truth-dtm", "a DTM that came with the file, to check the DTM built from it", &a.truth_dtm, false},
-        {"--detector", "detector file (default: a built-in linear-mode waveform receiver, 4 returns)", &a.detector, false},
-        {"--resolution-m", "DTM/DSM cell size, metres", &a.resolution, false},
-        {"--density-scale", "simulated density as a multiple of the real one (lower is faster)", &a.density_scale, false},
-        {"--photons", "photons traced per pulse", &a.photons, false},
-        {"--max-pulses", "refuse surveys with more pulses than this", &a.max_pulses, false},
-        {"--force", "recompute every stage of the simulation", &a.force, false},
+        {"las", "real LAS (or LAZ) file", &a->las, true},
+        {"-o,--output", "output directory (real.las, real_dtm/dsm.tif, scene.json, sim/, replicate_report.json)", &a->output, true},
+        {"--assume-crs", "CRS of a file that has none (e.g. EPSG:26917); also applied to --truth-dtm", &a->assume_crs, false},
+        {"--truth-dtm", "a DTM that came with the file, to check the DTM built from it", &a->truth_dtm, false},
+        {"--detector", "detector file (default: a built-in linear-mode waveform receiver, 4 returns)", &a->detector, false},
+        {"--resolution-m", "DTM/DSM cell size, metres", &a->resolution, false},
+        {"--density-scale", "simulated density as a multiple of the real one (lower is faster)", &a->density_scale, false},
+        {"--photons", "photons traced per pulse", &a->photons, false},
+        {"--max-pulses", "refuse surveys with more pulses than this", &a->max_pulses, false},
+        {"--force", "recompute every stage of the simulation", &a->force, false},
     };
-    c.run = [&g] { return run_replicate_command(a, g); };
+    c.run = [a, &g] { return run_replicate_command(*a, g); };
     return c;
 }
 

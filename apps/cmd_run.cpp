@@ -2,6 +2,8 @@
 // to date (apps/pipeline.h), then a short summary of the DEM's accuracy.
 #include <fmt/format.h>
 
+#include <memory>
+
 #include <nlohmann/json.hpp>
 
 #include "apps/command.h"
@@ -58,18 +60,19 @@ int run_run_command(const RunArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec run_command(GlobalOptions& g) {
-    static RunArgs a;
-    a = RunArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
+    // Owned by the spec (its option targets point into it, its run holds it): each command line
+    // parses into fresh defaults, however many run in one process (the Python module).
+    const auto a = std::make_shared<RunArgs>();
     CommandSpec c;
     c.name = "run";
     c.summary = "run the whole pipeline (simulate, detect, points, dem, compare), re-using up-to-date stages";
     c.options = {
-        {"pipeline", "pipeline file (JSON: scene, detector, points, dem, compare)", &a.pipeline, true},
-        {"-o,--output", "output directory (cube.h5, detections.h5, points.las, dem.tif, report/, manifest.json)", &a.output, true},
-        {"--cache", "shared stage cache directory (stages with the same key are linked from there)", &a.cache, false},
-        {"--force", "recompute every stage", &a.force, false},
+        {"pipeline", "pipeline file (JSON: scene, detector, points, dem, compare)", &a->pipeline, true},
+        {"-o,--output", "output directory (cube.h5, detections.h5, points.las, dem.tif, report/, manifest.json)", &a->output, true},
+        {"--cache", "shared stage cache directory (stages with the same key are linked from there)", &a->cache, false},
+        {"--force", "recompute every stage", &a->force, false},
     };
-    c.run = [&g] { return run_run_command(a, g); };
+    c.run = [a, &g] { return run_run_command(*a, g); };
     return c;
 }
 

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cstring>
+#include <memory>
 #include <thread>
 #include <type_traits>
 
@@ -199,18 +200,19 @@ int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec simulate_command(GlobalOptions& g) {
-    static SimulateArgs a;
-    a = SimulateArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
+    // Owned by the spec (its option targets point into it, its run holds it): each command line
+    // parses into fresh defaults, however many run in one process (the Python module).
+    const auto a = std::make_shared<SimulateArgs>();
     CommandSpec c;
     c.name = "simulate";
     c.summary = "simulate a scene file pulse by pulse into a cube file (expected counts per pixel and bin)";
     c.options = {
-        {"scene", "scene file (JSON with comments)", &a.scene, true},
-        {"-o,--output", "cube file to write (HDF5)", &a.output, true},
-        {"--photons", "photons traced per pulse (overrides simulation.photons_per_pulse)", &a.photons, false},
+        {"scene", "scene file (JSON with comments)", &a->scene, true},
+        {"-o,--output", "cube file to write (HDF5)", &a->output, true},
+        {"--photons", "photons traced per pulse (overrides simulation.photons_per_pulse)", &a->photons, false},
     };
     c.splits_over_mpi_ranks = true;
-    c.run = [&g] { return run_simulate_command(a, g); };
+    c.run = [a, &g] { return run_simulate_command(*a, g); };
     return c;
 }
 

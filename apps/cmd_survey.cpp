@@ -1,5 +1,7 @@
 #include <fmt/format.h>
 
+#include <memory>
+
 #include "apps/command.h"
 #include "sim/core/file_lock.h"
 #include "products/las_io.h"
@@ -87,19 +89,20 @@ int run_survey_command(const SurveyArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec survey_command(GlobalOptions& g) {
-    static SurveyArgs a;
-    a = SurveyArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
+    // Owned by the spec (its option targets point into it, its run holds it): each command line
+    // parses into fresh defaults, however many run in one process (the Python module).
+    const auto a = std::make_shared<SurveyArgs>();
     CommandSpec c;
     c.name = "survey";
     c.summary = "simulate, detect and georeference in one pass straight to a LAS file (no cube, no detections file)";
     c.options = {
-        {"scene", "scene file (JSON with comments)", &a.scene, true},
-        {"--detector", "detector file (JSON)", &a.detector, true},
-        {"--points", "points options (JSON: the pipeline file's \"points\" section)", &a.points, false},
-        {"-o,--output", "LAS file to write (with its .json sidecar)", &a.output, true},
-        {"--photons", "photons traced per pulse (overrides simulation.photons_per_pulse)", &a.photons, false},
+        {"scene", "scene file (JSON with comments)", &a->scene, true},
+        {"--detector", "detector file (JSON)", &a->detector, true},
+        {"--points", "points options (JSON: the pipeline file's \"points\" section)", &a->points, false},
+        {"-o,--output", "LAS file to write (with its .json sidecar)", &a->output, true},
+        {"--photons", "photons traced per pulse (overrides simulation.photons_per_pulse)", &a->photons, false},
     };
-    c.run = [&g] { return run_survey_command(a, g); };
+    c.run = [a, &g] { return run_survey_command(*a, g); };
     return c;
 }
 

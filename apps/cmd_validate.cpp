@@ -1,6 +1,7 @@
 #include <fmt/format.h>
 
 #include <iostream>
+#include <memory>
 
 #include "apps/command.h"
 #include "apps/scene_file.h"
@@ -39,16 +40,17 @@ int run_validate(const ValidateArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec validate_command(GlobalOptions& g) {
-    static ValidateArgs a;
-    a = ValidateArgs{};  // every call starts from the defaults (run_command_line is called many times from Python)
+    // Owned by the spec (its option targets point into it, its run holds it): each command line
+    // parses into fresh defaults, however many run in one process (the Python module).
+    const auto a = std::make_shared<ValidateArgs>();
     CommandSpec c;
     c.name = "validate";
     c.summary = "check a scene file (keys, types, ranges; loads its geometry files) and simulate nothing";
     c.options = {
-        {"scene", "scene file (JSON with comments)", &a.scene, true},
-        {"--keys", "print every key the file's readers declare, as a Markdown table", &a.keys, false},
+        {"scene", "scene file (JSON with comments)", &a->scene, true},
+        {"--keys", "print every key the file's readers declare, as a Markdown table", &a->keys, false},
     };
-    c.run = [&g] { return run_validate(a, g); };
+    c.run = [a, &g] { return run_validate(*a, g); };
     return c;
 }
 
