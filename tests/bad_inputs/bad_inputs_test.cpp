@@ -13,6 +13,7 @@
 #include <fstream>
 #include <string>
 
+#include "tests/bad_inputs/bad_input_support.h"
 #include "tests/support/cli_support.h"
 
 namespace {
@@ -20,41 +21,7 @@ namespace {
 namespace fs = std::filesystem;
 using photongate::test::CliResult;
 using photongate::test::slurp;
-
-fs::path temp_dir() { return photongate::test::cli_scratch_dir("bad_inputs"); }
-CliResult run(const std::string& args) { return photongate::test::run_cli(args, temp_dir()); }
-
-const std::string kSource = PHOTONGATE_SOURCE_DIR;
-const std::string kExample = kSource + "/examples/flat_plane/scene.json";
-const std::string kGeiger = kSource + "/examples/detectors/gmapd_32x32.json";
-
-fs::path write(const std::string& name, const std::string& text) {
-    const fs::path p = temp_dir() / name;
-    std::ofstream(p) << text;
-    return p;
-}
-
-void python(const std::string& code) {
-    const fs::path script = write("script.py", code);
-    ASSERT_EQ(std::system(("/usr/bin/python3 " + script.string()).c_str()), 0) << code;
-}
-
-// A small good cube and detections file, made once.
-const fs::path& good_cube() {
-    static const fs::path p = [] {
-        const fs::path c = temp_dir() / "good_cube.h5";
-        const CliResult r = run("simulate " + kExample + " --photons 5000 --set tasks[0].pulses=2 -q --overwrite -o " + c.string());
-        EXPECT_EQ(r.exit_code, 0) << r.err;
-        return c;
-    }();
-    return p;
-}
-
-void expect_error(const CliResult& r, int code, std::initializer_list<std::string> names) {
-    EXPECT_EQ(r.exit_code, code) << r.err;
-    for (const auto& n : names) EXPECT_NE(r.err.find(n), std::string::npos) << "missing '" << n << "' in: " << r.err;
-    EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
-}
+using namespace photongate::test::bad;
 
 // ---- configs ----
 

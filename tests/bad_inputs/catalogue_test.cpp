@@ -15,6 +15,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "tests/bad_inputs/bad_input_support.h"
 #include "tests/support/cli_support.h"
 
 namespace {
@@ -23,20 +24,11 @@ namespace fs = std::filesystem;
 using nlohmann::json;
 using photongate::test::CliResult;
 using photongate::test::slurp;
+using namespace photongate::test::bad;
 
-fs::path dir() { return photongate::test::cli_scratch_dir("bad_catalogue"); }
-CliResult run(const std::string& args) { return photongate::test::run_cli(args + " -q", dir()); }
-
-const std::string kSource = PHOTONGATE_SOURCE_DIR;
-const std::string kExample = kSource + "/examples/flat_plane/scene.json";
-const std::string kLinear = kSource + "/examples/detectors/linear_waveform.json";
 const std::string kLas = kSource + "/tests/data/real/autzen_trim.las";
 
-fs::path write(const std::string& name, const std::string& text) {
-    const fs::path p = dir() / name;
-    std::ofstream(p, std::ios::binary) << text;
-    return p;
-}
+CliResult run_quiet(const std::string& args) { return run(args + " -q"); }
 
 // The example scene as JSON to edit (its comments dropped).
 json example() { return json::parse(slurp(kExample), nullptr, true, /*ignore_comments=*/true); }
@@ -60,27 +52,6 @@ std::string scene_with_obj(const std::string& name, const std::string& obj) {
 
 std::string scene_with_dem(const std::string& name, const fs::path& dem) {
     return scene_with(name, [&](json& d) { d["scene"]["geometry"][0] = {{"type", "dem"}, {"path", dem.string()}, {"material", "soil"}}; });
-}
-
-// A small good cube and detections file, made once.
-const fs::path& good_cube() {
-    static const fs::path p = [] {
-        const fs::path c = dir() / "good_cube.h5";
-        const CliResult r = run("simulate " + kExample + " --photons 2000 --set tasks[0].pulses=2 --overwrite -o " + c.string());
-        EXPECT_EQ(r.exit_code, 0) << r.err;
-        return c;
-    }();
-    return p;
-}
-
-const fs::path& good_detections() {
-    static const fs::path p = [] {
-        const fs::path d = dir() / "good_det.h5";
-        const CliResult r = run("detect " + good_cube().string() + " --detector " + kLinear + " --overwrite -o " + d.string());
-        EXPECT_EQ(r.exit_code, 0) << r.err;
-        return d;
-    }();
-    return p;
 }
 
 // A copy of `src` with `edit` applied to its bytes.
@@ -148,7 +119,7 @@ std::vector<BadCase> catalogue() {
     scene("PlatformTooHigh", [](json& d) { d["platform"]["static"]["position_enu_m"] = {0, 0, 2e6}; },
           {"platform.static.position_enu_m", "[-1e+06, 1e+06] m"});
     c.push_back({"NotJson", [] { return "validate " + write("not.json", "hello").string(); }, 1, {"not.json:1:1", "malformed JSON"}});
-    c.push_back({"ConfigFileMissing", [] { return "validate " + (dir() / "none.json").string(); }, 2, {"none.json", "no such config file"}});
+    c.push_back({"ConfigFileMissing", [] { return "validate " + (temp_dir() / "none.json").string(); }, 2, {"none.json", "no such config file"}});
     c.push_back({"TruncatedJson", [] { return "validate " + write("cut.json", slurp(kExample).substr(0, 400)).string(); }, 1,
                  {"cut.json", "malformed JSON"}});
     // ---- trajectory CSV ----
@@ -170,7 +141,7 @@ std::vector<BadCase> catalogue() {
     trajectory("TrajectoryEmpty", "", {"TrajectoryEmpty.csv", "empty trajectory file"});
     c.push_back({"TrajectoryMissing", [] {
                      return "validate " + scene_with("traj_missing", [](json& d) {
-                                d["platform"] = {{"trajectory", {{"path", (dir() / "none.csv").string()}}}};
+                                d["platform"] = {{"trajectory", {{"path", (temp_dir() / "none.csv").string()}}}};
                             });
                  },
                  1, {"platform.trajectory.path", "none.csv", "no such file"}});
@@ -192,25 +163,25 @@ std::vector<BadCase> catalogue() {
                      return "validate " + scene_with_dem("dem_cut", write("cut_dem.tif", good.substr(0, good.size() / 3)));
                  },
                  2, {"cut_dem.tif"}});
-    c.push_back({"DemMissing", [] { return "validate " + scene_with_dem("dem_missing", dir() / "none.tif"); }, 1,
+    c.push_back({"DemMissing", [] { return "validate " + scene_with_dem("dem_missing", temp_dir() / "none.tif"); }, 1,
                  {"scene.geometry[0].path", "none.tif", "no such file"}});
     // ---- detector config ----
     c.push_back({"DetectorUnknownKey", [] {
                      json d = json::parse(slurp(kLinear), nullptr, true, /*ignore_comments=*/true);
                      d["bogus"] = 1;
                      return "detect " + good_cube().string() + " --detector " + write("det_bogus.json", d.dump()).string() + " -o " +
-                            (dir() / "d1.h5").string();
+                            (temp_dir() / "d1.h5").string();
                  },
                  1, {"det_bogus.json", "bogus", "unknown key"}});
     c.push_back({"DetectorFileMissing", [] {
-                     return "detect " + good_cube().string() + " --detector " + (dir() / "none_det.json").string() + " -o " +
-                            (dir() / "d2.h5").string();
+                     return "detect " + good_cube().string() + " --detector " + (temp_dir() / "none_det.json").string() + " -o " +
+                            (temp_dir() / "d2.h5").string();
                  },
                  2, {"none_det.json", "no such config file"}});
     // ---- cube and detections files ----
     auto stage = [&](std::string name, std::string verb, std::function<fs::path()> input, int code, std::vector<std::string> names) {
         c.push_back({name, [verb, input, name] {
-                         const std::string out = (dir() / (name + (verb == "points" ? ".las" : ".h5"))).string();
+                         const std::string out = (temp_dir() / (name + (verb == "points" ? ".las" : ".h5"))).string();
                          return verb + " " + input().string() + (verb == "detect" ? " --detector " + kLinear : std::string()) + " -o " + out;
                      },
                      code, names});
@@ -218,15 +189,15 @@ std::vector<BadCase> catalogue() {
     stage("CubeNotHdf5", "detect", [] { return write("text_cube.h5", "not hdf5"); }, 2, {"text_cube.h5", "not an HDF5 file"});
     stage("CubeTruncated", "detect", [] { return damaged("cut_cube.h5", good_cube(), [](std::string& b) { b.resize(b.size() / 2); }); }, 2,
           {"cut_cube.h5", "truncated"});
-    stage("CubeMissing", "detect", [] { return dir() / "none_cube.h5"; }, 2, {"none_cube.h5", "no such file"});
-    stage("DetectionsGivenToDetect", "detect", [] { return good_detections(); }, 2, {"good_det.h5", "not a photongate cube"});
+    stage("CubeMissing", "detect", [] { return temp_dir() / "none_cube.h5"; }, 2, {"none_cube.h5", "no such file"});
+    stage("DetectionsGivenToDetect", "detect", [] { return good_detections(); }, 2, {"good_linear_det.h5", "not a photongate cube"});
     stage("CubeGivenToPoints", "points", [] { return good_cube(); }, 2, {"good_cube.h5", "not a photongate detections file"});
     stage("DetectionsTruncated", "points", [] { return damaged("cut_det.h5", good_detections(), [](std::string& b) { b.resize(b.size() / 2); }); },
           2, {"cut_det.h5", "truncated"});
     stage("DetectionsNotHdf5", "points", [] { return write("text_det.h5", "\x89HDF\r\n\x1a\n but not really"); }, 2, {"text_det.h5"});
     // ---- LAS (read by dem) ----
     auto las = [&](std::string name, std::function<void(std::string&)> edit, std::vector<std::string> names) {
-        c.push_back({name, [name, edit] { return "dem " + damaged_las(name, edit).string() + " -o " + (dir() / (name + ".tif")).string(); }, 2,
+        c.push_back({name, [name, edit] { return "dem " + damaged_las(name, edit).string() + " -o " + (temp_dir() / (name + ".tif")).string(); }, 2,
                      names});
     };
     las("LasWrongSignature", [](std::string& b) { b.replace(0, 4, "LASX"); }, {"LasWrongSignature.las", "not a LAS file"});
@@ -245,10 +216,10 @@ std::vector<BadCase> catalogue() {
     las("LasAbsurdVlrCount", [](std::string& b) { put<uint32_t>(b, 100, 1000000u); },
         {"LasAbsurdVlrCount.las", "number_of_variable_length_records = 1000000"});
     las("LasUnknownVersion", [](std::string& b) { put<uint8_t>(b, 25, 9); }, {"LasUnknownVersion.las", "1.9", "1.0-1.4"});
-    c.push_back({"LasMissing", [] { return "dem " + (dir() / "none.las").string() + " -o " + (dir() / "none_dem.tif").string(); }, 2,
+    c.push_back({"LasMissing", [] { return "dem " + (temp_dir() / "none.las").string() + " -o " + (temp_dir() / "none_dem.tif").string(); }, 2,
                  {"none.las", "no such file"}});
     // ---- outputs ----
-    c.push_back({"OutputDirectoryMissing", [] { return "simulate " + kExample + " --photons 100 -o " + (dir() / "no_dir" / "x.h5").string(); }, 2,
+    c.push_back({"OutputDirectoryMissing", [] { return "simulate " + kExample + " --photons 100 -o " + (temp_dir() / "no_dir" / "x.h5").string(); }, 2,
                  {"no_dir", "does not exist"}});
     c.push_back({"OutputDirectoryNotWritable", [] {
                      return "simulate " + kExample + " --photons 100 -o /proc/photongate_test/x.h5";
@@ -261,7 +232,7 @@ class Catalogue : public ::testing::TestWithParam<BadCase> {};
 
 TEST_P(Catalogue, FailsWithAMessageNamingTheProblem) {
     const BadCase& b = GetParam();
-    const CliResult r = run(b.command());
+    const CliResult r = run_quiet(b.command());
     EXPECT_EQ(r.exit_code, b.exit_code) << r.err;
     for (const auto& n : b.names) EXPECT_NE(r.err.find(n), std::string::npos) << "missing '" << n << "' in: " << r.err;
     EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;

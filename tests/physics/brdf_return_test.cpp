@@ -25,7 +25,6 @@
 namespace photongate::test {
 namespace {
 
-constexpr double kSigmas = 5.0;
 
 double n0_of(double energy_uj) { return energy_uj * 1e-6 * 1064e-9 / (kPlanck_js * kSpeedOfLight_mps); }
 

@@ -16,7 +16,6 @@
 namespace photongate::test {
 namespace {
 
-constexpr double kSigmas = 5.0;
 
 // A flat plane at z = 0 and a single-pixel receiver wide enough to hold the whole footprint.
 // The gather radius (0.1 pixel) keeps every photon of the footprint (> 4σ) farther than one

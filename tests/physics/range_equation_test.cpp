@@ -20,35 +20,11 @@
 namespace photongate::test {
 namespace {
 
-constexpr double kSigmas = 5.0;
-
-// The direct estimator is nearly deterministic from pulse to pulse (its only randomness is the
-// sub-pixel jitter), so its SE (~3e-17 s) falls below the precision of the reference itself:
-// the radiometric integral's 801² direction grid, cut by the field of view's hard edge, puts
-// the mean arrival within ~3e-16 s (0.1 µm of path; measured the same for 2×2, 4×4 and 8×8
-// direct samples, and for any bin width and pulse width, so it is the reference's). Time checks
-// add a floor of 1e-15 s (0.3 µm) to k·SE.
-constexpr double kTimeFloorS = 1e-15;
-// The same reference's total is within ~7e-5 of exact (measured on the flat plane, where the
-// closed form is exact: +6.9e-5, the direct estimator −8e-6 there); checks of a total against
-// it add 1e-4 of it to k·SE.
-double total_floor(double reference_total) { return 1e-4 * reference_total; }
-
-struct Summary {
-    MeanSe total, mean_t, sd_t;
-};
-
-Summary summarise(const std::vector<PulseTally>& t) {
-    std::vector<double> tot, mt, sd;
-    for (const auto& p : t) tot.push_back(p.total), mt.push_back(p.mean_s), sd.push_back(std::sqrt(p.var_s));
-    return {mean_se(tot), mean_se(mt), mean_se(sd)};
-}
-
 class FlatPlane : public ::testing::TestWithParam<PlaneScenario> {};
 
 TEST_P(FlatPlane, TotalCountMatchesRangeEquation) {
     const PlaneScenario s = GetParam();
-    const Summary m = summarise(run_pulses(plane_scene_json(s)));
+    const PlaneSummary m = summarise(run_pulses(plane_scene_json(s)));
     const double expect = range_equation(s);
     EXPECT_NEAR(m.total.mean, expect, kSigmas * m.total.se)
         << "rho " << s.reflectance << " R " << s.range_m << " alpha " << s.extinction_per_m << " div "
@@ -60,7 +36,7 @@ TEST_P(FlatPlane, TotalCountMatchesRangeEquation) {
 
 TEST_P(FlatPlane, MeanArrivalIsRoundTripAndSpreadIsPulseWidth) {
     const PlaneScenario s = GetParam();
-    const Summary m = summarise(run_pulses(plane_scene_json(s)));
+    const PlaneSummary m = summarise(run_pulses(plane_scene_json(s)));
     const Expected e = expected_plane_return(s);  // geometry only (footprint range spread)
     const double sig = pulse_sigma(s);
     // Round trip 2R/c plus the footprint's small extra path (sub-picosecond).
@@ -109,7 +85,7 @@ TEST(FlatPlane, Sech2PulseKeepsItsWidth) {
         s.pulse_shape = "sech2";
         s.pulse_fwhm_ns = 2.0;
         s.estimator = estimator;
-        const Summary m = summarise(run_pulses(plane_scene_json(s)));
+        const PlaneSummary m = summarise(run_pulses(plane_scene_json(s)));
         const Expected e = expected_plane_return(s);
         const double sig = pulse_sigma(s);
         const double sd_expect = std::sqrt(sig * sig + e.var_s + binning_variance(s, sig));
@@ -169,7 +145,7 @@ TEST_P(TiltedPlane, CountScalesByCosineAndReturnBroadens) {
     PlaneScenario s;
     s.tilt_deg = std::get<0>(GetParam());
     s.estimator = std::get<1>(GetParam());
-    const Summary m = summarise(run_pulses(plane_scene_json(s)));
+    const PlaneSummary m = summarise(run_pulses(plane_scene_json(s)));
     const Expected e = expected_plane_return(s);
     PlaneScenario flat = s;
     flat.tilt_deg = 0;

@@ -206,6 +206,12 @@ Expected expected_plane_return(const PlaneScenario& s) {
     return e;
 }
 
+PlaneSummary summarise(const std::vector<PulseTally>& t) {
+    std::vector<double> tot, mt, sd;
+    for (const auto& p : t) tot.push_back(p.total), mt.push_back(p.mean_s), sd.push_back(std::sqrt(p.var_s));
+    return {mean_se(tot), mean_se(mt), mean_se(sd)};
+}
+
 MeanSe mean_se(const std::vector<double>& x) {
     double m = 0;
     for (double v : x) m += v;

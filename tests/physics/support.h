@@ -89,4 +89,25 @@ struct MeanSe {
 };
 MeanSe mean_se(const std::vector<double>& x);
 
+// The plane checks' statistics: each pulse is an independent replicate, and a check passes when
+// |mean − closed form| < kSigmas·SE plus the reference's own precision.
+inline constexpr double kSigmas = 5.0;
+// The direct estimator is nearly deterministic from pulse to pulse (its only randomness is the
+// sub-pixel jitter), so its SE (~3e-17 s) falls below the precision of the reference itself:
+// the radiometric integral's 801² direction grid, cut by the field of view's hard edge, puts
+// the mean arrival within ~3e-16 s (0.1 µm of path; measured the same for 2×2, 4×4 and 8×8
+// direct samples, and for any bin width and pulse width, so it is the reference's). Time checks
+// add a floor of 1e-15 s (0.3 µm) to k·SE.
+inline constexpr double kTimeFloorS = 1e-15;
+// The same reference's total is within ~7e-5 of exact (measured on the flat plane, where the
+// closed form is exact: +6.9e-5, the direct estimator −8e-6 there); checks of a total against
+// it add 1e-4 of it to k·SE.
+inline double total_floor(double reference_total) { return 1e-4 * reference_total; }
+
+// Over the pulses of a run: the total, the mean arrival and its spread, each as mean ± SE.
+struct PlaneSummary {
+    MeanSe total, mean_t, sd_t;
+};
+PlaneSummary summarise(const std::vector<PulseTally>& t);
+
 }  // namespace photongate::test

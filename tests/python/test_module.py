@@ -6,6 +6,7 @@ Run by ctest (label python) with PYTHONPATH at build/release/python:
 """
 import json
 import os
+import re
 import subprocess
 import tempfile
 import unittest
@@ -20,21 +21,19 @@ LINEAR = os.path.join(ROOT, "examples", "detectors", "linear_waveform.json")
 
 
 def small_scene():
-    """The tests' small flat survey (tests/support/cli_support.h): 4x4 pixels, two lines."""
-    return {
-        "scene": {"origin": {"lat_deg": 43.0, "lon_deg": -81.0, "h_m": 300.0},
-                  "geometry": [{"type": "dem", "path": os.path.join(ROOT, "examples", "study", "flat_dem.tif"),
-                                "material": "grass"}],
-                  "materials": {"grass": {"reflectance": 0.45}}},
-        "instrument": {"source": {"pulse_energy_uj": 4, "pulse_fwhm_ns": 1.5, "divergence_mrad": 0.5, "prf_hz": 100},
-                       "receiver": {"aperture_diameter_m": 0.08, "optics_transmission": 0.7,
-                                    "focal_plane": {"rows": 4, "cols": 4, "ifov_urad": 150}},
-                       "gate": {"mode": "range_tracking", "window_ns": 100, "delta_ns": 0.5}},
-        "platform": {"flight_lines": [{"start_enu_m": [-40, 10, 300], "heading_deg": 90, "speed_mps": 40,
-                                       "length_m": 80, "count": 2, "spacing_m": 20, "turn_s": 2}],
-                     "mount": {"type": "sinusoidal", "amplitude_deg": 10, "scan_rate_hz": 2}},
-        "simulation": {"photons_per_pulse": 1500, "seed": 3, "max_bounces": 1},
-    }
+    """The study example's flat survey (examples/study/scene.json) made small: 4x4 pixels at
+    100 Hz, 1500 photons a pulse (a few hundred pulses over the two lines, 500 m up)."""
+    study = os.path.join(ROOT, "examples", "study")
+    with open(os.path.join(study, "scene.json")) as f:
+        scene = json.loads(re.sub(r"^\s*//.*$", "", f.read(), flags=re.M))
+    scene["scene"]["geometry"][0]["path"] = os.path.join(study, "flat_dem.tif")
+    scene["instrument"]["source"]["prf_hz"] = 100
+    scene["instrument"]["receiver"]["focal_plane"].update({"rows": 4, "cols": 4, "ifov_urad": 150})
+    scene["simulation"]["photons_per_pulse"] = 1500
+    return scene
+
+
+ALTITUDE_M = 500.0  # the study example's flight lines (above the plane)
 
 
 class Module(unittest.TestCase):
@@ -77,8 +76,10 @@ class Module(unittest.TestCase):
         self.assertGreater(t["time_s"].size, n // 2)
         for k in ("pulse", "row", "col", "amplitude", "return_number", "label"):
             self.assertEqual(t[k].size, t["time_s"].size, k)
-        # Times are the round trip from 300 m (2 µs), calibrated or not within a few ns.
-        self.assertTrue(np.all(np.abs(t["time_s"] - 2 * 300 / 299792458.0) < 1e-7))
+        # Times are the round trip from the altitude, calibrated, within the scan's slant range
+        # (±12 degrees: at most 2.2 % longer) and the noise.
+        nadir = 2 * ALTITUDE_M / 299792458.0
+        self.assertTrue(np.all((t["time_s"] > nadir - 1e-8) & (t["time_s"] < 1.03 * nadir)), t["time_s"][:5])
         self.assertIn("method", det["calibration"])
 
         side = pg.points(det_path, self.path("points.las"))

@@ -1,10 +1,10 @@
 // The numerical stress suite (issue 13, item 1): the simulator at the edges of its range, each
 // case against a closed form with a tolerance from the run's own statistics.
 //
-// Statistics as in tests/physics/range_equation_test.cpp: M independent pulses give a mean and
-// a standard error SE; a check passes when |mean − closed form| < 5·SE plus the reference's own
-// precision (the radiometric quadrature's 1e-4 of a total, 1e-15 s of a mean arrival). The
-// direct estimator on a plane is nearly deterministic, so the floors usually decide.
+// Statistics as in tests/physics (support.h: kSigmas, kTimeFloorS, total_floor): M independent
+// pulses give a mean and a standard error SE; a check passes when |mean − closed form| < 5·SE
+// plus the reference's own precision. The direct estimator on a plane is nearly deterministic,
+// so the floors usually decide.
 #include <gtest/gtest.h>
 
 #include <cctype>
@@ -26,20 +26,6 @@
 
 namespace photongate::test {
 namespace {
-
-constexpr double kSigmas = 5.0;
-constexpr double kTimeFloorS = 1e-15;
-double total_floor(double reference) { return 1e-4 * reference; }
-
-struct Summary {
-    MeanSe total, mean_t, sd_t;
-};
-
-Summary summarise(const std::vector<PulseTally>& t) {
-    std::vector<double> tot, mt, sd;
-    for (const auto& p : t) tot.push_back(p.total), mt.push_back(p.mean_s), sd.push_back(std::sqrt(p.var_s));
-    return {mean_se(tot), mean_se(mt), mean_se(sd)};
-}
 
 std::string name_of(std::string n) {
     for (char& c : n)
@@ -99,7 +85,7 @@ CaptureAllowance capture_allowance(const PlaneScenario& s, double sigma) {
 
 TEST_P(StressPlane, TotalIsTheRangeEquationAndMeanArrivalTheRoundTrip) {
     const PlaneScenario& s = GetParam().s;
-    const Summary m = summarise(run_pulses(plane_scene_json(s)));
+    const PlaneSummary m = summarise(run_pulses(plane_scene_json(s)));
     const double expect = range_equation(s);
     ASSERT_GT(expect, 0.0);
     EXPECT_NEAR(m.total.mean, expect, kSigmas * m.total.se + total_floor(expect))
@@ -215,7 +201,7 @@ TEST_P(StressIncidence, TiltedPlaneMatchesTheRadiometricIntegral) {
     s.rows = s.cols = 8, s.ifov_urad = 200.0, s.pulses = 8;
     s.tilt_deg = GetParam();
     s.divergence_mrad = 0.2;
-    const Summary m = summarise(run_pulses(plane_scene_json(s)));
+    const PlaneSummary m = summarise(run_pulses(plane_scene_json(s)));
     const Expected e = expected_plane_return(s);
     ASSERT_GT(e.total, 0.0);
     EXPECT_NEAR(m.total.mean, e.total, kSigmas * m.total.se + total_floor(e.total))
