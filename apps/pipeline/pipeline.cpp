@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <fstream>
+#include <map>
 #include <glm/common.hpp>
 #include <glm/exponential.hpp>
 #include <nlohmann/json.hpp>
@@ -141,17 +142,17 @@ namespace {
 
 // An output as the manifest records it: size, time and content (SHA-256). Re-use compares all
 // three, so a file damaged in place, even with its size and time kept, is recomputed.
-json file_stamp(const fs::path& p) {
+// `sha` when the content's hash is already known (each output is hashed once per run).
+json file_stamp(const fs::path& p, std::string sha = {}) {
     std::error_code ec;
     const auto size = fs::file_size(p, ec);
     if (ec) return json();
     const auto t = fs::last_write_time(p, ec).time_since_epoch().count();
-    std::string sha;
-    try {
-        sha = sha256_file(p);
-    } catch (const Error&) {
-        return json();  // unreadable: not re-usable
-    }
+    if (sha.empty()) try {
+            sha = sha256_file(p);
+        } catch (const Error&) {
+            return json();  // unreadable: not re-usable
+        }
     return json{{"bytes", size}, {"mtime", int64_t(t)}, {"sha256", sha}};
 }
 
@@ -508,6 +509,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
         std::optional<json> old = (opt.force || upstream_ran) ? std::nullopt : manifest.reusable(s, key, dir);
         std::optional<json> cached;
         bool replace_entry = false;  // the cache holds a damaged entry under this key
+        std::map<std::string, std::string> content;  // SHA-256 of each output, once known
         if (!old && !opt.force && opt.cache_dir) {
             cached = read_json_file(cache_entry / "entry.json");
             // An entry is trusted only if every file has the content (SHA-256) it was published
@@ -523,6 +525,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
                     } catch (const Error&) {
                     }
                     ok = sha.contains(o) && sha[o].is_string() && sha[o].get<std::string>() == got;
+                    content[o] = got;
                     if (!ok) log::warn("run", "cache entry {}: {} is not what was published (SHA-256 differs): recomputing and replacing the entry", cache_entry.string(), o);
                 }
                 if (!ok) cached.reset(), replace_entry = true;
@@ -556,6 +559,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
             rec.peak_memory_mib = peak_rss_mib();
             rec.throughput = r.throughput;
             upstream_ran = true;
+            for (const auto& o : rec.outputs) content[o] = sha256_file(dir / o);
             if (opt.cache_dir) {
                 // Publish into the cache: a temporary directory renamed into place, so an
                 // entry is either complete or absent.
@@ -568,7 +572,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
                     link_or_copy(dir / o, tmp / o);
                     fs::permissions(tmp / o, fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read, ec);
                     bytes[o] = fs::file_size(tmp / o, ec);
-                    sha[o] = sha256_file(tmp / o);
+                    sha[o] = content[o];
                 }
                 write_text_atomic(tmp / "entry.json", json{{"key", key}, {"wall_s", rec.wall_s},
                                                            {"peak_memory_mib", rec.peak_memory_mib},
@@ -594,10 +598,11 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
             log::info("run", "[{}/{}] {}: {} (key {})", i + 1, kStageCount, stage_name(s),
                       rec.status == "reused" ? "up to date, re-used" : "linked from the cache", key.substr(0, 12));
         json outs = json::object();
-        // A re-used stage's stamps were just verified; the others are taken now.
+        // A re-used stage's stamps were just verified; the others are taken now, with the
+        // hashes already computed (a cube may be gigabytes).
         if (old && (*old).contains("outputs")) outs = (*old)["outputs"];
         else
-            for (const auto& o : rec.outputs) outs[o] = file_stamp(dir / o);
+            for (const auto& o : rec.outputs) outs[o] = file_stamp(dir / o, content[o]);
         m["stages"][stage_name(s)] = {{"key", key},           {"status", rec.status},
                                       {"wall_s", rec.wall_s}, {"peak_memory_mib", rec.peak_memory_mib},
                                       {"throughput", rec.throughput}, {"outputs", outs}};
