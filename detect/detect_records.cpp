@@ -221,9 +221,15 @@ void DetectionsReader::append(sim::PulseRecord r, std::span<const Detection> det
     r.span_count = detections.size();
     pulses_.push_back(r);
     const size_t needed = detections_.size() + detections.size();
-    if (needed > detections_.capacity() && reserved_pulses_ > pulses_.size()) {
-        const double per_pulse = double(needed) / double(pulses_.size());
-        detections_.reserve(std::max(2 * detections_.capacity(), size_t(per_pulse * 1.125 * double(reserved_pulses_)) + 1));
+    if (needed > detections_.capacity()) {
+        // Projected from at least 64 pulses (a bright first pulse alone could ask for gigabytes);
+        // before that, doubling.
+        size_t room = 2 * std::max<size_t>(detections_.capacity(), detections.size());
+        if (reserved_pulses_ > pulses_.size() && pulses_.size() >= 64) {
+            const double per_pulse = double(needed) / double(pulses_.size());
+            room = std::max(room, size_t(per_pulse * 1.125 * double(reserved_pulses_)) + 1);
+        }
+        detections_.reserve(std::max(room, needed));
     }
     detections_.insert(detections_.end(), detections.begin(), detections.end());
     background_.insert(background_.end(), background.begin(), background.end());

@@ -95,9 +95,9 @@ public:
                 uint64_t with_signal, uint64_t with_signal_detected);
     // In memory: room for this many pulses (their records, backgrounds and about one
     // detection each), so appending does not move what is already held. When the detections
-    // outgrow that, room is made for all the pulses at the mean count so far (plus 1/8), or
-    // twice the room, whichever is more: few moves, each of which copies everything held (a
-    // Geiger array gives hundreds of detections a pulse).
+    // outgrow that, room is made for all the pulses at the mean count so far (plus 1/8, once 64
+    // pulses have been seen), or twice the room, whichever is more: few moves, each of which
+    // copies everything held (a Geiger array gives hundreds of detections a pulse).
     void reserve(uint64_t pulses);
     bool in_memory() const { return in_memory_; }
     // In memory: rows·cols passive background rates per pulse, pulse-major (empty for files).

@@ -4,6 +4,7 @@
 #include <gdalgrid.h>  // ParseAlgorithmAndOptions: the same parser gdal_grid uses
 #include <gdal_priv.h>
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -130,7 +131,9 @@ namespace {
 // in a LAS file from elsewhere goes into the keys with the rest of its CRS.
 bool heights_are_wgs84_ellipsoidal(const LasHeader& h) {
     const LasVlr* history = h.find_vlr("photongate", 1);
-    return history && std::string(history->data.begin(), history->data.end()).find("\"photongate points\"") != std::string::npos;
+    if (!history) return false;
+    const nlohmann::json j = nlohmann::json::parse(history->data.begin(), history->data.end(), nullptr, /*allow_exceptions=*/false);
+    return j.is_object() && j.value("software", "") == "photongate points";
 }
 
 }  // namespace

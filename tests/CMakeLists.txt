@@ -14,7 +14,7 @@ function(photongate_test name)
 endfunction()
 
 photongate_test(unit_core_tests
-  SOURCES unit/sim/core/config_test.cpp unit/sim/core/rng_test.cpp unit/sim/core/frames_test.cpp
+  SOURCES unit/sim/core/config_test.cpp unit/sim/core/rng_test.cpp unit/sim/core/frames_test.cpp unit/sim/core/h5_test.cpp
   LIBS photongate_core LABELS unit)
 photongate_test(unit_scene_tests
   SOURCES unit/sim/scene/obj_loader_test.cpp unit/sim/scene/dem_loader_test.cpp unit/sim/scene/occlusion_test.cpp

@@ -91,10 +91,11 @@ bool ImpulseHistogram::bin_and_clear(uint32_t& first, std::vector<float>& values
         int64_t k0 = base + n_lo, k1 = base + n_lo + K.phase_size(r) - 1;
         k0 = std::max<int64_t>(k0, 0);
         k1 = std::min<int64_t>(k1, n_bins - 1);
+        if (k0 > k1) continue;  // the node's pulse misses the gate
         const double* __restrict kernel = K.phase(r) + (k0 - base - n_lo);
         double* __restrict bins = bins_.data() + k0;
         for (int64_t i = 0; i <= k1 - k0; ++i) bins[i] += h * kernel[i];
-        if (k0 <= k1) k_first = std::min(k_first, k0), k_last = std::max(k_last, k1);
+        k_first = std::min(k_first, k0), k_last = std::max(k_last, k1);
     }
     lo_ = SIZE_MAX, hi_ = 0;
     if (k_last < 0) return false;

@@ -32,7 +32,7 @@ public:
     BinKernel() = default;
     BinKernel(const PulseProfile& pulse, const GateConfig& gate);
     int oversample() const { return s_; }
-    // Bins at least 16 pulse standard deviations wide: deposits are binned exactly, no nodes.
+    // Bins more than 16 pulse standard deviations wide: deposits are binned exactly, no nodes.
     bool exact() const { return exact_; }
     double bin_s() const { return bin_s_; }
     const PulseProfile& pulse() const { return pulse_; }
