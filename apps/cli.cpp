@@ -24,6 +24,11 @@ uint64_t peak_memory_bytes() {
     return uint64_t(ru.ru_maxrss) * 1024;
 }
 
+OptionSpec figures_option(std::string* formats) {
+    return {"--figures", "figure formats besides PNG, comma-separated: svg, pdf (vector figures for papers)", formats,
+            false};
+}
+
 void check_output_path(const std::string& path, bool overwrite, std::initializer_list<std::string> inputs) {
     std::error_code ec;
     // An output that is one of the inputs would replace what is being read (--overwrite or not).

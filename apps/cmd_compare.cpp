@@ -18,6 +18,7 @@ namespace {
 struct CompareArgs {
     std::string dem, truth, output;
     double density_pts_m2 = -1;  // < 0: unknown
+    std::string figures;         // --figures
 };
 
 int run_compare_command(const CompareArgs& a, const GlobalOptions& g) {
@@ -26,6 +27,7 @@ int run_compare_command(const CompareArgs& a, const GlobalOptions& g) {
     const FileLock lock = FileLock::for_output(a.output);  // one writer per output
     products::CompareOptions opt{a.dem, a.truth, a.output, std::nullopt};
     if (a.density_pts_m2 >= 0) opt.density_pts_m2 = a.density_pts_m2;
+    opt.figures = products::parse_figure_formats(a.figures, "command line", "--figures");
     const products::AccuracyReport rep = products::run_compare(opt).report;
     fmt::print("RMSEz {:.4f} m  NMAD {:.4f} m  bias {:+.4f} m  coverage {:.4f}  {}  ({} cells)\n", rep.overall.rmse_m,
                rep.overall.nmad_m, rep.overall.bias_m, rep.coverage, products::quality_level_name(rep.quality.level),
@@ -52,6 +54,7 @@ CommandSpec compare_command(GlobalOptions& g) {
          "point density of the DEM's source cloud, for the quality level "
          "(default: unknown, judged by RMSEz only)",
          &a->density_pts_m2, false},
+        figures_option(&a->figures),
     };
     c.run = [a, &g] { return run_compare_command(*a, g); };
     return c;

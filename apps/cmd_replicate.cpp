@@ -8,13 +8,14 @@
 
 #include "apps/command.h"
 #include "apps/pipeline/replicate.h"
+#include "products/figure.h"
 #include "sim/core/error.h"
 
 namespace photongate::app {
 namespace {
 
 struct ReplicateArgs {
-    std::string las, output, assume_crs, truth_dtm, detector;
+    std::string las, output, assume_crs, truth_dtm, detector, figures;
     double resolution = 1.0, density_scale = 1.0;
     int64_t photons = 400, max_pulses = 400000;
     bool force = false;
@@ -44,6 +45,7 @@ int run_replicate_command(const ReplicateArgs& a, const GlobalOptions& g) {
     o.threads = int(g.threads);
     o.progress = !g.quiet;
     o.force = a.force;
+    o.figures = products::parse_figure_formats(a.figures, "command line", "--figures");
     const auto j = nlohmann::json::parse(run_replicate(o));
     const auto& d = j["density_pts_m2"];
     fmt::print("{}: density real {:.3f} / simulated {:.3f} pts/m2; first returns real {:.3f} / simulated {:.3f}\n", a.output,
@@ -88,6 +90,7 @@ CommandSpec replicate_command(GlobalOptions& g) {
         {"--photons", "photons traced per pulse", &a->photons, false},
         {"--max-pulses", "refuse surveys with more pulses than this", &a->max_pulses, false},
         {"--force", "recompute every stage of the simulation", &a->force, false},
+        figures_option(&a->figures),
     };
     c.run = [a, &g] { return run_replicate_command(*a, g); };
     return c;

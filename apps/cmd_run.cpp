@@ -16,6 +16,7 @@ namespace {
 
 struct RunArgs {
     std::string pipeline, output, cache;
+    std::string figures;  // --figures: the pipeline's compare.figures
     bool force = false;
 };
 
@@ -30,7 +31,9 @@ int run_run_command(const RunArgs& a, const GlobalOptions& g) {
     if (fs::exists(a.output, ec) && !fs::is_empty(a.output, ec) && !fs::exists(fs::path(a.output) / "manifest.json", ec) &&
         !g.overwrite)
         throw UsageError(a.output + " exists and is not a photongate run directory (no manifest.json); pass --overwrite to use it");
-    const Pipeline p = Pipeline::load(a.pipeline, g.sets, g.seed);
+    std::vector<std::string> sets = g.sets;
+    if (!a.figures.empty()) sets.push_back("compare.figures=" + a.figures);
+    const Pipeline p = Pipeline::load(a.pipeline, sets, g.seed);
     RunOptions opt;
     opt.output_dir = a.output;
     if (!a.cache.empty()) opt.cache_dir = a.cache;
@@ -71,6 +74,7 @@ CommandSpec run_command(GlobalOptions& g) {
         {"-o,--output", "output directory (cube.h5, detections.h5, points.las, dem.tif, report/, manifest.json)", &a->output, true},
         {"--cache", "shared stage cache directory (stages with the same key are linked from there)", &a->cache, false},
         {"--force", "recompute every stage", &a->force, false},
+        figures_option(&a->figures),
     };
     c.run = [a, &g] { return run_run_command(*a, g); };
     return c;

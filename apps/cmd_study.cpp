@@ -4,12 +4,13 @@
 
 #include "apps/command.h"
 #include "apps/pipeline/study.h"
+#include "products/figure.h"
 
 namespace photongate::app {
 namespace {
 
 struct StudyArgs {
-    std::string study, output;
+    std::string study, output, figures;
     bool force = false;
 };
 
@@ -26,10 +27,12 @@ CommandSpec study_command(GlobalOptions& g) {
         {"study", "study file (JSON: pipeline, parameters or runs)", &a->study, true},
         {"-o,--output", "output directory (runs/, cache/, results.csv, PNG plots)", &a->output, true},
         {"--force", "recompute every stage of every run", &a->force, false},
+        figures_option(&a->figures),
     };
     c.splits_over_mpi_ranks = true;
     c.run = [a, &g] {
-        StudyOptions o{a->study, a->output, int(g.threads), a->force, g.quiet, g.overwrite, g.sets, g.seed};
+        StudyOptions o{a->study, a->output, int(g.threads), a->force, g.quiet, g.overwrite, g.sets, g.seed,
+                       products::parse_figure_formats(a->figures, "command line", "--figures")};
         return run_study(o) == 0 ? 0 : 2;
     };
     return c;

@@ -62,6 +62,10 @@ CommandSpec survey_command(GlobalOptions& g);
 // indirect pilot), logged under `stage` by photongate simulate and photongate survey.
 void log_simulate_cost(const char* stage, const sim::SimConfig& cfg, const sim::SimulateStats& st);
 
+// --figures LIST, for the commands that draw figures (compare, run, study, replicate): formats
+// besides PNG, comma-separated (products::parse_figure_formats).
+OptionSpec figures_option(std::string* formats);
+
 // Shared by commands: refuses to replace an existing output unless --overwrite was given, and
 // an output that is one of `inputs` always.
 void check_output_path(const std::string& path, bool overwrite, std::initializer_list<std::string> inputs = {});

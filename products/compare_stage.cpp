@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <cmath>
 #include <nlohmann/json.hpp>
 
@@ -20,6 +21,10 @@ CompareResult run_compare(const CompareOptions& opt) {
     if (ec) throw InputError(dir.string(), "cannot create the output directory: " + ec.message());
     // A stale report.json must not survive a failed run next to new pictures.
     fs::remove(dir / "report.json", ec);
+    for (const char* stem : {"error_map", "error_histogram"})  // vector figures from an earlier run
+        for (FigureFormat f : {FigureFormat::kSvg, FigureFormat::kPdf})
+            if (std::find(opt.figures.begin(), opt.figures.end(), f) == opt.figures.end())
+                fs::remove((dir / stem).replace_extension(figure_format_name(f)), ec);
 
     const Raster truth = read_raster(opt.truth);
     const Raster dem = read_raster(opt.dem);
@@ -52,17 +57,16 @@ CompareResult run_compare(const CompareOptions& opt) {
     write_geotiff_f32(error, (dir / "error_map.tif").string());
 
     const double limit = error_colour_limit_m(rep.overall.p95_abs_m);
-    const std::string title = fmt::format("DEM - truth (m): rmse {:.3f} m, bias {:+.3f} m, N {}",
+    const std::string title = fmt::format("DEM − truth: RMSEz {:.3f} m, bias {:+.3f} m, {} cells",
                                           rep.overall.rmse_m, rep.overall.bias_m, rep.overall.n_cells);
-    write_png(render_error_map(error.values, error.width, error.height, limit, title),
-              (dir / "error_map.png").string());
+    render_error_map(error.values, error.width, error.height, limit, title).save_all(dir / "error_map", opt.figures);
     const double hist_limit =
         std::isfinite(rep.overall.max_m)
             ? std::max(1e-3, std::min(std::max(std::abs(rep.overall.min_m), std::abs(rep.overall.max_m)), 3 * limit))
             : 1e-3;
-    const std::string hist_title = fmt::format("N {}, rmse {:.3f} m, nmad {:.3f} m, bias {:+.3f} m", rep.overall.n_cells,
+    const std::string hist_title = fmt::format("{} cells: RMSEz {:.3f} m, NMAD {:.3f} m, bias {:+.3f} m", rep.overall.n_cells,
                                                rep.overall.rmse_m, rep.overall.nmad_m, rep.overall.bias_m);
-    write_png(render_error_histogram(error.values, hist_limit, hist_title), (dir / "error_histogram.png").string());
+    render_error_histogram(error.values, hist_limit, hist_title).save_all(dir / "error_histogram", opt.figures);
 
     nlohmann::ordered_json j = nlohmann::ordered_json::parse(rep.to_json());
     j["dem"] = opt.dem.string();

@@ -23,6 +23,8 @@ pkgs=(
   libgtest-dev libgmock-dev libbenchmark-dev
   python3-numpy python3-h5py python3-matplotlib python3-gdal
   pybind11-dev python3-dev # the Python module (apps/python; docs/python.md)
+  libcairo2-dev fonts-dejavu-core  # figures (products/figure.cpp): PNG, SVG, PDF; DejaVu Sans text
+  chromium                 # browser test of the report pages (tests/report; headless)
 )
 # Node.js runs LAZ decompression (laz-perf, products/laz) and the independent LAS readers of the
 # test suite (tests/support/npm); the machine image usually has it, Debian's packages are the

@@ -164,7 +164,9 @@ std::vector<std::string> all_stage_outputs(StageId s) {
         case StageId::kPoints: return {"points.las", "points.las.json"};
         case StageId::kDem: return {"dem.tif", "dsm.tif"};
         case StageId::kCompare:
-            return {"report/error_map.tif", "report/error_map.png", "report/error_histogram.png", "report/report.json"};
+            return {"report/error_map.tif",     "report/error_map.png", "report/error_map.svg", "report/error_map.pdf",
+                    "report/error_histogram.png", "report/error_histogram.svg", "report/error_histogram.pdf",
+                    "report/report.json"};
     }
     return {};
 }
@@ -173,6 +175,9 @@ std::vector<std::string> all_stage_outputs(StageId s) {
 std::vector<std::string> stage_outputs(StageId s, const PipelineInputs& in) {
     std::vector<std::string> out = all_stage_outputs(s);
     if (!in.dsm) std::erase(out, std::string("dsm.tif"));
+    for (products::FigureFormat f : {products::FigureFormat::kSvg, products::FigureFormat::kPdf})
+        if (std::find(in.figures.begin(), in.figures.end(), f) == in.figures.end())
+            std::erase_if(out, [&](const std::string& o) { return o.ends_with(products::figure_format_name(f)); });
     return out;
 }
 
@@ -343,7 +348,7 @@ StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt
             break;
         }
         case StageId::kCompare: {
-            products::CompareOptions c{dir / "dem.tif", *in.truth, dir / "report", in.density_pts_m2};
+            products::CompareOptions c{dir / "dem.tif", *in.truth, dir / "report", in.density_pts_m2, in.figures};
             if (!c.density_pts_m2) c.density_pts_m2 = summary.density_pts_m2;
             const products::CompareResult res = products::run_compare(c);
             r.report_json = res.report_json;
@@ -409,6 +414,9 @@ Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& se
         if (c->has("density_pts_m2"))
             in.density_pts_m2 = c->number("density_pts_m2", std::nullopt, Range::closed(0, 1e6), "point density for the quality level (default: measured)");
         else c->declare_consumed("density_pts_m2");
+        in.figures = products::parse_figure_formats(
+            c->string("figures", "", "figure formats besides PNG, comma-separated: svg, pdf (for papers)"), file.string(),
+            c->path_of("figures"));
     }
     in.pipeline_doc->finish();
 
@@ -443,7 +451,8 @@ Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& se
     json points_cfg = root.has("points") ? json::parse(root.raw("points")) : json::object();
     json dem_cfg = root.has("dem") ? json::parse(root.raw("dem")) : json::object();
     json compare_cfg = {{"truth", in.truth ? in.truth->string() : ""},
-                        {"density_pts_m2", in.density_pts_m2 ? json(*in.density_pts_m2) : json()}};
+                        {"density_pts_m2", in.density_pts_m2 ? json(*in.density_pts_m2) : json()},
+                        {"figures", products::figure_formats_text(in.figures)}};
     in.keys[0] = key_of(StageId::kSimulate, in.scene_doc->dump(), scene_files, "");
     in.keys[1] = key_of(StageId::kDetect, in.detector_doc->dump(), {}, in.keys[0]);
     in.keys[2] = key_of(StageId::kPoints, points_cfg.dump(), {}, in.keys[1]);

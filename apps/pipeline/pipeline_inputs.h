@@ -12,6 +12,7 @@
 
 #include "detect/detector.h"
 #include "products/dem.h"
+#include "products/figure.h"
 #include "products/points_stage.h"
 #include "sim/core/config.h"
 #include "sim/sim_config.h"
@@ -34,6 +35,7 @@ struct PipelineInputs {
     bool dsm = false;
     std::optional<std::filesystem::path> truth;
     std::optional<double> density_pts_m2;
+    std::vector<products::FigureFormat> figures{products::FigureFormat::kPng};  // compare.figures
     std::vector<InputFile> files;
     std::array<std::string, 5> keys;
     nlohmann::ordered_json resolved;

@@ -1161,7 +1161,7 @@ std::string run_replicate(const ReplicateOptions& opt) {
             a.x.push_back(double(i + 1)), a.y.push_back(rf[i]), b.x.push_back(double(i + 1)),
                 b.y.push_back(sf[i]);
         s.series = {a, b};
-        products::write_png(products::render_plot(s), (out / "return_numbers.png").string());
+        products::render_plot(s).save_all(out / "return_numbers", opt.figures);
     }
     {
         products::PlotSpec s;
@@ -1185,7 +1185,7 @@ std::string run_replicate(const ReplicateOptions& opt) {
             }
             s.series.push_back(c);
         }
-        products::write_png(products::render_plot(s), (out / "c2c_distance_cdf.png").string());
+        products::render_plot(s).save_all(out / "c2c_distance_cdf", opt.figures);
     }
     const std::string text = rep.dump(2) + "\n";
     write_text_atomic(out / "replicate_report.json", text);

@@ -32,6 +32,9 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <vector>
+
+#include "products/figure.h"
 
 namespace photongate::app {
 
@@ -48,6 +51,7 @@ struct ReplicateOptions {
     int threads = 0;
     bool progress = true;
     bool force = false;
+    std::vector<products::FigureFormat> figures{products::FigureFormat::kPng};  // of the plots
 };
 
 // Returns the report (JSON text), also written to OUTDIR/replicate_report.json.

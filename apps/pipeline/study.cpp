@@ -194,7 +194,8 @@ struct Row {
     double rmse = std::nan(""), predicted = std::nan(""), total_s = std::nan("");
 };
 
-void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::path& dir) {
+void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::path& dir,
+                 const std::vector<products::FigureFormat>& formats) {
     using products::PlotSeries;
     using products::PlotSpec;
     // RMSEz against each swept parameter; one line per combination of the other parameters.
@@ -267,7 +268,7 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
         std::string file = name;
         for (char& c : file)
             if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
-        products::write_png(products::render_plot(spec), (dir / ("rmse_vs_" + file + ".png")).string());
+        products::render_plot(spec).save_all(dir / ("rmse_vs_" + file), formats);
     }
     // Cost against error, and the Pareto front (runs no other run beats on both).
     PlotSpec spec;
@@ -289,7 +290,7 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
     for (size_t i : products::pareto_front(xs, ys)) front.x.push_back(xs[i]), front.y.push_back(ys[i]);
     front.markers = false;
     spec.series.push_back(front);
-    products::write_png(products::render_plot(spec), (dir / "time_vs_rmse.png").string());
+    products::render_plot(spec).save_all(dir / "time_vs_rmse", formats);
 }
 
 }  // namespace
@@ -511,7 +512,7 @@ int run_study(const StudyOptions& opt) {
         rows[i].total_s = ok ? total : std::nan("");
     }
     write_text_atomic(out / "results.csv", csv);
-    write_plots(s, rows, out);
+    write_plots(s, rows, out, opt.figures);
     fmt::print("{}: {} runs, {} failed; results.csv, time_vs_rmse.png and rmse_vs_*.png\n", out.string(), s.points.size(), failed);
     for (size_t i = 0; i < s.points.size(); ++i) {
         std::string p;

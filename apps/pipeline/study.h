@@ -26,6 +26,8 @@
 #include <string>
 #include <vector>
 
+#include "products/figure.h"
+
 namespace photongate::app {
 
 struct StudyOptions {
@@ -36,6 +38,9 @@ struct StudyOptions {
     bool overwrite = false;
     std::vector<std::string> sets;  // --set for every point (the point's own come after)
     std::optional<int64_t> seed;    // --seed for every point
+    // Formats of the study's plots (PNG always). The runs' own figures follow their pipeline's
+    // compare.figures.
+    std::vector<products::FigureFormat> figures{products::FigureFormat::kPng};
 };
 
 // Returns the number of failed runs (0 = all succeeded).

@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
@@ -271,10 +272,20 @@ TEST(Accuracy, MissingCrsOnOneSideIsAnError) {
 
 TEST(Accuracy, PicturesHaveTheExpectedShape) {
     std::vector<double> e{-0.1, 0, 0.1, kNan};
-    const RgbaImage map = render_error_map(e, 2, 2, 0.1, "DEM - truth (m)");
+    const RgbaImage map = render_error_map(e, 2, 2, 0.1, "DEM − truth").rasterise();
     EXPECT_GT(map.width, 700);
     EXPECT_EQ(map.rgba.size(), size_t(4) * size_t(map.width) * size_t(map.height));
-    const RgbaImage hist = render_error_histogram(e, 0.1, "DEM - truth");
+    // Each cell is a 350-unit block from (20, 50): −limit deep blue, 0 near white, +limit deep
+    // red, no data grey (the ends of the reversed RdBu colour map).
+    auto at = [&](int x, int y) {
+        const uint8_t* p = &map.rgba[4 * (size_t(y) * size_t(map.width) + size_t(x))];
+        return std::array<int, 3>{p[0], p[1], p[2]};
+    };
+    EXPECT_EQ(at(20 + 175, 50 + 175), (std::array<int, 3>{5, 48, 97}));
+    EXPECT_EQ(at(20 + 525, 50 + 175), (std::array<int, 3>{247, 247, 247}));
+    EXPECT_EQ(at(20 + 175, 50 + 525), (std::array<int, 3>{103, 0, 31}));
+    EXPECT_EQ(at(20 + 525, 50 + 525), (std::array<int, 3>{160, 160, 160}));
+    const RgbaImage hist = render_error_histogram(e, 0.1, "DEM − truth").rasterise();
     EXPECT_EQ(hist.width, 720);
     EXPECT_DOUBLE_EQ(error_colour_limit_m(0.0), 1e-3);
 }

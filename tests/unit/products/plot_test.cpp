@@ -2,7 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include "sim/core/error.h"
+
+#include <algorithm>
 #include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <limits>
 #include <vector>
 
@@ -108,7 +114,7 @@ PlotSpec two_series() {
 TEST(RenderPlot, ImageHasTheRequestedSize) {
     PlotSpec spec = two_series();
     spec.width = 640, spec.height = 400;
-    const RgbaImage img = render_plot(spec);
+    const RgbaImage img = render_plot(spec).rasterise();
     EXPECT_EQ(img.width, 640);
     EXPECT_EQ(img.height, 400);
     EXPECT_EQ(img.rgba.size(), size_t(4) * 640 * 400);
@@ -117,7 +123,7 @@ TEST(RenderPlot, ImageHasTheRequestedSize) {
 
 TEST(RenderPlot, MarkersHaveTheSeriesColourAtTheirDataPoint) {
     const PlotSpec spec = two_series();
-    const RgbaImage img = render_plot(spec);
+    const RgbaImage img = render_plot(spec).rasterise();
     EXPECT_EQ(marker_pixel(spec, img, 200, 0.21), palette_colour(0));
     EXPECT_EQ(marker_pixel(spec, img, 800, 0.16), palette_colour(1));
     // Away from every series the plot area is background (white) or grid (light grey).
@@ -135,7 +141,7 @@ TEST(RenderPlot, ExplicitColourAndLogAxesPlaceMarkers) {
     s.y = {1e5, 1e3, 10, 0.1, 1, 1};
     s.colour = 3;
     spec.series = {s};
-    const RgbaImage img = render_plot(spec);
+    const RgbaImage img = render_plot(spec).rasterise();
     EXPECT_EQ(marker_pixel(spec, img, 10, 10), palette_colour(3));
     EXPECT_EQ(marker_pixel(spec, img, 1e-3, 1e5), palette_colour(3));
     const PlotFrame f = plot_frame(spec);
@@ -150,7 +156,7 @@ TEST(RenderPlot, AutomaticColoursSkipExplicitlyClaimedOnes) {
     a.x = {0}, a.y = {0}, a.colour = 0;
     b.x = {1}, b.y = {1};
     spec.series = {a, b};
-    const RgbaImage img = render_plot(spec);
+    const RgbaImage img = render_plot(spec).rasterise();
     EXPECT_EQ(marker_pixel(spec, img, 0, 0), palette_colour(0));
     EXPECT_EQ(marker_pixel(spec, img, 1, 1), palette_colour(1));
 }
@@ -185,7 +191,7 @@ TEST(RenderPlot, DegenerateInputsDoNotCrash) {
         spec.title = "degenerate";
         spec.x_label = "x";
         spec.y_label = "y";
-        const RgbaImage img = render_plot(spec);
+        const RgbaImage img = render_plot(spec).rasterise();
         EXPECT_EQ(img.width, 820);
         EXPECT_EQ(img.height, 560);
         const PlotFrame f = plot_frame(spec);
@@ -194,7 +200,7 @@ TEST(RenderPlot, DegenerateInputsDoNotCrash) {
     }
     PlotSpec tiny = two_series();
     tiny.width = 20, tiny.height = 10;
-    EXPECT_EQ(render_plot(tiny).rgba.size(), size_t(4) * 20 * 10);
+    EXPECT_EQ(render_plot(tiny).rasterise().rgba.size(), size_t(4) * 20 * 10);
 }
 
 TEST(RenderPlot, OnePointIsCentredInAPaddedRange) {
@@ -205,46 +211,161 @@ TEST(RenderPlot, OnePointIsCentredInAPaddedRange) {
     const PlotFrame f = plot_frame(spec);
     EXPECT_NEAR(f.pixel_x(3), 0.5 * (f.x0 + f.x1) + 0.5, 1e-9);
     EXPECT_NEAR(f.pixel_y(-2), 0.5 * (f.y0 + f.y1) + 0.5, 1e-9);
-    const RgbaImage img = render_plot(spec);
+    const RgbaImage img = render_plot(spec).rasterise();
     EXPECT_EQ(marker_pixel(spec, img, 3, -2), palette_colour(0));
 }
 
-TEST(Canvas, TextCoversEveryPrintableCharacter) {
-    for (int c = 33; c < 127; ++c) {
-        Canvas cv(20, 20);
-        cv.text(2, 2, std::string(1, char(c)));
-        int dark = 0;
-        for (int y = 0; y < 20; ++y)
-            for (int x = 0; x < 20; ++x) dark += cv.at(x, y) == kBlack;
-        EXPECT_GT(dark, 0) << "glyph for '" << char(c) << "' is empty";
+// Ink of a raster: pixels darker than mid grey, and their bounding box.
+struct Ink {
+    int count = 0, x0 = 1 << 30, y0 = 1 << 30, x1 = -1, y1 = -1;
+};
+Ink ink(const RgbaImage& img) {
+    Ink k;
+    for (int y = 0; y < img.height; ++y)
+        for (int x = 0; x < img.width; ++x)
+            if (pixel(img, x, y).r < 128) {
+                ++k.count;
+                k.x0 = std::min(k.x0, x), k.y0 = std::min(k.y0, y), k.x1 = std::max(k.x1, x), k.y1 = std::max(k.y1, y);
+            }
+    return k;
+}
+
+TEST(Figure, TextHasInkAndMetricsThatAddUp) {
+    for (const char* s : {"0", "m", "RMSEz", "\u00b10.012", "\u22120.5", "\u03c3"}) {
+        Figure fig(120, 30);
+        fig.text(4, 4, s);
+        EXPECT_GT(ink(fig.rasterise()).count, 4) << s;
     }
-    EXPECT_EQ(text_width("abc"), 3 * kTextAdvance - kTextScale);
+    Figure fig(10, 10);
+    const double w3 = fig.text_width("abc"), w6 = fig.text_width("abcabc");
+    EXPECT_GT(w3, 0.9 * 3 * 0.5 * kFontSize);  // DejaVu Sans lower case is about 0.6 em wide
+    EXPECT_LT(w3, 3 * 0.8 * kFontSize);
+    EXPECT_NEAR(w6, 2 * w3, 0.5);
+    EXPECT_NEAR(fig.text_width("abc", 2 * kFontSize), 2 * w3, 0.5);
+    EXPECT_GT(fig.line_height(), kFontSize);
+    EXPECT_LT(fig.line_height(), 1.5 * kFontSize);
+    // Aligned right at x, the ink ends at x.
+    Figure r(200, 30);
+    r.text(150, 4, "Align", Align::kRight);
+    const Ink k = ink(r.rasterise());
+    EXPECT_NEAR(k.x1, 150, 2);
+    EXPECT_NEAR(k.x0, 150 - r.text_width("Align"), 3);
+    // Top-aligned: the ink starts below y and stays within one line.
+    EXPECT_GE(k.y0, 4);
+    EXPECT_LE(k.y1, 4 + r.line_height());
 }
 
-TEST(Canvas, VerticalTextIsTheHorizontalTextRotated) {
-    const std::string s = "Ab%_";
-    const int w = text_width(s);
-    Canvas h(w, kTextHeight), v(kTextHeight, w);
-    h.text(0, 0, s);
-    v.text_vertical(0, w, s, Align::kLeft);  // starts at the bottom edge
-    for (int y = 0; y < kTextHeight; ++y)
-        for (int x = 0; x < w; ++x) ASSERT_EQ(h.at(x, y), v.at(y, w - 1 - x)) << x << "," << y;
+TEST(Figure, VerticalTextIsTheHorizontalTextRotated) {
+    const std::string s = "Ab%_y";
+    Figure h(100, 40), v(40, 100);
+    h.text(10, 10, s);
+    v.text_vertical(10, 90, s, Align::kLeft);  // starts at y = 90 and reads upwards
+    const Ink a = ink(h.rasterise()), b = ink(v.rasterise());
+    // Rotating (x, y) → (y, 100 − x) maps the horizontal ink box onto the vertical one, to within
+    // a pixel of hinting.
+    EXPECT_NEAR(b.x0, a.y0, 1.5);
+    EXPECT_NEAR(b.x1, a.y1, 1.5);
+    EXPECT_NEAR(b.y0, 100 - 1 - a.x1 - 10 + 10, 2.5);
+    EXPECT_NEAR(b.y1, 100 - 1 - a.x0 - 10 + 10, 2.5);
+    EXPECT_NEAR(double(b.count), double(a.count), 0.15 * a.count);
 }
 
-TEST(Canvas, LinesAndDiscsCoverTheirPixels) {
-    Canvas cv(40, 40);
+TEST(Figure, LinesAndDiscsCoverTheirPixels) {
+    Figure fig(40, 40);
     const Rgb red{200, 0, 0};
-    cv.line(5.5, 5.5, 34.5, 34.5, red, 1.0);
-    EXPECT_EQ(cv.at(20, 20), red);
-    EXPECT_EQ(cv.at(20, 5), kWhite);
-    cv.disc(10, 30, 4, red);
-    EXPECT_EQ(cv.at(9, 29), red);
-    cv.dashed_line(0, 2.5, 40, 2.5, red, 1.0, 4, 4);
-    EXPECT_EQ(cv.at(1, 2), red);
-    EXPECT_EQ(cv.at(6, 2), kWhite);  // in the first gap
-    cv.circle(30, 10, 5, red, 1.0);
-    EXPECT_EQ(cv.at(30, 10), kWhite);
-    cv.line(kNan, 0, 1e300, -1e300, red, 2.0);  // ignored or clipped, never a crash
+    fig.line(5.5, 5.5, 34.5, 34.5, red, 1.5);
+    fig.disc(10, 30, 4, red);
+    fig.dashed_line(0, 2.5, 40, 2.5, red, 1.0, 4, 4);
+    fig.circle(30, 10, 5, red, 1.0);
+    fig.line(kNan, 0, 1e300, -1e300, red, 2.0);  // ignored by Cairo, never a crash
+    fig.fill(36, 36, 40, 40, kBlack);
+    fig.rect(30, 30, 36, 36, kBlack);
+    const RgbaImage img = fig.rasterise();
+    EXPECT_EQ(pixel(img, 20, 20), red);
+    EXPECT_EQ(pixel(img, 20, 5), kWhite);
+    EXPECT_EQ(pixel(img, 9, 29), red);
+    EXPECT_EQ(pixel(img, 1, 2), red);
+    EXPECT_EQ(pixel(img, 6, 2), kWhite);  // in the first gap
+    EXPECT_EQ(pixel(img, 30, 10), kWhite);
+    EXPECT_EQ(pixel(img, 38, 38), kBlack);
+    EXPECT_EQ(pixel(img, 30, 33), kBlack);  // the outline lies on the box's edge pixels
+    EXPECT_EQ(pixel(img, 34, 31), kWhite);  // inside the box, clear of the diagonal
+    EXPECT_TRUE(all_pixels_opaque(img));
+}
+
+TEST(Figure, ImagesAreDrawnAsSharpBlocks) {
+    RgbaImage cells;
+    cells.width = 2, cells.height = 1;
+    cells.rgba = {255, 0, 0, 255, 0, 0, 255, 255};
+    Figure fig(100, 60);
+    fig.image(10, 10, 80, 40, cells);
+    const RgbaImage img = fig.rasterise();
+    EXPECT_EQ(pixel(img, 10, 10), (Rgb{255, 0, 0}));
+    EXPECT_EQ(pixel(img, 49, 49), (Rgb{255, 0, 0}));
+    EXPECT_EQ(pixel(img, 50, 10), (Rgb{0, 0, 255}));
+    EXPECT_EQ(pixel(img, 89, 49), (Rgb{0, 0, 255}));
+    EXPECT_EQ(pixel(img, 90, 30), kWhite);
+    EXPECT_EQ(pixel(img, 30, 9), kWhite);
+}
+
+std::string slurp(const std::filesystem::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return {std::istreambuf_iterator<char>(f), {}};
+}
+
+TEST(Figure, SavesPngSvgAndPdf) {
+    const auto dir = std::filesystem::temp_directory_path() / "photongate_figure_test";
+    std::filesystem::remove_all(dir);
+    std::filesystem::create_directories(dir);
+    PlotSpec spec = two_series();
+    spec.width = 300, spec.height = 200;
+    const std::vector<FigureFormat> all{FigureFormat::kPng, FigureFormat::kSvg, FigureFormat::kPdf};
+    const auto written = render_plot(spec).save_all(dir / "plot", all);
+    ASSERT_EQ(written.size(), 3u);
+    const std::string png = slurp(dir / "plot.png"), svg = slurp(dir / "plot.svg"), pdf = slurp(dir / "plot.pdf");
+    ASSERT_GT(png.size(), 24u);
+    EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
+    // IHDR: big-endian width and height.
+    auto be32 = [&](size_t at) {
+        return (uint32_t(uint8_t(png[at])) << 24) | (uint32_t(uint8_t(png[at + 1])) << 16) |
+               (uint32_t(uint8_t(png[at + 2])) << 8) | uint32_t(uint8_t(png[at + 3]));
+    };
+    EXPECT_EQ(be32(16), 300u);
+    EXPECT_EQ(be32(20), 200u);
+    EXPECT_NE(svg.find("<svg"), std::string::npos);
+    EXPECT_NE(svg.find("width=\"300"), std::string::npos) << svg.substr(0, 300);
+    EXPECT_NE(svg.find("</svg>"), std::string::npos);
+    EXPECT_EQ(pdf.substr(0, 5), "%PDF-");
+    EXPECT_NE(pdf.find("%%EOF"), std::string::npos);
+    for (const auto& e : std::filesystem::directory_iterator(dir))
+        EXPECT_NE(e.path().extension(), ".partial") << e.path();
+    // An unwritable place is an error naming the file, and leaves nothing behind.
+    try {
+        render_plot(spec).save(dir / "no" / "such" / "plot.png", FigureFormat::kPng);
+        FAIL() << "expected an InputError";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("plot.png"), std::string::npos) << e.what();
+    }
+    std::filesystem::remove_all(dir);
+}
+
+TEST(Figure, FormatListsAreParsedWithErrorsNamingTheItem) {
+    using F = FigureFormat;
+    EXPECT_EQ(parse_figure_formats("", "f", "k"), (std::vector<F>{F::kPng}));
+    EXPECT_EQ(parse_figure_formats("svg", "f", "k"), (std::vector<F>{F::kPng, F::kSvg}));
+    EXPECT_EQ(parse_figure_formats("pdf, svg", "f", "k"), (std::vector<F>{F::kPng, F::kPdf, F::kSvg}));
+    EXPECT_EQ(parse_figure_formats("png,svg", "f", "k"), (std::vector<F>{F::kPng, F::kSvg}));
+    EXPECT_EQ(figure_formats_text(parse_figure_formats("pdf,svg", "f", "k")), "pdf,svg");
+    for (const char* bad : {"svgz", "svg,svg", "svg,", ",pdf", "SVG"}) {
+        try {
+            parse_figure_formats(bad, "pipeline.json", "compare.figures");
+            ADD_FAILURE() << bad << " accepted";
+        } catch (const ConfigError& e) {
+            const std::string w = e.what();
+            EXPECT_NE(w.find("pipeline.json"), std::string::npos) << w;
+            EXPECT_NE(w.find("compare.figures"), std::string::npos) << w;
+        }
+    }
 }
 
 }  // namespace
