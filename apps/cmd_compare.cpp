@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "apps/command.h"
+#include "apps/pipeline/report_page.h"
 #include "sim/core/file_lock.h"
 #include "products/compare_stage.h"
 #include "sim/core/log.h"
@@ -29,6 +30,7 @@ int run_compare_command(const CompareArgs& a, const GlobalOptions& g) {
     if (a.density_pts_m2 >= 0) opt.density_pts_m2 = a.density_pts_m2;
     opt.figures = products::parse_figure_formats(a.figures, "command line", "--figures");
     const products::AccuracyReport rep = products::run_compare(opt).report;
+    write_compare_page(a.output);
     fmt::print("RMSEz {:.4f} m  NMAD {:.4f} m  bias {:+.4f} m  coverage {:.4f}  {}  ({} cells)\n", rep.overall.rmse_m,
                rep.overall.nmad_m, rep.overall.bias_m, rep.coverage, products::quality_level_name(rep.quality.level),
                rep.overall.n_cells);

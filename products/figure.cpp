@@ -308,10 +308,11 @@ void Figure::save(const std::filesystem::path& path, FigureFormat format) const 
             break;
         case FigureFormat::kSvg:
             surf = cairo_svg_surface_create_for_stream(write_to_file, f, width_, height_);
+            cairo_svg_surface_set_document_unit(surf, CAIRO_SVG_UNIT_PX);  // as wide as the PNG in a browser
             break;
         case FigureFormat::kPdf:
             surf = cairo_pdf_surface_create_for_stream(write_to_file, f, width_, height_);
-            // No creation date: the same figure gives the same bytes.
+            // Cairo stamps the creation date (to the second): PDFs of the same figure differ only there.
             cairo_pdf_surface_set_metadata(surf, CAIRO_PDF_METADATA_CREATOR, "photongate");
             break;
     }

@@ -2,8 +2,8 @@
 // (plot.h) and of the DEM error pictures (error_plots.h). A Figure records vector drawing
 // commands (anti-aliased lines, discs, rectangles, text in DejaVu Sans through fontconfig,
 // raster images such as the error map) on a Cairo recording surface, and replays them into any
-// output: a PNG raster (one unit = one pixel), an SVG or a PDF (one unit = one point, text as
-// glyph outlines or embedded font subsets) for papers. docs/figures.md says why Cairo and not
+// output: a PNG raster (one unit = one pixel), an SVG (one unit = one CSS pixel, text as glyph
+// outlines) or a PDF (one unit = one point, fonts embedded as subsets) for papers. docs/figures.md says why Cairo and not
 // PLplot.
 //
 // Coordinates are figure units, x right, y down, origin at the top-left corner; a PNG pixel

@@ -87,6 +87,12 @@ if(PHOTONGATE_BUILD_PYTHON)
     WORKING_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR})
 endif()
 
+# The report pages in headless Chromium: they load without errors, every image decodes, every
+# number equals the JSON it names (tests/report/check_report_page.py).
+add_test(NAME ReportPages.OpenInABrowserAndMatchTheirJson COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report/test_report_pages.py -v)
+set_tests_properties(ReportPages.OpenInABrowserAndMatchTheirJson PROPERTIES LABELS "integration;report"
+  ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>" SKIP_REGULAR_EXPRESSION "skipped=")
+
 # photongate's LAS files against an independent check of the specification's header rules.
 add_test(NAME LasSpec.PhotongateFilesFollowTheSpecification COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_las_spec.py -v)
 set_tests_properties(LasSpec.PhotongateFilesFollowTheSpecification PROPERTIES LABELS "integration"

@@ -22,6 +22,7 @@
 #include "detect/range_calibration.h"
 #include "sim/core/h5.h"
 #include "sim/sim_records.h"
+#include "apps/pipeline/report_page.h"
 #include "products/compare_stage.h"
 #include "products/las_io.h"
 #include "products/raster_io_raster.h"
@@ -638,6 +639,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
     }
     m["complete"] = true;
     manifest.write();
+    write_run_page(dir);
     return summary;
 }
 

@@ -16,6 +16,7 @@
 #include "products/compare_stage.h"
 #include "products/dem.h"
 #include "products/las_io.h"
+#include "apps/pipeline/report_page.h"
 #include "products/plot.h"
 #include "products/point_cloud.h"
 #include "products/raster_io_raster.h"
@@ -1189,6 +1190,7 @@ std::string run_replicate(const ReplicateOptions& opt) {
     }
     const std::string text = rep.dump(2) + "\n";
     write_text_atomic(out / "replicate_report.json", text);
+    write_replicate_page(out);
     return text;
 }
 

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cmath>
 #include <fcntl.h>
@@ -20,6 +21,7 @@
 #include "apps/pipeline/hash.h"
 #include "apps/pipeline/mpi_world.h"
 #include "apps/pipeline/pipeline.h"
+#include "apps/pipeline/report_page.h"
 #include "products/plot.h"
 #include "sim/core/config.h"
 #include "sim/core/error.h"
@@ -194,6 +196,19 @@ struct Row {
     double rmse = std::nan(""), predicted = std::nan(""), total_s = std::nan("");
 };
 
+// A key's last name for a legend, with the array indices after it: "start_enu_m.2" for
+// "scene.platform.flight_lines.0.start_enu_m.2".
+std::string short_key(const std::string& key) {
+    size_t end = key.size();
+    while (true) {
+        const size_t dot = key.rfind('.', end - 1);
+        const std::string part = key.substr(dot == std::string::npos ? 0 : dot + 1, end - (dot == std::string::npos ? 0 : dot + 1));
+        const bool index = !part.empty() && std::all_of(part.begin(), part.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
+        if (!index || dot == std::string::npos || dot == 0) return key.substr(dot == std::string::npos ? 0 : dot + 1);
+        end = dot;
+    }
+}
+
 void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::path& dir,
                  const std::vector<products::FigureFormat>& formats) {
     using products::PlotSeries;
@@ -222,7 +237,7 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
                     x = numeric ? v.get<double>()
                                 : double(std::find(categories.begin(), categories.end(), value_label(v)) - categories.begin());
                 } else {
-                    others += (others.empty() ? "" : ", ") + k.substr(k.rfind('.') + 1) + " " + value_label(v);
+                    others += (others.empty() ? "" : ", ") + short_key(k) + " " + value_label(v);
                 }
             }
             if (!has) continue;  // a "runs" point that leaves this parameter out
@@ -513,6 +528,7 @@ int run_study(const StudyOptions& opt) {
     }
     write_text_atomic(out / "results.csv", csv);
     write_plots(s, rows, out, opt.figures);
+    write_study_page(out);
     fmt::print("{}: {} runs, {} failed; results.csv, time_vs_rmse.png and rmse_vs_*.png\n", out.string(), s.points.size(), failed);
     for (size_t i = 0; i < s.points.size(); ++i) {
         std::string p;
