@@ -35,6 +35,7 @@ int run_compare_command(const CompareArgs& a, const GlobalOptions& g) {
                rep.overall.nmad_m, rep.overall.bias_m, rep.coverage, products::quality_level_name(rep.quality.level),
                rep.overall.n_cells);
     fmt::print("quality level basis: {}\n", rep.quality.basis);
+    fmt::print("report: {}/report.html\n", a.output);
     log::info("compare", "{} vs {} -> {}", a.dem, a.truth, a.output);
     return 0;
 }

@@ -66,7 +66,7 @@ int run_replicate_command(const ReplicateArgs& a, const GlobalOptions& g) {
     if (j.contains("real_dtm_vs_given_dtm") && j["real_dtm_vs_given_dtm"]["rmse_m"].is_number())
         fmt::print("real DTM (ours) vs the supplied DTM: RMSEz {:.3f} m, bias {:+.3f} m\n",
                    j["real_dtm_vs_given_dtm"]["rmse_m"].get<double>(), j["real_dtm_vs_given_dtm"]["bias_m"].get<double>());
-    fmt::print("report: {}/replicate_report.json, return_numbers.png, c2c_distance_cdf.png, sim/report/\n", a.output);
+    fmt::print("report: {0}/report.html ({0}/replicate_report.json, return_numbers.png, c2c_distance_cdf.png, sim/report.html)\n", a.output);
     return 0;
 }
 

@@ -54,7 +54,7 @@ int run_run_command(const RunArgs& a, const GlobalOptions& g) {
                    fmt_or_null(j, "rmse_m", "{:.4f}"), fmt_or_null(j, "nmad_m", "{:.4f}"), fmt_or_null(j, "bias_m", "{:+.4f}"),
                    fmt_or_null(j, "coverage", "{:.4f}"), s.density_pts_m2,
                    j.contains("quality_level") && j["quality_level"].is_string() ? j["quality_level"].get<std::string>() : "none");
-        fmt::print("report: {0}/report/report.json, {0}/report/error_map.png, {0}/report/error_histogram.png\n", a.output);
+        fmt::print("report: {0}/report.html ({0}/report/report.json, error_map.png, error_histogram.png)\n", a.output);
     }
     log::info("run", "computed stages took {:.1f} s; manifest {}/manifest.json", total, a.output);
     return 0;

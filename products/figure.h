@@ -3,8 +3,8 @@
 // commands (anti-aliased lines, discs, rectangles, text in DejaVu Sans through fontconfig,
 // raster images such as the error map) on a Cairo recording surface, and replays them into any
 // output: a PNG raster (one unit = one pixel), an SVG (one unit = one CSS pixel, text as glyph
-// outlines) or a PDF (one unit = one point, fonts embedded as subsets) for papers. docs/figures.md says why Cairo and not
-// PLplot.
+// outlines) or a PDF (one unit = one point, fonts embedded as subsets) for papers.
+// docs/report.md says why Cairo and not PLplot.
 //
 // Coordinates are figure units, x right, y down, origin at the top-left corner; a PNG pixel
 // (x, y) covers [x, x+1) × [y, y+1), so a one-unit line is crisp when drawn through pixel

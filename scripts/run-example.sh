@@ -3,7 +3,7 @@
 # pipeline (photongate run) on examples/demo - two overlapping flight lines over synthetic hills
 # with box buildings - once with the linear-mode waveform receiver and once with the Geiger-mode
 # array. Both runs share one stage cache, so the second one re-uses the first one's simulation.
-# Ends with the accuracy summary of each and the report pictures in out/demo/*/report/.
+# Ends with the accuracy summary of each and its report page, out/demo/*/report.html.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/install-deps.sh
@@ -16,5 +16,5 @@ echo
 echo "== demo summary =="
 for d in linear geiger; do
   echo "$d: $(grep '^DEM vs truth' out/demo/$d.txt)"
-  echo "   pictures: out/demo/$d/report/error_map.png, out/demo/$d/report/error_histogram.png; manifest out/demo/$d/manifest.json"
+  echo "   report page: out/demo/$d/report.html (pictures in out/demo/$d/report/, manifest out/demo/$d/manifest.json)"
 done

@@ -529,7 +529,7 @@ int run_study(const StudyOptions& opt) {
     write_text_atomic(out / "results.csv", csv);
     write_plots(s, rows, out, opt.figures);
     write_study_page(out);
-    fmt::print("{}: {} runs, {} failed; results.csv, time_vs_rmse.png and rmse_vs_*.png\n", out.string(), s.points.size(), failed);
+    fmt::print("{}: {} runs, {} failed; report.html, results.csv, time_vs_rmse.png and rmse_vs_*.png\n", out.string(), s.points.size(), failed);
     for (size_t i = 0; i < s.points.size(); ++i) {
         std::string p;
         for (const auto& [k, v] : s.points[i].params) p += fmt::format("{}{}={}", p.empty() ? "" : " ", k, value_label(v));

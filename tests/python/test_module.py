@@ -99,6 +99,8 @@ class Module(unittest.TestCase):
         self.assertGreater(report["rmse_m"], 0.0)
         self.assertLess(report["rmse_m"], 0.2)
         self.assertGreater(manifest["error_budget"]["predicted_rmse_m"], 0.0)
+        with open(result["page"], encoding="utf-8") as f:  # the run's report page
+            self.assertIn('data-json="report/report.json#/rmse_m"', f.read())
         # A second call re-uses every stage, as photongate run does.
         pg.run(pg.read_json(out + ".pipeline.json"), out)
         stages = pg.read_json(os.path.join(out, "manifest.json"))["stages"]

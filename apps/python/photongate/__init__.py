@@ -103,16 +103,17 @@ def read_report(path):
 
 def run(pipeline, output, **options):
     """``photongate run``: the whole chain into the directory `output`. Returns
-    {"report": report.json as a dict (None without a truth DEM), "manifest": manifest.json}:
-    the accuracy figures are in the report (rmse_m, bias_m, nmad_m, ...), the error budget, the
-    stage times and the calibration in the manifest. Options as the CLI's: set=[...], seed,
-    threads, cache, force, quiet, log_file."""
+    {"report": report.json as a dict (None without a truth DEM), "manifest": manifest.json,
+    "page": the path of report.html}: the accuracy figures are in the report (rmse_m, bias_m,
+    nmad_m, ...), the error budget, the stage times and the calibration in the manifest. Options
+    as the CLI's: set=[...], seed, threads, cache, force, figures="svg,pdf", quiet, log_file."""
     output = os.fspath(output)
     path = _config_file(pipeline, output.rstrip("/") + ".pipeline.json")
     command("run", path, "-o", output, *_options(**options))
     report = os.path.join(output, "report", "report.json")
     return {"report": read_json(report) if os.path.exists(report) else None,
-            "manifest": read_json(os.path.join(output, "manifest.json"))}
+            "manifest": read_json(os.path.join(output, "manifest.json")),
+            "page": os.path.join(output, "report.html")}
 
 
 def simulate(scene, output, **options):
