@@ -5,6 +5,7 @@
 #include <limits>
 #include <queue>
 
+#include "sim/core/sampling.h"
 #include "sim/core/rng.h"
 #include "sim/core/units.h"
 
@@ -159,7 +160,8 @@ void GeigerApd::detect_pulse(std::span<const PixelInput> pixels, std::vector<Det
         if (c_.jitter_s > 0) {
             const double u1 = g.uniform_open0();
             const double u2 = g.uniform();
-            t_report += c_.jitter_s * std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+            const NormalPolar n = box_muller(u1, u2);
+            t_report += c_.jitter_s * n.radius * std::cos(n.angle);
         }
         const PixelInput& in = pixels[p];
         out.push_back({in.pulse, in.row, in.col, t_report, 1.0f, 1, 1, label});

@@ -3,7 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
-#include "detect/sampling.h"
+#include "sim/core/sampling.h"
 #include "sim/core/check.h"
 #include "sim/core/error.h"
 #include "sim/core/units.h"

@@ -9,7 +9,7 @@
 // electron rate (Hz), M the mean gain, σ_th the amplifier noise per sample (electrons).
 //
 //  1. Primary electrons: n_k ~ Poisson(λ_k), λ_k = η(s_k + bΔ) + dΔ. λ_k is used as given (any
-//     scale, 1e-6 to 1e6 and beyond; never rounded or truncated), drawn with detect/sampling.h
+//     scale, 1e-6 to 1e6 and beyond; never rounded or truncated), drawn with sim/core/sampling.h
 //     (inversion below a mean of 10, Hörmann's PTRS above: exact in distribution, the same on
 //     every standard library). A bin whose mean is below 0.5 is not drawn on its own: those bins,
 //     in order, form one Poisson process walked from electron to electron (an Exp(1) budget spent
@@ -19,7 +19,7 @@
 //     where there is charge.
 //  2. Avalanche gain with McIntyre excess noise F = kM + (1 − k)(2 − 1/M) (McIntyre, IEEE Trans.
 //     Electron Devices 13, 1966): the charge of n > 0 primaries is
-//     Q ~ Gamma(shape n/(F − 1), scale M(F − 1)) (Marsaglia–Tsang, detect/sampling.h), so
+//     Q ~ Gamma(shape n/(F − 1), scale M(F − 1)) (Marsaglia–Tsang, sim/core/sampling.h), so
 //     E[Q|n] = nM, var(Q|n) = nM²(F − 1) and, with the Poisson n, E[Q] = λM, var(Q) = λM²F (the
 //     standard gamma approximation of the McIntyre gain distribution). F = 1 (M = 1) gives Q = nM.
 //  3. Receiver impulse response h: a Gaussian of the configured FWHM (σ_h = FWHM / (2√(2 ln 2))).
@@ -29,7 +29,7 @@
 //     sub-sample phases over ±(6.5σ_h + T), each normalised to sum 1, and interpolated linearly in
 //     phase, so charge is conserved exactly (to rounding) and no erf runs per sample. Charge that
 //     falls before sample 0 or after sample n−1 is lost (it left the digitised window).
-//  4. Amplifier noise: x_j += N(0, σ_th²) (ziggurat, detect/sampling.h). ADC (adc_bits B > 0):
+//  4. Amplifier noise: x_j += N(0, σ_th²) (ziggurat, sim/core/sampling.h). ADC (adc_bits B > 0):
 //     step lsb = adc_lsb_electrons, or σ_th/4, or M/16 (one primary electron's mean charge / 16) if
 //     σ_th = 0; an offset puts the expected baseline at 1/16 of full scale FS = (2^B − 1)·lsb,
 //     code_j = clamp(round((x_j + FS/16 − baseline)/lsb), 0, 2^B − 1), and the reported sample is

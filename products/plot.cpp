@@ -399,23 +399,4 @@ Figure render_plot(const PlotSpec& spec) {
     return cv;
 }
 
-std::vector<size_t> pareto_front(std::span<const double> x, std::span<const double> y) {
-    PG_CHECK_OP(x.size(), ==, y.size());
-    std::vector<size_t> order;
-    for (size_t i = 0; i < x.size(); ++i)
-        if (!std::isnan(x[i]) && !std::isnan(y[i])) order.push_back(i);
-    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
-        return x[a] != x[b] ? x[a] < x[b] : y[a] != y[b] ? y[a] < y[b] : a < b;
-    });
-    // Sweeping in x order, a point is on the front iff its y beats every earlier y, or it is an
-    // exact duplicate of the last point taken.
-    std::vector<size_t> front;
-    for (size_t i : order) {
-        if (front.empty() || y[i] < y[front.back()] ||
-            (x[i] == x[front.back()] && y[i] == y[front.back()]))
-            front.push_back(i);
-    }
-    return front;
-}
-
 }  // namespace photongate::products

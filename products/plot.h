@@ -53,11 +53,6 @@ struct PlotFrame {
 };
 PlotFrame plot_frame(const PlotSpec& spec);
 
-// Pareto front (minimise both): indices of the points not dominated by another, sorted by x
-// (then by index). A point dominates another if it is ≤ in both coordinates and < in one; of
-// exact duplicates on the front all are kept. Points with a NaN coordinate are ignored.
-std::vector<size_t> pareto_front(std::span<const double> x, std::span<const double> y);
-
 // Colour `index` (mod 10) of the qualitative palette render_plot uses for its series.
 Rgb palette_colour(int index);
 

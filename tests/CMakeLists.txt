@@ -14,7 +14,7 @@ function(photongate_test name)
 endfunction()
 
 photongate_test(unit_core_tests
-  SOURCES unit/sim/core/config_test.cpp unit/sim/core/rng_test.cpp unit/sim/core/frames_test.cpp unit/sim/core/h5_test.cpp
+  SOURCES unit/sim/core/config_test.cpp unit/sim/core/rng_test.cpp unit/sim/core/frames_test.cpp unit/sim/core/h5_test.cpp unit/sim/core/sampling_test.cpp
   LIBS photongate_core LABELS unit)
 photongate_test(unit_scene_tests
   SOURCES unit/sim/scene/obj_loader_test.cpp unit/sim/scene/dem_loader_test.cpp unit/sim/scene/occlusion_test.cpp
@@ -27,8 +27,11 @@ photongate_test(unit_sim_tests
   LIBS photongate_sim LABELS unit)
 photongate_test(unit_detect_tests
   SOURCES unit/detect/apd_geiger_test.cpp unit/detect/apd_linear_test.cpp unit/detect/range_calibration_test.cpp
-          unit/detect/sampling_test.cpp
   LIBS photongate_detect LABELS unit)
+# The pipeline library (apps/pipeline) without the command line.
+photongate_test(unit_pipeline_tests
+  SOURCES unit/apps/pipeline_library_test.cpp
+  LIBS photongate_pipeline LABELS unit)
 photongate_test(unit_products_tests
   SOURCES unit/products/las_io_test.cpp unit/products/laz_io_test.cpp unit/products/georef_test.cpp unit/products/dem_test.cpp unit/products/filters_test.cpp
           unit/products/accuracy_test.cpp unit/products/plot_test.cpp

@@ -22,6 +22,7 @@
 #include "apps/pipeline/mpi_world.h"
 #include "apps/pipeline/pipeline.h"
 #include "apps/pipeline/report_page.h"
+#include "sim/core/check.h"
 #include "products/plot.h"
 #include "sim/core/config.h"
 #include "sim/core/error.h"
@@ -302,13 +303,32 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
     spec.series.push_back(all);
     PlotSeries front;
     front.label = "Pareto front";
-    for (size_t i : products::pareto_front(xs, ys)) front.x.push_back(xs[i]), front.y.push_back(ys[i]);
+    for (size_t i : pareto_front(xs, ys)) front.x.push_back(xs[i]), front.y.push_back(ys[i]);
     front.markers = false;
     spec.series.push_back(front);
     products::render_plot(spec).save_all(dir / "time_vs_rmse", formats);
 }
 
 }  // namespace
+
+std::vector<size_t> pareto_front(std::span<const double> x, std::span<const double> y) {
+    PG_CHECK_OP(x.size(), ==, y.size());
+    std::vector<size_t> order;
+    for (size_t i = 0; i < x.size(); ++i)
+        if (!std::isnan(x[i]) && !std::isnan(y[i])) order.push_back(i);
+    std::sort(order.begin(), order.end(), [&](size_t a, size_t b) {
+        return x[a] != x[b] ? x[a] < x[b] : y[a] != y[b] ? y[a] < y[b] : a < b;
+    });
+    // Sweeping in x order, a point is on the front iff its y beats every earlier y, or it is an
+    // exact duplicate of the last point taken.
+    std::vector<size_t> front;
+    for (size_t i : order) {
+        if (front.empty() || y[i] < y[front.back()] ||
+            (x[i] == x[front.back()] && y[i] == y[front.back()]))
+            front.push_back(i);
+    }
+    return front;
+}
 
 int run_study(const StudyOptions& opt) {
     using mpi::World;

@@ -21,7 +21,9 @@
 // OUTDIR/study.json (the expanded points and where their runs are).
 #pragma once
 
+#include <cstddef>
 #include <filesystem>
+#include <span>
 #include <optional>
 #include <string>
 #include <vector>
@@ -45,5 +47,10 @@ struct StudyOptions {
 
 // Returns the number of failed runs (0 = all succeeded).
 int run_study(const StudyOptions& opt);
+
+// Pareto front (minimise both): indices of the points not dominated by another, sorted by x
+// (then by index). A point dominates another if it is ≤ in both coordinates and < in one; of
+// exact duplicates on the front all are kept. Points with a NaN coordinate are ignored.
+std::vector<size_t> pareto_front(std::span<const double> x, std::span<const double> y);
 
 }  // namespace photongate::app

@@ -18,21 +18,9 @@
 #include <cstdint>
 #include <vector>
 
+#include "sim/core/sampling.h"  // normal_cdf, normal_cdf_inverse, sample_truncated_normal
+
 namespace photongate::sim {
-
-// Standard normal CDF Φ and its inverse (rational approximation refined by one Halley step:
-// |Φ(Φ⁻¹(p)) − p| ≤ 1e-14·p for p in [1e-300, 1 − 1e-16]).
-double normal_cdf(double x);
-double normal_cdf_inverse(double p);
-
-// Draws x from the standard normal truncated to [a, b] at quantile xi ∈ [0, 1) of that
-// truncated law, and returns its density there. Far-tail intervals are reflected so the CDF
-// differences keep full relative precision; an interval whose mass underflows (beyond ~37σ) is
-// sampled uniformly.
-struct TruncatedSample {
-    double x = 0.0, pdf = 0.0;
-};
-TruncatedSample sample_truncated_normal(double a, double b, double xi);
 
 // The beam density on one focal-plane axis, for each pixel index along it (rows for u,
 // columns for v). Default-constructed: uniform.

@@ -2,6 +2,7 @@
 
 #include <cmath>
 
+#include "sim/core/sampling.h"
 #include "sim/core/units.h"
 
 namespace photongate::sim {
@@ -29,7 +30,8 @@ double white_noise(double sigma, uint64_t seed, uint64_t pulse, uint32_t channel
     // Box–Muller, one of the pair (draws in a fixed order: the same value on every compiler).
     const double u1 = rng.uniform_open0();
     const double u2 = rng.uniform();
-    return sigma * std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
+    const NormalPolar n = box_muller(u1, u2);
+    return sigma * n.radius * std::cos(n.angle);
 }
 
 }  // namespace photongate::sim

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <glm/geometric.hpp>
 
+#include "sim/core/sampling.h"
 #include "sim/core/frames.h"
 
 namespace photongate::sim {
@@ -29,8 +30,9 @@ SourceConfig read_source(ConfigReader r) {
 
 glm::dvec3 sample_beam_direction_src(BeamProfile profile, double div, double u1, double u2) {
     if (profile == BeamProfile::kGaussian) {
-        // Box–Muller: two independent N(0, θ_d/2) axis angles.
-        const double r = std::sqrt(-2.0 * std::log(1.0 - u1)) * 0.5 * div, phi = 2.0 * kPi * u2;
+        // Box–Muller: two independent N(0, θ_d/2) axis angles (u1 ∈ [0, 1), so 1 − u1 ∈ (0, 1]).
+        const NormalPolar n = box_muller(1.0 - u1, u2);
+        const double r = n.radius * 0.5 * div, phi = n.angle;
         const double tx = r * std::cos(phi), ty = r * std::sin(phi);
         return glm::normalize(glm::dvec3(std::tan(tx), std::tan(ty), 1.0));
     }

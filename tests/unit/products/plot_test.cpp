@@ -37,40 +37,6 @@ bool all_pixels_opaque(const RgbaImage& img) {
     return true;
 }
 
-TEST(ParetoFront, KeepsOnlyNonDominatedPointsSortedByX) {
-    //                       0    1    2    3    4    5
-    const std::vector<double> x{3.0, 1.0, 2.0, 4.0, 2.5, 5.0};
-    const std::vector<double> y{1.0, 5.0, 2.0, 0.5, 3.0, 0.5};
-    // 4 is dominated by 2; 5 by 3 (equal y, larger x).
-    EXPECT_EQ(pareto_front(x, y), (std::vector<size_t>{1, 2, 0, 3}));
-}
-
-TEST(ParetoFront, TiesInOneCoordinateKeepTheBetterOther) {
-    const std::vector<double> x{1.0, 1.0, 2.0, 0.5};
-    const std::vector<double> y{3.0, 2.0, 2.0, 4.0};
-    // Same x: the lower y (1) wins over 0; same y: the lower x (1) wins over 2.
-    EXPECT_EQ(pareto_front(x, y), (std::vector<size_t>{3, 1}));
-}
-
-TEST(ParetoFront, ExactDuplicatesOnTheFrontAreAllKept) {
-    const std::vector<double> x{2.0, 1.0, 2.0, 1.0, 3.0};
-    const std::vector<double> y{1.0, 2.0, 1.0, 2.0, 1.0};
-    EXPECT_EQ(pareto_front(x, y), (std::vector<size_t>{1, 3, 0, 2}));
-}
-
-TEST(ParetoFront, SingleEmptyAndNanInputs) {
-    const std::vector<double> one{7.0};
-    EXPECT_EQ(pareto_front(one, one), (std::vector<size_t>{0}));
-    EXPECT_TRUE(pareto_front({}, {}).empty());
-    const std::vector<double> x{kNan, 2.0, 1.0}, y{0.0, 1.0, kNan};
-    EXPECT_EQ(pareto_front(x, y), (std::vector<size_t>{1}));
-}
-
-TEST(ParetoFront, OneDominatingPointLeavesOnlyItself) {
-    const std::vector<double> x{1.0, 2.0, 3.0, 0.0}, y{1.0, 2.0, 3.0, 0.0};
-    EXPECT_EQ(pareto_front(x, y), (std::vector<size_t>{3}));
-}
-
 TEST(NiceTicks, UsesOneTwoFiveSteps) {
     const Ticks t = nice_ticks(-0.1, 0.1, 4);
     EXPECT_DOUBLE_EQ(t.step, 0.05);

@@ -1,5 +1,5 @@
 #include "tests/support/test_support.h"
-#include "detect/sampling.h"
+#include "sim/core/sampling.h"
 
 #include <gtest/gtest.h>
 
@@ -7,7 +7,7 @@
 #include <cstdio>
 #include <vector>
 
-namespace photongate::detect {
+namespace photongate {
 namespace {
 
 using test::Moments;
@@ -152,4 +152,4 @@ TEST(Sampling, DrawsArePureFunctionsOfTheRngKey) {
 }
 
 }  // namespace
-}  // namespace photongate::detect
+}  // namespace photongate
