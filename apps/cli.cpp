@@ -1,14 +1,14 @@
 // The command line: the command specs (cmd_*.cpp) turned into a CLI11 parser, run in process.
 #include "apps/cli.h"
 
-#include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <sys/resource.h>
 
+#include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
-#include <sys/resource.h>
 
 #include "apps/command.h"
 #include "apps/pipeline/mpi_world.h"
@@ -25,19 +25,24 @@ uint64_t peak_memory_bytes() {
 }
 
 OptionSpec figures_option(std::string* formats) {
-    return {"--figures", "figure formats besides PNG, comma-separated: svg, pdf (vector figures for papers)", formats,
-            false};
+    return {"--figures",
+            "figure formats besides PNG, comma-separated: svg, pdf (vector figures for papers)",
+            formats, false};
 }
 
-void check_output_path(const std::string& path, bool overwrite, std::initializer_list<std::string> inputs) {
+void check_output_path(const std::string& path, bool overwrite,
+                       std::initializer_list<std::string> inputs) {
     std::error_code ec;
     // An output that is one of the inputs would replace what is being read (--overwrite or not).
     for (const std::string& in : inputs) {
         std::error_code e1;
         const bool same = std::filesystem::exists(path, e1) && std::filesystem::exists(in, e1)
                               ? std::filesystem::equivalent(path, in, e1)
-                              : std::filesystem::weakly_canonical(path, e1) == std::filesystem::weakly_canonical(in, e1);
-        if (same) throw UsageError(fmt::format("{}: the output is also an input ({}); write it elsewhere", path, in));
+                              : std::filesystem::weakly_canonical(path, e1) ==
+                                    std::filesystem::weakly_canonical(in, e1);
+        if (same)
+            throw UsageError(
+                fmt::format("{}: the output is also an input ({}); write it elsewhere", path, in));
     }
     if (std::filesystem::exists(path, ec) && !overwrite)
         throw UsageError(path + " exists; pass --overwrite to replace it");
@@ -55,12 +60,14 @@ void add_option(CLI::App& cmd, const OptionSpec& o) {
             } else {
                 opt = cmd.add_option(o.flags, *target, o.help);
             }
-            if constexpr (std::is_same_v<T, double>)  // nan or inf would silently switch a filter off
+            if constexpr (std::is_same_v<T,
+                                         double>)  // nan or inf would silently switch a filter off
                 opt->check(CLI::Validator(
                     [](std::string& v) {
                         char* end = nullptr;
                         const double x = std::strtod(v.c_str(), &end);
-                        return std::isfinite(x) ? std::string() : "must be a finite number, got " + v;
+                        return std::isfinite(x) ? std::string()
+                                                : "must be a finite number, got " + v;
                     },
                     "FINITE"));
             if (o.required) opt->required();
@@ -71,7 +78,8 @@ void add_option(CLI::App& cmd, const OptionSpec& o) {
 void add_globals(CLI::App& cmd, GlobalOptions& g) {
     cmd.add_option("--set", g.sets, "override a config key: key.path=value (repeatable)");
     cmd.add_option("--seed", g.seed, "random seed (overrides simulation.seed / the detector seed)");
-    cmd.add_option("--threads", g.threads, "worker threads (0 = all cores)")->check(CLI::Range(0, 4096));
+    cmd.add_option("--threads", g.threads, "worker threads (0 = all cores)")
+        ->check(CLI::Range(0, 4096));
     cmd.add_option("--log-level", g.log_level, "trace, debug, info, warn, error, off");
     cmd.add_option("--log-file", g.log_file, "also write the log to this file");
     cmd.add_flag("-q,--quiet", g.quiet, "no progress bar, warnings and errors only");
@@ -84,9 +92,10 @@ int run_command_line(const std::vector<std::string>& args) {
     GlobalOptions g;
     g.command_line = "photongate";
     for (const std::string& a : args) g.command_line += " " + a;
-    std::vector<CommandSpec> commands{simulate_command(g), detect_command(g), points_command(g), dem_command(g), compare_command(g),
-                                      run_command(g), survey_command(g), study_command(g), replicate_command(g), validate_command(g),
-                                      info_command(g)};
+    std::vector<CommandSpec> commands{simulate_command(g), detect_command(g),  points_command(g),
+                                      dem_command(g),      compare_command(g), run_command(g),
+                                      survey_command(g),   study_command(g),   replicate_command(g),
+                                      validate_command(g), info_command(g)};
 
     CLI::App app{"photongate: laser-radar simulation and point-cloud products"};
     app.require_subcommand(1);
@@ -119,13 +128,15 @@ int run_command_line(const std::vector<std::string>& args) {
     } catch (const CLI::CallForVersion& e) {
         return app.exit(e);
     } catch (const CLI::ParseError& e) {
-        throw UsageError(fmt::format("{}\nrun 'photongate --help' or 'photongate help COMMAND'", e.what()));
+        throw UsageError(
+            fmt::format("{}\nrun 'photongate --help' or 'photongate help COMMAND'", e.what()));
     }
     if (!chosen) return 0;  // help
     if (mpi::World::distributed() && !chosen->splits_over_mpi_ranks)
-        throw UsageError(fmt::format("photongate {} runs on one process, not on {} MPI ranks (under mpirun/srun only "
-                                     "simulate and study split their work); start it without mpirun",
-                                     chosen->name, mpi::World::size()));
+        throw UsageError(fmt::format(
+            "photongate {} runs on one process, not on {} MPI ranks (under mpirun/srun only "
+            "simulate and study split their work); start it without mpirun",
+            chosen->name, mpi::World::size()));
     // The LAZ converter (products/laz_io.h) from the environment: products/ reads none.
     products::LazConverter laz = products::default_laz_converter();
     auto env = [](const char* name) -> const char* {
@@ -137,11 +148,13 @@ int run_command_line(const std::vector<std::string>& args) {
     if (const char* v = env("PHOTONGATE_LAZ_NODE_MODULES")) laz.node_modules = v;
     if (const char* v = std::getenv("PATH")) laz.search_path = v;
     products::set_laz_converter(laz);
-    const std::string log_file =
-        g.log_file.empty() || mpi::World::rank() == 0 ? g.log_file : fmt::format("{}.rank{}", g.log_file, mpi::World::rank());
-    log::configure(g.quiet || mpi::World::rank() > 0 ? log::Level::kWarn : log::parse_level(g.log_level), log_file);
+    const std::string log_file = g.log_file.empty() || mpi::World::rank() == 0
+                                     ? g.log_file
+                                     : fmt::format("{}.rank{}", g.log_file, mpi::World::rank());
+    log::configure(
+        g.quiet || mpi::World::rank() > 0 ? log::Level::kWarn : log::parse_level(g.log_level),
+        log_file);
     return chosen->run();
 }
 
 }  // namespace photongate::app
-

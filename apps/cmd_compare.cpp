@@ -9,8 +9,8 @@
 
 #include "apps/command.h"
 #include "apps/pipeline/report_page.h"
-#include "sim/core/file_lock.h"
 #include "products/compare_stage.h"
+#include "sim/core/file_lock.h"
 #include "sim/core/log.h"
 
 namespace photongate::app {
@@ -31,9 +31,9 @@ int run_compare_command(const CompareArgs& a, const GlobalOptions& g) {
     opt.figures = products::parse_figure_formats(a.figures, "command line", "--figures");
     const products::AccuracyReport rep = products::run_compare(opt).report;
     write_compare_page(a.output);
-    fmt::print("RMSEz {:.4f} m  NMAD {:.4f} m  bias {:+.4f} m  coverage {:.4f}  {}  ({} cells)\n", rep.overall.rmse_m,
-               rep.overall.nmad_m, rep.overall.bias_m, rep.coverage, products::quality_level_name(rep.quality.level),
-               rep.overall.n_cells);
+    fmt::print("RMSEz {:.4f} m  NMAD {:.4f} m  bias {:+.4f} m  coverage {:.4f}  {}  ({} cells)\n",
+               rep.overall.rmse_m, rep.overall.nmad_m, rep.overall.bias_m, rep.coverage,
+               products::quality_level_name(rep.quality.level), rep.overall.n_cells);
     fmt::print("quality level basis: {}\n", rep.quality.basis);
     fmt::print("report: {}/report.html\n", a.output);
     log::info("compare", "{} vs {} -> {}", a.dem, a.truth, a.output);
@@ -48,11 +48,13 @@ CommandSpec compare_command(GlobalOptions& g) {
     const auto a = std::make_shared<CompareArgs>();
     CommandSpec c;
     c.name = "compare";
-    c.summary = "DEM accuracy against a truth DEM: statistics, slope classes, USGS quality level, maps";
+    c.summary =
+        "DEM accuracy against a truth DEM: statistics, slope classes, USGS quality level, maps";
     c.options = {
         {"dem", "DEM GeoTIFF to assess (warped onto the truth grid)", &a->dem, true},
         {"--truth", "truth DEM GeoTIFF (defines the grid and CRS)", &a->truth, true},
-        {"-o,--output", "output directory (report.json, error_map.tif/.png, error_histogram.png)", &a->output, true},
+        {"-o,--output", "output directory (report.json, error_map.tif/.png, error_histogram.png)",
+         &a->output, true},
         {"--density-pts-m2",
          "point density of the DEM's source cloud, for the quality level "
          "(default: unknown, judged by RMSEz only)",

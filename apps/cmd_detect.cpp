@@ -3,9 +3,9 @@
 #include <memory>
 
 #include "apps/command.h"
-#include "sim/core/file_lock.h"
 #include "detect/detect_stage.h"
 #include "sim/core/config.h"
+#include "sim/core/file_lock.h"
 #include "sim/core/log.h"
 #include "sim/core/progress.h"
 #include "sim/sim_records.h"
@@ -25,22 +25,27 @@ int run_detect_command(const DetectArgs& a, const GlobalOptions& g) {
     for (const auto& s : g.sets) doc.apply_override(s);
     const detect::DetectorConfig cfg = detect::read_detector(doc.root());
     doc.finish();
-    const uint64_t n_pulses = sim::CubeReader(a.cube).header().n_pulses;  // checks the cube before the run
+    const uint64_t n_pulses =
+        sim::CubeReader(a.cube).header().n_pulses;  // checks the cube before the run
     Progress progress("detect", "pulses", n_pulses, !g.quiet);
     detect::DetectOptions opt{a.cube, a.output, int(g.threads)};
     const detect::DetectStats st = detect::run_detect(cfg, doc.dump(), opt, progress);
     progress.finish();
     std::string labels;
     for (int i = 0; i < detect::kLabelCount; ++i)
-        if (st.by_label[i]) labels += fmt::format("{}{} {}", labels.empty() ? "" : ", ", st.by_label[i], detect::label_name(detect::Label(i)));
-    log::info("detect", "{} mode: {} pulses, {} detections ({}) -> {}", detect::mode_name(cfg), st.pulses, st.detections,
-              labels.empty() ? "none" : labels, a.output);
+        if (st.by_label[i])
+            labels += fmt::format("{}{} {}", labels.empty() ? "" : ", ", st.by_label[i],
+                                  detect::label_name(detect::Label(i)));
+    log::info("detect", "{} mode: {} pulses, {} detections ({}) -> {}", detect::mode_name(cfg),
+              st.pulses, st.detections, labels.empty() ? "none" : labels, a.output);
     if (st.pixel_pulses_with_signal)
         log::info("detect", "detection probability {:.4f} ({} of {} pixel-pulses with signal)",
                   double(st.pixel_pulses_with_signal_detected) / st.pixel_pulses_with_signal,
                   st.pixel_pulses_with_signal_detected, st.pixel_pulses_with_signal);
-    log::info("detect", "wall {:.2f} s; {:.3g} pulses/s, {:.3g} pixel-pulses/s; peak memory {:.0f} MiB", st.wall_s,
-              st.pulses / std::max(1e-9, st.wall_s), st.pixels / std::max(1e-9, st.wall_s), peak_memory_bytes() / 1048576.0);
+    log::info("detect",
+              "wall {:.2f} s; {:.3g} pulses/s, {:.3g} pixel-pulses/s; peak memory {:.0f} MiB",
+              st.wall_s, st.pulses / std::max(1e-9, st.wall_s),
+              st.pixels / std::max(1e-9, st.wall_s), peak_memory_bytes() / 1048576.0);
     return 0;
 }
 
@@ -52,10 +57,12 @@ CommandSpec detect_command(GlobalOptions& g) {
     const auto a = std::make_shared<DetectArgs>();
     CommandSpec c;
     c.name = "detect";
-    c.summary = "turn a cube's expected counts into detections (Geiger-mode or linear-mode focal plane)";
+    c.summary =
+        "turn a cube's expected counts into detections (Geiger-mode or linear-mode focal plane)";
     c.options = {
         {"cube", "cube file from photongate simulate", &a->cube, true},
-        {"--detector", "detector file (JSON: \"mode\": \"geiger\" or \"linear\")", &a->detector, true},
+        {"--detector", "detector file (JSON: \"mode\": \"geiger\" or \"linear\")", &a->detector,
+         true},
         {"-o,--output", "detections file to write (HDF5)", &a->output, true},
     };
     c.run = [a, &g] { return run_detect_command(*a, g); };

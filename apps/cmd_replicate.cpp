@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include <memory>
-
 #include <nlohmann/json.hpp>
 
 #include "apps/command.h"
@@ -27,10 +26,14 @@ std::string stat(const nlohmann::json& j, const char* a, const char* b) {
 }
 
 int run_replicate_command(const ReplicateArgs& a, const GlobalOptions& g) {
-    if (!(a.resolution > 0) || a.resolution > 1000) throw UsageError(fmt::format("--resolution-m {}: must be in (0, 1000]", a.resolution));
-    if (!(a.density_scale > 0) || a.density_scale > 10) throw UsageError(fmt::format("--density-scale {}: must be in (0, 10]", a.density_scale));
-    if (a.photons < 10 || a.photons > 10000000) throw UsageError(fmt::format("--photons {}: must be in [10, 1e7]", a.photons));
-    if (a.max_pulses < 1) throw UsageError(fmt::format("--max-pulses {}: must be at least 1", a.max_pulses));
+    if (!(a.resolution > 0) || a.resolution > 1000)
+        throw UsageError(fmt::format("--resolution-m {}: must be in (0, 1000]", a.resolution));
+    if (!(a.density_scale > 0) || a.density_scale > 10)
+        throw UsageError(fmt::format("--density-scale {}: must be in (0, 10]", a.density_scale));
+    if (a.photons < 10 || a.photons > 10000000)
+        throw UsageError(fmt::format("--photons {}: must be in [10, 1e7]", a.photons));
+    if (a.max_pulses < 1)
+        throw UsageError(fmt::format("--max-pulses {}: must be at least 1", a.max_pulses));
     ReplicateOptions o;
     o.las = a.las;
     o.output_dir = a.output;
@@ -48,25 +51,37 @@ int run_replicate_command(const ReplicateArgs& a, const GlobalOptions& g) {
     o.figures = products::parse_figure_formats(a.figures, "command line", "--figures");
     const auto j = nlohmann::json::parse(run_replicate(o));
     const auto& d = j["density_pts_m2"];
-    fmt::print("{}: density real {:.3f} / simulated {:.3f} pts/m2; first returns real {:.3f} / simulated {:.3f}\n", a.output,
-               d["real"].get<double>(), d["simulated"].get<double>(), j["return_number_fractions"][0]["real"].get<double>(),
-               j["return_number_fractions"][0]["simulated"].get<double>());
+    fmt::print(
+        "{}: density real {:.3f} / simulated {:.3f} pts/m2; first returns real {:.3f} / simulated "
+        "{:.3f}\n",
+        a.output, d["real"].get<double>(), d["simulated"].get<double>(),
+        j["return_number_fractions"][0]["real"].get<double>(),
+        j["return_number_fractions"][0]["simulated"].get<double>());
     const auto& c = j["cloud_to_cloud"];
-    fmt::print("cloud to cloud real->sim: median {} m, p95 {} m; sim->real: median {} m, p95 {} m\n",
-               stat(c, "real_to_simulated", "median_m"), stat(c, "real_to_simulated", "p95_m"),
-               stat(c, "simulated_to_real", "median_m"), stat(c, "simulated_to_real", "p95_m"));
+    fmt::print(
+        "cloud to cloud real->sim: median {} m, p95 {} m; sim->real: median {} m, p95 {} m\n",
+        stat(c, "real_to_simulated", "median_m"), stat(c, "real_to_simulated", "p95_m"),
+        stat(c, "simulated_to_real", "median_m"), stat(c, "simulated_to_real", "p95_m"));
     const auto& e = j["dem_difference"];
     if (e.is_object() && e["rmse_m"].is_number())
-        fmt::print("simulated DTM vs real DTM: RMSEz {:.3f} m, bias {:+.3f} m, NMAD {:.3f} m, coverage {:.3f}\n",
-                   e["rmse_m"].get<double>(), e["bias_m"].get<double>(), e["nmad_m"].get<double>(), e["coverage"].get<double>());
+        fmt::print(
+            "simulated DTM vs real DTM: RMSEz {:.3f} m, bias {:+.3f} m, NMAD {:.3f} m, coverage "
+            "{:.3f}\n",
+            e["rmse_m"].get<double>(), e["bias_m"].get<double>(), e["nmad_m"].get<double>(),
+            e["coverage"].get<double>());
     const auto& og = j["dem_difference_open_ground"];
     if (og.is_object() && og.contains("rmse_m"))
-        fmt::print("  on open ground ({} cells): RMSEz {:.3f} m, bias {:+.3f} m\n", og["n_cells"].get<int64_t>(),
-                   og["rmse_m"].get<double>(), og["bias_m"].get<double>());
+        fmt::print("  on open ground ({} cells): RMSEz {:.3f} m, bias {:+.3f} m\n",
+                   og["n_cells"].get<int64_t>(), og["rmse_m"].get<double>(),
+                   og["bias_m"].get<double>());
     if (j.contains("real_dtm_vs_given_dtm") && j["real_dtm_vs_given_dtm"]["rmse_m"].is_number())
         fmt::print("real DTM (ours) vs the supplied DTM: RMSEz {:.3f} m, bias {:+.3f} m\n",
-                   j["real_dtm_vs_given_dtm"]["rmse_m"].get<double>(), j["real_dtm_vs_given_dtm"]["bias_m"].get<double>());
-    fmt::print("report: {0}/report.html ({0}/replicate_report.json, return_numbers.png, c2c_distance_cdf.png, sim/report.html)\n", a.output);
+                   j["real_dtm_vs_given_dtm"]["rmse_m"].get<double>(),
+                   j["real_dtm_vs_given_dtm"]["bias_m"].get<double>());
+    fmt::print(
+        "report: {0}/report.html ({0}/replicate_report.json, return_numbers.png, "
+        "c2c_distance_cdf.png, sim/report.html)\n",
+        a.output);
     return 0;
 }
 
@@ -81,12 +96,20 @@ CommandSpec replicate_command(GlobalOptions& g) {
     c.summary = "simulate a survey comparable to a real LAS file and compare the clouds and DTMs";
     c.options = {
         {"las", "real LAS (or LAZ) file", &a->las, true},
-        {"-o,--output", "output directory (real.las, real_dtm/dsm.tif, scene.json, sim/, replicate_report.json)", &a->output, true},
-        {"--assume-crs", "CRS of a file that has none (e.g. EPSG:26917); also applied to --truth-dtm", &a->assume_crs, false},
-        {"--truth-dtm", "a DTM that came with the file, to check the DTM built from it", &a->truth_dtm, false},
-        {"--detector", "detector file (default: a built-in linear-mode waveform receiver, 4 returns)", &a->detector, false},
+        {"-o,--output",
+         "output directory (real.las, real_dtm/dsm.tif, scene.json, sim/, replicate_report.json)",
+         &a->output, true},
+        {"--assume-crs",
+         "CRS of a file that has none (e.g. EPSG:26917); also applied to --truth-dtm",
+         &a->assume_crs, false},
+        {"--truth-dtm", "a DTM that came with the file, to check the DTM built from it",
+         &a->truth_dtm, false},
+        {"--detector",
+         "detector file (default: a built-in linear-mode waveform receiver, 4 returns)",
+         &a->detector, false},
         {"--resolution-m", "DTM/DSM cell size, metres", &a->resolution, false},
-        {"--density-scale", "simulated density as a multiple of the real one (lower is faster)", &a->density_scale, false},
+        {"--density-scale", "simulated density as a multiple of the real one (lower is faster)",
+         &a->density_scale, false},
         {"--photons", "photons traced per pulse", &a->photons, false},
         {"--max-pulses", "refuse surveys with more pulses than this", &a->max_pulses, false},
         {"--force", "recompute every stage of the simulation", &a->force, false},

@@ -3,7 +3,6 @@
 #include <fmt/format.h>
 
 #include <memory>
-
 #include <nlohmann/json.hpp>
 
 #include "apps/command.h"
@@ -28,9 +27,11 @@ std::string fmt_or_null(const nlohmann::json& j, const char* key, const char* sp
 int run_run_command(const RunArgs& a, const GlobalOptions& g) {
     namespace fs = std::filesystem;
     std::error_code ec;
-    if (fs::exists(a.output, ec) && !fs::is_empty(a.output, ec) && !fs::exists(fs::path(a.output) / "manifest.json", ec) &&
-        !g.overwrite)
-        throw UsageError(a.output + " exists and is not a photongate run directory (no manifest.json); pass --overwrite to use it");
+    if (fs::exists(a.output, ec) && !fs::is_empty(a.output, ec) &&
+        !fs::exists(fs::path(a.output) / "manifest.json", ec) && !g.overwrite)
+        throw UsageError(a.output +
+                         " exists and is not a photongate run directory (no manifest.json); pass "
+                         "--overwrite to use it");
     std::vector<std::string> sets = g.sets;
     if (!a.figures.empty()) sets.push_back("compare.figures=" + a.figures);
     const Pipeline p = Pipeline::load(a.pipeline, sets, g.seed);
@@ -44,17 +45,28 @@ int run_run_command(const RunArgs& a, const GlobalOptions& g) {
     const RunSummary s = run_pipeline(p, opt);
     double total = 0;
     for (const auto& r : s.stages) total += r.status == "computed" ? r.wall_s : 0.0;
-    fmt::print("{}: {} pulses, {} photons/pulse; stages:", a.output, p.pulses(), p.photons_per_pulse());
-    for (const auto& r : s.stages) fmt::print(" {} {}{}", stage_name(r.stage), r.status, r.status == "computed" ? fmt::format(" {:.1f} s", r.wall_s) : "");
+    fmt::print("{}: {} pulses, {} photons/pulse; stages:", a.output, p.pulses(),
+               p.photons_per_pulse());
+    for (const auto& r : s.stages)
+        fmt::print(" {} {}{}", stage_name(r.stage), r.status,
+                   r.status == "computed" ? fmt::format(" {:.1f} s", r.wall_s) : "");
     fmt::print("\n");
     if (s.budget) fmt::print("{}", s.budget->to_text());
     if (s.report_json) {
         const auto j = nlohmann::json::parse(*s.report_json);
-        fmt::print("DEM vs truth: RMSEz {} m, NMAD {} m, bias {} m, coverage {}, density {:.2f} pts/m2, quality level {}\n",
-                   fmt_or_null(j, "rmse_m", "{:.4f}"), fmt_or_null(j, "nmad_m", "{:.4f}"), fmt_or_null(j, "bias_m", "{:+.4f}"),
-                   fmt_or_null(j, "coverage", "{:.4f}"), s.density_pts_m2,
-                   j.contains("quality_level") && j["quality_level"].is_string() ? j["quality_level"].get<std::string>() : "none");
-        fmt::print("report: {0}/report.html ({0}/report/report.json, error_map.png, error_histogram.png)\n", a.output);
+        fmt::print(
+            "DEM vs truth: RMSEz {} m, NMAD {} m, bias {} m, coverage {}, density {:.2f} pts/m2, "
+            "quality level {}\n",
+            fmt_or_null(j, "rmse_m", "{:.4f}"), fmt_or_null(j, "nmad_m", "{:.4f}"),
+            fmt_or_null(j, "bias_m", "{:+.4f}"), fmt_or_null(j, "coverage", "{:.4f}"),
+            s.density_pts_m2,
+            j.contains("quality_level") && j["quality_level"].is_string()
+                ? j["quality_level"].get<std::string>()
+                : "none");
+        fmt::print(
+            "report: {0}/report.html ({0}/report/report.json, error_map.png, "
+            "error_histogram.png)\n",
+            a.output);
     }
     log::info("run", "computed stages took {:.1f} s; manifest {}/manifest.json", total, a.output);
     return 0;
@@ -68,11 +80,17 @@ CommandSpec run_command(GlobalOptions& g) {
     const auto a = std::make_shared<RunArgs>();
     CommandSpec c;
     c.name = "run";
-    c.summary = "run the whole pipeline (simulate, detect, points, dem, compare), re-using up-to-date stages";
+    c.summary =
+        "run the whole pipeline (simulate, detect, points, dem, compare), re-using up-to-date "
+        "stages";
     c.options = {
-        {"pipeline", "pipeline file (JSON: scene, detector, points, dem, compare)", &a->pipeline, true},
-        {"-o,--output", "output directory (cube.h5, detections.h5, points.las, dem.tif, report/, manifest.json)", &a->output, true},
-        {"--cache", "shared stage cache directory (stages with the same key are linked from there)", &a->cache, false},
+        {"pipeline", "pipeline file (JSON: scene, detector, points, dem, compare)", &a->pipeline,
+         true},
+        {"-o,--output",
+         "output directory (cube.h5, detections.h5, points.las, dem.tif, report/, manifest.json)",
+         &a->output, true},
+        {"--cache", "shared stage cache directory (stages with the same key are linked from there)",
+         &a->cache, false},
         {"--force", "recompute every stage", &a->force, false},
         figures_option(&a->figures),
     };

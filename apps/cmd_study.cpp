@@ -22,16 +22,25 @@ CommandSpec study_command(GlobalOptions& g) {
     const auto a = std::make_shared<StudyArgs>();
     CommandSpec c;
     c.name = "study";
-    c.summary = "sweep config keys: one pipeline run per point, results.csv, RMSEz and run-time plots";
+    c.summary =
+        "sweep config keys: one pipeline run per point, results.csv, RMSEz and run-time plots";
     c.options = {
         {"study", "study file (JSON: pipeline, parameters or runs)", &a->study, true},
-        {"-o,--output", "output directory (runs/, cache/, results.csv, PNG plots)", &a->output, true},
+        {"-o,--output", "output directory (runs/, cache/, results.csv, PNG plots)", &a->output,
+         true},
         {"--force", "recompute every stage of every run", &a->force, false},
         figures_option(&a->figures),
     };
     c.splits_over_mpi_ranks = true;
     c.run = [a, &g] {
-        StudyOptions o{a->study, a->output, int(g.threads), a->force, g.quiet, g.overwrite, g.sets, g.seed,
+        StudyOptions o{a->study,
+                       a->output,
+                       int(g.threads),
+                       a->force,
+                       g.quiet,
+                       g.overwrite,
+                       g.sets,
+                       g.seed,
                        products::parse_figure_formats(a->figures, "command line", "--figures")};
         return run_study(o) == 0 ? 0 : 2;
     };

@@ -3,13 +3,13 @@
 #include <memory>
 
 #include "apps/command.h"
-#include "sim/core/file_lock.h"
-#include "products/las_io.h"
 #include "apps/pipeline/pipeline.h"
-#include "apps/scene_file.h"
 #include "apps/pipeline/survey.h"
+#include "apps/scene_file.h"
+#include "products/las_io.h"
 #include "sim/core/config.h"
 #include "sim/core/error.h"
+#include "sim/core/file_lock.h"
 #include "sim/core/log.h"
 #include "sim/core/progress.h"
 
@@ -22,8 +22,8 @@ struct SurveyArgs {
 };
 
 // --set KEY=V goes to the scene; detector.KEY=V and points.KEY=V to those documents.
-void split_sets(const std::vector<std::string>& sets, std::vector<std::string>& scene, std::vector<std::string>& detector,
-                std::vector<std::string>& points) {
+void split_sets(const std::vector<std::string>& sets, std::vector<std::string>& scene,
+                std::vector<std::string>& detector, std::vector<std::string>& points) {
     for (const std::string& s : sets) {
         if (s.rfind("detector.", 0) == 0) {
             detector.push_back(s.substr(9));
@@ -42,8 +42,10 @@ int run_survey_command(const SurveyArgs& a, const GlobalOptions& g) {
     std::vector<std::string> scene_sets, det_sets, points_sets;
     split_sets(g.sets, scene_sets, det_sets, points_sets);
     if (a.photons) {
-        if (*a.photons < 1) throw UsageError(fmt::format("--photons {}: must be at least 1", *a.photons));
-        scene_sets.insert(scene_sets.begin(), "simulation.photons_per_pulse=" + std::to_string(*a.photons));
+        if (*a.photons < 1)
+            throw UsageError(fmt::format("--photons {}: must be at least 1", *a.photons));
+        scene_sets.insert(scene_sets.begin(),
+                          "simulation.photons_per_pulse=" + std::to_string(*a.photons));
     }
     GlobalOptions scene_g = g;
     scene_g.sets.clear();
@@ -70,19 +72,21 @@ int run_survey_command(const SurveyArgs& a, const GlobalOptions& g) {
     po.output = a.output;
 
     Progress progress("survey", "pulses", s.config.total_pulses(), !g.quiet);
-    const SurveyStats st = run_survey(s.config, s.doc.dump(), det_cfg, det_doc.dump(), po, int(g.threads), progress);
+    const SurveyStats st =
+        run_survey(s.config, s.doc.dump(), det_cfg, det_doc.dump(), po, int(g.threads), progress);
     progress.finish();
     const sim::SimulateStats& ss = st.simulate;
     log_simulate_cost("survey", s.config, ss);
     const double per_pulse = 1e6 / std::max<uint64_t>(1, ss.pulses);
-    log::info("survey", "{} pulses, {} detections, {} points -> {} (no cube, no detections file)", ss.pulses,
-              st.detections, st.points.points, a.output);
+    log::info("survey", "{} pulses, {} detections, {} points -> {} (no cube, no detections file)",
+              ss.pulses, st.detections, st.points.points, a.output);
     log::info("survey",
-              "wall {:.2f} s: simulate + detect {:.2f} s ({:.2f} us/pulse), points {:.2f} s ({:.2f} us/pulse); "
+              "wall {:.2f} s: simulate + detect {:.2f} s ({:.2f} us/pulse), points {:.2f} s "
+              "({:.2f} us/pulse); "
               "thread-seconds: capture {:.2f}, shoot {:.2f}, detect {:.2f}; peak memory {:.0f} MiB",
-              st.wall_s, st.simulate_detect_wall_s, st.simulate_detect_wall_s * per_pulse, st.points.wall_s,
-              st.points.wall_s * per_pulse, ss.capture.gather_s, ss.shoot_s, st.detect_thread_s,
-              peak_memory_bytes() / 1048576.0);
+              st.wall_s, st.simulate_detect_wall_s, st.simulate_detect_wall_s * per_pulse,
+              st.points.wall_s, st.points.wall_s * per_pulse, ss.capture.gather_s, ss.shoot_s,
+              st.detect_thread_s, peak_memory_bytes() / 1048576.0);
     return 0;
 }
 
@@ -94,13 +98,17 @@ CommandSpec survey_command(GlobalOptions& g) {
     const auto a = std::make_shared<SurveyArgs>();
     CommandSpec c;
     c.name = "survey";
-    c.summary = "simulate, detect and georeference in one pass straight to a LAS file (no cube, no detections file)";
+    c.summary =
+        "simulate, detect and georeference in one pass straight to a LAS file (no cube, no "
+        "detections file)";
     c.options = {
         {"scene", "scene file (JSON with comments)", &a->scene, true},
         {"--detector", "detector file (JSON)", &a->detector, true},
-        {"--points", "points options (JSON: the pipeline file's \"points\" section)", &a->points, false},
+        {"--points", "points options (JSON: the pipeline file's \"points\" section)", &a->points,
+         false},
         {"-o,--output", "LAS file to write (with its .json sidecar)", &a->output, true},
-        {"--photons", "photons traced per pulse (overrides simulation.photons_per_pulse)", &a->photons, false},
+        {"--photons", "photons traced per pulse (overrides simulation.photons_per_pulse)",
+         &a->photons, false},
     };
     c.run = [a, &g] { return run_survey_command(*a, g); };
     return c;

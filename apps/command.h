@@ -4,9 +4,6 @@
 // binary (main.cpp) and the Python module (apps/python) run it.
 #pragma once
 
-#include "sim/sim_config.h"
-#include "sim/sim_stage.h"
-
 #include <cstdint>
 #include <functional>
 #include <initializer_list>
@@ -14,6 +11,9 @@
 #include <string>
 #include <variant>
 #include <vector>
+
+#include "sim/sim_config.h"
+#include "sim/sim_stage.h"
 
 namespace photongate::app {
 
@@ -32,7 +32,9 @@ struct GlobalOptions {
 struct OptionSpec {
     std::string flags;  // "-o,--output" or "scene" (positional)
     std::string help;
-    std::variant<std::string*, std::vector<std::string>*, int64_t*, double*, bool*, std::optional<int64_t>*> target;
+    std::variant<std::string*, std::vector<std::string>*, int64_t*, double*, bool*,
+                 std::optional<int64_t>*>
+        target;
     bool required = false;
 };
 
@@ -68,7 +70,8 @@ OptionSpec figures_option(std::string* formats);
 
 // Shared by commands: refuses to replace an existing output unless --overwrite was given, and
 // an output that is one of `inputs` always.
-void check_output_path(const std::string& path, bool overwrite, std::initializer_list<std::string> inputs = {});
+void check_output_path(const std::string& path, bool overwrite,
+                       std::initializer_list<std::string> inputs = {});
 // Peak resident memory of this process, bytes.
 uint64_t peak_memory_bytes();
 

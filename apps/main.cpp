@@ -19,9 +19,10 @@ int main(int argc, char** argv) {
         ~Finalize() { app::mpi::World::finalize(); }
     } finalize;
     // Messages of ranks other than 0 say whose they are; their info lines are left to rank 0.
-    const std::string who = app::mpi::World::rank() > 0
-                                ? fmt::format("rank {} of {}: ", app::mpi::World::rank(), app::mpi::World::size())
-                                : "";
+    const std::string who =
+        app::mpi::World::rank() > 0
+            ? fmt::format("rank {} of {}: ", app::mpi::World::rank(), app::mpi::World::size())
+            : "";
     try {
         return app::run_command_line(std::vector<std::string>(argv + 1, argv + argc));
     } catch (const Error& e) {

@@ -5,8 +5,8 @@
 #include <limits>
 #include <queue>
 
-#include "sim/core/sampling.h"
 #include "sim/core/rng.h"
+#include "sim/core/sampling.h"
 #include "sim/core/units.h"
 
 namespace photongate::detect {
@@ -28,7 +28,9 @@ struct PixelRate {
         return true;
     }
     // Rate inside span bin k.
-    double in_bin(size_t k) const { return lambda0 + eta * double(in->signal_photons[k]) / in->bin_s; }
+    double in_bin(size_t k) const {
+        return lambda0 + eta * double(in->signal_photons[k]) / in->bin_s;
+    }
 
     // First event of the process at or after t (Exp(1) hazard walk), or kNever. Segments are
     // walked by index (before the span, each span bin, after the span), so rounding of t at a
@@ -110,7 +112,8 @@ void GeigerApd::detect_pulse(std::span<const PixelInput> pixels, std::vector<Det
             for (size_t k = 0; k < in.signal_photons.size(); ++k) {
                 const double m = eta * in.signal_photons[k];
                 if (m <= 0) continue;
-                out.push_back({in.pulse, in.row, in.col, in.gate_start_s + (in.first_bin + k + 0.5) * in.bin_s, float(m), 1,
+                out.push_back({in.pulse, in.row, in.col,
+                               in.gate_start_s + (in.first_bin + k + 0.5) * in.bin_s, float(m), 1,
                                1, Label::kSignal});
             }
         return;
@@ -153,7 +156,7 @@ void GeigerApd::detect_pulse(std::span<const PixelInput> pixels, std::vector<Det
             continue;
         }
         Rng& g = rng[p];
-        const Label label = ev.kind == EventKind::kPrimary   ? r.label_at(ev.t, g)
+        const Label label = ev.kind == EventKind::kPrimary     ? r.label_at(ev.t, g)
                             : ev.kind == EventKind::kCrosstalk ? Label::kCrosstalk
                                                                : Label::kAfterpulse;
         double t_report = ev.t;

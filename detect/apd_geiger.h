@@ -31,15 +31,17 @@ struct GeigerStats {
 };
 
 class GeigerApd {
-public:
-    GeigerApd(const GeigerConfig& c, uint32_t rows, uint32_t cols) : c_(c), rows_(rows), cols_(cols) {}
+  public:
+    GeigerApd(const GeigerConfig& c, uint32_t rows, uint32_t cols)
+        : c_(c), rows_(rows), cols_(cols) {}
     // `pixels` holds every pixel of one pulse, row-major. Appends the pulse's detections in
     // pixel order, then time order. (Multi-pulse histograms are accumulated from the detections
     // by the detect stage, in pulse order.)
-    void detect_pulse(std::span<const PixelInput> pixels, std::vector<Detection>& out, GeigerStats& stats) const;
+    void detect_pulse(std::span<const PixelInput> pixels, std::vector<Detection>& out,
+                      GeigerStats& stats) const;
     const GeigerConfig& config() const { return c_; }
 
-private:
+  private:
     GeigerConfig c_;
     uint32_t rows_, cols_;
 };

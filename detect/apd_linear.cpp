@@ -3,15 +3,15 @@
 #include <algorithm>
 #include <cmath>
 
-#include "sim/core/sampling.h"
 #include "sim/core/check.h"
 #include "sim/core/error.h"
+#include "sim/core/sampling.h"
 #include "sim/core/units.h"
 
 namespace photongate::detect {
 namespace {
 
-constexpr double kKernelHalfWidthSigmas = 6.5;        // Φ(−6.5) = 4e-11 of the charge outside
+constexpr double kKernelHalfWidthSigmas = 6.5;  // Φ(−6.5) = 4e-11 of the charge outside
 constexpr int kMaxKernelPhases = 256;
 constexpr int kMinKernelPhases = 16;
 constexpr int kKernelTableEntries = 65536;  // caps the phase count of wide kernels
@@ -220,7 +220,8 @@ void LinearApd::deposit_expected(const PixelInput& in, std::vector<double>& wave
             const double* __restrict kern = kernel_.data();
             for (uint32_t k = k_begin; k < k_end; ++k) {
                 const bool in_span = k >= span_begin && k < span_end;
-                const double lambda = lambda_bg + (in_span ? eta * double(in.signal_photons[k - span_begin]) : 0.0);
+                const double lambda =
+                    lambda_bg + (in_span ? eta * double(in.signal_photons[k - span_begin]) : 0.0);
                 if (!(lambda > 0)) continue;
                 const double c0 = cfg_.gain * lambda;
                 const int64_t first = int64_t(k / uint32_t(B)) - kernel_half_;
@@ -314,7 +315,8 @@ void LinearApd::detect(const PixelInput& in, std::vector<Detection>& out, Linear
         deposit_expected(in, wave);
         // The ADC's range without its noise and steps, so a noiseless return clips as a real one.
         if (clip_e_ > 0)
-            for (double& x : wave) x = std::clamp(x, baseline_e - clip_e_ / 15, baseline_e + clip_e_);
+            for (double& x : wave)
+                x = std::clamp(x, baseline_e - clip_e_ / 15, baseline_e + clip_e_);
     } else {
         Rng rng(cfg_.seed, in.pulse, RngStream::kDetector, uint64_t(in.row) * 65536 + in.col);
         deposit_sampled(in, rng, wave);
@@ -358,10 +360,12 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
         bool clipped = false;
         int64_t clip_first = peak, clip_last = peak;  // the clipped plateau
         if (clip_e_ > 0 && amplitude_e >= clip_e_ - 0.5 * lsb_e_) {
-            while (clip_first > run_begin && v(clip_first - 1) >= clip_e_ - 0.5 * lsb_e_) --clip_first;
+            while (clip_first > run_begin && v(clip_first - 1) >= clip_e_ - 0.5 * lsb_e_)
+                --clip_first;
             while (clip_last < run_end && v(clip_last + 1) >= clip_e_ - 0.5 * lsb_e_) ++clip_last;
             const double left = clip_first > 0 ? std::max(0.0, v(clip_first - 1)) / clip_e_ : 0.0;
-            const double right = clip_last + 1 < n ? std::max(0.0, v(clip_last + 1)) / clip_e_ : 0.0;
+            const double right =
+                clip_last + 1 < n ? std::max(0.0, v(clip_last + 1)) / clip_e_ : 0.0;
             amplitude_e = clip_e_ * (double(clip_last - clip_first + 1) + left + right);
             peak = (clip_first + clip_last) / 2;
             clipped = true;
@@ -391,7 +395,8 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
             }
             case Timing::kPeak:
                 if (clipped) {
-                    time_s = centre_s(0.5 * double(clip_first + clip_last));  // the plateau's middle
+                    time_s =
+                        centre_s(0.5 * double(clip_first + clip_last));  // the plateau's middle
                 } else if (peak > 0 && peak + 1 < n) {
                     const double l = v(peak - 1), c = v(peak), r = v(peak + 1);
                     if (cfg_.peak_gaussian && l > 0 && r > 0) {
@@ -399,11 +404,13 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
                         const double ll = std::log(l), lc = std::log(c), lr = std::log(r);
                         const double curvature = ll - 2 * lc + lr;
                         if (curvature < 0)
-                            time_s = centre_s(double(peak) + std::clamp(0.5 * (ll - lr) / curvature, -0.5, 0.5));
+                            time_s = centre_s(double(peak) +
+                                              std::clamp(0.5 * (ll - lr) / curvature, -0.5, 0.5));
                     } else {
                         const double curvature = l - 2 * c + r;
                         if (curvature < 0)
-                            time_s = centre_s(double(peak) + std::clamp(0.5 * (l - r) / curvature, -0.5, 0.5));
+                            time_s = centre_s(double(peak) +
+                                              std::clamp(0.5 * (l - r) / curvature, -0.5, 0.5));
                     }
                 }
                 break;
@@ -425,7 +432,8 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
         // Re-armed min_return_separation after this return's time, and then only by a fresh
         // crossing: a run still above θ at re-arming is part of this return.
         if (cfg_.min_return_separation_s > 0.0) {
-            const double rearm = (time_s + cfg_.min_return_separation_s - in.gate_start_s) / period_s - 0.5;
+            const double rearm =
+                (time_s + cfg_.min_return_separation_s - in.gate_start_s) / period_s - 0.5;
             j = std::max(j, int64_t(std::ceil(rearm)));
             while (j < n && v(j) > theta_e) ++j;
             prev_end = j - 1;  // the next return's constant-fraction search stops here

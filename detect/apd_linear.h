@@ -130,7 +130,8 @@ class LinearApd {
     Timing timing_ = Timing::kConstantFraction;
     double excess_noise_ = 1.0;  // F
     double lsb_e_ = 0.0;         // ADC step (electrons), 0 without ADC
-    double clip_e_ = 0.0;        // a sample at the top code, above baseline (15/16 of full scale); 0: no clipping
+    double clip_e_ =
+        0.0;  // a sample at the top code, above baseline (15/16 of full scale); 0: no clipping
     double cfd_delay_s_ = 0.0;
     int kernel_half_ = 0;         // H: a kernel covers samples j0 − H .. j0 + H
     int kernel_phases_ = 1;       // P: rows at phases p/P, p = 0..P

@@ -1,8 +1,8 @@
 #include "detect/detect_records.h"
 
-#include <cmath>
-
 #include <fmt/format.h>
+
+#include <cmath>
 
 #include "sim/core/check.h"
 #include "sim/core/error.h"
@@ -12,12 +12,18 @@ namespace photongate::detect {
 
 const char* label_name(Label l) {
     switch (l) {
-        case Label::kSignal: return "signal";
-        case Label::kBackground: return "background";
-        case Label::kDark: return "dark";
-        case Label::kCrosstalk: return "crosstalk";
-        case Label::kAfterpulse: return "afterpulse";
-        case Label::kThermal: return "thermal";
+        case Label::kSignal:
+            return "signal";
+        case Label::kBackground:
+            return "background";
+        case Label::kDark:
+            return "dark";
+        case Label::kCrosstalk:
+            return "crosstalk";
+        case Label::kAfterpulse:
+            return "afterpulse";
+        case Label::kThermal:
+            return "thermal";
     }
     return "?";
 }
@@ -76,15 +82,19 @@ DetectionsWriter::~DetectionsWriter() {
     std::filesystem::remove(partial_path_, ec);
 }
 
-void DetectionsWriter::write_pulse(sim::PulseRecord r, std::span<const Detection> det, std::span<const float> background) {
-    if (r.index != pulses_) throw Error(fmt::format("internal error: detections pulse {} written as {}", r.index, pulses_));
+void DetectionsWriter::write_pulse(sim::PulseRecord r, std::span<const Detection> det,
+                                   std::span<const float> background) {
+    if (r.index != pulses_)
+        throw Error(
+            fmt::format("internal error: detections pulse {} written as {}", r.index, pulses_));
     Impl& m = *impl_;
     r.span_start = detections_;
     r.span_count = det.size();
     for (const Detection& d : det) {
         m.b_pulse.push_back(d.pulse), m.b_row.push_back(d.row), m.b_col.push_back(d.col);
         m.b_time.push_back(d.time_s), m.b_amp.push_back(d.amplitude);
-        m.b_num.push_back(d.return_number), m.b_count.push_back(d.return_count), m.b_label.push_back(uint8_t(d.label));
+        m.b_num.push_back(d.return_number), m.b_count.push_back(d.return_count),
+            m.b_label.push_back(uint8_t(d.label));
     }
     m.pulses.append(r, background);
     detections_ += det.size();
@@ -99,15 +109,18 @@ void DetectionsWriter::flush() {
         v.clear();
     };
     put(m.pulse, m.b_pulse), put(m.row, m.b_row), put(m.col, m.b_col), put(m.time, m.b_time);
-    put(m.amplitude, m.b_amp), put(m.ret_num, m.b_num), put(m.ret_count, m.b_count), put(m.label, m.b_label);
+    put(m.amplitude, m.b_amp), put(m.ret_num, m.b_num), put(m.ret_count, m.b_count),
+        put(m.label, m.b_label);
     m.buffered_pulses = 0;
 }
 
-void DetectionsWriter::write_histogram(uint64_t first_pulse, uint64_t pulses, std::span<const uint32_t> h) {
+void DetectionsWriter::write_histogram(uint64_t first_pulse, uint64_t pulses,
+                                       std::span<const uint32_t> h) {
     Impl& m = *impl_;
     if (!m.hist_ready) {
         h5::Location a = m.file.create_group("accumulation");
-        m.hist = a.create_appendable<uint32_t>("histogram", {cube_.rows, cube_.cols, cube_.n_bins}, 1);
+        m.hist =
+            a.create_appendable<uint32_t>("histogram", {cube_.rows, cube_.cols, cube_.n_bins}, 1);
         m.hist_first = a.create_appendable<uint64_t>("first_pulse", {}, 1024);
         m.hist_count = a.create_appendable<uint64_t>("pulses", {}, 1024);
         m.hist_ready = true;
@@ -118,8 +131,8 @@ void DetectionsWriter::write_histogram(uint64_t first_pulse, uint64_t pulses, st
     ++groups_;
 }
 
-void DetectionsWriter::write_waveform(uint32_t pulse, uint32_t row, uint32_t col, double start_s, double period_s,
-                                      std::span<const float> samples) {
+void DetectionsWriter::write_waveform(uint32_t pulse, uint32_t row, uint32_t col, double start_s,
+                                      double period_s, std::span<const float> samples) {
     Impl& m = *impl_;
     if (m.wf_len == 0) {
         h5::Location w = m.file.create_group("waveforms");
@@ -140,7 +153,9 @@ void DetectionsWriter::write_waveform(uint32_t pulse, uint32_t row, uint32_t col
     m.wf_start.append(std::span<const double>(&start_s, 1));
 }
 
-void DetectionsWriter::write_calibration(const RangeCalibration& c) { detect::write_calibration(impl_->file, c); }
+void DetectionsWriter::write_calibration(const RangeCalibration& c) {
+    detect::write_calibration(impl_->file, c);
+}
 
 void DetectionsWriter::finish() {
     flush();
@@ -155,7 +170,9 @@ void DetectionsWriter::finish() {
     impl_.reset();
     std::error_code ec;
     std::filesystem::rename(partial_path_, final_path_, ec);
-    if (ec) throw InputError(final_path_.string(), "cannot rename the finished file into place: " + ec.message());
+    if (ec)
+        throw InputError(final_path_.string(),
+                         "cannot rename the finished file into place: " + ec.message());
     finished_ = true;
 }
 
@@ -164,12 +181,13 @@ namespace {
 // /pulses/* columns of PulseColumns::kGeoreferencing, with the same length checks as
 // sim::read_pulse_table.
 std::vector<sim::PulseRecord> read_georeferencing_pulses(const h5::Location& f, uint64_t n) {
-    for (const char* name : {"pulses/emission_time_s", "pulses/span_start", "pulses/span_count", "pulses/mount_angles_rad",
-                             "pulses/reported_platform_position_enu_m", "pulses/reported_platform_q_enu_from_body",
-                             "pulses/flight_line"}) {
+    for (const char* name : {"pulses/emission_time_s", "pulses/span_start", "pulses/span_count",
+                             "pulses/mount_angles_rad", "pulses/reported_platform_position_enu_m",
+                             "pulses/reported_platform_q_enu_from_body", "pulses/flight_line"}) {
         const auto d = f.dims(name);
         if (d.empty() || d[0] != n)
-            throw InputError(f.file_name(), fmt::format("{} has {} rows, expected {}", name, d.empty() ? 0 : d[0], n));
+            throw InputError(f.file_name(), fmt::format("{} has {} rows, expected {}", name,
+                                                        d.empty() ? 0 : d[0], n));
     }
     const auto t = f.read<double>("pulses/emission_time_s");
     const auto ss = f.read<uint64_t>("pulses/span_start");
@@ -178,8 +196,8 @@ std::vector<sim::PulseRecord> read_georeferencing_pulses(const h5::Location& f, 
     const auto ep = f.read<double>("pulses/reported_platform_position_enu_m");
     const auto eq = f.read<double>("pulses/reported_platform_q_enu_from_body");
     const auto fl = f.read<int32_t>("pulses/flight_line");
-    if (t.size() != n || ss.size() != n || sc.size() != n || ma.size() != 3 * n || ep.size() != 3 * n ||
-        eq.size() != 4 * n || fl.size() != n)
+    if (t.size() != n || ss.size() != n || sc.size() != n || ma.size() != 3 * n ||
+        ep.size() != 3 * n || eq.size() != 4 * n || fl.size() != n)
         throw InputError(f.file_name(), "/pulses/* columns do not match n_pulses");
     std::vector<sim::PulseRecord> pulses(n);
     for (uint64_t i = 0; i < n; ++i) {
@@ -189,19 +207,26 @@ std::vector<sim::PulseRecord> read_georeferencing_pulses(const h5::Location& f, 
         r.span_start = ss[i], r.span_count = sc[i];
         r.mount_angles_rad = {ma[3 * i], ma[3 * i + 1], ma[3 * i + 2]};
         r.reported_position_enu = {ep[3 * i], ep[3 * i + 1], ep[3 * i + 2]};
-        r.reported_q_enu_from_body = glm::dquat(eq[4 * i], eq[4 * i + 1], eq[4 * i + 2], eq[4 * i + 3]);
+        r.reported_q_enu_from_body =
+            glm::dquat(eq[4 * i], eq[4 * i + 1], eq[4 * i + 2], eq[4 * i + 3]);
         r.flight_line = fl[i];
-        sim::check_pulse_geometry(f.file_name(), r);  // the columns not read stay at their valid defaults
+        sim::check_pulse_geometry(f.file_name(),
+                                  r);  // the columns not read stay at their valid defaults
     }
     return pulses;
 }
 
 }  // namespace
 
-DetectionsReader::DetectionsReader(sim::CubeHeader cube, std::string mode, std::string detector_json,
-                                   std::vector<glm::dvec3> los_rx, RangeCalibration calibration)
-    : cube_(std::move(cube)), mode_(std::move(mode)), detector_json_(std::move(detector_json)),
-      los_rx_(std::move(los_rx)), calibration_(std::move(calibration)), in_memory_(true) {
+DetectionsReader::DetectionsReader(sim::CubeHeader cube, std::string mode,
+                                   std::string detector_json, std::vector<glm::dvec3> los_rx,
+                                   RangeCalibration calibration)
+    : cube_(std::move(cube)),
+      mode_(std::move(mode)),
+      detector_json_(std::move(detector_json)),
+      los_rx_(std::move(los_rx)),
+      calibration_(std::move(calibration)),
+      in_memory_(true) {
     cube_.n_pulses = 0;
 }
 
@@ -213,10 +238,12 @@ void DetectionsReader::reserve(uint64_t pulses) {
 }
 
 void DetectionsReader::append(sim::PulseRecord r, std::span<const Detection> detections,
-                              std::span<const float> background, uint64_t with_signal, uint64_t with_signal_detected) {
+                              std::span<const float> background, uint64_t with_signal,
+                              uint64_t with_signal_detected) {
     PG_CHECK(in_memory_);
     if (r.index != pulses_.size())
-        throw Error(fmt::format("internal error: in-memory detections pulse {} appended as {}", r.index, pulses_.size()));
+        throw Error(fmt::format("internal error: in-memory detections pulse {} appended as {}",
+                                r.index, pulses_.size()));
     r.span_start = detections_.size();
     r.span_count = detections.size();
     pulses_.push_back(r);
@@ -241,22 +268,27 @@ DetectionsReader::DetectionsReader(const std::filesystem::path& path, PulseColum
     const std::string name = path.string();
     h5::File f = h5::File::open(path);
     if (!f.has_attr("format") || f.attr_string("format") != kDetectionsFormat)
-        throw InputError(name, "not a photongate detections file (attribute format != \"photongate-detections\")");
+        throw InputError(
+            name,
+            "not a photongate detections file (attribute format != \"photongate-detections\")");
     if (f.attr_int("format_version") != kDetectionsFormatVersion)
-        throw InputError(name, fmt::format("detections format_version {} is not supported", f.attr_int("format_version")));
+        throw InputError(name, fmt::format("detections format_version {} is not supported",
+                                           f.attr_int("format_version")));
     if (!f.has_attr("complete") || f.attr_int("complete") != 1)
         throw InputError(name, "the detections file is incomplete (its detect run did not finish)");
     cube_ = sim::read_common_attributes(f);
     mode_ = f.attr_string("detector_mode");
     detector_json_ = f.attr_string("detector_json");
-    if (f.has_attr("pixel_pulses_with_signal")) with_signal_ = uint64_t(f.attr_int("pixel_pulses_with_signal"));
+    if (f.has_attr("pixel_pulses_with_signal"))
+        with_signal_ = uint64_t(f.attr_int("pixel_pulses_with_signal"));
     if (f.has_attr("pixel_pulses_with_signal_detected"))
         with_signal_detected_ = uint64_t(f.attr_int("pixel_pulses_with_signal_detected"));
     pulses_ = columns == PulseColumns::kAll ? sim::read_pulse_table(f, cube_.n_pulses)
                                             : read_georeferencing_pulses(f, cube_.n_pulses);
     calibration_ = read_calibration(f);
     const auto los = f.read<double>("focal_plane/los_rx");
-    if (los.size() != size_t(cube_.rows) * cube_.cols * 3) throw InputError(name, "focal_plane/los_rx does not match rows × cols");
+    if (los.size() != size_t(cube_.rows) * cube_.cols * 3)
+        throw InputError(name, "focal_plane/los_rx does not match rows × cols");
     for (size_t i = 0; i + 2 < los.size(); i += 3) {
         los_rx_.push_back({los[i], los[i + 1], los[i + 2]});
         sim::check_line_of_sight(name, i / 3, los_rx_.back());
@@ -272,16 +304,22 @@ DetectionsReader::DetectionsReader(const std::filesystem::path& path, PulseColum
     const size_t n = pulse.size();
     for (const auto* v : {&row, &col})
         if (v->size() != n) throw InputError(name, "detection datasets have different lengths");
-    if (time.size() != n || amp.size() != n || num.size() != n || cnt.size() != n || lab.size() != n)
+    if (time.size() != n || amp.size() != n || num.size() != n || cnt.size() != n ||
+        lab.size() != n)
         throw InputError(name, "detection datasets have different lengths");
     detections_.resize(n);
     for (size_t i = 0; i < n; ++i) {
-        if (lab[i] >= kLabelCount || row[i] >= cube_.rows || col[i] >= cube_.cols || pulse[i] >= cube_.n_pulses)
-            throw InputError(name, fmt::format("detection {} is out of range (pulse {}, pixel {},{}, label {})", i,
-                                               pulse[i], row[i], col[i], int(lab[i])));
+        if (lab[i] >= kLabelCount || row[i] >= cube_.rows || col[i] >= cube_.cols ||
+            pulse[i] >= cube_.n_pulses)
+            throw InputError(
+                name, fmt::format("detection {} is out of range (pulse {}, pixel {},{}, label {})",
+                                  i, pulse[i], row[i], col[i], int(lab[i])));
         if (!(time[i] >= 0.0) || !std::isfinite(time[i]))
-            throw InputError(name, fmt::format("detection {} (pulse {}): time_s = {} (a time after emission is finite "
-                                               "and >= 0)", i, pulse[i], time[i]));
+            throw InputError(
+                name,
+                fmt::format("detection {} (pulse {}): time_s = {} (a time after emission is finite "
+                            "and >= 0)",
+                            i, pulse[i], time[i]));
         detections_[i] = {pulse[i], row[i], col[i], time[i], amp[i], num[i], cnt[i], Label(lab[i])};
     }
 }

@@ -20,15 +20,23 @@ inline constexpr int64_t kDetectionsFormatVersion = 1;
 
 // What caused a detection (the truth label). Values are fixed by DESIGN §6; kThermal is
 // photongate's addition for linear-mode threshold crossings caused by amplifier noise alone.
-enum class Label : uint8_t { kSignal = 0, kBackground = 1, kDark = 2, kCrosstalk = 3, kAfterpulse = 4, kThermal = 5 };
+enum class Label : uint8_t {
+    kSignal = 0,
+    kBackground = 1,
+    kDark = 2,
+    kCrosstalk = 3,
+    kAfterpulse = 4,
+    kThermal = 5
+};
 inline constexpr int kLabelCount = 6;
 const char* label_name(Label l);
 
 // One detection. Aggregate; times relative to the pulse's emission.
 struct Detection {
     uint32_t pulse = 0, row = 0, col = 0;
-    double time_s = 0.0;        // after emission (pulse peak), s
-    float amplitude = 0.0f;     // Geiger: 1 (an avalanche); linear: peak height above baseline, electrons
+    double time_s = 0.0;  // after emission (pulse peak), s
+    float amplitude =
+        0.0f;  // Geiger: 1 (an avalanche); linear: peak height above baseline, electrons
     uint8_t return_number = 1;  // 1-based, in time order within its pixel and pulse
     uint8_t return_count = 1;   // detections of its pixel in this pulse
     Label label = Label::kSignal;
@@ -37,10 +45,11 @@ struct Detection {
 // Writes a detections file pulse by pulse (PATH.partial, renamed by finish(); deleted if the
 // writer is destroyed unfinished). Not thread-safe.
 class DetectionsWriter {
-public:
+  public:
     // `los_rx` is the cube's pixel line-of-sight table (copied for georeferencing).
-    DetectionsWriter(const std::filesystem::path& path, const sim::CubeHeader& cube, const std::vector<glm::dvec3>& los_rx,
-                     const std::string& mode, const std::string& detector_json, uint64_t seed);
+    DetectionsWriter(const std::filesystem::path& path, const sim::CubeHeader& cube,
+                     const std::vector<glm::dvec3>& los_rx, const std::string& mode,
+                     const std::string& detector_json, uint64_t seed);
     ~DetectionsWriter();
     DetectionsWriter(const DetectionsWriter&) = delete;
     DetectionsWriter& operator=(const DetectionsWriter&) = delete;
@@ -48,19 +57,22 @@ public:
     void write_pulse(sim::PulseRecord record, std::span<const Detection> detections,
                      std::span<const float> background_rate_hz);
     // Multi-pulse accumulation: one histogram [rows][cols][n_bins] of fire counts per group.
-    void write_histogram(uint64_t first_pulse, uint64_t pulses, std::span<const uint32_t> histogram);
+    void write_histogram(uint64_t first_pulse, uint64_t pulses,
+                         std::span<const uint32_t> histogram);
     // Optional full waveforms (linear mode): one row of samples per (pulse, pixel).
     void write_waveform(uint32_t pulse, uint32_t row, uint32_t col, double start_s, double period_s,
                         std::span<const float> samples);
     // How many pixel-pulses had expected signal, and how many of those got a signal detection
     // (for the detection probability in `photongate info`). Accumulated; written by finish().
-    void add_signal_counts(uint64_t with_signal, uint64_t detected) { with_signal_ += with_signal, detected_ += detected; }
+    void add_signal_counts(uint64_t with_signal, uint64_t detected) {
+        with_signal_ += with_signal, detected_ += detected;
+    }
     // The receiver's range calibration (/calibration), once.
     void write_calibration(const RangeCalibration& c);
     void finish();
     uint64_t detections_written() const { return detections_; }
 
-private:
+  private:
     void flush();
     struct Impl;
     std::unique_ptr<Impl> impl_;
@@ -84,15 +96,17 @@ enum class PulseColumns {
 // detections made in memory (the survey, which writes no file): the same content, appended
 // pulse by pulse in order, with the pulses' background rates.
 class DetectionsReader {
-public:
-    explicit DetectionsReader(const std::filesystem::path& path, PulseColumns columns = PulseColumns::kAll);
-    DetectionsReader(sim::CubeHeader cube, std::string mode, std::string detector_json, std::vector<glm::dvec3> los_rx,
-                     RangeCalibration calibration);
+  public:
+    explicit DetectionsReader(const std::filesystem::path& path,
+                              PulseColumns columns = PulseColumns::kAll);
+    DetectionsReader(sim::CubeHeader cube, std::string mode, std::string detector_json,
+                     std::vector<glm::dvec3> los_rx, RangeCalibration calibration);
     ~DetectionsReader();
     // In memory: pulse r (r.index must be the next one) and its detections, as the writer would
     // store them (span_start / span_count point into detections()).
-    void append(sim::PulseRecord r, std::span<const Detection> detections, std::span<const float> background,
-                uint64_t with_signal, uint64_t with_signal_detected);
+    void append(sim::PulseRecord r, std::span<const Detection> detections,
+                std::span<const float> background, uint64_t with_signal,
+                uint64_t with_signal_detected);
     // In memory: room for this many pulses (their records, backgrounds and about one
     // detection each), so appending does not move what is already held. When the detections
     // outgrow that, room is made for all the pulses at the mean count so far (plus 1/8, once 64
@@ -116,7 +130,7 @@ public:
     // The receiver's range calibration; "none" for files written before it existed.
     const RangeCalibration& calibration() const { return calibration_; }
 
-private:
+  private:
     sim::CubeHeader cube_;
     std::string mode_, detector_json_;
     std::vector<sim::PulseRecord> pulses_;

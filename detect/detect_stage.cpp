@@ -46,7 +46,8 @@ void PulseDetector::build_inputs(Pulse& s) const {
     for (size_t i = 0; i < s.spans.row.size(); ++i) {
         PixelInput& in = s.pixels[s.spans.row[i] * h.cols + s.spans.col[i]];
         in.first_bin = s.spans.first_bin[i];
-        in.signal_photons = std::span<const float>(s.spans.values.data() + s.spans.offset[i], s.spans.length[i]);
+        in.signal_photons =
+            std::span<const float>(s.spans.values.data() + s.spans.offset[i], s.spans.length[i]);
         double sum = 0;
         for (float v : in.signal_photons) sum += v;
         s.with_signal += sum > 0;
@@ -64,7 +65,8 @@ void PulseDetector::detect(Pulse& s) const {
         const bool wf = std::get<LinearConfig>(cfg_).waveform_output;
         s.waveforms.resize(wf ? s.pixels.size() : 0);
         for (size_t p = 0; p < s.pixels.size(); ++p)
-            linear_->detect(s.pixels[p], s.detections, ls, wf ? &s.waveforms[p] : nullptr, s.scratch);
+            linear_->detect(s.pixels[p], s.detections, ls, wf ? &s.waveforms[p] : nullptr,
+                            s.scratch);
     }
     // Pixels with signal that got a signal detection.
     s.detected = 0;
@@ -80,8 +82,8 @@ void PulseDetector::detect(Pulse& s) const {
         }
 }
 
-DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_json, const DetectOptions& opt,
-                       Progress& progress) {
+DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_json,
+                       const DetectOptions& opt, Progress& progress) {
     const auto t0 = std::chrono::steady_clock::now();
     const int threads = opt.threads > 0 ? opt.threads : int(tbb::info::default_concurrency());
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
@@ -134,12 +136,14 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
                 writer.write_pulse(s->record, s->detections, s->background);
                 writer.add_signal_counts(s->with_signal, s->detected);
                 for (size_t p = 0; p < s->waveforms.size(); ++p)
-                    writer.write_waveform(uint32_t(s->record.index), uint32_t(p / h.cols), uint32_t(p % h.cols),
-                                          s->record.gate_start_s, linear->sample_period_s, s->waveforms[p]);
+                    writer.write_waveform(uint32_t(s->record.index), uint32_t(p / h.cols),
+                                          uint32_t(p % h.cols), s->record.gate_start_s,
+                                          linear->sample_period_s, s->waveforms[p]);
                 st.waveforms += s->waveforms.size();
                 if (accumulate) {
                     for (const Detection& d : s->detections) {
-                        const double k = std::floor((d.time_s - s->record.gate_start_s) / h.gate_delta_s);
+                        const double k =
+                            std::floor((d.time_s - s->record.gate_start_s) / h.gate_delta_s);
                         if (k >= 0 && k < h.n_bins)
                             ++histogram[(size_t(d.row) * h.cols + d.col) * h.n_bins + size_t(k)];
                     }

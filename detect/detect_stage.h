@@ -4,8 +4,8 @@
 
 #include <filesystem>
 #include <optional>
-#include <vector>
 #include <string>
+#include <vector>
 
 #include "detect/apd_geiger.h"
 #include "detect/apd_linear.h"
@@ -34,7 +34,7 @@ struct DetectStats {
 // cube's header. run_detect (cube file → detections file) and the in-memory survey (cube never
 // written) both use it. detect() is const and thread-safe for distinct Pulse objects.
 class PulseDetector {
-public:
+  public:
     // One pulse's inputs (record, spans, background) and outputs, reused pulse after pulse.
     struct Pulse {
         sim::PulseRecord record;
@@ -56,7 +56,7 @@ public:
     const RangeCalibration& calibration() const { return calibration_; }
     void detect(Pulse& pulse) const;
 
-private:
+  private:
     void build_inputs(Pulse& pulse) const;
     DetectorConfig cfg_;
     sim::CubeHeader header_;
@@ -65,7 +65,7 @@ private:
     std::optional<LinearApd> linear_;
 };
 
-DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_json, const DetectOptions& opt,
-                       Progress& progress);
+DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_json,
+                       const DetectOptions& opt, Progress& progress);
 
 }  // namespace photongate::detect

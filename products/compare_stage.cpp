@@ -47,9 +47,11 @@ CompareResult run_compare(const CompareOptions& opt) {
     out.report = compare_grids(warped.values, truth_m, truth.width, truth.height, aopt);
     const AccuracyReport& rep = out.report;
     if (rep.overall.n_cells == 0)
-        throw InputError(opt.dem.string(), fmt::format("no cell has a value in both this DEM and the truth {} (no overlap, "
-                                                       "or every cell is nodata): nothing to compare",
-                                                       opt.truth.string()));
+        throw InputError(
+            opt.dem.string(),
+            fmt::format("no cell has a value in both this DEM and the truth {} (no overlap, "
+                        "or every cell is nodata): nothing to compare",
+                        opt.truth.string()));
 
     Raster error = warped;  // on the truth grid, in the truth CRS
     error.crs = truth.crs;
@@ -57,28 +59,36 @@ CompareResult run_compare(const CompareOptions& opt) {
     write_geotiff_f32(error, (dir / "error_map.tif").string());
 
     const double limit = error_colour_limit_m(rep.overall.p95_abs_m);
-    const std::string title = fmt::format("DEM − truth: RMSEz {:.3f} m, bias {:+.3f} m, {} cells",
-                                          rep.overall.rmse_m, rep.overall.bias_m, rep.overall.n_cells);
-    render_error_map(error.values, error.width, error.height, limit, title).save_all(dir / "error_map", opt.figures);
+    const std::string title =
+        fmt::format("DEM − truth: RMSEz {:.3f} m, bias {:+.3f} m, {} cells", rep.overall.rmse_m,
+                    rep.overall.bias_m, rep.overall.n_cells);
+    render_error_map(error.values, error.width, error.height, limit, title)
+        .save_all(dir / "error_map", opt.figures);
     const double hist_limit =
         std::isfinite(rep.overall.max_m)
-            ? std::max(1e-3, std::min(std::max(std::abs(rep.overall.min_m), std::abs(rep.overall.max_m)), 3 * limit))
+            ? std::max(1e-3,
+                       std::min(std::max(std::abs(rep.overall.min_m), std::abs(rep.overall.max_m)),
+                                3 * limit))
             : 1e-3;
-    const std::string hist_title = fmt::format("{} cells: RMSEz {:.3f} m, NMAD {:.3f} m, bias {:+.3f} m", rep.overall.n_cells,
-                                               rep.overall.rmse_m, rep.overall.nmad_m, rep.overall.bias_m);
-    render_error_histogram(error.values, hist_limit, hist_title).save_all(dir / "error_histogram", opt.figures);
+    const std::string hist_title =
+        fmt::format("{} cells: RMSEz {:.3f} m, NMAD {:.3f} m, bias {:+.3f} m", rep.overall.n_cells,
+                    rep.overall.rmse_m, rep.overall.nmad_m, rep.overall.bias_m);
+    render_error_histogram(error.values, hist_limit, hist_title)
+        .save_all(dir / "error_histogram", opt.figures);
 
     nlohmann::ordered_json j = nlohmann::ordered_json::parse(rep.to_json());
     j["dem"] = opt.dem.string();
     j["truth"] = opt.truth.string();
-    j["grid"] = {{"width", truth.width},
-                 {"height", truth.height},
-                 {"cell_dx_m", cell[0]},
-                 {"cell_dy_m", cell[1]},
-                 {"crs_epsg", truth.crs.epsg ? nlohmann::ordered_json(*truth.crs.epsg) : nlohmann::ordered_json()},
-                 {"resampling", same ? "none (same grid)" : "bilinear (GDAL warper)"},
-                 {"crs_policy", truth.crs.empty() ? "neither raster has a CRS: same local CRS assumed"
-                                                  : "DEM reprojected to the truth CRS"}};
+    j["grid"] = {
+        {"width", truth.width},
+        {"height", truth.height},
+        {"cell_dx_m", cell[0]},
+        {"cell_dy_m", cell[1]},
+        {"crs_epsg",
+         truth.crs.epsg ? nlohmann::ordered_json(*truth.crs.epsg) : nlohmann::ordered_json()},
+        {"resampling", same ? "none (same grid)" : "bilinear (GDAL warper)"},
+        {"crs_policy", truth.crs.empty() ? "neither raster has a CRS: same local CRS assumed"
+                                         : "DEM reprojected to the truth CRS"}};
     out.report_json = j.dump(2) + "\n";
     write_text_atomic(dir / "report.json", out.report_json);
     return out;

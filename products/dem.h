@@ -25,18 +25,18 @@ enum class DemMethod { kTin, kMean, kMin, kIdw };
 
 struct DemOptions {
     std::filesystem::path input, output;
-    double resolution = 1.0;     // in the LAS file's horizontal unit
+    double resolution = 1.0;  // in the LAS file's horizontal unit
     DemMethod method = DemMethod::kTin;
-    bool all_points = false;     // ignore the classification
-    bool dsm = false;            // first returns of every class but noise (7, 18)
-    int max_fill_cells = 0;      // 0 = no gap filling
+    bool all_points = false;  // ignore the classification
+    bool dsm = false;         // first returns of every class but noise (7, 18)
+    int max_fill_cells = 0;   // 0 = no gap filling
 };
 
 struct DemStats {
     uint64_t points_read = 0, points_used = 0;
     uint32_t cols = 0, rows = 0;
     uint64_t nodata_cells = 0;
-    std::string selection;       // "class 2", "all points", "first returns"
+    std::string selection;  // "class 2", "all points", "first returns"
     std::string crs;
 };
 
@@ -48,8 +48,9 @@ DemStats run_dem(const DemOptions& opt);
 // the cells laid out as run_dem lays them out (centred on multiples of the resolution, over the
 // points' bounds); empty cells are NaN. The error budget grids error fields with it to weight
 // them as the DEM will (a TIN weights a point by the triangles it is a vertex of).
-Raster grid_values(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& values,
-                   double resolution, DemMethod method, const CrsInfo& crs);
+Raster grid_values(const std::vector<double>& x, const std::vector<double>& y,
+                   const std::vector<double>& values, double resolution, DemMethod method,
+                   const CrsInfo& crs);
 
 // First returns that are not noise (classes 7, 18) per m² of the raster's valid cells, counting
 // the points that fall in those cells (points and raster in the same CRS): the nominal pulse

@@ -16,7 +16,6 @@ namespace {
 constexpr Rgb kNoData{160, 160, 160}, kBar{70, 110, 170};
 constexpr double kTitleSize = 15, kSmallSize = 11;  // figure units
 
-
 // Reversed ColorBrewer RdBu (11 classes): blue for negative, red for positive errors.
 Rgb diverging(double t) {
     static constexpr Rgb kStops[] = {{5, 48, 97},     {33, 102, 172},  {67, 147, 195},
@@ -37,7 +36,8 @@ double error_colour_limit_m(double p95_abs_m) {
     return std::isfinite(p95_abs_m) ? std::max(p95_abs_m, 1e-3) : 1e-3;
 }
 
-Figure render_error_map(std::span<const double> e, int width, int height, double limit_m, const std::string& title) {
+Figure render_error_map(std::span<const double> e, int width, int height, double limit_m,
+                        const std::string& title) {
     PG_CHECK(width > 0 && height > 0);
     PG_CHECK_OP(e.size(), ==, size_t(width) * size_t(height));
     // The map at one pixel per cell, scaled as a sharp image to about 700 units on its longer side.
@@ -46,7 +46,8 @@ Figure render_error_map(std::span<const double> e, int width, int height, double
     cells.rgba.resize(size_t(4) * e.size());
     for (size_t i = 0; i < e.size(); ++i) {
         const Rgb c = std::isfinite(e[i]) ? diverging(0.5 + 0.5 * e[i] / limit_m) : kNoData;
-        cells.rgba[4 * i] = c.r, cells.rgba[4 * i + 1] = c.g, cells.rgba[4 * i + 2] = c.b, cells.rgba[4 * i + 3] = 255;
+        cells.rgba[4 * i] = c.r, cells.rgba[4 * i + 1] = c.g, cells.rgba[4 * i + 2] = c.b,
+                       cells.rgba[4 * i + 3] = 255;
     }
     const double s = 700.0 / std::max(width, height);
     const int mw = std::max(1, int(std::lround(width * s)));
@@ -63,7 +64,8 @@ Figure render_error_map(std::span<const double> e, int width, int height, double
     bar.rgba.resize(size_t(4) * size_t(bar_h));
     for (int y = 0; y < bar_h; ++y) {
         const Rgb c = diverging(1.0 - double(y) / (bar_h - 1));
-        bar.rgba[4 * size_t(y)] = c.r, bar.rgba[4 * size_t(y) + 1] = c.g, bar.rgba[4 * size_t(y) + 2] = c.b;
+        bar.rgba[4 * size_t(y)] = c.r, bar.rgba[4 * size_t(y) + 1] = c.g,
+                     bar.rgba[4 * size_t(y) + 2] = c.b;
         bar.rgba[4 * size_t(y) + 3] = 255;
     }
     fig.image(bar_x, top, bar_w, bar_h, bar);
@@ -77,9 +79,10 @@ Figure render_error_map(std::span<const double> e, int width, int height, double
         fig.text(bar_x + bar_w + 10, y - 0.5 * fig.line_height(), with_minus_sign(bar_labels[i]));
     }
     fig.text(bar_x + bar_w / 2.0, top - 22, "m", Align::kCentre);
-    fig.text(left, top + std::max(mh, bar_h) + 14,
-             fmt::format("grey: no data    colour limits ±{:.3f} m (p95 |e|, at least 1 mm)", limit_m),
-             Align::kLeft, kBlack, kSmallSize);
+    fig.text(
+        left, top + std::max(mh, bar_h) + 14,
+        fmt::format("grey: no data    colour limits ±{:.3f} m (p95 |e|, at least 1 mm)", limit_m),
+        Align::kLeft, kBlack, kSmallSize);
     return fig;
 }
 
@@ -107,7 +110,8 @@ Figure render_error_histogram(std::span<const double> e, double limit_m, const s
     Figure fig(kW, kH);
     fig.text(20, 14, title, Align::kLeft, kBlack, kTitleSize, true);
     for (int b = 0; b < kBins; ++b) {
-        const double bx0 = x0 + double(x1 - x0) * b / kBins, bx1 = x0 + double(x1 - x0) * (b + 1) / kBins;
+        const double bx0 = x0 + double(x1 - x0) * b / kBins,
+                     bx1 = x0 + double(x1 - x0) * (b + 1) / kBins;
         const double by = y1 - std::round(double(count[size_t(b)]) / ymax * (y1 - y0));
         fig.fill(bx0 + 1, by, bx1, y1, kBar);
     }
@@ -117,7 +121,8 @@ Figure render_error_histogram(std::span<const double> e, double limit_m, const s
     const std::vector<std::string> x_labels = tick_labels(xt), y_labels = tick_labels(yt);
     const double text_h = fig.line_height();
     for (size_t i = 0; i < xt.values.size(); ++i) {
-        const double x = x0 + std::round((xt.values[i] + limit_m) / (2 * limit_m) * (x1 - x0)) + 0.5;
+        const double x =
+            x0 + std::round((xt.values[i] + limit_m) / (2 * limit_m) * (x1 - x0)) + 0.5;
         fig.line(x, y1 + 1, x, y1 + 6, kBlack);
         fig.text(x, y1 + 9, with_minus_sign(x_labels[i]), Align::kCentre);
     }
@@ -129,8 +134,9 @@ Figure render_error_histogram(std::span<const double> e, double limit_m, const s
     fig.text((x0 + x1) / 2.0, y1 + 32, "error, DEM − truth (m)", Align::kCentre);
     fig.text(x0 - 10, y0 - 24, "cells", Align::kRight);
     if (outside > 0)
-        fig.text((x0 + x1) / 2.0, y1 + 54, fmt::format("{} cells beyond ±{:.3f} m", outside, limit_m), Align::kCentre,
-                 kBlack, kSmallSize);
+        fig.text((x0 + x1) / 2.0, y1 + 54,
+                 fmt::format("{} cells beyond ±{:.3f} m", outside, limit_m), Align::kCentre, kBlack,
+                 kSmallSize);
     return fig;
 }
 

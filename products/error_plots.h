@@ -25,6 +25,7 @@ Figure render_error_map(std::span<const double> error_m, int width, int height, 
 
 // Histogram of the errors (NaN skipped) over [−limit, +limit] in 60 bins, with x and y axes,
 // ticks and labels; the count of errors beyond the range is printed under the axis.
-Figure render_error_histogram(std::span<const double> error_m, double limit_m, const std::string& title);
+Figure render_error_histogram(std::span<const double> error_m, double limit_m,
+                              const std::string& title);
 
 }  // namespace photongate::products

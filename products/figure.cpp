@@ -18,7 +18,9 @@ namespace {
 constexpr const char* kFontFamily = "DejaVu Sans";  // fonts-dejavu-core, fontconfig's default
 constexpr int kMaxSide = 16384;
 
-void set_colour(cairo_t* cr, Rgb c) { cairo_set_source_rgb(cr, c.r / 255.0, c.g / 255.0, c.b / 255.0); }
+void set_colour(cairo_t* cr, Rgb c) {
+    cairo_set_source_rgb(cr, c.r / 255.0, c.g / 255.0, c.b / 255.0);
+}
 
 void check_status(cairo_status_t st, const char* call) {
     if (st != CAIRO_STATUS_SUCCESS) throw ExternalError("cairo", call, cairo_status_to_string(st));
@@ -30,11 +32,14 @@ void select_font(cairo_t* cr, double size, bool bold) {
     cairo_set_font_size(cr, size);
 }
 
-double align_offset(Align a, double w) { return a == Align::kLeft ? 0 : a == Align::kCentre ? -0.5 * w : -w; }
+double align_offset(Align a, double w) {
+    return a == Align::kLeft ? 0 : a == Align::kCentre ? -0.5 * w : -w;
+}
 
 cairo_status_t write_to_file(void* closure, const unsigned char* data, unsigned int length) {
-    return std::fwrite(data, 1, length, static_cast<std::FILE*>(closure)) == length ? CAIRO_STATUS_SUCCESS
-                                                                                  : CAIRO_STATUS_WRITE_ERROR;
+    return std::fwrite(data, 1, length, static_cast<std::FILE*>(closure)) == length
+               ? CAIRO_STATUS_SUCCESS
+               : CAIRO_STATUS_WRITE_ERROR;
 }
 
 }  // namespace
@@ -50,14 +55,18 @@ struct Figure::State {
 
 std::string_view figure_format_name(FigureFormat f) {
     switch (f) {
-        case FigureFormat::kPng: return "png";
-        case FigureFormat::kSvg: return "svg";
-        case FigureFormat::kPdf: return "pdf";
+        case FigureFormat::kPng:
+            return "png";
+        case FigureFormat::kSvg:
+            return "svg";
+        case FigureFormat::kPdf:
+            return "pdf";
     }
     return "?";
 }
 
-std::vector<FigureFormat> parse_figure_formats(std::string_view list, const std::string& file, const std::string& key) {
+std::vector<FigureFormat> parse_figure_formats(std::string_view list, const std::string& file,
+                                               const std::string& key) {
     std::vector<FigureFormat> out{FigureFormat::kPng};
     std::vector<std::string> names;
     for (size_t start = 0; start <= list.size();) {
@@ -66,16 +75,23 @@ std::vector<FigureFormat> parse_figure_formats(std::string_view list, const std:
         std::string item(list.substr(start, end - start));
         item.erase(0, item.find_first_not_of(' '));
         item.erase(item.find_last_not_of(' ') + 1);
-        if (!item.empty()) names.push_back(item);
-        else if (end < list.size() || start > 0) throw ConfigError(file, key, std::string(list), "has an empty item: expected png, svg or pdf, comma-separated");
+        if (!item.empty())
+            names.push_back(item);
+        else if (end < list.size() || start > 0)
+            throw ConfigError(file, key, std::string(list),
+                              "has an empty item: expected png, svg or pdf, comma-separated");
         start = end + 1;
     }
     for (const std::string& n : names) {
         FigureFormat f;
-        if (n == "png") f = FigureFormat::kPng;
-        else if (n == "svg") f = FigureFormat::kSvg;
-        else if (n == "pdf") f = FigureFormat::kPdf;
-        else throw ConfigError(file, key, n, "is not a figure format: expected png, svg or pdf");
+        if (n == "png")
+            f = FigureFormat::kPng;
+        else if (n == "svg")
+            f = FigureFormat::kSvg;
+        else if (n == "pdf")
+            f = FigureFormat::kPdf;
+        else
+            throw ConfigError(file, key, n, "is not a figure format: expected png, svg or pdf");
         if (f == FigureFormat::kPng) continue;  // always written
         if (std::find(out.begin(), out.end(), f) != out.end())
             throw ConfigError(file, key, n, "is given twice");
@@ -94,7 +110,8 @@ std::string figure_formats_text(std::span<const FigureFormat> formats) {
     return out;
 }
 
-Figure::Figure(int width, int height, Rgb background) : s_(std::make_unique<State>()), width_(width), height_(height) {
+Figure::Figure(int width, int height, Rgb background)
+    : s_(std::make_unique<State>()), width_(width), height_(height) {
     PG_CHECK(width >= 1 && width <= kMaxSide && height >= 1 && height <= kMaxSide);
     const cairo_rectangle_t extents{0, 0, double(width), double(height)};
     s_->recording = cairo_recording_surface_create(CAIRO_CONTENT_COLOR_ALPHA, &extents);
@@ -123,7 +140,9 @@ void Figure::set_clip(double x0, double y0, double x1, double y1) {
     cairo_clip(s_->cr);
 }
 
-void Figure::reset_clip() { cairo_reset_clip(s_->cr); }
+void Figure::reset_clip() {
+    cairo_reset_clip(s_->cr);
+}
 
 void Figure::fill(double x0, double y0, double x1, double y1, Rgb c) {
     if (x1 <= x0 || y1 <= y0) return;
@@ -169,7 +188,8 @@ void Figure::line(double x0, double y0, double x1, double y1, Rgb c, double widt
     polyline(xy, c, width);
 }
 
-void Figure::dashed_line(double x0, double y0, double x1, double y1, Rgb c, double width, double dash, double gap) {
+void Figure::dashed_line(double x0, double y0, double x1, double y1, Rgb c, double width,
+                         double dash, double gap) {
     const double xy[] = {x0, y0, x1, y1};
     polyline(xy, c, width, dash, gap);
 }
@@ -204,7 +224,8 @@ double Figure::line_height(double size) const {
     return fe.ascent + fe.descent;
 }
 
-void Figure::text(double x, double y, std::string_view s, Align align, Rgb c, double size, bool bold) {
+void Figure::text(double x, double y, std::string_view s, Align align, Rgb c, double size,
+                  bool bold) {
     if (s.empty()) return;
     const std::string str(s);
     cairo_t* cr = s_->cr;
@@ -219,7 +240,8 @@ void Figure::text(double x, double y, std::string_view s, Align align, Rgb c, do
     cairo_new_path(cr);
 }
 
-void Figure::text_vertical(double x, double y, std::string_view s, Align align, Rgb c, double size) {
+void Figure::text_vertical(double x, double y, std::string_view s, Align align, Rgb c,
+                           double size) {
     if (s.empty()) return;
     const std::string str(s);
     cairo_t* cr = s_->cr;
@@ -229,7 +251,9 @@ void Figure::text_vertical(double x, double y, std::string_view s, Align align, 
     cairo_text_extents_t e;
     cairo_text_extents(cr, str.c_str(), &e);
     // Along the rotated text, "left" is down the figure: kLeft starts at y and reads upwards.
-    const double start = align == Align::kLeft ? y : align == Align::kCentre ? y + 0.5 * e.x_advance : y + e.x_advance;
+    const double start = align == Align::kLeft     ? y
+                         : align == Align::kCentre ? y + 0.5 * e.x_advance
+                                                   : y + e.x_advance;
     cairo_save(cr);
     cairo_translate(cr, x + fe.ascent, start);
     cairo_rotate(cr, -0.5 * std::numbers::pi);
@@ -288,9 +312,12 @@ RgbaImage Figure::rasterise() const {
         const auto* row = reinterpret_cast<const uint32_t*>(data + size_t(r) * size_t(stride));
         for (int c = 0; c < width_; ++c) {
             const uint32_t v = row[c], a = v >> 24;
-            auto un = [a](uint32_t pm) { return uint8_t(a == 0 ? 0 : std::min<uint32_t>(255, (pm * 255 + a / 2) / a)); };
+            auto un = [a](uint32_t pm) {
+                return uint8_t(a == 0 ? 0 : std::min<uint32_t>(255, (pm * 255 + a / 2) / a));
+            };
             uint8_t* p = &out.rgba[(size_t(r) * size_t(width_) + size_t(c)) * 4];
-            p[0] = un((v >> 16) & 255), p[1] = un((v >> 8) & 255), p[2] = un(v & 255), p[3] = uint8_t(a);
+            p[0] = un((v >> 16) & 255), p[1] = un((v >> 8) & 255), p[2] = un(v & 255),
+            p[3] = uint8_t(a);
         }
     }
     cairo_surface_destroy(surf);
@@ -308,11 +335,13 @@ void Figure::save(const std::filesystem::path& path, FigureFormat format) const 
             break;
         case FigureFormat::kSvg:
             surf = cairo_svg_surface_create_for_stream(write_to_file, f, width_, height_);
-            cairo_svg_surface_set_document_unit(surf, CAIRO_SVG_UNIT_PX);  // as wide as the PNG in a browser
+            cairo_svg_surface_set_document_unit(
+                surf, CAIRO_SVG_UNIT_PX);  // as wide as the PNG in a browser
             break;
         case FigureFormat::kPdf:
             surf = cairo_pdf_surface_create_for_stream(write_to_file, f, width_, height_);
-            // Cairo stamps the creation date (to the second): PDFs of the same figure differ only there.
+            // Cairo stamps the creation date (to the second): PDFs of the same figure differ only
+            // there.
             cairo_pdf_surface_set_metadata(surf, CAIRO_PDF_METADATA_CREATOR, "photongate");
             break;
     }
@@ -321,7 +350,8 @@ void Figure::save(const std::filesystem::path& path, FigureFormat format) const 
     cairo_paint(cr);
     cairo_destroy(cr);
     cairo_status_t st = CAIRO_STATUS_SUCCESS;
-    if (format == FigureFormat::kPng) st = cairo_surface_write_to_png_stream(surf, write_to_file, f);
+    if (format == FigureFormat::kPng)
+        st = cairo_surface_write_to_png_stream(surf, write_to_file, f);
     cairo_surface_finish(surf);  // SVG and PDF are written here
     if (st == CAIRO_STATUS_SUCCESS) st = cairo_surface_status(surf);
     cairo_surface_destroy(surf);
@@ -329,8 +359,9 @@ void Figure::save(const std::filesystem::path& path, FigureFormat format) const 
     std::error_code ec;
     if (st != CAIRO_STATUS_SUCCESS || !closed) {
         std::filesystem::remove(partial, ec);
-        throw InputError(path.string(), fmt::format("cannot write the figure: {}",
-                                                    closed ? cairo_status_to_string(st) : "close failed"));
+        throw InputError(path.string(),
+                         fmt::format("cannot write the figure: {}",
+                                     closed ? cairo_status_to_string(st) : "close failed"));
     }
     std::filesystem::rename(partial, path, ec);
     if (ec) {

@@ -37,7 +37,8 @@ std::string_view figure_format_name(FigureFormat f);
 // compare.figures): each item png, svg or pdf, none twice; "" = PNG only. PNG is always written
 // (the report pages embed it), so the result starts with kPng and adds the others in the order
 // given. Throws ConfigError naming `file`, `key` and the item otherwise.
-std::vector<FigureFormat> parse_figure_formats(std::string_view list, const std::string& file, const std::string& key);
+std::vector<FigureFormat> parse_figure_formats(std::string_view list, const std::string& file,
+                                               const std::string& key);
 // The list back as text ("svg,pdf"; "" for PNG only), for stage keys and manifests.
 std::string figure_formats_text(std::span<const FigureFormat> formats);
 
@@ -67,10 +68,12 @@ class Figure {
     void rect(double x0, double y0, double x1, double y1, Rgb c);
     // A polyline of the given stroke width with round caps and joins; dashed if dash > 0 (dash and
     // gap lengths in units). Fewer than two points draw nothing.
-    void polyline(std::span<const double> xy, Rgb c, double width = 1.0, double dash = 0, double gap = 0);
+    void polyline(std::span<const double> xy, Rgb c, double width = 1.0, double dash = 0,
+                  double gap = 0);
     void line(double x0, double y0, double x1, double y1, Rgb c, double width = 1.0);
-    void dashed_line(double x0, double y0, double x1, double y1, Rgb c, double width, double dash, double gap);
-    void disc(double cx, double cy, double radius, Rgb c);  // filled
+    void dashed_line(double x0, double y0, double x1, double y1, Rgb c, double width, double dash,
+                     double gap);
+    void disc(double cx, double cy, double radius, Rgb c);                        // filled
     void circle(double cx, double cy, double radius, Rgb c, double width = 1.0);  // outline
 
     // UTF-8 text with the top of its line box at y; `align` places the string right of,

@@ -7,15 +7,18 @@
 
 namespace photongate::products {
 
-PulseGeometry pulse_geometry(const sim::CubeHeader& h, const sim::PulseRecord& r, PoseSource which) {
-    const RigidTransform enu_from_body = which == PoseSource::kReported
-                                             ? RigidTransform{r.reported_q_enu_from_body, r.reported_position_enu}
-                                             : RigidTransform{r.q_enu_from_body, r.platform_position_enu};
-    const RigidTransform body_from_instr{h.q_body_from_boresight * quat_from_xyz_angles(r.mount_angles_rad),
-                                         h.lever_arm_body_m};
+PulseGeometry pulse_geometry(const sim::CubeHeader& h, const sim::PulseRecord& r,
+                             PoseSource which) {
+    const RigidTransform enu_from_body =
+        which == PoseSource::kReported
+            ? RigidTransform{r.reported_q_enu_from_body, r.reported_position_enu}
+            : RigidTransform{r.q_enu_from_body, r.platform_position_enu};
+    const RigidTransform body_from_instr{
+        h.q_body_from_boresight * quat_from_xyz_angles(r.mount_angles_rad), h.lever_arm_body_m};
     const RigidTransform enu_from_instr = enu_from_body * body_from_instr;
     PulseGeometry g;
-    const RigidTransform enu_from_rx = enu_from_instr * RigidTransform{h.q_instr_from_rx, h.receiver_position_instr_m};
+    const RigidTransform enu_from_rx =
+        enu_from_instr * RigidTransform{h.q_instr_from_rx, h.receiver_position_instr_m};
     g.receiver_enu = enu_from_rx.translation;
     g.q_enu_from_rx = enu_from_rx.rotation;
     g.source_enu = enu_from_instr.apply_point(h.source_position_instr_m);

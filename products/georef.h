@@ -27,7 +27,8 @@ enum class PoseSource { kReported, kTrue };
 PulseGeometry pulse_geometry(const sim::CubeHeader& h, const sim::PulseRecord& r, PoseSource which);
 
 // Range from the receiver along unit direction u (ENU) for a path time t (s after emission).
-double range_from_time(double t_s, const glm::dvec3& receiver_enu, const glm::dvec3& source_enu, const glm::dvec3& u_enu);
+double range_from_time(double t_s, const glm::dvec3& receiver_enu, const glm::dvec3& source_enu,
+                       const glm::dvec3& u_enu);
 
 // The ENU point of a detection at time t in the pixel whose line of sight is los_rx.
 glm::dvec3 georeference(const PulseGeometry& g, const glm::dvec3& los_rx, double t_s);

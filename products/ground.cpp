@@ -12,7 +12,8 @@ std::vector<uint8_t> classify_ground(const std::vector<glm::dvec3>& points, cons
     const glm::dvec3 o = points.front();  // PCL is float: work relative to the first point
     pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
     cloud->reserve(points.size());
-    for (const auto& p : points) cloud->push_back(pcl::PointXYZ(float(p.x - o.x), float(p.y - o.y), float(p.z - o.z)));
+    for (const auto& p : points)
+        cloud->push_back(pcl::PointXYZ(float(p.x - o.x), float(p.y - o.y), float(p.z - o.z)));
     pcl::Indices ground;
     auto run = [&](auto& f) {
         f.setInputCloud(cloud);

@@ -10,12 +10,12 @@
 namespace photongate::products {
 
 struct GroundParams {
-    double cell_size = 1.0;          // grid cell of the morphological opening, CRS units
-    double max_window_size = 20.0;   // largest structure to remove (buildings, trees)
-    double slope = 1.0;              // terrain slope (rise over run) the filter tolerates
-    double initial_distance = 0.5;   // height above the opened surface still called ground
+    double cell_size = 1.0;         // grid cell of the morphological opening, CRS units
+    double max_window_size = 20.0;  // largest structure to remove (buildings, trees)
+    double slope = 1.0;             // terrain slope (rise over run) the filter tolerates
+    double initial_distance = 0.5;  // height above the opened surface still called ground
     double max_distance = 3.0;
-    bool exact = false;              // PCL's exact filter (reference; slow)
+    bool exact = false;  // PCL's exact filter (reference; slow)
 };
 
 // 1 for ground points, 0 otherwise.

@@ -464,7 +464,8 @@ CrsInfo crs_from_key_vlrs(const LasHeader& h, const LasVlr& keys, const std::str
         std::memcpy(doubles.data(), d->data.data(), doubles.size() * 8);
     }
     std::string_view ascii;
-    if (const LasVlr* a = h.find_vlr(kProjectionUserId, kGeoAsciiParamsRecordId)) ascii = as_text(*a);
+    if (const LasVlr* a = h.find_vlr(kProjectionUserId, kGeoAsciiParamsRecordId))
+        ascii = as_text(*a);
     return crs_from_geotiff_keys(directory, doubles, ascii, name);
 }
 
@@ -566,7 +567,8 @@ std::vector<uint8_t> encode_header(const LasHeader& h) {
     // Legacy counts: filled when a legacy reader could use them (point formats 0-5, a count that
     // fits in 32 bits); for formats 6-10 the specification requires zeros (LAS 1.4 R15, Public
     // Header Block), whatever other writers do.
-    const bool legacy_fits = h.point_format < 6 && h.point_count <= std::numeric_limits<uint32_t>::max();
+    const bool legacy_fits =
+        h.point_format < 6 && h.point_count <= std::numeric_limits<uint32_t>::max();
     store<uint32_t>(&b[107], legacy_fits ? uint32_t(h.point_count) : 0u);
     for (int i = 0; i < 5; ++i)
         store<uint32_t>(&b[111 + 4 * i], legacy_fits ? uint32_t(h.points_by_return[i]) : 0u);
@@ -800,8 +802,10 @@ void check_las_output_name(const std::filesystem::path& path) {
     std::string ext = path.extension().string();
     for (char& c : ext) c = char(std::tolower(static_cast<unsigned char>(c)));
     if (ext == ".laz")
-        throw InputError(path.string(), "photongate writes LAS, not LAZ (laz-perf is used for reading only); write "
-                                        "a .las file and compress it with a LAZ tool (e.g. pdal translate or laszip)");
+        throw InputError(
+            path.string(),
+            "photongate writes LAS, not LAZ (laz-perf is used for reading only); write "
+            "a .las file and compress it with a LAZ tool (e.g. pdal translate or laszip)");
 }
 
 LasWriter::LasWriter(const std::filesystem::path& path, const LasWriteOptions& o)
@@ -896,9 +900,14 @@ LasWriter::LasWriter(const std::filesystem::path& path, const LasWriteOptions& o
             make_vlr(kSpecUserId, kExtraBytesRecordId, "Extra bytes", std::move(data)));
     }
     for (const LasVlr& v : o.extra_vlrs) {
-        if (v.user_id.size() > 16 || v.description.size() > 32 || v.data.size() > std::numeric_limits<uint16_t>::max())
-            throw InputError(name_, fmt::format("VLR {} {}: user id over 16, description over 32 characters or data over "
-                                                "65535 bytes ({} bytes)", v.user_id, v.record_id, v.data.size()));
+        if (v.user_id.size() > 16 || v.description.size() > 32 ||
+            v.data.size() > std::numeric_limits<uint16_t>::max())
+            throw InputError(
+                name_,
+                fmt::format(
+                    "VLR {} {}: user id over 16, description over 32 characters or data over "
+                    "65535 bytes ({} bytes)",
+                    v.user_id, v.record_id, v.data.size()));
         h.vlrs.push_back(make_vlr(v.user_id, v.record_id, v.description, v.data));
     }
     uint64_t offset = h.header_size;

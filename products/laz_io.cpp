@@ -39,7 +39,8 @@ std::mutex converter_mutex;
 std::optional<LazConverter> converter_override;
 
 // The executable `program` names: itself if it contains '/', else the first match in `path`.
-std::optional<std::filesystem::path> find_program(const std::filesystem::path& program, const std::string& path) {
+std::optional<std::filesystem::path> find_program(const std::filesystem::path& program,
+                                                  const std::string& path) {
     if (program.string().find('/') != std::string::npos) return program;
     size_t start = 0;
     while (start <= path.size()) {

@@ -16,8 +16,8 @@ namespace photongate::products {
 struct LazConverter {
     std::filesystem::path node = "node";  // Node.js; a name without '/' is looked up in search_path
     std::string search_path = "/usr/local/bin:/usr/bin:/bin";  // ':'-separated (apps pass $PATH)
-    std::filesystem::path script;         // laz_to_las.mjs
-    std::filesystem::path node_modules;   // the node_modules directory holding laz-perf
+    std::filesystem::path script;                              // laz_to_las.mjs
+    std::filesystem::path node_modules;  // the node_modules directory holding laz-perf
     // The converter is ended after max(min_timeout, timeout_per_mib · input size in MiB):
     // laz-perf decodes about 1 MiB of LAZ in well under a second.
     Seconds min_timeout{60.0};

@@ -195,7 +195,7 @@ struct Layout {
 };
 
 constexpr int kTickLength = 5;
-constexpr double kTitleSize = 15, kSmallSize = 10.5;  // figure units
+constexpr double kTitleSize = 15, kSmallSize = 10.5;     // figure units
 constexpr double kMarkerRadius = 3.5, kLineWidth = 2.0;  // pixels
 
 Layout layout(const PlotSpec& spec, const Figure& fig) {
@@ -213,8 +213,10 @@ Layout layout(const PlotSpec& spec, const Figure& fig) {
         linear_ticks(L.y, 6);
     const int text_h = int(std::ceil(fig.line_height()));
     int y_label_w = 0;
-    for (const std::string& s : L.y.labels) y_label_w = std::max(y_label_w, int(std::ceil(fig.text_width(s))));
-    const int last_x_label_w = L.x.labels.empty() ? 0 : int(std::ceil(fig.text_width(L.x.labels.back())));
+    for (const std::string& s : L.y.labels)
+        y_label_w = std::max(y_label_w, int(std::ceil(fig.text_width(s))));
+    const int last_x_label_w =
+        L.x.labels.empty() ? 0 : int(std::ceil(fig.text_width(L.x.labels.back())));
     const int title_h = int(std::ceil(fig.line_height(kTitleSize)));
     PlotFrame& f = L.frame;
     f.log_x = spec.log_x, f.log_y = spec.log_y;
@@ -271,7 +273,8 @@ void draw_grid_and_axes(Figure& cv, const Layout& L) {
     for (size_t i = 0; i < L.y.major.size(); ++i) {
         const int y = int(std::floor(f.pixel_y(L.y.major[i])));
         cv.fill(f.x0 - kTickLength, y, f.x0, y + 1, kBlack);
-        cv.text(f.x0 - kTickLength - 4, y + 0.5 - 0.5 * cv.line_height(), with_minus_sign(L.y.labels[i]), Align::kRight);
+        cv.text(f.x0 - kTickLength - 4, y + 0.5 - 0.5 * cv.line_height(),
+                with_minus_sign(L.y.labels[i]), Align::kRight);
     }
 }
 
@@ -314,7 +317,8 @@ void draw_legend(Figure& cv, const PlotSpec& spec, const PlotFrame& f,
     constexpr int kRow = 22, kSample = 30, kPad = 8;
     int n = 0, label_w = 0;
     for (const PlotSeries& s : spec.series)
-        if (!s.label.empty()) ++n, label_w = std::max(label_w, int(std::ceil(cv.text_width(s.label))));
+        if (!s.label.empty())
+            ++n, label_w = std::max(label_w, int(std::ceil(cv.text_width(s.label))));
     if (n == 0) return;
     const Box b = legend_box(spec, f, kPad + kSample + kPad + label_w + kPad, kPad + n * kRow);
     cv.fill(b.x0, b.y0, b.x1, b.y1, kWhite);
@@ -325,8 +329,10 @@ void draw_legend(Figure& cv, const PlotSpec& spec, const PlotFrame& f,
         if (s.label.empty()) continue;
         const int cy = b.y0 + kPad / 2 + row * kRow + kRow / 2;
         const double sx0 = b.x0 + kPad, sx1 = sx0 + kSample;
-        if (s.line && s.dashed) cv.dashed_line(sx0, cy + 0.5, sx1, cy + 0.5, colours[i], kLineWidth, 7, 5);
-        else if (s.line) cv.line(sx0, cy + 0.5, sx1, cy + 0.5, colours[i], kLineWidth);
+        if (s.line && s.dashed)
+            cv.dashed_line(sx0, cy + 0.5, sx1, cy + 0.5, colours[i], kLineWidth, 7, 5);
+        else if (s.line)
+            cv.line(sx0, cy + 0.5, sx1, cy + 0.5, colours[i], kLineWidth);
         if (s.markers || !s.line) {
             cv.disc(0.5 * (sx0 + sx1), cy + 0.5, kMarkerRadius + 1, kWhite);
             cv.disc(0.5 * (sx0 + sx1), cy + 0.5, kMarkerRadius, colours[i]);
@@ -388,13 +394,16 @@ Figure render_plot(const PlotSpec& spec) {
         for (size_t i = 0; i < std::min(s.x.size(), s.point_labels.size()); ++i) {
             const double qx = f.pixel_x(s.x[i]), qy = f.pixel_y(s.y[i]);
             if (std::isnan(qx) || std::isnan(qy) || s.point_labels[i].empty()) continue;
-            cv.text(qx + 6, qy - 6 - cv.line_height(kSmallSize), s.point_labels[i], Align::kLeft, kPointLabel, kSmallSize);
+            cv.text(qx + 6, qy - 6 - cv.line_height(kSmallSize), s.point_labels[i], Align::kLeft,
+                    kPointLabel, kSmallSize);
         }
 
     draw_legend(cv, spec, f, colours);
-    if (!spec.title.empty()) cv.text(0.5 * spec.width, 12, spec.title, Align::kCentre, kBlack, kTitleSize, true);
+    if (!spec.title.empty())
+        cv.text(0.5 * spec.width, 12, spec.title, Align::kCentre, kBlack, kTitleSize, true);
     if (!spec.x_label.empty())
-        cv.text(0.5 * (f.x0 + f.x1), spec.height - 8 - cv.line_height(), spec.x_label, Align::kCentre);
+        cv.text(0.5 * (f.x0 + f.x1), spec.height - 8 - cv.line_height(), spec.x_label,
+                Align::kCentre);
     if (!spec.y_label.empty()) cv.text_vertical(12, 0.5 * (f.y0 + f.y1), spec.y_label);
     return cv;
 }

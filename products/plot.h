@@ -22,7 +22,7 @@ struct PlotSeries {
     std::vector<double> x, y;  // same length (checked), in the caller's units
     bool line = true, markers = true;
     bool dashed = false;  // draw the line dashed
-    int colour = -1;  // index into a fixed qualitative palette (tab10); -1 = next unused
+    int colour = -1;      // index into a fixed qualitative palette (tab10); -1 = next unused
     std::vector<std::string> point_labels;  // optional small label next to each marker
 };
 

@@ -21,7 +21,8 @@ pcl::PointCloud<pcl::PointXYZ>::Ptr to_cloud(std::span<const glm::dvec3> points)
     const glm::dvec3 o = points.front();
     pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
     cloud->reserve(points.size());
-    for (const auto& p : points) cloud->push_back(pcl::PointXYZ(float(p.x - o.x), float(p.y - o.y), float(p.z - o.z)));
+    for (const auto& p : points)
+        cloud->push_back(pcl::PointXYZ(float(p.x - o.x), float(p.y - o.y), float(p.z - o.z)));
     return cloud;
 }
 
@@ -31,8 +32,8 @@ pcl::PointXYZ shifted(const glm::dvec3& p, const glm::dvec3& o) {
 
 }  // namespace
 
-std::vector<uint32_t> count_within(const std::vector<glm::dvec3>& points, const std::vector<glm::dvec3>& queries,
-                                   double radius) {
+std::vector<uint32_t> count_within(const std::vector<glm::dvec3>& points,
+                                   const std::vector<glm::dvec3>& queries, double radius) {
     std::vector<uint32_t> out(queries.size(), 0);
     if (points.empty() || queries.empty()) return out;
     const auto cloud = to_cloud(points);
@@ -41,12 +42,13 @@ std::vector<uint32_t> count_within(const std::vector<glm::dvec3>& points, const 
     pcl::Indices idx;
     std::vector<float> d2;
     for (size_t i = 0; i < queries.size(); ++i)
-        out[i] = uint32_t(std::max(0, tree.radiusSearch(shifted(queries[i], points.front()), radius, idx, d2)));
+        out[i] = uint32_t(
+            std::max(0, tree.radiusSearch(shifted(queries[i], points.front()), radius, idx, d2)));
     return out;
 }
 
-std::vector<double> kth_nearest_distance(const std::vector<glm::dvec3>& points, const std::vector<glm::dvec3>& queries,
-                                         int k) {
+std::vector<double> kth_nearest_distance(const std::vector<glm::dvec3>& points,
+                                         const std::vector<glm::dvec3>& queries, int k) {
     std::vector<double> out(queries.size(), std::numeric_limits<double>::infinity());
     if (k < 1) throw Error("internal error: kth_nearest_distance needs k >= 1");
     if (points.size() < size_t(k) || queries.empty()) return out;
@@ -56,7 +58,8 @@ std::vector<double> kth_nearest_distance(const std::vector<glm::dvec3>& points, 
     pcl::Indices idx;
     std::vector<float> d2;
     for (size_t i = 0; i < queries.size(); ++i)
-        if (tree.nearestKSearch(shifted(queries[i], points.front()), k, idx, d2) == k) out[i] = std::sqrt(double(*std::max_element(d2.begin(), d2.end())));
+        if (tree.nearestKSearch(shifted(queries[i], points.front()), k, idx, d2) == k)
+            out[i] = std::sqrt(double(*std::max_element(d2.begin(), d2.end())));
     return out;
 }
 
@@ -73,7 +76,8 @@ std::vector<uint8_t> voxel_thin_keep(std::span<const glm::dvec3> points, double 
     return keep;
 }
 
-std::vector<uint8_t> density_filter_keep(std::span<const glm::dvec3> points, double radius, int min_neighbors) {
+std::vector<uint8_t> density_filter_keep(std::span<const glm::dvec3> points, double radius,
+                                         int min_neighbors) {
     if (points.empty()) return {};
     const auto cloud = to_cloud(points);
     pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror(/*extract_removed_indices=*/true);

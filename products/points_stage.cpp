@@ -1,10 +1,9 @@
 #include "products/points_stage.h"
 
+#include <fmt/format.h>
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/enumerable_thread_specific.h>
 #include <oneapi/tbb/parallel_for.h>
-
-#include <fmt/format.h>
 
 #include <chrono>
 #include <cmath>
@@ -22,9 +21,9 @@
 #include "products/raster_io_transform.h"
 #include "sim/core/default_init_allocator.h"
 #include "sim/core/error.h"
-#include "sim/core/text_file.h"
 #include "sim/core/geodesy.h"
 #include "sim/core/h5.h"
+#include "sim/core/text_file.h"
 #include "sim/core/units.h"
 
 namespace photongate::products {
@@ -40,9 +39,11 @@ std::vector<float> read_background(const PointsOptions& opt, const detect::Detec
     if (det.in_memory()) return det.background_rate_hz();
     std::vector<float> background;
     const h5::File f = h5::File::open(opt.detections);
-    if (f.exists("pulses/background_rate_hz")) background = f.read<float>("pulses/background_rate_hz");
+    if (f.exists("pulses/background_rate_hz"))
+        background = f.read<float>("pulses/background_rate_hz");
     if (background.size() != det.pulses().size() * h.rows * h.cols)
-        throw InputError(opt.detections.string(), "/pulses/background_rate_hz does not match n_pulses × rows × cols");
+        throw InputError(opt.detections.string(),
+                         "/pulses/background_rate_hz does not match n_pulses × rows × cols");
     return background;
 }
 
@@ -50,15 +51,20 @@ std::vector<float> read_background(const PointsOptions& opt, const detect::Detec
 // and returns the filter's processing record with the derived parameters, the predicted and
 // measured noise survival and precision / recall against the truth labels.
 nlohmann::json run_auto_denoise(const PointsOptions& opt, const detect::DetectionsReader& det,
-                                const std::vector<glm::dvec3>& enu, const std::vector<NoiseOrigin>& origins,
-                                const std::vector<uint8_t>& labels, std::vector<uint8_t>& cls, PointsStats& st) {
+                                const std::vector<glm::dvec3>& enu,
+                                const std::vector<NoiseOrigin>& origins,
+                                const std::vector<uint8_t>& labels, std::vector<uint8_t>& cls,
+                                PointsStats& st) {
     const std::string name = opt.detections.string();
     if (det.mode() != "geiger")
-        throw InputError(name, fmt::format("--denoise-auto models Geiger-mode noise; the detections are {} mode", det.mode()));
+        throw InputError(
+            name, fmt::format("--denoise-auto models Geiger-mode noise; the detections are {} mode",
+                              det.mode()));
     const sim::CubeHeader& h = det.cube_header();
     const std::vector<float> background = read_background(opt, det);
     const GeigerNoiseParams rates = geiger_noise_params(det.detector_json(), name);
-    const NoiseModelInputs in{h, det.pulses(), det.los_rx(), det.detections(), background, rates, PoseSource::kReported, 1.0};
+    const NoiseModelInputs in{h,          det.pulses(), det.los_rx(),          det.detections(),
+                              background, rates,        PoseSource::kReported, 1.0};
     AutoDenoiseParams par;
     par.target_survival = opt.denoise_target_survival;
     par.signal_keep = opt.denoise_signal_keep;
@@ -74,19 +80,23 @@ nlohmann::json run_auto_denoise(const PointsOptions& opt, const detect::Detectio
         if (uncorrelated(labels[i])) unc.push_back(enu[i]), unc_index.push_back(i);
     }
     const std::vector<uint32_t> signal_near = count_within(signal, unc, r);
-    uint64_t removed = 0, removed_noise = 0, removed_unc = 0, noise = 0, unc_kept = 0, iso = 0, iso_kept = 0;
+    uint64_t removed = 0, removed_noise = 0, removed_unc = 0, noise = 0, unc_kept = 0, iso = 0,
+             iso_kept = 0;
     double iso_pred = 0, iso_var = 0;
     for (size_t i = 0; i < enu.size(); ++i) {
         const bool is_noise = labels[i] != uint8_t(detect::Label::kSignal);
         noise += is_noise;
-        if (!res.keep[i]) cls[i] = 7, ++removed, removed_noise += is_noise, removed_unc += uncorrelated(labels[i]);
+        if (!res.keep[i])
+            cls[i] = 7, ++removed, removed_noise += is_noise,
+            removed_unc += uncorrelated(labels[i]);
     }
     for (size_t k = 0; k < unc_index.size(); ++k) {
         const size_t i = unc_index[k];
         unc_kept += res.keep[i];
         if (signal_near[k]) continue;
         ++iso, iso_kept += res.keep[i];
-        iso_pred += res.noise_survival[i], iso_var += res.noise_survival[i] * (1 - res.noise_survival[i]);
+        iso_pred += res.noise_survival[i],
+            iso_var += res.noise_survival[i] * (1 - res.noise_survival[i]);
     }
     st.noise_removed = removed;
     st.noise_precision = removed ? double(removed_noise) / removed : 1.0;
@@ -112,11 +122,21 @@ nlohmann::json run_auto_denoise(const PointsOptions& opt, const detect::Detectio
     j["radius_frame"] = "ENU metres";
     j["target_survival"] = par.target_survival;
     j["signal_keep_target"] = par.signal_keep;
-    j["min_neighbors"] = ks.empty() ? nlohmann::json() : nlohmann::json{{"min", ks.front()}, {"median", ks[ks.size() / 2]}, {"max", ks.back()}};
-    j["expected_noise_neighbors"] = mus.empty() ? nlohmann::json() : nlohmann::json{{"min", mus.front()}, {"median", mus[mus.size() / 2]}, {"max", mus.back()}};
-    j["noise_model"] = {{"dark_count_rate_hz", rates.dark_count_rate_hz}, {"background_rate_hz_mean", bg_mean},
-                        {"pde", rates.pde}, {"fill_factor", rates.fill_factor}, {"dead_time_s", rates.dead_time_s},
-                        {"arming_delay_s", rates.arming_delay_s}, {"crosstalk_probability", rates.crosstalk_probability},
+    j["min_neighbors"] =
+        ks.empty() ? nlohmann::json()
+                   : nlohmann::json{
+                         {"min", ks.front()}, {"median", ks[ks.size() / 2]}, {"max", ks.back()}};
+    j["expected_noise_neighbors"] = mus.empty() ? nlohmann::json()
+                                                : nlohmann::json{{"min", mus.front()},
+                                                                 {"median", mus[mus.size() / 2]},
+                                                                 {"max", mus.back()}};
+    j["noise_model"] = {{"dark_count_rate_hz", rates.dark_count_rate_hz},
+                        {"background_rate_hz_mean", bg_mean},
+                        {"pde", rates.pde},
+                        {"fill_factor", rates.fill_factor},
+                        {"dead_time_s", rates.dead_time_s},
+                        {"arming_delay_s", rates.arming_delay_s},
+                        {"crosstalk_probability", rates.crosstalk_probability},
                         {"afterpulse_probability", rates.afterpulse_probability}};
     j["surface_density_per_m2"] = res.surface_density_per_m2;
     j["surface_sample"] = res.surface_sample;
@@ -149,32 +169,39 @@ nlohmann::json run_auto_denoise(const PointsOptions& opt, const detect::Detectio
 
 PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     const auto t0 = std::chrono::steady_clock::now();
-    const std::string name = opt.in_memory ? std::string("the survey's detections") : opt.detections.string();
+    const std::string name =
+        opt.in_memory ? std::string("the survey's detections") : opt.detections.string();
     if (opt.denoise_auto && (opt.signal_only || opt.denoise_radius))
-        throw Error("the automatic noise filter excludes --signal-only and a manual --denoise-radius");
+        throw Error(
+            "the automatic noise filter excludes --signal-only and a manual --denoise-radius");
     // Georeferencing needs only the reported trajectory's columns of the pulse table; the
     // Geiger filters read the rest.
     const bool all_columns = opt.denoise_auto || opt.first_photon_correction;
     std::optional<detect::DetectionsReader> from_file;
     const detect::DetectionsReader& det =
         opt.in_memory ? *opt.in_memory
-                      : from_file.emplace(opt.detections, all_columns ? detect::PulseColumns::kAll
-                                                                      : detect::PulseColumns::kGeoreferencing);
+                      : from_file.emplace(opt.detections,
+                                          all_columns ? detect::PulseColumns::kAll
+                                                      : detect::PulseColumns::kGeoreferencing);
     const sim::CubeHeader& h = det.cube_header();
     const CrsInfo crs = opt.crs.empty() ? crs_from_wkt(h.crs_wkt, name, "@crs_wkt")
                                         : crs_from_definition(opt.crs, "--crs", "--crs");
-    if (crs.empty()) throw InputError(name, "no output CRS: the detections file has none; give --crs EPSG:n");
+    if (crs.empty())
+        throw InputError(name, "no output CRS: the detections file has none; give --crs EPSG:n");
     if (crs.geocentric)
         throw InputError(opt.crs.empty() ? name : "--crs " + opt.crs,
-                         "a geocentric CRS (Earth-centred X, Y, Z) is not an output CRS here: points are written as "
-                         "easting/northing or longitude/latitude with a height; give a projected or geographic CRS");
+                         "a geocentric CRS (Earth-centred X, Y, Z) is not an output CRS here: "
+                         "points are written as "
+                         "easting/northing or longitude/latitude with a height; give a projected "
+                         "or geographic CRS");
     // One transformation per worker thread: OSR transformations are not shared across threads
     // (each holds its thread's PROJ context). This thread's is made here, so that a CRS PROJ
     // cannot reach fails before any work.
     const std::string crs_what = opt.crs.empty() ? name + " @crs_wkt" : "--crs " + opt.crs;
     tbb::enumerable_thread_specific<std::unique_ptr<GeodeticToCrs>> to_crs;
     to_crs.local() = std::make_unique<GeodeticToCrs>(crs, crs_what);
-    const LocalFrame frame(Geodetic{h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
+    const LocalFrame frame(
+        Geodetic{h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
 
     // Geometry per pulse from the reported trajectory.
     // Scan angle: the beam axis in the body frame, from nadir, positive to the right, clamped to
@@ -182,14 +209,17 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     std::vector<PulseGeometry> geo(det.pulses().size());
     std::vector<double> scan_angle_rad(det.pulses().size());
     const double scan_limit = opt.las_minor >= 4 ? 179.99 * kDegToRad : 90.0 * kDegToRad;
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, geo.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
-        for (size_t i = r.begin(); i != r.end(); ++i) {
-            const sim::PulseRecord& rec = det.pulses()[i];
-            geo[i] = pulse_geometry(h, rec, PoseSource::kReported);
-            const glm::dvec3 axis = h.q_body_from_boresight * quat_from_xyz_angles(rec.mount_angles_rad) * glm::dvec3(0, 0, 1);
-            scan_angle_rad[i] = std::clamp(std::atan2(axis.y, axis.z), -scan_limit, scan_limit);
-        }
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, geo.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
+            for (size_t i = r.begin(); i != r.end(); ++i) {
+                const sim::PulseRecord& rec = det.pulses()[i];
+                geo[i] = pulse_geometry(h, rec, PoseSource::kReported);
+                const glm::dvec3 axis = h.q_body_from_boresight *
+                                        quat_from_xyz_angles(rec.mount_angles_rad) *
+                                        glm::dvec3(0, 0, 1);
+                scan_angle_rad[i] = std::clamp(std::atan2(axis.y, axis.z), -scan_limit, scan_limit);
+            }
+        });
 
     // Intensity: amplitude scaled so the largest maps to 65535 (Geiger amplitudes are all 1).
     double max_amp = 0;
@@ -221,21 +251,34 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     std::vector<double> first_photon;
     if (opt.first_photon_correction) {
         if (det.mode() != "geiger")
-            throw InputError(name, fmt::format("the first-photon correction is for Geiger-mode data; the detections are {} mode", det.mode()));
+            throw InputError(name, fmt::format("the first-photon correction is for Geiger-mode "
+                                               "data; the detections are {} mode",
+                                               det.mode()));
         const FirstPhotonResult fp =
-            first_photon_correction(det, geiger_noise_params(det.detector_json(), name), read_background(opt, det), opt.first_photon_window_pulses);
+            first_photon_correction(det, geiger_noise_params(det.detector_json(), name),
+                                    read_background(opt, det), opt.first_photon_window_pulses);
         first_photon = fp.correction_s;
         st.first_photon_corrected = fp.corrected, st.first_photon_windows = fp.windows;
-        st.first_photon_saturated_windows = fp.saturated_windows, st.first_photon_mean_mu = fp.mean_mu;
-        st.first_photon_mean_correction_s = fp.mean_correction_s, st.first_photon_uncertainty_s = fp.mean_uncertainty_s;
-        first_photon_record = {{"type", "first_photon_bias_correction"},
-                               {"method", "per-pixel detection probability over windows of consecutive pulses (Poisson inversion); fire-time spread where saturated (first_photon.h)"},
-                               {"window_pulses", fp.window_pulses}, {"corrected", fp.corrected},
-                               {"windows", fp.windows}, {"saturated_windows", fp.saturated_windows},
-                               {"saturated_windows_mu_from_spread", fp.saturated_from_spread},
-                               {"mean_mu", fp.mean_mu}, {"mean_correction_s", fp.mean_correction_s},
-                               {"mean_uncertainty_s", fp.mean_uncertainty_s},
-                               {"residual", "saturated windows (every pulse fired) take mu from the pixel's fire-time spread, else the lower bound ln 2N (under-corrected)"}};
+        st.first_photon_saturated_windows = fp.saturated_windows,
+        st.first_photon_mean_mu = fp.mean_mu;
+        st.first_photon_mean_correction_s = fp.mean_correction_s,
+        st.first_photon_uncertainty_s = fp.mean_uncertainty_s;
+        first_photon_record = {
+            {"type", "first_photon_bias_correction"},
+            {"method",
+             "per-pixel detection probability over windows of consecutive pulses (Poisson "
+             "inversion); fire-time spread where saturated (first_photon.h)"},
+            {"window_pulses", fp.window_pulses},
+            {"corrected", fp.corrected},
+            {"windows", fp.windows},
+            {"saturated_windows", fp.saturated_windows},
+            {"saturated_windows_mu_from_spread", fp.saturated_from_spread},
+            {"mean_mu", fp.mean_mu},
+            {"mean_correction_s", fp.mean_correction_s},
+            {"mean_uncertainty_s", fp.mean_uncertainty_s},
+            {"residual",
+             "saturated windows (every pulse fired) take mu from the pixel's fire-time spread, "
+             "else the lower bound ln 2N (under-corrected)"}};
     }
     const detect::Detection* first_detection = det.detections().data();
     auto time_of_flight_s = [&](const detect::Detection& d) {
@@ -248,22 +291,27 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     std::vector<uint32_t> kept;
     kept.reserve(det.detections().size());
     for (size_t i = 0; i < det.detections().size(); ++i)
-        if (!opt.signal_only || det.detections()[i].label == detect::Label::kSignal) kept.push_back(uint32_t(i));
-    std::vector<glm::dvec3> kept_enu(opt.denoise_auto ? kept.size() : 0);  // the noise model's input
+        if (!opt.signal_only || det.detections()[i].label == detect::Label::kSignal)
+            kept.push_back(uint32_t(i));
+    std::vector<glm::dvec3> kept_enu(opt.denoise_auto ? kept.size()
+                                                      : 0);  // the noise model's input
     xyz.resize(kept.size());
     constexpr size_t kCrsBlock = 4096;
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, kept.size(), kCrsBlock), [&](const tbb::blocked_range<size_t>& r) {
-        std::unique_ptr<GeodeticToCrs>& crs_here = to_crs.local();
-        if (!crs_here) crs_here = std::make_unique<GeodeticToCrs>(crs, crs_what);
-        std::vector<Geodetic> geodetic(r.size());
-        for (size_t i = r.begin(); i != r.end(); ++i) {
-            const detect::Detection& d = det.detections()[kept[i]];
-            const glm::dvec3 p_enu = georeference(geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], time_of_flight_s(d));
-            geodetic[i - r.begin()] = frame.geodetic_from_enu(p_enu);
-            if (opt.denoise_auto) kept_enu[i] = p_enu;
-        }
-        crs_here->transform(geodetic, std::span<glm::dvec3>(xyz).subspan(r.begin(), r.size()));
-    });
+    tbb::parallel_for(
+        tbb::blocked_range<size_t>(0, kept.size(), kCrsBlock),
+        [&](const tbb::blocked_range<size_t>& r) {
+            std::unique_ptr<GeodeticToCrs>& crs_here = to_crs.local();
+            if (!crs_here) crs_here = std::make_unique<GeodeticToCrs>(crs, crs_what);
+            std::vector<Geodetic> geodetic(r.size());
+            for (size_t i = r.begin(); i != r.end(); ++i) {
+                const detect::Detection& d = det.detections()[kept[i]];
+                const glm::dvec3 p_enu = georeference(
+                    geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], time_of_flight_s(d));
+                geodetic[i - r.begin()] = frame.geodetic_from_enu(p_enu);
+                if (opt.denoise_auto) kept_enu[i] = p_enu;
+            }
+            crs_here->transform(geodetic, std::span<glm::dvec3>(xyz).subspan(r.begin(), r.size()));
+        });
     for (size_t i = 0; i < kept.size(); ++i) {
         const detect::Detection& d = det.detections()[kept[i]];
         is_noise_truth.push_back(d.label != detect::Label::kSignal);
@@ -300,10 +348,12 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     // of range) reach every point: whole kilometres, or whole degrees.
     if (!xyz.empty()) {
         const double step = crs.horizontal_unit == CrsUnit::kDegree ? 1.0 : 1000.0;
-        w.offset = glm::dvec3(std::round(xyz.front().x / step) * step, std::round(xyz.front().y / step) * step,
+        w.offset = glm::dvec3(std::round(xyz.front().x / step) * step,
+                              std::round(xyz.front().y / step) * step,
                               std::round(xyz.front().z / 1000.0) * 1000.0);
     }
-    w.scale = glm::dvec3(crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001, crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001, 0.001);
+    w.scale = glm::dvec3(crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001,
+                         crs.horizontal_unit == CrsUnit::kDegree ? 1e-8 : 0.001, 0.001);
     // Voxel thinning last: it drops points (the kept ones keep their classes and attributes).
     std::vector<uint8_t> thin_keep;
     if (opt.thin_voxel) thin_keep = voxel_thin_keep(xyz, *opt.thin_voxel);
@@ -311,26 +361,38 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     // The processing record in the file itself (the sidecar JSON repeats it with the results).
     nlohmann::json history;
     history["software"] = "photongate points";
-    history["input"] = opt.in_memory ? std::string("(in memory: photongate survey)") : opt.detections.filename().string();
+    history["input"] = opt.in_memory ? std::string("(in memory: photongate survey)")
+                                     : opt.detections.filename().string();
     history["trajectory"] = "reported";
-    history["range_calibration"] = {{"method", detect::calibration_method_name(cal.method)}, {"t0_s", cal.t0_s}, {"walk_entries", cal.walk_amplitude.size()}};
+    history["range_calibration"] = {{"method", detect::calibration_method_name(cal.method)},
+                                    {"t0_s", cal.t0_s},
+                                    {"walk_entries", cal.walk_amplitude.size()}};
     history["signal_only"] = opt.signal_only;
     history["filters"] = nlohmann::json::array();
     if (opt.first_photon_correction) history["filters"].push_back(first_photon_record);
     if (opt.denoise_auto) history["filters"].push_back(auto_record);
     if (opt.denoise_radius)
-        history["filters"].push_back({{"type", "density_noise"}, {"radius", *opt.denoise_radius},
-                                      {"min_neighbors", opt.denoise_min_neighbors}, {"class", 7},
-                                      {"removed", st.noise_removed}, {"precision_vs_truth", st.noise_precision},
+        history["filters"].push_back({{"type", "density_noise"},
+                                      {"radius", *opt.denoise_radius},
+                                      {"min_neighbors", opt.denoise_min_neighbors},
+                                      {"class", 7},
+                                      {"removed", st.noise_removed},
+                                      {"precision_vs_truth", st.noise_precision},
                                       {"recall_vs_truth", st.noise_recall}});
     if (opt.ground)
-        history["filters"].push_back({{"type", opt.ground->exact ? "progressive_morphological" : "approximate_progressive_morphological"},
-                                      {"cell_size", opt.ground->cell_size}, {"max_window_size", opt.ground->max_window_size},
-                                      {"slope", opt.ground->slope}, {"class", 2}, {"ground_points", st.ground}});
+        history["filters"].push_back(
+            {{"type", opt.ground->exact ? "progressive_morphological"
+                                        : "approximate_progressive_morphological"},
+             {"cell_size", opt.ground->cell_size},
+             {"max_window_size", opt.ground->max_window_size},
+             {"slope", opt.ground->slope},
+             {"class", 2},
+             {"ground_points", st.ground}});
     if (opt.thin_voxel) {
         uint64_t kept = 0;
         for (auto v : thin_keep) kept += v;
-        history["filters"].push_back({{"type", "voxel_thinning"}, {"voxel", *opt.thin_voxel}, {"kept", kept}});
+        history["filters"].push_back(
+            {{"type", "voxel_thinning"}, {"voxel", *opt.thin_voxel}, {"kept", kept}});
     }
     const std::string history_text = history.dump();
     LasVlr vlr;

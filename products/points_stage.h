@@ -11,7 +11,6 @@
 #include <string>
 
 #include "products/ground.h"
-
 #include "sim/core/progress.h"
 
 namespace photongate::detect {
@@ -26,10 +25,10 @@ struct PointsOptions {
     std::filesystem::path detections, output;
     // Detections made in memory (photongate survey): used instead of reading `detections`.
     const detect::DetectionsReader* in_memory = nullptr;
-    std::string crs;            // "" = the cube's products CRS (scene DEM's, else UTM of the origin)
-    int las_minor = 4;          // 4 → LAS 1.4 (formats 6, 7, 8); 2 → LAS 1.2 (formats 1, 3)
+    std::string crs;    // "" = the cube's products CRS (scene DEM's, else UTM of the origin)
+    int las_minor = 4;  // 4 → LAS 1.4 (formats 6, 7, 8); 2 → LAS 1.2 (formats 1, 3)
     int point_format = 6;
-    bool signal_only = false;   // keep only detections labelled signal (truth, for studies)
+    bool signal_only = false;  // keep only detections labelled signal (truth, for studies)
     // Density noise filter (class 7 for removed points): radius and neighbour count.
     std::optional<double> denoise_radius;
     int denoise_min_neighbors = 2;
@@ -39,7 +38,8 @@ struct PointsOptions {
     // denoise_target_survival. Exclusive with denoise_radius and signal_only.
     bool denoise_auto = false;
     double denoise_target_survival = 0.01;  // in (0, 0.5]
-    double denoise_signal_keep = 0.99;      // predicted surface-point keep the radius must reach, (0, 1)
+    double denoise_signal_keep =
+        0.99;  // predicted surface-point keep the radius must reach, (0, 1)
     // Geiger first-photon bias correction (first_photon.h) from each pixel's fire statistics
     // over windows of this many consecutive pulses; off by default.
     bool first_photon_correction = false;
@@ -60,8 +60,10 @@ struct PointsStats {
     double noise_survival_predicted = 0, noise_survival_measured = 0;
     uint64_t noise_isolated = 0;
     // First-photon correction: detections corrected, mean μ, mean correction, saturated windows.
-    uint64_t first_photon_corrected = 0, first_photon_saturated_windows = 0, first_photon_windows = 0;
-    double first_photon_mean_mu = 0, first_photon_mean_correction_s = 0, first_photon_uncertainty_s = 0;
+    uint64_t first_photon_corrected = 0, first_photon_saturated_windows = 0,
+             first_photon_windows = 0;
+    double first_photon_mean_mu = 0, first_photon_mean_correction_s = 0,
+           first_photon_uncertainty_s = 0;
     std::string crs_name;
     double wall_s = 0.0;
 };

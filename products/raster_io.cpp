@@ -1,5 +1,4 @@
 #include "products/raster_io.h"
-#include "products/raster_io_gdal.h"
 
 #include <cpl_conv.h>
 #include <cpl_error.h>
@@ -17,6 +16,7 @@
 #include <mutex>
 #include <vector>
 
+#include "products/raster_io_gdal.h"
 #include "sim/core/error.h"
 #include "sim/core/units.h"
 

@@ -9,12 +9,14 @@
 
 namespace photongate::products::gdal {
 
-inline void ensure_registered() { sim::gdal::init(); }
+inline void ensure_registered() {
+    sim::gdal::init();
+}
 
 using DatasetPtr = sim::gdal::DatasetPtr;
 
 class QuietGdal : public sim::gdal::ErrorScope {
-public:
+  public:
     static std::string last_message() {
         const char* m = CPLGetLastErrorMsg();
         return m && *m ? std::string(m) : std::string("no message");

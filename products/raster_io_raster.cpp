@@ -1,5 +1,4 @@
 #include "products/raster_io_raster.h"
-#include "products/raster_io_gdal.h"
 
 #include <cpl_conv.h>
 #include <cpl_error.h>
@@ -16,6 +15,7 @@
 #include <mutex>
 #include <numbers>
 
+#include "products/raster_io_gdal.h"
 #include "sim/core/check.h"
 #include "sim/core/error.h"
 
@@ -27,7 +27,9 @@ constexpr double kGeoTiffNodata = -9999.0;
 constexpr double kWgs84A_m = 6378137.0;
 constexpr double kWgs84F = 1.0 / 298.257223563;
 
-void ensure_gdal() { gdal::ensure_registered(); }
+void ensure_gdal() {
+    gdal::ensure_registered();
+}
 
 using gdal::DatasetPtr;
 using gdal::QuietGdal;
@@ -220,13 +222,15 @@ namespace {
 
 // A float32 GeoTIFF (DEFLATE) of `bands` bands of r's grid, geotransform and CRS, written to a
 // partial file and renamed into place; `v` holds the bands one after another.
-void write_geotiff_bands(const Raster& r, int bands, const std::vector<float>& v, const std::string& path) {
+void write_geotiff_bands(const Raster& r, int bands, const std::vector<float>& v,
+                         const std::string& path) {
     QuietGdal quiet;
     const std::string partial = path + ".partial";
     char** opts = CSLSetNameValue(nullptr, "COMPRESS", "DEFLATE");
     if (bands > 1) opts = CSLSetNameValue(opts, "INTERLEAVE", "BAND");
     {
-        DatasetPtr ds(driver("GTiff")->Create(partial.c_str(), r.width, r.height, bands, GDT_Float32, opts));
+        DatasetPtr ds(
+            driver("GTiff")->Create(partial.c_str(), r.width, r.height, bands, GDT_Float32, opts));
         CSLDestroy(opts);
         if (!ds) throw ExternalError("gdal", "GTiff Create " + partial, QuietGdal::last_message());
         std::array<double, 6> gt = r.geotransform;
@@ -234,8 +238,10 @@ void write_geotiff_bands(const Raster& r, int bands, const std::vector<float>& v
         if (!r.crs.empty()) ds->SetProjection(r.crs.wkt.c_str());
         const size_t cells = size_t(r.width) * size_t(r.height);
         for (int b = 0; b < bands; ++b)
-            if (ds->GetRasterBand(b + 1)->RasterIO(GF_Write, 0, 0, r.width, r.height, const_cast<float*>(v.data() + size_t(b) * cells),
-                                                   r.width, r.height, GDT_Float32, 0, 0, nullptr) != CE_None)
+            if (ds->GetRasterBand(b + 1)->RasterIO(GF_Write, 0, 0, r.width, r.height,
+                                                   const_cast<float*>(v.data() + size_t(b) * cells),
+                                                   r.width, r.height, GDT_Float32, 0, 0,
+                                                   nullptr) != CE_None)
                 throw ExternalError("gdal", "RasterIO " + partial, QuietGdal::last_message());
     }  // closed (flushed) here
     if (CPLGetLastErrorType() >= CE_Failure)
@@ -248,14 +254,17 @@ void write_geotiff_bands(const Raster& r, int bands, const std::vector<float>& v
 void gdal::write_cog(GDALDataset& src, const std::string& path) {
     QuietGdal quiet;
     const std::string partial = path + ".partial";
-    const char* co[] = {"COMPRESS=DEFLATE", "PREDICTOR=FLOATING_POINT", "BLOCKSIZE=512", "RESAMPLING=AVERAGE", nullptr};
+    const char* co[] = {"COMPRESS=DEFLATE", "PREDICTOR=FLOATING_POINT", "BLOCKSIZE=512",
+                        "RESAMPLING=AVERAGE", nullptr};
     std::error_code ec;
     std::filesystem::remove(partial + ".aux.xml", ec);  // a failed run's, not this file's
     {
-        DatasetPtr out(driver("COG")->CreateCopy(partial.c_str(), &src, TRUE, const_cast<char**>(co), nullptr, nullptr));
+        DatasetPtr out(driver("COG")->CreateCopy(partial.c_str(), &src, TRUE,
+                                                 const_cast<char**>(co), nullptr, nullptr));
         if (!out) {
             std::filesystem::remove(partial, ec);
-            throw ExternalError("gdal", "COG CreateCopy", partial + ": " + QuietGdal::last_message());
+            throw ExternalError("gdal", "COG CreateCopy",
+                                partial + ": " + QuietGdal::last_message());
         }
     }  // closed (flushed) here: a full disk may fail only now
     if (CPLGetLastErrorType() >= CE_Failure) {
@@ -274,8 +283,10 @@ void write_geotiff_f32(const Raster& r, const std::string& path) {
     gdal::write_cog(*mem, path);
 }
 
-void write_geotiff_layers_f32(const Raster& grid, int layers, const std::vector<float>& values, const std::string& path) {
-    PG_CHECK(layers > 0 && values.size() == size_t(layers) * size_t(grid.width) * size_t(grid.height));
+void write_geotiff_layers_f32(const Raster& grid, int layers, const std::vector<float>& values,
+                              const std::string& path) {
+    PG_CHECK(layers > 0 &&
+             values.size() == size_t(layers) * size_t(grid.width) * size_t(grid.height));
     write_geotiff_bands(grid, layers, values, path);
 }
 
@@ -293,7 +304,8 @@ void write_png(const RgbaImage& image, const std::string& path) {
     {
         DatasetPtr png(driver("PNG")->CreateCopy(partial.c_str(), mem.get(), FALSE, nullptr,
                                                  nullptr, nullptr));
-        if (!png) throw ExternalError("gdal", "PNG CreateCopy " + partial, QuietGdal::last_message());
+        if (!png)
+            throw ExternalError("gdal", "PNG CreateCopy " + partial, QuietGdal::last_message());
     }
     std::error_code ec;
     std::filesystem::remove(partial + ".aux.xml", ec);

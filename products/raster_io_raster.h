@@ -58,7 +58,8 @@ Raster warp_to_grid(const Raster& src, const Raster& grid);
 void write_geotiff_f32(const Raster& r, const std::string& path);
 // Writes `layers` float32 bands on `grid`'s grid, geotransform and CRS (its values unused):
 // values[(band·height + row)·width + col], no no-data value (a voxel grid: docs/scene.md).
-void write_geotiff_layers_f32(const Raster& grid, int layers, const std::vector<float>& values, const std::string& path);
+void write_geotiff_layers_f32(const Raster& grid, int layers, const std::vector<float>& values,
+                              const std::string& path);
 
 // An 8-bit RGBA image, row-major, row 0 at the top.
 struct RgbaImage {

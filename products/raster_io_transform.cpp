@@ -16,17 +16,21 @@ struct GeodeticToCrs::Impl {
     std::string what;
 };
 
-GeodeticToCrs::GeodeticToCrs(const CrsInfo& crs, const std::string& what) : impl_(std::make_unique<Impl>()) {
+GeodeticToCrs::GeodeticToCrs(const CrsInfo& crs, const std::string& what)
+    : impl_(std::make_unique<Impl>()) {
     Impl& m = *impl_;
     m.what = what;
     if (crs.empty()) throw InputError(what, "no CRS to transform to");
     m.geo.SetWellKnownGeogCS("WGS84");
     m.geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
     if (m.target.importFromWkt(crs.wkt.c_str()) != OGRERR_NONE)
-        throw ExternalError("gdal", "OGRSpatialReference::importFromWkt", what + ": cannot parse the CRS");
+        throw ExternalError("gdal", "OGRSpatialReference::importFromWkt",
+                            what + ": cannot parse the CRS");
     m.target.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
     m.ct.reset(OGRCreateCoordinateTransformation(&m.geo, &m.target));
-    if (!m.ct) throw ExternalError("gdal", "OGRCreateCoordinateTransformation", what + ": no transformation from WGS84");
+    if (!m.ct)
+        throw ExternalError("gdal", "OGRCreateCoordinateTransformation",
+                            what + ": no transformation from WGS84");
     m.vertical_unit_m = crs.vertical_unit_m > 0 ? crs.vertical_unit_m : 1.0;
 }
 
@@ -36,7 +40,8 @@ glm::dvec3 GeodeticToCrs::operator()(const Geodetic& g) const {
     double x = g.lon_rad / kDegToRad, y = g.lat_rad / kDegToRad, z = 0.0;
     if (!impl_->ct->Transform(1, &x, &y, &z))
         throw ExternalError("gdal", "OGRCoordinateTransformation::Transform",
-                            fmt::format("{}: lat {:.9f}, lon {:.9f}", impl_->what, g.lat_rad / kDegToRad, g.lon_rad / kDegToRad));
+                            fmt::format("{}: lat {:.9f}, lon {:.9f}", impl_->what,
+                                        g.lat_rad / kDegToRad, g.lon_rad / kDegToRad));
     return {x, y, g.h_m / impl_->vertical_unit_m};
 }
 
@@ -46,13 +51,14 @@ void GeodeticToCrs::transform(std::span<const Geodetic> in, std::span<glm::dvec3
     if (n == 0) return;
     std::vector<double> x(n), y(n), z(n, 0.0);
     std::vector<int> ok(n, 0);
-    for (size_t i = 0; i < n; ++i) x[i] = in[i].lon_rad / kDegToRad, y[i] = in[i].lat_rad / kDegToRad;
+    for (size_t i = 0; i < n; ++i)
+        x[i] = in[i].lon_rad / kDegToRad, y[i] = in[i].lat_rad / kDegToRad;
     impl_->ct->Transform(int(n), x.data(), y.data(), z.data(), ok.data());  // ok[i] per point
     for (size_t i = 0; i < n; ++i) {
         if (!ok[i])
             throw ExternalError("gdal", "OGRCoordinateTransformation::Transform",
-                                fmt::format("{}: lat {:.9f}, lon {:.9f}", impl_->what, in[i].lat_rad / kDegToRad,
-                                            in[i].lon_rad / kDegToRad));
+                                fmt::format("{}: lat {:.9f}, lon {:.9f}", impl_->what,
+                                            in[i].lat_rad / kDegToRad, in[i].lon_rad / kDegToRad));
         out[i] = {x[i], y[i], in[i].h_m / impl_->vertical_unit_m};
     }
 }
@@ -64,17 +70,21 @@ struct CrsToGeodetic::Impl {
     std::string what;
 };
 
-CrsToGeodetic::CrsToGeodetic(const CrsInfo& crs, const std::string& what) : impl_(std::make_unique<Impl>()) {
+CrsToGeodetic::CrsToGeodetic(const CrsInfo& crs, const std::string& what)
+    : impl_(std::make_unique<Impl>()) {
     Impl& m = *impl_;
     m.what = what;
     if (crs.empty()) throw InputError(what, "no CRS to transform from");
     m.geo.SetWellKnownGeogCS("WGS84");
     m.geo.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
     if (m.source.importFromWkt(crs.wkt.c_str()) != OGRERR_NONE)
-        throw ExternalError("gdal", "OGRSpatialReference::importFromWkt", what + ": cannot parse the CRS");
+        throw ExternalError("gdal", "OGRSpatialReference::importFromWkt",
+                            what + ": cannot parse the CRS");
     m.source.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
     m.ct.reset(OGRCreateCoordinateTransformation(&m.source, &m.geo));
-    if (!m.ct) throw ExternalError("gdal", "OGRCreateCoordinateTransformation", what + ": no transformation to WGS84");
+    if (!m.ct)
+        throw ExternalError("gdal", "OGRCreateCoordinateTransformation",
+                            what + ": no transformation to WGS84");
     m.vertical_unit_m = crs.vertical_unit_m > 0 ? crs.vertical_unit_m : 1.0;
 }
 
@@ -83,7 +93,8 @@ CrsToGeodetic::~CrsToGeodetic() = default;
 Geodetic CrsToGeodetic::operator()(const glm::dvec3& p) const {
     double x = p.x, y = p.y, z = 0.0;
     if (!impl_->ct->Transform(1, &x, &y, &z))
-        throw ExternalError("gdal", "OGRCoordinateTransformation::Transform", fmt::format("{}: x {:.3f}, y {:.3f}", impl_->what, p.x, p.y));
+        throw ExternalError("gdal", "OGRCoordinateTransformation::Transform",
+                            fmt::format("{}: x {:.3f}, y {:.3f}", impl_->what, p.x, p.y));
     return Geodetic{y * kDegToRad, x * kDegToRad, p.z * impl_->vertical_unit_m};
 }
 

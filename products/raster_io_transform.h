@@ -14,7 +14,7 @@
 namespace photongate::products {
 
 class GeodeticToCrs {
-public:
+  public:
     // `crs` must be a non-empty CrsInfo; `what` names the CRS in messages.
     GeodeticToCrs(const CrsInfo& crs, const std::string& what);
     ~GeodeticToCrs();
@@ -27,7 +27,7 @@ public:
     // out[i] = (*this)(in[i]); out.size() must equal in.size().
     void transform(std::span<const Geodetic> in, std::span<glm::dvec3> out) const;
 
-private:
+  private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };
@@ -35,14 +35,14 @@ private:
 // The inverse: CRS coordinates (axis units; z in the CRS's vertical unit) → geodetic WGS84,
 // h = z converted to metres (the datum's heights are kept as they are: a geoid height stays one).
 class CrsToGeodetic {
-public:
+  public:
     CrsToGeodetic(const CrsInfo& crs, const std::string& what);
     ~CrsToGeodetic();
     CrsToGeodetic(const CrsToGeodetic&) = delete;
     CrsToGeodetic& operator=(const CrsToGeodetic&) = delete;
     Geodetic operator()(const glm::dvec3& p) const;
 
-private:
+  private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };

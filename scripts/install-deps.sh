@@ -9,6 +9,7 @@ if [ "$(id -u)" -ne 0 ]; then
 fi
 pkgs=(
   build-essential cmake ninja-build ccache pkg-config git
+  clang-format             # the format check of .ci/run (scripts/check-format.sh)
   libembree-dev            # ray tracing (sim/trace)
   libgdal-dev gdal-bin     # rasters, CRS (DEM loading, products)
   libpcl-dev               # point-cloud filters (products/point_cloud, ground); pulls VTK, Qt, Boost

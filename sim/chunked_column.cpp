@@ -22,7 +22,9 @@ PrecompressedChunks::~PrecompressedChunks() {
 
 void PrecompressedChunks::add_file(const std::filesystem::path& path) {
     std::FILE* f = std::fopen(path.c_str(), "rb");
-    if (!f) throw InputError(path.string(), std::string("cannot open the chunk file: ") + std::strerror(errno));
+    if (!f)
+        throw InputError(path.string(),
+                         std::string("cannot open the chunk file: ") + std::strerror(errno));
     files_.push_back(f);
     paths_.push_back(path);
     auto get = [&](void* p, size_t n) {
@@ -30,13 +32,16 @@ void PrecompressedChunks::add_file(const std::filesystem::path& path) {
     };
     char tag[8];
     get(tag, 8);
-    if (std::memcmp(tag, kChunkBegin, 8) != 0) throw InputError(path.string(), "not a photongate chunk file");
+    if (std::memcmp(tag, kChunkBegin, 8) != 0)
+        throw InputError(path.string(), "not a photongate chunk file");
     for (uint64_t records = 0;; ++records) {
         get(tag, 8);
         if (std::memcmp(tag, kChunkEnd, 8) == 0) {
             uint64_t n = 0;
             get(&n, 8);
-            if (n != records) throw InputError(path.string(), fmt::format("chunk file ends after {} of {} chunks", records, n));
+            if (n != records)
+                throw InputError(path.string(),
+                                 fmt::format("chunk file ends after {} of {} chunks", records, n));
             return;
         }
         int32_t column = 0;
@@ -45,9 +50,11 @@ void PrecompressedChunks::add_file(const std::filesystem::path& path) {
         get(&index, 8);
         get(&bytes, 8);
         if (column < 0 || column >= kMaxColumns || bytes > (uint64_t(1) << 32))
-            throw InputError(path.string(), fmt::format("chunk file corrupt at record {}", records));
+            throw InputError(path.string(),
+                             fmt::format("chunk file corrupt at record {}", records));
         where_[{column, index}] = {files_.size() - 1, uint64_t(std::ftell(f)), bytes};
-        if (std::fseek(f, long(bytes), SEEK_CUR) != 0) throw InputError(path.string(), "chunk file truncated");
+        if (std::fseek(f, long(bytes), SEEK_CUR) != 0)
+            throw InputError(path.string(), "chunk file truncated");
     }
 }
 
@@ -56,14 +63,17 @@ std::optional<std::vector<uint8_t>> PrecompressedChunks::find(int column, uint64
     if (it == where_.end()) return std::nullopt;
     const Where& w = it->second;
     std::vector<uint8_t> bytes(w.bytes);
-    if (::pread(::fileno(files_[w.file]), bytes.data(), w.bytes, off_t(w.offset)) != ssize_t(w.bytes))
+    if (::pread(::fileno(files_[w.file]), bytes.data(), w.bytes, off_t(w.offset)) !=
+        ssize_t(w.bytes))
         throw InputError(paths_[w.file].string(), "cannot read a chunk");
     return bytes;
 }
 
 ChunkFileWriter::ChunkFileWriter(const std::filesystem::path& path) : path_(path) {
     file_ = std::fopen(path.c_str(), "wb");
-    if (!file_) throw InputError(path.string(), std::string("cannot create the chunk file: ") + std::strerror(errno));
+    if (!file_)
+        throw InputError(path.string(),
+                         std::string("cannot create the chunk file: ") + std::strerror(errno));
     std::setvbuf(file_, nullptr, _IOFBF, size_t(1) << 20);
     put(kChunkBegin, 8);
 }
@@ -74,7 +84,8 @@ ChunkFileWriter::~ChunkFileWriter() {
 
 void ChunkFileWriter::put(const void* data, size_t bytes) {
     if (bytes && std::fwrite(data, 1, bytes, file_) != bytes)
-        throw InputError(path_.string(), std::string("cannot write the chunk file: ") + std::strerror(errno));
+        throw InputError(path_.string(),
+                         std::string("cannot write the chunk file: ") + std::strerror(errno));
 }
 
 ChunkOutput ChunkFileWriter::output(int column) {

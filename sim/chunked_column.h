@@ -32,7 +32,7 @@ using ChunkOutput = std::function<void(uint64_t, std::span<const uint8_t>, uint6
 // Chunks compressed by the MPI ranks, read on demand from their chunk files. Columns are
 // numbered by the writers (cube columns, then the pulse table's). Thread-safe once loaded.
 class PrecompressedChunks {
-public:
+  public:
     PrecompressedChunks() = default;
     ~PrecompressedChunks();
     PrecompressedChunks(const PrecompressedChunks&) = delete;
@@ -41,7 +41,7 @@ public:
     std::optional<std::vector<uint8_t>> find(int column, uint64_t index) const;
     size_t size() const { return where_.size(); }
 
-private:
+  private:
     struct Where {
         size_t file;
         uint64_t offset, bytes;
@@ -54,7 +54,7 @@ private:
 // A chunk file: "PGCHUNK1", records (column i32, pad i32, index u64, bytes u64, the bytes),
 // "PGCHEND1" and the record count. Scratch: native byte order, deleted after the merge.
 class ChunkFileWriter {
-public:
+  public:
     explicit ChunkFileWriter(const std::filesystem::path& path);
     ~ChunkFileWriter();
     ChunkFileWriter(const ChunkFileWriter&) = delete;
@@ -63,7 +63,7 @@ public:
     void finish();
     uint64_t records() const { return records_; }
 
-private:
+  private:
     void put(const void* data, size_t bytes);
     std::filesystem::path path_;
     std::FILE* file_ = nullptr;
@@ -109,10 +109,14 @@ struct ChunkedColumnOptions {
 // task group must outlive the column's chunks (wait() on it before destroying either).
 template <class T>
 class ChunkedColumn {
-public:
+  public:
     using Options = ChunkedColumnOptions;
     ChunkedColumn(const Options& o, ChunkOutput out, tbb::task_group* tasks)
-        : o_(o), out_(std::move(out)), tasks_(tasks), next_index_(o.first_row / o.chunk_rows), rows_(o.first_row) {
+        : o_(o),
+          out_(std::move(out)),
+          tasks_(tasks),
+          next_index_(o.first_row / o.chunk_rows),
+          rows_(o.first_row) {
         if (o_.whole_chunks_only && o_.first_row % o_.chunk_rows)
             skip_rows_ = o_.chunk_rows - o_.first_row % o_.chunk_rows, ++next_index_;
     }
@@ -138,7 +142,8 @@ public:
 
     // Submits the last, partial chunk (unless whole_chunks_only) and writes everything.
     void finish() {
-        if (!pending_.empty() && !o_.whole_chunks_only) submit(pending_.data(), pending_.size() / o_.row_size);
+        if (!pending_.empty() && !o_.whole_chunks_only)
+            submit(pending_.data(), pending_.size() / o_.row_size);
         pending_.clear();
         write_ready(true);
     }
@@ -146,7 +151,7 @@ public:
     uint64_t reused() const { return reused_; }
     uint64_t compressed() const { return compressed_; }
 
-private:
+  private:
     void submit(const T* data, uint64_t rows) {
         // Shared with the task: it may run after the writer has compressed and written the
         // chunk itself, and then finds it claimed.
@@ -179,8 +184,10 @@ private:
             j.run_if_unclaimed();
             // A worker is compressing it: compress a later chunk meanwhile rather than idle.
             for (size_t k = 1; j.state.load(std::memory_order_acquire) != 2;) {
-                if (k < jobs_.size()) jobs_[k++]->run_if_unclaimed();
-                else std::this_thread::yield();
+                if (k < jobs_.size())
+                    jobs_[k++]->run_if_unclaimed();
+                else
+                    std::this_thread::yield();
             }
             if (j.error) std::rethrow_exception(j.error);
             out_(j.index, j.compressed, j.rows_after);

@@ -11,8 +11,8 @@
 #include <functional>
 #include <thread>
 
-#include "sim/core/error.h"
 #include "sim/chunked_column.h"
+#include "sim/core/error.h"
 #include "sim/core/h5.h"
 #include "sim/pulse_spool.h"
 
@@ -21,9 +21,18 @@ namespace {
 
 // The cube's chunked columns, in this order (the column ids of PrecompressedChunks), with
 // their chunk sizes in rows.
-enum Column { kSpanPulse, kSpanRow, kSpanCol, kSpanFirstBin, kSpanLength, kSpanOffset, kValues, kColumns };
-constexpr const char* kColumnNames[kColumns] = {"span_pulse",  "span_row",    "span_col", "span_first_bin",
-                                                "span_length", "span_offset", "values"};
+enum Column {
+    kSpanPulse,
+    kSpanRow,
+    kSpanCol,
+    kSpanFirstBin,
+    kSpanLength,
+    kSpanOffset,
+    kValues,
+    kColumns
+};
+constexpr const char* kColumnNames[kColumns] = {
+    "span_pulse", "span_row", "span_col", "span_first_bin", "span_length", "span_offset", "values"};
 constexpr uint64_t kSpanChunkRows = 16384, kValueChunkRows = 65536;
 
 // The span and value columns of a cube, filled pulse by pulse exactly as the cube holds them.
@@ -31,57 +40,66 @@ struct CubeColumns {
     ChunkedColumn<uint32_t> pulse, row, col, first_bin, length;
     ChunkedColumn<uint64_t> offset;
     ChunkedColumn<float> values;
-    uint64_t next_value;  // the cube's value offset of the next span
+    uint64_t next_value;                  // the cube's value offset of the next span
     std::vector<uint32_t> pulse_of_span;  // scratch of add()
     std::vector<uint64_t> offset_of_span;
 
     // out(column) gives each column's output; first rows are the spans and values before.
-    CubeColumns(const std::function<ChunkOutput(int)>& out, uint64_t spans_before, uint64_t values_before,
-                bool whole_chunks_only, const PrecompressedChunks* pre, tbb::task_group* t)
+    CubeColumns(const std::function<ChunkOutput(int)>& out, uint64_t spans_before,
+                uint64_t values_before, bool whole_chunks_only, const PrecompressedChunks* pre,
+                tbb::task_group* t)
         : pulse(opt(kSpanPulse, spans_before, whole_chunks_only, pre), out(kSpanPulse), t),
           row(opt(kSpanRow, spans_before, whole_chunks_only, pre), out(kSpanRow), t),
           col(opt(kSpanCol, spans_before, whole_chunks_only, pre), out(kSpanCol), t),
-          first_bin(opt(kSpanFirstBin, spans_before, whole_chunks_only, pre), out(kSpanFirstBin), t),
+          first_bin(opt(kSpanFirstBin, spans_before, whole_chunks_only, pre), out(kSpanFirstBin),
+                    t),
           length(opt(kSpanLength, spans_before, whole_chunks_only, pre), out(kSpanLength), t),
           offset(opt(kSpanOffset, spans_before, whole_chunks_only, pre), out(kSpanOffset), t),
           values(opt(kValues, values_before, whole_chunks_only, pre), out(kValues), t),
           next_value(values_before) {}
 
-    static ChunkedColumnOptions opt(int column, uint64_t first_row, bool whole, const PrecompressedChunks* pre) {
-        return {column, column == kValues ? kValueChunkRows : kSpanChunkRows, 1, first_row, whole, pre};
+    static ChunkedColumnOptions opt(int column, uint64_t first_row, bool whole,
+                                    const PrecompressedChunks* pre) {
+        return {column, column == kValues ? kValueChunkRows : kSpanChunkRows, 1, first_row, whole,
+                pre};
     }
 
     void add(uint64_t pulse_index, const SpanBuffer& s) {
         // The two derived columns of the pulse's spans, appended once like the others.
         pulse_of_span.assign(s.row.size(), uint32_t(pulse_index));
         offset_of_span.resize(s.row.size());
-        for (size_t i = 0; i < s.row.size(); ++i) offset_of_span[i] = next_value, next_value += s.length[i];
+        for (size_t i = 0; i < s.row.size(); ++i)
+            offset_of_span[i] = next_value, next_value += s.length[i];
         pulse.append(pulse_of_span), offset.append(offset_of_span);
-        row.append(s.row), col.append(s.col), first_bin.append(s.first_bin), length.append(s.length);
+        row.append(s.row), col.append(s.col), first_bin.append(s.first_bin),
+            length.append(s.length);
         values.append(s.values);
     }
     void finish() {
-        pulse.finish(), row.finish(), col.finish(), first_bin.finish(), length.finish(), offset.finish();
+        pulse.finish(), row.finish(), col.finish(), first_bin.finish(), length.finish(),
+            offset.finish();
         values.finish();
     }
     uint64_t reused() const {
-        return pulse.reused() + row.reused() + col.reused() + first_bin.reused() + length.reused() + offset.reused() +
-               values.reused();
+        return pulse.reused() + row.reused() + col.reused() + first_bin.reused() + length.reused() +
+               offset.reused() + values.reused();
     }
     uint64_t compressed() const {
-        return pulse.compressed() + row.compressed() + col.compressed() + first_bin.compressed() + length.compressed() +
-               offset.compressed() + values.compressed();
+        return pulse.compressed() + row.compressed() + col.compressed() + first_bin.compressed() +
+               length.compressed() + offset.compressed() + values.compressed();
     }
 };
 
 }  // namespace
 
-uint64_t compress_spool_chunks(const std::filesystem::path& spool, const CubeHeader& header, uint64_t spans_before,
-                               uint64_t values_before, const std::filesystem::path& chunks) {
+uint64_t compress_spool_chunks(const std::filesystem::path& spool, const CubeHeader& header,
+                               uint64_t spans_before, uint64_t values_before,
+                               const std::filesystem::path& chunks) {
     ChunkFileWriter file(chunks);
     tbb::task_group tasks;
     try {
-        CubeColumns cols([&file](int c) { return file.output(c); }, spans_before, values_before, true, nullptr, &tasks);
+        CubeColumns cols([&file](int c) { return file.output(c); }, spans_before, values_before,
+                         true, nullptr, &tasks);
         std::optional<PulseTableWriter> table;
         SpoolReader in(spool);
         PulseOutput o;
@@ -89,7 +107,8 @@ uint64_t compress_spool_chunks(const std::filesystem::path& spool, const CubeHea
         while (in.next(o)) {
             if (!table) table.emplace(file, header.rows, header.cols, o.record.index, kColumns);
             // The record as the merging writer completes it.
-            o.record.span_start = spans, o.record.span_count = o.spans.row.size(), o.record.total_counts = o.spans.total_counts;
+            o.record.span_start = spans, o.record.span_count = o.spans.row.size(),
+            o.record.total_counts = o.spans.total_counts;
             spans += o.spans.row.size();
             cols.add(o.record.index, o.spans);
             table->append(o.record, o.background_rate_hz);
@@ -116,8 +135,8 @@ struct CubeWriter::Impl {
     ~Impl() { tasks.wait(); }  // no worker may still hold a chunk of a column being destroyed
 };
 
-CubeWriter::CubeWriter(const std::filesystem::path& path, const CubeHeader& h, const std::vector<glm::dvec3>& los_rx,
-                       const PrecompressedChunks* pre)
+CubeWriter::CubeWriter(const std::filesystem::path& path, const CubeHeader& h,
+                       const std::vector<glm::dvec3>& los_rx, const PrecompressedChunks* pre)
     : final_path_(path), partial_path_(path.string() + ".partial"), header_(h) {
     std::error_code ec;
     if (path.has_parent_path() && !std::filesystem::is_directory(path.parent_path(), ec))
@@ -137,7 +156,8 @@ CubeWriter::CubeWriter(const std::filesystem::path& path, const CubeHeader& h, c
 
     h5::Location c = f.create_group("cube");
     auto& ds = impl_->datasets;
-    for (int k = kSpanPulse; k <= kSpanLength; ++k) ds.push_back(c.create_appendable<uint32_t>(kColumnNames[k], {}, kSpanChunkRows));
+    for (int k = kSpanPulse; k <= kSpanLength; ++k)
+        ds.push_back(c.create_appendable<uint32_t>(kColumnNames[k], {}, kSpanChunkRows));
     ds.push_back(c.create_appendable<uint64_t>(kColumnNames[kSpanOffset], {}, kSpanChunkRows));
     ds.push_back(c.create_appendable<float>(kColumnNames[kValues], {}, kValueChunkRows));
     auto out = [this](int column) -> ChunkOutput {
@@ -156,8 +176,10 @@ CubeWriter::~CubeWriter() {
     std::filesystem::remove(partial_path_, ec);
 }
 
-void CubeWriter::write_pulse(PulseRecord r, const SpanBuffer& s, std::span<const float> background) {
-    if (r.index != pulses_) throw Error(fmt::format("internal error: cube pulse {} written as {}", r.index, pulses_));
+void CubeWriter::write_pulse(PulseRecord r, const SpanBuffer& s,
+                             std::span<const float> background) {
+    if (r.index != pulses_)
+        throw Error(fmt::format("internal error: cube pulse {} written as {}", r.index, pulses_));
     Impl& m = *impl_;
     r.span_start = spans_;
     r.span_count = s.row.size();
@@ -181,7 +203,9 @@ void CubeWriter::finish() {
     impl_.reset();  // closes every handle, then the file
     std::error_code ec;
     std::filesystem::rename(partial_path_, final_path_, ec);
-    if (ec) throw InputError(final_path_.string(), "cannot rename the finished cube into place: " + ec.message());
+    if (ec)
+        throw InputError(final_path_.string(),
+                         "cannot rename the finished cube into place: " + ec.message());
     finished_ = true;
 }
 

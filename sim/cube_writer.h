@@ -25,16 +25,17 @@
 namespace photongate::sim {
 
 class CubeWriter {
-public:
+  public:
     // `pre` (optional, outliving the writer): chunks already compressed by the ranks.
-    CubeWriter(const std::filesystem::path& path, const CubeHeader& header, const std::vector<glm::dvec3>& los_rx,
-               const PrecompressedChunks* pre = nullptr);
+    CubeWriter(const std::filesystem::path& path, const CubeHeader& header,
+               const std::vector<glm::dvec3>& los_rx, const PrecompressedChunks* pre = nullptr);
     ~CubeWriter();
     CubeWriter(const CubeWriter&) = delete;
     CubeWriter& operator=(const CubeWriter&) = delete;
 
     // `record.index` must be the next pulse; its span fields and total are filled in here.
-    void write_pulse(PulseRecord record, const SpanBuffer& spans, std::span<const float> background_rate_hz);
+    void write_pulse(PulseRecord record, const SpanBuffer& spans,
+                     std::span<const float> background_rate_hz);
     void finish();
     uint64_t pulses_written() const { return pulses_; }
     uint64_t values_written() const { return values_; }
@@ -42,7 +43,7 @@ public:
     uint64_t chunks_reused() const { return chunks_reused_; }
     uint64_t chunks_compressed() const { return chunks_compressed_; }
 
-private:
+  private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
     std::filesystem::path final_path_, partial_path_;
@@ -57,7 +58,8 @@ private:
 // spool's pulses being preceded in the cube by `spans_before` spans and `values_before`
 // values; writes them to `chunks` (a scratch file for PrecompressedChunks). Chunks across the
 // spool's edges are left to the merging writer. Uses the TBB workers. Returns the chunk count.
-uint64_t compress_spool_chunks(const std::filesystem::path& spool, const CubeHeader& header, uint64_t spans_before,
-                               uint64_t values_before, const std::filesystem::path& chunks);
+uint64_t compress_spool_chunks(const std::filesystem::path& spool, const CubeHeader& header,
+                               uint64_t spans_before, uint64_t values_before,
+                               const std::filesystem::path& chunks);
 
 }  // namespace photongate::sim

@@ -20,7 +20,8 @@ constexpr uint64_t kMaxSpans = uint64_t(1) << 32, kMaxValues = uint64_t(1) << 36
 
 }  // namespace
 
-SpoolSink::SpoolSink(std::filesystem::path path) : path_(std::move(path)), partial_(path_.string() + ".partial") {}
+SpoolSink::SpoolSink(std::filesystem::path path)
+    : path_(std::move(path)), partial_(path_.string() + ".partial") {}
 
 SpoolSink::~SpoolSink() {
     if (!file_) return;
@@ -33,14 +34,17 @@ void SpoolSink::begin(const CubeHeader& header, const std::vector<glm::dvec3>& l
     header_ = header;
     los_rx_ = los_rx;
     file_ = std::fopen(partial_.c_str(), "wb");
-    if (!file_) throw InputError(partial_.string(), std::string("cannot create the spool file: ") + std::strerror(errno));
+    if (!file_)
+        throw InputError(partial_.string(),
+                         std::string("cannot create the spool file: ") + std::strerror(errno));
     std::setvbuf(file_, nullptr, _IOFBF, size_t(1) << 20);
     put(kBegin, sizeof kBegin);
 }
 
 void SpoolSink::put(const void* data, size_t bytes) {
     if (bytes && std::fwrite(data, 1, bytes, file_) != bytes)
-        throw InputError(partial_.string(), std::string("cannot write the spool file: ") + std::strerror(errno));
+        throw InputError(partial_.string(),
+                         std::string("cannot write the spool file: ") + std::strerror(errno));
 }
 
 void SpoolSink::consume(size_t, const PulseOutput& o) {
@@ -78,11 +82,14 @@ void SpoolSink::finish() {
 
 SpoolReader::SpoolReader(const std::filesystem::path& path) : path_(path) {
     file_ = std::fopen(path.c_str(), "rb");
-    if (!file_) throw InputError(path.string(), std::string("cannot open the spool file: ") + std::strerror(errno));
+    if (!file_)
+        throw InputError(path.string(),
+                         std::string("cannot open the spool file: ") + std::strerror(errno));
     std::setvbuf(file_, nullptr, _IOFBF, size_t(1) << 20);
     char magic[8];
     get(magic, sizeof magic);
-    if (std::memcmp(magic, kBegin, sizeof magic) != 0) throw InputError(path.string(), "not a photongate spool file");
+    if (std::memcmp(magic, kBegin, sizeof magic) != 0)
+        throw InputError(path.string(), "not a photongate spool file");
 }
 
 SpoolReader::~SpoolReader() {
@@ -91,7 +98,8 @@ SpoolReader::~SpoolReader() {
 
 void SpoolReader::get(void* data, size_t bytes) {
     if (bytes && std::fread(data, 1, bytes, file_) != bytes)
-        throw InputError(path_.string(), fmt::format("spool file truncated after {} pulses", read_));
+        throw InputError(path_.string(),
+                         fmt::format("spool file truncated after {} pulses", read_));
 }
 
 bool SpoolReader::next(PulseOutput& o) {
@@ -101,7 +109,9 @@ bool SpoolReader::next(PulseOutput& o) {
     if (std::memcmp(tag, kEnd, sizeof tag) == 0) {
         uint64_t n = 0;
         get(&n, sizeof n);
-        if (n != read_) throw InputError(path_.string(), fmt::format("spool file ends after {} of {} pulses", read_, n));
+        if (n != read_)
+            throw InputError(path_.string(),
+                             fmt::format("spool file ends after {} of {} pulses", read_, n));
         done_ = true;
         return false;
     }
@@ -121,7 +131,8 @@ bool SpoolReader::next(PulseOutput& o) {
     }
     uint64_t in_spans = 0;
     for (uint32_t n : s.length) in_spans += n;
-    if (in_spans != counts[1]) throw InputError(path_.string(), fmt::format("spool file corrupt at pulse {}", read_));
+    if (in_spans != counts[1])
+        throw InputError(path_.string(), fmt::format("spool file corrupt at pulse {}", read_));
     s.values.resize(counts[1]);
     get(s.values.data(), s.values.size() * sizeof(float));
     o.background_rate_hz.resize(counts[2]);

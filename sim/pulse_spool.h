@@ -15,12 +15,13 @@ namespace photongate::sim {
 
 // Writes PATH.partial, renamed to PATH by finish(); destroyed unfinished, it removes the partial.
 class SpoolSink final : public PulseSink {
-public:
+  public:
     explicit SpoolSink(std::filesystem::path path);
     ~SpoolSink() override;
     SpoolSink(const SpoolSink&) = delete;
     SpoolSink& operator=(const SpoolSink&) = delete;
-    void begin(const CubeHeader& header, const std::vector<glm::dvec3>& los_rx, size_t slots) override;
+    void begin(const CubeHeader& header, const std::vector<glm::dvec3>& los_rx,
+               size_t slots) override;
     void consume(size_t slot, const PulseOutput& out) override;
     void finish() override;
     // The run's header and pixel directions (from begin()), for the writer that merges.
@@ -30,7 +31,7 @@ public:
     uint64_t spans() const { return spans_; }
     uint64_t values() const { return values_; }
 
-private:
+  private:
     void put(const void* data, size_t bytes);
     std::filesystem::path path_, partial_;
     std::FILE* file_ = nullptr;
@@ -41,7 +42,7 @@ private:
 
 // Reads a spool pulse by pulse; every inconsistency is an InputError naming the file.
 class SpoolReader {
-public:
+  public:
     explicit SpoolReader(const std::filesystem::path& path);
     ~SpoolReader();
     SpoolReader(const SpoolReader&) = delete;
@@ -49,7 +50,7 @@ public:
     // The next pulse into `out` (record, spans, background); false after the last.
     bool next(PulseOutput& out);
 
-private:
+  private:
     void get(void* data, size_t bytes);
     std::filesystem::path path_;
     std::FILE* file_ = nullptr;

@@ -31,7 +31,7 @@ struct DirectConfig {
     // n: n×n sample rays (and shadow rays) per pixel; by default 4, 3 or 2 as the beam's 1/e²
     // diameter spans at most 1, at most 2 or more pixels.
     uint32_t samples_per_pixel_side = 4;
-    bool beam_importance = true;          // samples follow the beam inside each pixel
+    bool beam_importance = true;  // samples follow the beam inside each pixel
 };
 
 // When the estimator is direct + indirect: a pilot of the pulse's first photons weighs the

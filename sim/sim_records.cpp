@@ -4,13 +4,12 @@
 
 #include <algorithm>
 #include <cmath>
-
-#include "sim/core/error.h"
-#include "sim/chunked_column.h"
-#include "sim/core/h5.h"
-
 #include <functional>
 #include <optional>
+
+#include "sim/chunked_column.h"
+#include "sim/core/error.h"
+#include "sim/core/h5.h"
 
 namespace photongate::sim {
 
@@ -22,52 +21,81 @@ const std::vector<CubeField>& cube_schema() {
         {"@rows, @cols", "int64", "", "focal-plane shape"},
         {"@n_bins, @n_pulses", "int64", "", "bins per gate, pulses in the file"},
         {"@gate_start_s, @gate_stop_s, @gate_delta_s", "float64", "s",
-         "bin k covers [start + k·delta, start + (k+1)·delta) after emission (nominal; per pulse in /pulses/gate_start_s)"},
+         "bin k covers [start + k·delta, start + (k+1)·delta) after emission (nominal; per pulse "
+         "in /pulses/gate_start_s)"},
         {"@wavelength_m", "float64", "m", "source wavelength"},
         {"@pulse_shape, @pulse_fwhm_s, @pulse_sigma_s", "string, float64", "s", "temporal profile"},
         {"@pulse_cdf_t_s, @pulse_cdf", "float64 [n]", "s, 1",
-         "emitted pulse: cumulative energy fraction at times after its peak (linear between; the receiver's T0 reference)"},
-        {"@beam_profile, @divergence_rad", "string, float64", "rad", "angular profile and its half-angle"},
-        {"@pulse_energy_j, @photons_per_pulse_emitted", "float64", "J, photons", "E and N0 = E·λ/(h·c)"},
+         "emitted pulse: cumulative energy fraction at times after its peak (linear between; the "
+         "receiver's T0 reference)"},
+        {"@beam_profile, @divergence_rad", "string, float64", "rad",
+         "angular profile and its half-angle"},
+        {"@pulse_energy_j, @photons_per_pulse_emitted", "float64", "J, photons",
+         "E and N0 = E·λ/(h·c)"},
         {"@photons_per_pulse_modeled, @seed", "int64", "", "Monte Carlo photons per pulse, seed"},
-        {"@ifov_x_rad, @ifov_y_rad", "float64", "rad", "pixel IFOV along rows (rx +x) and columns (rx +y)"},
+        {"@ifov_x_rad, @ifov_y_rad", "float64", "rad",
+         "pixel IFOV along rows (rx +x) and columns (rx +y)"},
         {"@receiver_aperture_diameter_m, @optics_transmission", "float64", "m, 1", "receiver"},
-        {"@origin_lat_deg, @origin_lon_deg, @origin_h_m", "float64", "deg, deg, m", "scene origin (WGS84) of the ENU frame"},
-        {"@crs_wkt", "string", "", "CRS of the products (scene DEM's, else UTM zone of the origin)"},
+        {"@origin_lat_deg, @origin_lon_deg, @origin_h_m", "float64", "deg, deg, m",
+         "scene origin (WGS84) of the ENU frame"},
+        {"@crs_wkt", "string", "",
+         "CRS of the products (scene DEM's, else UTM zone of the origin)"},
         {"@gate_mode", "string", "", "\"fixed\" or \"range_tracking\""},
-        {"@motion, @mount", "string", "", "platform motion (static, flight_lines, trajectory) and scan pattern"},
-        {"@lever_arm_body_m, @q_body_from_boresight", "float64 [3], [4]", "m; w, x, y, z", "instrument mounting in the body frame"},
-        {"@source_position_instr_m, @q_instr_from_src", "float64 [3], [4]", "m; w, x, y, z", "source pose in the instrument frame"},
-        {"@receiver_position_instr_m, @q_instr_from_rx", "float64 [3], [4]", "m; w, x, y, z", "receiver pose in the instrument frame"},
-        {"@config_json, @software_version", "string", "", "resolved config (defaults and --set applied), version"},
-        {"/focal_plane/los_rx", "float64 [rows][cols][3]", "unit", "pixel-centre line of sight, receiver frame"},
-        {"/cube/span_pulse, /cube/span_row, /cube/span_col", "uint32 [n_spans]", "", "the (pulse, pixel) of each span"},
-        {"/cube/span_first_bin, /cube/span_length", "uint32 [n_spans]", "bins", "the span's first bin and length"},
-        {"/cube/span_offset", "uint64 [n_spans]", "", "index of the span's first value in /cube/values"},
-        {"/cube/values", "float32 [n_values]", "photons", "expected counts at the detector (after optics), fractional"},
-        {"/pulses/emission_time_s", "float64 [n_pulses]", "s", "trajectory time of emission (peak of the pulse)"},
+        {"@motion, @mount", "string", "",
+         "platform motion (static, flight_lines, trajectory) and scan pattern"},
+        {"@lever_arm_body_m, @q_body_from_boresight", "float64 [3], [4]", "m; w, x, y, z",
+         "instrument mounting in the body frame"},
+        {"@source_position_instr_m, @q_instr_from_src", "float64 [3], [4]", "m; w, x, y, z",
+         "source pose in the instrument frame"},
+        {"@receiver_position_instr_m, @q_instr_from_rx", "float64 [3], [4]", "m; w, x, y, z",
+         "receiver pose in the instrument frame"},
+        {"@config_json, @software_version", "string", "",
+         "resolved config (defaults and --set applied), version"},
+        {"/focal_plane/los_rx", "float64 [rows][cols][3]", "unit",
+         "pixel-centre line of sight, receiver frame"},
+        {"/cube/span_pulse, /cube/span_row, /cube/span_col", "uint32 [n_spans]", "",
+         "the (pulse, pixel) of each span"},
+        {"/cube/span_first_bin, /cube/span_length", "uint32 [n_spans]", "bins",
+         "the span's first bin and length"},
+        {"/cube/span_offset", "uint64 [n_spans]", "",
+         "index of the span's first value in /cube/values"},
+        {"/cube/values", "float32 [n_values]", "photons",
+         "expected counts at the detector (after optics), fractional"},
+        {"/pulses/emission_time_s", "float64 [n_pulses]", "s",
+         "trajectory time of emission (peak of the pulse)"},
         {"/pulses/gate_start_s", "float64 [n_pulses]", "s", "gate start after emission"},
         {"/pulses/task", "uint32 [n_pulses]", "", "task window index"},
-        {"/pulses/background_rate_hz", "float32 [n_pulses][rows][cols]", "photons/s", "passive background rate (zeros if none)"},
+        {"/pulses/background_rate_hz", "float32 [n_pulses][rows][cols]", "photons/s",
+         "passive background rate (zeros if none)"},
         {"/pulses/platform_position_enu_m", "float64 [n_pulses][3]", "m, ENU", "true body origin"},
-        {"/pulses/platform_q_enu_from_body", "float64 [n_pulses][4]", "w, x, y, z", "true attitude"},
-        {"/pulses/reported_platform_position_enu_m", "float64 [n_pulses][3]", "m, ENU", "body origin as the GNSS/INS reports it"},
-        {"/pulses/reported_platform_q_enu_from_body", "float64 [n_pulses][4]", "w, x, y, z", "attitude as reported"},
+        {"/pulses/platform_q_enu_from_body", "float64 [n_pulses][4]", "w, x, y, z",
+         "true attitude"},
+        {"/pulses/reported_platform_position_enu_m", "float64 [n_pulses][3]", "m, ENU",
+         "body origin as the GNSS/INS reports it"},
+        {"/pulses/reported_platform_q_enu_from_body", "float64 [n_pulses][4]", "w, x, y, z",
+         "attitude as reported"},
         {"/pulses/flight_line", "int32 [n_pulses]", "", "generated flight line id (-1 if none)"},
-        {"/pulses/mount_angles_rad", "float64 [n_pulses][3]", "rad", "mount rotation about body x, y, z"},
+        {"/pulses/mount_angles_rad", "float64 [n_pulses][3]", "rad",
+         "mount rotation about body x, y, z"},
         {"/pulses/source_position_enu_m", "float64 [n_pulses][3]", "m, ENU", "laser exit position"},
-        {"/pulses/source_q_enu_from_src", "float64 [n_pulses][4]", "w, x, y, z", "beam axis is src +z"},
-        {"/pulses/receiver_position_enu_m", "float64 [n_pulses][3]", "m, ENU", "receiver entrance pupil"},
-        {"/pulses/receiver_q_enu_from_rx", "float64 [n_pulses][4]", "w, x, y, z", "optical axis is rx +z"},
+        {"/pulses/source_q_enu_from_src", "float64 [n_pulses][4]", "w, x, y, z",
+         "beam axis is src +z"},
+        {"/pulses/receiver_position_enu_m", "float64 [n_pulses][3]", "m, ENU",
+         "receiver entrance pupil"},
+        {"/pulses/receiver_q_enu_from_rx", "float64 [n_pulses][4]", "w, x, y, z",
+         "optical axis is rx +z"},
         {"/pulses/total_counts", "float64 [n_pulses]", "photons", "Σ of the pulse's values"},
-        {"/pulses/span_start, /pulses/span_count", "uint64 [n_pulses]", "", "the pulse's rows of /cube/span_*"},
+        {"/pulses/span_start, /pulses/span_count", "uint64 [n_pulses]", "",
+         "the pulse's rows of /cube/span_*"},
     };
     return schema;
 }
 
 namespace {
 
-glm::dvec3 vec3_at(const std::vector<double>& v, size_t i) { return {v[3 * i], v[3 * i + 1], v[3 * i + 2]}; }
+glm::dvec3 vec3_at(const std::vector<double>& v, size_t i) {
+    return {v[3 * i], v[3 * i + 1], v[3 * i + 2]};
+}
 glm::dquat quat_at(const std::vector<double>& v, size_t i) {
     return glm::dquat(v[4 * i], v[4 * i + 1], v[4 * i + 2], v[4 * i + 3]);
 }
@@ -80,10 +108,12 @@ void check_pulse_geometry(const std::string& file, const PulseRecord& r) {
     };
     auto quat = [&](const char* what, const glm::dquat& q) {
         const double n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
-        if (!(std::abs(n - 1.0) <= 1e-3)) bad(what, fmt::format("has norm {} (a rotation quaternion has norm 1)", n));
+        if (!(std::abs(n - 1.0) <= 1e-3))
+            bad(what, fmt::format("has norm {} (a rotation quaternion has norm 1)", n));
     };
     auto vec = [&](const char* what, const glm::dvec3& v) {
-        if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z)) bad(what, "is not finite");
+        if (!std::isfinite(v.x) || !std::isfinite(v.y) || !std::isfinite(v.z))
+            bad(what, "is not finite");
     };
     if (!std::isfinite(r.emission_time_s)) bad("emission_time_s", "is not finite");
     vec("platform_position_enu_m", r.platform_position_enu);
@@ -100,22 +130,27 @@ void check_pulse_geometry(const std::string& file, const PulseRecord& r) {
 void check_line_of_sight(const std::string& file, size_t pixel, const glm::dvec3& d) {
     const double n = std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
     if (!(std::abs(n - 1.0) <= 1e-3))
-        throw InputError(file, fmt::format("focal_plane/los_rx of pixel {} has norm {} (a line of sight is a unit vector)",
-                                           pixel, n));
+        throw InputError(
+            file,
+            fmt::format(
+                "focal_plane/los_rx of pixel {} has norm {} (a line of sight is a unit vector)",
+                pixel, n));
 }
 
 std::vector<PulseRecord> read_pulse_table(const h5::Location& f, uint64_t n) {
     const std::string& path = f.file_name();
-    for (const char* name : {"pulses/emission_time_s", "pulses/gate_start_s", "pulses/task", "pulses/total_counts",
-                             "pulses/span_start", "pulses/span_count", "pulses/platform_position_enu_m",
-                             "pulses/platform_q_enu_from_body", "pulses/mount_angles_rad",
-                             "pulses/source_position_enu_m", "pulses/source_q_enu_from_src",
-                             "pulses/receiver_position_enu_m", "pulses/receiver_q_enu_from_rx",
-                             "pulses/reported_platform_position_enu_m", "pulses/reported_platform_q_enu_from_body",
-                             "pulses/flight_line", "pulses/background_rate_hz"}) {
+    for (const char* name :
+         {"pulses/emission_time_s", "pulses/gate_start_s", "pulses/task", "pulses/total_counts",
+          "pulses/span_start", "pulses/span_count", "pulses/platform_position_enu_m",
+          "pulses/platform_q_enu_from_body", "pulses/mount_angles_rad",
+          "pulses/source_position_enu_m", "pulses/source_q_enu_from_src",
+          "pulses/receiver_position_enu_m", "pulses/receiver_q_enu_from_rx",
+          "pulses/reported_platform_position_enu_m", "pulses/reported_platform_q_enu_from_body",
+          "pulses/flight_line", "pulses/background_rate_hz"}) {
         const auto d = f.dims(name);
         if (d.empty() || d[0] != n)
-            throw InputError(path, fmt::format("{} has {} rows, expected {}", name, d.empty() ? 0 : d[0], n));
+            throw InputError(
+                path, fmt::format("{} has {} rows, expected {}", name, d.empty() ? 0 : d[0], n));
     }
     const auto t = f.read<double>("pulses/emission_time_s");
     const auto g = f.read<double>("pulses/gate_start_s");
@@ -163,8 +198,8 @@ std::vector<PulseRecord> read_pulse_table(const h5::Location& f, uint64_t n) {
 struct PulseTableWriter::Impl {
     tbb::task_group tasks;  // first member: destroyed last, after every column is done with it
     std::vector<h5::AppendableDataset> datasets;
-    std::optional<ChunkedColumn<double>> emission, gate_start, total, plat_pos, plat_q, mount, src_pos, src_q, rx_pos,
-        rx_q, rep_pos, rep_q;
+    std::optional<ChunkedColumn<double>> emission, gate_start, total, plat_pos, plat_q, mount,
+        src_pos, src_q, rx_pos, rx_q, rep_pos, rep_q;
     std::optional<ChunkedColumn<uint32_t>> task;
     std::optional<ChunkedColumn<uint64_t>> span_start, span_count;
     std::optional<ChunkedColumn<int32_t>> line;
@@ -173,21 +208,27 @@ struct PulseTableWriter::Impl {
 
     // out(k) gives column k's output.
     void make_columns(uint32_t rows, uint32_t cols, uint64_t first_pulse, bool whole_chunks_only,
-                      const PrecompressedChunks* pre, int column_base, const std::function<ChunkOutput(int)>& out) {
+                      const PrecompressedChunks* pre, int column_base,
+                      const std::function<ChunkOutput(int)>& out) {
         int k = 0;
         auto make = [&](auto& column, uint64_t chunk_rows, uint64_t row_size) {
             ChunkedColumnOptions o;
-            o.column = column_base + k, o.chunk_rows = chunk_rows, o.row_size = row_size, o.first_row = first_pulse;
+            o.column = column_base + k, o.chunk_rows = chunk_rows, o.row_size = row_size,
+            o.first_row = first_pulse;
             o.whole_chunks_only = whole_chunks_only, o.pre = pre;
             column.emplace(o, out(k), &tasks);
             ++k;
         };
-        make(emission, 4096, 1), make(gate_start, 4096, 1), make(task, 4096, 1), make(total, 4096, 1);
+        make(emission, 4096, 1), make(gate_start, 4096, 1), make(task, 4096, 1),
+            make(total, 4096, 1);
         make(span_start, 4096, 1), make(span_count, 4096, 1);
-        make(plat_pos, 1024, 3), make(plat_q, 1024, 4), make(mount, 1024, 3), make(src_pos, 1024, 3);
-        make(src_q, 1024, 4), make(rx_pos, 1024, 3), make(rx_q, 1024, 4), make(rep_pos, 1024, 3), make(rep_q, 1024, 4);
+        make(plat_pos, 1024, 3), make(plat_q, 1024, 4), make(mount, 1024, 3),
+            make(src_pos, 1024, 3);
+        make(src_q, 1024, 4), make(rx_pos, 1024, 3), make(rx_q, 1024, 4), make(rep_pos, 1024, 3),
+            make(rep_q, 1024, 4);
         make(line, 4096, 1);
-        make(background, std::max<uint64_t>(1, 65536 / (uint64_t(rows) * cols)), uint64_t(rows) * cols);
+        make(background, std::max<uint64_t>(1, 65536 / (uint64_t(rows) * cols)),
+             uint64_t(rows) * cols);
     }
 };
 
@@ -202,8 +243,8 @@ void put4(ChunkedColumn<double>& c, const glm::dquat& q) {
 }
 }  // namespace
 
-PulseTableWriter::PulseTableWriter(h5::Location p, uint32_t rows, uint32_t cols, const PrecompressedChunks* pre,
-                                   int column_base)
+PulseTableWriter::PulseTableWriter(h5::Location p, uint32_t rows, uint32_t cols,
+                                   const PrecompressedChunks* pre, int column_base)
     : impl_(std::make_unique<Impl>()) {
     Impl& m = *impl_;
     auto& d = m.datasets;
@@ -232,8 +273,8 @@ PulseTableWriter::PulseTableWriter(h5::Location p, uint32_t rows, uint32_t cols,
     });
 }
 
-PulseTableWriter::PulseTableWriter(ChunkFileWriter& chunks, uint32_t rows, uint32_t cols, uint64_t first_pulse,
-                                   int column_base)
+PulseTableWriter::PulseTableWriter(ChunkFileWriter& chunks, uint32_t rows, uint32_t cols,
+                                   uint64_t first_pulse, int column_base)
     : impl_(std::make_unique<Impl>()) {
     impl_->make_columns(rows, cols, first_pulse, true, nullptr, column_base,
                         [&chunks, column_base](int k) { return chunks.output(column_base + k); });
@@ -334,7 +375,9 @@ CubeHeader read_common_attributes(const h5::Location& f) {
     // The shape and the gate every reader relies on: out of range is a damaged file.
     auto check = [&](const char* name, double v, double lo, double hi) {
         if (!(v >= lo && v <= hi))
-            throw InputError(f.file_name(), fmt::format("attribute {} = {}: must be in [{:g}, {:g}]", name, v, lo, hi));
+            throw InputError(
+                f.file_name(),
+                fmt::format("attribute {} = {}: must be in [{:g}, {:g}]", name, v, lo, hi));
     };
     check("rows", double(f.attr_int("rows")), 1, 65536);
     check("cols", double(f.attr_int("cols")), 1, 65536);
@@ -352,11 +395,14 @@ CubeHeader read_common_attributes(const h5::Location& f) {
         h.pulse_cdf = f.attr_doubles("pulse_cdf");
         bool ok = h.pulse_cdf_t_s.size() >= 2 && h.pulse_cdf.size() == h.pulse_cdf_t_s.size();
         for (size_t i = 1; ok && i < h.pulse_cdf_t_s.size(); ++i)
-            ok = h.pulse_cdf_t_s[i] > h.pulse_cdf_t_s[i - 1] && h.pulse_cdf[i] >= h.pulse_cdf[i - 1];
+            ok =
+                h.pulse_cdf_t_s[i] > h.pulse_cdf_t_s[i - 1] && h.pulse_cdf[i] >= h.pulse_cdf[i - 1];
         ok = ok && h.pulse_cdf.front() == 0.0 && h.pulse_cdf.back() == 1.0;
         if (!ok)
-            throw InputError(f.file_name(), "attributes pulse_cdf_t_s and pulse_cdf must be equally long (>= 2), with increasing "
-                                            "times and a cdf rising from 0 to 1");
+            throw InputError(f.file_name(),
+                             "attributes pulse_cdf_t_s and pulse_cdf must be equally long (>= 2), "
+                             "with increasing "
+                             "times and a cdf rising from 0 to 1");
     }
     h.beam_profile = f.attr_string("beam_profile");
     h.divergence_rad = f.attr_double("divergence_rad");
@@ -376,12 +422,14 @@ CubeHeader read_common_attributes(const h5::Location& f) {
     h.mount = f.attr_string("mount");
     auto v3 = [&](const char* n) {
         const auto v = f.attr_doubles(n);
-        if (v.size() != 3) throw InputError(f.file_name(), std::string("attribute ") + n + " must hold 3 numbers");
+        if (v.size() != 3)
+            throw InputError(f.file_name(), std::string("attribute ") + n + " must hold 3 numbers");
         return glm::dvec3(v[0], v[1], v[2]);
     };
     auto v4 = [&](const char* n) {
         const auto v = f.attr_doubles(n);
-        if (v.size() != 4) throw InputError(f.file_name(), std::string("attribute ") + n + " must hold 4 numbers");
+        if (v.size() != 4)
+            throw InputError(f.file_name(), std::string("attribute ") + n + " must hold 4 numbers");
         return glm::dquat(v[0], v[1], v[2], v[3]);
     };
     h.lever_arm_body_m = v3("lever_arm_body_m");
@@ -421,7 +469,6 @@ struct CubeReader::Impl {
     std::vector<float> b_background;
 };
 
-
 CubeReader::CubeReader(const std::filesystem::path& path)
     : impl_(std::make_unique<Impl>(Impl{h5::File::open(path)})), path_(path.string()) {
     h5::File& f = impl_->file;
@@ -431,31 +478,36 @@ CubeReader::CubeReader(const std::filesystem::path& path)
     CubeHeader& h = header_;
     h.format_version = f.attr_int("format_version");
     if (h.format_version != kCubeFormatVersion)
-        throw InputError(path_, fmt::format("cube format_version {} is not supported (this build reads {})",
-                                            h.format_version, kCubeFormatVersion));
+        throw InputError(
+            path_, fmt::format("cube format_version {} is not supported (this build reads {})",
+                               h.format_version, kCubeFormatVersion));
     if (!f.has_attr("complete") || f.attr_int("complete") != 1)
         throw InputError(path_, "the cube is incomplete (its simulation did not finish)");
     const uint64_t n = h.n_pulses;
     auto check_len = [&](const std::string& name, uint64_t expect) {
         const auto d = f.dims(name);
         if (d.empty() || d[0] != expect)
-            throw InputError(path_, fmt::format("{} has {} rows, expected {}", name, d.empty() ? 0 : d[0], expect));
+            throw InputError(path_, fmt::format("{} has {} rows, expected {}", name,
+                                                d.empty() ? 0 : d[0], expect));
     };
     pulses_ = read_pulse_table(f, n);
     const uint64_t n_spans = f.dims("cube/span_row").at(0);
-    for (const char* name : {"cube/span_pulse", "cube/span_col", "cube/span_first_bin", "cube/span_length", "cube/span_offset"})
+    for (const char* name : {"cube/span_pulse", "cube/span_col", "cube/span_first_bin",
+                             "cube/span_length", "cube/span_offset"})
         check_len(name, n_spans);
     const uint64_t n_values = f.dims("cube/values").at(0);
     for (const PulseRecord& r : pulses_)
         if (r.span_start + r.span_count > n_spans)
-            throw InputError(path_, fmt::format("pulse {}: spans [{}, {}) beyond the {} spans stored", r.index, r.span_start,
-                                                r.span_start + r.span_count, n_spans));
+            throw InputError(
+                path_, fmt::format("pulse {}: spans [{}, {}) beyond the {} spans stored", r.index,
+                                   r.span_start, r.span_start + r.span_count, n_spans));
     (void)n_values;
     const auto los = f.read<double>("focal_plane/los_rx");
     if (los.size() != size_t(h.rows) * h.cols * 3)
         throw InputError(path_, "focal_plane/los_rx does not match rows × cols");
     los_rx_.resize(size_t(h.rows) * h.cols);
-    for (size_t i = 0; i < los_rx_.size(); ++i) los_rx_[i] = vec3_at(los, i), check_line_of_sight(path_, i, los_rx_[i]);
+    for (size_t i = 0; i < los_rx_.size(); ++i)
+        los_rx_[i] = vec3_at(los, i), check_line_of_sight(path_, i, los_rx_[i]);
 }
 
 CubeReader::~CubeReader() = default;
@@ -469,9 +521,12 @@ std::vector<float> CubeReader::background_rate_hz(uint64_t pulse) const {
         m.background_open = true;
     }
     if (pulse < m.bg_first || pulse >= m.bg_end) {
-        if (pulse >= pulses_.size()) throw InputError(path_, fmt::format("no pulse {} (the cube has {})", pulse, pulses_.size()));
-        const uint64_t count = std::min<uint64_t>({kBlockPulses, std::max<uint64_t>(1, kBlockBackground / std::max<size_t>(1, n_px)),
-                                                   pulses_.size() - pulse});
+        if (pulse >= pulses_.size())
+            throw InputError(path_,
+                             fmt::format("no pulse {} (the cube has {})", pulse, pulses_.size()));
+        const uint64_t count = std::min<uint64_t>(
+            {kBlockPulses, std::max<uint64_t>(1, kBlockBackground / std::max<size_t>(1, n_px)),
+             pulses_.size() - pulse});
         m.b_background.resize(count * n_px);
         m.background.read(pulse, count, m.b_background.data());
         m.bg_first = pulse, m.bg_end = pulse + count;
@@ -489,7 +544,8 @@ void CubeReader::load_block(uint64_t pulse) const {
            s1 + pulses_[end].span_count - s0 <= kBlockSpans)
         s1 += pulses_[end++].span_count;
     const uint64_t n = s1 - s0;
-    m.b_row.resize(n), m.b_col.resize(n), m.b_first_bin.resize(n), m.b_length.resize(n), m.b_offset.resize(n);
+    m.b_row.resize(n), m.b_col.resize(n), m.b_first_bin.resize(n), m.b_length.resize(n),
+        m.b_offset.resize(n);
     m.row.read(s0, n, m.b_row.data());
     m.col.read(s0, n, m.b_col.data());
     m.first_bin.read(s0, n, m.b_first_bin.data());
@@ -501,7 +557,8 @@ void CubeReader::load_block(uint64_t pulse) const {
     for (; last < end; ++last) {
         const uint64_t c = pulses_[last].span_count;
         uint64_t hi = v1;
-        for (uint64_t i = spans; i < spans + c; ++i) hi = std::max(hi, m.b_offset[i] + m.b_length[i]);
+        for (uint64_t i = spans; i < spans + c; ++i)
+            hi = std::max(hi, m.b_offset[i] + m.b_length[i]);
         if (last > pulse && hi - v0 > kBlockValues) break;
         v1 = hi, spans += c;
     }
@@ -511,11 +568,14 @@ void CubeReader::load_block(uint64_t pulse) const {
 }
 
 void CubeReader::read_pulse(uint64_t pulse, PulseSpans& out) const {
-    if (pulse >= pulses_.size()) throw InputError(path_, fmt::format("no pulse {} (the cube has {})", pulse, pulses_.size()));
+    if (pulse >= pulses_.size())
+        throw InputError(path_,
+                         fmt::format("no pulse {} (the cube has {})", pulse, pulses_.size()));
     const PulseRecord& r = pulses_[pulse];
     Impl& m = *impl_;
     const uint64_t n = r.span_count;
-    out.row.resize(n), out.col.resize(n), out.first_bin.resize(n), out.length.resize(n), out.offset.resize(n);
+    out.row.resize(n), out.col.resize(n), out.first_bin.resize(n), out.length.resize(n),
+        out.offset.resize(n);
     out.values.clear();
     if (n == 0) return;
     if (!m.values_open) {
@@ -538,22 +598,31 @@ void CubeReader::read_pulse(uint64_t pulse, PulseSpans& out) const {
     const uint64_t v0 = out.offset[0];
     uint64_t total = 0;
     for (uint64_t i = 0; i < n; ++i) {
-        if (out.offset[i] != v0 + total || out.row[i] >= header_.rows || out.col[i] >= header_.cols ||
+        if (out.offset[i] != v0 + total || out.row[i] >= header_.rows ||
+            out.col[i] >= header_.cols ||
             uint64_t(out.first_bin[i]) + out.length[i] > header_.n_bins)
-            throw InputError(path_, fmt::format("pulse {}: span {} is inconsistent (pixel {},{} bins {}+{} offset {})", pulse,
-                                                r.span_start + i, out.row[i], out.col[i], out.first_bin[i], out.length[i],
-                                                out.offset[i]));
+            throw InputError(
+                path_,
+                fmt::format("pulse {}: span {} is inconsistent (pixel {},{} bins {}+{} offset {})",
+                            pulse, r.span_start + i, out.row[i], out.col[i], out.first_bin[i],
+                            out.length[i], out.offset[i]));
         out.offset[i] -= v0;
         total += out.length[i];
     }
     if (v0 < m.block_value0 || v0 + total > m.block_value0 + m.b_values.size())
-        throw InputError(path_, fmt::format("pulse {}: its values [{}, {}) lie outside the spans' run", pulse, v0, v0 + total));
-    out.values.assign(m.b_values.begin() + long(v0 - m.block_value0), m.b_values.begin() + long(v0 - m.block_value0 + total));
+        throw InputError(
+            path_, fmt::format("pulse {}: its values [{}, {}) lie outside the spans' run", pulse,
+                               v0, v0 + total));
+    out.values.assign(m.b_values.begin() + long(v0 - m.block_value0),
+                      m.b_values.begin() + long(v0 - m.block_value0 + total));
     // Expected counts are finite and not negative; anything else is a damaged or foreign file.
     for (size_t i = 0; i < out.values.size(); ++i)
         if (!(out.values[i] >= 0.0f) || !std::isfinite(out.values[i]))
-            throw InputError(path_, fmt::format("pulse {}: value {} of its spans is {} (expected counts are finite and >= 0)",
-                                                pulse, i, out.values[i]));
+            throw InputError(
+                path_,
+                fmt::format(
+                    "pulse {}: value {} of its spans is {} (expected counts are finite and >= 0)",
+                    pulse, i, out.values[i]));
 }
 
 }  // namespace photongate::sim

@@ -25,21 +25,21 @@ inline constexpr int64_t kCubeFormatVersion = 1;
 
 // One emitted pulse: when, and where everything was (true poses, ENU).
 struct PulseRecord {
-    uint64_t index = 0;                   // 0-based over the whole run
-    uint32_t task = 0;                    // which task window
-    double emission_time_s = 0.0;         // trajectory time axis (e.g. GPS seconds of week)
-    double gate_start_s = 0.0;            // after emission
-    glm::dvec3 platform_position_enu{0};  // body origin, m (true)
+    uint64_t index = 0;                      // 0-based over the whole run
+    uint32_t task = 0;                       // which task window
+    double emission_time_s = 0.0;            // trajectory time axis (e.g. GPS seconds of week)
+    double gate_start_s = 0.0;               // after emission
+    glm::dvec3 platform_position_enu{0};     // body origin, m (true)
     glm::dquat q_enu_from_body{1, 0, 0, 0};  // true attitude
-    glm::dvec3 reported_position_enu{0};  // what the GNSS/INS reports (georeferencing uses it)
+    glm::dvec3 reported_position_enu{0};     // what the GNSS/INS reports (georeferencing uses it)
     glm::dquat reported_q_enu_from_body{1, 0, 0, 0};
-    int32_t flight_line = -1;             // generated flight line, −1 if none
-    glm::dvec3 mount_angles_rad{0};       // about body x, y, z (scan_pattern.h)
-    glm::dvec3 source_position_enu{0};    // m
+    int32_t flight_line = -1;           // generated flight line, −1 if none
+    glm::dvec3 mount_angles_rad{0};     // about body x, y, z (scan_pattern.h)
+    glm::dvec3 source_position_enu{0};  // m
     glm::dquat q_enu_from_src{1, 0, 0, 0};
     glm::dvec3 receiver_position_enu{0};  // m
     glm::dquat q_enu_from_rx{1, 0, 0, 0};
-    double total_counts = 0.0;            // Σ of the pulse's cube values (photons)
+    double total_counts = 0.0;  // Σ of the pulse's cube values (photons)
     // The pulse's rows of the file's record table: spans in a cube, detections in a
     // detections file.
     uint64_t span_start = 0, span_count = 0;
@@ -50,13 +50,14 @@ struct PulseRecord {
 // same bytes for any thread count). Not thread-safe. Its columns are numbered from
 // `column_base` for PrecompressedChunks.
 class PulseTableWriter {
-public:
+  public:
     PulseTableWriter();
-    PulseTableWriter(h5::Location group, uint32_t rows, uint32_t cols, const PrecompressedChunks* pre = nullptr,
-                     int column_base = 0);
+    PulseTableWriter(h5::Location group, uint32_t rows, uint32_t cols,
+                     const PrecompressedChunks* pre = nullptr, int column_base = 0);
     // An MPI rank's share starting at pulse `first_pulse`: compresses the chunks that lie
     // wholly inside it into `chunks` (for the merging writer's PrecompressedChunks).
-    PulseTableWriter(ChunkFileWriter& chunks, uint32_t rows, uint32_t cols, uint64_t first_pulse, int column_base);
+    PulseTableWriter(ChunkFileWriter& chunks, uint32_t rows, uint32_t cols, uint64_t first_pulse,
+                     int column_base);
     ~PulseTableWriter();
     PulseTableWriter(PulseTableWriter&&) noexcept;
     PulseTableWriter& operator=(PulseTableWriter&&) noexcept;
@@ -64,7 +65,7 @@ public:
     // Writes the last chunks; once, after the last pulse.
     void finish();
 
-private:
+  private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
 };
@@ -108,9 +109,9 @@ struct CubeHeader {
     std::string beam_profile;
     double origin_lat_deg = 0, origin_lon_deg = 0, origin_h_m = 0;
     std::string crs_wkt;
-    std::string gate_mode;      // "fixed" or "range_tracking"
-    std::string motion;         // "static", "flight_lines" or "trajectory"
-    std::string mount;          // "static", "sinusoidal", "triangle", "conical"
+    std::string gate_mode;  // "fixed" or "range_tracking"
+    std::string motion;     // "static", "flight_lines" or "trajectory"
+    std::string mount;      // "static", "sinusoidal", "triangle", "conical"
     glm::dvec3 lever_arm_body_m{0};
     glm::dquat q_body_from_boresight{1, 0, 0, 0};
     glm::dvec3 source_position_instr_m{0}, receiver_position_instr_m{0};
@@ -137,7 +138,7 @@ struct PulseSpans {
 // Reads a cube file. Opening checks the format and every fixed dataset; an inconsistent or
 // truncated file is an InputError. Not thread-safe (one reader per thread).
 class CubeReader {
-public:
+  public:
     explicit CubeReader(const std::filesystem::path& path);
     ~CubeReader();
     CubeReader(CubeReader&&) noexcept;
@@ -150,7 +151,7 @@ public:
     const std::vector<glm::dvec3>& los_rx() const { return los_rx_; }
     const std::string& path() const { return path_; }
 
-private:
+  private:
     void load_block(uint64_t pulse) const;  // the block of consecutive pulses from `pulse`
     struct Impl;
     std::unique_ptr<Impl> impl_;

@@ -61,12 +61,13 @@ using PulseWorkspacePtr = std::unique_ptr<PulseWorkspace, PulseWorkspaceDeleter>
 // A built scene and instrument, ready to simulate any pulse. Thread-safe: simulate_pulse may be
 // called concurrently with different workspaces.
 class Simulator {
-public:
+  public:
     explicit Simulator(const SimConfig& cfg);
     ~Simulator();
     PulseWorkspacePtr make_workspace() const;
     // Simulates pulse `index` (emitted at t_s, in task `task`) into `out`.
-    void simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseWorkspace& ws, PulseOutput& out) const;
+    void simulate_pulse(uint64_t index, uint32_t task, double t_s, PulseWorkspace& ws,
+                        PulseOutput& out) const;
     const Scene& scene() const;
     const SimConfig& config() const { return cfg_; }
     CubeHeader cube_header(const std::string& resolved_config_json) const;
@@ -75,7 +76,7 @@ public:
     // This pulse's gate start after emission (fixed, or range-tracked along the optical axis).
     double gate_start(const glm::dvec3& source_enu, const RigidTransform& enu_from_rx) const;
 
-private:
+  private:
     struct Impl;
     const SimConfig& cfg_;
     std::unique_ptr<Impl> impl_;
@@ -99,9 +100,10 @@ struct SimulateOptions {
 // outputs holds it, so a sink can keep per-slot state); consume() runs serially, in pulse
 // order; finish() after the last. The cube file is one sink; the in-memory survey another.
 class PulseSink {
-public:
+  public:
     virtual ~PulseSink() = default;
-    virtual void begin(const CubeHeader& header, const std::vector<glm::dvec3>& los_rx, size_t slots) = 0;
+    virtual void begin(const CubeHeader& header, const std::vector<glm::dvec3>& los_rx,
+                       size_t slots) = 0;
     virtual void process(size_t /*slot*/, const PulseOutput& /*out*/) {}
     virtual void consume(size_t slot, const PulseOutput& out) = 0;
     virtual void finish() = 0;
@@ -110,19 +112,21 @@ public:
 // Runs the pulses of `range` (default: every pulse of every task) into `sink` (threads 0 =
 // all cores). A pulse's output depends only on the seed and its index, so any split of the run
 // into ranges gives the same pulses.
-SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved_config_json, int threads,
-                            Progress& progress, PulseSink& sink, PulseRange range = {});
+SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved_config_json,
+                            int threads, Progress& progress, PulseSink& sink,
+                            PulseRange range = {});
 
 // The cube file as a sink: written as PATH.partial, renamed to PATH by finish(). Between the
 // last simulated pulse and finish(), append_spool() adds the pulses of spool files (in pulse
 // order, each continuing where the cube stops): the cube is then the same bytes as one written
 // straight through, which is how MPI ranks' shares are merged.
 class CubeSink final : public PulseSink {
-public:
+  public:
     // `pre` (optional, outliving the sink): chunks the ranks compressed (cube_writer.h).
     explicit CubeSink(std::filesystem::path path, const PrecompressedChunks* pre = nullptr);
     ~CubeSink() override;
-    void begin(const CubeHeader& header, const std::vector<glm::dvec3>& los_rx, size_t slots) override;
+    void begin(const CubeHeader& header, const std::vector<glm::dvec3>& los_rx,
+               size_t slots) override;
     void consume(size_t slot, const PulseOutput& out) override;
     void finish() override;
     // Appends every pulse of a spool file (pulse_spool.h); returns how many.
@@ -131,7 +135,7 @@ public:
     uint64_t values() const;
     const CubeWriter* writer() const { return writer_.get(); }
 
-private:
+  private:
     std::filesystem::path path_;
     const PrecompressedChunks* pre_ = nullptr;
     std::unique_ptr<CubeWriter> writer_;

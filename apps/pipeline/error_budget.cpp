@@ -5,12 +5,12 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <glm/geometric.hpp>
 #include <limits>
 #include <map>
-#include <random>
-#include <optional>
-#include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
+#include <optional>
+#include <random>
 
 #include "detect/apd_linear.h"
 #include "detect/first_fire.h"
@@ -33,14 +33,17 @@ struct Accum {
     double bias = 0, var_range = 0, var_nav = 0, nav_bias = 0;
     double cos_theta = 0, theta = 0, range = 0;
     double var_spread = 0, var_detector = 0;  // s² (return spread) and the detector's timing part
-    void add(double wt, double b, double vr, double vn, double nb, double ct, double th, double r, double vs, double vd) {
+    void add(double wt, double b, double vr, double vn, double nb, double ct, double th, double r,
+             double vs, double vd) {
         w += wt, bias += wt * b, var_range += wt * vr, var_nav += wt * vn, nav_bias += wt * nb;
-        cos_theta += wt * ct, theta += wt * th, range += wt * r, var_spread += wt * vs, var_detector += wt * vd;
+        cos_theta += wt * ct, theta += wt * th, range += wt * r, var_spread += wt * vs,
+            var_detector += wt * vd;
     }
 };
 
-double total_sigma(const sim::SpectralNoise& n, double white) { return std::sqrt(white * white + n.sigma() * n.sigma()); }
-
+double total_sigma(const sim::SpectralNoise& n, double white) {
+    return std::sqrt(white * white + n.sigma() * n.sigma());
+}
 
 // The error fields on the truth grid (or on the DEM's own grid without a truth).
 struct DemErrorFields {
@@ -61,17 +64,18 @@ struct ErrorPoint {
 // the DEM's CRS) and the compare stage's warp onto the truth grid. The white navigation error is
 // drawn once per pulse as (δup, δroll, δpitch, δheading) and projected on each pixel, so pixels
 // either side of nadir move in opposite directions under a roll error, as they do in a run.
-std::optional<DemErrorFields> grid_error_fields(const sim::CubeHeader& h, const std::vector<ErrorPoint>& pts,
-                                                const products::DemOptions& dem, const std::filesystem::path& dem_tif,
-                                                const std::optional<std::filesystem::path>& truth_path,
-                                                double sigma_up, const glm::dvec3& sigma_att) {
+std::optional<DemErrorFields> grid_error_fields(
+    const sim::CubeHeader& h, const std::vector<ErrorPoint>& pts, const products::DemOptions& dem,
+    const std::filesystem::path& dem_tif, const std::optional<std::filesystem::path>& truth_path,
+    double sigma_up, const glm::dvec3& sigma_att) {
     if (pts.size() < 3) return std::nullopt;
     const products::Raster dem_raster = products::read_raster(dem_tif.string());
     std::optional<products::Raster> truth;
     if (truth_path) truth = products::read_raster(truth_path->string());
     const products::CrsInfo& crs = dem_raster.crs;
     if (crs.empty()) return std::nullopt;
-    const LocalFrame frame({h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
+    const LocalFrame frame(
+        {h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
     const products::GeodeticToCrs to_crs(crs, "error budget");
     std::vector<double> x, y, fixed_r, fixed_n, range, white;
     std::mt19937_64 rng(0x5eed);
@@ -85,7 +89,8 @@ std::optional<DemErrorFields> grid_error_fields(const sim::CubeHeader& h, const 
         range.push_back(p.sigma_range * normal(rng));
         auto [it, fresh] = pulse_draw.try_emplace(p.pulse);
         if (fresh)
-            it->second = {sigma_up * normal(rng), sigma_att.x * normal(rng), sigma_att.y * normal(rng), sigma_att.z * normal(rng)};
+            it->second = {sigma_up * normal(rng), sigma_att.x * normal(rng),
+                          sigma_att.y * normal(rng), sigma_att.z * normal(rng)};
         const auto& d = it->second;
         white.push_back(d[0] + p.att_coef[0] * d[1] + p.att_coef[1] * d[2] + p.att_coef[2] * d[3]);
     }
@@ -99,7 +104,8 @@ std::optional<DemErrorFields> grid_error_fields(const sim::CubeHeader& h, const 
     double s1 = 0;
     for (size_t i = 0; i < g[0].values.size(); ++i) {
         const double a = g[0].values[i], b = g[1].values[i], c = g[2].values[i], w = g[3].values[i];
-        if (!std::isfinite(a) || !std::isfinite(b) || !std::isfinite(c) || !std::isfinite(w)) continue;
+        if (!std::isfinite(a) || !std::isfinite(b) || !std::isfinite(c) || !std::isfinite(w))
+            continue;
         if (truth && !std::isfinite(truth->values[i])) continue;
         s1 += a + b;
         f.fixed_ms += (a + b) * (a + b);
@@ -125,7 +131,8 @@ struct RealisedDemError {
     uint64_t cells = 0, ground_points = 0, non_ground_points = 0;
 };
 
-constexpr double kNonGroundAboveTruthM = 0.5;  // a return this far above the truth DEM is not ground
+constexpr double kNonGroundAboveTruthM =
+    0.5;  // a return this far above the truth DEM is not ground
 
 // The DEM this run's points would give, without noise points and with a perfect ground filter:
 // the true surface heights under each point moved by its navigation and ranging errors (the
@@ -134,23 +141,31 @@ constexpr double kNonGroundAboveTruthM = 0.5;  // a return this far above the tr
 // RMSE, mean and cells. Points more than kNonGroundAboveTruthM above the truth (roofs, walls,
 // canopy) are left out, as a perfect ground filter would.
 // `crs` is the DEM's (the gridding's), `truth` the grid compare warps onto.
-std::optional<RealisedDemError> realised_dem_error(const sim::CubeHeader& h, const std::vector<RealisedPoint>& pts,
-                                                   const products::DemOptions& dem, const products::CrsInfo& crs,
-                                                   const products::Raster& truth, double bias_scale) {
+std::optional<RealisedDemError> realised_dem_error(const sim::CubeHeader& h,
+                                                   const std::vector<RealisedPoint>& pts,
+                                                   const products::DemOptions& dem,
+                                                   const products::CrsInfo& crs,
+                                                   const products::Raster& truth,
+                                                   double bias_scale) {
     if (pts.size() < 3 || crs.empty() || truth.crs.empty()) return std::nullopt;
     const auto& gt = truth.geotransform;
     if (gt[2] != 0 || gt[4] != 0) return std::nullopt;  // rotated truth grid: not sampled here
-    const LocalFrame frame({h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
+    const LocalFrame frame(
+        {h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
     const products::GeodeticToCrs to_crs(crs, "error budget");
     const products::GeodeticToCrs to_truth(truth.crs, "error budget truth");
     const double truth_m = products::vertical_scale_to_m(truth);
     auto truth_at = [&](double x, double y) {  // bilinear between cell centres, NaN outside
         const double c = (x - gt[0]) / gt[1] - 0.5, r = (y - gt[3]) / gt[5] - 0.5;
         const int c0 = int(std::floor(c)), r0 = int(std::floor(r));
-        if (c0 < 0 || r0 < 0 || c0 + 1 >= truth.width || r0 + 1 >= truth.height) return std::nan("");
+        if (c0 < 0 || r0 < 0 || c0 + 1 >= truth.width || r0 + 1 >= truth.height)
+            return std::nan("");
         const double a = c - c0, b = r - r0;
-        auto v = [&](int cc, int rr) { return truth.values[size_t(rr) * size_t(truth.width) + size_t(cc)]; };
-        return (1 - b) * ((1 - a) * v(c0, r0) + a * v(c0 + 1, r0)) + b * ((1 - a) * v(c0, r0 + 1) + a * v(c0 + 1, r0 + 1));
+        auto v = [&](int cc, int rr) {
+            return truth.values[size_t(rr) * size_t(truth.width) + size_t(cc)];
+        };
+        return (1 - b) * ((1 - a) * v(c0, r0) + a * v(c0 + 1, r0)) +
+               b * ((1 - a) * v(c0, r0 + 1) + a * v(c0 + 1, r0 + 1));
     };
     std::mt19937_64 rng(0x5eed5);
     std::normal_distribution<double> normal;
@@ -164,12 +179,14 @@ std::optional<RealisedDemError> realised_dem_error(const sim::CubeHeader& h, con
             continue;
         }
         ++res.ground_points;
-        const glm::dvec3 placed = p.at_placed + (bias_scale * p.range_bias_m + p.range_sigma_m * normal(rng)) * p.u;
+        const glm::dvec3 placed =
+            p.at_placed + (bias_scale * p.range_bias_m + p.range_sigma_m * normal(rng)) * p.u;
         const glm::dvec3 q = to_crs(frame.geodetic_from_enu(placed));
         x.push_back(q.x), y.push_back(q.y), z.push_back(q.z);
     }
     if (x.size() < 3) return std::nullopt;
-    const products::Raster g = products::warp_to_grid(products::grid_values(x, y, z, dem.resolution, dem.method, crs), truth);
+    const products::Raster g = products::warp_to_grid(
+        products::grid_values(x, y, z, dem.resolution, dem.method, crs), truth);
     const double dem_m = products::vertical_scale_to_m(g);
     double s1 = 0, s2 = 0;
     for (size_t i = 0; i < g.values.size(); ++i) {
@@ -185,10 +202,13 @@ std::optional<RealisedDemError> realised_dem_error(const sim::CubeHeader& h, con
 
 }  // namespace
 
-ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const std::filesystem::path& dem_tif,
-                                 const sim::SimConfig& simcfg, const detect::DetectorConfig& detector,
-                                 const products::DemOptions& dem, const std::optional<std::filesystem::path>& truth,
-                                 const detect::RangeCalibration& calibration, bool first_photon_corrected) {
+ErrorBudget compute_error_budget(const std::filesystem::path& cube_path,
+                                 const std::filesystem::path& dem_tif, const sim::SimConfig& simcfg,
+                                 const detect::DetectorConfig& detector,
+                                 const products::DemOptions& dem,
+                                 const std::optional<std::filesystem::path>& truth,
+                                 const detect::RangeCalibration& calibration,
+                                 bool first_photon_corrected) {
     const sim::CubeReader cube(cube_path);
     const sim::CubeHeader& h = cube.header();
     const double delta = h.gate_delta_s;
@@ -225,7 +245,8 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
         return b;
     }
     if (geiger && geiger->dead_time_s < gate_s) {
-        b.model = "not modelled: a Geiger dead time shorter than the gate (several fires per pulse)";
+        b.model =
+            "not modelled: a Geiger dead time shorter than the gate (several fires per pulse)";
         return b;
     }
     const uint64_t n_pulses = h.n_pulses;
@@ -235,17 +256,18 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     sim::PulseSpans spans;
     Accum acc;
     struct Where {
-        glm::dvec3 at;         // expected ground position, ENU
+        glm::dvec3 at;  // expected ground position, ENU
         double w;
-        double bias_range;     // fixed height error from ranging (first photon, CFD offset)
-        double bias_nav;       // fixed height error from the navigation biases
-        double sigma_range;    // random ranging error, independent point to point
-        double sigma_drift;    // navigation drift, shared by the whole run (to first order)
+        double bias_range;   // fixed height error from ranging (first photon, CFD offset)
+        double bias_nav;     // fixed height error from the navigation biases
+        double sigma_range;  // random ranging error, independent point to point
+        double sigma_drift;  // navigation drift, shared by the whole run (to first order)
         std::array<double, 3> att_coef;  // dz per radian of roll, pitch, heading error
         uint64_t pulse;
-        glm::dvec3 at_true;    // where the return comes from (true pose), ENU
-        glm::dvec3 at_placed;  // where points puts it with this run's navigation errors (no ranging error)
-        glm::dvec3 u_placed;   // the reported line of sight, ENU
+        glm::dvec3 at_true;  // where the return comes from (true pose), ENU
+        glm::dvec3
+            at_placed;  // where points puts it with this run's navigation errors (no ranging error)
+        glm::dvec3 u_placed;                 // the reported line of sight, ENU
         double range_bias_m, range_sigma_m;  // ranging error along it: fixed and random (1σ)
     };
     std::vector<Where> where;  // one per pixel-pulse with an expected detection
@@ -257,14 +279,18 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
             auto& px = m[spans.row[s] * h.cols + spans.col[s]];
             const uint32_t end = spans.first_bin[s] + spans.length[s];
             if (px.size() < end) px.resize(end, 0.0);
-            for (uint32_t k = 0; k < spans.length[s]; ++k) px[spans.first_bin[s] + k] += spans.values[spans.offset[s] + k];
+            for (uint32_t k = 0; k < spans.length[s]; ++k)
+                px[spans.first_bin[s] + k] += spans.values[spans.offset[s] + k];
         }
         const sim::PulseRecord& rec = cube.pulses()[p];
-        const products::PulseGeometry g = products::pulse_geometry(h, rec, products::PoseSource::kReported);
-        const products::PulseGeometry g_true = products::pulse_geometry(h, rec, products::PoseSource::kTrue);
+        const products::PulseGeometry g =
+            products::pulse_geometry(h, rec, products::PoseSource::kReported);
+        const products::PulseGeometry g_true =
+            products::pulse_geometry(h, rec, products::PoseSource::kTrue);
         const glm::dvec3 roll_axis = rec.reported_q_enu_from_body * glm::dvec3(1, 0, 0);
         glm::dvec3 pitch_axis = glm::cross(glm::dvec3(0, 0, 1), roll_axis);
-        pitch_axis = glm::length(pitch_axis) > 1e-9 ? glm::normalize(pitch_axis) : glm::dvec3(0, 1, 0);
+        pitch_axis =
+            glm::length(pitch_axis) > 1e-9 ? glm::normalize(pitch_axis) : glm::dvec3(0, 1, 0);
         const glm::dvec3 axes[3] = {roll_axis, pitch_axis, glm::dvec3(0, 0, -1)};
         for (uint32_t i = 0; i < n_px; ++i) {
             const auto& px = m[i];
@@ -314,7 +340,8 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                 // probability there and keeps its low-SNR walk; without it (calibration t0 or
                 // none), the threshold on the noiseless peak decides.
                 const bool by_true = !calibration.true_amplitude.empty();
-                if (!by_true && peak < linear->threshold_sigma * linear->thermal_noise_electrons) continue;
+                if (!by_true && peak < linear->threshold_sigma * linear->thermal_noise_electrons)
+                    continue;
                 wave_in.assign(px.begin(), px.end());
                 detect::PixelInput pin;
                 pin.gate_start_s = 0.0;
@@ -332,19 +359,21 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                 if (weight < 1e-3) continue;
                 if (std::isfinite(best)) t_bias = best;
                 if (by_true) t_bias += calibration.residual_after_correction_s(best_amplitude);
-                const double th2 = linear->thermal_noise_electrons * linear->thermal_noise_electrons;
+                const double th2 =
+                    linear->thermal_noise_electrons * linear->thermal_noise_electrons;
                 // Shot and excess noise: the primaries' arrival times and gains scale and jitter
                 // the whole return (a constant-fraction or centroid estimate cancels the common
                 // scale), so their timing variance is the centroid's s_w² F / N. Amplifier noise is
                 // independent sample to sample: for the constant fraction f it moves the crossing,
-                // x = s_w √(2 ln(1/f)) before the peak, by (noise at the crossing − f · noise of the
-                // peak sample) / slope (interpolated between two samples); for threshold and
+                // x = s_w √(2 ln(1/f)) before the peak, by (noise at the crossing − f · noise of
+                // the peak sample) / slope (interpolated between two samples); for threshold and
                 // peak, the centroid's σ_th² n_w s_w²/(NG)².
                 double thermal_var;
                 if (linear->discriminator == "constant_fraction") {
                     const double f = linear->cfd_fraction;
                     const double x = sw * std::sqrt(2 * std::log(1 / f));
-                    const double slope = f * peak * x / sw2;  // electrons per second on the rising edge
+                    const double slope =
+                        f * peak * x / sw2;  // electrons per second on the rising edge
                     // The crossing is interpolated linearly between the samples either side of it,
                     // at a uniform fraction α of the period: E[(1 − α)² + α²] = 2/3 of one sample's
                     // noise; the level f·A carries f² of the peak sample's.
@@ -365,7 +394,8 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
             const double R = kHalfC * (rec.gate_start_s + t_surface);
             double vn = pos_up_sigma * pos_up_sigma, nb = nav.position_bias_m.z;
             double vn_white = nav.position_sigma_m.z * nav.position_sigma_m.z;
-            const double bias_att[3] = {nav.attitude_bias_rad.x, nav.attitude_bias_rad.y, nav.attitude_bias_rad.z};
+            const double bias_att[3] = {nav.attitude_bias_rad.x, nav.attitude_bias_rad.y,
+                                        nav.attitude_bias_rad.z};
             std::array<double, 3> coef{};
             for (int k = 0; k < 3; ++k) {
                 const double dz = R * glm::cross(axes[k], u).z;  // per radian
@@ -375,12 +405,14 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
                 nb += dz * bias_att[k];
             }
             const double zc = kHalfC * cos_t;
-            acc.add(weight, -zc * t_bias, zc * zc * t_var, vn, nb, cos_t, std::acos(std::min(1.0, cos_t)), R,
-                    zc * zc * s2, zc * zc * det_var);
+            acc.add(weight, -zc * t_bias, zc * zc * t_var, vn, nb, cos_t,
+                    std::acos(std::min(1.0, cos_t)), R, zc * zc * s2, zc * zc * det_var);
             const glm::dvec3 at = g.receiver_enu + R * u;
             const glm::dvec3 u_true = g_true.q_enu_from_rx * cube.los_rx()[i];
-            where.push_back({at, weight, -zc * t_bias, nb, zc * std::sqrt(t_var), std::sqrt(std::max(0.0, vn - vn_white)),
-                             coef, p, g_true.receiver_enu + R * u_true, at, u, kHalfC * t_bias, kHalfC * std::sqrt(t_var)});
+            where.push_back({at, weight, -zc * t_bias, nb, zc * std::sqrt(t_var),
+                             std::sqrt(std::max(0.0, vn - vn_white)), coef, p,
+                             g_true.receiver_enu + R * u_true, at, u, kHalfC * t_bias,
+                             kHalfC * std::sqrt(t_var)});
             ++b.pixel_pulses;
         }
     }
@@ -404,8 +436,10 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     }
     bias_spread2 /= W;
     b.ranging_sigma_m = std::sqrt(acc.var_range / W);  // the spread of biases is added below
-    b.navigation_sigma_m = std::sqrt(acc.var_nav / W);  // the spread of the fixed errors is in bias_spread2
-    b.point_sigma_m = std::sqrt(b.ranging_sigma_m * b.ranging_sigma_m + bias_spread2 + b.navigation_sigma_m * b.navigation_sigma_m);
+    b.navigation_sigma_m =
+        std::sqrt(acc.var_nav / W);  // the spread of the fixed errors is in bias_spread2
+    b.point_sigma_m = std::sqrt(b.ranging_sigma_m * b.ranging_sigma_m + bias_spread2 +
+                                b.navigation_sigma_m * b.navigation_sigma_m);
 
     // The terms, each as a height σ at the mean look angle.
     const double zc = kHalfC * ct;
@@ -418,13 +452,16 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
     if (geiger) {
         b.terms.push_back({"timing jitter", zc * geiger->jitter_s});
         const double dv = acc.var_detector / W;
-        b.terms.push_back({dv >= 0 ? "first-photon statistics (adds)" : "first-photon statistics (narrows, -)",
-                           std::sqrt(std::abs(dv))});
+        b.terms.push_back(
+            {dv >= 0 ? "first-photon statistics (adds)" : "first-photon statistics (narrows, -)",
+             std::sqrt(std::abs(dv))});
     } else {
-        b.terms.push_back({"waveform timing noise (shot, excess, thermal)", std::sqrt(acc.var_detector / W)});
+        b.terms.push_back(
+            {"waveform timing noise (shot, excess, thermal)", std::sqrt(acc.var_detector / W)});
     }
     b.terms.push_back({"navigation: up position", pos_up_sigma});
-    b.terms.push_back({"navigation: attitude at the scan angles", std::sqrt(std::max(0.0, acc.var_nav / W - pos_up_sigma * pos_up_sigma))});
+    b.terms.push_back({"navigation: attitude at the scan angles",
+                       std::sqrt(std::max(0.0, acc.var_nav / W - pos_up_sigma * pos_up_sigma))});
     b.terms.push_back({"spread of per-pixel fixed errors", std::sqrt(bias_spread2)});
 
     // The DEM: the error fields gridded exactly as the DEM and compare stages grid and resample
@@ -444,21 +481,28 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
         std::mt19937_64 pick(0x9e3779b97f4a7c15ull);
         std::uniform_real_distribution<double> u01;
         for (const auto& w : where)
-            if (u01(pick) < w.w) pts.push_back({w.at, w.bias_range, w.bias_nav, w.sigma_range, w.att_coef, w.pulse});
-        f = grid_error_fields(h, pts, dem, dem_tif, truth, nav.position_sigma_m.z, nav.attitude_sigma_rad);
+            if (u01(pick) < w.w)
+                pts.push_back({w.at, w.bias_range, w.bias_nav, w.sigma_range, w.att_coef, w.pulse});
+        f = grid_error_fields(h, pts, dem, dem_tif, truth, nav.position_sigma_m.z,
+                              nav.attitude_sigma_rad);
     }
     const double r2 = b.ranging_sigma_m * b.ranging_sigma_m + bias_spread2;
     const double nw2 = std::max(0.0, b.navigation_sigma_m * b.navigation_sigma_m - drift2);
     double fixed2, fixed_lo2, rand2, white2;
     if (f) {
         fixed2 = f->fixed_ms, fixed_lo2 = f->fixed_lo_ms, rand2 = f->range_ms, white2 = f->white_ms;
-        b.model = "Monte Carlo gridding on the expected point positions (DEM method, compare's warp)";
+        b.model =
+            "Monte Carlo gridding on the expected point positions (DEM method, compare's warp)";
         b.area_weighted_bias_m = f->fixed_mean;
         b.dem_factor = r2 > 0 ? f->range_ms / (b.ranging_sigma_m * b.ranging_sigma_m) : 0.0;
         b.gridded_cells = f->cells;
     } else {  // a big cube is sampled by stride: fall back to TIN's mean barycentric E[Σw²] = 1/2
-        b.model = stride > 1 ? fmt::format("approximate: every {}th pulse, E[sum w^2] = 1/2, count-weighted biases", stride)
-                             : "approximate: E[sum w^2] = 1/2, count-weighted biases (method min, or no CRS)";
+        b.model =
+            stride > 1
+                ? fmt::format(
+                      "approximate: every {}th pulse, E[sum w^2] = 1/2, count-weighted biases",
+                      stride)
+                : "approximate: E[sum w^2] = 1/2, count-weighted biases (method min, or no CRS)";
         fixed2 = b.point_bias_m * b.point_bias_m + 0.5 * bias_spread2;
         fixed_lo2 = fixed2;
         rand2 = 0.5 * b.ranging_sigma_m * b.ranging_sigma_m;
@@ -473,14 +517,19 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path, const s
         std::mt19937_64 pick(0x9e3779b97f4a7c15ull);
         std::uniform_real_distribution<double> u01;
         for (const auto& w : where)
-            if (u01(pick) < w.w) pts.push_back({w.at_true, w.at_placed, w.u_placed, w.range_bias_m, w.range_sigma_m});
+            if (u01(pick) < w.w)
+                pts.push_back(
+                    {w.at_true, w.at_placed, w.u_placed, w.range_bias_m, w.range_sigma_m});
         const double lo_scale = linear ? 0.75 : 1.0;
         const products::CrsInfo dem_crs = products::read_raster(dem_tif.string()).crs;
         const products::Raster truth_raster = products::read_raster(truth->string());
         if (const auto r = realised_dem_error(h, pts, dem, dem_crs, truth_raster, 1.0)) {
-            b.run_rmse_m = r->rmse, b.run_bias_m = r->bias, b.run_cells = r->cells, b.run_ground_points = r->ground_points;
+            b.run_rmse_m = r->rmse, b.run_bias_m = r->bias, b.run_cells = r->cells,
+            b.run_ground_points = r->ground_points;
             b.run_non_ground_points = r->non_ground_points;
-            const auto lo = lo_scale == 1.0 ? r : realised_dem_error(h, pts, dem, dem_crs, truth_raster, lo_scale);
+            const auto lo = lo_scale == 1.0
+                                ? r
+                                : realised_dem_error(h, pts, dem, dem_crs, truth_raster, lo_scale);
             b.run_band_low_m = std::min(r->rmse, lo ? lo->rmse : r->rmse);
             b.run_band_high_m = std::max(r->rmse, lo ? lo->rmse : r->rmse);
         }
@@ -523,33 +572,43 @@ std::string ErrorBudget::to_json() const {
     j["model"] = model;
     j["assumes"] = "flat terrain; no slope, interpolation, noise-point or classification error";
     if (run_cells > 0) {
-        j["this_run"] = {{"predicted_rmse_m", run_rmse_m},
-                         {"band_m", {run_band_low_m, run_band_high_m}},
-                         {"predicted_bias_m", run_bias_m},
-                         {"cells", run_cells},
-                         {"ground_points", run_ground_points},
-                         {"non_ground_points_left_out", run_non_ground_points},
-                         {"model", "this run's navigation errors (reported - true poses), the ranging errors, the truth "
-                                   "terrain under the points, gridded and warped as dem and compare do"},
-                         {"assumes", "a perfect ground filter (returns > 0.5 m above the truth left out) and no noise "
-                                     "points; not modelled: misclassification, noise points, multipath"}};
+        j["this_run"] = {
+            {"predicted_rmse_m", run_rmse_m},
+            {"band_m", {run_band_low_m, run_band_high_m}},
+            {"predicted_bias_m", run_bias_m},
+            {"cells", run_cells},
+            {"ground_points", run_ground_points},
+            {"non_ground_points_left_out", run_non_ground_points},
+            {"model",
+             "this run's navigation errors (reported - true poses), the ranging errors, the truth "
+             "terrain under the points, gridded and warped as dem and compare do"},
+            {"assumes",
+             "a perfect ground filter (returns > 0.5 m above the truth left out) and no noise "
+             "points; not modelled: misclassification, noise points, multipath"}};
     }
     return j.dump();
 }
 
 std::string ErrorBudget::to_text() const {
     if (!modelled()) return "error budget: " + model + "\n";
-    std::string s = fmt::format("error budget (flat terrain; range {:.0f} m, mean look angle {:.1f} deg):\n",
-                                mean_range_m, mean_look_angle_deg);
+    std::string s =
+        fmt::format("error budget (flat terrain; range {:.0f} m, mean look angle {:.1f} deg):\n",
+                    mean_range_m, mean_look_angle_deg);
     for (const auto& t : terms) s += fmt::format("  {:<58} {:8.4f} m\n", t.name, t.sigma_z_m);
-    s += fmt::format("  point: bias {:+.4f} m (area-weighted {:+.4f} m), sigma {:.4f} m (ranging {:.4f}, navigation {:.4f})\n",
-                     point_bias_m, area_weighted_bias_m, point_sigma_m, ranging_sigma_m, navigation_sigma_m);
-    s += fmt::format("  DEM RMSEz predicted {:.4f} m, band [{:.4f}, {:.4f}] m (gridding variance factor {:.3g})\n",
-                     predicted_rmse_m, band_low_m, band_high_m, dem_factor);
+    s += fmt::format(
+        "  point: bias {:+.4f} m (area-weighted {:+.4f} m), sigma {:.4f} m (ranging {:.4f}, "
+        "navigation {:.4f})\n",
+        point_bias_m, area_weighted_bias_m, point_sigma_m, ranging_sigma_m, navigation_sigma_m);
+    s += fmt::format(
+        "  DEM RMSEz predicted {:.4f} m, band [{:.4f}, {:.4f}] m (gridding variance factor "
+        "{:.3g})\n",
+        predicted_rmse_m, band_low_m, band_high_m, dem_factor);
     if (run_cells > 0)
-        s += fmt::format("  this run on its terrain (realised navigation, truth surface, perfect ground filter): "
-                         "RMSEz {:.4f} m, band [{:.4f}, {:.4f}] m, bias {:+.4f} m\n",
-                         run_rmse_m, run_band_low_m, run_band_high_m, run_bias_m);
+        s += fmt::format(
+            "  this run on its terrain (realised navigation, truth surface, perfect ground "
+            "filter): "
+            "RMSEz {:.4f} m, band [{:.4f}, {:.4f}] m, bias {:+.4f} m\n",
+            run_rmse_m, run_band_low_m, run_band_high_m, run_bias_m);
     return s;
 }
 

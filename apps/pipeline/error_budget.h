@@ -61,19 +61,19 @@ struct BudgetTerm {
 };
 
 struct ErrorBudget {
-    std::vector<BudgetTerm> terms;      // what each source contributes per point (1σ)
-    double point_bias_m = 0.0;          // mean height error of a point (Geiger first photon, biases)
+    std::vector<BudgetTerm> terms;  // what each source contributes per point (1σ)
+    double point_bias_m = 0.0;      // mean height error of a point (Geiger first photon, biases)
     double area_weighted_bias_m = 0.0;  // the same, weighted by ground area as a TIN weights
     double point_sigma_m = 0.0;         // random height error of a point (all terms)
     double ranging_sigma_m = 0.0;       // of it, the part independent point to point
     double navigation_sigma_m = 0.0;    // of it, the navigation part
-    double dem_factor = 0.5;            // variance factor of gridding + resampling for independent errors
-    uint64_t gridded_cells = 0;         // cells the Monte Carlo gridding was evaluated on
-    double predicted_rmse_m = 0.0;      // centre of the band
+    double dem_factor = 0.5;     // variance factor of gridding + resampling for independent errors
+    uint64_t gridded_cells = 0;  // cells the Monte Carlo gridding was evaluated on
+    double predicted_rmse_m = 0.0;  // centre of the band
     double band_low_m = 0.0, band_high_m = 0.0;
     double mean_look_angle_deg = 0.0, mean_range_m = 0.0;
     uint64_t pixel_pulses = 0, pulses_used = 0;
-    std::string model;                  // how the DEM figure was computed, or why it was not
+    std::string model;  // how the DEM figure was computed, or why it was not
     // This run, on its own terrain (with a truth DEM): the navigation errors it realised, the
     // ranging errors and the truth surface under the points, gridded with the DEM's method and
     // resolution; the
@@ -92,9 +92,12 @@ struct ErrorBudget {
 // true μ (what the correction estimates; docs/calibration.md gives its measured error).
 // dem_tif: the DEM the run made (its CRS is the gridding's); truth: the grid the DEM is compared
 // on (compare warps the DEM onto it bilinearly, which smooths independent errors), or none.
-ErrorBudget compute_error_budget(const std::filesystem::path& cube, const std::filesystem::path& dem_tif,
-                                 const sim::SimConfig& sim, const detect::DetectorConfig& detector,
-                                 const products::DemOptions& dem, const std::optional<std::filesystem::path>& truth,
-                                 const detect::RangeCalibration& calibration, bool first_photon_corrected = false);
+ErrorBudget compute_error_budget(const std::filesystem::path& cube,
+                                 const std::filesystem::path& dem_tif, const sim::SimConfig& sim,
+                                 const detect::DetectorConfig& detector,
+                                 const products::DemOptions& dem,
+                                 const std::optional<std::filesystem::path>& truth,
+                                 const detect::RangeCalibration& calibration,
+                                 bool first_photon_corrected = false);
 
 }  // namespace photongate::app

@@ -17,9 +17,13 @@ Sha256::Sha256() : ctx_(EVP_MD_CTX_new()) {
         throw std::runtime_error("OpenSSL: cannot initialise SHA-256");
 }
 
-Sha256::~Sha256() { EVP_MD_CTX_free(static_cast<EVP_MD_CTX*>(ctx_)); }
+Sha256::~Sha256() {
+    EVP_MD_CTX_free(static_cast<EVP_MD_CTX*>(ctx_));
+}
 
-void Sha256::update(const void* data, size_t n) { EVP_DigestUpdate(static_cast<EVP_MD_CTX*>(ctx_), data, n); }
+void Sha256::update(const void* data, size_t n) {
+    EVP_DigestUpdate(static_cast<EVP_MD_CTX*>(ctx_), data, n);
+}
 
 Sha256& Sha256::field(std::string_view bytes) {
     const uint64_t n = bytes.size();

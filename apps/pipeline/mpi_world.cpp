@@ -3,15 +3,14 @@
 // The C API only: Open MPI's deprecated C++ bindings would need libmpi_cxx.
 #define OMPI_SKIP_MPICXX 1
 #define MPICH_SKIP_MPICXX 1
+#include <fmt/format.h>
 #include <mpi.h>
 
 #include <chrono>
 #include <cstdlib>
-#include <thread>
 #include <cstring>
 #include <exception>
-
-#include <fmt/format.h>
+#include <thread>
 
 #include "sim/core/error.h"
 
@@ -55,9 +54,15 @@ void World::abort(int code) {
     std::exit(code);
 }
 
-int World::rank() { return g_rank; }
-int World::size() { return g_size; }
-int World::local_size() { return g_local; }
+int World::rank() {
+    return g_rank;
+}
+int World::size() {
+    return g_size;
+}
+int World::local_size() {
+    return g_local;
+}
 
 void World::barrier() {
     if (g_active) MPI_Barrier(MPI_COMM_WORLD);
@@ -70,17 +75,20 @@ bool World::all_ok(bool ok) {
     int mine = ok ? 1 : 0, all = 0, done = 0;
     MPI_Request request;
     MPI_Iallreduce(&mine, &all, 1, MPI_INT, MPI_MIN, MPI_COMM_WORLD, &request);
-    for (MPI_Test(&request, &done, MPI_STATUS_IGNORE); !done; MPI_Test(&request, &done, MPI_STATUS_IGNORE))
+    for (MPI_Test(&request, &done, MPI_STATUS_IGNORE); !done;
+         MPI_Test(&request, &done, MPI_STATUS_IGNORE))
         std::this_thread::sleep_for(std::chrono::milliseconds(1));
     return all == 1;
 }
 
 void World::sum(std::span<double> v) {
-    if (g_active && !v.empty()) MPI_Allreduce(MPI_IN_PLACE, v.data(), int(v.size()), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+    if (g_active && !v.empty())
+        MPI_Allreduce(MPI_IN_PLACE, v.data(), int(v.size()), MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
 }
 
 void World::sum(std::span<int64_t> v) {
-    if (g_active && !v.empty()) MPI_Allreduce(MPI_IN_PLACE, v.data(), int(v.size()), MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
+    if (g_active && !v.empty())
+        MPI_Allreduce(MPI_IN_PLACE, v.data(), int(v.size()), MPI_INT64_T, MPI_SUM, MPI_COMM_WORLD);
 }
 
 void World::collectively(const char* step_name, const std::function<void()>& step) {
@@ -93,7 +101,10 @@ void World::collectively(const char* step_name, const std::function<void()>& ste
     }
     if (all_ok(!failed)) return;
     if (failed) std::rethrow_exception(failed);
-    throw ExternalError("MPI", step_name, fmt::format("rank {} of {} stopped: another rank failed (its error is above)", g_rank, g_size));
+    throw ExternalError(
+        "MPI", step_name,
+        fmt::format("rank {} of {} stopped: another rank failed (its error is above)", g_rank,
+                    g_size));
 }
 
 std::vector<std::string> World::gather(const std::string& bytes) {
@@ -107,10 +118,12 @@ std::vector<std::string> World::gather(const std::string& bytes) {
         for (int r = 0; r < g_size; ++r) offsets[size_t(r)] = total, total += sizes[size_t(r)];
         all.resize(size_t(total));
     }
-    MPI_Gatherv(bytes.data(), n, MPI_CHAR, all.data(), sizes.data(), offsets.data(), MPI_CHAR, 0, MPI_COMM_WORLD);
+    MPI_Gatherv(bytes.data(), n, MPI_CHAR, all.data(), sizes.data(), offsets.data(), MPI_CHAR, 0,
+                MPI_COMM_WORLD);
     std::vector<std::string> out;
     if (g_rank == 0)
-        for (int r = 0; r < g_size; ++r) out.push_back(all.substr(size_t(offsets[size_t(r)]), size_t(sizes[size_t(r)])));
+        for (int r = 0; r < g_size; ++r)
+            out.push_back(all.substr(size_t(offsets[size_t(r)]), size_t(sizes[size_t(r)])));
     return out;
 }
 

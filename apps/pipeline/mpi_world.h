@@ -17,7 +17,7 @@
 namespace photongate::app::mpi {
 
 class World {
-public:
+  public:
     // Initialises MPI when a launcher started this process (once, from main); a no-op otherwise.
     static void init(int& argc, char**& argv);
     // Finalises MPI if init() started it.

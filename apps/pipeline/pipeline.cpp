@@ -1,35 +1,35 @@
 #include "apps/pipeline/pipeline.h"
 
+#include <fcntl.h>
 #include <fmt/format.h>
+#include <sys/file.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <fstream>
-#include <map>
 #include <glm/common.hpp>
 #include <glm/exponential.hpp>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <sstream>
-#include <sys/file.h>
-#include <sys/resource.h>
-#include <fcntl.h>
-#include <unistd.h>
-#include <cstring>
 
 #include "apps/pipeline/hash.h"
 #include "apps/pipeline/pipeline_inputs.h"
+#include "apps/pipeline/report_page.h"
 #include "detect/detect_stage.h"
 #include "detect/range_calibration.h"
-#include "sim/core/h5.h"
-#include "sim/sim_records.h"
-#include "apps/pipeline/report_page.h"
 #include "products/compare_stage.h"
 #include "products/las_io.h"
 #include "products/raster_io_raster.h"
 #include "sim/core/error.h"
+#include "sim/core/h5.h"
 #include "sim/core/log.h"
 #include "sim/core/progress.h"
 #include "sim/core/text_file.h"
+#include "sim/sim_records.h"
 #include "sim/sim_stage.h"
 
 namespace photongate::app {
@@ -47,8 +47,8 @@ namespace {
 // ---- reading the pipeline file ----
 
 // "scene": "file.json" or an inline object → its document (paths relative to the pipeline).
-ConfigDocument sub_document(ConfigReader& root, const std::string& key, const fs::path& pipeline_file,
-                            std::vector<InputFile>& files) {
+ConfigDocument sub_document(ConfigReader& root, const std::string& key,
+                            const fs::path& pipeline_file, std::vector<InputFile>& files) {
     const std::string text = root.raw(key);
     if (text.empty()) root.fail(key, "is required: a file name or an inline object");
     const json v = json::parse(text);
@@ -64,19 +64,25 @@ ConfigDocument sub_document(ConfigReader& root, const std::string& key, const fs
         return ConfigDocument::load(p);
     }
     if (!v.is_object()) root.fail(key, "must be a file name or an object ({...})");
-    return ConfigDocument::from_text(text, pipeline_file.string() + " (" + key + ")", pipeline_file.parent_path());
+    return ConfigDocument::from_text(text, pipeline_file.string() + " (" + key + ")",
+                                     pipeline_file.parent_path());
 }
-
 
 void read_dem_section(std::optional<ConfigReader> r, products::DemOptions& o, bool& dsm) {
     dsm = false;
     if (!r) return;
-    o.resolution = r->meters("resolution_m", 1.0, Range::open_closed(0, 1e5), "DEM cell size, CRS units").value();
-    const std::string m = r->choice("method", "tin", {"tin", "mean", "min", "idw"}, "gridding method");
-    o.method = m == "tin" ? products::DemMethod::kTin : m == "mean" ? products::DemMethod::kMean
-             : m == "min" ? products::DemMethod::kMin : products::DemMethod::kIdw;
+    o.resolution =
+        r->meters("resolution_m", 1.0, Range::open_closed(0, 1e5), "DEM cell size, CRS units")
+            .value();
+    const std::string m =
+        r->choice("method", "tin", {"tin", "mean", "min", "idw"}, "gridding method");
+    o.method = m == "tin"    ? products::DemMethod::kTin
+               : m == "mean" ? products::DemMethod::kMean
+               : m == "min"  ? products::DemMethod::kMin
+                             : products::DemMethod::kIdw;
     o.all_points = r->boolean("all_points", false, "grid every point, not only class 2");
-    o.max_fill_cells = int(r->integer("fill_cells", 0, Range::closed(0, 10000), "fill nodata gaps up to this many cells wide"));
+    o.max_fill_cells = int(r->integer("fill_cells", 0, Range::closed(0, 10000),
+                                      "fill nodata gaps up to this many cells wide"));
     dsm = r->boolean("dsm", false, "also write dsm.tif from first returns");
 }
 
@@ -160,14 +166,19 @@ json file_stamp(const fs::path& p, std::string sha = {}) {
 // Every file a stage can write, whatever its options.
 std::vector<std::string> all_stage_outputs(StageId s) {
     switch (s) {
-        case StageId::kSimulate: return {"cube.h5"};
-        case StageId::kDetect: return {"detections.h5"};
-        case StageId::kPoints: return {"points.las", "points.las.json"};
-        case StageId::kDem: return {"dem.tif", "dsm.tif"};
+        case StageId::kSimulate:
+            return {"cube.h5"};
+        case StageId::kDetect:
+            return {"detections.h5"};
+        case StageId::kPoints:
+            return {"points.las", "points.las.json"};
+        case StageId::kDem:
+            return {"dem.tif", "dsm.tif"};
         case StageId::kCompare:
-            return {"report/error_map.tif",     "report/error_map.png", "report/error_map.svg", "report/error_map.pdf",
-                    "report/error_histogram.png", "report/error_histogram.svg", "report/error_histogram.pdf",
-                    "report/report.json"};
+            return {"report/error_map.tif",       "report/error_map.png",
+                    "report/error_map.svg",       "report/error_map.pdf",
+                    "report/error_histogram.png", "report/error_histogram.svg",
+                    "report/error_histogram.pdf", "report/report.json"};
     }
     return {};
 }
@@ -178,7 +189,9 @@ std::vector<std::string> stage_outputs(StageId s, const PipelineInputs& in) {
     if (!in.dsm) std::erase(out, std::string("dsm.tif"));
     for (products::FigureFormat f : {products::FigureFormat::kSvg, products::FigureFormat::kPdf})
         if (std::find(in.figures.begin(), in.figures.end(), f) == in.figures.end())
-            std::erase_if(out, [&](const std::string& o) { return o.ends_with(products::figure_format_name(f)); });
+            std::erase_if(out, [&](const std::string& o) {
+                return o.ends_with(products::figure_format_name(f));
+            });
     return out;
 }
 
@@ -195,11 +208,14 @@ class DirLock {
   public:
     explicit DirLock(const fs::path& dir) : path_(dir / ".lock") {
         fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
-        if (fd_ < 0) throw InputError(path_.string(), std::string("cannot open the run lock: ") + std::strerror(errno));
+        if (fd_ < 0)
+            throw InputError(path_.string(),
+                             std::string("cannot open the run lock: ") + std::strerror(errno));
         if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
             ::close(fd_);
-            throw InputError(dir.string(), "another photongate run is writing into this directory (" + path_.string() +
-                                               " is locked); wait for it or use another -o");
+            throw InputError(dir.string(),
+                             "another photongate run is writing into this directory (" +
+                                 path_.string() + " is locked); wait for it or use another -o");
         }
     }
     ~DirLock() {
@@ -222,31 +238,44 @@ void link_or_copy(const fs::path& from, const fs::path& to) {
     fs::create_hard_link(from, to, ec);
     if (!ec) return;
     fs::copy_file(from, to, fs::copy_options::overwrite_existing, ec);
-    if (ec) throw InputError(to.string(), "cannot link or copy from " + from.string() + ": " + ec.message());
+    if (ec)
+        throw InputError(to.string(),
+                         "cannot link or copy from " + from.string() + ": " + ec.message());
 }
 
 class Manifest {
   public:
     Manifest(fs::path dir) : path_(dir / "manifest.json") {
-        if (auto j = read_json_file(path_); j && j->contains("stages") && (*j)["stages"].is_object()) old_ = (*j)["stages"];
+        if (auto j = read_json_file(path_);
+            j && j->contains("stages") && (*j)["stages"].is_object())
+            old_ = (*j)["stages"];
     }
     // The old entry of a stage when it has this key and its outputs are unchanged.
     std::optional<json> reusable(StageId s, const std::string& key, const fs::path& dir) const {
         const char* name = stage_name(s);
         if (!old_.contains(name)) return std::nullopt;
         const json& e = old_[name];
-        if (!e.is_object() || !e.contains("key") || !e["key"].is_string() || e["key"] != key) return std::nullopt;
-        if (!e.contains("outputs") || !e["outputs"].is_object() || e.value("status", "") == "skipped") return std::nullopt;
+        if (!e.is_object() || !e.contains("key") || !e["key"].is_string() || e["key"] != key)
+            return std::nullopt;
+        if (!e.contains("outputs") || !e["outputs"].is_object() ||
+            e.value("status", "") == "skipped")
+            return std::nullopt;
         for (const auto& [file, stamp] : e["outputs"].items()) {
             // Size and time first: a changed one needs no hashing to be refused.
             std::error_code ec;
-            if (!stamp.is_object() || !stamp.contains("sha256") || !stamp.contains("bytes") || !stamp["bytes"].is_number_unsigned() ||
-                !stamp.contains("mtime") || !stamp["mtime"].is_number_integer() ||
+            if (!stamp.is_object() || !stamp.contains("sha256") || !stamp.contains("bytes") ||
+                !stamp["bytes"].is_number_unsigned() || !stamp.contains("mtime") ||
+                !stamp["mtime"].is_number_integer() ||
                 fs::file_size(dir / file, ec) != stamp["bytes"].get<uint64_t>() || ec ||
-                int64_t(fs::last_write_time(dir / file, ec).time_since_epoch().count()) != stamp["mtime"].get<int64_t>() || ec)
+                int64_t(fs::last_write_time(dir / file, ec).time_since_epoch().count()) !=
+                    stamp["mtime"].get<int64_t>() ||
+                ec)
                 return std::nullopt;
             if (file_stamp(dir / file) != stamp) {
-                log::warn("run", "{}: its content changed since {} wrote it (SHA-256 differs): recomputing", (dir / file).string(), name);
+                log::warn(
+                    "run",
+                    "{}: its content changed since {} wrote it (SHA-256 differs): recomputing",
+                    (dir / file).string(), name);
                 return std::nullopt;
             }
         }
@@ -275,38 +304,43 @@ struct StageResult {
 void record_detections(const fs::path& path, json& m) {
     const h5::File f = h5::File::open(path);
     m["range_calibration"] = json::parse(detect::read_calibration(f).to_json());
-    const std::vector<sim::PulseRecord> pulses = sim::read_pulse_table(f, uint64_t(f.attr_int("n_pulses")));
+    const std::vector<sim::PulseRecord> pulses =
+        sim::read_pulse_table(f, uint64_t(f.attr_int("n_pulses")));
     glm::dvec3 sum(0), sum2(0);
     for (const auto& r : pulses) {
         const glm::dvec3 e = r.reported_position_enu - r.platform_position_enu;
         sum += e, sum2 += e * e;
     }
     const double n = double(std::max<size_t>(1, pulses.size()));
-    const glm::dvec3 mean = sum / n, sd = glm::sqrt(glm::max(glm::dvec3(0), sum2 / n - mean * mean));
-    m["navigation_error_realised"] = {{"pulses", pulses.size()},
-                                      {"mean_enu_m", {mean.x, mean.y, mean.z}},
-                                      {"std_enu_m", {sd.x, sd.y, sd.z}},
-                                      {"meaning", "reported minus true body position over the run's pulses"}};
+    const glm::dvec3 mean = sum / n,
+                     sd = glm::sqrt(glm::max(glm::dvec3(0), sum2 / n - mean * mean));
+    m["navigation_error_realised"] = {
+        {"pulses", pulses.size()},
+        {"mean_enu_m", {mean.x, mean.y, mean.z}},
+        {"std_enu_m", {sd.x, sd.y, sd.z}},
+        {"meaning", "reported minus true body position over the run's pulses"}};
 }
 
-StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt, const fs::path& dir,
-                      RunSummary& summary) {
+StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt,
+                      const fs::path& dir, RunSummary& summary) {
     StageResult r;
     const bool bars = opt.progress;
     switch (s) {
         case StageId::kSimulate: {
             Progress progress("simulate", "pulses", in.sim.total_pulses(), bars);
             sim::SimulateOptions so{dir / "cube.h5", opt.threads};
-            const sim::SimulateStats st = sim::run_simulate(in.sim, in.scene_doc->dump(), so, progress);
+            const sim::SimulateStats st =
+                sim::run_simulate(in.sim, in.scene_doc->dump(), so, progress);
             progress.finish();
             const double t = std::max(1e-9, st.wall_s - st.setup_s);
             // The cost model in one line (photongate simulate logs it in full).
             const uint64_t rays = st.forward.rays + st.capture.samples + st.capture.shadow_rays;
-            r.throughput = fmt::format("{:.3g} pulses/s, {:.3g} photons/s, {:.3g} rays/s ({} photon, {} pixel-sample, "
-                                       "{} shadow), {:.3g} us/pulse, writer {:.2f} s, indirect skipped on {} pulses",
-                                       st.pulses / t, st.forward.launched / t, rays / t, st.forward.rays,
-                                       st.capture.samples, st.capture.shadow_rays,
-                                       1e6 * t / std::max<uint64_t>(1, st.pulses), st.write_s, st.indirect_skipped);
+            r.throughput = fmt::format(
+                "{:.3g} pulses/s, {:.3g} photons/s, {:.3g} rays/s ({} photon, {} pixel-sample, "
+                "{} shadow), {:.3g} us/pulse, writer {:.2f} s, indirect skipped on {} pulses",
+                st.pulses / t, st.forward.launched / t, rays / t, st.forward.rays,
+                st.capture.samples, st.capture.shadow_rays,
+                1e6 * t / std::max<uint64_t>(1, st.pulses), st.write_s, st.indirect_skipped);
             log::info("run", "simulate: {} pulses, {:.6g} expected counts/pulse", st.pulses,
                       st.total_counts / std::max<uint64_t>(1, st.pulses));
             break;
@@ -314,10 +348,12 @@ StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt
         case StageId::kDetect: {
             Progress progress("detect", "pulses", in.sim.total_pulses(), bars);
             detect::DetectOptions dop{dir / "cube.h5", dir / "detections.h5", opt.threads};
-            const detect::DetectStats st = detect::run_detect(in.detector, in.detector_doc->dump(), dop, progress);
+            const detect::DetectStats st =
+                detect::run_detect(in.detector, in.detector_doc->dump(), dop, progress);
             progress.finish();
             r.throughput = fmt::format("{:.3g} pulses/s", st.pulses / std::max(1e-9, st.wall_s));
-            log::info("run", "detect ({}): {} detections", detect::mode_name(in.detector), st.detections);
+            log::info("run", "detect ({}): {} detections", detect::mode_name(in.detector),
+                      st.detections);
             break;
         }
         case StageId::kPoints: {
@@ -327,8 +363,8 @@ StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt
             Progress progress("points", "detections", 0, false);
             const products::PointsStats st = products::run_points(po, progress);
             r.throughput = fmt::format("{:.3g} points/s", st.points / std::max(1e-9, st.wall_s));
-            log::info("run", "points: {} points ({}), {} noise, {} ground", st.points, st.crs_name, st.noise_removed,
-                      st.ground);
+            log::info("run", "points: {} points ({}), {} noise, {} ground", st.points, st.crs_name,
+                      st.noise_removed, st.ground);
             break;
         }
         case StageId::kDem: {
@@ -342,14 +378,16 @@ StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt
                 d.dsm = true;
                 products::run_dem(d);
             }
-            const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            const double t =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             r.throughput = fmt::format("{:.3g} points/s", st.points_read / std::max(1e-9, t));
-            log::info("run", "dem: {} of {} points ({}) -> {} x {} cells", st.points_used, st.points_read, st.selection,
-                      st.cols, st.rows);
+            log::info("run", "dem: {} of {} points ({}) -> {} x {} cells", st.points_used,
+                      st.points_read, st.selection, st.cols, st.rows);
             break;
         }
         case StageId::kCompare: {
-            products::CompareOptions c{dir / "dem.tif", *in.truth, dir / "report", in.density_pts_m2, in.figures};
+            products::CompareOptions c{dir / "dem.tif", *in.truth, dir / "report",
+                                       in.density_pts_m2, in.figures};
             if (!c.density_pts_m2) c.density_pts_m2 = summary.density_pts_m2;
             const products::CompareResult res = products::run_compare(c);
             r.report_json = res.report_json;
@@ -374,12 +412,21 @@ Pipeline::Pipeline(Pipeline&&) noexcept = default;
 Pipeline& Pipeline::operator=(Pipeline&&) noexcept = default;
 Pipeline::~Pipeline() = default;
 
-const std::string& Pipeline::key(StageId s) const { return in_->keys[size_t(s)]; }
-bool Pipeline::has_compare() const { return in_->truth.has_value(); }
-uint64_t Pipeline::photons_per_pulse() const { return in_->sim.simulation.photons_per_pulse; }
-uint64_t Pipeline::pulses() const { return in_->sim.total_pulses(); }
+const std::string& Pipeline::key(StageId s) const {
+    return in_->keys[size_t(s)];
+}
+bool Pipeline::has_compare() const {
+    return in_->truth.has_value();
+}
+uint64_t Pipeline::photons_per_pulse() const {
+    return in_->sim.simulation.photons_per_pulse;
+}
+uint64_t Pipeline::pulses() const {
+    return in_->sim.total_pulses();
+}
 
-Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& sets, std::optional<int64_t> seed) {
+Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& sets,
+                        std::optional<int64_t> seed) {
     Pipeline p;
     PipelineInputs& in = *p.in_;
     in.file = file;
@@ -388,16 +435,23 @@ Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& se
     in.pipeline_doc = std::make_unique<ConfigDocument>(ConfigDocument::load(file));
     std::vector<std::string> scene_sets, detector_sets;
     for (const auto& s : sets) {
-        if (s.rfind("scene.", 0) == 0) scene_sets.push_back(s.substr(6));
-        else if (s.rfind("detector.", 0) == 0) detector_sets.push_back(s.substr(9));
-        else in.pipeline_doc->apply_override(s);
+        if (s.rfind("scene.", 0) == 0)
+            scene_sets.push_back(s.substr(6));
+        else if (s.rfind("detector.", 0) == 0)
+            detector_sets.push_back(s.substr(9));
+        else
+            in.pipeline_doc->apply_override(s);
     }
     ConfigReader root = in.pipeline_doc->root();
     in.scene_doc = std::make_unique<ConfigDocument>(sub_document(root, "scene", file, in.files));
-    in.detector_doc = std::make_unique<ConfigDocument>(sub_document(root, "detector", file, in.files));
+    in.detector_doc =
+        std::make_unique<ConfigDocument>(sub_document(root, "detector", file, in.files));
     std::optional<int64_t> pipeline_seed;
-    if (root.has("seed")) pipeline_seed = root.integer("seed", std::nullopt, Range::closed(0, 9.007199254740992e15), "seed of the simulation and the detector (overrides theirs)");
-    else root.declare_consumed("seed");
+    if (root.has("seed"))
+        pipeline_seed = root.integer("seed", std::nullopt, Range::closed(0, 9.007199254740992e15),
+                                     "seed of the simulation and the detector (overrides theirs)");
+    else
+        root.declare_consumed("seed");
     if (seed) pipeline_seed = seed;
     if (pipeline_seed) {
         in.scene_doc->apply_override("simulation.seed=" + std::to_string(*pipeline_seed));
@@ -410,14 +464,20 @@ Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& se
     read_dem_section(root.optional_child("dem", "dem stage options"), in.dem, in.dsm);
     std::optional<fs::path> truth;
     if (auto c = root.optional_child("compare", "compare stage options")) {
-        if (c->has("truth")) truth = c->path("truth", "truth DEM GeoTIFF (default: the scene's DEM)");
-        else c->declare_consumed("truth");
+        if (c->has("truth"))
+            truth = c->path("truth", "truth DEM GeoTIFF (default: the scene's DEM)");
+        else
+            c->declare_consumed("truth");
         if (c->has("density_pts_m2"))
-            in.density_pts_m2 = c->number("density_pts_m2", std::nullopt, Range::closed(0, 1e6), "point density for the quality level (default: measured)");
-        else c->declare_consumed("density_pts_m2");
+            in.density_pts_m2 =
+                c->number("density_pts_m2", std::nullopt, Range::closed(0, 1e6),
+                          "point density for the quality level (default: measured)");
+        else
+            c->declare_consumed("density_pts_m2");
         in.figures = products::parse_figure_formats(
-            c->string("figures", "", "figure formats besides PNG, comma-separated: svg, pdf (for papers)"), file.string(),
-            c->path_of("figures"));
+            c->string("figures", "",
+                      "figure formats besides PNG, comma-separated: svg, pdf (for papers)"),
+            file.string(), c->path_of("figures"));
     }
     in.pipeline_doc->finish();
 
@@ -425,9 +485,11 @@ Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& se
     in.scene_doc->finish();
     in.detector = detect::read_detector(in.detector_doc->root());
     in.detector_doc->finish();
-    if (in.points.first_photon_correction && !std::holds_alternative<detect::GeigerConfig>(in.detector))
+    if (in.points.first_photon_correction &&
+        !std::holds_alternative<detect::GeigerConfig>(in.detector))
         throw ConfigError(file.string(), "points.first_photon_correction", "true",
-                          std::string("is for Geiger-mode detectors; the detector is ") + detect::mode_name(in.detector));
+                          std::string("is for Geiger-mode detectors; the detector is ") +
+                              detect::mode_name(in.detector));
     if (!truth) truth = scene_truth_dem(in.sim);
     if (truth) {
         if (!fs::is_regular_file(*truth, ec))
@@ -438,7 +500,8 @@ Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& se
     // Files the configs read, fingerprinted.
     std::vector<InputFile> scene_files, truth_files;
     for (const auto& f : in.scene_doc->paths_read())
-        if (fs::is_regular_file(f, ec)) scene_files.push_back({"scene:" + f.string(), f, sha256_file(f)});
+        if (fs::is_regular_file(f, ec))
+            scene_files.push_back({"scene:" + f.string(), f, sha256_file(f)});
     if (in.truth) truth_files.push_back({"truth", *in.truth, sha256_file(*in.truth)});
     in.files.insert(in.files.end(), scene_files.begin(), scene_files.end());
     in.files.insert(in.files.end(), truth_files.begin(), truth_files.end());
@@ -475,7 +538,8 @@ std::string Pipeline::describe_json() const {
                   {"detector", std::visit([](const auto& d) { return d.seed; }, in.detector)}};
     j["resolved_config"] = in.resolved;
     json files = json::array();
-    for (const auto& f : in.files) files.push_back({{"role", f.role}, {"path", f.path.string()}, {"sha256", f.sha256}});
+    for (const auto& f : in.files)
+        files.push_back({{"role", f.role}, {"path", f.path.string()}, {"sha256", f.sha256}});
     j["inputs"] = files;
     return j.dump();
 }
@@ -509,14 +573,19 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
         StageRecord rec{s, key, "", 0.0, 0.0, "", stage_outputs(s, in)};
         if (s == StageId::kCompare && !in.truth) {
             rec.status = "skipped";
-            log::warn("run", "compare skipped: no truth DEM (set compare.truth, or use a scene with one DEM)");
+            log::warn(
+                "run",
+                "compare skipped: no truth DEM (set compare.truth, or use a scene with one DEM)");
             remove_outputs(dir, all_stage_outputs(s));
-            m["stages"][stage_name(s)] = {{"key", key}, {"status", "skipped"}, {"outputs", json::object()}};
+            m["stages"][stage_name(s)] = {
+                {"key", key}, {"status", "skipped"}, {"outputs", json::object()}};
             summary.stages.push_back(rec);
             continue;
         }
-        const fs::path cache_entry = opt.cache_dir ? *opt.cache_dir / stage_name(s) / key : fs::path();
-        std::optional<json> old = (opt.force || upstream_ran) ? std::nullopt : manifest.reusable(s, key, dir);
+        const fs::path cache_entry =
+            opt.cache_dir ? *opt.cache_dir / stage_name(s) / key : fs::path();
+        std::optional<json> old =
+            (opt.force || upstream_ran) ? std::nullopt : manifest.reusable(s, key, dir);
         std::optional<json> cached;
         bool replace_entry = false;  // the cache holds a damaged entry under this key
         std::map<std::string, std::string> content;  // SHA-256 of each output, once known
@@ -536,7 +605,11 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
                     }
                     ok = sha.contains(o) && sha[o].is_string() && sha[o].get<std::string>() == got;
                     content[o] = got;
-                    if (!ok) log::warn("run", "cache entry {}: {} is not what was published (SHA-256 differs): recomputing and replacing the entry", cache_entry.string(), o);
+                    if (!ok)
+                        log::warn("run",
+                                  "cache entry {}: {} is not what was published (SHA-256 differs): "
+                                  "recomputing and replacing the entry",
+                                  cache_entry.string(), o);
                 }
                 if (!ok) cached.reset(), replace_entry = true;
             }
@@ -565,7 +638,8 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
             reset_peak_rss();
             const StageResult r = run_stage(s, in, opt, dir, summary);
             rec.status = "computed";
-            rec.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+            rec.wall_s =
+                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
             rec.peak_memory_mib = peak_rss_mib();
             rec.throughput = r.throughput;
             upstream_ran = true;
@@ -580,21 +654,27 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
                 json bytes = json::object(), sha = json::object();
                 for (const auto& o : rec.outputs) {
                     link_or_copy(dir / o, tmp / o);
-                    fs::permissions(tmp / o, fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read, ec);
+                    fs::permissions(
+                        tmp / o,
+                        fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read, ec);
                     bytes[o] = fs::file_size(tmp / o, ec);
                     sha[o] = content[o];
                 }
-                write_text_atomic(tmp / "entry.json", json{{"key", key}, {"wall_s", rec.wall_s},
+                write_text_atomic(tmp / "entry.json", json{{"key", key},
+                                                           {"wall_s", rec.wall_s},
                                                            {"peak_memory_mib", rec.peak_memory_mib},
-                                                           {"throughput", rec.throughput}, {"bytes", bytes},
-                                                           {"sha256", sha}}.dump(2));
+                                                           {"throughput", rec.throughput},
+                                                           {"bytes", bytes},
+                                                           {"sha256", sha}}
+                                                          .dump(2));
                 fs::create_directories(cache_entry.parent_path(), ec);
                 fs::rename(tmp, cache_entry, ec);
                 if (ec) {
                     // An entry exists: another run published the same bytes, or --force replaces
                     // one that is no longer trusted.
                     if (opt.force || replace_entry) {
-                        const fs::path old_entry = cache_entry.string() + fmt::format(".old{}", ::getpid());
+                        const fs::path old_entry =
+                            cache_entry.string() + fmt::format(".old{}", ::getpid());
                         std::error_code e2;
                         fs::rename(cache_entry, old_entry, e2);
                         fs::rename(tmp, cache_entry, e2);
@@ -606,25 +686,31 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
         }
         if (rec.status != "computed")
             log::info("run", "[{}/{}] {}: {} (key {})", i + 1, kStageCount, stage_name(s),
-                      rec.status == "reused" ? "up to date, re-used" : "linked from the cache", key.substr(0, 12));
+                      rec.status == "reused" ? "up to date, re-used" : "linked from the cache",
+                      key.substr(0, 12));
         json outs = json::object();
         // A re-used stage's stamps were just verified; the others are taken now, with the
         // hashes already computed (a cube may be gigabytes).
-        if (old && (*old).contains("outputs")) outs = (*old)["outputs"];
+        if (old && (*old).contains("outputs"))
+            outs = (*old)["outputs"];
         else
             for (const auto& o : rec.outputs) outs[o] = file_stamp(dir / o, content[o]);
-        m["stages"][stage_name(s)] = {{"key", key},           {"status", rec.status},
-                                      {"wall_s", rec.wall_s}, {"peak_memory_mib", rec.peak_memory_mib},
-                                      {"throughput", rec.throughput}, {"outputs", outs}};
+        m["stages"][stage_name(s)] = {{"key", key},
+                                      {"status", rec.status},
+                                      {"wall_s", rec.wall_s},
+                                      {"peak_memory_mib", rec.peak_memory_mib},
+                                      {"throughput", rec.throughput},
+                                      {"outputs", outs}};
         if (s == StageId::kDetect) record_detections(dir / "detections.h5", m);
         if (s == StageId::kDem) {
             summary.density_pts_m2 = measured_density(dir / "points.las", dir / "dem.tif");
             m["density_pts_m2"] = summary.density_pts_m2;
             manifest.write();  // the dem entry first: a failing budget must not cost the stage
             try {
-                summary.budget = compute_error_budget(dir / "cube.h5", dir / "dem.tif", in.sim, in.detector, in.dem, in.truth,
-                                                      detect::read_calibration(h5::File::open(dir / "detections.h5")),
-                                                      in.points.first_photon_correction);
+                summary.budget = compute_error_budget(
+                    dir / "cube.h5", dir / "dem.tif", in.sim, in.detector, in.dem, in.truth,
+                    detect::read_calibration(h5::File::open(dir / "detections.h5")),
+                    in.points.first_photon_correction);
                 m["error_budget"] = json::parse(summary.budget->to_json());
             } catch (const std::exception& e) {
                 log::warn("run", "error budget not computed: {}", e.what());
@@ -647,51 +733,85 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
 products::PointsOptions read_points_section(std::optional<ConfigReader> r) {
     products::PointsOptions o;
     if (!r) return o;
-    o.crs = r->string("crs", "", "output CRS (EPSG:xxxx, WKT, PROJ); default the scene DEM's CRS, else UTM of the origin");
-    const std::string version = r->choice("las_version", "1.4", {"1.4", "1.2"}, "LAS version written");
+    o.crs = r->string(
+        "crs", "",
+        "output CRS (EPSG:xxxx, WKT, PROJ); default the scene DEM's CRS, else UTM of the origin");
+    const std::string version =
+        r->choice("las_version", "1.4", {"1.4", "1.2"}, "LAS version written");
     o.las_minor = version == "1.4" ? 4 : 2;
     const int64_t fmt_default = o.las_minor == 4 ? 6 : 1;
     o.point_format = int(r->integer("point_format", fmt_default, Range::closed(0, 10),
                                     "LAS point format: 6, 7 or 8 for LAS 1.4; 1 or 3 for LAS 1.2"));
     const bool ok = o.las_minor == 4 ? (o.point_format >= 6 && o.point_format <= 8)
                                      : (o.point_format == 1 || o.point_format == 3);
-    if (!ok) r->fail("point_format", o.las_minor == 4 ? "LAS 1.4 output takes formats 6, 7 or 8" : "LAS 1.2 output takes formats 1 or 3");
-    o.signal_only = r->boolean("signal_only", false, "keep only detections whose truth label is signal");
+    if (!ok)
+        r->fail("point_format", o.las_minor == 4 ? "LAS 1.4 output takes formats 6, 7 or 8"
+                                                 : "LAS 1.2 output takes formats 1 or 3");
+    o.signal_only =
+        r->boolean("signal_only", false, "keep only detections whose truth label is signal");
     o.first_photon_correction = r->boolean("first_photon_correction", false,
-                                           "Geiger mode: correct first fires for the first-photon bias from each pixel's fire statistics");
-    const bool window_given = r->has("first_photon_window_pulses");  // before reading records the default
-    o.first_photon_window_pulses = uint32_t(r->integer("first_photon_window_pulses", int64_t(o.first_photon_window_pulses),
-                                                       Range::closed(1, products::kMaxFirstPhotonWindowPulses),
-                                                       "consecutive pulses per pixel statistics window of the first-photon correction"));
+                                           "Geiger mode: correct first fires for the first-photon "
+                                           "bias from each pixel's fire statistics");
+    const bool window_given =
+        r->has("first_photon_window_pulses");  // before reading records the default
+    o.first_photon_window_pulses = uint32_t(r->integer(
+        "first_photon_window_pulses", int64_t(o.first_photon_window_pulses),
+        Range::closed(1, products::kMaxFirstPhotonWindowPulses),
+        "consecutive pulses per pixel statistics window of the first-photon correction"));
     if (!o.first_photon_correction && window_given)
         r->fail("first_photon_window_pulses", "is used only with first_photon_correction: true");
-    if (auto d = r->optional_child("denoise", "density noise filter (class 7): {\"auto\": true} or radius_m + min_neighbors")) {
-        o.denoise_auto = d->boolean("auto", false, "derive radius and neighbour count from the detector's noise rate (Geiger mode)");
+    if (auto d = r->optional_child(
+            "denoise",
+            "density noise filter (class 7): {\"auto\": true} or radius_m + min_neighbors")) {
+        o.denoise_auto = d->boolean(
+            "auto", false,
+            "derive radius and neighbour count from the detector's noise rate (Geiger mode)");
         if (o.denoise_auto) {
-            if (d->has("radius_m")) d->fail("radius_m", "is not used with \"auto\": true (the radius is derived)");
+            if (d->has("radius_m"))
+                d->fail("radius_m", "is not used with \"auto\": true (the radius is derived)");
             d->declare_consumed("radius_m");
             d->declare_consumed("min_neighbors");
-            o.denoise_target_survival = d->number("target_survival", 0.01, Range::open_closed(0, 0.5), "noise survival the neighbour count is chosen for");
-            o.denoise_signal_keep = d->number("signal_keep", 0.99, Range::open(0, 1), "predicted surface-point keep the radius must reach");
+            o.denoise_target_survival =
+                d->number("target_survival", 0.01, Range::open_closed(0, 0.5),
+                          "noise survival the neighbour count is chosen for");
+            o.denoise_signal_keep = d->number("signal_keep", 0.99, Range::open(0, 1),
+                                              "predicted surface-point keep the radius must reach");
             if (o.signal_only) r->fail("signal_only", "cannot be combined with denoise.auto");
         } else {
             d->declare_consumed("target_survival");
             d->declare_consumed("signal_keep");
-            o.denoise_radius = d->meters("radius_m", std::nullopt, Range::open_closed(0, 1e4), "neighbour search radius, CRS units").value();
-            o.denoise_min_neighbors = int(d->integer("min_neighbors", 2, Range::closed(1, 1000), "neighbours within the radius a point needs to be kept"));
+            o.denoise_radius = d->meters("radius_m", std::nullopt, Range::open_closed(0, 1e4),
+                                         "neighbour search radius, CRS units")
+                                   .value();
+            o.denoise_min_neighbors =
+                int(d->integer("min_neighbors", 2, Range::closed(1, 1000),
+                               "neighbours within the radius a point needs to be kept"));
         }
     }
-    if (auto g = r->optional_child("ground", "ground classification (class 2), approximate progressive morphological filter")) {
+    if (auto g = r->optional_child(
+            "ground",
+            "ground classification (class 2), approximate progressive morphological filter")) {
         products::GroundParams p;
-        p.cell_size = g->meters("cell_m", 1.0, Range::open_closed(0, 1e4), "grid cell of the morphological opening, CRS units").value();
-        p.max_window_size = g->meters("max_window_m", 20.0, Range::open_closed(0, 1e4), "largest object removed, CRS units").value();
-        p.slope = g->number("slope", 1.0, Range::open_closed(0, 100), "terrain slope tolerated (rise/run)");
-        p.initial_distance = g->meters("initial_distance_m", 0.5, Range::open_closed(0, 1e4), "height above the opened surface still ground").value();
-        p.max_distance = g->meters("max_distance_m", 3.0, Range::open_closed(0, 1e4), "largest such height").value();
+        p.cell_size = g->meters("cell_m", 1.0, Range::open_closed(0, 1e4),
+                                "grid cell of the morphological opening, CRS units")
+                          .value();
+        p.max_window_size = g->meters("max_window_m", 20.0, Range::open_closed(0, 1e4),
+                                      "largest object removed, CRS units")
+                                .value();
+        p.slope = g->number("slope", 1.0, Range::open_closed(0, 100),
+                            "terrain slope tolerated (rise/run)");
+        p.initial_distance = g->meters("initial_distance_m", 0.5, Range::open_closed(0, 1e4),
+                                       "height above the opened surface still ground")
+                                 .value();
+        p.max_distance =
+            g->meters("max_distance_m", 3.0, Range::open_closed(0, 1e4), "largest such height")
+                .value();
         p.exact = g->boolean("exact", false, "PCL's exact filter (slow; a reference)");
         o.ground = p;
     }
-    const double thin = r->meters("thin_voxel_m", 0.0, Range::closed(0, 1e4), "voxel thinning cube side, CRS units (0 = off)").value();
+    const double thin = r->meters("thin_voxel_m", 0.0, Range::closed(0, 1e4),
+                                  "voxel thinning cube side, CRS units (0 = off)")
+                            .value();
     if (thin > 0) o.thin_voxel = thin;
     return o;
 }

@@ -6,8 +6,8 @@
 // meshes, trajectories, the truth DEM) and the key of the stage before it. The stages are
 // deterministic for a config and seed, whatever the thread count, so equal keys mean equal
 // outputs: a stage whose key matches the manifest in OUTDIR (and whose outputs are still there,
-// same size, time and SHA-256) is re-used; with a cache directory (a study's), a stage computed by any
-// run with the same key is linked in from there. A stage that has to run first deletes its own
+// same size, time and SHA-256) is re-used; with a cache directory (a study's), a stage computed by
+// any run with the same key is linked in from there. A stage that has to run first deletes its own
 // and every later stage's outputs, so OUTDIR never mixes outputs of different configs.
 //
 // The pipeline file (DESIGN §1; paths relative to it):
@@ -20,11 +20,10 @@
 #include <array>
 #include <filesystem>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "apps/pipeline/error_budget.h"
 #include "products/points_stage.h"
@@ -70,18 +69,18 @@ struct RunOptions {
     std::filesystem::path output_dir;
     std::optional<std::filesystem::path> cache_dir;  // shared stage cache (photongate study)
     int threads = 0;
-    bool force = false;     // recompute every stage
-    bool progress = true;   // progress bars on a terminal
+    bool force = false;    // recompute every stage
+    bool progress = true;  // progress bars on a terminal
     std::string command_line;
 };
 
 struct StageRecord {
     StageId stage;
     std::string key;
-    std::string status;        // "computed", "reused", "cached" (linked from the cache), "skipped"
-    double wall_s = 0.0;       // of the computation (for re-used stages, of the original one)
+    std::string status;   // "computed", "reused", "cached" (linked from the cache), "skipped"
+    double wall_s = 0.0;  // of the computation (for re-used stages, of the original one)
     double peak_memory_mib = 0.0;
-    std::string throughput;    // e.g. "1.9e+06 photons/s, 160 pulses/s"
+    std::string throughput;            // e.g. "1.9e+06 photons/s, 160 pulses/s"
     std::vector<std::string> outputs;  // relative to the output directory
 };
 

@@ -12,11 +12,11 @@
 #include <numeric>
 
 #include "apps/pipeline/pipeline.h"
+#include "apps/pipeline/report_page.h"
 #include "products/accuracy.h"
 #include "products/compare_stage.h"
 #include "products/dem.h"
 #include "products/las_io.h"
-#include "apps/pipeline/report_page.h"
 #include "products/plot.h"
 #include "products/point_cloud.h"
 #include "products/raster_io_raster.h"
@@ -54,25 +54,26 @@ constexpr double kLeafReflectance = 0.45, kLeafTransmittance = 0.40;  // broadle
 // it (MacArthur & Horn 1969 per column; Béland et al. 2014 for voxels): columns wide enough to
 // hold ~30 returns at the tile's point density (at least 2 DSM cells), profiles in 1 m layers of
 // height above each cell's ground; voxels on the DSM's grid in 1 m layers of absolute height,
-// leaves only in tall cells (DSM > 2 m above the DTM), from 2 m above their ground up to their DSM. In a column,
-// each return in a tall cell weighs 1/(its pulse's number of returns) (the pulse's energy shared
-// among them); returns less than 2 m above the DTM count as the ground's (the canopy-height-model
-// convention: below that, ground and low vegetation are not told apart, and leaves there made the
-// simulated ground filter take their volume returns for ground). From the top down, the
-// energy entering layer k over the A_k tall cells that reach it is E_in·A_k/A_tall, the share of
-// it that passes is P_k = (E_in·A_k/A_tall − E_k + ½)/(E_in·A_k/A_tall + ½) (half a return's
-// energy added below: one return in the last layer a column's returns reach does not make it
-// opaque), and LAD_k = −ln P_k · cos θ̄ / (G·Δz) on those cells, G = ½ (spherical leaves), θ̄ the
+// leaves only in tall cells (DSM > 2 m above the DTM), from 2 m above their ground up to their DSM.
+// In a column, each return in a tall cell weighs 1/(its pulse's number of returns) (the pulse's
+// energy shared among them); returns less than 2 m above the DTM count as the ground's (the
+// canopy-height-model convention: below that, ground and low vegetation are not told apart, and
+// leaves there made the simulated ground filter take their volume returns for ground). From the top
+// down, the energy entering layer k over the A_k tall cells that reach it is E_in·A_k/A_tall, the
+// share of it that passes is P_k = (E_in·A_k/A_tall − E_k + ½)/(E_in·A_k/A_tall + ½) (half a
+// return's energy added below: one return in the last layer a column's returns reach does not make
+// it opaque), and LAD_k = −ln P_k · cos θ̄ / (G·Δz) on those cells, G = ½ (spherical leaves), θ̄ the
 // mean scan angle, P_k at least 0.05. A column that
 // stops nearly all its energy (ground share < 5 %) on a flat top (its tall cells' DSM within
 // 0.25 m rms of a plane: a roof, not a crown) is solid: the DSM on its tall cells, a height field.
 struct VoxelCanopy {
-    products::Raster grid;   // the columns' grid in the working CRS (values unused)
+    products::Raster grid;  // the columns' grid in the working CRS (values unused)
     int layers = 0;
     double layer_m = 1.0, bottom_m = 0.0, column_m = 0.0, mean_cos_scan = 1.0;
     std::vector<float> lad;  // [layer][row][col], layer 0 at bottom_m
     products::Raster solid;  // the DSM over the solid columns' cells, NaN elsewhere
-    uint64_t tall_cells = 0, voxel_columns = 0, solid_columns = 0, solid_cells = 0, nonzero_voxels = 0;
+    uint64_t tall_cells = 0, voxel_columns = 0, solid_columns = 0, solid_cells = 0,
+             nonzero_voxels = 0;
     double leaf_area_m2 = 0.0;
 
     double grid_cell_m2() const { return std::abs(grid.geotransform[1] * grid.geotransform[5]); }
@@ -86,20 +87,28 @@ struct VoxelCanopy {
                 {"nonzero_voxels", nonzero_voxels},
                 {"solid_columns", solid_columns},
                 {"leaf_area_m2", leaf_area_m2},
-                {"mean_lai_over_tall_cells", tall_cells ? json(leaf_area_m2 / (grid_cell_m2() * double(tall_cells))) : json()},
+                {"mean_lai_over_tall_cells",
+                 tall_cells ? json(leaf_area_m2 / (grid_cell_m2() * double(tall_cells))) : json()},
                 {"mean_cos_scan_angle", mean_cos_scan},
-                {"leaves", {{"angle_distribution", "spherical"}, {"reflectance", kLeafReflectance}, {"transmittance", kLeafTransmittance}}},
+                {"leaves",
+                 {{"angle_distribution", "spherical"},
+                  {"reflectance", kLeafReflectance},
+                  {"transmittance", kLeafTransmittance}}},
                 {"basis",
-                 "cells > 2 m tall (DSM over DTM), statistics per column: leaf area density per 1 m layer from the "
-                 "returns' energy (1/number of returns each) passing each layer, P = (E_in - E_k + 1/2) / (E_in + 1/2), "
+                 "cells > 2 m tall (DSM over DTM), statistics per column: leaf area density per 1 "
+                 "m layer from the "
+                 "returns' energy (1/number of returns each) passing each layer, P = (E_in - E_k + "
+                 "1/2) / (E_in + 1/2), "
                  "LAD = -ln(P) cos(scan) / (G dz), G = 0.5, on the tall cells up to their DSM; "
-                 "columns with < 5 % ground energy and a flat top (DSM within 0.25 m rms of a plane) are solid (the DSM as a height field)"}};
+                 "columns with < 5 % ground energy and a flat top (DSM within 0.25 m rms of a "
+                 "plane) are solid (the DSM as a height field)"}};
     }
 };
 
-VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, const products::Raster& dsm,
-                               const products::Raster& dtm) {
-    constexpr double kReturnsPerColumn = 30, kTall_m = 2.0, kAboveGround_m = 2.0, kMinPass = 0.05, kG = 0.5;
+VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points,
+                               const products::Raster& dsm, const products::Raster& dtm) {
+    constexpr double kReturnsPerColumn = 30, kTall_m = 2.0, kAboveGround_m = 2.0, kMinPass = 0.05,
+                     kG = 0.5;
     constexpr double kRoofRms_m = 0.25;
     VoxelCanopy vc;
     const auto& gt = dsm.geotransform;
@@ -113,7 +122,8 @@ VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, co
         if (!is_noise(p)) ++n_points, cos_sum += std::cos(p.scan_angle_rad);
     vc.mean_cos_scan = n_points ? std::clamp(cos_sum / double(n_points), 0.2, 1.0) : 1.0;
     const double density = double(n_points) / std::max(1.0, double(valid) * res * res);
-    const int f = std::max(2, int(std::ceil(std::sqrt(kReturnsPerColumn / std::max(density, 1e-6)) / res)));
+    const int f =
+        std::max(2, int(std::ceil(std::sqrt(kReturnsPerColumn / std::max(density, 1e-6)) / res)));
     vc.column_m = f * res;
     // Voxels on the DSM's grid; the statistics per column of f × f cells.
     vc.grid.width = w, vc.grid.height = h, vc.grid.crs = dsm.crs, vc.grid.geotransform = gt;
@@ -121,13 +131,17 @@ VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, co
     std::fill(vc.solid.values.begin(), vc.solid.values.end(), std::nan(""));
     const int cx = (w + f - 1) / f, cy = (h + f - 1) / f;
     const size_t n_col = size_t(cx) * cy, n_cell = size_t(w) * h;
-    auto column_of = [&](size_t cell) { return size_t(int(cell / w) / f) * cx + int(cell % w) / f; };
+    auto column_of = [&](size_t cell) {
+        return size_t(int(cell / w) / f) * cx + int(cell % w) / f;
+    };
     std::vector<char> tall(n_cell, 0);
     double z_lo = 1e300, z_hi = -1e300;
     for (size_t k = 0; k < n_cell; ++k)
-        if (std::isfinite(dsm.values[k]) && std::isfinite(dtm.values[k]) && dsm.values[k] - dtm.values[k] > kTall_m) {
+        if (std::isfinite(dsm.values[k]) && std::isfinite(dtm.values[k]) &&
+            dsm.values[k] - dtm.values[k] > kTall_m) {
             tall[k] = 1, ++vc.tall_cells;
-            z_lo = std::min(z_lo, dtm.values[k] + kAboveGround_m), z_hi = std::max(z_hi, dsm.values[k]);
+            z_lo = std::min(z_lo, dtm.values[k] + kAboveGround_m),
+            z_hi = std::max(z_hi, dsm.values[k]);
         }
     if (!vc.tall_cells) return vc;
     vc.bottom_m = std::floor(z_lo);
@@ -136,14 +150,19 @@ VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, co
     const int wanted = std::max(1, int(std::ceil(z_hi + 1.0 - vc.bottom_m)));
     vc.layers = std::min(wanted, 300);
     if (wanted > vc.layers)
-        log::warn("replicate", "the canopy grid needs {} layers of 1 m (relief and canopy); only the lowest 300 are kept", wanted);
+        log::warn("replicate",
+                  "the canopy grid needs {} layers of 1 m (relief and canopy); only the lowest 300 "
+                  "are kept",
+                  wanted);
     // The columns' profiles are in height above each cell's ground (on a slope a column's cells
     // stand at different heights), layer j covering [j, j + 1)·Δz above the DTM.
     double hag_max = 0.0;
     for (size_t k = 0; k < n_cell; ++k)
         if (tall[k]) hag_max = std::max(hag_max, dsm.values[k] - dtm.values[k]);
     const int nz = std::clamp(int(std::ceil(hag_max + 1.0)), 1, 300);
-    auto layer_of = [&](double above_ground) { return std::clamp(int(std::floor(above_ground / vc.layer_m)), 0, nz - 1); };
+    auto layer_of = [&](double above_ground) {
+        return std::clamp(int(std::floor(above_ground / vc.layer_m)), 0, nz - 1);
+    };
     // Per column and layer: returns' energy in tall cells, and how many tall cells reach the layer.
     std::vector<double> energy(size_t(nz) * n_col, 0.0), ground_energy(n_col, 0.0);
     std::vector<uint32_t> reach(size_t(nz) * n_col, 0), tall_cells(n_col, 0), returns(n_col, 0);
@@ -151,11 +170,13 @@ VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, co
         if (!tall[k]) continue;
         const size_t col = column_of(k);
         ++tall_cells[col];
-        for (int z = 0; z <= layer_of(dsm.values[k] - dtm.values[k] + 0.5); ++z) ++reach[size_t(z) * n_col + col];
+        for (int z = 0; z <= layer_of(dsm.values[k] - dtm.values[k] + 0.5); ++z)
+            ++reach[size_t(z) * n_col + col];
     }
     for (const auto& p : points) {
         if (is_noise(p)) continue;
-        const int c = int(std::floor((p.x - gt[0]) / gt[1])), r = int(std::floor((p.y - gt[3]) / gt[5]));
+        const int c = int(std::floor((p.x - gt[0]) / gt[1])),
+                  r = int(std::floor((p.y - gt[3]) / gt[5]));
         if (c < 0 || r < 0 || c >= w || r >= h) continue;
         const size_t cell = size_t(r) * w + c;
         if (!tall[cell]) continue;
@@ -173,16 +194,18 @@ VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, co
     {
         // Sums in each column's own coordinates (cells from its corner, heights from its first
         // tall cell), so the normal equations stay well conditioned on any raster.
-        std::vector<std::array<double, 10>> m(n_col, std::array<double, 10>{});  // Σ1 x y z xx xy yy xz yz zz
+        std::vector<std::array<double, 10>> m(
+            n_col, std::array<double, 10>{});  // Σ1 x y z xx xy yy xz yz zz
         std::vector<double> z0(n_col, std::nan(""));
         for (size_t k = 0; k < n_cell; ++k) {
             if (!tall[k]) continue;
             const size_t col = column_of(k);
             if (std::isnan(z0[col])) z0[col] = dsm.values[k];
-            const double x = double(int(k % w) % f), y = double(int(k / w) % f), z = dsm.values[k] - z0[col];
+            const double x = double(int(k % w) % f), y = double(int(k / w) % f),
+                         z = dsm.values[k] - z0[col];
             auto& a = m[col];
-            a[0] += 1, a[1] += x, a[2] += y, a[3] += z, a[4] += x * x, a[5] += x * y, a[6] += y * y, a[7] += x * z,
-                a[8] += y * z, a[9] += z * z;
+            a[0] += 1, a[1] += x, a[2] += y, a[3] += z, a[4] += x * x, a[5] += x * y, a[6] += y * y,
+                a[7] += x * z, a[8] += y * z, a[9] += z * z;
         }
         for (size_t col = 0; col < n_col; ++col) {
             const auto& a = m[col];
@@ -190,7 +213,8 @@ VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, co
             const glm::dmat3 n(a[0], a[1], a[2], a[1], a[4], a[5], a[2], a[5], a[6]);
             // A line of cells (or fewer than three off a line) fits no plane: not a roof.
             if (std::abs(glm::determinant(n)) < 1e-6 * a[0] * a[0] * a[0]) continue;
-            const glm::dvec3 c = glm::inverse(n) * glm::dvec3(a[3], a[7], a[8]);  // z = c0 + c1 x + c2 y
+            const glm::dvec3 c =
+                glm::inverse(n) * glm::dvec3(a[3], a[7], a[8]);  // z = c0 + c1 x + c2 y
             const double sse = a[9] - glm::dot(c, glm::dvec3(a[3], a[7], a[8]));
             plane_rms[col] = std::sqrt(std::max(0.0, sse) / a[0]);
         }
@@ -220,7 +244,8 @@ VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, co
             // layer a column's returns reach does not read as opaque from one return.
             const double entering = e_in * double(a) / double(tall_cells[col]);
             const double pass = std::max(kMinPass, (entering - e + 0.5) / (entering + 0.5));
-            col_lad[size_t(z) * n_col + col] = float(-std::log(pass) * vc.mean_cos_scan / (kG * vc.layer_m));
+            col_lad[size_t(z) * n_col + col] =
+                float(-std::log(pass) * vc.mean_cos_scan / (kG * vc.layer_m));
             e_in -= e;
             any = true;
         }
@@ -254,8 +279,10 @@ VoxelCanopy build_voxel_canopy(const std::vector<products::LasPoint>& points, co
     for (int r = 0; r + 1 < h && !any_block; ++r)
         for (int c = 0; c + 1 < w && !any_block; ++c) {
             const size_t k = size_t(r) * w + c;
-            any_block = int(std::isfinite(vc.solid.values[k])) + int(std::isfinite(vc.solid.values[k + 1])) +
-                            int(std::isfinite(vc.solid.values[k + w])) + int(std::isfinite(vc.solid.values[k + w + 1])) >=
+            any_block = int(std::isfinite(vc.solid.values[k])) +
+                            int(std::isfinite(vc.solid.values[k + 1])) +
+                            int(std::isfinite(vc.solid.values[k + w])) +
+                            int(std::isfinite(vc.solid.values[k + w + 1])) >=
                         3;
         }
     if (!any_block) vc.solid_cells = 0;
@@ -567,7 +594,8 @@ std::string run_replicate(const ReplicateOptions& opt) {
         for (int ty = 0; ty * t < g.height; ++ty)
             for (int tx = 0; tx * t < g.width; ++tx) {
                 products::Raster tile;
-                tile.width = std::min(t, g.width - tx * t), tile.height = std::min(t, g.height - ty * t);
+                tile.width = std::min(t, g.width - tx * t),
+                tile.height = std::min(t, g.height - ty * t);
                 tile.crs = g.crs;
                 tile.geotransform = g.geotransform;
                 tile.geotransform[0] += tx * t * g.geotransform[1] + ty * t * g.geotransform[2];
@@ -577,7 +605,8 @@ std::string run_replicate(const ReplicateOptions& opt) {
                 for (int k = 0; k < canopy.layers; ++k)
                     for (int r = 0; r < tile.height; ++r)
                         for (int c = 0; c < tile.width; ++c) {
-                            const float x = canopy.lad[size_t(k) * plane + size_t(ty * t + r) * g.width + (tx * t + c)];
+                            const float x = canopy.lad[size_t(k) * plane +
+                                                       size_t(ty * t + r) * g.width + (tx * t + c)];
                             v[(size_t(k) * tile.height + r) * tile.width + c] = x;
                             any = any || x > 0.0f;
                         }
@@ -587,7 +616,8 @@ std::string run_replicate(const ReplicateOptions& opt) {
                 lad_tiles.push_back(name);
             }
     }
-    if (canopy.solid_cells) products::write_geotiff_f32(canopy.solid, (out / "real_canopy.tif").string());
+    if (canopy.solid_cells)
+        products::write_geotiff_f32(canopy.solid, (out / "real_canopy.tif").string());
 
     // 3-4. Scene origin and flight geometry, in the scene's ENU frame.
     double hsum = 0;
@@ -1003,9 +1033,11 @@ std::string run_replicate(const ReplicateOptions& opt) {
         {"share_of_difference_over_tall_cells",
          std::abs(d_total) > 0 ? json(d_tall / d_total) : json()},
         {"note",
-         "second and later returns per m2 of the tile; over tall cells the scene has a voxel canopy "
+         "second and later returns per m2 of the tile; over tall cells the scene has a voxel "
+         "canopy "
          "of leaf area density estimated from the real returns (inferred_survey.canopy), elsewhere "
-         "the difference comes from low objects, building edges and the real file's own return numbering"}};
+         "the difference comes from low objects, building edges and the real file's own return "
+         "numbering"}};
 
     // The simulated DTM against the real one where the real ground is open: no real DSM cell
     // within 2 m stands 0.5 m or more above the real DTM (so neither TIN interpolates under or

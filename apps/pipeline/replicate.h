@@ -8,10 +8,10 @@
 //     real_dsm.tif (first returns, TIN, small gaps filled).
 //  3. A scene: the DTM as terrain, and a voxel canopy of leaf area density estimated from the
 //     returns over cells whose DSM stands more than 2 m above the DTM (MacArthur–Horn per
-//     column; real_canopy_lad_I_J.tif, tiles of 1 km), flat-topped opaque columns (roofs) as a DSM height field
-//     (real_canopy.tif); origin at the tile centre.
-//     Heights are taken as they are (orthometric heights stand in for ellipsoidal ones: truth
-//     and simulation share the convention).
+//     column; real_canopy_lad_I_J.tif, tiles of 1 km), flat-topped opaque columns (roofs) as a DSM
+//     height field (real_canopy.tif); origin at the tile centre. Heights are taken as they are
+//     (orthometric heights stand in for ellipsoidal ones: truth and simulation share the
+//     convention).
 //  4. The flight geometry over the tile (the real DSM's valid cells): flight lines are the point
 //     source ids holding >= 5 % of the points; heading and speed from GPS time. When the file has
 //     scan angles, each line's nadir track and altitude are fitted to across-track position
@@ -40,11 +40,11 @@ namespace photongate::app {
 
 struct ReplicateOptions {
     std::filesystem::path las, output_dir;
-    std::string assume_crs;                    // CRS for a LAS (and --truth-dtm) that has none
+    std::string assume_crs;  // CRS for a LAS (and --truth-dtm) that has none
     std::optional<std::filesystem::path> truth_dtm;
     std::optional<std::filesystem::path> detector;  // default: built-in linear waveform receiver
     double resolution_m = 1.0;
-    double density_scale = 1.0;                // simulated density = real × this
+    double density_scale = 1.0;  // simulated density = real × this
     int64_t photons_per_pulse = 400;
     int64_t max_pulses = 400000;
     uint64_t seed = 1;

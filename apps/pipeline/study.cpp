@@ -1,29 +1,29 @@
 #include "apps/pipeline/study.h"
 
+#include <fcntl.h>
 #include <fmt/format.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cctype>
 #include <chrono>
 #include <cmath>
-#include <fcntl.h>
+#include <csignal>
+#include <cstring>
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <thread>
-#include <unistd.h>
-#include <csignal>
-#include <cstring>
 
 #include "apps/pipeline/hash.h"
 #include "apps/pipeline/mpi_world.h"
 #include "apps/pipeline/pipeline.h"
 #include "apps/pipeline/report_page.h"
-#include "sim/core/check.h"
 #include "products/plot.h"
+#include "sim/core/check.h"
 #include "sim/core/config.h"
 #include "sim/core/error.h"
 #include "sim/core/log.h"
@@ -39,7 +39,7 @@ using json = nlohmann::ordered_json;
 
 struct Point {
     std::vector<std::pair<std::string, json>> params;  // key path → value
-    std::vector<std::string> sets;                    // "key=value" for --set
+    std::vector<std::string> sets;                     // "key=value" for --set
     std::array<std::string, kStageCount> keys;
     uint64_t photons_per_pulse = 0, pulses = 0;
     fs::path dir;
@@ -47,7 +47,9 @@ struct Point {
     double wall_s = 0;
 };
 
-std::string set_value(const json& v) { return v.is_string() ? v.get<std::string>() : v.dump(); }
+std::string set_value(const json& v) {
+    return v.is_string() ? v.get<std::string>() : v.dump();
+}
 
 std::string value_label(const json& v) {
     if (v.is_string()) return v.get<std::string>();
@@ -67,46 +69,58 @@ StudySpec read_study(const fs::path& file) {
     ConfigReader r = doc.root();
     StudySpec s;
     s.pipeline = r.path("pipeline", "pipeline file each run starts from");
-    const std::string mode = r.choice("mode", "product", {"product", "zip"}, "how parameter lists combine");
-    s.parallel_runs = int(r.integer("parallel_runs", 0, Range::closed(0, 256), "runs at once (0 = from the core count)"));
-    s.threads_per_run = int(r.integer("threads_per_run", 0, Range::closed(0, 4096), "threads of each run (0 = cores / parallel runs)"));
+    const std::string mode =
+        r.choice("mode", "product", {"product", "zip"}, "how parameter lists combine");
+    s.parallel_runs = int(r.integer("parallel_runs", 0, Range::closed(0, 256),
+                                    "runs at once (0 = from the core count)"));
+    s.threads_per_run = int(r.integer("threads_per_run", 0, Range::closed(0, 4096),
+                                      "threads of each run (0 = cores / parallel runs)"));
     const std::string params_text = r.raw("parameters");
     const std::string runs_text = r.raw("runs");
     doc.finish();
     if (params_text.empty() == runs_text.empty())
-        throw ConfigError(file.string(), params_text.empty() ? "parameters" : "runs", "",
-                          "give exactly one of \"parameters\" (lists to sweep) and \"runs\" (a list of points)");
+        throw ConfigError(
+            file.string(), params_text.empty() ? "parameters" : "runs", "",
+            "give exactly one of \"parameters\" (lists to sweep) and \"runs\" (a list of points)");
     auto fail = [&](const std::string& key, const std::string& value, const std::string& problem) {
         throw ConfigError(file.string(), key, value, problem);
     };
     if (!params_text.empty()) {
         const json p = json::parse(params_text);
-        if (!p.is_object() || p.empty()) fail("parameters", p.dump(), "must be an object of key path → list of values");
+        if (!p.is_object() || p.empty())
+            fail("parameters", p.dump(), "must be an object of key path → list of values");
         std::vector<std::vector<json>> lists;
         for (const auto& [k, v] : p.items()) {
-            if (!v.is_array() || v.empty()) fail("parameters." + k, v.dump(), "must be a non-empty list of values");
+            if (!v.is_array() || v.empty())
+                fail("parameters." + k, v.dump(), "must be a non-empty list of values");
             s.param_names.push_back(k);
             lists.push_back(std::vector<json>(v.begin(), v.end()));
         }
         if (mode == "zip") {
             for (size_t i = 1; i < lists.size(); ++i)
                 if (lists[i].size() != lists[0].size())
-                    fail("parameters." + s.param_names[i], fmt::format("{} values", lists[i].size()),
-                         fmt::format("mode \"zip\" needs lists of equal length ({})", lists[0].size()));
+                    fail("parameters." + s.param_names[i],
+                         fmt::format("{} values", lists[i].size()),
+                         fmt::format("mode \"zip\" needs lists of equal length ({})",
+                                     lists[0].size()));
             for (size_t j = 0; j < lists[0].size(); ++j) {
                 Point pt;
-                for (size_t i = 0; i < lists.size(); ++i) pt.params.push_back({s.param_names[i], lists[i][j]});
+                for (size_t i = 0; i < lists.size(); ++i)
+                    pt.params.push_back({s.param_names[i], lists[i][j]});
                 s.points.push_back(std::move(pt));
             }
         } else {
             size_t total = 1;
             for (const auto& l : lists) total *= l.size();
-            if (total > 100000) fail("parameters", fmt::format("{} points", total), "the product must have at most 100000 points");
+            if (total > 100000)
+                fail("parameters", fmt::format("{} points", total),
+                     "the product must have at most 100000 points");
             for (size_t n = 0; n < total; ++n) {
                 Point pt;
                 size_t rest = n;
                 for (size_t i = lists.size(); i-- > 0;) {  // the last parameter varies fastest
-                    pt.params.insert(pt.params.begin(), {s.param_names[i], lists[i][rest % lists[i].size()]});
+                    pt.params.insert(pt.params.begin(),
+                                     {s.param_names[i], lists[i][rest % lists[i].size()]});
                     rest /= lists[i].size();
                 }
                 s.points.push_back(std::move(pt));
@@ -114,13 +128,17 @@ StudySpec read_study(const fs::path& file) {
         }
     } else {
         const json runs = json::parse(runs_text);
-        if (!runs.is_array() || runs.empty()) fail("runs", runs.dump(), "must be a non-empty list of {key path: value} objects");
+        if (!runs.is_array() || runs.empty())
+            fail("runs", runs.dump(), "must be a non-empty list of {key path: value} objects");
         for (size_t i = 0; i < runs.size(); ++i) {
-            if (!runs[i].is_object()) fail(fmt::format("runs[{}]", i), runs[i].dump(), "must be an object {key path: value}");
+            if (!runs[i].is_object())
+                fail(fmt::format("runs[{}]", i), runs[i].dump(),
+                     "must be an object {key path: value}");
             Point pt;
             for (const auto& [k, v] : runs[i].items()) {
                 pt.params.push_back({k, v});
-                if (std::find(s.param_names.begin(), s.param_names.end(), k) == s.param_names.end()) s.param_names.push_back(k);
+                if (std::find(s.param_names.begin(), s.param_names.end(), k) == s.param_names.end())
+                    s.param_names.push_back(k);
             }
             s.points.push_back(std::move(pt));
         }
@@ -139,7 +157,8 @@ std::vector<char*> child_environment() {
     if (kept.empty())
         for (char** e = environ; *e; ++e) {
             const std::string v = *e;
-            if (v.rfind("OMPI_", 0) == 0 || v.rfind("PMIX_", 0) == 0 || v.rfind("PMI_", 0) == 0 || v.rfind("PRTE_", 0) == 0)
+            if (v.rfind("OMPI_", 0) == 0 || v.rfind("PMIX_", 0) == 0 || v.rfind("PMI_", 0) == 0 ||
+                v.rfind("PRTE_", 0) == 0)
                 continue;
             kept.push_back(v);
         }
@@ -151,9 +170,17 @@ std::vector<char*> child_environment() {
 
 pid_t spawn_run(const Point& pt, const StudySpec& s, const StudyOptions& opt, int threads) {
     const std::string binary = photongate_binary().string();
-    std::vector<std::string> args = {binary, "run", s.pipeline.string(), "-o", pt.dir.string(),
-                                     "--cache", (opt.output_dir / "cache").string(), "--threads",
-                                     std::to_string(threads), "-q", "--overwrite"};
+    std::vector<std::string> args = {binary,
+                                     "run",
+                                     s.pipeline.string(),
+                                     "-o",
+                                     pt.dir.string(),
+                                     "--cache",
+                                     (opt.output_dir / "cache").string(),
+                                     "--threads",
+                                     std::to_string(threads),
+                                     "-q",
+                                     "--overwrite"};
     if (opt.seed) args.insert(args.end(), {"--seed", std::to_string(*opt.seed)});
     for (const auto& set : opt.sets) args.insert(args.end(), {"--set", set});
     for (const auto& set : pt.sets) args.insert(args.end(), {"--set", set});
@@ -164,7 +191,8 @@ pid_t spawn_run(const Point& pt, const StudySpec& s, const StudyOptions& opt, in
     posix_spawn_file_actions_t fa;
     posix_spawn_file_actions_init(&fa);
     posix_spawn_file_actions_addopen(&fa, STDIN_FILENO, "/dev/null", O_RDONLY, 0);
-    posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC,
+                                     0644);
     posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
     pid_t pid = -1;
     std::vector<char*> env = child_environment();
@@ -203,9 +231,13 @@ std::string short_key(const std::string& key) {
     size_t end = key.size();
     while (true) {
         const size_t dot = key.rfind('.', end - 1);
-        const std::string part = key.substr(dot == std::string::npos ? 0 : dot + 1, end - (dot == std::string::npos ? 0 : dot + 1));
-        const bool index = !part.empty() && std::all_of(part.begin(), part.end(), [](char c) { return std::isdigit(static_cast<unsigned char>(c)); });
-        if (!index || dot == std::string::npos || dot == 0) return key.substr(dot == std::string::npos ? 0 : dot + 1);
+        const std::string part = key.substr(dot == std::string::npos ? 0 : dot + 1,
+                                            end - (dot == std::string::npos ? 0 : dot + 1));
+        const bool index = !part.empty() && std::all_of(part.begin(), part.end(), [](char c) {
+            return std::isdigit(static_cast<unsigned char>(c));
+        });
+        if (!index || dot == std::string::npos || dot == 0)
+            return key.substr(dot == std::string::npos ? 0 : dot + 1);
         end = dot;
     }
 }
@@ -223,7 +255,8 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
             for (const auto& [k, v] : pt.params)
                 if (k == name) {
                     numeric = numeric && v.is_number();
-                    if (std::find(categories.begin(), categories.end(), value_label(v)) == categories.end())
+                    if (std::find(categories.begin(), categories.end(), value_label(v)) ==
+                        categories.end())
                         categories.push_back(value_label(v));
                 }
         std::map<std::string, PlotSeries> groups, predicted;
@@ -236,7 +269,9 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
                 if (k == name) has = true;
                 if (k == name) {
                     x = numeric ? v.get<double>()
-                                : double(std::find(categories.begin(), categories.end(), value_label(v)) - categories.begin());
+                                : double(std::find(categories.begin(), categories.end(),
+                                                   value_label(v)) -
+                                         categories.begin());
                 } else {
                     others += (others.empty() ? "" : ", ") + short_key(k) + " " + value_label(v);
                 }
@@ -246,9 +281,12 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
             PlotSeries& g = groups[others];
             g.label = others.empty() ? "measured" : others;
             g.x.push_back(x), g.y.push_back(rows[i].rmse);
-            if (!numeric) g.point_labels.push_back(std::isfinite(x) ? categories[size_t(x)] : std::string("(unset)"));
+            if (!numeric)
+                g.point_labels.push_back(std::isfinite(x) ? categories[size_t(x)]
+                                                          : std::string("(unset)"));
             PlotSeries& q = predicted[others];
-            q.label = (others.empty() ? std::string("") : others + ", ") + "predicted (error budget)";
+            q.label =
+                (others.empty() ? std::string("") : others + ", ") + "predicted (error budget)";
             q.x.push_back(x), q.y.push_back(rows[i].predicted);
             q.markers = false, q.line = true, q.dashed = true;
         }
@@ -262,7 +300,8 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
             // Sort by x so the line runs left to right.
             std::vector<size_t> idx(g.x.size());
             for (size_t k = 0; k < idx.size(); ++k) idx[k] = k;
-            std::stable_sort(idx.begin(), idx.end(), [&](size_t a, size_t b) { return g.x[a] < g.x[b]; });
+            std::stable_sort(idx.begin(), idx.end(),
+                             [&](size_t a, size_t b) { return g.x[a] < g.x[b]; });
             PlotSeries sorted = g;
             for (size_t k = 0; k < idx.size(); ++k) {
                 sorted.x[k] = g.x[idx[k]], sorted.y[k] = g.y[idx[k]];
@@ -273,12 +312,14 @@ void write_plots(const StudySpec& s, const std::vector<Row>& rows, const fs::pat
             PlotSeries q = predicted[o];
             std::vector<size_t> qi(q.x.size());
             for (size_t k = 0; k < qi.size(); ++k) qi[k] = k;
-            std::stable_sort(qi.begin(), qi.end(), [&](size_t a, size_t b) { return q.x[a] < q.x[b]; });
+            std::stable_sort(qi.begin(), qi.end(),
+                             [&](size_t a, size_t b) { return q.x[a] < q.x[b]; });
             PlotSeries qs = q;
             for (size_t k = 0; k < qi.size(); ++k) qs.x[k] = q.x[qi[k]], qs.y[k] = q.y[qi[k]];
             q = qs;
             q.colour = colour;
-            if (std::any_of(q.y.begin(), q.y.end(), [](double v) { return std::isfinite(v); })) spec.series.push_back(q);
+            if (std::any_of(q.y.begin(), q.y.end(), [](double v) { return std::isfinite(v); }))
+                spec.series.push_back(q);
             colour = (colour + 1) % 10;
         }
         std::string file = name;
@@ -339,14 +380,18 @@ int run_study(const StudyOptions& opt) {
     World::collectively("study (setup)", [&] {
         s = read_study(opt.study_file);
         if (!lead) return;
-        if (fs::exists(out, ec) && !fs::is_empty(out, ec) && !fs::exists(out / "study.json", ec) && !opt.overwrite)
-            throw UsageError(out.string() + " exists and is not a photongate study directory (no study.json); pass --overwrite to use it");
+        if (fs::exists(out, ec) && !fs::is_empty(out, ec) && !fs::exists(out / "study.json", ec) &&
+            !opt.overwrite)
+            throw UsageError(out.string() +
+                             " exists and is not a photongate study directory (no study.json); "
+                             "pass --overwrite to use it");
         if (opt.force) {  // recompute everything: drop the cache and the runs once, not per child
             fs::remove_all(out / "cache", ec);
             fs::remove_all(out / "runs", ec);
         }
         fs::create_directories(out / "runs", ec);
-        if (ec) throw InputError(out.string(), "cannot create the output directory: " + ec.message());
+        if (ec)
+            throw InputError(out.string(), "cannot create the output directory: " + ec.message());
     });
 
     // Load and check every point first: a bad key in point 17 fails now, not after an hour.
@@ -364,16 +409,21 @@ int run_study(const StudyOptions& opt) {
             } catch (const Error& e) {
                 std::string where;
                 for (const auto& set : pt.sets) where += " --set " + set;
-                throw UsageError(fmt::format("study point {} ({}): {}", i, where.empty() ? "no overrides" : where.substr(1), e.what()));
+                throw UsageError(fmt::format("study point {} ({}): {}", i,
+                                             where.empty() ? "no overrides" : where.substr(1),
+                                             e.what()));
             }
             pt.dir = out / "runs" / fmt::format("{:0{}}", i, width);
             if (lead) fs::create_directories(pt.dir, ec);
         }
     });
     // Cores of this rank: all of the machine's, shared with the other ranks on it.
-    const int cores = opt.threads > 0 ? opt.threads
-                                      : std::max(1, int(std::max(1u, std::thread::hardware_concurrency())) / World::local_size());
-    int parallel = std::min<int>(s.parallel_runs > 0 ? s.parallel_runs : cores, int(s.points.size()));
+    const int cores = opt.threads > 0
+                          ? opt.threads
+                          : std::max(1, int(std::max(1u, std::thread::hardware_concurrency())) /
+                                            World::local_size());
+    int parallel =
+        std::min<int>(s.parallel_runs > 0 ? s.parallel_runs : cores, int(s.points.size()));
     parallel = std::max(1, parallel);
     const int threads = s.threads_per_run > 0 ? s.threads_per_run : std::max(1, cores / parallel);
     if (lead) {
@@ -385,13 +435,16 @@ int run_study(const StudyOptions& opt) {
         for (const auto& pt : s.points) {
             json p;
             for (const auto& [k, v] : pt.params) p[k] = v;
-            pts.push_back({{"dir", fs::relative(pt.dir, out).string()}, {"parameters", p}, {"simulate_key", pt.keys[0]}});
+            pts.push_back({{"dir", fs::relative(pt.dir, out).string()},
+                           {"parameters", p},
+                           {"simulate_key", pt.keys[0]}});
         }
         j["points"] = pts;
         write_text_atomic(out / "study.json", j.dump(2) + "\n");
     }
-    log::info("study", "{} runs of {} ({} at a time, {} threads each{}); cache {}", s.points.size(), s.pipeline.string(),
-              parallel, threads, World::distributed() ? fmt::format(", on each of {} MPI ranks", World::size()) : "",
+    log::info("study", "{} runs of {} ({} at a time, {} threads each{}); cache {}", s.points.size(),
+              s.pipeline.string(), parallel, threads,
+              World::distributed() ? fmt::format(", on each of {} MPI ranks", World::size()) : "",
               (out / "cache").string());
 
     // Runs the points `mine` (indices), `parallel` at a time.
@@ -422,7 +475,9 @@ int run_study(const StudyOptions& opt) {
                 if (int(running.size()) >= parallel) break;
                 if (launched[i]) continue;
                 const auto& keys = s.points[i].keys;
-                if (std::any_of(keys.begin(), keys.end(), [&](const std::string& k) { return busy.count(k); })) continue;
+                if (std::any_of(keys.begin(), keys.end(),
+                                [&](const std::string& k) { return busy.count(k); }))
+                    continue;
                 started[i] = std::chrono::steady_clock::now();
                 pid_t pid;
                 try {
@@ -448,7 +503,8 @@ int run_study(const StudyOptions& opt) {
             }
             if (pid < 0 && errno != EINTR) {
                 stop_all();
-                throw InputError("study", "lost track of its runs: " + std::string(std::strerror(errno)));
+                throw InputError("study",
+                                 "lost track of its runs: " + std::string(std::strerror(errno)));
             }
             if (pid <= 0) {
                 for (auto it = busy.begin(); it != busy.end();)
@@ -460,14 +516,18 @@ int run_study(const StudyOptions& opt) {
             if (it == running.end()) continue;
             Point& pt = s.points[it->second];
             pt.status = WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-            pt.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started[it->second]).count();
-            for (auto b = busy.begin(); b != busy.end();) b = b->second.second == pid ? busy.erase(b) : std::next(b);
+            pt.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() -
+                                                      started[it->second])
+                            .count();
+            for (auto b = busy.begin(); b != busy.end();)
+                b = b->second.second == pid ? busy.erase(b) : std::next(b);
             ++finished;
             if (pt.status == 0)
-                log::info("study", "[{}/{}] {} done in {:.1f} s", finished, mine.size(), pt.dir.filename().string(), pt.wall_s);
+                log::info("study", "[{}/{}] {} done in {:.1f} s", finished, mine.size(),
+                          pt.dir.filename().string(), pt.wall_s);
             else
-                log::error("study", "[{}/{}] {} failed (exit {}); see {}", finished, mine.size(), pt.dir.filename().string(),
-                           pt.status, (pt.dir / "log.txt").string());
+                log::error("study", "[{}/{}] {} failed (exit {}); see {}", finished, mine.size(),
+                           pt.dir.filename().string(), pt.status, (pt.dir / "log.txt").string());
             running.erase(it);
         }
     };
@@ -481,30 +541,38 @@ int run_study(const StudyOptions& opt) {
         // its simulation in the cache. The cache is on the file system the ranks share.
         std::vector<size_t> leaders, rest;
         std::set<std::string> seen;
-        for (size_t i : all) (seen.insert(s.points[i].keys[0]).second ? leaders : rest).push_back(i);
+        for (size_t i : all)
+            (seen.insert(s.points[i].keys[0]).second ? leaders : rest).push_back(i);
         for (const auto* round : {&leaders, &rest}) {
             std::vector<size_t> mine;
-            for (size_t j = World::rank(); j < round->size(); j += size_t(World::size())) mine.push_back((*round)[j]);
+            for (size_t j = World::rank(); j < round->size(); j += size_t(World::size()))
+                mine.push_back((*round)[j]);
             World::collectively("study (runs)", [&] { run_points(mine); });
         }
         // Each point ran on one rank: the sums are its exit status (+1, 0 = not here) and time.
         std::vector<int64_t> status(s.points.size(), 0);
         std::vector<double> wall(s.points.size(), 0.0);
         for (size_t i : all)
-            if (s.points[i].status >= 0) status[i] = s.points[i].status + 1, wall[i] = s.points[i].wall_s;
+            if (s.points[i].status >= 0)
+                status[i] = s.points[i].status + 1, wall[i] = s.points[i].wall_s;
         World::sum(status);
         World::sum(wall);
         for (size_t i : all) s.points[i].status = int(status[i]) - 1, s.points[i].wall_s = wall[i];
-        if (!lead) return int(std::count_if(s.points.begin(), s.points.end(), [](const Point& p) { return p.status != 0; }));
+        if (!lead)
+            return int(std::count_if(s.points.begin(), s.points.end(),
+                                     [](const Point& p) { return p.status != 0; }));
     }
 
     // results.csv
     std::vector<Row> rows(s.points.size());
     std::string csv = "run";
     for (const auto& n : s.param_names) csv += "," + csv_cell(n);
-    csv += ",status,rmse_m,nmad_m,bias_m,std_m,mae_m,p95_abs_m,coverage,n_cells,quality_level,density_pts_m2,"
-           "predicted_rmse_m,predicted_low_m,predicted_high_m,photons_per_pulse,pulses,simulate_s,detect_s,points_s,"
-           "dem_s,compare_s,total_s,reused_stages\n";
+    csv +=
+        ",status,rmse_m,nmad_m,bias_m,std_m,mae_m,p95_abs_m,coverage,n_cells,quality_level,density_"
+        "pts_m2,"
+        "predicted_rmse_m,predicted_low_m,predicted_high_m,photons_per_pulse,pulses,simulate_s,"
+        "detect_s,points_s,"
+        "dem_s,compare_s,total_s,reused_stages\n";
     int failed = 0;
     for (size_t i = 0; i < s.points.size(); ++i) {
         const Point& pt = s.points[i];
@@ -521,24 +589,32 @@ int run_study(const StudyOptions& opt) {
         failed += !ok;
         csv += ok ? ",ok" : fmt::format(",failed (exit {})", pt.status);
         const json r = report && ok ? *report : json::object();
-        for (const char* k : {"rmse_m", "nmad_m", "bias_m", "std_m", "mae_m", "p95_abs_m", "coverage", "n_cells", "quality_level"})
+        for (const char* k : {"rmse_m", "nmad_m", "bias_m", "std_m", "mae_m", "p95_abs_m",
+                              "coverage", "n_cells", "quality_level"})
             csv += "," + csv_cell(num(r, k));
         const json m = manifest && ok ? *manifest : json::object();
         csv += "," + num(m, "density_pts_m2");
-        const json b = m.contains("error_budget") && m["error_budget"].is_object() ? m["error_budget"] : json::object();
+        const json b = m.contains("error_budget") && m["error_budget"].is_object()
+                           ? m["error_budget"]
+                           : json::object();
         csv += "," + num(b, "predicted_rmse_m");
-        if (b.contains("band_m") && b["band_m"].is_array()) csv += fmt::format(",{:.6g},{:.6g}", b["band_m"][0].get<double>(), b["band_m"][1].get<double>());
-        else csv += ",,";
+        if (b.contains("band_m") && b["band_m"].is_array())
+            csv += fmt::format(",{:.6g},{:.6g}", b["band_m"][0].get<double>(),
+                               b["band_m"][1].get<double>());
+        else
+            csv += ",,";
         csv += fmt::format(",{},{}", pt.photons_per_pulse, pt.pulses);
         double total = 0;
         std::string reused;
         for (int k = 0; k < kStageCount; ++k) {
             const char* name = stage_name(StageId(k));
-            const json st = m.contains("stages") && m["stages"].contains(name) ? m["stages"][name] : json::object();
+            const json st = m.contains("stages") && m["stages"].contains(name) ? m["stages"][name]
+                                                                               : json::object();
             const double w = num_or_nan(st, "wall_s");
             csv += std::isfinite(w) ? fmt::format(",{:.3f}", w) : ",";
             if (std::isfinite(w)) total += w;
-            if (st.value("status", "") == "reused" || st.value("status", "") == "cached") reused += (reused.empty() ? "" : " ") + std::string(name);
+            if (st.value("status", "") == "reused" || st.value("status", "") == "cached")
+                reused += (reused.empty() ? "" : " ") + std::string(name);
         }
         csv += ok ? fmt::format(",{:.3f}", total) : ",";
         csv += "," + csv_cell(reused) + "\n";
@@ -549,13 +625,18 @@ int run_study(const StudyOptions& opt) {
     write_text_atomic(out / "results.csv", csv);
     write_plots(s, rows, out, opt.figures);
     write_study_page(out);
-    fmt::print("{}: {} runs, {} failed; report.html, results.csv, time_vs_rmse.png and rmse_vs_*.png\n", out.string(), s.points.size(), failed);
+    fmt::print(
+        "{}: {} runs, {} failed; report.html, results.csv, time_vs_rmse.png and rmse_vs_*.png\n",
+        out.string(), s.points.size(), failed);
     for (size_t i = 0; i < s.points.size(); ++i) {
         std::string p;
-        for (const auto& [k, v] : s.points[i].params) p += fmt::format("{}{}={}", p.empty() ? "" : " ", k, value_label(v));
-        fmt::print("  {}  {}  RMSEz {}  predicted {}  {:.1f} s\n", s.points[i].dir.filename().string(), p,
-                   std::isfinite(rows[i].rmse) ? fmt::format("{:.4f} m", rows[i].rmse) : "n/a",
-                   std::isfinite(rows[i].predicted) ? fmt::format("{:.4f} m", rows[i].predicted) : "n/a", rows[i].total_s);
+        for (const auto& [k, v] : s.points[i].params)
+            p += fmt::format("{}{}={}", p.empty() ? "" : " ", k, value_label(v));
+        fmt::print(
+            "  {}  {}  RMSEz {}  predicted {}  {:.1f} s\n", s.points[i].dir.filename().string(), p,
+            std::isfinite(rows[i].rmse) ? fmt::format("{:.4f} m", rows[i].rmse) : "n/a",
+            std::isfinite(rows[i].predicted) ? fmt::format("{:.4f} m", rows[i].predicted) : "n/a",
+            rows[i].total_s);
     }
     return failed;
 }

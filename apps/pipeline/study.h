@@ -4,9 +4,9 @@
 //   {"pipeline": "pipeline.json",              // a file (paths in it relative to itself)
 //    "parameters": {"scene.instrument.gate.delta_ns": [0.25, 0.5, 1.0],
 //                   "scene.platform.flight_lines.0.start_enu_m.2": [300, 500]},
-//    "mode": "product",                        // "product" (cartesian) or "zip" (i-th values together)
-//    "runs": [{"detector": "geiger.json"}, ...],   // instead of "parameters": an explicit list
-//    "parallel_runs": 0, "threads_per_run": 0}     // 0 = from the core count
+//    "mode": "product",                        // "product" (cartesian) or "zip" (i-th values
+//    together) "runs": [{"detector": "geiger.json"}, ...],   // instead of "parameters": an
+//    explicit list "parallel_runs": 0, "threads_per_run": 0}     // 0 = from the core count
 // Keys are --set paths of `photongate run` (scene.*, detector.*, points.*, dem.*, compare.*, seed);
 // the product varies the alphabetically last key fastest (config objects keep keys sorted).
 //
@@ -23,8 +23,8 @@
 
 #include <cstddef>
 #include <filesystem>
-#include <span>
 #include <optional>
+#include <span>
 #include <string>
 #include <vector>
 
@@ -34,8 +34,8 @@ namespace photongate::app {
 
 struct StudyOptions {
     std::filesystem::path study_file, output_dir;
-    int threads = 0;        // cores to use in all (0 = all)
-    bool force = false;     // recompute every stage of every run
+    int threads = 0;     // cores to use in all (0 = all)
+    bool force = false;  // recompute every stage of every run
     bool quiet = false;
     bool overwrite = false;
     std::vector<std::string> sets;  // --set for every point (the point's own come after)

@@ -15,15 +15,17 @@ using clock_type = std::chrono::steady_clock;
 // Detects each simulated pulse on the worker that simulated it (process, in parallel) and keeps
 // the results in an in-memory detections container, in pulse order (consume).
 class DetectSink final : public sim::PulseSink {
-public:
+  public:
     DetectSink(const detect::DetectorConfig& cfg, std::string detector_json)
         : cfg_(cfg), detector_json_(std::move(detector_json)) {}
 
-    void begin(const sim::CubeHeader& h, const std::vector<glm::dvec3>& los_rx, size_t slots) override {
+    void begin(const sim::CubeHeader& h, const std::vector<glm::dvec3>& los_rx,
+               size_t slots) override {
         detector_.emplace(cfg_, h);
         pulses_.resize(slots);
         thread_s_.assign(slots, 0.0);
-        detections_.emplace(h, detect::mode_name(cfg_), detector_json_, los_rx, detector_->calibration());
+        detections_.emplace(h, detect::mode_name(cfg_), detector_json_, los_rx,
+                            detector_->calibration());
         detections_->reserve(h.n_pulses);
     }
     void process(size_t slot, const sim::PulseOutput& o) override {
@@ -32,7 +34,8 @@ public:
         p.record = o.record;
         // The simulator's spans, with the per-pulse value offsets a cube reader would give.
         sim::PulseSpans& s = p.spans;
-        s.row = o.spans.row, s.col = o.spans.col, s.first_bin = o.spans.first_bin, s.length = o.spans.length;
+        s.row = o.spans.row, s.col = o.spans.col, s.first_bin = o.spans.first_bin,
+        s.length = o.spans.length;
         s.values = o.spans.values;
         s.offset.resize(s.length.size());
         uint64_t off = 0;
@@ -54,7 +57,7 @@ public:
         return t;
     }
 
-private:
+  private:
     const detect::DetectorConfig& cfg_;
     std::string detector_json_;
     std::optional<detect::PulseDetector> detector_;
@@ -65,14 +68,18 @@ private:
 
 }  // namespace
 
-SurveyStats run_survey(const sim::SimConfig& sim_cfg, const std::string& scene_json, const detect::DetectorConfig& det_cfg,
-                       const std::string& detector_json, products::PointsOptions points, int threads, Progress& progress) {
+SurveyStats run_survey(const sim::SimConfig& sim_cfg, const std::string& scene_json,
+                       const detect::DetectorConfig& det_cfg, const std::string& detector_json,
+                       products::PointsOptions points, int threads, Progress& progress) {
     if (const auto* g = std::get_if<detect::GeigerConfig>(&det_cfg); g && g->accumulate_pulses > 0)
         throw ConfigError("detector.accumulate_pulses = " + std::to_string(g->accumulate_pulses) +
-                          ": accumulation histograms live in a detections file; use photongate run (or simulate + detect)");
-    if (const auto* l = std::get_if<detect::LinearConfig>(&det_cfg); l && l->waveform_output)
-        throw ConfigError("detector.waveform_output = true: waveforms live in a detections file; use photongate run "
+                          ": accumulation histograms live in a detections file; use photongate run "
                           "(or simulate + detect)");
+    if (const auto* l = std::get_if<detect::LinearConfig>(&det_cfg); l && l->waveform_output)
+        throw ConfigError(
+            "detector.waveform_output = true: waveforms live in a detections file; use photongate "
+            "run "
+            "(or simulate + detect)");
     const auto t0 = clock_type::now();
     SurveyStats st;
     DetectSink sink(det_cfg, detector_json);

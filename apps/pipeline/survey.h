@@ -25,7 +25,8 @@ struct SurveyStats {
 
 // Throws ConfigError for detector options that need a detections file (Geiger accumulation
 // histograms, linear waveform output) before anything runs.
-SurveyStats run_survey(const sim::SimConfig& sim, const std::string& scene_json, const detect::DetectorConfig& detector,
-                       const std::string& detector_json, products::PointsOptions points, int threads, Progress& progress);
+SurveyStats run_survey(const sim::SimConfig& sim, const std::string& scene_json,
+                       const detect::DetectorConfig& detector, const std::string& detector_json,
+                       products::PointsOptions points, int threads, Progress& progress);
 
 }  // namespace photongate::app

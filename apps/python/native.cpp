@@ -10,10 +10,9 @@
 #include <pybind11/stl.h>
 
 #include <mutex>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
-
-#include <nlohmann/json.hpp>
 
 #include "apps/cli.h"
 #include "detect/detect_records.h"
@@ -49,7 +48,11 @@ py::dict pulse_table(const std::vector<sim::PulseRecord>& p) {
         for (size_t i = 0; i < p.size(); ++i) m(py::ssize_t(i)) = double(get(p[i]));
         return a;
     };
-    auto vec3 = [&](auto member) { return table(p, 3, [member](const sim::PulseRecord& r, py::ssize_t j) { return (r.*member)[int(j)]; }); };
+    auto vec3 = [&](auto member) {
+        return table(p, 3, [member](const sim::PulseRecord& r, py::ssize_t j) {
+            return (r.*member)[int(j)];
+        });
+    };
     auto quat = [&](auto member) {
         return table(p, 4, [member](const sim::PulseRecord& r, py::ssize_t j) {
             const glm::dquat& q = r.*member;
@@ -76,17 +79,23 @@ py::dict pulse_table(const std::vector<sim::PulseRecord>& p) {
 py::dict header_dict(const sim::CubeHeader& h) {
     py::dict d;
     d["rows"] = h.rows, d["cols"] = h.cols, d["n_bins"] = h.n_bins, d["n_pulses"] = h.n_pulses;
-    d["gate_start_s"] = h.gate_start_s, d["gate_stop_s"] = h.gate_stop_s, d["gate_delta_s"] = h.gate_delta_s;
+    d["gate_start_s"] = h.gate_start_s, d["gate_stop_s"] = h.gate_stop_s,
+    d["gate_delta_s"] = h.gate_delta_s;
     d["gate_mode"] = h.gate_mode;
-    d["wavelength_m"] = h.wavelength_m, d["pulse_shape"] = h.pulse_shape, d["pulse_fwhm_s"] = h.pulse_fwhm_s;
-    d["pulse_energy_j"] = h.pulse_energy_j, d["divergence_rad"] = h.divergence_rad, d["beam_profile"] = h.beam_profile;
+    d["wavelength_m"] = h.wavelength_m, d["pulse_shape"] = h.pulse_shape,
+    d["pulse_fwhm_s"] = h.pulse_fwhm_s;
+    d["pulse_energy_j"] = h.pulse_energy_j, d["divergence_rad"] = h.divergence_rad,
+    d["beam_profile"] = h.beam_profile;
     d["ifov_x_rad"] = h.ifov_x_rad, d["ifov_y_rad"] = h.ifov_y_rad;
-    d["aperture_diameter_m"] = h.aperture_diameter_m, d["optics_transmission"] = h.optics_transmission;
-    d["origin_lat_deg"] = h.origin_lat_deg, d["origin_lon_deg"] = h.origin_lon_deg, d["origin_h_m"] = h.origin_h_m;
+    d["aperture_diameter_m"] = h.aperture_diameter_m,
+    d["optics_transmission"] = h.optics_transmission;
+    d["origin_lat_deg"] = h.origin_lat_deg, d["origin_lon_deg"] = h.origin_lon_deg,
+    d["origin_h_m"] = h.origin_h_m;
     d["crs_wkt"] = h.crs_wkt, d["motion"] = h.motion, d["mount"] = h.mount;
     d["seed"] = h.seed, d["photons_per_pulse_modeled"] = h.photons_per_pulse_modeled;
     d["software_version"] = h.software_version;
-    d["config"] = py::module_::import("json").attr("loads")(h.config_json.empty() ? std::string("null") : h.config_json);
+    d["config"] = py::module_::import("json").attr("loads")(
+        h.config_json.empty() ? std::string("null") : h.config_json);
     return d;
 }
 
@@ -114,7 +123,8 @@ py::dict read_cube(const std::string& path) {
     }
     py::dict spans;
     spans["pulse"] = array_of(pulse), spans["row"] = array_of(row), spans["col"] = array_of(col);
-    spans["first_bin"] = array_of(first_bin), spans["length"] = array_of(length), spans["offset"] = array_of(offset);
+    spans["first_bin"] = array_of(first_bin), spans["length"] = array_of(length),
+    spans["offset"] = array_of(offset);
     py::dict d;
     d["header"] = header_dict(h);
     d["pulses"] = pulse_table(cube.pulses());
@@ -132,8 +142,10 @@ py::dict read_detections(const std::string& path) {
     std::vector<float> amplitude(v.size());
     std::vector<uint8_t> return_number(v.size()), return_count(v.size()), label(v.size());
     for (size_t i = 0; i < v.size(); ++i) {
-        pulse[i] = v[i].pulse, row[i] = v[i].row, col[i] = v[i].col, time_s[i] = v[i].time_s, amplitude[i] = v[i].amplitude;
-        return_number[i] = v[i].return_number, return_count[i] = v[i].return_count, label[i] = uint8_t(v[i].label);
+        pulse[i] = v[i].pulse, row[i] = v[i].row, col[i] = v[i].col, time_s[i] = v[i].time_s,
+        amplitude[i] = v[i].amplitude;
+        return_number[i] = v[i].return_number, return_count[i] = v[i].return_count,
+        label[i] = uint8_t(v[i].label);
     }
     py::dict d;
     d["header"] = header_dict(det.cube_header());
@@ -143,11 +155,13 @@ py::dict read_detections(const std::string& path) {
     d["pulses"] = pulse_table(det.pulses());
     d["los_rx"] = los_array(det.los_rx());
     py::dict t;
-    t["pulse"] = array_of(pulse), t["row"] = array_of(row), t["col"] = array_of(col), t["time_s"] = array_of(time_s);
+    t["pulse"] = array_of(pulse), t["row"] = array_of(row), t["col"] = array_of(col),
+    t["time_s"] = array_of(time_s);
     t["amplitude"] = array_of(amplitude), t["return_number"] = array_of(return_number);
     t["return_count"] = array_of(return_count), t["label"] = array_of(label);
     d["detections"] = t;
-    d["labels"] = py::make_tuple("signal", "background", "dark", "crosstalk", "afterpulse", "thermal");
+    d["labels"] =
+        py::make_tuple("signal", "background", "dark", "crosstalk", "afterpulse", "thermal");
     return d;
 }
 
@@ -189,7 +203,10 @@ PYBIND11_MODULE(_native, m) {
             const std::lock_guard lock(one_at_a_time);
             return app::run_command_line(args);
         },
-        py::arg("args"), "Runs `photongate ARGS...` in this process; returns its exit status, raises its errors.");
-    m.def("read_cube", &python::read_cube, py::arg("path"), "A cube file as a dict of numpy arrays.");
-    m.def("read_detections", &python::read_detections, py::arg("path"), "A detections file as a dict of numpy arrays.");
+        py::arg("args"),
+        "Runs `photongate ARGS...` in this process; returns its exit status, raises its errors.");
+    m.def("read_cube", &python::read_cube, py::arg("path"),
+          "A cube file as a dict of numpy arrays.");
+    m.def("read_detections", &python::read_detections, py::arg("path"),
+          "A detections file as a dict of numpy arrays.");
 }

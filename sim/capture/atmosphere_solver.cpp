@@ -7,8 +7,10 @@
 
 namespace photongate::sim {
 
-AtmosphereGrid::AtmosphereGrid(const BinKernel& kernel, double gate_delta_s, const PulseProfile& pulse) {
-    const double per_bin = std::clamp(std::ceil(gate_delta_s / std::max(pulse.stddev_s(), 1e-15)), 1.0, 64.0);
+AtmosphereGrid::AtmosphereGrid(const BinKernel& kernel, double gate_delta_s,
+                               const PulseProfile& pulse) {
+    const double per_bin =
+        std::clamp(std::ceil(gate_delta_s / std::max(pulse.stddev_s(), 1e-15)), 1.0, 64.0);
     steps_per_bin = int(per_bin);
     step_s = gate_delta_s / per_bin;
     n_bins = kernel.n_bins();
@@ -30,15 +32,25 @@ AtmosphereGrid::AtmosphereGrid(const BinKernel& kernel, double gate_delta_s, con
     }
 }
 
-AtmosphereSolver::AtmosphereSolver(const Scene& scene, const Emitter& emitter, double photons_per_pulse,
-                                   double optics_transmission, double near_range_m, const AtmosphereGrid& grid)
-    : atm_(&scene.atmosphere), media_(&scene.media), grid_(&grid), emitter_(emitter), n0_(photons_per_pulse), optics_(optics_transmission),
-      near_range_m_(near_range_m), q_src_from_enu_(glm::conjugate(emitter.q_enu_from_src)),
+AtmosphereSolver::AtmosphereSolver(const Scene& scene, const Emitter& emitter,
+                                   double photons_per_pulse, double optics_transmission,
+                                   double near_range_m, const AtmosphereGrid& grid)
+    : atm_(&scene.atmosphere),
+      media_(&scene.media),
+      grid_(&grid),
+      emitter_(emitter),
+      n0_(photons_per_pulse),
+      optics_(optics_transmission),
+      near_range_m_(near_range_m),
+      q_src_from_enu_(glm::conjugate(emitter.q_enu_from_src)),
       // The beam's angular scale: how far the direction to x may move between exact
-      // evaluations of p_beam (linear in between; 1 % of it bounds the interpolation error near 1e-5).
-      beam_scale_rad_(emitter.beam == BeamProfile::kGaussian ? 0.5 * emitter.divergence_rad : emitter.divergence_rad) {}
+      // evaluations of p_beam (linear in between; 1 % of it bounds the interpolation error near
+      // 1e-5).
+      beam_scale_rad_(emitter.beam == BeamProfile::kGaussian ? 0.5 * emitter.divergence_rad
+                                                             : emitter.divergence_rad) {}
 
-void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, GatherScratch& scratch, CaptureStats& stats) const {
+void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, GatherScratch& scratch,
+                                  CaptureStats& stats) const {
     constexpr double c = kSpeedOfLight_mps;
     const AtmosphereGrid& g = *grid_;
     const glm::dvec3 o = s.receiver_enu, w = s.ray_dir_enu;
@@ -49,10 +61,12 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
     // Range along the ray at total path length L (L ≥ |a|, the source to the receiver).
     auto range_at = [&](double L) { return (L * L - aa) / (2.0 * (L + aw)); };
     auto beam_at = [&](double R, double d) {
-        return beam_pdf_solid_angle_src(emitter_.beam, emitter_.divergence_rad, q_src_from_enu_ * ((o + R * w - src) / d));
+        return beam_pdf_solid_angle_src(emitter_.beam, emitter_.divergence_rad,
+                                        q_src_from_enu_ * ((o + R * w - src) / d));
     };
     double L_end = c * (s.gate_start_s + g.tau_hi_s);
-    if (std::isfinite(s.free_path_m)) L_end = std::min(L_end, s.free_path_m + glm::length(a + s.free_path_m * w));
+    if (std::isfinite(s.free_path_m))
+        L_end = std::min(L_end, s.free_path_m + glm::length(a + s.free_path_m * w));
     // From the near range on (the point-receiver overlap does not hold within a few aperture
     // diameters), i.e. L ≥ R_near + |a + R_near·ω|.
     const double L_near = near_range_m_ + glm::length(a + near_range_m_ * w);
@@ -60,7 +74,8 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
     if (!(L_end > L_begin)) return;
     const double tau_b = L_begin / c - s.gate_start_s, tau_e = L_end / c - s.gate_start_s;
     const int64_t k0 = std::max(int64_t(std::floor(tau_b / g.step_s)), g.k_first);
-    const int64_t k1 = std::min(int64_t(std::ceil(tau_e / g.step_s)), g.k_first + int64_t(g.n_steps));
+    const int64_t k1 =
+        std::min(int64_t(std::ceil(tau_e / g.step_s)), g.k_first + int64_t(g.n_steps));
     if (k1 <= k0) return;
     std::vector<double>& acc = scratch.atmosphere;
     if (acc.size() != g.n_steps) acc.assign(g.n_steps, 0.0);
@@ -75,7 +90,8 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
     // step, not interpolated: it is evaluated at every step (a cheap test).
     const bool top_hat = emitter_.beam != BeamProfile::kGaussian;
     const glm::dvec3 axis = emitter_.q_enu_from_src * glm::dvec3(0.0, 0.0, 1.0);
-    const double cos_div = std::cos(emitter_.divergence_rad), p_top = 1.0 / (2.0 * kPi * (1.0 - cos_div));
+    const double cos_div = std::cos(emitter_.divergence_rad),
+                 p_top = 1.0 / (2.0 * kPi * (1.0 - cos_div));
     // Layered: the column at both ends of the two legs, looked up once.
     Atmosphere::Column col_src, col_rx;
     if (layered) col_src = atm_->column(src.z), col_rx = atm_->column(o.z);
@@ -84,7 +100,8 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
     // Media on the way: the receiver leg's depth τ_m(R) along the ray, walked forward with the
     // steps (R grows), and the source leg's (the same co-axially, else the segment's own).
     const bool media = !media_->empty() && !s.mirrored;
-    if (media) media_->intervals(o, w, std::isfinite(s.free_path_m) ? s.free_path_m : 1e30, scratch.media);
+    if (media)
+        media_->intervals(o, w, std::isfinite(s.free_path_m) ? s.free_path_m : 1e30, scratch.media);
     size_t media_i = 0;
     double media_tau_done = 0.0;  // depth of the intervals wholly before media_i
     auto media_depth_rx = [&](double R) {
@@ -101,7 +118,8 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
     };
     auto media_transmission = [&](double R) {  // only when `media`
         const double rx_leg = media_depth_rx(R);
-        return std::exp(-(aa == 0.0 ? 2.0 * rx_leg : rx_leg + media_->optical_depth(src, o + R * w)));
+        return std::exp(
+            -(aa == 0.0 ? 2.0 * rx_leg : rx_leg + media_->optical_depth(src, o + R * w)));
     };
     if (aa == 0.0 && !layered && !top_hat) {
         // A co-axial point source in a homogeneous atmosphere: R = d = L/2 and p_beam is the same
@@ -113,7 +131,8 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
         const double step_t = alpha > 0.0 ? std::exp(-alpha * c * g.step_s) : 1.0;
         double t_full = -1.0;  // e^{−α L_m} of the last full step, −1 until one is computed
         for (int64_t k = k0; k < k1; ++k) {
-            const double ta = std::max(double(k) * g.step_s, tau_b), tb = std::min(double(k + 1) * g.step_s, tau_e);
+            const double ta = std::max(double(k) * g.step_s, tau_b),
+                         tb = std::min(double(k + 1) * g.step_s, tau_e);
             const double Lb = c * (s.gate_start_s + tb), Lm = 0.5 * (La + Lb), dL = Lb - La;
             La = Lb;
             const bool full = ta == double(k) * g.step_s && tb == double(k + 1) * g.step_s;
@@ -149,7 +168,8 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
             knot_R = Rm;
             knot_p = beam_at(Rm, d);
             // Parallax of 1 % of the beam's scale, and at most a kilometre.
-            const double span = a_perp > 0.0 ? std::min(1e3, 0.01 * beam_scale_rad_ * Rm * Rm / a_perp) : 1e300;
+            const double span =
+                a_perp > 0.0 ? std::min(1e3, 0.01 * beam_scale_rad_ * Rm * Rm / a_perp) : 1e300;
             next_R = Rm + span;
             slope = 0.0;
             if (a_perp > 0.0) {
@@ -162,7 +182,8 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
         double n = scale * p * dR / (d * d);
         if (layered) {
             const Atmosphere::Column col_x = atm_->column(o.z + Rm * w.z);
-            n *= col_x.backscatter_per_m_sr * std::exp(-Atmosphere::depth(col_src, col_x, d) - Atmosphere::depth(col_x, col_rx, Rm));
+            n *= col_x.backscatter_per_m_sr * std::exp(-Atmosphere::depth(col_src, col_x, d) -
+                                                       Atmosphere::depth(col_x, col_rx, Rm));
         } else {
             n *= beta0;
             if (alpha > 0.0) n *= std::exp(-alpha * Lm);
@@ -184,8 +205,11 @@ void AtmosphereSolver::finish_pixel(ImpulseHistogram& h, GatherScratch& scratch)
     const int64_t m = g.steps_per_bin;
     auto base_of = [&](int64_t k) { return k >= 0 ? k / m : -((-k + m - 1) / m); };
     // The bins the touched steps reach, marked once.
-    const int64_t lo = std::max<int64_t>(0, base_of(g.k_first + int64_t(scratch.atmosphere_lo)) + g.bin_j_lo);
-    const int64_t hi = std::min<int64_t>(g.n_bins, base_of(g.k_first + int64_t(scratch.atmosphere_hi) - 1) + g.bin_j_lo + g.bin_width);
+    const int64_t lo =
+        std::max<int64_t>(0, base_of(g.k_first + int64_t(scratch.atmosphere_lo)) + g.bin_j_lo);
+    const int64_t hi =
+        std::min<int64_t>(g.n_bins, base_of(g.k_first + int64_t(scratch.atmosphere_hi) - 1) +
+                                        g.bin_j_lo + g.bin_width);
     if (lo >= hi) {
         std::fill(acc.begin() + scratch.atmosphere_lo, acc.begin() + scratch.atmosphere_hi, 0.0);
     } else {
@@ -198,7 +222,8 @@ void AtmosphereSolver::finish_pixel(ImpulseHistogram& h, GatherScratch& scratch)
             const int64_t base = base_of(k);
             const double* w = &g.bin_weights[size_t((k - base * m) * g.bin_width)];
             const int64_t b0 = base + g.bin_j_lo;
-            const int j0 = int(std::max<int64_t>(0, -b0)), j1 = int(std::min<int64_t>(g.bin_width, int64_t(g.n_bins) - b0));
+            const int j0 = int(std::max<int64_t>(0, -b0)),
+                      j1 = int(std::min<int64_t>(g.bin_width, int64_t(g.n_bins) - b0));
             double* out = bins + b0;
             for (int j = j0; j < j1; ++j) out[j] += n * w[j];
         }

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
-#include <limits>
 #include <glm/geometric.hpp>
+#include <limits>
 
 #include "sim/core/rng.h"
 
@@ -91,13 +91,14 @@ void follow_mirrors(const CaptureParams& p, SampleSetScratch& ws) {
         ws.path_weight[s] = 0.0;
     }
     for (uint32_t s = 0; s < n; ++s)
-        if (ws.mirrored[s] && ws.hits[s].valid) ws.rx_image[s] = ws.hits[s].p_enu - ws.hits[s].t_m * ws.rays[s].dir_enu;
+        if (ws.mirrored[s] && ws.hits[s].valid)
+            ws.rx_image[s] = ws.hits[s].p_enu - ws.hits[s].t_m * ws.rays[s].dir_enu;
 }
 
 // Adds the source's images in the mirrors that pixel `pix`'s samples found first (all sets),
 // each once (MirrorImageSource).
-void add_mirror_images(const CaptureParams& p, uint32_t pix, uint32_t k, std::span<const SampleSet> sets,
-                       CaptureWorkspace& ws, CaptureStats& stats) {
+void add_mirror_images(const CaptureParams& p, uint32_t pix, uint32_t k,
+                       std::span<const SampleSet> sets, CaptureWorkspace& ws, CaptureStats& stats) {
     const Emitter& e = *p.mirror_images.emitter;
     const FocalPlane& fp = p.receiver->focal_plane;
     const uint32_t row = pix / fp.cols, col = pix % fp.cols;
@@ -110,7 +111,8 @@ void add_mirror_images(const CaptureParams& p, uint32_t pix, uint32_t k, std::sp
         for (const auto& [s, h] : ws.sets[set_index].first_mirror) {
             if (s / per_pixel != k) continue;
             // The source's side of the mirror plane, and the receiver's (the sample came from it).
-            const double ds = glm::dot(src - h.p_enu, h.n_enu), dr = glm::dot(rx - h.p_enu, h.n_enu);
+            const double ds = glm::dot(src - h.p_enu, h.n_enu),
+                         dr = glm::dot(rx - h.p_enu, h.n_enu);
             if (!(ds > 0.0) || !(dr > 0.0)) continue;
             // The path s → m → rx is the straight line from s to the receiver's image.
             const glm::dvec3 rx_img = rx - 2.0 * dr * h.n_enu;
@@ -118,9 +120,12 @@ void add_mirror_images(const CaptureParams& p, uint32_t pix, uint32_t k, std::sp
             const glm::dvec3 d_rx = rx_from_enu * (m - rx);
             if (!(d_rx.z > 0.0)) continue;
             const double u = d_rx.x / d_rx.z, v = d_rx.y / d_rx.z;
-            if (u < fp.u_of(row) || u >= fp.u_of(row + 1.0) || v < fp.v_of(col) || v >= fp.v_of(col + 1.0)) continue;
+            if (u < fp.u_of(row) || u >= fp.u_of(row + 1.0) || v < fp.v_of(col) ||
+                v >= fp.v_of(col + 1.0))
+                continue;
             bool seen = false;
-            for (const glm::dvec3& q : ws.images) seen = seen || glm::length(q - m) < 1e-6 * (1.0 + glm::length(m - rx));
+            for (const glm::dvec3& q : ws.images)
+                seen = seen || glm::length(q - m) < 1e-6 * (1.0 + glm::length(m - rx));
             if (seen) continue;
             ws.images.push_back(m);
             // The receiver must see m on a mirror of this plane, and m must see the source.
@@ -129,7 +134,9 @@ void add_mirror_images(const CaptureParams& p, uint32_t pix, uint32_t k, std::sp
             Hit got;
             p.tracer->intersect(std::span<const Ray>(&look, 1), std::span<Hit>(&got, 1), false);
             const double tol = 1e-6 * to_m + 4.0 * surface_offset_m(m);
-            if (!got.valid || std::abs(got.t_m - to_m) > tol || glm::dot(got.n_enu, h.n_enu) < 1.0 - 1e-9) continue;
+            if (!got.valid || std::abs(got.t_m - to_m) > tol ||
+                glm::dot(got.n_enu, h.n_enu) < 1.0 - 1e-9)
+                continue;
             const Material& mat = p.scene->materials[got.material];
             if (!is_delta(mat)) continue;
             const double to_s = glm::length(src - m);
@@ -137,17 +144,22 @@ void add_mirror_images(const CaptureParams& p, uint32_t pix, uint32_t k, std::sp
             const double eps = surface_offset_m(m);
             Ray shadow{m + eps * h.n_enu, ws_dir, to_s * (1.0 - 1e-9) - eps};
             uint8_t blocked = 0;
-            p.tracer->occluded(std::span<const Ray>(&shadow, 1), std::span<uint8_t>(&blocked, 1), false);
+            p.tracer->occluded(std::span<const Ray>(&shadow, 1), std::span<uint8_t>(&blocked, 1),
+                               false);
             ++stats.shadow_rays;
             if (blocked) continue;
             const double reflect = albedo(mat, ws_dir, h.n_enu);
-            const double pb = beam_pdf_solid_angle_src(e.beam, e.divergence_rad, src_from_enu * -ws_dir);
+            const double pb =
+                beam_pdf_solid_angle_src(e.beam, e.divergence_rad, src_from_enu * -ws_dir);
             const double len = to_s + to_m;
-            double count = p.mirror_images.photons_per_pulse * pb * reflect * p.receiver->aperture_area_m2() *
-                           p.receiver->optics_transmission / (len * len);
+            double count = p.mirror_images.photons_per_pulse * pb * reflect *
+                           p.receiver->aperture_area_m2() * p.receiver->optics_transmission /
+                           (len * len);
             const Atmosphere& atm = p.scene->atmosphere;
-            if (atm.attenuates()) count *= atm.transmission(src, m, to_s) * atm.transmission(m, rx, to_m);
-            if (!p.scene->media.empty()) count *= p.scene->media.transmission(src, m) * p.scene->media.transmission(m, rx);
+            if (atm.attenuates())
+                count *= atm.transmission(src, m, to_s) * atm.transmission(m, rx, to_m);
+            if (!p.scene->media.empty())
+                count *= p.scene->media.transmission(src, m) * p.scene->media.transmission(m, rx);
             if (!(count > 0.0)) continue;
             ws.histogram.deposit(len / kSpeedOfLight_mps - p.gate_start_s, count);
             ++stats.direct_contributions;
@@ -173,7 +185,8 @@ void trace_sun_rays(const CaptureParams& p, SampleSetScratch& ws, CaptureStats& 
     }
     ws.sun_blocked.resize(ws.sun_rays.size());
     p.tracer->occluded(ws.sun_rays, ws.sun_blocked, /*coherent=*/true);
-    for (size_t k = 0; k < ws.sun_rays.size(); ++k) ws.sun_visible[ws.sun_of[k]] = ws.sun_blocked[k] ? 0 : 1;
+    for (size_t k = 0; k < ws.sun_rays.size(); ++k)
+        ws.sun_visible[ws.sun_of[k]] = ws.sun_blocked[k] ? 0 : 1;
     stats.shadow_rays += ws.sun_rays.size();
 }
 
@@ -187,8 +200,8 @@ struct SunlitStep {
     glm::dvec3 x{0.0};
 };
 
-void sunlit_media_steps(const CaptureParams& p, const Ray& ray, double t_end, std::vector<MediumInterval>& pieces,
-                        std::vector<SunlitStep>& steps) {
+void sunlit_media_steps(const CaptureParams& p, const Ray& ray, double t_end,
+                        std::vector<MediumInterval>& pieces, std::vector<SunlitStep>& steps) {
     constexpr double kStep_m = 1.0;
     const Media& media = p.scene->media;
     const Atmosphere& atm = p.scene->atmosphere;
@@ -203,15 +216,19 @@ void sunlit_media_steps(const CaptureParams& p, const Ray& ray, double t_end, st
         const double len = iv.t1 - iv.t0;
         // Steps of at most 1 m and of a tenth of a free path; the total depth (receiver leg plus
         // sun leg) is taken linear across a step, its integral exact for that.
-        const int n = std::max(1, int(std::ceil(len / std::min(kStep_m, sigma > 0.0 ? 0.1 / sigma : kStep_m))));
+        const int n = std::max(
+            1, int(std::ceil(len / std::min(kStep_m, sigma > 0.0 ? 0.1 / sigma : kStep_m))));
         const double dR = len / n;
         double tau_a = tau_before + media.optical_depth_ray(o + iv.t0 * w, to_sun, kInf);
         for (int j = 0; j < n; ++j) {
             const double Rb = iv.t0 + (j + 1) * dR, Rm = Rb - 0.5 * dR;
             const glm::dvec3 x = o + Rm * w;
-            const double tau_b = tau_before + sigma * (Rb - iv.t0) + media.optical_depth_ray(o + Rb * w, to_sun, kInf);
+            const double tau_b = tau_before + sigma * (Rb - iv.t0) +
+                                 media.optical_depth_ray(o + Rb * w, to_sun, kInf);
             const double dt = tau_b - tau_a;
-            const double path = std::abs(dt) > 1e-9 ? dR * (std::exp(-tau_a) - std::exp(-tau_b)) / dt : dR * std::exp(-0.5 * (tau_a + tau_b));
+            const double path = std::abs(dt) > 1e-9
+                                    ? dR * (std::exp(-tau_a) - std::exp(-tau_b)) / dt
+                                    : dR * std::exp(-0.5 * (tau_a + tau_b));
             double v = scatter * path;
             if (atm.attenuates()) v *= atm.transmission(x, o, Rm);
             if (v > 0.0) steps.push_back({v, x});
@@ -222,7 +239,8 @@ void sunlit_media_steps(const CaptureParams& p, const Ray& ray, double t_end, st
 }
 
 // The passive background rate of pixel k from its samples in the passive set (PassiveSource).
-double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t k, uint32_t per_pixel, CaptureStats& stats) {
+double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t k,
+                    uint32_t per_pixel, CaptureStats& stats) {
     const PassiveSource& sun = *p.passive;
     double sum = 0.0;  // Σ (f·cos θ_i·e^{−αR}·E⊥ or L_sun)·dΩ·W, W/m² per (A_rx·T_opt)
     for (uint32_t s = 0; s < per_pixel; ++s) {
@@ -240,15 +258,19 @@ double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t
         const glm::dvec3 rx = mirrored ? ss.rx_image[i] : p.enu_from_rx.translation;
         const glm::dvec3 to_rx = (rx - h.p_enu) / h.t_m;
         const bool legs = mirrored && !ss.mirror_tau.empty();
-        const double t_atm = path_transmission(p.scene->atmosphere, h.p_enu, rx, h.t_m, legs ? &ss.mirror_tau[i] : nullptr,
+        const double t_atm = path_transmission(p.scene->atmosphere, h.p_enu, rx, h.t_m,
+                                               legs ? &ss.mirror_tau[i] : nullptr,
                                                legs ? &ss.last_mirror[i] : nullptr);
         // The media on the sun's leg and (a path without mirrors) on the receiver's.
         const Media& media = p.scene->media;
-        const double t_media = media.empty() ? 1.0
-                                             : std::exp(-media.optical_depth_ray(h.p_enu, sun.to_sun_enu, std::numeric_limits<double>::infinity())) *
-                                                   (mirrored ? 1.0 : media.transmission(h.p_enu, rx));
-        sum += brdf(p.scene->materials[h.material], sun.to_sun_enu, to_rx, h.n_enu) * glm::dot(h.n_enu, sun.to_sun_enu) * t_atm *
-               t_media * sun.irradiance_w_m2 * ss.solid_angle[i] * w;
+        const double t_media =
+            media.empty() ? 1.0
+                          : std::exp(-media.optical_depth_ray(
+                                h.p_enu, sun.to_sun_enu, std::numeric_limits<double>::infinity())) *
+                                (mirrored ? 1.0 : media.transmission(h.p_enu, rx));
+        sum += brdf(p.scene->materials[h.material], sun.to_sun_enu, to_rx, h.n_enu) *
+               glm::dot(h.n_enu, sun.to_sun_enu) * t_atm * t_media * sun.irradiance_w_m2 *
+               ss.solid_angle[i] * w;
     }
     // The media's own sunlit radiance (not beyond a mirror: a mirrored sample's media are those
     // before its first mirror, which are left out with the rest of the media past mirrors).
@@ -263,7 +285,9 @@ double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t
             if (p.mirrors && ss.mirrored[i]) continue;
             const Hit& h = ss.hits[i];
             steps.clear();
-            sunlit_media_steps(p, ss.rays[i], h.valid ? h.t_m : std::numeric_limits<double>::infinity(), pieces, steps);
+            sunlit_media_steps(p, ss.rays[i],
+                               h.valid ? h.t_m : std::numeric_limits<double>::infinity(), pieces,
+                               steps);
             if (steps.empty()) continue;
             if (!p.scene->planar) {
                 shadow.clear();
@@ -279,7 +303,8 @@ double passive_rate(const CaptureParams& p, const SampleSetScratch& ss, uint32_t
         }
         sum += volume * sun.irradiance_w_m2;
     }
-    return sum * p.receiver->aperture_area_m2() * p.receiver->optics_transmission / sun.photon_energy_j;
+    return sum * p.receiver->aperture_area_m2() * p.receiver->optics_transmission /
+           sun.photon_energy_j;
 }
 
 // Sample rays of pixels [first, first + count) for one set; their hits, and for a set that
@@ -330,7 +355,8 @@ void trace_set(const CaptureParams& p, const SampleSet& set, uint32_t first, uin
     if (set.volume) {
         ws.free_path.resize(ws.hits.size());
         for (size_t s = 0; s < ws.hits.size(); ++s)
-            ws.free_path[s] = ws.hits[s].valid ? ws.hits[s].t_m : std::numeric_limits<double>::infinity();
+            ws.free_path[s] =
+                ws.hits[s].valid ? ws.hits[s].t_m : std::numeric_limits<double>::infinity();
         if (mirrors) {
             ws.first_dir.resize(ws.rays.size());
             for (size_t s = 0; s < ws.rays.size(); ++s) ws.first_dir[s] = ws.rays[s].dir_enu;
@@ -347,8 +373,10 @@ void trace_set(const CaptureParams& p, const SampleSet& set, uint32_t first, uin
         for (uint32_t k = 0; k < count; ++k) {
             Rng rng(p.seed, p.pulse, RngStream::kDirectSource, stream_item_base | (first + k));
             for (uint32_t s = 0; s < per_pixel; ++s) {
-                const double r = e.aperture_radius_m * std::sqrt(rng.uniform()), phi = 2.0 * kPi * rng.uniform();
-                ws.source_enu[k * per_pixel + s] += e.q_enu_from_src * glm::dvec3(r * std::cos(phi), r * std::sin(phi), 0.0);
+                const double r = e.aperture_radius_m * std::sqrt(rng.uniform()),
+                             phi = 2.0 * kPi * rng.uniform();
+                ws.source_enu[k * per_pixel + s] +=
+                    e.q_enu_from_src * glm::dvec3(r * std::cos(phi), r * std::sin(phi), 0.0);
             }
         }
     }
@@ -369,7 +397,8 @@ void trace_set(const CaptureParams& p, const SampleSet& set, uint32_t first, uin
     }
     ws.shadow_blocked.resize(ws.shadow.size());
     p.tracer->occluded(ws.shadow, ws.shadow_blocked, /*coherent=*/true);
-    for (size_t k = 0; k < ws.shadow.size(); ++k) ws.blocked[ws.shadow_of[k]] = ws.shadow_blocked[k];
+    for (size_t k = 0; k < ws.shadow.size(); ++k)
+        ws.blocked[ws.shadow_of[k]] = ws.shadow_blocked[k];
     stats.shadow_rays += ws.shadow.size();
 }
 
@@ -382,7 +411,8 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
     const FocalPlane& fp = p.receiver->focal_plane;
     const std::span<const SampleSet> sets = p.sets;
     ws.sets.resize(sets.size());
-    for (uint32_t k = 0; k < sets.size(); ++k) trace_set(p, sets[k], first, count, ws.sets[k], stats);
+    for (uint32_t k = 0; k < sets.size(); ++k)
+        trace_set(p, sets[k], first, count, ws.sets[k], stats);
 
     SampleContext sc;
     sc.rx_enu = p.enu_from_rx.translation;
@@ -410,9 +440,12 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
                     const bool m = ss.mirrored[i] != 0;
                     sc.rx_enu = m ? ss.rx_image[i] : p.enu_from_rx.translation;
                     sc.mirrored = m;
-                    sc.optics_transmission = p.receiver->optics_transmission * (m ? ss.path_weight[i] : 1.0);
+                    sc.optics_transmission =
+                        p.receiver->optics_transmission * (m ? ss.path_weight[i] : 1.0);
                     sc.layered_mirror_path = m && !ss.mirror_tau.empty();
-                    if (sc.layered_mirror_path) sc.last_mirror_enu = ss.last_mirror[i], sc.mirror_legs_tau = ss.mirror_tau[i];
+                    if (sc.layered_mirror_path)
+                        sc.last_mirror_enu = ss.last_mirror[i],
+                        sc.mirror_legs_tau = ss.mirror_tau[i];
                 }
                 if (set.source) {
                     sc.source_enu = ss.source_enu[i];
@@ -422,16 +455,20 @@ void capture_pixels(const CaptureParams& p, uint32_t first, uint32_t count, Capt
                     sc.ray_dir_enu = p.mirrors ? ss.first_dir[i] : ss.rays[i].dir_enu;
                     sc.free_path_m = ss.free_path[i];
                 }
-                for (const RadiometrySolver& solver : set.solvers) add_sample(solver, sc, ws.histogram, ws.scratch, stats);
+                for (const RadiometrySolver& solver : set.solvers)
+                    add_sample(solver, sc, ws.histogram, ws.scratch, stats);
             }
             if (set.volume)
-                for (const RadiometrySolver& solver : set.solvers) finish_pixel(solver, ws.histogram, ws.scratch);
+                for (const RadiometrySolver& solver : set.solvers)
+                    finish_pixel(solver, ws.histogram, ws.scratch);
         }
         if (p.mirrors && p.mirror_images.emitter) add_mirror_images(p, pix, k, sets, ws, stats);
         if (p.passive)
             for (size_t set_index = 0; set_index < sets.size(); ++set_index)
                 if (sets[set_index].passive)
-                    p.background_hz[pix] = float(passive_rate(p, ws.sets[set_index], k, sets[set_index].sampling.n * sets[set_index].sampling.n, stats));
+                    p.background_hz[pix] = float(passive_rate(
+                        p, ws.sets[set_index], k,
+                        sets[set_index].sampling.n * sets[set_index].sampling.n, stats));
         if (ws.histogram.empty()) continue;
         const auto b0 = clock::now();
         uint32_t first_bin = 0;

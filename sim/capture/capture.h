@@ -21,8 +21,8 @@ namespace photongate::sim {
 struct SpanBuffer {
     std::vector<uint32_t> row, col, first_bin, length;
     std::vector<float> values;
-    double total_counts = 0.0;    // Σ values, in double
-    double weighted_time_s = 0.0; // Σ values · bin-centre time (after the gate start)
+    double total_counts = 0.0;     // Σ values, in double
+    double weighted_time_s = 0.0;  // Σ values · bin-centre time (after the gate start)
     void clear();
     void append(const SpanBuffer& o);
 };
@@ -101,9 +101,9 @@ struct SampleSetScratch {
     std::vector<Hit> hits;
     std::vector<double> solid_angle;
     std::vector<glm::dvec3> source_enu;
-    std::vector<uint8_t> blocked;          // per sample: 1 when the source is hidden
-    std::vector<uint8_t> shadow_blocked;   // per shadow ray
-    std::vector<uint32_t> shadow_of;       // sample index of each shadow ray
+    std::vector<uint8_t> blocked;         // per sample: 1 when the source is hidden
+    std::vector<uint8_t> shadow_blocked;  // per shadow ray
+    std::vector<uint32_t> shadow_of;      // sample index of each shadow ray
     // With mirrors: per sample, whether its path went through one, the product of the mirrors'
     // reflectances and the receiver's image as the last surface sees it; the first mirror hit
     // of each such sample (for the source's mirror images).

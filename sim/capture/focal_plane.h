@@ -32,7 +32,9 @@ struct ReceiverConfig {
     glm::dquat q_instr_from_rx{1, 0, 0, 0};
     FocalPlane focal_plane;
 
-    double aperture_area_m2() const { return 0.25 * 3.14159265358979323846 * aperture_diameter_m * aperture_diameter_m; }
+    double aperture_area_m2() const {
+        return 0.25 * 3.14159265358979323846 * aperture_diameter_m * aperture_diameter_m;
+    }
 };
 
 ReceiverConfig read_receiver(ConfigReader r);

@@ -20,8 +20,8 @@ struct GateConfig {
     enum class Mode { kFixed, kRangeTracking } mode = Mode::kFixed;
     double start_s = 0.0, stop_s = 0.0, delta_s = 1e-10;
     uint32_t n_bins = 0;
-    double window_s = 0.0, offset_s = 0.0;     // range tracking
-    std::optional<double> fallback_start_s;    // range tracking, axis misses the scene
+    double window_s = 0.0, offset_s = 0.0;   // range tracking
+    std::optional<double> fallback_start_s;  // range tracking, axis misses the scene
     double duration_s() const { return n_bins * delta_s; }
 };
 

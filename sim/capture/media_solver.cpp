@@ -22,15 +22,18 @@ void MediaSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Gather
     // Total optical depth of both legs for the point at range R of the current interval.
     auto leg_depth = [&](double R, double sigma, double t0) {
         const glm::dvec3 x = o + R * w;
-        const double rx_leg = tau_media_before + sigma * (R - t0) + (atm.attenuates() ? atm.optical_depth(x, o, R) : 0.0);
+        const double rx_leg = tau_media_before + sigma * (R - t0) +
+                              (atm.attenuates() ? atm.optical_depth(x, o, R) : 0.0);
         if (coaxial) return 2.0 * rx_leg;
         const double d = glm::length(x - src);
-        return rx_leg + media.optical_depth(src, x) + (atm.attenuates() ? atm.optical_depth(src, x, d) : 0.0);
+        return rx_leg + media.optical_depth(src, x) +
+               (atm.attenuates() ? atm.optical_depth(src, x, d) : 0.0);
     };
     uint64_t steps = 0;
     for (const MediumInterval& iv : scratch.media) {
         const Medium& m = media[iv.medium];
-        const double sigma = m.extinction(w) * iv.density;  // the receiver leg runs along −ω_ray: the same σ_t
+        const double sigma =
+            m.extinction(w) * iv.density;  // the receiver leg runs along −ω_ray: the same σ_t
         const double len = iv.t1 - iv.t0;
         const int n = std::max(1, int(std::ceil(len / step_m_)));
         const double dR = len / n;
@@ -42,14 +45,18 @@ void MediaSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Gather
             const double d = glm::length(to_x);
             if (d > 0.0) {
                 to_x /= d;
-                const double p = beam_pdf_solid_angle_src(emitter_.beam, emitter_.divergence_rad, q_src_from_enu_ * to_x);
+                const double p = beam_pdf_solid_angle_src(emitter_.beam, emitter_.divergence_rad,
+                                                          q_src_from_enu_ * to_x);
                 if (p > 0.0) {
                     const double dt = tau_b - tau_a;
                     // ∫ e^{−τ} dR over the step, τ linear from tau_a to tau_b.
-                    const double transmitted = std::abs(dt) > 1e-9 ? dR * (std::exp(-tau_a) - std::exp(-tau_b)) / dt
-                                                                   : dR * std::exp(-0.5 * (tau_a + tau_b));
-                    const double count = scale * p * iv.density * m.scattering(to_x, -w) * transmitted / (d * d);
-                    if (count > 0.0) h.deposit((d + Rm) / kSpeedOfLight_mps - s.gate_start_s, count);
+                    const double transmitted = std::abs(dt) > 1e-9
+                                                   ? dR * (std::exp(-tau_a) - std::exp(-tau_b)) / dt
+                                                   : dR * std::exp(-0.5 * (tau_a + tau_b));
+                    const double count =
+                        scale * p * iv.density * m.scattering(to_x, -w) * transmitted / (d * d);
+                    if (count > 0.0)
+                        h.deposit((d + Rm) / kSpeedOfLight_mps - s.gate_start_s, count);
                 }
             }
             Ra = Rb, tau_a = tau_b;
@@ -60,8 +67,8 @@ void MediaSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Gather
     stats.media_steps += steps;
 }
 
-void VolumePhotonSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch& scratch,
-                                    CaptureStats& stats) const {
+void VolumePhotonSolver::add_sample(const SampleContext& s, ImpulseHistogram& h,
+                                    GatherScratch& scratch, CaptureStats& stats) const {
     const PhotonStore& ps = map_->store();
     if (ps.size() == 0) return;
     const Media& media = scene_->media;
@@ -78,7 +85,8 @@ void VolumePhotonSolver::add_sample(const SampleContext& s, ImpulseHistogram& h,
         const double t0 = scratch.media[a].t0;
         double t1 = scratch.media[a].t1;
         size_t b = a + 1;
-        while (b < scratch.media.size() && scratch.media[b].t0 <= t1 + 1e-9) t1 = std::max(t1, scratch.media[b++].t1);
+        while (b < scratch.media.size() && scratch.media[b].t0 <= t1 + 1e-9)
+            t1 = std::max(t1, scratch.media[b++].t1);
         a = b;
         const double r = radius_m_;
         const int n = std::max(1, int(std::ceil((t1 - t0) / r)));
@@ -95,8 +103,10 @@ void VolumePhotonSolver::add_sample(const SampleContext& s, ImpulseHistogram& h,
                 const glm::dvec3 to_rx = o - xp;
                 const double dist = glm::length(to_rx);
                 const Medium& pm = media[ps.material[i]];
-                // σ(ω'→ω)/σ_t(ω'): the density cancels (the photons were stored in proportion to σ_t).
-                double count = norm * pm.scattering(wi, to_rx / dist) / pm.extinction(wi) * ps.weight[i];
+                // σ(ω'→ω)/σ_t(ω'): the density cancels (the photons were stored in proportion to
+                // σ_t).
+                double count =
+                    norm * pm.scattering(wi, to_rx / dist) / pm.extinction(wi) * ps.weight[i];
                 if (atm.attenuates()) count *= atm.transmission(xp, o, dist);
                 count *= media.transmission(xp, o);
                 if (!(count > 0.0)) continue;

@@ -4,8 +4,8 @@
 
 namespace photongate::sim {
 
-void PhotonMapSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, GatherScratch& scratch,
-                                 CaptureStats& stats) const {
+void PhotonMapSolver::add_sample(const SampleContext& s, ImpulseHistogram& h,
+                                 GatherScratch& scratch, CaptureStats& stats) const {
     if (!s.hit) return;  // a ray that left the scene (seen only by sets with an atmosphere)
     const Hit& hit = *s.hit;
     const PhotonStore& ps = map_->store();
@@ -26,7 +26,8 @@ void PhotonMapSolver::add_sample(const SampleContext& s, ImpulseHistogram& h, Ga
         case GatherConfig::Mode::kNearest: {
             scratch.idx.resize(cfg_.k_nearest);
             scratch.d2.resize(cfg_.k_nearest);
-            n = map_->nearest(hit.p_enu, cfg_.k_nearest, cfg_.max_radius_m, scratch.idx.data(), scratch.d2.data());
+            n = map_->nearest(hit.p_enu, cfg_.k_nearest, cfg_.max_radius_m, scratch.idx.data(),
+                              scratch.d2.data());
             r2 = n == cfg_.k_nearest ? scratch.d2[n - 1] : cfg_.max_radius_m * cfg_.max_radius_m;
             break;
         }

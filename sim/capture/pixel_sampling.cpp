@@ -12,8 +12,11 @@ AxisDensity::AxisDensity(uint32_t pixels, double lo, double step, double centre,
         double* x = &knots_[size_t(k) * (kCells + 1)];
         x[0] = a, x[kCells] = b;
         for (uint32_t c = 1; c < kCells; ++c)
-            x[c] = std::clamp(centre + sigma * sample_truncated_normal((a - centre) / sigma, (b - centre) / sigma,
-                                                                       double(c) / kCells).x, a, b);
+            x[c] = std::clamp(
+                centre + sigma * sample_truncated_normal((a - centre) / sigma, (b - centre) / sigma,
+                                                         double(c) / kCells)
+                                     .x,
+                a, b);
         // Knots must not coincide (a cell of zero width has no density to divide by): far in
         // the tails, where the normal's quantiles crowd at one edge, fall back to uniform.
         bool degenerate = false;

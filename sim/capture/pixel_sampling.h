@@ -25,7 +25,7 @@ namespace photongate::sim {
 // The beam density on one focal-plane axis, for each pixel index along it (rows for u,
 // columns for v). Default-constructed: uniform.
 class AxisDensity {
-public:
+  public:
     static constexpr uint32_t kCells = 64;
     AxisDensity() = default;
     // Pixel k spans [lo + k·step, lo + (k + 1)·step]; the normal has this centre and sigma.
@@ -41,13 +41,13 @@ public:
         inv_density = kCells * dx;
     }
 
-private:
+  private:
     std::vector<double> knots_;  // pixels × (kCells + 1)
 };
 
 struct PixelSampling {
-    uint32_t n = 2;          // n×n samples per pixel
-    bool jitter = true;      // jitter inside each stratum (else stratum midpoints)
+    uint32_t n = 2;                  // n×n samples per pixel
+    bool jitter = true;              // jitter inside each stratum (else stratum midpoints)
     const AxisDensity* u = nullptr;  // null: uniform along rows
     const AxisDensity* v = nullptr;  // null: uniform along columns
 };

@@ -35,7 +35,9 @@ BinKernel::BinKernel(const PulseProfile& pulse, const GateConfig& gate)
     j_max_ = int64_t(std::ceil((gate.n_bins * gate.delta_s - lo) / node_s_)) + 1;
 }
 
-ImpulseHistogram::ImpulseHistogram(const BinKernel* kernel) { reset(kernel); }
+ImpulseHistogram::ImpulseHistogram(const BinKernel* kernel) {
+    reset(kernel);
+}
 
 void ImpulseHistogram::reset(const BinKernel* kernel) {
     kernel_ = kernel;
@@ -56,9 +58,13 @@ void ImpulseHistogram::deposit_exact(double tau_s, double n) {
     const double d = K.bin_s();
     const PulseProfile& pulse = K.pulse();
     // Outside the gate (or not a number): nothing to add, as on the node path.
-    if (!(tau_s + pulse.support_hi_s() > 0.0) || !(tau_s + pulse.support_lo_s() < double(K.n_bins()) * d)) return;
-    const int64_t k0 = std::max<int64_t>(0, int64_t(std::floor((tau_s + pulse.support_lo_s()) / d)));
-    const int64_t k1 = std::min<int64_t>(int64_t(K.n_bins()) - 1, int64_t(std::floor((tau_s + pulse.support_hi_s()) / d)));
+    if (!(tau_s + pulse.support_hi_s() > 0.0) ||
+        !(tau_s + pulse.support_lo_s() < double(K.n_bins()) * d))
+        return;
+    const int64_t k0 =
+        std::max<int64_t>(0, int64_t(std::floor((tau_s + pulse.support_lo_s()) / d)));
+    const int64_t k1 = std::min<int64_t>(int64_t(K.n_bins()) - 1,
+                                         int64_t(std::floor((tau_s + pulse.support_hi_s()) / d)));
     if (k0 > k1) return;
     double below = pulse.cdf(double(k0) * d - tau_s);
     for (int64_t k = k0; k <= k1; ++k) {

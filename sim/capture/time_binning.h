@@ -28,7 +28,7 @@
 namespace photongate::sim {
 
 class BinKernel {
-public:
+  public:
     BinKernel() = default;
     BinKernel(const PulseProfile& pulse, const GateConfig& gate);
     int oversample() const { return s_; }
@@ -52,7 +52,7 @@ public:
     int64_t j_min() const { return j_min_; }
     int64_t j_max() const { return j_max_; }
 
-private:
+  private:
     int s_ = 4;
     bool exact_ = false;
     double bin_s_ = 0;
@@ -70,7 +70,7 @@ private:
 // One pixel's arrivals on the node grid, then its binned counts. Reused pixel after pixel
 // (clear() touches only what was deposited). Not thread-safe: one per worker.
 class ImpulseHistogram {
-public:
+  public:
     explicit ImpulseHistogram(const BinKernel* kernel = nullptr);
     void reset(const BinKernel* kernel);
     // reset() only when the kernel changes: a histogram is left cleared by bin_and_clear(), so
@@ -110,7 +110,7 @@ public:
     // detector's probabilities move by at most that much).
     bool bin_and_clear(uint32_t& first, std::vector<float>& values, double trim = 0.0);
 
-private:
+  private:
     void deposit_exact(double tau_s, double n);
 
     const BinKernel* kernel_ = nullptr;

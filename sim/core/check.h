@@ -17,19 +17,19 @@ namespace photongate::detail {
 }
 }  // namespace photongate::detail
 
-#define PG_CHECK(cond)                                                           \
-    do {                                                                         \
+#define PG_CHECK(cond)                                                                  \
+    do {                                                                                \
         if (!(cond)) ::photongate::detail::check_failed(#cond, __FILE__, __LINE__, ""); \
     } while (0)
 
 // PG_CHECK_OP(a, <, b) prints both operands when it fails.
-#define PG_CHECK_OP(a, op, b)                                                             \
-    do {                                                                                  \
-        const auto& pg_a_ = (a);                                                          \
-        const auto& pg_b_ = (b);                                                          \
-        if (!(pg_a_ op pg_b_))                                                            \
-            ::photongate::detail::check_failed(#a " " #op " " #b, __FILE__, __LINE__,     \
-                                               fmt::format("{} vs {}", pg_a_, pg_b_));    \
+#define PG_CHECK_OP(a, op, b)                                                          \
+    do {                                                                               \
+        const auto& pg_a_ = (a);                                                       \
+        const auto& pg_b_ = (b);                                                       \
+        if (!(pg_a_ op pg_b_))                                                         \
+            ::photongate::detail::check_failed(#a " " #op " " #b, __FILE__, __LINE__,  \
+                                               fmt::format("{} vs {}", pg_a_, pg_b_)); \
     } while (0)
 
 #ifdef NDEBUG

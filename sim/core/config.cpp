@@ -150,7 +150,9 @@ std::string ConfigReader::path_of(std::string_view key) const {
     return p.empty() ? std::string(key) : p + "." + std::string(key);
 }
 
-const std::string& ConfigReader::file() const { return ctx_->file; }
+const std::string& ConfigReader::file() const {
+    return ctx_->file;
+}
 
 const json* ConfigReader::get(std::string_view key) const {
     const json& obj = *ctx_->nodes[node_].obj;
@@ -163,10 +165,13 @@ const json* ConfigReader::get(std::string_view key) const {
 void ConfigReader::null_value(std::string_view key) const {
     // Not through fail(): it quotes the value, which would read the key again.
     throw ConfigError(ctx_->file, path_of(key), "null",
-                      "is null: give a value, or leave the key out for its default (--set KEY=null removes a key)");
+                      "is null: give a value, or leave the key out for its default (--set KEY=null "
+                      "removes a key)");
 }
 
-bool ConfigReader::has(std::string_view key) const { return get(key) != nullptr; }
+bool ConfigReader::has(std::string_view key) const {
+    return get(key) != nullptr;
+}
 
 std::string ConfigReader::value_text(std::string_view key) const {
     const json* v = get(key);
@@ -189,7 +194,9 @@ void ConfigReader::fail(std::string_view key, const std::string& problem) const 
     throw ConfigError(ctx_->file, path_of(key), value_text(key), p);
 }
 
-std::string ConfigReader::dump() const { return ctx_->nodes[node_].obj->dump(); }
+std::string ConfigReader::dump() const {
+    return ctx_->nodes[node_].obj->dump();
+}
 
 void ConfigReader::note(std::string_view key, std::string type, std::string unit, std::string def,
                         std::string range, std::string_view help) {
@@ -202,7 +209,9 @@ void ConfigReader::note(std::string_view key, std::string type, std::string unit
                               std::move(range), std::string(help)});
 }
 
-void ConfigReader::declare_consumed(std::string_view key) { note(key, "any", "", "", "", ""); }
+void ConfigReader::declare_consumed(std::string_view key) {
+    note(key, "any", "", "", "", "");
+}
 
 std::string ConfigReader::raw(std::string_view key) {
     declare_consumed(key);
@@ -217,8 +226,9 @@ double ConfigReader::si(std::string_view key, std::optional<double> def, Range r
     const json* v = get(key);
     double x;
     if (!v) {
-        if (!def) fail(key, fmt::format("required key is missing, expected a number in {} {}",
-                                        range.describe(), u.name));
+        if (!def)
+            fail(key, fmt::format("required key is missing, expected a number in {} {}",
+                                  range.describe(), u.name));
         x = *def;
         (*ctx_->nodes[node_].obj)[std::string(key)] = x;  // the resolved config shows defaults
     } else {
@@ -272,15 +282,18 @@ int64_t ConfigReader::integer(std::string_view key, std::optional<int64_t> def, 
     const json* v = get(key);
     int64_t x;
     if (!v) {
-        if (!def) fail(key, fmt::format("required key is missing, expected an integer in {}",
-                                        range.describe()));
+        if (!def)
+            fail(key, fmt::format("required key is missing, expected an integer in {}",
+                                  range.describe()));
         x = *def;
         (*ctx_->nodes[node_].obj)[std::string(key)] = x;
     } else {
-        if (!v->is_number() || (v->is_number_float() && v->get<double>() != std::floor(v->get<double>())))
+        if (!v->is_number() ||
+            (v->is_number_float() && v->get<double>() != std::floor(v->get<double>())))
             fail(key, fmt::format("must be an integer in {}", range.describe()));
         const double d = v->get<double>();
-        if (!(std::abs(d) < 9e18)) fail(key, fmt::format("must be an integer in {}", range.describe()));
+        if (!(std::abs(d) < 9e18))
+            fail(key, fmt::format("must be an integer in {}", range.describe()));
         x = v->is_number_float() ? int64_t(d) : v->get<int64_t>();
     }
     if (!range.contains(double(x))) fail(key, fmt::format("must be in {}", range.describe()));
@@ -329,13 +342,15 @@ std::string ConfigReader::choice(std::string_view key, std::optional<std::string
     }
     if (std::find(choices.begin(), choices.end(), s) == choices.end()) {
         const std::string near = nearest_name(s, choices);
-        fail(key, "must be one of " + list + (near.empty() ? "" : " (did you mean \"" + near + "\"?)"));
+        fail(key,
+             "must be one of " + list + (near.empty() ? "" : " (did you mean \"" + near + "\"?)"));
     }
     return s;
 }
 
-std::vector<double> ConfigReader::numbers(std::string_view key, std::optional<std::vector<double>> def,
-                                          Range range, size_t min_count, std::string_view help) {
+std::vector<double> ConfigReader::numbers(std::string_view key,
+                                          std::optional<std::vector<double>> def, Range range,
+                                          size_t min_count, std::string_view help) {
     const UnitSuffix u = unit_of_key(key);
     std::string def_text;
     if (def) {
@@ -346,13 +361,18 @@ std::vector<double> ConfigReader::numbers(std::string_view key, std::optional<st
     const json* v = get(key);
     std::vector<double> out;
     if (!v) {
-        if (!def) fail(key, fmt::format("required key is missing, expected a list of at least {} numbers", min_count));
+        if (!def)
+            fail(key, fmt::format("required key is missing, expected a list of at least {} numbers",
+                                  min_count));
         out = *def;
         (*ctx_->nodes[node_].obj)[std::string(key)] = out;
     } else {
-        if (!v->is_array()) fail(key, fmt::format("must be a list of numbers in {} {}", range.describe(), u.name));
+        if (!v->is_array())
+            fail(key, fmt::format("must be a list of numbers in {} {}", range.describe(), u.name));
         for (const auto& e : *v) {
-            if (!e.is_number()) fail(key, fmt::format("must be a list of numbers in {} {}", range.describe(), u.name));
+            if (!e.is_number())
+                fail(key,
+                     fmt::format("must be a list of numbers in {} {}", range.describe(), u.name));
             out.push_back(e.get<double>());
         }
     }
@@ -394,7 +414,8 @@ ConfigReader ConfigReader::child(std::string_view key, std::string_view help) {
     return *c;
 }
 
-std::optional<ConfigReader> ConfigReader::optional_child(std::string_view key, std::string_view help) {
+std::optional<ConfigReader> ConfigReader::optional_child(std::string_view key,
+                                                         std::string_view help) {
     note(key, "object", "", "(optional)", "", help);
     json& obj = *ctx_->nodes[node_].obj;
     auto it = obj.find(std::string(key));
@@ -412,7 +433,9 @@ std::vector<ConfigReader> ConfigReader::objects(std::string_view key, size_t min
     std::vector<ConfigReader> out;
     if (it != obj.end() && it->is_null()) null_value(key);
     if (it == obj.end()) {
-        if (min_count > 0) fail(key, fmt::format("required list is missing, expected at least {} entries", min_count));
+        if (min_count > 0)
+            fail(key,
+                 fmt::format("required list is missing, expected at least {} entries", min_count));
         return out;
     }
     if (!it->is_array()) fail(key, "must be a list of objects ([{...}, ...])");
@@ -435,7 +458,8 @@ std::vector<std::string> ConfigReader::member_names() {
 ConfigReader ConfigReader::member(const std::string& name) {
     json& obj = *ctx_->nodes[node_].obj;
     auto& declared = ctx_->nodes[node_].declared;
-    if (std::find(declared.begin(), declared.end(), name) == declared.end()) declared.push_back(name);
+    if (std::find(declared.begin(), declared.end(), name) == declared.end())
+        declared.push_back(name);
     auto it = obj.find(name);
     if (it == obj.end() || !it->is_object()) fail(name, "must be an object ({...})");
     return ConfigReader(ctx_, ctx_->add_node(&*it, path_of(name)));
@@ -462,10 +486,14 @@ ConfigDocument ConfigDocument::from_text(const std::string& text, const std::str
         std::vector<std::string> path;               // key path of the value being parsed
         auto check = [&](int depth, json::parse_event_t event, json& parsed) {
             if (depth > kMaxDepth)
-                throw ConfigError(fmt::format("{}: JSON nested deeper than {} levels (at {})", display_name, kMaxDepth,
-                                              path.empty() ? std::string("the top level") : fmt::format("{}", fmt::join(path, "."))));
+                throw ConfigError(fmt::format(
+                    "{}: JSON nested deeper than {} levels (at {})", display_name, kMaxDepth,
+                    path.empty() ? std::string("the top level")
+                                 : fmt::format("{}", fmt::join(path, "."))));
             switch (event) {
-                case json::parse_event_t::object_start: keys.emplace_back(); break;
+                case json::parse_event_t::object_start:
+                    keys.emplace_back();
+                    break;
                 case json::parse_event_t::object_end:
                     keys.pop_back();
                     path.resize(keys.size());
@@ -481,21 +509,26 @@ ConfigDocument ConfigDocument::from_text(const std::string& text, const std::str
                     seen.push_back(k);
                     break;
                 }
-                default: break;
+                default:
+                    break;
             }
             return true;
         };
-        doc.ctx_->root = json::parse(text, check, /*allow_exceptions=*/true, /*ignore_comments=*/true);
+        doc.ctx_->root =
+            json::parse(text, check, /*allow_exceptions=*/true, /*ignore_comments=*/true);
     } catch (const json::parse_error& e) {
         // Turn the byte offset into line:column.
         size_t line = 1, col = 1;
         for (size_t i = 0; i + 1 < e.byte && i < text.size(); ++i) {
-            if (text[i] == '\n') ++line, col = 1;
-            else ++col;
+            if (text[i] == '\n')
+                ++line, col = 1;
+            else
+                ++col;
         }
         std::string what = e.what();
         if (auto p = what.find("syntax error"); p != std::string::npos) what = what.substr(p);
-        throw ConfigError(fmt::format("{}:{}:{}: malformed JSON: {}", display_name, line, col, what));
+        throw ConfigError(
+            fmt::format("{}:{}:{}: malformed JSON: {}", display_name, line, col, what));
     } catch (const json::exception& e) {  // e.g. a number beyond the range of a double
         throw ConfigError(fmt::format("{}: malformed JSON: {}", display_name, e.what()));
     }
@@ -515,7 +548,9 @@ ConfigDocument ConfigDocument::load(const std::filesystem::path& file) {
     return from_text(ss.str(), file.string(), file.parent_path());
 }
 
-std::vector<std::filesystem::path> ConfigDocument::paths_read() const { return ctx_->paths_read; }
+std::vector<std::filesystem::path> ConfigDocument::paths_read() const {
+    return ctx_->paths_read;
+}
 
 void ConfigDocument::apply_override(const std::string& assignment) {
     const auto eq = assignment.find('=');
@@ -577,15 +612,21 @@ void ConfigDocument::finish() {
             const std::string near = nearest_name(k, n.declared);
             std::string s = v.dump();
             if (s.size() > 80) s = s.substr(0, 77) + "...";
-            throw ConfigError(ctx_->file, path, s,
-                              "unknown key" + (near.empty() ? std::string()
-                                                           : " (did you mean '" + near + "'?)"));
+            throw ConfigError(
+                ctx_->file, path, s,
+                "unknown key" + (near.empty() ? std::string() : " (did you mean '" + near + "'?)"));
         }
     }
 }
 
-std::vector<KeyDoc> ConfigDocument::declared_keys() const { return ctx_->docs; }
-std::string ConfigDocument::dump() const { return ctx_->root.dump(); }
-const std::string& ConfigDocument::file() const { return ctx_->file; }
+std::vector<KeyDoc> ConfigDocument::declared_keys() const {
+    return ctx_->docs;
+}
+std::string ConfigDocument::dump() const {
+    return ctx_->root.dump();
+}
+const std::string& ConfigDocument::file() const {
+    return ctx_->file;
+}
 
 }  // namespace photongate

@@ -5,11 +5,10 @@
 // file, the key path, the value and the expected range.
 #pragma once
 
-#include <nlohmann/json_fwd.hpp>
-
 #include <filesystem>
 #include <glm/vec3.hpp>
 #include <memory>
+#include <nlohmann/json_fwd.hpp>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -37,9 +36,9 @@ struct Range {
 
 // One declared key, as collected for `photongate validate --keys` and docs/config.md.
 struct KeyDoc {
-    std::string path;  // "instrument.source.pulse_energy_uj", arrays as "scene.geometry[]"
-    std::string type;  // number, integer, boolean, string, vec3, object, array
-    std::string unit;  // from the suffix: "uJ", "ns", ... ("" if none)
+    std::string path;           // "instrument.source.pulse_energy_uj", arrays as "scene.geometry[]"
+    std::string type;           // number, integer, boolean, string, vec3, object, array
+    std::string unit;           // from the suffix: "uJ", "ns", ... ("" if none)
     std::string default_value;  // "" = required
     std::string range;          // "(0, 1e+06]" or the choices
     std::string help;
@@ -59,23 +58,30 @@ struct ConfigContext;
 // A handle on one JSON object of a config tree. Cheap to copy; not thread-safe. Reads are
 // recorded, and ConfigDocument::finish() rejects every key of every object that nobody read.
 class ConfigReader {
-public:
+  public:
     // Numbers whose key ends in a unit suffix, returned in SI. `def` and `range` are in the
     // key's unit (as the user writes them); no default = required.
     double si(std::string_view key, std::optional<double> def, Range range, std::string_view help);
-    Seconds seconds(std::string_view key, std::optional<double> def, Range range, std::string_view help);
-    Meters meters(std::string_view key, std::optional<double> def, Range range, std::string_view help);
-    Radians radians(std::string_view key, std::optional<double> def, Range range, std::string_view help);
-    Joules joules(std::string_view key, std::optional<double> def, Range range, std::string_view help);
+    Seconds seconds(std::string_view key, std::optional<double> def, Range range,
+                    std::string_view help);
+    Meters meters(std::string_view key, std::optional<double> def, Range range,
+                  std::string_view help);
+    Radians radians(std::string_view key, std::optional<double> def, Range range,
+                    std::string_view help);
+    Joules joules(std::string_view key, std::optional<double> def, Range range,
+                  std::string_view help);
     // A dimensionless number (or one whose unit suffix is SI already, e.g. _per_m).
-    double number(std::string_view key, std::optional<double> def, Range range, std::string_view help);
-    int64_t integer(std::string_view key, std::optional<int64_t> def, Range range, std::string_view help);
+    double number(std::string_view key, std::optional<double> def, Range range,
+                  std::string_view help);
+    int64_t integer(std::string_view key, std::optional<int64_t> def, Range range,
+                    std::string_view help);
     bool boolean(std::string_view key, std::optional<bool> def, std::string_view help);
     std::string string(std::string_view key, std::optional<std::string> def, std::string_view help);
     std::string choice(std::string_view key, std::optional<std::string> def,
                        const std::vector<std::string>& choices, std::string_view help);
     // A 3-vector in SI (converted by the key's suffix); components checked against `range`.
-    glm::dvec3 vec3(std::string_view key, std::optional<glm::dvec3> def, Range range, std::string_view help);
+    glm::dvec3 vec3(std::string_view key, std::optional<glm::dvec3> def, Range range,
+                    std::string_view help);
     // A list of numbers in SI.
     std::vector<double> numbers(std::string_view key, std::optional<std::vector<double>> def,
                                 Range range, size_t min_count, std::string_view help);
@@ -85,7 +91,8 @@ public:
     bool has(std::string_view key) const;
     ConfigReader child(std::string_view key, std::string_view help);
     std::optional<ConfigReader> optional_child(std::string_view key, std::string_view help);
-    std::vector<ConfigReader> objects(std::string_view key, size_t min_count, std::string_view help);
+    std::vector<ConfigReader> objects(std::string_view key, size_t min_count,
+                                      std::string_view help);
     // Keys of this object (for maps such as "materials"); each returned child counts as read.
     std::vector<std::string> member_names();
     ConfigReader member(const std::string& name);
@@ -103,9 +110,10 @@ public:
     // A JSON dump of this object.
     std::string dump() const;
 
-private:
+  private:
     friend class ConfigDocument;
-    ConfigReader(std::shared_ptr<ConfigContext> ctx, size_t node) : ctx_(std::move(ctx)), node_(node) {}
+    ConfigReader(std::shared_ptr<ConfigContext> ctx, size_t node)
+        : ctx_(std::move(ctx)), node_(node) {}
     const nlohmann::json* get(std::string_view key) const;
     void note(std::string_view key, std::string type, std::string unit, std::string def,
               std::string range, std::string_view help);
@@ -115,7 +123,7 @@ private:
 
 // A parsed config file (or an inline JSON object) with overrides applied.
 class ConfigDocument {
-public:
+  public:
     // Parses `file` (comments allowed); errors name the line and column.
     static ConfigDocument load(const std::filesystem::path& file);
     static ConfigDocument from_text(const std::string& text, const std::string& display_name,
@@ -139,7 +147,7 @@ public:
     // config depends on: DEMs, meshes, trajectories; hashed for stage re-use).
     std::vector<std::filesystem::path> paths_read() const;
 
-private:
+  private:
     ConfigDocument();
     std::shared_ptr<ConfigContext> ctx_;
 };

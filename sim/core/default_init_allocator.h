@@ -13,7 +13,7 @@ namespace photongate {
 
 template <class T>
 class DefaultInitAllocator : public std::allocator<T> {
-public:
+  public:
     template <class U>
     struct rebind {
         using other = DefaultInitAllocator<U>;

@@ -10,11 +10,12 @@
 namespace photongate {
 
 class FileLock {
-public:
+  public:
     // Locks `lock_file` (created if missing) on behalf of `output` (named in the message).
     // With remove_when_done the lock file is deleted on release (a lock next to a standalone
     // command's output); a run directory keeps its .lock.
-    FileLock(const std::filesystem::path& lock_file, const std::string& output, bool remove_when_done);
+    FileLock(const std::filesystem::path& lock_file, const std::string& output,
+             bool remove_when_done);
     ~FileLock();
     FileLock(const FileLock&) = delete;
     FileLock& operator=(const FileLock&) = delete;
@@ -24,7 +25,7 @@ public:
         return FileLock(output.string() + ".lock", output.string(), true);
     }
 
-private:
+  private:
     std::filesystem::path path_;
     int fd_ = -1;
     bool remove_ = false;

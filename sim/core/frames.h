@@ -1,6 +1,7 @@
 // Coordinate frames, defined once. All frames are right-handed.
 //
-//   _enu    local tangent plane at the scene origin (GeographicLib LocalCartesian): x east, y north,
+//   _enu    local tangent plane at the scene origin (GeographicLib LocalCartesian): x east, y
+//   north,
 //           z up, metres, double. The world frame of the simulator.
 //   _scene  Embree's float frame: ENU minus the scene origin's ENU position (which is the ENU
 //           origin itself, so only the precision changes). Used only at the trace boundary.
@@ -36,9 +37,15 @@ struct RigidTransform {
     }
 };
 
-inline glm::dquat quat_about_x(double a) { return glm::angleAxis(a, glm::dvec3(1, 0, 0)); }
-inline glm::dquat quat_about_y(double a) { return glm::angleAxis(a, glm::dvec3(0, 1, 0)); }
-inline glm::dquat quat_about_z(double a) { return glm::angleAxis(a, glm::dvec3(0, 0, 1)); }
+inline glm::dquat quat_about_x(double a) {
+    return glm::angleAxis(a, glm::dvec3(1, 0, 0));
+}
+inline glm::dquat quat_about_y(double a) {
+    return glm::angleAxis(a, glm::dvec3(0, 1, 0));
+}
+inline glm::dquat quat_about_z(double a) {
+    return glm::angleAxis(a, glm::dvec3(0, 0, 1));
+}
 
 // enu_from_ned: swap x/y, negate z (a rotation: the 180° turn about the (1,1,0)/√2 axis).
 inline glm::dquat enu_from_ned() {
@@ -47,7 +54,8 @@ inline glm::dquat enu_from_ned() {
 
 // Attitude as in SBET-style navigation: ned_from_body = Rz(heading)·Ry(pitch)·Rx(roll), radians.
 inline glm::dquat quat_enu_from_body_rph(double roll_rad, double pitch_rad, double heading_rad) {
-    return enu_from_ned() * quat_about_z(heading_rad) * quat_about_y(pitch_rad) * quat_about_x(roll_rad);
+    return enu_from_ned() * quat_about_z(heading_rad) * quat_about_y(pitch_rad) *
+           quat_about_x(roll_rad);
 }
 
 // Rotations given as three angles about the local x, y, z axes (applied x first), radians:

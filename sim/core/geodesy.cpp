@@ -13,11 +13,12 @@ struct LocalFrame::Impl {
 
 LocalFrame::LocalFrame(const Geodetic& origin)
     : origin_(origin),
-      impl_(std::make_unique<Impl>(Impl{GeographicLib::LocalCartesian(
-          origin.lat_rad / kDegToRad, origin.lon_rad / kDegToRad, origin.h_m,
-          GeographicLib::Geocentric::WGS84())})) {}
+      impl_(std::make_unique<Impl>(
+          Impl{GeographicLib::LocalCartesian(origin.lat_rad / kDegToRad, origin.lon_rad / kDegToRad,
+                                             origin.h_m, GeographicLib::Geocentric::WGS84())})) {}
 
-LocalFrame::LocalFrame(const LocalFrame& o) : origin_(o.origin_), impl_(std::make_unique<Impl>(*o.impl_)) {}
+LocalFrame::LocalFrame(const LocalFrame& o)
+    : origin_(o.origin_), impl_(std::make_unique<Impl>(*o.impl_)) {}
 LocalFrame& LocalFrame::operator=(const LocalFrame& o) {
     origin_ = o.origin_;
     impl_ = std::make_unique<Impl>(*o.impl_);
@@ -40,7 +41,8 @@ Geodetic LocalFrame::geodetic_from_enu(const glm::dvec3& p) const {
 glm::dvec3 LocalFrame::ecef_from_enu(const glm::dvec3& p) const {
     const Geodetic g = geodetic_from_enu(p);
     glm::dvec3 x;
-    GeographicLib::Geocentric::WGS84().Forward(g.lat_rad / kDegToRad, g.lon_rad / kDegToRad, g.h_m, x.x, x.y, x.z);
+    GeographicLib::Geocentric::WGS84().Forward(g.lat_rad / kDegToRad, g.lon_rad / kDegToRad, g.h_m,
+                                               x.x, x.y, x.z);
     return x;
 }
 

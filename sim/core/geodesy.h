@@ -15,7 +15,7 @@ struct Geodetic {
 };
 
 class LocalFrame {
-public:
+  public:
     explicit LocalFrame(const Geodetic& origin);
     LocalFrame(const LocalFrame&);
     LocalFrame& operator=(const LocalFrame&);
@@ -26,7 +26,7 @@ public:
     Geodetic geodetic_from_enu(const glm::dvec3& p_enu) const;
     glm::dvec3 ecef_from_enu(const glm::dvec3& p_enu) const;
 
-private:
+  private:
     struct Impl;
     Geodetic origin_;
     std::unique_ptr<Impl> impl_;

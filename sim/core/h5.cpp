@@ -1,13 +1,11 @@
 #include "sim/core/h5.h"
 
-#include <array>
-#include <cmath>
-
-#include <zlib.h>
-
 #include <fmt/format.h>
 #include <hdf5.h>
+#include <zlib.h>
 
+#include <array>
+#include <cmath>
 #include <mutex>
 
 #include "sim/core/error.h"
@@ -29,27 +27,36 @@ void silence_hdf5() {
 // The innermost message of HDF5's error stack, for our messages.
 std::string hdf5_message() {
     std::string msg;
-    H5Ewalk2(H5E_DEFAULT, H5E_WALK_DOWNWARD,
-             [](unsigned n, const H5E_error2_t* e, void* data) -> herr_t {
-                 auto* m = static_cast<std::string*>(data);
-                 if (e->desc && *e->desc) *m = e->desc;
-                 return 0;
-             },
-             &msg);
+    H5Ewalk2(
+        H5E_DEFAULT, H5E_WALK_DOWNWARD,
+        [](unsigned n, const H5E_error2_t* e, void* data) -> herr_t {
+            auto* m = static_cast<std::string*>(data);
+            if (e->desc && *e->desc) *m = e->desc;
+            return 0;
+        },
+        &msg);
     H5Eclear2(H5E_DEFAULT);
     return msg.empty() ? "unknown HDF5 error" : msg;
 }
 
 hid_t native(Type t) {
     switch (t) {
-        case Type::kU8: return H5T_NATIVE_UINT8;
-        case Type::kU16: return H5T_NATIVE_UINT16;
-        case Type::kU32: return H5T_NATIVE_UINT32;
-        case Type::kU64: return H5T_NATIVE_UINT64;
-        case Type::kI32: return H5T_NATIVE_INT32;
-        case Type::kI64: return H5T_NATIVE_INT64;
-        case Type::kF32: return H5T_NATIVE_FLOAT;
-        case Type::kF64: return H5T_NATIVE_DOUBLE;
+        case Type::kU8:
+            return H5T_NATIVE_UINT8;
+        case Type::kU16:
+            return H5T_NATIVE_UINT16;
+        case Type::kU32:
+            return H5T_NATIVE_UINT32;
+        case Type::kU64:
+            return H5T_NATIVE_UINT64;
+        case Type::kI32:
+            return H5T_NATIVE_INT32;
+        case Type::kI64:
+            return H5T_NATIVE_INT64;
+        case Type::kF32:
+            return H5T_NATIVE_FLOAT;
+        case Type::kF64:
+            return H5T_NATIVE_DOUBLE;
     }
     return H5T_NATIVE_FLOAT;
 }
@@ -57,25 +64,35 @@ hid_t native(Type t) {
 // Files are little-endian on disk whatever the host.
 hid_t stored(Type t) {
     switch (t) {
-        case Type::kU8: return H5T_STD_U8LE;
-        case Type::kU16: return H5T_STD_U16LE;
-        case Type::kU32: return H5T_STD_U32LE;
-        case Type::kU64: return H5T_STD_U64LE;
-        case Type::kI32: return H5T_STD_I32LE;
-        case Type::kI64: return H5T_STD_I64LE;
-        case Type::kF32: return H5T_IEEE_F32LE;
-        case Type::kF64: return H5T_IEEE_F64LE;
+        case Type::kU8:
+            return H5T_STD_U8LE;
+        case Type::kU16:
+            return H5T_STD_U16LE;
+        case Type::kU32:
+            return H5T_STD_U32LE;
+        case Type::kU64:
+            return H5T_STD_U64LE;
+        case Type::kI32:
+            return H5T_STD_I32LE;
+        case Type::kI64:
+            return H5T_STD_I64LE;
+        case Type::kF32:
+            return H5T_IEEE_F32LE;
+        case Type::kF64:
+            return H5T_IEEE_F64LE;
     }
     return H5T_IEEE_F32LE;
 }
 
-[[noreturn]] void fail_write(const std::string& file, const std::string& call, const std::string& what) {
+[[noreturn]] void fail_write(const std::string& file, const std::string& call,
+                             const std::string& what) {
     std::string msg = hdf5_message();
     // HDF5's low-level message is a multi-line dump (time, descriptor, buffer address); the
     // system's reason is what the user needs.
     if (const auto at = msg.find("error message = '"); at != std::string::npos) {
         const auto from = at + 17, to = msg.find('\'', from);
-        msg = "write failed: " + msg.substr(from, to == std::string::npos ? std::string::npos : to - from);
+        msg = "write failed: " +
+              msg.substr(from, to == std::string::npos ? std::string::npos : to - from);
     }
     throw ExternalError("hdf5", call, fmt::format("{}: {}: {}", file, what, msg));
 }
@@ -97,14 +114,29 @@ Handle& Handle::operator=(Handle&& o) noexcept {
 Handle::~Handle() {
     if (id_ < 0) return;
     switch (H5Iget_type(id_)) {
-        case H5I_FILE: H5Fclose(id_); break;
-        case H5I_GROUP: H5Gclose(id_); break;
-        case H5I_DATASET: H5Dclose(id_); break;
-        case H5I_DATASPACE: H5Sclose(id_); break;
-        case H5I_ATTR: H5Aclose(id_); break;
-        case H5I_DATATYPE: H5Tclose(id_); break;
-        case H5I_GENPROP_LST: H5Pclose(id_); break;
-        default: break;
+        case H5I_FILE:
+            H5Fclose(id_);
+            break;
+        case H5I_GROUP:
+            H5Gclose(id_);
+            break;
+        case H5I_DATASET:
+            H5Dclose(id_);
+            break;
+        case H5I_DATASPACE:
+            H5Sclose(id_);
+            break;
+        case H5I_ATTR:
+            H5Aclose(id_);
+            break;
+        case H5I_DATATYPE:
+            H5Tclose(id_);
+            break;
+        case H5I_GENPROP_LST:
+            H5Pclose(id_);
+            break;
+        default:
+            break;
     }
     id_ = -1;
 }
@@ -162,7 +194,9 @@ bool Location::exists(const std::string& name) const {
     return r > 0;
 }
 
-bool Location::has_attr(const std::string& name) const { return H5Aexists(h_.id(), name.c_str()) > 0; }
+bool Location::has_attr(const std::string& name) const {
+    return H5Aexists(h_.id(), name.c_str()) > 0;
+}
 
 namespace {
 // Attributes are replaced when written again (n_pulses, complete at the end of a cube).
@@ -180,13 +214,15 @@ void Location::write_attr(const std::string& name, const std::string& value) {
     Handle a(H5Acreate2(h_.id(), name.c_str(), type.id(), space.id(), H5P_DEFAULT, H5P_DEFAULT));
     if (!a.valid()) fail_write(*file_, "H5Acreate2", "attribute " + name);
     const std::string padded = value.empty() ? std::string(1, '\0') : value;
-    if (H5Awrite(a.id(), type.id(), padded.data()) < 0) fail_write(*file_, "H5Awrite", "attribute " + name);
+    if (H5Awrite(a.id(), type.id(), padded.data()) < 0)
+        fail_write(*file_, "H5Awrite", "attribute " + name);
 }
 
 void Location::write_attr(const std::string& name, int64_t value) {
     drop_attr(h_.id(), name);
     Handle space(H5Screate(H5S_SCALAR));
-    Handle a(H5Acreate2(h_.id(), name.c_str(), H5T_STD_I64LE, space.id(), H5P_DEFAULT, H5P_DEFAULT));
+    Handle a(
+        H5Acreate2(h_.id(), name.c_str(), H5T_STD_I64LE, space.id(), H5P_DEFAULT, H5P_DEFAULT));
     if (!a.valid() || H5Awrite(a.id(), H5T_NATIVE_INT64, &value) < 0)
         fail_write(*file_, "H5Awrite", "attribute " + name);
 }
@@ -194,7 +230,8 @@ void Location::write_attr(const std::string& name, int64_t value) {
 void Location::write_attr(const std::string& name, double value) {
     drop_attr(h_.id(), name);
     Handle space(H5Screate(H5S_SCALAR));
-    Handle a(H5Acreate2(h_.id(), name.c_str(), H5T_IEEE_F64LE, space.id(), H5P_DEFAULT, H5P_DEFAULT));
+    Handle a(
+        H5Acreate2(h_.id(), name.c_str(), H5T_IEEE_F64LE, space.id(), H5P_DEFAULT, H5P_DEFAULT));
     if (!a.valid() || H5Awrite(a.id(), H5T_NATIVE_DOUBLE, &value) < 0)
         fail_write(*file_, "H5Awrite", "attribute " + name);
 }
@@ -203,14 +240,16 @@ void Location::write_attr(const std::string& name, const std::vector<double>& va
     drop_attr(h_.id(), name);
     const hsize_t n = values.size();
     Handle space(H5Screate_simple(1, &n, nullptr));
-    Handle a(H5Acreate2(h_.id(), name.c_str(), H5T_IEEE_F64LE, space.id(), H5P_DEFAULT, H5P_DEFAULT));
+    Handle a(
+        H5Acreate2(h_.id(), name.c_str(), H5T_IEEE_F64LE, space.id(), H5P_DEFAULT, H5P_DEFAULT));
     if (!a.valid() || H5Awrite(a.id(), H5T_NATIVE_DOUBLE, values.data()) < 0)
         fail_write(*file_, "H5Awrite", "attribute " + name);
 }
 
 namespace {
 Handle open_attr(hid_t loc, const std::string& name, const std::string& file) {
-    if (H5Aexists(loc, name.c_str()) <= 0) throw InputError(file, "missing attribute '" + name + "'");
+    if (H5Aexists(loc, name.c_str()) <= 0)
+        throw InputError(file, "missing attribute '" + name + "'");
     Handle a(H5Aopen(loc, name.c_str(), H5P_DEFAULT));
     if (!a.valid()) throw InputError(file, "cannot open attribute '" + name + "'");
     return a;
@@ -237,7 +276,8 @@ std::string Location::attr_string(const std::string& name) const {
     Handle mem(H5Tcopy(H5T_C_S1));
     H5Tset_size(mem.id(), size);
     H5Tset_cset(mem.id(), H5Tget_cset(type.id()));
-    if (H5Aread(a.id(), mem.id(), out.data()) < 0) fail_read(*file_, "cannot read attribute " + name);
+    if (H5Aread(a.id(), mem.id(), out.data()) < 0)
+        fail_read(*file_, "cannot read attribute " + name);
     while (!out.empty() && out.back() == '\0') out.pop_back();
     return out;
 }
@@ -245,14 +285,16 @@ std::string Location::attr_string(const std::string& name) const {
 int64_t Location::attr_int(const std::string& name) const {
     Handle a = open_attr(h_.id(), name, *file_);
     int64_t v = 0;
-    if (H5Aread(a.id(), H5T_NATIVE_INT64, &v) < 0) fail_read(*file_, "attribute '" + name + "' is not an integer");
+    if (H5Aread(a.id(), H5T_NATIVE_INT64, &v) < 0)
+        fail_read(*file_, "attribute '" + name + "' is not an integer");
     return v;
 }
 
 double Location::attr_double(const std::string& name) const {
     Handle a = open_attr(h_.id(), name, *file_);
     double v = 0;
-    if (H5Aread(a.id(), H5T_NATIVE_DOUBLE, &v) < 0) fail_read(*file_, "attribute '" + name + "' is not a number");
+    if (H5Aread(a.id(), H5T_NATIVE_DOUBLE, &v) < 0)
+        fail_read(*file_, "attribute '" + name + "' is not a number");
     return v;
 }
 
@@ -261,7 +303,8 @@ std::vector<double> Location::attr_doubles(const std::string& name) const {
     Handle space(H5Aget_space(a.id()));
     const hssize_t n = H5Sget_simple_extent_npoints(space.id());
     std::vector<double> v(std::max<hssize_t>(n, 0));
-    if (H5Aread(a.id(), H5T_NATIVE_DOUBLE, v.data()) < 0) fail_read(*file_, "cannot read attribute " + name);
+    if (H5Aread(a.id(), H5T_NATIVE_DOUBLE, v.data()) < 0)
+        fail_read(*file_, "cannot read attribute " + name);
     return v;
 }
 
@@ -270,7 +313,9 @@ void Location::write_raw(const std::string& name, const void* data, size_t n, Ty
     std::vector<hsize_t> d(dims.begin(), dims.end());
     uint64_t total = 1;
     for (auto x : d) total *= x;
-    if (total != n) throw Error(fmt::format("internal error: dataset {} has {} values for {} cells", name, n, total));
+    if (total != n)
+        throw Error(
+            fmt::format("internal error: dataset {} has {} values for {} cells", name, n, total));
     Handle space(H5Screate_simple(int(d.size()), d.data(), nullptr));
     Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
     H5Pset_obj_track_times(dcpl.id(), false);
@@ -278,12 +323,14 @@ void Location::write_raw(const std::string& name, const void* data, size_t n, Ty
         std::vector<hsize_t> chunk = d;
         // Chunk along the first dimension, ~64k values per chunk.
         uint64_t row = total / std::max<hsize_t>(1, d[0]);
-        chunk[0] = std::max<hsize_t>(1, std::min<hsize_t>(d[0], 65536 / std::max<uint64_t>(1, row)));
+        chunk[0] =
+            std::max<hsize_t>(1, std::min<hsize_t>(d[0], 65536 / std::max<uint64_t>(1, row)));
         H5Pset_chunk(dcpl.id(), int(chunk.size()), chunk.data());
         H5Pset_shuffle(dcpl.id());
         H5Pset_deflate(dcpl.id(), 4);
     }
-    Handle ds(H5Dcreate2(h_.id(), name.c_str(), stored(type), space.id(), H5P_DEFAULT, dcpl.id(), H5P_DEFAULT));
+    Handle ds(H5Dcreate2(h_.id(), name.c_str(), stored(type), space.id(), H5P_DEFAULT, dcpl.id(),
+                         H5P_DEFAULT));
     if (!ds.valid()) fail_write(*file_, "H5Dcreate2", "dataset " + name);
     if (total > 0 && H5Dwrite(ds.id(), native(type), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
         fail_write(*file_, "H5Dwrite", "dataset " + name);
@@ -301,7 +348,8 @@ AppendableDataset Location::create_appendable_raw(const std::string& name, Type 
     H5Pset_chunk(dcpl.id(), int(chunk.size()), chunk.data());
     H5Pset_shuffle(dcpl.id());
     H5Pset_deflate(dcpl.id(), 4);
-    Handle ds(H5Dcreate2(h_.id(), name.c_str(), stored(type), space.id(), H5P_DEFAULT, dcpl.id(), H5P_DEFAULT));
+    Handle ds(H5Dcreate2(h_.id(), name.c_str(), stored(type), space.id(), H5P_DEFAULT, dcpl.id(),
+                         H5P_DEFAULT));
     if (!ds.valid()) fail_write(*file_, "H5Dcreate2", "dataset " + name);
     AppendableDataset a;
     a.ds_ = std::move(ds);
@@ -373,7 +421,8 @@ std::vector<uint8_t> compress_chunk(const void* data, size_t bytes, size_t value
     return out;
 }
 
-void AppendableDataset::write_compressed_chunk(uint64_t index, std::span<const uint8_t> bytes, uint64_t rows_after) {
+void AppendableDataset::write_compressed_chunk(uint64_t index, std::span<const uint8_t> bytes,
+                                               uint64_t rows_after) {
     std::vector<hsize_t> newdims{rows_after}, offset{index * chunk_rows_};
     for (auto x : row_dims_) newdims.push_back(x), offset.push_back(0);
     if (rows_after > rows_ && H5Dset_extent(ds_.id(), newdims.data()) < 0)
@@ -385,12 +434,14 @@ void AppendableDataset::write_compressed_chunk(uint64_t index, std::span<const u
 
 void AppendableDataset::append_raw(const void* data, size_t n_values, Type type) {
     if (type != type_ || n_values % row_size_ != 0)
-        throw Error(fmt::format("internal error: append to {} with {} values (row size {})", name_, n_values, row_size_));
+        throw Error(fmt::format("internal error: append to {} with {} values (row size {})", name_,
+                                n_values, row_size_));
     const uint64_t n_rows = n_values / row_size_;
     if (n_rows == 0) return;
     std::vector<hsize_t> newdims{rows_ + n_rows}, start{rows_}, count{n_rows};
     for (auto x : row_dims_) newdims.push_back(x), start.push_back(0), count.push_back(x);
-    if (H5Dset_extent(ds_.id(), newdims.data()) < 0) fail_write(*file_, "H5Dset_extent", "dataset " + name_);
+    if (H5Dset_extent(ds_.id(), newdims.data()) < 0)
+        fail_write(*file_, "H5Dset_extent", "dataset " + name_);
     Handle fspace(H5Dget_space(ds_.id()));
     H5Sselect_hyperslab(fspace.id(), H5S_SELECT_SET, start.data(), nullptr, count.data(), nullptr);
     Handle mspace(H5Screate_simple(int(count.size()), count.data(), nullptr));
@@ -410,7 +461,8 @@ std::vector<uint64_t> Location::dims(const std::string& name) const {
     return {d.begin(), d.end()};
 }
 
-void Location::read_raw(const std::string& name, Type type, void* ctx, void* (*alloc)(void*, size_t)) const {
+void Location::read_raw(const std::string& name, Type type, void* ctx,
+                        void* (*alloc)(void*, size_t)) const {
     const auto d = dims(name);
     uint64_t total = 1;
     for (auto x : d) total *= x;
@@ -420,11 +472,12 @@ void Location::read_raw(const std::string& name, Type type, void* ctx, void* (*a
         fail_read(*file_, "cannot read dataset " + name);
 }
 
-void Location::read_rows_raw(const std::string& name, Type type, uint64_t first, uint64_t count, void* out) const {
+void Location::read_rows_raw(const std::string& name, Type type, uint64_t first, uint64_t count,
+                             void* out) const {
     const auto d = dims(name);
     if (d.empty() || first + count > d[0])
-        throw InputError(*file_, fmt::format("dataset {}: rows [{}, {}) outside its {} rows", name, first,
-                                             first + count, d.empty() ? 0 : d[0]));
+        throw InputError(*file_, fmt::format("dataset {}: rows [{}, {}) outside its {} rows", name,
+                                             first, first + count, d.empty() ? 0 : d[0]));
     if (count == 0) return;
     Handle ds(H5Dopen2(h_.id(), name.c_str(), H5P_DEFAULT));
     std::vector<hsize_t> start(d.size(), 0), cnt(d.begin(), d.end());
@@ -450,8 +503,8 @@ RowReader::RowReader(const Location& where, const std::string& name)
 
 void RowReader::read_raw(Type type, uint64_t first, uint64_t count, void* out) const {
     if (dims_.empty() || first + count > dims_[0])
-        throw InputError(*file_, fmt::format("dataset {}: rows [{}, {}) outside its {} rows", name_, first, first + count,
-                                             dims_.empty() ? 0 : dims_[0]));
+        throw InputError(*file_, fmt::format("dataset {}: rows [{}, {}) outside its {} rows", name_,
+                                             first, first + count, dims_.empty() ? 0 : dims_[0]));
     if (count == 0) return;
     std::vector<hsize_t> start(dims_.size(), 0), cnt(dims_.begin(), dims_.end());
     start[0] = first;

@@ -15,19 +15,44 @@ namespace photongate::h5 {
 using Id = int64_t;  // hid_t
 
 enum class Type { kU8, kU16, kU32, kU64, kI32, kI64, kF32, kF64 };
-template <class T> constexpr Type type_of();
-template <> constexpr Type type_of<uint8_t>() { return Type::kU8; }
-template <> constexpr Type type_of<uint16_t>() { return Type::kU16; }
-template <> constexpr Type type_of<uint32_t>() { return Type::kU32; }
-template <> constexpr Type type_of<uint64_t>() { return Type::kU64; }
-template <> constexpr Type type_of<int32_t>() { return Type::kI32; }
-template <> constexpr Type type_of<int64_t>() { return Type::kI64; }
-template <> constexpr Type type_of<float>() { return Type::kF32; }
-template <> constexpr Type type_of<double>() { return Type::kF64; }
+template <class T>
+constexpr Type type_of();
+template <>
+constexpr Type type_of<uint8_t>() {
+    return Type::kU8;
+}
+template <>
+constexpr Type type_of<uint16_t>() {
+    return Type::kU16;
+}
+template <>
+constexpr Type type_of<uint32_t>() {
+    return Type::kU32;
+}
+template <>
+constexpr Type type_of<uint64_t>() {
+    return Type::kU64;
+}
+template <>
+constexpr Type type_of<int32_t>() {
+    return Type::kI32;
+}
+template <>
+constexpr Type type_of<int64_t>() {
+    return Type::kI64;
+}
+template <>
+constexpr Type type_of<float>() {
+    return Type::kF32;
+}
+template <>
+constexpr Type type_of<double>() {
+    return Type::kF64;
+}
 
 // Owns an HDF5 identifier and closes it with the right call.
 class Handle {
-public:
+  public:
     Handle() = default;
     explicit Handle(Id id) : id_(id) {}
     Handle(Handle&& o) noexcept : id_(o.id_) { o.id_ = -1; }
@@ -38,16 +63,18 @@ public:
     Id id() const { return id_; }
     bool valid() const { return id_ >= 0; }
 
-private:
+  private:
     Id id_ = -1;
 };
 
 // A dataset that grows along its first dimension (chunked, shuffle + deflate).
 class AppendableDataset {
-public:
+  public:
     AppendableDataset() = default;
     template <class T>
-    void append(std::span<const T> values) { append_raw(values.data(), values.size(), type_of<T>()); }
+    void append(std::span<const T> values) {
+        append_raw(values.data(), values.size(), type_of<T>());
+    }
     uint64_t rows() const { return rows_; }
     uint64_t chunk_rows() const { return chunk_rows_; }
     uint64_t row_size() const { return row_size_; }
@@ -56,9 +83,10 @@ public:
     // dataset to `rows_after` rows. Chunks are compressed anywhere (in parallel) and written
     // here, serially, in index order; reading them back is plain HDF5 (the filters are the
     // dataset's own).
-    void write_compressed_chunk(uint64_t index, std::span<const uint8_t> bytes, uint64_t rows_after);
+    void write_compressed_chunk(uint64_t index, std::span<const uint8_t> bytes,
+                                uint64_t rows_after);
 
-private:
+  private:
     friend class Location;
     void append_raw(const void* data, size_t n_values, Type type);
     Handle ds_;
@@ -81,14 +109,16 @@ std::vector<uint8_t> compress_chunk(const void* data, size_t bytes, size_t value
 // decompressed chunks: reading pulse after pulse through Location::read_rows reopens the dataset
 // and inflates a whole chunk for every call.
 class RowReader {
-public:
+  public:
     RowReader() = default;
     RowReader(const Location& where, const std::string& name);
     template <class T>
-    void read(uint64_t first, uint64_t count, T* out) const { read_raw(type_of<T>(), first, count, out); }
+    void read(uint64_t first, uint64_t count, T* out) const {
+        read_raw(type_of<T>(), first, count, out);
+    }
     uint64_t rows() const { return dims_.empty() ? 0 : dims_[0]; }
 
-private:
+  private:
     void read_raw(Type type, uint64_t first, uint64_t count, void* out) const;
     Handle ds_, space_;
     std::vector<uint64_t> dims_;
@@ -98,7 +128,7 @@ private:
 
 // A file or group.
 class Location {
-public:
+  public:
     Location() = default;
     Location create_group(const std::string& name);
     Location open_group(const std::string& name) const;
@@ -120,7 +150,8 @@ public:
         write_raw(name, data.data(), data.size(), type_of<T>(), dims, compress);
     }
     template <class T>
-    AppendableDataset create_appendable(const std::string& name, const std::vector<uint64_t>& row_dims,
+    AppendableDataset create_appendable(const std::string& name,
+                                        const std::vector<uint64_t>& row_dims,
                                         uint64_t chunk_rows) {
         return create_appendable_raw(name, type_of<T>(), row_dims, chunk_rows);
     }
@@ -142,21 +173,25 @@ public:
     }
     const std::string& file_name() const { return *file_; }
 
-protected:
+  protected:
     friend class RowReader;
-    Location(Handle h, std::shared_ptr<const std::string> file) : h_(std::move(h)), file_(std::move(file)) {}
+    Location(Handle h, std::shared_ptr<const std::string> file)
+        : h_(std::move(h)), file_(std::move(file)) {}
     void write_raw(const std::string& name, const void* data, size_t n, Type type,
                    const std::vector<uint64_t>& dims, bool compress);
     AppendableDataset create_appendable_raw(const std::string& name, Type type,
-                                            const std::vector<uint64_t>& row_dims, uint64_t chunk_rows);
-    void read_raw(const std::string& name, Type type, void* ctx, void* (*alloc)(void*, size_t)) const;
-    void read_rows_raw(const std::string& name, Type type, uint64_t first, uint64_t count, void* out) const;
+                                            const std::vector<uint64_t>& row_dims,
+                                            uint64_t chunk_rows);
+    void read_raw(const std::string& name, Type type, void* ctx,
+                  void* (*alloc)(void*, size_t)) const;
+    void read_rows_raw(const std::string& name, Type type, uint64_t first, uint64_t count,
+                       void* out) const;
     Handle h_;
     std::shared_ptr<const std::string> file_;
 };
 
 class File : public Location {
-public:
+  public:
     // Creates (truncates) a file for writing.
     static File create(const std::filesystem::path& path);
     // Opens an existing file read-only; a missing or non-HDF5 file is an InputError.
@@ -164,7 +199,7 @@ public:
     void flush();
     void close();
 
-private:
+  private:
     using Location::Location;
 };
 

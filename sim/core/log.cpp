@@ -21,8 +21,8 @@ std::set<std::string> g_warned;
 spdlog::logger& logger() {
     std::lock_guard lock(g_mutex);
     if (!g_logger) {
-        g_logger = std::make_shared<spdlog::logger>("photongate",
-                                                    std::make_shared<spdlog::sinks::stderr_sink_mt>());
+        g_logger = std::make_shared<spdlog::logger>(
+            "photongate", std::make_shared<spdlog::sinks::stderr_sink_mt>());
         g_logger->set_pattern("%v");
         g_logger->set_level(spdlog::level::trace);
     }
@@ -31,12 +31,18 @@ spdlog::logger& logger() {
 
 const char* level_name(Level l) {
     switch (l) {
-        case Level::kTrace: return "trace";
-        case Level::kDebug: return "debug";
-        case Level::kInfo: return "info";
-        case Level::kWarn: return "warn";
-        case Level::kError: return "error";
-        default: return "";
+        case Level::kTrace:
+            return "trace";
+        case Level::kDebug:
+            return "debug";
+        case Level::kInfo:
+            return "info";
+        case Level::kWarn:
+            return "warn";
+        case Level::kError:
+            return "error";
+        default:
+            return "";
     }
 }
 
@@ -63,10 +69,13 @@ Level parse_level(std::string_view name) {
     for (Level l : {Level::kTrace, Level::kDebug, Level::kInfo, Level::kWarn, Level::kError})
         if (name == level_name(l)) return l;
     if (name == "off") return Level::kOff;
-    throw UsageError(fmt::format("--log-level {}: must be one of trace, debug, info, warn, error, off", name));
+    throw UsageError(
+        fmt::format("--log-level {}: must be one of trace, debug, info, warn, error, off", name));
 }
 
-bool enabled(Level level) { return int(level) >= g_level.load(std::memory_order_relaxed); }
+bool enabled(Level level) {
+    return int(level) >= g_level.load(std::memory_order_relaxed);
+}
 
 void write(Level level, std::string_view stage, const std::string& message) {
     logger().log(spdlog::level::info, "{} {}: {}", stage, level_name(level), message);

@@ -12,7 +12,7 @@
 namespace photongate {
 
 class Progress {
-public:
+  public:
     // A Progress that shows nothing (library callers, tests).
     Progress() = default;
     Progress(std::string stage, std::string unit, uint64_t total, bool enabled);
@@ -25,7 +25,7 @@ public:
     // Clears the bar line (call before printing the stage summary).
     void finish();
 
-private:
+  private:
     void redraw(uint64_t done);
     std::string stage_, unit_;
     uint64_t total_ = 0;

@@ -84,7 +84,9 @@ int64_t invert_poisson_terms(double u, double mean, int64_t k0, double term0) {
     return k;
 }
 
-int64_t poisson_inversion(Rng& rng, double mean) { return invert_poisson_terms(rng.uniform(), mean, 0, std::exp(-mean)); }
+int64_t poisson_inversion(Rng& rng, double mean) {
+    return invert_poisson_terms(rng.uniform(), mean, 0, std::exp(-mean));
+}
 
 // PTRS (Hörmann 1993), as in NumPy's random_poisson_ptrs; mean ≥ 10.
 int64_t poisson_ptrs(Rng& rng, double mean) {
@@ -136,7 +138,8 @@ int64_t zero_truncated_poisson(Rng& rng, double mean) {
             if (const int64_t n = poisson(rng, mean); n > 0) return n;
     }
     // P(N = n | N ≥ 1) = e^−λ λⁿ / (n! (1 − e^−λ)): invert u·(1 − e^−λ) on the unnormalised terms.
-    return invert_poisson_terms(rng.uniform() * -std::expm1(-mean), mean, 1, mean * std::exp(-mean));
+    return invert_poisson_terms(rng.uniform() * -std::expm1(-mean), mean, 1,
+                                mean * std::exp(-mean));
 }
 
 double gamma(Rng& rng, double shape) {
@@ -160,7 +163,8 @@ double gamma(Rng& rng, double shape) {
     }
 }
 
-// ---- The normal CDF, its inverse and the truncated normal (the pixel sampling's beam density) ----
+// ---- The normal CDF, its inverse and the truncated normal (the pixel sampling's beam density)
+// ----
 
 namespace {
 
@@ -170,14 +174,17 @@ constexpr double kSqrt2Pi = 2.5066282746310005024;
 // Acklam's rational approximation to Φ⁻¹ (relative error < 1.2e-9), the starting point of the
 // Halley step in normal_cdf_inverse().
 double acklam(double p) {
-    static constexpr double a[] = {-3.969683028665376e+01, 2.209460984245205e+02, -2.759285104469687e+02,
-                                   1.383577518672690e+02,  -3.066479806614716e+01, 2.506628277459239e+00};
-    static constexpr double b[] = {-5.447609879822406e+01, 1.615858368580409e+02, -1.556989798598866e+02,
-                                   6.680131188771972e+01,  -1.328068155288572e+01};
-    static constexpr double c[] = {-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e+00,
-                                   -2.549732539343734e+00, 4.374664141464968e+00,  2.938163982698783e+00};
-    static constexpr double d[] = {7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e+00,
-                                   3.754408661907416e+00};
+    static constexpr double a[] = {-3.969683028665376e+01, 2.209460984245205e+02,
+                                   -2.759285104469687e+02, 1.383577518672690e+02,
+                                   -3.066479806614716e+01, 2.506628277459239e+00};
+    static constexpr double b[] = {-5.447609879822406e+01, 1.615858368580409e+02,
+                                   -1.556989798598866e+02, 6.680131188771972e+01,
+                                   -1.328068155288572e+01};
+    static constexpr double c[] = {-7.784894002430293e-03, -3.223964580411365e-01,
+                                   -2.400758277161838e+00, -2.549732539343734e+00,
+                                   4.374664141464968e+00,  2.938163982698783e+00};
+    static constexpr double d[] = {7.784695709041462e-03, 3.224671290700398e-01,
+                                   2.445134137142996e+00, 3.754408661907416e+00};
     constexpr double p_low = 0.02425;
     auto tail = [&](double q) {
         return (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) /
@@ -190,11 +197,15 @@ double acklam(double p) {
            (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1.0);
 }
 
-double normal_pdf(double x) { return std::exp(-0.5 * x * x) / kSqrt2Pi; }
+double normal_pdf(double x) {
+    return std::exp(-0.5 * x * x) / kSqrt2Pi;
+}
 
 }  // namespace
 
-double normal_cdf(double x) { return 0.5 * std::erfc(-x / kSqrt2); }
+double normal_cdf(double x) {
+    return 0.5 * std::erfc(-x / kSqrt2);
+}
 
 double normal_cdf_inverse(double p) {
     if (!(p > 0.0)) return -INFINITY;

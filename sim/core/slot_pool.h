@@ -12,7 +12,7 @@ namespace photongate {
 
 template <class Slot>
 class SlotPool {
-public:
+  public:
     explicit SlotPool(std::vector<Slot>& slots) {
         for (Slot& s : slots) free_.push_back(&s);
     }
@@ -28,7 +28,7 @@ public:
         free_.push_back(s);
     }
 
-private:
+  private:
     std::mutex mutex_;
     std::vector<Slot*> free_;
 };

@@ -16,7 +16,9 @@ void write_text_atomic(const std::filesystem::path& path, const std::string& tex
     }
     std::error_code ec;
     std::filesystem::rename(partial, path, ec);
-    if (ec) throw InputError(path.string(), "cannot rename " + partial.string() + " into place: " + ec.message());
+    if (ec)
+        throw InputError(path.string(),
+                         "cannot rename " + partial.string() + " into place: " + ec.message());
 }
 
 std::optional<std::string> read_text(const std::filesystem::path& path) {

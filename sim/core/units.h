@@ -18,7 +18,7 @@ inline constexpr double kFwhmPerSigma = 2.3548200450309493;
 // plain number, and .value() to read the SI number back. Thread-safe (a value type).
 template <class Tag>
 class Quantity {
-public:
+  public:
     constexpr Quantity() = default;
     constexpr explicit Quantity(double v) : v_(v) {}
     constexpr double value() const { return v_; }
@@ -29,16 +29,24 @@ public:
     constexpr Quantity operator*(double s) const { return Quantity{v_ * s}; }
     constexpr Quantity operator/(double s) const { return Quantity{v_ / s}; }
     constexpr double operator/(Quantity o) const { return v_ / o.v_; }
-    constexpr Quantity& operator+=(Quantity o) { v_ += o.v_; return *this; }
-    constexpr Quantity& operator-=(Quantity o) { v_ -= o.v_; return *this; }
+    constexpr Quantity& operator+=(Quantity o) {
+        v_ += o.v_;
+        return *this;
+    }
+    constexpr Quantity& operator-=(Quantity o) {
+        v_ -= o.v_;
+        return *this;
+    }
     constexpr auto operator<=>(const Quantity&) const = default;
 
-private:
+  private:
     double v_ = 0.0;
 };
 
 template <class Tag>
-constexpr Quantity<Tag> operator*(double s, Quantity<Tag> q) { return q * s; }
+constexpr Quantity<Tag> operator*(double s, Quantity<Tag> q) {
+    return q * s;
+}
 
 using Seconds = Quantity<struct SecondsTag>;
 using Meters = Quantity<struct MetersTag>;
@@ -47,8 +55,12 @@ using Joules = Quantity<struct JoulesTag>;
 using Photons = Quantity<struct PhotonsTag>;  // expected count (real); detections are integers
 
 inline constexpr double kDegToRad = kPi / 180.0;
-inline constexpr Radians radians_from_deg(double deg) { return Radians{deg * kDegToRad}; }
-inline constexpr double deg_from_radians(Radians r) { return r.value() / kDegToRad; }
+inline constexpr Radians radians_from_deg(double deg) {
+    return Radians{deg * kDegToRad};
+}
+inline constexpr double deg_from_radians(Radians r) {
+    return r.value() / kDegToRad;
+}
 
 // Co-axial time of flight ↔ range.
 inline constexpr Meters range_from_round_trip(Seconds tof) {

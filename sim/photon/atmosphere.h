@@ -17,7 +17,7 @@
 namespace photongate::sim {
 
 class Atmosphere {
-public:
+  public:
     struct Node {
         double height_m = 0.0, extinction_per_m = 0.0, backscatter_per_m_sr = 0.0;
     };
@@ -55,11 +55,12 @@ public:
     Column column(double z) const;
     static double depth(const Column& a, const Column& b, double d) {
         const double dz = b.z - a.z;
-        if (std::abs(dz) <= std::max(1e-3, 1e-9 * d)) return 0.5 * (a.extinction_per_m + b.extinction_per_m) * d;
+        if (std::abs(dz) <= std::max(1e-3, 1e-9 * d))
+            return 0.5 * (a.extinction_per_m + b.extinction_per_m) * d;
         return std::abs(b.cumulative - a.cumulative) * d / std::abs(dz);
     }
 
-private:
+  private:
     double interpolate(double z, double Node::*field) const;
     double cumulative(double z) const;  // A(z) = ∫_{z_0}^{z} α dz (negative below the first node)
     double layered_depth(double za, double zb, double d) const;

@@ -19,15 +19,19 @@ struct Emitter {
 
     Emitter() = default;
     Emitter(const SourceConfig& s, const glm::dvec3& origin, const glm::dquat& q)
-        : beam(s.beam), divergence_rad(s.divergence.value()), aperture_radius_m(s.exit_aperture_radius_m),
-          origin_enu(origin), q_enu_from_src(q) {}
+        : beam(s.beam),
+          divergence_rad(s.divergence.value()),
+          aperture_radius_m(s.exit_aperture_radius_m),
+          origin_enu(origin),
+          q_enu_from_src(q) {}
 
     void launch(Rng& rng, glm::dvec3& origin, glm::dvec3& dir) const {
         const double u1 = rng.uniform(), u2 = rng.uniform();
         dir = q_enu_from_src * sample_beam_direction_src(beam, divergence_rad, u1, u2);
         origin = origin_enu;
         if (aperture_radius_m > 0.0) {
-            const double r = aperture_radius_m * std::sqrt(rng.uniform()), phi = 2.0 * kPi * rng.uniform();
+            const double r = aperture_radius_m * std::sqrt(rng.uniform()),
+                         phi = 2.0 * kPi * rng.uniform();
             origin += q_enu_from_src * glm::dvec3(r * std::cos(phi), r * std::sin(phi), 0.0);
         }
     }

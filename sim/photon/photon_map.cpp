@@ -36,9 +36,13 @@ namespace {
 struct StoreAdaptor {
     const PhotonStore* s = nullptr;
     size_t kdtree_get_point_count() const { return s->size(); }
-    double kdtree_get_pt(size_t i, size_t dim) const { return dim == 0 ? s->x[i] : (dim == 1 ? s->y[i] : s->z[i]); }
+    double kdtree_get_pt(size_t i, size_t dim) const {
+        return dim == 0 ? s->x[i] : (dim == 1 ? s->y[i] : s->z[i]);
+    }
     template <class BBox>
-    bool kdtree_get_bbox(BBox&) const { return false; }
+    bool kdtree_get_bbox(BBox&) const {
+        return false;
+    }
 };
 
 using Tree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, StoreAdaptor>,
@@ -63,14 +67,18 @@ struct PhotonMap::Index {
     StoreAdaptor adaptor;
     Tree tree;
     explicit Index(const PhotonStore* s)
-        : adaptor{s}, tree(3, adaptor, nanoflann::KDTreeSingleIndexAdaptorParams(
-                                           16, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {}
+        : adaptor{s},
+          tree(3, adaptor,
+               nanoflann::KDTreeSingleIndexAdaptorParams(
+                   16, nanoflann::KDTreeSingleIndexAdaptorFlags::SkipInitialBuildIndex)) {}
 };
 
 PhotonMap::PhotonMap() : index_(std::make_unique<Index>(&store_)) {}
 PhotonMap::~PhotonMap() = default;
 
-void PhotonMap::build() { index_->tree.buildIndex(); }
+void PhotonMap::build() {
+    index_->tree.buildIndex();
+}
 
 void PhotonMap::within(const glm::dvec3& p, double radius, std::vector<uint32_t>& out) const {
     out.clear();
@@ -80,7 +88,8 @@ void PhotonMap::within(const glm::dvec3& p, double radius, std::vector<uint32_t>
     index_->tree.findNeighbors(rs, q, nanoflann::SearchParams(32, 0.0f, false));
 }
 
-size_t PhotonMap::nearest(const glm::dvec3& p, size_t k, double max_radius, uint32_t* idx, double* d2) const {
+size_t PhotonMap::nearest(const glm::dvec3& p, size_t k, double max_radius, uint32_t* idx,
+                          double* d2) const {
     if (store_.size() == 0 || k == 0) return 0;
     nanoflann::KNNResultSet<double, uint32_t, size_t> rs(k);
     rs.init(idx, d2);

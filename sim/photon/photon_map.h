@@ -14,13 +14,13 @@
 namespace photongate::sim {
 
 struct PhotonStore {
-    std::vector<double> x, y, z;        // ENU, m
-    std::vector<float> dx, dy, dz;      // direction of travel (unit, ENU)
-    std::vector<float> nx, ny, nz;      // unit normal on the incident side (ENU)
-    std::vector<double> weight;         // real photons
-    std::vector<double> time_s;         // travel time from emission to this interaction
+    std::vector<double> x, y, z;    // ENU, m
+    std::vector<float> dx, dy, dz;  // direction of travel (unit, ENU)
+    std::vector<float> nx, ny, nz;  // unit normal on the incident side (ENU)
+    std::vector<double> weight;     // real photons
+    std::vector<double> time_s;     // travel time from emission to this interaction
     std::vector<uint16_t> material;
-    std::vector<uint8_t> bounce;        // 0 = first surface hit
+    std::vector<uint8_t> bounce;  // 0 = first surface hit
 
     size_t size() const { return x.size(); }
     void clear();
@@ -30,7 +30,7 @@ struct PhotonStore {
 };
 
 class PhotonMap {
-public:
+  public:
     PhotonMap();
     ~PhotonMap();
     PhotonMap(const PhotonMap&) = delete;
@@ -46,9 +46,10 @@ public:
     void within(const glm::dvec3& p, double radius, std::vector<uint32_t>& out) const;
     // The k nearest photons within max_radius, nearest first: fills idx/d2 (capacity k) and
     // returns how many were found.
-    size_t nearest(const glm::dvec3& p, size_t k, double max_radius, uint32_t* idx, double* d2) const;
+    size_t nearest(const glm::dvec3& p, size_t k, double max_radius, uint32_t* idx,
+                   double* d2) const;
 
-private:
+  private:
     struct Index;
     PhotonStore store_;
     std::unique_ptr<Index> index_;

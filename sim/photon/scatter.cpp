@@ -1,17 +1,18 @@
 #include "sim/photon/scatter.h"
 
-#include "sim/core/check.h"
-
-#include <glm/geometric.hpp>
 #include <algorithm>
+#include <glm/geometric.hpp>
 #include <vector>
+
+#include "sim/core/check.h"
 
 namespace photongate::sim {
 
 void ForwardStats::merge(const ForwardStats& o) {
     launched += o.launched, rays += o.rays, stored += o.stored, escaped += o.escaped;
     absorbed += o.absorbed, dropped_late += o.dropped_late, volume_stored += o.volume_stored;
-    first_hit_weight += o.first_hit_weight, later_hit_weight += o.later_hit_weight, later_hits += o.later_hits;
+    first_hit_weight += o.first_hit_weight, later_hit_weight += o.later_hit_weight,
+        later_hits += o.later_hits;
 }
 
 namespace {
@@ -22,29 +23,29 @@ struct PathBatch {
     std::vector<Hit> hits;
     std::vector<double> weight, time_s;
     std::vector<Rng> rng;
-    void clear() {
-        rays.clear(), weight.clear(), time_s.clear(), rng.clear();
-    }
+    void clear() { rays.clear(), weight.clear(), time_s.clear(), rng.clear(); }
 };
-
 
 // The media branch of trace_photon_batch for photon k of `cur`: samples its free path up to its
 // surface hit; on an interaction stores the volume photon, plays the albedo's roulette and puts
 // the scattered photon in `next`, and returns true (the surface is not reached). Out of line on
 // purpose: inlined into the loop it made GCC stop inlining Rng::uniform there, and a scene
 // without media paid 3.6 % more instructions (callgrind, examples/house).
-[[gnu::noinline]] bool interacts_in_media(const ForwardPassParams& p, PathBatch& cur, size_t k, uint32_t bounce,
-                                          PathBatch& next, PhotonStore& volume_out, ForwardStats& stats) {
+[[gnu::noinline]] bool interacts_in_media(const ForwardPassParams& p, PathBatch& cur, size_t k,
+                                          uint32_t bounce, PathBatch& next, PhotonStore& volume_out,
+                                          ForwardStats& stats) {
     const Media& media = p.scene->media;
     const Atmosphere& atm = p.scene->atmosphere;
     const Ray& r = cur.rays[k];
     const Hit& h = cur.hits[k];
     Rng& rng = cur.rng[k];
-    const auto event = media.sample_interaction(r.origin_enu, r.dir_enu, h.valid ? h.t_m : 1e30, rng.uniform_open0());
+    const auto event = media.sample_interaction(r.origin_enu, r.dir_enu, h.valid ? h.t_m : 1e30,
+                                                rng.uniform_open0());
     if (!event) return false;
     const glm::dvec3 x = r.origin_enu + event->t * r.dir_enu;
     const double t = cur.time_s[k] + event->t / kSpeedOfLight_mps;
-    const double w = atm.attenuates() ? cur.weight[k] * atm.transmission(r.origin_enu, x, event->t) : cur.weight[k];
+    const double w = atm.attenuates() ? cur.weight[k] * atm.transmission(r.origin_enu, x, event->t)
+                                      : cur.weight[k];
     if (t + glm::length(p.receiver_enu - x) / kSpeedOfLight_mps > p.drop_after_s) {
         ++stats.dropped_late;
         return true;
@@ -56,7 +57,8 @@ struct PathBatch {
         ++stats.later_hits;
     }
     if (bounce >= p.min_stored_bounce) {
-        volume_out.push(x, r.dir_enu, glm::dvec3(0.0), w, t, uint16_t(event->medium), uint8_t(bounce));
+        volume_out.push(x, r.dir_enu, glm::dvec3(0.0), w, t, uint16_t(event->medium),
+                        uint8_t(bounce));
         ++stats.volume_stored;
     }
     if (bounce + 1 >= p.max_bounces) return true;
@@ -74,8 +76,8 @@ struct PathBatch {
 
 }  // namespace
 
-void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t count, PhotonStore& out,
-                        ForwardStats& stats, PhotonStore* volume_out) {
+void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t count,
+                        PhotonStore& out, ForwardStats& stats, PhotonStore* volume_out) {
     thread_local PathBatch cur, next;
     cur.clear();
     for (uint32_t i = 0; i < count; ++i) {
@@ -98,14 +100,17 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
         next.clear();
         for (size_t k = 0; k < cur.rays.size(); ++k) {
             const Hit& h = cur.hits[k];
-            if (!media.empty() && interacts_in_media(p, cur, k, bounce, next, *volume_out, stats)) continue;
+            if (!media.empty() && interacts_in_media(p, cur, k, bounce, next, *volume_out, stats))
+                continue;
             if (!h.valid) {
                 ++stats.escaped;
                 continue;
             }
             const Ray& r = cur.rays[k];
             const double t = cur.time_s[k] + h.t_m / kSpeedOfLight_mps;
-            const double w = atm.attenuates() ? cur.weight[k] * atm.transmission(r.origin_enu, h.p_enu, h.t_m) : cur.weight[k];
+            const double w = atm.attenuates()
+                                 ? cur.weight[k] * atm.transmission(r.origin_enu, h.p_enu, h.t_m)
+                                 : cur.weight[k];
             // Earliest possible arrival: straight back to the receiver from here.
             if (t + glm::length(p.receiver_enu - h.p_enu) / kSpeedOfLight_mps > p.drop_after_s) {
                 ++stats.dropped_late;
@@ -135,7 +140,8 @@ void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t cou
                     continue;
                 }
                 const double u1 = rng.uniform(), u2 = rng.uniform();
-                next.rays.push_back({h.p_enu + surface_offset_m(h.p_enu) * h.n_enu, lambertian->sample_direction(h.n_enu, u1, u2), 1e30});
+                next.rays.push_back({h.p_enu + surface_offset_m(h.p_enu) * h.n_enu,
+                                     lambertian->sample_direction(h.n_enu, u1, u2), 1e30});
                 next.weight.push_back(w);
                 next.time_s.push_back(t);
                 next.rng.push_back(rng);

@@ -46,7 +46,7 @@ struct ForwardStats {
 // Traces photons [first, first + count) of the pulse; appends the stored photons to `out` (and
 // interactions in media to `volume_out`, which must be given when the scene has media; their
 // `material` is the medium's index) in a deterministic order (by bounce, then photon index).
-void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t count, PhotonStore& out,
-                        ForwardStats& stats, PhotonStore* volume_out = nullptr);
+void trace_photon_batch(const ForwardPassParams& p, uint64_t first, uint32_t count,
+                        PhotonStore& out, ForwardStats& stats, PhotonStore* volume_out = nullptr);
 
 }  // namespace photongate::sim

@@ -7,12 +7,14 @@
 
 namespace photongate::sim {
 
-SpectralNoise::SpectralNoise(double sigma, Spectrum spectrum, double a, double b, uint64_t seed, uint32_t channel)
+SpectralNoise::SpectralNoise(double sigma, Spectrum spectrum, double a, double b, uint64_t seed,
+                             uint32_t channel)
     : sigma_(sigma) {
     Rng rng(seed, 0, RngStream::kPlatform, 0x100000000ull + channel);
     for (int k = 0; k < kComponents; ++k) {
         const double u = rng.uniform();
-        freq_hz_[k] = spectrum == Spectrum::kGaussMarkov ? std::tan(0.5 * kPi * u) / (2.0 * kPi * a) : a + (b - a) * u;
+        freq_hz_[k] = spectrum == Spectrum::kGaussMarkov ? std::tan(0.5 * kPi * u) / (2.0 * kPi * a)
+                                                         : a + (b - a) * u;
         phase_rad_[k] = 2.0 * kPi * rng.uniform();
     }
 }
@@ -20,7 +22,8 @@ SpectralNoise::SpectralNoise(double sigma, Spectrum spectrum, double a, double b
 double SpectralNoise::operator()(double t) const {
     if (sigma_ == 0.0) return 0.0;
     double s = 0.0;
-    for (int k = 0; k < kComponents; ++k) s += std::cos(2.0 * kPi * freq_hz_[k] * t + phase_rad_[k]);
+    for (int k = 0; k < kComponents; ++k)
+        s += std::cos(2.0 * kPi * freq_hz_[k] * t + phase_rad_[k]);
     return sigma_ * std::sqrt(2.0 / kComponents) * s;
 }
 

@@ -16,17 +16,18 @@
 namespace photongate::sim {
 
 class SpectralNoise {
-public:
+  public:
     static constexpr int kComponents = 64;
     enum class Spectrum { kGaussMarkov, kBandLimited };
 
     SpectralNoise() = default;
     // `channel` separates independent processes with the same seed (axes, sensors).
-    SpectralNoise(double sigma, Spectrum spectrum, double param_a, double param_b, uint64_t seed, uint32_t channel);
+    SpectralNoise(double sigma, Spectrum spectrum, double param_a, double param_b, uint64_t seed,
+                  uint32_t channel);
     double operator()(double t_s) const;
     double sigma() const { return sigma_; }
 
-private:
+  private:
     double sigma_ = 0.0;
     std::array<double, kComponents> freq_hz_{}, phase_rad_{};
 };

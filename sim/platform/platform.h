@@ -33,8 +33,8 @@ struct PoseNoise {
 
 // What a GNSS/INS would report: true + bias + white noise (per pulse) + correlated drift.
 struct NavigationError {
-    glm::dvec3 position_bias_m{0.0}, position_sigma_m{0.0};       // east, north, up
-    glm::dvec3 attitude_bias_rad{0.0}, attitude_sigma_rad{0.0};   // roll, pitch, heading
+    glm::dvec3 position_bias_m{0.0}, position_sigma_m{0.0};      // east, north, up
+    glm::dvec3 attitude_bias_rad{0.0}, attitude_sigma_rad{0.0};  // roll, pitch, heading
     PoseNoise drift;
     bool active = false;
 };
@@ -44,8 +44,8 @@ struct PlatformConfig {
     glm::dvec3 lever_arm_body{0.0};  // instrument origin in the body frame, m
     glm::dquat q_body_from_boresight{1, 0, 0, 0};
     ScanPattern mount;
-    PoseNoise jitter;               // applied to the true pose
-    NavigationError navigation;     // reported = true + these
+    PoseNoise jitter;            // applied to the true pose
+    NavigationError navigation;  // reported = true + these
     uint64_t seed = 0;
 };
 
@@ -54,8 +54,8 @@ PlatformConfig read_platform(ConfigReader r, const LocalFrame& frame, uint64_t s
 
 // Everything about the platform and instrument at one emission time.
 struct PlatformState {
-    RigidTransform enu_from_body;           // true, with jitter
-    RigidTransform enu_from_instr;          // true
+    RigidTransform enu_from_body;   // true, with jitter
+    RigidTransform enu_from_instr;  // true
     glm::dvec3 mount_angles_rad{0.0};
     RigidTransform reported_enu_from_body;  // what the navigation system reports
     int32_t flight_line = -1;               // −1 when not on a generated line

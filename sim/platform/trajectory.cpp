@@ -14,7 +14,8 @@
 
 namespace photongate::sim {
 
-SampledTrajectory::SampledTrajectory(std::vector<PoseSample> samples, bool cubic, std::string source)
+SampledTrajectory::SampledTrajectory(std::vector<PoseSample> samples, bool cubic,
+                                     std::string source)
     : samples_(std::move(samples)), cubic_(cubic), source_(std::move(source)) {
     if (samples_.size() < 2) throw InputError(source_, "a trajectory needs at least 2 samples");
     // Keep neighbouring quaternions in one hemisphere so slerp takes the short way.
@@ -25,8 +26,9 @@ SampledTrajectory::SampledTrajectory(std::vector<PoseSample> samples, bool cubic
 
 Pose SampledTrajectory::at(double t) const {
     if (!(t >= t_begin() && t <= t_end()))
-        throw InputError(source_, fmt::format("time {:.6f} s is outside the trajectory [{:.6f}, {:.6f}] s", t,
-                                              t_begin(), t_end()));
+        throw InputError(
+            source_, fmt::format("time {:.6f} s is outside the trajectory [{:.6f}, {:.6f}] s", t,
+                                 t_begin(), t_end()));
     size_t i = size_t(std::upper_bound(samples_.begin(), samples_.end(), t,
                                        [](double x, const PoseSample& s) { return x < s.t_s; }) -
                       samples_.begin());
@@ -36,7 +38,8 @@ Pose SampledTrajectory::at(double t) const {
     const PoseSample& b = samples_[i];
     const double h = b.t_s - a.t_s, u = (t - a.t_s) / h;
     Pose p;
-    p.q_enu_from_body = glm::normalize(glm::slerp(a.pose.q_enu_from_body, b.pose.q_enu_from_body, u));
+    p.q_enu_from_body =
+        glm::normalize(glm::slerp(a.pose.q_enu_from_body, b.pose.q_enu_from_body, u));
     if (!cubic_ || samples_.size() < 3) {
         p.position_enu = a.pose.position_enu + u * (b.pose.position_enu - a.pose.position_enu);
         return p;
@@ -44,7 +47,8 @@ Pose SampledTrajectory::at(double t) const {
     // Cubic Hermite with Catmull–Rom tangents (one-sided at the ends), exact at the samples.
     auto tangent = [&](size_t k) {
         const size_t lo = k == 0 ? 0 : k - 1, hi = std::min(k + 1, samples_.size() - 1);
-        return (samples_[hi].pose.position_enu - samples_[lo].pose.position_enu) / (samples_[hi].t_s - samples_[lo].t_s);
+        return (samples_[hi].pose.position_enu - samples_[lo].pose.position_enu) /
+               (samples_[hi].t_s - samples_[lo].t_s);
     };
     const glm::dvec3 m0 = tangent(i - 1) * h, m1 = tangent(i) * h;
     const double u2 = u * u, u3 = u2 * u;
@@ -53,11 +57,12 @@ Pose SampledTrajectory::at(double t) const {
     return p;
 }
 
-SampledTrajectory load_trajectory_csv(const std::filesystem::path& path, const LocalFrame& frame, bool cubic) {
+SampledTrajectory load_trajectory_csv(const std::filesystem::path& path, const LocalFrame& frame,
+                                      bool cubic) {
     const std::string name = path.string();
     std::ifstream in(path);
     if (!in) throw InputError(name, "cannot open trajectory file");
-    static const std::vector<std::string> kColumns = {"time_s", "lat_deg", "lon_deg", "h_m",
+    static const std::vector<std::string> kColumns = {"time_s",   "lat_deg",   "lon_deg",    "h_m",
                                                       "roll_deg", "pitch_deg", "heading_deg"};
     std::vector<int> col(kColumns.size(), -1);
     std::vector<PoseSample> samples;
@@ -84,7 +89,8 @@ SampledTrajectory load_trajectory_csv(const std::filesystem::path& path, const L
                 if (col[k] < 0)
                     throw InputError(fmt::format("{}:{}", name, line_no),
                                      "header has no column '" + kColumns[k] +
-                                         "' (needs time_s, lat_deg, lon_deg, h_m, roll_deg, pitch_deg, heading_deg)");
+                                         "' (needs time_s, lat_deg, lon_deg, h_m, roll_deg, "
+                                         "pitch_deg, heading_deg)");
             header = true;
             n_fields = f.size();
             continue;
@@ -105,12 +111,14 @@ SampledTrajectory load_trajectory_csv(const std::filesystem::path& path, const L
             throw InputError(fmt::format("{}:{}", name, line_no),
                              fmt::format("lat_deg = {} / lon_deg = {} out of range", v[1], v[2]));
         if (!samples.empty() && !(v[0] > samples.back().t_s))
-            throw InputError(fmt::format("{}:{}", name, line_no),
-                             fmt::format("time_s goes backwards ({} s after {} s)", v[0], samples.back().t_s));
+            throw InputError(
+                fmt::format("{}:{}", name, line_no),
+                fmt::format("time_s goes backwards ({} s after {} s)", v[0], samples.back().t_s));
         PoseSample s;
         s.t_s = v[0];
         s.pose.position_enu = frame.enu_from_geodetic({v[1] * kDegToRad, v[2] * kDegToRad, v[3]});
-        s.pose.q_enu_from_body = quat_enu_from_body_rph(v[4] * kDegToRad, v[5] * kDegToRad, v[6] * kDegToRad);
+        s.pose.q_enu_from_body =
+            quat_enu_from_body_rph(v[4] * kDegToRad, v[5] * kDegToRad, v[6] * kDegToRad);
         samples.push_back(s);
     }
     if (!header) throw InputError(name, "empty trajectory file (no header row)");
@@ -130,7 +138,9 @@ int FlightPlan::line_at(double t) const {
 
 Pose FlightPlan::at(double t) const {
     const int i = line_at(t);
-    if (i < 0) throw InputError("platform.flight_lines", fmt::format("no flight line is flown at t = {:.6f} s", t));
+    if (i < 0)
+        throw InputError("platform.flight_lines",
+                         fmt::format("no flight line is flown at t = {:.6f} s", t));
     const FlightLine& l = lines_[size_t(i)];
     Pose p;
     p.position_enu = l.start_enu + l.speed_mps * (t - l.start_s) * l.direction_enu();

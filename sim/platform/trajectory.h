@@ -29,7 +29,7 @@ struct PoseSample {
 };
 
 class SampledTrajectory {
-public:
+  public:
     SampledTrajectory() = default;
     SampledTrajectory(std::vector<PoseSample> samples, bool cubic, std::string source);
     // Throws InputError when t is outside [t_begin, t_end].
@@ -39,14 +39,15 @@ public:
     const std::vector<PoseSample>& samples() const { return samples_; }
     const std::string& source() const { return source_; }
 
-private:
+  private:
     std::vector<PoseSample> samples_;
     bool cubic_ = true;
     std::string source_;
 };
 
 // Reads a trajectory CSV (a header row names the columns, any order; '#' starts a comment).
-SampledTrajectory load_trajectory_csv(const std::filesystem::path& path, const LocalFrame& frame, bool cubic);
+SampledTrajectory load_trajectory_csv(const std::filesystem::path& path, const LocalFrame& frame,
+                                      bool cubic);
 
 // One straight, level flight line; the body's heading is the line's.
 struct FlightLine {
@@ -59,7 +60,7 @@ struct FlightLine {
 };
 
 class FlightPlan {
-public:
+  public:
     FlightPlan() = default;
     explicit FlightPlan(std::vector<FlightLine> lines) : lines_(std::move(lines)) {}
     // Index of the line flown at t, or -1 (before, between or after the lines).
@@ -68,7 +69,7 @@ public:
     Pose at(double t_s) const;
     const std::vector<FlightLine>& lines() const { return lines_; }
 
-private:
+  private:
     std::vector<FlightLine> lines_;
 };
 

@@ -3,15 +3,16 @@
 #include <cmath>
 #include <glm/geometric.hpp>
 
-#include "sim/core/sampling.h"
 #include "sim/core/frames.h"
+#include "sim/core/sampling.h"
 
 namespace photongate::sim {
 
 SourceConfig read_source(ConfigReader r) {
     SourceConfig s;
     s.wavelength = r.meters("wavelength_nm", 1064.0, Range::closed(200, 20000), "laser wavelength");
-    s.pulse_energy = r.joules("pulse_energy_uj", std::nullopt, Range::open_closed(0, 1e9), "energy per pulse");
+    s.pulse_energy =
+        r.joules("pulse_energy_uj", std::nullopt, Range::open_closed(0, 1e9), "energy per pulse");
     s.pulse = read_pulse_profile(r);
     const std::string beam = r.choice("beam_profile", "gaussian", {"gaussian", "top_hat"},
                                       "far-field angular profile of the beam");
@@ -19,12 +20,14 @@ SourceConfig read_source(ConfigReader r) {
     s.divergence = r.radians("divergence_mrad", std::nullopt, Range::open_closed(0, 500),
                              "1/e² half-angle (gaussian) or cone half-angle (top_hat)");
     s.exit_aperture_radius_m = r.meters("exit_aperture_radius_m", 0.0, Range::closed(0, 10),
-                                        "radius of the exit aperture the photons leave from").value();
+                                        "radius of the exit aperture the photons leave from")
+                                   .value();
     s.prf_hz = r.si("prf_hz", 20000.0, Range::open_closed(0, 1e8), "pulse repetition frequency");
     s.position_instr = r.vec3("position_instr_m", glm::dvec3(0.0), Range::closed(-100, 100),
                               "source position in the instrument frame");
-    s.q_instr_from_src = quat_from_xyz_angles(r.vec3("pointing_instr_deg", glm::dvec3(0.0), Range::closed(-180, 180),
-                                                     "beam axis rotation about instrument x, y, z (applied in that order)"));
+    s.q_instr_from_src = quat_from_xyz_angles(
+        r.vec3("pointing_instr_deg", glm::dvec3(0.0), Range::closed(-180, 180),
+               "beam axis rotation about instrument x, y, z (applied in that order)"));
     return s;
 }
 
@@ -57,7 +60,8 @@ double beam_pdf_solid_angle_src(BeamProfile profile, double div, const glm::dvec
     return 1.0 / (2.0 * kPi * (1.0 - std::cos(div)));
 }
 
-double beam_fraction_in_rect(BeamProfile profile, double div, double x0, double x1, double y0, double y1) {
+double beam_fraction_in_rect(BeamProfile profile, double div, double x0, double x1, double y0,
+                             double y1) {
     if (profile == BeamProfile::kGaussian) {
         // Axis angles θ ~ N(0, θ_d/2); the tangent coordinate is tan θ.
         auto frac = [&](double a, double b) {
@@ -78,7 +82,8 @@ double beam_fraction_in_rect(BeamProfile profile, double div, double x0, double 
         for (int j = 0; j < n; ++j) {
             const double x = ax + (i + 0.5) * dx, y = ay + (j + 0.5) * dy;
             const double q = 1.0 + x * x + y * y;
-            if (x * x + y * y <= tan_d * tan_d) sum += dx * dy / (q * std::sqrt(q));  // dΩ = dA cos³θ
+            if (x * x + y * y <= tan_d * tan_d)
+                sum += dx * dy / (q * std::sqrt(q));  // dΩ = dA cos³θ
         }
     return sum / omega;
 }

@@ -23,7 +23,7 @@ struct SourceConfig {
     double exit_aperture_radius_m = 0.0;  // origins spread uniformly over this disk (0 = point)
     double prf_hz = 20000.0;
     PulseProfile pulse;
-    glm::dvec3 position_instr{0.0};         // m, instrument frame
+    glm::dvec3 position_instr{0.0};           // m, instrument frame
     glm::dquat q_instr_from_src{1, 0, 0, 0};  // beam axis = src +z
 
     double photons_per_pulse() const {
@@ -34,7 +34,8 @@ struct SourceConfig {
 SourceConfig read_source(ConfigReader r);
 
 // A beam direction in the source frame from two uniforms in [0, 1).
-glm::dvec3 sample_beam_direction_src(BeamProfile profile, double divergence_rad, double u1, double u2);
+glm::dvec3 sample_beam_direction_src(BeamProfile profile, double divergence_rad, double u1,
+                                     double u2);
 
 // Probability density per steradian of the beam direction `dir_src` (unit, source frame): the
 // density sample_beam_direction_src() draws from, so N₀·pdf is the radiant intensity in
@@ -42,7 +43,8 @@ glm::dvec3 sample_beam_direction_src(BeamProfile profile, double divergence_rad,
 // dΩ = dθx·dθy·q^{-3/2}·(1 + tan²θx)(1 + tan²θy) with q = 1 + tan²θx + tan²θy; beyond a radial
 // angle of 4θ_d (8σ, energy fraction e⁻³² ≈ 1e-14) the density is taken as 0. Top-hat:
 // 1/(2π(1 − cos θ_d)) inside the cone.
-double beam_pdf_solid_angle_src(BeamProfile profile, double divergence_rad, const glm::dvec3& dir_src);
+double beam_pdf_solid_angle_src(BeamProfile profile, double divergence_rad,
+                                const glm::dvec3& dir_src);
 
 // Fraction of the beam energy whose direction (source frame, small angles: tan θx, tan θy)
 // falls inside the rectangle [x0, x1] × [y0, y1] of tangent coordinates. For tests and the

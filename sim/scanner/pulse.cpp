@@ -6,7 +6,7 @@
 namespace photongate::sim {
 namespace {
 
-constexpr double kFwhmPerTau = 1.7627471740390861;    // 2 ln(1 + √2)
+constexpr double kFwhmPerTau = 1.7627471740390861;  // 2 ln(1 + √2)
 
 }  // namespace
 
@@ -21,13 +21,15 @@ PulseProfile::PulseProfile(PulseShape shape) : shape_(std::move(shape)) {
             } else if constexpr (std::is_same_v<T, Sech2Pulse>) {
                 // tail (1 − tanh x)/2 ≈ e^{−2x} < 1e-15 for x > 17.3
                 lo_ = -17.5 * p.tau_s, hi_ = 17.5 * p.tau_s;
-                mean_ = 0.0, stddev_ = p.tau_s * kPi / std::sqrt(12.0), fwhm_ = kFwhmPerTau * p.tau_s;
+                mean_ = 0.0, stddev_ = p.tau_s * kPi / std::sqrt(12.0),
+                fwhm_ = kFwhmPerTau * p.tau_s;
             } else {
                 lo_ = p.t_s.front(), hi_ = p.t_s.back();
                 // Moments of the piecewise-linear density, integrated segment by segment.
                 double m1 = 0, m2 = 0;
                 for (size_t i = 0; i + 1 < p.t_s.size(); ++i) {
-                    const double a = p.t_s[i], b = p.t_s[i + 1], pa = p.power[i], pb = p.power[i + 1];
+                    const double a = p.t_s[i], b = p.t_s[i + 1], pa = p.power[i],
+                                 pb = p.power[i + 1];
                     const double L = b - a, s = (pb - pa) / L;
                     // ∫ (pa + s(t−a)) t^k dt over [a, b]
                     auto I = [&](int k) {
@@ -50,7 +52,8 @@ PulseProfile::PulseProfile(PulseShape shape) : shape_(std::move(shape)) {
                 for (size_t i = 0; i + 1 < p.t_s.size(); ++i) {
                     const double pa = p.power[i], pb = p.power[i + 1];
                     if ((pa - half) * (pb - half) <= 0 && pa != pb) {
-                        const double t = p.t_s[i] + (half - pa) / (pb - pa) * (p.t_s[i + 1] - p.t_s[i]);
+                        const double t =
+                            p.t_s[i] + (half - pa) / (pb - pa) * (p.t_s[i + 1] - p.t_s[i]);
                         if (!seen) first = t, seen = true;
                         last = t;
                     }
@@ -62,7 +65,8 @@ PulseProfile::PulseProfile(PulseShape shape) : shape_(std::move(shape)) {
         shape_);
 }
 
-void tabulate_pulse_cdf(const PulseProfile& pulse, std::vector<double>& t_s, std::vector<double>& cdf) {
+void tabulate_pulse_cdf(const PulseProfile& pulse, std::vector<double>& t_s,
+                        std::vector<double>& cdf) {
     constexpr double kTail = 1e-12;
     // The first time the cdf reaches `level`, by bisection over the support (the cdf is monotone).
     auto time_at = [&](double level) {
@@ -94,7 +98,8 @@ double PulseProfile::cdf(double t) const {
             } else {
                 if (t <= p.t_s.front()) return 0.0;
                 if (t >= p.t_s.back()) return 1.0;
-                const size_t i = size_t(std::upper_bound(p.t_s.begin(), p.t_s.end(), t) - p.t_s.begin()) - 1;
+                const size_t i =
+                    size_t(std::upper_bound(p.t_s.begin(), p.t_s.end(), t) - p.t_s.begin()) - 1;
                 const double a = p.t_s[i], L = p.t_s[i + 1] - a, x = t - a;
                 const double pa = p.power[i], pb = p.power[i + 1];
                 return p.cdf[i] + pa * x + (pb - pa) * x * x / (2 * L);
@@ -105,19 +110,24 @@ double PulseProfile::cdf(double t) const {
 
 const char* PulseProfile::name() const {
     switch (shape_.index()) {
-        case 0: return "gaussian";
-        case 1: return "sech2";
-        default: return "table";
+        case 0:
+            return "gaussian";
+        case 1:
+            return "sech2";
+        default:
+            return "table";
     }
 }
 
 PulseProfile read_pulse_profile(ConfigReader& s) {
-    const std::string shape = s.choice("pulse_shape", "gaussian", {"gaussian", "sech2", "table"},
-                                       "temporal pulse shape");
+    const std::string shape =
+        s.choice("pulse_shape", "gaussian", {"gaussian", "sech2", "table"}, "temporal pulse shape");
     if (shape == "table") {
-        ConfigReader t = s.child("pulse_table", "user pulse shape: {\"time_ns\": [...], \"power\": [...]}");
-        std::vector<double> ts = t.numbers("time_ns", std::nullopt, Range::closed(-1e6, 1e6), 2,
-                                           "sample times, increasing (any origin: the peak becomes t = 0)");
+        ConfigReader t =
+            s.child("pulse_table", "user pulse shape: {\"time_ns\": [...], \"power\": [...]}");
+        std::vector<double> ts =
+            t.numbers("time_ns", std::nullopt, Range::closed(-1e6, 1e6), 2,
+                      "sample times, increasing (any origin: the peak becomes t = 0)");
         std::vector<double> pw = t.numbers("power", std::nullopt, Range::at_least(0.0), 2,
                                            "relative power at each time (any scale)");
         if (pw.size() != ts.size()) t.fail("power", "must have as many entries as time_ns");
@@ -140,7 +150,8 @@ PulseProfile read_pulse_profile(ConfigReader& s) {
         return PulseProfile(p);
     }
     const double fwhm = s.seconds("pulse_fwhm_ns", std::nullopt, Range::closed(1e-3, 1e5),
-                                  "full width at half maximum of the pulse power").value();
+                                  "full width at half maximum of the pulse power")
+                            .value();
     if (shape == "gaussian") return PulseProfile(GaussianPulse{fwhm / kFwhmPerSigma});
     return PulseProfile(Sech2Pulse{fwhm / kFwhmPerTau});
 }

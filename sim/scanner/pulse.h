@@ -28,7 +28,7 @@ struct TablePulse {
 using PulseShape = std::variant<GaussianPulse, Sech2Pulse, TablePulse>;
 
 class PulseProfile {
-public:
+  public:
     PulseProfile() = default;
     explicit PulseProfile(PulseShape shape);
     // Fraction of the pulse energy emitted before dt (relative to the peak).
@@ -42,7 +42,7 @@ public:
     const char* name() const;
     const PulseShape& shape() const { return shape_; }
 
-private:
+  private:
     PulseShape shape_;
     double lo_ = 0, hi_ = 0, mean_ = 0, stddev_ = 0, fwhm_ = 0;
 };
@@ -50,7 +50,8 @@ private:
 // The profile's cumulative energy at kPulseCdfSamples equally spaced times spanning the part
 // where it rises from 1e-12 to 1 − 1e-12 (for the cube's @pulse_cdf_t_s, @pulse_cdf).
 inline constexpr int kPulseCdfSamples = 2049;
-void tabulate_pulse_cdf(const PulseProfile& pulse, std::vector<double>& t_s, std::vector<double>& cdf);
+void tabulate_pulse_cdf(const PulseProfile& pulse, std::vector<double>& t_s,
+                        std::vector<double>& cdf);
 
 // Reads pulse_shape, pulse_fwhm_ns and pulse_table from the source section.
 PulseProfile read_pulse_profile(ConfigReader& source);

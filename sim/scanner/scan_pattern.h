@@ -14,10 +14,18 @@
 
 namespace photongate::sim {
 
-struct StaticMount { double angle_rad = 0.0; };
-struct SinusoidalMount { double amplitude_rad = 0, rate_hz = 0, phase_rad = 0; };
-struct TriangleMount { double amplitude_rad = 0, rate_hz = 0, phase_rad = 0; };
-struct ConicalMount { double off_nadir_rad = 0, rate_hz = 0, phase_rad = 0; };
+struct StaticMount {
+    double angle_rad = 0.0;
+};
+struct SinusoidalMount {
+    double amplitude_rad = 0, rate_hz = 0, phase_rad = 0;
+};
+struct TriangleMount {
+    double amplitude_rad = 0, rate_hz = 0, phase_rad = 0;
+};
+struct ConicalMount {
+    double off_nadir_rad = 0, rate_hz = 0, phase_rad = 0;
+};
 using ScanPattern = std::variant<StaticMount, SinusoidalMount, TriangleMount, ConicalMount>;
 
 // Rotation angles (about body x, y, z; applied x, then y, then z) at time t.

@@ -18,7 +18,8 @@ double grid_mean_with_edge(int m, int sub, G&& g, V&& valid) {
     std::vector<uint8_t> corner(size_t(m + 1) * (m + 1));
     for (int i = 0; i <= m; ++i)
         for (int j = 0; j <= m; ++j)
-            corner[size_t(i) * (m + 1) + j] = valid(std::clamp(double(i) / m, 1e-12, 1.0 - 1e-12), double(j) / m);
+            corner[size_t(i) * (m + 1) + j] =
+                valid(std::clamp(double(i) / m, 1e-12, 1.0 - 1e-12), double(j) / m);
     double sum = 0.0;
     for (int i = 0; i < m; ++i)
         for (int j = 0; j < m; ++j) {
@@ -31,14 +32,17 @@ double grid_mean_with_edge(int m, int sub, G&& g, V&& valid) {
             }
             double cell = 0.0;
             for (int a = 0; a < sub; ++a)
-                for (int b = 0; b < sub; ++b) cell += g((i + (a + 0.5) / sub) / m, (j + (b + 0.5) / sub) / m);
+                for (int b = 0; b < sub; ++b)
+                    cell += g((i + (a + 0.5) / sub) / m, (j + (b + 0.5) / sub) / m);
             sum += cell / (double(sub) * sub);
         }
     return sum / (double(m) * m);
 }
 
 // A local direction with cosine mu in the xz plane.
-glm::dvec3 local_dir(double mu) { return {std::sqrt(std::max(0.0, 1.0 - mu * mu)), 0.0, mu}; }
+glm::dvec3 local_dir(double mu) {
+    return {std::sqrt(std::max(0.0, 1.0 - mu * mu)), 0.0, mu};
+}
 
 }  // namespace
 
@@ -49,7 +53,8 @@ glm::dvec3 sample_cosine_local(double u1, double u2) {
 
 AlbedoTable AlbedoTable::tabulate(const std::function<double(double)>& f) {
     AlbedoTable t;
-    tbb::parallel_for(0, kNodes, [&](int k) { t.v_[size_t(k)] = f(k == 0 ? kGrazingCos : node(k)); });
+    tbb::parallel_for(0, kNodes,
+                      [&](int k) { t.v_[size_t(k)] = f(k == 0 ? kGrazingCos : node(k)); });
     t.finish();
     return t;
 }
@@ -73,7 +78,9 @@ glm::dvec3 LambertianMaterial::sample_direction(const glm::dvec3& n, double u1, 
 // Oren–Nayar (Fujii) with its multiple-scattering lobe.
 
 OrenNayarMaterial::OrenNayarMaterial(double reflectance, double roughness)
-    : rho_(reflectance), sigma_(roughness), a_(1.0 / (kPi * (1.0 + (0.5 - 2.0 / (3.0 * kPi)) * roughness))) {
+    : rho_(reflectance),
+      sigma_(roughness),
+      a_(1.0 / (kPi * (1.0 + (0.5 - 2.0 / (3.0 * kPi)) * roughness))) {
     // E₁(μ) = ∫ f₁ cos θo dωo by the midpoint rule in (cos θo, φo) over half the azimuths (f₁ is
     // even in φo): the kink of t = max(μi, μo) makes a grid of cosine-sampled directions converge
     // slowly near grazing, a grid in cos θo does not (error ~1e-6 at 256 × 128). Fujii's lobe
@@ -104,11 +111,13 @@ double OrenNayarMaterial::f(const glm::dvec3& wi, const glm::dvec3& wo, const gl
     if (!(mu_i > 0.0) || !(mu_o > 0.0)) return 0.0;
     const AlbedoTable& e = *e1_;
     const double one_minus_avg = 1.0 - e.average();
-    const double ms = one_minus_avg > 1e-12 ? (1.0 - e(mu_i)) * (1.0 - e(mu_o)) / (kPi * one_minus_avg) : 0.0;
+    const double ms =
+        one_minus_avg > 1e-12 ? (1.0 - e(mu_i)) * (1.0 - e(mu_o)) / (kPi * one_minus_avg) : 0.0;
     return rho_ * (single_scatter(mu_i, mu_o, glm::dot(wi, wo)) + ms);
 }
 
-BrdfSample OrenNayarMaterial::sample(const glm::dvec3& wi, const glm::dvec3& n, double u1, double u2) const {
+BrdfSample OrenNayarMaterial::sample(const glm::dvec3& wi, const glm::dvec3& n, double u1,
+                                     double u2) const {
     const glm::dvec3 wo = ShadingFrame(n).to_world(sample_cosine_local(u1, u2));
     const double p = std::max(0.0, glm::dot(wo, n)) / kPi;
     if (!(p > 0.0)) return {};
@@ -156,18 +165,21 @@ glm::dvec3 GlossyMaterial::sample_visible_normal(const glm::dvec3& wi, double u1
     // Heitz 2018: stretch, sample the projected hemisphere, unstretch.
     const glm::dvec3 vh = glm::normalize(glm::dvec3(alpha_ * wi.x, alpha_ * wi.y, wi.z));
     const double lensq = vh.x * vh.x + vh.y * vh.y;
-    const glm::dvec3 t1 = lensq > 0.0 ? glm::dvec3(-vh.y, vh.x, 0.0) / std::sqrt(lensq) : glm::dvec3(1, 0, 0);
+    const glm::dvec3 t1 =
+        lensq > 0.0 ? glm::dvec3(-vh.y, vh.x, 0.0) / std::sqrt(lensq) : glm::dvec3(1, 0, 0);
     const glm::dvec3 t2 = glm::cross(vh, t1);
     const double r = std::sqrt(u1), phi = 2.0 * kPi * u2;
     const double p1 = r * std::cos(phi);
     double p2 = r * std::sin(phi);
     const double s = 0.5 * (1.0 + vh.z);
     p2 = (1.0 - s) * std::sqrt(std::max(0.0, 1.0 - p1 * p1)) + s * p2;
-    const glm::dvec3 nh = p1 * t1 + p2 * t2 + std::sqrt(std::max(0.0, 1.0 - p1 * p1 - p2 * p2)) * vh;
+    const glm::dvec3 nh =
+        p1 * t1 + p2 * t2 + std::sqrt(std::max(0.0, 1.0 - p1 * p1 - p2 * p2)) * vh;
     return glm::normalize(glm::dvec3(alpha_ * nh.x, alpha_ * nh.y, std::max(1e-300, nh.z)));
 }
 
-GlossyMaterial::GlossyMaterial(double specular_reflectance, double roughness, double diffuse_reflectance)
+GlossyMaterial::GlossyMaterial(double specular_reflectance, double roughness,
+                               double diffuse_reflectance)
     : f0_(specular_reflectance), alpha_(roughness), rho_d_(diffuse_reflectance) {
     // Single-scattering albedo by visible-normal sampling: weight F·G2/G1(ωi).
     auto ss_albedo = [this](double f0) {
@@ -202,7 +214,9 @@ GlossyMaterial::GlossyMaterial(double specular_reflectance, double roughness, do
     tables_ = std::move(t);
 }
 
-double GlossyMaterial::specular_albedo(double mu) const { return tables_->e_s(mu); }
+double GlossyMaterial::specular_albedo(double mu) const {
+    return tables_->e_s(mu);
+}
 
 double GlossyMaterial::f_local(const glm::dvec3& wi, const glm::dvec3& wo) const {
     if (!(wi.z > 0.0) || !(wo.z > 0.0)) return 0.0;
@@ -237,7 +251,8 @@ double GlossyMaterial::specular_probability(double mu_i) const {
     return std::clamp(tables_->e_f(mu_i) / total, 0.0, 1.0);
 }
 
-double GlossyMaterial::pdf(const glm::dvec3& wi_w, const glm::dvec3& wo_w, const glm::dvec3& n) const {
+double GlossyMaterial::pdf(const glm::dvec3& wi_w, const glm::dvec3& wo_w,
+                           const glm::dvec3& n) const {
     const ShadingFrame fr(n);
     const glm::dvec3 wi = fr.to_local(wi_w), wo = fr.to_local(wo_w);
     if (!(wi.z > 0.0) || !(wo.z > 0.0)) return 0.0;
@@ -250,7 +265,8 @@ double GlossyMaterial::pdf(const glm::dvec3& wi_w, const glm::dvec3& wo_w, const
     return ps * p_spec + (1.0 - ps) * wo.z / kPi;
 }
 
-BrdfSample GlossyMaterial::sample(const glm::dvec3& wi_w, const glm::dvec3& n, double u1, double u2) const {
+BrdfSample GlossyMaterial::sample(const glm::dvec3& wi_w, const glm::dvec3& n, double u1,
+                                  double u2) const {
     const ShadingFrame fr(n);
     const glm::dvec3 wi = fr.to_local(wi_w);
     if (!(wi.z > 0.0)) return {};

@@ -17,7 +17,8 @@
 //    (2017, "Revisiting physically based shading at Imageworks") that the EON model (Portsmouth,
 //    Kutz & Hill 2025, JCGT 14(1)) applies to Fujii's lobe:
 //      f = ρ · [f₁(ωi, ωo) + (1 − E₁(μi))(1 − E₁(μo)) / (π (1 − Ē₁))],
-//      f₁ = (1 + σ s/t) / (π (1 + (1/2 − 2/(3π)) σ)),  s = ωi·ωo − μi μo,  t = max(μi, μo) if s > 0 else 1,
+//      f₁ = (1 + σ s/t) / (π (1 + (1/2 − 2/(3π)) σ)),  s = ωi·ωo − μi μo,  t = max(μi, μo) if s > 0
+//      else 1,
 //    E₁(μ) the albedo of f₁ and Ē₁ = 2∫E₁ μ dμ (tabulated at construction). The albedo is ρ at
 //    every incidence; σ ∈ [0, 1] shapes the lobe (σ = 0 is Lambertian; larger σ backscatters:
 //    a monostatic lidar sees a rough surface brighter at oblique incidence).
@@ -68,7 +69,9 @@ struct ShadingFrame {
         t = glm::dvec3(1.0 + s * n.x * n.x * a, s * c, -s * n.x);
         b = glm::dvec3(c, s + n.y * n.y * a, -n.y);
     }
-    glm::dvec3 to_local(const glm::dvec3& v) const { return {glm::dot(v, t), glm::dot(v, b), glm::dot(v, n)}; }
+    glm::dvec3 to_local(const glm::dvec3& v) const {
+        return {glm::dot(v, t), glm::dot(v, b), glm::dot(v, n)};
+    }
     glm::dvec3 to_world(const glm::dvec3& v) const { return v.x * t + v.y * b + v.z * n; }
 };
 
@@ -80,7 +83,7 @@ glm::dvec3 sample_cosine_local(double u1, double u2);
 // is Ē = 2∫E(μ) μ dμ of that piecewise-linear function, exactly, so a lobe built as
 // (1 − E(μi))(1 − E(μo)) / (π (1 − Ē)) has albedo 1 − E(μi) exactly.
 class AlbedoTable {
-public:
+  public:
     static constexpr int kNodes = 129;
     static constexpr double kGrazingCos = 1e-6;  // where the node at μ = 0 is evaluated
     AlbedoTable() = default;
@@ -98,7 +101,7 @@ public:
     }
     double average() const { return average_; }
 
-private:
+  private:
     std::array<double, kNodes> v_{};
     double average_ = 0.0;
     void finish();
@@ -126,7 +129,7 @@ struct LambertianMaterial {
 
 // Energy-preserving rough diffuse (Fujii's Oren–Nayar with its multiple-scattering lobe).
 class OrenNayarMaterial {
-public:
+  public:
     static constexpr bool kDelta = false;
     OrenNayarMaterial(double reflectance, double roughness);
     double reflectance() const { return rho_; }
@@ -141,14 +144,14 @@ public:
     // Fujii's single-scattering lobe alone, for ρ = 1 (local cosines and ωi·ωo).
     double single_scatter(double mu_i, double mu_o, double cos_io) const;
 
-private:
+  private:
     double rho_ = 0.0, sigma_ = 0.0, a_ = 0.0;
     std::shared_ptr<const AlbedoTable> e1_;  // albedo of the single-scattering lobe (ρ = 1)
 };
 
 // GGX microfacet specular layer over a diffuse base.
 class GlossyMaterial {
-public:
+  public:
     static constexpr bool kDelta = false;
     GlossyMaterial(double specular_reflectance, double roughness, double diffuse_reflectance);
     double specular_reflectance() const { return f0_; }
@@ -161,14 +164,14 @@ public:
     BrdfSample sample(const glm::dvec3& wi, const glm::dvec3& n, double u1, double u2) const;
 
     // The model's parts, in the local frame (z = normal), exposed for the tests.
-    double ggx_d(const glm::dvec3& h) const;            // normal distribution D(h), 1/sr
-    double smith_lambda(const glm::dvec3& w) const;     // Λ(w)
+    double ggx_d(const glm::dvec3& h) const;         // normal distribution D(h), 1/sr
+    double smith_lambda(const glm::dvec3& w) const;  // Λ(w)
     double single_scatter(const glm::dvec3& wi, const glm::dvec3& wo, double f0) const;
     // A visible normal for wi (local, wi.z > 0) from two uniforms.
     glm::dvec3 sample_visible_normal(const glm::dvec3& wi, double u1, double u2) const;
     double specular_albedo(double mu) const;  // E_s(μ), the specular layer with its ms lobe
 
-private:
+  private:
     struct Tables {
         AlbedoTable e;    // single scattering, F = 1
         AlbedoTable e_f;  // single scattering with Fresnel
@@ -189,7 +192,9 @@ struct SpecularMaterial {
 
     double f(const glm::dvec3&, const glm::dvec3&, const glm::dvec3&) const { return 0.0; }
     double pdf(const glm::dvec3&, const glm::dvec3&, const glm::dvec3&) const { return 0.0; }
-    double albedo(const glm::dvec3& wi, const glm::dvec3& n) const { return reflectance_at(glm::dot(wi, n)); }
+    double albedo(const glm::dvec3& wi, const glm::dvec3& n) const {
+        return reflectance_at(glm::dot(wi, n));
+    }
     double reflectance_at(double cos_i) const;
     BrdfSample sample(const glm::dvec3& wi, const glm::dvec3& n, double, double) const {
         const double c = glm::dot(wi, n);

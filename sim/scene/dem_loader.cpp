@@ -18,9 +18,9 @@ namespace photongate::sim {
 namespace {
 
 using gdal::DatasetPtr;
+using gdal::make_transform;
 using gdal::NodataTest;
 using gdal::TransformPtr;
-using gdal::make_transform;
 using gdal::wgs84_geographic;
 using gdal::wkt_of;
 
@@ -225,9 +225,10 @@ TriangleMesh load_dem(const DemLoadOptions& opt, const LocalFrame& frame, DemLoa
         CPLErrorReset();
         if (band->RasterIO(GF_Read, win.x0, y_first, int(cols), int(n_rows), strip.data(),
                            int(cols), int(n_rows), GDT_Float64, 0, 0, nullptr) != CE_None)
-            throw InputError(file, fmt::format("GDALRasterBand::RasterIO failed reading rows "
-                                               "{}..{}: {}",
-                                               y_first, y_first + int(n_rows) - 1, gdal::message()));
+            throw InputError(file,
+                             fmt::format("GDALRasterBand::RasterIO failed reading rows "
+                                         "{}..{}: {}",
+                                         y_first, y_first + int(n_rows) - 1, gdal::message()));
 
         for (size_t r = 0; r < n_rows; ++r) {
             const size_t j = strip_j0 + r;

@@ -13,23 +13,27 @@
 #include <vector>
 
 #include "sim/core/config.h"
-#include "sim/scene/brdf.h"
 #include "sim/core/units.h"
+#include "sim/scene/brdf.h"
 
 namespace photongate::sim {
 
-using Material = std::variant<LambertianMaterial, OrenNayarMaterial, GlossyMaterial, SpecularMaterial>;
+using Material =
+    std::variant<LambertianMaterial, OrenNayarMaterial, GlossyMaterial, SpecularMaterial>;
 
-inline double brdf(const Material& m, const glm::dvec3& wi, const glm::dvec3& wo, const glm::dvec3& n) {
+inline double brdf(const Material& m, const glm::dvec3& wi, const glm::dvec3& wo,
+                   const glm::dvec3& n) {
     return std::visit([&](const auto& x) { return x.f(wi, wo, n); }, m);
 }
-inline double brdf_pdf(const Material& m, const glm::dvec3& wi, const glm::dvec3& wo, const glm::dvec3& n) {
+inline double brdf_pdf(const Material& m, const glm::dvec3& wi, const glm::dvec3& wo,
+                       const glm::dvec3& n) {
     return std::visit([&](const auto& x) { return x.pdf(wi, wo, n); }, m);
 }
 inline double albedo(const Material& m, const glm::dvec3& wi, const glm::dvec3& n) {
     return std::visit([&](const auto& x) { return x.albedo(wi, n); }, m);
 }
-inline BrdfSample sample_brdf(const Material& m, const glm::dvec3& wi, const glm::dvec3& n, double u1, double u2) {
+inline BrdfSample sample_brdf(const Material& m, const glm::dvec3& wi, const glm::dvec3& n,
+                              double u1, double u2) {
     return std::visit([&](const auto& x) { return x.sample(wi, n, u1, u2); }, m);
 }
 // A pure delta lobe (mirror): f = 0 in every direction, so nothing is gathered or connected there.
@@ -40,7 +44,7 @@ inline bool is_delta(const Material& m) {
 // Named materials of a scene; triangles refer to them by index. Read-only after construction,
 // so thread-safe to share.
 class MaterialTable {
-public:
+  public:
     uint16_t add(std::string name, Material m);
     // Index of `name`, or -1.
     int find(const std::string& name) const;
@@ -52,7 +56,7 @@ public:
     // through mirrors and adds the source's mirror images.
     bool any_delta() const;
 
-private:
+  private:
     std::vector<std::string> names_;
     std::vector<Material> materials_;
 };

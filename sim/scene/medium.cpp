@@ -5,8 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <glm/geometric.hpp>
 #include <filesystem>
+#include <glm/geometric.hpp>
 #include <limits>
 
 #include "sim/core/error.h"
@@ -20,22 +20,28 @@ namespace photongate::sim {
 
 double PhaseFunction::eval(double c) const {
     switch (kind) {
-        case PhaseKind::kIsotropic: return 1.0 / (4.0 * kPi);
+        case PhaseKind::kIsotropic:
+            return 1.0 / (4.0 * kPi);
         case PhaseKind::kHenyeyGreenstein: {
             const double q = 1.0 + g * g - 2.0 * g * c;
             return (1.0 - g * g) / (4.0 * kPi * q * std::sqrt(q));
         }
-        case PhaseKind::kRayleigh: return 3.0 / (16.0 * kPi) * (1.0 + c * c);
+        case PhaseKind::kRayleigh:
+            return 3.0 / (16.0 * kPi) * (1.0 + c * c);
     }
     return 0.0;
 }
 
-double PhaseFunction::mean_cosine() const { return kind == PhaseKind::kHenyeyGreenstein ? g : 0.0; }
+double PhaseFunction::mean_cosine() const {
+    return kind == PhaseKind::kHenyeyGreenstein ? g : 0.0;
+}
 
 glm::dvec3 PhaseFunction::sample(const glm::dvec3& dir, double u1, double u2) const {
     double c = 0.0;
     switch (kind) {
-        case PhaseKind::kIsotropic: c = 1.0 - 2.0 * u1; break;
+        case PhaseKind::kIsotropic:
+            c = 1.0 - 2.0 * u1;
+            break;
         case PhaseKind::kHenyeyGreenstein:
             if (std::abs(g) < 1e-4) {
                 c = 1.0 - 2.0 * u1;
@@ -119,7 +125,8 @@ LeafOptics::LeafOptics(LeafAngleDistribution law, double reflectance, double tra
         const glm::dvec3 wi = direction_of(std::cos(kPi * i / (kMuNodes - 1)), 0.0);
         for (int j = 0; j < kMuNodes; ++j)
             for (int k = 0; k < kPhiNodes; ++k) {
-                const glm::dvec3 wo = direction_of(std::cos(kPi * j / (kMuNodes - 1)), kPi * k / (kPhiNodes - 1));
+                const glm::dvec3 wo =
+                    direction_of(std::cos(kPi * j / (kMuNodes - 1)), kPi * k / (kPhiNodes - 1));
                 double sum = 0.0;
                 for (size_t q = 0; q < normals.size(); ++q) {
                     const double a = glm::dot(normals[q], wi), b = glm::dot(normals[q], wo);
@@ -132,10 +139,14 @@ LeafOptics::LeafOptics(LeafAngleDistribution law, double reflectance, double tra
 
 double LeafOptics::inclination_density(double th) const {
     switch (law_) {
-        case LeafAngleDistribution::kSpherical: return std::sin(th);
-        case LeafAngleDistribution::kUniform: return 2.0 / kPi;
-        case LeafAngleDistribution::kPlanophile: return 2.0 / kPi * (1.0 + std::cos(2.0 * th));
-        case LeafAngleDistribution::kErectophile: return 2.0 / kPi * (1.0 - std::cos(2.0 * th));
+        case LeafAngleDistribution::kSpherical:
+            return std::sin(th);
+        case LeafAngleDistribution::kUniform:
+            return 2.0 / kPi;
+        case LeafAngleDistribution::kPlanophile:
+            return 2.0 / kPi * (1.0 + std::cos(2.0 * th));
+        case LeafAngleDistribution::kErectophile:
+            return 2.0 / kPi * (1.0 - std::cos(2.0 * th));
     }
     return 0.0;
 }
@@ -147,7 +158,8 @@ double LeafOptics::projection(double mu) const {
     return projection_[i] + f * (projection_[i + 1] - projection_[i]);
 }
 
-double LeafOptics::scattering_quadrature(const glm::dvec3& wi, const glm::dvec3& wo, int n_theta, int n_phi) const {
+double LeafOptics::scattering_quadrature(const glm::dvec3& wi, const glm::dvec3& wo, int n_theta,
+                                         int n_phi) const {
     double sum = 0.0, wsum = 0.0;
     for (int k = 0; k < n_theta; ++k) {
         const double th = (k + 0.5) * (0.5 * kPi / n_theta), w = inclination_density(th);
@@ -165,11 +177,13 @@ double LeafOptics::scattering_quadrature(const glm::dvec3& wi, const glm::dvec3&
 
 double LeafOptics::scattering(const glm::dvec3& wi, const glm::dvec3& wo) const {
     if (law_ == LeafAngleDistribution::kSpherical) {
-        const double c = std::clamp(glm::dot(wi, wo), -1.0, 1.0), beta = std::acos(c), s = std::sqrt(1.0 - c * c);
+        const double c = std::clamp(glm::dot(wi, wo), -1.0, 1.0), beta = std::acos(c),
+                     s = std::sqrt(1.0 - c * c);
         return (rho_ * (s - beta * c) + tau_ * (s + (kPi - beta) * c)) / (3.0 * kPi * kPi);
     }
     // Trilinear on (θ', θ, |Δφ|).
-    const double th_i = std::acos(std::clamp(wi.z, -1.0, 1.0)), th_o = std::acos(std::clamp(wo.z, -1.0, 1.0));
+    const double th_i = std::acos(std::clamp(wi.z, -1.0, 1.0)),
+                 th_o = std::acos(std::clamp(wo.z, -1.0, 1.0));
     const double hi = std::hypot(wi.x, wi.y), ho = std::hypot(wo.x, wo.y);
     double cphi = hi > 1e-12 && ho > 1e-12 ? (wi.x * wo.x + wi.y * wo.y) / (hi * ho) : 1.0;
     const double dphi = std::acos(std::clamp(cphi, -1.0, 1.0));
@@ -182,19 +196,24 @@ double LeafOptics::scattering(const glm::dvec3& wi, const glm::dvec3& wo) const 
     split(th_i / kPi * (kMuNodes - 1), kMuNodes, a, fa);
     split(th_o / kPi * (kMuNodes - 1), kMuNodes, b, fb);
     split(dphi / kPi * (kPhiNodes - 1), kPhiNodes, c, fc);
-    auto at = [&](int i, int j, int k) { return double(gamma_[(size_t(i) * kMuNodes + j) * kPhiNodes + k]); };
+    auto at = [&](int i, int j, int k) {
+        return double(gamma_[(size_t(i) * kMuNodes + j) * kPhiNodes + k]);
+    };
     double v = 0.0;
     for (int di = 0; di < 2; ++di)
         for (int dj = 0; dj < 2; ++dj)
             for (int dk = 0; dk < 2; ++dk)
-                v += (di ? fa : 1.0 - fa) * (dj ? fb : 1.0 - fb) * (dk ? fc : 1.0 - fc) * at(a + di, b + dj, c + dk);
+                v += (di ? fa : 1.0 - fa) * (dj ? fb : 1.0 - fb) * (dk ? fc : 1.0 - fc) *
+                     at(a + di, b + dj, c + dk);
     return v;
 }
 
 double LeafOptics::sample_inclination(Rng& rng) const {
     switch (law_) {
-        case LeafAngleDistribution::kSpherical: return std::acos(rng.uniform_open0());
-        case LeafAngleDistribution::kUniform: return 0.5 * kPi * rng.uniform();
+        case LeafAngleDistribution::kSpherical:
+            return std::acos(rng.uniform_open0());
+        case LeafAngleDistribution::kUniform:
+            return 0.5 * kPi * rng.uniform();
         default:
             for (;;) {  // rejection under the envelope 4/π
                 const double th = 0.5 * kPi * rng.uniform();
@@ -220,7 +239,8 @@ glm::dvec3 LeafOptics::sample(const glm::dvec3& wi, Rng& rng) const {
 
 // ---- boxes and media ----
 
-bool MediumBox::clip(const glm::dvec3& o, const glm::dvec3& d, double t0, double t1, double& t_in, double& t_out) const {
+bool MediumBox::clip(const glm::dvec3& o, const glm::dvec3& d, double t0, double t1, double& t_in,
+                     double& t_out) const {
     for (int a = 0; a < 3; ++a) {
         if (std::abs(d[a]) < 1e-300) {
             if (o[a] < lo[a] || o[a] > hi[a]) return false;
@@ -241,7 +261,8 @@ bool MediumBox::contains(const glm::dvec3& p) const {
 }
 
 double Medium::extinction(const glm::dvec3& dir) const {
-    return canopy() ? leaf_area_density * leaves->projection(dir.z) : scattering_per_m + absorption_per_m;
+    return canopy() ? leaf_area_density * leaves->projection(dir.z)
+                    : scattering_per_m + absorption_per_m;
 }
 
 double Medium::albedo() const {
@@ -251,7 +272,8 @@ double Medium::albedo() const {
 }
 
 double Medium::scattering(const glm::dvec3& wi, const glm::dvec3& wo) const {
-    return canopy() ? leaf_area_density * leaves->scattering(wi, wo) : scattering_per_m * phase.eval(glm::dot(wi, wo));
+    return canopy() ? leaf_area_density * leaves->scattering(wi, wo)
+                    : scattering_per_m * phase.eval(glm::dot(wi, wo));
 }
 
 glm::dvec3 Medium::sample_direction(const glm::dvec3& wi, Rng& rng) const {
@@ -262,7 +284,8 @@ glm::dvec3 Medium::sample_direction(const glm::dvec3& wi, Rng& rng) const {
 
 Media::Media(std::vector<Medium> media) : media_(std::move(media)) {}
 
-void Media::intervals(const glm::dvec3& o, const glm::dvec3& d, double t_max, std::vector<MediumInterval>& out) const {
+void Media::intervals(const glm::dvec3& o, const glm::dvec3& d, double t_max,
+                      std::vector<MediumInterval>& out) const {
     out.clear();
     bool sorted = true;
     for (uint32_t i = 0; i < media_.size(); ++i) {
@@ -272,9 +295,12 @@ void Media::intervals(const glm::dvec3& o, const glm::dvec3& d, double t_max, st
         if (!media_[i].grid)
             out.push_back({a, b, i, 1.0});
         else
-            media_[i].grid->traverse(o, d, a, b, [&](double ta, double tb, double v) { out.push_back({ta, tb, i, v}); });
+            media_[i].grid->traverse(o, d, a, b, [&](double ta, double tb, double v) {
+                out.push_back({ta, tb, i, v});
+            });
     }
-    if (!sorted) std::sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.t0 < y.t0; });
+    if (!sorted)
+        std::sort(out.begin(), out.end(), [](const auto& x, const auto& y) { return x.t0 < y.t0; });
 }
 
 double Media::optical_depth_ray(const glm::dvec3& o, const glm::dvec3& d, double t_max) const {
@@ -286,7 +312,8 @@ double Media::optical_depth_ray(const glm::dvec3& o, const glm::dvec3& d, double
             tau += (b - a) * m.extinction(d);
         } else {
             double column = 0.0;  // ∫ density dt
-            m.grid->traverse(o, d, a, b, [&](double ta, double tb, double v) { column += (tb - ta) * v; });
+            m.grid->traverse(o, d, a, b,
+                             [&](double ta, double tb, double v) { column += (tb - ta) * v; });
             tau += column * m.extinction(d);
         }
     }
@@ -305,7 +332,8 @@ double Media::transmission(const glm::dvec3& a, const glm::dvec3& b) const {
     return media_.empty() ? 1.0 : std::exp(-optical_depth(a, b));
 }
 
-std::optional<Media::Interaction> Media::sample_interaction(const glm::dvec3& o, const glm::dvec3& d, double t_max,
+std::optional<Media::Interaction> Media::sample_interaction(const glm::dvec3& o,
+                                                            const glm::dvec3& d, double t_max,
                                                             double u) const {
     double budget = -std::log(u);
     thread_local std::vector<MediumInterval> pieces;
@@ -327,28 +355,40 @@ bool is_text(ConfigReader& m, std::string_view key) {
 }
 
 // A `voxels` medium's grid: `key` names the file of values.
-void read_voxel_grid(ConfigReader& m, std::string_view key, std::string what, double max_value, const LocalFrame& frame,
-                     Medium& md) {
+void read_voxel_grid(ConfigReader& m, std::string_view key, std::string what, double max_value,
+                     const LocalFrame& frame, Medium& md) {
     if (!is_text(m, key))
-        m.fail(key, "a voxels medium takes a file here: a GeoTIFF (one band per layer) or an HDF5 file (a 3D dataset)");
+        m.fail(key,
+               "a voxels medium takes a file here: a GeoTIFF (one band per layer) or an HDF5 file "
+               "(a 3D dataset)");
     VoxelSource src;
-    src.path = m.path(key, "file of the values: GeoTIFF (one band per layer, bottom up) or HDF5 (.h5: a 3D dataset [layer][north][east])");
+    src.path = m.path(key,
+                      "file of the values: GeoTIFF (one band per layer, bottom up) or HDF5 (.h5: a "
+                      "3D dataset [layer][north][east])");
     {
         std::error_code ec;
-        if (!std::filesystem::is_regular_file(src.path, ec)) m.fail(key, "no such file: " + src.path.string());
+        if (!std::filesystem::is_regular_file(src.path, ec))
+            m.fail(key, "no such file: " + src.path.string());
     }
     src.what = std::move(what);
     src.max_value = max_value;
-    src.voxel_m = m.meters("voxel_m", std::nullopt, Range::open_closed(0, 1e3), "layer thickness").value();
+    src.voxel_m =
+        m.meters("voxel_m", std::nullopt, Range::open_closed(0, 1e3), "layer thickness").value();
     const std::string ext = src.path.extension().string();
     if (ext == ".h5" || ext == ".hdf5") {
-        src.cell_m = m.meters("cell_m", src.voxel_m, Range::open_closed(0, 1e4), "horizontal cell size (default voxel_m)").value();
-        src.min_enu = m.vec3("min_enu_m", std::nullopt, Range::closed(-5e4, 5e4), "the grid's lowest (west, south, bottom) corner (ENU)");
-        src.dataset = m.string("dataset", std::string(key == "density" ? "density" : "leaf_area_density"),
-                               "the HDF5 dataset of values, [layer][north][east] (bottom layer first, southmost row first)");
+        src.cell_m = m.meters("cell_m", src.voxel_m, Range::open_closed(0, 1e4),
+                              "horizontal cell size (default voxel_m)")
+                         .value();
+        src.min_enu = m.vec3("min_enu_m", std::nullopt, Range::closed(-5e4, 5e4),
+                             "the grid's lowest (west, south, bottom) corner (ENU)");
+        src.dataset =
+            m.string("dataset", std::string(key == "density" ? "density" : "leaf_area_density"),
+                     "the HDF5 dataset of values, [layer][north][east] (bottom layer first, "
+                     "southmost row first)");
     } else {
         src.bottom_m = m.meters("bottom_m", std::nullopt, Range::closed(-1e4, 1e5),
-                                "height of the bottom of band 1 (the DEMs' height convention)").value();
+                                "height of the bottom of band 1 (the DEMs' height convention)")
+                           .value();
     }
     try {
         md.grid = std::make_shared<const VoxelGrid>(load_voxel_grid(src, frame));
@@ -372,14 +412,17 @@ struct Region {
 };
 
 Region region_of(const Medium& m) {
-    if (!m.grid) return {m.box.lo, glm::dmat3(m.box.hi.x - m.box.lo.x, 0, 0, 0, m.box.hi.y - m.box.lo.y, 0, 0, 0, m.box.hi.z - m.box.lo.z)};
+    if (!m.grid)
+        return {m.box.lo, glm::dmat3(m.box.hi.x - m.box.lo.x, 0, 0, 0, m.box.hi.y - m.box.lo.y, 0,
+                                     0, 0, m.box.hi.z - m.box.lo.z)};
     const VoxelGrid& g = *m.grid;
     const glm::dmat3& m_cell = g.enu_from_grid();
     glm::dmat3 a = m_cell;
     a[0] *= double(g.nx()), a[1] *= double(g.ny()), a[2] *= double(g.nz());
     // Each tile of a raster is its own affine fit, within a tenth of a voxel (the loader's check):
     // neighbours may meet that far off.
-    const double cell = std::min({glm::length(m_cell[0]), glm::length(m_cell[1]), glm::length(m_cell[2])});
+    const double cell =
+        std::min({glm::length(m_cell[0]), glm::length(m_cell[1]), glm::length(m_cell[2])});
     return {g.origin_enu(), a, 0.1 * cell};
 }
 
@@ -396,12 +439,15 @@ bool regions_overlap(const Region& p, const Region& q) {
     const glm::dvec3 d = (q.o + q.a * glm::dvec3(0.5)) - (p.o + p.a * glm::dvec3(0.5));
     for (glm::dvec3 l : axes) {
         const double len = glm::length(l);
-        if (!(len > 1e-12 * (glm::length(p.a[0]) + glm::length(q.a[0])) * (glm::length(p.a[1]) + glm::length(q.a[1]))))
+        if (!(len > 1e-12 * (glm::length(p.a[0]) + glm::length(q.a[0])) *
+                        (glm::length(p.a[1]) + glm::length(q.a[1]))))
             continue;
         l /= len;
         double rp = 0.0, rq = 0.0;
-        for (int i = 0; i < 3; ++i) rp += 0.5 * std::abs(glm::dot(p.a[i], l)), rq += 0.5 * std::abs(glm::dot(q.a[i], l));
-        if (std::abs(glm::dot(d, l)) >= (rp + rq) * (1.0 - 1e-12) - std::max(p.slack_m, q.slack_m)) return false;
+        for (int i = 0; i < 3; ++i)
+            rp += 0.5 * std::abs(glm::dot(p.a[i], l)), rq += 0.5 * std::abs(glm::dot(q.a[i], l));
+        if (std::abs(glm::dot(d, l)) >= (rp + rq) * (1.0 - 1e-12) - std::max(p.slack_m, q.slack_m))
+            return false;
     }
     return true;
 }
@@ -410,73 +456,107 @@ bool regions_overlap(const Region& p, const Region& q) {
 
 Media read_media(ConfigReader& scene, const LocalFrame& frame) {
     std::vector<Medium> media;
-    for (ConfigReader m : scene.objects("media", 0, "participating media and vegetation (docs/physics.md, Media)")) {
-        const std::string type = m.choice("type", std::nullopt, {"box", "obj", "voxels"}, "shape of the medium");
+    for (ConfigReader m :
+         scene.objects("media", 0, "participating media and vegetation (docs/physics.md, Media)")) {
+        const std::string type =
+            m.choice("type", std::nullopt, {"box", "obj", "voxels"}, "shape of the medium");
         const bool voxels = type == "voxels";
         Medium md;
         const bool leaves = m.has("leaf_area_density_m2_m3");
-        const bool matter = m.has("scattering_per_m") || m.has("absorption_per_m") || m.has("phase") || m.has("density");
+        const bool matter = m.has("scattering_per_m") || m.has("absorption_per_m") ||
+                            m.has("phase") || m.has("density");
         if (leaves && matter)
             m.fail("leaf_area_density_m2_m3",
-                   "a medium is either leaves (leaf_* keys) or matter (scattering_per_m, absorption_per_m, phase), not both");
+                   "a medium is either leaves (leaf_* keys) or matter (scattering_per_m, "
+                   "absorption_per_m, phase), not both");
         if (voxels) {
             if (leaves)
-                read_voxel_grid(m, "leaf_area_density_m2_m3", "leaf area density (m²/m³)", 100.0, frame, md);
+                read_voxel_grid(m, "leaf_area_density_m2_m3", "leaf area density (m²/m³)", 100.0,
+                                frame, md);
             else
-                read_voxel_grid(m, "density", "density (times scattering_per_m and absorption_per_m)", 1e3, frame, md);
+                read_voxel_grid(m, "density",
+                                "density (times scattering_per_m and absorption_per_m)", 1e3, frame,
+                                md);
         } else if (type == "obj") {
-            const std::filesystem::path path = m.path("path", "closed OBJ mesh whose inside is the medium (ENU metres, as geometry OBJs)");
+            const std::filesystem::path path =
+                m.path("path",
+                       "closed OBJ mesh whose inside is the medium (ENU metres, as geometry OBJs)");
             {
                 std::error_code ec;
-                if (!std::filesystem::is_regular_file(path, ec)) m.fail("path", "no such file: " + path.string());
+                if (!std::filesystem::is_regular_file(path, ec))
+                    m.fail("path", "no such file: " + path.string());
             }
-            const glm::dvec3 offset = m.vec3("offset_enu_m", glm::dvec3(0.0), Range::closed(-5e4, 5e4), "added to every vertex (ENU)");
-            const double scale = m.number("scale", 1.0, Range::open_closed(0, 1e6), "multiplies every vertex before the offset");
-            const double voxel = m.meters("voxel_m", std::nullopt, Range::open_closed(0, 1e3),
-                                          "voxel size at which the mesh's inside is taken (docs/scene.md, OBJ media)").value();
+            const glm::dvec3 offset =
+                m.vec3("offset_enu_m", glm::dvec3(0.0), Range::closed(-5e4, 5e4),
+                       "added to every vertex (ENU)");
+            const double scale = m.number("scale", 1.0, Range::open_closed(0, 1e6),
+                                          "multiplies every vertex before the offset");
+            const double voxel =
+                m.meters(
+                     "voxel_m", std::nullopt, Range::open_closed(0, 1e3),
+                     "voxel size at which the mesh's inside is taken (docs/scene.md, OBJ media)")
+                    .value();
             md.label = m.path_of("") + " (obj " + path.filename().string() + ")";
             try {
-                const TriangleMesh mesh = load_obj(path, offset, scale, [](const std::string&) { return uint16_t(0); });
-                md.grid = std::make_shared<const VoxelGrid>(voxelize_closed_mesh(mesh, voxel, path.string()));
+                const TriangleMesh mesh =
+                    load_obj(path, offset, scale, [](const std::string&) { return uint16_t(0); });
+                md.grid = std::make_shared<const VoxelGrid>(
+                    voxelize_closed_mesh(mesh, voxel, path.string()));
             } catch (const InputError& e) {
                 m.fail("path", e.what());
             }
             md.box.lo = md.grid->lo_enu(), md.box.hi = md.grid->hi_enu();
         } else {
             md.label = m.path_of("") + " (box)";
-            md.box.lo = m.vec3("min_enu_m", std::nullopt, Range::closed(-5e4, 5e4), "lowest corner of the box (ENU)");
-            md.box.hi = m.vec3("max_enu_m", std::nullopt, Range::closed(-5e4, 5e4), "highest corner of the box (ENU)");
+            md.box.lo = m.vec3("min_enu_m", std::nullopt, Range::closed(-5e4, 5e4),
+                               "lowest corner of the box (ENU)");
+            md.box.hi = m.vec3("max_enu_m", std::nullopt, Range::closed(-5e4, 5e4),
+                               "highest corner of the box (ENU)");
             for (int a = 0; a < 3; ++a)
                 if (!(md.box.hi[a] > md.box.lo[a]))
-                    m.fail("max_enu_m", fmt::format("must exceed min_enu_m on every axis (axis {}: {} <= {})", "ENU"[a],
-                                                    md.box.hi[a], md.box.lo[a]));
+                    m.fail("max_enu_m",
+                           fmt::format("must exceed min_enu_m on every axis (axis {}: {} <= {})",
+                                       "ENU"[a], md.box.hi[a], md.box.lo[a]));
         }
         if (leaves) {
-            md.leaf_area_density = voxels ? 1.0 : m.number("leaf_area_density_m2_m3", std::nullopt, Range::open_closed(0, 100),
-                                            "one-sided leaf area per volume (m²/m³)");
+            md.leaf_area_density = voxels ? 1.0
+                                          : m.number("leaf_area_density_m2_m3", std::nullopt,
+                                                     Range::open_closed(0, 100),
+                                                     "one-sided leaf area per volume (m²/m³)");
             const std::string law = m.choice("leaf_angle_distribution", std::string("spherical"),
                                              {"spherical", "uniform", "planophile", "erectophile"},
                                              "leaf inclination law (de Wit 1965)");
-            const double rho = m.number("leaf_reflectance", std::nullopt, Range::closed(0, 1), "bi-Lambertian leaf reflectance");
-            const double tau = m.number("leaf_transmittance", std::nullopt, Range::closed(0, 1), "bi-Lambertian leaf transmittance");
+            const double rho = m.number("leaf_reflectance", std::nullopt, Range::closed(0, 1),
+                                        "bi-Lambertian leaf reflectance");
+            const double tau = m.number("leaf_transmittance", std::nullopt, Range::closed(0, 1),
+                                        "bi-Lambertian leaf transmittance");
             if (rho + tau > 1.0)
-                m.fail("leaf_transmittance", fmt::format("leaf_reflectance + leaf_transmittance = {} exceeds 1", rho + tau));
-            const LeafAngleDistribution d = law == "spherical"  ? LeafAngleDistribution::kSpherical
-                                            : law == "uniform"  ? LeafAngleDistribution::kUniform
-                                            : law == "planophile" ? LeafAngleDistribution::kPlanophile
-                                                                  : LeafAngleDistribution::kErectophile;
+                m.fail(
+                    "leaf_transmittance",
+                    fmt::format("leaf_reflectance + leaf_transmittance = {} exceeds 1", rho + tau));
+            const LeafAngleDistribution d = law == "spherical" ? LeafAngleDistribution::kSpherical
+                                            : law == "uniform" ? LeafAngleDistribution::kUniform
+                                            : law == "planophile"
+                                                ? LeafAngleDistribution::kPlanophile
+                                                : LeafAngleDistribution::kErectophile;
             md.leaves = std::make_shared<LeafOptics>(d, rho, tau);
         } else {
-            md.scattering_per_m = m.number("scattering_per_m", 0.0, Range::closed(0, 1e3), "scattering coefficient σ_s (1/m)");
-            md.absorption_per_m = m.number("absorption_per_m", 0.0, Range::closed(0, 1e3), "absorption coefficient σ_a (1/m)");
+            md.scattering_per_m = m.number("scattering_per_m", 0.0, Range::closed(0, 1e3),
+                                           "scattering coefficient σ_s (1/m)");
+            md.absorption_per_m = m.number("absorption_per_m", 0.0, Range::closed(0, 1e3),
+                                           "absorption coefficient σ_a (1/m)");
             if (!(md.scattering_per_m + md.absorption_per_m > 0.0))
-                m.fail("scattering_per_m", "a medium needs scattering_per_m or absorption_per_m above 0 (or leaf_area_density_m2_m3)");
+                m.fail("scattering_per_m",
+                       "a medium needs scattering_per_m or absorption_per_m above 0 (or "
+                       "leaf_area_density_m2_m3)");
             if (auto p = m.optional_child("phase", "phase function (default isotropic)")) {
-                const std::string k = p->choice("type", std::nullopt, {"isotropic", "henyey_greenstein", "rayleigh"},
-                                                "phase function");
+                const std::string k =
+                    p->choice("type", std::nullopt, {"isotropic", "henyey_greenstein", "rayleigh"},
+                              "phase function");
                 if (k == "henyey_greenstein") {
                     md.phase.kind = PhaseKind::kHenyeyGreenstein;
-                    md.phase.g = p->number("g", std::nullopt, Range::open(-1, 1), "asymmetry parameter (mean cosine)");
+                    md.phase.g = p->number("g", std::nullopt, Range::open(-1, 1),
+                                           "asymmetry parameter (mean cosine)");
                 } else {
                     md.phase.kind = k == "rayleigh" ? PhaseKind::kRayleigh : PhaseKind::kIsotropic;
                 }
@@ -484,7 +564,9 @@ Media read_media(ConfigReader& scene, const LocalFrame& frame) {
         }
         for (const Medium& other : media) {
             if (regions_overlap(region_of(other), region_of(md)))
-                m.fail(voxels ? (leaves ? "leaf_area_density_m2_m3" : "density") : type == "obj" ? "path" : "min_enu_m",
+                m.fail(voxels          ? (leaves ? "leaf_area_density_m2_m3" : "density")
+                       : type == "obj" ? "path"
+                                       : "min_enu_m",
                        "overlaps " + other.label + "; media may touch but not overlap");
         }
         media.push_back(std::move(md));

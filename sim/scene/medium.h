@@ -53,7 +53,7 @@ enum class LeafAngleDistribution : uint8_t { kSpherical, kUniform, kPlanophile, 
 
 // The leaves of a turbid canopy: inclination law (de Wit 1965) and optical properties.
 class LeafOptics {
-public:
+  public:
     LeafOptics(LeafAngleDistribution law, double reflectance, double transmittance);
     LeafAngleDistribution law() const { return law_; }
     double reflectance() const { return rho_; }
@@ -67,25 +67,27 @@ public:
     double scattering(const glm::dvec3& w_in, const glm::dvec3& w_out) const;
     // The same by direct quadrature over the leaf normals (n_theta × n_phi midpoint nodes): the
     // reference the tables are built from and tested against.
-    double scattering_quadrature(const glm::dvec3& w_in, const glm::dvec3& w_out, int n_theta, int n_phi) const;
+    double scattering_quadrature(const glm::dvec3& w_in, const glm::dvec3& w_out, int n_theta,
+                                 int n_phi) const;
     // A direction after an interaction for travel w_in: a leaf normal with density ∝ f·|n·ω'|
     // (rejection), then a cosine-distributed direction back off the leaf (probability
     // ρ/(ρ+τ)) or through it; exact for the density σ(ω'→ω)/(albedo · σ_t(ω')).
     glm::dvec3 sample(const glm::dvec3& w_in, Rng& rng) const;
 
-private:
+  private:
     double sample_inclination(Rng& rng) const;
     LeafAngleDistribution law_;
     double rho_ = 0.0, tau_ = 0.0;
-    std::vector<double> projection_;   // G at |μ| = i / (n − 1)
-    std::vector<float> gamma_;          // Γ/π on the (θ', θ, Δφ) grid (non-spherical laws)
+    std::vector<double> projection_;  // G at |μ| = i / (n − 1)
+    std::vector<float> gamma_;        // Γ/π on the (θ', θ, Δφ) grid (non-spherical laws)
 };
 
 struct MediumBox {
     glm::dvec3 lo{0.0}, hi{0.0};
     // The parameter interval [t_in, t_out] of o + t·d inside the box, clipped to [t0, t1];
     // false when empty.
-    bool clip(const glm::dvec3& o, const glm::dvec3& d, double t0, double t1, double& t_in, double& t_out) const;
+    bool clip(const glm::dvec3& o, const glm::dvec3& d, double t0, double t1, double& t_in,
+              double& t_out) const;
     bool contains(const glm::dvec3& p) const;
 };
 
@@ -121,7 +123,7 @@ struct MediumInterval {
 };
 
 class Media {
-public:
+  public:
     Media() = default;
     // Throws ConfigError-like InputError naming both boxes when two overlap.
     explicit Media(std::vector<Medium> media);
@@ -132,7 +134,8 @@ public:
 
     // The media along o + t·d (d unit), t in [0, t_max), in order of t, one interval per run
     // of equal density (empty voxels give none); `out` is cleared first.
-    void intervals(const glm::dvec3& o, const glm::dvec3& d, double t_max, std::vector<MediumInterval>& out) const;
+    void intervals(const glm::dvec3& o, const glm::dvec3& d, double t_max,
+                   std::vector<MediumInterval>& out) const;
     // Optical depth of the segment a → b.
     double optical_depth(const glm::dvec3& a, const glm::dvec3& b) const;
     // Optical depth along o + t·d (d unit), t in [0, t_max) (t_max may be infinite).
@@ -145,10 +148,10 @@ public:
         double t = 0.0;
         uint32_t medium = 0;
     };
-    std::optional<Interaction> sample_interaction(const glm::dvec3& o, const glm::dvec3& d, double t_max,
-                                                  double u) const;
+    std::optional<Interaction> sample_interaction(const glm::dvec3& o, const glm::dvec3& d,
+                                                  double t_max, double u) const;
 
-private:
+  private:
     std::vector<Medium> media_;
 };
 

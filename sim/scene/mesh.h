@@ -22,7 +22,9 @@ struct TriangleMesh {
 // An axis-aligned rectangle in the ENU horizontal plane, metres.
 struct EnuRect {
     double min_e = 0, min_n = 0, max_e = 0, max_n = 0;
-    bool contains(double e, double n) const { return e >= min_e && e <= max_e && n >= min_n && n <= max_n; }
+    bool contains(double e, double n) const {
+        return e >= min_e && e <= max_e && n >= min_n && n <= max_n;
+    }
 };
 
 }  // namespace photongate::sim

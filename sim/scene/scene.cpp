@@ -36,24 +36,34 @@ void require_file(ConfigReader& g, const std::filesystem::path& p, std::string_v
 SceneConfig read_scene_config(ConfigReader r) {
     SceneConfig cfg;
     ConfigReader o = r.child("origin", "geodetic position of the ENU origin (WGS84)");
-    cfg.origin.lat_rad = o.radians("lat_deg", std::nullopt, Range::closed(-90, 90), "latitude").value();
-    cfg.origin.lon_rad = o.radians("lon_deg", std::nullopt, Range::closed(-180, 180), "longitude").value();
+    cfg.origin.lat_rad =
+        o.radians("lat_deg", std::nullopt, Range::closed(-90, 90), "latitude").value();
+    cfg.origin.lon_rad =
+        o.radians("lon_deg", std::nullopt, Range::closed(-180, 180), "longitude").value();
     cfg.origin.h_m = o.meters("h_m", 0.0, Range::closed(-1e4, 1e5), "ellipsoidal height").value();
 
     cfg.materials = read_materials(r.child("materials", "named surface materials"));
-    cfg.atmosphere = read_atmosphere(r.optional_child("atmosphere", "the clear atmosphere: homogeneous, or a table by height (layers)"));
-    cfg.sun = read_sun(r.optional_child("sun", "the sun: passive background light (docs/physics.md)"));
+    cfg.atmosphere = read_atmosphere(r.optional_child(
+        "atmosphere", "the clear atmosphere: homogeneous, or a table by height (layers)"));
+    cfg.sun =
+        read_sun(r.optional_child("sun", "the sun: passive background light (docs/physics.md)"));
     cfg.media = read_media(r, LocalFrame(cfg.origin));
 
     for (ConfigReader g : r.objects("geometry", 1, "list of scene geometries")) {
-        const std::string type = g.choice("type", std::nullopt, {"plane", "obj", "dem"}, "geometry type");
+        const std::string type =
+            g.choice("type", std::nullopt, {"plane", "obj", "dem"}, "geometry type");
         const std::string at = g.path_of("");
         if (type == "plane") {
             PlaneGeometry p;
-            p.point_enu = g.vec3("point_enu_m", glm::dvec3(0.0), Range::closed(-5e4, 5e4), "centre of the square");
-            p.normal_enu = g.vec3("normal_enu", glm::dvec3(0, 0, 1), Range::closed(-1e6, 1e6), "normal (any length)");
-            if (glm::length(p.normal_enu) < 1e-12) g.fail("normal_enu", "must not be the zero vector");
-            p.half_size_m = g.meters("half_size_m", std::nullopt, Range::open_closed(0, 5e4), "half the side of the square").value();
+            p.point_enu = g.vec3("point_enu_m", glm::dvec3(0.0), Range::closed(-5e4, 5e4),
+                                 "centre of the square");
+            p.normal_enu = g.vec3("normal_enu", glm::dvec3(0, 0, 1), Range::closed(-1e6, 1e6),
+                                  "normal (any length)");
+            if (glm::length(p.normal_enu) < 1e-12)
+                g.fail("normal_enu", "must not be the zero vector");
+            p.half_size_m = g.meters("half_size_m", std::nullopt, Range::open_closed(0, 5e4),
+                                     "half the side of the square")
+                                .value();
             p.material = material_ref(g, cfg.materials, std::nullopt);
             cfg.geometry.push_back(p);
             cfg.geometry_labels.push_back(at + " (plane)");
@@ -61,10 +71,14 @@ SceneConfig read_scene_config(ConfigReader r) {
             ObjGeometry p;
             p.path = g.path("path", "Wavefront OBJ file (relative to the scene file)");
             require_file(g, p.path, "path");
-            p.offset_enu_m = g.vec3("offset_enu_m", glm::dvec3(0.0), Range::closed(-5e4, 5e4), "added to every vertex");
-            p.scale = g.number("scale", 1.0, Range::open_closed(0, 1e6), "vertex coordinates are metres × scale");
-            if (g.has("material")) p.material = material_ref(g, cfg.materials, std::nullopt);
-            else g.declare_consumed("material");
+            p.offset_enu_m = g.vec3("offset_enu_m", glm::dvec3(0.0), Range::closed(-5e4, 5e4),
+                                    "added to every vertex");
+            p.scale = g.number("scale", 1.0, Range::open_closed(0, 1e6),
+                               "vertex coordinates are metres × scale");
+            if (g.has("material"))
+                p.material = material_ref(g, cfg.materials, std::nullopt);
+            else
+                g.declare_consumed("material");
             cfg.geometry.push_back(p);
             cfg.geometry_labels.push_back(at + " (obj " + p.path.filename().string() + ")");
         } else {
@@ -73,7 +87,8 @@ SceneConfig read_scene_config(ConfigReader r) {
             require_file(g, p.path, "path");
             p.material = material_ref(g, cfg.materials, std::nullopt);
             p.height_offset_m = g.meters("height_offset_m", 0.0, Range::closed(-1e3, 1e3),
-                                         "added to every elevation (e.g. geoid undulation)").value();
+                                         "added to every elevation (e.g. geoid undulation)")
+                                    .value();
             cfg.geometry.push_back(p);
             cfg.geometry_labels.push_back(at + " (dem " + p.path.filename().string() + ")");
         }
@@ -110,9 +125,11 @@ Scene build_scene(const SceneConfig& cfg, const std::optional<EnuRect>& view_reg
                         const int m = s.materials.find(name);
                         if (m >= 0) return uint16_t(m);
                         if (g.material) return *g.material;
-                        throw ConfigError(fmt::format(
-                            "{}: OBJ material '{}' is not in scene.materials and the geometry has no "
-                            "'material' key to fall back on", label, name));
+                        throw ConfigError(
+                            fmt::format("{}: OBJ material '{}' is not in scene.materials and the "
+                                        "geometry has no "
+                                        "'material' key to fall back on",
+                                        label, name));
                     };
                     return load_obj(g.path, g.offset_enu_m, g.scale, material_of);
                 } else {
@@ -123,17 +140,20 @@ Scene build_scene(const SceneConfig& cfg, const std::optional<EnuRect>& view_reg
                     opt.region = view_region;
                     DemLoadStats stats;
                     TriangleMesh m = load_dem(opt, s.frame, &stats);
-                    log::info("simulate", "{}: read a {}x{} cell window, {} triangles, {} nodata cells",
-                              label, stats.window_cols, stats.window_rows, stats.triangles, stats.nodata_cells);
+                    log::info("simulate",
+                              "{}: read a {}x{} cell window, {} triangles, {} nodata cells", label,
+                              stats.window_cols, stats.window_rows, stats.triangles,
+                              stats.nodata_cells);
                     return m;
                 }
             },
             cfg.geometry[i]);
         for (const auto& v : mesh.vertices_enu)
             if (std::abs(v.x) > 5e4 || std::abs(v.y) > 5e4 || std::abs(v.z) > 5e4)
-                throw InputError(label, fmt::format("vertex ({:.1f}, {:.1f}, {:.1f}) m ENU is more than 50 km "
-                                                    "from the scene origin; move scene.origin closer",
-                                                    v.x, v.y, v.z));
+                throw InputError(
+                    label, fmt::format("vertex ({:.1f}, {:.1f}, {:.1f}) m ENU is more than 50 km "
+                                       "from the scene origin; move scene.origin closer",
+                                       v.x, v.y, v.z));
         mesh.name = label;
         s.triangle_count += mesh.triangles.size();
         if (!mesh.triangles.empty()) s.meshes.push_back(std::move(mesh));

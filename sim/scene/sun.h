@@ -29,7 +29,9 @@ struct Sun {
         return {s * std::sin(azimuth_rad), s * std::cos(azimuth_rad), std::cos(zenith_rad)};
     }
     // Solid angle of the solar disk.
-    static double solid_angle_sr() { return 2.0 * 3.14159265358979323846 * (1.0 - std::cos(kAngularRadiusRad)); }
+    static double solid_angle_sr() {
+        return 2.0 * 3.14159265358979323846 * (1.0 - std::cos(kAngularRadiusRad));
+    }
 };
 
 // Reads "scene.sun" (optional; absent = no passive light).

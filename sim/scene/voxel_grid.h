@@ -28,7 +28,7 @@
 namespace photongate::sim {
 
 class VoxelGrid {
-public:
+  public:
     // values[(k·ny + j)·nx + i], each ≥ 0 and finite.
     VoxelGrid(int nx, int ny, int nz, const glm::dvec3& origin_enu, const glm::dmat3& enu_from_grid,
               std::vector<float> values);
@@ -42,7 +42,8 @@ public:
     const glm::dvec3& lo_enu() const { return lo_; }
     const glm::dvec3& hi_enu() const { return hi_; }
     double cell_volume_m3() const { return cell_volume_; }
-    // The grid's parallelepiped: origin_enu() + enu_from_grid()·g, g in [0, nx] × [0, ny] × [0, nz].
+    // The grid's parallelepiped: origin_enu() + enu_from_grid()·g, g in [0, nx] × [0, ny] × [0,
+    // nz].
     const glm::dvec3& origin_enu() const { return origin_; }
     const glm::dmat3& enu_from_grid() const { return enu_from_grid_; }
     double max_value() const { return max_; }
@@ -55,7 +56,7 @@ public:
     template <class F>
     void traverse(const glm::dvec3& o, const glm::dvec3& d, double t0, double t1, F&& fn) const;
 
-private:
+  private:
     int n_[3];
     glm::dvec3 origin_, lo_, hi_;
     glm::dmat3 enu_from_grid_, grid_from_enu_;
@@ -67,13 +68,13 @@ private:
 // Where a voxel grid's values come from (a `voxels` medium's keys).
 struct VoxelSource {
     std::filesystem::path path;
-    std::string dataset;      // HDF5: the 3D dataset [k][j][i]; the GeoTIFF has one band per layer
-    double voxel_m = 1.0;     // layer thickness
-    double cell_m = 1.0;      // HDF5: the horizontal cell size (a GeoTIFF's is its geotransform's)
-    glm::dvec3 min_enu{0.0};  // HDF5: the grid's lowest corner (west, south, bottom) in ENU
-    double bottom_m = 0.0;    // GeoTIFF: height of band 1's bottom (the DEMs' heights' convention)
-    double max_value = 1e308; // values above are an error (e.g. LAD > 100 m²/m³)
-    std::string what;         // "leaf area density (m²/m³)", for messages
+    std::string dataset;       // HDF5: the 3D dataset [k][j][i]; the GeoTIFF has one band per layer
+    double voxel_m = 1.0;      // layer thickness
+    double cell_m = 1.0;       // HDF5: the horizontal cell size (a GeoTIFF's is its geotransform's)
+    glm::dvec3 min_enu{0.0};   // HDF5: the grid's lowest corner (west, south, bottom) in ENU
+    double bottom_m = 0.0;     // GeoTIFF: height of band 1's bottom (the DEMs' heights' convention)
+    double max_value = 1e308;  // values above are an error (e.g. LAD > 100 m²/m³)
+    std::string what;          // "leaf area density (m²/m³)", for messages
 };
 
 // Reads a grid: HDF5 (.h5, .hdf5) or any GDAL raster. Nodata and NaN cells are 0; negative,
@@ -91,7 +92,8 @@ VoxelGrid voxelize_closed_mesh(const TriangleMesh& mesh, double voxel_m, const s
 // ---- inline ----
 
 template <class F>
-void VoxelGrid::traverse(const glm::dvec3& o, const glm::dvec3& d, double t0, double t1, F&& fn) const {
+void VoxelGrid::traverse(const glm::dvec3& o, const glm::dvec3& d, double t0, double t1,
+                         F&& fn) const {
     const glm::dvec3 go = grid_from_enu_ * (o - origin_), gd = grid_from_enu_ * d;
     double ta = t0, tb = t1;
     for (int a = 0; a < 3; ++a) {
@@ -126,7 +128,8 @@ void VoxelGrid::traverse(const glm::dvec3& o, const glm::dvec3& d, double t0, do
             if (run_v > 0.0f && t > run_t0) fn(run_t0, t, double(run_v));
             run_v = v, run_t0 = t;
         }
-        const int a = t_next[0] < t_next[1] ? (t_next[0] < t_next[2] ? 0 : 2) : (t_next[1] < t_next[2] ? 1 : 2);
+        const int a = t_next[0] < t_next[1] ? (t_next[0] < t_next[2] ? 0 : 2)
+                                            : (t_next[1] < t_next[2] ? 1 : 2);
         if (!(t_next[a] < tb)) {
             t = tb;
             break;

@@ -17,13 +17,20 @@ namespace {
 
 const char* embree_error_name(RTCError e) {
     switch (e) {
-        case RTC_ERROR_NONE: return "RTC_ERROR_NONE";
-        case RTC_ERROR_UNKNOWN: return "RTC_ERROR_UNKNOWN";
-        case RTC_ERROR_INVALID_ARGUMENT: return "RTC_ERROR_INVALID_ARGUMENT";
-        case RTC_ERROR_INVALID_OPERATION: return "RTC_ERROR_INVALID_OPERATION";
-        case RTC_ERROR_OUT_OF_MEMORY: return "RTC_ERROR_OUT_OF_MEMORY";
-        case RTC_ERROR_UNSUPPORTED_CPU: return "RTC_ERROR_UNSUPPORTED_CPU";
-        case RTC_ERROR_CANCELLED: return "RTC_ERROR_CANCELLED";
+        case RTC_ERROR_NONE:
+            return "RTC_ERROR_NONE";
+        case RTC_ERROR_UNKNOWN:
+            return "RTC_ERROR_UNKNOWN";
+        case RTC_ERROR_INVALID_ARGUMENT:
+            return "RTC_ERROR_INVALID_ARGUMENT";
+        case RTC_ERROR_INVALID_OPERATION:
+            return "RTC_ERROR_INVALID_OPERATION";
+        case RTC_ERROR_OUT_OF_MEMORY:
+            return "RTC_ERROR_OUT_OF_MEMORY";
+        case RTC_ERROR_UNSUPPORTED_CPU:
+            return "RTC_ERROR_UNSUPPORTED_CPU";
+        case RTC_ERROR_CANCELLED:
+            return "RTC_ERROR_CANCELLED";
     }
     return "RTC_ERROR_?";
 }
@@ -37,7 +44,8 @@ struct ErrorSink {
 void on_embree_error(void* user, RTCError code, const char* str) {
     auto* sink = static_cast<ErrorSink*>(user);
     std::lock_guard lock(sink->m);
-    if (sink->first.empty()) sink->first = fmt::format("{}: {}", embree_error_name(code), str ? str : "");
+    if (sink->first.empty())
+        sink->first = fmt::format("{}: {}", embree_error_name(code), str ? str : "");
 }
 
 // Möller–Trumbore in double: the distance along the ray to the triangle's plane-and-interior,
@@ -75,7 +83,9 @@ struct EmbreeScene::Impl {
 EmbreeScene::EmbreeScene(const Scene& scene) : impl_(std::make_unique<Impl>()) {
     impl_->source = &scene;
     impl_->device = rtcNewDevice("verbose=0");
-    if (!impl_->device) throw ExternalError("embree", "rtcNewDevice", embree_error_name(rtcGetDeviceError(nullptr)));
+    if (!impl_->device)
+        throw ExternalError("embree", "rtcNewDevice",
+                            embree_error_name(rtcGetDeviceError(nullptr)));
     rtcSetDeviceErrorFunction(impl_->device, on_embree_error, &impl_->errors);
     impl_->scene = rtcNewScene(impl_->device);
     rtcSetSceneBuildQuality(impl_->scene, RTC_BUILD_QUALITY_HIGH);
@@ -84,10 +94,12 @@ EmbreeScene::EmbreeScene(const Scene& scene) : impl_(std::make_unique<Impl>()) {
     for (size_t m = 0; m < scene.meshes.size(); ++m) {
         const TriangleMesh& mesh = scene.meshes[m];
         RTCGeometry g = rtcNewGeometry(impl_->device, RTC_GEOMETRY_TYPE_TRIANGLE);
-        auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
-                                                              3 * sizeof(float), mesh.vertices_enu.size()));
-        auto* idx = static_cast<uint32_t*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
-                                                                   3 * sizeof(uint32_t), mesh.triangles.size()));
+        auto* v = static_cast<float*>(rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0,
+                                                              RTC_FORMAT_FLOAT3, 3 * sizeof(float),
+                                                              mesh.vertices_enu.size()));
+        auto* idx = static_cast<uint32_t*>(
+            rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                    3 * sizeof(uint32_t), mesh.triangles.size()));
         impl_->check("rtcSetNewGeometryBuffer");
         // _scene frame: ENU relative to the scene origin, which is the ENU origin itself.
         for (size_t i = 0; i < mesh.vertices_enu.size(); ++i) {
@@ -122,7 +134,8 @@ namespace {
 RTCIntersectContext intersect_context(bool coherent) {
     RTCIntersectContext ctx;
     rtcInitIntersectContext(&ctx);
-    ctx.flags = coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
+    ctx.flags =
+        coherent ? RTC_INTERSECT_CONTEXT_FLAG_COHERENT : RTC_INTERSECT_CONTEXT_FLAG_INCOHERENT;
     return ctx;
 }
 
@@ -137,7 +150,8 @@ constexpr double kFarOriginM = 4000.0;
 double far_origin_advance(const Ray& r, const glm::dvec3& lo, const glm::dvec3& hi) {
     // Most rays start within 4 km of the bounds (airborne): three comparisons, no division.
     const glm::dvec3& o = r.origin_enu;
-    const double ox = std::max({lo.x - o.x, o.x - hi.x, 0.0}), oy = std::max({lo.y - o.y, o.y - hi.y, 0.0}),
+    const double ox = std::max({lo.x - o.x, o.x - hi.x, 0.0}),
+                 oy = std::max({lo.y - o.y, o.y - hi.y, 0.0}),
                  oz = std::max({lo.z - o.z, o.z - hi.z, 0.0});
     if (ox * ox + oy * oy + oz * oz <= kFarOriginM * kFarOriginM) return 0.0;
     double t_in = 0.0, t_out = std::min(r.tmax_m, 1e30);
@@ -156,8 +170,8 @@ double far_origin_advance(const Ray& r, const glm::dvec3& lo, const glm::dvec3& 
 }
 
 // `advance[k]`: how far lane k's origin was moved along its ray (0 for most rays).
-void fill_packet(RTCRayHit16& rh, int valid[16], double advance[16], std::span<const Ray> rays, size_t base, size_t n,
-                 const EmbreeScene::Bounds& b) {
+void fill_packet(RTCRayHit16& rh, int valid[16], double advance[16], std::span<const Ray> rays,
+                 size_t base, size_t n, const EmbreeScene::Bounds& b) {
     for (size_t k = 0; k < 16; ++k) {
         advance[k] = 0.0;
         if (k < n) {
@@ -223,7 +237,8 @@ void EmbreeScene::intersect(std::span<const Ray> rays, std::span<Hit> hits, bool
             const double t_float = advance[k] + double(rh.ray.tfar[k]);
             // (The tolerance scales with the part traced in float: a far ray moved to the scene
             // travels only a few km there, whatever its whole length.)
-            if (!(t > 0.0) || std::abs(t - t_float) > 1e-3 * std::max(1.0, double(rh.ray.tfar[k]))) t = t_float;
+            if (!(t > 0.0) || std::abs(t - t_float) > 1e-3 * std::max(1.0, double(rh.ray.tfar[k])))
+                t = t_float;
             glm::dvec3 n_geo = glm::cross(v1 - v0, v2 - v0);
             const double len = glm::length(n_geo);
             n_geo = len > 0 ? n_geo / len : glm::dvec3(0, 0, 1);
@@ -239,7 +254,8 @@ void EmbreeScene::intersect(std::span<const Ray> rays, std::span<Hit> hits, bool
     }
 }
 
-void EmbreeScene::occluded(std::span<const Ray> rays, std::span<uint8_t> blocked, bool coherent) const {
+void EmbreeScene::occluded(std::span<const Ray> rays, std::span<uint8_t> blocked,
+                           bool coherent) const {
     PG_CHECK_OP(blocked.size(), >=, rays.size());
     RTCIntersectContext ctx = intersect_context(coherent);
     alignas(64) RTCRayHit16 rh;

@@ -41,7 +41,7 @@ inline double surface_offset_m(const glm::dvec3& p) {
 }
 
 class EmbreeScene {
-public:
+  public:
     // Builds the BVH over all meshes of `scene` (which must outlive this object).
     explicit EmbreeScene(const Scene& scene);
     ~EmbreeScene();
@@ -67,7 +67,7 @@ public:
     };
     const Bounds& bounds() const { return bounds_; }
 
-private:
+  private:
     struct Impl;
     std::unique_ptr<Impl> impl_;
     uint64_t triangles_ = 0;

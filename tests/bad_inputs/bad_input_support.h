@@ -22,8 +22,12 @@ inline const std::string kExample = kSource + "/examples/flat_plane/scene.json";
 inline const std::string kGeiger = kSource + "/examples/detectors/gmapd_32x32.json";
 inline const std::string kLinear = kSource + "/examples/detectors/linear_waveform.json";
 
-inline fs::path temp_dir() { return cli_scratch_dir("bad_inputs"); }
-inline CliResult run(const std::string& args) { return run_cli(args, temp_dir()); }
+inline fs::path temp_dir() {
+    return cli_scratch_dir("bad_inputs");
+}
+inline CliResult run(const std::string& args) {
+    return run_cli(args, temp_dir());
+}
 
 inline fs::path write(const std::string& name, const std::string& text) {
     const fs::path p = temp_dir() / name;
@@ -40,7 +44,9 @@ inline void python(const std::string& code) {
 inline const fs::path& good_cube() {
     static const fs::path p = [] {
         const fs::path c = temp_dir() / "good_cube.h5";
-        const CliResult r = run("simulate " + kExample + " --photons 5000 --set tasks[0].pulses=2 -q --overwrite -o " + c.string());
+        const CliResult r =
+            run("simulate " + kExample +
+                " --photons 5000 --set tasks[0].pulses=2 -q --overwrite -o " + c.string());
         EXPECT_EQ(r.exit_code, 0) << r.err;
         return c;
     }();
@@ -50,7 +56,8 @@ inline const fs::path& good_cube() {
 inline const fs::path& good_detections() {
     static const fs::path p = [] {
         const fs::path d = temp_dir() / "good_linear_det.h5";
-        const CliResult r = run("detect " + good_cube().string() + " --detector " + kLinear + " -q --overwrite -o " + d.string());
+        const CliResult r = run("detect " + good_cube().string() + " --detector " + kLinear +
+                                " -q --overwrite -o " + d.string());
         EXPECT_EQ(r.exit_code, 0) << r.err;
         return d;
     }();
@@ -60,7 +67,8 @@ inline const fs::path& good_detections() {
 // A non-zero exit `code` with every one of `names` in the message, and no "internal error".
 inline void expect_error(const CliResult& r, int code, std::initializer_list<std::string> names) {
     EXPECT_EQ(r.exit_code, code) << r.err;
-    for (const auto& n : names) EXPECT_NE(r.err.find(n), std::string::npos) << "missing '" << n << "' in: " << r.err;
+    for (const auto& n : names)
+        EXPECT_NE(r.err.find(n), std::string::npos) << "missing '" << n << "' in: " << r.err;
     EXPECT_EQ(r.err.find("internal error"), std::string::npos) << r.err;
 }
 

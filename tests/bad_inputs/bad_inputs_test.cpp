@@ -2,9 +2,8 @@
 // and output paths. Each case expects a non-zero exit and a message naming the file, key or
 // record and the problem, and no output left that looks complete. Damaged HDF5 files and
 // rasters are made with /usr/bin/python3 (h5py, GDAL) from a good one.
-#include <gtest/gtest.h>
-
 #include <fcntl.h>
+#include <gtest/gtest.h>
 #include <sys/file.h>
 #include <unistd.h>
 
@@ -26,7 +25,8 @@ using namespace photongate::test::bad;
 // ---- configs ----
 
 TEST(BadInputs, DeeplyNestedJsonIsRefusedNotACrash) {
-    const fs::path p = write("deep.json", "{\"scene\": " + std::string(100000, '[') + std::string(100000, ']') + "}");
+    const fs::path p = write(
+        "deep.json", "{\"scene\": " + std::string(100000, '[') + std::string(100000, ']') + "}");
     expect_error(run("validate " + p.string()), 1, {p.string(), "nested deeper than 64"});
 }
 
@@ -39,8 +39,10 @@ TEST(BadInputs, KeyGivenTwiceIsNamed) {
 
 TEST(BadInputs, NullValueIsNamedAndSetNullRestoresTheDefault) {
     std::string s = slurp(kExample);
-    const fs::path p = write("null.json", s.insert(s.find("\"simulation\": {") + 15, "\"view_margin_m\": null, "));
-    expect_error(run("validate " + p.string()), 1, {p.string(), "simulation.view_margin_m", "is null"});
+    const fs::path p =
+        write("null.json", s.insert(s.find("\"simulation\": {") + 15, "\"view_margin_m\": null, "));
+    expect_error(run("validate " + p.string()), 1,
+                 {p.string(), "simulation.view_margin_m", "is null"});
     EXPECT_EQ(run("validate " + p.string() + " --set simulation.view_margin_m=null").exit_code, 0);
 }
 
@@ -57,20 +59,26 @@ TEST(BadInputs, OutputThatIsAnInputIsRefusedEvenWithOverwrite) {
     const fs::path cube = temp_dir() / "in_place.h5";
     fs::copy_file(good_cube(), cube, fs::copy_options::overwrite_existing);
     const std::string before = slurp(cube);
-    expect_error(run("detect " + cube.string() + " --detector " + kGeiger + " -o " + cube.string() + " --overwrite -q"), 1,
-                 {cube.string(), "the output is also an input"});
+    expect_error(run("detect " + cube.string() + " --detector " + kGeiger + " -o " + cube.string() +
+                     " --overwrite -q"),
+                 1, {cube.string(), "the output is also an input"});
     EXPECT_TRUE(slurp(cube) == before) << "the input was changed";
 }
 
 TEST(BadInputs, LazOutputNameIsRefusedBeforeAnyWork) {
     const fs::path det = temp_dir() / "det_for_laz.h5";
-    ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " + det.string() + " --overwrite -q").exit_code, 0);
+    ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " +
+                  det.string() + " --overwrite -q")
+                  .exit_code,
+              0);
     const fs::path laz = temp_dir() / "points.LAZ";
-    expect_error(run("points " + det.string() + " -o " + laz.string() + " -q"), 2, {laz.string(), "writes LAS, not LAZ"});
+    expect_error(run("points " + det.string() + " -o " + laz.string() + " -q"), 2,
+                 {laz.string(), "writes LAS, not LAZ"});
     EXPECT_FALSE(fs::exists(laz));
     const fs::path laz2 = temp_dir() / "survey.laz";
-    expect_error(run("survey " + kExample + " --detector " + kGeiger + " -o " + laz2.string() + " -q"), 2,
-                 {laz2.string(), "writes LAS, not LAZ"});
+    expect_error(
+        run("survey " + kExample + " --detector " + kGeiger + " -o " + laz2.string() + " -q"), 2,
+        {laz2.string(), "writes LAS, not LAZ"});
     EXPECT_FALSE(fs::exists(laz2));
 }
 
@@ -79,21 +87,25 @@ TEST(BadInputs, LazOutputNameIsRefusedBeforeAnyWork) {
 TEST(BadInputs, CubeWithNanCountsIsAnInputError) {
     const fs::path cube = temp_dir() / "nan_cube.h5";
     fs::copy_file(good_cube(), cube, fs::copy_options::overwrite_existing);
-    python("import h5py, numpy as np\nf = h5py.File('" + cube.string() + "', 'r+')\nv = f['cube/values']\nv[3] = np.nan\n");
+    python("import h5py, numpy as np\nf = h5py.File('" + cube.string() +
+           "', 'r+')\nv = f['cube/values']\nv[3] = np.nan\n");
     const fs::path out = temp_dir() / "nan_det.h5";
-    expect_error(run("detect " + cube.string() + " --detector " + kGeiger + " -o " + out.string() + " -q"), 2,
-                 {cube.string(), "pulse 0", "finite"});
+    expect_error(
+        run("detect " + cube.string() + " --detector " + kGeiger + " -o " + out.string() + " -q"),
+        2, {cube.string(), "pulse 0", "finite"});
     EXPECT_FALSE(fs::exists(out));
 }
 
 TEST(BadInputs, CubeWithZeroBinWidthIsAnInputError) {
     const fs::path cube = temp_dir() / "zero_delta.h5";
     fs::copy_file(good_cube(), cube, fs::copy_options::overwrite_existing);
-    python("import h5py\nf = h5py.File('" + cube.string() + "', 'r+')\nf.attrs['gate_delta_s'] = 0.0\n");
+    python("import h5py\nf = h5py.File('" + cube.string() +
+           "', 'r+')\nf.attrs['gate_delta_s'] = 0.0\n");
     expect_error(run("info " + cube.string()), 2, {cube.string(), "gate_delta_s = 0"});
     const fs::path out = temp_dir() / "zero_det.h5";
-    expect_error(run("detect " + cube.string() + " --detector " + kGeiger + " -o " + out.string() + " -q"), 2,
-                 {"gate_delta_s = 0"});
+    expect_error(
+        run("detect " + cube.string() + " --detector " + kGeiger + " -o " + out.string() + " -q"),
+        2, {"gate_delta_s = 0"});
     EXPECT_FALSE(fs::exists(out));
 }
 
@@ -101,18 +113,23 @@ TEST(BadInputs, CubeWithZeroBinWidthIsAnInputError) {
 
 TEST(BadInputs, DetectionsWithImpossibleGeometryAreInputErrors) {
     const fs::path good = temp_dir() / "good_det.h5";
-    ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " + good.string() + " --overwrite -q").exit_code, 0);
+    ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " +
+                  good.string() + " --overwrite -q")
+                  .exit_code,
+              0);
     struct Case {
         const char* name;
         std::string edit;
         std::initializer_list<std::string> names;
     };
     const Case cases[] = {
-        {"zero_q", "f['pulses/reported_platform_q_enu_from_body'][0] = [0, 0, 0, 0]",
+        {"zero_q",
+         "f['pulses/reported_platform_q_enu_from_body'][0] = [0, 0, 0, 0]",
          {"pulse 0", "reported_platform_q_enu_from_body", "norm 0"}},
         {"zero_los", "f['focal_plane/los_rx'][0, 0] = [0, 0, 0]", {"los_rx of pixel 0", "norm 0"}},
         {"negative_time", "f['detections/time_s'][0] = -1e-6", {"detection 0", "time_s = -1e-06"}},
-        {"nan_position", "f['pulses/reported_platform_position_enu_m'][1] = [float('nan'), 0, 0]",
+        {"nan_position",
+         "f['pulses/reported_platform_position_enu_m'][1] = [float('nan'), 0, 0]",
          {"pulse 1", "reported_platform_position_enu_m", "not finite"}},
     };
     for (const Case& c : cases) {
@@ -129,25 +146,38 @@ TEST(BadInputs, DetectionsWithImpossibleGeometryAreInputErrors) {
 
 TEST(BadInputs, GeocentricOutputCrsIsRefusedAndGeographicWorksFarFromZero) {
     const fs::path det = temp_dir() / "crs_det.h5";
-    ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " + det.string() + " --overwrite -q").exit_code, 0);
+    ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " +
+                  det.string() + " --overwrite -q")
+                  .exit_code,
+              0);
     const fs::path ecef = temp_dir() / "ecef.las";
     expect_error(run("points " + det.string() + " -o " + ecef.string() + " --crs EPSG:4978 -q"), 2,
                  {"--crs EPSG:4978", "geocentric"});
     EXPECT_FALSE(fs::exists(ecef));
     // The example scene is at 77.6 deg W: beyond the +-21.47 deg an offset of 0 allows at 1e-8 deg.
     const fs::path geo = temp_dir() / "geo.las", utm = temp_dir() / "utm.las";
-    ASSERT_EQ(run("points " + det.string() + " -o " + geo.string() + " --crs EPSG:4326 --overwrite -q").exit_code, 0);
-    ASSERT_EQ(run("points " + det.string() + " -o " + utm.string() + " --overwrite -q").exit_code, 0);
+    ASSERT_EQ(
+        run("points " + det.string() + " -o " + geo.string() + " --crs EPSG:4326 --overwrite -q")
+            .exit_code,
+        0);
+    ASSERT_EQ(run("points " + det.string() + " -o " + utm.string() + " --overwrite -q").exit_code,
+              0);
     // Header bounds of both, the UTM ones taken to lon/lat: within 1e-6 deg (0.1 m; the
     // footprint is 1.6 m across, so bounds of the rotated box differ by millimetres).
-    python("import struct\nfrom osgeo import osr\n"
-           "def bounds(p):\n    h = open(p, 'rb').read(227)\n    return struct.unpack('<6d', h[179:227])\n"
-           "g = bounds('" + geo.string() + "'); u = bounds('" + utm.string() + "')\n"
-           "a = osr.SpatialReference(); a.ImportFromEPSG(32618); b = osr.SpatialReference(); b.ImportFromEPSG(4326)\n"
-           "b.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)\nt = osr.CoordinateTransformation(a, b)\n"
-           "lo = t.TransformPoint(u[1], u[3]); hi = t.TransformPoint(u[0], u[2])\n"
-           "err = max(abs(lo[0] - g[1]), abs(lo[1] - g[3]), abs(hi[0] - g[0]), abs(hi[1] - g[2]))\n"
-           "assert -78 < g[1] < -77 and err < 1e-6, (g, lo, hi, err)\n");
+    python(
+        "import struct\nfrom osgeo import osr\n"
+        "def bounds(p):\n    h = open(p, 'rb').read(227)\n    return struct.unpack('<6d', "
+        "h[179:227])\n"
+        "g = bounds('" +
+        geo.string() + "'); u = bounds('" + utm.string() +
+        "')\n"
+        "a = osr.SpatialReference(); a.ImportFromEPSG(32618); b = osr.SpatialReference(); "
+        "b.ImportFromEPSG(4326)\n"
+        "b.SetAxisMappingStrategy(osr.OAMS_TRADITIONAL_GIS_ORDER)\nt = "
+        "osr.CoordinateTransformation(a, b)\n"
+        "lo = t.TransformPoint(u[1], u[3]); hi = t.TransformPoint(u[0], u[2])\n"
+        "err = max(abs(lo[0] - g[1]), abs(lo[1] - g[3]), abs(hi[0] - g[0]), abs(hi[1] - g[2]))\n"
+        "assert -78 < g[1] < -77 and err < 1e-6, (g, lo, hi, err)\n");
 }
 
 // ---- rasters ----
@@ -156,7 +186,8 @@ TEST(BadInputs, TextFileNamedAsADemFailsValidate) {
     const fs::path fake = write("fake_dem.tif", "this is not a raster\n");
     const fs::path scene = write("fake_dem_scene.json", R"({
   "scene": {"origin": {"lat_deg": 43.0, "lon_deg": -81.0, "h_m": 300.0},
-            "geometry": [{"type": "dem", "path": ")" + fake.string() + R"(", "material": "grass"}],
+            "geometry": [{"type": "dem", "path": ")" + fake.string() +
+                                                            R"(", "material": "grass"}],
             "materials": {"grass": {"reflectance": 0.45}}},
   "instrument": {"source": {"pulse_energy_uj": 4, "pulse_fwhm_ns": 1.5, "divergence_mrad": 0.5, "prf_hz": 100},
                  "receiver": {"aperture_diameter_m": 0.08, "focal_plane": {"rows": 1, "cols": 1, "ifov_urad": 150}},
@@ -170,14 +201,20 @@ TEST(BadInputs, TextFileNamedAsADemFailsValidate) {
 TEST(BadInputs, CompareWithoutOverlapIsAnError) {
     // Two 10 m rasters 100 km apart.
     const fs::path a = temp_dir() / "dem_a.tif", b = temp_dir() / "dem_b.tif";
-    python("from osgeo import gdal, osr\nimport numpy as np\nsrs = osr.SpatialReference(); srs.ImportFromEPSG(32617)\n"
-           "for path, x0 in (('" + a.string() + "', 500000.0), ('" + b.string() + "', 600000.0)):\n"
-           "    ds = gdal.GetDriverByName('GTiff').Create(path, 20, 20, 1, gdal.GDT_Float32)\n"
-           "    ds.SetGeoTransform((x0, 10, 0, 4760000, 0, -10)); ds.SetProjection(srs.ExportToWkt())\n"
-           "    ds.GetRasterBand(1).WriteArray(np.full((20, 20), 300, np.float32)); ds = None\n");
+    python(
+        "from osgeo import gdal, osr\nimport numpy as np\nsrs = osr.SpatialReference(); "
+        "srs.ImportFromEPSG(32617)\n"
+        "for path, x0 in (('" +
+        a.string() + "', 500000.0), ('" + b.string() +
+        "', 600000.0)):\n"
+        "    ds = gdal.GetDriverByName('GTiff').Create(path, 20, 20, 1, gdal.GDT_Float32)\n"
+        "    ds.SetGeoTransform((x0, 10, 0, 4760000, 0, -10)); "
+        "ds.SetProjection(srs.ExportToWkt())\n"
+        "    ds.GetRasterBand(1).WriteArray(np.full((20, 20), 300, np.float32)); ds = None\n");
     const fs::path out = temp_dir() / "no_overlap_report";
-    expect_error(run("compare " + a.string() + " --truth " + b.string() + " -o " + out.string() + " -q"), 2,
-                 {a.string(), "no cell has a value in both"});
+    expect_error(
+        run("compare " + a.string() + " --truth " + b.string() + " -o " + out.string() + " -q"), 2,
+        {a.string(), "no cell has a value in both"});
     EXPECT_FALSE(fs::exists(out / "report.json"));
 }
 
@@ -188,7 +225,8 @@ TEST(BadInputs, CompareWithoutOverlapIsAnError) {
 TEST(BadInputs, SecondWriterOfAnOutputIsRefused) {
     const fs::path out = temp_dir() / "contended.h5";
     const std::string lock_path = out.string() + ".lock";
-    const std::string sim = "simulate " + kExample + " --photons 2000 --set tasks[0].pulses=2 -q -o " + out.string();
+    const std::string sim =
+        "simulate " + kExample + " --photons 2000 --set tasks[0].pulses=2 -q -o " + out.string();
     {
         const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT, 0644);
         ASSERT_GE(fd, 0);
@@ -209,29 +247,42 @@ TEST(BadInputs, SecondWriterOfAnOutputIsRefused) {
 TEST(BadInputs, FullDiskIsAnErrorWithNoOutputAndNoCrash) {
     const fs::path small = temp_dir() / "small_disk";
     fs::create_directories(small);
-    if (std::system(("mount -t tmpfs -o size=1M tmpfs " + small.string() + " 2>/dev/null").c_str()) != 0)
+    if (std::system(
+            ("mount -t tmpfs -o size=1M tmpfs " + small.string() + " 2>/dev/null").c_str()) != 0)
         GTEST_SKIP() << "cannot mount a tmpfs here (not root, or no permission)";
     struct Unmount {
         fs::path dir;
         ~Unmount() { (void)std::system(("umount " + dir.string()).c_str()); }
     } unmount{small};
-    const CliResult sim = run("simulate " + kExample + " --photons 20000 --set tasks[0].pulses=40 -q -o " + (small / "c.h5").string());
+    const CliResult sim =
+        run("simulate " + kExample + " --photons 20000 --set tasks[0].pulses=40 -q -o " +
+            (small / "c.h5").string());
     expect_error(sim, 2, {(small / "c.h5").string(), "No space left on device"});
-    const CliResult det = run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " + (small / "d.h5").string() +
-                              " -q --set detector.dark_count_rate_hz=1e7");
+    const CliResult det =
+        run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " +
+            (small / "d.h5").string() + " -q --set detector.dark_count_rate_hz=1e7");
     // A 2-pulse detections file may fit in 1 MiB: fill the disk first if it did.
-    if (det.exit_code == 0) GTEST_LOG_(INFO) << "detections fitted; the DEM case below still fills the disk";
+    if (det.exit_code == 0)
+        GTEST_LOG_(INFO) << "detections fitted; the DEM case below still fills the disk";
     // Fill the disk, free 8 KiB (a TIFF header fits, its data does not), then write a DEM.
     fs::remove(small / "d.h5");
-    (void)std::system(("dd if=/dev/zero of=" + (small / "fill").string() + " bs=4k 2>/dev/null").c_str());
+    (void)std::system(
+        ("dd if=/dev/zero of=" + (small / "fill").string() + " bs=4k 2>/dev/null").c_str());
     fs::resize_file(small / "fill", fs::file_size(small / "fill") - 8192);
     const fs::path las = temp_dir() / "for_dem.las";
-    ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " + (temp_dir() / "for_dem.h5").string() +
-                  " --overwrite -q").exit_code, 0);
-    ASSERT_EQ(run("points " + (temp_dir() / "for_dem.h5").string() + " -o " + las.string() + " --overwrite -q").exit_code, 0);
-    const CliResult dem = run("dem " + las.string() + " -o " + (small / "x.tif").string() + " --resolution-m 0.002 --all-points -q");
+    ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " +
+                  (temp_dir() / "for_dem.h5").string() + " --overwrite -q")
+                  .exit_code,
+              0);
+    ASSERT_EQ(run("points " + (temp_dir() / "for_dem.h5").string() + " -o " + las.string() +
+                  " --overwrite -q")
+                  .exit_code,
+              0);
+    const CliResult dem = run("dem " + las.string() + " -o " + (small / "x.tif").string() +
+                              " --resolution-m 0.002 --all-points -q");
     expect_error(dem, 2, {(small / "x.tif").string()});
-    for (const char* f : {"c.h5", "c.h5.partial", "x.tif", "x.tif.partial"}) EXPECT_FALSE(fs::exists(small / f)) << f;
+    for (const char* f : {"c.h5", "c.h5.partial", "x.tif", "x.tif.partial"})
+        EXPECT_FALSE(fs::exists(small / f)) << f;
 }
 
 }  // namespace

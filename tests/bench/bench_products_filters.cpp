@@ -36,7 +36,8 @@ const std::vector<glm::dvec3>& points() {
 
 void BM_GroundApproximatePmf(benchmark::State& state) {
     photongate::products::GroundParams g;
-    g.cell_size = 1.0, g.max_window_size = 30.0, g.slope = 0.5, g.initial_distance = 0.3, g.max_distance = 3.0;
+    g.cell_size = 1.0, g.max_window_size = 30.0, g.slope = 0.5, g.initial_distance = 0.3,
+    g.max_distance = 3.0;
     size_t ground = 0;
     for (auto _ : state) {
         const auto f = photongate::products::classify_ground(points(), g);
@@ -45,16 +46,27 @@ void BM_GroundApproximatePmf(benchmark::State& state) {
     }
     state.counters["points"] = double(points().size());
     state.counters["ground"] = double(ground);
-    state.counters["points_per_s"] = benchmark::Counter(double(points().size()), benchmark::Counter::kIsIterationInvariantRate);
+    state.counters["points_per_s"] =
+        benchmark::Counter(double(points().size()), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 void BM_DensityNoiseFilter(benchmark::State& state) {
-    for (auto _ : state) benchmark::DoNotOptimize(photongate::products::density_filter_keep(points(), 2.0, 3));
-    state.counters["points_per_s"] = benchmark::Counter(double(points().size()), benchmark::Counter::kIsIterationInvariantRate);
+    for (auto _ : state)
+        benchmark::DoNotOptimize(photongate::products::density_filter_keep(points(), 2.0, 3));
+    state.counters["points_per_s"] =
+        benchmark::Counter(double(points().size()), benchmark::Counter::kIsIterationInvariantRate);
 }
 
 }  // namespace
 
-BENCHMARK(BM_GroundApproximatePmf)->Unit(benchmark::kSecond)->Repetitions(3)->ReportAggregatesOnly(true)->UseRealTime();
-BENCHMARK(BM_DensityNoiseFilter)->Unit(benchmark::kSecond)->Repetitions(3)->ReportAggregatesOnly(true)->UseRealTime();
+BENCHMARK(BM_GroundApproximatePmf)
+    ->Unit(benchmark::kSecond)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true)
+    ->UseRealTime();
+BENCHMARK(BM_DensityNoiseFilter)
+    ->Unit(benchmark::kSecond)
+    ->Repetitions(3)
+    ->ReportAggregatesOnly(true)
+    ->UseRealTime();
 BENCHMARK_MAIN();

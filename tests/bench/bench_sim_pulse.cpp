@@ -23,7 +23,6 @@
 #include <benchmark/benchmark.h>
 #include <fmt/format.h>
 #include <gdal_priv.h>
-#include <nlohmann/json.hpp>
 #include <ogr_spatialref.h>
 #include <oneapi/tbb/blocked_range.h>
 #include <oneapi/tbb/combinable.h>
@@ -40,6 +39,7 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <string>
@@ -115,7 +115,8 @@ std::string git_commit() {
     const std::string dir = PHOTONGATE_SOURCE_DIR;
     std::string c = run_command("git -C '" + dir + "' rev-parse --short HEAD 2>/dev/null");
     if (c.empty()) return PHOTONGATE_GIT_COMMIT;
-    if (!run_command("git -C '" + dir + "' status --porcelain --untracked-files=no 2>/dev/null").empty())
+    if (!run_command("git -C '" + dir + "' status --porcelain --untracked-files=no 2>/dev/null")
+             .empty())
         c += "-dirty";
     return c;
 }
@@ -146,7 +147,8 @@ std::string plane_json() {
                   "half_size_m": 200, "material": "soil"}],
     "materials": {"soil": {"brdf": "lambertian", "reflectance": 0.3}},
     "atmosphere": {"extinction_per_m": 0.0, "backscatter_per_m_sr": 0.0}
-  },)") + kInstrumentJson + R"(
+  },)") + kInstrumentJson +
+           R"(
   "simulation": {"photons_per_pulse": 200000, "seed": 1, "estimator": "photon_map"}
 })";
 }
@@ -162,7 +164,8 @@ std::string dem_json(const fs::path& tif, double view_margin_m) {
   }},{}
   "simulation": {{"photons_per_pulse": 200000, "seed": 1, "estimator": "photon_map", "view_margin_m": {}}}
 }})",
-                       kDemOriginLatDeg, kDemOriginLonDeg, tif.string(), kInstrumentJson, view_margin_m);
+                       kDemOriginLatDeg, kDemOriginLonDeg, tif.string(), kInstrumentJson,
+                       view_margin_m);
 }
 
 // Writes the hilly DEM: a UTM 17N raster of 1 m cells centred on the (rounded) UTM coordinates
@@ -175,7 +178,9 @@ void write_hills_dem(const fs::path& path) {
     wgs84.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
     utm.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
     OGRCoordinateTransformation* ct = OGRCreateCoordinateTransformation(&wgs84, &utm);
-    if (!ct) throw std::runtime_error("OGRCreateCoordinateTransformation EPSG:4326 -> EPSG:32617 failed");
+    if (!ct)
+        throw std::runtime_error(
+            "OGRCreateCoordinateTransformation EPSG:4326 -> EPSG:32617 failed");
     double e = kDemOriginLonDeg, n = kDemOriginLatDeg;
     const bool ok = ct->Transform(1, &e, &n);
     OGRCoordinateTransformation::DestroyCT(ct);
@@ -184,7 +189,8 @@ void write_hills_dem(const fs::path& path) {
 
     GDALDriver* drv = GetGDALDriverManager()->GetDriverByName("GTiff");
     if (!drv) throw std::runtime_error("GDAL GTiff driver missing");
-    GDALDataset* ds = drv->Create(path.string().c_str(), kDemCells, kDemCells, 1, GDT_Float32, nullptr);
+    GDALDataset* ds =
+        drv->Create(path.string().c_str(), kDemCells, kDemCells, 1, GDT_Float32, nullptr);
     if (!ds) throw std::runtime_error("cannot create " + path.string());
     double gt[6] = {e0 - kDemCells / 2.0, 1.0, 0.0, n0 + kDemCells / 2.0, 0.0, -1.0};
     ds->SetGeoTransform(gt);
@@ -193,10 +199,12 @@ void write_hills_dem(const fs::path& path) {
     for (int row = 0; row < kDemCells; ++row)
         for (int col = 0; col < kDemCells; ++col) {
             const double x = col + 0.5 - kDemCells / 2.0, y = kDemCells / 2.0 - (row + 0.5);
-            z[size_t(row) * kDemCells + col] = float(20.0 * std::sin(x / 50.0) * std::cos(y / 70.0));
+            z[size_t(row) * kDemCells + col] =
+                float(20.0 * std::sin(x / 50.0) * std::cos(y / 70.0));
         }
-    const CPLErr err = ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, kDemCells, kDemCells, z.data(), kDemCells,
-                                                      kDemCells, GDT_Float32, 0, 0, nullptr);
+    const CPLErr err =
+        ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, kDemCells, kDemCells, z.data(), kDemCells,
+                                       kDemCells, GDT_Float32, 0, 0, nullptr);
     GDALClose(ds);
     if (err != CE_None) throw std::runtime_error("writing " + path.string() + " failed");
 }
@@ -216,7 +224,8 @@ struct BenchScene {
 std::vector<Ray> primary_photon_rays(const SimConfig& c, uint64_t pulse, double t_s) {
     const auto& src = c.instrument.source;
     const PlatformState st = platform_state(c.platform, t_s);
-    const RigidTransform enu_from_src = st.enu_from_instr * RigidTransform{src.q_instr_from_src, src.position_instr};
+    const RigidTransform enu_from_src =
+        st.enu_from_instr * RigidTransform{src.q_instr_from_src, src.position_instr};
     const Emitter emitter(src, enu_from_src.translation, enu_from_src.rotation);
     std::vector<Ray> rays;
     rays.reserve(c.simulation.photons_per_pulse);
@@ -233,7 +242,8 @@ std::vector<Ray> primary_photon_rays(const SimConfig& c, uint64_t pulse, double 
 std::vector<Ray> pixel_sample_rays(const SimConfig& c, uint64_t pulse, double t_s) {
     const auto& rx = c.instrument.receiver;
     const PlatformState st = platform_state(c.platform, t_s);
-    const RigidTransform enu_from_rx = st.enu_from_instr * RigidTransform{rx.q_instr_from_rx, rx.position_instr};
+    const RigidTransform enu_from_rx =
+        st.enu_from_instr * RigidTransform{rx.q_instr_from_rx, rx.position_instr};
     const FocalPlane& fp = rx.focal_plane;
     const uint32_t n = c.simulation.samples_per_pixel_side;
     std::vector<Ray> rays;
@@ -246,7 +256,8 @@ std::vector<Ray> pixel_sample_rays(const SimConfig& c, uint64_t pulse, double t_
                 const double jv = c.simulation.jitter_samples ? rng.uniform() : 0.5;
                 const double u = fp.u_of(row + (i + ju) / n), v = fp.v_of(col + (j + jv) / n);
                 const double q = 1.0 + u * u + v * v;
-                rays.push_back({enu_from_rx.translation, enu_from_rx.apply_dir(glm::dvec3(u, v, 1.0) / std::sqrt(q)), 1e30});
+                rays.push_back({enu_from_rx.translation,
+                                enu_from_rx.apply_dir(glm::dvec3(u, v, 1.0) / std::sqrt(q)), 1e30});
             }
     }
     return rays;
@@ -256,7 +267,8 @@ std::unique_ptr<BenchScene> make_scene(const std::string& name, const std::strin
     const auto t0 = clock_type::now();
     auto s = std::make_unique<BenchScene>();
     s->name = name;
-    ConfigDocument doc = ConfigDocument::from_text(json, "bench:" + name, fs::temp_directory_path());
+    ConfigDocument doc =
+        ConfigDocument::from_text(json, "bench:" + name, fs::temp_directory_path());
     s->cfg = std::make_unique<SimConfig>(read_sim_config(doc.root()));
     doc.finish();
     s->sim = std::make_unique<Simulator>(*s->cfg);
@@ -294,14 +306,16 @@ void bench_pulse(benchmark::State& state, BenchScene* s, int threads) {
         state.SetIterationTime(dt);
         wall += dt, shoot += out.shoot_s, build += out.build_s;
         gather_ts += out.capture.gather_s, binning_ts += out.capture.binning_s;
-        ++pulses, photons += out.forward.launched, rays += out.forward.rays, stored += out.forward.stored;
+        ++pulses, photons += out.forward.launched, rays += out.forward.rays,
+            stored += out.forward.stored;
         samples += out.capture.samples, contributions += out.capture.photon_contributions;
     }
     const double p = double(pulses);
     const double capture = wall - shoot - build;  // wall time of the backward pass
     // gather_s and binning_s are summed over pixel chunks (thread-seconds); split the capture
     // wall time in their proportion.
-    const double gather_frac = gather_ts + binning_ts > 0 ? gather_ts / (gather_ts + binning_ts) : 1.0;
+    const double gather_frac =
+        gather_ts + binning_ts > 0 ? gather_ts / (gather_ts + binning_ts) : 1.0;
     auto& c = state.counters;
     c["photons_per_s"] = photons / wall;
     c["pulses_per_s"] = p / wall;
@@ -325,29 +339,32 @@ void bench_pulse(benchmark::State& state, BenchScene* s, int threads) {
 
 enum class RayKind { kRawIncoherent, kRawCoherent, kRefined };
 
-void bench_rays(benchmark::State& state, BenchScene* s, int threads, const std::vector<Ray>* rays, size_t chunk,
-                RayKind kind, bool coherent) {
+void bench_rays(benchmark::State& state, BenchScene* s, int threads, const std::vector<Ray>* rays,
+                size_t chunk, RayKind kind, bool coherent) {
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
     const size_t n_chunks = (rays->size() + chunk - 1) / chunk;
     const EmbreeScene& tracer = *s->raw;
     auto run = [&]() -> uint64_t {
         tbb::combinable<uint64_t> hits([] { return uint64_t{0}; });
-        tbb::parallel_for(tbb::blocked_range<size_t>(0, n_chunks, 1), [&](const tbb::blocked_range<size_t>& r) {
-            thread_local std::vector<Hit> out;
-            for (size_t k = r.begin(); k != r.end(); ++k) {
-                const size_t first = k * chunk, count = std::min(chunk, rays->size() - first);
-                const std::span<const Ray> span(rays->data() + first, count);
-                if (kind == RayKind::kRefined) {
-                    out.resize(count);
-                    tracer.intersect(span, out, coherent);
-                    uint64_t h = 0;
-                    for (size_t i = 0; i < count; ++i) h += out[i].valid;
-                    hits.local() += h;
-                } else {
-                    hits.local() += tracer.intersect_raw_count(span, coherent);
+        tbb::parallel_for(
+            tbb::blocked_range<size_t>(0, n_chunks, 1),
+            [&](const tbb::blocked_range<size_t>& r) {
+                thread_local std::vector<Hit> out;
+                for (size_t k = r.begin(); k != r.end(); ++k) {
+                    const size_t first = k * chunk, count = std::min(chunk, rays->size() - first);
+                    const std::span<const Ray> span(rays->data() + first, count);
+                    if (kind == RayKind::kRefined) {
+                        out.resize(count);
+                        tracer.intersect(span, out, coherent);
+                        uint64_t h = 0;
+                        for (size_t i = 0; i < count; ++i) h += out[i].valid;
+                        hits.local() += h;
+                    } else {
+                        hits.local() += tracer.intersect_raw_count(span, coherent);
+                    }
                 }
-            }
-        }, tbb::simple_partitioner());
+            },
+            tbb::simple_partitioner());
         return hits.combine(std::plus<uint64_t>());
     };
     run();  // warm-up
@@ -368,7 +385,7 @@ void bench_rays(benchmark::State& state, BenchScene* s, int threads, const std::
 
 // Collects the median of each benchmark's repetitions while printing the usual console output.
 class CollectingReporter : public benchmark::ConsoleReporter {
-public:
+  public:
     std::map<std::string, Run> medians;
     void ReportRuns(const std::vector<Run>& runs) override {
         // With one repetition there are no aggregates: the single run is the median.
@@ -406,17 +423,23 @@ int main(int argc, char** argv) {
     int reps = 5;
     std::vector<std::string> scene_names{"plane", "dem", "dem_window"};
     std::vector<int> thread_counts{1, 2};
-    std::string json_path = std::getenv("PHOTONGATE_BENCH_JSON") ? std::getenv("PHOTONGATE_BENCH_JSON") : "";
+    std::string json_path =
+        std::getenv("PHOTONGATE_BENCH_JSON") ? std::getenv("PHOTONGATE_BENCH_JSON") : "";
     std::vector<char*> gb_args{argv[0]};
     for (int i = 1; i < argc; ++i) {
         const std::string a = argv[i];
-        if (a.rfind("--reps=", 0) == 0) reps = std::max(1, std::stoi(a.substr(7)));
-        else if (a.rfind("--scenes=", 0) == 0) scene_names = split(a.substr(9), ',');
+        if (a.rfind("--reps=", 0) == 0)
+            reps = std::max(1, std::stoi(a.substr(7)));
+        else if (a.rfind("--scenes=", 0) == 0)
+            scene_names = split(a.substr(9), ',');
         else if (a.rfind("--threads=", 0) == 0) {
             thread_counts.clear();
-            for (const auto& t : split(a.substr(10), ',')) thread_counts.push_back(std::max(1, std::stoi(t)));
-        } else if (a.rfind("--json=", 0) == 0) json_path = a.substr(7);
-        else gb_args.push_back(argv[i]);
+            for (const auto& t : split(a.substr(10), ','))
+                thread_counts.push_back(std::max(1, std::stoi(t)));
+        } else if (a.rfind("--json=", 0) == 0)
+            json_path = a.substr(7);
+        else
+            gb_args.push_back(argv[i]);
     }
     int gb_argc = int(gb_args.size());
     benchmark::Initialize(&gb_argc, gb_args.data());
@@ -435,16 +458,23 @@ int main(int argc, char** argv) {
                 const auto t0 = clock_type::now();
                 write_hills_dem(tif);
                 dem_written = true;
-                fmt::print(stderr, "wrote {} ({}x{} cells) in {:.2f} s\n", tif.string(), kDemCells, kDemCells,
-                           seconds_since(t0));
+                fmt::print(stderr, "wrote {} ({}x{} cells) in {:.2f} s\n", tif.string(), kDemCells,
+                           kDemCells, seconds_since(t0));
             }
-            if (name == "plane") scenes.push_back(make_scene(name, plane_json()));
-            else if (name == "dem") scenes.push_back(make_scene(name, dem_json(tif, 2000.0)));
-            else if (name == "dem_window") scenes.push_back(make_scene(name, dem_json(tif, 50.0)));
-            else throw std::runtime_error("unknown scene '" + name + "' (plane, dem, dem_window)");
+            if (name == "plane")
+                scenes.push_back(make_scene(name, plane_json()));
+            else if (name == "dem")
+                scenes.push_back(make_scene(name, dem_json(tif, 2000.0)));
+            else if (name == "dem_window")
+                scenes.push_back(make_scene(name, dem_json(tif, 50.0)));
+            else
+                throw std::runtime_error("unknown scene '" + name + "' (plane, dem, dem_window)");
             const BenchScene& s = *scenes.back();
-            fmt::print(stderr, "scene {}: {} triangles, {} photon rays, {} pixel sample rays, set up in {:.2f} s\n",
-                       s.name, s.sim->triangle_count(), s.photon_rays.size(), s.pixel_rays.size(), s.setup_s);
+            fmt::print(stderr,
+                       "scene {}: {} triangles, {} photon rays, {} pixel sample rays, set up in "
+                       "{:.2f} s\n",
+                       s.name, s.sim->triangle_count(), s.photon_rays.size(), s.pixel_rays.size(),
+                       s.setup_s);
         }
     } catch (const std::exception& e) {
         fmt::print(stderr, "bench_sim_pulse: set-up failed: {}\n", e.what());
@@ -479,7 +509,8 @@ int main(int argc, char** argv) {
                 bench_rays(st, s, t, &s->photon_rays, kPhotonBatch, RayKind::kRefined, true);
             });
             reg("pixels_raw", [s, t](benchmark::State& st) {
-                bench_rays(st, s, t, &s->pixel_rays, s->pixel_chunk_rays, RayKind::kRawCoherent, true);
+                bench_rays(st, s, t, &s->pixel_rays, s->pixel_chunk_rays, RayKind::kRawCoherent,
+                           true);
             });
             reg("pixels_refined", [s, t](benchmark::State& st) {
                 bench_rays(st, s, t, &s->pixel_rays, s->pixel_chunk_rays, RayKind::kRefined, true);
@@ -492,40 +523,60 @@ int main(int argc, char** argv) {
     benchmark::Shutdown();
 
     // ---- Table.
-    auto num = [](double v, const char* f) { return std::isnan(v) ? std::string("-") : fmt::format(fmt::runtime(f), v); };
-    fmt::print("\nphotongate bench_sim_pulse: commit {}, CPU {} ({} online), median of {} repetitions\n", commit, cpu,
-               ncpu, reps);
+    auto num = [](double v, const char* f) {
+        return std::isnan(v) ? std::string("-") : fmt::format(fmt::runtime(f), v);
+    };
+    fmt::print(
+        "\nphotongate bench_sim_pulse: commit {}, CPU {} ({} online), median of {} repetitions\n",
+        commit, cpu, ncpu, reps);
     for (const auto& sp : scenes) {
         const BenchScene& s = *sp;
         fmt::print("\nscene {} ({} triangles, {} photons/pulse, {} pixel samples/pulse)\n", s.name,
                    s.sim->triangle_count(), s.photon_rays.size(), s.pixel_rays.size());
-        fmt::print("{:>3} {:>9} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>6} | {:>8} {:>8} {:>8} {:>6} {:>6} | {:>7} "
-                   "{:>7} {:>6} | {:>8} {:>9}\n",
-                   "thr", "Mphot/s", "pulse/s", "pul ms", "shoot", "build", "gather", "binning", "ray/ph",
-                   "raw inc", "raw coh", "refined", "r/inc", "r/coh", "px raw", "px ref", "px r/r", "gath k/s",
-                   "contrib M/s");
+        fmt::print(
+            "{:>3} {:>9} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>6} | {:>8} {:>8} {:>8} {:>6} {:>6} "
+            "| {:>7} "
+            "{:>7} {:>6} | {:>8} {:>9}\n",
+            "thr", "Mphot/s", "pulse/s", "pul ms", "shoot", "build", "gather", "binning", "ray/ph",
+            "raw inc", "raw coh", "refined", "r/inc", "r/coh", "px raw", "px ref", "px r/r",
+            "gath k/s", "contrib M/s");
         for (int t : thread_counts) {
-            auto pc = [&](const char* k) { return counter(rep, bench_name("pulse", s.name, t), k); };
-            auto rr = [&](const char* kind) { return counter(rep, bench_name(kind, s.name, t), "rays_per_s"); };
+            auto pc = [&](const char* k) {
+                return counter(rep, bench_name("pulse", s.name, t), k);
+            };
+            auto rr = [&](const char* kind) {
+                return counter(rep, bench_name(kind, s.name, t), "rays_per_s");
+            };
             const double ph = pc("photons_per_s");
-            const double inc = rr("photons_raw_incoherent"), coh = rr("photons_raw_coherent"), ref = rr("photons_refined");
+            const double inc = rr("photons_raw_incoherent"), coh = rr("photons_raw_coherent"),
+                         ref = rr("photons_refined");
             const double pxr = rr("pixels_raw"), pxf = rr("pixels_refined");
-            fmt::print("{:>3} {:>9} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>6} | {:>8} {:>8} {:>8} {:>6} {:>6} | "
-                       "{:>7} {:>7} {:>6} | {:>8} {:>9}\n",
-                       t, num(ph / 1e6, "{:.3f}"), num(pc("pulses_per_s"), "{:.1f}"), num(pc("pulse_ms"), "{:.2f}"),
-                       num(pc("shoot_ms"), "{:.2f}"), num(pc("build_ms"), "{:.2f}"), num(pc("gather_ms"), "{:.2f}"),
-                       num(pc("binning_ms"), "{:.2f}"), num(pc("rays_per_photon"), "{:.3f}"),
-                       num(inc / 1e6, "{:.2f}"), num(coh / 1e6, "{:.2f}"), num(ref / 1e6, "{:.2f}"),
-                       num(ph / inc, "{:.3f}"), num(ph / coh, "{:.3f}"), num(pxr / 1e6, "{:.2f}"),
-                       num(pxf / 1e6, "{:.2f}"), num(pxf / pxr, "{:.2f}"), num(pc("gathers_per_s") / 1e3, "{:.1f}"),
-                       num(pc("contributions_per_s") / 1e6, "{:.2f}"));
+            fmt::print(
+                "{:>3} {:>9} {:>8} {:>7} {:>7} {:>7} {:>7} {:>7} {:>6} | {:>8} {:>8} {:>8} {:>6} "
+                "{:>6} | "
+                "{:>7} {:>7} {:>6} | {:>8} {:>9}\n",
+                t, num(ph / 1e6, "{:.3f}"), num(pc("pulses_per_s"), "{:.1f}"),
+                num(pc("pulse_ms"), "{:.2f}"), num(pc("shoot_ms"), "{:.2f}"),
+                num(pc("build_ms"), "{:.2f}"), num(pc("gather_ms"), "{:.2f}"),
+                num(pc("binning_ms"), "{:.2f}"), num(pc("rays_per_photon"), "{:.3f}"),
+                num(inc / 1e6, "{:.2f}"), num(coh / 1e6, "{:.2f}"), num(ref / 1e6, "{:.2f}"),
+                num(ph / inc, "{:.3f}"), num(ph / coh, "{:.3f}"), num(pxr / 1e6, "{:.2f}"),
+                num(pxf / 1e6, "{:.2f}"), num(pxf / pxr, "{:.2f}"),
+                num(pc("gathers_per_s") / 1e3, "{:.1f}"),
+                num(pc("contributions_per_s") / 1e6, "{:.2f}"));
         }
     }
-    fmt::print("\nMphot/s: simulated photons per second of pulse wall time; shoot/build/gather/binning: ms per pulse\n"
-               "(gather includes tracing the pixel samples; gather+binning wall split in proportion to their\n"
-               "thread-seconds); raw inc/coh: intersect_raw_count on the pulse's primary photon rays (Mrays/s),\n"
-               "refined: intersect with double refinement; r/inc, r/coh: simulator photons/s ÷ raw rays/s;\n"
-               "px raw/ref: the pixel sample rays (Mrays/s); gath k/s: pixel samples per second of capture time.\n");
+    fmt::print(
+        "\nMphot/s: simulated photons per second of pulse wall time; shoot/build/gather/binning: "
+        "ms per pulse\n"
+        "(gather includes tracing the pixel samples; gather+binning wall split in proportion to "
+        "their\n"
+        "thread-seconds); raw inc/coh: intersect_raw_count on the pulse's primary photon rays "
+        "(Mrays/s),\n"
+        "refined: intersect with double refinement; r/inc, r/coh: simulator photons/s ÷ raw "
+        "rays/s;\n"
+        "px raw/ref: the pixel sample rays (Mrays/s); gath k/s: pixel samples per second of "
+        "capture time.\n");
 
     // ---- JSON lines.
     std::ofstream json_file;
@@ -553,8 +604,10 @@ int main(int argc, char** argv) {
         for (const auto& [k, v] : run.counters) j[k] = double(v);
         if (m.kind == "pulse") {
             const double ph = j.value("photons_per_s", 0.0);
-            const double inc = counter(rep, bench_name("photons_raw_incoherent", m.scene, m.threads), "rays_per_s");
-            const double coh = counter(rep, bench_name("photons_raw_coherent", m.scene, m.threads), "rays_per_s");
+            const double inc = counter(
+                rep, bench_name("photons_raw_incoherent", m.scene, m.threads), "rays_per_s");
+            const double coh =
+                counter(rep, bench_name("photons_raw_coherent", m.scene, m.threads), "rays_per_s");
             if (!std::isnan(inc)) j["ratio_to_raw_incoherent"] = ph / inc;
             if (!std::isnan(coh)) j["ratio_to_raw_coherent"] = ph / coh;
         }

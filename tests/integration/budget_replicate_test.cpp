@@ -24,10 +24,16 @@ using json = nlohmann::json;
 using photongate::test::slurp;
 using RunResult = photongate::test::CliResult;
 
-fs::path temp_dir() { return photongate::test::cli_scratch_dir("budget"); }
-RunResult run(const std::string& args) { return photongate::test::run_cli(args, temp_dir()); }
+fs::path temp_dir() {
+    return photongate::test::cli_scratch_dir("budget");
+}
+RunResult run(const std::string& args) {
+    return photongate::test::run_cli(args, temp_dir());
+}
 
-json read_json(const fs::path& p) { return json::parse(slurp(p)); }
+json read_json(const fs::path& p) {
+    return json::parse(slurp(p));
+}
 
 const std::string kSource = PHOTONGATE_SOURCE_DIR;
 
@@ -38,9 +44,12 @@ const std::string kSource = PHOTONGATE_SOURCE_DIR;
 // grids its error fields on one random realisation of which pixel-pulses give a point (drawn
 // with their detection probabilities), so it carries a sampling error of the same size.
 void expect_in_band(const std::string& detector, const std::string& sets) {
-    const std::string out = (temp_dir() / ("flat_" + std::to_string(std::hash<std::string>()(detector + sets)))).string();
-    const RunResult r = run("run " + kSource + "/examples/study/pipeline.json -o " + out + " -q " + sets +
-                            " --set detector=" + kSource + "/examples/detectors/" + detector);
+    const std::string out =
+        (temp_dir() / ("flat_" + std::to_string(std::hash<std::string>()(detector + sets))))
+            .string();
+    const RunResult r =
+        run("run " + kSource + "/examples/study/pipeline.json -o " + out + " -q " + sets +
+            " --set detector=" + kSource + "/examples/detectors/" + detector);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const json m = read_json(fs::path(out) / "manifest.json");
     const json rep = read_json(fs::path(out) / "report" / "report.json");
@@ -51,7 +60,8 @@ void expect_in_band(const std::string& detector, const std::string& sets) {
     const double se = std::sqrt(2.0) * rmse / std::sqrt(2 * n);  // of measured − predicted
     EXPECT_GE(rmse, lo - 3 * se) << r.out;
     EXPECT_LE(rmse, hi + 3 * se) << r.out;
-    std::printf("%s: measured RMSEz %.4f m, budget band [%.4f, %.4f] m, 3 se %.4f m\n", detector.c_str(), rmse, lo, hi, 3 * se);
+    std::printf("%s: measured RMSEz %.4f m, budget band [%.4f, %.4f] m, 3 se %.4f m\n",
+                detector.c_str(), rmse, lo, hi, 3 * se);
 }
 
 TEST(ErrorBudget, LinearModeFlatTerrainRmseIsInTheBand) {
@@ -64,16 +74,18 @@ TEST(ErrorBudget, GeigerModeFlatTerrainRmseIsInTheBand) {
     // and what a noise filter does to the signal's error distribution, so this run has no dark
     // counts, no crosstalk and no filter.
     expect_in_band("gmapd_32x32.json",
-                   "--set scene.simulation.photons_per_pulse=2000 --set scene.instrument.source.pulse_energy_uj=0.02 "
-                   "--set points.denoise=null --set detector.dark_count_rate_hz=0 --set detector.crosstalk_probability=0");
+                   "--set scene.simulation.photons_per_pulse=2000 --set "
+                   "scene.instrument.source.pulse_energy_uj=0.02 "
+                   "--set points.denoise=null --set detector.dark_count_rate_hz=0 --set "
+                   "detector.crosstalk_probability=0");
 }
 
 // replicate on a real file, then compare run separately on its outputs: the same numbers.
 void replicate_and_check(const std::string& file, const std::string& extra) {
     PG_REQUIRE_REAL_DATA(file.c_str());
     const fs::path out = temp_dir() / ("rep_" + file);
-    const RunResult r = run("replicate " + photongate::test::real_data(file).string() + " -o " + out.string() +
-                            " --density-scale 0.04 --photons 200 -q " + extra);
+    const RunResult r = run("replicate " + photongate::test::real_data(file).string() + " -o " +
+                            out.string() + " --density-scale 0.04 --photons 200 -q " + extra);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const json rep = read_json(out / "replicate_report.json");
     const double real_d = rep["density_pts_m2"]["real"].get<double>();
@@ -90,8 +102,10 @@ void replicate_and_check(const std::string& file, const std::string& extra) {
     EXPECT_LT(sim_d, 1.1 * target) << "simulated " << sim_d << " for " << target;
     // The pilot's rate was the stated fraction of the first guess, and the final one its rescale.
     const json& pilot = rep["inferred_survey"]["pilot"];
-    EXPECT_NEAR(rep["inferred_survey"]["prf_hz"].get<double>(),
-                pilot["prf_hz"].get<double>() * target / pilot["first_return_density_pts_m2"].get<double>(), 1e-6);
+    EXPECT_NEAR(
+        rep["inferred_survey"]["prf_hz"].get<double>(),
+        pilot["prf_hz"].get<double>() * target / pilot["first_return_density_pts_m2"].get<double>(),
+        1e-6);
     // Per class, per cover and multiple returns are reported, and the point counts add up.
     ASSERT_EQ(rep["per_class"].size(), 4u);
     size_t n_real = 0;
@@ -102,23 +116,28 @@ void replicate_and_check(const std::string& file, const std::string& extra) {
     EXPECT_TRUE(rep["multiple_returns"].contains("share_of_difference_over_tall_cells"));
     EXPECT_GT(rep["dem_difference_open_ground"]["open_cells"].get<int>(), 100);
     double sr = 0, ss = 0;
-    for (const auto& f : rep["return_number_fractions"]) sr += f["real"].get<double>(), ss += f["simulated"].get<double>();
+    for (const auto& f : rep["return_number_fractions"])
+        sr += f["real"].get<double>(), ss += f["simulated"].get<double>();
     EXPECT_NEAR(sr, 1.0, 1e-9);
     EXPECT_NEAR(ss, 1.0, 1e-9);
     EXPECT_GT(rep["cloud_to_cloud"]["real_to_simulated"]["n"].get<int>(), 100);
     // photongate compare on the replicate's own files gives the report's DEM difference.
-    const RunResult c = run("compare " + (out / "sim" / "dem.tif").string() + " --truth " + (out / "real_dtm.tif").string() +
-                            " -o " + (out / "compare_again").string() + " -q");
+    const RunResult c =
+        run("compare " + (out / "sim" / "dem.tif").string() + " --truth " +
+            (out / "real_dtm.tif").string() + " -o " + (out / "compare_again").string() + " -q");
     ASSERT_EQ(c.exit_code, 0) << c.err;
     const json again = read_json(out / "compare_again" / "report.json");
-    for (const char* k : {"rmse_m", "bias_m", "nmad_m", "std_m", "mae_m", "p95_abs_m", "coverage", "n_cells"})
+    for (const char* k :
+         {"rmse_m", "bias_m", "nmad_m", "std_m", "mae_m", "p95_abs_m", "coverage", "n_cells"})
         EXPECT_EQ(rep["dem_difference"][k], again[k]) << k;
-    for (const char* png : {"return_numbers.png", "c2c_distance_cdf.png"}) EXPECT_TRUE(fs::exists(out / png)) << png;
+    for (const char* png : {"return_numbers.png", "c2c_distance_cdf.png"})
+        EXPECT_TRUE(fs::exists(out / png)) << png;
 }
 
 TEST(Replicate, TopographyWithItsDtm) {
     replicate_and_check("Topography_lidR2016.las",
-                        "--assume-crs EPSG:26917 --truth-dtm " + photongate::test::real_data("Topography_lidR2016_dtm.tif").string());
+                        "--assume-crs EPSG:26917 --truth-dtm " +
+                            photongate::test::real_data("Topography_lidR2016_dtm.tif").string());
     const fs::path out = temp_dir() / "rep_Topography_lidR2016.las";
     if (!fs::exists(out / "replicate_report.json")) return;
     const json rep = read_json(out / "replicate_report.json");
@@ -136,14 +155,16 @@ TEST(Replicate, AutzenInFeet) {
     const fs::path out = temp_dir() / "rep_autzen_trim.las";
     if (!fs::exists(out / "replicate_report.json")) return;
     const json rep = read_json(out / "replicate_report.json");
-    EXPECT_EQ(rep["real"]["working_crs"].get<std::string>().rfind("EPSG:326", 0), 0u) << rep["real"]["working_crs"];
+    EXPECT_EQ(rep["real"]["working_crs"].get<std::string>().rfind("EPSG:326", 0), 0u)
+        << rep["real"]["working_crs"];
     // Issue 12, item 5: with the voxel canopy the simulated return-number fractions are within 5
     // percentage points of the real ones for every return number (measured at full density:
     // 90.2/90.5, 8.2/6.2, 1.5/2.4, 0.09/0.91 %). At 0.04 of the density the survey holds ~3 700
     // first returns, so each fraction's counting error is below 0.5 point.
     ASSERT_TRUE(rep["inferred_survey"]["canopy"]["voxel_columns"].get<int>() > 0);
     for (const auto& f : rep["return_number_fractions"])
-        EXPECT_NEAR(f["simulated"].get<double>(), f["real"].get<double>(), 0.05) << "return " << f["return"];
+        EXPECT_NEAR(f["simulated"].get<double>(), f["real"].get<double>(), 0.05)
+            << "return " << f["return"];
 }
 
 TEST(Replicate, SmallTileSeenFromTheSide) {
@@ -151,7 +172,9 @@ TEST(Replicate, SmallTileSeenFromTheSide) {
     // simulated line must fly where the scan angles put it (far off the tile), not over it.
     PG_REQUIRE_REAL_DATA("wontcompress3.las");
     const fs::path out = temp_dir() / "rep_wontcompress3";
-    const RunResult r = run("replicate " + photongate::test::real_data("wontcompress3.las").string() + " -o " + out.string() + " --max-pulses 600000 -q");
+    const RunResult r =
+        run("replicate " + photongate::test::real_data("wontcompress3.las").string() + " -o " +
+            out.string() + " --max-pulses 600000 -q");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const json rep = read_json(out / "replicate_report.json");
     const json& line = rep["inferred_survey"]["lines"][0];
@@ -159,7 +182,8 @@ TEST(Replicate, SmallTileSeenFromTheSide) {
     // The tile's centre seen from the fitted nadir track: the file's angles are whole degrees
     // (31 and 32), so within a degree of 31.9 (their mean).
     const double seen_deg = std::atan2(std::abs(line["nadir_across_track_m"].get<double>()),
-                                       line["altitude_above_points_m"].get<double>()) * 180 / M_PI;
+                                       line["altitude_above_points_m"].get<double>()) *
+                            180 / M_PI;
     EXPECT_NEAR(seen_deg, 31.9, 1.0);
     // ~1 000 first returns in the pilot (its whole run) and as many in the survey: the ratio's
     // counting error is about 4.5 %, so 4 of those either side.
@@ -177,7 +201,8 @@ TEST(Replicate, AStripLongerThanOneGridIsCanopiedInTiles) {
     const fs::path las = temp_dir() / "strip.las", out = temp_dir() / "rep_strip";
     {
         photongate::products::LasWriteOptions w;
-        w.version_minor = 4, w.point_format = 6, w.crs = "EPSG:32617", w.offset = {500000, 4760000, 0};
+        w.version_minor = 4, w.point_format = 6, w.crs = "EPSG:32617",
+        w.offset = {500000, 4760000, 0};
         w.scale = glm::dvec3(0.01);
         photongate::products::LasWriter writer(las, w);
         std::mt19937_64 gen(3);
@@ -185,12 +210,14 @@ TEST(Replicate, AStripLongerThanOneGridIsCanopiedInTiles) {
         const double length = 2600.0, width = 30.0;
         for (int i = 0; i < int(length * width); ++i) {
             const double x = length * u(gen), y = width * u(gen), ground = 100.0 + 0.01 * x;
-            const double cx = 7.5 + 15.0 * std::floor(x / 15.0), d2 = (x - cx) * (x - cx) + (y - 15.0) * (y - 15.0);
+            const double cx = 7.5 + 15.0 * std::floor(x / 15.0),
+                         d2 = (x - cx) * (x - cx) + (y - 15.0) * (y - 15.0);
             photongate::products::LasPoint p;
             p.x = 500000 + x, p.y = 4760000 + y, p.gps_time_s = i * 1e-4;
             if (d2 < 36.0) {
                 const bool through = u(gen) < 0.3;
-                p.z = ground + 8.0 + 8.0 * u(gen), p.return_number = 1, p.number_of_returns = through ? 2 : 1, p.classification = 1;
+                p.z = ground + 8.0 + 8.0 * u(gen), p.return_number = 1,
+                p.number_of_returns = through ? 2 : 1, p.classification = 1;
                 writer.write(p);
                 if (!through) continue;
                 p.z = ground, p.return_number = 2, p.classification = 2;
@@ -201,12 +228,15 @@ TEST(Replicate, AStripLongerThanOneGridIsCanopiedInTiles) {
         }
         writer.finish();
     }
-    const RunResult r = run("replicate " + las.string() + " -o " + out.string() + " --density-scale 0.1 --photons 100 -q");
+    const RunResult r = run("replicate " + las.string() + " -o " + out.string() +
+                            " --density-scale 0.1 --photons 100 -q");
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    for (const char* tile : {"real_canopy_lad_0_0.tif", "real_canopy_lad_1_0.tif", "real_canopy_lad_2_0.tif"})
+    for (const char* tile :
+         {"real_canopy_lad_0_0.tif", "real_canopy_lad_1_0.tif", "real_canopy_lad_2_0.tif"})
         EXPECT_TRUE(fs::exists(out / tile)) << tile;
     EXPECT_FALSE(fs::exists(out / "real_canopy_lad_3_0.tif"));
-    const json scene = json::parse(slurp(out / "sim_scene.json"), nullptr, true, /*ignore_comments=*/true);
+    const json scene =
+        json::parse(slurp(out / "sim_scene.json"), nullptr, true, /*ignore_comments=*/true);
     EXPECT_EQ(scene["scene"]["media"].size(), 3u);
     const json rep = read_json(out / "replicate_report.json");
     EXPECT_GT(rep["multiple_returns"]["over_tall_cells"]["simulated_points"].get<double>(), 0.0);
@@ -214,8 +244,9 @@ TEST(Replicate, AStripLongerThanOneGridIsCanopiedInTiles) {
 
 TEST(Replicate, NoCrsWithoutAssumeCrsIsAUsageError) {
     PG_REQUIRE_REAL_DATA("Topography_lidR2016.las");
-    const RunResult r = run("replicate " + photongate::test::real_data("Topography_lidR2016.las").string() + " -o " +
-                            (temp_dir() / "nocrs").string() + " -q");
+    const RunResult r =
+        run("replicate " + photongate::test::real_data("Topography_lidR2016.las").string() +
+            " -o " + (temp_dir() / "nocrs").string() + " -q");
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("--assume-crs"), std::string::npos) << r.err;
 }

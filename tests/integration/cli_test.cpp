@@ -19,8 +19,12 @@ namespace fs = std::filesystem;
 using photongate::test::slurp;
 using RunResult = photongate::test::CliResult;
 
-fs::path temp_dir() { return photongate::test::cli_scratch_dir("cli"); }
-RunResult run(const std::string& args) { return photongate::test::run_cli(args, temp_dir()); }
+fs::path temp_dir() {
+    return photongate::test::cli_scratch_dir("cli");
+}
+RunResult run(const std::string& args) {
+    return photongate::test::run_cli(args, temp_dir());
+}
 
 fs::path write_file(const std::string& name, const std::string& text) {
     const fs::path p = temp_dir() / name;
@@ -39,7 +43,8 @@ std::string example_with(const std::string& from, const std::string& to) {
 
 TEST(Cli, SimulateIsByteIdenticalForOneAndTwoThreads) {
     const fs::path a = temp_dir() / "t1.h5", b = temp_dir() / "t2.h5";
-    const std::string common = kExample + " --photons 50000 --set tasks[0].pulses=3 --quiet --overwrite";
+    const std::string common =
+        kExample + " --photons 50000 --set tasks[0].pulses=3 --quiet --overwrite";
     ASSERT_EQ(run("simulate " + common + " --threads 1 -o " + a.string()).exit_code, 0);
     ASSERT_EQ(run("simulate " + common + " --threads 2 -o " + b.string()).exit_code, 0);
     const std::string x = slurp(a), y = slurp(b);
@@ -49,7 +54,8 @@ TEST(Cli, SimulateIsByteIdenticalForOneAndTwoThreads) {
 
 TEST(Cli, DifferentSeedsGiveDifferentCubes) {
     const fs::path a = temp_dir() / "s1.h5", b = temp_dir() / "s2.h5";
-    const std::string common = kExample + " --photons 20000 --set tasks[0].pulses=1 --quiet --overwrite";
+    const std::string common =
+        kExample + " --photons 20000 --set tasks[0].pulses=1 --quiet --overwrite";
     ASSERT_EQ(run("simulate " + common + " --seed 1 -o " + a.string()).exit_code, 0);
     ASSERT_EQ(run("simulate " + common + " --seed 2 -o " + b.string()).exit_code, 0);
     EXPECT_FALSE(slurp(a) == slurp(b));
@@ -57,8 +63,11 @@ TEST(Cli, DifferentSeedsGiveDifferentCubes) {
 
 TEST(Cli, InfoJsonReportsShapeGateAndArrival) {
     const fs::path cube = temp_dir() / "info.h5";
-    ASSERT_EQ(run("simulate " + kExample + " --photons 20000 --set tasks[0].pulses=2 --quiet --overwrite -o " +
-                  cube.string()).exit_code, 0);
+    ASSERT_EQ(
+        run("simulate " + kExample +
+            " --photons 20000 --set tasks[0].pulses=2 --quiet --overwrite -o " + cube.string())
+            .exit_code,
+        0);
     const RunResult r = run("info --json " + cube.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(r.out);
@@ -82,7 +91,8 @@ TEST(Cli, ExistingOutputIsNotReplacedWithoutOverwrite) {
 }
 
 TEST(Cli, OutOfRangeValueNamesFileKeyValueAndRange) {
-    const fs::path p = write_file("bad_energy.json", example_with("\"pulse_energy_uj\": 10", "\"pulse_energy_uj\": -5"));
+    const fs::path p = write_file(
+        "bad_energy.json", example_with("\"pulse_energy_uj\": 10", "\"pulse_energy_uj\": -5"));
     const RunResult r = run("validate " + p.string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("bad_energy.json"), std::string::npos) << r.err;
@@ -91,12 +101,14 @@ TEST(Cli, OutOfRangeValueNamesFileKeyValueAndRange) {
 }
 
 TEST(Cli, UnknownKeyIsRejectedWithSuggestion) {
-    const fs::path p = write_file("typo.json", example_with("\"divergence_mrad\"", "\"divergense_mrad\""));
+    const fs::path p =
+        write_file("typo.json", example_with("\"divergence_mrad\"", "\"divergense_mrad\""));
     const RunResult r = run("validate " + p.string());
     EXPECT_EQ(r.exit_code, 1);
     // The required key is reported missing first or the typo as unknown; either names the path.
     EXPECT_NE(r.err.find("instrument.source.diverge"), std::string::npos) << r.err;
-    const fs::path q = write_file("typo2.json", example_with("\"seed\": 1", "\"seed\": 1, \"photon_per_pulse\": 5"));
+    const fs::path q = write_file(
+        "typo2.json", example_with("\"seed\": 1", "\"seed\": 1, \"photon_per_pulse\": 5"));
     const RunResult r2 = run("validate " + q.string());
     EXPECT_EQ(r2.exit_code, 1);
     EXPECT_NE(r2.err.find("simulation.photon_per_pulse"), std::string::npos) << r2.err;
@@ -107,12 +119,14 @@ TEST(Cli, SetOverrideIsCheckedLikeTheFile) {
     const RunResult r = run("validate " + kExample + " --set instrument.gate.delta_ns=0");
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("instrument.gate.delta_ns = 0"), std::string::npos) << r.err;
-    const RunResult ok = run("validate " + kExample + " --set scene.materials.soil.reflectance=0.9");
+    const RunResult ok =
+        run("validate " + kExample + " --set scene.materials.soil.reflectance=0.9");
     EXPECT_EQ(ok.exit_code, 0) << ok.err;
 }
 
 TEST(Cli, MalformedJsonGivesLineAndColumn) {
-    const fs::path p = write_file("broken.json", "{\n  \"scene\": {\n    \"origin\": [1, 2,,]\n  }\n}\n");
+    const fs::path p =
+        write_file("broken.json", "{\n  \"scene\": {\n    \"origin\": [1, 2,,]\n  }\n}\n");
     const RunResult r = run("validate " + p.string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("broken.json:3:"), std::string::npos) << r.err;
@@ -121,7 +135,8 @@ TEST(Cli, MalformedJsonGivesLineAndColumn) {
 TEST(Cli, MissingGeometryFileIsNamed) {
     const fs::path p = write_file(
         "missing_obj.json",
-        example_with("{\"type\": \"plane\",", "{\"type\": \"obj\", \"path\": \"nowhere.obj\"}, {\"type\": \"plane\","));
+        example_with("{\"type\": \"plane\",",
+                     "{\"type\": \"obj\", \"path\": \"nowhere.obj\"}, {\"type\": \"plane\","));
     const RunResult r = run("validate " + p.string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("scene.geometry[0].path"), std::string::npos) << r.err;
@@ -130,8 +145,10 @@ TEST(Cli, MissingGeometryFileIsNamed) {
 
 TEST(Cli, CorruptCubeIsAnInputError) {
     const fs::path cube = temp_dir() / "full.h5";
-    ASSERT_EQ(run("simulate " + kExample + " --photons 5000 --set tasks[0].pulses=1 --quiet --overwrite -o " +
-                  cube.string()).exit_code, 0);
+    ASSERT_EQ(run("simulate " + kExample +
+                  " --photons 5000 --set tasks[0].pulses=1 --quiet --overwrite -o " + cube.string())
+                  .exit_code,
+              0);
     const std::string bytes = slurp(cube);
     const fs::path cut = write_file("cut.h5", bytes.substr(0, bytes.size() / 2));
     const RunResult r = run("info " + cut.string());

@@ -22,15 +22,22 @@ namespace fs = std::filesystem;
 using photongate::test::slurp;
 using Result = photongate::test::CliResult;
 
-fs::path dir() { return photongate::test::cli_scratch_dir("detect"); }
-Result run(const std::string& args) { return photongate::test::run_cli(args, dir()); }
+fs::path dir() {
+    return photongate::test::cli_scratch_dir("detect");
+}
+Result run(const std::string& args) {
+    return photongate::test::run_cli(args, dir());
+}
 
 const std::string kSrc = PHOTONGATE_SOURCE_DIR;
 
 const fs::path& cube() {
     static const fs::path c = [] {
         const fs::path p = dir() / "cube.h5";
-        const Result r = run("simulate " + kSrc + "/examples/flat_plane/scene.json --photons 30000 --set tasks[0].pulses=6 -q --overwrite -o " + p.string());
+        const Result r = run("simulate " + kSrc +
+                             "/examples/flat_plane/scene.json --photons 30000 --set "
+                             "tasks[0].pulses=6 -q --overwrite -o " +
+                             p.string());
         EXPECT_EQ(r.exit_code, 0) << r.err;
         return p;
     }();
@@ -39,15 +46,19 @@ const fs::path& cube() {
 
 TEST(DetectCli, GeigerPresetIsDeterministicAcrossThreads) {
     const fs::path a = dir() / "g1.h5", b = dir() / "g2.h5";
-    const std::string det = " --detector " + kSrc + "/examples/detectors/gmapd_32x32.json -q --overwrite";
-    ASSERT_EQ(run("detect " + cube().string() + det + " --threads 1 -o " + a.string()).exit_code, 0);
-    ASSERT_EQ(run("detect " + cube().string() + det + " --threads 2 -o " + b.string()).exit_code, 0);
+    const std::string det =
+        " --detector " + kSrc + "/examples/detectors/gmapd_32x32.json -q --overwrite";
+    ASSERT_EQ(run("detect " + cube().string() + det + " --threads 1 -o " + a.string()).exit_code,
+              0);
+    ASSERT_EQ(run("detect " + cube().string() + det + " --threads 2 -o " + b.string()).exit_code,
+              0);
     EXPECT_TRUE(slurp(a) == slurp(b));
     photongate::detect::DetectionsReader r(a);
     EXPECT_EQ(r.mode(), "geiger");
     EXPECT_EQ(r.pulses().size(), 6u);
     // The georeferencing columns alone (what `points` reads) equal the full table's.
-    const photongate::detect::DetectionsReader g(a, photongate::detect::PulseColumns::kGeoreferencing);
+    const photongate::detect::DetectionsReader g(a,
+                                                 photongate::detect::PulseColumns::kGeoreferencing);
     ASSERT_EQ(g.pulses().size(), r.pulses().size());
     EXPECT_EQ(g.detections().size(), r.detections().size());
     for (size_t i = 0; i < r.pulses().size(); ++i) {
@@ -65,7 +76,8 @@ TEST(DetectCli, GeigerPresetIsDeterministicAcrossThreads) {
     // Framed readout: at most one fire per pixel and pulse; pulses in order.
     for (const auto& d : r.detections()) {
         EXPECT_EQ(d.return_count, 1);
-        EXPECT_LT(d.time_s, r.cube_header().gate_start_s + r.cube_header().n_bins * r.cube_header().gate_delta_s);
+        EXPECT_LT(d.time_s, r.cube_header().gate_start_s +
+                                r.cube_header().n_bins * r.cube_header().gate_delta_s);
     }
     // Signal detections lie inside the return (2·1000 m / c ± 5σ of pulse and jitter), and with
     // ~10 primary events per pixel the first one comes early in the pulse (first-photon bias).
@@ -88,8 +100,9 @@ TEST(DetectCli, GeigerPresetIsDeterministicAcrossThreads) {
 
 TEST(DetectCli, LinearPresetRunsAndLabelsSignal) {
     const fs::path a = dir() / "l1.h5";
-    const Result r = run("detect " + cube().string() + " --detector " + kSrc +
-                         "/examples/detectors/linear_waveform.json -q --overwrite -o " + a.string());
+    const Result r =
+        run("detect " + cube().string() + " --detector " + kSrc +
+            "/examples/detectors/linear_waveform.json -q --overwrite -o " + a.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     photongate::detect::DetectionsReader d(a);
     EXPECT_EQ(d.mode(), "linear");
@@ -101,7 +114,8 @@ TEST(DetectCli, LinearPresetRunsAndLabelsSignal) {
 TEST(DetectCli, AccumulationHistogramsHoldEveryFire) {
     const fs::path a = dir() / "acc.h5";
     const Result r = run("detect " + cube().string() + " --detector " + kSrc +
-                         "/examples/detectors/gmapd_32x32.json --set accumulate_pulses=4 --set dead_time_ns=5 -q --overwrite -o " +
+                         "/examples/detectors/gmapd_32x32.json --set accumulate_pulses=4 --set "
+                         "dead_time_ns=5 -q --overwrite -o " +
                          a.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     photongate::detect::DetectionsReader d(a);
@@ -129,7 +143,8 @@ TEST(DetectCli, AccumulationHistogramsHoldEveryFire) {
 // probability η b / (η b + d): both counts are sums of independent Bernoullis, checked to 5σ.
 // The rates themselves are the closed form's (tests/physics/sun_test.cpp).
 TEST(DetectCli, SunlitGroundFiresAGeigerArrayAtTheCubesBackgroundRate) {
-    const fs::path scene = dir() / "sunlit.json", c = dir() / "sunlit.h5", d = dir() / "sunlit_det.h5";
+    const fs::path scene = dir() / "sunlit.json", c = dir() / "sunlit.h5",
+                   d = dir() / "sunlit_det.h5";
     {
         std::ofstream f(scene);
         f << R"({
@@ -149,7 +164,9 @@ TEST(DetectCli, SunlitGroundFiresAGeigerArrayAtTheCubesBackgroundRate) {
     }
     ASSERT_EQ(run("simulate " + scene.string() + " -q --overwrite -o " + c.string()).exit_code, 0);
     const double dark_hz = 2e5, pde = 0.3;
-    const Result r = run("detect " + c.string() + " --detector " + kSrc + "/examples/detectors/gmapd_32x32.json --set crosstalk_probability=0 --set dark_count_rate_hz=" +
+    const Result r = run("detect " + c.string() + " --detector " + kSrc +
+                         "/examples/detectors/gmapd_32x32.json --set crosstalk_probability=0 --set "
+                         "dark_count_rate_hz=" +
                          std::to_string(dark_hz) + " -q --overwrite -o " + d.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const photongate::sim::CubeReader cube(c);
@@ -181,7 +198,9 @@ TEST(DetectCli, SunlitGroundFiresAGeigerArrayAtTheCubesBackgroundRate) {
     const Result info = run("info " + c.string() + " --json");
     ASSERT_EQ(info.exit_code, 0) << info.err;
     const nlohmann::json j = nlohmann::json::parse(info.out);
-    EXPECT_NEAR(j["background_rate_hz"]["mean"].get<double>(), b_sum / (cube.pulses().size() * h.rows * h.cols), 1e-3 * b_sum / (cube.pulses().size() * h.rows * h.cols));
+    EXPECT_NEAR(j["background_rate_hz"]["mean"].get<double>(),
+                b_sum / (cube.pulses().size() * h.rows * h.cols),
+                1e-3 * b_sum / (cube.pulses().size() * h.rows * h.cols));
     EXPECT_DOUBLE_EQ(j["background_rate_hz"]["lit_fraction"].get<double>(), 1.0);
 }
 
@@ -190,7 +209,8 @@ TEST(DetectCli, SunlitGroundFiresAGeigerArrayAtTheCubesBackgroundRate) {
 // ground as separate returns: every pulse's first return lies in the canopy's range interval
 // and its last at the ground's range, with the empty 10 m between them below the threshold.
 TEST(DetectCli, LinearWaveformThroughACanopyShowsCanopyAndGroundAsSeparateReturns) {
-    const fs::path scene = dir() / "canopy.json", c = dir() / "canopy.h5", d = dir() / "canopy_det.h5";
+    const fs::path scene = dir() / "canopy.json", c = dir() / "canopy.h5",
+                   d = dir() / "canopy_det.h5";
     {
         std::ofstream f(scene);
         f << R"({
@@ -209,7 +229,9 @@ TEST(DetectCli, LinearWaveformThroughACanopyShowsCanopyAndGroundAsSeparateReturn
 })";
     }
     ASSERT_EQ(run("simulate " + scene.string() + " -q --overwrite -o " + c.string()).exit_code, 0);
-    const Result r = run("detect " + c.string() + " --detector " + kSrc + "/examples/detectors/linear_waveform.json -q --overwrite -o " + d.string());
+    const Result r =
+        run("detect " + c.string() + " --detector " + kSrc +
+            "/examples/detectors/linear_waveform.json -q --overwrite -o " + d.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const photongate::detect::DetectionsReader det(d);
     std::vector<std::vector<double>> ranges(det.pulses().size());
@@ -219,7 +241,8 @@ TEST(DetectCli, LinearWaveformThroughACanopyShowsCanopyAndGroundAsSeparateReturn
         EXPECT_GT(ranges[p].front(), 479.0) << "pulse " << p;  // the canopy: 480–490 m
         EXPECT_LT(ranges[p].front(), 490.0) << "pulse " << p;
         EXPECT_NEAR(ranges[p].back(), 500.0, 0.5) << "pulse " << p;  // the ground
-        for (size_t k = 1; k + 1 < ranges[p].size(); ++k) EXPECT_LT(ranges[p][k], 491.0) << "pulse " << p;
+        for (size_t k = 1; k + 1 < ranges[p].size(); ++k)
+            EXPECT_LT(ranges[p][k], 491.0) << "pulse " << p;
     }
 }
 
@@ -229,7 +252,8 @@ TEST(DetectCli, LinearWaveformThroughACanopyShowsCanopyAndGroundAsSeparateReturn
 // in every pixel, and the linear receiver finds later returns under the crowns.
 TEST(DetectCli, ForestExampleIsThreadDeterministicAndGivesLaterReturns) {
     const std::string scene = kSrc + "/examples/forest/scene.json";
-    const std::string common = " -q --overwrite --set 'tasks=[{\"start_s\": 0.5, \"pulses\": 150}]'";
+    const std::string common =
+        " -q --overwrite --set 'tasks=[{\"start_s\": 0.5, \"pulses\": 150}]'";
     const fs::path a = dir() / "forest1.h5", b = dir() / "forest2.h5", d = dir() / "forest_det.h5";
     ASSERT_EQ(run("simulate " + scene + common + " --threads 1 -o " + a.string()).exit_code, 0);
     ASSERT_EQ(run("simulate " + scene + common + " --threads 2 -o " + b.string()).exit_code, 0);
@@ -239,7 +263,9 @@ TEST(DetectCli, ForestExampleIsThreadDeterministicAndGivesLaterReturns) {
     for (uint64_t p = 0; p < cube.pulses().size(); ++p)
         for (const float bg : cube.background_rate_hz(p)) lit += bg > 0, n += 1;
     EXPECT_GT(lit / n, 0.5);
-    const Result r = run("detect " + a.string() + " --detector " + kSrc + "/examples/detectors/linear_waveform.json -q --overwrite -o " + d.string());
+    const Result r =
+        run("detect " + a.string() + " --detector " + kSrc +
+            "/examples/detectors/linear_waveform.json -q --overwrite -o " + d.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const photongate::detect::DetectionsReader det(d);
     double later = 0;
@@ -250,16 +276,21 @@ TEST(DetectCli, ForestExampleIsThreadDeterministicAndGivesLaterReturns) {
 
 // The fog-bank example (examples/fog_bank: a fog box, a smoke plume as a voxel grid, a tree, the
 // sun up): `photongate info` shows the fog's return and the background. Four pulses looking into
-// the fog (0.060 s into the scan, 7° south of nadir) with and without the media: the fog spreads each pulse's
-// arrival times (its volume return before the ground's) and dims the ground; the sun lights
-// every pixel either way.
+// the fog (0.060 s into the scan, 7° south of nadir) with and without the media: the fog spreads
+// each pulse's arrival times (its volume return before the ground's) and dims the ground; the sun
+// lights every pixel either way.
 TEST(DetectCli, FogBankExampleShowsTheFogReturnAndTheBackgroundInInfo) {
     const std::string scene = kSrc + "/examples/fog_bank/scene.json";
-    const std::string common = " -q --overwrite --set 'tasks=[{\"start_s\": 0.06, \"pulses\": 4}]' --set simulation.photons_per_pulse=2000";
+    const std::string common =
+        " -q --overwrite --set 'tasks=[{\"start_s\": 0.06, \"pulses\": 4}]' --set "
+        "simulation.photons_per_pulse=2000";
     const fs::path fog = dir() / "fog.h5", clear = dir() / "clear.h5";
     ASSERT_EQ(run("simulate " + scene + common + " -o " + fog.string()).exit_code, 0);
-    ASSERT_EQ(run("simulate " + scene + common + " --set 'scene.media=[]' -o " + clear.string()).exit_code, 0);
-    const Result a = run("info " + fog.string() + " --json"), b = run("info " + clear.string() + " --json");
+    ASSERT_EQ(run("simulate " + scene + common + " --set 'scene.media=[]' -o " + clear.string())
+                  .exit_code,
+              0);
+    const Result a = run("info " + fog.string() + " --json"),
+                 b = run("info " + clear.string() + " --json");
     ASSERT_EQ(a.exit_code, 0) << a.err;
     ASSERT_EQ(b.exit_code, 0) << b.err;
     const nlohmann::json ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
@@ -267,8 +298,10 @@ TEST(DetectCli, FogBankExampleShowsTheFogReturnAndTheBackgroundInInfo) {
     for (size_t p = 0; p < 4; ++p) {
         const auto &x = ja["pulses"][p], &y = jb["pulses"][p];
         // Measured: 8.7-9.0 ns against 0.90-0.91 ns, and 0.70 of the clear pulse's counts.
-        EXPECT_GT(x["arrival_std_s"].get<double>(), 5.0 * y["arrival_std_s"].get<double>()) << "pulse " << p;
-        EXPECT_LT(x["total_counts"].get<double>(), 0.9 * y["total_counts"].get<double>()) << "pulse " << p;
+        EXPECT_GT(x["arrival_std_s"].get<double>(), 5.0 * y["arrival_std_s"].get<double>())
+            << "pulse " << p;
+        EXPECT_LT(x["total_counts"].get<double>(), 0.9 * y["total_counts"].get<double>())
+            << "pulse " << p;
     }
     EXPECT_DOUBLE_EQ(ja["background_rate_hz"]["lit_fraction"].get<double>(), 1.0);
     EXPECT_GT(ja["background_rate_hz"]["mean"].get<double>(), 1e6);
@@ -277,39 +310,47 @@ TEST(DetectCli, FogBankExampleShowsTheFogReturnAndTheBackgroundInInfo) {
 TEST(DetectCli, BadDetectorFilesAreClearErrors) {
     const fs::path bad = dir() / "bad.json";
     std::ofstream(bad) << R"({"mode": "geiger", "pde": 1.5})";
-    Result r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
+    Result r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
+                   (dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("pde = 1.5"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("[0, 1]"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir() / "x.h5"));
     std::ofstream(bad) << R"({"mode": "gieger"})";
-    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
+    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
+            (dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("did you mean \"geiger\""), std::string::npos) << r.err;
     std::ofstream(bad) << R"({"mode": "linear", "gian": 50})";
-    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
+    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
+            (dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("did you mean 'gain'"), std::string::npos) << r.err;
     // The calibration keys: a Geiger detector has no walk table; shots within their range.
     std::ofstream(bad) << R"({"mode": "geiger", "calibration": "t0_walk"})";
-    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
+    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
+            (dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("calibration"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("t0_walk"), std::string::npos) << r.err;
     std::ofstream(bad) << R"({"mode": "linear", "calibration_shots": 10})";
-    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
+    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
+            (dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("calibration_shots = 10"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("[1024, 1e+07]"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir() / "x.h5"));
     std::ofstream(bad) << R"({"mode": "linear", "calibration": "t0", "calibration_shots": 4096})";
-    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
+    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
+            (dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("calibration_shots"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("t0_walk"), std::string::npos) << r.err;
     // The peak interpolation does nothing for another discriminator.
-    std::ofstream(bad) << R"({"mode": "linear", "discriminator": "threshold", "peak_interpolation": "parabolic"})";
-    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " + (dir() / "x.h5").string());
+    std::ofstream(bad)
+        << R"({"mode": "linear", "discriminator": "threshold", "peak_interpolation": "parabolic"})";
+    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
+            (dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("peak_interpolation"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("\"discriminator\": \"peak\""), std::string::npos) << r.err;
@@ -317,7 +358,8 @@ TEST(DetectCli, BadDetectorFilesAreClearErrors) {
     // A detections file is not a cube.
     const fs::path g = dir() / "g1.h5";
     if (fs::exists(g)) {
-        r = run("detect " + g.string() + " --detector " + kSrc + "/examples/detectors/gmapd_32x32.json -o " + (dir() / "y.h5").string());
+        r = run("detect " + g.string() + " --detector " + kSrc +
+                "/examples/detectors/gmapd_32x32.json -o " + (dir() / "y.h5").string());
         EXPECT_EQ(r.exit_code, 2);
         EXPECT_NE(r.err.find("not a photongate cube"), std::string::npos) << r.err;
     }

@@ -7,8 +7,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <nlohmann/json.hpp>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <sstream>
 
 #include "products/las_io.h"
@@ -20,7 +20,8 @@ const std::string kSrc = PHOTONGATE_SOURCE_DIR;
 
 fs::path dir() {
     static const fs::path d = [] {
-        fs::path p = fs::temp_directory_path() / ("photongate_las_indep_" + std::to_string(::getpid()));
+        fs::path p =
+            fs::temp_directory_path() / ("photongate_las_indep_" + std::to_string(::getpid()));
         fs::create_directories(p);
         return p;
     }();
@@ -29,7 +30,8 @@ fs::path dir() {
 
 std::string run(const std::string& cmd) {
     const fs::path out = dir() / "stdout.txt";
-    const int s = std::system((cmd + " >" + out.string() + " 2>" + (dir() / "stderr.txt").string()).c_str());
+    const int s =
+        std::system((cmd + " >" + out.string() + " 2>" + (dir() / "stderr.txt").string()).c_str());
     EXPECT_EQ(WEXITSTATUS(s), 0) << cmd;
     std::ifstream in(out);
     std::stringstream ss;
@@ -41,9 +43,13 @@ const fs::path& detections() {
     static const fs::path d = [] {
         const std::string pg = PHOTONGATE_BINARY;
         const fs::path cube = dir() / "cube.h5", det = dir() / "det.h5";
-        run(pg + " simulate " + kSrc + "/examples/survey/scene.json --photons 300 --set platform.flight_lines[0].length_m=30 -q --overwrite -o " + cube.string());
+        run(pg + " simulate " + kSrc +
+            "/examples/survey/scene.json --photons 300 --set platform.flight_lines[0].length_m=30 "
+            "-q --overwrite -o " +
+            cube.string());
         run(pg + " detect " + cube.string() + " --detector " + kSrc +
-            "/examples/detectors/gmapd_32x32.json --set dead_time_ns=20 -q --overwrite -o " + det.string());
+            "/examples/detectors/gmapd_32x32.json --set dead_time_ns=20 -q --overwrite -o " +
+            det.string());
         return det;
     }();
     return d;
@@ -53,13 +59,15 @@ void check_against_node(const std::string& version, int format) {
     ASSERT_TRUE(fs::exists(kSrc + "/tests/support/npm/node_modules/copc"))
         << "npm packages missing: run scripts/install-deps.sh";
     const fs::path las = dir() / ("p" + version + "_" + std::to_string(format) + ".las");
-    run(std::string(PHOTONGATE_BINARY) + " points " + detections().string() + " --las-version " + version +
-        " --point-format " + std::to_string(format) + " -q --overwrite -o " + las.string());
+    run(std::string(PHOTONGATE_BINARY) + " points " + detections().string() + " --las-version " +
+        version + " --point-format " + std::to_string(format) + " -q --overwrite -o " +
+        las.string());
     photongate::products::LasReader ours(las);
     std::vector<uint8_t> extra;
     const auto pts = ours.read_all(&extra);
     ASSERT_GT(pts.size(), 500u);
-    const auto j = nlohmann::json::parse(run("node " + kSrc + "/tests/support/npm/read_las.mjs " + las.string()));
+    const auto j = nlohmann::json::parse(
+        run("node " + kSrc + "/tests/support/npm/read_las.mjs " + las.string()));
     EXPECT_EQ(j["version"], version);
     EXPECT_EQ(j["format"], format);
     ASSERT_EQ(j["count"].get<size_t>(), pts.size());
@@ -78,11 +86,13 @@ void check_against_node(const std::string& version, int format) {
         ASSERT_EQ(q["NumberOfReturns"].get<int>(), p.number_of_returns) << i;
         ASSERT_EQ(q["Classification"].get<int>(), p.classification) << i;
         ASSERT_EQ(q["PointSourceId"].get<int>(), p.point_source_id) << i;
-        ASSERT_NEAR(q["GpsTime"].get<double>(), p.gps_time_s, 1e-12 * std::max(1.0, p.gps_time_s)) << i;
-        ASSERT_EQ(q["truth_label"].get<int>(),
-                  int(photongate::products::extra_bytes_value(*label, std::span<const uint8_t>(
-                                                                          extra.data() + i * ours.header().extra_bytes_size,
-                                                                          ours.header().extra_bytes_size))))
+        ASSERT_NEAR(q["GpsTime"].get<double>(), p.gps_time_s, 1e-12 * std::max(1.0, p.gps_time_s))
+            << i;
+        ASSERT_EQ(
+            q["truth_label"].get<int>(),
+            int(photongate::products::extra_bytes_value(
+                *label, std::span<const uint8_t>(extra.data() + i * ours.header().extra_bytes_size,
+                                                 ours.header().extra_bytes_size))))
             << i;
     }
     if (version == "1.2") {
@@ -102,10 +112,18 @@ void check_against_node(const std::string& version, int format) {
     }
 }
 
-TEST(LasIndependent, Las14Format6ReadsTheSameInCopc) { check_against_node("1.4", 6); }
-TEST(LasIndependent, Las14Format7ReadsTheSameInCopc) { check_against_node("1.4", 7); }
-TEST(LasIndependent, Las12Format1ReadsTheSameInCopcAndLoadersGl) { check_against_node("1.2", 1); }
-TEST(LasIndependent, Las12Format3ReadsTheSameInCopcAndLoadersGl) { check_against_node("1.2", 3); }
+TEST(LasIndependent, Las14Format6ReadsTheSameInCopc) {
+    check_against_node("1.4", 6);
+}
+TEST(LasIndependent, Las14Format7ReadsTheSameInCopc) {
+    check_against_node("1.4", 7);
+}
+TEST(LasIndependent, Las12Format1ReadsTheSameInCopcAndLoadersGl) {
+    check_against_node("1.2", 1);
+}
+TEST(LasIndependent, Las12Format3ReadsTheSameInCopcAndLoadersGl) {
+    check_against_node("1.2", 3);
+}
 
 }  // namespace
 
@@ -114,7 +132,8 @@ namespace {
 TEST(PointsCli, FiltersClassifyAndAreRecordedInTheFile) {
     const fs::path las = dir() / "filtered.las";
     run(std::string(PHOTONGATE_BINARY) + " points " + detections().string() +
-        " --denoise-radius 1.5 --denoise-min-neighbors 3 --ground -q --overwrite -o " + las.string());
+        " --denoise-radius 1.5 --denoise-min-neighbors 3 --ground -q --overwrite -o " +
+        las.string());
     photongate::products::LasReader r(las);
     const auto* v = r.header().find_vlr("photongate", 1);
     ASSERT_NE(v, nullptr);

@@ -4,10 +4,9 @@
 // output; commands that do not split refuse to run on several ranks.
 #include <gtest/gtest.h>
 
-#include <nlohmann/json.hpp>
-
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
 
@@ -19,16 +18,21 @@ namespace fs = std::filesystem;
 using photongate::test::CliResult;
 using photongate::test::slurp;
 
-fs::path temp_dir() { return photongate::test::cli_scratch_dir("mpi"); }
-CliResult run(const std::string& args) { return photongate::test::run_cli(args, temp_dir()); }
+fs::path temp_dir() {
+    return photongate::test::cli_scratch_dir("mpi");
+}
+CliResult run(const std::string& args) {
+    return photongate::test::run_cli(args, temp_dir());
+}
 
 // `mpirun -np N photongate ARGS`, bounded in time so a hang is a failure, not a stuck suite.
 CliResult mpirun(int ranks, const std::string& args) {
     static int counter = 0;
     const fs::path out = temp_dir() / ("mpi_out" + std::to_string(counter) + ".txt");
     const fs::path err = temp_dir() / ("mpi_err" + std::to_string(counter++) + ".txt");
-    const std::string cmd = "timeout 300 " + std::string(PHOTONGATE_MPIEXEC) + " --allow-run-as-root --oversubscribe -np " +
-                            std::to_string(ranks) + " " + PHOTONGATE_BINARY + " " + args + " >" + out.string() + " 2>" +
+    const std::string cmd = "timeout 300 " + std::string(PHOTONGATE_MPIEXEC) +
+                            " --allow-run-as-root --oversubscribe -np " + std::to_string(ranks) +
+                            " " + PHOTONGATE_BINARY + " " + args + " >" + out.string() + " 2>" +
                             err.string();
     const int status = std::system(cmd.c_str());
     return {WEXITSTATUS(status), slurp(out), slurp(err)};
@@ -49,9 +53,11 @@ TEST(Mpi, SimulateOnTwoAndThreeRanksIsTheOneProcessCube) {
     // 7 pulses: 4 + 3 on two ranks, 3 + 2 + 2 on three.
     const std::string common = kExample + " --photons 20000 --set tasks[0].pulses=7 -q --overwrite";
     ASSERT_EQ(run("simulate " + common + " -o " + (d / "one.h5").string()).exit_code, 0);
-    const CliResult two = mpirun(2, "simulate " + common + " --threads 1 -o " + (d / "two.h5").string());
+    const CliResult two =
+        mpirun(2, "simulate " + common + " --threads 1 -o " + (d / "two.h5").string());
     ASSERT_EQ(two.exit_code, 0) << two.err;
-    const CliResult three = mpirun(3, "simulate " + common + " --threads 1 -o " + (d / "three.h5").string());
+    const CliResult three =
+        mpirun(3, "simulate " + common + " --threads 1 -o " + (d / "three.h5").string());
     ASSERT_EQ(three.exit_code, 0) << three.err;
     const std::string one = slurp(d / "one.h5");
     ASSERT_GT(one.size(), 10000u);
@@ -66,8 +72,9 @@ TEST(Mpi, OneFailingRankStopsEveryRankAndLeavesNoCube) {
     // Rank 1 cannot create its spool (a directory is in the way); rank 0 simulates its share
     // and must then stop too, without renaming its partial cube into place.
     fs::create_directories(d / "cube.h5.rank1of2.spool.partial");
-    const CliResult r = mpirun(2, "simulate " + kExample + " --photons 2000 --set tasks[0].pulses=4 -q -o " +
-                                      (d / "cube.h5").string());
+    const CliResult r =
+        mpirun(2, "simulate " + kExample + " --photons 2000 --set tasks[0].pulses=4 -q -o " +
+                      (d / "cube.h5").string());
     EXPECT_NE(r.exit_code, 0);
     EXPECT_NE(r.err.find("rank 1 of 2: input error"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("another rank failed"), std::string::npos) << r.err;
@@ -76,8 +83,9 @@ TEST(Mpi, OneFailingRankStopsEveryRankAndLeavesNoCube) {
 }
 
 TEST(Mpi, ConfigErrorIsReportedAndEveryRankExits) {
-    const CliResult r = mpirun(2, "simulate " + kExample + " --set simulation.photons_per_pulse=-3 -q -o " +
-                                      (temp_dir() / "bad.h5").string());
+    const CliResult r =
+        mpirun(2, "simulate " + kExample + " --set simulation.photons_per_pulse=-3 -q -o " +
+                      (temp_dir() / "bad.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("simulation.photons_per_pulse = -3"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(temp_dir() / "bad.h5"));
@@ -86,7 +94,9 @@ TEST(Mpi, ConfigErrorIsReportedAndEveryRankExits) {
 TEST(Mpi, CommandsThatDoNotSplitRefuseSeveralRanks) {
     const CliResult r = mpirun(2, "info " + kExample);
     EXPECT_EQ(r.exit_code, 1);
-    EXPECT_NE(r.err.find("photongate info runs on one process, not on 2 MPI ranks"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("photongate info runs on one process, not on 2 MPI ranks"),
+              std::string::npos)
+        << r.err;
 }
 
 // The pipeline test's small flat survey, two seeds by two detector thresholds.
@@ -125,12 +135,15 @@ TEST(Mpi, StudyOnTwoRanksGivesTheOneProcessResults) {
     const fs::path d = temp_dir() / "study";
     const fs::path study = write_study(d);
     ASSERT_EQ(run("study " + study.string() + " -o " + (d / "one").string() + " -q").exit_code, 0);
-    const CliResult r = mpirun(2, "study " + study.string() + " -o " + (d / "two").string() + " -q");
+    const CliResult r =
+        mpirun(2, "study " + study.string() + " -o " + (d / "two").string() + " -q");
     ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
-    EXPECT_EQ(results_without_times(d / "two" / "results.csv"), results_without_times(d / "one" / "results.csv"));
+    EXPECT_EQ(results_without_times(d / "two" / "results.csv"),
+              results_without_times(d / "one" / "results.csv"));
     int computed = 0, cached = 0;
     for (const char* run_dir : {"000", "001", "002", "003"}) {
-        EXPECT_TRUE(slurp(d / "one" / "runs" / run_dir / "points.las") == slurp(d / "two" / "runs" / run_dir / "points.las"))
+        EXPECT_TRUE(slurp(d / "one" / "runs" / run_dir / "points.las") ==
+                    slurp(d / "two" / "runs" / run_dir / "points.las"))
             << run_dir;
         const auto m = nlohmann::json::parse(slurp(d / "two" / "runs" / run_dir / "manifest.json"));
         const std::string st = m["stages"]["simulate"]["status"];

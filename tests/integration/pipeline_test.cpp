@@ -23,18 +23,23 @@ using json = nlohmann::json;
 using photongate::test::slurp;
 using RunResult = photongate::test::CliResult;
 
-fs::path temp_dir() { return photongate::test::cli_scratch_dir("pipeline"); }
-RunResult run(const std::string& args) { return photongate::test::run_cli(args, temp_dir()); }
+fs::path temp_dir() {
+    return photongate::test::cli_scratch_dir("pipeline");
+}
+RunResult run(const std::string& args) {
+    return photongate::test::run_cli(args, temp_dir());
+}
 
-json read_json(const fs::path& p) { return json::parse(slurp(p)); }
+json read_json(const fs::path& p) {
+    return json::parse(slurp(p));
+}
 
 const std::string kSource = PHOTONGATE_SOURCE_DIR;
 
 // A small flat-terrain survey (the study example's DEM), a few hundred pulses.
 fs::path write_small_pipeline(const fs::path& dir, const std::string& extra_pipeline = "") {
     fs::create_directories(dir);
-    std::ofstream(dir / "scene.json") << photongate::test::small_flat_survey_scene(
-        kSource, R"(,
+    std::ofstream(dir / "scene.json") << photongate::test::small_flat_survey_scene(kSource, R"(,
                "navigation_error": {"position_sigma_m": [0.02, 0.02, 0.03]})");
     std::ofstream(dir / "pipeline.json") << R"({
   "scene": "scene.json",
@@ -56,19 +61,36 @@ TEST(Pipeline, RunMatchesTheStagesRunByHand) {
     const std::string det = kSource + "/examples/detectors/linear_waveform.json";
     const fs::path h = d / "hand";
     fs::create_directories(h);
-    ASSERT_EQ(run("simulate " + (d / "scene.json").string() + " -o " + (h / "cube.h5").string() + " -q").exit_code, 0);
-    ASSERT_EQ(run("detect " + (h / "cube.h5").string() + " --detector " + det + " -o " + (h / "detections.h5").string() + " -q").exit_code, 0);
-    ASSERT_EQ(run("points " + (h / "detections.h5").string() + " -o " + (h / "points.las").string() + " -q").exit_code, 0);
+    ASSERT_EQ(
+        run("simulate " + (d / "scene.json").string() + " -o " + (h / "cube.h5").string() + " -q")
+            .exit_code,
+        0);
+    ASSERT_EQ(run("detect " + (h / "cube.h5").string() + " --detector " + det + " -o " +
+                  (h / "detections.h5").string() + " -q")
+                  .exit_code,
+              0);
+    ASSERT_EQ(run("points " + (h / "detections.h5").string() + " -o " +
+                  (h / "points.las").string() + " -q")
+                  .exit_code,
+              0);
     ASSERT_EQ(run("dem " + (h / "points.las").string() + " -o " + (h / "dem.tif").string() +
-                  " --resolution-m 2 --method tin --all-points -q").exit_code, 0);
+                  " --resolution-m 2 --method tin --all-points -q")
+                  .exit_code,
+              0);
     const std::string truth = kSource + "/examples/study/flat_dem.tif";
-    ASSERT_EQ(run("compare " + (h / "dem.tif").string() + " --truth " + truth + " -o " + (h / "report").string() + " -q").exit_code, 0);
+    ASSERT_EQ(run("compare " + (h / "dem.tif").string() + " --truth " + truth + " -o " +
+                  (h / "report").string() + " -q")
+                  .exit_code,
+              0);
     // Cube and detections carry no paths or times: byte-identical.
     EXPECT_EQ(slurp(d / "run" / "cube.h5"), slurp(h / "cube.h5"));
     EXPECT_EQ(slurp(d / "run" / "detections.h5"), slurp(h / "detections.h5"));
     EXPECT_EQ(slurp(d / "run" / "dem.tif"), slurp(h / "dem.tif"));
-    const json a = read_json(d / "run" / "report" / "report.json"), b = read_json(h / "report" / "report.json");
-    for (const char* k : {"rmse_m", "bias_m", "nmad_m", "std_m", "p95_abs_m", "coverage", "n_cells"}) EXPECT_EQ(a[k], b[k]) << k;
+    const json a = read_json(d / "run" / "report" / "report.json"),
+               b = read_json(h / "report" / "report.json");
+    for (const char* k :
+         {"rmse_m", "bias_m", "nmad_m", "std_m", "p95_abs_m", "coverage", "n_cells"})
+        EXPECT_EQ(a[k], b[k]) << k;
     const json m = read_json(d / "run" / "manifest.json");
     EXPECT_TRUE(m["complete"].get<bool>());
     EXPECT_EQ(m["seeds"]["simulation"].get<int>(), 3);
@@ -79,7 +101,8 @@ TEST(Pipeline, RunMatchesTheStagesRunByHand) {
         EXPECT_EQ(m["stages"][s]["key"].get<std::string>().size(), 64u) << s;
     }
     bool dem_input = false;
-    for (const auto& f : m["inputs"]) dem_input |= f["path"].get<std::string>().find("flat_dem.tif") != std::string::npos;
+    for (const auto& f : m["inputs"])
+        dem_input |= f["path"].get<std::string>().find("flat_dem.tif") != std::string::npos;
     EXPECT_TRUE(dem_input) << "the scene's DEM is fingerprinted";
     EXPECT_NE(r.out.find("RMSEz"), std::string::npos) << r.out;
     EXPECT_NE(r.out.find("error budget"), std::string::npos) << r.out;
@@ -94,19 +117,28 @@ TEST(Pipeline, ReuseRerunsOnlyTheStagesAfterAChangedKey) {
     const std::string first_report = slurp(d / "run" / "report" / "report.json");
 
     ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
-    for (const char* s : {"simulate", "detect", "points", "dem", "compare"}) EXPECT_EQ(stage_status(out, s), "reused") << s;
+    for (const char* s : {"simulate", "detect", "points", "dem", "compare"})
+        EXPECT_EQ(stage_status(out, s), "reused") << s;
     EXPECT_EQ(slurp(d / "run" / "report" / "report.json"), first_report);
 
-    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q --set detector.threshold_sigma=7").exit_code, 0);
+    ASSERT_EQ(
+        run("run " + p.string() + " -o " + out + " -q --set detector.threshold_sigma=7").exit_code,
+        0);
     EXPECT_EQ(stage_status(out, "simulate"), "reused");
-    for (const char* s : {"detect", "points", "dem", "compare"}) EXPECT_EQ(stage_status(out, s), "computed") << s;
-    EXPECT_EQ(fs::last_write_time(d / "run" / "cube.h5"), cube_time) << "the cube was not rewritten";
+    for (const char* s : {"detect", "points", "dem", "compare"})
+        EXPECT_EQ(stage_status(out, s), "computed") << s;
+    EXPECT_EQ(fs::last_write_time(d / "run" / "cube.h5"), cube_time)
+        << "the cube was not rewritten";
 
     // A changed points key reruns points, dem and compare only.
-    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q --set detector.threshold_sigma=7 --set points.point_format=7").exit_code, 0);
+    ASSERT_EQ(run("run " + p.string() + " -o " + out +
+                  " -q --set detector.threshold_sigma=7 --set points.point_format=7")
+                  .exit_code,
+              0);
     EXPECT_EQ(stage_status(out, "simulate"), "reused");
     EXPECT_EQ(stage_status(out, "detect"), "reused");
-    for (const char* s : {"points", "dem", "compare"}) EXPECT_EQ(stage_status(out, s), "computed") << s;
+    for (const char* s : {"points", "dem", "compare"})
+        EXPECT_EQ(stage_status(out, s), "computed") << s;
 
     // Back to the first config: the detector reruns and the report is the first one again.
     ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
@@ -147,16 +179,22 @@ TEST(Pipeline, AnOutputDamagedInPlaceIsRecomputedNotReused) {
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find("SHA-256 differs"), std::string::npos) << r.err;
     EXPECT_EQ(stage_status(out, "detect"), "reused");
-    for (const char* s : {"points", "dem", "compare"}) EXPECT_EQ(stage_status(out, s), "computed") << s;
-    EXPECT_EQ(slurp(d / "run" / "report" / "report.json"), first_report) << "the same bytes as before the damage";
+    for (const char* s : {"points", "dem", "compare"})
+        EXPECT_EQ(stage_status(out, s), "computed") << s;
+    EXPECT_EQ(slurp(d / "run" / "report" / "report.json"), first_report)
+        << "the same bytes as before the damage";
 }
 
 TEST(Pipeline, ADamagedCacheEntryIsRecomputedAndReplaced) {
     const fs::path d = temp_dir() / "damaged_cache";
     const fs::path p = write_small_pipeline(d);
     const fs::path cache = d / "cache";
-    ASSERT_EQ(run("run " + p.string() + " -o " + (d / "a").string() + " --cache " + cache.string() + " -q").exit_code, 0);
-    const std::string key = read_json(d / "a" / "manifest.json")["stages"]["points"]["key"].get<std::string>();
+    ASSERT_EQ(run("run " + p.string() + " -o " + (d / "a").string() + " --cache " + cache.string() +
+                  " -q")
+                  .exit_code,
+              0);
+    const std::string key =
+        read_json(d / "a" / "manifest.json")["stages"]["points"]["key"].get<std::string>();
     const fs::path entry = cache / "points" / key;
     ASSERT_TRUE(fs::exists(entry / "points.las"));
     const std::string good = slurp(entry / "points.las");
@@ -164,7 +202,8 @@ TEST(Pipeline, ADamagedCacheEntryIsRecomputedAndReplaced) {
     // only the cache is damaged, as a disk fault or a careless edit of the cache would.
     fs::remove(d / "a" / "points.las");
     damage_in_place(entry / "points.las");
-    const RunResult r = run("run " + p.string() + " -o " + (d / "b").string() + " --cache " + cache.string());
+    const RunResult r =
+        run("run " + p.string() + " -o " + (d / "b").string() + " --cache " + cache.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find("not what was published"), std::string::npos) << r.err;
     EXPECT_EQ(stage_status(d / "b", "simulate"), "cached");
@@ -172,7 +211,10 @@ TEST(Pipeline, ADamagedCacheEntryIsRecomputedAndReplaced) {
     EXPECT_EQ(slurp(d / "b" / "points.las"), good);
     EXPECT_EQ(slurp(entry / "points.las"), good) << "the entry was replaced by the recomputed file";
     // And the next run takes the mended entry.
-    ASSERT_EQ(run("run " + p.string() + " -o " + (d / "c").string() + " --cache " + cache.string() + " -q").exit_code, 0);
+    ASSERT_EQ(run("run " + p.string() + " -o " + (d / "c").string() + " --cache " + cache.string() +
+                  " -q")
+                  .exit_code,
+              0);
     EXPECT_EQ(stage_status(d / "c", "points"), "cached");
 }
 
@@ -180,9 +222,11 @@ TEST(Pipeline, TwoRunsIntoOneDirectoryCannotMixTheirFiles) {
     const fs::path d = temp_dir() / "lock";
     const fs::path p = write_small_pipeline(d);
     const std::string bin = PHOTONGATE_BINARY, out = (d / "run").string();
-    const std::string cmd = "(" + bin + " run " + p.string() + " -o " + out + " -q >/dev/null 2>" + (d / "a.err").string() +
-                            "; echo $? >" + (d / "a.rc").string() + ") & (" + bin + " run " + p.string() + " -o " + out +
-                            " -q >/dev/null 2>" + (d / "b.err").string() + "; echo $? >" + (d / "b.rc").string() + ") & wait";
+    const std::string cmd = "(" + bin + " run " + p.string() + " -o " + out + " -q >/dev/null 2>" +
+                            (d / "a.err").string() + "; echo $? >" + (d / "a.rc").string() +
+                            ") & (" + bin + " run " + p.string() + " -o " + out +
+                            " -q >/dev/null 2>" + (d / "b.err").string() + "; echo $? >" +
+                            (d / "b.rc").string() + ") & wait";
     ASSERT_EQ(std::system(cmd.c_str()), 0);
     const int a = std::stoi(slurp(d / "a.rc")), b = std::stoi(slurp(d / "b.rc"));
     // Either one waited for nothing and the other was refused, or they ran one after the other
@@ -222,8 +266,8 @@ TEST(Pipeline, BadPipelineKeyIsAConfigErrorBeforeAnythingRuns) {
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("dem_typo"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(d / "run" / "cube.h5"));
-    const RunResult r2 = run("run " + write_small_pipeline(d / "b2").string() + " -o " + (d / "run2").string() +
-                             " -q --set dem.method=cubic");
+    const RunResult r2 = run("run " + write_small_pipeline(d / "b2").string() + " -o " +
+                             (d / "run2").string() + " -q --set dem.method=cubic");
     EXPECT_EQ(r2.exit_code, 1);
     EXPECT_NE(r2.err.find("dem.method"), std::string::npos) << r2.err;
     EXPECT_NE(r2.err.find("cubic"), std::string::npos) << r2.err;
@@ -234,7 +278,8 @@ TEST(Study, SmallSweepWritesCsvAndPlotsAndSimulatesOnce) {
     write_small_pipeline(d);
     std::ofstream(d / "study.json") << R"({"pipeline": "pipeline.json",
       "parameters": {"detector.threshold_sigma": [5, 7]}})";
-    const RunResult r = run("study " + (d / "study.json").string() + " -o " + (d / "out").string() + " -q");
+    const RunResult r =
+        run("study " + (d / "study.json").string() + " -o " + (d / "out").string() + " -q");
     ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
     const std::string csv = slurp(d / "out" / "results.csv");
     std::istringstream lines(csv);
@@ -257,10 +302,12 @@ TEST(Study, SmallSweepWritesCsvAndPlotsAndSimulatesOnce) {
     // The simulation is shared: computed by one run, linked from the cache by the other.
     const std::string s0 = stage_status(d / "out" / "runs" / "000", "simulate");
     const std::string s1 = stage_status(d / "out" / "runs" / "001", "simulate");
-    EXPECT_TRUE((s0 == "computed" && s1 == "cached") || (s0 == "cached" && s1 == "computed")) << s0 << " " << s1;
+    EXPECT_TRUE((s0 == "computed" && s1 == "cached") || (s0 == "cached" && s1 == "computed"))
+        << s0 << " " << s1;
     EXPECT_EQ(stage_status(d / "out" / "runs" / "000", "detect"), "computed");
     EXPECT_EQ(stage_status(d / "out" / "runs" / "001", "detect"), "computed");
-    EXPECT_EQ(slurp(d / "out" / "runs" / "000" / "cube.h5"), slurp(d / "out" / "runs" / "001" / "cube.h5"));
+    EXPECT_EQ(slurp(d / "out" / "runs" / "000" / "cube.h5"),
+              slurp(d / "out" / "runs" / "001" / "cube.h5"));
 }
 
 TEST(Study, GlobalSetAndSeedReachEveryRun) {
@@ -276,7 +323,9 @@ TEST(Study, GlobalSetAndSeedReachEveryRun) {
         EXPECT_EQ(m["seeds"]["simulation"].get<int>(), 11) << run_dir;
         EXPECT_EQ(m["resolved_config"]["dem"]["resolution_m"].get<double>(), 4.0) << run_dir;
     }
-    EXPECT_EQ(read_json(d / "out" / "runs" / "001" / "manifest.json")["resolved_config"]["dem"]["method"], "mean");
+    EXPECT_EQ(
+        read_json(d / "out" / "runs" / "001" / "manifest.json")["resolved_config"]["dem"]["method"],
+        "mean");
 }
 
 TEST(Study, BadPointFailsBeforeAnyRunStarts) {
@@ -284,7 +333,8 @@ TEST(Study, BadPointFailsBeforeAnyRunStarts) {
     write_small_pipeline(d);
     std::ofstream(d / "study.json") << R"({"pipeline": "pipeline.json",
       "parameters": {"detector.threshold_sigma": [5, -3]}})";
-    const RunResult r = run("study " + (d / "study.json").string() + " -o " + (d / "out").string() + " -q");
+    const RunResult r =
+        run("study " + (d / "study.json").string() + " -o " + (d / "out").string() + " -q");
     EXPECT_EQ(r.exit_code, 1) << r.err;
     EXPECT_NE(r.err.find("study point 1"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("threshold_sigma"), std::string::npos) << r.err;

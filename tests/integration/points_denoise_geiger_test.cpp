@@ -21,8 +21,12 @@ namespace fs = std::filesystem;
 using photongate::test::slurp;
 using Result = photongate::test::CliResult;
 
-fs::path dir() { return photongate::test::cli_scratch_dir("denoise"); }
-Result run(const std::string& args) { return photongate::test::run_cli(args, dir()); }
+fs::path dir() {
+    return photongate::test::cli_scratch_dir("denoise");
+}
+Result run(const std::string& args) {
+    return photongate::test::run_cli(args, dir());
+}
 
 const std::string kSrc = PHOTONGATE_SOURCE_DIR;
 

@@ -16,7 +16,8 @@ namespace fs = std::filesystem;
 
 fs::path dir() {
     static const fs::path d = [] {
-        fs::path p = fs::temp_directory_path() / ("photongate_real_las_" + std::to_string(::getpid()));
+        fs::path p =
+            fs::temp_directory_path() / ("photongate_real_las_" + std::to_string(::getpid()));
         fs::create_directories(p);
         return p;
     }();
@@ -33,18 +34,20 @@ std::string run(const std::string& cmd, int expect = 0) {
     return ss.str();
 }
 
-
 TEST(RealLas, DemInFeetAndInMetresOpensInGdalinfoWithCrsAndNodata) {
     PG_REQUIRE_REAL_DATA("autzen_trim.las", "point10.las", "wontcompress3.las");
     const std::string pg = PHOTONGATE_BINARY;
-    for (auto [file, res, unit] : {std::tuple{"autzen_trim.las", "6", "foot"}, {"point10.las", "2", "metre"},
+    for (auto [file, res, unit] : {std::tuple{"autzen_trim.las", "6", "foot"},
+                                   {"point10.las", "2", "metre"},
                                    {"wontcompress3.las", "2", "metre"}}) {
         const fs::path tif = dir() / (std::string(file) + ".tif");
-        run(pg + " dem " + photongate::test::real_data(file).string() + " --resolution-m " + res + " -q --overwrite -o " + tif.string());
+        run(pg + " dem " + photongate::test::real_data(file).string() + " --resolution-m " + res +
+            " -q --overwrite -o " + tif.string());
         const std::string info = run("gdalinfo " + tif.string());
         EXPECT_NE(info.find("NoData Value=-9999"), std::string::npos) << file << "\n" << info;
         EXPECT_NE(info.find("Coordinate System is"), std::string::npos) << file;
-        EXPECT_NE(info.find(std::string("LENGTHUNIT[\"") + unit), std::string::npos) << file << ": no " << unit << " unit";
+        EXPECT_NE(info.find(std::string("LENGTHUNIT[\"") + unit), std::string::npos)
+            << file << ": no " << unit << " unit";
         EXPECT_NE(info.find("Pixel Size = (" + std::string(res)), std::string::npos) << file;
     }
 }
@@ -53,12 +56,14 @@ TEST(RealLas, TopographyDemComparedWithItsDtm) {
     PG_REQUIRE_REAL_DATA("Topography_lidR2016.las", "Topography_lidR2016_dtm.tif");
     const std::string pg = PHOTONGATE_BINARY;
     const fs::path tif = dir() / "topo.tif", report = dir() / "topo_report";
-    run(pg + " dem " + photongate::test::real_data("Topography_lidR2016.las").string() + " --resolution-m 1 -q --overwrite -o " + tif.string());
-    run(pg + " compare " + tif.string() + " --truth " + photongate::test::real_data("Topography_lidR2016_dtm.tif").string() +
-        " --overwrite -o " + report.string());
+    run(pg + " dem " + photongate::test::real_data("Topography_lidR2016.las").string() +
+        " --resolution-m 1 -q --overwrite -o " + tif.string());
+    run(pg + " compare " + tif.string() + " --truth " +
+        photongate::test::real_data("Topography_lidR2016_dtm.tif").string() + " --overwrite -o " +
+        report.string());
     const auto j = nlohmann::json::parse(std::ifstream(report / "report.json"));
-    for (const char* k : {"bias_m", "std_m", "rmse_m", "mae_m", "nmad_m", "p90_abs_m", "p95_abs_m", "coverage", "n_cells",
-                          "quality_level"})
+    for (const char* k : {"bias_m", "std_m", "rmse_m", "mae_m", "nmad_m", "p90_abs_m", "p95_abs_m",
+                          "coverage", "n_cells", "quality_level"})
         EXPECT_TRUE(j.contains(k)) << k;
     // Same grid (both centred on whole metres), ground over most of it: the TIN covers its hull.
     EXPECT_GT(j["coverage"].get<double>(), 0.9);
@@ -73,11 +78,14 @@ TEST(RealLas, TopographyDemComparedWithItsDtm) {
 }
 
 TEST(RealLas, InfoJsonNamesForEveryFile) {
-    PG_REQUIRE_REAL_DATA("autzen_trim.las", "autzen_trim_7.las", "point10.las", "wontcompress3.las", "Topography_lidR2016.las");
-    for (const char* f : {"autzen_trim.las", "autzen_trim_7.las", "point10.las", "wontcompress3.las", "Topography_lidR2016.las"}) {
-        const auto j = nlohmann::json::parse(run(std::string(PHOTONGATE_BINARY) + " info --json " + photongate::test::real_data(f).string()));
-        for (const char* k : {"point_count", "las_version", "point_format", "crs_epsg", "crs_wkt", "horizontal_unit",
-                              "vertical_unit", "bounds", "class_counts"})
+    PG_REQUIRE_REAL_DATA("autzen_trim.las", "autzen_trim_7.las", "point10.las", "wontcompress3.las",
+                         "Topography_lidR2016.las");
+    for (const char* f : {"autzen_trim.las", "autzen_trim_7.las", "point10.las",
+                          "wontcompress3.las", "Topography_lidR2016.las"}) {
+        const auto j = nlohmann::json::parse(run(std::string(PHOTONGATE_BINARY) + " info --json " +
+                                                 photongate::test::real_data(f).string()));
+        for (const char* k : {"point_count", "las_version", "point_format", "crs_epsg", "crs_wkt",
+                              "horizontal_unit", "vertical_unit", "bounds", "class_counts"})
             EXPECT_TRUE(j.contains(k)) << f << " " << k;
     }
 }

@@ -20,13 +20,20 @@ namespace {
 namespace fs = std::filesystem;
 using photongate::test::CliResult;
 
-fs::path temp_dir() { return photongate::test::cli_scratch_dir("spaceborne"); }
-CliResult run(const std::string& args) { return photongate::test::run_cli(args, temp_dir()); }
+fs::path temp_dir() {
+    return photongate::test::cli_scratch_dir("spaceborne");
+}
+CliResult run(const std::string& args) {
+    return photongate::test::run_cli(args, temp_dir());
+}
 
 TEST(Spaceborne, PointsFrom500KilometresLieOnThePlane) {
-    const std::string scene = std::string(PHOTONGATE_SOURCE_DIR) + "/examples/spaceborne/scene.json";
-    const std::string det = std::string(PHOTONGATE_SOURCE_DIR) + "/examples/detectors/linear_waveform.json";
-    const fs::path cube = temp_dir() / "sb.h5", dets = temp_dir() / "sb_det.h5", las = temp_dir() / "sb.las";
+    const std::string scene =
+        std::string(PHOTONGATE_SOURCE_DIR) + "/examples/spaceborne/scene.json";
+    const std::string det =
+        std::string(PHOTONGATE_SOURCE_DIR) + "/examples/detectors/linear_waveform.json";
+    const fs::path cube = temp_dir() / "sb.h5", dets = temp_dir() / "sb_det.h5",
+                   las = temp_dir() / "sb.las";
     CliResult r = run("simulate " + scene + " --set tasks[0].pulses=400 -q -o " + cube.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     r = run("detect " + cube.string() + " --detector " + det + " -q -o " + dets.string());
@@ -46,8 +53,10 @@ TEST(Spaceborne, PointsFrom500KilometresLieOnThePlane) {
     for (double u : up) mean += u;
     mean /= double(up.size());
     for (double u : up) var += (u - mean) * (u - mean);
-    const double sd = std::sqrt(var / double(up.size() - 1)), se = sd / std::sqrt(double(up.size()));
-    std::printf("spaceborne: %zu points, mean ENU up %+.4f m, sd %.4f m, SE %.4f m\n", up.size(), mean, sd, se);
+    const double sd = std::sqrt(var / double(up.size() - 1)),
+                 se = sd / std::sqrt(double(up.size()));
+    std::printf("spaceborne: %zu points, mean ENU up %+.4f m, sd %.4f m, SE %.4f m\n", up.size(),
+                mean, sd, se);
     // The 1 mm LAS steps add ≤ 0.3 mm rms; the footprint is flat, so sd is the ranging noise.
     EXPECT_LT(std::abs(mean), 0.01 + 5 * se) << "mean ENU up " << mean << " m, sd " << sd;
     EXPECT_LT(sd, 0.05) << "ranging noise of a 1.5 ns pulse, calibrated";

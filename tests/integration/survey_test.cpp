@@ -15,8 +15,12 @@ namespace {
 namespace fs = std::filesystem;
 using photongate::test::slurp;
 
-fs::path temp_dir() { return photongate::test::cli_scratch_dir("survey"); }
-photongate::test::CliResult run(const std::string& args) { return photongate::test::run_cli(args, temp_dir()); }
+fs::path temp_dir() {
+    return photongate::test::cli_scratch_dir("survey");
+}
+photongate::test::CliResult run(const std::string& args) {
+    return photongate::test::run_cli(args, temp_dir());
+}
 
 // The point records of a LAS 1.4 file (header fields: offset to point data, record length,
 // 64-bit point count).
@@ -53,18 +57,26 @@ void write_inputs(const fs::path& dir, const std::string& detector) {
 
 TEST(Survey, GivesExactlyThePointsOfTheStagesWithoutTheirFiles) {
     const fs::path dir = temp_dir() / "same";
-    write_inputs(dir, R"({"mode": "linear", "gain": 100, "thermal_noise_electrons": 10, "sample_period_ns": 1,
+    write_inputs(
+        dir,
+        R"({"mode": "linear", "gain": 100, "thermal_noise_electrons": 10, "sample_period_ns": 1,
                           "adc_bits": 0, "threshold_sigma": 8, "discriminator": "peak", "max_returns": 2, "seed": 3})");
     const std::string d = dir.string() + "/";
     ASSERT_EQ(run("simulate " + d + "scene.json -o " + d + "cube.h5 -q --overwrite").exit_code, 0);
-    ASSERT_EQ(run("detect " + d + "cube.h5 --detector " + d + "det.json -o " + d + "det.h5 -q --overwrite").exit_code, 0);
+    ASSERT_EQ(run("detect " + d + "cube.h5 --detector " + d + "det.json -o " + d +
+                  "det.h5 -q --overwrite")
+                  .exit_code,
+              0);
     ASSERT_EQ(run("points " + d + "det.h5 -o " + d + "stages.las -q --overwrite").exit_code, 0);
-    const auto r = run("survey " + d + "scene.json --detector " + d + "det.json -o " + d + "survey.las --overwrite");
+    const auto r = run("survey " + d + "scene.json --detector " + d + "det.json -o " + d +
+                       "survey.las --overwrite");
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    EXPECT_NE((r.out + r.err).find("no cube, no detections file"), std::string::npos) << r.out << r.err;
+    EXPECT_NE((r.out + r.err).find("no cube, no detections file"), std::string::npos)
+        << r.out << r.err;
     const std::string a = point_records(dir / "stages.las"), b = point_records(dir / "survey.las");
     EXPECT_GT(a.size(), 3000u * 30u);
-    EXPECT_TRUE(a == b) << "survey points differ from the stages' (" << a.size() << " vs " << b.size() << " bytes)";
+    EXPECT_TRUE(a == b) << "survey points differ from the stages' (" << a.size() << " vs "
+                        << b.size() << " bytes)";
     EXPECT_TRUE(fs::exists(dir / "survey.las.json"));
     // Nothing else was written beside the LAS file and its sidecar.
     int files = 0;

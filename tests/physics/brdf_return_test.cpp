@@ -9,11 +9,11 @@
 // Statistics as in range_equation_test.cpp: pulses are independent replicates, k = 5 standard
 // errors (Student t, 11 degrees of freedom), plus the reference's own quadrature floor (1e-4 of
 // the total) for the beam-integral checks.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
-#include <fmt/format.h>
 #include <glm/geometric.hpp>
 #include <memory>
 
@@ -25,8 +25,9 @@
 namespace photongate::test {
 namespace {
 
-
-double n0_of(double energy_uj) { return energy_uj * 1e-6 * 1064e-9 / (kPlanck_js * kSpeedOfLight_mps); }
+double n0_of(double energy_uj) {
+    return energy_uj * 1e-6 * 1064e-9 / (kPlanck_js * kSpeedOfLight_mps);
+}
 
 struct BrdfCase {
     std::string name, json;
@@ -36,13 +37,16 @@ struct BrdfCase {
 // Built once (the glossy tables take a fraction of a second), on first use.
 const std::vector<BrdfCase>& brdf_cases() {
     auto make = [](std::string name, std::string json, sim::Material m) {
-        return BrdfCase{std::move(name), std::move(json), std::make_shared<const sim::Material>(std::move(m))};
+        return BrdfCase{std::move(name), std::move(json),
+                        std::make_shared<const sim::Material>(std::move(m))};
     };
     static const std::vector<BrdfCase> cases = {
         make("oren_nayar", R"({"brdf": "oren_nayar", "reflectance": 0.55, "roughness": 0.9})",
              sim::OrenNayarMaterial(0.55, 0.9)),
-        make("glossy_dielectric", R"({"brdf": "glossy", "specular_reflectance": 0.04, "roughness": 0.25, "diffuse_reflectance": 0.5})",
-             sim::GlossyMaterial(0.04, 0.25, 0.5)),
+        make(
+            "glossy_dielectric",
+            R"({"brdf": "glossy", "specular_reflectance": 0.04, "roughness": 0.25, "diffuse_reflectance": 0.5})",
+            sim::GlossyMaterial(0.04, 0.25, 0.5)),
         make("glossy_metal", R"({"brdf": "glossy", "specular_reflectance": 0.9, "roughness": 0.5})",
              sim::GlossyMaterial(0.9, 0.5, 0.0)),
     };
@@ -74,11 +78,11 @@ TEST_P(NonLambertianPlane, TotalCountMatchesTheBeamIntegralWithTheModelsBrdf) {
     std::vector<double> totals;
     for (const PulseTally& t : run_pulses(plane_scene_json(s))) totals.push_back(t.total);
     const MeanSe m = mean_se(totals);
-    std::printf("%-18s tilt %2.0f  %-15s  relative error %+.2e  SE %.1e\n", c.name.c_str(), tilt, estimator,
-                m.mean / e.total - 1, m.se / e.total);
+    std::printf("%-18s tilt %2.0f  %-15s  relative error %+.2e  SE %.1e\n", c.name.c_str(), tilt,
+                estimator, m.mean / e.total - 1, m.se / e.total);
     EXPECT_NEAR(m.mean, e.total, kSigmas * m.se + 1e-4 * e.total)
-        << c.name << " tilt " << tilt << " " << estimator << ": relative error " << m.mean / e.total - 1
-        << ", relative SE " << m.se / e.total;
+        << c.name << " tilt " << tilt << " " << estimator << ": relative error "
+        << m.mean / e.total - 1 << ", relative SE " << m.se / e.total;
     EXPECT_LT(m.se / e.total, 3e-3);
     // The Lambertian of the same albedo at normal incidence would differ: the check can fail.
     PlaneScenario lambert = s;
@@ -86,11 +90,13 @@ TEST_P(NonLambertianPlane, TotalCountMatchesTheBeamIntegralWithTheModelsBrdf) {
     lambert.brdf = nullptr;
     lambert.reflectance = sim::albedo(*c.model, glm::dvec3(0, 0, 1), glm::dvec3(0, 0, 1));
     const double lambert_total = expected_plane_return(lambert).total;
-    EXPECT_GT(std::abs(lambert_total / e.total - 1), 10 * (kSigmas * m.se / e.total + 1e-4)) << c.name;
+    EXPECT_GT(std::abs(lambert_total / e.total - 1), 10 * (kSigmas * m.se / e.total + 1e-4))
+        << c.name;
 }
 
 INSTANTIATE_TEST_SUITE_P(Brdfs, NonLambertianPlane,
-                         ::testing::Combine(::testing::Values(0, 1, 2), ::testing::Values(0.0, 35.0),
+                         ::testing::Combine(::testing::Values(0, 1, 2),
+                                            ::testing::Values(0.0, 35.0),
                                             ::testing::Values("direct_indirect", "photon_map")),
                          [](const auto& i) {
                              return fmt::format("{}_tilt{}_{}", case_name(std::get<0>(i.param)),
@@ -98,8 +104,9 @@ INSTANTIATE_TEST_SUITE_P(Brdfs, NonLambertianPlane,
                          });
 
 // A scene of planes (ENU point, normal, half size, material) under a nadir-looking platform.
-std::string planes_scene(const std::string& planes, const std::string& materials, double height_m, double gate_lo_ns,
-                         double gate_hi_ns, const std::string& estimator, int rows = 32) {
+std::string planes_scene(const std::string& planes, const std::string& materials, double height_m,
+                         double gate_lo_ns, double gate_hi_ns, const std::string& estimator,
+                         int rows = 32) {
     return fmt::format(R"({{
   "scene": {{"origin": {{"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0}}, "geometry": [{}],
             "materials": {}}},
@@ -117,8 +124,9 @@ std::string planes_scene(const std::string& planes, const std::string& materials
 }
 
 std::string plane(glm::dvec3 p, glm::dvec3 n, double half, const char* material) {
-    return fmt::format(R"({{"type": "plane", "point_enu_m": [{}, {}, {}], "normal_enu": [{}, {}, {}], "half_size_m": {}, "material": "{}"}})",
-                       p.x, p.y, p.z, n.x, n.y, n.z, half, material);
+    return fmt::format(
+        R"({{"type": "plane", "point_enu_m": [{}, {}, {}], "normal_enu": [{}, {}, {}], "half_size_m": {}, "material": "{}"}})",
+        p.x, p.y, p.z, n.x, n.y, n.z, half, material);
 }
 
 // Mean arrival after emission over the pulses' histograms.
@@ -140,10 +148,11 @@ TEST(Mirror, NadirReturnIsTheSourcesImage) {
                  {R"({"brdf": "specular", "reflectance": 0.8})", 0.8},
                  {R"({"brdf": "specular", "ior": 1.33})", std::pow(0.33 / 2.33, 2)}}) {
             const std::string scene =
-                planes_scene(plane({0, 0, 0}, {0, 0, 1}, 50, "water"), R"({"water": )" + json + "}", h,
-                             std::floor(t0_ns - 40), std::ceil(t0_ns + 40), estimator);
+                planes_scene(plane({0, 0, 0}, {0, 0, 1}, 50, "water"), R"({"water": )" + json + "}",
+                             h, std::floor(t0_ns - 40), std::ceil(t0_ns + 40), estimator);
             const auto tallies = run_pulses(scene);
-            const double expect = n0_of(10) * 2.0 / (kPi * td * td) * r * 0.25 * kPi * 0.01 * 0.8 / (4 * h * h);
+            const double expect =
+                n0_of(10) * 2.0 / (kPi * td * td) * r * 0.25 * kPi * 0.01 * 0.8 / (4 * h * h);
             for (const PulseTally& t : tallies) {
                 // The span trim drops ≤ 1e-6 of a span; float bins round at 6e-8.
                 EXPECT_NEAR(t.total, expect, 2e-6 * expect) << json << " " << estimator;
@@ -163,8 +172,8 @@ TEST(Mirror, TiltedMirrorReturnsNothing) {
     for (const char* estimator : {"direct_indirect", "photon_map"}) {
         const std::string scene =
             planes_scene(plane({0, 0, 0}, {std::sin(t), 0, std::cos(t)}, 50, "m"),
-                         R"({"m": {"brdf": "specular", "reflectance": 1.0}})", h, std::floor(t0_ns - 60),
-                         std::ceil(t0_ns + 60), estimator);
+                         R"({"m": {"brdf": "specular", "reflectance": 1.0}})", h,
+                         std::floor(t0_ns - 60), std::ceil(t0_ns + 60), estimator);
         for (const PulseTally& p : run_pulses(scene)) EXPECT_EQ(p.total, 0.0) << estimator;
     }
 }
@@ -177,9 +186,11 @@ TEST(Mirror, PeriscopeEqualsTheUnfoldedNadirPlaneTimesRSquared) {
     // surface the sample rays reach through the mirror, from the receiver's image.
     const double h = 400.0, d = 150.0, r = 0.9, rho = 0.6;
     const double t0_ns = 2 * (h + d) / kSpeedOfLight_mps * 1e9;
-    const std::string planes = plane({0, 0, 0}, {-1, 0, 1}, 3, "mirror") + ", " + plane({-d, 0, 0}, {1, 0, 0}, 60, "wall");
+    const std::string planes =
+        plane({0, 0, 0}, {-1, 0, 1}, 3, "mirror") + ", " + plane({-d, 0, 0}, {1, 0, 0}, 60, "wall");
     const std::string materials = fmt::format(
-        R"({{"mirror": {{"brdf": "specular", "reflectance": {}}}, "wall": {{"brdf": "lambertian", "reflectance": {}}}}})", r, rho);
+        R"({{"mirror": {{"brdf": "specular", "reflectance": {}}}, "wall": {{"brdf": "lambertian", "reflectance": {}}}}})",
+        r, rho);
     PlaneScenario unfolded;
     unfolded.reflectance = rho;
     unfolded.range_m = h + d;
@@ -187,14 +198,16 @@ TEST(Mirror, PeriscopeEqualsTheUnfoldedNadirPlaneTimesRSquared) {
     unfolded.rows = unfolded.cols = 32;
     const Expected e = expected_plane_return(unfolded);
     for (const char* estimator : {"direct_indirect", "photon_map"}) {
-        const auto tallies = run_pulses(planes_scene(planes, materials, h, std::floor(t0_ns - 40), std::ceil(t0_ns + 40), estimator));
+        const auto tallies = run_pulses(planes_scene(planes, materials, h, std::floor(t0_ns - 40),
+                                                     std::ceil(t0_ns + 40), estimator));
         std::vector<double> totals;
         for (const PulseTally& t : tallies) totals.push_back(t.total);
         const MeanSe m = mean_se(totals);
         std::printf("periscope %-15s relative error %+.2e  SE %.1e  arrival %+.2e s\n", estimator,
-                    m.mean / (r * r * e.total) - 1, m.se / e.total, mean_arrival(tallies) - 2 * (h + d) / kSpeedOfLight_mps);
-        EXPECT_NEAR(m.mean, r * r * e.total, kSigmas * m.se + 1e-4 * e.total) << estimator << ": relative error "
-                                                                            << m.mean / (r * r * e.total) - 1;
+                    m.mean / (r * r * e.total) - 1, m.se / e.total,
+                    mean_arrival(tallies) - 2 * (h + d) / kSpeedOfLight_mps);
+        EXPECT_NEAR(m.mean, r * r * e.total, kSigmas * m.se + 1e-4 * e.total)
+            << estimator << ": relative error " << m.mean / (r * r * e.total) - 1;
         EXPECT_LT(m.se / e.total, 5e-3);
         // Arrival: the unfolded round trip, within the photon map's gather blur (the footprint's
         // range spread is nil on a plane facing the beam).

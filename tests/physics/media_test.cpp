@@ -9,12 +9,12 @@
 // P(θ) = e^{−G(θ)·LAI/cos θ}; the two-way ground return is attenuated by P². G and the moments
 // E[cos θ_L], E[cos² θ_L] of each leaf angle law are computed here independently of the code
 // (closed forms at nadir; a 2-D quadrature over leaf normals off nadir).
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fmt/format.h>
 #include <functional>
 #include <vector>
 
@@ -28,7 +28,7 @@ namespace {
 
 struct SlabScene {
     std::string medium;  // the slab's medium keys (JSON members), "" = no slab
-    std::string media;   // the whole scene.media array instead (e.g. a voxel grid), "" = from medium
+    std::string media;  // the whole scene.media array instead (e.g. a voxel grid), "" = from medium
     double z_lo = 10.0, z_hi = 20.0;
     double height_m = 500.0;
     double roll_deg = 0.0;  // off-nadir view
@@ -49,9 +49,11 @@ std::string slab_json(const SlabScene& s) {
     const double r0 = (s.height_m - s.z_hi - 6.0) / cos_t, r1 = (s.height_m + 6.0) / cos_t;
     const std::string media =
         !s.media.empty() ? s.media
-        : s.medium.empty() ? "[]"
-                         : fmt::format(R"([{{"type": "box", "min_enu_m": [-1500, -1500, {}], "max_enu_m": [1500, 1500, {}], {}}}])",
-                                       s.z_lo, s.z_hi, s.medium);
+        : s.medium.empty()
+            ? "[]"
+            : fmt::format(
+                  R"([{{"type": "box", "min_enu_m": [-1500, -1500, {}], "max_enu_m": [1500, 1500, {}], {}}}])",
+                  s.z_lo, s.z_hi, s.medium);
     return fmt::format(R"({{
   "scene": {{"origin": {{"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0}},
             "geometry": [{{"type": "plane", "point_enu_m": [0, 0, 0], "normal_enu": [0, 0, 1], "half_size_m": 2000, "material": "g"}}],
@@ -66,9 +68,10 @@ std::string slab_json(const SlabScene& s) {
   "simulation": {{"photons_per_pulse": {}, "seed": 5, "estimator": "{}", "max_bounces": {}, "samples_per_pixel_side": {},
                   "gather": {}, "volume_gather": {}}}
 }})",
-                       s.ground_reflectance, media, s.divergence_mrad, s.ifov_urad, std::floor(2 * r0 / c * 1e9),
-                       std::ceil(2 * r1 / c * 1e9), s.height_m, s.roll_deg, s.pulses, s.photons, s.estimator, s.max_bounces,
-                       s.samples_side, s.gather, s.volume_gather);
+                       s.ground_reflectance, media, s.divergence_mrad, s.ifov_urad,
+                       std::floor(2 * r0 / c * 1e9), std::ceil(2 * r1 / c * 1e9), s.height_m,
+                       s.roll_deg, s.pulses, s.photons, s.estimator, s.max_bounces, s.samples_side,
+                       s.gather, s.volume_gather);
 }
 
 // Per pulse: counts in the slab's window and in the ground's (range windows along the line of
@@ -86,10 +89,13 @@ Windows run(const SlabScene& s) {
         size_t v = 0;
         for (size_t k = 0; k < out.spans.row.size(); ++k)
             for (uint32_t b = 0; b < out.spans.length[k]; ++b) {
-                const double t = cfg.instrument.gate.start_s + (out.spans.first_bin[k] + b + 0.5) * cfg.instrument.gate.delta_s;
+                const double t = cfg.instrument.gate.start_s +
+                                 (out.spans.first_bin[k] + b + 0.5) * cfg.instrument.gate.delta_s;
                 const double range = 0.5 * c * t;
                 const double x = out.spans.values[v++];
-                if (range > (s.height_m - s.z_hi) / cos_t - 3.0 && range < (s.height_m - s.z_lo) / cos_t + 3.0) slab += x;
+                if (range > (s.height_m - s.z_hi) / cos_t - 3.0 &&
+                    range < (s.height_m - s.z_lo) / cos_t + 3.0)
+                    slab += x;
                 if (std::abs(range - s.height_m / cos_t) < 3.0) ground += x;
             }
         w.slab.push_back(slab);
@@ -118,15 +124,17 @@ double receiver_factor() {  // N₀ · T_opt · A_rx
 
 struct Law {
     std::string name;
-    double mean_cos, mean_cos2;                 // E[cos θ_L], E[cos² θ_L]: closed forms
-    std::function<double(double)> density;      // f(θ_L) on [0, π/2]
+    double mean_cos, mean_cos2;             // E[cos θ_L], E[cos² θ_L]: closed forms
+    std::function<double(double)> density;  // f(θ_L) on [0, π/2]
 };
 
 std::vector<Law> laws() {
     return {{"spherical", 0.5, 1.0 / 3.0, [](double t) { return std::sin(t); }},
             {"uniform", 2.0 / kPi, 0.5, [](double) { return 2.0 / kPi; }},
-            {"planophile", 8.0 / (3.0 * kPi), 0.75, [](double t) { return 2.0 / kPi * (1.0 + std::cos(2.0 * t)); }},
-            {"erectophile", 4.0 / (3.0 * kPi), 0.25, [](double t) { return 2.0 / kPi * (1.0 - std::cos(2.0 * t)); }}};
+            {"planophile", 8.0 / (3.0 * kPi), 0.75,
+             [](double t) { return 2.0 / kPi * (1.0 + std::cos(2.0 * t)); }},
+            {"erectophile", 4.0 / (3.0 * kPi), 0.25,
+             [](double t) { return 2.0 / kPi * (1.0 - std::cos(2.0 * t)); }}};
 }
 
 // G(θ) = E_n |n·ω| by a 2-D midpoint quadrature over leaf normals.
@@ -147,14 +155,17 @@ double projection(const Law& law, double theta) {
 }
 
 std::string leaves(const std::string& law, double lad = 0.2) {
-    return fmt::format(R"("leaf_area_density_m2_m3": {}, "leaf_angle_distribution": "{}", "leaf_reflectance": 0.45, "leaf_transmittance": 0.4)",
-                       lad, law);
+    return fmt::format(
+        R"("leaf_area_density_m2_m3": {}, "leaf_angle_distribution": "{}", "leaf_reflectance": 0.45, "leaf_transmittance": 0.4)",
+        lad, law);
 }
 
 // Writes `values` ([layer][north][east], `dims`) as the HDF5 dataset `name` of a voxel medium file.
-std::filesystem::path write_grid(const std::string& file, const std::string& name, const std::vector<float>& values,
+std::filesystem::path write_grid(const std::string& file, const std::string& name,
+                                 const std::vector<float>& values,
                                  const std::vector<uint64_t>& dims) {
-    const std::filesystem::path p = std::filesystem::temp_directory_path() / fmt::format("pg_media_{}_{}.h5", file, ::getpid());
+    const std::filesystem::path p =
+        std::filesystem::temp_directory_path() / fmt::format("pg_media_{}_{}.h5", file, ::getpid());
     h5::File f = h5::File::create(p);
     f.write<float>(name, std::span<const float>(values), dims);
     f.close();
@@ -168,12 +179,14 @@ std::string striped_voxel_canopy() {
     std::vector<float> v;
     for (int k = 0; k < 10; ++k)
         for (int j = 0; j < 5; ++j)
-            for (int i = 0; i < 5; ++i) v.push_back((i + j + k) % 2 ? std::nextafter(0.2f, 1.0f) : 0.2f);
+            for (int i = 0; i < 5; ++i)
+                v.push_back((i + j + k) % 2 ? std::nextafter(0.2f, 1.0f) : 0.2f);
     const std::filesystem::path p = write_grid("striped", "leaf_area_density", v, {10, 5, 5});
-    return fmt::format(R"([{{"type": "voxels", "leaf_area_density_m2_m3": "{}", "voxel_m": 1, "cell_m": 462,
+    return fmt::format(
+        R"([{{"type": "voxels", "leaf_area_density_m2_m3": "{}", "voxel_m": 1, "cell_m": 462,
                              "min_enu_m": [-1155, -1155, 10], "leaf_angle_distribution": "spherical",
                              "leaf_reflectance": 0.45, "leaf_transmittance": 0.4}}])",
-                       p.string());
+        p.string());
 }
 
 // The canopy's single-scattering return against the ground's, at nadir, per leaf angle law:
@@ -188,14 +201,18 @@ TEST(Canopy, CanopyToGroundEnergyRatioIsTheClosedFormForEveryLeafAngleLaw) {
         const Windows w = run(s);
         const double u = 0.2, kappa = u * law.mean_cos, sigma_b = u * 0.45 * law.mean_cos2 / kPi;
         const double rt = s.height_m - s.z_hi, rb = s.height_m - s.z_lo;
-        const double canopy = sigma_b * integrate([&](double R) { return std::exp(-2 * kappa * (R - rt)) / (R * R); }, rt, rb);
-        const double ground = 0.3 / kPi * std::exp(-2 * kappa * (s.z_hi - s.z_lo)) / (s.height_m * s.height_m);
+        const double canopy =
+            sigma_b *
+            integrate([&](double R) { return std::exp(-2 * kappa * (R - rt)) / (R * R); }, rt, rb);
+        const double ground =
+            0.3 / kPi * std::exp(-2 * kappa * (s.z_hi - s.z_lo)) / (s.height_m * s.height_m);
         const MeanSe m = mean_se(ratio(w.slab, w.ground));
         const double tol = (law.name == "spherical" ? 1e-6 : 3e-3) * canopy / ground;
-        std::printf("canopy/ground %-11s %.6f vs %.6f: %+.2e (SE %.1e)\n", law.name.c_str(), m.mean, canopy / ground,
-                    m.mean / (canopy / ground) - 1, m.se / m.mean);
+        std::printf("canopy/ground %-11s %.6f vs %.6f: %+.2e (SE %.1e)\n", law.name.c_str(), m.mean,
+                    canopy / ground, m.mean / (canopy / ground) - 1, m.se / m.mean);
         EXPECT_NEAR(m.mean, canopy / ground, 5 * m.se + tol)
-            << law.name << ": relative error " << m.mean / (canopy / ground) - 1 << ", SE " << m.se / m.mean;
+            << law.name << ": relative error " << m.mean / (canopy / ground) - 1 << ", SE "
+            << m.se / m.mean;
     }
 }
 
@@ -216,9 +233,11 @@ TEST(Canopy, GapProbabilityIsExpOfMinusGLaiOverCosThetaForEveryLeafAngleLaw) {
             const double theta = theta_deg * kDegToRad, lai = 0.25 * (s.z_hi - s.z_lo);
             const double p = std::exp(-projection(law, theta) * lai / std::cos(theta));
             const MeanSe m = mean_se(ratio(with.ground, without.ground));
-            std::printf("gap %-11s %4.0f deg: P^2 %.6f vs %.6f: %+.2e\n", law.name.c_str(), theta_deg, m.mean, p * p, m.mean / (p * p) - 1);
+            std::printf("gap %-11s %4.0f deg: P^2 %.6f vs %.6f: %+.2e\n", law.name.c_str(),
+                        theta_deg, m.mean, p * p, m.mean / (p * p) - 1);
             EXPECT_NEAR(m.mean, p * p, 5 * m.se + 5e-5 * p * p)
-                << law.name << " at " << theta_deg << " deg: relative error " << m.mean / (p * p) - 1;
+                << law.name << " at " << theta_deg << " deg: relative error "
+                << m.mean / (p * p) - 1;
         }
 }
 
@@ -255,25 +274,31 @@ TEST_P(SlabPhotonMap, UncollidedGroundAndSingleScatteringMatchTheClosedForms) {
     const double t2 = std::exp(-2 * pc.kappa * depth);
     const MeanSe g = mean_se(ratio(with.ground, without.ground));
     std::printf("%s: ground %+.2e (SE %.1e)\n", pc.name.c_str(), g.mean / t2 - 1, g.se / t2);
-    EXPECT_NEAR(g.mean, t2, 5 * g.se) << pc.name << " ground: relative error " << g.mean / t2 - 1 << ", SE " << g.se / t2;
+    EXPECT_NEAR(g.mean, t2, 5 * g.se)
+        << pc.name << " ground: relative error " << g.mean / t2 - 1 << ", SE " << g.se / t2;
 
     // ξ: the Gaussian beam (σ = θ_d/2 per axis) inside the ±0.75 mrad field of view.
     const double xi = std::pow(std::erf(0.75 / (0.25 * std::sqrt(2.0))), 2);
     const double rt = s.height_m - s.z_hi, rb = s.height_m - s.z_lo;
-    const double slab = receiver_factor() * xi * pc.sigma_b *
-                        integrate([&](double R) { return std::exp(-2 * pc.kappa * (R - rt)) / (R * R); }, rt, rb);
+    const double slab =
+        receiver_factor() * xi * pc.sigma_b *
+        integrate([&](double R) { return std::exp(-2 * pc.kappa * (R - rt)) / (R * R); }, rt, rb);
     const MeanSe m = mean_se(with.slab);
     std::printf("%s: slab %+.2e (SE %.1e)\n", pc.name.c_str(), m.mean / slab - 1, m.se / slab);
-    EXPECT_NEAR(m.mean, slab, 5 * m.se + 6e-4 * slab) << pc.name << " slab: relative error " << m.mean / slab - 1 << ", SE "
-                                                       << m.se / slab;
+    EXPECT_NEAR(m.mean, slab, 5 * m.se + 6e-4 * slab)
+        << pc.name << " slab: relative error " << m.mean / slab - 1 << ", SE " << m.se / slab;
 }
 
 INSTANTIATE_TEST_SUITE_P(
     Media, SlabPhotonMap,
     ::testing::Values(
-        PhotonMapCase{"thin isotropic fog", R"("scattering_per_m": 0.004, "absorption_per_m": 0.001)", 0.005, 0.004 / (4 * kPi)},
-        PhotonMapCase{"thick HG fog", R"("scattering_per_m": 0.06, "absorption_per_m": 0.01, "phase": {"type": "henyey_greenstein", "g": 0.7})",
-                      0.07, 0.06 * (1 - 0.49) / (4 * kPi * std::pow(1.7, 3))},
+        PhotonMapCase{"thin isotropic fog",
+                      R"("scattering_per_m": 0.004, "absorption_per_m": 0.001)", 0.005,
+                      0.004 / (4 * kPi)},
+        PhotonMapCase{
+            "thick HG fog",
+            R"("scattering_per_m": 0.06, "absorption_per_m": 0.01, "phase": {"type": "henyey_greenstein", "g": 0.7})",
+            0.07, 0.06 * (1 - 0.49) / (4 * kPi * std::pow(1.7, 3))},
         PhotonMapCase{"spherical canopy", leaves("spherical"), 0.1, 0.2 * 0.45 / (3 * kPi)},
         PhotonMapCase{"spherical canopy in voxels", "voxels", 0.1, 0.2 * 0.45 / (3 * kPi)}),
     [](const auto& info) {
@@ -308,10 +333,13 @@ TEST(Canopy, DirectIndirectAndPhotonMapAgreeOnMultipleScattering) {
     const MeanSe a = mean_se(di.slab), b = mean_se(pm.slab);
     const double xi = std::pow(std::erf(3.0 / (1.0 * std::sqrt(2.0))), 2);
     const double rt = s.height_m - s.z_hi, rb = s.height_m - s.z_lo;
-    const double single = receiver_factor() * xi * 0.2 * 0.45 / (3 * kPi) *
-                          integrate([&](double R) { return std::exp(-2 * 0.1 * (R - rt)) / (R * R); }, rt, rb);
-    std::printf("canopy multiple scattering: d+i %.6g (SE %.2g), photon map %.6g (SE %.2g), single %.6g: d+i/single %.4f, pm/single %.4f\n",
-                a.mean, a.se, b.mean, b.se, single, a.mean / single, b.mean / single);
+    const double single =
+        receiver_factor() * xi * 0.2 * 0.45 / (3 * kPi) *
+        integrate([&](double R) { return std::exp(-2 * 0.1 * (R - rt)) / (R * R); }, rt, rb);
+    std::printf(
+        "canopy multiple scattering: d+i %.6g (SE %.2g), photon map %.6g (SE %.2g), single %.6g: "
+        "d+i/single %.4f, pm/single %.4f\n",
+        a.mean, a.se, b.mean, b.se, single, a.mean / single, b.mean / single);
     EXPECT_NEAR(a.mean, b.mean, 5 * std::hypot(a.se, b.se) + 3.1e-3 * b.mean);
     EXPECT_GT(a.mean - single, 3 * a.se);
     EXPECT_GT(b.mean - single, 3 * b.se);
@@ -320,10 +348,14 @@ TEST(Canopy, DirectIndirectAndPhotonMapAgreeOnMultipleScattering) {
 // The direct estimator's media return (MediaSolver) for the same fog slabs, against the closed
 // form with ξ: exact but for the beam's angular spread inside the pixel (below 1e-6).
 TEST(Fog, DirectSingleScatteringIsTheClosedForm) {
-    for (const auto& [medium, kappa, sigma_b] :
-         {std::tuple{std::string(R"("scattering_per_m": 0.004, "absorption_per_m": 0.001)"), 0.005, 0.004 / (4 * kPi)},
-          std::tuple{std::string(R"("scattering_per_m": 0.06, "absorption_per_m": 0.01, "phase": {"type": "rayleigh"})"), 0.07,
-                     0.06 * 3.0 / (8 * kPi)}}) {
+    for (
+        const auto& [medium, kappa, sigma_b] :
+        {std::tuple{std::string(R"("scattering_per_m": 0.004, "absorption_per_m": 0.001)"), 0.005,
+                    0.004 / (4 * kPi)},
+         std::tuple{
+             std::string(
+                 R"("scattering_per_m": 0.06, "absorption_per_m": 0.01, "phase": {"type": "rayleigh"})"),
+             0.07, 0.06 * 3.0 / (8 * kPi)}}) {
         SlabScene s;
         s.medium = medium;
         s.samples_side = 8;
@@ -332,11 +364,16 @@ TEST(Fog, DirectSingleScatteringIsTheClosedForm) {
         // The same samples see the ground: its ratio to the closed form removes the pixel
         // quadrature's noise (ξ and the beam weights cancel).
         const double rt = s.height_m - s.z_hi, rb = s.height_m - s.z_lo;
-        const double slab = sigma_b * integrate([&](double R) { return std::exp(-2 * kappa * (R - rt)) / (R * R); }, rt, rb);
-        const double ground = 0.3 / kPi * std::exp(-2 * kappa * (s.z_hi - s.z_lo)) / (s.height_m * s.height_m);
+        const double slab =
+            sigma_b *
+            integrate([&](double R) { return std::exp(-2 * kappa * (R - rt)) / (R * R); }, rt, rb);
+        const double ground =
+            0.3 / kPi * std::exp(-2 * kappa * (s.z_hi - s.z_lo)) / (s.height_m * s.height_m);
         const MeanSe m = mean_se(ratio(ws->slab, ws->ground));
-        std::printf("direct fog slab/ground %+.2e (SE %.1e)\n", m.mean / (slab / ground) - 1, m.se / m.mean);
-        EXPECT_NEAR(m.mean, slab / ground, 5 * m.se + 1e-6 * slab / ground) << medium << ": relative error " << m.mean / (slab / ground) - 1;
+        std::printf("direct fog slab/ground %+.2e (SE %.1e)\n", m.mean / (slab / ground) - 1,
+                    m.se / m.mean);
+        EXPECT_NEAR(m.mean, slab / ground, 5 * m.se + 1e-6 * slab / ground)
+            << medium << ": relative error " << m.mean / (slab / ground) - 1;
     }
 }
 
@@ -347,7 +384,8 @@ TEST(Fog, DirectSingleScatteringIsTheClosedForm) {
 // at nadir, σ_b,k = u_k·ρ_L/(3π) for spherical leaves; and the gap probability is
 // e^{−G(θ)·Σ u_k·Δz / cos θ}. The same tolerances as the box slab's.
 const std::vector<double>& layer_lad() {
-    static const std::vector<double> u = {0.1, 0.4, 0.0, 0.25, 0.6, 0.05, 0.3, 0.0, 0.2, 0.5};  // bottom up
+    static const std::vector<double> u = {0.1,  0.4, 0.0, 0.25, 0.6,
+                                          0.05, 0.3, 0.0, 0.2,  0.5};  // bottom up
     return u;
 }
 
@@ -355,10 +393,11 @@ std::string voxel_canopy(const std::string& law) {
     std::vector<float> v;
     for (double u : layer_lad()) v.insert(v.end(), 25, float(u));
     const std::filesystem::path p = write_grid("layered", "leaf_area_density", v, {10, 5, 5});
-    return fmt::format(R"([{{"type": "voxels", "leaf_area_density_m2_m3": "{}", "voxel_m": 1, "cell_m": 462,
+    return fmt::format(
+        R"([{{"type": "voxels", "leaf_area_density_m2_m3": "{}", "voxel_m": 1, "cell_m": 462,
                              "min_enu_m": [-1155, -1155, 10], "leaf_angle_distribution": "{}",
                              "leaf_reflectance": 0.45, "leaf_transmittance": 0.4}}])",
-                       p.string(), law);
+        p.string(), law);
 }
 
 TEST(VoxelCanopy, LayeredGridGivesTheClosedFormsOfItsLayers) {
@@ -378,13 +417,16 @@ TEST(VoxelCanopy, LayeredGridGivesTheClosedFormsOfItsLayers) {
     double canopy = 0.0;
     for (int k = 0; k < 10; ++k) {
         const double top = rt + (9 - k);
-        canopy += u[k] * 0.45 / (3 * kPi) * integrate([&](double R) { return std::exp(-2 * tau(R)) / (R * R); }, top, top + 1.0, 2000);
+        canopy += u[k] * 0.45 / (3 * kPi) *
+                  integrate([&](double R) { return std::exp(-2 * tau(R)) / (R * R); }, top,
+                            top + 1.0, 2000);
     }
     const double ground = 0.3 / kPi * std::exp(-2 * tau(rt + 10.0)) / (s.height_m * s.height_m);
     const MeanSe m = mean_se(ratio(w.slab, w.ground));
-    std::printf("voxel canopy/ground %.6f vs %.6f: %+.2e (SE %.1e)\n", m.mean, canopy / ground, m.mean / (canopy / ground) - 1,
-                m.se / m.mean);
-    EXPECT_NEAR(m.mean, canopy / ground, 5 * m.se + 1e-6 * canopy / ground) << "relative error " << m.mean / (canopy / ground) - 1;
+    std::printf("voxel canopy/ground %.6f vs %.6f: %+.2e (SE %.1e)\n", m.mean, canopy / ground,
+                m.mean / (canopy / ground) - 1, m.se / m.mean);
+    EXPECT_NEAR(m.mean, canopy / ground, 5 * m.se + 1e-6 * canopy / ground)
+        << "relative error " << m.mean / (canopy / ground) - 1;
 
     double lai = 0.0;
     for (double x : u) lai += x;
@@ -399,9 +441,10 @@ TEST(VoxelCanopy, LayeredGridGivesTheClosedFormsOfItsLayers) {
             const double theta = theta_deg * kDegToRad;
             const double p = std::exp(-projection(law, theta) * lai / std::cos(theta));
             const MeanSe r = mean_se(ratio(with.ground, without.ground));
-            std::printf("voxel gap %-11s %4.0f deg: P^2 %.6f vs %.6f: %+.2e\n", law.name.c_str(), theta_deg, r.mean, p * p,
-                        r.mean / (p * p) - 1);
-            EXPECT_NEAR(r.mean, p * p, 5 * r.se + 5e-5 * p * p) << law.name << " at " << theta_deg << " deg";
+            std::printf("voxel gap %-11s %4.0f deg: P^2 %.6f vs %.6f: %+.2e\n", law.name.c_str(),
+                        theta_deg, r.mean, p * p, r.mean / (p * p) - 1);
+            EXPECT_NEAR(r.mean, p * p, 5 * r.se + 5e-5 * p * p)
+                << law.name << " at " << theta_deg << " deg";
         }
 }
 
@@ -410,28 +453,35 @@ TEST(VoxelCanopy, LayeredGridGivesTheClosedFormsOfItsLayers) {
 // the layered closed form, as for the homogeneous fog slab.
 TEST(VoxelFog, DirectSingleScatteringThroughDensityLayersIsTheClosedForm) {
     const std::vector<double> rho = {1, 2, 4, 8};  // bottom up
-    const std::filesystem::path p = write_grid("smoke", "density", std::vector<float>(rho.begin(), rho.end()), {4, 1, 1});
+    const std::filesystem::path p =
+        write_grid("smoke", "density", std::vector<float>(rho.begin(), rho.end()), {4, 1, 1});
     SlabScene s;
     s.samples_side = 8;
-    s.media = fmt::format(R"([{{"type": "voxels", "density": "{}", "voxel_m": 2.5, "cell_m": 3000, "min_enu_m": [-1500, -1500, 10],
+    s.media = fmt::format(
+        R"([{{"type": "voxels", "density": "{}", "voxel_m": 2.5, "cell_m": 3000, "min_enu_m": [-1500, -1500, 10],
                                "scattering_per_m": 0.004, "absorption_per_m": 0.001}}])",
-                          p.string());
+        p.string());
     const Windows w = run(s);
     const double rt = s.height_m - s.z_hi;
     auto tau = [&](double R) {
         double t = 0.0;
-        for (int k = 3; k >= 0; --k) t += 0.005 * rho[k] * std::clamp(R - (rt + 2.5 * (3 - k)), 0.0, 2.5);
+        for (int k = 3; k >= 0; --k)
+            t += 0.005 * rho[k] * std::clamp(R - (rt + 2.5 * (3 - k)), 0.0, 2.5);
         return t;
     };
     double slab = 0.0;
     for (int k = 0; k < 4; ++k) {
         const double top = rt + 2.5 * (3 - k);
-        slab += rho[k] * 0.004 / (4 * kPi) * integrate([&](double R) { return std::exp(-2 * tau(R)) / (R * R); }, top, top + 2.5, 4000);
+        slab += rho[k] * 0.004 / (4 * kPi) *
+                integrate([&](double R) { return std::exp(-2 * tau(R)) / (R * R); }, top, top + 2.5,
+                          4000);
     }
     const double ground = 0.3 / kPi * std::exp(-2 * tau(rt + 10.0)) / (s.height_m * s.height_m);
     const MeanSe m = mean_se(ratio(w.slab, w.ground));
-    std::printf("voxel smoke slab/ground %+.2e (SE %.1e)\n", m.mean / (slab / ground) - 1, m.se / m.mean);
-    EXPECT_NEAR(m.mean, slab / ground, 5 * m.se + 1e-6 * slab / ground) << "relative error " << m.mean / (slab / ground) - 1;
+    std::printf("voxel smoke slab/ground %+.2e (SE %.1e)\n", m.mean / (slab / ground) - 1,
+                m.se / m.mean);
+    EXPECT_NEAR(m.mean, slab / ground, 5 * m.se + 1e-6 * slab / ground)
+        << "relative error " << m.mean / (slab / ground) - 1;
 }
 
 }  // namespace

@@ -1,15 +1,15 @@
 // Multiple scattering: Russian roulette keeps the expected energy at every bounce (white-furnace
 // box), and a wall standing on a floor returns later second-bounce light without ever returning
 // more than the albedo allows.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fmt/format.h>
 
 #include "sim/core/config.h"
 #include "sim/photon/scatter.h"
-#include "sim/sim_stage.h"
 #include "sim/sim_config.h"
+#include "sim/sim_stage.h"
 #include "sim/trace/embree_scene.h"
 #include "tests/physics/support.h"
 
@@ -38,7 +38,8 @@ std::string box_scene(const std::string& material, int max_bounces) {
   "platform": {{"static": {{"position_enu_m": [0, 0, 10]}}}},
   "tasks": [{{"pulses": 1}}],
   "simulation": {{"photons_per_pulse": 100000, "max_bounces": {}}}
-}})", material, max_bounces);
+}})",
+                       material, max_bounces);
 }
 
 // The forward pass's energy per bounce in the closed box, N0·a^k for materials whose albedo a is
@@ -55,7 +56,8 @@ void expect_box_energy(const std::string& material, double a, int bounces) {
     sim::ForwardPassParams p;
     p.tracer = &tracer;
     p.scene = &scene;
-    p.emitter = sim::Emitter(cfg.instrument.source, {0, 0, 10}, glm::angleAxis(3.14159265358979, glm::dvec3(1, 0, 0)));
+    p.emitter = sim::Emitter(cfg.instrument.source, {0, 0, 10},
+                             glm::angleAxis(3.14159265358979, glm::dvec3(1, 0, 0)));
     p.receiver_enu = {0, 0, 10};
     constexpr int kBatches = 20, kPerBatch = 5000;
     const double n = double(kBatches) * kPerBatch, n0 = cfg.instrument.source.photons_per_pulse();
@@ -74,8 +76,11 @@ void expect_box_energy(const std::string& material, double a, int bounces) {
     for (int k = 0; k < bounces; ++k) {
         double s = 0, s2 = 0;
         for (double x : w[size_t(k)]) s += x, s2 += x * x;
-        const double mean = s / kBatches, sd = std::sqrt(std::max(0.0, s2 / kBatches - mean * mean) * kBatches / (kBatches - 1));
-        const double total = s, se = sd * std::sqrt(double(kBatches));  // SE of the sum over batches
+        const double mean = s / kBatches,
+                     sd = std::sqrt(std::max(0.0, s2 / kBatches - mean * mean) * kBatches /
+                                    (kBatches - 1));
+        const double total = s,
+                     se = sd * std::sqrt(double(kBatches));  // SE of the sum over batches
         // k = 5 with a Student t on 19 degrees of freedom: false failure ~1e-4 per check.
         EXPECT_NEAR(total, n0 * std::pow(a, k), 5 * se + 1e-9 * n0) << material << " bounce " << k;
     }
@@ -87,8 +92,11 @@ TEST(RussianRoulette, WhiteFurnaceBoxKeepsRhoToTheKEnergyAtEveryBounce) {
 
 TEST(RussianRoulette, EveryBrdfKeepsItsAlbedoToTheKEnergyInTheBox) {
     expect_box_energy(R"({"brdf": "oren_nayar", "reflectance": 0.75, "roughness": 0.8})", 0.75, 6);
-    expect_box_energy(R"({"brdf": "glossy", "specular_reflectance": 1.0, "roughness": 0.3})", 1.0, 6);
-    expect_box_energy(R"({"brdf": "glossy", "specular_reflectance": 0.04, "roughness": 0.5, "diffuse_reflectance": 1.0})", 1.0, 6);
+    expect_box_energy(R"({"brdf": "glossy", "specular_reflectance": 1.0, "roughness": 0.3})", 1.0,
+                      6);
+    expect_box_energy(
+        R"({"brdf": "glossy", "specular_reflectance": 0.04, "roughness": 0.5, "diffuse_reflectance": 1.0})",
+        1.0, 6);
 }
 
 // A 100 m wall standing on a floor, 1 m east of nadir, seen from h above: a 16×16 array whose
@@ -112,7 +120,8 @@ std::string wall_scene(double rho, double h, const char* estimator, int pulses, 
   "tasks": [{{"pulses": {}}}],
   "simulation": {{"photons_per_pulse": {}, "seed": 11, "max_bounces": 6, "estimator": "{}",
                  "gather": {{"radius_m": 0.1}}}}
-}})", rho, h, pulses, photons, estimator);
+}})",
+                       rho, h, pulses, photons, estimator);
 }
 
 TEST(WallOnFloor, SecondBounceArrivesLaterAndNeverExceedsTheAlbedoBound) {
@@ -136,8 +145,10 @@ TEST(WallOnFloor, SecondBounceArrivesLaterAndNeverExceedsTheAlbedoBound) {
             for (uint32_t b = 0; b < out.spans.length[i]; ++b, ++v) {
                 const double t = 600e-9 + (out.spans.first_bin[i] + b) * 0.2e-9;
                 total += out.spans.values[v];
-                // Direct light is over by 8σ of the pulse plus the footprint's 0.2 m of range spread.
-                if (t > direct_s + 8 * sigma + 2 * 0.5 / kSpeedOfLight_mps) late += out.spans.values[v];
+                // Direct light is over by 8σ of the pulse plus the footprint's 0.2 m of range
+                // spread.
+                if (t > direct_s + 8 * sigma + 2 * 0.5 / kSpeedOfLight_mps)
+                    late += out.spans.values[v];
             }
         EXPECT_GT(late, 1e-4 * total) << "no second-bounce returns";
         // Every interaction sends at most ρ^k of N0 toward the receiver, Lambertian, from no
@@ -155,12 +166,14 @@ TEST(WallOnFloor, SecondBounceArrivesLaterAndNeverExceedsTheAlbedoBound) {
 TEST(WallOnFloor, DirectPlusIndirectAgreesWithThePhotonMap) {
     const double rho = 0.9, h = 100.0;
     const int pulses = 10;
-    const double direct_end_s = 2 * h / kSpeedOfLight_mps + 8 * 1e-9 / 2.3548200450309493 + 2 * 0.5 / kSpeedOfLight_mps;
+    const double direct_end_s =
+        2 * h / kSpeedOfLight_mps + 8 * 1e-9 / 2.3548200450309493 + 2 * 0.5 / kSpeedOfLight_mps;
     struct Parts {
         std::vector<double> total, early, late;
     };
     auto run = [&](const char* estimator) {
-        ConfigDocument doc = ConfigDocument::from_text(wall_scene(rho, h, estimator, pulses, 100000), "wall.json", ".");
+        ConfigDocument doc = ConfigDocument::from_text(
+            wall_scene(rho, h, estimator, pulses, 100000), "wall.json", ".");
         const sim::SimConfig cfg = sim::read_sim_config(doc.root());
         doc.finish();
         sim::Simulator simulator(cfg);
@@ -224,7 +237,8 @@ TEST(Shadows, DirectSolverShadowRaysMatchThePhotonMap) {
   "tasks": [{{"pulses": 8}}],
   "simulation": {{"photons_per_pulse": 400000, "seed": 5, "max_bounces": 1, "estimator": "{}",
                  "gather": {{"radius_m": 0.1}}}}
-}})", estimator);
+}})",
+                           estimator);
     };
     const auto di = run_pulses(scene("direct_indirect")), pm = run_pulses(scene("photon_map"));
     std::vector<double> a, b;
@@ -260,9 +274,11 @@ TEST(IndirectPilot, SkipsOnlyNegligibleIndirectLightAndLeavesLessThanItsBound) {
   "tasks": [{{"pulses": 8}}],
   "simulation": {{"photons_per_pulse": 200000, "seed": 3, "max_bounces": 3,
                  "indirect": {{"min_share": {}, "pilot_photons": 2048}}}}
-}})", std::sin(t), std::cos(t), -std::sin(t), std::cos(t), min_share);
+}})",
+                           std::sin(t), std::cos(t), -std::sin(t), std::cos(t), min_share);
     };
-    auto run = [](const std::string& json, std::vector<double>& totals, std::vector<double>& bounds) {
+    auto run = [](const std::string& json, std::vector<double>& totals,
+                  std::vector<double>& bounds) {
         ConfigDocument doc = ConfigDocument::from_text(json, "pilot.json", ".");
         const sim::SimConfig cfg = sim::read_sim_config(doc.root());
         doc.finish();
@@ -293,9 +309,10 @@ TEST(IndirectPilot, SkipsOnlyNegligibleIndirectLightAndLeavesLessThanItsBound) {
     const MeanSe ml = mean_se(left), ms = mean_se(skip_tot);
     EXPECT_GE(ml.mean, -5 * ml.se);  // the skipped light is light
     EXPECT_LE(ml.mean, worst_bound * ms.mean + 5 * ml.se);
-    EXPECT_LT(5 * ml.se, worst_bound * ms.mean) << "the check must be able to see a share at the bound";
-    std::printf("valley: pilot bound up to %.4f; indirect left out %.5f ± %.5f of the total\n", worst_bound,
-                ml.mean / ms.mean, ml.se / ms.mean);
+    EXPECT_LT(5 * ml.se, worst_bound * ms.mean)
+        << "the check must be able to see a share at the bound";
+    std::printf("valley: pilot bound up to %.4f; indirect left out %.5f ± %.5f of the total\n",
+                worst_bound, ml.mean / ms.mean, ml.se / ms.mean);
     std::vector<double> wall_tot, wall_bound;
     EXPECT_EQ(run(wall_scene(0.9, 100.0, "direct_indirect", 4, 20000), wall_tot, wall_bound), 0);
     for (double b : wall_bound) EXPECT_GT(b, 0.01);

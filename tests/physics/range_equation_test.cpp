@@ -5,12 +5,12 @@
 // check passes when |mean − closed form| < k·SE with k = 5 (Student t with 11 degrees of
 // freedom: a correct simulator fails one check in ~2500). Exact, noise-free parts of the
 // model (pulse width, bin quantisation) enter the closed forms, never the tolerance.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cctype>
 #include <cmath>
 #include <tuple>
-#include <fmt/format.h>
 
 #include "sim/capture/time_binning.h"
 #include "sim/core/units.h"
@@ -27,9 +27,9 @@ TEST_P(FlatPlane, TotalCountMatchesRangeEquation) {
     const PlaneSummary m = summarise(run_pulses(plane_scene_json(s)));
     const double expect = range_equation(s);
     EXPECT_NEAR(m.total.mean, expect, kSigmas * m.total.se)
-        << "rho " << s.reflectance << " R " << s.range_m << " alpha " << s.extinction_per_m << " div "
-        << s.divergence_mrad << " " << s.beam << ": relative error " << (m.total.mean / expect - 1)
-        << ", relative SE " << m.total.se / expect;
+        << "rho " << s.reflectance << " R " << s.range_m << " alpha " << s.extinction_per_m
+        << " div " << s.divergence_mrad << " " << s.beam << ": relative error "
+        << (m.total.mean / expect - 1) << ", relative SE " << m.total.se / expect;
     // The Monte Carlo error itself must be small enough for the check to mean something.
     EXPECT_LT(m.total.se / expect, 2e-3);
 }
@@ -54,30 +54,32 @@ const char* const kEstimators[] = {"direct_indirect", "photon_map"};
 std::vector<PlaneScenario> scenarios() {
     auto scenario = [](double rho, double range, double alpha, double div, const char* beam) {
         PlaneScenario s;
-        s.reflectance = rho, s.range_m = range, s.extinction_per_m = alpha, s.divergence_mrad = div, s.beam = beam;
+        s.reflectance = rho, s.range_m = range, s.extinction_per_m = alpha, s.divergence_mrad = div,
+        s.beam = beam;
         return s;
     };
     std::vector<PlaneScenario> out;
     for (const char* e : kEstimators)
-        for (PlaneScenario s : {scenario(0.3, 1000, 0.0, 0.5, "gaussian"), scenario(0.8, 2500, 5e-5, 0.3, "top_hat"),
-                                scenario(0.05, 500, 2e-4, 1.0, "gaussian"), scenario(0.5, 1500, 0.0, 0.4, "top_hat"),
-                                scenario(1.0, 3000, 1e-5, 0.2, "gaussian")}) {
+        for (PlaneScenario s :
+             {scenario(0.3, 1000, 0.0, 0.5, "gaussian"), scenario(0.8, 2500, 5e-5, 0.3, "top_hat"),
+              scenario(0.05, 500, 2e-4, 1.0, "gaussian"), scenario(0.5, 1500, 0.0, 0.4, "top_hat"),
+              scenario(1.0, 3000, 1e-5, 0.2, "gaussian")}) {
             s.estimator = e;
             out.push_back(s);
         }
     return out;
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    RangeEquation, FlatPlane, ::testing::ValuesIn(scenarios()),
-    [](const ::testing::TestParamInfo<PlaneScenario>& i) {
-        std::string n = fmt::format("rho{}_R{}m_alpha{}_div{}mrad_{}_{}", i.param.reflectance, i.param.range_m,
-                                    i.param.extinction_per_m, i.param.divergence_mrad, i.param.beam,
-                                    i.param.estimator);
-        for (char& c : n)
-            if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
-        return n;
-    });
+INSTANTIATE_TEST_SUITE_P(RangeEquation, FlatPlane, ::testing::ValuesIn(scenarios()),
+                         [](const ::testing::TestParamInfo<PlaneScenario>& i) {
+                             std::string n = fmt::format(
+                                 "rho{}_R{}m_alpha{}_div{}mrad_{}_{}", i.param.reflectance,
+                                 i.param.range_m, i.param.extinction_per_m, i.param.divergence_mrad,
+                                 i.param.beam, i.param.estimator);
+                             for (char& c : n)
+                                 if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+                             return n;
+                         });
 
 TEST(FlatPlane, Sech2PulseKeepsItsWidth) {
     for (const char* estimator : kEstimators) {
@@ -114,11 +116,13 @@ TEST_P(FootprintProfile, PixelSharesFollowTheGaussianBeam) {
     double chi2 = 0;
     for (int r = 0; r < s.rows; ++r)
         for (int c = 0; c < s.cols; ++c) {
-            const double frac = sim::beam_fraction_in_rect(sim::BeamProfile::kGaussian, 2 * sig, (r - 0.5 * s.rows) * ifov,
-                                                           (r + 1 - 0.5 * s.rows) * ifov, (c - 0.5 * s.cols) * ifov,
-                                                           (c + 1 - 0.5 * s.cols) * ifov);
-            const double total_frac = sim::beam_fraction_in_rect(sim::BeamProfile::kGaussian, 2 * sig, -0.5 * s.rows * ifov,
-                                                                 0.5 * s.rows * ifov, -0.5 * s.cols * ifov, 0.5 * s.cols * ifov);
+            const double frac = sim::beam_fraction_in_rect(
+                sim::BeamProfile::kGaussian, 2 * sig, (r - 0.5 * s.rows) * ifov,
+                (r + 1 - 0.5 * s.rows) * ifov, (c - 0.5 * s.cols) * ifov,
+                (c + 1 - 0.5 * s.cols) * ifov);
+            const double total_frac = sim::beam_fraction_in_rect(
+                sim::BeamProfile::kGaussian, 2 * sig, -0.5 * s.rows * ifov, 0.5 * s.rows * ifov,
+                -0.5 * s.cols * ifov, 0.5 * s.cols * ifov);
             const double expect = expect_total * frac / total_frac;
             if (expect < 0.002 * expect_total) continue;
             std::vector<double> x;
@@ -135,7 +139,9 @@ TEST_P(FootprintProfile, PixelSharesFollowTheGaussianBeam) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Estimators, FootprintProfile, ::testing::ValuesIn(kEstimators),
-                         [](const ::testing::TestParamInfo<const char*>& i) { return std::string(i.param); });
+                         [](const ::testing::TestParamInfo<const char*>& i) {
+                             return std::string(i.param);
+                         });
 
 // A plane tilted by θ: the count scales by cos θ and the return broadens by the footprint's
 // range spread (2·tan θ·σ_x/c for a Gaussian beam); both from the exact radiometric integral.
@@ -153,7 +159,8 @@ TEST_P(TiltedPlane, CountScalesByCosineAndReturnBroadens) {
     EXPECT_NEAR(e.total / range_equation(flat), cos_t, 2e-3 * cos_t);  // quadrature vs closed form
     EXPECT_NEAR(m.total.mean, e.total, kSigmas * m.total.se + total_floor(e.total));
     const double sig = pulse_sigma(s);
-    const double geo_sd = 2 * std::tan(s.tilt_deg * kDegToRad) * s.range_m * 0.5 * s.divergence_mrad * 1e-3 / kSpeedOfLight_mps;
+    const double geo_sd = 2 * std::tan(s.tilt_deg * kDegToRad) * s.range_m * 0.5 *
+                          s.divergence_mrad * 1e-3 / kSpeedOfLight_mps;
     EXPECT_NEAR(std::sqrt(e.var_s), geo_sd, 0.02 * geo_sd + 1e-13);  // first-order formula
     const double sd_expect = std::sqrt(sig * sig + e.var_s + binning_variance(s, sig));
     EXPECT_NEAR(m.sd_t.mean, sd_expect, kSigmas * m.sd_t.se + kTimeFloorS);
@@ -161,9 +168,11 @@ TEST_P(TiltedPlane, CountScalesByCosineAndReturnBroadens) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Angles, TiltedPlane,
-                         ::testing::Combine(::testing::Values(20.0, 45.0, 60.0), ::testing::ValuesIn(kEstimators)),
+                         ::testing::Combine(::testing::Values(20.0, 45.0, 60.0),
+                                            ::testing::ValuesIn(kEstimators)),
                          [](const ::testing::TestParamInfo<std::tuple<double, const char*>>& i) {
-                             return fmt::format("tilt{}deg_{}", int(std::get<0>(i.param)), std::get<1>(i.param));
+                             return fmt::format("tilt{}deg_{}", int(std::get<0>(i.param)),
+                                                std::get<1>(i.param));
                          });
 
 // Bi-static: a source offset b across track moves the image centroid by (b/R)/IFOV pixels and
@@ -189,14 +198,18 @@ TEST_P(BiStatic, ImageCentroidMovesByParallax) {
     const Expected e = expected_plane_return(s);
     const MeanSe mr = mean_se(rows), mc = mean_se(cols), mt = mean_se(tot);
     const double parallax_px = s.source_offset_instr_m.y / s.range_m / (s.ifov_urad * 1e-6);
-    EXPECT_NEAR(e.centroid_col - 0.5 * s.cols, parallax_px, 0.01 * parallax_px);  // closed form vs quadrature
-    EXPECT_NEAR(mc.mean, e.centroid_col, kSigmas * mc.se + 0.01);  // 0.01 px: sample-grid quantisation
+    EXPECT_NEAR(e.centroid_col - 0.5 * s.cols, parallax_px,
+                0.01 * parallax_px);  // closed form vs quadrature
+    EXPECT_NEAR(mc.mean, e.centroid_col,
+                kSigmas * mc.se + 0.01);  // 0.01 px: sample-grid quantisation
     EXPECT_NEAR(mr.mean, e.centroid_row, kSigmas * mr.se + 0.01);
     EXPECT_NEAR(mt.mean, e.total, kSigmas * mt.se + total_floor(e.total));
 }
 
 INSTANTIATE_TEST_SUITE_P(Estimators, BiStatic, ::testing::ValuesIn(kEstimators),
-                         [](const ::testing::TestParamInfo<const char*>& i) { return std::string(i.param); });
+                         [](const ::testing::TestParamInfo<const char*>& i) {
+                             return std::string(i.param);
+                         });
 
 }  // namespace
 }  // namespace photongate::test

@@ -27,13 +27,16 @@ std::pair<double, double> gate_ns(const PlaneScenario& s) {
 
 }  // namespace
 
-double plane_gate_start_s(const PlaneScenario& s) { return gate_ns(s).first * 1e-9; }
+double plane_gate_start_s(const PlaneScenario& s) {
+    return gate_ns(s).first * 1e-9;
+}
 
 std::string plane_scene_json(const PlaneScenario& s) {
     const double t = s.tilt_deg * kDegToRad;
     const auto [start_ns, stop_ns] = gate_ns(s);
     const glm::dvec3 c = s.center_enu_m;
-    return fmt::format(R"({{
+    return fmt::format(
+        R"({{
   "scene": {{
     "origin": {{"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0}},
     "geometry": [{{"type": "plane", "point_enu_m": [{}, {}, {}], "normal_enu": [{}, 0, {}],
@@ -54,27 +57,32 @@ std::string plane_scene_json(const PlaneScenario& s) {
   "tasks": [{{"start_s": 0.0, "pulses": {}}}],
   "simulation": {{"photons_per_pulse": {}, "seed": {}, "estimator": "{}"}}
 }})",
-                       c.x, c.y, c.z, std::sin(t), std::cos(t), std::max(50.0, 0.05 * s.range_m),
-                       s.material_json.empty() ? fmt::format(R"({{"brdf": "lambertian", "reflectance": {}}})", s.reflectance)
-                                               : s.material_json,
-                       s.extinction_per_m, s.energy_uj, s.pulse_shape, s.pulse_fwhm_ns, s.beam, s.divergence_mrad,
-                       s.source_offset_instr_m.x, s.source_offset_instr_m.y, s.source_offset_instr_m.z,
-                       s.aperture_m, s.optics, s.rows, s.cols, s.ifov_urad, start_ns, stop_ns, s.delta_ns,
-                       c.x, c.y, c.z + s.range_m, s.pulses, s.photons, s.seed, s.estimator);
+        c.x, c.y, c.z, std::sin(t), std::cos(t), std::max(50.0, 0.05 * s.range_m),
+        s.material_json.empty()
+            ? fmt::format(R"({{"brdf": "lambertian", "reflectance": {}}})", s.reflectance)
+            : s.material_json,
+        s.extinction_per_m, s.energy_uj, s.pulse_shape, s.pulse_fwhm_ns, s.beam, s.divergence_mrad,
+        s.source_offset_instr_m.x, s.source_offset_instr_m.y, s.source_offset_instr_m.z,
+        s.aperture_m, s.optics, s.rows, s.cols, s.ifov_urad, start_ns, stop_ns, s.delta_ns, c.x,
+        c.y, c.z + s.range_m, s.pulses, s.photons, s.seed, s.estimator);
 }
 
 void PrintTo(const PlaneScenario& s, std::ostream* os) {
-    *os << fmt::format("rho {} R {} m alpha {}/m div {} mrad {} tilt {} deg {}", s.reflectance, s.range_m,
-                       s.extinction_per_m, s.divergence_mrad, s.beam, s.tilt_deg, s.estimator);
+    *os << fmt::format("rho {} R {} m alpha {}/m div {} mrad {} tilt {} deg {}", s.reflectance,
+                       s.range_m, s.extinction_per_m, s.divergence_mrad, s.beam, s.tilt_deg,
+                       s.estimator);
 }
 
-void for_each_pulse(const std::string& json, const std::function<void(const sim::SimConfig&, const sim::PulseOutput&)>& each,
+void for_each_pulse(const std::string& json,
+                    const std::function<void(const sim::SimConfig&, const sim::PulseOutput&)>& each,
                     int threads) {
     ConfigDocument doc = ConfigDocument::from_text(json, "test-scene.json", ".");
     const sim::SimConfig cfg = sim::read_sim_config(doc.root());
     doc.finish();
     std::unique_ptr<tbb::global_control> limit;
-    if (threads > 0) limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads);
+    if (threads > 0)
+        limit = std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism,
+                                                      threads);
     sim::Simulator simulator(cfg);
     auto ws = simulator.make_workspace();
     sim::PulseOutput out;
@@ -86,42 +94,50 @@ void for_each_pulse(const std::string& json, const std::function<void(const sim:
 
 std::vector<PulseTally> run_pulses(const std::string& json, int threads) {
     std::vector<PulseTally> tallies;
-    for_each_pulse(json, [&](const sim::SimConfig& cfg, const sim::PulseOutput& out) {
-        const auto& fp = cfg.instrument.receiver.focal_plane;
-        const double delta = cfg.instrument.gate.delta_s;
-        PulseTally t;
-        t.pixel.assign(fp.pixels(), 0.0);
-        double sw = 0, swt = 0, swtt = 0;
-        size_t v = 0;
-        const double t_ref = cfg.instrument.gate.start_s;
-        for (size_t i = 0; i < out.spans.row.size(); ++i)
-            for (uint32_t b = 0; b < out.spans.length[i]; ++b, ++v) {
-                const double c = out.spans.values[v];
-                const double tb = (out.spans.first_bin[i] + b + 0.5) * delta;  // after the gate start
-                sw += c, swt += c * tb, swtt += c * tb * tb;
-                t.pixel[out.spans.row[i] * fp.cols + out.spans.col[i]] += c;
+    for_each_pulse(
+        json,
+        [&](const sim::SimConfig& cfg, const sim::PulseOutput& out) {
+            const auto& fp = cfg.instrument.receiver.focal_plane;
+            const double delta = cfg.instrument.gate.delta_s;
+            PulseTally t;
+            t.pixel.assign(fp.pixels(), 0.0);
+            double sw = 0, swt = 0, swtt = 0;
+            size_t v = 0;
+            const double t_ref = cfg.instrument.gate.start_s;
+            for (size_t i = 0; i < out.spans.row.size(); ++i)
+                for (uint32_t b = 0; b < out.spans.length[i]; ++b, ++v) {
+                    const double c = out.spans.values[v];
+                    const double tb =
+                        (out.spans.first_bin[i] + b + 0.5) * delta;  // after the gate start
+                    sw += c, swt += c * tb, swtt += c * tb * tb;
+                    t.pixel[out.spans.row[i] * fp.cols + out.spans.col[i]] += c;
+                }
+            t.total = sw;
+            if (sw > 0) {
+                const double m = swt / sw;
+                t.mean_s = t_ref + m;
+                t.var_s = swtt / sw - m * m;
             }
-        t.total = sw;
-        if (sw > 0) {
-            const double m = swt / sw;
-            t.mean_s = t_ref + m;
-            t.var_s = swtt / sw - m * m;
-        }
-        tallies.push_back(std::move(t));
-    }, threads);
+            tallies.push_back(std::move(t));
+        },
+        threads);
     return tallies;
 }
 
-double n0_of(const PlaneScenario& s) { return s.energy_uj * 1e-6 * 1064e-9 / (kPlanck_js * kSpeedOfLight_mps); }
+double n0_of(const PlaneScenario& s) {
+    return s.energy_uj * 1e-6 * 1064e-9 / (kPlanck_js * kSpeedOfLight_mps);
+}
 
 double range_equation(const PlaneScenario& s) {
     const double ifov = s.ifov_urad * 1e-6;
-    const auto profile = s.beam == "gaussian" ? sim::BeamProfile::kGaussian : sim::BeamProfile::kTopHat;
-    const double frac = sim::beam_fraction_in_rect(profile, s.divergence_mrad * 1e-3, -0.5 * s.rows * ifov,
-                                                   0.5 * s.rows * ifov, -0.5 * s.cols * ifov, 0.5 * s.cols * ifov);
+    const auto profile =
+        s.beam == "gaussian" ? sim::BeamProfile::kGaussian : sim::BeamProfile::kTopHat;
+    const double frac =
+        sim::beam_fraction_in_rect(profile, s.divergence_mrad * 1e-3, -0.5 * s.rows * ifov,
+                                   0.5 * s.rows * ifov, -0.5 * s.cols * ifov, 0.5 * s.cols * ifov);
     const double area = 0.25 * kPi * s.aperture_m * s.aperture_m;
-    return n0_of(s) * s.optics * std::exp(-2 * s.extinction_per_m * s.range_m) * (s.reflectance / kPi) * area /
-           (s.range_m * s.range_m) * frac;
+    return n0_of(s) * s.optics * std::exp(-2 * s.extinction_per_m * s.range_m) *
+           (s.reflectance / kPi) * area / (s.range_m * s.range_m) * frac;
 }
 
 double binning_variance(const PlaneScenario& s, double) {
@@ -131,7 +147,8 @@ double binning_variance(const PlaneScenario& s, double) {
 
 double pulse_sigma(const PlaneScenario& s) {
     const double fwhm = s.pulse_fwhm_ns * 1e-9;
-    return s.pulse_shape == "gaussian" ? fwhm / 2.3548200450309493 : fwhm / 1.7627471740390861 * kPi / std::sqrt(12.0);
+    return s.pulse_shape == "gaussian" ? fwhm / 2.3548200450309493
+                                       : fwhm / 1.7627471740390861 * kPi / std::sqrt(12.0);
 }
 
 Expected expected_plane_return(const PlaneScenario& s) {
@@ -174,12 +191,14 @@ Expected expected_plane_return(const PlaneScenario& s) {
         // field's own): a 10 mrad beam seen by a 1.6 mrad field keeps the grid's resolution.
         const double sig = 0.5 * div;
         const bool coaxial = s.source_offset_instr_m == glm::dvec3(0.0);
-        const double lim = coaxial ? std::min(7.0 * sig, 1.05 * std::atan(std::max(umax, vmax))) : 7.0 * sig;
+        const double lim =
+            coaxial ? std::min(7.0 * sig, 1.05 * std::atan(std::max(umax, vmax))) : 7.0 * sig;
         const double h = 2 * lim / m;
         for (int i = 0; i < m; ++i)
             for (int j = 0; j < m; ++j) {
                 const double ax = -lim + (i + 0.5) * h, ay = -lim + (j + 0.5) * h;
-                const double p = std::exp(-0.5 * (ax * ax + ay * ay) / (sig * sig)) / (2 * kPi * sig * sig) * h * h;
+                const double p = std::exp(-0.5 * (ax * ax + ay * ay) / (sig * sig)) /
+                                 (2 * kPi * sig * sig) * h * h;
                 add(glm::normalize(glm::dvec3(std::tan(ax), std::tan(ay), 1.0)), p);
             }
     } else {
@@ -208,7 +227,8 @@ Expected expected_plane_return(const PlaneScenario& s) {
 
 PlaneSummary summarise(const std::vector<PulseTally>& t) {
     std::vector<double> tot, mt, sd;
-    for (const auto& p : t) tot.push_back(p.total), mt.push_back(p.mean_s), sd.push_back(std::sqrt(p.var_s));
+    for (const auto& p : t)
+        tot.push_back(p.total), mt.push_back(p.mean_s), sd.push_back(std::sqrt(p.var_s));
     return {mean_se(tot), mean_se(mt), mean_se(sd)};
 }
 

@@ -23,13 +23,13 @@ struct PlaneScenario {
     // f_r(ωi, ωo, n) for the closed form (ωi toward the source, ωo toward the receiver).
     std::string material_json;
     std::function<double(const glm::dvec3&, const glm::dvec3&, const glm::dvec3&)> brdf;
-    double range_m = 1000.0;          // platform height above the plane's centre
+    double range_m = 1000.0;  // platform height above the plane's centre
     double extinction_per_m = 0.0;
     double divergence_mrad = 0.5;
-    std::string beam = "gaussian";    // or "top_hat"
+    std::string beam = "gaussian";  // or "top_hat"
     std::string pulse_shape = "gaussian";
     double pulse_fwhm_ns = 1.0;
-    double tilt_deg = 0.0;            // plane normal tilted about the north axis, toward east
+    double tilt_deg = 0.0;  // plane normal tilted about the north axis, toward east
     glm::dvec3 source_offset_instr_m{0.0};
     int rows = 32, cols = 32;
     double ifov_urad = 50.0;
@@ -56,14 +56,15 @@ void PrintTo(const PlaneScenario& s, std::ostream* os);
 
 struct PulseTally {
     double total = 0.0, mean_s = 0.0, var_s = 0.0;  // arrival after emission, bin centres
-    std::vector<double> pixel;                       // rows·cols counts
+    std::vector<double> pixel;                      // rows·cols counts
 };
 
 // Runs the scene in-process (no file) and tallies every pulse.
 std::vector<PulseTally> run_pulses(const std::string& scene_json, int threads = 0);
 // Runs the scene in-process and hands each pulse's output to `each`, in pulse order (the
 // emission time of pulse p is p / prf).
-void for_each_pulse(const std::string& scene_json, const std::function<void(const sim::SimConfig&, const sim::PulseOutput&)>& each,
+void for_each_pulse(const std::string& scene_json,
+                    const std::function<void(const sim::SimConfig&, const sim::PulseOutput&)>& each,
                     int threads = 0);
 
 struct Expected {
@@ -102,7 +103,9 @@ inline constexpr double kTimeFloorS = 1e-15;
 // The same reference's total is within ~7e-5 of exact (measured on the flat plane, where the
 // closed form is exact: +6.9e-5, the direct estimator −8e-6 there); checks of a total against
 // it add 1e-4 of it to k·SE.
-inline double total_floor(double reference_total) { return 1e-4 * reference_total; }
+inline double total_floor(double reference_total) {
+    return 1e-4 * reference_total;
+}
 
 // Over the pulses of a run: the total, the mean arrival and its spread, each as mean ± SE.
 struct PlaneSummary {

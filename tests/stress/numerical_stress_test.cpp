@@ -5,19 +5,18 @@
 // pulses give a mean and a standard error SE; a check passes when |mean − closed form| < 5·SE
 // plus the reference's own precision. The direct estimator on a plane is nearly deterministic,
 // so the floors usually decide.
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cctype>
 #include <cmath>
+#include <glm/geometric.hpp>
+#include <nlohmann/json.hpp>
 #include <random>
 
-#include <fmt/format.h>
-#include <nlohmann/json.hpp>
-#include <glm/geometric.hpp>
-
+#include "sim/capture/time_binning.h"
 #include "sim/core/config.h"
 #include "sim/core/error.h"
-#include "sim/capture/time_binning.h"
 #include "sim/core/units.h"
 #include "sim/scene/scene.h"
 #include "sim/sim_config.h"
@@ -38,11 +37,13 @@ std::string name_of(std::string n) {
 // the bins wider than the pulse (where Sheppard's Δ²/12 no longer holds) are checked too.
 std::pair<double, double> binned_moments(double mu, double sigma, double t0, double delta) {
     const double lo = mu - 12 * sigma, hi = mu + 12 * sigma;
-    const int64_t k0 = int64_t(std::floor((lo - t0) / delta)), k1 = int64_t(std::floor((hi - t0) / delta));
+    const int64_t k0 = int64_t(std::floor((lo - t0) / delta)),
+                  k1 = int64_t(std::floor((hi - t0) / delta));
     double w = 0, m1 = 0, m2 = 0;
     auto cdf = [&](double t) { return 0.5 * std::erfc(-(t - mu) / (sigma * std::sqrt(2.0))); };
     for (int64_t k = k0; k <= k1; ++k) {
-        const double a = t0 + double(k) * delta, b = a + delta, c = 0.5 * (a + b) - mu;  // relative to mu
+        const double a = t0 + double(k) * delta, b = a + delta,
+                     c = 0.5 * (a + b) - mu;  // relative to mu
         const double p = cdf(b) - cdf(a);
         w += p, m1 += p * c, m2 += p * c * c;
     }
@@ -60,7 +61,9 @@ struct Case {
     PlaneScenario s;
 };
 
-void PrintTo(const Case& c, std::ostream* os) { *os << c.name; }
+void PrintTo(const Case& c, std::ostream* os) {
+    *os << c.name;
+}
 
 class StressPlane : public ::testing::TestWithParam<Case> {};
 
@@ -79,7 +82,8 @@ CaptureAllowance capture_allowance(const PlaneScenario& s, double sigma) {
     const double delta = s.delta_ns * 1e-9;
     const sim::GateConfig gate{sim::GateConfig::Mode::kFixed, 0.0, 100 * delta, delta, 100};
     const sim::BinKernel kernel(pulse, gate);
-    const double node = kernel.exact() ? 0.0 : 0.09 * std::pow(kernel.node_spacing_s() / sigma, 3) * sigma;
+    const double node =
+        kernel.exact() ? 0.0 : 0.09 * std::pow(kernel.node_spacing_s() / sigma, 3) * sigma;
     return {node + 5e-6 * sigma, node + 2.5e-5 * sigma};
 }
 
@@ -89,10 +93,12 @@ TEST_P(StressPlane, TotalIsTheRangeEquationAndMeanArrivalTheRoundTrip) {
     const double expect = range_equation(s);
     ASSERT_GT(expect, 0.0);
     EXPECT_NEAR(m.total.mean, expect, kSigmas * m.total.se + total_floor(expect))
-        << "relative error " << m.total.mean / expect - 1 << ", relative SE " << m.total.se / expect;
+        << "relative error " << m.total.mean / expect - 1 << ", relative SE "
+        << m.total.se / expect;
     const Expected e = expected_plane_return(s);
     const double sigma = std::sqrt(pulse_sigma(s) * pulse_sigma(s) + e.var_s);
-    const auto [mean_bins, sd_bins] = binned_moments(e.mean_s, sigma, plane_gate_start_s(s), s.delta_ns * 1e-9);
+    const auto [mean_bins, sd_bins] =
+        binned_moments(e.mean_s, sigma, plane_gate_start_s(s), s.delta_ns * 1e-9);
     const CaptureAllowance a = capture_allowance(s, sigma);
     // The mean arrival in bin centres: exact binned moments of the pulse at the round trip.
     EXPECT_NEAR(m.mean_t.mean, mean_bins, kSigmas * m.mean_t.se + kTimeFloorS + a.mean_s)
@@ -172,7 +178,9 @@ std::vector<Case> plane_cases() {
 }
 
 INSTANTIATE_TEST_SUITE_P(Numerical, StressPlane, ::testing::ValuesIn(plane_cases()),
-                         [](const ::testing::TestParamInfo<Case>& i) { return name_of(i.param.name); });
+                         [](const ::testing::TestParamInfo<Case>& i) {
+                             return name_of(i.param.name);
+                         });
 
 // The counts scale with the pulse energy exactly: the same seed draws the same samples, so from
 // 1 fJ to 100 J the totals differ by the energy ratio to float rounding of the stored counts.
@@ -186,7 +194,8 @@ TEST(StressPlane, CountsScaleWithEnergyOverSeventeenDecades) {
         const std::vector<PulseTally> t = run_pulses(plane_scene_json(s));
         ASSERT_EQ(t.size(), ref.size());
         for (size_t p = 0; p < t.size(); ++p) {
-            EXPECT_NEAR(t[p].total / e, ref[p].total, 1e-6 * ref[p].total) << e << " uJ, pulse " << p;
+            EXPECT_NEAR(t[p].total / e, ref[p].total, 1e-6 * ref[p].total)
+                << e << " uJ, pulse " << p;
             EXPECT_NEAR(t[p].mean_s, ref[p].mean_s, 1e-15) << e << " uJ, pulse " << p;
         }
     }
@@ -206,11 +215,14 @@ TEST_P(StressIncidence, TiltedPlaneMatchesTheRadiometricIntegral) {
     ASSERT_GT(e.total, 0.0);
     EXPECT_NEAR(m.total.mean, e.total, kSigmas * m.total.se + total_floor(e.total))
         << "tilt " << s.tilt_deg << ": relative error " << m.total.mean / e.total - 1;
-    EXPECT_NEAR(m.mean_t.mean, e.mean_s, kSigmas * m.mean_t.se + kTimeFloorS + 1e-3 * std::sqrt(e.var_s));
+    EXPECT_NEAR(m.mean_t.mean, e.mean_s,
+                kSigmas * m.mean_t.se + kTimeFloorS + 1e-3 * std::sqrt(e.var_s));
 }
 
 INSTANTIATE_TEST_SUITE_P(Numerical, StressIncidence, ::testing::Values(60.0, 75.0, 85.0),
-                         [](const ::testing::TestParamInfo<double>& i) { return fmt::format("Tilt{}deg", int(i.param)); });
+                         [](const ::testing::TestParamInfo<double>& i) {
+                             return fmt::format("Tilt{}deg", int(i.param));
+                         });
 
 // ---------------------------------------------------------------------------------------------
 // The tracer from orbit: rays from 500 km onto a mesh of 1 m triangles pick the triangle their
@@ -263,7 +275,8 @@ TEST(StressTracer, RaysFromOrbitHitTheTriangleTheirExactLineCrosses) {
             continue;
         }
         wrong += hits[k].triangle != expect[k];
-        const glm::dvec3 exact = rays[k].origin_enu + (-rays[k].origin_enu.z / rays[k].dir_enu.z) * rays[k].dir_enu;
+        const glm::dvec3 exact =
+            rays[k].origin_enu + (-rays[k].origin_enu.z / rays[k].dir_enu.z) * rays[k].dir_enu;
         worst_m = std::max(worst_m, glm::length(hits[k].p_enu - exact));
     }
     EXPECT_EQ(missed, 0);
@@ -274,9 +287,13 @@ TEST(StressTracer, RaysFromOrbitHitTheTriangleTheirExactLineCrosses) {
     // point above it, free.
     std::vector<Ray> shadow;
     for (size_t k = 0; k < 64; ++k) {
-        const glm::dvec3 below = rays[k].origin_enu + (-(rays[k].origin_enu.z + 1.0) / rays[k].dir_enu.z) * rays[k].dir_enu;
-        shadow.push_back({rays[k].origin_enu, rays[k].dir_enu, glm::length(below - rays[k].origin_enu)});
-        shadow.push_back({rays[k].origin_enu, rays[k].dir_enu, glm::length(below - rays[k].origin_enu) - 2.0});
+        const glm::dvec3 below =
+            rays[k].origin_enu +
+            (-(rays[k].origin_enu.z + 1.0) / rays[k].dir_enu.z) * rays[k].dir_enu;
+        shadow.push_back(
+            {rays[k].origin_enu, rays[k].dir_enu, glm::length(below - rays[k].origin_enu)});
+        shadow.push_back(
+            {rays[k].origin_enu, rays[k].dir_enu, glm::length(below - rays[k].origin_enu) - 2.0});
     }
     std::vector<uint8_t> blocked(shadow.size(), 7);
     tracer.occluded(shadow, blocked, false);

@@ -27,7 +27,8 @@ inline std::string slurp(const std::filesystem::path& p) {
 
 // /tmp/photongate_<tag>_<pid>: emptied on first use, left behind afterwards for inspection.
 inline std::filesystem::path cli_scratch_dir(const std::string& tag) {
-    const std::filesystem::path d = std::filesystem::temp_directory_path() / ("photongate_" + tag + "_" + std::to_string(::getpid()));
+    const std::filesystem::path d = std::filesystem::temp_directory_path() /
+                                    ("photongate_" + tag + "_" + std::to_string(::getpid()));
     static thread_local std::string done;
     if (done.find("|" + tag + "|") == std::string::npos) {
         std::filesystem::remove_all(d);
@@ -42,7 +43,8 @@ inline CliResult run_cli(const std::string& args, const std::filesystem::path& s
     static int counter = 0;
     const std::filesystem::path out = scratch / ("out" + std::to_string(counter) + ".txt");
     const std::filesystem::path err = scratch / ("err" + std::to_string(counter++) + ".txt");
-    const std::string cmd = std::string(PHOTONGATE_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
+    const std::string cmd =
+        std::string(PHOTONGATE_BINARY) + " " + args + " >" + out.string() + " 2>" + err.string();
     const int status = std::system(cmd.c_str());
     return {WEXITSTATUS(status), slurp(out), slurp(err)};
 }
@@ -50,10 +52,12 @@ inline CliResult run_cli(const std::string& args, const std::filesystem::path& s
 // A small flat-terrain survey (examples/study/flat_dem.tif, 4×4 pixels, two flight lines of a
 // few hundred pulses) as scene-file text; `platform_extra` is added to the platform object
 // (e.g. `, "navigation_error": {...}`).
-inline std::string small_flat_survey_scene(const std::string& source_dir, const std::string& platform_extra = "") {
+inline std::string small_flat_survey_scene(const std::string& source_dir,
+                                           const std::string& platform_extra = "") {
     return R"({
   "scene": {"origin": {"lat_deg": 43.0, "lon_deg": -81.0, "h_m": 300.0},
-            "geometry": [{"type": "dem", "path": ")" + source_dir + R"(/examples/study/flat_dem.tif", "material": "grass"}],
+            "geometry": [{"type": "dem", "path": ")" +
+           source_dir + R"(/examples/study/flat_dem.tif", "material": "grass"}],
             "materials": {"grass": {"reflectance": 0.45}}},
   "instrument": {"source": {"pulse_energy_uj": 4, "pulse_fwhm_ns": 1.5, "divergence_mrad": 0.5, "prf_hz": 100},
                  "receiver": {"aperture_diameter_m": 0.08, "optics_transmission": 0.7,
@@ -61,7 +65,8 @@ inline std::string small_flat_survey_scene(const std::string& source_dir, const 
                  "gate": {"mode": "range_tracking", "window_ns": 100, "delta_ns": 0.5}},
   "platform": {"flight_lines": [{"start_enu_m": [-40, 10, 300], "heading_deg": 90, "speed_mps": 40,
                                  "length_m": 80, "count": 2, "spacing_m": 20, "turn_s": 2}],
-               "mount": {"type": "sinusoidal", "amplitude_deg": 10, "scan_rate_hz": 2})" + platform_extra + R"(},
+               "mount": {"type": "sinusoidal", "amplitude_deg": 10, "scan_rate_hz": 2})" +
+           platform_extra + R"(},
   "simulation": {"photons_per_pulse": 1500, "seed": 3, "max_bounces": 1}
 })";
 }

@@ -26,12 +26,13 @@ inline std::filesystem::path real_data(const std::string& name) {
 }
 
 // Skips the test, naming the file, unless every named real file is there (real_data above).
-#define PG_REQUIRE_REAL_DATA(...)                                                                              \
-    do {                                                                                                   \
-        for (const char* pg_name_ : {__VA_ARGS__})                                                         \
-            if (!std::filesystem::exists(::photongate::test::real_data(pg_name_)))                          \
-                GTEST_SKIP() << "no " << ::photongate::test::real_data(pg_name_)                             \
-                             << " (outside the project: tests/data/real/README.md says which files it carries)"; \
+#define PG_REQUIRE_REAL_DATA(...)                                                              \
+    do {                                                                                       \
+        for (const char* pg_name_ : {__VA_ARGS__})                                             \
+            if (!std::filesystem::exists(::photongate::test::real_data(pg_name_)))             \
+                GTEST_SKIP() << "no " << ::photongate::test::real_data(pg_name_)               \
+                             << " (outside the project: tests/data/real/README.md says which " \
+                                "files it carries)";                                           \
     } while (0)
 
 // Running mean and variance (Welford).
@@ -48,10 +49,11 @@ struct Moments {
 
 // A fresh directory under the system temp dir, removed with everything in it.
 class TempDir {
-public:
+  public:
     explicit TempDir(const std::string& prefix = "photongate_test") {
         std::random_device rd;
-        path_ = std::filesystem::temp_directory_path() / (prefix + "_" + std::to_string(rd()) + std::to_string(rd()));
+        path_ = std::filesystem::temp_directory_path() /
+                (prefix + "_" + std::to_string(rd()) + std::to_string(rd()));
         std::filesystem::create_directories(path_);
     }
     ~TempDir() {
@@ -68,7 +70,7 @@ public:
     std::filesystem::path operator/(const std::string& name) const { return path_ / name; }
     const std::filesystem::path& path() const { return path_; }
 
-private:
+  private:
     std::filesystem::path path_;
 };
 
@@ -85,7 +87,8 @@ inline std::string config_error_of(const std::function<void()>& f) {
 
 // A config rule's message names the file, the key path, the offending value and the range.
 inline void expect_names_all(const std::string& msg, const std::vector<std::string>& parts) {
-    for (const auto& p : parts) EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
+    for (const auto& p : parts)
+        EXPECT_NE(msg.find(p), std::string::npos) << "'" << p << "' not in: " << msg;
 }
 
 }  // namespace photongate::test

@@ -17,10 +17,13 @@ namespace photongate::app {
 namespace {
 
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
-constexpr StageId kStages[] = {StageId::kSimulate, StageId::kDetect, StageId::kPoints, StageId::kDem, StageId::kCompare};
+constexpr StageId kStages[] = {StageId::kSimulate, StageId::kDetect, StageId::kPoints,
+                               StageId::kDem, StageId::kCompare};
 
-std::vector<std::string> keys_with(const std::vector<std::string>& sets, std::optional<int64_t> seed = std::nullopt) {
-    const std::filesystem::path file = std::filesystem::path(PHOTONGATE_SOURCE_DIR) / "examples" / "study" / "pipeline.json";
+std::vector<std::string> keys_with(const std::vector<std::string>& sets,
+                                   std::optional<int64_t> seed = std::nullopt) {
+    const std::filesystem::path file =
+        std::filesystem::path(PHOTONGATE_SOURCE_DIR) / "examples" / "study" / "pipeline.json";
     const Pipeline p = Pipeline::load(file, sets, seed);
     std::vector<std::string> k;
     for (StageId s : kStages) k.push_back(p.key(s));
@@ -28,11 +31,15 @@ std::vector<std::string> keys_with(const std::vector<std::string>& sets, std::op
 }
 
 // The first stage whose key differs from the base's; every later key must differ too.
-void expect_changes_from(const std::vector<std::string>& base, const std::vector<std::string>& edited, size_t first,
+void expect_changes_from(const std::vector<std::string>& base,
+                         const std::vector<std::string>& edited, size_t first,
                          const std::string& what) {
     for (size_t i = 0; i < base.size(); ++i) {
-        if (i < first) EXPECT_EQ(edited[i], base[i]) << what << ": " << stage_name(kStages[i]) << " changed";
-        else EXPECT_NE(edited[i], base[i]) << what << ": " << stage_name(kStages[i]) << " kept its key";
+        if (i < first)
+            EXPECT_EQ(edited[i], base[i]) << what << ": " << stage_name(kStages[i]) << " changed";
+        else
+            EXPECT_NE(edited[i], base[i])
+                << what << ": " << stage_name(kStages[i]) << " kept its key";
     }
 }
 

@@ -54,7 +54,8 @@ double chi2_critical(int dof) {
 TEST(GeigerApd, FirstFireHistogramMatchesPoissonFirstArrival) {
     OnePixel px;
     px.first_bin = 60;
-    for (int k = 0; k < 40; ++k) px.signal.push_back(float(0.08 * std::exp(-0.5 * std::pow((k - 20) / 5.0, 2))));
+    for (int k = 0; k < 40; ++k)
+        px.signal.push_back(float(0.08 * std::exp(-0.5 * std::pow((k - 20) / 5.0, 2))));
     px.background_hz = 2e6;  // 0.002 photons per 1 ns bin
     GeigerConfig c = quiet_config();
     c.dark_count_rate_hz = 5e5;
@@ -62,11 +63,14 @@ TEST(GeigerApd, FirstFireHistogramMatchesPoissonFirstArrival) {
     // Closed form: m_k = η·(s_k + bΔ) + dΔ, P(first fire in k) = exp(−Σ_{j<k} m_j)(1 − exp(−m_k)).
     std::vector<double> m(px.n_bins), p(px.n_bins + 1);
     for (uint32_t k = 0; k < px.n_bins; ++k) {
-        const double s = (k >= px.first_bin && k < px.first_bin + px.signal.size()) ? px.signal[k - px.first_bin] : 0.0;
+        const double s = (k >= px.first_bin && k < px.first_bin + px.signal.size())
+                             ? px.signal[k - px.first_bin]
+                             : 0.0;
         m[k] = c.pde * (s + px.background_hz * px.bin_s) + c.dark_count_rate_hz * px.bin_s;
     }
     double cum = 0;
-    for (uint32_t k = 0; k < px.n_bins; ++k) p[k] = std::exp(-cum) * (1 - std::exp(-m[k])), cum += m[k];
+    for (uint32_t k = 0; k < px.n_bins; ++k)
+        p[k] = std::exp(-cum) * (1 - std::exp(-m[k])), cum += m[k];
     p[px.n_bins] = std::exp(-cum);  // no fire
     const int trials = 40000;
     std::vector<double> counts(px.n_bins + 1, 0.0);
@@ -77,15 +81,18 @@ TEST(GeigerApd, FirstFireHistogramMatchesPoissonFirstArrival) {
         const PixelInput in = px.input(uint32_t(t));
         apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
         ASSERT_LE(out.size(), 1u);
-        if (out.empty()) ++counts[px.n_bins];
-        else ++counts[size_t((out[0].time_s - px.gate_start_s) / px.bin_s)];
+        if (out.empty())
+            ++counts[px.n_bins];
+        else
+            ++counts[size_t((out[0].time_s - px.gate_start_s) / px.bin_s)];
     }
     // Pool bins with fewer than 10 expected counts.
     double chi2 = 0, e_acc = 0, o_acc = 0;
     int dof = -1;
     for (size_t k = 0; k < counts.size(); ++k) {
         e_acc += p[k] * trials, o_acc += counts[k];
-        if (e_acc >= 10) chi2 += (o_acc - e_acc) * (o_acc - e_acc) / e_acc, e_acc = o_acc = 0, ++dof;
+        if (e_acc >= 10)
+            chi2 += (o_acc - e_acc) * (o_acc - e_acc) / e_acc, e_acc = o_acc = 0, ++dof;
     }
     EXPECT_GT(dof, 40);
     EXPECT_LT(chi2, chi2_critical(dof)) << "dof " << dof;
@@ -169,7 +176,8 @@ TEST(GeigerApd, DeadTimeCountRateMatchesNonParalyzableModel) {
     const double T = px.n_bins * px.bin_s;
     const double expect_one = nonparalyzable_expected_count(c.dark_count_rate_hz, c.dead_time_s, T);
     // Long-gate limit: T·λ/(1 + λτ).
-    EXPECT_NEAR(expect_one, T * c.dark_count_rate_hz / (1 + c.dark_count_rate_hz * c.dead_time_s), 1.0);
+    EXPECT_NEAR(expect_one, T * c.dark_count_rate_hz / (1 + c.dark_count_rate_hz * c.dead_time_s),
+                1.0);
     const int trials = 2000;
     std::vector<double> n;
     std::vector<Detection> out;
@@ -179,7 +187,8 @@ TEST(GeigerApd, DeadTimeCountRateMatchesNonParalyzableModel) {
         const PixelInput in = px.input(uint32_t(t));
         apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
         n.push_back(double(out.size()));
-        for (size_t i = 1; i < out.size(); ++i) EXPECT_GE(out[i].time_s - out[i - 1].time_s, c.dead_time_s - 1e-15);
+        for (size_t i = 1; i < out.size(); ++i)
+            EXPECT_GE(out[i].time_s - out[i - 1].time_s, c.dead_time_s - 1e-15);
     }
     const double mean = std::accumulate(n.begin(), n.end(), 0.0) / trials;
     double var = 0;
@@ -240,14 +249,16 @@ TEST(GeigerApd, AfterpulsesFollowTheirParentAfterReArming) {
         // those with 10 mean delays to spare (truncation e^-10).
         const double t_end = px.gate_start_s + px.n_bins * px.bin_s;
         for (size_t i = 1; i < out.size(); ++i)
-            if (out[i].label == Label::kAfterpulse && out[i - 1].time_s < t_end - c.dead_time_s - 10 * c.afterpulse_delay_s)
+            if (out[i].label == Label::kAfterpulse &&
+                out[i - 1].time_s < t_end - c.dead_time_s - 10 * c.afterpulse_delay_s)
                 delay.push_back(out[i].time_s - out[i - 1].time_s - c.dead_time_s);
     }
     ASSERT_GT(delay.size(), 800u);
     const double mean = std::accumulate(delay.begin(), delay.end(), 0.0) / delay.size();
     // Exponential delay: SE = mean/√n. A dark fire can come first and cut a long afterpulse
     // delay short; at 2e4/s over 200 ns that is a 0.4 % effect, far inside 5 SE (~6 %).
-    EXPECT_NEAR(mean, c.afterpulse_delay_s, kSigmas * c.afterpulse_delay_s / std::sqrt(double(delay.size())));
+    EXPECT_NEAR(mean, c.afterpulse_delay_s,
+                kSigmas * c.afterpulse_delay_s / std::sqrt(double(delay.size())));
     for (double d : delay) EXPECT_GE(d, -1e-15);
 }
 

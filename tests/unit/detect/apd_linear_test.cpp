@@ -1,4 +1,3 @@
-#include "tests/support/test_support.h"
 #include "detect/apd_linear.h"
 
 #include <gtest/gtest.h>
@@ -10,6 +9,8 @@
 #include <span>
 #include <string>
 #include <vector>
+
+#include "tests/support/test_support.h"
 
 namespace photongate::detect {
 namespace {
@@ -414,10 +415,12 @@ TEST(LinearApd, GaussianPeakInterpolationRemovesMostOfTheSamplingPhaseError) {
             std::vector<Detection> out;
             apd.detect(px.input(0), out, stats, nullptr);
             ASSERT_EQ(out.size(), 1u);
-            worst[gaussian] = std::max(worst[gaussian], std::abs(out[0].time_s - px.bin_centre_s(bin)));
+            worst[gaussian] =
+                std::max(worst[gaussian], std::abs(out[0].time_s - px.bin_centre_s(bin)));
         }
     }
-    std::printf("worst over 16 phases: parabolic %.4f T, gaussian %.4f T\n", worst[0] / period, worst[1] / period);
+    std::printf("worst over 16 phases: parabolic %.4f T, gaussian %.4f T\n", worst[0] / period,
+                worst[1] / period);
     EXPECT_GT(worst[0], 0.03 * period);
     EXPECT_LT(worst[1], 0.002 * period);
 }
@@ -461,9 +464,9 @@ TEST(LinearApd, SeparatedReturnsAreOrderedNumberedAndCapped) {
 TEST(LinearApd, MinReturnSeparationDropsReturnsInsideTheDeadZone) {
     LinearConfig c = base_config();
     Pixel px(120, 0.5 * kNs);
-    px.signal[40] = 500;   // 120.25 ns
-    px.signal[60] = 500;   // 130.25 ns
-    px.signal[80] = 500;   // 140.25 ns
+    px.signal[40] = 500;  // 120.25 ns
+    px.signal[60] = 500;  // 130.25 ns
+    px.signal[80] = 500;  // 140.25 ns
     c.min_return_separation_s = 8 * kNs;
     const LinearApd short_zone(c);
     c.min_return_separation_s = 12 * kNs;

@@ -33,26 +33,29 @@ struct Grid {
 
 Grid read_grid(const std::filesystem::path& p) {
     GDALAllRegister();
-    std::unique_ptr<GDALDataset> ds(static_cast<GDALDataset*>(GDALOpen(p.string().c_str(), GA_ReadOnly)));
+    std::unique_ptr<GDALDataset> ds(
+        static_cast<GDALDataset*>(GDALOpen(p.string().c_str(), GA_ReadOnly)));
     EXPECT_TRUE(ds) << p;
     Grid g;
     g.cols = ds->GetRasterXSize(), g.rows = ds->GetRasterYSize();
     ds->GetGeoTransform(g.gt);
     g.z.resize(size_t(g.cols) * g.rows);
-    EXPECT_EQ(ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, g.cols, g.rows, g.z.data(), g.cols, g.rows, GDT_Float32, 0, 0,
-                                             nullptr),
+    EXPECT_EQ(ds->GetRasterBand(1)->RasterIO(GF_Read, 0, 0, g.cols, g.rows, g.z.data(), g.cols,
+                                             g.rows, GDT_Float32, 0, 0, nullptr),
               CE_None);
     return g;
 }
 
 // Random ground points (class 2) on z = f(x, y), plus some class-1 points 5 m above.
 template <class F>
-std::filesystem::path write_points(const TempDir& dir, F f, int n, double size, const std::string& history_json = "") {
+std::filesystem::path write_points(const TempDir& dir, F f, int n, double size,
+                                   const std::string& history_json = "") {
     LasWriteOptions o;
     o.crs = "EPSG:32617";
     if (!history_json.empty()) {  // the processing-history VLR photongate points writes
         LasVlr vlr;
-        vlr.user_id = "photongate", vlr.record_id = 1, vlr.description = "processing history (JSON)";
+        vlr.user_id = "photongate", vlr.record_id = 1,
+        vlr.description = "processing history (JSON)";
         vlr.data.assign(history_json.begin(), history_json.end());
         o.extra_vlrs.push_back(vlr);
     }
@@ -90,7 +93,8 @@ TEST(Dem, TinReproducesAPlaneExactly) {
             // Linear interpolation of a plane is exact: what is left is the 1 mm LAS quantisation
             // of the points (±0.5 mm in z, and in x, y times the slopes 0.3 and 0.15) and
             // float32 storage of ~100 m values (≤ 4e-6 m).
-            EXPECT_NEAR(g.at(r, c), plane(g.x(c) - 500000, g.y(r) - 4700000), 0.5e-3 * (1 + 0.3 + 0.15) + 1e-5);
+            EXPECT_NEAR(g.at(r, c), plane(g.x(c) - 500000, g.y(r) - 4700000),
+                        0.5e-3 * (1 + 0.3 + 0.15) + 1e-5);
             ++checked;
         }
     EXPECT_GT(checked, 9000);
@@ -104,7 +108,8 @@ TEST(Dem, TinReproducesAPlaneExactly) {
 TEST(Dem, DemsAndMapsAreCloudOptimizedGeoTiffs) {
     TempDir dir("photongate_dem_cog");
     DemOptions opt;
-    opt.input = write_points(dir, [](double x, double y) { return 100.0 + 0.01 * x; }, 30000, 700.0);
+    opt.input = write_points(
+        dir, [](double x, double y) { return 100.0 + 0.01 * x; }, 30000, 700.0);
     opt.output = dir / "dem.tif";
     opt.resolution = 1.0;
     run_dem(opt);
@@ -116,7 +121,8 @@ TEST(Dem, DemsAndMapsAreCloudOptimizedGeoTiffs) {
     write_geotiff_f32(r, (dir / "map.tif").string());
     GDALAllRegister();
     for (const auto& p : {opt.output, dir / "map.tif"}) {
-        std::unique_ptr<GDALDataset> ds(static_cast<GDALDataset*>(GDALOpen(p.string().c_str(), GA_ReadOnly)));
+        std::unique_ptr<GDALDataset> ds(
+            static_cast<GDALDataset*>(GDALOpen(p.string().c_str(), GA_ReadOnly)));
         ASSERT_TRUE(ds) << p;
         const char* layout = ds->GetMetadataItem("LAYOUT", "IMAGE_STRUCTURE");
         EXPECT_STREQ(layout ? layout : "", "COG") << p;
@@ -141,20 +147,23 @@ TEST(Dem, OwnPointsGiveADemThatNamesItsHeightReference) {
     for (const bool own : {true, false}) {
         TempDir dir("photongate_dem_vertical");
         DemOptions opt;
-        opt.input = write_points(dir, [](double, double) { return 100.0; }, 2000, 50.0,
-                                 own ? R"({"software":"photongate points","input":"det.h5"})" : "");
+        opt.input = write_points(
+            dir, [](double, double) { return 100.0; }, 2000, 50.0,
+            own ? R"({"software":"photongate points","input":"det.h5"})" : "");
         opt.output = dir / "dem.tif";
         opt.resolution = 1.0;
         run_dem(opt);
         EXPECT_FALSE(std::filesystem::exists(dir / "dem.tif.aux.xml"));
         EXPECT_FALSE(std::filesystem::exists(dir / "dem.tif.partial.aux.xml"));
         GDALAllRegister();
-        std::unique_ptr<GDALDataset> ds(static_cast<GDALDataset*>(GDALOpen(opt.output.string().c_str(), GA_ReadOnly)));
+        std::unique_ptr<GDALDataset> ds(
+            static_cast<GDALDataset*>(GDALOpen(opt.output.string().c_str(), GA_ReadOnly)));
         ASSERT_TRUE(ds);
         const char* vertical = ds->GetMetadataItem("VERTICAL_CRS");
         ASSERT_TRUE(ds->GetSpatialRef()) << "the horizontal CRS is in the GeoTIFF keys";
         if (own) {
-            EXPECT_STREQ(vertical ? vertical : "", "WGS 84 ellipsoidal height (EPSG:4979 height axis)");
+            EXPECT_STREQ(vertical ? vertical : "",
+                         "WGS 84 ellipsoidal height (EPSG:4979 height axis)");
             EXPECT_STREQ(ds->GetRasterBand(1)->GetUnitType(), "metre");
         } else {
             EXPECT_EQ(vertical, nullptr);
@@ -166,8 +175,8 @@ TEST(Dem, TinErrorOnACurvedSurfaceStaysWithinTheInterpolationBound) {
     TempDir dir("photongate_dem");
     // f = 5 sin(x/15) cos(y/20): |f''| ≤ 5/15² = 0.022 /m. Linear interpolation over a triangle
     // of longest edge h errs by at most h²·max|f''|/8·(1 + cross terms) ≤ h²·max|∇²f|/4 (a
-    // loose, safe form); with 5.4 ground points/m² the Delaunay triangles inside the hull have h < 1.5 m
-    // but the hull's sliver edges can be longer, so interior cells (5 m in) are checked.
+    // loose, safe form); with 5.4 ground points/m² the Delaunay triangles inside the hull have h
+    // < 1.5 m but the hull's sliver edges can be longer, so interior cells (5 m in) are checked.
     auto f = [](double x, double y) { return 5.0 * std::sin(x / 15.0) * std::cos(y / 20.0); };
     DemOptions opt;
     opt.input = write_points(dir, f, 60000, 100.0);
@@ -175,7 +184,8 @@ TEST(Dem, TinErrorOnACurvedSurfaceStaysWithinTheInterpolationBound) {
     opt.resolution = 0.5;
     run_dem(opt);
     const Grid g = read_grid(opt.output);
-    const double bound = 1.5 * 1.5 * (5.0 / 225.0 + 5.0 / 400.0) / 4 + 0.5e-3 * (1 + 5.0 / 15 + 5.0 / 20) + 1e-5;
+    const double bound =
+        1.5 * 1.5 * (5.0 / 225.0 + 5.0 / 400.0) / 4 + 0.5e-3 * (1 + 5.0 / 15 + 5.0 / 20) + 1e-5;
     double worst = 0;
     for (int r = 0; r < g.rows; ++r)
         for (int c = 0; c < g.cols; ++c) {
@@ -196,14 +206,19 @@ TEST(Dem, MeanAndMinBinning) {
     {
         LasWriter w(path, o);
         // Cell centred on (10, 20) at 1 m: three points; one point in the cell east of it.
-        for (auto [x, y, z] : {std::tuple{9.7, 19.8, 1.0}, {10.2, 20.4, 2.0}, {10.4, 19.6, 6.0}, {11.1, 20.0, 4.0}}) {
+        for (auto [x, y, z] : {std::tuple{9.7, 19.8, 1.0},
+                               {10.2, 20.4, 2.0},
+                               {10.4, 19.6, 6.0},
+                               {11.1, 20.0, 4.0}}) {
             LasPoint p;
-            p.x = x, p.y = y, p.z = z, p.classification = 2, p.return_number = p.number_of_returns = 1;
+            p.x = x, p.y = y, p.z = z, p.classification = 2,
+            p.return_number = p.number_of_returns = 1;
             w.write(p);
         }
         w.finish();
     }
-    for (auto [method, expect] : {std::pair{DemMethod::kMean, 3.0}, std::pair{DemMethod::kMin, 1.0}}) {
+    for (auto [method, expect] :
+         {std::pair{DemMethod::kMean, 3.0}, std::pair{DemMethod::kMin, 1.0}}) {
         DemOptions opt;
         opt.input = path;
         opt.output = dir / "bin.tif";
@@ -246,14 +261,17 @@ TEST(Dem, TooFewPointsIsAnInputError) {
 
 TEST(Dem, TopographyGroundPointsMatchTheirDtm) {
     const std::filesystem::path las_path = test::real_data("Topography_lidR2016.las");
-    if (!std::filesystem::exists(las_path)) GTEST_SKIP() << "no " << las_path << " (not carried by the project: tests/data/real/README.md)";
+    if (!std::filesystem::exists(las_path))
+        GTEST_SKIP() << "no " << las_path
+                     << " (not carried by the project: tests/data/real/README.md)";
     TempDir dir("photongate_dem");
     DemOptions opt;
     opt.input = las_path;
     opt.output = dir / "dem.tif";
     const DemStats st = run_dem(opt);
     EXPECT_EQ(st.points_used, 5252u);  // class 2, data README
-    const Grid ours = read_grid(opt.output), dtm = read_grid(test::real_data("Topography_lidR2016_dtm.tif"));
+    const Grid ours = read_grid(opt.output),
+               dtm = read_grid(test::real_data("Topography_lidR2016_dtm.tif"));
     // Same 1 m grid, cell centres on whole metres (both).
     ASSERT_DOUBLE_EQ(ours.gt[0], dtm.gt[0]);
     ASSERT_DOUBLE_EQ(ours.gt[3], dtm.gt[3]);
@@ -265,14 +283,17 @@ TEST(Dem, TopographyGroundPointsMatchTheirDtm) {
     LasPoint p;
     while (las.read(p)) {
         if (p.classification != 2) continue;
-        const int c = int(std::floor((p.x - ours.gt[0]) / ours.gt[1])), r = int(std::floor((p.y - ours.gt[3]) / ours.gt[5]));
-        if (c >= 0 && c < ours.cols && r >= 0 && r < ours.rows) has_point[size_t(r) * ours.cols + c] = 1;
+        const int c = int(std::floor((p.x - ours.gt[0]) / ours.gt[1])),
+                  r = int(std::floor((p.y - ours.gt[3]) / ours.gt[5]));
+        if (c >= 0 && c < ours.cols && r >= 0 && r < ours.rows)
+            has_point[size_t(r) * ours.cols + c] = 1;
     }
     std::vector<double> err;
     for (int r = 0; r < std::min(ours.rows, dtm.rows); ++r)
         for (int c = 0; c < std::min(ours.cols, dtm.cols); ++c) {
             const float a = ours.at(r, c), b = dtm.at(r, c);
-            if (!has_point[size_t(r) * ours.cols + c] || a == float(kDemNoData) || !(b > -1e30f)) continue;
+            if (!has_point[size_t(r) * ours.cols + c] || a == float(kDemNoData) || !(b > -1e30f))
+                continue;
             err.push_back(double(a) - b);
         }
     ASSERT_GT(err.size(), 5000u);
@@ -280,8 +301,8 @@ TEST(Dem, TopographyGroundPointsMatchTheirDtm) {
     for (double e : err) abs_err.push_back(std::abs(e));
     std::sort(abs_err.begin(), abs_err.end());
     std::sort(err.begin(), err.end());
-    EXPECT_LT(std::abs(err[err.size() / 2]), 0.01);            // median
-    EXPECT_LT(abs_err[size_t(0.9 * abs_err.size())], 0.08);     // p90 |e|
+    EXPECT_LT(std::abs(err[err.size() / 2]), 0.01);          // median
+    EXPECT_LT(abs_err[size_t(0.9 * abs_err.size())], 0.08);  // p90 |e|
 }
 
 }  // namespace

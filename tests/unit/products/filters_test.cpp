@@ -30,7 +30,9 @@ TEST(DensityFilter, UniformNoiseSurvivesWithThePoissonTailProbability) {
     Rng rng(9, 0, RngStream::kDetector, 3);
     std::vector<glm::dvec3> pts;
     const size_t n = size_t(lambda * L * L * L);
-    for (size_t i = 0; i < n; ++i) pts.push_back({500000 + L * rng.uniform(), 4700000 + L * rng.uniform(), 300 + L * rng.uniform()});
+    for (size_t i = 0; i < n; ++i)
+        pts.push_back(
+            {500000 + L * rng.uniform(), 4700000 + L * rng.uniform(), 300 + L * rng.uniform()});
     const auto keep = density_filter_keep(pts, r, k);
     // Interior points only (≥ r from every face): their neighbourhood is a full sphere.
     uint64_t interior = 0, kept = 0;
@@ -59,7 +61,8 @@ TEST(DensityFilter, KeepsADenseSurface) {
 TEST(VoxelThinning, KeepsOnePointPerOccupiedVoxel) {
     Rng rng(9, 0, RngStream::kDetector, 6);
     std::vector<glm::dvec3> pts;
-    for (int i = 0; i < 20000; ++i) pts.push_back({20 * rng.uniform(), 20 * rng.uniform(), 3 * rng.uniform()});
+    for (int i = 0; i < 20000; ++i)
+        pts.push_back({20 * rng.uniform(), 20 * rng.uniform(), 3 * rng.uniform()});
     const auto keep = voxel_thin_keep(pts, 1.0);
     // PCL's voxels are floor(x / side) of its float coordinates, which voxel_thin_keep makes
     // relative to the first point.
@@ -72,8 +75,8 @@ TEST(VoxelThinning, KeepsOnePointPerOccupiedVoxel) {
         occupied.insert(v);
         if (keep[i]) ++kept, kept_voxels.insert(v);
     }
-    EXPECT_EQ(kept, occupied.size());        // one per occupied voxel
-    EXPECT_EQ(kept_voxels.size(), kept);     // never two in one voxel
+    EXPECT_EQ(kept, occupied.size());     // one per occupied voxel
+    EXPECT_EQ(kept_voxels.size(), kept);  // never two in one voxel
 }
 
 // Terrain z = 3 sin(x/40) cos(y/50) at 2 points/m², with three 12 m × 12 m buildings 8 m tall
@@ -91,7 +94,8 @@ Scene synthetic(size_t n, double size) {
     for (size_t i = 0; i < n; ++i) {
         const double x = size * rng.uniform(), y = size * rng.uniform();
         bool roof = false;
-        for (int b = 0; b < 3; ++b) roof = roof || (std::abs(x - bx[b]) < 6 && std::abs(y - by[b]) < 6);
+        for (int b = 0; b < 3; ++b)
+            roof = roof || (std::abs(x - bx[b]) < 6 && std::abs(y - by[b]) < 6);
         const double z = terrain(x, y) + (roof ? 8.0 : 0.0);
         s.pts.push_back({x, y, z});
         s.truth_ground.push_back(!roof);
@@ -102,12 +106,15 @@ Scene synthetic(size_t n, double size) {
 TEST(Ground, ApproximateFilterSeparatesTerrainFromRoofs) {
     const Scene s = synthetic(80000, 200.0);
     GroundParams g;
-    g.cell_size = 1.0, g.max_window_size = 20.0, g.slope = 0.5, g.initial_distance = 0.3, g.max_distance = 3.0;
+    g.cell_size = 1.0, g.max_window_size = 20.0, g.slope = 0.5, g.initial_distance = 0.3,
+    g.max_distance = 3.0;
     const auto ground = classify_ground(s.pts, g);
     uint64_t terrain = 0, terrain_ok = 0, roof = 0, roof_wrong = 0;
     for (size_t i = 0; i < s.pts.size(); ++i) {
-        if (s.truth_ground[i]) ++terrain, terrain_ok += ground[i];
-        else ++roof, roof_wrong += ground[i];
+        if (s.truth_ground[i])
+            ++terrain, terrain_ok += ground[i];
+        else
+            ++roof, roof_wrong += ground[i];
     }
     // Acceptance criteria for a classifier on clean synthetic data (not a closed form): at least
     // 98 % of the terrain is ground and at most 2 % of the roofs is.
@@ -118,7 +125,8 @@ TEST(Ground, ApproximateFilterSeparatesTerrainFromRoofs) {
 TEST(Ground, ApproximateFilterAgreesWithTheExactOne) {
     const Scene s = synthetic(6000, 120.0);  // exact PMF is slow: a small tile
     GroundParams g;
-    g.cell_size = 2.0, g.max_window_size = 20.0, g.slope = 0.5, g.initial_distance = 0.3, g.max_distance = 3.0;
+    g.cell_size = 2.0, g.max_window_size = 20.0, g.slope = 0.5, g.initial_distance = 0.3,
+    g.max_distance = 3.0;
     const auto approx = classify_ground(s.pts, g);
     g.exact = true;
     const auto exact = classify_ground(s.pts, g);

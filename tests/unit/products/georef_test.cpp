@@ -2,10 +2,10 @@
 // time → point → the surface the pulse hit, with a perfect and with an erroneous trajectory.
 #include "products/georef.h"
 
+#include <fmt/format.h>
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <fmt/format.h>
 #include <glm/geometric.hpp>
 
 #include "products/raster_io_transform.h"
@@ -21,15 +21,18 @@ TEST(Georef, BiStaticRangeSolvesThePathEquation) {
     Rng rng(1, 0, RngStream::kDetector, 0);
     for (int i = 0; i < 1000; ++i) {
         const glm::dvec3 rx(rng.uniform() * 100, rng.uniform() * 100, 1000 + rng.uniform() * 100);
-        const glm::dvec3 s = rx + glm::dvec3(rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5) * 4.0;
-        const glm::dvec3 u = glm::normalize(glm::dvec3(rng.uniform() - 0.5, rng.uniform() - 0.5, -2.0));
+        const glm::dvec3 s =
+            rx + glm::dvec3(rng.uniform() - 0.5, rng.uniform() - 0.5, rng.uniform() - 0.5) * 4.0;
+        const glm::dvec3 u =
+            glm::normalize(glm::dvec3(rng.uniform() - 0.5, rng.uniform() - 0.5, -2.0));
         const double r = 200 + 5000 * rng.uniform();
         const glm::dvec3 x = rx + r * u;
         const double t = (glm::length(x - s) + r) / kSpeedOfLight_mps;
         EXPECT_NEAR(range_from_time(t, rx, s, u), r, 1e-9 * r);
     }
     // Co-axial: R = c·t/2.
-    EXPECT_DOUBLE_EQ(range_from_time(2e-6, {0, 0, 0}, {0, 0, 0}, {0, 0, -1}), 0.5 * kSpeedOfLight_mps * 2e-6);
+    EXPECT_DOUBLE_EQ(range_from_time(2e-6, {0, 0, 0}, {0, 0, 0}, {0, 0, -1}),
+                     0.5 * kSpeedOfLight_mps * 2e-6);
 }
 
 TEST(Georef, BatchCrsTransformGivesThePointByPointValues) {
@@ -41,7 +44,8 @@ TEST(Georef, BatchCrsTransformGivesThePointByPointValues) {
         Rng rng(3, 0, RngStream::kDetector, 0);
         std::vector<Geodetic> g(1000);
         for (auto& p : g)
-            p = Geodetic{(43 + rng.uniform()) * kDegToRad, (-81 + rng.uniform()) * kDegToRad, 300 * rng.uniform()};
+            p = Geodetic{(43 + rng.uniform()) * kDegToRad, (-81 + rng.uniform()) * kDegToRad,
+                         300 * rng.uniform()};
         std::vector<glm::dvec3> batch(g.size());
         to_crs.transform(g, batch);
         for (size_t i = 0; i < g.size(); ++i) {
@@ -80,7 +84,8 @@ std::string scene(const std::string& nav_error) {
   }},
   "simulation": {{"photons_per_pulse": 80000, "seed": 3, "samples_per_pixel_side": 16,
                  "gather": {{"radius_pixels": 0.1}}}}
-}})", nav_error);
+}})",
+                       nav_error);
 }
 
 struct Point {
@@ -101,7 +106,8 @@ std::vector<Point> simulate_and_georeference(const std::string& json) {
     const glm::dvec3 n = glm::normalize(glm::dvec3(0.1, -0.05, 1));
     std::vector<Point> points;
     for (uint64_t k = 0; k < cfg.total_pulses(); ++k) {
-        simulator.simulate_pulse(k, 0, cfg.tasks[0].start_s + k / cfg.instrument.source.prf_hz, *ws, out);
+        simulator.simulate_pulse(k, 0, cfg.tasks[0].start_s + k / cfg.instrument.source.prf_hz, *ws,
+                                 out);
         const PulseGeometry rep = pulse_geometry(h, out.record, PoseSource::kReported);
         const PulseGeometry tru = pulse_geometry(h, out.record, PoseSource::kTrue);
         // The true geometry must be what the simulator used.
@@ -114,12 +120,15 @@ std::vector<Point> simulate_and_georeference(const std::string& json) {
                 sw += out.spans.values[v];
                 swt += out.spans.values[v] * (out.spans.first_bin[i] + b + 0.5) * h.gate_delta_s;
             }
-            const double t = out.record.gate_start_s + swt / sw;  // the pixel's count-weighted arrival
+            const double t =
+                out.record.gate_start_s + swt / sw;  // the pixel's count-weighted arrival
             const glm::dvec3& l = los[out.spans.row[i] * h.cols + out.spans.col[i]];
             // Where the pixel-centre line of sight meets the plane.
             const glm::dvec3 u = tru.q_enu_from_rx * l;
-            const glm::dvec3 truth = tru.receiver_enu - glm::dot(n, tru.receiver_enu) / glm::dot(n, u) * u;
-            points.push_back({georeference(rep, l, t), truth, georeference(tru, l, t), out.record.platform_position_enu});
+            const glm::dvec3 truth =
+                tru.receiver_enu - glm::dot(n, tru.receiver_enu) / glm::dot(n, u) * u;
+            points.push_back({georeference(rep, l, t), truth, georeference(tru, l, t),
+                              out.record.platform_position_enu});
         }
     }
     return points;
@@ -143,11 +152,13 @@ TEST(Georef, PointErrorFollowsTheNavigationError) {
     // origin (clockwise from above), and the range is unchanged: the point moves to
     // body + Rz(−δ)·(p − body) exactly.
     const double d = 0.05 * kDegToRad;
-    const auto rot = simulate_and_georeference(scene(R"(, "navigation_error": {"attitude_bias_deg": [0, 0, 0.05]})"));
+    const auto rot = simulate_and_georeference(
+        scene(R"(, "navigation_error": {"attitude_bias_deg": [0, 0, 0.05]})"));
     double max_err = 0;
     for (const auto& p : rot) {
         const glm::dvec3 r = p.error_free - p.body_enu;
-        const glm::dvec3 turned(std::cos(-d) * r.x - std::sin(-d) * r.y, std::sin(-d) * r.x + std::cos(-d) * r.y, r.z);
+        const glm::dvec3 turned(std::cos(-d) * r.x - std::sin(-d) * r.y,
+                                std::sin(-d) * r.x + std::cos(-d) * r.y, r.z);
         EXPECT_LT(glm::length(p.from_reported - (p.body_enu + turned)), 1e-6);
         max_err = std::max(max_err, glm::length(p.from_reported - p.error_free));
     }

@@ -27,7 +27,6 @@ namespace fs = std::filesystem;
 
 using test::TempDir;
 
-
 std::vector<uint8_t> read_bytes(const fs::path& p) {
     std::ifstream in(p, std::ios::binary);
     return std::vector<uint8_t>(std::istreambuf_iterator<char>(in), {});
@@ -420,7 +419,8 @@ TEST(LasReader, AutzenIsOregonLambertInFeetWithReadmeCounts) {
         // The 1.2 file also has GeoTIFF keys, which name EPSG:2994; the 1.4 file has only the
         // ESRI-style WKT, which OSR cannot match to a code.
         if (std::string(name) == "autzen_trim.las") {
-            EXPECT_EQ(h.crs_source, "LASF_Projection 2112 WKT VLR (EPSG code from the GeoTIFF keys)");
+            EXPECT_EQ(h.crs_source,
+                      "LASF_Projection 2112 WKT VLR (EPSG code from the GeoTIFF keys)");
             EXPECT_EQ(h.crs.epsg, 2994);
         } else {
             EXPECT_EQ(h.crs_source, "LASF_Projection 2112 WKT VLR");

@@ -2,8 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include "sim/core/error.h"
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -11,6 +9,8 @@
 #include <iterator>
 #include <limits>
 #include <vector>
+
+#include "sim/core/error.h"
 
 namespace photongate::products {
 namespace {
@@ -191,7 +191,8 @@ Ink ink(const RgbaImage& img) {
         for (int x = 0; x < img.width; ++x)
             if (pixel(img, x, y).r < 128) {
                 ++k.count;
-                k.x0 = std::min(k.x0, x), k.y0 = std::min(k.y0, y), k.x1 = std::max(k.x1, x), k.y1 = std::max(k.y1, y);
+                k.x0 = std::min(k.x0, x), k.y0 = std::min(k.y0, y), k.x1 = std::max(k.x1, x),
+                k.y1 = std::max(k.y1, y);
             }
     return k;
 }
@@ -288,7 +289,8 @@ TEST(Figure, SavesPngSvgAndPdf) {
     const std::vector<FigureFormat> all{FigureFormat::kPng, FigureFormat::kSvg, FigureFormat::kPdf};
     const auto written = render_plot(spec).save_all(dir / "plot", all);
     ASSERT_EQ(written.size(), 3u);
-    const std::string png = slurp(dir / "plot.png"), svg = slurp(dir / "plot.svg"), pdf = slurp(dir / "plot.pdf");
+    const std::string png = slurp(dir / "plot.png"), svg = slurp(dir / "plot.svg"),
+                      pdf = slurp(dir / "plot.pdf");
     ASSERT_GT(png.size(), 24u);
     EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8));
     // IHDR: big-endian width and height.
@@ -319,7 +321,8 @@ TEST(Figure, FormatListsAreParsedWithErrorsNamingTheItem) {
     using F = FigureFormat;
     EXPECT_EQ(parse_figure_formats("", "f", "k"), (std::vector<F>{F::kPng}));
     EXPECT_EQ(parse_figure_formats("svg", "f", "k"), (std::vector<F>{F::kPng, F::kSvg}));
-    EXPECT_EQ(parse_figure_formats("pdf, svg", "f", "k"), (std::vector<F>{F::kPng, F::kPdf, F::kSvg}));
+    EXPECT_EQ(parse_figure_formats("pdf, svg", "f", "k"),
+              (std::vector<F>{F::kPng, F::kPdf, F::kSvg}));
     EXPECT_EQ(parse_figure_formats("png,svg", "f", "k"), (std::vector<F>{F::kPng, F::kSvg}));
     EXPECT_EQ(figure_formats_text(parse_figure_formats("pdf,svg", "f", "k")), "pdf,svg");
     for (const char* bad : {"svgz", "svg,svg", "svg,", ",pdf", "SVG"}) {

@@ -2,8 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/support/test_support.h"
-
 #include <functional>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -12,6 +10,7 @@
 #include "sim/core/config.h"
 #include "sim/core/error.h"
 #include "sim/core/units.h"
+#include "tests/support/test_support.h"
 
 namespace photongate::sim {
 namespace {
@@ -86,7 +85,7 @@ TEST(SimConfig, ExampleSceneConvertsEveryUnitOnce) {
     const GateConfig& g = c.instrument.gate;
     EXPECT_DOUBLE_EQ(g.delta_s, 1e-10);  // 0.1 ns
     EXPECT_DOUBLE_EQ(g.start_s, 6.6e-6);
-    EXPECT_EQ(g.n_bins, 1500u);          // (6750 − 6600) / 0.1
+    EXPECT_EQ(g.n_bins, 1500u);  // (6750 − 6600) / 0.1
     EXPECT_NEAR(g.stop_s, 6.75e-6, 1e-18);
 
     const ReceiverConfig& rx = c.instrument.receiver;
@@ -104,7 +103,8 @@ TEST(SimConfig, ExampleSceneConvertsEveryUnitOnce) {
     const PlaneGeometry& plane = std::get<PlaneGeometry>(c.scene.geometry[0]);
     EXPECT_DOUBLE_EQ(plane.half_size_m, 200.0);
     EXPECT_EQ(c.scene.materials.name(plane.material), "soil");
-    EXPECT_DOUBLE_EQ(std::get<LambertianMaterial>(c.scene.materials[plane.material]).reflectance, 0.3);
+    EXPECT_DOUBLE_EQ(std::get<LambertianMaterial>(c.scene.materials[plane.material]).reflectance,
+                     0.3);
 
     const StaticPose& pose = std::get<StaticPose>(c.platform.motion);
     EXPECT_EQ(pose.position_enu, glm::dvec3(0, 0, 1000));
@@ -134,8 +134,9 @@ TEST(SimConfig, ResolvedConfigShowsDefaults) {
 }
 
 TEST(SimConfig, OverridesReachTheReaders) {
-    ConfigDocument doc = scene_doc({"instrument.gate.delta_ns=0.2", "tasks[0].pulses=9",
-                                    "instrument.source.pulse_shape=sech2", "scene.materials.soil.reflectance=0.5"});
+    ConfigDocument doc =
+        scene_doc({"instrument.gate.delta_ns=0.2", "tasks[0].pulses=9",
+                   "instrument.source.pulse_shape=sech2", "scene.materials.soil.reflectance=0.5"});
     const SimConfig c = read_all(doc);
     EXPECT_EQ(c.instrument.gate.n_bins, 750u);
     EXPECT_EQ(c.total_pulses(), 9u);
@@ -146,29 +147,32 @@ TEST(SimConfig, OverridesReachTheReaders) {
 TEST(SimConfig, TypoOfAKeyIsRejectedWithTheIntendedKey) {
     // With the required key also given (e.g. through --set), the typo is the unread key.
     ConfigDocument doc = ConfigDocument::from_text(
-        scene_with("\"pulse_energy_uj\": 10", "\"pulse_energy_uj\": 10, \"pulse_enrgy_uj\": 12"), kFile, "/");
+        scene_with("\"pulse_energy_uj\": 10", "\"pulse_energy_uj\": 10, \"pulse_enrgy_uj\": 12"),
+        kFile, "/");
     const std::string msg = config_error_of([&] { read_all(doc); });
     expect_names_all(msg, {kFile, "instrument.source.pulse_enrgy_uj = 12", "unknown key",
                            "did you mean 'pulse_energy_uj'?"});
 }
 
 TEST(SimConfig, TypoOfARequiredKeyReportsItMissing) {
-    ConfigDocument doc =
-        ConfigDocument::from_text(scene_with("\"pulse_energy_uj\": 10", "\"pulse_enrgy_uj\": 10"), kFile, "/");
+    ConfigDocument doc = ConfigDocument::from_text(
+        scene_with("\"pulse_energy_uj\": 10", "\"pulse_enrgy_uj\": 10"), kFile, "/");
     const std::string msg = config_error_of([&] { read_all(doc); });
-    expect_names_all(msg, {kFile, "instrument.source.pulse_energy_uj", "required key is missing", "(0, 1e+09]"});
+    expect_names_all(
+        msg, {kFile, "instrument.source.pulse_energy_uj", "required key is missing", "(0, 1e+09]"});
 }
 
 // The "missing" error for a misspelt required key names the misspelling beside it.
 TEST(SimConfig, TypoOfARequiredKeyNamesTheTypo) {
-    ConfigDocument doc =
-        ConfigDocument::from_text(scene_with("\"pulse_energy_uj\": 10", "\"pulse_enrgy_uj\": 10"), kFile, "/");
+    ConfigDocument doc = ConfigDocument::from_text(
+        scene_with("\"pulse_energy_uj\": 10", "\"pulse_enrgy_uj\": 10"), kFile, "/");
     const std::string msg = config_error_of([&] { read_all(doc); });
     expect_names_all(msg, {"pulse_enrgy_uj"});
 }
 
 TEST(SimConfig, TypoOfAnOptionalKeyIsRejected) {
-    ConfigDocument doc = ConfigDocument::from_text(scene_with("\"prf_hz\": 20000", "\"prf_khz\": 20"), kFile, "/");
+    ConfigDocument doc =
+        ConfigDocument::from_text(scene_with("\"prf_hz\": 20000", "\"prf_khz\": 20"), kFile, "/");
     const std::string msg = config_error_of([&] { read_all(doc); });
     expect_names_all(msg, {kFile, "instrument.source.prf_khz = 20", "did you mean 'prf_hz'?"});
 }
@@ -178,17 +182,23 @@ TEST(SimConfig, OutOfRangeValuesNameTheirPathAndRange) {
         std::string from, to, path, range;
     };
     const std::vector<Case> cases = {
-        {"\"pulse_energy_uj\": 10", "\"pulse_energy_uj\": 0", "instrument.source.pulse_energy_uj = 0", "(0, 1e+09]"},
-        {"\"divergence_mrad\": 0.5", "\"divergence_mrad\": 600", "instrument.source.divergence_mrad = 600", "(0, 500]"},
-        {"\"wavelength_nm\": 1064", "\"wavelength_nm\": 100", "instrument.source.wavelength_nm = 100", "[200, 20000]"},
+        {"\"pulse_energy_uj\": 10", "\"pulse_energy_uj\": 0",
+         "instrument.source.pulse_energy_uj = 0", "(0, 1e+09]"},
+        {"\"divergence_mrad\": 0.5", "\"divergence_mrad\": 600",
+         "instrument.source.divergence_mrad = 600", "(0, 500]"},
+        {"\"wavelength_nm\": 1064", "\"wavelength_nm\": 100",
+         "instrument.source.wavelength_nm = 100", "[200, 20000]"},
         {"\"delta_ns\": 0.1", "\"delta_ns\": 0", "instrument.gate.delta_ns = 0", "[0.001, 1e+06]"},
-        {"\"rows\": 32", "\"rows\": 32.5", "instrument.receiver.focal_plane.rows = 32.5", "[1, 4096]"},
-        {"\"reflectance\": 0.3", "\"reflectance\": 1.5", "scene.materials.soil.reflectance = 1.5", "[0, 1]"},
+        {"\"rows\": 32", "\"rows\": 32.5", "instrument.receiver.focal_plane.rows = 32.5",
+         "[1, 4096]"},
+        {"\"reflectance\": 0.3", "\"reflectance\": 1.5", "scene.materials.soil.reflectance = 1.5",
+         "[0, 1]"},
         {"\"lat_deg\": 43.0", "\"lat_deg\": 91", "scene.origin.lat_deg = 91", "[-90, 90]"},
-        {"\"half_size_m\": 200", "\"half_size_m\": 0", "scene.geometry[0].half_size_m = 0", "(0, 50000]"},
+        {"\"half_size_m\": 200", "\"half_size_m\": 0", "scene.geometry[0].half_size_m = 0",
+         "(0, 50000]"},
         {"\"pulses\": 4", "\"pulses\": 0", "tasks[0].pulses = 0", "[1, 1e+09]"},
-        {"\"photons_per_pulse\": 200000", "\"photons_per_pulse\": 0.5", "simulation.photons_per_pulse = 0.5",
-         "[1, 1e+10]"},
+        {"\"photons_per_pulse\": 200000", "\"photons_per_pulse\": 0.5",
+         "simulation.photons_per_pulse = 0.5", "[1, 1e+10]"},
     };
     for (const Case& k : cases) {
         ConfigDocument doc = ConfigDocument::from_text(scene_with(k.from, k.to), kFile, "/");
@@ -198,9 +208,11 @@ TEST(SimConfig, OutOfRangeValuesNameTheirPathAndRange) {
 }
 
 TEST(SimConfig, GateStopBeforeStartIsRejected) {
-    ConfigDocument doc = ConfigDocument::from_text(scene_with("\"stop_ns\": 6750", "\"stop_ns\": 6500"), kFile, "/");
+    ConfigDocument doc =
+        ConfigDocument::from_text(scene_with("\"stop_ns\": 6750", "\"stop_ns\": 6500"), kFile, "/");
     const std::string msg = config_error_of([&] { read_all(doc); });
-    expect_names_all(msg, {kFile, "instrument.gate.stop_ns = 6500", "greater than start_ns = 6600 ns"});
+    expect_names_all(msg,
+                     {kFile, "instrument.gate.stop_ns = 6500", "greater than start_ns = 6600 ns"});
 }
 
 TEST(SimConfig, UnknownMaterialSuggestsTheNearest) {

@@ -1,11 +1,12 @@
 // The pixel sample densities (sim/capture/pixel_sampling.h) and the beam's angular density
 // (sim/scanner/beam.h) the direct solver relies on.
+#include "sim/capture/pixel_sampling.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <glm/geometric.hpp>
 
-#include "sim/capture/pixel_sampling.h"
 #include "sim/core/rng.h"
 #include "sim/core/units.h"
 #include "sim/scanner/beam.h"
@@ -14,8 +15,8 @@ namespace photongate::sim {
 namespace {
 
 TEST(NormalCdfInverse, RoundTripsToFullPrecisionIncludingTheTails) {
-    for (double p : {1e-300, 1e-200, 1e-50, 1e-12, 1e-6, 0.001, 0.02, 0.02425, 0.1, 0.3, 0.5, 0.7, 0.9, 0.97575,
-                     0.99, 0.999999, 1 - 1e-12}) {
+    for (double p : {1e-300, 1e-200, 1e-50, 1e-12, 1e-6, 0.001, 0.02, 0.02425, 0.1, 0.3, 0.5, 0.7,
+                     0.9, 0.97575, 0.99, 0.999999, 1 - 1e-12}) {
         const double x = normal_cdf_inverse(p);
         // The relative error on the smaller of p and 1 − p (the one that holds the information).
         if (p < 0.5) {
@@ -38,21 +39,24 @@ TEST(TruncatedNormal, DrawIsTheQuantileAndPdfIsItsDerivative) {
     // CDF of the truncated law at x, from the side where the tail keeps its precision.
     auto cdf = [](double a, double b, double x) {
         if (a > 0) {
-            const double qa = 0.5 * std::erfc(a / std::sqrt(2.0)), qb = 0.5 * std::erfc(b / std::sqrt(2.0));
+            const double qa = 0.5 * std::erfc(a / std::sqrt(2.0)),
+                         qb = 0.5 * std::erfc(b / std::sqrt(2.0));
             return (qa - 0.5 * std::erfc(x / std::sqrt(2.0))) / (qa - qb);
         }
         return (normal_cdf(x) - normal_cdf(a)) / (normal_cdf(b) - normal_cdf(a));
     };
-    for (Case c : {Case{-1.0, 1.0}, Case{-0.2, 3.0}, Case{2.0, 2.5}, Case{-9.0, -8.0}, Case{8.0, 8.7},
-                   Case{30.0, 31.0}, Case{-37.0, -36.0}}) {
+    for (Case c : {Case{-1.0, 1.0}, Case{-0.2, 3.0}, Case{2.0, 2.5}, Case{-9.0, -8.0},
+                   Case{8.0, 8.7}, Case{30.0, 31.0}, Case{-37.0, -36.0}}) {
         for (double xi : {1e-6, 0.001, 0.1, 0.37, 0.5, 0.8, 0.999, 1 - 1e-6}) {
             const TruncatedSample t = sample_truncated_normal(c.a, c.b, xi);
             ASSERT_GE(t.x, c.a);
             ASSERT_LE(t.x, c.b);
-            EXPECT_NEAR(cdf(c.a, c.b, t.x), xi, 1e-9 * std::max(xi, 1e-3)) << c.a << " " << c.b << " xi " << xi;
+            EXPECT_NEAR(cdf(c.a, c.b, t.x), xi, 1e-9 * std::max(xi, 1e-3))
+                << c.a << " " << c.b << " xi " << xi;
             const double h = 1e-3 * std::min(xi, 1 - xi);  // truncation O(1e-6), roundoff far below
-            const double dxdxi =
-                (sample_truncated_normal(c.a, c.b, xi + h).x - sample_truncated_normal(c.a, c.b, xi - h).x) / (2 * h);
+            const double dxdxi = (sample_truncated_normal(c.a, c.b, xi + h).x -
+                                  sample_truncated_normal(c.a, c.b, xi - h).x) /
+                                 (2 * h);
             EXPECT_NEAR(dxdxi * t.pdf, 1.0, 1e-4) << c.a << " " << c.b << " xi " << xi;
         }
     }
@@ -100,7 +104,8 @@ TEST(AxisDensity, BeamSamplesAreUnbiasedForAnOffCentreBeam) {
     const double lo = -0.3e-3, hi = 0.3e-3, s = 0.15e-3, mu = 0.05e-3;
     const AxisDensity d(1, lo, hi - lo, 0.1e-3, 0.225e-3);
     auto g = [&](double x) { return std::exp(-0.5 * (x - mu) * (x - mu) / (s * s)); };
-    const double exact = s * std::sqrt(2 * kPi) * (normal_cdf((hi - mu) / s) - normal_cdf((lo - mu) / s));
+    const double exact =
+        s * std::sqrt(2 * kPi) * (normal_cdf((hi - mu) / s) - normal_cdf((lo - mu) / s));
     const int n = 4, reps = 4000;
     double sum = 0, sum2 = 0;
     Rng rng(3, 0, RngStream::kPixelJitter, 0);
@@ -129,7 +134,8 @@ TEST(BeamPdf, IntegratesToTheBeamFractionOverATangentRectangle) {
                 const double x = x0 + (i + 0.5) * (x1 - x0) / n, y = y0 + (j + 0.5) * (y1 - y0) / n;
                 const double q = 1 + x * x + y * y;
                 const double domega = (x1 - x0) / n * (y1 - y0) / n / (q * std::sqrt(q));
-                sum += beam_pdf_solid_angle_src(profile, div, glm::normalize(glm::dvec3(x, y, 1))) * domega;
+                sum += beam_pdf_solid_angle_src(profile, div, glm::normalize(glm::dvec3(x, y, 1))) *
+                       domega;
             }
         const double frac = beam_fraction_in_rect(profile, div, x0, x1, y0, y1);
         // Midpoint rule on a smooth (Gaussian) or edge-cut (top-hat) integrand.
@@ -144,16 +150,19 @@ TEST(BeamPdf, MatchesTheSamplerTheShooterUses) {
     Rng rng(9, 0, RngStream::kEmitter, 0);
     int inside = 0;
     for (int k = 0; k < draws; ++k) {
-        const glm::dvec3 d = sample_beam_direction_src(BeamProfile::kGaussian, div, rng.uniform(), rng.uniform());
+        const glm::dvec3 d =
+            sample_beam_direction_src(BeamProfile::kGaussian, div, rng.uniform(), rng.uniform());
         const double x = d.x / d.z, y = d.y / d.z;
         inside += x > 0.1e-3 && x < 0.1e-3 + cell && y > -0.05e-3 && y < -0.05e-3 + cell;
     }
-    const double expect = beam_fraction_in_rect(BeamProfile::kGaussian, div, 0.1e-3, 0.1e-3 + cell, -0.05e-3,
-                                                 -0.05e-3 + cell);
+    const double expect = beam_fraction_in_rect(BeamProfile::kGaussian, div, 0.1e-3, 0.1e-3 + cell,
+                                                -0.05e-3, -0.05e-3 + cell);
     const double p = double(inside) / draws;
     EXPECT_NEAR(p, expect, 5 * std::sqrt(expect * (1 - expect) / draws));
     EXPECT_EQ(beam_pdf_solid_angle_src(BeamProfile::kGaussian, div, glm::dvec3(0, 0, -1)), 0.0);
-    EXPECT_EQ(beam_pdf_solid_angle_src(BeamProfile::kTopHat, div, glm::normalize(glm::dvec3(2 * div, 0, 1))), 0.0);
+    EXPECT_EQ(beam_pdf_solid_angle_src(BeamProfile::kTopHat, div,
+                                       glm::normalize(glm::dvec3(2 * div, 0, 1))),
+              0.0);
 }
 
 }  // namespace

@@ -15,7 +15,7 @@ namespace {
 // The example scene's gate: 150 ns of 0.1 ns bins.
 constexpr double kDelta = 1e-10;
 constexpr uint32_t kBins = 1500;
-const GateConfig kGate{GateConfig::Mode::kFixed, 0.0, kBins * kDelta, kDelta, kBins};
+const GateConfig kGate{GateConfig::Mode::kFixed, 0.0, kBins* kDelta, kDelta, kBins};
 
 // Bins come out as float: each is rounded to within 2^-24 of itself, so any count-weighted sum
 // is within 2^-24 (relative) of the exact one. The pulse support drops < 1e-15 on each side
@@ -43,11 +43,14 @@ struct Binned {
     double variance() const {
         const double m = mean();
         double s = 0, s2 = 0;
-        for (size_t i = 0; i < values.size(); ++i) s += values[i], s2 += values[i] * (centre(i) - m) * (centre(i) - m);
+        for (size_t i = 0; i < values.size(); ++i)
+            s += values[i], s2 += values[i] * (centre(i) - m) * (centre(i) - m);
         return s2 / s;
     }
     double centre(size_t i) const { return (double(first + i) + 0.5) * kDelta; }
-    double at(uint32_t k) const { return k >= first && k < first + values.size() ? values[k - first] : 0.0; }
+    double at(uint32_t k) const {
+        return k >= first && k < first + values.size() ? values[k - first] : 0.0;
+    }
 };
 
 struct Binner {
@@ -67,7 +70,9 @@ struct Binner {
 // Mean of a Gaussian binned at Δ: no polynomial (Sheppard) correction; the periodic aliasing
 // term has amplitude ≤ (Δ/π)·exp(−2π²σ²/Δ²). Float bins add ≤ 2^-24 of the farthest bin-centre
 // offset (the support, 8.1 σ, plus two bins), the tails and clipped bins ≤ 1e-11 of it.
-double far_offset(double sigma) { return 8.1 * sigma + 2 * kDelta; }
+double far_offset(double sigma) {
+    return 8.1 * sigma + 2 * kDelta;
+}
 double mean_tol(double sigma) {
     return kDelta / kPi * std::exp(-2 * kPi * kPi * sigma * sigma / (kDelta * kDelta)) +
            (kFloatRel + kTails) * far_offset(sigma);
@@ -77,7 +82,8 @@ double mean_tol(double sigma) {
 double var_tol(double sigma) {
     const double a = 2 * kPi * kPi * sigma * sigma / (kDelta * kDelta);
     const double far = far_offset(sigma);
-    return kDelta * kDelta / (kPi * kPi) * std::exp(-a) * (1 + 2 * a) + 2 * (kFloatRel + kTails) * far * far;
+    return kDelta * kDelta / (kPi * kPi) * std::exp(-a) * (1 + 2 * a) +
+           2 * (kFloatRel + kTails) * far * far;
 }
 
 TEST(BinKernel, NodeSpacingIsAtMostAQuarterOfBinAndSigma) {
@@ -253,9 +259,10 @@ TEST(ImpulseHistogram, UnreachableDepositsAreIgnored) {
     Binner b(1e-10);
     const double hi = b.pulse.support_hi_s(), lo = b.pulse.support_lo_s();
     const double node = b.kernel.node_spacing_s();
-    for (double tau : {-1.0, -hi - 5 * node, kBins * kDelta - lo + 5 * node, 1.0,
-                       std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
-                       -std::numeric_limits<double>::infinity()}) {
+    for (double tau :
+         {-1.0, -hi - 5 * node, kBins * kDelta - lo + 5 * node, 1.0,
+          std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::infinity(),
+          -std::numeric_limits<double>::infinity()}) {
         b.hist.deposit(tau, 1.0);
         EXPECT_TRUE(b.hist.empty()) << tau;
         const Binned out = b.bin();
@@ -327,7 +334,8 @@ void check_trim(double count, double trim) {
     ASSERT_LE(b.first + b.values.size(), a.first + a.values.size());
     double head = 0, tail = 0;
     for (uint32_t k = a.first; k < b.first; ++k) head += a.at(k);
-    for (uint32_t k = b.first + uint32_t(b.values.size()); k < a.first + a.values.size(); ++k) tail += a.at(k);
+    for (uint32_t k = b.first + uint32_t(b.values.size()); k < a.first + a.values.size(); ++k)
+        tail += a.at(k);
     const double bound = std::min(trim, 1e-6 * a.sum());
     EXPECT_LE(head, bound);
     EXPECT_LE(tail, bound);
@@ -340,9 +348,13 @@ void check_trim(double count, double trim) {
     EXPECT_GT(tail + b.values.back(), bound);
 }
 
-TEST(TimeBinning, TailTrimDropsAtMostTheTrimAtEachEnd) { check_trim(30.0, 1e-9); }
+TEST(TimeBinning, TailTrimDropsAtMostTheTrimAtEachEnd) {
+    check_trim(30.0, 1e-9);
+}
 
-TEST(TimeBinning, TailTrimOfADimSpanIsRelative) { check_trim(1e-5, 1e-9); }
+TEST(TimeBinning, TailTrimOfADimSpanIsRelative) {
+    check_trim(1e-5, 1e-9);
+}
 
 // Bins wider than 16 pulse standard deviations are binned exactly (no node grid): each bin
 // holds the deposit times the pulse's energy inside it, the closed form Φ((b − τ)/σ)
@@ -361,7 +373,8 @@ TEST(ImpulseHistogram, BinsMuchWiderThanThePulseAreTheExactIntegral) {
     ASSERT_TRUE(out.any);
     for (uint32_t k = 0; k < 200; ++k) {
         double expect = 0.0;
-        for (int i = 0; i < 3; ++i) expect += counts[i] * (phi((k + 1) * 1e-9 - taus[i]) - phi(k * 1e-9 - taus[i]));
+        for (int i = 0; i < 3; ++i)
+            expect += counts[i] * (phi((k + 1) * 1e-9 - taus[i]) - phi(k * 1e-9 - taus[i]));
         EXPECT_NEAR(out.at(k), expect, kFloatRel * expect + 1e-15) << "bin " << k;
     }
     // The straddling deposit really is split: 66 % below the edge at 80 ns (0.02 ns = 0.4 σ).

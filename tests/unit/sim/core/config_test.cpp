@@ -2,8 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/support/test_support.h"
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -16,6 +14,7 @@
 #include <vector>
 
 #include "sim/core/error.h"
+#include "tests/support/test_support.h"
 
 namespace photongate {
 namespace {
@@ -145,8 +144,9 @@ TEST(ConfigReader, DefaultIsInTheKeysOwnUnit) {
 TEST(ConfigReader, RangeIsCheckedInTheKeysOwnUnit) {
     // 1e9 uJ is the closed upper end: accepted, even though 1e9 uJ = 1e3 J in SI.
     ConfigDocument doc = doc_from(R"({"pulse_energy_uj": 1e9})");
-    EXPECT_DOUBLE_EQ(doc.root().joules("pulse_energy_uj", std::nullopt, Range::open_closed(0, 1e9), "").value(),
-                     1e3);
+    EXPECT_DOUBLE_EQ(
+        doc.root().joules("pulse_energy_uj", std::nullopt, Range::open_closed(0, 1e9), "").value(),
+        1e3);
 }
 
 TEST(ConfigReader, ReadingATimeKeyAsLengthIsAnInternalError) {
@@ -186,7 +186,8 @@ TEST(ConfigReader, GivenValueIsNotOverwrittenByDefault) {
 
 TEST(ConfigReader, NullInAFileIsAnErrorAndSetNullRestoresTheDefault) {
     ConfigDocument doc = doc_from(R"({"delta_ns": null})");
-    const std::string msg = config_error_of([&] { doc.root().seconds("delta_ns", 0.1, Range::positive(), ""); });
+    const std::string msg =
+        config_error_of([&] { doc.root().seconds("delta_ns", 0.1, Range::positive(), ""); });
     expect_names_all(msg, {kFile, "delta_ns", "is null"});
     doc.apply_override("delta_ns=null");
     EXPECT_DOUBLE_EQ(doc.root().seconds("delta_ns", 0.1, Range::positive(), "").value(), 1e-10);
@@ -208,7 +209,8 @@ TEST(ConfigReader, MissingRequiredNumberNamesKeyAndRange) {
     ConfigReader src = doc.root().child("instrument", "").child("source", "");
     const std::string msg = config_error_of(
         [&] { src.joules("pulse_energy_uj", std::nullopt, Range::open_closed(0, 1e9), ""); });
-    expect_names_all(msg, {kFile, "instrument.source.pulse_energy_uj", "(0, 1e+09]", "uJ", "required key is missing"});
+    expect_names_all(msg, {kFile, "instrument.source.pulse_energy_uj", "(0, 1e+09]", "uJ",
+                           "required key is missing"});
 }
 
 TEST(ConfigReader, NumberOfWrongTypeNamesKeyValueAndRange) {
@@ -216,13 +218,15 @@ TEST(ConfigReader, NumberOfWrongTypeNamesKeyValueAndRange) {
     ConfigReader src = doc.root().child("instrument", "").child("source", "");
     const std::string msg = config_error_of(
         [&] { src.joules("pulse_energy_uj", std::nullopt, Range::open_closed(0, 1e9), ""); });
-    expect_names_all(msg, {kFile, "instrument.source.pulse_energy_uj", "\"ten\"", "(0, 1e+09]", "must be a number"});
+    expect_names_all(msg, {kFile, "instrument.source.pulse_energy_uj", "\"ten\"", "(0, 1e+09]",
+                           "must be a number"});
 }
 
 TEST(ConfigReader, BooleanIsNotANumber) {
     ConfigDocument doc = doc_from(R"({"pulse_energy_uj": true})");
-    const std::string msg = config_error_of(
-        [&] { doc.root().joules("pulse_energy_uj", std::nullopt, Range::open_closed(0, 1e9), ""); });
+    const std::string msg = config_error_of([&] {
+        doc.root().joules("pulse_energy_uj", std::nullopt, Range::open_closed(0, 1e9), "");
+    });
     expect_names_all(msg, {kFile, "pulse_energy_uj", "true", "(0, 1e+09]"});
 }
 
@@ -231,7 +235,8 @@ TEST(ConfigReader, NumberAtOpenLowerEndIsRejected) {
     ConfigReader src = doc.root().child("instrument", "").child("source", "");
     const std::string msg = config_error_of(
         [&] { src.joules("pulse_energy_uj", std::nullopt, Range::open_closed(0, 1e9), ""); });
-    expect_names_all(msg, {kFile, "instrument.source.pulse_energy_uj = 0", "(0, 1e+09]", "must be in"});
+    expect_names_all(msg,
+                     {kFile, "instrument.source.pulse_energy_uj = 0", "(0, 1e+09]", "must be in"});
 }
 
 TEST(ConfigReader, NumberAboveClosedUpperEndIsRejected) {
@@ -245,14 +250,16 @@ TEST(ConfigReader, NumberAboveClosedUpperEndIsRejected) {
 TEST(ConfigReader, NumberAtOpenUpperEndIsRejected) {
     ConfigDocument doc = doc_from(R"({"gate": {"fraction": 1}})");
     ConfigReader g = doc.root().child("gate", "");
-    const std::string msg = config_error_of([&] { g.number("fraction", std::nullopt, Range::closed_open(0, 1), ""); });
+    const std::string msg =
+        config_error_of([&] { g.number("fraction", std::nullopt, Range::closed_open(0, 1), ""); });
     expect_names_all(msg, {kFile, "gate.fraction = 1", "[0, 1)"});
 }
 
 TEST(ConfigReader, NumberBelowClosedLowerEndIsRejected) {
     ConfigDocument doc = doc_from(R"({"gate": {"start_ns": -1}})");
     ConfigReader g = doc.root().child("gate", "");
-    const std::string msg = config_error_of([&] { g.seconds("start_ns", std::nullopt, Range::closed(0, 1e7), ""); });
+    const std::string msg =
+        config_error_of([&] { g.seconds("start_ns", std::nullopt, Range::closed(0, 1e7), ""); });
     expect_names_all(msg, {kFile, "gate.start_ns = -1", "[0, 1e+07]", "ns"});
 }
 
@@ -265,7 +272,8 @@ TEST(ConfigReader, NumbersAtClosedEndsAreAccepted) {
 
 TEST(ConfigReader, DefaultOutsideRangeIsRejected) {
     ConfigDocument doc = doc_from("{}");
-    const std::string msg = config_error_of([&] { doc.root().number("a", 2.0, Range::closed(0, 1), ""); });
+    const std::string msg =
+        config_error_of([&] { doc.root().number("a", 2.0, Range::closed(0, 1), ""); });
     expect_names_all(msg, {kFile, "a = 2", "[0, 1]"});
 }
 
@@ -274,11 +282,13 @@ TEST(ConfigReader, NeverReturnsNan) {
     ConfigDocument doc = doc_from("{}");
     const double nan = std::numeric_limits<double>::quiet_NaN();
     EXPECT_THROW(doc.root().number("a", nan, Range::any(), ""), ConfigError);
-    EXPECT_THROW(doc.root().numbers("b", std::vector<double>{1.0, nan}, Range::any(), 1, ""), ConfigError);
+    EXPECT_THROW(doc.root().numbers("b", std::vector<double>{1.0, nan}, Range::any(), 1, ""),
+                 ConfigError);
     // "NaN" given on the command line is not JSON, so it is a string, and a string is no number.
     ConfigDocument d2 = doc_from("{}");
     d2.apply_override("a_ns=NaN");
-    const std::string msg = config_error_of([&] { d2.root().seconds("a_ns", std::nullopt, Range::any(), ""); });
+    const std::string msg =
+        config_error_of([&] { d2.root().seconds("a_ns", std::nullopt, Range::any(), ""); });
     expect_names_all(msg, {kFile, "a_ns = \"NaN\"", "(-inf, inf)", "must be a number"});
 }
 
@@ -287,7 +297,8 @@ TEST(ConfigReader, NeverReturnsNan) {
 TEST(ConfigReader, IntegerGivenAsFractionIsRejected) {
     ConfigDocument doc = doc_from(R"({"focal_plane": {"rows": 1.5}})");
     ConfigReader fp = doc.root().child("focal_plane", "");
-    const std::string msg = config_error_of([&] { fp.integer("rows", 1, Range::closed(1, 4096), ""); });
+    const std::string msg =
+        config_error_of([&] { fp.integer("rows", 1, Range::closed(1, 4096), ""); });
     expect_names_all(msg, {kFile, "focal_plane.rows = 1.5", "[1, 4096]", "must be an integer"});
 }
 
@@ -300,26 +311,30 @@ TEST(ConfigReader, IntegerWrittenWithFractionZeroIsAccepted) {
 TEST(ConfigReader, IntegerOutOfRangeNamesKeyValueAndRange) {
     ConfigDocument doc = doc_from(R"({"focal_plane": {"rows": 5000}})");
     ConfigReader fp = doc.root().child("focal_plane", "");
-    const std::string msg = config_error_of([&] { fp.integer("rows", 1, Range::closed(1, 4096), ""); });
+    const std::string msg =
+        config_error_of([&] { fp.integer("rows", 1, Range::closed(1, 4096), ""); });
     expect_names_all(msg, {kFile, "focal_plane.rows = 5000", "[1, 4096]"});
 }
 
 TEST(ConfigReader, IntegerOfWrongTypeNamesKeyValueAndRange) {
     ConfigDocument doc = doc_from(R"({"rows": "32"})");
-    const std::string msg = config_error_of([&] { doc.root().integer("rows", 1, Range::closed(1, 4096), ""); });
+    const std::string msg =
+        config_error_of([&] { doc.root().integer("rows", 1, Range::closed(1, 4096), ""); });
     expect_names_all(msg, {kFile, "rows = \"32\"", "[1, 4096]", "must be an integer"});
 }
 
 TEST(ConfigReader, MissingRequiredIntegerNamesKeyAndRange) {
     ConfigDocument doc = doc_from(R"({"g": {}})");
     ConfigReader g = doc.root().child("g", "");
-    const std::string msg = config_error_of([&] { g.integer("k_nearest", std::nullopt, Range::closed(1, 4096), ""); });
+    const std::string msg =
+        config_error_of([&] { g.integer("k_nearest", std::nullopt, Range::closed(1, 4096), ""); });
     expect_names_all(msg, {kFile, "g.k_nearest", "[1, 4096]", "required key is missing"});
 }
 
 TEST(ConfigReader, IntegerTooLargeForInt64IsRejected) {
     ConfigDocument doc = doc_from(R"({"seed": 1e19})");
-    const std::string msg = config_error_of([&] { doc.root().integer("seed", 1, Range::any(), ""); });
+    const std::string msg =
+        config_error_of([&] { doc.root().integer("seed", 1, Range::any(), ""); });
     expect_names_all(msg, {kFile, "seed = ", "must be an integer"});
 }
 
@@ -347,24 +362,29 @@ TEST(ConfigReader, StringOfWrongTypeNamesKeyAndValue) {
 TEST(ConfigReader, ChoiceOutsideTheListSuggestsTheNearest) {
     ConfigDocument doc = doc_from(R"({"source": {"pulse_shape": "gausian"}})");
     ConfigReader s = doc.root().child("source", "");
-    const std::string msg =
-        config_error_of([&] { s.choice("pulse_shape", std::string("gaussian"), {"gaussian", "sech2", "table"}, ""); });
-    expect_names_all(msg, {kFile, "source.pulse_shape = \"gausian\"", "\"gaussian\", \"sech2\", \"table\"",
-                           "did you mean \"gaussian\"?"});
+    const std::string msg = config_error_of([&] {
+        s.choice("pulse_shape", std::string("gaussian"), {"gaussian", "sech2", "table"}, "");
+    });
+    expect_names_all(msg, {kFile, "source.pulse_shape = \"gausian\"",
+                           "\"gaussian\", \"sech2\", \"table\"", "did you mean \"gaussian\"?"});
 }
 
 TEST(ConfigReader, ChoiceOfWrongTypeNamesTheChoices) {
     ConfigDocument doc = doc_from(R"({"pulse_shape": 2})");
-    const std::string msg =
-        config_error_of([&] { doc.root().choice("pulse_shape", std::nullopt, {"gaussian", "sech2"}, ""); });
+    const std::string msg = config_error_of([&] {
+        doc.root().choice("pulse_shape", std::nullopt, {"gaussian", "sech2"}, "");
+    });
     expect_names_all(msg, {kFile, "pulse_shape = 2", "one of \"gaussian\", \"sech2\""});
 }
 
 TEST(ConfigReader, MissingRequiredChoiceNamesTheChoices) {
     ConfigDocument doc = doc_from(R"({"g": {}})");
     ConfigReader g = doc.root().child("g", "");
-    const std::string msg = config_error_of([&] { g.choice("type", std::nullopt, {"plane", "obj", "dem"}, ""); });
-    expect_names_all(msg, {kFile, "g.type", "required key is missing", "\"plane\", \"obj\", \"dem\""});
+    const std::string msg = config_error_of([&] {
+        g.choice("type", std::nullopt, {"plane", "obj", "dem"}, "");
+    });
+    expect_names_all(msg,
+                     {kFile, "g.type", "required key is missing", "\"plane\", \"obj\", \"dem\""});
 }
 
 TEST(ConfigReader, ChoiceInTheListIsReturned) {
@@ -388,48 +408,51 @@ TEST(ConfigReader, Vec3IsConvertedBySuffix) {
 TEST(ConfigReader, Vec3WithWrongLengthNamesKeyValueAndRange) {
     ConfigDocument doc = doc_from(R"({"receiver": {"position_instr_m": [1, 2]}})");
     ConfigReader rx = doc.root().child("receiver", "");
-    const std::string msg =
-        config_error_of([&] { rx.vec3("position_instr_m", glm::dvec3(0.0), Range::closed(-100, 100), ""); });
+    const std::string msg = config_error_of(
+        [&] { rx.vec3("position_instr_m", glm::dvec3(0.0), Range::closed(-100, 100), ""); });
     expect_names_all(msg, {kFile, "receiver.position_instr_m = [1,2]", "[-100, 100]", "3 numbers"});
 }
 
 TEST(ConfigReader, Vec3ComponentOutOfRangeNamesKeyValueAndRange) {
     ConfigDocument doc = doc_from(R"({"receiver": {"position_instr_m": [1, 200, 3]}})");
     ConfigReader rx = doc.root().child("receiver", "");
-    const std::string msg =
-        config_error_of([&] { rx.vec3("position_instr_m", glm::dvec3(0.0), Range::closed(-100, 100), ""); });
+    const std::string msg = config_error_of(
+        [&] { rx.vec3("position_instr_m", glm::dvec3(0.0), Range::closed(-100, 100), ""); });
     expect_names_all(msg, {kFile, "receiver.position_instr_m = [1,200,3]", "[-100, 100]"});
 }
 
 TEST(ConfigReader, Vec3WithNonNumberNamesKeyValueAndRange) {
     ConfigDocument doc = doc_from(R"({"p_m": [1, "a", 3]})");
-    const std::string msg = config_error_of([&] { doc.root().vec3("p_m", std::nullopt, Range::closed(-1, 1), ""); });
+    const std::string msg =
+        config_error_of([&] { doc.root().vec3("p_m", std::nullopt, Range::closed(-1, 1), ""); });
     expect_names_all(msg, {kFile, "p_m = [1,\"a\",3]", "[-1, 1]"});
 }
 
 TEST(ConfigReader, NumbersAreConvertedAndRangeChecked) {
     ConfigDocument doc = doc_from(R"({"time_ns": [-1, 0, 2.5], "bad_ns": [1, 2e6]})");
-    const std::vector<double> t = doc.root().numbers("time_ns", std::nullopt, Range::closed(-1e6, 1e6), 2, "");
+    const std::vector<double> t =
+        doc.root().numbers("time_ns", std::nullopt, Range::closed(-1e6, 1e6), 2, "");
     ASSERT_EQ(t.size(), 3u);
     EXPECT_DOUBLE_EQ(t[0], -1e-9);
     EXPECT_DOUBLE_EQ(t[1], 0.0);
     EXPECT_DOUBLE_EQ(t[2], 2.5e-9);
-    const std::string msg =
-        config_error_of([&] { doc.root().numbers("bad_ns", std::nullopt, Range::closed(-1e6, 1e6), 2, ""); });
+    const std::string msg = config_error_of(
+        [&] { doc.root().numbers("bad_ns", std::nullopt, Range::closed(-1e6, 1e6), 2, ""); });
     expect_names_all(msg, {kFile, "bad_ns = [1,2000000", "[-1e+06, 1e+06]", "ns"});
 }
 
 TEST(ConfigReader, NumbersWithTooFewEntriesNamesKeyAndCount) {
     ConfigDocument doc = doc_from(R"({"t": {"power": [1]}})");
     ConfigReader t = doc.root().child("t", "");
-    const std::string msg = config_error_of([&] { t.numbers("power", std::nullopt, Range::at_least(0), 2, ""); });
+    const std::string msg =
+        config_error_of([&] { t.numbers("power", std::nullopt, Range::at_least(0), 2, ""); });
     expect_names_all(msg, {kFile, "t.power = [1]", "at least 2"});
 }
 
 TEST(ConfigReader, NumbersThatAreNotAListNameKeyValueAndRange) {
     ConfigDocument doc = doc_from(R"({"power": 3})");
-    const std::string msg =
-        config_error_of([&] { doc.root().numbers("power", std::nullopt, Range::at_least(0), 2, ""); });
+    const std::string msg = config_error_of(
+        [&] { doc.root().numbers("power", std::nullopt, Range::at_least(0), 2, ""); });
     expect_names_all(msg, {kFile, "power = 3", "[0, inf", "list of numbers"});
 }
 
@@ -468,14 +491,16 @@ TEST(ConfigReader, OptionalChildIsAbsentOrRead) {
 }
 
 TEST(ConfigReader, ObjectsAreIndexedInKeyPaths) {
-    ConfigDocument doc = doc_from(R"({"scene": {"geometry": [{"half_size_m": 1}, {"half_size_m": -2}]}})");
+    ConfigDocument doc =
+        doc_from(R"({"scene": {"geometry": [{"half_size_m": 1}, {"half_size_m": -2}]}})");
     ConfigReader scene = doc.root().child("scene", "");
     std::vector<ConfigReader> gs = scene.objects("geometry", 1, "");
     ASSERT_EQ(gs.size(), 2u);
     EXPECT_EQ(gs[0].path_of("half_size_m"), "scene.geometry[0].half_size_m");
-    EXPECT_DOUBLE_EQ(gs[0].meters("half_size_m", std::nullopt, Range::open_closed(0, 5e4), "").value(), 1.0);
-    const std::string msg =
-        config_error_of([&] { gs[1].meters("half_size_m", std::nullopt, Range::open_closed(0, 5e4), ""); });
+    EXPECT_DOUBLE_EQ(
+        gs[0].meters("half_size_m", std::nullopt, Range::open_closed(0, 5e4), "").value(), 1.0);
+    const std::string msg = config_error_of(
+        [&] { gs[1].meters("half_size_m", std::nullopt, Range::open_closed(0, 5e4), ""); });
     expect_names_all(msg, {kFile, "scene.geometry[1].half_size_m = -2", "(0, 50000]"});
 }
 
@@ -524,7 +549,8 @@ TEST(ConfigReader, LongValuesAreShortenedInMessages) {
     for (int i = 0; i < 100; ++i) list += (i ? "," : "") + std::to_string(1000 + i);
     list += "]";
     ConfigDocument doc = doc_from(R"({"p_m": )" + list + "}");
-    const std::string msg = config_error_of([&] { doc.root().vec3("p_m", std::nullopt, Range::any(), ""); });
+    const std::string msg =
+        config_error_of([&] { doc.root().vec3("p_m", std::nullopt, Range::any(), ""); });
     expect_names_all(msg, {kFile, "p_m = [1000,1001,", "..."});
     EXPECT_LT(msg.size(), 250u);
 }
@@ -564,7 +590,8 @@ TEST(ConfigDocument, DeclaredConsumedKeyIsNotUnknown) {
 
 TEST(ConfigDocument, KeyReadOnlyInOneArrayEntryIsUnknownInTheOther) {
     ConfigDocument doc = doc_from(R"({"tasks": [{"pulses": 1}, {"pulses": 2, "pulsess": 3}]})");
-    for (ConfigReader t : doc.root().objects("tasks", 1, "")) t.integer("pulses", std::nullopt, Range::any(), "");
+    for (ConfigReader t : doc.root().objects("tasks", 1, ""))
+        t.integer("pulses", std::nullopt, Range::any(), "");
     const std::string msg = config_error_of([&] { doc.finish(); });
     expect_names_all(msg, {kFile, "tasks[1].pulsess = 3", "did you mean 'pulses'?"});
 }
@@ -605,7 +632,8 @@ TEST(ConfigDocument, LoadNamesTheFileAndResolvesPathsNextToIt) {
     ConfigDocument doc = ConfigDocument::load(file);
     EXPECT_EQ(doc.file(), file.string());
     EXPECT_EQ(doc.root().path("mesh", ""), (dir.path() / "house.obj").lexically_normal());
-    const std::string msg = config_error_of([&] { doc.root().integer("rows", 1, Range::closed(1, 4096), ""); });
+    const std::string msg =
+        config_error_of([&] { doc.root().integer("rows", 1, Range::closed(1, 4096), ""); });
     expect_names_all(msg, {file.string(), "rows = 1.5", "[1, 4096]"});
 }
 
@@ -624,7 +652,8 @@ TEST(ConfigDocument, LoadOfMissingFileIsAnInputError) {
 // ---- --set overrides ----
 
 TEST(ConfigOverride, BracketIndexAddressesArrayElement) {
-    ConfigDocument doc = doc_from(R"({"scene": {"geometry": [{"material": "soil"}, {"material": "soil"}]}})");
+    ConfigDocument doc =
+        doc_from(R"({"scene": {"geometry": [{"material": "soil"}, {"material": "soil"}]}})");
     doc.apply_override("scene.geometry[1].material=asphalt");
     const json j = json::parse(doc.dump());
     EXPECT_EQ(j["scene"]["geometry"][0]["material"], "soil");
@@ -692,7 +721,8 @@ TEST(ConfigOverride, MissingSectionIsCreated) {
     ConfigDocument doc = doc_from(R"({"a": {"x": 1}})");
     doc.apply_override("b.c.d=2");
     doc.apply_override("a.y=3");
-    EXPECT_EQ(json::parse(doc.dump()), json::parse(R"({"a": {"x": 1, "y": 3}, "b": {"c": {"d": 2}}})"));
+    EXPECT_EQ(json::parse(doc.dump()),
+              json::parse(R"({"a": {"x": 1, "y": 3}, "b": {"c": {"d": 2}}})"));
 }
 
 TEST(ConfigOverride, AssignmentWithoutEqualsIsAUsageError) {
@@ -729,7 +759,8 @@ TEST(ConfigDocument, DeclaredKeysCarryTypeUnitDefaultAndRange) {
 
 TEST(ConfigDocument, DeclaredKeysOfArrayEntriesUseEmptyBrackets) {
     ConfigDocument doc = doc_from(R"({"g": [{"p_m": [1, 2, 3]}, {"p_m": [4, 5, 6]}]})");
-    for (ConfigReader g : doc.root().objects("g", 1, "")) g.vec3("p_m", std::nullopt, Range::any(), "");
+    for (ConfigReader g : doc.root().objects("g", 1, ""))
+        g.vec3("p_m", std::nullopt, Range::any(), "");
     int count = 0;
     for (const auto& k : doc.declared_keys())
         if (k.path == "g[].p_m") {
@@ -742,7 +773,8 @@ TEST(ConfigDocument, DeclaredKeysOfArrayEntriesUseEmptyBrackets) {
 // vec3() once relabelled docs.back(), another key's doc row when the vec3 key's pattern had been
 // declared by an earlier array entry.
 TEST(ConfigDocument, Vec3InSecondArrayEntryKeepsOtherKeysTypes) {
-    ConfigDocument doc = doc_from(R"({"l": [{"p_m": [1, 2, 3], "q": 1}, {"p_m": [1, 2, 3], "q": 2}]})");
+    ConfigDocument doc =
+        doc_from(R"({"l": [{"p_m": [1, 2, 3], "q": 1}, {"p_m": [1, 2, 3], "q": 2}]})");
     for (ConfigReader o : doc.root().objects("l", 1, "")) {
         o.vec3("p_m", std::nullopt, Range::any(), "");
         o.integer("q", 0, Range::any(), "");

@@ -78,7 +78,8 @@ TEST(Frames, XyzAnglesApplyXFirst) {
 }
 
 RigidTransform random_transform(Rng& r, double scale_m) {
-    const glm::dvec3 axis = glm::normalize(glm::dvec3(r.uniform() - 0.5, r.uniform() - 0.5, r.uniform() - 0.5));
+    const glm::dvec3 axis =
+        glm::normalize(glm::dvec3(r.uniform() - 0.5, r.uniform() - 0.5, r.uniform() - 0.5));
     return {glm::angleAxis(2 * kPi * r.uniform(), axis),
             glm::dvec3(r.uniform() - 0.5, r.uniform() - 0.5, r.uniform() - 0.5) * 2.0 * scale_m};
 }
@@ -171,16 +172,21 @@ void geodetic_round_trips(double tol_m) {
                                  kOrigin.lon_rad + radians_from_deg(dlon).value(), h};
                 const Geodetic back = f.geodetic_from_enu(f.enu_from_geodetic(g));
                 // In metres: an angle error times the Earth radius (6.4e6 m).
-                const double err = std::hypot(std::abs(back.lat_rad - g.lat_rad) * 6.4e6,
-                                              std::abs(back.lon_rad - g.lon_rad) * 6.4e6 * std::cos(g.lat_rad),
-                                              back.h_m - g.h_m);
+                const double err =
+                    std::hypot(std::abs(back.lat_rad - g.lat_rad) * 6.4e6,
+                               std::abs(back.lon_rad - g.lon_rad) * 6.4e6 * std::cos(g.lat_rad),
+                               back.h_m - g.h_m);
                 EXPECT_LT(err, tol_m) << dlat << " " << dlon << " " << h;
             }
 }
 
-TEST(LocalFrame, EnuGeodeticRoundTripIsWithinDoubleRounding) { enu_round_trips(kRoundTripTol_m); }
+TEST(LocalFrame, EnuGeodeticRoundTripIsWithinDoubleRounding) {
+    enu_round_trips(kRoundTripTol_m);
+}
 
-TEST(LocalFrame, GeodeticEnuRoundTripIsWithinDoubleRounding) { geodetic_round_trips(kRoundTripTol_m); }
+TEST(LocalFrame, GeodeticEnuRoundTripIsWithinDoubleRounding) {
+    geodetic_round_trips(kRoundTripTol_m);
+}
 
 TEST(LocalFrame, EnuAxesPointEastNorthUp) {
     const LocalFrame f(kOrigin);
@@ -214,9 +220,11 @@ TEST(LocalFrame, EcefOfOriginIsOnTheEllipsoidNormal) {
     const double a = 6378137.0, f_ = 1 / 298.257223563, e2 = f_ * (2 - f_);
     const double phi = kOrigin.lat_rad, lam = kOrigin.lon_rad, h = kOrigin.h_m;
     const double n = a / std::sqrt(1 - e2 * std::sin(phi) * std::sin(phi));
-    expect_vec_near(e, glm::dvec3((n + h) * std::cos(phi) * std::cos(lam), (n + h) * std::cos(phi) * std::sin(lam),
-                                  (n * (1 - e2) + h) * std::sin(phi)),
-                    1e-6);
+    expect_vec_near(
+        e,
+        glm::dvec3((n + h) * std::cos(phi) * std::cos(lam), (n + h) * std::cos(phi) * std::sin(lam),
+                   (n * (1 - e2) + h) * std::sin(phi)),
+        1e-6);
 }
 
 }  // namespace

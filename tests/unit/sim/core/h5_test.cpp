@@ -48,7 +48,9 @@ TEST(CompressChunk, MixedPlanesInflateToTheShuffledInput) {
         std::vector<uint8_t> bytes;
         size_t value_size;
     };
-    auto bytes_of = [](const void* p, size_t n) { return std::vector<uint8_t>((const uint8_t*)p, (const uint8_t*)p + n); };
+    auto bytes_of = [](const void* p, size_t n) {
+        return std::vector<uint8_t>((const uint8_t*)p, (const uint8_t*)p + n);
+    };
     std::vector<Case> cases = {{bytes_of(counts.data(), counts.size() * 4), 4},
                                {bytes_of(ramp.data(), ramp.size() * 4), 4},
                                {std::vector<uint8_t>(8192, 0), 8},
@@ -56,7 +58,8 @@ TEST(CompressChunk, MixedPlanesInflateToTheShuffledInput) {
                                {randoms, 1}};
     for (const Case& c : cases) {
         const std::vector<uint8_t> z = compress_chunk(c.bytes.data(), c.bytes.size(), c.value_size);
-        EXPECT_EQ(inflated(z, c.bytes.size()), c.value_size > 1 ? shuffled(c.bytes, c.value_size) : c.bytes)
+        EXPECT_EQ(inflated(z, c.bytes.size()),
+                  c.value_size > 1 ? shuffled(c.bytes, c.value_size) : c.bytes)
             << c.bytes.size() << " bytes of " << c.value_size;
     }
     // The noisy counts: the two low planes are stored, so the stream is at least half the input;

@@ -48,20 +48,22 @@ TEST(Rng, CopyContinuesTheSameSequence) {
 TEST(Rng, DifferentPulseGivesDifferentSequence) {
     const Rng base(kSeed, 0, RngStream::kEmitter, 0);
     expect_independent(base, Rng(kSeed, 1, RngStream::kEmitter, 0));
-    expect_independent(base, Rng(kSeed, uint64_t{1} << 32, RngStream::kEmitter, 0));  // high bits count
+    expect_independent(base,
+                       Rng(kSeed, uint64_t{1} << 32, RngStream::kEmitter, 0));  // high bits count
 }
 
 TEST(Rng, DifferentStreamGivesDifferentSequence) {
     const Rng base(kSeed, 5, RngStream::kEmitter, 7);
-    for (RngStream s : {RngStream::kScatter, RngStream::kPixelJitter, RngStream::kPlatform, RngStream::kDetector,
-                        RngStream::kMedium})
+    for (RngStream s : {RngStream::kScatter, RngStream::kPixelJitter, RngStream::kPlatform,
+                        RngStream::kDetector, RngStream::kMedium})
         expect_independent(base, Rng(kSeed, 5, s, 7));
 }
 
 TEST(Rng, DifferentItemGivesDifferentSequence) {
     const Rng base(kSeed, 5, RngStream::kScatter, 0);
     expect_independent(base, Rng(kSeed, 5, RngStream::kScatter, 1));
-    expect_independent(base, Rng(kSeed, 5, RngStream::kScatter, uint64_t{1} << 32));  // high bits count
+    expect_independent(base,
+                       Rng(kSeed, 5, RngStream::kScatter, uint64_t{1} << 32));  // high bits count
 }
 
 TEST(Rng, DifferentSeedGivesDifferentSequence) {
@@ -72,13 +74,13 @@ TEST(Rng, DifferentSeedGivesDifferentSequence) {
 
 TEST(Rng, PhiloxMatchesPublishedKnownAnswer) {
     // Random123 tests/kat_vectors, the three "philox4x32 10" lines (ctr, key → output).
-    const std::array<uint32_t, 4> out =
-        philox4x32({0xffffffffu, 0xffffffffu, 0xffffffffu, 0xffffffffu}, {0xffffffffu, 0xffffffffu});
+    const std::array<uint32_t, 4> out = philox4x32(
+        {0xffffffffu, 0xffffffffu, 0xffffffffu, 0xffffffffu}, {0xffffffffu, 0xffffffffu});
     EXPECT_EQ(out, (std::array<uint32_t, 4>{0x408f276du, 0x41c83b0eu, 0xa20bc7c6u, 0x6d5451fdu}));
     const std::array<uint32_t, 4> zero = philox4x32({0, 0, 0, 0}, {0, 0});
     EXPECT_EQ(zero, (std::array<uint32_t, 4>{0x6627e8d5u, 0xe169c58du, 0xbc57ac4cu, 0x9b00dbd8u}));
-    const std::array<uint32_t, 4> pi = philox4x32({0x243f6a88u, 0x85a308d3u, 0x13198a2eu, 0x03707344u},
-                                                  {0xa4093822u, 0x299f31d0u});
+    const std::array<uint32_t, 4> pi = philox4x32(
+        {0x243f6a88u, 0x85a308d3u, 0x13198a2eu, 0x03707344u}, {0xa4093822u, 0x299f31d0u});
     EXPECT_EQ(pi, (std::array<uint32_t, 4>{0xd16cfe09u, 0x94fdccebu, 0x5001e420u, 0x24126ea1u}));
 }
 
@@ -140,7 +142,8 @@ TEST(Rng, NeighbouringItemsAreUncorrelated) {
         sx += x, sy += y, sxy += x * y, sxx += x * x, syy += y * y;
     }
     const double cov = sxy / kN - (sx / kN) * (sy / kN);
-    const double corr = cov / std::sqrt((sxx / kN - sx * sx / kN / kN) * (syy / kN - sy * sy / kN / kN));
+    const double corr =
+        cov / std::sqrt((sxx / kN - sx * sx / kN / kN) * (syy / kN - sy * sy / kN / kN));
     // Pearson correlation of independent samples: σ ≈ 1/√N; k = 5.
     EXPECT_NEAR(corr, 0.0, 5.0 / std::sqrt(double(kN)));
 }

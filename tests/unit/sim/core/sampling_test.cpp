@@ -1,4 +1,3 @@
-#include "tests/support/test_support.h"
 #include "sim/core/sampling.h"
 
 #include <gtest/gtest.h>
@@ -6,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <vector>
+
+#include "tests/support/test_support.h"
 
 namespace photongate {
 namespace {

@@ -22,14 +22,16 @@ using photongate::test::expect_names_all;
 constexpr const char* kFile = "atmosphere_test.json";
 
 Atmosphere read_text(const std::string& json) {
-    ConfigDocument doc = ConfigDocument::from_text(R"({"scene": {"atmosphere": )" + json + "}}", kFile, "/");
+    ConfigDocument doc =
+        ConfigDocument::from_text(R"({"scene": {"atmosphere": )" + json + "}}", kFile, "/");
     Atmosphere a = read_atmosphere(doc.root().child("scene", "").optional_child("atmosphere", ""));
     doc.finish();
     return a;
 }
 
 Atmosphere haze() {
-    return Atmosphere::from_layers({{-50, 3e-4, 1e-6}, {200, 1e-4, 2e-6}, {1200, 2e-5, 0}, {3000, 0, 0}});
+    return Atmosphere::from_layers(
+        {{-50, 3e-4, 1e-6}, {200, 1e-4, 2e-6}, {1200, 2e-5, 0}, {3000, 0, 0}});
 }
 
 // ∫ α along a → b by the midpoint rule on 200 000 steps (α is piecewise linear: the error is
@@ -59,11 +61,13 @@ TEST(Atmosphere, OpticalDepthOfAnySegmentIsTheIntegralOfAlpha) {
     const Atmosphere a = haze();
     Rng rng(5, 0, RngStream::kScatter, 0);
     for (int i = 0; i < 60; ++i) {
-        const glm::dvec3 p(rng.uniform() * 2000 - 1000, rng.uniform() * 2000 - 1000, rng.uniform() * 4000 - 500);
-        glm::dvec3 q(rng.uniform() * 2000 - 1000, rng.uniform() * 2000 - 1000, rng.uniform() * 4000 - 500);
-        if (i % 5 == 0) q.z = p.z;                // level
-        if (i % 5 == 1) q.z = p.z + 1e-4;         // nearly level
-        if (i % 5 == 2) q = {p.x, p.y, q.z};      // vertical
+        const glm::dvec3 p(rng.uniform() * 2000 - 1000, rng.uniform() * 2000 - 1000,
+                           rng.uniform() * 4000 - 500);
+        glm::dvec3 q(rng.uniform() * 2000 - 1000, rng.uniform() * 2000 - 1000,
+                     rng.uniform() * 4000 - 500);
+        if (i % 5 == 0) q.z = p.z;            // level
+        if (i % 5 == 1) q.z = p.z + 1e-4;     // nearly level
+        if (i % 5 == 2) q = {p.x, p.y, q.z};  // vertical
         const double d = glm::length(q - p);
         const double ref = numerical_depth(a, p, q);
         EXPECT_NEAR(a.optical_depth(p, q, d), ref, 2e-6 * ref + 1e-15) << i;
@@ -71,7 +75,8 @@ TEST(Atmosphere, OpticalDepthOfAnySegmentIsTheIntegralOfAlpha) {
         EXPECT_NEAR(a.transmission(p, q, d), std::exp(-ref), 2e-6 * ref);
         // The stepping form (one lookup per height) agrees with the direct one.
         const Atmosphere::Column cp = a.column(p.z), cq = a.column(q.z);
-        EXPECT_NEAR(Atmosphere::depth(cp, cq, d), a.optical_depth(p, q, d), 1e-12 * ref + 1e-18) << i;
+        EXPECT_NEAR(Atmosphere::depth(cp, cq, d), a.optical_depth(p, q, d), 1e-12 * ref + 1e-18)
+            << i;
         EXPECT_DOUBLE_EQ(cp.extinction_per_m, a.extinction_at(p.z));
         EXPECT_DOUBLE_EQ(cp.backscatter_per_m_sr, a.backscatter_at(p.z));
     }
@@ -100,21 +105,20 @@ TEST(AtmosphereConfig, ReadsBothForms) {
 }
 
 TEST(AtmosphereConfig, BothFormsAtOnceAreAnError) {
-    const std::string msg = config_error_of([] {
-        read_text(R"({"extinction_per_m": 1e-4, "layers": [{"height_m": 0}]})");
-    });
+    const std::string msg = config_error_of(
+        [] { read_text(R"({"extinction_per_m": 1e-4, "layers": [{"height_m": 0}]})"); });
     expect_names_all(msg, {kFile, "scene.atmosphere.extinction_per_m", "layers", "not both"});
 }
 
 TEST(AtmosphereConfig, HeightsMustIncrease) {
-    const std::string msg = config_error_of([] {
-        read_text(R"({"layers": [{"height_m": 100}, {"height_m": 100}]})");
-    });
+    const std::string msg =
+        config_error_of([] { read_text(R"({"layers": [{"height_m": 100}, {"height_m": 100}]})"); });
     expect_names_all(msg, {kFile, "scene.atmosphere.layers[1].height_m", "strictly increasing"});
 }
 
 TEST(AtmosphereConfig, NegativeBackscatterNamesKeyValueAndRange) {
-    const std::string msg = config_error_of([] { read_text(R"({"layers": [{"height_m": 0, "backscatter_per_m_sr": -1e-6}]})"); });
+    const std::string msg = config_error_of(
+        [] { read_text(R"({"layers": [{"height_m": 0, "backscatter_per_m_sr": -1e-6}]})"); });
     expect_names_all(msg, {kFile, "scene.atmosphere.layers[0].backscatter_per_m_sr", "[0, 1]"});
 }
 

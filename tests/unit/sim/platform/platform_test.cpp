@@ -34,10 +34,13 @@ constexpr double kOriginLatDeg = 43.0, kOriginLonDeg = -77.6, kOriginHeightM = 1
 constexpr uint64_t kSeed = 7;
 
 LocalFrame test_frame() {
-    return LocalFrame(Geodetic{kOriginLatDeg * kDegToRad, kOriginLonDeg * kDegToRad, kOriginHeightM});
+    return LocalFrame(
+        Geodetic{kOriginLatDeg * kDegToRad, kOriginLonDeg * kDegToRad, kOriginHeightM});
 }
 
-double deg(double d) { return d * kDegToRad; }
+double deg(double d) {
+    return d * kDegToRad;
+}
 
 void expect_vec_near(const glm::dvec3& a, const glm::dvec3& b, double tol) {
     EXPECT_NEAR(a.x, b.x, tol);
@@ -46,7 +49,9 @@ void expect_vec_near(const glm::dvec3& a, const glm::dvec3& b, double tol) {
 }
 
 // Difference of two angles in (−π, π].
-double angle_diff(double a, double b) { return std::remainder(a - b, 2.0 * kPi); }
+double angle_diff(double a, double b) {
+    return std::remainder(a - b, 2.0 * kPi);
+}
 
 glm::dvec3 rph_diff(const glm::dquat& a, const glm::dquat& b) {
     const glm::dvec3 ra = rph_from_quat_enu_from_body(a), rb = rph_from_quat_enu_from_body(b);
@@ -55,7 +60,8 @@ glm::dvec3 rph_diff(const glm::dquat& a, const glm::dquat& b) {
 
 // Reads {"platform": <json>} as `photongate simulate` does, then checks every key was read.
 PlatformConfig platform_from(const std::string& platform_json, uint64_t seed = kSeed) {
-    ConfigDocument doc = ConfigDocument::from_text("{\"platform\": " + platform_json + "}", kFile, "/scenes/survey");
+    ConfigDocument doc =
+        ConfigDocument::from_text("{\"platform\": " + platform_json + "}", kFile, "/scenes/survey");
     PlatformConfig p = read_platform(doc.root().child("platform", "platform"), test_frame(), seed);
     doc.finish();
     return p;
@@ -78,7 +84,7 @@ ConfigFailure config_error_of(const std::function<void()>& f) {
 
 // Running mean and sample standard deviation (Welford).
 class Moments {
-public:
+  public:
     void add(double x) {
         ++n_;
         const double d = x - mean_;
@@ -88,7 +94,7 @@ public:
     double mean() const { return mean_; }
     double sd() const { return std::sqrt(m2_ / (n_ - 1)); }
 
-private:
+  private:
     double n_ = 0, mean_ = 0, m2_ = 0;
 };
 
@@ -103,7 +109,9 @@ double correlation(const std::vector<double>& a, const std::vector<double>& b) {
 constexpr const char* kStatic =
     R"("static": {"position_enu_m": [100, -200, 1000], "roll_deg": 1, "pitch_deg": 2, "heading_deg": 30})";
 
-std::string static_with(const std::string& extra) { return std::string("{") + kStatic + ", " + extra + "}"; }
+std::string static_with(const std::string& extra) {
+    return std::string("{") + kStatic + ", " + extra + "}";
+}
 
 // ---- Attitude ----
 
@@ -114,14 +122,16 @@ TEST(Attitude, RphFromQuatInvertsQuatFromRphForRandomAngles) {
     for (int i = 0; i < 20000; ++i) {
         const double r = any(gen), p = pitch(gen), h = any(gen);
         const glm::dvec3 rph = rph_from_quat_enu_from_body(quat_enu_from_body_rph(r, p, h));
-        worst = std::max({worst, std::abs(angle_diff(rph.x, r)), std::abs(rph.y - p), std::abs(angle_diff(rph.z, h))});
+        worst = std::max({worst, std::abs(angle_diff(rph.x, r)), std::abs(rph.y - p),
+                          std::abs(angle_diff(rph.z, h))});
     }
     EXPECT_LT(worst, 1e-12);
     RecordProperty("worst_angle_error_rad", fmt::format("{:.3g}", worst));
 }
 
 TEST(Attitude, HeadingIsReportedInMinusPiToPi) {
-    EXPECT_NEAR(rph_from_quat_enu_from_body(quat_enu_from_body_rph(0, 0, deg(270))).z, -deg(90), 1e-14);
+    EXPECT_NEAR(rph_from_quat_enu_from_body(quat_enu_from_body_rph(0, 0, deg(270))).z, -deg(90),
+                1e-14);
     EXPECT_NEAR(rph_from_quat_enu_from_body(quat_enu_from_body_rph(0, 0, deg(180))).z, kPi, 1e-14);
     const glm::dvec3 level = rph_from_quat_enu_from_body(quat_enu_from_body_rph(0, 0, 0));
     expect_vec_near(level, glm::dvec3(0.0), 1e-15);
@@ -134,15 +144,20 @@ TEST(Attitude, HeadingIsReportedInMinusPiToPi) {
 TEST(FrameChain, InstrumentToGeodeticRoundTripAt10KmIsBelowAMillimetre) {
     const LocalFrame frame = test_frame();
     std::mt19937_64 gen(7);
-    auto uni = [&](double a, double b) { return std::uniform_real_distribution<double>(a, b)(gen); };
+    auto uni = [&](double a, double b) {
+        return std::uniform_real_distribution<double>(a, b)(gen);
+    };
     double worst = 0, worst_compose = 0;
     for (int i = 0; i < 2000; ++i) {
         const RigidTransform enu_from_body{
             quat_enu_from_body_rph(deg(uni(-30, 30)), deg(uni(-30, 30)), deg(uni(-180, 180))),
             {uni(-5000, 5000), uni(-5000, 5000), uni(300, 3000)}};
-        const glm::dquat boresight = quat_from_xyz_angles(glm::dvec3(deg(uni(-2, 2)), deg(uni(-2, 2)), deg(uni(-2, 2))));
-        const glm::dquat mount = quat_from_xyz_angles(glm::dvec3(deg(uni(-30, 30)), deg(uni(-5, 5)), deg(uni(-5, 5))));
-        const RigidTransform body_from_instr{boresight * mount, {uni(-2, 2), uni(-2, 2), uni(-2, 2)}};
+        const glm::dquat boresight =
+            quat_from_xyz_angles(glm::dvec3(deg(uni(-2, 2)), deg(uni(-2, 2)), deg(uni(-2, 2))));
+        const glm::dquat mount =
+            quat_from_xyz_angles(glm::dvec3(deg(uni(-30, 30)), deg(uni(-5, 5)), deg(uni(-5, 5))));
+        const RigidTransform body_from_instr{boresight * mount,
+                                             {uni(-2, 2), uni(-2, 2), uni(-2, 2)}};
         const glm::dvec3 p_instr(0.0, 0.0, 10000.0);  // +z is the boresight
 
         const glm::dvec3 p_body = body_from_instr.apply_point(p_instr);
@@ -154,7 +169,8 @@ TEST(FrameChain, InstrumentToGeodeticRoundTripAt10KmIsBelowAMillimetre) {
         worst = std::max(worst, glm::length(back_instr - p_instr));
         // The composed transform agrees with the step-by-step one.
         const RigidTransform enu_from_instr = enu_from_body * body_from_instr;
-        worst_compose = std::max(worst_compose, glm::length(enu_from_instr.apply_point(p_instr) - p_enu));
+        worst_compose =
+            std::max(worst_compose, glm::length(enu_from_instr.apply_point(p_instr) - p_enu));
     }
     EXPECT_LT(worst, 1e-3);
     EXPECT_LT(worst_compose, 1e-3);
@@ -170,8 +186,8 @@ TEST(Platform, InstrumentSitsAtLeverArmAndLooksAlongBoresight) {
     // Heading east: forward = east, right = south, down = −up.
     expect_vec_near(s.enu_from_instr.translation, glm::dvec3(11.0, 18.0, 497.0), 1e-12);
     // Rx(10°)·z = (0, −sin 10°, cos 10°) in the body: left (north) of straight down.
-    expect_vec_near(s.enu_from_instr.apply_dir({0, 0, 1}), glm::dvec3(0.0, std::sin(deg(10)), -std::cos(deg(10))),
-                    1e-14);
+    expect_vec_near(s.enu_from_instr.apply_dir({0, 0, 1}),
+                    glm::dvec3(0.0, std::sin(deg(10)), -std::cos(deg(10))), 1e-14);
     EXPECT_EQ(s.flight_line, -1);
     EXPECT_TRUE(platform_time_spans(p).empty());
 }
@@ -257,23 +273,28 @@ TEST(FlightPlan, OverlappingStartSIsConfigErrorNamingKey) {
 
 TEST(FlightPlan, CountWithoutSpacingIsConfigErrorNamingKey) {
     const ConfigFailure f = config_error_of([] {
-        platform_from(R"({"flight_lines": [{"start_enu_m": [0, 0, 500], "heading_deg": 90, "speed_mps": 50,
+        platform_from(
+            R"({"flight_lines": [{"start_enu_m": [0, 0, 500], "heading_deg": 90, "speed_mps": 50,
                                              "length_m": 300, "count": 2}]})");
     });
     EXPECT_EQ(f.key_path, "platform.flight_lines[0].spacing_m");
 }
 
 TEST(Platform, TrajectoryFileGivesOneTimeSpan) {
-    const fs::path dir = fs::temp_directory_path() / ("photongate_platform_test_" + std::to_string(std::random_device{}()));
+    const fs::path dir = fs::temp_directory_path() /
+                         ("photongate_platform_test_" + std::to_string(std::random_device{}()));
     fs::create_directories(dir);
-    std::ofstream(dir / "nav.csv") << "time_s,lat_deg,lon_deg,h_m,roll_deg,pitch_deg,heading_deg\n"
-                                      "5,43.001,-77.6,650,0,0,10\n6,43.001,-77.6,650,0,0,20\n7,43.001,-77.6,650,0,0,30\n";
+    std::ofstream(dir / "nav.csv")
+        << "time_s,lat_deg,lon_deg,h_m,roll_deg,pitch_deg,heading_deg\n"
+           "5,43.001,-77.6,650,0,0,10\n6,43.001,-77.6,650,0,0,20\n7,43.001,-77.6,650,0,0,30\n";
     const PlatformConfig p = platform_from(
-        fmt::format(R"({{"trajectory": {{"path": "{}", "interpolation": "linear"}}}})", (dir / "nav.csv").string()));
+        fmt::format(R"({{"trajectory": {{"path": "{}", "interpolation": "linear"}}}})",
+                    (dir / "nav.csv").string()));
     const auto spans = platform_time_spans(p);
     ASSERT_EQ(spans.size(), 1u);
     EXPECT_EQ(spans[0], std::make_pair(5.0, 7.0));
-    EXPECT_NEAR(rph_from_quat_enu_from_body(platform_state(p, 6.5).enu_from_body.rotation).z, deg(25), 1e-12);
+    EXPECT_NEAR(rph_from_quat_enu_from_body(platform_state(p, 6.5).enu_from_body.rotation).z,
+                deg(25), 1e-12);
     EXPECT_THROW(platform_state(p, 7.5), InputError);
     fs::remove_all(dir);
 }
@@ -305,7 +326,8 @@ TEST(NavigationError, WhiteNoisePerPulseHasZeroMeanAndConfiguredSigma) {
     const char* axes[] = {"east/roll", "north/pitch", "up/heading"};
     std::string measured;
     for (int k = 0; k < 3; ++k) {
-        for (auto [series, sigma] : {std::pair{&pos[k], pos_sigma[k]}, std::pair{&att[k], att_sigma[k]}}) {
+        for (auto [series, sigma] :
+             {std::pair{&pos[k], pos_sigma[k]}, std::pair{&att[k], att_sigma[k]}}) {
             Moments m;
             for (double x : *series) m.add(x);
             EXPECT_NEAR(m.mean(), 0.0, 5.0 * sigma / std::sqrt(n)) << axes[k];
@@ -320,28 +342,37 @@ TEST(NavigationError, WhiteNoisePerPulseHasZeroMeanAndConfiguredSigma) {
     EXPECT_NEAR(correlation(att[0], att[2]), 0.0, rho_tol);
     EXPECT_NEAR(correlation(pos[2], att[2]), 0.0, rho_tol);
     // Independent from pulse to pulse: lag-1 correlation.
-    const std::vector<double> head(pos[0].begin(), pos[0].end() - 1), tail(pos[0].begin() + 1, pos[0].end());
+    const std::vector<double> head(pos[0].begin(), pos[0].end() - 1),
+        tail(pos[0].begin() + 1, pos[0].end());
     EXPECT_NEAR(correlation(head, tail), 0.0, 5.0 / std::sqrt(n - 1));
 }
 
 TEST(NavigationError, BiasesAddExactly) {
-    const std::string noise = R"("position_sigma_m": [0.1, 0.2, 0.3], "attitude_sigma_deg": [0.01, 0.02, 0.03])";
-    const PlatformConfig noisy = platform_from(static_with(R"("navigation_error": {)" + noise + "}"));
+    const std::string noise =
+        R"("position_sigma_m": [0.1, 0.2, 0.3], "attitude_sigma_deg": [0.01, 0.02, 0.03])";
+    const PlatformConfig noisy =
+        platform_from(static_with(R"("navigation_error": {)" + noise + "}"));
     const PlatformConfig biased = platform_from(static_with(
-        R"("navigation_error": {"position_bias_m": [1.5, -2, 0.25], "attitude_bias_deg": [0.1, -0.2, 0.3], )" + noise +
-        "}"));
+        R"("navigation_error": {"position_bias_m": [1.5, -2, 0.25], "attitude_bias_deg": [0.1, -0.2, 0.3], )" +
+        noise + "}"));
     const PlatformConfig bias_only = platform_from(static_with(
         R"("navigation_error": {"position_bias_m": [1.5, -2, 0.25], "attitude_bias_deg": [0.1, -0.2, 0.3]})"));
     const glm::dvec3 pos_bias(1.5, -2, 0.25), att_bias(deg(0.1), deg(-0.2), deg(0.3));
     for (uint64_t pulse : {0ull, 1ull, 17ull, 123456ull}) {
         const double t = 0.01 * double(pulse);
-        const PlatformState a = platform_state(noisy, t, pulse), b = platform_state(biased, t, pulse),
+        const PlatformState a = platform_state(noisy, t, pulse),
+                            b = platform_state(biased, t, pulse),
                             c = platform_state(bias_only, t, pulse);
         // Same seed and pulse: the same noise, shifted by the bias.
-        expect_vec_near(b.reported_enu_from_body.translation - a.reported_enu_from_body.translation, pos_bias, 1e-12);
-        expect_vec_near(rph_diff(b.reported_enu_from_body.rotation, a.reported_enu_from_body.rotation), att_bias, 1e-12);
-        expect_vec_near(c.reported_enu_from_body.translation - c.enu_from_body.translation, pos_bias, 1e-12);
-        expect_vec_near(rph_diff(c.reported_enu_from_body.rotation, c.enu_from_body.rotation), att_bias, 1e-12);
+        expect_vec_near(b.reported_enu_from_body.translation - a.reported_enu_from_body.translation,
+                        pos_bias, 1e-12);
+        expect_vec_near(
+            rph_diff(b.reported_enu_from_body.rotation, a.reported_enu_from_body.rotation),
+            att_bias, 1e-12);
+        expect_vec_near(c.reported_enu_from_body.translation - c.enu_from_body.translation,
+                        pos_bias, 1e-12);
+        expect_vec_near(rph_diff(c.reported_enu_from_body.rotation, c.enu_from_body.rotation),
+                        att_bias, 1e-12);
     }
 }
 
@@ -373,24 +404,30 @@ TEST(NavigationError, DriftHasConfiguredSigmaOverLongWindow) {
     const double low_share = 2.0 / kPi * std::atan(2 * kPi * tau / window);
     std::string measured;
     for (int k = 0; k < 3; ++k) {
-        EXPECT_NEAR(pos[k].sd() / pos_sigma[k], 1.0, 5 * sd_rel + low_share) << "position axis " << k;
-        EXPECT_NEAR(att[k].sd() / att_sigma[k], 1.0, 5 * sd_rel + low_share) << "attitude axis " << k;
+        EXPECT_NEAR(pos[k].sd() / pos_sigma[k], 1.0, 5 * sd_rel + low_share)
+            << "position axis " << k;
+        EXPECT_NEAR(att[k].sd() / att_sigma[k], 1.0, 5 * sd_rel + low_share)
+            << "attitude axis " << k;
         EXPECT_NEAR(pos[k].mean() / pos_sigma[k], 0.0, 5 * mean_rel) << "position axis " << k;
         EXPECT_NEAR(att[k].mean() / att_sigma[k], 0.0, 5 * mean_rel) << "attitude axis " << k;
-        measured += fmt::format("pos{} {:.4f} att{} {:.4f}; ", k, pos[k].sd() / pos_sigma[k], k, att[k].sd() / att_sigma[k]);
+        measured += fmt::format("pos{} {:.4f} att{} {:.4f}; ", k, pos[k].sd() / pos_sigma[k], k,
+                                att[k].sd() / att_sigma[k]);
     }
     RecordProperty("drift_sd_over_sigma", measured);
 }
 
 TEST(NavigationError, AddingItLeavesTheTruePoseUnchanged) {
-    const std::string jitter = R"("jitter": {"attitude_sigma_deg": [0.05, 0.02, 0.01], "position_sigma_m": [0.01, 0, 0.02]})";
+    const std::string jitter =
+        R"("jitter": {"attitude_sigma_deg": [0.05, 0.02, 0.01], "position_sigma_m": [0.01, 0, 0.02]})";
     const PlatformConfig plain = platform_from(static_with(jitter));
     const PlatformConfig with_nav = platform_from(static_with(
-        jitter + R"(, "navigation_error": {"position_bias_m": [1, 2, 3], "position_sigma_m": [0.1, 0.2, 0.3],
+        jitter +
+        R"(, "navigation_error": {"position_bias_m": [1, 2, 3], "position_sigma_m": [0.1, 0.2, 0.3],
                    "attitude_sigma_deg": [0.01, 0.02, 0.03], "drift": {"position_sigma_m": [0.5, 0.5, 0.5]}})"));
     for (uint64_t pulse = 0; pulse < 50; ++pulse) {
         const double t = 0.37 * double(pulse);
-        const PlatformState a = platform_state(plain, t, pulse), b = platform_state(with_nav, t, pulse);
+        const PlatformState a = platform_state(plain, t, pulse),
+                            b = platform_state(with_nav, t, pulse);
         EXPECT_EQ(a.enu_from_body.translation, b.enu_from_body.translation);
         EXPECT_EQ(a.enu_from_body.rotation, b.enu_from_body.rotation);
         EXPECT_EQ(a.enu_from_instr.translation, b.enu_from_instr.translation);
@@ -408,11 +445,14 @@ TEST(NavigationError, AddingItLeavesTheTruePoseUnchanged) {
 // from slow components; the sample mean is bounded deterministically by
 // σ·√(2/K)·K / (N·sin(π·f_lo·Δt)) (each cosine's discrete mean ≤ 1/(N·|sin(πfΔt)|)).
 TEST(PlatformJitter, BandLimitedRollHasConfiguredSigmaAndLeavesPitchHeadingAlone) {
-    const std::string base = R"("static": {"position_enu_m": [100, -200, 1000], "pitch_deg": 2, "heading_deg": 30})";
+    const std::string base =
+        R"("static": {"position_enu_m": [100, -200, 1000], "pitch_deg": 2, "heading_deg": 30})";
     const PlatformConfig p = platform_from(
-        "{" + base + R"(, "jitter": {"attitude_sigma_deg": [0.05, 0, 0], "model": "band_limited", "band_hz": [1, 5]}})");
+        "{" + base +
+        R"(, "jitter": {"attitude_sigma_deg": [0.05, 0, 0], "model": "band_limited", "band_hz": [1, 5]}})");
     const PlatformConfig still = platform_from("{" + base + "}");
-    const glm::dvec3 still_rph = rph_from_quat_enu_from_body(platform_state(still, 0.0).enu_from_body.rotation);
+    const glm::dvec3 still_rph =
+        rph_from_quat_enu_from_body(platform_state(still, 0.0).enu_from_body.rotation);
     const int n = 40000;
     const double dt = 0.05, sigma = deg(0.05), band = 4.0, f_lo = 1.0;
     Moments roll;
@@ -441,9 +481,11 @@ TEST(PlatformJitter, BandLimitedRollHasConfiguredSigmaAndLeavesPitchHeadingAlone
 
 TEST(SpectralNoise, IsDeterministicAndDiffersBetweenChannelsAndSeeds) {
     using S = SpectralNoise::Spectrum;
-    for (auto [spectrum, a, b] : {std::tuple{S::kGaussMarkov, 2.0, 0.0}, std::tuple{S::kBandLimited, 1.0, 5.0}}) {
+    for (auto [spectrum, a, b] :
+         {std::tuple{S::kGaussMarkov, 2.0, 0.0}, std::tuple{S::kBandLimited, 1.0, 5.0}}) {
         const SpectralNoise x(0.3, spectrum, a, b, 42, 3), same(0.3, spectrum, a, b, 42, 3);
-        const SpectralNoise other_channel(0.3, spectrum, a, b, 42, 4), other_seed(0.3, spectrum, a, b, 43, 3);
+        const SpectralNoise other_channel(0.3, spectrum, a, b, 42, 4),
+            other_seed(0.3, spectrum, a, b, 43, 3);
         EXPECT_EQ(x.sigma(), 0.3);
         for (double t : {0.0, 0.013, 1.7, 250.0, 1e5}) {
             EXPECT_EQ(x(t), same(t)) << "t = " << t;
@@ -452,7 +494,8 @@ TEST(SpectralNoise, IsDeterministicAndDiffersBetweenChannelsAndSeeds) {
         }
     }
     EXPECT_EQ(SpectralNoise()(12.0), 0.0);
-    EXPECT_EQ(SpectralNoise(0.0, SpectralNoise::Spectrum::kGaussMarkov, 1.0, 0.0, 42, 3)(12.0), 0.0);
+    EXPECT_EQ(SpectralNoise(0.0, SpectralNoise::Spectrum::kGaussMarkov, 1.0, 0.0, 42, 3)(12.0),
+              0.0);
 }
 
 TEST(WhiteNoise, IsDeterministicAndDiffersBetweenChannelsPulsesAndSeeds) {

@@ -4,8 +4,6 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "tests/support/test_support.h"
-
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -21,6 +19,7 @@
 #include "sim/core/geodesy.h"
 #include "sim/core/units.h"
 #include "sim/platform/attitude.h"
+#include "tests/support/test_support.h"
 
 namespace photongate::sim {
 namespace {
@@ -36,10 +35,13 @@ constexpr double kQuatTol = 1e-12;
 constexpr double kOriginLatDeg = 43.0, kOriginLonDeg = -77.6, kOriginHeightM = 150.0;
 
 LocalFrame test_frame() {
-    return LocalFrame(Geodetic{kOriginLatDeg * kDegToRad, kOriginLonDeg * kDegToRad, kOriginHeightM});
+    return LocalFrame(
+        Geodetic{kOriginLatDeg * kDegToRad, kOriginLonDeg * kDegToRad, kOriginHeightM});
 }
 
-double deg(double d) { return d * kDegToRad; }
+double deg(double d) {
+    return d * kDegToRad;
+}
 
 void expect_vec_near(const glm::dvec3& a, const glm::dvec3& b, double tol) {
     EXPECT_NEAR(a.x, b.x, tol);
@@ -49,12 +51,16 @@ void expect_vec_near(const glm::dvec3& a, const glm::dvec3& b, double tol) {
 
 // q and −q are the same rotation: distance to the nearer of the two.
 double quat_distance(const glm::dquat& a, const glm::dquat& b) {
-    auto norm = [](const glm::dquat& q) { return std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z); };
+    auto norm = [](const glm::dquat& q) {
+        return std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+    };
     return std::min(norm(a - b), norm(a + b));
 }
 
 // Difference of two angles in (−π, π].
-double angle_diff(double a, double b) { return std::remainder(a - b, 2.0 * kPi); }
+double angle_diff(double a, double b) {
+    return std::remainder(a - b, 2.0 * kPi);
+}
 
 std::string input_error_of(const std::function<void()>& f) {
     try {
@@ -88,17 +94,22 @@ void expect_rows_loaded(const SampledTrajectory& traj, const LocalFrame& frame) 
         const NavRow& r = kRows[i];
         const PoseSample& s = traj.samples()[i];
         EXPECT_EQ(s.t_s, r.t);
-        expect_vec_near(s.pose.position_enu, frame.enu_from_geodetic({deg(r.lat), deg(r.lon), r.h}), kPosTol);
-        EXPECT_LT(quat_distance(s.pose.q_enu_from_body, quat_enu_from_body_rph(deg(r.roll), deg(r.pitch), deg(r.heading))),
+        expect_vec_near(s.pose.position_enu, frame.enu_from_geodetic({deg(r.lat), deg(r.lon), r.h}),
+                        kPosTol);
+        EXPECT_LT(quat_distance(s.pose.q_enu_from_body,
+                                quat_enu_from_body_rph(deg(r.roll), deg(r.pitch), deg(r.heading))),
                   kQuatTol);
     }
 }
 
 TEST(TrajectoryCsv, ReadsColumnsInAnyOrderWithCommentsBlankLinesAndExtraColumns) {
     TempDir dir;
-    std::string text = "# exported navigation\n\n heading_deg , time_s,h_m,quality, lon_deg,pitch_deg,lat_deg,roll_deg\n";
+    std::string text =
+        "# exported navigation\n\n heading_deg , time_s,h_m,quality, "
+        "lon_deg,pitch_deg,lat_deg,roll_deg\n";
     for (const NavRow& r : kRows)
-        text += fmt::format("{}, {},{},4,{},{},{} ,{}  # fix ok\n", r.heading, r.t, r.h, r.lon, r.pitch, r.lat, r.roll) +
+        text += fmt::format("{}, {},{},4,{},{},{} ,{}  # fix ok\n", r.heading, r.t, r.h, r.lon,
+                            r.pitch, r.lat, r.roll) +
                 "   \t\n# between samples\n";
     const LocalFrame frame = test_frame();
     const SampledTrajectory traj = load_trajectory_csv(dir.write("nav.csv", text), frame, true);
@@ -110,9 +121,11 @@ TEST(TrajectoryCsv, ReadsColumnsInAnyOrderWithCommentsBlankLinesAndExtraColumns)
 
 TEST(TrajectoryCsv, ReadsCrlfLineEndings) {
     TempDir dir;
-    std::string text = "# windows export\r\ntime_s,lat_deg,lon_deg,h_m,roll_deg,pitch_deg,heading_deg\r\n\r\n";
+    std::string text =
+        "# windows export\r\ntime_s,lat_deg,lon_deg,h_m,roll_deg,pitch_deg,heading_deg\r\n\r\n";
     for (const NavRow& r : kRows)
-        text += fmt::format("{},{},{},{},{},{},{}\r\n", r.t, r.lat, r.lon, r.h, r.roll, r.pitch, r.heading);
+        text += fmt::format("{},{},{},{},{},{},{}\r\n", r.t, r.lat, r.lon, r.h, r.roll, r.pitch,
+                            r.heading);
     const LocalFrame frame = test_frame();
     expect_rows_loaded(load_trajectory_csv(dir.write("nav.csv", text), frame, false), frame);
 }
@@ -121,8 +134,10 @@ constexpr const char* kHeader = "time_s,lat_deg,lon_deg,h_m,roll_deg,pitch_deg,h
 
 TEST(TrajectoryCsv, MissingColumnNamesFileLineAndColumn) {
     TempDir dir;
-    const fs::path p = dir.write("nav.csv", "# no height\ntime_s,lat_deg,lon_deg,roll_deg,pitch_deg,heading_deg\n"
-                                            "0,43,-77.6,0,0,0\n1,43,-77.6,0,0,0\n");
+    const fs::path p =
+        dir.write("nav.csv",
+                  "# no height\ntime_s,lat_deg,lon_deg,roll_deg,pitch_deg,heading_deg\n"
+                  "0,43,-77.6,0,0,0\n1,43,-77.6,0,0,0\n");
     const std::string msg = input_error_of([&] { load_trajectory_csv(p, test_frame(), true); });
     EXPECT_THAT(msg, HasSubstr("input error: "));
     EXPECT_THAT(msg, HasSubstr("nav.csv:2"));
@@ -131,32 +146,42 @@ TEST(TrajectoryCsv, MissingColumnNamesFileLineAndColumn) {
 
 TEST(TrajectoryCsv, NonNumberNamesFileLineColumnAndValue) {
     TempDir dir;
-    const fs::path p = dir.write("nav.csv", std::string(kHeader) + "0,43,-77.6,150,0,0,0\n# comment\n1,43,-77.6,abc,0,0,0\n");
+    const fs::path p =
+        dir.write("nav.csv",
+                  std::string(kHeader) + "0,43,-77.6,150,0,0,0\n# comment\n1,43,-77.6,abc,0,0,0\n");
     const std::string msg = input_error_of([&] { load_trajectory_csv(p, test_frame(), true); });
     EXPECT_THAT(msg, HasSubstr("nav.csv:4"));
     EXPECT_THAT(msg, HasSubstr("h_m"));
     EXPECT_THAT(msg, HasSubstr("'abc'"));
     // A number followed by junk and an empty cell are not numbers either.
-    const fs::path q = dir.write("junk.csv", std::string(kHeader) + "0,43,-77.6,150,0,0,0\n1,43,-77.6,150,0,0,3x\n");
-    EXPECT_THAT(input_error_of([&] { load_trajectory_csv(q, test_frame(), true); }), HasSubstr("junk.csv:3"));
-    const fs::path e = dir.write("empty_cell.csv", std::string(kHeader) + "0,43,-77.6,150,0,0,0\n1,43,,150,0,0,0\n");
-    EXPECT_THAT(input_error_of([&] { load_trajectory_csv(e, test_frame(), true); }), HasSubstr("empty_cell.csv:3"));
+    const fs::path q = dir.write(
+        "junk.csv", std::string(kHeader) + "0,43,-77.6,150,0,0,0\n1,43,-77.6,150,0,0,3x\n");
+    EXPECT_THAT(input_error_of([&] { load_trajectory_csv(q, test_frame(), true); }),
+                HasSubstr("junk.csv:3"));
+    const fs::path e = dir.write("empty_cell.csv",
+                                 std::string(kHeader) + "0,43,-77.6,150,0,0,0\n1,43,,150,0,0,0\n");
+    EXPECT_THAT(input_error_of([&] { load_trajectory_csv(e, test_frame(), true); }),
+                HasSubstr("empty_cell.csv:3"));
 }
 
 TEST(TrajectoryCsv, TimeGoingBackwardsOrRepeatingNamesFileAndLine) {
     TempDir dir;
-    const fs::path p = dir.write("nav.csv", std::string(kHeader) + "0,43,-77.6,150,0,0,0\n1,43,-77.6,150,0,0,0\n\n"
-                                                                   "0.5,43,-77.6,150,0,0,0\n");
+    const fs::path p = dir.write("nav.csv", std::string(kHeader) +
+                                                "0,43,-77.6,150,0,0,0\n1,43,-77.6,150,0,0,0\n\n"
+                                                "0.5,43,-77.6,150,0,0,0\n");
     const std::string msg = input_error_of([&] { load_trajectory_csv(p, test_frame(), true); });
     EXPECT_THAT(msg, HasSubstr("nav.csv:5"));
     EXPECT_THAT(msg, HasSubstr("backwards"));
-    const fs::path q = dir.write("repeat.csv", std::string(kHeader) + "0,43,-77.6,150,0,0,0\n0,43,-77.6,150,0,0,0\n");
-    EXPECT_THAT(input_error_of([&] { load_trajectory_csv(q, test_frame(), true); }), HasSubstr("repeat.csv:3"));
+    const fs::path q = dir.write(
+        "repeat.csv", std::string(kHeader) + "0,43,-77.6,150,0,0,0\n0,43,-77.6,150,0,0,0\n");
+    EXPECT_THAT(input_error_of([&] { load_trajectory_csv(q, test_frame(), true); }),
+                HasSubstr("repeat.csv:3"));
 }
 
 TEST(TrajectoryCsv, WrongFieldCountNamesFileAndLine) {
     TempDir dir;
-    const fs::path p = dir.write("nav.csv", std::string(kHeader) + "0,43,-77.6,150,0,0,0\n1,43,-77.6,150,0,0\n");
+    const fs::path p =
+        dir.write("nav.csv", std::string(kHeader) + "0,43,-77.6,150,0,0,0\n1,43,-77.6,150,0,0\n");
     const std::string msg = input_error_of([&] { load_trajectory_csv(p, test_frame(), true); });
     EXPECT_THAT(msg, HasSubstr("nav.csv:3"));
     EXPECT_THAT(msg, HasSubstr("6 fields, the header has 7"));
@@ -164,13 +189,16 @@ TEST(TrajectoryCsv, WrongFieldCountNamesFileAndLine) {
 
 TEST(TrajectoryCsv, LatitudeOutOfRangeNamesFileAndLine) {
     TempDir dir;
-    const fs::path p = dir.write("nav.csv", std::string(kHeader) + "0,43,-77.6,150,0,0,0\n1,91,-77.6,150,0,0,0\n");
-    EXPECT_THAT(input_error_of([&] { load_trajectory_csv(p, test_frame(), true); }), HasSubstr("nav.csv:3"));
+    const fs::path p =
+        dir.write("nav.csv", std::string(kHeader) + "0,43,-77.6,150,0,0,0\n1,91,-77.6,150,0,0,0\n");
+    EXPECT_THAT(input_error_of([&] { load_trajectory_csv(p, test_frame(), true); }),
+                HasSubstr("nav.csv:3"));
 }
 
 TEST(TrajectoryCsv, FewerThanTwoSamplesNamesFile) {
     TempDir dir;
-    const fs::path one = dir.write("one.csv", std::string(kHeader) + "0,43,-77.6,150,0,0,0\n# only one\n");
+    const fs::path one =
+        dir.write("one.csv", std::string(kHeader) + "0,43,-77.6,150,0,0,0\n# only one\n");
     const std::string msg = input_error_of([&] { load_trajectory_csv(one, test_frame(), true); });
     EXPECT_THAT(msg, HasSubstr("one.csv"));
     EXPECT_THAT(msg, HasSubstr("at least 2 samples"));
@@ -178,12 +206,14 @@ TEST(TrajectoryCsv, FewerThanTwoSamplesNamesFile) {
     EXPECT_THAT(input_error_of([&] { load_trajectory_csv(header_only, test_frame(), true); }),
                 HasSubstr("header_only.csv"));
     const fs::path empty = dir.write("empty.csv", "# nothing\n\n");
-    EXPECT_THAT(input_error_of([&] { load_trajectory_csv(empty, test_frame(), true); }), HasSubstr("empty.csv"));
+    EXPECT_THAT(input_error_of([&] { load_trajectory_csv(empty, test_frame(), true); }),
+                HasSubstr("empty.csv"));
 }
 
 TEST(TrajectoryCsv, MissingFileNamesFile) {
     TempDir dir;
-    const std::string msg = input_error_of([&] { load_trajectory_csv(dir.path() / "absent.csv", test_frame(), true); });
+    const std::string msg =
+        input_error_of([&] { load_trajectory_csv(dir.path() / "absent.csv", test_frame(), true); });
     EXPECT_THAT(msg, HasSubstr("input error: "));
     EXPECT_THAT(msg, HasSubstr("absent.csv"));
 }
@@ -198,8 +228,10 @@ std::vector<PoseSample> irregular_samples() {
         const double x = t[i] - 10.0;
         PoseSample p;
         p.t_s = t[i];
-        p.pose.position_enu = {-300.0 + 55.0 * x + 3.0 * x * x, 120.0 - 8.0 * x * x * x, 800.0 + 2.0 * std::sin(x)};
-        p.pose.q_enu_from_body = quat_enu_from_body_rph(deg(3.0 * std::sin(2 * x)), deg(-2.0 + x), deg(170.0 + 4.0 * x));
+        p.pose.position_enu = {-300.0 + 55.0 * x + 3.0 * x * x, 120.0 - 8.0 * x * x * x,
+                               800.0 + 2.0 * std::sin(x)};
+        p.pose.q_enu_from_body =
+            quat_enu_from_body_rph(deg(3.0 * std::sin(2 * x)), deg(-2.0 + x), deg(170.0 + 4.0 * x));
         s.push_back(p);
     }
     return s;
@@ -212,7 +244,8 @@ TEST(SampledTrajectory, IsExactAtEverySampleCubicAndLinear) {
         for (const PoseSample& s : samples) {
             const Pose p = traj.at(s.t_s);
             expect_vec_near(p.position_enu, s.pose.position_enu, kPosTol);
-            EXPECT_LT(quat_distance(p.q_enu_from_body, s.pose.q_enu_from_body), kQuatTol) << "t = " << s.t_s;
+            EXPECT_LT(quat_distance(p.q_enu_from_body, s.pose.q_enu_from_body), kQuatTol)
+                << "t = " << s.t_s;
         }
     }
 }
@@ -225,9 +258,11 @@ TEST(SampledTrajectory, LinearMidpointIsAverageOfNeighbours) {
         const Pose p = traj.at(0.5 * (a.t_s + b.t_s));
         expect_vec_near(p.position_enu, 0.5 * (a.pose.position_enu + b.pose.position_enu), kPosTol);
         // Slerp midpoint: the normalised sum of the two (same-hemisphere) quaternions.
-        const glm::dquat qb = glm::dot(a.pose.q_enu_from_body, b.pose.q_enu_from_body) < 0 ? -b.pose.q_enu_from_body
-                                                                                            : b.pose.q_enu_from_body;
-        EXPECT_LT(quat_distance(p.q_enu_from_body, glm::normalize(a.pose.q_enu_from_body + qb)), kQuatTol);
+        const glm::dquat qb = glm::dot(a.pose.q_enu_from_body, b.pose.q_enu_from_body) < 0
+                                  ? -b.pose.q_enu_from_body
+                                  : b.pose.q_enu_from_body;
+        EXPECT_LT(quat_distance(p.q_enu_from_body, glm::normalize(a.pose.q_enu_from_body + qb)),
+                  kQuatTol);
     }
 }
 
@@ -239,7 +274,8 @@ TEST(SampledTrajectory, CubicReproducesConstantSpeedLineBetweenIrregularSamples)
     std::vector<PoseSample> samples;
     for (double ti : t) samples.push_back({ti, {p0 + ti * v, glm::dquat(1, 0, 0, 0)}});
     const SampledTrajectory traj(samples, true, "line");
-    for (double ti = 0.0; ti <= 4.6; ti += 0.0371) expect_vec_near(traj.at(ti).position_enu, p0 + ti * v, kPosTol);
+    for (double ti = 0.0; ti <= 4.6; ti += 0.0371)
+        expect_vec_near(traj.at(ti).position_enu, p0 + ti * v, kPosTol);
 }
 
 // p(t) = a + b·t + c·t² sampled every h. Interior tangents (central differences) are exact for
@@ -286,10 +322,12 @@ TEST(SampledTrajectory, CubicOnCircularTurnIsWithinThirdOrderBound) {
     for (double h : {1.0, 0.5, 0.25}) {
         const int n = int(std::lround(20.0 / h)) + 1;
         std::vector<PoseSample> samples;
-        for (int i = 0; i < n; ++i) samples.push_back({i * h, {path(i * h), glm::dquat(1, 0, 0, 0)}});
+        for (int i = 0; i < n; ++i)
+            samples.push_back({i * h, {path(i * h), glm::dquat(1, 0, 0, 0)}});
         const SampledTrajectory traj(samples, true, "turn");
         double worst = 0.0;
-        for (double t = h; t <= (n - 2) * h; t += h / 16.0) worst = std::max(worst, glm::length(traj.at(t).position_enu - path(t)));
+        for (double t = h; t <= (n - 2) * h; t += h / 16.0)
+            worst = std::max(worst, glm::length(traj.at(t).position_enu - path(t)));
         const double bound = radius * std::pow(omega, 3) * std::pow(h, 3) / 24.0 +
                              std::sqrt(2.0) * radius * std::pow(omega, 4) * std::pow(h, 4) / 384.0;
         EXPECT_LE(worst, bound) << "h = " << h;
@@ -297,8 +335,9 @@ TEST(SampledTrajectory, CubicOnCircularTurnIsWithinThirdOrderBound) {
 }
 
 TEST(SampledTrajectory, SlerpMidpointOfTwoHeadingsIsMidHeading) {
-    const std::vector<PoseSample> samples = {{0.0, {glm::dvec3(0.0), quat_enu_from_body_rph(0, 0, deg(10))}},
-                                             {2.0, {glm::dvec3(0.0), quat_enu_from_body_rph(0, 0, deg(50))}}};
+    const std::vector<PoseSample> samples = {
+        {0.0, {glm::dvec3(0.0), quat_enu_from_body_rph(0, 0, deg(10))}},
+        {2.0, {glm::dvec3(0.0), quat_enu_from_body_rph(0, 0, deg(50))}}};
     for (bool cubic : {true, false}) {
         const SampledTrajectory traj(samples, cubic, "nav.csv");
         const glm::dvec3 mid = rph_from_quat_enu_from_body(traj.at(1.0).q_enu_from_body);
@@ -315,15 +354,18 @@ TEST(SampledTrajectory, HeadingWrapInterpolatesThroughNorth) {
     TempDir dir;
     std::string text = kHeader;
     text += "0,43.001,-77.6,650,0,0,359\n1,43.001,-77.6,650,0,0,1\n2,43.001,-77.6,650,0,0,3\n";
-    const SampledTrajectory traj = load_trajectory_csv(dir.write("wrap.csv", text), test_frame(), true);
+    const SampledTrajectory traj =
+        load_trajectory_csv(dir.write("wrap.csv", text), test_frame(), true);
     const struct {
         double t, heading_deg;
     } cases[] = {{0.25, -0.5}, {0.5, 0.0}, {0.75, 0.5}, {1.5, 2.0}};
     for (const auto& c : cases)
-        EXPECT_NEAR(angle_diff(rph_from_quat_enu_from_body(traj.at(c.t).q_enu_from_body).z, deg(c.heading_deg)), 0.0,
-                    kQuatTol)
+        EXPECT_NEAR(angle_diff(rph_from_quat_enu_from_body(traj.at(c.t).q_enu_from_body).z,
+                               deg(c.heading_deg)),
+                    0.0, kQuatTol)
             << "t = " << c.t;
-    // Through north: between 359° and 1° the nose stays within a degree of north, never swings south.
+    // Through north: between 359° and 1° the nose stays within a degree of north, never swings
+    // south.
     for (double t = 0.0; t <= 1.0; t += 1.0 / 64) {
         const glm::dquat q = traj.at(t).q_enu_from_body;
         EXPECT_LE(std::abs(rph_from_quat_enu_from_body(q).z), deg(1.0) + kQuatTol) << "t = " << t;
@@ -342,13 +384,15 @@ TEST(SampledTrajectory, TimeOutsideSpanNamesTimeAndSpan) {
         EXPECT_THAT(before, HasSubstr("9.500000 s"));
         EXPECT_THAT(before, HasSubstr("[10.000000, 12.000000] s"));
         EXPECT_THAT(input_error_of([&] { traj.at(12.25); }), HasSubstr("12.250000 s"));
-        EXPECT_THAT(input_error_of([&] { traj.at(std::nan("")); }), HasSubstr("outside the trajectory"));
+        EXPECT_THAT(input_error_of([&] { traj.at(std::nan("")); }),
+                    HasSubstr("outside the trajectory"));
         EXPECT_NO_THROW(traj.at(10.0));
         EXPECT_NO_THROW(traj.at(12.0));
     }
 }
 
-// BUG: the constructor accepts one sample and at(t_begin) then reads samples_[-1] (trajectory.cpp, at()).
+// BUG: the constructor accepts one sample and at(t_begin) then reads samples_[-1] (trajectory.cpp,
+// at()).
 TEST(SampledTrajectory, FewerThanTwoSamplesIsRejectedAtConstruction) {
     const std::vector<PoseSample> one = {{5.0, {glm::dvec3(1.0), glm::dquat(1, 0, 0, 0)}}};
     EXPECT_THROW(SampledTrajectory(one, true, "one"), InputError);
@@ -369,8 +413,10 @@ TEST(FlightPlan, PositionIsStartPlusDistanceAlongHeading) {
     north.id = 1;
     const FlightPlan plan({east, north});
     for (double s : {0.0, 1.0, 300.0, 1000.0}) {
-        expect_vec_near(plan.at(100.0 + s / 50.0).position_enu, glm::dvec3(10.0 + s, 20.0, 500.0), kPosTol);
-        expect_vec_near(plan.at(200.0 + s / 50.0).position_enu, glm::dvec3(10.0, 20.0 + s, 500.0), kPosTol);
+        expect_vec_near(plan.at(100.0 + s / 50.0).position_enu, glm::dvec3(10.0 + s, 20.0, 500.0),
+                        kPosTol);
+        expect_vec_near(plan.at(200.0 + s / 50.0).position_enu, glm::dvec3(10.0, 20.0 + s, 500.0),
+                        kPosTol);
     }
     // Level flight, nose along the track.
     const glm::dquat qe = plan.at(110.0).q_enu_from_body, qn = plan.at(210.0).q_enu_from_body;

@@ -2,8 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/support/test_support.h"
-
 #include <cmath>
 #include <functional>
 #include <string>
@@ -12,6 +10,7 @@
 #include "sim/core/config.h"
 #include "sim/core/error.h"
 #include "sim/core/units.h"
+#include "tests/support/test_support.h"
 
 namespace photongate::sim {
 namespace {
@@ -20,7 +19,8 @@ constexpr const char* kFile = "pulse_test.json";
 
 // The source section of a scene, from its JSON text.
 PulseProfile read_source_text(const std::string& source_json) {
-    ConfigDocument doc = ConfigDocument::from_text(R"({"instrument": {"source": )" + source_json + "}}", kFile, "/");
+    ConfigDocument doc =
+        ConfigDocument::from_text(R"({"instrument": {"source": )" + source_json + "}}", kFile, "/");
     ConfigReader src = doc.root().child("instrument", "").child("source", "");
     PulseProfile p = read_pulse_profile(src);
     doc.finish();
@@ -33,7 +33,9 @@ using photongate::test::expect_names_all;
 
 // Power density from the CDF by central differences. Truncation error h²/6·|p'''|: with h a
 // 1e-4 fraction of the width, about 1e-9 of the peak; round-off ε/h ≈ 1e-12 of the peak.
-double density(const PulseProfile& p, double t, double h) { return (p.cdf(t + h) - p.cdf(t - h)) / (2 * h); }
+double density(const PulseProfile& p, double t, double h) {
+    return (p.cdf(t + h) - p.cdf(t - h)) / (2 * h);
+}
 
 // Full width at half maximum of the CDF-derived density, by bisection on each side of the peak
 // at t = 0 (to 1e-12 of the search span). Smooth shapes use h = 1e-4 width; a table has a kink
@@ -167,7 +169,8 @@ TEST(PulseConfig, ShapeDefaultsToGaussian) {
 }
 
 TEST(PulseConfig, Sech2FwhmInNanosecondsGivesTau) {
-    const PulseProfile p = read_source_text(R"({"pulse_shape": "sech2", "pulse_fwhm_ns": 1.7627471740390861})");
+    const PulseProfile p =
+        read_source_text(R"({"pulse_shape": "sech2", "pulse_fwhm_ns": 1.7627471740390861})");
     ASSERT_TRUE(std::holds_alternative<Sech2Pulse>(p.shape()));
     EXPECT_NEAR(std::get<Sech2Pulse>(p.shape()).tau_s, 1e-9, 1e-21);
 }
@@ -178,14 +181,17 @@ TEST(PulseConfig, FwhmOutOfRangeNamesKeyValueAndRange) {
 }
 
 TEST(PulseConfig, MissingFwhmNamesKeyAndRange) {
-    const std::string msg = config_error_of([] { read_source_text(R"({"pulse_shape": "sech2"})"); });
-    expect_names_all(msg, {kFile, "instrument.source.pulse_fwhm_ns", "required key is missing", "[0.001, 100000]"});
+    const std::string msg =
+        config_error_of([] { read_source_text(R"({"pulse_shape": "sech2"})"); });
+    expect_names_all(msg, {kFile, "instrument.source.pulse_fwhm_ns", "required key is missing",
+                           "[0.001, 100000]"});
 }
 
 TEST(PulseConfig, UnknownShapeSuggestsTheNearest) {
-    const std::string msg = config_error_of([] { read_source_text(R"({"pulse_shape": "sech", "pulse_fwhm_ns": 1})"); });
-    expect_names_all(msg, {kFile, "instrument.source.pulse_shape = \"sech\"", "\"gaussian\", \"sech2\", \"table\"",
-                           "did you mean \"sech2\"?"});
+    const std::string msg =
+        config_error_of([] { read_source_text(R"({"pulse_shape": "sech", "pulse_fwhm_ns": 1})"); });
+    expect_names_all(msg, {kFile, "instrument.source.pulse_shape = \"sech\"",
+                           "\"gaussian\", \"sech2\", \"table\"", "did you mean \"sech2\"?"});
 }
 
 // ---- table ----
@@ -265,48 +271,58 @@ TEST(TablePulse, PowerScaleDoesNotMatter) {
 
 TEST(TablePulse, MismatchedLengthsNameTheKey) {
     const std::string msg = config_error_of([] {
-        read_source_text(R"({"pulse_shape": "table", "pulse_table": {"time_ns": [0, 1, 2], "power": [0, 1]}})");
+        read_source_text(
+            R"({"pulse_shape": "table", "pulse_table": {"time_ns": [0, 1, 2], "power": [0, 1]}})");
     });
-    expect_names_all(msg, {kFile, "instrument.source.pulse_table.power = [0,1]", "as many entries as time_ns"});
+    expect_names_all(
+        msg, {kFile, "instrument.source.pulse_table.power = [0,1]", "as many entries as time_ns"});
 }
 
 TEST(TablePulse, NonIncreasingTimesNameTheKey) {
     const std::string msg = config_error_of([] {
-        read_source_text(R"({"pulse_shape": "table", "pulse_table": {"time_ns": [0, 1, 1], "power": [0, 1, 0]}})");
+        read_source_text(
+            R"({"pulse_shape": "table", "pulse_table": {"time_ns": [0, 1, 1], "power": [0, 1, 0]}})");
     });
-    expect_names_all(msg, {kFile, "instrument.source.pulse_table.time_ns = [0,1,1]", "strictly increasing"});
+    expect_names_all(
+        msg, {kFile, "instrument.source.pulse_table.time_ns = [0,1,1]", "strictly increasing"});
 }
 
 TEST(TablePulse, AllZeroPowerNamesTheKey) {
     const std::string msg = config_error_of([] {
-        read_source_text(R"({"pulse_shape": "table", "pulse_table": {"time_ns": [0, 1], "power": [0, 0]}})");
+        read_source_text(
+            R"({"pulse_shape": "table", "pulse_table": {"time_ns": [0, 1], "power": [0, 0]}})");
     });
     expect_names_all(msg, {kFile, "instrument.source.pulse_table.power = [0,0]", "positive entry"});
 }
 
 TEST(TablePulse, NegativePowerNamesKeyValueAndRange) {
     const std::string msg = config_error_of([] {
-        read_source_text(R"({"pulse_shape": "table", "pulse_table": {"time_ns": [0, 1], "power": [1, -1]}})");
+        read_source_text(
+            R"({"pulse_shape": "table", "pulse_table": {"time_ns": [0, 1], "power": [1, -1]}})");
     });
     expect_names_all(msg, {kFile, "instrument.source.pulse_table.power = [1,-1]", "[0, inf"});
 }
 
 TEST(TablePulse, TimeOutOfRangeNamesKeyValueAndRange) {
     const std::string msg = config_error_of([] {
-        read_source_text(R"({"pulse_shape": "table", "pulse_table": {"time_ns": [0, 2e6], "power": [1, 0]}})");
+        read_source_text(
+            R"({"pulse_shape": "table", "pulse_table": {"time_ns": [0, 2e6], "power": [1, 0]}})");
     });
-    expect_names_all(msg, {kFile, "instrument.source.pulse_table.time_ns = [0,2000000", "[-1e+06, 1e+06]", "ns"});
+    expect_names_all(msg, {kFile, "instrument.source.pulse_table.time_ns = [0,2000000",
+                           "[-1e+06, 1e+06]", "ns"});
 }
 
 TEST(TablePulse, TooFewSamplesNameKeyAndCount) {
     const std::string msg = config_error_of([] {
-        read_source_text(R"({"pulse_shape": "table", "pulse_table": {"time_ns": [0], "power": [1]}})");
+        read_source_text(
+            R"({"pulse_shape": "table", "pulse_table": {"time_ns": [0], "power": [1]}})");
     });
     expect_names_all(msg, {kFile, "instrument.source.pulse_table.time_ns = [0]", "at least 2"});
 }
 
 TEST(TablePulse, MissingTableNamesTheSection) {
-    const std::string msg = config_error_of([] { read_source_text(R"({"pulse_shape": "table"})"); });
+    const std::string msg =
+        config_error_of([] { read_source_text(R"({"pulse_shape": "table"})"); });
     expect_names_all(msg, {kFile, "instrument.source.pulse_table", "required section is missing"});
 }
 

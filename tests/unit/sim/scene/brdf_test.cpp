@@ -57,7 +57,8 @@ double albedo_by_quadrature(const Material& m, const glm::dvec3& wi) {
     double s = 0.0;
     for (int i = 0; i < nm; ++i) {
         const double mu = (i + 0.5) / nm;
-        for (int j = 0; j < np; ++j) s += brdf(m, wi, dir_at(fr, mu, 2 * kPi * (j + 0.5) / np), kNormal) * mu;
+        for (int j = 0; j < np; ++j)
+            s += brdf(m, wi, dir_at(fr, mu, 2 * kPi * (j + 0.5) / np), kNormal) * mu;
     }
     return s * (1.0 / nm) * (2 * kPi / np);
 }
@@ -145,7 +146,8 @@ TEST(Brdf, SampledDirectionsFollowThePdf) {
                 const glm::dvec3 l = fr.to_local(s.wo);
                 double phi = std::atan2(l.y, l.x);
                 if (phi < 0) phi += 2 * kPi;
-                const int a = std::min(kMu - 1, int(l.z * kMu)), b = std::min(kPhi - 1, int(phi / (2 * kPi) * kPhi));
+                const int a = std::min(kMu - 1, int(l.z * kMu)),
+                          b = std::min(kPhi - 1, int(phi / (2 * kPi) * kPhi));
                 seen[size_t(a * kPhi + b)] += 1;
             }
             double chi2 = 0.0, pool_e = 0.0, pool_s = 0.0;
@@ -164,7 +166,8 @@ TEST(Brdf, SampledDirectionsFollowThePdf) {
             } else {
                 EXPECT_LT(pool_s, 20.0 + kSigmas * std::sqrt(20.0)) << c.name;
             }
-            EXPECT_LT(chi2, chi2_critical_1e4(cells - 1)) << c.name << " μi " << mu_i << ", " << cells << " cells";
+            EXPECT_LT(chi2, chi2_critical_1e4(cells - 1))
+                << c.name << " μi " << mu_i << ", " << cells << " cells";
         }
     }
 }
@@ -198,7 +201,8 @@ TEST(Brdf, MeanSampleWeightIsTheAlbedo) {
             }
             const double mean = s / kN, se = std::sqrt(std::max(0.0, s2 / kN - mean * mean) / kN);
             // Plus the tables' interpolation error (≤ 5e-4, AlbedoTableMatchesFineQuadrature).
-            EXPECT_NEAR(mean, albedo(c.m, wi, kNormal), kSigmas * se + 5e-4) << c.name << " μi " << mu_i;
+            EXPECT_NEAR(mean, albedo(c.m, wi, kNormal), kSigmas * se + 5e-4)
+                << c.name << " μi " << mu_i;
         }
 }
 
@@ -206,12 +210,14 @@ TEST(Brdf, WhiteFurnaceReflectsEverythingAtEveryIncidence) {
     // Albedo parameters at 1: the models' albedo is 1 for every incidence, by construction of
     // the multiple-scattering lobes; MeanSampleWeightIsTheAlbedo checks it against sampling.
     const ShadingFrame fr(kNormal);
-    const std::vector<Material> white = {LambertianMaterial{1.0}, OrenNayarMaterial(1.0, 0.7),
-                                         GlossyMaterial(1.0, 0.25, 0.0), GlossyMaterial(0.3, 0.45, 1.0),
-                                         GlossyMaterial(1.0, 0.002, 0.5), SpecularMaterial{1.0, 0.0}};
+    const std::vector<Material> white = {
+        LambertianMaterial{1.0},         OrenNayarMaterial(1.0, 0.7),
+        GlossyMaterial(1.0, 0.25, 0.0),  GlossyMaterial(0.3, 0.45, 1.0),
+        GlossyMaterial(1.0, 0.002, 0.5), SpecularMaterial{1.0, 0.0}};
     for (size_t k = 0; k < white.size(); ++k)
         for (double mu = 0.01; mu <= 1.0; mu += 0.07)
-            EXPECT_NEAR(albedo(white[k], dir_at(fr, mu, 0.0), kNormal), 1.0, 1e-12) << "model " << k << " μ " << mu;
+            EXPECT_NEAR(albedo(white[k], dir_at(fr, mu, 0.0), kNormal), 1.0, 1e-12)
+                << "model " << k << " μ " << mu;
     // And by sampling: mean weight 1 within k·σ plus the table error.
     Rng r(25, 0, RngStream::kScatter, 0);
     for (size_t k = 0; k < white.size(); ++k)
@@ -220,7 +226,8 @@ TEST(Brdf, WhiteFurnaceReflectsEverythingAtEveryIncidence) {
             double s = 0.0, s2 = 0.0;
             constexpr int kN = 100000;
             for (int i = 0; i < kN; ++i) {
-                const double w = sample_brdf(white[k], wi, kNormal, r.uniform(), r.uniform()).weight;
+                const double w =
+                    sample_brdf(white[k], wi, kNormal, r.uniform(), r.uniform()).weight;
                 s += w, s2 += w * w;
             }
             const double mean = s / kN, se = std::sqrt(std::max(0.0, s2 / kN - mean * mean) / kN);
@@ -245,18 +252,24 @@ TEST(Brdf, AlbedoTableMatchesFineQuadrature) {
                     const double mo = (i + 0.5) / nm, so = std::sqrt(1 - mo * mo);
                     for (int j = 0; j < np; ++j) {
                         const double t = (j + 0.5) / np, phi = kPi * (1.0 - t * t * t);
-                        sum += integrand(glm::dvec3(so * std::cos(phi), so * std::sin(phi), mo)) * mo * 3.0 * t * t;
+                        sum += integrand(glm::dvec3(so * std::cos(phi), so * std::sin(phi), mo)) *
+                               mo * 3.0 * t * t;
                     }
                 }
                 return sum * (1.0 / nm) * (2 * kPi / np);
             };
-            const double e_ref = half_sphere([&](const glm::dvec3& wo) { return g.single_scatter(wi, wo, 1.0); }, 4000, 500);
+            const double e_ref = half_sphere(
+                [&](const glm::dvec3& wo) { return g.single_scatter(wi, wo, 1.0); }, 4000, 500);
             // The specular layer's albedo is 1 here (F0 = 1: its ms lobe tops E up exactly).
             EXPECT_NEAR(g.specular_albedo(mu), 1.0, 1e-12);
             EXPECT_LE(e_ref, 1.0 + 1e-9);
             // The ms lobe's albedo, ∫ f_ms cos θo dωo (smooth: 400 × 200), is 1 − E_table(μ): the
             // table holds E to 2.4e-4 (measured; the edge-refined grid of brdf.cpp at 64 × 64).
-            const double ms = half_sphere([&](const glm::dvec3& wo) { return g.f(wi, wo, n) - g.single_scatter(wi, wo, 1.0); }, 400, 200);
+            const double ms = half_sphere(
+                [&](const glm::dvec3& wo) {
+                    return g.f(wi, wo, n) - g.single_scatter(wi, wo, 1.0);
+                },
+                400, 200);
             EXPECT_NEAR(1.0 - ms, e_ref, 3e-4) << "α " << alpha << " μ " << mu;
         }
     }

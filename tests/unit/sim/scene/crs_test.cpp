@@ -7,7 +7,9 @@
 namespace photongate::sim {
 namespace {
 
-int epsg(double lat_deg, double lon_deg) { return utm_epsg_for(lat_deg * kDegToRad, lon_deg * kDegToRad); }
+int epsg(double lat_deg, double lon_deg) {
+    return utm_epsg_for(lat_deg * kDegToRad, lon_deg * kDegToRad);
+}
 
 TEST(ProductsCrs, UtmZoneOfTheOrigin) {
     EXPECT_EQ(epsg(43.0, -81.0), 32617);
@@ -17,7 +19,7 @@ TEST(ProductsCrs, UtmZoneOfTheOrigin) {
 }
 
 TEST(ProductsCrs, NorwayAndSvalbardExceptions) {
-    EXPECT_EQ(epsg(60.0, 5.0), 32632);   // Bergen: 32V widened (plain rule: 31)
+    EXPECT_EQ(epsg(60.0, 5.0), 32632);  // Bergen: 32V widened (plain rule: 31)
     EXPECT_EQ(epsg(60.0, 2.0), 32631);
     EXPECT_EQ(epsg(78.0, 8.0), 32631);   // Svalbard
     EXPECT_EQ(epsg(78.0, 15.6), 32633);  // Longyearbyen (plain rule: 33 too)

@@ -2,8 +2,6 @@
 
 #include <gdal_priv.h>
 #include <gtest/gtest.h>
-
-#include "tests/support/test_support.h"
 #include <ogr_spatialref.h>
 
 #include <cmath>
@@ -20,6 +18,7 @@
 
 #include "sim/core/error.h"
 #include "sim/core/units.h"
+#include "tests/support/test_support.h"
 
 namespace photongate::sim {
 namespace {

@@ -2,8 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/support/test_support.h"
-
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -15,6 +13,7 @@
 #include "sim/core/error.h"
 #include "sim/core/rng.h"
 #include "sim/core/units.h"
+#include "tests/support/test_support.h"
 
 namespace photongate::sim {
 namespace {
@@ -62,9 +61,11 @@ TEST(LambertianMaterial, MeanCosineIsTwoThirds) {
     for (const glm::dvec3& n : test_normals()) {
         Rng r(12, 0, RngStream::kScatter, uint64_t(which++));
         double sum = 0;
-        for (int i = 0; i < kN; ++i) sum += glm::dot(m.sample_direction(n, r.uniform(), r.uniform()), n);
+        for (int i = 0; i < kN; ++i)
+            sum += glm::dot(m.sample_direction(n, r.uniform(), r.uniform()), n);
         // k = 5.
-        EXPECT_NEAR(sum / kN, 2.0 / 3.0, 5.0 * std::sqrt(1.0 / 18.0 / kN)) << n.x << " " << n.y << " " << n.z;
+        EXPECT_NEAR(sum / kN, 2.0 / 3.0, 5.0 * std::sqrt(1.0 / 18.0 / kN))
+            << n.x << " " << n.y << " " << n.z;
     }
 }
 
@@ -150,7 +151,8 @@ using photongate::test::config_error_of;
 using photongate::test::expect_names_all;
 
 MaterialTable read_text(const std::string& materials_json) {
-    ConfigDocument doc = ConfigDocument::from_text(R"({"scene": {"materials": )" + materials_json + "}}", kFile, "/");
+    ConfigDocument doc = ConfigDocument::from_text(
+        R"({"scene": {"materials": )" + materials_json + "}}", kFile, "/");
     MaterialTable t = read_materials(doc.root().child("scene", "").child("materials", ""));
     doc.finish();
     return t;
@@ -166,26 +168,32 @@ TEST(MaterialConfig, ReadsNamedLambertianMaterials) {
     EXPECT_EQ(t.find("asphalt"), -1);
     EXPECT_EQ(t.name(uint16_t(soil)), "soil");
     EXPECT_DOUBLE_EQ(std::get<LambertianMaterial>(t[uint16_t(soil)]).reflectance, 0.3);
-    EXPECT_DOUBLE_EQ(std::get<LambertianMaterial>(t[uint16_t(snow)]).reflectance, 0.9);  // brdf defaults
+    EXPECT_DOUBLE_EQ(std::get<LambertianMaterial>(t[uint16_t(snow)]).reflectance,
+                     0.9);  // brdf defaults
 }
 
 TEST(MaterialConfig, ReflectanceAboveOneNamesKeyValueAndRange) {
-    const std::string msg = config_error_of([] { read_text(R"({"soil": {"brdf": "lambertian", "reflectance": 1.5}})"); });
+    const std::string msg = config_error_of(
+        [] { read_text(R"({"soil": {"brdf": "lambertian", "reflectance": 1.5}})"); });
     expect_names_all(msg, {kFile, "scene.materials.soil.reflectance = 1.5", "[0, 1]"});
 }
 
 TEST(MaterialConfig, NegativeReflectanceNamesKeyValueAndRange) {
-    const std::string msg = config_error_of([] { read_text(R"({"soil": {"reflectance": -0.1}})"); });
+    const std::string msg =
+        config_error_of([] { read_text(R"({"soil": {"reflectance": -0.1}})"); });
     expect_names_all(msg, {kFile, "scene.materials.soil.reflectance = -0.1", "[0, 1]"});
 }
 
 TEST(MaterialConfig, MissingReflectanceNamesKeyAndRange) {
-    const std::string msg = config_error_of([] { read_text(R"({"soil": {"brdf": "lambertian"}})"); });
-    expect_names_all(msg, {kFile, "scene.materials.soil.reflectance", "required key is missing", "[0, 1]"});
+    const std::string msg =
+        config_error_of([] { read_text(R"({"soil": {"brdf": "lambertian"}})"); });
+    expect_names_all(
+        msg, {kFile, "scene.materials.soil.reflectance", "required key is missing", "[0, 1]"});
 }
 
 TEST(MaterialConfig, UnknownBrdfSuggestsTheNearest) {
-    const std::string msg = config_error_of([] { read_text(R"({"soil": {"brdf": "lambert", "reflectance": 0.3}})"); });
+    const std::string msg =
+        config_error_of([] { read_text(R"({"soil": {"brdf": "lambert", "reflectance": 0.3}})"); });
     expect_names_all(msg, {kFile, "scene.materials.soil.brdf = \"lambert\"", "\"lambertian\"",
                            "did you mean \"lambertian\"?"});
 }
@@ -201,12 +209,15 @@ TEST(MaterialConfig, EmptyTableIsRejected) {
 }
 
 TEST(MaterialConfig, UnknownKeyInAMaterialSuggestsTheNearest) {
-    const std::string msg = config_error_of([] { read_text(R"({"soil": {"reflectance": 0.3, "reflectence": 0.4}})"); });
-    expect_names_all(msg, {kFile, "scene.materials.soil.reflectence = 0.4", "did you mean 'reflectance'?"});
+    const std::string msg =
+        config_error_of([] { read_text(R"({"soil": {"reflectance": 0.3, "reflectence": 0.4}})"); });
+    expect_names_all(
+        msg, {kFile, "scene.materials.soil.reflectence = 0.4", "did you mean 'reflectance'?"});
 }
 
 TEST(MaterialConfig, ReadsEveryBrdfWithItsParameters) {
-    const MaterialTable t = read_text(R"({"sand": {"brdf": "oren_nayar", "reflectance": 0.4, "roughness": 0.6},
+    const MaterialTable t =
+        read_text(R"({"sand": {"brdf": "oren_nayar", "reflectance": 0.4, "roughness": 0.6},
         "paint": {"brdf": "glossy", "specular_reflectance": 0.05, "roughness": 0.2, "diffuse_reflectance": 0.3},
         "steel": {"brdf": "glossy", "specular_reflectance": 0.6, "roughness": 0.35},
         "lake": {"brdf": "specular", "ior": 1.33}, "foil": {"brdf": "specular", "reflectance": 0.95}})");
@@ -218,7 +229,8 @@ TEST(MaterialConfig, ReadsEveryBrdfWithItsParameters) {
     EXPECT_EQ(paint.specular_reflectance(), 0.05);
     EXPECT_EQ(paint.roughness(), 0.2);
     EXPECT_EQ(paint.diffuse_reflectance(), 0.3);
-    EXPECT_EQ(std::get<GlossyMaterial>(t[uint16_t(t.find("steel"))]).diffuse_reflectance(), 0.0);  // default
+    EXPECT_EQ(std::get<GlossyMaterial>(t[uint16_t(t.find("steel"))]).diffuse_reflectance(),
+              0.0);  // default
     EXPECT_EQ(std::get<SpecularMaterial>(t[uint16_t(t.find("lake"))]).ior, 1.33);
     EXPECT_EQ(std::get<SpecularMaterial>(t[uint16_t(t.find("foil"))]).reflectance, 0.95);
     EXPECT_TRUE(t.any_delta());
@@ -226,21 +238,30 @@ TEST(MaterialConfig, ReadsEveryBrdfWithItsParameters) {
 }
 
 TEST(MaterialConfig, SpecularTakesExactlyOneOfReflectanceAndIor) {
-    for (const char* json : {R"({"lake": {"brdf": "specular"}})", R"({"lake": {"brdf": "specular", "ior": 1.33, "reflectance": 0.5}})"}) {
+    for (const char* json :
+         {R"({"lake": {"brdf": "specular"}})",
+          R"({"lake": {"brdf": "specular", "ior": 1.33, "reflectance": 0.5}})"}) {
         const std::string msg = config_error_of([&] { read_text(json); });
-        expect_names_all(msg, {kFile, "scene.materials.lake", "exactly one of \"reflectance\"", "\"ior\""});
+        expect_names_all(
+            msg, {kFile, "scene.materials.lake", "exactly one of \"reflectance\"", "\"ior\""});
     }
-    const std::string msg = config_error_of([] { read_text(R"({"lake": {"brdf": "specular", "ior": 0.9}})"); });
+    const std::string msg =
+        config_error_of([] { read_text(R"({"lake": {"brdf": "specular", "ior": 0.9}})"); });
     expect_names_all(msg, {kFile, "scene.materials.lake.ior = 0.9", "(1, 4]"});
 }
 
 TEST(MaterialConfig, GlossyRoughnessAndOrenNayarRoughnessHaveTheirRanges) {
-    std::string msg = config_error_of([] { read_text(R"({"p": {"brdf": "glossy", "specular_reflectance": 0.04, "roughness": 0}})"); });
+    std::string msg = config_error_of([] {
+        read_text(R"({"p": {"brdf": "glossy", "specular_reflectance": 0.04, "roughness": 0}})");
+    });
     expect_names_all(msg, {kFile, "scene.materials.p.roughness = 0", "[0.001, 1]"});
-    msg = config_error_of([] { read_text(R"({"s": {"brdf": "oren_nayar", "reflectance": 0.3, "roughness": 1.5}})"); });
+    msg = config_error_of([] {
+        read_text(R"({"s": {"brdf": "oren_nayar", "reflectance": 0.3, "roughness": 1.5}})");
+    });
     expect_names_all(msg, {kFile, "scene.materials.s.roughness = 1.5", "[0, 1]"});
     msg = config_error_of([] { read_text(R"({"p": {"brdf": "glossy", "roughness": 0.3}})"); });
-    expect_names_all(msg, {kFile, "scene.materials.p.specular_reflectance", "required key is missing"});
+    expect_names_all(msg,
+                     {kFile, "scene.materials.p.specular_reflectance", "required key is missing"});
 }
 
 }  // namespace

@@ -2,8 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include "tests/support/test_support.h"
-
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -11,6 +9,7 @@
 #include <string>
 
 #include "sim/core/error.h"
+#include "tests/support/test_support.h"
 
 namespace photongate::sim {
 namespace {

@@ -23,8 +23,10 @@ TEST(PlanarScene, OnePlaneOrCoplanarPiecesArePlanarAnythingElseIsNot) {
     const glm::dvec3 off = glm::normalize(glm::cross(n, glm::dvec3(1, 0, 0))) * 5000.0;
     EXPECT_TRUE(meshes_are_planar({square({0, 0, 0}, n, 50), square(off, n, 50)}));
     // A wall on a floor; a floor with a 2 µm step; no triangles at all.
-    EXPECT_FALSE(meshes_are_planar({square({0, 0, 0}, {0, 0, 1}, 50), square({1, 0, 50}, {-1, 0, 0}, 50)}));
-    EXPECT_FALSE(meshes_are_planar({square({0, 0, 0}, {0, 0, 1}, 50), square({200, 0, 2e-6}, {0, 0, 1}, 50)}));
+    EXPECT_FALSE(
+        meshes_are_planar({square({0, 0, 0}, {0, 0, 1}, 50), square({1, 0, 50}, {-1, 0, 0}, 50)}));
+    EXPECT_FALSE(meshes_are_planar(
+        {square({0, 0, 0}, {0, 0, 1}, 50), square({200, 0, 2e-6}, {0, 0, 1}, 50)}));
     EXPECT_FALSE(meshes_are_planar({}));
 }
 
@@ -35,16 +37,17 @@ TEST(ShadowRays, ReportBlockersWithinTheirLengthOnly) {
     const EmbreeScene tracer(scene);
     const glm::dvec3 up(0, 0, 1);
     std::vector<Ray> rays = {
-        {{0, 0, 0.01}, up, 100.0},                                  // through the roof: blocked
-        {{0, 0, 0.01}, up, 9.0},                                    // stops short of it: free
-        {{20, 0, 0.01}, up, 100.0},                                 // beside the roof: free
+        {{0, 0, 0.01}, up, 100.0},   // through the roof: blocked
+        {{0, 0, 0.01}, up, 9.0},     // stops short of it: free
+        {{20, 0, 0.01}, up, 100.0},  // beside the roof: free
         {{20, 0, 0.01}, glm::normalize(glm::dvec3(-1, 0, 0.5)), 100.0},  // slants under it: blocked
     };
     // Enough rays for a full and a partial packet of 16.
     for (int k = 0; k < 20; ++k) rays.push_back(rays[size_t(k % 4)]);
     std::vector<uint8_t> blocked(rays.size(), 7);
     tracer.occluded(rays, blocked, true);
-    for (size_t i = 0; i < rays.size(); ++i) EXPECT_EQ(int(blocked[i]), (i % 4 == 0 || i % 4 == 3) ? 1 : 0) << i;
+    for (size_t i = 0; i < rays.size(); ++i)
+        EXPECT_EQ(int(blocked[i]), (i % 4 == 0 || i % 4 == 3) ? 1 : 0) << i;
 }
 
 }  // namespace
