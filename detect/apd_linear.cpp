@@ -37,16 +37,6 @@ LinearApd::LinearApd(const LinearConfig& c) : cfg_(c) {
     PG_CHECK_OP(cfg_.impulse_response_fwhm_s, >=, 0.0);
     PG_CHECK_OP(cfg_.max_returns, >=, 1u);
     PG_CHECK_OP(cfg_.max_returns, <=, 255u);  // return_number is a uint8
-    if (cfg_.discriminator == "threshold") {
-        timing_ = Timing::kThreshold;
-    } else if (cfg_.discriminator == "constant_fraction") {
-        timing_ = Timing::kConstantFraction;
-    } else if (cfg_.discriminator == "peak") {
-        timing_ = Timing::kPeak;
-    } else {
-        throw ConfigError("detector.discriminator = \"" + cfg_.discriminator +
-                          "\": must be one of threshold, constant_fraction, peak");
-    }
     excess_noise_ = std::max(1.0, cfg_.excess_noise_factor());
     if (cfg_.adc_bits > 0) {
         lsb_e_ = cfg_.adc_lsb_electrons > 0         ? cfg_.adc_lsb_electrons
@@ -372,8 +362,8 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
         }
 
         double time_s = centre_s(double(peak));
-        switch (timing_) {
-            case Timing::kThreshold:
+        switch (cfg_.discriminator) {
+            case Discriminator::kThreshold:
                 if (run_begin > 0) {
                     const double lo = v(run_begin - 1), hi = v(run_begin);
                     time_s = centre_s(double(run_begin - 1) + (theta_e - lo) / (hi - lo));
@@ -381,7 +371,7 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
                     time_s = centre_s(0.0);
                 }
                 break;
-            case Timing::kConstantFraction: {
+            case Discriminator::kConstantFraction: {
                 const double level_e = cfg_.cfd_fraction * (clipped ? clip_e_ : amplitude_e);
                 int64_t i = peak - 1;
                 while (i > prev_end && v(i) > level_e) --i;
@@ -393,7 +383,7 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
                 time_s += cfd_delay_s_;
                 break;
             }
-            case Timing::kPeak:
+            case Discriminator::kPeak:
                 if (clipped) {
                     time_s =
                         centre_s(0.5 * double(clip_first + clip_last));  // the plateau's middle

@@ -117,7 +117,6 @@ class LinearApd {
     double cfd_delay_s() const { return cfd_delay_s_; }
 
   private:
-    enum class Timing { kThreshold, kConstantFraction, kPeak };
     void spread(double charge_e, double pos_samples, std::vector<double>& wave) const;
     void deposit_expected(const PixelInput& in, std::vector<double>& wave) const;
     void deposit_sampled(const PixelInput& in, Rng& rng, std::vector<double>& wave) const;
@@ -127,7 +126,6 @@ class LinearApd {
     Label label_of(const PixelInput& in, double t_begin_s, double t_end_s) const;
 
     LinearConfig cfg_;
-    Timing timing_ = Timing::kConstantFraction;
     double excess_noise_ = 1.0;  // F
     double lsb_e_ = 0.0;         // ADC step (electrons), 0 without ADC
     double clip_e_ =

@@ -2,6 +2,27 @@
 
 namespace photongate::detect {
 
+const char* discriminator_name(Discriminator d) {
+    switch (d) {
+        case Discriminator::kThreshold:
+            return "threshold";
+        case Discriminator::kConstantFraction:
+            return "constant_fraction";
+        case Discriminator::kPeak:
+            return "peak";
+    }
+    return "?";
+}
+
+bool parse_discriminator(std::string_view name, Discriminator& out) {
+    for (Discriminator d : kDiscriminators)
+        if (name == discriminator_name(d)) {
+            out = d;
+            return true;
+        }
+    return false;
+}
+
 DetectorConfig read_detector(ConfigReader r) {
     const std::string mode =
         r.choice("mode", std::nullopt, {"geiger", "linear"}, "detector technology");
@@ -62,15 +83,18 @@ DetectorConfig read_detector(ConfigReader r) {
                                    "digitizer step in electrons (0 = thermal_noise_electrons / 4)");
     c.threshold_sigma = r.number("threshold_sigma", 5.0, Range::open_closed(0, 1e3),
                                  "threshold above baseline, in noise sigmas");
-    c.discriminator = r.choice("discriminator", "constant_fraction",
-                               {"threshold", "constant_fraction", "peak"}, "timing discriminator");
+    std::vector<std::string> names;
+    for (Discriminator d : kDiscriminators) names.push_back(discriminator_name(d));
+    parse_discriminator(
+        r.choice("discriminator", "constant_fraction", names, "timing discriminator"),
+        c.discriminator);
     c.cfd_fraction = r.number("cfd_fraction", 0.5, Range::open(0, 1), "constant-fraction level");
     const bool interpolation_given = r.has("peak_interpolation");
     c.peak_gaussian =
         r.choice("peak_interpolation", "gaussian", {"gaussian", "parabolic"},
                  "peak: vertex through the top sample and its neighbours of the parabola "
                  "in log amplitude (gaussian) or in amplitude (parabolic)") == "gaussian";
-    if (interpolation_given && c.discriminator != "peak")
+    if (interpolation_given && c.discriminator != Discriminator::kPeak)
         r.fail("peak_interpolation", "is used only with \"discriminator\": \"peak\"");
     c.max_returns =
         uint32_t(r.integer("max_returns", 4, Range::closed(1, 255), "returns per pixel per pulse"));

@@ -4,7 +4,9 @@
 // Configs are plain values read once; models are read-only after construction (thread-safe).
 #pragma once
 
+#include <cstdint>
 #include <string>
+#include <string_view>
 #include <variant>
 
 #include "detect/range_calibration.h"
@@ -29,6 +31,14 @@ struct GeigerConfig {
     bool expected_value = false;  // noiseless: pass the means through (debugging)
 };
 
+// The linear receiver's timing discriminator: leading edge at the threshold, constant fraction
+// of the return's peak, or the interpolated peak sample (docs/detector.md).
+enum class Discriminator : uint8_t { kThreshold, kConstantFraction, kPeak };
+inline constexpr Discriminator kDiscriminators[] = {
+    Discriminator::kThreshold, Discriminator::kConstantFraction, Discriminator::kPeak};
+const char* discriminator_name(Discriminator d);  // "threshold", "constant_fraction", "peak"
+bool parse_discriminator(std::string_view name, Discriminator& out);
+
 // Linear-mode APD with a waveform digitizer (LmAPD).
 struct LinearConfig {
     double quantum_efficiency = 0.8;
@@ -41,8 +51,7 @@ struct LinearConfig {
     int adc_bits = 12;                       // 0: no quantisation
     double adc_lsb_electrons = 0.0;          // 0: thermal_noise_electrons / 4
     double threshold_sigma = 5.0;            // threshold = baseline + this × noise σ
-    std::string discriminator =
-        "constant_fraction";  // "threshold" (leading edge), "constant_fraction", "peak"
+    Discriminator discriminator = Discriminator::kConstantFraction;
     double cfd_fraction = 0.5;
     bool peak_gaussian = true;  // peak: three-point Gaussian (log-parabola) vertex, else parabola
     uint32_t max_returns = 4;

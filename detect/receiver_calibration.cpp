@@ -148,7 +148,8 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
             "T0: the emitted pulse ({}, FWHM {:.4g} ns) through the impulse response, digitizer "
             "and {} discriminator, "
             "noiseless, at {:.4g} electrons above baseline, averaged over {} sampling phases",
-            h.pulse_shape, h.pulse_fwhm_s * 1e9, cfg.discriminator, pickoff_e, kT0Phases);
+            h.pulse_shape, h.pulse_fwhm_s * 1e9, discriminator_name(cfg.discriminator), pickoff_e,
+            kT0Phases);
         return cal;
     }
 
@@ -290,8 +291,9 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
         "{:.4g}..{:.4g} electrons "
         "(log-uniform, half of them below {:.4g}), arrival phases uniform, {} entries of equal "
         "shot count by measured amplitude",
-        h.pulse_shape, h.pulse_fwhm_s * 1e9, cfg.discriminator, pickoff_e, kT0Phases, used.size(),
-        n_shots, lo_e, hi_e, std::min(hi_e, kNearThreshold * floor_e), cal.walk_amplitude.size());
+        h.pulse_shape, h.pulse_fwhm_s * 1e9, discriminator_name(cfg.discriminator), pickoff_e,
+        kT0Phases, used.size(), n_shots, lo_e, hi_e, std::min(hi_e, kNearThreshold * floor_e),
+        cal.walk_amplitude.size());
     return cal;
 }
 

@@ -369,7 +369,7 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path,
                 // the peak sample) / slope (interpolated between two samples); for threshold and
                 // peak, the centroid's σ_th² n_w s_w²/(NG)².
                 double thermal_var;
-                if (linear->discriminator == "constant_fraction") {
+                if (linear->discriminator == detect::Discriminator::kConstantFraction) {
                     const double f = linear->cfd_fraction;
                     const double x = sw * std::sqrt(2 * std::log(1 / f));
                     const double slope =

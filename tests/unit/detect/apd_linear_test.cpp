@@ -33,7 +33,7 @@ LinearConfig base_config() {
     c.sample_period_s = 0.5 * kNs;
     c.adc_bits = 0;
     c.threshold_sigma = 5;
-    c.discriminator = "constant_fraction";
+    c.discriminator = Discriminator::kConstantFraction;
     c.max_returns = 4;
     c.seed = 20240611;
     return c;
@@ -368,19 +368,19 @@ TEST(LinearApd, DiscriminatorTimesMatchBinCentreAndLeadingEdgeWalk) {
         Pixel px(800, period / 4);
         px.signal[bin] = 1e4f;
         const double centre = px.bin_centre_s(bin);
-        for (const char* disc : {"peak", "constant_fraction", "threshold"}) {
+        for (Discriminator disc :
+             {Discriminator::kPeak, Discriminator::kConstantFraction, Discriminator::kThreshold}) {
             c.discriminator = disc;
             const LinearApd apd(c);
             LinearStats stats;
             std::vector<Detection> out;
             apd.detect(px.input(0), out, stats, nullptr);
-            ASSERT_EQ(out.size(), 1u) << disc;
+            ASSERT_EQ(out.size(), 1u) << discriminator_name(disc);
             const double err = out[0].time_s - centre;
-            const std::string d = disc;
-            if (d == "peak") {
+            if (disc == Discriminator::kPeak) {
                 EXPECT_LT(std::abs(err), 0.1 * period) << "bin " << bin;
                 worst_peak = std::max(worst_peak, std::abs(err));
-            } else if (d == "constant_fraction") {
+            } else if (disc == Discriminator::kConstantFraction) {
                 EXPECT_LT(std::abs(err), 0.2 * period) << "bin " << bin;
                 worst_cfd = std::max(worst_cfd, std::abs(err));
             } else {
@@ -402,7 +402,7 @@ TEST(LinearApd, GaussianPeakInterpolationRemovesMostOfTheSamplingPhaseError) {
     // (deterministic; evaluated worst over the phases: parabolic 0.058 T, log-parabola 0.0003 T).
     LinearConfig c = base_config();
     c.expected_value = true;
-    c.discriminator = "peak";
+    c.discriminator = Discriminator::kPeak;
     const double period = c.sample_period_s;
     double worst[2] = {0, 0};
     for (int gaussian = 0; gaussian < 2; ++gaussian) {

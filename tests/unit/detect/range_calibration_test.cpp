@@ -43,7 +43,7 @@ sim::CubeHeader gaussian_cube(double pulse_fwhm_s, double bin_s) {
     return h;
 }
 
-LinearConfig fine_receiver(const std::string& discriminator) {
+LinearConfig fine_receiver(Discriminator discriminator) {
     LinearConfig c;
     c.quantum_efficiency = 0.8;
     c.gain = 100;
@@ -77,7 +77,7 @@ struct Waveform {
 TEST(RangeCalibration, T0OfAGaussianPulseAtTheConstantFractionCrossing) {
     for (double fwhm_ns : {1.0, 3.2, 6.0}) {
         const sim::CubeHeader h = gaussian_cube(fwhm_ns * kNs, 0.01 * kNs);
-        LinearConfig c = fine_receiver("constant_fraction");
+        LinearConfig c = fine_receiver(Discriminator::kConstantFraction);
         c.cfd_fraction = 0.3;
         const RangeCalibration cal = calibrate(c, h);
         // Raw CFD time = crossing of f·A, σ_w √(2 ln 1/f) before the peak, plus the detector's
@@ -94,7 +94,7 @@ TEST(RangeCalibration, T0OfAGaussianPulseAtTheConstantFractionCrossing) {
 TEST(RangeCalibration, T0OfAGaussianPulseAtTheLeadingEdgeThreshold) {
     for (double fwhm_ns : {1.0, 4.0}) {
         const sim::CubeHeader h = gaussian_cube(fwhm_ns * kNs, 0.01 * kNs);
-        const LinearConfig c = fine_receiver("threshold");
+        const LinearConfig c = fine_receiver(Discriminator::kThreshold);
         const RangeCalibration cal = calibrate(c, h);
         // Without an ADC the pick-off peaks at 1000 thresholds: the leading edge crosses θ at
         // σ_w √(2 ln 1000) before the peak.
@@ -107,7 +107,7 @@ TEST(RangeCalibration, T0OfAGaussianPulseAtTheLeadingEdgeThreshold) {
 
 TEST(RangeCalibration, T0OfAGaussianPulseAtThePeakIsZero) {
     const sim::CubeHeader h = gaussian_cube(3.0 * kNs, 0.1 * kNs);
-    LinearConfig c = fine_receiver("peak");
+    LinearConfig c = fine_receiver(Discriminator::kPeak);
     c.sample_period_s = 1.0 * kNs;  // coarse: the parabola is biased per phase, not on average
     const RangeCalibration cal = calibrate(c, h);
     EXPECT_NEAR(cal.t0_s, 0.0, 1e-4 * kNs);
@@ -143,7 +143,7 @@ TEST(RangeCalibration, GeigerT0IsThePulseCentroidAndNoneIsZero) {
     EXPECT_EQ(t0.correction_s(1.0), t0.t0_s);
     g.calibration = CalibrationMethod::kNone;
     EXPECT_EQ(calibrate(g, h).correction_s(1.0), 0.0);
-    LinearConfig l = fine_receiver("threshold");
+    LinearConfig l = fine_receiver(Discriminator::kThreshold);
     l.calibration = CalibrationMethod::kNone;
     const RangeCalibration none = calibrate(l, h);
     EXPECT_TRUE(none.empty());
@@ -154,13 +154,14 @@ TEST(RangeCalibration, GeigerT0IsThePulseCentroidAndNoneIsZero) {
 // the walk table the mean timing error is zero within 4σ of the shots' and the table's
 // statistical errors, for the threshold discriminator whose raw walk is nanoseconds.
 TEST(RangeCalibration, WalkTableRemovesTheWalkOfFreshShots) {
-    for (const char* disc : {"threshold", "constant_fraction", "peak"}) {
+    for (Discriminator d : kDiscriminators) {
+        const char* disc = discriminator_name(d);
         const sim::CubeHeader h = gaussian_cube(3.0 * kNs, 0.1 * kNs);
         LinearConfig c;
         c.impulse_response_fwhm_s = 2.6 * kNs;
         c.sample_period_s = 0.5 * kNs;
         c.adc_bits = 12;
-        c.discriminator = disc;
+        c.discriminator = d;
         c.calibration = CalibrationMethod::kT0Walk;
         c.calibration_shots = 8192;
         const RangeCalibration cal = calibrate(c, h);
@@ -250,7 +251,7 @@ TEST(RangeCalibration, ByTrueAmplitudeTableGivesDetectionAndResidual) {
     LinearConfig c;
     c.impulse_response_fwhm_s = 2.6 * kNs;
     c.sample_period_s = 0.5 * kNs;
-    c.discriminator = "constant_fraction";
+    c.discriminator = Discriminator::kConstantFraction;
     c.calibration = CalibrationMethod::kT0Walk;
     c.calibration_shots = 8192;
     const RangeCalibration cal = calibrate(c, h);
