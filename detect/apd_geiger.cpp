@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
-#include <queue>
 
 #include "sim/core/rng.h"
 #include "sim/core/sampling.h"
@@ -97,6 +97,18 @@ struct Event {
 
 }  // namespace
 
+struct GeigerScratch::Buffers {
+    std::vector<PixelRate> rate;
+    std::vector<Rng> rng;
+    std::vector<double> ready;
+    std::vector<Event> events;  // a min-heap on (t, pixel, kind), as std::priority_queue keeps it
+};
+
+GeigerScratch::GeigerScratch() : b_(std::make_unique<Buffers>()) {}
+GeigerScratch::~GeigerScratch() = default;
+GeigerScratch::GeigerScratch(GeigerScratch&&) noexcept = default;
+GeigerScratch& GeigerScratch::operator=(GeigerScratch&&) noexcept = default;
+
 void GeigerStats::merge(const GeigerStats& o) {
     fires += o.fires;
     for (int i = 0; i < kLabelCount; ++i) by_label[i] += o.by_label[i];
@@ -104,6 +116,12 @@ void GeigerStats::merge(const GeigerStats& o) {
 
 void GeigerApd::detect_pulse(std::span<const PixelInput> pixels, std::vector<Detection>& out,
                              GeigerStats& stats) const {
+    GeigerScratch scratch;
+    detect_pulse(pixels, out, stats, scratch);
+}
+
+void GeigerApd::detect_pulse(std::span<const PixelInput> pixels, std::vector<Detection>& out,
+                             GeigerStats& stats, GeigerScratch& scratch) const {
     const size_t first_out = out.size();
     const double eta = c_.pde * c_.fill_factor;
     if (c_.expected_value) {
@@ -119,11 +137,23 @@ void GeigerApd::detect_pulse(std::span<const PixelInput> pixels, std::vector<Det
         return;
     }
     const size_t n = pixels.size();
-    std::vector<PixelRate> rate(n);
-    std::vector<Rng> rng;
+    GeigerScratch::Buffers& b = scratch.buffers();
+    std::vector<PixelRate>& rate = b.rate;
+    rate.assign(n, PixelRate{});
+    std::vector<Rng>& rng = b.rng;
+    rng.clear();
     rng.reserve(n);
-    std::vector<double> ready(n, 0.0);
-    std::priority_queue<Event, std::vector<Event>, std::greater<Event>> queue;
+    std::vector<double>& ready = b.ready;
+    ready.assign(n, 0.0);
+    // The event queue: push/pop on a heap exactly as std::priority_queue<Event, vector,
+    // greater> does, in a buffer that outlives the pulse.
+    std::vector<Event>& heap = b.events;
+    heap.clear();
+    const std::greater<Event> later;
+    auto push = [&](const Event& e) {
+        heap.push_back(e);
+        std::push_heap(heap.begin(), heap.end(), later);
+    };
     for (size_t p = 0; p < n; ++p) {
         const PixelInput& in = pixels[p];
         PixelRate& r = rate[p];
@@ -138,11 +168,12 @@ void GeigerApd::detect_pulse(std::span<const PixelInput> pixels, std::vector<Det
         ready[p] = r.t_arm;
         if (r.idle()) continue;
         const double t = r.next_event(r.t_arm, rng[p]);
-        if (t < r.t_end) queue.push({t, uint32_t(p), EventKind::kPrimary});
+        if (t < r.t_end) push({t, uint32_t(p), EventKind::kPrimary});
     }
-    while (!queue.empty()) {
-        const Event ev = queue.top();
-        queue.pop();
+    while (!heap.empty()) {
+        const Event ev = heap.front();
+        std::pop_heap(heap.begin(), heap.end(), later);
+        heap.pop_back();
         const uint32_t p = ev.pixel;
         PixelRate& r = rate[p];
         if (ev.t >= r.t_end) continue;
@@ -151,7 +182,7 @@ void GeigerApd::detect_pulse(std::span<const PixelInput> pixels, std::vector<Det
             // an induced avalanche is lost.
             if (ev.kind == EventKind::kPrimary) {
                 const double t = r.next_event(ready[p], rng[p]);
-                if (t < r.t_end) queue.push({t, p, EventKind::kPrimary});
+                if (t < r.t_end) push({t, p, EventKind::kPrimary});
             }
             continue;
         }
@@ -173,7 +204,7 @@ void GeigerApd::detect_pulse(std::span<const PixelInput> pixels, std::vector<Det
         ready[p] = ev.t + c_.dead_time_s;
         if (ev.kind == EventKind::kPrimary) {
             const double t = r.next_event(ready[p], g);
-            if (t < r.t_end) queue.push({t, p, EventKind::kPrimary});
+            if (t < r.t_end) push({t, p, EventKind::kPrimary});
         }
         if (c_.crosstalk_probability > 0) {
             const uint32_t row = p / cols_, col = p % cols_;
@@ -182,12 +213,12 @@ void GeigerApd::detect_pulse(std::span<const PixelInput> pixels, std::vector<Det
                 const int64_t rr = int64_t(row) + d[0], cc = int64_t(col) + d[1];
                 if (rr < 0 || cc < 0 || rr >= rows_ || cc >= cols_) continue;
                 if (g.uniform() < c_.crosstalk_probability)
-                    queue.push({ev.t, uint32_t(rr * cols_ + cc), EventKind::kCrosstalk});
+                    push({ev.t, uint32_t(rr * cols_ + cc), EventKind::kCrosstalk});
             }
         }
         if (c_.afterpulse_probability > 0 && g.uniform() < c_.afterpulse_probability) {
             const double t = ready[p] - c_.afterpulse_delay_s * std::log(g.uniform_open0());
-            if (t < r.t_end) queue.push({t, p, EventKind::kAfterpulse});
+            if (t < r.t_end) push({t, p, EventKind::kAfterpulse});
         }
     }
     // Pixel order, then time order; number the returns of each pixel.

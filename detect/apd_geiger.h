@@ -15,6 +15,7 @@
 #pragma once
 
 #include <cstdint>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -30,6 +31,22 @@ struct GeigerStats {
     void merge(const GeigerStats& o);
 };
 
+// Working memory detect_pulse reuses from pulse to pulse (per-pixel rates, streams, re-arming
+// times, the event queue), so a pulse allocates nothing once the buffers have grown: one per
+// thread or pulse slot.
+class GeigerScratch {
+  public:
+    GeigerScratch();
+    ~GeigerScratch();
+    GeigerScratch(GeigerScratch&&) noexcept;
+    GeigerScratch& operator=(GeigerScratch&&) noexcept;
+    struct Buffers;  // defined in apd_geiger.cpp
+    Buffers& buffers() { return *b_; }
+
+  private:
+    std::unique_ptr<Buffers> b_;
+};
+
 class GeigerApd {
   public:
     GeigerApd(const GeigerConfig& c, uint32_t rows, uint32_t cols)
@@ -37,6 +54,9 @@ class GeigerApd {
     // `pixels` holds every pixel of one pulse, row-major. Appends the pulse's detections in
     // pixel order, then time order. (Multi-pulse histograms are accumulated from the detections
     // by the detect stage, in pulse order.)
+    void detect_pulse(std::span<const PixelInput> pixels, std::vector<Detection>& out,
+                      GeigerStats& stats, GeigerScratch& scratch) const;
+    // The same with scratch of its own (allocates per call; for tests and one-off use).
     void detect_pulse(std::span<const PixelInput> pixels, std::vector<Detection>& out,
                       GeigerStats& stats) const;
     const GeigerConfig& config() const { return c_; }

@@ -19,13 +19,40 @@ namespace {
 constexpr size_t kSlotsPerThread = 32;
 using Slot = PulseDetector::Pulse;
 
+using Model = std::variant<GeigerApd, LinearApd>;
+
+Model make_model(const DetectorConfig& cfg, const sim::CubeHeader& h) {
+    struct Make {
+        const sim::CubeHeader& h;
+        Model operator()(const GeigerConfig& g) const {
+            return Model(std::in_place_type<GeigerApd>, g, h.rows, h.cols);
+        }
+        Model operator()(const LinearConfig& l) const {
+            return Model(std::in_place_type<LinearApd>, l);
+        }
+    };
+    return std::visit(Make{h}, cfg);
+}
+
+// One pulse through each mode's model (every pixel at once for Geiger mode, whose crosstalk
+// couples them; pixel by pixel for linear mode).
+void detect_with(const GeigerApd& m, PulseDetector::Pulse& s) {
+    GeigerStats gs;
+    m.detect_pulse(s.pixels, s.detections, gs, s.geiger_scratch);
+}
+
+void detect_with(const LinearApd& m, PulseDetector::Pulse& s) {
+    LinearStats ls;
+    const bool wf = m.config().waveform_output;
+    s.waveforms.resize(wf ? s.pixels.size() : 0);
+    for (size_t p = 0; p < s.pixels.size(); ++p)
+        m.detect(s.pixels[p], s.detections, ls, wf ? &s.waveforms[p] : nullptr, s.scratch);
+}
+
 }  // namespace
 
 PulseDetector::PulseDetector(const DetectorConfig& cfg, const sim::CubeHeader& h)
-    : cfg_(cfg), header_(h), calibration_(calibrate(cfg, h)) {
-    if (const auto* g = std::get_if<GeigerConfig>(&cfg_)) geiger_.emplace(*g, h.rows, h.cols);
-    if (const auto* l = std::get_if<LinearConfig>(&cfg_)) linear_.emplace(*l);
-}
+    : cfg_(cfg), header_(h), calibration_(calibrate(cfg, h)), model_(make_model(cfg, h)) {}
 
 PulseDetector::~PulseDetector() = default;
 
@@ -57,17 +84,7 @@ void PulseDetector::build_inputs(Pulse& s) const {
 void PulseDetector::detect(Pulse& s) const {
     build_inputs(s);
     s.detections.clear();
-    if (geiger_) {
-        GeigerStats gs;
-        geiger_->detect_pulse(s.pixels, s.detections, gs);
-    } else {
-        LinearStats ls;
-        const bool wf = std::get<LinearConfig>(cfg_).waveform_output;
-        s.waveforms.resize(wf ? s.pixels.size() : 0);
-        for (size_t p = 0; p < s.pixels.size(); ++p)
-            linear_->detect(s.pixels[p], s.detections, ls, wf ? &s.waveforms[p] : nullptr,
-                            s.scratch);
-    }
+    std::visit([&](const auto& m) { detect_with(m, s); }, model_);
     // Pixels with signal that got a signal detection.
     s.detected = 0;
     std::vector<uint8_t>& hit = s.hit;

@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <variant>
 #include <vector>
 
 #include "detect/apd_geiger.h"
@@ -44,6 +45,7 @@ class PulseDetector {
         std::vector<Detection> detections;
         std::vector<std::vector<float>> waveforms;  // linear mode with waveform_output
         LinearScratch scratch;                      // linear mode working memory
+        GeigerScratch geiger_scratch;               // Geiger mode working memory
         std::vector<uint8_t> hit;                   // pixels with a signal detection
         uint64_t with_signal = 0, detected = 0;     // pixels with signal; of those, detected
     };
@@ -61,8 +63,10 @@ class PulseDetector {
     DetectorConfig cfg_;
     sim::CubeHeader header_;
     RangeCalibration calibration_;
-    std::optional<GeigerApd> geiger_;
-    std::optional<LinearApd> linear_;
+    // The model of the configured mode (one alternative per DetectorConfig alternative):
+    // detect() dispatches on it with std::visit, so a new mode adds an alternative here and
+    // its detect_with overload in detect_stage.cpp.
+    std::variant<GeigerApd, LinearApd> model_;
 };
 
 DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_json,
