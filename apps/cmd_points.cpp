@@ -107,9 +107,10 @@ int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
     const products::PointsStats st = products::run_points(opt, progress);
     log::info(
         "points",
-        "{} points of {} detections -> {} ({}, LAS {}, format {}); sidecar {}.json; wall {:.2f} s",
+        "{} points of {} detections -> {} ({}, LAS {}, format {}); sidecar {}.json; wall {:.2f} s "
+        "(georeference {:.2f} s, filters {:.2f} s, LAS {:.2f} s)",
         st.points, st.detections, a.output, st.crs_name, a.las_version, opt.point_format, a.output,
-        st.wall_s);
+        st.wall_s, st.georeference_s, st.filters_s, st.write_s);
     if (opt.denoise_auto)
         log::info(
             "points",

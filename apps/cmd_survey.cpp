@@ -82,10 +82,11 @@ int run_survey_command(const SurveyArgs& a, const GlobalOptions& g) {
               ss.pulses, st.detections, st.points.points, a.output);
     log::info("survey",
               "wall {:.2f} s: simulate + detect {:.2f} s ({:.2f} us/pulse), points {:.2f} s "
-              "({:.2f} us/pulse); "
+              "({:.2f} us/pulse: georeference {:.2f} s, filters {:.2f} s, LAS {:.2f} s); "
               "thread-seconds: capture {:.2f}, shoot {:.2f}, detect {:.2f}; peak memory {:.0f} MiB",
               st.wall_s, st.simulate_detect_wall_s, st.simulate_detect_wall_s * per_pulse,
-              st.points.wall_s, st.points.wall_s * per_pulse, ss.capture.gather_s, ss.shoot_s,
+              st.points.wall_s, st.points.wall_s * per_pulse, st.points.georeference_s,
+              st.points.filters_s, st.points.write_s, ss.capture.gather_s, ss.shoot_s,
               st.detect_thread_s, peak_memory_bytes() / 1048576.0);
     return 0;
 }

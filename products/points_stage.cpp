@@ -321,6 +321,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
             origins.push_back({d.pulse, d.row, d.col, d.time_s});
         }
     }
+    const auto t_georeferenced = std::chrono::steady_clock::now();
     // Classes: 7 noise (density filter), 2 ground, 1 the rest.
     std::vector<uint8_t> cls(xyz.size(), 1);
     nlohmann::json auto_record;
@@ -357,6 +358,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     // Voxel thinning last: it drops points (the kept ones keep their classes and attributes).
     std::vector<uint8_t> thin_keep;
     if (opt.thin_voxel) thin_keep = voxel_thin_keep(xyz, *opt.thin_voxel);
+    const auto t_filtered = std::chrono::steady_clock::now();
     uint64_t written = 0;
     // The processing record in the file itself (the sidecar JSON repeats it with the results).
     nlohmann::json history;
@@ -427,6 +429,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
         writer.write(p, extra);
     }
     writer.finish();
+    const auto t_written = std::chrono::steady_clock::now();
     progress.advance(det.detections().size());
 
     // Sidecar: what was done.
@@ -446,7 +449,11 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     st.detections = det.detections().size();
     st.points = written;
     st.crs_name = crs.epsg ? fmt::format("EPSG:{}", *crs.epsg) : std::string("custom CRS");
-    st.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    using seconds = std::chrono::duration<double>;
+    st.wall_s = seconds(std::chrono::steady_clock::now() - t0).count();
+    st.georeference_s = seconds(t_georeferenced - t0).count();
+    st.filters_s = seconds(t_filtered - t_georeferenced).count();
+    st.write_s = seconds(t_written - t_filtered).count();
     return st;
 }
 

@@ -66,6 +66,9 @@ struct PointsStats {
            first_photon_uncertainty_s = 0;
     std::string crs_name;
     double wall_s = 0.0;
+    // Where wall_s went: pulse geometry and georeferencing (parallel), the filters, the LAS
+    // file (encoding and writing, serial).
+    double georeference_s = 0.0, filters_s = 0.0, write_s = 0.0;
 };
 
 PointsStats run_points(const PointsOptions& opt, Progress& progress);
