@@ -10,9 +10,12 @@
 #include "apps/cli.h"
 #include "apps/pipeline/mpi_world.h"
 #include "sim/core/error.h"
+#include "sim/core/interrupt.h"
 
 int main(int argc, char** argv) {
     using namespace photongate;
+    // Ctrl-C, kill or a closed terminal remove the partial outputs before the process dies.
+    install_interrupt_cleanup();
     // Under mpirun/srun this process is one MPI rank; finalised however main returns.
     app::mpi::World::init(argc, argv);
     struct Finalize {

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "detect/range_calibration.h"
+#include "sim/core/interrupt.h"
 #include "sim/sim_records.h"
 
 namespace photongate::detect {
@@ -77,6 +78,7 @@ class DetectionsWriter {
     struct Impl;
     std::unique_ptr<Impl> impl_;
     std::filesystem::path final_path_, partial_path_;
+    PartialFile partial_guard_{partial_path_};  // removed if the process is interrupted
     sim::CubeHeader cube_;
     uint64_t pulses_ = 0, detections_ = 0, groups_ = 0, with_signal_ = 0, detected_ = 0;
     bool finished_ = false;

@@ -11,6 +11,7 @@
 
 #include "sim/core/check.h"
 #include "sim/core/error.h"
+#include "sim/core/interrupt.h"
 
 namespace photongate::products {
 namespace {
@@ -326,6 +327,7 @@ RgbaImage Figure::rasterise() const {
 
 void Figure::save(const std::filesystem::path& path, FigureFormat format) const {
     const std::filesystem::path partial = path.string() + ".partial";
+    const PartialFile guard(partial);
     std::FILE* f = std::fopen(partial.c_str(), "wb");
     if (!f) throw InputError(path.string(), "cannot write the figure (is the directory writable?)");
     cairo_surface_t* surf = nullptr;

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "products/raster_io.h"
+#include "sim/core/interrupt.h"
 
 namespace photongate::products {
 
@@ -244,6 +245,7 @@ class LasWriter {
     [[noreturn]] void fail_point(std::string_view field, const std::string& problem) const;
 
     std::filesystem::path final_path_, partial_path_;
+    PartialFile partial_guard_{partial_path_};  // removed if the process is interrupted
     std::string name_;
     std::unique_ptr<std::FILE, int (*)(std::FILE*)> file_;
     LasHeader header_;

@@ -18,6 +18,7 @@
 #include "products/raster_io_gdal.h"
 #include "sim/core/check.h"
 #include "sim/core/error.h"
+#include "sim/core/interrupt.h"
 
 namespace photongate::products {
 namespace {
@@ -226,6 +227,7 @@ void write_geotiff_bands(const Raster& r, int bands, const std::vector<float>& v
                          const std::string& path) {
     QuietGdal quiet;
     const std::string partial = path + ".partial";
+    const PartialFile guard(partial);
     char** opts = CSLSetNameValue(nullptr, "COMPRESS", "DEFLATE");
     if (bands > 1) opts = CSLSetNameValue(opts, "INTERLEAVE", "BAND");
     {
@@ -254,6 +256,7 @@ void write_geotiff_bands(const Raster& r, int bands, const std::vector<float>& v
 void gdal::write_cog(GDALDataset& src, const std::string& path) {
     QuietGdal quiet;
     const std::string partial = path + ".partial";
+    const PartialFile guard(partial);
     const char* co[] = {"COMPRESS=DEFLATE", "PREDICTOR=FLOATING_POINT", "BLOCKSIZE=512",
                         "RESAMPLING=AVERAGE", nullptr};
     std::error_code ec;
@@ -293,6 +296,7 @@ void write_geotiff_layers_f32(const Raster& grid, int layers, const std::vector<
 void write_png(const RgbaImage& image, const std::string& path) {
     QuietGdal quiet;
     const std::string partial = path + ".partial";
+    const PartialFile guard(partial);
     DatasetPtr mem(driver("MEM")->Create("", image.width, image.height, 4, GDT_Byte, nullptr));
     if (!mem) throw ExternalError("gdal", "MEM Create", QuietGdal::last_message());
     int bands[] = {1, 2, 3, 4};

@@ -20,6 +20,7 @@
 
 #include "sim/capture/capture.h"
 #include "sim/chunked_column.h"
+#include "sim/core/interrupt.h"
 #include "sim/sim_records.h"
 
 namespace photongate::sim {
@@ -47,6 +48,7 @@ class CubeWriter {
     struct Impl;
     std::unique_ptr<Impl> impl_;
     std::filesystem::path final_path_, partial_path_;
+    PartialFile partial_guard_{partial_path_};  // removed if the process is interrupted
     CubeHeader header_;
     uint64_t pulses_ = 0, spans_ = 0, values_ = 0;
     uint64_t chunks_reused_ = 0, chunks_compressed_ = 0;

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <filesystem>
 
+#include "sim/core/interrupt.h"
 #include "sim/sim_stage.h"
 
 namespace photongate::sim {
@@ -34,6 +35,7 @@ class SpoolSink final : public PulseSink {
   private:
     void put(const void* data, size_t bytes);
     std::filesystem::path path_, partial_;
+    PartialFile partial_guard_{partial_};  // removed if the process is interrupted
     std::FILE* file_ = nullptr;
     CubeHeader header_;
     std::vector<glm::dvec3> los_rx_;

@@ -15,6 +15,7 @@ endfunction()
 
 photongate_test(unit_core_tests
   SOURCES unit/sim/core/config_test.cpp unit/sim/core/rng_test.cpp unit/sim/core/frames_test.cpp unit/sim/core/h5_test.cpp unit/sim/core/sampling_test.cpp
+          unit/sim/core/interrupt_test.cpp
   LIBS photongate_core LABELS unit)
 photongate_test(unit_scene_tests
   SOURCES unit/sim/scene/obj_loader_test.cpp unit/sim/scene/dem_loader_test.cpp unit/sim/scene/occlusion_test.cpp
@@ -95,6 +96,11 @@ endif()
 add_test(NAME ReportPages.OpenInABrowserAndMatchTheirJson COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report/test_report_pages.py -v)
 set_tests_properties(ReportPages.OpenInABrowserAndMatchTheirJson PROPERTIES LABELS "integration;report"
   ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>" SKIP_REGULAR_EXPRESSION "skipped=")
+
+# Interrupted runs (SIGINT, SIGTERM) remove their partial files and die by the signal.
+add_test(NAME Interrupt.RemovesPartialFilesAndDiesByTheSignal COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_interrupt.py -v)
+set_tests_properties(Interrupt.RemovesPartialFilesAndDiesByTheSignal PROPERTIES LABELS "integration"
+  ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>")
 
 # photongate's LAS files against an independent check of the specification's header rules.
 add_test(NAME LasSpec.PhotongateFilesFollowTheSpecification COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_las_spec.py -v)

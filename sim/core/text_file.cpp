@@ -4,11 +4,13 @@
 #include <sstream>
 
 #include "sim/core/error.h"
+#include "sim/core/interrupt.h"
 
 namespace photongate {
 
 void write_text_atomic(const std::filesystem::path& path, const std::string& text) {
     const std::filesystem::path partial = path.string() + ".partial";
+    const PartialFile guard(partial);
     {
         std::ofstream f(partial, std::ios::binary | std::ios::trunc);
         f << text;

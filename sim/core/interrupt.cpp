@@ -1,0 +1,95 @@
+#include "sim/core/interrupt.h"
+
+#include <unistd.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstring>
+
+namespace photongate {
+namespace {
+
+constexpr size_t kMaxPath = 4096;
+
+// A slot is free (0), being filled (1) or holds a registered path (2). The handler reads only
+// slots in state 2; their paths live in static storage, so nothing it reads is ever freed.
+struct Slot {
+    std::atomic<int> state{0};
+    char path[kMaxPath];
+};
+Slot g_slots[kMaxPartialFiles];
+
+// Async-signal-safe: write(2) of a string and of a small number.
+void say(const char* s) {
+    const ssize_t n = ::write(STDERR_FILENO, s, std::strlen(s));
+    (void)n;
+}
+void say_number(int v) {
+    char buf[16];
+    int i = sizeof buf;
+    buf[--i] = '\0';
+    do buf[--i] = char('0' + v % 10), v /= 10;
+    while (v > 0 && i > 0);
+    say(buf + i);
+}
+
+const char* signal_name(int sig) {
+    switch (sig) {
+        case SIGINT:
+            return "SIGINT";
+        case SIGTERM:
+            return "SIGTERM";
+        case SIGHUP:
+            return "SIGHUP";
+    }
+    return "a signal";
+}
+
+extern "C" void on_interrupt(int sig) {
+    int removed = 0;
+    for (Slot& s : g_slots)
+        if (s.state.load(std::memory_order_acquire) == 2 && ::unlink(s.path) == 0) ++removed;
+    say("\ninterrupted by ");
+    say(signal_name(sig));
+    say(": removed ");
+    say_number(removed);
+    say(" partial file(s); no output of the interrupted stage was completed\n");
+    std::signal(sig, SIG_DFL);
+    std::raise(sig);
+}
+
+}  // namespace
+
+PartialFile::PartialFile(const std::filesystem::path& path) {
+    const std::string& p = path.native();
+    if (p.size() >= kMaxPath) return;
+    for (int i = 0; i < kMaxPartialFiles; ++i) {
+        int free_state = 0;
+        if (!g_slots[i].state.compare_exchange_strong(free_state, 1, std::memory_order_acq_rel))
+            continue;
+        std::memcpy(g_slots[i].path, p.c_str(), p.size() + 1);
+        g_slots[i].state.store(2, std::memory_order_release);
+        slot_ = i;
+        return;
+    }
+}
+
+PartialFile::~PartialFile() {
+    if (slot_ >= 0) g_slots[slot_].state.store(0, std::memory_order_release);
+}
+
+void install_interrupt_cleanup() {
+    struct sigaction sa {};
+    sa.sa_handler = on_interrupt;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = 0;
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaction(sig, &sa, nullptr);
+}
+
+int registered_partial_files() {
+    int n = 0;
+    for (const Slot& s : g_slots) n += s.state.load(std::memory_order_acquire) == 2;
+    return n;
+}
+
+}  // namespace photongate
