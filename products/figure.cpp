@@ -225,18 +225,31 @@ double Figure::line_height(double size) const {
     return fe.ascent + fe.descent;
 }
 
-void Figure::text(double x, double y, std::string_view s, Align align, Rgb c, double size,
-                  bool bold) {
-    if (s.empty()) return;
-    const std::string str(s);
-    cairo_t* cr = s_->cr;
+namespace {
+
+// The font set for `size` and `bold` on `cr`, and the line's ascent and the string's advance.
+struct TextMetrics {
+    double ascent, advance;
+};
+TextMetrics measure(cairo_t* cr, const std::string& str, double size, bool bold) {
     select_font(cr, size, bold);
     cairo_font_extents_t fe;
     cairo_font_extents(cr, &fe);
     cairo_text_extents_t e;
     cairo_text_extents(cr, str.c_str(), &e);
+    return {fe.ascent, e.x_advance};
+}
+
+}  // namespace
+
+void Figure::text(double x, double y, std::string_view s, Align align, Rgb c, double size,
+                  bool bold) {
+    if (s.empty()) return;
+    const std::string str(s);
+    cairo_t* cr = s_->cr;
+    const TextMetrics m = measure(cr, str, size, bold);
     set_colour(cr, c);
-    cairo_move_to(cr, x + align_offset(align, e.x_advance), y + fe.ascent);
+    cairo_move_to(cr, x + align_offset(align, m.advance), y + m.ascent);
     cairo_show_text(cr, str.c_str());
     cairo_new_path(cr);
 }
@@ -246,17 +259,11 @@ void Figure::text_vertical(double x, double y, std::string_view s, Align align, 
     if (s.empty()) return;
     const std::string str(s);
     cairo_t* cr = s_->cr;
-    select_font(cr, size, false);
-    cairo_font_extents_t fe;
-    cairo_font_extents(cr, &fe);
-    cairo_text_extents_t e;
-    cairo_text_extents(cr, str.c_str(), &e);
+    const TextMetrics m = measure(cr, str, size, false);
     // Along the rotated text, "left" is down the figure: kLeft starts at y and reads upwards.
-    const double start = align == Align::kLeft     ? y
-                         : align == Align::kCentre ? y + 0.5 * e.x_advance
-                                                   : y + e.x_advance;
+    const double start = y - align_offset(align, m.advance);
     cairo_save(cr);
-    cairo_translate(cr, x + fe.ascent, start);
+    cairo_translate(cr, x + m.ascent, start);
     cairo_rotate(cr, -0.5 * std::numbers::pi);
     set_colour(cr, c);
     cairo_move_to(cr, 0, 0);
