@@ -208,7 +208,8 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     // what the LAS format holds.
     std::vector<PulseGeometry> geo(det.pulses().size());
     std::vector<double> scan_angle_rad(det.pulses().size());
-    const double scan_limit = opt.las_minor >= 4 ? 179.99 * kDegToRad : 90.0 * kDegToRad;
+    const LasFormatLimits limits = las_format_limits(opt.point_format);
+    const double scan_limit = limits.max_scan_angle_deg * kDegToRad;
     tbb::parallel_for(
         tbb::blocked_range<size_t>(0, geo.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
             for (size_t i = r.begin(); i != r.end(); ++i) {
@@ -404,7 +405,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     vlr.data.assign(history_text.begin(), history_text.end());
     if (vlr.data.size() <= 65535) w.extra_vlrs.push_back(vlr);
     LasWriter writer(opt.output, w);
-    const uint8_t max_ret = opt.las_minor >= 4 ? 15 : 7;
+    const uint8_t max_ret = limits.max_return_number;
     size_t k = 0;
     std::vector<uint8_t> extra(1);
     for (const auto& d : det.detections()) {

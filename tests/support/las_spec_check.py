@@ -1,7 +1,7 @@
 #!/usr/bin/python3
 """An independent check of a LAS file's header, VLRs and points against the ASPRS LAS
 specifications (1.2, and 1.4 R15), written from the specification's field rules, not from
-photongate's reader (products/las_io.cpp), so the two can disagree.
+photongate's reader (products/las_reader.cpp, las_header.cpp), so the two can disagree.
 
   /usr/bin/python3 tests/support/las_spec_check.py FILE.las [...]
 

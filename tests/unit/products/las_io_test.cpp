@@ -196,6 +196,21 @@ void round_trip(uint8_t version_minor, uint8_t format, const TempDir& dir) {
     }
 }
 
+TEST(LasFormatLimits, FollowTheFieldWidthsOfEachFormat) {
+    for (int f = 0; f <= 5; ++f) {
+        const LasFormatLimits l = las_format_limits(f);
+        EXPECT_EQ(l.max_return_number, 7) << f;    // 3-bit return fields
+        EXPECT_EQ(l.max_classification, 31) << f;  // 5-bit class
+        EXPECT_EQ(l.max_scan_angle_deg, 90) << f;  // int8 whole degrees, ±90 by the standard
+    }
+    for (int f = 6; f <= kLasMaxPointFormat; ++f) {
+        const LasFormatLimits l = las_format_limits(f);
+        EXPECT_EQ(l.max_return_number, 15) << f;
+        EXPECT_EQ(l.max_classification, 255) << f;
+        EXPECT_EQ(l.max_scan_angle_deg, 180) << f;  // int16 steps of 0.006 deg, ±30000
+    }
+}
+
 TEST(LasWriter, Las14Formats678RoundTripExactlyAtTheScale) {
     TempDir dir;
     for (uint8_t format : {6, 7, 8}) round_trip(4, format, dir);
