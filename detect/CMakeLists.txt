@@ -5,7 +5,8 @@ add_library(photongate_detect_records STATIC detect_records.cpp range_calibratio
 target_link_libraries(photongate_detect_records PUBLIC photongate_records photongate_core PRIVATE nlohmann_json::nlohmann_json)
 
 add_library(photongate_detect STATIC
-  apd_geiger.cpp apd_linear.cpp detector.cpp detect_stage.cpp receiver_calibration.cpp)
+  apd_geiger.cpp apd_linear.cpp detector.cpp detect_stage.cpp receiver_calibration.cpp
+  return_timing.cpp)
 target_link_libraries(photongate_detect
   PUBLIC photongate_detect_records photongate_records photongate_core
   PRIVATE TBB::tbb)

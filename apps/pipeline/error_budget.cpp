@@ -12,8 +12,7 @@
 #include <optional>
 #include <random>
 
-#include "detect/apd_linear.h"
-#include "detect/first_fire.h"
+#include "detect/return_timing.h"
 #include "products/first_photon.h"
 #include "products/georef.h"
 #include "products/raster_io.h"
@@ -219,24 +218,12 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path,
     const double pos_up_sigma = total_sigma(nav.drift.position[2], nav.position_sigma_m.z);
     const auto* geiger = std::get_if<detect::GeigerConfig>(&detector);
     const auto* linear = std::get_if<detect::LinearConfig>(&detector);
-    // The linear detector's own discriminator on the noiseless waveform: its systematic timing
-    // offset (constant-fraction walk on the sampled return, which is wider than the impulse
-    // response the CFD delay is calibrated with).
-    std::optional<detect::LinearApd> noiseless;
-    if (linear) {
-        detect::LinearConfig c = *linear;
-        c.expected_value = true;
-        noiseless.emplace(c);
-    }
+    // Each expected return's weight, timing bias and variance as the detector reports it.
+    detect::ReturnTimingModel timing(detector, h, calibration);
     const double pulse_centroid_s = detect::EmittedPulse(h).mean_s();
-    std::vector<float> wave_in;
-    std::vector<double> events;  // Geiger: primary events per bin of one pixel
     std::optional<products::FirstFireModel> first_photon_model;
     if (geiger && first_photon_corrected)
         first_photon_model.emplace(detect::EmittedPulse(h), h.gate_delta_s, geiger->jitter_s);
-    std::vector<detect::Detection> found;
-    detect::LinearStats lstats;
-    detect::LinearScratch scratch;
 
     ErrorBudget b;
     const double gate_s = double(h.n_bins) * delta;
@@ -308,87 +295,11 @@ ErrorBudget compute_error_budget(const std::filesystem::path& cube_path,
             // Spread of the return inside the bins: bin-centre variance + Δ²/12 for the
             // position inside each bin.
             const double s2 = std::max(0.0, st2 / sum - tbar * tbar) + delta * delta / 12.0;
-            double weight = 0, t_bias = 0, t_var = 0, det_var = 0;
-            if (geiger) {
-                const double eff = geiger->pde * geiger->fill_factor;
-                events.assign(px.size(), 0.0);
-                for (size_t k = 0; k < px.size(); ++k) events[k] = eff * px[k];
-                const detect::FirstFireMoments ff = detect::first_fire_moments(events, delta);
-                if (ff.p_fire < 1e-12) continue;
-                weight = ff.p_fire;
-                t_bias = ff.mean_s - calibration.t0_s - t_surface;
-                if (first_photon_model) {
-                    double mu = 0;
-                    for (double e : events) mu += e;
-                    t_bias -= first_photon_model->bias_s(mu);
-                }
-                const double fire_var = ff.var_s2;
-                t_var = fire_var + geiger->jitter_s * geiger->jitter_s;
-                det_var = fire_var - s2;  // what the first-photon statistics change (can be < 0)
-            } else {
-                const double n_pe = linear->quantum_efficiency * sum;
-                const double sir = linear->impulse_response_fwhm_s / kFwhmPerSigma;
-                // The digitizer places each bin's charge at the bin centre (detect/apd_linear.h),
-                // so the waveform's width is the bin-centre spread with the impulse response:
-                // no Δ²/12 for positions inside a bin (that is Geiger's exact in-bin arrival).
-                const double sw2 = std::max(0.0, s2 - delta * delta / 12.0) + sir * sir;
-                const double sw = std::sqrt(sw2);
-                const double G = linear->gain, F = linear->excess_noise_factor();
-                // Peak height per sample over the thermal noise: the threshold decides detection.
-                const double peak = n_pe * G * linear->sample_period_s / (std::sqrt(2 * kPi) * sw);
-                // With the calibration's by-true-amplitude table, a return is detected with its
-                // probability there and keeps its low-SNR walk; without it (calibration t0 or
-                // none), the threshold on the noiseless peak decides.
-                const bool by_true = !calibration.true_amplitude.empty();
-                if (!by_true && peak < linear->threshold_sigma * linear->thermal_noise_electrons)
-                    continue;
-                wave_in.assign(px.begin(), px.end());
-                detect::PixelInput pin;
-                pin.gate_start_s = 0.0;
-                pin.bin_s = delta;
-                pin.n_bins = h.n_bins;
-                pin.signal_photons = wave_in;
-                found.clear();
-                noiseless->detect(pin, found, lstats, nullptr, scratch);
-                double best = std::numeric_limits<double>::infinity(), best_amplitude = peak;
-                for (const auto& d : found) {
-                    const double e = d.time_s - calibration.correction_s(d.amplitude) - t_surface;
-                    if (std::abs(e) < std::abs(best)) best = e, best_amplitude = d.amplitude;
-                }
-                weight = by_true ? calibration.detection_probability(best_amplitude) : 1.0;
-                if (weight < 1e-3) continue;
-                if (std::isfinite(best)) t_bias = best;
-                if (by_true) t_bias += calibration.residual_after_correction_s(best_amplitude);
-                const double th2 =
-                    linear->thermal_noise_electrons * linear->thermal_noise_electrons;
-                // Shot and excess noise: the primaries' arrival times and gains scale and jitter
-                // the whole return (a constant-fraction or centroid estimate cancels the common
-                // scale), so their timing variance is the centroid's s_w² F / N. Amplifier noise is
-                // independent sample to sample: for the constant fraction f it moves the crossing,
-                // x = s_w √(2 ln(1/f)) before the peak, by (noise at the crossing − f · noise of
-                // the peak sample) / slope (interpolated between two samples); for threshold and
-                // peak, the centroid's σ_th² n_w s_w²/(NG)².
-                double thermal_var;
-                if (linear->discriminator == detect::Discriminator::kConstantFraction) {
-                    const double f = linear->cfd_fraction;
-                    const double x = sw * std::sqrt(2 * std::log(1 / f));
-                    const double slope =
-                        f * peak * x / sw2;  // electrons per second on the rising edge
-                    // The crossing is interpolated linearly between the samples either side of it,
-                    // at a uniform fraction α of the period: E[(1 − α)² + α²] = 2/3 of one sample's
-                    // noise; the level f·A carries f² of the peak sample's.
-                    thermal_var = th2 * (2.0 / 3.0 + f * f) / (slope * slope);
-                } else {
-                    const double nw = 4.0 * sw / linear->sample_period_s;
-                    thermal_var = th2 * nw * sw2 / ((n_pe * G) * (n_pe * G));
-                }
-                t_var = sw2 * F / n_pe + thermal_var;
-                // The calibration shots' own single-shot spread at this true amplitude is exact for
-                // a flat target (shot, excess and amplifier noise, sampling): it replaces the
-                // approximate formulas, which overstate it near the threshold.
-                if (by_true) t_var = std::pow(calibration.timing_sigma_s(best_amplitude), 2);
-                det_var = t_var;
-            }
+            const std::optional<detect::ReturnTiming> rt = timing.timing(px, t_surface, s2);
+            if (!rt) continue;
+            const double weight = rt->weight, t_var = rt->var_s2, det_var = rt->detector_var_s2;
+            double t_bias = rt->bias_s;
+            if (first_photon_model) t_bias -= first_photon_model->bias_s(rt->mean_events);
             const glm::dvec3 u = g.q_enu_from_rx * cube.los_rx()[i];
             const double cos_t = std::max(1e-6, -u.z);
             const double R = kHalfC * (rec.gate_start_s + t_surface);
