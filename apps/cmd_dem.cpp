@@ -3,6 +3,8 @@
 #include <memory>
 
 #include "apps/command.h"
+#include "apps/key_flags.h"
+#include "apps/pipeline/pipeline.h"
 #include "products/dem.h"
 #include "sim/core/error.h"
 #include "sim/core/file_lock.h"
@@ -11,43 +13,36 @@
 namespace photongate::app {
 namespace {
 
+// Each flag is a key of the pipeline's dem section, read by read_dem_section
+// (apps/key_flags.h).
+constexpr KeyFlag kKeyFlags[] = {
+    {"resolution_m", nullptr, "cell size, in the LAS file's horizontal unit", KeyFlag::kValue},
+    {"method", nullptr, "tin, mean, min or idw", KeyFlag::kString},
+    {"all_points", nullptr, "use every point, not only class 2", KeyFlag::kSwitch},
+    {"dsm", nullptr, "surface model from first returns", KeyFlag::kSwitch},
+    {"fill_cells", nullptr, "fill nodata gaps up to this many cells wide (0 = none)",
+     KeyFlag::kValue},
+};
+constexpr size_t kKeyFlagCount = std::size(kKeyFlags);
+
 struct DemArgs {
-    std::string input, output, method = "tin";
-    double resolution = 1.0;
-    bool all_points = false, dsm = false;
-    int64_t fill_cells = 0;
+    std::string input, output;
+    KeyFlagValues flags{kKeyFlagCount};
 };
 
 int run_dem_command(const DemArgs& a, const GlobalOptions& g) {
     check_output_path(a.output, g.overwrite, {a.input});
     const FileLock lock = FileLock::for_output(a.output);  // one writer per output
     products::DemOptions opt;
+    ConfigDocument doc = key_flags_document(kKeyFlags, a.flags, g.sets, "dem", "dem");
+    read_dem_section(doc.root(), opt, opt.dsm);
+    doc.finish();
     opt.input = a.input;
     opt.output = a.output;
-    if (!(a.resolution > 0) || a.resolution > 1e5)
-        throw UsageError(
-            fmt::format("--resolution-m {}: must be in (0, 1e5] (the LAS file's horizontal unit)",
-                        a.resolution));
-    opt.resolution = a.resolution;
-    if (a.method == "tin")
-        opt.method = products::DemMethod::kTin;
-    else if (a.method == "mean")
-        opt.method = products::DemMethod::kMean;
-    else if (a.method == "min")
-        opt.method = products::DemMethod::kMin;
-    else if (a.method == "idw")
-        opt.method = products::DemMethod::kIdw;
-    else
-        throw UsageError("--method " + a.method + ": must be one of tin, mean, min, idw");
-    if (a.fill_cells < 0 || a.fill_cells > 10000)
-        throw UsageError(fmt::format("--fill-cells {}: must be in [0, 10000]", a.fill_cells));
-    opt.all_points = a.all_points;
-    opt.dsm = a.dsm;
-    opt.max_fill_cells = int(a.fill_cells);
     const products::DemStats st = products::run_dem(opt);
     log::info("dem", "{} of {} points ({}) -> {} x {} cells at {} ({}, {}), {} nodata cells -> {}",
-              st.points_used, st.points_read, st.selection, st.cols, st.rows, a.resolution,
-              a.method, st.crs, st.nodata_cells, a.output);
+              st.points_used, st.points_read, st.selection, st.cols, st.rows, opt.resolution,
+              products::dem_method_name(opt.method), st.crs, st.nodata_cells, a.output);
     return 0;
 }
 
@@ -64,13 +59,8 @@ CommandSpec dem_command(GlobalOptions& g) {
         {"points", "LAS file", &a->input, true},
         {"-o,--output", "GeoTIFF to write (float32, CRS of the LAS file, nodata -9999)", &a->output,
          true},
-        {"--resolution-m", "cell size, in the LAS file's horizontal unit", &a->resolution, false},
-        {"--method", "tin, mean, min or idw", &a->method, false},
-        {"--all-points", "use every point, not only class 2", &a->all_points, false},
-        {"--dsm", "surface model from first returns", &a->dsm, false},
-        {"--fill-cells", "fill nodata gaps up to this many cells wide (0 = none)", &a->fill_cells,
-         false},
     };
+    add_key_flags(c.options, kKeyFlags, a->flags, "dem");
     c.run = [a, &g] { return run_dem_command(*a, g); };
     return c;
 }

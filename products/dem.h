@@ -22,6 +22,12 @@
 namespace photongate::products {
 
 enum class DemMethod { kTin, kMean, kMin, kIdw };
+inline const char* dem_method_name(DemMethod m) {
+    return m == DemMethod::kTin    ? "tin"
+           : m == DemMethod::kMean ? "mean"
+           : m == DemMethod::kMin  ? "min"
+                                   : "idw";
+}
 
 struct DemOptions {
     std::filesystem::path input, output;

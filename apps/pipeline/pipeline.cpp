@@ -68,24 +68,6 @@ ConfigDocument sub_document(ConfigReader& root, const std::string& key,
                                      pipeline_file.parent_path());
 }
 
-void read_dem_section(std::optional<ConfigReader> r, products::DemOptions& o, bool& dsm) {
-    dsm = false;
-    if (!r) return;
-    o.resolution =
-        r->meters("resolution_m", 1.0, Range::open_closed(0, 1e5), "DEM cell size, CRS units")
-            .value();
-    const std::string m =
-        r->choice("method", "tin", {"tin", "mean", "min", "idw"}, "gridding method");
-    o.method = m == "tin"    ? products::DemMethod::kTin
-               : m == "mean" ? products::DemMethod::kMean
-               : m == "min"  ? products::DemMethod::kMin
-                             : products::DemMethod::kIdw;
-    o.all_points = r->boolean("all_points", false, "grid every point, not only class 2");
-    o.max_fill_cells = int(r->integer("fill_cells", 0, Range::closed(0, 10000),
-                                      "fill nodata gaps up to this many cells wide"));
-    dsm = r->boolean("dsm", false, "also write dsm.tif from first returns");
-}
-
 // The scene's only DEM, which is then the natural truth for the DEM.
 std::optional<fs::path> scene_truth_dem(const sim::SimConfig& cfg) {
     std::optional<fs::path> found;
@@ -730,6 +712,24 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
 }
 
 // The "points" section of a pipeline file, or of photongate survey's --points file.
+void read_dem_section(std::optional<ConfigReader> r, products::DemOptions& o, bool& dsm) {
+    dsm = false;
+    if (!r) return;
+    o.resolution =
+        r->meters("resolution_m", 1.0, Range::open_closed(0, 1e5), "DEM cell size, CRS units")
+            .value();
+    const std::string m =
+        r->choice("method", "tin", {"tin", "mean", "min", "idw"}, "gridding method");
+    o.method = m == "tin"    ? products::DemMethod::kTin
+               : m == "mean" ? products::DemMethod::kMean
+               : m == "min"  ? products::DemMethod::kMin
+                             : products::DemMethod::kIdw;
+    o.all_points = r->boolean("all_points", false, "grid every point, not only class 2");
+    o.max_fill_cells = int(r->integer("fill_cells", 0, Range::closed(0, 10000),
+                                      "fill nodata gaps up to this many cells wide"));
+    dsm = r->boolean("dsm", false, "also write dsm.tif from first returns");
+}
+
 products::PointsOptions read_points_section(std::optional<ConfigReader> r) {
     products::PointsOptions o;
     if (!r) return o;

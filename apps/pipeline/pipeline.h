@@ -34,6 +34,9 @@ namespace photongate::app {
 // Reads a "points" section (pipeline file, or photongate survey --points): every key of
 // docs/pipeline.md's points table; paths are left empty.
 products::PointsOptions read_points_section(std::optional<ConfigReader> r);
+// Reads a "dem" section (pipeline file, or photongate dem's flags) into `o` (paths left empty);
+// `dsm`: the section's dsm key (the pipeline also writes dsm.tif; photongate dem writes a DSM).
+void read_dem_section(std::optional<ConfigReader> r, products::DemOptions& o, bool& dsm);
 
 enum class StageId { kSimulate, kDetect, kPoints, kDem, kCompare };
 inline constexpr int kStageCount = 5;

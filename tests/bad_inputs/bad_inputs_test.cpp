@@ -49,8 +49,21 @@ TEST(BadInputs, NullValueIsNamedAndSetNullRestoresTheDefault) {
 // ---- option values ----
 
 TEST(BadInputs, NanAndInfOptionValuesAreRefused) {
-    for (const char* opt : {"--denoise-radius nan", "--thin-voxel inf", "--denoise-radius -nan"})
-        expect_error(run(std::string("points x.h5 -o y.las ") + opt), 1, {"finite"});
+    // The points flags are the points section's keys, read by its reader: NaN and inf are not
+    // numbers there, and the message names the key and its range.
+    expect_error(run("points x.h5 -o y.las --denoise-radius nan"), 1,
+                 {"denoise.radius_m", "\"nan\"", "must be a number in (0, 10000]"});
+    expect_error(run("points x.h5 -o y.las --thin-voxel-m inf"), 1,
+                 {"thin_voxel_m", "must be a number in [0, 10000]"});
+    expect_error(run("points x.h5 -o y.las --denoise-radius-m -nan"), 1,
+                 {"denoise.radius_m", "must be a number"});
+    // So are the dem flags (the dem section's keys); the other commands' numeric flags are
+    // checked as they are parsed.
+    expect_error(run("dem x.las -o y.tif --resolution-m nan"), 1,
+                 {"resolution_m", "must be a number in (0, 100000]"});
+    for (const char* cmd : {"compare a.tif --truth b.tif -o out --density-pts-m2 nan",
+                            "compare a.tif --truth b.tif -o out --density-pts-m2 inf"})
+        expect_error(run(cmd), 1, {"finite"});
 }
 
 // ---- outputs ----

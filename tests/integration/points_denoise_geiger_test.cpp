@@ -123,7 +123,10 @@ TEST(PointsDenoiseCli, AutoExcludesAManualRadiusAndNeedsGeigerData) {
     Result r = run("points " + det.string() +
                    " --denoise-auto --denoise-radius 1 -q --overwrite -o " + las.string());
     EXPECT_EQ(r.exit_code, 1);
-    EXPECT_NE(r.err.find("--denoise-radius"), std::string::npos) << r.err;
+    // The flag is the points section's key (--denoise-radius-m = denoise.radius_m): the message
+    // names the key and why.
+    EXPECT_NE(r.err.find("denoise.radius_m"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("is not used with \"auto\": true"), std::string::npos) << r.err;
     r = run("points " + det.string() +
             " --denoise-auto --denoise-target-survival 0.7 -q --overwrite -o " + las.string());
     EXPECT_EQ(r.exit_code, 1);
@@ -135,6 +138,52 @@ TEST(PointsDenoiseCli, AutoExcludesAManualRadiusAndNeedsGeigerData) {
     r = run("points " + lin.string() + " --denoise-auto -q --overwrite -o " + las.string());
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("Geiger"), std::string::npos) << r.err;
+}
+
+}  // namespace
+
+namespace {
+
+// The points flags are the pipeline's points keys, read by the same reader: the flag, its older
+// alias and --set of the key give the same file, and a bad value is refused naming the key.
+TEST(PointsFlags, AreThePointsSectionsKeys) {
+    const fs::path det = dir() / "det_flags.h5";
+    ASSERT_EQ(run("detect " + cube().string() + " --detector " + kSrc +
+                  "/examples/detectors/gmapd_32x32.json -q --overwrite -o " + det.string())
+                  .exit_code,
+              0);
+    const std::string base = "points " + det.string() + " -q --overwrite ";
+    const fs::path a = dir() / "flags_a.las", b = dir() / "flags_b.las", c = dir() / "flags_c.las";
+    Result r = run(base +
+                   "--ground-cell-m 2 --ground-slope 0.5 --denoise-radius-m 1.5 "
+                   "--denoise-min-neighbors 3 -o " +
+                   a.string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    r = run(base +
+            "--ground-cell 2 --ground-slope 0.5 --denoise-radius 1.5 "
+            "--denoise-min-neighbors 3 -o " +
+            b.string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    r = run(base +
+            "--set points.ground.cell_m=2 --set ground.slope=0.5 --set denoise.radius_m=1.5 "
+            "--set denoise.min_neighbors=3 -o " +
+            c.string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::string las_a = slurp(a);
+    EXPECT_GT(las_a.size(), 1000u);
+    EXPECT_EQ(slurp(b), las_a);
+    EXPECT_EQ(slurp(c), las_a);
+    EXPECT_NE(las_a.find("approximate_progressive_morphological"), std::string::npos)
+        << "a --ground-* flag turns the ground filter on";
+    // The pipeline reader's ranges and messages.
+    r = run(base + "--ground-slope 0 -o " + (dir() / "flags_bad.las").string());
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("ground.slope = 0"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("(0, 100]"), std::string::npos) << r.err;
+    r = run(base + "--set ground.cel_m=2 -o " + (dir() / "flags_bad.las").string());
+    EXPECT_EQ(r.exit_code, 1);
+    EXPECT_NE(r.err.find("unknown key"), std::string::npos) << r.err;
+    EXPECT_NE(r.err.find("cell_m"), std::string::npos) << r.err;
 }
 
 }  // namespace
