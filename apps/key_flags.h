@@ -28,8 +28,9 @@ std::string flag_of(std::string_view key);
 
 // What the flags were given, in the order of their table.
 struct KeyFlagValues {
-    explicit KeyFlagValues(size_t n) : values(n), switches(new bool[n]()) {}
-    std::vector<std::string> values;  // as typed; "" = not given
+    static constexpr const char* kNotGiven = "\x01";  // no flag sets this (an empty value is given)
+    explicit KeyFlagValues(size_t n) : values(n, kNotGiven), switches(new bool[n]()) {}
+    std::vector<std::string> values;  // as typed, or kNotGiven
     std::unique_ptr<bool[]> switches;
 };
 
@@ -40,8 +41,8 @@ void add_key_flags(std::vector<OptionSpec>& options, std::span<const KeyFlag> fl
 // The section the flags spell, with --set KEY=VALUE (KEY with or without "section.") applied
 // after them; its display name in messages is "photongate COMMAND flags". Strings stay strings
 // ("1.4" is a version); values are read as JSON (a number, or text the reader then refuses with
-// the key's expected type). A key whose value is an object (a switch named like a section,
-// "ground") is set to {} before the keys under it in the table.
+// the key's expected type). A switch with keys under it ("ground") is set to {} before any key
+// is, whatever the table's order. Throws UsageError for a value that is not UTF-8.
 ConfigDocument key_flags_document(std::span<const KeyFlag> flags, const KeyFlagValues& v,
                                   const std::vector<std::string>& sets, std::string_view section,
                                   std::string_view command);

@@ -303,13 +303,29 @@ void Figure::image(double x, double y, double w, double h, const RgbaImage& img)
     cairo_surface_destroy(src);
 }
 
+namespace {
+
+// A drawing error is sticky in Cairo (every later call on the context does nothing): a figure
+// whose recording failed is refused rather than written incomplete.
+void check_recording(cairo_t* cr) {
+    check_status(cairo_status(cr), "drawing the figure");
+}
+
+}  // namespace
+
 RgbaImage Figure::rasterise() const {
+    check_recording(s_->cr);
     cairo_surface_t* surf = cairo_image_surface_create(CAIRO_FORMAT_ARGB32, width_, height_);
     check_status(cairo_surface_status(surf), "cairo_image_surface_create");
     cairo_t* cr = cairo_create(surf);
     cairo_set_source_surface(cr, s_->recording, 0, 0);
     cairo_paint(cr);
+    const cairo_status_t replay = cairo_status(cr);
     cairo_destroy(cr);
+    if (replay != CAIRO_STATUS_SUCCESS) {
+        cairo_surface_destroy(surf);
+        check_status(replay, "replaying the figure");
+    }
     cairo_surface_flush(surf);
     RgbaImage out;
     out.width = width_, out.height = height_;
@@ -334,6 +350,7 @@ RgbaImage Figure::rasterise() const {
 
 void Figure::save(const std::filesystem::path& path, FigureFormat format) const {
     const std::filesystem::path partial = path.string() + ".partial";
+    check_recording(s_->cr);
     const PartialFile guard(partial);
     std::FILE* f = std::fopen(partial.c_str(), "wb");
     if (!f) throw InputError(path.string(), "cannot write the figure (is the directory writable?)");
@@ -357,9 +374,9 @@ void Figure::save(const std::filesystem::path& path, FigureFormat format) const 
     cairo_t* cr = cairo_create(surf);
     cairo_set_source_surface(cr, s_->recording, 0, 0);
     cairo_paint(cr);
+    cairo_status_t st = cairo_status(cr);
     cairo_destroy(cr);
-    cairo_status_t st = CAIRO_STATUS_SUCCESS;
-    if (format == FigureFormat::kPng)
+    if (st == CAIRO_STATUS_SUCCESS && format == FigureFormat::kPng)
         st = cairo_surface_write_to_png_stream(surf, write_to_file, f);
     cairo_surface_finish(surf);  // SVG and PDF are written here
     if (st == CAIRO_STATUS_SUCCESS) st = cairo_surface_status(surf);

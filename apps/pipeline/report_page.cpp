@@ -346,7 +346,8 @@ void write_study_page(const fs::path& dir) {
           "</code> over the pipeline <code>" + p.word(s, "/pipeline") + "</code>.</p>\n");
     std::vector<std::string> params;
     if (const json* ps = p.value(s, "/parameters"); ps && ps->is_array())
-        for (const auto& v : *ps) params.push_back(v.get<std::string>());
+        for (const auto& v : *ps)
+            if (v.is_string()) params.push_back(v.get<std::string>());
     p.h2("Results");
     std::vector<std::string> header{"run"};
     for (const auto& n : params) header.push_back("<code>" + escape(n) + "</code>");

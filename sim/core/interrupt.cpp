@@ -4,6 +4,7 @@
 
 #include <atomic>
 #include <csignal>
+#include <cstdint>
 #include <cstring>
 
 namespace photongate {
@@ -13,8 +14,11 @@ constexpr size_t kMaxPath = 4096;
 
 // A slot is free (0), being filled (1) or holds a registered path (2). The handler reads only
 // slots in state 2; their paths live in static storage, so nothing it reads is ever freed.
+// `generation` changes at every registration, so the handler can tell a path it copied while
+// the slot was being reused from a registered one.
 struct Slot {
     std::atomic<int> state{0};
+    std::atomic<uint32_t> generation{0};
     char path[kMaxPath];
 };
 Slot g_slots[kMaxPartialFiles];
@@ -47,8 +51,17 @@ const char* signal_name(int sig) {
 
 extern "C" void on_interrupt(int sig) {
     int removed = 0;
-    for (Slot& s : g_slots)
-        if (s.state.load(std::memory_order_acquire) == 2 && ::unlink(s.path) == 0) ++removed;
+    static char copy[kMaxPath];  // one handler at a time: the signals are masked while it runs
+    for (Slot& s : g_slots) {
+        if (s.state.load(std::memory_order_acquire) != 2) continue;
+        const uint32_t gen = s.generation.load(std::memory_order_acquire);
+        std::memcpy(copy, s.path, kMaxPath);
+        copy[kMaxPath - 1] = '\0';
+        // Unlink only a path that was registered the whole time it was copied.
+        if (s.state.load(std::memory_order_acquire) == 2 &&
+            s.generation.load(std::memory_order_acquire) == gen && ::unlink(copy) == 0)
+            ++removed;
+    }
     say("\ninterrupted by ");
     say(signal_name(sig));
     say(": removed ");
@@ -67,7 +80,9 @@ PartialFile::PartialFile(const std::filesystem::path& path) {
         int free_state = 0;
         if (!g_slots[i].state.compare_exchange_strong(free_state, 1, std::memory_order_acq_rel))
             continue;
+        g_slots[i].generation.fetch_add(1, std::memory_order_acq_rel);
         std::memcpy(g_slots[i].path, p.c_str(), p.size() + 1);
+        g_slots[i].generation.fetch_add(1, std::memory_order_acq_rel);
         g_slots[i].state.store(2, std::memory_order_release);
         slot_ = i;
         return;
@@ -81,9 +96,18 @@ PartialFile::~PartialFile() {
 void install_interrupt_cleanup() {
     struct sigaction sa {};
     sa.sa_handler = on_interrupt;
+    // The three are blocked while the handler runs: a second signal waits for the first's
+    // clean-up (and then finds the default action).
     sigemptyset(&sa.sa_mask);
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaddset(&sa.sa_mask, sig);
     sa.sa_flags = 0;
-    for (int sig : {SIGINT, SIGTERM, SIGHUP}) sigaction(sig, &sa, nullptr);
+    for (int sig : {SIGINT, SIGTERM, SIGHUP}) {
+        // A signal the process inherited as ignored (nohup, a background job's SIGINT) stays
+        // ignored.
+        struct sigaction old {};
+        if (sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
+        sigaction(sig, &sa, nullptr);
+    }
 }
 
 int registered_partial_files() {

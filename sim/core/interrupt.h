@@ -32,7 +32,8 @@ class PartialFile {
 
 // Installs the SIGINT, SIGTERM and SIGHUP handler that removes the registered partial files,
 // writes "interrupted by SIGINT: removed N partial file(s)" to stderr and re-raises the signal
-// with its default action. Call once, from the main thread, before any work.
+// with its default action. A signal the process inherited as ignored (nohup) is left ignored.
+// Call once, from the main thread, before any work.
 void install_interrupt_cleanup();
 
 // Partial files registered now (for tests).

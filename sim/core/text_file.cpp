@@ -14,13 +14,21 @@ void write_text_atomic(const std::filesystem::path& path, const std::string& tex
     {
         std::ofstream f(partial, std::ios::binary | std::ios::trunc);
         f << text;
-        if (!f.flush()) throw InputError(partial.string(), "cannot write");
+        if (!f.flush()) {
+            f.close();
+            std::error_code ec;
+            std::filesystem::remove(partial, ec);
+            throw InputError(partial.string(), "cannot write");
+        }
     }
     std::error_code ec;
     std::filesystem::rename(partial, path, ec);
-    if (ec)
+    if (ec) {
+        std::error_code ignored;
+        std::filesystem::remove(partial, ignored);
         throw InputError(path.string(),
                          "cannot rename " + partial.string() + " into place: " + ec.message());
+    }
 }
 
 std::optional<std::string> read_text(const std::filesystem::path& path) {

@@ -17,6 +17,14 @@ ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 BINARY = os.environ.get("PHOTONGATE_BINARY", os.path.join(ROOT, "build", "release", "apps", "photongate"))
 
 
+def default_signals():
+    """In the child before exec: SIGINT and SIGTERM at their defaults, as from a terminal (a
+    background shell job, such as a CI run started with &, inherits SIGINT ignored, and
+    photongate keeps an inherited ignore)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def interrupt_when(proc, pattern, sig, timeout_s=120):
     """Sends `sig` to `proc` once a file matching `pattern` exists; the glob's matches then."""
     t0 = time.monotonic()
@@ -59,7 +67,8 @@ class Interrupt(unittest.TestCase):
         cube = os.path.join(self.dir, "cube.h5")
         proc = subprocess.Popen([BINARY, "simulate", os.path.join(ROOT, "examples", "flat_plane", "scene.json"),
                                  "-o", cube, "--set", "tasks[0].pulses=200000", "-q"],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                preexec_fn=default_signals)
         interrupt_when(proc, cube + ".partial", signal.SIGINT)
         self.check_interrupted(proc, signal.SIGINT, os.path.join(self.dir, "*.partial"), [cube])
 
@@ -67,10 +76,26 @@ class Interrupt(unittest.TestCase):
         out = os.path.join(self.dir, "run")
         proc = subprocess.Popen([BINARY, "run", os.path.join(ROOT, "examples", "study", "pipeline.json"), "-o", out,
                                  "--set", "scene.instrument.source.prf_hz=20000", "-q"],
-                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                preexec_fn=default_signals)
         interrupt_when(proc, os.path.join(out, "cube.h5.partial"), signal.SIGTERM)
         self.check_interrupted(proc, signal.SIGTERM, os.path.join(out, "**", "*.partial"),
                                [os.path.join(out, "cube.h5"), os.path.join(out, "report.html")])
+
+    def test_an_inherited_ignore_is_kept(self):
+        # nohup: SIGHUP ignored from the start stays ignored; SIGTERM still ends the run cleanly.
+        def nohup():
+            default_signals()
+            signal.signal(signal.SIGHUP, signal.SIG_IGN)
+        cube = os.path.join(self.dir, "cube.h5")
+        proc = subprocess.Popen([BINARY, "simulate", os.path.join(ROOT, "examples", "flat_plane", "scene.json"),
+                                 "-o", cube, "--set", "tasks[0].pulses=200000", "-q"],
+                                stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=nohup)
+        interrupt_when(proc, cube + ".partial", signal.SIGHUP)
+        time.sleep(1.0)
+        self.assertIsNone(proc.poll(), "SIGHUP ended a run that was started ignoring it")
+        proc.send_signal(signal.SIGTERM)
+        self.check_interrupted(proc, signal.SIGTERM, os.path.join(self.dir, "*.partial"), [cube])
 
 
 if __name__ == "__main__":

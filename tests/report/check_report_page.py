@@ -17,12 +17,20 @@ import subprocess
 import sys
 import tempfile
 
-# Runs before anything else on the page: records errors (script errors and failed resources, in
-# the capture phase), then after the load event decodes every image and lists what is shown.
+# Runs before anything else on the page: a Content-Security-Policy that lets the page use only
+# what it holds (data: images, inline style and script), the errors (policy violations, script
+# errors and failed resources, in the capture phase), then after the load event every image
+# decoded and what is shown.
 # Synchronous on purpose: headless Chromium's virtual time can run out while an asynchronous
 # image decode is pending.
-PROBE = r"""<script>
+PROBE = r"""<meta http-equiv="Content-Security-Policy"
+ content="default-src 'none'; img-src data:; style-src 'unsafe-inline'; script-src 'unsafe-inline'">
+<script>
 window.__pg = {errors: []};
+// The policy above allows only what the page itself holds: any fetch (a stylesheet, a CSS
+// url(), an image from a file) is a violation, reported here.
+addEventListener('securitypolicyviolation', e => __pg.errors.push('fetched ' + e.blockedURI +
+    ' (' + e.violatedDirective + '): the page must be self-contained'));
 addEventListener('error', e => __pg.errors.push(e.message ||
     ('resource failed: ' + (e.target && (e.target.currentSrc || e.target.src || e.target.href)))), true);
 addEventListener('unhandledrejection', e => __pg.errors.push('unhandled rejection: ' + e.reason));
@@ -124,15 +132,19 @@ def check(page_path, require=(), min_images=0):
     cache, shown = {}, set()
     for v in found["values"]:
         src, text = v["src"], v["text"].strip()
-        shown.add(src)
+        rel = src.partition("#")[0]
         try:
             want = resolve(base, src, cache)
-        except (KeyError, IndexError, ValueError, OSError):
-            want = None
+        except (KeyError, IndexError, TypeError):
+            want = None  # the file has nothing there
+        except (ValueError, OSError) as e:  # no such file, or not JSON
+            problems.append(f"{src}: its file {rel} cannot be read ({e})")
+            continue
         if v["isnull"]:
             if want is not None:
                 problems.append(f"{src}: shown as n/a but the file has {want!r}")
-            continue
+            continue  # n/a does not count as showing a required value
+        shown.add(src)
         if want is None:
             problems.append(f"{src}: shown as {text!r} but absent or null in the file")
         elif v["type"] == "string":

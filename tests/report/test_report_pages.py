@@ -143,6 +143,18 @@ class ReportPages(unittest.TestCase):
                        "report/report.json#/no_such_key: shown"),
             # A script error.
             "script": (good.replace("</body>", "<script>undefined_function()</script></body>"), "page error"),
+            # A stylesheet from outside the page (no image fails: only the policy sees it).
+            "stylesheet": (good.replace("</head>", '<link rel="stylesheet" href="file:///etc/hostname"></head>'),
+                           "must be self-contained"),
+            # A required value shown as n/a (as if report.json had lost it).
+            "required_na": (good.replace(f'data-json="report/report.json#/rmse_m" data-decimals="4">{shown}<',
+                                         'data-json="report/report.json#/rmse_m_gone" data-decimals="4" '
+                                         'data-null>n/a<'),
+                            "report/report.json#/rmse_m: required on the page, not shown"),
+            # A value whose source file is missing.
+            "no_file": (good.replace('data-json="report/report.json#/nmad_m"',
+                                     'data-json="report/no_such.json#/nmad_m"', 1),
+                        "cannot be read"),
         }
         for name, (html, expect) in cases.items():
             self.assertNotEqual(html, good, name)

@@ -317,6 +317,19 @@ TEST(Figure, SavesPngSvgAndPdf) {
     std::filesystem::remove_all(dir);
 }
 
+TEST(Figure, ADrawingErrorIsRefusedNotWrittenIncomplete) {
+    // Cairo's errors are sticky: after one, the context draws nothing more.
+    Figure fig(60, 20);
+    fig.text(2, 2, "\xff\xfe not UTF-8");
+    fig.fill(0, 0, 60, 20, kBlack);
+    EXPECT_THROW(fig.rasterise(), ExternalError);
+    const auto path = std::filesystem::temp_directory_path() / "photongate_bad_figure.png";
+    std::filesystem::remove(path);
+    EXPECT_THROW(fig.save(path, FigureFormat::kPng), ExternalError);
+    EXPECT_FALSE(std::filesystem::exists(path));
+    EXPECT_FALSE(std::filesystem::exists(path.string() + ".partial"));
+}
+
 TEST(Figure, FormatListsAreParsedWithErrorsNamingTheItem) {
     using F = FigureFormat;
     EXPECT_EQ(parse_figure_formats("", "f", "k"), (std::vector<F>{F::kPng}));
