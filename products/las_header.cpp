@@ -21,6 +21,8 @@ const char* axis_name(int axis) {
     return axis == 0 ? "x" : axis == 1 ? "y" : "z";
 }
 
+namespace {  // helpers of this file only
+
 std::string header_name(int version_minor) {
     return fmt::format("LAS 1.{}", version_minor);
 }
@@ -30,6 +32,8 @@ uint16_t min_header_size(int version_minor) {
 }
 
 // Reads the header block; checks every size and offset against the file size.
+}  // namespace
+
 LasHeader parse_header(std::FILE* f, uint64_t file_size, const std::string& name) {
     if (file_size < kHeaderSize12)
         throw InputError(name, fmt::format("header: the file is {} bytes, shorter than the {}-byte "
@@ -214,6 +218,8 @@ void parse_evlrs(std::FILE* f, uint64_t file_size, LasHeader& h, const std::stri
     }
 }
 
+namespace {  // helpers of this file only
+
 std::string_view as_text(const LasVlr& v) {
     return std::string_view(reinterpret_cast<const char*>(v.data.data()), v.data.size());
 }
@@ -231,6 +237,8 @@ CrsInfo crs_from_key_vlrs(const LasHeader& h, const LasVlr& keys, const std::str
         ascii = as_text(*a);
     return crs_from_geotiff_keys(directory, doubles, ascii, name);
 }
+
+}  // namespace
 
 void interpret_crs(LasHeader& h, const std::string& name) {
     const LasVlr* keys = h.find_vlr(kProjectionUserId, kGeoKeyDirectoryRecordId);

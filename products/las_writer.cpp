@@ -57,6 +57,7 @@ LasWriter::LasWriter(const std::filesystem::path& path, const LasWriteOptions& o
     h.creation_year = o.creation_year;
     h.header_size = v14 ? kHeaderSize14 : kHeaderSize12;
     h.point_format = o.point_format;
+    limits_ = las_format_limits(h.point_format);
     h.scale = o.scale;
     h.offset = o.offset;
 
@@ -188,7 +189,7 @@ void LasWriter::write(const LasPoint& p, std::span<const uint8_t> extra) {
                                                  v[a], h.scale[a], h.offset[a]));
         q[a] = int32_t(steps);
     }
-    const LasFormatLimits limits = las_format_limits(format);
+    const LasFormatLimits& limits = limits_;
     const int max_return = limits.max_return_number;
     if (p.return_number > max_return)
         fail_point("return_number", fmt::format("= {} does not fit point format {} (0-{})",

@@ -72,6 +72,7 @@ class LasWriter {
     std::string name_;
     std::unique_ptr<std::FILE, int (*)(std::FILE*)> file_;
     LasHeader header_;
+    LasFormatLimits limits_{};  // of header_.point_format, checked per point
     std::vector<uint8_t> buffer_;
     bool any_point_ = false, finished_ = false;
 };

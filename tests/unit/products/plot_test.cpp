@@ -5,15 +5,17 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
-#include <iterator>
 #include <limits>
 #include <vector>
 
 #include "sim/core/error.h"
+#include "tests/support/cli_support.h"
+#include "tests/support/test_support.h"
 
 namespace photongate::products {
 namespace {
+
+using test::slurp;
 
 constexpr double kNan = std::numeric_limits<double>::quiet_NaN();
 constexpr double kInf = std::numeric_limits<double>::infinity();
@@ -228,12 +230,13 @@ TEST(Figure, VerticalTextIsTheHorizontalTextRotated) {
     h.text(10, 10, s);
     v.text_vertical(10, 90, s, Align::kLeft);  // starts at y = 90 and reads upwards
     const Ink a = ink(h.rasterise()), b = ink(v.rasterise());
-    // Rotating (x, y) → (y, 100 − x) maps the horizontal ink box onto the vertical one, to within
-    // a pixel of hinting.
+    // The horizontal text starts at x = 10, the vertical one at y = 90 reading upwards, so ink at
+    // x in the first lies at y = 90 − (x − 10) = 100 − x in the second, and its rows become the
+    // second's columns; to within a pixel or two of hinting.
     EXPECT_NEAR(b.x0, a.y0, 1.5);
     EXPECT_NEAR(b.x1, a.y1, 1.5);
-    EXPECT_NEAR(b.y0, 100 - 1 - a.x1 - 10 + 10, 2.5);
-    EXPECT_NEAR(b.y1, 100 - 1 - a.x0 - 10 + 10, 2.5);
+    EXPECT_NEAR(b.y0, 100 - a.x1, 2.5);
+    EXPECT_NEAR(b.y1, 100 - a.x0, 2.5);
     EXPECT_NEAR(double(b.count), double(a.count), 0.15 * a.count);
 }
 
@@ -275,15 +278,9 @@ TEST(Figure, ImagesAreDrawnAsSharpBlocks) {
     EXPECT_EQ(pixel(img, 30, 9), kWhite);
 }
 
-std::string slurp(const std::filesystem::path& p) {
-    std::ifstream f(p, std::ios::binary);
-    return {std::istreambuf_iterator<char>(f), {}};
-}
-
 TEST(Figure, SavesPngSvgAndPdf) {
-    const auto dir = std::filesystem::temp_directory_path() / "photongate_figure_test";
-    std::filesystem::remove_all(dir);
-    std::filesystem::create_directories(dir);
+    const test::TempDir tmp("photongate_figure_test");
+    const std::filesystem::path& dir = tmp.path();
     PlotSpec spec = two_series();
     spec.width = 300, spec.height = 200;
     const std::vector<FigureFormat> all{FigureFormat::kPng, FigureFormat::kSvg, FigureFormat::kPdf};
@@ -314,7 +311,6 @@ TEST(Figure, SavesPngSvgAndPdf) {
     } catch (const InputError& e) {
         EXPECT_NE(std::string(e.what()).find("plot.png"), std::string::npos) << e.what();
     }
-    std::filesystem::remove_all(dir);
 }
 
 TEST(Figure, ADrawingErrorIsRefusedNotWrittenIncomplete) {
@@ -323,8 +319,8 @@ TEST(Figure, ADrawingErrorIsRefusedNotWrittenIncomplete) {
     fig.text(2, 2, "\xff\xfe not UTF-8");
     fig.fill(0, 0, 60, 20, kBlack);
     EXPECT_THROW(fig.rasterise(), ExternalError);
-    const auto path = std::filesystem::temp_directory_path() / "photongate_bad_figure.png";
-    std::filesystem::remove(path);
+    const test::TempDir tmp("photongate_bad_figure");
+    const std::filesystem::path path = tmp / "bad.png";
     EXPECT_THROW(fig.save(path, FigureFormat::kPng), ExternalError);
     EXPECT_FALSE(std::filesystem::exists(path));
     EXPECT_FALSE(std::filesystem::exists(path.string() + ".partial"));
