@@ -84,9 +84,10 @@ int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
     log::info(
         "points",
         "{} points of {} detections -> {} ({}, LAS {}, format {}); sidecar {}.json; wall {:.2f} s "
-        "(georeference {:.2f} s, filters {:.2f} s, LAS {:.2f} s)",
+        "(georeference {:.2f} s: {} CRS patches, {} points exact; filters {:.2f} s, LAS {:.2f} s)",
         st.points, st.detections, a.output, st.crs_name, opt.las_minor == 4 ? "1.4" : "1.2",
-        opt.point_format, a.output, st.wall_s, st.georeference_s, st.filters_s, st.write_s);
+        opt.point_format, a.output, st.wall_s, st.georeference_s, st.crs_patches,
+        st.crs_exact_points, st.filters_s, st.write_s);
     if (opt.denoise_auto)
         log::info(
             "points",

@@ -80,14 +80,16 @@ int run_survey_command(const SurveyArgs& a, const GlobalOptions& g) {
     const double per_pulse = 1e6 / std::max<uint64_t>(1, ss.pulses);
     log::info("survey", "{} pulses, {} detections, {} points -> {} (no cube, no detections file)",
               ss.pulses, st.detections, st.points.points, a.output);
-    log::info("survey",
-              "wall {:.2f} s: simulate + detect {:.2f} s ({:.2f} us/pulse), points {:.2f} s "
-              "({:.2f} us/pulse: georeference {:.2f} s, filters {:.2f} s, LAS {:.2f} s); "
-              "thread-seconds: capture {:.2f}, shoot {:.2f}, detect {:.2f}; peak memory {:.0f} MiB",
-              st.wall_s, st.simulate_detect_wall_s, st.simulate_detect_wall_s * per_pulse,
-              st.points.wall_s, st.points.wall_s * per_pulse, st.points.georeference_s,
-              st.points.filters_s, st.points.write_s, ss.capture.gather_s, ss.shoot_s,
-              st.detect_thread_s, peak_memory_bytes() / 1048576.0);
+    log::info(
+        "survey",
+        "wall {:.2f} s: simulate + detect {:.2f} s ({:.2f} us/pulse), points {:.2f} s "
+        "({:.2f} us/pulse: georeference {:.2f} s with {} CRS patches, {} points exact; filters "
+        "{:.2f} s, LAS {:.2f} s); "
+        "thread-seconds: capture {:.2f}, shoot {:.2f}, detect {:.2f}; peak memory {:.0f} MiB",
+        st.wall_s, st.simulate_detect_wall_s, st.simulate_detect_wall_s * per_pulse,
+        st.points.wall_s, st.points.wall_s * per_pulse, st.points.georeference_s,
+        st.points.crs_patches, st.points.crs_exact_points, st.points.filters_s, st.points.write_s,
+        ss.capture.gather_s, ss.shoot_s, st.detect_thread_s, peak_memory_bytes() / 1048576.0);
     return 0;
 }
 

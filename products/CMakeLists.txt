@@ -7,7 +7,7 @@ find_package(PCL 1.13 REQUIRED COMPONENTS common kdtree filters segmentation)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(CAIRO REQUIRED IMPORTED_TARGET cairo>=1.16)
 add_library(photongate_products STATIC
-  accuracy.cpp compare_stage.cpp denoise_auto.cpp error_plots.cpp figure.cpp first_photon.cpp georef.cpp ground.cpp las_extra_bytes.cpp las_header.cpp las_point.cpp las_reader.cpp las_writer.cpp laz_io.cpp noise_model.cpp
+  accuracy.cpp compare_stage.cpp crs_patch.cpp denoise_auto.cpp error_plots.cpp figure.cpp first_photon.cpp georef.cpp ground.cpp las_extra_bytes.cpp las_header.cpp las_point.cpp las_reader.cpp las_writer.cpp laz_io.cpp noise_model.cpp
   point_cloud.cpp points_stage.cpp
   plot.cpp raster_io.cpp raster_io_grid.cpp raster_io_raster.cpp raster_io_transform.cpp)
 target_link_libraries(photongate_products

@@ -5,6 +5,7 @@
 #include <oneapi/tbb/enumerable_thread_specific.h>
 #include <oneapi/tbb/parallel_for.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -12,6 +13,7 @@
 #include <nlohmann/json.hpp>
 
 #include "detect/detect_records.h"
+#include "products/crs_patch.h"
 #include "products/denoise_auto.h"
 #include "products/first_photon.h"
 #include "products/georef.h"
@@ -286,9 +288,11 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
         const double fp = first_photon.empty() ? 0.0 : first_photon[size_t(&d - first_detection)];
         return d.time_s - cal.correction_s(d.amplitude) - fp;
     };
-    // The detections kept, in order; each one's ENU, geodetic and CRS position in parallel (pure
-    // functions of the detection), geodetic → CRS in blocks: one OSR call per block instead of
-    // one per point.
+    // The detections kept, in order; each one's ENU and CRS position in parallel (pure functions
+    // of the detection). ENU → CRS through a second-order patch about the first point of each
+    // pulse in a block (crs_patch.h: nm-level against the exact map, 20 exact transforms a
+    // patch), exactly where a patch fails its check. Blocks are fixed index ranges, so the
+    // patches, and the bytes, do not depend on the thread count or the scheduling.
     std::vector<uint32_t> kept;
     kept.reserve(det.detections().size());
     for (size_t i = 0; i < det.detections().size(); ++i)
@@ -297,22 +301,44 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     std::vector<glm::dvec3> kept_enu(opt.denoise_auto ? kept.size()
                                                       : 0);  // the noise model's input
     xyz.resize(kept.size());
-    constexpr size_t kCrsBlock = 4096;
+    constexpr size_t kBlock = 4096;
+    const size_t blocks = (kept.size() + kBlock - 1) / kBlock;
+    std::atomic<size_t> patches{0}, exact_points{0};
     tbb::parallel_for(
-        tbb::blocked_range<size_t>(0, kept.size(), kCrsBlock),
-        [&](const tbb::blocked_range<size_t>& r) {
+        tbb::blocked_range<size_t>(0, blocks, 1), [&](const tbb::blocked_range<size_t>& r) {
             std::unique_ptr<GeodeticToCrs>& crs_here = to_crs.local();
             if (!crs_here) crs_here = std::make_unique<GeodeticToCrs>(crs, crs_what);
-            std::vector<Geodetic> geodetic(r.size());
-            for (size_t i = r.begin(); i != r.end(); ++i) {
-                const detect::Detection& d = det.detections()[kept[i]];
-                const glm::dvec3 p_enu = georeference(
-                    geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], time_of_flight_s(d));
-                geodetic[i - r.begin()] = frame.geodetic_from_enu(p_enu);
-                if (opt.denoise_auto) kept_enu[i] = p_enu;
+            std::vector<Geodetic> geodetic;
+            std::vector<size_t> exact_at;
+            std::vector<glm::dvec3> exact_xyz;
+            for (size_t b = r.begin(); b != r.end(); ++b) {
+                EnuToCrsPatch patch;
+                uint32_t patch_pulse = 0;
+                size_t built = 0;
+                geodetic.clear(), exact_at.clear();
+                for (size_t i = b * kBlock; i < std::min(kept.size(), (b + 1) * kBlock); ++i) {
+                    const detect::Detection& d = det.detections()[kept[i]];
+                    const glm::dvec3 p_enu = georeference(
+                        geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], time_of_flight_s(d));
+                    if (opt.denoise_auto) kept_enu[i] = p_enu;
+                    if (!patch.built() || d.pulse != patch_pulse || !patch.near(p_enu)) {
+                        patch.build(p_enu, frame, *crs_here);
+                        patch_pulse = d.pulse, ++built;
+                    }
+                    if (patch.valid()) {
+                        xyz[i] = patch(p_enu);
+                    } else {
+                        geodetic.push_back(frame.geodetic_from_enu(p_enu));
+                        exact_at.push_back(i);
+                    }
+                }
+                exact_xyz.resize(geodetic.size());
+                crs_here->transform(geodetic, exact_xyz);
+                for (size_t k = 0; k < exact_at.size(); ++k) xyz[exact_at[k]] = exact_xyz[k];
+                patches += built, exact_points += exact_at.size();
             }
-            crs_here->transform(geodetic, std::span<glm::dvec3>(xyz).subspan(r.begin(), r.size()));
         });
+    st.crs_patches = patches, st.crs_exact_points = exact_points;
     for (size_t i = 0; i < kept.size(); ++i) {
         const detect::Detection& d = det.detections()[kept[i]];
         is_noise_truth.push_back(d.label != detect::Label::kSignal);

@@ -5,11 +5,15 @@
 #include <fmt/format.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <glm/geometric.hpp>
 
+#include "products/crs_patch.h"
 #include "products/raster_io_transform.h"
 #include "sim/core/config.h"
+#include "sim/core/geodesy.h"
 #include "sim/core/rng.h"
 #include "sim/core/units.h"
 #include "sim/sim_stage.h"
@@ -56,6 +60,68 @@ TEST(Georef, BatchCrsTransformGivesThePointByPointValues) {
         }
         to_crs.transform({}, {});
     }
+}
+
+// The points stage's second-order ENU → CRS patch (crs_patch.h) against the exact map, at
+// random offsets within its radius. The error bound is the header's: rounding of the exact map
+// (ε_f ~ 1e-9 m at UTM magnitudes) amplified by the differences, ε_f (1 + 2|d|/h + 6|d|²/h²)
+// ≤ 1e-8 m at |d| ≤ h, plus a truncation of ~1e-10 m. Cases: on and 230 km off a UTM
+// zone's central meridian, 70° N, a geographic CRS (held to the same metres through the map's
+// scale) and US feet.
+TEST(CrsPatch, MatchesTheExactMapWithinTenNanometres) {
+    struct Case {
+        const char* crs;
+        double lat_deg, lon_deg;
+    };
+    for (const Case& c : {Case{"EPSG:32617", 43.0, -81.0}, Case{"EPSG:32617", 43.0, -83.9},
+                          Case{"EPSG:32633", 70.0, 19.0}, Case{"EPSG:4326", 43.0, -81.0},
+                          Case{"EPSG:2263", 40.7, -74.0}}) {
+        const GeodeticToCrs to_crs(crs_from_definition(c.crs, "test", "crs"), c.crs);
+        const LocalFrame frame(Geodetic{c.lat_deg * kDegToRad, c.lon_deg * kDegToRad, 200.0});
+        Rng rng(7, 0, RngStream::kDetector, 0);
+        double worst_m = 0;
+        for (int a = 0; a < 20; ++a) {
+            const glm::dvec3 anchor((rng.uniform() - 0.5) * 4000, (rng.uniform() - 0.5) * 4000,
+                                    rng.uniform() * 300);
+            EnuToCrsPatch patch;
+            patch.build(anchor, frame, to_crs);
+            ASSERT_TRUE(patch.valid()) << c.crs << " " << patch.check_error().x;
+            // Metres per CRS unit for each output component, from the exact map's local scale.
+            const glm::dvec3 e0 = EnuToCrsPatch::exact(anchor, frame, to_crs);
+            const glm::dvec3 ex = EnuToCrsPatch::exact(anchor + glm::dvec3(1, 0, 0), frame, to_crs);
+            const glm::dvec3 ey = EnuToCrsPatch::exact(anchor + glm::dvec3(0, 1, 0), frame, to_crs);
+            const glm::dvec3 scale(
+                glm::length(glm::dvec2(ex.x - e0.x, ey.x - e0.x)),
+                glm::length(glm::dvec2(ex.y - e0.y, ey.y - e0.y)),
+                std::abs(EnuToCrsPatch::exact(anchor + glm::dvec3(0, 0, 1), frame, to_crs).z -
+                         e0.z));
+            for (int k = 0; k < 200; ++k) {
+                glm::dvec3 d;
+                do d = glm::dvec3(rng.uniform(), rng.uniform(), rng.uniform()) * 2.0 - 1.0;
+                while (glm::dot(d, d) > 1.0);
+                const glm::dvec3 p = anchor + d * EnuToCrsPatch::kRadiusM;
+                ASSERT_TRUE(patch.near(p));
+                const glm::dvec3 err = (patch(p) - EnuToCrsPatch::exact(p, frame, to_crs)) / scale;
+                worst_m = std::max({worst_m, std::abs(err.x), std::abs(err.y), std::abs(err.z)});
+            }
+            EXPECT_FALSE(patch.near(anchor + glm::dvec3(EnuToCrsPatch::kRadiusM * 1.01, 0, 0)));
+        }
+        std::printf("%s at %.1f, %.1f: worst patch error %.2e m\n", c.crs, c.lat_deg, c.lon_deg,
+                    worst_m);
+        EXPECT_LE(worst_m, 1e-8) << c.crs;
+    }
+}
+
+// Across the antimeridian a geographic CRS's longitude jumps by 360°: the check point catches the
+// patch that straddles it, and the points stage transforms its points exactly.
+TEST(CrsPatch, IsInvalidAcrossTheAntimeridian) {
+    const GeodeticToCrs to_crs(crs_from_definition("EPSG:4326", "test", "crs"), "EPSG:4326");
+    const LocalFrame frame(Geodetic{10.0 * kDegToRad, 179.9999 * kDegToRad, 0.0});
+    EnuToCrsPatch across, beside;
+    across.build({0, 0, 0}, frame, to_crs);  // the +x stencil point is 50 m east, past 180°
+    EXPECT_FALSE(across.valid());
+    beside.build({-200, 0, 0}, frame, to_crs);  // 189 m west of 180° at worst: smooth
+    EXPECT_TRUE(beside.valid());
 }
 
 // A flying, scanning, bi-static instrument with a lever arm and boresight over a tilted plane.
