@@ -84,4 +84,21 @@ glm::dvec3 EnuToCrsPatch::operator()(const glm::dvec3& p_enu) const {
     return f0_ + (jacobian_ * d + 0.5 * second);  // the small terms summed first
 }
 
+const EnuToCrsPatch* CrsPatchCache::find(const glm::dvec3& p_enu, const LocalFrame& frame,
+                                         const GeodeticToCrs& crs) {
+    ++points_;
+    for (int k = 0; k < kSlots; ++k) {
+        const int s = (last_ + k) % kSlots;
+        if (slot_[s].near(p_enu)) {
+            last_ = s;
+            return slot_[s].valid() ? &slot_[s] : nullptr;
+        }
+    }
+    if (built_ * kPointsPerPatch > points_) return nullptr;
+    EnuToCrsPatch& p = slot_[next_];
+    p.build(p_enu, frame, crs);
+    ++built_, last_ = next_, next_ = (next_ + 1) % kSlots;
+    return p.valid() ? &p : nullptr;
+}
+
 }  // namespace photongate::products

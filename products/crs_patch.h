@@ -54,4 +54,26 @@ class EnuToCrsPatch {
     glm::dmat3 hessian_[3];     // per output component c: ∂²f_c/∂p_i∂p_j
 };
 
+// The patches a run of points (one block of the points stage) uses: up to kSlots at a time,
+// the one that served the last point tried first, so a scan line that sweeps back and forth
+// re-uses its patches. A patch costs 20 exact transforms, so one is built only while the run
+// has had at least kPointsPerPatch points per patch built: scattered points (none within
+// kRadiusM of another) then cost at most 20/kPointsPerPatch exact transforms more than exact
+// transforms alone. Deterministic: what serves a point depends only on the points before it.
+class CrsPatchCache {
+  public:
+    static constexpr int kSlots = 8;
+    static constexpr size_t kPointsPerPatch = 64;
+
+    // The valid patch near p_enu, built if need be; nullptr: transform p_enu exactly.
+    const EnuToCrsPatch* find(const glm::dvec3& p_enu, const LocalFrame& frame,
+                              const GeodeticToCrs& crs);
+    size_t built() const { return built_; }
+
+  private:
+    EnuToCrsPatch slot_[kSlots];
+    int last_ = 0, next_ = 0;
+    size_t points_ = 0, built_ = 0;
+};
+
 }  // namespace photongate::products

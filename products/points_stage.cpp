@@ -289,10 +289,10 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
         return d.time_s - cal.correction_s(d.amplitude) - fp;
     };
     // The detections kept, in order; each one's ENU and CRS position in parallel (pure functions
-    // of the detection). ENU → CRS through a second-order patch about the first point of each
-    // pulse in a block (crs_patch.h: nm-level against the exact map, 20 exact transforms a
-    // patch), exactly where a patch fails its check. Blocks are fixed index ranges, so the
-    // patches, and the bytes, do not depend on the thread count or the scheduling.
+    // of the detection). ENU → CRS through second-order patches, each within 50 m of its anchor
+    // (crs_patch.h: nm-level against the exact map, 20 exact transforms a patch), exactly where
+    // a patch fails its check or none pays. Blocks are fixed index ranges, so the patches, and
+    // the bytes, do not depend on the thread count or the scheduling.
     std::vector<uint32_t> kept;
     kept.reserve(det.detections().size());
     for (size_t i = 0; i < det.detections().size(); ++i)
@@ -312,21 +312,15 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
             std::vector<size_t> exact_at;
             std::vector<glm::dvec3> exact_xyz;
             for (size_t b = r.begin(); b != r.end(); ++b) {
-                EnuToCrsPatch patch;
-                uint32_t patch_pulse = 0;
-                size_t built = 0;
+                CrsPatchCache patches_here;
                 geodetic.clear(), exact_at.clear();
                 for (size_t i = b * kBlock; i < std::min(kept.size(), (b + 1) * kBlock); ++i) {
                     const detect::Detection& d = det.detections()[kept[i]];
                     const glm::dvec3 p_enu = georeference(
                         geo[d.pulse], det.los_rx()[d.row * h.cols + d.col], time_of_flight_s(d));
                     if (opt.denoise_auto) kept_enu[i] = p_enu;
-                    if (!patch.built() || d.pulse != patch_pulse || !patch.near(p_enu)) {
-                        patch.build(p_enu, frame, *crs_here);
-                        patch_pulse = d.pulse, ++built;
-                    }
-                    if (patch.valid()) {
-                        xyz[i] = patch(p_enu);
+                    if (const EnuToCrsPatch* patch = patches_here.find(p_enu, frame, *crs_here)) {
+                        xyz[i] = (*patch)(p_enu);
                     } else {
                         geodetic.push_back(frame.geodetic_from_enu(p_enu));
                         exact_at.push_back(i);
@@ -335,7 +329,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
                 exact_xyz.resize(geodetic.size());
                 crs_here->transform(geodetic, exact_xyz);
                 for (size_t k = 0; k < exact_at.size(); ++k) xyz[exact_at[k]] = exact_xyz[k];
-                patches += built, exact_points += exact_at.size();
+                patches += patches_here.built(), exact_points += exact_at.size();
             }
         });
     st.crs_patches = patches, st.crs_exact_points = exact_points;

@@ -124,6 +124,33 @@ TEST(CrsPatch, IsInvalidAcrossTheAntimeridian) {
     EXPECT_TRUE(beside.valid());
 }
 
+// The points stage's patch cache: a scan line sweeping back and forth over 300 m re-uses its
+// patches (7 for 4096 points), and points scattered 1 km apart build at most one patch per 64
+// points, the rest exact, so they never cost much more than exact transforms.
+TEST(CrsPatch, CacheReusesPatchesAndBoundsTheirCost) {
+    const GeodeticToCrs to_crs(crs_from_definition("EPSG:32617", "test", "crs"), "EPSG:32617");
+    const LocalFrame frame(Geodetic{43.0 * kDegToRad, -81.0 * kDegToRad, 300.0});
+    CrsPatchCache sweep;
+    size_t served = 0;
+    for (int i = 0; i < 4096; ++i) {
+        const double phase = std::fmod(i / 512.0, 2.0);  // 4 back-and-forth lines
+        const glm::dvec3 p((phase < 1 ? phase : 2 - phase) * 300 - 150, 0.01 * i, 0.0);
+        if (const EnuToCrsPatch* patch = sweep.find(p, frame, to_crs)) {
+            ++served;
+            ASSERT_NEAR(glm::length((*patch)(p)-EnuToCrsPatch::exact(p, frame, to_crs)), 0, 1e-8);
+        }
+    }
+    EXPECT_EQ(served, 4096u);
+    EXPECT_EQ(sweep.built(), 7u);  // ceil(300 m / 50 m) anchors, the first at the line's start
+    CrsPatchCache scattered;
+    served = 0;
+    for (int i = 0; i < 4096; ++i)
+        served += scattered.find(glm::dvec3(1000.0 * (i % 64), 1000.0 * (i / 64), 0), frame,
+                                 to_crs) != nullptr;
+    EXPECT_LE(scattered.built(), 4096 / CrsPatchCache::kPointsPerPatch + 1);
+    EXPECT_EQ(served, scattered.built());
+}
+
 // A flying, scanning, bi-static instrument with a lever arm and boresight over a tilted plane.
 // The pixels (6 cm at 1200 m) sit inside a top-hat beam, so each is lit evenly and its
 // count-weighted return comes from its centre: a pixel's return is the centroid of its lit
