@@ -1,6 +1,7 @@
 // photongate: one binary, one command per stage. Exit codes: 0 ok, 1 usage or config error,
 // 2 input or external error, 3 internal error.
 #include <fmt/format.h>
+#include <malloc.h>
 
 #include <cstdio>
 #include <new>
@@ -14,6 +15,12 @@
 
 int main(int argc, char** argv) {
     using namespace photongate;
+    // The stages allocate and free buffers of 0.1–4 MiB per chunk and per pulse (cube chunks,
+    // deflate streams, span buffers). glibc's defaults return such memory to the kernel and
+    // fault it in again on the next allocation (15 % of an MPI rank's time went to page
+    // faults): keep blocks up to 32 MiB in the heap and trim its top only past 256 MiB free.
+    mallopt(M_MMAP_THRESHOLD, 32 << 20);
+    mallopt(M_TRIM_THRESHOLD, 256 << 20);
     // Ctrl-C, kill or a closed terminal remove the partial outputs before the process dies.
     install_interrupt_cleanup();
     // Under mpirun/srun this process is one MPI rank; finalised however main returns.

@@ -4,10 +4,12 @@
 #include <hdf5.h>
 #include <zlib.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <mutex>
 
+#include "sim/core/default_init_allocator.h"
 #include "sim/core/error.h"
 
 namespace photongate::h5 {
@@ -379,46 +381,66 @@ double byte_entropy_bits(const uint8_t* p, size_t n) {
 
 std::vector<uint8_t> compress_chunk(const void* data, size_t bytes, size_t value_size) {
     // H5Z shuffle: byte j of every value together, then byte j + 1; a tail shorter than one
-    // value stays in place at the end.
-    const auto* in = static_cast<const uint8_t*>(data);
-    std::vector<uint8_t> shuffled(bytes);
-    const size_t n = value_size > 1 ? bytes / value_size : 0;
-    for (size_t j = 0; j < value_size && n; ++j)
-        for (size_t i = 0; i < n; ++i) shuffled[j * n + i] = in[i * value_size + j];
-    std::copy(in + n * value_size, in + bytes, shuffled.begin() + ptrdiff_t(n * value_size));
-    if (value_size <= 1) std::copy(in, in + bytes, shuffled.begin());
+    // value stays in place at the end. Each byte plane is gathered into one reused buffer and
+    // handed to deflate, which copies its input into its own window before it returns, so the
+    // shuffled chunk never exists whole.
     // H5Z deflate: one zlib stream, which the dataset's deflate filter inflates, but each byte
     // plane at its own level. A plane of near-random bytes (order-0 entropy above 7.75 bits a
     // byte: the low mantissa bytes of noisy float counts, where deflate gains under 3 % for
     // most of its time) goes in stored blocks; the others at level 4. The choice is a pure
     // function of the chunk, so any rank or thread makes the same bytes.
+    const auto* in = static_cast<const uint8_t*>(data);
+    const size_t n = value_size > 1 ? bytes / value_size : 0;
     const size_t planes = value_size > 1 && n ? value_size : 1;
     const size_t plane_bytes = planes > 1 ? n : bytes;
-    z_stream zs{};
-    if (deflateInit(&zs, 4) != Z_OK) throw Error("internal error: deflateInit failed");
+    // Scratch per thread, grown once and never zeroed: every byte used is written first.
+    thread_local std::vector<uint8_t, DefaultInitAllocator<uint8_t>> plane, out;
+    plane.resize(std::max(plane.size(), bytes - (planes - 1) * plane_bytes));
     // Stored blocks add 5 bytes per 64 KiB and each level change a block boundary.
-    std::vector<uint8_t> out(compressBound(uLong(bytes)) + 64 * (planes + 1) + bytes / 8192);
+    out.resize(
+        std::max(out.size(), compressBound(uLong(bytes)) + 64 * (planes + 1) + bytes / 8192));
+    // One deflate stream per thread, reset per chunk (deflateInit allocates and faults in
+    // ~270 KiB each time); after deflateReset and deflateParams to level 4 its state is a fresh
+    // deflateInit(4)'s, so the bytes are the same.
+    struct Deflater {
+        z_stream zs{};
+        bool live = false;
+        ~Deflater() {
+            if (live) deflateEnd(&zs);
+        }
+    };
+    thread_local Deflater deflater;
+    z_stream& zs = deflater.zs;
+    if (!deflater.live) {
+        if (deflateInit(&zs, 4) != Z_OK) throw Error("internal error: deflateInit failed");
+        deflater.live = true;
+    } else if (deflateReset(&zs) != Z_OK || deflateParams(&zs, 4, Z_DEFAULT_STRATEGY) != Z_OK) {
+        throw Error("internal error: deflateReset failed");
+    }
     zs.next_out = out.data();
     zs.avail_out = uInt(out.size());
     int level = 4;
     bool ok = true;
     for (size_t j = 0; j < planes && ok; ++j) {
-        const uint8_t* p = shuffled.data() + j * plane_bytes;
         // The last plane carries the tail.
         const size_t len = j + 1 == planes ? bytes - j * plane_bytes : plane_bytes;
-        const int want = byte_entropy_bits(p, len) > 7.75 ? 0 : 4;
+        if (planes > 1) {
+            for (size_t i = 0; i < n; ++i) plane[i] = in[i * value_size + j];
+            std::copy(in + n * value_size, in + bytes, plane.begin() + ptrdiff_t(n));
+        } else {
+            std::copy(in, in + bytes, plane.begin());
+        }
+        const int want = byte_entropy_bits(plane.data(), len) > 7.75 ? 0 : 4;
         if (want != level) ok = deflateParams(&zs, want, Z_DEFAULT_STRATEGY) == Z_OK, level = want;
-        zs.next_in = const_cast<uint8_t*>(p);
+        zs.next_in = plane.data();
         zs.avail_in = uInt(len);
         const int flush = j + 1 == planes ? Z_FINISH : Z_NO_FLUSH;
         const int rc = deflate(&zs, flush);
         ok = ok && (flush == Z_FINISH ? rc == Z_STREAM_END : rc == Z_OK) && zs.avail_in == 0;
     }
     const size_t size = out.size() - zs.avail_out;
-    deflateEnd(&zs);
     if (!ok) throw Error("internal error: deflate of a chunk failed");
-    out.resize(size);
-    return out;
+    return std::vector<uint8_t>(out.begin(), out.begin() + ptrdiff_t(size));
 }
 
 void AppendableDataset::write_compressed_chunk(uint64_t index, std::span<const uint8_t> bytes,
