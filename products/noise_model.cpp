@@ -9,7 +9,9 @@
 #include <nlohmann/json.hpp>
 #include <numeric>
 
+#include "detect/detector.h"
 #include "sim/core/check.h"
+#include "sim/core/config.h"
 #include "sim/core/error.h"
 #include "sim/core/rng.h"
 #include "sim/core/units.h"
@@ -29,33 +31,33 @@ uint64_t pack(int64_t i, int64_t j, int64_t k) {
 }  // namespace
 
 GeigerNoiseParams geiger_noise_params(const std::string& detector_json, const std::string& file) {
-    nlohmann::json j;
+    // The detector's own reader (detect/detector.h), so each key is read, checked and defaulted
+    // in one place; its errors name the file's @detector_json and the key.
+    const std::string where = file + " @detector_json";
+    detect::DetectorConfig config;
     try {
-        j = nlohmann::json::parse(detector_json);
-    } catch (const nlohmann::json::exception& e) {
-        throw InputError(file, std::string("@detector_json is not JSON: ") + e.what());
+        ConfigDocument doc = ConfigDocument::from_text(detector_json, where, ".");
+        config = detect::read_detector(doc.root());
+    } catch (const Error& e) {
+        throw InputError(file, std::string("@detector_json: ") + e.what());
     }
-    if (!j.is_object() || j.value("mode", std::string()) != "geiger")
+    const auto* g = std::get_if<detect::GeigerConfig>(&config);
+    if (!g)
         throw InputError(
             file,
             "the noise model needs Geiger-mode detections (@detector_json mode is not \"geiger\")");
-    if (j.value("expected_value", false))
+    if (g->expected_value)
         throw InputError(file, "expected-value (noiseless) detections carry no noise to model");
-    auto num = [&](const char* key) {
-        if (!j.contains(key) || !j[key].is_number())
-            throw InputError(file, fmt::format("@detector_json has no number '{}'", key));
-        return j[key].get<double>();
-    };
     GeigerNoiseParams p;
-    p.dark_count_rate_hz = num("dark_count_rate_hz");
-    p.pde = num("pde");
-    p.fill_factor = num("fill_factor");
-    p.dead_time_s = num("dead_time_ns") * 1e-9;
-    p.arming_delay_s = num("arming_delay_ns") * 1e-9;
-    p.jitter_s = num("jitter_ns") * 1e-9;
-    p.crosstalk_probability = num("crosstalk_probability");
-    p.afterpulse_probability = num("afterpulse_probability");
-    p.afterpulse_delay_s = num("afterpulse_delay_ns") * 1e-9;
+    p.dark_count_rate_hz = g->dark_count_rate_hz;
+    p.pde = g->pde;
+    p.fill_factor = g->fill_factor;
+    p.dead_time_s = g->dead_time_s;
+    p.arming_delay_s = g->arming_delay_s;
+    p.jitter_s = g->jitter_s;
+    p.crosstalk_probability = g->crosstalk_probability;
+    p.afterpulse_probability = g->afterpulse_probability;
+    p.afterpulse_delay_s = g->afterpulse_delay_s;
     return p;
 }
 

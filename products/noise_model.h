@@ -43,8 +43,8 @@ struct GeigerNoiseParams {
     double afterpulse_probability = 0.0, afterpulse_delay_s = 0.0;
 };
 
-// From a detections file's resolved detector JSON (@detector_json, which lists every key with its
-// default). InputError naming `file` when it is not Geiger mode or a key is missing.
+// From a detections file's resolved detector JSON (@detector_json), read by the detector's own
+// reader (read_detector). InputError naming `file` when it is not Geiger mode or a key is bad.
 GeigerNoiseParams geiger_noise_params(const std::string& detector_json, const std::string& file);
 
 struct NoiseModelInputs {
