@@ -497,7 +497,7 @@ CubeReader::CubeReader(const std::filesystem::path& path)
         check_len(name, n_spans);
     const uint64_t n_values = f.dims("cube/values").at(0);
     for (const PulseRecord& r : pulses_)
-        if (r.span_start + r.span_count > n_spans)
+        if (r.span_count > n_spans || r.span_start > n_spans - r.span_count)  // no overflow
             throw InputError(
                 path_, fmt::format("pulse {}: spans [{}, {}) beyond the {} spans stored", r.index,
                                    r.span_start, r.span_start + r.span_count, n_spans));
@@ -557,8 +557,19 @@ void CubeReader::load_block(uint64_t pulse) const {
     for (; last < end; ++last) {
         const uint64_t c = pulses_[last].span_count;
         uint64_t hi = v1;
-        for (uint64_t i = spans; i < spans + c; ++i)
+        for (uint64_t i = spans; i < spans + c; ++i) {
+            // Checked before the values are sized by them: a damaged offset or length must be
+            // an error, not a multi-gigabyte buffer.
+            if (m.b_length[i] > header_.n_bins || m.b_length[i] > m.values.rows() ||
+                m.b_offset[i] > m.values.rows() - m.b_length[i])
+                throw InputError(
+                    path_,
+                    fmt::format("pulse {}: span {} (offset {}, length {}) reaches beyond the "
+                                "{} values stored or the {} bins of the gate",
+                                last, s0 + i, m.b_offset[i], m.b_length[i], m.values.rows(),
+                                header_.n_bins));
             hi = std::max(hi, m.b_offset[i] + m.b_length[i]);
+        }
         if (last > pulse && hi - v0 > kBlockValues) break;
         v1 = hi, spans += c;
     }

@@ -109,6 +109,32 @@ TEST(BadInputs, CubeWithNanCountsIsAnInputError) {
     EXPECT_FALSE(fs::exists(out));
 }
 
+// Found by fuzz_cube (tests/fuzz): a span offset or length past the values dataset sized the
+// reader's value buffer (10.6 GB) before anything checked it; a span count past the spans
+// stored could overflow the bounds check.
+TEST(BadInputs, CubeWithSpansBeyondItsValuesIsAnInputErrorNotAnAllocation) {
+    struct Case {
+        const char* name;
+        const char* edit;
+        std::vector<std::string> expect;
+    };
+    for (const Case& c :
+         {Case{"huge_length", "f['cube/span_length'][0] = 2**31", {"span 0", "reaches beyond"}},
+          Case{"huge_offset", "f['cube/span_offset'][0] = 2**62", {"span 0", "reaches beyond"}},
+          Case{"wrapping_count",
+               "f['pulses/span_count'][0] = 2**64 - 1",
+               {"pulse 0", "beyond the"}}}) {
+        const fs::path cube = temp_dir() / (std::string(c.name) + ".h5");
+        fs::copy_file(good_cube(), cube, fs::copy_options::overwrite_existing);
+        python("import h5py\nf = h5py.File('" + cube.string() + "', 'r+')\n" + c.edit + "\n");
+        const fs::path out = temp_dir() / (std::string(c.name) + "_det.h5");
+        expect_error(run("detect " + cube.string() + " --detector " + kGeiger + " -o " +
+                         out.string() + " -q"),
+                     2, {cube.string(), c.expect[0], c.expect[1]});
+        EXPECT_FALSE(fs::exists(out)) << c.name;
+    }
+}
+
 TEST(BadInputs, CubeWithZeroBinWidthIsAnInputError) {
     const fs::path cube = temp_dir() / "zero_delta.h5";
     fs::copy_file(good_cube(), cube, fs::copy_options::overwrite_existing);
