@@ -13,6 +13,7 @@ endif()
 option(PHOTONGATE_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(PHOTONGATE_BUILD_BENCH "Build the Google Benchmark programs in tests/bench" OFF)
 option(PHOTONGATE_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(PHOTONGATE_FUZZ "Build the libFuzzer harnesses in tests/fuzz (clang; ASan + UBSan)" OFF)
 option(PHOTONGATE_BUILD_PYTHON "Build the Python module (pybind11)" ON)
 
 find_program(CCACHE_PROGRAM ccache)
@@ -27,7 +28,18 @@ if(PHOTONGATE_SANITIZE)
   # Eigen turns off its "malloc is 16-byte aligned" assumption under ASan, so our instrumented
   # code would hand offset pointers to the uninstrumented PCL, which frees them with free().
   # Keep the release build's allocation path (glibc malloc is 16-byte aligned on x86-64).
-  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1 PHOTONGATE_LEAK_CHECK=1)
+endif()
+# libFuzzer (tests/fuzz, scripts/fuzz.sh): every library instrumented for coverage and checked
+# by ASan + UBSan; the harnesses link libFuzzer's main.
+if(PHOTONGATE_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "PHOTONGATE_FUZZ needs clang (libFuzzer): use the fuzz preset")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1 PHOTONGATE_LEAK_CHECK=1)
 endif()
 
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
@@ -82,6 +94,10 @@ if(PHOTONGATE_BUILD_TESTS)
   enable_testing()
   find_package(GTest REQUIRED)
   add_subdirectory(tests)
+endif()
+if(PHOTONGATE_FUZZ)
+  enable_testing()
+  add_subdirectory(tests/fuzz)
 endif()
 # tests/CMakeLists.txt adds tests/bench itself; without the test suite, add the benchmarks here.
 if(PHOTONGATE_BUILD_BENCH AND NOT PHOTONGATE_BUILD_TESTS)

@@ -26,6 +26,7 @@ pkgs=(
   pybind11-dev python3-dev # the Python module (apps/python; docs/python.md)
   libcairo2-dev fonts-dejavu-core  # figures (products/figure.cpp): PNG, SVG, PDF; DejaVu Sans text
   chromium                 # browser test of the report pages (tests/report; headless)
+  clang-14 libclang-rt-14-dev  # libFuzzer harnesses (tests/fuzz, scripts/fuzz.sh; not in CI)
 )
 # Node.js runs LAZ decompression (laz-perf, products/laz) and the independent LAS readers of the
 # test suite (tests/support/npm); the machine image usually has it, Debian's packages are the
