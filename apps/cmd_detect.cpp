@@ -26,7 +26,7 @@ int run_detect_command(const DetectArgs& a, const GlobalOptions& g) {
     const detect::DetectorConfig cfg = detect::read_detector(doc.root());
     doc.finish();
     const uint64_t n_pulses =
-        sim::CubeReader(a.cube).header().n_pulses;  // checks the cube before the run
+        sim::CubeReader(a.cube, sim::PulseTable::kStreamed).pulse_count();  // checks the cube first
     Progress progress("detect", "pulses", n_pulses, !g.quiet);
     detect::DetectOptions opt{a.cube, a.output, int(g.threads)};
     const detect::DetectStats st = detect::run_detect(cfg, doc.dump(), opt, progress);

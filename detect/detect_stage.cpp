@@ -104,7 +104,8 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
     const auto t0 = std::chrono::steady_clock::now();
     const int threads = opt.threads > 0 ? opt.threads : int(tbb::info::default_concurrency());
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
-    sim::CubeReader cube(opt.cube);
+    // Streamed: memory that does not grow with the number of pulses (one block of records).
+    sim::CubeReader cube(opt.cube, sim::PulseTable::kStreamed);
     const sim::CubeHeader& h = cube.header();
     const uint64_t seed = std::visit([](const auto& c) { return c.seed; }, cfg);
     DetectionsWriter writer(opt.output, h, cube.los_rx(), mode_name(cfg), detector_json, seed);
@@ -127,7 +128,7 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
     std::vector<Slot> slots(tokens);
     SlotPool<Slot> pool(slots);
     uint64_t next = 0;
-    const uint64_t total = cube.pulses().size();
+    const uint64_t total = cube.pulse_count();
 
     tbb::parallel_pipeline(
         tokens,
@@ -138,7 +139,7 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
                                               return nullptr;
                                           }
                                           Slot* s = pool.take();
-                                          s->record = cube.pulses()[next];
+                                          s->record = cube.record(next);
                                           cube.read_pulse(next, s->spans);
                                           s->background = cube.background_rate_hz(next);
                                           ++next;

@@ -8,6 +8,7 @@
 #include <optional>
 
 #include "sim/chunked_column.h"
+#include "sim/core/check.h"
 #include "sim/core/error.h"
 #include "sim/core/h5.h"
 
@@ -137,41 +138,81 @@ void check_line_of_sight(const std::string& file, size_t pixel, const glm::dvec3
                 pixel, n));
 }
 
-std::vector<PulseRecord> read_pulse_table(const h5::Location& f, uint64_t n) {
-    const std::string& path = f.file_name();
-    for (const char* name :
-         {"pulses/emission_time_s", "pulses/gate_start_s", "pulses/task", "pulses/total_counts",
-          "pulses/span_start", "pulses/span_count", "pulses/platform_position_enu_m",
-          "pulses/platform_q_enu_from_body", "pulses/mount_angles_rad",
-          "pulses/source_position_enu_m", "pulses/source_q_enu_from_src",
-          "pulses/receiver_position_enu_m", "pulses/receiver_q_enu_from_rx",
-          "pulses/reported_platform_position_enu_m", "pulses/reported_platform_q_enu_from_body",
-          "pulses/flight_line", "pulses/background_rate_hz"}) {
+namespace {
+
+// The pulse table's columns and the values per row each must have.
+struct PulseColumn {
+    const char* name;
+    uint64_t width;
+};
+const PulseColumn kPulseColumns[] = {{"pulses/emission_time_s", 1},
+                                     {"pulses/gate_start_s", 1},
+                                     {"pulses/task", 1},
+                                     {"pulses/total_counts", 1},
+                                     {"pulses/span_start", 1},
+                                     {"pulses/span_count", 1},
+                                     {"pulses/platform_position_enu_m", 3},
+                                     {"pulses/platform_q_enu_from_body", 4},
+                                     {"pulses/mount_angles_rad", 3},
+                                     {"pulses/source_position_enu_m", 3},
+                                     {"pulses/source_q_enu_from_src", 4},
+                                     {"pulses/receiver_position_enu_m", 3},
+                                     {"pulses/receiver_q_enu_from_rx", 4},
+                                     {"pulses/reported_platform_position_enu_m", 3},
+                                     {"pulses/reported_platform_q_enu_from_body", 4},
+                                     {"pulses/flight_line", 1}};
+
+template <class T>
+std::vector<T> rows_of(const h5::Location& f, const char* name, uint64_t first, uint64_t count,
+                       size_t width) {
+    std::vector<T> v(size_t(count) * width);
+    h5::RowReader(f, name).read(first, count, v.data());
+    return v;
+}
+
+}  // namespace
+
+void check_pulse_table(const h5::Location& f, uint64_t n) {
+    for (const auto& [name, width] : kPulseColumns) {
         const auto d = f.dims(name);
         if (d.empty() || d[0] != n)
-            throw InputError(
-                path, fmt::format("{} has {} rows, expected {}", name, d.empty() ? 0 : d[0], n));
+            throw InputError(f.file_name(), fmt::format("{} has {} rows, expected {}", name,
+                                                        d.empty() ? 0 : d[0], n));
+        uint64_t row = 1;
+        for (size_t k = 1; k < d.size(); ++k) row *= d[k];
+        if (row != width || (width == 1 && d.size() != 1))
+            throw InputError(f.file_name(),
+                             fmt::format("{} has {} values a row, expected {}", name, row, width));
     }
-    const auto t = f.read<double>("pulses/emission_time_s");
-    const auto g = f.read<double>("pulses/gate_start_s");
-    const auto task = f.read<uint32_t>("pulses/task");
-    const auto tot = f.read<double>("pulses/total_counts");
-    const auto ss = f.read<uint64_t>("pulses/span_start");
-    const auto sc = f.read<uint64_t>("pulses/span_count");
-    const auto pp = f.read<double>("pulses/platform_position_enu_m");
-    const auto pq = f.read<double>("pulses/platform_q_enu_from_body");
-    const auto ma = f.read<double>("pulses/mount_angles_rad");
-    const auto sp = f.read<double>("pulses/source_position_enu_m");
-    const auto sq = f.read<double>("pulses/source_q_enu_from_src");
-    const auto rp = f.read<double>("pulses/receiver_position_enu_m");
-    const auto rq = f.read<double>("pulses/receiver_q_enu_from_rx");
-    const auto ep = f.read<double>("pulses/reported_platform_position_enu_m");
-    const auto eq = f.read<double>("pulses/reported_platform_q_enu_from_body");
-    const auto fl = f.read<int32_t>("pulses/flight_line");
-    std::vector<PulseRecord> pulses(n);
-    for (uint64_t i = 0; i < n; ++i) {
+    const auto d = f.dims("pulses/background_rate_hz");
+    if (d.empty() || d[0] != n)
+        throw InputError(f.file_name(), fmt::format("pulses/background_rate_hz has {} rows, "
+                                                    "expected {}",
+                                                    d.empty() ? 0 : d[0], n));
+}
+
+std::vector<PulseRecord> read_pulse_rows(const h5::Location& f, uint64_t first, uint64_t count) {
+    const std::string& path = f.file_name();
+    const auto t = rows_of<double>(f, "pulses/emission_time_s", first, count, 1);
+    const auto g = rows_of<double>(f, "pulses/gate_start_s", first, count, 1);
+    const auto task = rows_of<uint32_t>(f, "pulses/task", first, count, 1);
+    const auto tot = rows_of<double>(f, "pulses/total_counts", first, count, 1);
+    const auto ss = rows_of<uint64_t>(f, "pulses/span_start", first, count, 1);
+    const auto sc = rows_of<uint64_t>(f, "pulses/span_count", first, count, 1);
+    const auto pp = rows_of<double>(f, "pulses/platform_position_enu_m", first, count, 3);
+    const auto pq = rows_of<double>(f, "pulses/platform_q_enu_from_body", first, count, 4);
+    const auto ma = rows_of<double>(f, "pulses/mount_angles_rad", first, count, 3);
+    const auto sp = rows_of<double>(f, "pulses/source_position_enu_m", first, count, 3);
+    const auto sq = rows_of<double>(f, "pulses/source_q_enu_from_src", first, count, 4);
+    const auto rp = rows_of<double>(f, "pulses/receiver_position_enu_m", first, count, 3);
+    const auto rq = rows_of<double>(f, "pulses/receiver_q_enu_from_rx", first, count, 4);
+    const auto ep = rows_of<double>(f, "pulses/reported_platform_position_enu_m", first, count, 3);
+    const auto eq = rows_of<double>(f, "pulses/reported_platform_q_enu_from_body", first, count, 4);
+    const auto fl = rows_of<int32_t>(f, "pulses/flight_line", first, count, 1);
+    std::vector<PulseRecord> pulses(count);
+    for (uint64_t i = 0; i < count; ++i) {
         PulseRecord& r = pulses[i];
-        r.index = i;
+        r.index = first + i;
         r.task = task[i];
         r.emission_time_s = t[i];
         r.gate_start_s = g[i];
@@ -191,6 +232,11 @@ std::vector<PulseRecord> read_pulse_table(const h5::Location& f, uint64_t n) {
         check_pulse_geometry(path, r);
     }
     return pulses;
+}
+
+std::vector<PulseRecord> read_pulse_table(const h5::Location& f, uint64_t n) {
+    check_pulse_table(f, n);
+    return read_pulse_rows(f, 0, n);
 }
 
 // The pulse table's columns (names and shapes in cube_schema()), in the order of their column
@@ -448,6 +494,7 @@ CubeHeader read_common_attributes(const h5::Location& f) {
 // Pulses are read in blocks of consecutive pulses: an HDF5 read call costs microseconds of its
 // own, which per pulse and dataset (seven a pulse) dominated the detect stage.
 constexpr uint64_t kBlockPulses = 4096;
+constexpr uint64_t kRecordBlock = 4096;  // records per block of a streamed pulse table
 constexpr uint64_t kBlockSpans = uint64_t(1) << 18;
 constexpr uint64_t kBlockValues = uint64_t(1) << 22;
 constexpr uint64_t kBlockBackground = uint64_t(1) << 22;
@@ -469,8 +516,10 @@ struct CubeReader::Impl {
     std::vector<float> b_background;
 };
 
-CubeReader::CubeReader(const std::filesystem::path& path)
-    : impl_(std::make_unique<Impl>(Impl{h5::File::open(path)})), path_(path.string()) {
+CubeReader::CubeReader(const std::filesystem::path& path, PulseTable table)
+    : impl_(std::make_unique<Impl>(Impl{h5::File::open(path)})),
+      table_(table),
+      path_(path.string()) {
     h5::File& f = impl_->file;
     if (!f.has_attr("format") || f.attr_string("format") != kCubeFormat)
         throw InputError(path_, "not a photongate cube (attribute format != \"photongate-cube\")");
@@ -490,24 +539,52 @@ CubeReader::CubeReader(const std::filesystem::path& path)
             throw InputError(path_, fmt::format("{} has {} rows, expected {}", name,
                                                 d.empty() ? 0 : d[0], expect));
     };
-    pulses_ = read_pulse_table(f, n);
+    n_pulses_ = n;
+    check_pulse_table(f, n);
     const uint64_t n_spans = f.dims("cube/span_row").at(0);
     for (const char* name : {"cube/span_pulse", "cube/span_col", "cube/span_first_bin",
                              "cube/span_length", "cube/span_offset"})
         check_len(name, n_spans);
-    const uint64_t n_values = f.dims("cube/values").at(0);
-    for (const PulseRecord& r : pulses_)
-        if (r.span_count > n_spans || r.span_start > n_spans - r.span_count)  // no overflow
-            throw InputError(
-                path_, fmt::format("pulse {}: spans [{}, {}) beyond the {} spans stored", r.index,
-                                   r.span_start, r.span_start + r.span_count, n_spans));
-    (void)n_values;
+    auto check_spans = [&](const std::vector<PulseRecord>& rows) {
+        for (const PulseRecord& r : rows)
+            if (r.span_count > n_spans || r.span_start > n_spans - r.span_count)  // no overflow
+                throw InputError(
+                    path_,
+                    fmt::format("pulse {}: spans [{}, {}) beyond the {} spans stored", r.index,
+                                r.span_start, r.span_start + r.span_count, n_spans));
+    };
+    if (table_ == PulseTable::kInMemory) {
+        pulses_ = read_pulse_rows(f, 0, n);
+        check_spans(pulses_);
+    } else {  // checked block by block, kept one block at a time
+        for (uint64_t first = 0; first < n; first += kRecordBlock) {
+            pulses_ = read_pulse_rows(f, first, std::min(kRecordBlock, n - first));
+            check_spans(pulses_);
+            records_first_ = first;
+        }
+    }
     const auto los = f.read<double>("focal_plane/los_rx");
     if (los.size() != size_t(h.rows) * h.cols * 3)
         throw InputError(path_, "focal_plane/los_rx does not match rows × cols");
     los_rx_.resize(size_t(h.rows) * h.cols);
     for (size_t i = 0; i < los_rx_.size(); ++i)
         los_rx_[i] = vec3_at(los, i), check_line_of_sight(path_, i, los_rx_[i]);
+}
+
+const std::vector<PulseRecord>& CubeReader::pulses() const {
+    PG_CHECK(table_ == PulseTable::kInMemory);
+    return pulses_;
+}
+
+const PulseRecord& CubeReader::record(uint64_t pulse) const {
+    if (pulse >= n_pulses_)
+        throw InputError(path_, fmt::format("no pulse {} (the cube has {})", pulse, n_pulses_));
+    if (table_ == PulseTable::kStreamed &&
+        (pulse < records_first_ || pulse >= records_first_ + pulses_.size())) {
+        records_first_ = pulse;
+        pulses_ = read_pulse_rows(impl_->file, pulse, std::min(kRecordBlock, n_pulses_ - pulse));
+    }
+    return pulses_[pulse - (table_ == PulseTable::kStreamed ? records_first_ : 0)];
 }
 
 CubeReader::~CubeReader() = default;
@@ -521,12 +598,11 @@ std::vector<float> CubeReader::background_rate_hz(uint64_t pulse) const {
         m.background_open = true;
     }
     if (pulse < m.bg_first || pulse >= m.bg_end) {
-        if (pulse >= pulses_.size())
-            throw InputError(path_,
-                             fmt::format("no pulse {} (the cube has {})", pulse, pulses_.size()));
+        if (pulse >= n_pulses_)
+            throw InputError(path_, fmt::format("no pulse {} (the cube has {})", pulse, n_pulses_));
         const uint64_t count = std::min<uint64_t>(
             {kBlockPulses, std::max<uint64_t>(1, kBlockBackground / std::max<size_t>(1, n_px)),
-             pulses_.size() - pulse});
+             n_pulses_ - pulse});
         m.b_background.resize(count * n_px);
         m.background.read(pulse, count, m.b_background.data());
         m.bg_first = pulse, m.bg_end = pulse + count;
@@ -538,11 +614,11 @@ std::vector<float> CubeReader::background_rate_hz(uint64_t pulse) const {
 void CubeReader::load_block(uint64_t pulse) const {
     Impl& m = *impl_;
     // Consecutive pulses whose spans follow each other, up to the block's limits.
-    const uint64_t s0 = pulses_[pulse].span_start;
-    uint64_t end = pulse + 1, s1 = s0 + pulses_[pulse].span_count;
-    while (end < pulses_.size() && end - pulse < kBlockPulses && pulses_[end].span_start == s1 &&
-           s1 + pulses_[end].span_count - s0 <= kBlockSpans)
-        s1 += pulses_[end++].span_count;
+    const uint64_t s0 = record(pulse).span_start;
+    uint64_t end = pulse + 1, s1 = s0 + record(pulse).span_count;
+    while (end < n_pulses_ && end - pulse < kBlockPulses && record(end).span_start == s1 &&
+           s1 + record(end).span_count - s0 <= kBlockSpans)
+        s1 += record(end++).span_count;
     const uint64_t n = s1 - s0;
     m.b_row.resize(n), m.b_col.resize(n), m.b_first_bin.resize(n), m.b_length.resize(n),
         m.b_offset.resize(n);
@@ -555,7 +631,7 @@ void CubeReader::load_block(uint64_t pulse) const {
     uint64_t v0 = n ? m.b_offset[0] : 0, v1 = v0;
     uint64_t last = pulse, spans = 0;
     for (; last < end; ++last) {
-        const uint64_t c = pulses_[last].span_count;
+        const uint64_t c = record(last).span_count;
         uint64_t hi = v1;
         for (uint64_t i = spans; i < spans + c; ++i) {
             // Checked before the values are sized by them: a damaged offset or length must be
@@ -579,10 +655,7 @@ void CubeReader::load_block(uint64_t pulse) const {
 }
 
 void CubeReader::read_pulse(uint64_t pulse, PulseSpans& out) const {
-    if (pulse >= pulses_.size())
-        throw InputError(path_,
-                         fmt::format("no pulse {} (the cube has {})", pulse, pulses_.size()));
-    const PulseRecord& r = pulses_[pulse];
+    const PulseRecord r = record(pulse);  // a copy: load_block may move a streamed table on
     Impl& m = *impl_;
     const uint64_t n = r.span_count;
     out.row.resize(n), out.col.resize(n), out.first_bin.resize(n), out.length.resize(n),

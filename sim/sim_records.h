@@ -76,6 +76,11 @@ class PulseTableWriter {
 void check_pulse_geometry(const std::string& file, const PulseRecord& r);
 void check_line_of_sight(const std::string& file, size_t pixel, const glm::dvec3& los);
 
+// Checks that every /pulses/* dataset of a file has n_pulses rows of the schema's width.
+void check_pulse_table(const h5::Location& file, uint64_t n_pulses);
+// Rows [first, first + count) of /pulses/* (after check_pulse_table), each record's geometry
+// checked (check_pulse_geometry).
+std::vector<PulseRecord> read_pulse_rows(const h5::Location& file, uint64_t first, uint64_t count);
 // Reads /pulses/* of a file with n_pulses pulses, checking every dataset's length.
 std::vector<PulseRecord> read_pulse_table(const h5::Location& file, uint64_t n_pulses);
 
@@ -137,13 +142,24 @@ struct PulseSpans {
 
 // Reads a cube file. Opening checks the format and every fixed dataset; an inconsistent or
 // truncated file is an InputError. Not thread-safe (one reader per thread).
+// How a CubeReader holds the pulse table: all of it (pulses()), or streamed, a block of
+// records at a time (record()), so that a reader going through the cube once (the detect
+// stage) holds memory that does not grow with the number of pulses. Opening checks the whole
+// table either way.
+enum class PulseTable { kInMemory, kStreamed };
+
 class CubeReader {
   public:
-    explicit CubeReader(const std::filesystem::path& path);
+    explicit CubeReader(const std::filesystem::path& path,
+                        PulseTable table = PulseTable::kInMemory);
     ~CubeReader();
     CubeReader(CubeReader&&) noexcept;
     const CubeHeader& header() const { return header_; }
-    const std::vector<PulseRecord>& pulses() const { return pulses_; }
+    uint64_t pulse_count() const { return n_pulses_; }
+    // Every record; kInMemory only (checked).
+    const std::vector<PulseRecord>& pulses() const;
+    // One record; with kStreamed the reference holds until the next record() or read_pulse().
+    const PulseRecord& record(uint64_t pulse) const;
     // /pulses/background_rate_hz for one pulse: rows·cols photons/s.
     std::vector<float> background_rate_hz(uint64_t pulse) const;
     void read_pulse(uint64_t pulse, PulseSpans& out) const;
@@ -156,7 +172,11 @@ class CubeReader {
     struct Impl;
     std::unique_ptr<Impl> impl_;
     CubeHeader header_;
-    std::vector<PulseRecord> pulses_;
+    PulseTable table_ = PulseTable::kInMemory;
+    uint64_t n_pulses_ = 0;
+    // kInMemory: every record; kStreamed: records [records_first_, + size) of the table.
+    mutable std::vector<PulseRecord> pulses_;
+    mutable uint64_t records_first_ = 0;
     std::vector<glm::dvec3> los_rx_;
     std::string path_;
 };

@@ -109,6 +109,11 @@ add_test(NAME Interrupt.RemovesPartialFilesAndDiesByTheSignal COMMAND /usr/bin/p
 set_tests_properties(Interrupt.RemovesPartialFilesAndDiesByTheSignal PROPERTIES LABELS "integration"
   ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>")
 
+# Peak memory of simulate and detect does not follow the number of pulses (streaming).
+add_test(NAME Memory.SimulateAndDetectHoldNoPerPulseState COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_memory.py -v)
+set_tests_properties(Memory.SimulateAndDetectHoldNoPerPulseState PROPERTIES LABELS "integration"
+  ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>")
+
 # photongate's LAS files against an independent check of the specification's header rules.
 add_test(NAME LasSpec.PhotongateFilesFollowTheSpecification COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_las_spec.py -v)
 set_tests_properties(LasSpec.PhotongateFilesFollowTheSpecification PROPERTIES LABELS "integration"

@@ -514,10 +514,13 @@ void Location::read_rows_raw(const std::string& name, Type type, uint64_t first,
 
 RowReader::RowReader(const Location& where, const std::string& name)
     : dims_(where.dims(name)), name_(name), file_(where.file_) {
-    // A chunk cache of 16 MiB per dataset (HDF5's default is 1 MiB) holds several chunks of the
-    // biggest datasets; 12421 slots (a prime) keep the hash sparse.
+    // A chunk cache of 1 MiB per dataset (HDF5's default size) holds four of the largest chunks
+    // (256 KiB), enough for reads that go through a file once and straddle chunk edges; 16 MiB
+    // per dataset only held chunks never read again (detect on the 1000-pulse GmAPD cube: 1.2 s
+    // and 240 MB at 16 MiB, 1.1 s and 185 MB at 1 MiB). 12421 slots (a prime) keep the hash
+    // sparse.
     Handle dapl(H5Pcreate(H5P_DATASET_ACCESS));
-    H5Pset_chunk_cache(dapl.id(), 12421, 16u << 20, 1.0);
+    H5Pset_chunk_cache(dapl.id(), 12421, 1u << 20, 1.0);
     ds_ = Handle(H5Dopen2(where.h_.id(), name.c_str(), dapl.id()));
     if (!ds_.valid()) fail_read(*file_, "cannot open dataset " + name);
     space_ = Handle(H5Dget_space(ds_.id()));
