@@ -4,7 +4,11 @@
 #include <memory>
 
 #include "apps/command.h"
+#include "apps/pipeline/pipeline.h"
+#include "apps/pipeline/pipeline_inputs.h"
+#include "apps/pipeline/study.h"
 #include "apps/scene_file.h"
+#include "detect/detector.h"
 #include "sim/sim_stage.h"
 
 namespace photongate::app {
@@ -15,18 +19,64 @@ struct ValidateArgs {
     bool keys = false;
 };
 
+void print_keys(const std::vector<KeyDoc>& keys) {
+    std::cout << "| key | type | unit | default | valid | meaning |\n|---|---|---|---|---|---|\n";
+    for (const KeyDoc& k : keys) {
+        if (k.type == "any") continue;
+        std::cout << fmt::format("| `{}` | {} | {} | {} | {} | {} |\n", k.path, k.type, k.unit,
+                                 k.default_value.empty() ? "required" : "`" + k.default_value + "`",
+                                 k.range, k.help);
+    }
+}
+
+// Which reader a file is for: a study file names its "pipeline", a pipeline file its
+// "detector", a detector file has a "mode"; anything else is a scene file.
+enum class ConfigKind { kScene, kDetector, kPipeline, kStudy };
+ConfigKind kind_of(const std::string& file) {
+    ConfigDocument doc = ConfigDocument::load(file);
+    ConfigReader root = doc.root();
+    if (root.has("pipeline")) return ConfigKind::kStudy;
+    if (root.has("detector")) return ConfigKind::kPipeline;
+    if (root.has("mode")) return ConfigKind::kDetector;
+    return ConfigKind::kScene;
+}
+
 int run_validate(const ValidateArgs& a, const GlobalOptions& g) {
+    const ConfigKind kind = kind_of(a.scene);
+    if (kind == ConfigKind::kStudy) {
+        const std::vector<KeyDoc> keys = study_declared_keys(a.scene);
+        if (a.keys)
+            print_keys(keys);
+        else
+            std::cout << fmt::format("{}: ok (study)\n", a.scene);
+        return 0;
+    }
+    if (kind == ConfigKind::kDetector) {
+        ConfigDocument doc = ConfigDocument::load(a.scene);
+        for (const auto& s : g.sets) doc.apply_override(s);
+        const detect::DetectorConfig d = detect::read_detector(doc.root());
+        doc.finish();
+        if (a.keys) {
+            print_keys(doc.declared_keys());
+        } else {
+            std::cout << fmt::format("{}: ok (detector, {} mode)\n", a.scene, detect::mode_name(d));
+        }
+        return 0;
+    }
+    if (kind == ConfigKind::kPipeline) {
+        const Pipeline p = Pipeline::load(a.scene, g.sets, g.seed);
+        if (a.keys) {
+            print_keys(p.inputs().pipeline_doc->declared_keys());
+        } else {
+            std::cout << fmt::format("{}: ok (pipeline, {} pulses; stages {})\n", a.scene,
+                                     p.pulses(),
+                                     p.has_compare() ? "simulate to compare" : "simulate to dem");
+        }
+        return 0;
+    }
     LoadedScene s = load_scene_file(a.scene, g);
     if (a.keys) {
-        std::cout
-            << "| key | type | unit | default | valid | meaning |\n|---|---|---|---|---|---|\n";
-        for (const KeyDoc& k : s.doc.declared_keys()) {
-            if (k.type == "any") continue;
-            std::cout << fmt::format(
-                "| `{}` | {} | {} | {} | {} | {} |\n", k.path, k.type, k.unit,
-                k.default_value.empty() ? "required" : "`" + k.default_value + "`", k.range,
-                k.help);
-        }
+        print_keys(s.doc.declared_keys());
         return 0;
     }
     const auto& c = s.config;
@@ -51,9 +101,10 @@ CommandSpec validate_command(GlobalOptions& g) {
     CommandSpec c;
     c.name = "validate";
     c.summary =
-        "check a scene file (keys, types, ranges; loads its geometry files) and simulate nothing";
+        "check a scene, detector or pipeline file (keys, types, ranges; a scene's geometry files "
+        "are loaded) and simulate nothing";
     c.options = {
-        {"scene", "scene file (JSON with comments)", &a->scene, true},
+        {"scene", "scene, detector or pipeline file (JSON with comments)", &a->scene, true},
         {"--keys", "print every key the file's readers declare, as a Markdown table", &a->keys,
          false},
     };

@@ -114,6 +114,11 @@ add_test(NAME Memory.SimulateAndDetectHoldNoPerPulseState COMMAND /usr/bin/pytho
 set_tests_properties(Memory.SimulateAndDetectHoldNoPerPulseState PROPERTIES LABELS "integration"
   ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>")
 
+# The generated key tables in docs/ are current and list every key the readers read.
+add_test(NAME DocsKeys.TablesAreGeneratedAndListEveryKey COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_docs_keys.py -v)
+set_tests_properties(DocsKeys.TablesAreGeneratedAndListEveryKey PROPERTIES LABELS "integration"
+  ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>")
+
 # photongate's LAS files against an independent check of the specification's header rules.
 add_test(NAME LasSpec.PhotongateFilesFollowTheSpecification COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_las_spec.py -v)
 set_tests_properties(LasSpec.PhotongateFilesFollowTheSpecification PROPERTIES LABELS "integration"

@@ -429,11 +429,9 @@ Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& se
     in.detector_doc =
         std::make_unique<ConfigDocument>(sub_document(root, "detector", file, in.files));
     std::optional<int64_t> pipeline_seed;
-    if (root.has("seed"))
+    if (root.optional("seed"))
         pipeline_seed = root.integer("seed", std::nullopt, Range::closed(0, 9.007199254740992e15),
                                      "seed of the simulation and the detector (overrides theirs)");
-    else
-        root.declare_consumed("seed");
     if (seed) pipeline_seed = seed;
     if (pipeline_seed) {
         in.scene_doc->apply_override("simulation.seed=" + std::to_string(*pipeline_seed));
@@ -446,16 +444,12 @@ Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& se
     read_dem_section(root.optional_child("dem", "dem stage options"), in.dem, in.dsm);
     std::optional<fs::path> truth;
     if (auto c = root.optional_child("compare", "compare stage options")) {
-        if (c->has("truth"))
+        if (c->optional("truth"))
             truth = c->path("truth", "truth DEM GeoTIFF (default: the scene's DEM)");
-        else
-            c->declare_consumed("truth");
-        if (c->has("density_pts_m2"))
+        if (c->optional("density_pts_m2"))
             in.density_pts_m2 =
                 c->number("density_pts_m2", std::nullopt, Range::closed(0, 1e6),
                           "point density for the quality level (default: measured)");
-        else
-            c->declare_consumed("density_pts_m2");
         in.figures = products::parse_figure_formats(
             c->string("figures", "",
                       "figure formats besides PNG, comma-separated: svg, pdf (for papers)"),

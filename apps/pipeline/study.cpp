@@ -64,7 +64,7 @@ struct StudySpec {
     int parallel_runs = 0, threads_per_run = 0;
 };
 
-StudySpec read_study(const fs::path& file) {
+StudySpec read_study(const fs::path& file, std::vector<KeyDoc>* declared = nullptr) {
     ConfigDocument doc = ConfigDocument::load(file);
     ConfigReader r = doc.root();
     StudySpec s;
@@ -78,6 +78,7 @@ StudySpec read_study(const fs::path& file) {
     const std::string params_text = r.raw("parameters");
     const std::string runs_text = r.raw("runs");
     doc.finish();
+    if (declared) *declared = doc.declared_keys();
     if (params_text.empty() == runs_text.empty())
         throw ConfigError(
             file.string(), params_text.empty() ? "parameters" : "runs", "",
@@ -369,6 +370,12 @@ std::vector<size_t> pareto_front(std::span<const double> x, std::span<const doub
             front.push_back(i);
     }
     return front;
+}
+
+std::vector<KeyDoc> study_declared_keys(const fs::path& file) {
+    std::vector<KeyDoc> keys;
+    read_study(file, &keys);
+    return keys;
 }
 
 int run_study(const StudyOptions& opt) {

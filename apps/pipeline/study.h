@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "products/figure.h"
+#include "sim/core/config.h"
 
 namespace photongate::app {
 
@@ -47,6 +48,9 @@ struct StudyOptions {
 
 // Returns the number of failed runs (0 = all succeeded).
 int run_study(const StudyOptions& opt);
+// Reads a study file as run_study does (every check) and returns the keys it declared
+// (`photongate validate --keys`, docs/study-keys.md).
+std::vector<KeyDoc> study_declared_keys(const std::filesystem::path& file);
 
 // Pareto front (minimise both): indices of the points not dominated by another, sorted by x
 // (then by index). A point dominates another if it is ≤ in both coordinates and < in one; of

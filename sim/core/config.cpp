@@ -134,6 +134,8 @@ struct ConfigContext {
     std::vector<Node> nodes;
     std::vector<KeyDoc> docs;
     std::set<std::string> doc_paths;
+    std::set<std::string>
+        optional_paths;  // keys asked for with optional(): no default, not required
     std::vector<std::filesystem::path> paths_read;  // every ConfigReader::path() result, in order
 
     size_t add_node(json* obj, std::string path) {
@@ -204,6 +206,7 @@ void ConfigReader::note(std::string_view key, std::string type, std::string unit
     if (std::find(declared.begin(), declared.end(), key) == declared.end())
         declared.emplace_back(key);
     std::string pattern = doc_pattern(path_of(key));
+    if (def.empty() && type != "any" && ctx_->optional_paths.count(pattern)) def = "(optional)";
     if (ctx_->doc_paths.insert(pattern).second)
         ctx_->docs.push_back({pattern, std::move(type), std::move(unit), std::move(def),
                               std::move(range), std::string(help)});
@@ -211,6 +214,13 @@ void ConfigReader::note(std::string_view key, std::string type, std::string unit
 
 void ConfigReader::declare_consumed(std::string_view key) {
     note(key, "any", "", "", "", "");
+}
+
+bool ConfigReader::optional(std::string_view key) {
+    ctx_->optional_paths.insert(doc_pattern(path_of(key)));
+    if (has(key)) return true;
+    declare_consumed(key);
+    return false;
 }
 
 std::string ConfigReader::raw(std::string_view key) {
@@ -314,7 +324,7 @@ bool ConfigReader::boolean(std::string_view key, std::optional<bool> def, std::s
 
 std::string ConfigReader::string(std::string_view key, std::optional<std::string> def,
                                  std::string_view help) {
-    note(key, "string", "", def ? *def : "", "", help);
+    note(key, "string", "", def ? (def->empty() ? "\"\"" : *def) : "", "", help);
     const json* v = get(key);
     if (!v) {
         if (!def) fail(key, "required key is missing, expected a string");
@@ -329,7 +339,7 @@ std::string ConfigReader::choice(std::string_view key, std::optional<std::string
                                  const std::vector<std::string>& choices, std::string_view help) {
     std::string list;
     for (const auto& c : choices) list += (list.empty() ? "" : ", ") + ("\"" + c + "\"");
-    note(key, "string", "", def ? *def : "", "one of " + list, help);
+    note(key, "string", "", def ? (def->empty() ? "\"\"" : *def) : "", "one of " + list, help);
     const json* v = get(key);
     std::string s;
     if (!v) {

@@ -89,6 +89,9 @@ class ConfigReader {
     std::filesystem::path path(std::string_view key, std::string_view help);
 
     bool has(std::string_view key) const;
+    // An optional key without a default: whether it is given. Absent, it counts as read; given,
+    // the typed read that follows documents it as "(optional)", not as required.
+    bool optional(std::string_view key);
     ConfigReader child(std::string_view key, std::string_view help);
     std::optional<ConfigReader> optional_child(std::string_view key, std::string_view help);
     std::vector<ConfigReader> objects(std::string_view key, size_t min_count,
