@@ -520,6 +520,109 @@ std::string Pipeline::describe_json() const {
     return j.dump();
 }
 
+namespace {
+
+// A cache entry is trusted only if every file has the content (SHA-256) it was published with;
+// one that does not (or that predates the hashes) is not returned, and `damaged` says it should
+// be replaced. The hashes checked go to `content`.
+std::optional<json> verified_cache_entry(const fs::path& entry,
+                                         const std::vector<std::string>& outputs,
+                                         std::map<std::string, std::string>& content,
+                                         bool& damaged) {
+    std::optional<json> cached = read_json_file(entry / "entry.json");
+    if (!cached) return cached;
+    const json& sha = cached->contains("sha256") ? (*cached)["sha256"] : json();
+    bool ok = sha.is_object() && !sha.empty();
+    for (const auto& o : outputs) {
+        if (!ok) break;
+        std::string got;
+        try {
+            got = sha256_file(entry / o);
+        } catch (const Error&) {
+        }
+        ok = sha.contains(o) && sha[o].is_string() && sha[o].get<std::string>() == got;
+        content[o] = got;
+        if (!ok)
+            log::warn("run",
+                      "cache entry {}: {} is not what was published (SHA-256 differs): "
+                      "recomputing and replacing the entry",
+                      entry.string(), o);
+    }
+    if (ok) return cached;
+    damaged = true;
+    return std::nullopt;
+}
+
+// Publishes a computed stage's outputs into the cache: a temporary directory renamed into
+// place, so an entry is either complete or absent. Published files are made read-only: they
+// are hard links shared with run directories, and an edit in one place must not change the
+// others. An existing entry is left (another run published the same bytes) unless it is to be
+// replaced (--force, or a damaged entry).
+void publish_to_cache(const fs::path& entry, const fs::path& dir, const StageRecord& rec,
+                      const std::map<std::string, std::string>& content, bool replace) {
+    std::error_code ec;
+    const fs::path tmp = entry.string() + fmt::format(".tmp{}", ::getpid());
+    fs::remove_all(tmp, ec);
+    json bytes = json::object(), sha = json::object();
+    for (const auto& o : rec.outputs) {
+        link_or_copy(dir / o, tmp / o);
+        fs::permissions(tmp / o,
+                        fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read, ec);
+        bytes[o] = fs::file_size(tmp / o, ec);
+        sha[o] = content.at(o);
+    }
+    write_text_atomic(tmp / "entry.json", json{{"key", rec.key},
+                                               {"wall_s", rec.wall_s},
+                                               {"peak_memory_mib", rec.peak_memory_mib},
+                                               {"throughput", rec.throughput},
+                                               {"bytes", bytes},
+                                               {"sha256", sha}}
+                                              .dump(2));
+    fs::create_directories(entry.parent_path(), ec);
+    fs::rename(tmp, entry, ec);
+    if (!ec) return;
+    if (replace) {
+        const fs::path old_entry = entry.string() + fmt::format(".old{}", ::getpid());
+        std::error_code e2;
+        fs::rename(entry, old_entry, e2);
+        fs::rename(tmp, entry, e2);
+        fs::remove_all(old_entry, e2);
+    }
+    fs::remove_all(tmp, ec);
+}
+
+// Timing and throughput of a stage done earlier (a manifest or cache entry).
+void take_recorded(StageRecord& rec, const json& entry) {
+    rec.wall_s = entry.value("wall_s", 0.0);
+    rec.peak_memory_mib = entry.value("peak_memory_mib", 0.0);
+    rec.throughput = entry.value("throughput", "");
+}
+
+// What the run records after a stage beyond its outputs: the detections' figures, the density
+// and error budget after dem, the report after compare.
+void after_stage(StageId s, const PipelineInputs& in, const fs::path& dir, json& m,
+                 Manifest& manifest, RunSummary& summary) {
+    if (s == StageId::kDetect) record_detections(dir / "detections.h5", m);
+    if (s == StageId::kDem) {
+        summary.density_pts_m2 = measured_density(dir / "points.las", dir / "dem.tif");
+        m["density_pts_m2"] = summary.density_pts_m2;
+        manifest.write();  // the dem entry first: a failing budget must not cost the stage
+        try {
+            summary.budget = compute_error_budget(
+                dir / "cube.h5", dir / "dem.tif", in.sim, in.detector, in.dem, in.truth,
+                detect::read_calibration(h5::File::open(dir / "detections.h5")),
+                in.points.first_photon_correction);
+            m["error_budget"] = json::parse(summary.budget->to_json());
+        } catch (const std::exception& e) {
+            log::warn("run", "error budget not computed: {}", e.what());
+            m["error_budget"] = nullptr;
+        }
+    }
+    if (s == StageId::kCompare) summary.report_json = read_text(dir / "report" / "report.json");
+}
+
+}  // namespace
+
 RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
     const PipelineInputs& in = p.inputs();
     const fs::path& dir = opt.output_dir;
@@ -560,49 +663,22 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
         }
         const fs::path cache_entry =
             opt.cache_dir ? *opt.cache_dir / stage_name(s) / key : fs::path();
-        std::optional<json> old =
+        const std::optional<json> old =
             (opt.force || upstream_ran) ? std::nullopt : manifest.reusable(s, key, dir);
-        std::optional<json> cached;
-        bool replace_entry = false;  // the cache holds a damaged entry under this key
         std::map<std::string, std::string> content;  // SHA-256 of each output, once known
-        if (!old && !opt.force && opt.cache_dir) {
-            cached = read_json_file(cache_entry / "entry.json");
-            // An entry is trusted only if every file has the content (SHA-256) it was published
-            // with; one that does not (or that predates the hashes) is recomputed and replaced.
-            if (cached) {
-                const json& sha = cached->contains("sha256") ? (*cached)["sha256"] : json();
-                bool ok = sha.is_object() && !sha.empty();
-                for (const auto& o : rec.outputs) {
-                    if (!ok) break;
-                    std::string got;
-                    try {
-                        got = sha256_file(cache_entry / o);
-                    } catch (const Error&) {
-                    }
-                    ok = sha.contains(o) && sha[o].is_string() && sha[o].get<std::string>() == got;
-                    content[o] = got;
-                    if (!ok)
-                        log::warn("run",
-                                  "cache entry {}: {} is not what was published (SHA-256 differs): "
-                                  "recomputing and replacing the entry",
-                                  cache_entry.string(), o);
-                }
-                if (!ok) cached.reset(), replace_entry = true;
-            }
-        }
-        const auto t0 = std::chrono::steady_clock::now();
+        bool damaged_entry = false;
+        const std::optional<json> cached =
+            !old && !opt.force && opt.cache_dir
+                ? verified_cache_entry(cache_entry, rec.outputs, content, damaged_entry)
+                : std::nullopt;
         if (old) {
             rec.status = "reused";
-            rec.wall_s = (*old).value("wall_s", 0.0);
-            rec.peak_memory_mib = (*old).value("peak_memory_mib", 0.0);
-            rec.throughput = (*old).value("throughput", "");
+            take_recorded(rec, *old);
         } else if (cached) {
             remove_outputs(dir, all_stage_outputs(s));
             for (const auto& o : rec.outputs) link_or_copy(cache_entry / o, dir / o);
             rec.status = "cached";
-            rec.wall_s = (*cached).value("wall_s", 0.0);
-            rec.peak_memory_mib = (*cached).value("peak_memory_mib", 0.0);
-            rec.throughput = (*cached).value("throughput", "");
+            take_recorded(rec, *cached);
         } else {
             // This stage and every later one are recomputed: remove their outputs first.
             for (int j = i; j < kStageCount; ++j) {
@@ -612,6 +688,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
             manifest.write();
             log::info("run", "[{}/{}] {}", i + 1, kStageCount, stage_name(s));
             reset_peak_rss();
+            const auto t0 = std::chrono::steady_clock::now();
             const StageResult r = run_stage(s, in, opt, dir, summary);
             rec.status = "computed";
             rec.wall_s =
@@ -620,45 +697,8 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
             rec.throughput = r.throughput;
             upstream_ran = true;
             for (const auto& o : rec.outputs) content[o] = sha256_file(dir / o);
-            if (opt.cache_dir) {
-                // Publish into the cache: a temporary directory renamed into place, so an
-                // entry is either complete or absent.
-                // Published files are made read-only: they are hard links shared with run
-                // directories, and an edit in one place must not change the others.
-                const fs::path tmp = cache_entry.string() + fmt::format(".tmp{}", ::getpid());
-                fs::remove_all(tmp, ec);
-                json bytes = json::object(), sha = json::object();
-                for (const auto& o : rec.outputs) {
-                    link_or_copy(dir / o, tmp / o);
-                    fs::permissions(
-                        tmp / o,
-                        fs::perms::owner_read | fs::perms::group_read | fs::perms::others_read, ec);
-                    bytes[o] = fs::file_size(tmp / o, ec);
-                    sha[o] = content[o];
-                }
-                write_text_atomic(tmp / "entry.json", json{{"key", key},
-                                                           {"wall_s", rec.wall_s},
-                                                           {"peak_memory_mib", rec.peak_memory_mib},
-                                                           {"throughput", rec.throughput},
-                                                           {"bytes", bytes},
-                                                           {"sha256", sha}}
-                                                          .dump(2));
-                fs::create_directories(cache_entry.parent_path(), ec);
-                fs::rename(tmp, cache_entry, ec);
-                if (ec) {
-                    // An entry exists: another run published the same bytes, or --force replaces
-                    // one that is no longer trusted.
-                    if (opt.force || replace_entry) {
-                        const fs::path old_entry =
-                            cache_entry.string() + fmt::format(".old{}", ::getpid());
-                        std::error_code e2;
-                        fs::rename(cache_entry, old_entry, e2);
-                        fs::rename(tmp, cache_entry, e2);
-                        fs::remove_all(old_entry, e2);
-                    }
-                    fs::remove_all(tmp, ec);
-                }
-            }
+            if (opt.cache_dir)
+                publish_to_cache(cache_entry, dir, rec, content, opt.force || damaged_entry);
         }
         if (rec.status != "computed")
             log::info("run", "[{}/{}] {}: {} (key {})", i + 1, kStageCount, stage_name(s),
@@ -677,25 +717,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
                                       {"peak_memory_mib", rec.peak_memory_mib},
                                       {"throughput", rec.throughput},
                                       {"outputs", outs}};
-        if (s == StageId::kDetect) record_detections(dir / "detections.h5", m);
-        if (s == StageId::kDem) {
-            summary.density_pts_m2 = measured_density(dir / "points.las", dir / "dem.tif");
-            m["density_pts_m2"] = summary.density_pts_m2;
-            manifest.write();  // the dem entry first: a failing budget must not cost the stage
-            try {
-                summary.budget = compute_error_budget(
-                    dir / "cube.h5", dir / "dem.tif", in.sim, in.detector, in.dem, in.truth,
-                    detect::read_calibration(h5::File::open(dir / "detections.h5")),
-                    in.points.first_photon_correction);
-                m["error_budget"] = json::parse(summary.budget->to_json());
-            } catch (const std::exception& e) {
-                log::warn("run", "error budget not computed: {}", e.what());
-                m["error_budget"] = nullptr;
-            }
-        }
-        if (s == StageId::kCompare) {
-            summary.report_json = read_text(dir / "report" / "report.json");
-        }
+        after_stage(s, in, dir, m, manifest, summary);
         manifest.write();
         summary.stages.push_back(rec);
     }
