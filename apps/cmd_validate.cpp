@@ -30,13 +30,15 @@ void print_keys(const std::vector<KeyDoc>& keys) {
 }
 
 // Which reader a file is for: a study file names its "pipeline", a pipeline file its
-// "detector", a detector file has a "mode"; anything else is a scene file.
+// "detector" (or names its scene by a path: a scene file's "scene" is an object), a detector
+// file has a "mode"; anything else is a scene file.
 enum class ConfigKind { kScene, kDetector, kPipeline, kStudy };
 ConfigKind kind_of(const std::string& file) {
     ConfigDocument doc = ConfigDocument::load(file);
     ConfigReader root = doc.root();
     if (root.has("pipeline")) return ConfigKind::kStudy;
-    if (root.has("detector")) return ConfigKind::kPipeline;
+    if (root.has("detector") || (root.has("scene") && root.raw("scene").front() == '"'))
+        return ConfigKind::kPipeline;
     if (root.has("mode")) return ConfigKind::kDetector;
     return ConfigKind::kScene;
 }

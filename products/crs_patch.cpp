@@ -3,6 +3,7 @@
 #include <array>
 #include <cmath>
 #include <glm/geometric.hpp>
+#include <limits>
 
 namespace photongate::products {
 namespace {
@@ -44,9 +45,14 @@ void EnuToCrsPatch::build(const glm::dvec3& anchor_enu, const LocalFrame& frame,
     std::array<Geodetic, kStencil> geodetic;
     for (int k = 0; k < kStencil; ++k) geodetic[k] = frame.geodetic_from_enu(at[k]);
     std::array<glm::dvec3, kStencil> f;
-    crs.transform(geodetic, f);
-
-    anchor_ = anchor_enu, f0_ = f[0];
+    anchor_ = anchor_enu, built_ = true;
+    // A stencil point the CRS cannot take (outside its domain or a datum grid, up to 71 m from
+    // the anchor): the patch is invalid and its points go through the exact map, as they did.
+    if (!crs.try_transform(geodetic, f)) {
+        valid_ = false, check_error_ = glm::dvec3(std::numeric_limits<double>::quiet_NaN());
+        return;
+    }
+    f0_ = f[0];
     for (int i = 0; i < 3; ++i) {
         const glm::dvec3& fp = f[1 + 2 * i];
         const glm::dvec3& fm = f[2 + 2 * i];
@@ -60,7 +66,7 @@ void EnuToCrsPatch::build(const glm::dvec3& anchor_enu, const LocalFrame& frame,
         const glm::dvec3 d2 = (q[0] - q[1] - q[2] + q[3]) / (4.0 * h * h);
         for (int c = 0; c < 3; ++c) hessian_[c][i][j] = hessian_[c][j][i] = d2[c];
     }
-    built_ = true, valid_ = true;
+    valid_ = true;
     check_error_ = (*this)(at[kStencil - 1]) - f[kStencil - 1];
     // The tolerance per output component in its own units: kCheckToleranceM times how many of
     // those units a metre is here (a row of J), so degrees and feet are held to the same metres.

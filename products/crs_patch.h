@@ -11,9 +11,11 @@
 //               (the CrsPatch test measures 4.7–5.6 nm in UTM, geographic and US-feet CRSs);
 // both at least 10⁵ times below the 1 mm coordinate step. A map that is not smooth over the patch
 // (a geographic CRS across the antimeridian, a pole) is caught by a twentieth exact transform at
-// a point off the stencil: if the expansion misses it by more than kCheckToleranceM (in CRS
-// units, per metre of the map's local scale), the patch is marked invalid and its points are
-// transformed exactly. Deterministic: the result depends only on the anchor and the point.
+// a point off the stencil: if the expansion misses it by more than kCheckToleranceM (1 µm, in
+// CRS units per metre of the map's local scale: a coarse guard against a broken expansion, not
+// the accuracy, which the test measures at nanometres), the patch is marked invalid and its
+// points are transformed exactly; so are the points of a patch whose stencil the CRS cannot
+// transform. Deterministic: the result depends only on the anchor and the point.
 #pragma once
 
 #include <glm/mat3x3.hpp>

@@ -69,8 +69,8 @@ struct PointsStats {
     // Where wall_s went: pulse geometry and georeferencing (parallel), the filters, the LAS
     // file (encoding and writing, serial).
     double georeference_s = 0.0, filters_s = 0.0, write_s = 0.0;
-    // ENU → CRS: second-order patches built, and points transformed exactly because their
-    // patch failed its check (crs_patch.h).
+    // ENU → CRS: second-order patches built, and points transformed exactly (their patch
+    // failed its check, or no patch was near and the build budget was spent; crs_patch.h).
     uint64_t crs_patches = 0, crs_exact_points = 0;
 };
 

@@ -63,6 +63,22 @@ void GeodeticToCrs::transform(std::span<const Geodetic> in, std::span<glm::dvec3
     }
 }
 
+bool GeodeticToCrs::try_transform(std::span<const Geodetic> in, std::span<glm::dvec3> out) const {
+    PG_CHECK_OP(in.size(), ==, out.size());
+    const size_t n = in.size();
+    if (n == 0) return true;
+    std::vector<double> x(n), y(n), z(n, 0.0);
+    std::vector<int> ok(n, 0);
+    for (size_t i = 0; i < n; ++i)
+        x[i] = in[i].lon_rad / kDegToRad, y[i] = in[i].lat_rad / kDegToRad;
+    impl_->ct->Transform(int(n), x.data(), y.data(), z.data(), ok.data());
+    for (size_t i = 0; i < n; ++i) {
+        if (!ok[i]) return false;
+        out[i] = {x[i], y[i], in[i].h_m / impl_->vertical_unit_m};
+    }
+    return true;
+}
+
 struct CrsToGeodetic::Impl {
     OGRSpatialReference geo, source;
     std::unique_ptr<OGRCoordinateTransformation> ct;

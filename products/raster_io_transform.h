@@ -26,6 +26,9 @@ class GeodeticToCrs {
     // The same for many points with one OSR call (its per-call set-up paid once, not per point):
     // out[i] = (*this)(in[i]); out.size() must equal in.size().
     void transform(std::span<const Geodetic> in, std::span<glm::dvec3> out) const;
+    // The same without the error: false if OSR cannot transform some point (out is then
+    // unspecified), for callers with a fallback (the points stage's CRS patches).
+    bool try_transform(std::span<const Geodetic> in, std::span<glm::dvec3> out) const;
 
   private:
     struct Impl;

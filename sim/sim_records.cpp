@@ -545,6 +545,19 @@ CubeReader::CubeReader(const std::filesystem::path& path, PulseTable table)
     for (const char* name : {"cube/span_pulse", "cube/span_col", "cube/span_first_bin",
                              "cube/span_length", "cube/span_offset"})
         check_len(name, n_spans);
+    // The block reads size their buffers by rows: every span column and the values are 1-D, and
+    // the background rates one rows × cols image a pulse.
+    for (const char* name :
+         {"cube/span_row", "cube/span_pulse", "cube/span_col", "cube/span_first_bin",
+          "cube/span_length", "cube/span_offset", "cube/values"})
+        if (f.dims(name).size() != 1)
+            throw InputError(
+                path_, fmt::format("{} has {} dimensions, expected 1", name, f.dims(name).size()));
+    const auto bg = f.dims("pulses/background_rate_hz");
+    if (bg.size() != 3 || bg[1] != h.rows || bg[2] != h.cols)
+        throw InputError(path_, fmt::format("pulses/background_rate_hz is not one rows × cols "
+                                            "({} × {}) image a pulse",
+                                            h.rows, h.cols));
     auto check_spans = [&](const std::vector<PulseRecord>& rows) {
         for (const PulseRecord& r : rows)
             if (r.span_count > n_spans || r.span_start > n_spans - r.span_count)  // no overflow
@@ -581,8 +594,9 @@ const PulseRecord& CubeReader::record(uint64_t pulse) const {
         throw InputError(path_, fmt::format("no pulse {} (the cube has {})", pulse, n_pulses_));
     if (table_ == PulseTable::kStreamed &&
         (pulse < records_first_ || pulse >= records_first_ + pulses_.size())) {
-        records_first_ = pulse;
-        pulses_ = read_pulse_rows(impl_->file, pulse, std::min(kRecordBlock, n_pulses_ - pulse));
+        std::vector<PulseRecord> block =
+            read_pulse_rows(impl_->file, pulse, std::min(kRecordBlock, n_pulses_ - pulse));
+        pulses_ = std::move(block), records_first_ = pulse;  // both only once the read succeeded
     }
     return pulses_[pulse - (table_ == PulseTable::kStreamed ? records_first_ : 0)];
 }

@@ -113,6 +113,11 @@ set_tests_properties(Interrupt.RemovesPartialFilesAndDiesByTheSignal PROPERTIES 
 add_test(NAME Memory.SimulateAndDetectHoldNoPerPulseState COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_memory.py -v)
 set_tests_properties(Memory.SimulateAndDetectHoldNoPerPulseState PROPERTIES LABELS "integration"
   ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>")
+if(PHOTONGATE_SANITIZE)
+  # ASan keeps freed memory in its quarantine (256 MB): the peak then follows what was freed.
+  set_property(TEST Memory.SimulateAndDetectHoldNoPerPulseState APPEND PROPERTY ENVIRONMENT
+               "ASAN_OPTIONS=alloc_dealloc_mismatch=0:quarantine_size_mb=0")
+endif()
 
 # The generated key tables in docs/ are current and list every key the readers read.
 add_test(NAME DocsKeys.TablesAreGeneratedAndListEveryKey COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_docs_keys.py -v)

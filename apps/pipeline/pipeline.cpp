@@ -671,6 +671,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
             !old && !opt.force && opt.cache_dir
                 ? verified_cache_entry(cache_entry, rec.outputs, content, damaged_entry)
                 : std::nullopt;
+        const auto t0 = std::chrono::steady_clock::now();
         if (old) {
             rec.status = "reused";
             take_recorded(rec, *old);
@@ -688,7 +689,6 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
             manifest.write();
             log::info("run", "[{}/{}] {}", i + 1, kStageCount, stage_name(s));
             reset_peak_rss();
-            const auto t0 = std::chrono::steady_clock::now();
             const StageResult r = run_stage(s, in, opt, dir, summary);
             rec.status = "computed";
             rec.wall_s =

@@ -207,9 +207,17 @@ void ConfigReader::note(std::string_view key, std::string type, std::string unit
         declared.emplace_back(key);
     std::string pattern = doc_pattern(path_of(key));
     if (def.empty() && type != "any" && ctx_->optional_paths.count(pattern)) def = "(optional)";
-    if (ctx_->doc_paths.insert(pattern).second)
+    if (ctx_->doc_paths.insert(pattern).second) {
         ctx_->docs.push_back({pattern, std::move(type), std::move(unit), std::move(def),
                               std::move(range), std::string(help)});
+        return;
+    }
+    // A typed read documents a key so far only declared consumed (absent where it was met).
+    if (type == "any") return;
+    for (KeyDoc& d : ctx_->docs)
+        if (d.path == pattern && d.type == "any")
+            d = {pattern,        std::move(type),  std::move(unit),
+                 std::move(def), std::move(range), std::string(help)};
 }
 
 void ConfigReader::declare_consumed(std::string_view key) {

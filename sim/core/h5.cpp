@@ -409,8 +409,13 @@ std::vector<uint8_t> compress_chunk(const void* data, size_t bytes, size_t value
             if (live) deflateEnd(&zs);
         }
     };
+    // deflateReset marks the stream fresh (last_flush = -2) from zlib 1.2.12 on, so the
+    // deflateParams after it changes the level without emitting anything; older zlib would
+    // flush there.
+    static_assert(ZLIB_VERNUM >= 0x12c0, "compress_chunk needs zlib 1.2.12 or later");
     thread_local Deflater deflater;
     z_stream& zs = deflater.zs;
+    zs.next_out = out.data(), zs.avail_out = uInt(out.size()), zs.avail_in = 0;
     if (!deflater.live) {
         if (deflateInit(&zs, 4) != Z_OK) throw Error("internal error: deflateInit failed");
         deflater.live = true;

@@ -4,7 +4,8 @@
 // `photongate simulate tests/fuzz/tiny_cube.json`): an element of any dataset or numeric
 // attribute overwritten with arbitrary bytes (NaN, infinities, huge counts, wrong spans and
 // offsets), a dataset or attribute deleted, or the file cut short. Then the cube is opened and
-// every pulse, its background rates and its spans read.
+// every pulse, its background rates and its spans read, with the pulse table in memory and
+// streamed.
 #include <fuzzer/FuzzedDataProvider.h>
 #include <hdf5.h>
 
@@ -135,6 +136,17 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
             (void)r.background_rate_hz(p);
             r.read_pulse(p, spans);
         }
+    });
+    // The streamed table the detect stage reads, forwards and then backwards.
+    fuzz::expect_refusal_or_success([&] {
+        const sim::CubeReader r(path, sim::PulseTable::kStreamed);
+        sim::PulseSpans spans;
+        for (uint64_t p = 0; p < r.pulse_count(); ++p) {
+            (void)r.record(p);
+            (void)r.background_rate_hz(p);
+            r.read_pulse(p, spans);
+        }
+        for (uint64_t p = r.pulse_count(); p-- > 0;) r.read_pulse(p, spans);
     });
     return 0;
 }

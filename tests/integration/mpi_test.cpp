@@ -38,7 +38,7 @@ CliResult mpirun(int ranks, const std::string& args) {
 #else
     const std::string env;
 #endif
-    const std::string cmd = "timeout 300 " + env + std::string(PHOTONGATE_MPIEXEC) +
+    const std::string cmd = env + "timeout 300 " + std::string(PHOTONGATE_MPIEXEC) +
                             " --allow-run-as-root --oversubscribe -np " + std::to_string(ranks) +
                             " " + PHOTONGATE_BINARY + " " + args + " >" + out.string() + " 2>" +
                             err.string();

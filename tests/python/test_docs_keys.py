@@ -18,13 +18,17 @@ import unittest
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BINARY = os.environ.get("PHOTONGATE_BINARY", os.path.join(ROOT, "build", "release", "apps", "photongate"))
 TABLES = ("scene-keys.md", "detector-keys.md", "pipeline-keys.md", "study-keys.md", "cube-schema.md")
-READS = re.compile(r'\.(?:si|seconds|meters|radians|joules|number|integer|boolean|string|choice|vec3|'
-                   r'numbers|path|child|optional_child|objects|optional)\(\s*"([a-z_0-9]+)"')
+READS = re.compile(r'(?:\.|->)(?:si|seconds|meters|radians|joules|number|integer|boolean|string|choice|'
+                   r'vec3|numbers|path|child|optional_child|objects|optional)\(\s*"([a-z_0-9]+)"')
+# Which sources read which file's keys, and the table that must list them.
+READERS = {"scene-keys.md": ("sim/**/*.cpp",), "detector-keys.md": ("detect/detector.cpp",),
+           "pipeline-keys.md": ("apps/pipeline/pipeline.cpp",),
+           "study-keys.md": ("apps/pipeline/study.cpp",)}
 
 
-def source_keys():
+def source_keys(patterns):
     keys = set()
-    for pattern in ("sim/**/*.cpp", "detect/*.cpp", "apps/pipeline/*.cpp"):
+    for pattern in patterns:
         for path in glob.glob(os.path.join(ROOT, pattern), recursive=True):
             with open(path, encoding="utf-8") as f:
                 keys.update(READS.findall(f.read()))
@@ -36,18 +40,22 @@ class DocsKeys(unittest.TestCase):
         with tempfile.TemporaryDirectory() as tmp:
             subprocess.run(["bash", os.path.join(ROOT, "scripts", "gen-docs.sh"), tmp], check=True,
                            capture_output=True, env=dict(os.environ, PHOTONGATE_BINARY=BINARY))
-            documented = set()
+            documented = {}
             for name in TABLES:
                 with open(os.path.join(tmp, name), encoding="utf-8") as f:
                     fresh = f.read()
                 with open(os.path.join(ROOT, "docs", name), encoding="utf-8") as f:
                     self.assertEqual(f.read(), fresh, f"docs/{name} is stale: run scripts/gen-docs.sh")
+                documented[name] = set()
                 for path in re.findall(r"^\| `([^`]+)` \|", fresh, re.M):
-                    documented.update(re.split(r"[.\[\]]+", path))
-        keys = source_keys()
-        self.assertGreater(len(keys), 100)  # the scan finds the readers
-        missing = sorted(keys - documented)
-        self.assertEqual(missing, [], "keys read in the source but in no generated table")
+                    documented[name].update(p for p in re.split(r"[.\[\]]+", path) if p)
+        total = 0
+        for table, patterns in READERS.items():
+            keys = source_keys(patterns)
+            total += len(keys)
+            missing = sorted(keys - documented[table])
+            self.assertEqual(missing, [], f"keys its readers read but docs/{table} lacks")
+        self.assertGreater(total, 120)  # the scan finds the readers
 
 
 if __name__ == "__main__":
