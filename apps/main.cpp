@@ -10,7 +10,6 @@
 
 #include "apps/cli.h"
 #include "apps/pipeline/mpi_world.h"
-#include "products/figure.h"
 #include "sim/core/error.h"
 #include "sim/core/interrupt.h"
 
@@ -22,12 +21,6 @@ int main(int argc, char** argv) {
     // faults): keep blocks up to 32 MiB in the heap and trim its top only past 256 MiB free.
     mallopt(M_MMAP_THRESHOLD, 32 << 20);
     mallopt(M_TRIM_THRESHOLD, 256 << 20);
-#ifdef PHOTONGATE_LEAK_CHECK
-    // Sanitizer builds: Cairo's static caches freed at exit, so that leaks reported are ours.
-    struct ReleaseCaches {
-        ~ReleaseCaches() { products::release_figure_caches(); }
-    } release_caches;
-#endif
     // Ctrl-C, kill or a closed terminal remove the partial outputs before the process dies.
     install_interrupt_cleanup();
     // Under mpirun/srun this process is one MPI rank; finalised however main returns.

@@ -111,10 +111,6 @@ std::string figure_formats_text(std::span<const FigureFormat> formats) {
     return out;
 }
 
-void release_figure_caches() {
-    cairo_debug_reset_static_data();
-}
-
 Figure::Figure(int width, int height, Rgb background)
     : s_(std::make_unique<State>()), width_(width), height_(height) {
     PG_CHECK(width >= 1 && width <= kMaxSide && height >= 1 && height <= kMaxSide);

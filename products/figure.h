@@ -46,11 +46,6 @@ std::string figure_formats_text(std::span<const FigureFormat> formats);
 constexpr double kFontSize = 13.0;
 enum class Align { kLeft, kCentre, kRight };
 
-// Frees Cairo's process-wide caches (fonts, glyphs, patterns: cairo_debug_reset_static_data).
-// Only for leak checking at exit, once no figure is alive: the sanitizer builds call it at the
-// end of main, so that what LeakSanitizer reports is ours.
-void release_figure_caches();
-
 class Figure {
   public:
     // Width and height in figure units (pixels of the PNG), each in [1, 16384] (checked).
