@@ -45,38 +45,38 @@ glm::dvec3 GeodeticToCrs::operator()(const Geodetic& g) const {
     return {x, y, g.h_m / impl_->vertical_unit_m};
 }
 
-void GeodeticToCrs::transform(std::span<const Geodetic> in, std::span<glm::dvec3> out) const {
+namespace {
+
+// One OSR call for a block; the index of the first point it could not transform, or n.
+size_t transform_block(OGRCoordinateTransformation& ct, double vertical_unit_m,
+                       std::span<const Geodetic> in, std::span<glm::dvec3> out) {
     PG_CHECK_OP(in.size(), ==, out.size());
     const size_t n = in.size();
-    if (n == 0) return;
+    if (n == 0) return 0;
     std::vector<double> x(n), y(n), z(n, 0.0);
     std::vector<int> ok(n, 0);
     for (size_t i = 0; i < n; ++i)
         x[i] = in[i].lon_rad / kDegToRad, y[i] = in[i].lat_rad / kDegToRad;
-    impl_->ct->Transform(int(n), x.data(), y.data(), z.data(), ok.data());  // ok[i] per point
+    ct.Transform(int(n), x.data(), y.data(), z.data(), ok.data());  // ok[i] per point
     for (size_t i = 0; i < n; ++i) {
-        if (!ok[i])
-            throw ExternalError("gdal", "OGRCoordinateTransformation::Transform",
-                                fmt::format("{}: lat {:.9f}, lon {:.9f}", impl_->what,
-                                            in[i].lat_rad / kDegToRad, in[i].lon_rad / kDegToRad));
-        out[i] = {x[i], y[i], in[i].h_m / impl_->vertical_unit_m};
+        if (!ok[i]) return i;
+        out[i] = {x[i], y[i], in[i].h_m / vertical_unit_m};
     }
+    return n;
+}
+
+}  // namespace
+
+void GeodeticToCrs::transform(std::span<const Geodetic> in, std::span<glm::dvec3> out) const {
+    const size_t bad = transform_block(*impl_->ct, impl_->vertical_unit_m, in, out);
+    if (bad < in.size())
+        throw ExternalError("gdal", "OGRCoordinateTransformation::Transform",
+                            fmt::format("{}: lat {:.9f}, lon {:.9f}", impl_->what,
+                                        in[bad].lat_rad / kDegToRad, in[bad].lon_rad / kDegToRad));
 }
 
 bool GeodeticToCrs::try_transform(std::span<const Geodetic> in, std::span<glm::dvec3> out) const {
-    PG_CHECK_OP(in.size(), ==, out.size());
-    const size_t n = in.size();
-    if (n == 0) return true;
-    std::vector<double> x(n), y(n), z(n, 0.0);
-    std::vector<int> ok(n, 0);
-    for (size_t i = 0; i < n; ++i)
-        x[i] = in[i].lon_rad / kDegToRad, y[i] = in[i].lat_rad / kDegToRad;
-    impl_->ct->Transform(int(n), x.data(), y.data(), z.data(), ok.data());
-    for (size_t i = 0; i < n; ++i) {
-        if (!ok[i]) return false;
-        out[i] = {x[i], y[i], in[i].h_m / impl_->vertical_unit_m};
-    }
-    return true;
+    return transform_block(*impl_->ct, impl_->vertical_unit_m, in, out) == in.size();
 }
 
 struct CrsToGeodetic::Impl {

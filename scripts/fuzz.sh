@@ -1,6 +1,7 @@
 #!/bin/bash
 # Builds the libFuzzer harnesses (tests/fuzz, the fuzz preset: clang, ASan + UBSan) and runs each
-# for SECONDS (default 60) from its seed corpus (tests/fuzz/corpus/<name>), then prints one JSON
+# for SECONDS (default 60) from its seed corpus (tests/fuzz/corpus/<name>; the LAS seeds are cut
+# from tests/data/real/ here, tests/fuzz/make_las_seeds.py), then prints one JSON
 # line per harness: executions, coverage (libFuzzer's cov: edges, ft: features), corpus size and
 # crashes. A crash, leak, sanitizer report or timeout fails the run; its input is kept in
 # build/fuzz/findings/<name>/ to reproduce with `build/fuzz/tests/fuzz/fuzz_<name> FILE`.
@@ -36,8 +37,9 @@ for n in "${names[@]}"; do
     corpus="$work/corpus"
     rm -rf "build/fuzz/findings/$n"  # what this run finds, not an earlier run's
     mkdir -p "$corpus" "build/fuzz/findings/$n"
-    [ -d "tests/fuzz/corpus/$n" ] && cp tests/fuzz/corpus/"$n"/* "$corpus"/ && rm -f "$corpus"/README.md
+    if [ -d "tests/fuzz/corpus/$n" ]; then cp tests/fuzz/corpus/"$n"/* "$corpus"/; fi
     [ "$n" = cube ] && head -c 64 /dev/urandom >"$corpus/random_edits"
+    [ "$n" = las ] && /usr/bin/python3 tests/fuzz/make_las_seeds.py "$corpus"
     log="$work/$n.log"
     rc=0
     TMPDIR="$work" "build/fuzz/tests/fuzz/fuzz_$n" "$corpus" -max_total_time="$seconds" \

@@ -13,6 +13,14 @@ function(photongate_test name)
   gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 60)
 endfunction()
 
+# A test written as a Python script run against the photongate binary (PHOTONGATE_BINARY).
+function(photongate_script_test name script)
+  cmake_parse_arguments(T "" "" "LABELS" ${ARGN})
+  add_test(NAME ${name} COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/${script} -v)
+  set_tests_properties(${name} PROPERTIES LABELS "${T_LABELS}"
+    ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>")
+endfunction()
+
 photongate_test(unit_core_tests
   SOURCES unit/sim/core/config_test.cpp unit/sim/core/rng_test.cpp unit/sim/core/frames_test.cpp unit/sim/core/h5_test.cpp unit/sim/core/sampling_test.cpp
           unit/sim/core/interrupt_test.cpp
@@ -93,9 +101,10 @@ endif()
 
 # The report pages in headless Chromium: they load without errors, every image decodes, every
 # number equals the JSON it names (tests/report/check_report_page.py).
-add_test(NAME ReportPages.OpenInABrowserAndMatchTheirJson COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/report/test_report_pages.py -v)
-set_tests_properties(ReportPages.OpenInABrowserAndMatchTheirJson PROPERTIES LABELS "integration;report"
-  ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>" SKIP_REGULAR_EXPRESSION "skipped=")
+photongate_script_test(ReportPages.OpenInABrowserAndMatchTheirJson report/test_report_pages.py
+                       LABELS "integration;report")
+set_tests_properties(ReportPages.OpenInABrowserAndMatchTheirJson PROPERTIES
+                     SKIP_REGULAR_EXPRESSION "skipped=")
 if(PHOTONGATE_SANITIZE)
   # Writing SVG, Cairo 1.16 leaves ~18 KB (its recording of the figure, pixman images) reachable
   # only from fontconfig's caches at exit; PNG and PDF leave nothing (docs/reliability.md). The
@@ -105,14 +114,10 @@ if(PHOTONGATE_SANITIZE)
 endif()
 
 # Interrupted runs (SIGINT, SIGTERM) remove their partial files and die by the signal.
-add_test(NAME Interrupt.RemovesPartialFilesAndDiesByTheSignal COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_interrupt.py -v)
-set_tests_properties(Interrupt.RemovesPartialFilesAndDiesByTheSignal PROPERTIES LABELS "integration"
-  ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>")
+photongate_script_test(Interrupt.RemovesPartialFilesAndDiesByTheSignal python/test_interrupt.py LABELS "integration")
 
 # Peak memory of simulate and detect does not follow the number of pulses (streaming).
-add_test(NAME Memory.SimulateAndDetectHoldNoPerPulseState COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_memory.py -v)
-set_tests_properties(Memory.SimulateAndDetectHoldNoPerPulseState PROPERTIES LABELS "integration"
-  ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>")
+photongate_script_test(Memory.SimulateAndDetectHoldNoPerPulseState python/test_memory.py LABELS "integration")
 if(PHOTONGATE_SANITIZE)
   # ASan keeps freed memory in its quarantine (256 MB): the peak then follows what was freed.
   set_property(TEST Memory.SimulateAndDetectHoldNoPerPulseState APPEND PROPERTY ENVIRONMENT
@@ -120,11 +125,7 @@ if(PHOTONGATE_SANITIZE)
 endif()
 
 # The generated key tables in docs/ are current and list every key the readers read.
-add_test(NAME DocsKeys.TablesAreGeneratedAndListEveryKey COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_docs_keys.py -v)
-set_tests_properties(DocsKeys.TablesAreGeneratedAndListEveryKey PROPERTIES LABELS "integration"
-  ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>")
+photongate_script_test(DocsKeys.TablesAreGeneratedAndListEveryKey python/test_docs_keys.py LABELS "integration")
 
 # photongate's LAS files against an independent check of the specification's header rules.
-add_test(NAME LasSpec.PhotongateFilesFollowTheSpecification COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/python/test_las_spec.py -v)
-set_tests_properties(LasSpec.PhotongateFilesFollowTheSpecification PROPERTIES LABELS "integration"
-  ENVIRONMENT "PHOTONGATE_BINARY=$<TARGET_FILE:photongate>")
+photongate_script_test(LasSpec.PhotongateFilesFollowTheSpecification python/test_las_spec.py LABELS "integration")

@@ -431,7 +431,8 @@ std::vector<uint8_t> compress_chunk(const void* data, size_t bytes, size_t value
         const size_t len = j + 1 == planes ? bytes - j * plane_bytes : plane_bytes;
         if (planes > 1) {
             for (size_t i = 0; i < n; ++i) plane[i] = in[i * value_size + j];
-            std::copy(in + n * value_size, in + bytes, plane.begin() + ptrdiff_t(n));
+            if (j + 1 == planes)  // the tail shorter than one value, after the last plane
+                std::copy(in + n * value_size, in + bytes, plane.begin() + ptrdiff_t(n));
         } else {
             std::copy(in, in + bytes, plane.begin());
         }
