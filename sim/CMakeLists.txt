@@ -25,7 +25,7 @@ add_library(photongate_sim STATIC
   scanner/beam.cpp scanner/pulse.cpp scanner/scan_pattern.cpp
   scene/brdf.cpp scene/crs.cpp scene/dem_loader.cpp scene/voxel_grid.cpp scene/material.cpp scene/medium.cpp scene/obj_loader.cpp scene/scene.cpp scene/sun.cpp
   trace/embree_scene.cpp
-  cube_writer.cpp pulse_spool.cpp sim_config.cpp sim_stage.cpp)
+  cube_writer.cpp pulse_spool.cpp resume_journal.cpp sim_config.cpp sim_stage.cpp)
 target_link_libraries(photongate_sim
   PUBLIC photongate_records photongate_core photongate_gdal
   PRIVATE embree GDAL::GDAL TBB::tbb nanoflann::nanoflann)

@@ -1,18 +1,39 @@
-// A spool file: simulated pulses in a plain binary form, written by one MPI rank for its share
-// of the run and read once by rank 0, which appends them to the cube (CubeSink::append_spool).
-// It is scratch, not a format other tools read: native byte order, no compression, deleted
-// after the merge. Layout: "PGSPOOL1", then per pulse the PulseRecord bytes, the span and
-// value counts, the span arrays, the values and the background rates, then "PGSPEND1" and the
-// pulse count, so a truncated spool is an error, never a short cube.
+// Simulated pulses in a plain binary form, for two scratch files:
+//  - a spool, written by one MPI rank for its share of the run and read once by rank 0, which
+//    appends it to the cube (CubeSink::append_spool);
+//  - a resume journal (resume_journal.h), the finished pulses of a simulate run, kept when the
+//    run is interrupted so that --resume can continue it.
+// Neither is a format other tools read: native byte order, no compression, deleted after use.
+// Each pulse is one frame: "PGPULSE2", the payload's byte count (u64) and CRC-32 (u32), then the
+// payload: the PulseRecord bytes, the span, value and background counts (u64), the total
+// counts and weighted time (f64), the span arrays (u32), the values and the background rates
+// (f32). A spool is "PGSPOOL2", its frames, then "PGSPEND1" and the pulse count, so a truncated
+// spool is an error, never a short cube; a journal's frames end where its writer stopped.
 #pragma once
 
 #include <cstdio>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "sim/core/interrupt.h"
 #include "sim/sim_stage.h"
 
 namespace photongate::sim {
+
+// Appends one pulse's frame to `out`.
+void append_pulse_frame(const PulseOutput& o, std::vector<char>& out);
+
+// The outcome of reading one frame.
+enum class FrameRead {
+    kPulse,  // a whole pulse, CRC and counts consistent
+    kEnd,    // the spool's end marker (its pulse count in `end_count`)
+    kTorn,   // fewer bytes than a frame, an unknown tag, a CRC or counts that do not match
+};
+
+// Reads the frame at `f`'s position into `o` (`payload`: reused scratch).
+FrameRead read_pulse_frame(std::FILE* f, PulseOutput& o, std::vector<char>& payload,
+                           uint64_t* end_count = nullptr);
 
 // Writes PATH.partial, renamed to PATH by finish(); destroyed unfinished, it removes the partial.
 class SpoolSink final : public PulseSink {
@@ -39,6 +60,7 @@ class SpoolSink final : public PulseSink {
     std::FILE* file_ = nullptr;
     CubeHeader header_;
     std::vector<glm::dvec3> los_rx_;
+    std::vector<char> frame_;
     uint64_t pulses_ = 0, spans_ = 0, values_ = 0;
 };
 
@@ -53,9 +75,9 @@ class SpoolReader {
     bool next(PulseOutput& out);
 
   private:
-    void get(void* data, size_t bytes);
     std::filesystem::path path_;
     std::FILE* file_ = nullptr;
+    std::vector<char> payload_;
     uint64_t read_ = 0;
     bool done_ = false;
 };

@@ -17,6 +17,7 @@
 #include "sim/core/slot_pool.h"
 #include "sim/cube_writer.h"
 #include "sim/pulse_spool.h"
+#include "sim/resume_journal.h"
 #include "sim/scene/crs.h"
 #include "sim/trace/embree_scene.h"
 
@@ -588,8 +589,19 @@ void SimulateStats::merge(const SimulateStats& o) {
 SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved,
                            const SimulateOptions& opt, Progress& progress) {
     CubeSink sink(opt.output);
-    SimulateStats stats = simulate_into(cfg, resolved, opt.threads, progress, sink);
+    if (!opt.journal) {
+        SimulateStats stats = simulate_into(cfg, resolved, opt.threads, progress, sink);
+        stats.values = sink.values();
+        return stats;
+    }
+    ResumeJournal journal(opt.output, {PHOTONGATE_VERSION, resolved, cfg.total_pulses()},
+                          opt.resume);
+    if (!journal.opened_note().empty()) log::info("simulate", "{}", journal.opened_note());
+    JournaledSink journaled(sink, journal, progress);
+    SimulateStats stats = simulate_into(cfg, resolved, opt.threads, progress, journaled,
+                                        PulseRange{journal.resumed()});
     stats.values = sink.values();
+    stats.resumed = journal.resumed();
     return stats;
 }
 

@@ -23,6 +23,7 @@ class PrecompressedChunks;
 
 struct SimulateStats {
     uint64_t pulses = 0, triangles = 0, values = 0, spans = 0;
+    uint64_t resumed = 0;  // pulses taken from a resume journal (not counted in `pulses`)
     ForwardStats forward;
     CaptureStats capture;
     double total_counts = 0;
@@ -90,9 +91,20 @@ struct PulseRange {
     static PulseRange share(uint64_t total, int rank, int ranks);
 };
 
+// What a run does with a resume journal (resume_journal.h) it finds at its start.
+enum class ResumeMode {
+    kStartOver,       // replace it (a run without --resume)
+    kContinue,        // continue it; one of another key is an InputError saying what differs
+    kContinueIfSame,  // continue it if its key is this run's, else replace it (photongate run)
+};
+
 struct SimulateOptions {
     std::filesystem::path output;
     int threads = 0;  // 0 = all cores
+    // Keep the finished pulses in OUTPUT.resume while the run lasts (resume_journal.h), so an
+    // interrupted run can be resumed; `resume` says what to do with a journal already there.
+    bool journal = true;
+    ResumeMode resume = ResumeMode::kStartOver;
 };
 
 // Where simulated pulses go. begin() gets the run's header before the first pulse; process()
@@ -141,8 +153,9 @@ class CubeSink final : public PulseSink {
     std::unique_ptr<CubeWriter> writer_;
 };
 
-// Runs every pulse of every task and writes the cube. Throws on any error; the output then
-// does not exist (no partial file is left behind).
+// Runs every pulse of every task and writes the cube (continuing a resume journal with
+// opt.resume). Throws on any error; the output then does not exist (no partial file or journal
+// is left behind).
 SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved_config_json,
                            const SimulateOptions& opt, Progress& progress);
 

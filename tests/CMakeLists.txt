@@ -115,6 +115,7 @@ endif()
 
 # Interrupted runs (SIGINT, SIGTERM) remove their partial files and die by the signal.
 photongate_script_test(Interrupt.RemovesPartialFilesAndDiesByTheSignal python/test_interrupt.py LABELS "integration")
+photongate_script_test(Resume.InterruptedSimulateResumesByteIdentical python/test_resume.py LABELS "integration")
 
 # Peak memory of simulate and detect does not follow the number of pulses (streaming).
 photongate_script_test(Memory.SimulateAndDetectHoldNoPerPulseState python/test_memory.py LABELS "integration")

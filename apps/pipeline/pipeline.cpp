@@ -311,6 +311,9 @@ StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt
         case StageId::kSimulate: {
             Progress progress("simulate", "pulses", in.sim.total_pulses(), bars);
             sim::SimulateOptions so{dir / "cube.h5", opt.threads};
+            // An interrupted run's simulate stage continues from its journal (the same
+            // resolved scene and program give the same cube); another scene's is replaced.
+            so.resume = sim::ResumeMode::kContinueIfSame;
             const sim::SimulateStats st =
                 sim::run_simulate(in.sim, in.scene_doc->dump(), so, progress);
             progress.finish();

@@ -23,6 +23,10 @@ struct Slot {
 };
 Slot g_slots[kMaxPartialFiles];
 
+// The one InterruptNote: 0 free, 1 being filled or emptied, 2 registered.
+std::atomic<int> g_note_state{0};
+char g_note[kMaxPath];
+
 // Async-signal-safe: write(2) of a string and of a small number.
 void say(const char* s) {
     const ssize_t n = ::write(STDERR_FILENO, s, std::strlen(s));
@@ -66,7 +70,12 @@ extern "C" void on_interrupt(int sig) {
     say(signal_name(sig));
     say(": removed ");
     say_number(removed);
-    say(" partial file(s); no output of the interrupted stage was completed\n");
+    say(" partial file(s); ");
+    if (g_note_state.load(std::memory_order_acquire) == 2)
+        say(g_note);
+    else
+        say("no output of the interrupted stage was completed");
+    say("\n");
     std::signal(sig, SIG_DFL);
     std::raise(sig);
 }
@@ -108,6 +117,19 @@ void install_interrupt_cleanup() {
         if (sigaction(sig, nullptr, &old) == 0 && old.sa_handler == SIG_IGN) continue;
         sigaction(sig, &sa, nullptr);
     }
+}
+
+InterruptNote::InterruptNote(const std::string& note) {
+    if (note.size() >= kMaxPath) return;
+    int free_state = 0;
+    if (!g_note_state.compare_exchange_strong(free_state, 1, std::memory_order_acq_rel)) return;
+    std::memcpy(g_note, note.c_str(), note.size() + 1);
+    g_note_state.store(2, std::memory_order_release);
+    registered_ = true;
+}
+
+InterruptNote::~InterruptNote() {
+    if (registered_) g_note_state.store(0, std::memory_order_release);
 }
 
 int registered_partial_files() {

@@ -12,6 +12,7 @@
 #pragma once
 
 #include <filesystem>
+#include <string>
 
 namespace photongate {
 
@@ -35,6 +36,21 @@ class PartialFile {
 // with its default action. A signal the process inherited as ignored (nohup) is left ignored.
 // Call once, from the main thread, before any work.
 void install_interrupt_cleanup();
+
+// What an interrupt keeps for later (a resume journal): while an InterruptNote lives, the
+// handler's message ends with `note` (e.g. "the finished pulses are kept in X.resume: ...")
+// instead of saying that nothing of the interrupted stage was kept. One note at a time; a second
+// is not registered while the first lives.
+class InterruptNote {
+  public:
+    explicit InterruptNote(const std::string& note);
+    ~InterruptNote();
+    InterruptNote(const InterruptNote&) = delete;
+    InterruptNote& operator=(const InterruptNote&) = delete;
+
+  private:
+    bool registered_ = false;
+};
 
 // Partial files registered now (for tests).
 int registered_partial_files();

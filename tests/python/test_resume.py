@@ -1,0 +1,194 @@
+"""Resuming an interrupted simulate run (issue 13, item 5; sim/resume_journal.h): SIGTERM or
+kill -9 part-way leaves OUTPUT.resume, the journal of the finished pulses; `simulate --resume`
+continues from it to a cube byte-identical to an uninterrupted run's, also when the journal's
+tail is torn; a journal of another scene is refused by --resume and replaced without it; and
+`photongate run` continues its interrupted simulate stage by itself.
+
+Run by ctest with PHOTONGATE_BINARY set:
+  PHOTONGATE_BINARY=build/release/apps/photongate /usr/bin/python3 tests/python/test_resume.py -v
+"""
+import filecmp
+import os
+import re
+import signal
+import subprocess
+import tempfile
+import time
+import unittest
+
+ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
+BINARY = os.environ.get("PHOTONGATE_BINARY", os.path.join(ROOT, "build", "release", "apps", "photongate"))
+SCENE = os.path.join(ROOT, "examples", "flat_plane", "scene.json")
+# 24 000 pulses of an 8×8 focal plane: about 3 s on two cores, ~190 MB of cube.
+PULSES = 24000
+SETS = ["--set", f"tasks[0].pulses={PULSES}",
+        "--set", "instrument.receiver.focal_plane.rows=8",
+        "--set", "instrument.receiver.focal_plane.cols=8"]
+
+
+def default_signals():
+    """In the child before exec: SIGINT and SIGTERM at their defaults (a background CI shell
+    starts its children with SIGINT ignored, and photongate keeps an inherited ignore)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+def simulate(cube, *extra):
+    return subprocess.run([BINARY, "simulate", SCENE, "-o", cube, *SETS, *extra],
+                          capture_output=True, text=True, timeout=600)
+
+
+def stop_part_way(args, journal, sig, min_bytes=20 << 20, timeout_s=300):
+    """Starts photongate ARGS and sends `sig` once `journal` holds `min_bytes`; returns stderr
+    and the exit status."""
+    proc = subprocess.Popen([BINARY, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, preexec_fn=default_signals)
+    t0 = time.monotonic()
+    while time.monotonic() - t0 < timeout_s:
+        if os.path.exists(journal) and os.path.getsize(journal) >= min_bytes:
+            proc.send_signal(sig)
+            break
+        if proc.poll() is not None:
+            raise AssertionError(f"the run ended ({proc.returncode}) before its journal reached "
+                                 f"{min_bytes} bytes: {proc.stderr.read()[-2000:]}")
+        time.sleep(0.02)
+    else:
+        proc.kill()
+        raise AssertionError(f"{journal} did not reach {min_bytes} bytes in {timeout_s} s")
+    _, err = proc.communicate(timeout=120)
+    return err, proc.returncode
+
+
+def frame_at(journal, offset):
+    """Index of the pulse frame holding byte `offset` of a journal (layout: resume_journal.h)."""
+    with open(journal, "rb") as f:
+        data = f.read()
+    at = 8  # "PGJRNL01"
+    assert data[:8] == b"PGJRNL01" and data[at:at + 8] == b"PGJHEAD1"
+    at += 20 + int.from_bytes(data[at + 8:at + 16], "little")
+    k = 0
+    while at < len(data):
+        assert data[at:at + 8] == b"PGPULSE2", f"no frame at {at}"
+        end = at + 20 + int.from_bytes(data[at + 8:at + 16], "little")
+        if at <= offset < end:
+            return k
+        at, k = end, k + 1
+    raise AssertionError(f"offset {offset} is past the last frame")
+
+
+def resumed_count(log):
+    m = re.search(r"continuing after the (\d+) finished pulse", log)
+    return int(m.group(1)) if m else None
+
+
+class Resume(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.TemporaryDirectory(prefix="photongate_resume_")
+        cls.ref = os.path.join(cls.tmp.name, "reference.h5")
+        r = simulate(cls.ref, "-q", "--no-journal")
+        if r.returncode != 0:
+            raise AssertionError(r.stderr[-2000:])
+
+    @classmethod
+    def tearDownClass(cls):
+        cls.tmp.cleanup()
+
+    def setUp(self):
+        self.dir = tempfile.mkdtemp(dir=self.tmp.name)
+        self.cube = os.path.join(self.dir, "cube.h5")
+        self.journal = self.cube + ".resume"
+
+    def resume_and_compare(self):
+        r = simulate(self.cube, "--resume")
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        n = resumed_count(r.stderr)
+        self.assertIsNotNone(n, r.stderr[-2000:])
+        self.assertGreater(n, 0)
+        self.assertLess(n, PULSES)
+        self.assertTrue(filecmp.cmp(self.cube, self.ref, shallow=False),
+                        "the resumed cube differs from the uninterrupted one")
+        self.assertFalse(os.path.exists(self.journal), "the journal outlived the complete cube")
+        self.assertFalse(os.path.exists(self.cube + ".partial"))
+        return n
+
+    def test_sigterm_keeps_the_finished_pulses_and_resume_is_byte_identical(self):
+        err, rc = stop_part_way(["simulate", SCENE, "-o", self.cube, *SETS, "-q"], self.journal,
+                                signal.SIGTERM)
+        self.assertEqual(rc, -signal.SIGTERM, err[-2000:])
+        self.assertIn("the finished pulses are kept in " + self.journal, err)
+        self.assertFalse(os.path.exists(self.cube), "an interrupted run left a cube")
+        self.assertFalse(os.path.exists(self.cube + ".partial"), "an interrupted run left its partial")
+        self.assertTrue(os.path.exists(self.journal))
+        self.resume_and_compare()
+
+    def test_kill9_then_a_torn_journal_tail_resumes_byte_identical(self):
+        err, rc = stop_part_way(["simulate", SCENE, "-o", self.cube, *SETS, "-q"], self.journal,
+                                signal.SIGKILL)
+        self.assertEqual(rc, -signal.SIGKILL, err[-2000:])
+        # What a writer killed mid-write (or a disk losing its last block) leaves: the last frame
+        # cut short, then bytes that look like the start of another.
+        size = os.path.getsize(self.journal)
+        os.truncate(self.journal, size - 777)
+        with open(self.journal, "ab") as f:
+            f.write(b"PGPULSE2" + b"\xff" * 64)
+        self.resume_and_compare()
+
+    def test_a_damaged_frame_is_where_the_journal_ends(self):
+        err, rc = stop_part_way(["simulate", SCENE, "-o", self.cube, *SETS, "-q"], self.journal,
+                                signal.SIGTERM)
+        self.assertEqual(rc, -signal.SIGTERM, err[-2000:])
+        # One flipped byte in the middle (a CRC mismatch): the pulses before its frame are kept,
+        # that one and every later one simulated again.
+        middle = os.path.getsize(self.journal) // 2
+        damaged = frame_at(self.journal, middle)
+        with open(self.journal, "r+b") as f:
+            f.seek(middle)
+            b = f.read(1)
+            f.seek(middle)
+            f.write(bytes([b[0] ^ 0x5A]))
+        self.assertEqual(self.resume_and_compare(), damaged)
+
+    def test_resume_of_another_scene_is_refused_and_without_resume_it_starts_over(self):
+        err, rc = stop_part_way(["simulate", SCENE, "-o", self.cube, *SETS, "-q"], self.journal,
+                                signal.SIGTERM)
+        self.assertEqual(rc, -signal.SIGTERM, err[-2000:])
+        other = ["--set", "simulation.seed=99"]
+        r = simulate(self.cube, "--resume", *other)
+        self.assertEqual(r.returncode, 2, r.stderr[-2000:])
+        self.assertIn(self.journal, r.stderr)
+        self.assertIn("another scene config", r.stderr)
+        self.assertFalse(os.path.exists(self.cube))
+        self.assertTrue(os.path.exists(self.journal), "a refused --resume removed the journal")
+        r = simulate(self.cube, "-q", *other)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        self.assertFalse(os.path.exists(self.journal))
+        self.assertFalse(filecmp.cmp(self.cube, self.ref, shallow=False))
+
+    def test_resume_without_a_journal_starts_from_pulse_zero(self):
+        r = simulate(self.cube, "--resume", "-q")
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        self.assertTrue(filecmp.cmp(self.cube, self.ref, shallow=False))
+
+    def test_resume_and_no_journal_together_are_a_usage_error(self):
+        r = simulate(self.cube, "--resume", "--no-journal")
+        self.assertEqual(r.returncode, 1, r.stderr[-2000:])
+        self.assertIn("--no-journal", r.stderr)
+
+    def test_run_continues_its_interrupted_simulate_stage(self):
+        out = os.path.join(self.dir, "run")
+        args = ["run", os.path.join(ROOT, "examples", "study", "pipeline.json"), "-o", out,
+                "--set", "scene.instrument.source.prf_hz=2000", "-q"]
+        journal = os.path.join(out, "cube.h5.resume")
+        err, rc = stop_part_way(args, journal, signal.SIGTERM, min_bytes=2 << 20)
+        self.assertEqual(rc, -signal.SIGTERM, err[-2000:])
+        self.assertTrue(os.path.exists(journal))
+        r = subprocess.run([BINARY, *args[:-1]], capture_output=True, text=True, timeout=600)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        self.assertGreater(resumed_count(r.stderr) or 0, 0, r.stderr[-3000:])
+        self.assertTrue(os.path.exists(os.path.join(out, "report.html")))
+        self.assertFalse(os.path.exists(journal))
+
+
+if __name__ == "__main__":
+    unittest.main()
