@@ -6,7 +6,6 @@ add_library(photongate_cli STATIC cli.cpp key_flags.cpp cmd_simulate.cpp cmd_det
   cmd_run.cpp cmd_survey.cpp cmd_study.cpp cmd_replicate.cpp cmd_validate.cpp cmd_info.cpp scene_file.cpp)
 target_link_libraries(photongate_cli PUBLIC photongate_pipeline photongate_sim photongate_detect photongate_products
   PRIVATE glm::glm CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_definitions(photongate_cli PRIVATE PHOTONGATE_VERSION="${PROJECT_VERSION}+${PHOTONGATE_GIT_COMMIT}")
 set_target_properties(photongate_cli PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 add_executable(photongate main.cpp)

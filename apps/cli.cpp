@@ -15,6 +15,7 @@
 #include "products/laz_io.h"
 #include "sim/core/error.h"
 #include "sim/core/log.h"
+#include "sim/core/version.h"
 
 namespace photongate::app {
 
@@ -28,6 +29,26 @@ OptionSpec figures_option(std::string* formats) {
     return {"--figures",
             "figure formats besides PNG, comma-separated: svg, pdf (vector figures for papers)",
             formats, false};
+}
+
+ResumeMode ResumeFlags::mode() const {
+    if (resume && no_journal)
+        throw UsageError("--resume and --no-journal: a run without a journal cannot resume");
+    return resume ? ResumeMode::kContinue : ResumeMode::kStartOver;
+}
+
+std::vector<OptionSpec> resume_options(ResumeFlags* flags, const char* output) {
+    return {{"--resume",
+             fmt::format("continue an interrupted run from {}.resume, the journal of its finished "
+                         "pulses (same inputs and program: the output is the one an "
+                         "uninterrupted run writes)",
+                         output),
+             &flags->resume, false},
+            {"--no-journal",
+             fmt::format("do not keep {}.resume while running (saves its disk space, about the "
+                         "output's data uncompressed; an interrupted run then starts over)",
+                         output),
+             &flags->no_journal, false}};
 }
 
 void check_output_path(const std::string& path, bool overwrite,
@@ -99,7 +120,7 @@ int run_command_line(const std::vector<std::string>& args) {
 
     CLI::App app{"photongate: laser-radar simulation and point-cloud products"};
     app.require_subcommand(1);
-    app.set_version_flag("--version", std::string(PHOTONGATE_VERSION));
+    app.set_version_flag("--version", std::string(software_version()));
     const CommandSpec* chosen = nullptr;
     for (const CommandSpec& c : commands) {
         CLI::App* cmd = app.add_subcommand(c.name, c.summary);

@@ -15,10 +15,12 @@ namespace {
 
 struct DetectArgs {
     std::string cube, detector, output;
+    ResumeFlags journal;
 };
 
 int run_detect_command(const DetectArgs& a, const GlobalOptions& g) {
     check_output_path(a.output, g.overwrite, {a.cube, a.detector});
+    const ResumeMode resume = a.journal.mode();
     const FileLock lock = FileLock::for_output(a.output);  // one writer per output
     ConfigDocument doc = ConfigDocument::load(a.detector);
     if (g.seed) doc.apply_override("seed=" + std::to_string(*g.seed));
@@ -29,6 +31,8 @@ int run_detect_command(const DetectArgs& a, const GlobalOptions& g) {
         sim::CubeReader(a.cube, sim::PulseTable::kStreamed).pulse_count();  // checks the cube first
     Progress progress("detect", "pulses", n_pulses, !g.quiet);
     detect::DetectOptions opt{a.cube, a.output, int(g.threads)};
+    opt.journal = !a.journal.no_journal;
+    opt.resume = resume;
     const detect::DetectStats st = detect::run_detect(cfg, doc.dump(), opt, progress);
     progress.finish();
     std::string labels;
@@ -65,6 +69,7 @@ CommandSpec detect_command(GlobalOptions& g) {
          true},
         {"-o,--output", "detections file to write (HDF5)", &a->output, true},
     };
+    for (OptionSpec& o : resume_options(&a->journal, "OUTPUT")) c.options.push_back(o);
     c.run = [a, &g] { return run_detect_command(*a, g); };
     return c;
 }

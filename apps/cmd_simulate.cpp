@@ -78,7 +78,7 @@ namespace {
 struct SimulateArgs {
     std::string scene, output;
     std::optional<int64_t> photons;
-    bool resume = false, no_journal = false;
+    ResumeFlags journal;
 };
 
 std::filesystem::path part_path(const std::string& output, int rank, int ranks, const char* what) {
@@ -197,9 +197,8 @@ int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
     std::optional<FileLock> lock;  // one writer per output (under MPI, rank 0 writes it)
     mpi::World::collectively("simulate (setup)", [&] {
         check_output_path(a.output, g.overwrite, {a.scene});
-        if (a.resume && a.no_journal)
-            throw UsageError("--resume and --no-journal: a run without a journal cannot resume");
-        if (a.resume && mpi::World::distributed())
+        a.journal.mode();  // a usage error before any work
+        if (a.journal.resume && mpi::World::distributed())
             throw UsageError("--resume continues a run of one process; under MPI start over");
         if (mpi::World::rank() == 0) lock.emplace(a.output + ".lock", a.output, true);
         std::vector<std::string> extra;
@@ -221,8 +220,8 @@ int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
         sim::SimulateOptions opt;
         opt.output = a.output;
         opt.threads = int(g.threads);
-        opt.resume = a.resume ? sim::ResumeMode::kContinue : sim::ResumeMode::kStartOver;
-        opt.journal = !a.no_journal;
+        opt.resume = a.journal.mode();
+        opt.journal = !a.journal.no_journal;
         st = sim::run_simulate(cfg, s->doc.dump(), opt, progress);
         progress.finish();
     }
@@ -246,15 +245,8 @@ CommandSpec simulate_command(GlobalOptions& g) {
         {"-o,--output", "cube file to write (HDF5)", &a->output, true},
         {"--photons", "photons traced per pulse (overrides simulation.photons_per_pulse)",
          &a->photons, false},
-        {"--resume",
-         "continue an interrupted run from OUTPUT.resume, the journal of its finished pulses "
-         "(the same scene and program: the cube is the one an uninterrupted run writes)",
-         &a->resume, false},
-        {"--no-journal",
-         "do not keep OUTPUT.resume, the journal of finished pulses (saves its disk space, the "
-         "cube's values uncompressed; an interrupted run then starts over)",
-         &a->no_journal, false},
     };
+    for (OptionSpec& o : resume_options(&a->journal, "OUTPUT")) c.options.push_back(o);
     c.splits_over_mpi_ranks = true;
     c.run = [a, &g] { return run_simulate_command(*a, g); };
     return c;

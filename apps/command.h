@@ -12,6 +12,7 @@
 #include <variant>
 #include <vector>
 
+#include "sim/core/journal.h"
 #include "sim/sim_config.h"
 #include "sim/sim_stage.h"
 
@@ -67,6 +68,14 @@ void log_simulate_cost(const char* stage, const sim::SimConfig& cfg, const sim::
 // --figures LIST, for the commands that draw figures (compare, run, study, replicate): formats
 // besides PNG, comma-separated (products::parse_figure_formats).
 OptionSpec figures_option(std::string* formats);
+
+// --resume and --no-journal, for the commands that keep a resume journal of their finished
+// pulses (simulate, detect; sim/core/journal.h), and the mode they give (a usage error together).
+struct ResumeFlags {
+    bool resume = false, no_journal = false;
+    ResumeMode mode() const;
+};
+std::vector<OptionSpec> resume_options(ResumeFlags* flags, const char* output);
 
 // Shared by commands: refuses to replace an existing output unless --overwrite was given, and
 // an output that is one of `inputs` always.

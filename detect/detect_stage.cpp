@@ -1,17 +1,24 @@
 #include "detect/detect_stage.h"
 
+#include <fmt/format.h>
 #include <oneapi/tbb/global_control.h>
 #include <oneapi/tbb/info.h>
 #include <oneapi/tbb/parallel_pipeline.h>
 
 #include <chrono>
 #include <mutex>
+#include <optional>
+#include <type_traits>
 
 #include "detect/apd_geiger.h"
 #include "detect/apd_linear.h"
 #include "detect/receiver_calibration.h"
 #include "sim/core/check.h"
+#include "sim/core/error.h"
+#include "sim/core/journal.h"
+#include "sim/core/log.h"
 #include "sim/core/slot_pool.h"
+#include "sim/core/version.h"
 
 namespace photongate::detect {
 namespace {
@@ -20,6 +27,72 @@ constexpr size_t kSlotsPerThread = 32;
 using Slot = PulseDetector::Pulse;
 
 using Model = std::variant<GeigerApd, LinearApd>;
+
+// A detected pulse in the resume journal (sim/core/journal.h): the record, the pixel, detection,
+// background and waveform counts and the two signal counts (u64), the detections, the
+// background rates, each waveform's length (u64) and samples.
+constexpr char kDetectedFrame[9] = "PGDETEC1";
+static_assert(std::is_trivially_copyable_v<Detection>);
+constexpr uint64_t kMaxCount = uint64_t(1) << 32;
+
+void append_detected_frame(const Slot& s, std::vector<char>& out) {
+    const size_t head = begin_frame(out, kDetectedFrame);
+    const uint64_t counts[6] = {s.pixels.size(),    s.detections.size(), s.background.size(),
+                                s.waveforms.size(), s.with_signal,       s.detected};
+    put_bytes(out, &s.record, sizeof s.record);
+    put_bytes(out, counts, sizeof counts);
+    put_bytes(out, s.detections.data(), s.detections.size() * sizeof(Detection));
+    put_bytes(out, s.background.data(), s.background.size() * sizeof(float));
+    for (const std::vector<float>& w : s.waveforms) {
+        const uint64_t n = w.size();
+        put_bytes(out, &n, sizeof n);
+        put_bytes(out, w.data(), w.size() * sizeof(float));
+    }
+    end_frame(out, head);
+}
+
+// What the in-order writer needs of a pulse, back into `s`; false when the counts do not add up.
+bool decode_detected(const std::vector<char>& payload, Slot& s) {
+    PayloadReader in(payload);
+    uint64_t counts[6] = {};
+    in.get(s.record);
+    in.get(counts);
+    if (!in.ok() || counts[0] > kMaxCount || counts[1] > kMaxCount || counts[2] > kMaxCount ||
+        counts[3] > kMaxCount ||
+        in.left() < counts[1] * sizeof(Detection) + counts[2] * sizeof(float) + counts[3] * 8)
+        return false;
+    s.pixels.resize(counts[0]);
+    s.detections.resize(counts[1]);
+    in.get(s.detections.data(), counts[1] * sizeof(Detection));
+    s.background.resize(counts[2]);
+    in.get(s.background.data(), counts[2] * sizeof(float));
+    s.waveforms.resize(counts[3]);
+    for (std::vector<float>& w : s.waveforms) {
+        uint64_t n = 0;
+        in.get(n);
+        if (!in.ok() || n > in.left() / sizeof(float)) return false;
+        w.resize(n);
+        in.get(w.data(), n * sizeof(float));
+    }
+    s.with_signal = counts[4], s.detected = counts[5];
+    return in.done();
+}
+
+size_t journal_frames(const DetectOptions& opt, size_t tokens) {
+    return opt.journal ? tokens : 0;
+}
+
+// What a detect journal must match: this program, the detector config and the cube (its
+// producer, resolved scene and size: a cube is determined by those).
+JournalKey journal_key(const std::filesystem::path& cube, const sim::CubeHeader& h,
+                       const std::string& detector_json, uint64_t pulses) {
+    std::error_code ec;
+    const uintmax_t size = std::filesystem::file_size(cube, ec);
+    return {build_fingerprint(),
+            fmt::format("detector {}\ncube {} bytes, written by {}, of {}", detector_json,
+                        ec ? 0 : size, h.software_version, h.config_json),
+            pulses};
+}
 
 Model make_model(const DetectorConfig& cfg, const sim::CubeHeader& h) {
     struct Make {
@@ -130,58 +203,92 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
     uint64_t next = 0;
     const uint64_t total = cube.pulse_count();
 
+    // The in-order writer's step, for a pulse just detected or one replayed from the journal.
+    auto take = [&](Slot& s) {
+        writer.write_pulse(s.record, s.detections, s.background);
+        writer.add_signal_counts(s.with_signal, s.detected);
+        for (size_t p = 0; p < s.waveforms.size(); ++p)
+            writer.write_waveform(uint32_t(s.record.index), uint32_t(p / h.cols),
+                                  uint32_t(p % h.cols), s.record.gate_start_s,
+                                  linear->sample_period_s, s.waveforms[p]);
+        st.waveforms += s.waveforms.size();
+        if (accumulate) {
+            for (const Detection& d : s.detections) {
+                const double k = std::floor((d.time_s - s.record.gate_start_s) / h.gate_delta_s);
+                if (k >= 0 && k < h.n_bins)
+                    ++histogram[(size_t(d.row) * h.cols + d.col) * h.n_bins + size_t(k)];
+            }
+            if (++hist_pulses == accumulate || s.record.index + 1 == total) {
+                writer.write_histogram(hist_first, hist_pulses, histogram);
+                std::fill(histogram.begin(), histogram.end(), 0u);
+                hist_first = s.record.index + 1, hist_pulses = 0;
+                ++st.histograms;
+            }
+        }
+        for (const Detection& d : s.detections) ++st.by_label[int(d.label)];
+        st.detections += s.detections.size();
+        st.pixel_pulses_with_signal += s.with_signal;
+        st.pixel_pulses_with_signal_detected += s.detected;
+        st.pixels += s.pixels.size();
+        ++st.pulses;
+        progress.advance();
+    };
+
+    std::optional<ResumeJournal> journal;
+    // A pulse's journal frame, made on the worker that detected it (the serial step only writes).
+    std::vector<std::vector<char>> frames(journal_frames(opt, tokens));
+    if (opt.journal) {
+        journal.emplace(
+            opt.output, journal_key(opt.cube, h, detector_json, total), opt.resume, kDetectedFrame,
+            [&](const std::vector<char>& payload, uint64_t index) {
+                return decode_detected(payload, slots[0]) && slots[0].record.index == index;
+            },
+            "detect --resume, or photongate run again,");
+        if (!journal->opened_note().empty()) log::info("detect", "{}", journal->opened_note());
+        journal->replay([&](const std::vector<char>& payload, uint64_t index) {
+            if (!decode_detected(payload, slots[0]) || slots[0].record.index != index)
+                throw InputError(journal->path().string(),
+                                 fmt::format("the resume journal changed while it was read "
+                                             "(pulse {})",
+                                             index));
+            take(slots[0]);
+        });
+        next = journal->resumed();
+        st.resumed = next;
+    }
+
     tbb::parallel_pipeline(
-        tokens,
-        tbb::make_filter<void, Slot*>(tbb::filter_mode::serial_in_order,
-                                      [&](tbb::flow_control& fc) -> Slot* {
-                                          if (next >= total) {
-                                              fc.stop();
-                                              return nullptr;
-                                          }
-                                          Slot* s = pool.take();
-                                          s->record = cube.record(next);
-                                          cube.read_pulse(next, s->spans);
-                                          s->background = cube.background_rate_hz(next);
-                                          ++next;
-                                          return s;
-                                      }) &
-            tbb::make_filter<Slot*, Slot*>(tbb::filter_mode::parallel,
-                                           [&](Slot* s) {
-                                               detector.detect(*s);
-                                               return s;
-                                           }) &
-            tbb::make_filter<Slot*, void>(tbb::filter_mode::serial_in_order, [&](Slot* s) {
-                writer.write_pulse(s->record, s->detections, s->background);
-                writer.add_signal_counts(s->with_signal, s->detected);
-                for (size_t p = 0; p < s->waveforms.size(); ++p)
-                    writer.write_waveform(uint32_t(s->record.index), uint32_t(p / h.cols),
-                                          uint32_t(p % h.cols), s->record.gate_start_s,
-                                          linear->sample_period_s, s->waveforms[p]);
-                st.waveforms += s->waveforms.size();
-                if (accumulate) {
-                    for (const Detection& d : s->detections) {
-                        const double k =
-                            std::floor((d.time_s - s->record.gate_start_s) / h.gate_delta_s);
-                        if (k >= 0 && k < h.n_bins)
-                            ++histogram[(size_t(d.row) * h.cols + d.col) * h.n_bins + size_t(k)];
-                    }
-                    if (++hist_pulses == accumulate || s->record.index + 1 == total) {
-                        writer.write_histogram(hist_first, hist_pulses, histogram);
-                        std::fill(histogram.begin(), histogram.end(), 0u);
-                        hist_first = s->record.index + 1, hist_pulses = 0;
-                        ++st.histograms;
-                    }
-                }
-                for (const Detection& d : s->detections) ++st.by_label[int(d.label)];
-                st.detections += s->detections.size();
-                st.pixel_pulses_with_signal += s->with_signal;
-                st.pixel_pulses_with_signal_detected += s->detected;
-                st.pixels += s->pixels.size();
-                ++st.pulses;
-                progress.advance();
-                pool.give(s);
-            }));
+        tokens, tbb::make_filter<void, Slot*>(tbb::filter_mode::serial_in_order,
+                                              [&](tbb::flow_control& fc) -> Slot* {
+                                                  if (next >= total) {
+                                                      fc.stop();
+                                                      return nullptr;
+                                                  }
+                                                  Slot* s = pool.take();
+                                                  s->record = cube.record(next);
+                                                  cube.read_pulse(next, s->spans);
+                                                  s->background = cube.background_rate_hz(next);
+                                                  ++next;
+                                                  return s;
+                                              }) &
+                    tbb::make_filter<Slot*, Slot*>(tbb::filter_mode::parallel,
+                                                   [&](Slot* s) {
+                                                       detector.detect(*s);
+                                                       if (journal) {
+                                                           std::vector<char>& f =
+                                                               frames[s - slots.data()];
+                                                           f.clear();
+                                                           append_detected_frame(*s, f);
+                                                       }
+                                                       return s;
+                                                   }) &
+                    tbb::make_filter<Slot*, void>(tbb::filter_mode::serial_in_order, [&](Slot* s) {
+                        take(*s);
+                        if (journal) journal->append(frames[s - slots.data()]);
+                        pool.give(s);
+                    }));
     writer.finish();
+    if (journal) journal->complete();
     st.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return st;
 }

@@ -13,6 +13,7 @@
 #include "detect/detect_records.h"
 #include "detect/detector.h"
 #include "detect/range_calibration.h"
+#include "sim/core/journal.h"
 #include "sim/core/progress.h"
 
 namespace photongate::detect {
@@ -20,10 +21,15 @@ namespace photongate::detect {
 struct DetectOptions {
     std::filesystem::path cube, output;
     int threads = 0;  // 0 = all cores
+    // Keep the finished pulses in OUTPUT.resume while the run lasts (sim/core/journal.h), so
+    // an interrupted run can be resumed; `resume` says what to do with a journal already there.
+    bool journal = true;
+    ResumeMode resume = ResumeMode::kStartOver;
 };
 
 struct DetectStats {
     uint64_t pulses = 0, pixels = 0, detections = 0;
+    uint64_t resumed = 0;  // of `pulses`, those taken from a resume journal
     uint64_t by_label[kLabelCount] = {};
     uint64_t pixel_pulses_with_signal = 0, pixel_pulses_with_signal_detected = 0;
     uint64_t histograms = 0, waveforms = 0;

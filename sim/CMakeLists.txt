@@ -1,11 +1,11 @@
 # sim/core: units, frames, geodesy, RNG, config, errors, logging, progress, HDF5 — shared by all stages.
 add_library(photongate_core STATIC
-  core/config.cpp core/file_lock.cpp core/geodesy.cpp core/h5.cpp core/log.cpp core/interrupt.cpp core/progress.cpp core/sampling.cpp
-  core/text_file.cpp)
+  core/config.cpp core/file_lock.cpp core/geodesy.cpp core/h5.cpp core/journal.cpp core/log.cpp core/interrupt.cpp core/progress.cpp core/sampling.cpp
+  core/text_file.cpp core/version.cpp)
 target_include_directories(photongate_core PUBLIC ${PHOTONGATE_INCLUDE_ROOT})
 target_link_libraries(photongate_core
   PUBLIC glm::glm fmt::fmt nlohmann_json::nlohmann_json
-  PRIVATE photongate::geographiclib spdlog::spdlog HDF5::HDF5 ZLIB::ZLIB)
+  PRIVATE photongate::geographiclib spdlog::spdlog HDF5::HDF5 ZLIB::ZLIB ${CMAKE_DL_LIBS})
 
 # The records other stages may read: the per-pulse table, cube schema and reader.
 add_library(photongate_records STATIC sim_records.cpp chunked_column.cpp)
@@ -29,4 +29,6 @@ add_library(photongate_sim STATIC
 target_link_libraries(photongate_sim
   PUBLIC photongate_records photongate_core photongate_gdal
   PRIVATE embree GDAL::GDAL TBB::tbb nanoflann::nanoflann)
-target_compile_definitions(photongate_sim PRIVATE PHOTONGATE_VERSION="${PROJECT_VERSION}+${PHOTONGATE_GIT_COMMIT}")
+# The version string lives in one file (sim/core/version.h): a new commit recompiles it alone.
+set_source_files_properties(core/version.cpp PROPERTIES COMPILE_DEFINITIONS
+                            PHOTONGATE_VERSION="${PROJECT_VERSION}+${PHOTONGATE_GIT_COMMIT}")

@@ -4,10 +4,10 @@
 //  - a resume journal (resume_journal.h), the finished pulses of a simulate run, kept when the
 //    run is interrupted so that --resume can continue it.
 // Neither is a format other tools read: native byte order, no compression, deleted after use.
-// Each pulse is one frame: "PGPULSE2", the payload's byte count (u64) and CRC-32 (u32), then the
-// payload: the PulseRecord bytes, the span, value and background counts (u64), the total
-// counts and weighted time (f64), the span arrays (u32), the values and the background rates
-// (f32). A spool is "PGSPOOL2", its frames, then "PGSPEND1" and the pulse count, so a truncated
+// Each pulse is one frame (sim/core/journal.h) tagged "PGPULSE2", whose payload is the
+// PulseRecord bytes, the span, value and background counts (u64), the total counts and
+// weighted time (f64), the span arrays (u32), the values and the background rates (f32). A
+// spool is "PGSPOOL2", its frames, then a frame "PGSPEND2" of the pulse count, so a truncated
 // spool is an error, never a short cube; a journal's frames end where its writer stopped.
 #pragma once
 
@@ -17,23 +17,17 @@
 #include <vector>
 
 #include "sim/core/interrupt.h"
+#include "sim/core/journal.h"
 #include "sim/sim_stage.h"
 
 namespace photongate::sim {
 
-// Appends one pulse's frame to `out`.
+inline constexpr char kPulseFrame[9] = "PGPULSE2";
+
+// Appends one pulse's frame (sim/core/journal.h) to `out`.
 void append_pulse_frame(const PulseOutput& o, std::vector<char>& out);
-
-// The outcome of reading one frame.
-enum class FrameRead {
-    kPulse,  // a whole pulse, CRC and counts consistent
-    kEnd,    // the spool's end marker (its pulse count in `end_count`)
-    kTorn,   // fewer bytes than a frame, an unknown tag, a CRC or counts that do not match
-};
-
-// Reads the frame at `f`'s position into `o` (`payload`: reused scratch).
-FrameRead read_pulse_frame(std::FILE* f, PulseOutput& o, std::vector<char>& payload,
-                           uint64_t* end_count = nullptr);
+// Decodes a pulse frame's payload into `o`; false when its counts do not add up.
+bool decode_pulse(const std::vector<char>& payload, PulseOutput& o);
 
 // Writes PATH.partial, renamed to PATH by finish(); destroyed unfinished, it removes the partial.
 class SpoolSink final : public PulseSink {

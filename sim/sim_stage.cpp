@@ -15,15 +15,12 @@
 #include "sim/core/error.h"
 #include "sim/core/log.h"
 #include "sim/core/slot_pool.h"
+#include "sim/core/version.h"
 #include "sim/cube_writer.h"
 #include "sim/pulse_spool.h"
 #include "sim/resume_journal.h"
 #include "sim/scene/crs.h"
 #include "sim/trace/embree_scene.h"
-
-#ifndef PHOTONGATE_VERSION
-#define PHOTONGATE_VERSION "0.0.0"
-#endif
 
 namespace photongate::sim {
 namespace {
@@ -514,7 +511,7 @@ CubeHeader Simulator::cube_header(const std::string& resolved) const {
     h.crs_wkt = impl_->crs_wkt;
     h.seed = c.simulation.seed;
     h.config_json = resolved;
-    h.software_version = PHOTONGATE_VERSION;
+    h.software_version = software_version();
     return h;
 }
 
@@ -594,8 +591,8 @@ SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved,
         stats.values = sink.values();
         return stats;
     }
-    ResumeJournal journal(opt.output, {PHOTONGATE_VERSION, resolved, cfg.total_pulses()},
-                          opt.resume);
+    ResumeJournal journal =
+        open_pulse_journal(opt.output, resolved, cfg.total_pulses(), opt.resume);
     if (!journal.opened_note().empty()) log::info("simulate", "{}", journal.opened_note());
     JournaledSink journaled(sink, journal, progress);
     SimulateStats stats = simulate_into(cfg, resolved, opt.threads, progress, journaled,

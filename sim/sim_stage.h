@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "sim/capture/capture.h"
+#include "sim/core/journal.h"
 #include "sim/core/progress.h"
 #include "sim/photon/scatter.h"
 #include "sim/sim_config.h"
@@ -89,13 +90,6 @@ struct PulseRange {
     uint64_t count = UINT64_MAX;  // to the end of the run
     // Share `rank` of `ranks` contiguous shares, sizes differing by at most one pulse.
     static PulseRange share(uint64_t total, int rank, int ranks);
-};
-
-// What a run does with a resume journal (resume_journal.h) it finds at its start.
-enum class ResumeMode {
-    kStartOver,       // replace it (a run without --resume)
-    kContinue,        // continue it; one of another key is an InputError saying what differs
-    kContinueIfSame,  // continue it if its key is this run's, else replace it (photongate run)
 };
 
 struct SimulateOptions {

@@ -6,4 +6,3 @@ add_library(photongate_pipeline STATIC pipeline.cpp hash.cpp error_budget.cpp st
 target_link_libraries(photongate_pipeline
   PUBLIC photongate_sim photongate_detect photongate_products nlohmann_json::nlohmann_json
   PRIVATE OpenSSL::Crypto MPI::MPI_C)
-target_compile_definitions(photongate_pipeline PRIVATE PHOTONGATE_VERSION="${PROJECT_VERSION}+${PHOTONGATE_GIT_COMMIT}")

@@ -29,6 +29,7 @@
 #include "sim/core/log.h"
 #include "sim/core/progress.h"
 #include "sim/core/text_file.h"
+#include "sim/core/version.h"
 #include "sim/sim_records.h"
 #include "sim/sim_stage.h"
 
@@ -85,7 +86,7 @@ const std::string& binary_fingerprint() {
         try {
             return sha256_file(photongate_binary());
         } catch (const Error&) {
-            return std::string(PHOTONGATE_VERSION);
+            return std::string(software_version());
         }
     }();
     return fp;
@@ -313,7 +314,7 @@ StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt
             sim::SimulateOptions so{dir / "cube.h5", opt.threads};
             // An interrupted run's simulate stage continues from its journal (the same
             // resolved scene and program give the same cube); another scene's is replaced.
-            so.resume = sim::ResumeMode::kContinueIfSame;
+            so.resume = ResumeMode::kContinueIfSame;
             const sim::SimulateStats st =
                 sim::run_simulate(in.sim, in.scene_doc->dump(), so, progress);
             progress.finish();
@@ -333,6 +334,7 @@ StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt
         case StageId::kDetect: {
             Progress progress("detect", "pulses", in.sim.total_pulses(), bars);
             detect::DetectOptions dop{dir / "cube.h5", dir / "detections.h5", opt.threads};
+            dop.resume = ResumeMode::kContinueIfSame;  // as the simulate stage's
             const detect::DetectStats st =
                 detect::run_detect(in.detector, in.detector_doc->dump(), dop, progress);
             progress.finish();
@@ -635,7 +637,7 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
     const DirLock lock(dir);
     Manifest manifest(dir);
     json& m = manifest.doc;
-    m["photongate_version"] = PHOTONGATE_VERSION;
+    m["photongate_version"] = software_version();
     m["binary_sha256"] = binary_fingerprint();
     m["command_line"] = opt.command_line;
     const json described = json::parse(p.describe_json());

@@ -12,7 +12,7 @@ set_target_properties(photongate_native PROPERTIES OUTPUT_NAME _native
   LIBRARY_OUTPUT_DIRECTORY ${PHOTONGATE_PYTHON_DIR}/photongate)
 target_link_libraries(photongate_native PRIVATE photongate_cli photongate_pipeline nlohmann_json::nlohmann_json)
 target_include_directories(photongate_native PRIVATE ${PHOTONGATE_INCLUDE_ROOT})
-target_compile_definitions(photongate_native PRIVATE PHOTONGATE_VERSION="${PROJECT_VERSION}+${PHOTONGATE_GIT_COMMIT}"
+target_compile_definitions(photongate_native PRIVATE
   PHOTONGATE_BINARY_PATH="$<TARGET_FILE:photongate>")
 add_dependencies(photongate_native photongate)
 # The pure-Python part, copied whenever it changes.

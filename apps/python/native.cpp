@@ -17,6 +17,7 @@
 #include "apps/cli.h"
 #include "detect/detect_records.h"
 #include "sim/core/error.h"
+#include "sim/core/version.h"
 #include "sim/sim_records.h"
 
 namespace py = pybind11;
@@ -171,7 +172,7 @@ py::dict read_detections(const std::string& path) {
 PYBIND11_MODULE(_native, m) {
     using namespace photongate;
     m.doc() = "photongate's command runner and file readers (use the photongate package)";
-    m.attr("__version__") = PHOTONGATE_VERSION;
+    m.attr("__version__") = software_version();
     m.attr("binary_path") = PHOTONGATE_BINARY_PATH;  // the photongate binary built with the module
     static py::exception<Error> base(m, "PhotongateError", PyExc_RuntimeError);
     static py::exception<UsageError> usage(m, "UsageError", base.ptr());

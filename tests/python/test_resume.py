@@ -1,8 +1,9 @@
-"""Resuming an interrupted simulate run (issue 13, item 5; sim/resume_journal.h): SIGTERM or
-kill -9 part-way leaves OUTPUT.resume, the journal of the finished pulses; `simulate --resume`
-continues from it to a cube byte-identical to an uninterrupted run's, also when the journal's
-tail is torn; a journal of another scene is refused by --resume and replaced without it; and
-`photongate run` continues its interrupted simulate stage by itself.
+"""Resuming an interrupted simulate or detect run (issue 13, item 5; sim/core/journal.h):
+SIGTERM or kill -9 part-way leaves OUTPUT.resume, the journal of the finished pulses;
+`simulate --resume` and `detect --resume` continue from it to an output byte-identical to an
+uninterrupted run's, also when the journal's tail is torn or a frame damaged; a journal of
+another scene is refused by --resume and replaced without it; and `photongate run` continues
+its interrupted stage by itself.
 
 Run by ctest with PHOTONGATE_BINARY set:
   PHOTONGATE_BINARY=build/release/apps/photongate /usr/bin/python3 tests/python/test_resume.py -v
@@ -19,8 +20,8 @@ import unittest
 ROOT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 BINARY = os.environ.get("PHOTONGATE_BINARY", os.path.join(ROOT, "build", "release", "apps", "photongate"))
 SCENE = os.path.join(ROOT, "examples", "flat_plane", "scene.json")
-# 24 000 pulses of an 8×8 focal plane: about 3 s on two cores, ~190 MB of cube.
-PULSES = 24000
+# 12 000 pulses of an 8×8 focal plane: about 1.5 s on two cores, ~95 MB of cube.
+PULSES = 12000
 SETS = ["--set", f"tasks[0].pulses={PULSES}",
         "--set", "instrument.receiver.focal_plane.rows=8",
         "--set", "instrument.receiver.focal_plane.cols=8"]
@@ -38,7 +39,7 @@ def simulate(cube, *extra):
                           capture_output=True, text=True, timeout=600)
 
 
-def stop_part_way(args, journal, sig, min_bytes=20 << 20, timeout_s=300):
+def stop_part_way(args, journal, sig, min_bytes=10 << 20, timeout_s=300):
     """Starts photongate ARGS and sends `sig` once `journal` holds `min_bytes`; returns stderr
     and the exit status."""
     proc = subprocess.Popen([BINARY, *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
@@ -157,7 +158,7 @@ class Resume(unittest.TestCase):
         r = simulate(self.cube, "--resume", *other)
         self.assertEqual(r.returncode, 2, r.stderr[-2000:])
         self.assertIn(self.journal, r.stderr)
-        self.assertIn("another scene config", r.stderr)
+        self.assertIn("of other inputs", r.stderr)
         self.assertFalse(os.path.exists(self.cube))
         self.assertTrue(os.path.exists(self.journal), "a refused --resume removed the journal")
         r = simulate(self.cube, "-q", *other)
@@ -175,10 +176,44 @@ class Resume(unittest.TestCase):
         self.assertEqual(r.returncode, 1, r.stderr[-2000:])
         self.assertIn("--no-journal", r.stderr)
 
+    def detect_case(self, detector, sets, sig, cube=None):
+        """detect of `cube` (the reference cube) stopped by `sig`, then --resume: the detections
+        file an uninterrupted detect writes."""
+        det = os.path.join(ROOT, "examples", "detectors", detector)
+        ref = os.path.join(self.dir, "reference_detections.h5")
+        args = ["detect", cube or self.ref, "--detector", det, *sets]
+        r = subprocess.run([BINARY, *args, "-o", ref, "-q", "--no-journal"], capture_output=True,
+                           text=True, timeout=600)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        out = os.path.join(self.dir, "detections.h5")
+        err, rc = stop_part_way([*args, "-o", out, "-q"], out + ".resume", sig, min_bytes=2 << 20)
+        self.assertEqual(rc, -sig, err[-2000:])
+        self.assertFalse(os.path.exists(out))
+        r = subprocess.run([BINARY, *args, "-o", out, "--resume"], capture_output=True, text=True,
+                           timeout=600)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        self.assertGreater(resumed_count(r.stderr) or 0, 0, r.stderr[-2000:])
+        self.assertTrue(filecmp.cmp(out, ref, shallow=False),
+                        "the resumed detections differ from the uninterrupted ones")
+        self.assertFalse(os.path.exists(out + ".resume"))
+
+    def test_detect_geiger_with_accumulated_histograms_resumes_byte_identical(self):
+        # Histograms of 7 pulses: the journal ends inside a group, whose sum the replay rebuilds.
+        self.detect_case("gmapd_32x32.json", ["--set", "accumulate_pulses=7"], signal.SIGTERM)
+
+    def test_detect_linear_with_waveforms_resumes_byte_identical_after_kill9(self):
+        # Every pixel's waveform is written: 1500 pulses are enough (a cube of its own).
+        cube = os.path.join(self.dir, "short.h5")
+        r = subprocess.run([BINARY, "simulate", SCENE, "-o", cube, *SETS, "--set", "tasks[0].pulses=1500",
+                            "-q", "--no-journal"], capture_output=True, text=True, timeout=600)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
+        self.detect_case("linear_waveform.json", ["--set", "waveform_output=true"], signal.SIGKILL,
+                         cube)
+
     def test_run_continues_its_interrupted_simulate_stage(self):
         out = os.path.join(self.dir, "run")
         args = ["run", os.path.join(ROOT, "examples", "study", "pipeline.json"), "-o", out,
-                "--set", "scene.instrument.source.prf_hz=2000", "-q"]
+                "--set", "scene.instrument.source.prf_hz=1000", "-q"]
         journal = os.path.join(out, "cube.h5.resume")
         err, rc = stop_part_way(args, journal, signal.SIGTERM, min_bytes=2 << 20)
         self.assertEqual(rc, -signal.SIGTERM, err[-2000:])
