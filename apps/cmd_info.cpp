@@ -13,6 +13,7 @@
 #include "sim/core/error.h"
 #include "sim/core/geodesy.h"
 #include "sim/core/h5.h"
+#include "sim/core/moments.h"
 #include "sim/core/units.h"
 #include "sim/sim_records.h"
 
@@ -56,7 +57,9 @@ ArrivalStats arrival_stats(const sim::PulseSpans& s, double gate_start_s, double
 }
 
 int info_cube(const InfoArgs& a) {
-    sim::CubeReader cube(a.file);
+    // Streamed, and with --json the pulses written as they are read: memory that does not grow
+    // with the number of pulses (a million-pulse cube's table alone is 312 MB, its JSON 2 GB).
+    sim::CubeReader cube(a.file, sim::PulseTable::kStreamed);
     const sim::CubeHeader& h = cube.header();
     nlohmann::json j;
     j["file"] = a.file;
@@ -82,8 +85,7 @@ int info_cube(const InfoArgs& a) {
     j["software_version"] = h.software_version;
 
     sim::PulseSpans spans;
-    nlohmann::json pulses = nlohmann::json::array();
-    double all_w = 0, all_wt = 0, all_wtt = 0;
+    WeightedMoments arrival;  // every pulse's return pooled (stable far from emission)
     // Ground footprint: each pulse's count-weighted return, placed along the receiver's optical
     // axis at range c·t/2 (co-axial approximation).
     glm::dvec3 fmin(1e300), fmax(-1e300), pmin(1e300), pmax(-1e300);
@@ -93,7 +95,18 @@ int info_cube(const InfoArgs& a) {
     // Passive (solar) background per pixel-pulse.
     double bg_sum = 0, bg_max = 0;
     uint64_t bg_lit = 0, bg_n = 0;
-    for (const sim::PulseRecord& r : cube.pulses()) {
+    double t_begin = 0.0, t_end = 0.0;
+    struct Listed {
+        uint64_t index;
+        double emission_time_s;
+        ArrivalStats arrival;
+    };
+    std::vector<Listed> listed;  // the text listing's first --max-pulses pulses
+    if (a.json) std::cout << "{\n  \"pulses\": [";
+    for (uint64_t i = 0; i < cube.pulse_count(); ++i) {
+        const sim::PulseRecord r = cube.record(i);
+        if (i == 0) t_begin = r.emission_time_s;
+        t_end = r.emission_time_s;
         cube.read_pulse(r.index, spans);
         for (float b : cube.background_rate_hz(r.index)) {
             bg_sum += b, bg_max = std::max(bg_max, double(b)), bg_lit += b > 0.0f, ++bg_n;
@@ -101,7 +114,6 @@ int info_cube(const InfoArgs& a) {
         const ArrivalStats s = arrival_stats(spans, r.gate_start_s, h.gate_delta_s);
         n_spans += spans.row.size();
         n_values += spans.values.size();
-        all_w += s.total;
         pmin = glm::min(pmin, r.platform_position_enu),
         pmax = glm::max(pmax, r.platform_position_enu);
         gmin = std::min(gmin, r.gate_start_s), gmax = std::max(gmax, r.gate_start_s);
@@ -112,24 +124,28 @@ int info_cube(const InfoArgs& a) {
                 0.5 * kSpeedOfLight_mps * s.mean_s * (r.q_enu_from_rx * glm::dvec3(0, 0, 1));
             fmin = glm::min(fmin, p), fmax = glm::max(fmax, p);
         }
-        all_wt += s.total * s.mean_s;
-        all_wtt += s.total * (s.std_s * s.std_s + s.mean_s * s.mean_s);
-        pulses.push_back(
-            {{"index", r.index},
-             {"emission_time_s", r.emission_time_s},
-             {"total_counts", s.total},
-             {"mean_arrival_s", s.total > 0 ? nlohmann::json(s.mean_s) : nlohmann::json()},
-             {"arrival_std_s", s.total > 0 ? nlohmann::json(s.std_s) : nlohmann::json()},
-             {"spans", spans.row.size()}});
+        arrival.merge(s.total, s.mean_s, s.std_s * s.std_s);
+        if (!a.json && int64_t(i) < a.max_pulses) listed.push_back({r.index, r.emission_time_s, s});
+        if (a.json)
+            std::cout << (i ? ",\n    " : "\n    ")
+                      << nlohmann::json{
+                             {"index", r.index},
+                             {"emission_time_s", r.emission_time_s},
+                             {"total_counts", s.total},
+                             {"mean_arrival_s",
+                              s.total > 0 ? nlohmann::json(s.mean_s) : nlohmann::json()},
+                             {"arrival_std_s",
+                              s.total > 0 ? nlohmann::json(s.std_s) : nlohmann::json()},
+                             {"spans", spans.row.size()}}
+                             .dump();
     }
-    const double mean = all_w > 0 ? all_wt / all_w : 0.0;
-    const double sd = all_w > 0 ? std::sqrt(std::max(0.0, all_wtt / all_w - mean * mean)) : 0.0;
-    const auto& ps = cube.pulses();
-    if (!ps.empty()) {
+    const double all_w = arrival.weight(), mean = arrival.mean(), sd = arrival.std_dev();
+    const bool any = cube.pulse_count() > 0;
+    if (any) {
         j["trajectory"] = {{"motion", h.motion},
                            {"mount", h.mount},
-                           {"t_begin_s", ps.front().emission_time_s},
-                           {"t_end_s", ps.back().emission_time_s},
+                           {"t_begin_s", t_begin},
+                           {"t_end_s", t_end},
                            {"flight_lines", max_line + 1},
                            {"platform_enu_min_m", {pmin.x, pmin.y, pmin.z}},
                            {"platform_enu_max_m", {pmax.x, pmax.y, pmax.z}}};
@@ -160,9 +176,9 @@ int info_cube(const InfoArgs& a) {
                                {"max", bg_max},
                                {"lit_fraction", bg_n ? double(bg_lit) / double(bg_n) : 0.0},
                                {"mean_photons_per_gate", bg_mean * gate_s}};
-    j["pulses"] = pulses;
     if (a.json) {
-        std::cout << j.dump(2) << "\n";
+        // The pulses went first; then the rest of the object (dump(2) less its opening brace).
+        std::cout << "\n  ],\n" << j.dump(2).substr(2) << "\n";
         return 0;
     }
     std::cout << fmt::format("{}: photongate cube v{} ({})\n", a.file, h.format_version,
@@ -179,11 +195,11 @@ int info_cube(const InfoArgs& a) {
         std::cout << fmt::format(
             "  gate           {:.3f} .. {:.3f} ns after emission, {:.4g} ns bins\n",
             h.gate_start_s * 1e9, h.gate_stop_s * 1e9, h.gate_delta_s * 1e9);
-    if (!ps.empty())
+    if (any)
         std::cout << fmt::format(
             "  platform       {} ({} flight lines), mount {}; pulses {:.6f} .. {:.6f} s; "
             "track E {:.1f}..{:.1f} N {:.1f}..{:.1f} U {:.1f}..{:.1f} m\n",
-            h.motion, max_line + 1, h.mount, ps.front().emission_time_s, ps.back().emission_time_s,
+            h.motion, max_line + 1, h.mount, t_begin, t_end,
             pmin.x, pmax.x, pmin.y, pmax.y, pmin.z, pmax.z);
     if (has_fp)
         std::cout << fmt::format(
@@ -217,21 +233,15 @@ int info_cube(const InfoArgs& a) {
     else
         std::cout << "  background     none (no sun, or night)\n";
     std::cout << "  pulse  emission_s      counts        mean_ns      std_ns\n";
-    for (size_t i = 0; i < pulses.size() && int64_t(i) < a.max_pulses; ++i) {
-        const auto& p = pulses[i];
+    for (const Listed& p : listed)
         std::cout << fmt::format(
-            "  {:5d}  {:<14.6f}  {:<12.6g}  {:<11s} {}\n", p["index"].get<uint64_t>(),
-            p["emission_time_s"].get<double>(), p["total_counts"].get<double>(),
-            p["mean_arrival_s"].is_null()
-                ? "-"
-                : fmt::format("{:.4f}", p["mean_arrival_s"].get<double>() * 1e9),
-            p["arrival_std_s"].is_null()
-                ? "-"
-                : fmt::format("{:.4f}", p["arrival_std_s"].get<double>() * 1e9));
-    }
-    if (int64_t(pulses.size()) > a.max_pulses)
+            "  {:5d}  {:<14.6f}  {:<12.6g}  {:<11s} {}\n", p.index, p.emission_time_s,
+            p.arrival.total,
+            p.arrival.total > 0 ? fmt::format("{:.4f}", p.arrival.mean_s * 1e9) : "-",
+            p.arrival.total > 0 ? fmt::format("{:.4f}", p.arrival.std_s * 1e9) : "-");
+    if (int64_t(cube.pulse_count()) > a.max_pulses)
         std::cout << fmt::format("  ... {} more pulses (--max-pulses, or --json for all)\n",
-                                 pulses.size() - a.max_pulses);
+                                 cube.pulse_count() - uint64_t(a.max_pulses));
     return 0;
 }
 

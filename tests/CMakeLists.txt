@@ -23,7 +23,7 @@ endfunction()
 
 photongate_test(unit_core_tests
   SOURCES unit/sim/core/config_test.cpp unit/sim/core/rng_test.cpp unit/sim/core/frames_test.cpp unit/sim/core/h5_test.cpp unit/sim/core/sampling_test.cpp
-          unit/sim/core/interrupt_test.cpp
+          unit/sim/core/interrupt_test.cpp unit/sim/core/moments_test.cpp unit/sim/core/journal_test.cpp
   LIBS photongate_core LABELS unit)
 photongate_test(unit_scene_tests
   SOURCES unit/sim/scene/obj_loader_test.cpp unit/sim/scene/dem_loader_test.cpp unit/sim/scene/occlusion_test.cpp
@@ -74,7 +74,11 @@ photongate_test(integration_budget_tests
 # forms. Label `stress`; every case is fast enough for the default run.
 photongate_test(stress_tests
   SOURCES stress/numerical_stress_test.cpp physics/support.cpp
-  LIBS photongate_sim TBB::tbb LABELS stress)
+  LIBS photongate_sim TBB::tbb GDAL::GDAL LABELS stress)
+# A million spaceborne pulses pooled by `info` (about 30 s): label slow, outside the default run
+# (ctest --preset slow runs it).
+photongate_script_test(StressRun.MillionPulsesPooledExactlyInBoundedMemory stress/test_million_pulses.py
+                       LABELS "stress;slow")
 
 # The bad-input catalogue (issue 13): every case a non-zero exit with a message naming the problem.
 photongate_test(bad_inputs_tests

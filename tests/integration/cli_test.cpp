@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -59,6 +60,46 @@ TEST(Cli, DifferentSeedsGiveDifferentCubes) {
     ASSERT_EQ(run("simulate " + common + " --seed 1 -o " + a.string()).exit_code, 0);
     ASSERT_EQ(run("simulate " + common + " --seed 2 -o " + b.string()).exit_code, 0);
     EXPECT_FALSE(slurp(a) == slurp(b));
+}
+
+// Spaceborne returns (500 km: 3.34 ms after emission) with a picosecond spread: info pools the
+// pulses' spreads without the Σw·t² − W·mean² cancellation, which at these times leaves nothing
+// of a (20 ps)² variance (eps · mean² ≈ 2.5e-21 s²); against the pooled per-pulse values in
+// long double.
+TEST(Cli, InfoPoolsThePicosecondSpreadOfSpaceborneReturns) {
+    const fs::path scene = write_file("orbit.json", R"({
+  "scene": {"origin": {"lat_deg": 43.0, "lon_deg": -77.6, "h_m": 150.0},
+            "geometry": [{"type": "plane", "point_enu_m": [0, 0, 0], "normal_enu": [0, 0, 1], "half_size_m": 200, "material": "m"}],
+            "materials": {"m": {"brdf": "lambertian", "reflectance": 0.3}}},
+  "instrument": {"source": {"pulse_energy_uj": 50, "pulse_fwhm_ns": 0.05, "divergence_mrad": 0.0175, "prf_hz": 10000},
+                 "receiver": {"aperture_diameter_m": 0.8, "focal_plane": {"rows": 2, "cols": 2, "ifov_urad": 20}},
+                 "gate": {"start_ns": 3335635, "stop_ns": 3335645, "delta_ns": 0.001}},
+  "platform": {"static": {"position_enu_m": [0, 0, 500000]}},
+  "tasks": [{"start_s": 0.0, "pulses": 12}],
+  "simulation": {"photons_per_pulse": 1000, "seed": 3}
+})");
+    const fs::path cube = temp_dir() / "orbit.h5";
+    const RunResult s = run("simulate " + scene.string() + " -q --overwrite -o " + cube.string());
+    ASSERT_EQ(s.exit_code, 0) << s.err;
+    const RunResult r = run("info --json " + cube.string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const auto j = nlohmann::json::parse(r.out);
+    long double w = 0, wm = 0, m2 = 0;
+    for (const auto& p : j["pulses"])
+        w += p["total_counts"].get<double>(),
+            wm += (long double)p["total_counts"].get<double>() * p["mean_arrival_s"].get<double>();
+    const long double mean = wm / w;
+    for (const auto& p : j["pulses"]) {
+        const long double d = p["mean_arrival_s"].get<double>() - mean,
+                          sd = p["arrival_std_s"].get<double>();
+        m2 += p["total_counts"].get<double>() * (sd * sd + d * d);
+    }
+    const double expect_sd = double(std::sqrt(m2 / w));
+    ASSERT_GT(expect_sd, 5e-12);
+    ASSERT_LT(expect_sd, 1e-10);
+    EXPECT_NEAR(j["mean_arrival_s"].get<double>(), double(mean), 1e-17);
+    // The per-pulse values are printed to 17 digits: the pool agrees to float rounding of them.
+    EXPECT_NEAR(j["arrival_std_s"].get<double>(), expect_sd, 1e-6 * expect_sd);
 }
 
 TEST(Cli, InfoJsonReportsShapeGateAndArrival) {

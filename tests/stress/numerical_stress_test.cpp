@@ -6,10 +6,15 @@
 // plus the reference's own precision. The direct estimator on a plane is nearly deterministic,
 // so the floors usually decide.
 #include <fmt/format.h>
+#include <gdal_priv.h>
 #include <gtest/gtest.h>
+#include <ogr_spatialref.h>
+#include <unistd.h>
 
 #include <cctype>
 #include <cmath>
+#include <filesystem>
+#include <functional>
 #include <glm/geometric.hpp>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -17,7 +22,9 @@
 #include "sim/capture/time_binning.h"
 #include "sim/core/config.h"
 #include "sim/core/error.h"
+#include "sim/core/geodesy.h"
 #include "sim/core/units.h"
+#include "sim/scanner/beam.h"
 #include "sim/scene/scene.h"
 #include "sim/sim_config.h"
 #include "sim/trace/embree_scene.h"
@@ -222,6 +229,148 @@ TEST_P(StressIncidence, TiltedPlaneMatchesTheRadiometricIntegral) {
 INSTANTIATE_TEST_SUITE_P(Numerical, StressIncidence, ::testing::Values(60.0, 75.0, 85.0),
                          [](const ::testing::TestParamInfo<double>& i) {
                              return fmt::format("Tilt{}deg", int(i.param));
+                         });
+
+// ---------------------------------------------------------------------------------------------
+// DEMs at large projected coordinates: a flat GeoTIFF in UTM zone 18N (northings ~4.77e6 m,
+// eastings ~2.9e5 m), elevation 150 m on the ellipsoid, under the platform at the origin and
+// 30 km east of it. Its triangles come through the projection in double: the return must be
+// the range equation at the surface's range. 30 km out the surface lies 70.6 m below the
+// tangent plane and is tilted 0.27° to it, which changes the total by 1.1e-5 of itself (cos of
+// the tilt, inside the 1e-4 floor) and the mean arrival at second order.
+
+// A w×h flat raster of `elevation` m in `epsg`, its centre at projected (e, n), `cell` m pixels.
+void write_flat_dem(const std::string& path, int epsg, double e, double n, double cell, int size,
+                    double elevation) {
+    GDALAllRegister();
+    GDALDriver* drv = GetGDALDriverManager()->GetDriverByName("GTiff");
+    ASSERT_NE(drv, nullptr);
+    GDALDataset* ds = drv->Create(path.c_str(), size, size, 1, GDT_Float32, nullptr);
+    ASSERT_NE(ds, nullptr);
+    double gt[6] = {e - 0.5 * size * cell, cell, 0, n + 0.5 * size * cell, 0, -cell};
+    ASSERT_EQ(ds->SetGeoTransform(gt), CE_None);
+    OGRSpatialReference srs;
+    ASSERT_EQ(srs.importFromEPSG(epsg), OGRERR_NONE);
+    ASSERT_EQ(ds->SetSpatialRef(&srs), CE_None);
+    std::vector<float> v(size_t(size) * size, float(elevation));
+    ASSERT_EQ(ds->GetRasterBand(1)->RasterIO(GF_Write, 0, 0, size, size, v.data(), size, size,
+                                             GDT_Float32, 0, 0, nullptr),
+              CE_None);
+    GDALClose(ds);
+}
+
+// Projected (easting, northing) of a geodetic point in `epsg`.
+std::pair<double, double> projected(const Geodetic& g, int epsg) {
+    OGRSpatialReference wgs, utm;
+    wgs.importFromEPSG(4326), utm.importFromEPSG(epsg);
+    wgs.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+    utm.SetAxisMappingStrategy(OAMS_TRADITIONAL_GIS_ORDER);
+    OGRCoordinateTransformation* ct = OGRCreateCoordinateTransformation(&wgs, &utm);
+    double x = g.lon_rad / kDegToRad, y = g.lat_rad / kDegToRad;
+    EXPECT_TRUE(ct && ct->Transform(1, &x, &y));
+    OGRCoordinateTransformation::DestroyCT(ct);
+    return {x, y};
+}
+
+class StressDem : public ::testing::TestWithParam<double> {};
+
+TEST_P(StressDem, FlatUtmDemReturnsTheRangeEquation) {
+    const double east_m = GetParam();
+    // The scene origin of plane_scene_json: 43° N, 77.6° W, 150 m.
+    const LocalFrame frame(Geodetic{43.0 * kDegToRad, -77.6 * kDegToRad, 150.0});
+    // The surface point below the platform: on the DEM (150 m on the ellipsoid), east_m east.
+    Geodetic g = frame.geodetic_from_enu({east_m, 0.0, 0.0});
+    g.h_m = 150.0;
+    const glm::dvec3 ground = frame.enu_from_geodetic(g);
+    const auto [e, n] = projected(g, 32618);
+    ASSERT_GT(n, 4.7e6);
+    const std::string tif =
+        (std::filesystem::temp_directory_path() /
+         fmt::format("photongate_stress_dem_{}_{}.tif", int(east_m), ::getpid()))
+            .string();
+    write_flat_dem(tif, 32618, e, n, 2.0, 300, 150.0);
+    PlaneScenario s;
+    s.rows = s.cols = 8, s.ifov_urad = 200.0, s.pulses = 8;
+    s.center_enu_m = ground;
+    nlohmann::json doc = nlohmann::json::parse(plane_scene_json(s));
+    doc["scene"]["geometry"] = {{{"type", "dem"}, {"path", tif}, {"material", "m"}}};
+    const PlaneSummary m = summarise(run_pulses(doc.dump()));
+    std::filesystem::remove(tif);
+    const double expect = range_equation(s);
+    EXPECT_NEAR(m.total.mean, expect, kSigmas * m.total.se + total_floor(expect))
+        << east_m << " m east: surface " << ground.z << " m in ENU, relative error "
+        << m.total.mean / expect - 1;
+    const Expected x = expected_plane_return(s);
+    const double sigma = std::sqrt(pulse_sigma(s) * pulse_sigma(s) + x.var_s);
+    const auto [mean_bins, sd_bins] =
+        binned_moments(x.mean_s, sigma, plane_gate_start_s(s), s.delta_ns * 1e-9);
+    const CaptureAllowance a = capture_allowance(s, sigma);
+    EXPECT_NEAR(m.mean_t.mean, mean_bins, kSigmas * m.mean_t.se + kTimeFloorS + a.mean_s)
+        << east_m << " m east: arrival error " << (m.mean_t.mean - mean_bins) << " s";
+}
+
+INSTANTIATE_TEST_SUITE_P(Numerical, StressDem, ::testing::Values(0.0, 30e3),
+                         [](const ::testing::TestParamInfo<double>& i) {
+                             return fmt::format("UtmDem{}kmEast", int(i.param / 1e3));
+                         });
+
+// ---------------------------------------------------------------------------------------------
+// Faint air: volume backscatter down to 1e-8 /(m sr) (~6e-3 photons a pulse from 300-750 m),
+// with and without extinction, against the Measures equation (tests/physics/atmosphere_test.cpp
+// has the method): n = N0·T·A·β·ξ·∫ e^{-2αR}/R² dR over the gate's ranges, ξ the beam's energy
+// inside the field of view. The ground (1000 m) is beyond the gate. The floor, 2e-6 of the
+// expectation, is the float storage of the counts and the solver's range quadrature.
+
+double simpson(const std::function<double(double)>& g, double a, double b, int n = 20000) {
+    const double h = (b - a) / n;
+    double sum = g(a) + g(b);
+    for (int i = 1; i < n; ++i) sum += g(a + i * h) * (i % 2 ? 4.0 : 2.0);
+    return sum * h / 3.0;
+}
+
+struct AirCase {
+    double beta, alpha;
+};
+
+class StressAir : public ::testing::TestWithParam<AirCase> {};
+
+TEST_P(StressAir, FaintBackscatterIsTheMeasuresEquation) {
+    const AirCase c = GetParam();
+    PlaneScenario s;
+    s.rows = s.cols = 8, s.ifov_urad = 200.0, s.pulses = 8;
+    nlohmann::json doc = nlohmann::json::parse(plane_scene_json(s));
+    doc["scene"]["atmosphere"] = {{"extinction_per_m", c.alpha}, {"backscatter_per_m_sr", c.beta}};
+    const double start_ns = std::floor(2 * 300.0 / kSpeedOfLight_mps * 1e9),
+                 stop_ns = std::ceil(2 * 750.0 / kSpeedOfLight_mps * 1e9);
+    doc["instrument"]["gate"] = {{"start_ns", start_ns}, {"stop_ns", stop_ns}, {"delta_ns", 1.0}};
+    const PlaneSummary m = summarise(run_pulses(doc.dump()));
+    const double half_fov = 0.5 * s.rows * s.ifov_urad * 1e-6;
+    const double xi =
+        sim::beam_fraction_in_rect(sim::BeamProfile::kGaussian, s.divergence_mrad * 1e-3, -half_fov,
+                                   half_fov, -half_fov, half_fov);
+    const double ra = 0.5 * kSpeedOfLight_mps * start_ns * 1e-9,
+                 rb = 0.5 * kSpeedOfLight_mps * stop_ns * 1e-9;
+    const double expect =
+        n0_of(s) * s.optics * 0.25 * kPi * s.aperture_m * s.aperture_m * c.beta * xi *
+        simpson([&](double r) { return std::exp(-2 * c.alpha * r) / (r * r); }, ra, rb);
+    ASSERT_GT(expect, 0.0);
+    EXPECT_NEAR(m.total.mean, expect, kSigmas * m.total.se + 2e-6 * expect)
+        << "beta " << c.beta << ", alpha " << c.alpha << ": relative error "
+        << m.total.mean / expect - 1;
+    // The mean range of the return: ∫ R·e^{-2αR}/R² dR over ∫ e^{-2αR}/R² dR, in time.
+    const double mean_r =
+        simpson([&](double r) { return std::exp(-2 * c.alpha * r) / r; }, ra, rb) /
+        simpson([&](double r) { return std::exp(-2 * c.alpha * r) / (r * r); }, ra, rb);
+    EXPECT_NEAR(m.mean_t.mean, 2 * mean_r / kSpeedOfLight_mps,
+                kSigmas * m.mean_t.se + kTimeFloorS + 1e-12);
+}
+
+INSTANTIATE_TEST_SUITE_P(Numerical, StressAir,
+                         ::testing::Values(AirCase{1e-8, 0.0}, AirCase{1e-8, 1e-3},
+                                           AirCase{1e-6, 0.0}),
+                         [](const ::testing::TestParamInfo<AirCase>& i) {
+                             return name_of(fmt::format("Backscatter{:g}Extinction{:g}",
+                                                        i.param.beta, i.param.alpha));
                          });
 
 // ---------------------------------------------------------------------------------------------
