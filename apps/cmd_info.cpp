@@ -128,15 +128,14 @@ int info_cube(const InfoArgs& a) {
         if (!a.json && int64_t(i) < a.max_pulses) listed.push_back({r.index, r.emission_time_s, s});
         if (a.json)
             std::cout << (i ? ",\n    " : "\n    ")
-                      << nlohmann::json{
-                             {"index", r.index},
-                             {"emission_time_s", r.emission_time_s},
-                             {"total_counts", s.total},
-                             {"mean_arrival_s",
-                              s.total > 0 ? nlohmann::json(s.mean_s) : nlohmann::json()},
-                             {"arrival_std_s",
-                              s.total > 0 ? nlohmann::json(s.std_s) : nlohmann::json()},
-                             {"spans", spans.row.size()}}
+                      << nlohmann::json{{"index", r.index},
+                                        {"emission_time_s", r.emission_time_s},
+                                        {"total_counts", s.total},
+                                        {"mean_arrival_s",
+                                         s.total > 0 ? nlohmann::json(s.mean_s) : nlohmann::json()},
+                                        {"arrival_std_s",
+                                         s.total > 0 ? nlohmann::json(s.std_s) : nlohmann::json()},
+                                        {"spans", spans.row.size()}}
                              .dump();
     }
     const double all_w = arrival.weight(), mean = arrival.mean(), sd = arrival.std_dev();
@@ -199,8 +198,8 @@ int info_cube(const InfoArgs& a) {
         std::cout << fmt::format(
             "  platform       {} ({} flight lines), mount {}; pulses {:.6f} .. {:.6f} s; "
             "track E {:.1f}..{:.1f} N {:.1f}..{:.1f} U {:.1f}..{:.1f} m\n",
-            h.motion, max_line + 1, h.mount, t_begin, t_end,
-            pmin.x, pmax.x, pmin.y, pmax.y, pmin.z, pmax.z);
+            h.motion, max_line + 1, h.mount, t_begin, t_end, pmin.x, pmax.x, pmin.y, pmax.y, pmin.z,
+            pmax.z);
     if (has_fp)
         std::cout << fmt::format(
             "  footprint      E {:.1f}..{:.1f} N {:.1f}..{:.1f} U {:.1f}..{:.1f} m ENU; "

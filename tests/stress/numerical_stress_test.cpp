@@ -94,23 +94,29 @@ CaptureAllowance capture_allowance(const PlaneScenario& s, double sigma) {
     return {node + 5e-6 * sigma, node + 2.5e-5 * sigma};
 }
 
-TEST_P(StressPlane, TotalIsTheRangeEquationAndMeanArrivalTheRoundTrip) {
-    const PlaneScenario& s = GetParam().s;
-    const PlaneSummary m = summarise(run_pulses(plane_scene_json(s)));
+// The run's return against the plane's closed forms: the total against the range equation, the
+// mean arrival and its spread in bin centres against the exact binned moments of the pulse at
+// the round trip. `what` names the case in the messages.
+void expect_plane_return(const PlaneScenario& s, const PlaneSummary& m, const std::string& what) {
     const double expect = range_equation(s);
     ASSERT_GT(expect, 0.0);
     EXPECT_NEAR(m.total.mean, expect, kSigmas * m.total.se + total_floor(expect))
-        << "relative error " << m.total.mean / expect - 1 << ", relative SE "
+        << what << ": relative error " << m.total.mean / expect - 1 << ", relative SE "
         << m.total.se / expect;
     const Expected e = expected_plane_return(s);
     const double sigma = std::sqrt(pulse_sigma(s) * pulse_sigma(s) + e.var_s);
     const auto [mean_bins, sd_bins] =
         binned_moments(e.mean_s, sigma, plane_gate_start_s(s), s.delta_ns * 1e-9);
     const CaptureAllowance a = capture_allowance(s, sigma);
-    // The mean arrival in bin centres: exact binned moments of the pulse at the round trip.
     EXPECT_NEAR(m.mean_t.mean, mean_bins, kSigmas * m.mean_t.se + kTimeFloorS + a.mean_s)
-        << "round trip " << e.mean_s << " s; error " << (m.mean_t.mean - mean_bins) << " s";
-    EXPECT_NEAR(m.sd_t.mean, sd_bins, kSigmas * m.sd_t.se + kTimeFloorS + a.sd_s);
+        << what << ": round trip " << e.mean_s << " s; error " << (m.mean_t.mean - mean_bins)
+        << " s";
+    EXPECT_NEAR(m.sd_t.mean, sd_bins, kSigmas * m.sd_t.se + kTimeFloorS + a.sd_s) << what;
+}
+
+TEST_P(StressPlane, TotalIsTheRangeEquationAndMeanArrivalTheRoundTrip) {
+    const PlaneScenario& s = GetParam().s;
+    expect_plane_return(s, summarise(run_pulses(plane_scene_json(s))), GetParam().name);
 }
 
 std::vector<Case> plane_cases() {
@@ -236,8 +242,8 @@ INSTANTIATE_TEST_SUITE_P(Numerical, StressIncidence, ::testing::Values(60.0, 75.
 // eastings ~2.9e5 m), elevation 150 m on the ellipsoid, under the platform at the origin and
 // 30 km east of it. Its triangles come through the projection in double: the return must be
 // the range equation at the surface's range. 30 km out the surface lies 70.6 m below the
-// tangent plane and is tilted 0.27° to it, which changes the total by 1.1e-5 of itself (cos of
-// the tilt, inside the 1e-4 floor) and the mean arrival at second order.
+// tangent plane and is tilted 0.27° to it: the closed forms take the tilt (the range equation
+// of the total is the nadir one, 1.1e-5 of itself off there, inside its 1e-4 floor).
 
 // A w×h flat raster of `elevation` m in `epsg`, its centre at projected (e, n), `cell` m pixels.
 void write_flat_dem(const std::string& path, int epsg, double e, double n, double cell, int size,
@@ -292,21 +298,19 @@ TEST_P(StressDem, FlatUtmDemReturnsTheRangeEquation) {
     PlaneScenario s;
     s.rows = s.cols = 8, s.ifov_urad = 200.0, s.pulses = 8;
     s.center_enu_m = ground;
+    // The surface's own up, leaning east by 30 km / 6371 km = 0.27° there: the closed forms take
+    // that tilt (it widens the return by (1000 m · 4.7 mrad · 0.25 mrad)·2/c = 7.9 ps in
+    // quadrature, 7e-14 s of its spread).
+    Geodetic above = g;
+    above.h_m += 1.0;
+    const glm::dvec3 up = frame.enu_from_geodetic(above) - ground;
+    ASSERT_NEAR(up.y, 0.0, 1e-6);
+    s.tilt_deg = std::atan2(up.x, up.z) / kDegToRad;
     nlohmann::json doc = nlohmann::json::parse(plane_scene_json(s));
     doc["scene"]["geometry"] = {{{"type", "dem"}, {"path", tif}, {"material", "m"}}};
     const PlaneSummary m = summarise(run_pulses(doc.dump()));
     std::filesystem::remove(tif);
-    const double expect = range_equation(s);
-    EXPECT_NEAR(m.total.mean, expect, kSigmas * m.total.se + total_floor(expect))
-        << east_m << " m east: surface " << ground.z << " m in ENU, relative error "
-        << m.total.mean / expect - 1;
-    const Expected x = expected_plane_return(s);
-    const double sigma = std::sqrt(pulse_sigma(s) * pulse_sigma(s) + x.var_s);
-    const auto [mean_bins, sd_bins] =
-        binned_moments(x.mean_s, sigma, plane_gate_start_s(s), s.delta_ns * 1e-9);
-    const CaptureAllowance a = capture_allowance(s, sigma);
-    EXPECT_NEAR(m.mean_t.mean, mean_bins, kSigmas * m.mean_t.se + kTimeFloorS + a.mean_s)
-        << east_m << " m east: arrival error " << (m.mean_t.mean - mean_bins) << " s";
+    expect_plane_return(s, m, fmt::format("{} m east, surface {} m in ENU", east_m, ground.z));
 }
 
 INSTANTIATE_TEST_SUITE_P(Numerical, StressDem, ::testing::Values(0.0, 30e3),

@@ -7,8 +7,8 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
-#include <filesystem>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 
 #include "sim/core/error.h"
@@ -56,7 +56,8 @@ void write_and_die(const fs::path& out, uint64_t n) {
 }
 
 fs::path scratch(const std::string& name) {
-    const fs::path d = fs::temp_directory_path() / ("photongate_journal_" + std::to_string(getpid()));
+    const fs::path d =
+        fs::temp_directory_path() / ("photongate_journal_" + std::to_string(getpid()));
     fs::create_directories(d);
     fs::remove(d / (name + ".resume"));
     return d / name;

@@ -30,8 +30,8 @@ std::pair<long double, long double> reference(const std::vector<Group>& g) {
 
 TEST(WeightedMoments, MillionPulsesFarFromEmissionKeepTheirPicosecondSpread) {
     std::mt19937_64 gen(5);
-    std::normal_distribution<double> jitter(0.0, 8e-12);          // pulse-to-pulse, s
-    std::uniform_real_distribution<double> weight(1e-3, 2.0);     // photons a pulse
+    std::normal_distribution<double> jitter(0.0, 8e-12);           // pulse-to-pulse, s
+    std::uniform_real_distribution<double> weight(1e-3, 2.0);      // photons a pulse
     std::uniform_real_distribution<double> within(3e-12, 12e-12);  // each return's own spread
     std::vector<Group> g(1000000);
     for (Group& x : g) {
