@@ -31,9 +31,18 @@ OptionSpec figures_option(std::string* formats) {
             formats, false};
 }
 
-ResumeMode ResumeFlags::mode() const {
+ResumeMode ResumeFlags::mode(const std::string& output, bool overwrite) const {
     if (resume && no_journal)
         throw UsageError("--resume and --no-journal: a run without a journal cannot resume");
+    const std::string journal = output + ".resume";
+    std::error_code ec;
+    if (!resume && std::filesystem::exists(journal, ec)) {
+        if (!overwrite)
+            throw UsageError(journal +
+                             " holds the finished pulses of an interrupted run: --resume "
+                             "continues it, --overwrite starts over");
+        if (no_journal) std::filesystem::remove(journal, ec);
+    }
     return resume ? ResumeMode::kContinue : ResumeMode::kStartOver;
 }
 

@@ -20,7 +20,7 @@ struct DetectArgs {
 
 int run_detect_command(const DetectArgs& a, const GlobalOptions& g) {
     check_output_path(a.output, g.overwrite, {a.cube, a.detector});
-    const ResumeMode resume = a.journal.mode();
+    const ResumeMode resume = a.journal.mode(a.output, g.overwrite);
     const FileLock lock = FileLock::for_output(a.output);  // one writer per output
     ConfigDocument doc = ConfigDocument::load(a.detector);
     if (g.seed) doc.apply_override("seed=" + std::to_string(*g.seed));
@@ -42,6 +42,8 @@ int run_detect_command(const DetectArgs& a, const GlobalOptions& g) {
                                   detect::label_name(detect::Label(i)));
     log::info("detect", "{} mode: {} pulses, {} detections ({}) -> {}", detect::mode_name(cfg),
               st.pulses, st.detections, labels.empty() ? "none" : labels, a.output);
+    if (st.resumed > 0)
+        log::info("detect", "of the {} pulses, {} from the resume journal", st.pulses, st.resumed);
     if (st.pixel_pulses_with_signal)
         log::info("detect", "detection probability {:.4f} ({} of {} pixel-pulses with signal)",
                   double(st.pixel_pulses_with_signal_detected) / st.pixel_pulses_with_signal,

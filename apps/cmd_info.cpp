@@ -1,6 +1,9 @@
 #include <fmt/format.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstring>
 #include <glm/common.hpp>
 #include <iostream>
 #include <map>
@@ -102,7 +105,13 @@ int info_cube(const InfoArgs& a) {
         ArrivalStats arrival;
     };
     std::vector<Listed> listed;  // the text listing's first --max-pulses pulses
-    if (a.json) std::cout << "{\n  \"pulses\": [";
+    // With --json each pulse's line goes to a scratch file as it is read; stdout gets the whole
+    // object only once every pulse is read, so a cube that fails half-way prints no JSON at all.
+    std::unique_ptr<std::FILE, int (*)(std::FILE*)> pulse_lines(
+        a.json ? std::tmpfile() : nullptr, [](std::FILE* f) { return f ? std::fclose(f) : 0; });
+    if (a.json && !pulse_lines)
+        throw InputError(a.file,
+                         std::string("cannot make a scratch file: ") + std::strerror(errno));
     for (uint64_t i = 0; i < cube.pulse_count(); ++i) {
         const sim::PulseRecord r = cube.record(i);
         if (i == 0) t_begin = r.emission_time_s;
@@ -126,17 +135,21 @@ int info_cube(const InfoArgs& a) {
         }
         arrival.merge(s.total, s.mean_s, s.std_s * s.std_s);
         if (!a.json && int64_t(i) < a.max_pulses) listed.push_back({r.index, r.emission_time_s, s});
-        if (a.json)
-            std::cout << (i ? ",\n    " : "\n    ")
-                      << nlohmann::json{{"index", r.index},
-                                        {"emission_time_s", r.emission_time_s},
-                                        {"total_counts", s.total},
-                                        {"mean_arrival_s",
-                                         s.total > 0 ? nlohmann::json(s.mean_s) : nlohmann::json()},
-                                        {"arrival_std_s",
-                                         s.total > 0 ? nlohmann::json(s.std_s) : nlohmann::json()},
-                                        {"spans", spans.row.size()}}
-                             .dump();
+        if (a.json) {
+            const std::string line =
+                (i ? ",\n    " : "\n    ") +
+                nlohmann::json{
+                    {"index", r.index},
+                    {"emission_time_s", r.emission_time_s},
+                    {"total_counts", s.total},
+                    {"mean_arrival_s", s.total > 0 ? nlohmann::json(s.mean_s) : nlohmann::json()},
+                    {"arrival_std_s", s.total > 0 ? nlohmann::json(s.std_s) : nlohmann::json()},
+                    {"spans", spans.row.size()}}
+                    .dump();
+            if (std::fwrite(line.data(), 1, line.size(), pulse_lines.get()) != line.size())
+                throw InputError(
+                    a.file, std::string("cannot write the scratch file: ") + std::strerror(errno));
+        }
     }
     const double all_w = arrival.weight(), mean = arrival.mean(), sd = arrival.std_dev();
     const bool any = cube.pulse_count() > 0;
@@ -176,8 +189,15 @@ int info_cube(const InfoArgs& a) {
                                {"lit_fraction", bg_n ? double(bg_lit) / double(bg_n) : 0.0},
                                {"mean_photons_per_gate", bg_mean * gate_s}};
     if (a.json) {
-        // The pulses went first; then the rest of the object (dump(2) less its opening brace).
-        std::cout << "\n  ],\n" << j.dump(2).substr(2) << "\n";
+        // The pulses first, then the rest of the object (dump(2) less its opening brace).
+        const std::string rest =
+            j.dump(2, ' ', false, nlohmann::json::error_handler_t::replace).substr(2);
+        std::cout << "{\n  \"pulses\": [";
+        std::rewind(pulse_lines.get());
+        char buf[1 << 16];
+        for (size_t n; (n = std::fread(buf, 1, sizeof buf, pulse_lines.get())) > 0;)
+            std::cout.write(buf, std::streamsize(n));
+        std::cout << "\n  ],\n" << rest << "\n";
         return 0;
     }
     std::cout << fmt::format("{}: photongate cube v{} ({})\n", a.file, h.format_version,

@@ -197,7 +197,8 @@ int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
     std::optional<FileLock> lock;  // one writer per output (under MPI, rank 0 writes it)
     mpi::World::collectively("simulate (setup)", [&] {
         check_output_path(a.output, g.overwrite, {a.scene});
-        a.journal.mode();  // a usage error before any work
+        if (mpi::World::rank() == 0)
+            a.journal.mode(a.output, g.overwrite);  // a usage error before any work
         if (a.journal.resume && mpi::World::distributed())
             throw UsageError("--resume continues a run of one process; under MPI start over");
         if (mpi::World::rank() == 0) lock.emplace(a.output + ".lock", a.output, true);
@@ -220,12 +221,18 @@ int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
         sim::SimulateOptions opt;
         opt.output = a.output;
         opt.threads = int(g.threads);
-        opt.resume = a.journal.mode();
+        opt.resume = a.journal.resume ? ResumeMode::kContinue : ResumeMode::kStartOver;
         opt.journal = !a.journal.no_journal;
+        opt.input_files = files_identity(s->doc.paths_read());
         st = sim::run_simulate(cfg, s->doc.dump(), opt, progress);
         progress.finish();
     }
     log::info("simulate", "-> {}", a.output);
+    if (st.resumed > 0)
+        log::info("simulate",
+                  "{} pulses from the resume journal, {} simulated now (the figures "
+                  "below are this run's)",
+                  st.resumed, st.pulses);
     log_simulate_cost("simulate", cfg, st);
     return 0;
 }

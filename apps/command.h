@@ -70,10 +70,13 @@ void log_simulate_cost(const char* stage, const sim::SimConfig& cfg, const sim::
 OptionSpec figures_option(std::string* formats);
 
 // --resume and --no-journal, for the commands that keep a resume journal of their finished
-// pulses (simulate, detect; sim/core/journal.h), and the mode they give (a usage error together).
+// pulses (simulate, detect; sim/core/journal.h). mode() gives what to do with OUTPUT.resume:
+// both flags together are a usage error, and so is a journal already there without --resume
+// (it holds an interrupted run's work) unless --overwrite, which starts over (and with
+// --no-journal removes it).
 struct ResumeFlags {
     bool resume = false, no_journal = false;
-    ResumeMode mode() const;
+    ResumeMode mode(const std::string& output, bool overwrite) const;
 };
 std::vector<OptionSpec> resume_options(ResumeFlags* flags, const char* output);
 

@@ -33,7 +33,7 @@ using Model = std::variant<GeigerApd, LinearApd>;
 // background rates, each waveform's length (u64) and samples.
 constexpr char kDetectedFrame[9] = "PGDETEC1";
 static_assert(std::is_trivially_copyable_v<Detection>);
-constexpr uint64_t kMaxCount = uint64_t(1) << 32;
+constexpr uint64_t kMaxCount = uint64_t(1) << 32;  // detections a pulse
 
 void append_detected_frame(const Slot& s, std::vector<char>& out) {
     const size_t head = begin_frame(out, kDetectedFrame);
@@ -51,14 +51,15 @@ void append_detected_frame(const Slot& s, std::vector<char>& out) {
     end_frame(out, head);
 }
 
-// What the in-order writer needs of a pulse, back into `s`; false when the counts do not add up.
-bool decode_detected(const std::vector<char>& payload, Slot& s) {
+// What the in-order writer needs of a pulse, back into `s`; false when the counts do not add up
+// (a pulse has `pixels` pixels, a background rate and at most a waveform for each).
+bool decode_detected(const std::vector<char>& payload, uint64_t pixels, Slot& s) {
     PayloadReader in(payload);
     uint64_t counts[6] = {};
     in.get(s.record);
     in.get(counts);
-    if (!in.ok() || counts[0] > kMaxCount || counts[1] > kMaxCount || counts[2] > kMaxCount ||
-        counts[3] > kMaxCount ||
+    if (!in.ok() || counts[0] != pixels || counts[1] > kMaxCount || counts[2] != pixels ||
+        (counts[3] != 0 && counts[3] != pixels) ||
         in.left() < counts[1] * sizeof(Detection) + counts[2] * sizeof(float) + counts[3] * 8)
         return false;
     s.pixels.resize(counts[0]);
@@ -82,15 +83,13 @@ size_t journal_frames(const DetectOptions& opt, size_t tokens) {
     return opt.journal ? tokens : 0;
 }
 
-// What a detect journal must match: this program, the detector config and the cube (its
-// producer, resolved scene and size: a cube is determined by those).
+// What a detect journal must match: this build, the detector config and the cube (the file
+// itself, and its producer and resolved scene).
 JournalKey journal_key(const std::filesystem::path& cube, const sim::CubeHeader& h,
                        const std::string& detector_json, uint64_t pulses) {
-    std::error_code ec;
-    const uintmax_t size = std::filesystem::file_size(cube, ec);
     return {build_fingerprint(),
-            fmt::format("detector {}\ncube {} bytes, written by {}, of {}", detector_json,
-                        ec ? 0 : size, h.software_version, h.config_json),
+            fmt::format("detector {}\ncube {}written by {}, of {}", detector_json,
+                        files_identity({cube}), h.software_version, h.config_json),
             pulses};
 }
 
@@ -234,6 +233,7 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
         progress.advance();
     };
 
+    const uint64_t pixels = uint64_t(h.rows) * h.cols;
     std::optional<ResumeJournal> journal;
     // A pulse's journal frame, made on the worker that detected it (the serial step only writes).
     std::vector<std::vector<char>> frames(journal_frames(opt, tokens));
@@ -241,12 +241,12 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
         journal.emplace(
             opt.output, journal_key(opt.cube, h, detector_json, total), opt.resume, kDetectedFrame,
             [&](const std::vector<char>& payload, uint64_t index) {
-                return decode_detected(payload, slots[0]) && slots[0].record.index == index;
+                return decode_detected(payload, pixels, slots[0]) && slots[0].record.index == index;
             },
             "detect --resume, or photongate run again,");
         if (!journal->opened_note().empty()) log::info("detect", "{}", journal->opened_note());
         journal->replay([&](const std::vector<char>& payload, uint64_t index) {
-            if (!decode_detected(payload, slots[0]) || slots[0].record.index != index)
+            if (!decode_detected(payload, pixels, slots[0]) || slots[0].record.index != index)
                 throw InputError(journal->path().string(),
                                  fmt::format("the resume journal changed while it was read "
                                              "(pulse {})",

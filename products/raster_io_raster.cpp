@@ -85,14 +85,15 @@ void rename_into_place(const std::string& partial, const std::string& path) {
 
 }  // namespace
 
-Raster read_raster(const std::string& path) {
+namespace {
+
+// Opens `path` and fills everything of `r` but its values.
+DatasetPtr open_raster(const std::string& path, Raster& r) {
     ensure_gdal();
-    QuietGdal quiet;
     DatasetPtr ds(GDALDataset::FromHandle(
         GDALOpenEx(path.c_str(), GDAL_OF_RASTER | GDAL_OF_READONLY, nullptr, nullptr, nullptr)));
     if (!ds) throw InputError(path, "cannot open as a raster: " + QuietGdal::last_message());
     if (ds->GetRasterCount() < 1) throw InputError(path, "raster has no band");
-    Raster r;
     r.source = path;
     r.width = ds->GetRasterXSize();
     r.height = ds->GetRasterYSize();
@@ -100,6 +101,22 @@ Raster read_raster(const std::string& path) {
         throw InputError(path, "raster has no geotransform");
     const char* wkt = ds->GetProjectionRef();
     if (wkt && *wkt) r.crs = crs_from_wkt(wkt, path, "CRS");
+    return ds;
+}
+
+}  // namespace
+
+Raster probe_raster(const std::string& path) {
+    QuietGdal quiet;
+    Raster r;
+    open_raster(path, r);
+    return r;
+}
+
+Raster read_raster(const std::string& path) {
+    QuietGdal quiet;
+    Raster r;
+    const DatasetPtr ds = open_raster(path, r);
     GDALRasterBand* band = ds->GetRasterBand(1);
     int has_nodata = 0;
     const double nodata = band->GetNoDataValue(&has_nodata);

@@ -29,6 +29,10 @@ struct Raster {
 // Reads band 1 of `path`; cells equal to the band's no-data value (or NaN) become NaN. Heights
 // keep the file's unit (see vertical_scale_to_m). Throws InputError if it cannot be read.
 Raster read_raster(const std::string& path);
+// What read_raster checks before it reads the cells (the file opens as a raster with a band, a
+// geotransform and a readable CRS): a Raster with no values. For checking an input before a
+// long run that needs it at the end.
+Raster probe_raster(const std::string& path);
 
 // Metres per vertical unit of `r`: the CRS's vertical unit, 1 when the CRS gives none (no CRS,
 // or no vertical part on a CrsInfo without a linear unit).

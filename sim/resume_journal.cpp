@@ -8,15 +8,14 @@
 
 namespace photongate::sim {
 
-ResumeJournal open_pulse_journal(const std::filesystem::path& cube,
-                                 const std::string& resolved_config, uint64_t pulses,
-                                 ResumeMode mode) {
+ResumeJournal open_pulse_journal(const std::filesystem::path& cube, const std::string& inputs,
+                                 uint64_t pulses, ResumeMode mode) {
     PulseOutput o;
     auto accept = [o](const std::vector<char>& payload, uint64_t index) mutable {
         return decode_pulse(payload, o) && o.record.index == index;
     };
-    return ResumeJournal(cube, {build_fingerprint(), resolved_config, pulses}, mode, kPulseFrame,
-                         accept, "simulate --resume, or photongate run again,");
+    return ResumeJournal(cube, {build_fingerprint(), inputs, pulses}, mode, kPulseFrame, accept,
+                         "simulate --resume, or photongate run again,");
 }
 
 void JournaledSink::begin(const CubeHeader& header, const std::vector<glm::dvec3>& los_rx,

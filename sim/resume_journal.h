@@ -15,15 +15,15 @@
 
 namespace photongate::sim {
 
-// The journal of the cube at `cube`, for a run of `resolved_config` (resumable by this program
-// only: its version is part of the key).
-ResumeJournal open_pulse_journal(const std::filesystem::path& cube,
-                                 const std::string& resolved_config, uint64_t pulses,
-                                 ResumeMode mode);
+// The journal of the cube at `cube`, for a run of `inputs` (the resolved config and the identity
+// of the files it reads; resumable by this build only: its fingerprint is part of the key).
+ResumeJournal open_pulse_journal(const std::filesystem::path& cube, const std::string& inputs,
+                                 uint64_t pulses, ResumeMode mode);
 
 // A sink that journals every pulse it passes to `inner`, after replaying the journal's pulses
 // into `inner` at begin(). A pulse's frame is made (copied, CRC'd) in process(), on the
-// worker that simulated it; consume(), the serial step, only writes it.
+// worker that simulated it; consume(), the serial step, only writes it. process() may run
+// concurrently for distinct slots, as PulseSink says; the rest is serial.
 class JournaledSink final : public PulseSink {
   public:
     JournaledSink(PulseSink& inner, ResumeJournal& journal, Progress& progress)

@@ -591,8 +591,8 @@ SimulateStats run_simulate(const SimConfig& cfg, const std::string& resolved,
         stats.values = sink.values();
         return stats;
     }
-    ResumeJournal journal =
-        open_pulse_journal(opt.output, resolved, cfg.total_pulses(), opt.resume);
+    ResumeJournal journal = open_pulse_journal(opt.output, resolved + "\n" + opt.input_files,
+                                               cfg.total_pulses(), opt.resume);
     if (!journal.opened_note().empty()) log::info("simulate", "{}", journal.opened_note());
     JournaledSink journaled(sink, journal, progress);
     SimulateStats stats = simulate_into(cfg, resolved, opt.threads, progress, journaled,

@@ -99,6 +99,9 @@ struct SimulateOptions {
     // interrupted run can be resumed; `resume` says what to do with a journal already there.
     bool journal = true;
     ResumeMode resume = ResumeMode::kStartOver;
+    // The files the scene reads (files_identity of its ConfigDocument::paths_read()): part of
+    // the journal's key, so a DEM changed in place is not resumed into.
+    std::string input_files;
 };
 
 // Where simulated pulses go. begin() gets the run's header before the first pulse; process()

@@ -75,7 +75,7 @@ photongate_test(integration_budget_tests
 photongate_test(stress_tests
   SOURCES stress/numerical_stress_test.cpp physics/support.cpp
   LIBS photongate_sim TBB::tbb GDAL::GDAL LABELS stress)
-# A million spaceborne pulses pooled by `info` (about 30 s): label slow, outside the default run
+# A million spaceborne pulses pooled by `info` (about 20 s): label slow, outside the default run
 # (ctest --preset slow runs it).
 photongate_script_test(StressRun.MillionPulsesPooledExactlyInBoundedMemory stress/test_million_pulses.py
                        LABELS "stress;slow")

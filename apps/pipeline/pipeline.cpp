@@ -315,6 +315,7 @@ StageResult run_stage(StageId s, const PipelineInputs& in, const RunOptions& opt
             // An interrupted run's simulate stage continues from its journal (the same
             // resolved scene and program give the same cube); another scene's is replaced.
             so.resume = ResumeMode::kContinueIfSame;
+            so.input_files = files_identity(in.scene_doc->paths_read());
             const sim::SimulateStats st =
                 sim::run_simulate(in.sim, in.scene_doc->dump(), so, progress);
             progress.finish();
@@ -475,6 +476,8 @@ Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& se
     if (truth) {
         if (!fs::is_regular_file(*truth, ec))
             throw ConfigError(file.string(), "compare.truth", truth->string(), "no such file");
+        // Unreadable, it would fail the compare stage after every stage before it has run.
+        products::probe_raster(truth->string());
         in.truth = *truth;
     }
 

@@ -499,6 +499,10 @@ std::string run_replicate(const ReplicateOptions& opt) {
     if (ec) throw InputError(out.string(), "cannot create the output directory: " + ec.message());
     fs::remove(out / "replicate_report.json", ec);
     const std::string name = opt.las.string();
+    // A supplied DTM is read at the end: check it now, not after the simulation.
+    if (opt.truth_dtm && products::probe_raster(opt.truth_dtm->string()).crs.empty() &&
+        opt.assume_crs.empty())
+        throw UsageError(opt.truth_dtm->string() + " has no CRS; pass --assume-crs");
 
     // 1. The real cloud, in a metric working CRS.
     products::LasReader reader(opt.las);

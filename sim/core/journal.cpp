@@ -2,12 +2,14 @@
 
 #include <fcntl.h>
 #include <fmt/format.h>
+#include <sys/stat.h>
 #include <unistd.h>
 #include <zlib.h>
 
 #include <cerrno>
 
 #include "sim/core/error.h"
+#include "sim/core/log.h"
 
 namespace photongate {
 namespace {
@@ -70,6 +72,21 @@ struct File {
 };
 
 }  // namespace
+
+std::string files_identity(const std::vector<std::filesystem::path>& files) {
+    std::string out;
+    for (const std::filesystem::path& f : files) {
+        struct stat st {};
+        if (::stat(f.c_str(), &st) != 0) {
+            out += fmt::format("{} (missing)\n", f.string());
+            continue;
+        }
+        out += fmt::format("{} ({}:{}, {} bytes, modified {}.{:09d})\n", f.string(),
+                           uint64_t(st.st_dev), uint64_t(st.st_ino), uint64_t(st.st_size),
+                           int64_t(st.st_mtim.tv_sec), st.st_mtim.tv_nsec);
+    }
+    return out;
+}
 
 size_t begin_frame(std::vector<char>& out, const char (&tag)[9]) {
     const size_t head = out.size();
@@ -161,6 +178,14 @@ ResumeJournal::ResumeJournal(const std::filesystem::path& output, JournalKey key
             "a run starts over)",
             path_.string());
     }
+    // The descriptor is closed if this constructor throws (the destructor does not run then).
+    struct Closer {
+        int& fd;
+        bool armed = true;
+        ~Closer() {
+            if (armed && fd >= 0) ::close(fd), fd = -1;
+        }
+    } closer{fd_};
     if (keep > 0) {
         fd_ = ::open(path_.c_str(), O_WRONLY | O_CLOEXEC);
         if (fd_ < 0 || ::ftruncate(fd_, off_t(keep)) != 0 ||
@@ -176,6 +201,7 @@ ResumeJournal::ResumeJournal(const std::filesystem::path& output, JournalKey key
         write_all(head.data(), head.size());
         header_end_ = head.size();
     }
+    closer.armed = false;
     appended_ = resumed_;
     interrupt_note_.emplace(
         fmt::format("the finished pulses are kept in {} ({} continues from "
@@ -186,8 +212,13 @@ ResumeJournal::ResumeJournal(const std::filesystem::path& output, JournalKey key
 ResumeJournal::~ResumeJournal() {
     if (fd_ < 0) return;
     ::close(fd_);
-    std::error_code ec;
-    std::filesystem::remove(path_, ec);
+    try {
+        log::warn("journal",
+                  "kept {} with {} finished pulse(s): the same command with --resume "
+                  "continues from them",
+                  path_.string(), appended_);
+    } catch (...) {  // nothing may leave a destructor that runs while an error unwinds
+    }
 }
 
 void ResumeJournal::write_all(const char* data, size_t bytes) {

@@ -4,7 +4,7 @@
 // The stage's --resume replays the journal into a new output and computes the rest: the
 // records depend only on the inputs and their index, and the writers only on the records in
 // order, so the output is byte-identical to one written in one go. The journal is removed when
-// the output is complete, and by a run that fails with an error.
+// the output is complete; a run that fails (an error, a full disk) keeps it as a signal does.
 //
 // Frames (also the MPI spool's, sim/pulse_spool.h): an 8-byte tag, the payload's byte count
 // (u64) and CRC-32 (u32), the payload. A journal is "PGJRNL01", a frame "PGJHEAD1" (payload:
@@ -40,7 +40,7 @@ class PayloadReader {
   public:
     explicit PayloadReader(const std::vector<char>& payload) : p_(payload) {}
     void get(void* data, size_t bytes) {
-        if (bytes > p_.size() - at_) {
+        if (!ok() || bytes > p_.size() - at_) {  // once past the end, every read fails
             at_ = p_.size() + 1;
             return;
         }
@@ -76,12 +76,19 @@ enum class ResumeMode {
 };
 
 // What a journal must match to be resumed: the same program and the same inputs give the same
-// records.
+// records. A journal already at OUTPUT.resume when a run starts without --resume is refused by
+// the commands unless --overwrite (check_resume_journal in apps/command.h).
 struct JournalKey {
     std::string software_version;
     std::string inputs;  // e.g. the resolved scene config; the cube's identity and the detector's
     uint64_t records = 0;
 };
+
+// Not thread-safe: one journal, written by a stage's in-order writer.
+// The identity of the files a run reads (DEMs, meshes, trajectories, a cube): path, device,
+// inode, size and modification time of each, so that a file changed in place or replaced
+// changes a journal's key without hashing gigabytes.
+std::string files_identity(const std::vector<std::filesystem::path>& files);
 
 class ResumeJournal {
   public:
@@ -94,8 +101,8 @@ class ResumeJournal {
     // interrupt message ("simulate --resume").
     ResumeJournal(const std::filesystem::path& output, JournalKey key, ResumeMode mode,
                   const char (&tag)[9], Accept accept, const std::string& command);
-    // Closes the journal and, unless complete() removed it already, removes it: a run that
-    // ends by an error keeps nothing (a signal or kill -9 ends the process without this).
+    // Closes the journal. Unless complete() removed it, it stays, whatever ended the run (a
+    // full disk, an error, a signal, kill -9), and the log says so: --resume continues it.
     ~ResumeJournal();
     ResumeJournal(const ResumeJournal&) = delete;
     ResumeJournal& operator=(const ResumeJournal&) = delete;

@@ -10,6 +10,7 @@
 
 namespace photongate {
 
+// A value type; not thread-safe (one per thread, merged).
 class WeightedMoments {
   public:
     // A sample x of weight w ≥ 0.

@@ -237,6 +237,26 @@ TEST(BadInputs, TextFileNamedAsADemFailsValidate) {
     expect_error(run("validate " + scene.string()), 2, {fake.string(), "cannot open as a raster"});
 }
 
+// A truth raster that cannot be read fails at once, not after the stages before the one that
+// reads it (a run's compare.truth, replicate's --truth-dtm): no cube is simulated.
+TEST(BadInputs, UnreadableTruthFailsBeforeAnyStage) {
+    const fs::path fake = write("fake_truth.tif", "this is not a raster\n");
+    const fs::path out = temp_dir() / "truth_run";
+    fs::remove_all(out);
+    expect_error(run("run " + kSource + "/examples/study/pipeline.json -o " + out.string() +
+                     " -q --set compare.truth=" + fake.string()),
+                 2, {fake.string(), "cannot open as a raster"});
+    EXPECT_FALSE(fs::exists(out / "cube.h5")) << "the run simulated before reading its truth";
+    const fs::path rep = temp_dir() / "truth_replicate";
+    fs::remove_all(rep);
+    expect_error(run("replicate " + kSource + "/tests/data/real/autzen_trim.las -o " +
+                     rep.string() + " -q --truth-dtm " + fake.string()),
+                 2, {fake.string(), "cannot open as a raster"});
+    EXPECT_FALSE(fs::exists(rep / "replicate_report.json"));
+    EXPECT_FALSE(fs::exists(rep / "pilot") || fs::exists(rep / "sim"))
+        << "replicate simulated before reading its truth";
+}
+
 TEST(BadInputs, CompareWithoutOverlapIsAnError) {
     // Two 10 m rasters 100 km apart.
     const fs::path a = temp_dir() / "dem_a.tif", b = temp_dir() / "dem_b.tif";

@@ -19,21 +19,12 @@
 namespace {
 
 namespace fs = std::filesystem;
+const photongate::test::CliSession cli("budget");
+using photongate::test::read_json;
 using json = nlohmann::json;
 
 using photongate::test::slurp;
 using RunResult = photongate::test::CliResult;
-
-fs::path temp_dir() {
-    return photongate::test::cli_scratch_dir("budget");
-}
-RunResult run(const std::string& args) {
-    return photongate::test::run_cli(args, temp_dir());
-}
-
-json read_json(const fs::path& p) {
-    return json::parse(slurp(p));
-}
 
 const std::string kSource = PHOTONGATE_SOURCE_DIR;
 
@@ -45,11 +36,11 @@ const std::string kSource = PHOTONGATE_SOURCE_DIR;
 // with their detection probabilities), so it carries a sampling error of the same size.
 void expect_in_band(const std::string& detector, const std::string& sets) {
     const std::string out =
-        (temp_dir() / ("flat_" + std::to_string(std::hash<std::string>()(detector + sets))))
+        (cli.dir() / ("flat_" + std::to_string(std::hash<std::string>()(detector + sets))))
             .string();
     const RunResult r =
-        run("run " + kSource + "/examples/study/pipeline.json -o " + out + " -q " + sets +
-            " --set detector=" + kSource + "/examples/detectors/" + detector);
+        cli.run("run " + kSource + "/examples/study/pipeline.json -o " + out + " -q " + sets +
+                " --set detector=" + kSource + "/examples/detectors/" + detector);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const json m = read_json(fs::path(out) / "manifest.json");
     const json rep = read_json(fs::path(out) / "report" / "report.json");
@@ -83,9 +74,9 @@ TEST(ErrorBudget, GeigerModeFlatTerrainRmseIsInTheBand) {
 // replicate on a real file, then compare run separately on its outputs: the same numbers.
 void replicate_and_check(const std::string& file, const std::string& extra) {
     PG_REQUIRE_REAL_DATA(file.c_str());
-    const fs::path out = temp_dir() / ("rep_" + file);
-    const RunResult r = run("replicate " + photongate::test::real_data(file).string() + " -o " +
-                            out.string() + " --density-scale 0.04 --photons 200 -q " + extra);
+    const fs::path out = cli.dir() / ("rep_" + file);
+    const RunResult r = cli.run("replicate " + photongate::test::real_data(file).string() + " -o " +
+                                out.string() + " --density-scale 0.04 --photons 200 -q " + extra);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const json rep = read_json(out / "replicate_report.json");
     const double real_d = rep["density_pts_m2"]["real"].get<double>();
@@ -122,9 +113,9 @@ void replicate_and_check(const std::string& file, const std::string& extra) {
     EXPECT_NEAR(ss, 1.0, 1e-9);
     EXPECT_GT(rep["cloud_to_cloud"]["real_to_simulated"]["n"].get<int>(), 100);
     // photongate compare on the replicate's own files gives the report's DEM difference.
-    const RunResult c =
-        run("compare " + (out / "sim" / "dem.tif").string() + " --truth " +
-            (out / "real_dtm.tif").string() + " -o " + (out / "compare_again").string() + " -q");
+    const RunResult c = cli.run("compare " + (out / "sim" / "dem.tif").string() + " --truth " +
+                                (out / "real_dtm.tif").string() + " -o " +
+                                (out / "compare_again").string() + " -q");
     ASSERT_EQ(c.exit_code, 0) << c.err;
     const json again = read_json(out / "compare_again" / "report.json");
     for (const char* k :
@@ -138,7 +129,7 @@ TEST(Replicate, TopographyWithItsDtm) {
     replicate_and_check("Topography_lidR2016.las",
                         "--assume-crs EPSG:26917 --truth-dtm " +
                             photongate::test::real_data("Topography_lidR2016_dtm.tif").string());
-    const fs::path out = temp_dir() / "rep_Topography_lidR2016.las";
+    const fs::path out = cli.dir() / "rep_Topography_lidR2016.las";
     if (!fs::exists(out / "replicate_report.json")) return;
     const json rep = read_json(out / "replicate_report.json");
     ASSERT_TRUE(rep.contains("real_dtm_vs_given_dtm"));
@@ -152,7 +143,7 @@ TEST(Replicate, TopographyWithItsDtm) {
 
 TEST(Replicate, AutzenInFeet) {
     replicate_and_check("autzen_trim.las", "");
-    const fs::path out = temp_dir() / "rep_autzen_trim.las";
+    const fs::path out = cli.dir() / "rep_autzen_trim.las";
     if (!fs::exists(out / "replicate_report.json")) return;
     const json rep = read_json(out / "replicate_report.json");
     EXPECT_EQ(rep["real"]["working_crs"].get<std::string>().rfind("EPSG:326", 0), 0u)
@@ -171,10 +162,10 @@ TEST(Replicate, SmallTileSeenFromTheSide) {
     // wontcompress3.las: a 56 m x 34 m tile (1 000 points) seen at 31-32 deg from one line. The
     // simulated line must fly where the scan angles put it (far off the tile), not over it.
     PG_REQUIRE_REAL_DATA("wontcompress3.las");
-    const fs::path out = temp_dir() / "rep_wontcompress3";
+    const fs::path out = cli.dir() / "rep_wontcompress3";
     const RunResult r =
-        run("replicate " + photongate::test::real_data("wontcompress3.las").string() + " -o " +
-            out.string() + " --max-pulses 600000 -q");
+        cli.run("replicate " + photongate::test::real_data("wontcompress3.las").string() + " -o " +
+                out.string() + " --max-pulses 600000 -q");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const json rep = read_json(out / "replicate_report.json");
     const json& line = rep["inferred_survey"]["lines"][0];
@@ -198,7 +189,7 @@ TEST(Replicate, SmallTileSeenFromTheSide) {
 // tiles of 1 km, the simulation loads the three side by side, and the canopy gives multiple
 // returns over the crowns.
 TEST(Replicate, AStripLongerThanOneGridIsCanopiedInTiles) {
-    const fs::path las = temp_dir() / "strip.las", out = temp_dir() / "rep_strip";
+    const fs::path las = cli.dir() / "strip.las", out = cli.dir() / "rep_strip";
     {
         photongate::products::LasWriteOptions w;
         w.version_minor = 4, w.point_format = 6, w.crs = "EPSG:32617",
@@ -228,8 +219,8 @@ TEST(Replicate, AStripLongerThanOneGridIsCanopiedInTiles) {
         }
         writer.finish();
     }
-    const RunResult r = run("replicate " + las.string() + " -o " + out.string() +
-                            " --density-scale 0.1 --photons 100 -q");
+    const RunResult r = cli.run("replicate " + las.string() + " -o " + out.string() +
+                                " --density-scale 0.1 --photons 100 -q");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     for (const char* tile :
          {"real_canopy_lad_0_0.tif", "real_canopy_lad_1_0.tif", "real_canopy_lad_2_0.tif"})
@@ -245,8 +236,8 @@ TEST(Replicate, AStripLongerThanOneGridIsCanopiedInTiles) {
 TEST(Replicate, NoCrsWithoutAssumeCrsIsAUsageError) {
     PG_REQUIRE_REAL_DATA("Topography_lidR2016.las");
     const RunResult r =
-        run("replicate " + photongate::test::real_data("Topography_lidR2016.las").string() +
-            " -o " + (temp_dir() / "nocrs").string() + " -q");
+        cli.run("replicate " + photongate::test::real_data("Topography_lidR2016.las").string() +
+                " -o " + (cli.dir() / "nocrs").string() + " -q");
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("--assume-crs"), std::string::npos) << r.err;
 }

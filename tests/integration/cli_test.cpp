@@ -16,19 +16,13 @@
 namespace {
 
 namespace fs = std::filesystem;
+const photongate::test::CliSession cli("cli");
 
 using photongate::test::slurp;
 using RunResult = photongate::test::CliResult;
 
-fs::path temp_dir() {
-    return photongate::test::cli_scratch_dir("cli");
-}
-RunResult run(const std::string& args) {
-    return photongate::test::run_cli(args, temp_dir());
-}
-
 fs::path write_file(const std::string& name, const std::string& text) {
-    const fs::path p = temp_dir() / name;
+    const fs::path p = cli.dir() / name;
     std::ofstream(p) << text;
     return p;
 }
@@ -43,22 +37,22 @@ std::string example_with(const std::string& from, const std::string& to) {
 }
 
 TEST(Cli, SimulateIsByteIdenticalForOneAndTwoThreads) {
-    const fs::path a = temp_dir() / "t1.h5", b = temp_dir() / "t2.h5";
+    const fs::path a = cli.dir() / "t1.h5", b = cli.dir() / "t2.h5";
     const std::string common =
         kExample + " --photons 50000 --set tasks[0].pulses=3 --quiet --overwrite";
-    ASSERT_EQ(run("simulate " + common + " --threads 1 -o " + a.string()).exit_code, 0);
-    ASSERT_EQ(run("simulate " + common + " --threads 2 -o " + b.string()).exit_code, 0);
+    ASSERT_EQ(cli.run("simulate " + common + " --threads 1 -o " + a.string()).exit_code, 0);
+    ASSERT_EQ(cli.run("simulate " + common + " --threads 2 -o " + b.string()).exit_code, 0);
     const std::string x = slurp(a), y = slurp(b);
     ASSERT_GT(x.size(), 1000u);
     EXPECT_TRUE(x == y) << "cubes differ between 1 and 2 threads";
 }
 
 TEST(Cli, DifferentSeedsGiveDifferentCubes) {
-    const fs::path a = temp_dir() / "s1.h5", b = temp_dir() / "s2.h5";
+    const fs::path a = cli.dir() / "s1.h5", b = cli.dir() / "s2.h5";
     const std::string common =
         kExample + " --photons 20000 --set tasks[0].pulses=1 --quiet --overwrite";
-    ASSERT_EQ(run("simulate " + common + " --seed 1 -o " + a.string()).exit_code, 0);
-    ASSERT_EQ(run("simulate " + common + " --seed 2 -o " + b.string()).exit_code, 0);
+    ASSERT_EQ(cli.run("simulate " + common + " --seed 1 -o " + a.string()).exit_code, 0);
+    ASSERT_EQ(cli.run("simulate " + common + " --seed 2 -o " + b.string()).exit_code, 0);
     EXPECT_FALSE(slurp(a) == slurp(b));
 }
 
@@ -78,10 +72,11 @@ TEST(Cli, InfoPoolsThePicosecondSpreadOfSpaceborneReturns) {
   "tasks": [{"start_s": 0.0, "pulses": 12}],
   "simulation": {"photons_per_pulse": 1000, "seed": 3}
 })");
-    const fs::path cube = temp_dir() / "orbit.h5";
-    const RunResult s = run("simulate " + scene.string() + " -q --overwrite -o " + cube.string());
+    const fs::path cube = cli.dir() / "orbit.h5";
+    const RunResult s =
+        cli.run("simulate " + scene.string() + " -q --overwrite -o " + cube.string());
     ASSERT_EQ(s.exit_code, 0) << s.err;
-    const RunResult r = run("info --json " + cube.string());
+    const RunResult r = cli.run("info --json " + cube.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(r.out);
     long double w = 0, wm = 0, m2 = 0;
@@ -103,13 +98,13 @@ TEST(Cli, InfoPoolsThePicosecondSpreadOfSpaceborneReturns) {
 }
 
 TEST(Cli, InfoJsonReportsShapeGateAndArrival) {
-    const fs::path cube = temp_dir() / "info.h5";
+    const fs::path cube = cli.dir() / "info.h5";
     ASSERT_EQ(
-        run("simulate " + kExample +
-            " --photons 20000 --set tasks[0].pulses=2 --quiet --overwrite -o " + cube.string())
+        cli.run("simulate " + kExample +
+                " --photons 20000 --set tasks[0].pulses=2 --quiet --overwrite -o " + cube.string())
             .exit_code,
         0);
-    const RunResult r = run("info --json " + cube.string());
+    const RunResult r = cli.run("info --json " + cube.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const auto j = nlohmann::json::parse(r.out);
     EXPECT_EQ(j["rows"], 32);
@@ -118,14 +113,14 @@ TEST(Cli, InfoJsonReportsShapeGateAndArrival) {
     EXPECT_EQ(j["pulses"].size(), 2u);
     EXPECT_NEAR(j["gate"]["delta_s"].get<double>(), 1e-10, 1e-22);
     EXPECT_NEAR(j["mean_arrival_s"].get<double>(), 2 * 1000.0 / 299792458.0, 1e-11);
-    const RunResult h = run("info " + cube.string());
+    const RunResult h = cli.run("info " + cube.string());
     EXPECT_EQ(h.exit_code, 0);
     EXPECT_NE(h.out.find("arrival"), std::string::npos);
 }
 
 TEST(Cli, ExistingOutputIsNotReplacedWithoutOverwrite) {
     const fs::path cube = write_file("exists.h5", "precious");
-    const RunResult r = run("simulate " + kExample + " -o " + cube.string());
+    const RunResult r = cli.run("simulate " + kExample + " -o " + cube.string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("--overwrite"), std::string::npos) << r.err;
     EXPECT_EQ(slurp(cube), "precious");
@@ -134,7 +129,7 @@ TEST(Cli, ExistingOutputIsNotReplacedWithoutOverwrite) {
 TEST(Cli, OutOfRangeValueNamesFileKeyValueAndRange) {
     const fs::path p = write_file(
         "bad_energy.json", example_with("\"pulse_energy_uj\": 10", "\"pulse_energy_uj\": -5"));
-    const RunResult r = run("validate " + p.string());
+    const RunResult r = cli.run("validate " + p.string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("bad_energy.json"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("instrument.source.pulse_energy_uj = -5"), std::string::npos) << r.err;
@@ -144,31 +139,31 @@ TEST(Cli, OutOfRangeValueNamesFileKeyValueAndRange) {
 TEST(Cli, UnknownKeyIsRejectedWithSuggestion) {
     const fs::path p =
         write_file("typo.json", example_with("\"divergence_mrad\"", "\"divergense_mrad\""));
-    const RunResult r = run("validate " + p.string());
+    const RunResult r = cli.run("validate " + p.string());
     EXPECT_EQ(r.exit_code, 1);
     // The required key is reported missing first or the typo as unknown; either names the path.
     EXPECT_NE(r.err.find("instrument.source.diverge"), std::string::npos) << r.err;
     const fs::path q = write_file(
         "typo2.json", example_with("\"seed\": 1", "\"seed\": 1, \"photon_per_pulse\": 5"));
-    const RunResult r2 = run("validate " + q.string());
+    const RunResult r2 = cli.run("validate " + q.string());
     EXPECT_EQ(r2.exit_code, 1);
     EXPECT_NE(r2.err.find("simulation.photon_per_pulse"), std::string::npos) << r2.err;
     EXPECT_NE(r2.err.find("did you mean 'photons_per_pulse'"), std::string::npos) << r2.err;
 }
 
 TEST(Cli, SetOverrideIsCheckedLikeTheFile) {
-    const RunResult r = run("validate " + kExample + " --set instrument.gate.delta_ns=0");
+    const RunResult r = cli.run("validate " + kExample + " --set instrument.gate.delta_ns=0");
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("instrument.gate.delta_ns = 0"), std::string::npos) << r.err;
     const RunResult ok =
-        run("validate " + kExample + " --set scene.materials.soil.reflectance=0.9");
+        cli.run("validate " + kExample + " --set scene.materials.soil.reflectance=0.9");
     EXPECT_EQ(ok.exit_code, 0) << ok.err;
 }
 
 TEST(Cli, MalformedJsonGivesLineAndColumn) {
     const fs::path p =
         write_file("broken.json", "{\n  \"scene\": {\n    \"origin\": [1, 2,,]\n  }\n}\n");
-    const RunResult r = run("validate " + p.string());
+    const RunResult r = cli.run("validate " + p.string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("broken.json:3:"), std::string::npos) << r.err;
 }
@@ -178,31 +173,32 @@ TEST(Cli, MissingGeometryFileIsNamed) {
         "missing_obj.json",
         example_with("{\"type\": \"plane\",",
                      "{\"type\": \"obj\", \"path\": \"nowhere.obj\"}, {\"type\": \"plane\","));
-    const RunResult r = run("validate " + p.string());
+    const RunResult r = cli.run("validate " + p.string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("scene.geometry[0].path"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("nowhere.obj"), std::string::npos) << r.err;
 }
 
 TEST(Cli, CorruptCubeIsAnInputError) {
-    const fs::path cube = temp_dir() / "full.h5";
-    ASSERT_EQ(run("simulate " + kExample +
-                  " --photons 5000 --set tasks[0].pulses=1 --quiet --overwrite -o " + cube.string())
-                  .exit_code,
-              0);
+    const fs::path cube = cli.dir() / "full.h5";
+    ASSERT_EQ(
+        cli.run("simulate " + kExample +
+                " --photons 5000 --set tasks[0].pulses=1 --quiet --overwrite -o " + cube.string())
+            .exit_code,
+        0);
     const std::string bytes = slurp(cube);
     const fs::path cut = write_file("cut.h5", bytes.substr(0, bytes.size() / 2));
-    const RunResult r = run("info " + cut.string());
+    const RunResult r = cli.run("info " + cut.string());
     EXPECT_EQ(r.exit_code, 2) << r.err;
     EXPECT_NE(r.err.find("cut.h5"), std::string::npos) << r.err;
     const fs::path junk = write_file("junk.h5", "not an hdf5 file at all");
-    const RunResult j = run("info " + junk.string());
+    const RunResult j = cli.run("info " + junk.string());
     EXPECT_EQ(j.exit_code, 2);
     EXPECT_NE(j.err.find("not an HDF5 file"), std::string::npos) << j.err;
 }
 
 TEST(Cli, UnknownFlagIsAUsageError) {
-    const RunResult r = run("simulate " + kExample + " -o x.h5 --photonz 3");
+    const RunResult r = cli.run("simulate " + kExample + " -o x.h5 --photonz 3");
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("photonz"), std::string::npos) << r.err;
 }

@@ -18,40 +18,25 @@
 namespace {
 
 namespace fs = std::filesystem;
+const photongate::test::CliSession cli("detect");
 
 using photongate::test::slurp;
 using Result = photongate::test::CliResult;
 
-fs::path dir() {
-    return photongate::test::cli_scratch_dir("detect");
-}
-Result run(const std::string& args) {
-    return photongate::test::run_cli(args, dir());
-}
-
 const std::string kSrc = PHOTONGATE_SOURCE_DIR;
 
-const fs::path& cube() {
-    static const fs::path c = [] {
-        const fs::path p = dir() / "cube.h5";
-        const Result r = run("simulate " + kSrc +
-                             "/examples/flat_plane/scene.json --photons 30000 --set "
-                             "tasks[0].pulses=6 -q --overwrite -o " +
-                             p.string());
-        EXPECT_EQ(r.exit_code, 0) << r.err;
-        return p;
-    }();
-    return c;
-}
-
 TEST(DetectCli, GeigerPresetIsDeterministicAcrossThreads) {
-    const fs::path a = dir() / "g1.h5", b = dir() / "g2.h5";
+    const fs::path a = cli.dir() / "g1.h5", b = cli.dir() / "g2.h5";
     const std::string det =
         " --detector " + kSrc + "/examples/detectors/gmapd_32x32.json -q --overwrite";
-    ASSERT_EQ(run("detect " + cube().string() + det + " --threads 1 -o " + a.string()).exit_code,
-              0);
-    ASSERT_EQ(run("detect " + cube().string() + det + " --threads 2 -o " + b.string()).exit_code,
-              0);
+    ASSERT_EQ(
+        cli.run("detect " + cli.flat_plane_cube(6).string() + det + " --threads 1 -o " + a.string())
+            .exit_code,
+        0);
+    ASSERT_EQ(
+        cli.run("detect " + cli.flat_plane_cube(6).string() + det + " --threads 2 -o " + b.string())
+            .exit_code,
+        0);
     EXPECT_TRUE(slurp(a) == slurp(b));
     photongate::detect::DetectionsReader r(a);
     EXPECT_EQ(r.mode(), "geiger");
@@ -90,7 +75,7 @@ TEST(DetectCli, GeigerPresetIsDeterministicAcrossThreads) {
             sum += d.time_s, ++n;
         }
     EXPECT_LT(sum / n, t0);
-    const Result info = run("info --json " + a.string());
+    const Result info = cli.run("info --json " + a.string());
     ASSERT_EQ(info.exit_code, 0) << info.err;
     const auto j = nlohmann::json::parse(info.out);
     EXPECT_EQ(j["mode"], "geiger");
@@ -99,10 +84,10 @@ TEST(DetectCli, GeigerPresetIsDeterministicAcrossThreads) {
 }
 
 TEST(DetectCli, LinearPresetRunsAndLabelsSignal) {
-    const fs::path a = dir() / "l1.h5";
+    const fs::path a = cli.dir() / "l1.h5";
     const Result r =
-        run("detect " + cube().string() + " --detector " + kSrc +
-            "/examples/detectors/linear_waveform.json -q --overwrite -o " + a.string());
+        cli.run("detect " + cli.flat_plane_cube(6).string() + " --detector " + kSrc +
+                "/examples/detectors/linear_waveform.json -q --overwrite -o " + a.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     photongate::detect::DetectionsReader d(a);
     EXPECT_EQ(d.mode(), "linear");
@@ -112,11 +97,11 @@ TEST(DetectCli, LinearPresetRunsAndLabelsSignal) {
 }
 
 TEST(DetectCli, AccumulationHistogramsHoldEveryFire) {
-    const fs::path a = dir() / "acc.h5";
-    const Result r = run("detect " + cube().string() + " --detector " + kSrc +
-                         "/examples/detectors/gmapd_32x32.json --set accumulate_pulses=4 --set "
-                         "dead_time_ns=5 -q --overwrite -o " +
-                         a.string());
+    const fs::path a = cli.dir() / "acc.h5";
+    const Result r = cli.run("detect " + cli.flat_plane_cube(6).string() + " --detector " + kSrc +
+                             "/examples/detectors/gmapd_32x32.json --set accumulate_pulses=4 --set "
+                             "dead_time_ns=5 -q --overwrite -o " +
+                             a.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     photongate::detect::DetectionsReader d(a);
     const photongate::h5::File f = photongate::h5::File::open(a);
@@ -143,8 +128,8 @@ TEST(DetectCli, AccumulationHistogramsHoldEveryFire) {
 // probability η b / (η b + d): both counts are sums of independent Bernoullis, checked to 5σ.
 // The rates themselves are the closed form's (tests/physics/sun_test.cpp).
 TEST(DetectCli, SunlitGroundFiresAGeigerArrayAtTheCubesBackgroundRate) {
-    const fs::path scene = dir() / "sunlit.json", c = dir() / "sunlit.h5",
-                   d = dir() / "sunlit_det.h5";
+    const fs::path scene = cli.dir() / "sunlit.json", c = cli.dir() / "sunlit.h5",
+                   d = cli.dir() / "sunlit_det.h5";
     {
         std::ofstream f(scene);
         f << R"({
@@ -162,12 +147,14 @@ TEST(DetectCli, SunlitGroundFiresAGeigerArrayAtTheCubesBackgroundRate) {
   "simulation": {"photons_per_pulse": 1000, "seed": 3}
 })";
     }
-    ASSERT_EQ(run("simulate " + scene.string() + " -q --overwrite -o " + c.string()).exit_code, 0);
+    ASSERT_EQ(cli.run("simulate " + scene.string() + " -q --overwrite -o " + c.string()).exit_code,
+              0);
     const double dark_hz = 2e5, pde = 0.3;
-    const Result r = run("detect " + c.string() + " --detector " + kSrc +
-                         "/examples/detectors/gmapd_32x32.json --set crosstalk_probability=0 --set "
-                         "dark_count_rate_hz=" +
-                         std::to_string(dark_hz) + " -q --overwrite -o " + d.string());
+    const Result r =
+        cli.run("detect " + c.string() + " --detector " + kSrc +
+                "/examples/detectors/gmapd_32x32.json --set crosstalk_probability=0 --set "
+                "dark_count_rate_hz=" +
+                std::to_string(dark_hz) + " -q --overwrite -o " + d.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const photongate::sim::CubeReader cube(c);
     const auto& h = cube.header();
@@ -195,7 +182,7 @@ TEST(DetectCli, SunlitGroundFiresAGeigerArrayAtTheCubesBackgroundRate) {
     EXPECT_NEAR(fires, fires_mean, 5 * std::sqrt(fires_var));
     EXPECT_NEAR(background, bg_mean, 5 * std::sqrt(bg_var));
     // `photongate info` reports the background.
-    const Result info = run("info " + c.string() + " --json");
+    const Result info = cli.run("info " + c.string() + " --json");
     ASSERT_EQ(info.exit_code, 0) << info.err;
     const nlohmann::json j = nlohmann::json::parse(info.out);
     EXPECT_NEAR(j["background_rate_hz"]["mean"].get<double>(),
@@ -209,8 +196,8 @@ TEST(DetectCli, SunlitGroundFiresAGeigerArrayAtTheCubesBackgroundRate) {
 // ground as separate returns: every pulse's first return lies in the canopy's range interval
 // and its last at the ground's range, with the empty 10 m between them below the threshold.
 TEST(DetectCli, LinearWaveformThroughACanopyShowsCanopyAndGroundAsSeparateReturns) {
-    const fs::path scene = dir() / "canopy.json", c = dir() / "canopy.h5",
-                   d = dir() / "canopy_det.h5";
+    const fs::path scene = cli.dir() / "canopy.json", c = cli.dir() / "canopy.h5",
+                   d = cli.dir() / "canopy_det.h5";
     {
         std::ofstream f(scene);
         f << R"({
@@ -228,10 +215,11 @@ TEST(DetectCli, LinearWaveformThroughACanopyShowsCanopyAndGroundAsSeparateReturn
   "simulation": {"photons_per_pulse": 4000, "seed": 3}
 })";
     }
-    ASSERT_EQ(run("simulate " + scene.string() + " -q --overwrite -o " + c.string()).exit_code, 0);
+    ASSERT_EQ(cli.run("simulate " + scene.string() + " -q --overwrite -o " + c.string()).exit_code,
+              0);
     const Result r =
-        run("detect " + c.string() + " --detector " + kSrc +
-            "/examples/detectors/linear_waveform.json -q --overwrite -o " + d.string());
+        cli.run("detect " + c.string() + " --detector " + kSrc +
+                "/examples/detectors/linear_waveform.json -q --overwrite -o " + d.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const photongate::detect::DetectionsReader det(d);
     std::vector<std::vector<double>> ranges(det.pulses().size());
@@ -254,9 +242,10 @@ TEST(DetectCli, ForestExampleIsThreadDeterministicAndGivesLaterReturns) {
     const std::string scene = kSrc + "/examples/forest/scene.json";
     const std::string common =
         " -q --overwrite --set 'tasks=[{\"start_s\": 0.5, \"pulses\": 150}]'";
-    const fs::path a = dir() / "forest1.h5", b = dir() / "forest2.h5", d = dir() / "forest_det.h5";
-    ASSERT_EQ(run("simulate " + scene + common + " --threads 1 -o " + a.string()).exit_code, 0);
-    ASSERT_EQ(run("simulate " + scene + common + " --threads 2 -o " + b.string()).exit_code, 0);
+    const fs::path a = cli.dir() / "forest1.h5", b = cli.dir() / "forest2.h5",
+                   d = cli.dir() / "forest_det.h5";
+    ASSERT_EQ(cli.run("simulate " + scene + common + " --threads 1 -o " + a.string()).exit_code, 0);
+    ASSERT_EQ(cli.run("simulate " + scene + common + " --threads 2 -o " + b.string()).exit_code, 0);
     EXPECT_TRUE(slurp(a) == slurp(b)) << "forest cubes differ between 1 and 2 threads";
     const photongate::sim::CubeReader cube(a);
     double lit = 0, n = 0;
@@ -264,8 +253,8 @@ TEST(DetectCli, ForestExampleIsThreadDeterministicAndGivesLaterReturns) {
         for (const float bg : cube.background_rate_hz(p)) lit += bg > 0, n += 1;
     EXPECT_GT(lit / n, 0.5);
     const Result r =
-        run("detect " + a.string() + " --detector " + kSrc +
-            "/examples/detectors/linear_waveform.json -q --overwrite -o " + d.string());
+        cli.run("detect " + a.string() + " --detector " + kSrc +
+                "/examples/detectors/linear_waveform.json -q --overwrite -o " + d.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const photongate::detect::DetectionsReader det(d);
     double later = 0;
@@ -284,13 +273,13 @@ TEST(DetectCli, FogBankExampleShowsTheFogReturnAndTheBackgroundInInfo) {
     const std::string common =
         " -q --overwrite --set 'tasks=[{\"start_s\": 0.06, \"pulses\": 4}]' --set "
         "simulation.photons_per_pulse=2000";
-    const fs::path fog = dir() / "fog.h5", clear = dir() / "clear.h5";
-    ASSERT_EQ(run("simulate " + scene + common + " -o " + fog.string()).exit_code, 0);
-    ASSERT_EQ(run("simulate " + scene + common + " --set 'scene.media=[]' -o " + clear.string())
+    const fs::path fog = cli.dir() / "fog.h5", clear = cli.dir() / "clear.h5";
+    ASSERT_EQ(cli.run("simulate " + scene + common + " -o " + fog.string()).exit_code, 0);
+    ASSERT_EQ(cli.run("simulate " + scene + common + " --set 'scene.media=[]' -o " + clear.string())
                   .exit_code,
               0);
-    const Result a = run("info " + fog.string() + " --json"),
-                 b = run("info " + clear.string() + " --json");
+    const Result a = cli.run("info " + fog.string() + " --json"),
+                 b = cli.run("info " + clear.string() + " --json");
     ASSERT_EQ(a.exit_code, 0) << a.err;
     ASSERT_EQ(b.exit_code, 0) << b.err;
     const nlohmann::json ja = nlohmann::json::parse(a.out), jb = nlohmann::json::parse(b.out);
@@ -308,58 +297,58 @@ TEST(DetectCli, FogBankExampleShowsTheFogReturnAndTheBackgroundInInfo) {
 }
 
 TEST(DetectCli, BadDetectorFilesAreClearErrors) {
-    const fs::path bad = dir() / "bad.json";
+    const fs::path bad = cli.dir() / "bad.json";
     std::ofstream(bad) << R"({"mode": "geiger", "pde": 1.5})";
-    Result r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
-                   (dir() / "x.h5").string());
+    Result r = cli.run("detect " + cli.flat_plane_cube(6).string() + " --detector " + bad.string() +
+                       " -o " + (cli.dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("pde = 1.5"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("[0, 1]"), std::string::npos) << r.err;
-    EXPECT_FALSE(fs::exists(dir() / "x.h5"));
+    EXPECT_FALSE(fs::exists(cli.dir() / "x.h5"));
     std::ofstream(bad) << R"({"mode": "gieger"})";
-    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
-            (dir() / "x.h5").string());
+    r = cli.run("detect " + cli.flat_plane_cube(6).string() + " --detector " + bad.string() +
+                " -o " + (cli.dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("did you mean \"geiger\""), std::string::npos) << r.err;
     std::ofstream(bad) << R"({"mode": "linear", "gian": 50})";
-    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
-            (dir() / "x.h5").string());
+    r = cli.run("detect " + cli.flat_plane_cube(6).string() + " --detector " + bad.string() +
+                " -o " + (cli.dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("did you mean 'gain'"), std::string::npos) << r.err;
     // The calibration keys: a Geiger detector has no walk table; shots within their range.
     std::ofstream(bad) << R"({"mode": "geiger", "calibration": "t0_walk"})";
-    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
-            (dir() / "x.h5").string());
+    r = cli.run("detect " + cli.flat_plane_cube(6).string() + " --detector " + bad.string() +
+                " -o " + (cli.dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("calibration"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("t0_walk"), std::string::npos) << r.err;
     std::ofstream(bad) << R"({"mode": "linear", "calibration_shots": 10})";
-    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
-            (dir() / "x.h5").string());
+    r = cli.run("detect " + cli.flat_plane_cube(6).string() + " --detector " + bad.string() +
+                " -o " + (cli.dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("calibration_shots = 10"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("[1024, 1e+07]"), std::string::npos) << r.err;
-    EXPECT_FALSE(fs::exists(dir() / "x.h5"));
+    EXPECT_FALSE(fs::exists(cli.dir() / "x.h5"));
     std::ofstream(bad) << R"({"mode": "linear", "calibration": "t0", "calibration_shots": 4096})";
-    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
-            (dir() / "x.h5").string());
+    r = cli.run("detect " + cli.flat_plane_cube(6).string() + " --detector " + bad.string() +
+                " -o " + (cli.dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("calibration_shots"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("t0_walk"), std::string::npos) << r.err;
     // The peak interpolation does nothing for another discriminator.
     std::ofstream(bad)
         << R"({"mode": "linear", "discriminator": "threshold", "peak_interpolation": "parabolic"})";
-    r = run("detect " + cube().string() + " --detector " + bad.string() + " -o " +
-            (dir() / "x.h5").string());
+    r = cli.run("detect " + cli.flat_plane_cube(6).string() + " --detector " + bad.string() +
+                " -o " + (cli.dir() / "x.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("peak_interpolation"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("\"discriminator\": \"peak\""), std::string::npos) << r.err;
-    EXPECT_FALSE(fs::exists(dir() / "x.h5"));
+    EXPECT_FALSE(fs::exists(cli.dir() / "x.h5"));
     // A detections file is not a cube.
-    const fs::path g = dir() / "g1.h5";
+    const fs::path g = cli.dir() / "g1.h5";
     if (fs::exists(g)) {
-        r = run("detect " + g.string() + " --detector " + kSrc +
-                "/examples/detectors/gmapd_32x32.json -o " + (dir() / "y.h5").string());
+        r = cli.run("detect " + g.string() + " --detector " + kSrc +
+                    "/examples/detectors/gmapd_32x32.json -o " + (cli.dir() / "y.h5").string());
         EXPECT_EQ(r.exit_code, 2);
         EXPECT_NE(r.err.find("not a photongate cube"), std::string::npos) << r.err;
     }

@@ -15,21 +15,15 @@
 namespace {
 
 namespace fs = std::filesystem;
+const photongate::test::CliSession cli("mpi");
 using photongate::test::CliResult;
 using photongate::test::slurp;
-
-fs::path temp_dir() {
-    return photongate::test::cli_scratch_dir("mpi");
-}
-CliResult run(const std::string& args) {
-    return photongate::test::run_cli(args, temp_dir());
-}
 
 // `mpirun -np N photongate ARGS`, bounded in time so a hang is a failure, not a stuck suite.
 CliResult mpirun(int ranks, const std::string& args) {
     static int counter = 0;
-    const fs::path out = temp_dir() / ("mpi_out" + std::to_string(counter) + ".txt");
-    const fs::path err = temp_dir() / ("mpi_err" + std::to_string(counter++) + ".txt");
+    const fs::path out = cli.dir() / ("mpi_out" + std::to_string(counter) + ".txt");
+    const fs::path err = cli.dir() / ("mpi_err" + std::to_string(counter++) + ".txt");
 #ifdef PHOTONGATE_LEAK_CHECK
     // Sanitizer builds: Open MPI unloads its plugins at MPI_Finalize, so what they keep cannot
     // be attributed or suppressed; the ranks run without the leak check (ASan and UBSan stay on;
@@ -56,11 +50,11 @@ bool any_spool_left(const fs::path& dir) {
 }
 
 TEST(Mpi, SimulateOnTwoAndThreeRanksIsTheOneProcessCube) {
-    const fs::path d = temp_dir() / "simulate";
+    const fs::path d = cli.dir() / "simulate";
     fs::create_directories(d);
     // 7 pulses: 4 + 3 on two ranks, 3 + 2 + 2 on three.
     const std::string common = kExample + " --photons 20000 --set tasks[0].pulses=7 -q --overwrite";
-    ASSERT_EQ(run("simulate " + common + " -o " + (d / "one.h5").string()).exit_code, 0);
+    ASSERT_EQ(cli.run("simulate " + common + " -o " + (d / "one.h5").string()).exit_code, 0);
     const CliResult two =
         mpirun(2, "simulate " + common + " --threads 1 -o " + (d / "two.h5").string());
     ASSERT_EQ(two.exit_code, 0) << two.err;
@@ -75,7 +69,7 @@ TEST(Mpi, SimulateOnTwoAndThreeRanksIsTheOneProcessCube) {
 }
 
 TEST(Mpi, OneFailingRankStopsEveryRankAndLeavesNoCube) {
-    const fs::path d = temp_dir() / "failing";
+    const fs::path d = cli.dir() / "failing";
     fs::create_directories(d);
     // Rank 1 cannot create its spool (a directory is in the way); rank 0 simulates its share
     // and must then stop too, without renaming its partial cube into place.
@@ -93,10 +87,10 @@ TEST(Mpi, OneFailingRankStopsEveryRankAndLeavesNoCube) {
 TEST(Mpi, ConfigErrorIsReportedAndEveryRankExits) {
     const CliResult r =
         mpirun(2, "simulate " + kExample + " --set simulation.photons_per_pulse=-3 -q -o " +
-                      (temp_dir() / "bad.h5").string());
+                      (cli.dir() / "bad.h5").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("simulation.photons_per_pulse = -3"), std::string::npos) << r.err;
-    EXPECT_FALSE(fs::exists(temp_dir() / "bad.h5"));
+    EXPECT_FALSE(fs::exists(cli.dir() / "bad.h5"));
 }
 
 TEST(Mpi, CommandsThatDoNotSplitRefuseSeveralRanks) {
@@ -140,9 +134,10 @@ std::string results_without_times(const fs::path& csv) {
 }
 
 TEST(Mpi, StudyOnTwoRanksGivesTheOneProcessResults) {
-    const fs::path d = temp_dir() / "study";
+    const fs::path d = cli.dir() / "study";
     const fs::path study = write_study(d);
-    ASSERT_EQ(run("study " + study.string() + " -o " + (d / "one").string() + " -q").exit_code, 0);
+    ASSERT_EQ(cli.run("study " + study.string() + " -o " + (d / "one").string() + " -q").exit_code,
+              0);
     const CliResult r =
         mpirun(2, "study " + study.string() + " -o " + (d / "two").string() + " -q");
     ASSERT_EQ(r.exit_code, 0) << r.err << r.out;

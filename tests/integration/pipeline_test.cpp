@@ -18,21 +18,12 @@
 namespace {
 
 namespace fs = std::filesystem;
+const photongate::test::CliSession cli("pipeline");
+using photongate::test::read_json;
 using json = nlohmann::json;
 
 using photongate::test::slurp;
 using RunResult = photongate::test::CliResult;
-
-fs::path temp_dir() {
-    return photongate::test::cli_scratch_dir("pipeline");
-}
-RunResult run(const std::string& args) {
-    return photongate::test::run_cli(args, temp_dir());
-}
-
-json read_json(const fs::path& p) {
-    return json::parse(slurp(p));
-}
 
 const std::string kSource = PHOTONGATE_SOURCE_DIR;
 
@@ -54,32 +45,32 @@ std::string stage_status(const fs::path& run_dir, const std::string& stage) {
 }
 
 TEST(Pipeline, RunMatchesTheStagesRunByHand) {
-    const fs::path d = temp_dir() / "byhand";
+    const fs::path d = cli.dir() / "byhand";
     const fs::path p = write_small_pipeline(d);
-    const RunResult r = run("run " + p.string() + " -o " + (d / "run").string() + " -q");
+    const RunResult r = cli.run("run " + p.string() + " -o " + (d / "run").string() + " -q");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const std::string det = kSource + "/examples/detectors/linear_waveform.json";
     const fs::path h = d / "hand";
     fs::create_directories(h);
-    ASSERT_EQ(
-        run("simulate " + (d / "scene.json").string() + " -o " + (h / "cube.h5").string() + " -q")
-            .exit_code,
-        0);
-    ASSERT_EQ(run("detect " + (h / "cube.h5").string() + " --detector " + det + " -o " +
-                  (h / "detections.h5").string() + " -q")
+    ASSERT_EQ(cli.run("simulate " + (d / "scene.json").string() + " -o " +
+                      (h / "cube.h5").string() + " -q")
                   .exit_code,
               0);
-    ASSERT_EQ(run("points " + (h / "detections.h5").string() + " -o " +
-                  (h / "points.las").string() + " -q")
+    ASSERT_EQ(cli.run("detect " + (h / "cube.h5").string() + " --detector " + det + " -o " +
+                      (h / "detections.h5").string() + " -q")
                   .exit_code,
               0);
-    ASSERT_EQ(run("dem " + (h / "points.las").string() + " -o " + (h / "dem.tif").string() +
-                  " --resolution-m 2 --method tin --all-points -q")
+    ASSERT_EQ(cli.run("points " + (h / "detections.h5").string() + " -o " +
+                      (h / "points.las").string() + " -q")
+                  .exit_code,
+              0);
+    ASSERT_EQ(cli.run("dem " + (h / "points.las").string() + " -o " + (h / "dem.tif").string() +
+                      " --resolution-m 2 --method tin --all-points -q")
                   .exit_code,
               0);
     const std::string truth = kSource + "/examples/study/flat_dem.tif";
-    ASSERT_EQ(run("compare " + (h / "dem.tif").string() + " --truth " + truth + " -o " +
-                  (h / "report").string() + " -q")
+    ASSERT_EQ(cli.run("compare " + (h / "dem.tif").string() + " --truth " + truth + " -o " +
+                      (h / "report").string() + " -q")
                   .exit_code,
               0);
     // Cube and detections carry no paths or times: byte-identical.
@@ -109,21 +100,21 @@ TEST(Pipeline, RunMatchesTheStagesRunByHand) {
 }
 
 TEST(Pipeline, ReuseRerunsOnlyTheStagesAfterAChangedKey) {
-    const fs::path d = temp_dir() / "reuse";
+    const fs::path d = cli.dir() / "reuse";
     const fs::path p = write_small_pipeline(d);
     const std::string out = (d / "run").string();
-    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
+    ASSERT_EQ(cli.run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
     const auto cube_time = fs::last_write_time(d / "run" / "cube.h5");
     const std::string first_report = slurp(d / "run" / "report" / "report.json");
 
-    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
+    ASSERT_EQ(cli.run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
     for (const char* s : {"simulate", "detect", "points", "dem", "compare"})
         EXPECT_EQ(stage_status(out, s), "reused") << s;
     EXPECT_EQ(slurp(d / "run" / "report" / "report.json"), first_report);
 
-    ASSERT_EQ(
-        run("run " + p.string() + " -o " + out + " -q --set detector.threshold_sigma=7").exit_code,
-        0);
+    ASSERT_EQ(cli.run("run " + p.string() + " -o " + out + " -q --set detector.threshold_sigma=7")
+                  .exit_code,
+              0);
     EXPECT_EQ(stage_status(out, "simulate"), "reused");
     for (const char* s : {"detect", "points", "dem", "compare"})
         EXPECT_EQ(stage_status(out, s), "computed") << s;
@@ -131,8 +122,8 @@ TEST(Pipeline, ReuseRerunsOnlyTheStagesAfterAChangedKey) {
         << "the cube was not rewritten";
 
     // A changed points key reruns points, dem and compare only.
-    ASSERT_EQ(run("run " + p.string() + " -o " + out +
-                  " -q --set detector.threshold_sigma=7 --set points.point_format=7")
+    ASSERT_EQ(cli.run("run " + p.string() + " -o " + out +
+                      " -q --set detector.threshold_sigma=7 --set points.point_format=7")
                   .exit_code,
               0);
     EXPECT_EQ(stage_status(out, "simulate"), "reused");
@@ -141,12 +132,12 @@ TEST(Pipeline, ReuseRerunsOnlyTheStagesAfterAChangedKey) {
         EXPECT_EQ(stage_status(out, s), "computed") << s;
 
     // Back to the first config: the detector reruns and the report is the first one again.
-    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
+    ASSERT_EQ(cli.run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
     EXPECT_EQ(slurp(d / "run" / "report" / "report.json"), first_report);
 
     // A deleted output is recomputed, with everything after it.
     fs::remove(d / "run" / "points.las");
-    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
+    ASSERT_EQ(cli.run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
     EXPECT_EQ(stage_status(out, "detect"), "reused");
     EXPECT_EQ(stage_status(out, "points"), "computed");
     EXPECT_EQ(stage_status(out, "dem"), "computed");
@@ -167,15 +158,15 @@ void damage_in_place(const fs::path& p) {
 }
 
 TEST(Pipeline, AnOutputDamagedInPlaceIsRecomputedNotReused) {
-    const fs::path d = temp_dir() / "damaged";
+    const fs::path d = cli.dir() / "damaged";
     const fs::path p = write_small_pipeline(d);
     const std::string out = (d / "run").string();
-    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
+    ASSERT_EQ(cli.run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
     const std::string first_report = slurp(d / "run" / "report" / "report.json");
     const auto size = fs::file_size(d / "run" / "points.las");
     damage_in_place(d / "run" / "points.las");
     ASSERT_EQ(fs::file_size(d / "run" / "points.las"), size);
-    const RunResult r = run("run " + p.string() + " -o " + out);
+    const RunResult r = cli.run("run " + p.string() + " -o " + out);
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find("SHA-256 differs"), std::string::npos) << r.err;
     EXPECT_EQ(stage_status(out, "detect"), "reused");
@@ -186,11 +177,11 @@ TEST(Pipeline, AnOutputDamagedInPlaceIsRecomputedNotReused) {
 }
 
 TEST(Pipeline, ADamagedCacheEntryIsRecomputedAndReplaced) {
-    const fs::path d = temp_dir() / "damaged_cache";
+    const fs::path d = cli.dir() / "damaged_cache";
     const fs::path p = write_small_pipeline(d);
     const fs::path cache = d / "cache";
-    ASSERT_EQ(run("run " + p.string() + " -o " + (d / "a").string() + " --cache " + cache.string() +
-                  " -q")
+    ASSERT_EQ(cli.run("run " + p.string() + " -o " + (d / "a").string() + " --cache " +
+                      cache.string() + " -q")
                   .exit_code,
               0);
     const std::string key =
@@ -203,7 +194,7 @@ TEST(Pipeline, ADamagedCacheEntryIsRecomputedAndReplaced) {
     fs::remove(d / "a" / "points.las");
     damage_in_place(entry / "points.las");
     const RunResult r =
-        run("run " + p.string() + " -o " + (d / "b").string() + " --cache " + cache.string());
+        cli.run("run " + p.string() + " -o " + (d / "b").string() + " --cache " + cache.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE(r.err.find("not what was published"), std::string::npos) << r.err;
     EXPECT_EQ(stage_status(d / "b", "simulate"), "cached");
@@ -211,15 +202,15 @@ TEST(Pipeline, ADamagedCacheEntryIsRecomputedAndReplaced) {
     EXPECT_EQ(slurp(d / "b" / "points.las"), good);
     EXPECT_EQ(slurp(entry / "points.las"), good) << "the entry was replaced by the recomputed file";
     // And the next run takes the mended entry.
-    ASSERT_EQ(run("run " + p.string() + " -o " + (d / "c").string() + " --cache " + cache.string() +
-                  " -q")
+    ASSERT_EQ(cli.run("run " + p.string() + " -o " + (d / "c").string() + " --cache " +
+                      cache.string() + " -q")
                   .exit_code,
               0);
     EXPECT_EQ(stage_status(d / "c", "points"), "cached");
 }
 
 TEST(Pipeline, TwoRunsIntoOneDirectoryCannotMixTheirFiles) {
-    const fs::path d = temp_dir() / "lock";
+    const fs::path d = cli.dir() / "lock";
     const fs::path p = write_small_pipeline(d);
     const std::string bin = PHOTONGATE_BINARY, out = (d / "run").string();
     const std::string cmd = "(" + bin + " run " + p.string() + " -o " + out + " -q >/dev/null 2>" +
@@ -242,44 +233,44 @@ TEST(Pipeline, TwoRunsIntoOneDirectoryCannotMixTheirFiles) {
     EXPECT_TRUE(m["complete"].get<bool>());
     // The surviving outputs are those of a clean run.
     const fs::path solo = d / "solo";
-    ASSERT_EQ(run("run " + p.string() + " -o " + solo.string() + " -q").exit_code, 0);
+    ASSERT_EQ(cli.run("run " + p.string() + " -o " + solo.string() + " -q").exit_code, 0);
     EXPECT_EQ(slurp(d / "run" / "dem.tif"), slurp(solo / "dem.tif"));
     EXPECT_EQ(slurp(d / "run" / "cube.h5"), slurp(solo / "cube.h5"));
 }
 
 TEST(Pipeline, OutputsOfAnEarlierConfigDoNotSurvive) {
-    const fs::path d = temp_dir() / "stale";
+    const fs::path d = cli.dir() / "stale";
     const fs::path p = write_small_pipeline(d);
     const std::string out = (d / "run").string();
-    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q --set dem.dsm=true").exit_code, 0);
+    ASSERT_EQ(cli.run("run " + p.string() + " -o " + out + " -q --set dem.dsm=true").exit_code, 0);
     EXPECT_TRUE(fs::exists(d / "run" / "dsm.tif"));
-    ASSERT_EQ(run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
+    ASSERT_EQ(cli.run("run " + p.string() + " -o " + out + " -q").exit_code, 0);
     EXPECT_FALSE(fs::exists(d / "run" / "dsm.tif"));
     EXPECT_EQ(stage_status(out, "points"), "reused");
     EXPECT_EQ(stage_status(out, "dem"), "computed");
 }
 
 TEST(Pipeline, BadPipelineKeyIsAConfigErrorBeforeAnythingRuns) {
-    const fs::path d = temp_dir() / "bad";
+    const fs::path d = cli.dir() / "bad";
     const fs::path p = write_small_pipeline(d, R"(, "dem_typo": {})");
-    const RunResult r = run("run " + p.string() + " -o " + (d / "run").string() + " -q");
+    const RunResult r = cli.run("run " + p.string() + " -o " + (d / "run").string() + " -q");
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("dem_typo"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(d / "run" / "cube.h5"));
-    const RunResult r2 = run("run " + write_small_pipeline(d / "b2").string() + " -o " +
-                             (d / "run2").string() + " -q --set dem.method=cubic");
+    const RunResult r2 = cli.run("run " + write_small_pipeline(d / "b2").string() + " -o " +
+                                 (d / "run2").string() + " -q --set dem.method=cubic");
     EXPECT_EQ(r2.exit_code, 1);
     EXPECT_NE(r2.err.find("dem.method"), std::string::npos) << r2.err;
     EXPECT_NE(r2.err.find("cubic"), std::string::npos) << r2.err;
 }
 
 TEST(Study, SmallSweepWritesCsvAndPlotsAndSimulatesOnce) {
-    const fs::path d = temp_dir() / "study";
+    const fs::path d = cli.dir() / "study";
     write_small_pipeline(d);
     std::ofstream(d / "study.json") << R"({"pipeline": "pipeline.json",
       "parameters": {"detector.threshold_sigma": [5, 7]}})";
     const RunResult r =
-        run("study " + (d / "study.json").string() + " -o " + (d / "out").string() + " -q");
+        cli.run("study " + (d / "study.json").string() + " -o " + (d / "out").string() + " -q");
     ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
     const std::string csv = slurp(d / "out" / "results.csv");
     std::istringstream lines(csv);
@@ -311,12 +302,12 @@ TEST(Study, SmallSweepWritesCsvAndPlotsAndSimulatesOnce) {
 }
 
 TEST(Study, GlobalSetAndSeedReachEveryRun) {
-    const fs::path d = temp_dir() / "study_set";
+    const fs::path d = cli.dir() / "study_set";
     write_small_pipeline(d);
     std::ofstream(d / "study.json") << R"({"pipeline": "pipeline.json",
       "runs": [{"dem.method": "tin"}, {"dem.method": "mean"}]})";
-    const RunResult r = run("study " + (d / "study.json").string() + " -o " + (d / "out").string() +
-                            " -q --seed 11 --set dem.resolution_m=4");
+    const RunResult r = cli.run("study " + (d / "study.json").string() + " -o " +
+                                (d / "out").string() + " -q --seed 11 --set dem.resolution_m=4");
     ASSERT_EQ(r.exit_code, 0) << r.err << r.out;
     for (const char* run_dir : {"000", "001"}) {
         const json m = read_json(d / "out" / "runs" / run_dir / "manifest.json");
@@ -329,12 +320,12 @@ TEST(Study, GlobalSetAndSeedReachEveryRun) {
 }
 
 TEST(Study, BadPointFailsBeforeAnyRunStarts) {
-    const fs::path d = temp_dir() / "study_bad";
+    const fs::path d = cli.dir() / "study_bad";
     write_small_pipeline(d);
     std::ofstream(d / "study.json") << R"({"pipeline": "pipeline.json",
       "parameters": {"detector.threshold_sigma": [5, -3]}})";
     const RunResult r =
-        run("study " + (d / "study.json").string() + " -o " + (d / "out").string() + " -q");
+        cli.run("study " + (d / "study.json").string() + " -o " + (d / "out").string() + " -q");
     EXPECT_EQ(r.exit_code, 1) << r.err;
     EXPECT_NE(r.err.find("study point 1"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("threshold_sigma"), std::string::npos) << r.err;

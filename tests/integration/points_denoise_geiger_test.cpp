@@ -17,31 +17,12 @@
 namespace {
 
 namespace fs = std::filesystem;
+const photongate::test::CliSession cli("denoise");
 
 using photongate::test::slurp;
 using Result = photongate::test::CliResult;
 
-fs::path dir() {
-    return photongate::test::cli_scratch_dir("denoise");
-}
-Result run(const std::string& args) {
-    return photongate::test::run_cli(args, dir());
-}
-
 const std::string kSrc = PHOTONGATE_SOURCE_DIR;
-
-const fs::path& cube() {
-    static const fs::path c = [] {
-        const fs::path p = dir() / "cube.h5";
-        const Result r = run("simulate " + kSrc +
-                             "/examples/flat_plane/scene.json --photons 30000 --set "
-                             "tasks[0].pulses=40 -q --overwrite -o " +
-                             p.string());
-        EXPECT_EQ(r.exit_code, 0) << r.err;
-        return p;
-    }();
-    return c;
-}
 
 struct Case {
     double dark_hz, crosstalk, target;
@@ -53,15 +34,17 @@ TEST_P(PointsDenoiseGeiger, MeasuredNoiseSurvivalAgreesWithThePrediction) {
     const Case c = GetParam();
     const std::string tag =
         std::to_string(int(c.dark_hz / 1e5)) + "_" + std::to_string(int(c.crosstalk * 100));
-    const fs::path det = dir() / ("det_" + tag + ".h5"), las = dir() / ("p_" + tag + ".las");
-    ASSERT_EQ(run("detect " + cube().string() + " --detector " + kSrc +
-                  "/examples/detectors/gmapd_32x32.json --set dark_count_rate_hz=" +
-                  std::to_string(c.dark_hz) + " --set crosstalk_probability=" +
-                  std::to_string(c.crosstalk) + " -q --overwrite -o " + det.string())
+    const fs::path det = cli.dir() / ("det_" + tag + ".h5"),
+                   las = cli.dir() / ("p_" + tag + ".las");
+    ASSERT_EQ(cli.run("detect " + cli.flat_plane_cube(40).string() + " --detector " + kSrc +
+                      "/examples/detectors/gmapd_32x32.json --set dark_count_rate_hz=" +
+                      std::to_string(c.dark_hz) + " --set crosstalk_probability=" +
+                      std::to_string(c.crosstalk) + " -q --overwrite -o " + det.string())
                   .exit_code,
               0);
-    const Result r = run("points " + det.string() + " --denoise-auto --denoise-target-survival " +
-                         std::to_string(c.target) + " -q --overwrite -o " + las.string());
+    const Result r =
+        cli.run("points " + det.string() + " --denoise-auto --denoise-target-survival " +
+                std::to_string(c.target) + " -q --overwrite -o " + las.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const nlohmann::json side = nlohmann::json::parse(slurp(las.string() + ".json"));
     ASSERT_EQ(side["filters"].size(), 1u);
@@ -115,27 +98,28 @@ INSTANTIATE_TEST_SUITE_P(Rates, PointsDenoiseGeiger,
                          });
 
 TEST(PointsDenoiseCli, AutoExcludesAManualRadiusAndNeedsGeigerData) {
-    const fs::path det = dir() / "det_cli.h5", lin = dir() / "lin.h5", las = dir() / "cli.las";
-    ASSERT_EQ(run("detect " + cube().string() + " --detector " + kSrc +
-                  "/examples/detectors/gmapd_32x32.json -q --overwrite -o " + det.string())
+    const fs::path det = cli.dir() / "det_cli.h5", lin = cli.dir() / "lin.h5",
+                   las = cli.dir() / "cli.las";
+    ASSERT_EQ(cli.run("detect " + cli.flat_plane_cube(40).string() + " --detector " + kSrc +
+                      "/examples/detectors/gmapd_32x32.json -q --overwrite -o " + det.string())
                   .exit_code,
               0);
-    Result r = run("points " + det.string() +
-                   " --denoise-auto --denoise-radius 1 -q --overwrite -o " + las.string());
+    Result r = cli.run("points " + det.string() +
+                       " --denoise-auto --denoise-radius 1 -q --overwrite -o " + las.string());
     EXPECT_EQ(r.exit_code, 1);
     // The flag is the points section's key (--denoise-radius-m = denoise.radius_m): the message
     // names the key and why.
     EXPECT_NE(r.err.find("denoise.radius_m"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("is not used with \"auto\": true"), std::string::npos) << r.err;
-    r = run("points " + det.string() +
-            " --denoise-auto --denoise-target-survival 0.7 -q --overwrite -o " + las.string());
+    r = cli.run("points " + det.string() +
+                " --denoise-auto --denoise-target-survival 0.7 -q --overwrite -o " + las.string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("(0, 0.5]"), std::string::npos) << r.err;
-    ASSERT_EQ(run("detect " + cube().string() + " --detector " + kSrc +
-                  "/examples/detectors/linear_waveform.json -q --overwrite -o " + lin.string())
+    ASSERT_EQ(cli.run("detect " + cli.flat_plane_cube(40).string() + " --detector " + kSrc +
+                      "/examples/detectors/linear_waveform.json -q --overwrite -o " + lin.string())
                   .exit_code,
               0);
-    r = run("points " + lin.string() + " --denoise-auto -q --overwrite -o " + las.string());
+    r = cli.run("points " + lin.string() + " --denoise-auto -q --overwrite -o " + las.string());
     EXPECT_EQ(r.exit_code, 2);
     EXPECT_NE(r.err.find("Geiger"), std::string::npos) << r.err;
 }
@@ -147,27 +131,28 @@ namespace {
 // The points flags are the pipeline's points keys, read by the same reader: the flag, its older
 // alias and --set of the key give the same file, and a bad value is refused naming the key.
 TEST(PointsFlags, AreThePointsSectionsKeys) {
-    const fs::path det = dir() / "det_flags.h5";
-    ASSERT_EQ(run("detect " + cube().string() + " --detector " + kSrc +
-                  "/examples/detectors/gmapd_32x32.json -q --overwrite -o " + det.string())
+    const fs::path det = cli.dir() / "det_flags.h5";
+    ASSERT_EQ(cli.run("detect " + cli.flat_plane_cube(40).string() + " --detector " + kSrc +
+                      "/examples/detectors/gmapd_32x32.json -q --overwrite -o " + det.string())
                   .exit_code,
               0);
     const std::string base = "points " + det.string() + " -q --overwrite ";
-    const fs::path a = dir() / "flags_a.las", b = dir() / "flags_b.las", c = dir() / "flags_c.las";
-    Result r = run(base +
-                   "--ground-cell-m 2 --ground-slope 0.5 --denoise-radius-m 1.5 "
-                   "--denoise-min-neighbors 3 -o " +
-                   a.string());
+    const fs::path a = cli.dir() / "flags_a.las", b = cli.dir() / "flags_b.las",
+                   c = cli.dir() / "flags_c.las";
+    Result r = cli.run(base +
+                       "--ground-cell-m 2 --ground-slope 0.5 --denoise-radius-m 1.5 "
+                       "--denoise-min-neighbors 3 -o " +
+                       a.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    r = run(base +
-            "--ground-cell 2 --ground-slope 0.5 --denoise-radius 1.5 "
-            "--denoise-min-neighbors 3 -o " +
-            b.string());
+    r = cli.run(base +
+                "--ground-cell 2 --ground-slope 0.5 --denoise-radius 1.5 "
+                "--denoise-min-neighbors 3 -o " +
+                b.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    r = run(base +
-            "--set points.ground.cell_m=2 --set ground.slope=0.5 --set denoise.radius_m=1.5 "
-            "--set denoise.min_neighbors=3 -o " +
-            c.string());
+    r = cli.run(base +
+                "--set points.ground.cell_m=2 --set ground.slope=0.5 --set denoise.radius_m=1.5 "
+                "--set denoise.min_neighbors=3 -o " +
+                c.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
     const std::string las_a = slurp(a);
     EXPECT_GT(las_a.size(), 1000u);
@@ -176,11 +161,11 @@ TEST(PointsFlags, AreThePointsSectionsKeys) {
     EXPECT_NE(las_a.find("approximate_progressive_morphological"), std::string::npos)
         << "a --ground-* flag turns the ground filter on";
     // The pipeline reader's ranges and messages.
-    r = run(base + "--ground-slope 0 -o " + (dir() / "flags_bad.las").string());
+    r = cli.run(base + "--ground-slope 0 -o " + (cli.dir() / "flags_bad.las").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("ground.slope = 0"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("(0, 100]"), std::string::npos) << r.err;
-    r = run(base + "--set ground.cel_m=2 -o " + (dir() / "flags_bad.las").string());
+    r = cli.run(base + "--set ground.cel_m=2 -o " + (cli.dir() / "flags_bad.las").string());
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("unknown key"), std::string::npos) << r.err;
     EXPECT_NE(r.err.find("cell_m"), std::string::npos) << r.err;

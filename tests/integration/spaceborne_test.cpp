@@ -18,27 +18,22 @@
 namespace {
 
 namespace fs = std::filesystem;
+const photongate::test::CliSession cli("spaceborne");
 using photongate::test::CliResult;
-
-fs::path temp_dir() {
-    return photongate::test::cli_scratch_dir("spaceborne");
-}
-CliResult run(const std::string& args) {
-    return photongate::test::run_cli(args, temp_dir());
-}
 
 TEST(Spaceborne, PointsFrom500KilometresLieOnThePlane) {
     const std::string scene =
         std::string(PHOTONGATE_SOURCE_DIR) + "/examples/spaceborne/scene.json";
     const std::string det =
         std::string(PHOTONGATE_SOURCE_DIR) + "/examples/detectors/linear_waveform.json";
-    const fs::path cube = temp_dir() / "sb.h5", dets = temp_dir() / "sb_det.h5",
-                   las = temp_dir() / "sb.las";
-    CliResult r = run("simulate " + scene + " --set tasks[0].pulses=400 -q -o " + cube.string());
+    const fs::path cube = cli.dir() / "sb.h5", dets = cli.dir() / "sb_det.h5",
+                   las = cli.dir() / "sb.las";
+    CliResult r =
+        cli.run("simulate " + scene + " --set tasks[0].pulses=400 -q -o " + cube.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    r = run("detect " + cube.string() + " --detector " + det + " -q -o " + dets.string());
+    r = cli.run("detect " + cube.string() + " --detector " + det + " -q -o " + dets.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    r = run("points " + dets.string() + " --signal-only -q -o " + las.string());
+    r = cli.run("points " + dets.string() + " --signal-only -q -o " + las.string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
 
     using namespace photongate;

@@ -13,14 +13,8 @@
 namespace {
 
 namespace fs = std::filesystem;
+const photongate::test::CliSession cli("survey");
 using photongate::test::slurp;
-
-fs::path temp_dir() {
-    return photongate::test::cli_scratch_dir("survey");
-}
-photongate::test::CliResult run(const std::string& args) {
-    return photongate::test::run_cli(args, temp_dir());
-}
 
 // The point records of a LAS 1.4 file (header fields: offset to point data, record length,
 // 64-bit point count).
@@ -56,20 +50,21 @@ void write_inputs(const fs::path& dir, const std::string& detector) {
 }
 
 TEST(Survey, GivesExactlyThePointsOfTheStagesWithoutTheirFiles) {
-    const fs::path dir = temp_dir() / "same";
+    const fs::path dir = cli.dir() / "same";
     write_inputs(
         dir,
         R"({"mode": "linear", "gain": 100, "thermal_noise_electrons": 10, "sample_period_ns": 1,
                           "adc_bits": 0, "threshold_sigma": 8, "discriminator": "peak", "max_returns": 2, "seed": 3})");
     const std::string d = dir.string() + "/";
-    ASSERT_EQ(run("simulate " + d + "scene.json -o " + d + "cube.h5 -q --overwrite").exit_code, 0);
-    ASSERT_EQ(run("detect " + d + "cube.h5 --detector " + d + "det.json -o " + d +
-                  "det.h5 -q --overwrite")
+    ASSERT_EQ(cli.run("simulate " + d + "scene.json -o " + d + "cube.h5 -q --overwrite").exit_code,
+              0);
+    ASSERT_EQ(cli.run("detect " + d + "cube.h5 --detector " + d + "det.json -o " + d +
+                      "det.h5 -q --overwrite")
                   .exit_code,
               0);
-    ASSERT_EQ(run("points " + d + "det.h5 -o " + d + "stages.las -q --overwrite").exit_code, 0);
-    const auto r = run("survey " + d + "scene.json --detector " + d + "det.json -o " + d +
-                       "survey.las --overwrite");
+    ASSERT_EQ(cli.run("points " + d + "det.h5 -o " + d + "stages.las -q --overwrite").exit_code, 0);
+    const auto r = cli.run("survey " + d + "scene.json --detector " + d + "det.json -o " + d +
+                           "survey.las --overwrite");
     ASSERT_EQ(r.exit_code, 0) << r.err;
     EXPECT_NE((r.out + r.err).find("no cube, no detections file"), std::string::npos)
         << r.out << r.err;
@@ -86,10 +81,11 @@ TEST(Survey, GivesExactlyThePointsOfTheStagesWithoutTheirFiles) {
 }
 
 TEST(Survey, DetectorOptionsThatNeedADetectionsFileAreConfigErrors) {
-    const fs::path dir = temp_dir() / "bad";
+    const fs::path dir = cli.dir() / "bad";
     write_inputs(dir, R"({"mode": "linear", "waveform_output": true})");
     const std::string d = dir.string() + "/";
-    const auto r = run("survey " + d + "scene.json --detector " + d + "det.json -o " + d + "x.las");
+    const auto r =
+        cli.run("survey " + d + "scene.json --detector " + d + "det.json -o " + d + "x.las");
     EXPECT_EQ(r.exit_code, 1);
     EXPECT_NE(r.err.find("waveform_output"), std::string::npos) << r.err;
     EXPECT_FALSE(fs::exists(dir / "x.las"));

@@ -77,6 +77,24 @@ def frame_at(journal, offset):
     raise AssertionError(f"offset {offset} is past the last frame")
 
 
+def cut_journal(journal, keep):
+    """Cuts a journal after keep(n) of its n frames; returns how many it keeps."""
+    with open(journal, "rb") as f:
+        data = f.read()
+    ends = []
+    at = 8 + 20 + int.from_bytes(data[16:24], "little")  # magic, header frame
+    while at + 20 <= len(data):
+        end = at + 20 + int.from_bytes(data[at + 8:at + 16], "little")
+        if end > len(data):
+            break
+        ends.append(end)
+        at = end
+    k = keep(len(ends))
+    assert 0 < k <= len(ends), (k, len(ends))
+    os.truncate(journal, ends[k - 1])
+    return k
+
+
 def resumed_count(log):
     m = re.search(r"continuing after the (\d+) finished pulse", log)
     return int(m.group(1)) if m else None
@@ -100,8 +118,8 @@ class Resume(unittest.TestCase):
         self.cube = os.path.join(self.dir, "cube.h5")
         self.journal = self.cube + ".resume"
 
-    def resume_and_compare(self):
-        r = simulate(self.cube, "--resume")
+    def resume_and_compare(self, *extra):
+        r = simulate(self.cube, "--resume", *extra)
         self.assertEqual(r.returncode, 0, r.stderr[-2000:])
         n = resumed_count(r.stderr)
         self.assertIsNotNone(n, r.stderr[-2000:])
@@ -121,7 +139,12 @@ class Resume(unittest.TestCase):
         self.assertFalse(os.path.exists(self.cube), "an interrupted run left a cube")
         self.assertFalse(os.path.exists(self.cube + ".partial"), "an interrupted run left its partial")
         self.assertTrue(os.path.exists(self.journal))
-        self.resume_and_compare()
+        # Without --resume the journal is not thrown away: a usage error naming it.
+        r = simulate(self.cube, "-q")
+        self.assertEqual(r.returncode, 1, r.stderr[-2000:])
+        self.assertIn(self.journal + " holds the finished pulses", r.stderr)
+        # Resumed on one thread where it ran on two: the same bytes.
+        self.resume_and_compare("--threads", "1")
 
     def test_kill9_then_a_torn_journal_tail_resumes_byte_identical(self):
         err, rc = stop_part_way(["simulate", SCENE, "-o", self.cube, *SETS, "-q"], self.journal,
@@ -150,7 +173,7 @@ class Resume(unittest.TestCase):
             f.write(bytes([b[0] ^ 0x5A]))
         self.assertEqual(self.resume_and_compare(), damaged)
 
-    def test_resume_of_another_scene_is_refused_and_without_resume_it_starts_over(self):
+    def test_resume_of_another_scene_is_refused_and_overwrite_starts_over(self):
         err, rc = stop_part_way(["simulate", SCENE, "-o", self.cube, *SETS, "-q"], self.journal,
                                 signal.SIGTERM)
         self.assertEqual(rc, -signal.SIGTERM, err[-2000:])
@@ -161,7 +184,7 @@ class Resume(unittest.TestCase):
         self.assertIn("of other inputs", r.stderr)
         self.assertFalse(os.path.exists(self.cube))
         self.assertTrue(os.path.exists(self.journal), "a refused --resume removed the journal")
-        r = simulate(self.cube, "-q", *other)
+        r = simulate(self.cube, "-q", "--overwrite", *other)
         self.assertEqual(r.returncode, 0, r.stderr[-2000:])
         self.assertFalse(os.path.exists(self.journal))
         self.assertFalse(filecmp.cmp(self.cube, self.ref, shallow=False))
@@ -176,9 +199,10 @@ class Resume(unittest.TestCase):
         self.assertEqual(r.returncode, 1, r.stderr[-2000:])
         self.assertIn("--no-journal", r.stderr)
 
-    def detect_case(self, detector, sets, sig, cube=None):
+    def detect_case(self, detector, sets, sig, cube=None, keep=None):
         """detect of `cube` (the reference cube) stopped by `sig`, then --resume: the detections
-        file an uninterrupted detect writes."""
+        file an uninterrupted detect writes. keep(n): how many of the journal's n frames to
+        keep before resuming (default all)."""
         det = os.path.join(ROOT, "examples", "detectors", detector)
         ref = os.path.join(self.dir, "reference_detections.h5")
         args = ["detect", cube or self.ref, "--detector", det, *sets]
@@ -189,17 +213,22 @@ class Resume(unittest.TestCase):
         err, rc = stop_part_way([*args, "-o", out, "-q"], out + ".resume", sig, min_bytes=2 << 20)
         self.assertEqual(rc, -sig, err[-2000:])
         self.assertFalse(os.path.exists(out))
+        kept = cut_journal(out + ".resume", keep) if keep else None
         r = subprocess.run([BINARY, *args, "-o", out, "--resume"], capture_output=True, text=True,
                            timeout=600)
         self.assertEqual(r.returncode, 0, r.stderr[-2000:])
         self.assertGreater(resumed_count(r.stderr) or 0, 0, r.stderr[-2000:])
+        if kept is not None:
+            self.assertEqual(resumed_count(r.stderr), kept)
         self.assertTrue(filecmp.cmp(out, ref, shallow=False),
                         "the resumed detections differ from the uninterrupted ones")
         self.assertFalse(os.path.exists(out + ".resume"))
 
     def test_detect_geiger_with_accumulated_histograms_resumes_byte_identical(self):
-        # Histograms of 7 pulses: the journal ends inside a group, whose sum the replay rebuilds.
-        self.detect_case("gmapd_32x32.json", ["--set", "accumulate_pulses=7"], signal.SIGTERM)
+        # Histograms of 7 pulses, the journal cut 3 pulses into a group: the replay rebuilds that
+        # group's partial sum from the journal's detections.
+        self.detect_case("gmapd_32x32.json", ["--set", "accumulate_pulses=7"], signal.SIGTERM,
+                         keep=lambda n: 7 * ((n - 3) // 7) + 3)
 
     def test_detect_linear_with_waveforms_resumes_byte_identical_after_kill9(self):
         # Every pixel's waveform is written: 1500 pulses are enough (a cube of its own).
@@ -210,20 +239,29 @@ class Resume(unittest.TestCase):
         self.detect_case("linear_waveform.json", ["--set", "waveform_output=true"], signal.SIGKILL,
                          cube)
 
-    def test_run_continues_its_interrupted_simulate_stage(self):
+    def test_run_continues_its_interrupted_stages_to_the_uninterrupted_bytes(self):
+        pipeline = os.path.join(ROOT, "examples", "study", "pipeline.json")
+        sets = ["--set", "scene.instrument.source.prf_hz=1000", "-q"]
+        ref = os.path.join(self.dir, "run_ref")
+        r = subprocess.run([BINARY, "run", pipeline, "-o", ref, *sets], capture_output=True,
+                           text=True, timeout=600)
+        self.assertEqual(r.returncode, 0, r.stderr[-2000:])
         out = os.path.join(self.dir, "run")
-        args = ["run", os.path.join(ROOT, "examples", "study", "pipeline.json"), "-o", out,
-                "--set", "scene.instrument.source.prf_hz=1000", "-q"]
-        journal = os.path.join(out, "cube.h5.resume")
-        err, rc = stop_part_way(args, journal, signal.SIGTERM, min_bytes=2 << 20)
-        self.assertEqual(rc, -signal.SIGTERM, err[-2000:])
-        self.assertTrue(os.path.exists(journal))
+        args = ["run", pipeline, "-o", out, *sets]
+        # Stopped in its simulate stage, then in its detect stage; the third run completes.
+        for stage, journal in (("simulate", "cube.h5.resume"), ("detect", "detections.h5.resume")):
+            journal = os.path.join(out, journal)
+            err, rc = stop_part_way(args, journal, signal.SIGTERM, min_bytes=1 << 20)
+            self.assertEqual(rc, -signal.SIGTERM, f"{stage}: {err[-2000:]}")
+            self.assertTrue(os.path.exists(journal), stage)
         r = subprocess.run([BINARY, *args[:-1]], capture_output=True, text=True, timeout=600)
         self.assertEqual(r.returncode, 0, r.stderr[-2000:])
         self.assertGreater(resumed_count(r.stderr) or 0, 0, r.stderr[-3000:])
-        self.assertTrue(os.path.exists(os.path.join(out, "report.html")))
-        self.assertFalse(os.path.exists(journal))
-
+        for f in ("cube.h5", "detections.h5", "points.las", "dem.tif"):
+            self.assertTrue(filecmp.cmp(os.path.join(out, f), os.path.join(ref, f), shallow=False),
+                            f"{f} of the interrupted run differs from the uninterrupted one's")
+        self.assertFalse(os.path.exists(os.path.join(out, "cube.h5.resume")))
+        self.assertFalse(os.path.exists(os.path.join(out, "detections.h5.resume")))
 
 if __name__ == "__main__":
     unittest.main()

@@ -2,7 +2,7 @@
 return arrives 3.34 ms after emission with a 20 ps spread. `photongate info --json` must pool
 the million pulses' counts and arrival moments to what exact arithmetic gives from the
 per-pulse values it prints (math.fsum, and a two-pass spread), and hold memory that does not
-grow with the pulses (it streams the table and the JSON). Label `slow` (about 30 s).
+grow with the pulses (it streams the table and the JSON). Label `slow` (about 20 s).
 
   PHOTONGATE_BINARY=build/release/apps/photongate /usr/bin/python3 tests/stress/test_million_pulses.py -v
 """

@@ -5,9 +5,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -48,6 +51,45 @@ inline CliResult run_cli(const std::string& args, const std::filesystem::path& s
     const int status = std::system(cmd.c_str());
     return {WEXITSTATUS(status), slurp(out), slurp(err)};
 }
+
+inline nlohmann::json read_json(const std::filesystem::path& p) {
+    return nlohmann::json::parse(slurp(p));
+}
+
+// One test file's `photongate`: its scratch directory (cli_scratch_dir), a runner there, and the
+// flat-plane cube several files simulate first. `const CliSession cli("detect");` then
+// `cli.dir()`, `cli.run(args)`.
+class CliSession {
+  public:
+    explicit CliSession(std::string tag) : tag_(std::move(tag)) {}
+    std::filesystem::path dir() const { return cli_scratch_dir(tag_); }
+    CliResult run(const std::string& args) const { return run_cli(args, dir()); }
+    // examples/flat_plane/scene.json with `pulses` pulses of 30 000 photons, simulated into
+    // dir()/cube.h5 on the first call (the later calls' `pulses` must be the same).
+    const std::filesystem::path& flat_plane_cube(int pulses) const {
+        if (!cube_) {
+            cube_ = dir() / "cube.h5";
+            const CliResult r =
+                run(std::string("simulate ") + PHOTONGATE_SOURCE_DIR +
+                    "/examples/flat_plane/scene.json --photons 30000 --set "
+                    "tasks[0].pulses=" +
+                    std::to_string(pulses) + " -q --overwrite -o " + cube_->string());
+            if (r.exit_code != 0) std::fprintf(stderr, "flat_plane_cube: %s\n", r.err.c_str());
+            cube_pulses_ = pulses;
+        }
+        if (cube_pulses_ != pulses) {  // one cube a session: a test bug
+            std::fprintf(stderr, "flat_plane_cube(%d) after flat_plane_cube(%d)\n", pulses,
+                         cube_pulses_);
+            std::abort();
+        }
+        return *cube_;
+    }
+
+  private:
+    std::string tag_;
+    mutable std::optional<std::filesystem::path> cube_;
+    mutable int cube_pulses_ = 0;
+};
 
 // A small flat-terrain survey (examples/study/flat_dem.tif, 4×4 pixels, two flight lines of a
 // few hundred pulses) as scene-file text; `platform_extra` is added to the platform object

@@ -76,8 +76,30 @@ TEST(ResumeJournal, KeepsEveryRecordAKilledWriterWroteAndContinuesAfterThem) {
         ++seen;
     });
     EXPECT_EQ(seen, 40u);
-    // It continues where it stopped; a second resume sees the whole.
-    for (uint64_t i = 40; i < 55; ++i) j.append(record(i));
+}
+
+TEST(ResumeJournal, AContinuedJournalIsWholeForTheNextResume) {
+    const fs::path out = scratch("continued");
+    write_and_die(out, 40);
+    const pid_t pid = fork();  // continue it in a process that is killed in turn
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+        ResumeJournal j = open(out, ResumeMode::kContinue);
+        if (j.resumed() != 40) _exit(3);
+        for (uint64_t i = 40; i < 55; ++i) j.append(record(i));
+        _exit(0);
+    }
+    int status = 0;
+    ASSERT_EQ(waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFEXITED(status) && WEXITSTATUS(status) == 0) << "the child resumed another count";
+    ResumeJournal j = open(out, ResumeMode::kContinue);
+    EXPECT_EQ(j.resumed(), 55u);
+    uint64_t seen = 0;
+    j.replay([&](const std::vector<char>& payload, uint64_t i) {
+        EXPECT_TRUE(accept(payload, i)) << i;
+        ++seen;
+    });
+    EXPECT_EQ(seen, 55u);
 }
 
 TEST(ResumeJournal, ATornOrDamagedTailEndsItAtTheLastWholeRecord) {
@@ -92,6 +114,7 @@ TEST(ResumeJournal, ATornOrDamagedTailEndsItAtTheLastWholeRecord) {
         EXPECT_EQ(j.resumed(), 29u);
         j.append(record(29));  // the continuation lands right after record 28
     }
+    EXPECT_EQ(open(out, ResumeMode::kContinue).resumed(), 30u);
     write_and_die(out, 30);
     // A flipped byte inside record 10's payload: its CRC fails, records 0–9 remain.
     {
@@ -145,7 +168,7 @@ TEST(ResumeJournal, OtherInputsOrAnotherProgramAreRefusedOrReplacedAsTheModeSays
     EXPECT_NE(j.opened_note().find("replaced the resume journal"), std::string::npos);
 }
 
-TEST(ResumeJournal, ACompleteOrFailedRunLeavesNone) {
+TEST(ResumeJournal, ACompleteRunLeavesNoneAndAFailedOneKeepsItsPulses) {
     const fs::path out = scratch("done");
     {
         ResumeJournal j = open(out, ResumeMode::kStartOver);
@@ -157,9 +180,11 @@ TEST(ResumeJournal, ACompleteOrFailedRunLeavesNone) {
     {
         ResumeJournal j = open(out, ResumeMode::kStartOver);
         j.append(record(0));
-    }  // destroyed without complete(): an error unwound the run
-    EXPECT_FALSE(fs::exists(out.string() + ".resume"));
+        j.append(record(1));
+    }  // destroyed without complete(): an error unwound the run, which --resume continues
+    EXPECT_EQ(open(out, ResumeMode::kContinue).resumed(), 2u);
     // No journal: --resume starts from record 0.
+    fs::remove(out.string() + ".resume");
     ResumeJournal j = open(out, ResumeMode::kContinue);
     EXPECT_EQ(j.resumed(), 0u);
     EXPECT_TRUE(j.opened_note().empty());
