@@ -958,6 +958,33 @@ std::string run_replicate(const ReplicateOptions& opt) {
         return f;
     };
     const auto rf = fractions(real_tile), sf = fractions(sim_tile);
+    // Whether the real file's return numbers are a survey's: a file whose points carry return
+    // numbers above their own number of returns (Topography: number_of_returns 1 everywhere,
+    // return numbers to 4), or whose non-ground points are all first returns while its ground
+    // points are mostly later ones, holds a selection of the returns (a thinned product); its
+    // return-number fractions are that selection's and not comparable with a simulated survey.
+    uint64_t above_count = 0, ground = 0, ground_later = 0, other = 0, other_later = 0;
+    for (const auto* p : real_tile) {
+        above_count += p->return_number > p->number_of_returns;
+        if (p->classification == 2)
+            ++ground, ground_later += p->return_number > 1;
+        else
+            ++other, other_later += p->return_number > 1;
+    }
+    const double n_tile_pts = double(std::max<size_t>(1, real_tile.size()));
+    const double above_fraction = double(above_count) / n_tile_pts;
+    const double ground_later_fraction = ground ? double(ground_later) / double(ground) : 0.0;
+    const double other_later_fraction = other ? double(other_later) / double(other) : 0.0;
+    const bool selected = ground >= 100 && other >= 100 && other_later_fraction < 1e-3 &&
+                          ground_later_fraction > 0.05;
+    const bool numbering_comparable = above_fraction < 0.01 && !selected;
+    if (!numbering_comparable)
+        log::warn("replicate",
+                  "{}: the return numbers are not a survey's ({:.1f} % of the points above their "
+                  "number of returns; later returns {:.1f} % of ground, {:.2f} % of other "
+                  "points): return-number fractions are reported but not comparable",
+                  name, 100 * above_fraction, 100 * ground_later_fraction,
+                  100 * other_later_fraction);
 
     // Per class and per cover.
     const products::Raster real_dtm = products::read_raster((out / "real_dtm.tif").string());
@@ -1173,6 +1200,16 @@ std::string run_replicate(const ReplicateOptions& opt) {
     for (size_t i = 0; i < rf.size(); ++i)
         rn.push_back({{"return", i + 1}, {"real", rf[i]}, {"simulated", sf[i]}});
     rep["return_number_fractions"] = rn;
+    rep["return_numbering"] = {
+        {"comparable", numbering_comparable},
+        {"real_points_above_their_number_of_returns", above_fraction},
+        {"real_ground_later_returns", ground_later_fraction},
+        {"real_other_later_returns", other_later_fraction},
+        {"basis",
+         "the real return numbers are a survey's unless more than 1 % of the points carry a "
+         "return number above their number of returns, or the non-ground points (at least 100) "
+         "are all first returns (< 0.1 % later) while more than 5 % of the ground points are "
+         "later returns (a product that kept first returns and ground only)"}};
     rep["per_class"] = per_class;
     rep["per_cover"] = per_cover;
     rep["multiple_returns"] = multi;

@@ -139,6 +139,11 @@ TEST(Replicate, TopographyWithItsDtm) {
     // (a metre) is meaningful here; the bias must be small.
     EXPECT_LT(rep["real_dtm_vs_given_dtm"]["rmse_m"].get<double>(), 1.0);
     EXPECT_LT(std::abs(rep["real_dtm_vs_given_dtm"]["bias_m"].get<double>()), 0.1);
+    // Its return numbers are not a survey's (data README: number_of_returns 1 for every point,
+    // return numbers to 4; ground holds the later returns): reported as not comparable.
+    EXPECT_FALSE(rep["return_numbering"]["comparable"].get<bool>());
+    EXPECT_GT(rep["return_numbering"]["real_points_above_their_number_of_returns"].get<double>(),
+              0.01);
 }
 
 TEST(Replicate, AutzenInFeet) {
@@ -153,6 +158,7 @@ TEST(Replicate, AutzenInFeet) {
     // 90.2/90.5, 8.2/6.2, 1.5/2.4, 0.09/0.91 %). At 0.04 of the density the survey holds ~3 700
     // first returns, so each fraction's counting error is below 0.5 point.
     ASSERT_TRUE(rep["inferred_survey"]["canopy"]["voxel_columns"].get<int>() > 0);
+    EXPECT_TRUE(rep["return_numbering"]["comparable"].get<bool>());
     for (const auto& f : rep["return_number_fractions"])
         EXPECT_NEAR(f["simulated"].get<double>(), f["real"].get<double>(), 0.05)
             << "return " << f["return"];
