@@ -214,8 +214,10 @@ TEST(StressPlane, CountsScaleWithEnergyOverSeventeenDecades) {
     }
 }
 
-// Incidence up to 85°: the tilted plane's total and mean arrival against the radiometric
-// integral over the beam (the footprint stretches 11-fold at 85°).
+// Incidence up to 89°: the tilted plane's total and mean arrival against the radiometric
+// integral over the beam (the footprint stretches 11-fold at 85° and 57-fold at 89°, where the
+// beam's 3σ footprint spans ±17 m of range, ±115 ns of round trip: the gate is ±400 ns so
+// that the whole return is in it).
 class StressIncidence : public ::testing::TestWithParam<double> {};
 
 TEST_P(StressIncidence, TiltedPlaneMatchesTheRadiometricIntegral) {
@@ -223,6 +225,7 @@ TEST_P(StressIncidence, TiltedPlaneMatchesTheRadiometricIntegral) {
     s.rows = s.cols = 8, s.ifov_urad = 200.0, s.pulses = 8;
     s.tilt_deg = GetParam();
     s.divergence_mrad = 0.2;
+    s.gate_half_ns = 400.0;
     const PlaneSummary m = summarise(run_pulses(plane_scene_json(s)));
     const Expected e = expected_plane_return(s);
     ASSERT_GT(e.total, 0.0);
@@ -232,7 +235,7 @@ TEST_P(StressIncidence, TiltedPlaneMatchesTheRadiometricIntegral) {
                 kSigmas * m.mean_t.se + kTimeFloorS + 1e-3 * std::sqrt(e.var_s));
 }
 
-INSTANTIATE_TEST_SUITE_P(Numerical, StressIncidence, ::testing::Values(60.0, 75.0, 85.0),
+INSTANTIATE_TEST_SUITE_P(Numerical, StressIncidence, ::testing::Values(60.0, 75.0, 85.0, 89.0),
                          [](const ::testing::TestParamInfo<double>& i) {
                              return fmt::format("Tilt{}deg", int(i.param));
                          });
