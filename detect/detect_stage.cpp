@@ -79,10 +79,6 @@ bool decode_detected(const std::vector<char>& payload, uint64_t pixels, Slot& s)
     return in.done();
 }
 
-size_t journal_frames(const DetectOptions& opt, size_t tokens) {
-    return opt.journal ? tokens : 0;
-}
-
 // What a detect journal must match: this build, the detector config and the cube (the file
 // itself, and its producer and resolved scene).
 JournalKey journal_key(const std::filesystem::path& cube, const sim::CubeHeader& h,
@@ -236,14 +232,10 @@ DetectStats run_detect(const DetectorConfig& cfg, const std::string& detector_js
     const uint64_t pixels = uint64_t(h.rows) * h.cols;
     std::optional<ResumeJournal> journal;
     // A pulse's journal frame, made on the worker that detected it (the serial step only writes).
-    std::vector<std::vector<char>> frames(journal_frames(opt, tokens));
+    std::vector<std::vector<char>> frames(opt.journal ? tokens : 0);
     if (opt.journal) {
-        journal.emplace(
-            opt.output, journal_key(opt.cube, h, detector_json, total), opt.resume, kDetectedFrame,
-            [&](const std::vector<char>& payload, uint64_t index) {
-                return decode_detected(payload, pixels, slots[0]) && slots[0].record.index == index;
-            },
-            "detect --resume, or photongate run again,");
+        journal.emplace(opt.output, journal_key(opt.cube, h, detector_json, total), opt.resume,
+                        kDetectedFrame, "detect --resume, or photongate run again,");
         if (!journal->opened_note().empty()) log::info("detect", "{}", journal->opened_note());
         journal->replay([&](const std::vector<char>& payload, uint64_t index) {
             if (!decode_detected(payload, pixels, slots[0]) || slots[0].record.index != index)

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <cstddef>
+
 #include "sim/core/error.h"
 #include "sim/core/version.h"
 #include "sim/pulse_spool.h"
@@ -10,11 +12,8 @@ namespace photongate::sim {
 
 ResumeJournal open_pulse_journal(const std::filesystem::path& cube, const std::string& inputs,
                                  uint64_t pulses, ResumeMode mode) {
-    PulseOutput o;
-    auto accept = [o](const std::vector<char>& payload, uint64_t index) mutable {
-        return decode_pulse(payload, o) && o.record.index == index;
-    };
-    return ResumeJournal(cube, {build_fingerprint(), inputs, pulses}, mode, kPulseFrame, accept,
+    static_assert(offsetof(PulseRecord, index) == 0, "a journal record begins with its index");
+    return ResumeJournal(cube, {build_fingerprint(), inputs, pulses}, mode, kPulseFrame,
                          "simulate --resume, or photongate run again,");
 }
 

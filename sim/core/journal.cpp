@@ -125,7 +125,7 @@ FrameRead read_frame(std::FILE* f, char (&tag)[8], std::vector<char>& payload,
 }
 
 ResumeJournal::ResumeJournal(const std::filesystem::path& output, JournalKey key, ResumeMode mode,
-                             const char (&tag)[9], Accept accept, const std::string& command)
+                             const char (&tag)[9], const std::string& command)
     : path_(output.string() + ".resume") {
     std::memcpy(tag_, tag, 8);
     std::error_code ec;
@@ -165,7 +165,8 @@ ResumeJournal::ResumeJournal(const std::filesystem::path& output, JournalKey key
             std::vector<char> payload;
             while (resumed_ < key.records &&
                    read_frame(in.f, got, payload, UINT64_MAX) == FrameRead::kFrame &&
-                   std::memcmp(got, tag_, 8) == 0 && accept(payload, resumed_)) {
+                   std::memcmp(got, tag_, 8) == 0 && payload.size() >= sizeof resumed_ &&
+                   std::memcmp(payload.data(), &resumed_, sizeof resumed_) == 0) {
                 ++resumed_;
                 keep = uint64_t(std::ftell(in.f));
             }

@@ -92,15 +92,13 @@ std::string files_identity(const std::vector<std::filesystem::path>& files);
 
 class ResumeJournal {
   public:
-    // Decodes a record's payload to check it; false: not a record `index` of this stage.
-    using Accept = std::function<bool(const std::vector<char>& payload, uint64_t index)>;
-
-    // The journal of `output` (OUTPUT.resume), whose records are frames tagged `tag`, checked
-    // by `accept`: an existing one is continued (its torn tail cut) or replaced as `mode` says;
-    // with none there, a new one is started. `command` names what resumes it, for the
-    // interrupt message ("simulate --resume").
+    // The journal of `output` (OUTPUT.resume), whose records are frames tagged `tag` whose
+    // payload begins with the record's index (u64; a PulseRecord does): an existing one is
+    // continued (cut after its last whole frame of the right tag and index) or replaced as
+    // `mode` says; with none there, a new one is started. The payloads are decoded once, by
+    // the caller's replay. `command` names what resumes it, for the interrupt message.
     ResumeJournal(const std::filesystem::path& output, JournalKey key, ResumeMode mode,
-                  const char (&tag)[9], Accept accept, const std::string& command);
+                  const char (&tag)[9], const std::string& command);
     // Closes the journal. Unless complete() removed it, it stays, whatever ended the run (a
     // full disk, an error, a signal, kill -9), and the log says so: --resume continues it.
     ~ResumeJournal();

@@ -38,7 +38,7 @@ bool accept(const std::vector<char>& payload, uint64_t index) {
 }
 
 ResumeJournal open(const fs::path& out, ResumeMode mode, const JournalKey& key = kKey) {
-    return ResumeJournal(out, key, mode, kTag, accept, "test --resume");
+    return ResumeJournal(out, key, mode, kTag, "test --resume");
 }
 
 // Writes `n` records in a child process that then ends without unwinding (as kill -9 would).
