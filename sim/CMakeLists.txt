@@ -1,7 +1,7 @@
 # sim/core: units, frames, geodesy, RNG, config, errors, logging, progress, HDF5 — shared by all stages.
 add_library(photongate_core STATIC
   core/config.cpp core/file_lock.cpp core/geodesy.cpp core/h5.cpp core/journal.cpp core/log.cpp core/interrupt.cpp core/progress.cpp core/sampling.cpp
-  core/text_file.cpp core/version.cpp)
+  core/text_file.cpp core/version.cpp core/zero_pages.cpp)
 target_include_directories(photongate_core PUBLIC ${PHOTONGATE_INCLUDE_ROOT})
 target_link_libraries(photongate_core
   PUBLIC glm::glm fmt::fmt nlohmann_json::nlohmann_json

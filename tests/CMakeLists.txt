@@ -24,6 +24,7 @@ endfunction()
 photongate_test(unit_core_tests
   SOURCES unit/sim/core/config_test.cpp unit/sim/core/rng_test.cpp unit/sim/core/frames_test.cpp unit/sim/core/h5_test.cpp unit/sim/core/sampling_test.cpp
           unit/sim/core/interrupt_test.cpp unit/sim/core/moments_test.cpp unit/sim/core/journal_test.cpp
+          unit/sim/core/zero_pages_test.cpp
   LIBS photongate_core LABELS unit)
 photongate_test(unit_scene_tests
   SOURCES unit/sim/scene/obj_loader_test.cpp unit/sim/scene/dem_loader_test.cpp unit/sim/scene/occlusion_test.cpp

@@ -47,8 +47,8 @@ void ImpulseHistogram::reset(const BinKernel* kernel) {
     // One spare node on each side for the quadratic split.
     j_min_ = kernel->j_min() - 1;
     // Exact binning deposits straight into the bins: no node array.
-    nodes_.assign(exact_ ? 4 : size_t(kernel->j_max() - kernel->j_min() + 4), 0.0);
-    bins_.assign(kernel->n_bins(), 0.0);
+    nodes_ = ZeroPagedArray(exact_ ? 4 : size_t(kernel->j_max() - kernel->j_min() + 4));
+    bins_ = ZeroPagedArray(kernel->n_bins());
     lo_ = SIZE_MAX, hi_ = 0;
     bin_lo_ = SIZE_MAX, bin_hi_ = 0;
 }
@@ -103,6 +103,7 @@ bool ImpulseHistogram::bin_and_clear(uint32_t& first, std::vector<float>& values
         for (int64_t i = 0; i <= k1 - k0; ++i) bins[i] += h * kernel[i];
         k_first = std::min(k_first, k0), k_last = std::max(k_last, k1);
     }
+    if (lo_ <= hi_) nodes_.cleared(lo_, hi_);
     lo_ = SIZE_MAX, hi_ = 0;
     if (k_last < 0) return false;
     // Trim to the bins that are non-zero in float.
@@ -126,6 +127,7 @@ bool ImpulseHistogram::bin_and_clear(uint32_t& first, std::vector<float>& values
     }
     for (int64_t k = k_first; k < a; ++k) bins_[size_t(k)] = 0.0;
     for (int64_t k = b + 1; k <= k_last; ++k) bins_[size_t(k)] = 0.0;
+    bins_.cleared(size_t(k_first), size_t(k_last));
     first = uint32_t(a);
     return !values.empty();
 }

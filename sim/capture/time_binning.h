@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "sim/capture/gate.h"
+#include "sim/core/zero_pages.h"
 #include "sim/scanner/pulse.h"
 
 namespace photongate::sim {
@@ -68,13 +69,15 @@ class BinKernel {
 };
 
 // One pixel's arrivals on the node grid, then its binned counts. Reused pixel after pixel
-// (clear() touches only what was deposited). Not thread-safe: one per worker.
+// (clearing touches only what was deposited). The node grid and the bins are zero-paged
+// (ZeroPagedArray): memory follows the span a pixel's arrivals reach, not the gate's length, so a
+// 10⁷-bin gate costs tens of megabytes a worker, not gigabytes. Not thread-safe: one per worker.
 class ImpulseHistogram {
   public:
     explicit ImpulseHistogram(const BinKernel* kernel = nullptr);
     void reset(const BinKernel* kernel);
     // reset() only when the kernel changes: a histogram is left cleared by bin_and_clear(), so
-    // reusing it costs nothing (a long gate's node array is megabytes).
+    // reusing it costs nothing.
     void use(const BinKernel* kernel) {
         if (kernel != kernel_) reset(kernel);
     }
@@ -117,8 +120,8 @@ class ImpulseHistogram {
     bool exact_ = false;
     double node_s_ = 1.0;
     int64_t j_min_ = 0;
-    std::vector<double> nodes_;
-    std::vector<double> bins_;
+    ZeroPagedArray nodes_;
+    ZeroPagedArray bins_;
     size_t lo_ = SIZE_MAX, hi_ = 0;
     size_t bin_lo_ = SIZE_MAX, bin_hi_ = 0;  // bins add_to_bin touched
 };

@@ -6,6 +6,10 @@ chunk caches filling to their 1 MiB per dataset, glibc's arenas) is bounded, but
 these sizes, so this checks "no per-pulse state", not a constant resident set. The peak is the
 child's own maximum resident set (os.wait4).
 
+Also peak memory against the gate's length: a 10 ms gate of 1 ns bins (1e7 bins, the cap) on
+two workers, against a 20 us one. The node grid of such a gate is ~48 bytes a bin a worker, 0.9 GB
+on two; it is zero-paged (sim/core/zero_pages.h), so only what the returns reach is resident.
+
 Run by ctest with PHOTONGATE_BINARY set:
   PHOTONGATE_BINARY=build/release/apps/photongate /usr/bin/python3 tests/python/test_memory.py -v
 """
@@ -68,6 +72,29 @@ class BoundedMemory(unittest.TestCase):
                       f"{peaks[400000][stage]:.1f} MiB at 400 000 (+{growth:.1f} MiB; a pulse table "
                       f"in memory: +{table_mib:.0f} MiB)")
                 self.assertLess(growth, table_mib / 3, stage)
+
+
+    def test_a_long_gate_costs_what_its_returns_reach(self):
+        def gated(stop_ns):
+            s = scene(4)
+            s["instrument"]["receiver"]["focal_plane"] = {"rows": 4, "cols": 4, "ifov_urad": 200}
+            s["instrument"]["gate"] = {"mode": "fixed", "start_ns": 0, "stop_ns": stop_ns,
+                                       "delta_ns": 1}
+            s["platform"]["static"]["position_enu_m"] = [0, 0, 1000]
+            s["simulation"]["photons_per_pulse"] = 20000
+            return s
+        with tempfile.TemporaryDirectory() as tmp:
+            peaks = {}
+            for stop_ns in (2e4, 1e7):
+                with open(os.path.join(tmp, "g.json"), "w") as f:
+                    json.dump(gated(stop_ns), f)
+                peaks[stop_ns] = peak_mib([BINARY, "simulate", "g.json", "-o", "g.h5", "-q",
+                                           "--overwrite", "--threads", "2"], tmp)
+            # Committed, the two workers' node grids and bins would add 2 x 48 B x 1e7 = 915 MiB.
+            growth = peaks[1e7] - peaks[2e4]
+            print(f"simulate: peak {peaks[2e4]:.1f} MiB with a 20 us gate, {peaks[1e7]:.1f} MiB "
+                  f"with a 10 ms one (+{growth:.1f} MiB; committed grids: +915 MiB)")
+            self.assertLess(growth, 100.0)
 
 
 if __name__ == "__main__":

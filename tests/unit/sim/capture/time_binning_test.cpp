@@ -1,9 +1,11 @@
 #include "sim/capture/time_binning.h"
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <vector>
 
@@ -381,6 +383,48 @@ TEST(ImpulseHistogram, BinsMuchWiderThanThePulseAreTheExactIntegral) {
     EXPECT_NEAR(out.at(79) / 1e-3, phi(0.02e-9), 1e-6);
     // Cleared for the next pixel.
     EXPECT_FALSE(b.bin().any);
+}
+
+}  // namespace
+}  // namespace photongate::sim
+
+namespace photongate::sim {
+namespace {
+
+// Resident memory of this process, from /proc/self/statm (pages).
+size_t resident_bytes() {
+    FILE* f = std::fopen("/proc/self/statm", "r");
+    long size = 0, resident = 0;
+    if (f) {
+        if (std::fscanf(f, "%ld %ld", &size, &resident) != 2) resident = 0;
+        std::fclose(f);
+    }
+    return size_t(resident) * size_t(sysconf(_SC_PAGESIZE));
+}
+
+// A 10⁷-bin gate (10 ms of 1 ns bins, the configuration's cap) at 4 nodes a bin holds 4·10⁷
+// nodes and 10⁷ bins: 400 MB a worker if committed. Pixels whose returns fall anywhere in the
+// gate cost only the pages they reach (ZeroPagedArray): the histogram stays below its two
+// 16 MiB budgets plus one pixel's span, and each pixel's counts are still all there.
+TEST(ImpulseHistogram, LongGateCostsTheSpanItsArrivalsReachNotTheGate) {
+    const GateConfig gate{GateConfig::Mode::kFixed, 0.0, 1e7 * 1e-9, 1e-9, uint32_t(1e7)};
+    const size_t before = resident_bytes();
+    Binner b(1e-9, gate);
+    ASSERT_FALSE(b.kernel.exact());
+    ASSERT_EQ(b.kernel.oversample(), 4);
+    size_t peak = 0;
+    for (int pixel = 0; pixel < 300; ++pixel) {
+        // Returns spread over the whole gate, pixel after pixel (a scene far from the sensor).
+        const double tau = (0.01 + 0.98 * ((pixel * 7919) % 300) / 300.0) * 1e-2;
+        b.hist.deposit(tau, 2.0);
+        b.hist.deposit(tau + 3e-9, 1.0);
+        const Binned out = b.bin();
+        ASSERT_TRUE(out.any) << pixel;
+        ASSERT_NEAR(out.sum(), 3.0, 3.0 * (kFloatRel + kTails)) << pixel;
+        peak = std::max(peak, resident_bytes());
+    }
+    EXPECT_LT(peak - before, size_t(48) << 20)
+        << "resident growth " << (peak - before) / 1e6 << " MB";
 }
 
 }  // namespace
