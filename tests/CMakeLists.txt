@@ -40,7 +40,7 @@ photongate_test(unit_detect_tests
   LIBS photongate_detect LABELS unit)
 # The pipeline library (apps/pipeline) without the command line.
 photongate_test(unit_pipeline_tests
-  SOURCES unit/apps/pipeline_library_test.cpp
+  SOURCES unit/apps/pipeline_library_test.cpp unit/apps/file_summary_test.cpp
   LIBS photongate_pipeline LABELS unit)
 photongate_test(unit_products_tests
   SOURCES unit/products/las_io_test.cpp unit/products/laz_io_test.cpp unit/products/georef_test.cpp unit/products/dem_test.cpp unit/products/filters_test.cpp
