@@ -161,16 +161,15 @@ nlohmann::json to_json(const CubeSummary& s) {
     j["background_rate_hz"] = {
         {"mean", s.background_mean_hz},
         {"max", s.background_max_hz},
-        {"lit_fraction",
-         s.background_n ? double(s.background_lit) / double(s.background_n) : 0.0},
+        {"lit_fraction", s.background_n ? double(s.background_lit) / double(s.background_n) : 0.0},
         {"mean_photons_per_gate", s.background_mean_hz * gate_s}};
     return j;
 }
 
 std::string to_text(const CubeSummary& s, const std::vector<CubePulse>& listed) {
     const sim::CubeHeader& h = s.header;
-    std::string t = fmt::format("{}: photongate cube v{} ({})\n", s.path, h.format_version,
-                                h.software_version);
+    std::string t =
+        fmt::format("{}: photongate cube v{} ({})\n", s.path, h.format_version, h.software_version);
     t += fmt::format(
         "  shape          {} pulses x {} x {} pixels x {} bins ({} spans, {} values stored)\n",
         h.n_pulses, h.rows, h.cols, h.n_bins, s.spans, s.values);
@@ -205,9 +204,9 @@ std::string to_text(const CubeSummary& s, const std::vector<CubePulse>& listed) 
         "{:.4g} mrad\n",
         h.wavelength_m * 1e9, h.pulse_energy_j * 1e6, h.photons_per_pulse_emitted, h.pulse_shape,
         h.pulse_fwhm_s * 1e9, h.beam_profile, h.divergence_rad * 1e3);
-    t += fmt::format("  receiver       aperture {:.4g} m, optics {:.3g}, IFOV {:.4g} x {:.4g} urad\n",
-                     h.aperture_diameter_m, h.optics_transmission, h.ifov_x_rad * 1e6,
-                     h.ifov_y_rad * 1e6);
+    t += fmt::format(
+        "  receiver       aperture {:.4g} m, optics {:.3g}, IFOV {:.4g} x {:.4g} urad\n",
+        h.aperture_diameter_m, h.optics_transmission, h.ifov_x_rad * 1e6, h.ifov_y_rad * 1e6);
     t += fmt::format(
         "  origin         {:.7f} deg, {:.7f} deg, {:.3f} m; seed {}; {} photons/pulse modeled\n",
         h.origin_lat_deg, h.origin_lon_deg, h.origin_h_m, h.seed, h.photons_per_pulse_modeled);
@@ -225,17 +224,16 @@ std::string to_text(const CubeSummary& s, const std::vector<CubePulse>& listed) 
             "most, "
             "{:.1f} % of pixel-pulses lit; {:.4g} photons per pixel in the {:.4g} ns gate\n",
             s.background_mean_hz, s.background_max_hz,
-            100.0 * double(s.background_lit) / double(s.background_n), s.background_mean_hz * gate_s,
-            gate_s * 1e9);
+            100.0 * double(s.background_lit) / double(s.background_n),
+            s.background_mean_hz * gate_s, gate_s * 1e9);
     else
         t += "  background     none (no sun, or night)\n";
     t += "  pulse  emission_s      counts        mean_ns      std_ns\n";
     for (const CubePulse& p : listed)
-        t += fmt::format(
-            "  {:5d}  {:<14.6f}  {:<12.6g}  {:<11s} {}\n", p.index, p.emission_time_s,
-            p.arrival.total,
-            p.arrival.total > 0 ? fmt::format("{:.4f}", p.arrival.mean_s * 1e9) : "-",
-            p.arrival.total > 0 ? fmt::format("{:.4f}", p.arrival.std_s * 1e9) : "-");
+        t += fmt::format("  {:5d}  {:<14.6f}  {:<12.6g}  {:<11s} {}\n", p.index, p.emission_time_s,
+                         p.arrival.total,
+                         p.arrival.total > 0 ? fmt::format("{:.4f}", p.arrival.mean_s * 1e9) : "-",
+                         p.arrival.total > 0 ? fmt::format("{:.4f}", p.arrival.std_s * 1e9) : "-");
     return t;
 }
 

@@ -67,7 +67,7 @@ struct DetectionsSummary {
     sim::CubeHeader header;
     uint64_t detections = 0, max_returns = 0;
     std::vector<std::pair<std::string, uint64_t>> by_label;  // every label, in label order
-    uint64_t noise = 0;                                       // detections not labelled signal
+    uint64_t noise = 0;                                      // detections not labelled signal
     uint64_t pixel_pulses_with_signal = 0;
     double detection_probability = 0, false_alarm_rate_hz = 0;
     detect::RangeCalibration calibration;

@@ -8,6 +8,7 @@
 #include <glm/geometric.hpp>
 #include <mutex>
 #include <string>
+#include <vector>
 
 #include "sim/core/check.h"
 #include "sim/core/error.h"
@@ -50,16 +51,22 @@ void on_embree_error(void* user, RTCError code, const char* str) {
 
 // Möller–Trumbore in double: the distance along the ray to the triangle's plane-and-interior,
 // or a negative value when the double test misses (grazing edge hits).
-double intersect_triangle_double(const glm::dvec3& o, const glm::dvec3& d, const glm::dvec3& v0,
-                                 const glm::dvec3& v1, const glm::dvec3& v2) {
-    const glm::dvec3 e1 = v1 - v0, e2 = v2 - v0;
-    const glm::dvec3 p = glm::cross(d, e2);
-    const double det = glm::dot(e1, p);
-    if (std::abs(det) < 1e-300) return -1.0;
-    const double inv = 1.0 / det;
-    const glm::dvec3 s = o - v0;
-    const glm::dvec3 q = glm::cross(s, e1);
-    return glm::dot(e2, q) * inv;  // plane distance; Embree already decided which triangle
+// A triangle's plane in double: unit geometric normal n (cross(v1 − v0, v2 − v0) normalised)
+// and offset d = n·v0; a degenerate triangle has n = 0. A hit's double distance along a ray
+// (o, dir) is then (d − n·o) / (n·dir), the same plane distance as Möller–Trumbore's in double,
+// for two dot products and a division per hit instead of three vertex loads, two cross products
+// and a normalisation.
+struct TrianglePlane {
+    glm::dvec3 n{0.0};
+    double d = 0.0;
+};
+
+TrianglePlane triangle_plane(const glm::dvec3& v0, const glm::dvec3& v1, const glm::dvec3& v2) {
+    const glm::dvec3 c = glm::cross(v1 - v0, v2 - v0);
+    const double len = glm::length(c);
+    if (!(len > 0.0)) return {};
+    const glm::dvec3 n = c / len;
+    return {n, glm::dot(n, v0)};
 }
 
 }  // namespace
@@ -69,6 +76,7 @@ struct EmbreeScene::Impl {
     RTCScene scene = nullptr;
     ErrorSink errors;
     const Scene* source = nullptr;
+    std::vector<std::vector<TrianglePlane>> planes;  // [mesh][triangle]
 
     void check(const char* call) {
         std::lock_guard lock(errors.m);
@@ -111,10 +119,12 @@ EmbreeScene::EmbreeScene(const Scene& scene) : impl_(std::make_unique<Impl>()) {
             v[3 * i + 1] = float(mesh.vertices_enu[i].y);
             v[3 * i + 2] = float(mesh.vertices_enu[i].z);
         }
+        std::vector<TrianglePlane>& planes = impl_->planes.emplace_back(mesh.triangles.size());
         for (size_t i = 0; i < mesh.triangles.size(); ++i) {
-            idx[3 * i] = mesh.triangles[i].x;
-            idx[3 * i + 1] = mesh.triangles[i].y;
-            idx[3 * i + 2] = mesh.triangles[i].z;
+            const glm::u32vec3 t = mesh.triangles[i];
+            idx[3 * i] = t.x, idx[3 * i + 1] = t.y, idx[3 * i + 2] = t.z;
+            planes[i] = triangle_plane(mesh.vertices_enu[t.x], mesh.vertices_enu[t.y],
+                                       mesh.vertices_enu[t.z]);
         }
         rtcCommitGeometry(g);
         const unsigned id = rtcAttachGeometry(impl_->scene, g);
@@ -226,12 +236,10 @@ void EmbreeScene::intersect(std::span<const Ray> rays, std::span<Hit> hits, bool
                 h.valid = false;
                 continue;
             }
-            const TriangleMesh& mesh = scene.meshes[rh.hit.geomID[k]];
-            const glm::u32vec3 tri = mesh.triangles[rh.hit.primID[k]];
-            const glm::dvec3& v0 = mesh.vertices_enu[tri.x];
-            const glm::dvec3& v1 = mesh.vertices_enu[tri.y];
-            const glm::dvec3& v2 = mesh.vertices_enu[tri.z];
-            double t = intersect_triangle_double(r.origin_enu, r.dir_enu, v0, v1, v2);
+            const unsigned geom = rh.hit.geomID[k], prim = rh.hit.primID[k];
+            const TrianglePlane& pl = impl_->planes[geom][prim];
+            const double n_dir = glm::dot(pl.n, r.dir_enu);
+            double t = n_dir != 0.0 ? (pl.d - glm::dot(pl.n, r.origin_enu)) / n_dir : -1.0;
             // The float test decided the triangle; the double distance refines it unless the two
             // disagree grossly (a degenerate or nearly parallel triangle).
             const double t_float = advance[k] + double(rh.ray.tfar[k]);
@@ -239,17 +247,17 @@ void EmbreeScene::intersect(std::span<const Ray> rays, std::span<Hit> hits, bool
             // travels only a few km there, whatever its whole length.)
             if (!(t > 0.0) || std::abs(t - t_float) > 1e-3 * std::max(1.0, double(rh.ray.tfar[k])))
                 t = t_float;
-            glm::dvec3 n_geo = glm::cross(v1 - v0, v2 - v0);
-            const double len = glm::length(n_geo);
-            n_geo = len > 0 ? n_geo / len : glm::dvec3(0, 0, 1);
+            // Oriented against the ray; a degenerate triangle's normal is the vertical.
+            glm::dvec3 n_geo =
+                pl.n.x != 0.0 || pl.n.y != 0.0 || pl.n.z != 0.0 ? pl.n : glm::dvec3(0, 0, 1);
             if (glm::dot(n_geo, r.dir_enu) > 0.0) n_geo = -n_geo;
             h.valid = true;
             h.t_m = t;
             h.p_enu = r.origin_enu + t * r.dir_enu;
             h.n_enu = n_geo;
-            h.mesh = rh.hit.geomID[k];
-            h.triangle = rh.hit.primID[k];
-            h.material = mesh.material[rh.hit.primID[k]];
+            h.mesh = geom;
+            h.triangle = prim;
+            h.material = scene.meshes[geom].material[prim];
         }
     }
 }

@@ -1,7 +1,8 @@
 // The ray-tracing boundary: the only place that sees Embree. Geometry is handed to Embree in
 // float relative to the scene origin (_scene frame); rays come in and hits go out in ENU double.
-// Each hit distance is refined in double against the hit triangle's double vertices, so timing
-// keeps sub-millimetre precision far from the origin. Thread-safe for concurrent intersect().
+// Each hit distance is refined in double against the hit triangle's plane, computed once in
+// double from its vertices (32 bytes a triangle), so timing keeps sub-millimetre precision far
+// from the origin. Thread-safe for concurrent intersect().
 #pragma once
 
 #include <algorithm>

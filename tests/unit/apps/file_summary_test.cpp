@@ -101,9 +101,8 @@ TEST(CubeSummary, PoolsThePulsesItStreams) {
     const test::CliSession cli("file_summary_cube");
     const std::filesystem::path cube = cli.flat_plane_cube(3);
     std::vector<CubePulse> seen;
-    const CubeSummary s = summarize_cube(cube.string(), [&](const CubePulse& p) {
-        seen.push_back(p);
-    });
+    const CubeSummary s =
+        summarize_cube(cube.string(), [&](const CubePulse& p) { seen.push_back(p); });
     ASSERT_EQ(seen.size(), 3u);
     EXPECT_EQ(s.pulses, 3u);
     // The pooled moments are the per-pulse ones merged (law of total variance), by hand.
