@@ -117,6 +117,7 @@ void check_pulse_geometry(const std::string& file, const PulseRecord& r) {
             bad(what, "is not finite");
     };
     if (!std::isfinite(r.emission_time_s)) bad("emission_time_s", "is not finite");
+    if (!std::isfinite(r.gate_start_s)) bad("gate_start_s", "is not finite");
     vec("platform_position_enu_m", r.platform_position_enu);
     vec("reported_platform_position_enu_m", r.reported_position_enu);
     vec("source_position_enu_m", r.source_position_enu);
@@ -470,12 +471,24 @@ CubeHeader read_common_attributes(const h5::Location& f) {
         const auto v = f.attr_doubles(n);
         if (v.size() != 3)
             throw InputError(f.file_name(), std::string("attribute ") + n + " must hold 3 numbers");
+        for (double x : v)
+            if (!std::isfinite(x))
+                throw InputError(
+                    f.file_name(),
+                    fmt::format("attribute {} = [{}, {}, {}] is not finite", n, v[0], v[1], v[2]));
         return glm::dvec3(v[0], v[1], v[2]);
     };
+    // The mounting rotations: unit quaternions, as the per-pulse ones (check_pulse_geometry).
     auto v4 = [&](const char* n) {
         const auto v = f.attr_doubles(n);
         if (v.size() != 4)
             throw InputError(f.file_name(), std::string("attribute ") + n + " must hold 4 numbers");
+        const double norm = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3]);
+        if (!(std::abs(norm - 1.0) <= 1e-3))
+            throw InputError(f.file_name(),
+                             fmt::format("attribute {} = [{}, {}, {}, {}] has norm {} (a rotation "
+                                         "quaternion has norm 1)",
+                                         n, v[0], v[1], v[2], v[3], norm));
         return glm::dquat(v[0], v[1], v[2], v[3]);
     };
     h.lever_arm_body_m = v3("lever_arm_body_m");
@@ -622,6 +635,13 @@ std::vector<float> CubeReader::background_rate_hz(uint64_t pulse) const {
         m.bg_first = pulse, m.bg_end = pulse + count;
     }
     const float* row = m.b_background.data() + (pulse - m.bg_first) * n_px;
+    // A rate is finite and not negative; anything else is a damaged or foreign file (a NaN rate
+    // would silently empty the pulse's detections).
+    for (size_t i = 0; i < n_px; ++i)
+        if (!(row[i] >= 0.0f) || !std::isfinite(row[i]))
+            throw InputError(path_, fmt::format("pulse {}: pulses/background_rate_hz of pixel {} "
+                                                "is {} (a photon rate is finite and >= 0)",
+                                                pulse, i, row[i]));
     return std::vector<float>(row, row + n_px);
 }
 

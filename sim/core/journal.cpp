@@ -179,14 +179,18 @@ ResumeJournal::ResumeJournal(const std::filesystem::path& output, JournalKey key
             "a run starts over)",
             path_.string());
     }
-    // The descriptor is closed if this constructor throws (the destructor does not run then).
+    // The descriptor is closed if this constructor throws (the destructor does not run then),
+    // and a journal it created (whose header did not fit: a full disk) is removed.
     struct Closer {
         int& fd;
-        bool armed = true;
+        const std::filesystem::path& path;
+        bool armed = true, created = false;
         ~Closer() {
-            if (armed && fd >= 0) ::close(fd), fd = -1;
+            if (!armed) return;
+            if (fd >= 0) ::close(fd), fd = -1;
+            if (created) ::unlink(path.c_str());
         }
-    } closer{fd_};
+    } closer{fd_, path_};
     if (keep > 0) {
         fd_ = ::open(path_.c_str(), O_WRONLY | O_CLOEXEC);
         if (fd_ < 0 || ::ftruncate(fd_, off_t(keep)) != 0 ||
@@ -198,6 +202,7 @@ ResumeJournal::ResumeJournal(const std::filesystem::path& output, JournalKey key
         if (fd_ < 0)
             throw InputError(path_.string(), std::string("cannot create the resume journal: ") +
                                                  std::strerror(errno));
+        closer.created = true;
         const std::vector<char> head = header_bytes(key);
         write_all(head.data(), head.size());
         header_end_ = head.size();
@@ -213,11 +218,18 @@ ResumeJournal::ResumeJournal(const std::filesystem::path& output, JournalKey key
 ResumeJournal::~ResumeJournal() {
     if (fd_ < 0) return;
     ::close(fd_);
+    const uint64_t held = appended_;  // the records resumed and those appended since
+    if (held == 0) {
+        // Nothing finished to resume from (a run that failed on its first record): a journal
+        // kept now would only make the next run ask for --resume or --overwrite.
+        ::unlink(path_.c_str());
+        return;
+    }
     try {
         log::warn("journal",
                   "kept {} with {} finished pulse(s): the same command with --resume "
                   "continues from them",
-                  path_.string(), appended_);
+                  path_.string(), held);
     } catch (...) {  // nothing may leave a destructor that runs while an error unwinds
     }
 }

@@ -100,7 +100,8 @@ class ResumeJournal {
     ResumeJournal(const std::filesystem::path& output, JournalKey key, ResumeMode mode,
                   const char (&tag)[9], const std::string& command);
     // Closes the journal. Unless complete() removed it, it stays, whatever ended the run (a
-    // full disk, an error, a signal, kill -9), and the log says so: --resume continues it.
+    // full disk, an error, a signal, kill -9), and the log says so: --resume continues it. A
+    // journal that holds no finished record is removed (there is nothing to resume).
     ~ResumeJournal();
     ResumeJournal(const ResumeJournal&) = delete;
     ResumeJournal& operator=(const ResumeJournal&) = delete;

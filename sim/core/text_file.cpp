@@ -1,5 +1,7 @@
 #include "sim/core/text_file.h"
 
+#include <cerrno>
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -13,12 +15,16 @@ void write_text_atomic(const std::filesystem::path& path, const std::string& tex
     const PartialFile guard(partial);
     {
         std::ofstream f(partial, std::ios::binary | std::ios::trunc);
+        errno = 0;
         f << text;
         if (!f.flush()) {
+            const int err = errno;
             f.close();
             std::error_code ec;
             std::filesystem::remove(partial, ec);
-            throw InputError(partial.string(), "cannot write");
+            throw InputError(partial.string(),
+                             err ? std::string("cannot write: ") + std::strerror(err)
+                                 : std::string("cannot write"));
         }
     }
     std::error_code ec;

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
 #include <string>
 
 #include "tests/bad_inputs/bad_input_support.h"
@@ -148,6 +149,50 @@ TEST(BadInputs, CubeWithZeroBinWidthIsAnInputError) {
     EXPECT_FALSE(fs::exists(out));
 }
 
+// A cube whose mounting rotation, background rates or gate starts are impossible: detect used
+// to accept them with exit 0 (a NaN rate silently emptied the pulse, a zero quaternion went on
+// to put points kilometres off).
+TEST(BadInputs, CubeWithImpossibleMountingRatesOrGateStartsIsAnInputError) {
+    struct Case {
+        const char* name;
+        std::string edit;
+        std::initializer_list<std::string> names;
+    };
+    const Case cases[] = {
+        {"zero_boresight",
+         "f.attrs['q_body_from_boresight'] = [0.0, 0.0, 0.0, 0.0]",
+         {"attribute q_body_from_boresight", "norm 0"}},
+        {"scaled_rx",
+         "f.attrs['q_instr_from_rx'] = [5.0, 0.0, 0.0, 0.0]",
+         {"q_instr_from_rx", "norm 5"}},
+        {"nan_lever_arm",
+         "f.attrs['lever_arm_body_m'] = [float('nan'), 0.0, 0.0]",
+         {"lever_arm_body_m", "not finite"}},
+        {"nan_background",
+         "f['pulses/background_rate_hz'][0, 0, 0] = float('nan')",
+         {"pulse 0", "background_rate_hz of pixel 0", "nan"}},
+        {"negative_background",
+         "f['pulses/background_rate_hz'][0, 0, 3] = -5.0",
+         {"pulse 0", "background_rate_hz of pixel 3", "-5"}},
+        {"nan_gate_start",
+         "f['pulses/gate_start_s'][0] = float('nan')",
+         {"pulse 0", "gate_start_s"}},
+    };
+    for (const Case& c : cases) {
+        const fs::path cube = temp_dir() / (std::string(c.name) + "_cube.h5");
+        fs::copy_file(good_cube(), cube, fs::copy_options::overwrite_existing);
+        python("import h5py\nf = h5py.File('" + cube.string() + "', 'r+')\n" + c.edit + "\n");
+        const fs::path out = temp_dir() / (std::string(c.name) + "_det.h5");
+        const CliResult r = run("detect " + cube.string() + " --detector " + kGeiger + " -o " +
+                                out.string() + " -q");
+        expect_error(r, 2, c.names);
+        EXPECT_NE(r.err.find(cube.string()), std::string::npos) << c.name << ": " << r.err;
+        EXPECT_FALSE(fs::exists(out)) << c.name;
+        // Refused at pulse 0: no finished pulse, so no journal either.
+        EXPECT_FALSE(fs::exists(out.string() + ".resume")) << c.name;
+    }
+}
+
 // ---- damaged detections files ----
 
 TEST(BadInputs, DetectionsWithImpossibleGeometryAreInputErrors) {
@@ -170,6 +215,10 @@ TEST(BadInputs, DetectionsWithImpossibleGeometryAreInputErrors) {
         {"nan_position",
          "f['pulses/reported_platform_position_enu_m'][1] = [float('nan'), 0, 0]",
          {"pulse 1", "reported_platform_position_enu_m", "not finite"}},
+        // The file-level mounting rotations, read for georeferencing (points went ~2 km off).
+        {"zero_boresight",
+         "f.attrs['q_body_from_boresight'] = [0.0, 0.0, 0.0, 0.0]",
+         {"q_body_from_boresight", "norm 0"}},
     };
     for (const Case& c : cases) {
         const fs::path det = temp_dir() / (std::string(c.name) + ".h5");
@@ -301,8 +350,10 @@ TEST(BadInputs, SecondWriterOfAnOutputIsRefused) {
 }
 
 // A full disk in the middle of a write: a clear error, exit 2, no file at the output path and no
-// crash at exit (HDF5 used to segfault closing the failed file). Needs a 1 MiB tmpfs, so root
-// and mount permission: skipped without.
+// crash at exit (HDF5 used to segfault closing the failed file). Each command is run twice where
+// it keeps a resume journal: with it (the journal's write fails first) and with --no-journal
+// (the HDF5 writer's fails). Needs a 1 MiB tmpfs, so root and mount permission: skipped
+// without (CI runs as root).
 TEST(BadInputs, FullDiskIsAnErrorWithNoOutputAndNoCrash) {
     const fs::path small = temp_dir() / "small_disk";
     fs::create_directories(small);
@@ -313,21 +364,52 @@ TEST(BadInputs, FullDiskIsAnErrorWithNoOutputAndNoCrash) {
         fs::path dir;
         ~Unmount() { (void)std::system(("umount " + dir.string()).c_str()); }
     } unmount{small};
-    const CliResult sim =
-        run("simulate " + kExample + " --photons 20000 --set tasks[0].pulses=40 -q -o " +
-            (small / "c.h5").string());
-    expect_error(sim, 2, {(small / "c.h5").string(), "No space left on device"});
-    const CliResult det =
-        run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " +
-            (small / "d.h5").string() + " -q --set detector.dark_count_rate_hz=1e7");
-    // A 2-pulse detections file may fit in 1 MiB: fill the disk first if it did.
-    if (det.exit_code == 0)
-        GTEST_LOG_(INFO) << "detections fitted; the DEM case below still fills the disk";
-    // Fill the disk, free 8 KiB (a TIFF header fits, its data does not), then write a DEM.
-    fs::remove(small / "d.h5");
+    // Nothing but the filler and, where the run had finished pulses, its resume journal (a
+    // resume point the log names; it holds whole frames only, checked when it is continued).
+    auto no_leftovers = [&](const char* case_name, const CliResult& r) {
+        for (const auto& e : fs::directory_iterator(small)) {
+            const std::string name = e.path().filename().string();
+            if (name == "fill") continue;
+            if (name.ends_with(".resume") &&
+                r.err.find("--resume continues") != std::string::npos) {
+                fs::remove(e.path());
+                continue;
+            }
+            ADD_FAILURE() << case_name << " left " << name << ": " << r.err;
+        }
+    };
+    // simulate: 40 pulses of 20 000 photons are ~10 MB of cube, ten times the disk.
+    const std::string c = (small / "c.h5").string();
+    const std::string simulate =
+        "simulate " + kExample + " --photons 20000 --set tasks[0].pulses=40 -q -o " + c;
+    // With its journal: the journal's write fails first; the pulses it holds stay as a resume
+    // point (freeing space and --resume continues), and nothing else is left.
+    const CliResult sim_journal = run(simulate);
+    expect_error(sim_journal, 2, {c + ".resume", "No space left on device"});
+    EXPECT_TRUE(fs::exists(c + ".resume"));
+    no_leftovers("simulate", sim_journal);
+    const CliResult sim_h5 = run(simulate + " --no-journal");
+    expect_error(sim_h5, 2, {c, "No space left on device"});
+    EXPECT_EQ(sim_h5.err.find(".resume"), std::string::npos) << sim_h5.err;
+    no_leftovers("simulate --no-journal", sim_h5);
+
+    // Fill the disk but 8 KiB: a file's first blocks fit, its data does not.
     (void)std::system(
         ("dd if=/dev/zero of=" + (small / "fill").string() + " bs=4k 2>/dev/null").c_str());
     fs::resize_file(small / "fill", fs::file_size(small / "fill") - 8192);
+
+    // detect, through the HDF5 writer (no journal) and through the journal.
+    const std::string d = (small / "d.h5").string();
+    const std::string detect =
+        "detect " + good_cube().string() + " --detector " + kGeiger + " -o " + d + " -q";
+    const CliResult det_h5 = run(detect + " --no-journal");
+    expect_error(det_h5, 2, {d, "No space left on device"});
+    no_leftovers("detect --no-journal", det_h5);
+    const CliResult det_journal = run(detect);
+    expect_error(det_journal, 2, {d, "No space left on device"});
+    no_leftovers("detect", det_journal);
+
+    // dem: a GeoTIFF larger than the space left.
     const fs::path las = temp_dir() / "for_dem.las";
     ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " +
                   (temp_dir() / "for_dem.h5").string() + " --overwrite -q")
@@ -337,11 +419,27 @@ TEST(BadInputs, FullDiskIsAnErrorWithNoOutputAndNoCrash) {
                   " --overwrite -q")
                   .exit_code,
               0);
-    const CliResult dem = run("dem " + las.string() + " -o " + (small / "x.tif").string() +
-                              " --resolution-m 0.002 --all-points -q");
-    expect_error(dem, 2, {(small / "x.tif").string()});
-    for (const char* f : {"c.h5", "c.h5.partial", "x.tif", "x.tif.partial"})
-        EXPECT_FALSE(fs::exists(small / f)) << f;
+    const std::string x = (small / "x.tif").string();
+    const CliResult dem =
+        run("dem " + las.string() + " -o " + x + " --resolution-m 0.002 --all-points -q");
+    expect_error(dem, 2, {x});
+    no_leftovers("dem", dem);
+
+    // run: the whole pipeline into the full disk fails in its first stage, cleanly: no cube, and
+    // the manifest (written before any stage) still says the run is not complete.
+    const fs::path pipeline =
+        write("full_disk_pipeline.json",
+              R"({"scene": ")" + kExample + R"(", "detector": ")" + kGeiger + R"("})");
+    const fs::path out = small / "run";
+    const CliResult r = run("run " + pipeline.string() + " -o " + out.string() + " -q");
+    expect_error(r, 2, {out.string(), "No space left on device"});
+    EXPECT_FALSE(fs::exists(out / "cube.h5"));
+    EXPECT_FALSE(fs::exists(out / "cube.h5.partial"));
+    if (fs::exists(out / "manifest.json")) {
+        std::ifstream m(out / "manifest.json");
+        const nlohmann::json j = nlohmann::json::parse(m);
+        EXPECT_EQ(j.value("complete", true), false);
+    }
 }
 
 }  // namespace

@@ -190,5 +190,20 @@ TEST(ResumeJournal, ACompleteRunLeavesNoneAndAFailedOneKeepsItsPulses) {
     EXPECT_TRUE(j.opened_note().empty());
 }
 
+// A run that fails before its first record (a bad input found at pulse 0) has nothing to resume:
+// it leaves no journal, so the next run needs neither --resume nor --overwrite. One resumed
+// and failing again keeps what it held.
+TEST(ResumeJournal, AFailedRunWithNoFinishedRecordLeavesNone) {
+    const fs::path out = scratch("empty");
+    { ResumeJournal j = open(out, ResumeMode::kStartOver); }
+    EXPECT_FALSE(fs::exists(out.string() + ".resume"));
+    {
+        ResumeJournal j = open(out, ResumeMode::kStartOver);
+        j.append(record(0));
+    }
+    { ResumeJournal j = open(out, ResumeMode::kContinue); }  // resumed 1, appended none
+    EXPECT_EQ(open(out, ResumeMode::kContinue).resumed(), 1u);
+}
+
 }  // namespace
 }  // namespace photongate
