@@ -89,6 +89,10 @@ CubeSummary summarize_cube(const std::string& path,
     return s;
 }
 
+bool CubeSummary::arrival_spread_resolved() const {
+    return arrival.std_dev() >= header.gate_delta_s / std::sqrt(12.0);
+}
+
 namespace {
 
 std::pair<Geodetic, Geodetic> footprint_geodetic(const CubeSummary& s) {
@@ -157,6 +161,8 @@ nlohmann::json to_json(const CubeSummary& s) {
     j["mean_counts_per_pulse"] = h.n_pulses ? all_w / h.n_pulses : 0.0;
     j["mean_arrival_s"] = null_unless(all_w > 0, s.arrival.mean());
     j["arrival_std_s"] = null_unless(all_w > 0, s.arrival.std_dev());
+    j["arrival_std_resolved"] =
+        all_w > 0 ? nlohmann::json(s.arrival_spread_resolved()) : nlohmann::json();
     const double gate_s = h.n_bins * h.gate_delta_s;
     j["background_rate_hz"] = {
         {"mean", s.background_mean_hz},
@@ -213,10 +219,17 @@ std::string to_text(const CubeSummary& s, const std::vector<CubePulse>& listed) 
     const double all_w = s.arrival.weight();
     t += fmt::format("  counts         {:.6g} photons in all, {:.6g} per pulse\n", all_w,
                      h.n_pulses ? all_w / h.n_pulses : 0.0);
-    if (all_w > 0)
+    if (all_w > 0 && s.arrival_spread_resolved())
         t += fmt::format("  arrival        mean {:.4f} ns (range {:.4f} m), spread {:.4f} ns\n",
                          s.arrival.mean() * 1e9, 0.5 * kSpeedOfLight_mps * s.arrival.mean(),
                          s.arrival.std_dev() * 1e9);
+    else if (all_w > 0)
+        t += fmt::format(
+            "  arrival        mean {:.4f} ns (range {:.4f} m), spread not resolved: the return is "
+            "narrower than the {:.4g} ns bins (bin-centre spread {:.4f} ns < {:.4f} ns)\n",
+            s.arrival.mean() * 1e9, 0.5 * kSpeedOfLight_mps * s.arrival.mean(),
+            h.gate_delta_s * 1e9, s.arrival.std_dev() * 1e9,
+            h.gate_delta_s / std::sqrt(12.0) * 1e9);
     const double gate_s = h.n_bins * h.gate_delta_s;
     if (s.background_lit > 0)
         t += fmt::format(

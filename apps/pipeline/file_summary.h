@@ -53,6 +53,10 @@ struct CubeSummary {
     // Passive (solar) background per pixel-pulse.
     double background_mean_hz = 0, background_max_hz = 0;
     uint64_t background_lit = 0, background_n = 0;
+    // Whether the bins resolve the return's spread: the spread of bin centres is at least a
+    // uniform bin's, Δ/√12. Below it the return is narrower than a bin (its counts fall in one
+    // or two bins) and the bin-centre spread (down to 0) says only that.
+    bool arrival_spread_resolved() const;
 };
 // Reads the cube pulse by pulse; `each` (optional) sees every pulse in order as it is read.
 CubeSummary summarize_cube(const std::string& path,

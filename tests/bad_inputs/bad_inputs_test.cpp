@@ -79,6 +79,22 @@ TEST(BadInputs, OutputThatIsAnInputIsRefusedEvenWithOverwrite) {
     EXPECT_TRUE(slurp(cube) == before) << "the input was changed";
 }
 
+// A file the scene reads (here its DEM) is an input too: simulate used to overwrite it with the
+// cube, exit 0, and the scene no longer loaded.
+TEST(BadInputs, OutputThatIsAFileTheSceneReadsIsRefused) {
+    const fs::path dir = temp_dir() / "hills_copy";
+    fs::create_directories(dir);
+    for (const char* f : {"scene.json", "hills_dem.tif"})
+        fs::copy_file(kSource + "/examples/hills/" + f, dir / f,
+                      fs::copy_options::overwrite_existing);
+    const std::string before = slurp(dir / "hills_dem.tif");
+    expect_error(run("simulate " + (dir / "scene.json").string() + " -o " +
+                     (dir / "hills_dem.tif").string() + " --overwrite --photons 100 -q"),
+                 1, {(dir / "hills_dem.tif").string(), "a file the scene reads"});
+    EXPECT_TRUE(slurp(dir / "hills_dem.tif") == before) << "the DEM was changed";
+    EXPECT_FALSE(fs::exists(dir / "hills_dem.tif.resume"));
+}
+
 TEST(BadInputs, LazOutputNameIsRefusedBeforeAnyWork) {
     const fs::path det = temp_dir() / "det_for_laz.h5";
     ASSERT_EQ(run("detect " + good_cube().string() + " --detector " + kGeiger + " -o " +

@@ -334,10 +334,11 @@ std::vector<BadCase> catalogue() {
                  2,
                  {"no_dir", "does not exist"}});
     c.push_back(
+        // sysfs refuses new files even to root (a chmod'ed directory would not stop root).
         {"OutputDirectoryNotWritable",
-         [] { return "simulate " + kExample + " --photons 100 -o /proc/photongate_test/x.h5"; },
+         [] { return "simulate " + kExample + " --photons 100 -o /sys/kernel/x.h5"; },
          2,
-         {"/proc/photongate_test"}});
+         {"/sys/kernel/x.h5", "cannot write", "Permission denied"}});
     return c;
 }
 

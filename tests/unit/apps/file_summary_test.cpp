@@ -128,5 +128,28 @@ TEST(CubeSummary, PoolsThePulsesItStreams) {
     EXPECT_NE(to_text(s, seen).find("3 pulses x 32 x 32 pixels"), std::string::npos);
 }
 
+// Bins wider than the return (20 ns bins, a 1 ns pulse at normal incidence): all of a pixel's
+// counts fall in one or two bins, so the bin-centre spread is no estimate of the return's; the
+// summary says so instead of printing a spread of 0 (the issue found "spread 0.0000 ns").
+TEST(CubeSummary, ASpreadNarrowerThanABinIsReportedAsNotResolved) {
+    const test::CliSession cli("file_summary_wide_bins");
+    const test::CliResult r = cli.run(std::string("simulate ") + PHOTONGATE_SOURCE_DIR +
+                                      "/examples/flat_plane/scene.json --photons 2000 --set "
+                                      "tasks[0].pulses=2 --set instrument.gate.delta_ns=20 --set "
+                                      "instrument.gate.stop_ns=6760 -q --overwrite -o " +
+                                      (cli.dir() / "wide.h5").string());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const CubeSummary wide = summarize_cube((cli.dir() / "wide.h5").string());
+    ASSERT_GT(wide.arrival.weight(), 0.0);
+    EXPECT_LT(wide.arrival.std_dev(), 20e-9 / std::sqrt(12.0));
+    EXPECT_FALSE(wide.arrival_spread_resolved());
+    EXPECT_EQ(to_json(wide)["arrival_std_resolved"], false);
+    EXPECT_NE(to_text(wide, {}).find("spread not resolved"), std::string::npos);
+    // The example's own 0.1 ns bins resolve its 0.43 ns pulse.
+    const CubeSummary fine = summarize_cube(cli.flat_plane_cube(1).string());
+    EXPECT_TRUE(fine.arrival_spread_resolved());
+    EXPECT_EQ(to_json(fine)["arrival_std_resolved"], true);
+}
+
 }  // namespace
 }  // namespace photongate::app
