@@ -202,6 +202,24 @@ double beam_span_pixels(const InstrumentConfig& instrument) {
     return 2.0 * instrument.source.divergence.value() / std::sqrt(fp.ifov_x_rad * fp.ifov_y_rad);
 }
 
+std::string estimator_caveat(const SimConfig& cfg) {
+    const SimulationConfig& sim = cfg.simulation;
+    if (sim.estimator != Estimator::kPhotonMap ||
+        sim.gather.mode != GatherConfig::Mode::kRadiusPixels)
+        return {};
+    const double span = beam_span_pixels(cfg.instrument);
+    const double spacing = 1.0 / sim.samples_per_pixel_side;
+    if (!(span < spacing)) return {};
+    const double disks = kPi * std::pow(sim.gather.radius_pixels * sim.samples_per_pixel_side, 2);
+    return fmt::format(
+        "the beam's 1/e² diameter ({:.3g} pixels) is narrower than the spacing of the pixel "
+        "samples ({:.3g} pixels): with the photon map each pulse's total rests on the ~{:.1f} "
+        "samples whose gather disks hold the spot, so per-pulse totals are quantised (tens of "
+        "percent; unbiased over many pulses). simulation.estimator = \"direct_indirect\" "
+        "follows the beam; more samples per pixel side or a larger gather radius also help",
+        span, spacing, disks);
+}
+
 uint64_t SimConfig::total_pulses() const {
     uint64_t n = 0;
     for (const auto& t : tasks) n += t.pulses;

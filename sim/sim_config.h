@@ -85,6 +85,16 @@ struct InstrumentConfig {
 // default count and the width of their density.
 double beam_span_pixels(const InstrumentConfig& instrument);
 
+struct SimConfig;
+// A configuration the simulator runs but whose per-pulse figures are poor, in words (empty:
+// none). Today one case: the photon map with a gather radius in pixels and a beam narrower than
+// the spacing of the pixel samples. Each pulse's total then rests on the few samples whose
+// gather disks hold the spot (π·(r·n)² of them on average, r the radius in pixels and n the
+// samples per pixel side), so it is quantised by their number: 23 % per pulse at 1 µrad with
+// the defaults (r 0.5, n 2; flat-plane example, 24 pulses), unbiased over many pulses. The direct +
+// indirect estimator follows the beam instead.
+std::string estimator_caveat(const SimConfig& cfg);
+
 struct SimConfig {
     SceneConfig scene;
     InstrumentConfig instrument;

@@ -608,6 +608,8 @@ SimulateStats simulate_into(const SimConfig& cfg, const std::string& resolved, i
     const int threads = threads_opt > 0 ? threads_opt : int(tbb::info::default_concurrency());
     tbb::global_control limit(tbb::global_control::max_allowed_parallelism, size_t(threads));
 
+    if (const std::string caveat = estimator_caveat(cfg); !caveat.empty())
+        log::warn("simulate", "{}", caveat);
     Simulator sim(cfg);
     SimulateStats stats;
     stats.triangles = sim.triangle_count();

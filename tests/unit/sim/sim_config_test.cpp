@@ -144,6 +144,31 @@ TEST(SimConfig, OverridesReachTheReaders) {
     EXPECT_DOUBLE_EQ(std::get<LambertianMaterial>(c.scene.materials[0]).reflectance, 0.5);
 }
 
+// The photon map with a beam narrower than the pixel samples' spacing quantises each pulse's
+// total (23 % per pulse at 1 µrad on this scene, measured: docs/physics.md); the run warns. The
+// scene's beam is 0.5 mrad over 50 µrad pixels (20 pixels): no warning; 1 µrad is 0.04 pixels.
+TEST(SimConfig, ABeamNarrowerThanThePixelSamplesWarnsOnlyWithThePhotonMap) {
+    auto caveat = [](const std::vector<std::string>& sets) {
+        ConfigDocument doc = scene_doc(sets);
+        return estimator_caveat(read_all(doc));
+    };
+    EXPECT_EQ(caveat({"simulation.estimator=photon_map"}), "");
+    const std::string narrow = "instrument.source.divergence_mrad=0.001";
+    const std::string w = caveat({"simulation.estimator=photon_map", narrow});
+    EXPECT_NE(w.find("0.04 pixels"), std::string::npos) << w;
+    EXPECT_NE(w.find("~3.1 samples"), std::string::npos) << w;  // π (0.5 · 2)²
+    EXPECT_NE(w.find("direct_indirect"), std::string::npos) << w;
+    EXPECT_EQ(caveat({narrow}), "");  // the default estimator follows the beam
+    // Four samples a side at a radius of 0.5 pixels still leave the spot between samples.
+    EXPECT_NE(
+        caveat({"simulation.estimator=photon_map", narrow, "simulation.samples_per_pixel_side=4"})
+            .find("~12.6 samples"),
+        std::string::npos);
+    // A fixed gather radius in metres is the user's choice: no rule in pixels applies.
+    EXPECT_EQ(caveat({"simulation.estimator=photon_map", narrow, "simulation.gather.radius_m=0.1"}),
+              "");
+}
+
 TEST(SimConfig, TypoOfAKeyIsRejectedWithTheIntendedKey) {
     // With the required key also given (e.g. through --set), the typo is the unread key.
     ConfigDocument doc = ConfigDocument::from_text(
