@@ -9,6 +9,9 @@ function(photongate_test name)
   target_compile_definitions(${name} PRIVATE
     PHOTONGATE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
     PHOTONGATE_BINARY="$<TARGET_FILE:photongate>")
+  if(PHOTONGATE_SANITIZE)
+    target_compile_definitions(${name} PRIVATE PHOTONGATE_SANITIZED=1)
+  endif()
   add_dependencies(${name} photongate)
   gtest_discover_tests(${name} PROPERTIES LABELS "${T_LABELS}" DISCOVERY_TIMEOUT 60)
 endfunction()

@@ -2,10 +2,14 @@
 // the scene and detector configs, trajectory CSV, OBJ, GeoTIFF, cube and detections HDF5, LAS
 // and output paths. Each case is made from a good file, run through the command a user would
 // run, and must exit non-zero (1 usage/config, 2 input) with a message that names the file, the
-// key or record, and the problem; no case may crash, hang or say "internal error".
+// key or record, and the problem; no case may crash, hang or say "internal error". Each runs
+// under a 4 GiB address-space limit (prlimit): a case that tried a multi-GB allocation would
+// fail with "internal error: out of memory" (a normal small run needs under 2 GiB; sanitizer
+// builds reserve terabytes of shadow memory, so there the limit is off).
 #include <gtest/gtest.h>
 
 #include <cctype>
+#include <cstdlib>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -28,7 +32,17 @@ using namespace photongate::test::bad;
 const std::string kLas = kSource + "/tests/data/real/autzen_trim.las";
 
 CliResult run_quiet(const std::string& args) {
+#ifdef PHOTONGATE_SANITIZED
     return run(args + " -q");
+#else
+    static int counter = 0;
+    const fs::path out = temp_dir() / ("cat_out" + std::to_string(counter) + ".txt");
+    const fs::path err = temp_dir() / ("cat_err" + std::to_string(counter++) + ".txt");
+    const std::string cmd = "prlimit --as=4294967296 -- " + std::string(PHOTONGATE_BINARY) + " " +
+                            args + " -q >" + out.string() + " 2>" + err.string();
+    const int status = std::system(cmd.c_str());
+    return {WEXITSTATUS(status), slurp(out), slurp(err)};
+#endif
 }
 
 // The example scene as JSON to edit (its comments dropped).
