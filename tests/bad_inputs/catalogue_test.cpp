@@ -74,6 +74,9 @@ std::string scene_with_obj(const std::string& name, const std::string& obj) {
 std::string scene_with_dem(const std::string& name, const fs::path& dem) {
     return scene_with(name, [&](json& d) {
         d["scene"]["geometry"][0] = {{"type", "dem"}, {"path", dem.string()}, {"material", "soil"}};
+        // Over examples/study/flat_dem.tif (UTM 17N around 43° N, 81° W), so that a damaged copy
+        // fails for its damage, not for lying elsewhere.
+        d["scene"]["origin"] = {{"lat_deg", 43.0}, {"lon_deg", -81.0}, {"h_m", 300.0}};
     });
 }
 
@@ -235,7 +238,7 @@ std::vector<BadCase> catalogue() {
                                            write("cut_dem.tif", good.substr(0, good.size() / 3)));
                  },
                  2,
-                 {"cut_dem.tif"}});
+                 {"cut_dem.tif", "failed reading rows"}});
     c.push_back(
         {"DemMissing",
          [] { return "validate " + scene_with_dem("dem_missing", temp_dir() / "none.tif"); },
@@ -295,7 +298,7 @@ std::vector<BadCase> catalogue() {
           2, {"cut_det.h5", "truncated"});
     stage("DetectionsNotHdf5", "points",
           [] { return write("text_det.h5", "\x89HDF\r\n\x1a\n but not really"); }, 2,
-          {"text_det.h5"});
+          {"text_det.h5", "cannot open HDF5 file"});
     // ---- LAS (read by dem) ----
     auto las = [&](std::string name, std::function<void(std::string&)> edit,
                    std::vector<std::string> names) {
