@@ -476,8 +476,12 @@ Pipeline Pipeline::load(const fs::path& file, const std::vector<std::string>& se
     if (truth) {
         if (!fs::is_regular_file(*truth, ec))
             throw ConfigError(file.string(), "compare.truth", truth->string(), "no such file");
-        // Unreadable, it would fail the compare stage after every stage before it has run.
-        products::probe_raster(truth->string());
+        // Unreadable, or without a CRS to align it with the DEM the run makes (which always has
+        // one), it would fail the compare stage after every stage before it has run.
+        if (products::probe_raster(truth->string()).crs.empty())
+            throw ConfigError(file.string(), "compare.truth", truth->string(),
+                              "has no CRS, so it cannot be aligned with the run's DEM (assign "
+                              "one, e.g. gdal_edit.py -a_srs EPSG:32617)");
         in.truth = *truth;
     }
 

@@ -320,6 +320,17 @@ TEST(BadInputs, UnreadableTruthFailsBeforeAnyStage) {
     EXPECT_FALSE(fs::exists(rep / "replicate_report.json"));
     EXPECT_FALSE(fs::exists(rep / "pilot") || fs::exists(rep / "sim"))
         << "replicate simulated before reading its truth";
+    // A readable truth without a CRS cannot be aligned with the run's DEM: refused up front too.
+    const fs::path no_crs = temp_dir() / "no_crs_truth.tif";
+    python("from osgeo import gdal\nd = gdal.Open('" + kSource +
+           "/examples/study/flat_dem.tif')\no = gdal.GetDriverByName('GTiff').CreateCopy('" +
+           no_crs.string() + "', d)\no.SetProjection('')\no = None\n");
+    const fs::path out2 = temp_dir() / "truth_run_no_crs";
+    fs::remove_all(out2);
+    expect_error(run("run " + kSource + "/examples/study/pipeline.json -o " + out2.string() +
+                     " -q --set compare.truth=" + no_crs.string()),
+                 1, {"compare.truth", no_crs.string(), "has no CRS"});
+    EXPECT_FALSE(fs::exists(out2 / "cube.h5")) << "the run simulated before checking its truth";
 }
 
 TEST(BadInputs, CompareWithoutOverlapIsAnError) {
