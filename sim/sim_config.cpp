@@ -209,15 +209,16 @@ std::string estimator_caveat(const SimConfig& cfg) {
         return {};
     const double span = beam_span_pixels(cfg.instrument);
     const double spacing = 1.0 / sim.samples_per_pixel_side;
-    if (!(span < spacing)) return {};
     const double disks = kPi * std::pow(sim.gather.radius_pixels * sim.samples_per_pixel_side, 2);
+    // Quantised by ~1/√N for N samples holding the spot: worth a word below N = 20 (> 20 %).
+    if (!(span < spacing) || !(disks < 20.0)) return {};
     return fmt::format(
         "the beam's 1/e² diameter ({:.3g} pixels) is narrower than the spacing of the pixel "
         "samples ({:.3g} pixels): with the photon map each pulse's total rests on the ~{:.1f} "
-        "samples whose gather disks hold the spot, so per-pulse totals are quantised (tens of "
-        "percent; unbiased over many pulses). simulation.estimator = \"direct_indirect\" "
-        "follows the beam; more samples per pixel side or a larger gather radius also help",
-        span, spacing, disks);
+        "samples whose gather disks hold the spot, so per-pulse totals are quantised (~{:.0f} %, "
+        "unbiased over many pulses). simulation.estimator = \"direct_indirect\" follows the "
+        "beam; more samples per pixel side or a larger gather radius also help",
+        span, spacing, disks, 100.0 / std::sqrt(disks));
 }
 
 uint64_t SimConfig::total_pulses() const {

@@ -43,7 +43,7 @@ photongate_test(unit_detect_tests
   LIBS photongate_detect LABELS unit)
 # The pipeline library (apps/pipeline) without the command line.
 photongate_test(unit_pipeline_tests
-  SOURCES unit/apps/pipeline_library_test.cpp unit/apps/file_summary_test.cpp
+  SOURCES unit/apps/pipeline_library_test.cpp
   LIBS photongate_pipeline LABELS unit)
 photongate_test(unit_products_tests
   SOURCES unit/products/las_io_test.cpp unit/products/laz_io_test.cpp unit/products/georef_test.cpp unit/products/dem_test.cpp unit/products/filters_test.cpp
@@ -68,8 +68,8 @@ photongate_test(integration_calibration_tests
   SOURCES integration/calibration_planes_test.cpp integration/demo_calibration_test.cpp
   LIBS photongate_products nlohmann_json::nlohmann_json LABELS integration)
 photongate_test(integration_pipeline_tests
-  SOURCES integration/pipeline_test.cpp integration/survey_test.cpp
-  LIBS nlohmann_json::nlohmann_json LABELS integration)
+  SOURCES integration/pipeline_test.cpp integration/survey_test.cpp integration/file_summary_test.cpp
+  LIBS photongate_pipeline nlohmann_json::nlohmann_json LABELS integration)
 photongate_test(integration_budget_tests
   SOURCES integration/budget_replicate_test.cpp
   LIBS photongate_products nlohmann_json::nlohmann_json LABELS integration)

@@ -81,6 +81,7 @@ CubeSummary summarize_cube(const std::string& path,
             fmin = glm::min(fmin, p), fmax = glm::max(fmax, p);
         }
         s.arrival.merge(a.total, a.mean_s, a.std_s * a.std_s);
+        s.within_variance_weighted += a.total * a.std_s * a.std_s;
         if (each) each(CubePulse{r.index, r.emission_time_s, a, spans.row.size()});
     }
     s.flight_lines = max_line + 1;
@@ -90,7 +91,14 @@ CubeSummary summarize_cube(const std::string& path,
 }
 
 bool CubeSummary::arrival_spread_resolved() const {
-    return arrival.std_dev() >= header.gate_delta_s / std::sqrt(12.0);
+    const double w = arrival.weight();
+    const double within = w > 0 ? std::sqrt(within_variance_weighted / w) : 0.0;
+    return header.pulse_sigma_s >= 0.5 * header.gate_delta_s || within >= header.gate_delta_s;
+}
+
+bool CubeSummary::pulse_spread_resolved(const CubePulse& p) const {
+    return header.pulse_sigma_s >= 0.5 * header.gate_delta_s ||
+           p.arrival.std_s >= header.gate_delta_s;
 }
 
 namespace {
@@ -225,11 +233,10 @@ std::string to_text(const CubeSummary& s, const std::vector<CubePulse>& listed) 
                          s.arrival.std_dev() * 1e9);
     else if (all_w > 0)
         t += fmt::format(
-            "  arrival        mean {:.4f} ns (range {:.4f} m), spread not resolved: the return is "
-            "narrower than the {:.4g} ns bins (bin-centre spread {:.4f} ns < {:.4f} ns)\n",
+            "  arrival        mean {:.4f} ns (range {:.4f} m), spread not resolved: the returns "
+            "are narrower than the {:.4g} ns bins (pooled bin-centre spread {:.4f} ns)\n",
             s.arrival.mean() * 1e9, 0.5 * kSpeedOfLight_mps * s.arrival.mean(),
-            h.gate_delta_s * 1e9, s.arrival.std_dev() * 1e9,
-            h.gate_delta_s / std::sqrt(12.0) * 1e9);
+            h.gate_delta_s * 1e9, s.arrival.std_dev() * 1e9);
     const double gate_s = h.n_bins * h.gate_delta_s;
     if (s.background_lit > 0)
         t += fmt::format(
@@ -242,11 +249,16 @@ std::string to_text(const CubeSummary& s, const std::vector<CubePulse>& listed) 
     else
         t += "  background     none (no sun, or night)\n";
     t += "  pulse  emission_s      counts        mean_ns      std_ns\n";
-    for (const CubePulse& p : listed)
+    for (const CubePulse& p : listed) {
+        const std::string mean =
+            p.arrival.total > 0 ? fmt::format("{:.4f}", p.arrival.mean_s * 1e9) : "-";
+        const std::string spread = p.arrival.total <= 0 ? std::string("-")
+                                   : s.pulse_spread_resolved(p)
+                                       ? fmt::format("{:.4f}", p.arrival.std_s * 1e9)
+                                       : std::string("< bin");
         t += fmt::format("  {:5d}  {:<14.6f}  {:<12.6g}  {:<11s} {}\n", p.index, p.emission_time_s,
-                         p.arrival.total,
-                         p.arrival.total > 0 ? fmt::format("{:.4f}", p.arrival.mean_s * 1e9) : "-",
-                         p.arrival.total > 0 ? fmt::format("{:.4f}", p.arrival.std_s * 1e9) : "-");
+                         p.arrival.total, mean, spread);
+    }
     return t;
 }
 

@@ -53,10 +53,16 @@ struct CubeSummary {
     // Passive (solar) background per pixel-pulse.
     double background_mean_hz = 0, background_max_hz = 0;
     uint64_t background_lit = 0, background_n = 0;
-    // Whether the bins resolve the return's spread: the spread of bin centres is at least a
-    // uniform bin's, Δ/√12. Below it the return is narrower than a bin (its counts fall in one
-    // or two bins) and the bin-centre spread (down to 0) says only that.
+    // Σ total·variance of each pulse's own arrival (the pooled spread also holds the spread of
+    // the pulses' means, which a scan over relief makes large).
+    double within_variance_weighted = 0;
+    // Whether the bins resolve the returns' spread: the emitted pulse is at least two bins wide
+    // (σ ≥ Δ/2: the bin-centre variance is σ² + Δ²/12 to under 1 %), or the returns themselves
+    // spread over more than a bin each (a pulse-weighted within-pulse spread ≥ Δ: footprints on
+    // slopes). Otherwise a return falls in one or two bins and its bin-centre spread (0 to Δ/2,
+    // as the return straddles a bin edge or not) says only that it is narrower than a bin.
     bool arrival_spread_resolved() const;
+    bool pulse_spread_resolved(const CubePulse& p) const;
 };
 // Reads the cube pulse by pulse; `each` (optional) sees every pulse in order as it is read.
 CubeSummary summarize_cube(const std::string& path,

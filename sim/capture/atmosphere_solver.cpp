@@ -77,8 +77,8 @@ void AtmosphereSolver::add_sample(const SampleContext& s, ImpulseHistogram&, Gat
     const int64_t k1 =
         std::min(int64_t(std::ceil(tau_e / g.step_s)), g.k_first + int64_t(g.n_steps));
     if (k1 <= k0) return;
-    std::vector<double>& acc = scratch.atmosphere;
-    if (acc.size() != g.n_steps) acc.assign(g.n_steps, 0.0);
+    ZeroPagedArray& acc = scratch.atmosphere;
+    if (acc.size() != g.n_steps) acc = ZeroPagedArray(g.n_steps);
     scratch.atmosphere_lo = std::min(scratch.atmosphere_lo, size_t(k0 - g.k_first));
     scratch.atmosphere_hi = std::max(scratch.atmosphere_hi, size_t(k1 - g.k_first));
 
@@ -200,7 +200,7 @@ void AtmosphereSolver::finish_pixel(ImpulseHistogram& h, GatherScratch& scratch)
     // Straight into the bins through the tabulated pulse (the grid is regular and aligned with
     // the bins, so the node grid's split and kernel are not needed): exact for a step's count
     // at its middle.
-    std::vector<double>& acc = scratch.atmosphere;
+    ZeroPagedArray& acc = scratch.atmosphere;
     if (scratch.atmosphere_lo >= scratch.atmosphere_hi) return;
     const int64_t m = g.steps_per_bin;
     auto base_of = [&](int64_t k) { return k >= 0 ? k / m : -((-k + m - 1) / m); };
@@ -211,7 +211,7 @@ void AtmosphereSolver::finish_pixel(ImpulseHistogram& h, GatherScratch& scratch)
         std::min<int64_t>(g.n_bins, base_of(g.k_first + int64_t(scratch.atmosphere_hi) - 1) +
                                         g.bin_j_lo + g.bin_width);
     if (lo >= hi) {
-        std::fill(acc.begin() + scratch.atmosphere_lo, acc.begin() + scratch.atmosphere_hi, 0.0);
+        std::fill(acc.data() + scratch.atmosphere_lo, acc.data() + scratch.atmosphere_hi, 0.0);
     } else {
         double* bins = h.bins_to_add(size_t(lo), size_t(hi));
         for (size_t i = scratch.atmosphere_lo; i < scratch.atmosphere_hi; ++i) {
@@ -228,6 +228,7 @@ void AtmosphereSolver::finish_pixel(ImpulseHistogram& h, GatherScratch& scratch)
             for (int j = j0; j < j1; ++j) out[j] += n * w[j];
         }
     }
+    acc.cleared(scratch.atmosphere_lo, scratch.atmosphere_hi - 1);
     scratch.atmosphere_lo = SIZE_MAX;
     scratch.atmosphere_hi = 0;
 }

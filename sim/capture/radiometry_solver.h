@@ -79,7 +79,8 @@ struct GatherScratch {
     std::vector<uint32_t> idx;
     std::vector<double> d2;
     // AtmosphereSolver: the pixel's samples summed on its path-length grid, [lo, hi) touched.
-    std::vector<double> atmosphere;
+    // Zero-paged like the histogram's bins: the grid spans the gate at 1–64 steps a bin.
+    ZeroPagedArray atmosphere;
     size_t atmosphere_lo = SIZE_MAX, atmosphere_hi = 0;
     // Media solvers: the sample ray's stretches through the media.
     std::vector<MediumInterval> media;

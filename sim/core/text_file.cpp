@@ -14,8 +14,8 @@ void write_text_atomic(const std::filesystem::path& path, const std::string& tex
     const std::filesystem::path partial = path.string() + ".partial";
     const PartialFile guard(partial);
     {
+        errno = 0;  // an open failure (EACCES, ENOENT) sets it too
         std::ofstream f(partial, std::ios::binary | std::ios::trunc);
-        errno = 0;
         f << text;
         if (!f.flush()) {
             const int err = errno;

@@ -3,8 +3,13 @@
 #include <sys/mman.h>
 #include <unistd.h>
 
+#include <fmt/format.h>
+
 #include <algorithm>
-#include <new>
+#include <cerrno>
+#include <cstring>
+
+#include "sim/core/error.h"
 
 namespace photongate::sim {
 
@@ -27,7 +32,15 @@ ZeroPagedArray::ZeroPagedArray(size_t n, size_t budget_bytes) : n_(n) {
     // MAP_NORESERVE: address space only; a page is committed when first written.
     void* p = mmap(nullptr, mapped_bytes_, PROT_READ | PROT_WRITE,
                    MAP_PRIVATE | MAP_ANONYMOUS | MAP_NORESERVE, -1, 0);
-    if (p == MAP_FAILED) throw std::bad_alloc();
+    if (p == MAP_FAILED)
+        throw ExternalError(
+            "system", "mmap",
+            fmt::format("cannot reserve {:.3g} GB of address space for {} values (a gate's "
+                        "time grid: fewer bins, or a larger ulimit -v): {}",
+                        double(mapped_bytes_) / 1e9, n, std::strerror(errno)));
+    // No transparent huge pages: a first write would commit 2 MiB, and giving back 4 KiB of it
+    // splits the huge page and frees only those pages (hosts with THP "always").
+    madvise(p, mapped_bytes_, MADV_NOHUGEPAGE);
     p_ = static_cast<double*>(p);
     budget_pages_ = std::max<size_t>(1, budget_bytes / page);
 }
@@ -62,8 +75,18 @@ void ZeroPagedArray::cleared(size_t lo, size_t hi) {
             ++i;
         }
     }
+    const size_t pages = last - first + 1;
+    if (pages > budget_pages_) {
+        // A span larger than the budget on its own (an atmosphere over a long gate): the others
+        // go, it stays committed for the next pixel, which is likely to reach it again (giving it
+        // back would re-fault and re-zero all of it pixel after pixel). Resident: that span.
+        release();
+        spans_.emplace_back(first, last);
+        span_pages_ = pages;
+        return;
+    }
     spans_.emplace_back(first, last);
-    span_pages_ += last - first + 1;
+    span_pages_ += pages;
     if (span_pages_ > budget_pages_ || spans_.size() > kMaxSpans) release();
 }
 

@@ -8,7 +8,10 @@
 // reads it, sets it back to zero and reports it with cleared(lo, hi). The pages of the reported
 // spans stay committed (re-use is free) until they exceed the budget; then they are given back
 // to the kernel (madvise(MADV_DONTNEED): they read as zero again), so the resident part stays
-// below budget + the largest single span, however long the array and however many spans.
+// below budget + the largest single span, however long the array and however many spans. A
+// span larger than the budget on its own stays committed alone (the others are given back).
+// Pages are given back whole: when cleared() is called, no element anywhere in the array may
+// hold live data (the owner's spans are all zero again).
 #pragma once
 
 #include <cstddef>
@@ -23,7 +26,7 @@ class ZeroPagedArray {
     static constexpr size_t kDefaultBudgetBytes = size_t(16) << 20;
 
     ZeroPagedArray() = default;
-    // Throws std::bad_alloc if the address space cannot be reserved.
+    // Throws ExternalError (exit 2, naming the size) if the address space cannot be reserved.
     explicit ZeroPagedArray(size_t n, size_t budget_bytes = kDefaultBudgetBytes);
     ~ZeroPagedArray();
     ZeroPagedArray(ZeroPagedArray&& o) noexcept { swap(o); }

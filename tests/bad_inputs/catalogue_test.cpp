@@ -38,8 +38,11 @@ CliResult run_quiet(const std::string& args) {
     static int counter = 0;
     const fs::path out = temp_dir() / ("cat_out" + std::to_string(counter) + ".txt");
     const fs::path err = temp_dir() / ("cat_err" + std::to_string(counter++) + ".txt");
-    const std::string cmd = "prlimit --as=4294967296 -- " + std::string(PHOTONGATE_BINARY) + " " +
-                            args + " -q >" + out.string() + " 2>" + err.string();
+    // Two malloc arenas: glibc reserves 64 MiB of address space for each of up to 8 per core,
+    // which on a many-core machine alone would pass the limit.
+    const std::string cmd = "MALLOC_ARENA_MAX=2 prlimit --as=4294967296 -- " +
+                            std::string(PHOTONGATE_BINARY) + " " + args + " -q >" + out.string() +
+                            " 2>" + err.string();
     const int status = std::system(cmd.c_str());
     return {WEXITSTATUS(status), slurp(out), slurp(err)};
 #endif
@@ -351,11 +354,12 @@ std::vector<BadCase> catalogue() {
                  2,
                  {"no_dir", "does not exist"}});
     c.push_back(
-        // sysfs refuses new files even to root (a chmod'ed directory would not stop root).
+        // sysfs refuses new files even to root (a chmod'ed directory would not stop root):
+        // EACCES, or EROFS in a container whose /sys is mounted read-only.
         {"OutputDirectoryNotWritable",
          [] { return "simulate " + kExample + " --photons 100 -o /sys/kernel/x.h5"; },
          2,
-         {"/sys/kernel/x.h5", "cannot write", "Permission denied"}});
+         {"/sys/kernel/x.h5", "cannot write"}});
     return c;
 }
 

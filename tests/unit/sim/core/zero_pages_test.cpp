@@ -74,10 +74,17 @@ TEST(ZeroPagedArray, PagesPastTheBudgetAreGivenBackAndReadAsZero) {
     for (size_t i = 0; i < a.size(); i += 997) ASSERT_EQ(a[i], 0.0) << i;
 }
 
-TEST(ZeroPagedArray, ASpanLargerThanTheBudgetIsGivenBackAtOnce) {
+TEST(ZeroPagedArray, ASpanLargerThanTheBudgetStaysAloneAndTheOthersGo) {
     ZeroPagedArray a(size_t(1e6), 16 * kPage);
-    write_and_clear(a, 0, a.size() - 1);
-    EXPECT_EQ(a.committed_bytes(), size_t(0));
+    write_and_clear(a, 0, 4 * kPerPage - 1);   // 4 pages, within the budget
+    write_and_clear(a, 500000, a.size() - 1);  // ~976 pages, over it on its own
+    const size_t big = (a.size() - 1) / kPerPage - 500000 / kPerPage + 1;
+    EXPECT_EQ(a.committed_bytes(), big * kPage);
+    EXPECT_EQ(resident_pages(a), big);  // the small span's 4 pages were given back
+    // The next pixel reaching the same span finds it committed: nothing more is resident.
+    write_and_clear(a, 500000, a.size() - 1);
+    EXPECT_EQ(resident_pages(a), big);
+    a.release();
     EXPECT_EQ(resident_pages(a), size_t(0));
 }
 

@@ -1,4 +1,5 @@
-// The summaries behind `photongate info` (apps/pipeline/file_summary.h), linked directly:
+// The summaries behind `photongate info` (apps/pipeline/file_summary.h), linked directly (an
+// integration test: the cube cases simulate with the binary first):
 // a pulse's arrival moments against their closed form (also far from the emission, where a
 // one-pass formula loses the spread), a LAS file's counts and bounds against the points
 // written, and a cube's summary against the per-pulse figures it streams.
