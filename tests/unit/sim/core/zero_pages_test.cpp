@@ -40,8 +40,11 @@ TEST(ZeroPagedArray, ReadsAsZeroAndCostsNothingUntilWritten) {
     EXPECT_EQ(a[12345678], 2.5);
     // Everything else reads as zero (reads map the kernel's shared zero page; mincore counts
     // those as present, so residency is not checked after them).
-    for (size_t i = 0; i < a.size(); i += kPerPage * 97)
-        if (i != 12345678) ASSERT_EQ(a[i], 0.0) << i;
+    for (size_t i = 0; i < a.size(); i += kPerPage * 97) {
+        if (i != 12345678) {
+            ASSERT_EQ(a[i], 0.0) << i;
+        }
+    }
 }
 
 TEST(ZeroPagedArray, SpansWithinTheBudgetStayCommitted) {
