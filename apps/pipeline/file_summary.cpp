@@ -115,15 +115,21 @@ nlohmann::json null_unless(bool any, double v) {
     return any ? nlohmann::json(v) : nlohmann::json();
 }
 
+// What a cube's and a detections file's objects both open with: the file, its format and shape.
+nlohmann::json shape_json(const std::string& path, const char* format, const sim::CubeHeader& h) {
+    nlohmann::json j;
+    j["file"] = path;
+    j["format"] = format;
+    j["rows"] = h.rows, j["cols"] = h.cols, j["n_bins"] = h.n_bins, j["n_pulses"] = h.n_pulses;
+    return j;
+}
+
 }  // namespace
 
 nlohmann::json to_json(const CubeSummary& s) {
     const sim::CubeHeader& h = s.header;
-    nlohmann::json j;
-    j["file"] = s.path;
-    j["format"] = sim::kCubeFormat;
+    nlohmann::json j = shape_json(s.path, sim::kCubeFormat, h);
     j["format_version"] = h.format_version;
-    j["rows"] = h.rows, j["cols"] = h.cols, j["n_bins"] = h.n_bins, j["n_pulses"] = h.n_pulses;
     j["gate"] = {
         {"start_s", h.gate_start_s}, {"stop_s", h.gate_stop_s}, {"delta_s", h.gate_delta_s}};
     j["wavelength_m"] = h.wavelength_m;
@@ -292,11 +298,8 @@ DetectionsSummary summarize_detections(const std::string& path) {
 
 nlohmann::json to_json(const DetectionsSummary& s) {
     const sim::CubeHeader& h = s.header;
-    nlohmann::json j;
-    j["file"] = s.path;
-    j["format"] = detect::kDetectionsFormat;
+    nlohmann::json j = shape_json(s.path, detect::kDetectionsFormat, h);
     j["mode"] = s.mode;
-    j["rows"] = h.rows, j["cols"] = h.cols, j["n_bins"] = h.n_bins, j["n_pulses"] = h.n_pulses;
     j["gate"] = {{"delta_s", h.gate_delta_s},
                  {"duration_s", h.n_bins * h.gate_delta_s},
                  {"mode", h.gate_mode}};
