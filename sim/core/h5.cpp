@@ -205,6 +205,16 @@ namespace {
 void drop_attr(hid_t loc, const std::string& name) {
     if (H5Aexists(loc, name.c_str()) > 0) H5Adelete(loc, name.c_str());
 }
+
+// One scalar number as an attribute: stored as `file_type`, given in memory as `mem_type`.
+void write_scalar_attr(hid_t loc, const std::string& file, const std::string& name, hid_t file_type,
+                       hid_t mem_type, const void* value) {
+    drop_attr(loc, name);
+    Handle space(H5Screate(H5S_SCALAR));
+    Handle a(H5Acreate2(loc, name.c_str(), file_type, space.id(), H5P_DEFAULT, H5P_DEFAULT));
+    if (!a.valid() || H5Awrite(a.id(), mem_type, value) < 0)
+        fail_write(file, "H5Awrite", "attribute " + name);
+}
 }  // namespace
 
 void Location::write_attr(const std::string& name, const std::string& value) {
@@ -221,21 +231,11 @@ void Location::write_attr(const std::string& name, const std::string& value) {
 }
 
 void Location::write_attr(const std::string& name, int64_t value) {
-    drop_attr(h_.id(), name);
-    Handle space(H5Screate(H5S_SCALAR));
-    Handle a(
-        H5Acreate2(h_.id(), name.c_str(), H5T_STD_I64LE, space.id(), H5P_DEFAULT, H5P_DEFAULT));
-    if (!a.valid() || H5Awrite(a.id(), H5T_NATIVE_INT64, &value) < 0)
-        fail_write(*file_, "H5Awrite", "attribute " + name);
+    write_scalar_attr(h_.id(), *file_, name, H5T_STD_I64LE, H5T_NATIVE_INT64, &value);
 }
 
 void Location::write_attr(const std::string& name, double value) {
-    drop_attr(h_.id(), name);
-    Handle space(H5Screate(H5S_SCALAR));
-    Handle a(
-        H5Acreate2(h_.id(), name.c_str(), H5T_IEEE_F64LE, space.id(), H5P_DEFAULT, H5P_DEFAULT));
-    if (!a.valid() || H5Awrite(a.id(), H5T_NATIVE_DOUBLE, &value) < 0)
-        fail_write(*file_, "H5Awrite", "attribute " + name);
+    write_scalar_attr(h_.id(), *file_, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &value);
 }
 
 void Location::write_attr(const std::string& name, const std::vector<double>& values) {
