@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <glm/common.hpp>
 #include <glm/geometric.hpp>
+#include <limits>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -49,16 +50,15 @@ void on_embree_error(void* user, RTCError code, const char* str) {
         sink->first = fmt::format("{}: {}", embree_error_name(code), str ? str : "");
 }
 
-// Möller–Trumbore in double: the distance along the ray to the triangle's plane-and-interior,
-// or a negative value when the double test misses (grazing edge hits).
 // A triangle's plane in double: unit geometric normal n (cross(v1 − v0, v2 − v0) normalised)
-// and offset d = n·v0; a degenerate triangle has n = 0. A hit's double distance along a ray
-// (o, dir) is then (d − n·o) / (n·dir), the same plane distance as Möller–Trumbore's in double,
-// for two dot products and a division per hit instead of three vertex loads, two cross products
-// and a normalisation.
+// and offset d = n·v0. A hit's double distance along a ray (o, dir) is then (d − n·o) / (n·dir),
+// the same plane distance as Möller–Trumbore's in double, for two dot products and a division
+// per hit instead of three vertex loads, two cross products and a normalisation. A degenerate
+// triangle gets the vertical as its normal and a NaN offset, so its distance is NaN and the
+// float one is kept.
 struct TrianglePlane {
-    glm::dvec3 n{0.0};
-    double d = 0.0;
+    glm::dvec3 n{0.0, 0.0, 1.0};
+    double d = std::numeric_limits<double>::quiet_NaN();
 };
 
 TrianglePlane triangle_plane(const glm::dvec3& v0, const glm::dvec3& v1, const glm::dvec3& v2) {
@@ -247,10 +247,7 @@ void EmbreeScene::intersect(std::span<const Ray> rays, std::span<Hit> hits, bool
             // travels only a few km there, whatever its whole length.)
             if (!(t > 0.0) || std::abs(t - t_float) > 1e-3 * std::max(1.0, double(rh.ray.tfar[k])))
                 t = t_float;
-            // Oriented against the ray; a degenerate triangle's normal is the vertical.
-            glm::dvec3 n_geo =
-                pl.n.x != 0.0 || pl.n.y != 0.0 || pl.n.z != 0.0 ? pl.n : glm::dvec3(0, 0, 1);
-            if (glm::dot(n_geo, r.dir_enu) > 0.0) n_geo = -n_geo;
+            const glm::dvec3 n_geo = n_dir > 0.0 ? -pl.n : pl.n;  // against the ray
             h.valid = true;
             h.t_m = t;
             h.p_enu = r.origin_enu + t * r.dir_enu;
