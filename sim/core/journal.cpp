@@ -218,8 +218,7 @@ ResumeJournal::ResumeJournal(const std::filesystem::path& output, JournalKey key
 ResumeJournal::~ResumeJournal() {
     if (fd_ < 0) return;
     ::close(fd_);
-    const uint64_t held = appended_;  // the records resumed and those appended since
-    if (held == 0) {
+    if (appended_ == 0) {  // (appended_ counts the resumed records too)
         // Nothing finished to resume from (a run that failed on its first record): a journal
         // kept now would only make the next run ask for --resume or --overwrite.
         ::unlink(path_.c_str());
@@ -229,7 +228,7 @@ ResumeJournal::~ResumeJournal() {
         log::warn("journal",
                   "kept {} with {} finished pulse(s): the same command with --resume "
                   "continues from them",
-                  path_.string(), held);
+                  path_.string(), appended_);
     } catch (...) {  // nothing may leave a destructor that runs while an error unwinds
     }
 }
