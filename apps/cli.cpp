@@ -60,37 +60,27 @@ std::vector<OptionSpec> resume_options(ResumeFlags* flags, const char* output) {
              &flags->no_journal, false}};
 }
 
-namespace {
-
-bool same_file(const std::string& a, const std::string& b) {
-    std::error_code e1;
-    return std::filesystem::exists(a, e1) && std::filesystem::exists(b, e1)
-               ? std::filesystem::equivalent(a, b, e1)
-               : std::filesystem::weakly_canonical(a, e1) ==
-                     std::filesystem::weakly_canonical(b, e1);
+void check_output_not_an_input(const std::string& path,
+                               const std::vector<std::filesystem::path>& inputs) {
+    // An output that is one of the inputs would replace what is being read (--overwrite or not).
+    for (const auto& in : inputs) {
+        std::error_code ec;
+        const bool same = std::filesystem::exists(path, ec) && std::filesystem::exists(in, ec)
+                              ? std::filesystem::equivalent(path, in, ec)
+                              : std::filesystem::weakly_canonical(path, ec) ==
+                                    std::filesystem::weakly_canonical(in, ec);
+        if (same)
+            throw UsageError(fmt::format("{}: the output is also an input ({}); write it elsewhere",
+                                         path, in.string()));
+    }
 }
-
-}  // namespace
 
 void check_output_path(const std::string& path, bool overwrite,
                        std::initializer_list<std::string> inputs) {
-    // An output that is one of the inputs would replace what is being read (--overwrite or not).
-    for (const std::string& in : inputs)
-        if (same_file(path, in))
-            throw UsageError(
-                fmt::format("{}: the output is also an input ({}); write it elsewhere", path, in));
+    check_output_not_an_input(path, {inputs.begin(), inputs.end()});
     std::error_code ec;
     if (std::filesystem::exists(path, ec) && !overwrite)
         throw UsageError(path + " exists; pass --overwrite to replace it");
-}
-
-void check_output_not_among(const std::string& path,
-                            const std::vector<std::filesystem::path>& inputs) {
-    for (const auto& in : inputs)
-        if (same_file(path, in.string()))
-            throw UsageError(
-                fmt::format("{}: the output is a file the scene reads ({}); write it elsewhere",
-                            path, in.string()));
 }
 
 namespace {

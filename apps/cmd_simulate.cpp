@@ -209,7 +209,7 @@ int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
             extra.push_back("simulation.photons_per_pulse=" + std::to_string(*a.photons));
         }
         s = load_scene_file(a.scene, g, extra);
-        check_output_not_among(a.output, s->doc.paths_read());
+        check_output_not_an_input(a.output, s->doc.paths_read());
     });
     const sim::SimConfig& cfg = s->config;
     sim::SimulateStats st;

@@ -50,7 +50,7 @@ int run_survey_command(const SurveyArgs& a, const GlobalOptions& g) {
     GlobalOptions scene_g = g;
     scene_g.sets.clear();
     LoadedScene s = load_scene_file(a.scene, scene_g, scene_sets);
-    check_output_not_among(a.output, s.doc.paths_read());
+    check_output_not_an_input(a.output, s.doc.paths_read());
 
     ConfigDocument det_doc = ConfigDocument::load(a.detector);
     if (g.seed) det_doc.apply_override("seed=" + std::to_string(*g.seed));

@@ -84,10 +84,10 @@ std::vector<OptionSpec> resume_options(ResumeFlags* flags, const char* output);
 // an output that is one of `inputs` always.
 void check_output_path(const std::string& path, bool overwrite,
                        std::initializer_list<std::string> inputs = {});
-// The output is none of the files an input names (a scene's DEM, meshes, trajectory: its
-// ConfigDocument::paths_read()), which the run would replace while reading them.
-void check_output_not_among(const std::string& path,
-                            const std::vector<std::filesystem::path>& inputs);
+// The output is none of `inputs` (check_output_path's test, for the files a config names: a
+// scene's DEM, meshes, trajectory, its ConfigDocument::paths_read()).
+void check_output_not_an_input(const std::string& path,
+                               const std::vector<std::filesystem::path>& inputs);
 // Peak resident memory of this process, bytes.
 uint64_t peak_memory_bytes();
 

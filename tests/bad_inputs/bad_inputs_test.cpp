@@ -90,7 +90,7 @@ TEST(BadInputs, OutputThatIsAFileTheSceneReadsIsRefused) {
     const std::string before = slurp(dir / "hills_dem.tif");
     expect_error(run("simulate " + (dir / "scene.json").string() + " -o " +
                      (dir / "hills_dem.tif").string() + " --overwrite --photons 100 -q"),
-                 1, {(dir / "hills_dem.tif").string(), "a file the scene reads"});
+                 1, {(dir / "hills_dem.tif").string(), "the output is also an input"});
     EXPECT_TRUE(slurp(dir / "hills_dem.tif") == before) << "the DEM was changed";
     EXPECT_FALSE(fs::exists(dir / "hills_dem.tif.resume"));
 }
@@ -115,10 +115,7 @@ TEST(BadInputs, LazOutputNameIsRefusedBeforeAnyWork) {
 // ---- damaged cubes ----
 
 TEST(BadInputs, CubeWithNanCountsIsAnInputError) {
-    const fs::path cube = temp_dir() / "nan_cube.h5";
-    fs::copy_file(good_cube(), cube, fs::copy_options::overwrite_existing);
-    python("import h5py, numpy as np\nf = h5py.File('" + cube.string() +
-           "', 'r+')\nv = f['cube/values']\nv[3] = np.nan\n");
+    const fs::path cube = damaged_h5(good_cube(), "nan_cube.h5", "f['cube/values'][3] = np.nan");
     const fs::path out = temp_dir() / "nan_det.h5";
     expect_error(
         run("detect " + cube.string() + " --detector " + kGeiger + " -o " + out.string() + " -q"),
@@ -141,9 +138,7 @@ TEST(BadInputs, CubeWithSpansBeyondItsValuesIsAnInputErrorNotAnAllocation) {
           Case{"wrapping_count",
                "f['pulses/span_count'][0] = 2**64 - 1",
                {"pulse 0", "beyond the"}}}) {
-        const fs::path cube = temp_dir() / (std::string(c.name) + ".h5");
-        fs::copy_file(good_cube(), cube, fs::copy_options::overwrite_existing);
-        python("import h5py\nf = h5py.File('" + cube.string() + "', 'r+')\n" + c.edit + "\n");
+        const fs::path cube = damaged_h5(good_cube(), std::string(c.name) + ".h5", c.edit);
         const fs::path out = temp_dir() / (std::string(c.name) + "_det.h5");
         expect_error(run("detect " + cube.string() + " --detector " + kGeiger + " -o " +
                          out.string() + " -q"),
@@ -153,10 +148,7 @@ TEST(BadInputs, CubeWithSpansBeyondItsValuesIsAnInputErrorNotAnAllocation) {
 }
 
 TEST(BadInputs, CubeWithZeroBinWidthIsAnInputError) {
-    const fs::path cube = temp_dir() / "zero_delta.h5";
-    fs::copy_file(good_cube(), cube, fs::copy_options::overwrite_existing);
-    python("import h5py\nf = h5py.File('" + cube.string() +
-           "', 'r+')\nf.attrs['gate_delta_s'] = 0.0\n");
+    const fs::path cube = damaged_h5(good_cube(), "zero_delta.h5", "f.attrs['gate_delta_s'] = 0.0");
     expect_error(run("info " + cube.string()), 2, {cube.string(), "gate_delta_s = 0"});
     const fs::path out = temp_dir() / "zero_det.h5";
     expect_error(
@@ -169,12 +161,7 @@ TEST(BadInputs, CubeWithZeroBinWidthIsAnInputError) {
 // to accept them with exit 0 (a NaN rate silently emptied the pulse, a zero quaternion went on
 // to put points kilometres off).
 TEST(BadInputs, CubeWithImpossibleMountingRatesOrGateStartsIsAnInputError) {
-    struct Case {
-        const char* name;
-        std::string edit;
-        std::initializer_list<std::string> names;
-    };
-    const Case cases[] = {
+    const EditCase cases[] = {
         {"zero_boresight",
          "f.attrs['q_body_from_boresight'] = [0.0, 0.0, 0.0, 0.0]",
          {"attribute q_body_from_boresight", "norm 0"}},
@@ -194,10 +181,8 @@ TEST(BadInputs, CubeWithImpossibleMountingRatesOrGateStartsIsAnInputError) {
          "f['pulses/gate_start_s'][0] = float('nan')",
          {"pulse 0", "gate_start_s"}},
     };
-    for (const Case& c : cases) {
-        const fs::path cube = temp_dir() / (std::string(c.name) + "_cube.h5");
-        fs::copy_file(good_cube(), cube, fs::copy_options::overwrite_existing);
-        python("import h5py\nf = h5py.File('" + cube.string() + "', 'r+')\n" + c.edit + "\n");
+    for (const EditCase& c : cases) {
+        const fs::path cube = damaged_h5(good_cube(), std::string(c.name) + "_cube.h5", c.edit);
         const fs::path out = temp_dir() / (std::string(c.name) + "_det.h5");
         const CliResult r = run("detect " + cube.string() + " --detector " + kGeiger + " -o " +
                                 out.string() + " -q");
@@ -217,12 +202,7 @@ TEST(BadInputs, DetectionsWithImpossibleGeometryAreInputErrors) {
                   good.string() + " --overwrite -q")
                   .exit_code,
               0);
-    struct Case {
-        const char* name;
-        std::string edit;
-        std::initializer_list<std::string> names;
-    };
-    const Case cases[] = {
+    const EditCase cases[] = {
         {"zero_q",
          "f['pulses/reported_platform_q_enu_from_body'][0] = [0, 0, 0, 0]",
          {"pulse 0", "reported_platform_q_enu_from_body", "norm 0"}},
@@ -236,10 +216,8 @@ TEST(BadInputs, DetectionsWithImpossibleGeometryAreInputErrors) {
          "f.attrs['q_body_from_boresight'] = [0.0, 0.0, 0.0, 0.0]",
          {"q_body_from_boresight", "norm 0"}},
     };
-    for (const Case& c : cases) {
-        const fs::path det = temp_dir() / (std::string(c.name) + ".h5");
-        fs::copy_file(good, det, fs::copy_options::overwrite_existing);
-        python("import h5py\nf = h5py.File('" + det.string() + "', 'r+')\n" + c.edit + "\n");
+    for (const EditCase& c : cases) {
+        const fs::path det = damaged_h5(good, std::string(c.name) + ".h5", c.edit);
         const fs::path las = temp_dir() / (std::string(c.name) + ".las");
         expect_error(run("points " + det.string() + " -o " + las.string() + " -q"), 2, c.names);
         EXPECT_FALSE(fs::exists(las)) << c.name;
