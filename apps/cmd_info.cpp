@@ -61,9 +61,6 @@ int info_cube(const InfoArgs& a) {
         return 0;
     }
     std::cout << to_text(s, listed);
-    if (int64_t(s.pulses) > a.max_pulses)
-        std::cout << fmt::format("  ... {} more pulses (--max-pulses, or --json for all)\n",
-                                 s.pulses - uint64_t(a.max_pulses));
     return 0;
 }
 

@@ -12,35 +12,33 @@
 namespace photongate::app {
 
 ArrivalStats arrival_stats(const sim::PulseSpans& s, double gate_start_s, double delta_s) {
-    double sw = 0, swt = 0;
+    WeightedMoments bins;  // bin centres in bins, weighted by count
     for (size_t i = 0; i < s.row.size(); ++i)
-        for (uint32_t b = 0; b < s.length[i]; ++b) {
-            const double v = s.values[s.offset[i] + b];
-            sw += v;
-            swt += v * (s.first_bin[i] + b + 0.5);
-        }
+        for (uint32_t b = 0; b < s.length[i]; ++b)
+            bins.add(s.first_bin[i] + b + 0.5, s.values[s.offset[i] + b]);
     ArrivalStats a;
-    a.total = sw;
-    if (sw <= 0) return a;
-    const double mean_bin = swt / sw;
-    double sv = 0;
-    for (size_t i = 0; i < s.row.size(); ++i)
-        for (uint32_t b = 0; b < s.length[i]; ++b) {
-            const double d = s.first_bin[i] + b + 0.5 - mean_bin;
-            sv += s.values[s.offset[i] + b] * d * d;
-        }
-    a.mean_s = gate_start_s + mean_bin * delta_s;
-    a.std_s = std::sqrt(sv / sw) * delta_s;
+    a.total = bins.weight();
+    if (a.total <= 0) return a;
+    a.mean_s = gate_start_s + bins.mean() * delta_s;
+    a.std_s = bins.std_dev() * delta_s;
     return a;
 }
+
+namespace {
+
+nlohmann::json null_unless(bool any, double v) {
+    return any ? nlohmann::json(v) : nlohmann::json();
+}
+
+}  // namespace
 
 nlohmann::json to_json(const CubePulse& p) {
     const bool any = p.arrival.total > 0;
     return {{"index", p.index},
             {"emission_time_s", p.emission_time_s},
             {"total_counts", p.arrival.total},
-            {"mean_arrival_s", any ? nlohmann::json(p.arrival.mean_s) : nlohmann::json()},
-            {"arrival_std_s", any ? nlohmann::json(p.arrival.std_s) : nlohmann::json()},
+            {"mean_arrival_s", null_unless(any, p.arrival.mean_s)},
+            {"arrival_std_s", null_unless(any, p.arrival.std_s)},
             {"spans", p.spans}};
 }
 
@@ -109,10 +107,6 @@ std::pair<Geodetic, Geodetic> footprint_geodetic(const CubeSummary& s) {
         Geodetic{h.origin_lat_deg * kDegToRad, h.origin_lon_deg * kDegToRad, h.origin_h_m});
     return {frame.geodetic_from_enu(s.footprint_enu->first),
             frame.geodetic_from_enu(s.footprint_enu->second)};
-}
-
-nlohmann::json null_unless(bool any, double v) {
-    return any ? nlohmann::json(v) : nlohmann::json();
 }
 
 // What a cube's and a detections file's objects both open with: the file, its format and shape.
@@ -265,6 +259,9 @@ std::string to_text(const CubeSummary& s, const std::vector<CubePulse>& listed) 
         t += fmt::format("  {:5d}  {:<14.6f}  {:<12.6g}  {:<11s} {}\n", p.index, p.emission_time_s,
                          p.arrival.total, mean, spread);
     }
+    if (s.pulses > listed.size())
+        t += fmt::format("  ... {} more pulses (--max-pulses, or --json for all)\n",
+                         s.pulses - listed.size());
     return t;
 }
 

@@ -22,8 +22,8 @@
 namespace photongate::app {
 
 // Count-weighted arrival statistics of one pulse's spans (bin centres; mean relative to the
-// emission, `gate_start_s` being the pulse's gate start). Two passes about the mean keep the
-// spread exact for a narrow return far from the emission.
+// emission, `gate_start_s` being the pulse's gate start). Pooled in bin units with
+// WeightedMoments, so a narrow return far from the emission keeps its spread.
 struct ArrivalStats {
     double total = 0, mean_s = 0, std_s = 0;
 };
@@ -69,7 +69,8 @@ CubeSummary summarize_cube(const std::string& path,
                            const std::function<void(const CubePulse&)>& each = {});
 // The summary's object, without the per-pulse list.
 nlohmann::json to_json(const CubeSummary& s);
-// The text description; `listed` are the pulses to tabulate.
+// The text description; `listed` are the pulses to tabulate (the first ones: the rest are
+// counted in a last line).
 std::string to_text(const CubeSummary& s, const std::vector<CubePulse>& listed);
 
 struct DetectionsSummary {

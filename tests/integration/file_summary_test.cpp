@@ -140,12 +140,18 @@ TEST(CubeSummary, ASpreadNarrowerThanABinIsReportedAsNotResolved) {
                                       "instrument.gate.stop_ns=6760 -q --overwrite -o " +
                                       (cli.dir() / "wide.h5").string());
     ASSERT_EQ(r.exit_code, 0) << r.err;
-    const CubeSummary wide = summarize_cube((cli.dir() / "wide.h5").string());
+    std::vector<CubePulse> listed;
+    const CubeSummary wide = summarize_cube((cli.dir() / "wide.h5").string(),
+                                            [&](const CubePulse& p) { listed.push_back(p); });
     ASSERT_GT(wide.arrival.weight(), 0.0);
     EXPECT_LT(wide.arrival.std_dev(), 20e-9 / std::sqrt(12.0));
     EXPECT_FALSE(wide.arrival_spread_resolved());
     EXPECT_EQ(to_json(wide)["arrival_std_resolved"], false);
-    EXPECT_NE(to_text(wide, {}).find("spread not resolved"), std::string::npos);
+    const std::string text = to_text(wide, listed);
+    EXPECT_NE(text.find("spread not resolved"), std::string::npos) << text;
+    EXPECT_NE(text.find("< bin"), std::string::npos) << text;        // each pulse's row too
+    EXPECT_EQ(text.find("more pulses"), std::string::npos) << text;  // both listed
+    EXPECT_NE(to_text(wide, {listed[0]}).find("... 1 more pulses"), std::string::npos);
     // The example's own 0.1 ns bins resolve its 0.43 ns pulse.
     const CubeSummary fine = summarize_cube(cli.flat_plane_cube(1).string());
     EXPECT_TRUE(fine.arrival_spread_resolved());
