@@ -101,6 +101,16 @@ glm::dquat quat_at(const std::vector<double>& v, size_t i) {
     return glm::dquat(v[4 * i], v[4 * i + 1], v[4 * i + 2], v[4 * i + 3]);
 }
 
+// A rotation quaternion's norm, and whether a norm is one (quaternions, lines of sight; to 1e-3:
+// float round trips and the renormalisations of a trajectory's interpolation stay far inside; NaN
+// is not).
+double quat_norm(const glm::dquat& q) {
+    return std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+}
+bool unit_norm(double n) {
+    return std::abs(n - 1.0) <= 1e-3;
+}
+
 }  // namespace
 
 void check_pulse_geometry(const std::string& file, const PulseRecord& r) {
@@ -108,8 +118,7 @@ void check_pulse_geometry(const std::string& file, const PulseRecord& r) {
         throw InputError(file, fmt::format("pulse {}: {} {}", r.index, what, why));
     };
     auto quat = [&](const char* what, const glm::dquat& q) {
-        const double n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
-        if (!(std::abs(n - 1.0) <= 1e-3))
+        if (const double n = quat_norm(q); !unit_norm(n))
             bad(what, fmt::format("has norm {} (a rotation quaternion has norm 1)", n));
     };
     auto vec = [&](const char* what, const glm::dvec3& v) {
@@ -131,7 +140,7 @@ void check_pulse_geometry(const std::string& file, const PulseRecord& r) {
 
 void check_line_of_sight(const std::string& file, size_t pixel, const glm::dvec3& d) {
     const double n = std::sqrt(d.x * d.x + d.y * d.y + d.z * d.z);
-    if (!(std::abs(n - 1.0) <= 1e-3))
+    if (!unit_norm(n))
         throw InputError(
             file,
             fmt::format(
@@ -483,13 +492,13 @@ CubeHeader read_common_attributes(const h5::Location& f) {
         const auto v = f.attr_doubles(n);
         if (v.size() != 4)
             throw InputError(f.file_name(), std::string("attribute ") + n + " must hold 4 numbers");
-        const double norm = std::sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2] + v[3] * v[3]);
-        if (!(std::abs(norm - 1.0) <= 1e-3))
+        const glm::dquat q = quat_at(v, 0);
+        if (const double norm = quat_norm(q); !unit_norm(norm))
             throw InputError(f.file_name(),
                              fmt::format("attribute {} = [{}, {}, {}, {}] has norm {} (a rotation "
                                          "quaternion has norm 1)",
                                          n, v[0], v[1], v[2], v[3], norm));
-        return glm::dquat(v[0], v[1], v[2], v[3]);
+        return q;
     };
     h.lever_arm_body_m = v3("lever_arm_body_m");
     h.q_body_from_boresight = v4("q_body_from_boresight");
