@@ -41,6 +41,22 @@ inline void python(const std::string& code) {
     ASSERT_EQ(std::system(("/usr/bin/python3 " + script.string()).c_str()), 0) << code;
 }
 
+// A copy of the HDF5 file `good` named `name` in the scratch directory, damaged by `edit`, Python
+// run with `f` the file opened by h5py for writing (and numpy as np).
+inline fs::path damaged_h5(const fs::path& good, const std::string& name, const std::string& edit) {
+    const fs::path out = temp_dir() / name;
+    fs::copy_file(good, out, fs::copy_options::overwrite_existing);
+    python("import h5py, numpy as np\nf = h5py.File('" + out.string() + "', 'r+')\n" + edit + "\n");
+    return out;
+}
+
+// A damaged file's case: its name, the edit (damaged_h5) and what the message must name.
+struct EditCase {
+    const char* name;
+    std::string edit;
+    std::initializer_list<std::string> names;
+};
+
 inline const fs::path& good_cube() {
     static const fs::path p = [] {
         const fs::path c = temp_dir() / "good_cube.h5";
