@@ -10,24 +10,6 @@
 
 namespace photongate::detect {
 
-const char* label_name(Label l) {
-    switch (l) {
-        case Label::kSignal:
-            return "signal";
-        case Label::kBackground:
-            return "background";
-        case Label::kDark:
-            return "dark";
-        case Label::kCrosstalk:
-            return "crosstalk";
-        case Label::kAfterpulse:
-            return "afterpulse";
-        case Label::kThermal:
-            return "thermal";
-    }
-    return "?";
-}
-
 struct DetectionsWriter::Impl {
     h5::File file;
     h5::AppendableDataset pulse, row, col, time, amplitude, ret_num, ret_count, label;

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "detect/range_calibration.h"
+#include "sim/core/enum_names.h"
 #include "sim/core/interrupt.h"
 #include "sim/sim_records.h"
 
@@ -30,7 +31,11 @@ enum class Label : uint8_t {
     kThermal = 5
 };
 inline constexpr int kLabelCount = 6;
-const char* label_name(Label l);
+inline constexpr EnumNames<Label, kLabelCount> kLabelNames{
+    {"signal", "background", "dark", "crosstalk", "afterpulse", "thermal"}};
+inline const char* label_name(Label l) {
+    return kLabelNames.name(l);
+}
 
 // One detection. Aggregate; times relative to the pulse's emission.
 struct Detection {

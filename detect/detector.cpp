@@ -2,27 +2,6 @@
 
 namespace photongate::detect {
 
-const char* discriminator_name(Discriminator d) {
-    switch (d) {
-        case Discriminator::kThreshold:
-            return "threshold";
-        case Discriminator::kConstantFraction:
-            return "constant_fraction";
-        case Discriminator::kPeak:
-            return "peak";
-    }
-    return "?";
-}
-
-bool parse_discriminator(std::string_view name, Discriminator& out) {
-    for (Discriminator d : kDiscriminators)
-        if (name == discriminator_name(d)) {
-            out = d;
-            return true;
-        }
-    return false;
-}
-
 DetectorConfig read_detector(ConfigReader r) {
     const std::string mode =
         r.choice("mode", std::nullopt, {"geiger", "linear"}, "detector technology");
@@ -56,11 +35,9 @@ DetectorConfig read_detector(ConfigReader r) {
         c.accumulate_pulses =
             uint32_t(r.integer("accumulate_pulses", d.accumulate_pulses, Range::closed(0, 1e7),
                                "pulses per fire histogram for coincidence processing (0 = none)"));
-        parse_calibration_method(
-            r.choice(
-                "calibration", calibration_method_name(d.calibration), {"t0", "none"},
-                "range calibration: t0 (times from the emitted pulse's centroid) or none (raw)"),
-            c.calibration);
+        c.calibration = *kCalibrationMethodNames.parse(r.choice(
+            "calibration", calibration_method_name(d.calibration), {"t0", "none"},
+            "range calibration: t0 (times from the emitted pulse's centroid) or none (raw)"));
         c.seed =
             uint64_t(r.integer("seed", int64_t(d.seed), Range::closed(0, 9e18), "random seed"));
         c.expected_value = r.boolean("expected_value", d.expected_value,
@@ -92,11 +69,8 @@ DetectorConfig read_detector(ConfigReader r) {
                                    "digitizer step in electrons (0 = thermal_noise_electrons / 4)");
     c.threshold_sigma = r.number("threshold_sigma", d.threshold_sigma, Range::open_closed(0, 1e3),
                                  "threshold above baseline, in noise sigmas");
-    std::vector<std::string> names;
-    for (Discriminator d : kDiscriminators) names.push_back(discriminator_name(d));
-    parse_discriminator(r.choice("discriminator", discriminator_name(d.discriminator), names,
-                                 "timing discriminator"),
-                        c.discriminator);
+    c.discriminator = r.enumeration("discriminator", std::optional(d.discriminator),
+                                    kDiscriminatorNames, "timing discriminator");
     c.cfd_fraction =
         r.number("cfd_fraction", d.cfd_fraction, Range::open(0, 1), "constant-fraction level");
     const bool interpolation_given = r.has("peak_interpolation");
@@ -116,11 +90,10 @@ DetectorConfig read_detector(ConfigReader r) {
             .value();
     c.waveform_output =
         r.boolean("waveform_output", d.waveform_output, "write every digitised waveform");
-    parse_calibration_method(
-        r.choice("calibration", calibration_method_name(d.calibration), {"t0_walk", "t0", "none"},
-                 "range calibration: T0 reference and amplitude walk table, "
-                 "T0 only, or none (raw times)"),
-        c.calibration);
+    c.calibration =
+        r.enumeration("calibration", std::optional(d.calibration), kCalibrationMethodNames,
+                      "range calibration: T0 reference and amplitude walk table, "
+                      "T0 only, or none (raw times)");
     // Asked before the key is read (reading it records its default).
     const bool shots_given = r.has("calibration_shots");
     c.calibration_shots =

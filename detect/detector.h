@@ -39,10 +39,11 @@ struct GeigerConfig {
 // The linear receiver's timing discriminator: leading edge at the threshold, constant fraction
 // of the return's peak, or the interpolated peak sample (docs/detector.md).
 enum class Discriminator : uint8_t { kThreshold, kConstantFraction, kPeak };
-inline constexpr Discriminator kDiscriminators[] = {
-    Discriminator::kThreshold, Discriminator::kConstantFraction, Discriminator::kPeak};
-const char* discriminator_name(Discriminator d);  // "threshold", "constant_fraction", "peak"
-bool parse_discriminator(std::string_view name, Discriminator& out);
+inline constexpr EnumNames<Discriminator, 3> kDiscriminatorNames{
+    {"threshold", "constant_fraction", "peak"}};
+inline const char* discriminator_name(Discriminator d) {
+    return kDiscriminatorNames.name(d);
+}
 
 // Linear-mode APD with a waveform digitizer (LmAPD).
 // Defaults as for GeigerConfig: these initialisers, times as ns constants.

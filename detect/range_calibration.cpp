@@ -10,28 +10,6 @@
 
 namespace photongate::detect {
 
-const char* calibration_method_name(CalibrationMethod m) {
-    switch (m) {
-        case CalibrationMethod::kNone:
-            return "none";
-        case CalibrationMethod::kT0:
-            return "t0";
-        case CalibrationMethod::kT0Walk:
-            return "t0_walk";
-    }
-    return "?";
-}
-
-bool parse_calibration_method(std::string_view name, CalibrationMethod& out) {
-    for (CalibrationMethod m :
-         {CalibrationMethod::kNone, CalibrationMethod::kT0, CalibrationMethod::kT0Walk})
-        if (name == calibration_method_name(m)) {
-            out = m;
-            return true;
-        }
-    return false;
-}
-
 EmittedPulse::EmittedPulse(const sim::CubeHeader& h) : t_(h.pulse_cdf_t_s), f_(h.pulse_cdf) {
     if (t_.size() >= 2) {
         lo_ = t_.front(), hi_ = t_.back();
@@ -171,10 +149,11 @@ RangeCalibration read_calibration(const h5::Location& file) {
     if (!file.exists("calibration")) return c;
     const h5::Location g = file.open_group("calibration");
     const std::string method = g.attr_string("method");
-    if (!parse_calibration_method(method, c.method))
-        throw InputError(
-            file.file_name(),
-            fmt::format("/calibration @method = \"{}\": must be none, t0 or t0_walk", method));
+    const std::optional<CalibrationMethod> m = kCalibrationMethodNames.parse(method);
+    if (!m)
+        throw InputError(file.file_name(), fmt::format("/calibration @method = \"{}\": must be {}",
+                                                       method, kCalibrationMethodNames.listed()));
+    c.method = *m;
     c.t0_s = g.attr_double("t0_s");
     c.t0_phase_sigma_s = g.attr_double("t0_phase_sigma_s");
     c.shots = uint64_t(g.attr_int("shots"));

@@ -36,6 +36,7 @@
 #include <string_view>
 #include <vector>
 
+#include "sim/core/enum_names.h"
 #include "sim/core/h5.h"
 #include "sim/sim_records.h"
 
@@ -44,9 +45,10 @@ namespace photongate::detect {
 // What the receiver calibration removes: nothing (the raw instrument), the T0 reference, or T0
 // and the amplitude walk table. A closed family; the detector file names it once.
 enum class CalibrationMethod : uint8_t { kNone, kT0, kT0Walk };
-const char* calibration_method_name(CalibrationMethod m);  // "none", "t0", "t0_walk"
-// Parses a name; false if it is none of them.
-bool parse_calibration_method(std::string_view name, CalibrationMethod& out);
+inline constexpr EnumNames<CalibrationMethod, 3> kCalibrationMethodNames{{"none", "t0", "t0_walk"}};
+inline const char* calibration_method_name(CalibrationMethod m) {
+    return kCalibrationMethodNames.name(m);
+}
 
 // A range calibration as the detections file carries it (/calibration). Plain value.
 struct RangeCalibration {

@@ -43,22 +43,6 @@ void put_stats(nlohmann::ordered_json& j, const ErrorStats& s) {
 
 }  // namespace
 
-const char* quality_level_name(QualityLevel level) {
-    switch (level) {
-        case QualityLevel::kQL0:
-            return "QL0";
-        case QualityLevel::kQL1:
-            return "QL1";
-        case QualityLevel::kQL2:
-            return "QL2";
-        case QualityLevel::kQL3:
-            return "QL3";
-        case QualityLevel::kNone:
-            break;
-    }
-    return "none";
-}
-
 QualityJudgement judge_quality_level(double rmse_m, std::optional<double> density_pts_m2) {
     QualityJudgement out;
     if (!std::isfinite(rmse_m)) {

@@ -27,6 +27,8 @@
 #include <string>
 #include <vector>
 
+#include "sim/core/enum_names.h"
+
 namespace photongate::products {
 
 // Error statistics of one set of cells. Fields are NaN when undefined (no cells; std with one).
@@ -43,8 +45,11 @@ struct SlopeClassStats {
 };
 
 enum class QualityLevel : uint8_t { kQL0, kQL1, kQL2, kQL3, kNone };
-// "QL0" … "QL3", "none".
-const char* quality_level_name(QualityLevel level);
+inline constexpr EnumNames<QualityLevel, 5> kQualityLevelNames{
+    {"QL0", "QL1", "QL2", "QL3", "none"}};
+inline const char* quality_level_name(QualityLevel level) {
+    return kQualityLevelNames.name(level);
+}
 
 struct QualityJudgement {
     QualityLevel level = QualityLevel::kNone;

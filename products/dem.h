@@ -18,15 +18,14 @@
 
 #include "products/las_io.h"
 #include "products/raster_io_raster.h"
+#include "sim/core/enum_names.h"
 
 namespace photongate::products {
 
 enum class DemMethod { kTin, kMean, kMin, kIdw };
+inline constexpr EnumNames<DemMethod, 4> kDemMethodNames{{"tin", "mean", "min", "idw"}};
 inline const char* dem_method_name(DemMethod m) {
-    return m == DemMethod::kTin    ? "tin"
-           : m == DemMethod::kMean ? "mean"
-           : m == DemMethod::kMin  ? "min"
-                                   : "idw";
+    return kDemMethodNames.name(m);
 }
 
 struct DemOptions {

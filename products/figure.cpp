@@ -54,18 +54,6 @@ struct Figure::State {
     }
 };
 
-std::string_view figure_format_name(FigureFormat f) {
-    switch (f) {
-        case FigureFormat::kPng:
-            return "png";
-        case FigureFormat::kSvg:
-            return "svg";
-        case FigureFormat::kPdf:
-            return "pdf";
-    }
-    return "?";
-}
-
 std::vector<FigureFormat> parse_figure_formats(std::string_view list, const std::string& file,
                                                const std::string& key) {
     std::vector<FigureFormat> out{FigureFormat::kPng};
@@ -84,15 +72,11 @@ std::vector<FigureFormat> parse_figure_formats(std::string_view list, const std:
         start = end + 1;
     }
     for (const std::string& n : names) {
-        FigureFormat f;
-        if (n == "png")
-            f = FigureFormat::kPng;
-        else if (n == "svg")
-            f = FigureFormat::kSvg;
-        else if (n == "pdf")
-            f = FigureFormat::kPdf;
-        else
-            throw ConfigError(file, key, n, "is not a figure format: expected png, svg or pdf");
+        const std::optional<FigureFormat> parsed = kFigureFormatNames.parse(n);
+        if (!parsed)
+            throw ConfigError(file, key, n,
+                              "is not a figure format: expected " + kFigureFormatNames.listed());
+        const FigureFormat f = *parsed;
         if (f == FigureFormat::kPng) continue;  // always written
         if (std::find(out.begin(), out.end(), f) != out.end())
             throw ConfigError(file, key, n, "is given twice");

@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "products/raster_io_raster.h"
+#include "sim/core/enum_names.h"
 
 namespace photongate::products {
 
@@ -31,8 +32,11 @@ struct Rgb {
 constexpr Rgb kWhite{255, 255, 255}, kBlack{0, 0, 0};
 
 enum class FigureFormat { kPng, kSvg, kPdf };
-// "png", "svg", "pdf": the file extension without the dot.
-std::string_view figure_format_name(FigureFormat f);
+// Each name is the file extension without the dot.
+inline constexpr EnumNames<FigureFormat, 3> kFigureFormatNames{{"png", "svg", "pdf"}};
+inline std::string_view figure_format_name(FigureFormat f) {
+    return kFigureFormatNames.name(f);
+}
 // A comma-separated list as a user writes it (`--figures svg,pdf`, the pipeline's
 // compare.figures): each item png, svg or pdf, none twice; "" = PNG only. PNG is always written
 // (the report pages embed it), so the result starts with kPng and adds the others in the order

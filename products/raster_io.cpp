@@ -201,24 +201,6 @@ std::vector<uint8_t> geokeys_tiff(std::span<const uint16_t> directory,
 
 }  // namespace
 
-const char* crs_unit_name(CrsUnit unit) {
-    switch (unit) {
-        case CrsUnit::kMetre:
-            return "metre";
-        case CrsUnit::kFoot:
-            return "foot";
-        case CrsUnit::kUsSurveyFoot:
-            return "us_survey_foot";
-        case CrsUnit::kDegree:
-            return "degree";
-        case CrsUnit::kOther:
-            return "other";
-        case CrsUnit::kUnknown:
-            break;
-    }
-    return "unknown";
-}
-
 CrsUnit linear_unit_from_size(double m) {
     auto near = [m](double ref) { return std::abs(m - ref) <= 1e-9 * ref; };
     if (near(1.0)) return CrsUnit::kMetre;

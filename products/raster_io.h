@@ -9,14 +9,19 @@
 #include <string>
 #include <string_view>
 
+#include "sim/core/enum_names.h"
+
 namespace photongate::products {
 
 // A CRS's unit along one axis group. Only these three linear units occur in the lidar data we
 // read; any other linear unit is kOther (its size is still in CrsInfo::*_unit_m).
 enum class CrsUnit : uint8_t { kUnknown, kMetre, kFoot, kUsSurveyFoot, kDegree, kOther };
-// "metre", "foot" (international, 0.3048 m), "us_survey_foot" (1200/3937 m), "degree",
-// "other", "unknown".
-const char* crs_unit_name(CrsUnit unit);
+// Foot is the international foot (0.3048 m), US survey foot 1200/3937 m.
+inline constexpr EnumNames<CrsUnit, 6> kCrsUnitNames{
+    {"unknown", "metre", "foot", "us_survey_foot", "degree", "other"}};
+inline const char* crs_unit_name(CrsUnit unit) {
+    return kCrsUnitNames.name(unit);
+}
 // The unit of a linear unit size in metres: 1 → kMetre, 0.3048 → kFoot, 1200/3937 →
 // kUsSurveyFoot (relative tolerance 1e-9), anything else → kOther.
 CrsUnit linear_unit_from_size(double metres_per_unit);

@@ -38,11 +38,6 @@ namespace photongate::app {
 namespace fs = std::filesystem;
 using json = nlohmann::ordered_json;
 
-const char* stage_name(StageId s) {
-    static constexpr const char* kNames[] = {"simulate", "detect", "points", "dem", "compare"};
-    return kNames[int(s)];
-}
-
 namespace {
 
 // ---- reading the pipeline file ----
@@ -746,12 +741,8 @@ void read_dem_section(std::optional<ConfigReader> r, products::DemOptions& o, bo
     o.resolution =
         r->meters("resolution_m", 1.0, Range::open_closed(0, 1e5), "DEM cell size, CRS units")
             .value();
-    const std::string m =
-        r->choice("method", "tin", {"tin", "mean", "min", "idw"}, "gridding method");
-    o.method = m == "tin"    ? products::DemMethod::kTin
-               : m == "mean" ? products::DemMethod::kMean
-               : m == "min"  ? products::DemMethod::kMin
-                             : products::DemMethod::kIdw;
+    o.method = r->enumeration("method", std::optional(products::DemMethod::kTin),
+                              products::kDemMethodNames, "gridding method");
     o.all_points = r->boolean("all_points", false, "grid every point, not only class 2");
     o.max_fill_cells = int(r->integer("fill_cells", 0, Range::closed(0, 10000),
                                       "fill nodata gaps up to this many cells wide"));

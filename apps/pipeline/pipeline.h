@@ -40,7 +40,11 @@ void read_dem_section(std::optional<ConfigReader> r, products::DemOptions& o, bo
 
 enum class StageId { kSimulate, kDetect, kPoints, kDem, kCompare };
 inline constexpr int kStageCount = 5;
-const char* stage_name(StageId s);
+inline constexpr EnumNames<StageId, kStageCount> kStageNames{
+    {"simulate", "detect", "points", "dem", "compare"}};
+inline const char* stage_name(StageId s) {
+    return kStageNames.name(s);
+}
 
 struct PipelineInputs;  // the loaded, validated documents and configs
 

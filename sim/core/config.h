@@ -14,6 +14,7 @@
 #include <string_view>
 #include <vector>
 
+#include "sim/core/enum_names.h"
 #include "sim/core/units.h"
 
 namespace photongate {
@@ -79,6 +80,14 @@ class ConfigReader {
     std::string string(std::string_view key, std::optional<std::string> def, std::string_view help);
     std::string choice(std::string_view key, std::optional<std::string> def,
                        const std::vector<std::string>& choices, std::string_view help);
+    // A choice read straight into its enum, spelled by the enum's table (sim/core/enum_names.h).
+    template <typename E, size_t N>
+    E enumeration(std::string_view key, std::optional<E> def, const EnumNames<E, N>& names,
+                  std::string_view help) {
+        std::optional<std::string> spelled;
+        if (def) spelled = names.name(*def);
+        return *names.parse(choice(key, spelled, names.names(), help));
+    }
     // A 3-vector in SI (converted by the key's suffix); components checked against `range`.
     glm::dvec3 vec3(std::string_view key, std::optional<glm::dvec3> def, Range range,
                     std::string_view help);

@@ -29,23 +29,6 @@ spdlog::logger& logger() {
     return *g_logger;
 }
 
-const char* level_name(Level l) {
-    switch (l) {
-        case Level::kTrace:
-            return "trace";
-        case Level::kDebug:
-            return "debug";
-        case Level::kInfo:
-            return "info";
-        case Level::kWarn:
-            return "warn";
-        case Level::kError:
-            return "error";
-        default:
-            return "";
-    }
-}
-
 }  // namespace
 
 void configure(Level level, const std::string& log_file) {
@@ -66,11 +49,8 @@ void configure(Level level, const std::string& log_file) {
 }
 
 Level parse_level(std::string_view name) {
-    for (Level l : {Level::kTrace, Level::kDebug, Level::kInfo, Level::kWarn, Level::kError})
-        if (name == level_name(l)) return l;
-    if (name == "off") return Level::kOff;
-    throw UsageError(
-        fmt::format("--log-level {}: must be one of trace, debug, info, warn, error, off", name));
+    if (const std::optional<Level> l = kLevelNames.parse(name)) return *l;
+    throw UsageError(fmt::format("--log-level {}: must be {}", name, kLevelNames.listed()));
 }
 
 bool enabled(Level level) {
@@ -78,7 +58,7 @@ bool enabled(Level level) {
 }
 
 void write(Level level, std::string_view stage, const std::string& message) {
-    logger().log(spdlog::level::info, "{} {}: {}", stage, level_name(level), message);
+    logger().log(spdlog::level::info, "{} {}: {}", stage, kLevelNames.name(level), message);
 }
 
 void warn_once(std::string_view stage, const std::string& key, const std::string& message) {

@@ -7,9 +7,13 @@
 #include <string>
 #include <string_view>
 
+#include "sim/core/enum_names.h"
+
 namespace photongate::log {
 
 enum class Level { kTrace = 0, kDebug, kInfo, kWarn, kError, kOff };
+inline constexpr EnumNames<Level, 6> kLevelNames{
+    {"trace", "debug", "info", "warn", "error", "off"}};
 
 // Configures the process-wide logger (apps/ does this once from --log-level/--log-file/--quiet).
 void configure(Level level, const std::string& log_file = "");

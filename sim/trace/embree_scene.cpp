@@ -12,29 +12,19 @@
 #include <vector>
 
 #include "sim/core/check.h"
+#include "sim/core/enum_names.h"
 #include "sim/core/error.h"
 
 namespace photongate::sim {
 namespace {
 
+// RTCError runs from RTC_ERROR_NONE = 0 to RTC_ERROR_CANCELLED = 6 (embree3/rtcore_device.h).
+constexpr EnumNames<RTCError, 7> kEmbreeErrorNames{
+    {"RTC_ERROR_NONE", "RTC_ERROR_UNKNOWN", "RTC_ERROR_INVALID_ARGUMENT",
+     "RTC_ERROR_INVALID_OPERATION", "RTC_ERROR_OUT_OF_MEMORY", "RTC_ERROR_UNSUPPORTED_CPU",
+     "RTC_ERROR_CANCELLED"}};
 const char* embree_error_name(RTCError e) {
-    switch (e) {
-        case RTC_ERROR_NONE:
-            return "RTC_ERROR_NONE";
-        case RTC_ERROR_UNKNOWN:
-            return "RTC_ERROR_UNKNOWN";
-        case RTC_ERROR_INVALID_ARGUMENT:
-            return "RTC_ERROR_INVALID_ARGUMENT";
-        case RTC_ERROR_INVALID_OPERATION:
-            return "RTC_ERROR_INVALID_OPERATION";
-        case RTC_ERROR_OUT_OF_MEMORY:
-            return "RTC_ERROR_OUT_OF_MEMORY";
-        case RTC_ERROR_UNSUPPORTED_CPU:
-            return "RTC_ERROR_UNSUPPORTED_CPU";
-        case RTC_ERROR_CANCELLED:
-            return "RTC_ERROR_CANCELLED";
-    }
-    return "RTC_ERROR_?";
+    return kEmbreeErrorNames.name(e, "RTC_ERROR_?");
 }
 
 // The device error callback records the first error; callers check it after each build step.

@@ -154,7 +154,7 @@ TEST(RangeCalibration, GeigerT0IsThePulseCentroidAndNoneIsZero) {
 // the walk table the mean timing error is zero within 4σ of the shots' and the table's
 // statistical errors, for the threshold discriminator whose raw walk is nanoseconds.
 TEST(RangeCalibration, WalkTableRemovesTheWalkOfFreshShots) {
-    for (Discriminator d : kDiscriminators) {
+    for (Discriminator d : kDiscriminatorNames.values()) {
         const char* disc = discriminator_name(d);
         const sim::CubeHeader h = gaussian_cube(3.0 * kNs, 0.1 * kNs);
         LinearConfig c;

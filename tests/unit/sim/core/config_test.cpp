@@ -392,6 +392,41 @@ TEST(ConfigReader, ChoiceInTheListIsReturned) {
     EXPECT_EQ(doc.root().choice("pulse_shape", std::nullopt, {"gaussian", "sech2"}, ""), "sech2");
 }
 
+// ---- enumerations: a closed family read through its table of names ----
+
+enum class Shape : uint8_t { kGaussian, kSech2, kTable };
+constexpr EnumNames<Shape, 3> kShapeNames{{"gaussian", "sech2", "table"}};
+
+TEST(EnumNames, NamesParsesAndListsInDeclarationOrder) {
+    static_assert(kShapeNames.name(Shape::kSech2) == std::string_view("sech2"));
+    static_assert(kShapeNames.parse("table") == Shape::kTable);
+    static_assert(!kShapeNames.parse("Table"));  // names are exact
+    EXPECT_STREQ(kShapeNames.name(Shape(7), "?"), "?");
+    EXPECT_EQ(kShapeNames.listed(), "gaussian, sech2 or table");
+    EXPECT_EQ(kShapeNames.names(), (std::vector<std::string>{"gaussian", "sech2", "table"}));
+    const std::array<Shape, 3> all = kShapeNames.values();
+    for (size_t i = 0; i < all.size(); ++i)
+        EXPECT_EQ(kShapeNames.parse(kShapeNames.name(all[i])), all[i]);
+}
+
+TEST(ConfigReader, EnumerationReadsTheValueAndRecordsTheDefaultByName) {
+    ConfigDocument doc = doc_from(R"({"given": "table"})");
+    EXPECT_EQ(doc.root().enumeration("given", std::optional(Shape::kGaussian), kShapeNames, ""),
+              Shape::kTable);
+    EXPECT_EQ(doc.root().enumeration("absent", std::optional(Shape::kSech2), kShapeNames, ""),
+              Shape::kSech2);
+    EXPECT_NE(doc.root().dump().find(R"("absent":"sech2")"), std::string::npos)
+        << doc.root().dump();
+}
+
+TEST(ConfigReader, EnumerationOutsideTheTableNamesItsChoices) {
+    ConfigDocument doc = doc_from(R"({"pulse_shape": "sech"})");
+    const std::string msg = config_error_of(
+        [&] { doc.root().enumeration("pulse_shape", std::optional<Shape>(), kShapeNames, ""); });
+    expect_names_all(msg, {kFile, "pulse_shape = \"sech\"", "\"gaussian\", \"sech2\", \"table\"",
+                           "did you mean \"sech2\"?"});
+}
+
 // ---- vectors and lists ----
 
 TEST(ConfigReader, Vec3IsConvertedBySuffix) {
