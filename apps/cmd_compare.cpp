@@ -5,7 +5,6 @@
 #include <fmt/format.h>
 
 #include <filesystem>
-#include <memory>
 
 #include "apps/command.h"
 #include "apps/pipeline/report_page.h"
@@ -20,6 +19,20 @@ struct CompareArgs {
     std::string dem, truth, output;
     double density_pts_m2 = -1;  // < 0: unknown
     std::string figures;         // --figures
+    std::vector<OptionSpec> options() {
+        return {
+            {"dem", "DEM GeoTIFF to assess (warped onto the truth grid)", &dem, true},
+            {"--truth", "truth DEM GeoTIFF (defines the grid and CRS)", &truth, true},
+            {"-o,--output",
+             "output directory (report.json, error_map.tif/.png, error_histogram.png)", &output,
+             true},
+            {"--density-pts-m2",
+             "point density of the DEM's source cloud, for the quality level "
+             "(default: unknown, judged by RMSEz only)",
+             &density_pts_m2, false},
+            figures_option(&figures),
+        };
+    }
 };
 
 int run_compare_command(const CompareArgs& a, const GlobalOptions& g) {
@@ -43,26 +56,10 @@ int run_compare_command(const CompareArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec compare_command(GlobalOptions& g) {
-    // Owned by the spec (its option targets point into it, its run holds it): each command line
-    // parses into fresh defaults, however many run in one process (the Python module).
-    const auto a = std::make_shared<CompareArgs>();
-    CommandSpec c;
-    c.name = "compare";
-    c.summary =
-        "DEM accuracy against a truth DEM: statistics, slope classes, USGS quality level, maps";
-    c.options = {
-        {"dem", "DEM GeoTIFF to assess (warped onto the truth grid)", &a->dem, true},
-        {"--truth", "truth DEM GeoTIFF (defines the grid and CRS)", &a->truth, true},
-        {"-o,--output", "output directory (report.json, error_map.tif/.png, error_histogram.png)",
-         &a->output, true},
-        {"--density-pts-m2",
-         "point density of the DEM's source cloud, for the quality level "
-         "(default: unknown, judged by RMSEz only)",
-         &a->density_pts_m2, false},
-        figures_option(&a->figures),
-    };
-    c.run = [a, &g] { return run_compare_command(*a, g); };
-    return c;
+    return command_spec<CompareArgs>(
+        "compare",
+        "DEM accuracy against a truth DEM: statistics, slope classes, USGS quality level, maps", g,
+        run_compare_command);
 }
 
 }  // namespace photongate::app

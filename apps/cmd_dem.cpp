@@ -1,7 +1,5 @@
 #include <fmt/format.h>
 
-#include <memory>
-
 #include "apps/command.h"
 #include "apps/key_flags.h"
 #include "apps/pipeline/pipeline.h"
@@ -28,6 +26,15 @@ constexpr size_t kKeyFlagCount = std::size(kKeyFlags);
 struct DemArgs {
     std::string input, output;
     KeyFlagValues flags{kKeyFlagCount};
+    std::vector<OptionSpec> options() {
+        std::vector<OptionSpec> o = {
+            {"points", "LAS file", &input, true},
+            {"-o,--output", "GeoTIFF to write (float32, CRS of the LAS file, nodata -9999)",
+             &output, true},
+        };
+        add_key_flags(o, kKeyFlags, flags, "dem");
+        return o;
+    }
 };
 
 int run_dem_command(const DemArgs& a, const GlobalOptions& g) {
@@ -49,20 +56,9 @@ int run_dem_command(const DemArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec dem_command(GlobalOptions& g) {
-    // Owned by the spec (its option targets point into it, its run holds it): each command line
-    // parses into fresh defaults, however many run in one process (the Python module).
-    const auto a = std::make_shared<DemArgs>();
-    CommandSpec c;
-    c.name = "dem";
-    c.summary = "grid a LAS point cloud into a DEM (ground) or DSM (first returns) GeoTIFF";
-    c.options = {
-        {"points", "LAS file", &a->input, true},
-        {"-o,--output", "GeoTIFF to write (float32, CRS of the LAS file, nodata -9999)", &a->output,
-         true},
-    };
-    add_key_flags(c.options, kKeyFlags, a->flags, "dem");
-    c.run = [a, &g] { return run_dem_command(*a, g); };
-    return c;
+    return command_spec<DemArgs>(
+        "dem", "grid a LAS point cloud into a DEM (ground) or DSM (first returns) GeoTIFF", g,
+        run_dem_command);
 }
 
 }  // namespace photongate::app

@@ -1,7 +1,5 @@
 #include <fmt/format.h>
 
-#include <memory>
-
 #include "apps/command.h"
 #include "detect/detect_stage.h"
 #include "sim/core/config.h"
@@ -16,6 +14,16 @@ namespace {
 struct DetectArgs {
     std::string cube, detector, output;
     ResumeFlags journal;
+    std::vector<OptionSpec> options() {
+        std::vector<OptionSpec> o = {
+            {"cube", "cube file from photongate simulate", &cube, true},
+            {"--detector", "detector file (JSON: \"mode\": \"geiger\" or \"linear\")", &detector,
+             true},
+            {"-o,--output", "detections file to write (HDF5)", &output, true},
+        };
+        for (OptionSpec& r : resume_options(&journal, "OUTPUT")) o.push_back(r);
+        return o;
+    }
 };
 
 int run_detect_command(const DetectArgs& a, const GlobalOptions& g) {
@@ -58,22 +66,10 @@ int run_detect_command(const DetectArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec detect_command(GlobalOptions& g) {
-    // Owned by the spec (its option targets point into it, its run holds it): each command line
-    // parses into fresh defaults, however many run in one process (the Python module).
-    const auto a = std::make_shared<DetectArgs>();
-    CommandSpec c;
-    c.name = "detect";
-    c.summary =
-        "turn a cube's expected counts into detections (Geiger-mode or linear-mode focal plane)";
-    c.options = {
-        {"cube", "cube file from photongate simulate", &a->cube, true},
-        {"--detector", "detector file (JSON: \"mode\": \"geiger\" or \"linear\")", &a->detector,
-         true},
-        {"-o,--output", "detections file to write (HDF5)", &a->output, true},
-    };
-    for (OptionSpec& o : resume_options(&a->journal, "OUTPUT")) c.options.push_back(o);
-    c.run = [a, &g] { return run_detect_command(*a, g); };
-    return c;
+    return command_spec<DetectArgs>(
+        "detect",
+        "turn a cube's expected counts into detections (Geiger-mode or linear-mode focal plane)", g,
+        run_detect_command);
 }
 
 }  // namespace photongate::app

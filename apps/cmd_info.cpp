@@ -24,6 +24,14 @@ struct InfoArgs {
     bool json = false;
     bool schema = false;
     int64_t max_pulses = 20;
+    std::vector<OptionSpec> options() {
+        return {
+            {"file", "file to describe", &file, false},
+            {"--schema", "print the cube file schema as a Markdown table", &schema, false},
+            {"--json", "machine-readable output", &json, false},
+            {"--max-pulses", "pulses listed in the human-readable table", &max_pulses, false},
+        };
+    }
 };
 
 int info_cube(const InfoArgs& a) {
@@ -74,7 +82,7 @@ int print(const Summary& s, bool json) {
     return 0;
 }
 
-int run_info(const InfoArgs& a) {
+int run_info(const InfoArgs& a, const GlobalOptions&) {
     if (a.schema) {
         std::cout << "| path (@ = root attribute) | type | unit | meaning |\n|---|---|---|---|\n";
         for (const auto& f : sim::cube_schema())
@@ -99,23 +107,12 @@ int run_info(const InfoArgs& a) {
 
 }  // namespace
 
-CommandSpec info_command(GlobalOptions&) {
-    // Owned by the spec (its option targets point into it, its run holds it): each command line
-    // parses into fresh defaults, however many run in one process (the Python module).
-    const auto a = std::make_shared<InfoArgs>();
-    CommandSpec c;
-    c.name = "info";
-    c.summary =
+CommandSpec info_command(GlobalOptions& g) {
+    return command_spec<InfoArgs>(
+        "info",
         "describe a file: a cube (shape, gate, counts, arrival times), detections (labels, Pd, "
-        "false alarms) or LAS (header, CRS, units, classes)";
-    c.options = {
-        {"file", "file to describe", &a->file, false},
-        {"--schema", "print the cube file schema as a Markdown table", &a->schema, false},
-        {"--json", "machine-readable output", &a->json, false},
-        {"--max-pulses", "pulses listed in the human-readable table", &a->max_pulses, false},
-    };
-    c.run = [a] { return run_info(*a); };
-    return c;
+        "false alarms) or LAS (header, CRS, units, classes)",
+        g, run_info);
 }
 
 }  // namespace photongate::app

@@ -1,7 +1,5 @@
 #include <fmt/format.h>
 
-#include <memory>
-
 #include "apps/command.h"
 #include "apps/key_flags.h"
 #include "apps/pipeline/pipeline.h"
@@ -68,6 +66,14 @@ constexpr size_t kKeyFlagCount = std::size(kKeyFlags);
 struct PointsArgs {
     std::string detections, output;
     KeyFlagValues flags{kKeyFlagCount};
+    std::vector<OptionSpec> options() {
+        std::vector<OptionSpec> o = {
+            {"detections", "detections file from photongate detect", &detections, true},
+            {"-o,--output", "LAS file to write", &output, true},
+        };
+        add_key_flags(o, kKeyFlags, flags, "points");
+        return o;
+    }
 };
 
 int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
@@ -117,19 +123,9 @@ int run_points_command(const PointsArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec points_command(GlobalOptions& g) {
-    // Owned by the spec (its option targets point into it, its run holds it): each command line
-    // parses into fresh defaults, however many run in one process (the Python module).
-    const auto a = std::make_shared<PointsArgs>();
-    CommandSpec c;
-    c.name = "points";
-    c.summary = "georeference detections with the reported trajectory into a LAS point cloud";
-    c.options = {
-        {"detections", "detections file from photongate detect", &a->detections, true},
-        {"-o,--output", "LAS file to write", &a->output, true},
-    };
-    add_key_flags(c.options, kKeyFlags, a->flags, "points");
-    c.run = [a, &g] { return run_points_command(*a, g); };
-    return c;
+    return command_spec<PointsArgs>(
+        "points", "georeference detections with the reported trajectory into a LAS point cloud", g,
+        run_points_command);
 }
 
 }  // namespace photongate::app

@@ -2,7 +2,6 @@
 // comparison of the two (apps/replicate.h).
 #include <fmt/format.h>
 
-#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "apps/command.h"
@@ -18,6 +17,30 @@ struct ReplicateArgs {
     double resolution = 1.0, density_scale = 1.0;
     int64_t photons = 400, max_pulses = 400000;
     bool force = false;
+    std::vector<OptionSpec> options() {
+        return {
+            {"las", "real LAS (or LAZ) file", &las, true},
+            {"-o,--output",
+             "output directory (real.las, real_dtm/dsm.tif, scene.json, sim/, "
+             "replicate_report.json)",
+             &output, true},
+            {"--assume-crs",
+             "CRS of a file that has none (e.g. EPSG:26917); also applied to --truth-dtm",
+             &assume_crs, false},
+            {"--truth-dtm", "a DTM that came with the file, to check the DTM built from it",
+             &truth_dtm, false},
+            {"--detector",
+             "detector file (default: a built-in linear-mode waveform receiver, 4 returns)",
+             &detector, false},
+            {"--resolution-m", "DTM/DSM cell size, metres", &resolution, false},
+            {"--density-scale", "simulated density as a multiple of the real one (lower is faster)",
+             &density_scale, false},
+            {"--photons", "photons traced per pulse", &photons, false},
+            {"--max-pulses", "refuse surveys with more pulses than this", &max_pulses, false},
+            {"--force", "recompute every stage of the simulation", &force, false},
+            figures_option(&figures),
+        };
+    }
 };
 
 std::string stat(const nlohmann::json& j, const char* a, const char* b) {
@@ -88,35 +111,10 @@ int run_replicate_command(const ReplicateArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec replicate_command(GlobalOptions& g) {
-    // Owned by the spec (its option targets point into it, its run holds it): each command line
-    // parses into fresh defaults, however many run in one process (the Python module).
-    const auto a = std::make_shared<ReplicateArgs>();
-    CommandSpec c;
-    c.name = "replicate";
-    c.summary = "simulate a survey comparable to a real LAS file and compare the clouds and DTMs";
-    c.options = {
-        {"las", "real LAS (or LAZ) file", &a->las, true},
-        {"-o,--output",
-         "output directory (real.las, real_dtm/dsm.tif, scene.json, sim/, replicate_report.json)",
-         &a->output, true},
-        {"--assume-crs",
-         "CRS of a file that has none (e.g. EPSG:26917); also applied to --truth-dtm",
-         &a->assume_crs, false},
-        {"--truth-dtm", "a DTM that came with the file, to check the DTM built from it",
-         &a->truth_dtm, false},
-        {"--detector",
-         "detector file (default: a built-in linear-mode waveform receiver, 4 returns)",
-         &a->detector, false},
-        {"--resolution-m", "DTM/DSM cell size, metres", &a->resolution, false},
-        {"--density-scale", "simulated density as a multiple of the real one (lower is faster)",
-         &a->density_scale, false},
-        {"--photons", "photons traced per pulse", &a->photons, false},
-        {"--max-pulses", "refuse surveys with more pulses than this", &a->max_pulses, false},
-        {"--force", "recompute every stage of the simulation", &a->force, false},
-        figures_option(&a->figures),
-    };
-    c.run = [a, &g] { return run_replicate_command(*a, g); };
-    return c;
+    return command_spec<ReplicateArgs>(
+        "replicate",
+        "simulate a survey comparable to a real LAS file and compare the clouds and DTMs", g,
+        run_replicate_command);
 }
 
 }  // namespace photongate::app

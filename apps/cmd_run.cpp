@@ -2,7 +2,6 @@
 // to date (apps/pipeline.h), then a short summary of the DEM's accuracy.
 #include <fmt/format.h>
 
-#include <memory>
 #include <nlohmann/json.hpp>
 
 #include "apps/command.h"
@@ -17,6 +16,21 @@ struct RunArgs {
     std::string pipeline, output, cache;
     std::string figures;  // --figures: the pipeline's compare.figures
     bool force = false;
+    std::vector<OptionSpec> options() {
+        return {
+            {"pipeline", "pipeline file (JSON: scene, detector, points, dem, compare)", &pipeline,
+             true},
+            {"-o,--output",
+             "output directory (cube.h5, detections.h5, points.las, dem.tif, report/, "
+             "manifest.json)",
+             &output, true},
+            {"--cache",
+             "shared stage cache directory (stages with the same key are linked from there)",
+             &cache, false},
+            {"--force", "recompute every stage", &force, false},
+            figures_option(&figures),
+        };
+    }
 };
 
 std::string fmt_or_null(const nlohmann::json& j, const char* key, const char* spec) {
@@ -75,27 +89,10 @@ int run_run_command(const RunArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec run_command(GlobalOptions& g) {
-    // Owned by the spec (its option targets point into it, its run holds it): each command line
-    // parses into fresh defaults, however many run in one process (the Python module).
-    const auto a = std::make_shared<RunArgs>();
-    CommandSpec c;
-    c.name = "run";
-    c.summary =
-        "run the whole pipeline (simulate, detect, points, dem, compare), re-using up-to-date "
-        "stages";
-    c.options = {
-        {"pipeline", "pipeline file (JSON: scene, detector, points, dem, compare)", &a->pipeline,
-         true},
-        {"-o,--output",
-         "output directory (cube.h5, detections.h5, points.las, dem.tif, report/, manifest.json)",
-         &a->output, true},
-        {"--cache", "shared stage cache directory (stages with the same key are linked from there)",
-         &a->cache, false},
-        {"--force", "recompute every stage", &a->force, false},
-        figures_option(&a->figures),
-    };
-    c.run = [a, &g] { return run_run_command(*a, g); };
-    return c;
+    return command_spec<RunArgs>("run",
+                                 "run the whole pipeline (simulate, detect, points, dem, compare), "
+                                 "re-using up-to-date stages",
+                                 g, run_run_command);
 }
 
 }  // namespace photongate::app

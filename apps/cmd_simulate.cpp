@@ -3,7 +3,6 @@
 
 #include <chrono>
 #include <cstring>
-#include <memory>
 #include <thread>
 #include <type_traits>
 
@@ -79,6 +78,16 @@ struct SimulateArgs {
     std::string scene, output;
     std::optional<int64_t> photons;
     ResumeFlags journal;
+    std::vector<OptionSpec> options() {
+        std::vector<OptionSpec> o = {
+            {"scene", "scene file (JSON with comments)", &scene, true},
+            {"-o,--output", "cube file to write (HDF5)", &output, true},
+            {"--photons", "photons traced per pulse (overrides simulation.photons_per_pulse)",
+             &photons, false},
+        };
+        for (OptionSpec& r : resume_options(&journal, "OUTPUT")) o.push_back(r);
+        return o;
+    }
 };
 
 std::filesystem::path part_path(const std::string& output, int rank, int ranks, const char* what) {
@@ -241,22 +250,11 @@ int run_simulate_command(const SimulateArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec simulate_command(GlobalOptions& g) {
-    // Owned by the spec (its option targets point into it, its run holds it): each command line
-    // parses into fresh defaults, however many run in one process (the Python module).
-    const auto a = std::make_shared<SimulateArgs>();
-    CommandSpec c;
-    c.name = "simulate";
-    c.summary =
-        "simulate a scene file pulse by pulse into a cube file (expected counts per pixel and bin)";
-    c.options = {
-        {"scene", "scene file (JSON with comments)", &a->scene, true},
-        {"-o,--output", "cube file to write (HDF5)", &a->output, true},
-        {"--photons", "photons traced per pulse (overrides simulation.photons_per_pulse)",
-         &a->photons, false},
-    };
-    for (OptionSpec& o : resume_options(&a->journal, "OUTPUT")) c.options.push_back(o);
+    CommandSpec c = command_spec<SimulateArgs>(
+        "simulate",
+        "simulate a scene file pulse by pulse into a cube file (expected counts per pixel and bin)",
+        g, run_simulate_command);
     c.splits_over_mpi_ranks = true;
-    c.run = [a, &g] { return run_simulate_command(*a, g); };
     return c;
 }
 

@@ -1,7 +1,5 @@
 #include <fmt/format.h>
 
-#include <memory>
-
 #include "apps/command.h"
 #include "apps/pipeline/pipeline.h"
 #include "apps/pipeline/survey.h"
@@ -19,6 +17,17 @@ namespace {
 struct SurveyArgs {
     std::string scene, detector, points, output;
     std::optional<int64_t> photons;
+    std::vector<OptionSpec> options() {
+        return {
+            {"scene", "scene file (JSON with comments)", &scene, true},
+            {"--detector", "detector file (JSON)", &detector, true},
+            {"--points", "points options (JSON: the pipeline file's \"points\" section)", &points,
+             false},
+            {"-o,--output", "LAS file to write (with its .json sidecar)", &output, true},
+            {"--photons", "photons traced per pulse (overrides simulation.photons_per_pulse)",
+             &photons, false},
+        };
+    }
 };
 
 // --set KEY=V goes to the scene; detector.KEY=V and points.KEY=V to those documents.
@@ -97,25 +106,10 @@ int run_survey_command(const SurveyArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec survey_command(GlobalOptions& g) {
-    // Owned by the spec (its option targets point into it, its run holds it): each command line
-    // parses into fresh defaults, however many run in one process (the Python module).
-    const auto a = std::make_shared<SurveyArgs>();
-    CommandSpec c;
-    c.name = "survey";
-    c.summary =
-        "simulate, detect and georeference in one pass straight to a LAS file (no cube, no "
-        "detections file)";
-    c.options = {
-        {"scene", "scene file (JSON with comments)", &a->scene, true},
-        {"--detector", "detector file (JSON)", &a->detector, true},
-        {"--points", "points options (JSON: the pipeline file's \"points\" section)", &a->points,
-         false},
-        {"-o,--output", "LAS file to write (with its .json sidecar)", &a->output, true},
-        {"--photons", "photons traced per pulse (overrides simulation.photons_per_pulse)",
-         &a->photons, false},
-    };
-    c.run = [a, &g] { return run_survey_command(*a, g); };
-    return c;
+    return command_spec<SurveyArgs>("survey",
+                                    "simulate, detect and georeference in one pass straight to a "
+                                    "LAS file (no cube, no detections file)",
+                                    g, run_survey_command);
 }
 
 }  // namespace photongate::app

@@ -1,7 +1,6 @@
 #include <fmt/format.h>
 
 #include <iostream>
-#include <memory>
 
 #include "apps/command.h"
 #include "apps/pipeline/pipeline.h"
@@ -17,6 +16,13 @@ namespace {
 struct ValidateArgs {
     std::string scene;
     bool keys = false;
+    std::vector<OptionSpec> options() {
+        return {
+            {"scene", "scene, detector or pipeline file (JSON with comments)", &scene, true},
+            {"--keys", "print every key the file's readers declare, as a Markdown table", &keys,
+             false},
+        };
+    }
 };
 
 void print_keys(const std::vector<KeyDoc>& keys) {
@@ -97,21 +103,11 @@ int run_validate(const ValidateArgs& a, const GlobalOptions& g) {
 }  // namespace
 
 CommandSpec validate_command(GlobalOptions& g) {
-    // Owned by the spec (its option targets point into it, its run holds it): each command line
-    // parses into fresh defaults, however many run in one process (the Python module).
-    const auto a = std::make_shared<ValidateArgs>();
-    CommandSpec c;
-    c.name = "validate";
-    c.summary =
+    return command_spec<ValidateArgs>(
+        "validate",
         "check a scene, detector or pipeline file (keys, types, ranges; a scene's geometry files "
-        "are loaded) and simulate nothing";
-    c.options = {
-        {"scene", "scene, detector or pipeline file (JSON with comments)", &a->scene, true},
-        {"--keys", "print every key the file's readers declare, as a Markdown table", &a->keys,
-         false},
-    };
-    c.run = [a, &g] { return run_validate(*a, g); };
-    return c;
+        "are loaded) and simulate nothing",
+        g, run_validate);
 }
 
 }  // namespace photongate::app

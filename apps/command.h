@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 #include <initializer_list>
+#include <memory>
 #include <optional>
 #include <string>
 #include <variant>
@@ -48,6 +49,19 @@ struct CommandSpec {
     // others refuse (each rank would redo the whole job and write the same files).
     bool splits_over_mpi_ranks = false;
 };
+
+// A command whose flags fill an `Args` struct: `Args::options()` declares each flag beside the
+// member it sets, and `run(args, globals)` does the work. The spec owns the Args (the option
+// targets point into them, its run holds them), so each command line parses into fresh
+// defaults, however many run in one process (the Python module).
+template <typename Args>
+CommandSpec command_spec(std::string name, std::string summary, const GlobalOptions& g,
+                         int (*run)(const Args&, const GlobalOptions&)) {
+    const auto a = std::make_shared<Args>();
+    CommandSpec c{std::move(name), std::move(summary), a->options(), {}};
+    c.run = [a, run, &g] { return run(*a, g); };
+    return c;
+}
 
 CommandSpec simulate_command(GlobalOptions& g);
 CommandSpec validate_command(GlobalOptions& g);
