@@ -8,6 +8,8 @@
 #include <array>
 #include <cmath>
 #include <mutex>
+#include <optional>
+#include <span>
 
 #include "sim/core/default_init_allocator.h"
 #include "sim/core/error.h"
@@ -41,49 +43,19 @@ std::string hdf5_message() {
     return msg.empty() ? "unknown HDF5 error" : msg;
 }
 
+// The memory and file types of each Type, listed in its order. Files are little-endian on disk
+// whatever the host. (HDF5's type ids are run-time values, so the lists are built per call.)
+static_assert(int(Type::kF64) == 7, "a Type was added: list it in native() and stored()");
 hid_t native(Type t) {
-    switch (t) {
-        case Type::kU8:
-            return H5T_NATIVE_UINT8;
-        case Type::kU16:
-            return H5T_NATIVE_UINT16;
-        case Type::kU32:
-            return H5T_NATIVE_UINT32;
-        case Type::kU64:
-            return H5T_NATIVE_UINT64;
-        case Type::kI32:
-            return H5T_NATIVE_INT32;
-        case Type::kI64:
-            return H5T_NATIVE_INT64;
-        case Type::kF32:
-            return H5T_NATIVE_FLOAT;
-        case Type::kF64:
-            return H5T_NATIVE_DOUBLE;
-    }
-    return H5T_NATIVE_FLOAT;
+    const hid_t by_type[] = {H5T_NATIVE_UINT8,  H5T_NATIVE_UINT16, H5T_NATIVE_UINT32,
+                             H5T_NATIVE_UINT64, H5T_NATIVE_INT32,  H5T_NATIVE_INT64,
+                             H5T_NATIVE_FLOAT,  H5T_NATIVE_DOUBLE};
+    return by_type[size_t(t)];
 }
-
-// Files are little-endian on disk whatever the host.
 hid_t stored(Type t) {
-    switch (t) {
-        case Type::kU8:
-            return H5T_STD_U8LE;
-        case Type::kU16:
-            return H5T_STD_U16LE;
-        case Type::kU32:
-            return H5T_STD_U32LE;
-        case Type::kU64:
-            return H5T_STD_U64LE;
-        case Type::kI32:
-            return H5T_STD_I32LE;
-        case Type::kI64:
-            return H5T_STD_I64LE;
-        case Type::kF32:
-            return H5T_IEEE_F32LE;
-        case Type::kF64:
-            return H5T_IEEE_F64LE;
-    }
-    return H5T_IEEE_F32LE;
+    const hid_t by_type[] = {H5T_STD_U8LE,  H5T_STD_U16LE, H5T_STD_U32LE,  H5T_STD_U64LE,
+                             H5T_STD_I32LE, H5T_STD_I64LE, H5T_IEEE_F32LE, H5T_IEEE_F64LE};
+    return by_type[size_t(t)];
 }
 
 [[noreturn]] void fail_write(const std::string& file, const std::string& call,
@@ -206,13 +178,15 @@ void drop_attr(hid_t loc, const std::string& name) {
     if (H5Aexists(loc, name.c_str()) > 0) H5Adelete(loc, name.c_str());
 }
 
-// One scalar number as an attribute: stored as `file_type`, given in memory as `mem_type`.
-void write_scalar_attr(hid_t loc, const std::string& file, const std::string& name, hid_t file_type,
-                       hid_t mem_type, const void* value) {
+// Numbers as an attribute, stored as `file_type` and given in memory as `mem_type`: a scalar,
+// or a 1-D array of `count` values.
+void write_number_attr(hid_t loc, const std::string& file, const std::string& name, hid_t file_type,
+                       hid_t mem_type, const void* values, std::optional<hsize_t> count) {
     drop_attr(loc, name);
-    Handle space(H5Screate(H5S_SCALAR));
+    Handle space(count ? H5Screate_simple(1, &*count, nullptr) : H5Screate(H5S_SCALAR));
     Handle a(H5Acreate2(loc, name.c_str(), file_type, space.id(), H5P_DEFAULT, H5P_DEFAULT));
-    if (!a.valid() || H5Awrite(a.id(), mem_type, value) < 0)
+    // An empty array has no buffer to write (H5Awrite refuses a null one).
+    if (!a.valid() || (count != 0 && H5Awrite(a.id(), mem_type, values) < 0))
         fail_write(file, "H5Awrite", "attribute " + name);
 }
 }  // namespace
@@ -231,21 +205,16 @@ void Location::write_attr(const std::string& name, const std::string& value) {
 }
 
 void Location::write_attr(const std::string& name, int64_t value) {
-    write_scalar_attr(h_.id(), *file_, name, H5T_STD_I64LE, H5T_NATIVE_INT64, &value);
+    write_number_attr(h_.id(), *file_, name, H5T_STD_I64LE, H5T_NATIVE_INT64, &value, {});
 }
 
 void Location::write_attr(const std::string& name, double value) {
-    write_scalar_attr(h_.id(), *file_, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &value);
+    write_number_attr(h_.id(), *file_, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, &value, {});
 }
 
 void Location::write_attr(const std::string& name, const std::vector<double>& values) {
-    drop_attr(h_.id(), name);
-    const hsize_t n = values.size();
-    Handle space(H5Screate_simple(1, &n, nullptr));
-    Handle a(
-        H5Acreate2(h_.id(), name.c_str(), H5T_IEEE_F64LE, space.id(), H5P_DEFAULT, H5P_DEFAULT));
-    if (!a.valid() || H5Awrite(a.id(), H5T_NATIVE_DOUBLE, values.data()) < 0)
-        fail_write(*file_, "H5Awrite", "attribute " + name);
+    write_number_attr(h_.id(), *file_, name, H5T_IEEE_F64LE, H5T_NATIVE_DOUBLE, values.data(),
+                      values.size());
 }
 
 namespace {
@@ -255,6 +224,31 @@ Handle open_attr(hid_t loc, const std::string& name, const std::string& file) {
     Handle a(H5Aopen(loc, name.c_str(), H5P_DEFAULT));
     if (!a.valid()) throw InputError(file, "cannot open attribute '" + name + "'");
     return a;
+}
+
+// Every value of a number attribute, converted to `mem_type` (a scalar is one value).
+template <typename T>
+std::vector<T> read_number_attr(hid_t loc, const std::string& name, const std::string& file,
+                                hid_t mem_type, const char* expected) {
+    Handle a = open_attr(loc, name, file);
+    Handle space(H5Aget_space(a.id()));
+    const hssize_t n = H5Sget_simple_extent_npoints(space.id());
+    std::vector<T> v(size_t(std::max<hssize_t>(n, 0)));
+    if (n < 0 || (n > 0 && H5Aread(a.id(), mem_type, v.data()) < 0))
+        fail_read(file, fmt::format("attribute '{}' is not {}", name, expected));
+    return v;
+}
+
+// A number attribute that must hold exactly one value (a larger array would otherwise be
+// read past the one value's storage).
+template <typename T>
+T read_one_number_attr(hid_t loc, const std::string& name, const std::string& file, hid_t mem_type,
+                       const char* expected) {
+    const std::vector<T> v = read_number_attr<T>(loc, name, file, mem_type, expected);
+    if (v.size() != 1)
+        throw InputError(file, fmt::format("attribute '{}' holds {} values, expected one {}", name,
+                                           v.size(), expected));
+    return v[0];
 }
 }  // namespace
 
@@ -285,30 +279,35 @@ std::string Location::attr_string(const std::string& name) const {
 }
 
 int64_t Location::attr_int(const std::string& name) const {
-    Handle a = open_attr(h_.id(), name, *file_);
-    int64_t v = 0;
-    if (H5Aread(a.id(), H5T_NATIVE_INT64, &v) < 0)
-        fail_read(*file_, "attribute '" + name + "' is not an integer");
-    return v;
+    return read_one_number_attr<int64_t>(h_.id(), name, *file_, H5T_NATIVE_INT64, "an integer");
 }
 
 double Location::attr_double(const std::string& name) const {
-    Handle a = open_attr(h_.id(), name, *file_);
-    double v = 0;
-    if (H5Aread(a.id(), H5T_NATIVE_DOUBLE, &v) < 0)
-        fail_read(*file_, "attribute '" + name + "' is not a number");
-    return v;
+    return read_one_number_attr<double>(h_.id(), name, *file_, H5T_NATIVE_DOUBLE, "a number");
 }
 
 std::vector<double> Location::attr_doubles(const std::string& name) const {
-    Handle a = open_attr(h_.id(), name, *file_);
-    Handle space(H5Aget_space(a.id()));
-    const hssize_t n = H5Sget_simple_extent_npoints(space.id());
-    std::vector<double> v(std::max<hssize_t>(n, 0));
-    if (H5Aread(a.id(), H5T_NATIVE_DOUBLE, v.data()) < 0)
-        fail_read(*file_, "cannot read attribute " + name);
-    return v;
+    return read_number_attr<double>(h_.id(), name, *file_, H5T_NATIVE_DOUBLE, "numbers");
 }
+
+namespace {
+// A dataset of `type` over `space`, without time stamps (equal content, equal files); chunked,
+// shuffled and deflated at level 4 when `chunk` is given.
+Handle create_dataset(hid_t loc, const std::string& file, const std::string& name, Type type,
+                      hid_t space, std::span<const hsize_t> chunk) {
+    Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
+    H5Pset_obj_track_times(dcpl.id(), false);
+    if (!chunk.empty()) {
+        H5Pset_chunk(dcpl.id(), int(chunk.size()), chunk.data());
+        H5Pset_shuffle(dcpl.id());
+        H5Pset_deflate(dcpl.id(), 4);
+    }
+    Handle ds(
+        H5Dcreate2(loc, name.c_str(), stored(type), space, H5P_DEFAULT, dcpl.id(), H5P_DEFAULT));
+    if (!ds.valid()) fail_write(file, "H5Dcreate2", "dataset " + name);
+    return ds;
+}
+}  // namespace
 
 void Location::write_raw(const std::string& name, const void* data, size_t n, Type type,
                          const std::vector<uint64_t>& dims, bool compress) {
@@ -319,21 +318,15 @@ void Location::write_raw(const std::string& name, const void* data, size_t n, Ty
         throw Error(
             fmt::format("internal error: dataset {} has {} values for {} cells", name, n, total));
     Handle space(H5Screate_simple(int(d.size()), d.data(), nullptr));
-    Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
-    H5Pset_obj_track_times(dcpl.id(), false);
+    std::vector<hsize_t> chunk;
     if (compress && total > 0 && total * 4 > 4096) {
-        std::vector<hsize_t> chunk = d;
+        chunk = d;
         // Chunk along the first dimension, ~64k values per chunk.
         uint64_t row = total / std::max<hsize_t>(1, d[0]);
         chunk[0] =
             std::max<hsize_t>(1, std::min<hsize_t>(d[0], 65536 / std::max<uint64_t>(1, row)));
-        H5Pset_chunk(dcpl.id(), int(chunk.size()), chunk.data());
-        H5Pset_shuffle(dcpl.id());
-        H5Pset_deflate(dcpl.id(), 4);
     }
-    Handle ds(H5Dcreate2(h_.id(), name.c_str(), stored(type), space.id(), H5P_DEFAULT, dcpl.id(),
-                         H5P_DEFAULT));
-    if (!ds.valid()) fail_write(*file_, "H5Dcreate2", "dataset " + name);
+    Handle ds = create_dataset(h_.id(), *file_, name, type, space.id(), chunk);
     if (total > 0 && H5Dwrite(ds.id(), native(type), H5S_ALL, H5S_ALL, H5P_DEFAULT, data) < 0)
         fail_write(*file_, "H5Dwrite", "dataset " + name);
 }
@@ -345,14 +338,7 @@ AppendableDataset Location::create_appendable_raw(const std::string& name, Type 
     uint64_t row_size = 1;
     for (auto x : row_dims) d.push_back(x), maxd.push_back(x), chunk.push_back(x), row_size *= x;
     Handle space(H5Screate_simple(int(d.size()), d.data(), maxd.data()));
-    Handle dcpl(H5Pcreate(H5P_DATASET_CREATE));
-    H5Pset_obj_track_times(dcpl.id(), false);
-    H5Pset_chunk(dcpl.id(), int(chunk.size()), chunk.data());
-    H5Pset_shuffle(dcpl.id());
-    H5Pset_deflate(dcpl.id(), 4);
-    Handle ds(H5Dcreate2(h_.id(), name.c_str(), stored(type), space.id(), H5P_DEFAULT, dcpl.id(),
-                         H5P_DEFAULT));
-    if (!ds.valid()) fail_write(*file_, "H5Dcreate2", "dataset " + name);
+    Handle ds = create_dataset(h_.id(), *file_, name, type, space.id(), chunk);
     AppendableDataset a;
     a.ds_ = std::move(ds);
     a.type_ = type;

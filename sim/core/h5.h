@@ -8,6 +8,8 @@
 #include <memory>
 #include <span>
 #include <string>
+#include <tuple>
+#include <type_traits>
 #include <vector>
 
 namespace photongate::h5 {
@@ -15,39 +17,16 @@ namespace photongate::h5 {
 using Id = int64_t;  // hid_t
 
 enum class Type { kU8, kU16, kU32, kU64, kI32, kI64, kF32, kF64 };
-template <class T>
-constexpr Type type_of();
-template <>
-constexpr Type type_of<uint8_t>() {
-    return Type::kU8;
-}
-template <>
-constexpr Type type_of<uint16_t>() {
-    return Type::kU16;
-}
-template <>
-constexpr Type type_of<uint32_t>() {
-    return Type::kU32;
-}
-template <>
-constexpr Type type_of<uint64_t>() {
-    return Type::kU64;
-}
-template <>
-constexpr Type type_of<int32_t>() {
-    return Type::kI32;
-}
-template <>
-constexpr Type type_of<int64_t>() {
-    return Type::kI64;
-}
-template <>
-constexpr Type type_of<float>() {
-    return Type::kF32;
-}
-template <>
-constexpr Type type_of<double>() {
-    return Type::kF64;
+// The C++ type of each Type, in its order.
+using StoredTypes =
+    std::tuple<uint8_t, uint16_t, uint32_t, uint64_t, int32_t, int64_t, float, double>;
+template <class T, size_t I = 0>
+constexpr Type type_of() {
+    static_assert(I < std::tuple_size_v<StoredTypes>, "no HDF5 type for this C++ type");
+    if constexpr (std::is_same_v<T, std::tuple_element_t<I, StoredTypes>>)
+        return Type(I);
+    else
+        return type_of<T, I + 1>();
 }
 
 // Owns an HDF5 identifier and closes it with the right call.

@@ -9,8 +9,11 @@
 
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <random>
 #include <vector>
+
+#include "sim/core/error.h"
 
 namespace photongate::h5 {
 namespace {
@@ -67,6 +70,36 @@ TEST(CompressChunk, MixedPlanesInflateToTheShuffledInput) {
     const std::vector<uint8_t> z = compress_chunk(counts.data(), counts.size() * 4, 4);
     EXPECT_GT(z.size(), counts.size() * 2);
     EXPECT_LT(z.size(), counts.size() * 4 * 9 / 10);
+}
+
+// Number attributes round-trip, and one read as a single number must hold one value: an array
+// read as a scalar named its problem instead of writing past the scalar.
+TEST(Attributes, NumbersRoundTripAndAnArrayIsNotAScalar) {
+    const std::filesystem::path path =
+        std::filesystem::temp_directory_path() / "photongate_h5_attr_test.h5";
+    {
+        File f = File::create(path);
+        f.write_attr("n", int64_t(-7));
+        f.write_attr("x", 2.5);
+        f.write_attr("v", std::vector<double>{1.0, 2.0, 3.0});
+        f.write_attr("empty", std::vector<double>{});
+    }
+    const File f = File::open(path);
+    EXPECT_EQ(f.attr_int("n"), -7);
+    EXPECT_EQ(f.attr_double("x"), 2.5);
+    EXPECT_EQ(f.attr_doubles("v"), (std::vector<double>{1.0, 2.0, 3.0}));
+    EXPECT_TRUE(f.attr_doubles("empty").empty());
+    EXPECT_EQ(f.attr_doubles("x"), std::vector<double>{2.5});
+    try {
+        (void)f.attr_int("v");
+        ADD_FAILURE() << "an array read as one integer";
+    } catch (const InputError& e) {
+        EXPECT_NE(std::string(e.what()).find("'v' holds 3 values, expected one an integer"),
+                  std::string::npos)
+            << e.what();
+    }
+    EXPECT_THROW((void)f.attr_double("missing"), InputError);
+    std::filesystem::remove(path);
 }
 
 }  // namespace
