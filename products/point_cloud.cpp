@@ -16,19 +16,40 @@ namespace photongate::products {
 
 namespace {
 
-// PCL works in float: shift to the first point so centimetres survive in UTM coordinates.
-pcl::PointCloud<pcl::PointXYZ>::Ptr to_cloud(std::span<const glm::dvec3> points) {
-    const glm::dvec3 o = points.front();
-    pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
-    cloud->reserve(points.size());
-    for (const auto& p : points)
-        cloud->push_back(pcl::PointXYZ(float(p.x - o.x), float(p.y - o.y), float(p.z - o.z)));
-    return cloud;
-}
-
 pcl::PointXYZ shifted(const glm::dvec3& p, const glm::dvec3& o) {
     return pcl::PointXYZ(float(p.x - o.x), float(p.y - o.y), float(p.z - o.z));
 }
+
+// PCL works in float: shift to the first point so centimetres survive in UTM coordinates.
+pcl::PointCloud<pcl::PointXYZ>::Ptr to_cloud(std::span<const glm::dvec3> points) {
+    pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+    cloud->reserve(points.size());
+    for (const auto& p : points) cloud->push_back(shifted(p, points.front()));
+    return cloud;
+}
+
+// A kd-tree over points (non-empty), queried in their shifted frame. One query at a time.
+class ShiftedKdTree {
+  public:
+    explicit ShiftedKdTree(std::span<const glm::dvec3> points) : origin_(points.front()) {
+        tree_.setInputCloud(to_cloud(points));
+    }
+    uint32_t count_within(const glm::dvec3& q, double radius) {
+        return uint32_t(std::max(0, tree_.radiusSearch(shifted(q, origin_), radius, idx_, d2_)));
+    }
+    // Infinity if the tree holds fewer than k points.
+    double kth_nearest_distance(const glm::dvec3& q, int k) {
+        if (tree_.nearestKSearch(shifted(q, origin_), k, idx_, d2_) != k)
+            return std::numeric_limits<double>::infinity();
+        return std::sqrt(double(*std::max_element(d2_.begin(), d2_.end())));
+    }
+
+  private:
+    glm::dvec3 origin_;
+    pcl::KdTreeFLANN<pcl::PointXYZ> tree_;
+    pcl::Indices idx_;
+    std::vector<float> d2_;
+};
 
 }  // namespace
 
@@ -36,14 +57,8 @@ std::vector<uint32_t> count_within(const std::vector<glm::dvec3>& points,
                                    const std::vector<glm::dvec3>& queries, double radius) {
     std::vector<uint32_t> out(queries.size(), 0);
     if (points.empty() || queries.empty()) return out;
-    const auto cloud = to_cloud(points);
-    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-    tree.setInputCloud(cloud);
-    pcl::Indices idx;
-    std::vector<float> d2;
-    for (size_t i = 0; i < queries.size(); ++i)
-        out[i] = uint32_t(
-            std::max(0, tree.radiusSearch(shifted(queries[i], points.front()), radius, idx, d2)));
+    ShiftedKdTree tree(points);
+    for (size_t i = 0; i < queries.size(); ++i) out[i] = tree.count_within(queries[i], radius);
     return out;
 }
 
@@ -52,14 +67,8 @@ std::vector<double> kth_nearest_distance(const std::vector<glm::dvec3>& points,
     std::vector<double> out(queries.size(), std::numeric_limits<double>::infinity());
     if (k < 1) throw Error("internal error: kth_nearest_distance needs k >= 1");
     if (points.size() < size_t(k) || queries.empty()) return out;
-    const auto cloud = to_cloud(points);
-    pcl::KdTreeFLANN<pcl::PointXYZ> tree;
-    tree.setInputCloud(cloud);
-    pcl::Indices idx;
-    std::vector<float> d2;
-    for (size_t i = 0; i < queries.size(); ++i)
-        if (tree.nearestKSearch(shifted(queries[i], points.front()), k, idx, d2) == k)
-            out[i] = std::sqrt(double(*std::max_element(d2.begin(), d2.end())));
+    ShiftedKdTree tree(points);
+    for (size_t i = 0; i < queries.size(); ++i) out[i] = tree.kth_nearest_distance(queries[i], k);
     return out;
 }
 
