@@ -8,6 +8,7 @@
 #include "sim/core/geodesy.h"
 #include "sim/core/rng.h"
 #include "sim/core/units.h"
+#include "tests/support/frame_support.h"
 
 namespace photongate {
 namespace {
@@ -15,11 +16,7 @@ namespace {
 // Rotations of unit vectors by unit quaternions: a few ulps of 1.
 constexpr double kRotTol = 1e-14;
 
-void expect_vec_near(const glm::dvec3& a, const glm::dvec3& b, double tol) {
-    EXPECT_NEAR(a.x, b.x, tol);
-    EXPECT_NEAR(a.y, b.y, tol);
-    EXPECT_NEAR(a.z, b.z, tol);
-}
+using test::expect_vec_near;
 
 const glm::dvec3 kForward(1, 0, 0), kRight(0, 1, 0), kDown(0, 0, 1);  // body axes
 const glm::dvec3 kEast(1, 0, 0), kNorth(0, 1, 0), kUp(0, 0, 1);       // ENU axes

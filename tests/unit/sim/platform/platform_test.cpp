@@ -22,6 +22,7 @@
 #include "sim/core/units.h"
 #include "sim/platform/attitude.h"
 #include "sim/platform/noise.h"
+#include "tests/support/frame_support.h"
 
 namespace photongate::sim {
 namespace {
@@ -34,19 +35,14 @@ constexpr double kOriginLatDeg = 43.0, kOriginLonDeg = -77.6, kOriginHeightM = 1
 constexpr uint64_t kSeed = 7;
 
 LocalFrame test_frame() {
-    return LocalFrame(
-        Geodetic{kOriginLatDeg * kDegToRad, kOriginLonDeg * kDegToRad, kOriginHeightM});
+    return test::frame_at_deg(kOriginLatDeg, kOriginLonDeg, kOriginHeightM);
 }
 
 double deg(double d) {
     return d * kDegToRad;
 }
 
-void expect_vec_near(const glm::dvec3& a, const glm::dvec3& b, double tol) {
-    EXPECT_NEAR(a.x, b.x, tol);
-    EXPECT_NEAR(a.y, b.y, tol);
-    EXPECT_NEAR(a.z, b.z, tol);
-}
+using test::expect_vec_near;
 
 // Difference of two angles in (−π, π].
 double angle_diff(double a, double b) {

@@ -19,6 +19,7 @@
 #include "sim/core/geodesy.h"
 #include "sim/core/units.h"
 #include "sim/platform/attitude.h"
+#include "tests/support/frame_support.h"
 #include "tests/support/test_support.h"
 
 namespace photongate::sim {
@@ -35,19 +36,14 @@ constexpr double kQuatTol = 1e-12;
 constexpr double kOriginLatDeg = 43.0, kOriginLonDeg = -77.6, kOriginHeightM = 150.0;
 
 LocalFrame test_frame() {
-    return LocalFrame(
-        Geodetic{kOriginLatDeg * kDegToRad, kOriginLonDeg * kDegToRad, kOriginHeightM});
+    return test::frame_at_deg(kOriginLatDeg, kOriginLonDeg, kOriginHeightM);
 }
 
 double deg(double d) {
     return d * kDegToRad;
 }
 
-void expect_vec_near(const glm::dvec3& a, const glm::dvec3& b, double tol) {
-    EXPECT_NEAR(a.x, b.x, tol);
-    EXPECT_NEAR(a.y, b.y, tol);
-    EXPECT_NEAR(a.z, b.z, tol);
-}
+using test::expect_vec_near;
 
 // q and −q are the same rotation: distance to the nearer of the two.
 double quat_distance(const glm::dquat& a, const glm::dquat& b) {

@@ -18,6 +18,7 @@
 
 #include "sim/core/error.h"
 #include "sim/core/units.h"
+#include "tests/support/frame_support.h"
 #include "tests/support/test_support.h"
 
 namespace photongate::sim {
@@ -30,8 +31,7 @@ constexpr double kOriginLonDeg = -79.5;  // UTM zone 17N, 1.5 deg east of its ce
 constexpr double kOriginHeightM = 300.0;
 
 LocalFrame test_frame() {
-    return LocalFrame(
-        Geodetic{kOriginLatDeg * kDegToRad, kOriginLonDeg * kDegToRad, kOriginHeightM});
+    return test::frame_at_deg(kOriginLatDeg, kOriginLonDeg, kOriginHeightM);
 }
 
 using photongate::test::TempDir;
