@@ -33,6 +33,13 @@ struct OnePixel {
         in.background_hz = background_hz;
         return in;
     }
+    // Pulse `pulse` of this pixel through `apd`: `out` holds its detections.
+    void detect(const GeigerApd& apd, uint32_t pulse, std::vector<Detection>& out,
+                GeigerStats& st) const {
+        out.clear();
+        const PixelInput in = input(pulse);
+        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
+    }
 };
 
 GeigerConfig quiet_config() {
@@ -77,9 +84,7 @@ TEST(GeigerApd, FirstFireHistogramMatchesPoissonFirstArrival) {
     std::vector<Detection> out;
     GeigerStats st;
     for (int t = 0; t < trials; ++t) {
-        out.clear();
-        const PixelInput in = px.input(uint32_t(t));
-        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
+        px.detect(apd, uint32_t(t), out, st);
         ASSERT_LE(out.size(), 1u);
         if (out.empty())
             ++counts[px.n_bins];
@@ -117,9 +122,7 @@ TEST(GeigerApd, SignalDetectionProbabilityMatchesFouche) {
         std::vector<Detection> out;
         GeigerStats st;
         for (int t = 0; t < trials; ++t) {
-            out.clear();
-            const PixelInput in = px.input(uint32_t(t));
-            apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
+            px.detect(apd, uint32_t(t), out, st);
             hits += !out.empty() && out[0].label == Label::kSignal;
         }
         const double se = std::sqrt(expect * (1 - expect) / trials);
@@ -139,9 +142,7 @@ TEST(GeigerApd, DarkCountRateIsRecoveredWithoutDeadTime) {
     std::vector<Detection> out;
     GeigerStats st;
     for (int t = 0; t < trials; ++t) {
-        out.clear();
-        const PixelInput in = px.input(uint32_t(t));
-        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
+        px.detect(apd, uint32_t(t), out, st);
         n += out.size();
         for (const auto& d : out) EXPECT_EQ(d.label, Label::kDark);
     }
@@ -183,9 +184,7 @@ TEST(GeigerApd, DeadTimeCountRateMatchesNonParalyzableModel) {
     std::vector<Detection> out;
     GeigerStats st;
     for (int t = 0; t < trials; ++t) {
-        out.clear();
-        const PixelInput in = px.input(uint32_t(t));
-        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
+        px.detect(apd, uint32_t(t), out, st);
         n.push_back(double(out.size()));
         for (size_t i = 1; i < out.size(); ++i)
             EXPECT_GE(out[i].time_s - out[i - 1].time_s, c.dead_time_s - 1e-15);
@@ -242,9 +241,7 @@ TEST(GeigerApd, AfterpulsesFollowTheirParentAfterReArming) {
     GeigerStats st;
     std::vector<double> delay;
     for (int t = 0; t < 4000; ++t) {
-        out.clear();
-        const PixelInput in = px.input(uint32_t(t));
-        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
+        px.detect(apd, uint32_t(t), out, st);
         // Parents late in the gate would lose their long-delay afterpulses past its end: keep
         // those with 10 mean delays to spare (truncation e^-10).
         const double t_end = px.gate_start_s + px.n_bins * px.bin_s;
@@ -271,9 +268,7 @@ TEST(GeigerApd, FractionalInputsAreNeitherTruncatedNorOverflowing) {
     std::vector<Detection> out;
     GeigerStats st;
     for (int t = 0; t < 200; ++t) {
-        out.clear();
-        const PixelInput in = px.input(uint32_t(t));
-        apd.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
+        px.detect(apd, uint32_t(t), out, st);
         ASSERT_EQ(out.size(), 1u);
         const double k = (out[0].time_s - px.gate_start_s) / px.bin_s;
         // 4e5 expected events in the bin: the first comes within its first 1e-4 of a bin.
@@ -284,9 +279,7 @@ TEST(GeigerApd, FractionalInputsAreNeitherTruncatedNorOverflowing) {
     c.expected_value = true;
     px.signal = {1e-6f};
     const GeigerApd ev(c, 1, 1);
-    out.clear();
-    const PixelInput in = px.input(0);
-    ev.detect_pulse(std::span<const PixelInput>(&in, 1), out, st);
+    px.detect(ev, 0, out, st);
     ASSERT_EQ(out.size(), 1u);
     EXPECT_NEAR(out[0].amplitude, c.pde * 1e-6, 1e-12);
 }
