@@ -628,6 +628,106 @@ void after_stage(StageId s, const PipelineInputs& in, const fs::path& dir, json&
     if (s == StageId::kCompare) summary.report_json = read_text(dir / "report" / "report.json");
 }
 
+// One pass of run_pipeline: what each stage reads, and whether a stage before it was
+// recomputed (which invalidates the manifest entries after it).
+struct RunContext {
+    const PipelineInputs& in;
+    const RunOptions& opt;
+    const fs::path& dir;
+    Manifest& manifest;
+    RunSummary& summary;
+    bool upstream_ran = false;
+};
+
+// The manifest entry of a stage, its figures after it, and the record in the summary.
+void record_stage(RunContext& c, const StageRecord& rec, const json& outputs) {
+    json& m = c.manifest.doc;
+    m["stages"][stage_name(rec.stage)] = {{"key", rec.key},
+                                          {"status", rec.status},
+                                          {"wall_s", rec.wall_s},
+                                          {"peak_memory_mib", rec.peak_memory_mib},
+                                          {"throughput", rec.throughput},
+                                          {"outputs", outputs}};
+    after_stage(rec.stage, c.in, c.dir, m, c.manifest, c.summary);
+    c.manifest.write();
+    c.summary.stages.push_back(rec);
+}
+
+// Compare without a truth DEM: nothing to score against.
+void skip_stage(RunContext& c, StageRecord rec) {
+    rec.status = "skipped";
+    log::warn("run",
+              "compare skipped: no truth DEM (set compare.truth, or use a scene with one DEM)");
+    remove_outputs(c.dir, all_stage_outputs(rec.stage));
+    c.manifest.doc["stages"][stage_name(rec.stage)] = {
+        {"key", rec.key}, {"status", "skipped"}, {"outputs", json::object()}};
+    c.summary.stages.push_back(rec);
+}
+
+// Computes a stage: this stage's and every later one's outputs are removed first.
+void compute_stage(RunContext& c, StageRecord& rec) {
+    const int i = int(rec.stage);
+    for (int j = i; j < kStageCount; ++j) {
+        remove_outputs(c.dir, all_stage_outputs(StageId(j)));
+        c.manifest.doc["stages"].erase(stage_name(StageId(j)));
+    }
+    c.manifest.write();
+    log::info("run", "[{}/{}] {}", i + 1, kStageCount, stage_name(rec.stage));
+    reset_peak_rss();
+    const auto t0 = std::chrono::steady_clock::now();
+    const StageResult r = run_stage(rec.stage, c.in, c.opt, c.dir, c.summary);
+    rec.status = "computed";
+    rec.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    rec.peak_memory_mib = peak_rss_mib();
+    rec.throughput = r.throughput;
+    c.upstream_ran = true;
+}
+
+// Brings a stage up to date: re-used where the manifest's entry has its key and unchanged
+// outputs, linked from the cache where an entry there verifies, computed (and published to
+// the cache) otherwise; then recorded.
+void bring_up_to_date(RunContext& c, StageRecord rec) {
+    const RunOptions& opt = c.opt;
+    const fs::path cache_entry =
+        opt.cache_dir ? *opt.cache_dir / stage_name(rec.stage) / rec.key : fs::path();
+    const std::optional<json> old = (opt.force || c.upstream_ran)
+                                        ? std::nullopt
+                                        : c.manifest.reusable(rec.stage, rec.key, c.dir);
+    std::map<std::string, std::string> content;  // SHA-256 of each output, once known
+    bool damaged_entry = false;
+    const std::optional<json> cached =
+        !old && !opt.force && opt.cache_dir
+            ? verified_cache_entry(cache_entry, rec.outputs, content, damaged_entry)
+            : std::nullopt;
+    if (old) {
+        rec.status = "reused";
+        take_recorded(rec, *old);
+    } else if (cached) {
+        remove_outputs(c.dir, all_stage_outputs(rec.stage));
+        for (const auto& o : rec.outputs) link_or_copy(cache_entry / o, c.dir / o);
+        rec.status = "cached";
+        take_recorded(rec, *cached);
+    } else {
+        compute_stage(c, rec);
+        for (const auto& o : rec.outputs) content[o] = sha256_file(c.dir / o);
+        if (opt.cache_dir)
+            publish_to_cache(cache_entry, c.dir, rec, content, opt.force || damaged_entry);
+    }
+    if (rec.status != "computed")
+        log::info("run", "[{}/{}] {}: {} (key {})", int(rec.stage) + 1, kStageCount,
+                  stage_name(rec.stage),
+                  rec.status == "reused" ? "up to date, re-used" : "linked from the cache",
+                  rec.key.substr(0, 12));
+    // A re-used stage's stamps were just verified; the others are taken now, with the hashes
+    // already computed (a cube may be gigabytes).
+    json outputs = json::object();
+    if (old && old->contains("outputs"))
+        outputs = (*old)["outputs"];
+    else
+        for (const auto& o : rec.outputs) outputs[o] = file_stamp(c.dir / o, content[o]);
+    record_stage(c, rec, outputs);
+}
+
 }  // namespace
 
 RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
@@ -652,81 +752,14 @@ RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
     manifest.write();
 
     RunSummary summary;
-    bool upstream_ran = false;  // a recomputed stage invalidates the manifest entries after it
+    RunContext c{in, opt, dir, manifest, summary};
     for (int i = 0; i < kStageCount; ++i) {
         const StageId s = StageId(i);
-        const std::string& key = in.keys[size_t(i)];
-        StageRecord rec{s, key, "", 0.0, 0.0, "", stage_outputs(s, in)};
-        if (s == StageId::kCompare && !in.truth) {
-            rec.status = "skipped";
-            log::warn(
-                "run",
-                "compare skipped: no truth DEM (set compare.truth, or use a scene with one DEM)");
-            remove_outputs(dir, all_stage_outputs(s));
-            m["stages"][stage_name(s)] = {
-                {"key", key}, {"status", "skipped"}, {"outputs", json::object()}};
-            summary.stages.push_back(rec);
-            continue;
-        }
-        const fs::path cache_entry =
-            opt.cache_dir ? *opt.cache_dir / stage_name(s) / key : fs::path();
-        const std::optional<json> old =
-            (opt.force || upstream_ran) ? std::nullopt : manifest.reusable(s, key, dir);
-        std::map<std::string, std::string> content;  // SHA-256 of each output, once known
-        bool damaged_entry = false;
-        const std::optional<json> cached =
-            !old && !opt.force && opt.cache_dir
-                ? verified_cache_entry(cache_entry, rec.outputs, content, damaged_entry)
-                : std::nullopt;
-        const auto t0 = std::chrono::steady_clock::now();
-        if (old) {
-            rec.status = "reused";
-            take_recorded(rec, *old);
-        } else if (cached) {
-            remove_outputs(dir, all_stage_outputs(s));
-            for (const auto& o : rec.outputs) link_or_copy(cache_entry / o, dir / o);
-            rec.status = "cached";
-            take_recorded(rec, *cached);
-        } else {
-            // This stage and every later one are recomputed: remove their outputs first.
-            for (int j = i; j < kStageCount; ++j) {
-                remove_outputs(dir, all_stage_outputs(StageId(j)));
-                m["stages"].erase(stage_name(StageId(j)));
-            }
-            manifest.write();
-            log::info("run", "[{}/{}] {}", i + 1, kStageCount, stage_name(s));
-            reset_peak_rss();
-            const StageResult r = run_stage(s, in, opt, dir, summary);
-            rec.status = "computed";
-            rec.wall_s =
-                std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-            rec.peak_memory_mib = peak_rss_mib();
-            rec.throughput = r.throughput;
-            upstream_ran = true;
-            for (const auto& o : rec.outputs) content[o] = sha256_file(dir / o);
-            if (opt.cache_dir)
-                publish_to_cache(cache_entry, dir, rec, content, opt.force || damaged_entry);
-        }
-        if (rec.status != "computed")
-            log::info("run", "[{}/{}] {}: {} (key {})", i + 1, kStageCount, stage_name(s),
-                      rec.status == "reused" ? "up to date, re-used" : "linked from the cache",
-                      key.substr(0, 12));
-        json outs = json::object();
-        // A re-used stage's stamps were just verified; the others are taken now, with the
-        // hashes already computed (a cube may be gigabytes).
-        if (old && (*old).contains("outputs"))
-            outs = (*old)["outputs"];
+        StageRecord rec{s, in.keys[size_t(i)], "", 0.0, 0.0, "", stage_outputs(s, in)};
+        if (s == StageId::kCompare && !in.truth)
+            skip_stage(c, std::move(rec));
         else
-            for (const auto& o : rec.outputs) outs[o] = file_stamp(dir / o, content[o]);
-        m["stages"][stage_name(s)] = {{"key", key},
-                                      {"status", rec.status},
-                                      {"wall_s", rec.wall_s},
-                                      {"peak_memory_mib", rec.peak_memory_mib},
-                                      {"throughput", rec.throughput},
-                                      {"outputs", outs}};
-        after_stage(s, in, dir, m, manifest, summary);
-        manifest.write();
-        summary.stages.push_back(rec);
+            bring_up_to_date(c, std::move(rec));
     }
     m["complete"] = true;
     manifest.write();
