@@ -69,6 +69,7 @@ photongate_test(integration_calibration_tests
   LIBS photongate_products nlohmann_json::nlohmann_json LABELS integration)
 photongate_test(integration_pipeline_tests
   SOURCES integration/pipeline_test.cpp integration/survey_test.cpp integration/file_summary_test.cpp
+           integration/distributed_simulate_test.cpp
   LIBS photongate_pipeline nlohmann_json::nlohmann_json LABELS integration)
 photongate_test(integration_budget_tests
   SOURCES integration/budget_replicate_test.cpp
