@@ -39,8 +39,9 @@ sim::SimulateStats simulate_distributed(const sim::SimConfig& cfg, const std::st
     const int rank = World::rank(), ranks = World::size();
     const sim::PulseRange share = sim::PulseRange::share(cfg.total_pulses(), rank, ranks);
     const int threads =
-        opt.threads > 0 ? opt.threads
-                      : std::max(1, int(std::thread::hardware_concurrency()) / World::local_size());
+        opt.threads > 0
+            ? opt.threads
+            : std::max(1, int(std::thread::hardware_concurrency()) / World::local_size());
     const std::filesystem::path spool = part_path(opt.output, rank, ranks, "spool");
     const std::filesystem::path chunks = part_path(opt.output, rank, ranks, "chunks");
     // Every rank's scratch goes when the command ends, after rank 0 has merged (or failed).
@@ -127,6 +128,5 @@ sim::SimulateStats simulate_distributed(const sim::SimConfig& cfg, const std::st
     }
     return total;
 }
-
 
 }  // namespace photongate::app

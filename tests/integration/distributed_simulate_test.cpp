@@ -21,8 +21,8 @@ namespace fs = std::filesystem;
 
 TEST(DistributedSimulate, OneProcessWritesTheCubeRunSimulateWrites) {
     const fs::path dir = test::cli_scratch_dir("distributed_simulate");
-    ConfigDocument doc =
-        ConfigDocument::load(std::string(PHOTONGATE_SOURCE_DIR) + "/examples/flat_plane/scene.json");
+    ConfigDocument doc = ConfigDocument::load(std::string(PHOTONGATE_SOURCE_DIR) +
+                                              "/examples/flat_plane/scene.json");
     // Enough pulses for several cube chunks, so the merge has precompressed chunks to take.
     doc.apply_override("tasks[0].pulses=24");
     doc.apply_override("simulation.photons_per_pulse=4000");
