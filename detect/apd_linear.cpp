@@ -406,12 +406,23 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
                 break;
         }
 
+        // Time over threshold: the crossings of θ interpolated on both edges of the run (at the
+        // gate's ends, the edge sample's centre).
+        const double lead_j = run_begin > 0
+                                  ? double(run_begin - 1) + (theta_e - v(run_begin - 1)) /
+                                                                (v(run_begin) - v(run_begin - 1))
+                                  : 0.0;
+        const double trail_j = run_end + 1 < n ? double(run_end) + (v(run_end) - theta_e) /
+                                                                       (v(run_end) - v(run_end + 1))
+                                               : double(run_end);
+
         Detection d;
         d.pulse = in.pulse;
         d.row = in.row;
         d.col = in.col;
         d.time_s = time_s;
         d.amplitude = float(amplitude_e);
+        d.width_s = float((trail_j - lead_j) * period_s);
         d.return_number = uint8_t(kept + 1);
         d.label = label_of(in, in.gate_start_s + double(run_begin) * period_s - fwhm_s,
                            in.gate_start_s + double(run_end + 1) * period_s + fwhm_s);

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <cmath>
+#include <optional>
 
 #include "sim/core/check.h"
 #include "sim/core/error.h"
@@ -13,6 +14,7 @@ namespace photongate::detect {
 struct DetectionsWriter::Impl {
     h5::File file;
     h5::AppendableDataset pulse, row, col, time, amplitude, ret_num, ret_count, label;
+    std::optional<h5::AppendableDataset> width;  // linear mode only
     sim::PulseTableWriter pulses;
     h5::AppendableDataset hist, hist_first, hist_count;
     bool hist_ready = false;
@@ -21,7 +23,7 @@ struct DetectionsWriter::Impl {
     double wf_period = 0;
     std::vector<uint32_t> b_pulse, b_row, b_col;
     std::vector<double> b_time;
-    std::vector<float> b_amp;
+    std::vector<float> b_amp, b_width;
     std::vector<uint8_t> b_num, b_count, b_label;
     size_t buffered_pulses = 0;
 };
@@ -54,6 +56,7 @@ DetectionsWriter::DetectionsWriter(const std::filesystem::path& path, const sim:
     impl_->ret_num = d.create_appendable<uint8_t>("return_number", {}, 16384);
     impl_->ret_count = d.create_appendable<uint8_t>("return_count", {}, 16384);
     impl_->label = d.create_appendable<uint8_t>("label", {}, 16384);
+    if (mode == "linear") impl_->width = d.create_appendable<float>("width_s", {}, 16384);
     impl_->pulses = sim::PulseTableWriter(f.create_group("pulses"), cube.rows, cube.cols);
 }
 
@@ -75,6 +78,7 @@ void DetectionsWriter::write_pulse(sim::PulseRecord r, std::span<const Detection
     for (const Detection& d : det) {
         m.b_pulse.push_back(d.pulse), m.b_row.push_back(d.row), m.b_col.push_back(d.col);
         m.b_time.push_back(d.time_s), m.b_amp.push_back(d.amplitude);
+        if (m.width) m.b_width.push_back(d.width_s);
         m.b_num.push_back(d.return_number), m.b_count.push_back(d.return_count),
             m.b_label.push_back(uint8_t(d.label));
     }
@@ -93,6 +97,7 @@ void DetectionsWriter::flush() {
     put(m.pulse, m.b_pulse), put(m.row, m.b_row), put(m.col, m.b_col), put(m.time, m.b_time);
     put(m.amplitude, m.b_amp), put(m.ret_num, m.b_num), put(m.ret_count, m.b_count),
         put(m.label, m.b_label);
+    if (m.width) put(*m.width, m.b_width);
     m.buffered_pulses = 0;
 }
 
@@ -283,11 +288,15 @@ DetectionsReader::DetectionsReader(const std::filesystem::path& path, PulseColum
     const auto num = f.read<uint8_t>("detections/return_number");
     const auto cnt = f.read<uint8_t>("detections/return_count");
     const auto lab = f.read<uint8_t>("detections/label");
+    // Linear mode's time over threshold; absent (Geiger mode, files written before it) it is
+    // unknown, and the walk table's width term is not applied.
+    const bool has_width = f.exists("detections/width_s");
+    const auto width = has_width ? f.read<float>("detections/width_s") : std::vector<float>{};
     const size_t n = pulse.size();
     for (const auto* v : {&row, &col})
         if (v->size() != n) throw InputError(name, "detection datasets have different lengths");
     if (time.size() != n || amp.size() != n || num.size() != n || cnt.size() != n ||
-        lab.size() != n)
+        lab.size() != n || (has_width && width.size() != n))
         throw InputError(name, "detection datasets have different lengths");
     detections_.resize(n);
     for (size_t i = 0; i < n; ++i) {
@@ -302,7 +311,13 @@ DetectionsReader::DetectionsReader(const std::filesystem::path& path, PulseColum
                 fmt::format("detection {} (pulse {}): time_s = {} (a time after emission is finite "
                             "and >= 0)",
                             i, pulse[i], time[i]));
-        detections_[i] = {pulse[i], row[i], col[i], time[i], amp[i], num[i], cnt[i], Label(lab[i])};
+        if (has_width && !(width[i] >= 0.0f && std::isfinite(width[i])))
+            throw InputError(name, fmt::format("detection {} (pulse {}): width_s = {} (a time "
+                                               "over threshold is finite and >= 0)",
+                                               i, pulse[i], width[i]));
+        detections_[i] = {pulse[i], row[i],        col[i],
+                          time[i],  amp[i],        num[i],
+                          cnt[i],   Label(lab[i]), has_width ? width[i] : std::nanf("")};
     }
 }
 

@@ -46,6 +46,9 @@ struct Detection {
     uint8_t return_number = 1;  // 1-based, in time order within its pixel and pulse
     uint8_t return_count = 1;   // detections of its pixel in this pulse
     Label label = Label::kSignal;
+    // Linear: time over threshold, from the interpolated leading to the interpolated trailing
+    // crossing of the threshold, s (the walk table's second index); Geiger: 0.
+    float width_s = 0.0f;
 };
 
 // Writes a detections file pulse by pulse (PATH.partial, renamed by finish(); deleted if the

@@ -51,28 +51,13 @@ double EmittedPulse::cdf(double dt_s, size_t& hint) const {
     return f_[i] + a * (f_[i + 1] - f_[i]);
 }
 
-double RangeCalibration::correction_s(double amplitude) const {
-    if (method == CalibrationMethod::kNone) return 0.0;
-    if (method == CalibrationMethod::kT0 || walk_amplitude.empty()) return t0_s;
-    const size_t n = walk_amplitude.size();
-    if (n == 1 || !(amplitude > walk_amplitude.front())) return t0_s + walk_s.front();
-    if (amplitude >= walk_amplitude.back()) return t0_s + walk_s.back();
-    const size_t i =
-        size_t(std::upper_bound(walk_amplitude.begin(), walk_amplitude.end(), amplitude) -
-               walk_amplitude.begin()) -
-        1;
-    const double a = std::log(amplitude / walk_amplitude[i]) /
-                     std::log(walk_amplitude[i + 1] / walk_amplitude[i]);
-    return t0_s + walk_s[i] + a * (walk_s[i + 1] - walk_s[i]);
-}
-
 namespace {
 
 // Linear interpolation of y over increasing x in log x, clamped at the ends.
 double log_interp(const std::vector<double>& x, const std::vector<double>& y, double at,
                   double fallback) {
     if (x.empty()) return fallback;
-    if (!(at > x.front())) return y.front();
+    if (x.size() == 1 || !(at > x.front())) return y.front();
     if (at >= x.back()) return y.back();
     const size_t i = size_t(std::upper_bound(x.begin(), x.end(), at) - x.begin()) - 1;
     const double a = std::log(at / x[i]) / std::log(x[i + 1] / x[i]);
@@ -80,6 +65,19 @@ double log_interp(const std::vector<double>& x, const std::vector<double>& y, do
 }
 
 }  // namespace
+
+double RangeCalibration::correction_s(double amplitude, double width_s) const {
+    if (method == CalibrationMethod::kNone) return 0.0;
+    if (method == CalibrationMethod::kT0 || walk_amplitude.empty()) return t0_s;
+    double c = t0_s + log_interp(walk_amplitude, walk_s, amplitude, 0.0);
+    if (std::isfinite(width_s) && !walk_width_slope.empty()) {
+        const double mean = log_interp(walk_amplitude, walk_width_s, amplitude, 0.0);
+        const double sigma = log_interp(walk_amplitude, walk_width_sigma_s, amplitude, 0.0);
+        const double slope = log_interp(walk_amplitude, walk_width_slope, amplitude, 0.0);
+        c += slope * std::clamp(width_s - mean, -3 * sigma, 3 * sigma);
+    }
+    return c;
+}
 
 double RangeCalibration::detection_probability(double a) const {
     return log_interp(true_amplitude, detected_fraction, a, 1.0);
@@ -99,11 +97,16 @@ std::string RangeCalibration::to_json() const {
     j["t0_s"] = t0_s;
     j["t0_phase_sigma_s"] = t0_phase_sigma_s;
     nlohmann::json walk = nlohmann::json::array();
-    for (size_t i = 0; i < walk_amplitude.size(); ++i)
-        walk.push_back({{"amplitude", walk_amplitude[i]},
-                        {"walk_s", walk_s[i]},
-                        {"sigma_s", walk_sigma_s[i]},
-                        {"shots", walk_shots[i]}});
+    for (size_t i = 0; i < walk_amplitude.size(); ++i) {
+        nlohmann::json e = {{"amplitude", walk_amplitude[i]},
+                            {"walk_s", walk_s[i]},
+                            {"sigma_s", walk_sigma_s[i]},
+                            {"shots", walk_shots[i]}};
+        if (!walk_width_slope.empty())
+            e["width_s"] = walk_width_s[i], e["width_sigma_s"] = walk_width_sigma_s[i],
+            e["width_slope"] = walk_width_slope[i];
+        walk.push_back(e);
+    }
     j["walk_table"] = walk;
     nlohmann::json by_true = nlohmann::json::array();
     for (size_t i = 0; i < true_amplitude.size(); ++i)
@@ -136,6 +139,11 @@ void write_calibration(h5::Location& file, const RangeCalibration& c) {
     g.write<double>("walk_s", c.walk_s, {n}, false);
     g.write<double>("walk_sigma_s", c.walk_sigma_s, {n}, false);
     g.write<uint32_t>("walk_shots", c.walk_shots, {n}, false);
+    if (!c.walk_width_slope.empty()) {
+        g.write<double>("walk_width_s", c.walk_width_s, {n}, false);
+        g.write<double>("walk_width_sigma_s", c.walk_width_sigma_s, {n}, false);
+        g.write<double>("walk_width_slope", c.walk_width_slope, {n}, false);
+    }
     const uint64_t m = c.true_amplitude.size();
     if (m == 0) return;
     g.write<double>("true_amplitude", c.true_amplitude, {m}, false);
@@ -173,6 +181,16 @@ RangeCalibration read_calibration(const h5::Location& file) {
         c.walk_s = g.read<double>("walk_s");
         c.walk_sigma_s = g.read<double>("walk_sigma_s");
         c.walk_shots = g.read<uint32_t>("walk_shots");
+        // The width term (absent in files written before it: amplitude only).
+        if (g.exists("walk_width_slope")) {
+            for (const char* name : {"walk_width_s", "walk_width_sigma_s"})
+                if (!g.exists(name))
+                    throw InputError(file.file_name(),
+                                     fmt::format("/calibration/{} is missing", name));
+            c.walk_width_s = g.read<double>("walk_width_s");
+            c.walk_width_sigma_s = g.read<double>("walk_width_sigma_s");
+            c.walk_width_slope = g.read<double>("walk_width_slope");
+        }
     }
     if (g.exists("true_amplitude")) {
         for (const char* name : {"detected_fraction", "residual_by_true_s", "sigma_by_true_s"})
@@ -199,8 +217,14 @@ RangeCalibration read_calibration(const h5::Location& file) {
                 "residual");
     }
     const size_t n = c.walk_amplitude.size();
+    const bool width = !c.walk_width_slope.empty();
     bool ok = c.walk_s.size() == n && c.walk_sigma_s.size() == n && c.walk_shots.size() == n &&
-              std::isfinite(c.t0_s);
+              std::isfinite(c.t0_s) &&
+              (!width || (c.walk_width_s.size() == n && c.walk_width_sigma_s.size() == n &&
+                          c.walk_width_slope.size() == n));
+    for (size_t i = 0; ok && width && i < n; ++i)
+        ok = std::isfinite(c.walk_width_s[i]) && std::isfinite(c.walk_width_slope[i]) &&
+             std::isfinite(c.walk_width_sigma_s[i]) && c.walk_width_sigma_s[i] >= 0;
     for (size_t i = 0; ok && i < n; ++i)
         ok = std::isfinite(c.walk_s[i]) && std::isfinite(c.walk_sigma_s[i]) &&
              c.walk_sigma_s[i] >= 0 && c.walk_shots[i] > 0 && c.walk_amplitude[i] > 0 &&

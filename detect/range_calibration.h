@@ -1,7 +1,8 @@
 // Receiver range calibration: what a lidar maker measures once so that ranges refer to the
 // surface and not to the receiver chain. A detection's time of flight is
 //
-//   τ = time_s − correction(amplitude),   correction(A) = t0 + walk(A),
+//   τ = time_s − correction(A, w),
+//   correction(A, w) = t0 + walk(A) + b(A)·clamp(w − w̄(A), ±3σ_w(A)),
 //
 // applied by the products stage (the detections keep the discriminator's raw times).
 //
@@ -23,14 +24,25 @@
 //   (t − τ_true − t0) is one table entry, linear in log amplitude between entries and constant
 //   beyond the ends. This removes the threshold discriminator's amplitude walk and the
 //   constant-fraction and peak discriminators' sampling and noise walk.
+// - Width term: each entry also holds its shots' mean time over threshold w̄ and its spread
+//   σ_w (Detection::width_s), and the least-squares slope b of the timing error on w (0 where
+//   within 3 standard errors of 0). At a fixed amplitude the leading and trailing crossings
+//   jitter independently, so w carries the leading jitter with the opposite sign (b ≈ −½ for
+//   the threshold discriminator): the term removes that share of the single-shot spread, and
+//   the early crossing of a symmetrically widened return (a tilted surface), whose w grows by
+//   twice its lead. The excess width is clamped to ±3σ_w: a run over two surfaces is not a
+//   calibration-like return.
 // - What it cannot remove: a return wider than the calibration target's (a tilted or rough
 //   surface, several surfaces in one footprint) crosses a threshold or a fraction earlier at
 //   the same amplitude (σ√(2 ln(A/θ)) and σ√(2 ln(1/f)) before the peak for a Gaussian return
-//   of width σ); the Geiger first-photon bias, which is physics and has its own optional
-//   correction in the products stage (products/first_photon.h).
+//   of width σ): the width term removes most of it for the threshold discriminator, little
+//   for the constant fraction (its slopes are weak), and none past 3σ_w; the Geiger
+//   first-photon bias, which is physics and has its own optional correction in the products
+//   stage (products/first_photon.h).
 // "none" keeps today's raw times (correction 0) for studying the uncalibrated instrument.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <string>
 #include <string_view>
@@ -60,6 +72,10 @@ struct RangeCalibration {
     std::vector<double> walk_s;  // mean timing error after T0 at that amplitude
     std::vector<double> walk_sigma_s;  // single-shot timing standard deviation there
     std::vector<uint32_t> walk_shots;  // calibration shots behind each entry
+    // The entry's time over threshold (Detection::width_s): mean, standard deviation, and the
+    // slope of the timing error on it at that amplitude (0 where the shots show none). Empty in
+    // tables written before them.
+    std::vector<double> walk_width_s, walk_width_sigma_s, walk_width_slope;
     uint64_t shots = 0, shots_detected = 0;
     double residual_mean_s = 0.0;  // calibration shots after correction: mean timing error
     double residual_rms_s = 0.0;   // and RMS of the entries' mean errors after correction
@@ -70,8 +86,11 @@ struct RangeCalibration {
     std::vector<double> true_amplitude, detected_fraction, residual_by_true_s, sigma_by_true_s;
     std::string basis;  // how it was made, in words
 
-    // Time to subtract from a detection's time_s to get its time of flight.
-    double correction_s(double amplitude) const;
+    // Time to subtract from a detection's time_s to get its time of flight: T0, the walk at
+    // its amplitude and, given its time over threshold (width_s, NaN = unknown), the slope
+    // times its excess over the entry's mean width, clamped to ±3 of the entry's standard
+    // deviations (a longer run holds more than one calibration-like return).
+    double correction_s(double amplitude, double width_s = std::nan("")) const;
     // At a true peak amplitude (electrons): the detection probability and the mean timing error
     // left after correction, linear in log amplitude, clamped at the ends (1 and 0 without a
     // table).

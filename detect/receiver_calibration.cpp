@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <span>
+#include <vector>
 
 #include "detect/apd_linear.h"
 #include "sim/core/error.h"
@@ -26,7 +28,36 @@ constexpr uint64_t kCalibrationSeedSalt = 0xCA1B4A7E5EEDull;
 
 struct Shot {
     double amplitude = 0.0, dt_s = 0.0;  // measured amplitude; time − true arrival
+    double width_s = 0.0;                // time over threshold
 };
+
+// One walk-table entry from its shots (sorted by amplitude): means, spreads, and the least-
+// squares slope of the timing error on the time over threshold. A slope within 3 standard
+// errors of 0 is 0: the width term is applied only where the shots show it.
+struct Entry {
+    double amplitude = 0, dt_s = 0, dt_sigma_s = 0, width_s = 0, width_sigma_s = 0, slope = 0;
+    uint32_t shots = 0;
+};
+Entry entry_of(std::span<const Shot> s) {
+    Entry e;
+    const double n = double(s.size());
+    for (const Shot& x : s) e.amplitude += x.amplitude, e.dt_s += x.dt_s, e.width_s += x.width_s;
+    e.amplitude /= n, e.dt_s /= n, e.width_s /= n;
+    double vt = 0, vw = 0, cov = 0;
+    for (const Shot& x : s) {
+        const double dt = x.dt_s - e.dt_s, dw = x.width_s - e.width_s;
+        vt += dt * dt, vw += dw * dw, cov += dt * dw;
+    }
+    vt /= n, vw /= n, cov /= n;
+    e.dt_sigma_s = std::sqrt(vt), e.width_sigma_s = std::sqrt(vw);
+    if (vw > 0 && n > 2) {
+        const double slope = cov / vw;
+        const double se = std::sqrt(std::max(0.0, vt - slope * cov) / ((n - 2) * vw));
+        if (std::abs(slope) > 3 * se) e.slope = slope;
+    }
+    e.shots = uint32_t(s.size());
+    return e;
+}
 constexpr int kTrueAmplitudeBins = 48;  // the by-true-amplitude table
 constexpr double kMinDetectedForResidual = 16;
 
@@ -184,7 +215,7 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
                 shooter.detect(pixel_input(gate, i, b), f, s, nullptr, sc);
                 const Detection* d = nearest(f, tau + cal.t0_s);
                 if (!d || d->label != Label::kSignal) continue;
-                shots[i] = {double(d->amplitude), d->time_s - tau};
+                shots[i] = {double(d->amplitude), d->time_s - tau, double(d->width_s)};
                 detected[i] = 1;
             }
         });
@@ -202,44 +233,40 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
               [](const Shot& a, const Shot& b) { return a.amplitude < b.amplitude; });
     const size_t per_entry =
         std::max<size_t>(kMinShotsPerEntry, (used.size() + kWalkEntries - 1) / kWalkEntries);
+    // Entries of equal shot count; one whose mean amplitude would not increase (equal measured
+    // amplitudes) joins the one before.
+    std::vector<size_t> entry_first;
+    std::vector<Entry> entries;
     for (size_t first = 0; first < used.size();) {
         size_t last = std::min(used.size(), first + per_entry);
         if (used.size() - last < per_entry / 2) last = used.size();  // no runt entry at the end
-        double sa = 0, st = 0, st2 = 0;
-        for (size_t i = first; i < last; ++i)
-            sa += used[i].amplitude, st += used[i].dt_s, st2 += used[i].dt_s * used[i].dt_s;
-        const double n = double(last - first);
-        const double mean = st / n;
-        const double amp = sa / n;
-        // Entries whose mean amplitude would not increase (equal measured amplitudes): merged.
-        if (!cal.walk_amplitude.empty() && !(amp > cal.walk_amplitude.back())) {
-            const double n_prev = cal.walk_shots.back();
-            const double tot = n_prev + n;
-            const double prev_mean = cal.walk_s.back() + cal.t0_s;
-            const double prev_m2 =
-                cal.walk_sigma_s.back() * cal.walk_sigma_s.back() + prev_mean * prev_mean;
-            const double new_mean = (prev_mean * n_prev + st) / tot;
-            const double new_m2 = (prev_m2 * n_prev + st2) / tot;
-            cal.walk_s.back() = new_mean - cal.t0_s;
-            cal.walk_sigma_s.back() = std::sqrt(std::max(0.0, new_m2 - new_mean * new_mean));
-            cal.walk_shots.back() = uint32_t(tot);
-        } else {
-            cal.walk_amplitude.push_back(amp);
-            cal.walk_s.push_back(mean - cal.t0_s);
-            cal.walk_sigma_s.push_back(std::sqrt(std::max(0.0, st2 / n - mean * mean)));
-            cal.walk_shots.push_back(uint32_t(last - first));
-        }
+        const Entry e = entry_of(std::span(used).subspan(first, last - first));
+        if (!entries.empty() && !(e.amplitude > entries.back().amplitude))
+            entries.back() =
+                entry_of(std::span(used).subspan(entry_first.back(), last - entry_first.back()));
+        else
+            entries.push_back(e), entry_first.push_back(first);
         first = last;
+    }
+    for (const Entry& e : entries) {
+        cal.walk_amplitude.push_back(e.amplitude);
+        cal.walk_s.push_back(e.dt_s - cal.t0_s);
+        cal.walk_sigma_s.push_back(e.dt_sigma_s);
+        cal.walk_shots.push_back(e.shots);
+        cal.walk_width_s.push_back(e.width_s);
+        cal.walk_width_sigma_s.push_back(e.width_sigma_s);
+        cal.walk_width_slope.push_back(e.slope);
     }
     // Residual after correction, over the calibration shots and over the entries.
     double e_sum = 0;
-    for (const Shot& s : used) e_sum += s.dt_s - cal.correction_s(s.amplitude);
+    for (const Shot& s : used) e_sum += s.dt_s - cal.correction_s(s.amplitude, s.width_s);
     cal.residual_mean_s = e_sum / double(used.size());
     double r2 = 0, wsum = 0;
     for (size_t k = 0, i = 0; k < cal.walk_amplitude.size(); ++k) {
         double e = 0;
         const size_t n = cal.walk_shots[k];
-        for (size_t j = 0; j < n; ++j, ++i) e += used[i].dt_s - cal.correction_s(used[i].amplitude);
+        for (size_t j = 0; j < n; ++j, ++i)
+            e += used[i].dt_s - cal.correction_s(used[i].amplitude, used[i].width_s);
         e /= double(n);
         r2 += double(n) * e * e, wsum += double(n);
     }
@@ -255,7 +282,7 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
                        kTrueAmplitudeBins - 1);
         n_all[size_t(b)] += 1;
         if (!detected[i]) continue;
-        const double e = shots[i].dt_s - cal.correction_s(shots[i].amplitude);
+        const double e = shots[i].dt_s - cal.correction_s(shots[i].amplitude, shots[i].width_s);
         n_det[size_t(b)] += 1, e_sum_b[size_t(b)] += e, e2_sum_b[size_t(b)] += e * e;
     }
     for (int b = 0; b < kTrueAmplitudeBins; ++b) {
@@ -290,10 +317,13 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
         "flat dark target at normal incidence through the configured detector, amplitudes "
         "{:.4g}..{:.4g} electrons "
         "(log-uniform, half of them below {:.4g}), arrival phases uniform, {} entries of equal "
-        "shot count by measured amplitude",
+        "shot count by measured amplitude, each with the slope of the timing error on the time "
+        "over threshold ({} of them non-zero)",
         h.pulse_shape, h.pulse_fwhm_s * 1e9, discriminator_name(cfg.discriminator), pickoff_e,
         kT0Phases, used.size(), n_shots, lo_e, hi_e, std::min(hi_e, kNearThreshold * floor_e),
-        cal.walk_amplitude.size());
+        cal.walk_amplitude.size(),
+        std::count_if(cal.walk_width_slope.begin(), cal.walk_width_slope.end(),
+                      [](double b) { return b != 0.0; }));
     return cal;
 }
 

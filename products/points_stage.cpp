@@ -286,7 +286,7 @@ PointsStats run_points(const PointsOptions& opt, Progress& progress) {
     const detect::Detection* first_detection = det.detections().data();
     auto time_of_flight_s = [&](const detect::Detection& d) {
         const double fp = first_photon.empty() ? 0.0 : first_photon[size_t(&d - first_detection)];
-        return d.time_s - cal.correction_s(d.amplitude) - fp;
+        return d.time_s - cal.correction_s(d.amplitude, d.width_s) - fp;
     };
     // The detections kept, in order; each one's ENU and CRS position in parallel (pure functions
     // of the detection). ENU → CRS through second-order patches, each within 50 m of its anchor

@@ -140,11 +140,11 @@ py::dict read_detections(const std::string& path) {
     const auto& v = det.detections();
     std::vector<uint32_t> pulse(v.size()), row(v.size()), col(v.size());
     std::vector<double> time_s(v.size());
-    std::vector<float> amplitude(v.size());
+    std::vector<float> amplitude(v.size()), width_s(v.size());
     std::vector<uint8_t> return_number(v.size()), return_count(v.size()), label(v.size());
     for (size_t i = 0; i < v.size(); ++i) {
         pulse[i] = v[i].pulse, row[i] = v[i].row, col[i] = v[i].col, time_s[i] = v[i].time_s,
-        amplitude[i] = v[i].amplitude;
+        amplitude[i] = v[i].amplitude, width_s[i] = v[i].width_s;
         return_number[i] = v[i].return_number, return_count[i] = v[i].return_count,
         label[i] = uint8_t(v[i].label);
     }
@@ -159,6 +159,7 @@ py::dict read_detections(const std::string& path) {
     t["pulse"] = array_of(pulse), t["row"] = array_of(row), t["col"] = array_of(col),
     t["time_s"] = array_of(time_s);
     t["amplitude"] = array_of(amplitude), t["return_number"] = array_of(return_number);
+    t["width_s"] = array_of(width_s);  // NaN where the file has none (Geiger mode)
     t["return_count"] = array_of(return_count), t["label"] = array_of(label);
     d["detections"] = t;
     d["labels"] =

@@ -224,6 +224,29 @@ TEST(BadInputs, DetectionsWithImpossibleGeometryAreInputErrors) {
     }
 }
 
+// A linear file's time over threshold feeds the walk table's width term: a negative or
+// non-finite one, or a column of another length, is refused before any point is written.
+TEST(BadInputs, DetectionsWithADamagedTimeOverThresholdAreInputErrors) {
+    const EditCase cases[] = {
+        {"negative_width",
+         "f['detections/width_s'][0] = -1e-9",
+         {"detection 0", "width_s = -1e-09"}},
+        {"nan_width",
+         "f['detections/width_s'][0] = float('nan')",
+         {"detection 0", "width_s = nan"}},
+        {"short_width",
+         "w = f['detections/width_s'][1:]; del f['detections/width_s']; "
+         "f['detections/width_s'] = w",
+         {"detection datasets have different lengths"}},
+    };
+    for (const EditCase& c : cases) {
+        const fs::path det = damaged_h5(good_detections(), std::string(c.name) + ".h5", c.edit);
+        const fs::path las = temp_dir() / (std::string(c.name) + ".las");
+        expect_error(run("points " + det.string() + " -o " + las.string() + " -q"), 2, c.names);
+        EXPECT_FALSE(fs::exists(las)) << c.name;
+    }
+}
+
 // ---- output CRSs ----
 
 TEST(BadInputs, GeocentricOutputCrsIsRefusedAndGeographicWorksFarFromZero) {

@@ -144,12 +144,10 @@ TEST_F(CalibratedPlanes, PointsLieOnFlatAndTiltedPlanesForEveryDiscriminatorAndP
                     fwhm, disc, e.n, e.mean_m, e.std_m);
                 ASSERT_GE(e.n, 280u);
                 EXPECT_LE(std::abs(e.mean_m), 0.01) << tilt << " deg, " << fwhm << " ns, " << disc;
-                // The leading edge's own timing noise, σ_w / (5 √(2 ln(A/θ))) at a 5σ threshold,
-                // is 2.3 cm of range for a 6 ns pulse here whatever the calibration: the issue's
-                // 3 cm std is missed there (3.07–3.18 cm measured; docs/calibration.md) and that
-                // case is held to the mean target only.
-                if (!(std::string(disc) == "threshold" && fwhm == 6.0))
-                    EXPECT_LE(e.std_m, 0.03) << tilt << " deg, " << fwhm << " ns, " << disc;
+                // The 6 ns leading edge is the widest: 3.07–3.18 cm with the amplitude-only
+                // table, 2.2–2.4 cm with its width term (the std's standard error is ~0.1 cm at
+                // n = 300).
+                EXPECT_LE(e.std_m, 0.03) << tilt << " deg, " << fwhm << " ns, " << disc;
             }
 }
 

@@ -88,11 +88,12 @@ TEST(DemoCalibration, LinearBiasIsTheNavigationErrorAndTheBudgetPredictsTheRun) 
         ground_point_bias_m(out / "points.las", kSource + "/examples/hills/hills_dem.tif");
     std::printf("linear: ground points' mean error %+.4f m\n", points);
     EXPECT_NEAR(points, d.nav_up_m, 0.01);
-    // The DEM: issue 10's target is |bias − navigation| ≤ 2 cm; it is −2.0 cm here and not held
-    // by this test: the TIN weights the array's edge pixels more (they lie at the clusters'
-    // borders), and their near-threshold returns keep a low-SNR walk a table indexed by the
-    // measured amplitude cannot remove (docs/calibration.md; −0.45 cm with the noiseless
-    // detector). What is held is the budget's prediction for this run.
+    // The DEM: issue 10's target is |bias − navigation| ≤ 2 cm. With the amplitude-only table it
+    // was −2.2 cm: the TIN weights the array's edge pixels more (they lie at the clusters'
+    // borders), and their near-threshold and slope-widened returns keep a walk a table indexed
+    // by amplitude alone cannot remove. The width term takes most of it: −1.4 cm.
+    EXPECT_NEAR(d.bias_m, d.nav_up_m, 0.02);
+    // And the budget's prediction for this run.
     EXPECT_NEAR(d.this_run_rmse_m, d.rmse_m, 0.15 * d.rmse_m);
 }
 

@@ -277,6 +277,8 @@ TEST(RangeCalibration, FileRoundTripAndDamagedRecordsAreInputErrors) {
     c.t0_s = -3e-10, c.t0_phase_sigma_s = 5e-12, c.shots = 100, c.shots_detected = 90;
     c.walk_amplitude = {10, 100}, c.walk_s = {1e-10, 2e-10}, c.walk_sigma_s = {3e-10, 1e-10},
     c.walk_shots = {45, 45};
+    c.walk_width_s = {2e-9, 3e-9}, c.walk_width_sigma_s = {1e-10, 2e-10},
+    c.walk_width_slope = {0.0, -0.5};
     c.basis = "test";
     const auto path = std::filesystem::temp_directory_path() /
                       ("photongate_cal_" + std::to_string(::getpid()) + ".h5");
@@ -289,7 +291,10 @@ TEST(RangeCalibration, FileRoundTripAndDamagedRecordsAreInputErrors) {
     EXPECT_EQ(back.t0_s, c.t0_s);
     EXPECT_EQ(back.walk_s, c.walk_s);
     EXPECT_EQ(back.walk_shots, c.walk_shots);
+    EXPECT_EQ(back.walk_width_s, c.walk_width_s);
+    EXPECT_EQ(back.walk_width_slope, c.walk_width_slope);
     EXPECT_DOUBLE_EQ(back.correction_s(100.0), c.t0_s + 2e-10);
+    EXPECT_DOUBLE_EQ(back.correction_s(100.0, 3.1e-9), c.t0_s + 2e-10 - 0.5 * 1e-10);
     auto expect_input_error = [&](const RangeCalibration& bad, const std::string& what) {
         {
             h5::File f = h5::File::create(path);
@@ -313,6 +318,23 @@ TEST(RangeCalibration, FileRoundTripAndDamagedRecordsAreInputErrors) {
     RangeCalibration nan_entry = c;
     nan_entry.walk_s[1] = std::nan("");
     expect_input_error(nan_entry, "a non-finite walk");
+    RangeCalibration nan_width = c;
+    nan_width.walk_width_slope[0] = std::nan("");
+    expect_input_error(nan_width, "a non-finite width slope");
+    RangeCalibration negative_width_sigma = c;
+    negative_width_sigma.walk_width_sigma_s[0] = -1e-10;
+    expect_input_error(negative_width_sigma, "a negative width spread");
+    // A table written before the width term reads as amplitude only.
+    RangeCalibration amplitude_only = c;
+    amplitude_only.walk_width_s.clear(), amplitude_only.walk_width_sigma_s.clear(),
+        amplitude_only.walk_width_slope.clear();
+    {
+        h5::File f = h5::File::create(path);
+        write_calibration(f, amplitude_only);
+    }
+    const RangeCalibration old = read_calibration(h5::File::open(path));
+    EXPECT_TRUE(old.walk_width_slope.empty());
+    EXPECT_DOUBLE_EQ(old.correction_s(100.0, 9e-9), c.t0_s + 2e-10);
     std::filesystem::remove(path);
     // A method none applies nothing, whatever else the record holds.
     RangeCalibration none = c;
@@ -332,6 +354,127 @@ TEST(RangeCalibration, CorrectionInterpolatesInLogAmplitudeAndClampsAtTheEnds) {
     EXPECT_DOUBLE_EQ(c.correction_s(std::sqrt(10.0 * 100.0)), 2.0);
     EXPECT_DOUBLE_EQ(c.correction_s(100.0), 3.0);
     EXPECT_DOUBLE_EQ(c.correction_s(1e6), 5.0);
+}
+
+TEST(RangeCalibration, WidthTermIsTheSlopeTimesTheExcessWidthClampedAtThreeSigma) {
+    RangeCalibration c;
+    c.method = CalibrationMethod::kT0Walk;
+    c.t0_s = 1.0;
+    c.walk_amplitude = {10, 1000};
+    c.walk_s = {0.0, 2.0};
+    c.walk_sigma_s = {1, 1};
+    c.walk_shots = {1, 1};
+    c.walk_width_s = {4.0, 8.0};
+    c.walk_width_sigma_s = {1.0, 3.0};
+    c.walk_width_slope = {-0.5, -0.3};
+    // At 100 (halfway in log amplitude): walk 1, mean width 6, σ 2, slope −0.4.
+    EXPECT_DOUBLE_EQ(c.correction_s(100.0), 2.0);  // width unknown: amplitude only
+    EXPECT_DOUBLE_EQ(c.correction_s(100.0, 6.0), 2.0);
+    EXPECT_DOUBLE_EQ(c.correction_s(100.0, 7.0), 2.0 - 0.4);
+    EXPECT_DOUBLE_EQ(c.correction_s(100.0, 100.0), 2.0 - 0.4 * 6.0);  // clamped at +3σ
+    EXPECT_DOUBLE_EQ(c.correction_s(100.0, 0.0), 2.0 + 0.4 * 6.0);    // and at −3σ
+    EXPECT_DOUBLE_EQ(c.correction_s(1.0, 5.0), 1.0 - 0.5);            // below the table
+    c.method = CalibrationMethod::kT0;
+    EXPECT_DOUBLE_EQ(c.correction_s(100.0, 7.0), 1.0);  // T0 only: no walk, no width term
+}
+
+// Time over threshold of a noiseless Gaussian waveform: the run above θ spans
+// 2 σ_w √(2 ln(A/θ)), each end within the linear interpolation's bound.
+TEST(LinearApd, TimeOverThresholdOfAGaussianWaveform) {
+    for (double fwhm_ns : {1.0, 4.0}) {
+        const sim::CubeHeader h = gaussian_cube(fwhm_ns * kNs, 0.01 * kNs);
+        LinearConfig c = fine_receiver(Discriminator::kThreshold);
+        c.expected_value = true;
+        const LinearApd apd(c);
+        const double theta = c.threshold_sigma * apd.noise_sigma_electrons(0.0);
+        const double k = std::sqrt(2 * std::log(1000.0));
+        const Waveform w(c, h, k);
+        // A return whose noiseless peak is 1000 θ: the photons that give it, from the peak of a
+        // Gaussian of σ_w sampled by the detector (gain, quantum efficiency).
+        const double photons = 1000 * theta * std::sqrt(2 * kPi) * w.sigma_w /
+                               (c.quantum_efficiency * c.gain * h.gate_delta_s);
+        const uint32_t n_bins = uint32_t(std::ceil((40 * kNs + 20 * w.sigma_w) / h.gate_delta_s));
+        std::vector<float> bins(n_bins, 0.0f);
+        const double tau = 20 * kNs;
+        for (uint32_t b = 0; b < n_bins; ++b)
+            bins[b] = float(photons *
+                            (std_normal_cdf(((b + 1) * h.gate_delta_s - tau) / h.pulse_sigma_s) -
+                             std_normal_cdf((b * h.gate_delta_s - tau) / h.pulse_sigma_s)));
+        PixelInput in;
+        in.gate_start_s = 0, in.bin_s = h.gate_delta_s, in.n_bins = n_bins, in.first_bin = 0;
+        in.signal_photons = bins;
+        std::vector<Detection> out;
+        LinearStats st;
+        apd.detect(in, out, st, nullptr);
+        ASSERT_EQ(out.size(), 1u) << fwhm_ns;
+        // The peak amplitude sets the crossing: use the measured one (the photons' conversion
+        // above is only approximate).
+        const double kk = std::sqrt(2 * std::log(out[0].amplitude / theta));
+        EXPECT_NEAR(out[0].width_s, 2 * w.sigma_w * kk, 4 * Waveform(c, h, kk).interp_bound_s)
+            << "pulse FWHM " << fwhm_ns << " ns";
+    }
+}
+
+// Fresh shots of a bright return through the noisy detector, 6 ns pulse, leading-edge
+// threshold: the leading crossing's jitter is that of the first photoelectrons on a slow edge,
+// and the trailing crossing's is independent of it, so the time over threshold carries half
+// the leading jitter with the opposite sign. The table's width term removes that part: the
+// spread after it is σ/√2 for equal edge jitters. Held to ≤ 0.8 of the amplitude-only spread
+// (the ratio's standard error is ~1/√(2n) = 1.6 % for 2000 shots), with a mean within 4 SE of 0.
+TEST(RangeCalibration, WidthTermRemovesTheLeadingEdgeJitterItShares) {
+    const sim::CubeHeader h = gaussian_cube(6.0 * kNs, 0.1 * kNs);
+    LinearConfig c;
+    c.quantum_efficiency = 0.38, c.gain = 100, c.excess_noise_k = 0.02;
+    c.impulse_response_fwhm_s = 2.6 * kNs, c.thermal_noise_electrons = 100;
+    c.sample_period_s = 0.5 * kNs, c.adc_bits = 16, c.threshold_sigma = 5;
+    c.discriminator = Discriminator::kThreshold;
+    c.calibration = CalibrationMethod::kT0Walk;
+    c.seed = 5;
+    const RangeCalibration cal = calibrate(c, h);
+    ASSERT_FALSE(cal.walk_width_slope.empty());
+    LinearConfig fresh = c;
+    fresh.seed = 99;  // shots the table has not seen
+    const LinearApd apd(fresh);
+    const double sigma = h.pulse_sigma_s;
+    const uint32_t n_bins = 1500;
+    const int n = 2000;
+    std::vector<double> e_amp, e_width;
+    for (int s = 0; s < n; ++s) {
+        Rng rng(17, uint64_t(s), RngStream::kCalibration, 0);
+        const double tau = 50 * kNs + 5 * kNs * rng.uniform();
+        std::vector<float> bins(n_bins);
+        for (uint32_t b = 0; b < n_bins; ++b)
+            bins[b] = float(3e4 * (std_normal_cdf(((b + 1) * h.gate_delta_s - tau) / sigma) -
+                                   std_normal_cdf((b * h.gate_delta_s - tau) / sigma)));
+        PixelInput in;
+        in.pulse = uint32_t(s), in.gate_start_s = 0, in.bin_s = h.gate_delta_s;
+        in.n_bins = n_bins, in.first_bin = 0, in.signal_photons = bins;
+        std::vector<Detection> out;
+        LinearStats st;
+        apd.detect(in, out, st, nullptr);
+        if (out.empty()) continue;
+        const Detection* d = &out[0];
+        for (const Detection& x : out)
+            if (x.amplitude > d->amplitude) d = &x;
+        e_amp.push_back(d->time_s - tau - cal.correction_s(d->amplitude));
+        e_width.push_back(d->time_s - tau - cal.correction_s(d->amplitude, d->width_s));
+    }
+    ASSERT_GT(e_amp.size(), size_t(0.95 * n));
+    auto moments = [](const std::vector<double>& v) {
+        double m = 0, m2 = 0;
+        for (double x : v) m += x;
+        m /= double(v.size());
+        for (double x : v) m2 += (x - m) * (x - m);
+        return std::pair{m, std::sqrt(m2 / double(v.size()))};
+    };
+    const auto [mean_a, std_a] = moments(e_amp);
+    const auto [mean_w, std_w] = moments(e_width);
+    std::printf(
+        "6 ns threshold, fresh shots: std %.4f ns amplitude only, %.4f ns with the width "
+        "term (ratio %.3f); means %+.4f, %+.4f ns\n",
+        std_a * 1e9, std_w * 1e9, std_w / std_a, mean_a * 1e9, mean_w * 1e9);
+    EXPECT_LE(std_w, 0.8 * std_a);
+    EXPECT_NEAR(mean_w, 0.0, 4 * std_w / std::sqrt(double(e_width.size())));
 }
 
 }  // namespace
