@@ -53,15 +53,26 @@ double EmittedPulse::cdf(double dt_s, size_t& hint) const {
 
 namespace {
 
+// Where `at` falls on an increasing x, in log x: entry i and the fraction a towards i + 1,
+// clamped at the ends (a = 0 at the first entry, i = last with a = 0 past the last).
+struct LogPosition {
+    size_t i = 0;
+    double a = 0.0;
+    double of(const std::vector<double>& y) const {
+        return a == 0.0 ? y[i] : y[i] + a * (y[i + 1] - y[i]);
+    }
+};
+LogPosition log_position(const std::vector<double>& x, double at) {
+    if (x.size() == 1 || !(at > x.front())) return {0, 0.0};
+    if (at >= x.back()) return {x.size() - 1, 0.0};
+    const size_t i = size_t(std::upper_bound(x.begin(), x.end(), at) - x.begin()) - 1;
+    return {i, std::log(at / x[i]) / std::log(x[i + 1] / x[i])};
+}
+
 // Linear interpolation of y over increasing x in log x, clamped at the ends.
 double log_interp(const std::vector<double>& x, const std::vector<double>& y, double at,
                   double fallback) {
-    if (x.empty()) return fallback;
-    if (x.size() == 1 || !(at > x.front())) return y.front();
-    if (at >= x.back()) return y.back();
-    const size_t i = size_t(std::upper_bound(x.begin(), x.end(), at) - x.begin()) - 1;
-    const double a = std::log(at / x[i]) / std::log(x[i + 1] / x[i]);
-    return y[i] + a * (y[i + 1] - y[i]);
+    return x.empty() ? fallback : log_position(x, at).of(y);
 }
 
 }  // namespace
@@ -69,12 +80,14 @@ double log_interp(const std::vector<double>& x, const std::vector<double>& y, do
 double RangeCalibration::correction_s(double amplitude, double width_s) const {
     if (method == CalibrationMethod::kNone) return 0.0;
     if (method == CalibrationMethod::kT0 || walk_amplitude.empty()) return t0_s;
-    double c = t0_s + log_interp(walk_amplitude, walk_s, amplitude, 0.0);
+    const LogPosition at = log_position(walk_amplitude, amplitude);
+    double c = t0_s + at.of(walk_s);
     if (std::isfinite(width_s) && !walk_width_slope.empty()) {
-        const double mean = log_interp(walk_amplitude, walk_width_s, amplitude, 0.0);
-        const double sigma = log_interp(walk_amplitude, walk_width_sigma_s, amplitude, 0.0);
-        const double slope = log_interp(walk_amplitude, walk_width_slope, amplitude, 0.0);
-        c += slope * std::clamp(width_s - mean, -3 * sigma, 3 * sigma);
+        const double slope = at.of(walk_width_slope);
+        if (slope != 0.0) {
+            const double mean = at.of(walk_width_s), sigma = at.of(walk_width_sigma_s);
+            c += slope * std::clamp(width_s - mean, -3 * sigma, 3 * sigma);
+        }
     }
     return c;
 }
