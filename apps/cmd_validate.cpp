@@ -35,22 +35,8 @@ void print_keys(const std::vector<KeyDoc>& keys) {
     }
 }
 
-// Which reader a file is for: a study file names its "pipeline", a pipeline file its
-// "detector" (or names its scene by a path: a scene file's "scene" is an object), a detector
-// file has a "mode"; anything else is a scene file.
-enum class ConfigKind { kScene, kDetector, kPipeline, kStudy };
-ConfigKind kind_of(const std::string& file) {
-    ConfigDocument doc = ConfigDocument::load(file);
-    ConfigReader root = doc.root();
-    if (root.has("pipeline")) return ConfigKind::kStudy;
-    if (root.has("detector") || (root.has("scene") && root.raw("scene").front() == '"'))
-        return ConfigKind::kPipeline;
-    if (root.has("mode")) return ConfigKind::kDetector;
-    return ConfigKind::kScene;
-}
-
 int run_validate(const ValidateArgs& a, const GlobalOptions& g) {
-    const ConfigKind kind = kind_of(a.scene);
+    const ConfigKind kind = config_kind_of(a.scene);
     if (kind == ConfigKind::kStudy) {
         const std::vector<KeyDoc> keys = study_declared_keys(a.scene);
         if (a.keys)

@@ -730,6 +730,16 @@ void bring_up_to_date(RunContext& c, StageRecord rec) {
 
 }  // namespace
 
+ConfigKind config_kind_of(const fs::path& file) {
+    ConfigDocument doc = ConfigDocument::load(file);
+    ConfigReader root = doc.root();
+    if (root.has("pipeline")) return ConfigKind::kStudy;
+    if (root.has("detector") || (root.has("scene") && root.raw("scene").front() == '"'))
+        return ConfigKind::kPipeline;
+    if (root.has("mode")) return ConfigKind::kDetector;
+    return ConfigKind::kScene;
+}
+
 RunSummary run_pipeline(const Pipeline& p, const RunOptions& opt) {
     const PipelineInputs& in = p.inputs();
     const fs::path& dir = opt.output_dir;

@@ -46,6 +46,12 @@ inline const char* stage_name(StageId s) {
     return kStageNames.name(s);
 }
 
+// Which reader a config file is for, from its top-level keys: a study file names its
+// "pipeline"; a pipeline file its "detector", or its scene by a path (a scene file's "scene" is
+// an object); a detector file has a "mode"; anything else is a scene file.
+enum class ConfigKind { kScene, kDetector, kPipeline, kStudy };
+ConfigKind config_kind_of(const std::filesystem::path& file);
+
 struct PipelineInputs;  // the loaded, validated documents and configs
 
 // A loaded pipeline: every document parsed, every key read and checked, every stage key known,

@@ -3,6 +3,8 @@
 // only); a small study writes its CSV and plots and computes a shared simulation once; on flat
 // terrain the measured RMSEz lies in the error budget's band; replicate runs on a real LAS and
 // its numbers match photongate compare run separately.
+#include "apps/pipeline/pipeline.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -333,3 +335,20 @@ TEST(Study, BadPointFailsBeforeAnyRunStarts) {
 }
 
 }  // namespace
+
+// `photongate validate` picks the reader by the file's top-level keys (config_kind_of): the
+// examples of each kind, and a pipeline whose scene is inline (its "scene" is an object, as a
+// scene file's is, but it names a detector).
+TEST(ConfigKind, EachExampleIsReadByItsOwnReader) {
+    using photongate::app::config_kind_of;
+    using photongate::app::ConfigKind;
+    EXPECT_EQ(config_kind_of(kSource + "/examples/flat_plane/scene.json"), ConfigKind::kScene);
+    EXPECT_EQ(config_kind_of(kSource + "/examples/detectors/gmapd_32x32.json"),
+              ConfigKind::kDetector);
+    EXPECT_EQ(config_kind_of(kSource + "/examples/demo/pipeline_linear.json"),
+              ConfigKind::kPipeline);
+    EXPECT_EQ(config_kind_of(kSource + "/examples/study/study.json"), ConfigKind::kStudy);
+    const fs::path inline_scene = cli.dir() / "inline_scene_pipeline.json";
+    std::ofstream(inline_scene) << R"({"scene": {"scene": {}}, "detector": "d.json"})";
+    EXPECT_EQ(config_kind_of(inline_scene), ConfigKind::kPipeline);
+}
