@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "sim/core/check.h"
 #include "sim/core/error.h"
@@ -361,15 +362,21 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
             clipped = true;
         }
 
+        // The crossings of θ on both edges of the run, in samples, interpolated; a run that
+        // touches the gate's start or end has no crossing there.
+        const bool lead_seen = run_begin > 0, trail_seen = run_end + 1 < n;
+        const double lead_j = lead_seen
+                                  ? double(run_begin - 1) + (theta_e - v(run_begin - 1)) /
+                                                                (v(run_begin) - v(run_begin - 1))
+                                  : 0.0;
+        const double trail_j =
+            trail_seen ? double(run_end) + (v(run_end) - theta_e) / (v(run_end) - v(run_end + 1))
+                       : double(run_end);
+
         double time_s = centre_s(double(peak));
         switch (cfg_.discriminator) {
             case Discriminator::kThreshold:
-                if (run_begin > 0) {
-                    const double lo = v(run_begin - 1), hi = v(run_begin);
-                    time_s = centre_s(double(run_begin - 1) + (theta_e - lo) / (hi - lo));
-                } else {
-                    time_s = centre_s(0.0);
-                }
+                time_s = centre_s(lead_j);  // the gate's first sample when the run starts there
                 break;
             case Discriminator::kConstantFraction: {
                 const double level_e = cfg_.cfd_fraction * (clipped ? clip_e_ : amplitude_e);
@@ -406,23 +413,16 @@ void LinearApd::discriminate(const PixelInput& in, const std::vector<double>& wa
                 break;
         }
 
-        // Time over threshold: the crossings of θ interpolated on both edges of the run (at the
-        // gate's ends, the edge sample's centre).
-        const double lead_j = run_begin > 0
-                                  ? double(run_begin - 1) + (theta_e - v(run_begin - 1)) /
-                                                                (v(run_begin) - v(run_begin - 1))
-                                  : 0.0;
-        const double trail_j = run_end + 1 < n ? double(run_end) + (v(run_end) - theta_e) /
-                                                                       (v(run_end) - v(run_end + 1))
-                                               : double(run_end);
-
         Detection d;
         d.pulse = in.pulse;
         d.row = in.row;
         d.col = in.col;
         d.time_s = time_s;
         d.amplitude = float(amplitude_e);
-        d.width_s = float((trail_j - lead_j) * period_s);
+        // Time over threshold; unknown (NaN) for a run cut by the gate, which the calibration's
+        // returns never are.
+        d.width_s = lead_seen && trail_seen ? float((trail_j - lead_j) * period_s)
+                                            : std::numeric_limits<float>::quiet_NaN();
         d.return_number = uint8_t(kept + 1);
         d.label = label_of(in, in.gate_start_s + double(run_begin) * period_s - fwhm_s,
                            in.gate_start_s + double(run_end + 1) * period_s + fwhm_s);

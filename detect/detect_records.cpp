@@ -311,9 +311,10 @@ DetectionsReader::DetectionsReader(const std::filesystem::path& path, PulseColum
                 fmt::format("detection {} (pulse {}): time_s = {} (a time after emission is finite "
                             "and >= 0)",
                             i, pulse[i], time[i]));
-        if (has_width && !(width[i] >= 0.0f && std::isfinite(width[i])))
+        if (has_width && (width[i] < 0.0f || std::isinf(width[i])))
             throw InputError(name, fmt::format("detection {} (pulse {}): width_s = {} (a time "
-                                               "over threshold is finite and >= 0)",
+                                               "over threshold is finite and >= 0, or NaN for "
+                                               "unknown)",
                                                i, pulse[i], width[i]));
         detections_[i] = {pulse[i], row[i],        col[i],
                           time[i],  amp[i],        num[i],

@@ -5,6 +5,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <limits>
 #include <memory>
 #include <span>
 #include <string>
@@ -47,8 +48,9 @@ struct Detection {
     uint8_t return_count = 1;   // detections of its pixel in this pulse
     Label label = Label::kSignal;
     // Linear: time over threshold, from the interpolated leading to the interpolated trailing
-    // crossing of the threshold, s (the walk table's second index); Geiger: 0.
-    float width_s = 0.0f;
+    // crossing of the threshold, s (the walk table's width term). NaN = unknown: Geiger mode, a
+    // run cut by the gate, a file written before the column.
+    float width_s = std::numeric_limits<float>::quiet_NaN();
 };
 
 // Writes a detections file pulse by pulse (PATH.partial, renamed by finish(); deleted if the

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <iterator>
 #include <nlohmann/json.hpp>
 
 #include "sim/core/error.h"
@@ -77,19 +78,34 @@ double log_interp(const std::vector<double>& x, const std::vector<double>& y, do
 
 }  // namespace
 
-double RangeCalibration::correction_s(double amplitude, double width_s) const {
-    if (method == CalibrationMethod::kNone) return 0.0;
-    if (method == CalibrationMethod::kT0 || walk_amplitude.empty()) return t0_s;
-    const LogPosition at = log_position(walk_amplitude, amplitude);
-    double c = t0_s + at.of(walk_s);
-    if (std::isfinite(width_s) && !walk_width_slope.empty()) {
-        const double slope = at.of(walk_width_slope);
+namespace {
+
+// t0 + walk(A) + b(A)·clamp(w − reference(A), ±3σ_w(A)); the width term only with a finite w
+// and a reference column.
+double corrected(const RangeCalibration& c, double amplitude, double width_s,
+                 const std::vector<double>& reference_width_s) {
+    if (c.method == CalibrationMethod::kNone) return 0.0;
+    if (c.method == CalibrationMethod::kT0 || c.walk_amplitude.empty()) return c.t0_s;
+    const LogPosition at = log_position(c.walk_amplitude, amplitude);
+    double t = c.t0_s + at.of(c.walk_s);
+    if (std::isfinite(width_s) && !c.walk_width_slope.empty() && !reference_width_s.empty()) {
+        const double slope = at.of(c.walk_width_slope);
         if (slope != 0.0) {
-            const double mean = at.of(walk_width_s), sigma = at.of(walk_width_sigma_s);
-            c += slope * std::clamp(width_s - mean, -3 * sigma, 3 * sigma);
+            const double sigma = at.of(c.walk_width_sigma_s);
+            t += slope * std::clamp(width_s - at.of(reference_width_s), -3 * sigma, 3 * sigma);
         }
     }
-    return c;
+    return t;
+}
+
+}  // namespace
+
+double RangeCalibration::correction_s(double amplitude, double width_s) const {
+    return corrected(*this, amplitude, width_s, walk_width_s);
+}
+
+double RangeCalibration::noiseless_correction_s(double amplitude, double width_s) const {
+    return corrected(*this, amplitude, width_s, walk_width_noiseless_s);
 }
 
 double RangeCalibration::detection_probability(double a) const {
@@ -156,6 +172,8 @@ void write_calibration(h5::Location& file, const RangeCalibration& c) {
         g.write<double>("walk_width_s", c.walk_width_s, {n}, false);
         g.write<double>("walk_width_sigma_s", c.walk_width_sigma_s, {n}, false);
         g.write<double>("walk_width_slope", c.walk_width_slope, {n}, false);
+        if (!c.walk_width_noiseless_s.empty())
+            g.write<double>("walk_width_noiseless_s", c.walk_width_noiseless_s, {n}, false);
     }
     const uint64_t m = c.true_amplitude.size();
     if (m == 0) return;
@@ -194,15 +212,21 @@ RangeCalibration read_calibration(const h5::Location& file) {
         c.walk_s = g.read<double>("walk_s");
         c.walk_sigma_s = g.read<double>("walk_sigma_s");
         c.walk_shots = g.read<uint32_t>("walk_shots");
-        // The width term (absent in files written before it: amplitude only).
-        if (g.exists("walk_width_slope")) {
-            for (const char* name : {"walk_width_s", "walk_width_sigma_s"})
+        // The width term (absent in files written before it: amplitude only), whole or not at
+        // all.
+        constexpr const char* kWidthColumns[] = {"walk_width_s", "walk_width_sigma_s",
+                                                 "walk_width_slope"};
+        if (std::any_of(std::begin(kWidthColumns), std::end(kWidthColumns),
+                        [&](const char* name) { return g.exists(name); })) {
+            for (const char* name : kWidthColumns)
                 if (!g.exists(name))
                     throw InputError(file.file_name(),
                                      fmt::format("/calibration/{} is missing", name));
             c.walk_width_s = g.read<double>("walk_width_s");
             c.walk_width_sigma_s = g.read<double>("walk_width_sigma_s");
             c.walk_width_slope = g.read<double>("walk_width_slope");
+            if (g.exists("walk_width_noiseless_s"))
+                c.walk_width_noiseless_s = g.read<double>("walk_width_noiseless_s");
         }
     }
     if (g.exists("true_amplitude")) {
@@ -234,10 +258,14 @@ RangeCalibration read_calibration(const h5::Location& file) {
     bool ok = c.walk_s.size() == n && c.walk_sigma_s.size() == n && c.walk_shots.size() == n &&
               std::isfinite(c.t0_s) &&
               (!width || (c.walk_width_s.size() == n && c.walk_width_sigma_s.size() == n &&
-                          c.walk_width_slope.size() == n));
+                          c.walk_width_slope.size() == n)) &&
+              (c.walk_width_noiseless_s.empty() || c.walk_width_noiseless_s.size() == n);
     for (size_t i = 0; ok && width && i < n; ++i)
-        ok = std::isfinite(c.walk_width_s[i]) && std::isfinite(c.walk_width_slope[i]) &&
-             std::isfinite(c.walk_width_sigma_s[i]) && c.walk_width_sigma_s[i] >= 0;
+        ok = std::isfinite(c.walk_width_s[i]) && c.walk_width_s[i] >= 0 &&
+             std::isfinite(c.walk_width_slope[i]) && std::isfinite(c.walk_width_sigma_s[i]) &&
+             c.walk_width_sigma_s[i] >= 0 &&
+             (c.walk_width_noiseless_s.empty() ||
+              (std::isfinite(c.walk_width_noiseless_s[i]) && c.walk_width_noiseless_s[i] >= 0));
     for (size_t i = 0; ok && i < n; ++i)
         ok = std::isfinite(c.walk_s[i]) && std::isfinite(c.walk_sigma_s[i]) &&
              c.walk_sigma_s[i] >= 0 && c.walk_shots[i] > 0 && c.walk_amplitude[i] > 0 &&

@@ -76,6 +76,10 @@ struct RangeCalibration {
     // slope of the timing error on it at that amplitude (0 where the shots show none). Empty in
     // tables written before them.
     std::vector<double> walk_width_s, walk_width_sigma_s, walk_width_slope;
+    // The noiseless calibration-target return's time over threshold at the entry's amplitude:
+    // the reference a noiseless return's width is compared with (the error budget), where the
+    // noisy shots' mean width differs near the threshold. Empty in tables written before it.
+    std::vector<double> walk_width_noiseless_s;
     uint64_t shots = 0, shots_detected = 0;
     double residual_mean_s = 0.0;  // calibration shots after correction: mean timing error
     double residual_rms_s = 0.0;   // and RMS of the entries' mean errors after correction
@@ -91,6 +95,9 @@ struct RangeCalibration {
     // times its excess over the entry's mean width, clamped to ±3 of the entry's standard
     // deviations (a longer run holds more than one calibration-like return).
     double correction_s(double amplitude, double width_s = std::nan("")) const;
+    // The same for a noiseless return (the error budget's detector): the width term against
+    // the noiseless target's width at that amplitude; amplitude only without that column.
+    double noiseless_correction_s(double amplitude, double width_s) const;
     // At a true peak amplitude (electrons): the detection probability and the mean timing error
     // left after correction, linear in log amplitude, clamped at the ends (1 and 0 without a
     // table).

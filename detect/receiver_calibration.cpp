@@ -257,6 +257,37 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
         cal.walk_width_sigma_s.push_back(e.width_sigma_s);
         cal.walk_width_slope.push_back(e.slope);
     }
+    // The noiseless target's width against its measured amplitude (clipping included), for the
+    // error budget's noiseless returns: 128 log-spaced amplitudes over the shots' range, 8
+    // arrival phases each; each entry takes it at its amplitude, linear in log amplitude.
+    std::vector<double> ref_amp, ref_width;
+    constexpr int kReferenceAmplitudes = 128, kReferencePhases = 8;
+    for (int k = 0; k < kReferenceAmplitudes; ++k) {
+        const double amp_e = lo_e * std::pow(hi_e / lo_e, (k + 0.5) / kReferenceAmplitudes);
+        double a_sum = 0, w_sum = 0;
+        int n = 0;
+        for (int j = 0; j < kReferencePhases; ++j) {
+            const double tau = gate.arrival_s + gate.phase_span_s * (j + 0.5) / kReferencePhases;
+            target_return(pulse, amp_e / amp_per_photon, tau, gate.bin_s, gate.n_bins, bins);
+            found.clear();
+            ideal.detect(pixel_input(gate, 0, bins), found, stats, nullptr, scratch);
+            const Detection* d = nearest(found, tau + cal.t0_s);
+            if (d && std::isfinite(d->width_s)) a_sum += d->amplitude, w_sum += d->width_s, ++n;
+        }
+        if (n > 0 && (ref_amp.empty() || a_sum / n > ref_amp.back()))
+            ref_amp.push_back(a_sum / n), ref_width.push_back(w_sum / n);
+    }
+    for (size_t k = 0; !ref_amp.empty() && k < cal.walk_amplitude.size(); ++k) {
+        const double a = cal.walk_amplitude[k];
+        size_t i = 0;
+        while (i + 1 < ref_amp.size() && ref_amp[i + 1] <= a) ++i;
+        const double f = i + 1 < ref_amp.size() && a > ref_amp[i]
+                             ? std::log(a / ref_amp[i]) / std::log(ref_amp[i + 1] / ref_amp[i])
+                             : 0.0;
+        cal.walk_width_noiseless_s.push_back(
+            i + 1 < ref_amp.size() ? ref_width[i] + f * (ref_width[i + 1] - ref_width[i])
+                                   : ref_width[i]);
+    }
     // Residual after correction, over the calibration shots and over the entries.
     double e_sum = 0;
     for (const Shot& s : used) e_sum += s.dt_s - cal.correction_s(s.amplitude, s.width_s);

@@ -67,8 +67,9 @@ std::optional<ReturnTiming> ReturnTimingModel::timing(std::span<const double> ph
         noiseless_->detect(pin, found_, lstats_, nullptr, scratch_);
         double best = std::numeric_limits<double>::infinity(), best_amplitude = peak;
         for (const auto& d : found_) {
-            const double e =
-                d.time_s - calibration_.correction_s(d.amplitude, d.width_s) - t_surface_s;
+            const double e = d.time_s -
+                             calibration_.noiseless_correction_s(d.amplitude, d.width_s) -
+                             t_surface_s;
             if (std::abs(e) < std::abs(best)) best = e, best_amplitude = d.amplitude;
         }
         weight = by_true ? calibration_.detection_probability(best_amplitude) : 1.0;

@@ -224,16 +224,16 @@ TEST(BadInputs, DetectionsWithImpossibleGeometryAreInputErrors) {
     }
 }
 
-// A linear file's time over threshold feeds the walk table's width term: a negative or
-// non-finite one, or a column of another length, is refused before any point is written.
+// A linear file's time over threshold feeds the walk table's width term: a negative or infinite
+// one (NaN is "unknown"), or a column of another length, is refused before any point is written.
 TEST(BadInputs, DetectionsWithADamagedTimeOverThresholdAreInputErrors) {
     const EditCase cases[] = {
         {"negative_width",
          "f['detections/width_s'][0] = -1e-9",
          {"detection 0", "width_s = -1e-09"}},
-        {"nan_width",
-         "f['detections/width_s'][0] = float('nan')",
-         {"detection 0", "width_s = nan"}},
+        {"infinite_width",
+         "f['detections/width_s'][0] = float('inf')",
+         {"detection 0", "width_s = inf"}},
         {"short_width",
          "w = f['detections/width_s'][1:]; del f['detections/width_s']; "
          "f['detections/width_s'] = w",

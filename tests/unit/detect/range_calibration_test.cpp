@@ -279,6 +279,7 @@ TEST(RangeCalibration, FileRoundTripAndDamagedRecordsAreInputErrors) {
     c.walk_shots = {45, 45};
     c.walk_width_s = {2e-9, 3e-9}, c.walk_width_sigma_s = {1e-10, 2e-10},
     c.walk_width_slope = {0.0, -0.5};
+    c.walk_width_noiseless_s = {1.9e-9, 2.8e-9};
     c.basis = "test";
     const auto path = std::filesystem::temp_directory_path() /
                       ("photongate_cal_" + std::to_string(::getpid()) + ".h5");
@@ -295,6 +296,9 @@ TEST(RangeCalibration, FileRoundTripAndDamagedRecordsAreInputErrors) {
     EXPECT_EQ(back.walk_width_slope, c.walk_width_slope);
     EXPECT_DOUBLE_EQ(back.correction_s(100.0), c.t0_s + 2e-10);
     EXPECT_DOUBLE_EQ(back.correction_s(100.0, 3.1e-9), c.t0_s + 2e-10 - 0.5 * 1e-10);
+    // A noiseless return's width is compared with the noiseless target's.
+    EXPECT_EQ(back.walk_width_noiseless_s, c.walk_width_noiseless_s);
+    EXPECT_DOUBLE_EQ(back.noiseless_correction_s(100.0, 3.1e-9), c.t0_s + 2e-10 - 0.5 * 3e-10);
     auto expect_input_error = [&](const RangeCalibration& bad, const std::string& what) {
         {
             h5::File f = h5::File::create(path);
@@ -327,7 +331,7 @@ TEST(RangeCalibration, FileRoundTripAndDamagedRecordsAreInputErrors) {
     // A table written before the width term reads as amplitude only.
     RangeCalibration amplitude_only = c;
     amplitude_only.walk_width_s.clear(), amplitude_only.walk_width_sigma_s.clear(),
-        amplitude_only.walk_width_slope.clear();
+        amplitude_only.walk_width_slope.clear(), amplitude_only.walk_width_noiseless_s.clear();
     {
         h5::File f = h5::File::create(path);
         write_calibration(f, amplitude_only);
@@ -335,6 +339,7 @@ TEST(RangeCalibration, FileRoundTripAndDamagedRecordsAreInputErrors) {
     const RangeCalibration old = read_calibration(h5::File::open(path));
     EXPECT_TRUE(old.walk_width_slope.empty());
     EXPECT_DOUBLE_EQ(old.correction_s(100.0, 9e-9), c.t0_s + 2e-10);
+    EXPECT_DOUBLE_EQ(old.noiseless_correction_s(100.0, 9e-9), c.t0_s + 2e-10);
     std::filesystem::remove(path);
     // A method none applies nothing, whatever else the record holds.
     RangeCalibration none = c;
@@ -394,18 +399,28 @@ TEST(LinearApd, TimeOverThresholdOfAGaussianWaveform) {
         const double photons = 1000 * theta * std::sqrt(2 * kPi) * w.sigma_w /
                                (c.quantum_efficiency * c.gain * h.gate_delta_s);
         const uint32_t n_bins = uint32_t(std::ceil((40 * kNs + 20 * w.sigma_w) / h.gate_delta_s));
-        std::vector<float> bins(n_bins, 0.0f);
-        const double tau = 20 * kNs;
-        for (uint32_t b = 0; b < n_bins; ++b)
-            bins[b] = float(photons *
-                            (std_normal_cdf(((b + 1) * h.gate_delta_s - tau) / h.pulse_sigma_s) -
-                             std_normal_cdf((b * h.gate_delta_s - tau) / h.pulse_sigma_s)));
-        PixelInput in;
-        in.gate_start_s = 0, in.bin_s = h.gate_delta_s, in.n_bins = n_bins, in.first_bin = 0;
-        in.signal_photons = bins;
-        std::vector<Detection> out;
-        LinearStats st;
-        apd.detect(in, out, st, nullptr);
+        // The detections of the return arriving tau after the gate opens.
+        auto detect_at = [&](double tau) {
+            std::vector<float> bins(n_bins, 0.0f);
+            for (uint32_t b = 0; b < n_bins; ++b)
+                bins[b] = float(
+                    photons * (std_normal_cdf(((b + 1) * h.gate_delta_s - tau) / h.pulse_sigma_s) -
+                               std_normal_cdf((b * h.gate_delta_s - tau) / h.pulse_sigma_s)));
+            PixelInput in;
+            in.gate_start_s = 0, in.bin_s = h.gate_delta_s, in.n_bins = n_bins, in.first_bin = 0;
+            in.signal_photons = bins;
+            std::vector<Detection> out;
+            LinearStats st;
+            apd.detect(in, out, st, nullptr);
+            return out;
+        };
+        // Cut by the gate's start or end, a run has one crossing: its width is unknown.
+        for (double edge : {0.0, n_bins * h.gate_delta_s}) {
+            const std::vector<Detection> cut = detect_at(edge);
+            ASSERT_FALSE(cut.empty()) << fwhm_ns;
+            EXPECT_TRUE(std::isnan(cut.front().width_s)) << "return at " << edge;
+        }
+        const std::vector<Detection> out = detect_at(20 * kNs);
         ASSERT_EQ(out.size(), 1u) << fwhm_ns;
         // The peak amplitude sets the crossing: use the measured one (the photons' conversion
         // above is only approximate).
@@ -419,8 +434,11 @@ TEST(LinearApd, TimeOverThresholdOfAGaussianWaveform) {
 // threshold: the leading crossing's jitter is that of the first photoelectrons on a slow edge,
 // and the trailing crossing's is independent of it, so the time over threshold carries half
 // the leading jitter with the opposite sign. The table's width term removes that part: the
-// spread after it is σ/√2 for equal edge jitters. Held to ≤ 0.8 of the amplitude-only spread
-// (the ratio's standard error is ~1/√(2n) = 1.6 % for 2000 shots), with a mean within 4 SE of 0.
+// spread after it is σ/√2 for equal edge jitters. Held to ≤ 0.8 of the amplitude-only spread:
+// the two spreads come from the same shots, so their ratio's standard error is at most one
+// spread's, 1/√(2n) = 1.6 % for 2000 shots, and 0.8 lies 5.7 of them above 1/√2. The mean is
+// held within 4 standard errors of 0: the fresh shots' σ/√n and the table entry's own error,
+// bounded by its single-shot σ over its shot count.
 TEST(RangeCalibration, WidthTermRemovesTheLeadingEdgeJitterItShares) {
     const sim::CubeHeader h = gaussian_cube(6.0 * kNs, 0.1 * kNs);
     LinearConfig c;
@@ -438,7 +456,7 @@ TEST(RangeCalibration, WidthTermRemovesTheLeadingEdgeJitterItShares) {
     const double sigma = h.pulse_sigma_s;
     const uint32_t n_bins = 1500;
     const int n = 2000;
-    std::vector<double> e_amp, e_width;
+    std::vector<double> e_amp, e_width, amplitudes;
     for (int s = 0; s < n; ++s) {
         Rng rng(17, uint64_t(s), RngStream::kCalibration, 0);
         const double tau = 50 * kNs + 5 * kNs * rng.uniform();
@@ -456,6 +474,7 @@ TEST(RangeCalibration, WidthTermRemovesTheLeadingEdgeJitterItShares) {
         const Detection* d = &out[0];
         for (const Detection& x : out)
             if (x.amplitude > d->amplitude) d = &x;
+        amplitudes.push_back(d->amplitude);
         e_amp.push_back(d->time_s - tau - cal.correction_s(d->amplitude));
         e_width.push_back(d->time_s - tau - cal.correction_s(d->amplitude, d->width_s));
     }
@@ -474,7 +493,16 @@ TEST(RangeCalibration, WidthTermRemovesTheLeadingEdgeJitterItShares) {
         "term (ratio %.3f); means %+.4f, %+.4f ns\n",
         std_a * 1e9, std_w * 1e9, std_w / std_a, mean_a * 1e9, mean_w * 1e9);
     EXPECT_LE(std_w, 0.8 * std_a);
-    EXPECT_NEAR(mean_w, 0.0, 4 * std_w / std::sqrt(double(e_width.size())));
+    double amplitude = 0;
+    for (double a : amplitudes) amplitude += a / double(amplitudes.size());
+    size_t entry = 0;  // the table entry nearest the shots' mean amplitude
+    for (size_t j = 1; j < cal.walk_amplitude.size(); ++j)
+        if (std::abs(std::log(cal.walk_amplitude[j] / amplitude)) <
+            std::abs(std::log(cal.walk_amplitude[entry] / amplitude)))
+            entry = j;
+    const double table_var =
+        cal.walk_sigma_s[entry] * cal.walk_sigma_s[entry] / cal.walk_shots[entry];
+    EXPECT_NEAR(mean_w, 0.0, 4 * std::sqrt(std_w * std_w / double(e_width.size()) + table_var));
 }
 
 }  // namespace
