@@ -1,7 +1,8 @@
 // The spellings of a closed family, declared once beside its enum: the name a value is written
 // as (files, logs, reports), the value a name is read as, and the list a parse error offers. One
 // table replaces the switch that named the values and the loop or if-chain that parsed them, so
-// adding a value touches the enum and this list.
+// adding a value touches the enum and this list. (Nothing ties N to the enum: a value past the
+// list is named by the fallback, as an unknown one is.)
 //
 // The enum's values run from 0 in declaration order and the names are listed in that order:
 //     enum class Discriminator : uint8_t { kThreshold, kConstantFraction, kPeak };

@@ -240,14 +240,14 @@ std::vector<T> read_number_attr(hid_t loc, const std::string& name, const std::s
 }
 
 // A number attribute that must hold exactly one value (a larger array would otherwise be
-// read past the one value's storage).
+// read past the one value's storage); `expected` names it ("an integer", "a number").
 template <typename T>
 T read_one_number_attr(hid_t loc, const std::string& name, const std::string& file, hid_t mem_type,
                        const char* expected) {
     const std::vector<T> v = read_number_attr<T>(loc, name, file, mem_type, expected);
     if (v.size() != 1)
-        throw InputError(file, fmt::format("attribute '{}' holds {} values, expected one {}", name,
-                                           v.size(), expected));
+        throw InputError(file, fmt::format("attribute '{}' holds {} values, expected {} alone",
+                                           name, v.size(), expected));
     return v[0];
 }
 }  // namespace
@@ -287,7 +287,7 @@ double Location::attr_double(const std::string& name) const {
 }
 
 std::vector<double> Location::attr_doubles(const std::string& name) const {
-    return read_number_attr<double>(h_.id(), name, *file_, H5T_NATIVE_DOUBLE, "numbers");
+    return read_number_attr<double>(h_.id(), name, *file_, H5T_NATIVE_DOUBLE, "a list of numbers");
 }
 
 namespace {

@@ -94,7 +94,7 @@ TEST(Attributes, NumbersRoundTripAndAnArrayIsNotAScalar) {
         (void)f.attr_int("v");
         ADD_FAILURE() << "an array read as one integer";
     } catch (const InputError& e) {
-        EXPECT_NE(std::string(e.what()).find("'v' holds 3 values, expected one an integer"),
+        EXPECT_NE(std::string(e.what()).find("'v' holds 3 values, expected an integer alone"),
                   std::string::npos)
             << e.what();
     }
