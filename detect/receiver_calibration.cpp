@@ -158,15 +158,21 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
     const double floor_e = std::max(threshold_e, amp_per_photon);
     const double pickoff_e = clip_e > 0 ? clip_e / 2 : kPickoffThresholds * floor_e;
 
+    // The noiseless detection of a target return of `amp_e` at arrival phase j of `phases`
+    // nearest `t0` after the arrival (none below the threshold), and that arrival.
+    auto noiseless_return = [&](double amp_e, int j, int phases, double t0) {
+        const double tau = gate.arrival_s + gate.phase_span_s * (j + 0.5) / phases;
+        target_return(pulse, amp_e / amp_per_photon, tau, gate.bin_s, gate.n_bins, bins);
+        found.clear();
+        ideal.detect(pixel_input(gate, 0, bins), found, stats, nullptr, scratch);
+        return std::pair{nearest(found, tau + t0), tau};
+    };
+
     // T0: the emitted pulse through the chain at the pick-off amplitude, over sampling phases.
     double t0_sum = 0, t0_sum2 = 0;
     int t0_n = 0;
     for (int j = 0; j < kT0Phases; ++j) {
-        const double tau = gate.arrival_s + gate.phase_span_s * (j + 0.5) / kT0Phases;
-        target_return(pulse, pickoff_e / amp_per_photon, tau, gate.bin_s, gate.n_bins, bins);
-        found.clear();
-        ideal.detect(pixel_input(gate, 0, bins), found, stats, nullptr, scratch);
-        if (const Detection* d = nearest(found, tau)) {
+        if (const auto [d, tau] = noiseless_return(pickoff_e, j, kT0Phases, 0.0); d) {
             const double dt = d->time_s - tau;
             t0_sum += dt, t0_sum2 += dt * dt, ++t0_n;
         }
@@ -267,11 +273,7 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
         double a_sum = 0, w_sum = 0;
         int n = 0;
         for (int j = 0; j < kReferencePhases; ++j) {
-            const double tau = gate.arrival_s + gate.phase_span_s * (j + 0.5) / kReferencePhases;
-            target_return(pulse, amp_e / amp_per_photon, tau, gate.bin_s, gate.n_bins, bins);
-            found.clear();
-            ideal.detect(pixel_input(gate, 0, bins), found, stats, nullptr, scratch);
-            const Detection* d = nearest(found, tau + cal.t0_s);
+            const Detection* d = noiseless_return(amp_e, j, kReferencePhases, cal.t0_s).first;
             if (d && std::isfinite(d->width_s)) a_sum += d->amplitude, w_sum += d->width_s, ++n;
         }
         if (n > 0 && (ref_amp.empty() || a_sum / n > ref_amp.back()))
