@@ -70,13 +70,12 @@ LogPosition log_position(const std::vector<double>& x, double at) {
     return {i, std::log(at / x[i]) / std::log(x[i + 1] / x[i])};
 }
 
-// Linear interpolation of y over increasing x in log x, clamped at the ends.
+}  // namespace
+
 double log_interp(const std::vector<double>& x, const std::vector<double>& y, double at,
                   double fallback) {
     return x.empty() ? fallback : log_position(x, at).of(y);
 }
-
-}  // namespace
 
 namespace {
 

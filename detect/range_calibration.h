@@ -62,6 +62,11 @@ inline const char* calibration_method_name(CalibrationMethod m) {
     return kCalibrationMethodNames.name(m);
 }
 
+// y over an increasing, positive x, linear in log x between entries and constant beyond the
+// ends; `fallback` for an empty table. The calibration's tables are read this way.
+double log_interp(const std::vector<double>& x, const std::vector<double>& y, double at,
+                  double fallback);
+
 // A range calibration as the detections file carries it (/calibration). Plain value.
 struct RangeCalibration {
     CalibrationMethod method = CalibrationMethod::kNone;

@@ -279,17 +279,9 @@ RangeCalibration calibrate_linear(const LinearConfig& cfg, const sim::CubeHeader
         if (n > 0 && (ref_amp.empty() || a_sum / n > ref_amp.back()))
             ref_amp.push_back(a_sum / n), ref_width.push_back(w_sum / n);
     }
-    for (size_t k = 0; !ref_amp.empty() && k < cal.walk_amplitude.size(); ++k) {
-        const double a = cal.walk_amplitude[k];
-        size_t i = 0;
-        while (i + 1 < ref_amp.size() && ref_amp[i + 1] <= a) ++i;
-        const double f = i + 1 < ref_amp.size() && a > ref_amp[i]
-                             ? std::log(a / ref_amp[i]) / std::log(ref_amp[i + 1] / ref_amp[i])
-                             : 0.0;
+    for (size_t k = 0; !ref_amp.empty() && k < cal.walk_amplitude.size(); ++k)
         cal.walk_width_noiseless_s.push_back(
-            i + 1 < ref_amp.size() ? ref_width[i] + f * (ref_width[i + 1] - ref_width[i])
-                                   : ref_width[i]);
-    }
+            log_interp(ref_amp, ref_width, cal.walk_amplitude[k], 0.0));
     // Residual after correction, over the calibration shots and over the entries.
     double e_sum = 0;
     for (const Shot& s : used) e_sum += s.dt_s - cal.correction_s(s.amplitude, s.width_s);
